@@ -1,0 +1,91 @@
+"""Robot-relative walk requests (LIP_MATH §5): translations, rotations and stop.
+
+A request is expressed in the robot frame at the moment it starts executing: ``forward`` along the
+robot's x, ``sideways`` along its y (left positive), ``angle`` anticlockwise positive about a centre
+``center_x`` on the robot's longitudinal axis. Constructors validate: NaN, inf, non-positive step
+times and absurd magnitudes raise ``ValueError`` naming the field.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+#: Largest translation one request may ask for [m] (the field diagonal is 36 m).
+MAX_DISTANCE = 50.0
+#: Largest rotation one request may ask for [rad] (two full turns).
+MAX_ANGLE = 4.0 * math.pi
+#: Largest |center_x| of a rotation [m]: beyond this a turn is better walked as an arc of steps.
+MAX_CENTER_X = 1.0
+#: Accepted step-time override range [s].
+STEP_TIME_RANGE = (0.08, 2.0)
+
+
+def _finite(name: str, value: float) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ValueError(f"{name} must be a number, got {value!r}")
+    if not math.isfinite(value):
+        raise ValueError(f"{name} must be finite, got {value!r}")
+    return float(value)
+
+
+def _step_time(name: str, value: float | None) -> None:
+    if value is None:
+        return
+    v = _finite(name, value)
+    lo, hi = STEP_TIME_RANGE
+    if not lo <= v <= hi:
+        raise ValueError(f"{name} must lie in [{lo}, {hi}] s, got {v!r}")
+
+
+@dataclass(frozen=True)
+class Translate:
+    """Walk ``forward`` [m] and ``sideways`` [m] (robot frame); optional step time T_st [s]."""
+
+    forward: float
+    sideways: float = 0.0
+    step_time: float | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("forward", "sideways"):
+            v = _finite(f"Translate.{name}", getattr(self, name))
+            if abs(v) > MAX_DISTANCE:
+                raise ValueError(f"Translate.{name} = {v} m exceeds {MAX_DISTANCE} m")
+        _step_time("Translate.step_time", self.step_time)
+
+    def __repr__(self) -> str:
+        st = "" if self.step_time is None else f", T_st={self.step_time:.3f}s"
+        return f"Translate(fwd={self.forward:+.4f}m, side={self.sideways:+.4f}m{st})"
+
+
+@dataclass(frozen=True)
+class Rotate:
+    """Turn by ``angle`` [rad] (anticlockwise > 0) about (center_x, 0) in the robot frame."""
+
+    angle: float
+    center_x: float = 0.0
+    step_time: float | None = None
+
+    def __post_init__(self) -> None:
+        a = _finite("Rotate.angle", self.angle)
+        if abs(a) > MAX_ANGLE:
+            raise ValueError(f"Rotate.angle = {a} rad exceeds {MAX_ANGLE:.3f} rad")
+        c = _finite("Rotate.center_x", self.center_x)
+        if abs(c) > MAX_CENTER_X:
+            raise ValueError(f"Rotate.center_x = {c} m exceeds {MAX_CENTER_X} m")
+        _step_time("Rotate.step_time", self.step_time)
+
+    def __repr__(self) -> str:
+        st = "" if self.step_time is None else f", T_st={self.step_time:.3f}s"
+        return f"Rotate({math.degrees(self.angle):+.2f}deg, xc={self.center_x:+.3f}m{st})"
+
+
+@dataclass(frozen=True)
+class Stop:
+    """Halt as soon as the engine's rules allow (LIP_MATH §3.4, §4.5 item 4)."""
+
+    def __repr__(self) -> str:
+        return "Stop()"
+
+
+WalkRequest = Translate | Rotate | Stop

@@ -1,0 +1,63 @@
+"""Value types produced by the walking engine: samples and footsteps (field frame, SI units)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+Side = Literal["left", "right"]
+Support = Literal["left", "right", "double"]
+
+
+@dataclass(frozen=True)
+class Footstep:
+    """A foothold: ankle centre (x, y) [m] and yaw [rad] in the field frame, landing time [s].
+
+    ``executed`` is True once the foot has landed there; planned footholds are False.
+    """
+
+    side: Side
+    x: float
+    y: float
+    yaw: float
+    t_land: float
+    executed: bool = False
+
+    def __repr__(self) -> str:
+        state = "done" if self.executed else "plan"
+        return (
+            f"Footstep({self.side[0].upper()} x={self.x:+.4f} y={self.y:+.4f} "
+            f"yaw={math.degrees(self.yaw):+.1f}deg t={self.t_land:.3f}s {state})"
+        )
+
+
+@dataclass(frozen=True)
+class GaitSample:
+    """One engine sample at time ``t`` [s], field frame.
+
+    ``com``/``com_vel`` are (3,) [m, m/s] with z = z_G; ``zmp_desired`` is the support ankle P(n),
+    ``zmp_lip`` the real ZMP P*(n) of the LIP (or x − T_C² ẍ in polynomial phases, LIP_MATH §1);
+    feet are (x, y, z, yaw) with z the swing height above the ground. ``request_id`` is the id
+    returned by ``WalkEngine.request`` for the request being executed (None when standing).
+    """
+
+    t: float
+    phase: str
+    support: Support
+    com: np.ndarray
+    com_vel: np.ndarray
+    zmp_desired: np.ndarray
+    zmp_lip: np.ndarray
+    left_foot: np.ndarray
+    right_foot: np.ndarray
+    request_id: int | None
+
+    def __repr__(self) -> str:
+        c, z = self.com, self.zmp_lip
+        return (
+            f"GaitSample(t={self.t:.3f} {self.phase} {self.support} "
+            f"com=({c[0]:+.4f},{c[1]:+.4f}) zmp=({z[0]:+.4f},{z[1]:+.4f}) req={self.request_id})"
+        )
