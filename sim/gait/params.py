@@ -41,7 +41,8 @@ class GaitParams:
                 raise ValueError(f"GaitParams.{f.name} must be finite and > 0, got {v!r}")
         if self.max_step_turn > math.radians(90.0):
             raise ValueError(
-                f"GaitParams.max_step_turn must be <= 90 deg, got {math.degrees(self.max_step_turn):.1f} deg"
+                "GaitParams.max_step_turn must be <= 90 deg, "
+                f"got {math.degrees(self.max_step_turn):.1f} deg"
             )
         if self.sample_time > min(self.step_time, self.turn_step_time):
             raise ValueError(

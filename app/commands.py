@@ -1,0 +1,127 @@
+"""Commands a user face (browser UI, runner) puts on the session's queue.
+
+UI callbacks never touch the engine or PyBullet: they build one of these frozen values and call
+``Session.submit(cmd)``; the session applies it between ticks. A command that cannot be applied
+(goal off the field, inside an obstacle, NaN, bad gait value) changes nothing and produces an
+``error`` event with a message in words.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from sim.gait.params import GaitParams
+
+
+@dataclass(frozen=True)
+class SetTarget:
+    """Move the target to (x, y) [m] field frame, heading ``yaw`` [rad]."""
+
+    x: float
+    y: float
+    yaw: float
+
+
+@dataclass(frozen=True)
+class MoveObstacle:
+    """Move obstacle number ``index`` (position in ``Telemetry.obstacles``) to (x, y) [m]."""
+
+    index: int
+    x: float
+    y: float
+
+
+@dataclass(frozen=True)
+class AddObstacle:
+    """Add a robot-sized disc obstacle at (x, y) [m] with ``radius`` [m]."""
+
+    x: float
+    y: float
+    radius: float = 0.2
+
+
+@dataclass(frozen=True)
+class RemoveObstacle:
+    index: int
+
+
+@dataclass(frozen=True)
+class SetGait:
+    """New gait parameters; they take effect at the next walk start (see ``Telemetry.notice``)."""
+
+    params: GaitParams
+
+
+@dataclass(frozen=True)
+class SetPlanner:
+    """Planner name (e.g. "RRTConnect", "RRT*", "InformedRRT*", "BIT*", "PRM*"), budget [s],
+    clearance [m]; ``None`` keeps the current value."""
+
+    name: str | None = None
+    time_limit: float | None = None
+    clearance: float | None = None
+    auto_replan: bool | None = None
+
+
+@dataclass(frozen=True)
+class ReplanNow:
+    pass
+
+
+@dataclass(frozen=True)
+class Play:
+    pass
+
+
+@dataclass(frozen=True)
+class Pause:
+    pass
+
+
+@dataclass(frozen=True)
+class StepOnce:
+    """Advance exactly one sample time while paused."""
+
+
+@dataclass(frozen=True)
+class Reset:
+    """Back to the scenario's initial state."""
+
+
+@dataclass(frozen=True)
+class SetSpeed:
+    """Real-time factor of the ticking thread, 0.25 .. 8."""
+
+    factor: float
+
+
+@dataclass(frozen=True)
+class SetMode:
+    """'kinematic' or 'physics' (resets the robot at its current pose)."""
+
+    mode: str
+
+
+@dataclass(frozen=True)
+class LoadScenario:
+    """Load a shipped scenario by name (file stem in static/scenarios/)."""
+
+    name: str
+
+
+Command = (
+    SetTarget
+    | MoveObstacle
+    | AddObstacle
+    | RemoveObstacle
+    | SetGait
+    | SetPlanner
+    | ReplanNow
+    | Play
+    | Pause
+    | StepOnce
+    | Reset
+    | SetSpeed
+    | SetMode
+    | LoadScenario
+)
