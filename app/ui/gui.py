@@ -1,0 +1,295 @@
+"""The GUI panel of the playground: simulation, planner, gait, requests, status, scenario.
+
+A thin binding: each control's callback reads GUI values, calls a pure function of
+``app.ui.handlers`` and hands the resulting command to ``submit`` (the session's queue). Every
+callback is guarded: a ``UiInputError`` becomes a message in the status panel, any other exception
+is logged with its traceback and shown too, and the server keeps running.
+
+``update(tel)`` refreshes the text panels from a ``Telemetry`` snapshot and brings controls in line
+with the session (e.g. after a scenario load) without echoing commands back.
+"""
+
+from __future__ import annotations
+
+import functools
+import logging
+import math
+import threading
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import viser
+
+from app.commands import (
+    Command,
+    LoadScenario,
+    Pause,
+    Play,
+    ReplanNow,
+    Reset,
+    StepOnce,
+)
+from app.telemetry import Telemetry
+from app.ui import handlers as h
+from app.ui.plots import COLORS as PLOT_COLORS
+from app.ui.plots import LABELS as PLOT_LABELS
+from sim.gait.params import GaitParams
+
+log = logging.getLogger(__name__)
+
+SPEED_OPTIONS: tuple[str, ...] = ("×0.25", "×0.5", "×1", "×2", "×4", "×8")
+
+
+def speed_from_label(label: str) -> float:
+    """Speed factor of a speed dropdown label such as '×0.5'."""
+    if not label.startswith("×"):
+        raise h.UiInputError(f"unknown speed {label!r}")
+    try:
+        return float(label[1:])
+    except ValueError as exc:
+        raise h.UiInputError(f"unknown speed {label!r}") from exc
+
+
+def speed_label(factor: float) -> str:
+    """The dropdown label closest to ``factor``."""
+    return min(SPEED_OPTIONS, key=lambda s: abs(math.log(speed_from_label(s) / max(factor, 1e-6))))
+
+
+def status_markdown(tel: Telemetry, ui_message: str) -> str:
+    """The status panel text: speed, distance to goal, replans, falls, errors in words."""
+    lines = [
+        f"**t** {tel.t:7.2f} s · **{tel.mode}** · {'playing' if tel.playing else 'paused'} "
+        f"· ×{tel.speed_factor:g}",
+        f"**speed** {tel.speed:.3f} m/s · **to goal** {tel.distance_to_goal:.2f} m",
+        f"**path** {tel.path_status or '—'} · **replans** {tel.replans} · **falls** {tel.falls}",
+        f"**planner** {tel.planner_name} {tel.planner_time_limit:g} s, clearance "
+        f"{tel.clearance:g} m{', auto-replan' if tel.auto_replan else ''}",
+    ]
+    if tel.notice:
+        lines.append(f"ℹ️ {tel.notice}")
+    if tel.last_error:
+        lines.append(f"❌ **error:** {tel.last_error}")
+    if ui_message:
+        lines.append(f"⚠️ {ui_message}")
+    return "  \n".join(lines)
+
+
+def requests_markdown(tel: Telemetry, max_rows: int = 12) -> str:
+    """The requests panel: current request, queue, decomposition and its estimated time."""
+    reqs = tel.plan_requests
+    if not reqs:
+        return "_no plan_"
+    cur = tel.current_request_index
+    rows = []
+    start = max(0, min(cur, len(reqs) - max_rows)) if cur >= 0 else 0
+    for i in range(start, min(len(reqs), start + max_rows)):
+        mark = "▶ **" if i == cur else ""
+        end = "**" if i == cur else ""
+        rows.append(f"{i + 1}. {mark}`{reqs[i]}`{end}")
+    more = len(reqs) - (start + len(rows))
+    if more > 0:
+        rows.append(f"… {more} more")
+    current = reqs[cur] if 0 <= cur < len(reqs) else "—"
+    queued = len(reqs) - cur - 1 if cur >= 0 else len(reqs)
+    head = (
+        f"**current** `{current}`  \n**queued** {queued} · **plan** {len(reqs)} requests, "
+        f"est. {tel.plan_estimated_time:.1f} s"
+    )
+    return head + "\n\n" + "\n".join(rows)
+
+
+def legend_markdown() -> str:
+    """Legend of the scene's gait markers and footprints."""
+    sq = "■"
+    items = [
+        f"<span style='color:{PLOT_COLORS[k]}'>{sq}</span> {PLOT_LABELS[k]}" for k in PLOT_COLORS
+    ]
+    items += [
+        "<span style='color:#1e50c8'>■</span> left foot",
+        "<span style='color:#c82828'>■</span> right foot (pale: planned)",
+        "<span style='color:#ffff00'>■</span> support polygon",
+        "<span style='color:#ff3cc8'>■</span> planned path",
+    ]
+    return " · ".join(items)
+
+
+class PlaygroundGui:
+    """All GUI controls; callbacks submit commands built by ``app.ui.handlers``."""
+
+    def __init__(
+        self,
+        server: viser.ViserServer,
+        submit: Callable[[Command], None],
+        snapshot: Callable[[], Telemetry],
+        bounds: Callable[[], h.Bounds],
+        gait_base: Callable[[], GaitParams],
+        scenarios: Sequence[str],
+        scenario: str,
+        selected_obstacle: Callable[[], int | None] = lambda: None,
+    ) -> None:
+        self.server = server
+        self._submit = submit
+        self._snapshot = snapshot
+        self._bounds = bounds
+        self._gait_base = gait_base
+        self._selected_obstacle = selected_obstacle
+        self.ui_message = ""
+        self._sync = threading.local()
+        self._last_status = ""
+        self._last_requests = ""
+        tel = snapshot()
+        gui = server.gui
+
+        with gui.add_folder("Simulation"):
+            self.play = gui.add_button("Play", icon=viser.Icon.PLAYER_PLAY)
+            self.pause = gui.add_button("Pause", icon=viser.Icon.PLAYER_PAUSE)
+            self.step = gui.add_button("Step")
+            self.reset = gui.add_button("Reset")
+            self.speed = gui.add_dropdown(
+                "Speed", SPEED_OPTIONS, initial_value=speed_label(tel.speed_factor)
+            )
+            self.mode = gui.add_dropdown("Mode", h.MODES, initial_value=tel.mode)
+        with gui.add_folder("Scenario"):
+            names = tuple(scenarios) or (scenario,)
+            self.scenario = gui.add_dropdown(
+                "Scenario", names, initial_value=scenario if scenario in names else names[0]
+            )
+        with gui.add_folder("Planner"):
+            self.planner = gui.add_dropdown(
+                "Algorithm",
+                h.PLANNERS,
+                initial_value=tel.planner_name if tel.planner_name in h.PLANNERS else "RRTConnect",
+            )
+            self.time_limit = gui.add_slider(
+                "Budget [s]", 0.05, 2.0, 0.05, _clip(tel.planner_time_limit, 0.05, 2.0)
+            )
+            self.clearance = gui.add_slider(
+                "Clearance [m]", 0.0, 0.5, 0.01, _clip(tel.clearance, 0.0, 0.5)
+            )
+            self.auto_replan = gui.add_checkbox("Auto-replan on drag", tel.auto_replan)
+            self.replan = gui.add_button("Replan now")
+        with gui.add_folder("Obstacles"):
+            self.add_obstacle = gui.add_button("Add obstacle")
+            self.remove_obstacle = gui.add_button("Remove selected/last")
+        with gui.add_folder("Gait", expand_by_default=False):
+            self.gait: dict[str, viser.GuiSliderHandle] = {}
+            values = h.gait_slider_values(gait_base())
+            for label, (_n, lo, hi, st, _s) in h.GAIT_SLIDERS.items():
+                self.gait[label] = gui.add_slider(label, lo, hi, st, _clip(values[label], lo, hi))
+        with gui.add_folder("Requests"):
+            self.requests_md = gui.add_markdown(requests_markdown(tel))
+        with gui.add_folder("Status"):
+            self.status_md = gui.add_markdown(status_markdown(tel, ""))
+            self.legend_md = gui.add_markdown(legend_markdown())
+        self._bind()
+
+    # ----------------------------------------------------------------- guard and submit
+    def show_message(self, text: str) -> None:
+        """Show ``text`` in the status panel at once (validation errors, internal errors)."""
+        self.ui_message = text
+        try:
+            self.status_md.content = status_markdown(self._snapshot(), text)
+        except Exception:  # noqa: BLE001 - a broken snapshot must not hide the message
+            self.status_md.content = f"⚠️ {text}"
+        self._last_status = self.status_md.content
+
+    def guarded(self, fn: Callable[..., Command | None]) -> Callable[[Any], None]:
+        """Wrap a callback: its returned command is submitted, errors become messages."""
+
+        @functools.wraps(fn)
+        def run(event: Any = None) -> None:
+            if getattr(self._sync, "active", False):
+                return
+            try:
+                cmd = fn(event)
+                if cmd is not None:
+                    self._submit(cmd)
+                    self.ui_message = ""
+            except h.UiInputError as exc:
+                self.show_message(str(exc))
+            except Exception as exc:  # noqa: BLE001 - the server must survive any user action
+                log.exception("UI callback %s failed", fn.__name__)
+                self.show_message(f"internal error in {fn.__name__}: {exc}")
+
+        return run
+
+    # ----------------------------------------------------------------- bindings
+    def gait_values(self) -> dict[str, float]:
+        """Current GUI values of the gait sliders (GUI units)."""
+        return {label: float(s.value) for label, s in self.gait.items()}
+
+    def _bind(self) -> None:
+        g = self.guarded
+        self.play.on_click(g(lambda _e: Play()))
+        self.pause.on_click(g(lambda _e: Pause()))
+        self.step.on_click(g(lambda _e: StepOnce()))
+        self.reset.on_click(g(lambda _e: Reset()))
+        self.speed.on_update(g(lambda _e: h.speed_command(speed_from_label(self.speed.value))))
+        self.mode.on_update(g(lambda _e: h.mode_command(self.mode.value)))
+        self.scenario.on_update(g(lambda _e: LoadScenario(name=self.scenario.value)))
+        self.planner.on_update(g(lambda _e: h.planner_command(name=self.planner.value)))
+        self.time_limit.on_update(
+            g(lambda _e: h.planner_command(time_limit=float(self.time_limit.value)))
+        )
+        self.clearance.on_update(
+            g(lambda _e: h.planner_command(clearance=float(self.clearance.value)))
+        )
+        self.auto_replan.on_update(
+            g(lambda _e: h.planner_command(auto_replan=bool(self.auto_replan.value)))
+        )
+        self.replan.on_click(g(lambda _e: ReplanNow()))
+        self.add_obstacle.on_click(g(self._add_obstacle))
+        self.remove_obstacle.on_click(g(self._remove_obstacle))
+        for slider in self.gait.values():
+            slider.on_update(g(lambda _e: h.gait_command(self._gait_base(), self.gait_values())))
+
+    def _add_obstacle(self, _event: Any) -> Command:
+        tel = self._snapshot()
+        return h.add_obstacle_command(tel.pose, tel.target, tel.obstacles, self._bounds())
+
+    def _remove_obstacle(self, _event: Any) -> Command:
+        tel = self._snapshot()
+        return h.remove_obstacle_command(self._selected_obstacle(), len(tel.obstacles))
+
+    # ----------------------------------------------------------------- refresh
+    def _set_quietly(self, handle: Any, value: Any) -> None:
+        if handle.value == value:
+            return
+        self._sync.active = True
+        try:
+            handle.value = value
+        finally:
+            self._sync.active = False
+
+    def sync_controls(self, tel: Telemetry, gait: GaitParams | None = None) -> None:
+        """Bring the controls in line with the session without submitting anything."""
+        self._set_quietly(self.mode, tel.mode)
+        self._set_quietly(self.speed, speed_label(tel.speed_factor))
+        if tel.planner_name in h.PLANNERS:
+            self._set_quietly(self.planner, tel.planner_name)
+        self._set_quietly(self.time_limit, _clip(tel.planner_time_limit, 0.05, 2.0))
+        self._set_quietly(self.clearance, _clip(tel.clearance, 0.0, 0.5))
+        self._set_quietly(self.auto_replan, bool(tel.auto_replan))
+        if tel.scenario in self.scenario.options:
+            self._set_quietly(self.scenario, tel.scenario)
+        if gait is not None:
+            for label, v in h.gait_slider_values(gait).items():
+                lo, hi = h.GAIT_SLIDERS[label][1:3]
+                self._set_quietly(self.gait[label], _clip(v, lo, hi))
+
+    def update(self, tel: Telemetry) -> None:
+        """Refresh the text panels (content is sent only when it changed)."""
+        status = status_markdown(tel, self.ui_message)
+        if status != self._last_status:
+            self.status_md.content = status
+            self._last_status = status
+        reqs = requests_markdown(tel)
+        if reqs != self._last_requests:
+            self.requests_md.content = reqs
+            self._last_requests = reqs
+
+
+def _clip(v: float, lo: float, hi: float) -> float:
+    if not math.isfinite(v):
+        return lo
+    return min(max(v, lo), hi)

@@ -1,0 +1,322 @@
+"""Pure handlers of the browser playground: GUI values in, session commands out.
+
+Nothing here touches viser, the engine or PyBullet. Each function validates what the user did and
+either returns the ``app.commands`` value to submit or raises :class:`UiInputError` with a message
+in words (shown in the GUI, the session is left unchanged). The thin viser binding lives in
+``app.ui.gui`` / ``app.ui.scene``; that split keeps every decision testable without a browser.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from app.commands import (
+    AddObstacle,
+    Command,
+    MoveObstacle,
+    RemoveObstacle,
+    SetGait,
+    SetMode,
+    SetPlanner,
+    SetSpeed,
+    SetTarget,
+)
+from app.telemetry import ObstacleView
+from sim.gait.params import GaitParams
+
+#: Planner names offered in the GUI (the names the session accepts).
+PLANNERS: tuple[str, ...] = ("RRTConnect", "RRT*", "InformedRRT*", "BIT*", "PRM*")
+#: Simulation modes.
+MODES: tuple[str, ...] = ("physics", "kinematic")
+#: Speed factor range of the ticking thread.
+SPEED_RANGE: tuple[float, float] = (0.25, 8.0)
+#: Radius [m] of an obstacle added from the GUI: about a NAO's footprint.
+ROBOT_OBSTACLE_RADIUS = 0.2
+#: Planning budget range [s] offered in the GUI.
+TIME_LIMIT_RANGE: tuple[float, float] = (0.01, 10.0)
+#: Clearance range [m] offered in the GUI.
+CLEARANCE_RANGE: tuple[float, float] = (0.0, 1.0)
+
+
+class UiInputError(ValueError):
+    """A user action that cannot become a command; the message is shown as is."""
+
+
+@dataclass(frozen=True)
+class Bounds:
+    """Axis-aligned walkable area of the field frame [m] (where a target or obstacle may go)."""
+
+    x_min: float
+    x_max: float
+    y_min: float
+    y_max: float
+
+    def __post_init__(self) -> None:
+        vals = (self.x_min, self.x_max, self.y_min, self.y_max)
+        if not all(math.isfinite(v) for v in vals):
+            raise ValueError(f"Bounds must be finite, got {vals}")
+        if self.x_min >= self.x_max or self.y_min >= self.y_max:
+            raise ValueError(f"Bounds must have x_min < x_max and y_min < y_max, got {vals}")
+
+    def contains(self, x: float, y: float, margin: float = 0.0) -> bool:
+        """True when (x, y) lies inside the bounds shrunk by ``margin`` [m]."""
+        return (
+            self.x_min + margin <= x <= self.x_max - margin
+            and self.y_min + margin <= y <= self.y_max - margin
+        )
+
+
+def yaw_from_wxyz(wxyz: Sequence[float]) -> float:
+    """Heading [rad] of a quaternion (w, x, y, z): rotation about the field z axis (ZYX yaw)."""
+    w, x, y, z = (float(v) for v in wxyz)
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+def wxyz_from_yaw(yaw: float) -> np.ndarray:
+    """Quaternion (w, x, y, z) of a pure rotation by ``yaw`` [rad] about z."""
+    return np.array([math.cos(0.5 * yaw), 0.0, 0.0, math.sin(0.5 * yaw)])
+
+
+def _finite_xy(x: float, y: float, what: str) -> tuple[float, float]:
+    x, y = float(x), float(y)
+    if not (math.isfinite(x) and math.isfinite(y)):
+        raise UiInputError(f"{what} position is not a number")
+    return x, y
+
+
+def target_command(
+    position: Sequence[float],
+    wxyz: Sequence[float],
+    bounds: Bounds,
+    obstacles: Sequence[ObstacleView] = (),
+    robot_radius: float = ROBOT_OBSTACLE_RADIUS,
+) -> SetTarget:
+    """The ``SetTarget`` for a target gizmo at ``position`` (x, y, z [m]) turned by ``wxyz``.
+
+    Only the plane position and the heading about z count (the gizmo may tilt a little in the
+    browser). Raises ``UiInputError`` when the target is off the field or inside an obstacle.
+    """
+    x, y = _finite_xy(position[0], position[1], "target")
+    yaw = yaw_from_wxyz(wxyz)
+    if not math.isfinite(yaw):
+        raise UiInputError("target heading is not a number")
+    if not bounds.contains(x, y):
+        raise UiInputError(
+            f"target ({x:+.2f}, {y:+.2f}) m is off the field (x in "
+            f"[{bounds.x_min:g}, {bounds.x_max:g}], y in [{bounds.y_min:g}, {bounds.y_max:g}])"
+        )
+    hit = obstacle_at(x, y, obstacles, robot_radius)
+    if hit is not None:
+        raise UiInputError(f"target ({x:+.2f}, {y:+.2f}) m is inside obstacle {hit}")
+    return SetTarget(x=x, y=y, yaw=yaw)
+
+
+def _obstacle_reach(ob: ObstacleView) -> float:
+    """Radius [m] of the disc that covers an obstacle's footprint."""
+    if ob.kind == "box":
+        return 0.5 * math.hypot(ob.size_x, ob.size_y)
+    return ob.radius
+
+
+def obstacle_at(
+    x: float, y: float, obstacles: Sequence[ObstacleView], robot_radius: float = 0.0
+) -> int | None:
+    """Index of the first non-ball obstacle whose footprint, grown by ``robot_radius`` [m],
+    contains (x, y) [m]; None when the point is free. Boxes count by their exact rectangle."""
+    for i, ob in enumerate(obstacles):
+        if ob.is_ball:
+            continue
+        dx, dy = x - ob.x, y - ob.y
+        if ob.kind == "box":
+            c, s = math.cos(ob.yaw), math.sin(ob.yaw)
+            lx, ly = abs(c * dx + s * dy), abs(-s * dx + c * dy)
+            hx, hy = 0.5 * ob.size_x, 0.5 * ob.size_y
+            ex, ey = max(lx - hx, 0.0), max(ly - hy, 0.0)
+            if math.hypot(ex, ey) <= robot_radius:
+                return i
+        elif math.hypot(dx, dy) <= ob.radius + robot_radius:
+            return i
+    return None
+
+
+def move_obstacle_command(
+    index: int, position: Sequence[float], n_obstacles: int, bounds: Bounds
+) -> MoveObstacle:
+    """The ``MoveObstacle`` for obstacle gizmo ``index`` dragged to ``position`` [m]."""
+    if not 0 <= index < n_obstacles:
+        raise UiInputError(f"there is no obstacle number {index}")
+    x, y = _finite_xy(position[0], position[1], "obstacle")
+    if not bounds.contains(x, y):
+        raise UiInputError(f"obstacle ({x:+.2f}, {y:+.2f}) m would be off the field")
+    return MoveObstacle(index=index, x=x, y=y)
+
+
+def add_obstacle_command(
+    pose: Sequence[float],
+    target: Sequence[float],
+    obstacles: Sequence[ObstacleView],
+    bounds: Bounds,
+    radius: float = ROBOT_OBSTACLE_RADIUS,
+) -> AddObstacle:
+    """An ``AddObstacle`` at a free spot ahead of the robot at ``pose`` (x, y, yaw).
+
+    Candidates lie 1.0 .. 4.0 m ahead on the robot's heading, then fanned out ±15..60°; the
+    first that is inside the field, clear of every obstacle, of the robot and of the target by
+    ``2 * radius + 0.1`` m is taken. Raises ``UiInputError`` when there is no such spot.
+    """
+    if not (math.isfinite(radius) and 0.0 < radius <= 2.0):
+        raise UiInputError(f"obstacle radius must lie in (0, 2] m, got {radius!r}")
+    px, py, yaw = (float(v) for v in pose[:3])
+    tx, ty = float(target[0]), float(target[1])
+    gap = 2.0 * radius + 0.1
+    for dist in (1.0, 1.5, 2.0, 2.5, 3.0, 4.0):
+        for fan_deg in (0, 15, -15, 30, -30, 45, -45, 60, -60):
+            a = yaw + math.radians(fan_deg)
+            x, y = px + dist * math.cos(a), py + dist * math.sin(a)
+            if not bounds.contains(x, y, margin=radius):
+                continue
+            if math.hypot(x - tx, y - ty) < gap:
+                continue
+            if obstacle_at(x, y, obstacles, robot_radius=radius + 0.1) is not None:
+                continue
+            return AddObstacle(x=x, y=y, radius=radius)
+    raise UiInputError("no free spot ahead of the robot for a new obstacle")
+
+
+def remove_obstacle_command(selected: int | None, n_obstacles: int) -> RemoveObstacle:
+    """Remove obstacle ``selected`` or, when None, the last one."""
+    if n_obstacles <= 0:
+        raise UiInputError("there are no obstacles to remove")
+    index = n_obstacles - 1 if selected is None else int(selected)
+    if not 0 <= index < n_obstacles:
+        raise UiInputError(f"there is no obstacle number {index}")
+    return RemoveObstacle(index=index)
+
+
+#: Gait sliders: GUI label -> (GaitParams field, min, max, step, scale GUI->SI).
+GAIT_SLIDERS: dict[str, tuple[str, float, float, float, float]] = {
+    "z_G [m]": ("com_height", 0.15, 0.40, 0.005, 1.0),
+    "T_st [s]": ("step_time", 0.10, 0.60, 0.01, 1.0),
+    "turn T_st [s]": ("turn_step_time", 0.10, 0.60, 0.01, 1.0),
+    "ℓx [m]": ("max_step_x", 0.01, 0.12, 0.005, 1.0),
+    "ℓy [m]": ("max_step_y", 0.01, 0.12, 0.005, 1.0),
+    "θmax [deg]": ("max_step_turn", 5.0, 60.0, 1.0, math.pi / 180.0),
+    "α [1/m²]": ("alpha", 1.0, 200.0, 1.0, 1.0),
+    "β [s²/m²]": ("beta", 0.05, 5.0, 0.05, 1.0),
+    "swing height [m]": ("swing_height", 0.005, 0.06, 0.005, 1.0),
+}
+
+
+def gait_slider_values(params: GaitParams) -> dict[str, float]:
+    """GUI values (GUI units, e.g. degrees) of ``params`` for each slider of ``GAIT_SLIDERS``."""
+    return {
+        label: getattr(params, name) / scale
+        for label, (name, _lo, _hi, _st, scale) in GAIT_SLIDERS.items()
+    }
+
+
+def gait_command(base: GaitParams, values: dict[str, float]) -> SetGait:
+    """A ``SetGait`` with ``base`` changed by the slider ``values`` (label -> GUI value).
+
+    Each value must lie in its slider's range; the combination must pass ``GaitParams``'
+    validation (e.g. sample time not above the step times). Raises ``UiInputError`` otherwise.
+    """
+    changes: dict[str, float] = {}
+    for label, value in values.items():
+        if label not in GAIT_SLIDERS:
+            raise UiInputError(f"unknown gait slider {label!r}")
+        name, lo, hi, _step, scale = GAIT_SLIDERS[label]
+        v = float(value)
+        if not math.isfinite(v) or not lo - 1e-9 <= v <= hi + 1e-9:
+            raise UiInputError(f"{label} must lie in [{lo:g}, {hi:g}], got {value!r}")
+        changes[name] = v * scale
+    try:
+        params = replace(base, **changes)
+    except ValueError as exc:
+        raise UiInputError(f"invalid gait parameters: {exc}") from exc
+    return SetGait(params=params)
+
+
+def planner_command(
+    name: str | None = None,
+    time_limit: float | None = None,
+    clearance: float | None = None,
+    auto_replan: bool | None = None,
+) -> SetPlanner:
+    """A ``SetPlanner`` with the given settings (None keeps the session's current value)."""
+    if name is not None and name not in PLANNERS:
+        raise UiInputError(f"unknown planner {name!r}; choose one of {', '.join(PLANNERS)}")
+    if time_limit is not None:
+        lo, hi = TIME_LIMIT_RANGE
+        if not (math.isfinite(time_limit) and lo <= time_limit <= hi):
+            raise UiInputError(f"time budget must lie in [{lo:g}, {hi:g}] s, got {time_limit!r}")
+    if clearance is not None:
+        lo, hi = CLEARANCE_RANGE
+        if not (math.isfinite(clearance) and lo <= clearance <= hi):
+            raise UiInputError(f"clearance must lie in [{lo:g}, {hi:g}] m, got {clearance!r}")
+    return SetPlanner(
+        name=name,
+        time_limit=None if time_limit is None else float(time_limit),
+        clearance=None if clearance is None else float(clearance),
+        auto_replan=auto_replan,
+    )
+
+
+def speed_command(factor: float) -> SetSpeed:
+    """A ``SetSpeed`` with real-time factor ``factor`` in [0.25, 8]."""
+    lo, hi = SPEED_RANGE
+    f = float(factor)
+    if not (math.isfinite(f) and lo <= f <= hi):
+        raise UiInputError(f"speed factor must lie in [{lo:g}, {hi:g}], got {factor!r}")
+    return SetSpeed(factor=f)
+
+
+def mode_command(mode: str) -> SetMode:
+    """A ``SetMode`` for 'physics' or 'kinematic'."""
+    if mode not in MODES:
+        raise UiInputError(f"unknown mode {mode!r}; choose 'physics' or 'kinematic'")
+    return SetMode(mode=mode)
+
+
+class DragThrottle:
+    """Rate limit of commands produced while dragging, with a trailing edge.
+
+    ``offer(cmd, now)`` returns ``cmd`` when at least ``interval`` [s] passed since the last one
+    let through (leading edge), else keeps it pending; ``flush(now)`` returns the pending command
+    once its interval is over (called from the scene loop, so the last pose of a drag that stops
+    moving is never lost); ``release(cmd)`` ends a drag: it always returns ``cmd``.
+    """
+
+    def __init__(self, interval: float = 0.05) -> None:
+        if not (math.isfinite(interval) and interval >= 0.0):
+            raise ValueError(f"DragThrottle.interval must be finite and >= 0, got {interval!r}")
+        self.interval = interval
+        self._last_sent = -math.inf
+        self._pending: Command | None = None
+
+    def offer(self, cmd: Command, now: float) -> Command | None:
+        """The command to submit now, or None when it is held back (pending)."""
+        if now - self._last_sent >= self.interval:
+            self._last_sent = now
+            self._pending = None
+            return cmd
+        self._pending = cmd
+        return None
+
+    def flush(self, now: float) -> Command | None:
+        """The pending command once ``interval`` has passed since the last one sent, else None."""
+        if self._pending is not None and now - self._last_sent >= self.interval:
+            cmd, self._pending = self._pending, None
+            self._last_sent = now
+            return cmd
+        return None
+
+    def release(self, cmd: Command, now: float) -> Command:
+        """End of a drag: ``cmd`` is always submitted; nothing stays pending."""
+        self._pending = None
+        self._last_sent = now
+        return cmd

@@ -1,0 +1,86 @@
+"""Live plots of the playground: COM, desired ZMP, LIP ZMP and measured COP over time (uPlot).
+
+``plot_series`` is pure (telemetry history in, plot arrays out); ``LivePlots`` owns the two
+``add_uplot`` handles and sets their ``data`` at ~10 Hz from the scene loop.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import viser
+import viser.uplot as uplot
+
+#: Columns of ``Telemetry.history`` (see app/telemetry.py).
+HISTORY_COLUMNS = (
+    "t",
+    "com_x",
+    "com_y",
+    "zmp_des_x",
+    "zmp_des_y",
+    "zmp_lip_x",
+    "zmp_lip_y",
+    "cop_x",
+    "cop_y",
+)
+#: Series colours, shared with the scene's markers so the legend reads the same in both.
+COLORS = {
+    "com": "#1f77b4",
+    "zmp_des": "#ff7f0e",
+    "zmp_lip": "#2ca02c",
+    "cop": "#d62728",
+}
+LABELS = {"com": "COM", "zmp_des": "desired ZMP", "zmp_lip": "LIP ZMP", "cop": "COP"}
+
+
+def plot_series(history: np.ndarray, axis: str, window: float = 6.0) -> tuple[np.ndarray, ...]:
+    """Plot arrays (t, COM, desired ZMP, LIP ZMP, COP) along ``axis`` 'x' or 'y' [m] over the
+    last ``window`` [s] of ``history`` (H, 9). At least two samples are returned (uPlot needs
+    them); NaN COP samples (airborne) are kept as NaN so the line breaks there."""
+    if axis not in ("x", "y"):
+        raise ValueError(f"axis must be 'x' or 'y', got {axis!r}")
+    h = np.asarray(history, dtype=float)
+    if h.ndim != 2 or h.shape[1] != len(HISTORY_COLUMNS):
+        raise ValueError(f"history must have shape (H, {len(HISTORY_COLUMNS)}), got {h.shape}")
+    if h.shape[0] > 0:
+        h = h[h[:, 0] >= h[-1, 0] - window]
+    if h.shape[0] < 2:
+        t0 = float(h[0, 0]) if h.shape[0] else 0.0
+        h = np.full((2, len(HISTORY_COLUMNS)), np.nan)
+        h[:, 0] = (t0, t0 + 1e-3)
+    cols = [HISTORY_COLUMNS.index(f"{k}_{axis}") for k in COLORS]
+    return (h[:, 0].copy(), *(h[:, c].copy() for c in cols))
+
+
+class LivePlots:
+    """Two uPlot charts (x and y) in the GUI, updated from ``Telemetry.history``."""
+
+    def __init__(self, server: viser.ViserServer, window: float = 6.0) -> None:
+        self.window = window
+        self.handles: dict[str, viser.GuiUplotHandle] = {}
+        empty = plot_series(np.zeros((0, len(HISTORY_COLUMNS))), "x")
+        for axis in ("y", "x"):
+            series = (
+                uplot.Series(label="t [s]"),
+                *(
+                    uplot.Series(
+                        label=f"{LABELS[k]} {axis} [m]",
+                        stroke=COLORS[k],
+                        width=1.5 if k != "cop" else 1.0,
+                        spanGaps=False,
+                    )
+                    for k in COLORS
+                ),
+            )
+            self.handles[axis] = server.gui.add_uplot(
+                data=empty,
+                series=series,
+                title=f"{axis} over the last {window:g} s",
+                scales={"x": uplot.Scale(time=False, auto=True), "y": uplot.Scale(auto=True)},
+                legend=uplot.Legend(show=True),
+                aspect=1.6,
+            )
+
+    def update(self, history: np.ndarray) -> None:
+        """Set both charts' data from ``history`` (H, 9)."""
+        for axis, handle in self.handles.items():
+            handle.data = plot_series(history, axis, self.window)

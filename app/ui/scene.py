@@ -1,0 +1,579 @@
+"""The 3D scene of the playground: field, obstacles, ball, robot, target, plan, gait markers.
+
+``PlaygroundScene`` builds every visual once and keeps its handle; ``update(tel)`` sets handle
+properties from a ``Telemetry`` snapshot (the caller wraps it in ``server.atomic()``). Only nodes
+whose count changes are re-created: obstacles when their number changes, the footprint batches when
+their capacity is exceeded (capacity doubles, unused instances get scale 0).
+
+Drags on the target gizmo and the obstacle gizmos call the ``on_target`` / ``on_obstacle``
+callbacks given to the constructor (``app.ui.server`` turns them into commands); the scene itself
+never submits anything.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import trimesh
+import viser
+from viser.extras import ViserUrdf
+
+from app.telemetry import ObstacleView, Telemetry
+from app.ui.handlers import ROBOT_OBSTACLE_RADIUS, Bounds, wxyz_from_yaw
+from app.ui.plots import COLORS as PLOT_COLORS
+from planner.field import Field
+from sim.gait.types import Footstep
+
+URDF_PATH = Path(__file__).resolve().parents[2] / "static" / "nao" / "nao.urdf"
+
+#: Height [m] of an obstacle cylinder: a standing NAO is about 0.57 m tall.
+OBSTACLE_HEIGHT = 0.57
+BALL_RADIUS = 0.042
+SOLE = (0.16, 0.08, 0.004)
+GOAL_POST_RADIUS = 0.05
+
+
+def _rgb(hex_color: str) -> tuple[int, int, int]:
+    h = hex_color.lstrip("#")
+    return (int(h[0:2], 16), int(h[2:4], 16), int(h[4:6], 16))
+
+
+COLOR = {
+    "grass": (46, 125, 50),
+    "grass_border": (36, 100, 40),
+    "line": (245, 245, 245),
+    "goal_blue": (60, 110, 230),
+    "goal_yellow": (240, 200, 40),
+    "obstacle": (120, 120, 130),
+    "ball": (250, 250, 250),
+    "path": (255, 60, 200),
+    "waypoint": (255, 255, 255),
+    "next_waypoint": (255, 220, 0),
+    "left_done": (30, 80, 200),
+    "right_done": (200, 40, 40),
+    "left_plan": (120, 170, 255),
+    "right_plan": (255, 150, 150),
+    "com_trail": _rgb(PLOT_COLORS["com"]),
+    "zmp_des": _rgb(PLOT_COLORS["zmp_des"]),
+    "zmp_lip": _rgb(PLOT_COLORS["zmp_lip"]),
+    "cop": _rgb(PLOT_COLORS["cop"]),
+    "support": (255, 255, 0),
+    "target": (255, 140, 0),
+}
+
+
+@dataclass(frozen=True)
+class Goal:
+    """A goal drawn at x = ``line_x`` [m], opening towards the field centre."""
+
+    line_x: float
+    width: float
+    depth: float
+    height: float
+    color: tuple[int, int, int]
+
+
+@dataclass(frozen=True)
+class FieldGeometry:
+    """What the scene draws of a field: size [m], white line segments (N, 2, 2), circles
+    (cx, cy, r) and goals. Built from the planner's ``Field`` by ``field_geometry``."""
+
+    half_length: float
+    half_width: float
+    segments: np.ndarray
+    circles: tuple[tuple[float, float, float], ...]
+    goals: tuple[Goal, ...]
+    border: float = 1.0
+
+
+def field_geometry(field: Field) -> FieldGeometry:
+    """Drawing geometry of a planner ``Field``: its lines, circles and two goals (blue at -x,
+    yellow at +x; posts centred at y = ±(goal_width/2 + post_radius) as in ``Field.goal_posts``).
+    """
+    hx = 0.5 * field.length
+    goals = tuple(
+        Goal(
+            line_x=sx * hx,
+            width=field.goal_width + 2.0 * field.post_radius,
+            depth=field.goal_depth,
+            height=field.goal_height,
+            color=COLOR["goal_blue"] if sx < 0 else COLOR["goal_yellow"],
+        )
+        for sx in (-1.0, 1.0)
+    )
+    return FieldGeometry(
+        half_length=hx,
+        half_width=0.5 * field.width,
+        segments=np.asarray(field.lines(), dtype=float).reshape(-1, 2, 2),
+        circles=tuple(tuple(float(v) for v in c) for c in np.asarray(field.circles())),
+        goals=goals,
+        border=field.border,
+    )
+
+
+def field_bounds(field: Field, robot_radius: float = ROBOT_OBSTACLE_RADIUS) -> Bounds:
+    """Where the robot's centre (and so a target) may be: the planning area shrunk by the
+    robot's radius [m] (``Field.bounds``)."""
+    return Bounds(*field.bounds(margin=robot_radius))
+
+
+def _circle_segments(cx: float, cy: float, r: float, n: int = 64) -> np.ndarray:
+    a = np.linspace(0.0, 2.0 * math.pi, n + 1)
+    p = np.stack([cx + r * np.cos(a), cy + r * np.sin(a)], axis=1)
+    return np.stack([p[:-1], p[1:]], axis=1)
+
+
+def _segments3(seg2: np.ndarray, z: float) -> np.ndarray:
+    """(N, 2, 2) plane segments -> (N, 2, 3) at height ``z``."""
+    seg2 = np.asarray(seg2, dtype=np.float32).reshape(-1, 2, 2)
+    out = np.zeros((seg2.shape[0], 2, 3), dtype=np.float32)
+    out[:, :, :2] = seg2
+    out[:, :, 2] = z
+    return out
+
+
+def _polyline_segments(points: np.ndarray) -> np.ndarray:
+    """(M, 3) polyline -> (M-1, 2, 3) segments (empty when M < 2)."""
+    p = np.asarray(points, dtype=np.float32).reshape(-1, 3)
+    if p.shape[0] < 2:
+        return np.zeros((0, 2, 3), dtype=np.float32)
+    return np.stack([p[:-1], p[1:]], axis=1)
+
+
+_HIDDEN_SEGMENT = np.zeros((1, 2, 3), dtype=np.float32)
+
+
+def _set_segments(handle: viser.LineSegmentsHandle, segments: np.ndarray) -> None:
+    """Set a line-segments handle's points, hiding it when there are none."""
+    if segments.shape[0] == 0:
+        handle.visible = False
+        return
+    handle.points = segments.astype(np.float32)
+    handle.visible = True
+
+
+def footstep_arrays(
+    steps: tuple[Footstep, ...], left: tuple[int, int, int], right: tuple[int, int, int]
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Positions (N, 3), quaternions (N, 4) and colours (N, 3) of footprints on the ground."""
+    n = len(steps)
+    pos = np.zeros((n, 3), dtype=np.float32)
+    wxyz = np.zeros((n, 4), dtype=np.float32)
+    col = np.zeros((n, 3), dtype=np.uint8)
+    for i, s in enumerate(steps):
+        pos[i] = (s.x, s.y, 0.5 * SOLE[2] + 0.002)
+        wxyz[i] = wxyz_from_yaw(s.yaw)
+        col[i] = left if s.side == "left" else right
+    return pos, wxyz, col
+
+
+class FootprintBatch:
+    """Footprints as one batched mesh with a capacity; unused instances are scaled to zero so
+    the node is re-created only when the capacity doubles."""
+
+    def __init__(
+        self, server: viser.ViserServer, name: str, opacity: float | None, capacity: int = 64
+    ) -> None:
+        self.server = server
+        self.name = name
+        self.opacity = opacity
+        box = trimesh.creation.box(extents=SOLE)
+        self._vertices = np.asarray(box.vertices, dtype=np.float32)
+        self._faces = np.asarray(box.faces, dtype=np.uint32)
+        self.capacity = 0
+        self.handle: viser.BatchedMeshHandle | None = None
+        self.rebuilds = 0
+        self._allocate(capacity)
+
+    def _allocate(self, capacity: int) -> None:
+        if self.handle is not None:
+            self.handle.remove()
+            self.rebuilds += 1
+        self.capacity = capacity
+        self.handle = self.server.scene.add_batched_meshes_simple(
+            self.name,
+            vertices=self._vertices,
+            faces=self._faces,
+            batched_wxyzs=np.tile(np.array([1.0, 0, 0, 0], dtype=np.float32), (capacity, 1)),
+            batched_positions=np.zeros((capacity, 3), dtype=np.float32),
+            batched_scales=np.zeros((capacity,), dtype=np.float32),
+            batched_colors=np.full((capacity, 3), 200, dtype=np.uint8),
+            opacity=self.opacity,
+            cast_shadow=False,
+            lod="off",
+        )
+
+    def set(self, pos: np.ndarray, wxyz: np.ndarray, colors: np.ndarray) -> None:
+        """Show ``len(pos)`` footprints, growing the capacity if needed."""
+        n = pos.shape[0]
+        if n > self.capacity:
+            cap = self.capacity
+            while cap < n:
+                cap *= 2
+            self._allocate(cap)
+        cap = self.capacity
+        p = np.zeros((cap, 3), dtype=np.float32)
+        q = np.tile(np.array([1.0, 0, 0, 0], dtype=np.float32), (cap, 1))
+        s = np.zeros((cap,), dtype=np.float32)
+        c = np.full((cap, 3), 200, dtype=np.uint8)
+        p[:n], q[:n], s[:n], c[:n] = pos, wxyz, 1.0, colors
+        assert self.handle is not None
+        self.handle.batched_positions = p
+        self.handle.batched_wxyzs = q
+        self.handle.batched_scales = s
+        self.handle.batched_colors = c
+
+
+class PlaygroundScene:
+    """All scene nodes of the playground; ``update(tel)`` poses them from a snapshot."""
+
+    def __init__(
+        self,
+        server: viser.ViserServer,
+        geometry: FieldGeometry,
+        on_target: Callable[[str, np.ndarray, np.ndarray], None],
+        on_obstacle: Callable[[int, str, np.ndarray], None],
+        urdf_path: Path = URDF_PATH,
+    ) -> None:
+        """``on_target(phase, position, wxyz)`` and ``on_obstacle(index, phase, position)`` are
+        called from the gizmos' callbacks; ``phase`` is 'start', 'update' or 'end'."""
+        self.server = server
+        self.geometry = geometry
+        self._on_target = on_target
+        self._on_obstacle = on_obstacle
+        self.selected_obstacle: int | None = None
+        self.dragging_target = False
+        self._dragging_obstacle: int | None = None
+        self._obstacle_key: tuple | None = None
+        self._obstacle_gizmos: list[viser.TransformControlsHandle] = []
+        self._last_target = np.full(3, np.nan)
+        self._build_field()
+        self._build_dynamic()
+        self._build_robot(urdf_path)
+
+    # ----------------------------------------------------------------- build (once)
+    def rebuild_field(self, geometry: FieldGeometry) -> None:
+        """Replace the field nodes (a scenario on another field kind was loaded)."""
+        for node in self._field_nodes:
+            node.remove()
+        self.geometry = geometry
+        self._build_field()
+
+    def _build_field(self) -> None:
+        g = self.geometry
+        sc = self.server.scene
+        L, W, b = 2 * g.half_length, 2 * g.half_width, g.border
+        self._field_nodes: list = []
+        add = self._field_nodes.append
+        add(
+            sc.add_box(
+                "/field/grass",
+                color=COLOR["grass"],
+                dimensions=(L + 2 * b, W + 2 * b, 0.02),
+                position=(0.0, 0.0, -0.011),
+                cast_shadow=False,
+            )
+        )
+        segs = [np.asarray(g.segments, dtype=float).reshape(-1, 2, 2)]
+        segs += [_circle_segments(*c) for c in g.circles]
+        add(
+            sc.add_line_segments(
+                "/field/lines",
+                points=_segments3(np.concatenate(segs, axis=0), 0.001),
+                colors=COLOR["line"],
+                thickness=0.05,
+                thickness_units="world",
+            )
+        )
+        for i, goal in enumerate(g.goals):
+            self._build_goal(i, goal)
+
+    def _build_goal(self, i: int, goal: Goal) -> None:
+        sc = self.server.scene
+        sign = 1.0 if goal.line_x > 0 else -1.0
+        back = goal.line_x + sign * goal.depth
+        for j, y in enumerate((-0.5 * goal.width, 0.5 * goal.width)):
+            self._field_nodes.append(
+                sc.add_cylinder(
+                    f"/field/goal{i}/post{j}",
+                    radius=GOAL_POST_RADIUS,
+                    height=goal.height,
+                    color=goal.color,
+                    position=(goal.line_x, y, 0.5 * goal.height),
+                )
+            )
+        self._field_nodes.append(
+            sc.add_cylinder(
+                f"/field/goal{i}/bar",
+                radius=GOAL_POST_RADIUS,
+                height=goal.width,
+                color=goal.color,
+                position=(goal.line_x, 0.0, goal.height),
+                wxyz=(math.cos(math.pi / 4), math.sin(math.pi / 4), 0.0, 0.0),
+            )
+        )
+        hw, h = 0.5 * goal.width, goal.height
+        net = np.array(
+            [
+                [[goal.line_x, -hw, h], [back, -hw, h]],
+                [[goal.line_x, hw, h], [back, hw, h]],
+                [[back, -hw, h], [back, hw, h]],
+                [[back, -hw, 0.0], [back, -hw, h]],
+                [[back, hw, 0.0], [back, hw, h]],
+                [[back, -hw, 0.0], [back, hw, 0.0]],
+                [[goal.line_x, -hw, 0.0], [back, -hw, 0.0]],
+                [[goal.line_x, hw, 0.0], [back, hw, 0.0]],
+            ],
+            dtype=np.float32,
+        )
+        self._field_nodes.append(
+            sc.add_line_segments(
+                f"/field/goal{i}/net", points=net, colors=(220, 220, 220), thickness=0.02
+            )
+        )
+
+    def _build_dynamic(self) -> None:
+        sc = self.server.scene
+        g = self.geometry
+        lim = ((-g.half_length - g.border, g.half_length + g.border),) * 1 + (
+            (-g.half_width - g.border, g.half_width + g.border),
+            (0.0, 0.0),
+        )
+        self.target = sc.add_transform_controls(
+            "/target",
+            scale=0.6,
+            active_axes=(True, True, False),
+            disable_sliders=False,
+            translation_limits=lim,
+            depth_test=False,
+        )
+        sc.add_icosphere("/target/dot", radius=0.06, color=COLOR["target"], cast_shadow=False)
+        sc.add_line_segments(
+            "/target/heading",
+            points=np.array([[[0, 0, 0.01], [0.35, 0, 0.01]]], dtype=np.float32),
+            colors=COLOR["target"],
+            thickness=0.04,
+        )
+        self.target.on_update(self._target_event)
+
+        self.path_line = sc.add_line_segments(
+            "/plan/path", points=_HIDDEN_SEGMENT, colors=COLOR["path"], thickness=0.03
+        )
+        self.path_line.visible = False
+        self.waypoints = sc.add_point_cloud(
+            "/plan/waypoints",
+            points=np.zeros((1, 3), dtype=np.float32),
+            colors=COLOR["waypoint"],
+            point_size=0.08,
+            point_shape="circle",
+            precision="float32",
+        )
+        self.waypoints.visible = False
+        self.next_waypoint = sc.add_icosphere(
+            "/plan/next", radius=0.07, color=COLOR["next_waypoint"], cast_shadow=False
+        )
+        self.next_waypoint.visible = False
+
+        self.feet_done = FootprintBatch(self.server, "/feet/executed", opacity=None)
+        self.feet_plan = FootprintBatch(self.server, "/feet/planned", opacity=0.45)
+
+        self.com_trail = sc.add_line_segments(
+            "/gait/com_trail", points=_HIDDEN_SEGMENT, colors=COLOR["com_trail"], thickness=0.015
+        )
+        self.com_trail.visible = False
+        self.support = sc.add_line_segments(
+            "/gait/support", points=_HIDDEN_SEGMENT, colors=COLOR["support"], thickness=0.006
+        )
+        self.support.visible = False
+        self.markers: dict[str, viser.IcosphereHandle] = {}
+        for key in ("com_trail", "zmp_des", "zmp_lip", "cop"):
+            self.markers[key] = sc.add_icosphere(
+                f"/gait/{key}_marker",
+                radius=0.018 if key != "com_trail" else 0.025,
+                color=COLOR[key],
+                cast_shadow=False,
+            )
+            self.markers[key].visible = False
+
+    def _build_robot(self, urdf_path: Path) -> None:
+        self.robot_root = self.server.scene.add_frame("/robot", show_axes=False)
+        self.urdf: ViserUrdf | None = None
+        self._urdf_joints: tuple[str, ...] = ()
+        if urdf_path.exists():
+            self.urdf = ViserUrdf(self.server, urdf_path, root_node_name="/robot")
+            self._urdf_joints = tuple(self.urdf.get_actuated_joint_names())
+        self._joint_map: tuple[tuple[str, ...], np.ndarray] | None = None
+
+    # ----------------------------------------------------------------- gizmo events
+    def _target_event(self, event: viser.TransformControlsEvent) -> None:
+        phase = str(event.phase)
+        self.dragging_target = phase != "end"
+        self._on_target(phase, np.asarray(self.target.position), np.asarray(self.target.wxyz))
+
+    def _obstacle_event(self, index: int, event: viser.TransformControlsEvent) -> None:
+        phase = str(event.phase)
+        self.selected_obstacle = index
+        self._dragging_obstacle = None if phase == "end" else index
+        self._on_obstacle(index, phase, np.asarray(event.target.position))
+
+    # ----------------------------------------------------------------- obstacles
+    def _rebuild_obstacles(self, obstacles: tuple[ObstacleView, ...]) -> None:
+        sc = self.server.scene
+        for giz in self._obstacle_gizmos:
+            giz.remove()
+        self._obstacle_gizmos = []
+        for i, ob in enumerate(obstacles):
+            if ob.is_ball:
+                self._obstacle_gizmos.append(self._ball_gizmo(i, ob))
+                continue
+            giz = sc.add_transform_controls(
+                f"/obstacles/o{i}",
+                scale=0.5,
+                active_axes=(True, True, False),
+                disable_rotations=True,
+                position=(ob.x, ob.y, 0.0),
+                depth_test=False,
+            )
+            if ob.kind == "box":
+                sc.add_box(
+                    f"/obstacles/o{i}/body",
+                    color=COLOR["obstacle"],
+                    dimensions=(ob.size_x, ob.size_y, OBSTACLE_HEIGHT),
+                    position=(0.0, 0.0, 0.5 * OBSTACLE_HEIGHT),
+                    wxyz=wxyz_from_yaw(ob.yaw),
+                )
+            else:
+                sc.add_cylinder(
+                    f"/obstacles/o{i}/body",
+                    radius=ob.radius,
+                    height=OBSTACLE_HEIGHT,
+                    color=COLOR["obstacle"],
+                    position=(0.0, 0.0, 0.5 * OBSTACLE_HEIGHT),
+                    wxyz=(math.cos(math.pi / 4), math.sin(math.pi / 4), 0.0, 0.0),
+                )
+            giz.on_update(lambda ev, i=i: self._obstacle_event(i, ev))
+            self._obstacle_gizmos.append(giz)
+        if self.selected_obstacle is not None and self.selected_obstacle >= len(obstacles):
+            self.selected_obstacle = None
+
+    def _ball_gizmo(self, i: int, ob: ObstacleView) -> viser.TransformControlsHandle:
+        giz = self.server.scene.add_transform_controls(
+            f"/obstacles/o{i}",
+            scale=0.3,
+            active_axes=(True, True, False),
+            disable_rotations=True,
+            position=(ob.x, ob.y, 0.0),
+            depth_test=False,
+        )
+        self.server.scene.add_icosphere(
+            f"/obstacles/o{i}/ball",
+            radius=max(ob.radius, BALL_RADIUS),
+            color=COLOR["ball"],
+            position=(0.0, 0.0, max(ob.radius, BALL_RADIUS)),
+        )
+        giz.on_update(lambda ev, i=i: self._obstacle_event(i, ev))
+        return giz
+
+    def _update_obstacles(self, obstacles: tuple[ObstacleView, ...]) -> None:
+        key = tuple((o.kind, o.radius, o.size_x, o.size_y, o.yaw, o.is_ball) for o in obstacles)
+        if key != self._obstacle_key:
+            self._rebuild_obstacles(obstacles)
+            self._obstacle_key = key
+            return
+        for i, (giz, ob) in enumerate(zip(self._obstacle_gizmos, obstacles, strict=True)):
+            if i == self._dragging_obstacle:
+                continue
+            if abs(giz.position[0] - ob.x) > 1e-4 or abs(giz.position[1] - ob.y) > 1e-4:
+                giz.position = (ob.x, ob.y, 0.0)
+
+    # ----------------------------------------------------------------- per frame
+    def _update_robot(self, tel: Telemetry) -> None:
+        self.robot_root.position = np.asarray(tel.base_position, dtype=float)
+        self.robot_root.wxyz = np.asarray(tel.base_wxyz, dtype=float)
+        if self.urdf is None or not self._urdf_joints:
+            return
+        names = tuple(tel.joint_names)
+        if self._joint_map is None or self._joint_map[0] != names:
+            index = {n: i for i, n in enumerate(names)}
+            self._joint_map = (
+                names,
+                np.array([index.get(n, -1) for n in self._urdf_joints], dtype=int),
+            )
+        idx = self._joint_map[1]
+        q = np.zeros(len(self._urdf_joints))
+        angles = np.asarray(tel.joint_angles, dtype=float)
+        have = idx >= 0
+        q[have] = angles[idx[have]]
+        self.urdf.update_cfg(q)
+
+    def _update_target(self, tel: Telemetry) -> None:
+        t = np.asarray(tel.target, dtype=float)
+        if self.dragging_target or np.allclose(t, self._last_target, atol=1e-6):
+            return
+        self._last_target = t.copy()
+        self.target.position = (t[0], t[1], 0.0)
+        self.target.wxyz = wxyz_from_yaw(t[2])
+
+    def _update_plan(self, tel: Telemetry) -> None:
+        path = np.asarray(tel.path, dtype=float).reshape(-1, 3)
+        if path.shape[0] >= 2:
+            pts = np.column_stack([path[:, :2], np.full(path.shape[0], 0.02)])
+            _set_segments(self.path_line, _polyline_segments(pts))
+            self.waypoints.points = pts.astype(np.float32)
+            self.waypoints.colors = np.tile(np.array(COLOR["waypoint"], np.uint8), (len(pts), 1))
+            self.waypoints.visible = True
+            nxt = self._next_waypoint(tel, path)
+            self.next_waypoint.position = (nxt[0], nxt[1], 0.05)
+            self.next_waypoint.visible = True
+        else:
+            self.path_line.visible = False
+            self.waypoints.visible = False
+            self.next_waypoint.visible = False
+
+    @staticmethod
+    def _next_waypoint(tel: Telemetry, path: np.ndarray) -> np.ndarray:
+        """The first waypoint ahead of the robot: the one after the closest to its pose."""
+        d = np.hypot(path[:, 0] - tel.pose[0], path[:, 1] - tel.pose[1])
+        k = int(np.argmin(d))
+        return path[min(k + 1, path.shape[0] - 1)]
+
+    def _update_gait(self, tel: Telemetry) -> None:
+        done = footstep_arrays(tel.footsteps_executed, COLOR["left_done"], COLOR["right_done"])
+        plan = footstep_arrays(tel.footsteps_planned, COLOR["left_plan"], COLOR["right_plan"])
+        self.feet_done.set(*done)
+        self.feet_plan.set(*plan)
+        trail = np.asarray(tel.com_trail, dtype=float).reshape(-1, 3)
+        _set_segments(self.com_trail, _polyline_segments(trail))
+        poly = np.asarray(tel.support_polygon, dtype=float).reshape(-1, 2)
+        if poly.shape[0] >= 2:
+            closed = np.vstack([poly, poly[:1]])
+            pts = np.column_stack([closed, np.full(closed.shape[0], 0.006)])
+            _set_segments(self.support, _polyline_segments(pts))
+        else:
+            self.support.visible = False
+        g = tel.gait
+        points = {
+            "com_trail": np.asarray(tel.com_measured, dtype=float)[:2],
+            "zmp_des": None if g is None else np.asarray(g.zmp_desired, dtype=float)[:2],
+            "zmp_lip": None if g is None else np.asarray(g.zmp_lip, dtype=float)[:2],
+            "cop": np.asarray(tel.cop, dtype=float)[:2],
+        }
+        for key, p in points.items():
+            m = self.markers[key]
+            if p is None or not np.all(np.isfinite(p)):
+                m.visible = False
+                continue
+            m.position = (p[0], p[1], 0.012)
+            m.visible = True
+
+    def update(self, tel: Telemetry) -> None:
+        """Pose every node from ``tel`` (call inside ``server.atomic()``)."""
+        self._update_robot(tel)
+        self._update_target(tel)
+        self._update_obstacles(tel.obstacles)
+        self._update_plan(tel)
+        self._update_gait(tel)

@@ -1,0 +1,170 @@
+"""UI handlers without a browser: pure GUI-value -> command functions, and their viser binding."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from app.commands import AddObstacle, MoveObstacle, RemoveObstacle, SetGait, SetPlanner, SetTarget
+from app.telemetry import ObstacleView
+from app.ui import handlers as h
+from app.ui.gui import speed_from_label, speed_label
+from app.ui.plots import plot_series
+from planner.field import Field
+from sim.gait.params import GaitParams
+
+BOUNDS = h.Bounds(-15.3, 15.3, -10.3, 10.3)
+DISC = ObstacleView(kind="disc", x=2.0, y=1.0, radius=0.3)
+BOX = ObstacleView(kind="box", x=-3.0, y=0.0, size_x=1.0, size_y=0.4, yaw=math.pi / 2)
+BALL = ObstacleView(kind="disc", x=0.5, y=0.5, radius=0.042, is_ball=True)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.floats(-math.pi + 1e-6, math.pi - 1e-6))
+def test_yaw_quaternion_round_trip(yaw: float) -> None:
+    assert h.yaw_from_wxyz(h.wxyz_from_yaw(yaw)) == pytest.approx(yaw, abs=1e-9)
+
+
+def test_drag_on_free_spot_gives_set_target_with_plane_pose() -> None:
+    cmd = h.target_command((4.0, -2.5, 0.3), h.wxyz_from_yaw(math.radians(30)), BOUNDS, (DISC,))
+    assert isinstance(cmd, SetTarget)
+    assert (cmd.x, cmd.y) == (4.0, -2.5)
+    assert math.degrees(cmd.yaw) == pytest.approx(30.0, abs=1e-6)
+
+
+@pytest.mark.parametrize(
+    ("pos", "words"),
+    [((16.0, 0.0), "off the field"), ((0.0, -11.0), "off the field"), ((2.1, 1.1), "inside")],
+)
+def test_bad_target_is_refused_in_words(pos: tuple[float, float], words: str) -> None:
+    with pytest.raises(h.UiInputError, match=words):
+        h.target_command((*pos, 0.0), (1.0, 0, 0, 0), BOUNDS, (DISC, BOX))
+
+
+def test_target_inside_box_and_nan_refused_but_ball_is_not_an_obstacle() -> None:
+    with pytest.raises(h.UiInputError, match="inside obstacle 1"):
+        h.target_command((-3.0, 0.45, 0.0), (1.0, 0, 0, 0), BOUNDS, (DISC, BOX))
+    with pytest.raises(h.UiInputError, match="not a number"):
+        h.target_command((float("nan"), 0.0, 0.0), (1.0, 0, 0, 0), BOUNDS)
+    cmd = h.target_command((0.5, 0.5, 0.0), (1.0, 0, 0, 0), BOUNDS, (BALL,), robot_radius=0.0)
+    assert (cmd.x, cmd.y) == (0.5, 0.5)
+
+
+def test_box_test_is_exact_rectangle() -> None:
+    # BOX is 1.0 x 0.4 m turned 90 deg: it spans x in [-3.2, -2.8], y in [-0.5, 0.5].
+    assert h.obstacle_at(-3.0, 0.49, (BOX,)) == 0
+    assert h.obstacle_at(-2.79, 0.0, (BOX,)) is None
+    assert h.obstacle_at(-2.79, 0.0, (BOX,), robot_radius=0.02) == 0
+    assert h.obstacle_at(-3.0, 0.51, (BOX,)) is None
+
+
+def test_obstacle_drag_and_removal_commands() -> None:
+    assert h.move_obstacle_command(1, (3.0, 2.0, 0.0), 2, BOUNDS) == MoveObstacle(1, 3.0, 2.0)
+    with pytest.raises(h.UiInputError, match="no obstacle number 2"):
+        h.move_obstacle_command(2, (3.0, 2.0, 0.0), 2, BOUNDS)
+    with pytest.raises(h.UiInputError, match="off the field"):
+        h.move_obstacle_command(0, (30.0, 2.0, 0.0), 2, BOUNDS)
+    assert h.remove_obstacle_command(None, 3) == RemoveObstacle(2)
+    assert h.remove_obstacle_command(0, 3) == RemoveObstacle(0)
+    with pytest.raises(h.UiInputError, match="no obstacles"):
+        h.remove_obstacle_command(None, 0)
+
+
+def test_added_obstacle_is_ahead_and_clear() -> None:
+    pose = (0.0, 0.0, math.pi / 2)
+    cmd = h.add_obstacle_command(pose, target=(0.0, 5.0, 0.0), obstacles=(), bounds=BOUNDS)
+    assert isinstance(cmd, AddObstacle)
+    assert (cmd.x, cmd.y) == pytest.approx((0.0, 1.0), abs=1e-9)
+    # An obstacle where the first candidate would go pushes the new one elsewhere, still ahead.
+    busy = (ObstacleView(kind="disc", x=0.0, y=1.0, radius=0.2),)
+    cmd = h.add_obstacle_command(pose, (0.0, 5.0, 0.0), busy, BOUNDS)
+    assert math.hypot(cmd.x, cmd.y - 1.0) > 0.5
+    assert cmd.y > 0.0  # ahead of a robot facing +y
+
+
+def test_no_free_spot_is_an_error() -> None:
+    small = h.Bounds(-0.5, 0.5, -0.5, 0.5)
+    with pytest.raises(h.UiInputError, match="no free spot"):
+        h.add_obstacle_command((0.0, 0.0, 0.0), (0.3, 0.0, 0.0), (), small)
+
+
+def test_gait_sliders_build_params_in_si_units() -> None:
+    base = GaitParams()
+    values = h.gait_slider_values(base)
+    assert values["θmax [deg]"] == pytest.approx(40.0, abs=1e-9)
+    values["θmax [deg]"] = 30.0
+    values["T_st [s]"] = 0.3
+    cmd = h.gait_command(base, values)
+    assert isinstance(cmd, SetGait)
+    assert cmd.params.max_step_turn == pytest.approx(math.radians(30.0), abs=1e-12)
+    assert cmd.params.step_time == 0.3
+    assert cmd.params.sample_time == base.sample_time
+
+
+def test_extreme_or_invalid_gait_is_refused() -> None:
+    base = GaitParams()
+    with pytest.raises(h.UiInputError, match="must lie in"):
+        h.gait_command(base, {"z_G [m]": 2.0})
+    with pytest.raises(h.UiInputError, match="unknown gait slider"):
+        h.gait_command(base, {"speed": 1.0})
+    # Within the slider ranges, but the sample time would exceed the step time.
+    coarse = GaitParams(sample_time=0.15, step_time=0.24, turn_step_time=0.18, phase1_time=0.24)
+    with pytest.raises(h.UiInputError, match="invalid gait parameters.*sample_time"):
+        h.gait_command(coarse, {"T_st [s]": 0.10})
+
+
+def test_planner_speed_mode_validation() -> None:
+    assert h.planner_command(name="BIT*") == SetPlanner(name="BIT*")
+    assert h.planner_command(time_limit=0.5, clearance=0.1).clearance == 0.1
+    for bad in ({"name": "A*"}, {"time_limit": 0.0}, {"clearance": -0.1}):
+        with pytest.raises(h.UiInputError):
+            h.planner_command(**bad)
+    assert h.speed_command(8.0).factor == 8.0
+    with pytest.raises(h.UiInputError):
+        h.speed_command(16.0)
+    assert h.mode_command("kinematic").mode == "kinematic"
+    with pytest.raises(h.UiInputError):
+        h.mode_command("fast")
+    assert speed_from_label("×0.25") == 0.25
+    assert speed_label(3.0) in ("×2", "×4")
+    assert speed_label(1.0) == "×1"
+
+
+def test_drag_throttle_leading_and_trailing_edge() -> None:
+    th = h.DragThrottle(0.05)
+    a, b, c = SetTarget(1, 0, 0), SetTarget(2, 0, 0), SetTarget(3, 0, 0)
+    assert th.offer(a, 0.00) is a
+    assert th.offer(b, 0.01) is None
+    assert th.flush(0.02) is None  # interval not over yet
+    assert th.flush(0.06) is b  # trailing edge: the last pose is not lost
+    assert th.flush(0.20) is None
+    assert th.offer(c, 0.07) is None
+    assert th.release(c, 0.08) is c
+    assert th.flush(1.0) is None
+
+
+def test_field_bounds_follow_planner_field() -> None:
+    from app.ui.scene import field_bounds, field_geometry
+
+    f = Field.spl()
+    b = field_bounds(f, robot_radius=0.2)
+    assert (b.x_min, b.x_max, b.y_min, b.y_max) == pytest.approx((-5.0, 5.0, -3.5, 3.5))
+    g = field_geometry(f)
+    assert g.half_length == 4.5 and len(g.goals) == 2
+    assert g.segments.shape[1:] == (2, 2)
+
+
+def test_plot_series_window_and_columns() -> None:
+    t = np.arange(0, 10, 0.02)
+    hist = np.column_stack([t] + [t * k for k in range(1, 9)])
+    ts, com, zdes, zlip, cop = plot_series(hist, "y", window=2.0)
+    assert ts[0] >= t[-1] - 2.0 - 1e-12 and ts[-1] == t[-1]
+    np.testing.assert_allclose(com, ts * 2)  # com_y is column 2
+    np.testing.assert_allclose(cop, ts * 8)  # cop_y is column 8
+    assert len(plot_series(np.zeros((0, 9)), "x")[0]) == 2
+    with pytest.raises(ValueError):
+        plot_series(hist, "z")
