@@ -1,0 +1,259 @@
+"""The viser scene and GUI bindings on a real viser server, fed hand-made telemetry values."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+import viser
+from viser import TransformControlsEvent
+
+from app.commands import AddObstacle, Command, MoveObstacle, Play, SetGait, SetTarget
+from app.telemetry import ObstacleView, Telemetry
+from app.ui import handlers as h
+from app.ui.gui import PlaygroundGui
+from app.ui.scene import URDF_PATH, PlaygroundScene, field_bounds, field_geometry
+from planner.field import Field
+from sim.gait.params import GaitParams
+from sim.gait.types import Footstep
+
+
+def make_telemetry(**changes: object) -> Telemetry:
+    """A standing robot at the origin facing +x, target 3 m ahead, one disc obstacle."""
+    tel = Telemetry(
+        t=0.0,
+        mode="kinematic",
+        playing=False,
+        speed_factor=1.0,
+        scenario="cross_field",
+        field_kind="robocup3d",
+        pose=np.zeros(3),
+        base_position=np.array([0.0, 0.0, 0.33]),
+        base_wxyz=np.array([1.0, 0.0, 0.0, 0.0]),
+        joint_names=(),
+        joint_angles=np.zeros(0),
+        gait=None,
+        com_measured=np.array([0.01, 0.0, 0.26]),
+        cop=np.array([np.nan, np.nan]),
+        support_polygon=np.zeros((0, 2)),
+        target=np.array([3.0, 0.0, 0.0]),
+        obstacles=(ObstacleView(kind="disc", x=1.5, y=0.8, radius=0.2),),
+        path=np.zeros((0, 3)),
+        path_status="",
+        plan_requests=(),
+        plan_estimated_time=0.0,
+        current_request_index=-1,
+        footsteps_executed=(),
+        footsteps_planned=(),
+        com_trail=np.zeros((0, 3)),
+        history=np.zeros((0, 9)),
+        events=(),
+        speed=0.0,
+        distance_to_goal=3.0,
+        replans=0,
+        falls=0,
+        last_error="",
+        notice="",
+        planner_name="RRTConnect",
+        planner_time_limit=0.2,
+        clearance=0.05,
+        auto_replan=True,
+    )
+    return replace(tel, **changes)
+
+
+@pytest.fixture
+def server():
+    srv = viser.ViserServer(host="127.0.0.1", port=8311, verbose=False)
+    yield srv
+    srv.stop()
+
+
+class Recorder:
+    """The command sink the GUI and scene hand their commands to (stands for Session.submit)."""
+
+    def __init__(self) -> None:
+        self.commands: list[Command] = []
+        self.tel = make_telemetry()
+
+    def submit(self, cmd: Command) -> None:
+        self.commands.append(cmd)
+
+
+def build(server: viser.ViserServer, rec: Recorder):
+    field = Field.robocup3d()
+    bounds = field_bounds(field)
+    gui: PlaygroundGui | None = None
+
+    def on_target(phase: str, pos: np.ndarray, wxyz: np.ndarray) -> None:
+        assert gui is not None
+        if phase == "end":
+            gui.guarded(lambda _e: h.target_command(pos, wxyz, bounds, rec.tel.obstacles))(None)
+
+    def on_obstacle(i: int, phase: str, pos: np.ndarray) -> None:
+        assert gui is not None
+        if phase == "end":
+            n = len(rec.tel.obstacles)
+            gui.guarded(lambda _e: h.move_obstacle_command(i, pos, n, bounds))(None)
+
+    scene = PlaygroundScene(server, field_geometry(field), on_target, on_obstacle)
+    gui = PlaygroundGui(
+        server,
+        submit=rec.submit,
+        snapshot=lambda: rec.tel,
+        bounds=lambda: bounds,
+        gait_base=GaitParams,
+        scenarios=("cross_field", "slalom"),
+        scenario="cross_field",
+        selected_obstacle=lambda: scene.selected_obstacle,
+    )
+    return scene, gui
+
+
+def drag(handle: viser.TransformControlsHandle, scene_cb, position, wxyz=(1.0, 0, 0, 0)) -> None:
+    """What viser does when a browser drags a gizmo: set its pose, fire start/update/end."""
+    handle.position = position
+    handle.wxyz = wxyz
+    for phase in ("start", "update", "end"):
+        scene_cb(TransformControlsEvent(client=None, client_id=None, target=handle, phase=phase))
+
+
+def test_target_drag_submits_set_target(server: viser.ViserServer) -> None:
+    rec = Recorder()
+    scene, gui = build(server, rec)
+    scene.update(rec.tel)
+    drag(scene.target, scene._target_event, (5.0, -2.0, 0.0), h.wxyz_from_yaw(math.pi / 4))
+    assert len(rec.commands) == 1
+    cmd = rec.commands[0]
+    assert isinstance(cmd, SetTarget)
+    assert (cmd.x, cmd.y) == pytest.approx((5.0, -2.0), abs=1e-6)
+    assert math.degrees(cmd.yaw) == pytest.approx(45.0, abs=1e-4)
+    assert gui.ui_message == ""
+
+
+def test_target_drag_into_obstacle_shows_message_and_submits_nothing(
+    server: viser.ViserServer,
+) -> None:
+    rec = Recorder()
+    scene, gui = build(server, rec)
+    scene.update(rec.tel)
+    drag(scene.target, scene._target_event, (1.5, 0.8, 0.0))
+    assert rec.commands == []
+    assert "inside obstacle 0" in gui.ui_message
+    assert "inside obstacle 0" in gui.status_md.content
+    drag(scene.target, scene._target_event, (40.0, 0.0, 0.0))
+    assert "off the field" in gui.status_md.content
+
+
+def test_obstacle_drag_and_buttons(server: viser.ViserServer) -> None:
+    rec = Recorder()
+    scene, gui = build(server, rec)
+    scene.update(rec.tel)
+    giz = scene._obstacle_gizmos[0]
+    drag(giz, lambda ev: scene._obstacle_event(0, ev), (2.0, 2.0, 0.0))
+    assert rec.commands == [MoveObstacle(index=0, x=2.0, y=2.0)]
+    assert scene.selected_obstacle == 0
+    gui.play.value = True  # what a click does on the server side
+    gui.add_obstacle.value = True
+    gui.remove_obstacle.value = True
+    assert rec.commands[1] == Play()
+    assert isinstance(rec.commands[2], AddObstacle)
+    assert rec.commands[3].index == 0  # the selected obstacle
+
+
+def test_gait_slider_change_and_invalid_value(server: viser.ViserServer) -> None:
+    rec = Recorder()
+    _scene, gui = build(server, rec)
+    gui.gait["T_st [s]"].value = 0.3
+    assert isinstance(rec.commands[-1], SetGait)
+    assert rec.commands[-1].params.step_time == pytest.approx(0.3)
+    n = len(rec.commands)
+    gui.gait["ℓx [m]"].value = 0.5  # beyond the slider's range: refused
+    assert len(rec.commands) == n
+    assert "must lie in" in gui.status_md.content
+
+
+def test_internal_error_in_callback_is_shown_not_raised(server: viser.ViserServer) -> None:
+    rec = Recorder()
+    _scene, gui = build(server, rec)
+
+    def broken(_e: object) -> Command:
+        raise RuntimeError("boom")
+
+    gui.guarded(broken)(None)
+    assert "internal error" in gui.status_md.content and "boom" in gui.status_md.content
+
+
+def test_sync_controls_does_not_echo_commands(server: viser.ViserServer) -> None:
+    rec = Recorder()
+    _scene, gui = build(server, rec)
+    gui.sync_controls(
+        make_telemetry(planner_name="BIT*", mode="physics", speed_factor=4.0, scenario="slalom"),
+        gait=GaitParams(step_time=0.3),
+    )
+    assert rec.commands == []
+    assert gui.planner.value == "BIT*" and gui.mode.value == "physics"
+    assert gui.speed.value == "×4" and gui.scenario.value == "slalom"
+    assert gui.gait["T_st [s]"].value == pytest.approx(0.3)
+
+
+def test_scene_follows_telemetry_and_footprints_grow_without_rebuilds(
+    server: viser.ViserServer,
+) -> None:
+    rec = Recorder()
+    scene, _gui = build(server, rec)
+    steps = tuple(
+        Footstep("left" if i % 2 else "right", 0.05 * i, 0.05 if i % 2 else -0.05, 0.0, 0.24 * i)
+        for i in range(10)
+    )
+    tel = make_telemetry(
+        base_position=np.array([1.0, 2.0, 0.31]),
+        base_wxyz=h.wxyz_from_yaw(0.5),
+        path=np.array([[0.0, 0.0, 0.0], [1.0, 0.5, 0.2], [3.0, 0.0, 0.0]]),
+        footsteps_executed=steps,
+        footsteps_planned=steps[:3],
+        com_trail=np.array([[0.0, 0.0, 0.26], [0.05, 0.01, 0.26]]),
+        support_polygon=np.array([[0.0, 0.0], [0.1, 0.0], [0.1, 0.05]]),
+        target=np.array([4.0, 1.0, 1.0]),
+    )
+    scene.update(tel)
+    np.testing.assert_allclose(scene.robot_root.position, (1.0, 2.0, 0.31), atol=1e-9)
+    np.testing.assert_allclose(scene.target.position, (4.0, 1.0, 0.0), atol=1e-9)
+    assert h.yaw_from_wxyz(scene.target.wxyz) == pytest.approx(1.0, abs=1e-6)
+    assert scene.path_line.visible and scene.path_line.points.shape == (2, 2, 3)
+    assert scene.support.points.shape == (3, 2, 3)
+    assert np.count_nonzero(scene.feet_done.handle.batched_scales) == 10
+    assert scene.feet_done.rebuilds == 0
+    many = tuple(replace(steps[0], x=0.01 * i) for i in range(100))
+    scene.update(replace(tel, footsteps_executed=many))
+    assert scene.feet_done.capacity == 128 and scene.feet_done.rebuilds == 1
+    scene.update(replace(tel, footsteps_executed=many[:90]))
+    assert scene.feet_done.rebuilds == 1
+    assert np.count_nonzero(scene.feet_done.handle.batched_scales) == 90
+
+
+def test_obstacle_nodes_rebuilt_only_when_the_set_changes(server: viser.ViserServer) -> None:
+    rec = Recorder()
+    scene, _gui = build(server, rec)
+    scene.update(rec.tel)
+    first = scene._obstacle_gizmos[0]
+    moved = (ObstacleView(kind="disc", x=-1.0, y=-1.0, radius=0.2),)
+    scene.update(make_telemetry(obstacles=moved))
+    assert scene._obstacle_gizmos[0] is first
+    np.testing.assert_allclose(first.position, (-1.0, -1.0, 0.0))
+    two = moved + (ObstacleView(kind="box", x=3.0, y=3.0, size_x=0.5, size_y=0.3),)
+    scene.update(make_telemetry(obstacles=two))
+    assert len(scene._obstacle_gizmos) == 2
+
+
+def test_robot_urdf_is_shown_when_the_model_exists(server: viser.ViserServer) -> None:
+    if not URDF_PATH.exists():
+        pytest.fail(f"{URDF_PATH} is missing: the browser cannot show the robot")
+    rec = Recorder()
+    scene, _gui = build(server, rec)
+    assert scene.urdf is not None
+    names = scene._urdf_joints
+    assert len(names) >= 12
+    scene.update(make_telemetry(joint_names=names, joint_angles=np.full(len(names), 0.1)))
