@@ -1,0 +1,23 @@
+"""NAO description, URDF generation, leg kinematics and whole-body posture."""
+
+from sim.robot.errors import RobotError, UnreachablePose
+from sim.robot.kinematics import JOINT_NAMES, com_position, leg_fk, leg_ik, link_poses
+from sim.robot.model import FOOT_HEIGHT, NAO, NAO_WALK_COM_HEIGHT
+from sim.robot.posture import Posture, solve_posture
+from sim.robot.urdf_gen import URDF_PATH
+
+__all__ = [
+    "FOOT_HEIGHT",
+    "JOINT_NAMES",
+    "NAO",
+    "NAO_WALK_COM_HEIGHT",
+    "URDF_PATH",
+    "Posture",
+    "RobotError",
+    "UnreachablePose",
+    "com_position",
+    "leg_fk",
+    "leg_ik",
+    "link_poses",
+    "solve_posture",
+]

@@ -1,0 +1,252 @@
+"""Forward and inverse kinematics of NAO's legs, and the whole-body COM.
+
+Forward kinematics walks the joint chain of :data:`sim.robot.model.NAO` (the description the URDF
+is generated from). The closed-form leg IK follows the idea of Kofinas, Orfanoudakis & Lagoudakis,
+"Complete analytical inverse kinematics for NAO" (ICAR 2013): strip the fixed hip offset, undo the
+45° tilt of the HipYawPitch axis, solve the knee from the hip–ankle distance, the ankle roll/pitch
+from the hip position seen from the ankle, and the three hip angles as Y–X–Y Euler angles. Its
+parameters (hip offset, thigh and tibia lengths, axis tilt) are read from the description, and the
+description's shape is checked at import so that the closed form stays its exact inverse.
+
+All poses are 4×4 homogeneous matrices in the torso frame [m]; angles in rad.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+
+from sim.robot.errors import UnreachablePose
+from sim.robot.model import FOOT_LINKS, LEG_JOINTS, NAO, REST_POSTURE, SIDES, Joint
+
+JOINT_NAMES: tuple[str, ...] = NAO.joint_names
+JOINT_INDEX: dict[str, int] = {n: i for i, n in enumerate(JOINT_NAMES)}
+LEG_INDEX: dict[str, np.ndarray] = {
+    s: np.array([JOINT_INDEX[n] for n in LEG_JOINTS[s]]) for s in SIDES
+}
+_LIMIT_TOL = 1e-9
+
+
+def axis_angle(axis: Sequence[float], q: float) -> np.ndarray:
+    """Rotation matrix of angle ``q`` [rad] about unit ``axis`` (Rodrigues)."""
+    x, y, z = axis
+    c, s = math.cos(q), math.sin(q)
+    t = 1.0 - c
+    return np.array(
+        [
+            [c + x * x * t, x * y * t - z * s, x * z * t + y * s],
+            [y * x * t + z * s, c + y * y * t, y * z * t - x * s],
+            [z * x * t - y * s, z * y * t + x * s, c + z * z * t],
+        ]
+    )
+
+
+def joint_transform(joint: Joint, q: float) -> np.ndarray:
+    """Parent-link → child-link transform of ``joint`` at angle ``q``: Tr(xyz) · R_axis(q)."""
+    t = np.eye(4)
+    t[:3, :3] = axis_angle(joint.axis, q)
+    t[:3, 3] = joint.xyz
+    return t
+
+
+def _side(side: str) -> str:
+    if side not in SIDES:
+        raise ValueError(f"side must be 'left' or 'right', got {side!r}")
+    return side
+
+
+def leg_fk(side: str, q: Sequence[float]) -> np.ndarray:
+    """Ankle-frame pose of the ``side`` foot in the torso frame for leg angles ``q`` (6,) [rad].
+
+    ``q`` is ordered HipYawPitch, HipRoll, HipPitch, KneePitch, AnklePitch, AnkleRoll. The sole
+    is ``FOOT_HEIGHT`` below the ankle frame's origin along its z axis.
+    """
+    _side(side)
+    qa = np.asarray(q, dtype=float)
+    if qa.shape != (6,) or not np.all(np.isfinite(qa)):
+        raise ValueError(f"leg_fk needs 6 finite joint angles, got {q!r}")
+    t = np.eye(4)
+    for name, qi in zip(LEG_JOINTS[side], qa, strict=True):
+        t = t @ joint_transform(NAO.joint(name), float(qi))
+    return t
+
+
+def _leg_parameters(side: str) -> tuple[np.ndarray, float, float, float]:
+    """(hip offset (3,), tilt τ, thigh l1, tibia l2) read from the description, shape checked."""
+    j = [NAO.joint(n) for n in LEG_JOINTS[side]]
+    expect_axes = [
+        None,
+        (1.0, 0.0, 0.0),
+        (0.0, 1.0, 0.0),
+        (0.0, 1.0, 0.0),
+        (0.0, 1.0, 0.0),
+        (1.0, 0.0, 0.0),
+    ]
+    for jt, ax in zip(j[1:], expect_axes[1:], strict=True):
+        if tuple(jt.axis) != ax:
+            raise RuntimeError(f"closed-form IK assumes {jt.name} axis {ax}, got {jt.axis}")
+    for k in (1, 2, 5):
+        if any(v != 0.0 for v in j[k].xyz):
+            raise RuntimeError(f"closed-form IK assumes {j[k].name} at its parent origin")
+    for k in (3, 4):
+        if j[k].xyz[0] != 0.0 or j[k].xyz[1] != 0.0 or j[k].xyz[2] >= 0.0:
+            raise RuntimeError(f"closed-form IK assumes {j[k].name} straight below its parent")
+    ux, uy, uz = j[0].axis
+    if ux != 0.0 or abs(uy * uy + uz * uz - 1.0) > 1e-12:
+        raise RuntimeError("closed-form IK assumes a HipYawPitch axis in the y-z plane")
+    tau = math.atan2(uz, uy)  # u = Rx(τ) ŷ
+    return np.array(j[0].xyz), tau, -j[3].xyz[2], -j[4].xyz[2]
+
+
+_LEG_PARAMS = {s: _leg_parameters(s) for s in SIDES}
+
+
+def _wrap(a: float) -> float:
+    """Angle wrapped to [−π, π)."""
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def _rx(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+
+
+def _ry(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+def leg_ik(side: str, pose: np.ndarray) -> np.ndarray:
+    """Leg angles (6,) [rad] placing the ``side`` ankle frame at ``pose`` (4×4, torso frame).
+
+    Closed form (Kofinas et al. 2013, re-derived for this chain). With u = Rx(τ)ŷ the HipYawPitch
+    axis, the chain is
+    T = Tr(h)·Rx(τ)Ry(q1)Rx(−τ)·Rx(q2)Ry(q3)·Tr(−l1 ẑ)·Ry(q4)·Tr(−l2 ẑ)·Ry(q5)Rx(q6),
+    so M = Rx(−τ)Tr(h)⁻¹T = Ry(q1)Rx(q2−τ)Ry(q3)·…: the knee q4 ≥ 0 follows from |p_M| (law of
+    cosines), q6 and q5 from the hip seen in the ankle frame, and (q1, q2−τ, q3) are the Y–X–Y
+    Euler angles of the remaining rotation, whose middle angle has a fixed sign inside the HipRoll
+    limits, so the solution is unique. Raises :class:`UnreachablePose` when the distance is out of
+    reach or any angle leaves its joint limits (no clamping).
+    """
+    _side(side)
+    pose = np.asarray(pose, dtype=float)
+    if pose.shape != (4, 4) or not np.all(np.isfinite(pose)):
+        raise ValueError(f"leg_ik needs a finite 4x4 pose, got shape {pose.shape}")
+    hip, tau, l1, l2 = _LEG_PARAMS[side]
+    rt = _rx(-tau)
+    rot = rt @ pose[:3, :3]
+    p = rt @ (pose[:3, 3] - hip)
+    d2 = float(p @ p)
+    c4 = (d2 - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)
+    if c4 > 1.0 + 1e-12 or c4 < -1.0:
+        raise UnreachablePose(
+            side,
+            f"hip-ankle distance {math.sqrt(d2):.4f} m outside [{abs(l1 - l2):.4f}, "
+            f"{l1 + l2:.4f}] m",
+        )
+    q4 = math.acos(min(1.0, c4))
+    ha = -rot.T @ p  # hip position in the ankle frame: Rx(−q6)·Ry(−q5)·v, v below
+    vx, vz = -l1 * math.sin(q4), l2 + l1 * math.cos(q4)
+    # Ry(−q5)·v = (w_x, 0, w_z) with w_z of either sign; keep the branch with q6 inside limits
+    # (the two differ by π and the AnkleRoll range is narrower than π).
+    roll = NAO.joint(LEG_JOINTS[side][5])
+    wz = math.hypot(ha[1], ha[2])
+    q6 = math.atan2(ha[1], ha[2])
+    if not roll.lower - _LIMIT_TOL <= q6 <= roll.upper + _LIMIT_TOL:
+        wz, q6 = -wz, math.atan2(-ha[1], -ha[2])
+    q5 = _wrap(math.atan2(vx, vz) - math.atan2(ha[0], wz))
+    n = rot @ (_ry(q4 + q5) @ _rx(q6)).T
+    sign = 1.0 if tau < 0.0 else -1.0  # sign of q2 − τ inside the HipRoll limits
+    b = sign * math.acos(max(-1.0, min(1.0, n[1, 1])))
+    sb = math.sin(b)
+    q1 = math.atan2(n[0, 1] / sb, n[2, 1] / sb)
+    q3 = math.atan2(n[1, 0] / sb, -n[1, 2] / sb)
+    q = np.array([q1, b + tau, q3, q4, q5, q6])
+    for name, qi in zip(LEG_JOINTS[side], q, strict=True):
+        jt = NAO.joint(name)
+        if not jt.lower - _LIMIT_TOL <= qi <= jt.upper + _LIMIT_TOL:
+            raise UnreachablePose(
+                side, f"{name} = {qi:+.4f} rad outside [{jt.lower:+.4f}, {jt.upper:+.4f}]"
+            )
+    return q
+
+
+def joint_vector(q: Mapping[str, float] | np.ndarray) -> np.ndarray:
+    """All joint angles (len(JOINT_NAMES),) from a name → angle map (missing = 0) or a vector."""
+    if isinstance(q, np.ndarray):
+        if q.shape != (len(JOINT_NAMES),):
+            raise ValueError(f"joint vector must have shape ({len(JOINT_NAMES)},), got {q.shape}")
+        return q.astype(float)
+    out = np.zeros(len(JOINT_NAMES))
+    for name, v in q.items():
+        if name not in JOINT_INDEX:
+            raise ValueError(f"unknown joint {name!r}")
+        out[JOINT_INDEX[name]] = float(v)
+    return out
+
+
+def link_poses(q: Mapping[str, float] | np.ndarray) -> dict[str, np.ndarray]:
+    """Pose (4×4, torso frame) of every link for joint angles ``q`` (see :func:`joint_vector`)."""
+    qv = joint_vector(q)
+    poses = {NAO.base: np.eye(4)}
+    for i, jt in enumerate(NAO.joints):
+        poses[jt.child] = poses[jt.parent] @ joint_transform(jt, float(qv[i]))
+    return poses
+
+
+_MASSES = np.array([lk.mass for lk in NAO.links])
+_COMS = np.array([lk.com for lk in NAO.links])
+_LINK_ORDER = tuple(lk.name for lk in NAO.links)
+
+
+def com_position(q: Mapping[str, float] | np.ndarray) -> np.ndarray:
+    """Whole-body COM (3,) [m] in the torso frame: Σ mᵢ (Rᵢ cᵢ + pᵢ) / Σ mᵢ over all links."""
+    poses = link_poses(q)
+    acc = np.zeros(3)
+    for m, c, name in zip(_MASSES, _COMS, _LINK_ORDER, strict=True):
+        t = poses[name]
+        acc += m * (t[:3, :3] @ c + t[:3, 3])
+    return acc / _MASSES.sum()
+
+
+def foot_link(side: str) -> str:
+    """Name of the ``side`` foot (ankle) link."""
+    return FOOT_LINKS[_side(side)]
+
+
+def _upper_body_moment(posture: Mapping[str, float]) -> tuple[np.ndarray, float]:
+    """(Σ mᵢ cᵢ [kg m] in the torso frame, Σ mᵢ [kg]) of every non-leg link at ``posture``."""
+    legs = {n for s in SIDES for n in LEG_JOINTS[s]}
+    leg_links = {NAO.joint(n).child for n in legs}
+    poses = link_poses({k: v for k, v in posture.items() if k not in legs})
+    moment, mass = np.zeros(3), 0.0
+    for lk in NAO.links:
+        if lk.name not in leg_links:
+            t = poses[lk.name]
+            moment += lk.mass * (t[:3, :3] @ np.array(lk.com) + t[:3, 3])
+            mass += lk.mass
+    return moment, mass
+
+
+_UPPER = _upper_body_moment(REST_POSTURE)
+_LEG_CHAIN = {
+    s: [(NAO.joint(n), NAO.link(NAO.joint(n).child)) for n in LEG_JOINTS[s]] for s in SIDES
+}
+
+
+def legs_com(q_left: Sequence[float], q_right: Sequence[float]) -> np.ndarray:
+    """Whole-body COM (3,) [m], torso frame, with arms and head at :data:`REST_POSTURE`.
+
+    Same sum as :func:`com_position` with the constant upper-body moment precomputed: the fast
+    path used by the posture solver every gait sample.
+    """
+    moment, mass = _UPPER[0].copy(), _UPPER[1]
+    for side, q in (("left", q_left), ("right", q_right)):
+        t = np.eye(4)
+        for (jt, lk), qi in zip(_LEG_CHAIN[side], q, strict=True):
+            t = t @ joint_transform(jt, float(qi))
+            moment += lk.mass * (t[:3, :3] @ np.asarray(lk.com) + t[:3, 3])
+            mass += lk.mass
+    return moment / mass

@@ -1,0 +1,147 @@
+"""Whole-body posture from a gait sample: torso placement so the model COM equals the LIP COM.
+
+The walking engine plans the COM, not the torso. Given the planned COM and the two ankle poses
+(field frame), the torso is kept upright with yaw = circular mean of the feet yaws, and its
+position p is found by the fixed-point iteration
+
+    q_k = leg_ik(T_torso(p_k)⁻¹ · T_feet),   p_{k+1} = p_k + (G − (p_k + R c(q_k)))
+
+where c(q) is the whole-body COM in the torso frame (:func:`sim.robot.kinematics.legs_com`) and
+G the LIP COM, preconditioned by the inverse of J = ∂(model COM)/∂p (≈ 0.77·I: the legs lag behind
+the torso), computed once from the model at the standing posture. Two to four iterations reach
+1e-6 m.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from sim.robot.kinematics import LEG_INDEX, joint_vector, leg_ik, legs_com
+from sim.robot.model import (
+    FOOT_HEIGHT,
+    HIP_OFFSET_Y,
+    NAO_WALK_COM_HEIGHT,
+    REST_POSTURE,
+    SIDES,
+)
+
+_REST = joint_vector(REST_POSTURE)
+
+
+@dataclass(frozen=True)
+class Posture:
+    """A full-body configuration in the field frame.
+
+    ``base_position`` (3,) [m] torso origin, ``base_yaw`` [rad] (torso upright),
+    ``joint_angles`` (22,) [rad] in :data:`sim.robot.kinematics.JOINT_NAMES` order, ``com`` (3,)
+    [m] the model COM, ``com_error`` [m] its distance from the requested COM, ``iterations``.
+    """
+
+    base_position: np.ndarray
+    base_yaw: float
+    joint_angles: np.ndarray
+    com: np.ndarray
+    com_error: float
+    iterations: int
+
+    def __repr__(self) -> str:
+        p = self.base_position
+        return (
+            f"Posture(torso=({p[0]:+.4f},{p[1]:+.4f},{p[2]:.4f}) "
+            f"yaw={math.degrees(self.base_yaw):+.2f}deg com_err={self.com_error:.1e}m "
+            f"it={self.iterations})"
+        )
+
+
+def rot_z(yaw: float) -> np.ndarray:
+    """3×3 rotation about z by ``yaw`` [rad]."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def ankle_pose(foot: np.ndarray) -> np.ndarray:
+    """4×4 ankle frame in the field frame of a gait foot (x, y, z, yaw): z is the sole height."""
+    f = np.asarray(foot, dtype=float)
+    if f.shape != (4,) or not np.all(np.isfinite(f)):
+        raise ValueError(f"a foot is (x, y, z, yaw) finite, got {foot!r}")
+    t = np.eye(4)
+    t[:3, :3] = rot_z(f[3])
+    t[:3, 3] = (f[0], f[1], f[2] + FOOT_HEIGHT)
+    return t
+
+
+def mean_yaw(a: float, b: float) -> float:
+    """Circular mean of two angles [rad] (the torso yaw between the feet)."""
+    return math.atan2(math.sin(a) + math.sin(b), math.cos(a) + math.cos(b))
+
+
+def _com_of_torso(p: np.ndarray, feet: dict[str, np.ndarray]) -> np.ndarray:
+    q = _REST.copy()
+    for side in SIDES:
+        local = feet[side].copy()
+        local[:3, 3] -= p
+        q[LEG_INDEX[side]] = leg_ik(side, local)
+    return p + legs_com(q[LEG_INDEX["left"]], q[LEG_INDEX["right"]])
+
+
+def _com_jacobian_inverse() -> np.ndarray:
+    """Inverse of ∂(model COM)/∂(torso position), standing walk posture, central differences."""
+    feet = {
+        "left": ankle_pose(np.array([0.0, HIP_OFFSET_Y, 0.0, 0.0])),
+        "right": ankle_pose(np.array([0.0, -HIP_OFFSET_Y, 0.0, 0.0])),
+    }
+    p = np.array([-0.016, 0.0, NAO_WALK_COM_HEIGHT + 0.048])
+    jac = np.zeros((3, 3))
+    for i in range(3):
+        d = np.zeros(3)
+        d[i] = 1e-4
+        jac[:, i] = (_com_of_torso(p + d, feet) - _com_of_torso(p - d, feet)) / 2e-4
+    return np.linalg.inv(jac)
+
+
+_J_INV = _com_jacobian_inverse()
+
+
+def solve_posture(
+    com: np.ndarray,
+    left_foot: np.ndarray,
+    right_foot: np.ndarray,
+    *,
+    com_offset: np.ndarray | None = None,
+    max_iterations: int = 6,
+    tol: float = 1e-6,
+) -> Posture:
+    """Torso pose and joint angles whose model COM equals ``com`` (3,) [m], field frame.
+
+    ``left_foot``/``right_foot`` are gait feet (x, y, z, yaw); ``com_offset`` (3,), the COM in
+    the torso frame from the previous sample, warm-starts the iteration. Raises
+    :class:`sim.robot.errors.UnreachablePose` when a foot cannot be reached, ``ValueError`` on
+    malformed input.
+    """
+    g = np.asarray(com, dtype=float)
+    if g.shape != (3,) or not np.all(np.isfinite(g)):
+        raise ValueError(f"com must be a finite (3,) vector, got {com!r}")
+    feet = {"left": ankle_pose(left_foot), "right": ankle_pose(right_foot)}
+    yaw = mean_yaw(float(left_foot[3]), float(right_foot[3]))
+    r = rot_z(yaw)
+    c = np.array([0.006, 0.0, -0.05]) if com_offset is None else np.asarray(com_offset, float)
+    p = g - r @ c
+    q = _REST.copy()
+    err = math.inf
+    it = 0
+    for it in range(1, max_iterations + 1):
+        for side in SIDES:
+            local = feet[side].copy()
+            local[:3, :3] = r.T @ local[:3, :3]
+            local[:3, 3] = r.T @ (local[:3, 3] - p)
+            q[LEG_INDEX[side]] = leg_ik(side, local)
+        c = legs_com(q[LEG_INDEX["left"]], q[LEG_INDEX["right"]])
+        res = g - (p + r @ c)
+        err = float(np.linalg.norm(res))
+        if err <= tol or it == max_iterations:
+            break
+        p = p + r @ (_J_INV @ (r.T @ res))
+    return Posture(p, yaw, q, p + r @ c, err, it)

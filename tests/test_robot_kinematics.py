@@ -1,0 +1,161 @@
+"""NAO leg kinematics: FK∘IK identity, joint limits, reach of the walking workspace."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from sim.robot.errors import UnreachablePose
+from sim.robot.kinematics import LEG_INDEX, com_position, leg_fk, leg_ik, legs_com, link_poses
+from sim.robot.model import FOOT_HEIGHT, LEG_JOINTS, NAO, NAO_WALK_COM_HEIGHT, REST_POSTURE
+from sim.robot.posture import ankle_pose, rot_z, solve_posture
+
+SIDES = st.sampled_from(["left", "right"])
+
+
+def _limits(side: str) -> tuple[np.ndarray, np.ndarray]:
+    lo = np.array([NAO.joint(n).lower for n in LEG_JOINTS[side]])
+    hi = np.array([NAO.joint(n).upper for n in LEG_JOINTS[side]])
+    return lo, hi
+
+
+def _pose_error(a: np.ndarray, b: np.ndarray) -> tuple[float, float]:
+    """(position error [m], rotation angle error [rad]) between two 4×4 poses."""
+    dp = float(np.linalg.norm(a[:3, 3] - b[:3, 3]))
+    c = (np.trace(a[:3, :3].T @ b[:3, :3]) - 1.0) / 2.0
+    return dp, math.acos(max(-1.0, min(1.0, c)))
+
+
+@settings(max_examples=300, deadline=None)
+@given(side=SIDES, u=st.lists(st.floats(0.0, 1.0), min_size=6, max_size=6))
+def test_ik_inverts_fk_over_the_joint_box(side: str, u: list[float]) -> None:
+    lo, hi = _limits(side)
+    lo[3] = 0.02  # the closed form returns the knee-forward branch (q4 > 0)
+    q = lo + np.array(u) * (hi - lo)
+    pose = leg_fk(side, q)
+    q2 = leg_ik(side, pose)
+    dp, da = _pose_error(leg_fk(side, q2), pose)
+    assert dp <= 1e-6 and da <= 1e-6
+    assert np.all(q2 >= lo - 1e-9) and np.all(q2 <= hi + 1e-9)
+    np.testing.assert_allclose(q2, q, atol=1e-6)
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    side=SIDES,
+    x=st.floats(-0.07, 0.07),
+    dy=st.floats(-0.01, 0.04),
+    lift=st.floats(0.0, 0.03),
+    yaw_deg=st.floats(-25.0, 25.0),
+)
+def test_walking_workspace_is_reachable_with_yaw(
+    side: str, x: float, dy: float, lift: float, yaw_deg: float
+) -> None:
+    """Foot poses of a walk (step ≤ 7 cm, lift ≤ 3 cm, yaw ±25° to the torso) at walk height."""
+    s = 1.0 if side == "left" else -1.0
+    standing = solve_posture(
+        np.array([0.0, 0.0, NAO_WALK_COM_HEIGHT]),
+        np.array([0.0, 0.05, 0.0, 0.0]),
+        np.array([0.0, -0.05, 0.0, 0.0]),
+    )
+    torso = np.eye(4)
+    torso[:3, 3] = standing.base_position
+    foot = ankle_pose(np.array([x, s * (0.05 + dy), lift, math.radians(yaw_deg)]))
+    pose = np.linalg.inv(torso) @ foot
+    q = leg_ik(side, pose)
+    dp, da = _pose_error(leg_fk(side, q), pose)
+    assert dp <= 1e-6 and da <= 1e-6
+
+
+def test_rotation_step_feet_40deg_apart_are_reachable() -> None:
+    """Each foot ±20° from the torso (a 40° turn step) with the swing foot lifted and ahead."""
+    p = solve_posture(
+        np.array([0.0, 0.0, NAO_WALK_COM_HEIGHT]),
+        np.array([0.03, 0.06, 0.02, math.radians(20.0)]),
+        np.array([-0.01, -0.05, 0.0, math.radians(-20.0)]),
+    )
+    assert p.com_error < 1e-5
+    assert p.base_yaw == pytest.approx(0.0, abs=1e-12)
+
+
+def test_unreachable_poses_raise_named_error() -> None:
+    far = np.eye(4)
+    far[:3, 3] = (0.0, 0.05, -0.40)  # hip–ankle distance beyond thigh + tibia
+    with pytest.raises(UnreachablePose, match="distance"):
+        leg_ik("left", far)
+    twisted = np.eye(4)
+    twisted[:3, :3] = rot_z(math.radians(-60.0))  # left toe 60° inwards: HipYawPitch limit
+    twisted[:3, 3] = (0.0, 0.05, -0.26)
+    with pytest.raises(UnreachablePose, match="LHipYawPitch"):
+        leg_ik("left", twisted)
+
+
+def test_bad_input_gives_value_error() -> None:
+    with pytest.raises(ValueError, match="side"):
+        leg_ik("middle", np.eye(4))
+    with pytest.raises(ValueError, match="4x4"):
+        leg_ik("left", np.eye(3))
+    bad = np.eye(4)
+    bad[0, 3] = math.nan
+    with pytest.raises(ValueError, match="finite"):
+        leg_ik("left", bad)
+    with pytest.raises(ValueError, match="6 finite"):
+        leg_fk("left", [0.0] * 5)
+
+
+def test_zero_pose_is_the_nominal_leg() -> None:
+    """q = 0: ankle straight below the hip, HipOffsetY/Z + thigh + tibia (NAO docs)."""
+    for side, s in (("left", 1.0), ("right", -1.0)):
+        t = leg_fk(side, np.zeros(6))
+        np.testing.assert_allclose(t[:3, 3], [0.0, s * 0.05, -(0.085 + 0.100 + 0.1029)], atol=1e-12)
+        np.testing.assert_allclose(t[:3, :3], np.eye(3), atol=1e-12)
+
+
+def test_hip_yaw_pitch_axis_is_tilted_45_degrees_and_mirrored() -> None:
+    """Same HipYawPitch angle on both legs yaws the feet symmetrically inwards (real NAO motor)."""
+    q = np.zeros(6)
+    q[0] = 0.3
+    left, right = leg_fk("left", q), leg_fk("right", q)
+    yaw_l = math.atan2(left[1, 0], left[0, 0])
+    yaw_r = math.atan2(right[1, 0], right[0, 0])
+    assert yaw_l < 0.0 < yaw_r
+    assert yaw_l == pytest.approx(-yaw_r, abs=1e-12)
+    for side, uz in (("left", -1.0), ("right", 1.0)):
+        axis = NAO.joint(LEG_JOINTS[side][0]).axis
+        np.testing.assert_allclose(axis, [0.0, math.sqrt(0.5), uz * math.sqrt(0.5)], atol=1e-12)
+
+
+def test_fast_com_equals_full_com() -> None:
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        q = {k: v for k, v in REST_POSTURE.items()}
+        ql, qr = rng.uniform(-0.3, 0.3, 6), rng.uniform(-0.3, 0.3, 6)
+        q.update(zip(LEG_JOINTS["left"], ql, strict=True))
+        q.update(zip(LEG_JOINTS["right"], qr, strict=True))
+        np.testing.assert_allclose(legs_com(ql, qr), com_position(q), atol=1e-12)
+
+
+def test_posture_places_model_com_on_the_lip_com() -> None:
+    com = np.array([0.4, -0.2, NAO_WALK_COM_HEIGHT])
+    yaw = 1.0
+    r = rot_z(yaw)
+    lf = np.r_[com[:2] + (r @ [0.03, 0.06, 0.0])[:2], 0.015, yaw + 0.2]
+    rf = np.r_[com[:2] + (r @ [-0.02, -0.05, 0.0])[:2], 0.0, yaw - 0.2]
+    p = solve_posture(com, lf, rf)
+    assert p.com_error <= 1e-6
+    assert p.base_yaw == pytest.approx(yaw, abs=1e-12)
+    # independent check through the generic FK of every link
+    torso = np.eye(4)
+    torso[:3, :3] = rot_z(p.base_yaw)
+    torso[:3, 3] = p.base_position
+    q = {n: float(v) for n, v in zip(NAO.joint_names, p.joint_angles, strict=True)}
+    np.testing.assert_allclose(torso[:3, :3] @ com_position(q) + torso[:3, 3], com, atol=1e-6)
+    for side, f in (("left", lf), ("right", rf)):
+        sole = torso @ link_poses(q)[f"{side[0].upper()}Foot"]
+        np.testing.assert_allclose(sole[:3, 3], [f[0], f[1], f[2] + FOOT_HEIGHT], atol=1e-6)
+        assert math.atan2(sole[1, 0], sole[0, 0]) == pytest.approx(f[3], abs=1e-6)
+    assert set(LEG_INDEX) == {"left", "right"}
