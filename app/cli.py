@@ -1,0 +1,99 @@
+"""The ``playground`` command: serve the browser UI, run scenarios headless, bench, figures."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+
+def _serve(args: argparse.Namespace) -> int:
+    from app.ui.server import serve
+
+    serve(host=args.host, port=args.port, scenario=args.scenario, mode=args.mode, block=True)
+    return 0
+
+
+def _run(args: argparse.Namespace) -> int:
+    from app.runner import run_scenarios
+
+    return run_scenarios(args.scenarios, out=Path(args.out), mode=args.mode, workers=args.workers)
+
+
+def _bench(args: argparse.Namespace) -> int:
+    from app.bench import run_bench
+
+    return run_bench(args.parts, out=Path(args.out), sweep=args.sweep)
+
+
+def _figures(args: argparse.Namespace) -> int:
+    from sim.gait.bench import write_paper_figures
+
+    for p in write_paper_figures(Path(args.out)):
+        print(p)
+    return 0
+
+
+def _scenarios(_args: argparse.Namespace) -> int:
+    from app.scenario import list_scenarios, load_scenario
+
+    for name in list_scenarios():
+        sc = load_scenario(name)
+        print(f"{name:28s} {sc.description}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(
+        prog="playground",
+        description="Humanoid path-planning playground: OMPL + 3D-LIP walking + NAO in PyBullet.",
+    )
+    sub = ap.add_subparsers(dest="command")
+
+    s = sub.add_parser("serve", help="start the browser playground (the default command)")
+    s.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1)")
+    s.add_argument("--port", type=int, default=8080)
+    s.add_argument("--scenario", default=None, help="shipped scenario name or a .toml path")
+    s.add_argument("--mode", choices=("kinematic", "physics"), default=None)
+    s.set_defaults(func=_serve)
+
+    r = sub.add_parser("run", help="play TOML scenarios headless and write metrics and figures")
+    r.add_argument("scenarios", nargs="+", help="scenario names or .toml paths ('all' for all)")
+    r.add_argument("--out", default="out", help="output directory (default ./out)")
+    r.add_argument("--mode", choices=("kinematic", "physics"), default=None)
+    r.add_argument("--workers", type=int, default=None, help="parallel processes")
+    r.set_defaults(func=_run)
+
+    b = sub.add_parser("bench", help="benchmarks: gait, planner, physics, ui, session")
+    b.add_argument(
+        "parts", nargs="*", default=["all"], help="any of gait planner physics ui session all"
+    )
+    b.add_argument("--out", default="out/bench", help="directory for figures")
+    b.add_argument("--sweep", action="store_true", help="physics: rerun the gait-speed sweep")
+    b.set_defaults(func=_bench)
+
+    f = sub.add_parser("figures", help="regenerate the paper's figures 3, 4, 5 (pure gait)")
+    f.add_argument("--out", default="out/figures")
+    f.set_defaults(func=_figures)
+
+    sc = sub.add_parser("scenarios", help="list the shipped scenarios")
+    sc.set_defaults(func=_scenarios)
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    ap = build_parser()
+    if not argv or argv[0].startswith("--") and argv[0] not in ("--help", "-h"):
+        argv = ["serve", *argv]
+    args = ap.parse_args(argv)
+    if args.command is None:
+        args = ap.parse_args(["serve"])
+    try:
+        return int(args.func(args) or 0)
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())
