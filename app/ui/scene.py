@@ -453,7 +453,6 @@ class PlaygroundScene:
                     height=OBSTACLE_HEIGHT,
                     color=COLOR["obstacle"],
                     position=(0.0, 0.0, 0.5 * OBSTACLE_HEIGHT),
-                    wxyz=(math.cos(math.pi / 4), math.sin(math.pi / 4), 0.0, 0.0),
                 )
             giz.on_update(lambda ev, i=i: self._obstacle_event(i, ev))
             self._obstacle_gizmos.append(giz)
