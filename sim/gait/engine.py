@@ -1,0 +1,461 @@
+"""The re-entrant 3D-LIP walking engine (LIP_MATH §5): requests in, one GaitSample per T_s out.
+
+Everything is in the field frame. A request is robot-relative: a ``Translate`` issued while the
+robot walks a translation is measured from the robot's reference point at the moment it is
+issued (x_G along the walk axis, mid-line of the landed feet across it: LIP_MATH §5 "engineering
+details"), so the remaining distance at the next boundary is d − progress. Any other request is
+relative to the standing pose at the moment its own pattern starts.
+
+Timing: samples are at t = t_base + k·T_s. A pattern's primitives have their own durations (T(0),
+T_L are not multiples of T_s); the engine crosses each boundary exactly, so the remainder is
+carried into the next primitive (LIP_MATH §3.5).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from sim.gait.errors import GaitError, InfeasibleStep
+from sim.gait.footsteps import EPS
+from sim.gait.frames import Frame
+from sim.gait.params import GaitParams
+from sim.gait.requests import (
+    MAX_ANGLE,
+    MAX_CENTER_X,
+    MAX_DISTANCE,
+    STEP_TIME_RANGE,
+    Rotate,
+    Stop,
+    Translate,
+    WalkRequest,
+)
+from sim.gait.rotation import RotationPattern, plan_turn
+from sim.gait.segments import Segment
+from sim.gait.translation import TranslationPattern
+from sim.gait.types import Footstep, GaitSample
+
+Pose = tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class RequestRecord:
+    """What happened to one request (times in s, poses (x, y, yaw) field frame).
+
+    ``status``: 'pending' (not acted on yet), 'active' (the engine acts on it: re-planned, halting
+    towards it, or walking it), 'finished', 'superseded' (a newer request won) or 'failed'.
+    ``t_started``: the primitive boundary at which the engine first acted on it (re-plan, start of
+    the halt that precedes it, or start from STAND). ``t_motion``: start of its own pattern.
+    ``ref_pose``: the pose it is relative to; ``target_pose``: where it ends if not superseded;
+    ``end_pose``: the pose when it finished or was superseded.
+    """
+
+    id: int
+    request: WalkRequest
+    t_issued: float
+    status: str = "pending"
+    t_started: float | None = None
+    t_motion: float | None = None
+    t_ended: float | None = None
+    via_halt: bool = False
+    ref_pose: Pose | None = None
+    target_pose: Pose | None = None
+    end_pose: Pose | None = None
+    message: str = ""
+
+    @property
+    def delay(self) -> float | None:
+        """Re-entry delay t_started − t_issued [s] (None while pending)."""
+        return None if self.t_started is None else self.t_started - self.t_issued
+
+
+def _compose(ref: Pose, dx: float, dy: float, dyaw: float) -> Pose:
+    c, s = math.cos(ref[2]), math.sin(ref[2])
+    return (ref[0] + c * dx - s * dy, ref[1] + s * dx + c * dy, ref[2] + dyaw)
+
+
+def _check_pose(pose: object) -> Pose:
+    try:
+        vals = tuple(float(v) for v in pose)  # type: ignore[union-attr]
+    except (TypeError, ValueError) as e:
+        raise ValueError(f"pose must be (x, y, yaw) numbers, got {pose!r}") from e
+    if len(vals) != 3 or not all(math.isfinite(v) for v in vals):
+        raise ValueError(f"pose must be 3 finite numbers (x, y, yaw), got {pose!r}")
+    if abs(vals[0]) > 1e3 or abs(vals[1]) > 1e3:
+        raise ValueError(f"pose position must be within 1 km of the origin, got {pose!r}")
+    return vals  # type: ignore[return-value]
+
+
+def _validate_request(req: object) -> None:
+    """Re-check a request (frozen dataclasses can still be forged with object.__setattr__)."""
+
+    def num(name: str, v: object, lim: float) -> None:
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            raise ValueError(f"{name} must be a finite number, got {v!r}")
+        if abs(v) > lim:
+            raise ValueError(f"{name} = {v} exceeds {lim}")
+
+    def st(name: str, v: object) -> None:
+        if v is not None:
+            num(name, v, 1e9)
+            if not STEP_TIME_RANGE[0] <= v <= STEP_TIME_RANGE[1]:  # type: ignore[operator]
+                raise ValueError(f"{name} must lie in {STEP_TIME_RANGE} s, got {v!r}")
+
+    if isinstance(req, Translate):
+        num("Translate.forward", req.forward, MAX_DISTANCE)
+        num("Translate.sideways", req.sideways, MAX_DISTANCE)
+        st("Translate.step_time", req.step_time)
+    elif isinstance(req, Rotate):
+        num("Rotate.angle", req.angle, MAX_ANGLE)
+        num("Rotate.center_x", req.center_x, MAX_CENTER_X)
+        st("Rotate.step_time", req.step_time)
+    elif not isinstance(req, Stop):
+        raise ValueError(f"request must be Translate, Rotate or Stop, got {req!r}")
+
+
+class WalkEngine:
+    """Re-entrant walking engine (LIP_MATH §5 state machine) producing one sample per T_s.
+
+    ``request()`` may be called at any time; the newest request wins. Same-nature translation
+    requests re-plan at the next primitive boundary; a request of the other nature (or ``Stop``)
+    halts with parallel feet first, then starts from STAND. Turns re-enter only at parallel-feet
+    boundaries (after a follower primitive) and always go through the halt.
+    """
+
+    def __init__(self, params: GaitParams | None = None, pose: Pose = (0.0, 0.0, 0.0)) -> None:
+        if params is None:
+            params = GaitParams()
+        if not isinstance(params, GaitParams):
+            raise ValueError(f"params must be a GaitParams, got {type(params).__name__}")
+        x, y, yaw = _check_pose(pose)
+        self._params = params
+        self._next_params: GaitParams | None = None
+        self._t_base = 0.0
+        self._k = 0
+        a = params.half_spacing
+        self._left: Pose = (x - math.sin(yaw) * a, y + math.cos(yaw) * a, yaw)
+        self._right: Pose = (x + math.sin(yaw) * a, y - math.cos(yaw) * a, yaw)
+        self._com = (x, y, 0.0, 0.0)
+        self._cur_left: tuple[float, ...] = (*self._left[:2], 0.0, yaw)
+        self._cur_right: tuple[float, ...] = (*self._right[:2], 0.0, yaw)
+        self._seg: Segment | None = None
+        self._pattern: TranslationPattern | RotationPattern | None = None
+        self._pending: int | None = None
+        self._active: int | None = None
+        self._log: dict[int, RequestRecord] = {}
+        self._next_id = 1
+        self._executed: list[Footstep] = [
+            Footstep("left", *self._left, 0.0, True),
+            Footstep("right", *self._right, 0.0, True),
+        ]
+        self._planned: list[Footstep] = []
+
+    # ------------------------------------------------------------------ public state
+    @property
+    def params(self) -> GaitParams:
+        """Gait parameters of the current (or next, if standing with none pending) walk."""
+        return self._params
+
+    @property
+    def t(self) -> float:
+        """Engine time [s] of the last sample."""
+        return self._t_base + self._k * self._params.sample_time
+
+    @property
+    def is_standing(self) -> bool:
+        """True when no pattern runs and no request waits (COM at rest over the feet mid-point)."""
+        return self._seg is None and self._pending is None
+
+    @property
+    def active_request_id(self) -> int | None:
+        """Id of the request the engine currently acts on (None when standing)."""
+        return self._active
+
+    @property
+    def pending_request_id(self) -> int | None:
+        """Id of the newest request not yet started as its own pattern, if any."""
+        return self._pending
+
+    @property
+    def request_log(self) -> dict[int, RequestRecord]:
+        """Per request id: issue/start/end times, status, reference and target poses."""
+        return dict(self._log)
+
+    @property
+    def footsteps(self) -> list[Footstep]:
+        """Executed footholds (incl. the initial stance) then planned ones, field frame."""
+        return [*self._executed, *self._planned]
+
+    @property
+    def pose(self) -> Pose:
+        """Ground pose (x, y, yaw): mid-point of the two feet and their mean yaw.
+
+        At standstill the feet are parallel, so this is the robot pose; while walking the swing
+        foot's current position is used.
+        """
+        lf, rf = self._cur_left, self._cur_right
+        d = (rf[3] - lf[3] + math.pi) % (2.0 * math.pi) - math.pi
+        return (0.5 * (lf[0] + rf[0]), 0.5 * (lf[1] + rf[1]), lf[3] + 0.5 * d)
+
+    @property
+    def com_state(self) -> tuple[float, float, float, float]:
+        """COM (x, y, vx, vy) at the last sample [m, m/s]."""
+        return self._last_com
+
+    _last_com: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
+
+    # ------------------------------------------------------------------ configuration
+    def set_params(self, params: GaitParams) -> str:
+        """Use ``params`` from the next walk start (from STAND). Returns when it takes effect."""
+        if not isinstance(params, GaitParams):
+            raise ValueError(f"params must be a GaitParams, got {type(params).__name__}")
+        self._next_params = params
+        if self._seg is None:
+            return "gait parameters take effect at the next walk start (robot standing)"
+        return "gait parameters take effect at the next walk start, after the current walk stops"
+
+    # ------------------------------------------------------------------ requests
+    def request(self, req: WalkRequest) -> int:
+        """Queue a walk request; returns its id. Raises ValueError (nothing changes) if invalid.
+
+        Turns are checked for feasibility now (LIP_MATH §4.4), so ``InfeasibleStep`` is raised
+        here rather than later.
+        """
+        _validate_request(req)
+        params = self._next_params or self._params
+        if isinstance(req, Rotate):
+            if abs(req.angle) < 1e-6:
+                raise ValueError(f"{req!r}: angle is zero")
+            plan_turn(req.angle, req.center_x, req.step_time or params.turn_step_time, params)
+        elif isinstance(req, Translate):
+            if abs(req.forward) > MAX_DISTANCE or abs(req.sideways) > MAX_DISTANCE:
+                raise ValueError(f"{req!r}: distance too large")
+        rid = self._next_id
+        self._next_id += 1
+        ref = None
+        if isinstance(req, Translate) and isinstance(self._pattern, TranslationPattern):
+            ref = self._reference_pose()
+        if self._pending is not None:
+            self._end(self._pending, "superseded")
+        self._log[rid] = RequestRecord(rid, req, self.t, ref_pose=ref)
+        self._pending = rid
+        return rid
+
+    def _reference_pose(self) -> Pose:
+        """x_G along the walk axis and the landed feet mid-line across it (LIP_MATH §5)."""
+        f = self._pattern.frame  # type: ignore[union-attr]
+        cx, _ = f.to_local(self._last_com[:2])
+        _, ly = f.to_local(self._left[:2])
+        _, ry = f.to_local(self._right[:2])
+        x, y = f.point((cx, 0.5 * (ly + ry)))
+        return (x, y, f.yaw)
+
+    def _end(self, rid: int, status: str, t: float | None = None) -> None:
+        rec = self._log[rid]
+        self._log[rid] = replace(
+            rec, status=status, t_ended=self.t if t is None else t, end_pose=self.pose
+        )
+        if self._active == rid:
+            self._active = None
+
+    def _activate(self, rid: int, t: float, **kw: object) -> None:
+        if self._active is not None and self._active != rid:
+            self._end(self._active, "superseded", t)
+        rec = self._log[rid]
+        upd = {"status": "active", **kw}
+        if rec.t_started is None:
+            upd["t_started"] = t
+        self._log[rid] = replace(rec, **upd)
+        self._active = rid
+
+    # ------------------------------------------------------------------ time stepping
+    def step(self) -> GaitSample:
+        """Advance one sample time T_s and return the sample at the new time."""
+        t_now = self.t
+        if self._seg is None and self._pending is not None:
+            self._start_pending(t_now)
+        t_new = self._t_base + (self._k + 1) * self._params.sample_time
+        while self._seg is not None and t_new > self._seg.t_end + 1e-9:
+            self._boundary()
+        self._k += 1
+        return self._sample(t_new)
+
+    def run_until_standing(self, max_time: float = 120.0) -> list[GaitSample]:
+        """Step until standing (or ``max_time`` [s] of engine time elapsed); returns the samples."""
+        if not (isinstance(max_time, (int, float)) and math.isfinite(max_time) and max_time > 0):
+            raise ValueError(f"max_time must be finite and > 0, got {max_time!r}")
+        out = []
+        t_end = self.t + max_time
+        while not self.is_standing and self.t < t_end - 1e-12:
+            out.append(self.step())
+        return out
+
+    def _sample(self, t: float) -> GaitSample:
+        seg = self._seg
+        if seg is None:
+            x, y = self._com[0], self._com[1]
+            self._last_com = (x, y, 0.0, 0.0)
+            lf, rf = self._cur_left, self._cur_right
+            mid = np.array([0.5 * (lf[0] + rf[0]), 0.5 * (lf[1] + rf[1])])
+            return GaitSample(
+                t, "stand", "double", np.array([x, y, self._params.com_height]),
+                np.zeros(3), mid, np.array([x, y]), np.array(lf), np.array(rf), None,
+            )  # fmt: skip
+        tau = t - seg.t0
+        x, y, vx, vy, px, py = seg.com(tau)
+        self._last_com = (x, y, vx, vy)
+        lf, rf = seg.feet(tau)
+        self._cur_left, self._cur_right = lf, rf
+        return GaitSample(
+            t, seg.phase, seg.support, np.array([x, y, self._params.com_height]),
+            np.array([vx, vy, 0.0]), np.array(seg.zmp_desired), np.array([px, py]),
+            np.array(lf), np.array(rf), seg.request_id,
+        )  # fmt: skip
+
+    def _boundary(self) -> None:
+        seg = self._seg
+        assert seg is not None
+        tb = seg.t_end
+        self._com = seg.end_state()
+        self._last_com = self._com
+        lf, rf = seg.feet(seg.T)
+        self._cur_left, self._cur_right = lf, rf
+        if seg.swing is not None and seg._lift:
+            pose = seg.left1 if seg.swing == "left" else seg.right1
+            if seg.swing == "left":
+                self._left = pose
+            else:
+                self._right = pose
+            self._executed.append(Footstep(seg.swing, *pose, tb, True))
+        if self._pending is not None:
+            self._consider_pending(tb)
+        nxt = self._pattern.next_segment(self._com, tb) if self._pattern else None
+        if nxt is None:
+            self._finish_walk(tb)
+            if self._pending is not None:
+                self._start_pending(tb)
+        else:
+            nxt.request_id = self._active
+            self._seg = nxt
+            self._refresh_planned(tb)
+
+    def _consider_pending(self, tb: float) -> None:
+        """Apply the newest request at this primitive boundary if the rules allow (LIP_MATH §5)."""
+        rid = self._pending
+        assert rid is not None
+        rec = self._log[rid]
+        req, pat = rec.request, self._pattern
+        if pat is None:
+            return
+        if isinstance(req, Translate) and isinstance(pat, TranslationPattern):
+            if not pat.can_replan():
+                return
+            ref = rec.ref_pose or self.pose
+            target = _compose(ref, req.forward, req.sideways, 0.0)
+            pat.replan(pat.frame.to_local(target[:2]), req.step_time)
+            tgt = pat.frame.point(pat.target)
+            self._pending = None
+            self._activate(rid, tb, t_motion=tb, ref_pose=ref, target_pose=(*tgt, pat.frame.yaw))
+            return
+        # cross nature, a turn, or Stop: halt with parallel feet, then start from STAND
+        if pat.halting:
+            if not rec.status == "active":
+                self._activate(rid, tb, via_halt=True)
+            return
+        if isinstance(pat, TranslationPattern) and pat.can_replan():
+            pat.replan(None)
+            self._activate(rid, tb, via_halt=True)
+        elif isinstance(pat, RotationPattern) and pat.can_halt():
+            pat.halt()
+            self._activate(rid, tb, via_halt=True)
+
+    def _finish_walk(self, tb: float) -> None:
+        self._seg = None
+        self._pattern = None
+        self._planned = []
+        self._com = (self._com[0], self._com[1], 0.0, 0.0)
+        lf, rf = self._left, self._right
+        self._cur_left = (lf[0], lf[1], 0.0, lf[2])
+        self._cur_right = (rf[0], rf[1], 0.0, rf[2])
+        if self._active is not None and self._active != self._pending:
+            self._end(self._active, "finished", tb)
+        if self._pending is not None and isinstance(self._log[self._pending].request, Stop):
+            self._activate(self._pending, tb)
+            self._end(self._pending, "finished", tb)
+            self._pending = None
+
+    def _start_pending(self, t: float) -> None:
+        """Start the pending request as a new pattern from STAND at time t [s]."""
+        rid = self._pending
+        assert rid is not None and self._seg is None
+        self._pending = None
+        rec = self._log[rid]
+        req = rec.request
+        if self._next_params is not None:
+            self._t_base, self._k = t, 0
+            self._params = self._next_params
+            self._next_params = None
+        p = self._params
+        stand = self.pose
+        frame = Frame(stand[0], stand[1], stand[2])
+        if isinstance(req, Stop):
+            self._activate(rid, t, t_motion=t, ref_pose=stand, target_pose=stand)
+            self._end(rid, "finished", t)
+            return
+        try:
+            if isinstance(req, Translate):
+                T = req.step_time or p.step_time
+                if rec.ref_pose is not None:
+                    tgt = _compose(rec.ref_pose, req.forward, req.sideways, 0.0)
+                    dx, dy = frame.to_local(tgt[:2])
+                    ref = rec.ref_pose
+                else:
+                    dx, dy, ref = req.forward, req.sideways, stand
+                    tgt = _compose(stand, dx, dy, 0.0)
+                if abs(dx) <= EPS and abs(dy) <= EPS:
+                    self._activate(rid, t, t_motion=t, ref_pose=ref, target_pose=tgt)
+                    self._end(rid, "finished", t)
+                    return
+                pat: TranslationPattern | RotationPattern = TranslationPattern(p, frame, dx, dy, T)
+                tgt = (*frame.point(pat.target), stand[2])
+            else:
+                assert isinstance(req, Rotate)
+                T = req.step_time or p.turn_step_time
+                plan = plan_turn(req.angle, req.center_x, T, p)
+                m = 1 if req.angle > 0 else -1
+                frame = Frame(stand[0], stand[1], stand[2], m)
+                pat = RotationPattern(p, frame, plan, T, req.center_x)
+                ref = stand
+                c = (req.center_x, 0.0)
+                ang = req.angle
+                mid = (c[0] - math.cos(ang) * c[0], -math.sin(ang) * c[0])
+                tgt = _compose(stand, mid[0], mid[1], ang)
+        except (InfeasibleStep, GaitError, ValueError) as e:
+            self._log[rid] = replace(rec, status="failed", t_started=t, t_ended=t, message=str(e))
+            return
+        self._pattern = pat
+        self._activate(rid, t, t_motion=t, ref_pose=ref, target_pose=tgt)
+        seg = pat.next_segment(self._com, t)
+        assert seg is not None
+        seg.request_id = rid
+        self._seg = seg
+        self._refresh_planned(t)
+
+    def _refresh_planned(self, tb: float) -> None:
+        pat = self._pattern
+        if pat is None:
+            self._planned = []
+            return
+        f = pat.frame
+        out = []
+        for item in pat.planned(tb):
+            if len(item) == 3:
+                side, pt, tl = item
+                yaw = 0.0
+            else:
+                side, pt, yaw, tl = item
+            x, y = f.point(pt)
+            out.append(Footstep(f.side(side), x, y, f.yaw + f.m * yaw, tl, False))
+        self._planned = out

@@ -1,0 +1,117 @@
+"""Step count and footholds of a translation (paper eqs 18-19, LIP_MATH §3.3), sole geometry.
+
+Footholds are ankle centres. The sole is modelled as a rectangle ``sole_length`` × ``sole_width``
+centred on the ankle and aligned with the foot yaw; two soles must keep ``FOOT_CLEARANCE`` between
+them at every instant (checked with the separating-axis test).
+"""
+
+from __future__ import annotations
+
+import math
+
+#: Tolerance ε of the paper's step-count procedure [m] (LIP_MATH §3.3).
+EPS = 0.001
+#: Smallest gap kept between the two sole rectangles [m].
+FOOT_CLEARANCE = 0.005
+
+
+def nb_steps(d_fwd: float, d_sdw: float, max_x: float, max_y: float) -> int:
+    """Number of steps of a translation (d_fwd, d_sdw) [m] with step limits max_x, max_y [m].
+
+    Exactly the paper's procedure (LIP_MATH §3.3), ε = 1 mm; returns at least 1 so that
+    l_x = d_fwd/N and l_y = 2 d_sdw/N are always defined.
+    """
+    for name, v in (("d_fwd", d_fwd), ("d_sdw", d_sdw), ("max_x", max_x), ("max_y", max_y)):
+        if not math.isfinite(v):
+            raise ValueError(f"nb_steps: {name} must be finite, got {v!r}")
+    if max_x <= 0.0 or max_y <= 0.0:
+        raise ValueError(f"nb_steps: step limits must be > 0, got {max_x!r}, {max_y!r}")
+    ax, ay = abs(d_fwd), abs(d_sdw)
+    nx = math.floor(ax / max_x)
+    if ax - nx * max_x > EPS:
+        nx += 1
+    if ay > EPS and nx % 2 == 1:
+        nx += 1
+    ny = math.floor(ay / max_y)
+    rem = ay - ny * max_y
+    ny *= 2
+    if rem > EPS:
+        ny += 2
+    return max(nx, ny, 1)
+
+
+def translation_footholds(
+    origin: tuple[float, float], s: int, n: int, lx: float, ly: float, a: float
+) -> list[tuple[float, float]]:
+    """Footholds P(2)..P(N+1) (+ closing P(N+2) if l_x ≠ 0) in the walk frame [m] (eq 18-19).
+
+    ``origin`` is the virtual standing mid-point, ``s`` = +1 if the left foot leads, −1 otherwise;
+    P(k) = origin + ((k−1) l_x, s a + (k/2) l_y) for even k (leader),
+    origin + ((k−1) l_x, −s a + ((k−1)/2) l_y) for odd k (follower) (LIP_MATH §3.3).
+    """
+    ox, oy = origin
+    out: list[tuple[float, float]] = []
+    for k in range(2, n + 2):
+        if k % 2 == 0:
+            out.append((ox + (k - 1) * lx, oy + s * a + 0.5 * k * ly))
+        else:
+            out.append((ox + (k - 1) * lx, oy - s * a + 0.5 * (k - 1) * ly))
+    if abs(lx) > 1e-12:
+        # closing half step: the foot that did not land last comes parallel to the last one
+        last = out[-1] if out else (ox, oy - s * a)
+        side = 1 if (n + 1) % 2 == 0 else -1  # side (in units of s) of the last foothold
+        out.append((ox + n * lx, last[1] - side * s * 2.0 * a))
+    return out
+
+
+def sole_corners(
+    x: float, y: float, yaw: float, length: float, width: float, grow: float = 0.0
+) -> list[tuple[float, float]]:
+    """Corners [m] of the sole rectangle centred on the ankle (x, y), grown by ``grow`` [m]."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    hl, hw = 0.5 * length + grow, 0.5 * width + grow
+    return [
+        (x + c * dx - s * dy, y + s * dx + c * dy)
+        for dx, dy in ((hl, hw), (-hl, hw), (-hl, -hw), (hl, -hw))
+    ]
+
+
+def soles_overlap(
+    f1: tuple[float, float, float],
+    f2: tuple[float, float, float],
+    length: float,
+    width: float,
+    clearance: float = FOOT_CLEARANCE,
+) -> bool:
+    """True if two soles (x, y, yaw) come closer than ``clearance`` [m] (separating-axis test).
+
+    Each rectangle is grown by clearance/2, so False guarantees a gap of at least ``clearance``
+    along some separating axis of the rectangles.
+    """
+    g = 0.5 * clearance
+    r1 = sole_corners(*f1, length, width, g)
+    r2 = sole_corners(*f2, length, width, g)
+    for yaw in (f1[2], f2[2]):
+        for ax, ay in ((math.cos(yaw), math.sin(yaw)), (-math.sin(yaw), math.cos(yaw))):
+            p1 = [ax * px + ay * py for px, py in r1]
+            p2 = [ax * px + ay * py for px, py in r2]
+            if max(p1) < min(p2) or max(p2) < min(p1):
+                return False
+    return True
+
+
+def zmp_in_sole(
+    zx: float,
+    zy: float,
+    foot: tuple[float, float, float],
+    length: float,
+    width: float,
+    margin: float = 0.0,
+) -> bool:
+    """True if the point (zx, zy) [m] lies inside the sole of ``foot`` shrunk by ``margin`` [m]."""
+    x, y, yaw = foot
+    c, s = math.cos(yaw), math.sin(yaw)
+    dx, dy = zx - x, zy - y
+    u = c * dx + s * dy
+    v = -s * dx + c * dy
+    return abs(u) <= 0.5 * length - margin + 1e-12 and abs(v) <= 0.5 * width - margin + 1e-12

@@ -1,0 +1,202 @@
+"""Time segments of a walking pattern: LIP primitives and double-support COM shifts (field frame).
+
+A segment is fixed when it starts (at a primitive boundary) and can be evaluated in closed form at
+any time inside it: LIP primitives by eqs (3)-(4) (LIP_MATH §1), shifts by the rest-to-rest quintic
+of §2.2. Each segment also carries the two feet: the support foot stays, the swing foot lifts,
+travels (straight, or along an arc about the turn centre) and lands exactly on its foothold.
+"""
+
+from __future__ import annotations
+
+import math
+
+from sim.gait.frames import Frame
+from sim.gait.lip import minjerk
+
+Pose2 = tuple[float, float, float]
+
+
+def _wrap(a: float) -> float:
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+class Segment:
+    """One primitive or shift, evaluated at local time τ ∈ [0, T] [s]; all values field frame.
+
+    ``kind`` is 'lip' (constant real ZMP ``zmp``, initial COM ``c0``/``v0``) or 'shift' (quintic
+    from ``c0`` to ``c1`` at rest at both ends). ``swing`` names the moving foot or is None.
+    """
+
+    __slots__ = (
+        "phase", "kind", "t0", "T", "support", "zmp_desired", "c0", "v0", "zmp", "c1",
+        "left0", "left1", "right0", "right1", "swing", "height", "arc_center", "request_id",
+        "_tc", "_ex", "_ey", "_sw0", "_dyaw", "_lift", "nature",
+    )  # fmt: skip
+
+    def __init__(
+        self,
+        phase: str,
+        kind: str,
+        t0: float,
+        T: float,
+        support: str,
+        zmp_desired: tuple[float, float],
+        c0: tuple[float, float],
+        v0: tuple[float, float],
+        zmp: tuple[float, float],
+        c1: tuple[float, float],
+        left0: Pose2,
+        left1: Pose2,
+        right0: Pose2,
+        right1: Pose2,
+        swing: str | None,
+        height: float,
+        tc: float,
+        arc_center: tuple[float, float] | None = None,
+        request_id: int | None = None,
+        nature: str = "translate",
+    ) -> None:
+        if not (T > 0.0 and math.isfinite(T)):
+            raise ValueError(f"segment {phase}: duration must be finite and > 0, got {T!r}")
+        self.phase, self.kind, self.t0, self.T = phase, kind, t0, T
+        self.support, self.zmp_desired = support, zmp_desired
+        self.c0, self.v0, self.zmp, self.c1 = c0, v0, zmp, c1
+        self.left0, self.left1, self.right0, self.right1 = left0, left1, right0, right1
+        self.swing, self.height, self.arc_center = swing, height, arc_center
+        self.request_id, self.nature = request_id, nature
+        self._tc = tc
+        self._ex = c0[0] - zmp[0]
+        self._ey = c0[1] - zmp[1]
+        if swing is not None:
+            a, b = (left0, left1) if swing == "left" else (right0, right1)
+            self._sw0, self._dyaw = a, _wrap(b[2] - a[2])
+            self._lift = a != b
+        else:
+            self._sw0, self._dyaw, self._lift = left0, 0.0, False
+
+    @property
+    def t_end(self) -> float:
+        return self.t0 + self.T
+
+    def com(self, tau: float) -> tuple[float, float, float, float, float, float]:
+        """(x, y, vx, vy, zmp_x, zmp_y) at τ [s]: eqs (3)-(4), or the quintic with p = x − T_C²ẍ."""
+        if self.kind == "lip":
+            tc = self._tc
+            ch = math.cosh(tau / tc)
+            sh = math.sinh(tau / tc)
+            (vx, vy), (px, py) = self.v0, self.zmp
+            ex, ey = self._ex, self._ey
+            return (
+                ex * ch + tc * vx * sh + px,
+                ey * ch + tc * vy * sh + py,
+                ex * sh / tc + vx * ch,
+                ey * sh / tc + vy * ch,
+                px,
+                py,
+            )
+        T = self.T
+        s, ds, dds = minjerk(min(max(tau / T, 0.0), 1.0))
+        (x0, y0), (x1, y1) = self.c0, self.c1
+        dx, dy = x1 - x0, y1 - y0
+        k2 = self._tc * self._tc / (T * T)
+        return (
+            x0 + dx * s,
+            y0 + dy * s,
+            dx * ds / T,
+            dy * ds / T,
+            x0 + dx * (s - k2 * dds),
+            y0 + dy * (s - k2 * dds),
+        )
+
+    def end_state(self) -> tuple[float, float, float, float]:
+        """COM (x, y, vx, vy) at the end of the segment (closed form at τ = T)."""
+        x, y, vx, vy, _, _ = self.com(self.T)
+        return x, y, vx, vy
+
+    def feet(self, tau: float) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        """Left and right foot (x, y, z, yaw) at τ [s]; the swing foot lands exactly at τ = T."""
+        lf = (self.left0[0], self.left0[1], 0.0, self.left0[2])
+        rf = (self.right0[0], self.right0[1], 0.0, self.right0[2])
+        if self.swing is None or not self._lift:
+            return lf, rf
+        u = min(max(tau / self.T, 0.0), 1.0)
+        s = minjerk(u)[0]
+        a = self._sw0
+        b = self.left1 if self.swing == "left" else self.right1
+        if self.arc_center is not None:
+            cx, cy = self.arc_center
+            ang = self._dyaw * s
+            c, sn = math.cos(ang), math.sin(ang)
+            rx, ry = a[0] - cx, a[1] - cy
+            px, py = cx + c * rx - sn * ry, cy + sn * rx + c * ry
+        else:
+            px, py = a[0] + (b[0] - a[0]) * s, a[1] + (b[1] - a[1]) * s
+        z = self.height * math.sin(math.pi * u) ** 2
+        f = (px, py, z, a[2] + self._dyaw * s)
+        return (f, rf) if self.swing == "left" else (lf, f)
+
+
+def lip_segment(
+    frame: Frame,
+    phase: str,
+    t0: float,
+    T: float,
+    support_local: str,
+    zmp_desired: tuple[float, float],
+    c0: tuple[float, float],
+    v0: tuple[float, float],
+    zmp: tuple[float, float],
+    feet0: tuple[Pose2, Pose2],
+    feet1: tuple[Pose2, Pose2],
+    swing_local: str | None,
+    height: float,
+    tc: float,
+    arc_center: tuple[float, float] | None = None,
+    nature: str = "translate",
+) -> Segment:
+    """Build a LIP primitive from local-frame quantities (LIP_MATH §1: the dynamics are invariant
+    under rigid motions and reflections, so the closed form holds in the field frame)."""
+    return _make(
+        frame, phase, "lip", t0, T, support_local, zmp_desired, c0, v0, zmp, c0, feet0, feet1,
+        swing_local, height, tc, arc_center, nature,
+    )  # fmt: skip
+
+
+def shift_segment(
+    frame: Frame,
+    phase: str,
+    t0: float,
+    T: float,
+    c0: tuple[float, float],
+    c1: tuple[float, float],
+    feet: tuple[Pose2, Pose2],
+    tc: float,
+    nature: str = "translate",
+) -> Segment:
+    """Double-support rest-to-rest quintic shift of the COM from c0 to c1 (LIP_MATH §2.2, §3.4)."""
+    mid = (0.5 * (feet[0][0] + feet[1][0]), 0.5 * (feet[0][1] + feet[1][1]))
+    return _make(
+        frame, phase, "shift", t0, T, "double", mid, c0, (0.0, 0.0), c0, c1, feet, feet, None,
+        0.0, tc, None, nature,
+    )  # fmt: skip
+
+
+def _make(
+    frame: Frame, phase, kind, t0, T, support_local, zmp_desired, c0, v0, zmp, c1, feet0, feet1,
+    swing_local, height, tc, arc_center, nature,
+) -> Segment:  # fmt: skip
+    f = frame
+    l0, r0 = feet0
+    l1, r1 = feet1
+    # feet tuples are given as (left_local, right_local); a mirrored frame swaps the sides
+    L0, R0 = f.pose(l0), f.pose(r0)
+    L1, R1 = f.pose(l1), f.pose(r1)
+    support = f.side(support_local) if support_local != "double" else "double"
+    swing = f.side(swing_local) if swing_local is not None else None
+    if f.m < 0:
+        L0, R0, L1, R1 = R0, L0, R1, L1
+    return Segment(
+        phase, kind, t0, T, support, f.point(zmp_desired), f.point(c0), f.vec(v0), f.point(zmp),
+        f.point(c1), L0, L1, R0, R1, swing, height, tc,
+        None if arc_center is None else f.point(arc_center), None, nature,
+    )  # fmt: skip

@@ -1,0 +1,265 @@
+"""Translation walking pattern: start, cruise, halt, same-nature re-planning (LIP_MATH §2-3, §5).
+
+The pattern is planned in the standing-feet frame of the walk start (x forward, y left; the feet
+yaw stays constant during a translation). Primitive n has its support foot on foothold P(n) and
+swings the other foot from P(n−1) to P(n+1). Each primitive is fixed at its start from the actual
+COM state, so position and velocity are continuous at every boundary by construction.
+"""
+
+from __future__ import annotations
+
+import math
+
+from sim.gait.errors import InfeasibleStep
+from sim.gait.footsteps import EPS, nb_steps, translation_footholds
+from sim.gait.frames import Frame
+from sim.gait.lip import end_speed, optimal_zmp, steady_speed
+from sim.gait.params import GaitParams
+from sim.gait.segments import Segment, lip_segment, shift_segment
+
+#: Admissible duration range of the pre-step and last primitives [s] (LIP_MATH §2.4 fallback).
+T_MIN, T_MAX = 0.02, 0.30
+#: The real ZMP is kept this far inside the sole edges [m].
+ZMP_MARGIN = 0.005
+
+Point = tuple[float, float]
+
+
+def prestep_time(y0: float, y1: float, y2: float, T: float, tc: float) -> tuple[float, float]:
+    """Pre-step duration T(0) [s] and phase-3 lateral real ZMP [m] (eqs 13-15, fallback §2.4).
+
+    ``y0``, ``y1``, ``y2`` are the lateral footholds P(0), P(1), P(2) measured from the mid-line of
+    the standing feet. Returns (T0, y_P*(1)); y_P*(1) = y1 exactly when 0 < Th0 < 1, else T(0) is
+    clamped to [T_MIN, T_MAX] and eq (10) is re-solved for the real ZMP.
+    """
+    C, S = math.cosh(T / tc), math.sinh(T / tc)
+    th0 = -(0.5 * (y1 + y2) + (C - 1.0) * y1) / (S * y0)
+    if 0.0 < th0 < 1.0:
+        T0 = tc * math.atanh(th0)
+        if T_MIN <= T0 <= T_MAX:
+            return T0, y1
+    T0 = T_MIN if th0 <= math.tanh(T_MIN / tc) else T_MAX
+    yd = -(math.tanh(T0 / tc) / tc) * y0
+    return T0, (0.5 * (y1 + y2) - tc * S * yd) / (1.0 - C)
+
+
+class TranslationPattern:
+    """Re-entrant translation walk (d_fwd, d_sdw) [m] from standstill (LIP_MATH §3.5, §5).
+
+    Stages: 'start-shift' (phase 1) → 'pre-step' (phase 2) → 'step' primitives 1..M−1 (phase 3,
+    cruise, next-to-last) → 'last' → 'end-shift' → 'done'.
+    """
+
+    nature = "translate"
+
+    def __init__(
+        self, params: GaitParams, frame: Frame, d_fwd: float, d_sdw: float, step_time: float
+    ) -> None:
+        self.p = params
+        self.frame = frame
+        self.T = step_time
+        self.tc = params.tc
+        a = params.half_spacing
+        s = -1 if d_sdw < -EPS else 1
+        n0 = nb_steps(d_fwd, d_sdw, params.max_step_x, params.max_step_y)
+        for n in range(n0, n0 + 40, 2):
+            lx, ly = d_fwd / n, 2.0 * d_sdw / n
+            tail = translation_footholds((0.0, 0.0), s, n, lx, ly, a)
+            P = [(0.0, s * a), (0.0, -s * a), *tail]
+            T0, ys1 = prestep_time(P[0][1], P[1][1], P[2][1], step_time, self.tc)
+            if abs(ys1 - P[1][1]) <= 0.5 * params.sole_width - ZMP_MARGIN:
+                break
+        else:
+            raise InfeasibleStep(f"no feasible walk start for Translate({d_fwd}, {d_sdw})")
+        self.n_steps = n
+        self.P: list[Point] = P
+        self.sides = [("left" if (s > 0) == (i % 2 == 0) else "right") for i in range(len(P))]
+        self.T0, self.ys1 = T0, ys1
+        C0 = math.cosh(T0 / self.tc)
+        self.y_i0 = (C0 - 1.0) / C0 * P[0][1]  # eq (8)
+        self.stage = "start-shift"
+        self.k = 1
+        self.target = (d_fwd, d_sdw)  # final feet mid-point, walk frame
+        self.step_x = lx
+
+    # ------------------------------------------------------------------ geometry helpers
+    @property
+    def M(self) -> int:
+        return len(self.P) - 1
+
+    def _feet(self, left: Point, right: Point) -> tuple[tuple, tuple]:
+        return (left[0], left[1], 0.0), (right[0], right[1], 0.0)
+
+    def _landed(self, k: int) -> dict[str, Point]:
+        """Positions of both feet when the support of primitive k has landed."""
+        return {self.sides[k]: self.P[k], self.sides[k - 1]: self.P[k - 1]}
+
+    def _clamp(self, z: Point, foot: Point) -> Point:
+        hl = 0.5 * self.p.sole_length - ZMP_MARGIN
+        hw = 0.5 * self.p.sole_width - ZMP_MARGIN
+        return (
+            min(max(z[0], foot[0] - hl), foot[0] + hl),
+            min(max(z[1], foot[1] - hw), foot[1] + hw),
+        )
+
+    # ------------------------------------------------------------------ segment generation
+    def next_segment(self, state: tuple[float, float, float, float], t0: float) -> Segment | None:
+        """The segment starting at boundary time t0 [s] from the COM ``state`` (field frame)."""
+        f, p, tc = self.frame, self.p, self.tc
+        c = f.to_local((state[0], state[1]))
+        v = f.vec_to_local((state[2], state[3]))
+        if self.stage == "start-shift":
+            self.stage = "pre-step"
+            feet = self._feet(*self._lr(self._landed(1)))
+            return shift_segment(
+                f, "start-shift", t0, p.phase1_time, c, (c[0], self.y_i0), feet, tc
+            )
+        if self.stage == "pre-step":
+            self.stage = "step"
+            feet = self._feet(*self._lr(self._landed(1)))
+            lead = self.P[0]
+            return lip_segment(
+                f, "pre-step", t0, self.T0, self.sides[0], lead, c, v, (c[0], lead[1]), feet,
+                feet, None, 0.0, tc,
+            )  # fmt: skip
+        if self.stage == "step":
+            return self._step(c, v, t0)
+        if self.stage == "last":
+            return self._last(c, v, t0)
+        if self.stage == "end-shift":
+            self.stage = "done"
+            M = self.M
+            feet = self._feet(*self._lr(self._landed(M)))
+            mid = (0.5 * (self.P[M][0] + self.P[M - 1][0]), 0.5 * (self.P[M][1] + self.P[M - 1][1]))
+            return shift_segment(f, "end-shift", t0, p.phase1_time, c, mid, feet, tc)
+        return None
+
+    def _lr(self, d: dict[str, Point]) -> tuple[Point, Point]:
+        return d["left"], d["right"]
+
+    def _step(self, c: Point, v: Point, t0: float) -> Segment:
+        k, P, T, tc, p = self.k, self.P, self.T, self.tc, self.p
+        sup, prev, nxt = P[k], P[k - 1], P[k + 1]
+        xd = 0.5 * (sup[0] + nxt[0])
+        vxd = steady_speed(nxt[0] - sup[0], T, tc)
+        zx = optimal_zmp(c[0], v[0], xd, vxd, T, tc, p.alpha, p.beta)
+        if k == 1:
+            zy = self.ys1
+        else:
+            yd = 0.5 * (sup[1] + nxt[1])
+            vyd = end_speed(nxt[1] - sup[1], sup[1] - prev[1], T, tc)
+            zy = optimal_zmp(c[1], v[1], yd, vyd, T, tc, p.alpha, p.beta)
+        z = self._clamp((zx, zy), sup)
+        before = self._landed(k)
+        after = dict(before)
+        after[self.sides[k - 1]] = nxt
+        phase = "first-step" if k == 1 else ("closing-step" if k + 1 == self.M else "step")
+        seg = lip_segment(
+            self.frame, phase, t0, T, self.sides[k], sup, c, v, z,
+            self._feet(*self._lr(before)), self._feet(*self._lr(after)), self.sides[k - 1],
+            p.swing_height, tc,
+        )  # fmt: skip
+        self.k += 1
+        if self.k == self.M:
+            self.stage = "last"
+        return seg
+
+    def _last(self, c: Point, v: Point, t0: float) -> Segment:
+        """Last primitive (LIP_MATH §3.4 item 2): single support on the closing foot; COM stops."""
+        M, tc = self.M, self.tc
+        q = self.P[M]
+        dy = q[1] - c[1]
+        th = tc * v[1] / dy if abs(dy) > 1e-9 else 2.0
+        if 0.0 < th < 1.0 and T_MIN <= tc * math.atanh(th) <= T_MAX:
+            TL = tc * math.atanh(th)
+            yq = q[1]
+        else:  # out of the domain: fixed duration, ZMP that stops the lateral motion
+            TL = min(max(0.5 * self.T, T_MIN), T_MAX)
+            yq = c[1] + tc * v[1] / math.tanh(TL / tc)
+        xq = c[0] + tc * v[0] / math.tanh(TL / tc)
+        z = self._clamp((xq, yq), q)
+        feet = self._feet(*self._lr(self._landed(M)))
+        self.stage = "end-shift"
+        return lip_segment(
+            self.frame, "last-step", t0, TL, self.sides[M], q, c, v, z, feet, feet, None, 0.0, tc
+        )
+
+    # ------------------------------------------------------------------ re-entrance (§5)
+    def can_replan(self) -> bool:
+        """True at boundaries where a new plan may start (before a cruise/next-to-last step)."""
+        return self.stage == "step" and self.k >= 2
+
+    def replan(self, target: Point | None, step_time: float | None = None) -> None:
+        """Re-plan from this boundary towards the final feet mid-point ``target`` (walk frame).
+
+        ``None`` halts: the swing foot closes parallel to the support foot (LIP_MATH §3.4).
+        A reversal of the longitudinal direction, or a lateral target on the side of the support
+        foot, first closes the feet on the spot; the other foot then leads (LIP_MATH §5 table).
+        """
+        if not self.can_replan():
+            raise RuntimeError("replan outside a stepping boundary")
+        a = self.p.half_spacing
+        k = self.k
+        S, W = self.P[k], self.P[k - 1]
+        sig = 1 if self.sides[k] == "left" else -1
+        O = (S[0], S[1] - sig * a)
+        if step_time is not None:
+            self.T = step_time
+        head = self.P[: k + 1]
+        sides = self.sides[: k + 1]
+        other = self.sides[k - 1]
+        if target is None:
+            D = (0.0, 0.0)
+        else:
+            D = (target[0] - O[0], target[1] - O[1])
+        if abs(D[0]) <= EPS and abs(D[1]) <= EPS:
+            self.P = [*head, (O[0], O[1] - sig * a)]
+            self.sides = [*sides, other]
+            self.target = O
+            return
+        s = -sig
+        last_dx = S[0] - W[0]
+        onspot = (abs(D[1]) > EPS and D[1] * s < 0.0) or (
+            abs(last_dx) > EPS and last_dx * D[0] < 0.0
+        )
+        if onspot:
+            head = [*head, (O[0], O[1] + s * a)]
+            sides = [*sides, other]
+            s = sig
+        n = nb_steps(D[0], D[1], self.p.max_step_x, self.p.max_step_y)
+        lx, ly = D[0] / n, 2.0 * D[1] / n
+        tail = translation_footholds(O, s, n, lx, ly, a)
+        lead = "left" if s > 0 else "right"
+        trail = "right" if s > 0 else "left"
+        tail_sides = [lead if (i % 2 == 0) else trail for i in range(len(tail))]
+        self.P = [*head, *tail]
+        self.sides = [*sides, *tail_sides]
+        self.target = (O[0] + n * lx, O[1] + 0.5 * n * ly)
+        self.n_steps = n
+        self.step_x = lx
+
+    # ------------------------------------------------------------------ bookkeeping
+    def planned(self, t_boundary: float) -> list[tuple[str, Point, float]]:
+        """Future footholds not yet landed: (local side, local point, estimated landing time)."""
+        out = []
+        if self.stage in ("start-shift", "pre-step"):
+            t = t_boundary + (self.p.phase1_time if self.stage == "start-shift" else 0.0) + self.T0
+            first = 2
+        elif self.stage == "step":
+            t, first = t_boundary, self.k + 1
+        else:
+            return out
+        for i in range(first, len(self.P)):
+            t += self.T
+            out.append((self.sides[i], self.P[i], t))
+        return out
+
+    def landed_foot(self, seg: Segment) -> None:
+        """Hook called by the engine when a swing segment ends (nothing to do: plan is static)."""
+
+    @property
+    def halting(self) -> bool:
+        """True once the closing foot lands next or later (requests then wait for STAND)."""
+        return self.stage in ("last", "end-shift", "done") or (
+            self.stage == "step" and self.k + 1 >= self.M
+        )
