@@ -1,0 +1,240 @@
+"""The browser playground: a viser server, one Session, a 50 Hz scene loop.
+
+``serve()`` starts viser (127.0.0.1 by default; a busy port moves to the next), a ``Session`` of the
+chosen scenario with its ticking thread, and a loop that poses the scene from the latest telemetry
+snapshot at 50 Hz (plots and text panels at 10 Hz). Every user action goes through
+``app.ui.handlers`` into ``Session.submit``; nothing here touches the engine or PyBullet.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from collections import deque
+from typing import Any
+
+import numpy as np
+import viser
+
+from app.commands import Command
+from app.scenario import DEFAULT_SCENARIO, list_scenarios
+from app.session import Session
+from app.telemetry import Telemetry
+from app.ui import handlers as h
+from app.ui.gui import PlaygroundGui
+from app.ui.plots import LivePlots
+from app.ui.scene import PlaygroundScene, field_bounds, field_geometry
+from sim.gait.params import GaitParams
+
+log = logging.getLogger(__name__)
+
+SCENE_RATE_HZ = 50.0
+PANEL_EVERY = 5  # plots and text panels every 5th frame: 10 Hz
+DRAG_INTERVAL = 0.05  # [s] at most 20 SetTarget/MoveObstacle commands a second while dragging
+#: Follow camera: offset [m] from the robot to the camera when following starts.
+FOLLOW_OFFSET = np.array([-2.2, -2.2, 1.6])
+
+
+class PlaygroundServer:
+    """A running playground: ``.url``, ``.session``, ``.viser``, ``.stop()``."""
+
+    def __init__(
+        self,
+        host: str = "127.0.0.1",
+        port: int = 8080,
+        scenario: str | None = None,
+        mode: str | None = None,
+    ) -> None:
+        self.session = Session.from_name(scenario or DEFAULT_SCENARIO, mode=mode)
+        self.viser = viser.ViserServer(host=host, port=port, label="Humanoid playground")
+        self.viser.gui.configure_theme(control_width="large", dark_mode=False)
+        self.url = f"http://{host}:{self.viser.get_port()}"
+        self._stop = threading.Event()
+        self._target_throttle = h.DragThrottle(DRAG_INTERVAL)
+        self._obstacle_throttle = h.DragThrottle(DRAG_INTERVAL)
+        self._throttle_lock = threading.Lock()
+        self._follow: dict[int, Any] = {}
+        self.frame_times: deque[float] = deque(maxlen=500)
+        self.frame_durations: deque[float] = deque(maxlen=500)
+        self.frames = 0
+
+        tel = self.session.snapshot()
+        self._field_kind = tel.field_kind
+        self._scenario = tel.scenario
+        self.scene = PlaygroundScene(
+            self.viser,
+            field_geometry(self.session.field),
+            on_target=self._on_target,
+            on_obstacle=self._on_obstacle,
+        )
+        self.gui = PlaygroundGui(
+            self.viser,
+            submit=self.submit,
+            snapshot=self.session.snapshot,
+            bounds=self.bounds,
+            gait_base=self.gait_base,
+            scenarios=list_scenarios(),
+            scenario=tel.scenario,
+            selected_obstacle=lambda: self.scene.selected_obstacle,
+        )
+        with self.viser.gui.add_folder("Plots"):
+            self.plots = LivePlots(self.viser)
+        self.viser.on_client_connect(self._on_connect)
+        self.viser.on_client_disconnect(lambda c: self._follow.pop(c.client_id, None))
+
+        self.session.start()
+        self._loop = threading.Thread(target=self._run, name="playground-scene", daemon=True)
+        self._loop.start()
+
+    # ----------------------------------------------------------------- session access
+    def submit(self, cmd: Command) -> None:
+        """Put ``cmd`` on the session's queue (the only way the UI changes anything)."""
+        self.session.submit(cmd)
+
+    def bounds(self) -> h.Bounds:
+        """Where a target or obstacle may be placed on the current field."""
+        return field_bounds(self.session.field)
+
+    def gait_base(self) -> GaitParams:
+        """The gait parameters the sliders start from (the session's current ones)."""
+        return self.session.params
+
+    # ----------------------------------------------------------------- gizmo callbacks
+    def _on_target(self, phase: str, position: np.ndarray, wxyz: np.ndarray) -> None:
+        run = self.gui.guarded(lambda _e: self._target_command(phase, position, wxyz))
+        run(None)
+
+    def _target_command(self, phase: str, position: np.ndarray, wxyz: np.ndarray) -> Command | None:
+        if phase == "start":
+            return None
+        tel = self.session.snapshot()
+        cmd = h.target_command(position, wxyz, self.bounds(), tel.obstacles)
+        now = time.monotonic()
+        with self._throttle_lock:
+            if phase == "end":
+                return self._target_throttle.release(cmd, now)
+            if not self.gui.auto_replan.value:
+                return None  # without auto-replan the target moves on release only
+            return self._target_throttle.offer(cmd, now)
+
+    def _on_obstacle(self, index: int, phase: str, position: np.ndarray) -> None:
+        run = self.gui.guarded(lambda _e: self._obstacle_command(index, phase, position))
+        run(None)
+
+    def _obstacle_command(self, index: int, phase: str, position: np.ndarray) -> Command | None:
+        if phase == "start":
+            return None
+        tel = self.session.snapshot()
+        cmd = h.move_obstacle_command(index, position, len(tel.obstacles), self.bounds())
+        now = time.monotonic()
+        with self._throttle_lock:
+            if phase == "end":
+                return self._obstacle_throttle.release(cmd, now)
+            if not self.gui.auto_replan.value:
+                return None
+            return self._obstacle_throttle.offer(cmd, now)
+
+    # ----------------------------------------------------------------- clients
+    def _on_connect(self, client: viser.ClientHandle) -> None:
+        tel = self.session.snapshot()
+        p = np.asarray(tel.base_position, dtype=float)
+        client.camera.look_at = (p[0], p[1], 0.2)
+        client.camera.position = tuple(p + FOLLOW_OFFSET)
+        client.camera.up_direction = (0.0, 0.0, 1.0)
+        box = client.gui.add_checkbox("Follow camera", False, hint="this tab only")
+        self._follow[client.client_id] = box
+
+    def _follow_cameras(self, tel: Telemetry) -> None:
+        p = np.asarray(tel.base_position, dtype=float)
+        look = np.array([p[0], p[1], 0.2])
+        for cid, client in self.viser.get_clients().items():
+            box = self._follow.get(cid)
+            if box is None or not box.value:
+                continue
+            cam = client.camera
+            offset = np.asarray(cam.position) - np.asarray(cam.look_at)
+            if not np.all(np.isfinite(offset)) or np.linalg.norm(offset) < 0.3:
+                offset = FOLLOW_OFFSET
+            with client.atomic():
+                cam.look_at = tuple(look)
+                cam.position = tuple(look + offset)
+
+    # ----------------------------------------------------------------- the loop
+    def _frame(self, panels: bool) -> None:
+        tel = self.session.snapshot()
+        if tel.field_kind != self._field_kind:
+            self.scene.rebuild_field(field_geometry(self.session.field))
+            self._field_kind = tel.field_kind
+        with self.viser.atomic():
+            self.scene.update(tel)
+        now = time.monotonic()
+        with self._throttle_lock:
+            pending = [t.flush(now) for t in (self._target_throttle, self._obstacle_throttle)]
+        for cmd in pending:
+            if cmd is not None:
+                self.submit(cmd)
+        if panels:
+            if tel.scenario != self._scenario:
+                self._scenario = tel.scenario
+                self.gui.sync_controls(tel, gait=self.gait_base())
+            else:
+                self.gui.sync_controls(tel)
+            self.gui.update(tel)
+            self.plots.update(tel.history)
+            self._follow_cameras(tel)
+
+    def _run(self) -> None:
+        period = 1.0 / SCENE_RATE_HZ
+        next_t = time.monotonic()
+        while not self._stop.is_set():
+            t0 = time.perf_counter()
+            try:
+                self._frame(panels=self.frames % PANEL_EVERY == 0)
+            except Exception:  # noqa: BLE001 - a bad frame must not end the loop
+                log.exception("scene update failed")
+            self.frames += 1
+            self.frame_durations.append(time.perf_counter() - t0)
+            self.frame_times.append(time.monotonic())
+            next_t += period
+            delay = next_t - time.monotonic()
+            if delay > 0:
+                self._stop.wait(delay)
+            else:
+                next_t = time.monotonic()
+
+    def scene_rate(self, window: float = 2.0) -> float:
+        """Measured scene update rate [Hz] over the last ``window`` [s]."""
+        times = [t for t in list(self.frame_times) if t >= time.monotonic() - window]
+        if len(times) < 2:
+            return 0.0
+        return (len(times) - 1) / (times[-1] - times[0])
+
+    def stop(self) -> None:
+        """Stop the scene loop, the session and the viser server."""
+        self._stop.set()
+        self._loop.join(timeout=2.0)
+        self.session.stop()
+        self.viser.stop()
+
+
+def serve(
+    host: str = "127.0.0.1",
+    port: int = 8080,
+    scenario: str | None = None,
+    mode: str | None = None,
+    block: bool = True,
+) -> PlaygroundServer:
+    """Start the playground and print its URL; with ``block`` run until Ctrl-C."""
+    server = PlaygroundServer(host=host, port=port, scenario=scenario, mode=mode)
+    print(f"playground: {server.url}  (scenario {server.session.snapshot().scenario})")
+    if not block:
+        return server
+    try:
+        while True:
+            time.sleep(1.0)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        server.stop()
+    return server
