@@ -1,0 +1,91 @@
+"""Runner figures (matplotlib, Agg): the field view and COM/ZMP/COP against time."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.patches import Circle, Polygon  # noqa: E402
+
+LEFT_COLOUR, RIGHT_COLOUR = "tab:blue", "tab:red"
+
+
+def _sole(ax, x: float, y: float, yaw: float, length: float, width: float, colour: str) -> None:
+    c, s = math.cos(yaw), math.sin(yaw)
+    hl, hw = length / 2, width / 2
+    pts = [(x + c * u - s * v, y + s * u + c * v) for u, v in ((hl, hw), (-hl, hw), (-hl, -hw),
+                                                            (hl, -hw))]  # fmt: skip
+    ax.add_patch(Polygon(pts, closed=True, fill=False, edgecolor=colour, linewidth=0.7))
+
+
+def field_figure(path: Path, sc, session, traj: np.ndarray, paths, footsteps) -> None:
+    """Top view: obstacles, every plan, footprints, COM, desired and LIP ZMPs, measured COP."""
+    fig, ax = plt.subplots(figsize=(9, 6.5))
+    for seg in session.field.lines():
+        ax.plot(seg[:, 0], seg[:, 1], color="0.75", linewidth=0.8, zorder=0)
+    for o in session.obstacles:
+        if o.kind == "disc":
+            ax.add_patch(Circle((o.x, o.y), o.radius, color="orange" if o.is_ball else "0.4"))
+        else:
+            c, s = math.cos(o.yaw), math.sin(o.yaw)
+            hx, hy = o.size_x / 2, o.size_y / 2
+            pts = [(o.x + c * u - s * v, o.y + s * u + c * v)
+                   for u, v in ((hx, hy), (-hx, hy), (-hx, -hy), (hx, -hy))]  # fmt: skip
+            ax.add_patch(Polygon(pts, closed=True, color="0.4"))
+    for i, wp in enumerate(paths):
+        ax.plot(wp[:, 0], wp[:, 1], "--", color="tab:green", linewidth=1.0, alpha=0.4 + 0.6 * (
+            i == len(paths) - 1), label="plan" if i == len(paths) - 1 else None)  # fmt: skip
+    p = session.params
+    for f in footsteps:
+        _sole(ax, f.x, f.y, f.yaw, p.sole_length, p.sole_width,
+              LEFT_COLOUR if f.side == "left" else RIGHT_COLOUR)  # fmt: skip
+    if len(traj):
+        ax.plot(traj[:, 4], traj[:, 5], color="k", linewidth=1.0, label="COM (measured)")
+        ax.plot(traj[:, 9], traj[:, 10], ".", color="tab:purple", markersize=2,
+                label="desired ZMP")  # fmt: skip
+        ax.plot(traj[:, 11], traj[:, 12], color="tab:cyan", linewidth=0.7, label="LIP ZMP")
+        ax.plot(traj[:, 13], traj[:, 14], ".", color="tab:olive", markersize=1.5,
+                label="measured COP")  # fmt: skip
+    g = session.target
+    ax.annotate("", xy=(g[0] + 0.3 * math.cos(g[2]), g[1] + 0.3 * math.sin(g[2])),
+                xytext=(g[0], g[1]), arrowprops={"arrowstyle": "->", "color": "tab:green"})
+    pts = np.vstack([traj[:, 1:3]] + [w[:, :2] for w in paths]) if len(traj) else np.zeros((1, 2))
+    lo, hi = pts.min(axis=0) - 0.6, pts.max(axis=0) + 0.6
+    span = max(hi - lo)
+    mid = (lo + hi) / 2
+    ax.set_xlim(mid[0] - span / 2, mid[0] + span / 2)
+    ax.set_ylim(mid[1] - span / 2 * 0.75, mid[1] + span / 2 * 0.75)
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_title(f"{sc.name} ({session.mode}): path, footprints (L blue, R red), COM, ZMPs, COP")
+    ax.legend(loc="best", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def time_figure(path: Path, sc, traj: np.ndarray, support: list[str]) -> None:
+    """COM, desired ZMP, LIP ZMP and measured COP against time, x and y."""
+    fig, axes = plt.subplots(2, 1, figsize=(10, 6), sharex=True)
+    t = traj[:, 0] if len(traj) else np.zeros(0)
+    for ax, k, name in ((axes[0], 0, "x"), (axes[1], 1, "y")):
+        if len(traj):
+            ax.plot(t, traj[:, 7 + k], color="k", label=f"COM {name} (LIP)")
+            ax.plot(t, traj[:, 4 + k], color="0.5", linewidth=0.8, label=f"COM {name} (measured)")
+            ax.step(t, traj[:, 9 + k], where="post", color="tab:purple", label="desired ZMP")
+            ax.plot(t, traj[:, 11 + k], color="tab:cyan", label="LIP ZMP")
+            ax.plot(t, traj[:, 13 + k], ".", color="tab:olive", markersize=1.5, label="COP")
+        ax.set_ylabel(f"{name} [m]")
+        ax.grid(alpha=0.3)
+        ax.legend(loc="best", fontsize=7, ncol=3)
+    axes[1].set_xlabel("t [s]")
+    axes[0].set_title(f"{sc.name}: COM, ZMPs and COP")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
