@@ -151,8 +151,8 @@ def test_field_bounds_follow_planner_field() -> None:
     from app.ui.scene import field_bounds, field_geometry
 
     f = Field.spl()
-    b = field_bounds(f, robot_radius=0.2)
-    assert (b.x_min, b.x_max, b.y_min, b.y_max) == pytest.approx((-5.0, 5.0, -3.5, 3.5))
+    b = field_bounds(f)
+    assert (b.x_min, b.x_max, b.y_min, b.y_max) == pytest.approx((-4.5, 4.5, -3.0, 3.0))
     g = field_geometry(f)
     assert g.half_length == 4.5 and len(g.goals) == 2
     assert g.segments.shape[1:] == (2, 2)

@@ -23,7 +23,7 @@ import viser
 from viser.extras import ViserUrdf
 
 from app.telemetry import ObstacleView, Telemetry
-from app.ui.handlers import ROBOT_OBSTACLE_RADIUS, Bounds, wxyz_from_yaw
+from app.ui.handlers import Bounds, wxyz_from_yaw
 from app.ui.plots import COLORS as PLOT_COLORS
 from planner.field import Field
 from sim.gait.types import Footstep
@@ -115,10 +115,11 @@ def field_geometry(field: Field) -> FieldGeometry:
     )
 
 
-def field_bounds(field: Field, robot_radius: float = ROBOT_OBSTACLE_RADIUS) -> Bounds:
-    """Where the robot's centre (and so a target) may be: the planning area shrunk by the
-    robot's radius [m] (``Field.bounds``)."""
-    return Bounds(*field.bounds(margin=robot_radius))
+def field_bounds(field: Field) -> Bounds:
+    """Where a target or an obstacle may be placed: inside the field lines [m] (the session
+    refuses points beyond them as "off the field")."""
+    hx, hy = 0.5 * field.length, 0.5 * field.width
+    return Bounds(-hx, hx, -hy, hy)
 
 
 def _circle_segments(cx: float, cy: float, r: float, n: int = 64) -> np.ndarray:
