@@ -200,6 +200,11 @@ class WalkEngine:
         return (0.5 * (lf[0] + rf[0]), 0.5 * (lf[1] + rf[1]), lf[3] + 0.5 * d)
 
     @property
+    def segment(self) -> Segment | None:
+        """The primitive or shift being executed (read-only diagnostics; None when standing)."""
+        return self._seg
+
+    @property
     def com_state(self) -> tuple[float, float, float, float]:
         """COM (x, y, vx, vy) at the last sample [m, m/s]."""
         return self._last_com
@@ -382,7 +387,8 @@ class WalkEngine:
         if self._active is not None and self._active != self._pending:
             self._end(self._active, "finished", tb)
         if self._pending is not None and isinstance(self._log[self._pending].request, Stop):
-            self._activate(self._pending, tb)
+            here = self.pose
+            self._activate(self._pending, tb, t_motion=tb, ref_pose=here, target_pose=here)
             self._end(self._pending, "finished", tb)
             self._pending = None
 

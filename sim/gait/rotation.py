@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from sim.gait.errors import InfeasibleStep
 from sim.gait.footsteps import FOOT_CLEARANCE, soles_overlap
 from sim.gait.frames import Frame
+from sim.gait.lip import lip_state, optimal_zmp
 from sim.gait.params import GaitParams
 from sim.gait.segments import Segment, lip_segment, shift_segment
 from sim.gait.translation import T_MAX, T_MIN, ZMP_MARGIN
@@ -179,6 +180,10 @@ class RotationPattern:
         self.k = 1
         self.zmp = plan.zmp1
         self.M = len(self.P) - 1
+        z = plan.zmp1
+        x1, vx1 = lip_state(0.0, 0.0, z[0], T, self.tc)
+        y1, vy1 = lip_state(0.0, plan.ydot, z[1], T, self.tc)
+        self._end1 = ((x1, y1), (vx1, vy1))
 
     def _pose(self, i: int) -> tuple[float, float, float]:
         return (self.P[i][0], self.P[i][1], self.yaws[i])
@@ -196,7 +201,7 @@ class RotationPattern:
         if self.stage == "start-shift":
             self.stage = "pre-step"
             return shift_segment(
-                f, "start-shift", t0, p.phase1_time, c, (c[0], plan.y_i0), self._feet(1), tc,
+                f, "turn-start-shift", t0, p.phase1_time, c, (c[0], plan.y_i0), self._feet(1), tc,
                 "rotate",
             )  # fmt: skip
         if self.stage == "pre-step":
@@ -204,13 +209,13 @@ class RotationPattern:
             L0 = self.P[0]
             feet = self._feet(1)
             return lip_segment(
-                f, "pre-step", t0, plan.T0, "left", L0, c, v, (c[0], L0[1]), feet, feet, None,
+                f, "turn-pre-step", t0, plan.T0, "left", L0, c, v, (c[0], L0[1]), feet, feet, None,
                 0.0, tc, None, "rotate",
             )  # fmt: skip
         if self.stage == "step":
             k = self.k
             if k >= 2:
-                self.zmp = reflect_bisector(self.zmp, self.P[k - 1], self.P[k])
+                self.zmp = self._feedback_zmp(k, c, v)
             seg = lip_segment(
                 f, "turn-step", t0, self.T, self.sides[k], self.P[k], c, v, self.zmp,
                 self._feet(k), self._feet(k, k + 1), self.sides[k - 1], p.swing_height, tc,
@@ -225,17 +230,44 @@ class RotationPattern:
             k = self.k
             q = self.P[k]
             feet = self._feet(k)
+            # = the follower ankle in exact arithmetic (§4.5 item 4); solving v(T0) = 0 per axis
+            # removes the rounding accumulated by the mirror rule over many primitives
+            g = tc / math.tanh(plan.T0 / tc)
+            z = (c[0] + g * v[0], c[1] + g * v[1])
             return lip_segment(
-                f, "last-step", t0, plan.T0, self.sides[k], q, c, v, q, feet, feet, None, 0.0,
+                f, "turn-last-step", t0, plan.T0, self.sides[k], q, c, v, z, feet, feet, None, 0.0,
                 tc, None, "rotate",
             )  # fmt: skip
         if self.stage == "end-shift":
             self.stage = "done"
             k = self.k
             mid = (0.5 * (self.P[k][0] + self.P[k - 1][0]), 0.5 * (self.P[k][1] + self.P[k - 1][1]))
-            return shift_segment(f, "end-shift", t0, p.phase1_time, c, mid, self._feet(k), tc,
+            return shift_segment(f, "turn-end-shift", t0, p.phase1_time, c, mid, self._feet(k), tc,
                                  "rotate")  # fmt: skip
         return None
+
+    def _nominal_end(self, k: int) -> tuple[Point, Point]:
+        """Ideal COM state at the end of primitive k: the start (k even) or end (k odd) of
+        primitive 1 rotated by ⌊k/2⌋θ about C (LIP_MATH §4.5, consequence 2)."""
+        j = k // 2
+        pos, vel = ((0.0, 0.0), (0.0, self.plan.ydot)) if k % 2 == 0 else self._end1
+        ang = j * self.plan.theta
+        cs, sn = math.cos(ang), math.sin(ang)
+        return _rot(pos, self.center, ang), (cs * vel[0] - sn * vel[1], sn * vel[0] + cs * vel[1])
+
+    def _feedback_zmp(self, k: int, c: Point, v: Point) -> Point:
+        """Real ZMP of primitive k ≥ 2: eq (17) per axis towards the ideal end state.
+
+        From the ideal start state this is exactly σ_{k−1}(P*(k−1)), the corrected mirror rule
+        (§4.5); from the actual state it also cancels the rounding errors that the unstable
+        pendulum would otherwise amplify by e^{T/T_C} per primitive.
+        """
+        pos, vel = self._nominal_end(k)
+        p, T, tc = self.p, self.T, self.tc
+        return (
+            optimal_zmp(c[0], v[0], pos[0], vel[0], T, tc, p.alpha, p.beta),
+            optimal_zmp(c[1], v[1], pos[1], vel[1], T, tc, p.alpha, p.beta),
+        )
 
     def can_halt(self) -> bool:
         """At a parallel-feet boundary (the follower just landed) the turn can stop (§5 table)."""
