@@ -327,7 +327,7 @@ def parse_scenario(text: str, path: str = "<string>", name: str | None = None) -
         replan_heading_deg=pr.get("replan_heading_deg", float, d.replan_heading_deg, positive=True),
         seed=pr.get("seed", int, d.seed),
     )
-    from planner import PLANNERS  # late import: planner pulls in OMPL
+    from planner.ompl_planner import PLANNERS  # late import: planner pulls in OMPL
 
     if planner.name not in PLANNERS:
         raise pr.fail("name", f"unknown planner {planner.name!r}; one of {', '.join(PLANNERS)}")
