@@ -10,7 +10,15 @@ import pytest
 import viser
 from viser import TransformControlsEvent
 
-from app.commands import AddObstacle, Command, MoveObstacle, Play, SetGait, SetTarget
+from app.commands import (
+    AddObstacle,
+    Command,
+    MoveObstacle,
+    Play,
+    SetGait,
+    SetPlanner,
+    SetTarget,
+)
 from app.telemetry import ObstacleView, Telemetry
 from app.ui import handlers as h
 from app.ui.gui import PlaygroundGui
@@ -197,6 +205,11 @@ def test_sync_controls_does_not_echo_commands(server: viser.ViserServer) -> None
     assert gui.planner.value == "BIT*" and gui.mode.value == "physics"
     assert gui.speed.value == "×4" and gui.scenario.value == "slalom"
     assert gui.gait["T_st [s]"].value == pytest.approx(0.3)
+    # The user picks another planner; until the session applies it, a sync must not revert it.
+    gui.planner.value = "PRM*"
+    gui.sync_controls(make_telemetry(planner_name="BIT*", mode="physics", speed_factor=4.0))
+    assert gui.planner.value == "PRM*"
+    assert rec.commands == [SetPlanner(name="PRM*")]
 
 
 def test_scene_follows_telemetry_and_footprints_grow_without_rebuilds(

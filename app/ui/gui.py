@@ -137,6 +137,7 @@ class PlaygroundGui:
         self._sync = threading.local()
         self._last_status = ""
         self._last_requests = ""
+        self._seen: dict[str, Any] = {}
         tel = snapshot()
         gui = server.gui
 
@@ -262,20 +263,30 @@ class PlaygroundGui:
             self._sync.active = False
 
     def sync_controls(self, tel: Telemetry, gait: GaitParams | None = None) -> None:
-        """Bring the controls in line with the session without submitting anything."""
-        self._set_quietly(self.mode, tel.mode)
-        self._set_quietly(self.speed, speed_label(tel.speed_factor))
+        """Bring the controls in line with the session without submitting anything.
+
+        A control is set only when the session's value changed since the last sync, so a value
+        the user just chose is not reverted while its command waits on the session's queue.
+        """
+        wanted: dict[str, tuple[Any, Any]] = {
+            "mode": (self.mode, tel.mode),
+            "speed": (self.speed, speed_label(tel.speed_factor)),
+            "time_limit": (self.time_limit, _clip(tel.planner_time_limit, 0.05, 2.0)),
+            "clearance": (self.clearance, _clip(tel.clearance, 0.0, 0.5)),
+            "auto_replan": (self.auto_replan, bool(tel.auto_replan)),
+        }
         if tel.planner_name in h.PLANNERS:
-            self._set_quietly(self.planner, tel.planner_name)
-        self._set_quietly(self.time_limit, _clip(tel.planner_time_limit, 0.05, 2.0))
-        self._set_quietly(self.clearance, _clip(tel.clearance, 0.0, 0.5))
-        self._set_quietly(self.auto_replan, bool(tel.auto_replan))
+            wanted["planner"] = (self.planner, tel.planner_name)
         if tel.scenario in self.scenario.options:
-            self._set_quietly(self.scenario, tel.scenario)
+            wanted["scenario"] = (self.scenario, tel.scenario)
         if gait is not None:
             for label, v in h.gait_slider_values(gait).items():
                 lo, hi = h.GAIT_SLIDERS[label][1:3]
-                self._set_quietly(self.gait[label], _clip(v, lo, hi))
+                wanted[label] = (self.gait[label], _clip(v, lo, hi))
+        for key, (handle, value) in wanted.items():
+            if self._seen.get(key) != value:
+                self._set_quietly(handle, value)
+                self._seen[key] = value
 
     def update(self, tel: Telemetry) -> None:
         """Refresh the text panels (content is sent only when it changed)."""
