@@ -1,0 +1,52 @@
+"""Planar geometry of the support: sole rectangles, convex hull, point-in-polygon."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from sim.robot.model import SOLE_SIZE
+
+_HALF = np.array([0.5 * SOLE_SIZE[0], 0.5 * SOLE_SIZE[1]])
+_CORNERS = np.array([[1.0, 1.0], [-1.0, 1.0], [-1.0, -1.0], [1.0, -1.0]]) * _HALF
+
+
+def sole_corners(x: float, y: float, yaw: float) -> np.ndarray:
+    """(4, 2) corners [m] of a sole centred on the ankle (x, y) with heading ``yaw`` [rad]."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    rot = np.array([[c, -s], [s, c]])
+    return _CORNERS @ rot.T + np.array([x, y])
+
+
+def convex_hull(points: np.ndarray) -> np.ndarray:
+    """Convex hull (K, 2) of ``points`` (N, 2), anticlockwise, Andrew's monotone chain."""
+    pts = np.unique(np.asarray(points, dtype=float).reshape(-1, 2), axis=0)
+    if len(pts) <= 2:
+        return pts
+
+    def cross(o: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
+        return float((a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0]))
+
+    lower: list[np.ndarray] = []
+    for p in pts:
+        while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= 0.0:
+            lower.pop()
+        lower.append(p)
+    upper: list[np.ndarray] = []
+    for p in pts[::-1]:
+        while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= 0.0:
+            upper.pop()
+        upper.append(p)
+    return np.array(lower[:-1] + upper[:-1])
+
+
+def signed_distance_inside(polygon: np.ndarray, point: np.ndarray) -> float:
+    """Distance [m] from ``point`` to the boundary of convex anticlockwise ``polygon`` (K ≥ 3),
+    positive inside, negative outside (the most violated edge). NaN point gives NaN."""
+    p = np.asarray(point, dtype=float)
+    if not np.all(np.isfinite(p)) or len(polygon) < 3:
+        return float("nan")
+    a = polygon
+    b = np.roll(polygon, -1, axis=0)
+    e = b - a
+    n = np.stack([-e[:, 1], e[:, 0]], axis=1) / np.linalg.norm(e, axis=1)[:, None]
+    return float(np.min(np.sum((p - a) * n, axis=1)))

@@ -1,0 +1,212 @@
+"""Run walk requests through the engine and a world; collect what happened.
+
+Used by the tests and the bench: ``walk([Translate(1.0)], mode="physics")`` builds a
+:class:`sim.gait.engine.WalkEngine` at the start pose and a world, feeds each request when the
+engine stands, ticks the world with every sample until the engine stands again, holds the final
+standing sample ``settle`` seconds, and returns a :class:`WalkResult`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from sim.gait.engine import WalkEngine
+from sim.gait.params import GaitParams
+from sim.gait.requests import Rotate, Stop, Translate, WalkRequest
+from sim.gait.types import GaitSample
+from sim.physics.geometry import signed_distance_inside, sole_corners
+from sim.physics.world import Measurement, Mode, World, WorldConfig
+from sim.robot.model import NAO_WALK_COM_HEIGHT
+
+#: COP this far [m] inside the support sole's edge counts as "interior" (foot not rolling).
+INTERIOR_MARGIN = 0.005
+#: A sample is single support when the plan names a support foot and lifts the other one at
+#: least this high [m]: at the landing sample and in the pre-step the "swing" foot is still on
+#: the ground, so the COP legitimately lies between the feet there.
+SWING_CLEARANCE = 0.001
+
+
+def is_single_support(sample: GaitSample) -> bool:
+    """True when ``sample`` plans one foot loaded and the other ≥ ``SWING_CLEARANCE`` up."""
+    if sample.support == "left":
+        return bool(sample.right_foot[2] >= SWING_CLEARANCE)
+    if sample.support == "right":
+        return bool(sample.left_foot[2] >= SWING_CLEARANCE)
+    return False
+
+
+@dataclass(frozen=True)
+class WalkResult:
+    """Outcome of :func:`walk` (field frame, SI units).
+
+    ``samples``/``measurements`` one per tick; ``t`` (N,); ``com_plan``/``com`` (N, 3) planned
+    (field frame) and measured COM; ``zmp`` (N, 2) LIP ZMP (field frame); ``cop`` (N, 2) measured
+    total COP; ``support`` (N,) planned support; ``target`` (3,) the pose the requests ask for,
+    composed from the start pose; ``final_pose`` (3,) measured after settling; ``fell``;
+    ``cop_inside_fraction`` share of single-support samples (:func:`is_single_support`) whose
+    total COP lies inside (≥ −0.5 mm) the measured support sole; ``cop_interior_fraction``
+    the share ≥ ``INTERIOR_MARGIN`` inside;
+    ``walk_time`` [s] from the first request to standing again.
+    """
+
+    samples: tuple[GaitSample, ...]
+    measurements: tuple[Measurement, ...]
+    t: np.ndarray
+    com_plan: np.ndarray
+    com: np.ndarray
+    zmp: np.ndarray
+    cop: np.ndarray
+    support: np.ndarray
+    target: np.ndarray
+    final_pose: np.ndarray
+    fell: bool
+    cop_inside_fraction: float
+    cop_interior_fraction: float
+    walk_time: float
+
+    @property
+    def position_error(self) -> float:
+        """Distance [m] between the measured final pose and the target."""
+        return float(np.hypot(*(self.final_pose[:2] - self.target[:2])))
+
+    @property
+    def yaw_error(self) -> float:
+        """|Δyaw| [rad] between the measured final pose and the target, wrapped."""
+        d = self.final_pose[2] - self.target[2]
+        return abs((d + math.pi) % (2.0 * math.pi) - math.pi)
+
+    @property
+    def cop_rms_error(self) -> float:
+        """RMS distance [m] between the measured COP and the LIP ZMP where both exist."""
+        d = np.linalg.norm(self.cop - self.zmp, axis=1)
+        d = d[np.isfinite(d)]
+        return float(np.sqrt(np.mean(d * d))) if len(d) else float("nan")
+
+    def __repr__(self) -> str:
+        return (
+            f"WalkResult(fell={self.fell} err={self.position_error * 100:.1f}cm "
+            f"{math.degrees(self.yaw_error):.1f}deg cop_in={self.cop_inside_fraction:.3f} "
+            f"T={self.walk_time:.2f}s N={len(self.t)})"
+        )
+
+
+def request_target(pose: Sequence[float], requests: Sequence[WalkRequest]) -> np.ndarray:
+    """Pose (x, y, yaw) reached by executing ``requests`` exactly from ``pose``.
+
+    Translate moves by (forward, sideways) in the robot frame; Rotate turns by ``angle`` about
+    (center_x, 0) in the robot frame; Stop changes nothing.
+    """
+    x, y, yaw = (float(v) for v in pose)
+    for r in requests:
+        c, s = math.cos(yaw), math.sin(yaw)
+        if isinstance(r, Translate):
+            x, y = x + c * r.forward - s * r.sideways, y + s * r.forward + c * r.sideways
+        elif isinstance(r, Rotate):
+            cx, cy = x + c * r.center_x, y + s * r.center_x
+            ca, sa = math.cos(r.angle), math.sin(r.angle)
+            x, y = cx + ca * (x - cx) - sa * (y - cy), cy + sa * (x - cx) + ca * (y - cy)
+            yaw += r.angle
+        elif not isinstance(r, Stop):
+            raise ValueError(f"not a walk request: {r!r}")
+    return np.array([x, y, yaw])
+
+
+def _cop_margin(m: Measurement, support: str) -> float:
+    k = 0 if support == "left" else 1
+    f = m.feet[k]
+    return signed_distance_inside(sole_corners(f[0], f[1], f[3]), m.cop)
+
+
+def walk(
+    requests: Sequence[WalkRequest],
+    mode: Mode = "physics",
+    params: GaitParams | None = None,
+    *,
+    pose: Sequence[float] = (0.0, 0.0, 0.0),
+    config: WorldConfig | None = None,
+    world: World | None = None,
+    settle: float = 0.5,
+    max_time: float = 120.0,
+) -> WalkResult:
+    """Execute ``requests`` one after the other from ``pose`` in a ``mode`` world.
+
+    ``params`` default to the paper's with the model's COM height
+    (``GaitParams(com_height=NAO_WALK_COM_HEIGHT)``). A given ``world`` is reset and reused (and
+    not closed); otherwise one is made and closed. Stops early when the robot falls. Raises
+    ``ValueError`` on an empty request list or non-positive ``max_time``.
+    """
+    if not requests:
+        raise ValueError("walk needs at least one request")
+    if not (math.isfinite(max_time) and max_time > 0.0 and math.isfinite(settle) and settle >= 0):
+        raise ValueError("max_time must be > 0 and settle >= 0")
+    prm = params or GaitParams(com_height=NAO_WALK_COM_HEIGHT)
+    pose_t = tuple(float(v) for v in pose)
+    target = request_target(pose_t, requests)
+    own = world is None
+    w = world if world is not None else World(prm, mode=mode, config=config)
+    try:
+        engine = WalkEngine(prm, pose=pose_t)
+        w.reset(pose_t)
+        samples: list[GaitSample] = []
+        meas: list[Measurement] = []
+        fell = False
+        n_max = int(max_time / prm.sample_time)
+        for req in requests:
+            engine.request(req)
+            while len(samples) < n_max:
+                s = engine.step()
+                m = w.tick(s)
+                samples.append(s)
+                meas.append(m)
+                if m.fell:
+                    fell = True
+                    break
+                if engine.is_standing:
+                    break
+            if fell:
+                break
+        walk_time = len(samples) * prm.sample_time
+        if not fell and samples:
+            for _ in range(int(round(settle / prm.sample_time))):
+                m = w.tick(samples[-1])
+                if m.fell:
+                    fell = True
+                    break
+            meas_final = m
+        else:
+            meas_final = meas[-1] if meas else w.reset(pose_t)
+        final_pose = meas_final.pose.copy()
+        margins = np.array(
+            [
+                _cop_margin(m, s.support)
+                for s, m in zip(samples, meas, strict=True)
+                if is_single_support(s)
+            ]
+        )
+        ok = np.nan_to_num(margins, nan=-1.0)
+        inside = float(np.mean(ok >= -5e-4)) if len(ok) else float("nan")
+        interior = float(np.mean(ok >= INTERIOR_MARGIN)) if len(ok) else float("nan")
+        fld = w.to_field
+        return WalkResult(
+            samples=tuple(samples),
+            measurements=tuple(meas),
+            t=np.array([m.t for m in meas]),
+            com_plan=np.array([np.r_[fld(s.com[:2]), s.com[2]] for s in samples]).reshape(-1, 3),
+            com=np.array([m.com for m in meas]).reshape(-1, 3),
+            zmp=np.array([fld(s.zmp_lip) for s in samples]).reshape(-1, 2),
+            cop=np.array([m.cop for m in meas]).reshape(-1, 2),
+            support=np.array([s.support for s in samples]),
+            target=target,
+            final_pose=final_pose,
+            fell=fell,
+            cop_inside_fraction=inside,
+            cop_interior_fraction=interior,
+            walk_time=walk_time,
+        )
+    finally:
+        if own:
+            w.close()

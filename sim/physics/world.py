@@ -1,0 +1,577 @@
+"""The NAO in PyBullet, driven open loop by gait samples; and its kinematic twin.
+
+Pipeline of one :meth:`World.tick` (every ``GaitParams.sample_time``):
+gait sample (COM, feet; plan frame) → :func:`sim.robot.posture.solve_posture` (torso placed so the
+model COM equals the LIP COM, torso upright, yaw = mean feet yaw) → leg IK → joint targets,
+linearly interpolated from the previous sample's targets to every physics sub-step with the
+matching target velocity fed forward (LIBRARY_NOTES: held 50 Hz targets knock the robot over) →
+PyBullet sub-steps → :class:`Measurement`.
+
+Frames. The gait samples are in the *plan frame* of the engine that produced them. The physics
+world is open loop on the plan: only the joint angles — the feet relative to the planned torso —
+reach the robot, so the absolute plan frame never matters to the control, the measured robot
+drifts freely, and a new engine built at the measured pose (a new plan frame) can feed the same
+world without any call. For the kinematic world and for reporting, the world keeps the rigid
+transform plan → field (``plan_to_field``, (x, y, yaw)) that maps the plan torso onto the robot:
+set by :meth:`World.reset`, re-anchored by :meth:`World.rebase` and automatically whenever
+consecutive samples' planned torsos jump by more than ``REBASE_JUMP`` (a new engine; no 20 ms
+sample of a real walk moves the torso 5 cm or 0.2 rad), so that the robot continues from where it
+stands.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from typing import Literal
+
+import numpy as np
+import pybullet as pb
+
+from sim.gait.params import GaitParams
+from sim.gait.types import GaitSample
+from sim.physics.errors import PhysicsError, WorldClosed
+from sim.physics.geometry import convex_hull, sole_corners
+from sim.robot.kinematics import JOINT_INDEX, JOINT_NAMES, LEG_INDEX
+from sim.robot.model import FOOT_HEIGHT, NAO, NAO_WALK_COM_HEIGHT
+from sim.robot.posture import Posture, mean_yaw, rot_z, solve_posture
+from sim.robot.urdf_gen import URDF_PATH
+
+Mode = Literal["physics", "kinematic"]
+#: A planned-torso jump between consecutive samples beyond this (m, rad) means a new plan frame.
+REBASE_JUMP = (0.05, 0.2)
+_G = 9.81
+
+
+def _standing_com_offset() -> np.ndarray:
+    """Standing whole-body COM in the torso frame [m] at the model's walk height."""
+    z = NAO_WALK_COM_HEIGHT
+    p = solve_posture(
+        np.array([0.0, 0.0, z]), np.array([0.0, 0.05, 0.0, 0.0]), np.array([0.0, -0.05, 0.0, 0.0])
+    )
+    return p.com - p.base_position
+
+
+#: The robot's reference point in the torso frame (x, y) [m]: where the standing COM sits, so
+#: that the measured ``pose`` of a standing robot is the plan's pose (the engine's standing COM
+#: is above the ankle midpoint, 1.6 cm ahead of the torso origin with this model).
+TORSO_POINT = _standing_com_offset()[:2]
+
+
+@dataclass(frozen=True)
+class WorldConfig:
+    """Simulation settings (SI units).
+
+    ``time_step`` [s] physics step (LIBRARY_NOTES: 1 ms/50 or 2 ms/100 iterations walk);
+    ``solver_iterations``; ``solver_residual`` lets the solver stop early once its residual is
+    below it (PyBullet's ``solverResidualThreshold``; 0 keeps PyBullet's default; 1e-3 is ~2×
+    faster and walked every acceptance walk). Motor ``position_gain``/``velocity_gain``
+    (PyBullet's, per step) and torque limits ``leg_force``/``arm_force`` [N m]; ``friction`` μ of
+    soles and ground (Bullet multiplies them: μ_eff = friction²); ``contact_force`` [N] above
+    which a foot counts as loaded; a fall is a torso tilt above ``fall_tilt`` [rad] or a torso
+    origin below ``fall_height`` [m]. ``ankle_feedback`` switches on the COP→ankle compensation
+    with gain ``ankle_gain`` [rad/m] (off: pure open loop).
+    """
+
+    time_step: float = 0.002
+    solver_iterations: int = 100
+    position_gain: float = 0.3
+    velocity_gain: float = 1.0
+    leg_force: float = 10.0
+    arm_force: float = 5.0
+    friction: float = 1.0
+    contact_force: float = 1.0
+    fall_tilt: float = math.radians(45.0)
+    fall_height: float = 0.18
+    solver_residual: float = 1e-3
+    ankle_feedback: bool = False
+    ankle_gain: float = 2.0
+
+    def __post_init__(self) -> None:
+        for name in (
+            "time_step",
+            "position_gain",
+            "velocity_gain",
+            "leg_force",
+            "arm_force",
+            "friction",
+            "contact_force",
+            "fall_tilt",
+            "fall_height",
+            "ankle_gain",
+        ):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0.0):
+                raise ValueError(f"WorldConfig.{name} must be finite and > 0, got {v!r}")
+        if not 0.0002 <= self.time_step <= 0.005:
+            raise ValueError(f"WorldConfig.time_step must lie in [0.2, 5] ms, got {self.time_step}")
+        if not isinstance(self.solver_iterations, int) or self.solver_iterations < 1:
+            raise ValueError("WorldConfig.solver_iterations must be a positive int")
+
+
+@dataclass(frozen=True)
+class Measurement:
+    """What the world measures after a tick (field frame, SI units).
+
+    ``pose`` (3,) the torso reference point :data:`TORSO_POINT` projected on the ground, and the
+    torso yaw (x, y, yaw); ``base_position`` (3,) and
+    ``base_wxyz`` (4,) the torso link frame; ``com`` (3,) whole-body COM from the link states;
+    ``cop`` (2,) total centre of pressure, ``cop_left``/``cop_right`` per sole (NaN without
+    contact); ``contact_left``/``contact_right`` loaded flags, ``force_left``/``force_right``
+    normal forces [N]; ``fell``; ``tilt`` [rad] of the torso z axis from vertical;
+    ``joint_names``/``joint_angles`` (22,); ``support_polygon`` (K, 2) convex hull of the loaded
+    soles (K = 0 airborne); ``feet`` (2, 4) measured (x, y, z, yaw) of the left and right ankle
+    with z the sole height; ``posture`` the planned whole-body posture (plan frame) sent to the
+    motors.
+    """
+
+    t: float
+    pose: np.ndarray
+    base_position: np.ndarray
+    base_wxyz: np.ndarray
+    com: np.ndarray
+    cop: np.ndarray
+    cop_left: np.ndarray
+    cop_right: np.ndarray
+    contact_left: bool
+    contact_right: bool
+    force_left: float
+    force_right: float
+    fell: bool
+    tilt: float
+    joint_names: tuple[str, ...]
+    joint_angles: np.ndarray
+    support_polygon: np.ndarray
+    feet: np.ndarray
+    posture: Posture = field(repr=False)
+
+    def __repr__(self) -> str:
+        x, y, yaw = self.pose
+        return (
+            f"Measurement(t={self.t:.3f} pose=({x:+.4f},{y:+.4f},{math.degrees(yaw):+.1f}deg) "
+            f"cop=({self.cop[0]:+.4f},{self.cop[1]:+.4f}) F=({self.force_left:.1f},"
+            f"{self.force_right:.1f})N tilt={math.degrees(self.tilt):.1f}deg fell={self.fell})"
+        )
+
+
+def _compose(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Planar pose composition a ∘ b of (x, y, yaw) triples."""
+    c, s = math.cos(a[2]), math.sin(a[2])
+    return np.array([a[0] + c * b[0] - s * b[1], a[1] + s * b[0] + c * b[1], a[2] + b[2]])
+
+
+def _inverse(a: np.ndarray) -> np.ndarray:
+    c, s = math.cos(a[2]), math.sin(a[2])
+    return np.array([-c * a[0] - s * a[1], s * a[0] - c * a[1], -a[2]])
+
+
+def _torso_point(base: np.ndarray, yaw: float) -> np.ndarray:
+    c, s = math.cos(yaw), math.sin(yaw)
+    tx, ty = TORSO_POINT
+    return np.array([base[0] + c * tx - s * ty, base[1] + s * tx + c * ty])
+
+
+def _wrap(a: float) -> float:
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def standing_sample(
+    pose: tuple[float, float, float] = (0.0, 0.0, 0.0), params: GaitParams | None = None
+) -> GaitSample:
+    """A standing gait sample at ``pose``: feet ±a beside the torso, COM above the ankle line."""
+    prm = params or GaitParams(com_height=NAO_WALK_COM_HEIGHT)
+    x, y, yaw = (float(v) for v in pose)
+    r = rot_z(yaw)
+    a = prm.half_spacing
+    lf = np.r_[np.array([x, y]) + (r @ [0.0, a, 0.0])[:2], 0.0, yaw]
+    rf = np.r_[np.array([x, y]) + (r @ [0.0, -a, 0.0])[:2], 0.0, yaw]
+    com = np.array([x, y, prm.com_height])
+    zmp = np.array([x, y])
+    return GaitSample(0.0, "stand", "double", com, np.zeros(3), zmp, zmp, lf, rf, None)
+
+
+class World:
+    """A NAO world: PyBullet physics (``mode='physics'``, own DIRECT client) or kinematic.
+
+    ``params`` are the gait parameters of the samples to come (only ``sample_time`` and the
+    standing COM height are used here). Several worlds may coexist in one process. Use as a
+    context manager or call :meth:`close`.
+    """
+
+    def __init__(
+        self,
+        params: GaitParams | None = None,
+        *,
+        mode: Mode = "physics",
+        config: WorldConfig | None = None,
+        gui: bool = False,
+    ) -> None:
+        if mode not in ("physics", "kinematic"):
+            raise ValueError(f"mode must be 'physics' or 'kinematic', got {mode!r}")
+        self.params = params or GaitParams(com_height=NAO_WALK_COM_HEIGHT)
+        self.config = config or WorldConfig()
+        self.mode: Mode = mode
+        sub = self.params.sample_time / self.config.time_step
+        self.substeps = round(sub)
+        if abs(sub - self.substeps) > 1e-6 or self.substeps < 1:
+            raise ValueError(
+                f"sample_time {self.params.sample_time} s is not a multiple of the physics step "
+                f"{self.config.time_step} s"
+            )
+        self._closed = False
+        self._client = -1
+        self.time = 0.0
+        self.plan_to_field = np.zeros(3)
+        self._q_prev = np.zeros(len(JOINT_NAMES))
+        self._com_offset: np.ndarray | None = None
+        self._last_plan_torso: np.ndarray | None = None
+        self._last_sample: GaitSample | None = None
+        self._ankle_corr = {"left": np.zeros(2), "right": np.zeros(2)}
+        if mode == "physics":
+            self._setup_physics(gui)
+        self.reset()
+
+    # ---- set-up -------------------------------------------------------------------------
+    def _setup_physics(self, gui: bool) -> None:
+        cfg = self.config
+        self._client = pb.connect(pb.GUI if gui else pb.DIRECT)
+        c = self._client
+        self._extra_engine_params()
+        pb.setGravity(0.0, 0.0, -_G, physicsClientId=c)
+        pb.setTimeStep(cfg.time_step, physicsClientId=c)
+        pb.setPhysicsEngineParameter(numSolverIterations=cfg.solver_iterations, physicsClientId=c)
+        plane = pb.createCollisionShape(pb.GEOM_PLANE, physicsClientId=c)
+        self._plane = pb.createMultiBody(0.0, plane, physicsClientId=c)
+        pb.changeDynamics(self._plane, -1, lateralFriction=cfg.friction, physicsClientId=c)
+        self._body = pb.loadURDF(
+            str(URDF_PATH),
+            [0.0, 0.0, 0.5],
+            flags=pb.URDF_USE_INERTIA_FROM_FILE,
+            physicsClientId=c,
+        )
+        n = pb.getNumJoints(self._body, physicsClientId=c)
+        self._bullet_index: dict[str, int] = {}
+        self._link_index: dict[str, int] = {}
+        for i in range(n):
+            info = pb.getJointInfo(self._body, i, physicsClientId=c)
+            self._bullet_index[info[1].decode()] = i
+            self._link_index[info[12].decode()] = i
+        self._joint_ids = [self._bullet_index[nm] for nm in JOINT_NAMES]
+        self._foot_ids = {"left": self._link_index["LFoot"], "right": self._link_index["RFoot"]}
+        for i in self._foot_ids.values():
+            pb.changeDynamics(self._body, i, lateralFriction=cfg.friction, physicsClientId=c)
+        self._forces = [
+            cfg.leg_force if nm in NAO_LEG_NAMES else cfg.arm_force for nm in JOINT_NAMES
+        ]
+        self._base_offset = np.array(pb.getDynamicsInfo(self._body, -1, physicsClientId=c)[3])
+        self._link_ids = list(range(n))
+        self._masses = np.array(
+            [pb.getDynamicsInfo(self._body, -1, physicsClientId=c)[0]]
+            + [pb.getDynamicsInfo(self._body, i, physicsClientId=c)[0] for i in self._link_ids]
+        )
+
+    def _extra_engine_params(self) -> None:
+        if self.config.solver_residual > 0.0:
+            pb.setPhysicsEngineParameter(
+                solverResidualThreshold=self.config.solver_residual, physicsClientId=self._client
+            )
+
+    def _check(self) -> None:
+        if self._closed:
+            raise WorldClosed("this World was closed")
+
+    def close(self) -> None:
+        """Disconnect the PyBullet client (idempotent)."""
+        if not self._closed and self._client >= 0:
+            pb.disconnect(self._client)
+        self._closed = True
+
+    def __enter__(self) -> World:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # ---- frames -------------------------------------------------------------------------
+    @staticmethod
+    def _plan_torso(sample: GaitSample) -> np.ndarray:
+        return np.array(
+            [sample.com[0], sample.com[1], mean_yaw(sample.left_foot[3], sample.right_foot[3])]
+        )
+
+    def rebase(self, sample: GaitSample) -> None:
+        """Declare that ``sample`` starts a new plan frame: map its torso onto the robot's."""
+        self._check()
+        here = self.measure_pose()
+        self.plan_to_field = _compose(here, _inverse(self._plan_torso(sample)))
+        self._last_plan_torso = self._plan_torso(sample)
+
+    def _maybe_rebase(self, sample: GaitSample) -> None:
+        t = self._plan_torso(sample)
+        if self._last_plan_torso is not None:
+            d = np.hypot(*(t[:2] - self._last_plan_torso[:2]))
+            dyaw = abs(_wrap(t[2] - self._last_plan_torso[2]))
+            if d > REBASE_JUMP[0] or dyaw > REBASE_JUMP[1]:
+                self.rebase(sample)
+        self._last_plan_torso = t
+
+    def to_field(self, xy: np.ndarray) -> np.ndarray:
+        """Plan-frame point(s) (..., 2) to the field frame through ``plan_to_field``."""
+        x, y, yaw = self.plan_to_field
+        r = np.array([[math.cos(yaw), -math.sin(yaw)], [math.sin(yaw), math.cos(yaw)]])
+        return np.asarray(xy, dtype=float) @ r.T + np.array([x, y])
+
+    # ---- reset and tick -----------------------------------------------------------------
+    def _posture(self, sample: GaitSample) -> Posture:
+        p = solve_posture(
+            sample.com, sample.left_foot, sample.right_foot, com_offset=self._com_offset, tol=1e-5
+        )
+        r = rot_z(p.base_yaw)
+        self._com_offset = r.T @ (p.com - p.base_position)
+        return p
+
+    def reset(
+        self,
+        pose: tuple[float, float, float] = (0.0, 0.0, 0.0),
+        sample: GaitSample | None = None,
+    ) -> Measurement:
+        """Place the robot standing at ``pose`` (x, y, yaw) in the posture of ``sample``.
+
+        ``sample`` defaults to :func:`standing_sample` at ``pose``; its plan frame is mapped so
+        that its torso lands on ``pose``. The soles start 0.1 mm above the ground, joints at the
+        sample's IK and at rest. Time restarts at 0.
+        """
+        self._check()
+        pose_a = np.array(pose, dtype=float)
+        if pose_a.shape != (3,) or not np.all(np.isfinite(pose_a)):
+            raise ValueError(f"pose must be finite (x, y, yaw), got {pose!r}")
+        sample = sample if sample is not None else standing_sample(tuple(pose_a), self.params)
+        self._com_offset = None
+        posture = self._posture(sample)
+        self.plan_to_field = _compose(pose_a, _inverse(self._plan_torso(sample)))
+        self._last_plan_torso = self._plan_torso(sample)
+        self._last_sample = sample
+        self._q_prev = posture.joint_angles.copy()
+        self._ankle_corr = {"left": np.zeros(2), "right": np.zeros(2)}
+        self.time = 0.0
+        if self.mode == "physics":
+            c = self._client
+            base, orn = self._field_base(posture)
+            base[2] += 1e-4
+            rot = np.array(pb.getMatrixFromQuaternion(orn)).reshape(3, 3)
+            pb.resetBasePositionAndOrientation(
+                self._body, base + rot @ self._base_offset, orn, physicsClientId=c
+            )
+            pb.resetBaseVelocity(self._body, [0, 0, 0], [0, 0, 0], physicsClientId=c)
+            for nm, j in zip(JOINT_NAMES, self._joint_ids, strict=True):
+                pb.resetJointState(
+                    self._body, j, posture.joint_angles[JOINT_INDEX[nm]], 0.0, physicsClientId=c
+                )
+            self._drive(posture.joint_angles, np.zeros(len(JOINT_NAMES)))
+        return self._measure(sample, posture)
+
+    def _field_base(self, posture: Posture) -> tuple[np.ndarray, tuple[float, ...]]:
+        xy = self.to_field(posture.base_position[:2])
+        yaw = posture.base_yaw + self.plan_to_field[2]
+        orn = pb.getQuaternionFromEuler([0.0, 0.0, yaw])
+        return np.array([xy[0], xy[1], posture.base_position[2]]), orn
+
+    def _drive(self, q: np.ndarray, qd: np.ndarray) -> None:
+        cfg = self.config
+        n = len(self._joint_ids)
+        pb.setJointMotorControlArray(
+            self._body,
+            self._joint_ids,
+            pb.POSITION_CONTROL,
+            targetPositions=q.tolist(),
+            targetVelocities=qd.tolist(),
+            forces=self._forces,
+            positionGains=[cfg.position_gain] * n,
+            velocityGains=[cfg.velocity_gain] * n,
+            physicsClientId=self._client,
+        )
+
+    def tick(self, sample: GaitSample) -> Measurement:
+        """Advance one sample period under ``sample`` and measure (see the module docstring)."""
+        self._check()
+        if not isinstance(sample, GaitSample):
+            raise ValueError(f"tick needs a GaitSample, got {type(sample).__name__}")
+        self._maybe_rebase(sample)
+        posture = self._posture(sample)
+        q_new = posture.joint_angles.copy()
+        if self.mode == "physics":
+            if self.config.ankle_feedback:
+                q_new = self._with_ankle_feedback(q_new, sample)
+            dt = self.config.time_step
+            qd = (q_new - self._q_prev) / self.params.sample_time
+            for k in range(1, self.substeps + 1):
+                self._drive(self._q_prev + qd * (k * dt), qd)
+                pb.stepSimulation(physicsClientId=self._client)
+        self._q_prev = q_new
+        self.time += self.params.sample_time
+        self._last_sample = sample
+        return self._measure(sample, posture)
+
+    def _with_ankle_feedback(self, q: np.ndarray, sample: GaitSample) -> np.ndarray:
+        """Shift the support ankle(s) to move the measured COP toward the LIP ZMP.
+
+        Δ(pitch, roll) += −k·dt_s·(COP − ZMP) expressed in the support foot frame, leaky
+        integrated (time constant 0.2 s) so it returns to 0 when the error vanishes.
+        """
+        m = self._last_measurement
+        if m is None or not np.all(np.isfinite(m.cop)):
+            return q
+        zmp = self.to_field(sample.zmp_lip)
+        err = m.cop - zmp
+        dt = self.params.sample_time
+        for side in ("left", "right"):
+            loaded = m.contact_left if side == "left" else m.contact_right
+            corr = self._ankle_corr[side]
+            corr *= math.exp(-dt / 0.2)
+            if loaded and sample.support in (side, "double"):
+                yaw = m.feet[0 if side == "left" else 1, 3]
+                c, s = math.cos(yaw), math.sin(yaw)
+                ex, ey = c * err[0] + s * err[1], -s * err[0] + c * err[1]
+                corr += self.config.ankle_gain * dt * np.array([ex, -ey])
+            idx = LEG_INDEX[side]
+            q[idx[4]] += corr[0]
+            q[idx[5]] += corr[1]
+        return q
+
+    _last_measurement: Measurement | None = None
+
+    # ---- measurement --------------------------------------------------------------------
+    def measure_pose(self) -> np.ndarray:
+        """Current torso pose on the ground (x, y, yaw), field frame."""
+        self._check()
+        if self.mode == "kinematic":
+            if self._last_measurement is None:
+                return self.plan_to_field.copy()
+            return self._last_measurement.pose.copy()
+        pos, orn = pb.getBasePositionAndOrientation(self._body, physicsClientId=self._client)
+        rot = np.array(pb.getMatrixFromQuaternion(orn)).reshape(3, 3)
+        base = np.array(pos) - rot @ self._base_offset
+        yaw = math.atan2(rot[1, 0], rot[0, 0])
+        return np.array([*_torso_point(base, yaw), yaw])
+
+    def _measure(self, sample: GaitSample, posture: Posture) -> Measurement:
+        m = (self._measure_physics if self.mode == "physics" else self._measure_kinematic)(
+            sample, posture
+        )
+        self._last_measurement = m
+        return m
+
+    def _measure_kinematic(self, sample: GaitSample, posture: Posture) -> Measurement:
+        base, orn = self._field_base(posture)
+        yaw = posture.base_yaw + self.plan_to_field[2]
+        com = np.r_[self.to_field(posture.com[:2]), posture.com[2]]
+        feet = np.array(
+            [
+                np.r_[self.to_field(f[:2]), f[2], f[3] + self.plan_to_field[2]]
+                for f in (sample.left_foot, sample.right_foot)
+            ]
+        )
+        on = [bool(f[2] <= 1e-6) for f in feet]
+        zmp = self.to_field(sample.zmp_lip)
+        weight = NAO.total_mass * _G
+        if on[0] and on[1]:
+            # lever rule along the ankle line for the force split
+            d = feet[1, :2] - feet[0, :2]
+            lam = float(np.clip(np.dot(zmp - feet[0, :2], d) / max(np.dot(d, d), 1e-12), 0, 1))
+            forces = (weight * (1.0 - lam), weight * lam)
+        else:
+            forces = (weight if on[0] else 0.0, weight if on[1] else 0.0)
+        nan2 = np.full(2, np.nan)
+        cops = [feet[i, :2].copy() if on[i] else nan2 for i in range(2)]
+        cop = zmp if any(on) else nan2
+        q = posture.joint_angles.copy()
+        return self._make_measurement(
+            base, np.array(orn), yaw, com, cop, cops, on, forces, 0.0, q, feet, posture
+        )
+
+    def _measure_physics(self, sample: GaitSample, posture: Posture) -> Measurement:
+        c, b = self._client, self._body
+        pos, orn = pb.getBasePositionAndOrientation(b, physicsClientId=c)
+        rot = np.array(pb.getMatrixFromQuaternion(orn)).reshape(3, 3)
+        base = np.array(pos) - rot @ self._base_offset
+        yaw = math.atan2(rot[1, 0], rot[0, 0])
+        tilt = math.acos(max(-1.0, min(1.0, rot[2, 2])))
+        states = pb.getLinkStates(b, self._link_ids, physicsClientId=c)
+        coms = np.array([pos] + [s[0] for s in states])
+        com = self._masses @ coms / self._masses.sum()
+        feet = np.zeros((2, 4))
+        for k, side in enumerate(("left", "right")):
+            st = states[self._foot_ids[side]]
+            fr = np.array(pb.getMatrixFromQuaternion(st[5])).reshape(3, 3)
+            sole = np.array(st[4]) - fr[:, 2] * FOOT_HEIGHT
+            feet[k] = (st[4][0], st[4][1], sole[2], math.atan2(fr[1, 0], fr[0, 0]))
+        forces = [0.0, 0.0]
+        moments = [np.zeros(2), np.zeros(2)]
+        for cp in pb.getContactPoints(bodyA=b, bodyB=self._plane, physicsClientId=c):
+            link = cp[3]
+            for k, side in enumerate(("left", "right")):
+                if link == self._foot_ids[side]:
+                    forces[k] += cp[9]
+                    moments[k] += cp[9] * np.array(cp[6][:2])
+        thr = self.config.contact_force
+        on = [forces[k] > thr for k in range(2)]
+        nan2 = np.full(2, np.nan)
+        cops = [moments[k] / forces[k] if on[k] else nan2 for k in range(2)]
+        tot = forces[0] + forces[1]
+        cop = (moments[0] + moments[1]) / tot if tot > thr else nan2
+        js = pb.getJointStates(b, self._joint_ids, physicsClientId=c)
+        q = np.array([s[0] for s in js])
+        fell = bool(tilt > self.config.fall_tilt or base[2] < self.config.fall_height)
+        return self._make_measurement(
+            base, np.array(orn), yaw, com, cop, cops, on, forces, tilt, q, feet, posture, fell
+        )
+
+    def _make_measurement(
+        self, base, orn_xyzw, yaw, com, cop, cops, on, forces, tilt, q, feet, posture, fell=False
+    ) -> Measurement:
+        loaded = [sole_corners(feet[k, 0], feet[k, 1], feet[k, 3]) for k in range(2) if on[k]]
+        poly = convex_hull(np.vstack(loaded)) if loaded else np.zeros((0, 2))
+        return Measurement(
+            t=self.time,
+            pose=np.array([*_torso_point(base, yaw), _wrap(yaw)]),
+            base_position=np.asarray(base, dtype=float),
+            base_wxyz=np.array([orn_xyzw[3], orn_xyzw[0], orn_xyzw[1], orn_xyzw[2]]),
+            com=np.asarray(com, dtype=float),
+            cop=np.asarray(cop, dtype=float),
+            cop_left=np.asarray(cops[0], dtype=float),
+            cop_right=np.asarray(cops[1], dtype=float),
+            contact_left=bool(on[0]),
+            contact_right=bool(on[1]),
+            force_left=float(forces[0]),
+            force_right=float(forces[1]),
+            fell=bool(fell),
+            tilt=float(tilt),
+            joint_names=JOINT_NAMES,
+            joint_angles=q,
+            support_polygon=poly,
+            feet=feet,
+            posture=posture,
+        )
+
+
+NAO_LEG_NAMES = frozenset(JOINT_NAMES[i] for s in ("left", "right") for i in LEG_INDEX[s])
+
+
+class KinematicWorld(World):
+    """The kinematic twin: the robot sits exactly at the IK solution of each sample.
+
+    Measured COM = model COM, COP = the LIP ZMP, per-foot COP = the loaded ankle, feet with
+    z ≤ 1 µm are in contact, the weight is split between the feet by the lever rule of the ZMP
+    along the ankle line. Same interface as :class:`World`.
+    """
+
+    def __init__(self, params: GaitParams | None = None, *, config: WorldConfig | None = None):
+        super().__init__(params, mode="kinematic", config=config)
+
+
+def with_config(world_config: WorldConfig, **changes: object) -> WorldConfig:
+    """A copy of ``world_config`` with ``changes`` applied (validated)."""
+    try:
+        return replace(world_config, **changes)
+    except TypeError as e:
+        raise PhysicsError(str(e)) from e
