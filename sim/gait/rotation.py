@@ -242,8 +242,9 @@ class RotationPattern:
             self.stage = "done"
             k = self.k
             mid = (0.5 * (self.P[k][0] + self.P[k - 1][0]), 0.5 * (self.P[k][1] + self.P[k - 1][1]))
-            return shift_segment(f, "turn-end-shift", t0, p.phase1_time, c, mid, self._feet(k), tc,
-                                 "rotate")  # fmt: skip
+            return shift_segment(
+                f, "turn-end-shift", t0, p.phase1_time, c, mid, self._feet(k), tc, "rotate", v
+            )
         return None
 
     def _nominal_end(self, k: int) -> tuple[Point, Point]:

@@ -95,17 +95,26 @@ class Segment:
                 py,
             )
         T = self.T
-        s, ds, dds = minjerk(min(max(tau / T, 0.0), 1.0))
-        (x0, y0), (x1, y1) = self.c0, self.c1
+        u = min(max(tau / T, 0.0), 1.0)
+        s, ds, dds = minjerk(u)
+        # h(u) = u − 6u³ + 8u⁴ − 3u⁵ carries an initial velocity to rest (h'(0) = 1, zero
+        # position/velocity/acceleration at u = 1); it is zero for shifts that start at rest
+        u2 = u * u
+        h = u * (1.0 - 6.0 * u2 + 8.0 * u2 * u - 3.0 * u2 * u2)
+        dh = 1.0 - 18.0 * u2 + 32.0 * u2 * u - 15.0 * u2 * u2
+        ddh = -36.0 * u + 96.0 * u2 - 60.0 * u2 * u
+        (x0, y0), (x1, y1), (vx, vy) = self.c0, self.c1, self.v0
         dx, dy = x1 - x0, y1 - y0
         k2 = self._tc * self._tc / (T * T)
+        px = x0 + dx * s + vx * T * h
+        py = y0 + dy * s + vy * T * h
         return (
-            x0 + dx * s,
-            y0 + dy * s,
-            dx * ds / T,
-            dy * ds / T,
-            x0 + dx * (s - k2 * dds),
-            y0 + dy * (s - k2 * dds),
+            px,
+            py,
+            dx * ds / T + vx * dh,
+            dy * ds / T + vy * dh,
+            px - k2 * (dx * dds + vx * T * ddh),
+            py - k2 * (dy * dds + vy * T * ddh),
         )
 
     def end_state(self) -> tuple[float, float, float, float]:
@@ -172,11 +181,17 @@ def shift_segment(
     feet: tuple[Pose2, Pose2],
     tc: float,
     nature: str = "translate",
+    v0: tuple[float, float] = (0.0, 0.0),
 ) -> Segment:
-    """Double-support rest-to-rest quintic shift of the COM from c0 to c1 (LIP_MATH §2.2, §3.4)."""
+    """Double-support quintic shift of the COM from c0 (velocity v0) to rest at c1.
+
+    With v0 = 0 this is the rest-to-rest minimum-jerk shift of LIP_MATH §2.2 / §3.4 item 3; a
+    non-zero v0 (a last primitive whose stopping ZMP had to be clamped into the sole) is carried
+    to rest by the extra term, keeping C¹ continuity.
+    """
     mid = (0.5 * (feet[0][0] + feet[1][0]), 0.5 * (feet[0][1] + feet[1][1]))
     return _make(
-        frame, phase, "shift", t0, T, "double", mid, c0, (0.0, 0.0), c0, c1, feet, feet, None,
+        frame, phase, "shift", t0, T, "double", mid, c0, v0, c0, c1, feet, feet, None,
         0.0, tc, None, nature,
     )  # fmt: skip
 

@@ -131,7 +131,7 @@ class TranslationPattern:
             M = self.M
             feet = self._feet(*self._lr(self._landed(M)))
             mid = (0.5 * (self.P[M][0] + self.P[M - 1][0]), 0.5 * (self.P[M][1] + self.P[M - 1][1]))
-            return shift_segment(f, "end-shift", t0, p.phase1_time, c, mid, feet, tc)
+            return shift_segment(f, "end-shift", t0, p.phase1_time, c, mid, feet, tc, v0=v)
         return None
 
     def _lr(self, d: dict[str, Point]) -> tuple[Point, Point]:
@@ -226,6 +226,12 @@ class TranslationPattern:
             head = [*head, (O[0], O[1] + s * a)]
             sides = [*sides, other]
             s = sig
+            if abs(D[1]) > EPS and D[1] * s < 0.0:
+                # reversal with a lateral target on the new leader's inner side: the support foot
+                # also steps on the spot, so the lateral leader is the outer foot again
+                head = [*head, S]
+                sides = [*sides, self.sides[k]]
+                s = -sig
         n = nb_steps(D[0], D[1], self.p.max_step_x, self.p.max_step_y)
         lx, ly = D[0] / n, 2.0 * D[1] / n
         tail = translation_footholds(O, s, n, lx, ly, a)

@@ -1,0 +1,124 @@
+"""Property test: random Translate/Rotate/Stop sequences issued at random times (LIP_MATH §5).
+
+"Where the integrated requests say" is defined request by request, without trusting the engine's
+own target bookkeeping:
+
+* Each request is relative to a reference pose. A ``Translate`` issued while a translation is
+  walking is relative to the robot at the issue time t_i: x_G(t_i) along the walk axis and the
+  mid-line of the feet landed at t_i across it (so the remaining distance at the next boundary is
+  d − progress, LIP_MATH §5). Any other request is relative to the standing pose at the moment
+  its own pattern starts (after the halt it forced, if any).
+* The test recomputes that reference from the samples and the executed footsteps, checks the
+  engine used the same one, and checks the final pose equals reference ⊕ request of the last
+  request that ran to completion (a final ``Stop`` must halt within about a stride).
+"""
+
+from __future__ import annotations
+
+import math
+
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from sim.gait import GaitParams, Rotate, Stop, Translate, WalkEngine
+from tests.gait_helpers import ang_err, check_continuity, check_samples, check_standing
+
+P = GaitParams()
+
+translate = st.builds(
+    Translate,
+    st.floats(-0.5, 0.5, allow_nan=False),
+    st.floats(-0.25, 0.25, allow_nan=False),
+)
+rotate = st.builds(
+    Rotate,
+    st.floats(0.05, 2.0).flatmap(lambda a: st.sampled_from([a, -a])),
+)
+requests = st.lists(
+    st.tuples(st.floats(0.0, 1.5), st.one_of(translate, translate, rotate, st.just(Stop()))),
+    min_size=1,
+    max_size=4,
+)
+
+
+def compose(ref, req):
+    c, s = math.cos(ref[2]), math.sin(ref[2])
+    if isinstance(req, Translate):
+        return (ref[0] + c * req.forward - s * req.sideways,
+                ref[1] + s * req.forward + c * req.sideways, ref[2])  # fmt: skip
+    xc = req.center_x
+    mx, my = xc - math.cos(req.angle) * xc, -math.sin(req.angle) * xc
+    return (ref[0] + c * mx - s * my, ref[1] + s * mx + c * my, ref[2] + req.angle)
+
+
+def along(p, yaw):
+    return math.cos(yaw) * p[0] + math.sin(yaw) * p[1]
+
+
+def across(p, yaw):
+    return -math.sin(yaw) * p[0] + math.cos(yaw) * p[1]
+
+
+@settings(max_examples=40, deadline=None)
+@given(requests)
+def test_random_requests_end_where_integrated(seq):
+    e = WalkEngine(P)
+    samples, segs = [], []
+    issued = []  # (id, sample just before issue)
+
+    def step():
+        samples.append(e.step())
+        if e.segment is not None and (not segs or segs[-1] is not e.segment):
+            segs.append(e.segment)
+
+    for gap, req in seq:
+        t_goal = e.t + gap
+        while e.t < t_goal - 1e-9:
+            step()
+        issued.append((e.request(req), samples[-1] if samples else None))
+    while not e.is_standing:
+        step()
+        assert e.t < 300.0
+
+    check_continuity(segs)
+    check_samples(samples)
+    check_standing(e, samples)
+    log = e.request_log
+    assert all(r.status in ("finished", "superseded") for r in log.values()), log
+    steps = e.footsteps
+
+    for rid, before in issued:
+        rec = log[rid]
+        if rec.status != "finished" or isinstance(rec.request, Stop):
+            continue
+        walking_translation = (
+            before is not None and before.phase != "stand" and not before.phase.startswith("turn")
+        )
+        if isinstance(rec.request, Translate) and walking_translation:
+            ti = rec.t_issued
+            yaw = rec.ref_pose[2]
+            assert abs(along(rec.ref_pose, yaw) - along(before.com, yaw)) < 1e-9
+            feet = []
+            for side in ("left", "right"):
+                landed = [f for f in steps if f.side == side and f.executed and f.t_land <= ti]
+                feet.append(landed[-1])
+            mid = 0.5 * sum(across((f.x, f.y), yaw) for f in feet)
+            assert abs(across(rec.ref_pose, yaw) - mid) < 1e-9
+        else:
+            standing = [s for s in samples if s.t <= rec.t_motion + 1e-9]
+            lf, rf = (standing[-1].left_foot, standing[-1].right_foot) if standing else (
+                (0.0, P.half_spacing, 0.0, 0.0), (0.0, -P.half_spacing, 0.0, 0.0))  # fmt: skip
+            ref = (0.5 * (lf[0] + rf[0]), 0.5 * (lf[1] + rf[1]), lf[3])
+            assert math.dist(ref[:2], rec.ref_pose[:2]) < 1e-9
+            assert ang_err(ref[2], rec.ref_pose[2]) < 1e-9
+
+    last = max(log.values(), key=lambda r: (r.t_motion if r.t_motion is not None else -1, r.id))
+    x, y, yaw = e.pose
+    if isinstance(last.request, Stop):
+        before = next(b for rid, b in issued if rid == last.id)
+        if before is not None:
+            assert math.dist((x, y), before.com[:2]) < 2 * P.max_step_x + 0.05
+        return
+    goal = compose(last.ref_pose, last.request)
+    assert math.dist((x, y), goal[:2]) < 1e-3, (last, goal, e.pose)
+    assert ang_err(yaw, goal[2]) < math.radians(0.1)

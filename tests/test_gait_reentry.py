@@ -1,0 +1,192 @@
+"""Re-entrance (LIP_MATH §5) and input validation of the walking engine."""
+
+from __future__ import annotations
+
+import copy
+import math
+
+import pytest
+
+from sim.gait import GaitParams, Rotate, Stop, Translate, WalkEngine
+from tests.gait_helpers import ang_err, check_continuity, check_samples, check_standing, run_collect
+
+P = GaitParams()
+
+
+def issue_mid_walk(first, t_issue, second):
+    e = WalkEngine(P)
+    e.request(first)
+    s1, g1 = run_collect(e, until=t_issue)
+    com_x = s1[-1].com[0]
+    rid = e.request(second)
+    s2, g2 = run_collect(e)
+    samples, segs = s1 + s2, g1 + [g for g in g2 if g is not g1[-1]]
+    check_continuity(segs)
+    check_samples(samples)
+    check_standing(e, samples)
+    return e, e.request_log[rid], com_x, segs
+
+
+def boundaries(segs):
+    return [s.t0 for s in segs]
+
+
+@pytest.mark.parametrize("d", [0.25, 0.6, 0.05])
+def test_translation_to_translation_same_sense(d):
+    e, rec, com_x, segs = issue_mid_walk(Translate(1.0), 1.01, Translate(d))
+    assert rec.status == "finished" and not rec.via_halt
+    assert 0.0 < rec.delay <= P.step_time + 1e-9
+    assert rec.t_started in boundaries(segs)  # took effect at a primitive boundary
+    # remaining = d − progress since the request: ends at x_G(t_req) + d (LIP_MATH §5 "Verified")
+    assert abs(e.pose[0] - (com_x + d)) < 1e-3 and abs(e.pose[1]) < 1e-3
+
+
+def test_forward_to_backward_reversal():
+    e, rec, com_x, segs = issue_mid_walk(Translate(1.0), 1.23, Translate(-0.3))
+    assert rec.delay <= P.step_time + 1e-9 and not rec.via_halt
+    assert abs(e.pose[0] - (com_x - 0.3)) < 1e-3 and abs(e.pose[1]) < 1e-3
+    after = [s for s in segs if s.t0 >= rec.t_started]
+    # reversal on the spot: the first primitive after the request closes the rear foot (no
+    # longitudinal progress of the swing foot past the support foot), then the walk goes back
+    first = after[0]
+    sw0 = first.left0 if first.swing == "left" else first.right0
+    sw1 = first.left1 if first.swing == "left" else first.right1
+    sup = first.zmp_desired
+    assert sw0[0] < sup[0] - 1e-3 and abs(sw1[0] - sup[0]) < 1e-9
+    assert any(s.v0[0] < -0.05 for s in after)
+
+
+def test_sideways_reversal_steps_on_the_spot():
+    e, rec, _, _ = issue_mid_walk(Translate(0.0, 0.3), 1.01, Translate(0.0, -0.2))
+    assert rec.delay <= P.step_time + 1e-9
+    assert abs(e.pose[1] - (rec.ref_pose[1] - 0.2)) < 1e-3 and abs(e.pose[0]) < 1e-3
+
+
+def test_translation_to_rotation_goes_through_halt():
+    e, rec, _, segs = issue_mid_walk(Translate(1.0), 1.01, Rotate(math.radians(40.0)))
+    assert rec.via_halt and rec.status == "finished"
+    assert rec.delay <= P.step_time + 1e-9  # the halt starts at the next boundary
+    stands = [s for s in segs if s.phase == "end-shift"]
+    turn = [s for s in segs if s.phase.startswith("turn")]
+    assert stands and turn and stands[0].t_end <= turn[0].t0 + 1e-12
+    assert rec.t_motion == pytest.approx(stands[0].t_end)
+    # the turn is relative to the pose where the halt left the robot standing
+    x, y, yaw = e.pose
+    assert math.hypot(x - rec.ref_pose[0], y - rec.ref_pose[1]) < 1e-3
+    assert ang_err(yaw, math.radians(40.0)) < math.radians(0.1)
+
+
+def test_rotation_to_translation_halts_at_parallel_feet():
+    e, rec, _, segs = issue_mid_walk(Rotate(math.pi), 1.51, Translate(0.3))
+    assert rec.via_halt
+    assert rec.delay <= 2 * P.turn_step_time + 1e-9  # finish the follower primitive first
+    ref = rec.ref_pose
+    gx, gy = ref[0] + 0.3 * math.cos(ref[2]), ref[1] + 0.3 * math.sin(ref[2])
+    assert math.hypot(e.pose[0] - gx, e.pose[1] - gy) < 1e-3
+
+
+def test_stop_and_newest_wins():
+    e = WalkEngine(P)
+    e.request(Translate(2.0))
+    run_collect(e, until=1.0)
+    r1 = e.request(Translate(0.5, 0.2))
+    r2 = e.request(Stop())
+    samples, _ = run_collect(e)
+    log = e.request_log
+    assert log[r1].status == "superseded" and log[r1].t_started is None
+    assert log[r2].status == "finished" and log[r2].delay <= P.step_time + 1e-9
+    assert e.is_standing and e.pose[0] < 1.0 + 0.2  # halts within about a stride
+    check_standing(e, samples)
+
+
+def test_request_ids_in_samples():
+    e = WalkEngine(P)
+    r = e.request(Translate(0.2))
+    s = e.step()
+    assert s.request_id == r and e.active_request_id == r
+    e.run_until_standing()
+    assert e.active_request_id is None and e.step().request_id is None
+
+
+BAD = [
+    lambda: Translate(math.nan),
+    lambda: Translate(0.1, math.inf),
+    lambda: Translate(1e6),
+    lambda: Translate(0.1, step_time=-0.2),
+    lambda: Rotate(math.nan),
+    lambda: Rotate(100.0),
+    lambda: Rotate(0.5, center_x=5.0),
+    lambda: Rotate(0.5, step_time=math.inf),
+    lambda: GaitParams(step_time=-0.1),
+    lambda: GaitParams(com_height=math.nan),
+    lambda: GaitParams(sample_time=0.5),
+]
+
+
+@pytest.mark.parametrize("make", BAD)
+def test_bad_values_raise(make):
+    with pytest.raises(ValueError):
+        make()
+
+
+def snapshot(e: WalkEngine):
+    return (e.t, e.is_standing, e.pose, e.footsteps, e.request_log, e.active_request_id,
+            e.pending_request_id, copy.copy(e.segment))  # fmt: skip
+
+
+def forged(cls, **kw):
+    obj = cls(*([0.1] if cls is not Stop else []))
+    for k, v in kw.items():
+        object.__setattr__(obj, k, v)
+    return obj
+
+
+@pytest.mark.parametrize(
+    "bad",
+    [forged(Translate, forward=math.nan), forged(Translate, sideways=-math.inf),
+     forged(Translate, forward=1e9), forged(Translate, step_time=-1.0),
+     forged(Rotate, angle=math.inf), forged(Rotate, center_x=math.nan), "forward", None,
+     Rotate(1e-9), Rotate(3.0, center_x=1.0)],
+)  # fmt: skip
+def test_bad_requests_leave_engine_unchanged(bad):
+    e = WalkEngine(P)
+    e.request(Translate(0.5))
+    for _ in range(40):
+        e.step()
+    before = snapshot(e)
+    seg_before = e.segment
+    with pytest.raises(ValueError) as info:
+        e.request(bad)
+    assert str(info.value)
+    after = snapshot(e)
+    assert before[:7] == after[:7] and e.segment is seg_before
+    e.run_until_standing()
+    assert math.hypot(e.pose[0] - 0.5, e.pose[1]) < 1e-3
+
+
+def test_bad_engine_construction_and_params():
+    with pytest.raises(ValueError):
+        WalkEngine(P, pose=(0.0, math.nan, 0.0))
+    with pytest.raises(ValueError):
+        WalkEngine(P, pose=(0.0, 0.0))
+    with pytest.raises(ValueError):
+        WalkEngine({"step_time": 0.2})  # type: ignore[arg-type]
+    e = WalkEngine(P)
+    with pytest.raises(ValueError):
+        e.set_params("fast")  # type: ignore[arg-type]
+    with pytest.raises(ValueError):
+        e.run_until_standing(max_time=math.nan)
+
+
+def test_set_params_takes_effect_at_next_walk_start():
+    e = WalkEngine(P)
+    e.request(Translate(0.3))
+    run_collect(e, until=0.7)
+    msg = e.set_params(GaitParams(step_time=0.30))
+    assert "next walk start" in msg
+    _, segs = run_collect(e)
+    assert all(abs(s.T - 0.24) < 1e-12 for s in segs if s.phase == "step")
+    e.request(Translate(0.3))
+    _, segs = run_collect(e)
+    assert all(abs(s.T - 0.30) < 1e-12 for s in segs if s.phase == "step")
+    assert math.hypot(e.pose[0] - 0.6, e.pose[1]) < 1e-3
