@@ -58,9 +58,9 @@ def field_figure(path: Path, sc, session, traj: np.ndarray, paths, footsteps) ->
     lo, hi = pts.min(axis=0) - 0.6, pts.max(axis=0) + 0.6
     span = max(hi - lo)
     mid = (lo + hi) / 2
+    ax.set_aspect("equal", adjustable="box")
     ax.set_xlim(mid[0] - span / 2, mid[0] + span / 2)
     ax.set_ylim(mid[1] - span / 2 * 0.75, mid[1] + span / 2 * 0.75)
-    ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.set_title(f"{sc.name} ({session.mode}): path, footprints (L blue, R red), COM, ZMPs, COP")
