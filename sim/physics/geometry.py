@@ -28,12 +28,12 @@ def convex_hull(points: np.ndarray) -> np.ndarray:
 
     lower: list[np.ndarray] = []
     for p in pts:
-        while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= 0.0:
+        while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= 1e-12:
             lower.pop()
         lower.append(p)
     upper: list[np.ndarray] = []
     for p in pts[::-1]:
-        while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= 0.0:
+        while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= 1e-12:
             upper.pop()
         upper.append(p)
     return np.array(lower[:-1] + upper[:-1])

@@ -1,0 +1,91 @@
+"""Engine + IK + PyBullet: the acceptance walks, open loop, with the paper's parameters.
+
+Paper parameters (GaitParams defaults) except the COM height, which the model dictates
+(``NAO_WALK_COM_HEIGHT``). Each walk runs once per module and serves several assertions.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from sim.gait.params import GaitParams
+from sim.gait.requests import Rotate, Translate
+from sim.physics.walk import WalkResult, is_single_support, request_target, walk
+from sim.robot.model import NAO_WALK_COM_HEIGHT
+
+PARAMS = GaitParams(com_height=NAO_WALK_COM_HEIGHT)
+WALKS = {
+    "forward 1 m": Translate(1.0),
+    "backward 0.5 m": Translate(-0.5),
+    "left 0.3 m": Translate(0.0, 0.3),
+    "right 0.3 m": Translate(0.0, -0.3),
+    "turn 90 deg": Rotate(math.pi / 2),
+    "turn 180 deg": Rotate(math.pi),
+}
+
+
+@pytest.fixture(scope="module")
+def results() -> dict[str, WalkResult]:
+    out = {name: walk([req], mode="physics", params=PARAMS) for name, req in WALKS.items()}
+    print("\nwalk              fell  pos err   yaw err  COP in sole (single support)  COP-ZMP rms")
+    for name, r in out.items():
+        print(
+            f"{name:16s} {r.fell!s:5s} {100 * r.position_error:6.2f} cm "
+            f"{math.degrees(r.yaw_error):6.2f} deg  {r.cop_inside_fraction:7.3f} "
+            f"(interior {r.cop_interior_fraction:.3f})         {1e3 * r.cop_rms_error:5.1f} mm"
+        )
+    return out
+
+
+@pytest.mark.physics
+@pytest.mark.parametrize("name", list(WALKS))
+def test_walk_completes_without_falling(results, name) -> None:
+    r = results[name]
+    assert not r.fell
+    assert r.samples[-1].phase == "stand"
+
+
+@pytest.mark.physics
+@pytest.mark.parametrize("name", list(WALKS))
+def test_final_pose_within_10cm_10deg(results, name) -> None:
+    r = results[name]
+    assert r.position_error <= 0.10, r
+    assert r.yaw_error <= math.radians(10.0), r
+
+
+@pytest.mark.physics
+@pytest.mark.parametrize("name", list(WALKS))
+def test_cop_inside_support_sole_in_single_support(results, name) -> None:
+    r = results[name]
+    n_single = sum(is_single_support(s) for s in r.samples)
+    assert n_single >= 10  # the walk really had single-support phases
+    assert r.cop_inside_fraction >= 0.95, r
+
+
+@pytest.mark.physics
+def test_measured_com_tracks_the_plan(results) -> None:
+    """Open loop the measured COM stays within a few cm of the plan (no drift blow-up)."""
+    for name, r in results.items():
+        err = np.linalg.norm(r.com[:, :2] - r.com_plan[:, :2], axis=1)
+        assert err.max() < 0.05, (name, err.max())
+
+
+def test_kinematic_walk_ends_exactly_on_target() -> None:
+    """The kinematic world is the plan: the final pose equals the request to 1 mm / 0.1°."""
+    for req in (Translate(0.3, 0.1), Rotate(math.radians(60.0))):
+        r = walk([req], mode="kinematic", params=PARAMS, pose=(1.0, 2.0, 0.5))
+        assert r.position_error < 1e-3, r
+        assert r.yaw_error < math.radians(0.1), r
+        err = np.linalg.norm(r.com - r.com_plan, axis=1)
+        assert err.max() < 1e-4
+
+
+def test_request_target_composition() -> None:
+    t = request_target((1.0, 0.0, math.pi / 2), [Translate(1.0, 0.5), Rotate(math.pi / 2, 0.2)])
+    # after the translation: (0.5, 1.0, 90°); turning about (0.5, 1.2) by 90° gives (0.7, 1.2)
+    np.testing.assert_allclose(t, (0.7, 1.2, math.pi), atol=1e-12)
+    with pytest.raises(ValueError):
+        walk([], mode="kinematic")

@@ -1,0 +1,127 @@
+"""PyBullet NAO world and its kinematic twin: standing, sensing, frames, bad input."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from sim.gait.params import GaitParams
+from sim.physics.errors import WorldClosed
+from sim.physics.geometry import convex_hull, signed_distance_inside, sole_corners
+from sim.physics.world import KinematicWorld, World, WorldConfig, standing_sample
+from sim.robot.model import NAO, NAO_WALK_COM_HEIGHT
+
+WEIGHT = NAO.total_mass * 9.81
+
+
+@pytest.fixture(scope="module")
+def standing_run():
+    """10 s of standing at a non-trivial pose, every measurement kept."""
+    pose = (1.0, -2.0, 0.7)
+    with World() as w:
+        first = w.reset(pose)
+        s = standing_sample(pose)
+        ms = [w.tick(s) for _ in range(int(10.0 / w.params.sample_time))]
+    return pose, first, ms
+
+
+@pytest.mark.physics
+def test_stands_ten_seconds_with_cop_inside_support(standing_run) -> None:
+    pose, first, ms = standing_run
+    assert not any(m.fell for m in ms)
+    margins = np.array([signed_distance_inside(m.support_polygon, m.cop) for m in ms])
+    print(
+        f"\nstanding 10 s: min COP margin inside the support polygon {1e3 * margins.min():.1f} mm"
+    )
+    assert np.all(margins > 0.0)
+    # both soles loaded; the normal forces of one physics step carry the weight within 5 %
+    # (the solver stops at a residual), their mean within 1 %
+    forces = np.array([m.force_left + m.force_right for m in ms[10:]])
+    assert np.all(np.abs(forces - WEIGHT) < 0.05 * WEIGHT)
+    assert abs(forces.mean() - WEIGHT) < 0.01 * WEIGHT
+    assert all(m.contact_left and m.contact_right for m in ms[10:])
+    last = ms[-1]
+    assert np.hypot(last.pose[0] - pose[0], last.pose[1] - pose[1]) < 0.005
+    assert abs(last.pose[2] - pose[2]) < math.radians(2.0)
+    assert last.com[2] == pytest.approx(NAO_WALK_COM_HEIGHT, abs=0.005)
+    assert last.tilt < math.radians(1.0)
+
+
+@pytest.mark.physics
+def test_reset_places_soles_just_above_ground(standing_run) -> None:
+    pose, first, _ = standing_run
+    assert np.all(first.feet[:, 2] > 0.0) and np.all(first.feet[:, 2] < 0.0005)
+    np.testing.assert_allclose(first.pose, pose, atol=1e-4)
+    assert first.joint_names == NAO.joint_names
+    assert np.linalg.norm(first.base_wxyz) == pytest.approx(1.0)
+
+
+@pytest.mark.physics
+def test_worlds_coexist_and_close_independently() -> None:
+    a, b = World(), World()
+    try:
+        assert a._client != b._client
+        ma = a.reset((0.0, 0.0, 0.0))
+        mb = b.reset((3.0, 1.0, -1.0))
+        a.close()
+        with pytest.raises(WorldClosed):
+            a.tick(standing_sample())
+        m = b.tick(standing_sample((3.0, 1.0, -1.0)))
+        np.testing.assert_allclose(m.pose, mb.pose, atol=2e-3)
+        assert not np.allclose(ma.pose, mb.pose)
+    finally:
+        a.close()
+        b.close()
+
+
+def test_kinematic_world_is_the_plan() -> None:
+    with KinematicWorld() as w:
+        m = w.reset((0.5, 0.5, 0.3))
+        np.testing.assert_allclose(m.pose, (0.5, 0.5, 0.3), atol=1e-5)
+        np.testing.assert_allclose(m.com, (0.5, 0.5, NAO_WALK_COM_HEIGHT), atol=1e-5)
+        np.testing.assert_allclose(m.cop, (0.5, 0.5), atol=1e-12)
+        assert m.force_left + m.force_right == pytest.approx(WEIGHT)
+        assert len(m.support_polygon) == 4  # both soles side by side: one rectangle hull
+
+
+def test_kinematic_world_rebases_when_the_plan_frame_jumps() -> None:
+    """A new engine at the measured pose restarts its plan frame: the robot must not jump."""
+    with KinematicWorld() as w:
+        w.reset((2.0, 1.0, 0.5), standing_sample((0.0, 0.0, 0.0)))  # plan frame ≠ field frame
+        m1 = w.tick(standing_sample((0.0, 0.0, 0.0)))
+        np.testing.assert_allclose(m1.pose, (2.0, 1.0, 0.5), atol=1e-5)
+        m2 = w.tick(standing_sample(tuple(m1.pose)))  # a new plan, built at the measured pose
+        np.testing.assert_allclose(m2.pose, m1.pose, atol=1e-5)
+        np.testing.assert_allclose(w.plan_to_field, (0.0, 0.0, 0.0), atol=1e-5)
+
+
+def test_bad_input_is_rejected() -> None:
+    with KinematicWorld() as w:
+        before = w.plan_to_field.copy()
+        with pytest.raises(ValueError, match="pose"):
+            w.reset((math.nan, 0.0, 0.0))
+        np.testing.assert_array_equal(w.plan_to_field, before)
+        with pytest.raises(ValueError, match="GaitSample"):
+            w.tick("stand")  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="mode"):
+        World(mode="quantum")  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="time_step"):
+        WorldConfig(time_step=0.01)
+    with pytest.raises(ValueError, match="leg_force"):
+        WorldConfig(leg_force=-1.0)
+    with pytest.raises(ValueError, match="multiple"):
+        World(GaitParams(sample_time=0.015), config=WorldConfig(time_step=0.002))
+
+
+def test_support_geometry() -> None:
+    corners = sole_corners(0.0, 0.0, 0.0)
+    np.testing.assert_allclose(np.abs(corners), [[0.08, 0.04]] * 4)
+    hull = convex_hull(np.vstack([sole_corners(0, 0.05, 0), sole_corners(0, -0.05, 0)]))
+    assert len(hull) == 4
+    assert signed_distance_inside(hull, np.array([0.0, 0.0])) == pytest.approx(0.08)
+    assert signed_distance_inside(hull, np.array([0.1, 0.0])) == pytest.approx(-0.02)
+    assert math.isnan(signed_distance_inside(hull, np.array([math.nan, 0.0])))
+    rot = sole_corners(1.0, 2.0, math.pi / 2)
+    assert signed_distance_inside(convex_hull(rot), np.array([1.0, 2.075])) == pytest.approx(0.005)
