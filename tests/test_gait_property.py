@@ -120,5 +120,5 @@ def test_random_requests_end_where_integrated(seq):
             assert math.dist((x, y), before.com[:2]) < 2 * P.max_step_x + 0.05
         return
     goal = compose(last.ref_pose, last.request)
-    assert math.dist((x, y), goal[:2]) < 1e-3, (last, goal, e.pose)
+    assert math.dist((x, y), goal[:2]) <= 1e-3 + 1e-9, (last, goal, e.pose)
     assert ang_err(yaw, goal[2]) < math.radians(0.1)

@@ -252,8 +252,12 @@ class WalkEngine:
         """x_G along the walk axis and the landed feet mid-line across it (LIP_MATH §5)."""
         f = self._pattern.frame  # type: ignore[union-attr]
         cx, _ = f.to_local(self._last_com[:2])
-        _, ly = f.to_local(self._left[:2])
-        _, ry = f.to_local(self._right[:2])
+        left, right = self._left, self._right
+        seg = self._seg
+        if seg is not None and seg.swing is not None and seg.t_end <= self.t + 1e-9:
+            left, right = seg.left1, seg.right1  # the swing foot has just landed at this sample
+        _, ly = f.to_local(left[:2])
+        _, ry = f.to_local(right[:2])
         x, y = f.point((cx, 0.5 * (ly + ry)))
         return (x, y, f.yaw)
 
@@ -420,7 +424,7 @@ class WalkEngine:
                 else:
                     dx, dy, ref = req.forward, req.sideways, stand
                     tgt = _compose(stand, dx, dy, 0.0)
-                if abs(dx) <= EPS and abs(dy) <= EPS:
+                if math.hypot(dx, dy) <= EPS:
                     self._activate(rid, t, t_motion=t, ref_pose=ref, target_pose=tgt)
                     self._end(rid, "finished", t)
                     return

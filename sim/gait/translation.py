@@ -212,7 +212,7 @@ class TranslationPattern:
             D = (0.0, 0.0)
         else:
             D = (target[0] - O[0], target[1] - O[1])
-        if abs(D[0]) <= EPS and abs(D[1]) <= EPS:
+        if math.hypot(D[0], D[1]) <= EPS:
             self.P = [*head, (O[0], O[1] - sig * a)]
             self.sides = [*sides, other]
             self.target = O
