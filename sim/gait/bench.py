@@ -23,7 +23,7 @@ def _walk(req: WalkRequest, params: GaitParams) -> tuple[WalkEngine, list]:
     return e, e.run_until_standing(600.0)
 
 
-def _figures(out_dir: pathlib.Path) -> list[pathlib.Path]:
+def write_paper_figures(out_dir: pathlib.Path) -> list[pathlib.Path]:
     p = GaitParams()
     paths = []
     e, s = _walk(Translate(0.4, 0.0), p)
@@ -79,7 +79,7 @@ def run_bench(out_dir: pathlib.Path) -> None:
     """Write the figures to ``out_dir`` and print cost per sample and nominal speeds."""
     out_dir = pathlib.Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    for path in _figures(out_dir):
+    for path in write_paper_figures(out_dir):
         print(f"figure: {path}")
     p = GaitParams()
     print()
