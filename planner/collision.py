@@ -1,0 +1,296 @@
+"""Exact collision geometry of the robot's centre against inflated obstacles.
+
+The robot is a disc of radius ``robot_radius``; every obstacle is grown by ``robot_radius +
+clearance`` (Minkowski sum, see ``planner.obstacles``). A centre point is free iff it is inside the
+planning area shrunk by ``robot_radius`` and outside every grown shape (touching is allowed).
+
+Two implementations of the same geometry:
+
+* ``Scene.point_free`` / ``Scene.segment_free``: scalar pure-Python checks for OMPL's callbacks
+  (the C++→Python call costs ~0.1 µs, numpy's per-call overhead ~1 µs per operation, so a tight
+  scalar loop with bounding-box rejection is the fastest body). Point checks use a uniform grid
+  of 0.5 m cells listing the obstacles that can reach each cell. Segment checks are analytic:
+  point–segment distance for discs; for boxes, the distance between the segment and the rectangle
+  (zero if they intersect, else the least of the four corner–segment and two endpoint–rectangle
+  distances, exact for two disjoint convex sets). There is no sampling resolution: a motion is
+  valid iff the whole straight segment is free.
+* ``Scene.points_clearance`` / ``Scene.segments_clearance``: vectorised numpy versions returning
+  the signed clearance [m] (distance to the nearest grown boundary, negative inside), used by the
+  reference shortest path and by tests' diagnostics.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from planner.field import Field
+from planner.obstacles import Box, Disc
+
+_CELL = 0.5
+
+
+def _rect_point_dist2(u: float, v: float, hx: float, hy: float) -> float:
+    du = abs(u) - hx
+    dv = abs(v) - hy
+    du = du if du > 0.0 else 0.0
+    dv = dv if dv > 0.0 else 0.0
+    return du * du + dv * dv
+
+
+def _seg_point_dist2(ax: float, ay: float, dx: float, dy: float, px: float, py: float) -> float:
+    l2 = dx * dx + dy * dy
+    wx, wy = px - ax, py - ay
+    if l2 <= 0.0:
+        return wx * wx + wy * wy
+    t = (wx * dx + wy * dy) / l2
+    t = 0.0 if t < 0.0 else (1.0 if t > 1.0 else t)
+    ex, ey = wx - t * dx, wy - t * dy
+    return ex * ex + ey * ey
+
+
+def _seg_hits_rect(au: float, av: float, bu: float, bv: float, hx: float, hy: float) -> bool:
+    """Liang–Barsky: does segment a→b (box frame) meet the rectangle [−hx,hx]×[−hy,hy]?"""
+    t0, t1 = 0.0, 1.0
+    du, dv = bu - au, bv - av
+    for p, q in ((-du, au + hx), (du, hx - au), (-dv, av + hy), (dv, hy - av)):
+        if p == 0.0:
+            if q < 0.0:
+                return False
+        else:
+            r = q / p
+            if p < 0.0:
+                if r > t1:
+                    return False
+                if r > t0:
+                    t0 = r
+            else:
+                if r < t0:
+                    return False
+                if r < t1:
+                    t1 = r
+    return True
+
+
+@dataclass
+class Scene:
+    """Grown obstacles and the planning area for one planning query (not shared across processes;
+    rebuild it from the plain ``Field`` and obstacle values)."""
+
+    field: Field
+    robot_radius: float
+    clearance: float
+    discs: np.ndarray  # (D, 3): cx, cy, grown radius R
+    boxes: np.ndarray  # (B, 7): cx, cy, cos(yaw), sin(yaw), half x, half y, margin R
+    bounds: tuple[float, float, float, float]  # area for the robot centre
+    _grid: dict = field(default_factory=dict, repr=False)
+    _disc_t: list = field(default_factory=list, repr=False)
+    _box_t: list = field(default_factory=list, repr=False)
+
+    @classmethod
+    def build(
+        cls,
+        fld: Field,
+        obstacles: Iterable[Disc | Box],
+        robot_radius: float,
+        clearance: float,
+        avoid_ball: bool = True,
+        include_fixed: bool = True,
+    ) -> Scene:
+        """Grow ``obstacles`` (plus the field's goal posts and nets if ``include_fixed``) by
+        ``robot_radius + clearance`` [m]. Raises ``ValueError`` for a bad radius or clearance."""
+        for name, v in (("robot_radius", robot_radius), ("clearance", clearance)):
+            if not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0.0:
+                raise ValueError(f"{name} must be finite and >= 0, got {v!r}")
+        margin = float(robot_radius) + float(clearance)
+        obs = list(obstacles)
+        if include_fixed:
+            obs += list(fld.fixed_obstacles())
+        discs, boxes = [], []
+        for o in obs:
+            if isinstance(o, Disc):
+                if o.is_ball and not avoid_ball:
+                    continue
+                discs.append((o.x, o.y, o.radius + margin))
+            elif isinstance(o, Box):
+                boxes.append(
+                    (
+                        o.x,
+                        o.y,
+                        math.cos(o.yaw),
+                        math.sin(o.yaw),
+                        0.5 * o.size_x,
+                        0.5 * o.size_y,
+                        margin,
+                    )
+                )
+            else:
+                raise ValueError(f"obstacle must be a Disc or a Box, got {o!r}")
+        sc = cls(
+            field=fld,
+            robot_radius=float(robot_radius),
+            clearance=float(clearance),
+            discs=np.array(discs, dtype=float).reshape(-1, 3),
+            boxes=np.array(boxes, dtype=float).reshape(-1, 7),
+            bounds=fld.bounds(float(robot_radius)),
+        )
+        sc._index()
+        return sc
+
+    # -- scalar checks for OMPL ---------------------------------------------------------------
+    def _index(self) -> None:
+        self._disc_t = [tuple(map(float, d)) + (float(d[2]) ** 2,) for d in self.discs]
+        self._box_t = []
+        for b in self.boxes:
+            cx, cy, c, s, hx, hy, r = map(float, b)
+            ex = abs(c) * hx + abs(s) * hy + r
+            ey = abs(s) * hx + abs(c) * hy + r
+            self._box_t.append((cx, cy, c, s, hx, hy, r, r * r, ex, ey))
+        x0, _, y0, _ = self.bounds
+        grid: dict[tuple[int, int], tuple[list, list]] = {}
+
+        def cells(cx: float, cy: float, ex: float, ey: float):
+            for i in range(
+                math.floor((cx - ex - x0) / _CELL), math.floor((cx + ex - x0) / _CELL) + 1
+            ):
+                for j in range(
+                    math.floor((cy - ey - y0) / _CELL), math.floor((cy + ey - y0) / _CELL) + 1
+                ):
+                    yield grid.setdefault((i, j), ([], []))
+
+        for d in self._disc_t:
+            for cell in cells(d[0], d[1], d[2], d[2]):
+                cell[0].append(d)
+        for b in self._box_t:
+            for cell in cells(b[0], b[1], b[8], b[9]):
+                cell[1].append(b)
+        self._grid = grid
+
+    def point_free(self, x: float, y: float) -> bool:
+        """True iff the robot centre at (x, y) [m] is in the area and outside all grown shapes."""
+        x0, x1, y0, y1 = self.bounds
+        if not (x0 <= x <= x1 and y0 <= y <= y1):  # also rejects NaN
+            return False
+        cell = self._grid.get((math.floor((x - x0) / _CELL), math.floor((y - y0) / _CELL)))
+        if cell is None:
+            return True
+        for cx, cy, _r, r2 in cell[0]:
+            dx, dy = x - cx, y - cy
+            if dx * dx + dy * dy < r2:
+                return False
+        for cx, cy, c, s, hx, hy, _r, r2, _ex, _ey in cell[1]:
+            dx, dy = x - cx, y - cy
+            if _rect_point_dist2(c * dx + s * dy, -s * dx + c * dy, hx, hy) < r2:
+                return False
+        return True
+
+    def segment_free(self, ax: float, ay: float, bx: float, by: float) -> bool:
+        """True iff the whole segment a→b [m] is free (analytic, no sampling)."""
+        if not (self.point_free(ax, ay) and self.point_free(bx, by)):
+            return False  # the area is convex: both ends inside means the segment is inside
+        lo_x, hi_x = (ax, bx) if ax < bx else (bx, ax)
+        lo_y, hi_y = (ay, by) if ay < by else (by, ay)
+        dx, dy = bx - ax, by - ay
+        for cx, cy, r, r2 in self._disc_t:
+            if cx + r < lo_x or cx - r > hi_x or cy + r < lo_y or cy - r > hi_y:
+                continue
+            if _seg_point_dist2(ax, ay, dx, dy, cx, cy) < r2:
+                return False
+        for cx, cy, c, s, hx, hy, _r, r2, ex, ey in self._box_t:
+            if cx + ex < lo_x or cx - ex > hi_x or cy + ey < lo_y or cy - ey > hi_y:
+                continue
+            if self._seg_box_dist2(ax - cx, ay - cy, bx - cx, by - cy, c, s, hx, hy) < r2:
+                return False
+        return True
+
+    @staticmethod
+    def _seg_box_dist2(
+        ax: float, ay: float, bx: float, by: float, c: float, s: float, hx: float, hy: float
+    ) -> float:
+        au, av = c * ax + s * ay, -s * ax + c * ay
+        bu, bv = c * bx + s * by, -s * bx + c * by
+        if _seg_hits_rect(au, av, bu, bv, hx, hy):
+            return 0.0
+        du, dv = bu - au, bv - av
+        best = min(_rect_point_dist2(au, av, hx, hy), _rect_point_dist2(bu, bv, hx, hy))
+        for pu, pv in ((hx, hy), (-hx, hy), (-hx, -hy), (hx, -hy)):
+            d2 = _seg_point_dist2(au, av, du, dv, pu, pv)
+            if d2 < best:
+                best = d2
+        return best
+
+    # -- vectorised clearance -----------------------------------------------------------------
+    def points_clearance(self, pts: np.ndarray) -> np.ndarray:
+        """Signed clearance [m] of robot-centre points (N, 2): distance to the nearest grown
+        obstacle boundary or area edge, negative when inside an obstacle or outside the area."""
+        p = np.asarray(pts, dtype=float).reshape(-1, 2)
+        x0, x1, y0, y1 = self.bounds
+        out = np.minimum.reduce([p[:, 0] - x0, x1 - p[:, 0], p[:, 1] - y0, y1 - p[:, 1]])
+        if len(self.discs):
+            d = np.hypot(
+                p[:, None, 0] - self.discs[None, :, 0], p[:, None, 1] - self.discs[None, :, 1]
+            )
+            out = np.minimum(out, (d - self.discs[None, :, 2]).min(axis=1))
+        for cx, cy, c, s, hx, hy, r in self.boxes:
+            dx, dy = p[:, 0] - cx, p[:, 1] - cy
+            u, v = c * dx + s * dy, -s * dx + c * dy
+            qu, qv = np.abs(u) - hx, np.abs(v) - hy
+            outside = np.hypot(np.maximum(qu, 0.0), np.maximum(qv, 0.0))
+            inside = np.minimum(np.maximum(qu, qv), 0.0)
+            out = np.minimum(out, outside + inside - r)
+        return out
+
+    def segments_free_mask(self, a: np.ndarray, b: np.ndarray, tol: float = 1e-9) -> np.ndarray:
+        """Vectorised exact test of segments a[i]→b[i] (N, 2): True where the segment keeps
+        clearance >= −``tol`` [m] from every grown obstacle and both ends are in the area."""
+        a = np.asarray(a, dtype=float).reshape(-1, 2)
+        b = np.asarray(b, dtype=float).reshape(-1, 2)
+        ok = (self.points_clearance(a) >= -tol) & (self.points_clearance(b) >= -tol)
+        d = b - a
+        l2 = np.maximum((d * d).sum(axis=1), 1e-300)
+        if len(self.discs):
+            w = self.discs[None, :, :2] - a[:, None, :]
+            t = np.clip((w * d[:, None, :]).sum(axis=2) / l2[:, None], 0.0, 1.0)
+            e = w - t[:, :, None] * d[:, None, :]
+            dist = np.sqrt((e * e).sum(axis=2)) - self.discs[None, :, 2]
+            ok &= (dist >= -tol).all(axis=1)
+        for cx, cy, c, s, hx, hy, r in self.boxes:
+            ok &= _segments_rect_dist(a - (cx, cy), b - (cx, cy), c, s, hx, hy) >= r - tol
+        return ok
+
+
+def _segments_rect_dist(
+    a: np.ndarray, b: np.ndarray, c: float, s: float, hx: float, hy: float
+) -> np.ndarray:
+    """Distance [m] from segments a→b (box-centred frame, (N, 2)) to the rectangle."""
+    au = c * a[:, 0] + s * a[:, 1]
+    av = -s * a[:, 0] + c * a[:, 1]
+    bu = c * b[:, 0] + s * b[:, 1]
+    bv = -s * b[:, 0] + c * b[:, 1]
+
+    def pt_rect(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+        return np.hypot(np.maximum(np.abs(u) - hx, 0.0), np.maximum(np.abs(v) - hy, 0.0))
+
+    best = np.minimum(pt_rect(au, av), pt_rect(bu, bv))
+    du, dv = bu - au, bv - av
+    l2 = np.maximum(du * du + dv * dv, 1e-300)
+    for pu, pv in ((hx, hy), (-hx, hy), (-hx, -hy), (hx, -hy)):
+        t = np.clip(((pu - au) * du + (pv - av) * dv) / l2, 0.0, 1.0)
+        best = np.minimum(best, np.hypot(au + t * du - pu, av + t * dv - pv))
+    # Intersection (Liang–Barsky, vectorised): the segment meets the rectangle -> distance 0.
+    t0 = np.zeros_like(au)
+    t1 = np.ones_like(au)
+    hit = np.ones(au.shape, dtype=bool)
+    for p, q in ((-du, au + hx), (du, hx - au), (-dv, av + hy), (dv, hy - av)):
+        zero = p == 0.0
+        hit &= ~(zero & (q < 0.0))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            r = np.where(zero, 0.0, q / np.where(zero, 1.0, p))
+        neg, pos = (p < 0.0) & ~zero, (p > 0.0) & ~zero
+        t0 = np.where(neg, np.maximum(t0, r), t0)
+        t1 = np.where(pos, np.minimum(t1, r), t1)
+    hit &= t0 <= t1
+    return np.where(hit, 0.0, best)

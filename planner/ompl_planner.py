@@ -1,0 +1,386 @@
+"""OMPL path planning on the field: ``plan_path`` → ``Path``.
+
+Problem set-up (one function call builds and tears down every OMPL object, so nothing OMPL lives
+at module level and the call runs unchanged in a worker process with plain arguments):
+
+* State space: ``RealVectorStateSpace(2)`` over the robot centre (x, y), bounded by the planning
+  area shrunk by the robot radius (``planner.field``). Heading is not planned: the path's yaw comes
+  from the direction of travel and the request decomposition chooses how to turn
+  (``planner.decompose``). Planning in R² keeps the distance metric the Euclidean path length
+  (SE2 would add 0.5 × yaw change to the cost, LIBRARY_NOTES.md).
+* Validity: ``Scene.point_free`` (grid-accelerated exact point test). Motions: a Python
+  ``MotionValidator`` whose ``checkMotion`` is the *analytic* segment test ``Scene.segment_free``,
+  so no resolution is involved and no path can cut through a disc. The discrete-check resolution is
+  still set explicitly to 1 cm (``setStateValidityCheckingResolution(0.01 / extent)``) for any OMPL
+  code path that samples motions itself.
+* Objective: ``PathLengthOptimizationObjective``. After solving, ``og.PathSimplifier.simplify``
+  (vertex reduction, shortcuts, collapsing) runs within the remaining budget.
+
+Budget: optimising planners (RRT*, InformedRRT*, BIT*, PRM*) solve for 80 % of ``time_limit`` and
+simplify in the rest; RRTConnect stops at its first solution and simplifies in the rest.
+
+Time to first solution: the solve runs in two phases. Phase 1 sets the objective's cost threshold
+to infinity, so any solution satisfies it and every planner returns at its first solution (or at
+the budget's end); the phase-1 wall time is ``time_to_first_solution``. Phase 2 (optimising
+planners only) restores the threshold to 0 and calls ``solve`` again: OMPL planners keep their
+tree/roadmap between calls, so this resumes the same search until the solve budget ends. (The
+intermediate-solution callback cannot be set from these bindings; ``bestCost`` is missing on PRM*.)
+
+Seeding: ``ou.RNG.setSeed(seed)`` is called at the start of every call (a fresh random seed is
+drawn when ``seed`` is None and reported in ``Path.seed``). OMPL seeds each RNG instance from a
+generator reset by ``setSeed``; all RNGs a plan uses are created inside the call, so with an
+iteration bound (``max_iterations``, counted by the termination condition; the simplifier then
+gets a fixed count of condition checks too) the same seed gives the same path, in a fresh process
+and also between calls in one process (tested both ways). PRM* grows its roadmap in a second
+thread and is not reproducible; a Python termination condition would deadlock that thread on
+the GIL, so PRM* runs wall-clock-bounded (``max_iterations`` does not apply to it) and its time to
+first solution is the phase-1 solve time. Wall-clock-bounded solves are never reproducible.
+"""
+
+from __future__ import annotations
+
+import math
+import secrets
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from enum import StrEnum
+
+import numpy as np
+
+from planner.collision import Scene
+from planner.errors import UnknownPlanner
+from planner.field import Field
+from planner.obstacles import Box, Disc
+
+#: Planner names accepted by ``plan_path``.
+PLANNERS: tuple[str, ...] = ("RRTConnect", "RRT*", "InformedRRT*", "BIT*", "PRM*")
+OPTIMIZING: frozenset[str] = frozenset({"RRT*", "InformedRRT*", "BIT*", "PRM*"})
+#: Planners that run OMPL threads: they get wall-clock termination only (see ``_solve``).
+THREADED: frozenset[str] = frozenset({"PRM*"})
+#: Share of ``time_limit`` that optimising planners spend solving (the rest simplifies).
+SOLVE_SHARE = 0.8
+#: Condition checks granted to the simplifier in iteration-bounded (reproducible) mode.
+SIMPLIFY_CHECKS = 400
+#: Hard cap [s] on an iteration-bounded solve.
+ITERATION_TIME_CAP = 60.0
+
+
+class PathStatus(StrEnum):
+    """Outcome of a planning query."""
+
+    EXACT = "exact"
+    APPROXIMATE = "approximate"
+    NO_PATH = "no_path"
+    INVALID_START = "invalid_start"
+    INVALID_GOAL = "invalid_goal"
+
+
+@dataclass(frozen=True)
+class Path:
+    """A planned path in the field frame.
+
+    ``waypoints`` (N, 3): x, y [m], yaw [rad]; the first yaw is the start yaw, the last the goal
+    yaw, intermediate ones the direction of travel of the outgoing segment. Empty (0, 3) unless the
+    status is exact or approximate (an approximate path ends short of the goal). ``length`` [m] is
+    the polyline length (inf without a path). Times in s; ``iterations`` counts termination
+    condition checks during the solve.
+    """
+
+    waypoints: np.ndarray
+    status: PathStatus
+    length: float
+    time_to_first_solution: float
+    total_time: float
+    planner: str
+    seed: int | None
+    message: str
+    iterations: int = 0
+
+    @property
+    def ok(self) -> bool:
+        """True if the path is usable (exact or approximate)."""
+        return self.status in (PathStatus.EXACT, PathStatus.APPROXIMATE)
+
+    def __repr__(self) -> str:
+        return (
+            f"Path({self.planner} {self.status.value} n={len(self.waypoints)} "
+            f"len={self.length:.3f}m first={1e3 * self.time_to_first_solution:.1f}ms "
+            f"total={1e3 * self.total_time:.1f}ms seed={self.seed} {self.message!r})"
+        )
+
+
+def _parse_pose(name: str, pose: Sequence[float]) -> tuple[float, float, float] | None:
+    """(x, y, yaw) from a 2- or 3-sequence; None when a value is not a finite number."""
+    try:
+        vals = [float(v) for v in pose]
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name} must be a sequence of 2 or 3 numbers, got {pose!r}") from exc
+    if len(vals) not in (2, 3):
+        raise ValueError(f"{name} must have 2 or 3 values (x, y[, yaw]), got {len(vals)}")
+    if not all(math.isfinite(v) for v in vals):
+        return None
+    return (vals[0], vals[1], vals[2] if len(vals) == 3 else 0.0)
+
+
+def _check_pose(scene: Scene, name: str, pose: tuple[float, float, float] | None) -> str | None:
+    """A message in words if ``pose`` cannot be planned from/to, else None."""
+    if pose is None:
+        return f"{name} is not a finite number"
+    x, y, _ = pose
+    x0, x1, y0, y1 = scene.bounds
+    if not (x0 <= x <= x1 and y0 <= y <= y1):
+        return (
+            f"{name} ({x:.3f}, {y:.3f}) is off the field: the robot centre must stay within "
+            f"x ∈ [{x0:.2f}, {x1:.2f}], y ∈ [{y0:.2f}, {y1:.2f}] m"
+        )
+    if not scene.point_free(x, y):
+        c = float(scene.points_clearance(np.array([[x, y]]))[0])
+        return (
+            f"{name} ({x:.3f}, {y:.3f}) is inside an obstacle "
+            f"({-c:.3f} m too close, robot radius + clearance included)"
+        )
+    return None
+
+
+def _make_planner(name: str, si):  # noqa: ANN001, ANN202 - OMPL types
+    from ompl import geometric as og
+
+    cls = {
+        "RRTConnect": og.RRTConnect,
+        "RRT*": og.RRTstar,
+        "InformedRRT*": og.InformedRRTstar,
+        "BIT*": og.BITstar,
+        "PRM*": og.PRMstar,
+    }[name]
+    return cls(si)
+
+
+def _invalid(status: PathStatus, name: str, seed: int | None, message: str, t0: float) -> Path:
+    return Path(
+        waypoints=np.zeros((0, 3)),
+        status=status,
+        length=math.inf,
+        time_to_first_solution=math.nan,
+        total_time=time.perf_counter() - t0,
+        planner=name,
+        seed=seed,
+        message=message,
+    )
+
+
+def with_yaws(xy: np.ndarray, start_yaw: float, goal_yaw: float) -> np.ndarray:
+    """(N, 3) waypoints from (N, 2) points: first yaw ``start_yaw``, last ``goal_yaw``, the others
+    the heading [rad] of their outgoing segment."""
+    xy = np.asarray(xy, dtype=float).reshape(-1, 2)
+    n = len(xy)
+    yaw = np.empty(n)
+    if n > 1:
+        d = np.diff(xy, axis=0)
+        yaw[:-1] = np.arctan2(d[:, 1], d[:, 0])
+    yaw[0] = start_yaw
+    yaw[-1] = goal_yaw
+    out = np.column_stack([xy, yaw])
+    out.setflags(write=False)
+    return out
+
+
+def _dedupe(xy: np.ndarray, tol: float = 1e-9) -> np.ndarray:
+    keep = [0]
+    for i in range(1, len(xy)):
+        if np.hypot(*(xy[i] - xy[keep[-1]])) > tol:
+            keep.append(i)
+    if len(keep) == 1 and len(xy) > 1:
+        keep.append(len(xy) - 1)
+    return xy[keep]
+
+
+def plan_path(
+    field: Field,
+    obstacles: Sequence[Disc | Box],
+    start: Sequence[float],
+    goal: Sequence[float],
+    planner: str = "RRTConnect",
+    time_limit: float = 0.5,
+    robot_radius: float = 0.2,
+    clearance: float = 0.05,
+    seed: int | None = None,
+    max_iterations: int | None = None,
+    avoid_ball: bool = True,
+) -> Path:
+    """Plan a collision-free path for the robot centre from ``start`` to ``goal``.
+
+    ``start``/``goal`` are (x, y) or (x, y, yaw) in the field frame [m, rad]. ``obstacles`` are
+    grown by ``robot_radius + clearance`` [m]; the field's goal posts and nets are added. A NaN,
+    off-field or in-obstacle start/goal returns status ``invalid_start``/``invalid_goal`` with a
+    message; an unknown planner name raises ``UnknownPlanner`` (a ``ValueError``); a bad budget,
+    radius, clearance or iteration count raises ``ValueError``. ``time_limit`` [s] bounds solve +
+    simplification; ``max_iterations`` bounds the solve by planner iterations instead (with
+    ``seed`` this makes the result reproducible, see the module docstring).
+    """
+    t0 = time.perf_counter()
+    if planner not in PLANNERS:
+        raise UnknownPlanner(f"unknown planner {planner!r}; choose one of {', '.join(PLANNERS)}")
+    if not isinstance(time_limit, (int, float)) or not math.isfinite(time_limit) or time_limit <= 0:
+        raise ValueError(f"time_limit must be a finite number > 0 s, got {time_limit!r}")
+    if max_iterations is not None and (
+        isinstance(max_iterations, bool)
+        or not isinstance(max_iterations, int)
+        or max_iterations < 1
+    ):
+        raise ValueError(f"max_iterations must be a positive int or None, got {max_iterations!r}")
+    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or seed < 1):
+        raise ValueError(f"seed must be a positive int or None, got {seed!r}")
+    scene = Scene.build(field, obstacles, robot_radius, clearance, avoid_ball=avoid_ball)
+    s = _parse_pose("start", start)
+    g = _parse_pose("goal", goal)
+    used_seed = seed if seed is not None else secrets.randbelow(2**31 - 2) + 1
+    msg = _check_pose(scene, "start", s)
+    if msg:
+        return _invalid(PathStatus.INVALID_START, planner, used_seed, msg, t0)
+    msg = _check_pose(scene, "goal", g)
+    if msg:
+        return _invalid(PathStatus.INVALID_GOAL, planner, used_seed, msg, t0)
+    assert s is not None and g is not None
+    if math.hypot(g[0] - s[0], g[1] - s[1]) < 1e-9:
+        wp = with_yaws(np.array([s[:2], g[:2]]), s[2], g[2])
+        dt = time.perf_counter() - t0
+        return Path(wp, PathStatus.EXACT, 0.0, dt, dt, planner, used_seed, "already at the goal")
+    return _solve(scene, s, g, planner, float(time_limit), used_seed, max_iterations, t0)
+
+
+def _solve(
+    scene: Scene,
+    s: tuple[float, float, float],
+    g: tuple[float, float, float],
+    name: str,
+    time_limit: float,
+    seed: int,
+    max_iterations: int | None,
+    t0: float,
+) -> Path:
+    from ompl import base as ob
+    from ompl import geometric as og
+    from ompl import util as ou
+
+    # OMPL logs an error when reseeding after RNGs were created; reseeding still resets the seed
+    # generator that every RNG created afterwards draws from (module docstring).
+    ou.setLogLevel(ou.LogLevel.LOG_NONE)
+    ou.RNG.setSeed(seed)
+    ou.setLogLevel(ou.LogLevel.LOG_ERROR)
+
+    class SegmentValidator(ob.MotionValidator):
+        def checkMotion(self, a, b, *rest):  # noqa: ANN001, ANN202 - OMPL callback
+            return scene.segment_free(a[0], a[1], b[0], b[1])
+
+    sp = ob.RealVectorStateSpace(2)
+    x0, x1, y0, y1 = scene.bounds
+    bounds = ob.RealVectorBounds(2)
+    bounds.setLow(0, x0)
+    bounds.setHigh(0, x1)
+    bounds.setLow(1, y0)
+    bounds.setHigh(1, y1)
+    sp.setBounds(bounds)
+    si = ob.SpaceInformation(sp)
+    point_free = scene.point_free
+    si.setStateValidityChecker(lambda st: point_free(st[0], st[1]))
+    validator = SegmentValidator(si)
+    si.setMotionValidator(validator)
+    si.setStateValidityCheckingResolution(0.01 / sp.getMaximumExtent())
+    si.setup()
+    ss = og.SimpleSetup(si)
+    a, b = sp.allocState(), sp.allocState()
+    a[0], a[1], b[0], b[1] = s[0], s[1], g[0], g[1]
+    ss.setStartAndGoalStates(a, b, 1e-6)
+    objective = ob.PathLengthOptimizationObjective(si)
+    ss.setOptimizationObjective(objective)
+    pl = _make_planner(name, si)
+    ss.setPlanner(pl)
+
+    t_solve = time.perf_counter()
+    budget = time_limit * (SOLVE_SHARE if name in OPTIMIZING else 1.0)
+    deadline = t0 + budget
+    count = [0]
+    if max_iterations is None:
+
+        def stop() -> bool:
+            count[0] += 1
+            return time.perf_counter() >= deadline
+
+    else:
+        cap = t0 + ITERATION_TIME_CAP
+
+        def stop() -> bool:
+            count[0] += 1
+            return count[0] > max_iterations or time.perf_counter() >= cap
+
+    def run() -> object:
+        if name in THREADED:
+            # A Python termination condition deadlocks PRM*'s roadmap thread on the GIL.
+            return ss.solve(max(deadline - time.perf_counter(), 1e-4))
+        return ss.solve(ob.PlannerTerminationCondition(stop))
+
+    # Phase 1: any solution satisfies the objective, so every planner returns at its first one.
+    objective.setCostThreshold(ob.Cost(math.inf))
+    result = run()
+    t_first = time.perf_counter() - t_solve
+    # Phase 2: optimising planners resume their tree/roadmap and improve until the budget ends.
+    if name in OPTIMIZING and ss.haveExactSolutionPath() and not stop():
+        count[0] -= 1
+        objective.setCostThreshold(ob.Cost(0.0))
+        result = run()
+    iterations = count[0]
+    if not ss.haveSolutionPath():
+        return Path(
+            np.zeros((0, 3)),
+            PathStatus.NO_PATH,
+            math.inf,
+            math.nan,
+            time.perf_counter() - t0,
+            name,
+            seed,
+            f"no path found within the budget ({result})",
+            iterations,
+        )
+    exact = bool(ss.haveExactSolutionPath())
+    path = og.PathGeometric(ss.getSolutionPath())
+    simplifier = og.PathSimplifier(si)
+    if max_iterations is None:
+        end = t0 + time_limit
+
+        def stop_simplify() -> bool:
+            return time.perf_counter() >= end
+
+    else:
+        checks = [0]
+
+        def stop_simplify() -> bool:
+            checks[0] += 1
+            return checks[0] > SIMPLIFY_CHECKS
+
+    simplifier.simplify(path, ob.PlannerTerminationCondition(stop_simplify), True)
+    xy = np.array([[path.getState(i)[0], path.getState(i)[1]] for i in range(path.getStateCount())])
+    xy = _dedupe(xy)
+    # The simplifier only keeps valid shortcuts; re-check with the exact test all the same.
+    for p, q in zip(xy[:-1], xy[1:], strict=True):
+        if not scene.segment_free(p[0], p[1], q[0], q[1]):
+            return Path(
+                np.zeros((0, 3)),
+                PathStatus.NO_PATH,
+                math.inf,
+                t_first,
+                time.perf_counter() - t0,
+                name,
+                seed,
+                "internal: the solution failed the exact segment check",
+                iterations,
+            )
+    wp = with_yaws(xy, s[2], g[2])
+    length = float(np.hypot(*np.diff(xy, axis=0).T).sum())
+    status = PathStatus.EXACT if exact else PathStatus.APPROXIMATE
+    if exact:
+        msg = "path found"
+    else:
+        gap = math.hypot(xy[-1, 0] - g[0], xy[-1, 1] - g[1])
+        msg = f"approximate path: ends {gap:.3f} m short of the goal"
+    return Path(wp, status, length, t_first, time.perf_counter() - t0, name, seed, msg, iterations)
