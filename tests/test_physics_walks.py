@@ -89,3 +89,35 @@ def test_request_target_composition() -> None:
     np.testing.assert_allclose(t, (0.7, 1.2, math.pi), atol=1e-12)
     with pytest.raises(ValueError):
         walk([], mode="kinematic")
+
+
+@pytest.mark.physics
+def test_new_engine_at_the_measured_pose_drives_the_same_world() -> None:
+    """The session replans: a second engine built at the measured pose feeds the same world."""
+    from sim.gait.engine import WalkEngine
+    from sim.physics.world import World
+
+    with World(PARAMS) as w:
+        w.reset((0.2, -0.1, 0.3))
+        first = walk([Translate(0.3)], params=PARAMS, pose=(0.2, -0.1, 0.3), world=w, settle=0.2)
+        assert not first.fell
+        here = w.measure_pose()
+        q_before = first.measurements[-1].posture.joint_angles
+        engine = WalkEngine(PARAMS, pose=tuple(here))
+        engine.request(Rotate(math.pi / 2))
+        ms = []
+        while True:
+            ms.append(w.tick(engine.step()))
+            if engine.is_standing or ms[-1].fell:
+                break
+        assert not any(m.fell for m in ms)
+        # the joint targets do not jump at the plan switch (same standing posture, new frame)
+        assert np.max(np.abs(ms[0].posture.joint_angles - q_before)) < 0.02
+        target = request_target(here, [Rotate(math.pi / 2)])
+        end = w.measure_pose()
+        print(
+            f"\nreplanned turn: {100 * np.hypot(*(end[:2] - target[:2])):.1f} cm, "
+            f"{math.degrees(abs(end[2] - target[2])):.1f} deg from target"
+        )
+        assert np.hypot(*(end[:2] - target[:2])) < 0.10
+        assert abs(end[2] - target[2]) < math.radians(10.0)

@@ -22,7 +22,7 @@ stands.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
@@ -30,7 +30,7 @@ import pybullet as pb
 
 from sim.gait.params import GaitParams
 from sim.gait.types import GaitSample
-from sim.physics.errors import PhysicsError, WorldClosed
+from sim.physics.errors import WorldClosed
 from sim.physics.geometry import convex_hull, sole_corners
 from sim.robot.kinematics import JOINT_INDEX, JOINT_NAMES, LEG_INDEX
 from sim.robot.model import FOOT_HEIGHT, NAO, NAO_WALK_COM_HEIGHT
@@ -69,8 +69,9 @@ class WorldConfig:
     (PyBullet's, per step) and torque limits ``leg_force``/``arm_force`` [N m]; ``friction`` μ of
     soles and ground (Bullet multiplies them: μ_eff = friction²); ``contact_force`` [N] above
     which a foot counts as loaded; a fall is a torso tilt above ``fall_tilt`` [rad] or a torso
-    origin below ``fall_height`` [m]. ``ankle_feedback`` switches on the COP→ankle compensation
-    with gain ``ankle_gain`` [rad/m] (off: pure open loop).
+    origin below ``fall_height`` [m]. ``contact_stiffness``/``contact_damping`` > 0 soften the
+    sole contacts (0: Bullet's rigid default, which walked best). There is no feedback: the robot
+    runs open loop on the plan.
     """
 
     time_step: float = 0.002
@@ -84,8 +85,8 @@ class WorldConfig:
     fall_tilt: float = math.radians(45.0)
     fall_height: float = 0.18
     solver_residual: float = 1e-3
-    ankle_feedback: bool = False
-    ankle_gain: float = 2.0
+    contact_stiffness: float = 0.0
+    contact_damping: float = 0.0
 
     def __post_init__(self) -> None:
         for name in (
@@ -98,13 +99,16 @@ class WorldConfig:
             "contact_force",
             "fall_tilt",
             "fall_height",
-            "ankle_gain",
         ):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0.0):
                 raise ValueError(f"WorldConfig.{name} must be finite and > 0, got {v!r}")
         if not 0.0002 <= self.time_step <= 0.005:
             raise ValueError(f"WorldConfig.time_step must lie in [0.2, 5] ms, got {self.time_step}")
+        for name in ("solver_residual", "contact_stiffness", "contact_damping"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0.0):
+                raise ValueError(f"WorldConfig.{name} must be finite and >= 0, got {v!r}")
         if not isinstance(self.solver_iterations, int) or self.solver_iterations < 1:
             raise ValueError("WorldConfig.solver_iterations must be a positive int")
 
@@ -194,8 +198,9 @@ class World:
     """A NAO world: PyBullet physics (``mode='physics'``, own DIRECT client) or kinematic.
 
     ``params`` are the gait parameters of the samples to come (only ``sample_time`` and the
-    standing COM height are used here). Several worlds may coexist in one process. Use as a
-    context manager or call :meth:`close`.
+    standing COM height are used here). Several worlds may coexist in one process (``gui=True``
+    opens PyBullet's own window instead and needs a display). Use as a context manager or call
+    :meth:`close`.
     """
 
     def __init__(
@@ -225,8 +230,6 @@ class World:
         self._q_prev = np.zeros(len(JOINT_NAMES))
         self._com_offset: np.ndarray | None = None
         self._last_plan_torso: np.ndarray | None = None
-        self._last_sample: GaitSample | None = None
-        self._ankle_corr = {"left": np.zeros(2), "right": np.zeros(2)}
         if mode == "physics":
             self._setup_physics(gui)
         self.reset()
@@ -260,6 +263,14 @@ class World:
         self._foot_ids = {"left": self._link_index["LFoot"], "right": self._link_index["RFoot"]}
         for i in self._foot_ids.values():
             pb.changeDynamics(self._body, i, lateralFriction=cfg.friction, physicsClientId=c)
+            if cfg.contact_stiffness > 0.0:
+                pb.changeDynamics(
+                    self._body,
+                    i,
+                    contactStiffness=cfg.contact_stiffness,
+                    contactDamping=cfg.contact_damping,
+                    physicsClientId=c,
+                )
         self._forces = [
             cfg.leg_force if nm in NAO_LEG_NAMES else cfg.arm_force for nm in JOINT_NAMES
         ]
@@ -350,9 +361,7 @@ class World:
         posture = self._posture(sample)
         self.plan_to_field = _compose(pose_a, _inverse(self._plan_torso(sample)))
         self._last_plan_torso = self._plan_torso(sample)
-        self._last_sample = sample
         self._q_prev = posture.joint_angles.copy()
-        self._ankle_corr = {"left": np.zeros(2), "right": np.zeros(2)}
         self.time = 0.0
         if self.mode == "physics":
             c = self._client
@@ -400,8 +409,6 @@ class World:
         posture = self._posture(sample)
         q_new = posture.joint_angles.copy()
         if self.mode == "physics":
-            if self.config.ankle_feedback:
-                q_new = self._with_ankle_feedback(q_new, sample)
             dt = self.config.time_step
             qd = (q_new - self._q_prev) / self.params.sample_time
             for k in range(1, self.substeps + 1):
@@ -409,34 +416,7 @@ class World:
                 pb.stepSimulation(physicsClientId=self._client)
         self._q_prev = q_new
         self.time += self.params.sample_time
-        self._last_sample = sample
         return self._measure(sample, posture)
-
-    def _with_ankle_feedback(self, q: np.ndarray, sample: GaitSample) -> np.ndarray:
-        """Shift the support ankle(s) to move the measured COP toward the LIP ZMP.
-
-        Δ(pitch, roll) += −k·dt_s·(COP − ZMP) expressed in the support foot frame, leaky
-        integrated (time constant 0.2 s) so it returns to 0 when the error vanishes.
-        """
-        m = self._last_measurement
-        if m is None or not np.all(np.isfinite(m.cop)):
-            return q
-        zmp = self.to_field(sample.zmp_lip)
-        err = m.cop - zmp
-        dt = self.params.sample_time
-        for side in ("left", "right"):
-            loaded = m.contact_left if side == "left" else m.contact_right
-            corr = self._ankle_corr[side]
-            corr *= math.exp(-dt / 0.2)
-            if loaded and sample.support in (side, "double"):
-                yaw = m.feet[0 if side == "left" else 1, 3]
-                c, s = math.cos(yaw), math.sin(yaw)
-                ex, ey = c * err[0] + s * err[1], -s * err[0] + c * err[1]
-                corr += self.config.ankle_gain * dt * np.array([ex, -ey])
-            idx = LEG_INDEX[side]
-            q[idx[4]] += corr[0]
-            q[idx[5]] += corr[1]
-        return q
 
     _last_measurement: Measurement | None = None
 
@@ -567,11 +547,3 @@ class KinematicWorld(World):
 
     def __init__(self, params: GaitParams | None = None, *, config: WorldConfig | None = None):
         super().__init__(params, mode="kinematic", config=config)
-
-
-def with_config(world_config: WorldConfig, **changes: object) -> WorldConfig:
-    """A copy of ``world_config`` with ``changes`` applied (validated)."""
-    try:
-        return replace(world_config, **changes)
-    except TypeError as e:
-        raise PhysicsError(str(e)) from e

@@ -1,0 +1,291 @@
+"""Physics bench: walking speeds, real-time factor, COP-vs-ZMP figure, optional speed sweep.
+
+``python -m sim.physics.bench [--out DIR] [--sweep]`` or ``playground bench physics``. Prints
+tables, writes ``physics_bench.json`` and ``physics_cop_vs_zmp.png`` (and ``physics_sweep.json``
+with ``--sweep``) into the output folder. Every walk is open loop (no feedback exists).
+
+Speeds are measured over the whole walk, start and stop included: forward = distance along the
+start heading of the measured final pose / time from the first sample to standing; turning =
+unwrapped measured torso yaw change / the same time. Each is compared with the pattern's own
+speed (the same walk in the kinematic world: what the engine plans, start and stop included)
+and with the steady-state nominal (ℓx/T_st, θ_step/(2 T_st)).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import pathlib
+import time
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from sim.gait.errors import GaitError
+from sim.gait.params import GaitParams
+from sim.gait.requests import Rotate, Translate
+from sim.physics.walk import WalkResult, is_single_support, walk
+from sim.physics.world import WorldConfig
+from sim.robot.model import NAO_WALK_COM_HEIGHT
+
+PAPER = GaitParams(com_height=NAO_WALK_COM_HEIGHT)
+#: Fastest sets (step time [s], step length [m], leg torque limit [N m]) that walked 4 m in the
+#: last ``run_bench(sweep=True)``: at the default 10 N m, and with 20 N m actuators.
+FAST = ((0.24, 0.08, 10.0), (0.24, 0.09, 20.0))
+SWEEP_STEP_TIMES = (0.24, 0.22, 0.20)
+SWEEP_STEP_LENGTHS = (0.07, 0.08, 0.09, 0.10, 0.11)
+#: Leg torque limits swept [N m]: 10 is the world's default; 20 shows what actuators buy.
+SWEEP_LEG_FORCES = (10.0, 20.0)
+
+
+@dataclass(frozen=True)
+class SpeedRow:
+    """One measured walk: ``kind`` 'forward' [m/s] or 'turn' [rad/s]."""
+
+    label: str
+    kind: str
+    step_time: float
+    step: float
+    fell: bool
+    measured: float
+    planned: float
+    nominal: float
+    walk_time: float
+    position_error: float
+    yaw_error_deg: float
+    cop_inside: float
+    rtf: float
+
+
+def _unwrapped_yaw_change(r: WalkResult) -> float:
+    yaws = np.unwrap(np.array([m.pose[2] for m in r.measurements]))
+    return float(yaws[-1] - yaws[0]) if len(yaws) else float("nan")
+
+
+def _speed_row(label: str, kind: str, params: GaitParams, config: WorldConfig | None) -> SpeedRow:
+    req = Translate(4.0) if kind == "forward" else Rotate(2.0 * math.pi)
+    t0 = time.perf_counter()
+    r = walk([req], mode="physics", params=params, config=config)
+    wall = time.perf_counter() - t0
+    plan = walk([req], mode="kinematic", params=params)
+    if kind == "forward":
+        measured = float(r.final_pose[0]) / r.walk_time
+        planned = float(plan.final_pose[0]) / plan.walk_time
+        nominal = params.max_step_x / params.step_time
+        step = params.max_step_x
+        st = params.step_time
+    else:
+        measured = _unwrapped_yaw_change(r) / r.walk_time
+        planned = _unwrapped_yaw_change(plan) / plan.walk_time
+        step = _turn_step(plan)
+        st = params.turn_step_time
+        nominal = step / (2.0 * st)
+    return SpeedRow(
+        label,
+        kind,
+        st,
+        step,
+        r.fell,
+        measured,
+        planned,
+        nominal,
+        r.walk_time,
+        r.position_error,
+        math.degrees(r.yaw_error),
+        r.cop_inside_fraction,
+        (len(r.measurements) + 0.5 / params.sample_time) * params.sample_time / wall,
+    )
+
+
+def _turn_step(plan: WalkResult) -> float:
+    """Largest yaw change [rad] of the left foot over one of its swings in a planned turn."""
+    yaws = np.unwrap([smp.left_foot[3] for smp in plan.samples])
+    lifted = np.array([smp.left_foot[2] > 0.0 for smp in plan.samples], dtype=int)
+    edges = np.diff(np.r_[0, lifted, 0])
+    starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
+    steps = [
+        abs(yaws[min(e, len(yaws) - 1)] - yaws[max(b - 1, 0)])
+        for b, e in zip(starts, ends, strict=True)
+    ]
+    return float(max(steps)) if steps else 0.0
+
+
+def _print_rows(rows: list[SpeedRow]) -> None:
+    print(
+        f"{'walk':28s} {'T_st':>5s} {'step':>6s} {'fell':>5s} {'measured':>9s} {'planned':>8s} "
+        f"{'nominal':>8s} {'meas/plan':>9s} {'pos err':>8s} {'yaw err':>8s} {'COP in':>6s} "
+        f"{'RTF':>5s}"
+    )
+    for r in rows:
+        unit = "m/s" if r.kind == "forward" else "rad/s"
+        step = f"{r.step:.3f}" if r.kind == "forward" else f"{math.degrees(r.step):.1f}d"
+        print(
+            f"{r.label:28s} {r.step_time:5.2f} {step:>6s} {r.fell!s:>5s} "
+            f"{r.measured:6.3f}{unit[0]:>3s} {r.planned:8.3f} {r.nominal:8.3f} "
+            f"{r.measured / r.planned:9.1%} {100 * r.position_error:6.1f}cm "
+            f"{r.yaw_error_deg:6.1f}d {r.cop_inside:6.3f} {r.rtf:5.1f}"
+        )
+    print("(forward speeds in m/s, turning speeds in rad/s)")
+
+
+def _timing_breakdown(params: GaitParams) -> dict[str, float]:
+    """Per-sample wall time [ms] of engine step, posture + IK, and physics, over a 2 m walk."""
+    from sim.gait.engine import WalkEngine
+    from sim.physics.world import World
+
+    with World(params) as w:
+        e = WalkEngine(params, pose=(0.0, 0.0, 0.0))
+        w.reset((0.0, 0.0, 0.0))
+        e.request(Translate(2.0))
+        t_eng = t_post = t_tick = 0.0
+        n = 0
+        while True:
+            a = time.perf_counter()
+            s = e.step()
+            b = time.perf_counter()
+            w._posture(s)  # the same solve the tick repeats (warm-started), timed alone
+            c = time.perf_counter()
+            w.tick(s)
+            d = time.perf_counter()
+            t_eng += b - a
+            t_post += c - b
+            t_tick += d - c
+            n += 1
+            if e.is_standing:
+                break
+    sim = n * params.sample_time
+    total = t_eng + t_tick
+    return {
+        "engine_ms": 1e3 * t_eng / n,
+        "posture_ik_ms": 1e3 * t_post / n,
+        "tick_ms": 1e3 * t_tick / n,
+        "physics_and_sensing_ms": 1e3 * (t_tick - t_post) / n,
+        "rtf": sim / total,
+    }
+
+
+def _figure(out_dir: pathlib.Path, r: WalkResult, title: str, name: str) -> pathlib.Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(2, 1, figsize=(10, 6), sharex=True)
+    single = np.array([is_single_support(s) for s in r.samples])
+    for k, (ax, lab) in enumerate(zip(axes, ("x", "y"), strict=True)):
+        ax.plot(r.t, r.zmp[:, k], label="LIP ZMP (plan)", lw=1.5)
+        ax.plot(r.t, r.cop[:, k], label="measured COP", lw=1.0)
+        ax.plot(r.t, r.com[:, k], label="measured COM", lw=1.0, ls="--")
+        lo, hi = ax.get_ylim()
+        ax.fill_between(r.t, lo, hi, where=single, color="0.9", step="mid", label="single support")
+        ax.set_ylim(lo, hi)
+        ax.set_ylabel(f"{lab} [m]")
+        ax.grid(alpha=0.3)
+    axes[0].legend(loc="upper left", fontsize=8)
+    axes[1].set_xlabel("t [s]")
+    axes[0].set_title(f"{title}: COP RMS error {1e3 * r.cop_rms_error:.1f} mm")
+    fig.tight_layout()
+    path = out_dir / name
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def _sweep() -> tuple[list[dict], dict[float, dict]]:
+    """4 m forward walks over step time × step length × leg torque limit; fastest that stands."""
+    rows: list[dict] = []
+    best: dict[float, dict] = {}
+    n = len(SWEEP_STEP_TIMES) * len(SWEEP_STEP_LENGTHS) * len(SWEEP_LEG_FORCES)
+    print(f"\nsweep: 4 m forward walks, open loop ({n} sets)")
+    print(
+        f"{'force':>5s} {'T_st':>5s} {'l_x':>5s} {'fell':>5s} {'speed':>7s} {'pos err':>8s} "
+        f"{'COP in':>6s}"
+    )
+    for force in SWEEP_LEG_FORCES:
+        cfg = WorldConfig(leg_force=force)
+        for st in SWEEP_STEP_TIMES:
+            for lx in SWEEP_STEP_LENGTHS:
+                key = {"leg_force": force, "step_time": st, "max_step_x": lx}
+                try:
+                    prm = GaitParams(com_height=NAO_WALK_COM_HEIGHT, step_time=st, max_step_x=lx)
+                    r = walk([Translate(4.0)], mode="physics", params=prm, config=cfg)
+                except (GaitError, ValueError) as e:  # a named IK/gait error is a result too
+                    print(f"{force:5.0f} {st:5.2f} {lx:5.2f}  infeasible: {e}")
+                    rows.append({**key, "error": str(e)})
+                    continue
+                ok = not r.fell and r.position_error <= 0.10
+                speed = float(r.final_pose[0]) / r.walk_time
+                row = {
+                    **key,
+                    "fell": r.fell,
+                    "speed": speed,
+                    "ok": ok,
+                    "position_error": r.position_error,
+                    "cop_inside": r.cop_inside_fraction,
+                }
+                rows.append(row)
+                print(
+                    f"{force:5.0f} {st:5.2f} {lx:5.2f} {r.fell!s:>5s} {speed:7.3f} "
+                    f"{100 * r.position_error:6.1f}cm {r.cop_inside_fraction:6.3f}"
+                )
+                if ok and (force not in best or speed > best[force]["speed"]):
+                    best[force] = row
+    for force, row in best.items():
+        print(f"fastest that walked 4 m without falling at {force:.0f} N m: {row}")
+    return rows, best
+
+
+def run_bench(out_dir: pathlib.Path, sweep: bool = False) -> None:
+    """Run the physics bench, print its tables and write its files into ``out_dir``."""
+    out_dir = pathlib.Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    rows = [
+        _speed_row("paper params, 4 m forward", "forward", PAPER, None),
+        _speed_row("paper params, 360 deg turn", "turn", PAPER, None),
+    ]
+    fast = list(FAST)
+    if sweep:
+        sweep_rows, best = _sweep()
+        (out_dir / "physics_sweep.json").write_text(json.dumps(sweep_rows, indent=2))
+        fast = [(b["step_time"], b["max_step_x"], f) for f, b in sorted(best.items())]
+    for st, lx, force in fast:
+        prm = GaitParams(com_height=NAO_WALK_COM_HEIGHT, step_time=st, max_step_x=lx)
+        label = f"fast T={st:.2f} lx={lx:.2f} {force:.0f}Nm"
+        rows.append(_speed_row(label, "forward", prm, WorldConfig(leg_force=force)))
+    print("\nphysics walking speeds (open loop, whole walk incl. start and stop)")
+    _print_rows(rows)
+    print("paper reports 0.22 m/s and 1.0 rad/s (SimSpark)")
+    timing = _timing_breakdown(PAPER)
+    print(
+        "\nreal-time factor, engine + IK + physics, headless, one process: "
+        f"{timing['rtf']:.1f}x  (per 20 ms sample: engine {timing['engine_ms']:.2f} ms, "
+        f"posture+IK {timing['posture_ik_ms']:.2f} ms, physics+sensing "
+        f"{timing['physics_and_sensing_ms']:.2f} ms)"
+    )
+    fwd = walk([Translate(1.0)], mode="physics", params=PAPER)
+    fig = _figure(out_dir, fwd, "open loop, 1 m forward, paper params", "physics_cop_vs_zmp.png")
+    print(f"figure: {fig}")
+    (out_dir / "physics_bench.json").write_text(
+        json.dumps(
+            {
+                "speeds": [asdict(r) for r in rows],
+                "timing": timing,
+                "cop_rms_forward_m": fwd.cop_rms_error,
+            },
+            indent=2,
+        )
+    )
+
+
+def main(argv: list[str] | None = None) -> None:
+    """CLI entry: ``python -m sim.physics.bench [--out DIR] [--sweep]``."""
+    ap = argparse.ArgumentParser(description="physics bench")
+    ap.add_argument("--out", type=pathlib.Path, default=pathlib.Path("out/bench"))
+    ap.add_argument("--sweep", action="store_true")
+    args = ap.parse_args(argv)
+    run_bench(args.out, sweep=args.sweep)
+
+
+if __name__ == "__main__":
+    main()
