@@ -8,9 +8,11 @@ import numpy as np
 import pytest
 
 from sim.gait.params import GaitParams
+from sim.gait.types import GaitSample
 from sim.physics.errors import WorldClosed
 from sim.physics.geometry import convex_hull, signed_distance_inside, sole_corners
 from sim.physics.world import KinematicWorld, World, WorldConfig, standing_sample
+from sim.robot.errors import UnreachablePose
 from sim.robot.model import NAO, NAO_WALK_COM_HEIGHT
 
 WEIGHT = NAO.total_mass * 9.81
@@ -105,6 +107,25 @@ def test_bad_input_is_rejected() -> None:
         np.testing.assert_array_equal(w.plan_to_field, before)
         with pytest.raises(ValueError, match="GaitSample"):
             w.tick("stand")  # type: ignore[arg-type]
+    with KinematicWorld() as w:
+        m0 = w.reset((0.0, 0.0, 0.0))
+        s = standing_sample()
+        far = GaitSample(
+            0.02,
+            "step",
+            "right",
+            s.com,
+            s.com_vel,
+            s.zmp_desired,
+            s.zmp_lip,
+            np.array([0.5, 0.05, 0.0, 0.0]),
+            s.right_foot,
+            1,
+        )
+        with pytest.raises(UnreachablePose, match="left"):
+            w.tick(far)
+        assert w.time == 0.0
+        np.testing.assert_array_equal(w.measure_pose(), m0.pose)
     with pytest.raises(ValueError, match="mode"):
         World(mode="quantum")  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="time_step"):

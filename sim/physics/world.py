@@ -405,8 +405,8 @@ class World:
         self._check()
         if not isinstance(sample, GaitSample):
             raise ValueError(f"tick needs a GaitSample, got {type(sample).__name__}")
+        posture = self._posture(sample)  # raises UnreachablePose before anything changes
         self._maybe_rebase(sample)
-        posture = self._posture(sample)
         q_new = posture.joint_angles.copy()
         if self.mode == "physics":
             dt = self.config.time_step
