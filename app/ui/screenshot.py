@@ -37,8 +37,9 @@ def take_screenshot(
             tel = server.session.snapshot()
             p = np.asarray(tel.base_position, dtype=float)
             goal = np.asarray(tel.target, dtype=float)
-            look = 0.5 * (p[:2] + goal[:2])
-            span = max(float(np.linalg.norm(goal[:2] - p[:2])), 2.0)
+            ahead = (goal[:2] - p[:2]) / max(float(np.linalg.norm(goal[:2] - p[:2])), 1e-6)
+            look = p[:2] + 1.2 * ahead
+            span = min(max(float(np.linalg.norm(goal[:2] - p[:2])), 2.0), 4.0)
             back = (p[:2] - goal[:2]) / max(np.linalg.norm(goal[:2] - p[:2]), 1e-6)
             for client in server.viser.get_clients().values():
                 with client.atomic():
