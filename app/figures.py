@@ -52,8 +52,12 @@ def field_figure(path: Path, sc, session, traj: np.ndarray, paths, footsteps) ->
         ax.plot(traj[:, 13], traj[:, 14], ".", color="tab:olive", markersize=1.5,
                 label="measured COP")  # fmt: skip
     g = session.target
-    ax.annotate("", xy=(g[0] + 0.3 * math.cos(g[2]), g[1] + 0.3 * math.sin(g[2])),
-                xytext=(g[0], g[1]), arrowprops={"arrowstyle": "->", "color": "tab:green"})
+    ax.annotate(
+        "",
+        xy=(g[0] + 0.3 * math.cos(g[2]), g[1] + 0.3 * math.sin(g[2])),
+        xytext=(g[0], g[1]),
+        arrowprops={"arrowstyle": "->", "color": "tab:green"},
+    )
     pts = np.vstack([traj[:, 1:3]] + [w[:, :2] for w in paths]) if len(traj) else np.zeros((1, 2))
     lo, hi = pts.min(axis=0) - 0.6, pts.max(axis=0) + 0.6
     span = max(hi - lo)
@@ -64,7 +68,8 @@ def field_figure(path: Path, sc, session, traj: np.ndarray, paths, footsteps) ->
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.set_title(f"{sc.name} ({session.mode}): path, footprints (L blue, R red), COM, ZMPs, COP")
-    ax.legend(loc="best", fontsize=8)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(loc="best", fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -83,7 +88,8 @@ def time_figure(path: Path, sc, traj: np.ndarray, support: list[str]) -> None:
             ax.plot(t, traj[:, 13 + k], ".", color="tab:olive", markersize=1.5, label="COP")
         ax.set_ylabel(f"{name} [m]")
         ax.grid(alpha=0.3)
-        ax.legend(loc="best", fontsize=7, ncol=3)
+        if len(traj):
+            ax.legend(loc="best", fontsize=7, ncol=3)
     axes[1].set_xlabel("t [s]")
     axes[0].set_title(f"{sc.name}: COM, ZMPs and COP")
     fig.tight_layout()

@@ -1,0 +1,291 @@
+"""Headless scenario runner: ``playground run SCENARIO... [--out DIR] [--mode] [--workers N]``.
+
+Every file is validated first; an invalid one is reported (file, key, line), nothing is written
+for it, and the exit status is non-zero. Valid scenarios run in parallel worker processes, as fast
+as they can (planning inline, so a run is deterministic for its seed), each with a progress bar.
+Per scenario, ``DIR/<name>/`` receives ``metrics.json``, ``trajectory.csv`` (one row per tick),
+``events.log`` and two PNG figures (field view; COM/ZMP/COP against time). A summary table ends
+the run; the exit status is non-zero when a scenario fails its success criteria.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import multiprocessing
+import os
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from app.errors import InvalidScenario
+from app.scenario import Scenario, list_scenarios, load_scenario
+
+TRAJECTORY_COLUMNS = (
+    "t", "pose_x", "pose_y", "pose_yaw", "com_x", "com_y", "com_z",
+    "lip_com_x", "lip_com_y", "zmp_des_x", "zmp_des_y", "zmp_lip_x", "zmp_lip_y",
+    "cop_x", "cop_y", "support", "phase", "request_id", "fell",
+)  # fmt: skip
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """What a finished scenario run reports back to the main process."""
+
+    name: str
+    ok: bool
+    verdict: str
+    metrics: dict
+    out_dir: str
+
+
+def evaluate(sc: Scenario, m: dict) -> tuple[bool, str]:
+    """Apply the scenario's success criteria to its metrics; returns (ok, reason in words)."""
+    crit = sc.success
+    if m["fell"] and not crit.allow_fall:
+        return False, "fell"
+    if crit.expect == "no_path":
+        if not m["no_path"]:
+            return False, "expected no path, but planning succeeded"
+        if m["distance_walked"] > 0.05:
+            return False, f"expected to stay, walked {m['distance_walked']:.2f} m"
+        return True, "no path, reported cleanly"
+    if not m["reached"]:
+        return False, (
+            f"not reached: {m['final_position_error'] * 1000:.0f} mm, "
+            f"{m['final_heading_error_deg']:.1f} deg off"
+        )
+    if m["final_position_error"] > crit.position_tol:
+        return False, f"final position error {m['final_position_error'] * 1000:.0f} mm"
+    if m["final_heading_error_deg"] > crit.heading_tol_deg:
+        return False, f"final heading error {m['final_heading_error_deg']:.1f} deg"
+    return True, "reached"
+
+
+def metrics_dict(session, wall_time: float) -> dict:
+    m = session.metrics
+    return {
+        "scenario": session.scenario.name,
+        "mode": session.mode,
+        "reached": m.reached,
+        "goals_reached": m.goals_reached,
+        "goals": len(session.goals),
+        "fell": m.fell,
+        "falls": m.falls,
+        "no_path": m.no_path,
+        "sim_time": round(m.sim_time, 6),
+        "wall_time": round(wall_time, 3),
+        "real_time_factor": round(m.sim_time / wall_time, 2) if wall_time > 0 else None,
+        "path_length": m.path_length,
+        "distance_walked": m.distance_walked,
+        "final_position_error": m.final_position_error,
+        "final_heading_error_deg": m.final_heading_error_deg,
+        "mean_speed": m.mean_speed,
+        "replans": m.replans,
+        "reentry_delays": m.reentry_delays,
+        "max_zmp_error": m.max_zmp_error,
+        "cop_inside_fraction": m.cop_inside_fraction,
+        "requests_executed": m.requests_executed,
+    }
+
+
+def _json_safe(v):
+    if isinstance(v, float) and not math.isfinite(v):
+        return None
+    if isinstance(v, list):
+        return [_json_safe(x) for x in v]
+    return v
+
+
+def play(sc: Scenario, out_dir: Path, progress=None) -> Outcome:
+    """Run one validated scenario to its end and write its files into ``out_dir``."""
+    from app.session import Session
+
+    t0 = time.perf_counter()
+    session = Session(sc, planning="sync")
+    rows: list[tuple] = []
+    paths: list[np.ndarray] = []
+    last_plan = None
+    n = 0
+
+    def record(sess) -> None:
+        nonlocal last_plan, n
+        path = sess.plan_path
+        if path is not None and path is not last_plan:
+            paths.append(np.array(path.waypoints))
+            last_plan = path
+        rows.append(_row(sess))
+        n += 1
+        if progress is not None and n % 25 == 0:
+            progress(sess.t / sc.time_limit)
+
+    try:
+        session.run_headless(record)
+        executed = session.executed_footsteps()
+    finally:
+        session.stop()
+    wall = time.perf_counter() - t0
+    metrics = metrics_dict(session, wall)
+    ok, verdict = evaluate(sc, metrics)
+    metrics["success"] = ok
+    metrics["verdict"] = verdict
+    out_dir.mkdir(parents=True, exist_ok=True)
+    (out_dir / "metrics.json").write_text(
+        json.dumps({k: _json_safe(v) for k, v in metrics.items()}, indent=2) + "\n"
+    )
+    with open(out_dir / "trajectory.csv", "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(TRAJECTORY_COLUMNS)
+        w.writerows(rows)
+    (out_dir / "events.log").write_text(
+        "".join(f"{e.t:9.3f}  {e.kind:10s} {e.message}\n" for e in session.all_events)
+    )
+    from app.figures import field_figure, time_figure
+
+    traj = np.array([r[:15] for r in rows], dtype=float).reshape(-1, 15)
+    support = [r[15] for r in rows]
+    field_figure(out_dir / "field.png", sc, session, traj, paths, executed)
+    time_figure(out_dir / "com_zmp.png", sc, traj, support)
+    if progress is not None:
+        progress(1.0)
+    return Outcome(sc.name, ok, verdict, metrics, str(out_dir))
+
+
+def _row(session) -> tuple:
+    s, m, p = session.gait_sample, session.measurement, session.pose
+    cop = np.asarray(m.cop, dtype=float)
+    return (
+        round(session.t, 6), p[0], p[1], p[2], *np.asarray(m.com, dtype=float)[:3],
+        s.com[0], s.com[1], *s.zmp_desired, *s.zmp_lip, cop[0], cop[1],
+        s.support, s.phase, -1 if s.request_id is None else s.request_id, int(bool(m.fell)),
+    )  # fmt: skip
+
+
+def _worker(sc: Scenario, out_dir: str, queue) -> Outcome:
+    def progress(frac: float) -> None:
+        queue.put((sc.name, frac))
+
+    try:
+        return play(sc, Path(out_dir), progress)
+    except Exception as e:  # noqa: BLE001 - one broken run must not take the others down
+        import traceback
+
+        traceback.print_exc()
+        return Outcome(sc.name, False, f"crashed: {type(e).__name__}: {e}", {}, out_dir)
+
+
+class _Bars:
+    """One progress bar per scenario (redrawn in place on a terminal, milestones otherwise)."""
+
+    def __init__(self, names: list[str]) -> None:
+        self.names = names
+        self.frac = dict.fromkeys(names, 0.0)
+        self.tty = sys.stdout.isatty()
+        self.drawn = False
+        self.milestone = dict.fromkeys(names, -1)
+
+    def update(self, name: str, frac: float) -> None:
+        self.frac[name] = min(1.0, max(0.0, frac))
+        if self.tty:
+            self.draw()
+        else:
+            q = int(self.frac[name] * 4)
+            if q > self.milestone[name]:
+                self.milestone[name] = q
+                print(f"  {name}: {25 * q}%", flush=True)
+
+    def draw(self) -> None:
+        if self.drawn:
+            sys.stdout.write(f"\x1b[{len(self.names)}F")
+        width = max(len(n) for n in self.names)
+        for n in self.names:
+            k = int(self.frac[n] * 30)
+            sys.stdout.write(f"{n:<{width}} [{'#' * k}{'.' * (30 - k)}] {self.frac[n]:4.0%}\n")
+        sys.stdout.flush()
+        self.drawn = True
+
+
+def _resolve(names: list[str]) -> list[str]:
+    out: list[str] = []
+    for n in names:
+        out.extend(list_scenarios() if n == "all" else [n])
+    return out
+
+
+def run_scenarios(
+    names: list[str], out: Path, mode: str | None = None, workers: int | None = None
+) -> int:
+    """Validate, run and summarise; returns the process exit status."""
+    failures = 0
+    valid: list[Scenario] = []
+    for n in _resolve(names):
+        try:
+            sc = load_scenario(n)
+            if mode is not None:
+                sc = sc.with_mode(mode)
+            valid.append(sc)
+        except InvalidScenario as e:
+            print(f"invalid scenario: {e}", file=sys.stderr)
+            failures += 1
+    seen: set[str] = set()
+    for sc in valid:
+        if sc.name in seen:
+            print(f"invalid scenario: {sc.source}: [name] duplicate name {sc.name!r}")
+            return 2
+        seen.add(sc.name)
+    outcomes: list[Outcome] = []
+    if valid:
+        workers = workers or min(len(valid), os.cpu_count() or 1)
+        bars = _Bars([sc.name for sc in valid])
+        ctx = multiprocessing.get_context("spawn")
+        with ctx.Manager() as manager:
+            q = manager.Queue()
+            with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+                futs = [pool.submit(_worker, sc, str(out / sc.name), q) for sc in valid]
+                pending = set(futs)
+                while pending:
+                    while not q.empty():
+                        bars.update(*q.get())
+                    done = {f for f in pending if f.done()}
+                    pending -= done
+                    time.sleep(0.05)
+                for f in as_completed(futs):
+                    outcomes.append(f.result())
+                while not q.empty():
+                    bars.update(*q.get())
+    _summary(outcomes)
+    failures += sum(not o.ok for o in outcomes)
+    return 1 if failures else 0
+
+
+def _summary(outcomes: list[Outcome]) -> None:
+    if not outcomes:
+        return
+    print()
+    hdr = (
+        f"{'scenario':24s} {'mode':9s} {'result':6s} {'sim s':>7s} {'wall s':>7s} {'pos mm':>7s} "
+        f"{'head°':>6s} {'walked':>7s} {'m/s':>5s} {'repl':>4s} {'COP in':>6s}  verdict"
+    )
+    print(hdr)
+    print("-" * len(hdr))
+    for o in sorted(outcomes, key=lambda o: o.name):
+        m = o.metrics
+        if not m:
+            print(f"{o.name:24s} {'':9s} {'FAIL':6s} {o.verdict}")
+            continue
+
+        def f(v, scale=1.0, fmt="7.1f"):
+            return format(v * scale, fmt) if v is not None and math.isfinite(v) else "    n/a"
+
+        print(
+            f"{o.name:24s} {m['mode']:9s} {'ok' if o.ok else 'FAIL':6s} {m['sim_time']:7.2f} "
+            f"{m['wall_time']:7.2f} {f(m['final_position_error'], 1000)} "
+            f"{f(m['final_heading_error_deg'], 1, '6.2f')} {m['distance_walked']:7.2f} "
+            f"{m['mean_speed']:5.2f} {m['replans']:4d} {f(m['cop_inside_fraction'], 100, '5.1f')}%"
+            f"  {o.verdict}"
+        )

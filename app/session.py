@@ -1,0 +1,896 @@
+"""The session: one world (field, obstacles, robot, target) advanced in ``sample_time`` ticks.
+
+Data flow per tick (ARCHITECTURE.md): queued commands → timed scenario events → finished plans →
+``WalkEngine.step()`` → ``World.tick()`` (kinematic or PyBullet) → bookkeeping → request logic.
+
+Path-level closed loop. A plan is made from the *measured* pose and decomposed into robot-relative
+requests, fed to the engine one at a time. When a request finishes (the engine is standing again)
+the measured pose is compared with the pose the plan expected there; beyond ``replan_drift`` m or
+``replan_heading_deg`` the session replans from the measured pose, otherwise it issues the next
+request. When all requests are done it checks the goal tolerances and replans a correction if they
+are not met (at most ``MAX_CORRECTIONS`` times per goal).
+
+Re-entrance. A new target or a moved obstacle while walking makes a new plan from the measured
+pose; its first request is handed to the engine at once and takes effect at the engine's next
+primitive boundary (LIP_MATH §5): a same-nature translation re-plans the remaining distance, a
+rotation goes through the halt. The delay between hand-over and effect is recorded
+(``Metrics.reentry_delays``).
+
+Planning runs in a worker process (``planning="async"``, the browser default: OMPL's solve holds the
+GIL) or inline (``planning="sync"``, the headless runner: deterministic, and simulated time does
+not advance while planning, as if planning were instantaneous). Async results carry a plan number;
+a result older than the newest request is discarded.
+"""
+
+from __future__ import annotations
+
+import math
+import multiprocessing
+import queue
+import threading
+import time
+from collections import deque
+from collections.abc import Callable
+from concurrent.futures import Future, ProcessPoolExecutor
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from app import commands as C
+from app.errors import InvalidCommand
+from app.scenario import (
+    FIELD_HALF_SIZE,
+    ObstacleSpec,
+    PlannerSettings,
+    Scenario,
+    load_scenario,
+)
+from app.telemetry import Event, ObstacleView, Telemetry
+from planner import (
+    PLANNERS,
+    Box,
+    Disc,
+    Field,
+    Path,
+    PathStatus,
+    decompose,
+    estimate_time,
+    integrate,
+    plan_path,
+)
+from sim.gait import GaitParams, Rotate, Stop, Translate, WalkEngine
+from sim.gait.types import Footstep, GaitSample
+from sim.physics.geometry import signed_distance_inside, sole_corners
+from sim.physics.world import World, standing_sample
+from sim.robot.model import NAO_WALK_COM_HEIGHT
+
+#: Plot history kept in telemetry [s] and COM trail length [samples].
+HISTORY_SECONDS = 10.0
+TRAIL_SAMPLES = 1500
+MAX_EVENTS = 200
+MAX_EXECUTED_FOOTSTEPS = 600
+#: Goal-tolerance corrections per goal before giving up.
+MAX_CORRECTIONS = 3
+#: Drift after a request beyond which the rest of the path is re-decomposed from the measured
+#: pose [m, rad] (below ``replan_drift``; a full replan happens beyond that).
+REDECOMPOSE_DRIFT = 0.005
+REDECOMPOSE_YAW = math.radians(1.0)
+#: Speed factors the ticking thread accepts.
+SPEED_RANGE = (0.25, 8.0)
+
+
+def wrap_angle(a: float) -> float:
+    """Angle wrapped to (−π, π]."""
+    return math.atan2(math.sin(a), math.cos(a))
+
+
+def to_planner_obstacle(o: ObstacleSpec) -> Disc | Box:
+    if o.kind == "disc":
+        return Disc(o.x, o.y, o.radius, is_ball=o.is_ball)
+    return Box(o.x, o.y, o.size_x, o.size_y, o.yaw)
+
+
+def obstacle_view(o: ObstacleSpec) -> ObstacleView:
+    return ObstacleView(o.kind, o.x, o.y, o.radius, o.size_x, o.size_y, o.yaw, o.is_ball)
+
+
+@dataclass
+class Metrics:
+    """Running metrics of one session (what the runner writes to metrics.json)."""
+
+    reached: bool = False
+    goals_reached: int = 0
+    fell: bool = False
+    falls: int = 0
+    no_path: bool = False
+    sim_time: float = 0.0
+    path_length: float = 0.0
+    distance_walked: float = 0.0
+    final_position_error: float = math.nan
+    final_heading_error_deg: float = math.nan
+    replans: int = 0
+    reentry_delays: list[float] = field(default_factory=list)
+    max_zmp_error: float = 0.0
+    single_support_samples: int = 0
+    cop_inside_samples: int = 0
+    requests_executed: int = 0
+
+    @property
+    def cop_inside_fraction(self) -> float:
+        if self.single_support_samples == 0:
+            return math.nan
+        return self.cop_inside_samples / self.single_support_samples
+
+    @property
+    def mean_speed(self) -> float:
+        return self.distance_walked / self.sim_time if self.sim_time > 0 else 0.0
+
+
+@dataclass
+class _Plan:
+    number: int
+    path: Path
+    requests: list
+    start_pose: np.ndarray
+    expected: list[np.ndarray]  # expected pose after each request
+    index: int = -1  # request being executed
+    estimated_time: float = 0.0
+
+
+def _plan_job(
+    field_kind: str,
+    obstacles: list,
+    start: tuple,
+    goal: tuple,
+    settings: PlannerSettings,
+    seed: int,
+) -> Path:
+    """Worker-process entry point: plain arguments in, a ``Path`` out."""
+    return plan_path(
+        Field.by_kind(field_kind),
+        obstacles,
+        start,
+        goal,
+        planner=settings.name,
+        time_limit=settings.time_limit,
+        robot_radius=settings.robot_radius,
+        clearance=settings.clearance,
+        seed=seed,
+    )
+
+
+def _warm_up() -> int:
+    import ompl  # noqa: F401 - import cost paid at start-up, not on the first drag
+
+    return 0
+
+
+class Session:
+    """A playground session; see the module docstring. Thread-safe ``submit``/``snapshot``."""
+
+    def __init__(self, scenario: Scenario, mode: str | None = None, planning: str = "async"):
+        if planning not in ("async", "sync"):
+            raise ValueError(f"planning must be 'async' or 'sync', got {planning!r}")
+        self._planning = planning
+        self._lock = threading.RLock()
+        self._cmds: queue.SimpleQueue = queue.SimpleQueue()
+        self._executor: ProcessPoolExecutor | None = None
+        self._thread: threading.Thread | None = None
+        self._stop = threading.Event()
+        self.playing = False
+        self.speed_factor = 1.0
+        self._load(scenario, mode or scenario.mode)
+
+    # ------------------------------------------------------------------ construction
+
+    @classmethod
+    def from_name(cls, name: str, mode: str | None = None, planning: str = "async") -> Session:
+        return cls(load_scenario(name), mode=mode, planning=planning)
+
+    def _load(self, scenario: Scenario, mode: str) -> None:
+        self.scenario = scenario.with_mode(mode)
+        self.mode = mode
+        self.field = Field.by_kind(scenario.field_kind)
+        self.obstacles: list[ObstacleSpec] = list(scenario.obstacles)
+        self.planner_settings = scenario.planner
+        self.auto_replan = True
+        self.params = scenario.gait
+        self._pending_params: GaitParams | None = None
+        self.notice = ""
+        s = scenario.start
+        self._start_pose = np.array([s.x, s.y, s.yaw])
+        self.goals = list(scenario.goals)
+        self.goal_index = 0
+        g = self.goals[0]
+        self.target = np.array([g.x, g.y, g.yaw])
+        self._timed = deque(scenario.events)
+        self.t = 0.0
+        self.metrics = Metrics()
+        self.events: deque[Event] = deque(maxlen=MAX_EVENTS)
+        self._all_events: list[Event] = []
+        self.last_error = ""
+        self.params = self._fit_params(self.params)
+        self.world = World(self.params, mode=mode)
+        self._new_engine(self._start_pose)
+        self.measurement = self.world.reset(self._start_pose, self._standing(self._start_pose))
+        self.pose = np.array(self.measurement.pose, dtype=float)
+        self._feet_mid = 0.5 * (self.measurement.feet[0, :2] + self.measurement.feet[1, :2])
+        self._plan: _Plan | None = None
+        self._plan_number = 0
+        self._pending: Future | None = None
+        self._pending_number = 0
+        self._pending_kind = ""
+        self._issued_id: int | None = None
+        self._issued_started = False
+        self._issued_while_walking = False
+        self._corrections = 0
+        self._executed: deque[Footstep] = deque(maxlen=MAX_EXECUTED_FOOTSTEPS)
+        self._trail: deque[np.ndarray] = deque(maxlen=TRAIL_SAMPLES)
+        n_hist = int(round(HISTORY_SECONDS / self.params.sample_time))
+        self._history: deque[tuple] = deque(maxlen=n_hist)
+        self._speed = 0.0
+        self.finished = False
+        self.gait_sample: GaitSample = self._standing(self._start_pose)
+        self._snapshot: Telemetry | None = None
+        self._tick_count = 0
+        self._request_plan("planned")
+
+    def _standing(self, pose: np.ndarray) -> GaitSample:
+        return standing_sample(tuple(float(v) for v in pose), self.params)
+
+    def _fit_params(self, params: GaitParams) -> GaitParams:
+        """The NAO model's legs cannot hold the COM above ``NAO_WALK_COM_HEIGHT``: cap z_G."""
+        zmax = NAO_WALK_COM_HEIGHT
+        if params.com_height > zmax:
+            self._event(
+                "info",
+                f"z_G {params.com_height:.3f} m is above what the NAO model reaches; "
+                f"walking at {zmax:.3f} m",
+            )
+            return replace(params, com_height=zmax)
+        return params
+
+    def _new_engine(self, pose: np.ndarray) -> None:
+        """A fresh engine at ``pose``: walks start from the measured pose (path-level loop)."""
+        old = getattr(self, "engine", None)
+        if old is not None:
+            self._executed.extend(f for f in old.footsteps if f.executed)
+        self.engine = WalkEngine(self.params, pose=tuple(float(v) for v in pose))
+        self._engine_t0 = self.t
+        if old is not None:
+            self.world.rebase(self._standing(pose))
+
+    # ------------------------------------------------------------------ public API
+
+    def submit(self, cmd: C.Command) -> None:
+        """Queue a command; it is applied before the next tick (thread-safe)."""
+        self._cmds.put(cmd)
+
+    def snapshot(self) -> Telemetry:
+        """The latest telemetry (built at most once per tick)."""
+        with self._lock:
+            if self._snapshot is None:
+                self._snapshot = self._build_snapshot()
+            return self._snapshot
+
+    def start(self) -> None:
+        """Tick in a background thread, paced to real time × ``speed_factor`` while playing."""
+        if self._thread is not None:
+            return
+        self._stop.clear()
+        self._ensure_executor()
+        self._thread = threading.Thread(target=self._loop, name="session", daemon=True)
+        self._thread.start()
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=5)
+            self._thread = None
+        if self._executor is not None:
+            self._executor.shutdown(wait=False, cancel_futures=True)
+            self._executor = None
+        close = getattr(self.world, "close", None)
+        if close is not None:
+            close()
+
+    def tick(self) -> None:
+        """Apply queued commands, then advance one ``sample_time`` if playing (or stepping)."""
+        with self._lock:
+            step = self._drain_commands()
+            self._poll_plan()
+            if self.playing or step:
+                self._advance()
+            self._snapshot = None
+
+    def run_headless(self, on_tick: Callable[[Session], None] | None = None) -> Metrics:
+        """Play the scenario to its end (finished, idle or time limit) as fast as possible.
+
+        ``on_tick(self)`` is called after every tick (the runner records its rows there).
+        """
+        self.playing = True
+        limit = self.scenario.time_limit - 1e-9
+        while not (self.finished or self.idle) and self.t < limit:
+            self.tick()
+            if on_tick is not None:
+                on_tick(self)
+            if self._pending is not None:
+                time.sleep(0.001)  # async planning: let the worker answer
+        if not self.finished:
+            self._final_errors()
+        return self.metrics
+
+    @property
+    def all_events(self) -> list[Event]:
+        return list(self._all_events)
+
+    @property
+    def plan_path(self) -> Path | None:
+        """The path being walked (None when there is no plan)."""
+        return self._plan.path if self._plan is not None else None
+
+    @property
+    def plan_requests(self) -> tuple:
+        """The current plan's walk requests (empty when there is no plan)."""
+        return tuple(self._plan.requests) if self._plan is not None else ()
+
+    def executed_footsteps(self) -> list[Footstep]:
+        """Every foothold landed in this session, oldest first (bounded)."""
+        return list(self._executed) + [f for f in self.engine.footsteps if f.executed]
+
+    # ------------------------------------------------------------------ loop
+
+    def _loop(self) -> None:
+        next_t = time.perf_counter()
+        while not self._stop.is_set():
+            try:
+                self.tick()
+            except Exception as e:  # noqa: BLE001 - the server never dies from a user action
+                with self._lock:
+                    self._event("error", f"internal error: {type(e).__name__}: {e}")
+                    self.playing = False
+            period = self.params.sample_time / max(self.speed_factor, 1e-6)
+            next_t += period
+            delay = next_t - time.perf_counter()
+            if delay > 0:
+                self._stop.wait(delay)
+            elif delay < -0.5:
+                next_t = time.perf_counter()
+
+    def _ensure_executor(self) -> None:
+        if self._planning == "async" and self._executor is None:
+            ctx = multiprocessing.get_context("forkserver")
+            self._executor = ProcessPoolExecutor(max_workers=1, mp_context=ctx)
+            self._executor.submit(_warm_up)
+
+    # ------------------------------------------------------------------ commands
+
+    def _drain_commands(self) -> bool:
+        step = False
+        while True:
+            try:
+                cmd = self._cmds.get_nowait()
+            except queue.Empty:
+                return step
+            try:
+                step |= self._apply(cmd)
+            except (InvalidCommand, ValueError) as e:
+                self._event("error", str(e))
+
+    def _check_point(self, x: float, y: float, what: str) -> None:
+        if not (math.isfinite(x) and math.isfinite(y)):
+            raise InvalidCommand(f"{what} is not a finite number")
+        hx, hy = FIELD_HALF_SIZE[self.scenario.field_kind]
+        if abs(x) > hx or abs(y) > hy:
+            raise InvalidCommand(f"{what} ({x:.2f}, {y:.2f}) is off the field")
+
+    def _apply(self, cmd: C.Command) -> bool:
+        """Apply one command; returns True for a single step. Raises InvalidCommand on bad input."""
+        if isinstance(cmd, C.SetTarget):
+            self._check_point(cmd.x, cmd.y, "target")
+            if not math.isfinite(cmd.yaw):
+                raise InvalidCommand("target heading is not a finite number")
+            self._retarget(np.array([cmd.x, cmd.y, wrap_angle(cmd.yaw)]))
+        elif isinstance(cmd, C.MoveObstacle):
+            o = self._obstacle(cmd.index)
+            self._check_point(cmd.x, cmd.y, "obstacle")
+            self.obstacles[cmd.index] = replace(o, x=float(cmd.x), y=float(cmd.y))
+            self._obstacles_changed()
+        elif isinstance(cmd, C.AddObstacle):
+            self._check_point(cmd.x, cmd.y, "obstacle")
+            if not (math.isfinite(cmd.radius) and 0.01 <= cmd.radius <= 3.0):
+                raise InvalidCommand(f"obstacle radius {cmd.radius} m must be in [0.01, 3] m")
+            self.obstacles.append(ObstacleSpec("disc", float(cmd.x), float(cmd.y), cmd.radius))
+            self._obstacles_changed()
+        elif isinstance(cmd, C.RemoveObstacle):
+            self._obstacle(cmd.index)
+            del self.obstacles[cmd.index]
+            self._obstacles_changed()
+        elif isinstance(cmd, C.SetGait):
+            self._set_gait(cmd.params)
+        elif isinstance(cmd, C.SetPlanner):
+            self._set_planner(cmd)
+        elif isinstance(cmd, C.ReplanNow):
+            self._request_plan("replanned")
+        elif isinstance(cmd, C.Play):
+            self.playing = True
+        elif isinstance(cmd, C.Pause):
+            self.playing = False
+        elif isinstance(cmd, C.StepOnce):
+            return True
+        elif isinstance(cmd, C.Reset):
+            self._reload(self.scenario, self.mode, keep_playing=False)
+        elif isinstance(cmd, C.SetSpeed):
+            lo, hi = SPEED_RANGE
+            if not (math.isfinite(cmd.factor) and lo <= cmd.factor <= hi):
+                raise InvalidCommand(f"speed factor must be within {lo}..{hi}, got {cmd.factor}")
+            self.speed_factor = float(cmd.factor)
+        elif isinstance(cmd, C.SetMode):
+            if cmd.mode not in ("kinematic", "physics"):
+                raise InvalidCommand(f"mode must be 'kinematic' or 'physics', got {cmd.mode!r}")
+            if cmd.mode != self.mode:
+                self._switch_mode(cmd.mode)
+        elif isinstance(cmd, C.LoadScenario):
+            try:
+                sc = load_scenario(cmd.name)
+            except ValueError as e:
+                raise InvalidCommand(str(e)) from None
+            self._reload(sc, sc.mode, keep_playing=False)
+        else:
+            raise InvalidCommand(f"unknown command {cmd!r}")
+        return False
+
+    def _reload(self, scenario: Scenario, mode: str, keep_playing: bool) -> None:
+        playing = self.playing and keep_playing
+        old_world = self.world
+        self._load(scenario, mode)
+        close = getattr(old_world, "close", None)
+        if close is not None:
+            close()
+        self.playing = playing
+
+    def _switch_mode(self, mode: str) -> None:
+        """Restart in ``mode`` standing where the robot is, keeping target, obstacles, settings."""
+        x, y, yaw = (float(v) for v in self.pose)
+        keep = (self.target.copy(), list(self.obstacles), self.planner_settings, self.auto_replan)
+        start = replace(self.scenario.start, x=x, y=y, yaw=yaw)
+        sc = replace(self.scenario, start=start, obstacles=tuple(keep[1]), events=())
+        self._reload(sc, mode, keep_playing=self.playing)
+        self.target, self.obstacles, self.planner_settings, self.auto_replan = keep
+        self._event("info", f"switched to {mode} mode")
+        self._request_plan("replanned")
+
+    @property
+    def idle(self) -> bool:
+        """Nothing left to do: standing, no plan, no plan on its way, no timed event ahead."""
+        return (
+            self._plan is None
+            and self._pending is None
+            and not self._timed
+            and self.engine.is_standing
+        )
+
+    def _obstacle(self, index: int) -> ObstacleSpec:
+        if isinstance(index, bool) or not isinstance(index, int):
+            raise InvalidCommand(f"obstacle index must be an integer, got {index!r}")
+        if not 0 <= index < len(self.obstacles):
+            raise InvalidCommand(f"there is no obstacle number {index}")
+        return self.obstacles[index]
+
+    def _set_gait(self, params: GaitParams) -> None:
+        if not isinstance(params, GaitParams):
+            raise InvalidCommand("gait parameters must be a GaitParams")
+        params = self._fit_params(params)
+        if self.engine.is_standing:
+            self.params = params
+            self._new_engine(self.pose)
+            self.notice = "gait change applied (robot standing)"
+        else:
+            self._pending_params = params
+            self.notice = "gait change takes effect at the next walk start"
+
+    def _set_planner(self, cmd: C.SetPlanner) -> None:
+        s = self.planner_settings
+        if cmd.name is not None:
+            if cmd.name not in PLANNERS:
+                raise InvalidCommand(f"unknown planner {cmd.name!r}")
+            s = replace(s, name=cmd.name)
+        if cmd.time_limit is not None:
+            if not (math.isfinite(cmd.time_limit) and 0.005 <= cmd.time_limit <= 10.0):
+                raise InvalidCommand("planner time budget must be within 0.005..10 s")
+            s = replace(s, time_limit=float(cmd.time_limit))
+        if cmd.clearance is not None:
+            if not (math.isfinite(cmd.clearance) and 0.0 <= cmd.clearance <= 1.0):
+                raise InvalidCommand("clearance must be within 0..1 m")
+            s = replace(s, clearance=float(cmd.clearance))
+        if cmd.auto_replan is not None:
+            self.auto_replan = bool(cmd.auto_replan)
+        self.planner_settings = s
+
+    def _retarget(self, target: np.ndarray) -> None:
+        previous = self.target
+        self.target = target
+        self._corrections = 0
+        self.finished = False
+        if self.auto_replan:
+            self._request_plan("replanned", previous_target=previous)
+
+    def _obstacles_changed(self) -> None:
+        if self.auto_replan:
+            self._request_plan("replanned")
+
+    # ------------------------------------------------------------------ planning
+
+    def _request_plan(self, kind: str, previous_target: np.ndarray | None = None) -> None:
+        """Plan from the measured pose to the target. ``previous_target`` is restored if the
+        planner finds the new goal invalid (inside an obstacle): a bad target changes nothing."""
+        self._plan_number += 1
+        number = self._plan_number
+        obstacles = [to_planner_obstacle(o) for o in self.obstacles]
+        start = tuple(float(v) for v in self.pose)
+        goal = tuple(float(v) for v in self.target)
+        seed = self.planner_settings.seed + number
+        if self._planning == "sync":
+            path = _plan_job(
+                self.scenario.field_kind, obstacles, start, goal, self.planner_settings, seed
+            )
+            self._accept_plan(number, path, kind, np.array(start), previous_target)
+            return
+        self._ensure_executor()
+        assert self._executor is not None
+        self._pending = self._executor.submit(
+            _plan_job, self.scenario.field_kind, obstacles, start, goal, self.planner_settings, seed
+        )
+        self._pending_number = number
+        self._pending_kind = kind
+        self._pending_start = np.array(start)
+        self._pending_previous = previous_target
+
+    def _poll_plan(self) -> None:
+        fut = self._pending
+        if fut is None or not fut.done():
+            return
+        self._pending = None
+        try:
+            path = fut.result()
+        except Exception as e:  # noqa: BLE001 - a planner failure is a message, not a crash
+            self._event("error", f"planning failed: {type(e).__name__}: {e}")
+            return
+        if self._pending_number != self._plan_number:
+            return  # stale: a newer request superseded it
+        self._accept_plan(
+            self._pending_number,
+            path,
+            self._pending_kind,
+            self._pending_start,
+            self._pending_previous,
+        )
+
+    def _accept_plan(
+        self,
+        number: int,
+        path: Path,
+        kind: str,
+        start: np.ndarray,
+        previous_target: np.ndarray | None = None,
+    ) -> None:
+        if path.status == PathStatus.INVALID_GOAL and previous_target is not None:
+            self.target = previous_target
+            self._event("error", f"{path.message}: target not changed")
+            return
+        if not path.ok:
+            self.metrics.no_path = True
+            self._event("no_path", path.message or f"no path ({path.status.value})")
+            if not self.engine.is_standing:
+                self._issue(Stop())
+            self._plan = None
+            return
+        # The robot moved while an async plan was computed: start from where it is now, so the
+        # first request is robot-relative to the current pose (the path's first leg absorbs it).
+        wp = np.array(path.waypoints, dtype=float)
+        wp[0] = self.pose
+        path = replace(path, waypoints=wp)
+        requests = decompose(path, self.params, start_yaw=float(self.pose[2]))
+        self._install_plan(number, path, requests)
+        if kind == "replanned":
+            self.metrics.replans += 1
+        if self.metrics.path_length == 0.0:
+            self.metrics.path_length = float(path.length)
+        self._event(
+            kind,
+            f"{path.planner} {path.status.value}: {path.length:.2f} m, {len(requests)} requests, "
+            f"~{self._plan.estimated_time:.1f} s walking",
+        )
+        if requests:
+            self._next_request()
+        else:
+            self._check_goal()
+
+    def _install_plan(self, number: int, path: Path, requests: list) -> None:
+        expected, pose = [], tuple(float(v) for v in self.pose)
+        for r in requests:
+            pose = integrate([r], pose)
+            expected.append(np.array(pose, dtype=float))
+        self._plan = _Plan(
+            number,
+            path,
+            requests,
+            self.pose.copy(),
+            expected,
+            estimated_time=estimate_time(requests, self.params),
+        )
+
+    def _next_request(self) -> None:
+        plan = self._plan
+        assert plan is not None
+        plan.index += 1
+        if plan.index >= len(plan.requests):
+            self._check_goal()
+            return
+        self._issue(plan.requests[plan.index])
+
+    def _issue(self, req) -> None:
+        walking = not self.engine.is_standing
+        if not walking:
+            if self._pending_params is not None:
+                self.params, self._pending_params = self._pending_params, None
+                self.notice = "gait change applied at this walk start"
+            self._new_engine(self.pose)
+        self._issued_id = self.engine.request(req)
+        self._issued_at = self.t
+        self._issued_started = False
+        self._issued_while_walking = walking
+
+    # ------------------------------------------------------------------ stepping
+
+    def _advance(self) -> None:
+        dt = self.params.sample_time
+        while self._timed and self._timed[0].t <= self.t + 1e-9:
+            self._timed_event(self._timed.popleft())
+        sample = self.engine.step()
+        m = self.world.tick(sample)
+        self.t += dt
+        self._tick_count += 1
+        self.gait_sample, self.measurement = sample, m
+        # Distance and speed follow the measured feet mid-point: unlike the torso it does not
+        # sway sideways with every step (±10 mm at T_st 0.24 s, LIP_MATH §5).
+        mid = 0.5 * (m.feet[0, :2] + m.feet[1, :2])
+        step_len = float(np.hypot(*(mid - self._feet_mid)))
+        self._feet_mid = mid
+        self.metrics.distance_walked += step_len
+        self._speed += (step_len / dt - self._speed) * min(1.0, dt / 0.5)
+        self.pose = np.array(m.pose, dtype=float)
+        self.metrics.sim_time = self.t
+        self._bookkeep(sample, m)
+        if getattr(m, "fell", False):
+            self._on_fall()
+            return
+        self._request_logic()
+
+    def _bookkeep(self, sample: GaitSample, m) -> None:
+        zerr = float(np.hypot(*(sample.zmp_lip - sample.zmp_desired)))
+        if sample.support != "double":
+            self.metrics.max_zmp_error = max(self.metrics.max_zmp_error, zerr)
+            foot = m.feet[0 if sample.support == "left" else 1]
+            self.metrics.single_support_samples += 1
+            if np.all(np.isfinite(m.cop)):
+                sole = sole_corners(foot[0], foot[1], foot[3])
+                self.metrics.cop_inside_samples += signed_distance_inside(sole, m.cop) >= 0.0
+        cop = np.asarray(m.cop, dtype=float)
+        self._trail.append(np.array(m.com, dtype=float))
+        self._history.append(
+            (
+                self.t,
+                *sample.com[:2],
+                *sample.zmp_desired,
+                *sample.zmp_lip,
+                *cop[:2],
+            )
+        )
+        if self._issued_id is not None and not self._issued_started:
+            started = self._started_time(self._issued_id)
+            if started is not None:
+                self._issued_started = True
+                if self._issued_while_walking:
+                    self.metrics.reentry_delays.append(max(0.0, started - self._issued_at))
+
+    def _started_time(self, rid: int) -> float | None:
+        """Session time at which the engine first acted on request ``rid`` (None: not yet)."""
+        rec = self.engine.request_log.get(rid)
+        if rec is None or rec.t_started is None:
+            return None
+        return float(rec.t_started) + self._engine_t0
+
+    def _request_logic(self) -> None:
+        rid = self._issued_id
+        if rid is None or not self._issued_started:
+            return
+        rec = self.engine.request_log.get(rid)
+        if rec is None or rec.status not in ("finished", "failed") or not self.engine.is_standing:
+            return
+        if self._pending is not None:
+            return  # a newer plan is on its way
+        self._issued_id = None
+        if rec.status == "failed":
+            self._event("error", f"walk request failed: {rec.message}")
+        plan = self._plan
+        if plan is None:
+            return
+        self.metrics.requests_executed += 1
+        exp = plan.expected[plan.index]
+        drift = float(np.hypot(*(self.pose[:2] - exp[:2])))
+        dyaw = abs(wrap_angle(self.pose[2] - exp[2]))
+        s = self.planner_settings
+        last = plan.index == len(plan.requests) - 1
+        if not last and (drift > s.replan_drift or dyaw > math.radians(s.replan_heading_deg)):
+            self._event(
+                "info", f"drifted {drift * 100:.1f} cm / {math.degrees(dyaw):.1f} deg: replanning"
+            )
+            self._request_plan("replanned")
+            return
+        if not last and (drift > REDECOMPOSE_DRIFT or dyaw > REDECOMPOSE_YAW):
+            self._redecompose(plan)
+            return
+        self._next_request()
+
+    def _redecompose(self, plan: _Plan) -> None:
+        """Small drift: keep the path, re-derive the remaining requests from the measured pose.
+
+        The remaining waypoints are those beyond the expected pose's arc length along the path;
+        the measured pose is prepended. No OMPL call: the path is unchanged, so only the first
+        leg moves, and by less than ``replan_drift``.
+        """
+        wp = np.asarray(plan.path.waypoints, dtype=float)
+        seg = np.diff(wp[:, :2], axis=0)
+        seg_len = np.hypot(seg[:, 0], seg[:, 1])
+        cum = np.r_[0.0, np.cumsum(seg_len)]
+        exp = plan.expected[plan.index][:2]
+        # arc length of the expected pose: projection on the nearest segment
+        best, s_exp = math.inf, 0.0
+        for i, (d, ln) in enumerate(zip(seg, seg_len, strict=True)):
+            u = 0.0 if ln < 1e-12 else float(np.clip(np.dot(exp - wp[i, :2], d) / ln**2, 0, 1))
+            dist = float(np.hypot(*(wp[i, :2] + u * d - exp)))
+            if dist < best - 1e-12:
+                best, s_exp = dist, cum[i] + u * ln
+        remaining = wp[cum > s_exp + 1e-3]
+        if len(remaining) == 0:
+            remaining = wp[-1:]
+        new_wp = np.vstack([self.pose, remaining])
+        length = float(np.sum(np.hypot(*np.diff(new_wp[:, :2], axis=0).T)))
+        path = replace(plan.path, waypoints=new_wp, length=length)
+        requests = decompose(path, self.params, start_yaw=float(self.pose[2]))
+        self._install_plan(plan.number, path, requests)
+        if requests:
+            self._next_request()
+        else:
+            self._check_goal()
+
+    def _goal_errors(self) -> tuple[float, float]:
+        pos = float(np.hypot(*(self.pose[:2] - self.target[:2])))
+        head = abs(math.degrees(wrap_angle(self.pose[2] - self.target[2])))
+        return pos, head
+
+    def _final_errors(self) -> None:
+        pos, head = self._goal_errors()
+        self.metrics.final_position_error = pos
+        self.metrics.final_heading_error_deg = head
+
+    def _check_goal(self) -> None:
+        pos, head = self._goal_errors()
+        sc = self.scenario.success
+        self._plan = None
+        if pos <= sc.position_tol and head <= sc.heading_tol_deg:
+            self.metrics.goals_reached += 1
+            self._event(
+                "reached",
+                f"goal {self.goal_index + 1} reached: {pos * 1000:.0f} mm, {head:.1f} deg off",
+            )
+            self._corrections = 0
+            if self.goal_index + 1 < len(self.goals):
+                self.goal_index += 1
+                g = self.goals[self.goal_index]
+                self.target = np.array([g.x, g.y, g.yaw])
+                self._request_plan("planned")
+            else:
+                self.metrics.reached = True
+                self.finished = True
+                self._final_errors()
+            return
+        if self._corrections < MAX_CORRECTIONS:
+            self._corrections += 1
+            self._event("info", f"{pos * 1000:.0f} mm / {head:.1f} deg from the goal: correcting")
+            self._request_plan("replanned")
+        else:
+            self._event("error", f"goal missed by {pos * 1000:.0f} mm / {head:.1f} deg")
+            self.finished = True
+            self._final_errors()
+
+    def _on_fall(self) -> None:
+        self.metrics.fell = True
+        self.metrics.falls += 1
+        self._event("fell", f"the robot fell at ({self.pose[0]:.2f}, {self.pose[1]:.2f})")
+        if not self.scenario.success.allow_fall:
+            self.finished = True
+            self._final_errors()
+        pose = self.pose.copy()
+        self._new_engine(pose)
+        self.measurement = self.world.reset(pose, self._standing(pose))
+        self._feet_mid = 0.5 * (self.measurement.feet[0, :2] + self.measurement.feet[1, :2])
+        self._issued_id = None
+        self._plan = None
+        if not self.finished:
+            self._request_plan("replanned")
+
+    def _timed_event(self, ev) -> None:
+        try:
+            if ev.action == "retarget":
+                self._apply(C.SetTarget(ev.x, ev.y, ev.yaw))
+            elif ev.action == "move_obstacle":
+                self._apply(C.MoveObstacle(ev.index, ev.x, ev.y))
+            elif ev.action == "remove_obstacle":
+                self._apply(C.RemoveObstacle(ev.index))
+            elif ev.action == "add_obstacle":
+                self._apply(C.AddObstacle(ev.x, ev.y, ev.radius))
+            self._event("info", f"scenario event at t={ev.t:.2f} s: {ev.action}")
+        except (InvalidCommand, ValueError) as e:
+            self._event("error", str(e))
+
+    def _event(self, kind: str, message: str) -> None:
+        ev = Event(self.t, kind, message)
+        self.events.append(ev)
+        self._all_events.append(ev)
+        if kind in ("error", "no_path"):
+            self.last_error = message
+
+    # ------------------------------------------------------------------ telemetry
+
+    def _build_snapshot(self) -> Telemetry:
+        m, s = self.measurement, self.gait_sample
+        plan = self._plan
+        executed = tuple(self.executed_footsteps())
+        planned = tuple(f for f in self.engine.footsteps if not f.executed)
+        hist = np.array(self._history, dtype=float).reshape(-1, 9)
+        trail = np.array(self._trail, dtype=float).reshape(-1, 3)
+        cop = np.asarray(getattr(m, "cop", (math.nan, math.nan)), dtype=float)[:2]
+        return Telemetry(
+            t=self.t,
+            mode=self.mode,
+            playing=self.playing,
+            speed_factor=self.speed_factor,
+            scenario=self.scenario.name,
+            field_kind=self.scenario.field_kind,
+            pose=self.pose.copy(),
+            base_position=np.array(m.base_position, dtype=float),
+            base_wxyz=np.array(m.base_wxyz, dtype=float),
+            joint_names=tuple(m.joint_names),
+            joint_angles=np.array(m.joint_angles, dtype=float),
+            gait=s,
+            com_measured=np.array(m.com, dtype=float),
+            cop=cop,
+            support_polygon=np.array(getattr(m, "support_polygon", np.zeros((0, 2)))),
+            target=self.target.copy(),
+            obstacles=tuple(obstacle_view(o) for o in self.obstacles),
+            path=np.array(plan.path.waypoints) if plan else np.zeros((0, 3)),
+            path_status=plan.path.status.value if plan else "none",
+            plan_requests=tuple(repr(r) for r in plan.requests) if plan else (),
+            plan_estimated_time=plan.estimated_time if plan else 0.0,
+            current_request_index=plan.index if plan else -1,
+            footsteps_executed=executed,
+            footsteps_planned=planned,
+            com_trail=trail,
+            history=hist,
+            events=tuple(self.events),
+            speed=self._speed,
+            distance_to_goal=float(np.hypot(*(self.pose[:2] - self.target[:2]))),
+            replans=self.metrics.replans,
+            falls=self.metrics.falls,
+            last_error=self.last_error,
+            notice=self.notice,
+            planner_name=self.planner_settings.name,
+            planner_time_limit=self.planner_settings.time_limit,
+            clearance=self.planner_settings.clearance,
+            auto_replan=self.auto_replan,
+        )
+
+
+__all__ = ["Metrics", "Session", "Translate", "Rotate", "Stop"]

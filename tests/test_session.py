@@ -1,0 +1,174 @@
+"""The session loop: shipped scenarios, re-entrance on re-target, bad commands, async planning."""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from app import commands as C
+from app.runner import play
+from app.scenario import list_scenarios, load_scenario
+from app.session import Session
+from sim.gait import Rotate, Translate
+
+KINEMATIC = list_scenarios()
+PHYSICS = KINEMATIC
+
+
+def _check_outputs(out: Path, outcome) -> dict:
+    m = json.loads((out / "metrics.json").read_text())
+    for key in (
+        "reached", "fell", "sim_time", "wall_time", "path_length", "distance_walked",
+        "final_position_error", "final_heading_error_deg", "mean_speed", "replans",
+        "reentry_delays", "max_zmp_error", "cop_inside_fraction",
+    ):  # fmt: skip
+        assert key in m
+    rows = (out / "trajectory.csv").read_text().splitlines()
+    assert len(rows) - 1 == round(m["sim_time"] / 0.02)  # one row per 20 ms tick
+    assert (out / "field.png").stat().st_size > 10_000
+    assert (out / "com_zmp.png").stat().st_size > 10_000
+    assert m["success"] is outcome.ok
+    return m
+
+
+@pytest.mark.parametrize("name", KINEMATIC)
+def test_shipped_scenario_meets_its_criteria_kinematic(name, tmp_path):
+    sc = load_scenario(name).with_mode("kinematic")
+    outcome = play(sc, tmp_path / name)
+    m = _check_outputs(tmp_path / name, outcome)
+    assert outcome.ok, outcome.verdict
+    assert not m["fell"]
+    if sc.success.expect == "reached":
+        # kinematic: the robot is the engine, so only decomposition and engine errors remain
+        assert m["final_position_error"] < 0.002
+        assert m["final_heading_error_deg"] < 0.2
+        assert m["cop_inside_fraction"] == 1.0
+    else:
+        assert m["distance_walked"] < 1e-3
+
+
+@pytest.mark.physics
+@pytest.mark.parametrize("name", PHYSICS)
+def test_shipped_scenario_meets_its_criteria_in_physics(name, tmp_path):
+    sc = load_scenario(name).with_mode("physics")
+    outcome = play(sc, tmp_path / name)
+    m = _check_outputs(tmp_path / name, outcome)
+    assert outcome.ok, outcome.verdict
+    assert not m["fell"]
+    if sc.success.expect == "reached":
+        assert m["cop_inside_fraction"] > 0.8
+
+
+def _run(sc, on_tick=None) -> Session:
+    s = Session(sc, planning="sync")
+    try:
+        s.run_headless(on_tick)
+    finally:
+        s.stop()
+    return s
+
+
+def test_midwalk_retarget_reenters_at_the_next_primitive_and_is_reached():
+    sc = load_scenario("retarget_midwalk").with_mode("kinematic")
+    plans: list[tuple] = []
+
+    def watch(s: Session) -> None:
+        reqs = s.plan_requests
+        if reqs and (not plans or plans[-1][1] is not reqs[0]):
+            plans.append((s.t, reqs[0], s.engine.is_standing))
+
+    s = _run(sc, watch)
+    m = s.metrics
+    assert m.reached and not m.fell
+    # both re-targets happened while walking and were handed over to the running engine
+    retargets = [p for p in plans if p[0] > 0.5]
+    assert len(retargets) >= 2
+    assert isinstance(retargets[0][1], Translate) and not retargets[0][2]
+    assert isinstance(retargets[1][1], Rotate) and not retargets[1][2]
+    # each took effect at the next primitive boundary: within one step time
+    assert len(m.reentry_delays) >= 2
+    assert all(0.0 <= d <= sc.gait.step_time + 1e-9 for d in m.reentry_delays)
+    g = sc.events[-1]
+    assert math.hypot(s.pose[0] - g.x, s.pose[1] - g.y) < 0.002
+
+
+def test_drift_beyond_threshold_triggers_a_replan_from_the_measured_pose():
+    sc = load_scenario("paper_fig3_forward").with_mode("physics")
+    sc = replace(
+        sc,
+        goals=(replace(sc.goals[0], x=3.0, y=3.0, yaw=0.0),),
+        planner=replace(sc.planner, replan_drift=0.004, replan_heading_deg=0.5),
+        time_limit=40.0,
+    )
+    s = _run(sc)
+    assert s.metrics.reached
+    assert s.metrics.replans >= 1
+    assert any("drifted" in e.message for e in s.all_events)
+
+
+def test_bad_commands_leave_the_session_unchanged():
+    s = Session(load_scenario("behind_ball").with_mode("kinematic"), planning="sync")
+    try:
+        target = s.target.copy()
+        obstacles = list(s.obstacles)
+        speed = s.speed_factor
+        bad = [
+            C.SetTarget(math.nan, 0.0, 0.0),
+            C.SetTarget(20.0, 0.0, 0.0),
+            C.SetTarget(3.0, 1.6, 0.0),  # inside the robot at (3, 1.6)
+            C.MoveObstacle(99, 0.0, 0.0),
+            C.MoveObstacle(0, 0.0, math.inf),
+            C.AddObstacle(1.0, 1.0, radius=-1.0),
+            C.SetSpeed(100.0),
+            C.SetPlanner(name="A*"),
+            C.SetMode("dream"),
+            C.LoadScenario("no_such_scenario"),
+        ]
+        for cmd in bad:
+            s.submit(cmd)
+        s.tick()
+        errors = [e.message for e in s.all_events if e.kind == "error"]
+        assert len(errors) == len(bad)
+        assert "not a finite number" in errors[0]
+        assert "off the field" in errors[1]
+        assert "inside an obstacle" in errors[2] and "target not changed" in errors[2]
+        assert "no obstacle number 99" in errors[3]
+        assert s.last_error == errors[-1]
+        np.testing.assert_array_equal(s.target, target)
+        assert s.obstacles == obstacles
+        assert s.speed_factor == speed
+        assert s.mode == "kinematic" and s.planner_settings.name == "RRTConnect"
+        # and the session still works afterwards
+        s.submit(C.SetTarget(1.0, 0.0, 0.0))
+        s.tick()
+        assert s.plan_path is not None and s.plan_path.waypoints[-1][0] == pytest.approx(1.0)
+    finally:
+        s.stop()
+
+
+def test_async_planning_keeps_ticking_and_discards_stale_plans():
+    s = Session(load_scenario("cross_field").with_mode("kinematic"), planning="async")
+    try:
+        s.playing = True
+        s.submit(C.SetTarget(5.0, -5.0, 0.0))
+        s.submit(C.SetTarget(-5.0, 6.0, 1.0))
+        t_end = time.monotonic() + 30.0
+        while time.monotonic() < t_end:
+            s.tick()
+            p = s.plan_path
+            if p is not None and s.metrics.replans >= 1:
+                break
+            time.sleep(0.002)
+        p = s.plan_path
+        assert p is not None
+        np.testing.assert_allclose(p.waypoints[-1][:2], (-5.0, 6.0), atol=1e-9)
+        # every plan accepted after the two re-targets ends at the newest target
+        assert s.metrics.replans == 1
+    finally:
+        s.stop()
