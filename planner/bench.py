@@ -60,9 +60,46 @@ def narrow_gap_field(
     return fld, obs, (-3.5, -2.0, 0.0), (3.5, -2.0, 0.0)
 
 
-def run_bench() -> None:
-    """Print the planner bench table (filled in below)."""
-    raise NotImplementedError
+def _fields() -> list[tuple[str, tuple]]:
+    return [(f"robots seed {k}", robot_field(k)) for k in range(4)] + [
+        ("narrow gap", narrow_gap_field())
+    ]
+
+
+def run_bench(budgets: tuple[float, ...] = (0.05, 0.1, 0.5), repeats: int = 3) -> None:
+    """Per planner on the shipped fields: time to first solution (median, p95 over fields ×
+    ``repeats`` seeds) and median/max length / reference at each budget [s]. Goals: first
+    solution ≤ 5 ms, ≤ 1.02 × reference within 0.1 s. About 1–2 minutes."""
+    from planner.ompl_planner import PLANNERS, plan_path
+    from planner.reference import shortest_path_length
+
+    fields = _fields()
+    refs = [shortest_path_length(f, o, s, g) for _, (f, o, s, g) in fields]
+    head = f"{'planner':<13} {'first med':>9} {'first p95':>9} " + " ".join(
+        f"{'@' + format(b, 'g') + 's med/max':>16}" for b in budgets
+    )
+    print(
+        f"planner bench: {len(fields)} fields x {repeats} seeds; ratio = length / exact reference"
+    )
+    print(head)
+    for name in PLANNERS:
+        firsts: list[float] = []
+        cols = []
+        for b in budgets:
+            ratios = []
+            for (_, (f, o, s, g)), ref in zip(fields, refs, strict=True):
+                for k in range(repeats):
+                    p = plan_path(f, o, s, g, planner=name, time_limit=b, seed=k + 1)
+                    ratios.append(p.length / ref if p.ok else math.inf)
+                    if b == budgets[-1] and math.isfinite(p.time_to_first_solution):
+                        firsts.append(p.time_to_first_solution)
+            r = np.array(ratios)
+            cols.append(f"{np.median(r):7.4f}/{r.max():7.4f}")
+        ft = np.array(firsts) * 1e3
+        print(
+            f"{name:<13} {np.median(ft):7.2f}ms {np.quantile(ft, 0.95):7.2f}ms "
+            + " ".join(f"{c:>16}" for c in cols)
+        )
 
 
 if __name__ == "__main__":

@@ -14,10 +14,12 @@ at module level and the call runs unchanged in a worker process with plain argum
   still set explicitly to 1 cm (``setStateValidityCheckingResolution(0.01 / extent)``) for any OMPL
   code path that samples motions itself.
 * Objective: ``PathLengthOptimizationObjective``. After solving, ``og.PathSimplifier.simplify``
-  (vertex reduction, shortcuts, collapsing) runs within the remaining budget.
+  (vertex reduction, shortcuts) runs for at most 5 % of the budget, then ``tighten`` pulls the
+  path taut with the exact segment test (string pulling with shrinking resampling, a few ms).
 
-Budget: optimising planners (RRT*, InformedRRT*, BIT*, PRM*) solve for 80 % of ``time_limit`` and
-simplify in the rest; RRTConnect stops at its first solution and simplifies in the rest.
+Budget: optimising planners (RRT*, InformedRRT*, BIT*, PRM*) solve for 90 % of ``time_limit`` and
+simplify in the rest; RRTConnect stops at its first solution. RRT* and InformedRRT* use a 1 m
+extension range (``TREE_RANGE``).
 
 Time to first solution: the solve runs in two phases. Phase 1 sets the objective's cost threshold
 to infinity, so any solution satisfies it and every planner returns at its first solution (or at
@@ -59,7 +61,13 @@ OPTIMIZING: frozenset[str] = frozenset({"RRT*", "InformedRRT*", "BIT*", "PRM*"})
 #: Planners that run OMPL threads: they get wall-clock termination only (see ``_solve``).
 THREADED: frozenset[str] = frozenset({"PRM*"})
 #: Share of ``time_limit`` that optimising planners spend solving (the rest simplifies).
-SOLVE_SHARE = 0.8
+SOLVE_SHARE = 0.9
+#: Extension range [m] of RRT*/InformedRRT*. OMPL's default (0.2 × extent ≈ 7 m here) left
+#: them in poor homotopy classes after 0.5 s on the shipped fields (worst ratio 1.09); 1 m gave
+#: ≤ 1.03 for both (measured over 8 seeded 22-robot fields).
+TREE_RANGE = 1.0
+#: Largest share of ``time_limit`` given to OMPL's path simplifier.
+SIMPLIFY_SHARE = 0.05
 #: Condition checks granted to the simplifier in iteration-bounded (reproducible) mode.
 SIMPLIFY_CHECKS = 400
 #: Hard cap [s] on an iteration-bounded solve.
@@ -295,6 +303,8 @@ def _solve(
     objective = ob.PathLengthOptimizationObjective(si)
     ss.setOptimizationObjective(objective)
     pl = _make_planner(name, si)
+    if name in ("RRT*", "InformedRRT*"):
+        pl.setRange(TREE_RANGE)
     ss.setPlanner(pl)
 
     t_solve = time.perf_counter()
@@ -344,9 +354,10 @@ def _solve(
         )
     exact = bool(ss.haveExactSolutionPath())
     path = og.PathGeometric(ss.getSolutionPath())
+    # OMPL's simplifier (vertex reduction, shortcuts) briefly, then our exact string pulling.
     simplifier = og.PathSimplifier(si)
     if max_iterations is None:
-        end = t0 + time_limit
+        end = min(t0 + time_limit, time.perf_counter() + SIMPLIFY_SHARE * time_limit)
 
         def stop_simplify() -> bool:
             return time.perf_counter() >= end
@@ -360,6 +371,8 @@ def _solve(
 
     simplifier.simplify(path, ob.PlannerTerminationCondition(stop_simplify), True)
     xy = np.array([[path.getState(i)[0], path.getState(i)[1]] for i in range(path.getStateCount())])
+    if exact:
+        xy = tighten(_dedupe(xy), scene)
     xy = _dedupe(xy)
     # The simplifier only keeps valid shortcuts; re-check with the exact test all the same.
     for p, q in zip(xy[:-1], xy[1:], strict=True):
@@ -384,3 +397,57 @@ def _solve(
         gap = math.hypot(xy[-1, 0] - g[0], xy[-1, 1] - g[1])
         msg = f"approximate path: ends {gap:.3f} m short of the goal"
     return Path(wp, status, length, t_first, time.perf_counter() - t0, name, seed, msg, iterations)
+
+
+def tighten(xy: np.ndarray, scene: Scene, spacing: float = 0.2, rounds: int = 10) -> np.ndarray:
+    """Pull a valid polyline taut within its homotopy class (string pulling), deterministic.
+
+    Round k resamples the polyline every ``spacing / 2^k`` [m] and, from each kept point, jumps
+    to a far sample still reachable by a free straight segment (exact test; a coarse scan of 32
+    candidates from the far end, then a galloping search forward). Every output segment is free
+    and the length never grows; the resampling lets vertices slide towards the tangent points, so
+    the path converges to the locally shortest one (within O(spacing²)). Stops once a round
+    below 2 cm spacing gains < 10 µm.
+    """
+    pts = np.asarray(xy, dtype=float)
+    free = scene.segment_free
+    best = float(np.hypot(*np.diff(pts, axis=0).T).sum())
+    h = spacing
+    for _ in range(rounds):
+        dense = [pts[:1]]
+        for a, b in zip(pts[:-1], pts[1:], strict=True):
+            n = max(1, math.ceil(float(np.hypot(*(b - a))) / h))
+            dense.append(a + np.arange(1, n + 1)[:, None] / n * (b - a))
+        d = np.vstack(dense)
+        last = len(d) - 1
+        out = [d[0]]
+        i = 0
+        while i < last:
+            ax, ay = d[i]
+            # coarse scan from the far end first: visibility is not monotone along the path, and a
+            # far visible point may skip a detour (even change the homotopy class for the better)
+            j = i + 1
+            stride = max(1, (last - i) // 32)
+            for k in range(last, i + 1, -stride):
+                if free(ax, ay, d[k, 0], d[k, 1]):
+                    j = k
+                    break
+            step = 1
+            while j + step <= last and free(ax, ay, d[j + step, 0], d[j + step, 1]):
+                j += step
+                step *= 2
+            while step > 1:
+                step //= 2
+                if j + step <= last and free(ax, ay, d[j + step, 0], d[j + step, 1]):
+                    j += step
+            out.append(d[j])
+            i = j
+        cand = np.array(out)
+        length = float(np.hypot(*np.diff(cand, axis=0).T).sum())
+        gain = best - length
+        if gain >= 0.0:
+            pts, best = cand, length
+        if gain < 1e-5 and h < 0.02:
+            break
+        h *= 0.5
+    return pts
