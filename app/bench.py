@@ -17,15 +17,15 @@ def bench_session(out: Path) -> None:
     from app.scenario import load_scenario
     from app.session import Session
 
-    print("\n== session: cost per tick on paper_fig3_forward (headless, planning inline) ==")
+    print("\n== session: cost per tick on narrow_gap (headless, planning inline) ==")
     print(f"{'mode':10s} {'ticks':>6s} {'us/tick':>9s} {'real-time x':>12s}")
     for mode in ("kinematic", "physics"):
-        sc = load_scenario("paper_fig3_forward").with_mode(mode)
-        s = Session(sc, planning="sync")
+        sc = load_scenario("narrow_gap").with_mode(mode)
+        s = Session(sc, planning="sync")  # construction (URDF load, first plan) not timed
         s.playing = True
-        t0 = time.perf_counter()
         n = 0
-        while not s.finished and s.t < sc.time_limit:
+        t0 = time.perf_counter()
+        while not (s.finished or s.idle) and s.t < sc.time_limit:
             s.tick()
             n += 1
         wall = time.perf_counter() - t0
