@@ -308,6 +308,8 @@ def _solve(
     ss.setPlanner(pl)
 
     t_solve = time.perf_counter()
+    # The budget starts here: the first call in a process pays OMPL's import (~50 ms) before it.
+    t0 = t_solve
     budget = time_limit * (SOLVE_SHARE if name in OPTIMIZING else 1.0)
     deadline = t0 + budget
     count = [0]

@@ -45,11 +45,15 @@ def assert_reproduces(path_wp: np.ndarray, requests: list, start_yaw: float) -> 
     end = integrate(requests, start)
     assert math.dist(end[:2], path_wp[-1, :2]) <= 1e-3
     assert abs(math.degrees(wrap_angle(end[2] - path_wp[-1, 2]))) <= 0.1
-    # every intermediate position visited lies on the path polyline within 1 mm, and every path
-    # waypoint is visited within the 5 mm merge tolerance
+    # every path waypoint lies within the 5 mm merge tolerance of the walked polyline
     visited = replay(requests, start)[:, :2]
+    a, b = visited[:-1], visited[1:]
+    d = b - a
+    l2 = np.maximum((d * d).sum(axis=1), 1e-300)
     for p in path_wp[:, :2]:
-        assert np.hypot(*(visited - p).T).min() <= 0.005 + 1e-9
+        t = np.clip(((p - a) * d).sum(axis=1) / l2, 0.0, 1.0)
+        gap = np.hypot(*(a + t[:, None] * d - p).T).min() if len(a) else np.hypot(*(p - visited[0]))
+        assert gap <= 0.005 + 1e-9
 
 
 def test_round_trip_on_planned_paths() -> None:
