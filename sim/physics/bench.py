@@ -30,13 +30,18 @@ from sim.physics.world import WorldConfig
 from sim.robot.model import NAO_WALK_COM_HEIGHT
 
 PAPER = GaitParams(com_height=NAO_WALK_COM_HEIGHT)
-#: Fastest sets (step time [s], step length [m], leg torque limit [N m]) that walked 4 m in the
-#: last ``run_bench(sweep=True)``: at the default 10 N m, and with 20 N m actuators.
-FAST = ((0.24, 0.08, 10.0), (0.24, 0.09, 20.0))
+#: Fastest sets (world variant, step time [s], step length [m]) that walked 4 m in the last
+#: ``run_bench(sweep=True)``, one per world variant of :data:`SWEEP_WORLDS`.
+FAST = (("default", 0.20, 0.09), ("no-spin", 0.24, 0.08), ("20Nm", 0.24, 0.09))
 SWEEP_STEP_TIMES = (0.24, 0.22, 0.20)
 SWEEP_STEP_LENGTHS = (0.07, 0.08, 0.09, 0.10, 0.11)
-#: Leg torque limits swept [N m]: 10 is the world's default; 20 shows what actuators buy.
-SWEEP_LEG_FORCES = (10.0, 20.0)
+#: World variants swept: the default (10 N m legs, sole torsional friction 0.04 m), point
+#: contacts only (no torsional friction), and 20 N m leg actuators.
+SWEEP_WORLDS: dict[str, WorldConfig] = {
+    "default": WorldConfig(),
+    "no-spin": WorldConfig(spinning_friction=0.0),
+    "20Nm": WorldConfig(leg_force=20.0),
+}
 
 
 @dataclass(frozen=True)
@@ -192,26 +197,25 @@ def _figure(out_dir: pathlib.Path, r: WalkResult, title: str, name: str) -> path
     return path
 
 
-def _sweep() -> tuple[list[dict], dict[float, dict]]:
-    """4 m forward walks over step time × step length × leg torque limit; fastest that stands."""
+def _sweep() -> tuple[list[dict], dict[str, dict]]:
+    """4 m forward walks over world variant × step time × step length; fastest that stands."""
     rows: list[dict] = []
-    best: dict[float, dict] = {}
-    n = len(SWEEP_STEP_TIMES) * len(SWEEP_STEP_LENGTHS) * len(SWEEP_LEG_FORCES)
+    best: dict[str, dict] = {}
+    n = len(SWEEP_STEP_TIMES) * len(SWEEP_STEP_LENGTHS) * len(SWEEP_WORLDS)
     print(f"\nsweep: 4 m forward walks, open loop ({n} sets)")
     print(
-        f"{'force':>5s} {'T_st':>5s} {'l_x':>5s} {'fell':>5s} {'speed':>7s} {'pos err':>8s} "
+        f"{'world':>9s} {'T_st':>5s} {'l_x':>5s} {'fell':>5s} {'speed':>7s} {'pos err':>8s} "
         f"{'COP in':>6s}"
     )
-    for force in SWEEP_LEG_FORCES:
-        cfg = WorldConfig(leg_force=force)
+    for wname, cfg in SWEEP_WORLDS.items():
         for st in SWEEP_STEP_TIMES:
             for lx in SWEEP_STEP_LENGTHS:
-                key = {"leg_force": force, "step_time": st, "max_step_x": lx}
+                key = {"world": wname, "step_time": st, "max_step_x": lx}
                 try:
                     prm = GaitParams(com_height=NAO_WALK_COM_HEIGHT, step_time=st, max_step_x=lx)
                     r = walk([Translate(4.0)], mode="physics", params=prm, config=cfg)
                 except (GaitError, ValueError) as e:  # a named IK/gait error is a result too
-                    print(f"{force:5.0f} {st:5.2f} {lx:5.2f}  infeasible: {e}")
+                    print(f"{wname:>9s} {st:5.2f} {lx:5.2f}  infeasible: {e}")
                     rows.append({**key, "error": str(e)})
                     continue
                 ok = not r.fell and r.position_error <= 0.10
@@ -226,13 +230,13 @@ def _sweep() -> tuple[list[dict], dict[float, dict]]:
                 }
                 rows.append(row)
                 print(
-                    f"{force:5.0f} {st:5.2f} {lx:5.2f} {r.fell!s:>5s} {speed:7.3f} "
+                    f"{wname:>9s} {st:5.2f} {lx:5.2f} {r.fell!s:>5s} {speed:7.3f} "
                     f"{100 * r.position_error:6.1f}cm {r.cop_inside_fraction:6.3f}"
                 )
-                if ok and (force not in best or speed > best[force]["speed"]):
-                    best[force] = row
-    for force, row in best.items():
-        print(f"fastest that walked 4 m without falling at {force:.0f} N m: {row}")
+                if ok and (wname not in best or speed > best[wname]["speed"]):
+                    best[wname] = row
+    for wname, row in best.items():
+        print(f"fastest that walked 4 m without falling, world {wname}: {row}")
     return rows, best
 
 
@@ -248,11 +252,11 @@ def run_bench(out_dir: pathlib.Path, sweep: bool = False) -> None:
     if sweep:
         sweep_rows, best = _sweep()
         (out_dir / "physics_sweep.json").write_text(json.dumps(sweep_rows, indent=2))
-        fast = [(b["step_time"], b["max_step_x"], f) for f, b in sorted(best.items())]
-    for st, lx, force in fast:
+        fast = [(w, b["step_time"], b["max_step_x"]) for w, b in best.items()]
+    for wname, st, lx in fast:
         prm = GaitParams(com_height=NAO_WALK_COM_HEIGHT, step_time=st, max_step_x=lx)
-        label = f"fast T={st:.2f} lx={lx:.2f} {force:.0f}Nm"
-        rows.append(_speed_row(label, "forward", prm, WorldConfig(leg_force=force)))
+        label = f"fast {wname} T={st:.2f} lx={lx:.2f}"
+        rows.append(_speed_row(label, "forward", prm, SWEEP_WORLDS[wname]))
     print("\nphysics walking speeds (open loop, whole walk incl. start and stop)")
     _print_rows(rows)
     print("paper reports 0.22 m/s and 1.0 rad/s (SimSpark)")

@@ -69,9 +69,12 @@ class WorldConfig:
     (PyBullet's, per step) and torque limits ``leg_force``/``arm_force`` [N m]; ``friction`` μ of
     soles and ground (Bullet multiplies them: μ_eff = friction²); ``contact_force`` [N] above
     which a foot counts as loaded; a fall is a torso tilt above ``fall_tilt`` [rad] or a torso
-    origin below ``fall_height`` [m]. ``contact_stiffness``/``contact_damping`` > 0 soften the
-    sole contacts (0: Bullet's rigid default, which walked best). There is no feedback: the robot
-    runs open loop on the plan.
+    origin below ``fall_height`` [m]. ``spinning_friction`` [m] adds torsional friction at the
+    sole contacts (Bullet combines it as s_sole·μ_ground, the ground's own being 0): a 16 × 8 cm
+    patch under uniform pressure resists about μ·N·0.04 m of yaw torque, which Bullet's few
+    corner contact points under-represent (without it the support foot spins on faster walks).
+    ``contact_stiffness``/``contact_damping`` > 0 soften the sole contacts (0: Bullet's rigid
+    default, which walked best). There is no feedback: the robot runs open loop on the plan.
     """
 
     time_step: float = 0.002
@@ -85,6 +88,7 @@ class WorldConfig:
     fall_tilt: float = math.radians(45.0)
     fall_height: float = 0.18
     solver_residual: float = 1e-3
+    spinning_friction: float = 0.04
     contact_stiffness: float = 0.0
     contact_damping: float = 0.0
 
@@ -105,7 +109,12 @@ class WorldConfig:
                 raise ValueError(f"WorldConfig.{name} must be finite and > 0, got {v!r}")
         if not 0.0002 <= self.time_step <= 0.005:
             raise ValueError(f"WorldConfig.time_step must lie in [0.2, 5] ms, got {self.time_step}")
-        for name in ("solver_residual", "contact_stiffness", "contact_damping"):
+        for name in (
+            "solver_residual",
+            "spinning_friction",
+            "contact_stiffness",
+            "contact_damping",
+        ):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0.0):
                 raise ValueError(f"WorldConfig.{name} must be finite and >= 0, got {v!r}")
@@ -262,7 +271,13 @@ class World:
         self._joint_ids = [self._bullet_index[nm] for nm in JOINT_NAMES]
         self._foot_ids = {"left": self._link_index["LFoot"], "right": self._link_index["RFoot"]}
         for i in self._foot_ids.values():
-            pb.changeDynamics(self._body, i, lateralFriction=cfg.friction, physicsClientId=c)
+            pb.changeDynamics(
+                self._body,
+                i,
+                lateralFriction=cfg.friction,
+                spinningFriction=cfg.spinning_friction,
+                physicsClientId=c,
+            )
             if cfg.contact_stiffness > 0.0:
                 pb.changeDynamics(
                     self._body,
