@@ -17,11 +17,12 @@ engine's structure (LIP_MATH §2–§4):
   walk = N primitives of T, plus the closing half step's primitive T when f ≠ 0 (§3.3: the
   next-to-last primitive of the halt, §3.4);
   halt = last primitive ≈ T(0) (§3.4 item 2, the mirror of phase 2) + final quintic T1.
-* Rotate(θ), step time T (``turn_step_time``): ``n = ceil(|θ|/θmax)`` leader/follower pairs,
-  i.e. 2n primitives of T; start = T1 + T(0), halt = T(0) + T1 (§4.5 item 4) with T(0) ≈ T/2
-  (eq 26 gives 0.093 s at 40°/0.18 s, LIP_MATH §4.5 checks).
+* Rotate(θ), step time T (``turn_step_time``): n leader/follower pairs, i.e. 2n primitives of T;
+  start = T1 + T(0), halt = T(0) + T1 (§4.5 item 4). n and T(0) come from the engine's turn plan
+  (``sim.gait.rotation.plan_turn``), which raises n above ⌈|θ|/θmax⌉ until the soles stay apart
+  (10° per step with the default NAO soles); without it n = ⌈|θ|/θmax⌉ and T(0) = T/2.
 
-So turning costs ≈ 0.66 s of start/halt plus 0.36 s per 40°, and every extra request adds a
+So turning costs ≈ 0.6 s of start/halt plus 0.36 s per step pair, and every extra request adds a
 halt and a restart (≈ 0.7 s). Walking sideways needs twice as many steps as forward
 (§3.3: ny = 2⌈|s|/ℓy⌉), so for a short segment at a large angle to the current heading a
 sidestep (or a diagonal walk) beats turn-walk-turn; for long segments turning wins.
@@ -41,6 +42,7 @@ smaller than 1e-4 rad are omitted (their residue is carried by the next request)
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Iterable, Sequence
 
@@ -109,11 +111,37 @@ def translate_time(
     return 2.0 * params.phase1_time + 2.0 * t0 + n * t + closing
 
 
+@functools.lru_cache(maxsize=4096)
+def _turn_plan(angle: float, t: float, params: GaitParams) -> tuple[int, float] | None:
+    """(pairs n, pre-step T(0) [s]) of the engine's own turn plan, or None if unavailable.
+
+    The engine (``sim.gait.rotation.plan_turn``) raises n above ⌈|θ|/θmax⌉ until the soles stay
+    apart and the ZMP stays feasible (LIP_MATH §4.4): with the default NAO soles a 90° turn takes
+    9 pairs of 10°, not 3 of 30°, so the estimate must ask the engine for n.
+    """
+    try:
+        from sim.gait.rotation import plan_turn
+    except ImportError:  # pragma: no cover - engine not present
+        return None
+    try:
+        plan = plan_turn(angle, 0.0, t, params)
+    except ValueError:
+        return None
+    return plan.n, plan.T0
+
+
 def rotate_time(angle: float, params: GaitParams, step_time: float | None = None) -> float:
-    """Estimated duration [s] of Rotate(angle) in place from and to standstill (LIP_MATH §4)."""
+    """Estimated duration [s] of Rotate(angle) in place from and to standstill (LIP_MATH §4):
+    T1 + T(0) + 2n·T + T(0) + T1, with n and T(0) from the engine's turn plan when available,
+    else n = ⌈|θ|/θmax⌉ and T(0) = T/2."""
     t = params.turn_step_time if step_time is None else step_time
     n = max(1, math.ceil(abs(angle) / params.max_step_turn - 1e-9))
-    return 2.0 * params.phase1_time + t + 2 * n * t
+    t0 = 0.5 * t
+    # cached per 1e-6 rad: the heading programme asks for many equal angles
+    plan = _turn_plan(round(angle, 6), t, params) if abs(angle) > 0.0 else None
+    if plan is not None:
+        n, t0 = plan
+    return 2.0 * params.phase1_time + 2.0 * t0 + 2 * n * t
 
 
 def estimate_time(requests: Iterable[Translate | Rotate], params: GaitParams) -> float:

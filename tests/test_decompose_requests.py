@@ -115,8 +115,8 @@ def test_collinear_points_merge_into_one_request() -> None:
 def test_cost_model_numbers() -> None:
     # 1 m forward: N = 15, start 0.24 + 0.12, 16 primitives of 0.24, halt 0.12 + 0.24
     assert translate_time(1.0, 0.0, P) == pytest.approx(0.24 + 0.12 + 16 * 0.24 + 0.12 + 0.24)
-    # 90 deg: 3 pairs of 0.18 s primitives, start/halt 0.24 + 0.09 each
-    assert rotate_time(math.pi / 2, P) == pytest.approx(2 * 0.24 + 0.18 + 6 * 0.18)
+    # 90 deg costs much more than 40 deg: the engine turns with more, smaller steps
+    assert rotate_time(math.pi / 2, P) > rotate_time(math.radians(40), P) + 0.36
     assert estimate_time([], P) == 0.0
 
 
@@ -136,3 +136,25 @@ def test_bad_input() -> None:
 def test_integrate_rotation_about_offset_centre() -> None:
     end = integrate([Rotate(math.pi / 2, center_x=0.5)], (1.0, 2.0, 0.0))
     assert end == pytest.approx((1.5, 1.5, math.pi / 2), abs=1e-12)
+
+
+@pytest.mark.parametrize(
+    "req",
+    [
+        Translate(1.0, 0.0),
+        Translate(0.0, 0.3),
+        Translate(0.3, 0.1),
+        Translate(-0.2, -0.05),
+        Rotate(math.pi / 2),
+        Rotate(-0.5),
+    ],
+)
+def test_estimate_matches_the_engine(req: Translate | Rotate) -> None:
+    from sim.gait import WalkEngine
+
+    engine = WalkEngine(P)
+    engine.request(req)
+    samples = engine.run_until_standing()
+    actual = samples[-1].t
+    est = estimate_time([req], P)
+    assert abs(est - actual) <= max(0.05 * actual, P.step_time), (req, est, actual)
