@@ -890,7 +890,15 @@ class Session:
             planner_time_limit=self.planner_settings.time_limit,
             clearance=self.planner_settings.clearance,
             auto_replan=self.auto_replan,
+            current_request_span=self._current_span(plan),
         )
+
+    @staticmethod
+    def _current_span(plan: _Plan | None) -> np.ndarray:
+        if plan is None or not 0 <= plan.index < len(plan.requests):
+            return np.zeros((0, 3))
+        before = plan.start_pose if plan.index == 0 else plan.expected[plan.index - 1]
+        return np.array([before, plan.expected[plan.index]], dtype=float)
 
 
 __all__ = ["Metrics", "Session", "Translate", "Rotate", "Stop"]

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -77,3 +77,6 @@ class Telemetry:
     planner_time_limit: float
     clearance: float
     auto_replan: bool
+    #: (2, 3) poses (x, y, yaw) before and after the request being executed, field frame, as
+    #: the plan expects them; (0, 3) when no request is running.
+    current_request_span: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))

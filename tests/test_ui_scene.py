@@ -270,3 +270,22 @@ def test_robot_urdf_is_shown_when_the_model_exists(server: viser.ViserServer) ->
     names = scene._urdf_joints
     assert len(names) >= 12
     scene.update(make_telemetry(joint_names=names, joint_angles=np.full(len(names), 0.1)))
+
+
+def test_current_request_is_highlighted_as_a_leg_or_a_turn_arc(server: viser.ViserServer) -> None:
+    scene, _gui = build(server, Recorder())
+    scene.update(make_telemetry())
+    assert not scene.current_request.visible
+    walk = np.array([[0.0, 0.0, 0.0], [1.2, 0.5, 0.0]])
+    scene.update(make_telemetry(current_request_span=walk, current_request_index=0))
+    assert scene.current_request.visible
+    pts = np.asarray(scene.current_request.points).reshape(-1, 3)
+    np.testing.assert_allclose(pts[0, :2], (0.0, 0.0), atol=1e-6)
+    np.testing.assert_allclose(pts[-1, :2], (1.2, 0.5), atol=1e-6)
+    turn = np.array([[2.0, 1.0, 0.0], [2.0, 1.0, math.pi / 2]])
+    scene.update(make_telemetry(current_request_span=turn, current_request_index=1))
+    pts = np.asarray(scene.current_request.points).reshape(-1, 3)
+    r = np.hypot(pts[:, 0] - 2.0, pts[:, 1] - 1.0)
+    np.testing.assert_allclose(r, 0.3, atol=1e-6)  # an arc about the turning robot
+    end = math.atan2(pts[-1, 1] - 1.0, pts[-1, 0] - 2.0)
+    assert end == pytest.approx(math.pi / 2, abs=1e-6)  # sweeping to the new heading

@@ -172,6 +172,19 @@ def footstep_arrays(
     return pos, wxyz, col
 
 
+def current_request_points(span: np.ndarray, radius: float = 0.3) -> np.ndarray:
+    """Polyline (K, 3) drawing a request from pose ``span[0]`` to ``span[1]``: the straight leg
+    of a translation, or for a turn in place an arc of ``radius`` [m] sweeping its headings."""
+    a, b = span[0], span[1]
+    z = 0.03
+    if np.hypot(*(b[:2] - a[:2])) > 0.01:
+        return np.array([[a[0], a[1], z], [b[0], b[1], z]])
+    dyaw = math.atan2(math.sin(b[2] - a[2]), math.cos(b[2] - a[2]))
+    th = a[2] + np.linspace(0.0, dyaw, max(2, int(abs(dyaw) / 0.05) + 2))
+    return np.column_stack([a[0] + radius * np.cos(th), a[1] + radius * np.sin(th),
+                            np.full(th.shape, z)])  # fmt: skip
+
+
 class FootprintBatch:
     """Footprints as one batched mesh with a capacity; unused instances are scaled to zero so
     the node is re-created only when the capacity doubles."""
@@ -378,6 +391,13 @@ class PlaygroundScene:
             "/plan/next", radius=0.07, color=COLOR["next_waypoint"], cast_shadow=False
         )
         self.next_waypoint.visible = False
+        self.current_request = sc.add_line_segments(
+            "/plan/current_request",
+            points=_HIDDEN_SEGMENT,
+            colors=COLOR["next_waypoint"],
+            thickness=0.07,
+        )
+        self.current_request.visible = False
 
         self.feet_done = FootprintBatch(self.server, "/feet/executed", opacity=None)
         self.feet_plan = FootprintBatch(self.server, "/feet/planned", opacity=0.45)
@@ -534,6 +554,14 @@ class PlaygroundScene:
             self.waypoints.visible = False
             self.next_waypoint.visible = False
 
+    def _update_current_request(self, tel: Telemetry) -> None:
+        """Highlight the request being walked: its straight leg, or an arc for a turn."""
+        span = np.asarray(tel.current_request_span, dtype=float).reshape(-1, 3)
+        if span.shape[0] != 2:
+            self.current_request.visible = False
+            return
+        _set_segments(self.current_request, _polyline_segments(current_request_points(span)))
+
     @staticmethod
     def _next_waypoint(tel: Telemetry, path: np.ndarray) -> np.ndarray:
         """The first waypoint ahead of the robot: the one after the closest to its pose."""
@@ -576,4 +604,5 @@ class PlaygroundScene:
         self._update_target(tel)
         self._update_obstacles(tel.obstacles)
         self._update_plan(tel)
+        self._update_current_request(tel)
         self._update_gait(tel)
