@@ -32,7 +32,9 @@ from sim.robot.model import NAO_WALK_COM_HEIGHT
 PAPER = GaitParams(com_height=NAO_WALK_COM_HEIGHT)
 #: Fastest sets (world variant, step time [s], step length [m]) that walked 4 m in the last
 #: ``run_bench(sweep=True)``, one per world variant of :data:`SWEEP_WORLDS`.
-FAST = (("default", 0.20, 0.09), ("no-spin", 0.24, 0.08), ("20Nm", 0.24, 0.09))
+#: (Without the 10 cm bound the default world also walked T_st 0.20 s, 11 cm steps at 0.448 m/s
+#: without falling, but ended 49 cm off target.)
+FAST = (("default", 0.24, 0.10), ("no-spin", 0.24, 0.08), ("20Nm", 0.24, 0.09))
 SWEEP_STEP_TIMES = (0.24, 0.22, 0.20)
 SWEEP_STEP_LENGTHS = (0.07, 0.08, 0.09, 0.10, 0.11)
 #: World variants swept: the default (10 N m legs, sole torsional friction 0.04 m), point
@@ -236,7 +238,11 @@ def _sweep() -> tuple[list[dict], dict[str, dict]]:
                 if ok and (wname not in best or speed > best[wname]["speed"]):
                     best[wname] = row
     for wname, row in best.items():
-        print(f"fastest that walked 4 m without falling, world {wname}: {row}")
+        print(f"fastest that walked 4 m without falling, ending within 10 cm, {wname}: {row}")
+    standing = [r for r in rows if "error" not in r and not r["fell"]]
+    if standing:
+        top = max(standing, key=lambda r: r["speed"])
+        print(f"fastest that walked 4 m without falling, any end error: {top}")
     return rows, best
 
 
@@ -247,6 +253,7 @@ def run_bench(out_dir: pathlib.Path, sweep: bool = False) -> None:
     rows = [
         _speed_row("paper params, 4 m forward", "forward", PAPER, None),
         _speed_row("paper params, 360 deg turn", "turn", PAPER, None),
+        _speed_row("paper, 360 deg turn, no-spin", "turn", PAPER, SWEEP_WORLDS["no-spin"]),
     ]
     fast = list(FAST)
     if sweep:
