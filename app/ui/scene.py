@@ -37,6 +37,10 @@ SOLE = (0.16, 0.08, 0.004)
 GOAL_POST_RADIUS = 0.05
 
 
+#: The COM trail is re-sent every TRAIL_EVERY scene frames (50 Hz / 5 = 10 Hz).
+TRAIL_EVERY = 5
+
+
 def _rgb(hex_color: str) -> tuple[int, int, int]:
     h = hex_color.lstrip("#")
     return (int(h[0:2], 16), int(h[2:4], 16), int(h[4:6], 16))
@@ -406,6 +410,7 @@ class PlaygroundScene:
             "/gait/com_trail", points=_HIDDEN_SEGMENT, colors=COLOR["com_trail"], thickness=0.015
         )
         self.com_trail.visible = False
+        self._gait_frames = 0
         self.support = sc.add_line_segments(
             "/gait/support", points=_HIDDEN_SEGMENT, colors=COLOR["support"], thickness=0.006
         )
@@ -574,8 +579,11 @@ class PlaygroundScene:
         plan = footstep_arrays(tel.footsteps_planned, COLOR["left_plan"], COLOR["right_plan"])
         self.feet_done.set(*done)
         self.feet_plan.set(*plan)
-        trail = np.asarray(tel.com_trail, dtype=float).reshape(-1, 3)
-        _set_segments(self.com_trail, _polyline_segments(trail))
+        self._gait_frames += 1
+        if self._gait_frames % TRAIL_EVERY == 1 or TRAIL_EVERY == 1:
+            # the trail is the largest array sent per frame (up to 1500 segments): 10 Hz is enough
+            trail = np.asarray(tel.com_trail, dtype=float).reshape(-1, 3)
+            _set_segments(self.com_trail, _polyline_segments(trail))
         poly = np.asarray(tel.support_polygon, dtype=float).reshape(-1, 2)
         if poly.shape[0] >= 2:
             closed = np.vstack([poly, poly[:1]])
