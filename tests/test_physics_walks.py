@@ -1,7 +1,9 @@
 """Engine + IK + PyBullet: the acceptance walks, open loop, with the paper's parameters.
 
-Paper parameters (GaitParams defaults) except the COM height, which the model dictates
-(``NAO_WALK_COM_HEIGHT``). Each walk runs once per module and serves several assertions.
+Paper parameters (GaitParams defaults) except the pendulum height, which the model dictates: the
+LIP is planned at ``NAO_LIP_HEIGHT`` (the effective height of the accelerated mass) and the world
+places the model's COM at ``NAO_WALK_COM_HEIGHT``. Each walk runs once per module and serves
+several assertions.
 """
 
 from __future__ import annotations
@@ -14,9 +16,9 @@ import pytest
 from sim.gait.params import GaitParams
 from sim.gait.requests import Rotate, Translate
 from sim.physics.walk import WalkResult, is_single_support, request_target, walk
-from sim.robot.model import NAO_WALK_COM_HEIGHT
+from sim.robot.model import NAO_LIP_HEIGHT, NAO_WALK_COM_HEIGHT
 
-PARAMS = GaitParams(com_height=NAO_WALK_COM_HEIGHT)
+PARAMS = GaitParams(com_height=NAO_LIP_HEIGHT)
 WALKS = {
     "forward 1 m": Translate(1.0),
     "backward 0.5 m": Translate(-0.5),
@@ -79,8 +81,9 @@ def test_kinematic_walk_ends_exactly_on_target() -> None:
         r = walk([req], mode="kinematic", params=PARAMS, pose=(1.0, 2.0, 0.5))
         assert r.position_error < 1e-3, r
         assert r.yaw_error < math.radians(0.1), r
-        err = np.linalg.norm(r.com - r.com_plan, axis=1)
+        err = np.linalg.norm(r.com[:, :2] - r.com_plan[:, :2], axis=1)
         assert err.max() < 1e-4
+        np.testing.assert_allclose(r.com[:, 2], NAO_WALK_COM_HEIGHT, atol=1e-4)
 
 
 def test_request_target_composition() -> None:

@@ -27,9 +27,9 @@ from sim.gait.params import GaitParams
 from sim.gait.requests import Rotate, Translate
 from sim.physics.walk import WalkResult, is_single_support, walk
 from sim.physics.world import WorldConfig
-from sim.robot.model import NAO_WALK_COM_HEIGHT
+from sim.robot.model import NAO_LIP_HEIGHT
 
-PAPER = GaitParams(com_height=NAO_WALK_COM_HEIGHT)
+PAPER = GaitParams(com_height=NAO_LIP_HEIGHT)
 #: Fastest sets (world variant, step time [s], step length [m]) that walked 4 m in the last
 #: ``run_bench(sweep=True)``, one per world variant of :data:`SWEEP_WORLDS`.
 #: (Without the 10 cm bound the default world also walked T_st 0.20 s, 11 cm steps at 0.448 m/s
@@ -214,7 +214,7 @@ def _sweep() -> tuple[list[dict], dict[str, dict]]:
             for lx in SWEEP_STEP_LENGTHS:
                 key = {"world": wname, "step_time": st, "max_step_x": lx}
                 try:
-                    prm = GaitParams(com_height=NAO_WALK_COM_HEIGHT, step_time=st, max_step_x=lx)
+                    prm = GaitParams(com_height=NAO_LIP_HEIGHT, step_time=st, max_step_x=lx)
                     r = walk([Translate(4.0)], mode="physics", params=prm, config=cfg)
                 except (GaitError, ValueError) as e:  # a named IK/gait error is a result too
                     print(f"{wname:>9s} {st:5.2f} {lx:5.2f}  infeasible: {e}")
@@ -261,7 +261,7 @@ def run_bench(out_dir: pathlib.Path, sweep: bool = False) -> None:
         (out_dir / "physics_sweep.json").write_text(json.dumps(sweep_rows, indent=2))
         fast = [(w, b["step_time"], b["max_step_x"]) for w, b in best.items()]
     for wname, st, lx in fast:
-        prm = GaitParams(com_height=NAO_WALK_COM_HEIGHT, step_time=st, max_step_x=lx)
+        prm = GaitParams(com_height=NAO_LIP_HEIGHT, step_time=st, max_step_x=lx)
         label = f"fast {wname} T={st:.2f} lx={lx:.2f}"
         rows.append(_speed_row(label, "forward", prm, SWEEP_WORLDS[wname]))
     print("\nphysics walking speeds (open loop, whole walk incl. start and stop)")

@@ -20,7 +20,7 @@ from sim.gait.requests import Rotate, Stop, Translate, WalkRequest
 from sim.gait.types import GaitSample
 from sim.physics.geometry import signed_distance_inside, sole_corners
 from sim.physics.world import Measurement, Mode, World, WorldConfig
-from sim.robot.model import NAO_WALK_COM_HEIGHT
+from sim.robot.model import NAO_LIP_HEIGHT
 
 #: COP this far [m] inside the support sole's edge counts as "interior" (foot not rolling).
 INTERIOR_MARGIN = 0.005
@@ -134,8 +134,9 @@ def walk(
 ) -> WalkResult:
     """Execute ``requests`` one after the other from ``pose`` in a ``mode`` world.
 
-    ``params`` default to the paper's with the model's COM height
-    (``GaitParams(com_height=NAO_WALK_COM_HEIGHT)``). A given ``world`` is reset and reused (and
+    ``params`` default to the paper's with the model's pendulum height
+    (``GaitParams(com_height=NAO_LIP_HEIGHT)``; the world places the COM at its own height).
+    A given ``world`` is reset and reused (and
     not closed); otherwise one is made and closed. Stops early when the robot falls. Raises
     ``ValueError`` on an empty request list or non-positive ``max_time``.
     """
@@ -143,7 +144,7 @@ def walk(
         raise ValueError("walk needs at least one request")
     if not (math.isfinite(max_time) and max_time > 0.0 and math.isfinite(settle) and settle >= 0):
         raise ValueError("max_time must be > 0 and settle >= 0")
-    prm = params or GaitParams(com_height=NAO_WALK_COM_HEIGHT)
+    prm = params or GaitParams(com_height=NAO_LIP_HEIGHT)
     pose_t = tuple(float(v) for v in pose)
     target = request_target(pose_t, requests)
     own = world is None

@@ -33,7 +33,7 @@ from sim.gait.types import GaitSample
 from sim.physics.errors import WorldClosed
 from sim.physics.geometry import convex_hull, sole_corners
 from sim.robot.kinematics import JOINT_INDEX, JOINT_NAMES, LEG_INDEX
-from sim.robot.model import FOOT_HEIGHT, NAO, NAO_WALK_COM_HEIGHT
+from sim.robot.model import FOOT_HEIGHT, NAO, NAO_LIP_HEIGHT, NAO_WALK_COM_HEIGHT
 from sim.robot.posture import Posture, mean_yaw, rot_z, solve_posture
 from sim.robot.urdf_gen import URDF_PATH
 
@@ -74,7 +74,10 @@ class WorldConfig:
     patch under uniform pressure resists about μ·N·0.04 m of yaw torque, which Bullet's few
     corner contact points under-represent (without it the support foot spins on faster walks).
     ``contact_stiffness``/``contact_damping`` > 0 soften the sole contacts (0: Bullet's rigid
-    default, which walked best). There is no feedback: the robot runs open loop on the plan.
+    default, which walked best). ``com_height`` [m] is where the world places the model's COM
+    whatever the plan's z (the LIP may be planned higher, see
+    :data:`sim.robot.model.NAO_LIP_HEIGHT`). There is no feedback: the robot runs open loop on
+    the plan.
     """
 
     time_step: float = 0.002
@@ -89,6 +92,7 @@ class WorldConfig:
     fall_height: float = 0.18
     solver_residual: float = 1e-3
     spinning_friction: float = 0.04
+    com_height: float = NAO_WALK_COM_HEIGHT
     contact_stiffness: float = 0.0
     contact_damping: float = 0.0
 
@@ -103,6 +107,7 @@ class WorldConfig:
             "contact_force",
             "fall_tilt",
             "fall_height",
+            "com_height",
         ):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0.0):
@@ -192,7 +197,7 @@ def standing_sample(
     pose: tuple[float, float, float] = (0.0, 0.0, 0.0), params: GaitParams | None = None
 ) -> GaitSample:
     """A standing gait sample at ``pose``: feet ±a beside the torso, COM above the ankle line."""
-    prm = params or GaitParams(com_height=NAO_WALK_COM_HEIGHT)
+    prm = params or GaitParams(com_height=NAO_LIP_HEIGHT)
     x, y, yaw = (float(v) for v in pose)
     r = rot_z(yaw)
     a = prm.half_spacing
@@ -222,7 +227,7 @@ class World:
     ) -> None:
         if mode not in ("physics", "kinematic"):
             raise ValueError(f"mode must be 'physics' or 'kinematic', got {mode!r}")
-        self.params = params or GaitParams(com_height=NAO_WALK_COM_HEIGHT)
+        self.params = params or GaitParams(com_height=NAO_LIP_HEIGHT)
         self.config = config or WorldConfig()
         self.mode: Mode = mode
         sub = self.params.sample_time / self.config.time_step
@@ -349,8 +354,9 @@ class World:
 
     # ---- reset and tick -----------------------------------------------------------------
     def _posture(self, sample: GaitSample) -> Posture:
+        com = np.array([sample.com[0], sample.com[1], self.config.com_height])
         p = solve_posture(
-            sample.com, sample.left_foot, sample.right_foot, com_offset=self._com_offset, tol=1e-5
+            com, sample.left_foot, sample.right_foot, com_offset=self._com_offset, tol=1e-5
         )
         r = rot_z(p.base_yaw)
         self._com_offset = r.T @ (p.com - p.base_position)

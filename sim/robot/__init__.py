@@ -2,7 +2,7 @@
 
 from sim.robot.errors import RobotError, UnreachablePose
 from sim.robot.kinematics import JOINT_NAMES, com_position, leg_fk, leg_ik, link_poses
-from sim.robot.model import FOOT_HEIGHT, NAO, NAO_WALK_COM_HEIGHT
+from sim.robot.model import FOOT_HEIGHT, NAO, NAO_LIP_HEIGHT, NAO_WALK_COM_HEIGHT
 from sim.robot.posture import Posture, solve_posture
 from sim.robot.urdf_gen import URDF_PATH
 
@@ -10,6 +10,7 @@ __all__ = [
     "FOOT_HEIGHT",
     "JOINT_NAMES",
     "NAO",
+    "NAO_LIP_HEIGHT",
     "NAO_WALK_COM_HEIGHT",
     "URDF_PATH",
     "Posture",

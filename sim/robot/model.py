@@ -47,6 +47,13 @@ HIP_YAW_PITCH_TILT = math.pi / 4.0
 #: only ~0.28 m above the soles with straight legs (see ``tests/test_robot_model.py``), so the
 #: paper's z_G = 0.30 m is out of reach; 0.26 m leaves ~2 cm of knee bend in reserve.
 NAO_WALK_COM_HEIGHT = 0.26
+#: Pendulum height [m] to plan the LIP with for this model, while its COM is placed at
+#: ``NAO_WALK_COM_HEIGHT``. The stance leg hardly moves, so the lateral COM acceleration the LIP
+#: asks for is carried by the upper body, high above the COM: the multibody ZMP of the planned
+#: motion is p = y_G − (z_eff/g)·ÿ_G with z_eff ≈ 0.32–0.33 m (measured from the planned motion:
+#: a 9–12 mm outward bias for 40–43 mm of |y_G − p|), not z_G. Planning with T_C = √(z_eff/g)
+#: puts the multibody ZMP back on the planned one (see sim/physics/bench.py for the walks).
+NAO_LIP_HEIGHT = 0.32
 
 SIDES = ("left", "right")
 LEG_JOINT_SUFFIXES = ("HipYawPitch", "HipRoll", "HipPitch", "KneePitch", "AnklePitch", "AnkleRoll")
