@@ -1,10 +1,12 @@
-"""NAO description, URDF generation, leg kinematics and whole-body posture."""
+"""NAO description, URDF generation, leg kinematics and whole-body posture.
+
+(``sim.robot.urdf_gen`` is not imported here so that ``python -m sim.robot.urdf_gen`` runs clean.)
+"""
 
 from sim.robot.errors import RobotError, UnreachablePose
 from sim.robot.kinematics import JOINT_NAMES, com_position, leg_fk, leg_ik, link_poses
 from sim.robot.model import FOOT_HEIGHT, NAO, NAO_LIP_HEIGHT, NAO_WALK_COM_HEIGHT
 from sim.robot.posture import Posture, solve_posture
-from sim.robot.urdf_gen import URDF_PATH
 
 __all__ = [
     "FOOT_HEIGHT",
@@ -12,7 +14,6 @@ __all__ = [
     "NAO",
     "NAO_LIP_HEIGHT",
     "NAO_WALK_COM_HEIGHT",
-    "URDF_PATH",
     "Posture",
     "RobotError",
     "UnreachablePose",
