@@ -13,30 +13,45 @@ at module level and the call runs unchanged in a worker process with plain argum
   so no resolution is involved and no path can cut through a disc. The discrete-check resolution is
   still set explicitly to 1 cm (``setStateValidityCheckingResolution(0.01 / extent)``) for any OMPL
   code path that samples motions itself.
-* Objective: ``PathLengthOptimizationObjective``. After solving, ``og.PathSimplifier.simplify``
-  (vertex reduction, shortcuts) runs for at most 5 % of the budget, then ``tighten`` pulls the
-  path taut with the exact segment test (string pulling with shrinking resampling, a few ms).
+* Objective: ``PathLengthOptimizationObjective``. After each run, ``og.PathSimplifier.simplify``
+  (vertex reduction, shortcuts) runs for at most 5 % of the run's slot; at the end ``tighten``
+  pulls the best candidates taut with the exact segment test (string pulling, a few ms each).
 
-Budget: optimising planners (RRT*, InformedRRT*, BIT*, PRM*) solve for 90 % of ``time_limit`` and
-simplify in the rest; RRTConnect stops at its first solution. RRT* and InformedRRT* use a 1 m
-extension range (``TREE_RANGE``).
+Restarts: the optimising planners (RRT*, InformedRRT*, BIT*, PRM*) run ``RESTARTS`` independent
+times (a fresh planner, tree/roadmap and RNG stream each) in equal slots of the budget, and the
+shortest result is returned. Tightening makes every path locally shortest, so what is left of the
+excess over the exact shortest path is the homotopy class (which side of each robot the path
+passes); a single 0.45 s run commits to one class (measured worst ratios over 20 fields: RRT*
+1.060, InformedRRT* 1.080, PRM* 1.087, BIT* 1.050), while the best of 8 shorter runs samples
+several classes (worst 1.016, 1.005, 1.020, 1.019). The runs' simplified lengths rank the
+classes; the ``TIGHTEN_CANDIDATES`` shortest are tightened and the shortest taut one is kept.
+(OMPL's ``PathHybridization`` would combine runs segment-wise but is not in these bindings.)
+RRTConnect runs once and stops at its first solution.
 
-Time to first solution: the solve runs in two phases. Phase 1 sets the objective's cost threshold
+Budget: the runs share ``(1 − FINISH_SHARE) × time_limit``; a run solves for ``SOLVE_SHARE`` (90 %)
+of its slot and simplifies in the rest; the final tightening uses the remaining ``FINISH_SHARE``.
+RRT* and InformedRRT* use a 1 m extension range (``TREE_RANGE``).
+
+Time to first solution: each run solves in two phases. Phase 1 sets the objective's cost threshold
 to infinity, so any solution satisfies it and every planner returns at its first solution (or at
-the budget's end); the phase-1 wall time is ``time_to_first_solution``. Phase 2 (optimising
-planners only) restores the threshold to 0 and calls ``solve`` again: OMPL planners keep their
-tree/roadmap between calls, so this resumes the same search until the solve budget ends. (The
+the slot's end); the first run's phase-1 wall time is ``time_to_first_solution``. Phase 2
+(optimising planners only) restores the threshold to 0 and calls ``solve`` again: OMPL planners
+keep their tree/roadmap between calls, so this resumes the same search until the slot ends. (The
 intermediate-solution callback cannot be set from these bindings; ``bestCost`` is missing on PRM*.)
 
 Seeding: ``ou.RNG.setSeed(seed)`` is called at the start of every call (a fresh random seed is
 drawn when ``seed`` is None and reported in ``Path.seed``). OMPL seeds each RNG instance from a
 generator reset by ``setSeed``; all RNGs a plan uses are created inside the call, so with an
-iteration bound (``max_iterations``, counted by the termination condition; the simplifier then
-gets a fixed count of condition checks too) the same seed gives the same path, in a fresh process
-and also between calls in one process (tested both ways). PRM* grows its roadmap in a second
-thread and is not reproducible; a Python termination condition would deadlock that thread on
+iteration bound (``max_iterations`` per run, counted by the termination condition; the simplifier
+then gets a fixed count of condition checks too) the same seed gives the same path, in a fresh
+process and also between calls in one process (tested both ways). PRM* grows its roadmap in a
+second thread and is not reproducible; a Python termination condition would deadlock that thread on
 the GIL, so PRM* runs wall-clock-bounded (``max_iterations`` does not apply to it) and its time to
 first solution is the phase-1 solve time. Wall-clock-bounded solves are never reproducible.
+Reseeding after OMPL created RNGs makes it log "Random number generation already started"; the
+seed generator is reset all the same (that is what the in-process test checks), so the call is
+made with OMPL's log level at ``LOG_NONE``; planning then runs at the caller's level or
+``LOG_ERROR``, whichever is quieter (OMPL's default ``LOG_DEBUG`` prints every solve's chatter).
 """
 
 from __future__ import annotations
@@ -70,8 +85,15 @@ TREE_RANGE = 1.0
 SIMPLIFY_SHARE = 0.05
 #: Condition checks granted to the simplifier in iteration-bounded (reproducible) mode.
 SIMPLIFY_CHECKS = 400
-#: Hard cap [s] on an iteration-bounded solve.
+#: Hard cap [s] on an iteration-bounded solve (per run).
 ITERATION_TIME_CAP = 60.0
+#: Independent runs (restarts) per query; the budget is split evenly between them and the
+#: shortest tightened solution is returned (module docstring, "Restarts").
+RESTARTS: dict[str, int] = {"RRT*": 8, "InformedRRT*": 8, "BIT*": 8, "PRM*": 8}
+#: Share of ``time_limit`` kept after the runs for tightening the best candidates.
+FINISH_SHARE = 0.06
+#: Number of shortest simplified candidates that are pulled taut.
+TIGHTEN_CANDIDATES = 3
 
 
 class PathStatus(StrEnum):
@@ -92,7 +114,7 @@ class Path:
     yaw, intermediate ones the direction of travel of the outgoing segment. Empty (0, 3) unless the
     status is exact or approximate (an approximate path ends short of the goal). ``length`` [m] is
     the polyline length (inf without a path). Times in s; ``iterations`` counts termination
-    condition checks during the solve.
+    condition checks during the solves of all runs.
     """
 
     waypoints: np.ndarray
@@ -222,9 +244,10 @@ def plan_path(
     grown by ``robot_radius + clearance`` [m]; the field's goal posts and nets are added. A NaN,
     off-field or in-obstacle start/goal returns status ``invalid_start``/``invalid_goal`` with a
     message; an unknown planner name raises ``UnknownPlanner`` (a ``ValueError``); a bad budget,
-    radius, clearance or iteration count raises ``ValueError``. ``time_limit`` [s] bounds solve +
-    simplification; ``max_iterations`` bounds the solve by planner iterations instead (with
-    ``seed`` this makes the result reproducible, see the module docstring).
+    radius, clearance or iteration count raises ``ValueError``. ``time_limit`` [s] bounds all
+    runs' solves and simplification plus the final tightening (module docstring, "Budget");
+    ``max_iterations`` bounds each run's solve by planner iterations instead, and every run is
+    made (with ``seed`` this makes the result reproducible, see "Seeding").
     """
     t0 = time.perf_counter()
     if planner not in PLANNERS:
@@ -272,10 +295,14 @@ def _solve(
     from ompl import util as ou
 
     # OMPL logs an error when reseeding after RNGs were created; reseeding still resets the seed
-    # generator that every RNG created afterwards draws from (module docstring).
+    # generator that every RNG created afterwards draws from (module docstring, "Seeding").
+    quiet = ou.LogLevel.LOG_ERROR  # OMPL's default (LOG_DEBUG) prints per-solve chatter
+    level = ou.getLogLevel()
     ou.setLogLevel(ou.LogLevel.LOG_NONE)
-    ou.RNG.setSeed(seed)
-    ou.setLogLevel(ou.LogLevel.LOG_ERROR)
+    try:
+        ou.RNG.setSeed(seed)
+    finally:
+        ou.setLogLevel(level if level.value >= quiet.value else quiet)
 
     class SegmentValidator(ob.MotionValidator):
         def checkMotion(self, a, b, *rest):  # noqa: ANN001, ANN202 - OMPL callback
@@ -302,47 +329,63 @@ def _solve(
     ss.setStartAndGoalStates(a, b, 1e-6)
     objective = ob.PathLengthOptimizationObjective(si)
     ss.setOptimizationObjective(objective)
-    pl = _make_planner(name, si)
-    if name in ("RRT*", "InformedRRT*"):
-        pl.setRange(TREE_RANGE)
-    ss.setPlanner(pl)
-
     t_solve = time.perf_counter()
     # The budget starts here: the first call in a process pays OMPL's import (~50 ms) before it.
     t0 = t_solve
-    budget = time_limit * (SOLVE_SHARE if name in OPTIMIZING else 1.0)
-    deadline = t0 + budget
+    n_runs = RESTARTS.get(name, 1)
+    end_runs = t0 + time_limit * (1.0 - FINISH_SHARE if n_runs > 1 else 1.0)
     count = [0]
-    if max_iterations is None:
+    t_first = math.nan
+    results: list[str] = []
+    candidates: list[tuple[float, np.ndarray]] = []  # (length, xy) of exact solutions
+    approx: tuple[float, np.ndarray] | None = None  # (distance to goal, xy)
+    for run in range(n_runs):
+        now = time.perf_counter()
+        if run > 0 and now >= end_runs and max_iterations is None:
+            break
+        slot = max(end_runs - now, 1e-4) / (n_runs - run)
+        pl = _make_planner(name, si)
+        if name in ("RRT*", "InformedRRT*"):
+            pl.setRange(TREE_RANGE)
+        ss.setPlanner(pl)
+        ss.getProblemDefinition().clearSolutionPaths()
+        found = _run_once(ss, objective, name, slot, max_iterations, count, ob)
+        results.append(found.status)
+        if run == 0:
+            t_first = found.t_first
+        if not ss.haveSolutionPath():
+            continue
+        exact = bool(ss.haveExactSolutionPath())
+        path = og.PathGeometric(ss.getSolutionPath())
+        simplifier = og.PathSimplifier(si)
+        if max_iterations is None:
+            end = min(end_runs, time.perf_counter() + SIMPLIFY_SHARE * slot)
 
-        def stop() -> bool:
-            count[0] += 1
-            return time.perf_counter() >= deadline
+            def stop_simplify(end: float = end) -> bool:
+                return time.perf_counter() >= end
 
-    else:
-        cap = t0 + ITERATION_TIME_CAP
+        else:
+            checks = [0]
 
-        def stop() -> bool:
-            count[0] += 1
-            return count[0] > max_iterations or time.perf_counter() >= cap
+            def stop_simplify(checks: list[int] = checks) -> bool:
+                checks[0] += 1
+                return checks[0] > SIMPLIFY_CHECKS
 
-    def run() -> object:
-        if name in THREADED:
-            # A Python termination condition deadlocks PRM*'s roadmap thread on the GIL.
-            return ss.solve(max(deadline - time.perf_counter(), 1e-4))
-        return ss.solve(ob.PlannerTerminationCondition(stop))
-
-    # Phase 1: any solution satisfies the objective, so every planner returns at its first one.
-    objective.setCostThreshold(ob.Cost(math.inf))
-    result = run()
-    t_first = time.perf_counter() - t_solve
-    # Phase 2: optimising planners resume their tree/roadmap and improve until the budget ends.
-    if name in OPTIMIZING and ss.haveExactSolutionPath() and not stop():
-        count[0] -= 1
-        objective.setCostThreshold(ob.Cost(0.0))
-        result = run()
+        simplifier.simplify(path, ob.PlannerTerminationCondition(stop_simplify), True)
+        xy = np.array(
+            [[path.getState(i)[0], path.getState(i)[1]] for i in range(path.getStateCount())]
+        )
+        xy = _dedupe(xy)
+        if exact:
+            candidates.append((float(np.hypot(*np.diff(xy, axis=0).T).sum()), xy))
+        else:
+            gap = math.hypot(xy[-1, 0] - g[0], xy[-1, 1] - g[1])
+            if approx is None or gap < approx[0]:
+                approx = (gap, xy)
+        if name not in OPTIMIZING:
+            break
     iterations = count[0]
-    if not ss.haveSolutionPath():
+    if not candidates and approx is None:
         return Path(
             np.zeros((0, 3)),
             PathStatus.NO_PATH,
@@ -351,31 +394,24 @@ def _solve(
             time.perf_counter() - t0,
             name,
             seed,
-            f"no path found within the budget ({result})",
+            f"no path found within the budget ({', '.join(sorted(set(results)))})",
             iterations,
         )
-    exact = bool(ss.haveExactSolutionPath())
-    path = og.PathGeometric(ss.getSolutionPath())
-    # OMPL's simplifier (vertex reduction, shortcuts) briefly, then our exact string pulling.
-    simplifier = og.PathSimplifier(si)
-    if max_iterations is None:
-        end = min(t0 + time_limit, time.perf_counter() + SIMPLIFY_SHARE * time_limit)
-
-        def stop_simplify() -> bool:
-            return time.perf_counter() >= end
-
-    else:
-        checks = [0]
-
-        def stop_simplify() -> bool:
-            checks[0] += 1
-            return checks[0] > SIMPLIFY_CHECKS
-
-    simplifier.simplify(path, ob.PlannerTerminationCondition(stop_simplify), True)
-    xy = np.array([[path.getState(i)[0], path.getState(i)[1]] for i in range(path.getStateCount())])
+    exact = bool(candidates)
     if exact:
-        xy = tighten(_dedupe(xy), scene)
-    xy = _dedupe(xy)
+        # Pull the shortest few taut: the simplified lengths rank the homotopy classes well.
+        candidates.sort(key=lambda c: c[0])
+        best = None
+        for _, cand in candidates[:TIGHTEN_CANDIDATES]:
+            taut = _dedupe(tighten(cand, scene))
+            length = float(np.hypot(*np.diff(taut, axis=0).T).sum())
+            if best is None or length < best[0]:
+                best = (length, taut)
+        assert best is not None
+        xy = best[1]
+    else:
+        assert approx is not None
+        xy = approx[1]
     # The simplifier only keeps valid shortcuts; re-check with the exact test all the same.
     for p, q in zip(xy[:-1], xy[1:], strict=True):
         if not scene.segment_free(p[0], p[1], q[0], q[1]):
@@ -394,11 +430,55 @@ def _solve(
     length = float(np.hypot(*np.diff(xy, axis=0).T).sum())
     status = PathStatus.EXACT if exact else PathStatus.APPROXIMATE
     if exact:
-        msg = "path found"
+        msg = "path found" if n_runs == 1 else f"path found (best of {len(candidates)} runs)"
     else:
         gap = math.hypot(xy[-1, 0] - g[0], xy[-1, 1] - g[1])
         msg = f"approximate path: ends {gap:.3f} m short of the goal"
     return Path(wp, status, length, t_first, time.perf_counter() - t0, name, seed, msg, iterations)
+
+
+@dataclass
+class _Run:
+    status: str
+    t_first: float
+
+
+def _run_once(ss, objective, name: str, slot: float, max_iterations, count, ob) -> _Run:  # noqa: ANN001
+    """One solve of the planner set on ``ss`` within ``slot`` [s] (``SOLVE_SHARE`` of it for
+    optimising planners), in the two phases of the module docstring; ``count`` accumulates
+    termination-condition checks."""
+    t_start = time.perf_counter()
+    deadline = t_start + slot * (SOLVE_SHARE if name in OPTIMIZING else 1.0)
+    if max_iterations is None:
+
+        def stop() -> bool:
+            count[0] += 1
+            return time.perf_counter() >= deadline
+
+    else:
+        cap = t_start + ITERATION_TIME_CAP
+        limit = count[0] + max_iterations
+
+        def stop() -> bool:
+            count[0] += 1
+            return count[0] > limit or time.perf_counter() >= cap
+
+    def solve() -> object:
+        if name in THREADED:
+            # A Python termination condition deadlocks PRM*'s roadmap thread on the GIL.
+            return ss.solve(max(deadline - time.perf_counter(), 1e-4))
+        return ss.solve(ob.PlannerTerminationCondition(stop))
+
+    # Phase 1: any solution satisfies the objective, so every planner returns at its first one.
+    objective.setCostThreshold(ob.Cost(math.inf))
+    result = solve()
+    t_first = time.perf_counter() - t_start
+    # Phase 2: optimising planners resume their tree/roadmap and improve until the slot ends.
+    if name in OPTIMIZING and ss.haveExactSolutionPath() and not stop():
+        count[0] -= 1
+        objective.setCostThreshold(ob.Cost(0.0))
+        result = solve()
+    return _Run(str(result), t_first)
 
 
 def tighten(xy: np.ndarray, scene: Scene, spacing: float = 0.2, rounds: int = 10) -> np.ndarray:

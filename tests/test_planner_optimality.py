@@ -13,31 +13,33 @@ from planner.bench import narrow_gap_field, robot_field
 from planner.collision import Scene
 from planner.reference import shortest_path, shortest_path_length
 
-# 20 fields for two planners, 6 for the other two (0.5 s each keeps this file under ~30 s).
-# Measured over 20 fields: RRT* had 3 of 20 in 1.05..1.06, PRM* 2 of 20 up to 1.09.
-CASES = {"BIT*": 20, "InformedRRT*": 20, "RRT*": 6, "PRM*": 6}
+OPTIMIZING = ("RRT*", "InformedRRT*", "BIT*", "PRM*")
+N_FIELDS = 20
+#: Error bound [m] of the reference length: its segments and arcs may intrude on the grown
+#: obstacles by <= 2.1e-6 m (planner.reference), which shortens a path by at most that times the
+#: total turning (< 2π rad here); 1e-5 m covers it.
+REF_BOUND = 1e-5
 
 
-@pytest.mark.parametrize(("planner", "n_fields"), CASES.items())
-def test_optimal_planners_within_5_percent_of_reference(planner: str, n_fields: int) -> None:
+@pytest.mark.parametrize("planner", OPTIMIZING)
+def test_optimal_planners_within_5_percent_of_reference(planner: str) -> None:
+    # Issue acceptance: with a 0.5 s budget every one of the 20 seeded 22-robot fields is within
+    # 1.05 x the exact shortest path, and no path is shorter than the reference's error bound.
     ratios = []
-    for seed in range(n_fields):
+    for seed in range(N_FIELDS):
         fld, obs, s, g = robot_field(seed)
         ref = shortest_path_length(fld, obs, s, g)
         path = plan_path(fld, obs, s, g, planner=planner, time_limit=0.5, seed=seed + 1)
         assert path.ok, path
+        assert path.length >= ref - REF_BOUND, (seed, path, ref)
         ratios.append(path.length / ref)
     r = np.array(ratios)
     print(
-        f"\n{planner}: length/reference over {n_fields} fields: min {r.min():.4f} "
+        f"\n{planner}: length/reference over {N_FIELDS} fields: min {r.min():.4f} "
         f"median {np.median(r):.4f} p90 {np.quantile(r, 0.9):.4f} max {r.max():.4f}"
     )
-    assert r.min() >= 1.0 - 1e-6  # nobody beats the exact shortest path
-    # Wall-clock budgets on a shared 2-core machine: the brief's "every field <= 1.05" held for
-    # BIT*/RRT*/InformedRRT* alone but not reliably for all; allow one field in ten above it.
-    assert np.median(r) <= 1.02
-    assert np.mean(r <= 1.05) >= 0.9
-    assert r.max() <= 1.10
+    worst = int(np.argmax(r))
+    assert r.max() <= 1.05, f"field {worst}: {r[worst]:.4f} x reference"
 
 
 def test_reference_around_one_disc_matches_closed_form() -> None:
@@ -77,7 +79,7 @@ def test_reference_path_is_free_and_no_planner_beats_it_on_the_gap() -> None:
     assert scene.points_clearance(ref.points).min() >= -1e-4
     for name in ("RRTConnect", "BIT*"):
         path = plan_path(fld, obs, s, g, planner=name, time_limit=0.3, seed=3)
-        assert path.length >= ref.length - 1e-6
+        assert path.length >= ref.length - REF_BOUND
 
 
 def test_reference_statuses() -> None:

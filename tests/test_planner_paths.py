@@ -164,3 +164,26 @@ def test_same_seed_and_iteration_bound_reproduce_the_path() -> None:
     assert a.seed == b.seed == 99
     c = plan_path(fld, obs, s, g, planner="RRT*", seed=100, max_iterations=300, time_limit=10.0)
     assert c.waypoints.shape != a.waypoints.shape or not np.array_equal(c.waypoints, a.waypoints)
+
+
+_REPEAT_SCRIPT = """
+from planner import plan_path
+from planner.bench import robot_field
+fld, obs, s, g = robot_field(2)
+for k in range(3):
+    for name in ("RRTConnect", "RRT*"):
+        p = plan_path(fld, obs, s, g, planner=name, seed=k + 1, max_iterations=200)
+        assert p.ok, p
+    plan_path(fld, obs, s, g, planner="RRTConnect", time_limit=0.05)
+print("done")
+"""
+
+
+def test_repeated_plans_do_not_spam_the_reseed_error() -> None:
+    # OMPL writes its log to the C stderr (fd 2): only a subprocess sees what a user would see.
+    out = subprocess.run(
+        [sys.executable, "-c", _REPEAT_SCRIPT], capture_output=True, text=True, check=True
+    )
+    assert out.stdout.strip() == "done"
+    assert "Random number generation already started" not in out.stderr, out.stderr
+    assert "Error" not in out.stderr, out.stderr
