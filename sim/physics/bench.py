@@ -32,9 +32,8 @@ from sim.robot.model import NAO_LIP_HEIGHT
 PAPER = GaitParams(com_height=NAO_LIP_HEIGHT)
 #: Fastest sets (world variant, step time [s], step length [m]) that walked 4 m in the last
 #: ``run_bench(sweep=True)``, one per world variant of :data:`SWEEP_WORLDS`.
-#: (Without the 10 cm bound the default world also walked T_st 0.20 s, 11 cm steps at 0.448 m/s
-#: without falling, but ended 49 cm off target.)
-FAST = (("default", 0.24, 0.10), ("no-spin", 0.24, 0.08), ("20Nm", 0.24, 0.09))
+#: (Several faster-looking sets in between stayed up but ended 10–37 cm off target.)
+FAST = (("default", 0.20, 0.11), ("no-spin", 0.24, 0.07), ("20Nm", 0.24, 0.10))
 SWEEP_STEP_TIMES = (0.24, 0.22, 0.20)
 SWEEP_STEP_LENGTHS = (0.07, 0.08, 0.09, 0.10, 0.11)
 #: World variants swept: the default (10 N m legs, sole torsional friction 0.04 m), point
