@@ -100,6 +100,40 @@ def run_bench(budgets: tuple[float, ...] = (0.05, 0.1, 0.5), repeats: int = 3) -
             f"{name:<13} {np.median(ft):7.2f}ms {np.quantile(ft, 0.95):7.2f}ms "
             + " ".join(f"{c:>16}" for c in cols)
         )
+    optimality_table()
+
+
+def optimality_table(n_fields: int = 20, budget: float = 0.5) -> dict[str, np.ndarray]:
+    """The issue's acceptance check as a table: length / exact reference of each asymptotically
+    optimal planner on ``robot_field(0 .. n_fields − 1)`` with a ``budget`` [s] wall-clock limit
+    (seed = field + 1, as in tests/test_planner_optimality.py): min, median, p90, max and the
+    share of fields ≤ 1.05 (goal: all, max ≤ 1.03 for margin). Returns the ratios per planner.
+    About ``4 × n_fields × budget`` s."""
+    from planner.ompl_planner import OPTIMIZING, PLANNERS, plan_path
+    from planner.reference import shortest_path_length
+
+    fields = [robot_field(k) for k in range(n_fields)]
+    refs = [shortest_path_length(f, o, s, g) for f, o, s, g in fields]
+    print(f"\noptimality: {n_fields} robot fields, {budget:g} s budget; ratio = length / reference")
+    print(
+        f"{'planner':<13} {'min':>7} {'median':>7} {'p90':>7} {'max':>7} {'<=1.05':>7} "
+        f"{'worst':>5} {'total max':>9}"
+    )
+    out: dict[str, np.ndarray] = {}
+    for name in (p for p in PLANNERS if p in OPTIMIZING):
+        ratios, totals = [], []
+        for k, ((f, o, s, g), ref) in enumerate(zip(fields, refs, strict=True)):
+            p = plan_path(f, o, s, g, planner=name, time_limit=budget, seed=k + 1)
+            ratios.append(p.length / ref if p.ok else math.inf)
+            totals.append(p.total_time)
+        r = np.array(ratios)
+        out[name] = r
+        print(
+            f"{name:<13} {r.min():7.4f} {np.median(r):7.4f} {np.quantile(r, 0.9):7.4f} "
+            f"{r.max():7.4f} {np.mean(r <= 1.05):7.0%} {int(np.argmax(r)):>5} "
+            f"{1e3 * max(totals):7.1f}ms"
+        )
+    return out
 
 
 if __name__ == "__main__":
