@@ -17,6 +17,7 @@ from pathlib import Path
 
 from app.errors import InvalidScenario
 from sim.gait.params import GaitParams
+from sim.robot.model import NAO_LIP_HEIGHT
 
 SCENARIO_DIR = Path(__file__).resolve().parent.parent / "static" / "scenarios"
 DEFAULT_SCENARIO = "cross_field"
@@ -98,7 +99,7 @@ class Scenario:
     goals: tuple[Goal, ...]
     obstacles: tuple[ObstacleSpec, ...] = ()
     events: tuple[TimedEvent, ...] = ()
-    gait: GaitParams = field(default_factory=GaitParams)
+    gait: GaitParams = field(default_factory=lambda: GaitParams(com_height=NAO_LIP_HEIGHT))
     planner: PlannerSettings = field(default_factory=PlannerSettings)
     mode: str = "kinematic"
     time_limit: float = 120.0
@@ -219,7 +220,10 @@ def _pose(r: _Reader, kind: str) -> Goal:
 
 
 def _gait(r: _Reader) -> GaitParams:
-    values = {}
+    """Gait parameters: the paper's, except the pendulum height, which defaults to the NAO
+    model's effective one (``NAO_LIP_HEIGHT``; the world keeps the model's COM at its own
+    height, see sim/robot/model.py)."""
+    values: dict[str, float] = {"com_height": NAO_LIP_HEIGHT}
     for f in fields(GaitParams):
         if f.name == "max_step_turn":
             if r.has("max_step_turn_deg"):

@@ -62,7 +62,6 @@ from sim.gait import GaitParams, Rotate, Stop, Translate, WalkEngine
 from sim.gait.types import Footstep, GaitSample
 from sim.physics.geometry import signed_distance_inside, sole_corners
 from sim.physics.world import World, standing_sample
-from sim.robot.model import NAO_WALK_COM_HEIGHT
 
 #: Plot history kept in telemetry [s] and COM trail length [samples].
 HISTORY_SECONDS = 10.0
@@ -209,7 +208,6 @@ class Session:
         self.events: deque[Event] = deque(maxlen=MAX_EVENTS)
         self._all_events: list[Event] = []
         self.last_error = ""
-        self.params = self._fit_params(self.params)
         self.world = World(self.params, mode=mode)
         self._new_engine(self._start_pose)
         self.measurement = self.world.reset(self._start_pose, self._standing(self._start_pose))
@@ -237,18 +235,6 @@ class Session:
 
     def _standing(self, pose: np.ndarray) -> GaitSample:
         return standing_sample(tuple(float(v) for v in pose), self.params)
-
-    def _fit_params(self, params: GaitParams) -> GaitParams:
-        """The NAO model's legs cannot hold the COM above ``NAO_WALK_COM_HEIGHT``: cap z_G."""
-        zmax = NAO_WALK_COM_HEIGHT
-        if params.com_height > zmax:
-            self._event(
-                "info",
-                f"z_G {params.com_height:.3f} m is above what the NAO model reaches; "
-                f"walking at {zmax:.3f} m",
-            )
-            return replace(params, com_height=zmax)
-        return params
 
     def _new_engine(self, pose: np.ndarray) -> None:
         """A fresh engine at ``pose``: walks start from the measured pose (path-level loop)."""
@@ -480,7 +466,6 @@ class Session:
     def _set_gait(self, params: GaitParams) -> None:
         if not isinstance(params, GaitParams):
             raise InvalidCommand("gait parameters must be a GaitParams")
-        params = self._fit_params(params)
         if self.engine.is_standing:
             self.params = params
             self._new_engine(self.pose)
