@@ -289,3 +289,69 @@ def test_current_request_is_highlighted_as_a_leg_or_a_turn_arc(server: viser.Vis
     np.testing.assert_allclose(r, 0.3, atol=1e-6)  # an arc about the turning robot
     end = math.atan2(pts[-1, 1] - 1.0, pts[-1, 0] - 2.0)
     assert end == pytest.approx(math.pi / 2, abs=1e-6)  # sweeping to the new heading
+
+
+def _frame_matrix(frame: viser.FrameHandle) -> np.ndarray:
+    t = np.eye(4)
+    t[:3, :3] = viser.transforms.SO3(np.asarray(frame.wxyz, dtype=float)).as_matrix()
+    t[:3, 3] = np.asarray(frame.position, dtype=float)
+    return t
+
+
+def test_robot_link_frames_match_yourdfpy_and_the_project_fk(server: viser.ViserServer) -> None:
+    """The direct poser shows what ViserUrdf.update_cfg (yourdfpy FK) and sim.robot's
+    link_poses give, for random joint vectors inside the limits; unchanged joints are not re-sent."""
+    from sim.robot.kinematics import link_poses
+
+    scene, _gui = build(server, Recorder())
+    assert scene.urdf is not None and scene.poser is not None
+    robot = scene.urdf._urdf
+    joints = list(robot.joint_map.values())
+    names = scene._urdf_joints
+    limits = scene.urdf.get_actuated_joint_limits()
+    rng = np.random.default_rng(7)
+    for _ in range(3):
+        q = np.array([rng.uniform(*limits[n]) for n in names])
+        scene.update(make_telemetry(joint_names=names, joint_angles=q))
+        robot.update_cfg(q)
+        poses = {joints[0].parent: np.eye(4)}
+        for jt, frame in zip(joints, scene.poser.frames, strict=True):
+            shown = _frame_matrix(frame)
+            np.testing.assert_allclose(shown, robot.get_transform(jt.child, jt.parent), atol=1e-9)
+            poses[jt.child] = poses[jt.parent] @ shown
+        fk = link_poses(dict(zip(names, q, strict=True)))
+        for link, pose in fk.items():  # the URDF's numbers carry 10 significant digits
+            np.testing.assert_allclose(poses[link], pose, atol=1e-8, err_msg=link)
+    # Unchanged angles send nothing; a moved joint re-sends exactly its frame.
+    assert scene.poser.update(q) == 0
+    q2 = q.copy()
+    q2[names.index("LKneePitch")] += 0.1
+    assert scene.poser.update(q2) == 1
+    robot.update_cfg(q2)
+    knee = next(i for i, jt in enumerate(joints) if jt.name == "LKneePitch")
+    np.testing.assert_allclose(
+        _frame_matrix(scene.poser.frames[knee]),
+        robot.get_transform(joints[knee].child, joints[knee].parent),
+        atol=1e-9,
+    )
+    with pytest.raises(ValueError):
+        scene.poser.update(np.full(len(names) - 1, 0.1))
+
+
+def test_unchanged_footprints_and_path_are_not_resent(server: viser.ViserServer) -> None:
+    scene, _gui = build(server, Recorder())
+    steps = tuple(Footstep("left", 0.1 * i, 0.05, 0.0, 0.24 * i, executed=True) for i in range(5))
+    tel = make_telemetry(
+        footsteps_executed=steps, path=np.array([[0.0, 0.0, 0.0], [3.0, 0.0, 0.0]])
+    )
+    scene.update(tel)
+    uploads = scene.feet_done.uploads
+    points = scene.path_line.points.copy()
+    scene.update(replace(tel, t=0.02, footsteps_executed=tuple(replace(s) for s in steps)))
+    assert scene.feet_done.uploads == uploads  # equal content, new objects: nothing sent
+    more = steps + (Footstep("right", 0.6, -0.05, 0.0, 1.2, executed=True),)
+    scene.update(replace(tel, footsteps_executed=more, path=np.array([[0, 0, 0], [2.0, 1, 0]])))
+    assert scene.feet_done.uploads == uploads + 1
+    assert np.count_nonzero(scene.feet_done.handle.batched_scales) == 6
+    assert not np.array_equal(scene.path_line.points, points)
+    np.testing.assert_allclose(scene.path_line.points[0, 1], (2.0, 1.0, 0.02), atol=1e-6)

@@ -5,6 +5,11 @@ properties from a ``Telemetry`` snapshot (the caller wraps it in ``server.atomic
 whose count changes are re-created: obstacles when their number changes, the footprint batches when
 their capacity is exceeded (capacity doubles, unused instances get scale 0).
 
+Per-frame cost is kept low by sending only what changed: the robot's link frames are posed by
+``UrdfPoser`` (one quaternion per joint whose angle moved, instead of ``ViserUrdf.update_cfg``'s
+full forward kinematics and two property sets per link), and footprints, path, support polygon and
+current request are rebuilt only when their telemetry content differs from the last frame's.
+
 Drags on the target gizmo and the obstacle gizmos call the ``on_target`` / ``on_obstacle``
 callbacks given to the constructor (``app.ui.server`` turns them into commands); the scene itself
 never submits anything.
@@ -150,6 +155,15 @@ def _polyline_segments(points: np.ndarray) -> np.ndarray:
 
 
 _HIDDEN_SEGMENT = np.zeros((1, 2, 3), dtype=np.float32)
+_MISSING = object()
+
+
+def _same(a: object, b: object) -> bool:
+    """Exact equality of two change keys (arrays: same shape and bytes, so NaN equals NaN)."""
+    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+        a, b = np.asarray(a), np.asarray(b)
+        return a.shape == b.shape and a.dtype == b.dtype and a.tobytes() == b.tobytes()
+    return a == b
 
 
 def _set_segments(handle: viser.LineSegmentsHandle, segments: np.ndarray) -> None:
@@ -189,6 +203,146 @@ def current_request_points(span: np.ndarray, radius: float = 0.3) -> np.ndarray:
                             np.full(th.shape, z)])  # fmt: skip
 
 
+def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton products a ⊗ b of (N, 4) wxyz quaternions."""
+    aw, ax, ay, az = a[:, 0], a[:, 1], a[:, 2], a[:, 3]
+    bw, bx, by, bz = b[:, 0], b[:, 1], b[:, 2], b[:, 3]
+    return np.stack(
+        [
+            aw * bw - ax * bx - ay * by - az * bz,
+            aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw,
+        ],
+        axis=1,
+    )
+
+
+def _wxyz_from_matrix(r: np.ndarray) -> np.ndarray:
+    """Unit quaternion (w, x, y, z) of a 3×3 rotation matrix (Shepperd's method, w ≥ 0)."""
+    tr = float(np.trace(r))
+    if tr > 0.0:
+        s = 2.0 * math.sqrt(1.0 + tr)
+        q = np.array(
+            [0.25 * s, (r[2, 1] - r[1, 2]) / s, (r[0, 2] - r[2, 0]) / s, (r[1, 0] - r[0, 1]) / s]
+        )
+    else:
+        i = int(np.argmax(np.diag(r)))
+        j, k = (i + 1) % 3, (i + 2) % 3
+        s = 2.0 * math.sqrt(max(1e-300, 1.0 + r[i, i] - r[j, j] - r[k, k]))
+        q = np.zeros(4)
+        q[0] = (r[k, j] - r[j, k]) / s
+        q[1 + i] = 0.25 * s
+        q[1 + j] = (r[j, i] + r[i, j]) / s
+        q[1 + k] = (r[k, i] + r[i, k]) / s
+    q /= np.linalg.norm(q)
+    return q if q[0] >= 0.0 else -q
+
+
+class UrdfPoser:
+    """Poses a ``ViserUrdf``'s joint frames directly from a joint vector, sending only changes.
+
+    ViserUrdf nests one frame per joint under its parent link's frame, posed at
+    T_parent_child = origin · R(axis, q) (revolute/continuous) or origin · Tr(q·axis)
+    (prismatic), with q = cfg[i] or, for a mimic joint, multiplier · cfg[k] + offset — the same
+    transform yourdfpy's forward kinematics computes. For a revolute joint the translation is the
+    constant origin translation and the rotation is the quaternion product
+    q_origin ⊗ (cos(q/2), sin(q/2)·axis), so a frame costs one vectorised product and one
+    ``wxyz`` set, and only joints whose angle moved by more than ``tol`` [rad or m] since the
+    value last sent are re-sent (the shown pose is never more than ``tol`` from the true one).
+
+    Relies on ViserUrdf's ``_urdf`` and ``_joint_frames`` (viser 1.1.1: frames in
+    ``joint_map`` order); :meth:`supported` says whether they are there.
+    """
+
+    def __init__(self, urdf: ViserUrdf, tol: float = 1e-5) -> None:
+        robot = urdf._urdf  # noqa: SLF001 - see the class docstring
+        frames = list(urdf._joint_frames)  # noqa: SLF001
+        joints = list(robot.joint_map.values())
+        if len(frames) != len(joints):
+            raise ValueError(f"{len(frames)} joint frames for {len(joints)} URDF joints")
+        self.frames = frames
+        self.tol = float(tol)
+        names = list(robot.actuated_joint_names)
+        n = len(joints)
+        self.kind = np.zeros(n, dtype=int)  # 0 fixed, 1 rotation, 2 translation
+        self.source = np.full(n, -1, dtype=int)  # cfg index driving the joint (-1: none)
+        self.multiplier = np.ones(n)
+        self.offset = np.zeros(n)
+        self.axis = np.zeros((n, 3))
+        self.origin_wxyz = np.zeros((n, 4))
+        self.origin_xyz = np.zeros((n, 3))
+        self.origin_rot = np.zeros((n, 3, 3))
+        for i, jt in enumerate(joints):
+            origin = np.eye(4) if jt.origin is None else np.asarray(jt.origin, dtype=float)
+            self.origin_rot[i] = origin[:3, :3]
+            self.origin_xyz[i] = origin[:3, 3]
+            self.origin_wxyz[i] = _wxyz_from_matrix(origin[:3, :3])
+            if jt.type not in ("revolute", "continuous", "prismatic"):
+                continue  # fixed, floating and planar joints sit at their origin (as yourdfpy)
+            self.kind[i] = 2 if jt.type == "prismatic" else 1
+            axis = np.asarray(jt.axis if jt.axis is not None else (1.0, 0.0, 0.0), dtype=float)
+            self.axis[i] = axis / np.linalg.norm(axis)
+            if jt.mimic is not None:
+                self.source[i] = names.index(jt.mimic.joint) if jt.mimic.joint in names else -1
+                self.multiplier[i] = jt.mimic.multiplier
+                self.offset[i] = jt.mimic.offset
+            else:
+                self.source[i] = names.index(jt.name)
+        self.dof = len(names)
+        self._sent: np.ndarray | None = None
+
+    @staticmethod
+    def supported(urdf: ViserUrdf) -> bool:
+        """Whether ``urdf`` exposes the frames and model this poser needs."""
+        return hasattr(urdf, "_urdf") and hasattr(urdf, "_joint_frames")
+
+    def joint_values(self, cfg: np.ndarray) -> np.ndarray:
+        """Per-joint value (n,) [rad or m]: cfg entry or mimic multiplier·cfg + offset."""
+        cfg = np.asarray(cfg, dtype=float).reshape(-1)
+        if cfg.shape != (self.dof,) or not np.all(np.isfinite(cfg)):
+            raise ValueError(f"need {self.dof} finite joint values, got shape {cfg.shape}")
+        src = np.where(self.source >= 0, self.source, 0)
+        q = np.where(self.source >= 0, cfg[src], 0.0)
+        return np.where(self.kind > 0, q * self.multiplier + self.offset, 0.0)
+
+    def transforms(self, cfg: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(wxyz (n, 4), xyz (n, 3)) of every joint frame relative to its parent link."""
+        q = self.joint_values(cfg)
+        half = np.where(self.kind == 1, 0.5 * q, 0.0)
+        local = np.column_stack([np.cos(half), np.sin(half)[:, None] * self.axis])
+        wxyz = _quat_mul(self.origin_wxyz, local)
+        shift = np.where(self.kind == 2, q, 0.0)[:, None] * self.axis
+        xyz = self.origin_xyz + np.einsum("nij,nj->ni", self.origin_rot, shift)
+        return wxyz, xyz
+
+    def update(self, cfg: np.ndarray) -> int:
+        """Pose the frames for ``cfg`` (actuated-joint order); returns how many were sent."""
+        q = self.joint_values(cfg)
+        if self._sent is None:
+            changed = np.ones(q.shape, dtype=bool)
+        else:
+            changed = np.abs(q - self._sent) > self.tol
+            if not changed.any():
+                return 0
+        wxyz, xyz = self.transforms(cfg)
+        first = self._sent is None
+        for i in np.flatnonzero(changed):
+            frame = self.frames[i]
+            frame.wxyz = wxyz[i]
+            if first or self.kind[i] == 2:
+                frame.position = xyz[i]
+        if first:
+            self._sent = q.copy()
+        else:
+            self._sent[changed] = q[changed]
+        return int(changed.sum())
+
+    def invalidate(self) -> None:
+        """Send every frame on the next :meth:`update` (e.g. after the frames were re-created)."""
+        self._sent = None
+
+
 class FootprintBatch:
     """Footprints as one batched mesh with a capacity; unused instances are scaled to zero so
     the node is re-created only when the capacity doubles."""
@@ -205,6 +359,8 @@ class FootprintBatch:
         self.capacity = 0
         self.handle: viser.BatchedMeshHandle | None = None
         self.rebuilds = 0
+        self.uploads = 0
+        self._steps: tuple[Footstep, ...] | None = None
         self._allocate(capacity)
 
     def _allocate(self, capacity: int) -> None:
@@ -225,8 +381,23 @@ class FootprintBatch:
             lod="off",
         )
 
+    def show(
+        self, steps: tuple[Footstep, ...], left: tuple[int, int, int], right: tuple[int, int, int]
+    ) -> bool:
+        """Show ``steps`` (coloured by side); does nothing when they equal the last ones shown.
+
+        Returns whether the arrays were rebuilt and sent.
+        """
+        if self._steps is not None and steps == self._steps:
+            return False
+        self.set(*footstep_arrays(steps, left, right))
+        self._steps = tuple(steps)
+        return True
+
     def set(self, pos: np.ndarray, wxyz: np.ndarray, colors: np.ndarray) -> None:
         """Show ``len(pos)`` footprints, growing the capacity if needed."""
+        self._steps = None
+        self.uploads += 1
         n = pos.shape[0]
         if n > self.capacity:
             cap = self.capacity
@@ -269,6 +440,7 @@ class PlaygroundScene:
         self._obstacle_key: tuple | None = None
         self._obstacle_gizmos: list[viser.TransformControlsHandle] = []
         self._last_target = np.full(3, np.nan)
+        self._keys: dict[str, object] = {}  # change keys of the nodes re-sent only on change
         self._build_field()
         self._build_dynamic()
         self._build_robot(urdf_path)
@@ -432,7 +604,18 @@ class PlaygroundScene:
         if urdf_path.exists():
             self.urdf = ViserUrdf(self.server, urdf_path, root_node_name="/robot")
             self._urdf_joints = tuple(self.urdf.get_actuated_joint_names())
+        self.poser: UrdfPoser | None = None
+        if self.urdf is not None and UrdfPoser.supported(self.urdf):
+            self.poser = UrdfPoser(self.urdf)
         self._joint_map: tuple[tuple[str, ...], np.ndarray] | None = None
+
+    def _changed(self, name: str, key: object) -> bool:
+        """Whether ``key`` differs from the one last recorded under ``name`` (then record it)."""
+        old = self._keys.get(name, _MISSING)
+        if old is not _MISSING and _same(old, key):
+            return False
+        self._keys[name] = key.copy() if isinstance(key, np.ndarray) else key
+        return True
 
     # ----------------------------------------------------------------- gizmo events
     def _target_event(self, event: viser.TransformControlsEvent) -> None:
@@ -533,7 +716,10 @@ class PlaygroundScene:
         angles = np.asarray(tel.joint_angles, dtype=float)
         have = idx >= 0
         q[have] = angles[idx[have]]
-        self.urdf.update_cfg(q)
+        if self.poser is not None:
+            self.poser.update(q)
+        else:
+            self.urdf.update_cfg(q)
 
     def _update_target(self, tel: Telemetry) -> None:
         t = np.asarray(tel.target, dtype=float)
@@ -546,15 +732,18 @@ class PlaygroundScene:
     def _update_plan(self, tel: Telemetry) -> None:
         path = np.asarray(tel.path, dtype=float).reshape(-1, 3)
         if path.shape[0] >= 2:
-            pts = np.column_stack([path[:, :2], np.full(path.shape[0], 0.02)])
-            _set_segments(self.path_line, _polyline_segments(pts))
-            self.waypoints.points = pts.astype(np.float32)
-            self.waypoints.colors = np.tile(np.array(COLOR["waypoint"], np.uint8), (len(pts), 1))
-            self.waypoints.visible = True
+            if self._changed("path", path):
+                pts = np.column_stack([path[:, :2], np.full(path.shape[0], 0.02)])
+                _set_segments(self.path_line, _polyline_segments(pts))
+                self.waypoints.points = pts.astype(np.float32)
+                colors = np.tile(np.array(COLOR["waypoint"], np.uint8), (len(pts), 1))
+                self.waypoints.colors = colors
+                self.waypoints.visible = True
             nxt = self._next_waypoint(tel, path)
             self.next_waypoint.position = (nxt[0], nxt[1], 0.05)
             self.next_waypoint.visible = True
         else:
+            self._keys.pop("path", None)
             self.path_line.visible = False
             self.waypoints.visible = False
             self.next_waypoint.visible = False
@@ -562,6 +751,8 @@ class PlaygroundScene:
     def _update_current_request(self, tel: Telemetry) -> None:
         """Highlight the request being walked: its straight leg, or an arc for a turn."""
         span = np.asarray(tel.current_request_span, dtype=float).reshape(-1, 3)
+        if not self._changed("request", span):
+            return
         if span.shape[0] != 2:
             self.current_request.visible = False
             return
@@ -575,22 +766,21 @@ class PlaygroundScene:
         return path[min(k + 1, path.shape[0] - 1)]
 
     def _update_gait(self, tel: Telemetry) -> None:
-        done = footstep_arrays(tel.footsteps_executed, COLOR["left_done"], COLOR["right_done"])
-        plan = footstep_arrays(tel.footsteps_planned, COLOR["left_plan"], COLOR["right_plan"])
-        self.feet_done.set(*done)
-        self.feet_plan.set(*plan)
+        self.feet_done.show(tel.footsteps_executed, COLOR["left_done"], COLOR["right_done"])
+        self.feet_plan.show(tel.footsteps_planned, COLOR["left_plan"], COLOR["right_plan"])
         self._gait_frames += 1
         if self._gait_frames % TRAIL_EVERY == 1 or TRAIL_EVERY == 1:
             # the trail is the largest array sent per frame (up to 1500 segments): 10 Hz is enough
             trail = np.asarray(tel.com_trail, dtype=float).reshape(-1, 3)
             _set_segments(self.com_trail, _polyline_segments(trail))
         poly = np.asarray(tel.support_polygon, dtype=float).reshape(-1, 2)
-        if poly.shape[0] >= 2:
-            closed = np.vstack([poly, poly[:1]])
-            pts = np.column_stack([closed, np.full(closed.shape[0], 0.006)])
-            _set_segments(self.support, _polyline_segments(pts))
-        else:
-            self.support.visible = False
+        if self._changed("support", poly):
+            if poly.shape[0] >= 2:
+                closed = np.vstack([poly, poly[:1]])
+                pts = np.column_stack([closed, np.full(closed.shape[0], 0.006)])
+                _set_segments(self.support, _polyline_segments(pts))
+            else:
+                self.support.visible = False
         g = tel.gait
         points = {
             "com_trail": np.asarray(tel.com_measured, dtype=float)[:2],
