@@ -5,15 +5,24 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pybullet as pb
 import pytest
 
 from sim.gait.params import GaitParams
 from sim.gait.types import GaitSample
 from sim.physics.errors import WorldClosed
 from sim.physics.geometry import convex_hull, signed_distance_inside, sole_corners
-from sim.physics.world import KinematicWorld, World, WorldConfig, standing_sample
+from sim.physics.world import (
+    KinematicWorld,
+    World,
+    WorldConfig,
+    rigid_upper_body_urdf,
+    standing_sample,
+)
 from sim.robot.errors import UnreachablePose
-from sim.robot.model import NAO, NAO_WALK_COM_HEIGHT
+from sim.robot.kinematics import JOINT_INDEX
+from sim.robot.model import NAO, NAO_WALK_COM_HEIGHT, REST_POSTURE
+from sim.robot.urdf_gen import URDF_PATH, urdf_text
 
 WEIGHT = NAO.total_mass * 9.81
 
@@ -135,6 +144,56 @@ def test_bad_input_is_rejected() -> None:
         WorldConfig(leg_force=-1.0)
     with pytest.raises(ValueError, match="multiple"):
         World(GaitParams(sample_time=0.015), config=WorldConfig(time_step=0.002))
+    with pytest.raises(ValueError, match="solver"):
+        WorldConfig(solver="dantzig")
+    with pytest.raises(ValueError, match="unknown joints"):
+        urdf_text(fixed={"LTail": 0.0})
+
+
+@pytest.mark.physics
+def test_rigid_upper_body_has_the_motor_held_kinematics_and_masses() -> None:
+    """The rigid-upper-body URDF at the rest posture equals the full URDF posed there: every
+    link frame to 1e-9 m / 1e-9 (rotation entries), same link masses; only the 12 leg joints
+    remain revolute; and the physics world reports the arms at exactly the rest angles."""
+    cids = [pb.connect(pb.DIRECT) for _ in range(2)]
+    try:
+        full = pb.loadURDF(
+            str(URDF_PATH), flags=pb.URDF_USE_INERTIA_FROM_FILE, physicsClientId=cids[0]
+        )
+        rigid = pb.loadURDF(
+            str(rigid_upper_body_urdf()),
+            flags=pb.URDF_USE_INERTIA_FROM_FILE,
+            physicsClientId=cids[1],
+        )
+        n = pb.getNumJoints(full, physicsClientId=cids[0])
+        assert pb.getNumJoints(rigid, physicsClientId=cids[1]) == n
+        revolute = 0
+        for i in range(n):
+            info = pb.getJointInfo(full, i, physicsClientId=cids[0])
+            name = info[1].decode()
+            if name in REST_POSTURE:
+                pb.resetJointState(full, i, REST_POSTURE[name], physicsClientId=cids[0])
+            r_info = pb.getJointInfo(rigid, i, physicsClientId=cids[1])
+            assert r_info[1].decode() == name
+            revolute += r_info[2] == pb.JOINT_REVOLUTE
+            assert (r_info[2] == pb.JOINT_FIXED) == (name in REST_POSTURE)
+        assert revolute == 12
+        for i in range(n):
+            a = pb.getLinkState(full, i, computeForwardKinematics=1, physicsClientId=cids[0])
+            b = pb.getLinkState(rigid, i, computeForwardKinematics=1, physicsClientId=cids[1])
+            np.testing.assert_allclose(a[4], b[4], atol=1e-9)
+            ra = np.array(pb.getMatrixFromQuaternion(a[5]))
+            rb = np.array(pb.getMatrixFromQuaternion(b[5]))
+            np.testing.assert_allclose(ra, rb, atol=1e-9)
+            ma = pb.getDynamicsInfo(full, i, physicsClientId=cids[0])[0]
+            assert pb.getDynamicsInfo(rigid, i, physicsClientId=cids[1])[0] == pytest.approx(ma)
+    finally:
+        for c in cids:
+            pb.disconnect(c)
+    with World() as w:
+        m = w.tick(standing_sample())
+        for name, q in REST_POSTURE.items():
+            assert m.joint_angles[JOINT_INDEX[name]] == q
 
 
 def test_support_geometry() -> None:

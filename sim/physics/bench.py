@@ -30,6 +30,28 @@ from sim.physics.world import WorldConfig
 from sim.robot.model import NAO_LIP_HEIGHT
 
 PAPER = GaitParams(com_height=NAO_LIP_HEIGHT)
+#: How the world's defaults were chosen (2-core machine, shared; back-to-back runs). Per 20 ms
+#: sample on the 1 m forward walk: physics [ms] (stepSimulation only), then the acceptance walks
+#: (forward 1 m, backward 0.5 m, left/right 0.3 m, turns 90°/180°): worst final error, worst
+#: yaw error, least COP-inside fraction, and the "interior" fractions (≥ 5 mm inside) in that
+#: order. "rigid" = arms and head fixed at the rest posture (12 leg motors instead of 22).
+TUNING = (
+    "2 ms SI 22 motors kp .30 (old default): 3.7 ms; 0.8 cm 0.40 deg in 1.000; "
+    "int .86 .87 .46 .33 .45 .39",
+    "2 ms SI rigid kp .30: 2.0 ms; 0.8 cm 0.30 deg in 1.000; int .86 .88 .36 .64 .26 .31",
+    "2 ms MLCP-PGS rigid kp .30: 1.5 ms; forward only: 1.0 cm, int .81",
+    "4 ms SI rigid kp .30 (default): 1.0 ms; 1.2 cm 0.26 deg in 0.990; "
+    "int .89 .50 .31 .27 .70 .67; again with posture tol 0.1 mm: 1.1 cm 0.47 deg in 1.000; "
+    "int .87 .49 .35 .29 .74 .68",
+    "4 ms SI rigid kp .25: 1.0 ms; 1.4 cm 0.13 deg in 1.000; int .82 .42 .31 .32 .79 .83",
+    "4 ms SI rigid kp .35: 1.0 ms; 0.8 cm 0.81 deg in 1.000; int .90 .56 .25 .27 .58 .69",
+    "4 ms MLCP-PGS rigid kp .30: 0.8 ms; 0.9 cm 2.36 deg in 1.000; int .98 .82 .35 .36 .59 .62",
+    "4 ms MLCP-PGS rigid kp .35: 0.8 ms; 1.0 cm 1.37 deg in 0.984; int .90 .76 .25 .27 .68 .64;"
+    " again with posture tol 0.1 mm: 0.9 cm 2.33 deg in 0.996; int .90 .42 .36 .19 1.0 .90",
+    "rejected, forward 1 m only (22 motors): SI 2 ms 50/20/10 iterations 2.7/2.5/1.8 ms but "
+    "int .90/.36/.11; SI 4 ms 50 iterations 8 cm off; 5 ms 1-8 cm off, int .23-.77; "
+    "MLCP-Dantzig 1.4 ms but 27 cm 22 deg off (int .01); enableConeFriction=0 no faster",
+)
 #: Fastest sets (world variant, step time [s], step length [m]) that walked 4 m in the last
 #: ``run_bench(sweep=True)``, one per world variant of :data:`SWEEP_WORLDS`.
 #: (Several faster-looking sets in between stayed up but ended 10–37 cm off target.)

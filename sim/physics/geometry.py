@@ -19,24 +19,26 @@ def sole_corners(x: float, y: float, yaw: float) -> np.ndarray:
 
 def convex_hull(points: np.ndarray) -> np.ndarray:
     """Convex hull (K, 2) of ``points`` (N, 2), anticlockwise, Andrew's monotone chain."""
-    pts = np.unique(np.asarray(points, dtype=float).reshape(-1, 2), axis=0)
+    # plain-float tuples: sorting and the cross products on a handful of points are several
+    # times faster than numpy on (8, 2) arrays (this runs every world tick)
+    pts = sorted(set(map(tuple, np.asarray(points, dtype=float).reshape(-1, 2).tolist())))
     if len(pts) <= 2:
-        return pts
+        return np.array(pts, dtype=float).reshape(-1, 2)
 
-    def cross(o: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
-        return float((a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0]))
+    def cross(o: tuple, a: tuple, b: tuple) -> float:
+        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
 
-    lower: list[np.ndarray] = []
+    lower: list[tuple] = []
     for p in pts:
         while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= 1e-12:
             lower.pop()
         lower.append(p)
-    upper: list[np.ndarray] = []
+    upper: list[tuple] = []
     for p in pts[::-1]:
         while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= 1e-12:
             upper.pop()
         upper.append(p)
-    return np.array(lower[:-1] + upper[:-1])
+    return np.array(lower[:-1] + upper[:-1], dtype=float)
 
 
 def signed_distance_inside(polygon: np.ndarray, point: np.ndarray) -> float:

@@ -22,6 +22,8 @@ stands.
 from __future__ import annotations
 
 import math
+import pathlib
+import tempfile
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -33,14 +35,39 @@ from sim.gait.types import GaitSample
 from sim.physics.errors import WorldClosed
 from sim.physics.geometry import convex_hull, sole_corners
 from sim.robot.kinematics import JOINT_INDEX, JOINT_NAMES, LEG_INDEX
-from sim.robot.model import FOOT_HEIGHT, NAO, NAO_LIP_HEIGHT, NAO_WALK_COM_HEIGHT
+from sim.robot.model import FOOT_HEIGHT, NAO, NAO_LIP_HEIGHT, NAO_WALK_COM_HEIGHT, REST_POSTURE
 from sim.robot.posture import Posture, mean_yaw, rot_z, solve_posture
-from sim.robot.urdf_gen import URDF_PATH
+from sim.robot.urdf_gen import URDF_PATH, urdf_text
 
 Mode = Literal["physics", "kinematic"]
 #: A planned-torso jump between consecutive samples beyond this (m, rad) means a new plan frame.
 REBASE_JUMP = (0.05, 0.2)
 _G = 9.81
+#: Posture-solver COM tolerance [m] per mode: the kinematic world *is* the plan (its COM is
+#: measured from the posture, 0.01 mm); the physics robot runs open loop and tracks the plan to
+#: millimetres, so 0.1 mm saves a fixed-point iteration in most samples (2.5 → 1.9 on average).
+POSTURE_TOL = {"kinematic": 1e-5, "physics": 1e-4}
+#: PyBullet constraint solvers by :attr:`WorldConfig.solver` name.
+SOLVERS = {"si": pb.CONSTRAINT_SOLVER_LCP_SI, "mlcp-pgs": pb.CONSTRAINT_SOLVER_LCP_PGS}
+_RIGID_URDF: pathlib.Path | None = None
+
+
+def rigid_upper_body_urdf() -> pathlib.Path:
+    """The model's URDF with the arm and head joints fixed at :data:`REST_POSTURE`.
+
+    Written once per process into a temporary folder (PyBullet loads URDFs from files only).
+    The posture solver holds the arms and head at the rest posture anyway
+    (:func:`sim.robot.kinematics.legs_com`), so the rigid upper body has the same kinematics
+    and mass distribution as the motor-held one, with 10 fewer degrees of freedom and motor
+    constraints per physics step.
+    """
+    global _RIGID_URDF
+    if _RIGID_URDF is None or not _RIGID_URDF.exists():
+        folder = pathlib.Path(tempfile.mkdtemp(prefix="nao_rigid_"))
+        path = folder / "nao_rigid_upper_body.urdf"
+        path.write_text(urdf_text(fixed=REST_POSTURE), encoding="utf-8")
+        _RIGID_URDF = path
+    return _RIGID_URDF
 
 
 def _standing_com_offset() -> np.ndarray:
@@ -62,25 +89,32 @@ TORSO_POINT = _standing_com_offset()[:2]
 class WorldConfig:
     """Simulation settings (SI units).
 
-    ``time_step`` [s] physics step (LIBRARY_NOTES: 1 ms/50 or 2 ms/100 iterations walk);
+    ``time_step`` [s] physics step; ``solver`` the PyBullet constraint solver (``"si"`` sequential
+    impulse, PyBullet's default, or ``"mlcp-pgs"`` its MLCP solver with projected Gauss-Seidel:
+    faster, but it prints to stdout when selected and turned 1.4–2.4° short on the turns);
     ``solver_iterations``; ``solver_residual`` lets the solver stop early once its residual is
-    below it (PyBullet's ``solverResidualThreshold``; 0 keeps PyBullet's default; 1e-3 is ~2×
-    faster and walked every acceptance walk). Motor ``position_gain``/``velocity_gain``
-    (PyBullet's, per step) and torque limits ``leg_force``/``arm_force`` [N m]; ``friction`` μ of
-    soles and ground (Bullet multiplies them: μ_eff = friction²); ``contact_force`` [N] above
-    which a foot counts as loaded; a fall is a torso tilt above ``fall_tilt`` [rad] or a torso
-    origin below ``fall_height`` [m]. ``spinning_friction`` [m] adds torsional friction at the
-    sole contacts (Bullet combines it as s_sole·μ_ground, the ground's own being 0): a 16 × 8 cm
-    patch under uniform pressure resists about μ·N·0.04 m of yaw torque, which Bullet's few
-    corner contact points under-represent (without it the support foot spins on faster walks).
-    ``contact_stiffness``/``contact_damping`` > 0 soften the sole contacts (0: Bullet's rigid
-    default, which walked best). ``com_height`` [m] is where the world places the model's COM
-    whatever the plan's z (the LIP may be planned higher, see
-    :data:`sim.robot.model.NAO_LIP_HEIGHT`). There is no feedback: the robot runs open loop on
+    below it (PyBullet's ``solverResidualThreshold``; 0 keeps PyBullet's default).
+    ``rigid_upper_body`` loads :func:`rigid_upper_body_urdf` (arms and head fixed at the rest
+    posture the planner holds them at; only the 12 leg joints are motors), halving the cost of a
+    physics step. The defaults (4 ms, SI, 100 iterations, residual 1e-3, rigid upper body, gain
+    0.3) walk every acceptance walk as well as the earlier 2 ms / SI / 22-motor set-up at under
+    half its cost (the measurements are in :data:`sim.physics.bench.TUNING`);
+    ``WorldConfig(time_step=0.002, rigid_upper_body=False)`` is that earlier set-up. Motor
+    ``position_gain``/``velocity_gain`` (PyBullet's, per step: retune them with the step) and
+    torque limits ``leg_force``/``arm_force`` [N m]; ``friction`` μ of soles and ground (Bullet
+    multiplies them: μ_eff = friction²); ``contact_force`` [N] above which a foot counts as loaded;
+    a fall is a torso tilt above ``fall_tilt`` [rad] or a torso origin below ``fall_height`` [m].
+    ``spinning_friction`` [m] adds torsional friction at the sole contacts (Bullet combines it as
+    s_sole·μ_ground, the ground's own being 0): a 16 × 8 cm patch under uniform pressure resists
+    about μ·N·0.04 m of yaw torque, which Bullet's few corner contact points under-represent
+    (without it the support foot spins on faster walks). ``contact_stiffness``/``contact_damping``
+    > 0 soften the sole contacts (0: Bullet's rigid default, which walked best). ``com_height`` [m]
+    is where the world places the model's COM whatever the plan's z (the LIP may be planned higher,
+    see :data:`sim.robot.model.NAO_LIP_HEIGHT`). There is no feedback: the robot runs open loop on
     the plan.
     """
 
-    time_step: float = 0.002
+    time_step: float = 0.004
     solver_iterations: int = 100
     position_gain: float = 0.3
     velocity_gain: float = 1.0
@@ -95,8 +129,16 @@ class WorldConfig:
     com_height: float = NAO_WALK_COM_HEIGHT
     contact_stiffness: float = 0.0
     contact_damping: float = 0.0
+    solver: str = "si"
+    rigid_upper_body: bool = True
 
     def __post_init__(self) -> None:
+        if self.solver not in SOLVERS:
+            raise ValueError(
+                f"WorldConfig.solver must be one of {sorted(SOLVERS)}, got {self.solver!r}"
+            )
+        if not isinstance(self.rigid_upper_body, bool):
+            raise ValueError("WorldConfig.rigid_upper_body must be a bool")
         for name in (
             "time_step",
             "position_gain",
@@ -256,12 +298,17 @@ class World:
         self._extra_engine_params()
         pb.setGravity(0.0, 0.0, -_G, physicsClientId=c)
         pb.setTimeStep(cfg.time_step, physicsClientId=c)
-        pb.setPhysicsEngineParameter(numSolverIterations=cfg.solver_iterations, physicsClientId=c)
+        pb.setPhysicsEngineParameter(
+            numSolverIterations=cfg.solver_iterations,
+            constraintSolverType=SOLVERS[cfg.solver],
+            physicsClientId=c,
+        )
         plane = pb.createCollisionShape(pb.GEOM_PLANE, physicsClientId=c)
         self._plane = pb.createMultiBody(0.0, plane, physicsClientId=c)
         pb.changeDynamics(self._plane, -1, lateralFriction=cfg.friction, physicsClientId=c)
+        urdf = rigid_upper_body_urdf() if cfg.rigid_upper_body else URDF_PATH
         self._body = pb.loadURDF(
-            str(URDF_PATH),
+            str(urdf),
             [0.0, 0.0, 0.5],
             flags=pb.URDF_USE_INERTIA_FROM_FILE,
             physicsClientId=c,
@@ -273,7 +320,12 @@ class World:
             info = pb.getJointInfo(self._body, i, physicsClientId=c)
             self._bullet_index[info[1].decode()] = i
             self._link_index[info[12].decode()] = i
-        self._joint_ids = [self._bullet_index[nm] for nm in JOINT_NAMES]
+        #: the motor-driven joints (all 22, or the 12 leg joints with a rigid upper body)
+        self._driven = [
+            nm for nm in JOINT_NAMES if not (cfg.rigid_upper_body and nm in REST_POSTURE)
+        ]
+        self._driven_index = np.array([JOINT_INDEX[nm] for nm in self._driven])
+        self._joint_ids = [self._bullet_index[nm] for nm in self._driven]
         self._foot_ids = {"left": self._link_index["LFoot"], "right": self._link_index["RFoot"]}
         for i in self._foot_ids.values():
             pb.changeDynamics(
@@ -292,8 +344,11 @@ class World:
                     physicsClientId=c,
                 )
         self._forces = [
-            cfg.leg_force if nm in NAO_LEG_NAMES else cfg.arm_force for nm in JOINT_NAMES
+            cfg.leg_force if nm in NAO_LEG_NAMES else cfg.arm_force for nm in self._driven
         ]
+        n_drv = len(self._driven)
+        self._kp = [cfg.position_gain] * n_drv
+        self._kd = [cfg.velocity_gain] * n_drv
         self._base_offset = np.array(pb.getDynamicsInfo(self._body, -1, physicsClientId=c)[3])
         self._link_ids = list(range(n))
         self._masses = np.array(
@@ -355,8 +410,9 @@ class World:
     # ---- reset and tick -----------------------------------------------------------------
     def _posture(self, sample: GaitSample) -> Posture:
         com = np.array([sample.com[0], sample.com[1], self.config.com_height])
+        tol = POSTURE_TOL[self.mode]
         p = solve_posture(
-            com, sample.left_foot, sample.right_foot, com_offset=self._com_offset, tol=1e-5
+            com, sample.left_foot, sample.right_foot, com_offset=self._com_offset, tol=tol
         )
         r = rot_z(p.base_yaw)
         self._com_offset = r.T @ (p.com - p.base_position)
@@ -393,7 +449,7 @@ class World:
                 self._body, base + rot @ self._base_offset, orn, physicsClientId=c
             )
             pb.resetBaseVelocity(self._body, [0, 0, 0], [0, 0, 0], physicsClientId=c)
-            for nm, j in zip(JOINT_NAMES, self._joint_ids, strict=True):
+            for nm, j in zip(self._driven, self._joint_ids, strict=True):
                 pb.resetJointState(
                     self._body, j, posture.joint_angles[JOINT_INDEX[nm]], 0.0, physicsClientId=c
                 )
@@ -407,17 +463,17 @@ class World:
         return np.array([xy[0], xy[1], posture.base_position[2]]), orn
 
     def _drive(self, q: np.ndarray, qd: np.ndarray) -> None:
-        cfg = self.config
-        n = len(self._joint_ids)
+        """Motor targets: ``q``/``qd`` (22,) in JOINT_NAMES order, only driven joints sent."""
+        idx = self._driven_index
         pb.setJointMotorControlArray(
             self._body,
             self._joint_ids,
             pb.POSITION_CONTROL,
-            targetPositions=q.tolist(),
-            targetVelocities=qd.tolist(),
+            targetPositions=q[idx].tolist(),
+            targetVelocities=qd[idx].tolist(),
             forces=self._forces,
-            positionGains=[cfg.position_gain] * n,
-            velocityGains=[cfg.velocity_gain] * n,
+            positionGains=self._kp,
+            velocityGains=self._kd,
             physicsClientId=self._client,
         )
 
@@ -521,7 +577,8 @@ class World:
         tot = forces[0] + forces[1]
         cop = (moments[0] + moments[1]) / tot if tot > thr else nan2
         js = pb.getJointStates(b, self._joint_ids, physicsClientId=c)
-        q = np.array([s[0] for s in js])
+        q = posture.joint_angles.copy()  # a rigid upper body sits exactly at its rest angles
+        q[self._driven_index] = [s[0] for s in js]
         fell = bool(tilt > self.config.fall_tilt or base[2] < self.config.fall_height)
         return self._make_measurement(
             base, np.array(orn), yaw, com, cop, cops, on, forces, tilt, q, feet, posture, fell
