@@ -13,7 +13,7 @@ from app.commands import AddObstacle, MoveObstacle, RemoveObstacle, SetGait, Set
 from app.telemetry import ObstacleView
 from app.ui import handlers as h
 from app.ui.gui import speed_from_label, speed_label
-from app.ui.plots import plot_series
+from app.ui.plots import newest_subsample, plot_series
 from planner.field import Field
 from sim.gait.params import GaitParams
 
@@ -168,3 +168,20 @@ def test_plot_series_window_and_columns() -> None:
     assert len(plot_series(np.zeros((0, 9)), "x")[0]) == 2
     with pytest.raises(ValueError):
         plot_series(hist, "z")
+
+
+@pytest.mark.parametrize("n", [0, 1, 2, 240, 241, 600, 1500])
+def test_newest_subsample_keeps_the_newest_sample_and_the_bound(n: int) -> None:
+    keep = newest_subsample(n, 240)
+    assert keep.size <= 240 and np.all(np.diff(keep) > 0)
+    if n <= 240:
+        np.testing.assert_array_equal(keep, np.arange(n))
+    else:
+        assert keep[-1] == n - 1  # the line ends at the current value
+        stride = np.unique(np.diff(keep))
+        assert stride.size == 1  # evenly strided
+        s = int(stride[0])
+        assert keep[0] < s  # reaches back to the oldest stride
+        assert (n - 1) // (s - 1) + 1 > 240  # and the stride is the smallest within the bound
+    with pytest.raises(ValueError):
+        newest_subsample(n, 1)

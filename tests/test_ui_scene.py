@@ -300,7 +300,8 @@ def _frame_matrix(frame: viser.FrameHandle) -> np.ndarray:
 
 def test_robot_link_frames_match_yourdfpy_and_the_project_fk(server: viser.ViserServer) -> None:
     """The direct poser shows what ViserUrdf.update_cfg (yourdfpy FK) and sim.robot's
-    link_poses give, for random joint vectors inside the limits; unchanged joints are not re-sent."""
+    link_poses give, for random joint vectors inside the limits; unchanged joints are not
+    re-sent."""
     from sim.robot.kinematics import link_poses
 
     scene, _gui = build(server, Recorder())
@@ -355,3 +356,16 @@ def test_unchanged_footprints_and_path_are_not_resent(server: viser.ViserServer)
     assert np.count_nonzero(scene.feet_done.handle.batched_scales) == 6
     assert not np.array_equal(scene.path_line.points, points)
     np.testing.assert_allclose(scene.path_line.points[0, 1], (2.0, 1.0, 0.02), atol=1e-6)
+
+
+def test_com_trail_is_bounded_and_ends_at_the_newest_sample(server: viser.ViserServer) -> None:
+    from app.ui.scene import TRAIL_POINTS
+
+    scene, _gui = build(server, Recorder())
+    t = np.linspace(0.0, 3.0, 1500)
+    trail = np.column_stack([0.2 * t, 0.03 * np.sin(8.0 * t), np.full(t.shape, 0.26)])
+    scene.update(make_telemetry(com_trail=trail))
+    segs = np.asarray(scene.com_trail.points)
+    assert scene.com_trail.visible and segs.shape[0] <= TRAIL_POINTS - 1
+    np.testing.assert_allclose(segs[-1, 1], trail[-1], atol=1e-6)  # float32 on the wire
+    np.testing.assert_allclose(segs[1:, 0], segs[:-1, 1])  # one connected polyline

@@ -51,11 +51,29 @@ def plot_series(history: np.ndarray, axis: str, window: float = 6.0) -> tuple[np
     return (h[:, 0].copy(), *(h[:, c].copy() for c in cols))
 
 
+def newest_subsample(n: int, max_points: int) -> np.ndarray:
+    """Indices (ascending) of at most ``max_points`` of ``n`` samples, evenly strided and always
+    keeping the newest one (index n − 1), so the line ends at the current value."""
+    if max_points < 2:
+        raise ValueError(f"max_points must be >= 2, got {max_points}")
+    if n <= max_points:
+        return np.arange(n)
+    stride = -(-(n - 1) // (max_points - 1))  # ceil((n - 1) / (max_points - 1))
+    return np.arange(n - 1, -1, -stride)[::-1]
+
+
 class LivePlots:
     """Two uPlot charts (x and y) in the GUI, updated from ``Telemetry.history``."""
 
-    def __init__(self, server: viser.ViserServer, window: float = 6.0) -> None:
+    def __init__(
+        self, server: viser.ViserServer, window: float = 6.0, max_points: int = 240
+    ) -> None:
+        """``max_points`` samples per series at most are sent (the charts are ~400 px wide; at
+        100 Hz a 6 s window has 600): the plots were most of the bytes each tab received."""
+        if max_points < 2:
+            raise ValueError(f"max_points must be >= 2, got {max_points}")
         self.window = window
+        self.max_points = max_points
         self.handles: dict[str, viser.GuiUplotHandle] = {}
         empty = plot_series(np.zeros((0, len(HISTORY_COLUMNS))), "x")
         for axis in ("y", "x"):
@@ -83,4 +101,6 @@ class LivePlots:
     def update(self, history: np.ndarray) -> None:
         """Set both charts' data from ``history`` (H, 9)."""
         for axis, handle in self.handles.items():
-            handle.data = plot_series(history, axis, self.window)
+            series = plot_series(history, axis, self.window)
+            keep = newest_subsample(series[0].shape[0], self.max_points)
+            handle.data = tuple(a[keep] for a in series)

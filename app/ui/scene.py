@@ -30,6 +30,7 @@ from viser.extras import ViserUrdf
 from app.telemetry import ObstacleView, Telemetry
 from app.ui.handlers import Bounds, wxyz_from_yaw
 from app.ui.plots import COLORS as PLOT_COLORS
+from app.ui.plots import newest_subsample
 from planner.field import Field
 from sim.gait.types import Footstep
 
@@ -42,8 +43,11 @@ SOLE = (0.16, 0.08, 0.004)
 GOAL_POST_RADIUS = 0.05
 
 
-#: The COM trail is re-sent every TRAIL_EVERY scene frames (50 Hz / 5 = 10 Hz).
+#: The COM trail is re-sent every TRAIL_EVERY scene frames (50 Hz / 5 = 10 Hz), with at most
+#: TRAIL_POINTS samples (the session keeps 1500 at 100 Hz, a few mm apart: a stride of 3 is
+#: invisible and sends a third of the bytes).
 TRAIL_EVERY = 5
+TRAIL_POINTS = 500
 
 
 def _rgb(hex_color: str) -> tuple[int, int, int]:
@@ -772,6 +776,7 @@ class PlaygroundScene:
         if self._gait_frames % TRAIL_EVERY == 1 or TRAIL_EVERY == 1:
             # the trail is the largest array sent per frame (up to 1500 segments): 10 Hz is enough
             trail = np.asarray(tel.com_trail, dtype=float).reshape(-1, 3)
+            trail = trail[newest_subsample(trail.shape[0], TRAIL_POINTS)]
             _set_segments(self.com_trail, _polyline_segments(trail))
         poly = np.asarray(tel.support_polygon, dtype=float).reshape(-1, 2)
         if self._changed("support", poly):

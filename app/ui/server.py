@@ -166,22 +166,25 @@ class PlaygroundServer:
         if tel.field_kind != self._field_kind:
             self.scene.rebuild_field(field_geometry(self.session.field))
             self._field_kind = tel.field_kind
-        with self.viser.atomic():
-            self.scene.update(tel)
         now = time.monotonic()
         with self._throttle_lock:
             pending = [t.flush(now) for t in (self._target_throttle, self._obstacle_throttle)]
         for cmd in pending:
             if cmd is not None:
                 self.submit(cmd)
+        # One atomic block per frame: the clients get the frame as one message window, and
+        # viser wakes its event loop once instead of once per property set.
+        with self.viser.atomic():
+            self.scene.update(tel)
+            if panels:
+                if tel.scenario != self._scenario:
+                    self._scenario = tel.scenario
+                    self.gui.sync_controls(tel, gait=self.gait_base())
+                else:
+                    self.gui.sync_controls(tel)
+                self.gui.update(tel)
+                self.plots.update(tel.history)
         if panels:
-            if tel.scenario != self._scenario:
-                self._scenario = tel.scenario
-                self.gui.sync_controls(tel, gait=self.gait_base())
-            else:
-                self.gui.sync_controls(tel)
-            self.gui.update(tel)
-            self.plots.update(tel.history)
             self._follow_cameras(tel)
 
     def _run(self) -> None:
