@@ -60,7 +60,7 @@ from planner import (
 )
 from sim.gait import GaitParams, Rotate, Stop, Translate, WalkEngine
 from sim.gait.types import Footstep, GaitSample
-from sim.physics.geometry import signed_distance_inside, sole_corners
+from sim.physics.walk import COP_EDGE_TOLERANCE, cop_margin, is_single_support
 from sim.physics.world import World, standing_sample
 
 #: Plot history kept in telemetry [s] and COM trail length [samples].
@@ -656,11 +656,11 @@ class Session:
         zerr = float(np.hypot(*(sample.zmp_lip - sample.zmp_desired)))
         if sample.support != "double":
             self.metrics.max_zmp_error = max(self.metrics.max_zmp_error, zerr)
-            foot = m.feet[0 if sample.support == "left" else 1]
+        if is_single_support(sample):  # the same definition as sim.physics.walk
             self.metrics.single_support_samples += 1
             if np.all(np.isfinite(m.cop)):
-                sole = sole_corners(foot[0], foot[1], foot[3])
-                self.metrics.cop_inside_samples += signed_distance_inside(sole, m.cop) >= 0.0
+                inside = cop_margin(m, sample.support) >= -COP_EDGE_TOLERANCE
+                self.metrics.cop_inside_samples += inside
         cop = np.asarray(m.cop, dtype=float)
         self._trail.append(np.array(m.com, dtype=float))
         self._history.append(

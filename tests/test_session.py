@@ -62,7 +62,7 @@ def test_shipped_scenario_meets_its_criteria_in_physics(name, tmp_path):
     assert outcome.ok, outcome.verdict
     assert not m["fell"]
     if sc.success.expect == "reached":
-        assert m["cop_inside_fraction"] > 0.8
+        assert m["cop_inside_fraction"] >= 0.95  # issue 3: COP in the sole in >= 95 %
 
 
 def _run(sc, on_tick=None) -> Session:

@@ -28,6 +28,8 @@ INTERIOR_MARGIN = 0.005
 #: least this high [m]: at the landing sample and in the pre-step the "swing" foot is still on
 #: the ground, so the COP legitimately lies between the feet there.
 SWING_CLEARANCE = 0.001
+#: A COP this far outside the sole's edge [m] still counts as inside (contact points sit on it).
+COP_EDGE_TOLERANCE = 5e-4
 
 
 def is_single_support(sample: GaitSample) -> bool:
@@ -115,7 +117,8 @@ def request_target(pose: Sequence[float], requests: Sequence[WalkRequest]) -> np
     return np.array([x, y, yaw])
 
 
-def _cop_margin(m: Measurement, support: str) -> float:
+def cop_margin(m: Measurement, support: str) -> float:
+    """Signed distance [m] of the measured total COP inside the measured ``support`` sole."""
     k = 0 if support == "left" else 1
     f = m.feet[k]
     return signed_distance_inside(sole_corners(f[0], f[1], f[3]), m.cop)
@@ -183,13 +186,13 @@ def walk(
         final_pose = meas_final.pose.copy()
         margins = np.array(
             [
-                _cop_margin(m, s.support)
+                cop_margin(m, s.support)
                 for s, m in zip(samples, meas, strict=True)
                 if is_single_support(s)
             ]
         )
         ok = np.nan_to_num(margins, nan=-1.0)
-        inside = float(np.mean(ok >= -5e-4)) if len(ok) else float("nan")
+        inside = float(np.mean(ok >= -COP_EDGE_TOLERANCE)) if len(ok) else float("nan")
         interior = float(np.mean(ok >= INTERIOR_MARGIN)) if len(ok) else float("nan")
         fld = w.to_field
         return WalkResult(
