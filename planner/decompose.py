@@ -18,9 +18,10 @@ engine's structure (LIP_MATH §2–§4):
   next-to-last primitive of the halt, §3.4);
   halt = last primitive ≈ T(0) (§3.4 item 2, the mirror of phase 2) + final quintic T1.
 * Rotate(θ), step time T (``turn_step_time``): n leader/follower pairs, i.e. 2n primitives of T;
-  start = T1 + T(0), halt = T(0) + T1 (§4.5 item 4). n and T(0) come from the engine's turn plan
-  (``sim.gait.rotation.plan_turn``), which raises n above ⌈|θ|/θmax⌉ until the soles stay apart
-  (10° per step with the default NAO soles); without it n = ⌈|θ|/θmax⌉ and T(0) = T/2.
+  start = T1 + T(0), halt = T(0) + T1 (§4.5 item 4), plus one closing step T when the turn uses
+  the wide stance (``turn_foot_spacing``). The duration comes from the engine's turn plan
+  (``sim.gait.rotation.plan_turn``, ``TurnPlan.duration``), which picks n ≥ ⌈|θ|/θmax⌉ and the
+  stance so that the soles stay apart; without it n = ⌈|θ|/θmax⌉ and T(0) = T/2.
 
 So turning costs ≈ 0.6 s of start/halt plus 0.36 s per step pair, and every extra request adds a
 halt and a restart (≈ 0.7 s). Walking sideways needs twice as many steps as forward
@@ -112,12 +113,12 @@ def translate_time(
 
 
 @functools.lru_cache(maxsize=4096)
-def _turn_plan(angle: float, t: float, params: GaitParams) -> tuple[int, float] | None:
-    """(pairs n, pre-step T(0) [s]) of the engine's own turn plan, or None if unavailable.
+def _turn_plan(angle: float, t: float, params: GaitParams) -> float | None:
+    """Duration [s] of the engine's own turn plan from and to standstill, or None if unavailable.
 
-    The engine (``sim.gait.rotation.plan_turn``) raises n above ⌈|θ|/θmax⌉ until the soles stay
-    apart and the ZMP stays feasible (LIP_MATH §4.4): with the default NAO soles a 90° turn takes
-    9 pairs of 10°, not 3 of 30°, so the estimate must ask the engine for n.
+    The engine (``sim.gait.rotation.plan_turn``) picks the step count and stance (a wide stance
+    opens and closes with one extra step, LIP_MATH §4.1) so that the soles stay apart and the
+    ZMP stays feasible (§4.4), so the estimate asks the engine (``TurnPlan.duration``).
     """
     try:
         from sim.gait.rotation import plan_turn
@@ -127,21 +128,20 @@ def _turn_plan(angle: float, t: float, params: GaitParams) -> tuple[int, float] 
         plan = plan_turn(angle, 0.0, t, params)
     except ValueError:
         return None
-    return plan.n, plan.T0
+    return plan.duration(t, params.phase1_time)
 
 
 def rotate_time(angle: float, params: GaitParams, step_time: float | None = None) -> float:
     """Estimated duration [s] of Rotate(angle) in place from and to standstill (LIP_MATH §4):
-    T1 + T(0) + 2n·T + T(0) + T1, with n and T(0) from the engine's turn plan when available,
-    else n = ⌈|θ|/θmax⌉ and T(0) = T/2."""
+    the engine's turn plan duration when available, else T1 + T(0) + 2n·T + T(0) + T1 with
+    n = ⌈|θ|/θmax⌉ and T(0) = T/2."""
     t = params.turn_step_time if step_time is None else step_time
     n = max(1, math.ceil(abs(angle) / params.max_step_turn - 1e-9))
-    t0 = 0.5 * t
     # cached per 1e-6 rad: the heading programme asks for many equal angles
     plan = _turn_plan(round(angle, 6), t, params) if abs(angle) > 0.0 else None
     if plan is not None:
-        n, t0 = plan
-    return 2.0 * params.phase1_time + 2.0 * t0 + 2 * n * t
+        return plan
+    return 2.0 * params.phase1_time + t + 2 * n * t
 
 
 def estimate_time(requests: Iterable[Translate | Rotate], params: GaitParams) -> float:

@@ -146,7 +146,7 @@ def forged(cls, **kw):
     [forged(Translate, forward=math.nan), forged(Translate, sideways=-math.inf),
      forged(Translate, forward=1e9), forged(Translate, step_time=-1.0),
      forged(Rotate, angle=math.inf), forged(Rotate, center_x=math.nan), "forward", None,
-     Rotate(1e-9), Rotate(3.0, center_x=1.0)],
+     Rotate(1e-9), Rotate(6.0, center_x=1.0)],
 )  # fmt: skip
 def test_bad_requests_leave_engine_unchanged(bad):
     e = WalkEngine(P)

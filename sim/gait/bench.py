@@ -35,11 +35,12 @@ def write_paper_figures(out_dir: pathlib.Path) -> list[pathlib.Path]:
     paths.append(
         plot_walk(
             s, e.footsteps, p,
-            f"Fig. 4: 40° turn ({plan.n} × {math.degrees(plan.theta):.0f}°: soles keep clearance)",
+            f"Fig. 4: 40° turn ({plan.n} × {math.degrees(plan.theta):.0f}°, stance "
+            f"{2 * plan.half_width:.2f} m, real soles)",
             out_dir / "gait_fig4.png",
         )
     )  # fmt: skip
-    small = GaitParams(sole_length=0.08, sole_width=0.04)
+    small = GaitParams(sole_length=0.08, sole_width=0.04, turn_foot_spacing=p.foot_spacing)
     e, s = _walk(Rotate(math.radians(40.0)), small)
     paths.append(
         plot_walk(
@@ -52,7 +53,8 @@ def write_paper_figures(out_dir: pathlib.Path) -> list[pathlib.Path]:
     paths.append(
         plot_walk(
             s, e.footsteps, p,
-            f"Fig. 5: 90° turn ({plan.n} × {math.degrees(plan.theta):.0f}°)",
+            f"Fig. 5: 90° turn ({plan.n} × {math.degrees(plan.theta):.0f}°, stance "
+            f"{2 * plan.half_width:.2f} m)",
             out_dir / "gait_fig5.png",
         )
     )  # fmt: skip
@@ -101,7 +103,12 @@ def run_bench(out_dir: pathlib.Path) -> None:
     print(
         f"turning speed, 360° incl. start/stop: {math.degrees(2 * math.pi / t_rot):.1f} °/s "
         f"({2 * math.pi / t_rot:.3f} rad/s, {t_rot:.2f} s, {plan.n} steps of "
-        f"{math.degrees(plan.theta):.1f}°)"
+        f"{math.degrees(plan.theta):.1f}°, stance {2 * plan.half_width:.3f} m)"
+    )
+    ideal = 2 * math.pi / (2 * p.phase1_time + 2 * plan.T_last + 2 * plan.n * p.turn_step_time)
+    print(
+        f"  vs the paper-stance pattern in the same steps (no closing step): "
+        f"{ideal:.3f} rad/s, ratio {2 * math.pi / t_rot / ideal:.3f}"
     )
 
 

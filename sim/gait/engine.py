@@ -120,8 +120,9 @@ class WalkEngine:
 
     ``request()`` may be called at any time; the newest request wins. Same-nature translation
     requests re-plan at the next primitive boundary; a request of the other nature (or ``Stop``)
-    halts with parallel feet first, then starts from STAND. Turns re-enter only at parallel-feet
-    boundaries (after a follower primitive) and always go through the halt.
+    halts with parallel feet first, then starts from STAND. Turns always go through the halt, which
+    starts after a follower primitive (paper stance) or after a leader primitive (wide stance: the
+    follower's next step closes the stance, see ``RotationPattern.can_halt``).
     """
 
     def __init__(self, params: GaitParams | None = None, pose: Pose = (0.0, 0.0, 0.0)) -> None:

@@ -12,16 +12,20 @@ import math
 from dataclasses import dataclass
 
 from sim.gait.errors import InfeasibleStep
-from sim.gait.footsteps import FOOT_CLEARANCE, soles_overlap
+from sim.gait.footsteps import FOOT_CLEARANCE, soles_overlap, zmp_in_sole
 from sim.gait.frames import Frame
 from sim.gait.lip import lip_state, optimal_zmp
 from sim.gait.params import GaitParams
-from sim.gait.segments import Segment, lip_segment, shift_segment
+from sim.gait.segments import Segment, lip_segment, shift_segment, swing_pose
 from sim.gait.translation import T_MAX, T_MIN, ZMP_MARGIN
 
 Point = tuple[float, float]
 #: Largest number of steps a turn may be split into before it is declared infeasible.
 MAX_TURN_STEPS = 64
+#: Samples per swing in the plan's sole-clearance check.
+SWING_CHECKS = 24
+#: Grid [m] of the half widths w a wide-stance turn tries, narrowest first (LIP_MATH §4.1).
+WIDTH_STEP = 0.005
 
 
 def _rot(p: Point, c: Point, ang: float) -> Point:
@@ -73,9 +77,18 @@ def _uvrs(p1: Point, p2: Point, xc: float, T: float, tc: float) -> tuple[float, 
 
 @dataclass(frozen=True)
 class TurnPlan:
-    """A feasible turn: ``n`` steps of ``theta`` [rad] (canonical, > 0), lateral speed ``ydot``
-    [m/s] at the start of primitive 1, pre-step time ``T0`` [s], phase-1 COM offset ``y_i0`` [m],
-    first real ZMP ``zmp1`` and footholds P(0..2n+1) (canonical frame)."""
+    """A feasible turn (canonical frame: anticlockwise, the left foot leads), all SI units.
+
+    ``n`` steps of ``theta`` [rad] (> 0) in a stance of half width ``half_width`` w [m] (w = a:
+    the paper's stance; w > a: the wide stance of LIP_MATH §4.1 with L0 = (0, w), R0 = (0, −w)).
+    Start: a quintic to (``x_i0``, ``y_i0``) [m], a pre-step of ``T0`` [s] on L0, then primitive 1
+    from the COM at (x_i0 + …, …) moving at ``ydot`` [m/s] with real ZMP ``zmp1``. ``end1`` is the
+    ideal COM state (position, velocity) at the end of primitive 1, from which the cruise repeats
+    rotated by θ every two primitives (§4.5 consequence 2); ``cruise_ydot`` is the lateral speed of
+    that cruise at a parallel-feet boundary. ``close_from`` is the first closing primitive (wide
+    stance only: the follower lands at −a, then the leader closes to +a); the last primitive lasts
+    ``T_last`` [s]. ``footholds`` P(0..M) and ``yaws`` [rad] include the closing footholds.
+    """
 
     n: int
     theta: float
@@ -85,6 +98,21 @@ class TurnPlan:
     zmp1: Point
     footholds: tuple[Point, ...]
     yaws: tuple[float, ...]
+    half_width: float
+    x_i0: float
+    end1: tuple[Point, Point]
+    cruise_ydot: float
+    T_last: float
+    close_from: int | None
+
+    @property
+    def wide(self) -> bool:
+        """True if the turn opens its stance to ±w > ±a (and closes it at the end)."""
+        return self.close_from is not None
+
+    def duration(self, T: float, phase1_time: float) -> float:
+        """Total time [s] from standstill to standstill: T1 + T(0) + (M−1)·T + T_last + T1."""
+        return 2.0 * phase1_time + self.T0 + (len(self.footholds) - 2) * T + self.T_last
 
 
 def turn_footholds(n: int, theta: float, xc: float, a: float) -> tuple[list[Point], list[float]]:
@@ -98,74 +126,268 @@ def turn_footholds(n: int, theta: float, xc: float, a: float) -> tuple[list[Poin
     return P, yaws
 
 
-def _collision_free(P: list[Point], yaws: list[float], params: GaitParams) -> bool:
-    """Soles of consecutive footholds (and the swing arc of the first two swings) keep clearance."""
+def wide_turn_footholds(
+    n: int, theta: float, xc: float, a: float, w: float
+) -> tuple[list[Point], list[float]]:
+    """Footholds of a wide-stance turn (§4.1 with L0 = (0, w), R0 = (0, −w) about C).
+
+    P(0) = (0, a), P(1) = (0, −a) (the standing feet); P(2j) = C + R(jθ)((0, w) − C) for
+    j = 1..n (the first leader step opens the stance); P(2j+1) = C + R(jθ)((0, −w) − C) for
+    j < n; the last follower lands at P(2n+1) = C + R(nθ)((0, −a) − C) and the leader closes
+    sideways to P(2n+2) = C + R(nθ)((0, a) − C), so the robot stands at ±a again.
+    """
+    c = (xc, 0.0)
+    P: list[Point] = [(0.0, a), (0.0, -a)]
+    yaws = [0.0, 0.0]
+    for j in range(1, n + 1):
+        P.append(_rot((0.0, w), c, j * theta))
+        P.append(_rot((0.0, -(w if j < n else a)), c, j * theta))
+        yaws += [j * theta, j * theta]
+    P.append(_rot((0.0, a), c, n * theta))
+    yaws.append(n * theta)
+    return P, yaws
+
+
+def swing_center(p: tuple[float, float, float], q: tuple[float, float, float], c: Point):
+    """Arc centre of a swing from pose p to q: the turn centre if the yaw changes, else None
+    (a closing step moves straight sideways)."""
+    return c if abs(q[2] - p[2]) > 1e-12 else None
+
+
+def _swings_clear(P: list[Point], yaws: list[float], xc: float, params: GaitParams) -> bool:
+    """Every swing P(k−1) → P(k+1), sampled along the engine's own path (segments.swing_pose),
+    keeps ``FOOT_CLEARANCE`` from the support sole P(k); the landed stances too."""
     L, W = params.sole_length, params.sole_width
-    checks = [(0, 1), (1, 2), (2, 3)]
-    for i, j in checks:
-        if soles_overlap((*P[i], yaws[i]), (*P[j], yaws[j]), L, W, FOOT_CLEARANCE):
-            return False
+    c = (xc, 0.0)
+    for k in range(1, len(P) - 1):
+        sup = (*P[k], yaws[k])
+        a, b = (*P[k - 1], yaws[k - 1]), (*P[k + 1], yaws[k + 1])
+        cen = swing_center(a, b, c)
+        for i in range(SWING_CHECKS + 1):
+            f = swing_pose(a, b, i / SWING_CHECKS, cen)
+            if soles_overlap(sup, f, L, W, FOOT_CLEARANCE):
+                return False
     return True
+
+
+def _in_sole(z: Point, q: Point, yaw: float, params: GaitParams) -> bool:
+    return zmp_in_sole(*z, (*q, yaw), params.sole_length, params.sole_width, ZMP_MARGIN)
+
+
+def _transfer(T: float, tc: float) -> tuple[float, float, float, float, float, float]:
+    """One axis of a LIP primitive of duration T as (x', v') = A (x, v) + b p (eqs 3-4)."""
+    C, S = math.cosh(T / tc), math.sinh(T / tc)
+    return C, tc * S, S / tc, C, 1.0 - C, -S / tc
+
+
+def rest_zmps(
+    c: Point, v: Point, supports: list[Point], durations: list[float], tc: float
+) -> list[Point]:
+    """Real ZMPs [m] of consecutive primitives that bring the COM from (c, v) to rest.
+
+    Minimises Σ|P*(i) − P(i)|² subject to zero velocity at the end of the last primitive (one
+    linear constraint g·p = h per axis, eqs 3-4), i.e. p = P + g (h − g·P)/|g|². The tail of
+    the optimum is optimal for the remaining primitives, so re-solving at every boundary from
+    the actual state gives the same ZMPs and cancels rounding. With one primitive of duration
+    T(0) this is the rotation halt of §4.5 item 4 (ZMP c + T_C v/tanh(T(0)/T_C)).
+    """
+    mats = [_transfer(T, tc) for T in durations]
+    out = []
+    for ax in range(2):
+        # back-propagate the velocity row: g_i = row_v(A_m…A_{i+1}) b_i, h = −row_v(A_m…A_1) s
+        rx, rv = 0.0, 1.0
+        g = [0.0] * len(mats)
+        for i in range(len(mats) - 1, -1, -1):
+            a11, a12, a21, a22, b1, b2 = mats[i]
+            g[i] = rx * b1 + rv * b2
+            rx, rv = rx * a11 + rv * a21, rx * a12 + rv * a22
+        h = -(rx * c[ax] + rv * v[ax])
+        pp = [q[ax] for q in supports]
+        gg = sum(gi * gi for gi in g)
+        lam = (h - sum(gi * pi for gi, pi in zip(g, pp, strict=True))) / gg
+        out.append([pi + gi * lam for gi, pi in zip(g, pp, strict=True)])
+    return list(zip(out[0], out[1], strict=True))
+
+
+def _cruise(theta: float, xc: float, T: float, w: float, tc: float, clamp: bool):
+    """Cruise of stance ±w: eq (26) ẏ, Th0 of eq (9) backwards (clamped to the §2.4 range if
+    ``clamp``), eq (24) P*(1) and the end state of primitive 1 (§4.3-4.4). Returns
+    (ẏ, T(0), P*(1), end state) or a reason string."""
+    P1, P2 = (0.0, -w), _rot((0.0, w), (xc, 0.0), theta)
+    u, v, r, s = _uvrs(P1, P2, xc, T, tc)
+    ydot = -(u * (v - P1[0]) + r * (s - P1[1])) / (u * u + r * r)  # eq (26)
+    th0 = -tc * ydot / w  # eq (9) backwards
+    lo, hi = math.tanh(T_MIN / tc), math.tanh(T_MAX / tc)
+    if not lo <= th0 <= hi:
+        if not clamp:
+            return "pre-step time T(0) outside its range"
+        th0 = min(max(th0, lo), hi)
+        ydot = -th0 * w / tc
+    z = first_turn_zmp(P1, P2, ydot, xc, T, tc)
+    x1, vx1 = lip_state(0.0, 0.0, z[0], T, tc)
+    y1, vy1 = lip_state(0.0, ydot, z[1], T, tc)
+    if vx1 * (P2[0] - P1[0]) + vy1 * (P2[1] - P1[1]) <= 0.0:
+        return "end velocity points backward"
+    return ydot, tc * math.atanh(th0), z, ((x1, y1), (vx1, vy1))
+
+
+def _opening(end1: tuple[Point, Point], a: float, T: float, tc: float, hw: float):
+    """Primitive 1 of a wide turn: support R0 = (0, −a), it must end in the cruise state
+    ``end1`` exactly. Per axis x(T), v(T) of eqs (3)-(4) are linear in the start (x, ẋ) and the
+    ZMP; in x the start velocity is 0 (the pre-step keeps x at rest), so x_i0 and x_P* follow; in
+    y the ZMP is the ankle −a if the pre-step time T(0) = T_C artanh(T_C ẏ/(y − a)) of eq (9)
+    lies in its range, else the nearest y_P* (within ``hw``) where it does. Returns
+    (x_i0, start y, ẏ, P*(1), T(0)) or a reason string."""
+    (xe, ye), (vxe, vye) = end1
+    C, S = math.cosh(T / tc), math.sinh(T / tc)
+    d = vxe * tc / S
+    zx = xe - d * C
+    x0 = zx + d
+    # ẏ1 = A1 + B1 zy, y1 − a = A2 + B2 zy (inverse of the primitive, det = C² − S² = 1)
+    A1, B1 = C * vye - (S / tc) * ye, S / tc
+    A2, B2 = ye * C - tc * S * vye - a, 1.0 - C
+    lo, hi = math.tanh(T_MIN / tc), math.tanh(T_MAX / tc)
+    cands = [-a]
+    for t in (lo, hi):
+        den = tc * B1 - t * B2
+        if abs(den) > 1e-15:
+            cands.append((t * A2 - tc * A1) / den)
+    best = None
+    for zy in cands:
+        if abs(zy + a) > hw + 1e-12:
+            continue
+        yd1, dy = A1 + B1 * zy, A2 + B2 * zy
+        if dy >= 0.0:
+            continue
+        th0 = tc * yd1 / dy
+        if not lo - 1e-12 <= th0 <= hi + 1e-12:
+            continue
+        if best is None or abs(zy + a) < abs(best[3][1] + a):
+            best = (x0, dy + a, yd1, (zx, zy), tc * math.atanh(min(max(th0, lo), hi)))
+    return best if best is not None else "opening primitive needs a pre-step out of range"
+
+
+def _narrow_plan(n: int, theta: float, xc: float, T: float, params: GaitParams, clamp: bool):
+    """The paper's turn (stance ±a, §4.1-4.5) in n steps, or a reason string."""
+    a, tc = params.half_spacing, params.tc
+    P, yaws = turn_footholds(min(n, 2), theta, xc, a)
+    if not _swings_clear(P, yaws, xc, params):
+        return "soles collide"
+    cr = _cruise(theta, xc, T, a, tc, clamp)
+    if isinstance(cr, str):
+        return cr
+    ydot, T0, z, end1 = cr
+    if not _in_sole(z, P[1], 0.0, params):
+        return "real ZMP outside the sole"
+    C0 = math.cosh(T0 / tc)
+    P, yaws = turn_footholds(n, theta, xc, a)
+    return TurnPlan(
+        n, theta, ydot, T0, (C0 - 1.0) / C0 * a, z, tuple(P), tuple(yaws), a, 0.0, end1, ydot,
+        T0, None,
+    )  # fmt: skip
+
+
+def _wide_plan(n: int, theta: float, xc: float, T: float, params: GaitParams, clamp: bool):
+    """The narrowest wide-stance turn in n steps: w from a + ``WIDTH_STEP`` up to
+    ``turn_half_spacing`` (inclusive) in steps of ``WIDTH_STEP``; else the last reason string."""
+    a, wmax = params.half_spacing, params.turn_half_spacing
+    k = 1
+    reason = "no width"
+    while True:
+        w = min(a + k * WIDTH_STEP, wmax)
+        plan = _wide_plan_w(n, theta, xc, T, params, clamp, w)
+        if isinstance(plan, TurnPlan) or w >= wmax:
+            return plan
+        reason = plan
+        k += 1
+    return reason
+
+
+def _wide_plan_w(
+    n: int, theta: float, xc: float, T: float, params: GaitParams, clamp: bool, w: float
+):
+    """A wide-stance turn (±w, :func:`wide_turn_footholds`) in n steps, or a reason string.
+
+    Cruise: eqs (24)-(26) for the stance ±w. Opening: :func:`_opening` reaches the cruise state
+    exactly, so from primitive 2 on the pattern is the ±w cruise of §4.5. Closing: the follower
+    lands at −a and the leader steps to +a, with ZMPs from :func:`rest_zmps`; the last
+    primitive lasts the cruise's T(0), as in the rotation halt (§4.5 item 4).
+    """
+    a, tc = params.half_spacing, params.tc
+    for m in sorted({1, min(n, 3)}):
+        if not _swings_clear(*wide_turn_footholds(m, theta, xc, a, w), xc, params):
+            return "soles collide (wide stance)"
+    cr = _cruise(theta, xc, T, w, tc, clamp)
+    if isinstance(cr, str):
+        return cr + " (wide stance)"
+    ydot_w, T0w, zw, end1 = cr
+    if not _in_sole(zw, (0.0, -w), 0.0, params):
+        return "real ZMP outside the sole (wide stance)"
+    op = _opening(end1, a, T, tc, 0.5 * params.sole_width - ZMP_MARGIN)
+    if isinstance(op, str):
+        return op
+    x0, y1, yd1, z1, T0 = op
+    if not (_in_sole(z1, (0.0, -a), 0.0, params) and abs(x0) < 0.5 * params.sole_length):
+        return "opening ZMP outside the sole"
+    if not _in_sole((x0, a), (0.0, a), 0.0, params):
+        return "pre-step ZMP outside the sole"
+    # closing from the state after the first leader step (every later one is a rotated copy)
+    P1, yaws1 = wide_turn_footholds(1, theta, xc, a, w)
+    zs = rest_zmps(*end1, P1[2:], [T, T, T0w], tc)
+    if not all(_in_sole(z, q, yw, params) for z, q, yw in zip(zs, P1[2:], yaws1[2:], strict=True)):
+        return "closing ZMP outside the sole"
+    C0 = math.cosh(T0 / tc)
+    P, yaws = wide_turn_footholds(n, theta, xc, a, w)
+    return TurnPlan(
+        n, theta, yd1, T0, a + (y1 - a) / C0, z1, tuple(P), tuple(yaws), w, x0, end1, ydot_w,
+        T0w, 2 * n,
+    )  # fmt: skip
 
 
 def plan_turn(angle: float, xc: float, T: float, params: GaitParams) -> TurnPlan:
     """Split a turn of ``angle`` [rad] about (xc, 0) into the fewest feasible steps (§4.4).
 
-    A step count is feasible when 0 < Th0 < 1 (or the clamped ẏ of §2.4 still works), the end
-    velocity of primitive 1 points forward along P(1)P(2) (§4.2), the real ZMP lies inside the
-    support sole, and the soles keep ``FOOT_CLEARANCE``. Raises ``InfeasibleStep`` if no count
+    For each step count n from ⌈|angle|/θmax⌉ up, the paper's stance ±a is tried first (it has no
+    closing step), then the wide stance ±w of ``turn_foot_spacing`` (:func:`_wide_plan`). A plan
+    is feasible when 0 < Th0 < 1 (or, in a second pass, the clamped ẏ of §4.4 still works), the
+    end velocity of primitive 1 points forward along the segment (§4.2), every real ZMP lies in
+    its support sole (``ZMP_MARGIN`` inside), the pre-step time lies in its range and every
+    swing keeps ``FOOT_CLEARANCE`` from the support sole. Raises ``InfeasibleStep`` if no count
     up to ``MAX_TURN_STEPS`` works.
     """
     th_abs = abs(angle)
     if th_abs < 1e-9:
         raise InfeasibleStep("turn angle is zero")
-    tc = params.tc
-    a = params.half_spacing
-    C, S = math.cosh(T / tc), math.sinh(T / tc)
-    hl = 0.5 * params.sole_length - ZMP_MARGIN
-    hw = 0.5 * params.sole_width - ZMP_MARGIN
-    n0 = max(1, math.ceil(th_abs / params.max_step_turn - 1e-9))
+    # 1e-6: an angle rounded to 1e-6 rad (the planner's estimate cache) keeps its step count
+    n0 = max(1, math.ceil(th_abs / params.max_step_turn - 1e-6))
+    wide = params.turn_foot_spacing > params.foot_spacing
     reasons = []
-    # first pass: Th0 inside its domain (eq 26 optimum); second pass: clamped ẏ (§4.4)
-    for allow_clamp, n in [(c, n) for c in (False, True) for n in range(n0, MAX_TURN_STEPS + 1)]:
-        theta = th_abs / n
-        P, yaws = turn_footholds(n, theta, xc, a)
-        if not _collision_free(P, yaws, params):
-            reasons.append(f"{n} steps: soles collide")
-            continue
-        u, v, r, s = _uvrs(P[1], P[2], xc, T, tc)
-        ydot = -(u * (v - P[1][0]) + r * (s - P[1][1])) / (u * u + r * r)  # eq (26)
-        th0 = -tc * ydot / a  # eq (9) backwards
-        lo, hi = math.tanh(T_MIN / tc), math.tanh(T_MAX / tc)
-        if not lo <= th0 <= hi:
-            if not allow_clamp:
-                continue
-            th0 = min(max(th0, lo), hi)
-            ydot = -th0 * a / tc
-        T0 = tc * math.atanh(th0)
-        z = first_turn_zmp(P[1], P[2], ydot, xc, T, tc)
-        vxf = (S / tc) * (0.0 - z[0])
-        vyf = C * ydot - (S / tc) * z[1]
-        fwd = vxf * (P[2][0] - P[1][0]) + vyf * (P[2][1] - P[1][1])
-        if fwd <= 0.0:
-            reasons.append(f"{n} steps: end velocity points backward")
-            continue
-        if abs(z[0] - P[1][0]) > hl or abs(z[1] - P[1][1]) > hw:
-            reasons.append(f"{n} steps: real ZMP outside the sole")
-            continue
-        C0 = math.cosh(T0 / tc)
-        y_i0 = (C0 - 1.0) / C0 * a  # eq (8)
-        return TurnPlan(n, theta, ydot, T0, y_i0, z, tuple(P), tuple(yaws))
+    for clamp in (False, True):
+        for n in range(n0, MAX_TURN_STEPS + 1):
+            for planner in (_narrow_plan, _wide_plan) if wide else (_narrow_plan,):
+                plan = planner(n, th_abs / n, xc, T, params, clamp)
+                if isinstance(plan, TurnPlan):
+                    return plan
+                reasons.append(f"{n} steps: {plan}")
     raise InfeasibleStep(
         f"turn of {math.degrees(angle):.1f} deg about x_C={xc:+.3f} m is infeasible: "
         + "; ".join(reasons[-3:])
     )
 
 
-class RotationPattern:
-    """Re-entrant turn (LIP_MATH §4, §5): start-shift → pre-step → 2n primitives → last → end-shift.
+def _sides(m: int) -> list[str]:
+    """Canonical side of footholds P(0..m−1): even = left (leader), odd = right (§4.1)."""
+    return ["left" if i % 2 == 0 else "right" for i in range(m)]
 
-    The last primitive has its ZMP on the follower ankle and lasts exactly T(0) (§4.5 item 4).
+
+class RotationPattern:
+    """Re-entrant turn (LIP_MATH §4, §5): start-shift → pre-step → primitives → last → end-shift.
+
+    Paper stance (``plan.wide`` False): 2n primitives, then the last primitive with its ZMP on the
+    follower ankle for exactly T(0) (§4.5 item 4). Wide stance: primitive 1 opens the stance to
+    ±w (:func:`_opening`), the cruise is the ±w pattern of §4.5, and the closing primitives (the
+    follower lands at −a, the leader steps to +a) and the last one, on the leader, take their
+    ZMPs from :func:`rest_zmps`, re-solved at each boundary from the actual state.
     """
 
     nature = "rotate"
@@ -175,15 +397,12 @@ class RotationPattern:
         self.center = (xc, 0.0)
         self.P = list(plan.footholds)
         self.yaws = list(plan.yaws)
-        self.sides = ["left" if i % 2 == 0 else "right" for i in range(len(self.P))]
+        self.sides = _sides(len(self.P))
         self.stage = "start-shift"
         self.k = 1
         self.zmp = plan.zmp1
         self.M = len(self.P) - 1
-        z = plan.zmp1
-        x1, vx1 = lip_state(0.0, 0.0, z[0], T, self.tc)
-        y1, vy1 = lip_state(0.0, plan.ydot, z[1], T, self.tc)
-        self._end1 = ((x1, y1), (vx1, vy1))
+        self.close_from = plan.close_from if plan.close_from is not None else self.M
 
     def _pose(self, i: int) -> tuple[float, float, float]:
         return (self.P[i][0], self.P[i][1], self.yaws[i])
@@ -194,6 +413,22 @@ class RotationPattern:
             d[self.sides[swing_to]] = self._pose(swing_to)
         return d["left"], d["right"]
 
+    def _swing_segment(self, phase: str, t0: float, c: Point, v: Point, z: Point) -> Segment:
+        """Primitive k: support P(k), the other foot swings P(k−1) → P(k+1)."""
+        k, p = self.k, self.p
+        cen = swing_center(self._pose(k - 1), self._pose(k + 1), self.center)
+        return lip_segment(
+            self.frame, phase, t0, self.T, self.sides[k], self.P[k], c, v, z, self._feet(k),
+            self._feet(k, k + 1), self.sides[k - 1], p.swing_height, self.tc, cen, "rotate",
+        )  # fmt: skip
+
+    def _advance(self) -> None:
+        self.k += 1
+        if self.k == self.M:
+            self.stage = "last"
+        elif self.k >= self.close_from:
+            self.stage = "close"
+
     def next_segment(self, state: tuple[float, float, float, float], t0: float) -> Segment | None:
         f, p, tc, plan = self.frame, self.p, self.tc, self.plan
         c = f.to_local((state[0], state[1]))
@@ -201,8 +436,8 @@ class RotationPattern:
         if self.stage == "start-shift":
             self.stage = "pre-step"
             return shift_segment(
-                f, "turn-start-shift", t0, p.phase1_time, c, (c[0], plan.y_i0), self._feet(1), tc,
-                "rotate",
+                f, "turn-start-shift", t0, p.phase1_time, c, (plan.x_i0, plan.y_i0), self._feet(1),
+                tc, "rotate",
             )  # fmt: skip
         if self.stage == "pre-step":
             self.stage = "step"
@@ -213,30 +448,29 @@ class RotationPattern:
                 0.0, tc, None, "rotate",
             )  # fmt: skip
         if self.stage == "step":
-            k = self.k
-            if k >= 2:
-                self.zmp = self._feedback_zmp(k, c, v)
-            seg = lip_segment(
-                f, "turn-step", t0, self.T, self.sides[k], self.P[k], c, v, self.zmp,
-                self._feet(k), self._feet(k, k + 1), self.sides[k - 1], p.swing_height, tc,
-                self.center, "rotate",
-            )  # fmt: skip
-            self.k += 1
-            if self.k == self.M:
-                self.stage = "last"
+            if self.k >= 2:
+                self.zmp = self._feedback_zmp(self.k, c, v)
+            seg = self._swing_segment("turn-step", t0, c, v, self.zmp)
+            self._advance()
+            return seg
+        if self.stage == "close":
+            ks = range(self.k, self.M + 1)
+            durs = [self.T] * (self.M - self.k) + [plan.T_last]
+            self.zmp = rest_zmps(c, v, [self.P[i] for i in ks], durs, tc)[0]
+            seg = self._swing_segment("turn-close-step", t0, c, v, self.zmp)
+            self._advance()
             return seg
         if self.stage == "last":
             self.stage = "end-shift"
             k = self.k
             q = self.P[k]
             feet = self._feet(k)
-            # = the follower ankle in exact arithmetic (§4.5 item 4); solving v(T0) = 0 per axis
-            # removes the rounding accumulated by the mirror rule over many primitives
-            g = tc / math.tanh(plan.T0 / tc)
-            z = (c[0] + g * v[0], c[1] + g * v[1])
+            # = the follower ankle in exact arithmetic (§4.5 item 4); solving v(T_last) = 0 per
+            # axis removes the rounding accumulated over the primitives (rest_zmps, one primitive)
+            z = rest_zmps(c, v, [q], [plan.T_last], tc)[0]
             return lip_segment(
-                f, "turn-last-step", t0, plan.T0, self.sides[k], q, c, v, z, feet, feet, None, 0.0,
-                tc, None, "rotate",
+                f, "turn-last-step", t0, plan.T_last, self.sides[k], q, c, v, z, feet, feet, None,
+                0.0, tc, None, "rotate",
             )  # fmt: skip
         if self.stage == "end-shift":
             self.stage = "done"
@@ -248,10 +482,11 @@ class RotationPattern:
         return None
 
     def _nominal_end(self, k: int) -> tuple[Point, Point]:
-        """Ideal COM state at the end of primitive k: the start (k even) or end (k odd) of
-        primitive 1 rotated by ⌊k/2⌋θ about C (LIP_MATH §4.5, consequence 2)."""
+        """Ideal COM state at the end of primitive k of the cruise (stance ±w): the start (k even)
+        or end (k odd) of its primitive 1 rotated by ⌊k/2⌋θ about C (LIP_MATH §4.5, consequence
+        2). The cruise's primitive 1 starts at the origin moving at ``cruise_ydot``."""
         j = k // 2
-        pos, vel = ((0.0, 0.0), (0.0, self.plan.ydot)) if k % 2 == 0 else self._end1
+        pos, vel = ((0.0, 0.0), (0.0, self.plan.cruise_ydot)) if k % 2 == 0 else self.plan.end1
         ang = j * self.plan.theta
         cs, sn = math.cos(ang), math.sin(ang)
         return _rot(pos, self.center, ang), (cs * vel[0] - sn * vel[1], sn * vel[0] + cs * vel[1])
@@ -271,21 +506,49 @@ class RotationPattern:
         )
 
     def can_halt(self) -> bool:
-        """At a parallel-feet boundary (the follower just landed) the turn can stop (§5 table)."""
-        return self.stage == "step" and self.k >= 3 and self.k % 2 == 1
+        """True at a boundary where the turn can start its halt (§5 table).
+
+        Paper stance: when the follower just landed (parallel feet, k odd ≥ 3). Wide stance: when
+        the leader just landed (k even ≥ 2), so that the follower's next step closes the stance.
+        """
+        if self.stage != "step" or self.k >= self.close_from:
+            return False
+        if self.plan.wide:
+            return self.k >= 2 and self.k % 2 == 0
+        return self.k >= 3 and self.k % 2 == 1
 
     def halt(self) -> None:
-        """Stop after the feet became parallel: last primitive on the follower (§4.5 item 4)."""
-        if self.can_halt():
-            self.P = self.P[: self.k + 1]
-            self.yaws = self.yaws[: self.k + 1]
-            self.sides = self.sides[: self.k + 1]
-            self.M = self.k
+        """Stop with parallel feet at the normal spacing, at the angle reached so far.
+
+        Paper stance: the last primitive on the follower (§4.5 item 4). Wide stance: the follower
+        lands at −a and the leader closes to +a at the current step's angle, then the last
+        primitive on the leader.
+        """
+        if not self.can_halt():
+            return
+        k = self.k
+        if self.plan.wide:
+            a, j = self.p.half_spacing, k // 2
+            ang = j * self.plan.theta
+            self.P = self.P[: k + 1] + [
+                _rot((0.0, -a), self.center, ang),
+                _rot((0.0, a), self.center, ang),
+            ]
+            self.yaws = self.yaws[: k + 1] + [ang, ang]
+            self.M = k + 2
+            self.close_from = k
+            self.stage = "close"
+        else:
+            self.P = self.P[: k + 1]
+            self.yaws = self.yaws[: k + 1]
+            self.M = k
+            self.close_from = k
             self.stage = "last"
+        self.sides = _sides(len(self.P))
 
     @property
     def halting(self) -> bool:
-        return self.stage in ("last", "end-shift", "done")
+        return self.stage in ("close", "last", "end-shift", "done")
 
     def can_replan(self) -> bool:
         return False
@@ -297,7 +560,7 @@ class RotationPattern:
             t = t_boundary + (self.p.phase1_time if self.stage == "start-shift" else 0.0)
             t += self.plan.T0
             first = 2
-        elif self.stage == "step":
+        elif self.stage in ("step", "close"):
             t, first = t_boundary, self.k + 1
         else:
             return out

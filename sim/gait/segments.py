@@ -129,20 +129,33 @@ class Segment:
         if self.swing is None or not self._lift:
             return lf, rf
         u = min(max(tau / self.T, 0.0), 1.0)
-        s = minjerk(u)[0]
-        a = self._sw0
         b = self.left1 if self.swing == "left" else self.right1
-        if self.arc_center is not None:
-            cx, cy = self.arc_center
-            ang = self._dyaw * s
-            c, sn = math.cos(ang), math.sin(ang)
-            rx, ry = a[0] - cx, a[1] - cy
-            px, py = cx + c * rx - sn * ry, cy + sn * rx + c * ry
-        else:
-            px, py = a[0] + (b[0] - a[0]) * s, a[1] + (b[1] - a[1]) * s
+        px, py, yaw = swing_pose(self._sw0, b, minjerk(u)[0], self.arc_center)
         z = self.height * math.sin(math.pi * u) ** 2
-        f = (px, py, z, a[2] + self._dyaw * s)
+        f = (px, py, z, yaw)
         return (f, rf) if self.swing == "left" else (lf, f)
+
+
+def swing_pose(
+    a: Pose2, b: Pose2, s: float, arc_center: tuple[float, float] | None = None
+) -> Pose2:
+    """Ground pose (x, y, yaw) of a swing foot going from ``a`` to ``b`` at progress s ∈ [0, 1].
+
+    The yaw turns by wrap(yaw_b − yaw_a)·s. With an ``arc_center`` C the ankle moves in polar
+    coordinates about C (angle and radius linear in s), which is the arc of LIP_MATH §4.1 when
+    |a − C| = |b − C| and also opens or closes a turn's stance; otherwise it moves straight.
+    """
+    dyaw = _wrap(b[2] - a[2])
+    if arc_center is not None:
+        cx, cy = arc_center
+        ra, rb = math.hypot(a[0] - cx, a[1] - cy), math.hypot(b[0] - cx, b[1] - cy)
+        pa = math.atan2(a[1] - cy, a[0] - cx)
+        dp = _wrap(math.atan2(b[1] - cy, b[0] - cx) - pa)
+        r, ang = ra + (rb - ra) * s, pa + dp * s
+        px, py = cx + r * math.cos(ang), cy + r * math.sin(ang)
+    else:
+        px, py = a[0] + (b[0] - a[0]) * s, a[1] + (b[1] - a[1]) * s
+    return (px, py, a[2] + dyaw * s)
 
 
 def lip_segment(
