@@ -22,6 +22,18 @@ from sim.robot.model import NAO_LIP_HEIGHT
 SCENARIO_DIR = Path(__file__).resolve().parent.parent / "static" / "scenarios"
 DEFAULT_SCENARIO = "cross_field"
 
+#: Where the scenarios' default gait departs from the paper's, and why:
+#: * ``com_height``: the NAO model's effective pendulum height (the world keeps the model's COM at
+#:   its own 0.26 m whatever the plan says; see sim/robot/model.py);
+#: * ``max_step_turn``: 30 deg. In PyBullet the open-loop NAO keeps up with 30 deg turn steps
+#:   (360 deg in 12 steps ends 1 deg off) but not with the paper's 40 deg (360 deg in 9 steps
+#:   ends ~100 deg short: the support foot slips); ``playground bench physics`` shows both.
+DEFAULT_GAIT_OVERRIDES: dict[str, float] = {
+    "com_height": NAO_LIP_HEIGHT,
+    "max_step_turn": math.radians(30.0),
+}
+DEFAULT_GAIT = GaitParams(**DEFAULT_GAIT_OVERRIDES)
+
 FIELD_KINDS = ("robocup3d", "spl")
 #: Half length and half width [m] of each field kind (RoboCup 3D 30 x 20 m, SPL 9 x 6 m).
 FIELD_HALF_SIZE = {"robocup3d": (15.0, 10.0), "spl": (4.5, 3.0)}
@@ -99,7 +111,7 @@ class Scenario:
     goals: tuple[Goal, ...]
     obstacles: tuple[ObstacleSpec, ...] = ()
     events: tuple[TimedEvent, ...] = ()
-    gait: GaitParams = field(default_factory=lambda: GaitParams(com_height=NAO_LIP_HEIGHT))
+    gait: GaitParams = DEFAULT_GAIT
     planner: PlannerSettings = field(default_factory=PlannerSettings)
     mode: str = "kinematic"
     time_limit: float = 120.0
@@ -220,10 +232,8 @@ def _pose(r: _Reader, kind: str) -> Goal:
 
 
 def _gait(r: _Reader) -> GaitParams:
-    """Gait parameters: the paper's, except the pendulum height, which defaults to the NAO
-    model's effective one (``NAO_LIP_HEIGHT``; the world keeps the model's COM at its own
-    height, see sim/robot/model.py)."""
-    values: dict[str, float] = {"com_height": NAO_LIP_HEIGHT}
+    """Gait parameters: the paper's, except ``DEFAULT_GAIT_OVERRIDES``."""
+    values: dict[str, float] = dict(DEFAULT_GAIT_OVERRIDES)
     for f in fields(GaitParams):
         if f.name == "max_step_turn":
             if r.has("max_step_turn_deg"):

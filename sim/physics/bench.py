@@ -18,7 +18,7 @@ import json
 import math
 import pathlib
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
@@ -30,6 +30,8 @@ from sim.physics.world import WorldConfig
 from sim.robot.model import NAO_LIP_HEIGHT
 
 PAPER = GaitParams(com_height=NAO_LIP_HEIGHT)
+#: The scenarios' default turn limit: 40 deg steps slip in this world (see app/scenario.py).
+TURN30 = replace(PAPER, max_step_turn=math.radians(30.0))
 #: How the world's defaults were chosen (2-core machine, shared; back-to-back runs). Per 20 ms
 #: sample on the 1 m forward walk: physics [ms] (stepSimulation only), then the acceptance walks
 #: (forward 1 m, backward 0.5 m, left/right 0.3 m, turns 90°/180°): worst final error, worst
@@ -275,6 +277,7 @@ def run_bench(out_dir: pathlib.Path, sweep: bool = False) -> None:
         _speed_row("paper params, 4 m forward", "forward", PAPER, None),
         _speed_row("paper params, 360 deg turn", "turn", PAPER, None),
         _speed_row("paper, 360 deg turn, no-spin", "turn", PAPER, SWEEP_WORLDS["no-spin"]),
+        _speed_row("360 deg turn, steps <= 30 deg", "turn", TURN30, None),
     ]
     fast = list(FAST)
     if sweep:
