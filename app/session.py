@@ -448,10 +448,11 @@ class Session:
 
     @property
     def idle(self) -> bool:
-        """Nothing left to do: standing, no plan, no plan on its way, no timed event ahead."""
+        """Nothing left to do: standing, no plan, none on its way, no command or timed event."""
         return (
             self._plan is None
             and self._pending is None
+            and self._cmds.empty()
             and not self._timed
             and self.engine.is_standing
         )
@@ -621,7 +622,13 @@ class Session:
                 self.params, self._pending_params = self._pending_params, None
                 self.notice = "gait change applied at this walk start"
             self._new_engine(self.pose)
-        self._issued_id = self.engine.request(req)
+        try:
+            self._issued_id = self.engine.request(req)
+        except ValueError as e:  # InfeasibleStep and bad values: a message, never a crash
+            self._event("error", f"cannot walk {req!r}: {e}")
+            self._plan = None
+            self._issued_id = None
+            return
         self._issued_at = self.t
         self._issued_started = False
         self._issued_while_walking = walking

@@ -175,3 +175,19 @@ def test_async_planning_keeps_ticking_and_discards_stale_plans():
         assert s.metrics.replans == 1
     finally:
         s.stop()
+
+
+def test_an_infeasible_request_is_reported_and_the_session_keeps_going():
+    s = Session(load_scenario("goal_in_obstacle").with_mode("kinematic"), planning="sync")
+    try:
+        pose = s.pose.copy()
+        assert s.engine.is_standing
+        s._issue(Rotate(6.0, center_x=1.0))  # a 344 deg arc about a point 1 m ahead: infeasible
+        assert s.last_error.startswith("cannot walk Rotate(")
+        assert s.plan_path is None and s.engine.is_standing
+        np.testing.assert_array_equal(s.pose, pose)
+        s.submit(C.SetTarget(0.4, -0.5, 0.0))
+        s.run_headless()
+        assert s.metrics.goals_reached == 1
+    finally:
+        s.stop()
