@@ -144,6 +144,15 @@ def rotate_time(angle: float, params: GaitParams, step_time: float | None = None
     return 2.0 * params.phase1_time + t + 2 * n * t
 
 
+def _rotate_time_by_steps(angle: float, params: GaitParams) -> float:
+    """The heading programme's turn cost [s]: the engine's turn duration for the largest angle
+    with the same step count n = ⌈|θ|/θmax⌉. The duration hardly depends on θ within one n, and
+    one engine turn plan costs 1–2 ms, so evaluating it per distinct angle (hundreds per path)
+    made a decomposition take ~0.2 s; per n it is cached after the first few plans."""
+    n = max(1, math.ceil(abs(angle) / params.max_step_turn - 1e-9))
+    return rotate_time(round(math.copysign(n * params.max_step_turn, angle), 6), params)
+
+
 def estimate_time(requests: Iterable[Translate | Rotate], params: GaitParams) -> float:
     """Estimated execution time [s] of ``requests`` executed one after the other, each from and to
     standstill (cost model in the module docstring). Other request kinds (Stop) cost 0."""
@@ -202,7 +211,7 @@ def _choose_headings(
 
     def rot(d: float) -> float:
         d = wrap_angle(d)
-        return 0.0 if abs(d) < MIN_ROTATION else rotate_time(d, params)
+        return 0.0 if abs(d) < MIN_ROTATION else _rotate_time_by_steps(d, params)
 
     rot_cost = np.array([[rot(hb - ha) for hb in hs] for ha in hs])
     trans = np.empty((len(seg), m))
