@@ -44,7 +44,7 @@ GOAL_POST_RADIUS = 0.05
 
 
 #: The COM trail is re-sent every TRAIL_EVERY scene frames (50 Hz / 5 = 10 Hz), with at most
-#: TRAIL_POINTS samples (the session keeps 1500 at 100 Hz, a few mm apart: a stride of 3 is
+#: TRAIL_POINTS samples (the session keeps 1500 at 50 Hz, a few mm apart: a stride of 3 is
 #: invisible and sends a third of the bytes).
 TRAIL_EVERY = 5
 TRAIL_POINTS = 500
