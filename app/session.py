@@ -883,6 +883,7 @@ class Session:
             clearance=self.planner_settings.clearance,
             auto_replan=self.auto_replan,
             current_request_span=self._current_span(plan),
+            gait_params=self.params,
         )
 
     @staticmethod

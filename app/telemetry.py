@@ -6,6 +6,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from sim.gait.params import GaitParams
 from sim.gait.types import Footstep, GaitSample
 
 
@@ -80,3 +81,5 @@ class Telemetry:
     #: (2, 3) poses (x, y, yaw) before and after the request being executed, field frame, as
     #: the plan expects them; (0, 3) when no request is running.
     current_request_span: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    #: The gait parameters in force (a change made while walking shows here at the next start).
+    gait_params: GaitParams | None = None

@@ -148,6 +148,7 @@ def test_bad_commands_leave_the_session_unchanged():
         s.submit(C.SetTarget(1.0, 0.0, 0.0))
         s.tick()
         assert s.plan_path is not None and s.plan_path.waypoints[-1][0] == pytest.approx(1.0)
+        assert s.snapshot().gait_params == s.params  # the UI's gait sliders follow it
         span = s.snapshot().current_request_span  # the request being walked, for the UI
         assert span.shape == (2, 3)
         np.testing.assert_allclose(span[-1], (1.0, 0.0, 0.0), atol=1e-9)

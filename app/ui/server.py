@@ -179,9 +179,8 @@ class PlaygroundServer:
             if panels:
                 if tel.scenario != self._scenario:
                     self._scenario = tel.scenario
-                    self.gui.sync_controls(tel, gait=self.gait_base())
-                else:
-                    self.gui.sync_controls(tel)
+                # the sliders follow the session's gait (set only when it changed, see gui)
+                self.gui.sync_controls(tel, gait=tel.gait_params or self.gait_base())
                 self.gui.update(tel)
                 self.plots.update(tel.history)
         if panels:
