@@ -58,7 +58,7 @@ from planner import (
     integrate,
     plan_path,
 )
-from sim.gait import GaitParams, Rotate, Stop, Translate, WalkEngine
+from sim.gait import GaitParams, Stop, WalkEngine
 from sim.gait.types import Footstep, GaitSample
 from sim.physics.walk import COP_EDGE_TOLERANCE, cop_margin, is_single_support
 from sim.physics.world import World, standing_sample
@@ -894,4 +894,4 @@ class Session:
         return np.array([before, plan.expected[plan.index]], dtype=float)
 
 
-__all__ = ["Metrics", "Session", "Translate", "Rotate", "Stop"]
+__all__ = ["Metrics", "Session"]
