@@ -1,10 +1,17 @@
 """TOML scenarios: schema, strict validation and the shipped scenarios in ``static/scenarios/``.
 
 A scenario is one world and a mission. Every key is checked: unknown keys, missing keys, wrong
-types, non-finite numbers, goals or obstacles off the field and bad gait values raise
-``InvalidScenario`` naming the file, the key and, where it can be found, the line. Angles in the
-file are in degrees (keys ending in ``_deg``); in code they are radians. The full schema, with an
-example, is in README.md ("Scenario files").
+types, non-finite numbers, values out of range and goals or obstacles off the field raise
+``InvalidScenario`` naming the file, the line and the key, with the allowed range; nothing else
+escapes the loader (syntax errors, bad encodings and values nested too deeply included). Angles in
+the file are in degrees (keys ending in ``_deg``); in code they are radians. The full schema, with
+an example, is in README.md ("Scenario files").
+
+Ranges live once, in the package that owns them: obstacles are checked by building their
+``planner`` ``Disc``/``Box``, the ``[gait]`` table by building ``GaitParams``, and the planner keys
+by a trivial ``plan_path`` query (start = goal, no OMPL call), each one's named error (a
+``ValueError``) becoming ``InvalidScenario`` on the key that causes it. ``SCENARIO_BOUNDS`` holds
+the ranges of the keys the scenario itself owns (time limit, tolerances, replan thresholds).
 """
 
 from __future__ import annotations
@@ -12,10 +19,13 @@ from __future__ import annotations
 import math
 import re
 import tomllib
+from collections.abc import Callable
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 
 from app.errors import InvalidScenario
+from planner import PLANNERS, Box, Disc, Field, plan_path
+from planner.field import KINDS as FIELD_KINDS
 from sim.gait.params import GaitParams
 from sim.robot.model import NAO_LIP_HEIGHT
 
@@ -34,12 +44,31 @@ DEFAULT_GAIT_OVERRIDES: dict[str, float] = {
 }
 DEFAULT_GAIT = GaitParams(**DEFAULT_GAIT_OVERRIDES)
 
-FIELD_KINDS = ("robocup3d", "spl")
-#: Half length and half width [m] of each field kind (RoboCup 3D 30 x 20 m, SPL 9 x 6 m).
-FIELD_HALF_SIZE = {"robocup3d": (15.0, 10.0), "spl": (4.5, 3.0)}
+#: Half length and half width [m] of each field kind (RoboCup 3D 30 x 20 m, SPL 9 x 6 m): goals,
+#: obstacles and the start lie inside the field lines.
+FIELD_HALF_SIZE = {
+    k: (0.5 * Field.by_kind(k).length, 0.5 * Field.by_kind(k).width) for k in FIELD_KINDS
+}
 MODES = ("kinematic", "physics")
 EXPECTS = ("reached", "no_path")
 ACTIONS = ("retarget", "move_obstacle", "add_obstacle", "remove_obstacle")
+
+#: (low, high, unit) of the keys the scenario owns. The time limit bounds a headless run; the
+#: tolerances and replan thresholds are compared with measured poses by the session.
+SCENARIO_BOUNDS: dict[str, tuple[float, float, str]] = {
+    "time_limit": (0.02, 3600.0, "s"),
+    "yaw_deg": (-360.0, 360.0, "deg"),
+    "replan_drift": (0.01, 10.0, "m"),
+    "replan_heading_deg": (0.5, 180.0, "deg"),
+    "position_tol": (0.001, 10.0, "m"),
+    "heading_tol_deg": (0.01, 180.0, "deg"),
+}
+#: Larger files are refused before parsing [bytes].
+MAX_FILE_BYTES = 1_000_000
+#: TOML integers are 64-bit.
+INT_RANGE = (-(2**63), 2**63 - 1)
+#: A scenario's name names its output folder: no path separators, no leading dot.
+NAME_PATTERN = re.compile(r"[^\x00-\x1f/\\.][^\x00-\x1f/\\]{0,63}")
 
 
 @dataclass(frozen=True)
@@ -126,6 +155,30 @@ class Scenario:
 # --------------------------------------------------------------------------- parsing helpers
 
 
+def _show(v: object) -> str:
+    """``v`` as a message shows it: short, whatever its size (1e300, a 5000-digit integer, a long
+    string or a deeply nested array)."""
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v) if v.bit_length() <= 64 else f"an integer of {v.bit_length()} bits"
+    if isinstance(v, float):
+        return f"{v:.6g}"
+    if isinstance(v, str):
+        return repr(v) if len(v) <= 40 else repr(v[:37]) + "..."
+    if isinstance(v, list):
+        return f"an array of {len(v)}"
+    if isinstance(v, dict):
+        return "a table"
+    return f"a {type(v).__name__}"
+
+
+def _short(e: Exception) -> str:
+    """An owning package's error message, at most 200 characters."""
+    msg = str(e)
+    return msg if len(msg) <= 200 else msg[:197] + "..."
+
+
 class _Reader:
     """Typed access to one TOML table, recording the keys used so unknown ones can be rejected."""
 
@@ -143,128 +196,286 @@ class _Reader:
     def has(self, key: str) -> bool:
         return key in self.table
 
-    def get(self, key: str, kind: type, default=..., *, positive=False, nonneg=False):
+    def get(self, key: str, kind: type, default=..., *, within: tuple | None = None):
+        """The value of ``key`` as ``kind`` (``default`` if absent; required without one).
+
+        Numbers must be finite and, with ``within`` = (low, high, unit), inside that range.
+        """
         self.used.add(key)
         if key not in self.table:
             if default is ...:
                 raise self.fail(key, "missing required key")
             return default
         v = self.table[key]
+        if kind in (float, int) and (isinstance(v, bool) or not isinstance(v, (int, float))):
+            raise self.fail(key, f"expected a number, got {_show(v)}")
+        if kind is int and not isinstance(v, int):
+            raise self.fail(key, f"expected an integer, got {_show(v)}")
+        if isinstance(v, int) and not INT_RANGE[0] <= v <= INT_RANGE[1]:
+            raise self.fail(key, f"{_show(v)} is outside the 64-bit integers of TOML")
         if kind is float:
-            if isinstance(v, bool) or not isinstance(v, (int, float)):
-                raise self.fail(key, f"expected a number, got {type(v).__name__} {v!r}")
             v = float(v)
             if not math.isfinite(v):
-                raise self.fail(key, f"must be finite, got {v!r}")
-            if positive and v <= 0:
-                raise self.fail(key, f"must be > 0, got {v!r}")
-            if nonneg and v < 0:
-                raise self.fail(key, f"must be >= 0, got {v!r}")
+                raise self.fail(key, f"must be finite, got {_show(v)}")
+        if kind in (float, int):
+            if within is not None and not within[0] <= v <= within[1]:
+                lo, hi, unit = within
+                raise self.fail(key, f"must be within {lo:g} .. {hi:g} {unit}, got {_show(v)}")
             return v
-        if kind is int:
-            if isinstance(v, bool) or not isinstance(v, int):
-                raise self.fail(key, f"expected an integer, got {type(v).__name__} {v!r}")
-            return v
-        if kind is bool:
-            if not isinstance(v, bool):
-                raise self.fail(key, f"expected true or false, got {v!r}")
-            return v
-        if kind is str:
-            if not isinstance(v, str):
-                raise self.fail(key, f"expected a string, got {type(v).__name__} {v!r}")
-            return v
-        if kind is list:
-            if not isinstance(v, list):
-                raise self.fail(key, f"expected an array, got {type(v).__name__} {v!r}")
-            return v
-        if kind is dict:
-            if not isinstance(v, dict):
-                raise self.fail(key, f"expected a table, got {type(v).__name__} {v!r}")
-            return v
-        raise TypeError(kind)
+        names = {bool: "true or false", str: "a string", list: "an array", dict: "a table"}
+        if kind not in names:
+            raise TypeError(kind)
+        if not isinstance(v, kind):
+            raise self.fail(key, f"expected {names[kind]}, got {_show(v)}")
+        return v
 
     def choice(self, key: str, options: tuple[str, ...], default=...) -> str:
         v = self.get(key, str, default)
         if v not in options:
-            raise self.fail(key, f"must be one of {', '.join(options)}; got {v!r}")
+            raise self.fail(key, f"must be one of {', '.join(options)}; got {_show(v)}")
         return v
 
     def finish(self) -> None:
         unknown = sorted(set(self.table) - self.used)
         if unknown:
-            raise self.fail(unknown[0], f"unknown key {unknown[0]!r}")
+            raise self.fail(unknown[0], f"unknown key {_show(unknown[0])}")
 
 
-def _find_line(reader: _Reader, key: str) -> int | None:
-    """Best-effort 1-based line of ``key`` inside the reader's table (tomllib gives no lines)."""
-    lines = reader.text.splitlines()
-    start = 0
-    if reader.header is not None:
-        pat = re.compile(r"^\s*\[\[?\s*" + re.escape(reader.header) + r"\s*\]\]?\s*(#.*)?$")
-        hits = [i for i, ln in enumerate(lines) if pat.match(ln)]
-        if len(hits) <= reader.nth:
-            return None
-        start = hits[reader.nth] + 1
-    key_pat = re.compile(r"^\s*" + re.escape(key) + r"\s*=")
+_HEADER = re.compile(r"^\s*\[\[?[^\[\],=#]+\]\]?\s*(#.*)?$")
+
+
+def _key_line(lines: list[str], key: str, start: int = 0, stop_at_header: bool = True) -> int:
+    """1-based line of ``key = ...`` from ``start`` to the next table header; 0 if absent."""
+    pat = re.compile(r"^\s*[\"']?" + re.escape(key) + r"[\"']?\s*[=.]")
     for i in range(start, len(lines)):
-        if reader.header is None and lines[i].lstrip().startswith("["):
+        if stop_at_header and _HEADER.match(lines[i]):
             break
-        if i > start and reader.header is not None and lines[i].lstrip().startswith("["):
-            break
-        if key_pat.match(lines[i]):
+        if pat.match(lines[i]):
             return i + 1
-    return start if reader.header is not None else None
+    return 0
 
 
-def _check_on_field(r: _Reader, kind: str, x: float, y: float, key: str = "x") -> None:
-    hx, hy = FIELD_HALF_SIZE[kind]
-    if abs(x) > hx or abs(y) > hy:
-        raise r.fail(
-            key, f"({x:.2f}, {y:.2f}) is off the {kind} field (|x| <= {hx}, |y| <= {hy} m)"
-        )
+def _find_line(reader: _Reader, key: str) -> int:
+    """Line of ``key`` in the reader's table, else of the table's header, else 1.
+
+    Best effort: tomllib reports no lines. A table written inline (``robot = {...}``,
+    ``goals = [{...}]``) is located by its own key.
+    """
+    lines = reader.text.splitlines()
+    if reader.header is None:
+        return _key_line(lines, key) or 1
+    pat = re.compile(r"^\s*\[\[?\s*" + re.escape(reader.header) + r"\s*\]\]?\s*(#.*)?$")
+    hits = [i for i, ln in enumerate(lines) if pat.match(ln)]
+    if len(hits) <= reader.nth:
+        return _key_line(lines, reader.header, stop_at_header=False) or 1
+    start = hits[reader.nth] + 1
+    return _key_line(lines, key, start) or start
+
+
+def _syntax_line(message: str, text: str) -> int:
+    """The line of a ``TOMLDecodeError``: "(at line N, ...)" or the last one at end of document."""
+    m = re.search(r"at line (\d+)", message)
+    if m:
+        return int(m.group(1))
+    return max(1, len(text.splitlines()))
+
+
+def _deepest(text: str, limit: int = 64) -> tuple[int, str]:
+    """(line, key) where brackets in a value first nest deeper than ``limit`` (1, "<syntax>" if
+    not found); strings and comments are skipped, roughly."""
+    depth, key, quote = 0, "<syntax>", ""
+    for n, line in enumerate(text.splitlines(), 1):
+        if depth == 0:
+            m = re.match(r"\s*([\"']?[A-Za-z0-9_.-]+[\"']?)\s*=", line)
+            if m:
+                key = m.group(1).strip("\"'")
+            elif _HEADER.match(line):
+                continue
+        i = 0
+        while i < len(line):
+            c = line[i]
+            if quote:
+                if c == "\\" and quote == '"':
+                    i += 1
+                elif c == quote:
+                    quote = ""
+            elif c in "\"'":
+                quote = c
+            elif c == "#":
+                break
+            elif c in "[{":
+                depth += 1
+                if depth > limit:
+                    return n, key
+            elif c in "]}":
+                depth = max(0, depth - 1)
+            i += 1
+    return 1, key
+
+
+def _construct(r: _Reader, build: Callable[[dict], object], values: dict, keys: dict) -> object:
+    """``build(values)`` with the owning package's constructor; its named error (``PlannerError``
+    and ``GaitError`` are ``ValueError``) becomes ``InvalidScenario`` on the key that causes it:
+    the first, in file order, whose value added to the defaults makes ``build`` fail.
+
+    ``keys`` maps each of ``values``' names to its key in the file (``yaw`` → ``yaw_deg``).
+    """
+    try:
+        return build(values)
+    except ValueError as e:
+        error = e
+    order = list(r.table)
+    names = sorted(values, key=lambda n: order.index(keys[n]) if keys[n] in order else len(order))
+    trial: dict = {}
+    for name in names:
+        trial[name] = values[name]
+        try:
+            build(trial)
+        except ValueError as e:
+            raise r.fail(keys[name], _short(e)) from None
+    raise r.fail(keys[names[0]] if names else "", _short(error))
+
+
+def _coordinate(r: _Reader, kind: str, key: str) -> float:
+    """``key`` ("x" or "y") [m], inside the lines of the ``kind`` field."""
+    half = FIELD_HALF_SIZE[kind][0 if key == "x" else 1]
+    v = r.get(key, float)
+    if abs(v) > half:
+        raise r.fail(key, f"{_show(v)} m is off the {kind} field: must be within ±{half:g} m")
+    return v
+
+
+def _yaw(r: _Reader) -> float:
+    return math.radians(r.get("yaw_deg", float, 0.0, within=SCENARIO_BOUNDS["yaw_deg"]))
 
 
 def _pose(r: _Reader, kind: str) -> Goal:
-    x, y = r.get("x", float), r.get("y", float)
-    yaw = math.radians(r.get("yaw_deg", float, 0.0))
-    _check_on_field(r, kind, x, y)
-    return Goal(x, y, yaw)
+    x, y = _coordinate(r, kind, "x"), _coordinate(r, kind, "y")
+    return Goal(x, y, _yaw(r))
+
+
+def _disc(r: _Reader, x: float, y: float, default_radius: float, is_ball: bool = False) -> Disc:
+    """A disc obstacle, checked by building ``planner.Disc``."""
+    radius = r.get("radius", float, default_radius)
+    keys = {"x": "x", "y": "y", "radius": "radius"}
+    values = {"x": x, "y": y, "radius": radius}
+    return _construct(r, lambda v: Disc(**{"x": 0.0, "y": 0.0, "radius": 0.2, **v}), values, keys)
+
+
+def _obstacle(r: _Reader, kind: str) -> ObstacleSpec:
+    okind = r.choice("kind", ("disc", "box"), "disc")
+    x, y = _coordinate(r, kind, "x"), _coordinate(r, kind, "y")
+    if okind == "disc":
+        is_ball = r.get("ball", bool, False)
+        d = _disc(r, x, y, 0.042 if is_ball else 0.2, is_ball)
+        return ObstacleSpec("disc", d.x, d.y, radius=d.radius, is_ball=is_ball)
+    values = {"x": x, "y": y, "size_x": r.get("size_x", float), "size_y": r.get("size_y", float)}
+    values["yaw"] = _yaw(r)
+    keys = {"x": "x", "y": "y", "size_x": "size_x", "size_y": "size_y", "yaw": "yaw_deg"}
+    base = {"x": 0.0, "y": 0.0, "size_x": 0.2, "size_y": 0.2, "yaw": 0.0}
+    b = _construct(r, lambda v: Box(**{**base, **v}), values, keys)
+    return ObstacleSpec("box", b.x, b.y, size_x=b.size_x, size_y=b.size_y, yaw=b.yaw)
+
+
+def _event(r: _Reader, kind: str, n_obstacles: int, time_limit: float) -> TimedEvent:
+    t = r.get("t", float, within=(0.0, time_limit, "s (the time limit)"))
+    action = r.choice("action", ACTIONS)
+    if action == "retarget":
+        g = _pose(r, kind)
+        return TimedEvent(t, action, g.x, g.y, g.yaw)
+    if action == "add_obstacle":
+        d = _disc(r, _coordinate(r, kind, "x"), _coordinate(r, kind, "y"), 0.2)
+        return TimedEvent(t, action, d.x, d.y, radius=d.radius)
+    idx = r.get("index", int)
+    if not 0 <= idx < n_obstacles:
+        raise r.fail("index", f"no obstacle number {_show(idx)} (there are {n_obstacles})")
+    if action == "remove_obstacle":
+        return TimedEvent(t, action, index=idx)
+    x, y = _coordinate(r, kind, "x"), _coordinate(r, kind, "y")
+    return TimedEvent(t, action, x, y, index=idx)
 
 
 def _gait(r: _Reader) -> GaitParams:
-    """Gait parameters: the paper's, except ``DEFAULT_GAIT_OVERRIDES``."""
-    values: dict[str, float] = dict(DEFAULT_GAIT_OVERRIDES)
-    for f in fields(GaitParams):
-        if f.name == "max_step_turn":
-            if r.has("max_step_turn_deg"):
-                values[f.name] = math.radians(r.get("max_step_turn_deg", float, positive=True))
-        elif r.has(f.name):
-            values[f.name] = r.get(f.name, float, positive=True)
+    """The paper's gait, except ``DEFAULT_GAIT_OVERRIDES``; checked by building ``GaitParams``."""
+    keys = {f.name: f.name for f in fields(GaitParams)}
+    keys["max_step_turn"] = "max_step_turn_deg"
+    values: dict[str, float] = {}
+    for name, key in keys.items():
+        if r.has(key):
+            v = r.get(key, float)
+            values[name] = math.radians(v) if name == "max_step_turn" else v
     r.finish()
+    build = lambda v: GaitParams(**{**DEFAULT_GAIT_OVERRIDES, **v})  # noqa: E731
+    return _construct(r, build, values, keys)
+
+
+def _planner(r: _Reader, kind: str) -> PlannerSettings:
+    """``[planner]``: name, budget, radius, clearance and seed as ``plan_path`` accepts them (the
+    session plans with ``seed + plan number``, from 1); replan thresholds in ``SCENARIO_BOUNDS``."""
+    d = PlannerSettings()
+    types = {"name": str, "time_limit": float, "clearance": float, "robot_radius": float}
+    values = {k: r.get(k, t) for k, t in types.items() if r.has(k)}
+    if r.has("seed"):
+        values["seed"] = r.get("seed", int)
+    for k in ("replan_drift", "replan_heading_deg"):
+        if r.has(k):
+            values[k] = r.get(k, float, within=SCENARIO_BOUNDS[k])
+    r.finish()
+    if values.get("name", d.name) not in PLANNERS:
+        raise r.fail(
+            "name", f"unknown planner {_show(values['name'])}; one of {', '.join(PLANNERS)}"
+        )
+    fld = Field.by_kind(kind)
+
+    def build(v: dict) -> PlannerSettings:
+        s = replace(d, **v)
+        at = (0.0, 0.0, 0.0)
+        try:
+            plan_path(
+                fld, [], at, at, s.name, s.time_limit, s.robot_radius, s.clearance, seed=s.seed + 1
+            )
+        except ValueError as e:
+            if "seed" not in str(e):
+                raise
+            raise type(e)(f"{e} (the session plans with seed + 1, seed + 2, ...)") from None
+        return s
+
+    return _construct(r, build, values, {k: k for k in values})
+
+
+def _toml(text: str, path: str) -> dict:
+    """``tomllib.loads`` whose every failure is ``InvalidScenario`` with a line."""
     try:
-        return GaitParams(**values)
-    except ValueError as e:
-        raise InvalidScenario(r.path, "gait", str(e), _find_line(r, "")) from None
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise InvalidScenario(path, "<syntax>", str(e), _syntax_line(str(e), text)) from None
+    except RecursionError:
+        line, key = _deepest(text)
+        raise InvalidScenario(path, key, "arrays or tables nested too deeply", line) from None
+    except ValueError as e:  # an integer literal beyond Python's 4300-digit conversion limit
+        m = re.search(r"\d{4000,}", text)
+        line = text.count("\n", 0, m.start()) + 1 if m else 1
+        raise InvalidScenario(path, "<syntax>", _short(e), line) from None
 
 
 def parse_scenario(text: str, path: str = "<string>", name: str | None = None) -> Scenario:
     """Parse and validate scenario TOML ``text``; ``path`` is only used in messages."""
-    try:
-        doc = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as e:
-        m = re.search(r"line (\d+)", str(e))
-        raise InvalidScenario(path, "<syntax>", str(e), int(m.group(1)) if m else None) from None
-
+    doc = _toml(text, path)
     top = _Reader(path, text, doc, "", None)
     name = top.get("name", str, name or Path(path).stem)
+    if not NAME_PATTERN.fullmatch(name):
+        problem = "must be 1-64 characters, no '/', '\\\\' or control character, not starting '.'"
+        raise top.fail("name", f"{problem}; got {_show(name)}")
     description = top.get("description", str, "")
     mode = top.choice("mode", MODES, "kinematic")
-    time_limit = top.get("time_limit", float, 120.0, positive=True)
+    time_limit = top.get("time_limit", float, 120.0, within=SCENARIO_BOUNDS["time_limit"])
 
     fr = _Reader(path, text, top.get("field", dict, {}), "field", "field")
     kind = fr.choice("kind", FIELD_KINDS, "robocup3d")
     fr.finish()
 
+    if not top.has("robot"):
+        raise top.fail("robot", "missing required table [robot] (the start pose)")
     rr = _Reader(path, text, top.get("robot", dict), "robot", "robot")
     start = _pose(rr, kind)
     rr.finish()
@@ -284,20 +495,7 @@ def parse_scenario(text: str, path: str = "<string>", name: str | None = None) -
         if not isinstance(o, dict):
             raise top.fail("obstacles", "each obstacle must be a table [[obstacles]]")
         orr = _Reader(path, text, o, f"obstacles[{i}]", "obstacles", i)
-        okind = orr.choice("kind", ("disc", "box"), "disc")
-        x, y = orr.get("x", float), orr.get("y", float)
-        _check_on_field(orr, kind, x, y)
-        is_ball = orr.get("ball", bool, False)
-        if okind == "disc":
-            radius = orr.get("radius", float, 0.042 if is_ball else 0.2, positive=True)
-            if radius > 3.0:
-                raise orr.fail("radius", f"{radius} m is not a robot-sized obstacle (max 3 m)")
-            obstacles.append(ObstacleSpec("disc", x, y, radius=radius, is_ball=is_ball))
-        else:
-            sx = orr.get("size_x", float, positive=True)
-            sy = orr.get("size_y", float, positive=True)
-            yaw = math.radians(orr.get("yaw_deg", float, 0.0))
-            obstacles.append(ObstacleSpec("box", x, y, size_x=sx, size_y=sy, yaw=yaw))
+        obstacles.append(_obstacle(orr, kind))
         orr.finish()
 
     events = []
@@ -305,56 +503,24 @@ def parse_scenario(text: str, path: str = "<string>", name: str | None = None) -
         if not isinstance(ev, dict):
             raise top.fail("events", "each event must be a table [[events]]")
         er = _Reader(path, text, ev, f"events[{i}]", "events", i)
-        t = er.get("t", float, nonneg=True)
-        action = er.choice("action", ACTIONS)
-        if action == "retarget":
-            g = _pose(er, kind)
-            events.append(TimedEvent(t, action, g.x, g.y, g.yaw))
-        elif action in ("move_obstacle", "remove_obstacle"):
-            idx = er.get("index", int)
-            if not 0 <= idx < len(obstacles):
-                raise er.fail("index", f"no obstacle number {idx} (there are {len(obstacles)})")
-            if action == "move_obstacle":
-                x, y = er.get("x", float), er.get("y", float)
-                _check_on_field(er, kind, x, y)
-                events.append(TimedEvent(t, action, x, y, index=idx))
-            else:
-                events.append(TimedEvent(t, action, index=idx))
-        else:
-            x, y = er.get("x", float), er.get("y", float)
-            _check_on_field(er, kind, x, y)
-            radius = er.get("radius", float, 0.2, positive=True)
-            events.append(TimedEvent(t, action, x, y, radius=radius))
+        events.append(_event(er, kind, len(obstacles), time_limit))
         er.finish()
     events.sort(key=lambda e: e.t)
 
     gait = _gait(_Reader(path, text, top.get("gait", dict, {}), "gait", "gait"))
-
     pr = _Reader(path, text, top.get("planner", dict, {}), "planner", "planner")
-    d = PlannerSettings()
-    planner = PlannerSettings(
-        name=pr.get("name", str, d.name),
-        time_limit=pr.get("time_limit", float, d.time_limit, positive=True),
-        clearance=pr.get("clearance", float, d.clearance, nonneg=True),
-        robot_radius=pr.get("robot_radius", float, d.robot_radius, positive=True),
-        replan_drift=pr.get("replan_drift", float, d.replan_drift, positive=True),
-        replan_heading_deg=pr.get("replan_heading_deg", float, d.replan_heading_deg, positive=True),
-        seed=pr.get("seed", int, d.seed),
-    )
-    from planner.ompl_planner import PLANNERS  # late import: planner pulls in OMPL
-
-    if planner.name not in PLANNERS:
-        raise pr.fail("name", f"unknown planner {planner.name!r}; one of {', '.join(PLANNERS)}")
-    if planner.time_limit > 30:
-        raise pr.fail("time_limit", f"{planner.time_limit} s is more than the 30 s allowed")
-    pr.finish()
+    planner = _planner(pr, kind)
 
     sr = _Reader(path, text, top.get("success", dict, {}), "success", "success")
     ds = SuccessCriteria()
     success = SuccessCriteria(
         expect=sr.choice("expect", EXPECTS, ds.expect),
-        position_tol=sr.get("position_tol", float, ds.position_tol, positive=True),
-        heading_tol_deg=sr.get("heading_tol_deg", float, ds.heading_tol_deg, positive=True),
+        position_tol=sr.get(
+            "position_tol", float, ds.position_tol, within=SCENARIO_BOUNDS["position_tol"]
+        ),
+        heading_tol_deg=sr.get(
+            "heading_tol_deg", float, ds.heading_tol_deg, within=SCENARIO_BOUNDS["heading_tol_deg"]
+        ),
         allow_fall=sr.get("allow_fall", bool, ds.allow_fall),
     )
     sr.finish()
@@ -387,9 +553,19 @@ def load_scenario(path_or_name: str | Path) -> Scenario:
         problem = f"no such scenario file (shipped: {known})"
         raise InvalidScenario(str(path_or_name), "<file>", problem)
     try:
-        text = p.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as e:
-        raise InvalidScenario(str(p), "<file>", f"cannot read: {e}") from None
+        data = p.read_bytes()
+    except OSError as e:
+        raise InvalidScenario(str(p), "<file>", f"cannot read: {e.strerror or e}", 1) from None
+    if len(data) > MAX_FILE_BYTES:
+        problem = f"{len(data)} bytes: larger than the {MAX_FILE_BYTES} allowed"
+        raise InvalidScenario(str(p), "<file>", problem, 1)
+    try:
+        text = data.decode("utf-8-sig")
+    except UnicodeDecodeError as e:
+        line = data.count(b"\n", 0, e.start) + 1
+        column = e.start - data.rfind(b"\n", 0, e.start)
+        problem = f"not UTF-8: byte 0x{data[e.start]:02x} at column {column}"
+        raise InvalidScenario(str(p), "<encoding>", problem, line) from None
     return parse_scenario(text, str(p), p.stem)
 
 

@@ -95,7 +95,7 @@ def test_malformed_text_names_key_and_line(text, key, line):
 
 def test_missing_robot_table_is_named():
     text = GOOD.split("[robot]")[0] + "[[goals]]\nx = 1.0\ny = 0.0\n"
-    with pytest.raises(InvalidScenario, match=r"\[robot\] missing required key"):
+    with pytest.raises(InvalidScenario, match=r"bad.toml:1: \[robot\] missing required table"):
         parse_scenario(text, "bad.toml")
 
 
