@@ -2,22 +2,53 @@
 
 Public API: ``Field``, ``Disc``, ``Box``, ``plan_path`` → ``Path`` (``PathStatus``, ``PLANNERS``),
 ``shortest_path`` / ``shortest_path_length`` (exact reference), ``decompose``, ``integrate``,
-``estimate_time``. Only ``sim.gait`` is imported from the rest of the project.
+``estimate_time``. Input ranges and the default planner configuration live in
+``planner.limits`` (``FIELD_LIMITS``, ``OBSTACLE_LIMITS``, ``PLAN_LIMITS``, ``DEFAULT_PLANNER``,
+``DEFAULT_TIME_LIMIT``, …). Only ``sim.gait`` is imported from the rest of the project.
 """
 
 from planner.decompose import decompose, estimate_time, integrate
-from planner.errors import EmptyPath, InvalidObstacle, PlannerError, UnknownPlanner
+from planner.errors import (
+    EmptyPath,
+    InvalidField,
+    InvalidObstacle,
+    InvalidPlanRequest,
+    PlannerError,
+    UnknownPlanner,
+)
 from planner.field import Field
+from planner.limits import (
+    DEFAULT_CLEARANCE,
+    DEFAULT_PLANNER,
+    DEFAULT_ROBOT_RADIUS,
+    DEFAULT_TIME_LIMIT,
+    FIELD_LIMITS,
+    MAX_OBSTACLES,
+    OBSTACLE_LIMITS,
+    PLAN_LIMITS,
+    Bound,
+)
 from planner.obstacles import Box, Disc, Obstacle
 from planner.ompl_planner import PLANNERS, Path, PathStatus, plan_path
 
 __all__ = [
+    "DEFAULT_CLEARANCE",
+    "DEFAULT_PLANNER",
+    "DEFAULT_ROBOT_RADIUS",
+    "DEFAULT_TIME_LIMIT",
+    "FIELD_LIMITS",
+    "MAX_OBSTACLES",
+    "OBSTACLE_LIMITS",
     "PLANNERS",
+    "PLAN_LIMITS",
+    "Bound",
     "Box",
     "Disc",
     "EmptyPath",
     "Field",
+    "InvalidField",
     "InvalidObstacle",
+    "InvalidPlanRequest",
     "Obstacle",
     "Path",
     "PathStatus",

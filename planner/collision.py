@@ -27,8 +27,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from planner.errors import InvalidPlanRequest
 from planner.field import Field
-from planner.obstacles import Box, Disc
+from planner.limits import PLAN_LIMITS
+from planner.obstacles import Box, Disc, obstacle_tuple
 
 _CELL = 0.5
 
@@ -101,12 +103,20 @@ class Scene:
         include_fixed: bool = True,
     ) -> Scene:
         """Grow ``obstacles`` (plus the field's goal posts and nets if ``include_fixed``) by
-        ``robot_radius + clearance`` [m]. Raises ``ValueError`` for a bad radius or clearance."""
-        for name, v in (("robot_radius", robot_radius), ("clearance", clearance)):
-            if not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0.0:
-                raise ValueError(f"{name} must be finite and >= 0, got {v!r}")
-        margin = float(robot_radius) + float(clearance)
-        obs = list(obstacles)
+        ``robot_radius + clearance`` [m]. Raises ``InvalidPlanRequest`` for a field that is not a
+        ``Field``, a radius or clearance outside ``PLAN_LIMITS`` or a bad obstacle list, and
+        ``InvalidObstacle`` for a bad obstacle (``planner.limits``)."""
+        if not isinstance(fld, Field):
+            raise InvalidPlanRequest(f"field must be a planner Field, got {type(fld).__name__}")
+        fld.validate()
+        robot_radius = PLAN_LIMITS["robot_radius"].check(
+            "robot_radius", robot_radius, InvalidPlanRequest
+        )
+        clearance = PLAN_LIMITS["clearance"].check("clearance", clearance, InvalidPlanRequest)
+        if not isinstance(avoid_ball, bool):
+            raise InvalidPlanRequest(f"avoid_ball must be True or False, got {avoid_ball!r}")
+        margin = robot_radius + clearance
+        obs = list(obstacle_tuple(obstacles))
         if include_fixed:
             obs += list(fld.fixed_obstacles())
         discs, boxes = [], []
@@ -115,7 +125,7 @@ class Scene:
                 if o.is_ball and not avoid_ball:
                     continue
                 discs.append((o.x, o.y, o.radius + margin))
-            elif isinstance(o, Box):
+            else:
                 boxes.append(
                     (
                         o.x,
@@ -127,8 +137,6 @@ class Scene:
                         margin,
                     )
                 )
-            else:
-                raise ValueError(f"obstacle must be a Disc or a Box, got {o!r}")
         sc = cls(
             field=fld,
             robot_radius=float(robot_radius),
@@ -149,16 +157,19 @@ class Scene:
             ex = abs(c) * hx + abs(s) * hy + r
             ey = abs(s) * hx + abs(c) * hy + r
             self._box_t.append((cx, cy, c, s, hx, hy, r, r * r, ex, ey))
-        x0, _, y0, _ = self.bounds
+        x0, x1, y0, y1 = self.bounds
         grid: dict[tuple[int, int], tuple[list, list]] = {}
+        # Only cells of the planning area are ever looked up (point_free rejects the rest first),
+        # so an obstacle's cell range is clipped to them.
+        ni, nj = math.floor((x1 - x0) / _CELL), math.floor((y1 - y0) / _CELL)
 
         def cells(cx: float, cy: float, ex: float, ey: float):
-            for i in range(
-                math.floor((cx - ex - x0) / _CELL), math.floor((cx + ex - x0) / _CELL) + 1
-            ):
-                for j in range(
-                    math.floor((cy - ey - y0) / _CELL), math.floor((cy + ey - y0) / _CELL) + 1
-                ):
+            i0 = max(0, math.floor((cx - ex - x0) / _CELL))
+            i1 = min(ni, math.floor((cx + ex - x0) / _CELL))
+            j0 = max(0, math.floor((cy - ey - y0) / _CELL))
+            j1 = min(nj, math.floor((cy + ey - y0) / _CELL))
+            for i in range(i0, i1 + 1):
+                for j in range(j0, j1 + 1):
                     yield grid.setdefault((i, j), ([], []))
 
         for d in self._disc_t:

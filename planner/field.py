@@ -18,11 +18,12 @@ goal from the side. A goal's mouth stays open.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
+from planner.errors import InvalidField
+from planner.limits import FIELD_LIMITS
 from planner.obstacles import Box, Disc
 
 KINDS = ("robocup3d", "spl")
@@ -30,7 +31,10 @@ KINDS = ("robocup3d", "spl")
 
 @dataclass(frozen=True)
 class Field:
-    """Field dimensions [m]. Build with ``Field.robocup3d()`` or ``Field.spl()``."""
+    """Field dimensions [m]. Build with ``Field.robocup3d()`` or ``Field.spl()``.
+
+    Every dimension must be a number inside ``planner.limits.FIELD_LIMITS``; otherwise
+    ``InvalidField`` (a ``ValueError``) names it and its range."""
 
     kind: str
     length: float
@@ -47,25 +51,14 @@ class Field:
     goal_area_width: float = 0.0
 
     def __post_init__(self) -> None:
-        if self.kind not in KINDS:
-            raise ValueError(f"Field.kind must be one of {KINDS}, got {self.kind!r}")
-        for name in (
-            "length",
-            "width",
-            "goal_width",
-            "goal_depth",
-            "goal_height",
-            "penalty_depth",
-            "penalty_width",
-            "centre_circle_radius",
-            "border",
-            "post_radius",
-            "goal_area_depth",
-            "goal_area_width",
-        ):
-            v = getattr(self, name)
-            if not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0.0:
-                raise ValueError(f"Field.{name} must be finite and >= 0, got {v!r}")
+        self.validate()
+
+    def validate(self) -> None:
+        """Re-check every field (a frozen dataclass can still be forged with object.__setattr__)."""
+        if not isinstance(self.kind, str) or self.kind not in KINDS:
+            raise InvalidField(f"Field.kind must be one of {KINDS}, got {self.kind!r}")
+        for name, bound in FIELD_LIMITS.items():
+            bound.check(f"Field.{name}", getattr(self, name), InvalidField)
 
     @classmethod
     def robocup3d(cls) -> Field:
@@ -103,12 +96,12 @@ class Field:
 
     @classmethod
     def by_kind(cls, kind: str) -> Field:
-        """``Field.robocup3d()`` or ``Field.spl()`` by ``kind`` name; ``ValueError`` otherwise."""
+        """``Field.robocup3d()`` or ``Field.spl()`` by ``kind`` name; ``InvalidField`` otherwise."""
         if kind == "robocup3d":
             return cls.robocup3d()
         if kind == "spl":
             return cls.spl()
-        raise ValueError(f"unknown field kind {kind!r}; expected one of {KINDS}")
+        raise InvalidField(f"unknown field kind {kind!r}; expected one of {KINDS}")
 
     # -- planning area -------------------------------------------------------------------------
     def bounds(self, margin: float = 0.0) -> tuple[float, float, float, float]:

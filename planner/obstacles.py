@@ -9,20 +9,20 @@ a disc of radius ``radius + margin``; an inflated box is a rounded rectangle, i.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from collections.abc import Iterable
+from dataclasses import dataclass, fields
 
-from planner.errors import InvalidObstacle
+from planner.errors import InvalidObstacle, InvalidPlanRequest
+from planner.limits import MAX_OBSTACLES, OBSTACLE_LIMITS
 
 
-def _num(owner: str, name: str, value: float, positive: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise InvalidObstacle(f"{owner}.{name} must be a number, got {value!r}")
-    v = float(value)
-    if not math.isfinite(v):
-        raise InvalidObstacle(f"{owner}.{name} must be finite, got {value!r}")
-    if positive and v <= 0.0:
-        raise InvalidObstacle(f"{owner}.{name} must be > 0, got {value!r}")
-    return v
+def _check_fields(obj: Disc | Box) -> None:
+    """Every numeric field of ``obj`` inside ``OBSTACLE_LIMITS`` (``InvalidObstacle`` otherwise)."""
+    owner = type(obj).__name__
+    for f in fields(obj):
+        bound = OBSTACLE_LIMITS.get(f.name)
+        if bound is not None:
+            bound.check(f"{owner}.{f.name}", getattr(obj, f.name), InvalidObstacle)
 
 
 @dataclass(frozen=True)
@@ -38,9 +38,13 @@ class Disc:
     is_ball: bool = False
 
     def __post_init__(self) -> None:
-        _num("Disc", "x", self.x)
-        _num("Disc", "y", self.y)
-        _num("Disc", "radius", self.radius, positive=True)
+        self.validate()
+
+    def validate(self) -> None:
+        """Re-check every field (a frozen dataclass can still be forged with object.__setattr__)."""
+        _check_fields(self)
+        if not isinstance(self.is_ball, bool):
+            raise InvalidObstacle(f"Disc.is_ball must be True or False, got {self.is_ball!r}")
 
     def __repr__(self) -> str:
         ball = " ball" if self.is_ball else ""
@@ -58,11 +62,11 @@ class Box:
     yaw: float = 0.0
 
     def __post_init__(self) -> None:
-        _num("Box", "x", self.x)
-        _num("Box", "y", self.y)
-        _num("Box", "size_x", self.size_x, positive=True)
-        _num("Box", "size_y", self.size_y, positive=True)
-        _num("Box", "yaw", self.yaw)
+        self.validate()
+
+    def validate(self) -> None:
+        """Re-check every field (a frozen dataclass can still be forged with object.__setattr__)."""
+        _check_fields(self)
 
     def corners(self) -> list[tuple[float, float]]:
         """The four corners [m] in the field frame, anticlockwise from (+x, +y) in the box frame."""
@@ -81,3 +85,25 @@ class Box:
 
 
 Obstacle = Disc | Box
+
+
+def obstacle_tuple(obstacles: Iterable[Obstacle]) -> tuple[Obstacle, ...]:
+    """``obstacles`` as a tuple, checked: an iterable (not a string) of at most
+    ``MAX_OBSTACLES`` ``Disc``/``Box`` values. Raises ``InvalidPlanRequest`` for the container,
+    ``InvalidObstacle`` for an element. Re-checks each element's fields, so a value forged past
+    the constructor (``object.__setattr__``) is caught too."""
+    if isinstance(obstacles, (str, bytes)) or not isinstance(obstacles, Iterable):
+        raise InvalidPlanRequest(
+            f"obstacles must be a sequence of Disc/Box, got {type(obstacles).__name__}"
+        )
+    out: list[Obstacle] = []
+    for o in obstacles:
+        if len(out) == MAX_OBSTACLES:
+            raise InvalidPlanRequest(
+                f"obstacles: more than the {MAX_OBSTACLES} allowed in one query"
+            )
+        if not isinstance(o, (Disc, Box)):
+            raise InvalidObstacle(f"obstacle must be a Disc or a Box, got {type(o).__name__}")
+        o.validate()
+        out.append(o)
+    return tuple(out)

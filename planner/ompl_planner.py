@@ -30,7 +30,8 @@ RRTConnect runs once and stops at its first solution.
 
 Budget: the runs share ``(1 − FINISH_SHARE) × time_limit``; a run solves for ``SOLVE_SHARE`` (90 %)
 of its slot and simplifies in the rest; the final tightening uses the remaining ``FINISH_SHARE``.
-RRT* and InformedRRT* use a 1 m extension range (``TREE_RANGE``).
+RRT* and InformedRRT* use a 1 m extension range (``TREE_RANGE``). An
+iteration-bounded call stops after ``ITERATION_TIME_CAP`` (60 s, the largest budget) in all.
 
 Time to first solution: each run solves in two phases. Phase 1 sets the objective's cost threshold
 to infinity, so any solution satisfies it and every planner returns at its first solution (or at
@@ -66,8 +67,16 @@ from enum import StrEnum
 import numpy as np
 
 from planner.collision import Scene
-from planner.errors import UnknownPlanner
+from planner.errors import InvalidPlanRequest, UnknownPlanner
 from planner.field import Field
+from planner.limits import (
+    DEFAULT_CLEARANCE,
+    DEFAULT_PLANNER,
+    DEFAULT_ROBOT_RADIUS,
+    DEFAULT_TIME_LIMIT,
+    PLAN_LIMITS,
+    parse_pose,
+)
 from planner.obstacles import Box, Disc
 
 #: Planner names accepted by ``plan_path``.
@@ -85,8 +94,8 @@ TREE_RANGE = 1.0
 SIMPLIFY_SHARE = 0.05
 #: Condition checks granted to the simplifier in iteration-bounded (reproducible) mode.
 SIMPLIFY_CHECKS = 400
-#: Hard cap [s] on an iteration-bounded solve (per run).
-ITERATION_TIME_CAP = 60.0
+#: Hard cap [s] on an iteration-bounded call (all runs together): the largest budget allowed.
+ITERATION_TIME_CAP = PLAN_LIMITS["time_limit"].hi
 #: Independent runs (restarts) per query; the budget is split evenly between them and the
 #: shortest tightened solution is returned (module docstring, "Restarts").
 RESTARTS: dict[str, int] = {"RRT*": 8, "InformedRRT*": 8, "BIT*": 8, "PRM*": 8}
@@ -138,19 +147,6 @@ class Path:
             f"len={self.length:.3f}m first={1e3 * self.time_to_first_solution:.1f}ms "
             f"total={1e3 * self.total_time:.1f}ms seed={self.seed} {self.message!r})"
         )
-
-
-def _parse_pose(name: str, pose: Sequence[float]) -> tuple[float, float, float] | None:
-    """(x, y, yaw) from a 2- or 3-sequence; None when a value is not a finite number."""
-    try:
-        vals = [float(v) for v in pose]
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name} must be a sequence of 2 or 3 numbers, got {pose!r}") from exc
-    if len(vals) not in (2, 3):
-        raise ValueError(f"{name} must have 2 or 3 values (x, y[, yaw]), got {len(vals)}")
-    if not all(math.isfinite(v) for v in vals):
-        return None
-    return (vals[0], vals[1], vals[2] if len(vals) == 3 else 0.0)
 
 
 def _check_pose(scene: Scene, name: str, pose: tuple[float, float, float] | None) -> str | None:
@@ -230,10 +226,10 @@ def plan_path(
     obstacles: Sequence[Disc | Box],
     start: Sequence[float],
     goal: Sequence[float],
-    planner: str = "RRTConnect",
-    time_limit: float = 0.5,
-    robot_radius: float = 0.2,
-    clearance: float = 0.05,
+    planner: str = DEFAULT_PLANNER,
+    time_limit: float = DEFAULT_TIME_LIMIT,
+    robot_radius: float = DEFAULT_ROBOT_RADIUS,
+    clearance: float = DEFAULT_CLEARANCE,
     seed: int | None = None,
     max_iterations: int | None = None,
     avoid_ball: bool = True,
@@ -243,28 +239,31 @@ def plan_path(
     ``start``/``goal`` are (x, y) or (x, y, yaw) in the field frame [m, rad]. ``obstacles`` are
     grown by ``robot_radius + clearance`` [m]; the field's goal posts and nets are added. A NaN,
     off-field or in-obstacle start/goal returns status ``invalid_start``/``invalid_goal`` with a
-    message; an unknown planner name raises ``UnknownPlanner`` (a ``ValueError``); a bad budget,
-    radius, clearance or iteration count raises ``ValueError``. ``time_limit`` [s] bounds all
-    runs' solves and simplification plus the final tightening (module docstring, "Budget");
-    ``max_iterations`` bounds each run's solve by planner iterations instead, and every run is
-    made (with ``seed`` this makes the result reproducible, see "Seeding").
+    message. Arguments of the wrong type or outside ``planner.limits.PLAN_LIMITS`` raise before
+    any planning, all as ``ValueError`` subclasses naming the value and its range: an unknown
+    planner name ``UnknownPlanner``; a bad field, obstacle list, pose, budget, radius,
+    clearance, seed or iteration count ``InvalidPlanRequest``; a bad obstacle
+    ``InvalidObstacle``. ``time_limit`` [s] bounds all runs' solves and simplification plus the
+    final tightening (module docstring, "Budget"); ``max_iterations`` bounds each run's solve by
+    planner iterations instead, and every run is made (with ``seed`` this makes the result
+    reproducible, see "Seeding"); iteration-bounded calls still stop after
+    ``PLAN_LIMITS["time_limit"].hi`` seconds in all.
     """
     t0 = time.perf_counter()
-    if planner not in PLANNERS:
+    if not isinstance(planner, str) or planner not in PLANNERS:
         raise UnknownPlanner(f"unknown planner {planner!r}; choose one of {', '.join(PLANNERS)}")
-    if not isinstance(time_limit, (int, float)) or not math.isfinite(time_limit) or time_limit <= 0:
-        raise ValueError(f"time_limit must be a finite number > 0 s, got {time_limit!r}")
-    if max_iterations is not None and (
-        isinstance(max_iterations, bool)
-        or not isinstance(max_iterations, int)
-        or max_iterations < 1
-    ):
-        raise ValueError(f"max_iterations must be a positive int or None, got {max_iterations!r}")
-    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or seed < 1):
-        raise ValueError(f"seed must be a positive int or None, got {seed!r}")
+    budget = PLAN_LIMITS["time_limit"].check("time_limit", time_limit, InvalidPlanRequest)
+    if max_iterations is not None:
+        max_iterations = int(
+            PLAN_LIMITS["max_iterations"].check(
+                "max_iterations", max_iterations, InvalidPlanRequest
+            )
+        )
+    if seed is not None:
+        seed = int(PLAN_LIMITS["seed"].check("seed", seed, InvalidPlanRequest))
+    s = parse_pose("start", start)
+    g = parse_pose("goal", goal)
     scene = Scene.build(field, obstacles, robot_radius, clearance, avoid_ball=avoid_ball)
-    s = _parse_pose("start", start)
-    g = _parse_pose("goal", goal)
     used_seed = seed if seed is not None else secrets.randbelow(2**31 - 2) + 1
     msg = _check_pose(scene, "start", s)
     if msg:
@@ -277,7 +276,7 @@ def plan_path(
         wp = with_yaws(np.array([s[:2], g[:2]]), s[2], g[2])
         dt = time.perf_counter() - t0
         return Path(wp, PathStatus.EXACT, 0.0, dt, dt, planner, used_seed, "already at the goal")
-    return _solve(scene, s, g, planner, float(time_limit), used_seed, max_iterations, t0)
+    return _solve(scene, s, g, planner, budget, used_seed, max_iterations, t0)
 
 
 def _solve(
@@ -339,9 +338,10 @@ def _solve(
     results: list[str] = []
     candidates: list[tuple[float, np.ndarray]] = []  # (length, xy) of exact solutions
     approx: tuple[float, np.ndarray] | None = None  # (distance to goal, xy)
+    hard_end = t0 + ITERATION_TIME_CAP
     for run in range(n_runs):
         now = time.perf_counter()
-        if run > 0 and now >= end_runs and max_iterations is None:
+        if run > 0 and now >= (end_runs if max_iterations is None else hard_end):
             break
         slot = max(end_runs - now, 1e-4) / (n_runs - run)
         pl = _make_planner(name, si)
@@ -349,7 +349,7 @@ def _solve(
             pl.setRange(TREE_RANGE)
         ss.setPlanner(pl)
         ss.getProblemDefinition().clearSolutionPaths()
-        found = _run_once(ss, objective, name, slot, max_iterations, count, ob)
+        found = _run_once(ss, objective, name, slot, max_iterations, count, hard_end, ob)
         results.append(found.status)
         if run == 0:
             t_first = found.t_first
@@ -443,9 +443,10 @@ class _Run:
     t_first: float
 
 
-def _run_once(ss, objective, name: str, slot: float, max_iterations, count, ob) -> _Run:  # noqa: ANN001
+def _run_once(ss, objective, name: str, slot: float, max_iterations, count, hard_end, ob) -> _Run:  # noqa: ANN001
     """One solve of the planner set on ``ss`` within ``slot`` [s] (``SOLVE_SHARE`` of it for
-    optimising planners), in the two phases of the module docstring; ``count`` accumulates
+    optimising planners), or of ``max_iterations`` iterations but not past ``hard_end``
+    (``perf_counter`` time), in the two phases of the module docstring; ``count`` accumulates
     termination-condition checks."""
     t_start = time.perf_counter()
     deadline = t_start + slot * (SOLVE_SHARE if name in OPTIMIZING else 1.0)
@@ -456,12 +457,11 @@ def _run_once(ss, objective, name: str, slot: float, max_iterations, count, ob) 
             return time.perf_counter() >= deadline
 
     else:
-        cap = t_start + ITERATION_TIME_CAP
         limit = count[0] + max_iterations
 
         def stop() -> bool:
             count[0] += 1
-            return count[0] > limit or time.perf_counter() >= cap
+            return count[0] > limit or time.perf_counter() >= hard_end
 
     def solve() -> object:
         if name in THREADED:

@@ -35,6 +35,7 @@ import numpy as np
 
 from planner.collision import Scene
 from planner.field import Field
+from planner.limits import DEFAULT_CLEARANCE, DEFAULT_ROBOT_RADIUS, parse_pose
 from planner.obstacles import Box, Disc
 
 SEGMENT_TOL = 1e-7
@@ -114,20 +115,21 @@ def shortest_path(
     obstacles: Sequence[Disc | Box],
     start: Sequence[float],
     goal: Sequence[float],
-    robot_radius: float = 0.2,
-    clearance: float = 0.05,
+    robot_radius: float = DEFAULT_ROBOT_RADIUS,
+    clearance: float = DEFAULT_CLEARANCE,
     avoid_ball: bool = True,
 ) -> ReferencePath:
     """Exact shortest collision-free path of the robot centre from ``start`` to ``goal`` (x, y
-    [m]; a yaw is ignored) under the same obstacle model as ``plan_path`` (module docstring)."""
+    [m]; a yaw is ignored) under the same obstacle model and input checks as ``plan_path``
+    (module docstring; ``planner.limits``)."""
+    start_pose, goal_pose = parse_pose("start", start), parse_pose("goal", goal)
     scene = Scene.build(field, obstacles, robot_radius, clearance, avoid_ball=avoid_ball)
-    s = np.array([float(start[0]), float(start[1])])
-    g = np.array([float(goal[0]), float(goal[1])])
     empty = np.zeros((0, 2))
-    if not (np.isfinite(s).all() and scene.point_free(*s)):
+    if start_pose is None or not scene.point_free(*start_pose[:2]):
         return ReferencePath(math.inf, empty, "invalid_start")
-    if not (np.isfinite(g).all() and scene.point_free(*g)):
+    if goal_pose is None or not scene.point_free(*goal_pose[:2]):
         return ReferencePath(math.inf, empty, "invalid_goal")
+    s, g = np.array(start_pose[:2]), np.array(goal_pose[:2])
     if scene.segment_free(s[0], s[1], g[0], g[1]):
         return ReferencePath(float(np.hypot(*(g - s))), np.array([s, g]), "exact")
     circ = _circles(scene)
@@ -265,8 +267,8 @@ def shortest_path_length(
     obstacles: Sequence[Disc | Box],
     start: Sequence[float],
     goal: Sequence[float],
-    robot_radius: float = 0.2,
-    clearance: float = 0.05,
+    robot_radius: float = DEFAULT_ROBOT_RADIUS,
+    clearance: float = DEFAULT_CLEARANCE,
     avoid_ball: bool = True,
 ) -> float:
     """Length [m] of ``shortest_path`` (inf when there is none or start/goal are invalid)."""

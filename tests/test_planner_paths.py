@@ -123,7 +123,9 @@ def test_bad_arguments_raise_value_error() -> None:
             plan_path(fld, [], (0, 0), (1, 1), **kw)
     with pytest.raises(ValueError, match="2 or 3 values"):
         plan_path(fld, [], (0, 0, 0, 0), (1, 1))
-    with pytest.raises(ValueError, match="radius must be > 0"):
+    with pytest.raises(
+        ValueError, match=r"Disc.radius = 0 is outside its allowed range \(0, 3\] m"
+    ):
         Disc(0.0, 0.0, 0.0)
 
 
