@@ -114,7 +114,9 @@ PLAN_LIMITS: dict[str, Bound] = {
 #: Most obstacles one query may hold (the field's goal posts and nets not counted).
 MAX_OBSTACLES = 256
 
-#: The planner that scenarios and the UI use unless told otherwise, and its budget [s].
+#: The planner that scenarios and the UI use unless told otherwise, and its budget [s]. RRTConnect
+#: with restarts and exact string pulling stays within 1.05 × the exact shortest path on the
+#: shipped scenarios in a few milliseconds (``planner.ompl_planner``, "Restarts").
 DEFAULT_PLANNER = "RRTConnect"
 DEFAULT_TIME_LIMIT = 0.2
 #: Robot disc radius [m] (a NAO's footprint) and extra clearance [m] beyond it.

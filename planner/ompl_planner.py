@@ -26,11 +26,16 @@ passes); a single 0.45 s run commits to one class (measured worst ratios over 20
 several classes (worst 1.016, 1.005, 1.020, 1.019). The runs' simplified lengths rank the
 classes; the ``TIGHTEN_CANDIDATES`` shortest are tightened and the shortest taut one is kept.
 (OMPL's ``PathHybridization`` would combine runs segment-wise but is not in these bindings.)
-RRTConnect runs once and stops at its first solution.
+RRTConnect (the default, ``planner.limits.DEFAULT_PLANNER``) runs ``RESTARTS`` times too, each run
+stopping at its first solution: one run alone was 1.10 × the exact shortest path on one of 20
+seeded 22-robot fields and up to 1.43 × on 20 random legs among 12 robots (its first solution
+commits to whichever class it grew into); 4 runs with the 1 m range, tightened, gave ≤ 1.005 and
+≤ 1.012 (≤ 1.013 over 200 such legs) in 1–25 ms. Any planner stops restarting once a run has
+found the straight segment (nothing is shorter).
 
 Budget: the runs share ``(1 − FINISH_SHARE) × time_limit``; a run solves for ``SOLVE_SHARE`` (90 %)
 of its slot and simplifies in the rest; the final tightening uses the remaining ``FINISH_SHARE``.
-RRT* and InformedRRT* use a 1 m extension range (``TREE_RANGE``). An
+RRTConnect, RRT* and InformedRRT* use a 1 m extension range (``TREE_RANGE``). An
 iteration-bounded call stops after ``ITERATION_TIME_CAP`` (60 s, the largest budget) in all.
 
 Time to first solution: each run solves in two phases. Phase 1 sets the objective's cost threshold
@@ -86,9 +91,11 @@ OPTIMIZING: frozenset[str] = frozenset({"RRT*", "InformedRRT*", "BIT*", "PRM*"})
 THREADED: frozenset[str] = frozenset({"PRM*"})
 #: Share of ``time_limit`` that optimising planners spend solving (the rest simplifies).
 SOLVE_SHARE = 0.9
-#: Extension range [m] of RRT*/InformedRRT*. OMPL's default (0.2 × extent ≈ 7 m here) left
-#: them in poor homotopy classes after 0.5 s on the shipped fields (worst ratio 1.09); 1 m gave
-#: ≤ 1.03 for both (measured over 8 seeded 22-robot fields).
+#: Extension range [m] of the ``RANGED`` planners. OMPL's default (0.2 × extent ≈ 7 m here) left
+#: RRT*/InformedRRT* in poor homotopy classes after 0.5 s on the shipped fields (worst ratio
+#: 1.09); 1 m gave ≤ 1.03 for both (measured over 8 seeded 22-robot fields). For RRTConnect's
+#: first solutions 1 m beat 0.5, 2 and 4 m (worst of 4 tightened runs over 80 random legs: 1.012,
+#: 1.035, 1.013, 1.058).
 TREE_RANGE = 1.0
 #: Largest share of ``time_limit`` given to OMPL's path simplifier.
 SIMPLIFY_SHARE = 0.05
@@ -98,7 +105,9 @@ SIMPLIFY_CHECKS = 400
 ITERATION_TIME_CAP = PLAN_LIMITS["time_limit"].hi
 #: Independent runs (restarts) per query; the budget is split evenly between them and the
 #: shortest tightened solution is returned (module docstring, "Restarts").
-RESTARTS: dict[str, int] = {"RRT*": 8, "InformedRRT*": 8, "BIT*": 8, "PRM*": 8}
+RESTARTS: dict[str, int] = {"RRTConnect": 4, "RRT*": 8, "InformedRRT*": 8, "BIT*": 8, "PRM*": 8}
+#: Planners whose extension range is set to ``TREE_RANGE``.
+RANGED: frozenset[str] = frozenset({"RRTConnect", "RRT*", "InformedRRT*"})
 #: Share of ``time_limit`` kept after the runs for tightening the best candidates.
 FINISH_SHARE = 0.06
 #: Number of shortest simplified candidates that are pulled taut.
@@ -339,13 +348,16 @@ def _solve(
     candidates: list[tuple[float, np.ndarray]] = []  # (length, xy) of exact solutions
     approx: tuple[float, np.ndarray] | None = None  # (distance to goal, xy)
     hard_end = t0 + ITERATION_TIME_CAP
+    straight = math.hypot(g[0] - s[0], g[1] - s[1])
     for run in range(n_runs):
         now = time.perf_counter()
         if run > 0 and now >= (end_runs if max_iterations is None else hard_end):
             break
+        if candidates and candidates[0][0] <= straight + 1e-9:
+            break  # the straight segment is free: no run can do better
         slot = max(end_runs - now, 1e-4) / (n_runs - run)
         pl = _make_planner(name, si)
-        if name in ("RRT*", "InformedRRT*"):
+        if name in RANGED:
             pl.setRange(TREE_RANGE)
         ss.setPlanner(pl)
         ss.getProblemDefinition().clearSolutionPaths()
@@ -378,12 +390,11 @@ def _solve(
         xy = _dedupe(xy)
         if exact:
             candidates.append((float(np.hypot(*np.diff(xy, axis=0).T).sum()), xy))
+            candidates.sort(key=lambda c: c[0])
         else:
             gap = math.hypot(xy[-1, 0] - g[0], xy[-1, 1] - g[1])
             if approx is None or gap < approx[0]:
                 approx = (gap, xy)
-        if name not in OPTIMIZING:
-            break
     iterations = count[0]
     if not candidates and approx is None:
         return Path(
@@ -400,7 +411,6 @@ def _solve(
     exact = bool(candidates)
     if exact:
         # Pull the shortest few taut: the simplified lengths rank the homotopy classes well.
-        candidates.sort(key=lambda c: c[0])
         best = None
         for _, cand in candidates[:TIGHTEN_CANDIDATES]:
             taut = _dedupe(tighten(cand, scene))
