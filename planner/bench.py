@@ -106,9 +106,10 @@ def run_bench(budgets: tuple[float, ...] = (0.05, 0.1, 0.5), repeats: int = 3) -
 def optimality_table(n_fields: int = 20, budget: float = 0.5) -> dict[str, np.ndarray]:
     """The issue's acceptance check as a table: length / exact reference of each asymptotically
     optimal planner on ``robot_field(0 .. n_fields − 1)`` with a ``budget`` [s] wall-clock limit
-    (seed = field + 1, as in tests/test_planner_optimality.py): min, median, p90, max and the
-    share of fields ≤ 1.05 (goal: all, max ≤ 1.03 for margin). Returns the ratios per planner.
-    About ``4 × n_fields × budget`` s."""
+    (seed = field + 1, as in tests/test_planner_optimality.py), and of the default planner at
+    its default budget: min, median, p90, max and the share of fields ≤ 1.05 (goal: all, max ≤
+    1.03 for margin). Returns the ratios per row label. About ``4 × n_fields × budget`` s."""
+    from planner.limits import DEFAULT_PLANNER, DEFAULT_TIME_LIMIT
     from planner.ompl_planner import OPTIMIZING, PLANNERS, plan_path
     from planner.reference import shortest_path_length
 
@@ -116,20 +117,22 @@ def optimality_table(n_fields: int = 20, budget: float = 0.5) -> dict[str, np.nd
     refs = [shortest_path_length(f, o, s, g) for f, o, s, g in fields]
     print(f"\noptimality: {n_fields} robot fields, {budget:g} s budget; ratio = length / reference")
     print(
-        f"{'planner':<13} {'min':>7} {'median':>7} {'p90':>7} {'max':>7} {'<=1.05':>7} "
+        f"{'planner':<14} {'min':>7} {'median':>7} {'p90':>7} {'max':>7} {'<=1.05':>7} "
         f"{'worst':>5} {'total max':>9}"
     )
     out: dict[str, np.ndarray] = {}
-    for name in (p for p in PLANNERS if p in OPTIMIZING):
+    rows = [(p, budget, p) for p in PLANNERS if p in OPTIMIZING]
+    rows.append((DEFAULT_PLANNER, DEFAULT_TIME_LIMIT, f"{DEFAULT_PLANNER}@{DEFAULT_TIME_LIMIT:g}"))
+    for name, b, label in rows:
         ratios, totals = [], []
         for k, ((f, o, s, g), ref) in enumerate(zip(fields, refs, strict=True)):
-            p = plan_path(f, o, s, g, planner=name, time_limit=budget, seed=k + 1)
+            p = plan_path(f, o, s, g, planner=name, time_limit=b, seed=k + 1)
             ratios.append(p.length / ref if p.ok else math.inf)
             totals.append(p.total_time)
         r = np.array(ratios)
-        out[name] = r
+        out[label] = r
         print(
-            f"{name:<13} {r.min():7.4f} {np.median(r):7.4f} {np.quantile(r, 0.9):7.4f} "
+            f"{label:<14} {r.min():7.4f} {np.median(r):7.4f} {np.quantile(r, 0.9):7.4f} "
             f"{r.max():7.4f} {np.mean(r <= 1.05):7.0%} {int(np.argmax(r)):>5} "
             f"{1e3 * max(totals):7.1f}ms"
         )
