@@ -62,7 +62,7 @@ def across(p, yaw):
 @settings(max_examples=40, deadline=None)
 @given(requests)
 def test_random_requests_end_where_integrated(seq):
-    e = WalkEngine(P)
+    e = WalkEngine(P, direct=False)  # the paper's re-entrance rules (LIP_MATH §5)
     samples, segs = [], []
     issued = []  # (id, sample just before issue)
 

@@ -13,8 +13,8 @@ from tests.gait_helpers import ang_err, check_continuity, check_samples, check_s
 P = GaitParams()
 
 
-def issue_mid_walk(first, t_issue, second):
-    e = WalkEngine(P)
+def issue_mid_walk(first, t_issue, second, direct=True):
+    e = WalkEngine(P, direct=direct)
     e.request(first)
     s1, g1 = run_collect(e, until=t_issue)
     com_x = s1[-1].com[0]
@@ -63,7 +63,8 @@ def test_sideways_reversal_steps_on_the_spot():
 
 
 def test_translation_to_rotation_goes_through_halt():
-    e, rec, _, segs = issue_mid_walk(Translate(1.0), 1.01, Rotate(math.radians(40.0)))
+    # the paper's rule (direct connections off): T -> R halts first
+    e, rec, _, segs = issue_mid_walk(Translate(1.0), 1.01, Rotate(math.radians(40.0)), direct=False)
     assert rec.via_halt and rec.status == "finished"
     assert rec.delay <= P.step_time + 1e-9  # the halt starts at the next boundary
     stands = [s for s in segs if s.phase == "end-shift"]
@@ -77,7 +78,7 @@ def test_translation_to_rotation_goes_through_halt():
 
 
 def test_rotation_to_translation_halts_at_parallel_feet():
-    e, rec, _, segs = issue_mid_walk(Rotate(math.pi), 1.51, Translate(0.3))
+    e, rec, _, segs = issue_mid_walk(Rotate(math.pi), 1.51, Translate(0.3), direct=False)
     assert rec.via_halt
     assert rec.delay <= 2 * P.turn_step_time + 1e-9  # finish the follower primitive first
     ref = rec.ref_pose

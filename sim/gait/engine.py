@@ -20,12 +20,14 @@ import numpy as np
 
 from sim.gait.errors import GaitError, InfeasibleStep
 from sim.gait.footsteps import EPS
-from sim.gait.frames import Frame
+from sim.gait.frames import Frame, compose
 from sim.gait.params import GaitParams
 from sim.gait.requests import (
     MAX_ANGLE,
     MAX_CENTER_X,
     MAX_DISTANCE,
+    MAX_TURN,
+    SPEED_RANGE,
     STEP_TIME_RANGE,
     Rotate,
     Stop,
@@ -34,6 +36,7 @@ from sim.gait.requests import (
 )
 from sim.gait.rotation import RotationPattern, plan_turn
 from sim.gait.segments import Segment
+from sim.gait.stepping import IDENTITY, Leg, StepPattern, rotate_target
 from sim.gait.translation import TranslationPattern
 from sim.gait.types import Footstep, GaitSample
 
@@ -71,9 +74,7 @@ class RequestRecord:
         return None if self.t_started is None else self.t_started - self.t_issued
 
 
-def _compose(ref: Pose, dx: float, dy: float, dyaw: float) -> Pose:
-    c, s = math.cos(ref[2]), math.sin(ref[2])
-    return (ref[0] + c * dx - s * dy, ref[1] + s * dx + c * dy, ref[2] + dyaw)
+_compose = compose
 
 
 def _check_pose(pose: object) -> Pose:
@@ -106,6 +107,10 @@ def _validate_request(req: object) -> None:
     if isinstance(req, Translate):
         num("Translate.forward", req.forward, MAX_DISTANCE)
         num("Translate.sideways", req.sideways, MAX_DISTANCE)
+        num("Translate.turn", req.turn, MAX_TURN)
+        num("Translate.speed", req.speed, SPEED_RANGE[1])
+        if req.speed < SPEED_RANGE[0]:
+            raise ValueError(f"Translate.speed must lie in {list(SPEED_RANGE)}, got {req.speed!r}")
         st("Translate.step_time", req.step_time)
     elif isinstance(req, Rotate):
         num("Rotate.angle", req.angle, MAX_ANGLE)
@@ -118,20 +123,31 @@ def _validate_request(req: object) -> None:
 class WalkEngine:
     """Re-entrant walking engine (LIP_MATH §5 state machine) producing one sample per T_s.
 
-    ``request()`` may be called at any time; the newest request wins. Same-nature translation
-    requests re-plan at the next primitive boundary; a request of the other nature (or ``Stop``)
-    halts with parallel feet first, then starts from STAND. Turns always go through the halt, which
-    starts after a follower primitive (paper stance) or after a leader primitive (wide stance: the
-    follower's next step closes the stance, see ``RotationPattern.can_halt``).
+    ``request()`` may be called at any time; the newest request wins (it replaces the running
+    one and every chained one). ``follow()`` chains a request after the last one, walked without
+    a halt in between (sim/gait/stepping.py). With ``direct`` (default) a request of another
+    nature connects directly at the next primitive boundary (sim/gait/stepping.py section 4), and
+    a request that arrives during a double-support phase cuts it at the next sample; when the
+    connection's stability check fails the engine falls back to the paper's halt and says so in
+    the request's ``message``. With ``direct=False`` the paper's rules hold: same-nature
+    translations re-plan at the next boundary, anything else halts with parallel feet first.
     """
 
-    def __init__(self, params: GaitParams | None = None, pose: Pose = (0.0, 0.0, 0.0)) -> None:
+    def __init__(
+        self,
+        params: GaitParams | None = None,
+        pose: Pose = (0.0, 0.0, 0.0),
+        *,
+        direct: bool = True,
+    ) -> None:
         if params is None:
             params = GaitParams()
         if not isinstance(params, GaitParams):
             raise ValueError(f"params must be a GaitParams, got {type(params).__name__}")
+        params.validate()
         x, y, yaw = _check_pose(pose)
         self._params = params
+        self._direct = bool(direct)
         self._next_params: GaitParams | None = None
         self._t_base = 0.0
         self._k = 0
@@ -142,8 +158,9 @@ class WalkEngine:
         self._cur_left: tuple[float, ...] = (*self._left[:2], 0.0, yaw)
         self._cur_right: tuple[float, ...] = (*self._right[:2], 0.0, yaw)
         self._seg: Segment | None = None
-        self._pattern: TranslationPattern | RotationPattern | None = None
+        self._pattern: TranslationPattern | RotationPattern | StepPattern | None = None
         self._pending: int | None = None
+        self._chain: list[int] = []
         self._active: int | None = None
         self._log: dict[int, RequestRecord] = {}
         self._next_id = 1
@@ -167,7 +184,7 @@ class WalkEngine:
     @property
     def is_standing(self) -> bool:
         """True when no pattern runs and no request waits (COM at rest over the feet mid-point)."""
-        return self._seg is None and self._pending is None
+        return self._seg is None and self._pending is None and not self._chain
 
     @property
     def active_request_id(self) -> int | None:
@@ -178,6 +195,15 @@ class WalkEngine:
     def pending_request_id(self) -> int | None:
         """Id of the newest request not yet started as its own pattern, if any."""
         return self._pending
+
+    @property
+    def chained_request_ids(self) -> list[int]:
+        """Ids of the chained requests not started yet, in the order they will be walked."""
+        later = []
+        if isinstance(self._pattern, StepPattern):
+            later = [g.request_id for g in self._pattern.legs]
+            later = [r for r in later if self._log[r].status == "pending"]
+        return [*later, *(r for r in self._chain if r not in later)]
 
     @property
     def request_log(self) -> dict[int, RequestRecord]:
@@ -217,36 +243,65 @@ class WalkEngine:
         """Use ``params`` from the next walk start (from STAND). Returns when it takes effect."""
         if not isinstance(params, GaitParams):
             raise ValueError(f"params must be a GaitParams, got {type(params).__name__}")
+        params.validate()
         self._next_params = params
         if self._seg is None:
             return "gait parameters take effect at the next walk start (robot standing)"
         return "gait parameters take effect at the next walk start, after the current walk stops"
 
     # ------------------------------------------------------------------ requests
-    def request(self, req: WalkRequest) -> int:
-        """Queue a walk request; returns its id. Raises ValueError (nothing changes) if invalid.
-
-        Turns are checked for feasibility now (LIP_MATH §4.4), so ``InfeasibleStep`` is raised
-        here rather than later.
-        """
+    def _check_request(self, req: WalkRequest) -> None:
         _validate_request(req)
         params = self._next_params or self._params
         if isinstance(req, Rotate):
             if abs(req.angle) < 1e-6:
                 raise ValueError(f"{req!r}: angle is zero")
             plan_turn(req.angle, req.center_x, req.step_time or params.turn_step_time, params)
-        elif isinstance(req, Translate):
-            if abs(req.forward) > MAX_DISTANCE or abs(req.sideways) > MAX_DISTANCE:
-                raise ValueError(f"{req!r}: distance too large")
+
+    def _new_record(self, req: WalkRequest) -> int:
         rid = self._next_id
         self._next_id += 1
         ref = None
-        if isinstance(req, Translate) and isinstance(self._pattern, TranslationPattern):
+        if isinstance(req, Translate) and isinstance(
+            self._pattern, (TranslationPattern, StepPattern)
+        ):
             ref = self._reference_pose()
+        self._log[rid] = RequestRecord(rid, req, self.t, ref_pose=ref)
+        return rid
+
+    def request(self, req: WalkRequest) -> int:
+        """Queue a walk request that replaces the running one and every chained one; returns
+        its id. Raises ValueError (nothing changes) if invalid.
+
+        Turns are checked for feasibility now (LIP_MATH §4.4), so ``InfeasibleStep`` is raised
+        here rather than later.
+        """
+        self._check_request(req)
+        rid = self._new_record(req)
         if self._pending is not None:
             self._end(self._pending, "superseded")
-        self._log[rid] = RequestRecord(rid, req, self.t, ref_pose=ref)
+        for r in self.chained_request_ids:
+            self._end(r, "superseded")
+        self._chain = []
+        if isinstance(self._pattern, StepPattern):
+            self._pattern.legs = [g for g in self._pattern.legs if g.request_id == self._active]
         self._pending = rid
+        return rid
+
+    def follow(self, req: WalkRequest) -> int:
+        """Chain ``req`` after the last request (running, pending or chained): it starts where
+        that one ends, with no halt in between. Returns its id; ValueError if invalid.
+
+        A ``Stop`` in a chain ends the walk there. Standing with nothing queued, this is
+        :meth:`request`.
+        """
+        if self.is_standing and self._active is None:
+            return self.request(req)
+        self._check_request(req)
+        rid = self._next_id
+        self._next_id += 1
+        self._log[rid] = RequestRecord(rid, req, self.t)
+        self._chain.append(rid)
         return rid
 
     def _reference_pose(self) -> Pose:
@@ -270,6 +325,12 @@ class WalkEngine:
         if self._active == rid:
             self._active = None
 
+    def _note(self, rid: int, message: str) -> None:
+        if message:
+            rec = self._log[rid]
+            msg = f"{rec.message}; {message}" if rec.message else message
+            self._log[rid] = replace(rec, message=msg)
+
     def _activate(self, rid: int, t: float, **kw: object) -> None:
         if self._active is not None and self._active != rid:
             self._end(self._active, "superseded", t)
@@ -284,8 +345,10 @@ class WalkEngine:
     def step(self) -> GaitSample:
         """Advance one sample time T_s and return the sample at the new time."""
         t_now = self.t
-        if self._seg is None and self._pending is not None:
+        if self._seg is None and (self._pending is not None or self._chain):
             self._start_pending(t_now)
+        elif self._direct and self._seg is not None and self._wants_cut(t_now):
+            self._cut(t_now)
         t_new = self._t_base + (self._k + 1) * self._params.sample_time
         while self._seg is not None and t_new > self._seg.t_end + 1e-9:
             self._boundary()
@@ -339,42 +402,179 @@ class WalkEngine:
             else:
                 self._right = pose
             self._executed.append(Footstep(seg.swing, *pose, tb, True))
-        if self._pending is not None:
-            self._consider_pending(tb)
+        if self._pending is not None or self._chain:
+            self._consider_pending(tb, seg)
         nxt = self._pattern.next_segment(self._com, tb) if self._pattern else None
         if nxt is None:
             self._finish_walk(tb)
-            if self._pending is not None:
+            if self._pending is not None or self._chain:
                 self._start_pending(tb)
         else:
-            nxt.request_id = self._active
-            self._seg = nxt
+            self._enter(nxt, tb)
             self._refresh_planned(tb)
 
-    def _consider_pending(self, tb: float) -> None:
-        """Apply the newest request at this primitive boundary if the rules allow (LIP_MATH §5)."""
-        rid = self._pending
-        assert rid is not None
+    def _enter(self, seg: Segment, tb: float) -> None:
+        """Make ``seg`` current; a step pattern's segment names the request it belongs to."""
+        if isinstance(self._pattern, StepPattern) and seg.request_id is not None:
+            rid = seg.request_id
+            if rid != self._active:
+                if self._active is not None:
+                    self._end(self._active, "finished", tb)
+                tgt = next((g.target for g in self._pattern.legs if g.request_id == rid), None)
+                ref = self._log[rid].ref_pose or self.pose
+                self._activate(rid, tb, t_motion=tb, ref_pose=ref, target_pose=tgt)
+        else:
+            seg.request_id = self._active
+        self._seg = seg
+
+    # ------------------------------------------------------------------ re-entrance
+    def _support_next(self, seg: Segment) -> str | None:
+        """The foot that supports the next primitive if a foot has just landed (or the pre-step
+        ended); None at other boundaries."""
+        if seg.swing is not None and seg._lift:
+            return seg.swing
+        if seg.phase in ("pre-step", "turn-pre-step"):
+            return "right" if seg.support == "left" else "left"
+        return None
+
+    def _legs(self, rid: int | None) -> list[Leg]:
+        """The pending (or still running) request then the chain, as legs of a step pattern."""
+        legs = []
+        for r in ([rid] if rid is not None else []) + self._chain:
+            req = self._log[r].request
+            if isinstance(req, Stop):
+                break
+            tgt = None
+            ref = self._log[r].ref_pose
+            if isinstance(req, Translate) and ref is not None:
+                tgt = compose(ref, req.forward, req.sideways, req.turn)
+            legs.append(Leg(r, req, tgt))
+        return legs
+
+    def _running_leg(self) -> Leg | None:
+        """The running request as the first leg of a chain: its remaining motion to its target."""
+        rid = self._active
+        if rid is None:
+            return None
         rec = self._log[rid]
-        req, pat = rec.request, self._pattern
+        if isinstance(self._pattern, StepPattern):
+            return next((g for g in self._pattern.legs if g.request_id == rid), None)
+        if rec.target_pose is None:
+            return None
+        return Leg(rid, Translate(0.0), rec.target_pose)
+
+    def _connect(self, tb: float, seg: Segment) -> bool:
+        """Try the direct connection at this boundary (stepping.py section 4)."""
+        sup = self._support_next(seg)
+        pat = self._pattern
+        if sup is None or pat is None:
+            return False
+        replace_rid = self._pending
+        if replace_rid is not None:
+            legs = self._legs(replace_rid)
+            if not legs:  # Stop: halting is the paper's (or the step pattern's) business
+                return False
+        else:
+            if isinstance(pat, RotationPattern) and not pat.halting:
+                return False  # chain after the turn's own cruise: connect once it closes
+            if isinstance(pat, TranslationPattern) and not (pat.can_replan() or pat.halting):
+                return False
+            run = self._running_leg()
+            legs = ([run] if run is not None else []) + self._legs(None)
+        try:
+            new = StepPattern.from_stance(
+                self._params, self._left, self._right, sup, self._com, legs
+            )  # type: ignore[arg-type]
+        except (InfeasibleStep, GaitError) as e:
+            for g in legs:
+                if g.request_id != self._active:
+                    self._note(g.request_id, f"{e}; falling back to the halt")
+            return False
+        self._pattern = new
+        if replace_rid is not None:
+            self._pending = None
+            self._note(replace_rid, new.message)
+        used = {g.request_id for g in legs}
+        self._chain = [r for r in self._chain if r not in used]
+        return True
+
+    def _wants_cut(self, t_now: float) -> bool:
+        """Cut a double-support phase now for a waiting request (stepping.py section 4)."""
+        seg = self._seg
+        assert seg is not None
+        if seg.swing is not None or t_now >= seg.t_end - 1e-9 or t_now <= seg.t0 + 1e-9:
+            return False
+        if seg.phase in ("pre-step", "turn-pre-step") and self._pending is None:
+            return False
+        if self._pending is not None:
+            return not isinstance(self._log[self._pending].request, Stop)
+        return bool(self._chain) and self._pattern is not None and self._pattern.halting
+
+    def _cut(self, t: float) -> None:
+        rid = self._pending
+        legs = self._legs(rid)
+        if not legs:
+            return
+        try:
+            new = StepPattern.from_stand(
+                self._params, self._left, self._right, self._last_com, legs
+            )
+        except (InfeasibleStep, GaitError) as e:
+            self._note(legs[0].request_id, f"{e}; waiting for the next boundary")
+            return
+        if rid is None and self._active is not None:
+            self._end(self._active, "finished", t)
+        self._pending = None
+        used = {g.request_id for g in legs}
+        self._chain = [r for r in self._chain if r not in used]
+        self._pattern = new
+        seg = new.next_segment(self._last_com, t)
+        assert seg is not None
+        self._enter(seg, t)
+        self._refresh_planned(t)
+
+    def _consider_pending(self, tb: float, ended: Segment) -> None:
+        """Apply the newest request at this primitive boundary if the rules allow (LIP_MATH §5)."""
+        pat = self._pattern
         if pat is None:
             return
-        if isinstance(req, Translate) and isinstance(pat, TranslationPattern):
-            if not pat.can_replan():
+        rid = self._pending
+        if rid is not None:
+            rec = self._log[rid]
+            req = rec.request
+            straight = isinstance(req, Translate) and not req.is_arc
+            if straight and isinstance(pat, TranslationPattern) and not self._chain:
+                if not pat.can_replan():
+                    if self._direct:
+                        self._connect(tb, ended)
+                    return
+                ref = rec.ref_pose or self.pose
+                target = _compose(ref, req.forward, req.sideways, 0.0)
+                pat.replan(pat.frame.to_local(target[:2]), req.step_time)
+                tgt = pat.frame.point(pat.target)
+                self._pending = None
+                self._activate(
+                    rid, tb, t_motion=tb, ref_pose=ref, target_pose=(*tgt, pat.frame.yaw)
+                )
                 return
-            ref = rec.ref_pose or self.pose
-            target = _compose(ref, req.forward, req.sideways, 0.0)
-            pat.replan(pat.frame.to_local(target[:2]), req.step_time)
-            tgt = pat.frame.point(pat.target)
-            self._pending = None
-            self._activate(rid, tb, t_motion=tb, ref_pose=ref, target_pose=(*tgt, pat.frame.yaw))
+        elif not self._chain:
             return
+        may_connect = self._direct or rid is None or isinstance(pat, StepPattern)
+        if may_connect and self._connect(tb, ended):
+            return
+        if rid is None:
+            return  # a chain waits for the running request to end (or connect later)
+        rec = self._log[rid]
         # cross nature, a turn, or Stop: halt with parallel feet, then start from STAND
         if pat.halting:
             if not rec.status == "active":
                 self._activate(rid, tb, via_halt=True)
             return
-        if isinstance(pat, TranslationPattern) and pat.can_replan():
+        if isinstance(pat, StepPattern):
+            if pat.can_halt():
+                self._note(rid, pat.halt(self._com))
+                self._activate(rid, tb, via_halt=True)
+        elif isinstance(pat, TranslationPattern) and pat.can_replan():
             pat.replan(None)
             self._activate(rid, tb, via_halt=True)
         elif isinstance(pat, RotationPattern) and pat.can_halt():
@@ -391,17 +591,22 @@ class WalkEngine:
         self._cur_right = (rf[0], rf[1], 0.0, rf[2])
         if self._active is not None and self._active != self._pending:
             self._end(self._active, "finished", tb)
+        while self._pending is None and self._chain:
+            self._pending = self._chain.pop(0)
         if self._pending is not None and isinstance(self._log[self._pending].request, Stop):
             here = self.pose
             self._activate(self._pending, tb, t_motion=tb, ref_pose=here, target_pose=here)
             self._end(self._pending, "finished", tb)
             self._pending = None
+            if self._chain:
+                self._pending = self._chain.pop(0)
 
     def _start_pending(self, t: float) -> None:
-        """Start the pending request as a new pattern from STAND at time t [s]."""
+        """Start the pending request (and the chain) as a new pattern from STAND at time t [s]."""
+        if self._pending is None:
+            self._pending = self._chain.pop(0)
         rid = self._pending
         assert rid is not None and self._seg is None
-        self._pending = None
         rec = self._log[rid]
         req = rec.request
         if self._next_params is not None:
@@ -412,9 +617,30 @@ class WalkEngine:
         stand = self.pose
         frame = Frame(stand[0], stand[1], stand[2])
         if isinstance(req, Stop):
+            self._pending = None
             self._activate(rid, t, t_motion=t, ref_pose=stand, target_pose=stand)
             self._end(rid, "finished", t)
             return
+        chain_or_arc = bool(self._chain) or (isinstance(req, Translate) and req.is_arc)
+        if chain_or_arc:
+            legs = self._legs(rid)
+            try:
+                pat = StepPattern.from_stand(p, self._left, self._right, self._com, legs)
+            except (InfeasibleStep, GaitError) as e:
+                self._pending = None
+                self._log[rid] = replace(
+                    rec, status="failed", t_started=t, t_ended=t, message=str(e)
+                )
+                return
+            self._pending = None
+            self._chain = [r for r in self._chain if r not in {g.request_id for g in legs}]
+            self._pattern = pat
+            seg = pat.next_segment(self._com, t)
+            assert seg is not None
+            self._enter(seg, t)
+            self._refresh_planned(t)
+            return
+        self._pending = None
         try:
             if isinstance(req, Translate):
                 T = req.step_time or p.step_time
@@ -439,10 +665,7 @@ class WalkEngine:
                 frame = Frame(stand[0], stand[1], stand[2], m)
                 pat = RotationPattern(p, frame, plan, T, req.center_x)
                 ref = stand
-                c = (req.center_x, 0.0)
-                ang = req.angle
-                mid = (c[0] - math.cos(ang) * c[0], -math.sin(ang) * c[0])
-                tgt = _compose(stand, mid[0], mid[1], ang)
+                tgt = rotate_target(stand, req)
         except (InfeasibleStep, GaitError, ValueError) as e:
             self._log[rid] = replace(rec, status="failed", t_started=t, t_ended=t, message=str(e))
             return
@@ -459,7 +682,7 @@ class WalkEngine:
         if pat is None:
             self._planned = []
             return
-        f = pat.frame
+        f = IDENTITY if isinstance(pat, StepPattern) else pat.frame
         out = []
         for item in pat.planned(tb):
             if len(item) == 3:

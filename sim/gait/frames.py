@@ -46,3 +46,53 @@ class Frame:
     def vec_to_local(self, v: tuple[float, float]) -> tuple[float, float]:
         c, s = math.cos(self.yaw), math.sin(self.yaw)
         return (c * v[0] + s * v[1], self.m * (-s * v[0] + c * v[1]))
+
+
+# ---------------------------------------------------------------------------- SE(2) helpers
+# The one wrap and the one SE(2) compose of the project (planner and app import them from here).
+
+Pose = tuple[float, float, float]
+
+
+def wrap_angle(a: float) -> float:
+    """Angle ``a`` [rad] wrapped to [−π, π)."""
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def compose(ref: Pose, dx: float, dy: float, dyaw: float) -> Pose:
+    """Pose ref ∘ (dx, dy, dyaw): a robot-relative motion applied to a field pose (x, y, yaw)."""
+    c, s = math.cos(ref[2]), math.sin(ref[2])
+    return (ref[0] + c * dx - s * dy, ref[1] + s * dx + c * dy, ref[2] + dyaw)
+
+
+def relative(ref: Pose, pose: Pose) -> Pose:
+    """ref⁻¹ ∘ pose: ``pose`` expressed in the frame of ``ref`` (yaw difference wrapped)."""
+    c, s = math.cos(ref[2]), math.sin(ref[2])
+    dx, dy = pose[0] - ref[0], pose[1] - ref[1]
+    return (c * dx + s * dy, -s * dx + c * dy, wrap_angle(pose[2] - ref[2]))
+
+
+def _vmat(th: float) -> tuple[float, float]:
+    """(sin θ/θ, (1 − cos θ)/θ), the entries of SE(2)'s left Jacobian V(θ), series near 0."""
+    if abs(th) < 1e-6:
+        return 1.0 - th * th / 6.0, 0.5 * th
+    return math.sin(th) / th, (1.0 - math.cos(th)) / th
+
+
+def se2_log(dx: float, dy: float, dth: float) -> Pose:
+    """Body twist (v_x, v_y, ω) whose unit-time exponential is the motion (dx, dy, dθ).
+
+    exp(u·ξ) traces the circular arc (constant curvature, constant body velocity) from the
+    identity (u = 0) to (dx, dy, dθ) (u = 1): p(u) = V(uω)·u·v with V(θ) = [[a, −b], [b, a]],
+    a = sin θ/θ, b = (1 − cos θ)/θ.
+    """
+    a, b = _vmat(dth)
+    det = a * a + b * b
+    return ((a * dx + b * dy) / det, (-b * dx + a * dy) / det, dth)
+
+
+def se2_exp(twist: Pose, u: float) -> Pose:
+    """Pose exp(u·ξ) [m, m, rad] of the body twist ξ = (v_x, v_y, ω) at fraction ``u``."""
+    vx, vy, w = twist[0] * u, twist[1] * u, twist[2] * u
+    a, b = _vmat(w)
+    return (a * vx - b * vy, b * vx + a * vy, w)

@@ -5,6 +5,53 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields
 
+from sim.gait.errors import GaitError
+
+#: Physical range [lo, hi] of every ``GaitParams`` field, SI units (one table: the scenario loader
+#: and the UI import it). Outside these the closed forms overflow (cosh of T/T_C), the step count
+#: explodes or the pendulum is not a NAO any more.
+PARAM_RANGES: dict[str, tuple[float, float]] = {
+    "com_height": (0.1, 1.0),
+    "step_time": (0.08, 2.0),
+    "turn_step_time": (0.08, 2.0),
+    "max_step_x": (0.005, 0.25),
+    "max_step_y": (0.005, 0.25),
+    "max_step_turn": (math.radians(1.0), math.radians(90.0)),
+    "max_step_arc_turn": (math.radians(0.5), math.radians(45.0)),
+    "sample_time": (0.001, 0.1),
+    "alpha": (1e-3, 1e6),
+    "beta": (1e-3, 1e6),
+    "foot_spacing": (0.05, 0.4),
+    "turn_foot_spacing": (0.05, 0.6),
+    "phase1_time": (0.08, 2.0),
+    "swing_height": (0.001, 0.15),
+    "sole_length": (0.02, 0.4),
+    "sole_width": (0.02, 0.3),
+    "gravity": (1.0, 30.0),
+}
+
+
+def arc_turn_limit(foot_spacing: float, sole_length: float, sole_width: float) -> float:
+    """Largest relative yaw Δ [rad] of two side-by-side soles that keeps ``FOOT_CLEARANCE``.
+
+    See sim/gait/stepping.py, "Arcs": 2a − (w/2)(1 + cos Δ) − (l/2) sin Δ ≥ clearance, solved
+    by bisection (the left side decreases monotonically on [0, π/2]).
+    """
+    from sim.gait.footsteps import FOOT_CLEARANCE
+
+    a, hl, hw = 0.5 * foot_spacing, 0.5 * sole_length, 0.5 * sole_width
+
+    def gap(d: float) -> float:
+        return 2.0 * a - hw * (1.0 + math.cos(d)) - hl * math.sin(d) - FOOT_CLEARANCE
+
+    if gap(0.0) < 0.0:
+        return 0.0
+    lo, hi = 0.0, 0.5 * math.pi
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if gap(mid) >= 0.0 else (lo, mid)
+    return lo
+
 
 @dataclass(frozen=True)
 class GaitParams:
@@ -18,8 +65,13 @@ class GaitParams:
     2a = 0.10 m the 0.16 × 0.08 m soles collide above ~10° per step; a θmax = 40° step about the
     mid-point needs 2w = 0.18 m, because the opening leader step lands next to the follower
     still at −a (sim/gait/rotation.py).
-    Every field must be finite and strictly positive; otherwise ``ValueError`` names the field;
-    ``turn_foot_spacing`` must also be >= ``foot_spacing``.
+    ``max_step_arc_turn`` is the yaw Δ a translation's opening foot may add per step (an arc,
+    sim/gait/stepping.py "Arcs"); the walk uses ``arc_turn_max``, the smaller of it and
+    :func:`arc_turn_limit` (11.4° for the default soles and stance), where the soles of two
+    side-by-side feet would touch.
+    Every field must be a finite number inside ``PARAM_RANGES``; otherwise ``GaitError`` (a
+    ``ValueError``) names the field and its range; ``turn_foot_spacing`` must also be >=
+    ``foot_spacing``.
     """
 
     com_height: float = 0.30
@@ -28,6 +80,7 @@ class GaitParams:
     max_step_x: float = 0.07
     max_step_y: float = 0.07
     max_step_turn: float = math.radians(40.0)
+    max_step_arc_turn: float = math.radians(10.0)
     sample_time: float = 0.02
     alpha: float = 80.0
     beta: float = 0.8
@@ -40,24 +93,26 @@ class GaitParams:
     gravity: float = 9.81
 
     def __post_init__(self) -> None:
+        self.validate()
+
+    def validate(self) -> None:
+        """Re-check every field (a frozen dataclass can still be forged with object.__setattr__)."""
         for f in fields(self):
             v = getattr(self, f.name)
             if isinstance(v, bool) or not isinstance(v, (int, float)):
-                raise ValueError(f"GaitParams.{f.name} must be a number, got {v!r}")
-            if not math.isfinite(v) or v <= 0.0:
-                raise ValueError(f"GaitParams.{f.name} must be finite and > 0, got {v!r}")
-        if self.max_step_turn > math.radians(90.0):
-            raise ValueError(
-                "GaitParams.max_step_turn must be <= 90 deg, "
-                f"got {math.degrees(self.max_step_turn):.1f} deg"
-            )
+                raise GaitError(f"GaitParams.{f.name} must be a number, got {v!r}")
+            lo, hi = PARAM_RANGES[f.name]
+            if not (math.isfinite(v) and lo <= v <= hi):
+                raise GaitError(
+                    f"GaitParams.{f.name} must lie in [{lo:.4g}, {hi:.4g}], got {v:.6g}"
+                )
         if self.turn_foot_spacing < self.foot_spacing:
-            raise ValueError(
+            raise GaitError(
                 f"GaitParams.turn_foot_spacing ({self.turn_foot_spacing}) must be >= "
                 f"foot_spacing ({self.foot_spacing})"
             )
         if self.sample_time > min(self.step_time, self.turn_step_time):
-            raise ValueError(
+            raise GaitError(
                 f"GaitParams.sample_time ({self.sample_time}) must not exceed the step times"
             )
 
@@ -70,6 +125,14 @@ class GaitParams:
     def turn_half_spacing(self) -> float:
         """w: lateral distance of each ankle from the mid-line in a turn's cruise [m] (§4.1)."""
         return 0.5 * self.turn_foot_spacing
+
+    @property
+    def arc_turn_max(self) -> float:
+        """Yaw [rad] an arc's opening foot may add per step: min(field, sole-clearance limit)."""
+        return min(
+            self.max_step_arc_turn,
+            arc_turn_limit(self.foot_spacing, self.sole_length, self.sole_width),
+        )
 
     @property
     def tc(self) -> float:

@@ -19,6 +19,10 @@ MAX_ANGLE = 4.0 * math.pi
 MAX_CENTER_X = 1.0
 #: Accepted step-time override range [s].
 STEP_TIME_RANGE = (0.08, 2.0)
+#: Largest heading change one translation (arc) may ask for [rad].
+MAX_TURN = 2.0 * math.pi
+#: Accepted speed-fraction range of a translation (scales the step limits ℓx, ℓy).
+SPEED_RANGE = (0.05, 1.0)
 
 
 def _finite(name: str, value: float) -> float:
@@ -40,22 +44,43 @@ def _step_time(name: str, value: float | None) -> None:
 
 @dataclass(frozen=True)
 class Translate:
-    """Walk ``forward`` [m] and ``sideways`` [m] (robot frame); optional step time T_st [s]."""
+    """Walk to the robot-relative pose (``forward`` [m], ``sideways`` [m], ``turn`` [rad]).
+
+    With ``turn`` = 0 this is the paper's straight translation; otherwise the walk is an arc
+    (constant-twist path, sim/gait/stepping.py "Arcs") ending at heading ``turn`` (anticlockwise
+    > 0), the yaw being added on the steps of the foot that opens in that sense. ``speed`` ∈
+    ``SPEED_RANGE`` scales the step limits ℓx, ℓy (variable step length); optional step time T_st.
+    """
 
     forward: float
     sideways: float = 0.0
     step_time: float | None = None
+    turn: float = 0.0
+    speed: float = 1.0
 
     def __post_init__(self) -> None:
         for name in ("forward", "sideways"):
             v = _finite(f"Translate.{name}", getattr(self, name))
             if abs(v) > MAX_DISTANCE:
                 raise ValueError(f"Translate.{name} = {v} m exceeds {MAX_DISTANCE} m")
+        t = _finite("Translate.turn", self.turn)
+        if abs(t) > MAX_TURN:
+            raise ValueError(f"Translate.turn = {t} rad exceeds {MAX_TURN:.3f} rad")
+        sp = _finite("Translate.speed", self.speed)
+        if not SPEED_RANGE[0] <= sp <= SPEED_RANGE[1]:
+            raise ValueError(f"Translate.speed must lie in {list(SPEED_RANGE)}, got {sp!r}")
         _step_time("Translate.step_time", self.step_time)
+
+    @property
+    def is_arc(self) -> bool:
+        """True if the translation turns (or walks slower than full speed): a stepping walk."""
+        return abs(self.turn) > 1e-9 or self.speed < 1.0
 
     def __repr__(self) -> str:
         st = "" if self.step_time is None else f", T_st={self.step_time:.3f}s"
-        return f"Translate(fwd={self.forward:+.4f}m, side={self.sideways:+.4f}m{st})"
+        tu = "" if abs(self.turn) <= 1e-9 else f", turn={math.degrees(self.turn):+.2f}deg"
+        sp = "" if self.speed == 1.0 else f", speed={self.speed:.2f}"
+        return f"Translate(fwd={self.forward:+.4f}m, side={self.sideways:+.4f}m{tu}{sp}{st})"
 
 
 @dataclass(frozen=True)

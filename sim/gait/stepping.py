@@ -1,0 +1,681 @@
+"""Continuous stepping: arcs, chained requests and direct connections (paper §VIII).
+
+The paper's patterns (translation.py, rotation.py) each run from standstill to standstill. This
+pattern walks a *queue of footholds* instead, generated from one or more requests (a chain), and
+can take over from any running pattern at a primitive boundary. It is used for arcs
+(``Translate.turn`` ≠ 0), for chains (``WalkEngine.follow``) and for every direct connection
+between natures; single straight translations and turns from standstill keep the paper's patterns.
+
+Definitions (field frame, x forward, y left; m, s, rad; LIP_MATH §0 notation)
+---------------------------------------------------------------------------
+* Footholds q_1..q_n: ankle pose (x, y, yaw) where the swing foot of primitive i lands. Primitive
+  1 is supported by the foot that is down now, S; primitive i ≥ 2 by q_{i−1}; the walk ends with a
+  last primitive of duration T_L on q_n (LIP_MATH §3.4 item 2) and the double-support quintic to
+  the mid-point of the feet (§2.2). Durations T_i are the step times of the requests (T_st for
+  translations, the turn T_st for rotations); T_L = T_n/2, the pre-step time of a straight start
+  (§2.4: T(0) = T_st/2 for ℓy = 0).
+* Robot reference poses Q_j: the pose the robot has reached once step j has landed; the feet of a
+  stance at Q are Q ∘ (0, ±a) (a = HipOffsetY).
+
+1. Real ZMPs: minimum-norm deviation with a rest constraint   [generalises LIP_MATH §3.4, §4.5]
+---------------------------------------------------------------------------------------------
+Per axis, eqs (3)-(4) make the COM velocity at the end of the horizon linear in the real ZMPs:
+v_end = g·p − h, with g_i the velocity row of A_m…A_{i+1} times b_i and h from the current state
+(rotation.rest_zmps). The pattern takes, at every primitive boundary, the first element of
+
+    p* = argmin Σ_i |p_i − q_i|²  subject to  v_end(p) = 0,   i.e.  p* = q + g (h − g·q)/|g|²   (S1)
+
+over the whole remaining horizon (supports S, q_1..q_n; durations T_1..T_n, T_L). Properties used:
+(i) the tail of the optimum is optimal for the tail, so re-solving at each boundary reproduces the
+plan and cancels rounding (checked: re-solved ZMPs equal the predicted ones to 1e-12 m);
+(ii) g_i grows like e^{(t_end − t_i)/T_C} backwards, so a mismatch of the divergent component
+(a direct connection from another pattern, a replan) is corrected on the *next* primitives and
+the far future costs nothing: deviations decay by ≈ e^{−T/T_C} (3.9× at T_st 0.24 s) per primitive;
+(iii) with footholds 2-periodic and the COM on the periodic orbit, p* = q (LIP_MATH §3.2), and for a
+straight walk the deceleration of the halt is spread over the last steps instead of the paper's
+next-to-last primitive (max |p* − q| 21 mm instead of 32 mm for 0.4 m; both inside the sole).
+Before a connection is taken the whole p* is computed and every p*_i must lie in its sole, 5 mm
+inside the edges (``ZMP_MARGIN``), and every swing must keep ``FOOT_CLEARANCE`` from the support
+sole (sampled along the engine's own swing path); otherwise the connection is refused with the
+reason and the engine falls back to the paper's halt.
+
+2. Start from standstill   [generalises eqs (8), (9), (13)-(15)]
+---------------------------------------------------------------
+The first swing foot L (lateral coordinate +a in the standing frame, mirrored for the right foot)
+takes the pre-step ZMP; the start quintic moves the COM to y_i0 = a(C0 − 1)/C0 (eq 8) and the
+pre-step ends at y = 0 with ẏ = −a·Th0/T_C (eq 9), Th0 = tanh(T(0)/T_C). Instead of eq (14),
+which assumes the paper's footholds, Th0 is chosen to make the first primitive's deviation
+|p*_1 − S| of (S1) smallest: p*_1 is affine in Th0, so Th0 = −d0·d1/|d1|² clamped to the T(0)
+range of §2.4. For a straight forward start this gives T(0) = T_st/2 as eq (14) does (checked).
+
+3. Arcs   [ADD: paper §VIII item 2]
+------------------------------------
+A translation (d_x, d_y, Δψ) is walked along the constant-twist arc Q(u) = Q_0 ∘ exp(u ξ),
+ξ = log(d_x, d_y, Δψ) (frames.se2_log: body velocity (v_x, v_y) and ω = Δψ, arc length |v|).
+Steps: n from the paper's rule (eqs 18-19) on (v_x, v_y) with ℓx, ℓy scaled by the request's
+speed fraction, raised until (a) at least ⌈|Δψ|/Δ_max⌉ steps are made by the *opening* foot (the
+left foot for Δψ > 0) and (b) no weighted increment exceeds the step limits. Q_j = Q(s_j) with
+s_j = Σ_{i≤j} w_i / Σ w; w_i = 1 except w_1 = w_n = ½ for a walk that starts or ends at rest
+(shorter first and last steps, §VIII item 1: the first COM acceleration and the last deceleration
+are halved). Foot yaw: ψ_j = ψ_0 + Δψ·(number of opening-foot steps among 1..j)/n_open, so the yaw
+is introduced only when the opening foot lands and the closing foot comes parallel. Footholds:
+q_j = Q_j.p + R(ψ_j)(0, σ_j a + o_j) with σ_j = ±1 for the left/right foot and o_j the lateral
+increment of step j+1 on the side the walk moves to (the leader's opening of eqs 18-19), 0 else.
+Per-step yaw limit: two side-by-side soles of length l and width w whose yaws differ by Δ keep a
+gap c iff 2a − (w/2)(1 + cos Δ) − (l/2) sin Δ ≥ c (the opened sole's inner heel corner is the
+closest point). For a = 0.05, l = 0.16, w = 0.08, c = 0.005 m this gives Δ ≤ 11.38°
+(params.arc_turn_limit); ``GaitParams.max_step_arc_turn`` defaults to 10°. The ZMP condition is
+then checked on the plan itself (section 1). Checked numerically (tests/test_gait_continuous.py):
+(1.0, 0, +60°), (0.8, 0.3, −90°) and (−0.4, 0, +30°) end within 1e-9 m / 1e-9 rad of the request,
+LIP ZMP in the support sole in every single-support sample, soles apart in every sample.
+
+4. Direct connections and chaining   [ADD: paper §VIII item 3]
+--------------------------------------------------------------
+At a boundary where a foot has just landed, the foot that is down becomes S and the queue is
+rebuilt from the stance origin O = S ∘ (0, ∓a): the remaining motion O⁻¹ ∘ target of the running
+request (LIP_MATH §5 "remaining = d − progress"), then each chained request from the previous
+target. A turn (``Rotate``) contributes the footholds of rotation.plan_turn mapped to its start
+pose; if the next swing foot is not its leader, the follower first comes parallel (the on-spot
+step of LIP_MATH §5); a wide turn that is followed by another request leaves out its final
+stance-closing step. A translation reversal first tries the direct connection and then up to two
+on-spot steps (decelerating, LIP_MATH §5 "decelerate first") before giving up. Requests that
+arrive during a double-support phase (start quintic, pre-step, last primitive, end quintic) cut
+it at the next sample: the new start quintic leaves from the current COM position and velocity
+(C¹, shift_segment's v0 term).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from sim.gait.errors import InfeasibleStep
+from sim.gait.footsteps import EPS, FOOT_CLEARANCE, nb_steps, soles_overlap, zmp_in_sole
+from sim.gait.frames import Frame, Pose, compose, relative, se2_exp, se2_log
+from sim.gait.params import GaitParams
+from sim.gait.requests import Rotate, Translate
+from sim.gait.rotation import plan_turn, rest_zmps
+from sim.gait.segments import Segment, lip_segment, shift_segment, swing_pose
+from sim.gait.translation import T_MAX, T_MIN, ZMP_MARGIN
+from sim.gait.types import Side
+
+Point = tuple[float, float]
+IDENTITY = Frame(0.0, 0.0, 0.0)
+#: Samples per swing in the connection check of sole clearance.
+SWING_CHECKS = 8
+#: On-spot steps a direct connection may insert before it gives up (reversals).
+MAX_ONSPOT = 2
+
+
+def other(side: str) -> Side:
+    return "right" if side == "left" else "left"
+
+
+def _sigma(side: str) -> int:
+    return 1 if side == "left" else -1
+
+
+@dataclass(frozen=True)
+class Foothold:
+    """Where the swing foot ``side`` lands: ankle ``pose`` (x, y, yaw) field frame, landed by a
+    primitive of ``T`` [s] that belongs to request ``request_id``; ``center`` is the turn centre
+    the swing follows (rotations) or None (straight swing)."""
+
+    side: Side
+    pose: Pose
+    T: float
+    request_id: int | None
+    nature: str = "translate"
+    center: Point | None = None
+
+    def __repr__(self) -> str:
+        x, y, yaw = self.pose
+        return (
+            f"Foothold({self.side[0].upper()} x={x:+.4f} y={y:+.4f} "
+            f"yaw={math.degrees(yaw):+.1f}deg T={self.T:.3f}s req={self.request_id})"
+        )
+
+
+@dataclass(frozen=True)
+class Leg:
+    """One request of a chain: request ``request`` (id ``request_id``) walked from ``origin`` to
+    ``target`` (field poses); ``origin`` None means "from wherever the walk is when it starts"."""
+
+    request_id: int
+    request: Translate | Rotate
+    target: Pose | None = None
+
+
+def rotate_target(origin: Pose, req: Rotate) -> Pose:
+    """End pose of a turn by ``req.angle`` about (center_x, 0) of ``origin`` (LIP_MATH §4.1)."""
+    c, ang = req.center_x, req.angle
+    return compose(origin, c - math.cos(ang) * c, -math.sin(ang) * c, ang)
+
+
+def translate_footholds(
+    origin: Pose,
+    target: Pose,
+    first_swing: Side,
+    params: GaitParams,
+    *,
+    step_time: float,
+    speed: float = 1.0,
+    ramp_start: bool = False,
+    ramp_end: bool = False,
+    request_id: int | None = None,
+) -> list[Foothold]:
+    """Footholds of the arc from ``origin`` to ``target`` (module docstring, section 3)."""
+    dx, dy, dth = relative(origin, target)
+    if math.hypot(dx, dy) <= 1e-9 and abs(dth) <= 1e-9:
+        return []
+    vx, vy, _ = se2_log(dx, dy, dth)
+    lx, ly = params.max_step_x * speed, params.max_step_y * speed
+    turn_max = params.arc_turn_max
+    opening = "left" if dth > 0 else "right"
+    n_open_min = math.ceil(abs(dth) / turn_max - 1e-9) if abs(dth) > 1e-9 else 0
+    lead = 1 if vy > EPS else (-1 if vy < -EPS else 0)
+    a = params.half_spacing
+    n = nb_steps(vx, vy, lx, ly)
+    n0 = max(n, 1)
+    for n in range(n0, n0 + 400):  # noqa: B020 - the loop variable is the result
+        w = [1.0] * n
+        if n >= 3:
+            if ramp_start:
+                w[0] = 0.5
+            if ramp_end:
+                w[-1] = 0.5
+        sw = sum(w)
+        sides = [first_swing if j % 2 == 0 else other(first_swing) for j in range(n)]
+        n_open = sum(1 for s in sides if s == opening)
+        if n_open < n_open_min:
+            continue
+        if abs(vx) / sw > lx + EPS or abs(vy) / sw > 0.5 * ly + EPS:
+            continue
+        break
+    else:
+        raise InfeasibleStep(f"no step count fits {dx:+.3f}, {dy:+.3f}, {math.degrees(dth):+.1f}°")
+    twist = (vx, vy, dth)
+    out: list[Foothold] = []
+    acc, opened = 0.0, 0
+    for j in range(n):
+        acc += w[j]
+        q = compose(origin, *se2_exp(twist, acc / sw))
+        if sides[j] == opening and n_open:
+            opened += 1
+        yaw = origin[2] + (dth * opened / n_open if n_open else 0.0)
+        if j == n - 1:
+            q, yaw = target, target[2]
+        sig = _sigma(sides[j])
+        off = sig * a
+        if j < n - 1 and lead != 0 and sig == lead:
+            off += sig * abs(vy) * w[j + 1] / sw
+        c, s = math.cos(yaw), math.sin(yaw)
+        pose = (q[0] - s * off, q[1] + c * off, yaw)
+        out.append(Foothold(sides[j], pose, step_time, request_id, "translate"))
+    return out
+
+
+def turn_footholds(
+    origin: Pose,
+    req: Rotate,
+    first_swing: Side,
+    params: GaitParams,
+    *,
+    step_time: float,
+    last: bool,
+    request_id: int | None = None,
+) -> list[Foothold]:
+    """Footholds of a turn (rotation.plan_turn, LIP_MATH §4.1) mapped to the stance ``origin``.
+
+    If ``first_swing`` is the turn's follower, it first comes parallel at (0, −a) (on-spot step);
+    a wide turn that is not ``last`` leaves out its final stance-closing step (section 4).
+    """
+    plan = plan_turn(req.angle, req.center_x, step_time, params)
+    m = 1 if req.angle > 0 else -1
+    f = Frame(origin[0], origin[1], origin[2], m)
+    leader = f.side("left")
+    centre = f.point((req.center_x, 0.0))
+    P, yaws = plan.footholds, plan.yaws
+    out: list[Foothold] = []
+    if first_swing != leader:
+        out.append(Foothold(other(leader), f.pose((*P[1], yaws[1])), step_time, request_id))
+    for i in range(2, len(P)):
+        side = f.side("left" if i % 2 == 0 else "right")
+        out.append(
+            Foothold(side, f.pose((*P[i], yaws[i])), step_time, request_id, "rotate", centre)
+        )
+    if plan.wide and not last:
+        out.pop()
+    return out
+
+
+def _clamp_in_sole(z: Point, foot: Pose, params: GaitParams) -> Point:
+    """The point of the sole of ``foot`` (``ZMP_MARGIN`` inside) nearest to ``z``, sole frame."""
+    c, s = math.cos(foot[2]), math.sin(foot[2])
+    dx, dy = z[0] - foot[0], z[1] - foot[1]
+    u, v = c * dx + s * dy, -s * dx + c * dy
+    hl, hw = 0.5 * params.sole_length - ZMP_MARGIN, 0.5 * params.sole_width - ZMP_MARGIN
+    u, v = min(max(u, -hl), hl), min(max(v, -hw), hw)
+    return (foot[0] + c * u - s * v, foot[1] + s * u + c * v)
+
+
+def _swing_center(a: Pose, b: Pose, f: Foothold) -> Point | None:
+    return f.center if f.center is not None and abs(b[2] - a[2]) > 1e-12 else None
+
+
+class StepPattern:
+    """Re-entrant walk along a queue of footholds (module docstring), field frame throughout.
+
+    Stages: ['start-shift' → 'pre-step' →] 'step'… → 'last' → 'end-shift' → 'done'. Built with
+    :meth:`from_stand` (double support, COM maybe moving) or :meth:`from_stance` (a foot has just
+    landed and the other one swings next).
+    """
+
+    nature = "step"
+
+    def __init__(self, params: GaitParams, left: Pose, right: Pose) -> None:
+        self.p, self.tc = params, params.tc
+        self.left, self.right = left, right
+        self.queue: list[Foothold] = []
+        self.legs: list[Leg] = []
+        self.next_support: Side = "left"
+        self.stage = "step"
+        self.start_rid: int | None = None
+        self.last_rid: int | None = None
+        self.T0 = 0.0
+        self.y_i0 = 0.0
+        self.lead: Side = "left"
+        self.message = ""
+        self._start_cost = 0.0
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def from_stand(
+        cls,
+        params: GaitParams,
+        left: Pose,
+        right: Pose,
+        state: tuple[float, float, float, float],
+        legs: list[Leg],
+    ) -> StepPattern:
+        """A walk from double support (standing, or cutting a double-support phase)."""
+        pat = cls(params, left, right)
+        stand = pat._stand_pose()
+        pat.legs = list(legs)
+        best: tuple[float, str, StepPattern] | None = None
+        for lead in pat._lead_candidates(stand):
+            cand = cls(params, left, right)
+            cand.legs = list(legs)
+            cand.queue = cand._build(stand, lead, ramp_start=True)
+            if not cand.queue:
+                continue
+            cand.stage, cand.lead = "start-shift", lead
+            cand.next_support = other(lead)
+            reason = cand._plan_start(state)
+            score = math.inf if reason else cand._start_cost
+            if best is None or score < best[0]:
+                best = (score, reason, cand)
+        if best is None:
+            raise InfeasibleStep("nothing to walk: the requests end where the robot stands")
+        if best[1]:
+            raise InfeasibleStep(best[1])
+        return best[2]
+
+    @classmethod
+    def from_stance(
+        cls,
+        params: GaitParams,
+        left: Pose,
+        right: Pose,
+        support: Side,
+        state: tuple[float, float, float, float],
+        legs: list[Leg],
+    ) -> StepPattern:
+        """A walk that continues from single support on ``support`` (a direct connection)."""
+        reason = "no legs"
+        for onspot in range(MAX_ONSPOT + 1):
+            pat = cls(params, left, right)
+            pat.legs = list(legs)
+            pat.next_support = support
+            sup = pat._foot(support)
+            origin = compose(sup, 0.0, -_sigma(support) * params.half_spacing, 0.0)
+            pat.queue = pat._onspot(origin, other(support), onspot)
+            first = other(support) if not pat.queue else other(pat.queue[-1].side)
+            pat.queue += pat._build(origin, first, ramp_start=False)
+            reason = pat.check(state)
+            if not reason:
+                if onspot:
+                    pat.message = f"direct connection with {onspot} on-spot step(s)"
+                return pat
+        raise InfeasibleStep(f"direct connection refused: {reason}")
+
+    # ------------------------------------------------------------------ footholds
+    def _foot(self, side: str) -> Pose:
+        return self.left if side == "left" else self.right
+
+    def _stand_pose(self) -> Pose:
+        lf, rf = self.left, self.right
+        d = (rf[2] - lf[2] + math.pi) % (2.0 * math.pi) - math.pi
+        return (0.5 * (lf[0] + rf[0]), 0.5 * (lf[1] + rf[1]), lf[2] + 0.5 * d)
+
+    def _lead_candidates(self, stand: Pose) -> list[Side]:
+        """First swing foot from standstill: the side the first leg moves or turns to (LIP_MATH
+        §5 table, "leader"), both sides if it does not matter (left first)."""
+        leg = self.legs[0]
+        req = leg.request
+        if isinstance(req, Rotate):
+            return ["left" if req.angle > 0 else "right"]
+        tgt = leg.target if leg.target is not None else stand
+        dx, dy, dth = relative(stand, tgt)
+        if dy > EPS:
+            return ["left"]
+        if dy < -EPS:
+            return ["right"]
+        if abs(dth) > 1e-9:
+            return ["left" if dth > 0 else "right", "right" if dth > 0 else "left"]
+        return ["left", "right"]
+
+    def _onspot(self, origin: Pose, first: Side, k: int) -> list[Foothold]:
+        out = []
+        side = first
+        T = self._leg_step_time(self.legs[0]) if self.legs else self.p.step_time
+        for _ in range(k):
+            pose = compose(origin, 0.0, _sigma(side) * self.p.half_spacing, 0.0)
+            rid = self.legs[0].request_id if self.legs else None
+            out.append(Foothold(side, pose, T, rid))
+            side = other(side)
+        return out
+
+    def _leg_step_time(self, leg: Leg) -> float:
+        req = leg.request
+        if isinstance(req, Rotate):
+            return req.step_time or self.p.turn_step_time
+        return req.step_time or self.p.step_time
+
+    def _build(self, origin: Pose, first: Side, *, ramp_start: bool) -> list[Foothold]:
+        """Footholds of every leg from ``origin``, the first swing foot being ``first``; a closing
+        step brings the feet parallel at the last target (LIP_MATH §3.3 closing half step)."""
+        out: list[Foothold] = []
+        here = origin
+        legs = []
+        for i, leg in enumerate(self.legs):
+            req = leg.request
+            T = self._leg_step_time(leg)
+            last = i == len(self.legs) - 1
+            nxt = first if not out else other(out[-1].side)
+            if isinstance(req, Rotate):
+                tgt = rotate_target(here, req)
+                fh = turn_footholds(
+                    here, req, nxt, self.p, step_time=T, last=last, request_id=leg.request_id
+                )
+            else:
+                tgt = (
+                    leg.target
+                    if leg.target is not None
+                    else compose(here, req.forward, req.sideways, req.turn)
+                )
+                fh = translate_footholds(
+                    here, tgt, nxt, self.p, step_time=T, speed=req.speed,
+                    ramp_start=ramp_start and i == 0, ramp_end=last, request_id=leg.request_id,
+                )  # fmt: skip
+            legs.append(Leg(leg.request_id, req, tgt))
+            out += fh
+            here = tgt
+        self.legs = legs
+        if self.legs:
+            self.last_rid = self.legs[-1].request_id
+            self.start_rid = self.legs[0].request_id
+        if out:
+            final = out[-1]
+            # the final foot lands at target ∘ (0, ±a); the other one closes parallel to it
+            a = self.p.half_spacing
+            want = compose(here, 0.0, -_sigma(final.side) * a, 0.0)
+            prev = self._last_pose_of(other(final.side), out)
+            if math.dist(prev[:2], want[:2]) > 1e-9 or abs(prev[2] - want[2]) > 1e-9:
+                out.append(Foothold(other(final.side), want, final.T, final.request_id))
+        return out
+
+    def _last_pose_of(self, side: str, footholds: list[Foothold]) -> Pose:
+        for f in reversed(footholds):
+            if f.side == side:
+                return f.pose
+        return self._foot(side)
+
+    # ------------------------------------------------------------------ ZMPs (section 1)
+    @property
+    def T_last(self) -> float:
+        T = self.queue[-1].T if self.queue else self.p.step_time
+        return min(max(0.5 * T, T_MIN), T_MAX)
+
+    def _horizon(self, queue: list[Foothold]) -> tuple[list[Point], list[float], list[Pose]]:
+        sup = self._foot(self.next_support)
+        poses = [sup, *[f.pose for f in queue]]
+        durs = [f.T for f in queue] + [self.T_last]
+        return [q[:2] for q in poses], durs, poses
+
+    def zmps(self, state: tuple[float, float, float, float]) -> list[Point]:
+        """Real ZMPs (S1) of every remaining primitive from the COM ``state`` (x, y, vx, vy)."""
+        sup, durs, _ = self._horizon(self.queue)
+        return rest_zmps(state[:2], state[2:], sup, durs, self.tc)
+
+    def check(self, state: tuple[float, float, float, float]) -> str:
+        """'' if the plan from ``state`` keeps every ZMP in its sole and the soles apart."""
+        p = self.p
+        L, W = p.sole_length, p.sole_width
+        sup, durs, poses = self._horizon(self.queue)
+        zs = rest_zmps(state[:2], state[2:], sup, durs, self.tc)
+        for i, (z, q) in enumerate(zip(zs, poses, strict=True)):
+            if not zmp_in_sole(*z, q, L, W, ZMP_MARGIN):
+                return f"real ZMP {i + 1} leaves its sole by more than the {ZMP_MARGIN} m margin"
+        feet = {"left": self.left, "right": self.right}
+        support = self.next_support
+        for i, f in enumerate(self.queue):
+            if f.side == support:
+                return f"foothold {i + 1} would swing the support foot"
+            a, b = feet[f.side], f.pose
+            cen = _swing_center(a, b, f)
+            for k in range(SWING_CHECKS + 1):
+                s = swing_pose(a, b, k / SWING_CHECKS, cen)
+                if soles_overlap(feet[support], s, L, W, FOOT_CLEARANCE):
+                    gap = FOOT_CLEARANCE
+                    return f"swing {i + 1} ({f.side}) comes within {gap} m of the other sole"
+            feet[f.side] = b
+            support = f.side
+        return ""
+
+    # ------------------------------------------------------------------ start (section 2)
+    def _plan_start(self, state: tuple[float, float, float, float]) -> str:
+        """Choose T(0) (section 2); '' if feasible, else the reason."""
+        tc, a = self.tc, self.p.half_spacing
+        stand = self._stand_pose()
+        fr = Frame(stand[0], stand[1], stand[2])
+        sig = _sigma(self.lead)
+        cx, _ = fr.to_local(state[:2])
+
+        def after_prestep(th: float) -> tuple[float, float, float, float]:
+            x, y = fr.point((cx, 0.0))
+            vx, vy = fr.vec((0.0, -sig * th * a / tc))
+            return (x, y, vx, vy)
+
+        lo, hi = math.tanh(T_MIN / tc), math.tanh(T_MAX / tc)
+        sup0 = self._foot(self.next_support)[:2]
+        z0 = self.zmps(after_prestep(0.0))[0]
+        z1 = self.zmps(after_prestep(1.0))[0]
+        d0 = (z0[0] - sup0[0], z0[1] - sup0[1])
+        d1 = (z1[0] - z0[0], z1[1] - z0[1])
+        nn = d1[0] ** 2 + d1[1] ** 2
+        th = -(d0[0] * d1[0] + d0[1] * d1[1]) / nn if nn > 0 else 0.5 * (lo + hi)
+        th = min(max(th, lo), hi)
+        self.T0 = tc * math.atanh(th)
+        C0 = math.cosh(self.T0 / tc)
+        self.y_i0 = sig * (C0 - 1.0) / C0 * a
+        st = after_prestep(th)
+        self._start_cost = math.hypot(d0[0] + th * d1[0], d0[1] + th * d1[1])
+        return self.check(st)
+
+    # ------------------------------------------------------------------ segments
+    def next_segment(self, state: tuple[float, float, float, float], t0: float) -> Segment | None:
+        """The segment starting at boundary time t0 [s] from the COM ``state`` (field frame)."""
+        p, tc = self.p, self.tc
+        c, v = (state[0], state[1]), (state[2], state[3])
+        feet = (self.left, self.right)
+        if self.stage == "start-shift":
+            self.stage = "pre-step"
+            stand = self._stand_pose()
+            fr = Frame(stand[0], stand[1], stand[2])
+            cx, _ = fr.to_local(c)
+            goal = fr.point((cx, self.y_i0))
+            return self._tag(
+                shift_segment(IDENTITY, "start-shift", t0, p.phase1_time, c, goal, feet, tc, v0=v),
+                self.start_rid,
+            )
+        if self.stage == "pre-step":
+            self.stage = "step"
+            lead = self._foot(self.lead)
+            stand = self._stand_pose()
+            fr = Frame(stand[0], stand[1], stand[2])
+            cx, _ = fr.to_local(c)
+            _, ly = fr.to_local(lead[:2])
+            z = fr.point((cx, ly))
+            return self._tag(
+                lip_segment(
+                    IDENTITY,
+                    "pre-step",
+                    t0,
+                    self.T0,
+                    self.lead,
+                    lead[:2],
+                    c,
+                    v,
+                    z,
+                    feet,
+                    feet,
+                    None,
+                    0.0,
+                    tc,
+                ),  # fmt: skip
+                self.start_rid,
+            )
+        if self.stage == "step":
+            if not self.queue:
+                self.stage = "last"
+            else:
+                return self._step(c, v, t0)
+        if self.stage == "last":
+            self.stage = "end-shift"
+            sup = self._foot(self.next_support)
+            z = rest_zmps(c, v, [sup[:2]], [self.T_last], tc)[0]
+            z = _clamp_in_sole(z, sup, p)
+            return self._tag(
+                lip_segment(
+                    IDENTITY,
+                    "last-step",
+                    t0,
+                    self.T_last,
+                    self.next_support,
+                    sup[:2],
+                    c,
+                    v,
+                    z,
+                    feet,
+                    feet,
+                    None,
+                    0.0,
+                    tc,
+                ),  # fmt: skip
+                self.last_rid,
+            )
+        if self.stage == "end-shift":
+            self.stage = "done"
+            mid = self._stand_pose()[:2]
+            return self._tag(
+                shift_segment(IDENTITY, "end-shift", t0, p.phase1_time, c, mid, feet, tc, v0=v),
+                self.last_rid,
+            )
+        return None
+
+    def _tag(self, seg: Segment, rid: int | None) -> Segment:
+        seg.request_id = rid
+        return seg
+
+    def _step(self, c: Point, v: Point, t0: float) -> Segment:
+        p, tc = self.p, self.tc
+        sup_side = self.next_support
+        sup = self._foot(sup_side)
+        z = self.zmps((c[0], c[1], v[0], v[1]))[0]
+        z = _clamp_in_sole(z, sup, p)
+        f = self.queue.pop(0)
+        a = self._foot(f.side)
+        before = (self.left, self.right)
+        if f.side == "left":
+            self.left = f.pose
+        else:
+            self.right = f.pose
+        after = (self.left, self.right)
+        phase = "closing-step" if not self.queue else "step"
+        seg = lip_segment(
+            IDENTITY, phase, t0, f.T, sup_side, sup[:2], c, v, z, before, after, f.side,
+            p.swing_height, tc, _swing_center(a, f.pose, f), f.nature,
+        )  # fmt: skip
+        self.next_support = f.side
+        return self._tag(seg, f.request_id)
+
+    # ------------------------------------------------------------------ re-entrance
+    def can_replan(self) -> bool:
+        return self.stage == "step"
+
+    def can_halt(self) -> bool:
+        return self.stage == "step"
+
+    def halt(self, state: tuple[float, float, float, float]) -> str:
+        """Stop as soon as the sole margins allow: the swing foot closes parallel next to the
+        support foot, after up to ``MAX_ONSPOT`` on-spot steps. Returns a note ('' = at once)."""
+        if self.stage != "step":
+            return ""
+        sup = self._foot(self.next_support)
+        origin = compose(sup, 0.0, -_sigma(self.next_support) * self.p.half_spacing, 0.0)
+        rid = self.last_rid
+        T = self.queue[0].T if self.queue else self.p.step_time
+        a = self.p.half_spacing
+        end = Leg(rid, self.legs[-1].request, origin) if self.legs else None
+        for k in range(1, MAX_ONSPOT + 2):
+            side, q = other(self.next_support), []
+            for _ in range(k):
+                q.append(Foothold(side, compose(origin, 0.0, _sigma(side) * a, 0.0), T, rid))
+                side = other(side)
+            self.queue = q
+            if not self.check(state):
+                self.legs = [end] if end else []
+                return "" if k == 1 else f"halt after {k - 1} extra on-spot step(s)"
+        self.queue = self.queue[:1]
+        self.legs = [end] if end else []
+        return "halt with the ZMP clamped into the sole"
+
+    @property
+    def halting(self) -> bool:
+        return self.stage in ("last", "end-shift", "done")
+
+    @property
+    def frame(self) -> Frame:
+        """Heading frame of the stance: mid-point of the landed feet, yaw of the next support."""
+        mid = self._stand_pose()
+        return Frame(mid[0], mid[1], self._foot(self.next_support)[2])
+
+    @property
+    def target(self) -> Point:
+        """Final feet mid-point (local to :attr:`frame`)."""
+        end = self.legs[-1].target if self.legs and self.legs[-1].target else self._stand_pose()
+        return self.frame.to_local(end[:2])
+
+    def planned(self, t_boundary: float) -> list[tuple[str, Point, float, float]]:
+        """Future footholds: (side, point, yaw, estimated landing time), field frame."""
+        t = t_boundary
+        if self.stage == "start-shift":
+            t += self.p.phase1_time + self.T0
+        elif self.stage == "pre-step":
+            t += self.T0
+        out = []
+        for f in self.queue:
+            t += f.T
+            out.append((f.side, f.pose[:2], f.pose[2], t))
+        return out
