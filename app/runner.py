@@ -6,6 +6,15 @@ as they can (planning inline, so a run is deterministic for its seed), each with
 Per scenario, ``DIR/<name>/`` receives ``metrics.json``, ``trajectory.csv`` (one row per tick),
 ``events.log`` and two PNG figures (field view; COM/ZMP/COP against time). A summary table ends
 the run; the exit status is non-zero when a scenario fails its success criteria.
+
+Planning outcome. An approximate plan ends short of the goal: it is not a path to it, so the run
+stops there and counts as "no path" (the robot does not walk it). ``no_path`` in the metrics is the
+outcome of the last planning attempt, and a verdict carries its reason in words (the planner's
+message, e.g. "start ... is inside an obstacle"), not only a distance.
+
+Interrupts. SIGINT (Ctrl-C) or SIGTERM ends the run: the worker processes are terminated and
+joined, a one-line note is printed, and the exit status is 128 + the signal number; no process is
+left behind. Workers ignore SIGINT, so a Ctrl-C to the whole process group prints no traceback.
 """
 
 from __future__ import annotations
@@ -15,9 +24,12 @@ import json
 import math
 import multiprocessing
 import os
+import queue
+import signal
 import sys
+import threading
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -25,6 +37,7 @@ import numpy as np
 
 from app.errors import InvalidScenario
 from app.scenario import Scenario, list_scenarios, load_scenario
+from planner import PathStatus
 
 TRAJECTORY_COLUMNS = (
     "t", "pose_x", "pose_y", "pose_yaw", "com_x", "com_y", "com_z",
@@ -45,21 +58,26 @@ class Outcome:
 
 
 def evaluate(sc: Scenario, m: dict) -> tuple[bool, str]:
-    """Apply the scenario's success criteria to its metrics; returns (ok, reason in words)."""
+    """Apply the scenario's success criteria to its metrics; returns (ok, reason in words).
+
+    ``m["reason"]`` (the last planning or walking error, "" if none) is part of every failing
+    verdict and of a "no path" one.
+    """
     crit = sc.success
+    why = f" ({m['reason']})" if m.get("reason") else ""
     if m["fell"] and not crit.allow_fall:
-        return False, "fell"
+        return False, "fell" + why
     if crit.expect == "no_path":
         if not m["no_path"]:
-            return False, "expected no path, but planning succeeded"
+            return False, "expected no path, but planning succeeded" + why
         if m["distance_walked"] > 0.05:
-            return False, f"expected to stay, walked {m['distance_walked']:.2f} m"
-        return True, "no path, reported cleanly"
+            return False, f"expected to stay, walked {m['distance_walked']:.2f} m" + why
+        return True, "no path, reported cleanly" + why
+    if m["no_path"]:
+        return False, "not reached: no path" + why
     if not m["reached"]:
-        return False, (
-            f"not reached: {m['final_position_error'] * 1000:.0f} mm, "
-            f"{m['final_heading_error_deg']:.1f} deg off"
-        )
+        pos, head = m["final_position_error"], m["final_heading_error_deg"]
+        return False, f"not reached: {pos * 1000:.0f} mm, {head:.1f} deg off" + why
     if m["final_position_error"] > crit.position_tol:
         return False, f"final position error {m['final_position_error'] * 1000:.0f} mm"
     if m["final_heading_error_deg"] > crit.heading_tol_deg:
@@ -94,6 +112,21 @@ def metrics_dict(session, wall_time: float) -> dict:
     }
 
 
+class _NoPathToGoal(Exception):
+    """Raised from the tick callback to end a run whose plan does not reach the goal."""
+
+
+def _planning_outcome(session, events: list, approximate: str) -> tuple[bool, str]:
+    """(no_path, reason): whether the last planning attempt gave no path to the goal, and the
+    last error in words ("" if none). ``approximate`` is the message of an approximate plan that
+    ended the run ("" if none)."""
+    if approximate:
+        return True, f"goal unreachable: {approximate}"
+    outcomes = [e for e in events if e.kind in ("planned", "replanned", "no_path")]
+    no_path = bool(outcomes) and outcomes[-1].kind == "no_path"
+    return no_path, session.last_error
+
+
 def _json_safe(v):
     if isinstance(v, float) and not math.isfinite(v):
         return None
@@ -111,26 +144,43 @@ def play(sc: Scenario, out_dir: Path, progress=None) -> Outcome:
     rows: list[tuple] = []
     paths: list[np.ndarray] = []
     last_plan = None
+    approximate = ""
     n = 0
 
-    def record(sess) -> None:
-        nonlocal last_plan, n
+    def check_plan(sess) -> None:
+        nonlocal last_plan, approximate
         path = sess.plan_path
         if path is not None and path is not last_plan:
-            paths.append(np.array(path.waypoints))
             last_plan = path
+            if path.status == PathStatus.APPROXIMATE:
+                approximate = path.message
+                raise _NoPathToGoal(path.message)
+            paths.append(np.array(path.waypoints))
+
+    def record(sess) -> None:
+        nonlocal n
         rows.append(_row(sess))
+        check_plan(sess)
         n += 1
         if progress is not None and n % 25 == 0:
             progress(sess.t / sc.time_limit)
 
     try:
+        check_plan(session)  # the first plan is made when the session is built
         session.run_headless(record)
-        executed = session.executed_footsteps()
+    except _NoPathToGoal:
+        pass
     finally:
         session.stop()
+    executed = session.executed_footsteps()
     wall = time.perf_counter() - t0
     metrics = metrics_dict(session, wall)
+    events = session.all_events
+    metrics["no_path"], metrics["reason"] = _planning_outcome(session, events, approximate)
+    if approximate:
+        metrics["final_position_error"] = float(np.hypot(*(session.pose[:2] - session.target[:2])))
+        yaw_error = math.remainder(float(session.pose[2] - session.target[2]), math.tau)
+        metrics["final_heading_error_deg"] = abs(math.degrees(yaw_error))
     ok, verdict = evaluate(sc, metrics)
     metrics["success"] = ok
     metrics["verdict"] = verdict
@@ -143,7 +193,7 @@ def play(sc: Scenario, out_dir: Path, progress=None) -> Outcome:
         w.writerow(TRAJECTORY_COLUMNS)
         w.writerows(rows)
     (out_dir / "events.log").write_text(
-        "".join(f"{e.t:9.3f}  {e.kind:10s} {e.message}\n" for e in session.all_events)
+        "".join(f"{e.t:9.3f}  {e.kind:10s} {e.message}\n" for e in events)
     )
     from app.figures import field_figure, time_figure
 
@@ -166,9 +216,21 @@ def _row(session) -> tuple:
     )  # fmt: skip
 
 
-def _worker(sc: Scenario, out_dir: str, queue) -> Outcome:
+_progress_queue = None  # a worker process's queue of (scenario name, fraction done)
+
+
+def _init_worker(progress_queue) -> None:  # noqa: ANN001 - a multiprocessing queue
+    """Pool initializer: keep the progress queue; leave SIGINT to the main process, which stops
+    the workers itself (module docstring, "Interrupts")."""
+    global _progress_queue
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _progress_queue = progress_queue
+
+
+def _worker(sc: Scenario, out_dir: str) -> Outcome:
     def progress(frac: float) -> None:
-        queue.put((sc.name, frac))
+        if _progress_queue is not None:
+            _progress_queue.put((sc.name, frac))
 
     try:
         return play(sc, Path(out_dir), progress)
@@ -210,6 +272,68 @@ class _Bars:
         self.drawn = True
 
 
+class _Interrupted(Exception):
+    """SIGINT or SIGTERM arrived in the main process while scenarios were running."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+def _on_signal(signum: int, _frame) -> None:  # noqa: ANN001 - a frame object
+    # A second signal must not interrupt the clean-up of the first.
+    for s in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(s, signal.SIG_IGN)
+    raise _Interrupted(signum)
+
+
+@contextmanager
+def _interruptible():
+    """SIGINT and SIGTERM raise ``_Interrupted`` inside the block (main thread only)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = {s: signal.signal(s, _on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for s, handler in old.items():
+            signal.signal(s, handler)
+
+
+def _drain(progress_queue, bars: _Bars) -> None:  # noqa: ANN001 - a multiprocessing queue
+    while True:
+        try:
+            bars.update(*progress_queue.get_nowait())
+        except queue.Empty:
+            return
+
+
+def _run_pool(valid: list[Scenario], out: Path, workers: int) -> list[Outcome]:
+    """Run ``valid`` in ``workers`` spawned processes with progress bars; on any exception (an
+    interrupt included) the workers are terminated and joined before it propagates."""
+    bars = _Bars([sc.name for sc in valid])
+    ctx = multiprocessing.get_context("spawn")
+    progress_queue = ctx.Queue()
+    progress_queue.cancel_join_thread()  # the main process only reads
+    pool = ctx.Pool(workers, initializer=_init_worker, initargs=(progress_queue,))
+    try:
+        results = [pool.apply_async(_worker, (sc, str(out / sc.name))) for sc in valid]
+        while not all(r.ready() for r in results):
+            _drain(progress_queue, bars)
+            time.sleep(0.05)
+        outcomes = [r.get() for r in results]
+        pool.close()
+        _drain(progress_queue, bars)
+    except BaseException:
+        pool.terminate()
+        raise
+    finally:
+        pool.join()
+        progress_queue.close()
+    return outcomes
+
+
 def _resolve(names: list[str]) -> list[str]:
     out: list[str] = []
     for n in names:
@@ -241,23 +365,12 @@ def run_scenarios(
     outcomes: list[Outcome] = []
     if valid:
         workers = workers or min(len(valid), os.cpu_count() or 1)
-        bars = _Bars([sc.name for sc in valid])
-        ctx = multiprocessing.get_context("spawn")
-        with ctx.Manager() as manager:
-            q = manager.Queue()
-            with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
-                futs = [pool.submit(_worker, sc, str(out / sc.name), q) for sc in valid]
-                pending = set(futs)
-                while pending:
-                    while not q.empty():
-                        bars.update(*q.get())
-                    done = {f for f in pending if f.done()}
-                    pending -= done
-                    time.sleep(0.05)
-                for f in as_completed(futs):
-                    outcomes.append(f.result())
-                while not q.empty():
-                    bars.update(*q.get())
+        try:
+            with _interruptible():
+                outcomes = _run_pool(valid, out, workers)
+        except _Interrupted as e:
+            print(f"\ninterrupted by {e}: workers stopped", file=sys.stderr)
+            return 128 + e.signum
     _summary(outcomes)
     failures += sum(not o.ok for o in outcomes)
     return 1 if failures else 0
