@@ -6,6 +6,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from app.errors import AppError
+
 
 def _serve(args: argparse.Namespace) -> int:
     from app.ui.server import serve
@@ -43,6 +45,19 @@ def _scenarios(_args: argparse.Namespace) -> int:
     return 0
 
 
+def _int_in(lo: int, hi: int):  # noqa: ANN202 - an argparse type
+    def parse(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected an integer, got {text[:20]!r}") from None
+        if not lo <= v <= hi:
+            raise argparse.ArgumentTypeError(f"must be within {lo}..{hi}, got {v}")
+        return v
+
+    return parse
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(
         prog="playground",
@@ -52,7 +67,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("serve", help="start the browser playground (the default command)")
     s.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1)")
-    s.add_argument("--port", type=int, default=8080)
+    s.add_argument("--port", type=_int_in(0, 65535), default=8080)
     s.add_argument("--scenario", default=None, help="shipped scenario name or a .toml path")
     s.add_argument("--mode", choices=("kinematic", "physics"), default=None)
     s.set_defaults(func=_serve)
@@ -61,7 +76,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("scenarios", nargs="+", help="scenario names or .toml paths ('all' for all)")
     r.add_argument("--out", default="out", help="output directory (default ./out)")
     r.add_argument("--mode", choices=("kinematic", "physics"), default=None)
-    r.add_argument("--workers", type=int, default=None, help="parallel processes")
+    r.add_argument(
+        "--workers", type=_int_in(1, 64), default=None, help="parallel processes (1..64)"
+    )
     r.set_defaults(func=_run)
 
     b = sub.add_parser("bench", help="benchmarks: gait, planner, physics, ui, session")
@@ -91,6 +108,9 @@ def main(argv: list[str] | None = None) -> int:
         args = ap.parse_args(["serve"])
     try:
         return int(args.func(args) or 0)
+    except AppError as e:  # a bad scenario file or command: one line, no traceback
+        print(f"playground: {e}", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         return 130
 
