@@ -9,9 +9,12 @@ snapshot at 50 Hz (plots and text panels at 10 Hz). Every user action goes throu
 from __future__ import annotations
 
 import logging
+import signal
 import threading
 import time
 from collections import deque
+from collections.abc import Iterator
+from contextlib import contextmanager
 from typing import Any
 
 import numpy as np
@@ -227,16 +230,42 @@ def serve(
     mode: str | None = None,
     block: bool = True,
 ) -> PlaygroundServer:
-    """Start the playground and print its URL; with ``block`` run until Ctrl-C."""
-    server = PlaygroundServer(host=host, port=port, scenario=scenario, mode=mode)
-    print(f"playground: {server.url}  (scenario {server.session.snapshot().scenario})")
+    """Start the playground and print its URL; with ``block`` run until SIGINT (Ctrl-C) or
+    SIGTERM, then stop the scene loop, the session (and its planning worker) and viser, so the
+    process exits 0 with no process left behind. A second signal during that exits at once."""
     if not block:
+        server = PlaygroundServer(host=host, port=port, scenario=scenario, mode=mode)
+        print(f"playground: {server.url}  (scenario {server.session.snapshot().scenario})")
         return server
-    try:
-        while True:
-            time.sleep(1.0)
-    except KeyboardInterrupt:
-        pass
-    finally:
-        server.stop()
+    stop = threading.Event()
+    with _stop_on_signals(stop):
+        # Handlers first: a signal while starting up stops the server once it is built.
+        server = PlaygroundServer(host=host, port=port, scenario=scenario, mode=mode)
+        print(f"playground: {server.url}  (scenario {server.session.snapshot().scenario})")
+        try:
+            while not stop.wait(0.5):
+                pass
+        finally:
+            server.stop()
+            print("playground: stopped")
     return server
+
+
+@contextmanager
+def _stop_on_signals(stop: threading.Event) -> Iterator[None]:
+    """Within the block SIGINT and SIGTERM set ``stop``; a second one exits at once (the first
+    one's clean shutdown is hanging). Outside the main thread this does nothing."""
+
+    def handle(signum: int, _frame: Any) -> None:
+        if stop.is_set():
+            raise SystemExit(128 + signum)
+        stop.set()
+
+    main = threading.current_thread() is threading.main_thread()
+    signals = (signal.SIGINT, signal.SIGTERM) if main else ()
+    old = {s: signal.signal(s, handle) for s in signals}
+    try:
+        yield
+    finally:
+        for s, handler in old.items():
+            signal.signal(s, handler)
