@@ -405,7 +405,15 @@ def _gait(r: _Reader) -> GaitParams:
             v = r.get(key, float)
             values[name] = math.radians(v) if name == "max_step_turn" else v
     r.finish()
-    build = lambda v: GaitParams(**{**DEFAULT_GAIT_OVERRIDES, **v})  # noqa: E731
+
+    def build(v: dict) -> GaitParams:
+        try:
+            return GaitParams(**{**DEFAULT_GAIT_OVERRIDES, **v})
+        except ValueError as e:
+            if "max_step_turn " not in str(e):
+                raise
+            raise type(e)(f"{e} rad (the file's max_step_turn_deg is in degrees)") from None
+
     return _construct(r, build, values, keys)
 
 

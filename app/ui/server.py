@@ -14,7 +14,7 @@ import threading
 import time
 from collections import deque
 from collections.abc import Iterator
-from contextlib import contextmanager
+from contextlib import contextmanager, nullcontext
 from typing import Any
 
 import numpy as np
@@ -233,15 +233,15 @@ def serve(
     """Start the playground and print its URL; with ``block`` run until SIGINT (Ctrl-C) or
     SIGTERM, then stop the scene loop, the session (and its planning worker) and viser, so the
     process exits 0 with no process left behind. A second signal during that exits at once."""
-    if not block:
-        server = PlaygroundServer(host=host, port=port, scenario=scenario, mode=mode)
-        print(f"playground: {server.url}  (scenario {server.session.snapshot().scenario})")
-        return server
     stop = threading.Event()
-    with _stop_on_signals(stop):
-        # Handlers first: a signal while starting up stops the server once it is built.
+    # Handlers first (block only): a signal while starting up stops the server once it is built.
+    with _stop_on_signals(stop) if block else nullcontext():
         server = PlaygroundServer(host=host, port=port, scenario=scenario, mode=mode)
-        print(f"playground: {server.url}  (scenario {server.session.snapshot().scenario})")
+        # flushed: a supervisor or a test reading the log waits for this line
+        tel = server.session.snapshot()
+        print(f"playground: {server.url}  (scenario {tel.scenario})", flush=True)
+        if not block:
+            return server
         try:
             while not stop.wait(0.5):
                 pass

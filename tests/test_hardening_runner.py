@@ -1,0 +1,142 @@
+"""Runner verdicts (issue 11): an approximate plan is no path, ``no_path`` is the last outcome,
+and a verdict says why in words."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from app.runner import evaluate, play
+from app.scenario import parse_scenario
+
+#: The goal at (4, 0) inside a closed square of four walls: the planner can only come close.
+WALLED = """\
+name = "walled"
+mode = "kinematic"
+time_limit = 60.0
+
+[robot]
+x = 0.0
+y = 0.0
+
+[[goals]]
+x = 4.0
+y = 0.0
+
+[[obstacles]]
+kind = "box"
+x = 3.3
+y = 0.0
+size_x = 0.2
+size_y = 1.6
+
+[[obstacles]]
+kind = "box"
+x = 4.7
+y = 0.0
+size_x = 0.2
+size_y = 1.6
+
+[[obstacles]]
+kind = "box"
+x = 4.0
+y = 0.7
+size_x = 1.6
+size_y = 0.2
+
+[[obstacles]]
+kind = "box"
+x = 4.0
+y = -0.7
+size_x = 1.6
+size_y = 0.2
+"""
+
+
+def run(text: str, tmp_path: Path):
+    sc = parse_scenario(text, "t.toml")
+    o = play(sc, tmp_path / sc.name)
+    saved = json.loads((tmp_path / sc.name / "metrics.json").read_text())
+    assert saved["verdict"] == o.verdict and saved["no_path"] == o.metrics["no_path"]
+    return o
+
+
+def test_a_walled_in_goal_is_no_path_and_the_robot_stays(tmp_path: Path):
+    o = run(WALLED + '\n[success]\nexpect = "no_path"\n', tmp_path)
+    assert o.ok, o.verdict
+    assert o.metrics["no_path"]
+    assert o.metrics["distance_walked"] <= 0.05
+    assert "unreachable" in o.verdict and "short of the goal" in o.verdict
+
+
+def test_a_walled_in_goal_expected_reached_fails_as_no_path(tmp_path: Path):
+    o = run(WALLED, tmp_path)
+    assert not o.ok
+    assert o.verdict.startswith("not reached: no path (goal unreachable: approximate path")
+    assert o.metrics["distance_walked"] <= 0.05
+    assert o.metrics["final_position_error"] == pytest.approx(4.0, abs=0.05)
+
+
+def test_no_path_is_the_last_outcome_not_sticky(tmp_path: Path):
+    # the first goal is inside the obstacle; at t = 0.2 s the target moves next to the robot
+    text = """\
+name = "recovers"
+mode = "kinematic"
+time_limit = 30.0
+
+[robot]
+x = 0.0
+y = 0.0
+
+[[goals]]
+x = 2.0
+y = 0.0
+
+[[obstacles]]
+x = 2.0
+y = 0.0
+radius = 0.3
+
+[[events]]
+t = 0.2
+action = "retarget"
+x = 0.3
+y = 0.0
+"""
+    o = run(text, tmp_path)
+    assert o.ok, o.verdict
+    assert o.metrics["reached"] and not o.metrics["no_path"]
+
+
+def test_a_verdict_carries_the_planners_reason(tmp_path: Path):
+    text = WALLED.replace("x = 0.0\ny = 0.0\n", "x = 4.7\ny = 0.0\n", 1)  # start in a wall
+    o = run(text, tmp_path)
+    assert not o.ok
+    assert "start" in o.verdict and "inside an obstacle" in o.verdict, o.verdict
+
+
+def metrics(**kw) -> dict:
+    m = {
+        "fell": False,
+        "no_path": False,
+        "reached": False,
+        "distance_walked": 0.0,
+        "final_position_error": 3.139,
+        "final_heading_error_deg": 12.0,
+        "reason": "",
+    }
+    return {**m, **kw}
+
+
+def test_evaluate_says_why():
+    sc = parse_scenario(WALLED, "t.toml")
+    ok, verdict = evaluate(sc, metrics(reason="cannot walk Translate(0.5): too long"))
+    assert not ok
+    assert verdict == "not reached: 3139 mm, 12.0 deg off (cannot walk Translate(0.5): too long)"
+    ok, verdict = evaluate(sc, metrics(no_path=True, reason="goal is inside an obstacle"))
+    assert (ok, verdict) == (False, "not reached: no path (goal is inside an obstacle)")
+    no_path = parse_scenario(WALLED + '\n[success]\nexpect = "no_path"\n', "t.toml")
+    ok, verdict = evaluate(no_path, metrics(reached=True))
+    assert (ok, verdict) == (False, "expected no path, but planning succeeded")

@@ -1,0 +1,217 @@
+"""Hostile scenario files (issue 11): each is refused by name, line and key with its allowed range.
+
+Every case here was once accepted and then crashed or hung the session, or was refused without a
+line, on the wrong key or with a traceback. A refusal must be ``InvalidScenario`` whose message
+starts ``file:line: [key]``, stays short and, for a value out of range, says the range.
+"""
+
+from __future__ import annotations
+
+import re
+import signal
+import subprocess
+import sys
+from contextlib import contextmanager
+from pathlib import Path
+
+import pytest
+
+from app.errors import InvalidScenario
+from app.scenario import load_scenario, parse_scenario
+
+GOOD = """\
+name = "t"
+mode = "kinematic"
+time_limit = 30.0
+
+[robot]
+x = 0.0
+y = 0.0
+yaw_deg = 0.0
+
+[[goals]]
+x = 1.0
+y = 0.5
+yaw_deg = 90.0
+
+[[obstacles]]
+x = 0.5
+y = -1.0
+radius = 0.2
+"""
+END = GOOD.count("\n")  # the last line of GOOD; appended tables start two lines later
+#: A range as the packages' messages write it: [0, 1], (0, 40], 1..4294967295, ±15.
+RANGE = re.compile(r"[\[(]\s*-?[\d.e+-]+,\s*[\d.e+]+\s*[\])]|\d\.\.\d|\d \.\. \d|±\d")
+
+
+@contextmanager
+def deadline(seconds: float):
+    """Fail instead of hanging (the loader once never returned on some of these)."""
+
+    def expire(_signum, _frame):
+        raise TimeoutError(f"no answer within {seconds} s")
+
+    old = signal.signal(signal.SIGALRM, expire)
+    signal.setitimer(signal.ITIMER_REAL, seconds)
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, old)
+
+
+def refused(text: str, path: str = "bad.toml") -> InvalidScenario:
+    with deadline(10), pytest.raises(InvalidScenario) as ei:
+        parse_scenario(text, path)
+    e = ei.value
+    assert str(e).startswith(f"{path}:{e.line}: [{e.key}] "), str(e)
+    assert len(str(e)) <= 200, str(e)
+    return e
+
+
+def with_table(table: str, body: str) -> str:
+    return GOOD + f"\n[{table}]\n{body}\n"
+
+
+OUT_OF_RANGE = [
+    # accepted, then OverflowError in the collision grid
+    (with_table("planner", "clearance = 1e300"), "planner.clearance", END + 3),
+    (with_table("planner", "robot_radius = 1e300"), "planner.robot_radius", END + 3),
+    # a 20-digit value: accepted, then the grid build never returned
+    (with_table("planner", "clearance = 12345678901234567890"), "planner.clearance", END + 3),
+    (with_table("planner", "robot_radius = 1234567890123456789"), "planner.robot_radius", END + 3),
+    # a ValueError traceback from the planning worker
+    (with_table("planner", "seed = -5"), "planner.seed", END + 3),
+    (with_table("planner", "time_limit = 1e6"), "planner.time_limit", END + 3),
+    # a box of 1e300 m: no exit within 30 s
+    (
+        GOOD + '\n[[obstacles]]\nkind = "box"\nx = 3.0\ny = 3.0\nsize_x = 1e300\nsize_y = 0.2\n',
+        "obstacles[1].size_x",
+        END + 6,
+    ),
+    (GOOD.replace("radius = 0.2", "radius = 5.0"), "obstacles[0].radius", 18),
+    # OverflowError, ZeroDivisionError and a hang in the gait engine
+    (with_table("gait", "step_time = 1e300"), "gait.step_time", END + 3),
+    (with_table("gait", "com_height = 1e300"), "gait.com_height", END + 3),
+    (with_table("gait", "max_step_y = 1e-300"), "gait.max_step_y", END + 3),
+    (with_table("gait", "max_step_turn_deg = 1000.0"), "gait.max_step_turn_deg", END + 3),
+    # the scenario's own keys
+    (GOOD.replace("time_limit = 30.0", "time_limit = 1e300"), "time_limit", 3),
+    (with_table("success", "position_tol = 1e300"), "success.position_tol", END + 3),
+    (with_table("planner", "replan_drift = 0.0"), "planner.replan_drift", END + 3),
+    (GOOD.replace("yaw_deg = 90.0", "yaw_deg = 1e300"), "goals[0].yaw_deg", 13),
+]
+
+
+@pytest.mark.parametrize(("text", "key", "line"), OUT_OF_RANGE)
+def test_a_value_the_session_cannot_run_is_refused_with_its_range(text, key, line):
+    e = refused(text)
+    assert (e.key, e.line) == (key, line), str(e)
+    assert RANGE.search(e.problem) or "64-bit" in e.problem, str(e)
+
+
+def test_an_off_field_y_is_reported_as_y_on_its_line():
+    e = refused(GOOD.replace("x = 1.0\ny = 0.5", "x = 1.0\ny = 50.0"))
+    assert (e.key, e.line) == ("goals[0].y", 12)
+    assert "±10 m" in e.problem
+
+
+def test_a_huge_coordinate_makes_a_short_message():
+    e = refused(GOOD.replace("x = 1.0\ny = 0.5", "x = 1e300\ny = 0.5"))
+    assert (e.key, e.line) == ("goals[0].x", 11)
+    assert "1e+300" in e.problem and len(str(e)) < 100
+
+
+@pytest.mark.parametrize(
+    ("body", "key", "line"),
+    [
+        ("foot_spacing = 0.3", "gait.foot_spacing", END + 3),  # > turn_foot_spacing 0.18
+        ("step_time = 0.09\nsample_time = 0.1", "gait.sample_time", END + 4),  # > a step
+        ("sample_time = 0.1\nturn_step_time = 0.09", "gait.turn_step_time", END + 4),
+    ],
+)
+def test_gait_cross_field_checks_name_the_key_that_breaks_them(body, key, line):
+    e = refused(with_table("gait", body))
+    assert (e.key, e.line) == (key, line), str(e)
+
+
+def test_deep_nesting_is_refused_on_its_key_not_a_recursion_error():
+    e = refused(GOOD + "zz = " + "[" * 3000 + "]" * 3000 + "\n")
+    assert (e.key, e.line) == ("zz", END + 1)
+    assert "nested too deeply" in e.problem
+
+
+@pytest.mark.parametrize(
+    ("text", "key", "line"),
+    [
+        (GOOD[:60], "<syntax>", 6),  # truncated inside [robot]: "at end of document"
+        ('name = "unterminated', "<syntax>", 1),
+        ("", "robot", 1),  # empty file
+        ("# only a comment\n", "robot", 1),
+        (GOOD.replace("[[goals]]\nx = 1.0\ny = 0.5\nyaw_deg = 90.0\n", ""), "goals", 1),
+        (GOOD + "seed = " + "9" * 5000 + "\n", "<syntax>", END + 1),  # int beyond 4300 digits
+        (GOOD.replace("[robot]\nx = 0.0\ny = 0.0", "robot = { x = 0.0 }\n"), "robot.y", 5),
+    ],
+)
+def test_every_rejection_has_a_line(text, key, line):
+    e = refused(text)
+    assert (e.key, e.line) == (key, line), str(e)
+
+
+def test_a_name_cannot_leave_the_output_folder():
+    e = refused(GOOD.replace('name = "t"', 'name = "../../etc"'))
+    assert (e.key, e.line) == ("name", 1)
+
+
+def test_encoding_errors_and_empty_files_name_the_line(tmp_path: Path):
+    bad = tmp_path / "latin.toml"
+    bad.write_bytes(GOOD.replace("radius = 0.2", "radius = 0.2 # \xb5m").encode("latin-1"))
+    with pytest.raises(InvalidScenario) as ei:
+        load_scenario(bad)
+    assert (ei.value.key, ei.value.line) == ("<encoding>", 18)
+    assert "0xb5" in ei.value.problem
+    empty = tmp_path / "empty.toml"
+    empty.write_text("")
+    with pytest.raises(InvalidScenario) as ei:
+        load_scenario(empty)
+    assert (ei.value.key, ei.value.line) == ("robot", 1)
+
+
+def test_the_cli_refuses_hostile_files_in_one_line_each_and_writes_nothing(tmp_path: Path):
+    files = {
+        "nested": GOOD + "zz = " + "[" * 3000 + "]" * 3000 + "\n",
+        "huge": with_table("planner", "clearance = 12345678901234567890"),
+        "box": GOOD
+        + '\n[[obstacles]]\nkind = "box"\nx = 3.0\ny = 3.0\nsize_x = 1e300\nsize_y = 1\n',
+        "truncated": GOOD[:60],
+    }
+    for name, text in files.items():
+        (tmp_path / f"{name}.toml").write_text(text)
+    out = tmp_path / "out"
+    r = subprocess.run(
+        [sys.executable, "-m", "app.cli", "run", *sorted(map(str, tmp_path.glob("*.toml")))]
+        + ["--out", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert r.returncode == 1
+    assert "Traceback" not in r.stderr
+    lines = [ln for ln in r.stderr.splitlines() if ln.startswith("invalid scenario:")]
+    assert len(lines) == len(files), r.stderr
+    assert all(len(ln) < 220 for ln in lines), lines
+    assert not out.exists()
+
+
+def test_serve_with_a_bad_scenario_says_so_in_one_line(tmp_path: Path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text(with_table("gait", "step_time = 1e300"))
+    r = subprocess.run(
+        [sys.executable, "-m", "app.cli", "serve", "--port", "0", "--scenario", str(bad)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert r.returncode == 2
+    assert "Traceback" not in r.stderr
+    assert f"{bad}:{END + 3}: [gait.step_time]" in r.stderr
