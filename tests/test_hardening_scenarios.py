@@ -18,27 +18,8 @@ import pytest
 
 from app.errors import InvalidScenario
 from app.scenario import load_scenario, parse_scenario
+from tests.test_scenarios import GOOD  # the valid file the malformed ones there are made from
 
-GOOD = """\
-name = "t"
-mode = "kinematic"
-time_limit = 30.0
-
-[robot]
-x = 0.0
-y = 0.0
-yaw_deg = 0.0
-
-[[goals]]
-x = 1.0
-y = 0.5
-yaw_deg = 90.0
-
-[[obstacles]]
-x = 0.5
-y = -1.0
-radius = 0.2
-"""
 END = GOOD.count("\n")  # the last line of GOOD; appended tables start two lines later
 #: A range as the packages' messages write it: [0, 1], (0, 40], 1..4294967295, ±15.
 RANGE = re.compile(r"[\[(]\s*-?[\d.e+-]+,\s*[\d.e+]+\s*[\])]|\d\.\.\d|\d \.\. \d|±\d")
