@@ -241,6 +241,12 @@ class _Reader:
             raise self.fail(unknown[0], f"unknown key {_show(unknown[0])}")
 
 
+def _lines(text: str) -> list[str]:
+    """TOML's lines: split at "\\n" only (``str.splitlines`` also splits at U+0085, U+2028, ...)."""
+    lines = text.split("\n")
+    return lines[:-1] if len(lines) > 1 and lines[-1] == "" else lines
+
+
 _HEADER = re.compile(r"^\s*\[\[?[^\[\],=#]+\]\]?\s*(#.*)?$")
 
 
@@ -261,7 +267,7 @@ def _find_line(reader: _Reader, key: str) -> int:
     Best effort: tomllib reports no lines. A table written inline (``robot = {...}``,
     ``goals = [{...}]``) is located by its own key.
     """
-    lines = reader.text.splitlines()
+    lines = _lines(reader.text)
     if reader.header is None:
         return _key_line(lines, key) or 1
     pat = re.compile(r"^\s*\[\[?\s*" + re.escape(reader.header) + r"\s*\]\]?\s*(#.*)?$")
@@ -277,14 +283,14 @@ def _syntax_line(message: str, text: str) -> int:
     m = re.search(r"at line (\d+)", message)
     if m:
         return int(m.group(1))
-    return max(1, len(text.splitlines()))
+    return max(1, len(_lines(text)))
 
 
 def _deepest(text: str, limit: int = 64) -> tuple[int, str]:
     """(line, key) where brackets in a value first nest deeper than ``limit`` (1, "<syntax>" if
     not found); strings and comments are skipped, roughly."""
     depth, key, quote = 0, "<syntax>", ""
-    for n, line in enumerate(text.splitlines(), 1):
+    for n, line in enumerate(_lines(text), 1):
         if depth == 0:
             m = re.match(r"\s*([\"']?[A-Za-z0-9_.-]+[\"']?)\s*=", line)
             if m:
