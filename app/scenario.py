@@ -26,6 +26,12 @@ from pathlib import Path
 from app.errors import InvalidScenario
 from planner import PLANNERS, Box, Disc, Field, plan_path
 from planner.field import KINDS as FIELD_KINDS
+from planner.limits import (
+    DEFAULT_CLEARANCE,
+    DEFAULT_PLANNER,
+    DEFAULT_ROBOT_RADIUS,
+    DEFAULT_TIME_LIMIT,
+)
 from sim.gait.params import GaitParams
 from sim.robot.model import NAO_LIP_HEIGHT
 
@@ -93,6 +99,12 @@ class ObstacleSpec:
     yaw: float = 0.0
     is_ball: bool = False
 
+    def planner_obstacle(self) -> Disc | Box:
+        """The ``planner`` obstacle this spec describes."""
+        if self.kind == "disc":
+            return Disc(self.x, self.y, self.radius, is_ball=self.is_ball)
+        return Box(self.x, self.y, self.size_x, self.size_y, self.yaw)
+
 
 @dataclass(frozen=True)
 class TimedEvent:
@@ -111,10 +123,10 @@ class TimedEvent:
 class PlannerSettings:
     """OMPL planner name, time budget [s], clearance and robot radius [m], replan thresholds."""
 
-    name: str = "RRTConnect"
-    time_limit: float = 0.2
-    clearance: float = 0.05
-    robot_radius: float = 0.2
+    name: str = DEFAULT_PLANNER
+    time_limit: float = DEFAULT_TIME_LIMIT
+    clearance: float = DEFAULT_CLEARANCE
+    robot_radius: float = DEFAULT_ROBOT_RADIUS
     replan_drift: float = 0.15
     replan_heading_deg: float = 10.0
     seed: int = 1
@@ -401,6 +413,24 @@ def _event(r: _Reader, kind: str, n_obstacles: int, time_limit: float) -> TimedE
     return TimedEvent(t, action, x, y, index=idx)
 
 
+def _check_obstacle_count(
+    path: str, text: str, kind: str, obstacles: list[ObstacleSpec], events: list[TimedEvent]
+) -> None:
+    """The session plans with the file's obstacles and every disc its events add: ``plan_path``
+    must take that many. Refused on the last ``[[obstacles]]`` (or ``[[events]]``) table."""
+    added = [Disc(e.x, e.y, e.radius) for e in events if e.action == "add_obstacle"]
+    at = (0.0, 0.0, 0.0)
+    for header, n, extra in (("obstacles", len(obstacles), []), ("events", len(events), added)):
+        try:
+            plan_path(
+                Field.by_kind(kind), [o.planner_obstacle() for o in obstacles] + extra, at, at
+            )
+        except ValueError as e:
+            where = _Reader(path, text, {}, header, header, max(0, n - 1))
+            count = f" (the session may plan with {len(obstacles) + len(extra)})"
+            raise InvalidScenario(path, header, _short(e) + count, _find_line(where, "")) from None
+
+
 def _gait(r: _Reader) -> GaitParams:
     """The paper's gait, except ``DEFAULT_GAIT_OVERRIDES``; checked by building ``GaitParams``."""
     keys = {f.name: f.name for f in fields(GaitParams)}
@@ -520,6 +550,7 @@ def parse_scenario(text: str, path: str = "<string>", name: str | None = None) -
         events.append(_event(er, kind, len(obstacles), time_limit))
         er.finish()
     events.sort(key=lambda e: e.t)
+    _check_obstacle_count(path, text, kind, obstacles, events)
 
     gait = _gait(_Reader(path, text, top.get("gait", dict, {}), "gait", "gait"))
     pr = _Reader(path, text, top.get("planner", dict, {}), "planner", "planner")

@@ -196,3 +196,12 @@ def test_serve_with_a_bad_scenario_says_so_in_one_line(tmp_path: Path):
     assert r.returncode == 2
     assert "Traceback" not in r.stderr
     assert f"{bad}:{END + 3}: [gait.step_time]" in r.stderr
+
+
+def test_more_obstacles_than_one_plan_takes_are_refused():
+    many = "".join(
+        f"\n[[obstacles]]\nx = {0.05 * i - 10:.2f}\ny = 5.0\nradius = 0.01\n" for i in range(300)
+    )
+    e = refused(GOOD + many)
+    assert e.key == "obstacles" and "allowed" in e.problem
+    assert (GOOD + many).split("\n")[e.line - 1] == "[[obstacles]]"
