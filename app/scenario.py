@@ -31,6 +31,7 @@ from planner.limits import (
     DEFAULT_PLANNER,
     DEFAULT_ROBOT_RADIUS,
     DEFAULT_TIME_LIMIT,
+    PLAN_LIMITS,
 )
 from sim.gait.params import GaitParams
 from sim.robot.model import NAO_LIP_HEIGHT
@@ -224,7 +225,7 @@ class _Reader:
         if kind is int and not isinstance(v, int):
             raise self.fail(key, f"expected an integer, got {_show(v)}")
         if isinstance(v, int) and not INT_RANGE[0] <= v <= INT_RANGE[1]:
-            raise self.fail(key, f"{_show(v)} is outside the 64-bit integers of TOML")
+            raise self.fail(key, f"{_show(v)} is outside TOML's 64-bit integers (±9.22e18)")
         if kind is float:
             v = float(v)
             if not math.isfinite(v):
@@ -232,7 +233,9 @@ class _Reader:
         if kind in (float, int):
             if within is not None and not within[0] <= v <= within[1]:
                 lo, hi, unit = within
-                raise self.fail(key, f"must be within {lo:g} .. {hi:g} {unit}, got {_show(v)}")
+                raise self.fail(
+                    key, f"must be within {_show(lo)} .. {_show(hi)} {unit}, got {_show(v)}"
+                )
             return v
         names = {bool: "true or false", str: "a string", list: "an array", dict: "a table"}
         if kind not in names:
@@ -460,7 +463,10 @@ def _planner(r: _Reader, kind: str) -> PlannerSettings:
     types = {"name": str, "time_limit": float, "clearance": float, "robot_radius": float}
     values = {k: r.get(k, t) for k, t in types.items() if r.has(k)}
     if r.has("seed"):
-        values["seed"] = r.get("seed", int)
+        # the session plans with seed + 1, seed + 2, ...: the planner's range shifted by one
+        seeds = PLAN_LIMITS["seed"]
+        within = (seeds.lo - 1, seeds.hi - 1, "(plans use seed + 1, seed + 2, ...)")
+        values["seed"] = r.get("seed", int, within=within)
     for k in ("replan_drift", "replan_heading_deg"):
         if r.has(k):
             values[k] = r.get(k, float, within=SCENARIO_BOUNDS[k])
@@ -474,14 +480,9 @@ def _planner(r: _Reader, kind: str) -> PlannerSettings:
     def build(v: dict) -> PlannerSettings:
         s = replace(d, **v)
         at = (0.0, 0.0, 0.0)
-        try:
-            plan_path(
-                fld, [], at, at, s.name, s.time_limit, s.robot_radius, s.clearance, seed=s.seed + 1
-            )
-        except ValueError as e:
-            if "seed" not in str(e):
-                raise
-            raise type(e)(f"{e} (the session plans with seed + 1, seed + 2, ...)") from None
+        plan_path(
+            fld, [], at, at, s.name, s.time_limit, s.robot_radius, s.clearance, seed=s.seed + 1
+        )
         return s
 
     return _construct(r, build, values, {k: k for k in values})
