@@ -121,7 +121,7 @@ def _planning_outcome(session, events: list, approximate: str) -> tuple[bool, st
     last error in words ("" if none). ``approximate`` is the message of an approximate plan that
     ended the run ("" if none)."""
     if approximate:
-        return True, f"goal unreachable: {approximate}"
+        return True, approximate
     outcomes = [e for e in events if e.kind in ("planned", "replanned", "no_path")]
     no_path = bool(outcomes) and outcomes[-1].kind == "no_path"
     return no_path, session.last_error

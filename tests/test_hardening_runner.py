@@ -68,13 +68,14 @@ def test_a_walled_in_goal_is_no_path_and_the_robot_stays(tmp_path: Path):
     assert o.ok, o.verdict
     assert o.metrics["no_path"]
     assert o.metrics["distance_walked"] <= 0.05
-    assert "unreachable" in o.verdict and "short of the goal" in o.verdict
+    assert o.verdict.startswith("no path, reported cleanly (approximate path: ends")
 
 
 def test_a_walled_in_goal_expected_reached_fails_as_no_path(tmp_path: Path):
     o = run(WALLED, tmp_path)
     assert not o.ok
-    assert o.verdict.startswith("not reached: no path (goal unreachable: approximate path")
+    assert o.verdict.startswith("not reached: no path (approximate path: ends")
+    assert o.verdict.endswith("short of the goal)")
     assert o.metrics["distance_walked"] <= 0.05
     assert o.metrics["final_position_error"] == pytest.approx(4.0, abs=0.05)
 
