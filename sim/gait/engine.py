@@ -420,8 +420,9 @@ class WalkEngine:
             if rid != self._active:
                 if self._active is not None:
                     self._end(self._active, "finished", tb)
-                tgt = next((g.target for g in self._pattern.legs if g.request_id == rid), None)
-                ref = self._log[rid].ref_pose or self.pose
+                leg = next((g for g in self._pattern.legs if g.request_id == rid), None)
+                tgt = leg.target if leg else None
+                ref = self._log[rid].ref_pose or (leg.origin if leg else None) or self.pose
                 self._activate(rid, tb, t_motion=tb, ref_pose=ref, target_pose=tgt)
         else:
             seg.request_id = self._active
@@ -451,17 +452,18 @@ class WalkEngine:
             legs.append(Leg(r, req, tgt))
         return legs
 
-    def _running_leg(self) -> Leg | None:
-        """The running request as the first leg of a chain: its remaining motion to its target."""
+    def _remaining_legs(self) -> list[Leg]:
+        """The running request (its remaining motion to its target) and, in a step pattern,
+        the legs after it that have not started, as the head of a new chain."""
         rid = self._active
         if rid is None:
-            return None
-        rec = self._log[rid]
+            return []
         if isinstance(self._pattern, StepPattern):
-            return next((g for g in self._pattern.legs if g.request_id == rid), None)
-        if rec.target_pose is None:
-            return None
-        return Leg(rid, Translate(0.0), rec.target_pose)
+            legs = self._pattern.legs
+            ids = [g.request_id for g in legs]
+            return legs[ids.index(rid) :] if rid in ids else []
+        target = self._log[rid].target_pose
+        return [] if target is None else [Leg(rid, Translate(0.0), target)]
 
     def _connect(self, tb: float, seg: Segment) -> bool:
         """Try the direct connection at this boundary (stepping.py section 4)."""
@@ -479,8 +481,10 @@ class WalkEngine:
                 return False  # chain after the turn's own cruise: connect once it closes
             if isinstance(pat, TranslationPattern) and not (pat.can_replan() or pat.halting):
                 return False
-            run = self._running_leg()
-            legs = ([run] if run is not None else []) + self._legs(None)
+            more = self._legs(None)
+            if not more:
+                return False  # the chain goes on after a Stop: nothing to connect now
+            legs = self._remaining_legs() + more
         try:
             new = StepPattern.from_stance(
                 self._params, self._left, self._right, sup, self._com, legs
@@ -522,6 +526,9 @@ class WalkEngine:
         except (InfeasibleStep, GaitError) as e:
             self._note(legs[0].request_id, f"{e}; waiting for the next boundary")
             return
+        old = self._seg
+        if old is not None and t > old.t0:
+            old.cut(t - old.t0)  # the cut segment ends here (its samples so far are unchanged)
         if rid is None and self._active is not None:
             self._end(self._active, "finished", t)
         self._pending = None
@@ -572,7 +579,7 @@ class WalkEngine:
             return
         if isinstance(pat, StepPattern):
             if pat.can_halt():
-                self._note(rid, pat.halt(self._com))
+                self._note(rid, pat.halt(self._com, rid))
                 self._activate(rid, tb, via_halt=True)
         elif isinstance(pat, TranslationPattern) and pat.can_replan():
             pat.replan(None)
@@ -622,7 +629,7 @@ class WalkEngine:
             self._end(rid, "finished", t)
             return
         chain_or_arc = bool(self._chain) or (isinstance(req, Translate) and req.is_arc)
-        if chain_or_arc:
+        if chain_or_arc or not self._feet_nominal():
             legs = self._legs(rid)
             try:
                 pat = StepPattern.from_stand(p, self._left, self._right, self._com, legs)
@@ -676,6 +683,13 @@ class WalkEngine:
         seg.request_id = rid
         self._seg = seg
         self._refresh_planned(t)
+
+    def _feet_nominal(self) -> bool:
+        """True if the standing feet are parallel and 2a apart (the paper's patterns start so)."""
+        lf, rf = self._left, self._right
+        a = self._params.half_spacing
+        want = compose(self.pose, 0.0, -a, 0.0)
+        return math.dist(rf[:2], want[:2]) < 1e-9 and abs(lf[2] - rf[2]) < 1e-12
 
     def _refresh_planned(self, tb: float) -> None:
         pat = self._pattern

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields
+from functools import lru_cache
 
 from sim.gait.errors import GaitError
 
@@ -31,25 +32,30 @@ PARAM_RANGES: dict[str, tuple[float, float]] = {
 }
 
 
+@lru_cache(maxsize=64)
 def arc_turn_limit(foot_spacing: float, sole_length: float, sole_width: float) -> float:
     """Largest relative yaw Δ [rad] of two side-by-side soles that keeps ``FOOT_CLEARANCE``.
 
-    See sim/gait/stepping.py, "Arcs": 2a − (w/2)(1 + cos Δ) − (l/2) sin Δ ≥ clearance, solved
-    by bisection (the left side decreases monotonically on [0, π/2]).
+    See sim/gait/stepping.py, "Arcs": the opened sole's inner heel corner is the closest point,
+    2a − (w/2)(1 + cos Δ) − (l/2) sin Δ ≥ c. The bound returned is the one of the engine's own
+    test (footsteps.soles_overlap, rectangles grown by c/2), found by bisection: the gap shrinks
+    monotonically with Δ on [0, π/2].
     """
-    from sim.gait.footsteps import FOOT_CLEARANCE
+    from sim.gait.footsteps import FOOT_CLEARANCE, soles_overlap
 
-    a, hl, hw = 0.5 * foot_spacing, 0.5 * sole_length, 0.5 * sole_width
+    a = 0.5 * foot_spacing
 
-    def gap(d: float) -> float:
-        return 2.0 * a - hw * (1.0 + math.cos(d)) - hl * math.sin(d) - FOOT_CLEARANCE
+    def clear(d: float) -> bool:
+        return not soles_overlap(
+            (0.0, a, d), (0.0, -a, 0.0), sole_length, sole_width, FOOT_CLEARANCE
+        )
 
-    if gap(0.0) < 0.0:
+    if not clear(0.0):
         return 0.0
     lo, hi = 0.0, 0.5 * math.pi
-    for _ in range(60):
+    for _ in range(50):
         mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if gap(mid) >= 0.0 else (lo, mid)
+        lo, hi = (mid, hi) if clear(mid) else (lo, mid)
     return lo
 
 
@@ -67,7 +73,7 @@ class GaitParams:
     still at −a (sim/gait/rotation.py).
     ``max_step_arc_turn`` is the yaw Δ a translation's opening foot may add per step (an arc,
     sim/gait/stepping.py "Arcs"); the walk uses ``arc_turn_max``, the smaller of it and
-    :func:`arc_turn_limit` (11.4° for the default soles and stance), where the soles of two
+    :func:`arc_turn_limit` (11.0° for the default soles and stance), where the soles of two
     side-by-side feet would touch.
     Every field must be a finite number inside ``PARAM_RANGES``; otherwise ``GaitError`` (a
     ``ValueError``) names the field and its range; ``turn_foot_spacing`` must also be >=

@@ -30,7 +30,7 @@ class Segment:
     __slots__ = (
         "phase", "kind", "t0", "T", "support", "zmp_desired", "c0", "v0", "zmp", "c1",
         "left0", "left1", "right0", "right1", "swing", "height", "arc_center", "request_id",
-        "_tc", "_ex", "_ey", "_sw0", "_dyaw", "_lift", "nature",
+        "_tc", "_ex", "_ey", "_sw0", "_dyaw", "_lift", "nature", "_cut",
     )  # fmt: skip
 
     def __init__(
@@ -65,6 +65,7 @@ class Segment:
         self.swing, self.height, self.arc_center = swing, height, arc_center
         self.request_id, self.nature = request_id, nature
         self._tc = tc
+        self._cut: float | None = None
         self._ex = c0[0] - zmp[0]
         self._ey = c0[1] - zmp[1]
         if swing is not None:
@@ -76,7 +77,13 @@ class Segment:
 
     @property
     def t_end(self) -> float:
-        return self.t0 + self.T
+        return self.t0 + (self.T if self._cut is None else self._cut)
+
+    def cut(self, tau: float) -> None:
+        """End this (double-support) segment early, at local time τ ∈ (0, T] [s]."""
+        if not 0.0 < tau <= self.T:
+            raise ValueError(f"segment {self.phase}: cut at {tau!r} outside (0, {self.T}]")
+        self._cut = tau
 
     def com(self, tau: float) -> tuple[float, float, float, float, float, float]:
         """(x, y, vx, vy, zmp_x, zmp_y) at τ [s]: eqs (3)-(4), or the quintic with p = x − T_C²ẍ."""
@@ -119,7 +126,7 @@ class Segment:
 
     def end_state(self) -> tuple[float, float, float, float]:
         """COM (x, y, vx, vy) at the end of the segment (closed form at τ = T)."""
-        x, y, vx, vy, _, _ = self.com(self.T)
+        x, y, vx, vy, _, _ = self.com(self.T if self._cut is None else self._cut)
         return x, y, vx, vy
 
     def feet(self, tau: float) -> tuple[tuple[float, ...], tuple[float, ...]]:

@@ -63,7 +63,7 @@ q_j = Q_j.p + R(ψ_j)(0, σ_j a + o_j) with σ_j = ±1 for the left/right foot a
 increment of step j+1 on the side the walk moves to (the leader's opening of eqs 18-19), 0 else.
 Per-step yaw limit: two side-by-side soles of length l and width w whose yaws differ by Δ keep a
 gap c iff 2a − (w/2)(1 + cos Δ) − (l/2) sin Δ ≥ c (the opened sole's inner heel corner is the
-closest point). For a = 0.05, l = 0.16, w = 0.08, c = 0.005 m this gives Δ ≤ 11.38°
+closest point). For a = 0.05, l = 0.16, w = 0.08, c = 0.005 m this gives Δ ≤ 11.38° (11.03° with the engine's grown-rectangle test)
 (params.arc_turn_limit); ``GaitParams.max_step_arc_turn`` defaults to 10°. The ZMP condition is
 then checked on the plan itself (section 1). Checked numerically (tests/test_gait_continuous.py):
 (1.0, 0, +60°), (0.8, 0.3, −90°) and (−0.4, 0, +30°) end within 1e-9 m / 1e-9 rad of the request,
@@ -138,12 +138,14 @@ class Foothold:
 
 @dataclass(frozen=True)
 class Leg:
-    """One request of a chain: request ``request`` (id ``request_id``) walked from ``origin`` to
-    ``target`` (field poses); ``origin`` None means "from wherever the walk is when it starts"."""
+    """One request of a chain: ``request`` (id ``request_id``) walked to ``target`` (field pose;
+    None: the request applied to ``origin``). ``origin`` is filled in when the footholds are
+    built: the stance the leg starts from (its reference pose unless the request carries one)."""
 
     request_id: int
     request: Translate | Rotate
     target: Pose | None = None
+    origin: Pose | None = None
 
 
 def rotate_target(origin: Pose, req: Rotate) -> Pose:
@@ -186,6 +188,8 @@ def translate_footholds(
                 w[-1] = 0.5
         sw = sum(w)
         sides = [first_swing if j % 2 == 0 else other(first_swing) for j in range(n)]
+        if lead != 0 and _sigma(sides[-1]) != lead:
+            continue  # a sideways walk ends with its leader's step (eqs 18-19: even counts)
         n_open = sum(1 for s in sides if s == opening)
         if n_open < n_open_min:
             continue
@@ -197,21 +201,27 @@ def translate_footholds(
     twist = (vx, vy, dth)
     out: list[Foothold] = []
     acc, opened = 0.0, 0
+    prev_q = origin
     for j in range(n):
         acc += w[j]
         q = compose(origin, *se2_exp(twist, acc / sw))
+        if j == n - 1:
+            q = target
         if sides[j] == opening and n_open:
             opened += 1
         yaw = origin[2] + (dth * opened / n_open if n_open else 0.0)
         if j == n - 1:
-            q, yaw = target, target[2]
+            yaw = target[2]
         sig = _sigma(sides[j])
-        off = sig * a
-        if j < n - 1 and lead != 0 and sig == lead:
-            off += sig * abs(vy) * w[j + 1] / sw
+        # the lateral leader lands on Q_j, the other foot one increment behind on Q_{j−1}, so
+        # the stance is 2a + increment after a leader step and 2a after the other (eqs 18-19)
+        base = prev_q if lead != 0 and sig != lead else q
+        bx, by = base[0], base[1]
         c, s = math.cos(yaw), math.sin(yaw)
-        pose = (q[0] - s * off, q[1] + c * off, yaw)
+        off = sig * a
+        pose = (bx - s * off, by + c * off, yaw)
         out.append(Foothold(sides[j], pose, step_time, request_id, "translate"))
+        prev_q = q
     return out
 
 
@@ -287,6 +297,7 @@ class StepPattern:
         self.lead: Side = "left"
         self.message = ""
         self._start_cost = 0.0
+        self.stopping = False
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -359,21 +370,21 @@ class StepPattern:
         return (0.5 * (lf[0] + rf[0]), 0.5 * (lf[1] + rf[1]), lf[2] + 0.5 * d)
 
     def _lead_candidates(self, stand: Pose) -> list[Side]:
-        """First swing foot from standstill: the side the first leg moves or turns to (LIP_MATH
-        §5 table, "leader"), both sides if it does not matter (left first)."""
+        """First swing foot from standstill, preferred first: the side the first leg's arc moves
+        to (LIP_MATH §5 table, "leader"), else the side it turns to; a turn in place must lead
+        with its leader. Every candidate is tried; the feasible one with the smallest first-step
+        ZMP deviation wins."""
         leg = self.legs[0]
         req = leg.request
         if isinstance(req, Rotate):
             return ["left" if req.angle > 0 else "right"]
-        tgt = leg.target if leg.target is not None else stand
-        dx, dy, dth = relative(stand, tgt)
-        if dy > EPS:
-            return ["left"]
-        if dy < -EPS:
-            return ["right"]
-        if abs(dth) > 1e-9:
-            return ["left" if dth > 0 else "right", "right" if dth > 0 else "left"]
-        return ["left", "right"]
+        tgt = leg.target or compose(stand, req.forward, req.sideways, req.turn)
+        _, vy, dth = se2_log(*relative(stand, tgt))
+        if abs(vy) > EPS:
+            first: Side = "left" if vy > 0 else "right"
+        else:
+            first = "right" if dth < 0 else "left"
+        return [first, other(first)]
 
     def _onspot(self, origin: Pose, first: Side, k: int) -> list[Foothold]:
         out = []
@@ -418,7 +429,7 @@ class StepPattern:
                     here, tgt, nxt, self.p, step_time=T, speed=req.speed,
                     ramp_start=ramp_start and i == 0, ramp_end=last, request_id=leg.request_id,
                 )  # fmt: skip
-            legs.append(Leg(leg.request_id, req, tgt))
+            legs.append(Leg(leg.request_id, req, tgt, here))
             out += fh
             here = tgt
         self.legs = legs
@@ -625,16 +636,18 @@ class StepPattern:
         return self.stage == "step"
 
     def can_halt(self) -> bool:
-        return self.stage == "step"
+        return self.stage == "step" and not self.stopping
 
-    def halt(self, state: tuple[float, float, float, float]) -> str:
+    def halt(self, state: tuple[float, float, float, float], rid: int | None = None) -> str:
         """Stop as soon as the sole margins allow: the swing foot closes parallel next to the
         support foot, after up to ``MAX_ONSPOT`` on-spot steps. Returns a note ('' = at once)."""
-        if self.stage != "step":
+        if not self.can_halt():
             return ""
+        self.stopping = True
         sup = self._foot(self.next_support)
         origin = compose(sup, 0.0, -_sigma(self.next_support) * self.p.half_spacing, 0.0)
-        rid = self.last_rid
+        rid = self.last_rid if rid is None else rid
+        self.last_rid = rid
         T = self.queue[0].T if self.queue else self.p.step_time
         a = self.p.half_spacing
         end = Leg(rid, self.legs[-1].request, origin) if self.legs else None
@@ -653,7 +666,7 @@ class StepPattern:
 
     @property
     def halting(self) -> bool:
-        return self.stage in ("last", "end-shift", "done")
+        return self.stopping or self.stage in ("last", "end-shift", "done")
 
     @property
     def frame(self) -> Frame:

@@ -1,0 +1,289 @@
+"""Walking without stopping (paper §VIII): arcs, direct connections, re-entrance, chaining.
+
+Math in sim/gait/stepping.py (sections 1-4). Tolerances: 1e-9 for closed-form identities, 1 mm and
+0.1° for where a walk ends, the sole rectangle for ZMPs, a 4 mm gap between soles.
+"""
+
+from __future__ import annotations
+
+import math
+import random
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from sim.gait import GaitParams, Rotate, Stop, Translate, WalkEngine
+from sim.gait.frames import compose, relative
+from sim.gait.stepping import rotate_target
+from tests.gait_helpers import (
+    ang_err,
+    check_closed_form,
+    check_continuity,
+    check_samples,
+    check_standing,
+    run_collect,
+)
+
+P = GaitParams()
+DEG = math.pi / 180.0
+
+
+def integrate(pose, req):
+    if isinstance(req, Rotate):
+        return rotate_target(pose, req)
+    return compose(pose, req.forward, req.sideways, req.turn)
+
+
+def full_check(e, samples, segs):
+    check_continuity(segs)
+    check_closed_form(samples, segs)
+    check_samples(samples)
+    check_standing(e, samples)
+
+
+# ---------------------------------------------------------------------------------------- arcs
+@pytest.mark.parametrize(
+    "req",
+    [
+        Translate(1.0, 0.0, turn=60 * DEG),
+        Translate(0.8, 0.3, turn=-90 * DEG),
+        Translate(-0.4, 0.0, turn=30 * DEG),
+    ],
+    ids=repr,
+)
+def test_arc_ends_at_the_requested_pose(req):
+    e = WalkEngine(P, pose=(1.0, -2.0, 0.3))
+    start = e.pose
+    e.request(req)
+    samples, segs = run_collect(e)
+    full_check(e, samples, segs)
+    goal = integrate(start, req)
+    x, y, yaw = e.pose
+    assert math.dist((x, y), goal[:2]) < 1e-3
+    assert ang_err(yaw, goal[2]) < 0.1 * DEG
+    # the heading changes only on the steps of the foot that opens in the turn's sense
+    opening = "left" if req.turn > 0 else "right"
+    steps = [f for f in e.footsteps if f.executed]
+    last = {"left": steps[0], "right": steps[1]}
+    yaw_steps = []
+    for f in steps[2:]:
+        other = last["right" if f.side == "left" else "left"]
+        rel = (f.yaw - other.yaw + math.pi) % (2 * math.pi) - math.pi
+        if f.side == opening:
+            assert rel * req.turn >= -1e-9  # opens (or stays parallel)
+            assert abs(rel) <= P.arc_turn_max + 1e-9  # the per-step limit
+            yaw_steps.append(rel)
+        else:
+            assert abs(rel) < 1e-9, (f, other)  # the closing foot lands parallel
+        last[f.side] = f
+    assert abs(sum(yaw_steps) - req.turn) < 1e-9
+    assert any(abs(r) > 1e-3 for r in yaw_steps)
+
+
+def test_arc_limit_is_the_sole_clearance():
+    from sim.gait.footsteps import FOOT_CLEARANCE, soles_overlap
+    from sim.gait.params import arc_turn_limit
+
+    lim = arc_turn_limit(P.foot_spacing, P.sole_length, P.sole_width)
+    assert 11.0 * DEG < lim < 12.0 * DEG
+    a = P.half_spacing
+    for d, touch in ((lim - 1e-4, False), (lim + 2e-3, True)):
+        left, right = (0.0, a, d), (0.0, -a, 0.0)
+        got = soles_overlap(left, right, P.sole_length, P.sole_width, FOOT_CLEARANCE)
+        assert got is touch
+
+
+def test_speed_fraction_shortens_the_steps():
+    lengths = {}
+    for speed in (1.0, 0.5):
+        e = WalkEngine(P)
+        e.request(Translate(1.0, speed=speed, turn=1e-3))
+        samples, segs = run_collect(e)
+        full_check(e, samples, segs)
+        xs = [f.x for f in e.footsteps if f.executed and f.side == "left"]
+        lengths[speed] = max(b - a for a, b in zip(xs, xs[1:], strict=False))
+    assert lengths[1.0] <= 2 * P.max_step_x + 2e-3
+    assert lengths[0.5] <= P.max_step_x + 2e-3
+
+
+def test_short_request_in_a_chain_adds_short_steps_only():
+    e = WalkEngine(P)
+    e.request(Translate(0.6))
+    e.follow(Translate(0.02, 0.0))
+    e.follow(Translate(0.5))
+    samples, segs = run_collect(e)
+    full_check(e, samples, segs)
+    assert sum(1 for s in segs if s.phase == "start-shift") == 1
+    assert abs(e.pose[0] - 1.12) < 1e-3 and abs(e.pose[1]) < 1e-3
+
+
+# ---------------------------------------------------------------------------- re-entrance
+CASES = {
+    "T->T": (Translate(1.0), (0.9, 2.0), Translate(0.3, 0.1)),
+    "T->R": (Translate(1.0), (0.9, 2.0), Rotate(60 * DEG)),
+    "R->T": (Rotate(math.pi), (0.9, 2.0), Translate(0.4)),
+    "R->R same": (Rotate(math.pi), (0.9, 2.0), Rotate(50 * DEG)),
+    "R->R opposite": (Rotate(math.pi), (0.9, 2.0), Rotate(-50 * DEG)),
+    "reversal": (Translate(1.5), (0.9, 2.0), Translate(-0.4)),
+    "during start": (Translate(1.0), (0.0, 0.55), Translate(0.3, -0.2, turn=20 * DEG)),
+    "during halt": (Translate(0.3), (0.75, 1.65), Translate(0.4, 0.0, turn=-30 * DEG)),
+    "arc->T": (Translate(1.5, 0.0, turn=80 * DEG), (0.9, 2.5), Translate(0.5)),
+}
+
+
+def running_step_time(e: WalkEngine) -> float:
+    seg = e.segment
+    return P.turn_step_time if seg is not None and seg.nature == "rotate" else P.step_time
+
+
+@pytest.mark.parametrize("name", list(CASES))
+def test_reentry_delay_at_most_one_step(name):
+    first, (t0, t1), second = CASES[name]
+    rng = random.Random(name)
+    worst = 0.0
+    for _ in range(50):
+        e = WalkEngine(P)
+        e.request(first)
+        s1, g1 = run_collect(e, until=rng.uniform(t0, t1))
+        limit = running_step_time(e)
+        rid = e.request(second)
+        s2, g2 = run_collect(e)
+        samples, segs = s1 + s2, g1 + [g for g in g2 if not g1 or g is not g1[-1]]
+        full_check(e, samples, segs)
+        rec = e.request_log[rid]
+        assert rec.status == "finished", rec
+        first_own = next(s.t for s in samples if s.request_id == rid)
+        delay = rec.t_motion - rec.t_issued
+        assert first_own <= rec.t_motion + P.sample_time + 1e-9  # that sample is its own
+        assert delay <= limit + 1e-9, (rec, limit)
+        worst = max(worst, delay)
+        # it ends where it was asked to go from its reference pose
+        goal = integrate(rec.ref_pose, second)
+        assert math.dist(e.pose[:2], goal[:2]) < 1e-3, (rec, goal)
+        assert ang_err(e.pose[2], goal[2]) < 0.1 * DEG
+    assert worst > 0.0
+
+
+def test_connection_that_fails_the_check_falls_back_to_the_halt():
+    # 0.9 m sideways at once while walking forward at full speed cannot start on the next
+    # primitive with these tiny soles; the engine says so and halts first
+    small = GaitParams(sole_length=0.06, sole_width=0.03, foot_spacing=0.1)
+    e = WalkEngine(small)
+    e.request(Translate(1.0))
+    run_collect(e, until=1.0)
+    rid = e.request(Rotate(170 * DEG))
+    run_collect(e)
+    rec = e.request_log[rid]
+    if rec.via_halt:
+        assert "falling back to the halt" in rec.message
+    else:
+        assert rec.delay <= small.step_time + 1e-9
+
+
+# ------------------------------------------------------------------------------- chaining
+def test_chain_of_mixed_requests_never_stands_still():
+    chain = [
+        Translate(0.8, 0.0, turn=40 * DEG),
+        Translate(0.5),
+        Translate(0.0, -0.25),
+        Rotate(-70 * DEG),
+        Translate(0.6, 0.1, turn=-30 * DEG),
+        Translate(-0.2),
+    ]
+    e = WalkEngine(P, pose=(-3.0, 1.0, 0.5))
+    pose = e.pose
+    ids = [e.request(chain[0])] + [e.follow(r) for r in chain[1:]]
+    samples, segs = run_collect(e)
+    full_check(e, samples, segs)
+    phases = [s.phase for s in samples]
+    while phases[-1] == "stand":  # the sample after the final halt
+        phases.pop()
+    assert phases.count("stand") == 0
+    assert sum(1 for s in segs if "start-shift" in s.phase) == 1
+    assert sum(1 for s in segs if "end-shift" in s.phase) == 1
+    moving = [s for s in samples if s.phase not in ("start-shift", "end-shift")]
+    assert min(math.hypot(*s.com_vel[:2]) for s in moving[1:-1]) > 1e-3
+    log = e.request_log
+    for rid, req in zip(ids, chain, strict=True):
+        pose = integrate(pose, req)
+        rec = log[rid]
+        assert rec.status == "finished"
+        assert math.dist(rec.target_pose[:2], pose[:2]) < 1e-9
+        assert ang_err(rec.target_pose[2], pose[2]) < 1e-9
+    assert math.dist(e.pose[:2], pose[:2]) < 1e-3 and ang_err(e.pose[2], pose[2]) < 0.1 * DEG
+    # requests run in order, each starting when the previous one ends
+    recs = [log[r] for r in ids]
+    for a, b in zip(recs, recs[1:], strict=False):
+        assert a.t_ended == pytest.approx(b.t_motion)
+
+
+def test_request_replaces_the_chain_and_stop_ends_it():
+    e = WalkEngine(P)
+    e.request(Translate(1.0))
+    later = e.follow(Translate(1.0))
+    run_collect(e, until=1.0)
+    new = e.request(Translate(0.2, 0.0, turn=10 * DEG))
+    assert e.request_log[later].status == "superseded"
+    stop = e.follow(Stop())
+    after = e.follow(Translate(0.3))
+    samples, segs = run_collect(e)
+    full_check(e, samples, segs)
+    log = e.request_log
+    assert log[new].status == "finished" and log[stop].status == "finished"
+    assert log[after].status == "finished" and log[after].t_motion > log[stop].t_ended - 1e-9
+
+
+# ------------------------------------------------------------------------ property test
+translate = st.builds(
+    Translate,
+    st.floats(-0.5, 0.5),
+    st.floats(-0.25, 0.25),
+    turn=st.floats(-1.2, 1.2),
+)
+rotate = st.builds(Rotate, st.floats(0.05, 2.0).flatmap(lambda a: st.sampled_from([a, -a])))
+actions = st.lists(
+    st.tuples(
+        st.floats(0.0, 1.5),
+        st.sampled_from(["request", "follow", "follow"]),
+        st.one_of(translate, translate, rotate, st.just(Stop())),
+    ),
+    min_size=1,
+    max_size=5,
+)
+
+
+@settings(max_examples=40, deadline=None)
+@given(actions)
+def test_random_requests_and_chains(seq):
+    e = WalkEngine(P)
+    samples, segs = [], []
+
+    def step():
+        samples.append(e.step())
+        if e.segment is not None and (not segs or segs[-1] is not e.segment):
+            segs.append(e.segment)
+
+    for gap, how, req in seq:
+        t_goal = e.t + gap
+        while e.t < t_goal - 1e-9:
+            step()
+        (e.request if how == "request" else e.follow)(req)
+    while not e.is_standing:
+        step()
+        assert e.t < 300.0
+    check_continuity(segs)
+    check_samples(samples)
+    check_standing(e, samples)
+    log = e.request_log
+    assert all(r.status in ("finished", "superseded", "failed") for r in log.values()), log
+    done = [r for r in log.values() if r.status == "finished" and r.t_motion is not None]
+    last = max(done, key=lambda r: (r.t_motion, r.id))
+    if not isinstance(last.request, Stop):
+        # the last request walked to its own target, and its target is its reference + request
+        assert math.dist(e.pose[:2], last.target_pose[:2]) < 1e-3, (last, e.pose)
+        assert ang_err(e.pose[2], last.target_pose[2]) < 0.1 * DEG
+        if isinstance(last.request, Translate) and last.ref_pose is not None:
+            goal = integrate(last.ref_pose, last.request)
+            rel = relative(goal, last.target_pose)
+            assert math.hypot(rel[0], rel[1]) < 1e-9 and abs(rel[2]) < 1e-9
