@@ -63,8 +63,8 @@ q_j = Q_j.p + R(ψ_j)(0, σ_j a + o_j) with σ_j = ±1 for the left/right foot a
 increment of step j+1 on the side the walk moves to (the leader's opening of eqs 18-19), 0 else.
 Per-step yaw limit: two side-by-side soles of length l and width w whose yaws differ by Δ keep a
 gap c iff 2a − (w/2)(1 + cos Δ) − (l/2) sin Δ ≥ c (the opened sole's inner heel corner is the
-closest point). For a = 0.05, l = 0.16, w = 0.08, c = 0.005 m this gives Δ ≤ 11.38° (11.03° with the engine's grown-rectangle test)
-(params.arc_turn_limit); ``GaitParams.max_step_arc_turn`` defaults to 10°. The ZMP condition is
+closest point). For a = 0.05, l = 0.16, w = 0.08, c = 0.005 m this gives Δ ≤ 11.38°, and
+11.03° with the engine's own test of rectangles grown by c/2 (params.arc_turn_limit); ``GaitParams.max_step_arc_turn`` defaults to 10°. The ZMP condition is
 then checked on the plan itself (section 1). Checked numerically (tests/test_gait_continuous.py):
 (1.0, 0, +60°), (0.8, 0.3, −90°) and (−0.4, 0, +30°) end within 1e-9 m / 1e-9 rad of the request,
 LIP ZMP in the support sole in every single-support sample, soles apart in every sample.

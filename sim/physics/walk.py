@@ -99,14 +99,15 @@ class WalkResult:
 def request_target(pose: Sequence[float], requests: Sequence[WalkRequest]) -> np.ndarray:
     """Pose (x, y, yaw) reached by executing ``requests`` exactly from ``pose``.
 
-    Translate moves by (forward, sideways) in the robot frame; Rotate turns by ``angle`` about
-    (center_x, 0) in the robot frame; Stop changes nothing.
+    Translate moves by (forward, sideways) in the robot frame and turns by ``turn``; Rotate
+    turns by ``angle`` about (center_x, 0) in the robot frame; Stop changes nothing.
     """
     x, y, yaw = (float(v) for v in pose)
     for r in requests:
         c, s = math.cos(yaw), math.sin(yaw)
         if isinstance(r, Translate):
             x, y = x + c * r.forward - s * r.sideways, y + s * r.forward + c * r.sideways
+            yaw += r.turn
         elif isinstance(r, Rotate):
             cx, cy = x + c * r.center_x, y + s * r.center_x
             ca, sa = math.cos(r.angle), math.sin(r.angle)
@@ -134,8 +135,12 @@ def walk(
     world: World | None = None,
     settle: float = 0.5,
     max_time: float = 120.0,
+    chain: bool = False,
 ) -> WalkResult:
     """Execute ``requests`` one after the other from ``pose`` in a ``mode`` world.
+
+    Without ``chain`` each request starts from standstill; with ``chain`` the first one is
+    requested and the others are chained (``WalkEngine.follow``): one walk without halts.
 
     ``params`` default to the paper's with the model's pendulum height
     (``GaitParams(com_height=NAO_LIP_HEIGHT)``; the world places the COM at its own height).
@@ -159,8 +164,11 @@ def walk(
         meas: list[Measurement] = []
         fell = False
         n_max = int(max_time / prm.sample_time)
-        for req in requests:
-            engine.request(req)
+        batches = [list(requests)] if chain else [[r] for r in requests]
+        for batch in batches:
+            engine.request(batch[0])
+            for req in batch[1:]:
+                engine.follow(req)
             while len(samples) < n_max:
                 s = engine.step()
                 m = w.tick(s)
