@@ -192,9 +192,10 @@ def play(sc: Scenario, out_dir: Path, progress=None) -> Outcome:
         w = csv.writer(f)
         w.writerow(TRAJECTORY_COLUMNS)
         w.writerows(rows)
-    (out_dir / "events.log").write_text(
-        "".join(f"{e.t:9.3f}  {e.kind:10s} {e.message}\n" for e in events)
-    )
+    log = [(e.t, e.kind, e.message) for e in events]
+    if approximate:
+        log.append((session.t, "no_path", f"{approximate}: not a path to the goal, run stopped"))
+    (out_dir / "events.log").write_text("".join(f"{t:9.3f}  {k:10s} {m}\n" for t, k, m in log))
     from app.figures import field_figure, time_figure
 
     traj = np.array([r[:15] for r in rows], dtype=float).reshape(-1, 15)
