@@ -77,6 +77,104 @@ def _cost(req: WalkRequest, params: GaitParams, repeats: int = 3) -> tuple[float
     return best * 1e6, n
 
 
+#: Re-entry pairs of the bench: (first request, window of issue times [s], second request).
+REENTRY_PAIRS = {
+    "T->T": (Translate(1.0), (0.9, 2.0), Translate(0.3, 0.1)),
+    "T->R": (Translate(1.0), (0.9, 2.0), Rotate(math.radians(60))),
+    "R->T": (Rotate(math.pi), (0.9, 2.0), Translate(0.4)),
+    "R->R same": (Rotate(math.pi), (0.9, 2.0), Rotate(math.radians(50))),
+    "R->R opposite": (Rotate(math.pi), (0.9, 2.0), Rotate(math.radians(-50))),
+    "reversal": (Translate(1.5), (0.9, 2.0), Translate(-0.4)),
+    "during start": (Translate(1.0), (0.0, 0.55), Translate(0.3, -0.2)),
+    "during halt": (Translate(0.3), (0.75, 1.65), Translate(0.4)),
+}
+#: The 5 m course: (heading change before the leg [deg], leg length [m]).
+COURSE = ((60.0, 1.2), (-120.0, 1.4), (90.0, 1.1), (-75.0, 1.3))
+
+
+def reentry_delays(direct: bool, n: int = 60, seed: int = 1) -> dict[str, list[float]]:
+    """Per pair: request time → start of the new request's own motion [s], ``n`` random times."""
+    import random
+
+    rng = random.Random(seed)
+    out: dict[str, list[float]] = {}
+    for name, (first, (t0, t1), second) in REENTRY_PAIRS.items():
+        d = []
+        for _ in range(n):
+            e = WalkEngine(GaitParams(), direct=direct)
+            e.request(first)
+            t_req = rng.uniform(t0, t1)
+            while e.t < t_req - 1e-9:
+                e.step()
+            rid = e.request(second)
+            e.run_until_standing(120.0)
+            rec = e.request_log[rid]
+            d.append(rec.t_motion - rec.t_issued if rec.t_motion is not None else math.inf)
+        out[name] = d
+    return out
+
+
+def course_requests(style: str) -> list[WalkRequest]:
+    """The 5 m course as requests: 'stop-and-go' / 'chained' (turn, straight), or 'arcs'."""
+    out: list[WalkRequest] = []
+    for turn, length in COURSE:
+        th = math.radians(turn)
+        if style == "arcs":
+            out.append(Translate(length * math.cos(th), length * math.sin(th), turn=th))
+        else:
+            out += [Rotate(th), Translate(length)]
+    return out
+
+
+def course_time(style: str, params: GaitParams) -> tuple[float, tuple[float, float, float]]:
+    """Time [s] from the first request to standing at the end, and the final pose."""
+    e = WalkEngine(params)
+    reqs = course_requests(style)
+    if style == "stop-and-go":
+        for r in reqs:
+            e.request(r)
+            e.run_until_standing(600.0)
+    else:
+        e.request(reqs[0])
+        for r in reqs[1:]:
+            e.follow(r)
+        e.run_until_standing(600.0)
+    return e.t, e.pose
+
+
+def _pct(v: list[float], q: float) -> float:
+    v = sorted(v)
+    return v[min(len(v) - 1, int(round(q * (len(v) - 1))))]
+
+
+def run_continuous_bench() -> None:
+    """Re-entry delays before/after direct connections and the chained 5 m course."""
+    print(f"{'re-entry delay [s]':<16}{'halt first (median/p95/max)':>30}{'direct':>24}")
+    before, after = reentry_delays(False), reentry_delays(True)
+    for name in REENTRY_PAIRS:
+        b, a = before[name], after[name]
+        fb = f"{_pct(b, 0.5):.2f} / {_pct(b, 0.95):.2f} / {max(b):.2f}"
+        fa = f"{_pct(a, 0.5):.2f} / {_pct(a, 0.95):.2f} / {max(a):.2f}"
+        print(f"{name:<16}{fb:>30}{fa:>24}")
+    p = GaitParams()
+    print(f"goal: <= one step time ({p.step_time} s translation, {p.turn_step_time} s turn)")
+    print()
+    legs = ", ".join(f"{t:+.0f}°/{length} m" for t, length in COURSE)
+    print(f"5 m course of 4 legs ({legs}):")
+    t_ref, pose_ref = course_time("stop-and-go", p)
+    for style in ("stop-and-go", "chained", "arcs"):
+        t, pose = course_time(style, p)
+        err = math.dist(pose[:2], pose_ref[:2])
+        print(
+            f"  {style:<12}{t:7.2f} s  {100 * (1 - t / t_ref):5.1f} % less than stop-and-go"
+            f"  (end {err * 1e3:.1f} mm from the stop-and-go end)"
+        )
+    print("goal: >= 35 % less time")
+    for name, reqs in (("arc (1.0, 0, 60°)", course_requests("arcs")[0]),):
+        us, n = _cost(reqs, p)
+        print(f"{name:<28}{n:>9}{us:>12.1f} µs/sample")
+
+
 def run_bench(out_dir: pathlib.Path) -> None:
     """Write the figures to ``out_dir`` and print cost per sample and nominal speeds."""
     out_dir = pathlib.Path(out_dir)
@@ -91,6 +189,8 @@ def run_bench(out_dir: pathlib.Path) -> None:
         us, n = _cost(req, p)
         print(f"{name:<28}{n:>9}{us:>12.1f}{p.sample_time * 1e6 / us:>18.0f}")
     print(f"goal: <= 20 µs per {p.sample_time * 1e3:.0f} ms sample")
+    print()
+    run_continuous_bench()
     print()
     e, s = _walk(Translate(4.0), p)
     t_fwd = s[-1].t

@@ -36,7 +36,7 @@ from sim.gait.requests import (
 )
 from sim.gait.rotation import RotationPattern, plan_turn
 from sim.gait.segments import Segment
-from sim.gait.stepping import IDENTITY, Leg, StepPattern, rotate_target
+from sim.gait.stepping import Leg, StepPattern, rotate_target
 from sim.gait.translation import TranslationPattern
 from sim.gait.types import Footstep, GaitSample
 
@@ -696,7 +696,10 @@ class WalkEngine:
         if pat is None:
             self._planned = []
             return
-        f = IDENTITY if isinstance(pat, StepPattern) else pat.frame
+        if isinstance(pat, StepPattern):
+            self._planned = pat.planned_footsteps(tb)
+            return
+        f = pat.frame
         out = []
         for item in pat.planned(tb):
             if len(item) == 3:

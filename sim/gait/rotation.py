@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 from sim.gait.errors import InfeasibleStep
 from sim.gait.footsteps import FOOT_CLEARANCE, soles_overlap, zmp_in_sole
@@ -174,6 +175,7 @@ def _in_sole(z: Point, q: Point, yaw: float, params: GaitParams) -> bool:
     return zmp_in_sole(*z, (*q, yaw), params.sole_length, params.sole_width, ZMP_MARGIN)
 
 
+@lru_cache(maxsize=256)
 def _transfer(T: float, tc: float) -> tuple[float, float, float, float, float, float]:
     """One axis of a LIP primitive of duration T as (x', v') = A (x, v) + b p (eqs 3-4)."""
     C, S = math.cosh(T / tc), math.sinh(T / tc)

@@ -97,7 +97,7 @@ from sim.gait.requests import Rotate, Translate
 from sim.gait.rotation import plan_turn, rest_zmps
 from sim.gait.segments import Segment, lip_segment, shift_segment, swing_pose
 from sim.gait.translation import T_MAX, T_MIN, ZMP_MARGIN
-from sim.gait.types import Side
+from sim.gait.types import Footstep, Side
 
 Point = tuple[float, float]
 IDENTITY = Frame(0.0, 0.0, 0.0)
@@ -105,6 +105,12 @@ IDENTITY = Frame(0.0, 0.0, 0.0)
 SWING_CHECKS = 8
 #: On-spot steps a direct connection may insert before it gives up (reversals).
 MAX_ONSPOT = 2
+#: Primitives of the horizon the running ZMP (S1) is solved over: the rest constraint's pull
+#: on the current ZMP decays like e^{−H·T/T_C} (< 1e-14 m at H = 24, T_st 0.24 s, z_G 0.30 m).
+HORIZON = 24
+#: Swings sampled for sole clearance at each end of every leg; a leg's inner swings are
+#: rotated copies of these (constant twist, section 3), so checking them again adds nothing.
+CHECKED_SWINGS = 4
 
 
 def other(side: str) -> Side:
@@ -326,6 +332,8 @@ class StepPattern:
             score = math.inf if reason else cand._start_cost
             if best is None or score < best[0]:
                 best = (score, reason, cand)
+            if not reason:
+                break  # the preferred leader works
         if best is None:
             raise InfeasibleStep("nothing to walk: the requests end where the robot stands")
         if best[1]:
@@ -372,8 +380,7 @@ class StepPattern:
     def _lead_candidates(self, stand: Pose) -> list[Side]:
         """First swing foot from standstill, preferred first: the side the first leg's arc moves
         to (LIP_MATH §5 table, "leader"), else the side it turns to; a turn in place must lead
-        with its leader. Every candidate is tried; the feasible one with the smallest first-step
-        ZMP deviation wins."""
+        with its leader. The other side is tried when the preferred one fails the check."""
         leg = self.legs[0]
         req = leg.request
         if isinstance(req, Rotate):
@@ -465,8 +472,10 @@ class StepPattern:
         return [q[:2] for q in poses], durs, poses
 
     def zmps(self, state: tuple[float, float, float, float]) -> list[Point]:
-        """Real ZMPs (S1) of every remaining primitive from the COM ``state`` (x, y, vx, vy)."""
-        sup, durs, _ = self._horizon(self.queue)
+        """Real ZMPs (S1) of the next ``HORIZON`` primitives from the COM ``state``."""
+        sup, durs, _ = self._horizon(self.queue[:HORIZON])
+        if len(self.queue) > HORIZON:
+            durs[-1] = self.queue[HORIZON].T
         return rest_zmps(state[:2], state[2:], sup, durs, self.tc)
 
     def check(self, state: tuple[float, float, float, float]) -> str:
@@ -480,13 +489,19 @@ class StepPattern:
                 return f"real ZMP {i + 1} leaves its sole by more than the {ZMP_MARGIN} m margin"
         feet = {"left": self.left, "right": self.right}
         support = self.next_support
+        ids = [f.request_id for f in self.queue]
         for i, f in enumerate(self.queue):
             if f.side == support:
                 return f"foothold {i + 1} would swing the support foot"
             a, b = feet[f.side], f.pose
             cen = _swing_center(a, b, f)
-            for k in range(SWING_CHECKS + 1):
-                s = swing_pose(a, b, k / SWING_CHECKS, cen)
+            lo = i - CHECKED_SWINGS < 0 or ids[i - CHECKED_SWINGS] != f.request_id
+            hi = i + CHECKED_SWINGS >= len(ids) or ids[i + CHECKED_SWINGS] != f.request_id
+            n_checks = SWING_CHECKS if lo or hi or f.nature == "rotate" else 0
+            if n_checks == 0 and soles_overlap(feet[support], b, L, W, FOOT_CLEARANCE):
+                return f"foothold {i + 1} ({f.side}) lands within {FOOT_CLEARANCE} m of the other"
+            for k in range(n_checks + 1 if n_checks else 0):
+                s = swing_pose(a, b, k / n_checks, cen)
                 if soles_overlap(feet[support], s, L, W, FOOT_CLEARANCE):
                     gap = FOOT_CLEARANCE
                     return f"swing {i + 1} ({f.side}) comes within {gap} m of the other sole"
@@ -680,8 +695,8 @@ class StepPattern:
         end = self.legs[-1].target if self.legs and self.legs[-1].target else self._stand_pose()
         return self.frame.to_local(end[:2])
 
-    def planned(self, t_boundary: float) -> list[tuple[str, Point, float, float]]:
-        """Future footholds: (side, point, yaw, estimated landing time), field frame."""
+    def planned_footsteps(self, t_boundary: float) -> list[Footstep]:
+        """Future footholds as planned ``Footstep``s with estimated landing times, field frame."""
         t = t_boundary
         if self.stage == "start-shift":
             t += self.p.phase1_time + self.T0
@@ -690,5 +705,5 @@ class StepPattern:
         out = []
         for f in self.queue:
             t += f.T
-            out.append((f.side, f.pose[:2], f.pose[2], t))
+            out.append(Footstep(f.side, f.pose[0], f.pose[1], f.pose[2], t, False))
         return out
