@@ -111,10 +111,12 @@ def test_extreme_or_invalid_gait_is_refused() -> None:
         h.gait_command(base, {"z_G [m]": 2.0})
     with pytest.raises(h.UiInputError, match="unknown gait slider"):
         h.gait_command(base, {"speed": 1.0})
-    # Within the slider ranges, but the sample time would exceed the step time.
-    coarse = GaitParams(sample_time=0.15, step_time=0.24, turn_step_time=0.18, phase1_time=0.24)
+    # Within the slider ranges, but the whole set fails GaitParams' validation (here a forged
+    # base whose sample time no GaitParams accepts).
+    coarse = GaitParams()
+    object.__setattr__(coarse, "sample_time", 0.5)
     with pytest.raises(h.UiInputError, match="invalid gait parameters.*sample_time"):
-        h.gait_command(coarse, {"T_st [s]": 0.10})
+        h.gait_command(coarse, {"T_st [s]": 0.30})
 
 
 def test_planner_speed_mode_validation() -> None:
@@ -185,3 +187,68 @@ def test_newest_subsample_keeps_the_newest_sample_and_the_bound(n: int) -> None:
         assert (n - 1) // (s - 1) + 1 > 240  # and the stride is the smallest within the bound
     with pytest.raises(ValueError):
         newest_subsample(n, 1)
+
+
+def test_gait_slider_values_are_rounded_for_people() -> None:
+    values = h.gait_slider_values(GaitParams(max_step_turn=math.radians(30.0)))
+    assert values["θmax [deg]"] == 30.0  # not 29.999999999999996
+    assert repr(values["θmax [deg]"]) == "30.0"
+
+
+def test_snap_back_after_a_refused_release_and_wait_after_an_accepted_one() -> None:
+    snap = h.SnapBack(settle=1.0)
+    accepted = (1.0, 2.0, 0.5)
+    assert snap.follow(accepted, 0.0)  # idle: the gizmo shows the session's pose
+    snap.start()
+    assert not snap.follow(accepted, 0.1)  # the user holds it
+    snap.end(None, 0.2)  # refused (in a wall, off the field)
+    assert snap.follow(accepted, 0.2)  # back to the accepted pose at once
+    snap.start()
+    snap.end((4.0, 0.0, 0.0), 1.0)  # accepted, not yet applied by the session
+    assert not snap.follow(accepted, 1.1)  # no flicker back to the old pose
+    assert snap.follow((4.0, 0.0, 0.0), 1.2)  # the session shows it: follow again
+    assert snap.follow(accepted, 1.3)  # and later changes are followed
+    snap.start()
+    snap.end((5.0, 0.0, 0.0), 2.0)
+    assert not snap.follow(accepted, 2.5)
+    assert snap.follow(accepted, 3.0)  # the session never took it: its pose is the truth
+    with pytest.raises(ValueError):
+        h.SnapBack(settle=float("nan"))
+
+
+def test_messages_are_replaced_not_stacked() -> None:
+    from app.telemetry import Event
+
+    board = h.MessageBoard()
+    err = Event(1.0, "error", "start is inside an obstacle")
+    assert board.observe((err,)) == "❌ start is inside an obstacle"
+    ok = Event(2.0, "planned", "RRTConnect exact: 3.00 m")
+    text = board.observe((err, ok))
+    assert text == "✅ RRTConnect exact: 3.00 m" and "obstacle" not in text  # success replaces
+    assert board.observe((err, ok)) == text  # the same snapshot again changes nothing
+    assert board.refuse("target (40.00, +0.00) m is off the field").startswith("⚠️ target")
+    assert board.observe((err, ok)) == "⚠️ target (40.00, +0.00) m is off the field"
+    replan = Event(2.5, "replanned", "RRTConnect exact: 2.90 m")
+    assert board.observe((ok, replan)).startswith("⚠️ target")  # a routine replan keeps it
+    board.accepted()  # the next drag went through: the refusal is no longer true
+    assert board.text == ""
+    assert board.observe((ok,), notice="gait change applied") == "ℹ️ gait change applied"
+    reached = Event(3.0, "reached", "goal 1 reached: 12 mm, 1.0 deg off")
+    assert board.observe((ok, reached), notice="gait change applied").startswith("✅ goal 1")
+    board.accepted()  # a success shown is not a refusal: it stays
+    assert board.text.startswith("✅ goal 1")
+
+
+def test_path_word_says_reached_instead_of_none() -> None:
+    from app.telemetry import Event
+    from app.ui.gui import path_word
+
+    class Tel:
+        path_status = "none"
+        events = (Event(1.0, "planned", "p"), Event(9.0, "reached", "goal 1 reached"))
+
+    assert path_word(Tel()) == "reached"
+    Tel.events = (Event(1.0, "reached", "r"), Event(2.0, "no_path", "no path"))
+    assert path_word(Tel()) == "none"
+    Tel.path_status = "exact"
+    assert path_word(Tel()) == "exact"

@@ -150,17 +150,21 @@ def test_target_drag_into_obstacle_shows_message_and_submits_nothing(
     drag(scene.target, scene._target_event, (1.5, 0.8, 0.0))
     assert rec.commands == []
     assert "inside obstacle 0" in gui.ui_message
-    assert "inside obstacle 0" in gui.status_md.content
+    assert "inside obstacle 0" in gui.message_md.content
     drag(scene.target, scene._target_event, (40.0, 0.0, 0.0))
-    assert "off the field" in gui.status_md.content
+    assert "off the field" in gui.message_md.content
+    assert "inside obstacle" not in gui.message_md.content  # replaced, not stacked
 
 
 def test_obstacle_drag_and_buttons(server: viser.ViserServer) -> None:
     rec = Recorder()
     scene, gui = build(server, rec)
     scene.update(rec.tel)
-    giz = scene._obstacle_gizmos[0]
-    drag(giz, lambda ev: scene._obstacle_event(0, ev), (2.0, 2.0, 0.0))
+    assert not scene.obstacle_gizmo.visible  # no gizmo until an obstacle is clicked
+    scene.select_obstacle(0)
+    assert scene.obstacle_gizmo.visible and scene.selected_obstacle == 0
+    np.testing.assert_allclose(scene.obstacle_gizmo.position, (1.5, 0.8, 0.0))
+    drag(scene.obstacle_gizmo, scene._obstacle_event, (2.0, 2.0, 0.0))
     assert rec.commands == [MoveObstacle(index=0, x=2.0, y=2.0)]
     assert scene.selected_obstacle == 0
     gui.play.value = True  # what a click does on the server side
@@ -180,7 +184,7 @@ def test_gait_slider_change_and_invalid_value(server: viser.ViserServer) -> None
     n = len(rec.commands)
     gui.gait["ℓx [m]"].value = 0.5  # beyond the slider's range: refused
     assert len(rec.commands) == n
-    assert "must lie in" in gui.status_md.content
+    assert "must lie in" in gui.message_md.content
 
 
 def test_internal_error_in_callback_is_shown_not_raised(server: viser.ViserServer) -> None:
@@ -191,7 +195,7 @@ def test_internal_error_in_callback_is_shown_not_raised(server: viser.ViserServe
         raise RuntimeError("boom")
 
     gui.guarded(broken)(None)
-    assert "internal error" in gui.status_md.content and "boom" in gui.status_md.content
+    assert "internal error" in gui.message_md.content and "boom" in gui.message_md.content
 
 
 def test_sync_controls_does_not_echo_commands(server: viser.ViserServer) -> None:
@@ -251,14 +255,14 @@ def test_obstacle_nodes_rebuilt_only_when_the_set_changes(server: viser.ViserSer
     rec = Recorder()
     scene, _gui = build(server, rec)
     scene.update(rec.tel)
-    first = scene._obstacle_gizmos[0]
+    first = scene._obstacle_nodes[0]
     moved = (ObstacleView(kind="disc", x=-1.0, y=-1.0, radius=0.2),)
     scene.update(make_telemetry(obstacles=moved))
-    assert scene._obstacle_gizmos[0] is first
+    assert scene._obstacle_nodes[0] is first
     np.testing.assert_allclose(first.position, (-1.0, -1.0, 0.0))
     two = moved + (ObstacleView(kind="box", x=3.0, y=3.0, size_x=0.5, size_y=0.3),)
     scene.update(make_telemetry(obstacles=two))
-    assert len(scene._obstacle_gizmos) == 2
+    assert len(scene._obstacle_nodes) == 2
 
 
 def test_robot_urdf_is_shown_when_the_model_exists(server: viser.ViserServer) -> None:
@@ -369,3 +373,52 @@ def test_com_trail_is_bounded_and_ends_at_the_newest_sample(server: viser.ViserS
     assert scene.com_trail.visible and segs.shape[0] <= TRAIL_POINTS - 1
     np.testing.assert_allclose(segs[-1, 1], trail[-1], atol=1e-6)  # float32 on the wire
     np.testing.assert_allclose(segs[1:, 0], segs[:-1, 1])  # one connected polyline
+
+
+def test_refused_drags_snap_back_and_accepted_ones_wait_for_the_session(
+    server: viser.ViserServer,
+) -> None:
+    rec = Recorder()
+    scene, gui = build(server, rec)
+    scene.update(rec.tel)  # target (3, 0, 0), obstacle 0 at (1.5, 0.8)
+    drag(scene.target, scene._target_event, (1.5, 0.8, 0.0))  # into the obstacle: refused
+    scene.update(rec.tel)
+    np.testing.assert_allclose(scene.target.position, (3.0, 0.0, 0.0), atol=1e-9)
+    drag(scene.target, scene._target_event, (5.0, -1.0, 0.0))  # accepted, still queued
+    scene.update(rec.tel)
+    np.testing.assert_allclose(scene.target.position, (5.0, -1.0, 0.0), atol=1e-9)
+    rec.tel = make_telemetry(target=np.array([5.0, -1.0, 0.0]))  # the session applied it
+    scene.update(rec.tel)
+    np.testing.assert_allclose(scene.target.position, (5.0, -1.0, 0.0), atol=1e-9)
+    assert gui.message_md.content == ""  # the refusal went away with the accepted drag
+
+    scene.select_obstacle(0)
+    drag(scene.obstacle_gizmo, scene._obstacle_event, (40.0, 0.0, 0.0))  # off the field
+    assert "off the field" in gui.message_md.content
+    scene.update(rec.tel)
+    np.testing.assert_allclose(scene.obstacle_gizmo.position, (1.5, 0.8, 0.0), atol=1e-9)
+    np.testing.assert_allclose(scene._obstacle_nodes[0].position, (1.5, 0.8, 0.0), atol=1e-9)
+
+
+def test_layers_hide_from_the_gui_and_markers_lie_on_the_soles(
+    server: viser.ViserServer,
+) -> None:
+    from app.ui.scene import LAYERS, SOLE_TOP
+
+    scene, gui = build(server, Recorder())
+    assert set(gui.layer_boxes) == set(LAYERS) == set(scene.layers)
+    gui.layer_boxes["cop"].value = False
+    assert not scene.layers["cop"].visible and scene.layers["zmp_des"].visible
+    scene.update(make_telemetry(cop=np.array([0.02, 0.05])))
+    z = scene.markers["cop"].position[2]
+    assert scene.markers["cop"].visible and SOLE_TOP <= z < SOLE_TOP + 0.01
+
+
+def test_legend_colours_are_the_scene_colours() -> None:
+    from app.ui.gui import legend_markdown
+    from app.ui.scene import COLOR
+
+    legend = legend_markdown()
+    for key in ("left_done", "left_plan", "right_done", "right_plan", "support", "path"):
+        assert "#{:02x}{:02x}{:02x}".format(*COLOR[key]) in legend, key
+    assert COLOR["support"] != COLOR["next_waypoint"]  # the support polygon is not yellow

@@ -2,8 +2,13 @@
 
 A thin binding: each control's callback reads GUI values, calls a pure function of
 ``app.ui.handlers`` and hands the resulting command to ``submit`` (the session's queue). Every
-callback is guarded: a ``UiInputError`` becomes a message in the status panel, any other exception
-is logged with its traceback and shown too, and the server keeps running.
+callback is guarded: a ``UiInputError`` becomes the message line at the top of the panel, any
+other exception is logged with its traceback and shown there too, and the server keeps running.
+The message line holds one message, the newest (``handlers.MessageBoard``): a refusal, or the
+session's latest event (plan, error, goal reached) or notice.
+
+The camera buttons, the follow checkbox (Simulation folder) and the layer checkboxes (Layers
+folder) belong to ``app.ui.viewer``; this panel only places them.
 
 ``update(tel)`` refreshes the text panels from a ``Telemetry`` snapshot and brings controls in line
 with the session (e.g. after a scenario load) without echoing commands back.
@@ -33,6 +38,8 @@ from app.telemetry import Telemetry
 from app.ui import handlers as h
 from app.ui.plots import COLORS as PLOT_COLORS
 from app.ui.plots import LABELS as PLOT_LABELS
+from app.ui.scene import COLOR
+from app.ui.viewer import Viewer
 from sim.gait.params import GaitParams
 
 log = logging.getLogger(__name__)
@@ -55,22 +62,28 @@ def speed_label(factor: float) -> str:
     return min(SPEED_OPTIONS, key=lambda s: abs(math.log(speed_from_label(s) / max(factor, 1e-6))))
 
 
-def status_markdown(tel: Telemetry, ui_message: str) -> str:
-    """The status panel text: speed, distance to goal, replans, falls, errors in words."""
+def path_word(tel: Telemetry) -> str:
+    """The plan's state in a word: 'reached' once the goal is reached (the session then holds
+    no plan), else the planner's path status."""
+    if tel.path_status in ("", "none"):
+        for ev in reversed(tel.events):
+            if ev.kind == "reached":
+                return "reached"
+            if ev.kind in ("planned", "replanned", "no_path"):
+                break
+    return tel.path_status or "—"
+
+
+def status_markdown(tel: Telemetry) -> str:
+    """The status panel text: time, mode, speed, distance to goal, plan state, replans, falls."""
     lines = [
         f"**t** {tel.t:7.2f} s · **{tel.mode}** · {'playing' if tel.playing else 'paused'} "
         f"· ×{tel.speed_factor:g}",
         f"**speed** {tel.speed:.3f} m/s · **to goal** {tel.distance_to_goal:.2f} m",
-        f"**path** {tel.path_status or '—'} · **replans** {tel.replans} · **falls** {tel.falls}",
+        f"**path** {path_word(tel)} · **replans** {tel.replans} · **falls** {tel.falls}",
         f"**planner** {tel.planner_name} {tel.planner_time_limit:g} s, clearance "
         f"{tel.clearance:g} m{', auto-replan' if tel.auto_replan else ''}",
     ]
-    if tel.notice:
-        lines.append(f"ℹ️ {tel.notice}")
-    if tel.last_error:
-        lines.append(f"❌ **error:** {tel.last_error}")
-    if ui_message:
-        lines.append(f"⚠️ {ui_message}")
     return "  \n".join(lines)
 
 
@@ -98,17 +111,23 @@ def requests_markdown(tel: Telemetry, max_rows: int = 12) -> str:
     return head + "\n\n" + "\n".join(rows)
 
 
+def _swatch(rgb: tuple[int, int, int] | str, label: str) -> str:
+    color = rgb if isinstance(rgb, str) else "#{:02x}{:02x}{:02x}".format(*rgb)
+    return f"<span style='color:{color}'>■</span> {label}"
+
+
 def legend_markdown() -> str:
-    """Legend of the scene's gait markers and footprints."""
-    sq = "■"
-    items = [
-        f"<span style='color:{PLOT_COLORS[k]}'>{sq}</span> {PLOT_LABELS[k]}" for k in PLOT_COLORS
-    ]
+    """Legend of the scene's markers, lines and footprints, in the colours the scene uses."""
+    items = [_swatch(PLOT_COLORS[k], PLOT_LABELS[k]) for k in PLOT_COLORS]
     items += [
-        "<span style='color:#1e50c8'>■</span> left foot",
-        "<span style='color:#c82828'>■</span> right foot (pale: planned)",
-        "<span style='color:#ffff00'>■</span> support polygon",
-        "<span style='color:#ff3cc8'>■</span> planned path",
+        _swatch(COLOR["left_done"], "left foot"),
+        _swatch(COLOR["left_plan"], "left planned"),
+        _swatch(COLOR["right_done"], "right foot"),
+        _swatch(COLOR["right_plan"], "right planned"),
+        _swatch(COLOR["support"], "support polygon"),
+        _swatch(COLOR["path"], "planned path"),
+        _swatch(COLOR["next_waypoint"], "current request"),
+        _swatch(COLOR["target"], "target"),
     ]
     return " · ".join(items)
 
@@ -134,13 +153,16 @@ class PlaygroundGui:
         self._gait_base = gait_base
         self._selected_obstacle = selected_obstacle
         self.ui_message = ""
+        self.board = h.MessageBoard()
         self._sync = threading.local()
         self._last_status = ""
         self._last_requests = ""
         self._seen: dict[str, Any] = {}
         tel = snapshot()
         gui = server.gui
+        self.viewer = Viewer.of(server)
 
+        self.message_md = gui.add_markdown(self.board.observe(tel.events, tel.notice))
         with gui.add_folder("Simulation"):
             self.play = gui.add_button("Play", icon=viser.Icon.PLAYER_PLAY)
             self.pause = gui.add_button("Pause", icon=viser.Icon.PLAYER_PAUSE)
@@ -150,6 +172,7 @@ class PlaygroundGui:
                 "Speed", SPEED_OPTIONS, initial_value=speed_label(tel.speed_factor)
             )
             self.mode = gui.add_dropdown("Mode", h.MODES, initial_value=tel.mode)
+            self.viewer.add_camera_controls(gui)
         with gui.add_folder("Scenario"):
             names = tuple(scenarios) or (scenario,)
             self.scenario = gui.add_dropdown(
@@ -180,19 +203,18 @@ class PlaygroundGui:
         with gui.add_folder("Requests"):
             self.requests_md = gui.add_markdown(requests_markdown(tel))
         with gui.add_folder("Status"):
-            self.status_md = gui.add_markdown(status_markdown(tel, ""))
+            self.status_md = gui.add_markdown(status_markdown(tel))
             self.legend_md = gui.add_markdown(legend_markdown())
+        with gui.add_folder("Layers", expand_by_default=False):
+            self.layer_boxes = self.viewer.add_layer_controls(gui)
         self._bind()
 
     # ----------------------------------------------------------------- guard and submit
     def show_message(self, text: str) -> None:
-        """Show ``text`` in the status panel at once (validation errors, internal errors)."""
+        """Show ``text`` (a refused action, an internal error) in the message line at once; it
+        replaces whatever the line showed."""
         self.ui_message = text
-        try:
-            self.status_md.content = status_markdown(self._snapshot(), text)
-        except Exception:  # noqa: BLE001 - a broken snapshot must not hide the message
-            self.status_md.content = f"⚠️ {text}"
-        self._last_status = self.status_md.content
+        self.message_md.content = self.board.refuse(text)
 
     def guarded(self, fn: Callable[..., Command | None]) -> Callable[[Any], None]:
         """Wrap a callback: its returned command is submitted, errors become messages."""
@@ -206,6 +228,9 @@ class PlaygroundGui:
                 if cmd is not None:
                     self._submit(cmd)
                     self.ui_message = ""
+                    self.board.accepted()
+                    if self.message_md.content != self.board.text:
+                        self.message_md.content = self.board.text
             except h.UiInputError as exc:
                 self.show_message(str(exc))
             except Exception as exc:  # noqa: BLE001 - the server must survive any user action
@@ -290,7 +315,10 @@ class PlaygroundGui:
 
     def update(self, tel: Telemetry) -> None:
         """Refresh the text panels (content is sent only when it changed)."""
-        status = status_markdown(tel, self.ui_message)
+        message = self.board.observe(tel.events, tel.notice)
+        if message != self.message_md.content:
+            self.message_md.content = message
+        status = status_markdown(tel)
         if status != self._last_status:
             self.status_md.content = status
             self._last_status = status

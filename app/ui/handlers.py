@@ -213,8 +213,9 @@ GAIT_SLIDERS: dict[str, tuple[str, float, float, float, float]] = {
 
 def gait_slider_values(params: GaitParams) -> dict[str, float]:
     """GUI values (GUI units, e.g. degrees) of ``params`` for each slider of ``GAIT_SLIDERS``."""
+    # Rounded for people: 30° stored in radians reads back as 29.999999999999996 otherwise.
     return {
-        label: getattr(params, name) / scale
+        label: round(getattr(params, name) / scale, 6)
         for label, (name, _lo, _hi, _st, scale) in GAIT_SLIDERS.items()
     }
 
@@ -320,3 +321,109 @@ class DragThrottle:
         self._pending = None
         self._last_sent = now
         return cmd
+
+
+class SnapBack:
+    """Where a dragged gizmo belongs: with the session's pose, except during a drag and just
+    after a release that was accepted but not yet applied by the session.
+
+    ``start()`` begins a drag; ``end(released, now)`` ends it with the pose that was submitted,
+    or None when the release was refused (the gizmo then snaps back at once to the pose the
+    session holds: the last accepted one). ``follow(session_pose, now)`` says whether the gizmo
+    should now be put at ``session_pose``: not while dragging, not while an accepted release
+    waits for the session (until the session shows it, or ``settle`` [s] passed: then the
+    session has refused it and its own pose is the truth).
+    """
+
+    def __init__(self, settle: float = 1.0, tol: float = 1e-4) -> None:
+        if not (math.isfinite(settle) and settle >= 0.0):
+            raise ValueError(f"SnapBack.settle must be finite and >= 0, got {settle!r}")
+        self.settle = settle
+        self.tol = tol
+        self.dragging = False
+        self._waiting: tuple[np.ndarray, float] | None = None
+
+    def start(self) -> None:
+        """A drag began: leave the gizmo to the user."""
+        self.dragging = True
+        self._waiting = None
+
+    def end(self, released: Sequence[float] | None, now: float) -> None:
+        """The drag ended with ``released`` submitted (None: the release was refused)."""
+        self.dragging = False
+        self._waiting = None if released is None else (np.asarray(released, dtype=float), now)
+
+    def follow(self, session_pose: Sequence[float], now: float) -> bool:
+        """Whether the gizmo should be put at ``session_pose`` now."""
+        if self.dragging:
+            return False
+        if self._waiting is None:
+            return True
+        released, t0 = self._waiting
+        pose = np.asarray(session_pose, dtype=float)[: released.shape[0]]
+        if np.allclose(pose, released, atol=self.tol) or now - t0 >= self.settle:
+            self._waiting = None
+            return True
+        return False
+
+
+#: Session event kinds shown in the message line, with their mark.
+EVENT_MARKS: dict[str, str] = {
+    "error": "❌",
+    "no_path": "❌",
+    "fell": "❌",
+    "planned": "✅",
+    "replanned": "✅",
+    "reached": "✅",
+    "info": "ℹ️",
+}
+
+
+#: Session events that do not replace a refusal of the user's last action.
+ROUTINE_EVENTS = frozenset({"planned", "replanned", "info"})
+
+
+class MessageBoard:
+    """The one message line of the GUI: the newest of the session's events, its notices and
+    the UI's own refusals. A newer message replaces the shown one (a success replaces an
+    error, an error a success); nothing stacks up. A refusal of the user's action stays until
+    the user's next accepted action or a session event that is not routine (an error, a fall,
+    the goal reached): replans every few seconds would otherwise hide it at once.
+
+    ``refuse(text)`` records a refused user action; ``accepted()`` clears such a refusal once a
+    later action went through; ``observe(tel_events, notice)`` takes the session's newest event
+    and notice from a snapshot and returns the line to show.
+    """
+
+    def __init__(self) -> None:
+        self.text = ""
+        self._last_event: object | None = None
+        self._notice = ""
+        self._refusal = False
+
+    def refuse(self, text: str) -> str:
+        """A user action was refused with ``text``: it becomes the message."""
+        self.text, self._refusal = f"⚠️ {text}", True
+        return self.text
+
+    def accepted(self) -> None:
+        """A user action went through: a refusal shown before it is no longer true."""
+        if self._refusal:
+            self.text, self._refusal = "", False
+
+    def observe(self, events: Sequence[object], notice: str = "") -> str:
+        """The message after the session's ``events`` (oldest first; each with ``kind`` and
+        ``message``) and its current ``notice``."""
+        newest = events[-1] if events else None
+        if newest is not None and newest != self._last_event:
+            self._last_event = newest
+            kind = getattr(newest, "kind", "")
+            # Routine news (a replan, an info) does not hide the answer to what the user did.
+            if not (self._refusal and kind in ROUTINE_EVENTS):
+                mark = EVENT_MARKS.get(kind, "ℹ️")
+                self.text, self._refusal = f"{mark} {getattr(newest, 'message', '')}", False
+        if notice != self._notice:
+            self._notice = notice
+            if notice:
+                self.text, self._refusal = f"ℹ️ {notice}", False
+        return self.text

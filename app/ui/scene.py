@@ -18,6 +18,7 @@ never submits anything.
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -28,9 +29,11 @@ import viser
 from viser.extras import ViserUrdf
 
 from app.telemetry import ObstacleView, Telemetry
+from app.ui import handlers as h
 from app.ui.handlers import Bounds, wxyz_from_yaw
 from app.ui.plots import COLORS as PLOT_COLORS
 from app.ui.plots import newest_subsample
+from app.ui.viewer import Viewer
 from planner.field import Field
 from sim.gait.types import Footstep
 
@@ -41,6 +44,22 @@ OBSTACLE_HEIGHT = 0.57
 BALL_RADIUS = 0.042
 SOLE = (0.16, 0.08, 0.004)
 GOAL_POST_RADIUS = 0.05
+#: Height [m] of the top of the NAO model's sole plate (static/nao/nao.urdf: a 0.015 m plate
+#: under a 0.045 m high ankle): the ZMP and COP discs lie just above it, one above the other.
+SOLE_TOP = 0.016
+#: Gait markers: layer -> (disc radius [m], height above the sole top [m]); the smaller the
+#: disc the higher it lies, so all three stay readable when they coincide.
+MARKERS = {"zmp_des": (0.026, 0.000), "zmp_lip": (0.019, 0.002), "cop": (0.012, 0.004)}
+#: Layers the GUI can hide: name -> checkbox label.
+LAYERS = {
+    "path": "path and current request",
+    "footprints": "footprints",
+    "com": "COM and its trail",
+    "zmp_des": "desired ZMP",
+    "zmp_lip": "LIP ZMP",
+    "cop": "COP",
+    "support": "support polygon",
+}
 
 
 #: The COM trail is re-sent every TRAIL_EVERY scene frames (50 Hz / 5 = 10 Hz), with at most
@@ -65,16 +84,16 @@ COLOR = {
     "ball": (250, 250, 250),
     "path": (255, 60, 200),
     "waypoint": (255, 255, 255),
-    "next_waypoint": (255, 220, 0),
-    "left_done": (30, 80, 200),
-    "right_done": (200, 40, 40),
-    "left_plan": (120, 170, 255),
-    "right_plan": (255, 150, 150),
+    "next_waypoint": (255, 200, 0),
+    "left_done": (20, 60, 190),
+    "right_done": (190, 25, 25),
+    "left_plan": (110, 165, 255),
+    "right_plan": (255, 135, 135),
     "com_trail": _rgb(PLOT_COLORS["com"]),
     "zmp_des": _rgb(PLOT_COLORS["zmp_des"]),
     "zmp_lip": _rgb(PLOT_COLORS["zmp_lip"]),
     "cop": _rgb(PLOT_COLORS["cop"]),
-    "support": (255, 255, 0),
+    "support": (20, 20, 20),
     "target": (255, 140, 0),
 }
 
@@ -442,9 +461,14 @@ class PlaygroundScene:
         self.dragging_target = False
         self._dragging_obstacle: int | None = None
         self._obstacle_key: tuple | None = None
-        self._obstacle_gizmos: list[viser.TransformControlsHandle] = []
+        self._obstacle_nodes: list[viser.FrameHandle] = []
         self._last_target = np.full(3, np.nan)
         self._keys: dict[str, object] = {}  # change keys of the nodes re-sent only on change
+        self._obstacles: tuple[ObstacleView, ...] = ()
+        self._target_snap = h.SnapBack()
+        self._obstacle_snap = h.SnapBack()
+        self.view = Viewer.of(server)
+        self.layers = {name: self.view.add_layer(name, label) for name, label in LAYERS.items()}
         self._build_field()
         self._build_dynamic()
         self._build_robot(urdf_path)
@@ -459,6 +483,7 @@ class PlaygroundScene:
 
     def _build_field(self) -> None:
         g = self.geometry
+        self.view.field_size = (g.half_length, g.half_width, g.border)
         sc = self.server.scene
         L, W, b = 2 * g.half_length, 2 * g.half_width, g.border
         self._field_nodes: list = []
@@ -555,11 +580,11 @@ class PlaygroundScene:
         self.target.on_update(self._target_event)
 
         self.path_line = sc.add_line_segments(
-            "/plan/path", points=_HIDDEN_SEGMENT, colors=COLOR["path"], thickness=0.03
+            "/layers/path/line", points=_HIDDEN_SEGMENT, colors=COLOR["path"], thickness=0.03
         )
         self.path_line.visible = False
         self.waypoints = sc.add_point_cloud(
-            "/plan/waypoints",
+            "/layers/path/waypoints",
             points=np.zeros((1, 3), dtype=np.float32),
             colors=COLOR["waypoint"],
             point_size=0.08,
@@ -568,38 +593,62 @@ class PlaygroundScene:
         )
         self.waypoints.visible = False
         self.next_waypoint = sc.add_icosphere(
-            "/plan/next", radius=0.07, color=COLOR["next_waypoint"], cast_shadow=False
+            "/layers/path/next", radius=0.07, color=COLOR["next_waypoint"], cast_shadow=False
         )
         self.next_waypoint.visible = False
         self.current_request = sc.add_line_segments(
-            "/plan/current_request",
+            "/layers/path/current_request",
             points=_HIDDEN_SEGMENT,
             colors=COLOR["next_waypoint"],
             thickness=0.07,
         )
         self.current_request.visible = False
 
-        self.feet_done = FootprintBatch(self.server, "/feet/executed", opacity=None)
-        self.feet_plan = FootprintBatch(self.server, "/feet/planned", opacity=0.45)
+        self.feet_done = FootprintBatch(self.server, "/layers/footprints/executed", opacity=None)
+        self.feet_plan = FootprintBatch(self.server, "/layers/footprints/planned", opacity=None)
 
         self.com_trail = sc.add_line_segments(
-            "/gait/com_trail", points=_HIDDEN_SEGMENT, colors=COLOR["com_trail"], thickness=0.015
+            "/layers/com/trail", points=_HIDDEN_SEGMENT, colors=COLOR["com_trail"], thickness=0.015
         )
         self.com_trail.visible = False
         self._gait_frames = 0
         self.support = sc.add_line_segments(
-            "/gait/support", points=_HIDDEN_SEGMENT, colors=COLOR["support"], thickness=0.006
+            "/layers/support/polygon",
+            points=_HIDDEN_SEGMENT,
+            colors=COLOR["support"],
+            thickness=0.008,
         )
         self.support.visible = False
-        self.markers: dict[str, viser.IcosphereHandle] = {}
-        for key in ("com_trail", "zmp_des", "zmp_lip", "cop"):
-            self.markers[key] = sc.add_icosphere(
-                f"/gait/{key}_marker",
-                radius=0.018 if key != "com_trail" else 0.025,
+        # Flat discs just above the sole plate (viser 1.1 meshes have no depth-test switch: lying
+        # on the sole keeps them in front of it from above and from the side).
+        self.markers: dict[str, viser.CylinderHandle | viser.IcosphereHandle] = {
+            "com_trail": sc.add_icosphere(
+                "/layers/com/marker", radius=0.025, color=COLOR["com_trail"], cast_shadow=False
+            )
+        }
+        self._marker_z = {"com_trail": 0.012}
+        for key, (radius, lift) in MARKERS.items():
+            self.markers[key] = sc.add_cylinder(
+                f"/layers/{key}/marker",
+                radius=radius,
+                height=0.002,
                 color=COLOR[key],
                 cast_shadow=False,
+                receive_shadow=False,
             )
-            self.markers[key].visible = False
+            self._marker_z[key] = SOLE_TOP + lift
+        for m in self.markers.values():
+            m.visible = False
+        # One obstacle gizmo, shown on the obstacle clicked (not one on each of 22 obstacles).
+        self.obstacle_gizmo = sc.add_transform_controls(
+            "/obstacle_gizmo",
+            scale=0.5,
+            active_axes=(True, True, False),
+            disable_rotations=True,
+            depth_test=False,
+            visible=False,
+        )
+        self.obstacle_gizmo.on_update(self._obstacle_event)
 
     def _build_robot(self, urdf_path: Path) -> None:
         self.robot_root = self.server.scene.add_frame("/robot", show_axes=False)
@@ -622,37 +671,70 @@ class PlaygroundScene:
         return True
 
     # ----------------------------------------------------------------- gizmo events
+    def _bounds(self) -> Bounds:
+        g = self.geometry
+        return Bounds(-g.half_length, g.half_length, -g.half_width, g.half_width)
+
     def _target_event(self, event: viser.TransformControlsEvent) -> None:
         phase = str(event.phase)
         self.dragging_target = phase != "end"
-        self._on_target(phase, np.asarray(self.target.position), np.asarray(self.target.wxyz))
+        position, wxyz = np.asarray(self.target.position), np.asarray(self.target.wxyz)
+        if phase == "start":
+            self._target_snap.start()
+        elif phase == "end":
+            # The same check the server makes before submitting: a refused release snaps back.
+            try:
+                cmd = h.target_command(position, wxyz, self._bounds(), self._obstacles)
+                self._target_snap.end((cmd.x, cmd.y, cmd.yaw), time.monotonic())
+            except h.UiInputError:
+                self._target_snap.end(None, time.monotonic())
+            self._last_target = np.full(3, np.nan)  # re-place the gizmo from the telemetry
+        self._on_target(phase, position, wxyz)
 
-    def _obstacle_event(self, index: int, event: viser.TransformControlsEvent) -> None:
-        phase = str(event.phase)
+    def select_obstacle(self, index: int | None) -> None:
+        """Show the obstacle gizmo on obstacle ``index`` (None, or the selected one: hide it)."""
+        if index is None or index == self.selected_obstacle or index >= len(self._obstacles):
+            self.selected_obstacle = None
+            self.obstacle_gizmo.visible = False
+            return
         self.selected_obstacle = index
+        ob = self._obstacles[index]
+        self.obstacle_gizmo.position = (ob.x, ob.y, 0.0)
+        self.obstacle_gizmo.visible = True
+
+    def _obstacle_event(self, event: viser.TransformControlsEvent) -> None:
+        index = self.selected_obstacle
+        if index is None or index >= len(self._obstacle_nodes):
+            return
+        phase = str(event.phase)
+        position = np.asarray(self.obstacle_gizmo.position)
         self._dragging_obstacle = None if phase == "end" else index
-        self._on_obstacle(index, phase, np.asarray(event.target.position))
+        self._obstacle_nodes[index].position = (position[0], position[1], 0.0)
+        if phase == "start":
+            self._obstacle_snap.start()
+        elif phase == "end":
+            try:
+                cmd = h.move_obstacle_command(index, position, len(self._obstacles), self._bounds())
+                self._obstacle_snap.end((cmd.x, cmd.y), time.monotonic())
+            except h.UiInputError:
+                self._obstacle_snap.end(None, time.monotonic())
+        self._on_obstacle(index, phase, position)
 
     # ----------------------------------------------------------------- obstacles
     def _rebuild_obstacles(self, obstacles: tuple[ObstacleView, ...]) -> None:
         sc = self.server.scene
-        for giz in self._obstacle_gizmos:
-            giz.remove()
-        self._obstacle_gizmos = []
+        for node in self._obstacle_nodes:
+            node.remove()
+        self._obstacle_nodes = []
         for i, ob in enumerate(obstacles):
+            frame = sc.add_frame(f"/obstacles/o{i}", show_axes=False, position=(ob.x, ob.y, 0.0))
             if ob.is_ball:
-                self._obstacle_gizmos.append(self._ball_gizmo(i, ob))
-                continue
-            giz = sc.add_transform_controls(
-                f"/obstacles/o{i}",
-                scale=0.5,
-                active_axes=(True, True, False),
-                disable_rotations=True,
-                position=(ob.x, ob.y, 0.0),
-                depth_test=False,
-            )
-            if ob.kind == "box":
-                sc.add_box(
+                r = max(ob.radius, BALL_RADIUS)
+                body = sc.add_icosphere(
+                    f"/obstacles/o{i}/body", radius=r, color=COLOR["ball"], position=(0, 0, r)
+                )
+            elif ob.kind == "box":
+                body = sc.add_box(
                     f"/obstacles/o{i}/body",
                     color=COLOR["obstacle"],
                     dimensions=(ob.size_x, ob.size_y, OBSTACLE_HEIGHT),
@@ -660,47 +742,37 @@ class PlaygroundScene:
                     wxyz=wxyz_from_yaw(ob.yaw),
                 )
             else:
-                sc.add_cylinder(
+                body = sc.add_cylinder(
                     f"/obstacles/o{i}/body",
                     radius=ob.radius,
                     height=OBSTACLE_HEIGHT,
                     color=COLOR["obstacle"],
                     position=(0.0, 0.0, 0.5 * OBSTACLE_HEIGHT),
                 )
-            giz.on_update(lambda ev, i=i: self._obstacle_event(i, ev))
-            self._obstacle_gizmos.append(giz)
+            body.on_click(lambda _ev, i=i: self.select_obstacle(i))
+            self._obstacle_nodes.append(frame)
         if self.selected_obstacle is not None and self.selected_obstacle >= len(obstacles):
-            self.selected_obstacle = None
-
-    def _ball_gizmo(self, i: int, ob: ObstacleView) -> viser.TransformControlsHandle:
-        giz = self.server.scene.add_transform_controls(
-            f"/obstacles/o{i}",
-            scale=0.3,
-            active_axes=(True, True, False),
-            disable_rotations=True,
-            position=(ob.x, ob.y, 0.0),
-            depth_test=False,
-        )
-        self.server.scene.add_icosphere(
-            f"/obstacles/o{i}/ball",
-            radius=max(ob.radius, BALL_RADIUS),
-            color=COLOR["ball"],
-            position=(0.0, 0.0, max(ob.radius, BALL_RADIUS)),
-        )
-        giz.on_update(lambda ev, i=i: self._obstacle_event(i, ev))
-        return giz
+            self.select_obstacle(None)
 
     def _update_obstacles(self, obstacles: tuple[ObstacleView, ...]) -> None:
         key = tuple((o.kind, o.radius, o.size_x, o.size_y, o.yaw, o.is_ball) for o in obstacles)
+        self._obstacles = obstacles
         if key != self._obstacle_key:
             self._rebuild_obstacles(obstacles)
             self._obstacle_key = key
             return
-        for i, (giz, ob) in enumerate(zip(self._obstacle_gizmos, obstacles, strict=True)):
+        now = time.monotonic()
+        for i, (node, ob) in enumerate(zip(self._obstacle_nodes, obstacles, strict=True)):
             if i == self._dragging_obstacle:
                 continue
-            if abs(giz.position[0] - ob.x) > 1e-4 or abs(giz.position[1] - ob.y) > 1e-4:
-                giz.position = (ob.x, ob.y, 0.0)
+            if i == self.selected_obstacle and not self._obstacle_snap.follow((ob.x, ob.y), now):
+                continue  # a release the session has not applied yet: stay where it was dropped
+            if abs(node.position[0] - ob.x) > 1e-4 or abs(node.position[1] - ob.y) > 1e-4:
+                node.position = (ob.x, ob.y, 0.0)
+            if i == self.selected_obstacle:
+                giz = self.obstacle_gizmo.position
+                if abs(giz[0] - ob.x) > 1e-4 or abs(giz[1] - ob.y) > 1e-4:
+                    self.obstacle_gizmo.position = (ob.x, ob.y, 0.0)
 
     # ----------------------------------------------------------------- per frame
     def _update_robot(self, tel: Telemetry) -> None:
@@ -727,7 +799,9 @@ class PlaygroundScene:
 
     def _update_target(self, tel: Telemetry) -> None:
         t = np.asarray(tel.target, dtype=float)
-        if self.dragging_target or np.allclose(t, self._last_target, atol=1e-6):
+        if not self._target_snap.follow(t, time.monotonic()):
+            return  # being dragged, or released and not yet applied by the session
+        if np.allclose(t, self._last_target, atol=1e-6):
             return
         self._last_target = t.copy()
         self.target.position = (t[0], t[1], 0.0)
@@ -798,7 +872,7 @@ class PlaygroundScene:
             if p is None or not np.all(np.isfinite(p)):
                 m.visible = False
                 continue
-            m.position = (p[0], p[1], 0.012)
+            m.position = (p[0], p[1], self._marker_z[key])
             m.visible = True
 
     def update(self, tel: Telemetry) -> None:
@@ -809,3 +883,4 @@ class PlaygroundScene:
         self._update_plan(tel)
         self._update_current_request(tel)
         self._update_gait(tel)
+        self.view.update(tel)

@@ -1,0 +1,246 @@
+"""What each browser tab sees: its camera (preset views, follow mode) and the scene's layers.
+
+One ``Viewer`` per viser server (``Viewer.of(server)``): the scene registers its layer frames
+and calls ``update(tel)`` every frame; the GUI puts the camera buttons, the follow checkbox and
+the layer checkboxes in its folders (``add_camera_controls`` / ``add_layer_controls``). The
+camera math is ``app.ui.camera`` (pure, unit-tested); here it is only applied to clients.
+
+- A new tab opens on the overview (robot, path and target in the free canvas). viser's
+  ``initial_camera`` carries it, so the first frame is right and ⚙ → Reset View returns to the
+  current overview; it is applied again to the tab's own camera ``SETTLE`` seconds after the
+  connection, after anything else the server's connect callbacks did to that camera.
+- The preset buttons move the camera of the tab that clicked.
+- Following keeps every tab's orbit centre at the same place relative to the robot (where it
+  was when following started, or where the last preset put it) and the eye at the tab's own
+  offset from that centre, so the user's orbit and zoom are kept while the robot walks; a tab
+  that does not see the robot when following is switched on gets the overview first. The eye
+  is set from the robot's pose each frame, not moved by the robot's motion: viser's copy of a
+  tab's camera is overwritten by the tab's reports, which lag behind what was last sent, so
+  increments would be lost (measured: the robot fell 7 m behind in 6 s at ×4).
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+import weakref
+from typing import Any
+
+import numpy as np
+import viser
+
+from app.telemetry import Telemetry
+from app.ui import camera as cam
+
+#: [s] after a tab connects when its camera is set to the overview (see the module docstring).
+SETTLE = 0.3
+#: The camera buttons: label -> preset of ``app.ui.camera``.
+CAMERA_BUTTONS: dict[str, str] = {
+    "Overview": "overview",
+    "Robot": "closeup",
+    "Feet": "feet",
+    "Field": "field",
+}
+#: How close [m] and how far the orbit may zoom (a sole up close; the whole field).
+ORBIT_DISTANCE = (0.15, 80.0)
+
+
+class Viewer:
+    """Camera presets, follow mode and layer visibility for every tab of one viser server."""
+
+    _registry: weakref.WeakKeyDictionary[viser.ViserServer, Viewer] = weakref.WeakKeyDictionary()
+    _registry_lock = threading.Lock()
+
+    def __init__(self, server: viser.ViserServer) -> None:
+        self.server = server
+        self.follow = False
+        self.layers: dict[str, Any] = {}  # layer name -> scene frame handle (parent of its nodes)
+        self.layer_labels: dict[str, str] = {}
+        self.field_size = (15.0, 10.0, 1.0)  # half length, half width, border [m]
+        self._tel: Telemetry | None = None
+        self._pending: dict[int, float] = {}
+        self._focus: dict[int, np.ndarray] = {}  # client -> orbit centre - robot (x, y) [m]
+        self._initial: cam.View | None = None
+        self._initial_at = -np.inf
+        self.follow_box: viser.GuiCheckboxHandle | None = None
+        server.on_client_connect(self._on_connect)
+        server.on_client_disconnect(self._on_disconnect)
+
+    @classmethod
+    def of(cls, server: viser.ViserServer) -> Viewer:
+        """The viewer of ``server`` (created on first use)."""
+        with cls._registry_lock:
+            viewer = cls._registry.get(server)
+            if viewer is None:
+                viewer = cls._registry[server] = cls(server)
+            return viewer
+
+    # ----------------------------------------------------------------- layers
+    def add_layer(self, name: str, label: str) -> Any:
+        """A frame ``/layers/<name>`` whose children form a layer the GUI can hide."""
+        frame = self.server.scene.add_frame(f"/layers/{name}", show_axes=False)
+        self.layers[name] = frame
+        self.layer_labels[name] = label
+        return frame
+
+    def set_layer(self, name: str, visible: bool) -> None:
+        """Show or hide layer ``name`` in every tab."""
+        self.layers[name].visible = bool(visible)
+
+    def add_layer_controls(self, gui: Any) -> dict[str, viser.GuiCheckboxHandle]:
+        """One checkbox per registered layer, in the GUI's current folder."""
+        boxes = {}
+        for name, label in self.layer_labels.items():
+            box = gui.add_checkbox(label, True)
+            box.on_update(lambda _e, n=name, b=box: self.set_layer(n, b.value))
+            boxes[name] = box
+        return boxes
+
+    # ----------------------------------------------------------------- camera controls
+    def add_camera_controls(self, gui: Any) -> None:
+        """The camera buttons and the follow checkbox, in the GUI's current folder."""
+        buttons = gui.add_button_group("Camera", tuple(CAMERA_BUTTONS))
+        buttons.on_click(lambda e: self._on_button(e.client, e.target.value))
+        self.follow_box = gui.add_checkbox(
+            "Follow robot", self.follow, hint="keep the robot framed; orbit and zoom still work"
+        )
+        self.follow_box.on_update(lambda e: self.set_follow(bool(e.target.value)))
+
+    def _on_button(self, client: viser.ClientHandle | None, label: str) -> None:
+        preset = CAMERA_BUTTONS.get(label)
+        if client is not None and preset is not None:
+            self.show_preset(client, preset)
+
+    def set_follow(self, on: bool) -> None:
+        """Switch following on or off (all tabs); a tab not seeing the robot gets the overview."""
+        self.follow = on
+        if not on or self._tel is None:
+            return
+        for c in self.server.get_clients().values():
+            if not self.sees_robot(c):
+                self.show_preset(c, "overview")
+            else:
+                self._keep_focus(c, c.camera.look_at)
+
+    # ----------------------------------------------------------------- views
+    def view(self, preset: str, lens: cam.Lens, tel: Telemetry | None = None) -> cam.View:
+        """The ``preset`` view of ``tel`` (default: the latest telemetry) through ``lens``."""
+        tel = tel if tel is not None else self._tel
+        if preset == "field":
+            return cam.field(*self.field_size, lens)
+        if tel is None:
+            return cam.View(np.array([-3.0, -3.0, 2.0]), np.zeros(3))
+        pose = np.asarray(tel.pose, dtype=float)
+        if preset == "overview":
+            return cam.overview(pose, tel.target, tel.path, lens)
+        if preset == "closeup":
+            return cam.closeup(pose, lens)
+        if preset == "feet":
+            return cam.feet(pose, lens)
+        raise ValueError(f"unknown camera preset {preset!r}; choose one of {cam.PRESETS}")
+
+    @staticmethod
+    def lens(client: viser.ClientHandle) -> cam.Lens:
+        """The lens of a client's canvas (its field of view and size, the GUI panel cut off)."""
+        c = client.camera
+        return cam.Lens.for_canvas(c.image_width, c.image_height, fov_y=float(c.fov))
+
+    def show(self, client: viser.ClientHandle, view: cam.View) -> None:
+        """Move ``client``'s camera to ``view``."""
+        with client.atomic():
+            client.camera.up_direction = (0.0, 0.0, 1.0)
+            self._place(client, view.position, view.look_at)
+        self._keep_focus(client, view.look_at)
+
+    @staticmethod
+    def _place(client: viser.ClientHandle, eye: np.ndarray, look: np.ndarray) -> None:
+        """Put ``client``'s eye at ``eye`` and its orbit centre at ``look`` [m].
+
+        The browser moves the eye and keeps the orbit centre on a position message, and moves
+        the centre and keeps the eye on a look-at message; viser's server-side copy instead
+        moves the centre along with the eye, and drops a message whose value equals its copy.
+        So the centre is sent first, then the eye, then the centre once more: the third set
+        only brings viser's copy back to what the browser shows (it is dropped when nothing
+        moved). Sending the eye alone, or eye then centre, loses the centre of a translation.
+        """
+        c = client.camera
+        with client.atomic():
+            c.look_at = tuple(look)
+            c.position = tuple(eye)
+            c.look_at = tuple(look)
+
+    def _keep_focus(self, client: viser.ClientHandle, look_at: np.ndarray) -> None:
+        """Remember where ``client``'s orbit centre lies relative to the robot (for following)."""
+        if self._tel is not None:
+            rel = np.asarray(look_at, dtype=float)[:2] - np.asarray(self._tel.base_position)[:2]
+            self._focus[client.client_id] = rel
+
+    def _follow(self, client: viser.ClientHandle, robot: np.ndarray) -> None:
+        """Put ``client``'s orbit centre at its place relative to ``robot`` and the eye at the
+        tab's own offset from the centre (its orbit and zoom)."""
+        c = client.camera
+        rel = self._focus.get(client.client_id)
+        if rel is None:
+            self._keep_focus(client, c.look_at)
+            return
+        look = np.array([robot[0] + rel[0], robot[1] + rel[1], float(c.look_at[2])])
+        eye = look + (np.asarray(c.position) - np.asarray(c.look_at))
+        if np.linalg.norm(eye - np.asarray(c.position)) > 1e-4:
+            self._place(client, eye, look)
+
+    def show_preset(self, client: viser.ClientHandle, preset: str) -> cam.View:
+        """Move ``client``'s camera to ``preset``; returns the view."""
+        view = self.view(preset, self.lens(client))
+        self.show(client, view)
+        return view
+
+    def sees_robot(self, client: viser.ClientHandle) -> bool:
+        """Whether the robot's torso lies in the free part of ``client``'s canvas."""
+        if self._tel is None:
+            return False
+        c = client.camera
+        lens = self.lens(client)
+        axes = cam.axes_from_wxyz(c.wxyz)
+        ndc, _ = cam.project(c.position, axes, lens, np.asarray(self._tel.base_position)[None])
+        return cam.slack(ndc, lens) > 0.0
+
+    # ----------------------------------------------------------------- clients
+    def _on_disconnect(self, client: viser.ClientHandle) -> None:
+        self._pending.pop(client.client_id, None)
+        self._focus.pop(client.client_id, None)
+
+    def _on_connect(self, client: viser.ClientHandle) -> None:
+        c = client.camera
+        c.min_orbit_distance, c.max_orbit_distance = ORBIT_DISTANCE
+        self._pending[client.client_id] = time.monotonic()
+
+    def update(self, tel: Telemetry, now: float | None = None) -> None:
+        """Per frame: frame tabs that just connected, follow the robot, refresh the view a new
+        tab opens on (at most once a second)."""
+        now = time.monotonic() if now is None else now
+        self._tel = tel
+        robot = np.asarray(tel.base_position, dtype=float)
+        clients = self.server.get_clients()
+        for cid, client in clients.items():
+            since = self._pending.get(cid)
+            if since is not None:
+                if now - since >= SETTLE:
+                    self._pending.pop(cid, None)
+                    self.show_preset(client, "overview")
+                continue
+            if self.follow:
+                self._follow(client, robot)
+        if now - self._initial_at >= 1.0:
+            self._initial_at = now
+            self._refresh_initial(tel)
+
+    def _refresh_initial(self, tel: Telemetry) -> None:
+        view = self.view("overview", cam.Lens.for_canvas(1440.0, 900.0), tel)
+        old = self._initial
+        if old is not None and np.linalg.norm(view.position - old.position) < 0.2:
+            return
+        self._initial = view
+        ic = self.server.initial_camera
+        ic.up = (0.0, 0.0, 1.0)
+        ic.position = tuple(view.position)
+        ic.look_at = tuple(view.look_at)
