@@ -4,14 +4,19 @@ from __future__ import annotations
 
 import io
 import math
+import os
 import time
 from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
 import pytest
 
+from app.commands import Pause
+from app.ui import camera as cam
 from app.ui import handlers as h
 from app.ui.browser import CHROMIUM, chromium, open_playground
+from app.ui.viewer import CAMERA_BUTTONS
 
 pytestmark = pytest.mark.browser
 
@@ -23,6 +28,54 @@ def wait_for(pred: Callable[[], bool], timeout: float = 15.0) -> bool:
             return True
         time.sleep(0.05)
     return False
+
+
+#: Share of the canvas the robot must cover in a view meant to show it (issue 15).
+MIN_ROBOT_SHARE = 0.005
+
+
+def _shot(page) -> np.ndarray:
+    from PIL import Image
+
+    return np.asarray(Image.open(io.BytesIO(page.screenshot())).convert("RGB"), dtype=int)
+
+
+def robot_on_canvas(server, page) -> tuple[np.ndarray, float, tuple[int, int]]:
+    """Where the tab's camera projects the robot's torso [px], the share of the page's pixels
+    the robot covers, and the canvas size [px].
+
+    The share is a rendered mask: the page with the robot minus the page with the robot hidden
+    (pixels whose colour changes by more than 24 of 255), so what the GUI panel or an obstacle
+    covers does not count.
+    """
+    client = next(iter(server.viser.get_clients().values()))
+    c = client.camera
+    size = (int(c.image_width), int(c.image_height))
+    lens = cam.Lens.for_canvas(*size, fov_y=float(c.fov), panel_px=0.0)
+    torso = np.asarray(server.session.snapshot().base_position, dtype=float)[None]
+    ndc, _ = cam.project(c.position, cam.axes_from_wxyz(c.wxyz), lens, torso)
+    px = cam.to_pixels(ndc, *size)[0]
+    shown = _shot(page)
+    server.scene.robot_root.visible = False
+    time.sleep(1.0)  # SwiftShader renders a frame in a few hundred ms
+    hidden = _shot(page)
+    server.scene.robot_root.visible = True
+    time.sleep(0.5)
+    share = float((np.abs(shown - hidden).max(axis=2) > 24).mean())
+    if os.environ.get("PLAYGROUND_E2E_SHOTS"):  # where to keep the pictures, for a look
+        from PIL import Image
+
+        out = Path(os.environ["PLAYGROUND_E2E_SHOTS"])
+        out.mkdir(parents=True, exist_ok=True)
+        name = f"{time.monotonic():.0f}_{100 * share:.2f}pct.png"
+        Image.fromarray(shown.astype(np.uint8)).save(out / name)
+    return px, share, size
+
+
+def assert_robot_framed(server, page, what: str, min_share: float = MIN_ROBOT_SHARE) -> None:
+    px, share, (w, h_) = robot_on_canvas(server, page)
+    assert 0.0 <= px[0] <= w and 0.0 <= px[1] <= h_, f"{what}: robot projects to {px} px"
+    assert share >= min_share, f"{what}: the robot covers {100 * share:.3f} % of the canvas"
 
 
 @pytest.fixture(scope="module")
@@ -53,6 +106,21 @@ def test_page_connects_and_canvas_renders(playground) -> None:
     # A blank canvas has one grey level; grass, lines, robot and sky give a wide spread.
     assert img.std() > 10.0, f"canvas looks blank (grey-level std {img.std():.2f})"
     assert len(np.unique(img.astype(int))) > 20
+
+
+def test_robot_is_framed_on_load(playground) -> None:
+    server, page = playground
+    assert_robot_framed(server, page, "on load")
+
+
+@pytest.mark.parametrize("label", list(CAMERA_BUTTONS))
+def test_robot_is_framed_by_each_camera_preset(playground, label: str) -> None:
+    server, page = playground
+    page.get_by_role("button", name=label, exact=True).click()
+    time.sleep(1.0)
+    # The whole field from above cannot give a 0.57 m robot 0.5 % of a 1280 x 800 canvas
+    # (it covers ~0.01 %): there it must be on the canvas and visible, no more.
+    assert_robot_framed(server, page, label, 2e-5 if label == "Field" else MIN_ROBOT_SHARE)
 
 
 def test_play_moves_the_robot(playground) -> None:
@@ -111,8 +179,32 @@ def test_bad_target_shows_a_message_and_the_server_keeps_going(playground) -> No
     server, page = playground
     target_before = np.asarray(server.session.snapshot().target).copy()
     server._on_target("end", np.array([99.0, 0.0, 0.0]), h.wxyz_from_yaw(0.0))
-    assert "off the field" in server.gui.status_md.content
+    assert "off the field" in server.gui.message_md.content
     page.get_by_text("off the field").first.wait_for(timeout=5000)
     assert np.allclose(server.session.snapshot().target, target_before)
     frames = server.frames
     assert wait_for(lambda: server.frames > frames + 10)
+
+
+def test_follow_keeps_the_robot_framed_while_walking(playground) -> None:
+    server, page = playground
+    # A target far from wherever the earlier tests left the robot, so it walks for sure.
+    pose = np.asarray(server.session.snapshot().pose, dtype=float)
+    goal = (-8.0 if pose[0] > 0.0 else 8.0, 0.0)
+    server._on_target("end", np.array([*goal, 0.0]), h.wxyz_from_yaw(0.0))
+    assert wait_for(lambda: np.allclose(server.session.snapshot().target[:2], goal))
+    page.get_by_role("button", name="Overview", exact=True).click()
+    page.get_by_text("Follow robot").click()
+    assert wait_for(lambda: server.gui.viewer.follow, timeout=5.0)
+    server.gui.speed.value = "×4"  # what picking ×4 in the dropdown does on the server
+    page.get_by_role("button", name="Play").click()
+    start = np.asarray(server.session.snapshot().pose, dtype=float).copy()
+    assert wait_for(lambda: server.session.snapshot().playing)
+    time.sleep(5.0)
+    server.submit(Pause())
+    assert wait_for(lambda: not server.session.snapshot().playing)
+    walked = float(np.hypot(*(server.session.snapshot().pose[:2] - start[:2])))
+    tel = server.session.snapshot()
+    assert walked > 1.0, f"the robot walked only {walked:.2f} m; events {tel.events[-4:]}"
+    time.sleep(0.5)
+    assert_robot_framed(server, page, f"following after {walked:.1f} m")
