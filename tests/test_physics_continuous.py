@@ -11,6 +11,7 @@ import math
 
 import pytest
 
+from sim.gait.bench import course_requests
 from sim.gait.params import GaitParams
 from sim.gait.requests import Rotate, Translate
 from sim.physics.walk import WalkResult, walk
@@ -21,6 +22,7 @@ R = 2.0 / (math.pi / 2)  # a quarter circle 2 m long
 WALKS = {
     "arc 2 m, +90 deg": ([Translate(R, R, turn=math.pi / 2)], False),
     "chain T-R-T": ([Translate(0.6), Rotate(-math.pi / 2), Translate(0.5, 0.1)], True),
+    "5 m course, rounded": (course_requests("rounded", PARAMS), True),
     "chain arc-arc": (
         [Translate(0.8, 0.2, turn=0.5), Translate(0.8, -0.2, turn=-0.8)],
         True,

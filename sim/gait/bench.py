@@ -114,22 +114,43 @@ def reentry_delays(direct: bool, n: int = 60, seed: int = 1) -> dict[str, list[f
     return out
 
 
-def course_requests(style: str) -> list[WalkRequest]:
-    """The 5 m course as requests: 'stop-and-go' / 'chained' (turn, straight), or 'arcs'."""
+def corner_cut(turn: float, params: GaitParams) -> float:
+    """Distance d [m] before and after a corner of heading change ``turn`` [rad] where a forward
+    arc replaces it: the arc from A (d before) to B (d after) has chord 2d·cos(Δ/2), radius
+    R = d·cos(Δ/2)/sin(Δ/2), and needs ⌈|Δ|/Δ_arc⌉ opening steps plus two straight ones of ℓx;
+    it passes d·tan(|Δ|/4) inside the corner point (stepping.py section 3)."""
+    a = abs(turn)
+    steps = 2 * math.ceil(a / params.arc_turn_max) + 2
+    arc = steps * params.max_step_x
+    radius = arc / a
+    return radius * math.sin(a / 2) / math.cos(a / 2)
+
+
+def course_requests(style: str, params: GaitParams | None = None) -> list[WalkRequest]:
+    """The 5 m course as requests: 'stop-and-go' / 'chained' (turn, straight), or 'rounded'
+    (chained; the first turn in place, every later corner rounded by a forward arc)."""
+    p = params or GaitParams()
     out: list[WalkRequest] = []
-    for turn, length in COURSE:
-        th = math.radians(turn)
-        if style == "arcs":
-            out.append(Translate(length * math.cos(th), length * math.sin(th), turn=th))
-        else:
-            out += [Rotate(th), Translate(length)]
+    if style != "rounded":
+        for turn, length in COURSE:
+            out += [Rotate(math.radians(turn)), Translate(length)]
+        return out
+    turns = [math.radians(t) for t, _ in COURSE]
+    cuts = [0.0] + [corner_cut(t, p) for t in turns[1:]] + [0.0]
+    out.append(Rotate(turns[0]))
+    for k, (_, length) in enumerate(COURSE):
+        straight = length - cuts[k] - cuts[k + 1]
+        out.append(Translate(straight))
+        if k + 1 < len(COURSE):
+            d, th = cuts[k + 1], turns[k + 1]
+            out.append(Translate(d + d * math.cos(th), d * math.sin(th), turn=th))
     return out
 
 
 def course_time(style: str, params: GaitParams) -> tuple[float, tuple[float, float, float]]:
     """Time [s] from the first request to standing at the end, and the final pose."""
     e = WalkEngine(params)
-    reqs = course_requests(style)
+    reqs = course_requests(style, params)
     if style == "stop-and-go":
         for r in reqs:
             e.request(r)
@@ -162,7 +183,7 @@ def run_continuous_bench() -> None:
     legs = ", ".join(f"{t:+.0f}°/{length} m" for t, length in COURSE)
     print(f"5 m course of 4 legs ({legs}):")
     t_ref, pose_ref = course_time("stop-and-go", p)
-    for style in ("stop-and-go", "chained", "arcs"):
+    for style in ("stop-and-go", "chained", "rounded"):
         t, pose = course_time(style, p)
         err = math.dist(pose[:2], pose_ref[:2])
         print(
@@ -170,9 +191,10 @@ def run_continuous_bench() -> None:
             f"  (end {err * 1e3:.1f} mm from the stop-and-go end)"
         )
     print("goal: >= 35 % less time")
-    for name, reqs in (("arc (1.0, 0, 60°)", course_requests("arcs")[0]),):
-        us, n = _cost(reqs, p)
-        print(f"{name:<28}{n:>9}{us:>12.1f} µs/sample")
+    cuts = ", ".join(f"{corner_cut(math.radians(t), p):.2f}" for t, _ in COURSE[1:])
+    print(f"  (rounded: corners cut at {cuts} m before/after the corner point)")
+    us, n = _cost(Translate(1.0, 0.0, turn=math.radians(60)), p)
+    print(f"engine cost, arc (1.0, 0, 60°): {us:.1f} µs/sample over {n} samples")
 
 
 def run_bench(out_dir: pathlib.Path) -> None:

@@ -59,6 +59,24 @@ def arc_turn_limit(foot_spacing: float, sole_length: float, sole_width: float) -
     return lo
 
 
+@lru_cache(maxsize=256)
+def stance_for_yaw(delta: float, sole_length: float, sole_width: float) -> float:
+    """Smallest half stance a' [m] at which two side-by-side soles whose yaws differ by ``delta``
+    [rad] keep ``FOOT_CLEARANCE`` (footsteps.soles_overlap; bisection on a', monotone)."""
+    from sim.gait.footsteps import FOOT_CLEARANCE, soles_overlap
+
+    def clear(a: float) -> bool:
+        return not soles_overlap(
+            (0.0, a, delta), (0.0, -a, 0.0), sole_length, sole_width, FOOT_CLEARANCE
+        )
+
+    lo, hi = 0.0, sole_length + sole_width
+    for _ in range(50):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if clear(mid) else (mid, hi)
+    return hi
+
+
 @dataclass(frozen=True)
 class GaitParams:
     """Walking-pattern parameters, SI units.
@@ -72,9 +90,9 @@ class GaitParams:
     mid-point needs 2w = 0.18 m, because the opening leader step lands next to the follower
     still at −a (sim/gait/rotation.py).
     ``max_step_arc_turn`` is the yaw Δ a translation's opening foot may add per step (an arc,
-    sim/gait/stepping.py "Arcs"); the walk uses ``arc_turn_max``, the smaller of it and
-    :func:`arc_turn_limit` (11.0° for the default soles and stance), where the soles of two
-    side-by-side feet would touch.
+    sim/gait/stepping.py section 3); above :func:`arc_turn_limit` (11.0° for the default soles
+    and stance) side-by-side soles would touch, so the arc widens its stance to
+    :func:`stance_for_yaw` (at most ``turn_foot_spacing``, as a turn in place does).
     Every field must be a finite number inside ``PARAM_RANGES``; otherwise ``GaitError`` (a
     ``ValueError``) names the field and its range; ``turn_foot_spacing`` must also be >=
     ``foot_spacing``.
@@ -86,7 +104,7 @@ class GaitParams:
     max_step_x: float = 0.07
     max_step_y: float = 0.07
     max_step_turn: float = math.radians(40.0)
-    max_step_arc_turn: float = math.radians(10.0)
+    max_step_arc_turn: float = math.radians(20.0)
     sample_time: float = 0.02
     alpha: float = 80.0
     beta: float = 0.8
@@ -134,11 +152,8 @@ class GaitParams:
 
     @property
     def arc_turn_max(self) -> float:
-        """Yaw [rad] an arc's opening foot may add per step: min(field, sole-clearance limit)."""
-        return min(
-            self.max_step_arc_turn,
-            arc_turn_limit(self.foot_spacing, self.sole_length, self.sole_width),
-        )
+        """Yaw [rad] an arc's opening foot may add per step: min(arc limit, turn limit θmax)."""
+        return min(self.max_step_arc_turn, self.max_step_turn)
 
     @property
     def tc(self) -> float:

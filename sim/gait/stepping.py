@@ -64,10 +64,17 @@ increment of step j+1 on the side the walk moves to (the leader's opening of eqs
 Per-step yaw limit: two side-by-side soles of length l and width w whose yaws differ by Δ keep a
 gap c iff 2a − (w/2)(1 + cos Δ) − (l/2) sin Δ ≥ c (the opened sole's inner heel corner is the
 closest point). For a = 0.05, l = 0.16, w = 0.08, c = 0.005 m this gives Δ ≤ 11.38°, and
-11.03° with the engine's own test of rectangles grown by c/2 (params.arc_turn_limit); ``GaitParams.max_step_arc_turn`` defaults to 10°. The ZMP condition is
-then checked on the plan itself (section 1). Checked numerically (tests/test_gait_continuous.py):
-(1.0, 0, +60°), (0.8, 0.3, −90°) and (−0.4, 0, +30°) end within 1e-9 m / 1e-9 rad of the request,
-LIP ZMP in the support sole in every single-support sample, soles apart in every sample.
+11.03° with the engine's own test of rectangles grown by c/2 (params.arc_turn_limit). Larger
+steps (up to ``GaitParams.max_step_arc_turn``, default 20°, and θmax) widen the stance of the leg
+to the half width a' = params.stance_for_yaw(Δ) + 2 mm (Δ = 20°: a' = 0.0573 m); each foot of
+the leg is placed 2(a' − a) further out, since the first and last steps of a leg stand next to a
+foot still at ±a (Δ = 20°: 0.0647 m from the mid-line), never beyond
+``turn_foot_spacing``/2 (0.09 m), as the wide turn in place does (LIP_MATH §4.1 with L0 = (0, w));
+the last two steps of a leg are straight and back at ±a, so every leg ends in the paper's stance.
+The ZMP condition is then checked on the plan itself (section 1). Checked numerically
+(tests/test_gait_continuous.py): (1.0, 0, +60°), (0.8, 0.3, −90°) and (−0.4, 0, +30°) end within
+1e-9 m / 1e-9 rad of the request, LIP ZMP in the support sole in every single-support sample,
+soles apart in every sample.
 
 4. Direct connections and chaining   [ADD: paper §VIII item 3]
 --------------------------------------------------------------
@@ -92,7 +99,7 @@ from dataclasses import dataclass
 from sim.gait.errors import InfeasibleStep
 from sim.gait.footsteps import EPS, FOOT_CLEARANCE, nb_steps, soles_overlap, zmp_in_sole
 from sim.gait.frames import Frame, Pose, compose, relative, se2_exp, se2_log
-from sim.gait.params import GaitParams
+from sim.gait.params import GaitParams, arc_turn_limit, stance_for_yaw
 from sim.gait.requests import Rotate, Translate
 from sim.gait.rotation import plan_turn, rest_zmps
 from sim.gait.segments import Segment, lip_segment, shift_segment, swing_pose
@@ -196,9 +203,20 @@ def translate_footholds(
         sides = [first_swing if j % 2 == 0 else other(first_swing) for j in range(n)]
         if lead != 0 and _sigma(sides[-1]) != lead:
             continue  # a sideways walk ends with its leader's step (eqs 18-19: even counts)
-        n_open = sum(1 for s in sides if s == opening)
+        turning = range(n - 2) if n >= 3 else range(n)  # the last two steps are straight
+        n_open = sum(1 for j in turning if sides[j] == opening)
         if n_open < n_open_min:
             continue
+        widen = 0.0
+        if n_open:
+            d = abs(dth) / n_open
+            if d > arc_turn_limit(params.foot_spacing, params.sole_length, params.sole_width):
+                # the foot next to it may still stand at ±a (the first and last steps of the
+                # leg), so each foot takes the whole widening of the stance
+                need = stance_for_yaw(d, params.sole_length, params.sole_width) + 0.002 - a
+                widen = 2.0 * need
+                if a + widen > params.turn_half_spacing:
+                    continue
         if abs(vx) / sw > lx + EPS or abs(vy) / sw > 0.5 * ly + EPS:
             continue
         break
@@ -213,7 +231,7 @@ def translate_footholds(
         q = compose(origin, *se2_exp(twist, acc / sw))
         if j == n - 1:
             q = target
-        if sides[j] == opening and n_open:
+        if sides[j] == opening and j in turning and n_open:
             opened += 1
         yaw = origin[2] + (dth * opened / n_open if n_open else 0.0)
         if j == n - 1:
@@ -222,10 +240,9 @@ def translate_footholds(
         # the lateral leader lands on Q_j, the other foot one increment behind on Q_{j−1}, so
         # the stance is 2a + increment after a leader step and 2a after the other (eqs 18-19)
         base = prev_q if lead != 0 and sig != lead else q
-        bx, by = base[0], base[1]
         c, s = math.cos(yaw), math.sin(yaw)
-        off = sig * a
-        pose = (bx - s * off, by + c * off, yaw)
+        off = sig * (a + (widen if j < n - 2 else 0.0))
+        pose = (base[0] - s * off, base[1] + c * off, yaw)
         out.append(Foothold(sides[j], pose, step_time, request_id, "translate"))
         prev_q = q
     return out
