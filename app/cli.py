@@ -3,15 +3,32 @@
 from __future__ import annotations
 
 import argparse
+import socket
 import sys
 from pathlib import Path
 
 from app.errors import AppError
 
 
+def _bindable(host: str) -> str | None:
+    """Why ``host`` cannot be listened on, or None. (viser retries the next port for ever when
+    the address itself cannot be bound.)"""
+    try:
+        family, kind, _, _, address = socket.getaddrinfo(host, 0, type=socket.SOCK_STREAM)[0]
+        with socket.socket(family, kind) as s:
+            s.bind(address)
+    except OSError as e:
+        return str(e)
+    return None
+
+
 def _serve(args: argparse.Namespace) -> int:
     from app.ui.server import serve
 
+    problem = _bindable(args.host)
+    if problem is not None:
+        print(f"playground: cannot listen on {args.host}: {problem}", file=sys.stderr)
+        return 2
     serve(host=args.host, port=args.port, scenario=args.scenario, mode=args.mode, block=True)
     return 0
 

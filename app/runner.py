@@ -357,12 +357,17 @@ def run_scenarios(
         except InvalidScenario as e:
             print(f"invalid scenario: {e}", file=sys.stderr)
             failures += 1
-    seen: set[str] = set()
+    seen: dict[str, Scenario] = {}
     for sc in valid:
         if sc.name in seen:
-            print(f"invalid scenario: {sc.source}: [name] duplicate name {sc.name!r}")
+            first = seen[sc.name].source
+            e = InvalidScenario(sc.source, "name", f"{sc.name!r} is also {first}'s name", 1)
+            print(f"invalid scenario: {e} (each names its output folder)", file=sys.stderr)
             return 2
-        seen.add(sc.name)
+        seen[sc.name] = sc
+    if out.exists() and not out.is_dir():
+        print(f"playground run: --out {out} is not a folder", file=sys.stderr)
+        return 2
     outcomes: list[Outcome] = []
     if valid:
         workers = workers or min(len(valid), os.cpu_count() or 1)

@@ -1,0 +1,45 @@
+"""Bad command lines (issue 11): one line on stderr, exit 2, no traceback, nothing written."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from app.scenario import SCENARIO_DIR
+
+
+def playground(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "app.cli", *args], capture_output=True, text=True, timeout=120
+    )
+
+
+@pytest.mark.parametrize(
+    ("args", "says"),
+    [
+        # viser retried the next port for ever on an address it cannot bind
+        (("serve", "--host", "203.0.113.7", "--port", "8123"), "cannot listen on 203.0.113.7"),
+        (("serve", "--port", "70000"), "--port: must be within 0..65535"),
+        (("run", "goal_in_obstacle", "--workers", "0"), "--workers: must be within 1..64"),
+    ],
+)
+def test_bad_arguments_are_one_line(args, says):
+    r = playground(*args)
+    assert r.returncode == 2
+    assert says in r.stderr and "Traceback" not in r.stderr
+
+
+def test_run_refuses_duplicate_names_and_a_file_as_out(tmp_path: Path):
+    out = tmp_path / "out"
+    r = playground(
+        "run", "goal_in_obstacle", str(SCENARIO_DIR / "goal_in_obstacle.toml"), "--out", str(out)
+    )
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert "[name] 'goal_in_obstacle' is also" in r.stderr
+    assert not out.exists()
+    out.write_text("")
+    r = playground("run", "goal_in_obstacle", "--out", str(out))
+    assert r.returncode == 2 and "is not a folder" in r.stderr
