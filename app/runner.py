@@ -150,8 +150,11 @@ def play(sc: Scenario, out_dir: Path, progress=None) -> Outcome:
     def check_plan(sess) -> None:
         nonlocal last_plan, approximate
         path = sess.plan_path
-        if path is not None and path is not last_plan:
-            last_plan = path
+        # by value: the session may build the path it reports afresh on every call
+        if path is not None and (
+            last_plan is None or not np.array_equal(path.waypoints, last_plan)
+        ):
+            last_plan = path.waypoints
             if path.status == PathStatus.APPROXIMATE:
                 approximate = path.message
                 raise _NoPathToGoal(path.message)
