@@ -38,6 +38,18 @@ import numpy as np
 
 from app import commands as C
 from app.errors import InvalidCommand
+from app.follower import (
+    Plan,
+    as_pose,
+    expected_poses,
+    finished_count,
+    inverse,
+    issue_chain,
+    measured_map,
+    plan_drift,
+    predicted_start,
+    times,
+)
 from app.scenario import (
     FIELD_HALF_SIZE,
     ObstacleSpec,
@@ -53,15 +65,18 @@ from planner import (
     Field,
     Path,
     PathStatus,
+    PlannerError,
     decompose,
     estimate_time,
-    integrate,
     plan_path,
 )
-from sim.gait import GaitParams, Stop, WalkEngine
+from planner.reference import shortest_path_length
+from sim.gait import GaitError, GaitParams, Stop, WalkEngine
+from sim.gait.frames import Pose, wrap_angle
 from sim.gait.types import Footstep, GaitSample
 from sim.physics.walk import COP_EDGE_TOLERANCE, cop_margin, is_single_support
 from sim.physics.world import World, standing_sample
+from sim.robot.errors import RobotError
 
 #: Plot history kept in telemetry [s] and COM trail length [samples].
 HISTORY_SECONDS = 10.0
@@ -74,13 +89,10 @@ MAX_CORRECTIONS = 3
 #: pose [m, rad] (below ``replan_drift``; a full replan happens beyond that).
 REDECOMPOSE_DRIFT = 0.005
 REDECOMPOSE_YAW = math.radians(1.0)
+#: Long requests are checked for drift at a foot landing at least this often [s] as well.
+DRIFT_CHECK_PERIOD = 1.0
 #: Speed factors the ticking thread accepts.
 SPEED_RANGE = (0.25, 8.0)
-
-
-def wrap_angle(a: float) -> float:
-    """Angle wrapped to (−π, π]."""
-    return math.atan2(math.sin(a), math.cos(a))
 
 
 def to_planner_obstacle(o: ObstacleSpec) -> Disc | Box:
@@ -113,6 +125,10 @@ class Metrics:
     single_support_samples: int = 0
     cop_inside_samples: int = 0
     requests_executed: int = 0
+    stops: int = 0
+    time_to_reach: float = math.nan
+    shortest_length: float = math.nan
+    path_efficiency: float = math.nan
 
     @property
     def cop_inside_fraction(self) -> float:
@@ -125,37 +141,42 @@ class Metrics:
         return self.distance_walked / self.sim_time if self.sim_time > 0 else 0.0
 
 
-@dataclass
-class _Plan:
-    number: int
-    path: Path
-    requests: list
-    start_pose: np.ndarray
-    expected: list[np.ndarray]  # expected pose after each request
-    index: int = -1  # request being executed
-    estimated_time: float = 0.0
-
-
 def _plan_job(
     field_kind: str,
     obstacles: list,
     start: tuple,
-    goal: tuple,
+    goals: list[tuple],
     settings: PlannerSettings,
     seed: int,
-) -> Path:
-    """Worker-process entry point: plain arguments in, a ``Path`` out."""
-    return plan_path(
-        Field.by_kind(field_kind),
-        obstacles,
-        start,
-        goal,
-        planner=settings.name,
-        time_limit=settings.time_limit,
-        robot_radius=settings.robot_radius,
-        clearance=settings.clearance,
-        seed=seed,
-    )
+) -> list[Path]:
+    """Worker-process entry point: plain arguments in, one ``Path`` per goal (a tour) out; it
+    stops after the first leg that has no usable path."""
+    out: list[Path] = []
+    here = start
+    for i, goal in enumerate(goals):
+        path = plan_path(
+            Field.by_kind(field_kind),
+            obstacles,
+            here,
+            goal,
+            planner=settings.name,
+            time_limit=settings.time_limit,
+            robot_radius=settings.robot_radius,
+            clearance=settings.clearance,
+            seed=(seed + 7919 * i) % (2**32 - 1) + 1,
+        )
+        out.append(path)
+        if not path.ok or path.status != PathStatus.EXACT:
+            break
+        here = goal
+    return out
+
+
+def _ignore_sigint() -> None:
+    """Planning worker: Ctrl-C to the process group is the parent's to handle."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def _warm_up() -> int:
@@ -213,7 +234,7 @@ class Session:
         self.measurement = self.world.reset(self._start_pose, self._standing(self._start_pose))
         self.pose = np.array(self.measurement.pose, dtype=float)
         self._feet_mid = 0.5 * (self.measurement.feet[0, :2] + self.measurement.feet[1, :2])
-        self._plan: _Plan | None = None
+        self._plan: Plan | None = None
         self._plan_number = 0
         self._pending: Future | None = None
         self._pending_number = 0
@@ -222,6 +243,11 @@ class Session:
         self._issued_started = False
         self._issued_while_walking = False
         self._corrections = 0
+        self._was_moving = False
+        self._moved_once = False
+        self._last_segment = None
+        self._last_drift_check = 0.0
+        self.metrics.shortest_length = self._shortest_length()
         self._executed: deque[Footstep] = deque(maxlen=MAX_EXECUTED_FOOTSTEPS)
         self._trail: deque[np.ndarray] = deque(maxlen=TRAIL_SAMPLES)
         n_hist = int(round(HISTORY_SECONDS / self.params.sample_time))
@@ -232,6 +258,24 @@ class Session:
         self._snapshot: Telemetry | None = None
         self._tick_count = 0
         self._request_plan("planned")
+
+    def _shortest_length(self) -> float:
+        """L* [m]: the exact shortest route from the start through the goals (planner.reference)
+        for the scenario's robot radius and clearance; nan if a leg has none."""
+        obstacles = [to_planner_obstacle(o) for o in self.obstacles]
+        s = self.scenario.start
+        here, total = (s.x, s.y, s.yaw), 0.0
+        try:
+            for g in self.goals:
+                goal = (g.x, g.y, g.yaw)
+                total += shortest_path_length(
+                    self.field, obstacles, here, goal, self.planner_settings.robot_radius,
+                    self.planner_settings.clearance,
+                )  # fmt: skip
+                here = goal
+        except PlannerError:
+            return math.nan
+        return total if math.isfinite(total) else math.nan
 
     def _standing(self, pose: np.ndarray) -> GaitSample:
         return standing_sample(tuple(float(v) for v in pose), self.params)
@@ -346,7 +390,9 @@ class Session:
     def _ensure_executor(self) -> None:
         if self._planning == "async" and self._executor is None:
             ctx = multiprocessing.get_context("forkserver")
-            self._executor = ProcessPoolExecutor(max_workers=1, mp_context=ctx)
+            self._executor = ProcessPoolExecutor(
+                max_workers=1, mp_context=ctx, initializer=_ignore_sigint
+            )
             self._executor.submit(_warm_up)
 
     # ------------------------------------------------------------------ commands
@@ -507,29 +553,48 @@ class Session:
 
     # ------------------------------------------------------------------ planning
 
+    def _tour(self) -> list[tuple]:
+        """The goals still to visit: the target, then the scenario's later goals."""
+        later = [(g.x, g.y, g.yaw) for g in self.goals[self.goal_index + 1 :]]
+        return [tuple(float(v) for v in self.target), *later]
+
+    def _start_prediction(self) -> tuple[Pose, Pose]:
+        """(field, engine) pose a plan made now starts from: where its chain takes effect."""
+        if self.engine.is_standing:
+            here = as_pose(self.pose)
+            return here, as_pose(self.engine.pose)
+        return predicted_start(self.engine, self.measurement.feet)
+
     def _request_plan(self, kind: str, previous_target: np.ndarray | None = None) -> None:
-        """Plan from the measured pose to the target. ``previous_target`` is restored if the
-        planner finds the new goal invalid (inside an obstacle): a bad target changes nothing."""
+        """Plan from the pose at which the new plan will take effect (the next primitive boundary,
+        predicted) through the remaining goals. ``previous_target`` is restored if the planner
+        finds the new goal invalid (inside an obstacle): a bad target changes nothing."""
         self._plan_number += 1
         number = self._plan_number
         obstacles = [to_planner_obstacle(o) for o in self.obstacles]
-        start = tuple(float(v) for v in self.pose)
-        goal = tuple(float(v) for v in self.target)
-        seed = self.planner_settings.seed + number
+        start = self._start_prediction()[0]
+        goals = self._tour()
+        seed = (self.planner_settings.seed + number) % (2**32 - 2) + 1
         if self._planning == "sync":
-            path = _plan_job(
-                self.scenario.field_kind, obstacles, start, goal, self.planner_settings, seed
-            )
-            self._accept_plan(number, path, kind, np.array(start), previous_target)
+            try:
+                paths = _plan_job(
+                    self.scenario.field_kind, obstacles, start, goals, self.planner_settings, seed
+                )
+            except PlannerError as e:
+                self._event("error", f"planning failed: {e}")
+                return
+            self._accept_plan(number, paths, kind, previous_target)
             return
         self._ensure_executor()
         assert self._executor is not None
+        if self._pending is not None:
+            self._pending.cancel()  # latest wins: a queued plan that has not started is dropped
         self._pending = self._executor.submit(
-            _plan_job, self.scenario.field_kind, obstacles, start, goal, self.planner_settings, seed
-        )
+            _plan_job, self.scenario.field_kind, obstacles, start, goals,
+            self.planner_settings, seed,
+        )  # fmt: skip
         self._pending_number = number
         self._pending_kind = kind
-        self._pending_start = np.array(start)
         self._pending_previous = previous_target
 
     def _poll_plan(self) -> None:
@@ -537,101 +602,126 @@ class Session:
         if fut is None or not fut.done():
             return
         self._pending = None
+        if fut.cancelled():
+            return
         try:
-            path = fut.result()
+            paths = fut.result()
         except Exception as e:  # noqa: BLE001 - a planner failure is a message, not a crash
             self._event("error", f"planning failed: {type(e).__name__}: {e}")
             return
         if self._pending_number != self._plan_number:
             return  # stale: a newer request superseded it
-        self._accept_plan(
-            self._pending_number,
-            path,
-            self._pending_kind,
-            self._pending_start,
-            self._pending_previous,
-        )
+        self._accept_plan(self._pending_number, paths, self._pending_kind, self._pending_previous)
 
     def _accept_plan(
         self,
         number: int,
-        path: Path,
+        paths: list[Path],
         kind: str,
-        start: np.ndarray,
         previous_target: np.ndarray | None = None,
     ) -> None:
-        if path.status == PathStatus.INVALID_GOAL and previous_target is not None:
+        first = paths[0]
+        if first.status == PathStatus.INVALID_GOAL and previous_target is not None:
             self.target = previous_target
-            self._event("error", f"{path.message}: target not changed")
+            self._event("error", f"{first.message}: target not changed")
             return
-        if not path.ok:
+        if first.status is not PathStatus.EXACT:  # an approximate path does not reach the goal
             self.metrics.no_path = True
-            self._event("no_path", path.message or f"no path ({path.status.value})")
+            self._event("no_path", first.message or f"no path ({first.status.value})")
             if not self.engine.is_standing:
-                self._issue(Stop())
+                self.engine.request(Stop())
             self._plan = None
             return
-        # The robot moved while an async plan was computed: start from where it is now, so the
-        # first request is robot-relative to the current pose (the path's first leg absorbs it).
-        wp = np.array(path.waypoints, dtype=float)
-        wp[0] = self.pose
-        path = replace(path, waypoints=wp)
-        requests = decompose(path, self.params, start_yaw=float(self.pose[2]))
-        self._install_plan(number, path, requests)
+        self.metrics.no_path = False
+        legs = []
+        for p in paths:
+            if p.status is not PathStatus.EXACT:
+                break
+            legs.append(p)
+        if len(legs) < len(paths):
+            bad = paths[len(legs)]
+            self._event("error", f"goal {self.goal_index + len(legs) + 1}: {bad.message}")
+        # the robot moved while the plan was computed: start where the chain takes effect now
+        start, ref = self._start_prediction()
+        wp = np.array(legs[0].waypoints, dtype=float)
+        wp[0] = start
+        legs[0] = replace(legs[0], waypoints=wp)
+        self._install_plan(number, legs, start, ref)
         if kind == "replanned":
             self.metrics.replans += 1
         if self.metrics.path_length == 0.0:
-            self.metrics.path_length = float(path.length)
+            self.metrics.path_length = float(sum(p.length for p in legs))
+        plan = self._plan
+        assert plan is not None
         self._event(
             kind,
-            f"{path.planner} {path.status.value}: {path.length:.2f} m, {len(requests)} requests, "
-            f"~{self._plan.estimated_time:.1f} s walking",
+            f"{legs[0].planner} {legs[0].status.value}: {plan.path.length:.2f} m, "
+            f"{len(plan.requests)} requests, ~{plan.estimated_time:.1f} s walking",
         )
-        if requests:
-            self._next_request()
+        if plan.requests:
+            self._issue_plan(ref)
         else:
             self._check_goal()
 
-    def _install_plan(self, number: int, path: Path, requests: list) -> None:
-        expected, pose = [], tuple(float(v) for v in self.pose)
-        for r in requests:
-            pose = integrate([r], pose)
-            expected.append(np.array(pose, dtype=float))
-        self._plan = _Plan(
+    def _install_plan(self, number: int, legs: list[Path], start: Pose, ref: Pose) -> None:
+        """Decompose every leg (from the previous goal's pose) into one chain of requests."""
+        requests: list = []
+        leg_ends: list[int] = []
+        yaw = start[2]
+        for path in legs:
+            requests += decompose(path, self.params, start_yaw=yaw)
+            leg_ends.append(len(requests) - 1)
+            yaw = float(path.waypoints[-1, 2])
+        goal_indices = list(range(self.goal_index, self.goal_index + len(legs)))
+        self._plan = Plan(
             number,
-            path,
+            legs,
             requests,
-            self.pose.copy(),
-            expected,
+            np.array(start, dtype=float),
+            expected_poses(requests, start),
+            leg_ends,
+            goal_indices,
+            map=times(start, inverse(ref)),
             estimated_time=estimate_time(requests, self.params),
         )
 
-    def _next_request(self) -> None:
+    def _issue_plan(self, ref: Pose | None) -> None:
+        """Hand the plan's requests to the engine as one chain (app/follower.py)."""
         plan = self._plan
         assert plan is not None
-        plan.index += 1
-        if plan.index >= len(plan.requests):
-            self._check_goal()
-            return
-        self._issue(plan.requests[plan.index])
-
-    def _issue(self, req) -> None:
         walking = not self.engine.is_standing
         if not walking:
             if self._pending_params is not None:
                 self.params, self._pending_params = self._pending_params, None
                 self.notice = "gait change applied at this walk start"
             self._new_engine(self.pose)
+            ref = None
+            plan.map = times(as_pose(self.pose), inverse(as_pose(self.engine.pose)))
         try:
-            self._issued_id = self.engine.request(req)
-        except ValueError as e:  # InfeasibleStep and bad values: a message, never a crash
-            self._event("error", f"cannot walk {req!r}: {e}")
+            plan.ids = issue_chain(self.engine, plan.requests, ref)
+        except GaitError as e:  # InfeasibleStep and bad values: a message, never a crash
+            self._event("error", f"cannot walk {plan.requests[0]!r}: {e}")
             self._plan = None
+            return
+        plan.index = 0
+        self._issued_id = plan.ids[0]
+        self._issued_at = self.t
+        self._issued_started = False
+        self._issued_while_walking = walking
+
+    def _issue(self, req) -> None:
+        """Walk one request now, outside any plan (manual moves, tests)."""
+        try:
+            if self.engine.is_standing:
+                self._new_engine(self.pose)
+            self._issued_id = self.engine.request(req)
+        except GaitError as e:  # InfeasibleStep and bad values: a message, never a crash
+            self._event("error", f"cannot walk {req!r}: {e}")
             self._issued_id = None
             return
         self._issued_at = self.t
         self._issued_started = False
-        self._issued_while_walking = walking
+        self._issued_while_walking = False
 
     # ------------------------------------------------------------------ stepping
 
@@ -640,7 +730,12 @@ class Session:
         while self._timed and self._timed[0].t <= self.t + 1e-9:
             self._timed_event(self._timed.popleft())
         sample = self.engine.step()
-        m = self.world.tick(sample)
+        try:
+            m = self.world.tick(sample)
+        except RobotError as e:  # the legs cannot follow this sample: stand, say why, replan
+            self._event("error", f"the robot cannot follow the walk: {e}")
+            self._recover_standing()
+            return
         self.t += dt
         self._tick_count += 1
         self.gait_sample, self.measurement = sample, m
@@ -685,58 +780,114 @@ class Session:
                 self._issued_started = True
                 if self._issued_while_walking:
                     self.metrics.reentry_delays.append(max(0.0, started - self._issued_at))
+        moving = sample.phase != "stand"
+        if moving and not self._was_moving and self._moved_once and not self.metrics.reached:
+            self.metrics.stops += 1
+        self._moved_once |= moving
+        self._was_moving = moving
 
     def _started_time(self, rid: int) -> float | None:
-        """Session time at which the engine first acted on request ``rid`` (None: not yet)."""
+        """Session time at which request ``rid``'s own motion began (None: not yet)."""
         rec = self.engine.request_log.get(rid)
-        if rec is None or rec.t_started is None:
+        if rec is None:
             return None
-        return float(rec.t_started) + self._engine_t0
+        if rec.t_motion is None:
+            return float(rec.t_ended) + self._engine_t0 if rec.status == "failed" else None
+        return float(rec.t_motion) + self._engine_t0
 
     def _request_logic(self) -> None:
-        rid = self._issued_id
-        if rid is None or not self._issued_started:
-            return
-        rec = self.engine.request_log.get(rid)
-        if rec is None or rec.status not in ("finished", "failed") or not self.engine.is_standing:
-            return
-        if self._pending is not None:
-            return  # a newer plan is on its way
-        self._issued_id = None
-        if rec.status == "failed":
-            self._event("error", f"walk request failed: {rec.message}")
+        """Follow the chain: at each request boundary check the drift and the goals."""
         plan = self._plan
-        if plan is None:
+        if plan is None or not plan.ids:
             return
-        self.metrics.requests_executed += 1
-        exp = plan.expected[plan.index]
-        drift = float(np.hypot(*(self.pose[:2] - exp[:2])))
-        dyaw = abs(wrap_angle(self.pose[2] - exp[2]))
+        done = finished_count(plan, self.engine)
+        seg = self.engine.segment
+        if (
+            done == plan.index
+            and seg is not None
+            and seg is not self._last_segment
+            and seg.swing is not None
+            and self.t - self._last_drift_check >= DRIFT_CHECK_PERIOD
+            and self._pending is None
+            and plan.index < len(plan.requests) - 1
+        ):
+            self._last_segment = seg
+            self._last_drift_check = self.t
+            if not self._drift_check(plan):
+                return
+        while plan.index < done and self._plan is plan:
+            k = plan.index
+            rec = self.engine.request_log[plan.ids[k]]
+            self.metrics.requests_executed += 1
+            if rec.status == "failed":
+                self._event("error", f"walk request failed: {rec.message}")
+                self._plan = None
+                if self.engine.is_standing:
+                    self._request_plan("replanned")
+                return
+            plan.index = k + 1
+            if k == len(plan.requests) - 1:
+                plan.index = k
+                if self.engine.is_standing:
+                    self._check_goal()
+                return
+            if self._pending is not None:
+                continue  # a newer plan is on its way
+            if k in plan.leg_ends:
+                self._leg_reached(plan, k)
+            elif not self._drift_check(plan):
+                return
+
+    def _leg_reached(self, plan: Plan, k: int) -> None:
+        """The chain passes goal ``goal_indices[i]`` at the end of request k (leg i)."""
+        i = plan.leg_ends.index(k)
+        g = self.goals[plan.goal_indices[i]] if plan.goal_indices[i] < len(self.goals) else None
+        here = times(measured_map(self.engine, self.measurement.feet), as_pose(plan.expected[k]))
+        goal = self.target if g is None else np.array([g.x, g.y, g.yaw])
+        pos = math.hypot(here[0] - goal[0], here[1] - goal[1])
+        head = abs(math.degrees(wrap_angle(here[2] - goal[2])))
+        sc = self.scenario.success
+        if pos <= sc.position_tol and head <= sc.heading_tol_deg:
+            self.metrics.goals_reached += 1
+            self._event(
+                "reached", f"goal {self.goal_index + 1} passed: {pos * 1000:.0f} mm, {head:.1f} deg"
+            )
+            self.goal_index += 1
+            nxt = self.goals[self.goal_index]
+            self.target = np.array([nxt.x, nxt.y, nxt.yaw])
+        else:
+            self._event("info", f"{pos * 1000:.0f} mm / {head:.1f} deg from the goal: replanning")
+            self._request_plan("replanned")
+
+    def _drift_check(self, plan: Plan) -> bool:
+        """True to keep walking the chain; beyond the thresholds the rest is re-derived (small
+        drift, no OMPL call) or re-planned, both from the predicted start of the new chain."""
+        drift, dyaw = plan_drift(plan, self.engine, self.measurement.feet)
         s = self.planner_settings
-        last = plan.index == len(plan.requests) - 1
-        if not last and (drift > s.replan_drift or dyaw > math.radians(s.replan_heading_deg)):
+        if drift > s.replan_drift or dyaw > math.radians(s.replan_heading_deg):
             self._event(
                 "info", f"drifted {drift * 100:.1f} cm / {math.degrees(dyaw):.1f} deg: replanning"
             )
             self._request_plan("replanned")
-            return
-        if not last and (drift > REDECOMPOSE_DRIFT or dyaw > REDECOMPOSE_YAW):
+            return False
+        if drift > REDECOMPOSE_DRIFT or dyaw > REDECOMPOSE_YAW:
             self._redecompose(plan)
-            return
-        self._next_request()
+            return False
+        return True
 
-    def _redecompose(self, plan: _Plan) -> None:
-        """Small drift: keep the path, re-derive the remaining requests from the measured pose.
+    def _redecompose(self, plan: Plan) -> None:
+        """Small drift: keep the paths, re-derive the remaining requests from the predicted start
+        of the new chain, folded into one chain (never a separate correction request).
 
-        The remaining waypoints are those beyond the expected pose's arc length along the path;
-        the measured pose is prepended. No OMPL call: the path is unchanged, so only the first
-        leg moves, and by less than ``replan_drift``.
+        The remaining waypoints of the current leg are those beyond the expected pose's arc
+        length along it; later legs are unchanged. No OMPL call.
         """
-        wp = np.asarray(plan.path.waypoints, dtype=float)
+        leg = plan.leg_of(plan.index)
+        wp = np.asarray(plan.paths[leg].waypoints, dtype=float)
         seg = np.diff(wp[:, :2], axis=0)
         seg_len = np.hypot(seg[:, 0], seg[:, 1])
         cum = np.r_[0.0, np.cumsum(seg_len)]
-        exp = plan.expected[plan.index][:2]
+        exp = plan.expected[max(plan.index - 1, 0)][:2]
         # arc length of the expected pose: projection on the nearest segment
         best, s_exp = math.inf, 0.0
         for i, (d, ln) in enumerate(zip(seg, seg_len, strict=True)):
@@ -747,13 +898,14 @@ class Session:
         remaining = wp[cum > s_exp + 1e-3]
         if len(remaining) == 0:
             remaining = wp[-1:]
-        new_wp = np.vstack([self.pose, remaining])
+        start, ref = self._start_prediction()
+        new_wp = np.vstack([start, remaining])
         length = float(np.sum(np.hypot(*np.diff(new_wp[:, :2], axis=0).T)))
-        path = replace(plan.path, waypoints=new_wp, length=length)
-        requests = decompose(path, self.params, start_yaw=float(self.pose[2]))
-        self._install_plan(plan.number, path, requests)
-        if requests:
-            self._next_request()
+        legs = [replace(plan.paths[leg], waypoints=new_wp, length=length), *plan.paths[leg + 1 :]]
+        self.goal_index = plan.goal_indices[leg]
+        self._install_plan(plan.number, legs, start, ref)
+        if self._plan is not None and self._plan.requests:
+            self._issue_plan(ref)
         else:
             self._check_goal()
 
@@ -785,6 +937,10 @@ class Session:
                 self._request_plan("planned")
             else:
                 self.metrics.reached = True
+                self.metrics.time_to_reach = self.t
+                v = self.params.max_step_x / self.params.step_time
+                if self.t > 0.0 and math.isfinite(self.metrics.shortest_length):
+                    self.metrics.path_efficiency = self.metrics.shortest_length / (v * self.t)
                 self.finished = True
                 self._final_errors()
             return
@@ -796,6 +952,16 @@ class Session:
             self._event("error", f"goal missed by {pos * 1000:.0f} mm / {head:.1f} deg")
             self.finished = True
             self._final_errors()
+
+    def _recover_standing(self) -> None:
+        pose = self.pose.copy()
+        self._new_engine(pose)
+        self.measurement = self.world.reset(pose, self._standing(pose))
+        self._feet_mid = 0.5 * (self.measurement.feet[0, :2] + self.measurement.feet[1, :2])
+        self._issued_id = None
+        self._plan = None
+        if not self.finished:
+            self._request_plan("replanned")
 
     def _on_fall(self) -> None:
         self.metrics.fell = True
@@ -887,7 +1053,7 @@ class Session:
         )
 
     @staticmethod
-    def _current_span(plan: _Plan | None) -> np.ndarray:
+    def _current_span(plan: Plan | None) -> np.ndarray:
         if plan is None or not 0 <= plan.index < len(plan.requests):
             return np.zeros((0, 3))
         before = plan.start_pose if plan.index == 0 else plan.expected[plan.index - 1]

@@ -50,7 +50,9 @@ from collections.abc import Iterable, Sequence
 import numpy as np
 
 from planner.errors import EmptyPath
-from sim.gait import GaitParams, Rotate, Translate, nb_steps
+from sim.gait import GaitParams, Rotate, Stop, Translate, nb_steps
+from sim.gait.frames import wrap_angle
+from sim.gait.stepping import chain_duration
 
 Pose = tuple[float, float, float]
 
@@ -62,16 +64,21 @@ MIN_ROTATION = 1e-4
 T0_RANGE = (0.02, 0.30)
 
 
-def wrap_angle(a: float) -> float:
-    """Angle wrapped to [−π, π) [rad]."""
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
+#: A translation longer than this [m] keeps its lateral component within ``MAX_CRAB`` of its
+#: length and never walks backwards (a humanoid faces where it goes on long legs).
+SHORT_LEG = 0.5
+MAX_CRAB = 0.15
+#: Largest distance [m] the final approach arc may leave the straight last segment (its
+#: sagitta, chord/2 · tan(|θ|/4)); the planner's clearance margin is 5 cm by default.
+APPROACH_BULGE = 0.03
 
 
 def integrate(requests: Iterable[Translate | Rotate], start_pose: Sequence[float]) -> Pose:
     """Field pose (x, y, yaw) [m, rad] after executing ``requests`` from ``start_pose``.
 
-    Translate(f, s): the robot moves by R(yaw)·(f, s). Rotate(θ, x_c): the robot-frame point
-    (x_c, 0) is the centre; the robot origin moves on the circle about it by θ and the yaw grows
+    Translate(f, s, turn): the robot moves by R(yaw)·(f, s) and turns by ``turn``.
+    Rotate(θ, x_c): the robot-frame point (x_c, 0) is the centre; the robot origin moves on the
+    circle about it by θ and the yaw grows
     by θ (for x_c = 0 a turn in place), LIP_MATH §4.
     """
     x, y, yaw = (float(v) for v in start_pose)
@@ -80,6 +87,7 @@ def integrate(requests: Iterable[Translate | Rotate], start_pose: Sequence[float
         if isinstance(r, Translate):
             x += c * r.forward - s * r.sideways
             y += s * r.forward + c * r.sideways
+            yaw = wrap_angle(yaw + r.turn)
         elif isinstance(r, Rotate):
             cx, cy = x + c * r.center_x, y + s * r.center_x
             ca, sa = math.cos(r.angle), math.sin(r.angle)
@@ -153,9 +161,9 @@ def _rotate_time_by_steps(angle: float, params: GaitParams) -> float:
     return rotate_time(round(math.copysign(n * params.max_step_turn, angle), 6), params)
 
 
-def estimate_time(requests: Iterable[Translate | Rotate], params: GaitParams) -> float:
-    """Estimated execution time [s] of ``requests`` executed one after the other, each from and to
-    standstill (cost model in the module docstring). Other request kinds (Stop) cost 0."""
+def standstill_time(requests: Iterable[Translate | Rotate], params: GaitParams) -> float:
+    """Estimated time [s] of ``requests`` each walked from and to standstill (the paper's
+    execution, module docstring "Cost model"). Other request kinds (Stop) cost 0."""
     total = 0.0
     for r in requests:
         if isinstance(r, Translate):
@@ -163,6 +171,37 @@ def estimate_time(requests: Iterable[Translate | Rotate], params: GaitParams) ->
         elif isinstance(r, Rotate):
             total += rotate_time(r.angle, params, r.step_time)
     return total
+
+
+def estimate_time(
+    requests: Iterable[Translate | Rotate], params: GaitParams, *, chained: bool = True
+) -> float:
+    """Estimated execution time [s] of ``requests``: chained into one walk (the default, as the
+    session walks a plan: ``sim.gait.stepping.chain_duration``, exact up to the sample time), or
+    each from and to standstill (``chained=False``, :func:`standstill_time`). A single straight
+    translation or turn is the paper's pattern either way."""
+    reqs = [r for r in requests if not isinstance(r, Stop)]
+    single = len(reqs) == 1 and not (isinstance(reqs[0], Translate) and reqs[0].is_arc)
+    if not reqs or not chained or single:
+        return standstill_time(reqs, params)
+    try:
+        return chain_duration(reqs, params)
+    except ValueError:  # a chain the step pattern refuses is walked request by request
+        return standstill_time(reqs, params)
+
+
+def chained_translate_time(forward: float, sideways: float, params: GaitParams) -> float:
+    """Time [s] a translation adds to a chained walk: its steps only (no start, no halt)."""
+    n = nb_steps(forward, sideways, params.max_step_x, params.max_step_y)
+    return n * params.step_time
+
+
+def chained_rotate_time(angle: float, params: GaitParams) -> float:
+    """Time [s] a turn in place adds to a chained walk: 2n primitives of the turn T_st, plus the
+    wide stance's opening step (the closing one is left out inside a chain)."""
+    n = max(1, math.ceil(abs(angle) / params.max_step_turn - 1e-9))
+    wide = n * params.max_step_turn > math.radians(10.0)
+    return (2 * n + (1 if wide else 0)) * params.turn_step_time
 
 
 def merge_collinear(xy: np.ndarray, tol: float) -> np.ndarray:
@@ -193,9 +232,11 @@ def _chord_dev(xy: np.ndarray, i: int, j: int) -> float:
 
 
 def _choose_headings(
-    seg: np.ndarray, start_yaw: float, goal_yaw: float, params: GaitParams
+    seg: np.ndarray, start_yaw: float, goal_yaw: float, params: GaitParams, chained: bool = True
 ) -> list[float]:
-    """Least-time heading per segment (dynamic programme, module docstring)."""
+    """Least-time heading per segment (dynamic programme, module docstring); ``chained``
+    costs the walk as one chain (no start and halt per request) and keeps long legs facing
+    forward (``SHORT_LEG``, ``MAX_CRAB``)."""
     psi = np.arctan2(seg[:, 1], seg[:, 0])
     length = np.hypot(seg[:, 0], seg[:, 1])
     cands = [start_yaw, goal_yaw]
@@ -211,16 +252,24 @@ def _choose_headings(
 
     def rot(d: float) -> float:
         d = wrap_angle(d)
-        return 0.0 if abs(d) < MIN_ROTATION else _rotate_time_by_steps(d, params)
+        if abs(d) < MIN_ROTATION:
+            return 0.0
+        return chained_rotate_time(d, params) if chained else _rotate_time_by_steps(d, params)
+
+    def walk(f: float, sd: float) -> float:
+        if not chained:
+            return translate_time(f, sd, params)
+        ln = math.hypot(f, sd)
+        if ln > SHORT_LEG and (f < 0.0 or abs(sd) > MAX_CRAB * ln):
+            return math.inf
+        return chained_translate_time(f, sd, params)
 
     rot_cost = np.array([[rot(hb - ha) for hb in hs] for ha in hs])
     trans = np.empty((len(seg), m))
     for k in range(len(seg)):
         for b in range(m):
             rel = psi[k] - hs[b]
-            trans[k, b] = translate_time(
-                length[k] * math.cos(rel), length[k] * math.sin(rel), params
-            )
+            trans[k, b] = walk(length[k] * math.cos(rel), length[k] * math.sin(rel))
     cost = np.array([rot(h - start_yaw) for h in hs]) + trans[0]
     back = []
     for k in range(1, len(seg)):
@@ -242,13 +291,17 @@ def decompose(
     params: GaitParams,
     start_yaw: float | None = None,
     merge_tol: float = 0.005,
+    *,
+    chained: bool = True,
 ) -> list[Translate | Rotate]:
     """Walk requests reproducing ``path`` (a ``Path`` or an (N, 2|3) array, field frame) from its
     first waypoint with heading ``start_yaw`` [rad] (default: the first waypoint's yaw) to its last
     waypoint and yaw (last yaw; 0 for an (N, 2) array). ``integrate`` of the result from the
     start pose lands on the goal within float rounding; see the module docstring for the choice
-    between turning and sidestepping. Raises ``EmptyPath`` for a path without waypoints and
-    ``ValueError`` for non-finite values."""
+    between turning and sidestepping. ``chained`` (default) plans for one walk without halts
+    (``WalkEngine.follow``): long legs face forward and the goal heading is taken on the approach
+    (:func:`approach_arc`); ``chained=False`` is the stop-and-go programme. Raises ``EmptyPath``
+    for a path without waypoints and ``ValueError`` for non-finite values."""
     wp = getattr(path, "waypoints", path)
     wp = np.asarray(wp, dtype=float)
     if wp.ndim != 2 or wp.shape[1] not in (2, 3):
@@ -284,7 +337,7 @@ def decompose(
 
     if len(xy) > 1:
         seg = np.diff(xy, axis=0)
-        headings = _choose_headings(seg, pose[2], goal_yaw, params)
+        headings = _choose_headings(seg, pose[2], goal_yaw, params, chained)
         for k, h in enumerate(headings):
             turn_to(h)
             tx, ty = xy[k + 1]
@@ -295,5 +348,63 @@ def decompose(
                 t = Translate(float(f), float(sd))
                 out.append(t)
                 pose = integrate([t], pose)
+    if chained and out and isinstance(out[-1], Translate):
+        last = out.pop()
+        start = integrate(out, (float(xy[0, 0]), float(xy[0, 1]), wrap_angle(yaw0)))
+        out += approach_arc(last, wrap_angle(goal_yaw - start[2]), params)
+        pose = integrate(out, (float(xy[0, 0]), float(xy[0, 1]), wrap_angle(yaw0)))
     turn_to(goal_yaw)
     return out
+
+
+def approach_arc(last: Translate, turn: float, params: GaitParams) -> list[Translate]:
+    """The last straight translation, ending with a heading change ``turn`` [rad] taken on the
+    approach: [straight part, arc] where the arc covers the last chord c of the segment and
+    turns θa ≤ |turn|. The arc leaves the segment by its sagitta |c|/2 · tan(|θa|/4) ≤
+    ``APPROACH_BULGE``, is at least (2⌈|θa|/Δ_arc⌉ + 2)·ℓx long so its steps stay full
+    (sim/gait/stepping.py section 3), and walks at most ``MAX_CRAB`` off its heading (the chord
+    is θa/2 off the arc's mean heading); θa is the largest angle that meets all three."""
+    length = math.hypot(last.forward, last.sideways)
+    if abs(turn) < MIN_ROTATION or length < 2.0 * params.max_step_x or last.forward <= 0.0:
+        return [last]
+    ux, uy = last.forward / length, last.sideways / length
+    crab = math.atan2(uy, ux)
+    best = 0.0
+    for n_open in range(1, 64):
+        # a constant-twist arc along its chord walks at θa/2 off its heading: keep the whole
+        # crab (the segment's own plus θa/2) within MAX_CRAB, like a long straight leg
+        th = min(abs(turn), n_open * params.arc_turn_max)
+        th = min(th, 2.0 * max(0.0, math.atan(MAX_CRAB) - abs(crab)))
+        c_min = (2 * n_open + 2) * params.max_step_x
+        if c_min > length:
+            break
+        c_max = 2.0 * APPROACH_BULGE / math.tan(th / 4.0) if th > 1e-9 else math.inf
+        if c_min <= c_max and th > best:
+            best = th
+    th = best
+    if th >= MIN_ROTATION:
+        n_open = math.ceil(th / params.arc_turn_max - 1e-9)
+        c_min = (2 * n_open + 2) * params.max_step_x
+        c = min(length, 2.0 * APPROACH_BULGE / math.tan(th / 4.0))
+        c = max(c, c_min)
+        out = []
+        if length - c >= MIN_TRANSLATION:
+            out.append(Translate(ux * (length - c), uy * (length - c)))
+        out.append(Translate(ux * c, uy * c, turn=math.copysign(th, turn)))
+        return out
+    return [last]
+    ux, uy = last.forward / length, last.sideways / length
+    th = abs(turn)
+    while th > 1e-9:
+        n_open = math.ceil(th / params.arc_turn_max - 1e-9)
+        c_min = (2 * n_open + 2) * params.max_step_x
+        c_max = min(length, 2.0 * APPROACH_BULGE / math.tan(th / 4.0))
+        if c_min <= c_max:
+            c = c_max
+            out = []
+            if length - c >= MIN_TRANSLATION:
+                out.append(Translate(ux * (length - c), uy * (length - c)))
+            out.append(Translate(ux * c, uy * c, turn=math.copysign(th, turn)))
+            return out
+        th -= math.radians(1.0)
+    return [last]

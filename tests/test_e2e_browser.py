@@ -188,7 +188,10 @@ def test_bad_target_shows_a_message_and_the_server_keeps_going(playground) -> No
 
 def test_follow_keeps_the_robot_framed_while_walking(playground) -> None:
     server, page = playground
-    # A target far from wherever the earlier tests left the robot, so it walks for sure.
+    # A target far from wherever the earlier tests left the robot, so it walks for sure; no
+    # clearance, so that the slider test's wider one cannot leave its start "inside an obstacle".
+    server.gui.clearance.value = 0.0
+    assert wait_for(lambda: server.session.snapshot().clearance == 0.0)
     pose = np.asarray(server.session.snapshot().pose, dtype=float)
     goal = (-8.0 if pose[0] > 0.0 else 8.0, 0.0)
     server._on_target("end", np.array([*goal, 0.0]), h.wxyz_from_yaw(0.0))

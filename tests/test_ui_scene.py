@@ -239,7 +239,15 @@ def test_scene_follows_telemetry_and_footprints_grow_without_rebuilds(
     np.testing.assert_allclose(scene.robot_root.position, (1.0, 2.0, 0.31), atol=1e-9)
     np.testing.assert_allclose(scene.target.position, (4.0, 1.0, 0.0), atol=1e-9)
     assert h.yaw_from_wxyz(scene.target.wxyz) == pytest.approx(1.0, abs=1e-6)
-    assert scene.path_line.visible and scene.path_line.points.shape == (2, 2, 3)
+    segs = np.asarray(scene.path_line.points)
+    assert scene.path_line.visible and segs.shape[1:] == (2, 3)
+    # The path in pieces of at most 0.5 m, through the three waypoints, joined end to end.
+    assert np.all(np.linalg.norm(segs[:, 1] - segs[:, 0], axis=1) <= 0.5 + 1e-6)
+    np.testing.assert_allclose(segs[1:, 0], segs[:-1, 1])
+    for wp in ([0.0, 0.0], [1.0, 0.5], [3.0, 0.0]):
+        assert np.min(np.linalg.norm(segs[:, 0, :2] - wp, axis=1)) < 1e-6 or np.allclose(
+            segs[-1, 1, :2], wp, atol=1e-6
+        )
     assert scene.support.points.shape == (3, 2, 3)
     assert np.count_nonzero(scene.feet_done.handle.batched_scales) == 10
     assert scene.feet_done.rebuilds == 0
@@ -359,7 +367,7 @@ def test_unchanged_footprints_and_path_are_not_resent(server: viser.ViserServer)
     assert scene.feet_done.uploads == uploads + 1
     assert np.count_nonzero(scene.feet_done.handle.batched_scales) == 6
     assert not np.array_equal(scene.path_line.points, points)
-    np.testing.assert_allclose(scene.path_line.points[0, 1], (2.0, 1.0, 0.02), atol=1e-6)
+    np.testing.assert_allclose(scene.path_line.points[-1, 1], (2.0, 1.0, 0.02), atol=1e-6)
 
 
 def test_com_trail_is_bounded_and_ends_at_the_newest_sample(server: viser.ViserServer) -> None:

@@ -227,6 +227,11 @@ class WalkEngine:
         return (0.5 * (lf[0] + rf[0]), 0.5 * (lf[1] + rf[1]), lf[3] + 0.5 * d)
 
     @property
+    def feet(self) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        """Left and right foot (x, y, z, yaw) at the last sample, engine frame."""
+        return self._cur_left, self._cur_right
+
+    @property
     def segment(self) -> Segment | None:
         """The primitive or shift being executed (read-only diagnostics; None when standing)."""
         return self._seg
@@ -258,26 +263,44 @@ class WalkEngine:
                 raise ValueError(f"{req!r}: angle is zero")
             plan_turn(req.angle, req.center_x, req.step_time or params.turn_step_time, params)
 
-    def _new_record(self, req: WalkRequest) -> int:
+    def _new_record(self, req: WalkRequest, ref: Pose | None = None) -> int:
         rid = self._next_id
         self._next_id += 1
-        ref = None
-        if isinstance(req, Translate) and isinstance(
+        if ref is not None:
+            ref = _check_pose(ref)
+        elif isinstance(req, Translate) and isinstance(
             self._pattern, (TranslationPattern, StepPattern)
         ):
             ref = self._reference_pose()
         self._log[rid] = RequestRecord(rid, req, self.t, ref_pose=ref)
         return rid
 
-    def request(self, req: WalkRequest) -> int:
+    def next_boundary_pose(self) -> Pose:
+        """The stance a request issued now starts from (engine frame): at the next primitive
+        boundary where a foot lands, the landing foot's pose ∘ (0, ∓a) (stepping.py section 4);
+        standing or in double support, the feet mid-point. Re-targets plan from here."""
+        seg = self._seg
+        if seg is None or seg.swing is None or not seg._lift:
+            if seg is not None and seg.phase in ("pre-step", "turn-pre-step"):
+                sup = "right" if seg.support == "left" else "left"
+                f = seg.left0 if sup == "left" else seg.right0
+                sig = 1 if sup == "left" else -1
+                return compose(f, 0.0, -sig * self._params.half_spacing, 0.0)
+            return self.pose
+        f = seg.left1 if seg.swing == "left" else seg.right1
+        sig = 1 if seg.swing == "left" else -1
+        return compose(f, 0.0, -sig * self._params.half_spacing, 0.0)
+
+    def request(self, req: WalkRequest, *, ref: Pose | None = None) -> int:
         """Queue a walk request that replaces the running one and every chained one; returns
         its id. Raises ValueError (nothing changes) if invalid.
 
         Turns are checked for feasibility now (LIP_MATH §4.4), so ``InfeasibleStep`` is raised
-        here rather than later.
+        here rather than later. ``ref`` (engine frame) makes a ``Translate`` relative to that
+        pose instead of the robot's reference point now (e.g. ``next_boundary_pose()``).
         """
         self._check_request(req)
-        rid = self._new_record(req)
+        rid = self._new_record(req, ref)
         if self._pending is not None:
             self._end(self._pending, "superseded")
         for r in self.chained_request_ids:

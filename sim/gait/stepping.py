@@ -65,10 +65,10 @@ Per-step yaw limit: two side-by-side soles of length l and width w whose yaws di
 gap c iff 2a − (w/2)(1 + cos Δ) − (l/2) sin Δ ≥ c (the opened sole's inner heel corner is the
 closest point). For a = 0.05, l = 0.16, w = 0.08, c = 0.005 m this gives Δ ≤ 11.38°, and
 11.03° with the engine's own test of rectangles grown by c/2 (params.arc_turn_limit). Larger
-steps (up to ``GaitParams.max_step_arc_turn``, default 20°, and θmax) widen the stance of the leg
-to the half width a' = params.stance_for_yaw(Δ) + 2 mm (Δ = 20°: a' = 0.0573 m); each foot of
-the leg is placed 2(a' − a) further out, since the first and last steps of a leg stand next to a
-foot still at ±a (Δ = 20°: 0.0647 m from the mid-line), never beyond
+steps (up to ``GaitParams.max_step_arc_turn``, default 12°, and θmax) widen the stance of the leg
+to the half width a' = params.stance_for_yaw(Δ) + 3 mm; each foot of the leg is placed
+2(a' − a(1 + cos Δ)/2) further out (the offsets turn with each foot's yaw, and the first and last
+steps of a leg stand next to a foot still at ±a; Δ = 20°: 0.0678 m from the mid-line), never beyond
 ``turn_foot_spacing``/2 (0.09 m), as the wide turn in place does (LIP_MATH §4.1 with L0 = (0, w));
 the last two steps of a leg are straight and back at ±a, so every leg ends in the paper's stance.
 The ZMP condition is then checked on the plan itself (section 1). Checked numerically
@@ -99,8 +99,8 @@ from dataclasses import dataclass
 from sim.gait.errors import InfeasibleStep
 from sim.gait.footsteps import EPS, FOOT_CLEARANCE, nb_steps, soles_overlap, zmp_in_sole
 from sim.gait.frames import Frame, Pose, compose, relative, se2_exp, se2_log
-from sim.gait.params import GaitParams, arc_turn_limit, stance_for_yaw
-from sim.gait.requests import Rotate, Translate
+from sim.gait.params import GaitParams, stance_for_yaw
+from sim.gait.requests import Rotate, Stop, Translate
 from sim.gait.rotation import plan_turn, rest_zmps
 from sim.gait.segments import Segment, lip_segment, shift_segment, swing_pose
 from sim.gait.translation import T_MAX, T_MIN, ZMP_MARGIN
@@ -209,14 +209,14 @@ def translate_footholds(
             continue
         widen = 0.0
         if n_open:
+            # each foot's offset turns with its own yaw, so two feet Δ apart stand a(1 + cos Δ)
+            # apart across the support foot; the foot next to it may still stand at ±a (the
+            # first and last steps of the leg), so each foot takes the whole widening
             d = abs(dth) / n_open
-            if d > arc_turn_limit(params.foot_spacing, params.sole_length, params.sole_width):
-                # the foot next to it may still stand at ±a (the first and last steps of the
-                # leg), so each foot takes the whole widening of the stance
-                need = stance_for_yaw(d, params.sole_length, params.sole_width) + 0.002 - a
-                widen = 2.0 * need
-                if a + widen > params.turn_half_spacing:
-                    continue
+            need = stance_for_yaw(d, params.sole_length, params.sole_width) + 0.003
+            widen = max(0.0, 2.0 * (need - 0.5 * a * (1.0 + math.cos(d))))
+        if a + widen + abs(vy) / sw > params.turn_half_spacing:
+            continue  # the stance may not open beyond a wide turn's (leg reach)
         if abs(vx) / sw > lx + EPS or abs(vy) / sw > 0.5 * ly + EPS:
             continue
         break
@@ -225,7 +225,6 @@ def translate_footholds(
     twist = (vx, vy, dth)
     out: list[Foothold] = []
     acc, opened = 0.0, 0
-    prev_q = origin
     for j in range(n):
         acc += w[j]
         q = compose(origin, *se2_exp(twist, acc / sw))
@@ -237,14 +236,15 @@ def translate_footholds(
         if j == n - 1:
             yaw = target[2]
         sig = _sigma(sides[j])
-        # the lateral leader lands on Q_j, the other foot one increment behind on Q_{j−1}, so
-        # the stance is 2a + increment after a leader step and 2a after the other (eqs 18-19)
-        base = prev_q if lead != 0 and sig != lead else q
+        # the lateral leader lands on Q_j, the other foot one lateral increment behind, so the
+        # stance is 2a + increment after a leader step and 2a after the other (eqs 18-19)
+        base = q
+        if lead != 0 and sig != lead:
+            base = compose(q, 0.0, -vy * w[j] / sw, 0.0)  # lags in y only, like eqs 18-19
         c, s = math.cos(yaw), math.sin(yaw)
         off = sig * (a + (widen if j < n - 2 else 0.0))
         pose = (base[0] - s * off, base[1] + c * off, yaw)
         out.append(Foothold(sides[j], pose, step_time, request_id, "translate"))
-        prev_q = q
     return out
 
 
@@ -280,6 +280,20 @@ def turn_footholds(
     if plan.wide and not last:
         out.pop()
     return out
+
+
+def chain_duration(
+    requests: list[Translate | Rotate], params: GaitParams, pose: Pose = (0.0, 0.0, 0.0)
+) -> float:
+    """Time [s] the engine takes to walk ``requests`` chained from standstill at ``pose``: the
+    step pattern's own footholds and start (no LIP simulation; ``WalkEngine.follow``)."""
+    a = params.half_spacing
+    left, right = compose(pose, 0.0, a, 0.0), compose(pose, 0.0, -a, 0.0)
+    legs = [Leg(i, r) for i, r in enumerate(requests) if not isinstance(r, Stop)]
+    if not legs:
+        return 0.0
+    pat = StepPattern.from_stand(params, left, right, (pose[0], pose[1], 0.0, 0.0), legs)
+    return pat.duration()
 
 
 def _clamp_in_sole(z: Point, foot: Pose, params: GaitParams) -> Point:
@@ -384,6 +398,15 @@ class StepPattern:
                     pat.message = f"direct connection with {onspot} on-spot step(s)"
                 return pat
         raise InfeasibleStep(f"direct connection refused: {reason}")
+
+    def duration(self) -> float:
+        """Time [s] from now to standing again, as planned (T1, T(0), the steps, T_L, T1)."""
+        t = sum(f.T for f in self.queue) + self.T_last + self.p.phase1_time
+        if self.stage == "start-shift":
+            t += self.p.phase1_time + self.T0
+        elif self.stage == "pre-step":
+            t += self.T0
+        return t
 
     # ------------------------------------------------------------------ footholds
     def _foot(self, side: str) -> Pose:
