@@ -109,6 +109,10 @@ def metrics_dict(session, wall_time: float) -> dict:
         "max_zmp_error": m.max_zmp_error,
         "cop_inside_fraction": m.cop_inside_fraction,
         "requests_executed": m.requests_executed,
+        "stops": m.stops,
+        "time_to_reach": m.time_to_reach,
+        "shortest_length": m.shortest_length,
+        "path_efficiency": m.path_efficiency,
     }
 
 
@@ -391,7 +395,8 @@ def _summary(outcomes: list[Outcome]) -> None:
     print()
     hdr = (
         f"{'scenario':24s} {'mode':9s} {'result':6s} {'sim s':>7s} {'wall s':>7s} {'pos mm':>7s} "
-        f"{'head°':>6s} {'walked':>7s} {'m/s':>5s} {'repl':>4s} {'COP in':>6s}  verdict"
+        f"{'head°':>6s} {'walked':>7s} {'L*':>6s} {'eff':>5s} {'stops':>5s} {'m/s':>5s} "
+        f"{'repl':>4s} {'COP in':>6s}  verdict"
     )
     print(hdr)
     print("-" * len(hdr))
@@ -408,6 +413,7 @@ def _summary(outcomes: list[Outcome]) -> None:
             f"{o.name:24s} {m['mode']:9s} {'ok' if o.ok else 'FAIL':6s} {m['sim_time']:7.2f} "
             f"{m['wall_time']:7.2f} {f(m['final_position_error'], 1000)} "
             f"{f(m['final_heading_error_deg'], 1, '6.2f')} {m['distance_walked']:7.2f} "
-            f"{m['mean_speed']:5.2f} {m['replans']:4d} {f(m['cop_inside_fraction'], 100, '5.1f')}%"
+            f"{f(m['shortest_length'], 1, '6.2f')} {f(m['path_efficiency'], 1, '5.2f')} "
+            f"{m['stops']:5d} {m['mean_speed']:5.2f} {m['replans']:4d} {f(m['cop_inside_fraction'], 100, '5.1f')}%"
             f"  {o.verdict}"
         )
