@@ -414,6 +414,7 @@ def _summary(outcomes: list[Outcome]) -> None:
             f"{m['wall_time']:7.2f} {f(m['final_position_error'], 1000)} "
             f"{f(m['final_heading_error_deg'], 1, '6.2f')} {m['distance_walked']:7.2f} "
             f"{f(m['shortest_length'], 1, '6.2f')} {f(m['path_efficiency'], 1, '5.2f')} "
-            f"{m['stops']:5d} {m['mean_speed']:5.2f} {m['replans']:4d} {f(m['cop_inside_fraction'], 100, '5.1f')}%"
+            f"{m['stops']:5d} {m['mean_speed']:5.2f} {m['replans']:4d} "
+            f"{f(m['cop_inside_fraction'], 100, '5.1f')}%"
             f"  {o.verdict}"
         )

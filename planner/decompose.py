@@ -71,6 +71,8 @@ MAX_CRAB = 0.15
 #: Largest distance [m] the final approach arc may leave the straight last segment (its
 #: sagitta, chord/2 · tan(|θ|/4)); the planner's clearance margin is 5 cm by default.
 APPROACH_BULGE = 0.03
+#: Largest crab (lateral / forward speed) of the approach arc: it is short (< 1 m).
+APPROACH_CRAB = 0.3
 
 
 def integrate(requests: Iterable[Translate | Rotate], start_pose: Sequence[float]) -> Pose:
@@ -362,7 +364,7 @@ def approach_arc(last: Translate, turn: float, params: GaitParams) -> list[Trans
     approach: [straight part, arc] where the arc covers the last chord c of the segment and
     turns θa ≤ |turn|. The arc leaves the segment by its sagitta |c|/2 · tan(|θa|/4) ≤
     ``APPROACH_BULGE``, is at least (2⌈|θa|/Δ_arc⌉ + 2)·ℓx long so its steps stay full
-    (sim/gait/stepping.py section 3), and walks at most ``MAX_CRAB`` off its heading (the chord
+    (sim/gait/stepping.py section 3), and crabs at most ``APPROACH_CRAB`` (the chord
     is θa/2 off the arc's mean heading); θa is the largest angle that meets all three."""
     length = math.hypot(last.forward, last.sideways)
     if abs(turn) < MIN_ROTATION or length < 2.0 * params.max_step_x or last.forward <= 0.0:
@@ -372,9 +374,9 @@ def approach_arc(last: Translate, turn: float, params: GaitParams) -> list[Trans
     best = 0.0
     for n_open in range(1, 64):
         # a constant-twist arc along its chord walks at θa/2 off its heading: keep the whole
-        # crab (the segment's own plus θa/2) within MAX_CRAB, like a long straight leg
+        # crab (the segment's own plus θa/2) within APPROACH_CRAB
         th = min(abs(turn), n_open * params.arc_turn_max)
-        th = min(th, 2.0 * max(0.0, math.atan(MAX_CRAB) - abs(crab)))
+        th = min(th, 2.0 * max(0.0, math.atan(APPROACH_CRAB) - abs(crab)))
         c_min = (2 * n_open + 2) * params.max_step_x
         if c_min > length:
             break

@@ -34,6 +34,9 @@ def _check_outputs(out: Path, outcome) -> dict:
     assert (out / "field.png").stat().st_size > 10_000
     assert (out / "com_zmp.png").stat().st_size > 10_000
     assert m["success"] is outcome.ok
+    # a plan of several requests is walked as one chain: no standstill before the goal
+    if m["requests_executed"] > 1 and m["reached"]:
+        assert m["stops"] == 0, m
     return m
 
 
