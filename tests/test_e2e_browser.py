@@ -177,10 +177,13 @@ def test_moving_the_target_gives_a_new_plan(playground) -> None:
 
 def test_bad_target_shows_a_message_and_the_server_keeps_going(playground) -> None:
     server, page = playground
+    # Paused, so that no newer session event (an error, the goal reached) replaces the message.
+    server.submit(Pause())
+    assert wait_for(lambda: not server.session.snapshot().playing)
     target_before = np.asarray(server.session.snapshot().target).copy()
     server._on_target("end", np.array([99.0, 0.0, 0.0]), h.wxyz_from_yaw(0.0))
     assert "off the field" in server.gui.message_md.content
-    page.get_by_text("off the field").first.wait_for(timeout=5000)
+    page.get_by_text("off the field").first.wait_for(timeout=10000)
     assert np.allclose(server.session.snapshot().target, target_before)
     frames = server.frames
     assert wait_for(lambda: server.frames > frames + 10)
@@ -192,16 +195,21 @@ def test_follow_keeps_the_robot_framed_while_walking(playground) -> None:
     # clearance, so that the slider test's wider one cannot leave its start "inside an obstacle".
     server.gui.clearance.value = 0.0
     assert wait_for(lambda: server.session.snapshot().clearance == 0.0)
-    pose = np.asarray(server.session.snapshot().pose, dtype=float)
-    goal = (-8.0 if pose[0] > 0.0 else 8.0, 0.0)
+    start = np.asarray(server.session.snapshot().pose, dtype=float).copy()
+    goal = (-12.0 if start[0] > 0.0 else 12.0, 0.0)
     server._on_target("end", np.array([*goal, 0.0]), h.wxyz_from_yaw(0.0))
     assert wait_for(lambda: np.allclose(server.session.snapshot().target[:2], goal))
+
+    def planned_to_goal() -> bool:
+        path = np.asarray(server.session.snapshot().path, dtype=float).reshape(-1, 3)
+        return path.shape[0] >= 2 and math.hypot(*(path[-1, :2] - goal)) < 0.05
+
+    assert wait_for(planned_to_goal, timeout=10.0)
     page.get_by_role("button", name="Overview", exact=True).click()
     page.get_by_text("Follow robot").click()
     assert wait_for(lambda: server.gui.viewer.follow, timeout=5.0)
     server.gui.speed.value = "×4"  # what picking ×4 in the dropdown does on the server
     page.get_by_role("button", name="Play").click()
-    start = np.asarray(server.session.snapshot().pose, dtype=float).copy()
     assert wait_for(lambda: server.session.snapshot().playing)
     time.sleep(5.0)
     server.submit(Pause())

@@ -141,3 +141,12 @@ def test_views_are_validated_and_print_usefully() -> None:
     v = cam.View(np.array([1.0, 2.0, 3.0]), np.zeros(3))
     assert repr(v) == "View(position=(1.00, 2.00, 3.00), look_at=(0.00, 0.00, 0.00))"
     np.testing.assert_allclose(v.moved((1.0, 0.0, 0.0)).look_at, (1.0, 0.0, 0.0))
+
+
+def test_overview_keeps_the_robot_large_when_the_target_is_behind_it() -> None:
+    """Just after a re-target the path may still be the old one, ahead, and the target behind."""
+    pose = (0.0, 0.0, 0.0)
+    old_path = np.array([[0.0, 0.0, 0.0], [8.0, 1.0, 0.0]])
+    view = cam.overview(pose, (-10.0, 5.0), old_path, LENS)
+    assert cam.slack(cam.project_view(view, LENS, cam.box_corners(*pose)), LENS) >= 0.0
+    assert robot_share(view, pose, LENS) > 0.02

@@ -230,6 +230,8 @@ def test_messages_are_replaced_not_stacked() -> None:
     assert board.observe((err, ok)) == "⚠️ target (40.00, +0.00) m is off the field"
     replan = Event(2.5, "replanned", "RRTConnect exact: 2.90 m")
     assert board.observe((ok, replan)).startswith("⚠️ target")  # a routine replan keeps it
+    assert board.observe((ok, replan), notice="gait change applied").startswith("⚠️ target")
+    assert board.observe((ok, replan)).startswith("⚠️ target")
     board.accepted()  # the next drag went through: the refusal is no longer true
     assert board.text == ""
     assert board.observe((ok,), notice="gait change applied") == "ℹ️ gait change applied"

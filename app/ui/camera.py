@@ -297,7 +297,8 @@ def overview(
     The eye sits ``SHOULDER`` behind the robot (away from the target, or from its heading when
     the target is close) and to its left; when the way ahead (``path_ahead``) bends too far to
     be seen from there the eye backs off a little, then drops the path and keeps the robot and
-    target (backing off further if need be), and as a last resort gives the close-up.
+    target; when even those do not fit (the target behind the robot's shoulder, e.g. just
+    after a re-target) it gives the close-up rather than a view where the robot is small.
     """
     x, y, yaw = (float(v) for v in pose[:3])
     goal = np.array([float(target[0]), float(target[1])])
@@ -312,11 +313,11 @@ def overview(
         way = way[np.linspace(0, way.shape[0] - 1, max_path_points).round().astype(int)]
     way3 = np.column_stack([way[:, :2], np.zeros(way.shape[0])]) if way.size else np.zeros((0, 3))
     back, side, height = SHOULDER
-    # Backing off shrinks the robot: first the whole way ahead from close by, else robot and
-    # target only, from farther if need be.
+    # Backing off shrinks the robot: at most 1.5 × SHOULDER (the robot then covers ≥ 1 % of
+    # the canvas), else the close-up.
     tries = (
         (np.vstack([robot, far, way3]), (1.0, 1.3)),
-        (np.vstack([robot, far]), (1.0, 1.5, 2.2)),
+        (np.vstack([robot, far]), (1.0, 1.5)),
     )
     for points, scales in tries:
         for k in scales:

@@ -424,6 +424,6 @@ class MessageBoard:
                 self.text, self._refusal = f"{mark} {getattr(newest, 'message', '')}", False
         if notice != self._notice:
             self._notice = notice
-            if notice:
-                self.text, self._refusal = f"ℹ️ {notice}", False
+            if notice and not self._refusal:  # a notice is routine news too
+                self.text = f"ℹ️ {notice}"
         return self.text

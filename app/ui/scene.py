@@ -44,12 +44,18 @@ OBSTACLE_HEIGHT = 0.57
 BALL_RADIUS = 0.042
 SOLE = (0.16, 0.08, 0.004)
 GOAL_POST_RADIUS = 0.05
-#: Height [m] of the top of the NAO model's sole plate (static/nao/nao.urdf: a 0.015 m plate
-#: under a 0.045 m high ankle): the ZMP and COP discs lie just above it, one above the other.
-SOLE_TOP = 0.016
-#: Gait markers: layer -> (disc radius [m], height above the sole top [m]); the smaller the
-#: disc the higher it lies, so all three stay readable when they coincide.
-MARKERS = {"zmp_des": (0.026, 0.000), "zmp_lip": (0.019, 0.002), "cop": (0.012, 0.004)}
+#: Height [m] just above the NAO model's foot (static/nao/nao.urdf: a 0.015 m sole plate and,
+#: over the ankle, a 6 x 5 cm block up to 0.042 m): the ZMP and COP, which in single support
+#: sit near the ankle, would be hidden under that block at sole height. The discs lie here, one
+#: above the other, wider than the block so that their rims show around the shin.
+SOLE_TOP = 0.044
+#: Gait markers: layer -> (disc radius [m], height above SOLE_TOP [m]); the smaller the disc
+#: the higher it lies, so all three stay readable when they coincide.
+MARKERS = {"zmp_des": (0.036, 0.000), "zmp_lip": (0.027, 0.002), "cop": (0.018, 0.004)}
+#: Material of footprints and gait discs: viser's "standard" material takes most of its light
+#: from the environment map and washes a (20, 60, 190) sole out to (160, 190, 240); a toon
+#: material ignores it and shows about the colour the legend gives (measured in chromium).
+FLAT_MATERIAL = "toon3"
 #: Layers the GUI can hide: name -> checkbox label.
 LAYERS = {
     "path": "path and current request",
@@ -167,6 +173,24 @@ def _segments3(seg2: np.ndarray, z: float) -> np.ndarray:
     out[:, :, :2] = seg2
     out[:, :, 2] = z
     return out
+
+
+#: Longest piece [m] a ground line (path, current request) is drawn in. A wide line's segment
+#: with an end behind the eye is not drawn at all by the browser: the 24 m straight path of
+#: cross_field vanished as soon as the robot had walked past the eye of the overview.
+LINE_PIECE = 0.5
+
+
+def densify(points: np.ndarray, max_len: float = LINE_PIECE) -> np.ndarray:
+    """The polyline ``points`` (M, 3) with each leg cut into pieces of at most ``max_len`` [m]."""
+    p = np.asarray(points, dtype=float).reshape(-1, 3)
+    if p.shape[0] < 2:
+        return p
+    out = [p[:1]]
+    for a, b in zip(p[:-1], p[1:], strict=True):
+        n = max(1, int(math.ceil(float(np.linalg.norm(b - a)) / max_len)))
+        out.append(a + (b - a) * (np.arange(1, n + 1)[:, None] / n))
+    return np.vstack(out)
 
 
 def _polyline_segments(points: np.ndarray) -> np.ndarray:
@@ -400,6 +424,7 @@ class FootprintBatch:
             batched_scales=np.zeros((capacity,), dtype=np.float32),
             batched_colors=np.full((capacity, 3), 200, dtype=np.uint8),
             opacity=self.opacity,
+            material=FLAT_MATERIAL,
             cast_shadow=False,
             lod="off",
         )
@@ -600,7 +625,7 @@ class PlaygroundScene:
             "/layers/path/current_request",
             points=_HIDDEN_SEGMENT,
             colors=COLOR["next_waypoint"],
-            thickness=0.07,
+            thickness=0.045,
         )
         self.current_request.visible = False
 
@@ -626,13 +651,14 @@ class PlaygroundScene:
                 "/layers/com/marker", radius=0.025, color=COLOR["com_trail"], cast_shadow=False
             )
         }
-        self._marker_z = {"com_trail": 0.012}
+        self._marker_z = {"com_trail": SOLE_TOP + 0.006}
         for key, (radius, lift) in MARKERS.items():
             self.markers[key] = sc.add_cylinder(
                 f"/layers/{key}/marker",
                 radius=radius,
                 height=0.002,
                 color=COLOR[key],
+                material=FLAT_MATERIAL,
                 cast_shadow=False,
                 receive_shadow=False,
             )
@@ -812,7 +838,7 @@ class PlaygroundScene:
         if path.shape[0] >= 2:
             if self._changed("path", path):
                 pts = np.column_stack([path[:, :2], np.full(path.shape[0], 0.02)])
-                _set_segments(self.path_line, _polyline_segments(pts))
+                _set_segments(self.path_line, _polyline_segments(densify(pts)))
                 self.waypoints.points = pts.astype(np.float32)
                 colors = np.tile(np.array(COLOR["waypoint"], np.uint8), (len(pts), 1))
                 self.waypoints.colors = colors
@@ -834,7 +860,8 @@ class PlaygroundScene:
         if span.shape[0] != 2:
             self.current_request.visible = False
             return
-        _set_segments(self.current_request, _polyline_segments(current_request_points(span)))
+        points = densify(current_request_points(span))
+        _set_segments(self.current_request, _polyline_segments(points))
 
     @staticmethod
     def _next_waypoint(tel: Telemetry, path: np.ndarray) -> np.ndarray:

@@ -41,6 +41,10 @@ CAMERA_BUTTONS: dict[str, str] = {
     "Feet": "feet",
     "Field": "field",
 }
+#: After a preset, following keeps the preset's eye offset and orbit-centre height rather than
+#: the tab's reports until a report shows the preset (one sent before the preset arrived would
+#: undo it; a slow software-rendered tab reports seconds late), at most HOLD [s].
+HOLD = 5.0
 #: How close [m] and how far the orbit may zoom (a sole up close; the whole field).
 ORBIT_DISTANCE = (0.15, 80.0)
 
@@ -60,9 +64,13 @@ class Viewer:
         self._tel: Telemetry | None = None
         self._pending: dict[int, float] = {}
         self._focus: dict[int, np.ndarray] = {}  # client -> orbit centre - robot (x, y) [m]
+        self._held: dict[int, tuple[np.ndarray, np.ndarray, float]] = {}  # eye, centre, time
         self._initial: cam.View | None = None
         self._initial_at = -np.inf
         self.follow_box: viser.GuiCheckboxHandle | None = None
+        # Button callbacks (viser's thread pool) and following (the scene loop) both move
+        # cameras; one move must not read a camera another has half set.
+        self._camera_lock = threading.RLock()
         server.on_client_connect(self._on_connect)
         server.on_client_disconnect(self._on_disconnect)
 
@@ -117,10 +125,14 @@ class Viewer:
         if not on or self._tel is None:
             return
         for c in self.server.get_clients().values():
+            with self._camera_lock:
+                if self._pending_preset(c) is not None:
+                    continue  # a preset on its way set the focus; the tab's report is older
             if not self.sees_robot(c):
                 self.show_preset(c, "overview")
             else:
-                self._keep_focus(c, c.camera.look_at)
+                with self._camera_lock:
+                    self._keep_focus(c, c.camera.look_at)
 
     # ----------------------------------------------------------------- views
     def view(self, preset: str, lens: cam.Lens, tel: Telemetry | None = None) -> cam.View:
@@ -147,10 +159,11 @@ class Viewer:
 
     def show(self, client: viser.ClientHandle, view: cam.View) -> None:
         """Move ``client``'s camera to ``view``."""
-        with client.atomic():
+        with self._camera_lock, client.atomic():
             client.camera.up_direction = (0.0, 0.0, 1.0)
             self._place(client, view.position, view.look_at)
-        self._keep_focus(client, view.look_at)
+            self._keep_focus(client, view.look_at)
+            self._held[client.client_id] = (view.position, view.look_at, time.monotonic())
 
     @staticmethod
     def _place(client: viser.ClientHandle, eye: np.ndarray, look: np.ndarray) -> None:
@@ -179,14 +192,31 @@ class Viewer:
         """Put ``client``'s orbit centre at its place relative to ``robot`` and the eye at the
         tab's own offset from the centre (its orbit and zoom)."""
         c = client.camera
-        rel = self._focus.get(client.client_id)
-        if rel is None:
-            self._keep_focus(client, c.look_at)
-            return
-        look = np.array([robot[0] + rel[0], robot[1] + rel[1], float(c.look_at[2])])
-        eye = look + (np.asarray(c.position) - np.asarray(c.look_at))
-        if np.linalg.norm(eye - np.asarray(c.position)) > 1e-4:
-            self._place(client, eye, look)
+        with self._camera_lock:
+            rel = self._focus.get(client.client_id)
+            if rel is None:
+                self._keep_focus(client, c.look_at)
+                return
+            held = self._pending_preset(client)
+            eye, centre = held if held is not None else (c.position, c.look_at)
+            eye, centre = np.asarray(eye), np.asarray(centre)
+            look = np.array([robot[0] + rel[0], robot[1] + rel[1], float(centre[2])])
+            eye = look + (eye - centre)
+            if np.linalg.norm(eye - np.asarray(c.position)) > 1e-4:
+                self._place(client, eye, look)
+
+    def _pending_preset(self, client: viser.ClientHandle) -> tuple[np.ndarray, np.ndarray] | None:
+        """(eye, centre) of the preset last sent to ``client`` while no report of the tab has
+        shown it yet (and for at most HOLD s); None once the tab's reports can be trusted."""
+        held = self._held.get(client.client_id)
+        if held is None:
+            return None
+        c = client.camera
+        offset = np.asarray(c.position) - np.asarray(c.look_at)
+        if np.linalg.norm(offset - (held[0] - held[1])) < 0.01 or time.monotonic() - held[2] > HOLD:
+            self._held.pop(client.client_id, None)
+            return None
+        return held[0], held[1]
 
     def show_preset(self, client: viser.ClientHandle, preset: str) -> cam.View:
         """Move ``client``'s camera to ``preset``; returns the view."""
@@ -208,6 +238,7 @@ class Viewer:
     def _on_disconnect(self, client: viser.ClientHandle) -> None:
         self._pending.pop(client.client_id, None)
         self._focus.pop(client.client_id, None)
+        self._held.pop(client.client_id, None)
 
     def _on_connect(self, client: viser.ClientHandle) -> None:
         c = client.camera
