@@ -70,6 +70,7 @@ from planner import (
     estimate_time,
     plan_path,
 )
+from planner.limits import OBSTACLE_LIMITS, PLAN_LIMITS
 from planner.reference import shortest_path_length
 from sim.gait import GaitError, GaitParams, Stop, WalkEngine
 from sim.gait.frames import Pose, wrap_angle
@@ -430,8 +431,10 @@ class Session:
             self._obstacles_changed()
         elif isinstance(cmd, C.AddObstacle):
             self._check_point(cmd.x, cmd.y, "obstacle")
-            if not (math.isfinite(cmd.radius) and 0.01 <= cmd.radius <= 3.0):
-                raise InvalidCommand(f"obstacle radius {cmd.radius} m must be in [0.01, 3] m")
+            try:
+                OBSTACLE_LIMITS["radius"].check("obstacle radius", cmd.radius, PlannerError)
+            except PlannerError as e:
+                raise InvalidCommand(str(e)) from e
             self.obstacles.append(ObstacleSpec("disc", float(cmd.x), float(cmd.y), cmd.radius))
             self._obstacles_changed()
         elif isinstance(cmd, C.RemoveObstacle):
@@ -527,14 +530,16 @@ class Session:
             if cmd.name not in PLANNERS:
                 raise InvalidCommand(f"unknown planner {cmd.name!r}")
             s = replace(s, name=cmd.name)
-        if cmd.time_limit is not None:
-            if not (math.isfinite(cmd.time_limit) and 0.005 <= cmd.time_limit <= 10.0):
-                raise InvalidCommand("planner time budget must be within 0.005..10 s")
-            s = replace(s, time_limit=float(cmd.time_limit))
-        if cmd.clearance is not None:
-            if not (math.isfinite(cmd.clearance) and 0.0 <= cmd.clearance <= 1.0):
-                raise InvalidCommand("clearance must be within 0..1 m")
-            s = replace(s, clearance=float(cmd.clearance))
+        # the planner owns the ranges (planner.limits); its error becomes the command's
+        try:
+            if cmd.time_limit is not None:
+                t = PLAN_LIMITS["time_limit"].check("time_limit", cmd.time_limit, PlannerError)
+                s = replace(s, time_limit=t)
+            if cmd.clearance is not None:
+                c = PLAN_LIMITS["clearance"].check("clearance", cmd.clearance, PlannerError)
+                s = replace(s, clearance=c)
+        except PlannerError as e:
+            raise InvalidCommand(f"planner {e}") from e
         if cmd.auto_replan is not None:
             self.auto_replan = bool(cmd.auto_replan)
         self.planner_settings = s
