@@ -211,12 +211,22 @@ class Viewer:
         held = self._held.get(client.client_id)
         if held is None:
             return None
-        c = client.camera
-        offset = np.asarray(c.position) - np.asarray(c.look_at)
-        if np.linalg.norm(offset - (held[0] - held[1])) < 0.01 or time.monotonic() - held[2] > HOLD:
+        if time.monotonic() - held[2] > HOLD:
             self._held.pop(client.client_id, None)
             return None
         return held[0], held[1]
+
+    def _on_report(self, client_id: int, camera: viser.CameraHandle) -> None:
+        """A tab reported its camera: once a report shows the preset last sent, the tab's
+        reports are trusted again (viser's copy is also changed by the server's own sets, so
+        only a report can tell that the browser applied the preset)."""
+        with self._camera_lock:
+            held = self._held.get(client_id)
+            if held is None:
+                return
+            offset = np.asarray(camera.position) - np.asarray(camera.look_at)
+            if np.linalg.norm(offset - (held[0] - held[1])) < 0.01:
+                self._held.pop(client_id, None)
 
     def show_preset(self, client: viser.ClientHandle, preset: str) -> cam.View:
         """Move ``client``'s camera to ``preset``; returns the view."""
@@ -243,6 +253,7 @@ class Viewer:
     def _on_connect(self, client: viser.ClientHandle) -> None:
         c = client.camera
         c.min_orbit_distance, c.max_orbit_distance = ORBIT_DISTANCE
+        c.on_update(lambda camera, cid=client.client_id: self._on_report(cid, camera))
         self._pending[client.client_id] = time.monotonic()
 
     def update(self, tel: Telemetry, now: float | None = None) -> None:
