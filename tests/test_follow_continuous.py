@@ -126,9 +126,9 @@ def test_decomposition_is_a_walkable_chain(pts, yaws):
         heading = prev.yaw + 0.5 * wrap_angle(f.yaw - prev.yaw)  # the swing's mean direction
         dx, dy = f.x - prev.x, f.y - prev.y
         along = math.cos(heading) * dx + math.sin(heading) * dy
-        # ℓx per half step (eq 18); the step that enters a turn in place from a walk lands on
-        # the turn's own foothold and may be up to 5 mm longer (see the closing note of #10)
-        slack = 0.005 if abs(wrap_angle(f.yaw - prev.yaw)) > 1e-9 else 1e-9
+        # ℓx per half step (eq 18); a foot that also turns by Δψ carries its ankle, at most a
+        # wide stance's w from the robot's mid-line, a further w·|Δψ| along its arc
+        slack = P.turn_half_spacing * abs(wrap_angle(f.yaw - prev.yaw)) + 1e-9
         assert abs(along) <= 2 * (P.max_step_x + EPS) + slack, f
         c, s = math.cos(other.yaw), math.sin(other.yaw)
         gap = -s * (f.x - other.x) + c * (f.y - other.y)

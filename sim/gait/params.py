@@ -104,7 +104,7 @@ class GaitParams:
     max_step_x: float = 0.07
     max_step_y: float = 0.07
     max_step_turn: float = math.radians(40.0)
-    max_step_arc_turn: float = math.radians(12.0)
+    max_step_arc_turn: float = math.radians(20.0)
     sample_time: float = 0.02
     alpha: float = 80.0
     beta: float = 0.8

@@ -65,7 +65,7 @@ Per-step yaw limit: two side-by-side soles of length l and width w whose yaws di
 gap c iff 2a − (w/2)(1 + cos Δ) − (l/2) sin Δ ≥ c (the opened sole's inner heel corner is the
 closest point). For a = 0.05, l = 0.16, w = 0.08, c = 0.005 m this gives Δ ≤ 11.38°, and
 11.03° with the engine's own test of rectangles grown by c/2 (params.arc_turn_limit). Larger
-steps (up to ``GaitParams.max_step_arc_turn``, default 12°, and θmax) widen the stance of the leg
+steps (up to ``GaitParams.max_step_arc_turn``, default 20°, and θmax) widen the stance of the leg
 to the half width a' = params.stance_for_yaw(Δ) + 3 mm; each foot of the leg is placed
 2(a' − a(1 + cos Δ)/2) further out (the offsets turn with each foot's yaw, and the first and last
 steps of a leg stand next to a foot still at ±a; Δ = 20°: 0.0678 m from the mid-line), never beyond
