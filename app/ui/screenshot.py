@@ -1,8 +1,11 @@
-"""Save a screenshot of the running playground: ``python -m app.ui.screenshot [out.png]``.
+"""Save screenshots of the running playground: ``python -m app.ui.screenshot [out.png]``.
 
-Starts the playground (default scenario), opens it in headless chromium, presses Play, lets the
-robot walk a few seconds with a view over its shoulder, and writes the page to
-``static/screenshot.png`` (for the README).
+Starts the playground (default scenario), opens it in headless chromium at 1440 × 900, and does
+what a user would: closes the software-WebGL notice, ticks "Follow robot", presses Play, lets
+the robot walk a few seconds in the view the page opened on (the overview), and writes the page
+to ``static/screenshot.png`` (for the README). Then it presses the "Feet" camera button, pauses,
+and writes ``static/screenshot-feet.png`` (the soles with the ZMP and COP discs). No camera is
+set by this script: the views are the GUI's.
 """
 
 from __future__ import annotations
@@ -11,19 +14,24 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
-
 from app.ui.browser import chromium, open_playground
 from app.ui.server import serve
 
-OUT = Path(__file__).resolve().parents[2] / "static" / "screenshot.png"
+STATIC = Path(__file__).resolve().parents[2] / "static"
+OUT = STATIC / "screenshot.png"
 
 
 def take_screenshot(
-    out: Path = OUT, scenario: str | None = None, walk_seconds: float = 6.0, port: int = 8620
-) -> Path:
-    """Write a screenshot of the playground after ``walk_seconds`` [s] of walking to ``out``."""
+    out: Path = OUT,
+    feet_out: Path | None = None,
+    scenario: str | None = None,
+    walk_seconds: float = 6.0,
+    port: int = 8620,
+) -> list[Path]:
+    """Write the overview after ``walk_seconds`` [s] of walking to ``out`` and, if
+    ``feet_out`` is given, the feet view to it; returns the paths written."""
     server = serve(port=port, scenario=scenario, block=False)
+    written = []
     try:
         with chromium(width=1440, height=900) as ctx:
             page = open_playground(ctx, server.url, server.viser)
@@ -32,34 +40,29 @@ def take_screenshot(
             close = page.locator(".mantine-Notification-closeButton")
             for i in range(close.count()):
                 close.nth(i).click()
+            page.get_by_text("Follow robot").click()
             page.get_by_role("button", name="Play").click()
             time.sleep(walk_seconds)
-            tel = server.session.snapshot()
-            p = np.asarray(tel.base_position, dtype=float)
-            goal = np.asarray(tel.target, dtype=float)
-            ahead = (goal[:2] - p[:2]) / max(float(np.linalg.norm(goal[:2] - p[:2])), 1e-6)
-            look = p[:2] + 1.2 * ahead
-            span = min(max(float(np.linalg.norm(goal[:2] - p[:2])), 2.0), 4.0)
-            back = (p[:2] - goal[:2]) / max(np.linalg.norm(goal[:2] - p[:2]), 1e-6)
-            for client in server.viser.get_clients().values():
-                with client.atomic():
-                    client.camera.look_at = (look[0], look[1], 0.1)
-                    client.camera.position = (
-                        p[0] + 0.6 * span * back[0] - 0.4 * span * back[1],
-                        p[1] + 0.6 * span * back[1] + 0.4 * span * back[0],
-                        0.55 * span,
-                    )
-            time.sleep(2.0)
             out.parent.mkdir(parents=True, exist_ok=True)
             page.screenshot(path=str(out))
+            written.append(out)
+            if feet_out is not None:
+                page.get_by_role("button", name="Feet", exact=True).click()
+                time.sleep(0.5)
+                page.get_by_role("button", name="Pause").click()
+                time.sleep(2.0)
+                page.screenshot(path=str(feet_out))
+                written.append(feet_out)
     finally:
         server.stop()
-    return out
+    return written
 
 
 def main() -> None:
     out = Path(sys.argv[1]) if len(sys.argv) > 1 else OUT
-    print(take_screenshot(out))
+    feet = out.with_name(out.stem + "-feet" + out.suffix)
+    for path in take_screenshot(out, feet_out=feet):
+        print(path)
 
 
 if __name__ == "__main__":
