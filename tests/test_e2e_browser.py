@@ -183,7 +183,7 @@ def test_bad_target_shows_a_message_and_the_server_keeps_going(playground) -> No
     target_before = np.asarray(server.session.snapshot().target).copy()
     server._on_target("end", np.array([99.0, 0.0, 0.0]), h.wxyz_from_yaw(0.0))
     assert "off the field" in server.gui.message_md.content
-    page.get_by_text("off the field").first.wait_for(timeout=10000)
+    page.get_by_text("off the field").first.wait_for(timeout=20000)  # 2 busy cores: slow
     assert np.allclose(server.session.snapshot().target, target_before)
     frames = server.frames
     assert wait_for(lambda: server.frames > frames + 10)
