@@ -23,7 +23,6 @@ import viser
 from app.commands import Command
 from app.scenario import DEFAULT_SCENARIO, list_scenarios
 from app.session import Session
-from app.telemetry import Telemetry
 from app.ui import handlers as h
 from app.ui.gui import PlaygroundGui
 from app.ui.plots import LivePlots
@@ -35,8 +34,6 @@ log = logging.getLogger(__name__)
 SCENE_RATE_HZ = 50.0
 PANEL_EVERY = 5  # plots and text panels every 5th frame: 10 Hz
 DRAG_INTERVAL = 0.05  # [s] at most 20 SetTarget/MoveObstacle commands a second while dragging
-#: Follow camera: offset [m] from the robot to the camera when following starts.
-FOLLOW_OFFSET = np.array([-2.2, -2.2, 1.6])
 
 
 class PlaygroundServer:
@@ -57,7 +54,6 @@ class PlaygroundServer:
         self._target_throttle = h.DragThrottle(DRAG_INTERVAL)
         self._obstacle_throttle = h.DragThrottle(DRAG_INTERVAL)
         self._throttle_lock = threading.Lock()
-        self._follow: dict[int, Any] = {}
         self.frame_times: deque[float] = deque(maxlen=500)
         self.frame_durations: deque[float] = deque(maxlen=500)
         self.frames = 0
@@ -83,8 +79,6 @@ class PlaygroundServer:
         )
         with self.viser.gui.add_folder("Plots"):
             self.plots = LivePlots(self.viser)
-        self.viser.on_client_connect(self._on_connect)
-        self.viser.on_client_disconnect(lambda c: self._follow.pop(c.client_id, None))
 
         self.session.start()
         self._loop = threading.Thread(target=self._run, name="playground-scene", daemon=True)
@@ -138,31 +132,6 @@ class PlaygroundServer:
                 return None
             return self._obstacle_throttle.offer(cmd, now)
 
-    # ----------------------------------------------------------------- clients
-    def _on_connect(self, client: viser.ClientHandle) -> None:
-        tel = self.session.snapshot()
-        p = np.asarray(tel.base_position, dtype=float)
-        client.camera.look_at = (p[0], p[1], 0.2)
-        client.camera.position = tuple(p + FOLLOW_OFFSET)
-        client.camera.up_direction = (0.0, 0.0, 1.0)
-        box = client.gui.add_checkbox("Follow camera", False, hint="this tab only")
-        self._follow[client.client_id] = box
-
-    def _follow_cameras(self, tel: Telemetry) -> None:
-        p = np.asarray(tel.base_position, dtype=float)
-        look = np.array([p[0], p[1], 0.2])
-        for cid, client in self.viser.get_clients().items():
-            box = self._follow.get(cid)
-            if box is None or not box.value:
-                continue
-            cam = client.camera
-            offset = np.asarray(cam.position) - np.asarray(cam.look_at)
-            if not np.all(np.isfinite(offset)) or np.linalg.norm(offset) < 0.3:
-                offset = FOLLOW_OFFSET
-            with client.atomic():
-                cam.look_at = tuple(look)
-                cam.position = tuple(look + offset)
-
     # ----------------------------------------------------------------- the loop
     def _frame(self, panels: bool) -> None:
         tel = self.session.snapshot()
@@ -186,8 +155,6 @@ class PlaygroundServer:
                 self.gui.sync_controls(tel, gait=tel.gait_params or self.gait_base())
                 self.gui.update(tel)
                 self.plots.update(tel.history)
-        if panels:
-            self._follow_cameras(tel)
 
     def _run(self) -> None:
         period = 1.0 / SCENE_RATE_HZ
