@@ -66,6 +66,7 @@ def _cost(req: WalkRequest, params: GaitParams, repeats: int = 3) -> tuple[float
     best = math.inf
     n = 0
     for _ in range(repeats):
+        plan_turn.cache_clear()  # each walk pays for planning its own turn once
         e = WalkEngine(params)
         e.request(req)
         n = 0

@@ -346,6 +346,7 @@ def _wide_plan_w(
     )  # fmt: skip
 
 
+@lru_cache(maxsize=512)
 def plan_turn(angle: float, xc: float, T: float, params: GaitParams) -> TurnPlan:
     """Split a turn of ``angle`` [rad] about (xc, 0) into the fewest feasible steps (§4.4).
 
@@ -355,7 +356,8 @@ def plan_turn(angle: float, xc: float, T: float, params: GaitParams) -> TurnPlan
     end velocity of primitive 1 points forward along the segment (§4.2), every real ZMP lies in
     its support sole (``ZMP_MARGIN`` inside), the pre-step time lies in its range and every
     swing keeps ``FOOT_CLEARANCE`` from the support sole. Raises ``InfeasibleStep`` if no count
-    up to ``MAX_TURN_STEPS`` works.
+    up to ``MAX_TURN_STEPS`` works. Pure, so cached: the engine checks a turn when it is
+    requested and plans it again when it starts.
     """
     th_abs = abs(angle)
     if th_abs < 1e-9:
