@@ -1,0 +1,58 @@
+"""Extreme-but-finite gait inputs are refused by name, with their range, and change nothing."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from sim.gait import GaitError, GaitParams, Translate, WalkEngine
+from sim.gait.params import PARAM_RANGES
+
+CASES = [
+    {"step_time": 1e6},
+    {"com_height": 1e-9},
+    {"gravity": 1e6},
+    {"turn_step_time": 1e6},
+    {"com_height": 1e300},
+    {"max_step_x": 1e-9},
+    {"max_step_y": 1e-300},
+    {"alpha": 1e300},
+    {"sample_time": 1e-300},
+]
+
+
+@pytest.mark.parametrize("kw", CASES, ids=lambda kw: next(iter(kw)))
+def test_extreme_gait_values_are_refused_with_their_range(kw):
+    name = next(iter(kw))
+    with pytest.raises(GaitError) as info:
+        GaitParams(**kw)
+    msg = str(info.value)
+    lo, hi = PARAM_RANGES[name]
+    assert name in msg and f"{lo:.4g}" in msg and f"{hi:.4g}" in msg
+    assert len(msg) < 120
+
+
+@pytest.mark.parametrize("value", [math.nan, -1.0, 1e6])
+def test_forged_params_are_refused_by_the_engine(value):
+    forged = GaitParams()
+    object.__setattr__(forged, "step_time", value)
+    e = WalkEngine(GaitParams())
+    e.request(Translate(0.2))
+    for _ in range(10):
+        e.step()
+    before = (e.t, e.pose, e.params)
+    with pytest.raises(GaitError, match="step_time"):
+        e.set_params(forged)
+    with pytest.raises(GaitError, match="step_time"):
+        WalkEngine(forged)
+    assert (e.t, e.pose, e.params) == before
+    e.run_until_standing()
+    assert math.hypot(e.pose[0] - 0.2, e.pose[1]) < 1e-3
+
+
+def test_every_field_has_a_range():
+    from dataclasses import fields
+
+    assert {f.name for f in fields(GaitParams)} == set(PARAM_RANGES)
+    GaitParams(**{k: lo for k, (lo, hi) in PARAM_RANGES.items() if k != "sample_time"})
