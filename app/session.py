@@ -37,7 +37,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from app import commands as C
-from app.errors import InvalidCommand
+from app.errors import InvalidCommand, InvalidScenario
 from app.follower import (
     Plan,
     as_pose,
@@ -407,7 +407,7 @@ class Session:
                 return step
             try:
                 step |= self._apply(cmd)
-            except (InvalidCommand, ValueError) as e:
+            except (InvalidCommand, GaitError, PlannerError) as e:
                 self._event("error", str(e))
 
     def _check_point(self, x: float, y: float, what: str) -> None:
@@ -468,7 +468,7 @@ class Session:
         elif isinstance(cmd, C.LoadScenario):
             try:
                 sc = load_scenario(cmd.name)
-            except ValueError as e:
+            except InvalidScenario as e:
                 raise InvalidCommand(str(e)) from None
             self._reload(sc, sc.mode, keep_playing=False)
         else:
@@ -995,7 +995,7 @@ class Session:
             elif ev.action == "add_obstacle":
                 self._apply(C.AddObstacle(ev.x, ev.y, ev.radius))
             self._event("info", f"scenario event at t={ev.t:.2f} s: {ev.action}")
-        except (InvalidCommand, ValueError) as e:
+        except (InvalidCommand, GaitError, PlannerError) as e:
             self._event("error", str(e))
 
     def _event(self, kind: str, message: str) -> None:
