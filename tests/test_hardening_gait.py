@@ -56,3 +56,17 @@ def test_every_field_has_a_range():
 
     assert {f.name for f in fields(GaitParams)} == set(PARAM_RANGES)
     GaitParams(**{k: lo for k, (lo, hi) in PARAM_RANGES.items() if k != "sample_time"})
+
+
+def test_a_long_walk_keeps_bounded_histories(monkeypatch):
+    import sim.gait.engine as eng
+
+    monkeypatch.setattr(eng, "MAX_EXECUTED", 10)
+    monkeypatch.setattr(eng, "MAX_LOG", 8)
+    e = WalkEngine(GaitParams())
+    ids = [e.request(Translate(0.2))] + [e.follow(Translate(0.2)) for _ in range(20)]
+    e.run_until_standing(120.0)
+    log = e.request_log
+    assert len(log) <= 8 and ids[-1] in log and log[ids[-1]].status == "finished"
+    assert len([f for f in e.footsteps if f.executed]) == 10
+    assert math.hypot(e.pose[0] - 4.2, e.pose[1]) < 1e-3

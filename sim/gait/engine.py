@@ -14,6 +14,7 @@ carried into the next primitive (LIP_MATH §3.5).
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -41,6 +42,9 @@ from sim.gait.translation import TranslationPattern
 from sim.gait.types import Footstep, GaitSample
 
 Pose = tuple[float, float, float]
+#: Executed footholds and request records an engine keeps (a long walk stays flat in memory).
+MAX_EXECUTED = 2000
+MAX_LOG = 512
 
 
 @dataclass(frozen=True)
@@ -164,10 +168,10 @@ class WalkEngine:
         self._active: int | None = None
         self._log: dict[int, RequestRecord] = {}
         self._next_id = 1
-        self._executed: list[Footstep] = [
-            Footstep("left", *self._left, 0.0, True),
-            Footstep("right", *self._right, 0.0, True),
-        ]
+        self._executed: deque[Footstep] = deque(
+            [Footstep("left", *self._left, 0.0, True), Footstep("right", *self._right, 0.0, True)],
+            maxlen=MAX_EXECUTED,
+        )
         self._planned: list[Footstep] = []
 
     # ------------------------------------------------------------------ public state
@@ -202,8 +206,17 @@ class WalkEngine:
         later = []
         if isinstance(self._pattern, StepPattern):
             later = [g.request_id for g in self._pattern.legs]
-            later = [r for r in later if self._log[r].status == "pending"]
+            later = [r for r in later if r in self._log and self._log[r].status == "pending"]
         return [*later, *(r for r in self._chain if r not in later)]
+
+    def _trim_log(self) -> None:
+        """Forget the oldest ended requests beyond ``MAX_LOG`` (a long session stays flat)."""
+        if len(self._log) <= MAX_LOG:
+            return
+        live = {self._active, self._pending, *self._chain}
+        for rid in list(self._log)[: len(self._log) - MAX_LOG]:
+            if rid not in live and self._log[rid].status not in ("pending", "active"):
+                del self._log[rid]
 
     @property
     def request_log(self) -> dict[int, RequestRecord]:
@@ -273,6 +286,7 @@ class WalkEngine:
         ):
             ref = self._reference_pose()
         self._log[rid] = RequestRecord(rid, req, self.t, ref_pose=ref)
+        self._trim_log()
         return rid
 
     def next_boundary_pose(self) -> Pose:
@@ -324,6 +338,7 @@ class WalkEngine:
         rid = self._next_id
         self._next_id += 1
         self._log[rid] = RequestRecord(rid, req, self.t)
+        self._trim_log()
         self._chain.append(rid)
         return rid
 
@@ -347,6 +362,7 @@ class WalkEngine:
         )
         if self._active == rid:
             self._active = None
+        self._trim_log()
 
     def _note(self, rid: int, message: str) -> None:
         if message:
