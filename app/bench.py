@@ -1,4 +1,4 @@
-"""``playground bench [gait planner physics ui session | all]``: the speed and quality benches.
+"""``playground bench [gait planner physics ui session soak | all]``: the speed and quality benches.
 
 Benchmarks are not tests (STYLE.md): they print tables and write figures; nothing here asserts.
 Each part lives next to the code it measures; this module only dispatches.
@@ -9,7 +9,50 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-PARTS = ("gait", "planner", "physics", "session", "ui")
+PARTS = ("gait", "planner", "physics", "session", "ui", "soak")
+
+
+def _rss_mb() -> float:
+    """Resident set size of this process [MB] (/proc/self/status)."""
+    with open("/proc/self/status") as f:
+        for line in f:
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1]) / 1024.0
+    return float("nan")
+
+
+def bench_soak(minutes: float = 60.0, every: float = 4.0, seed: int = 1) -> None:
+    """Soak: ``minutes`` of simulated time on cross_field with a re-target every ``every`` s
+    (seeded random goals on the field), per mode; RSS at simulated minute 5 and at the end."""
+    import math
+    import random
+
+    from app import commands as C
+    from app.scenario import load_scenario
+    from app.session import Session
+
+    print(f"\n== soak: {minutes:.0f} simulated minutes, a re-target every {every:.0f} s ==")
+    print(f"{'mode':10s} {'wall s':>7s} {'RSS@5min MB':>12s} {'RSS end MB':>11s} {'growth':>7s}")
+    for mode in ("kinematic", "physics"):
+        rng = random.Random(seed)
+        s = Session(load_scenario("cross_field").with_mode(mode), planning="sync")
+        s.playing = True
+        next_retarget, rss5 = every, None
+        t0 = time.perf_counter()
+        while s.t < 60.0 * minutes:
+            if s.t >= next_retarget:
+                x, y = rng.uniform(-13.0, 13.0), rng.uniform(-8.5, 8.5)
+                s.submit(C.SetTarget(x, y, rng.uniform(-math.pi, math.pi)))
+                next_retarget += every
+            s.tick()
+            if rss5 is None and s.t >= 300.0:
+                rss5 = _rss_mb()
+        end = _rss_mb()
+        wall = time.perf_counter() - t0
+        s.stop()
+        growth = 100.0 * (end - rss5) / rss5 if rss5 else float("nan")
+        print(f"{mode:10s} {wall:7.1f} {rss5 or float('nan'):12.1f} {end:11.1f} {growth:6.1f}%")
+    print("goal: growth <= 5 % between minute 5 and the end")
 
 
 def bench_session(out: Path) -> None:
@@ -57,6 +100,8 @@ def run_bench(parts: list[str], out: Path, sweep: bool = False) -> int:
             physics_bench(out / "physics", sweep=sweep)
         elif part == "session":
             bench_session(out)
+        elif part == "soak":
+            bench_soak()
         elif part == "ui":
             from app.ui.bench import run_bench as ui_bench
 

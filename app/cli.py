@@ -98,9 +98,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     r.set_defaults(func=_run)
 
-    b = sub.add_parser("bench", help="benchmarks: gait, planner, physics, ui, session")
+    b = sub.add_parser("bench", help="benchmarks: gait, planner, physics, ui, session, soak")
     b.add_argument(
-        "parts", nargs="*", default=["all"], help="any of gait planner physics ui session all"
+        "parts", nargs="*", default=["all"], help="any of gait planner physics ui session soak all"
     )
     b.add_argument("--out", default="out/bench", help="directory for figures")
     b.add_argument("--sweep", action="store_true", help="physics: rerun the gait-speed sweep")

@@ -83,6 +83,8 @@ from sim.robot.errors import RobotError
 HISTORY_SECONDS = 10.0
 TRAIL_SAMPLES = 1500
 MAX_EVENTS = 200
+#: Events kept for the runner's log (a long interactive session stays flat in memory).
+MAX_ALL_EVENTS = 20_000
 MAX_EXECUTED_FOOTSTEPS = 600
 #: Goal-tolerance corrections per goal before giving up.
 MAX_CORRECTIONS = 3
@@ -228,7 +230,7 @@ class Session:
         self.t = 0.0
         self.metrics = Metrics()
         self.events: deque[Event] = deque(maxlen=MAX_EVENTS)
-        self._all_events: list[Event] = []
+        self._all_events: deque[Event] = deque(maxlen=MAX_ALL_EVENTS)
         self.last_error = ""
         self.world = World(self.params, mode=mode)
         self._new_engine(self._start_pose)

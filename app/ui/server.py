@@ -31,6 +31,23 @@ from sim.gait.params import GaitParams
 
 log = logging.getLogger(__name__)
 
+
+class OneLinePerBadClient(logging.Filter):
+    """Turn the websockets server's "connection handler failed" traceback (garbage frames from a
+    client: ``KeyError: 'id'``, ``AssertionError``, ``msgspec.DecodeError``) into one line."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        if record.exc_info and str(record.msg).startswith("connection handler failed"):
+            exc = record.exc_info[1]
+            record.msg = "dropped a websocket client that sent a bad frame: %s: %s"
+            record.args = (type(exc).__name__, str(exc)[:200])
+            record.exc_info = None
+            record.exc_text = None
+        return True
+
+
+logging.getLogger("websockets.server").addFilter(OneLinePerBadClient())
+
 SCENE_RATE_HZ = 50.0
 PANEL_EVERY = 5  # plots and text panels every 5th frame: 10 Hz
 DRAG_INTERVAL = 0.05  # [s] at most 20 SetTarget/MoveObstacle commands a second while dragging
