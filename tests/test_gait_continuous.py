@@ -107,6 +107,15 @@ def test_speed_fraction_shortens_the_steps():
     assert lengths[0.5] <= P.max_step_x + 2e-3
 
 
+def test_turn_only_arc_walks():
+    e = WalkEngine(P)
+    rid = e.request(Translate(0.0, 0.0, turn=0.25))
+    samples, segs = run_collect(e)
+    full_check(e, samples, segs)
+    assert e.request_log[rid].status == "finished"
+    assert ang_err(e.pose[2], 0.25) < 1e-9 and math.hypot(*e.pose[:2]) < 1e-9
+
+
 def test_short_request_in_a_chain_adds_short_steps_only():
     e = WalkEngine(P)
     e.request(Translate(0.6))
@@ -278,6 +287,9 @@ def test_random_requests_and_chains(seq):
     log = e.request_log
     assert all(r.status in ("finished", "superseded", "failed") for r in log.values()), log
     done = [r for r in log.values() if r.status == "finished" and r.t_motion is not None]
+    assert done or all(r.status != "finished" for r in log.values())
+    if not done:
+        return
     last = max(done, key=lambda r: (r.t_motion, r.id))
     if not isinstance(last.request, Stop):
         # the last request walked to its own target, and its target is its reference + request

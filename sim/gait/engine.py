@@ -85,11 +85,11 @@ def _check_pose(pose: object) -> Pose:
     try:
         vals = tuple(float(v) for v in pose)  # type: ignore[union-attr]
     except (TypeError, ValueError) as e:
-        raise ValueError(f"pose must be (x, y, yaw) numbers, got {pose!r}") from e
+        raise GaitError(f"pose must be (x, y, yaw) numbers, got {pose!r}") from e
     if len(vals) != 3 or not all(math.isfinite(v) for v in vals):
-        raise ValueError(f"pose must be 3 finite numbers (x, y, yaw), got {pose!r}")
+        raise GaitError(f"pose must be 3 finite numbers (x, y, yaw), got {pose!r}")
     if abs(vals[0]) > 1e3 or abs(vals[1]) > 1e3:
-        raise ValueError(f"pose position must be within 1 km of the origin, got {pose!r}")
+        raise GaitError(f"pose position must be within 1 km of the origin, got {pose!r}")
     return vals  # type: ignore[return-value]
 
 
@@ -98,15 +98,15 @@ def _validate_request(req: object) -> None:
 
     def num(name: str, v: object, lim: float) -> None:
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-            raise ValueError(f"{name} must be a finite number, got {v!r}")
+            raise GaitError(f"{name} must be a finite number, got {v!r}")
         if abs(v) > lim:
-            raise ValueError(f"{name} = {v} exceeds {lim}")
+            raise GaitError(f"{name} = {v} exceeds {lim}")
 
     def st(name: str, v: object) -> None:
         if v is not None:
             num(name, v, 1e9)
             if not STEP_TIME_RANGE[0] <= v <= STEP_TIME_RANGE[1]:  # type: ignore[operator]
-                raise ValueError(f"{name} must lie in {STEP_TIME_RANGE} s, got {v!r}")
+                raise GaitError(f"{name} must lie in {STEP_TIME_RANGE} s, got {v!r}")
 
     if isinstance(req, Translate):
         num("Translate.forward", req.forward, MAX_DISTANCE)
@@ -114,14 +114,14 @@ def _validate_request(req: object) -> None:
         num("Translate.turn", req.turn, MAX_TURN)
         num("Translate.speed", req.speed, SPEED_RANGE[1])
         if req.speed < SPEED_RANGE[0]:
-            raise ValueError(f"Translate.speed must lie in {list(SPEED_RANGE)}, got {req.speed!r}")
+            raise GaitError(f"Translate.speed must lie in {list(SPEED_RANGE)}, got {req.speed!r}")
         st("Translate.step_time", req.step_time)
     elif isinstance(req, Rotate):
         num("Rotate.angle", req.angle, MAX_ANGLE)
         num("Rotate.center_x", req.center_x, MAX_CENTER_X)
         st("Rotate.step_time", req.step_time)
     elif not isinstance(req, Stop):
-        raise ValueError(f"request must be Translate, Rotate or Stop, got {req!r}")
+        raise GaitError(f"request must be Translate, Rotate or Stop, got {req!r}")
 
 
 class WalkEngine:
@@ -147,7 +147,7 @@ class WalkEngine:
         if params is None:
             params = GaitParams()
         if not isinstance(params, GaitParams):
-            raise ValueError(f"params must be a GaitParams, got {type(params).__name__}")
+            raise GaitError(f"params must be a GaitParams, got {type(params).__name__}")
         params.validate()
         x, y, yaw = _check_pose(pose)
         self._params = params
@@ -260,7 +260,7 @@ class WalkEngine:
     def set_params(self, params: GaitParams) -> str:
         """Use ``params`` from the next walk start (from STAND). Returns when it takes effect."""
         if not isinstance(params, GaitParams):
-            raise ValueError(f"params must be a GaitParams, got {type(params).__name__}")
+            raise GaitError(f"params must be a GaitParams, got {type(params).__name__}")
         params.validate()
         self._next_params = params
         if self._seg is None:
@@ -273,7 +273,7 @@ class WalkEngine:
         params = self._next_params or self._params
         if isinstance(req, Rotate):
             if abs(req.angle) < 1e-6:
-                raise ValueError(f"{req!r}: angle is zero")
+                raise GaitError(f"{req!r}: angle is zero")
             plan_turn(req.angle, req.center_x, req.step_time or params.turn_step_time, params)
 
     def _new_record(self, req: WalkRequest, ref: Pose | None = None) -> int:
@@ -397,7 +397,7 @@ class WalkEngine:
     def run_until_standing(self, max_time: float = 120.0) -> list[GaitSample]:
         """Step until standing (or ``max_time`` [s] of engine time elapsed); returns the samples."""
         if not (isinstance(max_time, (int, float)) and math.isfinite(max_time) and max_time > 0):
-            raise ValueError(f"max_time must be finite and > 0, got {max_time!r}")
+            raise GaitError(f"max_time must be finite and > 0, got {max_time!r}")
         out = []
         t_end = self.t + max_time
         while not self.is_standing and self.t < t_end - 1e-12:

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import math
 
+from sim.gait.errors import GaitError
+
 #: Tolerance ε of the paper's step-count procedure [m] (LIP_MATH §3.3).
 EPS = 0.001
 #: Smallest gap kept between the two sole rectangles [m].
@@ -23,9 +25,9 @@ def nb_steps(d_fwd: float, d_sdw: float, max_x: float, max_y: float) -> int:
     """
     for name, v in (("d_fwd", d_fwd), ("d_sdw", d_sdw), ("max_x", max_x), ("max_y", max_y)):
         if not math.isfinite(v):
-            raise ValueError(f"nb_steps: {name} must be finite, got {v!r}")
+            raise GaitError(f"nb_steps: {name} must be finite, got {v!r}")
     if max_x <= 0.0 or max_y <= 0.0:
-        raise ValueError(f"nb_steps: step limits must be > 0, got {max_x!r}, {max_y!r}")
+        raise GaitError(f"nb_steps: step limits must be > 0, got {max_x!r}, {max_y!r}")
     ax, ay = abs(d_fwd), abs(d_sdw)
     nx = math.floor(ax / max_x)
     if ax - nx * max_x > EPS:

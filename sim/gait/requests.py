@@ -11,6 +11,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from sim.gait.errors import GaitError
+
 #: Largest translation one request may ask for [m] (the field diagonal is 36 m).
 MAX_DISTANCE = 50.0
 #: Largest rotation one request may ask for [rad] (two full turns).
@@ -27,9 +29,9 @@ SPEED_RANGE = (0.05, 1.0)
 
 def _finite(name: str, value: float) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ValueError(f"{name} must be a number, got {value!r}")
+        raise GaitError(f"{name} must be a number, got {value!r}")
     if not math.isfinite(value):
-        raise ValueError(f"{name} must be finite, got {value!r}")
+        raise GaitError(f"{name} must be finite, got {value!r}")
     return float(value)
 
 
@@ -39,7 +41,7 @@ def _step_time(name: str, value: float | None) -> None:
     v = _finite(name, value)
     lo, hi = STEP_TIME_RANGE
     if not lo <= v <= hi:
-        raise ValueError(f"{name} must lie in [{lo}, {hi}] s, got {v!r}")
+        raise GaitError(f"{name} must lie in [{lo}, {hi}] s, got {v!r}")
 
 
 @dataclass(frozen=True)
@@ -62,13 +64,13 @@ class Translate:
         for name in ("forward", "sideways"):
             v = _finite(f"Translate.{name}", getattr(self, name))
             if abs(v) > MAX_DISTANCE:
-                raise ValueError(f"Translate.{name} = {v} m exceeds {MAX_DISTANCE} m")
+                raise GaitError(f"Translate.{name} = {v} m exceeds {MAX_DISTANCE} m")
         t = _finite("Translate.turn", self.turn)
         if abs(t) > MAX_TURN:
-            raise ValueError(f"Translate.turn = {t} rad exceeds {MAX_TURN:.3f} rad")
+            raise GaitError(f"Translate.turn = {t} rad exceeds {MAX_TURN:.3f} rad")
         sp = _finite("Translate.speed", self.speed)
         if not SPEED_RANGE[0] <= sp <= SPEED_RANGE[1]:
-            raise ValueError(f"Translate.speed must lie in {list(SPEED_RANGE)}, got {sp!r}")
+            raise GaitError(f"Translate.speed must lie in {list(SPEED_RANGE)}, got {sp!r}")
         _step_time("Translate.step_time", self.step_time)
 
     @property
@@ -94,10 +96,10 @@ class Rotate:
     def __post_init__(self) -> None:
         a = _finite("Rotate.angle", self.angle)
         if abs(a) > MAX_ANGLE:
-            raise ValueError(f"Rotate.angle = {a} rad exceeds {MAX_ANGLE:.3f} rad")
+            raise GaitError(f"Rotate.angle = {a} rad exceeds {MAX_ANGLE:.3f} rad")
         c = _finite("Rotate.center_x", self.center_x)
         if abs(c) > MAX_CENTER_X:
-            raise ValueError(f"Rotate.center_x = {c} m exceeds {MAX_CENTER_X} m")
+            raise GaitError(f"Rotate.center_x = {c} m exceeds {MAX_CENTER_X} m")
         _step_time("Rotate.step_time", self.step_time)
 
     def __repr__(self) -> str:

@@ -215,6 +215,8 @@ def translate_footholds(
             d = abs(dth) / n_open
             need = stance_for_yaw(d, params.sole_length, params.sole_width) + 0.003
             widen = max(0.0, 2.0 * (need - 0.5 * a * (1.0 + math.cos(d))))
+            if widen > 0.0 and n < 3:
+                continue  # a widened step needs the two straight steps that close the stance
         if a + widen + abs(vy) / sw > params.turn_half_spacing:
             continue  # the stance may not open beyond a wide turn's (leg reach)
         if abs(vx) / sw > lx + EPS or abs(vy) / sw > 0.5 * ly + EPS:
