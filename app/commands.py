@@ -12,6 +12,9 @@ from dataclasses import dataclass
 
 from sim.gait.params import GaitParams
 
+#: Real-time speed factors the session's ticking thread accepts (``SetSpeed``).
+SPEED_RANGE: tuple[float, float] = (0.25, 8.0)
+
 
 @dataclass(frozen=True)
 class SetTarget:

@@ -94,8 +94,6 @@ REDECOMPOSE_DRIFT = 0.005
 REDECOMPOSE_YAW = math.radians(1.0)
 #: Long requests are checked for drift at a foot landing at least this often [s] as well.
 DRIFT_CHECK_PERIOD = 1.0
-#: Speed factors the ticking thread accepts.
-SPEED_RANGE = (0.25, 8.0)
 
 
 def to_planner_obstacle(o: ObstacleSpec) -> Disc | Box:
@@ -458,7 +456,7 @@ class Session:
         elif isinstance(cmd, C.Reset):
             self._reload(self.scenario, self.mode, keep_playing=False)
         elif isinstance(cmd, C.SetSpeed):
-            lo, hi = SPEED_RANGE
+            lo, hi = C.SPEED_RANGE
             if not (math.isfinite(cmd.factor) and lo <= cmd.factor <= hi):
                 raise InvalidCommand(f"speed factor must be within {lo}..{hi}, got {cmd.factor}")
             self.speed_factor = float(cmd.factor)

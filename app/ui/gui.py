@@ -40,6 +40,7 @@ from app.ui.plots import COLORS as PLOT_COLORS
 from app.ui.plots import LABELS as PLOT_LABELS
 from app.ui.scene import COLOR
 from app.ui.viewer import Viewer
+from planner.limits import DEFAULT_PLANNER
 from sim.gait.params import GaitParams
 
 log = logging.getLogger(__name__)
@@ -182,7 +183,9 @@ class PlaygroundGui:
             self.planner = gui.add_dropdown(
                 "Algorithm",
                 h.PLANNERS,
-                initial_value=tel.planner_name if tel.planner_name in h.PLANNERS else "RRTConnect",
+                initial_value=tel.planner_name
+                if tel.planner_name in h.PLANNERS
+                else DEFAULT_PLANNER,
             )
             self.time_limit = gui.add_slider(
                 "Budget [s]", 0.05, 2.0, 0.05, _clip(tel.planner_time_limit, 0.05, 2.0)

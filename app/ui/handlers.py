@@ -15,6 +15,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from app.commands import (
+    SPEED_RANGE,
     AddObstacle,
     Command,
     MoveObstacle,
@@ -26,20 +27,15 @@ from app.commands import (
     SetTarget,
 )
 from app.telemetry import ObstacleView
+from planner import PLANNERS
+from planner.errors import PlannerError
+from planner.limits import DEFAULT_ROBOT_RADIUS, OBSTACLE_LIMITS, PLAN_LIMITS
 from sim.gait.params import GaitParams
 
-#: Planner names offered in the GUI (the names the session accepts).
-PLANNERS: tuple[str, ...] = ("RRTConnect", "RRT*", "InformedRRT*", "BIT*", "PRM*")
 #: Simulation modes.
 MODES: tuple[str, ...] = ("physics", "kinematic")
-#: Speed factor range of the ticking thread.
-SPEED_RANGE: tuple[float, float] = (0.25, 8.0)
-#: Radius [m] of an obstacle added from the GUI: about a NAO's footprint.
-ROBOT_OBSTACLE_RADIUS = 0.2
-#: Planning budget range [s] offered in the GUI.
-TIME_LIMIT_RANGE: tuple[float, float] = (0.01, 10.0)
-#: Clearance range [m] offered in the GUI.
-CLEARANCE_RANGE: tuple[float, float] = (0.0, 1.0)
+#: Radius [m] of an obstacle added from the GUI: a robot (the planner's robot disc).
+ROBOT_OBSTACLE_RADIUS = DEFAULT_ROBOT_RADIUS
 
 
 class UiInputError(ValueError):
@@ -168,8 +164,10 @@ def add_obstacle_command(
     first that is inside the field, clear of every obstacle, of the robot and of the target by
     ``2 * radius + 0.1`` m is taken. Raises ``UiInputError`` when there is no such spot.
     """
-    if not (math.isfinite(radius) and 0.0 < radius <= 2.0):
-        raise UiInputError(f"obstacle radius must lie in (0, 2] m, got {radius!r}")
+    try:
+        OBSTACLE_LIMITS["radius"].check("obstacle radius", radius, PlannerError)
+    except PlannerError as e:
+        raise UiInputError(str(e)) from None
     px, py, yaw = (float(v) for v in pose[:3])
     tx, ty = float(target[0]), float(target[1])
     gap = 2.0 * radius + 0.1
@@ -251,14 +249,12 @@ def planner_command(
     """A ``SetPlanner`` with the given settings (None keeps the session's current value)."""
     if name is not None and name not in PLANNERS:
         raise UiInputError(f"unknown planner {name!r}; choose one of {', '.join(PLANNERS)}")
-    if time_limit is not None:
-        lo, hi = TIME_LIMIT_RANGE
-        if not (math.isfinite(time_limit) and lo <= time_limit <= hi):
-            raise UiInputError(f"time budget must lie in [{lo:g}, {hi:g}] s, got {time_limit!r}")
-    if clearance is not None:
-        lo, hi = CLEARANCE_RANGE
-        if not (math.isfinite(clearance) and lo <= clearance <= hi):
-            raise UiInputError(f"clearance must lie in [{lo:g}, {hi:g}] m, got {clearance!r}")
+    try:  # the planner owns the ranges (planner.limits)
+        for key, value in (("time_limit", time_limit), ("clearance", clearance)):
+            if value is not None:
+                PLAN_LIMITS[key].check(key, value, PlannerError)
+    except PlannerError as e:
+        raise UiInputError(str(e)) from None
     return SetPlanner(
         name=name,
         time_limit=None if time_limit is None else float(time_limit),
