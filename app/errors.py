@@ -19,3 +19,7 @@ class InvalidScenario(AppError, ValueError):
 
 class InvalidCommand(AppError, ValueError):
     """A user command cannot be applied; the message says why in words."""
+
+
+class InvalidArgument(AppError, ValueError):
+    """A component of the app (session, UI pieces, benches) was built with a value it cannot use."""

@@ -161,7 +161,7 @@ class Scenario:
 
     def with_mode(self, mode: str) -> Scenario:
         if mode not in MODES:
-            raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
+            raise InvalidScenario(self.name, "mode", f"must be one of {MODES}, got {mode!r}")
         return replace(self, mode=mode)
 
 

@@ -37,7 +37,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from app import commands as C
-from app.errors import InvalidCommand, InvalidScenario
+from app.errors import InvalidArgument, InvalidCommand, InvalidScenario
 from app.follower import (
     Plan,
     as_pose,
@@ -191,7 +191,7 @@ class Session:
 
     def __init__(self, scenario: Scenario, mode: str | None = None, planning: str = "async"):
         if planning not in ("async", "sync"):
-            raise ValueError(f"planning must be 'async' or 'sync', got {planning!r}")
+            raise InvalidArgument(f"planning must be 'async' or 'sync', got {planning!r}")
         self._planning = planning
         self._lock = threading.RLock()
         self._cmds: queue.SimpleQueue = queue.SimpleQueue()

@@ -49,7 +49,7 @@ from collections.abc import Iterable, Sequence
 
 import numpy as np
 
-from planner.errors import EmptyPath
+from planner.errors import EmptyPath, PlannerError
 from sim.gait import GaitParams, Rotate, Stop, Translate, nb_steps
 from sim.gait.frames import wrap_angle
 from sim.gait.stepping import chain_duration
@@ -97,7 +97,7 @@ def integrate(requests: Iterable[Translate | Rotate], start_pose: Sequence[float
             x, y = cx + ca * dx - sa * dy, cy + sa * dx + ca * dy
             yaw = wrap_angle(yaw + r.angle)
         else:
-            raise ValueError(f"integrate: expected Translate or Rotate, got {r!r}")
+            raise PlannerError(f"integrate: expected Translate or Rotate, got {r!r}")
     return (x, y, yaw)
 
 
@@ -307,17 +307,17 @@ def decompose(
     wp = getattr(path, "waypoints", path)
     wp = np.asarray(wp, dtype=float)
     if wp.ndim != 2 or wp.shape[1] not in (2, 3):
-        raise ValueError(f"decompose: waypoints must be (N, 2) or (N, 3), got shape {wp.shape}")
+        raise PlannerError(f"decompose: waypoints must be (N, 2) or (N, 3), got shape {wp.shape}")
     if len(wp) == 0:
         raise EmptyPath("decompose: the path has no waypoints (was a path found?)")
     if not np.isfinite(wp).all():
-        raise ValueError("decompose: waypoints contain NaN or inf")
+        raise PlannerError("decompose: waypoints contain NaN or inf")
     if not (isinstance(merge_tol, (int, float)) and math.isfinite(merge_tol) and merge_tol >= 0):
-        raise ValueError(f"decompose: merge_tol must be finite and >= 0, got {merge_tol!r}")
+        raise PlannerError(f"decompose: merge_tol must be finite and >= 0, got {merge_tol!r}")
     yaw0 = float(wp[0, 2]) if wp.shape[1] == 3 else 0.0
     if start_yaw is not None:
         if not math.isfinite(start_yaw):
-            raise ValueError(f"decompose: start_yaw must be finite, got {start_yaw!r}")
+            raise PlannerError(f"decompose: start_yaw must be finite, got {start_yaw!r}")
         yaw0 = float(start_yaw)
     goal_yaw = float(wp[-1, 2]) if wp.shape[1] == 3 else 0.0
     xy = wp[:, :2]

@@ -24,6 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from app.errors import InvalidArgument
 from app.ui import handlers as h
 from app.ui.browser import chromium, open_playground
 from app.ui.server import PlaygroundServer, serve
@@ -86,7 +87,7 @@ def _result(kind: str, clients: int, rate: float, ms: np.ndarray, **extra: float
 def frame_build(server: PlaygroundServer, seconds: float = 5.0) -> RateResult:
     """Scene rate and frame build time with no client connected."""
     if server.viser.get_clients():
-        raise ValueError("frame_build measures with no client connected")
+        raise InvalidArgument("frame_build measures with no client connected")
     return _result("none", 0, *_window(server, seconds))
 
 
@@ -94,7 +95,7 @@ def ws_scene_rate(server: PlaygroundServer, clients: int, seconds: float = 5.0) 
     """Scene rate with ``clients`` draining websocket clients in a separate process, and the
     windows and bytes per second each received."""
     if clients < 1 or seconds <= 0.0:
-        raise ValueError(f"need clients >= 1 and seconds > 0, got {clients}, {seconds}")
+        raise InvalidArgument(f"need clients >= 1 and seconds > 0, got {clients}, {seconds}")
     ctx = multiprocessing.get_context("spawn")
     started, results = ctx.Event(), ctx.Queue()
     url = server.url.replace("http://", "ws://")
@@ -121,7 +122,7 @@ def ws_scene_rate(server: PlaygroundServer, clients: int, seconds: float = 5.0) 
 def scene_rate(server: PlaygroundServer, clients: int, seconds: float = 5.0) -> RateResult:
     """Scene rate and frame build time with ``clients`` headless chromium tabs."""
     if clients < 1 or seconds <= 0.0:
-        raise ValueError(f"need clients >= 1 and seconds > 0, got {clients}, {seconds}")
+        raise InvalidArgument(f"need clients >= 1 and seconds > 0, got {clients}, {seconds}")
     with chromium(width=960, height=640) as ctx:
         pages = [open_playground(ctx, server.url, server.viser) for _ in range(clients)]
         time.sleep(2.0)

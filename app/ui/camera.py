@@ -25,6 +25,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from app.errors import InvalidArgument
+
 Z_UP = np.array([0.0, 0.0, 1.0])
 #: Width [px] of the canvas strip the GUI panel covers on the right (viser's "large" panel
 #: measured 384 px wide plus its 16 px margin and a few px of slack).
@@ -51,9 +53,9 @@ class Lens:
 
     def __post_init__(self) -> None:
         if not (0.05 < self.fov_y < 3.0 and 0.1 < self.aspect < 10.0):
-            raise ValueError(f"Lens needs fov_y in (0.05, 3) rad, aspect in (0.1, 10): {self}")
+            raise InvalidArgument(f"Lens needs fov_y in (0.05, 3) rad, aspect in (0.1, 10): {self}")
         if not 0.2 - 1e-9 <= self.x_max <= 1.0:
-            raise ValueError(f"Lens.x_max must lie in [0.2, 1], got {self.x_max}")
+            raise InvalidArgument(f"Lens.x_max must lie in [0.2, 1], got {self.x_max}")
 
     @staticmethod
     def for_canvas(
@@ -88,9 +90,9 @@ class View:
         p = np.asarray(self.position, dtype=float).reshape(3)
         q = np.asarray(self.look_at, dtype=float).reshape(3)
         if not (np.all(np.isfinite(p)) and np.all(np.isfinite(q))):
-            raise ValueError(f"View needs finite points, got {p}, {q}")
+            raise InvalidArgument(f"View needs finite points, got {p}, {q}")
         if np.linalg.norm(q - p) < 1e-6:
-            raise ValueError("View.look_at must differ from its position")
+            raise InvalidArgument("View.look_at must differ from its position")
         object.__setattr__(self, "position", p)
         object.__setattr__(self, "look_at", q)
 
@@ -212,9 +214,9 @@ def frame_points(
     """
     pts = np.asarray(points, dtype=float).reshape(-1, 3)
     if pts.shape[0] == 0 or not np.all(np.isfinite(pts)):
-        raise ValueError("frame_points needs at least one finite point")
+        raise InvalidArgument("frame_points needs at least one finite point")
     if not 0.0 <= margin < 0.9:
-        raise ValueError(f"margin must lie in [0, 0.9), got {margin}")
+        raise InvalidArgument(f"margin must lie in [0, 0.9), got {margin}")
     axes = camera_axes(forward, up)
     local = pts @ axes.T
     x_lo, x_hi = _window(-lens.tan_x, lens.x_max * lens.tan_x, margin)

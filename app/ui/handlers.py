@@ -26,6 +26,7 @@ from app.commands import (
     SetSpeed,
     SetTarget,
 )
+from app.errors import InvalidArgument
 from app.telemetry import ObstacleView
 from planner import PLANNERS
 from planner.errors import PlannerError
@@ -54,9 +55,9 @@ class Bounds:
     def __post_init__(self) -> None:
         vals = (self.x_min, self.x_max, self.y_min, self.y_max)
         if not all(math.isfinite(v) for v in vals):
-            raise ValueError(f"Bounds must be finite, got {vals}")
+            raise InvalidArgument(f"Bounds must be finite, got {vals}")
         if self.x_min >= self.x_max or self.y_min >= self.y_max:
-            raise ValueError(f"Bounds must have x_min < x_max and y_min < y_max, got {vals}")
+            raise InvalidArgument(f"Bounds must have x_min < x_max and y_min < y_max, got {vals}")
 
     def contains(self, x: float, y: float, margin: float = 0.0) -> bool:
         """True when (x, y) lies inside the bounds shrunk by ``margin`` [m]."""
@@ -290,7 +291,9 @@ class DragThrottle:
 
     def __init__(self, interval: float = 0.05) -> None:
         if not (math.isfinite(interval) and interval >= 0.0):
-            raise ValueError(f"DragThrottle.interval must be finite and >= 0, got {interval!r}")
+            raise InvalidArgument(
+                f"DragThrottle.interval must be finite and >= 0, got {interval!r}"
+            )
         self.interval = interval
         self._last_sent = -math.inf
         self._pending: Command | None = None
@@ -333,7 +336,7 @@ class SnapBack:
 
     def __init__(self, settle: float = 1.0, tol: float = 1e-4) -> None:
         if not (math.isfinite(settle) and settle >= 0.0):
-            raise ValueError(f"SnapBack.settle must be finite and >= 0, got {settle!r}")
+            raise InvalidArgument(f"SnapBack.settle must be finite and >= 0, got {settle!r}")
         self.settle = settle
         self.tol = tol
         self.dragging = False

@@ -10,6 +10,8 @@ import numpy as np
 import viser
 import viser.uplot as uplot
 
+from app.errors import InvalidArgument
+
 #: Columns of ``Telemetry.history`` (see app/telemetry.py).
 HISTORY_COLUMNS = (
     "t",
@@ -37,10 +39,10 @@ def plot_series(history: np.ndarray, axis: str, window: float = 6.0) -> tuple[np
     last ``window`` [s] of ``history`` (H, 9). At least two samples are returned (uPlot needs
     them); NaN COP samples (airborne) are kept as NaN so the line breaks there."""
     if axis not in ("x", "y"):
-        raise ValueError(f"axis must be 'x' or 'y', got {axis!r}")
+        raise InvalidArgument(f"axis must be 'x' or 'y', got {axis!r}")
     h = np.asarray(history, dtype=float)
     if h.ndim != 2 or h.shape[1] != len(HISTORY_COLUMNS):
-        raise ValueError(f"history must have shape (H, {len(HISTORY_COLUMNS)}), got {h.shape}")
+        raise InvalidArgument(f"history must have shape (H, {len(HISTORY_COLUMNS)}), got {h.shape}")
     if h.shape[0] > 0:
         h = h[h[:, 0] >= h[-1, 0] - window]
     if h.shape[0] < 2:
@@ -55,7 +57,7 @@ def newest_subsample(n: int, max_points: int) -> np.ndarray:
     """Indices (ascending) of at most ``max_points`` of ``n`` samples, evenly strided and always
     keeping the newest one (index n − 1), so the line ends at the current value."""
     if max_points < 2:
-        raise ValueError(f"max_points must be >= 2, got {max_points}")
+        raise InvalidArgument(f"max_points must be >= 2, got {max_points}")
     if n <= max_points:
         return np.arange(n)
     stride = -(-(n - 1) // (max_points - 1))  # ceil((n - 1) / (max_points - 1))
@@ -71,7 +73,7 @@ class LivePlots:
         """``max_points`` samples per series at most are sent (the charts are ~400 px wide; at
         100 Hz a 6 s window has 600): the plots were most of the bytes each tab received."""
         if max_points < 2:
-            raise ValueError(f"max_points must be >= 2, got {max_points}")
+            raise InvalidArgument(f"max_points must be >= 2, got {max_points}")
         self.window = window
         self.max_points = max_points
         self.handles: dict[str, viser.GuiUplotHandle] = {}

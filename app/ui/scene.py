@@ -28,6 +28,7 @@ import trimesh
 import viser
 from viser.extras import ViserUrdf
 
+from app.errors import InvalidArgument
 from app.telemetry import ObstacleView, Telemetry
 from app.ui import handlers as h
 from app.ui.handlers import Bounds, wxyz_from_yaw
@@ -307,7 +308,7 @@ class UrdfPoser:
         frames = list(urdf._joint_frames)  # noqa: SLF001
         joints = list(robot.joint_map.values())
         if len(frames) != len(joints):
-            raise ValueError(f"{len(frames)} joint frames for {len(joints)} URDF joints")
+            raise InvalidArgument(f"{len(frames)} joint frames for {len(joints)} URDF joints")
         self.frames = frames
         self.tol = float(tol)
         names = list(robot.actuated_joint_names)
@@ -348,7 +349,7 @@ class UrdfPoser:
         """Per-joint value (n,) [rad or m]: cfg entry or mimic multiplier·cfg + offset."""
         cfg = np.asarray(cfg, dtype=float).reshape(-1)
         if cfg.shape != (self.dof,) or not np.all(np.isfinite(cfg)):
-            raise ValueError(f"need {self.dof} finite joint values, got shape {cfg.shape}")
+            raise InvalidArgument(f"need {self.dof} finite joint values, got shape {cfg.shape}")
         src = np.where(self.source >= 0, self.source, 0)
         q = np.where(self.source >= 0, cfg[src], 0.0)
         return np.where(self.kind > 0, q * self.multiplier + self.offset, 0.0)

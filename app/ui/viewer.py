@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 import viser
 
+from app.errors import InvalidArgument
 from app.telemetry import Telemetry
 from app.ui import camera as cam
 
@@ -149,7 +150,7 @@ class Viewer:
             return cam.closeup(pose, lens)
         if preset == "feet":
             return cam.feet(pose, lens)
-        raise ValueError(f"unknown camera preset {preset!r}; choose one of {cam.PRESETS}")
+        raise InvalidArgument(f"unknown camera preset {preset!r}; choose one of {cam.PRESETS}")
 
     @staticmethod
     def lens(client: viser.ClientHandle) -> cam.Lens:

@@ -19,6 +19,8 @@ import time
 from dataclasses import dataclass
 from typing import Any
 
+from app.errors import InvalidArgument
+
 
 @dataclass(frozen=True)
 class ClientCounts:
@@ -73,6 +75,6 @@ def drain_clients(
     count windows and bytes for ``seconds`` [s]; ``started.set()`` marks the window's start and
     the list of :class:`ClientCounts` is put on ``results``."""
     if clients < 1 or warmup < 0.0 or seconds <= 0.0:
-        raise ValueError(f"need clients >= 1, warmup >= 0, seconds > 0; got {clients}, "
+        raise InvalidArgument(f"need clients >= 1, warmup >= 0, seconds > 0; got {clients}, "
                          f"{warmup}, {seconds}")  # fmt: skip
     results.put(asyncio.run(_run(url, clients, warmup, seconds, started)))

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 
+from sim.gait.errors import GaitError
 from sim.gait.frames import Frame
 from sim.gait.lip import minjerk
 
@@ -57,7 +58,7 @@ class Segment:
         nature: str = "translate",
     ) -> None:
         if not (T > 0.0 and math.isfinite(T)):
-            raise ValueError(f"segment {phase}: duration must be finite and > 0, got {T!r}")
+            raise GaitError(f"segment {phase}: duration must be finite and > 0, got {T!r}")
         self.phase, self.kind, self.t0, self.T = phase, kind, t0, T
         self.support, self.zmp_desired = support, zmp_desired
         self.c0, self.v0, self.zmp, self.c1 = c0, v0, zmp, c1
@@ -82,7 +83,7 @@ class Segment:
     def cut(self, tau: float) -> None:
         """End this (double-support) segment early, at local time τ ∈ (0, T] [s]."""
         if not 0.0 < tau <= self.T:
-            raise ValueError(f"segment {self.phase}: cut at {tau!r} outside (0, {self.T}]")
+            raise GaitError(f"segment {self.phase}: cut at {tau!r} outside (0, {self.T}]")
         self._cut = tau
 
     def com(self, tau: float) -> tuple[float, float, float, float, float, float]:

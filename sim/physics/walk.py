@@ -18,6 +18,7 @@ from sim.gait.engine import WalkEngine
 from sim.gait.params import GaitParams
 from sim.gait.requests import Rotate, Stop, Translate, WalkRequest
 from sim.gait.types import GaitSample
+from sim.physics.errors import PhysicsError
 from sim.physics.geometry import signed_distance_inside, sole_corners
 from sim.physics.world import Measurement, Mode, World, WorldConfig
 from sim.robot.model import NAO_LIP_HEIGHT
@@ -114,7 +115,7 @@ def request_target(pose: Sequence[float], requests: Sequence[WalkRequest]) -> np
             x, y = cx + ca * (x - cx) - sa * (y - cy), cy + sa * (x - cx) + ca * (y - cy)
             yaw += r.angle
         elif not isinstance(r, Stop):
-            raise ValueError(f"not a walk request: {r!r}")
+            raise PhysicsError(f"not a walk request: {r!r}")
     return np.array([x, y, yaw])
 
 
@@ -149,9 +150,9 @@ def walk(
     ``ValueError`` on an empty request list or non-positive ``max_time``.
     """
     if not requests:
-        raise ValueError("walk needs at least one request")
+        raise PhysicsError("walk needs at least one request")
     if not (math.isfinite(max_time) and max_time > 0.0 and math.isfinite(settle) and settle >= 0):
-        raise ValueError("max_time must be > 0 and settle >= 0")
+        raise PhysicsError("max_time must be > 0 and settle >= 0")
     prm = params or GaitParams(com_height=NAO_LIP_HEIGHT)
     pose_t = tuple(float(v) for v in pose)
     target = request_target(pose_t, requests)

@@ -32,7 +32,7 @@ import pybullet as pb
 
 from sim.gait.params import GaitParams
 from sim.gait.types import GaitSample
-from sim.physics.errors import WorldClosed
+from sim.physics.errors import PhysicsError, WorldClosed
 from sim.physics.geometry import convex_hull, sole_corners
 from sim.robot.kinematics import JOINT_INDEX, JOINT_NAMES, LEG_INDEX
 from sim.robot.model import FOOT_HEIGHT, NAO, NAO_LIP_HEIGHT, NAO_WALK_COM_HEIGHT, REST_POSTURE
@@ -134,11 +134,11 @@ class WorldConfig:
 
     def __post_init__(self) -> None:
         if self.solver not in SOLVERS:
-            raise ValueError(
+            raise PhysicsError(
                 f"WorldConfig.solver must be one of {sorted(SOLVERS)}, got {self.solver!r}"
             )
         if not isinstance(self.rigid_upper_body, bool):
-            raise ValueError("WorldConfig.rigid_upper_body must be a bool")
+            raise PhysicsError("WorldConfig.rigid_upper_body must be a bool")
         for name in (
             "time_step",
             "position_gain",
@@ -153,9 +153,11 @@ class WorldConfig:
         ):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0.0):
-                raise ValueError(f"WorldConfig.{name} must be finite and > 0, got {v!r}")
+                raise PhysicsError(f"WorldConfig.{name} must be finite and > 0, got {v!r}")
         if not 0.0002 <= self.time_step <= 0.005:
-            raise ValueError(f"WorldConfig.time_step must lie in [0.2, 5] ms, got {self.time_step}")
+            raise PhysicsError(
+                f"WorldConfig.time_step must lie in [0.2, 5] ms, got {self.time_step}"
+            )
         for name in (
             "solver_residual",
             "spinning_friction",
@@ -164,9 +166,9 @@ class WorldConfig:
         ):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0.0):
-                raise ValueError(f"WorldConfig.{name} must be finite and >= 0, got {v!r}")
+                raise PhysicsError(f"WorldConfig.{name} must be finite and >= 0, got {v!r}")
         if not isinstance(self.solver_iterations, int) or self.solver_iterations < 1:
-            raise ValueError("WorldConfig.solver_iterations must be a positive int")
+            raise PhysicsError("WorldConfig.solver_iterations must be a positive int")
 
 
 @dataclass(frozen=True)
@@ -268,14 +270,14 @@ class World:
         gui: bool = False,
     ) -> None:
         if mode not in ("physics", "kinematic"):
-            raise ValueError(f"mode must be 'physics' or 'kinematic', got {mode!r}")
+            raise PhysicsError(f"mode must be 'physics' or 'kinematic', got {mode!r}")
         self.params = params or GaitParams(com_height=NAO_LIP_HEIGHT)
         self.config = config or WorldConfig()
         self.mode: Mode = mode
         sub = self.params.sample_time / self.config.time_step
         self.substeps = round(sub)
         if abs(sub - self.substeps) > 1e-6 or self.substeps < 1:
-            raise ValueError(
+            raise PhysicsError(
                 f"sample_time {self.params.sample_time} s is not a multiple of the physics step "
                 f"{self.config.time_step} s"
             )
@@ -432,7 +434,7 @@ class World:
         self._check()
         pose_a = np.array(pose, dtype=float)
         if pose_a.shape != (3,) or not np.all(np.isfinite(pose_a)):
-            raise ValueError(f"pose must be finite (x, y, yaw), got {pose!r}")
+            raise PhysicsError(f"pose must be finite (x, y, yaw), got {pose!r}")
         sample = sample if sample is not None else standing_sample(tuple(pose_a), self.params)
         self._com_offset = None
         posture = self._posture(sample)
@@ -481,7 +483,7 @@ class World:
         """Advance one sample period under ``sample`` and measure (see the module docstring)."""
         self._check()
         if not isinstance(sample, GaitSample):
-            raise ValueError(f"tick needs a GaitSample, got {type(sample).__name__}")
+            raise PhysicsError(f"tick needs a GaitSample, got {type(sample).__name__}")
         posture = self._posture(sample)  # raises UnreachablePose before anything changes
         self._maybe_rebase(sample)
         q_new = posture.joint_angles.copy()

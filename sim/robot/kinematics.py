@@ -18,7 +18,7 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from sim.robot.errors import UnreachablePose
+from sim.robot.errors import RobotError, UnreachablePose
 from sim.robot.model import FOOT_LINKS, LEG_JOINTS, NAO, REST_POSTURE, SIDES, Joint
 
 JOINT_NAMES: tuple[str, ...] = NAO.joint_names
@@ -53,7 +53,7 @@ def joint_transform(joint: Joint, q: float) -> np.ndarray:
 
 def _side(side: str) -> str:
     if side not in SIDES:
-        raise ValueError(f"side must be 'left' or 'right', got {side!r}")
+        raise RobotError(f"side must be 'left' or 'right', got {side!r}")
     return side
 
 
@@ -66,7 +66,7 @@ def leg_fk(side: str, q: Sequence[float]) -> np.ndarray:
     _side(side)
     qa = np.asarray(q, dtype=float)
     if qa.shape != (6,) or not np.all(np.isfinite(qa)):
-        raise ValueError(f"leg_fk needs 6 finite joint angles, got {q!r}")
+        raise RobotError(f"leg_fk needs 6 finite joint angles, got {q!r}")
     t = np.eye(4)
     for name, qi in zip(LEG_JOINTS[side], qa, strict=True):
         t = t @ joint_transform(NAO.joint(name), float(qi))
@@ -133,7 +133,7 @@ def leg_ik(side: str, pose: np.ndarray) -> np.ndarray:
     _side(side)
     pose = np.asarray(pose, dtype=float)
     if pose.shape != (4, 4) or not np.all(np.isfinite(pose)):
-        raise ValueError(f"leg_ik needs a finite 4x4 pose, got shape {pose.shape}")
+        raise RobotError(f"leg_ik needs a finite 4x4 pose, got shape {pose.shape}")
     hip, tau, l1, l2 = _LEG_PARAMS[side]
     rt = _rx(-tau)
     rot = rt @ pose[:3, :3]
@@ -177,12 +177,12 @@ def joint_vector(q: Mapping[str, float] | np.ndarray) -> np.ndarray:
     """All joint angles (len(JOINT_NAMES),) from a name → angle map (missing = 0) or a vector."""
     if isinstance(q, np.ndarray):
         if q.shape != (len(JOINT_NAMES),):
-            raise ValueError(f"joint vector must have shape ({len(JOINT_NAMES)},), got {q.shape}")
+            raise RobotError(f"joint vector must have shape ({len(JOINT_NAMES)},), got {q.shape}")
         return q.astype(float)
     out = np.zeros(len(JOINT_NAMES))
     for name, v in q.items():
         if name not in JOINT_INDEX:
-            raise ValueError(f"unknown joint {name!r}")
+            raise RobotError(f"unknown joint {name!r}")
         out[JOINT_INDEX[name]] = float(v)
     return out
 

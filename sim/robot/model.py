@@ -25,6 +25,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from sim.robot.errors import RobotError
+
 # ---- Kinematic dimensions [m] (Kouretes NAOKinematics / Aldebaran docs) -----------------------
 HIP_OFFSET_Y = 0.050
 HIP_OFFSET_Z = 0.085
@@ -128,9 +130,9 @@ class RobotDescription:
         seen = {self.base}
         for j in self.joints:
             if j.parent not in seen:
-                raise ValueError(f"joint {j.name}: parent {j.parent} not defined before it")
+                raise RobotError(f"joint {j.name}: parent {j.parent} not defined before it")
             if j.child not in self._by_link:
-                raise ValueError(f"joint {j.name}: unknown child link {j.child}")
+                raise RobotError(f"joint {j.name}: unknown child link {j.child}")
             seen.add(j.child)
 
     def link(self, name: str) -> Link:
@@ -169,7 +171,7 @@ def primitive_inertia(shape: Geom, mass: float) -> np.ndarray:
         (r,) = shape.size
         d = np.full(3, 0.4 * mass * r * r)
     else:
-        raise ValueError(f"unknown primitive kind {shape.kind!r}")
+        raise RobotError(f"unknown primitive kind {shape.kind!r}")
     rot = rpy_matrix(shape.rpy)
     return rot @ np.diag(d) @ rot.T
 

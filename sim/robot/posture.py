@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from sim.robot.errors import RobotError
 from sim.robot.kinematics import LEG_INDEX, joint_vector, leg_ik, legs_com
 from sim.robot.model import (
     FOOT_HEIGHT,
@@ -66,7 +67,7 @@ def ankle_pose(foot: np.ndarray) -> np.ndarray:
     """4×4 ankle frame in the field frame of a gait foot (x, y, z, yaw): z is the sole height."""
     f = np.asarray(foot, dtype=float)
     if f.shape != (4,) or not np.all(np.isfinite(f)):
-        raise ValueError(f"a foot is (x, y, z, yaw) finite, got {foot!r}")
+        raise RobotError(f"a foot is (x, y, z, yaw) finite, got {foot!r}")
     t = np.eye(4)
     t[:3, :3] = rot_z(f[3])
     t[:3, 3] = (f[0], f[1], f[2] + FOOT_HEIGHT)
@@ -123,7 +124,7 @@ def solve_posture(
     """
     g = np.asarray(com, dtype=float)
     if g.shape != (3,) or not np.all(np.isfinite(g)):
-        raise ValueError(f"com must be a finite (3,) vector, got {com!r}")
+        raise RobotError(f"com must be a finite (3,) vector, got {com!r}")
     feet = {"left": ankle_pose(left_foot), "right": ankle_pose(right_foot)}
     yaw = mean_yaw(float(left_foot[3]), float(right_foot[3]))
     r = rot_z(yaw)
