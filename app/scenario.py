@@ -25,6 +25,7 @@ from pathlib import Path
 
 from app.errors import InvalidScenario
 from planner import PLANNERS, Box, Disc, Field, plan_path
+from planner.errors import PlannerError
 from planner.field import KINDS as FIELD_KINDS
 from planner.limits import (
     DEFAULT_CLEARANCE,
@@ -33,6 +34,7 @@ from planner.limits import (
     DEFAULT_TIME_LIMIT,
     PLAN_LIMITS,
 )
+from sim.gait.errors import GaitError
 from sim.gait.params import GaitParams
 from sim.robot.model import NAO_LIP_HEIGHT
 
@@ -343,7 +345,7 @@ def _construct(r: _Reader, build: Callable[[dict], object], values: dict, keys: 
     """
     try:
         return build(values)
-    except ValueError as e:
+    except (GaitError, PlannerError) as e:
         error = e
     order = list(r.table)
     names = sorted(values, key=lambda n: order.index(keys[n]) if keys[n] in order else len(order))
@@ -352,7 +354,7 @@ def _construct(r: _Reader, build: Callable[[dict], object], values: dict, keys: 
         trial[name] = values[name]
         try:
             build(trial)
-        except ValueError as e:
+        except (GaitError, PlannerError) as e:
             raise r.fail(keys[name], _short(e)) from None
     raise r.fail(keys[names[0]] if names else "", _short(error))
 
@@ -428,7 +430,7 @@ def _check_obstacle_count(
             plan_path(
                 Field.by_kind(kind), [o.planner_obstacle() for o in obstacles] + extra, at, at
             )
-        except ValueError as e:
+        except PlannerError as e:
             where = _Reader(path, text, {}, header, header, max(0, n - 1))
             count = f" (the session may plan with {len(obstacles) + len(extra)})"
             raise InvalidScenario(path, header, _short(e) + count, _find_line(where, "")) from None
@@ -448,7 +450,7 @@ def _gait(r: _Reader) -> GaitParams:
     def build(v: dict) -> GaitParams:
         try:
             return GaitParams(**{**DEFAULT_GAIT_OVERRIDES, **v})
-        except ValueError as e:
+        except GaitError as e:
             if "max_step_turn " not in str(e):
                 raise
             raise type(e)(f"{e} rad (the file's max_step_turn_deg is in degrees)") from None

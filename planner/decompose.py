@@ -51,6 +51,7 @@ import numpy as np
 
 from planner.errors import EmptyPath, PlannerError
 from sim.gait import GaitParams, Rotate, Stop, Translate, nb_steps
+from sim.gait.errors import GaitError
 from sim.gait.frames import wrap_angle
 from sim.gait.stepping import chain_duration
 
@@ -136,7 +137,7 @@ def _turn_plan(angle: float, t: float, params: GaitParams) -> float | None:
         return None
     try:
         plan = plan_turn(angle, 0.0, t, params)
-    except ValueError:
+    except GaitError:
         return None
     return plan.duration(t, params.phase1_time)
 
@@ -188,7 +189,7 @@ def estimate_time(
         return standstill_time(reqs, params)
     try:
         return chain_duration(reqs, params)
-    except ValueError:  # a chain the step pattern refuses is walked request by request
+    except GaitError:  # a chain the step pattern refuses is walked request by request
         return standstill_time(reqs, params)
 
 

@@ -31,6 +31,7 @@ from app.telemetry import ObstacleView
 from planner import PLANNERS
 from planner.errors import PlannerError
 from planner.limits import DEFAULT_ROBOT_RADIUS, OBSTACLE_LIMITS, PLAN_LIMITS
+from sim.gait.errors import GaitError
 from sim.gait.params import GaitParams
 
 #: Simulation modes.
@@ -236,7 +237,7 @@ def gait_command(base: GaitParams, values: dict[str, float]) -> SetGait:
         changes[name] = v * scale
     try:
         params = replace(base, **changes)
-    except ValueError as exc:
+    except GaitError as exc:
         raise UiInputError(f"invalid gait parameters: {exc}") from exc
     return SetGait(params=params)
 
