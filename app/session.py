@@ -208,7 +208,9 @@ class Session:
     def from_name(cls, name: str, mode: str | None = None, planning: str = "async") -> Session:
         return cls(load_scenario(name), mode=mode, planning=planning)
 
-    def _load(self, scenario: Scenario, mode: str) -> None:
+    def _load(self, scenario: Scenario, mode: str, origin: Scenario | None = None) -> None:
+        #: the scenario as loaded: Reset returns to its start whatever happened since
+        self.origin = origin or scenario
         self.scenario = scenario.with_mode(mode)
         self.mode = mode
         self.field = Field.by_kind(scenario.field_kind)
@@ -453,8 +455,8 @@ class Session:
             self.playing = False
         elif isinstance(cmd, C.StepOnce):
             return True
-        elif isinstance(cmd, C.Reset):
-            self._reload(self.scenario, self.mode, keep_playing=False)
+        elif isinstance(cmd, C.Reset):  # the scenario's start, in the current mode
+            self._reload(self.origin, self.mode, keep_playing=False)
         elif isinstance(cmd, C.SetSpeed):
             lo, hi = C.SPEED_RANGE
             if not (math.isfinite(cmd.factor) and lo <= cmd.factor <= hi):
@@ -475,10 +477,12 @@ class Session:
             raise InvalidCommand(f"unknown command {cmd!r}")
         return False
 
-    def _reload(self, scenario: Scenario, mode: str, keep_playing: bool) -> None:
+    def _reload(
+        self, scenario: Scenario, mode: str, keep_playing: bool, origin: Scenario | None = None
+    ) -> None:
         playing = self.playing and keep_playing
         old_world = self.world
-        self._load(scenario, mode)
+        self._load(scenario, mode, origin)
         close = getattr(old_world, "close", None)
         if close is not None:
             close()
@@ -490,7 +494,7 @@ class Session:
         keep = (self.target.copy(), list(self.obstacles), self.planner_settings, self.auto_replan)
         start = replace(self.scenario.start, x=x, y=y, yaw=yaw)
         sc = replace(self.scenario, start=start, obstacles=tuple(keep[1]), events=())
-        self._reload(sc, mode, keep_playing=self.playing)
+        self._reload(sc, mode, keep_playing=self.playing, origin=self.origin)
         self.target, self.obstacles, self.planner_settings, self.auto_replan = keep
         self._event("info", f"switched to {mode} mode")
         self._request_plan("replanned")

@@ -195,3 +195,24 @@ def test_an_infeasible_request_is_reported_and_the_session_keeps_going():
         assert s.metrics.goals_reached == 1
     finally:
         s.stop()
+
+
+def test_reset_returns_to_the_scenario_start_after_a_mode_switch():
+    sc = load_scenario("narrow_gap").with_mode("kinematic")
+    s = Session(sc, planning="sync")
+    try:
+        s.playing = True
+        for _ in range(150):
+            s.tick()
+        moved = s.pose.copy()
+        s.submit(C.SetMode("physics"))
+        s.tick()
+        assert s.mode == "physics"
+        s.submit(C.Reset())
+        s.tick()
+        start = np.array([sc.start.x, sc.start.y, sc.start.yaw])
+        assert np.hypot(*(moved[:2] - start[:2])) > 0.2  # it had walked away
+        assert np.hypot(*(s.pose[:2] - start[:2])) < 0.01 and s.mode == "physics"
+        assert s.scenario.events == sc.events  # the scenario's timed events are back too
+    finally:
+        s.stop()
