@@ -459,9 +459,22 @@ class WalkEngine:
             if rid != self._active:
                 if self._active is not None:
                     self._end(self._active, "finished", tb)
-                leg = next((g for g in self._pattern.legs if g.request_id == rid), None)
+                legs = self._pattern.legs
+                ids = [g.request_id for g in legs]
+                # legs before this one that walk nothing (a zero translation) end here too
+                for g in legs[: ids.index(rid)] if rid in ids else []:
+                    rec = self._log.get(g.request_id)
+                    if rec is not None and rec.status == "pending":
+                        self._activate(g.request_id, tb, t_motion=tb, target_pose=g.target)
+                        self._end(g.request_id, "finished", tb)
+                leg = next((g for g in legs if g.request_id == rid), None)
                 tgt = leg.target if leg else None
                 ref = self._log[rid].ref_pose or (leg.origin if leg else None) or self.pose
+                self._activate(rid, tb, t_motion=tb, ref_pose=ref, target_pose=tgt)
+            elif self._log[rid].t_motion is None:  # it was active through a halt: it moves now
+                leg = next((g for g in self._pattern.legs if g.request_id == rid), None)
+                ref = self._log[rid].ref_pose or (leg.origin if leg else None) or self.pose
+                tgt = leg.target if leg else None
                 self._activate(rid, tb, t_motion=tb, ref_pose=ref, target_pose=tgt)
         else:
             seg.request_id = self._active

@@ -485,6 +485,14 @@ class StepPattern:
         if self.legs:
             self.last_rid = self.legs[-1].request_id
             self.start_rid = self.legs[0].request_id
+        if not out and self.legs:
+            # nothing to walk: the foot that swings next still comes parallel at ±a
+            a = self.p.half_spacing
+            want = compose(here, 0.0, _sigma(first) * a, 0.0)
+            now = self._foot(first)
+            if math.dist(now[:2], want[:2]) > 1e-9 or abs(now[2] - want[2]) > 1e-9:
+                leg = self.legs[-1]
+                out.append(Foothold(first, want, self._leg_step_time(leg), leg.request_id))
         if out:
             final = out[-1]
             # the final foot lands at target ∘ (0, ±a); the other one closes parallel to it
