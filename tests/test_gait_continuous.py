@@ -273,8 +273,7 @@ actions = st.lists(
 )
 
 
-# derandomized so that CI is reproducible; a 500-example sweep over 8 seeds still finds a
-# bookkeeping edge case (closing note of issue 9: a Stop replaced by a turn, then a translation)
+# derandomized so that CI is reproducible; a 500-example sweep over 8 seeds passes as well
 @settings(max_examples=60, deadline=None, derandomize=True)
 @given(actions)
 def test_random_requests_and_chains(seq):

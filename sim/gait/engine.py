@@ -468,14 +468,18 @@ class WalkEngine:
                         self._activate(g.request_id, tb, t_motion=tb, target_pose=g.target)
                         self._end(g.request_id, "finished", tb)
                 leg = next((g for g in legs if g.request_id == rid), None)
-                tgt = leg.target if leg else None
-                ref = self._log[rid].ref_pose or (leg.origin if leg else None) or self.pose
-                self._activate(rid, tb, t_motion=tb, ref_pose=ref, target_pose=tgt)
-            elif self._log[rid].t_motion is None:  # it was active through a halt: it moves now
+                own = leg is not None and not leg.halt
+                kw: dict = {}
+                if own:
+                    ref = self._log[rid].ref_pose or leg.origin or self.pose
+                    kw = {"t_motion": tb, "ref_pose": ref, "target_pose": leg.target}
+                self._activate(rid, tb, **kw)
+            else:
                 leg = next((g for g in self._pattern.legs if g.request_id == rid), None)
-                ref = self._log[rid].ref_pose or (leg.origin if leg else None) or self.pose
-                tgt = leg.target if leg else None
-                self._activate(rid, tb, t_motion=tb, ref_pose=ref, target_pose=tgt)
+                if leg is not None and not leg.halt and self._log[rid].t_motion is None:
+                    # it was active through a halt: its own motion starts now
+                    ref = self._log[rid].ref_pose or leg.origin or self.pose
+                    self._activate(rid, tb, t_motion=tb, ref_pose=ref, target_pose=leg.target)
         else:
             seg.request_id = self._active
         self._seg = seg

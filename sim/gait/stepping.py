@@ -159,6 +159,7 @@ class Leg:
     request: Translate | Rotate
     target: Pose | None = None
     origin: Pose | None = None
+    halt: bool = False  # the on-spot steps of a halt, not the request's own motion
 
 
 def rotate_target(origin: Pose, req: Rotate) -> Pose:
@@ -715,7 +716,7 @@ class StepPattern:
         self.last_rid = rid
         T = self.queue[0].T if self.queue else self.p.step_time
         a = self.p.half_spacing
-        end = Leg(rid, self.legs[-1].request, origin) if self.legs else None
+        end = Leg(rid, self.legs[-1].request, origin, origin, halt=True) if self.legs else None
         for k in range(1, MAX_ONSPOT + 2):
             side, q = other(self.next_support), []
             for _ in range(k):
