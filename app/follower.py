@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 
 import numpy as np
 
@@ -69,9 +70,9 @@ class Plan:
     index: int = -1
     estimated_time: float = 0.0
 
-    @property
+    @cached_property
     def path(self) -> Path:
-        """The legs as one path (waypoints concatenated) for display."""
+        """The legs as one path (waypoints concatenated) for display; built once."""
         if len(self.paths) == 1:
             return self.paths[0]
         wp = np.vstack([self.paths[0].waypoints] + [p.waypoints[1:] for p in self.paths[1:]])
@@ -138,10 +139,9 @@ def issue_chain(engine: WalkEngine, requests: list, ref: Pose | None) -> list[in
 
 def finished_count(plan: Plan, engine: WalkEngine) -> int:
     """How many requests of the chain are over (finished, failed or superseded)."""
-    log = engine.request_log
     n = 0
     for rid in plan.ids:
-        rec = log.get(rid)
+        rec = engine.record(rid)
         if rec is None or rec.status in ("pending", "active"):
             break
         n += 1

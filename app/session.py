@@ -797,7 +797,7 @@ class Session:
 
     def _started_time(self, rid: int) -> float | None:
         """Session time at which request ``rid``'s own motion began (None: not yet)."""
-        rec = self.engine.request_log.get(rid)
+        rec = self.engine.record(rid)
         if rec is None:
             return None
         if rec.t_motion is None:
@@ -826,7 +826,7 @@ class Session:
                 return
         while plan.index < done and self._plan is plan:
             k = plan.index
-            rec = self.engine.request_log[plan.ids[k]]
+            rec = self.engine.record(plan.ids[k])
             self.metrics.requests_executed += 1
             if rec.status == "failed":
                 self._event("error", f"walk request failed: {rec.message}")
@@ -963,6 +963,7 @@ class Session:
             self._final_errors()
 
     def _recover_standing(self) -> None:
+        """Stand the robot where it is (a fresh engine and world pose) and replan from there."""
         pose = self.pose.copy()
         self._new_engine(pose)
         self.measurement = self.world.reset(pose, self._standing(pose))
@@ -979,14 +980,7 @@ class Session:
         if not self.scenario.success.allow_fall:
             self.finished = True
             self._final_errors()
-        pose = self.pose.copy()
-        self._new_engine(pose)
-        self.measurement = self.world.reset(pose, self._standing(pose))
-        self._feet_mid = 0.5 * (self.measurement.feet[0, :2] + self.measurement.feet[1, :2])
-        self._issued_id = None
-        self._plan = None
-        if not self.finished:
-            self._request_plan("replanned")
+        self._recover_standing()
 
     def _timed_event(self, ev) -> None:
         try:

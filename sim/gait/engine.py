@@ -21,7 +21,7 @@ import numpy as np
 
 from sim.gait.errors import GaitError, InfeasibleStep
 from sim.gait.footsteps import EPS
-from sim.gait.frames import Frame, compose
+from sim.gait.frames import Frame, compose, wrap_angle
 from sim.gait.params import GaitParams
 from sim.gait.requests import (
     MAX_ANGLE,
@@ -218,6 +218,10 @@ class WalkEngine:
             if rid not in live and self._log[rid].status not in ("pending", "active"):
                 del self._log[rid]
 
+    def record(self, rid: int) -> RequestRecord | None:
+        """The record of request ``rid`` (None if unknown or trimmed), without copying the log."""
+        return self._log.get(rid)
+
     @property
     def request_log(self) -> dict[int, RequestRecord]:
         """Per request id: issue/start/end times, status, reference and target poses."""
@@ -236,7 +240,7 @@ class WalkEngine:
         foot's current position is used.
         """
         lf, rf = self._cur_left, self._cur_right
-        d = (rf[3] - lf[3] + math.pi) % (2.0 * math.pi) - math.pi
+        d = wrap_angle(rf[3] - lf[3])
         return (0.5 * (lf[0] + rf[0]), 0.5 * (lf[1] + rf[1]), lf[3] + 0.5 * d)
 
     @property

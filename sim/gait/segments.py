@@ -11,14 +11,10 @@ from __future__ import annotations
 import math
 
 from sim.gait.errors import GaitError
-from sim.gait.frames import Frame
+from sim.gait.frames import Frame, wrap_angle
 from sim.gait.lip import minjerk
 
 Pose2 = tuple[float, float, float]
-
-
-def _wrap(a: float) -> float:
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
 class Segment:
@@ -71,7 +67,7 @@ class Segment:
         self._ey = c0[1] - zmp[1]
         if swing is not None:
             a, b = (left0, left1) if swing == "left" else (right0, right1)
-            self._sw0, self._dyaw = a, _wrap(b[2] - a[2])
+            self._sw0, self._dyaw = a, wrap_angle(b[2] - a[2])
             self._lift = a != b
         else:
             self._sw0, self._dyaw, self._lift = left0, 0.0, False
@@ -153,12 +149,12 @@ def swing_pose(
     coordinates about C (angle and radius linear in s), which is the arc of LIP_MATH §4.1 when
     |a − C| = |b − C| and also opens or closes a turn's stance; otherwise it moves straight.
     """
-    dyaw = _wrap(b[2] - a[2])
+    dyaw = wrap_angle(b[2] - a[2])
     if arc_center is not None:
         cx, cy = arc_center
         ra, rb = math.hypot(a[0] - cx, a[1] - cy), math.hypot(b[0] - cx, b[1] - cy)
         pa = math.atan2(a[1] - cy, a[0] - cx)
-        dp = _wrap(math.atan2(b[1] - cy, b[0] - cx) - pa)
+        dp = wrap_angle(math.atan2(b[1] - cy, b[0] - cx) - pa)
         r, ang = ra + (rb - ra) * s, pa + dp * s
         px, py = cx + r * math.cos(ang), cy + r * math.sin(ang)
     else:

@@ -98,7 +98,7 @@ from dataclasses import dataclass
 
 from sim.gait.errors import InfeasibleStep
 from sim.gait.footsteps import EPS, FOOT_CLEARANCE, nb_steps, soles_overlap, zmp_in_sole
-from sim.gait.frames import Frame, Pose, compose, relative, se2_exp, se2_log
+from sim.gait.frames import Frame, Pose, compose, relative, se2_exp, se2_log, wrap_angle
 from sim.gait.params import GaitParams, stance_for_yaw
 from sim.gait.requests import Rotate, Stop, Translate
 from sim.gait.rotation import plan_turn, rest_zmps
@@ -417,7 +417,7 @@ class StepPattern:
 
     def _stand_pose(self) -> Pose:
         lf, rf = self.left, self.right
-        d = (rf[2] - lf[2] + math.pi) % (2.0 * math.pi) - math.pi
+        d = wrap_angle(rf[2] - lf[2])
         return (0.5 * (lf[0] + rf[0]), 0.5 * (lf[1] + rf[1]), lf[2] + 0.5 * d)
 
     def _lead_candidates(self, stand: Pose) -> list[Side]:
@@ -614,24 +614,8 @@ class StepPattern:
             cx, _ = fr.to_local(c)
             _, ly = fr.to_local(lead[:2])
             z = fr.point((cx, ly))
-            return self._tag(
-                lip_segment(
-                    IDENTITY,
-                    "pre-step",
-                    t0,
-                    self.T0,
-                    self.lead,
-                    lead[:2],
-                    c,
-                    v,
-                    z,
-                    feet,
-                    feet,
-                    None,
-                    0.0,
-                    tc,
-                ),  # fmt: skip
-                self.start_rid,
+            return self._still(
+                "pre-step", t0, self.T0, self.lead, lead[:2], c, v, z, self.start_rid
             )
         if self.stage == "step":
             if not self.queue:
@@ -643,24 +627,8 @@ class StepPattern:
             sup = self._foot(self.next_support)
             z = rest_zmps(c, v, [sup[:2]], [self.T_last], tc)[0]
             z = _clamp_in_sole(z, sup, p)
-            return self._tag(
-                lip_segment(
-                    IDENTITY,
-                    "last-step",
-                    t0,
-                    self.T_last,
-                    self.next_support,
-                    sup[:2],
-                    c,
-                    v,
-                    z,
-                    feet,
-                    feet,
-                    None,
-                    0.0,
-                    tc,
-                ),  # fmt: skip
-                self.last_rid,
+            return self._still(
+                "last-step", t0, self.T_last, self.next_support, sup[:2], c, v, z, self.last_rid
             )
         if self.stage == "end-shift":
             self.stage = "done"
@@ -670,6 +638,17 @@ class StepPattern:
                 self.last_rid,
             )
         return None
+
+    def _still(
+        self, phase: str, t0: float, T: float, side: str, ankle: Point, c: Point, v: Point,
+        z: Point, rid: int | None,
+    ) -> Segment:  # fmt: skip
+        """A LIP primitive in double support (both feet down, ZMP under ``side``'s ankle)."""
+        feet = (self.left, self.right)
+        seg = lip_segment(
+            IDENTITY, phase, t0, T, side, ankle, c, v, z, feet, feet, None, 0.0, self.tc
+        )
+        return self._tag(seg, rid)
 
     def _tag(self, seg: Segment, rid: int | None) -> Segment:
         seg.request_id = rid
