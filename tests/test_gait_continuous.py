@@ -186,8 +186,8 @@ def test_reentry_delay_at_most_one_step(name):
 
 
 def test_connection_that_fails_the_check_falls_back_to_the_halt():
-    # 0.9 m sideways at once while walking forward at full speed cannot start on the next
-    # primitive with these tiny soles; the engine says so and halts first
+    # a 170 degree turn at once from a full-speed walk does not fit 6 x 3 cm soles: the engine
+    # says so, halts (here after one on-spot step), and then turns from where it stands
     small = GaitParams(sole_length=0.06, sole_width=0.03, foot_spacing=0.1)
     e = WalkEngine(small)
     e.request(Translate(1.0))
@@ -195,10 +195,10 @@ def test_connection_that_fails_the_check_falls_back_to_the_halt():
     rid = e.request(Rotate(170 * DEG))
     run_collect(e)
     rec = e.request_log[rid]
-    if rec.via_halt:
-        assert "falling back to the halt" in rec.message
-    else:
-        assert rec.delay <= small.step_time + 1e-9
+    assert rec.via_halt and rec.status == "finished"
+    assert "direct connection refused" in rec.message
+    assert "falling back to the halt" in rec.message
+    assert ang_err(e.pose[2], rec.target_pose[2]) < 0.1 * DEG
 
 
 # ------------------------------------------------------------------------------- chaining
