@@ -18,26 +18,25 @@ rotation goes through the halt. The delay between hand-over and effect is record
 
 Planning runs in a worker process (``planning="async"``, the browser default: OMPL's solve holds the
 GIL) or inline (``planning="sync"``, the headless runner: deterministic, and simulated time does
-not advance while planning, as if planning were instantaneous). Async results carry a plan number;
-a result older than the newest request is discarded.
+not advance while planning, as if planning were instantaneous); app/planning.py owns both, the
+latest-wins cancellation and the order in which results may be drawn. app/metrics.py owns the
+metrics and their per-tick bookkeeping.
 """
 
 from __future__ import annotations
 
 import math
-import multiprocessing
 import queue
 import threading
 import time
 from collections import deque
 from collections.abc import Callable
-from concurrent.futures import Future, ProcessPoolExecutor
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 
 import numpy as np
 
 from app import commands as C
-from app.errors import InvalidArgument, InvalidCommand, InvalidScenario
+from app.errors import InvalidCommand, InvalidScenario
 from app.follower import (
     Plan,
     as_pose,
@@ -50,10 +49,11 @@ from app.follower import (
     predicted_start,
     times,
 )
+from app.metrics import Metrics, MetricsRecorder
+from app.planning import IMPROVEMENT_MIN, PlannerClient, PlanResult, PlanStage, PlanStats
 from app.scenario import (
     FIELD_HALF_SIZE,
     ObstacleSpec,
-    PlannerSettings,
     Scenario,
     load_scenario,
 )
@@ -68,20 +68,15 @@ from planner import (
     PlannerError,
     decompose,
     estimate_time,
-    plan_path,
 )
 from planner.limits import OBSTACLE_LIMITS, PLAN_LIMITS
 from planner.reference import shortest_path_length
 from sim.gait import GaitError, GaitParams, Stop, WalkEngine
 from sim.gait.frames import Pose, wrap_angle
 from sim.gait.types import Footstep, GaitSample
-from sim.physics.walk import COP_EDGE_TOLERANCE, cop_margin, is_single_support
 from sim.physics.world import World, standing_sample
 from sim.robot.errors import RobotError
 
-#: Plot history kept in telemetry [s] and COM trail length [samples].
-HISTORY_SECONDS = 10.0
-TRAIL_SAMPLES = 1500
 MAX_EVENTS = 200
 #: Events kept for the runner's log (a long interactive session stays flat in memory).
 MAX_ALL_EVENTS = 20_000
@@ -106,96 +101,13 @@ def obstacle_view(o: ObstacleSpec) -> ObstacleView:
     return ObstacleView(o.kind, o.x, o.y, o.radius, o.size_x, o.size_y, o.yaw, o.is_ball)
 
 
-@dataclass
-class Metrics:
-    """Running metrics of one session (what the runner writes to metrics.json)."""
-
-    reached: bool = False
-    goals_reached: int = 0
-    fell: bool = False
-    falls: int = 0
-    no_path: bool = False
-    sim_time: float = 0.0
-    path_length: float = 0.0
-    distance_walked: float = 0.0
-    final_position_error: float = math.nan
-    final_heading_error_deg: float = math.nan
-    replans: int = 0
-    reentry_delays: list[float] = field(default_factory=list)
-    max_zmp_error: float = 0.0
-    single_support_samples: int = 0
-    cop_inside_samples: int = 0
-    requests_executed: int = 0
-    stops: int = 0
-    time_to_reach: float = math.nan
-    shortest_length: float = math.nan
-    path_efficiency: float = math.nan
-
-    @property
-    def cop_inside_fraction(self) -> float:
-        if self.single_support_samples == 0:
-            return math.nan
-        return self.cop_inside_samples / self.single_support_samples
-
-    @property
-    def mean_speed(self) -> float:
-        return self.distance_walked / self.sim_time if self.sim_time > 0 else 0.0
-
-
-def _plan_job(
-    field_kind: str,
-    obstacles: list,
-    start: tuple,
-    goals: list[tuple],
-    settings: PlannerSettings,
-    seed: int,
-) -> list[Path]:
-    """Worker-process entry point: plain arguments in, one ``Path`` per goal (a tour) out; it
-    stops after the first leg that has no usable path."""
-    out: list[Path] = []
-    here = start
-    for i, goal in enumerate(goals):
-        path = plan_path(
-            Field.by_kind(field_kind),
-            obstacles,
-            here,
-            goal,
-            planner=settings.name,
-            time_limit=settings.time_limit,
-            robot_radius=settings.robot_radius,
-            clearance=settings.clearance,
-            seed=(seed + 7919 * i) % (2**32 - 1) + 1,
-        )
-        out.append(path)
-        if not path.ok or path.status != PathStatus.EXACT:
-            break
-        here = goal
-    return out
-
-
-def _ignore_sigint() -> None:
-    """Planning worker: Ctrl-C to the process group is the parent's to handle."""
-    import signal
-
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-
-def _warm_up() -> int:
-    import ompl  # noqa: F401 - import cost paid at start-up, not on the first drag
-
-    return 0
-
-
 class Session:
     """A playground session; see the module docstring. Thread-safe ``submit``/``snapshot``."""
 
     def __init__(self, scenario: Scenario, mode: str | None = None, planning: str = "async"):
-        if planning not in ("async", "sync"):
-            raise InvalidArgument(f"planning must be 'async' or 'sync', got {planning!r}")
-        self._planning = planning
+        self._planning = PlannerClient(planning)  # InvalidArgument for an unknown mode
         self._lock = threading.RLock()
         self._cmds: queue.SimpleQueue = queue.SimpleQueue()
-        self._executor: ProcessPoolExecutor | None = None
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
         self.playing = False
@@ -228,7 +140,9 @@ class Session:
         self.target = np.array([g.x, g.y, g.yaw])
         self._timed = deque(scenario.events)
         self.t = 0.0
-        self.metrics = Metrics()
+        self.recorder = MetricsRecorder(self.params.sample_time)
+        self.metrics: Metrics = self.recorder.metrics
+        self.plan_stats: PlanStats | None = None
         self.events: deque[Event] = deque(maxlen=MAX_EVENTS)
         self._all_events: deque[Event] = deque(maxlen=MAX_ALL_EVENTS)
         self.last_error = ""
@@ -238,23 +152,15 @@ class Session:
         self.pose = np.array(self.measurement.pose, dtype=float)
         self._feet_mid = 0.5 * (self.measurement.feet[0, :2] + self.measurement.feet[1, :2])
         self._plan: Plan | None = None
-        self._plan_number = 0
-        self._pending: Future | None = None
-        self._pending_number = 0
-        self._pending_kind = ""
-        self._issued_id: int | None = None
-        self._issued_started = False
-        self._issued_while_walking = False
+        self._planning.forget()  # nothing from before a reload is ever drawn
+        self._plan_count = 0  # plan requests since the load: the seeds (reproducible runs)
+        self._counted_number = 0  # the newest request number already counted as a replan
+        self._drawn_length = math.inf
         self._corrections = 0
-        self._was_moving = False
-        self._moved_once = False
         self._last_segment = None
         self._last_drift_check = 0.0
         self.metrics.shortest_length = self._shortest_length()
         self._executed: deque[Footstep] = deque(maxlen=MAX_EXECUTED_FOOTSTEPS)
-        self._trail: deque[np.ndarray] = deque(maxlen=TRAIL_SAMPLES)
-        n_hist = int(round(HISTORY_SECONDS / self.params.sample_time))
-        self._history: deque[tuple] = deque(maxlen=n_hist)
         self._speed = 0.0
         self.finished = False
         self.gait_sample: GaitSample = self._standing(self._start_pose)
@@ -311,7 +217,7 @@ class Session:
         if self._thread is not None:
             return
         self._stop.clear()
-        self._ensure_executor()
+        self._planning.start()
         self._thread = threading.Thread(target=self._loop, name="session", daemon=True)
         self._thread.start()
 
@@ -320,9 +226,7 @@ class Session:
         if self._thread is not None:
             self._thread.join(timeout=5)
             self._thread = None
-        if self._executor is not None:
-            self._executor.shutdown(wait=False, cancel_futures=True)
-            self._executor = None
+        self._planning.shutdown()
         close = getattr(self.world, "close", None)
         if close is not None:
             close()
@@ -347,7 +251,7 @@ class Session:
             self.tick()
             if on_tick is not None:
                 on_tick(self)
-            if self._pending is not None:
+            if self._planning.busy:
                 time.sleep(0.001)  # async planning: let the worker answer
         if not self.finished:
             self._final_errors()
@@ -389,14 +293,6 @@ class Session:
                 self._stop.wait(delay)
             elif delay < -0.5:
                 next_t = time.perf_counter()
-
-    def _ensure_executor(self) -> None:
-        if self._planning == "async" and self._executor is None:
-            ctx = multiprocessing.get_context("forkserver")
-            self._executor = ProcessPoolExecutor(
-                max_workers=1, mp_context=ctx, initializer=_ignore_sigint
-            )
-            self._executor.submit(_warm_up)
 
     # ------------------------------------------------------------------ commands
 
@@ -504,7 +400,7 @@ class Session:
         """Nothing left to do: standing, no plan, none on its way, no command or timed event."""
         return (
             self._plan is None
-            and self._pending is None
+            and not self._planning.busy
             and self._cmds.empty()
             and not self._timed
             and self.engine.is_standing
@@ -577,95 +473,75 @@ class Session:
     def _request_plan(self, kind: str, previous_target: np.ndarray | None = None) -> None:
         """Plan from the pose at which the new plan will take effect (the next primitive boundary,
         predicted) through the remaining goals. ``previous_target`` is restored if the planner
-        finds the new goal invalid (inside an obstacle): a bad target changes nothing."""
-        self._plan_number += 1
-        number = self._plan_number
-        obstacles = [to_planner_obstacle(o) for o in self.obstacles]
-        start = self._start_prediction()[0]
-        goals = self._tour()
-        seed = (self.planner_settings.seed + number) % (2**32 - 2) + 1
-        if self._planning == "sync":
-            try:
-                paths = _plan_job(
-                    self.scenario.field_kind, obstacles, start, goals, self.planner_settings, seed
-                )
-            except PlannerError as e:
-                self._event("error", f"planning failed: {e}")
-                return
-            self._accept_plan(number, paths, kind, previous_target)
-            return
-        self._ensure_executor()
-        assert self._executor is not None
-        if self._pending is not None:
-            self._pending.cancel()  # latest wins: a queued plan that has not started is dropped
-        self._pending = self._executor.submit(
-            _plan_job, self.scenario.field_kind, obstacles, start, goals,
-            self.planner_settings, seed,
-        )  # fmt: skip
-        self._pending_number = number
-        self._pending_kind = kind
-        self._pending_previous = previous_target
+        finds the new goal invalid (inside an obstacle): a bad target changes nothing. Sync
+        planning accepts the plan before returning; async planning supersedes every older job."""
+        self._plan_count += 1
+        self._planning.submit(
+            field_kind=self.scenario.field_kind,
+            obstacles=tuple(to_planner_obstacle(o) for o in self.obstacles),
+            start=tuple(float(v) for v in self._start_prediction()[0]),
+            goals=tuple(self._tour()),
+            settings=self.planner_settings,
+            seed=(self.planner_settings.seed + self._plan_count) % (2**32 - 2) + 1,
+            kind=kind,
+            previous_target=None if previous_target is None else tuple(previous_target),
+        )
+        if self._planning.mode == "sync":
+            self._poll_plan()
 
     def _poll_plan(self) -> None:
-        fut = self._pending
-        if fut is None or not fut.done():
-            return
-        self._pending = None
-        if fut.cancelled():
-            return
-        try:
-            paths = fut.result()
-        except Exception as e:  # noqa: BLE001 - a planner failure is a message, not a crash
-            self._event("error", f"planning failed: {type(e).__name__}: {e}")
-            return
-        if self._pending_number != self._plan_number:
-            return  # stale: a newer request superseded it
-        self._accept_plan(self._pending_number, paths, self._pending_kind, self._pending_previous)
+        results, errors = self._planning.poll()
+        for e in errors:
+            self._event("error", f"planning failed: {e}")
+        for res in results:
+            self._accept_plan(res)
 
-    def _accept_plan(
-        self,
-        number: int,
-        paths: list[Path],
-        kind: str,
-        previous_target: np.ndarray | None = None,
-    ) -> None:
+    def _accept_plan(self, res: PlanResult) -> None:
+        """A result the planner client lets through (newer than the drawn one, app/planning.py)."""
+        self.plan_stats = res.stats
+        self.recorder.plan(res.stats)
+        number, paths, kind = res.job.number, list(res.paths), res.job.kind
         first = paths[0]
-        if first.status == PathStatus.INVALID_GOAL and previous_target is not None:
-            self.target = previous_target
-            self._event("error", f"{first.message}: target not changed")
+        if first.status == PathStatus.INVALID_GOAL and res.job.previous_target is not None:
+            self.target = np.array(res.job.previous_target, dtype=float)
+            self._event("error", f"{res.stats.failure}: target not changed")
             return
         if first.status is not PathStatus.EXACT:  # an approximate path does not reach the goal
             self.metrics.no_path = True
-            self._event("no_path", first.message or f"no path ({first.status.value})")
+            # an approximate path's message says how far short it ends; the reason is in stats
+            approx = first.status is PathStatus.APPROXIMATE
+            self._event("no_path", first.message if approx else res.stats.failure or first.message)
             if not self.engine.is_standing:
                 self.engine.request(Stop())
             self._plan = None
             return
         self.metrics.no_path = False
-        legs = []
-        for p in paths:
-            if p.status is not PathStatus.EXACT:
-                break
-            legs.append(p)
+        legs = [p for p in paths if p.status is PathStatus.EXACT]
+        length = float(sum(p.length for p in legs))
+        improves = length < self._drawn_length - IMPROVEMENT_MIN
+        if res.job.stage is PlanStage.FINAL and self._counted_number == number and not improves:
+            return  # the full budget found nothing shorter than the first solution: keep walking
         if len(legs) < len(paths):
-            bad = paths[len(legs)]
-            self._event("error", f"goal {self.goal_index + len(legs) + 1}: {bad.message}")
+            self._event("error", f"goal {self.goal_index + len(legs) + 1}: {res.stats.failure}")
         # the robot moved while the plan was computed: start where the chain takes effect now
         start, ref = self._start_prediction()
         wp = np.array(legs[0].waypoints, dtype=float)
         wp[0] = start
         legs[0] = replace(legs[0], waypoints=wp)
         self._install_plan(number, legs, start, ref)
-        if kind == "replanned":
+        self._drawn_length = length
+        if kind == "replanned" and self._counted_number != number:
             self.metrics.replans += 1
+        self._counted_number = number
         if self.metrics.path_length == 0.0:
-            self.metrics.path_length = float(sum(p.length for p in legs))
+            self.metrics.path_length = length
         plan = self._plan
         assert plan is not None
         self._event(
             kind,
-            f"{legs[0].planner} {legs[0].status.value}: {plan.path.length:.2f} m, "
-            f"{len(plan.requests)} requests, ~{plan.estimated_time:.1f} s walking",
+            f"{legs[0].planner} {res.job.stage.value} {legs[0].status.value}: "
+            f"{plan.path.length:.2f} m, {len(plan.requests)} requests, "
+            f"~{plan.estimated_time:.1f} s walking",
         )
         if plan.requests:
             self._issue_plan(ref)
@@ -713,24 +589,19 @@ class Session:
             self._plan = None
             return
         plan.index = 0
-        self._issued_id = plan.ids[0]
-        self._issued_at = self.t
-        self._issued_started = False
-        self._issued_while_walking = walking
+        self.recorder.issued(plan.ids[0], self.t, while_walking=walking)
 
     def _issue(self, req) -> None:
         """Walk one request now, outside any plan (manual moves, tests)."""
         try:
             if self.engine.is_standing:
                 self._new_engine(self.pose)
-            self._issued_id = self.engine.request(req)
+            rid = self.engine.request(req)
         except GaitError as e:  # InfeasibleStep and bad values: a message, never a crash
             self._event("error", f"cannot walk {req!r}: {e}")
-            self._issued_id = None
+            self.recorder.issued(None, self.t, while_walking=False)
             return
-        self._issued_at = self.t
-        self._issued_started = False
-        self._issued_while_walking = False
+        self.recorder.issued(rid, self.t, while_walking=False)
 
     # ------------------------------------------------------------------ stepping
 
@@ -757,43 +628,11 @@ class Session:
         self._speed += (step_len / dt - self._speed) * min(1.0, dt / 0.5)
         self.pose = np.array(m.pose, dtype=float)
         self.metrics.sim_time = self.t
-        self._bookkeep(sample, m)
+        self.recorder.record(self.t, sample, m, self._started_time)
         if getattr(m, "fell", False):
             self._on_fall()
             return
         self._request_logic()
-
-    def _bookkeep(self, sample: GaitSample, m) -> None:
-        zerr = float(np.hypot(*(sample.zmp_lip - sample.zmp_desired)))
-        if sample.support != "double":
-            self.metrics.max_zmp_error = max(self.metrics.max_zmp_error, zerr)
-        if is_single_support(sample):  # the same definition as sim.physics.walk
-            self.metrics.single_support_samples += 1
-            if np.all(np.isfinite(m.cop)):
-                inside = cop_margin(m, sample.support) >= -COP_EDGE_TOLERANCE
-                self.metrics.cop_inside_samples += inside
-        cop = np.asarray(m.cop, dtype=float)
-        self._trail.append(np.array(m.com, dtype=float))
-        self._history.append(
-            (
-                self.t,
-                *sample.com[:2],
-                *sample.zmp_desired,
-                *sample.zmp_lip,
-                *cop[:2],
-            )
-        )
-        if self._issued_id is not None and not self._issued_started:
-            started = self._started_time(self._issued_id)
-            if started is not None:
-                self._issued_started = True
-                if self._issued_while_walking:
-                    self.metrics.reentry_delays.append(max(0.0, started - self._issued_at))
-        moving = sample.phase != "stand"
-        if moving and not self._was_moving and self._moved_once and not self.metrics.reached:
-            self.metrics.stops += 1
-        self._moved_once |= moving
-        self._was_moving = moving
 
     def _started_time(self, rid: int) -> float | None:
         """Session time at which request ``rid``'s own motion began (None: not yet)."""
@@ -817,7 +656,7 @@ class Session:
             and seg is not self._last_segment
             and seg.swing is not None
             and self.t - self._last_drift_check >= DRIFT_CHECK_PERIOD
-            and self._pending is None
+            and not self._planning.busy
             and plan.index < len(plan.requests) - 1
         ):
             self._last_segment = seg
@@ -840,7 +679,7 @@ class Session:
                 if self.engine.is_standing:
                     self._check_goal()
                 return
-            if self._pending is not None:
+            if self._planning.busy:
                 continue  # a newer plan is on its way
             if k in plan.leg_ends:
                 self._leg_reached(plan, k)
@@ -968,7 +807,7 @@ class Session:
         self._new_engine(pose)
         self.measurement = self.world.reset(pose, self._standing(pose))
         self._feet_mid = 0.5 * (self.measurement.feet[0, :2] + self.measurement.feet[1, :2])
-        self._issued_id = None
+        self.recorder.issued(None, self.t, while_walking=False)
         self._plan = None
         if not self.finished:
             self._request_plan("replanned")
@@ -1010,8 +849,8 @@ class Session:
         plan = self._plan
         executed = tuple(self.executed_footsteps())
         planned = tuple(f for f in self.engine.footsteps if not f.executed)
-        hist = np.array(self._history, dtype=float).reshape(-1, 9)
-        trail = np.array(self._trail, dtype=float).reshape(-1, 3)
+        hist = self.recorder.history_array()
+        trail = self.recorder.trail_array()
         cop = np.asarray(getattr(m, "cop", (math.nan, math.nan)), dtype=float)[:2]
         return Telemetry(
             t=self.t,

@@ -45,6 +45,15 @@ the slot's end); the first run's phase-1 wall time is ``time_to_first_solution``
 keep their tree/roadmap between calls, so this resumes the same search until the slot ends. (The
 intermediate-solution callback cannot be set from these bindings; ``bestCost`` is missing on PRM*.)
 
+Cancellation (latest wins, issue 15): ``cancel`` is a cheap Python predicate (the app's planning
+client compares a shared ``multiprocessing.Value`` holding the newest request number with its own).
+It is or-ed into every termination condition, so a running solve ends at its next iteration
+check, and it is also checked between runs; a cancelled call returns status ``cancelled`` with
+no waypoints. PRM*'s wall-clock solves cannot poll it (see "Seeding" below): PRM* is cancelled
+only between runs, i.e. after at most one slot (``time_limit / RESTARTS``). ``first_solution``
+makes a single run of phase 1 only (its first solution, then tightened): the fast preview shown
+during a drag before the full budget's result.
+
 Seeding: ``ou.RNG.setSeed(seed)`` is called at the start of every call (a fresh random seed is
 drawn when ``seed`` is None and reported in ``Path.seed``). OMPL seeds each RNG instance from a
 generator reset by ``setSeed``; all RNGs a plan uses are created inside the call, so with an
@@ -65,7 +74,7 @@ from __future__ import annotations
 import math
 import secrets
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from enum import StrEnum
 
@@ -122,6 +131,8 @@ class PathStatus(StrEnum):
     NO_PATH = "no_path"
     INVALID_START = "invalid_start"
     INVALID_GOAL = "invalid_goal"
+    #: ``cancel()`` turned true before a solution was kept (a newer request superseded it)
+    CANCELLED = "cancelled"
 
 
 @dataclass(frozen=True)
@@ -132,7 +143,8 @@ class Path:
     yaw, intermediate ones the direction of travel of the outgoing segment. Empty (0, 3) unless the
     status is exact or approximate (an approximate path ends short of the goal). ``length`` [m] is
     the polyline length (inf without a path). Times in s; ``iterations`` counts termination
-    condition checks during the solves of all runs.
+    condition checks during the solves of all runs; ``states`` the planner-data vertices (tree
+    or roadmap states) of all runs together.
     """
 
     waypoints: np.ndarray
@@ -144,6 +156,7 @@ class Path:
     seed: int | None
     message: str
     iterations: int = 0
+    states: int = 0
 
     @property
     def ok(self) -> bool:
@@ -154,7 +167,8 @@ class Path:
         return (
             f"Path({self.planner} {self.status.value} n={len(self.waypoints)} "
             f"len={self.length:.3f}m first={1e3 * self.time_to_first_solution:.1f}ms "
-            f"total={1e3 * self.total_time:.1f}ms seed={self.seed} {self.message!r})"
+            f"total={1e3 * self.total_time:.1f}ms states={self.states} seed={self.seed} "
+            f"{self.message!r})"
         )
 
 
@@ -242,6 +256,9 @@ def plan_path(
     seed: int | None = None,
     max_iterations: int | None = None,
     avoid_ball: bool = True,
+    *,
+    cancel: Callable[[], bool] | None = None,
+    first_solution: bool = False,
 ) -> Path:
     """Plan a collision-free path for the robot centre from ``start`` to ``goal``.
 
@@ -256,7 +273,10 @@ def plan_path(
     final tightening (module docstring, "Budget"); ``max_iterations`` bounds each run's solve by
     planner iterations instead, and every run is made (with ``seed`` this makes the result
     reproducible, see "Seeding"); iteration-bounded calls still stop after
-    ``PLAN_LIMITS["time_limit"].hi`` seconds in all.
+    ``PLAN_LIMITS["time_limit"].hi`` seconds in all. ``cancel`` (module docstring,
+    "Cancellation") is polled with the termination condition: once it returns True the solve ends
+    and the status is ``cancelled``. ``first_solution`` makes one run that stops at its first
+    solution (tightened), the fast preview of an optimising planner.
     """
     t0 = time.perf_counter()
     if not isinstance(planner, str) or planner not in PLANNERS:
@@ -285,7 +305,14 @@ def plan_path(
         wp = with_yaws(np.array([s[:2], g[:2]]), s[2], g[2])
         dt = time.perf_counter() - t0
         return Path(wp, PathStatus.EXACT, 0.0, dt, dt, planner, used_seed, "already at the goal")
-    return _solve(scene, s, g, planner, budget, used_seed, max_iterations, t0)
+    return _solve(
+        scene, s, g, planner, budget, used_seed, max_iterations, t0,
+        cancel=cancel or _never, first_solution=first_solution,
+    )  # fmt: skip
+
+
+def _never() -> bool:
+    return False
 
 
 def _solve(
@@ -297,6 +324,9 @@ def _solve(
     seed: int,
     max_iterations: int | None,
     t0: float,
+    *,
+    cancel: Callable[[], bool],
+    first_solution: bool,
 ) -> Path:
     from ompl import base as ob
     from ompl import geometric as og
@@ -340,9 +370,11 @@ def _solve(
     t_solve = time.perf_counter()
     # The budget starts here: the first call in a process pays OMPL's import (~50 ms) before it.
     t0 = t_solve
-    n_runs = RESTARTS.get(name, 1)
+    n_runs = 1 if first_solution else RESTARTS.get(name, 1)
     end_runs = t0 + time_limit * (1.0 - FINISH_SHARE if n_runs > 1 else 1.0)
     count = [0]
+    states = 0
+    cancelled = False
     t_first = math.nan
     results: list[str] = []
     candidates: list[tuple[float, np.ndarray]] = []  # (length, xy) of exact solutions
@@ -355,16 +387,28 @@ def _solve(
             break
         if candidates and candidates[0][0] <= straight + 1e-9:
             break  # the straight segment is free: no run can do better
+        if cancel():
+            cancelled = True
+            break
         slot = max(end_runs - now, 1e-4) / (n_runs - run)
         pl = _make_planner(name, si)
         if name in RANGED:
             pl.setRange(TREE_RANGE)
         ss.setPlanner(pl)
         ss.getProblemDefinition().clearSolutionPaths()
-        found = _run_once(ss, objective, name, slot, max_iterations, count, hard_end, ob)
+        found = _run_once(
+            ss, objective, name, slot, max_iterations, count, hard_end, ob,
+            cancel=cancel, first_solution=first_solution,
+        )  # fmt: skip
         results.append(found.status)
         if run == 0:
             t_first = found.t_first
+        data = ob.PlannerData(si)
+        pl.getPlannerData(data)
+        states += int(data.numVertices())
+        if cancel():
+            cancelled = True
+            break
         if not ss.haveSolutionPath():
             continue
         exact = bool(ss.haveExactSolutionPath())
@@ -374,7 +418,7 @@ def _solve(
             end = min(end_runs, time.perf_counter() + SIMPLIFY_SHARE * slot)
 
             def stop_simplify(end: float = end) -> bool:
-                return time.perf_counter() >= end
+                return time.perf_counter() >= end or cancel()
 
         else:
             checks = [0]
@@ -396,6 +440,19 @@ def _solve(
             if approx is None or gap < approx[0]:
                 approx = (gap, xy)
     iterations = count[0]
+    if cancelled:
+        return Path(
+            np.zeros((0, 3)),
+            PathStatus.CANCELLED,
+            math.inf,
+            t_first,
+            time.perf_counter() - t0,
+            name,
+            seed,
+            "cancelled: a newer plan request superseded this one",
+            iterations,
+            states,
+        )
     if not candidates and approx is None:
         return Path(
             np.zeros((0, 3)),
@@ -407,6 +464,7 @@ def _solve(
             seed,
             f"no path found within the budget ({', '.join(sorted(set(results)))})",
             iterations,
+            states,
         )
     exact = bool(candidates)
     if exact:
@@ -435,16 +493,20 @@ def _solve(
                 seed,
                 "internal: the solution failed the exact segment check",
                 iterations,
+                states,
             )
     wp = with_yaws(xy, s[2], g[2])
     length = float(np.hypot(*np.diff(xy, axis=0).T).sum())
     status = PathStatus.EXACT if exact else PathStatus.APPROXIMATE
     if exact:
         msg = "path found" if n_runs == 1 else f"path found (best of {len(candidates)} runs)"
+        if first_solution:
+            msg = "first solution"
     else:
         gap = math.hypot(xy[-1, 0] - g[0], xy[-1, 1] - g[1])
         msg = f"approximate path: ends {gap:.3f} m short of the goal"
-    return Path(wp, status, length, t_first, time.perf_counter() - t0, name, seed, msg, iterations)
+    dt = time.perf_counter() - t0
+    return Path(wp, status, length, t_first, dt, name, seed, msg, iterations, states)
 
 
 @dataclass
@@ -453,25 +515,38 @@ class _Run:
     t_first: float
 
 
-def _run_once(ss, objective, name: str, slot: float, max_iterations, count, hard_end, ob) -> _Run:  # noqa: ANN001
+def _run_once(
+    ss,
+    objective,
+    name: str,
+    slot: float,
+    max_iterations,
+    count,
+    hard_end,
+    ob,  # noqa: ANN001
+    *,
+    cancel: Callable[[], bool],
+    first_solution: bool,
+) -> _Run:
     """One solve of the planner set on ``ss`` within ``slot`` [s] (``SOLVE_SHARE`` of it for
     optimising planners), or of ``max_iterations`` iterations but not past ``hard_end``
-    (``perf_counter`` time), in the two phases of the module docstring; ``count`` accumulates
-    termination-condition checks."""
+    (``perf_counter`` time), in the two phases of the module docstring (phase 1 only with
+    ``first_solution``); ``count`` accumulates termination-condition checks; ``cancel()`` ends
+    either phase at once."""
     t_start = time.perf_counter()
     deadline = t_start + slot * (SOLVE_SHARE if name in OPTIMIZING else 1.0)
     if max_iterations is None:
 
         def stop() -> bool:
             count[0] += 1
-            return time.perf_counter() >= deadline
+            return time.perf_counter() >= deadline or cancel()
 
     else:
         limit = count[0] + max_iterations
 
         def stop() -> bool:
             count[0] += 1
-            return count[0] > limit or time.perf_counter() >= hard_end
+            return count[0] > limit or time.perf_counter() >= hard_end or cancel()
 
     def solve() -> object:
         if name in THREADED:
@@ -484,7 +559,7 @@ def _run_once(ss, objective, name: str, slot: float, max_iterations, count, hard
     result = solve()
     t_first = time.perf_counter() - t_start
     # Phase 2: optimising planners resume their tree/roadmap and improve until the slot ends.
-    if name in OPTIMIZING and ss.haveExactSolutionPath() and not stop():
+    if not first_solution and name in OPTIMIZING and ss.haveExactSolutionPath() and not stop():
         count[0] -= 1
         objective.setCostThreshold(ob.Cost(0.0))
         result = solve()
