@@ -113,6 +113,14 @@ def metrics_dict(session, wall_time: float) -> dict:
         "time_to_reach": m.time_to_reach,
         "shortest_length": m.shortest_length,
         "path_efficiency": m.path_efficiency,
+        "plans": m.plans,
+        "planning_time_mean": m.planning_time_mean,
+        "planning_time_max": m.planning_time_max,
+        "first_solution_time_max": m.first_solution_time_max,
+        "plan_length_ratio": m.plan_length_ratio,
+        "plan_states": m.plan_states,
+        "plan_failures": m.plan_failures,
+        "gait_refusals": m.gait_refusals,
     }
 
 

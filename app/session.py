@@ -49,6 +49,7 @@ from app.follower import (
     predicted_start,
     times,
 )
+from app.gaitcheck import gait_refusal
 from app.metrics import Metrics, MetricsRecorder
 from app.planning import IMPROVEMENT_MIN, PlannerClient, PlanResult, PlanStage, PlanStats
 from app.scenario import (
@@ -131,6 +132,8 @@ class Session:
         self.auto_replan = True
         self.params = scenario.gait
         self._pending_params: GaitParams | None = None
+        #: the gait before the last change: restored if the new one fails in a walk
+        self._gait_fallback: GaitParams | None = None
         self.notice = ""
         s = scenario.start
         self._start_pose = np.array([s.x, s.y, s.yaw])
@@ -414,15 +417,49 @@ class Session:
         return self.obstacles[index]
 
     def _set_gait(self, params: GaitParams) -> None:
+        """Refuse a gait the legs cannot walk (app/gaitcheck.py dry run) before anything changes;
+        otherwise apply it now (standing: the plan is re-derived, so its estimate and footprints
+        follow) or at the next walk start. A gait that still fails in a walk is reverted."""
         if not isinstance(params, GaitParams):
             raise InvalidCommand("gait parameters must be a GaitParams")
+        if params == self.params and self._pending_params is None:
+            return
+        reason = gait_refusal(params)
+        if reason is not None:
+            self.metrics.gait_refusals += 1
+            raise InvalidCommand(f"gait change refused, the previous gait stays: {reason}")
         if self.engine.is_standing:
+            self._gait_fallback = self.params
             self.params = params
+            self._pending_params = None
             self._new_engine(self.pose)
             self.notice = "gait change applied (robot standing)"
+            self._rederive_plan()
         else:
             self._pending_params = params
             self.notice = "gait change takes effect at the next walk start"
+
+    def _rederive_plan(self) -> None:
+        """The standing robot's plan, decomposed again for the gait in force (no OMPL call)."""
+        plan = self._plan
+        if plan is None:
+            return
+        legs = list(plan.paths)
+        start, ref = self._start_prediction()
+        wp = np.array(legs[0].waypoints, dtype=float)
+        wp[0] = start
+        legs[0] = replace(legs[0], waypoints=wp)
+        self._install_plan(plan.number, legs, start, ref)
+        if self._plan is not None and self._plan.requests:
+            self._issue_plan(ref)
+
+    def _revert_gait(self) -> bool:
+        """After a walk failure: back to the gait before the last change, if there was one."""
+        if self._gait_fallback is None:
+            return False
+        self.params, self._gait_fallback, self._pending_params = self._gait_fallback, None, None
+        self.notice = "gait change reverted: the legs could not follow it"
+        return True
 
     def _set_planner(self, cmd: C.SetPlanner) -> None:
         s = self.planner_settings
@@ -577,8 +614,14 @@ class Session:
         walking = not self.engine.is_standing
         if not walking:
             if self._pending_params is not None:
+                self._gait_fallback = self.params
                 self.params, self._pending_params = self._pending_params, None
                 self.notice = "gait change applied at this walk start"
+                # decomposed again for the new gait: its steps, footprints and estimate
+                start = as_pose(plan.start_pose)
+                self._install_plan(plan.number, list(plan.paths), start, start)
+                plan = self._plan
+                assert plan is not None
             self._new_engine(self.pose)
             ref = None
             plan.map = times(as_pose(self.pose), inverse(as_pose(self.engine.pose)))
@@ -613,7 +656,9 @@ class Session:
         try:
             m = self.world.tick(sample)
         except RobotError as e:  # the legs cannot follow this sample: stand, say why, replan
-            self._event("error", f"the robot cannot follow the walk: {e}")
+            reverted = self._revert_gait()
+            tail = "; previous gait restored" if reverted else ""
+            self._event("error", f"the robot cannot follow the walk: {e}{tail}")
             self._recover_standing()
             return
         self.t += dt
@@ -778,6 +823,7 @@ class Session:
                 f"goal {self.goal_index + 1} reached: {pos * 1000:.0f} mm, {head:.1f} deg off",
             )
             self._corrections = 0
+            self._gait_fallback = None  # the gait in force walked to a goal
             if self.goal_index + 1 < len(self.goals):
                 self.goal_index += 1
                 g = self.goals[self.goal_index]
@@ -892,7 +938,22 @@ class Session:
             auto_replan=self.auto_replan,
             current_request_span=self._current_span(plan),
             gait_params=self.params,
+            **self._plan_stats_fields(),
         )
+
+    def _plan_stats_fields(self) -> dict:
+        st = self.plan_stats
+        if st is None:
+            return {}
+        return {
+            "plan_stage": st.stage,
+            "plan_length": st.length,
+            "plan_shortest": st.shortest,
+            "plan_time": st.planning_time,
+            "plan_first_solution_time": st.first_solution_time,
+            "plan_states": st.states,
+            "plan_failure": st.failure,
+        }
 
     @staticmethod
     def _current_span(plan: Plan | None) -> np.ndarray:

@@ -83,3 +83,13 @@ class Telemetry:
     current_request_span: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     #: The gait parameters in force (a change made while walking shows here at the next start).
     gait_params: GaitParams | None = None
+    #: Statistics of the newest plan handed back (app/planning.py ``PlanStats``): stage
+    #: 'first' | 'final' ('' before any plan), tour length and the exact shortest route [m],
+    #: planning and first-solution time [s], planner-data states, why it failed ('' if not).
+    plan_stage: str = ""
+    plan_length: float = float("nan")
+    plan_shortest: float = float("nan")
+    plan_time: float = float("nan")
+    plan_first_solution_time: float = float("nan")
+    plan_states: int = 0
+    plan_failure: str = ""

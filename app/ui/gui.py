@@ -88,6 +88,23 @@ def status_markdown(tel: Telemetry) -> str:
     return "  \n".join(lines)
 
 
+def plan_stats_markdown(tel: Telemetry) -> str:
+    """The planner folder's read-only statistics of the newest plan (app/planning.py)."""
+    if not tel.plan_stage:
+        return "_no plan yet_"
+    ms = f"{1e3 * tel.plan_time:.0f} ms, first solution {1e3 * tel.plan_first_solution_time:.1f} ms"
+    lines = [f"**last plan** ({tel.plan_stage}) {ms} · {tel.plan_states} states"]
+    if math.isfinite(tel.plan_length) and math.isfinite(tel.plan_shortest):
+        ratio = tel.plan_length / tel.plan_shortest if tel.plan_shortest > 0 else 1.0
+        lines.append(
+            f"**length** {tel.plan_length:.2f} m · shortest {tel.plan_shortest:.2f} m "
+            f"(×{ratio:.3f})"
+        )
+    if tel.plan_failure:
+        lines.append(f"**failed** {tel.plan_failure}")
+    return "  \n".join(lines)
+
+
 def requests_markdown(tel: Telemetry, max_rows: int = 12) -> str:
     """The requests panel: current request, queue, decomposition and its estimated time."""
     reqs = tel.plan_requests
@@ -195,6 +212,7 @@ class PlaygroundGui:
             )
             self.auto_replan = gui.add_checkbox("Auto-replan on drag", tel.auto_replan)
             self.replan = gui.add_button("Replan now")
+            self.plan_stats_md = gui.add_markdown(plan_stats_markdown(tel))
         with gui.add_folder("Obstacles"):
             self.add_obstacle = gui.add_button("Add obstacle")
             self.remove_obstacle = gui.add_button("Remove selected/last")
@@ -325,6 +343,9 @@ class PlaygroundGui:
         if status != self._last_status:
             self.status_md.content = status
             self._last_status = status
+        stats = plan_stats_markdown(tel)
+        if stats != self.plan_stats_md.content:
+            self.plan_stats_md.content = stats
         reqs = requests_markdown(tel)
         if reqs != self._last_requests:
             self.requests_md.content = reqs

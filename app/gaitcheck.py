@@ -1,0 +1,80 @@
+"""Is a gait walkable by the NAO's legs? A kinematic dry run before a gait change is applied.
+
+Rule. ``GaitParams`` validation only bounds each parameter; whether the legs can follow the
+pattern depends on the combination: the COM height the world holds (``WorldConfig.com_height``,
+0.26 m) against the step lengths ℓx, ℓy, the turn stance and θmax, the swing height and the
+COM excursion of the pendulum (T_C = sqrt(z_G/g) against T_st; α, β shape the ZMP). A leg fails
+when the hip-ankle distance leaves [|l1 − l2|, l1 + l2] = [0.0029, 0.2029] m or a joint limit is
+passed (sim/robot/kinematics.py ``leg_ik``). The session's walks are chains of requests at the
+gait limits (planner/decompose.py: full steps, side steps, turns of up to θmax, arcs), so the dry
+run walks such a chain through the same engine and the same kinematic world (``World.tick``:
+``solve_posture`` + leg IK, no physics):
+
+    Translate(2 ℓx) → Translate(0, 2 ℓy) → Rotate(2 θmax) → Translate(2 ℓx, −ℓy, turn=θmax) →
+    Translate(−ℓx) → stop,
+
+handed over as one chain (each request re-enters at the previous one's primitive boundary, as
+the session's chains do). The first ``RobotError`` (unreachable foot pose) or ``GaitError``
+(infeasible step) is the refusal, in words; None means walkable. Checked numerically: the
+defaults and the paper's gait pass; the sliders' 5-point and random sweeps
+(tests/test_gait_check.py) either pass the dry run and then walk a session, or are refused and
+leave the previous gait walking.
+
+Cost: about 10–16 steps, 150–500 kinematic ticks (≈ 0.1–0.4 s); results are cached per
+``GaitParams`` (a frozen, hashable value).
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+from sim.gait import GaitError, GaitParams, Rotate, Translate, WalkEngine
+from sim.physics.world import World, standing_sample
+from sim.robot.errors import RobotError
+
+#: Simulated time after which a dry run that has not come to a stand counts as failed [s].
+DRY_RUN_LIMIT = 60.0
+
+
+def dry_run_chain(p: GaitParams) -> list:
+    """The requests of the dry run for gait ``p`` (module docstring)."""
+    return [
+        Translate(2.0 * p.max_step_x),
+        Translate(0.0, 2.0 * p.max_step_y),
+        Rotate(2.0 * p.max_step_turn),
+        Translate(2.0 * p.max_step_x, -p.max_step_y, turn=p.max_step_turn),
+        Translate(-p.max_step_x),
+    ]
+
+
+@lru_cache(maxsize=256)
+def gait_refusal(params: GaitParams) -> str | None:
+    """Why the NAO cannot walk ``params`` (the dry run's first error, in words), or None."""
+    world = World(params, mode="kinematic")
+    try:
+        pose = (0.0, 0.0, 0.0)
+        world.reset(pose, standing_sample(pose, params))
+        engine = WalkEngine(params, pose=pose)
+        chain = dry_run_chain(params)
+        what = "the dry run"
+        try:
+            engine.request(chain[0])
+            for req in chain[1:]:
+                engine.follow(req)
+            n = int(DRY_RUN_LIMIT / params.sample_time)
+            for _ in range(n):
+                sample = engine.step()
+                world.tick(sample)
+                if engine.is_standing:
+                    break
+            else:
+                return f"the dry run did not come to a stand within {DRY_RUN_LIMIT:.0f} s"
+            for rid, rec in engine.request_log.items():
+                if rec.status == "failed":
+                    what = repr(chain[rid - min(engine.request_log)])
+                    return f"{what} failed in the dry run: {rec.message}"
+        except (RobotError, GaitError) as e:
+            return f"{type(e).__name__}: {e}"
+        return None
+    finally:
+        world.close()

@@ -1,0 +1,107 @@
+"""Validated gait changes (issue 15): a gait the legs cannot walk is refused before it applies,
+the previous gait stays in force and walks; the session never needs Reset.
+
+Kinematic mode, synchronous planning, one session for the whole sweep (never reset): each gait
+slider at 5 points across its UI range (one at a time, the others at the scenario's gait), then
+50 seeded random combinations of all sliders.
+"""
+
+from __future__ import annotations
+
+import math
+import random
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from app import commands as C
+from app.gaitcheck import gait_refusal
+from app.scenario import load_scenario
+from app.session import Session
+from app.ui.handlers import GAIT_SLIDERS
+from sim.gait import GaitParams
+
+#: Simulated seconds of the short walk after each change; the walk must cover at least
+#: WALK_MIN [m] (feet mid-point) or reach its target 0.3 m ahead.
+WALK_SECONDS = 3.0
+WALK_MIN = 0.01
+
+
+def _params(base: GaitParams, values: dict[str, float]) -> GaitParams:
+    changes = {GAIT_SLIDERS[k][0]: v * GAIT_SLIDERS[k][4] for k, v in values.items()}
+    return replace(base, **changes)
+
+
+def _short_walk(s: Session) -> None:
+    """A 0.3 m walk ahead (and 0.1 m left, 17° turn) from where the robot stands."""
+    x, y, yaw = (float(v) for v in s.pose)
+    c, sn = math.cos(yaw), math.sin(yaw)
+    n_events = len(s.all_events)
+    walked = s.metrics.distance_walked
+    s.submit(C.SetTarget(x + 0.3 * c - 0.1 * sn, y + 0.3 * sn + 0.1 * c, yaw + 0.3))
+    s.playing = True
+    for _ in range(round(WALK_SECONDS / s.params.sample_time)):
+        s.tick()
+        if s.finished:
+            break
+    s.playing = False
+    bad = [e for e in s.all_events[n_events:] if e.kind in ("error", "no_path", "fell")]
+    assert not bad, (s.params, bad)
+    assert s.finished or s.metrics.distance_walked - walked >= WALK_MIN, s.params
+
+
+def _change(s: Session, params: GaitParams) -> bool:
+    """Submit the change; True if applied, False if refused (then the previous gait holds)."""
+    while not s.engine.is_standing:  # finish the last walk: the change applies at once
+        s.playing = True
+        s.tick()
+    before = s.params
+    n_events = len(s.all_events)
+    s.submit(C.SetGait(params))
+    s.tick()
+    if s.params == params:
+        return True
+    assert s.params == before
+    errors = [e.message for e in s.all_events[n_events:] if e.kind == "error"]
+    assert len(errors) == 1 and errors[0].startswith("gait change refused"), errors
+    assert gait_refusal(params) in errors[0]
+    return False
+
+
+def _grid() -> list[dict[str, float]]:
+    cases = []
+    for label, (_name, lo, hi, _step, _scale) in GAIT_SLIDERS.items():
+        cases += [{label: v} for v in np.linspace(lo, hi, 5)]
+    rng = random.Random(15)
+    for _ in range(50):
+        cases.append({k: rng.uniform(lo, hi) for k, (_n, lo, hi, _s, _c) in GAIT_SLIDERS.items()})
+    return cases
+
+
+@pytest.fixture(scope="module")
+def session():
+    s = Session(load_scenario("paper_fig3_forward").with_mode("kinematic"), planning="sync")
+    yield s
+    s.stop()
+
+
+def test_every_slider_sweep_walks_or_is_refused_and_never_needs_reset(session):
+    s = session
+    base = s.params
+    outcomes = {"applied": 0, "refused": 0}
+    for values in _grid():
+        params = _params(base, values)
+        applied = _change(s, params)
+        outcomes["applied" if applied else "refused"] += 1
+        _short_walk(s)  # the new gait, or the previous one after a refusal
+        assert _change(s, base)  # back to the scenario's gait (it passes the dry run)
+    # both branches are exercised: the sweep is not all-pass or all-refuse
+    assert outcomes["applied"] >= 10 and outcomes["refused"] >= 5, outcomes
+
+
+def test_the_reported_gait_is_refused_with_the_leg_reason():
+    base = load_scenario("cross_field").gait
+    reason = gait_refusal(replace(base, step_time=0.4, max_step_x=0.12))
+    assert reason is not None and reason.startswith("UnreachablePose"), reason
+    assert gait_refusal(base) is None
