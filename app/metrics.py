@@ -145,6 +145,11 @@ class MetricsRecorder:
         else:
             mt.plan_length_ratio = stats.ratio
 
+    def reference(self, stats: PlanStats) -> None:
+        """The last plan's statistics completed with the exact shortest route (async planning)."""
+        if not stats.failure:
+            self.metrics.plan_length_ratio = stats.ratio
+
     def history_array(self) -> np.ndarray:
         return np.array(self.history, dtype=float).reshape(-1, 9)
 

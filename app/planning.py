@@ -36,7 +36,7 @@ import signal
 import time
 from collections import deque
 from concurrent.futures import Future, ProcessPoolExecutor
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from enum import StrEnum
 
 from app.errors import InvalidArgument
@@ -115,9 +115,14 @@ class PlanStats:
 
 @dataclass(frozen=True)
 class PlanResult:
+    """A job's paths and statistics; ``started``/``finished`` are ``time.monotonic()`` in the
+    process that ran it (system-wide on Linux: comparable with the session's clock)."""
+
     job: PlanJob
     paths: tuple[Path, ...]
     stats: PlanStats
+    started: float = math.nan
+    finished: float = math.nan
 
     @property
     def key(self) -> tuple[int, int]:
@@ -125,7 +130,7 @@ class PlanResult:
 
     @property
     def cancelled(self) -> bool:
-        return any(p.status is PathStatus.CANCELLED for p in self.paths)
+        return not self.paths or any(p.status is PathStatus.CANCELLED for p in self.paths)
 
     @property
     def exact(self) -> bool:
@@ -169,16 +174,22 @@ def _warm_up() -> int:
     return 0
 
 
-def run_job(job: PlanJob) -> PlanResult:
+def run_job(job: PlanJob, reference: bool = True) -> PlanResult:
     """Plan every leg of the tour (stopping after the first leg without an exact path), then the
-    statistics. Runs in the worker (async) or inline (sync)."""
+    statistics. Runs in the worker (async) or inline (sync). Without ``reference`` the exact
+    shortest route is left out of a successful plan's statistics (nan): it can cost 100+ ms on a
+    22-robot field, and the async client computes it after handing the plan back
+    (``reference_stats``); a failed plan always gets it (infeasible or timeout)."""
     newest = _NEWEST
+    started = time.monotonic()
 
     def superseded() -> bool:
         return newest is not None and newest.value > job.number
 
     field = Field.by_kind(job.field_kind)
     s = job.settings
+    if superseded():  # queued behind the running job (the pool pre-fetches one): skip it all
+        return PlanResult(job, (), _stats(job, field, [], True), started, time.monotonic())
     paths: list[Path] = []
     here = job.start
     for i, goal in enumerate(job.goals):
@@ -199,7 +210,19 @@ def run_job(job: PlanJob) -> PlanResult:
         if path.status is not PathStatus.EXACT:
             break
         here = goal
-    return PlanResult(job, tuple(paths), _stats(job, field, paths, superseded()))
+    skip = superseded() or (not reference and all(p.status is PathStatus.EXACT for p in paths))
+    stats = _stats(job, field, paths, skip)
+    return PlanResult(job, tuple(paths), stats, started, time.monotonic())
+
+
+def reference_stats(res: PlanResult) -> PlanResult:
+    """``res`` with the exact shortest route in its statistics (worker side; skipped when a newer
+    request exists, the statistics then stay nan)."""
+    newest = _NEWEST
+    if newest is not None and newest.value > res.job.number:
+        return res
+    field = Field.by_kind(res.job.field_kind)
+    return replace(res, stats=_stats(res.job, field, list(res.paths), False))
 
 
 def _stats(job: PlanJob, field: Field, paths: list[Path], superseded: bool) -> PlanStats:
@@ -208,7 +231,7 @@ def _stats(job: PlanJob, field: Field, paths: list[Path], superseded: bool) -> P
     failure, shortest = "", 0.0
     here = job.start
     for path, goal in zip(paths, job.goals, strict=False):
-        if superseded:  # a newer job waits: do not spend the worker's time on the reference
+        if superseded:  # a newer job waits (or no reference wanted): save the worker's time
             shortest = math.nan
             failure = failure or failure_reason(path, "", math.nan)
             break
@@ -240,6 +263,7 @@ class PlannerClient:
         self._newest = self._ctx.Value("q", 0, lock=False)
         self._executor: ProcessPoolExecutor | None = None
         self._futures: list[Future] = []
+        self._reference: Future | None = None
         self._done: list[PlanResult] = []
         self._errors: list[PlannerError] = []
         self._number = 0
@@ -282,6 +306,7 @@ class PlannerClient:
             f.cancel()
         self._futures.clear()
         self._done.clear()
+        self._reference = None
 
     def submit(self, **job) -> int:  # noqa: ANN003 - PlanJob's fields but number and stage
         """Request a plan (``PlanJob`` fields except ``number``/``stage``); returns its number.
@@ -304,7 +329,7 @@ class PlannerClient:
         if final.settings.name in OPTIMIZING:
             stages.insert(0, PlanJob(number=number, stage=PlanStage.FIRST, **job))
         self._futures = [f for f in self._futures if not f.done() or not f.cancelled()]
-        self._futures += [self._executor.submit(run_job, j) for j in stages]
+        self._futures += [self._executor.submit(run_job, j, False) for j in stages]
         return number
 
     def poll(self) -> tuple[list[PlanResult], list[PlannerError]]:
@@ -331,4 +356,24 @@ class PlannerClient:
             self._drawn = res.key
             self.accepted.append((res.job.number, res.job.stage.value, time.monotonic()))
             out.append(res)
+            final = res.job.stage is PlanStage.FINAL and res.exact
+            if self._executor is not None and final and math.isnan(res.stats.shortest):
+                self._reference = self._executor.submit(reference_stats, res)
         return out, errors
+
+    def reference_update(self) -> PlanStats | None:
+        """The statistics of the newest drawn plan completed with the exact shortest route, once
+        the worker has computed it (async only; None until then or if superseded)."""
+        f = self._reference
+        if f is None or not f.done():
+            return None
+        self._reference = None
+        if f.cancelled():
+            return None
+        try:
+            res = f.result()
+        except PlannerError:
+            return None
+        if res.key != self._drawn or math.isnan(res.stats.shortest):
+            return None
+        return res.stats

@@ -532,6 +532,10 @@ class Session:
             self._event("error", f"planning failed: {e}")
         for res in results:
             self._accept_plan(res)
+        update = self._planning.reference_update()
+        if update is not None:
+            self.plan_stats = update
+            self.recorder.reference(update)
 
     def _accept_plan(self, res: PlanResult) -> None:
         """A result the planner client lets through (newer than the drawn one, app/planning.py)."""

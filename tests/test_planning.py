@@ -1,0 +1,153 @@
+"""The planner client (issue 15): statistics, failure reasons in words, latest-wins cancellation
+of a running solve, and the order in which plans may be drawn. Real OMPL, real worker process."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from app import commands as C
+from app.planning import PlannerClient, PlanStage, failure_reason
+from app.scenario import PlannerSettings, load_scenario, parse_scenario
+from app.session import Session, to_planner_obstacle
+from planner import Box, Field, PathStatus, plan_path
+from planner.reference import shortest_path
+from tests.test_hardening_runner import WALLED
+
+FIELD = Field.by_kind("robocup3d")
+#: a 6 m wall between start and goal: a route exists around either end
+WALL = (Box(0.0, 0.0, 0.2, 6.0, 0.0),)
+
+
+def _job(**kw) -> dict:
+    base = dict(
+        field_kind="robocup3d",
+        obstacles=(),
+        start=(-3.0, 0.0, 0.0),
+        goals=((3.0, 0.0, 0.0),),
+        settings=PlannerSettings(name="RRTConnect", time_limit=0.2),
+        seed=5,
+    )
+    return base | kw
+
+
+def _one(client: PlannerClient, **kw):
+    client.submit(**_job(**kw))
+    results, errors = client.poll()
+    assert not errors and len(results) == 1
+    return results[0]
+
+
+def test_statistics_of_a_plan_compare_it_with_the_exact_shortest_route():
+    client = PlannerClient("sync")
+    res = _one(client, obstacles=WALL)
+    st = res.stats
+    ref = shortest_path(FIELD, WALL, (-3.0, 0.0), (3.0, 0.0), 0.2, 0.05)
+    assert st.failure == "" and res.exact
+    assert st.shortest == ref.length  # the same reference, same inflation
+    # never shorter than the exact shortest (2 µm: the reference's arc tolerance), and tightened
+    # paths of 4 runs are within a few per cent of it on one wall
+    assert st.length >= ref.length - 2e-6
+    assert st.ratio < 1.05, st
+    assert st.states > 0 and 0.0 < st.first_solution_time <= st.planning_time
+    assert client.accepted[-1][:2] == (1, "final")
+
+
+def test_failures_say_why_in_words():
+    client = PlannerClient("sync")
+    st = _one(client, obstacles=WALL, goals=((0.0, 0.0, 0.0),)).stats
+    assert st.failure.startswith("invalid goal:") and "inside an obstacle" in st.failure
+    st = _one(client, start=(-20.0, 0.0, 0.0)).stats
+    assert st.failure.startswith("invalid start:") and "off the field" in st.failure
+    walled = parse_scenario(WALLED, "walled.toml")
+    obstacles = tuple(to_planner_obstacle(o) for o in walled.obstacles)
+    st = _one(client, obstacles=obstacles, start=(0.0, 0.0, 0.0), goals=((4.0, 0.0, 0.0),)).stats
+    assert st.failure.startswith("infeasible:"), st
+    # a route exists, but one planner iteration cannot grow around a 6 m wall: a timeout
+    path = plan_path(FIELD, WALL, (-3.0, 0.0), (3.0, 0.0), max_iterations=1, seed=3)
+    assert path.status in (PathStatus.NO_PATH, PathStatus.APPROXIMATE)
+    ref = shortest_path(FIELD, WALL, (-3.0, 0.0), (3.0, 0.0), 0.2, 0.05)
+    reason = failure_reason(path, ref.status, ref.length)
+    assert reason.startswith("timeout:") and f"{ref.length:.2f} m route exists" in reason
+
+
+def test_a_cancel_ends_a_running_solve_at_its_next_termination_check():
+    calls = [0]
+
+    def cancel() -> bool:
+        calls[0] += 1
+        return calls[0] > 50  # well inside the first run of a 30 s budget
+
+    path = plan_path(
+        FIELD, WALL, (-3.0, 0.0), (3.0, 0.0), planner="RRT*", time_limit=30.0, cancel=cancel
+    )
+    assert path.status is PathStatus.CANCELLED and len(path.waypoints) == 0
+    # the solve stopped where cancel turned true: a few checks after it (the current run's
+    # phase end and the between-runs check), not a whole 30 s budget of iterations
+    assert calls[0] <= 55, calls
+    assert path.iterations <= 52
+
+
+def test_a_superseded_running_plan_is_stopped_and_never_drawn():
+    client = PlannerClient("async")
+    try:
+        client.start()
+        slow = PlannerSettings(name="RRT*", time_limit=30.0)
+        client.submit(**_job(obstacles=WALL, settings=slow))
+        # wait for the first stage (a first solution) so that the final stage is surely running
+        deadline = time.monotonic() + 60.0
+        drawn = []
+        while not drawn and time.monotonic() < deadline:
+            drawn, _ = client.poll()
+            time.sleep(0.01)
+        assert [r.job.stage for r in drawn] == [PlanStage.FIRST]
+        client.submit(**_job(obstacles=WALL, goals=((3.0, 2.0, 0.0),)))
+        results = []
+        while client.busy and time.monotonic() < deadline:
+            got, errors = client.poll()
+            assert not errors
+            results += got
+            time.sleep(0.01)
+        assert not client.busy  # the 30 s solve did not hold the worker: it was stopped
+        assert [(r.job.number, r.job.stage) for r in results] == [(2, PlanStage.FINAL)]
+        np.testing.assert_allclose(results[0].paths[0].waypoints[-1][:2], (3.0, 2.0))
+    finally:
+        client.shutdown()
+
+
+def test_during_a_drag_no_plan_older_than_the_drawn_one_replaces_it():
+    sc = load_scenario("cross_field").with_mode("kinematic")
+    s = Session(sc, planning="async")
+    try:
+        deadline = time.monotonic() + 60.0
+        while s.plan_path is None and time.monotonic() < deadline:  # the worker is up
+            s.tick()
+            time.sleep(0.005)
+        s.submit(C.SetPlanner(name="RRT*", time_limit=0.3))
+        g = sc.goals[0]
+        targets = [(g.x - 0.05 * k, g.y + 0.04 * k, 0.0) for k in range(20)]
+        for x, y, yaw in targets:  # a 1 s drag at 20 Hz: one re-target per 50 ms
+            s.submit(C.SetTarget(x, y, yaw))
+            t_next = time.monotonic() + 0.05
+            while time.monotonic() < t_next:
+                s.tick()
+                time.sleep(0.005)
+        deadline = time.monotonic() + 60.0
+        while s._planning.busy and time.monotonic() < deadline:
+            s.tick()
+            time.sleep(0.005)
+        keys = [(n, stage == "final") for n, stage, _t in s._planning.accepted]
+        assert keys == sorted(set(keys)), keys  # strictly increasing (number, stage)
+        newest = s._planning.newest
+        assert keys[-1] == (newest, True)  # the released target's full plan is the last drawn
+        np.testing.assert_allclose(s.plan_path.waypoints[-1][:2], targets[-1][:2], atol=1e-9)
+        # the exact shortest route follows the plan from the worker; then the statistics hold it
+        while not math.isfinite(s.snapshot().plan_shortest) and time.monotonic() < deadline:
+            s.tick()
+            time.sleep(0.005)
+        tel = s.snapshot()
+        assert tel.plan_stage == "final" and tel.plan_length >= tel.plan_shortest - 2e-6
+    finally:
+        s.stop()
