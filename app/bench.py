@@ -1,4 +1,4 @@
-"""``playground bench [gait planner physics ui session soak | all]``: the speed and quality benches.
+"""``playground bench [gait planner physics ui session soak drag | all]``: the benches.
 
 Benchmarks are not tests (STYLE.md): they print tables and write figures; nothing here asserts.
 Each part lives next to the code it measures; this module only dispatches.
@@ -9,7 +9,7 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-PARTS = ("gait", "planner", "physics", "session", "ui", "soak")
+PARTS = ("gait", "planner", "physics", "session", "ui", "soak", "drag")
 
 
 def _rss_mb() -> float:
@@ -102,6 +102,10 @@ def run_bench(parts: list[str], out: Path, sweep: bool = False) -> int:
             bench_session(out)
         elif part == "soak":
             bench_soak()
+        elif part == "drag":
+            from app.drag_bench import bench_drag
+
+            bench_drag()
         elif part == "ui":
             from app.ui.bench import run_bench as ui_bench
 

@@ -98,9 +98,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     r.set_defaults(func=_run)
 
-    b = sub.add_parser("bench", help="benchmarks: gait, planner, physics, ui, session, soak")
+    b = sub.add_parser("bench", help="benchmarks: gait, planner, physics, ui, session, soak, drag")
     b.add_argument(
-        "parts", nargs="*", default=["all"], help="any of gait planner physics ui session soak all"
+        "parts",
+        nargs="*",
+        default=["all"],
+        help="any of gait planner physics ui session soak drag all",
     )
     b.add_argument("--out", default="out/bench", help="directory for figures")
     b.add_argument("--sweep", action="store_true", help="physics: rerun the gait-speed sweep")

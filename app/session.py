@@ -31,49 +31,31 @@ import threading
 import time
 from collections import deque
 from collections.abc import Callable
-from dataclasses import replace
 
 import numpy as np
 
 from app import commands as C
-from app.errors import InvalidCommand, InvalidScenario
 from app.follower import (
     Plan,
-    as_pose,
-    expected_poses,
-    finished_count,
-    inverse,
-    issue_chain,
-    measured_map,
-    plan_drift,
-    predicted_start,
-    times,
+    PlanFollowing,
+    to_planner_obstacle,
 )
-from app.gaitcheck import gait_refusal
 from app.metrics import Metrics, MetricsRecorder
-from app.planning import IMPROVEMENT_MIN, PlannerClient, PlanResult, PlanStage, PlanStats
+from app.planning import PlannerClient, PlanStats
 from app.scenario import (
-    FIELD_HALF_SIZE,
     ObstacleSpec,
     Scenario,
     load_scenario,
 )
+from app.session_commands import SessionCommands
 from app.telemetry import Event, ObstacleView, Telemetry
 from planner import (
-    PLANNERS,
-    Box,
-    Disc,
     Field,
     Path,
-    PathStatus,
     PlannerError,
-    decompose,
-    estimate_time,
 )
-from planner.limits import OBSTACLE_LIMITS, PLAN_LIMITS
 from planner.reference import shortest_path_length
-from sim.gait import GaitError, GaitParams, Stop, WalkEngine
-from sim.gait.frames import Pose, wrap_angle
+from sim.gait import GaitParams, WalkEngine
 from sim.gait.types import Footstep, GaitSample
 from sim.physics.world import World, standing_sample
 from sim.robot.errors import RobotError
@@ -82,27 +64,13 @@ MAX_EVENTS = 200
 #: Events kept for the runner's log (a long interactive session stays flat in memory).
 MAX_ALL_EVENTS = 20_000
 MAX_EXECUTED_FOOTSTEPS = 600
-#: Goal-tolerance corrections per goal before giving up.
-MAX_CORRECTIONS = 3
-#: Drift after a request beyond which the rest of the path is re-decomposed from the measured
-#: pose [m, rad] (below ``replan_drift``; a full replan happens beyond that).
-REDECOMPOSE_DRIFT = 0.005
-REDECOMPOSE_YAW = math.radians(1.0)
-#: Long requests are checked for drift at a foot landing at least this often [s] as well.
-DRIFT_CHECK_PERIOD = 1.0
-
-
-def to_planner_obstacle(o: ObstacleSpec) -> Disc | Box:
-    if o.kind == "disc":
-        return Disc(o.x, o.y, o.radius, is_ball=o.is_ball)
-    return Box(o.x, o.y, o.size_x, o.size_y, o.yaw)
 
 
 def obstacle_view(o: ObstacleSpec) -> ObstacleView:
     return ObstacleView(o.kind, o.x, o.y, o.radius, o.size_x, o.size_y, o.yaw, o.is_ball)
 
 
-class Session:
+class Session(SessionCommands, PlanFollowing):
     """A playground session; see the module docstring. Thread-safe ``submit``/``snapshot``."""
 
     def __init__(self, scenario: Scenario, mode: str | None = None, planning: str = "async"):
@@ -261,6 +229,21 @@ class Session:
         return self.metrics
 
     @property
+    def planner_client(self) -> PlannerClient:
+        """The planner client (app/planning.py): its ``accepted`` log, newest request number."""
+        return self._planning
+
+    @property
+    def lock(self) -> threading.RLock:
+        """Held while a tick runs: take it to read several fields consistently."""
+        return self._lock
+
+    def commands_applied(self) -> bool:
+        """Every submitted command has been taken off the queue (take ``lock`` to be sure the
+        last one has been applied)."""
+        return self._cmds.empty()
+
+    @property
     def all_events(self) -> list[Event]:
         return list(self._all_events)
 
@@ -297,107 +280,6 @@ class Session:
             elif delay < -0.5:
                 next_t = time.perf_counter()
 
-    # ------------------------------------------------------------------ commands
-
-    def _drain_commands(self) -> bool:
-        step = False
-        while True:
-            try:
-                cmd = self._cmds.get_nowait()
-            except queue.Empty:
-                return step
-            try:
-                step |= self._apply(cmd)
-            except (InvalidCommand, GaitError, PlannerError) as e:
-                self._event("error", str(e))
-
-    def _check_point(self, x: float, y: float, what: str) -> None:
-        if not (math.isfinite(x) and math.isfinite(y)):
-            raise InvalidCommand(f"{what} is not a finite number")
-        hx, hy = FIELD_HALF_SIZE[self.scenario.field_kind]
-        if abs(x) > hx or abs(y) > hy:
-            raise InvalidCommand(f"{what} ({x:.2f}, {y:.2f}) is off the field")
-
-    def _apply(self, cmd: C.Command) -> bool:
-        """Apply one command; returns True for a single step. Raises InvalidCommand on bad input."""
-        if isinstance(cmd, C.SetTarget):
-            self._check_point(cmd.x, cmd.y, "target")
-            if not math.isfinite(cmd.yaw):
-                raise InvalidCommand("target heading is not a finite number")
-            self._retarget(np.array([cmd.x, cmd.y, wrap_angle(cmd.yaw)]))
-        elif isinstance(cmd, C.MoveObstacle):
-            o = self._obstacle(cmd.index)
-            self._check_point(cmd.x, cmd.y, "obstacle")
-            self.obstacles[cmd.index] = replace(o, x=float(cmd.x), y=float(cmd.y))
-            self._obstacles_changed()
-        elif isinstance(cmd, C.AddObstacle):
-            self._check_point(cmd.x, cmd.y, "obstacle")
-            try:
-                OBSTACLE_LIMITS["radius"].check("obstacle radius", cmd.radius, PlannerError)
-            except PlannerError as e:
-                raise InvalidCommand(str(e)) from e
-            self.obstacles.append(ObstacleSpec("disc", float(cmd.x), float(cmd.y), cmd.radius))
-            self._obstacles_changed()
-        elif isinstance(cmd, C.RemoveObstacle):
-            self._obstacle(cmd.index)
-            del self.obstacles[cmd.index]
-            self._obstacles_changed()
-        elif isinstance(cmd, C.SetGait):
-            self._set_gait(cmd.params)
-        elif isinstance(cmd, C.SetPlanner):
-            self._set_planner(cmd)
-        elif isinstance(cmd, C.ReplanNow):
-            self._request_plan("replanned")
-        elif isinstance(cmd, C.Play):
-            self.playing = True
-        elif isinstance(cmd, C.Pause):
-            self.playing = False
-        elif isinstance(cmd, C.StepOnce):
-            return True
-        elif isinstance(cmd, C.Reset):  # the scenario's start, in the current mode
-            self._reload(self.origin, self.mode, keep_playing=False)
-        elif isinstance(cmd, C.SetSpeed):
-            lo, hi = C.SPEED_RANGE
-            if not (math.isfinite(cmd.factor) and lo <= cmd.factor <= hi):
-                raise InvalidCommand(f"speed factor must be within {lo}..{hi}, got {cmd.factor}")
-            self.speed_factor = float(cmd.factor)
-        elif isinstance(cmd, C.SetMode):
-            if cmd.mode not in ("kinematic", "physics"):
-                raise InvalidCommand(f"mode must be 'kinematic' or 'physics', got {cmd.mode!r}")
-            if cmd.mode != self.mode:
-                self._switch_mode(cmd.mode)
-        elif isinstance(cmd, C.LoadScenario):
-            try:
-                sc = load_scenario(cmd.name)
-            except InvalidScenario as e:
-                raise InvalidCommand(str(e)) from None
-            self._reload(sc, sc.mode, keep_playing=False)
-        else:
-            raise InvalidCommand(f"unknown command {cmd!r}")
-        return False
-
-    def _reload(
-        self, scenario: Scenario, mode: str, keep_playing: bool, origin: Scenario | None = None
-    ) -> None:
-        playing = self.playing and keep_playing
-        old_world = self.world
-        self._load(scenario, mode, origin)
-        close = getattr(old_world, "close", None)
-        if close is not None:
-            close()
-        self.playing = playing
-
-    def _switch_mode(self, mode: str) -> None:
-        """Restart in ``mode`` standing where the robot is, keeping target, obstacles, settings."""
-        x, y, yaw = (float(v) for v in self.pose)
-        keep = (self.target.copy(), list(self.obstacles), self.planner_settings, self.auto_replan)
-        start = replace(self.scenario.start, x=x, y=y, yaw=yaw)
-        sc = replace(self.scenario, start=start, obstacles=tuple(keep[1]), events=())
-        self._reload(sc, mode, keep_playing=self.playing, origin=self.origin)
-        self.target, self.obstacles, self.planner_settings, self.auto_replan = keep
-        self._event("info", f"switched to {mode} mode")
-        self._request_plan("replanned")
-
     @property
     def idle(self) -> bool:
         """Nothing left to do: standing, no plan, none on its way, no command or timed event."""
@@ -408,247 +290,6 @@ class Session:
             and not self._timed
             and self.engine.is_standing
         )
-
-    def _obstacle(self, index: int) -> ObstacleSpec:
-        if isinstance(index, bool) or not isinstance(index, int):
-            raise InvalidCommand(f"obstacle index must be an integer, got {index!r}")
-        if not 0 <= index < len(self.obstacles):
-            raise InvalidCommand(f"there is no obstacle number {index}")
-        return self.obstacles[index]
-
-    def _set_gait(self, params: GaitParams) -> None:
-        """Refuse a gait the legs cannot walk (app/gaitcheck.py dry run) before anything changes;
-        otherwise apply it now (standing: the plan is re-derived, so its estimate and footprints
-        follow) or at the next walk start. A gait that still fails in a walk is reverted."""
-        if not isinstance(params, GaitParams):
-            raise InvalidCommand("gait parameters must be a GaitParams")
-        if params == self.params and self._pending_params is None:
-            return
-        reason = gait_refusal(params)
-        if reason is not None:
-            self.metrics.gait_refusals += 1
-            raise InvalidCommand(f"gait change refused, the previous gait stays: {reason}")
-        if self.engine.is_standing:
-            self._gait_fallback = self.params
-            self.params = params
-            self._pending_params = None
-            self._new_engine(self.pose)
-            self.notice = "gait change applied (robot standing)"
-            self._rederive_plan()
-        else:
-            self._pending_params = params
-            self.notice = "gait change takes effect at the next walk start"
-
-    def _rederive_plan(self) -> None:
-        """The standing robot's plan, decomposed again for the gait in force (no OMPL call)."""
-        plan = self._plan
-        if plan is None:
-            return
-        legs = list(plan.paths)
-        start, ref = self._start_prediction()
-        wp = np.array(legs[0].waypoints, dtype=float)
-        wp[0] = start
-        legs[0] = replace(legs[0], waypoints=wp)
-        self._install_plan(plan.number, legs, start, ref)
-        if self._plan is not None and self._plan.requests:
-            self._issue_plan(ref)
-
-    def _revert_gait(self) -> bool:
-        """After a walk failure: back to the gait before the last change, if there was one."""
-        if self._gait_fallback is None:
-            return False
-        self.params, self._gait_fallback, self._pending_params = self._gait_fallback, None, None
-        self.notice = "gait change reverted: the legs could not follow it"
-        return True
-
-    def _set_planner(self, cmd: C.SetPlanner) -> None:
-        s = self.planner_settings
-        if cmd.name is not None:
-            if cmd.name not in PLANNERS:
-                raise InvalidCommand(f"unknown planner {cmd.name!r}")
-            s = replace(s, name=cmd.name)
-        # the planner owns the ranges (planner.limits); its error becomes the command's
-        try:
-            if cmd.time_limit is not None:
-                t = PLAN_LIMITS["time_limit"].check("time_limit", cmd.time_limit, PlannerError)
-                s = replace(s, time_limit=t)
-            if cmd.clearance is not None:
-                c = PLAN_LIMITS["clearance"].check("clearance", cmd.clearance, PlannerError)
-                s = replace(s, clearance=c)
-        except PlannerError as e:
-            raise InvalidCommand(f"planner {e}") from e
-        if cmd.auto_replan is not None:
-            self.auto_replan = bool(cmd.auto_replan)
-        self.planner_settings = s
-
-    def _retarget(self, target: np.ndarray) -> None:
-        previous = self.target
-        self.target = target
-        self._corrections = 0
-        self.finished = False
-        if self.auto_replan:
-            self._request_plan("replanned", previous_target=previous)
-
-    def _obstacles_changed(self) -> None:
-        if self.auto_replan:
-            self._request_plan("replanned")
-
-    # ------------------------------------------------------------------ planning
-
-    def _tour(self) -> list[tuple]:
-        """The goals still to visit: the target, then the scenario's later goals."""
-        later = [(g.x, g.y, g.yaw) for g in self.goals[self.goal_index + 1 :]]
-        return [tuple(float(v) for v in self.target), *later]
-
-    def _start_prediction(self) -> tuple[Pose, Pose]:
-        """(field, engine) pose a plan made now starts from: where its chain takes effect."""
-        if self.engine.is_standing:
-            here = as_pose(self.pose)
-            return here, as_pose(self.engine.pose)
-        return predicted_start(self.engine, self.measurement.feet)
-
-    def _request_plan(self, kind: str, previous_target: np.ndarray | None = None) -> None:
-        """Plan from the pose at which the new plan will take effect (the next primitive boundary,
-        predicted) through the remaining goals. ``previous_target`` is restored if the planner
-        finds the new goal invalid (inside an obstacle): a bad target changes nothing. Sync
-        planning accepts the plan before returning; async planning supersedes every older job."""
-        self._plan_count += 1
-        self._planning.submit(
-            field_kind=self.scenario.field_kind,
-            obstacles=tuple(to_planner_obstacle(o) for o in self.obstacles),
-            start=tuple(float(v) for v in self._start_prediction()[0]),
-            goals=tuple(self._tour()),
-            settings=self.planner_settings,
-            seed=(self.planner_settings.seed + self._plan_count) % (2**32 - 2) + 1,
-            kind=kind,
-            previous_target=None if previous_target is None else tuple(previous_target),
-        )
-        if self._planning.mode == "sync":
-            self._poll_plan()
-
-    def _poll_plan(self) -> None:
-        results, errors = self._planning.poll()
-        for e in errors:
-            self._event("error", f"planning failed: {e}")
-        for res in results:
-            self._accept_plan(res)
-        update = self._planning.reference_update()
-        if update is not None:
-            self.plan_stats = update
-            self.recorder.reference(update)
-
-    def _accept_plan(self, res: PlanResult) -> None:
-        """A result the planner client lets through (newer than the drawn one, app/planning.py)."""
-        self.plan_stats = res.stats
-        self.recorder.plan(res.stats)
-        number, paths, kind = res.job.number, list(res.paths), res.job.kind
-        first = paths[0]
-        if first.status == PathStatus.INVALID_GOAL and res.job.previous_target is not None:
-            self.target = np.array(res.job.previous_target, dtype=float)
-            self._event("error", f"{res.stats.failure}: target not changed")
-            return
-        if first.status is not PathStatus.EXACT:  # an approximate path does not reach the goal
-            self.metrics.no_path = True
-            # an approximate path's message says how far short it ends; the reason is in stats
-            approx = first.status is PathStatus.APPROXIMATE
-            self._event("no_path", first.message if approx else res.stats.failure or first.message)
-            if not self.engine.is_standing:
-                self.engine.request(Stop())
-            self._plan = None
-            return
-        self.metrics.no_path = False
-        legs = [p for p in paths if p.status is PathStatus.EXACT]
-        length = float(sum(p.length for p in legs))
-        improves = length < self._drawn_length - IMPROVEMENT_MIN
-        if res.job.stage is PlanStage.FINAL and self._counted_number == number and not improves:
-            return  # the full budget found nothing shorter than the first solution: keep walking
-        if len(legs) < len(paths):
-            self._event("error", f"goal {self.goal_index + len(legs) + 1}: {res.stats.failure}")
-        # the robot moved while the plan was computed: start where the chain takes effect now
-        start, ref = self._start_prediction()
-        wp = np.array(legs[0].waypoints, dtype=float)
-        wp[0] = start
-        legs[0] = replace(legs[0], waypoints=wp)
-        self._install_plan(number, legs, start, ref)
-        self._drawn_length = length
-        if kind == "replanned" and self._counted_number != number:
-            self.metrics.replans += 1
-        self._counted_number = number
-        if self.metrics.path_length == 0.0:
-            self.metrics.path_length = length
-        plan = self._plan
-        assert plan is not None
-        self._event(
-            kind,
-            f"{legs[0].planner} {res.job.stage.value} {legs[0].status.value}: "
-            f"{plan.path.length:.2f} m, {len(plan.requests)} requests, "
-            f"~{plan.estimated_time:.1f} s walking",
-        )
-        if plan.requests:
-            self._issue_plan(ref)
-        else:
-            self._check_goal()
-
-    def _install_plan(self, number: int, legs: list[Path], start: Pose, ref: Pose) -> None:
-        """Decompose every leg (from the previous goal's pose) into one chain of requests."""
-        requests: list = []
-        leg_ends: list[int] = []
-        yaw = start[2]
-        for path in legs:
-            requests += decompose(path, self.params, start_yaw=yaw)
-            leg_ends.append(len(requests) - 1)
-            yaw = float(path.waypoints[-1, 2])
-        goal_indices = list(range(self.goal_index, self.goal_index + len(legs)))
-        self._plan = Plan(
-            number,
-            legs,
-            requests,
-            np.array(start, dtype=float),
-            expected_poses(requests, start),
-            leg_ends,
-            goal_indices,
-            map=times(start, inverse(ref)),
-            estimated_time=estimate_time(requests, self.params),
-        )
-
-    def _issue_plan(self, ref: Pose | None) -> None:
-        """Hand the plan's requests to the engine as one chain (app/follower.py)."""
-        plan = self._plan
-        assert plan is not None
-        walking = not self.engine.is_standing
-        if not walking:
-            if self._pending_params is not None:
-                self._gait_fallback = self.params
-                self.params, self._pending_params = self._pending_params, None
-                self.notice = "gait change applied at this walk start"
-                # decomposed again for the new gait: its steps, footprints and estimate
-                start = as_pose(plan.start_pose)
-                self._install_plan(plan.number, list(plan.paths), start, start)
-                plan = self._plan
-                assert plan is not None
-            self._new_engine(self.pose)
-            ref = None
-            plan.map = times(as_pose(self.pose), inverse(as_pose(self.engine.pose)))
-        try:
-            plan.ids = issue_chain(self.engine, plan.requests, ref)
-        except GaitError as e:  # InfeasibleStep and bad values: a message, never a crash
-            self._event("error", f"cannot walk {plan.requests[0]!r}: {e}")
-            self._plan = None
-            return
-        plan.index = 0
-        self.recorder.issued(plan.ids[0], self.t, while_walking=walking)
-
-    def _issue(self, req) -> None:
-        """Walk one request now, outside any plan (manual moves, tests)."""
-        try:
-            if self.engine.is_standing:
-                self._new_engine(self.pose)
-            rid = self.engine.request(req)
-        except GaitError as e:  # InfeasibleStep and bad values: a message, never a crash
-            self._event("error", f"cannot walk {req!r}: {e}")
-            self.recorder.issued(None, self.t, while_walking=False)
-            return
-        self.recorder.issued(rid, self.t, while_walking=False)
 
     # ------------------------------------------------------------------ stepping
 
@@ -692,165 +333,6 @@ class Session:
             return float(rec.t_ended) + self._engine_t0 if rec.status == "failed" else None
         return float(rec.t_motion) + self._engine_t0
 
-    def _request_logic(self) -> None:
-        """Follow the chain: at each request boundary check the drift and the goals."""
-        plan = self._plan
-        if plan is None or not plan.ids:
-            return
-        done = finished_count(plan, self.engine)
-        seg = self.engine.segment
-        if (
-            done == plan.index
-            and seg is not None
-            and seg is not self._last_segment
-            and seg.swing is not None
-            and self.t - self._last_drift_check >= DRIFT_CHECK_PERIOD
-            and not self._planning.busy
-            and plan.index < len(plan.requests) - 1
-        ):
-            self._last_segment = seg
-            self._last_drift_check = self.t
-            if not self._drift_check(plan):
-                return
-        while plan.index < done and self._plan is plan:
-            k = plan.index
-            rec = self.engine.record(plan.ids[k])
-            self.metrics.requests_executed += 1
-            if rec.status == "failed":
-                self._event("error", f"walk request failed: {rec.message}")
-                self._plan = None
-                if self.engine.is_standing:
-                    self._request_plan("replanned")
-                return
-            plan.index = k + 1
-            if k == len(plan.requests) - 1:
-                plan.index = k
-                if self.engine.is_standing:
-                    self._check_goal()
-                return
-            if self._planning.busy:
-                continue  # a newer plan is on its way
-            if k in plan.leg_ends:
-                self._leg_reached(plan, k)
-            elif not self._drift_check(plan):
-                return
-
-    def _leg_reached(self, plan: Plan, k: int) -> None:
-        """The chain passes goal ``goal_indices[i]`` at the end of request k (leg i)."""
-        i = plan.leg_ends.index(k)
-        g = self.goals[plan.goal_indices[i]] if plan.goal_indices[i] < len(self.goals) else None
-        here = times(measured_map(self.engine, self.measurement.feet), as_pose(plan.expected[k]))
-        goal = self.target if g is None else np.array([g.x, g.y, g.yaw])
-        pos = math.hypot(here[0] - goal[0], here[1] - goal[1])
-        head = abs(math.degrees(wrap_angle(here[2] - goal[2])))
-        sc = self.scenario.success
-        if pos <= sc.position_tol and head <= sc.heading_tol_deg:
-            self.metrics.goals_reached += 1
-            self._event(
-                "reached", f"goal {self.goal_index + 1} passed: {pos * 1000:.0f} mm, {head:.1f} deg"
-            )
-            self.goal_index += 1
-            nxt = self.goals[self.goal_index]
-            self.target = np.array([nxt.x, nxt.y, nxt.yaw])
-        else:
-            self._event("info", f"{pos * 1000:.0f} mm / {head:.1f} deg from the goal: replanning")
-            self._request_plan("replanned")
-
-    def _drift_check(self, plan: Plan) -> bool:
-        """True to keep walking the chain; beyond the thresholds the rest is re-derived (small
-        drift, no OMPL call) or re-planned, both from the predicted start of the new chain."""
-        drift, dyaw = plan_drift(plan, self.engine, self.measurement.feet)
-        s = self.planner_settings
-        if drift > s.replan_drift or dyaw > math.radians(s.replan_heading_deg):
-            self._event(
-                "info", f"drifted {drift * 100:.1f} cm / {math.degrees(dyaw):.1f} deg: replanning"
-            )
-            self._request_plan("replanned")
-            return False
-        if drift > REDECOMPOSE_DRIFT or dyaw > REDECOMPOSE_YAW:
-            self._redecompose(plan)
-            return False
-        return True
-
-    def _redecompose(self, plan: Plan) -> None:
-        """Small drift: keep the paths, re-derive the remaining requests from the predicted start
-        of the new chain, folded into one chain (never a separate correction request).
-
-        The remaining waypoints of the current leg are those beyond the expected pose's arc
-        length along it; later legs are unchanged. No OMPL call.
-        """
-        leg = plan.leg_of(plan.index)
-        wp = np.asarray(plan.paths[leg].waypoints, dtype=float)
-        seg = np.diff(wp[:, :2], axis=0)
-        seg_len = np.hypot(seg[:, 0], seg[:, 1])
-        cum = np.r_[0.0, np.cumsum(seg_len)]
-        exp = plan.expected[max(plan.index - 1, 0)][:2]
-        # arc length of the expected pose: projection on the nearest segment
-        best, s_exp = math.inf, 0.0
-        for i, (d, ln) in enumerate(zip(seg, seg_len, strict=True)):
-            u = 0.0 if ln < 1e-12 else float(np.clip(np.dot(exp - wp[i, :2], d) / ln**2, 0, 1))
-            dist = float(np.hypot(*(wp[i, :2] + u * d - exp)))
-            if dist < best - 1e-12:
-                best, s_exp = dist, cum[i] + u * ln
-        remaining = wp[cum > s_exp + 1e-3]
-        if len(remaining) == 0:
-            remaining = wp[-1:]
-        start, ref = self._start_prediction()
-        new_wp = np.vstack([start, remaining])
-        length = float(np.sum(np.hypot(*np.diff(new_wp[:, :2], axis=0).T)))
-        legs = [replace(plan.paths[leg], waypoints=new_wp, length=length), *plan.paths[leg + 1 :]]
-        self.goal_index = plan.goal_indices[leg]
-        self._install_plan(plan.number, legs, start, ref)
-        if self._plan is not None and self._plan.requests:
-            self._issue_plan(ref)
-        else:
-            self._check_goal()
-
-    def _goal_errors(self) -> tuple[float, float]:
-        pos = float(np.hypot(*(self.pose[:2] - self.target[:2])))
-        head = abs(math.degrees(wrap_angle(self.pose[2] - self.target[2])))
-        return pos, head
-
-    def _final_errors(self) -> None:
-        pos, head = self._goal_errors()
-        self.metrics.final_position_error = pos
-        self.metrics.final_heading_error_deg = head
-
-    def _check_goal(self) -> None:
-        pos, head = self._goal_errors()
-        sc = self.scenario.success
-        self._plan = None
-        if pos <= sc.position_tol and head <= sc.heading_tol_deg:
-            self.metrics.goals_reached += 1
-            self._event(
-                "reached",
-                f"goal {self.goal_index + 1} reached: {pos * 1000:.0f} mm, {head:.1f} deg off",
-            )
-            self._corrections = 0
-            self._gait_fallback = None  # the gait in force walked to a goal
-            if self.goal_index + 1 < len(self.goals):
-                self.goal_index += 1
-                g = self.goals[self.goal_index]
-                self.target = np.array([g.x, g.y, g.yaw])
-                self._request_plan("planned")
-            else:
-                self.metrics.reached = True
-                self.metrics.time_to_reach = self.t
-                v = self.params.max_step_x / self.params.step_time
-                if self.t > 0.0 and math.isfinite(self.metrics.shortest_length):
-                    self.metrics.path_efficiency = self.metrics.shortest_length / (v * self.t)
-                self.finished = True
-                self._final_errors()
-            return
-        if self._corrections < MAX_CORRECTIONS:
-            self._corrections += 1
-            self._event("info", f"{pos * 1000:.0f} mm / {head:.1f} deg from the goal: correcting")
-            self._request_plan("replanned")
-        else:
-            self._event("error", f"goal missed by {pos * 1000:.0f} mm / {head:.1f} deg")
-            self.finished = True
-            self._final_errors()
-
     def _recover_standing(self) -> None:
         """Stand the robot where it is (a fresh engine and world pose) and replan from there."""
         pose = self.pose.copy()
@@ -870,20 +352,6 @@ class Session:
             self.finished = True
             self._final_errors()
         self._recover_standing()
-
-    def _timed_event(self, ev) -> None:
-        try:
-            if ev.action == "retarget":
-                self._apply(C.SetTarget(ev.x, ev.y, ev.yaw))
-            elif ev.action == "move_obstacle":
-                self._apply(C.MoveObstacle(ev.index, ev.x, ev.y))
-            elif ev.action == "remove_obstacle":
-                self._apply(C.RemoveObstacle(ev.index))
-            elif ev.action == "add_obstacle":
-                self._apply(C.AddObstacle(ev.x, ev.y, ev.radius))
-            self._event("info", f"scenario event at t={ev.t:.2f} s: {ev.action}")
-        except (InvalidCommand, GaitError, PlannerError) as e:
-            self._event("error", str(e))
 
     def _event(self, kind: str, message: str) -> None:
         ev = Event(self.t, kind, message)

@@ -135,12 +135,12 @@ def test_during_a_drag_no_plan_older_than_the_drawn_one_replaces_it():
                 s.tick()
                 time.sleep(0.005)
         deadline = time.monotonic() + 60.0
-        while s._planning.busy and time.monotonic() < deadline:
+        while s.planner_client.busy and time.monotonic() < deadline:
             s.tick()
             time.sleep(0.005)
-        keys = [(n, stage == "final") for n, stage, _t in s._planning.accepted]
+        keys = [(n, stage == "final") for n, stage, _t in s.planner_client.accepted]
         assert keys == sorted(set(keys)), keys  # strictly increasing (number, stage)
-        newest = s._planning.newest
+        newest = s.planner_client.newest
         assert keys[-1] == (newest, True)  # the released target's full plan is the last drawn
         np.testing.assert_allclose(s.plan_path.waypoints[-1][:2], targets[-1][:2], atol=1e-9)
         # the exact shortest route follows the plan from the worker; then the statistics hold it

@@ -1,0 +1,227 @@
+"""The session's command handling: user and scenario commands applied between ticks.
+
+``SessionCommands`` is a part of ``app.session.Session`` (a mixin: it works on the session's
+world, plan and settings and calls its planning and following methods). Every command is
+validated before anything changes: bad input raises ``InvalidCommand`` (or the owning package's
+named error) with a one-line message that ``_drain_commands`` turns into an error event. A gait
+change is dry-run through the leg kinematics first (app/gaitcheck.py) and refused with the
+reason if the legs cannot walk it; a gait that fails all the same in a walk is reverted.
+"""
+
+from __future__ import annotations
+
+import math
+import queue
+from dataclasses import replace
+
+import numpy as np
+
+from app import commands as C
+from app.errors import InvalidCommand, InvalidScenario
+from app.gaitcheck import gait_refusal
+from app.scenario import FIELD_HALF_SIZE, ObstacleSpec, Scenario, load_scenario
+from planner import PLANNERS, PlannerError
+from planner.limits import OBSTACLE_LIMITS, PLAN_LIMITS
+from sim.gait import GaitError, GaitParams
+from sim.gait.frames import wrap_angle
+
+
+class SessionCommands:
+    """Command application for ``Session`` (see the module docstring)."""
+
+    def _drain_commands(self) -> bool:
+        step = False
+        while True:
+            try:
+                cmd = self._cmds.get_nowait()
+            except queue.Empty:
+                return step
+            try:
+                step |= self._apply(cmd)
+            except (InvalidCommand, GaitError, PlannerError) as e:
+                self._event("error", str(e))
+
+    def _check_point(self, x: float, y: float, what: str) -> None:
+        if not (math.isfinite(x) and math.isfinite(y)):
+            raise InvalidCommand(f"{what} is not a finite number")
+        hx, hy = FIELD_HALF_SIZE[self.scenario.field_kind]
+        if abs(x) > hx or abs(y) > hy:
+            raise InvalidCommand(f"{what} ({x:.2f}, {y:.2f}) is off the field")
+
+    def _apply(self, cmd: C.Command) -> bool:
+        """Apply one command; returns True for a single step. Raises InvalidCommand on bad input."""
+        if isinstance(cmd, C.SetTarget):
+            self._check_point(cmd.x, cmd.y, "target")
+            if not math.isfinite(cmd.yaw):
+                raise InvalidCommand("target heading is not a finite number")
+            self._retarget(np.array([cmd.x, cmd.y, wrap_angle(cmd.yaw)]))
+        elif isinstance(cmd, C.MoveObstacle):
+            o = self._obstacle(cmd.index)
+            self._check_point(cmd.x, cmd.y, "obstacle")
+            self.obstacles[cmd.index] = replace(o, x=float(cmd.x), y=float(cmd.y))
+            self._obstacles_changed()
+        elif isinstance(cmd, C.AddObstacle):
+            self._check_point(cmd.x, cmd.y, "obstacle")
+            try:
+                OBSTACLE_LIMITS["radius"].check("obstacle radius", cmd.radius, PlannerError)
+            except PlannerError as e:
+                raise InvalidCommand(str(e)) from e
+            self.obstacles.append(ObstacleSpec("disc", float(cmd.x), float(cmd.y), cmd.radius))
+            self._obstacles_changed()
+        elif isinstance(cmd, C.RemoveObstacle):
+            self._obstacle(cmd.index)
+            del self.obstacles[cmd.index]
+            self._obstacles_changed()
+        elif isinstance(cmd, C.SetGait):
+            self._set_gait(cmd.params)
+        elif isinstance(cmd, C.SetPlanner):
+            self._set_planner(cmd)
+        elif isinstance(cmd, C.ReplanNow):
+            self._request_plan("replanned")
+        elif isinstance(cmd, C.Play):
+            self.playing = True
+        elif isinstance(cmd, C.Pause):
+            self.playing = False
+        elif isinstance(cmd, C.StepOnce):
+            return True
+        elif isinstance(cmd, C.Reset):  # the scenario's start, in the current mode
+            self._reload(self.origin, self.mode, keep_playing=False)
+        elif isinstance(cmd, C.SetSpeed):
+            lo, hi = C.SPEED_RANGE
+            if not (math.isfinite(cmd.factor) and lo <= cmd.factor <= hi):
+                raise InvalidCommand(f"speed factor must be within {lo}..{hi}, got {cmd.factor}")
+            self.speed_factor = float(cmd.factor)
+        elif isinstance(cmd, C.SetMode):
+            if cmd.mode not in ("kinematic", "physics"):
+                raise InvalidCommand(f"mode must be 'kinematic' or 'physics', got {cmd.mode!r}")
+            if cmd.mode != self.mode:
+                self._switch_mode(cmd.mode)
+        elif isinstance(cmd, C.LoadScenario):
+            try:
+                sc = load_scenario(cmd.name)
+            except InvalidScenario as e:
+                raise InvalidCommand(str(e)) from None
+            self._reload(sc, sc.mode, keep_playing=False)
+        else:
+            raise InvalidCommand(f"unknown command {cmd!r}")
+        return False
+
+    def _reload(
+        self, scenario: Scenario, mode: str, keep_playing: bool, origin: Scenario | None = None
+    ) -> None:
+        playing = self.playing and keep_playing
+        old_world = self.world
+        self._load(scenario, mode, origin)
+        close = getattr(old_world, "close", None)
+        if close is not None:
+            close()
+        self.playing = playing
+
+    def _switch_mode(self, mode: str) -> None:
+        """Restart in ``mode`` standing where the robot is, keeping target, obstacles, settings."""
+        x, y, yaw = (float(v) for v in self.pose)
+        keep = (self.target.copy(), list(self.obstacles), self.planner_settings, self.auto_replan)
+        start = replace(self.scenario.start, x=x, y=y, yaw=yaw)
+        sc = replace(self.scenario, start=start, obstacles=tuple(keep[1]), events=())
+        self._reload(sc, mode, keep_playing=self.playing, origin=self.origin)
+        self.target, self.obstacles, self.planner_settings, self.auto_replan = keep
+        self._event("info", f"switched to {mode} mode")
+        self._request_plan("replanned")
+
+    def _obstacle(self, index: int) -> ObstacleSpec:
+        if isinstance(index, bool) or not isinstance(index, int):
+            raise InvalidCommand(f"obstacle index must be an integer, got {index!r}")
+        if not 0 <= index < len(self.obstacles):
+            raise InvalidCommand(f"there is no obstacle number {index}")
+        return self.obstacles[index]
+
+    def _set_gait(self, params: GaitParams) -> None:
+        """Refuse a gait the legs cannot walk (app/gaitcheck.py dry run) before anything changes;
+        otherwise apply it now (standing: the plan is re-derived, so its estimate and footprints
+        follow) or at the next walk start. A gait that still fails in a walk is reverted."""
+        if not isinstance(params, GaitParams):
+            raise InvalidCommand("gait parameters must be a GaitParams")
+        if params == self.params and self._pending_params is None:
+            return
+        reason = gait_refusal(params)
+        if reason is not None:
+            self.metrics.gait_refusals += 1
+            raise InvalidCommand(f"gait change refused, the previous gait stays: {reason}")
+        if self.engine.is_standing:
+            self._gait_fallback = self.params
+            self.params = params
+            self._pending_params = None
+            self._new_engine(self.pose)
+            self.notice = "gait change applied (robot standing)"
+            self._rederive_plan()
+        else:
+            self._pending_params = params
+            self.notice = "gait change takes effect at the next walk start"
+
+    def _rederive_plan(self) -> None:
+        """The standing robot's plan, decomposed again for the gait in force (no OMPL call)."""
+        plan = self._plan
+        if plan is None:
+            return
+        legs = list(plan.paths)
+        start, ref = self._start_prediction()
+        wp = np.array(legs[0].waypoints, dtype=float)
+        wp[0] = start
+        legs[0] = replace(legs[0], waypoints=wp)
+        self._install_plan(plan.number, legs, start, ref)
+        if self._plan is not None and self._plan.requests:
+            self._issue_plan(ref)
+
+    def _revert_gait(self) -> bool:
+        """After a walk failure: back to the gait before the last change, if there was one."""
+        if self._gait_fallback is None:
+            return False
+        self.params, self._gait_fallback, self._pending_params = self._gait_fallback, None, None
+        self.notice = "gait change reverted: the legs could not follow it"
+        return True
+
+    def _set_planner(self, cmd: C.SetPlanner) -> None:
+        s = self.planner_settings
+        if cmd.name is not None:
+            if cmd.name not in PLANNERS:
+                raise InvalidCommand(f"unknown planner {cmd.name!r}")
+            s = replace(s, name=cmd.name)
+        # the planner owns the ranges (planner.limits); its error becomes the command's
+        try:
+            if cmd.time_limit is not None:
+                t = PLAN_LIMITS["time_limit"].check("time_limit", cmd.time_limit, PlannerError)
+                s = replace(s, time_limit=t)
+            if cmd.clearance is not None:
+                c = PLAN_LIMITS["clearance"].check("clearance", cmd.clearance, PlannerError)
+                s = replace(s, clearance=c)
+        except PlannerError as e:
+            raise InvalidCommand(f"planner {e}") from e
+        if cmd.auto_replan is not None:
+            self.auto_replan = bool(cmd.auto_replan)
+        self.planner_settings = s
+
+    def _retarget(self, target: np.ndarray) -> None:
+        previous = self.target
+        self.target = target
+        self._corrections = 0
+        self.finished = False
+        if self.auto_replan:
+            self._request_plan("replanned", previous_target=previous)
+
+    def _obstacles_changed(self) -> None:
+        if self.auto_replan:
+            self._request_plan("replanned")
+
+    def _timed_event(self, ev) -> None:
+        try:
+            if ev.action == "retarget":
+                self._apply(C.SetTarget(ev.x, ev.y, ev.yaw))
+            elif ev.action == "move_obstacle":
+                self._apply(C.MoveObstacle(ev.index, ev.x, ev.y))
+            elif ev.action == "remove_obstacle":
+                self._apply(C.RemoveObstacle(ev.index))
+            elif ev.action == "add_obstacle":
+                self._apply(C.AddObstacle(ev.x, ev.y, ev.radius))
+            self._event("info", f"scenario event at t={ev.t:.2f} s: {ev.action}")
+        except (InvalidCommand, GaitError, PlannerError) as e:
+            self._event("error", str(e))
