@@ -102,6 +102,11 @@ class MetricsRecorder:
         self._issued_started = False
         self._issued_while_walking = while_walking
 
+    @property
+    def awaiting_start(self) -> bool:
+        """A request was handed over and its own motion has not begun yet."""
+        return self._issued_id is not None and not self._issued_started
+
     def record(
         self, t: float, sample: GaitSample, m, started: Callable[[int], float | None]
     ) -> None:  # noqa: ANN001 - a World measurement

@@ -367,6 +367,11 @@ class Session(SessionCommands, PlanFollowing):
         plan = self._plan
         executed = tuple(self.executed_footsteps())
         planned = tuple(f for f in self.engine.footsteps if not f.executed)
+        seg = self.engine.segment
+        if self.recorder.awaiting_start and seg is not None:
+            # a new chain takes effect at the next primitive boundary: beyond it the engine
+            # still holds the old route's footholds, which will not be walked (issue 15)
+            planned = tuple(f for f in planned if f.t_land <= seg.t0 + seg.T + 1e-9)
         hist = self.recorder.history_array()
         trail = self.recorder.trail_array()
         cop = np.asarray(getattr(m, "cop", (math.nan, math.nan)), dtype=float)[:2]
@@ -410,6 +415,7 @@ class Session(SessionCommands, PlanFollowing):
             auto_replan=self.auto_replan,
             current_request_span=self._current_span(plan),
             gait_params=self.params,
+            gait_refusals=self.metrics.gait_refusals,
             **self._plan_stats_fields(),
         )
 

@@ -147,7 +147,7 @@ class SessionCommands:
         if reason is not None:
             self.metrics.gait_refusals += 1
             raise InvalidCommand(f"gait change refused, the previous gait stays: {reason}")
-        if self.engine.is_standing:
+        if self.engine.segment is None:  # not moving (a chain handed over may wait: re-derived)
             self._gait_fallback = self.params
             self.params = params
             self._pending_params = None

@@ -93,3 +93,5 @@ class Telemetry:
     plan_first_solution_time: float = float("nan")
     plan_states: int = 0
     plan_failure: str = ""
+    #: Gait changes refused so far (the GUI snaps its sliders back to ``gait_params`` on each).
+    gait_refusals: int = 0

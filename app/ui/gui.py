@@ -330,9 +330,11 @@ class PlaygroundGui:
                 lo, hi = h.GAIT_SLIDERS[label][1:3]
                 wanted[label] = (self.gait[label], _clip(v, lo, hi))
         for key, (handle, value) in wanted.items():
-            if self._seen.get(key) != value:
+            # a refused gait change leaves the session's gait as it was: snap the sliders back
+            seen = (value, tel.gait_refusals) if key in h.GAIT_SLIDERS else value
+            if self._seen.get(key) != seen:
                 self._set_quietly(handle, value)
-                self._seen[key] = value
+                self._seen[key] = seen
 
     def update(self, tel: Telemetry) -> None:
         """Refresh the text panels (content is sent only when it changed)."""

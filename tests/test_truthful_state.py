@@ -1,0 +1,65 @@
+"""Truthful state (issue 15): the plan's estimate follows a gait change, a replan while paused
+clears the old route's planned footprints, plan statistics reach the telemetry."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+
+from app import commands as C
+from app.scenario import load_scenario
+from app.session import Session
+from planner import estimate_time
+
+
+def _session() -> Session:
+    return Session(load_scenario("paper_fig3_forward").with_mode("kinematic"), planning="sync")
+
+
+def test_the_estimate_follows_a_gait_change_made_while_standing():
+    s = _session()
+    try:
+        s.submit(C.SetTarget(s.pose[0] + 2.0, s.pose[1], 0.0))
+        s.tick()
+        before = s.snapshot().plan_estimated_time
+        slower = replace(s.params, max_step_x=0.5 * s.params.max_step_x)
+        s.submit(C.SetGait(slower))
+        s.tick()
+        tel = s.snapshot()
+        assert tel.gait_params == slower
+        # half the step length: about twice the steps; the estimate is the new decomposition's
+        assert tel.plan_estimated_time > 1.5 * before, (before, tel.plan_estimated_time)
+        assert tel.plan_estimated_time == estimate_time(list(s.plan_requests), slower)
+        s.playing = True
+        for _ in range(100):  # the re-derived chain is the one the engine walks
+            s.tick()
+        assert s.metrics.distance_walked > 0.1 and not s.last_error
+    finally:
+        s.stop()
+
+
+def test_a_replan_while_paused_clears_the_old_routes_planned_footprints():
+    s = _session()
+    try:
+        s.submit(C.SetTarget(s.pose[0] + 3.0, s.pose[1], 0.0))
+        s.playing = True
+        for _ in range(100):
+            s.tick()
+        s.playing = False
+        old = s.snapshot().footsteps_planned
+        assert len(old) > 10 and max(f.x for f in old) > s.pose[0] + 1.0  # the route ahead
+        s.submit(C.SetTarget(s.pose[0], s.pose[1] + 2.0, math.pi / 2))
+        s.tick()
+        tel = s.snapshot()
+        seg = s.engine.segment
+        # only the footholds of the step under way remain: the old route's are gone, the new
+        # chain's are not known before the primitive boundary (LIP_MATH §5)
+        assert 0 < len(tel.footsteps_planned) <= 2
+        assert all(f.t_land <= seg.t0 + seg.T + 1e-9 for f in tel.footsteps_planned)
+        np.testing.assert_allclose(tel.path[-1][:2], (s.pose[0], s.pose[1] + 2.0), atol=1e-6)
+        assert tel.plan_stage == "final" and not tel.plan_failure
+        assert tel.plan_length >= tel.plan_shortest - 2e-6
+    finally:
+        s.stop()
