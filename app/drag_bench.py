@@ -52,17 +52,21 @@ def _drag(s: Session, rng: random.Random, x0: float, y0: float) -> tuple[float, 
     _wait(s.commands_applied, 1.0)
     with s.lock:
         number = client.newest
-    _wait(lambda: any(k == (number, "final") for *k, _ in client.accepted), SETTLE_TIMEOUT)
+    _wait(
+        lambda: any((n_, st) == (number, "final") for n_, st, _ in client.accepted), SETTLE_TIMEOUT
+    )
     times = {stage: t for n_, stage, t in client.accepted if n_ == number}
     first = min(times.values(), default=math.nan) - release
     final = times.get("final", math.nan) - release
-    path = s.plan_path
+    with s.lock:  # the accepted log is written in the tick that installs the plan
+        path = s.plan_path
     ends = path is not None and bool(np.allclose(path.waypoints[-1][:2], pts[-1], atol=1e-9))
     _wait(lambda: not client.busy, SETTLE_TIMEOUT)
     return first, final, ends
 
 
 def bench_drag(reps: int = 10, budget: float = 0.3, seed: int = 15) -> None:
+    """The table of the module docstring; one session per planner (its worker warmed first)."""
     print(f"\n== drag: release -> plan of the released target, {reps} drags of 1 s at 20 Hz,")
     print(f"   budget {budget:g} s, cross_field, session clock; goal: final p95 <= budget+0.1 s ==")
     print(

@@ -5,8 +5,11 @@ reset, so a job from before a Reset can never pass for a newer one) and runs it 
 (``PlanningMode.SYNC``: deterministic, the headless runner) or in a one-worker process pool
 (``PlanningMode.ASYNC``: OMPL's solve holds the GIL, LIBRARY_NOTES.md). An async request of an
 optimising planner is two jobs: ``PlanStage.FIRST`` (one run stopped at its first solution,
-``plan_path(first_solution=True)``, a few ms) and ``PlanStage.FINAL`` (the full budget). During
-a drag the user sees the first solution at once and the improved one when the budget is spent.
+``plan_path(first_solution=True)``, a few ms) and ``PlanStage.FINAL`` (the budget). During a drag
+the user sees the first solution at once and the improved one when the budget is spent. The
+budget counts from the request: the FINAL stage gets ``time_limit`` minus what the FIRST stage
+and the queue took (at least ``MIN_FINAL_SHARE`` of it), so the answer comes about
+``time_limit`` after the request.
 
 Latest wins. The newest request number lives in a shared ``multiprocessing.Value`` handed to the
 worker at start-up (inheritance, not pickling). Every job's ``plan_path(cancel=...)`` polls
@@ -23,9 +26,11 @@ back: the drag bench and the ordering test read it.
 
 Statistics (``PlanStats``): per plan, the planned length of the tour against the exact shortest
 route (planner.reference, tangent visibility graph), planning and first-solution times, the
-planner-data states, and why it failed in words. "Infeasible" versus "timeout" is decided by the
-exact reference: no route exists at all, or one exists that the planner did not find within its
-budget.
+planner-data states, and why it failed in words. Async, the exact shortest route of a successful
+plan is computed by the worker after the plan is handed back, once ``REFERENCE_DELAY`` passed
+without a newer request (``reference_update``): it cannot be cancelled and would delay a drag.
+"Infeasible" versus "timeout" is decided by the exact reference (computed at once for a failed
+plan): no route exists at all, or one exists that the planner did not find within its budget.
 """
 
 from __future__ import annotations
@@ -47,6 +52,12 @@ from planner.reference import shortest_path
 
 #: Accepted-plan log kept for benches and tests.
 MAX_ACCEPTED = 1000
+#: The exact shortest route of a drawn plan is computed only after this long without a newer
+#: request [s]: it cannot be stopped once running (100+ ms on a 22-robot field), and during a
+#: drag (a request every 50 ms) it would delay the next plan.
+REFERENCE_DELAY = 0.2
+#: Least share of the budget a FINAL stage keeps after its FIRST stage and queueing.
+MIN_FINAL_SHARE = 0.5
 #: A FINAL plan replaces the FIRST one of the same request only if shorter by this much [m].
 IMPROVEMENT_MIN = 0.01
 
@@ -81,6 +92,8 @@ class PlanJob:
     seed: int
     kind: str = "planned"
     previous_target: tuple[float, float, float] | None = None
+    #: ``time.monotonic()`` at submission (async): the FINAL stage's budget counts from here
+    submitted: float = math.nan
 
 
 @dataclass(frozen=True)
@@ -193,13 +206,19 @@ def run_job(job: PlanJob, reference: bool = True) -> PlanResult:
     paths: list[Path] = []
     here = job.start
     for i, goal in enumerate(job.goals):
+        budget = s.time_limit
+        if i == 0 and job.stage is PlanStage.FINAL and math.isfinite(job.submitted):
+            # the budget is the user's wait from the request: the FIRST stage and the queue
+            # spent part of it (at least MIN_FINAL_SHARE of it is left to improve)
+            spent = time.monotonic() - job.submitted
+            budget = max(MIN_FINAL_SHARE * s.time_limit, s.time_limit - spent)
         path = plan_path(
             field,
             job.obstacles,
             here,
             goal,
             planner=s.name,
-            time_limit=s.time_limit,
+            time_limit=budget,
             robot_radius=s.robot_radius,
             clearance=s.clearance,
             seed=(job.seed + 7919 * i) % (2**32 - 1) + 1,
@@ -264,6 +283,7 @@ class PlannerClient:
         self._executor: ProcessPoolExecutor | None = None
         self._futures: list[Future] = []
         self._reference: Future | None = None
+        self._reference_due: tuple[PlanResult, float] | None = None
         self._done: list[PlanResult] = []
         self._errors: list[PlannerError] = []
         self._number = 0
@@ -283,6 +303,7 @@ class PlannerClient:
     def start(self) -> None:
         """Start the worker now, so the first drag does not pay for the process and OMPL import."""
         if self.mode is PlanningMode.ASYNC and self._executor is None:
+            self._newest.value = self._number  # undo a shutdown's "all superseded"
             self._executor = ProcessPoolExecutor(
                 max_workers=1,
                 mp_context=self._ctx,
@@ -292,6 +313,8 @@ class PlannerClient:
             self._executor.submit(_warm_up)
 
     def shutdown(self) -> None:
+        """Stop the worker; a solve under way ends at its next termination check."""
+        self._newest.value = 2**62  # every job is superseded
         if self._executor is not None:
             self._executor.shutdown(wait=False, cancel_futures=True)
             self._executor = None
@@ -307,6 +330,7 @@ class PlannerClient:
         self._futures.clear()
         self._done.clear()
         self._reference = None
+        self._reference_due = None
 
     def submit(self, **job) -> int:  # noqa: ANN003 - PlanJob's fields but number and stage
         """Request a plan (``PlanJob`` fields except ``number``/``stage``); returns its number.
@@ -316,6 +340,8 @@ class PlannerClient:
         self._newest.value = number
         for f in self._futures:
             f.cancel()  # queued ones never start; the running one polls ``_newest``
+        if self.mode is PlanningMode.ASYNC:
+            job = job | {"submitted": time.monotonic()}
         final = PlanJob(number=number, stage=PlanStage.FINAL, **job)
         if self.mode is PlanningMode.SYNC:
             try:
@@ -358,8 +384,21 @@ class PlannerClient:
             out.append(res)
             final = res.job.stage is PlanStage.FINAL and res.exact
             if self._executor is not None and final and math.isnan(res.stats.shortest):
-                self._reference = self._executor.submit(reference_stats, res)
+                self._reference_due = (res, time.monotonic() + REFERENCE_DELAY)
+        self._start_reference()
         return out, errors
+
+    def _start_reference(self) -> None:
+        """Submit the due reference job once the worker is idle and no newer request came."""
+        due = self._reference_due
+        if due is None or self._executor is None or self._futures:
+            return
+        res, t_due = due
+        if res.job.number != self._number:
+            self._reference_due = None  # superseded: its statistics will never be shown
+        elif time.monotonic() >= t_due:
+            self._reference_due = None
+            self._reference = self._executor.submit(reference_stats, res)
 
     def reference_update(self) -> PlanStats | None:
         """The statistics of the newest drawn plan completed with the exact shortest route, once
