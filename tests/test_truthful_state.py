@@ -63,3 +63,23 @@ def test_a_replan_while_paused_clears_the_old_routes_planned_footprints():
         assert tel.plan_length >= tel.plan_shortest - 2e-6
     finally:
         s.stop()
+
+
+def test_plan_statistics_reach_the_planner_panel_and_the_runner_metrics():
+    from app.runner import metrics_dict
+    from app.ui.gui import plan_stats_markdown
+
+    s = _session()
+    try:
+        text = plan_stats_markdown(s.snapshot())
+        assert "states" in text and "shortest" in text and "failed" not in text
+        s.submit(C.SetTarget(40.0, 0.0, 0.0))  # refused by the session: off the field
+        s.submit(C.SetTarget(1.5, 0.5, 0.0))
+        s.run_headless()
+        m = metrics_dict(s, 1.0)
+        assert m["reached"] and m["plans"] >= 2 and not m["plan_failures"]
+        assert 1.0 - 1e-6 <= m["plan_length_ratio"] < 1.05
+        assert 0.0 < m["planning_time_mean"] <= m["planning_time_max"]
+        assert m["plan_states"] > 0 and m["gait_refusals"] == 0
+    finally:
+        s.stop()
