@@ -27,11 +27,27 @@ class SetTarget:
 
 @dataclass(frozen=True)
 class MoveObstacle:
-    """Move obstacle number ``index`` (position in ``Telemetry.obstacles``) to (x, y) [m]."""
+    """Move obstacle number ``index`` (position in ``Telemetry.obstacles``) to (x, y) [m];
+    optionally also change its shape: ``radius`` [m] of a disc, ``size_x``, ``size_y`` [m] and
+    ``yaw`` [rad] of a box (None keeps the current value)."""
 
     index: int
     x: float
     y: float
+    radius: float | None = None
+    size_x: float | None = None
+    size_y: float | None = None
+    yaw: float | None = None
+
+    def shape(self) -> dict[str, float]:
+        """The shape fields to change (those that are not None)."""
+        fields = {
+            "radius": self.radius,
+            "size_x": self.size_x,
+            "size_y": self.size_y,
+            "yaw": self.yaw,
+        }
+        return {k: float(v) for k, v in fields.items() if v is not None}
 
 
 @dataclass(frozen=True)

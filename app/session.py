@@ -57,7 +57,7 @@ from app.scenario import (
     Scenario,
     load_scenario,
 )
-from app.telemetry import Event, ObstacleView, Telemetry
+from app.telemetry import Event, ObstacleView, Telemetry, TelemetryRecorder
 from planner import (
     PLANNERS,
     Box,
@@ -253,8 +253,8 @@ class Session:
         self.metrics.shortest_length = self._shortest_length()
         self._executed: deque[Footstep] = deque(maxlen=MAX_EXECUTED_FOOTSTEPS)
         self._trail: deque[np.ndarray] = deque(maxlen=TRAIL_SAMPLES)
-        n_hist = int(round(HISTORY_SECONDS / self.params.sample_time))
-        self._history: deque[tuple] = deque(maxlen=n_hist)
+        #: the last RECORD_SECONDS of ticks (UI timeline, CSV export); Telemetry.history is its tail
+        self.recorder = TelemetryRecorder(self.params.sample_time, self.measurement.joint_names)
         self._speed = 0.0
         self.finished = False
         self.gait_sample: GaitSample = self._standing(self._start_pose)
@@ -429,7 +429,9 @@ class Session:
         elif isinstance(cmd, C.MoveObstacle):
             o = self._obstacle(cmd.index)
             self._check_point(cmd.x, cmd.y, "obstacle")
-            self.obstacles[cmd.index] = replace(o, x=float(cmd.x), y=float(cmd.y))
+            moved = replace(o, x=float(cmd.x), y=float(cmd.y), **cmd.shape())
+            to_planner_obstacle(moved)  # the planner's ranges (InvalidObstacle otherwise)
+            self.obstacles[cmd.index] = moved
             self._obstacles_changed()
         elif isinstance(cmd, C.AddObstacle):
             self._check_point(cmd.x, cmd.y, "obstacle")
@@ -772,17 +774,8 @@ class Session:
             if np.all(np.isfinite(m.cop)):
                 inside = cop_margin(m, sample.support) >= -COP_EDGE_TOLERANCE
                 self.metrics.cop_inside_samples += inside
-        cop = np.asarray(m.cop, dtype=float)
         self._trail.append(np.array(m.com, dtype=float))
-        self._history.append(
-            (
-                self.t,
-                *sample.com[:2],
-                *sample.zmp_desired,
-                *sample.zmp_lip,
-                *cop[:2],
-            )
-        )
+        self.recorder.append(self.t, sample, m, self.pose)
         if self._issued_id is not None and not self._issued_started:
             started = self._started_time(self._issued_id)
             if started is not None:
@@ -1010,7 +1003,7 @@ class Session:
         plan = self._plan
         executed = tuple(self.executed_footsteps())
         planned = tuple(f for f in self.engine.footsteps if not f.executed)
-        hist = np.array(self._history, dtype=float).reshape(-1, 9)
+        hist = self.recorder.history(HISTORY_SECONDS)
         trail = np.array(self._trail, dtype=float).reshape(-1, 3)
         cop = np.asarray(getattr(m, "cop", (math.nan, math.nan)), dtype=float)[:2]
         return Telemetry(
@@ -1053,6 +1046,11 @@ class Session:
             auto_replan=self.auto_replan,
             current_request_span=self._current_span(plan),
             gait_params=self.params,
+            foot_force=np.array([m.force_left, m.force_right], dtype=float),
+            foot_contact=(bool(m.contact_left), bool(m.contact_right)),
+            foot_cop=np.array([m.cop_left[:2], m.cop_right[:2]], dtype=float),
+            feet=np.array(m.feet, dtype=float),
+            robot_radius=self.planner_settings.robot_radius,
         )
 
     @staticmethod

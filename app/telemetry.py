@@ -1,13 +1,29 @@
-"""Immutable telemetry snapshots: everything a user face may read about the running session."""
+"""Immutable telemetry snapshots: everything a user face may read about the running session.
+
+``Telemetry`` is the snapshot of one instant. ``TelemetryRecorder`` keeps the last
+``RECORD_SECONDS`` of per-tick samples (plotted signals, per-foot contact and force, robot state)
+in a fixed-size ring buffer, for the browser's pause-and-scrub timeline and its CSV export; a
+reader gets an immutable ``Recording`` copy of it.
+"""
 
 from __future__ import annotations
 
+import io
+import math
+import threading
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
+from app.errors import InvalidArgument
+from planner.limits import DEFAULT_ROBOT_RADIUS
+from planner.obstacles import Box, Disc
 from sim.gait.params import GaitParams
 from sim.gait.types import Footstep, GaitSample
+
+if TYPE_CHECKING:
+    from sim.physics.world import Measurement
 
 
 @dataclass(frozen=True)
@@ -31,6 +47,12 @@ class ObstacleView:
     size_y: float = 0.0
     yaw: float = 0.0
     is_ball: bool = False
+
+    def planner_obstacle(self) -> Disc | Box:
+        """The ``planner`` obstacle drawn (raises ``InvalidObstacle`` for values out of range)."""
+        if self.kind == "box":
+            return Box(self.x, self.y, self.size_x, self.size_y, self.yaw)
+        return Disc(self.x, self.y, self.radius, is_ball=self.is_ball)
 
 
 @dataclass(frozen=True)
@@ -83,3 +105,277 @@ class Telemetry:
     current_request_span: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     #: The gait parameters in force (a change made while walking shows here at the next start).
     gait_params: GaitParams | None = None
+    #: Per foot (left, right): measured normal force [N], loaded flag, centre of pressure
+    #: (x, y) [m] (NaN when unloaded), and the measured sole (x, y, z, yaw) [m, rad].
+    foot_force: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    foot_contact: tuple[bool, bool] = (False, False)
+    foot_cop: np.ndarray = field(default_factory=lambda: np.full((2, 2), np.nan))
+    feet: np.ndarray = field(default_factory=lambda: np.zeros((2, 4)))
+    #: Robot disc radius [m] the planner grows obstacles by (with ``clearance``).
+    robot_radius: float = DEFAULT_ROBOT_RADIUS
+
+
+# ---------------------------------------------------------------------------- the recorder
+
+#: Seconds of per-tick telemetry the recorder keeps (scrub timeline, CSV export).
+RECORD_SECONDS = 60.0
+
+#: Columns of ``Telemetry.history``; they are also the first columns of every recorded row.
+HISTORY_COLUMNS: tuple[str, ...] = (
+    "t",
+    "com_x",
+    "com_y",
+    "zmp_des_x",
+    "zmp_des_y",
+    "zmp_lip_x",
+    "zmp_lip_y",
+    "cop_x",
+    "cop_y",
+)
+
+#: Every scalar the recorder keeps per tick, in row order: name -> unit (CSV header
+#: ``name [unit]``). ``com_*`` is the LIP COM of the gait sample, ``com_meas_*`` the measured
+#: whole-body COM; ``pose_*`` the measured torso point on the ground; ``base_*`` the torso
+#: link frame (position, quaternion w x y z); ``foot_*`` the measured soles (z = sole height).
+#: The joint angles follow as ``q_<joint>`` [rad].
+RECORD_UNITS: dict[str, str] = {
+    "t": "s",
+    "com_x": "m",
+    "com_y": "m",
+    "zmp_des_x": "m",
+    "zmp_des_y": "m",
+    "zmp_lip_x": "m",
+    "zmp_lip_y": "m",
+    "cop_x": "m",
+    "cop_y": "m",
+    "force_left": "N",
+    "force_right": "N",
+    "contact_left": "0/1",
+    "contact_right": "0/1",
+    "cop_left_x": "m",
+    "cop_left_y": "m",
+    "cop_right_x": "m",
+    "cop_right_y": "m",
+    "com_meas_x": "m",
+    "com_meas_y": "m",
+    "com_meas_z": "m",
+    "pose_x": "m",
+    "pose_y": "m",
+    "pose_yaw": "rad",
+    "base_x": "m",
+    "base_y": "m",
+    "base_z": "m",
+    "base_qw": "1",
+    "base_qx": "1",
+    "base_qy": "1",
+    "base_qz": "1",
+    "foot_left_x": "m",
+    "foot_left_y": "m",
+    "foot_left_z": "m",
+    "foot_left_yaw": "rad",
+    "foot_right_x": "m",
+    "foot_right_y": "m",
+    "foot_right_z": "m",
+    "foot_right_yaw": "rad",
+}
+
+
+def _col(name: str) -> int:
+    return tuple(RECORD_UNITS).index(name)
+
+
+@dataclass(frozen=True)
+class Instant:
+    """The recorded state at one tick (field frame, SI units): what the scrub timeline shows."""
+
+    t: float
+    com_lip: np.ndarray  # (2,)
+    zmp_desired: np.ndarray  # (2,)
+    zmp_lip: np.ndarray  # (2,)
+    cop: np.ndarray  # (2,) NaN when airborne
+    foot_force: np.ndarray  # (2,) [N]
+    foot_contact: tuple[bool, bool]
+    foot_cop: np.ndarray  # (2, 2)
+    com_measured: np.ndarray  # (3,)
+    pose: np.ndarray  # (3,)
+    base_position: np.ndarray  # (3,)
+    base_wxyz: np.ndarray  # (4,)
+    feet: np.ndarray  # (2, 4)
+    joint_names: tuple[str, ...]
+    joint_angles: np.ndarray
+
+    def __repr__(self) -> str:
+        x, y, yaw = self.pose
+        return (
+            f"Instant(t={self.t:.3f} pose=({x:+.3f},{y:+.3f},{math.degrees(yaw):+.1f}deg) "
+            f"F=({self.foot_force[0]:.1f},{self.foot_force[1]:.1f})N)"
+        )
+
+
+@dataclass(frozen=True)
+class Recording:
+    """An immutable copy of recorded rows, oldest first: ``data`` (N, len(columns)), read-only.
+
+    ``columns`` are the names of ``RECORD_UNITS`` followed by ``q_<joint>``; ``units`` theirs.
+    """
+
+    columns: tuple[str, ...]
+    units: tuple[str, ...]
+    data: np.ndarray
+
+    def __len__(self) -> int:
+        return int(self.data.shape[0])
+
+    def column(self, name: str) -> np.ndarray:
+        """The column ``name`` (N,)."""
+        try:
+            return self.data[:, self.columns.index(name)]
+        except ValueError:
+            raise InvalidArgument(f"no recorded column {name!r}") from None
+
+    @property
+    def times(self) -> np.ndarray:
+        return self.data[:, 0]
+
+    @property
+    def span(self) -> float:
+        """Time [s] from the oldest to the newest row (0 with fewer than two)."""
+        return float(self.data[-1, 0] - self.data[0, 0]) if len(self) >= 2 else 0.0
+
+    @property
+    def history(self) -> np.ndarray:
+        """The rows in ``Telemetry.history``'s columns (N, len(HISTORY_COLUMNS))."""
+        return self.data[:, : len(HISTORY_COLUMNS)]
+
+    def until(self, t: float) -> Recording:
+        """The rows at or before time ``t`` [s]."""
+        n = int(np.searchsorted(self.times, t + 1e-9, side="right"))
+        return Recording(self.columns, self.units, self.data[:n])
+
+    def index_at(self, t: float) -> int:
+        """Index of the row nearest to time ``t`` [s] (the recording must not be empty)."""
+        if len(self) == 0:
+            raise InvalidArgument("the recording is empty")
+        return int(np.argmin(np.abs(self.times - t)))
+
+    def instant(self, i: int) -> Instant:
+        """Row ``i`` as an ``Instant``."""
+        r = self.data[i]
+
+        def v(name: str, n: int) -> np.ndarray:
+            k = _col(name)
+            return np.array(r[k : k + n], dtype=float)
+
+        nq = len(self.columns) - len(RECORD_UNITS)
+        return Instant(
+            t=float(r[0]),
+            com_lip=v("com_x", 2),
+            zmp_desired=v("zmp_des_x", 2),
+            zmp_lip=v("zmp_lip_x", 2),
+            cop=v("cop_x", 2),
+            foot_force=v("force_left", 2),
+            foot_contact=(bool(r[_col("contact_left")]), bool(r[_col("contact_right")])),
+            foot_cop=v("cop_left_x", 4).reshape(2, 2),
+            com_measured=v("com_meas_x", 3),
+            pose=v("pose_x", 3),
+            base_position=v("base_x", 3),
+            base_wxyz=v("base_qw", 4),
+            feet=v("foot_left_x", 8).reshape(2, 4),
+            joint_names=tuple(c[2:] for c in self.columns[len(RECORD_UNITS) :]),
+            joint_angles=np.array(r[len(RECORD_UNITS) : len(RECORD_UNITS) + nq], dtype=float),
+        )
+
+    def to_csv(self) -> str:
+        """The rows as CSV text: a header ``name [unit]`` per column, one line per tick;
+        booleans as 0/1, missing values (a COP in the air) as ``nan``."""
+        out = io.StringIO()
+        out.write(",".join(f"{c} [{u}]" for c, u in zip(self.columns, self.units, strict=True)))
+        out.write("\n")
+        if len(self):
+            np.savetxt(out, self.data, fmt="%.9g", delimiter=",")
+        return out.getvalue()
+
+
+class TelemetryRecorder:
+    """Fixed-size ring buffer of one row per session tick over the last ``seconds`` [s].
+
+    The capacity is ``ceil(seconds / sample_time) + 1`` rows, allocated once: memory does not grow
+    however long the session runs (the oldest row is overwritten). ``append`` runs on the session
+    thread, ``recording`` on any other; a lock keeps a reader from seeing a half-written row.
+    """
+
+    def __init__(
+        self, sample_time: float, joint_names: tuple[str, ...], seconds: float = RECORD_SECONDS
+    ) -> None:
+        if not (math.isfinite(sample_time) and 1e-4 <= sample_time <= 1.0):
+            raise InvalidArgument(f"sample_time must lie in [1e-4, 1] s, got {sample_time!r}")
+        if not (math.isfinite(seconds) and 0.0 < seconds <= 3600.0):
+            raise InvalidArgument(f"seconds must lie in (0, 3600] s, got {seconds!r}")
+        self.sample_time = float(sample_time)
+        self.seconds = float(seconds)
+        self.joint_names = tuple(joint_names)
+        self.columns = (*RECORD_UNITS, *(f"q_{n}" for n in self.joint_names))
+        self.units = (*RECORD_UNITS.values(), *("rad",) * len(self.joint_names))
+        self.capacity = int(math.ceil(self.seconds / self.sample_time - 1e-9)) + 1
+        self._data = np.full((self.capacity, len(self.columns)), np.nan)
+        self._written = 0
+        self._lock = threading.Lock()
+
+    def __len__(self) -> int:
+        return min(self._written, self.capacity)
+
+    def append(self, t: float, sample: GaitSample, m: Measurement, pose: np.ndarray) -> None:
+        """Record tick time ``t`` [s]: the gait ``sample``, the world's measurement ``m`` and
+        the measured ``pose`` (x, y, yaw)."""
+        q = np.asarray(m.joint_angles, dtype=float).reshape(-1)
+        if q.shape[0] != len(self.joint_names):
+            raise InvalidArgument(
+                f"{q.shape[0]} joint angles for {len(self.joint_names)} recorded joints"
+            )
+        feet = np.asarray(m.feet, dtype=float)
+        row = (
+            t,
+            *sample.com[:2],
+            *sample.zmp_desired[:2],
+            *sample.zmp_lip[:2],
+            *np.asarray(m.cop, dtype=float)[:2],
+            m.force_left,
+            m.force_right,
+            float(m.contact_left),
+            float(m.contact_right),
+            *np.asarray(m.cop_left, dtype=float)[:2],
+            *np.asarray(m.cop_right, dtype=float)[:2],
+            *np.asarray(m.com, dtype=float)[:3],
+            *np.asarray(pose, dtype=float)[:3],
+            *np.asarray(m.base_position, dtype=float)[:3],
+            *np.asarray(m.base_wxyz, dtype=float)[:4],
+            *feet[0, :4],
+            *feet[1, :4],
+        )
+        with self._lock:
+            i = self._written % self.capacity
+            self._data[i, : len(RECORD_UNITS)] = row
+            self._data[i, len(RECORD_UNITS) :] = q
+            self._written += 1
+
+    def recording(self, seconds: float | None = None, t_end: float | None = None) -> Recording:
+        """An immutable copy of the rows, oldest first; with ``seconds`` only those within
+        ``seconds`` [s] before ``t_end`` (default: the newest row), and none after ``t_end``."""
+        with self._lock:
+            n = len(self)
+            start = self._written - n
+            idx = (start + np.arange(n)) % self.capacity
+            times = self._data[idx, 0]
+            keep = np.ones(n, dtype=bool)
+            if n and (seconds is not None or t_end is not None):
+                end = float(times[-1]) if t_end is None else float(t_end)
+                keep = times <= end + 1e-9
+                if seconds is not None:
+                    keep &= times >= end - float(seconds) - 1e-9
+            data = self._data[idx[keep]].copy()
+        data.setflags(write=False)
+        return Recording(self.columns, self.units, data)
+
+    def history(self, seconds: float) -> np.ndarray:
+        """The last ``seconds`` [s] in ``Telemetry.history``'s columns (a writable copy)."""
+        return self.recording(seconds).history.copy()

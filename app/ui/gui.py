@@ -36,6 +36,7 @@ from app.commands import (
 )
 from app.telemetry import Telemetry
 from app.ui import handlers as h
+from app.ui.entry import PoseEntry
 from app.ui.plots import COLORS as PLOT_COLORS
 from app.ui.plots import LABELS as PLOT_LABELS
 from app.ui.scene import COLOR
@@ -75,8 +76,18 @@ def path_word(tel: Telemetry) -> str:
     return tel.path_status or "—"
 
 
+def feet_markdown(tel: Telemetry) -> str:
+    """Per-foot contact readout: 'loaded' or 'in the air' and the measured normal force [N]."""
+    parts = []
+    for side, on, force in zip(("L", "R"), tel.foot_contact, tel.foot_force, strict=True):
+        state = "loaded" if on else "in the air"
+        parts.append(f"{side} {state} {float(force):5.1f} N")
+    return "**feet** " + " · ".join(parts)
+
+
 def status_markdown(tel: Telemetry) -> str:
-    """The status panel text: time, mode, speed, distance to goal, plan state, replans, falls."""
+    """The status panel text: time, mode, speed, distance to goal, plan state, replans, falls,
+    per-foot contact."""
     lines = [
         f"**t** {tel.t:7.2f} s · **{tel.mode}** · {'playing' if tel.playing else 'paused'} "
         f"· ×{tel.speed_factor:g}",
@@ -84,6 +95,7 @@ def status_markdown(tel: Telemetry) -> str:
         f"**path** {path_word(tel)} · **replans** {tel.replans} · **falls** {tel.falls}",
         f"**planner** {tel.planner_name} {tel.planner_time_limit:g} s, clearance "
         f"{tel.clearance:g} m{', auto-replan' if tel.auto_replan else ''}",
+        feet_markdown(tel),
     ]
     return "  \n".join(lines)
 
@@ -129,6 +141,8 @@ def legend_markdown() -> str:
         _swatch(COLOR["path"], "planned path"),
         _swatch(COLOR["next_waypoint"], "current request"),
         _swatch(COLOR["target"], "target"),
+        _swatch(COLOR["contact_loaded"], "sole loaded"),
+        _swatch(COLOR["inflated"], "inflated obstacle"),
     ]
     return " · ".join(items)
 
@@ -195,9 +209,13 @@ class PlaygroundGui:
             )
             self.auto_replan = gui.add_checkbox("Auto-replan on drag", tel.auto_replan)
             self.replan = gui.add_button("Replan now")
+        self.entry = PoseEntry(snapshot, bounds, selected_obstacle, self.guarded)
+        with gui.add_folder("Target", expand_by_default=False):
+            self.entry.add_target_controls(gui)
         with gui.add_folder("Obstacles"):
             self.add_obstacle = gui.add_button("Add obstacle")
             self.remove_obstacle = gui.add_button("Remove selected/last")
+            self.entry.add_obstacle_controls(gui)
         with gui.add_folder("Gait", expand_by_default=False):
             self.gait: dict[str, viser.GuiSliderHandle] = {}
             values = h.gait_slider_values(gait_base())
@@ -329,6 +347,7 @@ class PlaygroundGui:
         if reqs != self._last_requests:
             self.requests_md.content = reqs
             self._last_requests = reqs
+        self.entry.update(tel)
 
 
 def _clip(v: float, lo: float, hi: float) -> float:

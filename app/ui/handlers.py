@@ -79,6 +79,11 @@ def wxyz_from_yaw(yaw: float) -> np.ndarray:
     return np.array([math.cos(0.5 * yaw), 0.0, 0.0, math.sin(0.5 * yaw)])
 
 
+def _m(v: float) -> str:
+    """A length [m] for a message: centimetres, or 3 digits for absurd values (1e300)."""
+    return f"{v:+.2f}" if abs(v) < 1e6 else f"{v:+.3g}"
+
+
 def _finite_xy(x: float, y: float, what: str) -> tuple[float, float]:
     x, y = float(x), float(y)
     if not (math.isfinite(x) and math.isfinite(y)):
@@ -104,12 +109,12 @@ def target_command(
         raise UiInputError("target heading is not a number")
     if not bounds.contains(x, y):
         raise UiInputError(
-            f"target ({x:+.2f}, {y:+.2f}) m is off the field (x in "
+            f"target ({_m(x)}, {_m(y)}) m is off the field (x in "
             f"[{bounds.x_min:g}, {bounds.x_max:g}], y in [{bounds.y_min:g}, {bounds.y_max:g}])"
         )
     hit = obstacle_at(x, y, obstacles, robot_radius)
     if hit is not None:
-        raise UiInputError(f"target ({x:+.2f}, {y:+.2f}) m is inside obstacle {hit}")
+        raise UiInputError(f"target ({_m(x)}, {_m(y)}) m is inside obstacle {hit}")
     return SetTarget(x=x, y=y, yaw=yaw)
 
 
@@ -149,8 +154,90 @@ def move_obstacle_command(
         raise UiInputError(f"there is no obstacle number {index}")
     x, y = _finite_xy(position[0], position[1], "obstacle")
     if not bounds.contains(x, y):
-        raise UiInputError(f"obstacle ({x:+.2f}, {y:+.2f}) m would be off the field")
+        raise UiInputError(f"obstacle ({_m(x)}, {_m(y)}) m would be off the field")
     return MoveObstacle(index=index, x=x, y=y)
+
+
+#: Largest |heading| [deg] a typed pose may have: one turn either way (1e300° is a typo).
+HEADING_ENTRY_DEG = 360.0
+
+
+def _number(value: object, what: str) -> float:
+    """``value`` as a finite float, else ``UiInputError`` naming ``what``."""
+    try:
+        v = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise UiInputError(f"{what} is not a number: {value!r}") from None
+    if not math.isfinite(v):
+        raise UiInputError(f"{what} is not a finite number")
+    return v
+
+
+def heading_entry(yaw_deg: object, what: str) -> float:
+    """A typed heading [deg] as radians; |yaw| ≤ ``HEADING_ENTRY_DEG``."""
+    v = _number(yaw_deg, f"{what} yaw")
+    if abs(v) > HEADING_ENTRY_DEG:
+        lim = HEADING_ENTRY_DEG
+        raise UiInputError(f"{what} yaw must lie in [{-lim:g}, {lim:g}] deg, got {v:.6g}")
+    return math.radians(v)
+
+
+def target_entry_command(
+    x: object,
+    y: object,
+    yaw_deg: object,
+    bounds: Bounds,
+    obstacles: Sequence[ObstacleView] = (),
+    robot_radius: float = ROBOT_OBSTACLE_RADIUS,
+) -> SetTarget:
+    """The ``SetTarget`` for a typed target pose (x, y [m], yaw [deg]): the same checks as a
+    dragged target (``target_command``) after the numbers themselves are checked."""
+    xf, yf = _number(x, "target x"), _number(y, "target y")
+    yaw = heading_entry(yaw_deg, "target")
+    return target_command((xf, yf, 0.0), wxyz_from_yaw(yaw), bounds, obstacles, robot_radius)
+
+
+def obstacle_entry_command(
+    index: int | None,
+    obstacles: Sequence[ObstacleView],
+    bounds: Bounds,
+    values: dict[str, object],
+    *,
+    keep_free: Sequence[tuple[str, Sequence[float]]] = (),
+    robot_radius: float = ROBOT_OBSTACLE_RADIUS,
+) -> MoveObstacle:
+    """The ``MoveObstacle`` for typed values of obstacle ``index``: ``x``, ``y`` [m] and, for a
+    disc, ``radius`` [m] or, for a box, ``size_x``, ``size_y`` [m] and ``yaw`` [deg].
+
+    The position gets a drag's checks (``move_obstacle_command``), the shape the planner's
+    ranges (``OBSTACLE_LIMITS``); the obstacle must not cover any point of ``keep_free``
+    ((name, (x, y)) pairs, e.g. the robot and the target) by ``robot_radius`` [m].
+    """
+    if index is None:
+        raise UiInputError("select an obstacle first (click it in the scene)")
+    x, y = _number(values.get("x"), "obstacle x"), _number(values.get("y"), "obstacle y")
+    move = move_obstacle_command(index, (x, y), len(obstacles), bounds)
+    ob = obstacles[index]
+    shape: dict[str, float] = {}
+    try:
+        if ob.kind == "box":
+            for key in ("size_x", "size_y"):
+                v = _number(values.get(key), f"obstacle {key.replace('_', ' ')}")
+                shape[key] = OBSTACLE_LIMITS[key].check(f"obstacle {key}", v, PlannerError)
+            shape["yaw"] = heading_entry(values.get("yaw"), "obstacle")
+        else:
+            r = _number(values.get("radius"), "obstacle radius")
+            shape["radius"] = OBSTACLE_LIMITS["radius"].check("obstacle radius", r, PlannerError)
+    except PlannerError as e:
+        raise UiInputError(str(e)) from None
+    edited = replace(ob, x=x, y=y, **shape)
+    for name, point in keep_free:
+        if obstacle_at(float(point[0]), float(point[1]), (edited,), robot_radius) is not None:
+            raise UiInputError(
+                f"obstacle {index} at ({_m(x)}, {_m(y)}) m would cover {name} "
+                f"({float(point[0]):+.2f}, {float(point[1]):+.2f}) m"
+            )
+    return replace(move, **shape)
 
 
 def add_obstacle_command(

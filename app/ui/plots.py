@@ -1,7 +1,9 @@
-"""Live plots of the playground: COM, desired ZMP, LIP ZMP and measured COP over time (uPlot).
+"""Live plots of the playground: COM, desired ZMP, LIP ZMP and measured COP over time, and
+the measured normal force under each foot (uPlot).
 
-``plot_series`` is pure (telemetry history in, plot arrays out); ``LivePlots`` owns the two
-``add_uplot`` handles and sets their ``data`` at ~10 Hz from the scene loop.
+``plot_series`` and ``force_series`` are pure (recorded rows in, plot arrays out);
+``LivePlots`` owns the three ``add_uplot`` handles and sets their ``data`` at ~10 Hz from the
+scene loop, from the recorded rows the timeline shows (live: the newest ones).
 """
 
 from __future__ import annotations
@@ -11,19 +13,8 @@ import viser
 import viser.uplot as uplot
 
 from app.errors import InvalidArgument
+from app.telemetry import HISTORY_COLUMNS, Recording
 
-#: Columns of ``Telemetry.history`` (see app/telemetry.py).
-HISTORY_COLUMNS = (
-    "t",
-    "com_x",
-    "com_y",
-    "zmp_des_x",
-    "zmp_des_y",
-    "zmp_lip_x",
-    "zmp_lip_y",
-    "cop_x",
-    "cop_y",
-)
 #: Series colours, shared with the scene's markers so the legend reads the same in both.
 COLORS = {
     "com": "#1f77b4",
@@ -32,6 +23,8 @@ COLORS = {
     "cop": "#d62728",
 }
 LABELS = {"com": "COM", "zmp_des": "desired ZMP", "zmp_lip": "LIP ZMP", "cop": "COP"}
+#: Per-foot colours (the executed footprints and the force plot use the same).
+FOOT_COLORS = {"left": "#143cbe", "right": "#be1919"}
 
 
 def plot_series(history: np.ndarray, axis: str, window: float = 6.0) -> tuple[np.ndarray, ...]:
@@ -64,8 +57,27 @@ def newest_subsample(n: int, max_points: int) -> np.ndarray:
     return np.arange(n - 1, -1, -stride)[::-1]
 
 
+def force_series(
+    t: np.ndarray, left: np.ndarray, right: np.ndarray, window: float = 6.0
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Plot arrays (t [s], left normal force [N], right normal force [N]) over the last
+    ``window`` [s]; at least two samples (NaN forces when there is nothing recorded)."""
+    t, fl, fr = (np.asarray(a, dtype=float).reshape(-1) for a in (t, left, right))
+    if not t.shape == fl.shape == fr.shape:
+        raise InvalidArgument(
+            f"times and forces differ in length: {t.shape}, {fl.shape}, {fr.shape}"
+        )
+    if t.shape[0]:
+        keep = t >= t[-1] - window
+        t, fl, fr = t[keep], fl[keep], fr[keep]
+    if t.shape[0] < 2:
+        t0 = float(t[0]) if t.shape[0] else 0.0
+        return np.array([t0, t0 + 1e-3]), np.full(2, np.nan), np.full(2, np.nan)
+    return t.copy(), fl.copy(), fr.copy()
+
+
 class LivePlots:
-    """Two uPlot charts (x and y) in the GUI, updated from ``Telemetry.history``."""
+    """Three uPlot charts in the GUI (y, x, foot forces), updated from recorded rows."""
 
     def __init__(
         self, server: viser.ViserServer, window: float = 6.0, max_points: int = 240
@@ -100,9 +112,31 @@ class LivePlots:
                 aspect=1.6,
             )
 
-    def update(self, history: np.ndarray) -> None:
-        """Set both charts' data from ``history`` (H, 9)."""
-        for axis, handle in self.handles.items():
-            series = plot_series(history, axis, self.window)
-            keep = newest_subsample(series[0].shape[0], self.max_points)
-            handle.data = tuple(a[keep] for a in series)
+        self.handles["force"] = server.gui.add_uplot(
+            data=force_series(np.zeros(0), np.zeros(0), np.zeros(0)),
+            series=(
+                uplot.Series(label="t [s]"),
+                *(
+                    uplot.Series(label=f"{side} foot [N]", stroke=FOOT_COLORS[side], width=1.5)
+                    for side in ("left", "right")
+                ),
+            ),
+            title=f"normal force under each foot over the last {window:g} s",
+            scales={"x": uplot.Scale(time=False, auto=True), "y": uplot.Scale(auto=True)},
+            legend=uplot.Legend(show=True),
+            aspect=1.6,
+        )
+
+    def update(self, rows: Recording) -> None:
+        """Set the charts' data from recorded ``rows`` (the window ends at the last row)."""
+        history = rows.history
+        for axis in ("y", "x"):
+            self._send(self.handles[axis], plot_series(history, axis, self.window))
+        forces = force_series(
+            rows.times, rows.column("force_left"), rows.column("force_right"), self.window
+        )
+        self._send(self.handles["force"], forces)
+
+    def _send(self, handle: viser.GuiUplotHandle, series: tuple[np.ndarray, ...]) -> None:
+        keep = newest_subsample(series[0].shape[0], self.max_points)
+        handle.data = tuple(a[keep] for a in series)

@@ -32,8 +32,9 @@ from app.errors import InvalidArgument
 from app.telemetry import ObstacleView, Telemetry
 from app.ui import handlers as h
 from app.ui.handlers import Bounds, wxyz_from_yaw
+from app.ui.overlays import ContactSoles, InflatedObstacles
 from app.ui.plots import COLORS as PLOT_COLORS
-from app.ui.plots import newest_subsample
+from app.ui.plots import FOOT_COLORS, newest_subsample
 from app.ui.viewer import Viewer
 from planner.field import Field
 from sim.gait.types import Footstep
@@ -66,7 +67,11 @@ LAYERS = {
     "zmp_lip": "LIP ZMP",
     "cop": "COP",
     "support": "support polygon",
+    "contact": "foot contact (sole plates)",
+    "inflated": "inflated obstacles (planner)",
 }
+#: Layers hidden until the user ticks them (the grown obstacles would cover the field).
+HIDDEN_LAYERS = frozenset({"inflated"})
 
 
 #: The COM trail is re-sent every TRAIL_EVERY scene frames (50 Hz / 5 = 10 Hz), with at most
@@ -92,8 +97,8 @@ COLOR = {
     "path": (255, 60, 200),
     "waypoint": (255, 255, 255),
     "next_waypoint": (255, 200, 0),
-    "left_done": (20, 60, 190),
-    "right_done": (190, 25, 25),
+    "left_done": _rgb(FOOT_COLORS["left"]),
+    "right_done": _rgb(FOOT_COLORS["right"]),
     "left_plan": (110, 165, 255),
     "right_plan": (255, 135, 135),
     "com_trail": _rgb(PLOT_COLORS["com"]),
@@ -102,6 +107,9 @@ COLOR = {
     "cop": _rgb(PLOT_COLORS["cop"]),
     "support": (20, 20, 20),
     "target": (255, 140, 0),
+    "contact_loaded": (0, 200, 200),
+    "contact_free": (235, 235, 235),
+    "inflated": (150, 60, 220),
 }
 
 
@@ -494,7 +502,10 @@ class PlaygroundScene:
         self._target_snap = h.SnapBack()
         self._obstacle_snap = h.SnapBack()
         self.view = Viewer.of(server)
-        self.layers = {name: self.view.add_layer(name, label) for name, label in LAYERS.items()}
+        self.layers = {
+            name: self.view.add_layer(name, label, visible=name not in HIDDEN_LAYERS)
+            for name, label in LAYERS.items()
+        }
         self._build_field()
         self._build_dynamic()
         self._build_robot(urdf_path)
@@ -676,6 +687,10 @@ class PlaygroundScene:
             visible=False,
         )
         self.obstacle_gizmo.on_update(self._obstacle_event)
+        self.contact = ContactSoles(
+            self.server, "/layers/contact", COLOR["contact_loaded"], COLOR["contact_free"]
+        )
+        self.inflated = InflatedObstacles(self.server, "/layers/inflated", COLOR["inflated"])
 
     def _build_robot(self, urdf_path: Path) -> None:
         self.robot_root = self.server.scene.add_frame("/robot", show_axes=False)
@@ -911,4 +926,6 @@ class PlaygroundScene:
         self._update_plan(tel)
         self._update_current_request(tel)
         self._update_gait(tel)
+        self.contact.update(tel)
+        self.inflated.update(tel)
         self.view.update(tel)

@@ -27,6 +27,7 @@ from app.ui import handlers as h
 from app.ui.gui import PlaygroundGui
 from app.ui.plots import LivePlots
 from app.ui.scene import PlaygroundScene, field_bounds, field_geometry
+from app.ui.timeline import Timeline
 from sim.gait.params import GaitParams
 
 log = logging.getLogger(__name__)
@@ -94,6 +95,13 @@ class PlaygroundServer:
             scenario=tel.scenario,
             selected_obstacle=lambda: self.scene.selected_obstacle,
         )
+        with self.viser.gui.add_folder("Timeline"):
+            self.timeline = Timeline(
+                self.viser,
+                recorder=lambda: self.session.recorder,
+                snapshot=self.session.snapshot,
+                guarded=self.gui.guarded,
+            )
         with self.viser.gui.add_folder("Plots"):
             self.plots = LivePlots(self.viser)
 
@@ -161,6 +169,8 @@ class PlaygroundServer:
         for cmd in pending:
             if cmd is not None:
                 self.submit(cmd)
+        live = tel
+        tel = self.timeline.view(live)  # the live snapshot, or the instant scrubbed back to
         # One atomic block per frame: the clients get the frame as one message window, and
         # viser wakes its event loop once instead of once per property set.
         with self.viser.atomic():
@@ -169,9 +179,9 @@ class PlaygroundServer:
                 if tel.scenario != self._scenario:
                     self._scenario = tel.scenario
                 # the sliders follow the session's gait (set only when it changed, see gui)
-                self.gui.sync_controls(tel, gait=tel.gait_params or self.gait_base())
+                self.gui.sync_controls(live, gait=live.gait_params or self.gait_base())
                 self.gui.update(tel)
-                self.plots.update(tel.history)
+                self.plots.update(self.timeline.plot_rows(tel))
 
     def _run(self) -> None:
         period = 1.0 / SCENE_RATE_HZ

@@ -85,9 +85,9 @@ class Viewer:
             return viewer
 
     # ----------------------------------------------------------------- layers
-    def add_layer(self, name: str, label: str) -> Any:
+    def add_layer(self, name: str, label: str, visible: bool = True) -> Any:
         """A frame ``/layers/<name>`` whose children form a layer the GUI can hide."""
-        frame = self.server.scene.add_frame(f"/layers/{name}", show_axes=False)
+        frame = self.server.scene.add_frame(f"/layers/{name}", show_axes=False, visible=visible)
         self.layers[name] = frame
         self.layer_labels[name] = label
         return frame
@@ -100,7 +100,7 @@ class Viewer:
         """One checkbox per registered layer, in the GUI's current folder."""
         boxes = {}
         for name, label in self.layer_labels.items():
-            box = gui.add_checkbox(label, True)
+            box = gui.add_checkbox(label, bool(self.layers[name].visible))
             box.on_update(lambda _e, n=name, b=box: self.set_layer(n, b.value))
             boxes[name] = box
         return boxes

@@ -1,0 +1,148 @@
+"""Numeric pose entry: type the target's pose or the selected obstacle's pose and size, Apply.
+
+A thin binding of number inputs and an Apply button per object. Apply builds the command with
+the same pure handlers a drag uses (``handlers.target_entry_command`` /
+``handlers.obstacle_entry_command``); a refusal becomes the message line and the inputs return
+to what the session holds, so they never show a value that was not accepted. The inputs follow
+the session (a drag, a timed event, a scenario load) whenever its value changes.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any
+
+from app.commands import Command
+from app.telemetry import ObstacleView, Telemetry
+from app.ui import handlers as h
+
+#: Obstacle inputs: key -> (label, kinds it applies to, GUI step).
+OBSTACLE_FIELDS: dict[str, tuple[str, tuple[str, ...], float]] = {
+    "x": ("obstacle x [m]", ("disc", "box"), 0.01),
+    "y": ("obstacle y [m]", ("disc", "box"), 0.01),
+    "radius": ("radius [m]", ("disc",), 0.01),
+    "size_x": ("size x [m]", ("box",), 0.01),
+    "size_y": ("size y [m]", ("box",), 0.01),
+    "yaw": ("obstacle yaw [deg]", ("box",), 0.1),
+}
+#: Target inputs: key -> (label, GUI step).
+TARGET_FIELDS: dict[str, tuple[str, float]] = {
+    "x": ("target x [m]", 0.01),
+    "y": ("target y [m]", 0.01),
+    "yaw": ("target yaw [deg]", 0.1),
+}
+
+
+def target_values(target: Any) -> dict[str, float]:
+    """Input values (x, y [m], yaw [deg]) of a target (x, y, yaw [rad]), rounded for people."""
+    x, y, yaw = (float(v) for v in target[:3])
+    return {"x": round(x, 3), "y": round(y, 3), "yaw": round(math.degrees(yaw), 1)}
+
+
+def obstacle_values(ob: ObstacleView) -> dict[str, float]:
+    """Input values of an obstacle (lengths [m], yaw [deg]), rounded for people."""
+    return {
+        "x": round(ob.x, 3),
+        "y": round(ob.y, 3),
+        "radius": round(ob.radius, 3),
+        "size_x": round(ob.size_x, 3),
+        "size_y": round(ob.size_y, 3),
+        "yaw": round(math.degrees(ob.yaw), 1),
+    }
+
+
+class PoseEntry:
+    """Number inputs + Apply for the target and for the selected obstacle."""
+
+    def __init__(
+        self,
+        snapshot: Callable[[], Telemetry],
+        bounds: Callable[[], h.Bounds],
+        selected_obstacle: Callable[[], int | None],
+        guarded: Callable[[Callable[[Any], Command | None]], Callable[[Any], None]],
+    ) -> None:
+        self._snapshot = snapshot
+        self._bounds = bounds
+        self._selected = selected_obstacle
+        self._guarded = guarded
+        self.target: dict[str, Any] = {}
+        self.obstacle: dict[str, Any] = {}
+        self._shown_target: dict[str, float] | None = None
+        self._shown_obstacle: tuple[int | None, ObstacleView | None] | None = None
+
+    # ----------------------------------------------------------------- controls
+    def add_target_controls(self, gui: Any) -> None:
+        """The target's inputs and its Apply button, in the GUI's current folder."""
+        values = target_values(self._snapshot().target)
+        for key, (label, step) in TARGET_FIELDS.items():
+            self.target[key] = gui.add_number(label, values[key], step=step)
+        self.apply_target = gui.add_button("Apply target")
+        self.apply_target.on_click(self._guarded(self._on_apply_target))
+        self._shown_target = values
+
+    def add_obstacle_controls(self, gui: Any) -> None:
+        """The selected obstacle's inputs and its Apply button, in the GUI's current folder."""
+        self.obstacle_md = gui.add_markdown("_click an obstacle to edit it_")
+        for key, (label, kinds, step) in OBSTACLE_FIELDS.items():
+            self.obstacle[key] = gui.add_number(
+                label, 0.0, step=step, visible=False, hint=f"for a {' or '.join(kinds)}"
+            )
+        self.apply_obstacle = gui.add_button("Apply obstacle", visible=False)
+        self.apply_obstacle.on_click(self._guarded(self._on_apply_obstacle))
+
+    # ----------------------------------------------------------------- callbacks
+    def _on_apply_target(self, _event: Any) -> Command:
+        tel = self._snapshot()
+        v = {k: self.target[k].value for k in TARGET_FIELDS}
+        try:
+            return h.target_entry_command(v["x"], v["y"], v["yaw"], self._bounds(), tel.obstacles)
+        except h.UiInputError:
+            self._show_target(target_values(tel.target))  # back to what the session holds
+            raise
+
+    def _on_apply_obstacle(self, _event: Any) -> Command:
+        tel = self._snapshot()
+        index = self._selected()
+        values = {k: handle.value for k, handle in self.obstacle.items()}
+        keep_free = (("the robot", tel.pose[:2]), ("the target", tel.target[:2]))
+        try:
+            return h.obstacle_entry_command(
+                index, tel.obstacles, self._bounds(), values, keep_free=keep_free
+            )
+        except h.UiInputError:
+            self._shown_obstacle = None  # re-show the session's values
+            self.update(tel)
+            raise
+
+    # ----------------------------------------------------------------- refresh
+    def _show_target(self, values: dict[str, float]) -> None:
+        for key, v in values.items():
+            if self.target[key].value != v:
+                self.target[key].value = v
+        self._shown_target = values
+
+    def update(self, tel: Telemetry) -> None:
+        """Show the session's target and selected obstacle when they changed."""
+        values = target_values(tel.target)
+        if self.target and values != self._shown_target:
+            self._show_target(values)
+        if not self.obstacle:
+            return
+        index = self._selected()
+        ob = tel.obstacles[index] if index is not None and index < len(tel.obstacles) else None
+        if self._shown_obstacle == (index, ob):
+            return
+        self._shown_obstacle = (index, ob)
+        if ob is None:
+            self.obstacle_md.content = "_click an obstacle to edit it_"
+        else:
+            what = "ball" if ob.is_ball else ob.kind
+            self.obstacle_md.content = f"**obstacle {index}** ({what})"
+        shown = obstacle_values(ob) if ob is not None else {}
+        for key, (_label, kinds, _step) in OBSTACLE_FIELDS.items():
+            handle = self.obstacle[key]
+            handle.visible = ob is not None and ob.kind in kinds
+            if key in shown and handle.value != shown[key]:
+                handle.value = shown[key]
+        self.apply_obstacle.visible = ob is not None

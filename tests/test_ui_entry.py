@@ -1,0 +1,156 @@
+"""Numeric entry of the target pose and of the selected obstacle: pure handlers, the GUI binding
+on a real viser server, and the session applying the edited obstacle."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import viser
+
+from app.commands import MoveObstacle, SetTarget
+from app.session import Session
+from app.telemetry import ObstacleView
+from app.ui import handlers as h
+from app.ui.entry import obstacle_values, target_values
+from tests import test_ui_scene
+from tests.test_ui_overlays import BOX
+from tests.test_ui_scene import Recorder, build, make_telemetry
+
+server = test_ui_scene.server  # the same real viser server fixture
+
+BOUNDS = h.Bounds(-15.0, 15.0, -10.0, 10.0)
+DISC = ObstacleView(kind="disc", x=1.5, y=0.8, radius=0.2)
+
+
+def test_typed_target_becomes_the_same_command_as_a_drag() -> None:
+    cmd = h.target_entry_command(3.5, -2.0, -60.0, BOUNDS, (DISC,))
+    drag = h.target_command((3.5, -2.0, 0.0), h.wxyz_from_yaw(math.radians(-60)), BOUNDS, (DISC,))
+    assert isinstance(cmd, SetTarget) and cmd == drag
+    assert cmd.yaw == pytest.approx(math.radians(-60.0), abs=1e-12)
+    assert h.target_entry_command(1e-300, -1e-300, 1e-300, BOUNDS).x == 1e-300
+
+
+@pytest.mark.parametrize(
+    ("x", "y", "yaw", "words"),
+    [
+        (1e300, 0.0, 0.0, "off the field"),
+        (16.0, 0.0, 0.0, "off the field"),
+        (0.0, -1e300, 0.0, "off the field"),
+        (1.5, 0.8, 0.0, "inside obstacle 0"),
+        (0.0, 0.0, 1e300, "yaw must lie in [-360, 360] deg"),
+        (0.0, 0.0, -361.0, "yaw must lie in"),
+        (math.nan, 0.0, 0.0, "target x is not a finite number"),
+        (0.0, math.inf, 0.0, "target y is not a finite number"),
+        ("abc", 0.0, 0.0, "target x is not a number"),
+    ],
+)
+def test_bad_typed_target_is_refused_in_one_line(x, y, yaw, words: str) -> None:
+    with pytest.raises(h.UiInputError) as e:
+        h.target_entry_command(x, y, yaw, BOUNDS, (DISC,))
+    msg = str(e.value)
+    assert words in msg and "\n" not in msg and len(msg) < 160, msg
+
+
+def test_typed_obstacle_edits_position_and_shape() -> None:
+    obs = (DISC, BOX)
+    cmd = h.obstacle_entry_command(0, obs, BOUNDS, {"x": 2.0, "y": -1.0, "radius": 0.35})
+    assert cmd == MoveObstacle(index=0, x=2.0, y=-1.0, radius=0.35)
+    cmd = h.obstacle_entry_command(
+        1, obs, BOUNDS, {"x": -4.0, "y": 3.0, "size_x": 0.5, "size_y": 2.0, "yaw": 90.0}
+    )
+    assert (cmd.size_x, cmd.size_y) == (0.5, 2.0) and cmd.yaw == pytest.approx(math.pi / 2)
+    assert cmd.radius is None
+    assert cmd.shape() == {"size_x": 0.5, "size_y": 2.0, "yaw": pytest.approx(math.pi / 2)}
+
+
+@pytest.mark.parametrize(
+    ("index", "values", "words"),
+    [
+        (None, {"x": 0.0, "y": 0.0, "radius": 0.2}, "select an obstacle first"),
+        (5, {"x": 0.0, "y": 0.0, "radius": 0.2}, "no obstacle number 5"),
+        (0, {"x": 1e300, "y": 0.0, "radius": 0.2}, "off the field"),
+        (0, {"x": 0.0, "y": 3.0, "radius": 1e300}, "outside its allowed range"),
+        (0, {"x": 0.0, "y": 3.0, "radius": 0.0}, "outside its allowed range"),
+        (0, {"x": 0.0, "y": 3.0, "radius": math.nan}, "not a finite number"),
+        (1, {"x": 0.0, "y": 3.0, "size_x": 1e-300, "size_y": 50.0, "yaw": 0.0}, "size_y"),
+        (1, {"x": 0.0, "y": 3.0, "size_x": 1.0, "size_y": 1.0, "yaw": 1e300}, "yaw must lie"),
+        (0, {"x": 0.1, "y": 0.0, "radius": 0.2}, "would cover the robot"),
+        (0, {"x": 5.0, "y": 1.0, "radius": 0.5}, "would cover the target"),
+    ],
+)
+def test_bad_typed_obstacle_is_refused_in_one_line(index, values, words: str) -> None:
+    keep_free = (("the robot", (0.0, 0.0)), ("the target", (5.5, 1.0)))
+    with pytest.raises(h.UiInputError) as e:
+        h.obstacle_entry_command(index, (DISC, BOX), BOUNDS, values, keep_free=keep_free)
+    msg = str(e.value)
+    assert words in msg and "\n" not in msg and len(msg) < 160, msg
+
+
+def test_gui_apply_target_submits_and_a_refusal_restores_the_inputs(
+    server: viser.ViserServer,
+) -> None:
+    rec = Recorder()
+    scene, gui = build(server, rec)
+    gui.update(rec.tel)
+    e = gui.entry
+    assert {k: e.target[k].value for k in e.target} == target_values(rec.tel.target)
+    e.target["x"].value, e.target["y"].value, e.target["yaw"].value = 4.0, -2.5, 45.0
+    e.apply_target.value = True  # what a click does on the server side
+    assert rec.commands[-1] == h.target_entry_command(4.0, -2.5, 45.0, BOUNDS, rec.tel.obstacles)
+    n = len(rec.commands)
+    e.target["x"].value = 1e300  # refused: a message, nothing submitted, inputs back
+    e.apply_target.value = True
+    assert len(rec.commands) == n and "off the field" in gui.message_md.content
+    assert e.target["x"].value == 3.0  # the session's target x (make_telemetry: 3 m ahead)
+    rec.tel = make_telemetry(target=np.array([4.0, -2.5, math.radians(45.0)]))
+    gui.update(rec.tel)  # the session applied the first one: the inputs show it
+    assert (e.target["x"].value, e.target["y"].value, e.target["yaw"].value) == (4.0, -2.5, 45.0)
+
+
+def test_gui_obstacle_inputs_follow_the_selection(server: viser.ViserServer) -> None:
+    rec = Recorder()
+    rec.tel = make_telemetry(obstacles=(DISC, BOX))
+    scene, gui = build(server, rec)
+    scene.update(rec.tel)
+    e = gui.entry
+    gui.update(rec.tel)
+    assert not e.apply_obstacle.visible and "click an obstacle" in e.obstacle_md.content
+    e.apply_obstacle.value = True
+    assert "select an obstacle first" in gui.message_md.content and rec.commands == []
+    scene.select_obstacle(1)
+    gui.update(rec.tel)
+    assert e.apply_obstacle.visible and "obstacle 1" in e.obstacle_md.content
+    assert e.obstacle["size_x"].visible and not e.obstacle["radius"].visible
+    assert {k: e.obstacle[k].value for k in ("x", "y", "size_x", "size_y", "yaw")} == {
+        k: v for k, v in obstacle_values(BOX).items() if k != "radius"
+    }
+    e.obstacle["yaw"].value = 10.0
+    e.apply_obstacle.value = True
+    assert rec.commands[-1] == MoveObstacle(
+        index=1, x=-3.0, y=2.0, size_x=0.4, size_y=1.5, yaw=math.radians(10.0)
+    )
+    e.obstacle["size_y"].value = 1e300
+    e.apply_obstacle.value = True
+    assert "size_y" in gui.message_md.content and len(rec.commands) == 1
+    assert e.obstacle["size_y"].value == 1.5  # back to what the session holds
+
+
+def test_session_applies_an_edited_obstacle_and_refuses_a_bad_one() -> None:
+    s = Session.from_name("cross_field", mode="kinematic", planning="sync")
+    try:
+        before = list(s.obstacles)
+        i = next(k for k, o in enumerate(before) if o.kind == "disc" and not o.is_ball)
+        s.submit(MoveObstacle(index=i, x=2.0, y=-6.0, radius=0.4))
+        s.tick()
+        assert (s.obstacles[i].x, s.obstacles[i].y, s.obstacles[i].radius) == (2.0, -6.0, 0.4)
+        tel = s.snapshot()
+        assert tel.obstacles[i].radius == 0.4
+        s.submit(MoveObstacle(index=i, x=0.0, y=-6.0, radius=1e300))
+        s.tick()
+        assert s.obstacles[i].radius == 0.4 and s.obstacles[i].x == 2.0  # nothing changed
+        assert "radius" in s.snapshot().events[-1].message
+        assert s.snapshot().events[-1].kind == "error"
+    finally:
+        s.stop()
