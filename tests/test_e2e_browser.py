@@ -12,7 +12,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from app.commands import Pause
+from app.commands import Pause, Play
+from app.telemetry import RECORD_SECONDS
 from app.ui import camera as cam
 from app.ui import handlers as h
 from app.ui.browser import CHROMIUM, chromium, open_playground
@@ -219,3 +220,102 @@ def test_follow_keeps_the_robot_framed_while_walking(playground) -> None:
     assert walked > 1.0, f"the robot walked only {walked:.2f} m; events {tel.events[-4:]}"
     time.sleep(0.5)
     assert_robot_framed(server, page, f"following after {walked:.1f} m")
+
+
+def walk_until(server, pred: Callable[[], bool], timeout: float = 60.0) -> None:
+    """Play until ``pred()`` holds (or at once when it does), then pause."""
+    if not pred():
+        server.submit(Play())
+        assert wait_for(pred, timeout=timeout), "the session did not get there by walking"
+    server.submit(Pause())
+    assert wait_for(lambda: not server.session.snapshot().playing)
+
+
+def test_csv_download_has_every_recorded_tick(playground) -> None:
+    import csv
+
+    server, page = playground
+    walk_until(server, lambda: len(server.session.recorder) > 150)
+    rec = server.session.recorder.recording()  # paused: nothing is added until Play
+    with page.expect_download(timeout=60_000) as info:
+        page.get_by_role("button", name="Download telemetry CSV").click()
+    download = info.value
+    assert download.suggested_filename.endswith(".csv")
+    rows = list(csv.reader(open(download.path(), encoding="utf-8")))
+    header, body = rows[0], rows[1:]
+    assert header == [f"{c} [{u}]" for c, u in zip(rec.columns, rec.units, strict=True)]
+    assert {"t [s]", "force_left [N]", "force_right [N]", "contact_left [0/1]"} <= set(header)
+    assert len(body) == len(rec) > 100  # one row per recorded tick (20 ms each)
+    t = np.array([float(r[0]) for r in body])
+    dt = server.session.params.sample_time
+    np.testing.assert_allclose(np.diff(t), dt, atol=1e-6)  # no tick missing, none twice
+    np.testing.assert_allclose(t, rec.times, atol=1e-9)
+
+
+def test_scrub_back_while_paused_then_play_returns_to_live(playground) -> None:
+    server, page = playground
+    recorder = server.session.recorder
+
+    def walked_half_a_metre() -> bool:
+        rec = recorder.recording()
+        if len(rec) < 2:
+            return False
+        xy = np.column_stack([rec.column("base_x"), rec.column("base_y")])
+        return float(np.hypot(*(xy[-1] - xy[0]))) > 0.5
+
+    walk_until(server, walked_half_a_metre)
+    rec = recorder.recording()
+    live = np.asarray(server.session.snapshot().base_position, dtype=float)
+    oldest = rec.instant(0)
+    assert np.hypot(*(oldest.base_position[:2] - live[:2])) > 0.5  # the robot walked since
+    # the Scrub slider's thumb (its label is not tied to it; its range is [-60, 0] s)
+    page.locator(f'[role="slider"][aria-valuemin="{-RECORD_SECONDS:g}"]').focus()
+    page.keyboard.press("Home")  # to the slider's minimum: -60 s, the oldest recorded tick
+
+    def shows(position: np.ndarray) -> bool:
+        shown = np.asarray(server.scene.robot_root.position, dtype=float)
+        return bool(np.allclose(shown, position, atol=1e-6))
+
+    assert wait_for(lambda: shows(oldest.base_position), timeout=20.0), (
+        f"scrub slider {server.timeline.slider.value}, robot at "
+        f"{server.scene.robot_root.position}, oldest {oldest.base_position}"
+    )
+    assert "(-" in server.timeline.label.content
+    page.get_by_role("button", name="Play").click()
+    assert wait_for(lambda: server.timeline.slider.value == 0.0, timeout=20.0)
+    server.submit(Pause())
+    assert wait_for(lambda: not server.session.snapshot().playing)
+    now = np.asarray(server.session.snapshot().base_position, dtype=float)
+    assert wait_for(lambda: shows(now), timeout=5.0), "Play did not return to live"
+
+
+def test_typed_target_is_applied_and_a_bad_one_refused(playground) -> None:
+    server, page = playground
+    server.submit(Pause())
+    tel = server.session.snapshot()
+    bounds = server.bounds()
+    x, y = next(
+        (x, y)
+        for x, y in ((-8.0, 8.0), (8.0, -8.0), (0.0, 8.5), (0.0, -8.5))
+        if h.obstacle_at(x, y, tel.obstacles, 0.6) is None
+    )
+    x_input = page.get_by_label("target x [m]")
+    for _ in range(3):  # the folder starts closed; on 2 busy cores a click can come too early
+        if x_input.is_visible():
+            break
+        page.get_by_text("Target", exact=True).click(timeout=60_000)
+        x_input.wait_for(state="visible", timeout=20_000)
+    for label, value in (("target x [m]", x), ("target y [m]", y), ("target yaw [deg]", 90)):
+        page.get_by_label(label).fill(str(value))
+    assert wait_for(lambda: server.gui.entry.target["yaw"].value == 90)
+    page.get_by_role("button", name="Apply target").click()
+    assert wait_for(lambda: np.allclose(server.session.snapshot().target[:2], (x, y)))
+    assert abs(server.session.snapshot().target[2] - math.pi / 2) < 1e-9
+    # off the field (the input takes digits only: 1e300 is refused in tests/test_ui_entry.py)
+    page.get_by_label("target x [m]").fill("400")
+    assert wait_for(lambda: server.gui.entry.target["x"].value == 400)
+    page.get_by_role("button", name="Apply target").click()
+    page.get_by_text("off the field").first.wait_for(timeout=20000)
+    assert np.allclose(server.session.snapshot().target[:2], (x, y))  # nothing changed
+    assert server.gui.entry.target["x"].value == x  # the input shows the held target again
+    assert bounds.contains(x, y)

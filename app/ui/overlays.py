@@ -152,7 +152,7 @@ class InflatedObstacles:
             f"{self.root}/outline",
             points=outline_segments(outlines, bounds, INFLATED_Z + 0.0005),
             colors=self.color,
-            thickness=2.0,
+            thickness=0.02,
         )
         self.shapes = len(outlines)
         self.rebuilds += 1
