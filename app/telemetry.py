@@ -247,11 +247,6 @@ class Recording:
         """The rows in ``Telemetry.history``'s columns (N, len(HISTORY_COLUMNS))."""
         return self.data[:, : len(HISTORY_COLUMNS)]
 
-    def until(self, t: float) -> Recording:
-        """The rows at or before time ``t`` [s]."""
-        n = int(np.searchsorted(self.times, t + 1e-9, side="right"))
-        return Recording(self.columns, self.units, self.data[:n])
-
     def index_at(self, t: float) -> int:
         """Index of the row nearest to time ``t`` [s] (the recording must not be empty)."""
         if len(self) == 0:
@@ -358,24 +353,35 @@ class TelemetryRecorder:
             self._data[i, len(RECORD_UNITS) :] = q
             self._written += 1
 
+    @property
+    def written(self) -> int:
+        """Rows appended since construction (a reader can tell whether anything changed)."""
+        return self._written
+
+    def _rows(self, seconds: float | None, t_end: float | None) -> np.ndarray:
+        """Buffer indices, oldest first, of the rows within ``seconds`` [s] before ``t_end``
+        (default: the newest row) and none after it; all rows when both are None. Call
+        with the lock held."""
+        n = len(self)
+        idx = (self._written - n + np.arange(n)) % self.capacity
+        if n == 0 or (seconds is None and t_end is None):
+            return idx
+        times = self._data[idx, 0]
+        end = float(times[-1]) if t_end is None else float(t_end)
+        keep = times <= end + 1e-9
+        if seconds is not None:
+            keep &= times >= end - float(seconds) - 1e-9
+        return idx[keep]
+
     def recording(self, seconds: float | None = None, t_end: float | None = None) -> Recording:
         """An immutable copy of the rows, oldest first; with ``seconds`` only those within
         ``seconds`` [s] before ``t_end`` (default: the newest row), and none after ``t_end``."""
         with self._lock:
-            n = len(self)
-            start = self._written - n
-            idx = (start + np.arange(n)) % self.capacity
-            times = self._data[idx, 0]
-            keep = np.ones(n, dtype=bool)
-            if n and (seconds is not None or t_end is not None):
-                end = float(times[-1]) if t_end is None else float(t_end)
-                keep = times <= end + 1e-9
-                if seconds is not None:
-                    keep &= times >= end - float(seconds) - 1e-9
-            data = self._data[idx[keep]].copy()
+            data = self._data[self._rows(seconds, t_end)]
         data.setflags(write=False)
         return Recording(self.columns, self.units, data)
 
     def history(self, seconds: float) -> np.ndarray:
         """The last ``seconds`` [s] in ``Telemetry.history``'s columns (a writable copy)."""
-        return self.recording(seconds).history.copy()
+        with self._lock:
+            return self._data[self._rows(seconds, None), : len(HISTORY_COLUMNS)]

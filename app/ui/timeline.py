@@ -132,6 +132,7 @@ class Timeline:
         self.download.on_click(guarded(self._send_csv))
         self.csv_sent = 0
         self._paused = False
+        self._cache: tuple[TelemetryRecorder, int, Recording] | None = None
 
     @property
     def offset(self) -> float:
@@ -150,13 +151,21 @@ class Timeline:
         if not paused or self.offset >= 0.0:
             self._label("_live_")
             return tel
-        rec = self._recorder().recording()
+        rec = self._paused_recording()
         if len(rec) == 0:
             self._label("_nothing recorded yet_")
             return tel
         shown = instant_telemetry(tel, rec, scrub_time(rec, self.offset))
         self._label(f"**t** {shown.t:.2f} s ({shown.t - float(rec.times[-1]):+.2f} s)")
         return shown
+
+    def _paused_recording(self) -> Recording:
+        """The whole recording, copied again only when the recorder got new rows (a Step)."""
+        recorder = self._recorder()
+        cache = self._cache
+        if cache is None or cache[0] is not recorder or cache[1] != recorder.written:
+            cache = self._cache = (recorder, recorder.written, recorder.recording())
+        return cache[2]
 
     def plot_rows(self, shown: Telemetry) -> Recording:
         """The recorded rows the plots show: the ``PLOT_WINDOW`` ending at ``shown.t``."""
