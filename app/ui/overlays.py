@@ -128,13 +128,15 @@ class InflatedObstacles:
         if key == self._key:
             return
         self._key = key
-        try:
-            outlines, bounds = inflated_outlines(tel)
-        except PlannerError:  # an obstacle the planner refuses: the session says why
-            return
         for h in (self.mesh, self.outline):
             if h is not None:
                 h.remove()
+        self.mesh = self.outline = None
+        try:
+            outlines, bounds = inflated_outlines(tel)
+        except PlannerError:  # an obstacle the planner refuses: nothing true to draw
+            self.shapes = 0
+            return
         verts, faces = fan_mesh(outlines, INFLATED_Z)
         sc = self.server.scene
         self.mesh = sc.add_mesh_simple(
@@ -183,11 +185,21 @@ class ContactSoles:
             for side in ("left", "right")
         ]
 
+        self._shown: list[tuple[bytes, bool] | None] = [None, None]
+
     def update(self, tel: Telemetry) -> None:
+        """Pose and colour the plates from ``tel.feet`` / ``tel.foot_contact`` (sent only when
+        a foot moved or its contact changed)."""
         feet = np.asarray(tel.feet, dtype=float).reshape(2, 4)
-        for plate, foot, on in zip(self.plates, feet, tel.foot_contact, strict=True):
+        for k, (plate, foot, on) in enumerate(
+            zip(self.plates, feet, tel.foot_contact, strict=True)
+        ):
+            key = (foot.tobytes(), bool(on))
+            if key == self._shown[k]:
+                continue
+            self._shown[k] = key
             if not np.all(np.isfinite(foot)) or not np.any(foot):
-                plate.visible = False
+                plate.visible = False  # nothing measured yet
                 continue
             plate.position = (foot[0], foot[1], foot[2] + 0.5 * CONTACT_PLATE[2] + 0.0005)
             plate.wxyz = wxyz_from_yaw(foot[3])
