@@ -212,3 +212,22 @@ def test_timeline_scrubs_when_paused_and_returns_to_live_on_play() -> None:
     finally:
         srv.stop()
         s.stop()
+
+
+def test_force_plot_shows_both_feet_from_the_recording(walked) -> None:
+    from app.ui.plots import LivePlots
+
+    s, measured = walked
+    srv = viser.ViserServer(host="127.0.0.1", port=8323, verbose=False)
+    try:
+        plots = LivePlots(srv)
+        plots.update(s.recorder.recording(6.0))
+        t, left, right = plots.handles["force"].data
+        _t, m, _pose, _sample = measured[-1]
+        assert t[-1] == pytest.approx(measured[-1][0])
+        assert (left[-1], right[-1]) == pytest.approx((m.force_left, m.force_right))
+        assert t[0] >= t[-1] - 6.0 - 1e-9 and len(t) <= plots.max_points
+        y_t = plots.handles["y"].data[0]
+        assert y_t[-1] == pytest.approx(t[-1])  # the position plots end at the same instant
+    finally:
+        srv.stop()

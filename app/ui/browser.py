@@ -56,7 +56,7 @@ def chromium(width: int = 1280, height: int = 800) -> Iterator[Any]:
                 ctx.close()
 
 
-def open_playground(ctx: Any, url: str, viser_server: Any, timeout: float = 30.0) -> Any:
+def open_playground(ctx: Any, url: str, viser_server: Any, timeout: float = 60.0) -> Any:
     """Open ``url`` in a new page and wait until the viser server sees the client connected."""
     before = set(viser_server.get_clients())
     page = ctx.new_page()

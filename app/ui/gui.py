@@ -8,7 +8,8 @@ The message line holds one message, the newest (``handlers.MessageBoard``): a re
 session's latest event (plan, error, goal reached) or notice.
 
 The camera buttons, the follow checkbox (Simulation folder) and the layer checkboxes (Layers
-folder) belong to ``app.ui.viewer``; this panel only places them.
+folder) belong to ``app.ui.viewer``, the typed target and obstacle poses (Target and Obstacles
+folders) to ``app.ui.entry``; this panel only places them.
 
 ``update(tel)`` refreshes the text panels from a ``Telemetry`` snapshot and brings controls in line
 with the session (e.g. after a scenario load) without echoing commands back.

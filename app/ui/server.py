@@ -4,6 +4,8 @@
 chosen scenario with its ticking thread, and a loop that poses the scene from the latest telemetry
 snapshot at 50 Hz (plots and text panels at 10 Hz). Every user action goes through
 ``app.ui.handlers`` into ``Session.submit``; nothing here touches the engine or PyBullet.
+Each frame draws what ``app.ui.timeline.Timeline`` says: the live snapshot, or while paused
+the recorded instant the Scrub slider points at (the plots end at that instant too).
 """
 
 from __future__ import annotations
