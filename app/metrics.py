@@ -82,12 +82,12 @@ class Metrics:
 
 
 class MetricsRecorder:
-    """Owns ``metrics`` and the bounded series the telemetry shows (trail, plot history)."""
+    """Owns ``metrics`` and the COM trail the telemetry shows (the plot history is
+    :class:`app.telemetry.TelemetryRecorder`'s)."""
 
-    def __init__(self, sample_time: float) -> None:
+    def __init__(self) -> None:
         self.metrics = Metrics()
         self.trail: deque[np.ndarray] = deque(maxlen=TRAIL_SAMPLES)
-        self.history: deque[tuple] = deque(maxlen=int(round(HISTORY_SECONDS / sample_time)))
         self._was_moving = False
         self._moved_once = False
         self._issued_id: int | None = None
@@ -120,9 +120,7 @@ class MetricsRecorder:
             mt.single_support_samples += 1
             if np.all(np.isfinite(m.cop)):
                 mt.cop_inside_samples += cop_margin(m, sample.support) >= -COP_EDGE_TOLERANCE
-        cop = np.asarray(m.cop, dtype=float)
         self.trail.append(np.array(m.com, dtype=float))
-        self.history.append((t, *sample.com[:2], *sample.zmp_desired, *sample.zmp_lip, *cop[:2]))
         if self._issued_id is not None and not self._issued_started:
             t_started = started(self._issued_id)
             if t_started is not None:
@@ -154,9 +152,6 @@ class MetricsRecorder:
         """The last plan's statistics completed with the exact shortest route (async planning)."""
         if not stats.failure:
             self.metrics.plan_length_ratio = stats.ratio
-
-    def history_array(self) -> np.ndarray:
-        return np.array(self.history, dtype=float).reshape(-1, 9)
 
     def trail_array(self) -> np.ndarray:
         return np.array(self.trail, dtype=float).reshape(-1, 3)

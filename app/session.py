@@ -40,7 +40,7 @@ from app.follower import (
     PlanFollowing,
     to_planner_obstacle,
 )
-from app.metrics import Metrics, MetricsRecorder
+from app.metrics import HISTORY_SECONDS, Metrics, MetricsRecorder
 from app.planning import PlannerClient, PlanStats
 from app.scenario import (
     ObstacleSpec,
@@ -48,7 +48,7 @@ from app.scenario import (
     load_scenario,
 )
 from app.session_commands import SessionCommands
-from app.telemetry import Event, ObstacleView, Telemetry
+from app.telemetry import Event, ObstacleView, Telemetry, TelemetryRecorder
 from planner import (
     Field,
     Path,
@@ -111,7 +111,7 @@ class Session(SessionCommands, PlanFollowing):
         self.target = np.array([g.x, g.y, g.yaw])
         self._timed = deque(scenario.events)
         self.t = 0.0
-        self.recorder = MetricsRecorder(self.params.sample_time)
+        self.recorder = MetricsRecorder()
         self.metrics: Metrics = self.recorder.metrics
         self.plan_stats: PlanStats | None = None
         self.events: deque[Event] = deque(maxlen=MAX_EVENTS)
@@ -132,6 +132,10 @@ class Session(SessionCommands, PlanFollowing):
         self._last_drift_check = 0.0
         self.metrics.shortest_length = self._shortest_length()
         self._executed: deque[Footstep] = deque(maxlen=MAX_EXECUTED_FOOTSTEPS)
+        #: the last RECORD_SECONDS of ticks (UI timeline, CSV export); Telemetry.history is its tail
+        self.telemetry_log = TelemetryRecorder(
+            self.params.sample_time, self.measurement.joint_names
+        )
         self._speed = 0.0
         self.finished = False
         self.gait_sample: GaitSample = self._standing(self._start_pose)
@@ -319,6 +323,7 @@ class Session(SessionCommands, PlanFollowing):
         self.pose = np.array(m.pose, dtype=float)
         self.metrics.sim_time = self.t
         self.recorder.record(self.t, sample, m, self._started_time)
+        self.telemetry_log.append(self.t, sample, m, self.pose)
         if getattr(m, "fell", False):
             self._on_fall()
             return
@@ -372,7 +377,7 @@ class Session(SessionCommands, PlanFollowing):
             # a new chain takes effect at the next primitive boundary: beyond it the engine
             # still holds the old route's footholds, which will not be walked (issue 15)
             planned = tuple(f for f in planned if f.t_land <= seg.t0 + seg.T + 1e-9)
-        hist = self.recorder.history_array()
+        hist = self.telemetry_log.history(HISTORY_SECONDS)
         trail = self.recorder.trail_array()
         cop = np.asarray(getattr(m, "cop", (math.nan, math.nan)), dtype=float)[:2]
         return Telemetry(
@@ -417,6 +422,11 @@ class Session(SessionCommands, PlanFollowing):
             gait_params=self.params,
             gait_refusals=self.metrics.gait_refusals,
             **self._plan_stats_fields(),
+            foot_force=np.array([m.force_left, m.force_right], dtype=float),
+            foot_contact=(bool(m.contact_left), bool(m.contact_right)),
+            foot_cop=np.array([m.cop_left[:2], m.cop_right[:2]], dtype=float),
+            feet=np.array(m.feet, dtype=float),
+            robot_radius=self.planner_settings.robot_radius,
         )
 
     def _plan_stats_fields(self) -> dict:

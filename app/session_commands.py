@@ -18,6 +18,7 @@ import numpy as np
 
 from app import commands as C
 from app.errors import InvalidCommand, InvalidScenario
+from app.follower import to_planner_obstacle
 from app.gaitcheck import gait_refusal
 from app.scenario import FIELD_HALF_SIZE, ObstacleSpec, Scenario, load_scenario
 from planner import PLANNERS, PlannerError
@@ -58,7 +59,9 @@ class SessionCommands:
         elif isinstance(cmd, C.MoveObstacle):
             o = self._obstacle(cmd.index)
             self._check_point(cmd.x, cmd.y, "obstacle")
-            self.obstacles[cmd.index] = replace(o, x=float(cmd.x), y=float(cmd.y))
+            moved = replace(o, x=float(cmd.x), y=float(cmd.y), **cmd.shape())
+            to_planner_obstacle(moved)  # the planner's ranges (InvalidObstacle otherwise)
+            self.obstacles[cmd.index] = moved
             self._obstacles_changed()
         elif isinstance(cmd, C.AddObstacle):
             self._check_point(cmd.x, cmd.y, "obstacle")

@@ -8,7 +8,8 @@ The message line holds one message, the newest (``handlers.MessageBoard``): a re
 session's latest event (plan, error, goal reached) or notice.
 
 The camera buttons, the follow checkbox (Simulation folder) and the layer checkboxes (Layers
-folder) belong to ``app.ui.viewer``; this panel only places them.
+folder) belong to ``app.ui.viewer``, the typed target and obstacle poses (Target and Obstacles
+folders) to ``app.ui.entry``; this panel only places them.
 
 ``update(tel)`` refreshes the text panels from a ``Telemetry`` snapshot and brings controls in line
 with the session (e.g. after a scenario load) without echoing commands back.
@@ -36,6 +37,7 @@ from app.commands import (
 )
 from app.telemetry import Telemetry
 from app.ui import handlers as h
+from app.ui.entry import PoseEntry
 from app.ui.plots import COLORS as PLOT_COLORS
 from app.ui.plots import LABELS as PLOT_LABELS
 from app.ui.scene import COLOR
@@ -75,8 +77,18 @@ def path_word(tel: Telemetry) -> str:
     return tel.path_status or "—"
 
 
+def feet_markdown(tel: Telemetry) -> str:
+    """Per-foot contact readout: 'loaded' or 'in the air' and the measured normal force [N]."""
+    parts = []
+    for side, on, force in zip(("L", "R"), tel.foot_contact, tel.foot_force, strict=True):
+        state = "loaded" if on else "in the air"
+        parts.append(f"{side} {state} {float(force):5.1f} N")
+    return "**feet** " + " · ".join(parts)
+
+
 def status_markdown(tel: Telemetry) -> str:
-    """The status panel text: time, mode, speed, distance to goal, plan state, replans, falls."""
+    """The status panel text: time, mode, speed, distance to goal, plan state, replans, falls,
+    per-foot contact."""
     lines = [
         f"**t** {tel.t:7.2f} s · **{tel.mode}** · {'playing' if tel.playing else 'paused'} "
         f"· ×{tel.speed_factor:g}",
@@ -84,6 +96,7 @@ def status_markdown(tel: Telemetry) -> str:
         f"**path** {path_word(tel)} · **replans** {tel.replans} · **falls** {tel.falls}",
         f"**planner** {tel.planner_name} {tel.planner_time_limit:g} s, clearance "
         f"{tel.clearance:g} m{', auto-replan' if tel.auto_replan else ''}",
+        feet_markdown(tel),
     ]
     return "  \n".join(lines)
 
@@ -146,6 +159,8 @@ def legend_markdown() -> str:
         _swatch(COLOR["path"], "planned path"),
         _swatch(COLOR["next_waypoint"], "current request"),
         _swatch(COLOR["target"], "target"),
+        _swatch(COLOR["contact_loaded"], "sole loaded"),
+        _swatch(COLOR["inflated"], "inflated obstacle"),
     ]
     return " · ".join(items)
 
@@ -213,9 +228,13 @@ class PlaygroundGui:
             self.auto_replan = gui.add_checkbox("Auto-replan on drag", tel.auto_replan)
             self.replan = gui.add_button("Replan now")
             self.plan_stats_md = gui.add_markdown(plan_stats_markdown(tel))
+        self.entry = PoseEntry(snapshot, bounds, selected_obstacle, self.guarded)
+        with gui.add_folder("Target", expand_by_default=False):
+            self.entry.add_target_controls(gui)
         with gui.add_folder("Obstacles"):
             self.add_obstacle = gui.add_button("Add obstacle")
             self.remove_obstacle = gui.add_button("Remove selected/last")
+            self.entry.add_obstacle_controls(gui)
         with gui.add_folder("Gait", expand_by_default=False):
             self.gait: dict[str, viser.GuiSliderHandle] = {}
             values = h.gait_slider_values(gait_base())
@@ -352,6 +371,7 @@ class PlaygroundGui:
         if reqs != self._last_requests:
             self.requests_md.content = reqs
             self._last_requests = reqs
+        self.entry.update(tel)
 
 
 def _clip(v: float, lo: float, hi: float) -> float:

@@ -4,6 +4,8 @@
 chosen scenario with its ticking thread, and a loop that poses the scene from the latest telemetry
 snapshot at 50 Hz (plots and text panels at 10 Hz). Every user action goes through
 ``app.ui.handlers`` into ``Session.submit``; nothing here touches the engine or PyBullet.
+Each frame draws what ``app.ui.timeline.Timeline`` says: the live snapshot, or while paused
+the recorded instant the Scrub slider points at (the plots end at that instant too).
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ from app.ui import handlers as h
 from app.ui.gui import PlaygroundGui
 from app.ui.plots import LivePlots
 from app.ui.scene import PlaygroundScene, field_bounds, field_geometry
+from app.ui.timeline import Timeline
 from sim.gait.params import GaitParams
 
 log = logging.getLogger(__name__)
@@ -94,6 +97,13 @@ class PlaygroundServer:
             scenario=tel.scenario,
             selected_obstacle=lambda: self.scene.selected_obstacle,
         )
+        with self.viser.gui.add_folder("Timeline"):
+            self.timeline = Timeline(
+                self.viser,
+                recorder=lambda: self.session.telemetry_log,
+                snapshot=self.session.snapshot,
+                guarded=self.gui.guarded,
+            )
         with self.viser.gui.add_folder("Plots"):
             self.plots = LivePlots(self.viser)
 
@@ -161,6 +171,8 @@ class PlaygroundServer:
         for cmd in pending:
             if cmd is not None:
                 self.submit(cmd)
+        live = tel
+        tel = self.timeline.view(live)  # the live snapshot, or the instant scrubbed back to
         # One atomic block per frame: the clients get the frame as one message window, and
         # viser wakes its event loop once instead of once per property set.
         with self.viser.atomic():
@@ -169,9 +181,9 @@ class PlaygroundServer:
                 if tel.scenario != self._scenario:
                     self._scenario = tel.scenario
                 # the sliders follow the session's gait (set only when it changed, see gui)
-                self.gui.sync_controls(tel, gait=tel.gait_params or self.gait_base())
+                self.gui.sync_controls(live, gait=live.gait_params or self.gait_base())
                 self.gui.update(tel)
-                self.plots.update(tel.history)
+                self.plots.update(self.timeline.plot_rows(tel))
 
     def _run(self) -> None:
         period = 1.0 / SCENE_RATE_HZ
