@@ -36,7 +36,20 @@ def _serve(args: argparse.Namespace) -> int:
 def _run(args: argparse.Namespace) -> int:
     from app.runner import run_scenarios
 
-    return run_scenarios(args.scenarios, out=Path(args.out), mode=args.mode, workers=args.workers)
+    return run_scenarios(
+        args.scenarios,
+        out=Path(args.out),
+        mode=args.mode,
+        workers=args.workers,
+        backend=args.backend,
+        address=args.address,
+    )
+
+
+def _optimise(args: argparse.Namespace) -> int:
+    from app.optimise.cli import run_optimise
+
+    return run_optimise(args)
 
 
 def _bench(args: argparse.Namespace) -> int:
@@ -75,6 +88,22 @@ def _int_in(lo: int, hi: int):  # noqa: ANN202 - an argparse type
     return parse
 
 
+def _backend_args(p: argparse.ArgumentParser) -> None:
+    from app.optimise.backends import BackendKind
+
+    p.add_argument(
+        "--backend",
+        choices=tuple(BackendKind),
+        default=BackendKind.LOCAL,
+        help="local process pool (default) or Ray (pip install -e '.[cluster]')",
+    )
+    p.add_argument(
+        "--address",
+        default=None,
+        help="with --backend ray: host:port of a running Ray cluster (default: start a local one)",
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(
         prog="playground",
@@ -96,7 +125,15 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument(
         "--workers", type=_int_in(1, 64), default=None, help="parallel processes (1..64)"
     )
+    _backend_args(r)
     r.set_defaults(func=_run)
+
+    o = sub.add_parser("optimise", help="tune a gait with CMA-ES and write it as a preset")
+    from app.optimise.cli import add_arguments
+
+    add_arguments(o, _int_in)
+    _backend_args(o)
+    o.set_defaults(func=_optimise)
 
     b = sub.add_parser("bench", help="benchmarks: gait, planner, physics, ui, session, soak")
     b.add_argument(

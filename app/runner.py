@@ -22,20 +22,23 @@ from __future__ import annotations
 import csv
 import json
 import math
-import multiprocessing
 import os
-import queue
-import signal
 import sys
-import threading
 import time
-from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from app.errors import InvalidScenario
+from app.optimise.backends import (
+    Backend,
+    BackendKind,
+    Interrupted,
+    interruptible,
+    make_backend,
+    report_progress,
+)
 from app.scenario import Scenario, list_scenarios, load_scenario
 from planner import PathStatus
 
@@ -139,8 +142,23 @@ def _json_safe(v):
     return v
 
 
-def play(sc: Scenario, out_dir: Path, progress=None) -> Outcome:
-    """Run one validated scenario to its end and write its files into ``out_dir``."""
+@dataclass(frozen=True)
+class Played:
+    """A finished scenario run, before anything is written: its metrics (verdict included), the
+    trajectory rows, the plans' waypoints, the executed footsteps, the event log and the (stopped)
+    session the figures read."""
+
+    metrics: dict
+    rows: list
+    paths: list
+    executed: list
+    log: list
+    session: object
+
+
+def simulate(sc: Scenario, progress=None) -> Played:
+    """Run one validated scenario to its end; nothing is written (the optimiser's harness and
+    :func:`play` share it)."""
     from app.session import Session
 
     t0 = time.perf_counter()
@@ -191,6 +209,16 @@ def play(sc: Scenario, out_dir: Path, progress=None) -> Outcome:
     ok, verdict = evaluate(sc, metrics)
     metrics["success"] = ok
     metrics["verdict"] = verdict
+    log = [(e.t, e.kind, e.message) for e in events]
+    if approximate:
+        log.append((session.t, "no_path", f"{approximate}: not a path to the goal, run stopped"))
+    return Played(metrics, rows, paths, executed, log, session)
+
+
+def play(sc: Scenario, out_dir: Path, progress=None) -> Outcome:
+    """Run one validated scenario to its end and write its files into ``out_dir``."""
+    run = simulate(sc, progress)
+    metrics, rows = run.metrics, run.rows
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "metrics.json").write_text(
         json.dumps({k: _json_safe(v) for k, v in metrics.items()}, indent=2) + "\n"
@@ -199,19 +227,17 @@ def play(sc: Scenario, out_dir: Path, progress=None) -> Outcome:
         w = csv.writer(f)
         w.writerow(TRAJECTORY_COLUMNS)
         w.writerows(rows)
-    log = [(e.t, e.kind, e.message) for e in events]
-    if approximate:
-        log.append((session.t, "no_path", f"{approximate}: not a path to the goal, run stopped"))
+    log = run.log
     (out_dir / "events.log").write_text("".join(f"{t:9.3f}  {k:10s} {m}\n" for t, k, m in log))
     from app.figures import field_figure, time_figure
 
     traj = np.array([r[:15] for r in rows], dtype=float).reshape(-1, 15)
     support = [r[15] for r in rows]
-    field_figure(out_dir / "field.png", sc, session, traj, paths, executed)
+    field_figure(out_dir / "field.png", sc, run.session, traj, run.paths, run.executed)
     time_figure(out_dir / "com_zmp.png", sc, traj, support)
     if progress is not None:
         progress(1.0)
-    return Outcome(sc.name, ok, verdict, metrics, str(out_dir))
+    return Outcome(sc.name, metrics["success"], metrics["verdict"], metrics, str(out_dir))
 
 
 def _row(session) -> tuple:
@@ -224,21 +250,9 @@ def _row(session) -> tuple:
     )  # fmt: skip
 
 
-_progress_queue = None  # a worker process's queue of (scenario name, fraction done)
-
-
-def _init_worker(progress_queue) -> None:  # noqa: ANN001 - a multiprocessing queue
-    """Pool initializer: keep the progress queue; leave SIGINT to the main process, which stops
-    the workers itself (module docstring, "Interrupts")."""
-    global _progress_queue
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    _progress_queue = progress_queue
-
-
 def _worker(sc: Scenario, out_dir: str) -> Outcome:
     def progress(frac: float) -> None:
-        if _progress_queue is not None:
-            _progress_queue.put((sc.name, frac))
+        report_progress(sc.name, frac)
 
     try:
         return play(sc, Path(out_dir), progress)
@@ -280,66 +294,17 @@ class _Bars:
         self.drawn = True
 
 
-class _Interrupted(Exception):
-    """SIGINT or SIGTERM arrived in the main process while scenarios were running."""
-
-    def __init__(self, signum: int) -> None:
-        super().__init__(signal.Signals(signum).name)
-        self.signum = signum
-
-
-def _on_signal(signum: int, _frame) -> None:  # noqa: ANN001 - a frame object
-    # A second signal must not interrupt the clean-up of the first.
-    for s in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(s, signal.SIG_IGN)
-    raise _Interrupted(signum)
-
-
-@contextmanager
-def _interruptible():
-    """SIGINT and SIGTERM raise ``_Interrupted`` inside the block (main thread only)."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    old = {s: signal.signal(s, _on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
-    try:
-        yield
-    finally:
-        for s, handler in old.items():
-            signal.signal(s, handler)
-
-
-def _drain(progress_queue, bars: _Bars) -> None:  # noqa: ANN001 - a multiprocessing queue
-    while True:
-        try:
-            bars.update(*progress_queue.get_nowait())
-        except queue.Empty:
-            return
-
-
-def _run_pool(valid: list[Scenario], out: Path, workers: int) -> list[Outcome]:
-    """Run ``valid`` in ``workers`` spawned processes with progress bars; on any exception (an
-    interrupt included) the workers are terminated and joined before it propagates."""
+def _run_pool(valid: list[Scenario], out: Path, backend: Backend) -> list[Outcome]:
+    """Run ``valid`` through ``backend`` with progress bars (app/optimise/backends.py: on any
+    exception, an interrupt included, the workers are stopped before it propagates)."""
     bars = _Bars([sc.name for sc in valid])
-    ctx = multiprocessing.get_context("spawn")
-    progress_queue = ctx.Queue()
-    progress_queue.cancel_join_thread()  # the main process only reads
-    pool = ctx.Pool(workers, initializer=_init_worker, initargs=(progress_queue,))
-    try:
-        results = [pool.apply_async(_worker, (sc, str(out / sc.name))) for sc in valid]
-        while not all(r.ready() for r in results):
-            _drain(progress_queue, bars)
-            time.sleep(0.05)
-        outcomes = [r.get() for r in results]
-        pool.close()
-        _drain(progress_queue, bars)
-    except BaseException:
-        pool.terminate()
-        raise
-    finally:
-        pool.join()
-        progress_queue.close()
-    return outcomes
+    tasks = [(sc, str(out / sc.name)) for sc in valid]
+    return backend.map(
+        _worker,
+        tasks,
+        on_progress=bars.update,
+        on_done=lambda i, _o: bars.update(valid[i].name, 1.0),
+    )
 
 
 def _resolve(names: list[str]) -> list[str]:
@@ -350,9 +315,17 @@ def _resolve(names: list[str]) -> list[str]:
 
 
 def run_scenarios(
-    names: list[str], out: Path, mode: str | None = None, workers: int | None = None
+    names: list[str],
+    out: Path,
+    mode: str | None = None,
+    workers: int | None = None,
+    *,
+    backend: str = BackendKind.LOCAL,
+    address: str | None = None,
 ) -> int:
-    """Validate, run and summarise; returns the process exit status."""
+    """Validate, run and summarise; returns the process exit status. ``backend`` "local" (a
+    process pool of ``workers``) or "ray" (``workers`` CPUs of a local Ray, or the cluster at
+    ``address``): app/optimise/backends.py."""
     failures = 0
     valid: list[Scenario] = []
     for n in _resolve(names):
@@ -377,11 +350,16 @@ def run_scenarios(
         return 2
     outcomes: list[Outcome] = []
     if valid:
-        workers = workers or min(len(valid), os.cpu_count() or 1)
+        if backend == BackendKind.LOCAL:
+            workers = workers or min(len(valid), os.cpu_count() or 1)
         try:
-            with _interruptible():
-                outcomes = _run_pool(valid, out, workers)
-        except _Interrupted as e:
+            with interruptible():
+                pool = make_backend(backend, workers=workers, address=address)
+                try:
+                    outcomes = _run_pool(valid, out, pool)
+                finally:
+                    pool.close()
+        except Interrupted as e:
             print(f"\ninterrupted by {e}: workers stopped", file=sys.stderr)
             return 128 + e.signum
     _summary(outcomes)

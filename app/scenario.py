@@ -52,6 +52,12 @@ DEFAULT_GAIT_OVERRIDES: dict[str, float] = {
     "max_step_turn": math.radians(30.0),
 }
 DEFAULT_GAIT = GaitParams(**DEFAULT_GAIT_OVERRIDES)
+#: ``GaitParams`` fields written in degrees in files (key + "_deg"); the others in SI units.
+DEGREE_FIELDS = ("max_step_turn",)
+#: The key of every ``GaitParams`` field in a file's ``[gait]`` table (presets, search spaces).
+GAIT_FILE_KEYS: dict[str, str] = {
+    f.name: f.name + "_deg" if f.name in DEGREE_FIELDS else f.name for f in fields(GaitParams)
+}
 
 #: Half length and half width [m] of each field kind (RoboCup 3D 30 x 20 m, SPL 9 x 6 m): goals,
 #: obstacles and the start lie inside the field lines.
@@ -437,19 +443,30 @@ def _check_obstacle_count(
 
 
 def _gait(r: _Reader) -> GaitParams:
-    """The paper's gait, except ``DEFAULT_GAIT_OVERRIDES``; checked by building ``GaitParams``."""
-    keys = {f.name: f.name for f in fields(GaitParams)}
-    keys["max_step_turn"] = "max_step_turn_deg"
+    """The paper's gait, except ``DEFAULT_GAIT_OVERRIDES``, or the gait of ``preset = "<name>"``
+    (static/gaits/<name>.toml, ``load_preset``); the table's other keys override it. Checked by
+    building ``GaitParams``."""
+    keys = dict(GAIT_FILE_KEYS)
+    base: dict[str, float] = dict(DEFAULT_GAIT_OVERRIDES)
+    if r.has("preset"):
+        from app.presets import list_presets
+
+        name = r.get("preset", str)
+        known = list_presets()
+        if name not in known:
+            raise r.fail("preset", f"unknown preset {_show(name)}; one of {', '.join(known)}")
+        preset = load_preset(name)
+        base = {f.name: getattr(preset, f.name) for f in fields(GaitParams)}
     values: dict[str, float] = {}
     for name, key in keys.items():
         if r.has(key):
             v = r.get(key, float)
-            values[name] = math.radians(v) if name == "max_step_turn" else v
+            values[name] = math.radians(v) if name in DEGREE_FIELDS else v
     r.finish()
 
     def build(v: dict) -> GaitParams:
         try:
-            return GaitParams(**{**DEFAULT_GAIT_OVERRIDES, **v})
+            return GaitParams(**{**base, **v})
         except GaitError as e:
             if "max_step_turn " not in str(e):
                 raise
@@ -600,6 +617,14 @@ def load_scenario(path_or_name: str | Path) -> Scenario:
         known = ", ".join(list_scenarios())
         problem = f"no such scenario file (shipped: {known})"
         raise InvalidScenario(str(path_or_name), "<file>", problem)
+    return parse_scenario(_read_text(p), str(p), p.stem)
+
+
+def _read_text(p: Path, what: str = "scenario") -> str:
+    """The UTF-8 text of the file ``p``: every failure (missing, unreadable, too large, not
+    UTF-8) is ``InvalidScenario`` naming the file."""
+    if not p.is_file():
+        raise InvalidScenario(str(p), "<file>", f"no such {what} file")
     try:
         data = p.read_bytes()
     except OSError as e:
@@ -608,13 +633,38 @@ def load_scenario(path_or_name: str | Path) -> Scenario:
         problem = f"{len(data)} bytes: larger than the {MAX_FILE_BYTES} allowed"
         raise InvalidScenario(str(p), "<file>", problem, 1)
     try:
-        text = data.decode("utf-8-sig")
+        return data.decode("utf-8-sig")
     except UnicodeDecodeError as e:
         line = data.count(b"\n", 0, e.start) + 1
         column = e.start - data.rfind(b"\n", 0, e.start)
         problem = f"not UTF-8: byte 0x{data[e.start]:02x} at column {column}"
         raise InvalidScenario(str(p), "<encoding>", problem, line) from None
-    return parse_scenario(text, str(p), p.stem)
+
+
+def parse_preset(text: str, path: str = "<string>") -> GaitParams:
+    """A gait preset file: an optional ``description`` and a ``[gait]`` table whose keys (those
+    of a scenario's ``[gait]``, no ``preset``) override the paper's values (``GaitParams()``)."""
+    doc = _toml(text, path)
+    top = _Reader(path, text, doc, "", None)
+    top.get("description", str, "")
+    gr = _Reader(path, text, top.get("gait", dict, {}), "gait", "gait")
+    top.finish()
+    keys = dict(GAIT_FILE_KEYS)
+    values = {}
+    for name, key in keys.items():
+        if gr.has(key):
+            v = gr.get(key, float)
+            values[name] = math.radians(v) if name in DEGREE_FIELDS else v
+    gr.finish()
+    return _construct(gr, lambda v: GaitParams(**v), values, keys)
+
+
+def load_preset(name: str, folder: Path | None = None) -> GaitParams:
+    """The gait preset ``name``: ``folder``/<name>.toml (default folder: static/gaits/)."""
+    from app.presets import PRESET_DIR, preset_path
+
+    p = preset_path(name, PRESET_DIR if folder is None else folder)
+    return parse_preset(_read_text(p, "preset"), str(p))
 
 
 def list_scenarios() -> list[str]:

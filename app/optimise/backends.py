@@ -1,0 +1,273 @@
+"""Where tasks run: a local process pool (the default, no extra install) or Ray (``pip install
+-e '.[cluster]'``), behind one :class:`Backend` protocol.
+
+``backend.map(fn, tasks)`` calls ``fn(*task)`` for every task and returns the results in task
+order, whatever order they finish in (determinism: the optimiser and the runner sort nothing
+themselves). ``fn`` must be a module-level function and the tasks plain picklable values.
+``on_done(index, result)`` is called in the main process as each task finishes; a task may call
+:func:`report_progress` (key, fraction) from inside the worker: the local pool forwards it to
+``on_progress``; on Ray it is a no-op (Ray reports tasks as they finish only).
+
+Local pool: ``workers`` spawned processes (``multiprocessing`` "spawn": a fresh interpreter, no
+forked PyBullet or OMPL state) that ignore SIGINT, so the main process stops them itself. On any
+exception in ``map`` (an interrupt included) the pool is terminated and joined.
+
+Ray: ``RayBackend(address=None, cpus=N)`` starts a local Ray with N CPUs (no dashboard) and shuts
+it down in :meth:`close`; ``address="host:port"`` (or ``"ray://host:port"``, or ``"auto"``) joins
+an existing cluster, whose nodes must have this package installed. The address is checked
+with a TCP connection first (``CONNECT_TIMEOUT``): an unreachable one is an ``InvalidArgument``
+in about that time instead of Ray's long retry. A local Ray's workers import the code of this
+checkout (its root goes first on their ``PYTHONPATH``). Interrupted ``map`` calls cancel the
+outstanding tasks.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import queue
+import signal
+import socket
+import threading
+import time
+from collections.abc import Callable, Sequence
+from contextlib import contextmanager
+from enum import StrEnum
+from pathlib import Path
+from typing import Any, Protocol
+
+from app.errors import InvalidArgument
+
+#: Seconds to wait for a TCP connection to a Ray address before giving up.
+CONNECT_TIMEOUT = 3.0
+#: Worker processes allowed on one machine.
+MAX_WORKERS = 64
+#: Root of this checkout: Ray's local workers import app/, planner/, sim/ from here.
+ROOT = Path(__file__).resolve().parents[2]
+
+
+class Interrupted(Exception):
+    """SIGINT or SIGTERM arrived in the main process while tasks were running."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+def _on_signal(signum: int, _frame) -> None:  # noqa: ANN001 - a frame object
+    # A second signal must not interrupt the clean-up of the first.
+    for s in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(s, signal.SIG_IGN)
+    raise Interrupted(signum)
+
+
+@contextmanager
+def interruptible():
+    """SIGINT and SIGTERM raise ``Interrupted`` inside the block (main thread only): a
+    backend's ``map`` then stops its workers (or cancels its Ray tasks) and re-raises."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = {s: signal.signal(s, _on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for s, handler in old.items():
+            signal.signal(s, handler)
+
+
+class BackendKind(StrEnum):
+    LOCAL = "local"
+    RAY = "ray"
+
+
+class Backend(Protocol):
+    """Runs ``fn(*task)`` for every task; results in task order."""
+
+    kind: BackendKind
+    workers: int
+
+    def map(
+        self,
+        fn: Callable[..., Any],
+        tasks: Sequence[tuple],
+        *,
+        on_done: Callable[[int, Any], None] | None = None,
+        on_progress: Callable[[str, float], None] | None = None,
+    ) -> list: ...
+
+    def close(self) -> None: ...
+
+
+_progress_queue = None  # a local worker's queue of (key, fraction)
+
+
+def report_progress(key: str, fraction: float) -> None:
+    """From inside a task: tell the main process how far ``key`` is (local pool only)."""
+    if _progress_queue is not None:
+        _progress_queue.put((key, fraction))
+
+
+def _init_worker(progress_queue) -> None:  # noqa: ANN001 - a multiprocessing queue
+    """Pool initializer: keep the progress queue; leave SIGINT to the main process, which stops
+    the workers itself."""
+    global _progress_queue
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _progress_queue = progress_queue
+
+
+def _drain(progress_queue, on_progress) -> None:  # noqa: ANN001 - a multiprocessing queue
+    while True:
+        try:
+            key, frac = progress_queue.get_nowait()
+        except queue.Empty:
+            return
+        if on_progress is not None:
+            on_progress(key, frac)
+
+
+class LocalPool:
+    """``workers`` spawned processes on this machine, started at the first ``map`` and kept for
+    the next ones until :meth:`close` (a generation after another pays no start-up)."""
+
+    kind = BackendKind.LOCAL
+
+    def __init__(self, workers: int | None = None) -> None:
+        n = workers or os.cpu_count() or 1
+        if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= MAX_WORKERS:
+            raise InvalidArgument(f"workers must be an integer in 1..{MAX_WORKERS}, got {n!r}")
+        self.workers = n
+        self._pool = None
+        self._queue = None
+
+    def _start(self) -> None:
+        ctx = multiprocessing.get_context("spawn")
+        self._queue = ctx.Queue()
+        self._queue.cancel_join_thread()  # the main process only reads
+        self._pool = ctx.Pool(self.workers, initializer=_init_worker, initargs=(self._queue,))
+
+    def map(self, fn, tasks, *, on_done=None, on_progress=None) -> list:  # noqa: ANN001
+        if not tasks:
+            return []
+        if self._pool is None:
+            self._start()
+        try:
+            pending = [self._pool.apply_async(fn, t) for t in tasks]
+            done: set[int] = set()
+            while len(done) < len(pending):
+                _drain(self._queue, on_progress)
+                for i, r in enumerate(pending):
+                    if i not in done and r.ready():
+                        done.add(i)
+                        if on_done is not None:
+                            on_done(i, r.get())
+                time.sleep(0.02)
+            results = [r.get() for r in pending]
+            _drain(self._queue, on_progress)
+        except BaseException:
+            self._stop(terminate=True)
+            raise
+        return results
+
+    def _stop(self, terminate: bool) -> None:
+        pool, q = self._pool, self._queue
+        self._pool = self._queue = None
+        if pool is None:
+            return
+        if terminate:
+            pool.terminate()
+        else:
+            pool.close()
+        pool.join()
+        q.close()
+
+    def close(self) -> None:
+        """Let the workers finish and join them."""
+        self._stop(terminate=False)
+
+
+def check_address(address: str) -> None:
+    """Raise ``InvalidArgument`` unless a TCP connection to ``address`` ("host:port" or
+    "ray://host:port") opens within ``CONNECT_TIMEOUT``; "auto" is left to Ray."""
+    if address == "auto":
+        return
+    hostport = address.removeprefix("ray://")
+    host, sep, port = hostport.rpartition(":")
+    if not sep or not host or not port.isdigit() or not 0 < int(port) < 65536:
+        raise InvalidArgument(f"--address must be host:port or ray://host:port, got {address!r}")
+    try:
+        with socket.create_connection((host.strip("[]"), int(port)), timeout=CONNECT_TIMEOUT):
+            pass
+    except OSError as e:
+        raise InvalidArgument(
+            f"cannot reach a Ray cluster at {address}: {e.strerror or e} "
+            f"(within {CONNECT_TIMEOUT:g} s)"
+        ) from None
+
+
+class RayBackend:
+    """Tasks as Ray tasks: a local Ray with ``cpus`` CPUs, or the cluster at ``address``."""
+
+    kind = BackendKind.RAY
+
+    def __init__(self, address: str | None = None, cpus: int | None = None) -> None:
+        try:
+            import ray
+        except ImportError:
+            raise InvalidArgument("--backend ray needs ray: pip install -e '.[cluster]'") from None
+        if cpus is not None and (isinstance(cpus, bool) or not 1 <= cpus <= MAX_WORKERS):
+            raise InvalidArgument(f"cpus must be an integer in 1..{MAX_WORKERS}, got {cpus!r}")
+        self._ray = ray
+        self._own = not ray.is_initialized()
+        if self._own:
+            if address is not None:
+                check_address(address)
+                ray.init(address=address, include_dashboard=False, log_to_driver=False)
+            else:
+                path = os.pathsep.join(p for p in (str(ROOT), os.environ.get("PYTHONPATH")) if p)
+                ray.init(
+                    num_cpus=cpus or os.cpu_count() or 1,
+                    include_dashboard=False,
+                    log_to_driver=False,
+                    runtime_env={"env_vars": {"PYTHONPATH": path}},
+                )
+        self.workers = int(ray.cluster_resources().get("CPU", 1))
+        self._remote: dict = {}
+
+    def map(self, fn, tasks, *, on_done=None, on_progress=None) -> list:  # noqa: ANN001
+        ray = self._ray
+        remote = self._remote.setdefault(fn, ray.remote(fn))
+        refs = [remote.remote(*t) for t in tasks]
+        index = {r.hex(): i for i, r in enumerate(refs)}
+        results: list = [None] * len(refs)
+        waiting = list(refs)
+        try:
+            while waiting:
+                ready, waiting = ray.wait(waiting, num_returns=1, timeout=0.2)
+                for r in ready:
+                    i = index[r.hex()]
+                    results[i] = ray.get(r)
+                    if on_done is not None:
+                        on_done(i, results[i])
+        except BaseException:
+            for r in waiting:
+                ray.cancel(r, force=True)
+            raise
+        return results
+
+    def close(self) -> None:
+        """Shut down the Ray this backend started (a joined cluster keeps running)."""
+        if self._own and self._ray.is_initialized():
+            self._ray.shutdown()
+
+
+def make_backend(kind: str, *, workers: int | None = None, address: str | None = None) -> Backend:
+    """The backend named ``kind`` ("local" or "ray"); ``workers`` processes or Ray CPUs."""
+    match kind:
+        case BackendKind.LOCAL:
+            if address is not None:
+                raise InvalidArgument("--address joins a Ray cluster: use it with --backend ray")
+            return LocalPool(workers)
+        case BackendKind.RAY:
+            return RayBackend(address=address, cpus=workers)
+    raise InvalidArgument(f"unknown backend {kind!r}; one of {', '.join(BackendKind)}")

@@ -1,0 +1,62 @@
+"""``playground optimise``: its arguments and the run (app/optimise/cmaes.py does the work).
+
+Bad input (a search-space file, a course, a size, an unreachable Ray address) is one line on
+stderr and exit status 2, before anything is written. SIGINT or SIGTERM stops the workers (or
+cancels the Ray tasks and shuts a local Ray down), prints one line and exits 128 + the signal
+number; the last checkpoint stays, so ``--resume`` continues from it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from app.optimise.cmaes import GENERATIONS_RANGE, POPSIZE_RANGE, SEED_RANGE
+from app.optimise.harness import COURSES, MODES
+from app.optimise.space import DEFAULT_SPACE
+from app.presets import PRESET_DIR
+
+
+def add_arguments(p: argparse.ArgumentParser, int_in) -> None:  # noqa: ANN001 - cli._int_in
+    p.add_argument("--space", default=str(DEFAULT_SPACE), help="search-space TOML file")
+    p.add_argument("--course", choices=tuple(COURSES), default="train")
+    p.add_argument("--mode", choices=MODES, default="physics")
+    p.add_argument("--generations", type=int_in(*GENERATIONS_RANGE), default=20)
+    p.add_argument("--popsize", type=int_in(*POPSIZE_RANGE), default=10)
+    p.add_argument("--seed", type=int_in(*SEED_RANGE), default=1)
+    p.add_argument("--name", default="optimised", help="preset to write: <preset-dir>/<name>.toml")
+    p.add_argument("--preset-dir", default=str(PRESET_DIR), help="folder of the preset written")
+    p.add_argument("--out", default="out/optimise", help="checkpoint, report.json, convergence.png")
+    p.add_argument("--resume", action="store_true", help="continue from --out's checkpoint")
+    p.add_argument("--workers", type=int_in(1, 64), default=None, help="processes or Ray CPUs")
+
+
+def run_optimise(args: argparse.Namespace) -> int:
+    from app.optimise.backends import Interrupted, interruptible, make_backend
+    from app.optimise.cmaes import optimise
+    from app.optimise.space import load_space
+
+    space = load_space(args.space)  # InvalidScenario: cli.main prints it, exit 2
+    try:
+        with interruptible():
+            backend = make_backend(args.backend, workers=args.workers, address=args.address)
+            try:
+                report = optimise(
+                    space, backend, Path(args.out), name=args.name, course=args.course,
+                    mode=args.mode, generations=args.generations, popsize=args.popsize,
+                    seed=args.seed, resume=args.resume, preset_dir=Path(args.preset_dir),
+                )  # fmt: skip
+            finally:
+                backend.close()
+    except Interrupted as e:
+        print(f"\ninterrupted by {e}: workers stopped, checkpoint kept", file=sys.stderr)
+        return 128 + e.signum
+    best = report["best"]
+    print(
+        f"best cost {best['cost']:.3f} s (start {report['start']['cost']:.3f} s), forward "
+        f"{best['forward_speed']:.3f} m/s, turn {best['turn_speed']:.3f} rad/s"
+    )
+    print(f"preset: {Path(args.preset_dir) / (args.name + '.toml')}")
+    print(f"report: {Path(args.out) / 'report.json'}, plot: {Path(args.out) / 'convergence.png'}")
+    return 0

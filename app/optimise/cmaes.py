@@ -1,0 +1,309 @@
+"""``playground optimise``: CMA-ES (the ``cma`` package) over a search space, the population
+evaluated in parallel through a backend.
+
+One generation: ``es.ask()`` gives ``popsize`` points u in the normalised space
+(app/optimise/space.py), each decoded to a gait; every (gait, course item) pair is one task of
+``backend.map`` (harness.evaluate_item); a gait's cost is its course's total
+(harness.course_cost) and ``es.tell(points, costs)`` updates the distribution. Before the first
+generation the start gait is scored the same way (the "start" of the report), so that a run
+says how far it improved.
+
+Checkpoint and resume. After every generation ``checkpoint.pkl`` in the output folder holds the
+pickled strategy (its sampler draws from its own ``numpy`` Generator, pickled with it), the
+global ``numpy`` random state (which cma also reads) and the history; it is written to a
+temporary file and renamed, so an interrupt never leaves half a checkpoint. ``resume=True``
+continues from it up to ``generations`` in all; the run's settings (search space, course, mode,
+population, seed) must match the checkpoint's. A resumed run gives the same numbers, bit for bit,
+as an uninterrupted one (tests/test_optimise.py).
+
+At the end: the best gait found (lowest cost over all generations) is written as the preset
+``<preset_dir>/<name>.toml``, and ``report.json`` and ``convergence.png`` (best and median cost
+per generation; the best gait's forward speed) go into the output folder.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import pickle
+import sys
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from app.errors import InvalidArgument
+from app.optimise.backends import Backend
+from app.optimise.harness import COURSES, MODES, Evaluation, ItemResult, evaluate_item
+from app.optimise.space import SearchSpace
+from app.presets import PRESET_DIR, PRESET_NAME, preset_path, preset_text
+
+CHECKPOINT = "checkpoint.pkl"
+#: Accepted ranges of the run's sizes.
+GENERATIONS_RANGE = (1, 10_000)
+POPSIZE_RANGE = (2, 1_000)
+SEED_RANGE = (1, 2**31 - 1)
+
+
+class _Randn:
+    """cma's ``randn(lam, N)`` from an own, picklable Generator (not numpy's global state)."""
+
+    def __init__(self, seed: int) -> None:
+        self.rng = np.random.default_rng(seed)
+
+    def __call__(self, *shape: int) -> np.ndarray:
+        return self.rng.standard_normal(shape)
+
+
+@dataclass(frozen=True)
+class Settings:
+    """What a run optimises: checked once, compared on resume."""
+
+    course: str
+    mode: str
+    popsize: int
+    seed: int
+    space_source: str
+    dims: tuple[str, ...]
+    bounds: tuple[tuple[float, float], ...]
+    sigma: float
+
+
+@dataclass(frozen=True)
+class Generation:
+    """One generation's costs (population order) and the best gait so far."""
+
+    index: int
+    costs: tuple[float, ...]
+    best_cost: float
+    median_cost: float
+    best_so_far: float
+    best_gait: dict
+    best_items: tuple[ItemResult, ...]
+
+    @property
+    def best_speed(self) -> float:
+        return Evaluation(self.best_items).speed("forward")
+
+
+def _check_int(name: str, v: int, bounds: tuple[int, int]) -> int:
+    if isinstance(v, bool) or not isinstance(v, int) or not bounds[0] <= v <= bounds[1]:
+        raise InvalidArgument(f"{name} must be an integer in {bounds[0]}..{bounds[1]}, got {v!r}")
+    return v
+
+
+def settings_for(space: SearchSpace, course: str, mode: str, popsize: int, seed: int) -> Settings:
+    if course not in COURSES:
+        raise InvalidArgument(f"unknown course {course!r}; one of {', '.join(COURSES)}")
+    if mode not in MODES:
+        raise InvalidArgument(f"mode must be one of {', '.join(MODES)}, got {mode!r}")
+    return Settings(
+        course, mode, _check_int("popsize", popsize, POPSIZE_RANGE),
+        _check_int("seed", seed, SEED_RANGE), space.source, tuple(d.name for d in space.dims),
+        tuple((d.low, d.high) for d in space.dims), space.sigma,
+    )  # fmt: skip
+
+
+def evaluate_gaits(
+    gaits: list[dict], settings: Settings, backend: Backend, on_done=None
+) -> list[Evaluation]:
+    """Each gait over the settings' course, all (gait, item) tasks through ``backend`` at once."""
+    course = COURSES[settings.course]
+    tasks = [(item, g, settings.mode, settings.seed) for g in gaits for item in course]
+    results = backend.map(evaluate_item, tasks, on_done=on_done)
+    n = len(course)
+    return [Evaluation(tuple(results[k * n : (k + 1) * n])) for k in range(len(gaits))]
+
+
+class _State:
+    """The strategy, the history and the best gait: what a checkpoint holds."""
+
+    def __init__(self, settings: Settings, space: SearchSpace) -> None:
+        import cma
+
+        self.settings = settings
+        opts = {
+            "bounds": [0.0, 1.0],
+            "seed": settings.seed,
+            "popsize": settings.popsize,
+            "randn": _Randn(settings.seed),
+            "verbose": -9,
+            "verb_log": 0,
+            "verb_disp": 0,
+        }
+        self.es = cma.CMAEvolutionStrategy(space.x0(), space.sigma, opts)
+        self.history: list[Generation] = []
+        self.start: Evaluation | None = None
+        self.best: tuple[float, dict, tuple[ItemResult, ...]] | None = None
+
+    def save(self, folder: Path) -> None:
+        tmp = folder / (CHECKPOINT + ".tmp")
+        with open(tmp, "wb") as f:
+            # cma seeds and may read numpy's global generator besides its own sampler
+            pickle.dump({"state": self, "numpy": np.random.get_state()}, f)  # noqa: NPY002
+        os.replace(tmp, folder / CHECKPOINT)
+
+    @staticmethod
+    def load(folder: Path, settings: Settings) -> _State:
+        p = folder / CHECKPOINT
+        if not p.is_file():
+            raise InvalidArgument(f"--resume: no checkpoint {p}")
+        try:
+            with open(p, "rb") as f:
+                saved = pickle.load(f)  # noqa: S301 - the run's own file
+            state = saved["state"]
+        except (OSError, pickle.UnpicklingError, EOFError, KeyError, AttributeError) as e:
+            raise InvalidArgument(f"--resume: cannot read {p}: {e}") from None
+        if state.settings != settings:
+            raise InvalidArgument(
+                f"--resume: {p} was made with other settings ({state.settings}); "
+                "use the same search space, course, mode, population and seed"
+            )
+        np.random.set_state(saved["numpy"])  # noqa: NPY002 - see save()
+        return state
+
+
+def _bar(gen: int, total: int, done: int, tasks: int, best: float, speed: float) -> str:
+    k = int(20 * done / tasks) if tasks else 20
+    sp = "  -  " if math.isnan(speed) else f"{speed:.3f}"
+    return (
+        f"gen {gen:3d}/{total} [{'#' * k}{'.' * (20 - k)}] best cost {best:8.3f} s  "
+        f"best speed {sp} m/s"
+    )
+
+
+def _printer() -> Callable[[str, bool], None]:
+    tty = sys.stdout.isatty()
+
+    def show(line: str, final: bool) -> None:
+        if tty:
+            sys.stdout.write("\r" + line + ("\n" if final else ""))
+            sys.stdout.flush()
+        elif final:
+            print(line, flush=True)
+
+    return show
+
+
+def _generation(
+    state: _State, space: SearchSpace, backend: Backend, total: int, show: Callable
+) -> None:
+    """Ask, evaluate, tell; record the generation and the best gait so far."""
+    g = len(state.history) + 1
+    tasks = state.settings.popsize * len(COURSES[state.settings.course])
+    best_cost, best_speed = state.best[0], Evaluation(state.best[2]).speed("forward")
+    done = 0
+
+    def tick(_i: int, _r: ItemResult) -> None:
+        nonlocal done
+        done += 1
+        show(_bar(g, total, done, tasks, best_cost, best_speed), False)
+
+    points = state.es.ask()
+    gaits = [space.decode(u) for u in points]
+    evals = evaluate_gaits(gaits, state.settings, backend, on_done=tick)
+    costs = [e.cost for e in evals]
+    state.es.tell(points, costs)
+    k = int(np.argmin(costs))
+    if costs[k] < state.best[0]:
+        state.best = (costs[k], gaits[k], evals[k].items)
+    cost, gait, items = state.best
+    h = Generation(g, tuple(costs), costs[k], float(np.median(costs)), cost, gait, items)
+    state.history.append(h)
+    show(_bar(g, total, tasks, tasks, cost, h.best_speed), True)
+
+
+def optimise(
+    space: SearchSpace,
+    backend: Backend,
+    out: Path,
+    *,
+    name: str,
+    course: str = "train",
+    mode: str = "physics",
+    generations: int = 20,
+    popsize: int = 10,
+    seed: int = 1,
+    resume: bool = False,
+    preset_dir: Path = PRESET_DIR,
+) -> dict:
+    """Run CMA-ES (module docstring); returns the report it writes. Everything is checked before
+    anything is written."""
+    settings = settings_for(space, course, mode, popsize, seed)
+    generations = _check_int("generations", generations, GENERATIONS_RANGE)
+    if not PRESET_NAME.fullmatch(name):
+        raise InvalidArgument(f"preset name must match {PRESET_NAME.pattern}, got {name[:40]!r}")
+    if out.exists() and not out.is_dir():
+        raise InvalidArgument(f"--out {out} is not a folder")
+    state = _State.load(out, settings) if resume else _State(settings, space)
+    out.mkdir(parents=True, exist_ok=True)
+    show = _printer()
+    if state.start is None:
+        x0 = space.decode(space.x0())
+        state.start = evaluate_gaits([x0], settings, backend)[0]
+        state.best = (state.start.cost, x0, state.start.items)
+        speed = state.start.speed("forward")
+        show(f"start cost {state.start.cost:.3f} s, forward speed {speed:.3f} m/s", True)
+    while len(state.history) < generations:
+        _generation(state, space, backend, generations, show)
+        state.save(out)
+    return _finish(state, space, out, name, preset_dir)
+
+
+def _finish(state: _State, space: SearchSpace, out: Path, name: str, preset_dir: Path) -> dict:
+    from app.optimise.report import convergence_plot
+    from sim.gait.params import GaitParams
+
+    cost, gait, items = state.best
+    s = state.settings
+    report = {
+        "preset": name,
+        "settings": asdict(s),
+        "start": {"cost": state.start.cost, "items": [asdict(r) for r in state.start.items]},
+        "best": {
+            "cost": cost,
+            "gait": gait,
+            "items": [asdict(r) for r in items],
+            "forward_speed": Evaluation(items).speed("forward"),
+            "turn_speed": Evaluation(items).speed("turn"),
+        },
+        "generations": [
+            {
+                "index": h.index,
+                "costs": list(h.costs),
+                "best": h.best_cost,
+                "median": h.median_cost,
+                "best_so_far": h.best_so_far,
+                "best_speed": h.best_speed,
+            }
+            for h in state.history
+        ],  # fmt: skip
+    }
+    comment = (
+        f"Written by `playground optimise` (CMA-ES, {len(state.history)} generations of "
+        f"{s.popsize}, course {s.course!r} in {s.mode}, seed {s.seed}, space {s.space_source}).\n"
+        f"Cost {cost:.3f} s (start {state.start.cost:.3f} s); report: {out / 'report.json'}"
+    )
+    best = Evaluation(items)
+    desc = (
+        f"CMA-ES on the {s.course} course ({s.mode}): forward {best.speed('forward'):.3f} m/s, "
+        f"turn {best.speed('turn'):.2f} rad/s"
+    )
+    text = preset_text(GaitParams(**gait), desc, comment)
+    Path(preset_dir).mkdir(parents=True, exist_ok=True)
+    preset_path(name, preset_dir).write_text(text)
+    (out / "report.json").write_text(json.dumps(_json_safe(report), indent=2) + "\n")
+    convergence_plot(out / "convergence.png", state.history, state.start.cost)
+    return report
+
+
+def _json_safe(v):  # noqa: ANN001, ANN202 - JSON values
+    if isinstance(v, float):
+        return v if math.isfinite(v) else None
+    if isinstance(v, dict):
+        return {k: _json_safe(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_json_safe(x) for x in v]
+    return v

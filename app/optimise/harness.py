@@ -1,0 +1,240 @@
+"""Evaluation harness: play a course with one gait and score it.
+
+A *course* is a tuple of :class:`CourseItem`: either a walk (robot-relative requests chained from
+the origin, played by ``sim.physics.walk``: what the engine and the robot do, without a planner)
+or a scenario (TOML text played by the session, as ``playground run`` plays it: planning,
+decomposition, re-planning, timed events). Every item is one task: :func:`evaluate_item` takes
+plain arguments (item, gait field values, mode, seed) so any backend can run it, and returns a
+:class:`ItemResult`; :func:`course_cost` sums the item costs in course order.
+
+Cost
+----
+Per item, in seconds of simulated time (so the terms add up and their weights read as
+"this much error is worth this much walking time")::
+
+    J = T + W_fall·[fell] + W_pos·e_pos + W_yaw·e_yaw + W_cop·(1 − f_cop)
+
+* T [s]: walk items, the time from the first request to standing again (start and stop
+  included); scenario items, the time to reach the last goal, or the scenario's time limit when
+  it is not reached;
+* [fell] 1 when the robot fell; W_fall = 30 s (longer than any training item takes);
+* e_pos [m], e_yaw [rad]: measured final pose against the target (walks: the requests' exact
+  end pose; scenarios: the last goal); W_pos = 50 s/m (10 cm cost 5 s), W_yaw = 20 s/rad
+  (10° cost 3.5 s);
+* f_cop: the share of single-support samples whose measured COP lies inside the support sole
+  (sim/physics/walk.py); W_cop = 10 s (a walk rolling on a sole edge half the time costs 5 s).
+
+A gait the engine or the leg IK cannot execute (a named ``GaitError``, ``RobotError`` or
+``PhysicsError`` while walking) is a result too: the item costs ``INFEASIBLE_COST``.
+
+Determinism: nothing reads the wall clock (``wall_time`` is reported, never scored); PyBullet is
+deterministic for the same call sequence and a fresh world per item; scenarios plan inline with
+``seed`` (the scenario's planner seed is replaced). Checked: the same gait and seed give the same
+cost, bit for bit, in one process, in a spawned process pool and in Ray workers
+(tests/test_optimise_backends.py).
+
+Speeds reported (never scored separately): forward [m/s] = distance along the start heading of
+the measured final pose / T; turning [rad/s] = unwrapped measured yaw change / T, as
+``playground bench physics`` measures them.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field, fields, replace
+from enum import StrEnum
+
+import numpy as np
+
+from sim.gait.errors import GaitError
+from sim.gait.params import GaitParams
+from sim.gait.requests import Rotate, Translate, WalkRequest
+from sim.physics.errors import PhysicsError
+from sim.robot.errors import RobotError
+
+#: Cost weights (module docstring, "Cost"): fall [s], position [s/m], yaw [s/rad], COP [s].
+W_FALL = 30.0
+W_POS = 50.0
+W_YAW = 20.0
+W_COP = 10.0
+#: Cost of an item the gait cannot execute at all [s].
+INFEASIBLE_COST = 200.0
+#: Modes an item can be played in (the world's own names).
+MODES = ("kinematic", "physics")
+
+
+class ItemKind(StrEnum):
+    WALK = "walk"
+    SCENARIO = "scenario"
+
+
+@dataclass(frozen=True)
+class CourseItem:
+    """One task of a course: ``requests`` chained from the origin (WALK) or ``scenario`` TOML
+    text (SCENARIO). ``measure`` names the speed it reports: "forward", "turn" or "" (none)."""
+
+    name: str
+    kind: ItemKind
+    requests: tuple[WalkRequest, ...] = ()
+    scenario: str = ""
+    measure: str = ""
+
+
+@dataclass(frozen=True)
+class ItemResult:
+    """What one item did with one gait: its cost [s] and the measurements it is made of."""
+
+    name: str
+    cost: float
+    time: float
+    fell: bool
+    position_error: float
+    yaw_error_deg: float
+    cop_inside: float
+    speed: float
+    measure: str
+    error: str = ""
+
+    def __repr__(self) -> str:
+        what = f" {self.error}" if self.error else ""
+        return (
+            f"ItemResult({self.name}: J={self.cost:.3f} T={self.time:.2f}s fell={self.fell} "
+            f"{100 * self.position_error:.1f}cm {self.yaw_error_deg:.1f}deg "
+            f"cop={self.cop_inside:.3f} v={self.speed:.3f}{what})"
+        )
+
+
+def item_cost(
+    t: float, fell: bool, position_error: float, yaw_error: float, cop_inside: float
+) -> float:
+    """J of one item (module docstring, "Cost"); ``yaw_error`` in radians; a NaN COP share (no
+    single support) counts as inside."""
+    cop = 1.0 if math.isnan(cop_inside) else cop_inside
+    return float(
+        t + W_FALL * fell + W_POS * position_error + W_YAW * yaw_error + W_COP * (1.0 - cop)
+    )
+
+
+def _walk_item(item: CourseItem, params: GaitParams, mode: str) -> ItemResult:
+    from sim.physics.walk import walk
+
+    r = walk(list(item.requests), mode=mode, params=params, chain=True)
+    t = r.walk_time
+    speed = math.nan
+    if item.measure == "forward" and t > 0:
+        speed = float(r.final_pose[0]) / t
+    elif item.measure == "turn" and t > 0:
+        yaws = np.unwrap(np.array([m.pose[2] for m in r.measurements]))
+        speed = abs(float(yaws[-1] - yaws[0])) / t
+    cost = item_cost(t, r.fell, r.position_error, r.yaw_error, r.cop_inside_fraction)
+    return ItemResult(
+        item.name, cost, t, r.fell, r.position_error, math.degrees(r.yaw_error),
+        r.cop_inside_fraction, speed, item.measure,
+    )  # fmt: skip
+
+
+def _scenario_item(item: CourseItem, params: GaitParams, mode: str, seed: int) -> ItemResult:
+    from app.runner import simulate
+    from app.scenario import parse_scenario
+
+    sc = parse_scenario(item.scenario, f"<course {item.name}>", item.name)
+    sc = replace(sc, gait=params, mode=mode, planner=replace(sc.planner, seed=seed))
+    m = simulate(sc).metrics
+    reached = bool(m["reached"])
+    t = m["time_to_reach"] if reached else sc.time_limit
+    pos = m["final_position_error"]
+    yaw = math.radians(m["final_heading_error_deg"])
+    pos = 10.0 if math.isnan(pos) else pos
+    yaw = math.pi if math.isnan(yaw) else yaw
+    speed = m["mean_speed"] if item.measure == "forward" else math.nan
+    cop = m["cop_inside_fraction"]
+    cost = item_cost(t, bool(m["fell"]), pos, yaw, cop)
+    return ItemResult(
+        item.name, cost, t, bool(m["fell"]), pos, math.degrees(yaw), cop, speed, item.measure,
+        "" if reached else f"not reached: {m['verdict']}",
+    )  # fmt: skip
+
+
+def evaluate_item(item: CourseItem, gait: dict, mode: str, seed: int = 1) -> ItemResult:
+    """Play ``item`` with ``GaitParams(**gait)`` in ``mode``; plain arguments, so a backend's
+    worker can run it. A gait the engine, the IK or the world refuses costs INFEASIBLE_COST."""
+    try:
+        params = GaitParams(**gait)
+        if item.kind == ItemKind.WALK:
+            return _walk_item(item, params, mode)
+        return _scenario_item(item, params, mode, seed)
+    except (GaitError, RobotError, PhysicsError) as e:
+        nan = math.nan
+        msg = f"{type(e).__name__}: {e}"
+        return ItemResult(item.name, INFEASIBLE_COST, nan, False, nan, nan, nan, nan, "", msg)
+
+
+def gait_values(params: GaitParams) -> dict:
+    """The plain field values of ``params`` (what :func:`evaluate_item` takes)."""
+    return {f.name: getattr(params, f.name) for f in fields(params)}
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """A course played with one gait: the items' results in course order and their total."""
+
+    items: tuple[ItemResult, ...]
+    cost: float = field(init=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "cost", course_cost(self.items))
+
+    def speed(self, measure: str) -> float:
+        """The first item's speed of kind ``measure`` ("forward" or "turn"), NaN if none."""
+        return next((r.speed for r in self.items if r.measure == measure), math.nan)
+
+
+def course_cost(results: Sequence[ItemResult]) -> float:
+    """Sum of the items' costs, in course order (a fixed order: floating-point sums are not
+    associative, and the backends return results in task order)."""
+    total = 0.0
+    for r in results:
+        total += r.cost
+    return total
+
+
+# ------------------------------------------------------------------------------------ courses
+
+
+def _scenario_text(name: str, goals: Sequence[tuple[float, float, float]], limit: float) -> str:
+    lines = [f'name = "{name}"', f"time_limit = {limit}", "", "[robot]", "x = -4.0", "y = 0.0"]
+    for x, y, yaw in goals:
+        lines += ["", "[[goals]]", f"x = {x}", f"y = {y}", f"yaw_deg = {yaw}"]
+    return "\n".join(lines) + "\n"
+
+
+def _walk(name: str, *requests: WalkRequest, measure: str = "") -> CourseItem:
+    return CourseItem(name, ItemKind.WALK, requests=tuple(requests), measure=measure)
+
+
+def _tour(name: str, goals: Sequence[tuple[float, float, float]], limit: float) -> CourseItem:
+    return CourseItem(name, ItemKind.SCENARIO, scenario=_scenario_text(name, goals, limit))
+
+
+#: The courses, by name. "train" is what ``playground optimise`` tunes on; "unseen" is the bench's
+#: check of a preset on walks the optimiser did not see; "cheap" is a short kinematic course for
+#: tests and quick runs (seconds).
+COURSES: dict[str, tuple[CourseItem, ...]] = {
+    "train": (
+        _walk("forward 4 m", Translate(4.0), measure="forward"),
+        _walk("sideways 1 m", Translate(0.0, 1.0)),
+        _walk("turn 360 deg", Rotate(2.0 * math.pi), measure="turn"),
+        _tour("tour", ((-1.0, 1.0, 90.0), (-1.0, 3.0, 180.0)), 40.0),
+    ),
+    "unseen": (
+        _walk("forward 4 m chained", Translate(1.5), Translate(2.5), measure="forward"),
+        _walk("sidestep 1.5 m", Translate(0.0, -1.5)),
+        _walk("turn 540 deg", Rotate(-3.0 * math.pi), measure="turn"),
+        _tour("tour 10 m", ((-1.0, 0.0, 0.0), (0.0, 3.0, 90.0), (3.0, 4.0, -90.0)), 90.0),
+    ),
+    "cheap": (
+        _walk("forward 1 m", Translate(1.0), measure="forward"),
+        _walk("turn 90 deg", Rotate(0.5 * math.pi), measure="turn"),
+    ),
+}

@@ -1,0 +1,52 @@
+"""Gait presets: named ``GaitParams`` in ``static/gaits/<name>.toml``.
+
+A preset file has an optional ``description`` and a ``[gait]`` table with the keys of a
+scenario's ``[gait]`` (README, "Scenario files"; ``max_step_turn_deg`` in degrees), overriding the
+paper's values (``GaitParams()``); ``app.scenario.load_preset`` parses and validates one. A
+scenario picks one with ``[gait] preset = "<name>"`` (its other ``[gait]`` keys override the
+preset), the UI's Gait folder has a picker, and ``playground optimise`` writes one.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import fields
+from pathlib import Path
+
+from sim.gait.params import GaitParams
+
+PRESET_DIR = Path(__file__).resolve().parent.parent / "static" / "gaits"
+#: A preset's name is its file's stem: letters, digits, '-' and '_'.
+PRESET_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_-]{0,63}")
+
+
+def list_presets(folder: Path = PRESET_DIR) -> list[str]:
+    """Names of the presets in ``folder`` (default: the shipped ones), sorted."""
+    return sorted(p.stem for p in Path(folder).glob("*.toml") if PRESET_NAME.fullmatch(p.stem))
+
+
+def preset_path(name: str, folder: Path = PRESET_DIR) -> Path:
+    """Where preset ``name`` lives in ``folder``: a file name, never a path elsewhere."""
+    stem = name if PRESET_NAME.fullmatch(name) else "<invalid name>"
+    return Path(folder) / f"{stem}.toml"
+
+
+def preset_text(params: GaitParams, description: str, comment: str = "") -> str:
+    """TOML of a preset holding every field of ``params`` that differs from the paper's."""
+    from app.scenario import DEGREE_FIELDS, GAIT_FILE_KEYS
+
+    paper = GaitParams()
+    lines = [f"# {c}" for c in comment.splitlines()]
+    lines += [f"description = {_toml_string(description)}", "", "[gait]"]
+    for f in fields(GaitParams):
+        v = getattr(params, f.name)
+        if v == getattr(paper, f.name):
+            continue
+        shown = math.degrees(v) if f.name in DEGREE_FIELDS else v
+        lines.append(f"{GAIT_FILE_KEYS[f.name]} = {shown!r}")
+    return "\n".join(lines) + "\n"
+
+
+def _toml_string(s: str) -> str:
+    return '"' + s.replace("\\", "\\\\").replace('"', '\\"').replace("\n", " ") + '"'

@@ -1,0 +1,191 @@
+"""Issue 13: gait presets, search spaces and a short CMA-ES run (kinematic, cheap course) with
+checkpoint and resume. Real cma, real engine, real spawned worker processes."""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import fields
+from pathlib import Path
+
+import pytest
+
+from app.cli import main
+from app.errors import InvalidArgument, InvalidScenario
+from app.optimise.backends import LocalPool
+from app.optimise.cmaes import CHECKPOINT, optimise
+from app.optimise.space import DEFAULT_SPACE, load_space, parse_space
+from app.presets import list_presets, preset_text
+from app.scenario import DEFAULT_GAIT, load_preset, parse_scenario
+from sim.gait.params import PARAM_RANGES, GaitParams
+
+BASE = """\
+[robot]
+x = 0.0
+y = 0.0
+
+[[goals]]
+x = 1.0
+y = 0.0
+"""
+
+#: A two-dimensional space: the cheap course's time depends on both.
+SMALL_SPACE = """\
+base = "default"
+sigma = 0.3
+
+[params.step_time]
+low = 0.16
+high = 0.26
+start = 0.24
+
+[params.max_step_x]
+low = 0.04
+high = 0.10
+start = 0.05
+"""
+
+
+# ------------------------------------------------------------------------------------ presets
+
+
+def test_paper_preset_is_exactly_the_papers_values():
+    sc = parse_scenario(BASE + '[gait]\npreset = "paper"\n', "p.toml")
+    assert sc.gait == GaitParams()
+    for f in fields(GaitParams):
+        assert getattr(sc.gait, f.name) == getattr(GaitParams(), f.name), f.name
+
+
+def test_shipped_presets_load_and_default_matches_the_scenario_default():
+    assert {"paper", "default", "fast"} <= set(list_presets())
+    assert load_preset("default") == DEFAULT_GAIT
+    for name in list_presets():
+        assert isinstance(load_preset(name), GaitParams)
+
+
+def test_preset_keys_override_the_preset():
+    sc = parse_scenario(BASE + '[gait]\npreset = "paper"\nstep_time = 0.2\n', "p.toml")
+    assert sc.gait.step_time == 0.2
+    assert sc.gait.max_step_turn == GaitParams().max_step_turn
+
+
+def test_unknown_preset_names_file_line_and_key():
+    text = BASE + '\n[gait]\nstep_time = 0.2\npreset = "nope"\n'
+    with pytest.raises(InvalidScenario) as e:
+        parse_scenario(text, "mine.toml")
+    assert (e.value.path, e.value.line, e.value.key) == ("mine.toml", 11, "gait.preset")
+    assert "unknown preset 'nope'" in str(e.value) and "paper" in str(e.value)
+    assert str(e.value).startswith("mine.toml:11: [gait.preset]")
+
+
+def test_preset_text_round_trips(tmp_path):
+    g = GaitParams(step_time=0.2, max_step_turn=math.radians(25.0), alpha=33.3)
+    (tmp_path / "x.toml").write_text(preset_text(g, 'a "quoted" description', "line 1\nline 2"))
+    assert load_preset("x", tmp_path) == g
+
+
+# ------------------------------------------------------------------------------ search spaces
+
+
+def test_default_space_is_inside_the_param_ranges_and_round_trips():
+    space = load_space(DEFAULT_SPACE)
+    assert len(space.dims) >= 5
+    for d in space.dims:
+        lo, hi = PARAM_RANGES[d.name]
+        assert lo <= d.low < d.high <= hi and d.low <= d.start <= d.high
+    u = [0.1 * (i + 1) for i in range(len(space.dims))]
+    gait = space.decode(u)
+    assert space.encode(gait) == pytest.approx(u, abs=1e-12)
+    GaitParams(**space.decode(space.x0()))
+
+
+@pytest.mark.parametrize(
+    ("text", "line", "key", "words"),
+    [
+        (SMALL_SPACE + "\n[params.stride]\nlow = 0.1\nhigh = 0.2\n", 14, "params.stride",
+         "unknown parameter 'stride'"),
+        (SMALL_SPACE.replace("high = 0.10", "high = 0.30"), 11, "params.max_step_x.high",
+         "must be within 0.005 .. 0.25"),
+        (SMALL_SPACE.replace("low = 0.16", "low = 0.30"), 6, "params.step_time.high",
+         "must be above low"),
+        (SMALL_SPACE.replace("start = 0.24", "start = 1e300"), 7, "params.step_time.start",
+         "must be within 0.16 .. 0.26"),
+        (SMALL_SPACE.replace('"default"', '"nope"'), 1, "base", "unknown preset 'nope'"),
+        (SMALL_SPACE.replace("sigma = 0.3", "sigma = 1e-300"), 2, "sigma", "must be within"),
+        ("extra = 1\n" + SMALL_SPACE, 1, "extra", "unknown key"),
+        ('base = "default"\n', 1, "params", "missing required key"),
+    ],
+)  # fmt: skip
+def test_bad_search_space_names_file_line_and_key(text, line, key, words):
+    with pytest.raises(InvalidScenario) as e:
+        parse_space(text, "space.toml")
+    assert (e.value.path, e.value.key) == ("space.toml", key), str(e.value)
+    assert e.value.line == line, str(e.value)
+    assert words in str(e.value)
+
+
+def test_bad_space_on_the_command_line_is_one_line_and_writes_nothing(tmp_path, capsys):
+    bad = tmp_path / "bad.toml"
+    bad.write_text(SMALL_SPACE.replace("max_step_x", "max_stepx"))
+    out, presets = tmp_path / "out", tmp_path / "presets"
+    argv = ["optimise", "--space", str(bad), "--out", str(out), "--preset-dir", str(presets)]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "unknown parameter 'max_stepx'" in err and "bad.toml:" in err
+    assert not out.exists() and not presets.exists()
+
+
+# ------------------------------------------------------------------------------ optimisation
+
+
+@pytest.fixture(scope="module")
+def pool():
+    p = LocalPool(2)
+    yield p
+    p.close()
+
+
+def _run(space, pool, out: Path, presets: Path, generations: int, resume: bool = False) -> dict:
+    return optimise(
+        space, pool, out, name="quick", course="cheap", mode="kinematic",
+        generations=generations, popsize=6, seed=7, resume=resume, preset_dir=presets,
+    )  # fmt: skip
+
+
+def test_short_optimisation_improves_and_resume_is_identical(tmp_path, pool):
+    space = parse_space(SMALL_SPACE, "small.toml")
+    full = _run(space, pool, tmp_path / "full", tmp_path / "p1", 3)
+    start, best = full["start"]["cost"], full["best"]["cost"]
+    # the cheap course is 1 m forward and a 90 deg turn: its time, a few seconds, must drop
+    assert best < start - 0.5, (start, best)
+    assert len(full["generations"]) == 3
+    assert [g["best_so_far"] for g in full["generations"]] == sorted(
+        (g["best_so_far"] for g in full["generations"]), reverse=True
+    )
+    # the preset, the report and the plot
+    gait = load_preset("quick", tmp_path / "p1")
+    assert gait == GaitParams(**full["best"]["gait"])
+    assert json.loads((tmp_path / "full" / "report.json").read_text()) == json.loads(
+        json.dumps(full)
+    )
+    png = (tmp_path / "full" / "convergence.png").read_bytes()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
+
+    # interrupted after 2 generations, resumed to 3: the same numbers, bit for bit
+    part = _run(space, pool, tmp_path / "part", tmp_path / "p2", 2)
+    assert part["generations"] == full["generations"][:2]
+    assert (tmp_path / "part" / CHECKPOINT).is_file()
+    resumed = _run(space, pool, tmp_path / "part", tmp_path / "p2", 3, resume=True)
+    assert resumed["generations"] == full["generations"]
+    assert resumed["best"] == full["best"] and resumed["start"] == full["start"]
+    assert load_preset("quick", tmp_path / "p2") == gait
+
+
+def test_resume_with_other_settings_is_refused(tmp_path, pool):
+    space = parse_space(SMALL_SPACE, "small.toml")
+    with pytest.raises(InvalidArgument, match="no checkpoint"):
+        _run(space, pool, tmp_path / "none", tmp_path / "p", 1, resume=True)
+    _run(space, pool, tmp_path / "o", tmp_path / "p", 1)
+    other = parse_space(SMALL_SPACE.replace("sigma = 0.3", "sigma = 0.2"), "small.toml")
+    with pytest.raises(InvalidArgument, match="other settings"):
+        _run(other, pool, tmp_path / "o", tmp_path / "p", 2, resume=True)
