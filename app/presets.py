@@ -14,6 +14,8 @@ import re
 from dataclasses import fields
 from pathlib import Path
 
+from app.commands import SetGait
+from app.errors import InvalidCommand, InvalidScenario
 from sim.gait.params import GaitParams
 
 PRESET_DIR = Path(__file__).resolve().parent.parent / "static" / "gaits"
@@ -50,3 +52,17 @@ def preset_text(params: GaitParams, description: str, comment: str = "") -> str:
 
 def _toml_string(s: str) -> str:
     return '"' + s.replace("\\", "\\\\").replace('"', '\\"').replace("\n", " ") + '"'
+
+
+def preset_command(name: str) -> SetGait:
+    """The UI's preset picker: a ``SetGait`` with preset ``name``'s gait (``InvalidCommand``
+    naming the choices when there is no such preset, or the file's problem when it is bad)."""
+    from app.scenario import load_preset
+
+    known = list_presets()
+    if name not in known:
+        raise InvalidCommand(f"unknown gait preset {name[:40]!r}; one of {', '.join(known)}")
+    try:
+        return SetGait(params=load_preset(name))
+    except InvalidScenario as e:
+        raise InvalidCommand(str(e)) from None

@@ -189,3 +189,42 @@ def test_resume_with_other_settings_is_refused(tmp_path, pool):
     other = parse_space(SMALL_SPACE.replace("sigma = 0.3", "sigma = 0.2"), "small.toml")
     with pytest.raises(InvalidArgument, match="other settings"):
         _run(other, pool, tmp_path / "o", tmp_path / "p", 2, resume=True)
+
+
+# ------------------------------------------------------------------------------ UI picker
+
+
+def test_preset_command_and_unknown_preset_refused():
+    from app.errors import InvalidCommand
+    from app.presets import preset_command
+
+    assert preset_command("paper").params == GaitParams()
+    with pytest.raises(InvalidCommand, match="unknown gait preset 'nope'; one of default"):
+        preset_command("nope")
+
+
+def test_ui_preset_picker_sets_the_sessions_gait_and_the_sliders():
+    import time
+
+    from app.ui.gui import NO_PRESET
+    from app.ui.server import PlaygroundServer
+
+    srv = PlaygroundServer(port=0, mode="kinematic")
+    try:
+        picker = srv.gui.preset
+        assert picker.options == (NO_PRESET, *list_presets())
+        picker.value = "paper"
+        # applied at once when the robot stands, else at its next walk start (the session's
+        # notice says which); either way the session holds exactly the paper's gait
+        for _ in range(200):
+            held = (srv.session.params, getattr(srv.session, "_pending_params", None))
+            if GaitParams() in held:
+                break
+            time.sleep(0.05)
+        assert GaitParams() in held, srv.gui.message_md.content
+        assert "gait change" in srv.session.snapshot().notice
+        srv.gui.sync_controls(srv.session.snapshot(), GaitParams())
+        assert srv.gui.gait_values()["θmax [deg]"] == 40.0
+        assert srv.gui.gait_values()["z_G [m]"] == 0.30
+    finally:
+        srv.stop()

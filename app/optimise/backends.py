@@ -218,19 +218,21 @@ class RayBackend:
         if cpus is not None and (isinstance(cpus, bool) or not 1 <= cpus <= MAX_WORKERS):
             raise InvalidArgument(f"cpus must be an integer in 1..{MAX_WORKERS}, got {cpus!r}")
         self._ray = ray
+        if address is not None:
+            check_address(address)
         self._own = not ray.is_initialized()
         if self._own:
-            if address is not None:
-                check_address(address)
-                ray.init(address=address, include_dashboard=False, log_to_driver=False)
-            else:
-                path = os.pathsep.join(p for p in (str(ROOT), os.environ.get("PYTHONPATH")) if p)
+            path = os.pathsep.join(p for p in (str(ROOT), os.environ.get("PYTHONPATH")) if p)
+            local = {"num_cpus": cpus or os.cpu_count() or 1,
+                     "runtime_env": {"env_vars": {"PYTHONPATH": path}}}  # fmt: skip
+            try:
                 ray.init(
-                    num_cpus=cpus or os.cpu_count() or 1,
+                    **({"address": address} if address is not None else local),
                     include_dashboard=False,
                     log_to_driver=False,
-                    runtime_env={"env_vars": {"PYTHONPATH": path}},
                 )
+            except ConnectionError as e:
+                raise InvalidArgument(f"cannot join the Ray cluster at {address}: {e}") from None
         self.workers = int(ray.cluster_resources().get("CPU", 1))
         self._remote: dict = {}
 

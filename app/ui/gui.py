@@ -34,6 +34,8 @@ from app.commands import (
     Reset,
     StepOnce,
 )
+from app.errors import InvalidCommand
+from app.presets import list_presets, preset_command
 from app.telemetry import Telemetry
 from app.ui import handlers as h
 from app.ui.plots import COLORS as PLOT_COLORS
@@ -43,6 +45,8 @@ from app.ui.viewer import Viewer
 from planner.limits import DEFAULT_PLANNER
 from sim.gait.params import GaitParams
 
+#: The preset picker's entry for "keep the sliders' gait".
+NO_PRESET = "(sliders)"
 log = logging.getLogger(__name__)
 
 SPEED_OPTIONS: tuple[str, ...] = ("×0.25", "×0.5", "×1", "×2", "×4", "×8")
@@ -203,6 +207,10 @@ class PlaygroundGui:
             values = h.gait_slider_values(gait_base())
             for label, (_n, lo, hi, st, _s) in h.GAIT_SLIDERS.items():
                 self.gait[label] = gui.add_slider(label, lo, hi, st, _clip(values[label], lo, hi))
+            # static/gaits/*.toml; choosing one sets the whole gait (sliders follow)
+            self.preset = gui.add_dropdown(
+                "Preset", (NO_PRESET, *list_presets()), initial_value=NO_PRESET
+            )
         with gui.add_folder("Requests"):
             self.requests_md = gui.add_markdown(requests_markdown(tel))
         with gui.add_folder("Status"):
@@ -271,6 +279,15 @@ class PlaygroundGui:
         self.remove_obstacle.on_click(g(self._remove_obstacle))
         for slider in self.gait.values():
             slider.on_update(g(lambda _e: h.gait_command(self._gait_base(), self.gait_values())))
+        self.preset.on_update(g(self._preset))
+
+    def _preset(self, _event: Any) -> Command | None:
+        if self.preset.value == NO_PRESET:
+            return None
+        try:
+            return preset_command(self.preset.value)
+        except InvalidCommand as e:
+            raise h.UiInputError(str(e)) from None
 
     def _add_obstacle(self, _event: Any) -> Command:
         tel = self._snapshot()
