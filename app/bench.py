@@ -1,4 +1,4 @@
-"""``playground bench [gait planner physics ui session soak | all]``: the speed and quality benches.
+"""``playground bench [gait planner physics ui session soak optimise | all]``: the benches.
 
 Benchmarks are not tests (STYLE.md): they print tables and write figures; nothing here asserts.
 Each part lives next to the code it measures; this module only dispatches.
@@ -9,7 +9,7 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-PARTS = ("gait", "planner", "physics", "session", "ui", "soak")
+PARTS = ("gait", "planner", "physics", "session", "ui", "soak", "optimise")
 
 
 def _rss_mb() -> float:
@@ -77,7 +77,7 @@ def bench_session(out: Path) -> None:
         print(f"{mode:10s} {n:6d} {1e6 * wall / n:9.1f} {n * dt / wall:12.1f}")
 
 
-def run_bench(parts: list[str], out: Path, sweep: bool = False) -> int:
+def run_bench(parts: list[str], out: Path, sweep: bool = False, preset: str = "fast") -> int:
     chosen = list(PARTS) if not parts or "all" in parts else parts
     unknown = [p for p in chosen if p not in PARTS]
     if unknown:
@@ -102,6 +102,10 @@ def run_bench(parts: list[str], out: Path, sweep: bool = False) -> int:
             bench_session(out)
         elif part == "soak":
             bench_soak()
+        elif part == "optimise":
+            from app.optimise.bench import run_bench as optimise_bench
+
+            optimise_bench(preset)
         elif part == "ui":
             from app.ui.bench import run_bench as ui_bench
 

@@ -55,7 +55,7 @@ def _optimise(args: argparse.Namespace) -> int:
 def _bench(args: argparse.Namespace) -> int:
     from app.bench import run_bench
 
-    return run_bench(args.parts, out=Path(args.out), sweep=args.sweep)
+    return run_bench(args.parts, out=Path(args.out), sweep=args.sweep, preset=args.preset)
 
 
 def _figures(args: argparse.Namespace) -> int:
@@ -137,10 +137,14 @@ def build_parser() -> argparse.ArgumentParser:
 
     b = sub.add_parser("bench", help="benchmarks: gait, planner, physics, ui, session, soak")
     b.add_argument(
-        "parts", nargs="*", default=["all"], help="any of gait planner physics ui session soak all"
+        "parts",
+        nargs="*",
+        default=["all"],
+        help="any of gait planner physics ui session soak optimise, or all",
     )
     b.add_argument("--out", default="out/bench", help="directory for figures")
     b.add_argument("--sweep", action="store_true", help="physics: rerun the gait-speed sweep")
+    b.add_argument("--preset", default="fast", help="optimise: the gait preset to check")
     b.set_defaults(func=_bench)
 
     f = sub.add_parser("figures", help="regenerate the paper's figures 3, 4, 5 (pure gait)")

@@ -30,7 +30,7 @@ import signal
 import socket
 import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from enum import StrEnum
 from pathlib import Path
@@ -74,6 +74,32 @@ def interruptible():
     finally:
         for s, handler in old.items():
             signal.signal(s, handler)
+
+
+@contextmanager
+def _deferred_signals() -> Iterator[list[int]]:
+    """Inside ``interruptible()``: SIGINT/SIGTERM are only recorded in the yielded list, for
+    code that must not be interrupted mid-call (an exception raised inside Ray's Cython
+    ``wait`` surfaces as a ``SystemError``); the caller checks the list and raises."""
+    got: list[int] = []
+    if (
+        threading.current_thread() is not threading.main_thread()
+        or signal.getsignal(signal.SIGINT) is not _on_signal
+    ):
+        yield got
+        return
+
+    def record(signum: int, _frame) -> None:  # noqa: ANN001 - a frame object
+        got.append(signum)
+
+    old = {s: signal.signal(s, record) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield got
+    finally:
+        for s, handler in old.items():
+            signal.signal(s, handler)
+        if got:
+            _on_signal(got[0], None)
 
 
 class BackendKind(StrEnum):
@@ -244,18 +270,22 @@ class RayBackend:
         results: list = [None] * len(refs)
         waiting = list(refs)
         try:
-            while waiting:
-                ready, waiting = ray.wait(waiting, num_returns=1, timeout=0.2)
-                for r in ready:
-                    i = index[r.hex()]
-                    results[i] = ray.get(r)
-                    if on_done is not None:
-                        on_done(i, results[i])
+            with _deferred_signals() as signals:
+                while waiting and not signals:
+                    ready, waiting = ray.wait(waiting, num_returns=1, timeout=0.2)
+                    self._collect(ready, index, results, on_done)
         except BaseException:
             for r in waiting:
                 ray.cancel(r, force=True)
             raise
         return results
+
+    def _collect(self, ready, index, results, on_done) -> None:  # noqa: ANN001
+        for r in ready:
+            i = index[r.hex()]
+            results[i] = self._ray.get(r)
+            if on_done is not None:
+                on_done(i, results[i])
 
     def close(self) -> None:
         """Shut down the Ray this backend started (a joined cluster keeps running)."""

@@ -231,7 +231,7 @@ COURSES: dict[str, tuple[CourseItem, ...]] = {
         _walk("forward 4 m chained", Translate(1.5), Translate(2.5), measure="forward"),
         _walk("sidestep 1.5 m", Translate(0.0, -1.5)),
         _walk("turn 540 deg", Rotate(-3.0 * math.pi), measure="turn"),
-        _tour("tour 10 m", ((-1.0, 0.0, 0.0), (0.0, 3.0, 90.0), (3.0, 4.0, -90.0)), 90.0),
+        _tour("tour 10 m", ((-1.0, 0.0, 0.0), (0.0, 3.0, 90.0), (3.5, 4.0, -90.0)), 90.0),
     ),
     "cheap": (
         _walk("forward 1 m", Translate(1.0), measure="forward"),

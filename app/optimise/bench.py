@@ -1,0 +1,123 @@
+"""``playground bench optimise [--preset NAME]``: the optimiser's throughput and a preset on a
+course it did not see.
+
+Throughput: ``TASKS`` physics evaluations of the training course's 4 m forward walk (the
+scenario default gait) on the local pool with 1 and 2 workers and on a local Ray with 2 CPUs
+(when ray is installed): evaluations per second and the 2-worker / 1-worker scaling ratio; then
+what a 100-evaluation generation of the whole training course would take on N cores, from the
+measured single-worker time of one course evaluation and the measured 2-core efficiency (an
+estimate: it assumes that efficiency holds for N cores, as for independent tasks on a cluster).
+
+Preset: the "unseen" course (harness.COURSES) in physics, each item's time, speed and final
+errors against the issue's goals (forward >= 0.60 m/s over 4 m incl. start and stop, turning
+>= 1.5 rad/s, every item within 10 cm and 10 deg, no fall). Nothing asserts: the table says
+"yes" or "no" per goal.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+from app.errors import InvalidArgument
+from app.optimise.backends import LocalPool, RayBackend
+from app.optimise.harness import COURSES, evaluate_item, gait_values
+
+#: Evaluations per throughput measurement.
+TASKS = 8
+#: Goals of the preset on the unseen course (issue 13).
+GOAL_FORWARD = 0.60  # m/s
+GOAL_TURN = 1.5  # rad/s
+GOAL_POSITION = 0.10  # m
+GOAL_YAW_DEG = 10.0
+CORES = (2, 8, 32, 128)
+
+
+def _rate(backend, tasks: list[tuple]) -> tuple[float, float]:  # noqa: ANN001 - a Backend
+    """(evaluations per second, wall seconds) of ``tasks`` on ``backend`` (start-up excluded:
+    one warm-up task per worker first)."""
+    backend.map(evaluate_item, tasks[: backend.workers])
+    t0 = time.perf_counter()
+    backend.map(evaluate_item, tasks)
+    wall = time.perf_counter() - t0
+    return len(tasks) / wall, wall
+
+
+def throughput() -> None:
+    from app.scenario import DEFAULT_GAIT
+
+    gait = gait_values(DEFAULT_GAIT)
+    item = COURSES["train"][0]
+    tasks = [(item, gait, "physics", 1)] * TASKS
+    print(f"\n== optimise: throughput, {TASKS} physics evaluations of {item.name!r} ==")
+    print(f"{'backend':22s} {'evals/s':>8s} {'wall s':>7s}")
+    rates = {}
+    for label, make in (
+        ("local pool, 1 worker", lambda: LocalPool(1)),
+        ("local pool, 2 workers", lambda: LocalPool(2)),
+        ("local Ray, 2 CPUs", lambda: RayBackend(cpus=2)),
+    ):
+        try:
+            b = make()
+        except InvalidArgument as e:  # ray not installed: say so, measure the others
+            print(f"{label:22s} not available: {e}")
+            continue
+        try:
+            rates[label] = _rate(b, tasks)
+        finally:
+            b.close()
+        print(f"{label:22s} {rates[label][0]:8.3f} {rates[label][1]:7.2f}")
+    one = rates["local pool, 1 worker"][0]
+    two = rates["local pool, 2 workers"][0]
+    print(f"scaling 2 / 1 workers: {two / one:.2f} (ideal 2.00)")
+    if "local Ray, 2 CPUs" in rates:
+        print(f"Ray 2 CPUs / local pool 2 workers: {rates['local Ray, 2 CPUs'][0] / two:.2f}")
+    t0 = time.process_time()
+    for it in COURSES["train"]:
+        evaluate_item(it, gait, "physics", 1)
+    course_cpu = time.process_time() - t0
+    efficiency = two / (2.0 * one)
+    print(f"one training-course evaluation (4 items, default gait): {course_cpu:.1f} CPU s")
+    print(
+        "a 100-evaluation generation on N cores (x efficiency "
+        f"{efficiency:.2f}): "
+        + ", ".join(f"N={n}: {100 * course_cpu / (n * efficiency):.0f} s" for n in CORES)
+    )
+
+
+def preset_on_unseen(name: str) -> None:
+    from app.scenario import load_preset
+
+    gait = gait_values(load_preset(name))
+    print(f"\n== optimise: preset {name!r} on the unseen course, physics, open loop ==")
+    print(
+        f"{'item':22s} {'time s':>7s} {'speed':>8s} {'pos cm':>7s} {'yaw deg':>8s} "
+        f"{'fell':>5s} {'COP in':>6s} {'goal met':>8s}"
+    )
+    for it in COURSES["unseen"]:
+        r = evaluate_item(it, gait, "physics", 1)
+        reached = r.position_error <= GOAL_POSITION and r.yaw_error_deg <= GOAL_YAW_DEG
+        ok = reached and not r.fell and not r.error
+        unit = ""
+        if r.measure == "forward":
+            ok = ok and r.speed >= GOAL_FORWARD
+            unit = "m/s"
+        elif r.measure == "turn":
+            ok = ok and r.speed >= GOAL_TURN
+            unit = "rad/s"
+        speed = "" if math.isnan(r.speed) else f"{r.speed:.3f}"
+        print(
+            f"{it.name:22s} {r.time:7.2f} {speed:>5s}{unit[:1]:>3s} "
+            f"{100 * r.position_error:7.1f} {r.yaw_error_deg:8.1f} {r.fell!s:>5s} "
+            f"{r.cop_inside:6.3f} {'yes' if ok else 'no':>8s}  {r.error}"
+        )
+    print(
+        f"goals: forward >= {GOAL_FORWARD} m/s over 4 m, turning >= {GOAL_TURN} rad/s, "
+        f"within {100 * GOAL_POSITION:.0f} cm / {GOAL_YAW_DEG:.0f} deg, no fall"
+    )
+
+
+def run_bench(preset: str = "fast") -> None:
+    preset_on_unseen("default")
+    preset_on_unseen(preset)
+    throughput()
