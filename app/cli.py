@@ -43,6 +43,7 @@ def _run(args: argparse.Namespace) -> int:
         workers=args.workers,
         backend=args.backend,
         address=args.address,
+        preset=args.preset,
     )
 
 
@@ -125,6 +126,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument(
         "--workers", type=_int_in(1, 64), default=None, help="parallel processes (1..64)"
     )
+    r.add_argument("--preset", default=None, help="walk every scenario with this gait preset")
     _backend_args(r)
     r.set_defaults(func=_run)
 

@@ -25,7 +25,7 @@ import math
 import os
 import sys
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -322,10 +322,15 @@ def run_scenarios(
     *,
     backend: str = BackendKind.LOCAL,
     address: str | None = None,
+    preset: str | None = None,
 ) -> int:
     """Validate, run and summarise; returns the process exit status. ``backend`` "local" (a
     process pool of ``workers``) or "ray" (``workers`` CPUs of a local Ray, or the cluster at
-    ``address``): app/optimise/backends.py."""
+    ``address``): app/optimise/backends.py. ``preset`` replaces every scenario's gait by that
+    preset's (static/gaits/<name>.toml)."""
+    from app.presets import preset_command
+
+    gait = preset_command(preset).params if preset is not None else None  # InvalidCommand
     failures = 0
     valid: list[Scenario] = []
     for n in _resolve(names):
@@ -333,6 +338,8 @@ def run_scenarios(
             sc = load_scenario(n)
             if mode is not None:
                 sc = sc.with_mode(mode)
+            if gait is not None:
+                sc = replace(sc, gait=gait)
             valid.append(sc)
         except InvalidScenario as e:
             print(f"invalid scenario: {e}", file=sys.stderr)

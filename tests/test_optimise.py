@@ -228,3 +228,19 @@ def test_ui_preset_picker_sets_the_sessions_gait_and_the_sliders():
         assert srv.gui.gait_values()["z_G [m]"] == 0.30
     finally:
         srv.stop()
+
+
+def test_run_with_a_preset_walks_that_gait(tmp_path, capsys):
+    argv = ["run", "paper_fig4_turn40", "--mode", "kinematic", "--out", str(tmp_path / "o")]
+    assert main([*argv, "--preset", "nope"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "unknown gait preset 'nope'" in err
+    assert not (tmp_path / "o").exists()
+    times = {}
+    for preset in ("paper", "default"):
+        out = tmp_path / preset
+        assert main(["run", "paper_fig4_turn40", "--mode", "kinematic", "--out", str(out),
+                     "--preset", preset, "--workers", "1"]) == 0  # fmt: skip
+        times[preset] = json.loads((out / "paper_fig4_turn40" / "metrics.json").read_text())
+    # the same 40 deg turn: one 40 deg step pair (paper) against two 30 deg-limited ones
+    assert times["paper"]["sim_time"] < times["default"]["sim_time"]
