@@ -12,15 +12,17 @@ Cost
 Per item, in seconds of simulated time (so the terms add up and their weights read as
 "this much error is worth this much walking time")::
 
-    J = T + W_fall·[fell] + W_pos·e_pos + W_yaw·e_yaw + W_cop·(1 − f_cop)
+    J = T + W_fall·[fell] + W_pos·(e_pos − c_pos)⁺ + W_yaw·(e_yaw − c_yaw)⁺ + W_cop·(1 − f_cop)
 
 * T [s]: walk items, the time from the first request to standing again (start and stop
   included); scenario items, the time to reach the last goal, or the scenario's time limit when
   it is not reached;
 * [fell] 1 when the robot fell; W_fall = 30 s (longer than any training item takes);
 * e_pos [m], e_yaw [rad]: measured final pose against the target (walks: the requests' exact
-  end pose; scenarios: the last goal); W_pos = 50 s/m (10 cm cost 5 s), W_yaw = 20 s/rad
-  (10° cost 3.5 s);
+  end pose; scenarios: the last goal); (x)⁺ = max(x, 0): errors up to c_pos = 5 cm and
+  c_yaw = 5° are free (half the 10 cm / 10° a walk must end within), so the optimiser trades
+  accuracy inside that margin for speed instead of walking slower for millimetres; beyond it
+  W_pos = 50 s/m (10 cm cost 2.5 s) and W_yaw = 20 s/rad (10° cost 1.7 s);
 * f_cop: the share of single-support samples whose measured COP lies inside the support sole
   (sim/physics/walk.py); W_cop = 10 s (a walk rolling on a sole edge half the time costs 5 s).
 
@@ -58,6 +60,9 @@ W_FALL = 30.0
 W_POS = 50.0
 W_YAW = 20.0
 W_COP = 10.0
+#: Free position [m] and heading [rad] error (module docstring, "Cost").
+POS_FREE = 0.05
+YAW_FREE = math.radians(5.0)
 #: Cost of an item the gait cannot execute at all [s].
 INFEASIBLE_COST = 200.0
 #: Modes an item can be played in (the world's own names).
@@ -111,9 +116,9 @@ def item_cost(
     """J of one item (module docstring, "Cost"); ``yaw_error`` in radians; a NaN COP share (no
     single support) counts as inside."""
     cop = 1.0 if math.isnan(cop_inside) else cop_inside
-    return float(
-        t + W_FALL * fell + W_POS * position_error + W_YAW * yaw_error + W_COP * (1.0 - cop)
-    )
+    pos = max(position_error - POS_FREE, 0.0)
+    yaw = max(yaw_error - YAW_FREE, 0.0)
+    return float(t + W_FALL * fell + W_POS * pos + W_YAW * yaw + W_COP * (1.0 - cop))
 
 
 def _walk_item(item: CourseItem, params: GaitParams, mode: str) -> ItemResult:
