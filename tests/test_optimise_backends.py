@@ -12,7 +12,8 @@ from dataclasses import astuple, replace
 import pytest
 
 from app.cli import main
-from app.optimise.backends import LocalPool, RayBackend
+from app.errors import InvalidArgument
+from app.optimise.backends import LocalPool, RayBackend, check_address
 from app.optimise.harness import COURSES, Evaluation, evaluate_item, gait_values
 from app.runner import run_scenarios
 from app.scenario import DEFAULT_GAIT
@@ -48,6 +49,17 @@ def test_unreachable_ray_address_is_one_line_and_quick(capsys, tmp_path):
     assert "use it with --backend ray" in capsys.readouterr().err
 
 
+def test_a_port_that_is_no_ray_head_is_refused(capfd):
+    import socket
+
+    # accepts TCP connections, never speaks gRPC: refused after the probe's bounded wait
+    with socket.create_server(("127.0.0.1", 0)) as srv:
+        port = srv.getsockname()[1]
+        with pytest.raises(InvalidArgument, match=f"127.0.0.1:{port}: no Ray head answers"):
+            check_address(f"127.0.0.1:{port}")
+    assert capfd.readouterr().err == ""  # Ray's C++ client logged nothing on fd 2
+
+
 @pytest.fixture(scope="module")
 def ray_backend():
     b = RayBackend(cpus=2)  # ray.init(num_cpus=2, include_dashboard=False, ...)
@@ -68,6 +80,9 @@ def test_harness_cost_is_identical_in_process_local_pool_and_ray(ray_backend):
         pool.close()
     on_ray = ray_backend.map(evaluate_item, TASKS)
     assert ray_backend.workers == 2
+    import ray
+
+    check_address(ray.get_runtime_context().gcs_address)  # a real head passes the probe
     for a, b, c in zip(here, local, on_ray, strict=True):
         assert a.error == "" and not a.fell, a
         assert _same(a, b) and _same(a, c), (a, b, c)

@@ -28,6 +28,7 @@ import os
 import queue
 import signal
 import socket
+import sys
 import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
@@ -228,6 +229,40 @@ def check_address(address: str) -> None:
         raise InvalidArgument(
             f"cannot reach a Ray cluster at {address}: {e.strerror or e} "
             f"(within {CONNECT_TIMEOUT:g} s)"
+        ) from None
+    if not address.startswith("ray://"):
+        _ask_gcs(hostport, address)
+
+
+@contextmanager
+def _quiet_stderr() -> Iterator[None]:
+    """File descriptor 2 to /dev/null inside the block (for C++ code that logs there)."""
+    sys.stderr.flush()
+    saved, null = os.dup(2), os.open(os.devnull, os.O_WRONLY)
+    os.dup2(null, 2)
+    try:
+        yield
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+        os.close(null)
+
+
+def _ask_gcs(hostport: str, address: str) -> None:
+    """Fetch the cluster id from the Ray GCS at ``hostport`` within CONNECT_TIMEOUT: a port that
+    accepts connections but is no Ray head (a proxy, another server) is refused here instead
+    of after ``ray.init``'s retries (20-40 s). Uses ray's ``InnerGcsClient.standalone`` (ray
+    2.61; LIBRARY_NOTES.md pins the version)."""
+    from ray._raylet import InnerGcsClient
+    from ray.exceptions import RpcError
+
+    try:
+        with _quiet_stderr():  # Ray's C++ client logs the failure on fd 2 as well
+            InnerGcsClient.standalone(hostport, None, int(1000 * CONNECT_TIMEOUT))
+    except (RpcError, ConnectionError, TimeoutError) as e:
+        raise InvalidArgument(
+            f"cannot reach a Ray cluster at {address}: no Ray head answers there "
+            f"({str(e)[:80]}; within {CONNECT_TIMEOUT:g} s)"
         ) from None
 
 
