@@ -36,13 +36,27 @@ def _serve(args: argparse.Namespace) -> int:
 def _run(args: argparse.Namespace) -> int:
     from app.runner import run_scenarios
 
-    return run_scenarios(args.scenarios, out=Path(args.out), mode=args.mode, workers=args.workers)
+    return run_scenarios(
+        args.scenarios,
+        out=Path(args.out),
+        mode=args.mode,
+        workers=args.workers,
+        backend=args.backend,
+        address=args.address,
+        preset=args.preset,
+    )
+
+
+def _optimise(args: argparse.Namespace) -> int:
+    from app.optimise.cli import run_optimise
+
+    return run_optimise(args)
 
 
 def _bench(args: argparse.Namespace) -> int:
     from app.bench import run_bench
 
-    return run_bench(args.parts, out=Path(args.out), sweep=args.sweep)
+    return run_bench(args.parts, out=Path(args.out), sweep=args.sweep, preset=args.preset)
 
 
 def _figures(args: argparse.Namespace) -> int:
@@ -75,6 +89,22 @@ def _int_in(lo: int, hi: int):  # noqa: ANN202 - an argparse type
     return parse
 
 
+def _backend_args(p: argparse.ArgumentParser) -> None:
+    from app.optimise.backends import BackendKind
+
+    p.add_argument(
+        "--backend",
+        choices=tuple(BackendKind),
+        default=BackendKind.LOCAL,
+        help="local process pool (default) or Ray (pip install -e '.[cluster]')",
+    )
+    p.add_argument(
+        "--address",
+        default=None,
+        help="with --backend ray: host:port of a running Ray cluster (default: start a local one)",
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(
         prog="playground",
@@ -96,17 +126,29 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument(
         "--workers", type=_int_in(1, 64), default=None, help="parallel processes (1..64)"
     )
+    r.add_argument("--preset", default=None, help="walk every scenario with this gait preset")
+    _backend_args(r)
     r.set_defaults(func=_run)
 
-    b = sub.add_parser("bench", help="benchmarks: gait, planner, physics, ui, session, soak, drag")
+    o = sub.add_parser("optimise", help="tune a gait with CMA-ES and write it as a preset")
+    from app.optimise.cli import add_arguments
+
+    add_arguments(o, _int_in)
+    _backend_args(o)
+    o.set_defaults(func=_optimise)
+
+    b = sub.add_parser(
+        "bench", help="benchmarks: gait, planner, physics, ui, session, soak, drag, optimise"
+    )
     b.add_argument(
         "parts",
         nargs="*",
         default=["all"],
-        help="any of gait planner physics ui session soak drag all",
+        help="any of gait planner physics ui session soak drag optimise, or all",
     )
     b.add_argument("--out", default="out/bench", help="directory for figures")
     b.add_argument("--sweep", action="store_true", help="physics: rerun the gait-speed sweep")
+    b.add_argument("--preset", default="fast", help="optimise: the gait preset to check")
     b.set_defaults(func=_bench)
 
     f = sub.add_parser("figures", help="regenerate the paper's figures 3, 4, 5 (pure gait)")
