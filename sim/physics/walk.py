@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 
@@ -20,9 +21,13 @@ from sim.gait.requests import Rotate, Stop, Translate, WalkRequest
 from sim.gait.types import GaitSample
 from sim.physics.errors import PhysicsError
 from sim.physics.geometry import signed_distance_inside, sole_corners
-from sim.physics.world import Measurement, Mode, World, WorldConfig
+from sim.physics.world import Measurement, Mode, Push, World, WorldConfig
+from sim.robot.errors import RobotError
 from sim.robot.model import NAO_LIP_HEIGHT
 
+#: How often :func:`walk` lets a controller relax an unreachable correction before it sends
+#: the plan's own sample.
+RELAX_TRIES = 4
 #: COP this far [m] inside the support sole's edge counts as "interior" (foot not rolling).
 INTERIOR_MARGIN = 0.005
 #: A sample is single support when the plan names a support foot and lifts the other one at
@@ -31,6 +36,22 @@ INTERIOR_MARGIN = 0.005
 SWING_CLEARANCE = 0.001
 #: A COP this far outside the sole's edge [m] still counts as inside (contact points sit on it).
 COP_EDGE_TOLERANCE = 5e-4
+
+
+class TickController(Protocol):
+    """Feedback between the engine and the world (e.g. ``sim.balance.BalanceController``).
+
+    Each tick :func:`walk` passes the engine's sample through :meth:`command` (what the world
+    is sent) and then shows it the planned sample and the measurement (:meth:`observe`).
+    """
+
+    def command(self, sample: GaitSample, engine: WalkEngine) -> GaitSample: ...
+
+    def observe(self, sample: GaitSample, m: Measurement, world: World) -> None: ...
+
+    def relax(self, sample: GaitSample) -> GaitSample:
+        """A milder correction of ``sample`` after the legs could not reach the last one."""
+        ...
 
 
 def is_single_support(sample: GaitSample) -> bool:
@@ -137,6 +158,8 @@ def walk(
     settle: float = 0.5,
     max_time: float = 120.0,
     chain: bool = False,
+    controller: TickController | None = None,
+    pushes: Sequence[Push] = (),
 ) -> WalkResult:
     """Execute ``requests`` one after the other from ``pose`` in a ``mode`` world.
 
@@ -148,6 +171,10 @@ def walk(
     A given ``world`` is reset and reused (and
     not closed); otherwise one is made and closed. Stops early when the robot falls. Raises
     ``ValueError`` on an empty request list or non-positive ``max_time``.
+
+    ``controller`` (optional) corrects every sample before the world gets it and observes each
+    measurement (:class:`TickController`); ``pushes`` start at the first tick whose time reaches
+    their ``t`` (:meth:`World.push`). ``samples`` in the result are the engine's (planned) ones.
     """
     if not requests:
         raise PhysicsError("walk needs at least one request")
@@ -165,6 +192,27 @@ def walk(
         meas: list[Measurement] = []
         fell = False
         n_max = int(max_time / prm.sample_time)
+        todo = sorted(pushes, key=lambda p: p.t)
+
+        def tick(s: GaitSample) -> Measurement:
+            while todo and todo[0].t <= w.time + 1e-9:
+                p = todo.pop(0)
+                w.push(np.array(p.force, dtype=float), p.duration)
+            sent = controller.command(s, engine) if controller is not None else s
+            for _ in range(RELAX_TRIES):
+                try:
+                    m = w.tick(sent)
+                    break
+                except RobotError:  # raised before the world changed: ask for less
+                    if controller is None:
+                        raise
+                    sent = controller.relax(s)
+            else:
+                m = w.tick(s)
+            if controller is not None:
+                controller.observe(s, m, w)
+            return m
+
         batches = [list(requests)] if chain else [[r] for r in requests]
         for batch in batches:
             engine.request(batch[0])
@@ -172,7 +220,7 @@ def walk(
                 engine.follow(req)
             while len(samples) < n_max:
                 s = engine.step()
-                m = w.tick(s)
+                m = tick(s)
                 samples.append(s)
                 meas.append(m)
                 if m.fell:
@@ -185,7 +233,7 @@ def walk(
         walk_time = len(samples) * prm.sample_time
         if not fell and samples:
             for _ in range(int(round(settle / prm.sample_time))):
-                m = w.tick(samples[-1])
+                m = tick(samples[-1])
                 if m.fell:
                     fell = True
                     break

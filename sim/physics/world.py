@@ -47,6 +47,10 @@ _G = 9.81
 #: measured from the posture, 0.01 mm); the physics robot runs open loop and tracks the plan to
 #: millimetres, so 0.1 mm saves a fixed-point iteration in most samples (2.5 → 1.9 on average).
 POSTURE_TOL = {"kinematic": 1e-5, "physics": 1e-4}
+#: Largest push force [N] and duration [s] :meth:`World.push` accepts (20 × the robot's weight,
+#: and longer than any step: beyond these a "push" is not a disturbance of a walk any more).
+PUSH_FORCE_MAX = 1000.0
+PUSH_DURATION_RANGE = (0.001, 2.0)
 #: PyBullet constraint solvers by :attr:`WorldConfig.solver` name.
 SOLVERS = {"si": pb.CONSTRAINT_SOLVER_LCP_SI, "mlcp-pgs": pb.CONSTRAINT_SOLVER_LCP_PGS}
 _RIGID_URDF: pathlib.Path | None = None
@@ -172,6 +176,21 @@ class WorldConfig:
 
 
 @dataclass(frozen=True)
+class Push:
+    """A push at the torso: ``force`` (fx, fy, fz) [N] in the field frame from ``t`` [s] for
+    ``duration`` [s] (see :meth:`World.push` for the accepted ranges)."""
+
+    t: float
+    force: tuple[float, float, float]
+    duration: float
+
+    @property
+    def impulse(self) -> float:
+        """|force| × duration [N s]."""
+        return float(np.linalg.norm(self.force)) * self.duration
+
+
+@dataclass(frozen=True)
 class Measurement:
     """What the world measures after a tick (field frame, SI units).
 
@@ -184,7 +203,10 @@ class Measurement:
     ``joint_names``/``joint_angles`` (22,); ``support_polygon`` (K, 2) convex hull of the loaded
     soles (K = 0 airborne); ``feet`` (2, 4) measured (x, y, z, yaw) of the left and right ankle
     with z the sole height; ``posture`` the planned whole-body posture (plan frame) sent to the
-    motors.
+    motors; ``gyro`` (3,) torso angular velocity [rad/s] in the torso frame (an IMU's
+    gyroscope; zero in the kinematic world); ``com_vel`` (3,) whole-body COM velocity [m/s]
+    (the plan's in the kinematic world); ``push`` (3,) the external force [N] acting at the
+    torso during this tick's last sub-step (zero without a push).
     """
 
     t: float
@@ -206,6 +228,9 @@ class Measurement:
     support_polygon: np.ndarray
     feet: np.ndarray
     posture: Posture = field(repr=False)
+    gyro: np.ndarray = field(default_factory=lambda: np.zeros(3), repr=False)
+    com_vel: np.ndarray = field(default_factory=lambda: np.zeros(3), repr=False)
+    push: np.ndarray = field(default_factory=lambda: np.zeros(3), repr=False)
 
     def __repr__(self) -> str:
         x, y, yaw = self.pose
@@ -288,6 +313,9 @@ class World:
         self._q_prev = np.zeros(len(JOINT_NAMES))
         self._com_offset: np.ndarray | None = None
         self._last_plan_torso: np.ndarray | None = None
+        self._push_force = np.zeros(3)
+        self._push_last = np.zeros(3)
+        self._push_steps = 0
         if mode == "physics":
             self._setup_physics(gui)
         self.reset()
@@ -442,6 +470,9 @@ class World:
         self._last_plan_torso = self._plan_torso(sample)
         self._q_prev = posture.joint_angles.copy()
         self.time = 0.0
+        self._push_force = np.zeros(3)
+        self._push_last = np.zeros(3)
+        self._push_steps = 0
         if self.mode == "physics":
             c = self._client
             base, orn = self._field_base(posture)
@@ -479,6 +510,47 @@ class World:
             physicsClientId=self._client,
         )
 
+    def push(self, force: np.ndarray, duration: float) -> float:
+        """Push the torso with ``force`` (fx, fy, fz) [N], field frame, for ``duration`` [s].
+
+        Starts at the next physics sub-step and replaces a push still acting. Returns the impulse
+        [N s] that will be applied (force × the sub-steps it covers). The kinematic world has no
+        dynamics: it accepts the push and ignores it (returns 0). Raises ``PhysicsError`` (and
+        changes nothing) for a non-finite force, one above ``PUSH_FORCE_MAX`` or a duration
+        outside ``PUSH_DURATION_RANGE``.
+        """
+        self._check()
+        f = np.asarray(force, dtype=float)
+        if f.shape != (3,) or not np.all(np.isfinite(f)):
+            raise PhysicsError(f"push force must be finite (fx, fy, fz) [N], got {force!r}")
+        mag = float(np.linalg.norm(f))
+        if not mag <= PUSH_FORCE_MAX:
+            raise PhysicsError(f"push force {mag:.3g} N is above {PUSH_FORCE_MAX:g} N")
+        lo, hi = PUSH_DURATION_RANGE
+        if not (isinstance(duration, (int, float)) and lo <= duration <= hi):
+            raise PhysicsError(f"push duration must lie in [{lo}, {hi}] s, got {duration!r}")
+        if self.mode != "physics":
+            return 0.0
+        self._push_steps = max(1, round(duration / self.config.time_step))
+        self._push_force = f
+        return mag * self._push_steps * self.config.time_step
+
+    def _apply_push(self) -> None:
+        if self._push_steps <= 0:
+            self._push_last = np.zeros(3)
+            return
+        self._push_last = self._push_force
+        pos, _ = pb.getBasePositionAndOrientation(self._body, physicsClientId=self._client)
+        pb.applyExternalForce(
+            self._body,
+            -1,
+            self._push_force.tolist(),
+            list(pos),
+            pb.WORLD_FRAME,
+            physicsClientId=self._client,
+        )
+        self._push_steps -= 1
+
     def tick(self, sample: GaitSample) -> Measurement:
         """Advance one sample period under ``sample`` and measure (see the module docstring)."""
         self._check()
@@ -492,6 +564,7 @@ class World:
             qd = (q_new - self._q_prev) / self.params.sample_time
             for k in range(1, self.substeps + 1):
                 self._drive(self._q_prev + qd * (k * dt), qd)
+                self._apply_push()
                 pb.stepSimulation(physicsClientId=self._client)
         self._q_prev = q_new
         self.time += self.params.sample_time
@@ -544,9 +617,11 @@ class World:
         cops = [feet[i, :2].copy() if on[i] else nan2 for i in range(2)]
         cop = zmp if any(on) else nan2
         q = posture.joint_angles.copy()
+        vel = np.r_[self.to_field(sample.com_vel[:2]) - self.to_field(np.zeros(2)), 0.0]
         return self._make_measurement(
-            base, np.array(orn), yaw, com, cop, cops, on, forces, 0.0, q, feet, posture
-        )
+            base, np.array(orn), yaw, com, cop, cops, on, forces, 0.0, q, feet, posture,
+            inertial=(np.zeros(3), vel, np.zeros(3)),
+        )  # fmt: skip
 
     def _measure_physics(self, sample: GaitSample, posture: Posture) -> Measurement:
         c, b = self._client, self._body
@@ -555,9 +630,13 @@ class World:
         base = np.array(pos) - rot @ self._base_offset
         yaw = math.atan2(rot[1, 0], rot[0, 0])
         tilt = math.acos(max(-1.0, min(1.0, rot[2, 2])))
-        states = pb.getLinkStates(b, self._link_ids, physicsClientId=c)
+        states = pb.getLinkStates(b, self._link_ids, computeLinkVelocity=1, physicsClientId=c)
         coms = np.array([pos] + [s[0] for s in states])
         com = self._masses @ coms / self._masses.sum()
+        v_base, w_base = pb.getBaseVelocity(b, physicsClientId=c)
+        vels = np.array([v_base] + [s[6] for s in states])
+        com_vel = self._masses @ vels / self._masses.sum()
+        gyro = rot.T @ np.array(w_base)
         feet = np.zeros((2, 4))
         for k, side in enumerate(("left", "right")):
             st = states[self._foot_ids[side]]
@@ -583,12 +662,14 @@ class World:
         q[self._driven_index] = [s[0] for s in js]
         fell = bool(tilt > self.config.fall_tilt or base[2] < self.config.fall_height)
         return self._make_measurement(
-            base, np.array(orn), yaw, com, cop, cops, on, forces, tilt, q, feet, posture, fell
-        )
+            base, np.array(orn), yaw, com, cop, cops, on, forces, tilt, q, feet, posture, fell,
+            inertial=(gyro, com_vel, self._push_last.copy()),
+        )  # fmt: skip
 
     def _make_measurement(
-        self, base, orn_xyzw, yaw, com, cop, cops, on, forces, tilt, q, feet, posture, fell=False
-    ) -> Measurement:
+        self, base, orn_xyzw, yaw, com, cop, cops, on, forces, tilt, q, feet, posture, fell=False,
+        *, inertial: tuple[np.ndarray, np.ndarray, np.ndarray],
+    ) -> Measurement:  # fmt: skip
         loaded = [sole_corners(feet[k, 0], feet[k, 1], feet[k, 3]) for k in range(2) if on[k]]
         poly = convex_hull(np.vstack(loaded)) if loaded else np.zeros((0, 2))
         return Measurement(
@@ -611,6 +692,9 @@ class World:
             support_polygon=poly,
             feet=feet,
             posture=posture,
+            gyro=np.asarray(inertial[0], dtype=float),
+            com_vel=np.asarray(inertial[1], dtype=float),
+            push=np.asarray(inertial[2], dtype=float),
         )
 
 

@@ -1,0 +1,97 @@
+"""The balance room's one face: estimate → detect → stabilise, per tick (a ``TickController``).
+
+``BalanceController(params)`` estimates and detects only (open loop: the samples pass
+unchanged); ``BalanceController(params, gains=StabiliserGains())`` also corrects them. It keeps
+one :class:`BalanceState` per tick and the detector's flag, for telemetry, the runner's CSV and
+the tests.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from sim.balance.detector import DetectorConfig, LossDetector
+from sim.balance.estimate import BalanceState, Estimator
+from sim.balance.stabiliser import Stabiliser, StabiliserGains
+from sim.gait.engine import WalkEngine
+from sim.gait.params import GaitParams
+from sim.gait.types import GaitSample
+from sim.physics.world import Measurement, World
+
+
+@dataclass(frozen=True)
+class BalanceSummary:
+    """Over a walk: least ``margin`` [m], times [s] the flag rose, largest position [m] and yaw
+    [rad] slip of any stance, and the share of ticks with the flag up."""
+
+    min_margin: float
+    flag_times: tuple[float, ...]
+    max_slip: float
+    max_yaw_slip: float
+    flagged_fraction: float
+
+
+class BalanceController:
+    """Estimator + :class:`LossDetector` + optional :class:`Stabiliser` (``gains``)."""
+
+    def __init__(
+        self,
+        params: GaitParams,
+        gains: StabiliserGains | None = None,
+        detector: DetectorConfig | None = None,
+    ) -> None:
+        self.estimator = Estimator(params.com_height)
+        self.detector = LossDetector(detector)
+        self.stabiliser = (
+            Stabiliser(gains, params.com_height, params.sample_time) if gains is not None else None
+        )
+        self.state: BalanceState | None = None
+        self.history: list[BalanceState] = []
+        self.flags: list[bool] = []
+
+    @property
+    def flag(self) -> bool:
+        """The loss-of-balance flag after the last tick."""
+        return self.detector.raised
+
+    def reset(self) -> None:
+        """Forget the walk (a new engine or a reset world)."""
+        self.estimator.reset()
+        self.detector.reset()
+        if self.stabiliser is not None:
+            self.stabiliser.reset()
+        self.state = None
+        self.history.clear()
+        self.flags.clear()
+
+    def command(self, sample: GaitSample, engine: WalkEngine) -> GaitSample:
+        if self.stabiliser is None:
+            return sample
+        return self.stabiliser.command(sample, engine, self.state)
+
+    def relax(self, sample: GaitSample) -> GaitSample:
+        if self.stabiliser is None:
+            return sample
+        return self.stabiliser.relax(sample)
+
+    def observe(self, sample: GaitSample, m: Measurement, world: World) -> None:
+        st = self.estimator.update(sample, m, world.plan_to_field)
+        self.state = st
+        self.history.append(st)
+        self.flags.append(self.detector.update(st))
+
+    def summary(self) -> BalanceSummary:
+        self.estimator.finish()
+        slips = self.estimator.stance_slips
+        margins = np.array([s.margin for s in self.history], dtype=float)
+        finite = margins[np.isfinite(margins)]
+        return BalanceSummary(
+            min_margin=float(finite.min()) if len(finite) else math.nan,
+            flag_times=tuple(self.detector.raised_at),
+            max_slip=max((s[1] for s in slips), default=0.0),
+            max_yaw_slip=max((s[2] for s in slips), default=0.0),
+            flagged_fraction=float(np.mean(self.flags)) if self.flags else 0.0,
+        )

@@ -1,0 +1,196 @@
+"""Balance state estimate from what the world measures: ZMP offset, capture point, slip, margin.
+
+Definitions (field frame, metres, seconds, radians; LIP_MATH §1 for the pendulum):
+
+- ω = √(g / z_c) [1/s] with z_c the LIP height the plan is made for (``GaitParams.com_height``:
+  the model's effective pendulum height, see ``sim.robot.model.NAO_LIP_HEIGHT``).
+- Divergent component of motion (DCM, the instantaneous capture point) ξ = c + ċ/ω, from the
+  measured whole-body COM c and its velocity ċ (``Measurement.com``/``com_vel``); the plan's
+  ξ_p = c_p + ċ_p/ω from the gait sample. The LIP gives ξ̇ = ω(ξ − p): the DCM runs away from
+  the ZMP p, so it is the part of the motion the ZMP must catch (the COM converges by itself).
+- Plan-to-robot rotation R = R(ψ_m − ψ_p): ψ_m the measured torso yaw, ψ_p the planned torso
+  yaw mapped to the field. The robot walks open loop and drifts from the plan's absolute
+  positions (a turn may end 100° short), so every comparison with the plan is made relative to
+  the support: plan vectors are rotated by R and anchored on measured points.
+- ZMP offset: d = (COP − s_m) − R (p_p − s_p) with s the support reference (the support ankle in
+  single support, the ankle mid-point in double support; m measured, p planned) and p_p the
+  plan's LIP ZMP; reported in the support frame (sagittal, lateral) [m].
+- Required ZMP: p_req = ξ − R (ξ_p − p_p). Subtracting the plan's DCM-to-ZMP offset from the
+  measured DCM gives the ZMP that would make the measured DCM follow the plan's DCM dynamics
+  (ξ̇ − ξ̇_p = ω(ξ − p) − ω(ξ_p − p_p) = 0 ⇔ p = p_req). While p_req lies inside the support
+  polygon the ankles can hold the plan; outside it, no admissible ZMP can, the DCM error grows
+  as e^{ωt} and only a step (or a fall) ends it. Its signed distance inside the measured support
+  polygon is the **stability margin** [m] (positive inside). The support polygon is the hull of
+  the measured soles that are loaded or planned down (:func:`support_region`). Checked
+  numerically (tests/test_balance.py): in the kinematic world (the robot is the plan) p_req
+  equals the LIP ZMP and d is 0 to 0.02 mm (the kinematic posture tolerance).
+- Foot slip: at the first sample of each planned stance of a foot (plan z = 0, loaded) the
+  estimator records the measured ankle (x, y, yaw); slip = current − recorded, position [m] and
+  yaw [rad], until the foot lifts again. The largest per stance is kept for the summary.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from sim.gait.frames import wrap_angle
+from sim.gait.types import GaitSample
+from sim.physics.geometry import convex_hull, signed_distance_inside, sole_corners
+from sim.physics.world import Measurement
+
+_G = 9.81
+_SIDES = ("left", "right")
+
+
+def _rot(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, -s], [s, c]])
+
+
+@dataclass(frozen=True)
+class BalanceState:
+    """One estimate (field frame unless said; SI units).
+
+    ``dcm``/``dcm_plan`` (2,) measured and planned capture point (the plan's anchored on the
+    robot: the measured support reference plus the rotated planned offset); ``zmp_offset`` (2,)
+    measured COP − planned ZMP in the support frame (sagittal, lateral), NaN without COP;
+    ``required_zmp`` (2,) p_req; ``margin`` [m] signed distance of p_req inside the support
+    polygon (NaN airborne); ``cop_margin`` [m] the same for the measured COP; ``slip`` (2, 2)
+    per foot (position [m], yaw [rad]) since its stance began (0 for a swinging foot);
+    ``dcm_error`` (2,) ξ − ξ_p anchored, field frame, ``dcm_error_plan`` the same vector in
+    the plan frame (rotated back by R and the plan-to-field yaw: what feedback adds to plan
+    positions); ``tilt`` [rad] and ``gyro`` [rad/s] as
+    measured.
+    """
+
+    t: float
+    dcm: np.ndarray
+    dcm_plan: np.ndarray
+    dcm_error: np.ndarray
+    dcm_error_plan: np.ndarray
+    zmp_offset: np.ndarray
+    required_zmp: np.ndarray
+    margin: float
+    cop_margin: float
+    slip: np.ndarray
+    tilt: float
+    gyro: np.ndarray = field(repr=False)
+
+    def __repr__(self) -> str:
+        e = self.dcm_error
+        return (
+            f"BalanceState(t={self.t:.3f} margin={1e3 * self.margin:+.1f}mm "
+            f"dcm_err=({1e3 * e[0]:+.1f},{1e3 * e[1]:+.1f})mm "
+            f"zmp_off=({1e3 * self.zmp_offset[0]:+.1f},{1e3 * self.zmp_offset[1]:+.1f})mm "
+            f"slip=({1e3 * self.slip[0, 0]:.1f}mm,{math.degrees(self.slip[0, 1]):.1f}deg|"
+            f"{1e3 * self.slip[1, 0]:.1f}mm,{math.degrees(self.slip[1, 1]):.1f}deg))"
+        )
+
+
+def support_region(sample: GaitSample, m: Measurement) -> np.ndarray:
+    """Convex hull (K, 2) of the measured soles that are loaded or planned on the ground.
+
+    A foot the plan has just put down carries the LIP ZMP from that sample on, a few
+    milliseconds before its contact force passes the world's threshold; a loaded foot the plan
+    lifts still supports the robot until it leaves the ground.
+    """
+    loaded = (m.contact_left, m.contact_right)
+    down = [
+        sole_corners(m.feet[k, 0], m.feet[k, 1], m.feet[k, 3])
+        for k, plan in enumerate((sample.left_foot, sample.right_foot))
+        if loaded[k] or plan[2] <= 1e-6
+    ]
+    return convex_hull(np.vstack(down)) if down else np.zeros((0, 2))
+
+
+class Estimator:
+    """Turns (gait sample, measurement) pairs into :class:`BalanceState` (see module docstring).
+
+    ``com_height`` [m] is the plan's LIP height (ω = √(g/z_c)). Call :meth:`update` once per tick
+    with the sample sent and the measurement returned, and ``plan_to_field`` (x, y, yaw) of the
+    world (:attr:`sim.physics.world.World.plan_to_field`). :meth:`reset` forgets the stances.
+    """
+
+    def __init__(self, com_height: float) -> None:
+        self.omega = math.sqrt(_G / com_height)
+        self.reset()
+
+    def reset(self) -> None:
+        self._anchor: list[np.ndarray | None] = [None, None]
+        #: largest (position [m], yaw [rad]) slip of every finished or running stance, per foot
+        self.stance_slips: list[tuple[str, float, float]] = []
+        self._cur = [(0.0, 0.0), (0.0, 0.0)]
+
+    def _slip(self, sample: GaitSample, m: Measurement) -> np.ndarray:
+        out = np.zeros((2, 2))
+        loaded = (m.contact_left, m.contact_right)
+        for k, plan in enumerate((sample.left_foot, sample.right_foot)):
+            planted = plan[2] <= 1e-6 and loaded[k]
+            if not planted:
+                if self._anchor[k] is not None:
+                    self.stance_slips.append((_SIDES[k], *self._cur[k]))
+                self._anchor[k] = None
+                self._cur[k] = (0.0, 0.0)
+                continue
+            f = m.feet[k]
+            if self._anchor[k] is None:
+                self._anchor[k] = np.array([f[0], f[1], f[3]])
+            a = self._anchor[k]
+            d = float(np.hypot(f[0] - a[0], f[1] - a[1]))
+            dyaw = abs(wrap_angle(float(f[3] - a[2])))
+            self._cur[k] = (max(self._cur[k][0], d), max(self._cur[k][1], dyaw))
+            out[k] = (d, dyaw)
+        return out
+
+    def finish(self) -> None:
+        """Close the running stances (call at the end of a walk before reading slips)."""
+        for k in range(2):
+            if self._anchor[k] is not None:
+                self.stance_slips.append((_SIDES[k], *self._cur[k]))
+            self._anchor[k] = None
+            self._cur[k] = (0.0, 0.0)
+
+    def update(self, sample: GaitSample, m: Measurement, plan_to_field: np.ndarray) -> BalanceState:
+        """The estimate for this tick (see the module docstring for every quantity)."""
+        pyaw = float(plan_to_field[2])
+        r_pf = _rot(pyaw)
+        feet_p = (sample.left_foot, sample.right_foot)
+        if sample.support == "double":
+            sp = 0.5 * (feet_p[0][:2] + feet_p[1][:2])
+            sm = 0.5 * (m.feet[0, :2] + m.feet[1, :2])
+            yaw_p = 0.5 * (feet_p[0][3] + feet_p[1][3])
+            yaw_m = m.feet[0, 3] + 0.5 * wrap_angle(float(m.feet[1, 3] - m.feet[0, 3]))
+        else:
+            k = _SIDES.index(sample.support)
+            sp, sm = feet_p[k][:2], m.feet[k, :2]
+            yaw_p, yaw_m = feet_p[k][3], m.feet[k, 3]
+        # plan vectors to the field frame, then onto the robot's measured support orientation
+        rot = _rot(wrap_angle(float(yaw_m - (yaw_p + pyaw)))) @ r_pf
+        w = self.omega
+        xi = m.com[:2] + m.com_vel[:2] / w
+        xi_p = sample.com[:2] + sample.com_vel[:2] / w
+        p_p = sample.zmp_lip
+        dcm_plan = sm + rot @ (xi_p - sp)
+        p_req = xi - rot @ (xi_p - p_p)
+        poly = support_region(sample, m)
+        margin = signed_distance_inside(poly, p_req) if len(poly) >= 3 else math.nan
+        cop_margin = signed_distance_inside(poly, m.cop) if len(poly) >= 3 else math.nan
+        off_field = (m.cop - sm) - rot @ (p_p - sp)
+        zmp_offset = _rot(-float(yaw_m)) @ off_field
+        return BalanceState(
+            t=m.t,
+            dcm=xi,
+            dcm_plan=dcm_plan,
+            dcm_error=xi - dcm_plan,
+            dcm_error_plan=rot.T @ (xi - dcm_plan),
+            zmp_offset=zmp_offset,
+            required_zmp=p_req,
+            margin=float(margin),
+            cop_margin=float(cop_margin),
+            slip=self._slip(sample, m),
+            tilt=float(m.tilt),
+            gyro=np.asarray(m.gyro, dtype=float),
+        )

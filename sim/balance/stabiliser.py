@@ -1,0 +1,191 @@
+"""Stabiliser: DCM feedback into the IK targets of each gait sample (COM shift + capture step).
+
+The world runs the legs in stiff position control, so only the feet relative to the commanded
+COM reach the robot (``sim.physics.world``). The stabiliser therefore corrects the sample it
+passes on: per foot an offset o_L, o_R and a COM offset o_c, all plan frame [m], added to the
+planned positions. Definitions (plan frame, SI units; e the DCM error of
+:mod:`sim.balance.estimate` rotated into the plan frame, ω = √(g/z_c)):
+
+- **Capture step** (foot placement). With the ZMP on the plan, the LIP error dynamics
+  ė = ω(e − Δp) give e(t_land) = e(t)·e^{ω(t_land − t)}. Landing the swing foot that much
+  further than planned leaves the DCM where the plan has it *relative to the new support*, so
+  the plan holds from there. During a swing the target offset is
+  o_target = (1 − λ)·o_stance + clip(k_step·e·e^{ω(t_land − t)}), re-evaluated every tick until
+  ``freeze`` of the swing has passed; the swing foot's offset moves from its lift-off value to
+  o_target with the smoothstep 3u² − 2u³ of the swing progress u, so it lands on it with zero
+  relative velocity. λ (``decay``) returns a fraction of the previous offset to the plan at every
+  step, so the walk ends where it was asked to. The lateral part never brings the swing ankle
+  closer than ``min_spacing`` to the stance ankle; the whole offset is clipped to
+  ``max_step_offset``.
+- **COM follows the support**. Joint angles depend only on the feet relative to the COM, so an
+  offset common to the feet and the COM changes nothing. After a capture step the COM offset
+  converges to the support's offset o_s (the stance foot's; in double support the lever-rule
+  mix of both by where the plan's ZMP lies between the ankles) as the LIP's COM converges to its
+  DCM: ȯ_c = ω (o_s − o_c) (discretised exactly, factor 1 − e^{−ω T_s}).
+- **COM shift** (hip/ankle strategy). Added on top: Δc = −k_com·e, clipped to ``max_com_shift``
+  and rate-limited to ``max_com_rate``. Moving the COM back relative to the feet while the
+  robot tips forward about its toe shortens the lever of gravity about that edge.
+
+Numerically: with zero DCM error and zero offsets the corrected sample equals the planned one
+(tested); the bench (``playground bench balance``) gives the push-survival thresholds.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from sim.balance.errors import BalanceError
+from sim.balance.estimate import BalanceState
+from sim.gait.engine import WalkEngine
+from sim.gait.types import GaitSample
+
+_G = 9.81
+_SIDES = ("left", "right")
+
+
+@dataclass(frozen=True)
+class StabiliserGains:
+    """Gains and limits of :class:`Stabiliser` (see the module docstring for each symbol).
+
+    ``k_step`` [-], ``decay`` λ [-], ``freeze`` [-] fraction of the swing after which the target
+    is held, ``max_step_offset`` [m], ``min_spacing`` [m] least lateral ankle distance of a
+    capture step, ``k_com`` [-], ``max_com_shift`` [m], ``max_com_rate`` [m/s];
+    ``capture_step``/``com_shift`` switch the two parts.
+    """
+
+    k_step: float = 1.0
+    decay: float = 0.3
+    freeze: float = 0.8
+    max_step_offset: float = 0.06
+    min_spacing: float = 0.09
+    k_com: float = 0.3
+    max_com_shift: float = 0.02
+    max_com_rate: float = 0.5
+    capture_step: bool = True
+    com_shift: bool = True
+
+    def __post_init__(self) -> None:
+        limits = {
+            "k_step": (0.0, 3.0),
+            "decay": (0.0, 1.0),
+            "freeze": (0.0, 1.0),
+            "max_step_offset": (0.0, 0.15),
+            "min_spacing": (0.0, 0.3),
+            "k_com": (0.0, 3.0),
+            "max_com_shift": (0.0, 0.05),
+            "max_com_rate": (0.0, 5.0),
+        }
+        for name, (lo, hi) in limits.items():
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and lo <= v <= hi):
+                raise BalanceError(f"StabiliserGains.{name} must lie in [{lo}, {hi}], got {v!r}")
+        for name in ("capture_step", "com_shift"):
+            if not isinstance(getattr(self, name), bool):
+                raise BalanceError(f"StabiliserGains.{name} must be a bool")
+
+
+def _smoothstep(u: float) -> float:
+    u = min(1.0, max(0.0, u))
+    return u * u * (3.0 - 2.0 * u)
+
+
+def _clip_norm(v: np.ndarray, limit: float) -> np.ndarray:
+    n = float(np.hypot(*v))
+    return v if n <= limit or n == 0.0 else v * (limit / n)
+
+
+class Stabiliser:
+    """Applies :class:`StabiliserGains` feedback to gait samples (see the module docstring)."""
+
+    def __init__(self, gains: StabiliserGains, com_height: float, sample_time: float) -> None:
+        self.gains = gains
+        self.omega = math.sqrt(_G / com_height)
+        self._follow = 1.0 - math.exp(-self.omega * sample_time)
+        self._dt = sample_time
+        self.reset()
+
+    def reset(self) -> None:
+        self.feet_offset = np.zeros((2, 2))
+        self.com_offset = np.zeros(2)
+        self.com_shift = np.zeros(2)
+        self._swing_key: tuple[str, float] | None = None
+        self._swing_start = np.zeros(2)
+        self._swing_target = np.zeros(2)
+
+    def _capture_target(
+        self, sample: GaitSample, seg, k: int, e: np.ndarray, t_left: float
+    ) -> np.ndarray:
+        g = self.gains
+        stance = 1 - k
+        base = (1.0 - g.decay) * self.feet_offset[stance]
+        grow = math.exp(self.omega * max(0.0, t_left))
+        corr = _clip_norm(g.k_step * grow * e, g.max_step_offset) if g.capture_step else 0.0 * e
+        target = base + corr
+        # lateral: keep the swing ankle at least min_spacing from the stance ankle
+        feet = (seg.left1, seg.right1)
+        land = np.array(feet[k][:2]) + target
+        st_pos = np.array((sample.left_foot, sample.right_foot)[stance][:2])
+        st_pos = st_pos + self.feet_offset[stance]
+        yaw = float((sample.left_foot, sample.right_foot)[stance][3])
+        lat = np.array([-math.sin(yaw), math.cos(yaw)])
+        side = 1.0 if k == 0 else -1.0  # the left foot lies on the +lat side of the right
+        d = side * float(np.dot(land - st_pos, lat))
+        if d < g.min_spacing:
+            target = target + side * (g.min_spacing - d) * lat
+        return _clip_norm(target, g.max_step_offset + float(np.hypot(*base)))
+
+    def command(self, sample: GaitSample, engine: WalkEngine, state: BalanceState | None):
+        """The corrected sample to send to the world (``state``: the last estimate or None)."""
+        g = self.gains
+        e = state.dcm_error_plan if state is not None else np.zeros(2)
+        if not np.all(np.isfinite(e)):
+            e = np.zeros(2)
+        seg = engine.segment
+        if seg is not None and seg.swing is not None and seg.kind == "lip":
+            k = _SIDES.index(seg.swing)
+            key = (seg.swing, seg.t0)
+            u = (sample.t - seg.t0) / seg.T
+            if self._swing_key != key:
+                self._swing_key = key
+                self._swing_start = self.feet_offset[k].copy()
+                self._swing_target = self._swing_start.copy()
+            if u <= g.freeze:
+                t_left = seg.t0 + seg.T - sample.t
+                self._swing_target = self._capture_target(sample, seg, k, e, t_left)
+            s = _smoothstep(u)
+            self.feet_offset[k] = self._swing_start + s * (self._swing_target - self._swing_start)
+        # COM follows the support's offset
+        if sample.support == "double":
+            lf, rf = sample.left_foot[:2], sample.right_foot[:2]
+            d = rf - lf
+            lam = float(np.clip(np.dot(sample.zmp_lip - lf, d) / max(np.dot(d, d), 1e-12), 0, 1))
+            o_s = (1.0 - lam) * self.feet_offset[0] + lam * self.feet_offset[1]
+        else:
+            o_s = self.feet_offset[_SIDES.index(sample.support)]
+        self.com_offset = self.com_offset + self._follow * (o_s - self.com_offset)
+        want = _clip_norm(-g.k_com * e, g.max_com_shift) if g.com_shift else np.zeros(2)
+        step = _clip_norm(want - self.com_shift, g.max_com_rate * self._dt)
+        self.com_shift = self.com_shift + step
+        return self._apply(sample)
+
+    def relax(self, sample: GaitSample) -> GaitSample:
+        """Halve every offset (the legs could not reach the last correction) and re-apply."""
+        self.feet_offset *= 0.5
+        self.com_offset *= 0.5
+        self.com_shift *= 0.5
+        self._swing_target *= 0.5
+        self._swing_start *= 0.5
+        return self._apply(sample)
+
+    def _apply(self, sample: GaitSample) -> GaitSample:
+        dc = self.com_offset + self.com_shift
+        lf = sample.left_foot.copy()
+        rf = sample.right_foot.copy()
+        lf[:2] += self.feet_offset[0]
+        rf[:2] += self.feet_offset[1]
+        com = sample.com.copy()
+        com[:2] += dc
+        return replace(sample, com=com, left_foot=lf, right_foot=rf)
