@@ -36,6 +36,7 @@ from planner.limits import (
 )
 from sim.gait.errors import GaitError
 from sim.gait.params import GaitParams
+from sim.physics.world import PUSH_DURATION_RANGE, PUSH_FORCE_MAX
 from sim.robot.model import NAO_LIP_HEIGHT
 
 SCENARIO_DIR = Path(__file__).resolve().parent.parent / "static" / "scenarios"
@@ -60,7 +61,7 @@ FIELD_HALF_SIZE = {
 }
 MODES = ("kinematic", "physics")
 EXPECTS = ("reached", "no_path")
-ACTIONS = ("retarget", "move_obstacle", "add_obstacle", "remove_obstacle")
+ACTIONS = ("retarget", "move_obstacle", "add_obstacle", "remove_obstacle", "push")
 
 #: (low, high, unit) of the keys the scenario owns. The time limit bounds a headless run; the
 #: tolerances and replan thresholds are compared with measured poses by the session.
@@ -111,7 +112,8 @@ class ObstacleSpec:
 
 @dataclass(frozen=True)
 class TimedEvent:
-    """At simulation time ``t`` [s]: retarget (x, y, yaw), move/remove obstacle ``index``, add."""
+    """At simulation time ``t`` [s]: retarget (x, y, yaw), move/remove obstacle ``index``, add;
+    or push the torso with ``force`` (fx, fy, fz) [N, field frame] for ``duration`` [s]."""
 
     t: float
     action: str
@@ -120,6 +122,8 @@ class TimedEvent:
     yaw: float = 0.0
     index: int = -1
     radius: float = 0.2
+    force: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    duration: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -400,12 +404,25 @@ def _obstacle(r: _Reader, kind: str) -> ObstacleSpec:
     return ObstacleSpec("box", b.x, b.y, size_x=b.size_x, size_y=b.size_y, yaw=b.yaw)
 
 
+def _push(r: _Reader, t: float) -> TimedEvent:
+    """A ``push`` event: fx, fy (fz) [N] in the field frame and duration [s] (World.push's)."""
+    lim = (-PUSH_FORCE_MAX, PUSH_FORCE_MAX, "N")
+    force = tuple(r.get(k, float, 0.0, within=lim) for k in ("fx", "fy", "fz"))
+    if math.hypot(*force) > PUSH_FORCE_MAX:
+        raise r.fail("fx", f"the push force is above {_show(PUSH_FORCE_MAX)} N")
+    lo, hi = PUSH_DURATION_RANGE
+    duration = r.get("duration", float, within=(lo, hi, "s"))
+    return TimedEvent(t, "push", force=force, duration=duration)
+
+
 def _event(r: _Reader, kind: str, n_obstacles: int, time_limit: float) -> TimedEvent:
     t = r.get("t", float, within=(0.0, time_limit, "s (the time limit)"))
     action = r.choice("action", ACTIONS)
     if action == "retarget":
         g = _pose(r, kind)
         return TimedEvent(t, action, g.x, g.y, g.yaw)
+    if action == "push":
+        return _push(r, t)
     if action == "add_obstacle":
         d = _disc(r, _coordinate(r, kind, "x"), _coordinate(r, kind, "y"), 0.2)
         return TimedEvent(t, action, d.x, d.y, radius=d.radius)

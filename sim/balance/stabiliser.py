@@ -50,12 +50,17 @@ _SIDES = ("left", "right")
 class StabiliserGains:
     """Gains and limits of :class:`Stabiliser` (see the module docstring for each symbol).
 
-    ``k_step`` [-], ``decay`` λ [-], ``freeze`` [-] fraction of the swing after which the target
+    ``deadband`` [m] DCM error the stabiliser leaves alone (soft threshold: the correction acts
+    on e·max(0, 1 − deadband/|e|), so an undisturbed walk, whose DCM error stays below 7 mm, is
+    sent exactly as planned), ``k_step`` [-], ``decay`` λ [-], ``freeze`` [-] fraction of the swing after which the target
     is held, ``max_step_offset`` [m], ``min_spacing`` [m] least lateral ankle distance of a
     capture step, ``k_com`` [-], ``max_com_shift`` [m], ``max_com_rate`` [m/s];
-    ``capture_step``/``com_shift`` switch the two parts.
+    ``capture_step``/``com_shift`` switch the two parts. The capture step is off by default:
+    on 3 N s pushes at mid-walk (``playground bench balance``) it made the forward and the
+    lateral cases fall sooner than the COM shift alone (see the README's balance section).
     """
 
+    deadband: float = 0.015
     k_step: float = 1.0
     decay: float = 0.3
     freeze: float = 0.8
@@ -64,11 +69,12 @@ class StabiliserGains:
     k_com: float = 0.3
     max_com_shift: float = 0.02
     max_com_rate: float = 0.5
-    capture_step: bool = True
+    capture_step: bool = False
     com_shift: bool = True
 
     def __post_init__(self) -> None:
         limits = {
+            "deadband": (0.0, 0.1),
             "k_step": (0.0, 3.0),
             "decay": (0.0, 1.0),
             "freeze": (0.0, 1.0),
@@ -143,6 +149,8 @@ class Stabiliser:
         e = state.dcm_error_plan if state is not None else np.zeros(2)
         if not np.all(np.isfinite(e)):
             e = np.zeros(2)
+        n = float(np.hypot(*e))
+        e = e * max(0.0, 1.0 - g.deadband / n) if n > 0.0 else e
         seg = engine.segment
         if seg is not None and seg.swing is not None and seg.kind == "lip":
             k = _SIDES.index(seg.swing)
