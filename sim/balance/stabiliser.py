@@ -52,9 +52,10 @@ class StabiliserGains:
 
     ``deadband`` [m] DCM error the stabiliser leaves alone (soft threshold: the correction acts
     on e·max(0, 1 − deadband/|e|), so an undisturbed walk, whose DCM error stays below 7 mm, is
-    sent exactly as planned), ``k_step`` [-], ``decay`` λ [-], ``freeze`` [-] fraction of the swing after which the target
-    is held, ``max_step_offset`` [m], ``min_spacing`` [m] least lateral ankle distance of a
-    capture step, ``k_com`` [-], ``max_com_shift`` [m], ``max_com_rate`` [m/s];
+    sent exactly as planned), ``k_step`` [-], ``decay`` λ [-], ``freeze`` [-] fraction of the
+    swing after which the target is held, ``max_step_offset`` [m], ``min_spacing`` [m] least
+    lateral ankle distance of a capture step, ``k_com`` [-], ``max_com_shift`` [m],
+    ``max_com_rate`` [m/s];
     ``capture_step``/``com_shift`` switch the two parts. The capture step is off by default:
     on 3 N s pushes at mid-walk (``playground bench balance``) it made the forward and the
     lateral cases fall sooner than the COM shift alone (see the README's balance section).

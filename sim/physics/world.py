@@ -523,7 +523,7 @@ class World:
         f = np.asarray(force, dtype=float)
         if f.shape != (3,) or not np.all(np.isfinite(f)):
             raise PhysicsError(f"push force must be finite (fx, fy, fz) [N], got {force!r}")
-        mag = float(np.linalg.norm(f))
+        mag = math.hypot(*f)
         if not mag <= PUSH_FORCE_MAX:
             raise PhysicsError(f"push force {mag:.3g} N is above {PUSH_FORCE_MAX:g} N")
         lo, hi = PUSH_DURATION_RANGE

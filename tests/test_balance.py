@@ -1,0 +1,138 @@
+"""Balance room without physics: estimate identities, validated settings, push input checks."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from app.errors import InvalidScenario
+from app.scenario import parse_scenario
+from sim.balance.controller import BalanceController
+from sim.balance.detector import DetectorConfig
+from sim.balance.errors import BalanceError
+from sim.balance.stabiliser import StabiliserGains
+from sim.gait.params import GaitParams
+from sim.gait.requests import Rotate, Translate
+from sim.physics.errors import PhysicsError
+from sim.physics.walk import walk
+from sim.physics.world import KinematicWorld, Push
+from sim.robot.model import NAO_LIP_HEIGHT
+
+PARAMS = GaitParams(com_height=NAO_LIP_HEIGHT)
+
+
+@pytest.mark.parametrize("req", [Translate(0.5, 0.1), Rotate(math.radians(80.0))])
+def test_kinematic_world_is_the_plan(req) -> None:
+    """The robot *is* the plan: p_req equals the LIP ZMP, the ZMP offset is 0, the margin > 0."""
+    c = BalanceController(PARAMS)
+    walk([req], mode="kinematic", params=PARAMS, pose=(1.0, -2.0, 0.7), controller=c)
+    s = c.summary()
+    assert len(c.history) > 50
+    for st in c.history:
+        assert np.hypot(*st.dcm_error) < 2e-5, st  # posture tolerance 1e-5 m, twice
+        assert np.hypot(*st.zmp_offset) < 2e-5, st
+    assert s.min_margin > 0.01
+    assert s.flag_times == ()
+    assert s.max_slip < 1e-9 and s.max_yaw_slip < 1e-9
+
+
+def test_stabiliser_sends_the_plan_when_there_is_no_error() -> None:
+    """Zero DCM error (kinematic world): every corrected sample equals the planned one."""
+    c = BalanceController(PARAMS, StabiliserGains(capture_step=True))
+    sent = []
+
+    class Spy(BalanceController):
+        def command(self, sample, engine):
+            out = c.command(sample, engine)
+            sent.append((sample, out))
+            return out
+
+        def observe(self, sample, m, world):
+            c.observe(sample, m, world)
+
+    walk([Translate(0.4)], mode="kinematic", params=PARAMS, controller=Spy(PARAMS))
+    assert len(sent) > 50
+    for a, b in sent:
+        np.testing.assert_array_equal(a.com, b.com)
+        np.testing.assert_array_equal(a.left_foot, b.left_foot)
+        np.testing.assert_array_equal(a.right_foot, b.right_foot)
+
+
+@pytest.mark.parametrize(
+    "kw",
+    [
+        {"k_step": -1.0},
+        {"k_com": math.nan},
+        {"max_com_shift": 1e300},
+        {"deadband": -1e-300},
+        {"capture_step": 1},
+        {"decay": 1.5},
+    ],
+)
+def test_bad_gains_are_refused(kw) -> None:
+    with pytest.raises(BalanceError, match=next(iter(kw))):
+        StabiliserGains(**kw)
+
+
+@pytest.mark.parametrize("kw", [{"margin": -0.1}, {"hold": 0}, {"release_ticks": 1.5}])
+def test_bad_detector_settings_are_refused(kw) -> None:
+    with pytest.raises(BalanceError, match=next(iter(kw))):
+        DetectorConfig(**kw)
+
+
+@pytest.mark.parametrize(
+    ("force", "duration", "match"),
+    [
+        ((1e300, 0.0, 0.0), 0.1, "above"),
+        ((math.nan, 0.0, 0.0), 0.1, "finite"),
+        ((10.0, 0.0), 0.1, "finite"),
+        ((10.0, 0.0, 0.0), 1e-300, "duration"),
+        ((10.0, 0.0, 0.0), 1e300, "duration"),
+    ],
+)
+def test_bad_pushes_are_refused(force, duration, match) -> None:
+    with KinematicWorld(PARAMS) as w:
+        w.reset()
+        with pytest.raises(PhysicsError, match=match):
+            w.push(np.array(force), duration)
+        assert w.push(np.array([10.0, 0.0, 0.0]), 0.1) == 0.0  # no dynamics: ignored
+    assert Push(1.0, (3.0, 4.0, 0.0), 0.1).impulse == pytest.approx(0.5)
+
+
+PUSH_SCENARIO = """
+name = "push"
+[robot]
+x = -1.0
+y = 0.0
+[[goals]]
+x = 1.0
+y = 0.0
+[[events]]
+t = 3.0
+action = "push"
+fx = 20.0
+fy = -5.0
+duration = 0.1
+"""
+
+
+def test_push_event_is_read() -> None:
+    sc = parse_scenario(PUSH_SCENARIO)
+    (ev,) = sc.events
+    assert ev.action == "push" and ev.force == (20.0, -5.0, 0.0) and ev.duration == 0.1
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "key"),
+    [
+        ("fx = 20.0", "fx = 1e300", "fx"),
+        ("duration = 0.1", "duration = 1e-300", "duration"),
+        ("duration = 0.1", "duration = 0.1\nstrength = 3", "strength"),
+        ("fy = -5.0", "fy = 900.0\nfz = 900.0", "fx"),
+    ],
+)
+def test_bad_push_events_are_refused(old, new, key) -> None:
+    with pytest.raises(InvalidScenario, match=key):
+        parse_scenario(PUSH_SCENARIO.replace(old, new))

@@ -1,0 +1,100 @@
+"""Balance feedback in PyBullet: no false alarms on the acceptance walks, early alarms on pushes.
+
+The acceptance walks of tests/test_physics_walks.py and tests/test_physics_continuous.py are
+walked once here with the stabiliser on (its deadband leaves an undisturbed walk as planned)
+and must still pass their own criteria with the loss-of-balance flag low throughout. Pushes are
+0.1 s long at the torso, mid-way through a 2 m forward walk (t = 2.0 s, early single support
+of the right foot), each an impulse the open-loop walk does not survive.
+"""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from sim.balance.controller import BalanceController
+from sim.balance.stabiliser import StabiliserGains
+from sim.gait.bench import course_requests
+from sim.gait.params import GaitParams
+from sim.gait.requests import Rotate, Translate
+from sim.physics.walk import walk
+from sim.physics.world import Push
+from sim.robot.model import NAO_LIP_HEIGHT
+
+PARAMS = GaitParams(com_height=NAO_LIP_HEIGHT)
+P30 = GaitParams(com_height=NAO_LIP_HEIGHT, max_step_turn=math.radians(30.0))
+R = 2.0 / (math.pi / 2)
+WALKS = {
+    "forward 1 m": ([Translate(1.0)], False, PARAMS),
+    "backward 0.5 m": ([Translate(-0.5)], False, PARAMS),
+    "left 0.3 m": ([Translate(0.0, 0.3)], False, PARAMS),
+    "right 0.3 m": ([Translate(0.0, -0.3)], False, PARAMS),
+    "turn 90 deg": ([Rotate(math.pi / 2)], False, PARAMS),
+    "turn 180 deg": ([Rotate(math.pi)], False, PARAMS),
+    "arc 2 m, +90 deg": ([Translate(R, R, turn=math.pi / 2)], False, P30),
+    "chain T-R-T": ([Translate(0.6), Rotate(-math.pi / 2), Translate(0.5, 0.1)], True, P30),
+    "5 m course, rounded": (course_requests("rounded", P30), True, P30),
+}
+#: (direction, impulse [N s]) of pushes that topple the open-loop walk
+FALLS = {"forward 3 N s": ((1.0, 0.0), 3.0), "right 3 N s": ((0.0, -1.0), 3.0)}
+PUSH_T, PUSH_DURATION = 2.0, 0.1
+
+
+def _push(direction: tuple[float, float], impulse: float) -> Push:
+    f = impulse / PUSH_DURATION
+    return Push(PUSH_T, (f * direction[0], f * direction[1], 0.0), PUSH_DURATION)
+
+
+@pytest.fixture(scope="module")
+def stabilised() -> dict:
+    out = {}
+    for name, (reqs, chain, prm) in WALKS.items():
+        c = BalanceController(prm, StabiliserGains())
+        out[name] = (walk(reqs, params=prm, chain=chain, controller=c), c.summary())
+    print("\nwalk (stabiliser on)  fell  pos err  yaw err  COP in  least margin  flags  slip")
+    for name, (r, s) in out.items():
+        print(
+            f"{name:20s} {r.fell!s:5s} {100 * r.position_error:5.1f}cm "
+            f"{math.degrees(r.yaw_error):5.1f}deg {r.cop_inside_fraction:6.3f} "
+            f"{1e3 * s.min_margin:7.1f}mm {len(s.flag_times):3d} "
+            f"{1e3 * s.max_slip:.1f}mm/{math.degrees(s.max_yaw_slip):.1f}deg"
+        )
+    return out
+
+
+@pytest.mark.physics
+@pytest.mark.parametrize("name", list(WALKS))
+def test_walks_pass_with_the_stabiliser_and_never_flag(stabilised, name) -> None:
+    r, s = stabilised[name]
+    assert not r.fell, r
+    assert r.position_error <= 0.10 and r.yaw_error <= math.radians(10.0), r
+    assert r.cop_inside_fraction >= 0.95, r
+    assert s.flag_times == (), s  # no false positive
+    assert s.min_margin > 0.0, s
+
+
+@pytest.mark.physics
+@pytest.mark.parametrize("name", list(FALLS))
+def test_flag_rises_at_least_0_2_s_before_an_open_loop_fall(name) -> None:
+    direction, impulse = FALLS[name]
+    c = BalanceController(PARAMS)
+    r = walk([Translate(2.0)], params=PARAMS, controller=c, pushes=[_push(direction, impulse)])
+    assert r.fell, r
+    t_fall = r.t[-1]
+    flags = c.summary().flag_times
+    print(f"\n{name}: flag at {flags[0]:.2f} s, fall at {t_fall:.2f} s")
+    assert flags and flags[0] >= PUSH_T
+    assert t_fall - flags[0] >= 0.2
+
+
+@pytest.mark.physics
+def test_stabiliser_survives_a_push_that_topples_the_open_loop_walk() -> None:
+    """Backward 3 N s: open loop falls; with the COM shift the walk stands and reaches its goal."""
+    push = _push((-1.0, 0.0), 3.0)
+    ol = walk([Translate(2.0)], params=PARAMS, controller=BalanceController(PARAMS), pushes=[push])
+    c = BalanceController(PARAMS, StabiliserGains())
+    fb = walk([Translate(2.0)], params=PARAMS, controller=c, pushes=[push])
+    print(f"\nbackward 3 N s: open loop {ol}, stabilised {fb}")
+    assert ol.fell
+    assert not fb.fell and fb.position_error <= 0.10, fb
