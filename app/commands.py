@@ -112,6 +112,25 @@ class LoadScenario:
     name: str
 
 
+@dataclass(frozen=True)
+class Push:
+    """Push the robot's torso with (fx, fy, fz) [N], field frame, for ``duration`` [s]
+    (physics mode; the ranges are ``sim.physics.world.PUSH_FORCE_MAX``/``PUSH_DURATION_RANGE``)."""
+
+    fx: float
+    fy: float
+    duration: float
+    fz: float = 0.0
+
+
+@dataclass(frozen=True)
+class SetBalance:
+    """Switch the balance stabiliser on or off (physics mode; the estimate and the
+    loss-of-balance flag run either way)."""
+
+    enabled: bool
+
+
 Command = (
     SetTarget
     | MoveObstacle
@@ -127,4 +146,6 @@ Command = (
     | SetSpeed
     | SetMode
     | LoadScenario
+    | Push
+    | SetBalance
 )

@@ -43,6 +43,8 @@ TRAJECTORY_COLUMNS = (
     "t", "pose_x", "pose_y", "pose_yaw", "com_x", "com_y", "com_z",
     "lip_com_x", "lip_com_y", "zmp_des_x", "zmp_des_y", "zmp_lip_x", "zmp_lip_y",
     "cop_x", "cop_y", "support", "phase", "request_id", "fell",
+    "balance_margin", "balance_flag", "dcm_err_x", "dcm_err_y", "zmp_off_sag", "zmp_off_lat",
+    "slip_left", "slip_right", "slip_yaw_left", "slip_yaw_right",
 )  # fmt: skip
 
 
@@ -113,6 +115,7 @@ def metrics_dict(session, wall_time: float) -> dict:
         "time_to_reach": m.time_to_reach,
         "shortest_length": m.shortest_length,
         "path_efficiency": m.path_efficiency,
+        "balance_flags": m.balance_flags,
     }
 
 
@@ -217,10 +220,18 @@ def play(sc: Scenario, out_dir: Path, progress=None) -> Outcome:
 def _row(session) -> tuple:
     s, m, p = session.gait_sample, session.measurement, session.pose
     cop = np.asarray(m.cop, dtype=float)
+    bal = session.balance
+    b = bal.state if bal is not None else None
+    balance = (
+        (b.margin, int(bal.flag), *b.dcm_error, *b.zmp_offset, *b.slip[:, 0], *b.slip[:, 1])
+        if b is not None
+        else (math.nan, 0, *([math.nan] * 8))
+    )
     return (
         round(session.t, 6), p[0], p[1], p[2], *np.asarray(m.com, dtype=float)[:3],
         s.com[0], s.com[1], *s.zmp_desired, *s.zmp_lip, cop[0], cop[1],
         s.support, s.phase, -1 if s.request_id is None else s.request_id, int(bool(m.fell)),
+        *balance,
     )  # fmt: skip
 
 

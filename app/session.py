@@ -72,9 +72,12 @@ from planner import (
 )
 from planner.limits import OBSTACLE_LIMITS, PLAN_LIMITS
 from planner.reference import shortest_path_length
+from sim.balance.controller import BalanceController
+from sim.balance.stabiliser import StabiliserGains
 from sim.gait import GaitError, GaitParams, Stop, WalkEngine
 from sim.gait.frames import Pose, wrap_angle
 from sim.gait.types import Footstep, GaitSample
+from sim.physics.errors import PhysicsError
 from sim.physics.walk import COP_EDGE_TOLERANCE, cop_margin, is_single_support
 from sim.physics.world import World, standing_sample
 from sim.robot.errors import RobotError
@@ -130,6 +133,8 @@ class Metrics:
     time_to_reach: float = math.nan
     shortest_length: float = math.nan
     path_efficiency: float = math.nan
+    #: times [s] the loss-of-balance flag rose (physics mode, sim.balance)
+    balance_flags: list[float] = field(default_factory=list)
 
     @property
     def cop_inside_fraction(self) -> float:
@@ -200,6 +205,8 @@ class Session:
         self._stop = threading.Event()
         self.playing = False
         self.speed_factor = 1.0
+        #: balance stabiliser on (physics mode; ``C.SetBalance`` switches it)
+        self.stabilise = True
         self._load(scenario, mode or scenario.mode)
 
     # ------------------------------------------------------------------ construction
@@ -233,6 +240,7 @@ class Session:
         self._all_events: deque[Event] = deque(maxlen=MAX_ALL_EVENTS)
         self.last_error = ""
         self.world = World(self.params, mode=mode)
+        self.balance = self._new_balance()
         self._new_engine(self._start_pose)
         self.measurement = self.world.reset(self._start_pose, self._standing(self._start_pose))
         self.pose = np.array(self.measurement.pose, dtype=float)
@@ -283,6 +291,12 @@ class Session:
     def _standing(self, pose: np.ndarray) -> GaitSample:
         return standing_sample(tuple(float(v) for v in pose), self.params)
 
+    def _new_balance(self) -> BalanceController | None:
+        """Estimate + loss-of-balance flag in physics mode, with the stabiliser if switched on."""
+        if self.mode != "physics":
+            return None
+        return BalanceController(self.params, StabiliserGains() if self.stabilise else None)
+
     def _new_engine(self, pose: np.ndarray) -> None:
         """A fresh engine at ``pose``: walks start from the measured pose (path-level loop)."""
         old = getattr(self, "engine", None)
@@ -290,6 +304,8 @@ class Session:
             self._executed.extend(f for f in old.footsteps if f.executed)
         self.engine = WalkEngine(self.params, pose=tuple(float(v) for v in pose))
         self._engine_t0 = self.t
+        if getattr(self, "balance", None) is not None:
+            self.balance.reset()
         if old is not None:
             self.world.rebase(self._standing(pose))
 
@@ -467,6 +483,18 @@ class Session:
                 raise InvalidCommand(f"mode must be 'kinematic' or 'physics', got {cmd.mode!r}")
             if cmd.mode != self.mode:
                 self._switch_mode(cmd.mode)
+        elif isinstance(cmd, C.Push):
+            if self.mode != "physics":
+                raise InvalidCommand("a push needs physics mode")
+            try:
+                self.world.push(np.array([cmd.fx, cmd.fy, cmd.fz], dtype=float), cmd.duration)
+            except PhysicsError as e:
+                raise InvalidCommand(str(e)) from None
+        elif isinstance(cmd, C.SetBalance):
+            if not isinstance(cmd.enabled, bool):
+                raise InvalidCommand(f"balance switch must be a bool, got {cmd.enabled!r}")
+            self.stabilise = cmd.enabled
+            self.balance = self._new_balance()
         elif isinstance(cmd, C.LoadScenario):
             try:
                 sc = load_scenario(cmd.name)
@@ -739,12 +767,25 @@ class Session:
         while self._timed and self._timed[0].t <= self.t + 1e-9:
             self._timed_event(self._timed.popleft())
         sample = self.engine.step()
+        bal = self.balance
         try:
-            m = self.world.tick(sample)
+            sent = bal.command(sample, self.engine) if bal is not None else sample
+            try:
+                m = self.world.tick(sent)
+            except RobotError:
+                if sent is sample:
+                    raise
+                m = self.world.tick(sample)  # the correction is out of reach: send the plan
         except RobotError as e:  # the legs cannot follow this sample: stand, say why, replan
             self._event("error", f"the robot cannot follow the walk: {e}")
             self._recover_standing()
             return
+        if bal is not None:
+            was = bal.flag
+            bal.observe(sample, m, self.world)
+            if bal.flag and not was:
+                self.metrics.balance_flags.append(self.t + dt)
+                self._event("balance", f"loss of balance detected at t={self.t + dt:.2f} s")
         self.t += dt
         self._tick_count += 1
         self.gait_sample, self.measurement = sample, m
@@ -992,6 +1033,8 @@ class Session:
                 self._apply(C.RemoveObstacle(ev.index))
             elif ev.action == "add_obstacle":
                 self._apply(C.AddObstacle(ev.x, ev.y, ev.radius))
+            elif ev.action == "push":
+                self._apply(C.Push(ev.force[0], ev.force[1], ev.duration, ev.force[2]))
             self._event("info", f"scenario event at t={ev.t:.2f} s: {ev.action}")
         except (InvalidCommand, GaitError, PlannerError) as e:
             self._event("error", str(e))
@@ -1053,6 +1096,9 @@ class Session:
             auto_replan=self.auto_replan,
             current_request_span=self._current_span(plan),
             gait_params=self.params,
+            balance=self.balance.state if self.balance is not None else None,
+            balance_flag=bool(self.balance is not None and self.balance.flag),
+            stabilise=self.stabilise,
         )
 
     @staticmethod

@@ -6,13 +6,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from sim.balance.estimate import BalanceState
 from sim.gait.params import GaitParams
 from sim.gait.types import Footstep, GaitSample
 
 
 @dataclass(frozen=True)
 class Event:
-    """``kind`` is one of: planned, replanned, reached, fell, no_path, error, info."""
+    """``kind`` is one of: planned, replanned, reached, fell, no_path, error, info, balance."""
 
     t: float
     kind: str
@@ -83,3 +84,8 @@ class Telemetry:
     current_request_span: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     #: The gait parameters in force (a change made while walking shows here at the next start).
     gait_params: GaitParams | None = None
+    #: The balance estimate of the last tick (physics mode; None in kinematic mode), the
+    #: loss-of-balance flag and whether the stabiliser is on (sim.balance).
+    balance: BalanceState | None = None
+    balance_flag: bool = False
+    stabilise: bool = True

@@ -376,11 +376,12 @@ EVENT_MARKS: dict[str, str] = {
     "replanned": "✅",
     "reached": "✅",
     "info": "ℹ️",
+    "balance": "⚠️",
 }
 
 
 #: Session events that do not replace a refusal of the user's last action.
-ROUTINE_EVENTS = frozenset({"planned", "replanned", "info"})
+ROUTINE_EVENTS = frozenset({"planned", "replanned", "info", "balance"})
 
 
 class MessageBoard:
