@@ -1,4 +1,4 @@
-"""``playground bench [gait planner physics ui session soak | all]``: the speed and quality benches.
+"""``playground bench [gait planner physics balance ui session soak | all]``: the benches.
 
 Benchmarks are not tests (STYLE.md): they print tables and write figures; nothing here asserts.
 Each part lives next to the code it measures; this module only dispatches.
@@ -9,7 +9,7 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-PARTS = ("gait", "planner", "physics", "session", "ui", "soak")
+PARTS = ("gait", "planner", "physics", "balance", "session", "ui", "soak")
 
 
 def _rss_mb() -> float:
@@ -98,6 +98,10 @@ def run_bench(parts: list[str], out: Path, sweep: bool = False) -> int:
             from sim.physics.bench import run_bench as physics_bench
 
             physics_bench(out / "physics", sweep=sweep)
+        elif part == "balance":
+            from sim.balance.bench import run_bench as balance_bench
+
+            balance_bench(out / "balance")
         elif part == "session":
             bench_session(out)
         elif part == "soak":

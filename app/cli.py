@@ -7,6 +7,7 @@ import socket
 import sys
 from pathlib import Path
 
+from app.bench import PARTS
 from app.errors import AppError
 
 
@@ -98,10 +99,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     r.set_defaults(func=_run)
 
-    b = sub.add_parser("bench", help="benchmarks: gait, planner, physics, ui, session, soak")
-    b.add_argument(
-        "parts", nargs="*", default=["all"], help="any of gait planner physics ui session soak all"
-    )
+    b = sub.add_parser("bench", help="benchmarks: " + ", ".join(PARTS))
+    b.add_argument("parts", nargs="*", default=["all"], help="any of " + " ".join(PARTS) + " all")
     b.add_argument("--out", default="out/bench", help="directory for figures")
     b.add_argument("--sweep", action="store_true", help="physics: rerun the gait-speed sweep")
     b.set_defaults(func=_bench)

@@ -1,0 +1,199 @@
+"""Balance bench: push-survival thresholds open loop vs feedback, turn and speed with feedback.
+
+``python -m sim.balance.bench [--out DIR] [--quick]`` or ``playground bench balance``. Prints
+tables and writes ``balance_bench.json``.
+
+Push survival. A 2 m forward walk with the paper's parameters is pushed at the torso for
+``PUSH_DURATION`` in one direction (sagittal +x, lateral +y) at one of four phases: early
+(25 %) and late (75 %) of a single-support phase of each foot, the first of each after
+``PHASE_AFTER`` s (steady walking). A walk *survives* when it does not fall and ends within
+10 cm of its goal. The threshold is the largest surviving impulse [N s] found by bisection on
+[0, ``IMPULSE_MAX``] (``BISECTIONS`` halvings: resolution IMPULSE_MAX / 2^BISECTIONS), open
+loop (estimate only) and with the stabiliser's default gains. Survival need not be monotone in
+the impulse; the bisection reports the edge it converges to.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import pathlib
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from sim.balance.controller import BalanceController
+from sim.balance.stabiliser import StabiliserGains
+from sim.gait.params import GaitParams
+from sim.gait.requests import Rotate, Translate
+from sim.physics.walk import walk
+from sim.physics.world import Push
+from sim.robot.model import NAO_LIP_HEIGHT
+
+PAPER = GaitParams(com_height=NAO_LIP_HEIGHT)
+PUSH_DURATION = 0.05
+PHASE_AFTER = 1.5
+IMPULSE_MAX = 8.0
+BISECTIONS = 6
+DIRECTIONS = {"sagittal +x": (1.0, 0.0), "lateral +y": (0.0, 1.0)}
+WALK = Translate(2.0)
+
+
+@dataclass(frozen=True)
+class Threshold:
+    """Largest surviving impulse [N s] for one direction and phase, open loop and feedback."""
+
+    direction: str
+    phase: str
+    t_push: float
+    open_loop: float
+    feedback: float
+
+
+def push_times(params: GaitParams = PAPER) -> dict[str, float]:
+    """Push start times [s] of the four phases (module docstring), from the kinematic plan."""
+    r = walk([WALK], mode="kinematic", params=params)
+    out: dict[str, float] = {}
+    for side in ("left", "right"):
+        swing = 1 if side == "left" else 0  # index of the swinging foot in (left, right)
+        flags = [
+            s.support == side and (s.left_foot, s.right_foot)[swing][2] > 0.0 for s in r.samples
+        ]
+        k0 = next(
+            k
+            for k in range(1, len(flags))
+            if flags[k] and not flags[k - 1] and r.samples[k].t >= PHASE_AFTER
+        )
+        k1 = k0
+        while k1 + 1 < len(flags) and flags[k1 + 1]:
+            k1 += 1
+        # sample times are the end of each tick: the phase runs from t(k0) - T_s to t(k1)
+        start = r.samples[k0].t - params.sample_time
+        length = r.samples[k1].t - start
+        out[f"early {side} support"] = round(start + 0.25 * length, 6)
+        out[f"late {side} support"] = round(start + 0.75 * length, 6)
+    return out
+
+
+def survives(
+    impulse: float, direction: tuple[float, float], t_push: float, gains: StabiliserGains | None
+) -> bool:
+    """Does the pushed 2 m walk stay up and end within 10 cm of its goal?"""
+    if impulse <= 0.0:
+        return True
+    f = impulse / PUSH_DURATION
+    push = Push(t_push, (f * direction[0], f * direction[1], 0.0), PUSH_DURATION)
+    r = walk([WALK], params=PAPER, controller=BalanceController(PAPER, gains), pushes=[push])
+    return not r.fell and r.position_error <= 0.10
+
+
+def threshold(
+    direction: tuple[float, float], t_push: float, gains: StabiliserGains | None
+) -> float:
+    lo, hi = 0.0, IMPULSE_MAX
+    if survives(hi, direction, t_push, gains):
+        return hi
+    for _ in range(BISECTIONS):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if survives(mid, direction, t_push, gains) else (lo, mid)
+    return lo
+
+
+def _turn_and_speed() -> list[dict]:
+    """360° with the paper's 40° steps, and the fastest open-loop forward set, both ways."""
+    rows = []
+    fast = GaitParams(com_height=NAO_LIP_HEIGHT, step_time=0.20, max_step_x=0.11)
+    for label, req, prm in (
+        ("360 deg turn, 40 deg steps, T_st 0.18", Rotate(2.0 * math.pi), PAPER),
+        ("4 m forward, T_st 0.20, lx 0.11", Translate(4.0), fast),
+    ):
+        for mode, gains in (("open loop", None), ("feedback", StabiliserGains())):
+            c = BalanceController(prm, gains)
+            t0 = time.perf_counter()
+            r = walk([req], params=prm, controller=c)
+            wall = time.perf_counter() - t0
+            s = c.summary()
+            yaws = np.unwrap([m.pose[2] for m in r.measurements])
+            turned = float(yaws[-1] - yaws[0])
+            rows.append(
+                {
+                    "walk": label,
+                    "mode": mode,
+                    "fell": r.fell,
+                    "position_error_m": r.position_error,
+                    "yaw_error_deg": math.degrees(r.yaw_error),
+                    "turned_deg": math.degrees(turned),
+                    "speed": (
+                        turned / r.walk_time
+                        if isinstance(req, Rotate)
+                        else float(r.final_pose[0]) / r.walk_time
+                    ),
+                    "cop_inside": r.cop_inside_fraction,
+                    "max_yaw_slip_deg": math.degrees(s.max_yaw_slip),
+                    "flags": len(s.flag_times),
+                    "rtf": (len(r.measurements) * prm.sample_time) / wall,
+                }
+            )
+    print(
+        f"\n{'walk':38s} {'mode':9s} {'fell':>5s} {'pos err':>8s} {'yaw err':>8s} {'turned':>7s} "
+        f"{'speed':>6s} {'COP in':>6s} {'yaw slip':>8s} {'flags':>5s} {'RTF':>5s}"
+    )
+    for w in rows:
+        print(
+            f"{w['walk']:38s} {w['mode']:9s} {w['fell']!s:>5s} "
+            f"{100 * w['position_error_m']:6.1f}cm {w['yaw_error_deg']:7.1f}d "
+            f"{w['turned_deg']:6.0f}d {w['speed']:6.3f} {w['cop_inside']:6.3f} "
+            f"{w['max_yaw_slip_deg']:7.1f}d {w['flags']:5d} {w['rtf']:5.1f}"
+        )
+    print("(turn speed in rad/s, forward in m/s; RTF = simulated / wall time, one process)")
+    return rows
+
+
+def run_bench(out_dir: pathlib.Path, quick: bool = False) -> None:
+    """Run the balance bench; ``quick`` measures only the early-left-support phase."""
+    out_dir = pathlib.Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    phases = push_times()
+    if quick:
+        phases = dict(list(phases.items())[:1])
+    print(
+        f"push-survival thresholds [N s] ({PUSH_DURATION * 1e3:.0f} ms push at the torso, 2 m "
+        f"forward walk, survive = no fall and within 10 cm; resolution "
+        f"{IMPULSE_MAX / 2**BISECTIONS:.3f} N s)"
+    )
+    head = ("direction", "phase", "t [s]", "open loop", "feedback", "ratio")
+    print("{:12s} {:22s} {:>6s} {:>9s} {:>9s} {:>6s}".format(*head))
+    rows: list[Threshold] = []
+    for dname, d in DIRECTIONS.items():
+        for pname, tp in phases.items():
+            ol = threshold(d, tp, None)
+            fb = threshold(d, tp, StabiliserGains())
+            rows.append(Threshold(dname, pname, tp, ol, fb))
+            ratio = fb / ol if ol > 0 else math.inf
+            print(f"{dname:12s} {pname:22s} {tp:6.2f} {ol:9.3f} {fb:9.3f} {ratio:6.2f}", flush=True)
+    turns = _turn_and_speed()
+    (out_dir / "balance_bench.json").write_text(
+        json.dumps(
+            {
+                "thresholds": [r.__dict__ for r in rows],
+                "walks": turns,
+                "push_duration": PUSH_DURATION,
+            },
+            indent=2,
+        )
+    )
+
+
+def main(argv: list[str] | None = None) -> None:
+    """CLI entry: ``python -m sim.balance.bench [--out DIR] [--quick]``."""
+    ap = argparse.ArgumentParser(description="balance bench")
+    ap.add_argument("--out", type=pathlib.Path, default=pathlib.Path("out/bench/balance"))
+    ap.add_argument("--quick", action="store_true")
+    args = ap.parse_args(argv)
+    run_bench(args.out, quick=args.quick)
+
+
+if __name__ == "__main__":
+    main()
