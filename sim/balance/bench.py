@@ -26,10 +26,11 @@ import numpy as np
 
 from sim.balance.controller import BalanceController
 from sim.balance.stabiliser import StabiliserGains
+from sim.gait.frames import relative
 from sim.gait.params import GaitParams
 from sim.gait.requests import Rotate, Translate
 from sim.physics.walk import walk
-from sim.physics.world import Push
+from sim.physics.world import Push, World
 from sim.robot.model import NAO_LIP_HEIGHT
 
 PAPER = GaitParams(com_height=NAO_LIP_HEIGHT)
@@ -80,13 +81,38 @@ def push_times(params: GaitParams = PAPER) -> dict[str, float]:
 def survives(
     impulse: float, direction: tuple[float, float], t_push: float, gains: StabiliserGains | None
 ) -> bool:
-    """Does the pushed 2 m walk stay up and end within 10 cm of its goal?"""
+    """Does the pushed 2 m walk stay up and reach its goal (within 10 cm)?
+
+    A push moves the robot off its plan; like the session's path-level loop, a walk that stands
+    more than 10 cm off gets one correction walk from its measured pose to the goal
+    (:func:`correction`), on the same world, with the same controller.
+    """
     if impulse <= 0.0:
         return True
     f = impulse / PUSH_DURATION
     push = Push(t_push, (f * direction[0], f * direction[1], 0.0), PUSH_DURATION)
-    r = walk([WALK], params=PAPER, controller=BalanceController(PAPER, gains), pushes=[push])
-    return not r.fell and r.position_error <= 0.10
+    with World(PAPER) as w:
+        c = BalanceController(PAPER, gains)
+        r = walk([WALK], params=PAPER, world=w, controller=c, pushes=[push])
+        if r.fell:
+            return False
+        if r.position_error <= 0.10:
+            return True
+        c.reset()
+        fix = walk(
+            correction(r.final_pose, r.target), params=PAPER, world=w, controller=c, reset=False
+        )
+        here = w.measure_pose()
+    return not fix.fell and float(np.hypot(*(here[:2] - r.target[:2]))) <= 0.10
+
+
+def correction(pose: np.ndarray, target: np.ndarray) -> list:
+    """Requests from ``pose`` to ``target`` (x, y, yaw): a straight walk, then a turn."""
+    dx, dy, dyaw = relative(tuple(pose), tuple(target))
+    reqs: list = [Translate(dx, dy)]
+    if abs(dyaw) > math.radians(2.0):
+        reqs.append(Rotate(dyaw))
+    return reqs
 
 
 def threshold(

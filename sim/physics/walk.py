@@ -21,7 +21,7 @@ from sim.gait.requests import Rotate, Stop, Translate, WalkRequest
 from sim.gait.types import GaitSample
 from sim.physics.errors import PhysicsError
 from sim.physics.geometry import signed_distance_inside, sole_corners
-from sim.physics.world import Measurement, Mode, Push, World, WorldConfig
+from sim.physics.world import Measurement, Mode, Push, World, WorldConfig, standing_sample
 from sim.robot.errors import RobotError
 from sim.robot.model import NAO_LIP_HEIGHT
 
@@ -160,6 +160,7 @@ def walk(
     chain: bool = False,
     controller: TickController | None = None,
     pushes: Sequence[Push] = (),
+    reset: bool = True,
 ) -> WalkResult:
     """Execute ``requests`` one after the other from ``pose`` in a ``mode`` world.
 
@@ -174,20 +175,28 @@ def walk(
 
     ``controller`` (optional) corrects every sample before the world gets it and observes each
     measurement (:class:`TickController`); ``pushes`` start at the first tick whose time reaches
-    their ``t`` (:meth:`World.push`). ``samples`` in the result are the engine's (planned) ones.
+    their ``t`` (:meth:`World.push`, world time). ``samples`` in the result are the engine's
+    (planned) ones. ``reset=False`` (with a given ``world``) continues from where the robot
+    stands: ``pose`` is ignored, the engine starts at the measured pose and the world keeps its
+    time (the session's path-level loop: a new walk from the measured pose).
     """
     if not requests:
         raise PhysicsError("walk needs at least one request")
     if not (math.isfinite(max_time) and max_time > 0.0 and math.isfinite(settle) and settle >= 0):
         raise PhysicsError("max_time must be > 0 and settle >= 0")
     prm = params or GaitParams(com_height=NAO_LIP_HEIGHT)
-    pose_t = tuple(float(v) for v in pose)
+    if not reset and world is None:
+        raise PhysicsError("walk(reset=False) needs the world to continue in")
+    pose_t = tuple(float(v) for v in (pose if reset else world.measure_pose()))
     target = request_target(pose_t, requests)
     own = world is None
     w = world if world is not None else World(prm, mode=mode, config=config)
     try:
         engine = WalkEngine(prm, pose=pose_t)
-        w.reset(pose_t)
+        if reset:
+            w.reset(pose_t)
+        else:
+            w.rebase(standing_sample(pose_t, prm))
         samples: list[GaitSample] = []
         meas: list[Measurement] = []
         fell = False
@@ -239,7 +248,7 @@ def walk(
                     break
             meas_final = m
         else:
-            meas_final = meas[-1] if meas else w.reset(pose_t)
+            meas_final = meas[-1] if meas else w.reset(pose_t)  # fell at once (or max_time 0)
         final_pose = meas_final.pose.copy()
         margins = np.array(
             [
