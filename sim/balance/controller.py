@@ -72,6 +72,11 @@ class BalanceController:
             return sample
         return self.stabiliser.command(sample, engine, self.state)
 
+    def foot_tilt(self) -> np.ndarray | None:
+        if self.stabiliser is None or not np.any(self.stabiliser.tilt):
+            return None
+        return self.stabiliser.tilt.copy()
+
     def relax(self, sample: GaitSample) -> GaitSample:
         if self.stabiliser is None:
             return sample

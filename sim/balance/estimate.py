@@ -60,6 +60,7 @@ class BalanceState:
     ``required_zmp`` (2,) p_req; ``margin`` [m] signed distance of p_req inside the support
     polygon (NaN airborne); ``cop_margin`` [m] the same for the measured COP; ``slip`` (2, 2)
     per foot (position [m], yaw [rad]) since its stance began (0 for a swinging foot);
+    ``torso_tilt`` (2,) torso (roll, pitch) [rad] about its own yaw frame (R = Rz(ψ)·Ry·Rx);
     ``dcm_error`` (2,) ξ − ξ_p anchored, field frame, ``dcm_error_plan`` the same vector in
     the plan frame (rotated back by R and the plan-to-field yaw: what feedback adds to plan
     positions); ``tilt`` [rad] and ``gyro`` [rad/s] as
@@ -78,6 +79,7 @@ class BalanceState:
     slip: np.ndarray
     tilt: float
     gyro: np.ndarray = field(repr=False)
+    torso_tilt: np.ndarray = field(default_factory=lambda: np.zeros(2), repr=False)
 
     def __repr__(self) -> str:
         e = self.dcm_error
@@ -88,6 +90,15 @@ class BalanceState:
             f"slip=({1e3 * self.slip[0, 0]:.1f}mm,{math.degrees(self.slip[0, 1]):.1f}deg|"
             f"{1e3 * self.slip[1, 0]:.1f}mm,{math.degrees(self.slip[1, 1]):.1f}deg))"
         )
+
+
+def torso_roll_pitch(wxyz: np.ndarray) -> np.ndarray:
+    """(roll, pitch) [rad] of a torso orientation quaternion (w, x, y, z): R = Rz(ψ)·Ry(θ)·Rx(φ)."""
+    w, x, y, z = (float(v) for v in wxyz)
+    r20 = 2.0 * (x * z - w * y)
+    r21 = 2.0 * (y * z + w * x)
+    r22 = 1.0 - 2.0 * (x * x + y * y)
+    return np.array([math.atan2(r21, r22), math.asin(max(-1.0, min(1.0, -r20)))])
 
 
 def support_region(sample: GaitSample, m: Measurement) -> np.ndarray:
@@ -193,4 +204,5 @@ class Estimator:
             slip=self._slip(sample, m),
             tilt=float(m.tilt),
             gyro=np.asarray(m.gyro, dtype=float),
+            torso_tilt=torso_roll_pitch(m.base_wxyz),
         )

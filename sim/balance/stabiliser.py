@@ -55,7 +55,8 @@ class StabiliserGains:
     sent exactly as planned), ``k_step`` [-], ``decay`` λ [-], ``freeze`` [-] fraction of the
     swing after which the target is held, ``max_step_offset`` [m], ``min_spacing`` [m] least
     lateral ankle distance of a capture step, ``k_com`` [-], ``max_com_shift`` [m],
-    ``max_com_rate`` [m/s];
+    ``max_com_rate`` [m/s]; ``k_level`` [-] landing-levelling gain, ``max_tilt`` [rad] its
+    limit, ``tilt_release`` [s] time constant with which a planted sole's levelling returns to 0;
     ``capture_step``/``com_shift`` switch the two parts. The capture step is off by default:
     on 3 N s pushes at mid-walk (``playground bench balance``) it made the forward and the
     lateral cases fall sooner than the COM shift alone (see the README's balance section).
@@ -72,6 +73,9 @@ class StabiliserGains:
     max_com_rate: float = 0.5
     capture_step: bool = False
     com_shift: bool = True
+    k_level: float = 1.0
+    max_tilt: float = 0.35
+    tilt_release: float = 0.3
 
     def __post_init__(self) -> None:
         limits = {
@@ -84,6 +88,9 @@ class StabiliserGains:
             "k_com": (0.0, 3.0),
             "max_com_shift": (0.0, 0.05),
             "max_com_rate": (0.0, 5.0),
+            "k_level": (0.0, 2.0),
+            "max_tilt": (0.0, 0.6),
+            "tilt_release": (0.02, 5.0),
         }
         for name, (lo, hi) in limits.items():
             v = getattr(self, name)
@@ -111,10 +118,14 @@ class Stabiliser:
         self.gains = gains
         self.omega = math.sqrt(_G / com_height)
         self._follow = 1.0 - math.exp(-self.omega * sample_time)
+        self._release = math.exp(-sample_time / gains.tilt_release)
         self._dt = sample_time
         self.reset()
 
     def reset(self) -> None:
+        self.tilt = np.zeros((2, 2))
+        self._tilt_start = np.zeros(2)
+        self._tilt_target = np.zeros(2)
         self.feet_offset = np.zeros((2, 2))
         self.com_offset = np.zeros(2)
         self.com_shift = np.zeros(2)
@@ -161,11 +172,19 @@ class Stabiliser:
                 self._swing_key = key
                 self._swing_start = self.feet_offset[k].copy()
                 self._swing_target = self._swing_start.copy()
+                self._tilt_start = self.tilt[k].copy()
+                self._tilt_target = self._tilt_start.copy()
             if u <= g.freeze:
                 t_left = seg.t0 + seg.T - sample.t
                 self._swing_target = self._capture_target(sample, seg, k, e, t_left)
+                self._tilt_target = self._level(state)
             s = _smoothstep(u)
             self.feet_offset[k] = self._swing_start + s * (self._swing_target - self._swing_start)
+            s_t = _smoothstep(2.0 * u)  # level early: the sole must be flat before it lands
+            self.tilt[k] = self._tilt_start + s_t * (self._tilt_target - self._tilt_start)
+            self.tilt[1 - k] *= self._release
+        else:
+            self.tilt *= self._release
         # COM follows the support's offset
         if sample.support == "double":
             lf, rf = sample.left_foot[:2], sample.right_foot[:2]
@@ -180,6 +199,13 @@ class Stabiliser:
         self.com_shift = self.com_shift + step
         return self._apply(sample)
 
+    def _level(self, state: BalanceState | None) -> np.ndarray:
+        """Sole (roll, pitch) that lands level under the measured torso tilt: −k·tilt."""
+        if state is None or not np.all(np.isfinite(state.torso_tilt)):
+            return np.zeros(2)
+        lim = self.gains.max_tilt
+        return np.clip(-self.gains.k_level * state.torso_tilt, -lim, lim)
+
     def relax(self, sample: GaitSample) -> GaitSample:
         """Halve every offset (the legs could not reach the last correction) and re-apply."""
         self.feet_offset *= 0.5
@@ -187,6 +213,7 @@ class Stabiliser:
         self.com_shift *= 0.5
         self._swing_target *= 0.5
         self._swing_start *= 0.5
+        self.tilt *= 0.5
         return self._apply(sample)
 
     def _apply(self, sample: GaitSample) -> GaitSample:

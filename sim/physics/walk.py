@@ -49,6 +49,10 @@ class TickController(Protocol):
 
     def observe(self, sample: GaitSample, m: Measurement, world: World) -> None: ...
 
+    def foot_tilt(self) -> np.ndarray | None:
+        """(2, 2) sole (roll, pitch) [rad] to send with the last commanded sample (None: flat)."""
+        ...
+
     def relax(self, sample: GaitSample) -> GaitSample:
         """A milder correction of ``sample`` after the legs could not reach the last one."""
         ...
@@ -210,7 +214,7 @@ def walk(
             sent = controller.command(s, engine) if controller is not None else s
             for _ in range(RELAX_TRIES):
                 try:
-                    m = w.tick(sent)
+                    m = w.tick(sent, controller.foot_tilt() if controller is not None else None)
                     break
                 except RobotError:  # raised before the world changed: ask for less
                     if controller is None:

@@ -438,11 +438,16 @@ class World:
         return np.asarray(xy, dtype=float) @ r.T + np.array([x, y])
 
     # ---- reset and tick -----------------------------------------------------------------
-    def _posture(self, sample: GaitSample) -> Posture:
+    def _posture(self, sample: GaitSample, foot_tilt: np.ndarray | None = None) -> Posture:
         com = np.array([sample.com[0], sample.com[1], self.config.com_height])
         tol = POSTURE_TOL[self.mode]
         p = solve_posture(
-            com, sample.left_foot, sample.right_foot, com_offset=self._com_offset, tol=tol
+            com,
+            sample.left_foot,
+            sample.right_foot,
+            com_offset=self._com_offset,
+            tol=tol,
+            foot_tilt=foot_tilt,
         )
         r = rot_z(p.base_yaw)
         self._com_offset = r.T @ (p.com - p.base_position)
@@ -551,12 +556,16 @@ class World:
         )
         self._push_steps -= 1
 
-    def tick(self, sample: GaitSample) -> Measurement:
-        """Advance one sample period under ``sample`` and measure (see the module docstring)."""
+    def tick(self, sample: GaitSample, foot_tilt: np.ndarray | None = None) -> Measurement:
+        """Advance one sample period under ``sample`` and measure (see the module docstring).
+
+        ``foot_tilt`` (2, 2) (roll, pitch) [rad] of the left and right sole relative to the
+        upright torso (:func:`sim.robot.posture.ankle_pose`; a balance controller's levelling).
+        """
         self._check()
         if not isinstance(sample, GaitSample):
             raise PhysicsError(f"tick needs a GaitSample, got {type(sample).__name__}")
-        posture = self._posture(sample)  # raises UnreachablePose before anything changes
+        posture = self._posture(sample, foot_tilt)  # raises UnreachablePose, changing nothing
         self._maybe_rebase(sample)
         q_new = posture.joint_angles.copy()
         if self.mode == "physics":

@@ -63,13 +63,22 @@ def rot_z(yaw: float) -> np.ndarray:
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
-def ankle_pose(foot: np.ndarray) -> np.ndarray:
-    """4×4 ankle frame in the field frame of a gait foot (x, y, z, yaw): z is the sole height."""
+def ankle_pose(foot: np.ndarray, tilt: tuple[float, float] = (0.0, 0.0)) -> np.ndarray:
+    """4×4 ankle frame in the field frame of a gait foot (x, y, z, yaw): z is the sole height.
+
+    ``tilt`` (roll, pitch) [rad] turns the sole about its own x then y axis after the yaw:
+    R = Rz(yaw)·Ry(pitch)·Rx(roll) (0: sole parallel to the upright torso's ground plane).
+    """
     f = np.asarray(foot, dtype=float)
     if f.shape != (4,) or not np.all(np.isfinite(f)):
         raise RobotError(f"a foot is (x, y, z, yaw) finite, got {foot!r}")
     t = np.eye(4)
     t[:3, :3] = rot_z(f[3])
+    if tilt[0] != 0.0 or tilt[1] != 0.0:
+        cr, sr, cp, sp = math.cos(tilt[0]), math.sin(tilt[0]), math.cos(tilt[1]), math.sin(tilt[1])
+        ry = np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
+        rx = np.array([[1.0, 0.0, 0.0], [0.0, cr, -sr], [0.0, sr, cr]])
+        t[:3, :3] = t[:3, :3] @ ry @ rx
     t[:3, 3] = (f[0], f[1], f[2] + FOOT_HEIGHT)
     return t
 
@@ -114,18 +123,29 @@ def solve_posture(
     com_offset: np.ndarray | None = None,
     max_iterations: int = 6,
     tol: float = 1e-6,
+    foot_tilt: np.ndarray | None = None,
 ) -> Posture:
     """Torso pose and joint angles whose model COM equals ``com`` (3,) [m], field frame.
 
     ``left_foot``/``right_foot`` are gait feet (x, y, z, yaw); ``com_offset`` (3,), the COM in
-    the torso frame from the previous sample, warm-starts the iteration. Raises
+    the torso frame from the previous sample, warm-starts the iteration; ``foot_tilt`` (2, 2)
+    (roll, pitch) [rad] of the left and right sole (:func:`ankle_pose`; None: flat). Raises
     :class:`sim.robot.errors.UnreachablePose` when a foot cannot be reached, ``ValueError`` on
     malformed input.
     """
     g = np.asarray(com, dtype=float)
     if g.shape != (3,) or not np.all(np.isfinite(g)):
         raise RobotError(f"com must be a finite (3,) vector, got {com!r}")
-    feet = {"left": ankle_pose(left_foot), "right": ankle_pose(right_foot)}
+    if foot_tilt is None:
+        feet = {"left": ankle_pose(left_foot), "right": ankle_pose(right_foot)}
+    else:
+        ft = np.asarray(foot_tilt, dtype=float)
+        if ft.shape != (2, 2) or not np.all(np.isfinite(ft)):
+            raise RobotError(f"foot_tilt must be a finite (2, 2) array, got {foot_tilt!r}")
+        feet = {
+            "left": ankle_pose(left_foot, (ft[0, 0], ft[0, 1])),
+            "right": ankle_pose(right_foot, (ft[1, 0], ft[1, 1])),
+        }
     yaw = mean_yaw(float(left_foot[3]), float(right_foot[3]))
     r = rot_z(yaw)
     c = np.array([0.006, 0.0, -0.05]) if com_offset is None else np.asarray(com_offset, float)
