@@ -771,7 +771,7 @@ class Session:
         try:
             sent = bal.command(sample, self.engine) if bal is not None else sample
             try:
-                m = self.world.tick(sent)
+                m = self.world.tick(sent, bal.foot_tilt() if bal is not None else None)
             except RobotError:
                 if sent is sample:
                     raise
