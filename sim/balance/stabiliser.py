@@ -55,8 +55,9 @@ class StabiliserGains:
     sent exactly as planned), ``k_step`` [-], ``decay`` λ [-], ``freeze`` [-] fraction of the
     swing after which the target is held, ``max_step_offset`` [m], ``min_spacing`` [m] least
     lateral ankle distance of a capture step, ``k_com`` [-], ``max_com_shift`` [m],
-    ``max_com_rate`` [m/s]; ``k_level`` [-] landing-levelling gain, ``max_tilt`` [rad] its
-    limit, ``tilt_release`` [s] time constant with which a planted sole's levelling returns to 0;
+    ``max_com_rate`` [m/s]; ``k_level`` [-] landing-levelling gain, ``tilt_deadband`` [rad]
+    torso tilt it leaves alone (soft threshold per axis, like ``deadband``), ``max_tilt`` [rad]
+    its limit, ``tilt_release`` [s] time constant of a planted sole's levelling back to 0;
     ``capture_step``/``com_shift`` switch the two parts. The capture step is off by default:
     on 3 N s pushes at mid-walk (``playground bench balance``) it made the forward and the
     lateral cases fall sooner than the COM shift alone (see the README's balance section).
@@ -74,6 +75,7 @@ class StabiliserGains:
     capture_step: bool = False
     com_shift: bool = True
     k_level: float = 1.0
+    tilt_deadband: float = math.radians(2.0)
     max_tilt: float = 0.35
     tilt_release: float = 0.3
 
@@ -89,6 +91,7 @@ class StabiliserGains:
             "max_com_shift": (0.0, 0.05),
             "max_com_rate": (0.0, 5.0),
             "k_level": (0.0, 2.0),
+            "tilt_deadband": (0.0, 0.3),
             "max_tilt": (0.0, 0.6),
             "tilt_release": (0.02, 5.0),
         }
@@ -203,8 +206,10 @@ class Stabiliser:
         """Sole (roll, pitch) that lands level under the measured torso tilt: −k·tilt."""
         if state is None or not np.all(np.isfinite(state.torso_tilt)):
             return np.zeros(2)
-        lim = self.gains.max_tilt
-        return np.clip(-self.gains.k_level * state.torso_tilt, -lim, lim)
+        g = self.gains
+        tilt = state.torso_tilt
+        soft = np.sign(tilt) * np.maximum(0.0, np.abs(tilt) - g.tilt_deadband)
+        return np.clip(-g.k_level * soft, -g.max_tilt, g.max_tilt)
 
     def relax(self, sample: GaitSample) -> GaitSample:
         """Halve every offset (the legs could not reach the last correction) and re-apply."""
