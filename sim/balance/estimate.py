@@ -60,6 +60,7 @@ class BalanceState:
     ``required_zmp`` (2,) p_req; ``margin`` [m] signed distance of p_req inside the support
     polygon (NaN airborne); ``cop_margin`` [m] the same for the measured COP; ``slip`` (2, 2)
     per foot (position [m], yaw [rad]) since its stance began (0 for a swinging foot);
+    ``foot_yaw_error`` (2,) measured − planned (field) yaw [rad] of the left and right sole;
     ``torso_tilt`` (2,) torso (roll, pitch) [rad] about its own yaw frame (R = Rz(ψ)·Ry·Rx);
     ``dcm_error`` (2,) ξ − ξ_p anchored, field frame, ``dcm_error_plan`` the same vector in
     the plan frame (rotated back by R and the plan-to-field yaw: what feedback adds to plan
@@ -80,6 +81,7 @@ class BalanceState:
     tilt: float
     gyro: np.ndarray = field(repr=False)
     torso_tilt: np.ndarray = field(default_factory=lambda: np.zeros(2), repr=False)
+    foot_yaw_error: np.ndarray = field(default_factory=lambda: np.zeros(2), repr=False)
 
     def __repr__(self) -> str:
         e = self.dcm_error
@@ -205,4 +207,7 @@ class Estimator:
             tilt=float(m.tilt),
             gyro=np.asarray(m.gyro, dtype=float),
             torso_tilt=torso_roll_pitch(m.base_wxyz),
+            foot_yaw_error=np.array(
+                [wrap_angle(float(m.feet[k, 3] - feet_p[k][3] - pyaw)) for k in range(2)]
+            ),
         )

@@ -58,9 +58,10 @@ class StabiliserGains:
     ``max_com_rate`` [m/s]; ``k_level`` [-] landing-levelling gain, ``tilt_deadband`` [rad]
     torso tilt it leaves alone (soft threshold per axis, like ``deadband``), ``max_tilt`` [rad]
     its limit, ``tilt_release`` [s] time constant of a planted sole's levelling back to 0;
-    ``capture_step``/``com_shift`` switch the two parts. The capture step is off by default:
-    on 3 N s pushes at mid-walk (``playground bench balance``) it made the forward and the
-    lateral cases fall sooner than the COM shift alone (see the README's balance section).
+    ``k_yaw`` [-], ``yaw_deadband`` [rad], ``max_yaw_offset`` [rad] of the yaw-slip
+    compensation; ``capture_step``/``com_shift`` switch the two parts. The capture step is
+    off by default: on 3 N s pushes at mid-walk (``playground bench balance``) it made the
+    forward and the lateral cases fall sooner than the COM shift alone (README, balance).
     """
 
     deadband: float = 0.015
@@ -78,6 +79,9 @@ class StabiliserGains:
     tilt_deadband: float = math.radians(2.0)
     max_tilt: float = 0.35
     tilt_release: float = 0.3
+    k_yaw: float = 1.0
+    yaw_deadband: float = math.radians(3.0)
+    max_yaw_offset: float = math.radians(20.0)
 
     def __post_init__(self) -> None:
         limits = {
@@ -94,6 +98,9 @@ class StabiliserGains:
             "tilt_deadband": (0.0, 0.3),
             "max_tilt": (0.0, 0.6),
             "tilt_release": (0.02, 5.0),
+            "k_yaw": (0.0, 1.5),
+            "yaw_deadband": (0.0, 0.5),
+            "max_yaw_offset": (0.0, 0.7),
         }
         for name, (lo, hi) in limits.items():
             v = getattr(self, name)
@@ -126,6 +133,9 @@ class Stabiliser:
         self.reset()
 
     def reset(self) -> None:
+        self.yaw_offset = np.zeros(2)
+        self._yaw_start = 0.0
+        self._yaw_target = 0.0
         self.tilt = np.zeros((2, 2))
         self._tilt_start = np.zeros(2)
         self._tilt_target = np.zeros(2)
@@ -177,12 +187,15 @@ class Stabiliser:
                 self._swing_target = self._swing_start.copy()
                 self._tilt_start = self.tilt[k].copy()
                 self._tilt_target = self._tilt_start.copy()
+                self._yaw_start = self._yaw_target = float(self.yaw_offset[k])
             if u <= g.freeze:
                 t_left = seg.t0 + seg.T - sample.t
                 self._swing_target = self._capture_target(sample, seg, k, e, t_left)
                 self._tilt_target = self._level(state)
+                self._yaw_target = self._yaw_compensation(state, 1 - k)
             s = _smoothstep(u)
             self.feet_offset[k] = self._swing_start + s * (self._swing_target - self._swing_start)
+            self.yaw_offset[k] = self._yaw_start + s * (self._yaw_target - self._yaw_start)
             s_t = _smoothstep(2.0 * u)  # level early: the sole must be flat before it lands
             self.tilt[k] = self._tilt_start + s_t * (self._tilt_target - self._tilt_start)
             self.tilt[1 - k] *= self._release
@@ -202,6 +215,20 @@ class Stabiliser:
         self.com_shift = self.com_shift + step
         return self._apply(sample)
 
+    def _yaw_compensation(self, state: BalanceState | None, stance: int) -> float:
+        """Swing-sole yaw offset [rad] that lands it at its planned field yaw (module docstring).
+
+        The swing sole lands at the stance sole's measured yaw plus the commanded difference,
+        so o_w = o_s − k·δ_s with δ_s the stance sole's measured − planned yaw (soft deadband).
+        """
+        g = self.gains
+        if state is None or not math.isfinite(float(state.foot_yaw_error[stance])):
+            return float(self.yaw_offset[stance])
+        d = float(state.foot_yaw_error[stance])
+        soft = math.copysign(max(0.0, abs(d) - g.yaw_deadband), d)
+        o = float(self.yaw_offset[stance]) - g.k_yaw * soft
+        return max(-g.max_yaw_offset, min(g.max_yaw_offset, o))
+
     def _level(self, state: BalanceState | None) -> np.ndarray:
         """Sole (roll, pitch) that lands level under the measured torso tilt: −k·tilt."""
         if state is None or not np.all(np.isfinite(state.torso_tilt)):
@@ -219,6 +246,9 @@ class Stabiliser:
         self._swing_target *= 0.5
         self._swing_start *= 0.5
         self.tilt *= 0.5
+        self.yaw_offset *= 0.5
+        self._yaw_start *= 0.5
+        self._yaw_target *= 0.5
         return self._apply(sample)
 
     def _apply(self, sample: GaitSample) -> GaitSample:
@@ -227,6 +257,8 @@ class Stabiliser:
         rf = sample.right_foot.copy()
         lf[:2] += self.feet_offset[0]
         rf[:2] += self.feet_offset[1]
+        lf[3] += self.yaw_offset[0]
+        rf[3] += self.yaw_offset[1]
         com = sample.com.copy()
         com[:2] += dc
         return replace(sample, com=com, left_foot=lf, right_foot=rf)
