@@ -46,7 +46,8 @@ def test_stabiliser_sends_the_plan_when_there_is_no_error() -> None:
     class Spy(BalanceController):
         def command(self, sample, engine):
             out = c.command(sample, engine)
-            sent.append((sample, out))
+            tilt = c.foot_tilt()
+            sent.append((sample, out, np.zeros((2, 2)) if tilt is None else tilt))
             return out
 
         def observe(self, sample, m, world):
@@ -54,7 +55,8 @@ def test_stabiliser_sends_the_plan_when_there_is_no_error() -> None:
 
     walk([Translate(0.4)], mode="kinematic", params=PARAMS, controller=Spy(PARAMS))
     assert len(sent) > 50
-    for a, b in sent:
+    for a, b, tilt in sent:
+        assert np.max(np.abs(tilt)) < 1e-6
         np.testing.assert_array_equal(a.com, b.com)
         np.testing.assert_array_equal(a.left_foot, b.left_foot)
         np.testing.assert_array_equal(a.right_foot, b.right_foot)

@@ -1,8 +1,8 @@
 """Balance feedback in PyBullet: no false alarms on the acceptance walks, early alarms on pushes.
 
 The acceptance walks of tests/test_physics_walks.py and tests/test_physics_continuous.py are
-walked once here with the stabiliser on (its deadband leaves an undisturbed walk as planned)
-and must still pass their own criteria with the loss-of-balance flag low throughout. Pushes are
+walked once here with the stabiliser on and must still pass their own criteria with the
+loss-of-balance flag low throughout. Pushes are
 0.1 s long at the torso, mid-way through a 2 m forward walk (t = 2.0 s, early single support
 of the right foot), each an impulse the open-loop walk does not survive.
 """
@@ -90,7 +90,7 @@ def test_flag_rises_at_least_0_2_s_before_an_open_loop_fall(name) -> None:
 
 @pytest.mark.physics
 def test_stabiliser_survives_a_push_that_topples_the_open_loop_walk() -> None:
-    """Backward 3 N s: open loop falls; with the COM shift the walk stands and reaches its goal."""
+    """Backward 3 N s: open loop falls; stabilised, the walk stands and reaches its goal."""
     push = _push((-1.0, 0.0), 3.0)
     ol = walk([Translate(2.0)], params=PARAMS, controller=BalanceController(PARAMS), pushes=[push])
     c = BalanceController(PARAMS, StabiliserGains())

@@ -1,4 +1,4 @@
-"""Stabiliser: DCM feedback into the IK targets of each gait sample (COM shift + capture step).
+"""Stabiliser: feedback into the IK targets of each gait sample (ankle, levelling, yaw, capture).
 
 The world runs the legs in stiff position control, so only the feet relative to the commanded
 COM reach the robot (``sim.physics.world``). The stabiliser therefore corrects the sample it
@@ -22,12 +22,30 @@ planned positions. Definitions (plan frame, SI units; e the DCM error of
   converges to the support's offset o_s (the stance foot's; in double support the lever-rule
   mix of both by where the plan's ZMP lies between the ankles) as the LIP's COM converges to its
   DCM: ȯ_c = ω (o_s − o_c) (discretised exactly, factor 1 − e^{−ω T_s}).
-- **COM shift** (hip/ankle strategy). Added on top: Δc = −k_com·e, clipped to ``max_com_shift``
-  and rate-limited to ``max_com_rate``. Moving the COM back relative to the feet while the
-  robot tips forward about its toe shortens the lever of gravity about that edge.
+- **COM shift** (hip strategy, off by default). Δc = −k_com·e, clipped to ``max_com_shift``
+  and rate-limited to ``max_com_rate``: it moves the COM back relative to the feet while the
+  robot tips forward about its toe, but on undisturbed backward walks it pushed the COP out of
+  the sole (COP inside 0.885 instead of 0.927 open loop), so the ankle carries that job.
+- **Ankle damping** (ankle strategy). The sole (roll, pitch) relative to the upright torso is
+  sent to the IK (``World.tick(foot_tilt=...)``). For the stance sole in single support, with d
+  the ZMP offset (sagittal, lateral) in the support frame, pitch' = −k_ankle·d_sag,
+  roll' = +k_ankle·d_lat (plus the release −tilt/``tilt_release``): a COP ahead of the plan
+  turns the sole toe-up relative to the leg, which leans the body back over the foot and
+  unloads the toe (damping control; the opposite sign fell within 1.1 s, measured).
+- **Landing levelling**. The swing sole's tilt goes to −k_level·(roll, pitch) of the measured
+  torso (soft ``tilt_deadband``) over the first half of the swing, so a robot tipped by a push
+  lands flat instead of on a sole edge; after landing it is released with ``tilt_release``.
+- **Yaw-slip compensation**. A sole lands at the stance sole's *measured* yaw plus the
+  commanded yaw difference, so the swing sole's yaw offset becomes o_w = o_s − k_yaw·δ_s with
+  δ_s the stance sole's measured − planned field yaw (soft ``yaw_deadband``), ramped with the
+  same smoothstep and clipped to ``max_yaw_offset``: the next step takes back what the support
+  foot slipped.
 
-Numerically: with zero DCM error and zero offsets the corrected sample equals the planned one
-(tested); the bench (``playground bench balance``) gives the push-survival thresholds.
+Numerically: in the kinematic world (zero error) every corrected sample equals the planned one
+and the sole tilts stay below 1e-6 rad (tests/test_balance.py); on the physics acceptance walks
+the flag stays low and every walk passes; 360° with 40° steps turns 364° instead of 253° and
+backward 2 m keeps the COP in the sole in 100 % of single support instead of 92.7 %
+(tests/test_balance_physics.py); push thresholds in ``playground bench balance``.
 """
 
 from __future__ import annotations
@@ -58,7 +76,9 @@ class StabiliserGains:
     ``max_com_rate`` [m/s]; ``k_level`` [-] landing-levelling gain, ``tilt_deadband`` [rad]
     torso tilt it leaves alone (soft threshold per axis, like ``deadband``), ``max_tilt`` [rad]
     its limit, ``tilt_release`` [s] time constant of a planted sole's levelling back to 0;
-    ``k_yaw`` [-], ``yaw_deadband`` [rad], ``max_yaw_offset`` [rad] of the yaw-slip
+    ``k_ankle`` [rad/(s m)] ankle damping of the stance sole (pitch rate −k·d_sag, roll rate
+    +k·d_lat from the ZMP offset d, released with ``tilt_release``), ``k_yaw`` [-],
+    ``yaw_deadband`` [rad], ``max_yaw_offset`` [rad] of the yaw-slip
     compensation; ``capture_step``/``com_shift`` switch the two parts. The capture step is
     off by default: on 3 N s pushes at mid-walk (``playground bench balance``) it made the
     forward and the lateral cases fall sooner than the COM shift alone (README, balance).
@@ -74,11 +94,12 @@ class StabiliserGains:
     max_com_shift: float = 0.02
     max_com_rate: float = 0.5
     capture_step: bool = False
-    com_shift: bool = True
+    com_shift: bool = False
     k_level: float = 1.0
     tilt_deadband: float = math.radians(2.0)
     max_tilt: float = 0.35
     tilt_release: float = 0.3
+    k_ankle: float = 2.0
     k_yaw: float = 1.0
     yaw_deadband: float = math.radians(3.0)
     max_yaw_offset: float = math.radians(20.0)
@@ -98,6 +119,7 @@ class StabiliserGains:
             "tilt_deadband": (0.0, 0.3),
             "max_tilt": (0.0, 0.6),
             "tilt_release": (0.02, 5.0),
+            "k_ankle": (0.0, 100.0),
             "k_yaw": (0.0, 1.5),
             "yaw_deadband": (0.0, 0.5),
             "max_yaw_offset": (0.0, 0.7),
@@ -199,6 +221,7 @@ class Stabiliser:
             s_t = _smoothstep(2.0 * u)  # level early: the sole must be flat before it lands
             self.tilt[k] = self._tilt_start + s_t * (self._tilt_target - self._tilt_start)
             self.tilt[1 - k] *= self._release
+            self._ankle(state, 1 - k)
         else:
             self.tilt *= self._release
         # COM follows the support's offset
@@ -214,6 +237,16 @@ class Stabiliser:
         step = _clip_norm(want - self.com_shift, g.max_com_rate * self._dt)
         self.com_shift = self.com_shift + step
         return self._apply(sample)
+
+    def _ankle(self, state: BalanceState | None, stance: int) -> None:
+        """Damping control of the stance sole: yield to the torque the plan did not ask for."""
+        k = self.gains.k_ankle
+        if k == 0.0 or state is None or not np.all(np.isfinite(state.zmp_offset)):
+            return
+        d_sag, d_lat = (float(v) for v in state.zmp_offset)
+        rate = np.array([k * d_lat, -k * d_sag])
+        lim = self.gains.max_tilt
+        self.tilt[stance] = np.clip(self.tilt[stance] + rate * self._dt, -lim, lim)
 
     def _yaw_compensation(self, state: BalanceState | None, stance: int) -> float:
         """Swing-sole yaw offset [rad] that lands it at its planned field yaw (module docstring).
