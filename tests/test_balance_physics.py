@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 
 from sim.balance.controller import BalanceController
@@ -98,3 +99,32 @@ def test_stabiliser_survives_a_push_that_topples_the_open_loop_walk() -> None:
     print(f"\nbackward 3 N s: open loop {ol}, stabilised {fb}")
     assert ol.fell
     assert not fb.fell and fb.position_error <= 0.10, fb
+
+
+@pytest.mark.physics
+def test_full_turn_with_the_papers_40_deg_steps() -> None:
+    """360° in place, 40° steps at T_st 0.18 s (open loop: 253°): within 10° and 10 cm, no
+    fall, support-sole yaw slip ≤ 5° in every stance."""
+    assert PARAMS.max_step_turn == pytest.approx(math.radians(40.0))
+    assert PARAMS.turn_step_time == pytest.approx(0.18)
+    c = BalanceController(PARAMS, StabiliserGains())
+    r = walk([Rotate(2.0 * math.pi)], params=PARAMS, controller=c)
+    s = c.summary()
+    yaws = np.unwrap([m.pose[2] for m in r.measurements])
+    print(f"\n360 deg: turned {math.degrees(yaws[-1] - yaws[0]):.1f} deg, {r}, {s}")
+    assert not r.fell
+    assert r.position_error <= 0.10 and r.yaw_error <= math.radians(10.0), r
+    assert abs(yaws[-1] - yaws[0] - 2.0 * math.pi) <= math.radians(10.0)  # not 0° or 720°
+    assert s.max_yaw_slip <= math.radians(5.0), s
+    assert s.flag_times == ()
+
+
+@pytest.mark.physics
+def test_backward_two_metres_keeps_the_cop_in_the_sole() -> None:
+    """Backward 2 m (open loop: COP outside the sole in 7 % of single support): ≤ 1 %."""
+    c = BalanceController(PARAMS, StabiliserGains())
+    r = walk([Translate(-2.0)], params=PARAMS, controller=c)
+    print(f"\nbackward 2 m: {r}")
+    assert not r.fell and r.position_error <= 0.10, r
+    assert 1.0 - r.cop_inside_fraction <= 0.01, r
+    assert c.summary().flag_times == ()
