@@ -138,3 +138,46 @@ def test_push_event_is_read() -> None:
 def test_bad_push_events_are_refused(old, new, key) -> None:
     with pytest.raises(InvalidScenario, match=key):
         parse_scenario(PUSH_SCENARIO.replace(old, new))
+
+
+def test_push_button_command_is_robot_relative_and_checked() -> None:
+    from app.ui.handlers import PUSH_UI_DURATION, UiInputError, push_command
+
+    c = push_command(math.pi / 2, "forward", 1.0)  # robot faces +y: forward is +y
+    assert c.fx == pytest.approx(0.0, abs=1e-9) and c.fy == pytest.approx(1.0 / PUSH_UI_DURATION)
+    c = push_command(0.0, "right", 2.0)
+    assert c.fy == pytest.approx(-2.0 / PUSH_UI_DURATION) and c.duration == PUSH_UI_DURATION
+    for bad in ((0.0, "up", 1.0), (0.0, "left", math.inf), (0.0, "left", 1e300)):
+        with pytest.raises(UiInputError):
+            push_command(*bad)
+
+
+def test_session_push_and_balance_switch() -> None:
+    """Physics: a push acts and the stabiliser switches off; kinematic: a push is refused."""
+    from app import commands as C
+    from app.scenario import load_scenario
+    from app.session import Session
+
+    k = Session(load_scenario("paper_fig3_forward"), mode="kinematic", planning="sync")
+    try:
+        k.submit(C.Push(10.0, 0.0, 0.1))
+        k.tick()
+        assert any("physics mode" in e.message for e in k.all_events if e.kind == "error")
+        assert k.snapshot().balance is None
+    finally:
+        k.stop()
+    s = Session(load_scenario("paper_fig3_forward"), mode="physics", planning="sync")
+    try:
+        s.submit(C.Play())
+        s.submit(C.Push(30.0, 0.0, 0.1))
+        s.submit(C.Push(1e300, 0.0, 0.1))
+        s.submit(C.SetBalance(False))
+        for _ in range(3):
+            s.tick()
+        assert np.linalg.norm(s.measurement.push) == pytest.approx(30.0)
+        assert any("above" in e.message for e in s.all_events if e.kind == "error")
+        tel = s.snapshot()
+        assert tel.balance is not None and tel.stabilise is False
+        assert s.balance.stabiliser is None
+    finally:
+        s.stop()

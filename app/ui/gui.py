@@ -32,6 +32,7 @@ from app.commands import (
     Play,
     ReplanNow,
     Reset,
+    SetBalance,
     StepOnce,
 )
 from app.telemetry import Telemetry
@@ -86,6 +87,25 @@ def status_markdown(tel: Telemetry) -> str:
         f"{tel.clearance:g} m{', auto-replan' if tel.auto_replan else ''}",
     ]
     return "  \n".join(lines)
+
+
+def balance_markdown(tel: Telemetry) -> str:
+    """The balance panel: loss-of-balance flag, stability margin, DCM error, ZMP offset."""
+    b = tel.balance
+    if b is None:
+        return "balance estimate: physics mode only"
+    flag = "⚠️ **loss of balance**" if tel.balance_flag else "✅ balanced"
+    on = "on" if tel.stabilise else "off"
+    e, d = b.dcm_error, b.zmp_offset
+    return "  \n".join(
+        [
+            f"{flag} · stabiliser {on}",
+            f"**margin** {1e3 * b.margin:+.0f} mm · **DCM err** ({1e3 * e[0]:+.0f}, "
+            f"{1e3 * e[1]:+.0f}) mm",
+            f"**ZMP offset** sag {1e3 * d[0]:+.0f} lat {1e3 * d[1]:+.0f} mm · **tilt** "
+            f"{math.degrees(b.tilt):.1f}°",
+        ]
+    )
 
 
 def requests_markdown(tel: Telemetry, max_rows: int = 12) -> str:
@@ -203,6 +223,15 @@ class PlaygroundGui:
             values = h.gait_slider_values(gait_base())
             for label, (_n, lo, hi, st, _s) in h.GAIT_SLIDERS.items():
                 self.gait[label] = gui.add_slider(label, lo, hi, st, _clip(values[label], lo, hi))
+        with gui.add_folder("Balance", expand_by_default=False):
+            self.balance_md = gui.add_markdown(balance_markdown(tel))
+            self.stabilise = gui.add_checkbox("Stabiliser", tel.stabilise)
+            self.push_direction = gui.add_dropdown(
+                "Push direction", tuple(h.PUSH_DIRECTIONS), initial_value="forward"
+            )
+            lo, hi = h.PUSH_IMPULSE_RANGE
+            self.push_strength = gui.add_slider("Push [N s]", lo, hi, 0.25, 1.0)
+            self.push = gui.add_button("Push")
         with gui.add_folder("Requests"):
             self.requests_md = gui.add_markdown(requests_markdown(tel))
         with gui.add_folder("Status"):
@@ -267,6 +296,16 @@ class PlaygroundGui:
             g(lambda _e: h.planner_command(auto_replan=bool(self.auto_replan.value)))
         )
         self.replan.on_click(g(lambda _e: ReplanNow()))
+        self.stabilise.on_update(g(lambda _e: SetBalance(bool(self.stabilise.value))))
+        self.push.on_click(
+            g(
+                lambda _e: h.push_command(
+                    float(self._snapshot().pose[2]),
+                    str(self.push_direction.value),
+                    float(self.push_strength.value),
+                )
+            )
+        )
         self.add_obstacle.on_click(g(self._add_obstacle))
         self.remove_obstacle.on_click(g(self._remove_obstacle))
         for slider in self.gait.values():
@@ -302,6 +341,7 @@ class PlaygroundGui:
             "time_limit": (self.time_limit, _clip(tel.planner_time_limit, 0.05, 2.0)),
             "clearance": (self.clearance, _clip(tel.clearance, 0.0, 0.5)),
             "auto_replan": (self.auto_replan, bool(tel.auto_replan)),
+            "stabilise": (self.stabilise, bool(tel.stabilise)),
         }
         if tel.planner_name in h.PLANNERS:
             wanted["planner"] = (self.planner, tel.planner_name)
@@ -325,6 +365,9 @@ class PlaygroundGui:
         if status != self._last_status:
             self.status_md.content = status
             self._last_status = status
+        bal = balance_markdown(tel)
+        if bal != self.balance_md.content:
+            self.balance_md.content = bal
         reqs = requests_markdown(tel)
         if reqs != self._last_requests:
             self.requests_md.content = reqs

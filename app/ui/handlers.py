@@ -19,6 +19,7 @@ from app.commands import (
     AddObstacle,
     Command,
     MoveObstacle,
+    Push,
     RemoveObstacle,
     SetGait,
     SetMode,
@@ -279,6 +280,32 @@ def mode_command(mode: str) -> SetMode:
     if mode not in MODES:
         raise UiInputError(f"unknown mode {mode!r}; choose 'physics' or 'kinematic'")
     return SetMode(mode=mode)
+
+
+#: Push button: robot-relative directions (unit vector in the robot frame), the impulse range
+#: of the strength slider [N s] and the push's duration [s] (force = impulse / duration).
+PUSH_DIRECTIONS: dict[str, tuple[float, float]] = {
+    "forward": (1.0, 0.0),
+    "backward": (-1.0, 0.0),
+    "left": (0.0, 1.0),
+    "right": (0.0, -1.0),
+}
+PUSH_IMPULSE_RANGE = (0.25, 6.0)
+PUSH_UI_DURATION = 0.05
+
+
+def push_command(yaw: float, direction: str, impulse: float) -> Push:
+    """A ``Push`` of ``impulse`` [N s] in robot-relative ``direction`` at robot heading ``yaw``."""
+    if direction not in PUSH_DIRECTIONS:
+        raise UiInputError(f"unknown push direction {direction!r}")
+    lo, hi = PUSH_IMPULSE_RANGE
+    j = float(impulse)
+    if not (math.isfinite(j) and lo <= j <= hi):
+        raise UiInputError(f"push strength must lie in [{lo:g}, {hi:g}] N s, got {impulse!r}")
+    dx, dy = PUSH_DIRECTIONS[direction]
+    c, s = math.cos(yaw), math.sin(yaw)
+    f = j / PUSH_UI_DURATION
+    return Push(f * (c * dx - s * dy), f * (s * dx + c * dy), PUSH_UI_DURATION)
 
 
 class DragThrottle:
