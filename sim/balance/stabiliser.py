@@ -69,8 +69,8 @@ class StabiliserGains:
     """Gains and limits of :class:`Stabiliser` (see the module docstring for each symbol).
 
     ``deadband`` [m] DCM error the stabiliser leaves alone (soft threshold: the correction acts
-    on e·max(0, 1 − deadband/|e|), so an undisturbed walk, whose DCM error stays below 7 mm, is
-    sent exactly as planned), ``k_step`` [-], ``decay`` λ [-], ``freeze`` [-] fraction of the
+    on e·max(0, 1 − deadband/|e|), so an undisturbed walk's DCM error, mostly below 7 mm, is
+    left alone), ``k_step`` [-], ``decay`` λ [-], ``freeze`` [-] fraction of the
     swing after which the target is held, ``max_step_offset`` [m], ``min_spacing`` [m] least
     lateral ankle distance of a capture step, ``k_com`` [-], ``max_com_shift`` [m],
     ``max_com_rate`` [m/s]; ``k_level`` [-] landing-levelling gain, ``tilt_deadband`` [rad]
@@ -78,14 +78,13 @@ class StabiliserGains:
     its limit, ``tilt_release`` [s] time constant of a planted sole's levelling back to 0;
     ``k_ankle`` [rad/(s m)] ankle damping of the stance sole (pitch rate −k·d_sag, roll rate
     +k·d_lat from the ZMP offset d, released with ``tilt_release``), ``k_yaw`` [-],
-    ``yaw_deadband`` [rad], ``max_yaw_offset`` [rad] of the yaw-slip
-    compensation; ``capture_step``/``com_shift`` switch the two parts. The capture step is
-    off by default: on 3 N s pushes at mid-walk (``playground bench balance``) it made the
-    forward and the lateral cases fall sooner than the COM shift alone (README, balance).
+    ``yaw_deadband`` [rad], ``max_yaw_offset`` [rad] of the yaw-slip compensation;
+    ``capture_step``/``com_shift`` switch those two parts. k_step 1.0 overshot (the sagittal
+    3.5 N s pushes that 0.5 survives fell with it).
     """
 
     deadband: float = 0.015
-    k_step: float = 1.0
+    k_step: float = 0.5
     decay: float = 0.3
     freeze: float = 0.8
     max_step_offset: float = 0.06
@@ -93,7 +92,7 @@ class StabiliserGains:
     k_com: float = 0.3
     max_com_shift: float = 0.02
     max_com_rate: float = 0.5
-    capture_step: bool = False
+    capture_step: bool = True
     com_shift: bool = False
     k_level: float = 1.0
     tilt_deadband: float = math.radians(2.0)
