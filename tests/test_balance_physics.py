@@ -128,3 +128,20 @@ def test_backward_two_metres_keeps_the_cop_in_the_sole() -> None:
     assert not r.fell and r.position_error <= 0.10, r
     assert 1.0 - r.cop_inside_fraction <= 0.01, r
     assert c.summary().flag_times == ()
+
+
+@pytest.mark.physics
+@pytest.mark.parametrize(
+    ("direction", "impulse", "t_push"),
+    [((1.0, 0.0), 3.0, 1.62), ((0.0, 1.0), 2.5, 1.86)],
+    ids=["sagittal 3 N s, early left support", "lateral 2.5 N s, early right support"],
+)
+def test_pushed_walk_survives_and_reaches_its_goal_only_with_feedback(
+    direction, impulse, t_push
+) -> None:
+    """50 ms pushes as in ``playground bench balance`` (its criterion: no fall, goal within
+    10 cm after at most one correction walk from the measured pose, as the session replans)."""
+    from sim.balance.bench import survives
+
+    assert not survives(impulse, direction, t_push, None)
+    assert survives(impulse, direction, t_push, StabiliserGains())
