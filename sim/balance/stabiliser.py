@@ -31,7 +31,9 @@ planned positions. Definitions (plan frame, SI units; e the DCM error of
   the ZMP offset (sagittal, lateral) in the support frame, pitch' = −k_ankle·d_sag,
   roll' = +k_ankle·d_lat (plus the release −tilt/``tilt_release``): a COP ahead of the plan
   turns the sole toe-up relative to the leg, which leans the body back over the foot and
-  unloads the toe (damping control; the opposite sign fell within 1.1 s, measured).
+  unloads the toe (damping control; the opposite sign fell within 1.1 s, measured; k 2.0
+  kept the backward COP in the sole too but drifted the shipped ``tour`` off its legs until the
+  session replanned every second, 1.0 walks it).
 - **Landing levelling**. The swing sole's tilt goes to −k_level·(roll, pitch) of the measured
   torso (soft ``tilt_deadband``) over the first half of the swing, so a robot tipped by a push
   lands flat instead of on a sole edge; after landing it is released with ``tilt_release``.
@@ -98,7 +100,7 @@ class StabiliserGains:
     tilt_deadband: float = math.radians(2.0)
     max_tilt: float = 0.35
     tilt_release: float = 0.3
-    k_ankle: float = 2.0
+    k_ankle: float = 1.0
     k_yaw: float = 1.0
     yaw_deadband: float = math.radians(3.0)
     max_yaw_offset: float = math.radians(20.0)
