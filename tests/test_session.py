@@ -64,6 +64,7 @@ def test_shipped_scenario_meets_its_criteria_in_physics(name, tmp_path):
     m = _check_outputs(tmp_path / name, outcome)
     assert outcome.ok, outcome.verdict
     assert not m["fell"]
+    assert m["balance_flags"] == []  # issue 12: the stabiliser is on, the flag never rises
     if sc.success.expect == "reached":
         assert m["cop_inside_fraction"] >= 0.95  # issue 3: COP in the sole in >= 95 %
 
