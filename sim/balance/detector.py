@@ -13,9 +13,10 @@ directions. With the quantities of :mod:`sim.balance.estimate` (field frame, met
 
 The flag rises when both hold for ``hold`` consecutive ticks and falls again after the margin
 has been back above ``release`` for ``release_ticks`` ticks. Checked numerically
-(``tests/test_balance.py``, ``playground bench balance``): on the undisturbed 1 m forward walk
-the margin never drops below +34 mm; open-loop pushes that end in a fall make it negative
-0.3–1.5 s before the torso tilt passes the fall limit.
+(``tests/test_balance_physics.py``): on the undisturbed 1 m forward walk the margin stays
+above +32 mm, on every acceptance walk above +19 mm (least: 0.3 m sideways, open loop) and the
+flag low; on 0.1 s, 3 N s pushes at mid-walk that topple the open-loop walk the flag rises
+0.48 s (forward) and 0.72 s (rightward) before the torso tilt passes the fall limit.
 """
 
 from __future__ import annotations
