@@ -114,8 +114,8 @@ class WorldConfig:
     (without it the support foot spins on faster walks). ``contact_stiffness``/``contact_damping``
     > 0 soften the sole contacts (0: Bullet's rigid default, which walked best). ``com_height`` [m]
     is where the world places the model's COM whatever the plan's z (the LIP may be planned higher,
-    see :data:`sim.robot.model.NAO_LIP_HEIGHT`). There is no feedback: the robot runs open loop on
-    the plan.
+    see :data:`sim.robot.model.NAO_LIP_HEIGHT`). The world has no feedback of its own: it runs the
+    samples it is given open loop (``sim.balance`` corrects them before they get here).
     """
 
     time_step: float = 0.004
