@@ -1,4 +1,4 @@
-"""``playground bench [gait planner physics ui session soak drag optimise | all]``: the benches.
+"""``playground bench [part ... | all]``: the benches (parts: ``PARTS``).
 
 Benchmarks are not tests (STYLE.md): they print tables and write figures; nothing here asserts.
 Each part lives next to the code it measures; this module only dispatches.
@@ -9,7 +9,17 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-PARTS = ("gait", "planner", "physics", "session", "ui", "soak", "drag", "optimise")
+PARTS = (
+    "gait",
+    "planner",
+    "physics",
+    "balance",
+    "session",
+    "ui",
+    "soak",
+    "drag",
+    "optimise",
+)
 
 
 def _rss_mb() -> float:
@@ -98,6 +108,10 @@ def run_bench(parts: list[str], out: Path, sweep: bool = False, preset: str = "f
             from sim.physics.bench import run_bench as physics_bench
 
             physics_bench(out / "physics", sweep=sweep)
+        elif part == "balance":
+            from sim.balance.bench import run_bench as balance_bench
+
+            balance_bench(out / "balance")
         elif part == "session":
             bench_session(out)
         elif part == "soak":

@@ -7,6 +7,7 @@ import socket
 import sys
 from pathlib import Path
 
+from app.bench import PARTS
 from app.errors import AppError
 
 
@@ -137,15 +138,8 @@ def build_parser() -> argparse.ArgumentParser:
     _backend_args(o)
     o.set_defaults(func=_optimise)
 
-    b = sub.add_parser(
-        "bench", help="benchmarks: gait, planner, physics, ui, session, soak, drag, optimise"
-    )
-    b.add_argument(
-        "parts",
-        nargs="*",
-        default=["all"],
-        help="any of gait planner physics ui session soak drag optimise, or all",
-    )
+    b = sub.add_parser("bench", help="benchmarks: " + ", ".join(PARTS))
+    b.add_argument("parts", nargs="*", default=["all"], help="any of " + " ".join(PARTS) + " all")
     b.add_argument("--out", default="out/bench", help="directory for figures")
     b.add_argument("--sweep", action="store_true", help="physics: rerun the gait-speed sweep")
     b.add_argument("--preset", default="fast", help="optimise: the gait preset to check")

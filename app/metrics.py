@@ -65,6 +65,8 @@ class Metrics:
     plan_states: int = 0
     plan_failures: list[str] = field(default_factory=list)
     gait_refusals: int = 0
+    #: times [s] the loss-of-balance flag rose (physics mode, sim.balance)
+    balance_flags: list[float] = field(default_factory=list)
 
     @property
     def cop_inside_fraction(self) -> float:

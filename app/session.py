@@ -55,6 +55,8 @@ from planner import (
     PlannerError,
 )
 from planner.reference import shortest_path_length
+from sim.balance.controller import BalanceController
+from sim.balance.stabiliser import StabiliserGains
 from sim.gait import GaitParams, WalkEngine
 from sim.gait.types import Footstep, GaitSample
 from sim.physics.world import World, standing_sample
@@ -81,6 +83,8 @@ class Session(SessionCommands, PlanFollowing):
         self._stop = threading.Event()
         self.playing = False
         self.speed_factor = 1.0
+        #: balance stabiliser on (physics mode; ``C.SetBalance`` switches it)
+        self.stabilise = True
         self._load(scenario, mode or scenario.mode)
 
     # ------------------------------------------------------------------ construction
@@ -118,6 +122,7 @@ class Session(SessionCommands, PlanFollowing):
         self._all_events: deque[Event] = deque(maxlen=MAX_ALL_EVENTS)
         self.last_error = ""
         self.world = World(self.params, mode=mode)
+        self.balance = self._new_balance()
         self._new_engine(self._start_pose)
         self.measurement = self.world.reset(self._start_pose, self._standing(self._start_pose))
         self.pose = np.array(self.measurement.pose, dtype=float)
@@ -164,6 +169,12 @@ class Session(SessionCommands, PlanFollowing):
     def _standing(self, pose: np.ndarray) -> GaitSample:
         return standing_sample(tuple(float(v) for v in pose), self.params)
 
+    def _new_balance(self) -> BalanceController | None:
+        """Estimate + loss-of-balance flag in physics mode, with the stabiliser if switched on."""
+        if self.mode != "physics":
+            return None
+        return BalanceController(self.params, StabiliserGains() if self.stabilise else None)
+
     def _new_engine(self, pose: np.ndarray) -> None:
         """A fresh engine at ``pose``: walks start from the measured pose (path-level loop)."""
         old = getattr(self, "engine", None)
@@ -171,6 +182,8 @@ class Session(SessionCommands, PlanFollowing):
             self._executed.extend(f for f in old.footsteps if f.executed)
         self.engine = WalkEngine(self.params, pose=tuple(float(v) for v in pose))
         self._engine_t0 = self.t
+        if getattr(self, "balance", None) is not None:
+            self.balance.reset()
         if old is not None:
             self.world.rebase(self._standing(pose))
 
@@ -302,14 +315,27 @@ class Session(SessionCommands, PlanFollowing):
         while self._timed and self._timed[0].t <= self.t + 1e-9:
             self._timed_event(self._timed.popleft())
         sample = self.engine.step()
+        bal = self.balance
         try:
-            m = self.world.tick(sample)
+            sent = bal.command(sample, self.engine) if bal is not None else sample
+            try:
+                m = self.world.tick(sent, bal.foot_tilt() if bal is not None else None)
+            except RobotError:
+                if sent is sample:
+                    raise
+                m = self.world.tick(sample)  # the correction is out of reach: send the plan
         except RobotError as e:  # the legs cannot follow this sample: stand, say why, replan
             reverted = self._revert_gait()
             tail = "; previous gait restored" if reverted else ""
             self._event("error", f"the robot cannot follow the walk: {e}{tail}")
             self._recover_standing()
             return
+        if bal is not None:
+            was = bal.flag
+            bal.observe(sample, m, self.world)
+            if bal.flag and not was:
+                self.metrics.balance_flags.append(self.t + dt)
+                self._event("balance", f"loss of balance detected at t={self.t + dt:.2f} s")
         self.t += dt
         self._tick_count += 1
         self.gait_sample, self.measurement = sample, m
@@ -427,6 +453,9 @@ class Session(SessionCommands, PlanFollowing):
             foot_cop=np.array([m.cop_left[:2], m.cop_right[:2]], dtype=float),
             feet=np.array(m.feet, dtype=float),
             robot_radius=self.planner_settings.robot_radius,
+            balance=self.balance.state if self.balance is not None else None,
+            balance_flag=bool(self.balance is not None and self.balance.flag),
+            stabilise=self.stabilise,
         )
 
     def _plan_stats_fields(self) -> dict:

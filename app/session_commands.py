@@ -25,6 +25,7 @@ from planner import PLANNERS, PlannerError
 from planner.limits import OBSTACLE_LIMITS, PLAN_LIMITS
 from sim.gait import GaitError, GaitParams
 from sim.gait.frames import wrap_angle
+from sim.physics.errors import PhysicsError
 
 
 class SessionCommands:
@@ -99,6 +100,18 @@ class SessionCommands:
                 raise InvalidCommand(f"mode must be 'kinematic' or 'physics', got {cmd.mode!r}")
             if cmd.mode != self.mode:
                 self._switch_mode(cmd.mode)
+        elif isinstance(cmd, C.Push):
+            if self.mode != "physics":
+                raise InvalidCommand("a push needs physics mode")
+            try:
+                self.world.push(np.array([cmd.fx, cmd.fy, cmd.fz], dtype=float), cmd.duration)
+            except PhysicsError as e:
+                raise InvalidCommand(str(e)) from None
+        elif isinstance(cmd, C.SetBalance):
+            if not isinstance(cmd.enabled, bool):
+                raise InvalidCommand(f"balance switch must be a bool, got {cmd.enabled!r}")
+            self.stabilise = cmd.enabled
+            self.balance = self._new_balance()
         elif isinstance(cmd, C.LoadScenario):
             try:
                 sc = load_scenario(cmd.name)
@@ -225,6 +238,8 @@ class SessionCommands:
                 self._apply(C.RemoveObstacle(ev.index))
             elif ev.action == "add_obstacle":
                 self._apply(C.AddObstacle(ev.x, ev.y, ev.radius))
+            elif ev.action == "push":
+                self._apply(C.Push(ev.force[0], ev.force[1], ev.duration, ev.force[2]))
             self._event("info", f"scenario event at t={ev.t:.2f} s: {ev.action}")
         except (InvalidCommand, GaitError, PlannerError) as e:
             self._event("error", str(e))

@@ -19,6 +19,7 @@ import numpy as np
 from app.errors import InvalidArgument
 from planner.limits import DEFAULT_ROBOT_RADIUS
 from planner.obstacles import Box, Disc
+from sim.balance.estimate import BalanceState
 from sim.gait.params import GaitParams
 from sim.gait.types import Footstep, GaitSample
 
@@ -28,7 +29,7 @@ if TYPE_CHECKING:
 
 @dataclass(frozen=True)
 class Event:
-    """``kind`` is one of: planned, replanned, reached, fell, no_path, error, info."""
+    """``kind`` is one of: planned, replanned, reached, fell, no_path, error, info, balance."""
 
     t: float
     kind: str
@@ -397,3 +398,9 @@ class TelemetryRecorder:
         """The last ``seconds`` [s] in ``Telemetry.history``'s columns (a writable copy)."""
         with self._lock:
             return self._data[self._rows(seconds, None), : len(HISTORY_COLUMNS)]
+
+    #: The balance estimate of the last tick (physics mode; None in kinematic mode), the
+    #: loss-of-balance flag and whether the stabiliser is on (sim.balance).
+    balance: BalanceState | None = None
+    balance_flag: bool = False
+    stabilise: bool = True

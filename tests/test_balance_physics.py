@@ -1,0 +1,147 @@
+"""Balance feedback in PyBullet: no false alarms on the acceptance walks, early alarms on pushes.
+
+The acceptance walks of tests/test_physics_walks.py and tests/test_physics_continuous.py are
+walked once here with the stabiliser on and must still pass their own criteria with the
+loss-of-balance flag low throughout. Pushes are
+0.1 s long at the torso, mid-way through a 2 m forward walk (t = 2.0 s, early single support
+of the right foot), each an impulse the open-loop walk does not survive.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from sim.balance.controller import BalanceController
+from sim.balance.stabiliser import StabiliserGains
+from sim.gait.bench import course_requests
+from sim.gait.params import GaitParams
+from sim.gait.requests import Rotate, Translate
+from sim.physics.walk import walk
+from sim.physics.world import Push
+from sim.robot.model import NAO_LIP_HEIGHT
+
+PARAMS = GaitParams(com_height=NAO_LIP_HEIGHT)
+P30 = GaitParams(com_height=NAO_LIP_HEIGHT, max_step_turn=math.radians(30.0))
+R = 2.0 / (math.pi / 2)
+WALKS = {
+    "forward 1 m": ([Translate(1.0)], False, PARAMS),
+    "backward 0.5 m": ([Translate(-0.5)], False, PARAMS),
+    "left 0.3 m": ([Translate(0.0, 0.3)], False, PARAMS),
+    "right 0.3 m": ([Translate(0.0, -0.3)], False, PARAMS),
+    "turn 90 deg": ([Rotate(math.pi / 2)], False, PARAMS),
+    "turn 180 deg": ([Rotate(math.pi)], False, PARAMS),
+    "arc 2 m, +90 deg": ([Translate(R, R, turn=math.pi / 2)], False, P30),
+    "chain T-R-T": ([Translate(0.6), Rotate(-math.pi / 2), Translate(0.5, 0.1)], True, P30),
+    "5 m course, rounded": (course_requests("rounded", P30), True, P30),
+}
+#: (direction, impulse [N s]) of pushes that topple the open-loop walk
+FALLS = {"forward 3 N s": ((1.0, 0.0), 3.0), "right 3 N s": ((0.0, -1.0), 3.0)}
+PUSH_T, PUSH_DURATION = 2.0, 0.1
+
+
+def _push(direction: tuple[float, float], impulse: float) -> Push:
+    f = impulse / PUSH_DURATION
+    return Push(PUSH_T, (f * direction[0], f * direction[1], 0.0), PUSH_DURATION)
+
+
+@pytest.fixture(scope="module")
+def stabilised() -> dict:
+    out = {}
+    for name, (reqs, chain, prm) in WALKS.items():
+        c = BalanceController(prm, StabiliserGains())
+        out[name] = (walk(reqs, params=prm, chain=chain, controller=c), c.summary())
+    print("\nwalk (stabiliser on)  fell  pos err  yaw err  COP in  least margin  flags  slip")
+    for name, (r, s) in out.items():
+        print(
+            f"{name:20s} {r.fell!s:5s} {100 * r.position_error:5.1f}cm "
+            f"{math.degrees(r.yaw_error):5.1f}deg {r.cop_inside_fraction:6.3f} "
+            f"{1e3 * s.min_margin:7.1f}mm {len(s.flag_times):3d} "
+            f"{1e3 * s.max_slip:.1f}mm/{math.degrees(s.max_yaw_slip):.1f}deg"
+        )
+    return out
+
+
+@pytest.mark.physics
+@pytest.mark.parametrize("name", list(WALKS))
+def test_walks_pass_with_the_stabiliser_and_never_flag(stabilised, name) -> None:
+    r, s = stabilised[name]
+    assert not r.fell, r
+    assert r.position_error <= 0.10 and r.yaw_error <= math.radians(10.0), r
+    assert r.cop_inside_fraction >= 0.95, r
+    assert s.flag_times == (), s  # no false positive
+    assert s.min_margin > 0.0, s
+
+
+@pytest.mark.physics
+@pytest.mark.parametrize("name", list(FALLS))
+def test_flag_rises_at_least_0_2_s_before_an_open_loop_fall(name) -> None:
+    direction, impulse = FALLS[name]
+    c = BalanceController(PARAMS)
+    r = walk([Translate(2.0)], params=PARAMS, controller=c, pushes=[_push(direction, impulse)])
+    assert r.fell, r
+    t_fall = r.t[-1]
+    flags = c.summary().flag_times
+    print(f"\n{name}: flag at {flags[0]:.2f} s, fall at {t_fall:.2f} s")
+    assert flags and flags[0] >= PUSH_T
+    assert t_fall - flags[0] >= 0.2
+
+
+@pytest.mark.physics
+def test_stabiliser_survives_a_push_that_topples_the_open_loop_walk() -> None:
+    """Backward 3 N s: open loop falls; stabilised, the walk stands and reaches its goal."""
+    push = _push((-1.0, 0.0), 3.0)
+    ol = walk([Translate(2.0)], params=PARAMS, controller=BalanceController(PARAMS), pushes=[push])
+    c = BalanceController(PARAMS, StabiliserGains())
+    fb = walk([Translate(2.0)], params=PARAMS, controller=c, pushes=[push])
+    print(f"\nbackward 3 N s: open loop {ol}, stabilised {fb}")
+    assert ol.fell
+    assert not fb.fell and fb.position_error <= 0.10, fb
+
+
+@pytest.mark.physics
+def test_full_turn_with_the_papers_40_deg_steps() -> None:
+    """360° in place, 40° steps at T_st 0.18 s (open loop: 253°): within 10° and 10 cm, no
+    fall, support-sole yaw slip ≤ 5° in every stance."""
+    assert PARAMS.max_step_turn == pytest.approx(math.radians(40.0))
+    assert PARAMS.turn_step_time == pytest.approx(0.18)
+    c = BalanceController(PARAMS, StabiliserGains())
+    r = walk([Rotate(2.0 * math.pi)], params=PARAMS, controller=c)
+    s = c.summary()
+    yaws = np.unwrap([m.pose[2] for m in r.measurements])
+    print(f"\n360 deg: turned {math.degrees(yaws[-1] - yaws[0]):.1f} deg, {r}, {s}")
+    assert not r.fell
+    assert r.position_error <= 0.10 and r.yaw_error <= math.radians(10.0), r
+    assert abs(yaws[-1] - yaws[0] - 2.0 * math.pi) <= math.radians(10.0)  # not 0° or 720°
+    assert s.max_yaw_slip <= math.radians(5.0), s
+    assert s.flag_times == ()
+
+
+@pytest.mark.physics
+def test_backward_two_metres_keeps_the_cop_in_the_sole() -> None:
+    """Backward 2 m (open loop: COP outside the sole in 7 % of single support): ≤ 1 %."""
+    c = BalanceController(PARAMS, StabiliserGains())
+    r = walk([Translate(-2.0)], params=PARAMS, controller=c)
+    print(f"\nbackward 2 m: {r}")
+    assert not r.fell and r.position_error <= 0.10, r
+    assert 1.0 - r.cop_inside_fraction <= 0.01, r
+    assert c.summary().flag_times == ()
+
+
+@pytest.mark.physics
+@pytest.mark.parametrize(
+    ("direction", "impulse", "t_push"),
+    [((1.0, 0.0), 3.0, 1.62), ((0.0, 1.0), 2.5, 1.86)],
+    ids=["sagittal 3 N s, early left support", "lateral 2.5 N s, early right support"],
+)
+def test_pushed_walk_survives_and_reaches_its_goal_only_with_feedback(
+    direction, impulse, t_push
+) -> None:
+    """50 ms pushes as in ``playground bench balance`` (its criterion: no fall, goal within
+    10 cm after at most one correction walk from the measured pose, as the session replans)."""
+    from sim.balance.bench import survives
+
+    assert not survives(impulse, direction, t_push, None)
+    assert survives(impulse, direction, t_push, StabiliserGains())
