@@ -252,6 +252,34 @@ def standing_sample(
     return GaitSample(0.0, "stand", "double", com, np.zeros(3), zmp, zmp, lf, rf, None)
 
 
+@dataclass(frozen=True)
+class SharedClient:
+    """A PyBullet client several worlds share: its id and its ground plane's body id."""
+
+    client: int
+    plane: int
+
+
+def configure_client(client: int, config: WorldConfig) -> int:
+    """Gravity, time step and solver of ``config`` on ``client``; returns its new ground plane."""
+    c = client
+    if config.solver_residual > 0.0:
+        pb.setPhysicsEngineParameter(
+            solverResidualThreshold=config.solver_residual, physicsClientId=c
+        )
+    pb.setGravity(0.0, 0.0, -_G, physicsClientId=c)
+    pb.setTimeStep(config.time_step, physicsClientId=c)
+    pb.setPhysicsEngineParameter(
+        numSolverIterations=config.solver_iterations,
+        constraintSolverType=SOLVERS[config.solver],
+        physicsClientId=c,
+    )
+    plane = pb.createCollisionShape(pb.GEOM_PLANE, physicsClientId=c)
+    body = pb.createMultiBody(0.0, plane, physicsClientId=c)
+    pb.changeDynamics(body, -1, lateralFriction=config.friction, physicsClientId=c)
+    return body
+
+
 class World:
     """A NAO world: PyBullet physics (``mode='physics'``, own DIRECT client) or kinematic.
 
@@ -259,6 +287,12 @@ class World:
     standing COM height are used here). Several worlds may coexist in one process (``gui=True``
     opens PyBullet's own window instead and needs a display). Use as a context manager or call
     :meth:`close`.
+
+    ``shared`` puts the robot into an existing PyBullet client (:class:`SharedClient`: its
+    ground plane and physics settings), e.g. one of several robots of an
+    :class:`sim.physics.arena.Arena`; such a world never steps the simulation itself (the owner
+    calls :meth:`prepare_tick`, :meth:`drive_substep` for every robot before each
+    ``stepSimulation``, then :meth:`finish_tick`) and :meth:`close` leaves the client connected.
     """
 
     def __init__(
@@ -268,6 +302,7 @@ class World:
         mode: Mode = "physics",
         config: WorldConfig | None = None,
         gui: bool = False,
+        shared: SharedClient | None = None,
     ) -> None:
         if mode not in ("physics", "kinematic"):
             raise PhysicsError(f"mode must be 'physics' or 'kinematic', got {mode!r}")
@@ -288,26 +323,24 @@ class World:
         self._q_prev = np.zeros(len(JOINT_NAMES))
         self._com_offset: np.ndarray | None = None
         self._last_plan_torso: np.ndarray | None = None
+        self.shared = shared
         if mode == "physics":
-            self._setup_physics(gui)
+            if shared is None:
+                self._connect(gui)
+            else:
+                self._client, self._plane = shared.client, shared.plane
+            self._load_robot()
         self.reset()
 
     # ---- set-up -------------------------------------------------------------------------
-    def _setup_physics(self, gui: bool) -> None:
-        cfg = self.config
+    def _connect(self, gui: bool) -> None:
+        """Own DIRECT (or GUI) client with the configured physics and a ground plane."""
         self._client = pb.connect(pb.GUI if gui else pb.DIRECT)
+        self._plane = configure_client(self._client, self.config)
+
+    def _load_robot(self) -> None:
+        cfg = self.config
         c = self._client
-        self._extra_engine_params()
-        pb.setGravity(0.0, 0.0, -_G, physicsClientId=c)
-        pb.setTimeStep(cfg.time_step, physicsClientId=c)
-        pb.setPhysicsEngineParameter(
-            numSolverIterations=cfg.solver_iterations,
-            constraintSolverType=SOLVERS[cfg.solver],
-            physicsClientId=c,
-        )
-        plane = pb.createCollisionShape(pb.GEOM_PLANE, physicsClientId=c)
-        self._plane = pb.createMultiBody(0.0, plane, physicsClientId=c)
-        pb.changeDynamics(self._plane, -1, lateralFriction=cfg.friction, physicsClientId=c)
         urdf = rigid_upper_body_urdf() if cfg.rigid_upper_body else URDF_PATH
         self._body = pb.loadURDF(
             str(urdf),
@@ -358,11 +391,10 @@ class World:
             + [pb.getDynamicsInfo(self._body, i, physicsClientId=c)[0] for i in self._link_ids]
         )
 
-    def _extra_engine_params(self) -> None:
-        if self.config.solver_residual > 0.0:
-            pb.setPhysicsEngineParameter(
-                solverResidualThreshold=self.config.solver_residual, physicsClientId=self._client
-            )
+    @property
+    def body(self) -> int:
+        """The robot's PyBullet body id (-1 in kinematic mode)."""
+        return getattr(self, "_body", -1)
 
     def _check(self) -> None:
         if self._closed:
@@ -370,7 +402,7 @@ class World:
 
     def close(self) -> None:
         """Disconnect the PyBullet client (idempotent)."""
-        if not self._closed and self._client >= 0:
+        if not self._closed and self._client >= 0 and self.shared is None:
             pb.disconnect(self._client)
         self._closed = True
 
@@ -481,19 +513,33 @@ class World:
 
     def tick(self, sample: GaitSample) -> Measurement:
         """Advance one sample period under ``sample`` and measure (see the module docstring)."""
+        if self.shared is not None:
+            raise PhysicsError("a world in a shared client is ticked by its owner (Arena.tick)")
+        posture = self.prepare_tick(sample)
+        if self.mode == "physics":
+            for k in range(1, self.substeps + 1):
+                self.drive_substep(k)
+                pb.stepSimulation(physicsClientId=self._client)
+        return self.finish_tick(sample, posture)
+
+    def prepare_tick(self, sample: GaitSample) -> Posture:
+        """First part of a tick: the posture of ``sample`` and the joint targets' rate."""
         self._check()
         if not isinstance(sample, GaitSample):
             raise PhysicsError(f"tick needs a GaitSample, got {type(sample).__name__}")
         posture = self._posture(sample)  # raises UnreachablePose before anything changes
         self._maybe_rebase(sample)
-        q_new = posture.joint_angles.copy()
-        if self.mode == "physics":
-            dt = self.config.time_step
-            qd = (q_new - self._q_prev) / self.params.sample_time
-            for k in range(1, self.substeps + 1):
-                self._drive(self._q_prev + qd * (k * dt), qd)
-                pb.stepSimulation(physicsClientId=self._client)
-        self._q_prev = q_new
+        self._q_new = posture.joint_angles.copy()
+        self._qd = (self._q_new - self._q_prev) / self.params.sample_time
+        return posture
+
+    def drive_substep(self, k: int) -> None:
+        """Motor targets of physics sub-step ``k`` (1..substeps) of the prepared tick."""
+        self._drive(self._q_prev + self._qd * (k * self.config.time_step), self._qd)
+
+    def finish_tick(self, sample: GaitSample, posture: Posture) -> Measurement:
+        """Last part of a tick (after the sub-steps): advance the clock and measure."""
+        self._q_prev = self._q_new
         self.time += self.params.sample_time
         return self._measure(sample, posture)
 
