@@ -24,6 +24,7 @@ from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 
 from app.errors import InvalidScenario
+from app.soccer.spec import SoccerSpec, parse_soccer
 from planner import PLANNERS, Box, Disc, Field, plan_path
 from planner.errors import PlannerError
 from planner.field import KINDS as FIELD_KINDS
@@ -59,7 +60,7 @@ FIELD_HALF_SIZE = {
     k: (0.5 * Field.by_kind(k).length, 0.5 * Field.by_kind(k).width) for k in FIELD_KINDS
 }
 MODES = ("kinematic", "physics")
-EXPECTS = ("reached", "no_path")
+EXPECTS = ("reached", "no_path", "goal")
 ACTIONS = ("retarget", "move_obstacle", "add_obstacle", "remove_obstacle")
 
 #: (low, high, unit) of the keys the scenario owns. The time limit bounds a headless run; the
@@ -160,6 +161,8 @@ class Scenario:
     mode: str = "kinematic"
     time_limit: float = 120.0
     success: SuccessCriteria = field(default_factory=SuccessCriteria)
+    #: ``[ball]`` and ``[[robots]]`` (app/soccer/spec.py); None for a one-robot scenario
+    soccer: SoccerSpec | None = None
 
     def with_mode(self, mode: str) -> Scenario:
         if mode not in MODES:
@@ -360,16 +363,16 @@ def _construct(r: _Reader, build: Callable[[dict], object], values: dict, keys: 
 
 
 def _coordinate(r: _Reader, kind: str, key: str) -> float:
-    """``key`` ("x" or "y") [m], inside the lines of the ``kind`` field."""
-    half = FIELD_HALF_SIZE[kind][0 if key == "x" else 1]
+    """``key`` (an x key such as "x", "goal_x", or a y key) [m], inside the ``kind`` field."""
+    half = FIELD_HALF_SIZE[kind][0 if key.endswith("x") else 1]
     v = r.get(key, float)
     if abs(v) > half:
         raise r.fail(key, f"{_show(v)} m is off the {kind} field: must be within ±{half:g} m")
     return v
 
 
-def _yaw(r: _Reader) -> float:
-    return math.radians(r.get("yaw_deg", float, 0.0, within=SCENARIO_BOUNDS["yaw_deg"]))
+def _yaw(r: _Reader, key: str = "yaw_deg") -> float:
+    return math.radians(r.get(key, float, 0.0, within=SCENARIO_BOUNDS["yaw_deg"]))
 
 
 def _pose(r: _Reader, kind: str) -> Goal:
@@ -521,14 +524,21 @@ def parse_scenario(text: str, path: str = "<string>", name: str | None = None) -
     kind = fr.choice("kind", FIELD_KINDS, "robocup3d")
     fr.finish()
 
-    if not top.has("robot"):
-        raise top.fail("robot", "missing required table [robot] (the start pose)")
-    rr = _Reader(path, text, top.get("robot", dict), "robot", "robot")
-    start = _pose(rr, kind)
-    rr.finish()
+    soccer = parse_soccer(top, path, text, kind)
+    if soccer is not None and not top.has("robot"):  # the first robot is the session's
+        start = Goal(*soccer.robots[0].start)
+    else:
+        if not top.has("robot"):
+            raise top.fail("robot", "missing required table [robot] (the start pose)")
+        rr = _Reader(path, text, top.get("robot", dict), "robot", "robot")
+        start = _pose(rr, kind)
+        rr.finish()
 
     goals = []
-    for i, g in enumerate(top.get("goals", list)):
+    if soccer is not None and not top.has("goals"):  # in front of the goal the first attacks
+        hx = FIELD_HALF_SIZE[kind][0]
+        goals.append(Goal(soccer.robots[0].team.direction * (hx - 1.0), 0.0, start.yaw))
+    for i, g in enumerate(top.get("goals", list, [])):
         if not isinstance(g, dict):
             raise top.fail("goals", "each goal must be a table [[goals]]")
         gr = _Reader(path, text, g, f"goals[{i}]", "goals", i)
@@ -571,6 +581,8 @@ def parse_scenario(text: str, path: str = "<string>", name: str | None = None) -
         ),
         allow_fall=sr.get("allow_fall", bool, ds.allow_fall),
     )
+    if success.expect == "goal" and soccer is None:
+        raise sr.fail("expect", "'goal' needs a [ball] and [[robots]]")
     sr.finish()
     top.finish()
 
@@ -588,6 +600,7 @@ def parse_scenario(text: str, path: str = "<string>", name: str | None = None) -
         mode=mode,
         time_limit=time_limit,
         success=success,
+        soccer=soccer,
     )
 
 

@@ -1,0 +1,199 @@
+"""A robot's soccer behaviour: a small state machine, decided every ``DECIDE_PERIOD``.
+
+States (``State``):
+
+* ``approach`` — the team's attacker plans (OMPL, the ball and the other robots as obstacles)
+  to the stand-off pose ``STANDOFF`` behind the ball on the line from the aim point in the goal
+  through the ball, the ball in front of one foot (planner/approach.py), and re-plans when the
+  ball has moved ``BALL_MOVED`` from where the plan assumed it. The ball's position is taken
+  where it will come to rest (``ball + v·|v| / (2·c_rr·g)``, sim/physics/ball.py).
+* ``dribble`` — once the robot (at the pose its next chain starts from) has the ball ahead
+  within ``ALIGN_*``, it walks through the ball towards the goal, to the pose ``PUSH_THROUGH``
+  beyond the ball on the same line, one arc re-issued every period from the new ball position
+  (re-entrant: it takes effect at the next step, the walk does not stop). The foot pushes the
+  ball on; when the ball is off line by ``LOST_*`` the robot approaches again.
+* ``hold`` — a team-mate is on the ball: walk back to the start pose and stand there.
+* ``goto`` — walk to the robot's own goal pose (re-planned every period around moving robots),
+  then ``done``.
+* ``stand`` — a static robot (a defender to pass): never walks.
+
+The match decides who is the attacker (team rule, app/soccer/match.py) and when a goal is scored.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from enum import StrEnum
+
+import numpy as np
+
+from app.scenario import PlannerSettings
+from app.soccer.player import Player
+from app.soccer.spec import Role
+from planner import Disc, Field, PathStatus
+from planner.approach import aim_point, approach_pose, ball_in_robot_frame
+from sim.gait.frames import wrap_angle
+
+#: Behaviour decisions are taken this often while walking [s] (and at once when standing).
+DECIDE_PERIOD = 0.5
+#: Planned stand-off of the robot's reference point behind the ball [m]: beyond the planner's
+#: keep-out around the ball (robot radius + clearance + ball radius = 0.3 m by default).
+STANDOFF = 0.45
+#: A dribble walks to this far beyond the ball [m] before the next decision re-aims it.
+PUSH_THROUGH = 0.3
+#: Re-plan the approach when the ball's rest point moved this far [m].
+BALL_MOVED = 0.12
+#: Enter the dribble: ball ahead within (forward [m]), lateral error [m], heading error [rad].
+ALIGN_FORWARD = (0.1, 0.65)
+ALIGN_LATERAL = 0.06
+ALIGN_HEADING = math.radians(20.0)
+#: Leave the dribble when the ball is behind the toes, this far off line or this far off aim.
+LOST_FORWARD = 0.08
+LOST_LATERAL = 0.13
+LOST_HEADING = math.radians(40.0)
+#: A hold or goto pose counts as reached within these [m, rad].
+HOLD_TOLERANCE = (0.1, math.radians(12.0))
+
+
+class State(StrEnum):
+    APPROACH = "approach"
+    DRIBBLE = "dribble"
+    HOLD = "hold"
+    GOTO = "goto"
+    DONE = "done"
+    STAND = "stand"
+
+
+@dataclass(frozen=True)
+class View:
+    """What a robot knows when it decides (field frame): the field, the ball's rest point
+    (x, y) [m], the other robots and the ball as planner obstacles, the planner settings, the
+    match time [s] and a seed for this decision."""
+
+    field: Field
+    ball_rest: tuple[float, float]
+    obstacles: list[Disc]
+    settings: PlannerSettings
+    t: float
+    seed: int
+
+
+class Behaviour:
+    """The state machine of one player (module docstring)."""
+
+    def __init__(self, player: Player) -> None:
+        self.player = player
+        match player.role:
+            case Role.STATIC:
+                self.state = State.STAND
+            case Role.GOTO:
+                self.state = State.GOTO
+            case _:
+                self.state = State.HOLD
+        self._next = 0.0
+        self._planned_ball: tuple[float, float] | None = None
+        self.side = 1
+        player.state = self.state.value
+
+    def _set(self, state: State) -> None:
+        if state is not self.state:
+            self._planned_ball = None
+        self.state = state
+        self.player.state = state.value
+
+    def update(self, view: View, attacker: bool, force: bool = False) -> None:
+        """Decide (every ``DECIDE_PERIOD``, at once when the robot stands or ``force``)."""
+        p = self.player
+        if self.state in (State.STAND, State.DONE):
+            return
+        if not force and p.walking and view.t < self._next:
+            return
+        self._next = view.t + DECIDE_PERIOD
+        match self.state:
+            case State.GOTO:
+                self._goto(view)
+            case _ if attacker:
+                self._attack(view)
+            case _:
+                self._hold(view)
+
+    # ---- goto and hold ------------------------------------------------------------------
+    def _reach(self, view: View, goal: tuple[float, float, float]) -> bool:
+        """Walk (planned) to ``goal``; True once the robot stands there."""
+        p = self.player
+        here = p.chain_start()[0]
+        pos = math.hypot(goal[0] - here[0], goal[1] - here[1])
+        head = abs(wrap_angle(goal[2] - here[2]))
+        if pos <= HOLD_TOLERANCE[0] and head <= HOLD_TOLERANCE[1]:
+            if not p.walking:
+                return True
+            return False
+        p.plan_to(view.field, view.obstacles, goal, view.settings, view.seed)
+        return False
+
+    def _goto(self, view: View) -> None:
+        goal = self.player.spec.goal
+        assert goal is not None
+        if self._reach(view, goal):
+            self.player.metrics.reached = True
+            self._set(State.DONE)
+
+    def _hold(self, view: View) -> None:
+        self._set(State.HOLD)
+        self._reach(view, self.player.spec.start)
+
+    # ---- attack -------------------------------------------------------------------------
+    def _attack(self, view: View) -> None:
+        p = self.player
+        aim = aim_point(view.field, p.team.direction)
+        ball = view.ball_rest
+        start = p.chain_start()[0]
+        fwd, left = ball_in_robot_frame(start, ball)
+        offset = p.params.half_spacing
+        push = math.atan2(aim[1] - ball[1], aim[0] - ball[0])
+        head = abs(wrap_angle(push - start[2]))
+        if self.state is not State.DRIBBLE:
+            self.side = 1 if left >= 0.0 else -1
+        lateral = abs(left - self.side * offset)
+        if self.state is State.DRIBBLE:
+            ok = fwd > LOST_FORWARD and lateral < LOST_LATERAL and head < LOST_HEADING
+        else:
+            lo, hi = ALIGN_FORWARD
+            ok = lo < fwd < hi and lateral < ALIGN_LATERAL and head < ALIGN_HEADING
+        if ok:
+            self._set(State.DRIBBLE)
+            target = approach_pose(ball, aim, -PUSH_THROUGH, offset, self.side)
+            p.walk_relative(target)
+            return
+        self._set(State.APPROACH)
+        if (
+            p.walking
+            and self._planned_ball is not None
+            and math.dist(self._planned_ball, ball) < BALL_MOVED
+        ):
+            return
+        goal = approach_pose(ball, aim, STANDOFF, offset, self.side)
+        status = p.plan_to(view.field, view.obstacles, goal, view.settings, view.seed)
+        if status is PathStatus.INVALID_START:
+            # too close to the ball (or another robot) to plan around it: plan past the ball
+            status = p.plan_to(
+                view.field, view.obstacles, goal, view.settings, view.seed, avoid_ball=False
+            )
+        if status is PathStatus.EXACT:
+            self._planned_ball = ball
+        else:
+            self._planned_ball = None
+
+
+def ball_rest_point(position: np.ndarray, velocity: np.ndarray, deceleration: float):
+    """Where a ball rolling at ``velocity`` [m/s] from ``position`` stops (sim/physics/ball.py:
+    d = v²/(2·c_rr·g) along v), as (x, y) [m]."""
+    speed = float(np.hypot(*velocity))
+    if speed < 1e-6:
+        return (float(position[0]), float(position[1]))
+    d = speed * speed / (2.0 * deceleration)
+    return (
+        float(position[0] + velocity[0] / speed * d),
+        float(position[1] + velocity[1] / speed * d),
+    )

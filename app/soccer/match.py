@@ -1,0 +1,329 @@
+"""A soccer match: N robots, a ball and both goals in one arena, played headless tick by tick.
+
+Per tick (``GaitParams.sample_time``): every player's engine gives a sample → the arena advances
+all robots and the ball together (sim/physics/arena.py; physics or the kinematic push model) →
+book-keeping (touches, ball distance, falls, robot separations) → goal check → ball out of the
+field is put back → the team rule picks each team's attacker → behaviours decide
+(app/soccer/behaviour.py) → the yield rule.
+
+Team rule: among a team's ``player`` robots the one nearest the ball's rest point is the attacker
+(a new one takes over only when nearer by ``TAKE_OVER`` m); the others hold their start poses.
+
+Yield rule: a walking robot that has a robot of higher priority (lower index) or a standing one
+within ``YIELD_DISTANCE`` ahead (within ±``YIELD_BEARING`` of its heading) stops; the other one
+re-plans at once (the stopped robot is an obstacle of its planner). This keeps robots apart in
+kinematic mode, where nothing physical stops them.
+
+Goal: the ball wholly across a goal line between the posts (planner.approach.is_goal); the team
+attacking that goal scores and the match ends (``expect = "goal"``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from app.errors import InvalidArgument
+from app.scenario import Scenario
+from app.soccer.behaviour import Behaviour, State, View, ball_rest_point
+from app.soccer.player import FOOTPRINT_RADIUS, Player, PlayerMetrics
+from app.soccer.spec import Role, Team
+from app.telemetry import Event
+from planner import Box, Disc, Field
+from planner.approach import is_goal
+from sim.gait.footsteps import soles_overlap
+from sim.physics.arena import Arena, Post, Wall
+from sim.physics.ball import BALLS
+from sim.robot.model import SOLE_SIZE
+
+#: A player takes over the ball from its team's attacker when nearer by this much [m].
+TAKE_OVER = 0.5
+#: Yield rule (module docstring): distance [m] and bearing [rad] ahead that make a robot stop.
+YIELD_DISTANCE = 0.6
+YIELD_BEARING = math.radians(70.0)
+#: Other robots are planned around where they may be within this horizon [s].
+OBSTACLE_HORIZON = 1.0
+#: A ball out of the field is put back this far inside the nearest line [m].
+BALL_BACK_INSIDE = 0.3
+
+
+@dataclass
+class MatchMetrics:
+    """What a match reports (the runner writes it to metrics.json)."""
+
+    scored: bool = False
+    scoring_team: str = ""
+    goal_time: float = math.nan
+    ball_touches: int = 0
+    ball_distance: float = 0.0
+    sim_time: float = 0.0
+    fell: bool = False
+    falls: int = 0
+    sole_overlaps: int = 0
+    min_robot_distance: float = math.inf
+    ball_outs: int = 0
+    robots: list[PlayerMetrics] = field(default_factory=list)
+
+
+def fixed_parts(fld: Field) -> tuple[tuple[Post, ...], tuple[Wall, ...]]:
+    """The goals' posts (cylinders), side nets and back nets (boxes) of ``fld`` for the arena."""
+    h = fld.goal_height
+    posts = tuple(Post(d.x, d.y, d.radius, h) for d in fld.goal_posts())
+    walls = [Wall(b.x, b.y, b.size_x, b.size_y, h, b.yaw) for b in fld.goal_nets()]
+    hx, t = 0.5 * fld.length, 2.0 * fld.post_radius
+    width = fld.goal_width + 4.0 * fld.post_radius
+    walls += [Wall(s * (hx + fld.goal_depth + 0.5 * t), 0.0, t, width, h) for s in (-1.0, 1.0)]
+    return posts, tuple(walls)
+
+
+class Match:
+    """The match of a soccer scenario (``scenario.soccer``); see the module docstring."""
+
+    def __init__(self, scenario: Scenario, mode: str | None = None) -> None:
+        if scenario.soccer is None:
+            raise InvalidArgument(f"scenario {scenario.name} has no [ball] and [[robots]]")
+        self.scenario = scenario.with_mode(mode or scenario.mode)
+        self.mode = self.scenario.mode
+        self.field = Field.by_kind(scenario.field_kind)
+        self.params = scenario.gait
+        self.ball_spec = BALLS[scenario.field_kind]
+        posts, walls = fixed_parts(self.field)
+        extra = [o.planner_obstacle() for o in scenario.obstacles if not o.is_ball]
+        posts += tuple(Post(o.x, o.y, o.radius, 0.5) for o in extra if isinstance(o, Disc))
+        walls += tuple(
+            Wall(o.x, o.y, o.size_x, o.size_y, 0.5, o.yaw) for o in extra if isinstance(o, Box)
+        )
+        self.static_obstacles = extra
+        self.arena = Arena(
+            self.params,
+            mode=self.mode,  # type: ignore[arg-type]
+            ball=self.ball_spec,
+            ball_position=scenario.soccer.ball,
+            posts=posts,
+            walls=walls,
+        )
+        self.players: list[Player] = []
+        for i, rs in enumerate(scenario.soccer.robots):
+            k = self.arena.add_robot(rs.start)
+            self.players.append(Player(i, rs, self.params, self.arena.robots[k]))
+        self.behaviours = [Behaviour(p) for p in self.players]
+        self.attackers: dict[Team, int | None] = {t: None for t in Team}
+        self.t = 0.0
+        self.metrics = MatchMetrics(robots=[p.metrics for p in self.players])
+        self.events: list[Event] = []
+        self.finished = False
+        self._ball_prev = self.arena.ball.position.copy()
+        self._touching: set[int] = set()
+        self._decisions = 0
+        self.ball_trail: list[np.ndarray] = []
+
+    # ---- ticking ------------------------------------------------------------------------
+    def tick(self) -> None:
+        """One sample period of the whole match (module docstring)."""
+        samples = [p.next_sample() for p in self.players]
+        measurements = self.arena.tick(samples)
+        self.t += self.params.sample_time
+        self.metrics.sim_time = self.t
+        for i in self.arena.failed:
+            self._event("error", f"robot {i}: the legs cannot follow the walk: standing")
+            self.players[i].recover()
+        for p, m in zip(self.players, measurements, strict=True):
+            p.observe(m)
+            if m.fell:
+                p.metrics.fell, self.metrics.fell = True, True
+                p.metrics.falls += 1
+                self.metrics.falls += 1
+                self._event("fell", f"robot {p.index} fell at ({p.pose[0]:.2f}, {p.pose[1]:.2f})")
+                if not self.scenario.success.allow_fall:
+                    self.finished = True
+                p.recover()
+        self._book_ball()
+        self._book_separation()
+        if self._check_goal() or self.finished:
+            self.finished = True
+            return
+        self._team_rule()
+        self._decide()
+
+    def run(self, on_tick=None) -> MatchMetrics:  # noqa: ANN001 - a callable(Match)
+        """Play to a goal, a fall (unless allowed), every goto robot done, or the time limit."""
+        limit = self.scenario.time_limit - 1e-9
+        while not self.finished and self.t < limit:
+            self.tick()
+            if on_tick is not None:
+                on_tick(self)
+            if self._all_done():
+                self.finished = True
+        return self.metrics
+
+    def _all_done(self) -> bool:
+        goto = [b for b in self.behaviours if b.player.role is Role.GOTO]
+        return (
+            self.scenario.success.expect != "goal"
+            and bool(goto)
+            and all(b.state is State.DONE for b in goto)
+        )
+
+    # ---- book-keeping -------------------------------------------------------------------
+    def _book_ball(self) -> None:
+        ball = self.arena.ball
+        self.metrics.ball_distance += float(np.hypot(*(ball.position - self._ball_prev)))
+        self._ball_prev = ball.position.copy()
+        self.ball_trail.append(ball.position.copy())
+        now = set(self.arena.touches)
+        for i in now - self._touching:
+            self.metrics.ball_touches += 1
+            self.players[i].metrics.touches += 1
+        self._touching = now
+
+    def _book_separation(self) -> None:
+        sole = (SOLE_SIZE[0], SOLE_SIZE[1])
+        for i, a in enumerate(self.players):
+            for b in self.players[i + 1 :]:
+                d = float(np.hypot(*(a.pose[:2] - b.pose[:2])))
+                self.metrics.min_robot_distance = min(self.metrics.min_robot_distance, d)
+                if d > 0.5:
+                    continue
+                fa, fb = a.measurement.feet, b.measurement.feet
+                if any(
+                    soles_overlap((f[0], f[1], f[3]), (g[0], g[1], g[3]), *sole, clearance=0.0)
+                    for f in fa
+                    for g in fb
+                ):
+                    self.metrics.sole_overlaps += 1
+
+    def _check_goal(self) -> bool:
+        ball = self.arena.ball.position
+        for team in Team:
+            if is_goal(self.field, tuple(ball), self.ball_spec.radius, team.direction):
+                self.metrics.scored = True
+                self.metrics.scoring_team = team.value
+                self.metrics.goal_time = self.t
+                self._event("goal", f"goal for {team.value} at t = {self.t:.2f} s")
+                return True
+        hx, hy = 0.5 * self.field.length, 0.5 * self.field.width
+        x, y = float(ball[0]), float(ball[1])
+        r = self.ball_spec.radius
+        if abs(x) > hx + r or abs(y) > hy + r:
+            inside = (
+                float(np.clip(x, -hx + BALL_BACK_INSIDE, hx - BALL_BACK_INSIDE)),
+                float(np.clip(y, -hy + BALL_BACK_INSIDE, hy - BALL_BACK_INSIDE)),
+            )
+            self.arena.place_ball(inside)
+            self._ball_prev = np.array(inside)
+            self.metrics.ball_outs += 1
+            self._event("info", f"ball out at ({x:.2f}, {y:.2f}): back in at {inside}")
+        return False
+
+    def _event(self, kind: str, message: str) -> None:
+        self.events.append(Event(self.t, kind, message))
+
+    # ---- decisions ----------------------------------------------------------------------
+    def ball_rest(self) -> tuple[float, float]:
+        b = self.arena.ball
+        return ball_rest_point(b.position, b.velocity, self.ball_spec.deceleration)
+
+    def _team_rule(self) -> None:
+        rest = np.array(self.ball_rest())
+        for team in Team:
+            cands = [
+                p for p in self.players if p.team is team and p.role is Role.PLAYER
+            ]  # fmt: skip
+            if not cands:
+                continue
+            dist = {p.index: float(np.hypot(*(p.pose[:2] - rest))) for p in cands}
+            best = min(dist, key=dist.__getitem__)
+            cur = self.attackers[team]
+            if cur is None or dist[best] < dist[cur] - TAKE_OVER:
+                if cur != best:
+                    self._event("info", f"{team.value}: robot {best} goes to the ball")
+                self.attackers[team] = best
+
+    def _obstacles_for(self, me: Player) -> list:
+        ball = self.arena.ball.position
+        out: list = [Disc(float(ball[0]), float(ball[1]), self.ball_spec.radius, is_ball=True)]
+        out += [p.obstacle(OBSTACLE_HORIZON) for p in self.players if p is not me]
+        return out + list(self.static_obstacles)
+
+    def _decide(self) -> None:
+        rest = self.ball_rest()
+        yielded = self._yield_rule()
+        for b in self.behaviours:
+            p = b.player
+            if p.index in yielded:
+                continue
+            self._decisions += 1
+            seed = (self.scenario.planner.seed + 7919 * self._decisions) % (2**32 - 2) + 1
+            view = View(self.field, rest, self._obstacles_for(p), self.scenario.planner, self.t,
+                        seed)  # fmt: skip
+            b.update(view, self.attackers[p.team] == p.index, force=p.index in self._replan)
+            if p.last_error:
+                self._event("error", p.last_error)
+                p.last_error = ""
+
+    def _yield_rule(self) -> set[int]:
+        """Robots that stop this tick (module docstring); fills ``_replan`` with the others."""
+        stopped: set[int] = set()
+        self._replan: set[int] = set()
+        for a in self.players:
+            if not a.walking or a.role is Role.STATIC:
+                continue
+            for b in self.players:
+                if b is a:
+                    continue
+                d = b.pose[:2] - a.pose[:2]
+                dist = float(np.hypot(*d))
+                if dist > YIELD_DISTANCE:
+                    continue
+                bearing = abs(math.remainder(math.atan2(d[1], d[0]) - a.pose[2], math.tau))
+                if bearing > YIELD_BEARING:
+                    continue
+                if b.index < a.index or not b.walking:
+                    if b.walking or dist < 2.0 * FOOTPRINT_RADIUS + 0.15:
+                        stopped.add(a.index)
+                        a.stop()
+                        self._replan.add(b.index)
+                        break
+        self._replan -= stopped
+        return stopped
+
+    # ---- results ------------------------------------------------------------------------
+    def close(self) -> None:
+        self.arena.close()
+
+    def metrics_dict(self, wall_time: float) -> dict:
+        m = self.metrics
+        return {
+            "scenario": self.scenario.name,
+            "mode": self.mode,
+            "scored": m.scored,
+            "scoring_team": m.scoring_team,
+            "goal_time": m.goal_time,
+            "ball_touches": m.ball_touches,
+            "ball_distance": m.ball_distance,
+            "sim_time": round(m.sim_time, 6),
+            "wall_time": round(wall_time, 3),
+            "real_time_factor": round(m.sim_time / wall_time, 2) if wall_time > 0 else None,
+            "fell": m.fell,
+            "falls": m.falls,
+            "sole_overlaps": m.sole_overlaps,
+            "min_robot_distance": m.min_robot_distance,
+            "ball_outs": m.ball_outs,
+            "reached": all(p.metrics.reached for p in self.players if p.role is Role.GOTO),
+            "robots": [
+                {
+                    "index": p.index,
+                    "team": p.team.value,
+                    "role": p.role.value,
+                    "state": p.state,
+                    "distance_walked": p.metrics.distance_walked,
+                    "ball_touches": p.metrics.touches,
+                    "replans": p.metrics.replans,
+                    "fell": p.metrics.fell,
+                    "reached": p.metrics.reached,
+                }
+                for p in self.players
+            ],
+        }

@@ -1,0 +1,213 @@
+"""One robot of a match: its own walking engine, request chain and planner calls.
+
+A player walks chains of robot-relative requests like the session does (app/follower.py): a
+chain issued while walking is computed from the field pose at which it takes effect (the next
+primitive boundary, ``predicted_start``) and re-enters the engine there; a chain issued while
+standing starts a fresh engine at the measured pose (the world re-bases its plan frame). The
+world it walks in is one robot of a :class:`sim.physics.arena.Arena`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from app.follower import as_pose, issue_chain, predicted_start
+from app.scenario import PlannerSettings
+from app.soccer.spec import RobotSpec, Role, Team
+from planner import Disc, Field, Path, PathStatus, PlannerError, decompose, plan_path
+from sim.gait import GaitError, GaitParams, Stop, WalkEngine
+from sim.gait.frames import Pose, relative, wrap_angle
+from sim.gait.requests import Translate
+from sim.gait.types import GaitSample
+from sim.physics.world import Measurement, World, standing_sample
+
+#: OMPL iterations per plan: bounded by iterations, not the clock, so a match is reproducible
+#: for its seed (a path around the ball and a few robots takes ~1 ms).
+PLAN_ITERATIONS = 2000
+#: A robot's footprint radius [m] as another robot's planner sees it: the two soles side by side
+#: (0.18 × 0.16 m) fit in a 0.13 m disc; 0.15 m leaves the swing foot's reach.
+FOOTPRINT_RADIUS = 0.15
+#: Velocity smoothing time [s] of the measured pose (a step sways the torso ±1 cm).
+VELOCITY_TAU = 0.5
+
+
+@dataclass
+class PlayerMetrics:
+    """Per-robot metrics of a match (metrics.json ``robots``)."""
+
+    distance_walked: float = 0.0
+    touches: int = 0
+    replans: int = 0
+    fell: bool = False
+    falls: int = 0
+    reached: bool = False
+
+
+class Player:
+    """A robot: spec (team, role, start), engine, chain, measured pose and velocity."""
+
+    def __init__(self, index: int, spec: RobotSpec, params: GaitParams, world: World) -> None:
+        self.index = index
+        self.spec = spec
+        self.params = params
+        self.world = world
+        self.engine = WalkEngine(params, pose=spec.start)
+        self.gait_sample: GaitSample = standing_sample(spec.start, params)
+        self.measurement: Measurement = world.reset(spec.start, self.gait_sample)
+        self.pose = np.array(self.measurement.pose, dtype=float)
+        self.velocity = np.zeros(2)
+        self._mid = self._feet_mid()
+        self.ids: list[int] = []
+        self.path = np.zeros((0, 3))
+        self.chain_target: Pose | None = None
+        self.state = ""
+        self.metrics = PlayerMetrics()
+        self.last_error = ""
+
+    @property
+    def team(self) -> Team:
+        return self.spec.team
+
+    @property
+    def role(self) -> Role:
+        return self.spec.role
+
+    # ---- ticking ------------------------------------------------------------------------
+    def next_sample(self) -> GaitSample:
+        self.gait_sample = self.engine.step()
+        return self.gait_sample
+
+    def observe(self, m: Measurement) -> None:
+        """Book-keep the measurement of the last tick (pose, velocity, distance)."""
+        dt = self.params.sample_time
+        prev = self.pose
+        self.measurement = m
+        self.pose = np.array(m.pose, dtype=float)
+        v = (self.pose[:2] - prev[:2]) / dt
+        self.velocity += (v - self.velocity) * min(1.0, dt / VELOCITY_TAU)
+        mid = self._feet_mid()
+        self.metrics.distance_walked += float(np.hypot(*(mid - self._mid)))
+        self._mid = mid
+
+    def _feet_mid(self) -> np.ndarray:
+        f = self.measurement.feet
+        return 0.5 * (f[0, :2] + f[1, :2])
+
+    def recover(self) -> None:
+        """Stand where the robot is (after a fall or an unreachable posture): fresh engine."""
+        pose = as_pose(self.pose)
+        self.engine = WalkEngine(self.params, pose=pose)
+        self.gait_sample = standing_sample(pose, self.params)
+        self.measurement = self.world.reset(pose, self.gait_sample)
+        self.ids = []
+        self.chain_target = None
+
+    # ---- chains -------------------------------------------------------------------------
+    @property
+    def walking(self) -> bool:
+        """A chain is running or queued (False once the engine stands with nothing to do)."""
+        if not self.ids:
+            return not self.engine.is_standing
+        last = self.engine.record(self.ids[-1])
+        return (last is not None and last.status in ("pending", "active")) or (
+            not self.engine.is_standing
+        )
+
+    def chain_start(self) -> tuple[Pose, Pose | None]:
+        """(field pose, engine reference pose) a chain issued now starts from (None: standing)."""
+        if self.engine.is_standing:
+            return as_pose(self.pose), None
+        return predicted_start(self.engine, self.measurement.feet)
+
+    def issue(self, requests: list, ref: Pose | None, target: Pose) -> bool:
+        """Walk ``requests`` (computed from :meth:`chain_start`); False with a reason if the
+        engine refuses them."""
+        if not requests:
+            return False
+        if ref is None or self.engine.is_standing:
+            pose = as_pose(self.pose)
+            self.engine = WalkEngine(self.params, pose=pose)
+            self.world.rebase(standing_sample(pose, self.params))
+            ref = None
+        try:
+            self.ids = issue_chain(self.engine, requests, ref)
+        except GaitError as e:
+            self.last_error = f"robot {self.index}: cannot walk {requests[0]!r}: {e}"
+            self.ids = []
+            return False
+        self.chain_target = target
+        return True
+
+    def stop(self) -> None:
+        """Halt as soon as the engine allows (yielding to another robot)."""
+        if not self.engine.is_standing and self.chain_target is not None:
+            self.engine.request(Stop())
+            self.ids = []
+            self.chain_target = None
+
+    def walk_relative(self, target: Pose, speed: float = 1.0) -> bool:
+        """One translation (an arc when it turns) from the chain start to field pose ``target``."""
+        start, ref = self.chain_start()
+        dx, dy, dyaw = relative(start, target)
+        if math.hypot(dx, dy) < 1e-3 and abs(dyaw) < 1e-3:
+            return False
+        try:
+            req = Translate(dx, dy, turn=wrap_angle(dyaw), speed=speed)
+        except GaitError as e:
+            self.last_error = f"robot {self.index}: {e}"
+            return False
+        return self.issue([req], ref, target)
+
+    def plan_to(
+        self,
+        field: Field,
+        obstacles: list[Disc],
+        goal: Pose,
+        settings: PlannerSettings,
+        seed: int,
+        avoid_ball: bool = True,
+    ) -> PathStatus:
+        """Plan with OMPL from the chain start to ``goal`` and walk it; the path's status."""
+        start, ref = self.chain_start()
+        try:
+            path: Path = plan_path(
+                field,
+                obstacles,
+                start,
+                goal,
+                planner=settings.name,
+                robot_radius=settings.robot_radius,
+                clearance=settings.clearance,
+                seed=seed,
+                max_iterations=PLAN_ITERATIONS,
+                avoid_ball=avoid_ball,
+            )
+        except PlannerError as e:
+            self.last_error = f"robot {self.index}: planning failed: {e}"
+            return PathStatus.INVALID_GOAL
+        if path.status is not PathStatus.EXACT:
+            self.last_error = f"robot {self.index}: {path.message or path.status.value}"
+            return path.status
+        wp = np.array(path.waypoints, dtype=float)
+        wp[0] = start
+        try:
+            requests = decompose(wp, self.params, start_yaw=start[2])
+        except (PlannerError, GaitError) as e:
+            self.last_error = f"robot {self.index}: cannot decompose the path: {e}"
+            return PathStatus.INVALID_GOAL
+        self.metrics.replans += 1
+        if not requests or not self.issue(requests, ref, goal):
+            return PathStatus.EXACT
+        self.path = wp
+        return PathStatus.EXACT
+
+    def obstacle(self, horizon: float) -> Disc:
+        """How the other robots' planners see this one (planner.approach.moving_obstacle)."""
+        from planner.approach import moving_obstacle
+
+        p = (float(self.pose[0]), float(self.pose[1]))
+        v = (float(self.velocity[0]), float(self.velocity[1]))
+        return moving_obstacle(p, v, FOOTPRINT_RADIUS, horizon)
