@@ -141,6 +141,10 @@ def _json_safe(v):
 
 def play(sc: Scenario, out_dir: Path, progress=None) -> Outcome:
     """Run one validated scenario to its end and write its files into ``out_dir``."""
+    if sc.soccer is not None:  # a match of robots and a ball (app/soccer/report.py)
+        from app.soccer.report import play_match
+
+        return play_match(sc, out_dir, progress)
     from app.session import Session
 
     t0 = time.perf_counter()
@@ -404,6 +408,13 @@ def _summary(outcomes: list[Outcome]) -> None:
         m = o.metrics
         if not m:
             print(f"{o.name:24s} {'':9s} {'FAIL':6s} {o.verdict}")
+            continue
+        if "scored" in m:  # a soccer match
+            print(
+                f"{o.name:24s} {m['mode']:9s} {'ok' if o.ok else 'FAIL':6s} {m['sim_time']:7.2f} "
+                f"{m['wall_time']:7.2f} touches {m['ball_touches']}, ball "
+                f"{m['ball_distance']:.2f} m, {len(m['robots'])} robots  {o.verdict}"
+            )
             continue
 
         def f(v, scale=1.0, fmt="7.1f"):

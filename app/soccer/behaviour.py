@@ -32,14 +32,23 @@ from app.scenario import PlannerSettings
 from app.soccer.player import Player
 from app.soccer.spec import Role
 from planner import Disc, Field, PathStatus
-from planner.approach import aim_point, approach_pose, ball_in_robot_frame
+from planner.approach import aim_point, approach_pose, ball_in_robot_frame, is_goal
 from sim.gait.frames import wrap_angle
 
 #: Behaviour decisions are taken this often while walking [s] (and at once when standing).
 DECIDE_PERIOD = 0.5
 #: Planned stand-off of the robot's reference point behind the ball [m]: beyond the planner's
-#: keep-out around the ball (robot radius + clearance + ball radius = 0.3 m by default).
+#: keep-out around the ball (robot radius + clearance + ball radius + the match's ball margin
+#: = 0.4 m by default).
 STANDOFF = 0.45
+#: Stand-offs tried in turn when the first is not a valid goal (near a post or a line) [m].
+STANDOFFS = (STANDOFF, 0.6)
+#: Paths keep this much more from the ball than from other obstacles [m]: the open-loop robot
+#: drifts up to the re-plan threshold from its path, and a swing foot that grazes the ball
+#: rolls it under the next step.
+BALL_MARGIN = 0.1
+#: Backing off from a ball at the feet goes this much beyond the planner's keep-out [m].
+BALL_KEEP_OUT_MARGIN = BALL_MARGIN + 0.05
 #: A dribble walks to this far beyond the ball [m] before the next decision re-aims it.
 PUSH_THROUGH = 0.3
 #: Re-plan the approach when the ball's rest point moved this far [m].
@@ -68,11 +77,12 @@ class State(StrEnum):
 @dataclass(frozen=True)
 class View:
     """What a robot knows when it decides (field frame): the field, the ball's rest point
-    (x, y) [m], the other robots and the ball as planner obstacles, the planner settings, the
-    match time [s] and a seed for this decision."""
+    (x, y) [m] and radius [m], the other robots and the ball as planner obstacles, the planner
+    settings, the match time [s] and a seed for this decision."""
 
     field: Field
     ball_rest: tuple[float, float]
+    ball_radius: float
     obstacles: list[Disc]
     settings: PlannerSettings
     t: float
@@ -167,23 +177,40 @@ class Behaviour:
             p.walk_relative(target)
             return
         self._set(State.APPROACH)
+        if is_goal(view.field, ball, 0.0, p.team.direction):
+            return  # it rolls in: nothing to do
         if (
             p.walking
             and self._planned_ball is not None
             and math.dist(self._planned_ball, ball) < BALL_MOVED
         ):
             return
-        goal = approach_pose(ball, aim, STANDOFF, offset, self.side)
-        status = p.plan_to(view.field, view.obstacles, goal, view.settings, view.seed)
+        status = PathStatus.INVALID_GOAL
+        for standoff in STANDOFFS:
+            goal = approach_pose(ball, aim, standoff, offset, self.side)
+            if not view.field.contains(goal[0], goal[1], view.settings.robot_radius):
+                continue  # the ball is near a line: a shorter stand-off may fit
+            status = p.plan_to(view.field, view.obstacles, goal, view.settings, view.seed)
+            if status is not PathStatus.INVALID_GOAL:
+                break
         if status is PathStatus.INVALID_START:
-            # too close to the ball (or another robot) to plan around it: plan past the ball
-            status = p.plan_to(
-                view.field, view.obstacles, goal, view.settings, view.seed, avoid_ball=False
-            )
-        if status is PathStatus.EXACT:
-            self._planned_ball = ball
-        else:
-            self._planned_ball = None
+            # too close to the ball (or a robot) to plan around it: back away from the ball
+            p.last_error = ""
+            self._back_off(view, start, ball)
+            return
+        self._planned_ball = ball if status is PathStatus.EXACT else None
+
+    def _back_off(self, view: View, start: tuple, ball: tuple[float, float]) -> None:
+        """Step straight away from the ball to the planner's keep-out distance plus a margin,
+        keeping the heading (walking round a ball at the feet steps on it)."""
+        s = view.settings
+        keep = s.robot_radius + s.clearance + view.ball_radius + BALL_KEEP_OUT_MARGIN
+        dx, dy = start[0] - ball[0], start[1] - ball[1]
+        n = math.hypot(dx, dy)
+        if n < 1e-6:
+            dx, dy, n = -math.cos(start[2]), -math.sin(start[2]), 1.0
+        target = (ball[0] + dx / n * keep, ball[1] + dy / n * keep, start[2])
+        self.player.walk_relative(target)
 
 
 def ball_rest_point(position: np.ndarray, velocity: np.ndarray, deceleration: float):

@@ -27,7 +27,7 @@ import numpy as np
 
 from app.errors import InvalidArgument
 from app.scenario import Scenario
-from app.soccer.behaviour import Behaviour, State, View, ball_rest_point
+from app.soccer.behaviour import BALL_MARGIN, Behaviour, State, View, ball_rest_point
 from app.soccer.player import FOOTPRINT_RADIUS, Player, PlayerMetrics
 from app.soccer.spec import Role, Team
 from app.telemetry import Event
@@ -242,8 +242,9 @@ class Match:
                 self.attackers[team] = best
 
     def _obstacles_for(self, me: Player) -> list:
-        ball = self.arena.ball.position
-        out: list = [Disc(float(ball[0]), float(ball[1]), self.ball_spec.radius, is_ball=True)]
+        bx, by = self.ball_rest()
+        r = self.ball_spec.radius + BALL_MARGIN
+        out: list = [Disc(bx, by, r, is_ball=True)]
         out += [p.obstacle(OBSTACLE_HORIZON) for p in self.players if p is not me]
         return out + list(self.static_obstacles)
 
@@ -256,8 +257,8 @@ class Match:
                 continue
             self._decisions += 1
             seed = (self.scenario.planner.seed + 7919 * self._decisions) % (2**32 - 2) + 1
-            view = View(self.field, rest, self._obstacles_for(p), self.scenario.planner, self.t,
-                        seed)  # fmt: skip
+            view = View(self.field, rest, self.ball_spec.radius, self._obstacles_for(p),
+                        self.scenario.planner, self.t, seed)  # fmt: skip
             b.update(view, self.attackers[p.team] == p.index, force=p.index in self._replan)
             if p.last_error:
                 self._event("error", p.last_error)
