@@ -102,6 +102,7 @@ class Behaviour:
             case _:
                 self.state = State.HOLD
         self._next = 0.0
+        self._was_walking = False
         self._planned_ball: tuple[float, float] | None = None
         self.side = 1
         player.state = self.state.value
@@ -117,7 +118,9 @@ class Behaviour:
         p = self.player
         if self.state in (State.STAND, State.DONE):
             return
-        if not force and p.walking and view.t < self._next:
+        stopped = self._was_walking and not p.walking  # a chain just ended: decide at once
+        self._was_walking = p.walking
+        if not (force or stopped or view.t >= self._next):
             return
         self._next = view.t + DECIDE_PERIOD
         match self.state:
@@ -139,7 +142,22 @@ class Behaviour:
             if not p.walking:
                 return True
             return False
-        p.plan_to(view.field, view.obstacles, goal, view.settings, view.seed)
+        status = p.plan_to(view.field, view.obstacles, goal, view.settings, view.seed)
+        if status is PathStatus.INVALID_START:
+            # another robot came too close to plan from here: step away from it first
+            near = min(
+                (o for o in view.obstacles if isinstance(o, Disc)),
+                key=lambda o: math.hypot(o.x - here[0], o.y - here[1]) - o.radius,
+            )
+            keep = near.radius + view.settings.robot_radius + view.settings.clearance + 0.05
+            p.last_error = ""
+            self._step_away(here, (near.x, near.y), keep)
+        elif status is PathStatus.INVALID_GOAL:
+            # a robot stands on the goal: plan there anyway, it will have moved on by then
+            free = [o for o in view.obstacles if not _covers(o, goal, view.settings)]
+            if len(free) < len(view.obstacles):
+                p.last_error = ""
+                p.plan_to(view.field, free, goal, view.settings, view.seed)
         return False
 
     def _goto(self, view: View) -> None:
@@ -205,12 +223,24 @@ class Behaviour:
         keeping the heading (walking round a ball at the feet steps on it)."""
         s = view.settings
         keep = s.robot_radius + s.clearance + view.ball_radius + BALL_KEEP_OUT_MARGIN
-        dx, dy = start[0] - ball[0], start[1] - ball[1]
+        self._step_away(start, ball, keep)
+
+    def _step_away(self, start: tuple, centre: tuple[float, float], keep: float) -> None:
+        """Walk straight away from ``centre`` to ``keep`` [m] from it, keeping the heading."""
+        dx, dy = start[0] - centre[0], start[1] - centre[1]
         n = math.hypot(dx, dy)
         if n < 1e-6:
             dx, dy, n = -math.cos(start[2]), -math.sin(start[2]), 1.0
-        target = (ball[0] + dx / n * keep, ball[1] + dy / n * keep, start[2])
+        target = (centre[0] + dx / n * keep, centre[1] + dy / n * keep, start[2])
         self.player.walk_relative(target)
+
+
+def _covers(o: object, goal: tuple, settings: PlannerSettings) -> bool:
+    """True if disc ``o`` (a robot's) grown by the planner's margin covers ``goal``."""
+    if not isinstance(o, Disc) or o.is_ball:
+        return False
+    grown = o.radius + settings.robot_radius + settings.clearance
+    return math.hypot(goal[0] - o.x, goal[1] - o.y) < grown
 
 
 def ball_rest_point(position: np.ndarray, velocity: np.ndarray, deceleration: float):

@@ -117,6 +117,7 @@ class Match:
         self._ball_prev = self.arena.ball.position.copy()
         self._touching: set[int] = set()
         self._decisions = 0
+        self._last_errors: dict[int, str] = {}
         self.ball_trail: list[np.ndarray] = []
 
     # ---- ticking ------------------------------------------------------------------------
@@ -261,7 +262,9 @@ class Match:
                         self.scenario.planner, self.t, seed)  # fmt: skip
             b.update(view, self.attackers[p.team] == p.index, force=p.index in self._replan)
             if p.last_error:
-                self._event("error", p.last_error)
+                if p.last_error != self._last_errors.get(p.index):
+                    self._event("error", p.last_error)
+                self._last_errors[p.index] = p.last_error
                 p.last_error = ""
 
     def _yield_rule(self) -> set[int]:
