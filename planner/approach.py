@@ -24,6 +24,15 @@ The ball is in the goal when it has *fully* crossed the goal line between the po
 the Game): centre beyond the line by more than its radius, |y| < goal_width/2 (the posts' inner
 faces lie on ±goal_width/2, planner/field.py), and not beyond the back of the goal.
 
+Aim past robots
+---------------
+:func:`choose_aim` picks where to push: the first of the candidate aim points (in the goal mouth)
+whose segment from the ball passes every robot's centre by more than ``clear`` [m]; if none is
+clear, a detour point ``detour`` [m] beside the first robot that blocks the direct line (on the
+side that needs the smaller turn, the other side if that one is blocked too), at the robot's
+distance along the line. Pushing there and re-choosing at every decision dribbles around the
+robots one at a time.
+
 Moving robots
 -------------
 Another robot at (x, y) moving at v [m/s] is a disc centred at its position ``lead`` seconds
@@ -114,3 +123,48 @@ def moving_obstacle(
     r = footprint + float(np.hypot(*v)) * horizon
     r = min(max(r, 1e-3), OBSTACLE_LIMITS["radius"].hi)
     return Disc(float(position[0] + v[0] * lead), float(position[1] + v[1] * lead), r)
+
+
+def segment_distance(p: tuple[float, float], a: tuple[float, float], b: tuple[float, float]):
+    """Distance [m] from point ``p`` to the segment ``a``–``b``."""
+    ax, ay = b[0] - a[0], b[1] - a[1]
+    n2 = ax * ax + ay * ay
+    u = 0.0 if n2 < 1e-18 else max(0.0, min(1.0, ((p[0] - a[0]) * ax + (p[1] - a[1]) * ay) / n2))
+    return math.hypot(p[0] - a[0] - u * ax, p[1] - a[1] - u * ay)
+
+
+def choose_aim(
+    field: Field,
+    ball: tuple[float, float],
+    aims: list[tuple[float, float]],
+    robots: list[tuple[float, float]],
+    clear: float,
+    detour: float,
+) -> tuple[float, float]:
+    """Where to push the ball (module docstring, "Aim past robots")."""
+    _finite("choose_aim arguments", *ball, clear, detour)
+    if not aims:
+        raise InvalidPlanRequest("choose_aim needs at least one aim point")
+
+    def is_clear(target: tuple[float, float]) -> bool:
+        return all(segment_distance(r, ball, target) > clear for r in robots)
+
+    for aim in aims:
+        if is_clear(aim):
+            return aim
+    aim = aims[0]
+    dx, dy = aim[0] - ball[0], aim[1] - ball[1]
+    n = math.hypot(dx, dy)
+    if n < 1e-9:
+        return aim
+    dx, dy = dx / n, dy / n
+    ahead = [r for r in robots if segment_distance(r, ball, aim) <= clear]
+    first = min(ahead, key=lambda r: (r[0] - ball[0]) * dx + (r[1] - ball[1]) * dy)
+    along = (first[0] - ball[0]) * dx + (first[1] - ball[1]) * dy
+    side_of_robot = -(first[0] - ball[0]) * dy + (first[1] - ball[1]) * dx  # > 0: on the left
+    for side in (-1.0, 1.0) if side_of_robot > 0 else (1.0, -1.0):
+        lateral = side_of_robot + side * detour
+        cand = (ball[0] + along * dx - lateral * dy, ball[1] + along * dy + lateral * dx)
+        if field.contains(cand[0], cand[1], 0.3) and is_clear(cand):
+            return cand
+    return aim

@@ -13,8 +13,8 @@ States (``State``):
   (re-entrant: it takes effect at the next step, the walk does not stop). The foot pushes the
   ball on; when the ball is off line by ``LOST_*`` the robot approaches again.
 * ``hold`` — a team-mate is on the ball: walk back to the start pose and stand there.
-* ``goto`` — walk to the robot's own goal pose (re-planned every period around moving robots),
-  then ``done``.
+* ``goto`` — walk to the robot's own goal pose (re-planned every ``ROUTE_PERIOD`` around moving
+  robots), then ``done``.
 * ``stand`` — a static robot (a defender to pass): never walks.
 
 The match decides who is the attacker (team rule, app/soccer/match.py) and when a goal is scored.
@@ -32,11 +32,19 @@ from app.scenario import PlannerSettings
 from app.soccer.player import Player
 from app.soccer.spec import Role
 from planner import Disc, Field, PathStatus
-from planner.approach import aim_point, approach_pose, ball_in_robot_frame, is_goal
+from planner.approach import (
+    aim_point,
+    approach_pose,
+    ball_in_robot_frame,
+    choose_aim,
+    is_goal,
+)
 from sim.gait.frames import wrap_angle
 
 #: Behaviour decisions are taken this often while walking [s] (and at once when standing).
 DECIDE_PERIOD = 0.5
+#: Robots walking to a hold or goto pose re-plan round the moving robots this often [s].
+ROUTE_PERIOD = 1.0
 #: Planned stand-off of the robot's reference point behind the ball [m]: beyond the planner's
 #: keep-out around the ball (robot radius + clearance + ball radius + the match's ball margin
 #: = 0.4 m by default).
@@ -61,6 +69,15 @@ ALIGN_HEADING = math.radians(20.0)
 LOST_FORWARD = 0.08
 LOST_LATERAL = 0.13
 LOST_HEADING = math.radians(40.0)
+#: Aim points off the goal's centre, as a fraction of the goal width, for a blocked centre.
+AIM_SPREAD = 0.3
+#: The ball's path to the aim passes other robots' centres by more than this [m] (robot radius +
+#: clearance + a ball and a half: the pushing robot walks beside the ball's line).
+AIM_CLEAR = 0.55
+#: A detour point lies this far beside the robot in the way [m].
+DETOUR = 0.75
+#: After walking into a standing robot, plan round it (no dribble) for this long [s].
+BLOCKED_TIME = 3.0
 #: A hold or goto pose counts as reached within these [m, rad].
 HOLD_TOLERANCE = (0.1, math.radians(12.0))
 
@@ -77,12 +94,14 @@ class State(StrEnum):
 @dataclass(frozen=True)
 class View:
     """What a robot knows when it decides (field frame): the field, the ball's rest point
-    (x, y) [m] and radius [m], the other robots and the ball as planner obstacles, the planner
+    (x, y) [m] and radius [m], the other robots' positions, the other robots and the ball as
+    planner obstacles, the planner
     settings, the match time [s] and a seed for this decision."""
 
     field: Field
     ball_rest: tuple[float, float]
     ball_radius: float
+    robots: list[tuple[float, float]]
     obstacles: list[Disc]
     settings: PlannerSettings
     t: float
@@ -103,6 +122,7 @@ class Behaviour:
                 self.state = State.HOLD
         self._next = 0.0
         self._was_walking = False
+        self.blocked_until = -math.inf
         self._planned_ball: tuple[float, float] | None = None
         self.side = 1
         player.state = self.state.value
@@ -122,7 +142,7 @@ class Behaviour:
         self._was_walking = p.walking
         if not (force or stopped or view.t >= self._next):
             return
-        self._next = view.t + DECIDE_PERIOD
+        self._next = view.t + (DECIDE_PERIOD if attacker else ROUTE_PERIOD)
         match self.state:
             case State.GOTO:
                 self._goto(view)
@@ -172,10 +192,29 @@ class Behaviour:
         self._reach(view, self.player.spec.start)
 
     # ---- attack -------------------------------------------------------------------------
+    def _goal_aims(self, view: View) -> list[tuple[float, float]]:
+        x, _ = aim_point(view.field, self.player.team.direction)
+        w = AIM_SPREAD * view.field.goal_width
+        return [(x, 0.0), (x, w), (x, -w)]
+
+    def _aim(self, view: View) -> tuple[float, float]:
+        """The goal centre, else a point off centre in the goal mouth, else a detour beside the
+        first robot in the way (planner.approach.choose_aim)."""
+        aims = self._goal_aims(view)
+        return choose_aim(view.field, view.ball_rest, aims, view.robots, AIM_CLEAR, DETOUR)
+
+    def _aims(self, view: View, first: tuple[float, float]) -> list[tuple[float, float]]:
+        """``first``, then the goal's other aim points (approach fall-backs)."""
+        return [first] + [a for a in self._goal_aims(view) if a != first]
+
+    def blocked(self, t: float) -> None:
+        """The robot walked into a standing robot: approach (planned round it) for a while."""
+        self.blocked_until = t + BLOCKED_TIME
+
     def _attack(self, view: View) -> None:
         p = self.player
-        aim = aim_point(view.field, p.team.direction)
         ball = view.ball_rest
+        aim = self._aim(view)
         start = p.chain_start()[0]
         fwd, left = ball_in_robot_frame(start, ball)
         offset = p.params.half_spacing
@@ -184,7 +223,9 @@ class Behaviour:
         if self.state is not State.DRIBBLE:
             self.side = 1 if left >= 0.0 else -1
         lateral = abs(left - self.side * offset)
-        if self.state is State.DRIBBLE:
+        if view.t < self.blocked_until:
+            ok = False  # walked into a standing robot while dribbling: go round it
+        elif self.state is State.DRIBBLE:
             ok = fwd > LOST_FORWARD and lateral < LOST_LATERAL and head < LOST_HEADING
         else:
             lo, hi = ALIGN_FORWARD
@@ -204,13 +245,15 @@ class Behaviour:
         ):
             return
         status = PathStatus.INVALID_GOAL
-        for standoff in STANDOFFS:
-            goal = approach_pose(ball, aim, standoff, offset, self.side)
+        # a stand-off next to a robot or a line is no goal: try further back, then other aims
+        for target, standoff in [(a, d) for a in self._aims(view, aim) for d in STANDOFFS]:
+            goal = approach_pose(ball, target, standoff, offset, self.side)
             if not view.field.contains(goal[0], goal[1], view.settings.robot_radius):
-                continue  # the ball is near a line: a shorter stand-off may fit
+                continue
             status = p.plan_to(view.field, view.obstacles, goal, view.settings, view.seed)
             if status is not PathStatus.INVALID_GOAL:
                 break
+            p.last_error = ""
         if status is PathStatus.INVALID_START:
             # too close to the ball (or a robot) to plan around it: back away from the ball
             p.last_error = ""

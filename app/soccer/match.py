@@ -9,10 +9,12 @@ field is put back → the team rule picks each team's attacker → behaviours de
 Team rule: among a team's ``player`` robots the one nearest the ball's rest point is the attacker
 (a new one takes over only when nearer by ``TAKE_OVER`` m); the others hold their start poses.
 
-Yield rule: a walking robot that has a robot of higher priority (lower index) or a standing one
-within ``YIELD_DISTANCE`` ahead (within ±``YIELD_BEARING`` of its heading) stops; the other one
-re-plans at once (the stopped robot is an obstacle of its planner). This keeps robots apart in
-kinematic mode, where nothing physical stops them.
+Yield rule: a walking robot that has a walking robot of higher priority (lower index) within
+``YIELD_DISTANCE`` ahead (within ±``YIELD_BEARING`` of its heading), or a standing one within
+``YIELD_STANDING`` ahead, stops; the other one re-plans at once (the stopped robot is an obstacle
+of its planner), and a robot stopped by a standing one plans round it for a while instead of
+dribbling (``Behaviour.blocked``). This keeps robots apart in kinematic mode, where nothing
+physical stops them.
 
 Goal: the ball wholly across a goal line between the posts (planner.approach.is_goal); the team
 attacking that goal scores and the match ends (``expect = "goal"``).
@@ -28,7 +30,7 @@ import numpy as np
 from app.errors import InvalidArgument
 from app.scenario import Scenario
 from app.soccer.behaviour import BALL_MARGIN, Behaviour, State, View, ball_rest_point
-from app.soccer.player import FOOTPRINT_RADIUS, Player, PlayerMetrics
+from app.soccer.player import Player, PlayerMetrics
 from app.soccer.spec import Role, Team
 from app.telemetry import Event
 from planner import Box, Disc, Field
@@ -43,8 +45,14 @@ TAKE_OVER = 0.5
 #: Yield rule (module docstring): distance [m] and bearing [rad] ahead that make a robot stop.
 YIELD_DISTANCE = 0.6
 YIELD_BEARING = math.radians(70.0)
+#: A standing robot makes a robot walking at it stop this close [m]: two NAOs' soles and arms
+#: stay apart down to ~0.3 m between centres (sole half-diagonal 0.09 m + 0.05 m hip offset,
+#: shoulders ±0.15 m).
+YIELD_STANDING = 0.32
 #: Other robots are planned around where they may be within this horizon [s].
 OBSTACLE_HORIZON = 1.0
+#: Two soles whose centres are farther apart than a sole's diagonal cannot overlap [m].
+SOLE_DIAGONAL = math.hypot(SOLE_SIZE[0], SOLE_SIZE[1])
 #: A ball out of the field is put back this far inside the nearest line [m].
 BALL_BACK_INSIDE = 0.3
 
@@ -189,7 +197,8 @@ class Match:
                     continue
                 fa, fb = a.measurement.feet, b.measurement.feet
                 if any(
-                    soles_overlap((f[0], f[1], f[3]), (g[0], g[1], g[3]), *sole, clearance=0.0)
+                    math.hypot(f[0] - g[0], f[1] - g[1]) < SOLE_DIAGONAL
+                    and soles_overlap((f[0], f[1], f[3]), (g[0], g[1], g[3]), *sole, clearance=0.0)
                     for f in fa
                     for g in fb
                 ):
@@ -258,7 +267,8 @@ class Match:
                 continue
             self._decisions += 1
             seed = (self.scenario.planner.seed + 7919 * self._decisions) % (2**32 - 2) + 1
-            view = View(self.field, rest, self.ball_spec.radius, self._obstacles_for(p),
+            others = [(float(q.pose[0]), float(q.pose[1])) for q in self.players if q is not p]
+            view = View(self.field, rest, self.ball_spec.radius, others, self._obstacles_for(p),
                         self.scenario.planner, self.t, seed)  # fmt: skip
             b.update(view, self.attackers[p.team] == p.index, force=p.index in self._replan)
             if p.last_error:
@@ -284,12 +294,16 @@ class Match:
                 bearing = abs(math.remainder(math.atan2(d[1], d[0]) - a.pose[2], math.tau))
                 if bearing > YIELD_BEARING:
                     continue
-                if b.index < a.index or not b.walking:
-                    if b.walking or dist < 2.0 * FOOTPRINT_RADIUS + 0.15:
-                        stopped.add(a.index)
-                        a.stop()
-                        self._replan.add(b.index)
-                        break
+                if b.walking and b.index < a.index:
+                    stopped.add(a.index)
+                    a.stop()
+                    self._replan.add(b.index)
+                    break
+                if not b.walking and dist < YIELD_STANDING:
+                    stopped.add(a.index)
+                    a.stop()
+                    self.behaviours[a.index].blocked(self.t)
+                    break
         self._replan -= stopped
         return stopped
 
