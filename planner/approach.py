@@ -28,10 +28,10 @@ Aim past robots
 ---------------
 :func:`choose_aim` picks where to push: the first of the candidate aim points (in the goal mouth)
 whose segment from the ball passes every robot's centre by more than ``clear`` [m]; if none is
-clear, a detour point ``detour`` [m] beside the first robot that blocks the direct line (on the
-side that needs the smaller turn, the other side if that one is blocked too), at the robot's
-distance along the line. Pushing there and re-choosing at every decision dribbles around the
-robots one at a time.
+clear, a detour point ``detour`` [m] beside the first robot that blocks the direct line and the
+robots abreast of it (on the side that needs the smaller turn, the other side if that one is
+blocked too), at the first robot's distance along the line. Pushing there and re-choosing at
+every decision dribbles around the robots one at a time.
 
 Moving robots
 -------------
@@ -158,13 +158,22 @@ def choose_aim(
     if n < 1e-9:
         return aim
     dx, dy = dx / n, dy / n
+
+    def lat(r: tuple[float, float]) -> float:  # > 0: left of the line
+        return -(r[0] - ball[0]) * dy + (r[1] - ball[1]) * dx
+
+    def along(r: tuple[float, float]) -> float:
+        return (r[0] - ball[0]) * dx + (r[1] - ball[1]) * dy
+
     ahead = [r for r in robots if segment_distance(r, ball, aim) <= clear]
-    first = min(ahead, key=lambda r: (r[0] - ball[0]) * dx + (r[1] - ball[1]) * dy)
-    along = (first[0] - ball[0]) * dx + (first[1] - ball[1]) * dy
-    side_of_robot = -(first[0] - ball[0]) * dy + (first[1] - ball[1]) * dx  # > 0: on the left
-    for side in (-1.0, 1.0) if side_of_robot > 0 else (1.0, -1.0):
-        lateral = side_of_robot + side * detour
-        cand = (ball[0] + along * dx - lateral * dy, ball[1] + along * dy + lateral * dx)
+    first = min(ahead, key=along)
+    # the robots standing abreast of the first one are passed together
+    group = [r for r in robots if abs(along(r) - along(first)) < clear]
+    left, right = max(lat(r) for r in group) + detour, min(lat(r) for r in group) - detour
+    sides = (right, left) if abs(right) < abs(left) else (left, right)
+    a = along(first)
+    for lateral in sides:
+        cand = (ball[0] + a * dx - lateral * dy, ball[1] + a * dy + lateral * dx)
         if field.contains(cand[0], cand[1], 0.3) and is_clear(cand):
             return cand
     return aim

@@ -1,0 +1,92 @@
+"""Soccer matches (app/soccer): one robot from midfield scores, four robots cross without
+touching, and the runner reports goal_time, ball_touches and ball_distance.
+
+CPU budget: the kinematic checks are the acceptance's 5/5 seeded balls and the 4-robot crossing;
+physics plays one seeded ball to a goal and 4 robots for 6 s. The physics 4-of-5 seeded check
+(60 s of simulated time each) is ``playground bench soccer`` (its numbers are in README.md).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from app.runner import run_scenarios
+from app.scenario import load_scenario
+from app.soccer.match import Match
+from app.soccer.seeds import ball_positions, with_ball
+from planner.approach import is_goal
+
+#: The acceptance's seeded balls: the first five of seed 1 (app/soccer/seeds.py).
+SEEDED = ball_positions(1, 5)
+GOAL_LIMIT = 60.0
+
+
+def _play(scenario, mode: str) -> Match:
+    m = Match(scenario, mode)
+    try:
+        m.run()
+    finally:
+        m.close()
+    return m
+
+
+def _assert_scored(m: Match, ball0: tuple[float, float]) -> None:
+    met = m.metrics
+    assert met.scored and met.scoring_team == "blue", m.events[-5:]
+    assert met.goal_time <= GOAL_LIMIT
+    assert not met.fell
+    ball = m.ball_trail[-1]  # where the match ended
+    assert is_goal(m.field, (float(ball[0]), float(ball[1])), m.ball_spec.radius)
+    assert met.ball_touches >= 1
+    # the ball travelled at least the straight line from its start over the goal line
+    assert met.ball_distance >= 0.5 * m.field.length + m.ball_spec.radius - ball0[0] - 1e-6
+
+
+@pytest.mark.parametrize("k", range(len(SEEDED)))
+def test_one_robot_from_midfield_scores_kinematic(k: int) -> None:
+    sc = with_ball(load_scenario("soccer_midfield"), SEEDED[k], seed=k + 1)
+    _assert_scored(_play(sc, "kinematic"), SEEDED[k])
+
+
+@pytest.mark.physics
+def test_one_robot_from_midfield_scores_in_physics_without_falling() -> None:
+    k = 2  # the seeded ball nearest the goal line: the shortest physics match (~18 s simulated)
+    sc = with_ball(load_scenario("soccer_midfield"), SEEDED[k], seed=k + 1)
+    m = _play(sc, "physics")
+    _assert_scored(m, SEEDED[k])
+    assert m.metrics.robots[0].touches >= 2  # pushed by the feet through contacts, not teleported
+
+
+def test_four_robots_cross_without_touching_kinematic() -> None:
+    m = _play(load_scenario("soccer_crossing"), "kinematic")
+    met = m.metrics
+    assert all(p.metrics.reached for p in m.players), [p.state for p in m.players]
+    assert met.sole_overlaps == 0
+    # never closer than two soles side by side (0.18 m wide): nobody walked through anybody
+    assert met.min_robot_distance > 0.25
+    for p in m.players:
+        assert np.hypot(*(p.pose[:2] - np.array(p.spec.goal[:2]))) < 0.1
+
+
+@pytest.mark.physics
+def test_four_robots_walking_in_one_physics_world_do_not_fall() -> None:
+    sc = replace(load_scenario("soccer_crossing"), time_limit=6.0)
+    m = _play(sc, "physics")
+    assert not m.metrics.fell, m.events
+    assert all(p.metrics.distance_walked > 0.3 for p in m.players)
+
+
+def test_runner_writes_soccer_metrics(tmp_path) -> None:
+    code = run_scenarios(["soccer_midfield"], out=tmp_path, mode="kinematic", workers=1)
+    assert code == 0
+    m = json.loads((tmp_path / "soccer_midfield" / "metrics.json").read_text())
+    assert m["success"] and m["scored"] and m["verdict"].startswith("goal for blue")
+    assert 0.0 < m["goal_time"] <= GOAL_LIMIT
+    assert m["ball_touches"] >= 1 and m["ball_distance"] > 3.0
+    assert m["robots"][0]["ball_touches"] == m["ball_touches"]
+    for f in ("trajectory.csv", "events.log", "field.png"):
+        assert (tmp_path / "soccer_midfield" / f).stat().st_size > 0

@@ -1,0 +1,91 @@
+"""Soccer scenario keys ([ball], [[robots]], expect = "goal"): the shipped files load, and bad
+input names the file, the line and the key."""
+
+from __future__ import annotations
+
+import pytest
+
+from app.errors import InvalidScenario
+from app.scenario import load_scenario, parse_scenario
+from app.soccer.spec import Role, Team
+
+BASE = """\
+[field]
+kind = "spl"
+
+[ball]
+x = {bx}
+y = 0.5
+
+[[robots]]
+team = "blue"
+x = 0.0
+y = 0.0
+
+[[robots]]
+team = "{team}"
+x = {rx}
+y = 0.1
+{extra}
+[success]
+expect = "goal"
+"""
+
+
+def _text(bx="1.0", team="red", rx="2.0", extra="") -> str:
+    return BASE.format(bx=bx, team=team, rx=rx, extra=extra)
+
+
+def _line_of(text: str, needle: str, nth: int = 0) -> int:
+    lines = [i + 1 for i, ln in enumerate(text.split("\n")) if ln.startswith(needle)]
+    return lines[nth]
+
+
+def test_a_soccer_scenario_parses_teams_roles_and_goals() -> None:
+    sc = parse_scenario(_text(extra="goal_x = -2.0\ngoal_y = 1.0\ngoal_yaw_deg = 90.0\n"))
+    assert sc.soccer is not None and sc.soccer.ball == (1.0, 0.5)
+    a, b = sc.soccer.robots
+    assert (a.team, a.role, a.goal) == (Team.BLUE, Role.PLAYER, None)
+    assert b.team is Team.RED and b.role is Role.GOTO
+    assert b.goal == pytest.approx((-2.0, 1.0, 1.5707963267948966))
+    assert sc.success.expect == "goal"
+    assert (sc.start.x, sc.start.y) == (0.0, 0.0)  # the first robot is the session's
+
+
+@pytest.mark.parametrize(
+    "text, key, needle, nth, words",
+    [
+        (_text(rx="0.1"), "robots[1].x", "x = 0.1", 0, "starts 0.14 m from robots[0]"),
+        (_text(rx="0.0"), "robots[1].x", "x = 0.0", 1, "starts 0.10 m from robots[0]"),
+        (_text(bx="4.7"), "ball.x", "x = 4.7", 0, "off the spl field"),
+        (_text(bx="1e300"), "ball.x", "x = 1e300", 0, "off the spl field"),
+        (_text(team="green"), "robots[1].team", 'team = "green"', 0, "must be one of blue, red"),
+        (_text(extra='role = "goalie"\n'), "robots[1].role", "role =", 0, "must be one of"),
+        (_text(extra='role = "goto"\n'), "robots[1].role", "role =", 0, "needs goal_x"),
+        (_text(extra="goal_x = 9.0\ngoal_y = 0.0\n"), "robots[1].goal_x", "goal_x", 0, "off the"),
+        (_text(extra="speed = 2\n"), "robots[1].speed", "speed", 0, "unknown key"),
+    ],
+)  # fmt: skip
+def test_bad_soccer_input_names_file_line_and_key(text, key, needle, nth, words) -> None:
+    with pytest.raises(InvalidScenario) as e:
+        parse_scenario(text, "match.toml")
+    err = e.value
+    assert err.key == key
+    assert err.line == _line_of(text, needle, nth)
+    assert words in err.problem
+    assert str(err).startswith(f"match.toml:{err.line}: [{key}]")
+
+
+def test_goal_needs_a_ball_and_robots() -> None:
+    text = '[robot]\nx = 0.0\ny = 0.0\n[[goals]]\nx = 1.0\ny = 0.0\n[success]\nexpect = "goal"\n'
+    with pytest.raises(InvalidScenario, match=r"\[success.expect\] 'goal' needs a \[ball\]"):
+        parse_scenario(text, "x.toml")
+    with pytest.raises(InvalidScenario, match=r"\[ball\] missing table"):
+        parse_scenario('[[robots]]\nteam = "blue"\nx = 0.0\ny = 0.0\n', "x.toml")
+
+
+@pytest.mark.parametrize("name", ["soccer_midfield", "soccer_defenders", "soccer_crossing",
+                                  "soccer_2v2"])  # fmt: skip
+def test_shipped_soccer_scenarios_load(name: str) -> None:
+    sc = load_scenario(name)
+    assert sc.soccer is not None and sc.field_kind == "spl"
