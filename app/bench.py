@@ -9,7 +9,7 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-PARTS = ("gait", "planner", "physics", "session", "ui", "soak")
+PARTS = ("gait", "planner", "physics", "session", "ui", "soak", "soccer")
 
 
 def _rss_mb() -> float:
@@ -102,6 +102,10 @@ def run_bench(parts: list[str], out: Path, sweep: bool = False) -> int:
             bench_session(out)
         elif part == "soak":
             bench_soak()
+        elif part == "soccer":
+            from app.soccer.bench import run_bench as soccer_bench
+
+            soccer_bench()
         elif part == "ui":
             from app.ui.bench import run_bench as ui_bench
 

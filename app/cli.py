@@ -98,10 +98,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
     r.set_defaults(func=_run)
 
-    b = sub.add_parser("bench", help="benchmarks: gait, planner, physics, ui, session, soak")
-    b.add_argument(
-        "parts", nargs="*", default=["all"], help="any of gait planner physics ui session soak all"
+    b = sub.add_parser(
+        "bench", help="benchmarks: gait, planner, physics, ui, session, soak, soccer"
     )
+    b.add_argument(
+        "parts", nargs="*", default=["all"],
+        help="any of gait planner physics ui session soak soccer all",
+    )  # fmt: skip
     b.add_argument("--out", default="out/bench", help="directory for figures")
     b.add_argument("--sweep", action="store_true", help="physics: rerun the gait-speed sweep")
     b.set_defaults(func=_bench)

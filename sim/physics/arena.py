@@ -44,6 +44,7 @@ from sim.physics.world import (
     configure_client,
     standing_sample,
 )
+from sim.robot.errors import RobotError
 from sim.robot.model import NAO_LIP_HEIGHT, SOLE_SIZE
 
 #: Largest number of robots on one pitch (two teams of 11).
@@ -100,6 +101,7 @@ class Arena:
         self.posts, self.walls = tuple(posts), tuple(walls)
         self.robots: list[World] = []
         self.touches: list[int] = []
+        self.failed: list[int] = []
         self._closed = False
         self._feet_prev: list[np.ndarray] = []
         self._fixed: list[Pusher] = [Circle(p.x, p.y, p.radius) for p in self.posts] + [
@@ -215,15 +217,32 @@ class Arena:
 
     # ---- tick ---------------------------------------------------------------------------
     def tick(self, samples: list[GaitSample]) -> list[Measurement]:
-        """Advance one sample period, robot i under ``samples[i]``; measure every robot."""
+        """Advance one sample period, robot i under ``samples[i]``; measure every robot.
+
+        A robot whose legs cannot follow its sample (``RobotError``) is stood up where it is
+        instead and listed in ``failed`` (its owner restarts its walk); the others go on.
+        """
         self._check()
         if len(samples) != len(self.robots):
             raise PhysicsError(f"tick needs {len(self.robots)} samples, got {len(samples)}")
+        self.failed = []
+        samples = list(samples)
+        postures = []
+        for i, w in enumerate(self.robots):
+            try:
+                postures.append(w.prepare_tick(samples[i]))
+            except RobotError:
+                self.failed.append(i)
+                pose = tuple(float(v) for v in w.measure_pose())
+                samples[i] = standing_sample(pose, self.params)
+                w.reset(pose, samples[i])
+                postures.append(w.prepare_tick(samples[i]))
         if self.mode == "kinematic":
-            out = [w.tick(s) for w, s in zip(self.robots, samples, strict=True)]
+            out = [
+                w.finish_tick(s, p) for w, s, p in zip(self.robots, samples, postures, strict=True)
+            ]
             self._push_kinematic(out)
             return out
-        postures = [w.prepare_tick(s) for w, s in zip(self.robots, samples, strict=True)]
         index = {w.body: i for i, w in enumerate(self.robots)}
         touched: set[int] = set()
         for k in range(1, self.robots[0].substeps + 1 if self.robots else 1):

@@ -1,0 +1,74 @@
+"""``playground bench soccer``: time to score from midfield, and the real-time factor with N robots.
+
+1. Score from midfield: the ``soccer_midfield`` scenario with the ball at each of ``SEEDS`` seeded
+   positions (app/soccer/seeds.py, seed 1), in kinematic and physics mode: goals, median time to
+   score, touches, falls; and the acceptance's count over the first five (physics ≥ 4/5 within
+   60 s of simulated time, kinematic 5/5).
+2. Real-time factor in physics with 1, 2 and 4 robots: the ``soccer_crossing`` robots (the first
+   N of them) walking for ``RTF_SECONDS`` of simulated time; simulated time over wall time and
+   over this process's CPU time (the machine may be shared).
+"""
+
+from __future__ import annotations
+
+import statistics
+import time
+from dataclasses import replace
+
+from app.scenario import load_scenario
+from app.soccer.match import Match
+from app.soccer.seeds import ball_positions, with_ball
+
+SEEDS = 10
+RTF_SECONDS = 10.0
+
+
+def bench_score(modes: tuple[str, ...] = ("kinematic", "physics"), n: int = SEEDS) -> None:
+    sc = load_scenario("soccer_midfield")
+    balls = ball_positions(1, n)
+    print(f"\n== soccer: one robot from midfield, {n} seeded balls (seed 1), limit 60 s ==")
+    print(f"{'mode':10s} {'ball x':>7s} {'ball y':>7s} {'goal s':>7s} {'touch':>5s} "
+          f"{'ball m':>6s} {'fell':>4s} {'wall s':>7s}")  # fmt: skip
+    for mode in modes:
+        times, first5 = [], 0
+        for k, ball in enumerate(balls):
+            m = Match(with_ball(sc, ball, k + 1), mode)
+            t0 = time.perf_counter()
+            try:
+                m.run()
+            finally:
+                m.close()
+            met = m.metrics
+            ok = met.scored and met.goal_time <= 60.0 and not met.fell
+            times.append(met.goal_time if ok else float("inf"))
+            first5 += ok and k < 5
+            goal = f"{met.goal_time:7.2f}" if met.scored else "     --"
+            print(f"{mode:10s} {ball[0]:7.2f} {ball[1]:7.2f} {goal} {met.ball_touches:5d} "
+                  f"{met.ball_distance:6.2f} {str(met.fell):>4s} "
+                  f"{time.perf_counter() - t0:7.1f}")  # fmt: skip
+        med = statistics.median(times)
+        print(f"{mode}: scored {sum(t < float('inf') for t in times)}/{n}, first five {first5}/5, "
+              f"median time to score {med:.2f} s")  # fmt: skip
+
+
+def bench_rtf(counts: tuple[int, ...] = (1, 2, 4)) -> None:
+    sc = load_scenario("soccer_crossing")
+    assert sc.soccer is not None
+    print(f"\n== soccer: physics real-time factor, robots walking {RTF_SECONDS:.0f} s ==")
+    print(f"{'robots':>6s} {'wall s':>7s} {'cpu s':>7s} {'RTF wall':>9s} {'RTF cpu':>8s}")
+    for n in counts:
+        soccer = replace(sc.soccer, robots=sc.soccer.robots[:n])
+        m = Match(replace(sc, soccer=soccer, time_limit=RTF_SECONDS), "physics")
+        w0, c0 = time.perf_counter(), time.process_time()
+        try:
+            m.run()
+        finally:
+            m.close()
+        wall, cpu = time.perf_counter() - w0, time.process_time() - c0
+        print(f"{n:6d} {wall:7.1f} {cpu:7.1f} {m.t / wall:9.2f} {m.t / cpu:8.2f}")
+    print("goal: >= 5x real time with 4 robots headless")
+
+
+def run_bench() -> None:
+    bench_rtf()
+    bench_score()
