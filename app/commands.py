@@ -112,6 +112,13 @@ class LoadScenario:
     name: str
 
 
+@dataclass(frozen=True)
+class SelectRobot:
+    """Show robot ``index``'s telemetry, plots and requests (a soccer match)."""
+
+    index: int
+
+
 Command = (
     SetTarget
     | MoveObstacle
@@ -127,4 +134,5 @@ Command = (
     | SetSpeed
     | SetMode
     | LoadScenario
+    | SelectRobot
 )

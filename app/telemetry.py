@@ -34,6 +34,21 @@ class ObstacleView:
 
 
 @dataclass(frozen=True)
+class RobotView:
+    """One robot of a soccer match as drawn: index, team, role, behaviour state, measured pose
+    (x, y, yaw), torso position (3,) and orientation (4,), joint angles (JOINT_NAMES order)."""
+
+    index: int
+    team: str
+    role: str
+    state: str
+    pose: np.ndarray
+    base_position: np.ndarray
+    base_wxyz: np.ndarray
+    joint_angles: np.ndarray
+
+
+@dataclass(frozen=True)
 class Telemetry:
     """One snapshot. Arrays are read-only copies; times in s, lengths in m, angles in rad.
 
@@ -83,3 +98,8 @@ class Telemetry:
     current_request_span: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     #: The gait parameters in force (a change made while walking shows here at the next start).
     gait_params: GaitParams | None = None
+    #: A soccer match (app/soccer/live.py): every robot, the one the rest of the snapshot shows,
+    #: and the score line; empty for a one-robot session.
+    robots: tuple[RobotView, ...] = ()
+    shown_robot: int = -1
+    score: str = ""

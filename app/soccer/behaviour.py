@@ -207,6 +207,11 @@ class Behaviour:
         """``first``, then the goal's other aim points (approach fall-backs)."""
         return [first] + [a for a in self._goal_aims(view) if a != first]
 
+    def retarget(self) -> None:
+        """Decide afresh at the next tick (the ball was moved by hand)."""
+        self._planned_ball = None
+        self._next = -math.inf
+
     def blocked(self, t: float) -> None:
         """The robot walked into a standing robot: approach (planned round it) for a while."""
         self.blocked_until = t + BLOCKED_TIME

@@ -230,6 +230,12 @@ class Match:
     def _event(self, kind: str, message: str) -> None:
         self.events.append(Event(self.t, kind, message))
 
+    def ball_moved(self) -> None:
+        """The ball was put somewhere by hand: it is the attackers' new target at once."""
+        self._ball_prev = self.arena.ball.position.copy()
+        for b in self.behaviours:
+            b.retarget()
+
     # ---- decisions ----------------------------------------------------------------------
     def ball_rest(self) -> tuple[float, float]:
         b = self.arena.ball

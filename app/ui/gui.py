@@ -32,6 +32,7 @@ from app.commands import (
     Play,
     ReplanNow,
     Reset,
+    SelectRobot,
     StepOnce,
 )
 from app.telemetry import Telemetry
@@ -85,7 +86,19 @@ def status_markdown(tel: Telemetry) -> str:
         f"**planner** {tel.planner_name} {tel.planner_time_limit:g} s, clearance "
         f"{tel.clearance:g} m{', auto-replan' if tel.auto_replan else ''}",
     ]
+    if tel.score:
+        lines.insert(0, f"**score** {tel.score}")
     return "  \n".join(lines)
+
+
+NO_ROBOTS = ("robot 0",)
+
+
+def robot_labels(tel: Telemetry) -> tuple[str, ...]:
+    """The robot picker's options: one per robot of a match ("robot 1 · red · approach")."""
+    if not tel.robots:
+        return NO_ROBOTS
+    return tuple(f"robot {r.index} · {r.team} · {r.role}" for r in tel.robots)
 
 
 def requests_markdown(tel: Telemetry, max_rows: int = 12) -> str:
@@ -173,6 +186,10 @@ class PlaygroundGui:
                 "Speed", SPEED_OPTIONS, initial_value=speed_label(tel.speed_factor)
             )
             self.mode = gui.add_dropdown("Mode", h.MODES, initial_value=tel.mode)
+            # a soccer match: whose telemetry, plots and requests the panels show
+            labels = robot_labels(tel)
+            self.robot = gui.add_dropdown("Robot", labels, initial_value=labels[0])
+            self.robot.disabled = not tel.robots
             self.viewer.add_camera_controls(gui)
         with gui.add_folder("Scenario"):
             names = tuple(scenarios) or (scenario,)
@@ -256,6 +273,9 @@ class PlaygroundGui:
         self.speed.on_update(g(lambda _e: h.speed_command(speed_from_label(self.speed.value))))
         self.mode.on_update(g(lambda _e: h.mode_command(self.mode.value)))
         self.scenario.on_update(g(lambda _e: LoadScenario(name=self.scenario.value)))
+        self.robot.on_update(
+            g(lambda _e: SelectRobot(robot_labels(self._snapshot()).index(self.robot.value)))
+        )
         self.planner.on_update(g(lambda _e: h.planner_command(name=self.planner.value)))
         self.time_limit.on_update(
             g(lambda _e: h.planner_command(time_limit=float(self.time_limit.value)))
@@ -307,6 +327,16 @@ class PlaygroundGui:
             wanted["planner"] = (self.planner, tel.planner_name)
         if tel.scenario in self.scenario.options:
             wanted["scenario"] = (self.scenario, tel.scenario)
+        labels = robot_labels(tel)
+        if tuple(self.robot.options) != labels:
+            self._sync.active = True
+            try:
+                self.robot.options = labels
+                self.robot.disabled = not tel.robots
+            finally:
+                self._sync.active = False
+        if tel.robots and 0 <= tel.shown_robot < len(labels):
+            wanted["robot"] = (self.robot, labels[tel.shown_robot])
         if gait is not None:
             for label, v in h.gait_slider_values(gait).items():
                 lo, hi = h.GAIT_SLIDERS[label][1:3]

@@ -102,6 +102,8 @@ COLOR = {
     "cop": _rgb(PLOT_COLORS["cop"]),
     "support": (20, 20, 20),
     "target": (255, 140, 0),
+    "team_blue": (30, 90, 230),
+    "team_red": (220, 40, 40),
 }
 
 
@@ -498,6 +500,10 @@ class PlaygroundScene:
         self._build_field()
         self._build_dynamic()
         self._build_robot(urdf_path)
+        self._urdf_path = urdf_path
+        #: the other robots of a soccer match: (root frame, URDF, poser, team marker) each
+        self._team: list[tuple] = []
+        self._shown_mark: viser.IcosphereHandle | None = None
 
     # ----------------------------------------------------------------- build (once)
     def rebuild_field(self, geometry: FieldGeometry) -> None:
@@ -824,6 +830,51 @@ class PlaygroundScene:
         else:
             self.urdf.update_cfg(q)
 
+    def _team_joints(self, tel: Telemetry, angles: np.ndarray) -> np.ndarray:
+        """``angles`` (``tel.joint_names`` order) in the URDF's actuated-joint order."""
+        assert self._joint_map is not None
+        idx = self._joint_map[1]
+        q = np.zeros(len(self._urdf_joints))
+        q[idx >= 0] = np.asarray(angles, dtype=float)[idx[idx >= 0]]
+        return q
+
+    def _update_team(self, tel: Telemetry) -> None:
+        """A soccer match: draw and animate every robot besides the shown one (``/robot``),
+        each with a team-coloured marker above its head."""
+        others = [r for r in tel.robots if r.index != tel.shown_robot]
+        sc = self.server.scene
+        if len(self._team) != len(others):
+            for frame, *_ in self._team:
+                frame.remove()  # with its URDF and marker below it
+            self._team = []
+            for k in range(len(others)):
+                frame = sc.add_frame(f"/team/r{k}", show_axes=False)
+                urdf = ViserUrdf(self.server, self._urdf_path, root_node_name=f"/team/r{k}")
+                poser = UrdfPoser(urdf) if UrdfPoser.supported(urdf) else None
+                mark = sc.add_icosphere(f"/team/r{k}/mark", radius=0.04, position=(0, 0, 0.3),
+                                        color=COLOR["team_blue"], cast_shadow=False)  # fmt: skip
+                self._team.append((frame, urdf, poser, mark))
+        if tel.robots and self._shown_mark is None:
+            self._shown_mark = sc.add_icosphere(
+                "/robot/team_mark", radius=0.04, position=(0, 0, 0.3), cast_shadow=False
+            )
+        if self._shown_mark is not None:
+            self._shown_mark.visible = bool(tel.robots)
+            if 0 <= tel.shown_robot < len(tel.robots):
+                self._shown_mark.color = COLOR[f"team_{tel.robots[tel.shown_robot].team}"]
+        if self._joint_map is None:
+            return
+        for (frame, urdf, poser, mark), r in zip(self._team, others, strict=True):
+            frame.position = np.asarray(r.base_position, dtype=float)
+            frame.wxyz = np.asarray(r.base_wxyz, dtype=float)
+            if self._changed(f"team{r.index}", r.team):
+                mark.color = COLOR[f"team_{r.team}"]
+            q = self._team_joints(tel, r.joint_angles)
+            if poser is not None:
+                poser.update(q)
+            else:
+                urdf.update_cfg(q)
+
     def _update_target(self, tel: Telemetry) -> None:
         t = np.asarray(tel.target, dtype=float)
         if not self._target_snap.follow(t, time.monotonic()):
@@ -906,6 +957,7 @@ class PlaygroundScene:
     def update(self, tel: Telemetry) -> None:
         """Pose every node from ``tel`` (call inside ``server.atomic()``)."""
         self._update_robot(tel)
+        self._update_team(tel)
         self._update_target(tel)
         self._update_obstacles(tel.obstacles)
         self._update_plan(tel)

@@ -20,9 +20,11 @@ from typing import Any
 import numpy as np
 import viser
 
-from app.commands import Command
-from app.scenario import DEFAULT_SCENARIO, list_scenarios
+from app.commands import Command, LoadScenario
+from app.errors import InvalidScenario
+from app.scenario import DEFAULT_SCENARIO, list_scenarios, load_scenario
 from app.session import Session
+from app.soccer.live import SoccerSession, open_session
 from app.ui import handlers as h
 from app.ui.gui import PlaygroundGui
 from app.ui.plots import LivePlots
@@ -63,7 +65,7 @@ class PlaygroundServer:
         scenario: str | None = None,
         mode: str | None = None,
     ) -> None:
-        self.session = Session.from_name(scenario or DEFAULT_SCENARIO, mode=mode)
+        self.session: Session | SoccerSession = open_session(scenario or DEFAULT_SCENARIO, mode)
         self.viser = viser.ViserServer(host=host, port=port, label="Humanoid playground")
         self.viser.gui.configure_theme(control_width="large", dark_mode=False)
         self.url = f"http://{host}:{self.viser.get_port()}"
@@ -87,7 +89,7 @@ class PlaygroundServer:
         self.gui = PlaygroundGui(
             self.viser,
             submit=self.submit,
-            snapshot=self.session.snapshot,
+            snapshot=lambda: self.session.snapshot(),
             bounds=self.bounds,
             gait_base=self.gait_base,
             scenarios=list_scenarios(),
@@ -103,8 +105,25 @@ class PlaygroundServer:
 
     # ----------------------------------------------------------------- session access
     def submit(self, cmd: Command) -> None:
-        """Put ``cmd`` on the session's queue (the only way the UI changes anything)."""
+        """Put ``cmd`` on the session's queue (the only way the UI changes anything); loading a
+        soccer scenario into a one-robot session (or back) starts the other kind of session."""
+        if isinstance(cmd, LoadScenario) and self._swap_session(cmd.name):
+            return
         self.session.submit(cmd)
+
+    def _swap_session(self, name: str) -> bool:
+        try:
+            sc = load_scenario(name)
+        except InvalidScenario:
+            return False  # the session reports it
+        soccer = sc.soccer is not None
+        if soccer == isinstance(self.session, SoccerSession):
+            return False
+        new = SoccerSession(sc) if soccer else Session(sc)
+        old, self.session = self.session, new
+        new.start()
+        old.stop()
+        return True
 
     def bounds(self) -> h.Bounds:
         """Where a target or obstacle may be placed on the current field."""

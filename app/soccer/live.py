@@ -1,0 +1,308 @@
+"""A match behind the browser UI: the session interface (submit, snapshot, start, stop, tick) of
+:class:`app.session.Session` for a soccer scenario.
+
+The UI reads one :class:`app.telemetry.Telemetry` snapshot per tick: the *shown* robot's
+telemetry (pose, joints, gait sample, COM, COP, support polygon, footprints, plan, plots) as for
+one robot, and every robot in ``Telemetry.robots`` (team, state, torso pose and joint angles) so
+that the scene draws and animates them all; the ball is obstacle 0 of ``Telemetry.obstacles``
+(dragging it places the ball there: it becomes the attacker's new target), and
+``Telemetry.score`` is the score line. Commands: play, pause, step, reset, speed, mode, load a
+scenario, move the ball, ``SelectRobot``; the others are refused with a message.
+"""
+
+from __future__ import annotations
+
+import math
+import queue
+import threading
+from collections import deque
+
+import numpy as np
+
+from app import commands as C
+from app.errors import InvalidCommand, InvalidScenario
+from app.scenario import FIELD_HALF_SIZE, Scenario, load_scenario
+from app.soccer.match import Match
+from app.telemetry import Event, ObstacleView, RobotView, Telemetry
+from sim.physics.errors import PhysicsError
+
+HISTORY_SECONDS = 10.0
+TRAIL_SAMPLES = 1500
+MAX_EVENTS = 200
+
+
+class SoccerSession:
+    """See the module docstring. Thread-safe ``submit``/``snapshot``."""
+
+    def __init__(self, scenario: Scenario, mode: str | None = None) -> None:
+        self._lock = threading.RLock()
+        self._cmds: queue.SimpleQueue = queue.SimpleQueue()
+        self._thread: threading.Thread | None = None
+        self._stop = threading.Event()
+        self.playing = False
+        self.speed_factor = 1.0
+        self.match: Match | None = None
+        self._closed = False
+        self._load(scenario, mode or scenario.mode)
+
+    def _load(self, scenario: Scenario, mode: str) -> None:
+        old = self.match
+        self.origin = scenario
+        self.scenario = scenario.with_mode(mode)
+        self.mode = mode
+        self.match = Match(self.scenario)
+        if old is not None:
+            old.close()
+        self.field = self.match.field
+        self.params = self.scenario.gait
+        self.shown = 0
+        self.notice = ""
+        n = int(round(HISTORY_SECONDS / self.params.sample_time))
+        self._history: deque[tuple] = deque(maxlen=n)
+        self._trail: deque[np.ndarray] = deque(maxlen=TRAIL_SAMPLES)
+        self._events: deque[Event] = deque(maxlen=MAX_EVENTS)
+        self._seen_events = 0
+        self._snapshot: Telemetry | None = None
+        self._event("info", f"{len(self.match.players)} robots; robot 0 shown")
+
+    @classmethod
+    def from_name(cls, name: str, mode: str | None = None) -> SoccerSession:
+        return cls(load_scenario(name), mode=mode)
+
+    # ---- session interface --------------------------------------------------------------
+    def submit(self, cmd: C.Command) -> None:
+        self._cmds.put(cmd)
+
+    def snapshot(self) -> Telemetry:
+        with self._lock:
+            if self._snapshot is None and not self._closed:
+                self._snapshot = self._build_snapshot()
+            return self._snapshot
+
+    def start(self) -> None:
+        if self._thread is None:
+            self._stop.clear()
+            self._thread = threading.Thread(target=self._loop, name="soccer", daemon=True)
+            self._thread.start()
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=5)
+            self._thread = None
+        with self._lock:
+            if self.match is not None:
+                self.snapshot()  # a late reader (the UI's scene loop) gets the last one
+                self.match.close()
+                self._closed = True
+
+    def tick(self) -> None:
+        with self._lock:
+            if self._closed:
+                return
+            step = self._drain()
+            assert self.match is not None
+            if (self.playing or step) and not self.match.finished:
+                self.match.tick()
+                self._book()
+            self._snapshot = None
+
+    def _loop(self) -> None:
+        import time
+
+        next_t = time.perf_counter()
+        while not self._stop.is_set():
+            try:
+                self.tick()
+            except Exception as e:  # noqa: BLE001 - the server never dies from a user action
+                with self._lock:
+                    self._event("error", f"internal error: {type(e).__name__}: {e}")
+                    self.playing = False
+            next_t += self.params.sample_time / max(self.speed_factor, 1e-6)
+            delay = next_t - time.perf_counter()
+            if delay > 0:
+                self._stop.wait(delay)
+            elif delay < -0.5:
+                next_t = time.perf_counter()
+
+    # ---- commands -----------------------------------------------------------------------
+    def _drain(self) -> bool:
+        step = False
+        while True:
+            try:
+                cmd = self._cmds.get_nowait()
+            except queue.Empty:
+                return step
+            try:
+                step |= self._apply(cmd)
+            except (InvalidCommand, PhysicsError) as e:
+                self._event("error", str(e))
+
+    def _apply(self, cmd: C.Command) -> bool:
+        assert self.match is not None
+        match cmd:
+            case C.Play():
+                self.playing = True
+            case C.Pause():
+                self.playing = False
+            case C.StepOnce():
+                return True
+            case C.Reset():
+                self._load(self.origin, self.mode)
+                self.playing = False
+            case C.SetSpeed(factor=f):
+                lo, hi = C.SPEED_RANGE
+                if not (math.isfinite(f) and lo <= f <= hi):
+                    raise InvalidCommand(f"speed factor must be within {lo}..{hi}, got {f}")
+                self.speed_factor = float(f)
+            case C.SetMode(mode=m):
+                if m not in ("kinematic", "physics"):
+                    raise InvalidCommand(f"mode must be 'kinematic' or 'physics', got {m!r}")
+                if m != self.mode:
+                    self._load(self.origin, m)  # a match restarts from its kick-off
+            case C.LoadScenario(name=name):
+                try:
+                    sc = load_scenario(name)
+                except InvalidScenario as e:
+                    raise InvalidCommand(str(e)) from None
+                if sc.soccer is None:
+                    raise InvalidCommand(f"{name} is not a soccer scenario")
+                self._load(sc, sc.mode)
+                self.playing = False
+            case C.MoveObstacle(index=0, x=x, y=y):
+                self._move_ball(x, y)
+            case C.SelectRobot(index=i):
+                if isinstance(i, bool) or not isinstance(i, int):
+                    raise InvalidCommand(f"robot index must be an integer, got {i!r}")
+                if not 0 <= i < len(self.match.players):
+                    raise InvalidCommand(f"there is no robot number {i}")
+                self.shown = i
+                self._history.clear()
+                self._trail.clear()
+                self.notice = f"showing robot {i}"
+            case _:
+                raise InvalidCommand(f"{type(cmd).__name__} is not available in a soccer match")
+        return False
+
+    def _move_ball(self, x: float, y: float) -> None:
+        assert self.match is not None
+        if not (math.isfinite(x) and math.isfinite(y)):
+            raise InvalidCommand("ball position is not a finite number")
+        hx, hy = FIELD_HALF_SIZE[self.scenario.field_kind]
+        if abs(x) > hx or abs(y) > hy:
+            raise InvalidCommand(f"ball ({x:.2f}, {y:.2f}) is off the field")
+        self.match.arena.place_ball((float(x), float(y)))
+        self.match.ball_moved()
+        self._event("info", f"ball placed at ({x:.2f}, {y:.2f})")
+
+    # ---- telemetry ----------------------------------------------------------------------
+    def _event(self, kind: str, message: str) -> None:
+        t = self.match.t if self.match is not None else 0.0
+        self._events.append(Event(t, kind, message))
+
+    def _book(self) -> None:
+        assert self.match is not None
+        for ev in self.match.events[self._seen_events :]:
+            self._events.append(ev)
+        self._seen_events = len(self.match.events)
+        p = self.match.players[self.shown]
+        m, s = p.measurement, p.gait_sample
+        cop = np.asarray(m.cop, dtype=float)
+        self._trail.append(np.array(m.com, dtype=float))
+        self._history.append(
+            (self.match.t, *s.com[:2], *s.zmp_desired, *s.zmp_lip, *cop[:2])
+        )  # fmt: skip
+
+    def score_line(self) -> str:
+        assert self.match is not None
+        met = self.match.metrics
+        goals = {"blue": 0, "red": 0}
+        if met.scored:
+            goals[met.scoring_team] += 1
+        tail = f" · goal at {met.goal_time:.1f} s" if met.scored else ""
+        return (
+            f"blue {goals['blue']} : {goals['red']} red · touches {met.ball_touches} · "
+            f"ball {met.ball_distance:.1f} m{tail}"
+        )
+
+    def _build_snapshot(self) -> Telemetry:
+        mt = self.match
+        assert mt is not None
+        p = mt.players[self.shown]
+        m = p.measurement
+        ball = mt.arena.ball.position
+        obstacles = (
+            ObstacleView("disc", float(ball[0]), float(ball[1]), mt.ball_spec.radius,
+                         is_ball=True),
+            *(ObstacleView("disc", o.x, o.y, o.radius) for o in mt.static_obstacles
+              if hasattr(o, "radius")),
+        )  # fmt: skip
+        steps = p.engine.footsteps
+        robots = tuple(
+            RobotView(
+                index=q.index,
+                team=q.team.value,
+                role=q.role.value,
+                state=q.state,
+                pose=q.pose.copy(),
+                base_position=np.array(q.measurement.base_position, dtype=float),
+                base_wxyz=np.array(q.measurement.base_wxyz, dtype=float),
+                joint_angles=np.array(q.measurement.joint_angles, dtype=float),
+            )
+            for q in mt.players
+        )
+        target = np.array(p.chain_target if p.chain_target is not None else p.pose, dtype=float)
+        last_error = next((e.message for e in reversed(self._events) if e.kind == "error"), "")
+        return Telemetry(
+            t=mt.t,
+            mode=self.mode,
+            playing=self.playing,
+            speed_factor=self.speed_factor,
+            scenario=self.scenario.name,
+            field_kind=self.scenario.field_kind,
+            pose=p.pose.copy(),
+            base_position=np.array(m.base_position, dtype=float),
+            base_wxyz=np.array(m.base_wxyz, dtype=float),
+            joint_names=tuple(m.joint_names),
+            joint_angles=np.array(m.joint_angles, dtype=float),
+            gait=p.gait_sample,
+            com_measured=np.array(m.com, dtype=float),
+            cop=np.asarray(m.cop, dtype=float)[:2],
+            support_polygon=np.array(m.support_polygon),
+            target=target,
+            obstacles=obstacles,
+            path=np.array(p.path) if len(p.path) else np.zeros((0, 3)),
+            path_status="exact" if len(p.path) else "none",
+            plan_requests=(),
+            plan_estimated_time=0.0,
+            current_request_index=-1,
+            footsteps_executed=tuple(f for f in steps if f.executed),
+            footsteps_planned=tuple(f for f in steps if not f.executed),
+            com_trail=np.array(self._trail, dtype=float).reshape(-1, 3),
+            history=np.array(self._history, dtype=float).reshape(-1, 9),
+            events=tuple(self._events),
+            speed=float(np.hypot(*p.velocity)),
+            distance_to_goal=float(np.hypot(*(p.pose[:2] - ball))),
+            replans=p.metrics.replans,
+            falls=mt.metrics.falls,
+            last_error=last_error,
+            notice=self.notice,
+            planner_name=self.scenario.planner.name,
+            planner_time_limit=self.scenario.planner.time_limit,
+            clearance=self.scenario.planner.clearance,
+            auto_replan=True,
+            gait_params=self.params,
+            robots=robots,
+            shown_robot=self.shown,
+            score=self.score_line(),
+        )
+
+
+def open_session(name: str, mode: str | None = None, planning: str = "async"):  # noqa: ANN201
+    """A :class:`SoccerSession` for a soccer scenario, else an :class:`app.session.Session`."""
+    from app.session import Session
+
+    sc = load_scenario(name)
+    if sc.soccer is not None:
+        return SoccerSession(sc, mode=mode)
+    return Session(sc, mode=mode, planning=planning)
