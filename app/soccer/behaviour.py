@@ -43,6 +43,9 @@ from sim.gait.frames import wrap_angle
 
 #: Behaviour decisions are taken this often while walking [s] (and at once when standing).
 DECIDE_PERIOD = 0.5
+#: A re-plan forced by the yield rule (another robot stopped for this one) waits at least this
+#: long after the last decision [s].
+FORCED_PERIOD = 0.3
 #: Robots walking to a hold or goto pose re-plan round the moving robots this often [s].
 ROUTE_PERIOD = 1.0
 #: Planned stand-off of the robot's reference point behind the ball [m]: beyond the planner's
@@ -121,6 +124,7 @@ class Behaviour:
             case _:
                 self.state = State.HOLD
         self._next = 0.0
+        self._last = -math.inf
         self._was_walking = False
         self.blocked_until = -math.inf
         self._planned_ball: tuple[float, float] | None = None
@@ -140,8 +144,10 @@ class Behaviour:
             return
         stopped = self._was_walking and not p.walking  # a chain just ended: decide at once
         self._was_walking = p.walking
+        force = force and view.t - self._last >= FORCED_PERIOD
         if not (force or stopped or view.t >= self._next):
             return
+        self._last = view.t
         self._next = view.t + (DECIDE_PERIOD if attacker else ROUTE_PERIOD)
         match self.state:
             case State.GOTO:
