@@ -190,7 +190,9 @@ class SoccerSession:
             raise InvalidCommand("ball position is not a finite number")
         hx, hy = FIELD_HALF_SIZE[self.scenario.field_kind]
         if abs(x) > hx or abs(y) > hy:
-            raise InvalidCommand(f"ball ({x:.2f}, {y:.2f}) is off the field")
+            raise InvalidCommand(
+                f"ball ({x:.6g}, {y:.6g}) is off the {self.scenario.field_kind} field"
+            )
         self.match.arena.place_ball((float(x), float(y)))
         self.match.ball_moved()
         self._event("info", f"ball placed at ({x:.2f}, {y:.2f})")

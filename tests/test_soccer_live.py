@@ -1,0 +1,91 @@
+"""A match behind the browser UI (app/soccer/live.py, app/ui/server.py): the session interface,
+its commands, and the server drawing every robot and swapping the session kind."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from app import commands as C
+from app.session import Session
+from app.soccer.live import SoccerSession, open_session
+
+
+def _ticks(s, n: int) -> None:
+    for _ in range(n):
+        s.tick()
+
+
+def test_soccer_session_shows_a_robot_moves_the_ball_and_refuses_the_rest() -> None:
+    s = SoccerSession.from_name("soccer_2v2", mode="kinematic")
+    try:
+        s.submit(C.Play())
+        _ticks(s, 25)
+        tel = s.snapshot()
+        assert len(tel.robots) == 4 and tel.shown_robot == 0 and tel.t == pytest.approx(0.5)
+        assert tel.score.startswith("blue 0 : 0 red")
+        assert tel.obstacles[0].is_ball
+        assert {r.team for r in tel.robots} == {"blue", "red"}
+        s.submit(C.SelectRobot(3))
+        s.submit(C.MoveObstacle(0, 1.0, -1.0))
+        for bad in (C.SelectRobot(4), C.SelectRobot(True), C.MoveObstacle(0, 1e300, 0.0),
+                    C.MoveObstacle(0, math.nan, 0.0), C.SetTarget(1.0, 1.0, 0.0)):  # fmt: skip
+            s.submit(bad)
+        _ticks(s, 2)
+        tel = s.snapshot()
+        assert tel.shown_robot == 3
+        assert tel.pose[0] == pytest.approx(tel.robots[3].pose[0])
+        assert (tel.obstacles[0].x, tel.obstacles[0].y) == pytest.approx((1.0, -1.0), abs=0.02)
+        errors = [e.message for e in tel.events if e.kind == "error"]
+        assert errors == [
+            "there is no robot number 4",
+            "robot index must be an integer, got True",
+            "ball (1e+300, 0) is off the spl field",
+            "ball position is not a finite number",
+            "SetTarget is not available in a soccer match",
+        ]
+        s.submit(C.Reset())
+        _ticks(s, 1)
+        assert s.snapshot().t == 0.0 and s.snapshot().obstacles[0].x == pytest.approx(0.3)
+    finally:
+        s.stop()
+    assert s.snapshot().scenario == "soccer_2v2"  # a late reader still gets the last snapshot
+
+
+def test_open_session_picks_the_kind_of_session() -> None:
+    a = open_session("soccer_midfield", mode="kinematic")
+    b = open_session("narrow_gap", mode="kinematic", planning="sync")
+    try:
+        assert isinstance(a, SoccerSession) and isinstance(b, Session)
+    finally:
+        a.stop()
+        b.stop()
+
+
+def test_server_draws_every_robot_and_swaps_the_session_kind() -> None:
+    import time
+
+    from app.ui.server import PlaygroundServer
+
+    srv = PlaygroundServer(port=8743, scenario="soccer_2v2", mode="kinematic")
+
+    def wait_for(cond, timeout: float = 20.0) -> bool:
+        t0 = time.monotonic()
+        while time.monotonic() - t0 < timeout:
+            if cond():
+                return True
+            time.sleep(0.05)
+        return False
+
+    try:
+        assert wait_for(lambda: len(srv.scene._team) == 3)  # the shown robot is /robot
+        assert srv.gui.robot.options[2] == "robot 2 · red · player"
+        srv.submit(C.LoadScenario("narrow_gap"))
+        assert isinstance(srv.session, Session)
+        assert wait_for(lambda: not srv.scene._team)
+        srv.submit(C.LoadScenario("soccer_defenders"))
+        assert isinstance(srv.session, SoccerSession)
+        assert wait_for(lambda: len(srv.scene._team) == 3)
+    finally:
+        srv.stop()
