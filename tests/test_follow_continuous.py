@@ -67,7 +67,9 @@ def test_retarget_reaches_without_extra_replans(name, times):
 WALKED = [
     n
     for n in list_scenarios()
-    if not load_scenario(n).events and load_scenario(n).success.expect == "reached"
+    if not load_scenario(n).events
+    and load_scenario(n).success.expect == "reached"
+    and load_scenario(n).soccer is None
 ]
 
 

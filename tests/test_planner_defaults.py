@@ -40,7 +40,7 @@ def test_scenarios_default_to_the_planner_defaults() -> None:
     assert (d.robot_radius, d.clearance) == (DEFAULT_ROBOT_RADIUS, DEFAULT_CLEARANCE)
 
 
-@pytest.mark.parametrize("name", list_scenarios())
+@pytest.mark.parametrize("name", [n for n in list_scenarios() if load_scenario(n).soccer is None])
 def test_default_plan_within_5_percent_of_shortest_on_shipped_scenario(name: str) -> None:
     sc = load_scenario(name)
     ps = sc.planner

@@ -17,7 +17,8 @@ from app.scenario import list_scenarios, load_scenario
 from app.session import Session
 from sim.gait import Rotate, Translate
 
-KINEMATIC = list_scenarios()
+#: the one-robot scenarios (soccer matches have their own tests: tests/test_soccer_match.py)
+KINEMATIC = [n for n in list_scenarios() if load_scenario(n).soccer is None]
 PHYSICS = KINEMATIC
 
 
