@@ -9,6 +9,7 @@ physics plays one seeded ball to a goal and 4 robots for 6 s. The physics 4-of-5
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import replace
 
 import numpy as np
@@ -19,6 +20,8 @@ from app.scenario import load_scenario
 from app.soccer.match import Match
 from app.soccer.seeds import ball_positions, with_ball
 from planner.approach import is_goal
+from sim.physics.ball import Rect, contact_normal
+from sim.robot.model import SOLE_SIZE
 
 #: The acceptance's seeded balls: the first five of seed 1 (app/soccer/seeds.py).
 SEEDED = ball_positions(1, 5)
@@ -52,13 +55,34 @@ def test_one_robot_from_midfield_scores_kinematic(k: int) -> None:
     _assert_scored(_play(sc, "kinematic"), SEEDED[k])
 
 
+def _sole_gap(m: Match) -> float:
+    """Smallest horizontal gap [m] between the ball and any sole plate (0.16 x 0.08 x 0.015 m,
+    bottom at the measured sole height) at the plate's heights; < 0 means the ball is inside."""
+    r, zc = m.ball_spec.radius, m.arena.ball_height
+    b = m.arena.ball.position
+    worst = math.inf
+    for p in m.players:
+        for f in p.measurement.feet:
+            dz = min(max(zc, f[2]), f[2] + SOLE_SIZE[2]) - zc
+            if abs(dz) < r:
+                d, _ = contact_normal(Rect(f[0], f[1], f[3], *(0.5 * np.array(SOLE_SIZE[:2]))), b)
+                worst = min(worst, d - math.sqrt(r * r - dz * dz))
+    return worst
+
+
 @pytest.mark.physics
 def test_one_robot_from_midfield_scores_in_physics_without_falling() -> None:
     k = 2  # the seeded ball nearest the goal line: the shortest physics match (~18 s simulated)
     sc = with_ball(load_scenario("soccer_midfield"), SEEDED[k], seed=k + 1)
-    m = _play(sc, "physics")
+    m = Match(sc, "physics")
+    gaps: list[float] = []
+    try:
+        m.run(lambda mt: gaps.append(_sole_gap(mt)))
+    finally:
+        m.close()
     _assert_scored(m, SEEDED[k])
     assert m.metrics.robots[0].touches >= 2  # pushed by the feet through contacts, not teleported
+    assert min(gaps) > -3e-3  # never inside a foot (Bullet's contact slop is about a millimetre)
 
 
 def test_four_robots_cross_without_touching_kinematic() -> None:
