@@ -7,6 +7,8 @@
 2. Real-time factor in physics with 1, 2 and 4 robots: the ``soccer_crossing`` robots (the first
    N of them) walking for ``RTF_SECONDS`` of simulated time; simulated time over wall time and
    over this process's CPU time (the machine may be shared).
+3. Scene rate in the browser with 4 robots: ``soccer_2v2`` served, one headless chromium tab,
+   the match playing; frames per second of the 50 Hz scene loop and the frame build time.
 """
 
 from __future__ import annotations
@@ -69,6 +71,33 @@ def bench_rtf(counts: tuple[int, ...] = (1, 2, 4)) -> None:
     print("goal: >= 5x real time with 4 robots headless")
 
 
+def bench_scene(mode: str = "physics", seconds: float = 8.0, port: int = 8651) -> None:
+    import numpy as np
+
+    from app import commands as C
+    from app.ui.browser import chromium, open_playground
+    from app.ui.server import serve
+
+    print(f"\n== soccer: scene rate with 4 robots, one chromium tab ({mode}) ==")
+    server = serve(port=port, scenario="soccer_2v2", mode=mode, block=False)
+    try:
+        with chromium(width=1280, height=800) as ctx:
+            open_playground(ctx, server.url, server.viser)
+            server.submit(C.Play())
+            time.sleep(2.0)
+            f0 = server.frames
+            time.sleep(seconds)
+            rate = server.scene_rate(window=seconds)
+            n = max(1, min(server.frames - f0, len(server.frame_durations)))
+            build = np.array(list(server.frame_durations)[-n:]) * 1e3
+            tel = server.session.snapshot()
+        print(f"scene {rate:.1f} Hz (goal 50); frame build median {np.median(build):.2f} ms, "
+              f"p95 {np.percentile(build, 95):.2f} ms; match at t = {tel.t:.1f} s")  # fmt: skip
+    finally:
+        server.stop()
+
+
 def run_bench() -> None:
     bench_rtf()
     bench_score()
+    bench_scene()

@@ -62,7 +62,9 @@ class SoccerSession:
         self._trail: deque[np.ndarray] = deque(maxlen=TRAIL_SAMPLES)
         self._events: deque[Event] = deque(maxlen=MAX_EVENTS)
         self._seen_events = 0
-        self._snapshot: Telemetry | None = None
+        self._published: Telemetry | None = None
+        self._wanted = False
+        self._stale = True
         self._event("info", f"{len(self.match.players)} robots; robot 0 shown")
 
     @classmethod
@@ -74,10 +76,23 @@ class SoccerSession:
         self._cmds.put(cmd)
 
     def snapshot(self) -> Telemetry:
-        with self._lock:
-            if self._snapshot is None and not self._closed:
-                self._snapshot = self._build_snapshot()
-            return self._snapshot
+        """The latest telemetry. The ticking thread builds it after a tick when it was asked
+        for (a physics tick of 4 robots takes tens of ms: the UI's 50 Hz scene loop must not
+        wait for it), so a reader gets the last tick's snapshot at once."""
+        self._wanted = True
+        snap = self._published
+        if snap is not None and not self._stale:
+            return snap
+        # out of date: build it now unless a tick holds the lock (then the tick will build it)
+        if not self._lock.acquire(blocking=snap is None):
+            return snap
+        try:
+            if self._published is None or self._stale:
+                self._published = self._build_snapshot()
+                self._stale = False
+            return self._published
+        finally:
+            self._lock.release()
 
     def start(self) -> None:
         if self._thread is None:
@@ -92,7 +107,8 @@ class SoccerSession:
             self._thread = None
         with self._lock:
             if self.match is not None:
-                self.snapshot()  # a late reader (the UI's scene loop) gets the last one
+                self._published = self._build_snapshot()  # a late reader gets the last one
+                self._stale = False
                 self.match.close()
                 self._closed = True
 
@@ -105,7 +121,11 @@ class SoccerSession:
             if (self.playing or step) and not self.match.finished:
                 self.match.tick()
                 self._book()
-            self._snapshot = None
+            self._stale = True
+            if self._wanted:
+                self._wanted = False
+                self._published = self._build_snapshot()
+                self._stale = False
 
     def _loop(self) -> None:
         import time
