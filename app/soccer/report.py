@@ -3,7 +3,8 @@
 ``DIR/<name>/`` receives ``metrics.json`` (goal_time, ball_touches, ball_distance, scored,
 scoring_team, falls, sole_overlaps, min_robot_distance, … and per-robot metrics under
 ``robots``), ``trajectory.csv`` (per tick: t, ball x, y, then x, y, yaw, state of every robot),
-``events.log`` and ``field.png`` (robot tracks and the ball's).
+``events.log`` and ``field.png`` (robot tracks from a dot at the start to a footprint circle at
+the end, and the ball's track).
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ import numpy as np
 from app.runner import Outcome, _json_safe
 from app.scenario import Scenario
 from app.soccer.match import Match
+from app.soccer.player import FOOTPRINT_RADIUS
 
 
 def evaluate_match(sc: Scenario, m: dict) -> tuple[bool, str]:
@@ -100,8 +102,10 @@ def _field_figure(path: Path, sc: Scenario, match: Match, rows: list[tuple]) -> 
             k = 3 + 4 * p.index
             track = np.array([r[k : k + 2] for r in rows], dtype=float)
             label = f"robot {p.index} ({p.team.value}, {p.role.value})"
-            ax.plot(track[:, 0], track[:, 1], color=colours[p.team.value], linewidth=0.9,
-                    alpha=0.8, label=label)  # fmt: skip
+            colour = colours[p.team.value]
+            ax.plot(track[:, 0], track[:, 1], color=colour, linewidth=0.9, alpha=0.8, label=label)
+            ax.plot(*track[0], "o", color=colour, markersize=4)  # start
+            ax.add_patch(Circle(tuple(track[-1]), FOOTPRINT_RADIUS, fill=False, edgecolor=colour))
     ax.set_aspect("equal", adjustable="box")
     hx, hy = 0.5 * match.field.length, 0.5 * match.field.width
     ax.set_xlim(-hx - 0.8, hx + 0.8)
