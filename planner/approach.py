@@ -38,6 +38,11 @@ Moving robots
 Another robot at (x, y) moving at v [m/s] is a disc centred at its position ``lead`` seconds
 ahead, of radius footprint + |v|·horizon (its sole area plus the distance it may cover before the
 next replan), so a plan keeps the robot-radius-plus-clearance margin from everywhere it may be.
+
+Checked numerically (tests/test_soccer_geometry.py): the approach pose sees the ball at exactly
+(D, s·o) and the aim beyond it on the same line (1e-9 m) for balls across the field and both
+sides; the goal rule at the line, the posts and the back of the goal; a detour clears every
+robot of a wall of three by more than ``clear``.
 """
 
 from __future__ import annotations
