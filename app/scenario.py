@@ -525,7 +525,7 @@ def parse_scenario(text: str, path: str = "<string>", name: str | None = None) -
     fr.finish()
 
     soccer = parse_soccer(top, path, text, kind)
-    if soccer is not None and not top.has("robot"):  # the first robot is the session's
+    if soccer is not None:  # the first robot is the session's
         start = Goal(*soccer.robots[0].start)
     else:
         if not top.has("robot"):
@@ -535,7 +535,7 @@ def parse_scenario(text: str, path: str = "<string>", name: str | None = None) -
         rr.finish()
 
     goals = []
-    if soccer is not None and not top.has("goals"):  # in front of the goal the first attacks
+    if soccer is not None:  # in front of the goal the first robot attacks
         hx = FIELD_HALF_SIZE[kind][0]
         goals.append(Goal(soccer.robots[0].team.direction * (hx - 1.0), 0.0, start.yaw))
     for i, g in enumerate(top.get("goals", list, [])):

@@ -76,6 +76,22 @@ def test_bad_soccer_input_names_file_line_and_key(text, key, needle, nth, words)
     assert str(err).startswith(f"match.toml:{err.line}: [{key}]")
 
 
+ONE_ROBOT_TABLES = [
+    "[robot]\nx = 0.0\ny = 0.0\n",
+    "[[goals]]\nx = 1.0\ny = 0.0\n",
+    '[[events]]\nt = 1.0\naction = "retarget"\nx = 1.0\ny = 0.0\n',
+]
+
+
+@pytest.mark.parametrize("table", ONE_ROBOT_TABLES)
+def test_one_robot_keys_are_refused_in_a_match(table: str) -> None:
+    text = _text() + table
+    key = table.strip("[]\n").split("]")[0].strip("[]")
+    with pytest.raises(InvalidScenario, match=r"not used in a soccer match") as e:
+        parse_scenario(text, "m.toml")
+    assert e.value.key == key and e.value.line == _line_of(text, table.split("\n")[0])
+
+
 def test_goal_needs_a_ball_and_robots() -> None:
     text = '[robot]\nx = 0.0\ny = 0.0\n[[goals]]\nx = 1.0\ny = 0.0\n[success]\nexpect = "goal"\n'
     with pytest.raises(InvalidScenario, match=r"\[success.expect\] 'goal' needs a \[ball\]"):

@@ -11,12 +11,23 @@ team or role are ``InvalidScenario`` naming the file, line and key, like every o
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass
 from enum import StrEnum
+
+from app.errors import InvalidScenario
 
 #: Two robots' start poses must be at least this far apart [m]: two NAO soles side by side span
 #: 0.18 m, so closer starts overlap (the planner's robot disc is 0.2 m).
 MIN_START_SEPARATION = 0.3
+
+
+#: Top-level keys of a one-robot scenario that a match does not play, and what to use instead.
+UNUSED_IN_A_MATCH = {
+    "robot": "give each robot's start in [[robots]]",
+    "goals": "give a robot goal_x, goal_y (role 'goto')",
+    "events": "timed events are not played in a match",
+}
 
 
 class Team(StrEnum):
@@ -65,6 +76,15 @@ class SoccerSpec:
     robots: tuple[RobotSpec, ...]
 
 
+def _table_line(text: str, key: str) -> int:
+    """1-based line of the first ``[key]`` / ``[[key]]`` header (or ``key =``) in ``text``."""
+    pat = re.compile(r"^\s*(\[\[?\s*" + re.escape(key) + r"\s*\]\]?|" + re.escape(key) + r"\s*=)")
+    for i, line in enumerate(text.split("\n")):
+        if pat.match(line):
+            return i + 1
+    return 1
+
+
 def parse_soccer(top, path: str, text: str, kind: str) -> SoccerSpec | None:  # noqa: ANN001
     """``[ball]`` and ``[[robots]]`` of the scenario's top table reader ``top`` (None if the file
     has neither). Raises ``InvalidScenario`` with file, line and key."""
@@ -72,6 +92,10 @@ def parse_soccer(top, path: str, text: str, kind: str) -> SoccerSpec | None:  # 
 
     if not (top.has("ball") or top.has("robots")):
         return None
+    for key, why in UNUSED_IN_A_MATCH.items():
+        if top.has(key):
+            problem = f"not used in a soccer match ([ball] and [[robots]]): {why}"
+            raise InvalidScenario(path, key, problem, _table_line(text, key))
     if not top.has("ball"):
         raise top.fail("ball", "missing table [ball]: [[robots]] play with a ball")
     br = _Reader(path, text, top.get("ball", dict), "ball", "ball")
