@@ -36,7 +36,8 @@ class ObstacleView:
 @dataclass(frozen=True)
 class RobotView:
     """One robot of a soccer match as drawn: index, team, role, behaviour state, measured pose
-    (x, y, yaw), torso position (3,) and orientation (4,), joint angles (JOINT_NAMES order)."""
+    (x, y, yaw), torso position (3,) and orientation (4,), joint angles (JOINT_NAMES order), and
+    its latest executed footholds."""
 
     index: int
     team: str
@@ -46,6 +47,7 @@ class RobotView:
     base_position: np.ndarray
     base_wxyz: np.ndarray
     joint_angles: np.ndarray
+    footsteps: tuple[Footstep, ...] = ()
 
 
 @dataclass(frozen=True)

@@ -29,6 +29,8 @@ from sim.physics.errors import PhysicsError
 HISTORY_SECONDS = 10.0
 TRAIL_SAMPLES = 1500
 MAX_EVENTS = 200
+#: Executed footholds of each robot sent for the "other robots' footprints" layer.
+TEAM_FOOTSTEPS = 40
 
 
 class SoccerSession:
@@ -270,6 +272,7 @@ class SoccerSession:
                 base_position=np.array(q.measurement.base_position, dtype=float),
                 base_wxyz=np.array(q.measurement.base_wxyz, dtype=float),
                 joint_angles=np.array(q.measurement.joint_angles, dtype=float),
+                footsteps=tuple(f for f in q.engine.footsteps if f.executed)[-TEAM_FOOTSTEPS:],
             )
             for q in mt.players
         )

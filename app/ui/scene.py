@@ -66,6 +66,7 @@ LAYERS = {
     "zmp_lip": "LIP ZMP",
     "cop": "COP",
     "support": "support polygon",
+    "team_footprints": "other robots' footprints",
 }
 
 
@@ -638,6 +639,7 @@ class PlaygroundScene:
 
         self.feet_done = FootprintBatch(self.server, "/layers/footprints/executed", opacity=None)
         self.feet_plan = FootprintBatch(self.server, "/layers/footprints/planned", opacity=None)
+        self.feet_team = FootprintBatch(self.server, "/layers/team_footprints/executed", None)
 
         self.com_trail = sc.add_line_segments(
             "/layers/com/trail", points=_HIDDEN_SEGMENT, colors=COLOR["com_trail"], thickness=0.015
@@ -864,6 +866,12 @@ class PlaygroundScene:
                 self._shown_mark.color = COLOR[f"team_{tel.robots[tel.shown_robot].team}"]
         if self._joint_map is None:
             return
+        steps = tuple(f for r in others for f in r.footsteps)
+        if steps != self.feet_team._steps and (steps or self.feet_team._steps is not None):
+            colours = [COLOR[f"team_{r.team}"] for r in others for _ in r.footsteps]
+            pos, wxyz, _ = footstep_arrays(steps, (0, 0, 0), (0, 0, 0))
+            self.feet_team.set(pos, wxyz, np.array(colours, dtype=np.uint8).reshape(-1, 3))
+            self.feet_team._steps = steps
         for (frame, urdf, poser, mark), r in zip(self._team, others, strict=True):
             frame.position = np.asarray(r.base_position, dtype=float)
             frame.wxyz = np.asarray(r.base_wxyz, dtype=float)
