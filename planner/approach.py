@@ -143,6 +143,7 @@ def choose_aim(
     ball: tuple[float, float],
     aims: list[tuple[float, float]],
     robots: list[tuple[float, float]],
+    *,
     clear: float,
     detour: float,
 ) -> tuple[float, float]:

@@ -49,12 +49,12 @@ def test_goal_only_when_wholly_across_the_line_between_the_posts() -> None:
 
 def test_choose_aim_takes_a_clear_line_or_a_detour_beside_the_robot_in_the_way() -> None:
     aims = [(4.7, 0.0), (4.7, 0.45), (4.7, -0.45)]
-    assert choose_aim(SPL, (1.0, 0.0), aims, [], 0.55, 0.75) == (4.7, 0.0)
-    assert choose_aim(SPL, (1.0, 0.0), aims, [(3.0, -1.0)], 0.55, 0.75) == (4.7, 0.0)
+    assert choose_aim(SPL, (1.0, 0.0), aims, [], clear=0.55, detour=0.75) == (4.7, 0.0)
+    assert choose_aim(SPL, (1.0, 0.0), aims, [(3.0, -1.0)], clear=0.55, detour=0.75) == (4.7, 0.0)
     wall = [(2.5, 0.0), (2.5, 0.45), (2.5, -0.45)]
-    aim = choose_aim(SPL, (1.0, 0.0), aims, [(2.5, -0.45)], 0.55, 0.75)
+    aim = choose_aim(SPL, (1.0, 0.0), aims, [(2.5, -0.45)], clear=0.55, detour=0.75)
     assert aim == (4.7, 0.45)  # the off-centre aim away from the robot passes it
-    detour = choose_aim(SPL, (1.0, 0.0), aims, wall, 0.55, 0.75)
+    detour = choose_aim(SPL, (1.0, 0.0), aims, wall, clear=0.55, detour=0.75)
     assert detour not in aims
     assert all(segment_distance(r, (1.0, 0.0), detour) > 0.55 for r in wall)
 

@@ -207,7 +207,9 @@ class Behaviour:
         """The goal centre, else a point off centre in the goal mouth, else a detour beside the
         first robot in the way (planner.approach.choose_aim)."""
         aims = self._goal_aims(view)
-        return choose_aim(view.field, view.ball_rest, aims, view.robots, AIM_CLEAR, DETOUR)
+        return choose_aim(
+            view.field, view.ball_rest, aims, view.robots, clear=AIM_CLEAR, detour=DETOUR
+        )
 
     def _aims(self, view: View, first: tuple[float, float]) -> list[tuple[float, float]]:
         """``first``, then the goal's other aim points (approach fall-backs)."""

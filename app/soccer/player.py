@@ -168,7 +168,6 @@ class Player:
         goal: Pose,
         settings: PlannerSettings,
         seed: int,
-        avoid_ball: bool = True,
     ) -> PathStatus:
         """Plan with OMPL from the chain start to ``goal`` and walk it; the path's status."""
         start, ref = self.chain_start()
@@ -183,7 +182,6 @@ class Player:
                 clearance=settings.clearance,
                 seed=seed,
                 max_iterations=PLAN_ITERATIONS,
-                avoid_ball=avoid_ball,
             )
         except PlannerError as e:
             self.last_error = f"robot {self.index}: planning failed: {e}"
