@@ -35,6 +35,8 @@ def evaluate_match(sc: Scenario, m: dict) -> tuple[bool, str]:
             return False, f"no goal in {m['sim_time']:.1f} s"
         return True, f"goal for {m['scoring_team']} at {m['goal_time']:.2f} s"
     if crit.expect == "reached":
+        if not any(r["role"] == "goto" for r in m["robots"]):
+            return False, "expect = 'reached' but no robot has a goal (goal_x, goal_y)"
         if not m["reached"]:
             return False, "not every robot reached its goal"
         return True, "every robot reached its goal"
