@@ -19,6 +19,7 @@ PARTS = (
     "soak",
     "drag",
     "optimise",
+    "soccer",
 )
 
 
@@ -124,6 +125,10 @@ def run_bench(parts: list[str], out: Path, sweep: bool = False, preset: str = "f
             from app.optimise.bench import run_bench as optimise_bench
 
             optimise_bench(preset)
+        elif part == "soccer":
+            from app.soccer.bench import run_bench as soccer_bench
+
+            soccer_bench()
         elif part == "ui":
             from app.ui.bench import run_bench as ui_bench
 

@@ -147,6 +147,13 @@ class SetBalance:
     enabled: bool
 
 
+@dataclass(frozen=True)
+class SelectRobot:
+    """Show robot ``index``'s telemetry, plots and requests (a soccer match)."""
+
+    index: int
+
+
 Command = (
     SetTarget
     | MoveObstacle
@@ -164,4 +171,5 @@ Command = (
     | LoadScenario
     | Push
     | SetBalance
+    | SelectRobot
 )

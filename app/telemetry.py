@@ -57,6 +57,23 @@ class ObstacleView:
 
 
 @dataclass(frozen=True)
+class RobotView:
+    """One robot of a soccer match as drawn: index, team, role, behaviour state, measured pose
+    (x, y, yaw), torso position (3,) and orientation (4,), joint angles (JOINT_NAMES order), and
+    its latest executed footholds."""
+
+    index: int
+    team: str
+    role: str
+    state: str
+    pose: np.ndarray
+    base_position: np.ndarray
+    base_wxyz: np.ndarray
+    joint_angles: np.ndarray
+    footsteps: tuple[Footstep, ...] = ()
+
+
+@dataclass(frozen=True)
 class Telemetry:
     """One snapshot. Arrays are read-only copies; times in s, lengths in m, angles in rad.
 
@@ -126,6 +143,16 @@ class Telemetry:
     feet: np.ndarray = field(default_factory=lambda: np.zeros((2, 4)))
     #: Robot disc radius [m] the planner grows obstacles by (with ``clearance``).
     robot_radius: float = DEFAULT_ROBOT_RADIUS
+    #: The balance estimate of the last tick (physics mode; None in kinematic mode), the
+    #: loss-of-balance flag and whether the stabiliser is on (sim.balance).
+    balance: BalanceState | None = None
+    balance_flag: bool = False
+    stabilise: bool = True
+    #: A soccer match (app/soccer/live.py): every robot, the one the rest of the snapshot shows,
+    #: and the score line; empty for a one-robot session.
+    robots: tuple[RobotView, ...] = ()
+    shown_robot: int = -1
+    score: str = ""
 
 
 # ---------------------------------------------------------------------------- the recorder
@@ -398,9 +425,3 @@ class TelemetryRecorder:
         """The last ``seconds`` [s] in ``Telemetry.history``'s columns (a writable copy)."""
         with self._lock:
             return self._data[self._rows(seconds, None), : len(HISTORY_COLUMNS)]
-
-    #: The balance estimate of the last tick (physics mode; None in kinematic mode), the
-    #: loss-of-balance flag and whether the stabiliser is on (sim.balance).
-    balance: BalanceState | None = None
-    balance_flag: bool = False
-    stabilise: bool = True

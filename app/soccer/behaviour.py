@@ -1,0 +1,312 @@
+"""A robot's soccer behaviour: a small state machine, decided every ``DECIDE_PERIOD``.
+
+States (``State``):
+
+* ``approach`` — the team's attacker plans (OMPL, the ball and the other robots as obstacles)
+  to the stand-off pose ``STANDOFF`` behind the ball on the line from the aim point in the goal
+  through the ball, the ball in front of one foot (planner/approach.py), and re-plans when the
+  ball has moved ``BALL_MOVED`` from where the plan assumed it. The ball's position is taken
+  where it will come to rest (``ball + v·|v| / (2·c_rr·g)``, sim/physics/ball.py).
+* ``dribble`` — once the robot (at the pose its next chain starts from) has the ball ahead
+  within ``ALIGN_*``, it walks through the ball towards the goal, to the pose ``PUSH_THROUGH``
+  beyond the ball on the same line, one arc re-issued every period from the new ball position
+  (re-entrant: it takes effect at the next step, the walk does not stop). The foot pushes the
+  ball on; when the ball is off line by ``LOST_*`` the robot approaches again.
+* ``hold`` — a team-mate is on the ball: walk back to the start pose and stand there.
+* ``goto`` — walk to the robot's own goal pose (re-planned every ``ROUTE_PERIOD`` around moving
+  robots), then ``done``.
+* ``stand`` — a static robot (a defender to pass): never walks.
+
+The match decides who is the attacker (team rule, app/soccer/match.py) and when a goal is scored.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from enum import StrEnum
+
+import numpy as np
+
+from app.scenario import PlannerSettings
+from app.soccer.player import Player
+from app.soccer.spec import Role
+from planner import Disc, Field, PathStatus
+from planner.approach import (
+    aim_point,
+    approach_pose,
+    ball_in_robot_frame,
+    choose_aim,
+    is_goal,
+)
+from sim.gait.frames import wrap_angle
+
+#: Behaviour decisions are taken this often while walking [s] (and at once when standing).
+DECIDE_PERIOD = 0.5
+#: A re-plan forced by the yield rule (another robot stopped for this one) waits at least this
+#: long after the last decision [s].
+FORCED_PERIOD = 0.3
+#: Robots walking to a hold or goto pose re-plan round the moving robots this often [s].
+ROUTE_PERIOD = 1.0
+#: Planned stand-off of the robot's reference point behind the ball [m]: beyond the planner's
+#: keep-out around the ball (robot radius + clearance + ball radius + the match's ball margin
+#: = 0.4 m by default).
+STANDOFF = 0.45
+#: Stand-offs tried in turn when the first is not a valid goal (near a post or a line) [m].
+STANDOFFS = (STANDOFF, 0.6)
+#: Paths keep this much more from the ball than from other obstacles [m]: the open-loop robot
+#: drifts up to the re-plan threshold from its path, and a swing foot that grazes the ball
+#: rolls it under the next step.
+BALL_MARGIN = 0.1
+#: Backing off from a ball at the feet goes this much beyond the planner's keep-out [m].
+BALL_KEEP_OUT_MARGIN = BALL_MARGIN + 0.05
+#: A dribble walks to this far beyond the ball [m] before the next decision re-aims it.
+PUSH_THROUGH = 0.3
+#: Re-plan the approach when the ball's rest point moved this far [m].
+BALL_MOVED = 0.12
+#: Enter the dribble: ball ahead within (forward [m]), lateral error [m], heading error [rad].
+ALIGN_FORWARD = (0.1, 0.65)
+ALIGN_LATERAL = 0.06
+ALIGN_HEADING = math.radians(20.0)
+#: Leave the dribble when the ball is behind the toes, this far off line or this far off aim.
+LOST_FORWARD = 0.08
+LOST_LATERAL = 0.13
+LOST_HEADING = math.radians(40.0)
+#: Aim points off the goal's centre, as a fraction of the goal width, for a blocked centre.
+AIM_SPREAD = 0.3
+#: The ball's path to the aim passes other robots' centres by more than this [m] (robot radius +
+#: clearance + a ball and a half: the pushing robot walks beside the ball's line).
+AIM_CLEAR = 0.55
+#: A detour point lies this far beside the robot in the way [m].
+DETOUR = 0.75
+#: After walking into a standing robot, plan round it (no dribble) for this long [s].
+BLOCKED_TIME = 3.0
+#: A hold or goto pose counts as reached within these [m, rad].
+HOLD_TOLERANCE = (0.1, math.radians(12.0))
+
+
+class State(StrEnum):
+    APPROACH = "approach"
+    DRIBBLE = "dribble"
+    HOLD = "hold"
+    GOTO = "goto"
+    DONE = "done"
+    STAND = "stand"
+
+
+@dataclass(frozen=True)
+class View:
+    """What a robot knows when it decides (field frame): the field, the ball's rest point
+    (x, y) [m] and radius [m], the other robots' positions, the other robots and the ball as
+    planner obstacles, the planner
+    settings, the match time [s] and a seed for this decision."""
+
+    field: Field
+    ball_rest: tuple[float, float]
+    ball_radius: float
+    robots: list[tuple[float, float]]
+    obstacles: list[Disc]
+    settings: PlannerSettings
+    t: float
+    seed: int
+
+
+class Behaviour:
+    """The state machine of one player (module docstring)."""
+
+    def __init__(self, player: Player) -> None:
+        self.player = player
+        match player.role:
+            case Role.STATIC:
+                self.state = State.STAND
+            case Role.GOTO:
+                self.state = State.GOTO
+            case _:
+                self.state = State.HOLD
+        self._next = 0.0
+        self._last = -math.inf
+        self._was_walking = False
+        self.blocked_until = -math.inf
+        self._planned_ball: tuple[float, float] | None = None
+        self.side = 1
+        player.state = self.state.value
+
+    def _set(self, state: State) -> None:
+        if state is not self.state:
+            self._planned_ball = None
+        self.state = state
+        self.player.state = state.value
+
+    def update(self, view: View, attacker: bool, force: bool = False) -> None:
+        """Decide (every ``DECIDE_PERIOD``, at once when the robot stands or ``force``)."""
+        p = self.player
+        if self.state in (State.STAND, State.DONE):
+            return
+        stopped = self._was_walking and not p.walking  # a chain just ended: decide at once
+        self._was_walking = p.walking
+        force = force and view.t - self._last >= FORCED_PERIOD
+        if not (force or stopped or view.t >= self._next):
+            return
+        self._last = view.t
+        self._next = view.t + (DECIDE_PERIOD if attacker else ROUTE_PERIOD)
+        match self.state:
+            case State.GOTO:
+                self._goto(view)
+            case _ if attacker:
+                self._attack(view)
+            case _:
+                self._hold(view)
+
+    # ---- goto and hold ------------------------------------------------------------------
+    def _reach(self, view: View, goal: tuple[float, float, float]) -> bool:
+        """Walk (planned) to ``goal``; True once the robot stands there."""
+        p = self.player
+        here = p.chain_start()[0]
+        pos = math.hypot(goal[0] - here[0], goal[1] - here[1])
+        head = abs(wrap_angle(goal[2] - here[2]))
+        if pos <= HOLD_TOLERANCE[0] and head <= HOLD_TOLERANCE[1]:
+            if not p.walking:
+                return True
+            return False
+        status = p.plan_to(view.field, view.obstacles, goal, view.settings, view.seed)
+        if status is PathStatus.INVALID_START:
+            # another robot came too close to plan from here: step away from it first
+            near = min(
+                (o for o in view.obstacles if isinstance(o, Disc)),
+                key=lambda o: math.hypot(o.x - here[0], o.y - here[1]) - o.radius,
+            )
+            keep = near.radius + view.settings.robot_radius + view.settings.clearance + 0.05
+            p.last_error = ""
+            self._step_away(here, (near.x, near.y), keep)
+        elif status is PathStatus.INVALID_GOAL:
+            # a robot stands on the goal: plan there anyway, it will have moved on by then
+            free = [o for o in view.obstacles if not _covers(o, goal, view.settings)]
+            if len(free) < len(view.obstacles):
+                p.last_error = ""
+                p.plan_to(view.field, free, goal, view.settings, view.seed)
+        return False
+
+    def _goto(self, view: View) -> None:
+        goal = self.player.spec.goal
+        assert goal is not None
+        if self._reach(view, goal):
+            self.player.metrics.reached = True
+            self._set(State.DONE)
+
+    def _hold(self, view: View) -> None:
+        self._set(State.HOLD)
+        self._reach(view, self.player.spec.start)
+
+    # ---- attack -------------------------------------------------------------------------
+    def _goal_aims(self, view: View) -> list[tuple[float, float]]:
+        x, _ = aim_point(view.field, self.player.team.direction)
+        w = AIM_SPREAD * view.field.goal_width
+        return [(x, 0.0), (x, w), (x, -w)]
+
+    def _aim(self, view: View) -> tuple[float, float]:
+        """The goal centre, else a point off centre in the goal mouth, else a detour beside the
+        first robot in the way (planner.approach.choose_aim)."""
+        aims = self._goal_aims(view)
+        return choose_aim(
+            view.field, view.ball_rest, aims, view.robots, clear=AIM_CLEAR, detour=DETOUR
+        )
+
+    def _aims(self, view: View, first: tuple[float, float]) -> list[tuple[float, float]]:
+        """``first``, then the goal's other aim points (approach fall-backs)."""
+        return [first] + [a for a in self._goal_aims(view) if a != first]
+
+    def retarget(self) -> None:
+        """Decide afresh at the next tick (the ball was moved by hand)."""
+        self._planned_ball = None
+        self._next = -math.inf
+
+    def blocked(self, t: float) -> None:
+        """The robot walked into a standing robot: approach (planned round it) for a while."""
+        self.blocked_until = t + BLOCKED_TIME
+
+    def _attack(self, view: View) -> None:
+        p = self.player
+        ball = view.ball_rest
+        aim = self._aim(view)
+        start = p.chain_start()[0]
+        fwd, left = ball_in_robot_frame(start, ball)
+        offset = p.params.half_spacing
+        push = math.atan2(aim[1] - ball[1], aim[0] - ball[0])
+        head = abs(wrap_angle(push - start[2]))
+        if self.state is not State.DRIBBLE:
+            self.side = 1 if left >= 0.0 else -1
+        lateral = abs(left - self.side * offset)
+        if view.t < self.blocked_until:
+            ok = False  # walked into a standing robot while dribbling: go round it
+        elif self.state is State.DRIBBLE:
+            ok = fwd > LOST_FORWARD and lateral < LOST_LATERAL and head < LOST_HEADING
+        else:
+            lo, hi = ALIGN_FORWARD
+            ok = lo < fwd < hi and lateral < ALIGN_LATERAL and head < ALIGN_HEADING
+        if ok:
+            self._set(State.DRIBBLE)
+            target = approach_pose(ball, aim, -PUSH_THROUGH, offset, self.side)
+            p.walk_relative(target)
+            return
+        self._set(State.APPROACH)
+        if is_goal(view.field, ball, 0.0, p.team.direction):
+            return  # it rolls in: nothing to do
+        if (
+            p.walking
+            and self._planned_ball is not None
+            and math.dist(self._planned_ball, ball) < BALL_MOVED
+        ):
+            return
+        status = PathStatus.INVALID_GOAL
+        # a stand-off next to a robot or a line is no goal: try further back, then other aims
+        for target, standoff in [(a, d) for a in self._aims(view, aim) for d in STANDOFFS]:
+            goal = approach_pose(ball, target, standoff, offset, self.side)
+            if not view.field.contains(goal[0], goal[1], view.settings.robot_radius):
+                continue
+            status = p.plan_to(view.field, view.obstacles, goal, view.settings, view.seed)
+            if status is not PathStatus.INVALID_GOAL:
+                break
+            p.last_error = ""
+        if status is PathStatus.INVALID_START:
+            # too close to the ball (or a robot) to plan around it: back away from the ball
+            p.last_error = ""
+            self._back_off(view, start, ball)
+            return
+        self._planned_ball = ball if status is PathStatus.EXACT else None
+
+    def _back_off(self, view: View, start: tuple, ball: tuple[float, float]) -> None:
+        """Step straight away from the ball to the planner's keep-out distance plus a margin,
+        keeping the heading (walking round a ball at the feet steps on it)."""
+        s = view.settings
+        keep = s.robot_radius + s.clearance + view.ball_radius + BALL_KEEP_OUT_MARGIN
+        self._step_away(start, ball, keep)
+
+    def _step_away(self, start: tuple, centre: tuple[float, float], keep: float) -> None:
+        """Walk straight away from ``centre`` to ``keep`` [m] from it, keeping the heading."""
+        dx, dy = start[0] - centre[0], start[1] - centre[1]
+        n = math.hypot(dx, dy)
+        if n < 1e-6:
+            dx, dy, n = -math.cos(start[2]), -math.sin(start[2]), 1.0
+        target = (centre[0] + dx / n * keep, centre[1] + dy / n * keep, start[2])
+        self.player.walk_relative(target)
+
+
+def _covers(o: object, goal: tuple, settings: PlannerSettings) -> bool:
+    """True if disc ``o`` (a robot's) grown by the planner's margin covers ``goal``."""
+    if not isinstance(o, Disc) or o.is_ball:
+        return False
+    grown = o.radius + settings.robot_radius + settings.clearance
+    return math.hypot(goal[0] - o.x, goal[1] - o.y) < grown
+
+
+def ball_rest_point(position: np.ndarray, velocity: np.ndarray, deceleration: float):
+    """Where a ball rolling at ``velocity`` [m/s] from ``position`` stops (sim/physics/ball.py:
+    d = v²/(2·c_rr·g) along v), as (x, y) [m]."""
+    speed = float(np.hypot(*velocity))
+    if speed < 1e-6:
+        return (float(position[0]), float(position[1]))
+    d = speed * speed / (2.0 * deceleration)
+    return (
+        float(position[0] + velocity[0] / speed * d),
+        float(position[1] + velocity[1] / speed * d),
+    )
