@@ -255,9 +255,10 @@ class PlanFollowing:
             self.metrics.path_length = length
         plan = self._plan
         assert plan is not None
+        first_stage = res.job.stage is PlanStage.FIRST
         self._event(
             kind,
-            f"{legs[0].planner} {res.job.stage.value} {legs[0].status.value}: "
+            f"{legs[0].planner} {'first solution' if first_stage else legs[0].status.value}: "
             f"{plan.path.length:.2f} m, {len(plan.requests)} requests, "
             f"~{plan.estimated_time:.1f} s walking",
         )
