@@ -471,6 +471,8 @@ def _solve(
         # Pull the shortest few taut: the simplified lengths rank the homotopy classes well.
         best = None
         for _, cand in candidates[:TIGHTEN_CANDIDATES]:
+            if best is not None and cancel():
+                break  # superseded: the best tightened so far is returned, and then dropped
             taut = _dedupe(tighten(cand, scene))
             length = float(np.hypot(*np.diff(taut, axis=0).T).sum())
             if best is None or length < best[0]:
