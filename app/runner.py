@@ -90,6 +90,17 @@ def evaluate(sc: Scenario, m: dict) -> tuple[bool, str]:
     return True, "reached"
 
 
+#: Metrics measured on the wall clock: they differ from run to run and between backends, so
+#: nothing scores them (the optimiser's cost) or compares them (the backend tests).
+WALL_CLOCK_METRICS = (
+    "wall_time",
+    "real_time_factor",
+    "planning_time_mean",
+    "planning_time_max",
+    "first_solution_time_max",
+)
+
+
 def metrics_dict(session, wall_time: float) -> dict:
     m = session.metrics
     return {

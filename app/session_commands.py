@@ -48,7 +48,7 @@ class SessionCommands:
             raise InvalidCommand(f"{what} is not a finite number")
         hx, hy = FIELD_HALF_SIZE[self.scenario.field_kind]
         if abs(x) > hx or abs(y) > hy:
-            raise InvalidCommand(f"{what} ({x:.2f}, {y:.2f}) is off the field")
+            raise InvalidCommand(f"{what} ({x:.6g}, {y:.6g}) is off the field")
 
     def _apply(self, cmd: C.Command) -> bool:
         """Apply one command; returns True for a single step. Raises InvalidCommand on bad input."""

@@ -15,7 +15,7 @@ from app.cli import main
 from app.errors import InvalidArgument
 from app.optimise.backends import LocalPool, RayBackend, check_address
 from app.optimise.harness import COURSES, Evaluation, evaluate_item, gait_values
-from app.runner import run_scenarios
+from app.runner import WALL_CLOCK_METRICS, run_scenarios
 from app.scenario import DEFAULT_GAIT
 
 #: Two physics walks of the training course, shortened (CPU), and the cheap kinematic tour.
@@ -26,7 +26,7 @@ ITEMS = (
 GAIT = gait_values(replace(DEFAULT_GAIT, step_time=0.22, max_step_x=0.08))
 TASKS = [(ITEMS[0], GAIT, "physics", 3), (ITEMS[1], GAIT, "kinematic", 3)]
 #: Per-run values that are not results (wall clock).
-WALL = ("wall_time", "real_time_factor")
+WALL = WALL_CLOCK_METRICS
 
 
 def _same(a, b) -> bool:
