@@ -20,7 +20,7 @@ from app import commands as C
 from app.errors import InvalidCommand, InvalidScenario
 from app.follower import to_planner_obstacle
 from app.gaitcheck import gait_refusal
-from app.scenario import FIELD_HALF_SIZE, ObstacleSpec, Scenario, load_scenario
+from app.scenario import FIELD_HALF_SIZE, MODES, ObstacleSpec, Scenario, load_scenario
 from planner import PLANNERS, PlannerError
 from planner.limits import OBSTACLE_LIMITS, PLAN_LIMITS
 from sim.gait import GaitError, GaitParams
@@ -52,74 +52,79 @@ class SessionCommands:
 
     def _apply(self, cmd: C.Command) -> bool:
         """Apply one command; returns True for a single step. Raises InvalidCommand on bad input."""
-        if isinstance(cmd, C.SetTarget):
-            self._check_point(cmd.x, cmd.y, "target")
-            if not math.isfinite(cmd.yaw):
-                raise InvalidCommand("target heading is not a finite number")
-            self._retarget(np.array([cmd.x, cmd.y, wrap_angle(cmd.yaw)]))
-        elif isinstance(cmd, C.MoveObstacle):
-            o = self._obstacle(cmd.index)
-            self._check_point(cmd.x, cmd.y, "obstacle")
-            moved = replace(o, x=float(cmd.x), y=float(cmd.y), **cmd.shape())
-            to_planner_obstacle(moved)  # the planner's ranges (InvalidObstacle otherwise)
-            self.obstacles[cmd.index] = moved
-            self._obstacles_changed()
-        elif isinstance(cmd, C.AddObstacle):
-            self._check_point(cmd.x, cmd.y, "obstacle")
-            try:
-                OBSTACLE_LIMITS["radius"].check("obstacle radius", cmd.radius, PlannerError)
-            except PlannerError as e:
-                raise InvalidCommand(str(e)) from e
-            self.obstacles.append(ObstacleSpec("disc", float(cmd.x), float(cmd.y), cmd.radius))
-            self._obstacles_changed()
-        elif isinstance(cmd, C.RemoveObstacle):
-            self._obstacle(cmd.index)
-            del self.obstacles[cmd.index]
-            self._obstacles_changed()
-        elif isinstance(cmd, C.SetGait):
-            self._set_gait(cmd.params)
-        elif isinstance(cmd, C.SetPlanner):
-            self._set_planner(cmd)
-        elif isinstance(cmd, C.ReplanNow):
-            self._request_plan("replanned")
-        elif isinstance(cmd, C.Play):
-            self.playing = True
-        elif isinstance(cmd, C.Pause):
-            self.playing = False
-        elif isinstance(cmd, C.StepOnce):
-            return True
-        elif isinstance(cmd, C.Reset):  # the scenario's start, in the current mode
-            self._reload(self.origin, self.mode, keep_playing=False)
-        elif isinstance(cmd, C.SetSpeed):
-            lo, hi = C.SPEED_RANGE
-            if not (math.isfinite(cmd.factor) and lo <= cmd.factor <= hi):
-                raise InvalidCommand(f"speed factor must be within {lo}..{hi}, got {cmd.factor}")
-            self.speed_factor = float(cmd.factor)
-        elif isinstance(cmd, C.SetMode):
-            if cmd.mode not in ("kinematic", "physics"):
-                raise InvalidCommand(f"mode must be 'kinematic' or 'physics', got {cmd.mode!r}")
-            if cmd.mode != self.mode:
-                self._switch_mode(cmd.mode)
-        elif isinstance(cmd, C.Push):
-            if self.mode != "physics":
-                raise InvalidCommand("a push needs physics mode")
-            try:
-                self.world.push(np.array([cmd.fx, cmd.fy, cmd.fz], dtype=float), cmd.duration)
-            except PhysicsError as e:
-                raise InvalidCommand(str(e)) from None
-        elif isinstance(cmd, C.SetBalance):
-            if not isinstance(cmd.enabled, bool):
-                raise InvalidCommand(f"balance switch must be a bool, got {cmd.enabled!r}")
-            self.stabilise = cmd.enabled
-            self.balance = self._new_balance()
-        elif isinstance(cmd, C.LoadScenario):
-            try:
-                sc = load_scenario(cmd.name)
-            except InvalidScenario as e:
-                raise InvalidCommand(str(e)) from None
-            self._reload(sc, sc.mode, keep_playing=False)
-        else:
-            raise InvalidCommand(f"unknown command {cmd!r}")
+        match cmd:
+            case C.SetTarget():
+                self._check_point(cmd.x, cmd.y, "target")
+                if not math.isfinite(cmd.yaw):
+                    raise InvalidCommand("target heading is not a finite number")
+                self._retarget(np.array([cmd.x, cmd.y, wrap_angle(cmd.yaw)]))
+            case C.MoveObstacle():
+                o = self._obstacle(cmd.index)
+                self._check_point(cmd.x, cmd.y, "obstacle")
+                moved = replace(o, x=float(cmd.x), y=float(cmd.y), **cmd.shape())
+                to_planner_obstacle(moved)  # the planner's ranges (InvalidObstacle otherwise)
+                self.obstacles[cmd.index] = moved
+                self._obstacles_changed()
+            case C.AddObstacle():
+                self._check_point(cmd.x, cmd.y, "obstacle")
+                try:
+                    OBSTACLE_LIMITS["radius"].check("obstacle radius", cmd.radius, PlannerError)
+                except PlannerError as e:
+                    raise InvalidCommand(str(e)) from e
+                self.obstacles.append(ObstacleSpec("disc", float(cmd.x), float(cmd.y), cmd.radius))
+                self._obstacles_changed()
+            case C.RemoveObstacle():
+                self._obstacle(cmd.index)
+                del self.obstacles[cmd.index]
+                self._obstacles_changed()
+            case C.SetGait():
+                self._set_gait(cmd.params)
+            case C.SetPlanner():
+                self._set_planner(cmd)
+            case C.ReplanNow():
+                self._request_plan("replanned")
+            case C.Play():
+                self.playing = True
+            case C.Pause():
+                self.playing = False
+            case C.StepOnce():
+                return True
+            case C.Reset():  # the scenario's start, in the current mode
+                self._reload(self.origin, self.mode, keep_playing=False)
+            case C.SetSpeed():
+                lo, hi = C.SPEED_RANGE
+                if not (math.isfinite(cmd.factor) and lo <= cmd.factor <= hi):
+                    raise InvalidCommand(
+                        f"speed factor must be within {lo}..{hi}, got {cmd.factor}"
+                    )
+                self.speed_factor = float(cmd.factor)
+            case C.SetMode():
+                if cmd.mode not in MODES:
+                    raise InvalidCommand(
+                        f"mode must be one of {', '.join(MODES)}, got {cmd.mode!r}"
+                    )
+                if cmd.mode != self.mode:
+                    self._switch_mode(cmd.mode)
+            case C.Push():
+                if self.mode != "physics":
+                    raise InvalidCommand("a push needs physics mode")
+                try:
+                    self.world.push(np.array([cmd.fx, cmd.fy, cmd.fz], dtype=float), cmd.duration)
+                except PhysicsError as e:
+                    raise InvalidCommand(str(e)) from None
+            case C.SetBalance():
+                if not isinstance(cmd.enabled, bool):
+                    raise InvalidCommand(f"balance switch must be a bool, got {cmd.enabled!r}")
+                self.stabilise = cmd.enabled
+                self.balance = self._new_balance()
+            case C.LoadScenario():
+                try:
+                    sc = load_scenario(cmd.name)
+                except InvalidScenario as e:
+                    raise InvalidCommand(str(e)) from None
+                self._reload(sc, sc.mode, keep_playing=False)
+            case _:
+                raise InvalidCommand(f"unknown command {cmd!r}")
         return False
 
     def _reload(
@@ -230,16 +235,17 @@ class SessionCommands:
 
     def _timed_event(self, ev) -> None:
         try:
-            if ev.action == "retarget":
-                self._apply(C.SetTarget(ev.x, ev.y, ev.yaw))
-            elif ev.action == "move_obstacle":
-                self._apply(C.MoveObstacle(ev.index, ev.x, ev.y))
-            elif ev.action == "remove_obstacle":
-                self._apply(C.RemoveObstacle(ev.index))
-            elif ev.action == "add_obstacle":
-                self._apply(C.AddObstacle(ev.x, ev.y, ev.radius))
-            elif ev.action == "push":
-                self._apply(C.Push(ev.force[0], ev.force[1], ev.duration, ev.force[2]))
+            match ev.action:  # one of app.scenario.ACTIONS
+                case "retarget":
+                    self._apply(C.SetTarget(ev.x, ev.y, ev.yaw))
+                case "move_obstacle":
+                    self._apply(C.MoveObstacle(ev.index, ev.x, ev.y))
+                case "remove_obstacle":
+                    self._apply(C.RemoveObstacle(ev.index))
+                case "add_obstacle":
+                    self._apply(C.AddObstacle(ev.x, ev.y, ev.radius))
+                case "push":
+                    self._apply(C.Push(ev.force[0], ev.force[1], ev.duration, ev.force[2]))
             self._event("info", f"scenario event at t={ev.t:.2f} s: {ev.action}")
         except (InvalidCommand, GaitError, PlannerError) as e:
             self._event("error", str(e))
