@@ -14,7 +14,7 @@ def convergence_plot(path: Path, history: list, start_cost: float) -> Path:
     import matplotlib.pyplot as plt
 
     gens = [h.index for h in history]
-    fig, ax = plt.subplots(figsize=(7, 4), dpi=100)
+    fig, ax = plt.subplots(figsize=(7, 4.6), dpi=100)
     ax.plot(gens, [h.best_cost for h in history], "o-", label="best of generation")
     ax.plot(gens, [h.median_cost for h in history], "s--", label="median of generation")
     ax.plot(gens, [h.best_so_far for h in history], "k-", lw=2, label="best so far")
@@ -27,9 +27,9 @@ def convergence_plot(path: Path, history: list, start_cost: float) -> Path:
     ax2.set_ylabel("forward speed [m/s]", color="g")
     lines = ax.get_legend_handles_labels()
     lines2 = ax2.get_legend_handles_labels()
-    ax.legend(lines[0] + lines2[0], lines[1] + lines2[1], fontsize=8, loc="upper right")
     ax.set_title("CMA-ES convergence")
-    fig.tight_layout()
+    fig.tight_layout(rect=(0.0, 0.14, 1.0, 1.0))
+    fig.legend(lines[0] + lines2[0], lines[1] + lines2[1], fontsize=8, loc="lower center", ncol=3)
     fig.savefig(path)
     plt.close(fig)
     return path
