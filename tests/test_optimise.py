@@ -87,8 +87,9 @@ def test_preset_text_round_trips(tmp_path):
 # ------------------------------------------------------------------------------ search spaces
 
 
-def test_default_space_is_inside_the_param_ranges_and_round_trips():
-    space = load_space(DEFAULT_SPACE)
+@pytest.mark.parametrize("path", sorted(DEFAULT_SPACE.parent.glob("*.toml")), ids=lambda p: p.stem)
+def test_shipped_spaces_are_inside_the_param_ranges_and_round_trip(path):
+    space = load_space(path)
     assert len(space.dims) >= 5
     for d in space.dims:
         lo, hi = PARAM_RANGES[d.name]
