@@ -1,8 +1,9 @@
 """Headless scenario runner: ``playground run SCENARIO... [--out DIR] [--mode] [--workers N]``.
 
 Every file is validated first; an invalid one is reported (file, key, line), nothing is written
-for it, and the exit status is non-zero. Valid scenarios run in parallel worker processes, as fast
-as they can (planning inline, so a run is deterministic for its seed), each with a progress bar.
+for it, and the exit status is non-zero. Valid scenarios run in parallel worker processes (or as
+Ray tasks with ``--backend ray``; app/optimise/backends.py), as fast as they can (planning
+inline, so a run is deterministic for its seed), each with a progress bar.
 Per scenario, ``DIR/<name>/`` receives ``metrics.json``, ``trajectory.csv`` (one row per tick),
 ``events.log`` and two PNG figures (field view; COM/ZMP/COP against time). A summary table ends
 the run; the exit status is non-zero when a scenario fails its success criteria.
