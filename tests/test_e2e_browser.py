@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from playwright.sync_api import TimeoutError as PlaywrightTimeout
 
 from app.commands import Pause, Play
 from app.telemetry import RECORD_SECONDS
@@ -29,6 +30,17 @@ def wait_for(pred: Callable[[], bool], timeout: float = 15.0) -> bool:
             return True
         time.sleep(0.05)
     return False
+
+
+def events_quiet(server, seconds: float) -> bool:
+    """No new session event for ``seconds`` [s] (checked by polling for that long)."""
+    before = server.session.snapshot().events[-1:]
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        if server.session.snapshot().events[-1:] != before:
+            return False
+        time.sleep(0.05)
+    return True
 
 
 #: Share of the canvas the robot must cover in a view meant to show it (issue 15).
@@ -181,10 +193,20 @@ def test_bad_target_shows_a_message_and_the_server_keeps_going(playground) -> No
     # Paused, so that no newer session event (an error, the goal reached) replaces the message.
     server.submit(Pause())
     assert wait_for(lambda: not server.session.snapshot().playing)
+    # The earlier tests' plans (BIT*'s full-budget stage, a replan after the clearance change)
+    # may still be on their way; their events would rightly replace the message. Wait for quiet.
+    assert wait_for(lambda: events_quiet(server, 1.5), timeout=30.0), "session events never settle"
     target_before = np.asarray(server.session.snapshot().target).copy()
     server._on_target("end", np.array([99.0, 0.0, 0.0]), h.wxyz_from_yaw(0.0))
     assert "off the field" in server.gui.message_md.content
-    page.get_by_text("off the field").first.wait_for(timeout=20000)  # 2 busy cores: slow
+    try:
+        page.get_by_text("off the field").first.wait_for(timeout=20000)  # 2 busy cores: slow
+    except PlaywrightTimeout:
+        tel = server.session.snapshot()
+        raise AssertionError(
+            f"message not shown; the line reads {server.gui.message_md.content!r}, "
+            f"newest events {tel.events[-3:]}"
+        ) from None
     assert np.allclose(server.session.snapshot().target, target_before)
     frames = server.frames
     assert wait_for(lambda: server.frames > frames + 10)
@@ -311,11 +333,19 @@ def test_typed_target_is_applied_and_a_bad_one_refused(playground) -> None:
     page.get_by_role("button", name="Apply target").click()
     assert wait_for(lambda: np.allclose(server.session.snapshot().target[:2], (x, y)))
     assert abs(server.session.snapshot().target[2] - math.pi / 2) < 1e-9
+    assert wait_for(lambda: events_quiet(server, 1.5), timeout=30.0), "session events never settle"
     # off the field (the input takes digits only: 1e300 is refused in tests/test_ui_entry.py)
     page.get_by_label("target x [m]").fill("400")
     assert wait_for(lambda: server.gui.entry.target["x"].value == 400)
     page.get_by_role("button", name="Apply target").click()
-    page.get_by_text("off the field").first.wait_for(timeout=20000)
+    try:
+        page.get_by_text("off the field").first.wait_for(timeout=20000)
+    except PlaywrightTimeout:
+        tel = server.session.snapshot()
+        raise AssertionError(
+            f"message not shown; the line reads {server.gui.message_md.content!r}, "
+            f"newest events {tel.events[-3:]}"
+        ) from None
     assert np.allclose(server.session.snapshot().target[:2], (x, y))  # nothing changed
     assert server.gui.entry.target["x"].value == x  # the input shows the held target again
     assert bounds.contains(x, y)
