@@ -48,7 +48,7 @@ from app.scenario import (
     load_scenario,
 )
 from app.session_commands import SessionCommands
-from app.telemetry import Event, ObstacleView, Telemetry, TelemetryRecorder
+from app.telemetry import Event, ObstacleView, Telemetry, TelemetryRecorder, measured_fields
 from planner import (
     Field,
     Path,
@@ -405,7 +405,6 @@ class Session(SessionCommands, PlanFollowing):
             planned = tuple(f for f in planned if f.t_land <= seg.t0 + seg.T + 1e-9)
         hist = self.telemetry_log.history(HISTORY_SECONDS)
         trail = self.recorder.trail_array()
-        cop = np.asarray(getattr(m, "cop", (math.nan, math.nan)), dtype=float)[:2]
         return Telemetry(
             t=self.t,
             mode=self.mode,
@@ -414,14 +413,8 @@ class Session(SessionCommands, PlanFollowing):
             scenario=self.scenario.name,
             field_kind=self.scenario.field_kind,
             pose=self.pose.copy(),
-            base_position=np.array(m.base_position, dtype=float),
-            base_wxyz=np.array(m.base_wxyz, dtype=float),
-            joint_names=tuple(m.joint_names),
-            joint_angles=np.array(m.joint_angles, dtype=float),
             gait=s,
-            com_measured=np.array(m.com, dtype=float),
-            cop=cop,
-            support_polygon=np.array(getattr(m, "support_polygon", np.zeros((0, 2)))),
+            **measured_fields(m),
             target=self.target.copy(),
             obstacles=tuple(obstacle_view(o) for o in self.obstacles),
             path=np.array(plan.path.waypoints) if plan else np.zeros((0, 3)),
@@ -448,10 +441,6 @@ class Session(SessionCommands, PlanFollowing):
             gait_params=self.params,
             gait_refusals=self.metrics.gait_refusals,
             **self._plan_stats_fields(),
-            foot_force=np.array([m.force_left, m.force_right], dtype=float),
-            foot_contact=(bool(m.contact_left), bool(m.contact_right)),
-            foot_cop=np.array([m.cop_left[:2], m.cop_right[:2]], dtype=float),
-            feet=np.array(m.feet, dtype=float),
             robot_radius=self.planner_settings.robot_radius,
             balance=self.balance.state if self.balance is not None else None,
             balance_flag=bool(self.balance is not None and self.balance.flag),

@@ -220,6 +220,25 @@ RECORD_UNITS: dict[str, str] = {
 }
 
 
+def measured_fields(m: Measurement) -> dict:
+    """The ``Telemetry`` fields read off one world measurement ``m``, as copies: torso frame,
+    joints, measured COM, total COP, support polygon and the per-foot force, contact, COP and
+    sole pose. The one-robot session and a soccer match's shown robot both use it."""
+    return {
+        "base_position": np.array(m.base_position, dtype=float),
+        "base_wxyz": np.array(m.base_wxyz, dtype=float),
+        "joint_names": tuple(m.joint_names),
+        "joint_angles": np.array(m.joint_angles, dtype=float),
+        "com_measured": np.array(m.com, dtype=float),
+        "cop": np.asarray(m.cop, dtype=float)[:2].copy(),
+        "support_polygon": np.array(m.support_polygon, dtype=float).reshape(-1, 2),
+        "foot_force": np.array([m.force_left, m.force_right], dtype=float),
+        "foot_contact": (bool(m.contact_left), bool(m.contact_right)),
+        "foot_cop": np.array([m.cop_left[:2], m.cop_right[:2]], dtype=float),
+        "feet": np.array(m.feet, dtype=float),
+    }
+
+
 def _col(name: str) -> int:
     return tuple(RECORD_UNITS).index(name)
 

@@ -23,7 +23,7 @@ from app import commands as C
 from app.errors import InvalidCommand, InvalidScenario
 from app.scenario import FIELD_HALF_SIZE, Scenario, load_scenario
 from app.soccer.match import Match
-from app.telemetry import Event, ObstacleView, RobotView, Telemetry
+from app.telemetry import Event, ObstacleView, RobotView, Telemetry, measured_fields
 from sim.physics.errors import PhysicsError
 
 HISTORY_SECONDS = 10.0
@@ -286,14 +286,8 @@ class SoccerSession:
             scenario=self.scenario.name,
             field_kind=self.scenario.field_kind,
             pose=p.pose.copy(),
-            base_position=np.array(m.base_position, dtype=float),
-            base_wxyz=np.array(m.base_wxyz, dtype=float),
-            joint_names=tuple(m.joint_names),
-            joint_angles=np.array(m.joint_angles, dtype=float),
             gait=p.gait_sample,
-            com_measured=np.array(m.com, dtype=float),
-            cop=np.asarray(m.cop, dtype=float)[:2],
-            support_polygon=np.array(m.support_polygon),
+            **measured_fields(m),
             target=target,
             obstacles=obstacles,
             path=np.array(p.path) if len(p.path) else np.zeros((0, 3)),
