@@ -2,8 +2,8 @@
 touching, and the runner reports goal_time, ball_touches and ball_distance.
 
 CPU budget: the kinematic checks are the acceptance's 5/5 seeded balls and the 4-robot crossing;
-physics plays one seeded ball to a goal and 4 robots for 6 s. The physics 4-of-5 seeded check
-(60 s of simulated time each) is ``playground bench soccer`` (its numbers are in README.md).
+physics plays one seeded ball with the contact checks, the acceptance's 4 of 5 seeded balls, and
+4 robots for 6 s. ``playground bench soccer`` plays 10 seeds (its numbers are in README.md).
 """
 
 from __future__ import annotations
@@ -83,6 +83,22 @@ def test_one_robot_from_midfield_scores_in_physics_without_falling() -> None:
     _assert_scored(m, SEEDED[k])
     assert m.metrics.robots[0].touches >= 2  # pushed by the feet through contacts, not teleported
     assert min(gaps) > -3e-3  # never inside a foot (Bullet's contact slop is about a millimetre)
+
+
+@pytest.mark.physics
+def test_one_robot_from_midfield_scores_in_physics_for_four_of_five_seeded_balls() -> None:
+    # issue 14: >= 4 of the 5 seeded balls scored within 60 s of simulated time, and no fall in
+    # any of the five (~35 s of CPU: five matches of 17-45 s simulated at ~7x real time)
+    scored, fell = [], []
+    for k, ball in enumerate(SEEDED):
+        m = _play(with_ball(load_scenario("soccer_midfield"), ball, seed=k + 1), "physics")
+        fell.append(m.metrics.fell)
+        ok = m.metrics.scored and m.metrics.scoring_team == "blue"
+        if ok and m.metrics.goal_time <= GOAL_LIMIT:
+            _assert_scored(m, ball)
+            scored.append(k)
+    assert not any(fell), f"fell in seeds {[k for k, f in enumerate(fell) if f]}"
+    assert len(scored) >= 4, f"scored only seeds {scored} of {len(SEEDED)}"
 
 
 def test_four_robots_cross_without_touching_kinematic() -> None:
