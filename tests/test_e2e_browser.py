@@ -349,3 +349,25 @@ def test_typed_target_is_applied_and_a_bad_one_refused(playground) -> None:
     assert np.allclose(server.session.snapshot().target[:2], (x, y))  # nothing changed
     assert server.gui.entry.target["x"].value == x  # the input shows the held target again
     assert bounds.contains(x, y)
+
+
+def test_a_soccer_scenario_loads_in_the_page_and_shows_every_robot(playground) -> None:
+    # Last in the module: it swaps the one-robot session for a match (issue 14's UI).
+    from app.soccer.live import SoccerSession
+
+    server, page = playground
+    page.get_by_role("combobox", name="Scenario").click()
+    page.get_by_role("option", name="soccer_2v2").click()
+    assert wait_for(lambda: isinstance(server.session, SoccerSession), timeout=30.0)
+    tel = server.session.snapshot()
+    assert len(tel.robots) == 4 and {r.team for r in tel.robots} == {"blue", "red"}
+    page.get_by_text("blue 0 : 0 red").first.wait_for(timeout=20000)  # the score line
+    # the robot picker offers every robot; picking one shows its telemetry
+    assert wait_for(lambda: len(server.gui.robot.options) == 4)
+    page.get_by_role("combobox", name="Robot").click()
+    page.get_by_role("option", name=server.gui.robot.options[2]).click()
+    assert wait_for(lambda: server.session.snapshot().shown_robot == 2)
+    tel = server.session.snapshot()
+    assert np.allclose(tel.pose, tel.robots[2].pose)
+    frames = server.frames
+    assert wait_for(lambda: server.frames > frames + 10)  # the scene loop goes on
