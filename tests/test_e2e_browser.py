@@ -351,7 +351,7 @@ def test_typed_target_is_applied_and_a_bad_one_refused(playground) -> None:
     assert bounds.contains(x, y)
 
 
-def test_a_soccer_scenario_loads_in_the_page_and_shows_every_robot(playground) -> None:
+def test_a_soccer_scenario_loads_in_the_page_and_shows_every_robot(playground, caplog) -> None:
     # Last in the module: it swaps the one-robot session for a match (issue 14's UI).
     from app.soccer.live import SoccerSession
 
@@ -371,3 +371,5 @@ def test_a_soccer_scenario_loads_in_the_page_and_shows_every_robot(playground) -
     assert np.allclose(tel.pose, tel.robots[2].pose)
     frames = server.frames
     assert wait_for(lambda: server.frames > frames + 10)  # the scene loop goes on
+    failed = [r for r in caplog.records if "scene update failed" in r.getMessage()]
+    assert not failed, failed[0].exc_text  # every frame drew (plots and timeline included)

@@ -26,6 +26,8 @@ def test_soccer_session_shows_a_robot_moves_the_ball_and_refuses_the_rest() -> N
         assert len(tel.robots) == 4 and tel.shown_robot == 0 and tel.t == pytest.approx(0.5)
         assert tel.score.startswith("blue 0 : 0 red")
         assert tel.obstacles[0].is_ball
+        # the shown robot is recorded like a one-robot session's (UI plots, scrub, CSV)
+        assert len(s.telemetry_log.recording()) == 25 and tel.history.shape == (25, 9)
         assert {r.team for r in tel.robots} == {"blue", "red"}
         s.submit(C.SelectRobot(3))
         s.submit(C.MoveObstacle(0, 1.0, -1.0))
@@ -35,6 +37,7 @@ def test_soccer_session_shows_a_robot_moves_the_ball_and_refuses_the_rest() -> N
         _ticks(s, 2)
         tel = s.snapshot()
         assert tel.shown_robot == 3
+        assert len(s.telemetry_log.recording()) == 2  # afresh for the newly shown robot
         assert tel.pose[0] == pytest.approx(tel.robots[3].pose[0])
         assert (tel.obstacles[0].x, tel.obstacles[0].y) == pytest.approx((1.0, -1.0), abs=0.02)
         errors = [e.message for e in tel.events if e.kind == "error"]

@@ -23,7 +23,14 @@ from app import commands as C
 from app.errors import InvalidCommand, InvalidScenario
 from app.scenario import FIELD_HALF_SIZE, Scenario, load_scenario
 from app.soccer.match import Match
-from app.telemetry import Event, ObstacleView, RobotView, Telemetry, measured_fields
+from app.telemetry import (
+    Event,
+    ObstacleView,
+    RobotView,
+    Telemetry,
+    TelemetryRecorder,
+    measured_fields,
+)
 from sim.physics.errors import PhysicsError
 
 HISTORY_SECONDS = 10.0
@@ -59,8 +66,7 @@ class SoccerSession:
         self.params = self.scenario.gait
         self.shown = 0
         self.notice = ""
-        n = int(round(HISTORY_SECONDS / self.params.sample_time))
-        self._history: deque[tuple] = deque(maxlen=n)
+        self._new_log()
         self._trail: deque[np.ndarray] = deque(maxlen=TRAIL_SAMPLES)
         self._events: deque[Event] = deque(maxlen=MAX_EVENTS)
         self._seen_events = 0
@@ -199,7 +205,7 @@ class SoccerSession:
                 if not 0 <= i < len(self.match.players):
                     raise InvalidCommand(f"there is no robot number {i}")
                 self.shown = i
-                self._history.clear()
+                self._new_log()
                 self._trail.clear()
                 self.notice = f"showing robot {i}"
             case _:
@@ -230,12 +236,15 @@ class SoccerSession:
             self._events.append(ev)
         self._seen_events = len(self.match.events)
         p = self.match.players[self.shown]
-        m, s = p.measurement, p.gait_sample
-        cop = np.asarray(m.cop, dtype=float)
+        m = p.measurement
         self._trail.append(np.array(m.com, dtype=float))
-        self._history.append(
-            (self.match.t, *s.com[:2], *s.zmp_desired, *s.zmp_lip, *cop[:2])
-        )  # fmt: skip
+        self.telemetry_log.append(self.match.t, p.gait_sample, m, p.pose)
+
+    def _new_log(self) -> None:
+        """The shown robot's recording (the UI's plots, scrub timeline and CSV), started afresh
+        when the match loads or another robot is shown."""
+        joints = tuple(self.match.players[self.shown].measurement.joint_names)
+        self.telemetry_log = TelemetryRecorder(self.params.sample_time, joints)
 
     def score_line(self) -> str:
         assert self.match is not None
@@ -298,7 +307,7 @@ class SoccerSession:
             footsteps_executed=tuple(f for f in steps if f.executed),
             footsteps_planned=tuple(f for f in steps if not f.executed),
             com_trail=np.array(self._trail, dtype=float).reshape(-1, 3),
-            history=np.array(self._history, dtype=float).reshape(-1, 9),
+            history=self.telemetry_log.history(HISTORY_SECONDS),
             events=tuple(self._events),
             speed=float(np.hypot(*p.velocity)),
             distance_to_goal=float(np.hypot(*(p.pose[:2] - ball))),
