@@ -41,6 +41,7 @@ from app.follower import (
     to_planner_obstacle,
 )
 from app.metrics import HISTORY_SECONDS, Metrics, MetricsRecorder
+from app.pacing import PacedLoop
 from app.planning import PlannerClient, PlanStats
 from app.scenario import (
     ObstacleSpec,
@@ -72,7 +73,7 @@ def obstacle_view(o: ObstacleSpec) -> ObstacleView:
     return ObstacleView(o.kind, o.x, o.y, o.radius, o.size_x, o.size_y, o.yaw, o.is_ball)
 
 
-class Session(SessionCommands, PlanFollowing):
+class Session(SessionCommands, PlanFollowing, PacedLoop):
     """A playground session; see the module docstring. Thread-safe ``submit``/``snapshot``."""
 
     def __init__(self, scenario: Scenario, mode: str | None = None, planning: str = "async"):
@@ -279,23 +280,6 @@ class Session(SessionCommands, PlanFollowing):
         return list(self._executed) + [f for f in self.engine.footsteps if f.executed]
 
     # ------------------------------------------------------------------ loop
-
-    def _loop(self) -> None:
-        next_t = time.perf_counter()
-        while not self._stop.is_set():
-            try:
-                self.tick()
-            except Exception as e:  # noqa: BLE001 - the server never dies from a user action
-                with self._lock:
-                    self._event("error", f"internal error: {type(e).__name__}: {e}")
-                    self.playing = False
-            period = self.params.sample_time / max(self.speed_factor, 1e-6)
-            next_t += period
-            delay = next_t - time.perf_counter()
-            if delay > 0:
-                self._stop.wait(delay)
-            elif delay < -0.5:
-                next_t = time.perf_counter()
 
     @property
     def idle(self) -> bool:

@@ -11,7 +11,6 @@ reason if the legs cannot walk it; a gait that fails all the same in a walk is r
 from __future__ import annotations
 
 import math
-import queue
 from dataclasses import replace
 
 import numpy as np
@@ -20,6 +19,7 @@ from app import commands as C
 from app.errors import InvalidCommand, InvalidScenario
 from app.follower import to_planner_obstacle
 from app.gaitcheck import gait_refusal
+from app.pacing import drain
 from app.scenario import FIELD_HALF_SIZE, MODES, ObstacleSpec, Scenario, load_scenario
 from planner import PLANNERS, PlannerError
 from planner.limits import OBSTACLE_LIMITS, PLAN_LIMITS
@@ -32,16 +32,12 @@ class SessionCommands:
     """Command application for ``Session`` (see the module docstring)."""
 
     def _drain_commands(self) -> bool:
-        step = False
-        while True:
-            try:
-                cmd = self._cmds.get_nowait()
-            except queue.Empty:
-                return step
-            try:
-                step |= self._apply(cmd)
-            except (InvalidCommand, GaitError, PlannerError) as e:
-                self._event("error", str(e))
+        return drain(
+            self._cmds, self._apply, (InvalidCommand, GaitError, PlannerError), self._error
+        )
+
+    def _error(self, message: str) -> None:
+        self._event("error", message)
 
     def _check_point(self, x: float, y: float, what: str) -> None:
         if not (math.isfinite(x) and math.isfinite(y)):

@@ -21,6 +21,7 @@ import numpy as np
 
 from app import commands as C
 from app.errors import InvalidCommand, InvalidScenario
+from app.pacing import PacedLoop, drain
 from app.scenario import FIELD_HALF_SIZE, Scenario, load_scenario
 from app.soccer.match import Match
 from app.telemetry import (
@@ -40,7 +41,7 @@ MAX_EVENTS = 200
 TEAM_FOOTSTEPS = 40
 
 
-class SoccerSession:
+class SoccerSession(PacedLoop):
     """See the module docstring. Thread-safe ``submit``/``snapshot``."""
 
     def __init__(self, scenario: Scenario, mode: str | None = None) -> None:
@@ -135,36 +136,12 @@ class SoccerSession:
                 self._published = self._build_snapshot()
                 self._stale = False
 
-    def _loop(self) -> None:
-        import time
-
-        next_t = time.perf_counter()
-        while not self._stop.is_set():
-            try:
-                self.tick()
-            except Exception as e:  # noqa: BLE001 - the server never dies from a user action
-                with self._lock:
-                    self._event("error", f"internal error: {type(e).__name__}: {e}")
-                    self.playing = False
-            next_t += self.params.sample_time / max(self.speed_factor, 1e-6)
-            delay = next_t - time.perf_counter()
-            if delay > 0:
-                self._stop.wait(delay)
-            elif delay < -0.5:
-                next_t = time.perf_counter()
-
     # ---- commands -----------------------------------------------------------------------
     def _drain(self) -> bool:
-        step = False
-        while True:
-            try:
-                cmd = self._cmds.get_nowait()
-            except queue.Empty:
-                return step
-            try:
-                step |= self._apply(cmd)
-            except (InvalidCommand, PhysicsError) as e:
-                self._event("error", str(e))
+        return drain(self._cmds, self._apply, (InvalidCommand, PhysicsError), self._error)
+
+    def _error(self, message: str) -> None:
+        self._event("error", message)
 
     def _apply(self, cmd: C.Command) -> bool:
         assert self.match is not None
