@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 
 from app import commands as C
@@ -90,5 +91,54 @@ def test_server_draws_every_robot_and_swaps_the_session_kind() -> None:
         srv.submit(C.LoadScenario("soccer_defenders"))
         assert isinstance(srv.session, SoccerSession)
         assert wait_for(lambda: len(srv.scene._team) == 3)
+    finally:
+        srv.stop()
+
+
+def test_each_robots_footprints_have_their_own_checkbox() -> None:
+    import time
+
+    from app.ui.server import PlaygroundServer
+
+    srv = PlaygroundServer(port=8744, scenario="soccer_2v2", mode="kinematic")
+
+    def wait_for(cond, timeout: float = 30.0) -> bool:
+        t0 = time.monotonic()
+        while time.monotonic() - t0 < timeout:
+            if cond():
+                return True
+            time.sleep(0.05)
+        return False
+
+    def drawn(index: int) -> int:  # footprints robot ``index``'s batch shows
+        return int(np.count_nonzero(srv.scene.feet_team[index].handle.batched_scales))
+
+    try:
+        boxes = srv.gui.footprint_boxes
+        assert wait_for(lambda: sorted(boxes) == [0, 1, 2, 3])
+        assert [boxes[i].label for i in range(4)] == [
+            "robot 0 · blue",
+            "robot 1 · blue",
+            "robot 2 · red",
+            "robot 3 · red",
+        ]
+        srv.submit(C.Play())
+        # robot 2 (red attacker) walks: its batch shows its executed footholds
+        assert wait_for(lambda: 2 in srv.scene.feet_team and drawn(2) >= 4)
+        tel = srv.session.snapshot()
+        assert drawn(2) >= len(tel.robots[2].footsteps) - 2  # the batch follows within a frame
+        boxes[2].value = False
+        assert wait_for(lambda: not srv.scene.feet_team[2].handle.visible)
+        assert srv.scene.feet_team[1].handle.visible and srv.scene.feet_done.visible
+        boxes[0].value = False  # the shown robot: its own footprints layer
+        assert wait_for(lambda: not srv.scene.feet_done.visible)
+        assert not srv.scene.feet_plan.visible and srv.scene.feet_team[3].handle.visible
+        boxes[2].value = True
+        assert wait_for(lambda: srv.scene.feet_team[2].handle.visible)
+        assert srv.scene.view.hidden_footprints == {0}
+        srv.submit(C.LoadScenario("soccer_defenders"))  # new robots: new boxes, all ticked
+        assert wait_for(lambda: srv.gui.footprint_boxes is not boxes)
+        assert all(b.value for b in srv.gui.footprint_boxes.values())
+        assert srv.scene.view.hidden_footprints == frozenset()
     finally:
         srv.stop()

@@ -254,3 +254,16 @@ def test_path_word_says_reached_instead_of_none() -> None:
     assert path_word(Tel()) == "none"
     Tel.path_status = "exact"
     assert path_word(Tel()) == "exact"
+
+
+def test_a_robots_footprint_checkbox_hides_and_shows_only_that_robot() -> None:
+    hidden = h.footprints_hidden(frozenset(), 2, False, 4)
+    assert hidden == {2}
+    hidden = h.footprints_hidden(hidden, 0, False, 4)
+    assert hidden == {0, 2}
+    assert h.footprints_hidden(hidden, 2, True, 4) == {0}
+    assert h.footprints_hidden(hidden, 1, True, 4) == hidden  # already shown: unchanged
+    for bad in (4, -1, 10**300, True):  # a checkbox of another match, or no index at all
+        with pytest.raises(h.UiInputError, match="no robot number"):
+            h.footprints_hidden(hidden, bad, False, 4)
+    assert h.footprint_label(3, "red") == "robot 3 · red"

@@ -301,6 +301,11 @@ class PlaygroundGui:
             self.legend_md = gui.add_markdown(legend_markdown())
         with gui.add_folder("Layers", expand_by_default=False):
             self.layer_boxes = self.viewer.add_layer_controls(gui)
+            # a soccer match: one checkbox per robot, made when its robots are known
+            self.footprint_folder = gui.add_folder("Robots' footprints")
+        self.footprint_boxes: dict[int, viser.GuiCheckboxHandle] = {}
+        self._footprint_key: tuple = ()
+        self._sync_footprint_boxes(tel)
         self._bind()
 
     # ----------------------------------------------------------------- guard and submit
@@ -393,6 +398,31 @@ class PlaygroundGui:
         tel = self._snapshot()
         return h.remove_obstacle_command(self._selected_obstacle(), len(tel.obstacles))
 
+    def _sync_footprint_boxes(self, tel: Telemetry) -> None:
+        """One checkbox per robot of the match ("robot 2 · red"), re-made (all ticked) when another
+        match is loaded; ticking one shows that robot's footprints (executed, and planned
+        for the shown robot) in every tab."""
+        robots = tuple((r.index, r.team) for r in tel.robots)
+        key = (tel.scenario, robots) if robots else ()
+        if key == self._footprint_key:
+            return
+        self._footprint_key = key
+        for box in self.footprint_boxes.values():
+            box.remove()
+        self.footprint_boxes = {}
+        self.viewer.hidden_footprints = frozenset()
+        n = len(robots)
+        with self.footprint_folder:
+            for index, team in robots:
+                box = self.server.gui.add_checkbox(h.footprint_label(index, team), True)
+                box.on_update(
+                    self.guarded(
+                        lambda _e, i=index, b=box: self.viewer.show_footprints(i, b.value, n)
+                    )
+                )
+                self.footprint_boxes[index] = box
+        self.footprint_folder.visible = bool(key)
+
     # ----------------------------------------------------------------- refresh
     def _set_quietly(self, handle: Any, value: Any) -> None:
         if handle.value == value:
@@ -421,6 +451,7 @@ class PlaygroundGui:
             wanted["planner"] = (self.planner, tel.planner_name)
         if tel.scenario in self.scenario.options:
             wanted["scenario"] = (self.scenario, tel.scenario)
+        self._sync_footprint_boxes(tel)
         labels = robot_labels(tel)
         if tuple(self.robot.options) != labels:
             self._sync.active = True

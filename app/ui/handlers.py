@@ -285,6 +285,24 @@ def remove_obstacle_command(selected: int | None, n_obstacles: int) -> RemoveObs
     return RemoveObstacle(index=index)
 
 
+def footprint_label(index: int, team: str) -> str:
+    """The Layers checkbox of robot ``index``'s footprints in a match ("robot 2 · red")."""
+    return f"robot {index} · {team}"
+
+
+def footprints_hidden(
+    hidden: frozenset[int], index: int, visible: bool, n_robots: int
+) -> frozenset[int]:
+    """The robots whose footprints are hidden once robot ``index``'s checkbox reads ``visible``.
+
+    Raises :class:`UiInputError` (``hidden`` stays as it was) for a robot the match does not
+    have (a checkbox left over from the last match).
+    """
+    if isinstance(index, bool) or not isinstance(index, int) or not 0 <= index < n_robots:
+        raise UiInputError(f"there is no robot number {index} in this match ({n_robots} robots)")
+    return hidden - {index} if visible else hidden | {index}
+
+
 #: Gait sliders: GUI label -> (GaitParams field, min, max, step, scale GUI->SI).
 GAIT_SLIDERS: dict[str, tuple[str, float, float, float, float]] = {
     "z_G [m]": ("com_height", 0.15, 0.40, 0.005, 1.0),

@@ -420,7 +420,25 @@ class FootprintBatch:
         self.rebuilds = 0
         self.uploads = 0
         self._steps: tuple[Footstep, ...] | None = None
+        self._visible = True
         self._allocate(capacity)
+
+    @property
+    def visible(self) -> bool:
+        return self._visible
+
+    @visible.setter
+    def visible(self, on: bool) -> None:
+        """Show or hide the batch (sent only on a change; kept across a re-allocation)."""
+        if bool(on) != self._visible:
+            self._visible = bool(on)
+            assert self.handle is not None
+            self.handle.visible = self._visible
+
+    def remove(self) -> None:
+        if self.handle is not None:
+            self.handle.remove()
+            self.handle = None
 
     def _allocate(self, capacity: int) -> None:
         if self.handle is not None:
@@ -439,6 +457,7 @@ class FootprintBatch:
             material=FLAT_MATERIAL,
             cast_shadow=False,
             lod="off",
+            visible=self._visible,
         )
 
     def show(
@@ -650,7 +669,9 @@ class PlaygroundScene:
 
         self.feet_done = FootprintBatch(self.server, "/layers/footprints/executed", opacity=None)
         self.feet_plan = FootprintBatch(self.server, "/layers/footprints/planned", opacity=None)
-        self.feet_team = FootprintBatch(self.server, "/layers/team_footprints/executed", None)
+        #: the other robots' executed footprints: robot index -> its batch (one per robot, so
+        #: one robot's new step re-sends only its own footprints, and each can be hidden)
+        self.feet_team: dict[int, FootprintBatch] = {}
 
         self.com_trail = sc.add_line_segments(
             "/layers/com/trail", points=_HIDDEN_SEGMENT, colors=COLOR["com_trail"], thickness=0.015
@@ -879,14 +900,9 @@ class PlaygroundScene:
             self._shown_mark.visible = bool(tel.robots)
             if 0 <= tel.shown_robot < len(tel.robots):
                 self._shown_mark.color = COLOR[f"team_{tel.robots[tel.shown_robot].team}"]
+        self._update_team_footprints(tel, others)
         if self._joint_map is None:
             return
-        steps = tuple(f for r in others for f in r.footsteps)
-        if steps != self.feet_team._steps and (steps or self.feet_team._steps is not None):
-            colours = [COLOR[f"team_{r.team}"] for r in others for _ in r.footsteps]
-            pos, wxyz, _ = footstep_arrays(steps, (0, 0, 0), (0, 0, 0))
-            self.feet_team.set(pos, wxyz, np.array(colours, dtype=np.uint8).reshape(-1, 3))
-            self.feet_team._steps = steps
         for (frame, urdf, poser, mark), r in zip(self._team, others, strict=True):
             frame.position = np.asarray(r.base_position, dtype=float)
             frame.wxyz = np.asarray(r.base_wxyz, dtype=float)
@@ -897,6 +913,26 @@ class PlaygroundScene:
                 poser.update(q)
             else:
                 urdf.update_cfg(q)
+
+    def _update_team_footprints(self, tel: Telemetry, others: list) -> None:
+        """Each other robot's executed footprints in its team's colour, in its own batch, shown
+        unless its Layers checkbox is off (``Viewer.hidden_footprints``); the shown robot's
+        own footprints (``footprints`` layer) follow its checkbox too."""
+        hidden = self.view.hidden_footprints
+        wanted = {r.index for r in others}
+        for index in [i for i in self.feet_team if i not in wanted]:
+            self.feet_team.pop(index).remove()
+        for r in others:
+            batch = self.feet_team.get(r.index)
+            if batch is None:
+                name = f"/layers/team_footprints/r{r.index}"
+                batch = self.feet_team[r.index] = FootprintBatch(self.server, name, None)
+            colour = COLOR[f"team_{r.team}"]
+            batch.show(r.footsteps, colour, colour)
+            batch.visible = r.index not in hidden
+        shown = not tel.robots or tel.shown_robot not in hidden
+        self.feet_done.visible = shown
+        self.feet_plan.visible = shown
 
     def _update_target(self, tel: Telemetry) -> None:
         t = np.asarray(tel.target, dtype=float)

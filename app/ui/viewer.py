@@ -32,6 +32,7 @@ import viser
 from app.errors import InvalidArgument
 from app.telemetry import Telemetry
 from app.ui import camera as cam
+from app.ui import handlers as h
 
 #: [s] after a tab connects when its camera is set to the overview (see the module docstring).
 SETTLE = 0.3
@@ -61,6 +62,8 @@ class Viewer:
         self.follow = False
         self.layers: dict[str, Any] = {}  # layer name -> scene frame handle (parent of its nodes)
         self.layer_labels: dict[str, str] = {}
+        #: the robots of a match whose footprints are hidden (their Layers checkbox is off)
+        self.hidden_footprints: frozenset[int] = frozenset()
         self.field_size = (15.0, 10.0, 1.0)  # half length, half width, border [m]
         self._tel: Telemetry | None = None
         self._pending: dict[int, float] = {}
@@ -95,6 +98,13 @@ class Viewer:
     def set_layer(self, name: str, visible: bool) -> None:
         """Show or hide layer ``name`` in every tab."""
         self.layers[name].visible = bool(visible)
+
+    def show_footprints(self, index: int, visible: bool, n_robots: int) -> None:
+        """Show or hide robot ``index``'s footprints in every tab (``handlers.footprints_hidden``
+        checks the index)."""
+        self.hidden_footprints = h.footprints_hidden(
+            self.hidden_footprints, index, visible, n_robots
+        )
 
     def add_layer_controls(self, gui: Any) -> dict[str, viser.GuiCheckboxHandle]:
         """One checkbox per registered layer, in the GUI's current folder."""
