@@ -318,6 +318,7 @@ def test_robot_link_frames_match_yourdfpy_and_the_project_fk(server: viser.Viser
 
     scene, _gui = build(server, Recorder())
     assert scene.urdf is not None and scene.poser is not None
+    assert scene.poser.fast  # frames after the first are sent by app.ui.scene.send_pose
     robot = scene.urdf._urdf
     joints = list(robot.joint_map.values())
     names = scene._urdf_joints

@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 import trimesh
 import viser
+from viser import _messages
 from viser.extras import ViserUrdf
 
 from app.errors import InvalidArgument
@@ -298,6 +299,61 @@ def _wxyz_from_matrix(r: np.ndarray) -> np.ndarray:
     return q if q[0] >= 0.0 else -q
 
 
+def send_pose(
+    node: viser.SceneNodeHandle,
+    position: np.ndarray | None = None,
+    wxyz: np.ndarray | None = None,
+) -> None:
+    """Set ``node``'s position and/or orientation that the caller knows changed, without
+    viser's per-set cast and ``np.allclose`` (about half the cost of a frame with four walking
+    robots): the same node state and the same message as viser's setters (viser 1.1.1
+    internals, like :class:`UrdfPoser`; ``fast_pose_supported`` says whether they are there)."""
+    impl = node._impl  # noqa: SLF001 - see the docstring
+    if position is not None:
+        v3 = (float(position[0]), float(position[1]), float(position[2]))
+        impl.position[:] = v3
+        impl.api._queue_scene_message(_messages.SetPositionMessage(impl.name, v3))  # noqa: SLF001
+    if wxyz is not None:
+        v4 = (float(wxyz[0]), float(wxyz[1]), float(wxyz[2]), float(wxyz[3]))
+        impl.wxyz[:] = v4
+        impl.api._queue_scene_message(_messages.SetOrientationMessage(impl.name, v4))  # noqa: SLF001
+
+
+def fast_pose_supported(node: object) -> bool:
+    """Whether :func:`send_pose` can pose ``node`` (else use the handle's setters)."""
+    impl = getattr(node, "_impl", None)
+    return (
+        impl is not None
+        and hasattr(impl, "api")
+        and hasattr(impl.api, "_queue_scene_message")
+        and hasattr(_messages, "SetOrientationMessage")
+        and hasattr(_messages, "SetPositionMessage")
+    )
+
+
+class RootPose:
+    """Poses a robot's root frame from telemetry, sending only a position or orientation that
+    differs from the one last sent (exact comparison: a standing robot sends nothing)."""
+
+    def __init__(self, frame: viser.FrameHandle) -> None:
+        self.frame = frame
+        self.fast = fast_pose_supported(frame)
+        self._sent: tuple[bytes, bytes] | None = None
+
+    def update(self, position: np.ndarray, wxyz: np.ndarray) -> None:
+        p = np.asarray(position, dtype=float)
+        q = np.asarray(wxyz, dtype=float)
+        key = (p.tobytes(), q.tobytes())
+        if self._sent is not None and key == self._sent:
+            return
+        if self._sent is None or not self.fast:
+            self.frame.position, self.frame.wxyz = p, q
+        else:
+            pos = None if key[0] == self._sent[0] else p
+            send_pose(self.frame, pos, None if key[1] == self._sent[1] else q)
+        self._sent = key
+
+
 class UrdfPoser:
     """Poses a ``ViserUrdf``'s joint frames directly from a joint vector, sending only changes.
 
@@ -350,6 +406,7 @@ class UrdfPoser:
                 self.source[i] = names.index(jt.name)
         self.dof = len(names)
         self._sent: np.ndarray | None = None
+        self.fast = all(fast_pose_supported(f) for f in frames)
 
     @staticmethod
     def supported(urdf: ViserUrdf) -> bool:
@@ -388,9 +445,12 @@ class UrdfPoser:
         first = self._sent is None
         for i in np.flatnonzero(changed):
             frame = self.frames[i]
-            frame.wxyz = wxyz[i]
-            if first or self.kind[i] == 2:
-                frame.position = xyz[i]
+            if first or not self.fast:
+                frame.wxyz = wxyz[i]
+                if first or self.kind[i] == 2:
+                    frame.position = xyz[i]
+            else:  # changed by more than tol: send without viser's own comparison
+                send_pose(frame, xyz[i] if self.kind[i] == 2 else None, wxyz[i])
         if first:
             self._sent = q.copy()
         else:
@@ -723,6 +783,7 @@ class PlaygroundScene:
 
     def _build_robot(self, urdf_path: Path) -> None:
         self.robot_root = self.server.scene.add_frame("/robot", show_axes=False)
+        self._robot_pose = RootPose(self.robot_root)
         self.urdf: ViserUrdf | None = None
         self._urdf_joints: tuple[str, ...] = ()
         if urdf_path.exists():
@@ -847,8 +908,7 @@ class PlaygroundScene:
 
     # ----------------------------------------------------------------- per frame
     def _update_robot(self, tel: Telemetry) -> None:
-        self.robot_root.position = np.asarray(tel.base_position, dtype=float)
-        self.robot_root.wxyz = np.asarray(tel.base_wxyz, dtype=float)
+        self._robot_pose.update(tel.base_position, tel.base_wxyz)
         if self.urdf is None or not self._urdf_joints:
             return
         names = tuple(tel.joint_names)
@@ -882,8 +942,8 @@ class PlaygroundScene:
         others = [r for r in tel.robots if r.index != tel.shown_robot]
         sc = self.server.scene
         if len(self._team) != len(others):
-            for frame, *_ in self._team:
-                frame.remove()  # with its URDF and marker below it
+            for root, *_ in self._team:
+                root.frame.remove()  # with its URDF and marker below it
             self._team = []
             for k in range(len(others)):
                 frame = sc.add_frame(f"/team/r{k}", show_axes=False)
@@ -891,7 +951,7 @@ class PlaygroundScene:
                 poser = UrdfPoser(urdf) if UrdfPoser.supported(urdf) else None
                 mark = sc.add_icosphere(f"/team/r{k}/mark", radius=0.04, position=(0, 0, 0.3),
                                         color=COLOR["team_blue"], cast_shadow=False)  # fmt: skip
-                self._team.append((frame, urdf, poser, mark))
+                self._team.append((RootPose(frame), urdf, poser, mark))
         if tel.robots and self._shown_mark is None:
             self._shown_mark = sc.add_icosphere(
                 "/robot/team_mark", radius=0.04, position=(0, 0, 0.3), cast_shadow=False
@@ -903,9 +963,8 @@ class PlaygroundScene:
         self._update_team_footprints(tel, others)
         if self._joint_map is None:
             return
-        for (frame, urdf, poser, mark), r in zip(self._team, others, strict=True):
-            frame.position = np.asarray(r.base_position, dtype=float)
-            frame.wxyz = np.asarray(r.base_wxyz, dtype=float)
+        for (root, urdf, poser, mark), r in zip(self._team, others, strict=True):
+            root.update(r.base_position, r.base_wxyz)
             if self._changed(f"team{r.index}", r.team):
                 mark.color = COLOR[f"team_{r.team}"]
             q = self._team_joints(tel, r.joint_angles)
@@ -1023,5 +1082,6 @@ class PlaygroundScene:
         self._update_current_request(tel)
         self._update_gait(tel)
         self.contact.update(tel)
-        self.inflated.update(tel)
+        if self.layers["inflated"].visible:  # rebuilt when shown again (a rolling ball moves it)
+            self.inflated.update(tel)
         self.view.update(tel)
