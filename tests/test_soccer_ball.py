@@ -136,3 +136,38 @@ def test_bad_ball_positions_are_refused() -> None:
         with pytest.raises(PhysicsError, match="ball velocity"):
             ball.kick(bad)
     np.testing.assert_array_equal(ball.state.position, [1.0, 2.0])
+
+
+@pytest.mark.physics
+def test_a_standing_robot_sleeps_and_wakes_for_a_touch_and_for_its_walk() -> None:
+    from sim.gait import WalkEngine
+    from sim.gait.requests import Translate
+    from sim.physics.world import standing_sample
+
+    with Arena(ball=BALLS["robocup3d"], ball_position=(0.5, 0.0)) as a:
+        poses = [(0.0, 0.0, 0.0), (0.0, 1.0, 0.0)]
+        for p in poses:
+            a.add_robot(p)
+        stand = [standing_sample(p, a.params) for p in poses]
+
+        def base(i: int) -> tuple:
+            return pb.getBasePositionAndOrientation(a.robots[i].body, physicsClientId=a.client)
+
+        for _ in range(150):  # 3 s standing: past Bullet's 2 s sleep timeout
+            a.tick(stand)
+        frozen = base(0)
+        for _ in range(5):
+            a.tick(stand)
+        assert base(0) == frozen  # asleep: not one bit of its state moves
+        a.kick_ball((-0.8, 0.0))  # rolls 0.5 m (v²/2a = 0.59 m) into robot 0's toes
+        touched = False
+        for _ in range(100):
+            a.tick(stand)
+            touched |= 0 in a.touches
+        assert touched and base(0) != frozen  # the ball's contact woke it
+        assert not any(m.fell for m in a.tick(stand))
+        engine = WalkEngine(a.params, pose=poses[1])
+        engine.request(Translate(0.2))
+        for _ in range(200):  # robot 1 has slept all along; its walk wakes it
+            ms = a.tick([stand[0], engine.step()])
+        assert ms[1].pose[0] > 0.12 and not ms[1].fell, ms[1]

@@ -6,7 +6,8 @@
    60 s of simulated time, kinematic 5/5).
 2. Real-time factor in physics with 1, 2 and 4 robots: the ``soccer_crossing`` robots (the first
    N of them) walking for ``RTF_SECONDS`` of simulated time; simulated time over wall time and
-   over this process's CPU time (the machine may be shared).
+   over this process's CPU time (the machine may be shared); then the 4-robot matches
+   ``RTF_MATCHES``, whose holding and static robots stand (and sleep) while one per team plays.
 3. Scene rate in the browser with 4 robots: ``soccer_2v2`` served, one headless chromium tab,
    the match playing; frames per second of the 50 Hz scene loop and the frame build time.
 """
@@ -17,12 +18,14 @@ import statistics
 import time
 from dataclasses import replace
 
-from app.scenario import load_scenario
+from app.scenario import Scenario, load_scenario
 from app.soccer.match import Match
 from app.soccer.seeds import ball_positions, with_ball
 
 SEEDS = 10
 RTF_SECONDS = 10.0
+#: 4-robot matches whose real-time factor is measured too (robots holding or static stand).
+RTF_MATCHES = ("soccer_2v2", "soccer_defenders")
 
 
 def bench_score(modes: tuple[str, ...] = ("kinematic", "physics"), n: int = SEEDS) -> None:
@@ -60,14 +63,22 @@ def bench_rtf(counts: tuple[int, ...] = (1, 2, 4)) -> None:
     print(f"{'robots':>6s} {'wall s':>7s} {'cpu s':>7s} {'RTF wall':>9s} {'RTF cpu':>8s}")
     for n in counts:
         soccer = replace(sc.soccer, robots=sc.soccer.robots[:n])
-        m = Match(replace(sc, soccer=soccer, time_limit=RTF_SECONDS), "physics")
-        w0, c0 = time.perf_counter(), time.process_time()
-        try:
-            m.run()
-        finally:
-            m.close()
-        wall, cpu = time.perf_counter() - w0, time.process_time() - c0
-        print(f"{n:6d} {wall:7.1f} {cpu:7.1f} {m.t / wall:9.2f} {m.t / cpu:8.2f}")
+        print(f"{n:6d} " + _timed(replace(sc, soccer=soccer, time_limit=RTF_SECONDS)))
+    print("4-robot matches (standing robots sleep, sim/physics/arena.py):")
+    for name in RTF_MATCHES:
+        print(f"{name:>16s} " + _timed(replace(load_scenario(name), time_limit=RTF_SECONDS))[2:])
+
+
+def _timed(sc: Scenario) -> str:
+    """Play ``sc`` in physics: wall and CPU seconds, and simulated time over each."""
+    m = Match(sc, "physics")
+    w0, c0 = time.perf_counter(), time.process_time()
+    try:
+        m.run()
+    finally:
+        m.close()
+    wall, cpu = time.perf_counter() - w0, time.process_time() - c0
+    return f"{wall:7.1f} {cpu:7.1f} {m.t / wall:9.2f} {m.t / cpu:8.2f}"
     print("goal: >= 5x real time with 4 robots headless")
 
 

@@ -8,6 +8,19 @@ sub-step drives every robot and steps the client once: robots, ball and posts to
 PyBullet contacts (robot–robot contact is physical). A touch is a tick with at least one contact
 point between the ball and a robot.
 
+Sleeping robots (physics). Every robot body may sleep (Bullet deactivation: once all its links
+have moved slower than Bullet's sleep thresholds for its 2 s timeout the body leaves the solver,
+keeping its pose and its contact manifold, so it still measures its sole forces). A standing
+robot then costs no solver time: a 4-robot step costs 4 × ~0.27 ms of SI iterations whether a
+robot walks or stands, and the solver is most of a physics tick. A sleeping robot wakes when an
+awake body touches it (Bullet activates the whole contact island: a walking robot, the ball,
+which never sleeps), and :meth:`Arena.tick` wakes robot i whenever ``samples[i]`` is not the
+same standing sample as its last one (it walks, or stands up anew after a reset), before its
+motors get new targets. Measured (30 s of each match, CPU time, shared machine): soccer_2v2 the
+same goal at 26.4 s with the same 14 touches, 0.44 → 0.30 s of CPU per simulated second;
+soccer_defenders (three static defenders) the same 10 touches, 0.43 → 0.23 s; soccer_crossing
+(four robots walking all along) unchanged, the same walks to the same goals.
+
 Kinematic: every robot a kinematic world; the ball is the :class:`sim.physics.ball.KinematicBall`
 push model, pushed by the soles whose bottom is below the ball's top (velocity from the last two
 ticks' feet) and bounced by posts and nets. Robots do not touch each other here; the planner keeps
@@ -104,6 +117,7 @@ class Arena:
         self.failed: list[int] = []
         self._closed = False
         self._feet_prev: list[np.ndarray] = []
+        self._last_samples: list[GaitSample | None] = []
         self._fixed: list[Pusher] = [Circle(p.x, p.y, p.radius) for p in self.posts] + [
             Rect(w.x, w.y, w.yaw, 0.5 * w.size_x, 0.5 * w.size_y) for w in self.walls
         ]
@@ -159,11 +173,14 @@ class Arena:
         if self.mode == "physics":
             shared = SharedClient(self._client, self._plane)
             w = World(self.params, mode="physics", config=self.config, shared=shared)
+            pb.changeDynamics(w.body, -1, activationState=pb.ACTIVATION_STATE_ENABLE_SLEEPING,
+                              physicsClientId=self._client)  # fmt: skip
         else:
             w = World(self.params, mode="kinematic", config=self.config)
         m = w.reset(pose, standing_sample(pose, self.params))
         self.robots.append(w)
         self._feet_prev.append(m.feet.copy())
+        self._last_samples.append(None)
         return len(self.robots) - 1
 
     @property
@@ -243,6 +260,7 @@ class Arena:
             ]
             self._push_kinematic(out)
             return out
+        self._wake(samples)
         index = {w.body: i for i, w in enumerate(self.robots)}
         touched: set[int] = set()
         for k in range(1, self.robots[0].substeps + 1 if self.robots else 1):
@@ -256,6 +274,17 @@ class Arena:
             pb.stepSimulation(physicsClientId=self._client)
         self.touches = sorted(touched)
         return [w.finish_tick(s, p) for w, s, p in zip(self.robots, samples, postures, strict=True)]
+
+    def _wake(self, samples: list[GaitSample]) -> None:
+        """Wake every robot whose sample is not the standing sample it had last tick (module
+        docstring, "Sleeping robots")."""
+        for i, (w, s) in enumerate(zip(self.robots, samples, strict=True)):
+            last = self._last_samples[i]
+            self._last_samples[i] = s
+            if s.phase == "stand" and last is not None and _same_stance(s, last):
+                continue
+            pb.changeDynamics(w.body, -1, activationState=pb.ACTIVATION_STATE_WAKE_UP,
+                              physicsClientId=self._client)  # fmt: skip
 
     def step_ball_only(self, duration: float) -> None:
         """Advance ``duration`` [s] with no robot (a scripted kick's roll-out)."""
@@ -306,3 +335,13 @@ class Arena:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+def _same_stance(a: GaitSample, b: GaitSample) -> bool:
+    """Two standing samples with the same COM and feet (bit for bit: the same joint targets)."""
+    return (
+        b.phase == "stand"
+        and np.array_equal(a.com, b.com)
+        and np.array_equal(a.left_foot, b.left_foot)
+        and np.array_equal(a.right_foot, b.right_foot)
+    )
