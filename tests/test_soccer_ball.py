@@ -155,10 +155,13 @@ def test_a_standing_robot_sleeps_and_wakes_for_a_touch_and_for_its_walk() -> Non
 
         for _ in range(150):  # 3 s standing: past Bullet's 2 s sleep timeout
             a.tick(stand)
-        frozen = base(0)
+        frozen, first = base(0), a.tick(stand)[0]
         for _ in range(5):
-            a.tick(stand)
+            m = a.tick(stand)[0]
         assert base(0) == frozen  # asleep: not one bit of its state moves
+        assert a.repeated >= 10  # both robots' last ticks: no posture, targets or measurement
+        assert m.t == pytest.approx(first.t + 5 * a.params.sample_time)
+        assert np.array_equal(m.feet, first.feet) and m.force_left == first.force_left > 10.0
         a.kick_ball((-0.8, 0.0))  # rolls 0.5 m (v²/2a = 0.59 m) into robot 0's toes
         touched = False
         for _ in range(100):

@@ -16,10 +16,15 @@ robot walks or stands, and the solver is most of a physics tick. A sleeping robo
 awake body touches it (Bullet activates the whole contact island: a walking robot, the ball,
 which never sleeps), and :meth:`Arena.tick` wakes robot i whenever ``samples[i]`` is not the
 same standing sample as its last one (it walks, or stands up anew after a reset), before its
-motors get new targets. Measured (30 s of each match, CPU time, shared machine): soccer_2v2 the
-same goal at 26.4 s with the same 14 touches, 0.44 → 0.30 s of CPU per simulated second;
-soccer_defenders (three static defenders) the same 10 touches, 0.43 → 0.23 s; soccer_crossing
-(four robots walking all along) unchanged, the same walks to the same goals.
+motors get new targets. A robot whose base did not move by one bit during the last tick (it is
+asleep) and whose sample is that same standing sample skips its posture, motor targets and
+measurement: :meth:`World.repeat_tick` returns its last measurement with the new time (the
+state is bit for bit the one measured); if a touch wakes it during the tick it is measured.
+Measured (30 s of each match, CPU time, shared machine; sleeping / sleeping and skipping):
+soccer_2v2 the same goal at 26.4 s with the same 14 touches, 0.44 → 0.30 / 0.24 s of CPU per
+simulated second; soccer_defenders (three static defenders) the same 10 touches, 0.43 → 0.23 /
+0.18 s; soccer_crossing (four robots walking all along) unchanged, the same walks to the same
+goals.
 
 Kinematic: every robot a kinematic world; the ball is the :class:`sim.physics.ball.KinematicBall`
 push model, pushed by the soles whose bottom is below the ball's top (velocity from the last two
@@ -118,6 +123,10 @@ class Arena:
         self._closed = False
         self._feet_prev: list[np.ndarray] = []
         self._last_samples: list[GaitSample | None] = []
+        self._bases: list[tuple | None] = []  # each robot's base pose after the last tick
+        self._still: list[bool] = []  # the robot did not move at all during the last tick
+        self._last: list[Measurement] = []  # each robot's last measurement
+        self.repeated = 0  # robot ticks answered by World.repeat_tick (asleep and standing)
         self._fixed: list[Pusher] = [Circle(p.x, p.y, p.radius) for p in self.posts] + [
             Rect(w.x, w.y, w.yaw, 0.5 * w.size_x, 0.5 * w.size_y) for w in self.walls
         ]
@@ -181,6 +190,9 @@ class Arena:
         self.robots.append(w)
         self._feet_prev.append(m.feet.copy())
         self._last_samples.append(None)
+        self._bases.append(None)
+        self._still.append(False)
+        self._last.append(m)
         return len(self.robots) - 1
 
     @property
@@ -244,8 +256,12 @@ class Arena:
             raise PhysicsError(f"tick needs {len(self.robots)} samples, got {len(samples)}")
         self.failed = []
         samples = list(samples)
-        postures = []
+        frozen = self._frozen(samples) if self.mode == "physics" else set()
+        postures: list = []
         for i, w in enumerate(self.robots):
+            if i in frozen:
+                postures.append(None)
+                continue
             try:
                 postures.append(w.prepare_tick(samples[i]))
             except RobotError:
@@ -264,8 +280,9 @@ class Arena:
         index = {w.body: i for i, w in enumerate(self.robots)}
         touched: set[int] = set()
         for k in range(1, self.robots[0].substeps + 1 if self.robots else 1):
-            for w in self.robots:
-                w.drive_substep(k)
+            for i, w in enumerate(self.robots):
+                if i not in frozen:
+                    w.drive_substep(k)
             pb.stepSimulation(physicsClientId=self._client)
             for cp in pb.getContactPoints(bodyA=self._ball, physicsClientId=self._client):
                 if cp[2] in index:
@@ -273,7 +290,33 @@ class Arena:
         if not self.robots:
             pb.stepSimulation(physicsClientId=self._client)
         self.touches = sorted(touched)
-        return [w.finish_tick(s, p) for w, s, p in zip(self.robots, samples, postures, strict=True)]
+        out = []
+        for i, (w, s, p) in enumerate(zip(self.robots, samples, postures, strict=True)):
+            base = self._base(w)
+            self._still[i] = base == self._bases[i]
+            self._bases[i] = base
+            if i in frozen and self._still[i]:
+                self.repeated += 1
+                out.append(w.repeat_tick())
+            else:  # a frozen robot a touch woke this tick keeps its last posture's targets
+                out.append(w.finish_tick(s, p if p is not None else self._last[i].posture))
+        self._last = out
+        return out
+
+    def _base(self, w: World) -> tuple:
+        return pb.getBasePositionAndOrientation(w.body, physicsClientId=self._client)
+
+    def _frozen(self, samples: list[GaitSample]) -> set[int]:
+        """Robots asleep under the same standing sample (module docstring, "Sleeping robots"):
+        not one bit of their base moved during the last tick nor since (no reset)."""
+        return {
+            i
+            for i, (w, s) in enumerate(zip(self.robots, samples, strict=True))
+            if self._still[i]
+            and self._last_samples[i] is not None
+            and _same_stance(s, self._last_samples[i])
+            and self._base(w) == self._bases[i]
+        }
 
     def _wake(self, samples: list[GaitSample]) -> None:
         """Wake every robot whose sample is not the standing sample it had last tick (module

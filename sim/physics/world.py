@@ -24,7 +24,7 @@ from __future__ import annotations
 import math
 import pathlib
 import tempfile
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Literal
 
 import numpy as np
@@ -626,6 +626,18 @@ class World:
         self._q_prev = self._q_new
         self.time += self.params.sample_time
         return self._measure(sample, posture)
+
+    def repeat_tick(self) -> Measurement:
+        """A tick of a robot its owner knows did not move at all (a sleeping body in a shared
+        client, standing under the same sample: :class:`sim.physics.arena.Arena`): the clock
+        advances and the last measurement comes back with the new time, nothing re-solved or
+        re-read (its state is bit for bit the one measured)."""
+        self._check()
+        if self._last_measurement is None:
+            raise PhysicsError("repeat_tick needs a measured tick first")
+        self.time += self.params.sample_time
+        self._last_measurement = replace(self._last_measurement, t=self.time)
+        return self._last_measurement
 
     _last_measurement: Measurement | None = None
 
