@@ -369,6 +369,17 @@ def test_a_soccer_scenario_loads_in_the_page_and_shows_every_robot(playground, c
     assert wait_for(lambda: server.session.snapshot().shown_robot == 2)
     tel = server.session.snapshot()
     assert np.allclose(tel.pose, tel.robots[2].pose)
+    # each robot's footprints have their own checkbox (Layers folder): untick robot 3's
+    box = page.get_by_label("robot 3 · red")
+    for _ in range(3):  # the folder starts closed; on 2 busy cores a click can come too early
+        if box.is_visible():
+            break
+        page.get_by_text("Layers", exact=True).click(timeout=60_000)
+        box.wait_for(state="visible", timeout=20_000)
+    box.dispatch_event("click")  # at the panel's foot another panel may lie over it
+    assert wait_for(lambda: server.gui.footprint_boxes[3].value is False)
+    assert wait_for(lambda: not server.scene.feet_team[3].visible)
+    assert server.scene.feet_team[1].visible and server.scene.view.hidden_footprints == {3}
     frames = server.frames
     assert wait_for(lambda: server.frames > frames + 10)  # the scene loop goes on
     failed = [r for r in caplog.records if "scene update failed" in r.getMessage()]
