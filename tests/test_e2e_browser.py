@@ -378,8 +378,8 @@ def test_a_soccer_scenario_loads_in_the_page_and_shows_every_robot(playground, c
         box.wait_for(state="visible", timeout=20_000)
     box.dispatch_event("click")  # at the panel's foot another panel may lie over it
     assert wait_for(lambda: server.gui.footprint_boxes[3].value is False)
-    assert wait_for(lambda: not server.scene.feet_team[3].visible)
-    assert server.scene.feet_team[1].visible and server.scene.view.hidden_footprints == {3}
+    assert wait_for(lambda: not server.scene.team.feet[3].visible)
+    assert server.scene.team.feet[1].visible and server.scene.view.hidden_footprints == {3}
     frames = server.frames
     assert wait_for(lambda: server.frames > frames + 10)  # the scene loop goes on
     failed = [r for r in caplog.records if "scene update failed" in r.getMessage()]

@@ -83,14 +83,14 @@ def test_server_draws_every_robot_and_swaps_the_session_kind() -> None:
         return False
 
     try:
-        assert wait_for(lambda: len(srv.scene._team) == 3)  # the shown robot is /robot
+        assert wait_for(lambda: len(srv.scene.team.robots) == 3)  # the shown robot is /robot
         assert srv.gui.robot.options[2] == "robot 2 · red · player"
         srv.submit(C.LoadScenario("narrow_gap"))
         assert isinstance(srv.session, Session)
-        assert wait_for(lambda: not srv.scene._team)
+        assert wait_for(lambda: not srv.scene.team.robots)
         srv.submit(C.LoadScenario("soccer_defenders"))
         assert isinstance(srv.session, SoccerSession)
-        assert wait_for(lambda: len(srv.scene._team) == 3)
+        assert wait_for(lambda: len(srv.scene.team.robots) == 3)
     finally:
         srv.stop()
 
@@ -111,7 +111,7 @@ def test_each_robots_footprints_have_their_own_checkbox() -> None:
         return False
 
     def drawn(index: int) -> int:  # footprints robot ``index``'s batch shows
-        return int(np.count_nonzero(srv.scene.feet_team[index].handle.batched_scales))
+        return int(np.count_nonzero(srv.scene.team.feet[index].handle.batched_scales))
 
     try:
         boxes = srv.gui.footprint_boxes
@@ -124,17 +124,17 @@ def test_each_robots_footprints_have_their_own_checkbox() -> None:
         ]
         srv.submit(C.Play())
         # robot 2 (red attacker) walks: its batch shows its executed footholds
-        assert wait_for(lambda: 2 in srv.scene.feet_team and drawn(2) >= 4)
+        assert wait_for(lambda: 2 in srv.scene.team.feet and drawn(2) >= 4)
         tel = srv.session.snapshot()
         assert drawn(2) >= len(tel.robots[2].footsteps) - 2  # the batch follows within a frame
         boxes[2].value = False
-        assert wait_for(lambda: not srv.scene.feet_team[2].handle.visible)
-        assert srv.scene.feet_team[1].handle.visible and srv.scene.feet_done.visible
+        assert wait_for(lambda: not srv.scene.team.feet[2].handle.visible)
+        assert srv.scene.team.feet[1].handle.visible and srv.scene.feet_done.visible
         boxes[0].value = False  # the shown robot: its own footprints layer
         assert wait_for(lambda: not srv.scene.feet_done.visible)
-        assert not srv.scene.feet_plan.visible and srv.scene.feet_team[3].handle.visible
+        assert not srv.scene.feet_plan.visible and srv.scene.team.feet[3].handle.visible
         boxes[2].value = True
-        assert wait_for(lambda: srv.scene.feet_team[2].handle.visible)
+        assert wait_for(lambda: srv.scene.team.feet[2].handle.visible)
         assert srv.scene.view.hidden_footprints == {0}
         srv.submit(C.LoadScenario("soccer_defenders"))  # new robots: new boxes, all ticked
         assert wait_for(lambda: srv.gui.footprint_boxes is not boxes)

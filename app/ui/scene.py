@@ -556,6 +556,82 @@ class FootprintBatch:
         self.handle.batched_colors = c
 
 
+class TeamRobots:
+    """The robots of a soccer match besides the shown one (``/robot``): each drawn and animated
+    under ``/team/r<k>`` with a team-coloured marker above its head (the shown robot gets one
+    too), and each one's executed footprints in its team's colour in its own batch
+    (``feet[index]``, layer ``team_footprints``: one robot's new step re-sends only its own),
+    hidden while its Layers checkbox is off (``Viewer.hidden_footprints``)."""
+
+    def __init__(self, server: viser.ViserServer, urdf_path: Path, view: Viewer) -> None:
+        self.server = server
+        self.urdf_path = urdf_path
+        self.view = view
+        #: (root pose, URDF, poser, team marker, team shown) of each other robot
+        self.robots: list[list] = []
+        self.feet: dict[int, FootprintBatch] = {}
+        self._shown_mark: viser.IcosphereHandle | None = None
+
+    def update(self, tel: Telemetry, joints: tuple[int, np.ndarray] | None) -> None:
+        """Pose from ``tel``; ``joints`` (URDF actuated-joint count, index of each in
+        ``tel.joint_names`` or -1), None while the model's joints are unknown."""
+        others = [r for r in tel.robots if r.index != tel.shown_robot]
+        self._rebuild(len(others))
+        if tel.robots and self._shown_mark is None:
+            self._shown_mark = self.server.scene.add_icosphere(
+                "/robot/team_mark", radius=0.04, position=(0, 0, 0.3), cast_shadow=False
+            )
+        if self._shown_mark is not None:
+            self._shown_mark.visible = bool(tel.robots)
+            if 0 <= tel.shown_robot < len(tel.robots):
+                self._shown_mark.color = COLOR[f"team_{tel.robots[tel.shown_robot].team}"]
+        self._footprints(others)
+        if joints is None:
+            return
+        n, idx = joints
+        for entry, r in zip(self.robots, others, strict=True):
+            root, urdf, poser, mark, team = entry
+            root.update(r.base_position, r.base_wxyz)
+            if team != r.team:
+                mark.color = COLOR[f"team_{r.team}"]
+                entry[4] = r.team
+            q = np.zeros(n)
+            q[idx >= 0] = np.asarray(r.joint_angles, dtype=float)[idx[idx >= 0]]
+            if poser is not None:
+                poser.update(q)
+            else:
+                urdf.update_cfg(q)
+
+    def _rebuild(self, count: int) -> None:
+        if len(self.robots) == count:
+            return
+        for root, *_ in self.robots:
+            root.frame.remove()  # with its URDF and marker below it
+        self.robots = []
+        sc = self.server.scene
+        for k in range(count):
+            frame = sc.add_frame(f"/team/r{k}", show_axes=False)
+            urdf = ViserUrdf(self.server, self.urdf_path, root_node_name=f"/team/r{k}")
+            poser = UrdfPoser(urdf) if UrdfPoser.supported(urdf) else None
+            mark = sc.add_icosphere(f"/team/r{k}/mark", radius=0.04, position=(0, 0, 0.3),
+                                    color=COLOR["team_blue"], cast_shadow=False)  # fmt: skip
+            self.robots.append([RootPose(frame), urdf, poser, mark, "blue"])
+
+    def _footprints(self, others: list) -> None:
+        hidden = self.view.hidden_footprints
+        wanted = {r.index for r in others}
+        for index in [i for i in self.feet if i not in wanted]:
+            self.feet.pop(index).remove()
+        for r in others:
+            batch = self.feet.get(r.index)
+            if batch is None:
+                name = f"/layers/team_footprints/r{r.index}"
+                batch = self.feet[r.index] = FootprintBatch(self.server, name, None)
+            colour = COLOR[f"team_{r.team}"]
+            batch.show(r.footsteps, colour, colour)
+            batch.visible = r.index not in hidden
+
+
 class PlaygroundScene:
     """All scene nodes of the playground; ``update(tel)`` poses them from a snapshot."""
 
@@ -591,10 +667,7 @@ class PlaygroundScene:
         self._build_field()
         self._build_dynamic()
         self._build_robot(urdf_path)
-        self._urdf_path = urdf_path
-        #: the other robots of a soccer match: (root frame, URDF, poser, team marker) each
-        self._team: list[tuple] = []
-        self._shown_mark: viser.IcosphereHandle | None = None
+        self.team = TeamRobots(server, urdf_path, self.view)
 
     # ----------------------------------------------------------------- build (once)
     def rebuild_field(self, geometry: FieldGeometry) -> None:
@@ -729,9 +802,6 @@ class PlaygroundScene:
 
         self.feet_done = FootprintBatch(self.server, "/layers/footprints/executed", opacity=None)
         self.feet_plan = FootprintBatch(self.server, "/layers/footprints/planned", opacity=None)
-        #: the other robots' executed footprints: robot index -> its batch (one per robot, so
-        #: one robot's new step re-sends only its own footprints, and each can be hidden)
-        self.feet_team: dict[int, FootprintBatch] = {}
 
         self.com_trail = sc.add_line_segments(
             "/layers/com/trail", points=_HIDDEN_SEGMENT, colors=COLOR["com_trail"], thickness=0.015
@@ -928,68 +998,12 @@ class PlaygroundScene:
         else:
             self.urdf.update_cfg(q)
 
-    def _team_joints(self, tel: Telemetry, angles: np.ndarray) -> np.ndarray:
-        """``angles`` (``tel.joint_names`` order) in the URDF's actuated-joint order."""
-        assert self._joint_map is not None
-        idx = self._joint_map[1]
-        q = np.zeros(len(self._urdf_joints))
-        q[idx >= 0] = np.asarray(angles, dtype=float)[idx[idx >= 0]]
-        return q
-
     def _update_team(self, tel: Telemetry) -> None:
-        """A soccer match: draw and animate every robot besides the shown one (``/robot``),
-        each with a team-coloured marker above its head."""
-        others = [r for r in tel.robots if r.index != tel.shown_robot]
-        sc = self.server.scene
-        if len(self._team) != len(others):
-            for root, *_ in self._team:
-                root.frame.remove()  # with its URDF and marker below it
-            self._team = []
-            for k in range(len(others)):
-                frame = sc.add_frame(f"/team/r{k}", show_axes=False)
-                urdf = ViserUrdf(self.server, self._urdf_path, root_node_name=f"/team/r{k}")
-                poser = UrdfPoser(urdf) if UrdfPoser.supported(urdf) else None
-                mark = sc.add_icosphere(f"/team/r{k}/mark", radius=0.04, position=(0, 0, 0.3),
-                                        color=COLOR["team_blue"], cast_shadow=False)  # fmt: skip
-                self._team.append((RootPose(frame), urdf, poser, mark))
-        if tel.robots and self._shown_mark is None:
-            self._shown_mark = sc.add_icosphere(
-                "/robot/team_mark", radius=0.04, position=(0, 0, 0.3), cast_shadow=False
-            )
-        if self._shown_mark is not None:
-            self._shown_mark.visible = bool(tel.robots)
-            if 0 <= tel.shown_robot < len(tel.robots):
-                self._shown_mark.color = COLOR[f"team_{tel.robots[tel.shown_robot].team}"]
-        self._update_team_footprints(tel, others)
-        if self._joint_map is None:
-            return
-        for (root, urdf, poser, mark), r in zip(self._team, others, strict=True):
-            root.update(r.base_position, r.base_wxyz)
-            if self._changed(f"team{r.index}", r.team):
-                mark.color = COLOR[f"team_{r.team}"]
-            q = self._team_joints(tel, r.joint_angles)
-            if poser is not None:
-                poser.update(q)
-            else:
-                urdf.update_cfg(q)
-
-    def _update_team_footprints(self, tel: Telemetry, others: list) -> None:
-        """Each other robot's executed footprints in its team's colour, in its own batch, shown
-        unless its Layers checkbox is off (``Viewer.hidden_footprints``); the shown robot's
-        own footprints (``footprints`` layer) follow its checkbox too."""
-        hidden = self.view.hidden_footprints
-        wanted = {r.index for r in others}
-        for index in [i for i in self.feet_team if i not in wanted]:
-            self.feet_team.pop(index).remove()
-        for r in others:
-            batch = self.feet_team.get(r.index)
-            if batch is None:
-                name = f"/layers/team_footprints/r{r.index}"
-                batch = self.feet_team[r.index] = FootprintBatch(self.server, name, None)
-            colour = COLOR[f"team_{r.team}"]
-            batch.show(r.footsteps, colour, colour)
-            batch.visible = r.index not in hidden
-        shown = not tel.robots or tel.shown_robot not in hidden
+        """A soccer match: the other robots (:class:`TeamRobots`); the shown robot's own
+        footprints (``footprints`` layer) follow its footprints checkbox too."""
+        joints = None if self._joint_map is None else (len(self._urdf_joints), self._joint_map[1])
+        self.team.update(tel, joints)
+        shown = not tel.robots or tel.shown_robot not in self.view.hidden_footprints
         self.feet_done.visible = shown
         self.feet_plan.visible = shown
 
