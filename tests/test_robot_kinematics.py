@@ -11,7 +11,14 @@ from hypothesis import strategies as st
 
 from sim.robot.errors import UnreachablePose
 from sim.robot.kinematics import LEG_INDEX, com_position, leg_fk, leg_ik, legs_com, link_poses
-from sim.robot.model import FOOT_HEIGHT, LEG_JOINTS, NAO, NAO_WALK_COM_HEIGHT, REST_POSTURE
+from sim.robot.model import (
+    FOOT_HEIGHT,
+    LEG_JOINT_SUFFIXES,
+    LEG_JOINTS,
+    NAO,
+    NAO_WALK_COM_HEIGHT,
+    REST_POSTURE,
+)
 from sim.robot.posture import ankle_pose, rot_z, solve_posture
 
 SIDES = st.sampled_from(["left", "right"])
@@ -92,6 +99,37 @@ def test_unreachable_poses_raise_named_error() -> None:
     twisted[:3, 3] = (0.0, 0.05, -0.26)
     with pytest.raises(UnreachablePose, match="LHipYawPitch"):
         leg_ik("left", twisted)
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    side=SIDES,
+    joint=st.sampled_from(["HipRoll", "AnkleRoll"]),
+    excess=st.floats(0.02, 0.4),
+    outward=st.booleans(),
+    knee=st.floats(0.2, 1.2),
+)
+def test_pose_beyond_a_roll_limit_is_refused_naming_that_joint(
+    side: str, joint: str, excess: float, outward: bool, knee: float
+) -> None:
+    """A leg rolled past its HipRoll or AnkleRoll limit is refused naming that joint.
+
+    The closed form has two branches at the ankle (AnkleRoll and AnkleRoll + π) and two at the
+    hip (Y–X–Y Euler angles, HipYawPitch and HipYawPitch + π). When the pose is out of reach the
+    IK keeps the branch nearer zero, so the message names the joint that limits the pose, not a
+    HipYawPitch of ±π (before: 37 of 50 random-gait refusals read ``HipYawPitch = ±3.1416``).
+    """
+    lo, hi = _limits(side)
+    k = {name: j for j, name in enumerate(LEG_JOINT_SUFFIXES)}
+    q = np.zeros(6)
+    q[k["KneePitch"]] = knee
+    q[k["HipPitch"]] = -knee / 2.0
+    q[k["AnklePitch"]] = -knee / 2.0
+    i = k[joint]
+    q[i] = hi[i] + excess if outward else lo[i] - excess
+    with pytest.raises(UnreachablePose, match=joint) as err:
+        leg_ik(side, leg_fk(side, q))
+    assert "HipYawPitch" not in str(err.value)
 
 
 def test_bad_input_gives_value_error() -> None:

@@ -154,11 +154,22 @@ def leg_ik(side: str, pose: np.ndarray) -> np.ndarray:
     roll = NAO.joint(LEG_JOINTS[side][5])
     wz = math.hypot(ha[1], ha[2])
     q6 = math.atan2(ha[1], ha[2])
-    if not roll.lower - _LIMIT_TOL <= q6 <= roll.upper + _LIMIT_TOL:
-        wz, q6 = -wz, math.atan2(-ha[1], -ha[2])
+    alt = math.atan2(-ha[1], -ha[2])
+    inside = roll.lower - _LIMIT_TOL <= q6 <= roll.upper + _LIMIT_TOL
+    alt_inside = roll.lower - _LIMIT_TOL <= alt <= roll.upper + _LIMIT_TOL
+    # neither inside: keep the branch nearer zero, so the refusal names AnkleRoll (the other
+    # branch turns the whole hip by π and would be refused as a HipYawPitch of ±π)
+    if (not inside and alt_inside) or (not inside and not alt_inside and abs(alt) < abs(q6)):
+        wz, q6 = -wz, alt
     q5 = _wrap(math.atan2(vx, vz) - math.atan2(ha[0], wz))
     n = rot @ (_ry(q4 + q5) @ _rx(q6)).T
+    # Y–X–Y Euler angles come in two branches, (q1, b, q3) and (q1 + π, −b, q3 + π). Keep the
+    # one with cos q1 ≥ 0 (HipYawPitch lies inside ±π/2), i.e. sin b of the sign of n[2, 1]: a
+    # pose out of HipRoll reach is then refused as a HipRoll angle beyond its limit, not as a
+    # HipYawPitch of ±π. Inside the limits this is the branch where q2 − τ has the sign of −τ.
     sign = 1.0 if tau < 0.0 else -1.0  # sign of q2 − τ inside the HipRoll limits
+    if abs(n[2, 1]) > 1e-12:
+        sign = math.copysign(1.0, n[2, 1])
     b = sign * math.acos(max(-1.0, min(1.0, n[1, 1])))
     sb = math.sin(b)
     q1 = math.atan2(n[0, 1] / sb, n[2, 1] / sb)
