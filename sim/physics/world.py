@@ -30,6 +30,7 @@ from typing import Literal
 import numpy as np
 import pybullet as pb
 
+from sim.gait.frames import compose, relative, wrap_angle
 from sim.gait.params import GaitParams
 from sim.gait.types import GaitSample
 from sim.physics.errors import PhysicsError, WorldClosed
@@ -241,25 +242,16 @@ class Measurement:
         )
 
 
-def _compose(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Planar pose composition a ∘ b of (x, y, yaw) triples."""
-    c, s = math.cos(a[2]), math.sin(a[2])
-    return np.array([a[0] + c * b[0] - s * b[1], a[1] + s * b[0] + c * b[1], a[2] + b[2]])
-
-
-def _inverse(a: np.ndarray) -> np.ndarray:
-    c, s = math.cos(a[2]), math.sin(a[2])
-    return np.array([-c * a[0] - s * a[1], s * a[0] - c * a[1], -a[2]])
+def _plan_to_field(here: np.ndarray, plan_torso: np.ndarray) -> np.ndarray:
+    """The SE(2) map taking the plan-frame torso pose onto the field pose ``here``: here ∘ t⁻¹."""
+    inv = relative(tuple(plan_torso), (0.0, 0.0, 0.0))
+    return np.array(compose(tuple(here), *inv))
 
 
 def _torso_point(base: np.ndarray, yaw: float) -> np.ndarray:
     c, s = math.cos(yaw), math.sin(yaw)
     tx, ty = TORSO_POINT
     return np.array([base[0] + c * tx - s * ty, base[1] + s * tx + c * ty])
-
-
-def _wrap(a: float) -> float:
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
 def standing_sample(
@@ -451,14 +443,14 @@ class World:
         """Declare that ``sample`` starts a new plan frame: map its torso onto the robot's."""
         self._check()
         here = self.measure_pose()
-        self.plan_to_field = _compose(here, _inverse(self._plan_torso(sample)))
+        self.plan_to_field = _plan_to_field(here, self._plan_torso(sample))
         self._last_plan_torso = self._plan_torso(sample)
 
     def _maybe_rebase(self, sample: GaitSample) -> None:
         t = self._plan_torso(sample)
         if self._last_plan_torso is not None:
             d = np.hypot(*(t[:2] - self._last_plan_torso[:2]))
-            dyaw = abs(_wrap(t[2] - self._last_plan_torso[2]))
+            dyaw = abs(wrap_angle(t[2] - self._last_plan_torso[2]))
             if d > REBASE_JUMP[0] or dyaw > REBASE_JUMP[1]:
                 self.rebase(sample)
         self._last_plan_torso = t
@@ -503,7 +495,7 @@ class World:
         sample = sample if sample is not None else standing_sample(tuple(pose_a), self.params)
         self._com_offset = None
         posture = self._posture(sample)
-        self.plan_to_field = _compose(pose_a, _inverse(self._plan_torso(sample)))
+        self.plan_to_field = _plan_to_field(pose_a, self._plan_torso(sample))
         self._last_plan_torso = self._plan_torso(sample)
         self._q_prev = posture.joint_angles.copy()
         self.time = 0.0
@@ -731,7 +723,7 @@ class World:
         poly = convex_hull(np.vstack(loaded)) if loaded else np.zeros((0, 2))
         return Measurement(
             t=self.time,
-            pose=np.array([*_torso_point(base, yaw), _wrap(yaw)]),
+            pose=np.array([*_torso_point(base, yaw), wrap_angle(yaw)]),
             base_position=np.asarray(base, dtype=float),
             base_wxyz=np.array([orn_xyzw[3], orn_xyzw[0], orn_xyzw[1], orn_xyzw[2]]),
             com=np.asarray(com, dtype=float),
