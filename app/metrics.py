@@ -67,6 +67,8 @@ class Metrics:
     gait_refusals: int = 0
     #: times [s] the loss-of-balance flag rose (physics mode, sim.balance)
     balance_flags: list[float] = field(default_factory=list)
+    #: times [s] a capture-step reflex started (sim.balance.reflex)
+    reflexes: list[float] = field(default_factory=list)
 
     @property
     def cop_inside_fraction(self) -> float:

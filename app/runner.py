@@ -139,6 +139,7 @@ def metrics_dict(session, wall_time: float) -> dict:
         "plan_failures": m.plan_failures,
         "gait_refusals": m.gait_refusals,
         "balance_flags": m.balance_flags,
+        "reflexes": m.reflexes,
     }
 
 

@@ -56,8 +56,7 @@ from planner import (
     PlannerError,
 )
 from planner.reference import shortest_path_length
-from sim.balance.controller import BalanceController
-from sim.balance.stabiliser import StabiliserGains
+from sim.balance.controller import BalanceController, balance_controller
 from sim.gait import GaitParams, WalkEngine
 from sim.gait.types import Footstep, GaitSample
 from sim.physics.world import World, standing_sample
@@ -171,10 +170,11 @@ class Session(SessionCommands, PlanFollowing, PacedLoop):
         return standing_sample(tuple(float(v) for v in pose), self.params)
 
     def _new_balance(self) -> BalanceController | None:
-        """Estimate + loss-of-balance flag in physics mode, with the stabiliser if switched on."""
+        """Estimate + loss-of-balance flag in physics mode, with the stabiliser and the
+        capture-step reflex if switched on."""
         if self.mode != "physics":
             return None
-        return BalanceController(self.params, StabiliserGains() if self.stabilise else None)
+        return balance_controller(self.params, self.stabilise)
 
     def _new_engine(self, pose: np.ndarray) -> None:
         """A fresh engine at ``pose``: walks start from the measured pose (path-level loop)."""
@@ -300,6 +300,7 @@ class Session(SessionCommands, PlanFollowing, PacedLoop):
             self._timed_event(self._timed.popleft())
         sample = self.engine.step()
         bal = self.balance
+        n_reflex = len(bal.reflexes) if bal is not None else 0
         try:
             sent = bal.command(sample, self.engine) if bal is not None else sample
             try:
@@ -315,6 +316,9 @@ class Session(SessionCommands, PlanFollowing, PacedLoop):
             self._recover_standing()
             return
         if bal is not None:
+            for ev in bal.reflexes[n_reflex:]:
+                self.metrics.reflexes.append(ev.t)
+                self._event("reflex", ev.describe())
             was = bal.flag
             bal.observe(sample, m, self.world)
             if bal.flag and not was:
@@ -333,7 +337,14 @@ class Session(SessionCommands, PlanFollowing, PacedLoop):
         self.pose = np.array(m.pose, dtype=float)
         self.metrics.sim_time = self.t
         self.recorder.record(self.t, sample, m, self._started_time)
-        self.telemetry_log.append(self.t, sample, m, self.pose)
+        self.telemetry_log.append(
+            self.t,
+            sample,
+            m,
+            self.pose,
+            bal.state if bal is not None else None,
+            bool(bal is not None and bal.flag),
+        )
         if getattr(m, "fell", False):
             self._on_fall()
             return

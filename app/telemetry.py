@@ -29,7 +29,8 @@ if TYPE_CHECKING:
 
 @dataclass(frozen=True)
 class Event:
-    """``kind`` is one of: planned, replanned, reached, fell, no_path, error, info, balance."""
+    """``kind`` is one of: planned, replanned, reached, fell, no_path, error, info, balance,
+    reflex."""
 
     t: float
     kind: str
@@ -177,7 +178,10 @@ HISTORY_COLUMNS: tuple[str, ...] = (
 #: ``name [unit]``). ``com_*`` is the LIP COM of the gait sample, ``com_meas_*`` the measured
 #: whole-body COM; ``pose_*`` the measured torso point on the ground; ``base_*`` the torso
 #: link frame (position, quaternion w x y z); ``foot_*`` the measured soles (z = sole height).
-#: The joint angles follow as ``q_<joint>`` [rad].
+#: ``balance_*``/``zmp_off_*`` are the balance estimate (``sim.balance.estimate.BalanceState``:
+#: stability margin, ZMP offset from the plan in the support frame) and the loss-of-balance flag,
+#: NaN (flag 0) without an estimate (kinematic mode). The joint angles follow as ``q_<joint>``
+#: [rad].
 RECORD_UNITS: dict[str, str] = {
     "t": "s",
     "com_x": "m",
@@ -217,6 +221,10 @@ RECORD_UNITS: dict[str, str] = {
     "foot_right_y": "m",
     "foot_right_z": "m",
     "foot_right_yaw": "rad",
+    "balance_margin": "m",
+    "zmp_off_sag": "m",
+    "zmp_off_lat": "m",
+    "balance_flag": "0/1",
 }
 
 
@@ -378,9 +386,17 @@ class TelemetryRecorder:
     def __len__(self) -> int:
         return min(self._written, self.capacity)
 
-    def append(self, t: float, sample: GaitSample, m: Measurement, pose: np.ndarray) -> None:
-        """Record tick time ``t`` [s]: the gait ``sample``, the world's measurement ``m`` and
-        the measured ``pose`` (x, y, yaw)."""
+    def append(
+        self,
+        t: float,
+        sample: GaitSample,
+        m: Measurement,
+        pose: np.ndarray,
+        balance: BalanceState | None = None,
+        flag: bool = False,
+    ) -> None:
+        """Record tick time ``t`` [s]: the gait ``sample``, the world's measurement ``m``, the
+        measured ``pose`` (x, y, yaw) and the balance estimate and flag (if any)."""
         q = np.asarray(m.joint_angles, dtype=float).reshape(-1)
         if q.shape[0] != len(self.joint_names):
             raise InvalidArgument(
@@ -405,6 +421,12 @@ class TelemetryRecorder:
             *np.asarray(m.base_wxyz, dtype=float)[:4],
             *feet[0, :4],
             *feet[1, :4],
+            *(
+                (balance.margin, *balance.zmp_offset[:2])
+                if balance is not None
+                else (math.nan, math.nan, math.nan)
+            ),
+            float(bool(flag)),
         )
         with self._lock:
             i = self._written % self.capacity

@@ -9,9 +9,10 @@ import pytest
 
 from app.errors import InvalidScenario
 from app.scenario import parse_scenario
-from sim.balance.controller import BalanceController
+from sim.balance.controller import BalanceController, balance_controller
 from sim.balance.detector import DetectorConfig
 from sim.balance.errors import BalanceError
+from sim.balance.reflex import ReflexGains
 from sim.balance.stabiliser import StabiliserGains
 from sim.gait.params import GaitParams
 from sim.gait.requests import Rotate, Translate
@@ -39,8 +40,9 @@ def test_kinematic_world_is_the_plan(req) -> None:
 
 
 def test_stabiliser_sends_the_plan_when_there_is_no_error() -> None:
-    """Zero DCM error (kinematic world): every corrected sample equals the planned one."""
-    c = BalanceController(PARAMS, StabiliserGains(capture_step=True))
+    """Zero DCM error (kinematic world): every corrected sample equals the planned one (the
+    flag never rises, so the reflex never fires)."""
+    c = balance_controller(PARAMS, feedback=True)
     sent = []
 
     class Spy(BalanceController):
@@ -60,6 +62,7 @@ def test_stabiliser_sends_the_plan_when_there_is_no_error() -> None:
         np.testing.assert_array_equal(a.com, b.com)
         np.testing.assert_array_equal(a.left_foot, b.left_foot)
         np.testing.assert_array_equal(a.right_foot, b.right_foot)
+    assert c.reflexes == [] and c.stabiliser.reflex_gains.enabled
 
 
 @pytest.mark.parametrize(
@@ -76,6 +79,22 @@ def test_stabiliser_sends_the_plan_when_there_is_no_error() -> None:
 def test_bad_gains_are_refused(kw) -> None:
     with pytest.raises(BalanceError, match=next(iter(kw))):
         StabiliserGains(**kw)
+
+
+@pytest.mark.parametrize(
+    "kw",
+    [
+        {"max_step_offset": 1e300},
+        {"max_step_offset_lat": -1e-300},
+        {"max_step_offset": math.nan},
+        {"enabled": 1},
+    ],
+)
+def test_bad_reflex_gains_are_refused(kw) -> None:
+    with pytest.raises(BalanceError, match=next(iter(kw))):
+        ReflexGains(**kw)
+    with pytest.raises(BalanceError, match="needs the stabiliser"):
+        BalanceController(PARAMS, reflex=ReflexGains())
 
 
 @pytest.mark.parametrize("kw", [{"margin": -0.1}, {"hold": 0}, {"release_ticks": 1.5}])
@@ -181,3 +200,38 @@ def test_session_push_and_balance_switch() -> None:
         assert s.balance.stabiliser is None
     finally:
         s.stop()
+
+
+def test_balance_plot_reads_the_recorded_estimate() -> None:
+    """Physics session: the recorder keeps margin, ZMP offset and flag per tick and the Balance
+    folder's plot shows them in mm; kinematic mode records NaN (no estimate)."""
+    from app import commands as C
+    from app.scenario import load_scenario
+    from app.session import Session
+    from app.ui.plots import FLAG_HEIGHT_MM, balance_series
+
+    s = Session(load_scenario("paper_fig3_forward"), mode="physics", planning="sync")
+    try:
+        s.submit(C.Play())
+        for _ in range(40):
+            s.tick()
+        rec = s.telemetry_log.recording()
+        st = s.balance.state
+        t, margin, sag, lat, flag = balance_series(rec, window=6.0)
+        assert len(t) == len(rec) >= 30
+        assert margin[-1] == pytest.approx(1e3 * st.margin)
+        assert (sag[-1], lat[-1]) == pytest.approx(tuple(1e3 * st.zmp_offset))
+        assert np.all(np.isfinite(margin[-20:])) and np.all(margin[-20:] > 0.0)  # standing/walking
+        assert set(np.unique(flag)) <= {0.0, FLAG_HEIGHT_MM} and flag[-1] == 0.0
+        t2 = balance_series(rec, window=0.1)[0]
+        assert t2[-1] == t[-1] and t2[0] >= t[-1] - 0.1 - 1e-9
+    finally:
+        s.stop()
+    k = Session(load_scenario("paper_fig3_forward"), mode="kinematic", planning="sync")
+    try:
+        k.submit(C.Play())
+        for _ in range(5):
+            k.tick()
+        assert np.all(np.isnan(balance_series(k.telemetry_log.recording())[1]))
+    finally:
+        k.stop()

@@ -1,10 +1,10 @@
 """Balance feedback in PyBullet: no false alarms on the acceptance walks, early alarms on pushes.
 
 The acceptance walks of tests/test_physics_walks.py and tests/test_physics_continuous.py are
-walked once here with the stabiliser on and must still pass their own criteria with the
-loss-of-balance flag low throughout. Pushes are
-0.1 s long at the torso, mid-way through a 2 m forward walk (t = 2.0 s, early single support
-of the right foot), each an impulse the open-loop walk does not survive.
+walked once here with the stabiliser and the reflex on and must still pass their own criteria
+with the loss-of-balance flag low throughout (so the reflex never fires). Pushes are 0.1 s long
+at the torso, mid-way through a 2 m forward walk (t = 2.0 s, early single support of the right
+foot), each an impulse the open-loop walk does not survive.
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ import math
 import numpy as np
 import pytest
 
-from sim.balance.controller import BalanceController
+from sim.balance.controller import BalanceController, balance_controller
 from sim.balance.stabiliser import StabiliserGains
 from sim.gait.bench import course_requests
 from sim.gait.params import GaitParams
@@ -51,7 +51,7 @@ def _push(direction: tuple[float, float], impulse: float) -> Push:
 def stabilised() -> dict:
     out = {}
     for name, (reqs, chain, prm) in WALKS.items():
-        c = BalanceController(prm, StabiliserGains())
+        c = balance_controller(prm, feedback=True)
         out[name] = (walk(reqs, params=prm, chain=chain, controller=c), c.summary())
     print("\nwalk (stabiliser on)  fell  pos err  yaw err  COP in  least margin  flags  slip")
     for name, (r, s) in out.items():
@@ -94,7 +94,7 @@ def test_stabiliser_survives_a_push_that_topples_the_open_loop_walk() -> None:
     """Backward 3 N s: open loop falls; stabilised, the walk stands and reaches its goal."""
     push = _push((-1.0, 0.0), 3.0)
     ol = walk([Translate(2.0)], params=PARAMS, controller=BalanceController(PARAMS), pushes=[push])
-    c = BalanceController(PARAMS, StabiliserGains())
+    c = balance_controller(PARAMS, feedback=True)
     fb = walk([Translate(2.0)], params=PARAMS, controller=c, pushes=[push])
     print(f"\nbackward 3 N s: open loop {ol}, stabilised {fb}")
     assert ol.fell
@@ -107,7 +107,7 @@ def test_full_turn_with_the_papers_40_deg_steps() -> None:
     fall, support-sole yaw slip ≤ 5° in every stance."""
     assert PARAMS.max_step_turn == pytest.approx(math.radians(40.0))
     assert PARAMS.turn_step_time == pytest.approx(0.18)
-    c = BalanceController(PARAMS, StabiliserGains())
+    c = balance_controller(PARAMS, feedback=True)
     r = walk([Rotate(2.0 * math.pi)], params=PARAMS, controller=c)
     s = c.summary()
     yaws = np.unwrap([m.pose[2] for m in r.measurements])
@@ -122,7 +122,7 @@ def test_full_turn_with_the_papers_40_deg_steps() -> None:
 @pytest.mark.physics
 def test_backward_two_metres_keeps_the_cop_in_the_sole() -> None:
     """Backward 2 m (open loop: COP outside the sole in 7 % of single support): ≤ 1 %."""
-    c = BalanceController(PARAMS, StabiliserGains())
+    c = balance_controller(PARAMS, feedback=True)
     r = walk([Translate(-2.0)], params=PARAMS, controller=c)
     print(f"\nbackward 2 m: {r}")
     assert not r.fell and r.position_error <= 0.10, r
@@ -143,5 +143,27 @@ def test_pushed_walk_survives_and_reaches_its_goal_only_with_feedback(
     10 cm after at most one correction walk from the measured pose, as the session replans)."""
     from sim.balance.bench import survives
 
-    assert not survives(impulse, direction, t_push, None)
-    assert survives(impulse, direction, t_push, StabiliserGains())
+    assert not survives(impulse, direction, t_push, feedback=False)
+    assert survives(impulse, direction, t_push, feedback=True)
+
+
+@pytest.mark.physics
+def test_capture_step_reflex_catches_a_push_the_stabiliser_alone_does_not() -> None:
+    """Sagittal 3.75 N s (50 ms) in early left support: open loop and the stabiliser alone
+    fall; with the reflex the flag's rise starts capture steps, the running request resumes (it
+    is never replaced) and the walk ends within 10 cm of its goal without a correction walk."""
+    from sim.balance.bench import PUSH_DURATION, WALK
+
+    t_push, f = 1.62, 3.75 / PUSH_DURATION
+    push = Push(t_push, (f, 0.0, 0.0), PUSH_DURATION)
+    stab = BalanceController(PARAMS, StabiliserGains())
+    assert walk([WALK], params=PARAMS, controller=BalanceController(PARAMS), pushes=[push]).fell
+    assert walk([WALK], params=PARAMS, controller=stab, pushes=[push]).fell
+    assert stab.reflexes == []
+    c = balance_controller(PARAMS, feedback=True)
+    r = walk([WALK], params=PARAMS, controller=c, pushes=[push])
+    flags = c.summary().flag_times
+    print(f"\nreflex: {r}, flags {flags}, " + "; ".join(e.describe() for e in c.reflexes))
+    assert not r.fell and r.position_error <= 0.10, r
+    assert c.reflexes and flags and c.reflexes[0].t >= flags[0] >= t_push
+    assert {s.request_id for s in r.samples} - {None} == {1}  # the one request, resumed

@@ -44,6 +44,7 @@ from app.ui import handlers as h
 from app.ui.entry import PoseEntry
 from app.ui.plots import COLORS as PLOT_COLORS
 from app.ui.plots import LABELS as PLOT_LABELS
+from app.ui.plots import BalancePlot
 from app.ui.scene import COLOR
 from app.ui.viewer import Viewer
 from planner.limits import DEFAULT_PLANNER
@@ -287,6 +288,7 @@ class PlaygroundGui:
             )
         with gui.add_folder("Balance", expand_by_default=False):
             self.balance_md = gui.add_markdown(balance_markdown(tel))
+            self.balance_plot = BalancePlot(server)
             self.stabilise = gui.add_checkbox("Stabiliser", tel.stabilise)
             self.push_direction = gui.add_dropdown(
                 "Push direction", tuple(h.PUSH_DIRECTIONS), initial_value="forward"

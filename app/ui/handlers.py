@@ -491,11 +491,12 @@ EVENT_MARKS: dict[str, str] = {
     "reached": "✅",
     "info": "ℹ️",
     "balance": "⚠️",
+    "reflex": "🦶",
 }
 
 
 #: Session events that do not replace a refusal of the user's last action.
-ROUTINE_EVENTS = frozenset({"planned", "replanned", "info", "balance"})
+ROUTINE_EVENTS = frozenset({"planned", "replanned", "info", "balance", "reflex"})
 
 
 class MessageBoard:

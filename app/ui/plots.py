@@ -1,9 +1,10 @@
-"""Live plots of the playground: COM, desired ZMP, LIP ZMP and measured COP over time, and
-the measured normal force under each foot (uPlot).
+"""Live plots of the playground: COM, desired ZMP, LIP ZMP and measured COP over time, the
+measured normal force under each foot, and the balance estimate (uPlot).
 
 ``plot_series`` and ``force_series`` are pure (recorded rows in, plot arrays out);
 ``LivePlots`` owns the three ``add_uplot`` handles and sets their ``data`` at ~10 Hz from the
-scene loop, from the recorded rows the timeline shows (live: the newest ones).
+scene loop, from the recorded rows the timeline shows (live: the newest ones); ``BalancePlot``
+(stability margin, ZMP offset, flag) sits in the GUI's Balance folder and is fed the same rows.
 """
 
 from __future__ import annotations
@@ -138,5 +139,70 @@ class LivePlots:
         self._send(self.handles["force"], forces)
 
     def _send(self, handle: viser.GuiUplotHandle, series: tuple[np.ndarray, ...]) -> None:
-        keep = newest_subsample(series[0].shape[0], self.max_points)
-        handle.data = tuple(a[keep] for a in series)
+        send_series(handle, series, self.max_points)
+
+
+def send_series(
+    handle: viser.GuiUplotHandle, series: tuple[np.ndarray, ...], max_points: int
+) -> None:
+    """Set ``handle``'s data to at most ``max_points`` samples of ``series`` (newest kept)."""
+    keep = newest_subsample(series[0].shape[0], max_points)
+    handle.data = tuple(a[keep] for a in series)
+
+
+#: The balance plot's series: recorded column -> (label, colour); values in mm.
+BALANCE_SERIES = {
+    "balance_margin": ("stability margin [mm]", "#9467bd"),
+    "zmp_off_sag": ("ZMP offset sagittal [mm]", "#8c564b"),
+    "zmp_off_lat": ("ZMP offset lateral [mm]", "#e377c2"),
+    "balance_flag": ("loss-of-balance flag (×50 mm)", "#d62728"),
+}
+#: The flag (0/1) is drawn at this height [mm] so it reads against the margin.
+FLAG_HEIGHT_MM = 50.0
+
+
+def balance_series(rows: Recording, window: float = 6.0) -> tuple[np.ndarray, ...]:
+    """Plot arrays (t [s], margin, sagittal and lateral ZMP offset [mm], flag × 50 mm) over the
+    last ``window`` [s] of ``rows``; at least two samples (NaN where there is no estimate)."""
+    t = rows.times
+    cols = [np.asarray(rows.column(c), dtype=float) for c in BALANCE_SERIES]
+    if t.shape[0]:
+        keep = t >= t[-1] - window
+        t, cols = t[keep], [c[keep] for c in cols]
+    if t.shape[0] < 2:
+        t0 = float(t[0]) if t.shape[0] else 0.0
+        return (np.array([t0, t0 + 1e-3]), *(np.full(2, np.nan) for _ in BALANCE_SERIES))
+    scale = [1e3, 1e3, 1e3, FLAG_HEIGHT_MM]
+    return (t.copy(), *(c * k for c, k in zip(cols, scale, strict=True)))
+
+
+class BalancePlot:
+    """One uPlot chart of the balance estimate (margin, ZMP offset, flag) over time; made
+    inside the GUI's Balance folder, next to the balance-state indicator."""
+
+    def __init__(
+        self, server: viser.ViserServer, window: float = 6.0, max_points: int = 240
+    ) -> None:
+        if max_points < 2:
+            raise InvalidArgument(f"max_points must be >= 2, got {max_points}")
+        self.window = window
+        self.max_points = max_points
+        empty = (np.array([0.0, 1e-3]), *(np.full(2, np.nan) for _ in BALANCE_SERIES))
+        self.handle = server.gui.add_uplot(
+            data=empty,
+            series=(
+                uplot.Series(label="t [s]"),
+                *(
+                    uplot.Series(label=label, stroke=color, width=1.5, spanGaps=False)
+                    for label, color in BALANCE_SERIES.values()
+                ),
+            ),
+            title=f"balance over the last {window:g} s",
+            scales={"x": uplot.Scale(time=False, auto=True), "y": uplot.Scale(auto=True)},
+            legend=uplot.Legend(show=True),
+            aspect=1.6,
+        )
+
+    def update(self, rows: Recording) -> None:
+        """Set the chart's data from recorded ``rows`` (the window ends at the last row)."""
+        send_series(self.handle, balance_series(rows, self.window), self.max_points)

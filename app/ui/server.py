@@ -202,7 +202,9 @@ class PlaygroundServer:
                 # the sliders follow the session's gait (set only when it changed, see gui)
                 self.gui.sync_controls(live, gait=live.gait_params or self.gait_base())
                 self.gui.update(tel)
-                self.plots.update(self.timeline.plot_rows(tel))
+                rows = self.timeline.plot_rows(tel)
+                self.plots.update(rows)
+                self.gui.balance_plot.update(rows)
 
     def _run(self) -> None:
         period = 1.0 / SCENE_RATE_HZ

@@ -11,6 +11,18 @@ Push survival. A 2 m forward walk with the paper's parameters is pushed at the t
 [0, ``IMPULSE_MAX``] (``BISECTIONS`` halvings: resolution IMPULSE_MAX / 2^BISECTIONS), open
 loop (estimate only) and with the stabiliser's default gains. Survival need not be monotone in
 the impulse; the bisection reports the edge it converges to.
+
+Capture bound of a push towards the stance side. In single support a lateral push towards the
+stance foot's side cannot be caught by a step (the swing foot cannot cross over): the DCM must
+stay on the inner side of the stance sole's outer edge e, the farthest the ZMP p can go. With
+an external force F on the COM the LIP gives ξ̇ = ω(ξ − p) + F/(mω) (m the model's mass,
+ω = √(g/z_c)); with p = e from the push's start (the best the ankle can do) and F = J/D for
+D s, ξ(D) − e = (ξ_0 − e)·e^{ωD} + J·(e^{ωD} − 1)/(mω²D), so the walk can survive only if
+J ≤ J* = m·ω·(e − ξ_0)·ωD/(1 − e^{−ωD}) (after the push ξ̇ = ω(ξ − e) keeps ξ on its side),
+ξ_0 the plan's DCM at the push along the push direction and e the sole's support function in
+that direction. J* ignores angular momentum (the rigid upper body's roll changes ξ by millimetres:
+I·Δθ·ω/(m g) ≈ 0.05 kg m²·0.3 rad·5.5 s⁻¹/51 N ≈ 2 mm). ``capture_bound`` computes it from the
+kinematic plan; it is None for the other pushes (a step can catch them).
 """
 
 from __future__ import annotations
@@ -24,14 +36,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sim.balance.controller import BalanceController
-from sim.balance.stabiliser import StabiliserGains
+from sim.balance.controller import balance_controller
 from sim.gait.frames import relative
 from sim.gait.params import GaitParams
 from sim.gait.requests import Rotate, Translate
+from sim.physics.geometry import sole_corners
 from sim.physics.walk import walk
 from sim.physics.world import Push, World
-from sim.robot.model import NAO_LIP_HEIGHT
+from sim.robot.model import NAO, NAO_LIP_HEIGHT
 
 PAPER = GaitParams(com_height=NAO_LIP_HEIGHT)
 PUSH_DURATION = 0.05
@@ -42,15 +54,45 @@ DIRECTIONS = {"sagittal +x": (1.0, 0.0), "lateral +y": (0.0, 1.0)}
 WALK = Translate(2.0)
 
 
+#: The bench's modes: estimate only (open loop), and the stabiliser with the capture-step reflex
+#: (:func:`sim.balance.controller.balance_controller`'s ``feedback``).
+MODES = {"open loop": False, "feedback": True}
+
+
 @dataclass(frozen=True)
 class Threshold:
-    """Largest surviving impulse [N s] for one direction and phase, open loop and feedback."""
+    """Largest surviving impulse [N s] for one direction and phase, open loop and feedback;
+    ``bound`` the capture bound J* [N s] of a push towards the stance side (else None)."""
 
     direction: str
     phase: str
     t_push: float
     open_loop: float
     feedback: float
+    bound: float | None = None
+
+
+def capture_bound(
+    direction: tuple[float, float], t_push: float, params: GaitParams = PAPER
+) -> float | None:
+    """J* [N s] of a push towards the stance side at ``t_push`` (module docstring), else None."""
+    r = walk([WALK], mode="kinematic", params=params)
+    s = next(s for s in r.samples if s.t >= t_push - 1e-9)
+    if s.support not in ("left", "right"):
+        return None
+    feet = (s.left_foot, s.right_foot)
+    k = 0 if s.support == "left" else 1
+    d = np.array(direction, dtype=float) / float(np.hypot(*direction))
+    outward = np.array(feet[k][:2]) - np.array(feet[1 - k][:2])
+    yaw = float(feet[k][3])
+    lat = np.array([-math.sin(yaw), math.cos(yaw)])
+    if abs(float(np.dot(d, lat))) < 0.99 or float(np.dot(d, outward)) <= 0.0:
+        return None  # not a lateral push towards the stance side
+    w = math.sqrt(9.81 / params.com_height)
+    xi0 = float(np.dot(s.com[:2] + s.com_vel[:2] / w, d))
+    edge = float(np.max(sole_corners(feet[k][0], feet[k][1], yaw) @ d))
+    wd = w * PUSH_DURATION
+    return NAO.total_mass * w * (edge - xi0) * wd / (1.0 - math.exp(-wd))
 
 
 def push_times(params: GaitParams = PAPER) -> dict[str, float]:
@@ -78,9 +120,7 @@ def push_times(params: GaitParams = PAPER) -> dict[str, float]:
     return out
 
 
-def survives(
-    impulse: float, direction: tuple[float, float], t_push: float, gains: StabiliserGains | None
-) -> bool:
+def survives(impulse: float, direction: tuple[float, float], t_push: float, feedback: bool) -> bool:
     """Does the pushed 2 m walk stay up and reach its goal (within 10 cm)?
 
     A push moves the robot off its plan; like the session's path-level loop, a walk that stands
@@ -92,7 +132,7 @@ def survives(
     f = impulse / PUSH_DURATION
     push = Push(t_push, (f * direction[0], f * direction[1], 0.0), PUSH_DURATION)
     with World(PAPER) as w:
-        c = BalanceController(PAPER, gains)
+        c = balance_controller(PAPER, feedback)
         r = walk([WALK], params=PAPER, world=w, controller=c, pushes=[push])
         if r.fell:
             return False
@@ -115,15 +155,13 @@ def correction(pose: np.ndarray, target: np.ndarray) -> list:
     return reqs
 
 
-def threshold(
-    direction: tuple[float, float], t_push: float, gains: StabiliserGains | None
-) -> float:
+def threshold(direction: tuple[float, float], t_push: float, feedback: bool) -> float:
     lo, hi = 0.0, IMPULSE_MAX
-    if survives(hi, direction, t_push, gains):
+    if survives(hi, direction, t_push, feedback):
         return hi
     for _ in range(BISECTIONS):
         mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if survives(mid, direction, t_push, gains) else (lo, mid)
+        lo, hi = (mid, hi) if survives(mid, direction, t_push, feedback) else (lo, mid)
     return lo
 
 
@@ -135,8 +173,8 @@ def _turn_and_speed() -> list[dict]:
         ("360 deg turn, 40 deg steps, T_st 0.18", Rotate(2.0 * math.pi), PAPER),
         ("4 m forward, T_st 0.20, lx 0.11", Translate(4.0), fast),
     ):
-        for mode, gains in (("open loop", None), ("feedback", StabiliserGains())):
-            c = BalanceController(prm, gains)
+        for mode, feedback in MODES.items():
+            c = balance_controller(prm, feedback)
             t0 = time.perf_counter()
             r = walk([req], params=prm, controller=c)
             wall = time.perf_counter() - t0
@@ -189,16 +227,21 @@ def run_bench(out_dir: pathlib.Path, quick: bool = False) -> None:
         f"forward walk, survive = no fall and within 10 cm; resolution "
         f"{IMPULSE_MAX / 2**BISECTIONS:.3f} N s)"
     )
-    head = ("direction", "phase", "t [s]", "open loop", "feedback", "ratio")
-    print("{:12s} {:22s} {:>6s} {:>9s} {:>9s} {:>6s}".format(*head))
+    head = ("direction", "phase", "t [s]", "open loop", "feedback", "ratio", "bound J*")
+    print("{:12s} {:22s} {:>6s} {:>9s} {:>9s} {:>6s} {:>9s}".format(*head))
     rows: list[Threshold] = []
     for dname, d in DIRECTIONS.items():
         for pname, tp in phases.items():
-            ol = threshold(d, tp, None)
-            fb = threshold(d, tp, StabiliserGains())
-            rows.append(Threshold(dname, pname, tp, ol, fb))
+            ol = threshold(d, tp, MODES["open loop"])
+            fb = threshold(d, tp, MODES["feedback"])
+            bound = capture_bound(d, tp)
+            rows.append(Threshold(dname, pname, tp, ol, fb, bound))
             ratio = fb / ol if ol > 0 else math.inf
-            print(f"{dname:12s} {pname:22s} {tp:6.2f} {ol:9.3f} {fb:9.3f} {ratio:6.2f}", flush=True)
+            jb = "-" if bound is None else f"{bound:.2f}"
+            print(
+                f"{dname:12s} {pname:22s} {tp:6.2f} {ol:9.3f} {fb:9.3f} {ratio:6.2f} {jb:>9s}",
+                flush=True,
+            )
     turns = _turn_and_speed()
     (out_dir / "balance_bench.json").write_text(
         json.dumps(

@@ -1,7 +1,9 @@
 """The balance room's one face: estimate → detect → stabilise, per tick (a ``TickController``).
 
 ``BalanceController(params)`` estimates and detects only (open loop: the samples pass
-unchanged); ``BalanceController(params, gains=StabiliserGains())`` also corrects them. It keeps
+unchanged); ``BalanceController(params, gains=StabiliserGains())`` also corrects them, and with
+``reflex=ReflexGains()`` takes a capture-step reflex when the flag rises
+(:mod:`sim.balance.reflex`); :func:`balance_controller` makes the default pair. It keeps
 one :class:`BalanceState` per tick and the detector's flag, for telemetry, the runner's CSV and
 the tests.
 """
@@ -14,7 +16,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from sim.balance.detector import DetectorConfig, LossDetector
+from sim.balance.errors import BalanceError
 from sim.balance.estimate import BalanceState, Estimator
+from sim.balance.reflex import ReflexEvent, ReflexGains
 from sim.balance.stabiliser import Stabiliser, StabiliserGains
 from sim.gait.engine import WalkEngine
 from sim.gait.params import GaitParams
@@ -34,6 +38,14 @@ class BalanceSummary:
     flagged_fraction: float
 
 
+def balance_controller(params: GaitParams, feedback: bool) -> BalanceController:
+    """The balance room as the session and the bench run it: the estimate and the flag, and
+    with ``feedback`` the stabiliser and the capture-step reflex at their default gains."""
+    if feedback:
+        return BalanceController(params, StabiliserGains(), reflex=ReflexGains())
+    return BalanceController(params)
+
+
 class BalanceController:
     """Estimator + :class:`LossDetector` + optional :class:`Stabiliser` (``gains``)."""
 
@@ -42,11 +54,16 @@ class BalanceController:
         params: GaitParams,
         gains: StabiliserGains | None = None,
         detector: DetectorConfig | None = None,
+        reflex: ReflexGains | None = None,
     ) -> None:
+        if reflex is not None and reflex.enabled and gains is None:
+            raise BalanceError("the capture-step reflex needs the stabiliser (gains)")
         self.estimator = Estimator(params.com_height)
         self.detector = LossDetector(detector)
         self.stabiliser = (
-            Stabiliser(gains, params.com_height, params.sample_time) if gains is not None else None
+            Stabiliser(gains, params.com_height, params.sample_time, reflex)
+            if gains is not None
+            else None
         )
         self.state: BalanceState | None = None
         self.history: list[BalanceState] = []
@@ -70,7 +87,12 @@ class BalanceController:
     def command(self, sample: GaitSample, engine: WalkEngine) -> GaitSample:
         if self.stabiliser is None:
             return sample
-        return self.stabiliser.command(sample, engine, self.state)
+        return self.stabiliser.command(sample, engine, self.state, self.flag)
+
+    @property
+    def reflexes(self) -> list[ReflexEvent]:
+        """Capture-step reflexes since the last :meth:`reset` (empty without the stabiliser)."""
+        return [] if self.stabiliser is None else self.stabiliser.reflexes
 
     def foot_tilt(self) -> np.ndarray | None:
         if self.stabiliser is None or not np.any(self.stabiliser.tilt):

@@ -15,8 +15,11 @@ planned positions. Definitions (plan frame, SI units; e the DCM error of
   o_target with the smoothstep 3u² − 2u³ of the swing progress u, so it lands on it with zero
   relative velocity. λ (``decay``) returns a fraction of the previous offset to the plan at every
   step, so the walk ends where it was asked to. The lateral part never brings the swing ankle
-  closer than ``min_spacing`` to the stance ankle; the whole offset is clipped to
-  ``max_step_offset``.
+  closer than ``min_spacing`` to the stance ankle. The correction is clipped to the ellipse of
+  semi-axes (``max_step_offset``, ``max_step_offset_lat``) in the stance sole's frame (sagittal,
+  lateral); while a capture-step reflex runs (:mod:`sim.balance.reflex`: the flag is up) the
+  reflex's wider ellipse holds instead (measured: 15 cm sagittal lifted the sagittal push
+  thresholds by 0.25–0.5 N s; more than 9 cm lateral lowered the lateral ones).
 - **COM follows the support**. Joint angles depend only on the feet relative to the COM, so an
   offset common to the feet and the COM changes nothing. After a capture step the COM offset
   converges to the support's offset o_s (the stance foot's; in double support the lever-rule
@@ -59,6 +62,7 @@ import numpy as np
 
 from sim.balance.errors import BalanceError
 from sim.balance.estimate import BalanceState
+from sim.balance.reflex import ReflexEvent, ReflexGains
 from sim.gait.engine import WalkEngine
 from sim.gait.types import GaitSample
 
@@ -73,7 +77,8 @@ class StabiliserGains:
     ``deadband`` [m] DCM error the stabiliser leaves alone (soft threshold: the correction acts
     on e·max(0, 1 − deadband/|e|), so an undisturbed walk's DCM error, mostly below 7 mm, is
     left alone), ``k_step`` [-], ``decay`` λ [-], ``freeze`` [-] fraction of the
-    swing after which the target is held, ``max_step_offset`` [m], ``min_spacing`` [m] least
+    swing after which the target is held, ``max_step_offset``/``max_step_offset_lat`` [m]
+    sagittal/lateral semi-axes of the capture correction's clip, ``min_spacing`` [m] least
     lateral ankle distance of a capture step, ``k_com`` [-], ``max_com_shift`` [m],
     ``max_com_rate`` [m/s]; ``k_level`` [-] landing-levelling gain, ``tilt_deadband`` [rad]
     torso tilt it leaves alone (soft threshold per axis, like ``deadband``), ``max_tilt`` [rad]
@@ -90,6 +95,7 @@ class StabiliserGains:
     decay: float = 0.3
     freeze: float = 0.8
     max_step_offset: float = 0.06
+    max_step_offset_lat: float = 0.06
     min_spacing: float = 0.09
     k_com: float = 0.3
     max_com_shift: float = 0.02
@@ -112,6 +118,7 @@ class StabiliserGains:
             "decay": (0.0, 1.0),
             "freeze": (0.0, 1.0),
             "max_step_offset": (0.0, 0.15),
+            "max_step_offset_lat": (0.0, 0.15),
             "min_spacing": (0.0, 0.3),
             "k_com": (0.0, 3.0),
             "max_com_shift": (0.0, 0.05),
@@ -139,6 +146,18 @@ def _smoothstep(u: float) -> float:
     return u * u * (3.0 - 2.0 * u)
 
 
+def _clip_ellipse(v: np.ndarray, yaw: float, limits: tuple[float, float]) -> np.ndarray:
+    """``v`` (plan frame) scaled into the ellipse of semi-axes ``limits`` (sagittal, lateral)
+    [m] of the frame with heading ``yaw`` [rad]."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    x, y = c * v[0] + s * v[1], -s * v[0] + c * v[1]
+    a, b = limits
+    if a <= 0.0 or b <= 0.0:
+        return 0.0 * v
+    r = math.hypot(x / a, y / b)
+    return v if r <= 1.0 else v / r
+
+
 def _clip_norm(v: np.ndarray, limit: float) -> np.ndarray:
     n = float(np.hypot(*v))
     return v if n <= limit or n == 0.0 else v * (limit / n)
@@ -147,8 +166,15 @@ def _clip_norm(v: np.ndarray, limit: float) -> np.ndarray:
 class Stabiliser:
     """Applies :class:`StabiliserGains` feedback to gait samples (see the module docstring)."""
 
-    def __init__(self, gains: StabiliserGains, com_height: float, sample_time: float) -> None:
+    def __init__(
+        self,
+        gains: StabiliserGains,
+        com_height: float,
+        sample_time: float,
+        reflex: ReflexGains | None = None,
+    ) -> None:
         self.gains = gains
+        self.reflex_gains = reflex if reflex is not None else ReflexGains(enabled=False)
         self.omega = math.sqrt(_G / com_height)
         self._follow = 1.0 - math.exp(-self.omega * sample_time)
         self._release = math.exp(-sample_time / gains.tilt_release)
@@ -168,6 +194,9 @@ class Stabiliser:
         self._swing_key: tuple[str, float] | None = None
         self._swing_start = np.zeros(2)
         self._swing_target = np.zeros(2)
+        #: the running capture-step reflex, the swing it belongs to, and every reflex so far
+        self._reflex: tuple[str, float] | None = None
+        self.reflexes: list[ReflexEvent] = []
 
     def _capture_target(
         self, sample: GaitSample, seg, k: int, e: np.ndarray, t_left: float
@@ -176,23 +205,47 @@ class Stabiliser:
         stance = 1 - k
         base = (1.0 - g.decay) * self.feet_offset[stance]
         grow = math.exp(self.omega * max(0.0, t_left))
-        corr = _clip_norm(g.k_step * grow * e, g.max_step_offset) if g.capture_step else 0.0 * e
+        yaw = float((sample.left_foot, sample.right_foot)[stance][3])
+        rg = self.reflex_gains
+        reflex = self._reflex is not None
+        limits = (
+            (rg.max_step_offset, rg.max_step_offset_lat)
+            if reflex
+            else (g.max_step_offset, g.max_step_offset_lat)
+        )
+        corr = _clip_ellipse(g.k_step * grow * e, yaw, limits) if g.capture_step else 0.0 * e
         target = base + corr
         # lateral: keep the swing ankle at least min_spacing from the stance ankle
         feet = (seg.left1, seg.right1)
         land = np.array(feet[k][:2]) + target
         st_pos = np.array((sample.left_foot, sample.right_foot)[stance][:2])
         st_pos = st_pos + self.feet_offset[stance]
-        yaw = float((sample.left_foot, sample.right_foot)[stance][3])
         lat = np.array([-math.sin(yaw), math.cos(yaw)])
         side = 1.0 if k == 0 else -1.0  # the left foot lies on the +lat side of the right
         d = side * float(np.dot(land - st_pos, lat))
         if d < g.min_spacing:
             target = target + side * (g.min_spacing - d) * lat
-        return _clip_norm(target, g.max_step_offset + float(np.hypot(*base)))
+        b = float(np.hypot(*base))
+        return _clip_ellipse(target, yaw, (limits[0] + b, limits[1] + b))
 
-    def command(self, sample: GaitSample, engine: WalkEngine, state: BalanceState | None):
-        """The corrected sample to send to the world (``state``: the last estimate or None)."""
+    def _maybe_reflex(self, sample: GaitSample, seg) -> None:
+        """Start the capture-step reflex of this swing (reflex module)."""
+        key = (seg.swing, seg.t0)
+        t_land = seg.t0 + seg.T
+        if self._reflex == key or t_land - sample.t <= 2.0 * self._dt:
+            return
+        self._reflex = key
+        self.reflexes.append(ReflexEvent(sample.t, seg.swing, t_land))
+
+    def command(
+        self,
+        sample: GaitSample,
+        engine: WalkEngine,
+        state: BalanceState | None,
+        flag: bool = False,
+    ):
+        """The corrected sample to send to the world (``state``: the last estimate or None;
+        ``flag``: the loss-of-balance flag, which starts the capture-step reflex)."""
         g = self.gains
         e = state.dcm_error_plan if state is not None else np.zeros(2)
         if not np.all(np.isfinite(e)):
@@ -211,11 +264,15 @@ class Stabiliser:
                 self._tilt_start = self.tilt[k].copy()
                 self._tilt_target = self._tilt_start.copy()
                 self._yaw_start = self._yaw_target = float(self.yaw_offset[k])
+            if self._reflex is not None and self._reflex != key:
+                self._reflex = None
+            if flag and self.reflex_gains.enabled and self._reflex is None:
+                self._maybe_reflex(sample, seg)
+            t_land = seg.t0 + seg.T
             if u <= g.freeze:
-                t_left = seg.t0 + seg.T - sample.t
-                self._swing_target = self._capture_target(sample, seg, k, e, t_left)
                 self._tilt_target = self._level(state)
                 self._yaw_target = self._yaw_compensation(state, 1 - k)
+                self._swing_target = self._capture_target(sample, seg, k, e, t_land - sample.t)
             s = _smoothstep(u)
             self.feet_offset[k] = self._swing_start + s * (self._swing_target - self._swing_start)
             self.yaw_offset[k] = self._yaw_start + s * (self._yaw_target - self._yaw_start)
@@ -224,6 +281,7 @@ class Stabiliser:
             self.tilt[1 - k] *= self._release
             self._ankle(state, 1 - k)
         else:
+            self._reflex = None
             self.tilt *= self._release
         # COM follows the support's offset
         if sample.support == "double":

@@ -1,0 +1,82 @@
+"""Capture-step reflex: when the loss-of-balance flag rises, the next landing may go much further.
+
+Paper §VIII (4th item): react to a detected loss of balance with a reflex walking primitive. The
+reflex here is a *capture step* executed on the running pattern: the request that was running
+is never replaced, so it resumes by itself (the walk goes on with the plan's next steps,
+corrected by the stabiliser's ordinary capture steps and their decay λ back to the plan; the
+session's path-level loop replans from the measured pose if the robot ends off its path).
+
+Definitions (plan frame, SI units; e the DCM error ``BalanceState.dcm_error_plan`` after the
+stabiliser's soft deadband, ω = √(g/z_c), LIP_MATH §1; the capture step itself is the one of
+:mod:`sim.balance.stabiliser`, o = (1 − λ)·o_stance + clip(k_step·e·e^{ω(t_land − t)})):
+
+- **Trigger**: the detector's flag is up during a single-support LIP primitive whose swing has
+  not reflexed yet and whose landing is more than two ticks away. Every swing that starts while
+  the flag is up takes its own reflex.
+- **Foothold**: for that swing the clip of the correction widens from the ordinary ellipse
+  (``StabiliserGains.max_step_offset``/``max_step_offset_lat``, 6 cm) to the reflex's
+  (sagittal ``max_step_offset``, lateral ``max_step_offset_lat``, in the stance sole's frame).
+  An undisturbed walk never raises the flag, so it keeps the ordinary (small) steps; a pushed
+  one gets the long step the DCM error asks for.
+- **Timing** (measured, not shipped). Landing sooner shrinks the step the error asks for by
+  e^{−ω(t_land − t_c)} (×0.64 for a touchdown 0.08 s early). Tried as a time warp of the plan's
+  own swing (the foot down at t_c, held on its foothold until the plan lands it), it lowered
+  every push threshold it was tried on (sagittal early left support 3.875 → 3.5 N s, lateral
+  early right support 4.25 → 1.75 N s) and the legs left their reach just before each early
+  touchdown (``RobotError``, the corrections halved): the plan still carries the COM over the
+  old stance foot until its own landing time, so an early foothold far ahead is out of reach.
+  Timing adaptation needs the engine to re-plan the COM from the early touchdown on; faster
+  steps requested through the engine's re-entrance (``Translate(..., step_time=0.16 s or 0.20
+  s)`` re-issued with the running request's reference pose, the original one re-issued to
+  resume) moved the thresholds by −0.6 to +0.25 N s, so neither ships.
+
+Checked numerically: the undisturbed acceptance walks never raise the flag, so they are walked
+exactly as without the reflex (tests/test_balance_physics.py); the thresholds with and without
+it are in ``playground bench balance`` and the README; a pushed walk takes reflexes and still
+reaches its goal (tests/test_balance_physics.py).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from sim.balance.errors import BalanceError
+
+
+@dataclass(frozen=True)
+class ReflexGains:
+    """Settings of the capture-step reflex (see the module docstring).
+
+    ``enabled``; ``max_step_offset``/``max_step_offset_lat`` [m] the capture correction's
+    sagittal and lateral semi-axes during a reflex step (the ordinary step's are
+    ``StabiliserGains.max_step_offset``/``max_step_offset_lat``).
+    """
+
+    enabled: bool = True
+    max_step_offset: float = 0.15
+    max_step_offset_lat: float = 0.09
+
+    def __post_init__(self) -> None:
+        for name in ("max_step_offset", "max_step_offset_lat"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and 0.0 <= v <= 0.15):
+                raise BalanceError(f"ReflexGains.{name} must lie in [0, 0.15] m, got {v!r}")
+        if not isinstance(self.enabled, bool):
+            raise BalanceError("ReflexGains.enabled must be a bool")
+
+
+@dataclass(frozen=True)
+class ReflexEvent:
+    """One capture-step reflex: trigger time ``t`` [s], the swinging ``side`` and the time it
+    lands ``t_land`` [s]."""
+
+    t: float
+    side: str
+    t_land: float
+
+    def describe(self) -> str:
+        return (
+            f"capture-step reflex at t={self.t:.2f} s: the {self.side} foot lands at "
+            f"t={self.t_land:.2f} s as far as the DCM error asks (up to the reflex's reach)"
+        )
