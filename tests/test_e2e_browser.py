@@ -351,6 +351,23 @@ def test_typed_target_is_applied_and_a_bad_one_refused(playground) -> None:
     assert bounds.contains(x, y)
 
 
+def test_balance_folder_shows_the_margin_plot_next_to_the_indicator(playground) -> None:
+    """Issue 12: the Balance folder holds the balance-state readout and the margin/ZMP-offset
+    plot, fed from the recorder (kinematic here: no estimate, the time axis still follows)."""
+    server, page = playground
+    walk_until(server, lambda: len(server.session.telemetry_log) > 20)
+    title = page.get_by_text("balance over the last 6 s")
+    for _ in range(3):  # the folder starts closed; on 2 busy cores a click can come too early
+        if title.is_visible():
+            break
+        page.get_by_text("Balance", exact=True).click(timeout=60_000)
+        title.wait_for(state="visible", timeout=20_000)
+    page.get_by_text("physics mode only").first.wait_for(timeout=20_000)  # the indicator
+    newest = float(server.session.telemetry_log.recording().times[-1])
+    assert wait_for(lambda: abs(server.gui.balance_plot.handle.data[0][-1] - newest) < 1e-6)
+    assert len(server.gui.balance_plot.handle.data) == 5
+
+
 def test_a_soccer_scenario_loads_in_the_page_and_shows_every_robot(playground, caplog) -> None:
     # Last in the module: it swaps the one-robot session for a match (issue 14's UI).
     from app.soccer.live import SoccerSession
