@@ -59,6 +59,7 @@ from planner.reference import shortest_path_length
 from sim.balance.controller import BalanceController, balance_controller
 from sim.gait import GaitParams, WalkEngine
 from sim.gait.types import Footstep, GaitSample
+from sim.physics.walk import RELAX_TRIES
 from sim.physics.world import World, standing_sample
 from sim.robot.errors import RobotError
 
@@ -303,12 +304,17 @@ class Session(SessionCommands, PlanFollowing, PacedLoop):
         n_reflex = len(bal.reflexes) if bal is not None else 0
         try:
             sent = bal.command(sample, self.engine) if bal is not None else sample
-            try:
-                m = self.world.tick(sent, bal.foot_tilt() if bal is not None else None)
-            except RobotError:
-                if sent is sample:
-                    raise
-                m = self.world.tick(sample)  # the correction is out of reach: send the plan
+            m = None
+            for _ in range(RELAX_TRIES):
+                try:
+                    m = self.world.tick(sent, bal.foot_tilt() if bal is not None else None)
+                    break
+                except RobotError:  # raised before the world changed: ask for less
+                    if sent is sample:
+                        raise
+                    sent = bal.relax(sample)
+            if m is None:
+                m = self.world.tick(sample)  # no milder correction fits: send the plan
         except RobotError as e:  # the legs cannot follow this sample: stand, say why, replan
             reverted = self._revert_gait()
             tail = "; previous gait restored" if reverted else ""

@@ -167,3 +167,39 @@ def test_capture_step_reflex_catches_a_push_the_stabiliser_alone_does_not() -> N
     assert not r.fell and r.position_error <= 0.10, r
     assert c.reflexes and flags and c.reflexes[0].t >= flags[0] >= t_push
     assert {s.request_id for s in r.samples} - {None} == {1}  # the one request, resumed
+
+
+REFLEX_SCENARIO = """
+name = "push_reflex"
+mode = "physics"
+[robot]
+x = -1.0
+y = 0.0
+[[goals]]
+x = 1.5
+y = 0.0
+[[events]]
+t = 3.2
+action = "push"
+fx = 60.0
+fy = 0.0
+duration = 0.05
+"""
+
+
+@pytest.mark.physics
+def test_session_records_reflexes_and_still_reaches_the_goal(tmp_path) -> None:
+    """A 3 N s forward push in a session run: the flag rises, capture-step reflexes follow
+    (``reflex`` events, ``metrics.json`` ``reflexes``) and the robot reaches its goal."""
+    import json
+
+    from app.runner import play
+    from app.scenario import parse_scenario
+
+    out = play(parse_scenario(REFLEX_SCENARIO), tmp_path)
+    m = json.loads((tmp_path / "metrics.json").read_text())
+    print(f"\nsession push: {out.verdict}, flags {m['balance_flags']}, reflexes {m['reflexes']}")
+    assert out.ok and m["reached"] and not m["fell"], out.verdict
+    assert m["balance_flags"] and m["reflexes"]
+    assert m["reflexes"][0] >= m["balance_flags"][0] >= 3.2
+    assert m["final_position_error"] <= 0.05
