@@ -166,18 +166,22 @@ def threshold(direction: tuple[float, float], t_push: float, feedback: bool) -> 
 
 
 def _turn_and_speed() -> list[dict]:
-    """360° with the paper's 40° steps, and the fastest open-loop forward set, both ways."""
+    """360° with the paper's 40° steps, the fastest open-loop forward set and the fastest
+    hand-picked set with feedback (T_st 0.20 s, ℓx 0.12 m; 0.16/0.10 and 0.14/0.08 are out of
+    the legs' reach, 0.16/0.09, 0.17/0.095 and 0.22/0.13 end 7–18 cm off), both ways."""
     rows = []
     fast = GaitParams(com_height=NAO_LIP_HEIGHT, step_time=0.20, max_step_x=0.11)
+    faster = GaitParams(com_height=NAO_LIP_HEIGHT, step_time=0.20, max_step_x=0.12)
     for label, req, prm in (
         ("360 deg turn, 40 deg steps, T_st 0.18", Rotate(2.0 * math.pi), PAPER),
         ("4 m forward, T_st 0.20, lx 0.11", Translate(4.0), fast),
+        ("4 m forward, T_st 0.20, lx 0.12", Translate(4.0), faster),
     ):
         for mode, feedback in MODES.items():
             c = balance_controller(prm, feedback)
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             r = walk([req], params=prm, controller=c)
-            wall = time.perf_counter() - t0
+            wall, cpu = time.perf_counter() - t0, time.process_time() - c0
             s = c.summary()
             yaws = np.unwrap([m.pose[2] for m in r.measurements])
             turned = float(yaws[-1] - yaws[0])
@@ -198,20 +202,24 @@ def _turn_and_speed() -> list[dict]:
                     "max_yaw_slip_deg": math.degrees(s.max_yaw_slip),
                     "flags": len(s.flag_times),
                     "rtf": (len(r.measurements) * prm.sample_time) / wall,
+                    "rtf_cpu": (len(r.measurements) * prm.sample_time) / cpu,
                 }
             )
     print(
         f"\n{'walk':38s} {'mode':9s} {'fell':>5s} {'pos err':>8s} {'yaw err':>8s} {'turned':>7s} "
-        f"{'speed':>6s} {'COP in':>6s} {'yaw slip':>8s} {'flags':>5s} {'RTF':>5s}"
+        f"{'speed':>6s} {'COP in':>6s} {'yaw slip':>8s} {'flags':>5s} {'RTF':>5s} {'CPU RTF':>7s}"
     )
     for w in rows:
         print(
             f"{w['walk']:38s} {w['mode']:9s} {w['fell']!s:>5s} "
             f"{100 * w['position_error_m']:6.1f}cm {w['yaw_error_deg']:7.1f}d "
             f"{w['turned_deg']:6.0f}d {w['speed']:6.3f} {w['cop_inside']:6.3f} "
-            f"{w['max_yaw_slip_deg']:7.1f}d {w['flags']:5d} {w['rtf']:5.1f}"
+            f"{w['max_yaw_slip_deg']:7.1f}d {w['flags']:5d} {w['rtf']:5.1f} {w['rtf_cpu']:7.1f}"
         )
-    print("(turn speed in rad/s, forward in m/s; RTF = simulated / wall time, one process)")
+    print(
+        "(turn speed in rad/s, forward in m/s; RTF = simulated / wall time, one process; CPU "
+        "RTF = simulated / the process's CPU time, what a quiet core would give)"
+    )
     return rows
 
 
