@@ -203,3 +203,23 @@ def test_session_records_reflexes_and_still_reaches_the_goal(tmp_path) -> None:
     assert m["balance_flags"] and m["reflexes"]
     assert m["reflexes"][0] >= m["balance_flags"][0] >= 3.2
     assert m["final_position_error"] <= 0.05
+
+
+@pytest.mark.physics
+def test_foot_wrenches_carry_the_weight_standing() -> None:
+    """The ankle force-torque sensors (issue item 6's twisting torque): standing, the legs
+    push the feet down with the weight of everything above them and twist them by ~0."""
+    from sim.physics.world import World, standing_sample
+    from sim.robot.model import NAO
+
+    with World(PARAMS) as w:
+        w.reset()
+        assert not np.any(w.foot_wrenches())  # the first call switches the sensors on
+        s = standing_sample((0.0, 0.0, 0.0), PARAMS)
+        for _ in range(25):
+            w.tick(s)
+        wr = w.foot_wrenches()
+    above = (NAO.total_mass - 2.0 * NAO.link("LFoot").mass) * 9.81
+    print(f"\nankle wrenches standing: {np.round(wr, 3)}; weight above the feet {above:.2f} N")
+    assert wr[:, 2].sum() == pytest.approx(-above, rel=0.02)
+    assert np.all(np.abs(wr[:, 5]) < 0.05)  # N m: no twist standing still

@@ -23,6 +23,15 @@ J ≤ J* = m·ω·(e − ξ_0)·ωD/(1 − e^{−ωD}) (after the push ξ̇ = ω
 that direction. J* ignores angular momentum (the rigid upper body's roll changes ξ by millimetres:
 I·Δθ·ω/(m g) ≈ 0.05 kg m²·0.3 rad·5.5 s⁻¹/51 N ≈ 2 mm). ``capture_bound`` computes it from the
 kinematic plan; it is None for the other pushes (a step can catch them).
+
+Twisting torque of the support foot. From the ankle-roll force-torque sensor
+(:meth:`sim.physics.world.World.foot_wrenches`: force F and moment M the leg exerts on the foot
+about the ankle a, field frame), the yaw torque the ground must supply about the vertical
+through the sole's COP c is τ = −(M_z + ((a − c) × F)_z) (quasi-static foot: its yaw inertia and
+weight add nothing about z). Friction can supply at most μ·N·r with N the sole's normal force,
+μ = 1 (``WorldConfig.friction``; Bullet's product of the two surfaces' μ) and r = 47.8 mm the
+mean distance of the 16 × 8 cm sole from its centre (uniform pressure). ``TwistProbe`` records
+|τ|/(μ N r) in every single-support tick; above 1 the foot must spin.
 """
 
 from __future__ import annotations
@@ -36,14 +45,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sim.balance.controller import balance_controller
+from sim.balance.controller import BalanceController, balance_controller
 from sim.gait.frames import relative
 from sim.gait.params import GaitParams
 from sim.gait.requests import Rotate, Translate
 from sim.physics.geometry import sole_corners
-from sim.physics.walk import walk
-from sim.physics.world import Push, World
-from sim.robot.model import NAO, NAO_LIP_HEIGHT
+from sim.physics.walk import is_single_support, walk
+from sim.physics.world import Push, World, WorldConfig
+from sim.robot.model import NAO, NAO_LIP_HEIGHT, SOLE_SIZE
 
 PAPER = GaitParams(com_height=NAO_LIP_HEIGHT)
 PUSH_DURATION = 0.05
@@ -57,6 +66,37 @@ WALK = Translate(2.0)
 #: The bench's modes: estimate only (open loop), and the stabiliser with the capture-step reflex
 #: (:func:`sim.balance.controller.balance_controller`'s ``feedback``).
 MODES = {"open loop": False, "feedback": True}
+
+
+#: Mean distance [m] of the sole (uniform pressure) from its centre: r of μ·N·r.
+_GX, _GY = np.meshgrid(
+    np.linspace(-0.5, 0.5, 161) * SOLE_SIZE[0], np.linspace(-0.5, 0.5, 81) * SOLE_SIZE[1]
+)
+SOLE_TWIST_RADIUS = float(np.mean(np.hypot(_GX, _GY)))
+FRICTION = WorldConfig().friction ** 2
+
+
+class TwistProbe(BalanceController):
+    """A balance controller that also records the support foot's twisting torque against
+    μ·N·r in every single-support tick (module docstring)."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self.ratios: list[float] = []
+
+    def observe(self, sample, m, world) -> None:
+        super().observe(sample, m, world)
+        wrench = world.foot_wrenches()
+        if not is_single_support(sample):
+            return
+        k = 0 if sample.support == "left" else 1
+        cop, n = (m.cop_left, m.cop_right)[k], (m.force_left, m.force_right)[k]
+        if not (np.all(np.isfinite(cop)) and n > 1.0):
+            return
+        f, mo = wrench[k, :3], wrench[k, 3:]
+        d = m.feet[k, :2] - cop
+        tau = -(mo[2] + d[0] * f[1] - d[1] * f[0])
+        self.ratios.append(abs(float(tau)) / (FRICTION * n * SOLE_TWIST_RADIUS))
 
 
 @dataclass(frozen=True)
@@ -172,13 +212,15 @@ def _turn_and_speed() -> list[dict]:
     rows = []
     fast = GaitParams(com_height=NAO_LIP_HEIGHT, step_time=0.20, max_step_x=0.11)
     faster = GaitParams(com_height=NAO_LIP_HEIGHT, step_time=0.20, max_step_x=0.12)
+    quick_turn = GaitParams(com_height=NAO_LIP_HEIGHT, turn_step_time=0.14)
     for label, req, prm in (
         ("360 deg turn, 40 deg steps, T_st 0.18", Rotate(2.0 * math.pi), PAPER),
+        ("360 deg turn, 40 deg steps, T_st 0.14", Rotate(2.0 * math.pi), quick_turn),
         ("4 m forward, T_st 0.20, lx 0.11", Translate(4.0), fast),
         ("4 m forward, T_st 0.20, lx 0.12", Translate(4.0), faster),
     ):
         for mode, feedback in MODES.items():
-            c = balance_controller(prm, feedback)
+            c = balance_controller(prm, feedback, TwistProbe)
             t0, c0 = time.perf_counter(), time.process_time()
             r = walk([req], params=prm, controller=c)
             wall, cpu = time.perf_counter() - t0, time.process_time() - c0
@@ -203,18 +245,22 @@ def _turn_and_speed() -> list[dict]:
                     "flags": len(s.flag_times),
                     "rtf": (len(r.measurements) * prm.sample_time) / wall,
                     "rtf_cpu": (len(r.measurements) * prm.sample_time) / cpu,
+                    "twist_max": max(c.ratios, default=math.nan),
+                    "twist_over_1": float(np.mean(np.array(c.ratios) > 1.0)) if c.ratios else 0.0,
                 }
             )
     print(
         f"\n{'walk':38s} {'mode':9s} {'fell':>5s} {'pos err':>8s} {'yaw err':>8s} {'turned':>7s} "
-        f"{'speed':>6s} {'COP in':>6s} {'yaw slip':>8s} {'flags':>5s} {'RTF':>5s} {'CPU RTF':>7s}"
+        f"{'speed':>6s} {'COP in':>6s} {'yaw slip':>8s} {'flags':>5s} {'RTF':>5s} {'CPU RTF':>7s} "
+        f"{'twist/muNr max':>14s} {'>1':>6s}"
     )
     for w in rows:
         print(
             f"{w['walk']:38s} {w['mode']:9s} {w['fell']!s:>5s} "
             f"{100 * w['position_error_m']:6.1f}cm {w['yaw_error_deg']:7.1f}d "
             f"{w['turned_deg']:6.0f}d {w['speed']:6.3f} {w['cop_inside']:6.3f} "
-            f"{w['max_yaw_slip_deg']:7.1f}d {w['flags']:5d} {w['rtf']:5.1f} {w['rtf_cpu']:7.1f}"
+            f"{w['max_yaw_slip_deg']:7.1f}d {w['flags']:5d} {w['rtf']:5.1f} {w['rtf_cpu']:7.1f} "
+            f"{w['twist_max']:14.2f} {w['twist_over_1']:6.3f}"
         )
     print(
         "(turn speed in rad/s, forward in m/s; RTF = simulated / wall time, one process; CPU "

@@ -38,14 +38,6 @@ class BalanceSummary:
     flagged_fraction: float
 
 
-def balance_controller(params: GaitParams, feedback: bool) -> BalanceController:
-    """The balance room as the session and the bench run it: the estimate and the flag, and
-    with ``feedback`` the stabiliser and the capture-step reflex at their default gains."""
-    if feedback:
-        return BalanceController(params, StabiliserGains(), reflex=ReflexGains())
-    return BalanceController(params)
-
-
 class BalanceController:
     """Estimator + :class:`LossDetector` + optional :class:`Stabiliser` (``gains``)."""
 
@@ -122,3 +114,15 @@ class BalanceController:
             max_yaw_slip=max((s[2] for s in slips), default=0.0),
             flagged_fraction=float(np.mean(self.flags)) if self.flags else 0.0,
         )
+
+
+def balance_controller(
+    params: GaitParams, feedback: bool, kind: type[BalanceController] | None = None
+) -> BalanceController:
+    """The balance room as the session and the bench run it: the estimate and the flag, and
+    with ``feedback`` the stabiliser and the capture-step reflex at their default gains
+    (``kind``: a subclass to make instead, e.g. one that also records something)."""
+    cls = kind or BalanceController
+    if feedback:
+        return cls(params, StabiliserGains(), reflex=ReflexGains())
+    return cls(params)

@@ -630,6 +630,29 @@ class World:
     _last_measurement: Measurement | None = None
 
     # ---- measurement --------------------------------------------------------------------
+    def foot_wrenches(self) -> np.ndarray:
+        """(2, 6): force [N] and moment [N m] about the ankle (field frame) that the left and
+        right leg exert on its foot, from Bullet's force-torque sensor at the ankle-roll joint.
+        The sensors are switched on at the first call (a walk that never asks is unchanged), so
+        the first call reads zeros; zeros in the kinematic world."""
+        out = np.zeros((2, 6))
+        b = self.body
+        if b < 0:
+            return out
+        c = self._client
+        ids = [self._foot_ids["left"], self._foot_ids["right"]]
+        if not getattr(self, "_ft_on", False):
+            for j in ids:
+                pb.enableJointForceTorqueSensor(b, j, True, physicsClientId=c)
+            self._ft_on = True
+            return out
+        states = pb.getLinkStates(b, ids, physicsClientId=c)
+        for k, (j, st) in enumerate(zip(ids, states, strict=True)):
+            w = np.array(pb.getJointState(b, j, physicsClientId=c)[2], dtype=float)
+            rot = np.array(pb.getMatrixFromQuaternion(st[5])).reshape(3, 3)
+            out[k] = np.r_[rot @ w[:3], rot @ w[3:]]
+        return out
+
     def measure_pose(self) -> np.ndarray:
         """Current torso pose on the ground (x, y, yaw), field frame."""
         self._check()
