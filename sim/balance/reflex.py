@@ -10,9 +10,9 @@ Definitions (plan frame, SI units; e the DCM error ``BalanceState.dcm_error_plan
 stabiliser's soft deadband, ω = √(g/z_c), LIP_MATH §1; the capture step itself is the one of
 :mod:`sim.balance.stabiliser`, o = (1 − λ)·o_stance + clip(k_step·e·e^{ω(t_land − t)})):
 
-- **Trigger**: the detector's flag is up during a single-support LIP primitive whose swing has
-  not reflexed yet and whose landing is more than two ticks away. Every swing that starts while
-  the flag is up takes its own reflex.
+- **Trigger**: the detector's flag is up at a tick of a single-support LIP primitive whose swing
+  has not reflexed yet and whose landing is more than two ticks away; the reflex holds for the
+  rest of that swing. Every swing during which the flag is up takes its own reflex.
 - **Foothold**: for that swing the clip of the correction widens from the ordinary ellipse
   (``StabiliserGains.max_step_offset``/``max_step_offset_lat``, 6 cm) to the reflex's
   (sagittal ``max_step_offset``, lateral ``max_step_offset_lat``, in the stance sole's frame).

@@ -194,7 +194,8 @@ class Stabiliser:
         self._swing_key: tuple[str, float] | None = None
         self._swing_start = np.zeros(2)
         self._swing_target = np.zeros(2)
-        #: the running capture-step reflex, the swing it belongs to, and every reflex so far
+        #: the swing (side, start time) the running capture-step reflex belongs to, if any,
+        #: and every reflex so far
         self._reflex: tuple[str, float] | None = None
         self.reflexes: list[ReflexEvent] = []
 
@@ -230,11 +231,10 @@ class Stabiliser:
 
     def _maybe_reflex(self, sample: GaitSample, seg) -> None:
         """Start the capture-step reflex of this swing (reflex module)."""
-        key = (seg.swing, seg.t0)
         t_land = seg.t0 + seg.T
-        if self._reflex == key or t_land - sample.t <= 2.0 * self._dt:
-            return
-        self._reflex = key
+        if t_land - sample.t <= 2.0 * self._dt:
+            return  # it lands now anyway
+        self._reflex = (seg.swing, seg.t0)
         self.reflexes.append(ReflexEvent(sample.t, seg.swing, t_land))
 
     def command(
