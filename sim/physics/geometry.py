@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from sim.robot.model import SOLE_SIZE
@@ -44,11 +46,19 @@ def convex_hull(points: np.ndarray) -> np.ndarray:
 def signed_distance_inside(polygon: np.ndarray, point: np.ndarray) -> float:
     """Distance [m] from ``point`` to the boundary of convex anticlockwise ``polygon`` (K ≥ 3),
     positive inside, negative outside (the most violated edge). NaN point gives NaN."""
-    p = np.asarray(point, dtype=float)
-    if not np.all(np.isfinite(p)) or len(polygon) < 3:
+    # plain floats: on the 4-8 corners of a support polygon this is ~4x faster than numpy, and
+    # it runs two or three times per physics tick (estimate, detector, walk statistics)
+    px, py = (float(v) for v in np.asarray(point, dtype=float).reshape(-1)[:2])
+    if not (math.isfinite(px) and math.isfinite(py)) or len(polygon) < 3:
         return float("nan")
-    a = polygon
-    b = np.roll(polygon, -1, axis=0)
-    e = b - a
-    n = np.stack([-e[:, 1], e[:, 0]], axis=1) / np.linalg.norm(e, axis=1)[:, None]
-    return float(np.min(np.sum((p - a) * n, axis=1)))
+    pts = np.asarray(polygon, dtype=float).tolist()
+    best = math.inf
+    bx, by = pts[-1]
+    for ax, ay in pts:
+        # edge from the previous corner (bx, by) to (ax, ay); inward normal (-e_y, e_x)/|e|
+        ex, ey = ax - bx, ay - by
+        length = math.hypot(ex, ey)
+        if length > 0.0:
+            best = min(best, ((py - by) * ex - (px - bx) * ey) / length)
+        bx, by = ax, ay
+    return best
