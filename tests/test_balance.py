@@ -235,3 +235,35 @@ def test_balance_plot_reads_the_recorded_estimate() -> None:
         assert np.all(np.isnan(balance_series(k.telemetry_log.recording())[1]))
     finally:
         k.stop()
+
+
+def test_capture_bound_is_where_the_lip_dcm_reaches_the_sole_edge() -> None:
+    """J* of ``sim.balance.bench``: integrating ξ̇ = ω(ξ − e) + F/(mω) through the push from the
+    plan's ξ_0 (fine Euler steps, independent of the closed form) ends on the sole's outer edge
+    e at J*; only lateral pushes towards the stance side have a bound."""
+    from sim.balance.bench import PUSH_DURATION, WALK, capture_bound, push_times
+    from sim.physics.geometry import sole_corners
+    from sim.robot.model import NAO
+
+    times = push_times()
+    t = times["early left support"]
+    assert capture_bound((1.0, 0.0), t) is None  # sagittal: a step can catch it
+    assert capture_bound((0.0, 1.0), times["early right support"]) is None  # towards the swing
+    j = capture_bound((0.0, 1.0), t)
+    r = walk([WALK], mode="kinematic", params=PARAMS)
+    s = next(s for s in r.samples if s.t >= t - 1e-9)
+    assert s.support == "left"
+    w = math.sqrt(9.81 / PARAMS.com_height)
+    edge = float(np.max(sole_corners(*s.left_foot[:2], s.left_foot[3])[:, 1]))
+    m = NAO.total_mass
+
+    def end(impulse: float) -> float:
+        xi, n = float(s.com[1] + s.com_vel[1] / w), 20000
+        dt = PUSH_DURATION / n
+        for _ in range(n):
+            xi += dt * (w * (xi - edge) + impulse / PUSH_DURATION / (m * w))
+        return xi - edge
+
+    assert abs(end(j)) < 1e-4  # m: on the edge
+    assert end(1.01 * j) > 0.0 > end(0.99 * j)
+    assert capture_bound((0.0, 1.0), times["late left support"]) > j  # ξ_0 farther from the edge
