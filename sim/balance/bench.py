@@ -207,8 +207,9 @@ def threshold(direction: tuple[float, float], t_push: float, feedback: bool) -> 
 
 def _turn_and_speed() -> list[dict]:
     """360° with the paper's 40° steps, the fastest open-loop forward set and the fastest
-    hand-picked set with feedback (T_st 0.20 s, ℓx 0.12 m; 0.16/0.10 and 0.14/0.08 are out of
-    the legs' reach, 0.16/0.09, 0.17/0.095 and 0.22/0.13 end 7–18 cm off), both ways."""
+    hand-picked set with feedback (T_st 0.20 s, ℓx 0.12 m; 0.16/0.10, 0.14/0.08, 0.19/0.115,
+    0.20/0.125 and 0.22/0.135 are out of the legs' reach, 0.16/0.09, 0.17/0.095, 0.19/0.11,
+    0.21/0.125 and 0.22/0.13 walk 0.49–0.52 m/s and end 6.5–18 cm off), both ways."""
     rows = []
     fast = GaitParams(com_height=NAO_LIP_HEIGHT, step_time=0.20, max_step_x=0.11)
     faster = GaitParams(com_height=NAO_LIP_HEIGHT, step_time=0.20, max_step_x=0.12)
