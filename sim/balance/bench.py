@@ -11,6 +11,27 @@ Push survival. A 2 m forward walk with the paper's parameters is pushed at the t
 [0, ``IMPULSE_MAX``] (``BISECTIONS`` halvings: resolution IMPULSE_MAX / 2^BISECTIONS), open
 loop (estimate only) and with the stabiliser's default gains. Survival need not be monotone in
 the impulse; the bisection reports the edge it converges to.
+
+Capture bound of a push towards the stance side. In single support a lateral push towards the
+stance foot's side cannot be caught by a step (the swing foot cannot cross over): the DCM must
+stay on the inner side of the stance sole's outer edge e, the farthest the ZMP p can go. With
+an external force F on the COM the LIP gives ξ̇ = ω(ξ − p) + F/(mω) (m the model's mass,
+ω = √(g/z_c)); with p = e from the push's start (the best the ankle can do) and F = J/D for
+D s, ξ(D) − e = (ξ_0 − e)·e^{ωD} + J·(e^{ωD} − 1)/(mω²D), so the walk can survive only if
+J ≤ J* = m·ω·(e − ξ_0)·ωD/(1 − e^{−ωD}) (after the push ξ̇ = ω(ξ − e) keeps ξ on its side),
+ξ_0 the plan's DCM at the push along the push direction and e the sole's support function in
+that direction. J* ignores angular momentum (the rigid upper body's roll changes ξ by millimetres:
+I·Δθ·ω/(m g) ≈ 0.05 kg m²·0.3 rad·5.5 s⁻¹/51 N ≈ 2 mm). ``capture_bound`` computes it from the
+kinematic plan; it is None for the other pushes (a step can catch them).
+
+Twisting torque of the support foot. From the ankle-roll force-torque sensor
+(:meth:`sim.physics.world.World.foot_wrenches`: force F and moment M the leg exerts on the foot
+about the ankle a, field frame), the yaw torque the ground must supply about the vertical
+through the sole's COP c is τ = −(M_z + ((a − c) × F)_z) (quasi-static foot: its yaw inertia and
+weight add nothing about z). Friction can supply at most μ·N·r with N the sole's normal force,
+μ = 1 (``WorldConfig.friction``; Bullet's product of the two surfaces' μ) and r = 47.8 mm the
+mean distance of the 16 × 8 cm sole from its centre (uniform pressure). ``TwistProbe`` records
+|τ|/(μ N r) in every single-support tick; above 1 the foot must spin.
 """
 
 from __future__ import annotations
@@ -24,14 +45,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sim.balance.controller import BalanceController
-from sim.balance.stabiliser import StabiliserGains
+from sim.balance.controller import BalanceController, balance_controller
 from sim.gait.frames import relative
 from sim.gait.params import GaitParams
 from sim.gait.requests import Rotate, Translate
-from sim.physics.walk import walk
-from sim.physics.world import Push, World
-from sim.robot.model import NAO_LIP_HEIGHT
+from sim.physics.geometry import sole_corners
+from sim.physics.walk import is_single_support, walk
+from sim.physics.world import Push, World, WorldConfig
+from sim.robot.model import NAO, NAO_LIP_HEIGHT, SOLE_SIZE
 
 PAPER = GaitParams(com_height=NAO_LIP_HEIGHT)
 PUSH_DURATION = 0.05
@@ -42,15 +63,76 @@ DIRECTIONS = {"sagittal +x": (1.0, 0.0), "lateral +y": (0.0, 1.0)}
 WALK = Translate(2.0)
 
 
+#: The bench's modes: estimate only (open loop), and the stabiliser with the capture-step reflex
+#: (:func:`sim.balance.controller.balance_controller`'s ``feedback``).
+MODES = {"open loop": False, "feedback": True}
+
+
+#: Mean distance [m] of the sole (uniform pressure) from its centre: r of μ·N·r.
+_GX, _GY = np.meshgrid(
+    np.linspace(-0.5, 0.5, 161) * SOLE_SIZE[0], np.linspace(-0.5, 0.5, 81) * SOLE_SIZE[1]
+)
+SOLE_TWIST_RADIUS = float(np.mean(np.hypot(_GX, _GY)))
+FRICTION = WorldConfig().friction ** 2
+
+
+class TwistProbe(BalanceController):
+    """A balance controller that also records the support foot's twisting torque against
+    μ·N·r in every single-support tick (module docstring)."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self.ratios: list[float] = []
+
+    def observe(self, sample, m, world) -> None:
+        super().observe(sample, m, world)
+        wrench = world.foot_wrenches()
+        if not is_single_support(sample):
+            return
+        k = 0 if sample.support == "left" else 1
+        cop, n = (m.cop_left, m.cop_right)[k], (m.force_left, m.force_right)[k]
+        if not (np.all(np.isfinite(cop)) and n > 1.0):
+            return
+        f, mo = wrench[k, :3], wrench[k, 3:]
+        d = m.feet[k, :2] - cop
+        tau = -(mo[2] + d[0] * f[1] - d[1] * f[0])
+        self.ratios.append(abs(float(tau)) / (FRICTION * n * SOLE_TWIST_RADIUS))
+
+
 @dataclass(frozen=True)
 class Threshold:
-    """Largest surviving impulse [N s] for one direction and phase, open loop and feedback."""
+    """Largest surviving impulse [N s] for one direction and phase, open loop and feedback;
+    ``bound`` the capture bound J* [N s] of a push towards the stance side (else None)."""
 
     direction: str
     phase: str
     t_push: float
     open_loop: float
     feedback: float
+    bound: float | None = None
+
+
+def capture_bound(
+    direction: tuple[float, float], t_push: float, params: GaitParams = PAPER
+) -> float | None:
+    """J* [N s] of a push towards the stance side at ``t_push`` (module docstring), else None."""
+    r = walk([WALK], mode="kinematic", params=params)
+    s = next(s for s in r.samples if s.t >= t_push - 1e-9)
+    if s.support not in ("left", "right"):
+        return None
+    feet = (s.left_foot, s.right_foot)
+    k = 0 if s.support == "left" else 1
+    d = np.array(direction, dtype=float) / float(np.hypot(*direction))
+    outward = np.array(feet[k][:2]) - np.array(feet[1 - k][:2])
+    yaw = float(feet[k][3])
+    lat = np.array([-math.sin(yaw), math.cos(yaw)])
+    if abs(float(np.dot(d, lat))) < 0.99 or float(np.dot(d, outward)) <= 0.0:
+        return None  # not a lateral push towards the stance side
+    w = math.sqrt(9.81 / params.com_height)
+    xi0 = float(np.dot(s.com[:2] + s.com_vel[:2] / w, d))
+    edge = float(np.max(sole_corners(feet[k][0], feet[k][1], yaw) @ d))
+    wd = w * PUSH_DURATION
+    return NAO.total_mass * w * (edge - xi0) * wd / (1.0 - math.exp(-wd))
 
 
 def push_times(params: GaitParams = PAPER) -> dict[str, float]:
@@ -78,9 +160,7 @@ def push_times(params: GaitParams = PAPER) -> dict[str, float]:
     return out
 
 
-def survives(
-    impulse: float, direction: tuple[float, float], t_push: float, gains: StabiliserGains | None
-) -> bool:
+def survives(impulse: float, direction: tuple[float, float], t_push: float, feedback: bool) -> bool:
     """Does the pushed 2 m walk stay up and reach its goal (within 10 cm)?
 
     A push moves the robot off its plan; like the session's path-level loop, a walk that stands
@@ -92,7 +172,7 @@ def survives(
     f = impulse / PUSH_DURATION
     push = Push(t_push, (f * direction[0], f * direction[1], 0.0), PUSH_DURATION)
     with World(PAPER) as w:
-        c = BalanceController(PAPER, gains)
+        c = balance_controller(PAPER, feedback)
         r = walk([WALK], params=PAPER, world=w, controller=c, pushes=[push])
         if r.fell:
             return False
@@ -115,31 +195,36 @@ def correction(pose: np.ndarray, target: np.ndarray) -> list:
     return reqs
 
 
-def threshold(
-    direction: tuple[float, float], t_push: float, gains: StabiliserGains | None
-) -> float:
+def threshold(direction: tuple[float, float], t_push: float, feedback: bool) -> float:
     lo, hi = 0.0, IMPULSE_MAX
-    if survives(hi, direction, t_push, gains):
+    if survives(hi, direction, t_push, feedback):
         return hi
     for _ in range(BISECTIONS):
         mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if survives(mid, direction, t_push, gains) else (lo, mid)
+        lo, hi = (mid, hi) if survives(mid, direction, t_push, feedback) else (lo, mid)
     return lo
 
 
 def _turn_and_speed() -> list[dict]:
-    """360° with the paper's 40° steps, and the fastest open-loop forward set, both ways."""
+    """360° with the paper's 40° steps, the fastest open-loop forward set and the fastest
+    hand-picked set with feedback (T_st 0.20 s, ℓx 0.12 m; 0.16/0.10, 0.14/0.08, 0.19/0.115,
+    0.20/0.125 and 0.22/0.135 are out of the legs' reach, 0.16/0.09, 0.17/0.095, 0.19/0.11,
+    0.21/0.125 and 0.22/0.13 walk 0.49–0.52 m/s and end 6.5–18 cm off), both ways."""
     rows = []
     fast = GaitParams(com_height=NAO_LIP_HEIGHT, step_time=0.20, max_step_x=0.11)
+    faster = GaitParams(com_height=NAO_LIP_HEIGHT, step_time=0.20, max_step_x=0.12)
+    quick_turn = GaitParams(com_height=NAO_LIP_HEIGHT, turn_step_time=0.14)
     for label, req, prm in (
         ("360 deg turn, 40 deg steps, T_st 0.18", Rotate(2.0 * math.pi), PAPER),
+        ("360 deg turn, 40 deg steps, T_st 0.14", Rotate(2.0 * math.pi), quick_turn),
         ("4 m forward, T_st 0.20, lx 0.11", Translate(4.0), fast),
+        ("4 m forward, T_st 0.20, lx 0.12", Translate(4.0), faster),
     ):
-        for mode, gains in (("open loop", None), ("feedback", StabiliserGains())):
-            c = BalanceController(prm, gains)
-            t0 = time.perf_counter()
+        for mode, feedback in MODES.items():
+            c = balance_controller(prm, feedback, TwistProbe)
+            t0, c0 = time.perf_counter(), time.process_time()
             r = walk([req], params=prm, controller=c)
-            wall = time.perf_counter() - t0
+            wall, cpu = time.perf_counter() - t0, time.process_time() - c0
             s = c.summary()
             yaws = np.unwrap([m.pose[2] for m in r.measurements])
             turned = float(yaws[-1] - yaws[0])
@@ -160,20 +245,28 @@ def _turn_and_speed() -> list[dict]:
                     "max_yaw_slip_deg": math.degrees(s.max_yaw_slip),
                     "flags": len(s.flag_times),
                     "rtf": (len(r.measurements) * prm.sample_time) / wall,
+                    "rtf_cpu": (len(r.measurements) * prm.sample_time) / cpu,
+                    "twist_max": max(c.ratios, default=math.nan),
+                    "twist_over_1": float(np.mean(np.array(c.ratios) > 1.0)) if c.ratios else 0.0,
                 }
             )
     print(
         f"\n{'walk':38s} {'mode':9s} {'fell':>5s} {'pos err':>8s} {'yaw err':>8s} {'turned':>7s} "
-        f"{'speed':>6s} {'COP in':>6s} {'yaw slip':>8s} {'flags':>5s} {'RTF':>5s}"
+        f"{'speed':>6s} {'COP in':>6s} {'yaw slip':>8s} {'flags':>5s} {'RTF':>5s} {'CPU RTF':>7s} "
+        f"{'twist/muNr max':>14s} {'>1':>6s}"
     )
     for w in rows:
         print(
             f"{w['walk']:38s} {w['mode']:9s} {w['fell']!s:>5s} "
             f"{100 * w['position_error_m']:6.1f}cm {w['yaw_error_deg']:7.1f}d "
             f"{w['turned_deg']:6.0f}d {w['speed']:6.3f} {w['cop_inside']:6.3f} "
-            f"{w['max_yaw_slip_deg']:7.1f}d {w['flags']:5d} {w['rtf']:5.1f}"
+            f"{w['max_yaw_slip_deg']:7.1f}d {w['flags']:5d} {w['rtf']:5.1f} {w['rtf_cpu']:7.1f} "
+            f"{w['twist_max']:14.2f} {w['twist_over_1']:6.3f}"
         )
-    print("(turn speed in rad/s, forward in m/s; RTF = simulated / wall time, one process)")
+    print(
+        "(turn speed in rad/s, forward in m/s; RTF = simulated / wall time, one process; CPU "
+        "RTF = simulated / the process's CPU time, what a quiet core would give)"
+    )
     return rows
 
 
@@ -189,16 +282,21 @@ def run_bench(out_dir: pathlib.Path, quick: bool = False) -> None:
         f"forward walk, survive = no fall and within 10 cm; resolution "
         f"{IMPULSE_MAX / 2**BISECTIONS:.3f} N s)"
     )
-    head = ("direction", "phase", "t [s]", "open loop", "feedback", "ratio")
-    print("{:12s} {:22s} {:>6s} {:>9s} {:>9s} {:>6s}".format(*head))
+    head = ("direction", "phase", "t [s]", "open loop", "feedback", "ratio", "bound J*")
+    print("{:12s} {:22s} {:>6s} {:>9s} {:>9s} {:>6s} {:>9s}".format(*head))
     rows: list[Threshold] = []
     for dname, d in DIRECTIONS.items():
         for pname, tp in phases.items():
-            ol = threshold(d, tp, None)
-            fb = threshold(d, tp, StabiliserGains())
-            rows.append(Threshold(dname, pname, tp, ol, fb))
+            ol = threshold(d, tp, MODES["open loop"])
+            fb = threshold(d, tp, MODES["feedback"])
+            bound = capture_bound(d, tp)
+            rows.append(Threshold(dname, pname, tp, ol, fb, bound))
             ratio = fb / ol if ol > 0 else math.inf
-            print(f"{dname:12s} {pname:22s} {tp:6.2f} {ol:9.3f} {fb:9.3f} {ratio:6.2f}", flush=True)
+            jb = "-" if bound is None else f"{bound:.2f}"
+            print(
+                f"{dname:12s} {pname:22s} {tp:6.2f} {ol:9.3f} {fb:9.3f} {ratio:6.2f} {jb:>9s}",
+                flush=True,
+            )
     turns = _turn_and_speed()
     (out_dir / "balance_bench.json").write_text(
         json.dumps(
