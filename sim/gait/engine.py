@@ -9,13 +9,16 @@ relative to the standing pose at the moment its own pattern starts.
 Timing: samples are at t = t_base + k·T_s. A pattern's primitives have their own durations (T(0),
 T_L are not multiples of T_s); the engine crosses each boundary exactly, so the remainder is
 carried into the next primitive (LIP_MATH §3.5).
+
+Parts: the engine owns the clock, the feet, the COM and the running pattern; the request records,
+the pending request and the chain live in its ``RequestLog`` (sim/gait/requestlog.py); the
+re-entrance rules (re-plan, direct connection, cut, halt) are sim/gait/reentry.py.
 """
 
 from __future__ import annotations
 
 import math
 from collections import deque
-from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -23,6 +26,8 @@ from sim.gait.errors import GaitError, InfeasibleStep
 from sim.gait.footsteps import EPS
 from sim.gait.frames import Frame, compose, wrap_angle
 from sim.gait.params import GaitParams
+from sim.gait.reentry import Stance, consider_pending, plan_cut, wants_cut
+from sim.gait.requestlog import RequestLog, RequestRecord
 from sim.gait.requests import (
     MAX_ANGLE,
     MAX_CENTER_X,
@@ -37,45 +42,16 @@ from sim.gait.requests import (
 )
 from sim.gait.rotation import RotationPattern, plan_turn
 from sim.gait.segments import Segment
-from sim.gait.stepping import Leg, StepPattern, rotate_target
+from sim.gait.stepping import StepPattern, rotate_target
 from sim.gait.translation import TranslationPattern
 from sim.gait.types import Footstep, GaitSample
+
+__all__ = ["MAX_EXECUTED", "MAX_LOG", "RequestRecord", "WalkEngine"]
 
 Pose = tuple[float, float, float]
 #: Executed footholds and request records an engine keeps (a long walk stays flat in memory).
 MAX_EXECUTED = 2000
 MAX_LOG = 512
-
-
-@dataclass(frozen=True)
-class RequestRecord:
-    """What happened to one request (times in s, poses (x, y, yaw) field frame).
-
-    ``status``: 'pending' (not acted on yet), 'active' (the engine acts on it: re-planned, halting
-    towards it, or walking it), 'finished', 'superseded' (a newer request won) or 'failed'.
-    ``t_started``: the primitive boundary at which the engine first acted on it (re-plan, start of
-    the halt that precedes it, or start from STAND). ``t_motion``: start of its own pattern.
-    ``ref_pose``: the pose it is relative to; ``target_pose``: where it ends if not superseded;
-    ``end_pose``: the pose when it finished or was superseded.
-    """
-
-    id: int
-    request: WalkRequest
-    t_issued: float
-    status: str = "pending"
-    t_started: float | None = None
-    t_motion: float | None = None
-    t_ended: float | None = None
-    via_halt: bool = False
-    ref_pose: Pose | None = None
-    target_pose: Pose | None = None
-    end_pose: Pose | None = None
-    message: str = ""
-
-    @property
-    def delay(self) -> float | None:
-        """Re-entry delay t_started − t_issued [s] (None while pending)."""
-        return None if self.t_started is None else self.t_started - self.t_issued
 
 
 _compose = compose
@@ -124,6 +100,15 @@ def _validate_request(req: object) -> None:
         raise GaitError(f"request must be Translate, Rotate or Stop, got {req!r}")
 
 
+def _check_request(req: WalkRequest, params: GaitParams) -> None:
+    """Validate ``req``; a turn is also checked for feasibility now (LIP_MATH §4.4)."""
+    _validate_request(req)
+    if isinstance(req, Rotate):
+        if abs(req.angle) < 1e-6:
+            raise GaitError(f"{req!r}: angle is zero")
+        plan_turn(req.angle, req.center_x, req.step_time or params.turn_step_time, params)
+
+
 class WalkEngine:
     """Re-entrant walking engine (LIP_MATH §5 state machine) producing one sample per T_s.
 
@@ -163,11 +148,7 @@ class WalkEngine:
         self._cur_right: tuple[float, ...] = (*self._right[:2], 0.0, yaw)
         self._seg: Segment | None = None
         self._pattern: TranslationPattern | RotationPattern | StepPattern | None = None
-        self._pending: int | None = None
-        self._chain: list[int] = []
-        self._active: int | None = None
-        self._log: dict[int, RequestRecord] = {}
-        self._next_id = 1
+        self._book = RequestLog(lambda: self.t, lambda: self.pose, MAX_LOG)
         self._executed: deque[Footstep] = deque(
             [Footstep("left", *self._left, 0.0, True), Footstep("right", *self._right, 0.0, True)],
             maxlen=MAX_EXECUTED,
@@ -188,17 +169,17 @@ class WalkEngine:
     @property
     def is_standing(self) -> bool:
         """True when no pattern runs and no request waits (COM at rest over the feet mid-point)."""
-        return self._seg is None and self._pending is None and not self._chain
+        return self._seg is None and self._book.pending is None and not self._book.chain
 
     @property
     def active_request_id(self) -> int | None:
         """Id of the request the engine currently acts on (None when standing)."""
-        return self._active
+        return self._book.active
 
     @property
     def pending_request_id(self) -> int | None:
         """Id of the newest request not yet started as its own pattern, if any."""
-        return self._pending
+        return self._book.pending
 
     @property
     def chained_request_ids(self) -> list[int]:
@@ -206,26 +187,17 @@ class WalkEngine:
         later = []
         if isinstance(self._pattern, StepPattern):
             later = [g.request_id for g in self._pattern.legs]
-            later = [r for r in later if r in self._log and self._log[r].status == "pending"]
-        return [*later, *(r for r in self._chain if r not in later)]
-
-    def _trim_log(self) -> None:
-        """Forget the oldest ended requests beyond ``MAX_LOG`` (a long session stays flat)."""
-        if len(self._log) <= MAX_LOG:
-            return
-        live = {self._active, self._pending, *self._chain}
-        for rid in list(self._log)[: len(self._log) - MAX_LOG]:
-            if rid not in live and self._log[rid].status not in ("pending", "active"):
-                del self._log[rid]
+            later = [r for r in later if r in self._book and self._book[r].status == "pending"]
+        return [*later, *(r for r in self._book.chain if r not in later)]
 
     def record(self, rid: int) -> RequestRecord | None:
         """The record of request ``rid`` (None if unknown or trimmed), without copying the log."""
-        return self._log.get(rid)
+        return self._book.get(rid)
 
     @property
     def request_log(self) -> dict[int, RequestRecord]:
         """Per request id: issue/start/end times, status, reference and target poses."""
-        return dict(self._log)
+        return dict(self._book.records)
 
     @property
     def footsteps(self) -> list[Footstep]:
@@ -272,42 +244,21 @@ class WalkEngine:
         return "gait parameters take effect at the next walk start, after the current walk stops"
 
     # ------------------------------------------------------------------ requests
-    def _check_request(self, req: WalkRequest) -> None:
-        _validate_request(req)
-        params = self._next_params or self._params
-        if isinstance(req, Rotate):
-            if abs(req.angle) < 1e-6:
-                raise GaitError(f"{req!r}: angle is zero")
-            plan_turn(req.angle, req.center_x, req.step_time or params.turn_step_time, params)
-
     def _new_record(self, req: WalkRequest, ref: Pose | None = None) -> int:
-        rid = self._next_id
-        self._next_id += 1
         if ref is not None:
             ref = _check_pose(ref)
         elif isinstance(req, Translate) and isinstance(
             self._pattern, (TranslationPattern, StepPattern)
         ):
             ref = self._reference_pose()
-        self._log[rid] = RequestRecord(rid, req, self.t, ref_pose=ref)
-        self._trim_log()
-        return rid
+        return self._book.add(req, ref)
 
     def next_boundary_pose(self) -> Pose:
         """The stance a request issued now starts from (engine frame): at the next primitive
         boundary where a foot lands, the landing foot's pose ∘ (0, ∓a) (stepping.py section 4);
         standing or in double support, the feet mid-point. Re-targets plan from here."""
         seg = self._seg
-        if seg is None or seg.swing is None or not seg._lift:
-            if seg is not None and seg.phase in ("pre-step", "turn-pre-step"):
-                sup = "right" if seg.support == "left" else "left"
-                f = seg.left0 if sup == "left" else seg.right0
-                sig = 1 if sup == "left" else -1
-                return compose(f, 0.0, -sig * self._params.half_spacing, 0.0)
-            return self.pose
-        f = seg.left1 if seg.swing == "left" else seg.right1
-        sig = 1 if seg.swing == "left" else -1
-        return compose(f, 0.0, -sig * self._params.half_spacing, 0.0)
+        return self.pose if seg is None else _boundary_pose(seg, self._params) or self.pose
 
     def request(self, req: WalkRequest, *, ref: Pose | None = None) -> int:
         """Queue a walk request that replaces the running one and every chained one; returns
@@ -317,16 +268,18 @@ class WalkEngine:
         here rather than later. ``ref`` (engine frame) makes a ``Translate`` relative to that
         pose instead of the robot's reference point now (e.g. ``next_boundary_pose()``).
         """
-        self._check_request(req)
+        _check_request(req, self._next_params or self._params)
         rid = self._new_record(req, ref)
-        if self._pending is not None:
-            self._end(self._pending, "superseded")
+        if self._book.pending is not None:
+            self._book.end(self._book.pending, "superseded")
         for r in self.chained_request_ids:
-            self._end(r, "superseded")
-        self._chain = []
+            self._book.end(r, "superseded")
+        self._book.chain = []
         if isinstance(self._pattern, StepPattern):
-            self._pattern.legs = [g for g in self._pattern.legs if g.request_id == self._active]
-        self._pending = rid
+            self._pattern.legs = [
+                g for g in self._pattern.legs if g.request_id == self._book.active
+            ]
+        self._book.pending = rid
         return rid
 
     def follow(self, req: WalkRequest) -> int:
@@ -336,61 +289,37 @@ class WalkEngine:
         A ``Stop`` in a chain ends the walk there. Standing with nothing queued, this is
         :meth:`request`.
         """
-        if self.is_standing and self._active is None:
+        if self.is_standing and self._book.active is None:
             return self.request(req)
-        self._check_request(req)
-        rid = self._next_id
-        self._next_id += 1
-        self._log[rid] = RequestRecord(rid, req, self.t)
-        self._trim_log()
-        self._chain.append(rid)
+        _check_request(req, self._next_params or self._params)
+        rid = self._book.add(req)
+        self._book.chain.append(rid)
         return rid
 
     def _reference_pose(self) -> Pose:
         """x_G along the walk axis and the landed feet mid-line across it (LIP_MATH §5)."""
-        f = self._pattern.frame  # type: ignore[union-attr]
-        cx, _ = f.to_local(self._last_com[:2])
         left, right = self._left, self._right
         seg = self._seg
         if seg is not None and seg.swing is not None and seg.t_end <= self.t + 1e-9:
             left, right = seg.left1, seg.right1  # the swing foot has just landed at this sample
+        f = self._pattern.frame  # type: ignore[union-attr]
+        cx, _ = f.to_local(self._last_com[:2])
         _, ly = f.to_local(left[:2])
         _, ry = f.to_local(right[:2])
         x, y = f.point((cx, 0.5 * (ly + ry)))
         return (x, y, f.yaw)
 
-    def _end(self, rid: int, status: str, t: float | None = None) -> None:
-        rec = self._log[rid]
-        self._log[rid] = replace(
-            rec, status=status, t_ended=self.t if t is None else t, end_pose=self.pose
-        )
-        if self._active == rid:
-            self._active = None
-        self._trim_log()
-
-    def _note(self, rid: int, message: str) -> None:
-        if message:
-            rec = self._log[rid]
-            msg = f"{rec.message}; {message}" if rec.message else message
-            self._log[rid] = replace(rec, message=msg)
-
-    def _activate(self, rid: int, t: float, **kw: object) -> None:
-        if self._active is not None and self._active != rid:
-            self._end(self._active, "superseded", t)
-        rec = self._log[rid]
-        upd = {"status": "active", **kw}
-        if rec.t_started is None:
-            upd["t_started"] = t
-        self._log[rid] = replace(rec, **upd)
-        self._active = rid
-
     # ------------------------------------------------------------------ time stepping
     def step(self) -> GaitSample:
         """Advance one sample time T_s and return the sample at the new time."""
         t_now = self.t
-        if self._seg is None and (self._pending is not None or self._chain):
+        if self._seg is None and (self._book.pending is not None or self._book.chain):
             self._start_pending(t_now)
-        elif self._direct and self._seg is not None and self._wants_cut(t_now):
+        elif (
+            self._direct
+            and self._seg is not None
+            and wants_cut(self._book, self._seg, self._pattern, t_now)
+        ):
             self._cut(t_now)
         t_new = self._t_base + (self._k + 1) * self._params.sample_time
         while self._seg is not None and t_new > self._seg.t_end + 1e-9:
@@ -445,12 +374,12 @@ class WalkEngine:
             else:
                 self._right = pose
             self._executed.append(Footstep(seg.swing, *pose, tb, True))
-        if self._pending is not None or self._chain:
+        if self._book.pending is not None or self._book.chain:
             self._consider_pending(tb, seg)
         nxt = self._pattern.next_segment(self._com, tb) if self._pattern else None
         if nxt is None:
             self._finish_walk(tb)
-            if self._pending is not None or self._chain:
+            if self._book.pending is not None or self._book.chain:
                 self._start_pending(tb)
         else:
             self._enter(nxt, tb)
@@ -459,141 +388,30 @@ class WalkEngine:
     def _enter(self, seg: Segment, tb: float) -> None:
         """Make ``seg`` current; a step pattern's segment names the request it belongs to."""
         if isinstance(self._pattern, StepPattern) and seg.request_id is not None:
-            rid = seg.request_id
-            if rid != self._active:
-                if self._active is not None:
-                    self._end(self._active, "finished", tb)
-                legs = self._pattern.legs
-                ids = [g.request_id for g in legs]
-                # legs before this one that walk nothing (a zero translation) end here too
-                for g in legs[: ids.index(rid)] if rid in ids else []:
-                    rec = self._log.get(g.request_id)
-                    if rec is not None and rec.status == "pending":
-                        self._activate(g.request_id, tb, t_motion=tb, target_pose=g.target)
-                        self._end(g.request_id, "finished", tb)
-                leg = next((g for g in legs if g.request_id == rid), None)
-                own = leg is not None and not leg.halt
-                kw: dict = {}
-                if own:
-                    ref = self._log[rid].ref_pose or leg.origin or self.pose
-                    kw = {"t_motion": tb, "ref_pose": ref, "target_pose": leg.target}
-                self._activate(rid, tb, **kw)
-            else:
-                leg = next((g for g in self._pattern.legs if g.request_id == rid), None)
-                if leg is not None and not leg.halt and self._log[rid].t_motion is None:
-                    # it was active through a halt: its own motion starts now
-                    ref = self._log[rid].ref_pose or leg.origin or self.pose
-                    self._activate(rid, tb, t_motion=tb, ref_pose=ref, target_pose=leg.target)
+            self._book.enter_leg(self._pattern.legs, seg.request_id, tb)
         else:
-            seg.request_id = self._active
+            seg.request_id = self._book.active
         self._seg = seg
 
     # ------------------------------------------------------------------ re-entrance
-    def _support_next(self, seg: Segment) -> str | None:
-        """The foot that supports the next primitive if a foot has just landed (or the pre-step
-        ended); None at other boundaries."""
-        if seg.swing is not None and seg._lift:
-            return seg.swing
-        if seg.phase in ("pre-step", "turn-pre-step"):
-            return "right" if seg.support == "left" else "left"
-        return None
-
-    def _legs(self, rid: int | None) -> list[Leg]:
-        """The pending (or still running) request then the chain, as legs of a step pattern."""
-        legs = []
-        for r in ([rid] if rid is not None else []) + self._chain:
-            req = self._log[r].request
-            if isinstance(req, Stop):
-                break
-            tgt = None
-            ref = self._log[r].ref_pose
-            if isinstance(req, Translate) and ref is not None:
-                tgt = compose(ref, req.forward, req.sideways, req.turn)
-            legs.append(Leg(r, req, tgt))
-        return legs
-
-    def _remaining_legs(self) -> list[Leg]:
-        """The running request (its remaining motion to its target) and, in a step pattern,
-        the legs after it that have not started, as the head of a new chain."""
-        rid = self._active
-        if rid is None:
-            return []
-        if isinstance(self._pattern, StepPattern):
-            legs = self._pattern.legs
-            ids = [g.request_id for g in legs]
-            return legs[ids.index(rid) :] if rid in ids else []
-        target = self._log[rid].target_pose
-        return [] if target is None else [Leg(rid, Translate(0.0), target)]
-
-    def _connect(self, tb: float, seg: Segment) -> bool:
-        """Try the direct connection at this boundary (stepping.py section 4)."""
-        sup = self._support_next(seg)
-        pat = self._pattern
-        if sup is None or pat is None:
-            return False
-        replace_rid = self._pending
-        if replace_rid is not None:
-            legs = self._legs(replace_rid)
-            if not legs:  # Stop: halting is the paper's (or the step pattern's) business
-                return False
-        else:
-            if isinstance(pat, RotationPattern) and not pat.halting:
-                return False  # chain after the turn's own cruise: connect once it closes
-            if isinstance(pat, TranslationPattern) and not (pat.can_replan() or pat.halting):
-                return False
-            more = self._legs(None)
-            if not more:
-                return False  # the chain goes on after a Stop: nothing to connect now
-            legs = self._remaining_legs() + more
-        try:
-            new = StepPattern.from_stance(
-                self._params, self._left, self._right, sup, self._com, legs
-            )  # type: ignore[arg-type]
-        except (InfeasibleStep, GaitError) as e:
-            for g in legs:
-                if g.request_id != self._active:
-                    self._note(g.request_id, f"{e}; falling back to the halt")
-            return False
-        self._pattern = new
-        if replace_rid is not None:
-            self._pending = None
-            self._note(replace_rid, new.message)
-        used = {g.request_id for g in legs}
-        self._chain = [r for r in self._chain if r not in used]
-        return True
-
-    def _wants_cut(self, t_now: float) -> bool:
-        """Cut a double-support phase now for a waiting request (stepping.py section 4)."""
-        seg = self._seg
-        assert seg is not None
-        if seg.swing is not None or t_now >= seg.t_end - 1e-9 or t_now <= seg.t0 + 1e-9:
-            return False
-        if seg.phase in ("pre-step", "turn-pre-step") and self._pending is None:
-            return False
-        if self._pending is not None:
-            return not isinstance(self._log[self._pending].request, Stop)
-        return bool(self._chain) and self._pattern is not None and self._pattern.halting
+    def _stance(self, com: tuple[float, float, float, float]) -> Stance:
+        return Stance(self._params, self._left, self._right, com)
 
     def _cut(self, t: float) -> None:
-        rid = self._pending
-        legs = self._legs(rid)
-        if not legs:
+        """Cut the running double-support phase at ``t`` [s] for the waiting request(s)."""
+        book = self._book
+        rid = book.pending
+        planned = plan_cut(book, self._stance(self._last_com))
+        if planned is None:
             return
-        try:
-            new = StepPattern.from_stand(
-                self._params, self._left, self._right, self._last_com, legs
-            )
-        except (InfeasibleStep, GaitError) as e:
-            self._note(legs[0].request_id, f"{e}; waiting for the next boundary")
-            return
+        new, legs = planned
         old = self._seg
         if old is not None and t > old.t0:
             old.cut(t - old.t0)  # the cut segment ends here (its samples so far are unchanged)
-        if rid is None and self._active is not None:
-            self._end(self._active, "finished", t)
-        self._pending = None
-        used = {g.request_id for g in legs}
-        self._chain = [r for r in self._chain if r not in used]
+        if rid is None and book.active is not None:
+            book.end(book.active, "finished", t)
+        book.pending = None
+        book.drop_from_chain(legs)
         self._pattern = new
         seg = new.next_segment(self._last_com, t)
         assert seg is not None
@@ -602,51 +420,12 @@ class WalkEngine:
 
     def _consider_pending(self, tb: float, ended: Segment) -> None:
         """Apply the newest request at this primitive boundary if the rules allow (LIP_MATH §5)."""
-        pat = self._pattern
-        if pat is None:
-            return
-        rid = self._pending
-        if rid is not None:
-            rec = self._log[rid]
-            req = rec.request
-            straight = isinstance(req, Translate) and not req.is_arc
-            if straight and isinstance(pat, TranslationPattern) and not self._chain:
-                if not pat.can_replan():
-                    if self._direct:
-                        self._connect(tb, ended)
-                    return
-                ref = rec.ref_pose or self.pose
-                target = _compose(ref, req.forward, req.sideways, 0.0)
-                pat.replan(pat.frame.to_local(target[:2]), req.step_time)
-                tgt = pat.frame.point(pat.target)
-                self._pending = None
-                self._activate(
-                    rid, tb, t_motion=tb, ref_pose=ref, target_pose=(*tgt, pat.frame.yaw)
-                )
-                return
-        elif not self._chain:
-            return
-        may_connect = self._direct or rid is None or isinstance(pat, StepPattern)
-        if may_connect and self._connect(tb, ended):
-            return
-        if rid is None:
-            return  # a chain waits for the running request to end (or connect later)
-        rec = self._log[rid]
-        # cross nature, a turn, or Stop: halt with parallel feet, then start from STAND
-        if pat.halting:
-            if not rec.status == "active":
-                self._activate(rid, tb, via_halt=True)
-            return
-        if isinstance(pat, StepPattern):
-            if pat.can_halt():
-                self._note(rid, pat.halt(self._com, rid))
-                self._activate(rid, tb, via_halt=True)
-        elif isinstance(pat, TranslationPattern) and pat.can_replan():
-            pat.replan(None)
-            self._activate(rid, tb, via_halt=True)
-        elif isinstance(pat, RotationPattern) and pat.can_halt():
-            pat.halt()
-            self._activate(rid, tb, via_halt=True)
+        new = consider_pending(
+            self._book, self._stance(self._com), self._pattern, ended, tb,
+            direct=self._direct, pose=self.pose,
+        )  # fmt: skip
+        if new is not None:
+            self._pattern = new
 
     def _finish_walk(self, tb: float) -> None:
         self._seg = None
@@ -656,25 +435,25 @@ class WalkEngine:
         lf, rf = self._left, self._right
         self._cur_left = (lf[0], lf[1], 0.0, lf[2])
         self._cur_right = (rf[0], rf[1], 0.0, rf[2])
-        if self._active is not None and self._active != self._pending:
-            self._end(self._active, "finished", tb)
-        while self._pending is None and self._chain:
-            self._pending = self._chain.pop(0)
-        if self._pending is not None and isinstance(self._log[self._pending].request, Stop):
-            here = self.pose
-            self._activate(self._pending, tb, t_motion=tb, ref_pose=here, target_pose=here)
-            self._end(self._pending, "finished", tb)
-            self._pending = None
-            if self._chain:
-                self._pending = self._chain.pop(0)
+        book = self._book
+        if book.active is not None and book.active != book.pending:
+            book.end(book.active, "finished", tb)
+        while book.pending is None and book.chain:
+            book.pending = book.chain.pop(0)
+        if book.pending is not None and isinstance(book[book.pending].request, Stop):
+            book.finish_at_rest(book.pending, tb, self.pose)
+            book.pending = None
+            if book.chain:
+                book.pending = book.chain.pop(0)
 
     def _start_pending(self, t: float) -> None:
         """Start the pending request (and the chain) as a new pattern from STAND at time t [s]."""
-        if self._pending is None:
-            self._pending = self._chain.pop(0)
-        rid = self._pending
+        book = self._book
+        if book.pending is None:
+            book.pending = book.chain.pop(0)
+        rid = book.pending
         assert rid is not None and self._seg is None
-        rec = self._log[rid]
+        rec = book[rid]
         req = rec.request
         if self._next_params is not None:
             self._t_base, self._k = t, 0
@@ -682,62 +461,35 @@ class WalkEngine:
             self._next_params = None
         p = self._params
         stand = self.pose
-        frame = Frame(stand[0], stand[1], stand[2])
+        book.pending = None
         if isinstance(req, Stop):
-            self._pending = None
-            self._activate(rid, t, t_motion=t, ref_pose=stand, target_pose=stand)
-            self._end(rid, "finished", t)
+            book.finish_at_rest(rid, t, stand)
             return
-        chain_or_arc = bool(self._chain) or (isinstance(req, Translate) and req.is_arc)
+        chain_or_arc = bool(book.chain) or (isinstance(req, Translate) and req.is_arc)
         if chain_or_arc or not self._feet_nominal():
-            legs = self._legs(rid)
+            legs = book.legs(rid)
             try:
-                pat = StepPattern.from_stand(p, self._left, self._right, self._com, legs)
+                step = StepPattern.from_stand(p, self._left, self._right, self._com, legs)
             except (InfeasibleStep, GaitError) as e:
-                self._pending = None
-                self._log[rid] = replace(
-                    rec, status="failed", t_started=t, t_ended=t, message=str(e)
-                )
+                book.fail(rid, t, str(e))
                 return
-            self._pending = None
-            self._chain = [r for r in self._chain if r not in {g.request_id for g in legs}]
-            self._pattern = pat
-            seg = pat.next_segment(self._com, t)
+            book.drop_from_chain(legs)
+            self._pattern = step
+            seg = step.next_segment(self._com, t)
             assert seg is not None
             self._enter(seg, t)
             self._refresh_planned(t)
             return
-        self._pending = None
         try:
-            if isinstance(req, Translate):
-                T = req.step_time or p.step_time
-                if rec.ref_pose is not None:
-                    tgt = _compose(rec.ref_pose, req.forward, req.sideways, 0.0)
-                    dx, dy = frame.to_local(tgt[:2])
-                    ref = rec.ref_pose
-                else:
-                    dx, dy, ref = req.forward, req.sideways, stand
-                    tgt = _compose(stand, dx, dy, 0.0)
-                if math.hypot(dx, dy) <= EPS:
-                    self._activate(rid, t, t_motion=t, ref_pose=ref, target_pose=tgt)
-                    self._end(rid, "finished", t)
-                    return
-                pat: TranslationPattern | RotationPattern = TranslationPattern(p, frame, dx, dy, T)
-                tgt = (*frame.point(pat.target), stand[2])
-            else:
-                assert isinstance(req, Rotate)
-                T = req.step_time or p.turn_step_time
-                plan = plan_turn(req.angle, req.center_x, T, p)
-                m = 1 if req.angle > 0 else -1
-                frame = Frame(stand[0], stand[1], stand[2], m)
-                pat = RotationPattern(p, frame, plan, T, req.center_x)
-                ref = stand
-                tgt = rotate_target(stand, req)
+            pat, ref, tgt = _paper_pattern(p, rec, stand)
         except (InfeasibleStep, GaitError, ValueError) as e:
-            self._log[rid] = replace(rec, status="failed", t_started=t, t_ended=t, message=str(e))
+            book.fail(rid, t, str(e))
+            return
+        book.activate(rid, t, t_motion=t, ref_pose=ref, target_pose=tgt)
+        if pat is None:  # a zero translation: nothing to walk
+            book.end(rid, "finished", t)
             return
         self._pattern = pat
-        self._activate(rid, t, t_motion=t, ref_pose=ref, target_pose=tgt)
         seg = pat.next_segment(self._com, t)
         assert seg is not None
         seg.request_id = rid
@@ -752,21 +504,69 @@ class WalkEngine:
         return math.dist(rf[:2], want[:2]) < 1e-9 and abs(lf[2] - rf[2]) < 1e-12
 
     def _refresh_planned(self, tb: float) -> None:
-        pat = self._pattern
-        if pat is None:
-            self._planned = []
-            return
-        if isinstance(pat, StepPattern):
-            self._planned = pat.planned_footsteps(tb)
-            return
-        f = pat.frame
-        out = []
-        for item in pat.planned(tb):
-            if len(item) == 3:
-                side, pt, tl = item
-                yaw = 0.0
-            else:
-                side, pt, yaw, tl = item
-            x, y = f.point(pt)
-            out.append(Footstep(f.side(side), x, y, f.yaw + f.m * yaw, tl, False))
-        self._planned = out
+        self._planned = _planned_footsteps(self._pattern, tb)
+
+
+def _paper_pattern(
+    p: GaitParams, rec: RequestRecord, stand: Pose
+) -> tuple[TranslationPattern | RotationPattern | None, Pose, Pose]:
+    """The paper's pattern from STAND at ``stand`` for a straight ``Translate`` or a ``Rotate``
+    (LIP_MATH §3, §4), with the pose the request is relative to and its target; the pattern is
+    None when the translation is shorter than ``EPS`` (nothing to walk)."""
+    req = rec.request
+    frame = Frame(stand[0], stand[1], stand[2])
+    if isinstance(req, Translate):
+        T = req.step_time or p.step_time
+        if rec.ref_pose is not None:
+            tgt = _compose(rec.ref_pose, req.forward, req.sideways, 0.0)
+            dx, dy = frame.to_local(tgt[:2])
+            ref = rec.ref_pose
+        else:
+            dx, dy, ref = req.forward, req.sideways, stand
+            tgt = _compose(stand, dx, dy, 0.0)
+        if math.hypot(dx, dy) <= EPS:
+            return None, ref, tgt
+        pat = TranslationPattern(p, frame, dx, dy, T)
+        return pat, ref, (*frame.point(pat.target), stand[2])
+    assert isinstance(req, Rotate)
+    T = req.step_time or p.turn_step_time
+    plan = plan_turn(req.angle, req.center_x, T, p)
+    m = 1 if req.angle > 0 else -1
+    frame = Frame(stand[0], stand[1], stand[2], m)
+    return RotationPattern(p, frame, plan, T, req.center_x), stand, rotate_target(stand, req)
+
+
+def _planned_footsteps(
+    pat: TranslationPattern | RotationPattern | StepPattern | None, tb: float
+) -> list[Footstep]:
+    """The running pattern's future footholds as planned ``Footstep``s from boundary ``tb`` [s]."""
+    if pat is None:
+        return []
+    if isinstance(pat, StepPattern):
+        return pat.planned_footsteps(tb)
+    f = pat.frame
+    out = []
+    for item in pat.planned(tb):
+        if len(item) == 3:
+            side, pt, tl = item
+            yaw = 0.0
+        else:
+            side, pt, yaw, tl = item
+        x, y = f.point(pt)
+        out.append(Footstep(f.side(side), x, y, f.yaw + f.m * yaw, tl, False))
+    return out
+
+
+def _boundary_pose(seg: Segment, p: GaitParams) -> Pose | None:
+    """The stance origin at the end of ``seg`` when a foot lands there (or its pre-step ends):
+    the support foot's pose ∘ (0, ∓a) (stepping.py section 4); None at other boundaries."""
+    if seg.swing is not None and seg._lift:
+        f = seg.left1 if seg.swing == "left" else seg.right1
+        sig = 1 if seg.swing == "left" else -1
+    elif seg.phase in ("pre-step", "turn-pre-step"):
+        sup = "right" if seg.support == "left" else "left"
+        f = seg.left0 if sup == "left" else seg.right0
+        sig = 1 if sup == "left" else -1
+    else:
+        return None
+    return compose(f, 0.0, -sig * p.half_spacing, 0.0)
