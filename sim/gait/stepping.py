@@ -313,6 +313,149 @@ def _swing_center(a: Pose, b: Pose, f: Foothold) -> Point | None:
     return f.center if f.center is not None and abs(b[2] - a[2]) > 1e-12 else None
 
 
+def leg_step_time(leg: Leg, params: GaitParams) -> float:
+    """Step time [s] of a leg: the request's own, else the gait's (turn) step time."""
+    req = leg.request
+    if isinstance(req, Rotate):
+        return req.step_time or params.turn_step_time
+    return req.step_time or params.step_time
+
+
+def lead_candidates(leg: Leg, stand: Pose) -> list[Side]:
+    """First swing foot from standstill at ``stand`` for the first ``leg``, preferred first: the
+    side its arc moves to (LIP_MATH §5 table, "leader"), else the side it turns to; a turn in
+    place must lead with its leader. The other side is tried when the preferred one fails."""
+    req = leg.request
+    if isinstance(req, Rotate):
+        return ["left" if req.angle > 0 else "right"]
+    tgt = leg.target or compose(stand, req.forward, req.sideways, req.turn)
+    _, vy, dth = se2_log(*relative(stand, tgt))
+    if abs(vy) > EPS:
+        first: Side = "left" if vy > 0 else "right"
+    else:
+        first = "right" if dth < 0 else "left"
+    return [first, other(first)]
+
+
+def onspot_footholds(
+    origin: Pose, first: Side, k: int, legs: list[Leg], params: GaitParams
+) -> list[Foothold]:
+    """``k`` on-spot steps at the stance ``origin`` ∘ (0, ±a), ``first`` swinging first, at the
+    first leg's step time (section 4: a reversal decelerates first)."""
+    out = []
+    side = first
+    T = leg_step_time(legs[0], params) if legs else params.step_time
+    for _ in range(k):
+        pose = compose(origin, 0.0, _sigma(side) * params.half_spacing, 0.0)
+        rid = legs[0].request_id if legs else None
+        out.append(Foothold(side, pose, T, rid))
+        side = other(side)
+    return out
+
+
+def _last_pose_of(side: str, footholds: list[Foothold], now: Pose) -> Pose:
+    for f in reversed(footholds):
+        if f.side == side:
+            return f.pose
+    return now
+
+
+def chain_footholds(
+    params: GaitParams,
+    legs: list[Leg],
+    left: Pose,
+    right: Pose,
+    origin: Pose,
+    first: Side,
+    *,
+    ramp_start: bool,
+) -> tuple[list[Foothold], list[Leg]]:
+    """Footholds of every leg walked from ``origin`` with the feet now at ``left``/``right``,
+    the first swing foot being ``first``, and the legs with their origins and targets filled
+    in; a closing step brings the feet parallel at the last target (LIP_MATH §3.3 closing half
+    step)."""
+    feet = {"left": left, "right": right}
+    out: list[Foothold] = []
+    here = origin
+    done = []
+    for i, leg in enumerate(legs):
+        req = leg.request
+        T = leg_step_time(leg, params)
+        last = i == len(legs) - 1
+        nxt = first if not out else other(out[-1].side)
+        if isinstance(req, Rotate):
+            tgt = rotate_target(here, req)
+            fh = turn_footholds(
+                here, req, nxt, params, step_time=T, last=last, request_id=leg.request_id
+            )
+        else:
+            tgt = (
+                leg.target
+                if leg.target is not None
+                else compose(here, req.forward, req.sideways, req.turn)
+            )
+            fh = translate_footholds(
+                here, tgt, nxt, params, step_time=T, speed=req.speed,
+                ramp_start=ramp_start and i == 0, ramp_end=last, request_id=leg.request_id,
+            )  # fmt: skip
+        done.append(Leg(leg.request_id, req, tgt, here))
+        out += fh
+        here = tgt
+    a = params.half_spacing
+    if not out and done:
+        # nothing to walk: the foot that swings next still comes parallel at ±a
+        want = compose(here, 0.0, _sigma(first) * a, 0.0)
+        now = feet[first]
+        if math.dist(now[:2], want[:2]) > 1e-9 or abs(now[2] - want[2]) > 1e-9:
+            leg = done[-1]
+            out.append(Foothold(first, want, leg_step_time(leg, params), leg.request_id))
+    if out:
+        final = out[-1]
+        # the final foot lands at target ∘ (0, ±a); the other one closes parallel to it
+        want = compose(here, 0.0, -_sigma(final.side) * a, 0.0)
+        side = other(final.side)
+        prev = _last_pose_of(side, out, feet[side])
+        if math.dist(prev[:2], want[:2]) > 1e-9 or abs(prev[2] - want[2]) > 1e-9:
+            out.append(Foothold(side, want, final.T, final.request_id))
+    return out, done
+
+
+def plan_problem(
+    params: GaitParams,
+    zmps: list[Point],
+    supports: list[Pose],
+    feet: dict[str, Pose],
+    support: Side,
+    queue: list[Foothold],
+) -> str:
+    """'' if every real ZMP lies in its support sole (``ZMP_MARGIN`` inside) and every swing of
+    ``queue`` keeps ``FOOT_CLEARANCE`` from the support sole (section 1), else the first reason.
+    ``feet``: the feet now (updated in place as the queue is walked)."""
+    L, W = params.sole_length, params.sole_width
+    for i, (z, q) in enumerate(zip(zmps, supports, strict=True)):
+        if not zmp_in_sole(*z, q, L, W, ZMP_MARGIN):
+            return f"real ZMP {i + 1} leaves its sole by more than the {ZMP_MARGIN} m margin"
+    ids = [f.request_id for f in queue]
+    for i, f in enumerate(queue):
+        if f.side == support:
+            return f"foothold {i + 1} would swing the support foot"
+        a, b = feet[f.side], f.pose
+        cen = _swing_center(a, b, f)
+        lo = i - CHECKED_SWINGS < 0 or ids[i - CHECKED_SWINGS] != f.request_id
+        hi = i + CHECKED_SWINGS >= len(ids) or ids[i + CHECKED_SWINGS] != f.request_id
+        n_checks = SWING_CHECKS if lo or hi or f.nature == "rotate" else 0
+        if n_checks == 0 and soles_overlap(feet[support], b, L, W, FOOT_CLEARANCE):
+            return f"foothold {i + 1} ({f.side}) lands within {FOOT_CLEARANCE} m of the other"
+        for k in range(n_checks + 1 if n_checks else 0):
+            s = swing_pose(a, b, k / n_checks, cen)
+            if soles_overlap(feet[support], s, L, W, FOOT_CLEARANCE):
+                gap = FOOT_CLEARANCE
+                return f"swing {i + 1} ({f.side}) comes within {gap} m of the other sole"
+        feet[f.side] = b
+        support = f.side
+    return ""
+
+
 class StepPattern:
     """Re-entrant walk along a queue of footholds (module docstring), field frame throughout.
 
@@ -354,7 +497,7 @@ class StepPattern:
         stand = pat._stand_pose()
         pat.legs = list(legs)
         best: tuple[float, str, StepPattern] | None = None
-        for lead in pat._lead_candidates(stand):
+        for lead in lead_candidates(pat.legs[0], stand):
             cand = cls(params, left, right)
             cand.legs = list(legs)
             cand.queue = cand._build(stand, lead, ramp_start=True)
@@ -392,7 +535,7 @@ class StepPattern:
             pat.next_support = support
             sup = pat._foot(support)
             origin = compose(sup, 0.0, -_sigma(support) * params.half_spacing, 0.0)
-            pat.queue = pat._onspot(origin, other(support), onspot)
+            pat.queue = onspot_footholds(origin, other(support), onspot, pat.legs, params)
             first = other(support) if not pat.queue else other(pat.queue[-1].side)
             pat.queue += pat._build(origin, first, ramp_start=False)
             reason = pat.check(state)
@@ -420,95 +563,16 @@ class StepPattern:
         d = wrap_angle(rf[2] - lf[2])
         return (0.5 * (lf[0] + rf[0]), 0.5 * (lf[1] + rf[1]), lf[2] + 0.5 * d)
 
-    def _lead_candidates(self, stand: Pose) -> list[Side]:
-        """First swing foot from standstill, preferred first: the side the first leg's arc moves
-        to (LIP_MATH §5 table, "leader"), else the side it turns to; a turn in place must lead
-        with its leader. The other side is tried when the preferred one fails the check."""
-        leg = self.legs[0]
-        req = leg.request
-        if isinstance(req, Rotate):
-            return ["left" if req.angle > 0 else "right"]
-        tgt = leg.target or compose(stand, req.forward, req.sideways, req.turn)
-        _, vy, dth = se2_log(*relative(stand, tgt))
-        if abs(vy) > EPS:
-            first: Side = "left" if vy > 0 else "right"
-        else:
-            first = "right" if dth < 0 else "left"
-        return [first, other(first)]
-
-    def _onspot(self, origin: Pose, first: Side, k: int) -> list[Foothold]:
-        out = []
-        side = first
-        T = self._leg_step_time(self.legs[0]) if self.legs else self.p.step_time
-        for _ in range(k):
-            pose = compose(origin, 0.0, _sigma(side) * self.p.half_spacing, 0.0)
-            rid = self.legs[0].request_id if self.legs else None
-            out.append(Foothold(side, pose, T, rid))
-            side = other(side)
-        return out
-
-    def _leg_step_time(self, leg: Leg) -> float:
-        req = leg.request
-        if isinstance(req, Rotate):
-            return req.step_time or self.p.turn_step_time
-        return req.step_time or self.p.step_time
-
     def _build(self, origin: Pose, first: Side, *, ramp_start: bool) -> list[Foothold]:
-        """Footholds of every leg from ``origin``, the first swing foot being ``first``; a closing
-        step brings the feet parallel at the last target (LIP_MATH §3.3 closing half step)."""
-        out: list[Foothold] = []
-        here = origin
-        legs = []
-        for i, leg in enumerate(self.legs):
-            req = leg.request
-            T = self._leg_step_time(leg)
-            last = i == len(self.legs) - 1
-            nxt = first if not out else other(out[-1].side)
-            if isinstance(req, Rotate):
-                tgt = rotate_target(here, req)
-                fh = turn_footholds(
-                    here, req, nxt, self.p, step_time=T, last=last, request_id=leg.request_id
-                )
-            else:
-                tgt = (
-                    leg.target
-                    if leg.target is not None
-                    else compose(here, req.forward, req.sideways, req.turn)
-                )
-                fh = translate_footholds(
-                    here, tgt, nxt, self.p, step_time=T, speed=req.speed,
-                    ramp_start=ramp_start and i == 0, ramp_end=last, request_id=leg.request_id,
-                )  # fmt: skip
-            legs.append(Leg(leg.request_id, req, tgt, here))
-            out += fh
-            here = tgt
-        self.legs = legs
+        """Footholds of every leg from ``origin`` (:func:`chain_footholds`); the legs learn
+        their origins and targets."""
+        out, self.legs = chain_footholds(
+            self.p, self.legs, self.left, self.right, origin, first, ramp_start=ramp_start
+        )
         if self.legs:
             self.last_rid = self.legs[-1].request_id
             self.start_rid = self.legs[0].request_id
-        if not out and self.legs:
-            # nothing to walk: the foot that swings next still comes parallel at ±a
-            a = self.p.half_spacing
-            want = compose(here, 0.0, _sigma(first) * a, 0.0)
-            now = self._foot(first)
-            if math.dist(now[:2], want[:2]) > 1e-9 or abs(now[2] - want[2]) > 1e-9:
-                leg = self.legs[-1]
-                out.append(Foothold(first, want, self._leg_step_time(leg), leg.request_id))
-        if out:
-            final = out[-1]
-            # the final foot lands at target ∘ (0, ±a); the other one closes parallel to it
-            a = self.p.half_spacing
-            want = compose(here, 0.0, -_sigma(final.side) * a, 0.0)
-            prev = self._last_pose_of(other(final.side), out)
-            if math.dist(prev[:2], want[:2]) > 1e-9 or abs(prev[2] - want[2]) > 1e-9:
-                out.append(Foothold(other(final.side), want, final.T, final.request_id))
         return out
-
-    def _last_pose_of(self, side: str, footholds: list[Foothold]) -> Pose:
-        for f in reversed(footholds):
-            if f.side == side:
-                return f.pose
-        return self._foot(side)
 
     # ------------------------------------------------------------------ ZMPs (section 1)
     @property
@@ -531,34 +595,10 @@ class StepPattern:
 
     def check(self, state: tuple[float, float, float, float]) -> str:
         """'' if the plan from ``state`` keeps every ZMP in its sole and the soles apart."""
-        p = self.p
-        L, W = p.sole_length, p.sole_width
         sup, durs, poses = self._horizon(self.queue)
         zs = rest_zmps(state[:2], state[2:], sup, durs, self.tc)
-        for i, (z, q) in enumerate(zip(zs, poses, strict=True)):
-            if not zmp_in_sole(*z, q, L, W, ZMP_MARGIN):
-                return f"real ZMP {i + 1} leaves its sole by more than the {ZMP_MARGIN} m margin"
         feet = {"left": self.left, "right": self.right}
-        support = self.next_support
-        ids = [f.request_id for f in self.queue]
-        for i, f in enumerate(self.queue):
-            if f.side == support:
-                return f"foothold {i + 1} would swing the support foot"
-            a, b = feet[f.side], f.pose
-            cen = _swing_center(a, b, f)
-            lo = i - CHECKED_SWINGS < 0 or ids[i - CHECKED_SWINGS] != f.request_id
-            hi = i + CHECKED_SWINGS >= len(ids) or ids[i + CHECKED_SWINGS] != f.request_id
-            n_checks = SWING_CHECKS if lo or hi or f.nature == "rotate" else 0
-            if n_checks == 0 and soles_overlap(feet[support], b, L, W, FOOT_CLEARANCE):
-                return f"foothold {i + 1} ({f.side}) lands within {FOOT_CLEARANCE} m of the other"
-            for k in range(n_checks + 1 if n_checks else 0):
-                s = swing_pose(a, b, k / n_checks, cen)
-                if soles_overlap(feet[support], s, L, W, FOOT_CLEARANCE):
-                    gap = FOOT_CLEARANCE
-                    return f"swing {i + 1} ({f.side}) comes within {gap} m of the other sole"
-            feet[f.side] = b
-            support = f.side
-        return ""
+        return plan_problem(self.p, zs, poses, feet, self.next_support, self.queue)
 
     # ------------------------------------------------------------------ start (section 2)
     def _plan_start(self, state: tuple[float, float, float, float]) -> str:
