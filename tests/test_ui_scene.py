@@ -164,7 +164,7 @@ def test_obstacle_drag_and_buttons(server: viser.ViserServer) -> None:
     scene.select_obstacle(0)
     assert scene.obstacle_gizmo.visible and scene.selected_obstacle == 0
     np.testing.assert_allclose(scene.obstacle_gizmo.position, (1.5, 0.8, 0.0))
-    drag(scene.obstacle_gizmo, scene._obstacle_event, (2.0, 2.0, 0.0))
+    drag(scene.obstacle_gizmo, scene.obstacles._on_gizmo, (2.0, 2.0, 0.0))
     assert rec.commands == [MoveObstacle(index=0, x=2.0, y=2.0)]
     assert scene.selected_obstacle == 0
     gui.play.value = True  # what a click does on the server side
@@ -263,14 +263,14 @@ def test_obstacle_nodes_rebuilt_only_when_the_set_changes(server: viser.ViserSer
     rec = Recorder()
     scene, _gui = build(server, rec)
     scene.update(rec.tel)
-    first = scene._obstacle_nodes[0]
+    first = scene.obstacles.nodes[0]
     moved = (ObstacleView(kind="disc", x=-1.0, y=-1.0, radius=0.2),)
     scene.update(make_telemetry(obstacles=moved))
-    assert scene._obstacle_nodes[0] is first
+    assert scene.obstacles.nodes[0] is first
     np.testing.assert_allclose(first.position, (-1.0, -1.0, 0.0))
     two = moved + (ObstacleView(kind="box", x=3.0, y=3.0, size_x=0.5, size_y=0.3),)
     scene.update(make_telemetry(obstacles=two))
-    assert len(scene._obstacle_nodes) == 2
+    assert len(scene.obstacles.nodes) == 2
 
 
 def test_robot_urdf_is_shown_when_the_model_exists(server: viser.ViserServer) -> None:
@@ -402,11 +402,11 @@ def test_refused_drags_snap_back_and_accepted_ones_wait_for_the_session(
     assert gui.message_md.content == ""  # the refusal went away with the accepted drag
 
     scene.select_obstacle(0)
-    drag(scene.obstacle_gizmo, scene._obstacle_event, (40.0, 0.0, 0.0))  # off the field
+    drag(scene.obstacle_gizmo, scene.obstacles._on_gizmo, (40.0, 0.0, 0.0))  # off the field
     assert "off the field" in gui.message_md.content
     scene.update(rec.tel)
     np.testing.assert_allclose(scene.obstacle_gizmo.position, (1.5, 0.8, 0.0), atol=1e-9)
-    np.testing.assert_allclose(scene._obstacle_nodes[0].position, (1.5, 0.8, 0.0), atol=1e-9)
+    np.testing.assert_allclose(scene.obstacles.nodes[0].position, (1.5, 0.8, 0.0), atol=1e-9)
 
 
 def test_layers_hide_from_the_gui_and_markers_lie_on_the_soles(

@@ -13,6 +13,11 @@ current request are rebuilt only when their telemetry content differs from the l
 Drags on the target gizmo and the obstacle gizmos call the ``on_target`` / ``on_obstacle``
 callbacks given to the constructor (``app.ui.server`` turns them into commands); the scene itself
 never submits anything.
+
+Parts: ``FieldNodes`` (grass, lines, goals), ``ObstacleNodes`` (obstacles, the obstacle gizmo and
+its selection), ``TeamRobots`` (the other robots of a match), ``UrdfPoser`` / ``RootPose`` (the
+robot's link frames) and ``FootprintBatch`` (one batch of soles); ``PlaygroundScene`` owns them,
+the target gizmo, the plan and the gait markers.
 """
 
 from __future__ import annotations
@@ -632,58 +637,28 @@ class TeamRobots:
             batch.visible = r.index not in hidden
 
 
-class PlaygroundScene:
-    """All scene nodes of the playground; ``update(tel)`` poses them from a snapshot."""
+class FieldNodes:
+    """The static field: grass, white lines and goals under ``/field`` (rebuilt on a field swap);
+    it also tells the viewer the field size (camera presets)."""
 
-    def __init__(
-        self,
-        server: viser.ViserServer,
-        geometry: FieldGeometry,
-        on_target: Callable[[str, np.ndarray, np.ndarray], None],
-        on_obstacle: Callable[[int, str, np.ndarray], None],
-        urdf_path: Path = URDF_PATH,
-    ) -> None:
-        """``on_target(phase, position, wxyz)`` and ``on_obstacle(index, phase, position)`` are
-        called from the gizmos' callbacks; ``phase`` is 'start', 'update' or 'end'."""
-        self.server = server
-        self.geometry = geometry
-        self._on_target = on_target
-        self._on_obstacle = on_obstacle
-        self.selected_obstacle: int | None = None
-        self.dragging_target = False
-        self._dragging_obstacle: int | None = None
-        self._obstacle_key: tuple | None = None
-        self._obstacle_nodes: list[viser.FrameHandle] = []
-        self._last_target = np.full(3, np.nan)
-        self._keys: dict[str, object] = {}  # change keys of the nodes re-sent only on change
-        self._obstacles: tuple[ObstacleView, ...] = ()
-        self._target_snap = h.SnapBack()
-        self._obstacle_snap = h.SnapBack()
-        self.view = Viewer.of(server)
-        self.layers = {
-            name: self.view.add_layer(name, label, visible=name not in HIDDEN_LAYERS)
-            for name, label in LAYERS.items()
-        }
-        self._build_field()
-        self._build_dynamic()
-        self._build_robot(urdf_path)
-        self.team = TeamRobots(server, urdf_path, self.view)
+    def __init__(self, server: viser.ViserServer, view: Viewer, geometry: FieldGeometry) -> None:
+        self.server, self.view, self.geometry = server, view, geometry
+        self._build()
 
-    # ----------------------------------------------------------------- build (once)
-    def rebuild_field(self, geometry: FieldGeometry) -> None:
+    def rebuild(self, geometry: FieldGeometry) -> None:
         """Replace the field nodes (a scenario on another field kind was loaded)."""
-        for node in self._field_nodes:
+        for node in self.nodes:
             node.remove()
         self.geometry = geometry
-        self._build_field()
+        self._build()
 
-    def _build_field(self) -> None:
+    def _build(self) -> None:
         g = self.geometry
         self.view.field_size = (g.half_length, g.half_width, g.border)
         sc = self.server.scene
         L, W, b = 2 * g.half_length, 2 * g.half_width, g.border
-        self._field_nodes: list = []
-        add = self._field_nodes.append
+        self.nodes: list = []
+        add = self.nodes.append
         add(
             sc.add_box(
                 "/field/grass",
@@ -712,7 +687,7 @@ class PlaygroundScene:
         sign = 1.0 if goal.line_x > 0 else -1.0
         back = goal.line_x + sign * goal.depth
         for j, y in enumerate((-0.5 * goal.width, 0.5 * goal.width)):
-            self._field_nodes.append(
+            self.nodes.append(
                 sc.add_cylinder(
                     f"/field/goal{i}/post{j}",
                     radius=GOAL_POST_RADIUS,
@@ -721,7 +696,7 @@ class PlaygroundScene:
                     position=(goal.line_x, y, 0.5 * goal.height),
                 )
             )
-        self._field_nodes.append(
+        self.nodes.append(
             sc.add_cylinder(
                 f"/field/goal{i}/bar",
                 radius=GOAL_POST_RADIUS,
@@ -745,11 +720,181 @@ class PlaygroundScene:
             ],
             dtype=np.float32,
         )
-        self._field_nodes.append(
+        self.nodes.append(
             sc.add_line_segments(
                 f"/field/goal{i}/net", points=net, colors=(220, 220, 220), thickness=0.02
             )
         )
+
+
+class ObstacleNodes:
+    """The obstacles (and the ball) under ``/obstacles``, re-created only when their set changes,
+    and the one obstacle gizmo, shown on the obstacle clicked (not one on each of 22 obstacles).
+
+    A drag calls ``on_drag(index, phase, position)``; a release the session refuses (the same
+    check as the server's, ``handlers.move_obstacle_command`` within ``bounds()``) snaps back.
+    """
+
+    def __init__(
+        self,
+        server: viser.ViserServer,
+        bounds: Callable[[], Bounds],
+        on_drag: Callable[[int, str, np.ndarray], None],
+    ) -> None:
+        self.server = server
+        self._bounds = bounds
+        self._on_drag = on_drag
+        self.selected: int | None = None
+        self._dragging: int | None = None
+        self._key: tuple | None = None
+        self.nodes: list[viser.FrameHandle] = []
+        self.views: tuple[ObstacleView, ...] = ()
+        self._snap = h.SnapBack()
+        self.gizmo = server.scene.add_transform_controls(
+            "/obstacle_gizmo",
+            scale=0.5,
+            active_axes=(True, True, False),
+            disable_rotations=True,
+            depth_test=False,
+            visible=False,
+        )
+        self.gizmo.on_update(self._on_gizmo)
+
+    def select(self, index: int | None) -> None:
+        """Show the obstacle gizmo on obstacle ``index`` (None, or the selected one: hide it)."""
+        if index is None or index == self.selected or index >= len(self.views):
+            self.selected = None
+            self.gizmo.visible = False
+            return
+        self.selected = index
+        ob = self.views[index]
+        self.gizmo.position = (ob.x, ob.y, 0.0)
+        self.gizmo.visible = True
+
+    def _on_gizmo(self, event: viser.TransformControlsEvent) -> None:
+        index = self.selected
+        if index is None or index >= len(self.nodes):
+            return
+        phase = str(event.phase)
+        position = np.asarray(self.gizmo.position)
+        self._dragging = None if phase == "end" else index
+        self.nodes[index].position = (position[0], position[1], 0.0)
+        if phase == "start":
+            self._snap.start()
+        elif phase == "end":
+            try:
+                cmd = h.move_obstacle_command(index, position, len(self.views), self._bounds())
+                self._snap.end((cmd.x, cmd.y), time.monotonic())
+            except h.UiInputError:
+                self._snap.end(None, time.monotonic())
+        self._on_drag(index, phase, position)
+
+    def _rebuild(self, obstacles: tuple[ObstacleView, ...]) -> None:
+        sc = self.server.scene
+        for node in self.nodes:
+            node.remove()
+        self.nodes = []
+        for i, ob in enumerate(obstacles):
+            frame = sc.add_frame(f"/obstacles/o{i}", show_axes=False, position=(ob.x, ob.y, 0.0))
+            if ob.is_ball:
+                r = max(ob.radius, BALL_RADIUS)
+                body = sc.add_icosphere(
+                    f"/obstacles/o{i}/body", radius=r, color=COLOR["ball"], position=(0, 0, r)
+                )
+            elif ob.kind == "box":
+                body = sc.add_box(
+                    f"/obstacles/o{i}/body",
+                    color=COLOR["obstacle"],
+                    dimensions=(ob.size_x, ob.size_y, OBSTACLE_HEIGHT),
+                    position=(0.0, 0.0, 0.5 * OBSTACLE_HEIGHT),
+                    wxyz=wxyz_from_yaw(ob.yaw),
+                )
+            else:
+                body = sc.add_cylinder(
+                    f"/obstacles/o{i}/body",
+                    radius=ob.radius,
+                    height=OBSTACLE_HEIGHT,
+                    color=COLOR["obstacle"],
+                    position=(0.0, 0.0, 0.5 * OBSTACLE_HEIGHT),
+                )
+            body.on_click(lambda _ev, i=i: self.select(i))
+            self.nodes.append(frame)
+        if self.selected is not None and self.selected >= len(obstacles):
+            self.select(None)
+
+    def update(self, obstacles: tuple[ObstacleView, ...]) -> None:
+        key = tuple((o.kind, o.radius, o.size_x, o.size_y, o.yaw, o.is_ball) for o in obstacles)
+        self.views = obstacles
+        if key != self._key:
+            self._rebuild(obstacles)
+            self._key = key
+            return
+        now = time.monotonic()
+        for i, (node, ob) in enumerate(zip(self.nodes, obstacles, strict=True)):
+            if i == self._dragging:
+                continue
+            if i == self.selected and not self._snap.follow((ob.x, ob.y), now):
+                continue  # a release the session has not applied yet: stay where it was dropped
+            if abs(node.position[0] - ob.x) > 1e-4 or abs(node.position[1] - ob.y) > 1e-4:
+                node.position = (ob.x, ob.y, 0.0)
+            if i == self.selected:
+                giz = self.gizmo.position
+                if abs(giz[0] - ob.x) > 1e-4 or abs(giz[1] - ob.y) > 1e-4:
+                    self.gizmo.position = (ob.x, ob.y, 0.0)
+
+
+class PlaygroundScene:
+    """All scene nodes of the playground; ``update(tel)`` poses them from a snapshot."""
+
+    def __init__(
+        self,
+        server: viser.ViserServer,
+        geometry: FieldGeometry,
+        on_target: Callable[[str, np.ndarray, np.ndarray], None],
+        on_obstacle: Callable[[int, str, np.ndarray], None],
+        urdf_path: Path = URDF_PATH,
+    ) -> None:
+        """``on_target(phase, position, wxyz)`` and ``on_obstacle(index, phase, position)`` are
+        called from the gizmos' callbacks; ``phase`` is 'start', 'update' or 'end'."""
+        self.server = server
+        self._on_target = on_target
+        self._on_obstacle = on_obstacle
+        self.dragging_target = False
+        self._last_target = np.full(3, np.nan)
+        self._keys: dict[str, object] = {}  # change keys of the nodes re-sent only on change
+        self._target_snap = h.SnapBack()
+        self.view = Viewer.of(server)
+        self.layers = {
+            name: self.view.add_layer(name, label, visible=name not in HIDDEN_LAYERS)
+            for name, label in LAYERS.items()
+        }
+        self.field = FieldNodes(server, self.view, geometry)
+        self._build_dynamic()
+        self._build_robot(urdf_path)
+        self.team = TeamRobots(server, urdf_path, self.view)
+
+    # ----------------------------------------------------------------- build (once)
+    @property
+    def geometry(self) -> FieldGeometry:
+        """The field drawn (:class:`FieldNodes`)."""
+        return self.field.geometry
+
+    def rebuild_field(self, geometry: FieldGeometry) -> None:
+        """Replace the field nodes (a scenario on another field kind was loaded)."""
+        self.field.rebuild(geometry)
+
+    @property
+    def selected_obstacle(self) -> int | None:
+        """Index of the obstacle the gizmo is on (None: no gizmo shown)."""
+        return self.obstacles.selected
+
+    @property
+    def obstacle_gizmo(self) -> viser.TransformControlsHandle:
+        return self.obstacles.gizmo
+
+    def select_obstacle(self, index: int | None) -> None:
+        """Show the obstacle gizmo on obstacle ``index`` (None, or the selected one: hide it)."""
+        self.obstacles.select(index)
 
     def _build_dynamic(self) -> None:
         sc = self.server.scene
@@ -836,16 +981,7 @@ class PlaygroundScene:
             self._marker_z[key] = SOLE_TOP + lift
         for m in self.markers.values():
             m.visible = False
-        # One obstacle gizmo, shown on the obstacle clicked (not one on each of 22 obstacles).
-        self.obstacle_gizmo = sc.add_transform_controls(
-            "/obstacle_gizmo",
-            scale=0.5,
-            active_axes=(True, True, False),
-            disable_rotations=True,
-            depth_test=False,
-            visible=False,
-        )
-        self.obstacle_gizmo.on_update(self._obstacle_event)
+        self.obstacles = ObstacleNodes(self.server, self._bounds, self._on_obstacle)
         self.contact = ContactSoles(
             self.server, "/layers/contact", COLOR["contact_loaded"], COLOR["contact_free"]
         )
@@ -886,95 +1022,12 @@ class PlaygroundScene:
         elif phase == "end":
             # The same check the server makes before submitting: a refused release snaps back.
             try:
-                cmd = h.target_command(position, wxyz, self._bounds(), self._obstacles)
+                cmd = h.target_command(position, wxyz, self._bounds(), self.obstacles.views)
                 self._target_snap.end((cmd.x, cmd.y, cmd.yaw), time.monotonic())
             except h.UiInputError:
                 self._target_snap.end(None, time.monotonic())
             self._last_target = np.full(3, np.nan)  # re-place the gizmo from the telemetry
         self._on_target(phase, position, wxyz)
-
-    def select_obstacle(self, index: int | None) -> None:
-        """Show the obstacle gizmo on obstacle ``index`` (None, or the selected one: hide it)."""
-        if index is None or index == self.selected_obstacle or index >= len(self._obstacles):
-            self.selected_obstacle = None
-            self.obstacle_gizmo.visible = False
-            return
-        self.selected_obstacle = index
-        ob = self._obstacles[index]
-        self.obstacle_gizmo.position = (ob.x, ob.y, 0.0)
-        self.obstacle_gizmo.visible = True
-
-    def _obstacle_event(self, event: viser.TransformControlsEvent) -> None:
-        index = self.selected_obstacle
-        if index is None or index >= len(self._obstacle_nodes):
-            return
-        phase = str(event.phase)
-        position = np.asarray(self.obstacle_gizmo.position)
-        self._dragging_obstacle = None if phase == "end" else index
-        self._obstacle_nodes[index].position = (position[0], position[1], 0.0)
-        if phase == "start":
-            self._obstacle_snap.start()
-        elif phase == "end":
-            try:
-                cmd = h.move_obstacle_command(index, position, len(self._obstacles), self._bounds())
-                self._obstacle_snap.end((cmd.x, cmd.y), time.monotonic())
-            except h.UiInputError:
-                self._obstacle_snap.end(None, time.monotonic())
-        self._on_obstacle(index, phase, position)
-
-    # ----------------------------------------------------------------- obstacles
-    def _rebuild_obstacles(self, obstacles: tuple[ObstacleView, ...]) -> None:
-        sc = self.server.scene
-        for node in self._obstacle_nodes:
-            node.remove()
-        self._obstacle_nodes = []
-        for i, ob in enumerate(obstacles):
-            frame = sc.add_frame(f"/obstacles/o{i}", show_axes=False, position=(ob.x, ob.y, 0.0))
-            if ob.is_ball:
-                r = max(ob.radius, BALL_RADIUS)
-                body = sc.add_icosphere(
-                    f"/obstacles/o{i}/body", radius=r, color=COLOR["ball"], position=(0, 0, r)
-                )
-            elif ob.kind == "box":
-                body = sc.add_box(
-                    f"/obstacles/o{i}/body",
-                    color=COLOR["obstacle"],
-                    dimensions=(ob.size_x, ob.size_y, OBSTACLE_HEIGHT),
-                    position=(0.0, 0.0, 0.5 * OBSTACLE_HEIGHT),
-                    wxyz=wxyz_from_yaw(ob.yaw),
-                )
-            else:
-                body = sc.add_cylinder(
-                    f"/obstacles/o{i}/body",
-                    radius=ob.radius,
-                    height=OBSTACLE_HEIGHT,
-                    color=COLOR["obstacle"],
-                    position=(0.0, 0.0, 0.5 * OBSTACLE_HEIGHT),
-                )
-            body.on_click(lambda _ev, i=i: self.select_obstacle(i))
-            self._obstacle_nodes.append(frame)
-        if self.selected_obstacle is not None and self.selected_obstacle >= len(obstacles):
-            self.select_obstacle(None)
-
-    def _update_obstacles(self, obstacles: tuple[ObstacleView, ...]) -> None:
-        key = tuple((o.kind, o.radius, o.size_x, o.size_y, o.yaw, o.is_ball) for o in obstacles)
-        self._obstacles = obstacles
-        if key != self._obstacle_key:
-            self._rebuild_obstacles(obstacles)
-            self._obstacle_key = key
-            return
-        now = time.monotonic()
-        for i, (node, ob) in enumerate(zip(self._obstacle_nodes, obstacles, strict=True)):
-            if i == self._dragging_obstacle:
-                continue
-            if i == self.selected_obstacle and not self._obstacle_snap.follow((ob.x, ob.y), now):
-                continue  # a release the session has not applied yet: stay where it was dropped
-            if abs(node.position[0] - ob.x) > 1e-4 or abs(node.position[1] - ob.y) > 1e-4:
-                node.position = (ob.x, ob.y, 0.0)
-            if i == self.selected_obstacle:
-                giz = self.obstacle_gizmo.position
-                if abs(giz[0] - ob.x) > 1e-4 or abs(giz[1] - ob.y) > 1e-4:
-                    self.obstacle_gizmo.position = (ob.x, ob.y, 0.0)
 
     # ----------------------------------------------------------------- per frame
     def _update_robot(self, tel: Telemetry) -> None:
@@ -1091,7 +1144,7 @@ class PlaygroundScene:
         self._update_robot(tel)
         self._update_team(tel)
         self._update_target(tel)
-        self._update_obstacles(tel.obstacles)
+        self.obstacles.update(tel.obstacles)
         self._update_plan(tel)
         self._update_current_request(tel)
         self._update_gait(tel)
