@@ -165,6 +165,16 @@ def test_bad_requests_leave_engine_unchanged(bad):
     assert math.hypot(e.pose[0] - 0.5, e.pose[1]) < 1e-3
 
 
+@pytest.mark.parametrize("ref", [(math.nan, 0.0, 0.0), (1e300, 0.0, 0.0), (0.0, 0.0), "here"])
+def test_a_bad_reference_pose_leaves_the_ids_unchanged(ref):
+    e = WalkEngine(P)
+    first = e.request(Translate(0.5))
+    with pytest.raises(ValueError) as info:
+        e.request(Translate(0.3), ref=ref)  # type: ignore[arg-type]
+    assert "pose" in str(info.value)
+    assert e.follow(Translate(0.2)) == first + 1 and set(e.request_log) == {first, first + 1}
+
+
 def test_bad_engine_construction_and_params():
     with pytest.raises(ValueError):
         WalkEngine(P, pose=(0.0, math.nan, 0.0))
