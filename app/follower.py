@@ -26,6 +26,7 @@ from app.scenario import ObstacleSpec
 from planner import Box, Disc, Path, PathStatus, decompose, estimate_time, integrate
 from sim.gait import GaitError, Stop, WalkEngine
 from sim.gait.frames import Pose, compose, relative, wrap_angle
+from sim.gait.requestlog import OPEN_STATUSES, RequestStatus
 
 #: Goal-tolerance corrections per goal before giving up.
 MAX_CORRECTIONS = 3
@@ -153,7 +154,7 @@ def finished_count(plan: Plan, engine: WalkEngine) -> int:
     n = 0
     for rid in plan.ids:
         rec = engine.record(rid)
-        if rec is None or rec.status in ("pending", "active"):
+        if rec is None or rec.status in OPEN_STATUSES:
             break
         n += 1
     return n
@@ -352,7 +353,7 @@ class PlanFollowing:
             k = plan.index
             rec = self.engine.record(plan.ids[k])
             self.metrics.requests_executed += 1
-            if rec.status == "failed":
+            if rec.status == RequestStatus.FAILED:
                 self._event("error", f"walk request failed: {rec.message}")
                 self._plan = None
                 if self.engine.is_standing:

@@ -29,6 +29,7 @@ from __future__ import annotations
 from functools import lru_cache
 
 from sim.gait import GaitError, GaitParams, Rotate, Translate, WalkEngine
+from sim.gait.requestlog import RequestStatus
 from sim.physics.world import World, standing_sample
 from sim.robot.errors import RobotError
 
@@ -70,7 +71,7 @@ def gait_refusal(params: GaitParams) -> str | None:
             else:
                 return f"the dry run did not come to a stand within {DRY_RUN_LIMIT:.0f} s"
             for rid, rec in engine.request_log.items():
-                if rec.status == "failed":
+                if rec.status == RequestStatus.FAILED:
                     what = repr(chain[rid - min(engine.request_log)])
                     return f"{what} failed in the dry run: {rec.message}"
         except (RobotError, GaitError) as e:

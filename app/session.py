@@ -58,6 +58,7 @@ from planner import (
 from planner.reference import shortest_path_length
 from sim.balance.controller import BalanceController, balance_controller
 from sim.gait import GaitParams, WalkEngine
+from sim.gait.requestlog import RequestStatus
 from sim.gait.types import Footstep, GaitSample
 from sim.physics.walk import RELAX_TRIES
 from sim.physics.world import World, standing_sample
@@ -362,7 +363,9 @@ class Session(SessionCommands, PlanFollowing, PacedLoop):
         if rec is None:
             return None
         if rec.t_motion is None:
-            return float(rec.t_ended) + self._engine_t0 if rec.status == "failed" else None
+            return (
+                float(rec.t_ended) + self._engine_t0 if rec.status == RequestStatus.FAILED else None
+            )
         return float(rec.t_motion) + self._engine_t0
 
     def _recover_standing(self) -> None:

@@ -27,7 +27,7 @@ from sim.gait.footsteps import EPS
 from sim.gait.frames import Frame, compose, wrap_angle
 from sim.gait.params import GaitParams
 from sim.gait.reentry import Pattern, Stance, consider_pending, plan_cut, wants_cut
-from sim.gait.requestlog import RequestLog, RequestRecord
+from sim.gait.requestlog import RequestLog, RequestRecord, RequestStatus
 from sim.gait.requests import (
     MAX_ANGLE,
     MAX_CENTER_X,
@@ -46,7 +46,7 @@ from sim.gait.stepping import StepPattern, rotate_target
 from sim.gait.translation import TranslationPattern
 from sim.gait.types import Footstep, GaitSample
 
-__all__ = ["MAX_EXECUTED", "MAX_LOG", "RequestRecord", "WalkEngine"]
+__all__ = ["MAX_EXECUTED", "MAX_LOG", "RequestRecord", "RequestStatus", "WalkEngine"]
 
 Pose = tuple[float, float, float]
 #: Executed footholds and request records an engine keeps (a long walk stays flat in memory).
@@ -187,7 +187,11 @@ class WalkEngine:
         later = []
         if isinstance(self._pattern, StepPattern):
             later = [g.request_id for g in self._pattern.legs]
-            later = [r for r in later if r in self._book and self._book[r].status == "pending"]
+            later = [
+                r
+                for r in later
+                if r in self._book and self._book[r].status == RequestStatus.PENDING
+            ]
         return [*later, *(r for r in self._book.chain if r not in later)]
 
     def record(self, rid: int) -> RequestRecord | None:
@@ -271,9 +275,9 @@ class WalkEngine:
         _check_request(req, self._next_params or self._params)
         rid = self._new_record(req, ref)
         if self._book.pending is not None:
-            self._book.end(self._book.pending, "superseded")
+            self._book.end(self._book.pending, RequestStatus.SUPERSEDED)
         for r in self.chained_request_ids:
-            self._book.end(r, "superseded")
+            self._book.end(r, RequestStatus.SUPERSEDED)
         self._book.chain = []
         if isinstance(self._pattern, StepPattern):
             self._pattern.legs = [
@@ -409,7 +413,7 @@ class WalkEngine:
         if old is not None and t > old.t0:
             old.cut(t - old.t0)  # the cut segment ends here (its samples so far are unchanged)
         if rid is None and book.active is not None:
-            book.end(book.active, "finished", t)
+            book.end(book.active, RequestStatus.FINISHED, t)
         book.pending = None
         book.drop_from_chain(legs)
         self._pattern = new
@@ -437,7 +441,7 @@ class WalkEngine:
         self._cur_right = (rf[0], rf[1], 0.0, rf[2])
         book = self._book
         if book.active is not None and book.active != book.pending:
-            book.end(book.active, "finished", tb)
+            book.end(book.active, RequestStatus.FINISHED, tb)
         while book.pending is None and book.chain:
             book.pending = book.chain.pop(0)
         if book.pending is not None and isinstance(book[book.pending].request, Stop):
@@ -487,7 +491,7 @@ class WalkEngine:
             return
         book.activate(rid, t, t_motion=t, ref_pose=ref, target_pose=tgt)
         if pat is None:  # a zero translation: nothing to walk
-            book.end(rid, "finished", t)
+            book.end(rid, RequestStatus.FINISHED, t)
             return
         self._pattern = pat
         seg = pat.next_segment(self._com, t)

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from sim.gait.errors import GaitError, InfeasibleStep
 from sim.gait.frames import Pose, compose
 from sim.gait.params import GaitParams
-from sim.gait.requestlog import RequestLog
+from sim.gait.requestlog import RequestLog, RequestStatus
 from sim.gait.requests import Stop, Translate
 from sim.gait.rotation import RotationPattern
 from sim.gait.segments import Segment
@@ -168,7 +168,7 @@ def consider_pending(
     rec = book[rid]
     # cross nature, a turn, or Stop: halt with parallel feet, then start from STAND
     if pat.halting:
-        if not rec.status == "active":
+        if rec.status != RequestStatus.ACTIVE:
             book.activate(rid, tb, via_halt=True)
         return None
     if isinstance(pat, StepPattern):

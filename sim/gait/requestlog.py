@@ -12,10 +12,25 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, replace
+from enum import StrEnum
 
 from sim.gait.frames import Pose, compose
 from sim.gait.requests import Stop, Translate, WalkRequest
 from sim.gait.stepping import Leg
+
+
+class RequestStatus(StrEnum):
+    """Life of a walk request: PENDING → ACTIVE → FINISHED | SUPERSEDED | FAILED."""
+
+    PENDING = "pending"
+    ACTIVE = "active"
+    FINISHED = "finished"
+    SUPERSEDED = "superseded"
+    FAILED = "failed"
+
+
+#: Statuses of a request that has not ended yet.
+OPEN_STATUSES: frozenset[RequestStatus] = frozenset({RequestStatus.PENDING, RequestStatus.ACTIVE})
 
 
 @dataclass(frozen=True)
@@ -33,7 +48,7 @@ class RequestRecord:
     id: int
     request: WalkRequest
     t_issued: float
-    status: str = "pending"
+    status: RequestStatus = RequestStatus.PENDING
     t_started: float | None = None
     t_motion: float | None = None
     t_ended: float | None = None
@@ -89,10 +104,10 @@ class RequestLog:
             return
         live = {self.active, self.pending, *self.chain}
         for rid in list(log)[: len(log) - self._limit]:
-            if rid not in live and log[rid].status not in ("pending", "active"):
+            if rid not in live and log[rid].status not in OPEN_STATUSES:
                 del log[rid]
 
-    def end(self, rid: int, status: str, t: float | None = None) -> None:
+    def end(self, rid: int, status: RequestStatus, t: float | None = None) -> None:
         """Close ``rid`` with ``status`` at time ``t`` (default now) and the pose of now."""
         rec = self.records[rid]
         self.records[rid] = replace(
@@ -105,7 +120,9 @@ class RequestLog:
     def fail(self, rid: int, t: float, message: str) -> None:
         """``rid`` could not be walked: it starts and ends at ``t`` [s] with ``message``."""
         rec = self.records[rid]
-        self.records[rid] = replace(rec, status="failed", t_started=t, t_ended=t, message=message)
+        self.records[rid] = replace(
+            rec, status=RequestStatus.FAILED, t_started=t, t_ended=t, message=message
+        )
 
     def note(self, rid: int, message: str) -> None:
         """Append ``message`` (if any) to the record's message."""
@@ -118,9 +135,9 @@ class RequestLog:
         """Make ``rid`` the active request at ``t`` [s] (the previous one is superseded);
         ``kw`` sets record fields (t_motion, ref_pose, target_pose, via_halt)."""
         if self.active is not None and self.active != rid:
-            self.end(self.active, "superseded", t)
+            self.end(self.active, RequestStatus.SUPERSEDED, t)
         rec = self.records[rid]
-        upd = {"status": "active", **kw}
+        upd = {"status": RequestStatus.ACTIVE, **kw}
         if rec.t_started is None:
             upd["t_started"] = t
         self.records[rid] = replace(rec, **upd)
@@ -129,7 +146,7 @@ class RequestLog:
     def finish_at_rest(self, rid: int, t: float, pose: Pose) -> None:
         """``rid`` has nothing to walk (a Stop, a zero move): it starts and ends at ``t``."""
         self.activate(rid, t, t_motion=t, ref_pose=pose, target_pose=pose)
-        self.end(rid, "finished", t)
+        self.end(rid, RequestStatus.FINISHED, t)
 
     def enter_leg(self, legs: list[Leg], rid: int, tb: float) -> None:
         """A step pattern's segment of request ``rid`` starts at ``tb`` [s]: ``rid`` becomes (or
@@ -137,13 +154,13 @@ class RequestLog:
         before it that walk nothing (a zero translation) start and end here too."""
         if rid != self.active:
             if self.active is not None:
-                self.end(self.active, "finished", tb)
+                self.end(self.active, RequestStatus.FINISHED, tb)
             ids = [g.request_id for g in legs]
             for g in legs[: ids.index(rid)] if rid in ids else []:
                 rec = self.records.get(g.request_id)
-                if rec is not None and rec.status == "pending":
+                if rec is not None and rec.status == RequestStatus.PENDING:
                     self.activate(g.request_id, tb, t_motion=tb, target_pose=g.target)
-                    self.end(g.request_id, "finished", tb)
+                    self.end(g.request_id, RequestStatus.FINISHED, tb)
             leg = next((g for g in legs if g.request_id == rid), None)
             kw: dict = {}
             if leg is not None and not leg.halt:
