@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+import os
+import pathlib
 
 import numpy as np
 import pybullet as pb
@@ -206,3 +208,32 @@ def test_support_geometry() -> None:
     assert math.isnan(signed_distance_inside(hull, np.array([math.nan, 0.0])))
     rot = sole_corners(1.0, 2.0, math.pi / 2)
     assert signed_distance_inside(convex_hull(rot), np.array([1.0, 2.075])) == pytest.approx(0.005)
+
+
+def test_rigid_urdf_is_one_shared_file_that_other_processes_reuse(tmp_path) -> None:
+    """Processes share one content-named rigid URDF in the temporary folder: a fresh process
+    (as a pool or Ray worker is) gets the same path and leaves no folder of its own behind
+    (before, every process left a ``nao_rigid_*`` folder: 493 of them after one working day)."""
+    import subprocess
+    import sys
+    import tempfile
+
+    from sim.robot.model import REST_POSTURE as REST
+
+    path = rigid_upper_body_urdf()
+    assert path.parent == pathlib.Path(tempfile.gettempdir())
+    assert path.read_text(encoding="utf-8") == urdf_text(fixed=REST)
+    before = sorted(pathlib.Path(tempfile.gettempdir()).glob("nao_rigid_*"))
+    code = "from sim.physics.world import rigid_upper_body_urdf as f; print(f())"
+    root = str(pathlib.Path(__file__).resolve().parents[1])  # this checkout, not an install
+    env = {**os.environ, "PYTHONPATH": root}
+    out = subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        check=True,
+        cwd=tmp_path,
+        env=env,
+    )
+    assert out.stdout.strip().splitlines()[-1] == str(path)
+    assert sorted(pathlib.Path(tempfile.gettempdir()).glob("nao_rigid_*")) == before

@@ -21,7 +21,9 @@ stands.
 
 from __future__ import annotations
 
+import hashlib
 import math
+import os
 import pathlib
 import tempfile
 from dataclasses import dataclass, field, replace
@@ -60,7 +62,11 @@ _RIGID_URDF: pathlib.Path | None = None
 def rigid_upper_body_urdf() -> pathlib.Path:
     """The model's URDF with the arm and head joints fixed at :data:`REST_POSTURE`.
 
-    Written once per process into a temporary folder (PyBullet loads URDFs from files only).
+    PyBullet loads URDFs from files only, so the text is written to the system's temporary
+    folder under a name carrying its content hash: every process (pool workers, Ray workers,
+    test runs) shares the one file instead of leaving a folder of its own behind, and a changed
+    model gets a new name. It is written atomically (a unique file, then ``os.replace``), so
+    processes starting together never read a half-written file.
     The posture solver holds the arms and head at the rest posture anyway
     (:func:`sim.robot.kinematics.legs_com`), so the rigid upper body has the same kinematics
     and mass distribution as the motor-held one, with 10 fewer degrees of freedom and motor
@@ -68,9 +74,14 @@ def rigid_upper_body_urdf() -> pathlib.Path:
     """
     global _RIGID_URDF
     if _RIGID_URDF is None or not _RIGID_URDF.exists():
-        folder = pathlib.Path(tempfile.mkdtemp(prefix="nao_rigid_"))
-        path = folder / "nao_rigid_upper_body.urdf"
-        path.write_text(urdf_text(fixed=REST_POSTURE), encoding="utf-8")
+        text = urdf_text(fixed=REST_POSTURE)
+        digest = hashlib.sha256(text.encode("utf-8")).hexdigest()[:16]
+        path = pathlib.Path(tempfile.gettempdir()) / f"nao_rigid_upper_body_{digest}.urdf"
+        if not path.exists() or path.read_text(encoding="utf-8") != text:
+            fd, tmp = tempfile.mkstemp(prefix=path.stem, suffix=".tmp", dir=path.parent)
+            with os.fdopen(fd, "w", encoding="utf-8") as f:
+                f.write(text)
+            os.replace(tmp, path)
         _RIGID_URDF = path
     return _RIGID_URDF
 
