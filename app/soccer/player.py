@@ -66,6 +66,7 @@ class Player:
         self.state = ""
         self.metrics = PlayerMetrics()
         self.last_error = ""
+        self._obstacle: tuple[tuple, Disc] | None = None
 
     @property
     def team(self) -> Team:
@@ -208,4 +209,7 @@ class Player:
 
         p = (float(self.pose[0]), float(self.pose[1]))
         v = (float(self.velocity[0]), float(self.velocity[1]))
-        return moving_obstacle(p, v, FOOTPRINT_RADIUS, horizon)
+        key = (p, v, horizon)  # every other robot asks for it each tick: one Disc per state
+        if self._obstacle is None or self._obstacle[0] != key:
+            self._obstacle = (key, moving_obstacle(p, v, FOOTPRINT_RADIUS, horizon))
+        return self._obstacle[1]

@@ -111,6 +111,8 @@ def support_region(sample: GaitSample, m: Measurement) -> np.ndarray:
     lifts still supports the robot until it leaves the ground.
     """
     loaded = (m.contact_left, m.contact_right)
+    if (sample.left_foot[2] > 1e-6 or loaded[0]) and (sample.right_foot[2] > 1e-6 or loaded[1]):
+        return m.support_polygon  # the same soles as the world's hull of the loaded ones
     down = [
         sole_corners(m.feet[k, 0], m.feet[k, 1], m.feet[k, 3])
         for k, plan in enumerate((sample.left_foot, sample.right_foot))

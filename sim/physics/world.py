@@ -382,6 +382,7 @@ class World:
         self._driven_index = np.array([JOINT_INDEX[nm] for nm in self._driven])
         self._joint_ids = [self._bullet_index[nm] for nm in self._driven]
         self._foot_ids = {"left": self._link_index["LFoot"], "right": self._link_index["RFoot"]}
+        self._foot_pair = (self._foot_ids["left"], self._foot_ids["right"])
         for i in self._foot_ids.values():
             pb.changeDynamics(
                 self._body,
@@ -410,6 +411,7 @@ class World:
             [pb.getDynamicsInfo(self._body, -1, physicsClientId=c)[0]]
             + [pb.getDynamicsInfo(self._body, i, physicsClientId=c)[0] for i in self._link_ids]
         )
+        self._mass_sum = self._masses.sum()
 
     @property
     def body(self) -> int:
@@ -515,7 +517,9 @@ class World:
                 pb.resetJointState(
                     self._body, j, posture.joint_angles[JOINT_INDEX[nm]], 0.0, physicsClientId=c
                 )
-            self._drive(posture.joint_angles, np.zeros(len(JOINT_NAMES)))
+            self._drive(
+                posture.joint_angles[self._driven_index].tolist(), [0.0] * len(self._driven)
+            )
         return self._measure(sample, posture)
 
     def _field_base(self, posture: Posture) -> tuple[np.ndarray, tuple[float, ...]]:
@@ -524,15 +528,14 @@ class World:
         orn = pb.getQuaternionFromEuler([0.0, 0.0, yaw])
         return np.array([xy[0], xy[1], posture.base_position[2]]), orn
 
-    def _drive(self, q: np.ndarray, qd: np.ndarray) -> None:
-        """Motor targets: ``q``/``qd`` (22,) in JOINT_NAMES order, only driven joints sent."""
-        idx = self._driven_index
+    def _drive(self, q: list[float], qd: list[float]) -> None:
+        """Motor targets ``q``/``qd`` of the driven joints (``self._driven`` order)."""
         pb.setJointMotorControlArray(
             self._body,
             self._joint_ids,
             pb.POSITION_CONTROL,
-            targetPositions=q[idx].tolist(),
-            targetVelocities=qd[idx].tolist(),
+            targetPositions=q,
+            targetVelocities=qd,
             forces=self._forces,
             positionGains=self._kp,
             velocityGains=self._kd,
@@ -605,12 +608,17 @@ class World:
         self._maybe_rebase(sample)
         self._q_new = posture.joint_angles.copy()
         self._qd = (self._q_new - self._q_prev) / self.params.sample_time
+        if self.mode == "physics":  # the driven joints' share, for the sub-steps
+            idx = self._driven_index
+            self._drv_prev, self._drv_qd = self._q_prev[idx], self._qd[idx]
+            self._drv_qd_list = self._drv_qd.tolist()
         return posture
 
     def drive_substep(self, k: int) -> None:
         """Motor targets and the running push of physics sub-step ``k`` (1..substeps) of the
         prepared tick."""
-        self._drive(self._q_prev + self._qd * (k * self.config.time_step), self._qd)
+        q = self._drv_prev + self._drv_qd * (k * self.config.time_step)
+        self._drive(q.tolist(), self._drv_qd_list)
         self._apply_push()
 
     def finish_tick(self, sample: GaitSample, posture: Posture) -> Measurement:
@@ -651,8 +659,9 @@ class World:
             self._ft_on = True
             return out
         states = pb.getLinkStates(b, ids, physicsClientId=c)
-        for k, (j, st) in enumerate(zip(ids, states, strict=True)):
-            w = np.array(pb.getJointState(b, j, physicsClientId=c)[2], dtype=float)
+        joints = pb.getJointStates(b, ids, physicsClientId=c)
+        for k, (js, st) in enumerate(zip(joints, states, strict=True)):
+            w = np.array(js[2], dtype=float)
             rot = np.array(pb.getMatrixFromQuaternion(st[5])).reshape(3, 3)
             out[k] = np.r_[rot @ w[:3], rot @ w[3:]]
         return out
@@ -708,39 +717,49 @@ class World:
         )  # fmt: skip
 
     def _measure_physics(self, sample: GaitSample, posture: Posture) -> Measurement:
+        # plain tuples from PyBullet where a value is only picked apart: the same float
+        # operations as the (3, 3)-array form, without building tiny arrays
         c, b = self._client, self._body
         pos, orn = pb.getBasePositionAndOrientation(b, physicsClientId=c)
-        rot = np.array(pb.getMatrixFromQuaternion(orn)).reshape(3, 3)
+        m9 = pb.getMatrixFromQuaternion(orn)
+        rot = np.array(m9).reshape(3, 3)
         base = np.array(pos) - rot @ self._base_offset
-        yaw = math.atan2(rot[1, 0], rot[0, 0])
-        tilt = math.acos(max(-1.0, min(1.0, rot[2, 2])))
+        yaw = math.atan2(m9[3], m9[0])
+        tilt = math.acos(max(-1.0, min(1.0, m9[8])))
         states = pb.getLinkStates(b, self._link_ids, computeLinkVelocity=1, physicsClientId=c)
         coms = np.array([pos] + [s[0] for s in states])
-        com = self._masses @ coms / self._masses.sum()
+        com = self._masses @ coms / self._mass_sum
         v_base, w_base = pb.getBaseVelocity(b, physicsClientId=c)
         vels = np.array([v_base] + [s[6] for s in states])
-        com_vel = self._masses @ vels / self._masses.sum()
+        com_vel = self._masses @ vels / self._mass_sum
         gyro = rot.T @ np.array(w_base)
         feet = np.zeros((2, 4))
-        for k, side in enumerate(("left", "right")):
-            st = states[self._foot_ids[side]]
-            fr = np.array(pb.getMatrixFromQuaternion(st[5])).reshape(3, 3)
-            sole = np.array(st[4]) - fr[:, 2] * FOOT_HEIGHT
-            feet[k] = (st[4][0], st[4][1], sole[2], math.atan2(fr[1, 0], fr[0, 0]))
+        foot_ids = self._foot_pair
+        for k in range(2):
+            st = states[foot_ids[k]]
+            fr = pb.getMatrixFromQuaternion(st[5])
+            ax = st[4]
+            feet[k] = (ax[0], ax[1], ax[2] - fr[8] * FOOT_HEIGHT, math.atan2(fr[3], fr[0]))
         forces = [0.0, 0.0]
-        moments = [np.zeros(2), np.zeros(2)]
+        mx, my = [0.0, 0.0], [0.0, 0.0]
         for cp in pb.getContactPoints(bodyA=b, bodyB=self._plane, physicsClientId=c):
             link = cp[3]
-            for k, side in enumerate(("left", "right")):
-                if link == self._foot_ids[side]:
-                    forces[k] += cp[9]
-                    moments[k] += cp[9] * np.array(cp[6][:2])
+            if link == foot_ids[0]:
+                k = 0
+            elif link == foot_ids[1]:
+                k = 1
+            else:
+                continue
+            f, at = cp[9], cp[6]
+            forces[k] += f
+            mx[k] += f * at[0]
+            my[k] += f * at[1]
         thr = self.config.contact_force
-        on = [forces[k] > thr for k in range(2)]
+        on = [forces[0] > thr, forces[1] > thr]
         nan2 = np.full(2, np.nan)
-        cops = [moments[k] / forces[k] if on[k] else nan2 for k in range(2)]
+        cops = [np.array([mx[k] / forces[k], my[k] / forces[k]]) if on[k] else nan2 for k in (0, 1)]
         tot = forces[0] + forces[1]
-        cop = (moments[0] + moments[1]) / tot if tot > thr else nan2
+        cop = np.array([(mx[0] + mx[1]) / tot, (my[0] + my[1]) / tot]) if tot > thr else nan2
         js = pb.getJointStates(b, self._joint_ids, physicsClientId=c)
         q = posture.joint_angles.copy()  # a rigid upper body sits exactly at its rest angles
         q[self._driven_index] = [s[0] for s in js]
