@@ -197,3 +197,21 @@ def test_posture_places_model_com_on_the_lip_com() -> None:
         np.testing.assert_allclose(sole[:3, 3], [f[0], f[1], f[2] + FOOT_HEIGHT], atol=1e-6)
         assert math.atan2(sole[1, 0], sole[0, 0]) == pytest.approx(f[3], abs=1e-6)
     assert set(LEG_INDEX) == {"left", "right"}
+
+
+def test_posture_with_tilted_soles_places_the_ankle_frames_exactly() -> None:
+    """The float fast path of the posture solver (tilted soles: Rz·Ry·Rx written out) agrees
+    with the 4x4 ankle frames of ``ankle_pose`` through the generic FK of every link."""
+    com = np.array([0.1, 0.05, NAO_WALK_COM_HEIGHT])
+    lf = np.array([0.12, 0.1, 0.01, 0.3])
+    rf = np.array([0.08, 0.0, 0.0, 0.1])
+    tilt = np.array([[0.04, -0.06], [-0.03, 0.05]])
+    p = solve_posture(com, lf, rf, foot_tilt=tilt, tol=1e-9, max_iterations=10)
+    assert p.com_error <= 1e-9
+    torso = np.eye(4)
+    torso[:3, :3] = rot_z(p.base_yaw)
+    torso[:3, 3] = p.base_position
+    q = {n: float(v) for n, v in zip(NAO.joint_names, p.joint_angles, strict=True)}
+    for k, (side, f) in enumerate((("left", lf), ("right", rf))):
+        ankle = torso @ link_poses(q)[f"{side[0].upper()}Foot"]
+        np.testing.assert_allclose(ankle, ankle_pose(f, tuple(tilt[k])), atol=1e-12)

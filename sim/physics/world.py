@@ -663,7 +663,7 @@ class World:
         for k, (js, st) in enumerate(zip(joints, states, strict=True)):
             w = np.array(js[2], dtype=float)
             rot = np.array(pb.getMatrixFromQuaternion(st[5])).reshape(3, 3)
-            out[k] = np.r_[rot @ w[:3], rot @ w[3:]]
+            out[k, :3], out[k, 3:] = rot @ w[:3], rot @ w[3:]
         return out
 
     def measure_pose(self) -> np.ndarray:
