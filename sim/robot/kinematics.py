@@ -134,8 +134,23 @@ def leg_ik(side: str, pose: np.ndarray) -> np.ndarray:
     pose = np.asarray(pose, dtype=float)
     if pose.shape != (4, 4) or not np.all(np.isfinite(pose)):
         raise RobotError(f"leg_ik needs a finite 4x4 pose, got shape {pose.shape}")
+    return leg_ik_unchecked(side, pose)
+
+
+#: Per side: Rx(−τ) and the six leg joints' (name, lower, upper), looked up once.
+_IK_RT = {s: _rx(-_LEG_PARAMS[s][1]) for s in SIDES}
+_IK_LIMITS = {
+    s: tuple((n, NAO.joint(n).lower, NAO.joint(n).upper) for n in LEG_JOINTS[s]) for s in SIDES
+}
+
+
+def leg_ik_unchecked(side: str, pose: np.ndarray) -> np.ndarray:
+    """:func:`leg_ik` for a ``side`` in :data:`SIDES` and a finite float (4, 4) ``pose`` the
+    caller vouches for (the posture solver's inner loop): the same operations in the same order,
+    with the constants looked up once, so the result is bit for bit :func:`leg_ik`'s."""
     hip, tau, l1, l2 = _LEG_PARAMS[side]
-    rt = _rx(-tau)
+    limits = _IK_LIMITS[side]
+    rt = _IK_RT[side]
     rot = rt @ pose[:3, :3]
     p = rt @ (pose[:3, 3] - hip)
     d2 = float(p @ p)
@@ -151,12 +166,12 @@ def leg_ik(side: str, pose: np.ndarray) -> np.ndarray:
     vx, vz = -l1 * math.sin(q4), l2 + l1 * math.cos(q4)
     # Ry(−q5)·v = (w_x, 0, w_z) with w_z of either sign; keep the branch with q6 inside limits
     # (the two differ by π and the AnkleRoll range is narrower than π).
-    roll = NAO.joint(LEG_JOINTS[side][5])
+    _, roll_lo, roll_hi = limits[5]
     wz = math.hypot(ha[1], ha[2])
     q6 = math.atan2(ha[1], ha[2])
     alt = math.atan2(-ha[1], -ha[2])
-    inside = roll.lower - _LIMIT_TOL <= q6 <= roll.upper + _LIMIT_TOL
-    alt_inside = roll.lower - _LIMIT_TOL <= alt <= roll.upper + _LIMIT_TOL
+    inside = roll_lo - _LIMIT_TOL <= q6 <= roll_hi + _LIMIT_TOL
+    alt_inside = roll_lo - _LIMIT_TOL <= alt <= roll_hi + _LIMIT_TOL
     # neither inside: keep the branch nearer zero, so the refusal names AnkleRoll (the other
     # branch turns the whole hip by π and would be refused as a HipYawPitch of ±π)
     if (not inside and alt_inside) or (not inside and not alt_inside and abs(alt) < abs(q6)):
@@ -174,14 +189,11 @@ def leg_ik(side: str, pose: np.ndarray) -> np.ndarray:
     sb = math.sin(b)
     q1 = math.atan2(n[0, 1] / sb, n[2, 1] / sb)
     q3 = math.atan2(n[1, 0] / sb, -n[1, 2] / sb)
-    q = np.array([q1, b + tau, q3, q4, q5, q6])
-    for name, qi in zip(LEG_JOINTS[side], q, strict=True):
-        jt = NAO.joint(name)
-        if not jt.lower - _LIMIT_TOL <= qi <= jt.upper + _LIMIT_TOL:
-            raise UnreachablePose(
-                side, f"{name} = {qi:+.4f} rad outside [{jt.lower:+.4f}, {jt.upper:+.4f}]"
-            )
-    return q
+    q = (q1, b + tau, q3, q4, q5, q6)
+    for (name, lo, hi), qi in zip(limits, q, strict=True):
+        if not lo - _LIMIT_TOL <= qi <= hi + _LIMIT_TOL:
+            raise UnreachablePose(side, f"{name} = {qi:+.4f} rad outside [{lo:+.4f}, {hi:+.4f}]")
+    return np.array(q)
 
 
 def joint_vector(q: Mapping[str, float] | np.ndarray) -> np.ndarray:
@@ -247,6 +259,28 @@ _LEG_CHAIN = {
 }
 
 
+def _joint_matrix(axis: tuple[float, float, float], xyz: tuple[float, float, float], q: float):
+    """:func:`joint_transform` in one go (the same floats: Rodrigues as :func:`axis_angle`)."""
+    x, y, z = axis
+    c, s = math.cos(q), math.sin(q)
+    t = 1.0 - c
+    return np.array(
+        [
+            [c + x * x * t, x * y * t - z * s, x * z * t + y * s, xyz[0]],
+            [y * x * t + z * s, c + y * y * t, y * z * t - x * s, xyz[1]],
+            [z * x * t - y * s, z * y * t + x * s, c + z * z * t, xyz[2]],
+            [0.0, 0.0, 0.0, 1.0],
+        ]
+    )
+
+
+#: Per side, per leg joint: (axis, xyz, link mass, link COM (3,)) for :func:`legs_com`.
+_LEG_TERMS = {
+    s: tuple((jt.axis, jt.xyz, lk.mass, np.asarray(lk.com)) for jt, lk in _LEG_CHAIN[s])
+    for s in SIDES
+}
+
+
 def legs_com(q_left: Sequence[float], q_right: Sequence[float]) -> np.ndarray:
     """Whole-body COM (3,) [m], torso frame, with arms and head at :data:`REST_POSTURE`.
 
@@ -256,8 +290,8 @@ def legs_com(q_left: Sequence[float], q_right: Sequence[float]) -> np.ndarray:
     moment, mass = _UPPER[0].copy(), _UPPER[1]
     for side, q in (("left", q_left), ("right", q_right)):
         t = np.eye(4)
-        for (jt, lk), qi in zip(_LEG_CHAIN[side], q, strict=True):
-            t = t @ joint_transform(jt, float(qi))
-            moment += lk.mass * (t[:3, :3] @ np.asarray(lk.com) + t[:3, 3])
-            mass += lk.mass
+        for (axis, xyz, m, com), qi in zip(_LEG_TERMS[side], q, strict=True):
+            t = t @ _joint_matrix(axis, xyz, float(qi))
+            moment += m * (t[:3, :3] @ com + t[:3, 3])
+            mass += m
     return moment / mass

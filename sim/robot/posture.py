@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from sim.robot.errors import RobotError
-from sim.robot.kinematics import LEG_INDEX, joint_vector, leg_ik, legs_com
+from sim.robot.kinematics import LEG_INDEX, joint_vector, leg_ik, leg_ik_unchecked, legs_com
 from sim.robot.model import (
     FOOT_HEIGHT,
     HIP_OFFSET_Y,
@@ -153,12 +153,15 @@ def solve_posture(
     q = _REST.copy()
     err = math.inf
     it = 0
+    # the feet's rotation in the torso frame does not depend on p: rotated once (same arrays,
+    # same products as per iteration), only the position is redone
+    local = {side: feet[side].copy() for side in SIDES}
+    for side in SIDES:
+        local[side][:3, :3] = r.T @ local[side][:3, :3]
     for it in range(1, max_iterations + 1):
         for side in SIDES:
-            local = feet[side].copy()
-            local[:3, :3] = r.T @ local[:3, :3]
-            local[:3, 3] = r.T @ (local[:3, 3] - p)
-            q[LEG_INDEX[side]] = leg_ik(side, local)
+            local[side][:3, 3] = r.T @ (feet[side][:3, 3] - p)
+            q[LEG_INDEX[side]] = leg_ik_unchecked(side, local[side])
         c = legs_com(q[LEG_INDEX["left"]], q[LEG_INDEX["right"]])
         res = g - (p + r @ c)
         err = float(np.linalg.norm(res))
