@@ -26,7 +26,7 @@ import math
 import os
 import pathlib
 import tempfile
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from typing import Literal
 
 import numpy as np
@@ -36,16 +36,21 @@ from sim.gait.frames import compose, relative, wrap_angle
 from sim.gait.params import GaitParams
 from sim.gait.types import GaitSample
 from sim.physics.errors import PhysicsError, WorldClosed
-from sim.physics.geometry import convex_hull, sole_corners
+from sim.physics.sensing import (
+    BodyLayout,
+    Measurement,
+    PhysicsSensors,
+    kinematic_measurement,
+)
+from sim.physics.sensing import G as _G
 from sim.robot.kinematics import JOINT_INDEX, JOINT_NAMES, LEG_INDEX
-from sim.robot.model import FOOT_HEIGHT, NAO, NAO_LIP_HEIGHT, NAO_WALK_COM_HEIGHT, REST_POSTURE
+from sim.robot.model import NAO_LIP_HEIGHT, NAO_WALK_COM_HEIGHT, REST_POSTURE
 from sim.robot.posture import Posture, mean_yaw, rot_z, solve_posture
 from sim.robot.urdf_gen import URDF_PATH, urdf_text
 
 Mode = Literal["physics", "kinematic"]
 #: A planned-torso jump between consecutive samples beyond this (m, rad) means a new plan frame.
 REBASE_JUMP = (0.05, 0.2)
-_G = 9.81
 #: Posture-solver COM tolerance [m] per mode: the kinematic world *is* the plan (its COM is
 #: measured from the posture, 0.01 mm); the physics robot runs open loop and tracks the plan to
 #: millimetres, so 0.1 mm saves a fixed-point iteration in most samples (2.5 → 1.9 on average).
@@ -84,21 +89,6 @@ def rigid_upper_body_urdf() -> pathlib.Path:
             os.replace(tmp, path)
         _RIGID_URDF = path
     return _RIGID_URDF
-
-
-def _standing_com_offset() -> np.ndarray:
-    """Standing whole-body COM in the torso frame [m] at the model's walk height."""
-    z = NAO_WALK_COM_HEIGHT
-    p = solve_posture(
-        np.array([0.0, 0.0, z]), np.array([0.0, 0.05, 0.0, 0.0]), np.array([0.0, -0.05, 0.0, 0.0])
-    )
-    return p.com - p.base_position
-
-
-#: The robot's reference point in the torso frame (x, y) [m]: where the standing COM sits, so
-#: that the measured ``pose`` of a standing robot is the plan's pose (the engine's standing COM
-#: is above the ankle midpoint, 1.6 cm ahead of the torso origin with this model).
-TORSO_POINT = _standing_com_offset()[:2]
 
 
 @dataclass(frozen=True)
@@ -202,67 +192,10 @@ class Push:
         return float(np.linalg.norm(self.force)) * self.duration
 
 
-@dataclass(frozen=True)
-class Measurement:
-    """What the world measures after a tick (field frame, SI units).
-
-    ``pose`` (3,) the torso reference point :data:`TORSO_POINT` projected on the ground, and the
-    torso yaw (x, y, yaw); ``base_position`` (3,) and
-    ``base_wxyz`` (4,) the torso link frame; ``com`` (3,) whole-body COM from the link states;
-    ``cop`` (2,) total centre of pressure, ``cop_left``/``cop_right`` per sole (NaN without
-    contact); ``contact_left``/``contact_right`` loaded flags, ``force_left``/``force_right``
-    normal forces [N]; ``fell``; ``tilt`` [rad] of the torso z axis from vertical;
-    ``joint_names``/``joint_angles`` (22,); ``support_polygon`` (K, 2) convex hull of the loaded
-    soles (K = 0 airborne); ``feet`` (2, 4) measured (x, y, z, yaw) of the left and right ankle
-    with z the sole height; ``posture`` the planned whole-body posture (plan frame) sent to the
-    motors; ``gyro`` (3,) torso angular velocity [rad/s] in the torso frame (an IMU's
-    gyroscope; zero in the kinematic world); ``com_vel`` (3,) whole-body COM velocity [m/s]
-    (the plan's in the kinematic world); ``push`` (3,) the external force [N] acting at the
-    torso during this tick's last sub-step (zero without a push).
-    """
-
-    t: float
-    pose: np.ndarray
-    base_position: np.ndarray
-    base_wxyz: np.ndarray
-    com: np.ndarray
-    cop: np.ndarray
-    cop_left: np.ndarray
-    cop_right: np.ndarray
-    contact_left: bool
-    contact_right: bool
-    force_left: float
-    force_right: float
-    fell: bool
-    tilt: float
-    joint_names: tuple[str, ...]
-    joint_angles: np.ndarray
-    support_polygon: np.ndarray
-    feet: np.ndarray
-    posture: Posture = field(repr=False)
-    gyro: np.ndarray = field(default_factory=lambda: np.zeros(3), repr=False)
-    com_vel: np.ndarray = field(default_factory=lambda: np.zeros(3), repr=False)
-    push: np.ndarray = field(default_factory=lambda: np.zeros(3), repr=False)
-
-    def __repr__(self) -> str:
-        x, y, yaw = self.pose
-        return (
-            f"Measurement(t={self.t:.3f} pose=({x:+.4f},{y:+.4f},{math.degrees(yaw):+.1f}deg) "
-            f"cop=({self.cop[0]:+.4f},{self.cop[1]:+.4f}) F=({self.force_left:.1f},"
-            f"{self.force_right:.1f})N tilt={math.degrees(self.tilt):.1f}deg fell={self.fell})"
-        )
-
-
 def _plan_to_field(here: np.ndarray, plan_torso: np.ndarray) -> np.ndarray:
     """The SE(2) map taking the plan-frame torso pose onto the field pose ``here``: here ∘ t⁻¹."""
     inv = relative(tuple(plan_torso), (0.0, 0.0, 0.0))
     return np.array(compose(tuple(here), *inv))
-
-
-def _torso_point(base: np.ndarray, yaw: float) -> np.ndarray:
-    c, s = math.cos(yaw), math.sin(yaw)
-    tx, ty = TORSO_POINT
-    return np.array([base[0] + c * tx - s * ty, base[1] + s * tx + c * ty])
 
 
 def standing_sample(
@@ -422,7 +355,22 @@ class World:
             [pb.getDynamicsInfo(self._body, -1, physicsClientId=c)[0]]
             + [pb.getDynamicsInfo(self._body, i, physicsClientId=c)[0] for i in self._link_ids]
         )
-        self._mass_sum = self._masses.sum()
+        self._sensors = PhysicsSensors(
+            BodyLayout(
+                client=c,
+                body=self._body,
+                plane=self._plane,
+                link_ids=self._link_ids,
+                masses=self._masses,
+                base_offset=self._base_offset,
+                foot_pair=self._foot_pair,
+                joint_ids=self._joint_ids,
+                driven_index=self._driven_index,
+            ),
+            contact_force=cfg.contact_force,
+            fall_tilt=cfg.fall_tilt,
+            fall_height=cfg.fall_height,
+        )
 
     @property
     def body(self) -> int:
@@ -654,28 +602,12 @@ class World:
 
     # ---- measurement --------------------------------------------------------------------
     def foot_wrenches(self) -> np.ndarray:
-        """(2, 6): force [N] and moment [N m] about the ankle (field frame) that the left and
-        right leg exert on its foot, from Bullet's force-torque sensor at the ankle-roll joint.
-        The sensors are switched on at the first call (a walk that never asks is unchanged), so
-        the first call reads zeros; zeros in the kinematic world."""
-        out = np.zeros((2, 6))
-        b = self.body
-        if b < 0:
-            return out
-        c = self._client
-        ids = [self._foot_ids["left"], self._foot_ids["right"]]
-        if not getattr(self, "_ft_on", False):
-            for j in ids:
-                pb.enableJointForceTorqueSensor(b, j, True, physicsClientId=c)
-            self._ft_on = True
-            return out
-        states = pb.getLinkStates(b, ids, physicsClientId=c)
-        joints = pb.getJointStates(b, ids, physicsClientId=c)
-        for k, (js, st) in enumerate(zip(joints, states, strict=True)):
-            w = np.array(js[2], dtype=float)
-            rot = np.array(pb.getMatrixFromQuaternion(st[5])).reshape(3, 3)
-            out[k, :3], out[k, 3:] = rot @ w[:3], rot @ w[3:]
-        return out
+        """(2, 6) ankle force [N] and moment [N m] per foot, field frame
+        (:meth:`sim.physics.sensing.PhysicsSensors.foot_wrenches`); zeros in the kinematic
+        world and at the first call, which switches the sensors on."""
+        if self.body < 0:
+            return np.zeros((2, 6))
+        return self._sensors.foot_wrenches()
 
     def measure_pose(self) -> np.ndarray:
         """Current torso pose on the ground (x, y, yaw), field frame."""
@@ -684,132 +616,23 @@ class World:
             if self._last_measurement is None:
                 return self.plan_to_field.copy()
             return self._last_measurement.pose.copy()
-        pos, orn = pb.getBasePositionAndOrientation(self._body, physicsClientId=self._client)
-        rot = np.array(pb.getMatrixFromQuaternion(orn)).reshape(3, 3)
-        base = np.array(pos) - rot @ self._base_offset
-        yaw = math.atan2(rot[1, 0], rot[0, 0])
-        return np.array([*_torso_point(base, yaw), yaw])
+        return self._sensors.pose()
 
     def _measure(self, sample: GaitSample, posture: Posture) -> Measurement:
-        m = (self._measure_physics if self.mode == "physics" else self._measure_kinematic)(
-            sample, posture
-        )
+        if self.mode == "physics":
+            m = self._sensors.measure(t=self.time, posture=posture, push=self._push_last)
+        else:
+            base, orn = self._field_base(posture)
+            m = kinematic_measurement(
+                t=self.time,
+                sample=sample,
+                posture=posture,
+                base=base,
+                orn_xyzw=orn,
+                plan_to_field=self.plan_to_field,
+            )
         self._last_measurement = m
         return m
-
-    def _measure_kinematic(self, sample: GaitSample, posture: Posture) -> Measurement:
-        base, orn = self._field_base(posture)
-        yaw = posture.base_yaw + self.plan_to_field[2]
-        com = np.r_[self.to_field(posture.com[:2]), posture.com[2]]
-        feet = np.array(
-            [
-                np.r_[self.to_field(f[:2]), f[2], f[3] + self.plan_to_field[2]]
-                for f in (sample.left_foot, sample.right_foot)
-            ]
-        )
-        on = [bool(f[2] <= 1e-6) for f in feet]
-        zmp = self.to_field(sample.zmp_lip)
-        weight = NAO.total_mass * _G
-        if on[0] and on[1]:
-            # lever rule along the ankle line for the force split
-            d = feet[1, :2] - feet[0, :2]
-            lam = float(np.clip(np.dot(zmp - feet[0, :2], d) / max(np.dot(d, d), 1e-12), 0, 1))
-            forces = (weight * (1.0 - lam), weight * lam)
-        else:
-            forces = (weight if on[0] else 0.0, weight if on[1] else 0.0)
-        nan2 = np.full(2, np.nan)
-        cops = [feet[i, :2].copy() if on[i] else nan2 for i in range(2)]
-        cop = zmp if any(on) else nan2
-        q = posture.joint_angles.copy()
-        vel = np.r_[self.to_field(sample.com_vel[:2]) - self.to_field(np.zeros(2)), 0.0]
-        return self._make_measurement(
-            base, np.array(orn), yaw, com, cop, cops, on, forces, 0.0, q, feet, posture,
-            inertial=(np.zeros(3), vel, np.zeros(3)),
-        )  # fmt: skip
-
-    def _measure_physics(self, sample: GaitSample, posture: Posture) -> Measurement:
-        # plain tuples from PyBullet where a value is only picked apart: the same float
-        # operations as the (3, 3)-array form, without building tiny arrays
-        c, b = self._client, self._body
-        pos, orn = pb.getBasePositionAndOrientation(b, physicsClientId=c)
-        m9 = pb.getMatrixFromQuaternion(orn)
-        rot = np.array(m9).reshape(3, 3)
-        base = np.array(pos) - rot @ self._base_offset
-        yaw = math.atan2(m9[3], m9[0])
-        tilt = math.acos(max(-1.0, min(1.0, m9[8])))
-        states = pb.getLinkStates(b, self._link_ids, computeLinkVelocity=1, physicsClientId=c)
-        coms = np.array([pos] + [s[0] for s in states])
-        com = self._masses @ coms / self._mass_sum
-        v_base, w_base = pb.getBaseVelocity(b, physicsClientId=c)
-        vels = np.array([v_base] + [s[6] for s in states])
-        com_vel = self._masses @ vels / self._mass_sum
-        gyro = rot.T @ np.array(w_base)
-        feet = np.zeros((2, 4))
-        foot_ids = self._foot_pair
-        for k in range(2):
-            st = states[foot_ids[k]]
-            fr = pb.getMatrixFromQuaternion(st[5])
-            ax = st[4]
-            feet[k] = (ax[0], ax[1], ax[2] - fr[8] * FOOT_HEIGHT, math.atan2(fr[3], fr[0]))
-        forces = [0.0, 0.0]
-        mx, my = [0.0, 0.0], [0.0, 0.0]
-        for cp in pb.getContactPoints(bodyA=b, bodyB=self._plane, physicsClientId=c):
-            link = cp[3]
-            if link == foot_ids[0]:
-                k = 0
-            elif link == foot_ids[1]:
-                k = 1
-            else:
-                continue
-            f, at = cp[9], cp[6]
-            forces[k] += f
-            mx[k] += f * at[0]
-            my[k] += f * at[1]
-        thr = self.config.contact_force
-        on = [forces[0] > thr, forces[1] > thr]
-        nan2 = np.full(2, np.nan)
-        cops = [np.array([mx[k] / forces[k], my[k] / forces[k]]) if on[k] else nan2 for k in (0, 1)]
-        tot = forces[0] + forces[1]
-        cop = np.array([(mx[0] + mx[1]) / tot, (my[0] + my[1]) / tot]) if tot > thr else nan2
-        js = pb.getJointStates(b, self._joint_ids, physicsClientId=c)
-        q = posture.joint_angles.copy()  # a rigid upper body sits exactly at its rest angles
-        q[self._driven_index] = [s[0] for s in js]
-        fell = bool(tilt > self.config.fall_tilt or base[2] < self.config.fall_height)
-        return self._make_measurement(
-            base, np.array(orn), yaw, com, cop, cops, on, forces, tilt, q, feet, posture, fell,
-            inertial=(gyro, com_vel, self._push_last.copy()),
-        )  # fmt: skip
-
-    def _make_measurement(
-        self, base, orn_xyzw, yaw, com, cop, cops, on, forces, tilt, q, feet, posture, fell=False,
-        *, inertial: tuple[np.ndarray, np.ndarray, np.ndarray],
-    ) -> Measurement:  # fmt: skip
-        loaded = [sole_corners(feet[k, 0], feet[k, 1], feet[k, 3]) for k in range(2) if on[k]]
-        poly = convex_hull(np.vstack(loaded)) if loaded else np.zeros((0, 2))
-        return Measurement(
-            t=self.time,
-            pose=np.array([*_torso_point(base, yaw), wrap_angle(yaw)]),
-            base_position=np.asarray(base, dtype=float),
-            base_wxyz=np.array([orn_xyzw[3], orn_xyzw[0], orn_xyzw[1], orn_xyzw[2]]),
-            com=np.asarray(com, dtype=float),
-            cop=np.asarray(cop, dtype=float),
-            cop_left=np.asarray(cops[0], dtype=float),
-            cop_right=np.asarray(cops[1], dtype=float),
-            contact_left=bool(on[0]),
-            contact_right=bool(on[1]),
-            force_left=float(forces[0]),
-            force_right=float(forces[1]),
-            fell=bool(fell),
-            tilt=float(tilt),
-            joint_names=JOINT_NAMES,
-            joint_angles=q,
-            support_polygon=poly,
-            feet=feet,
-            posture=posture,
-            gyro=np.asarray(inertial[0], dtype=float),
-            com_vel=np.asarray(inertial[1], dtype=float),
-            push=np.asarray(inertial[2], dtype=float),
-        )
 
 
 NAO_LEG_NAMES = frozenset(JOINT_NAMES[i] for s in ("left", "right") for i in LEG_INDEX[s])

@@ -1,0 +1,373 @@
+"""What a :class:`sim.physics.world.World` measures after a tick: the :class:`Measurement`, read
+from PyBullet (:class:`PhysicsSensors`) or from the plan in the kinematic twin
+(:func:`kinematic_measurement`).
+
+Physics readings (field frame, SI units), all from one tick's PyBullet state:
+
+* torso pose: base link frame minus the URDF's inertial offset; ``pose`` is the ground
+  projection of :data:`TORSO_POINT` and the torso yaw; ``tilt`` the angle of the torso z axis
+  from vertical;
+* COM and COM velocity: the link-mass-weighted mean of the link COM positions and velocities;
+* ``gyro``: the base angular velocity in the torso frame (what an IMU's gyroscope reads);
+* contacts: every contact point of a sole with the ground plane; per foot the summed normal
+  force N_k and the centre of pressure Σ f_i p_i / N_k; a foot is loaded when N_k exceeds
+  ``WorldConfig.contact_force``; the total COP over both feet when N_l + N_r does;
+* feet: ankle frame position with z lowered by the sole thickness along the foot's z axis
+  (the sole height), and the foot yaw;
+* joint angles of the driven joints (a rigid upper body sits exactly at its rest angles);
+* ``fell``: tilt above ``fall_tilt`` or torso origin below ``fall_height``.
+
+The kinematic twin measures the plan itself: the posture's COM, the LIP ZMP as COP, the weight
+split between two loaded feet by the lever rule of the ZMP along the ankle line.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import pybullet as pb
+
+from sim.gait.frames import wrap_angle
+from sim.gait.types import GaitSample
+from sim.physics.geometry import convex_hull, sole_corners
+from sim.robot.kinematics import JOINT_NAMES
+from sim.robot.model import FOOT_HEIGHT, NAO, NAO_WALK_COM_HEIGHT
+from sim.robot.posture import Posture, solve_posture
+
+#: Gravity [m/s²] (the world's; the kinematic twin's weight split uses it).
+G = 9.81
+
+
+def _standing_com_offset() -> np.ndarray:
+    """Standing whole-body COM in the torso frame [m] at the model's walk height."""
+    z = NAO_WALK_COM_HEIGHT
+    p = solve_posture(
+        np.array([0.0, 0.0, z]), np.array([0.0, 0.05, 0.0, 0.0]), np.array([0.0, -0.05, 0.0, 0.0])
+    )
+    return p.com - p.base_position
+
+
+#: The robot's reference point in the torso frame (x, y) [m]: where the standing COM sits, so
+#: that the measured ``pose`` of a standing robot is the plan's pose (the engine's standing COM
+#: is above the ankle midpoint, 1.6 cm ahead of the torso origin with this model).
+TORSO_POINT = _standing_com_offset()[:2]
+
+
+def torso_point(base: np.ndarray, yaw: float) -> np.ndarray:
+    """Field (x, y) [m] of :data:`TORSO_POINT` for a torso at ``base`` with ``yaw``."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    tx, ty = TORSO_POINT
+    return np.array([base[0] + c * tx - s * ty, base[1] + s * tx + c * ty])
+
+
+@dataclass(frozen=True)
+class Measurement:
+    """What the world measures after a tick (field frame, SI units).
+
+    ``pose`` (3,) the torso reference point :data:`TORSO_POINT` projected on the ground, and the
+    torso yaw (x, y, yaw); ``base_position`` (3,) and
+    ``base_wxyz`` (4,) the torso link frame; ``com`` (3,) whole-body COM from the link states;
+    ``cop`` (2,) total centre of pressure, ``cop_left``/``cop_right`` per sole (NaN without
+    contact); ``contact_left``/``contact_right`` loaded flags, ``force_left``/``force_right``
+    normal forces [N]; ``fell``; ``tilt`` [rad] of the torso z axis from vertical;
+    ``joint_names``/``joint_angles`` (22,); ``support_polygon`` (K, 2) convex hull of the loaded
+    soles (K = 0 airborne); ``feet`` (2, 4) measured (x, y, z, yaw) of the left and right ankle
+    with z the sole height; ``posture`` the planned whole-body posture (plan frame) sent to the
+    motors; ``gyro`` (3,) torso angular velocity [rad/s] in the torso frame (an IMU's
+    gyroscope; zero in the kinematic world); ``com_vel`` (3,) whole-body COM velocity [m/s]
+    (the plan's in the kinematic world); ``push`` (3,) the external force [N] acting at the
+    torso during this tick's last sub-step (zero without a push).
+    """
+
+    t: float
+    pose: np.ndarray
+    base_position: np.ndarray
+    base_wxyz: np.ndarray
+    com: np.ndarray
+    cop: np.ndarray
+    cop_left: np.ndarray
+    cop_right: np.ndarray
+    contact_left: bool
+    contact_right: bool
+    force_left: float
+    force_right: float
+    fell: bool
+    tilt: float
+    joint_names: tuple[str, ...]
+    joint_angles: np.ndarray
+    support_polygon: np.ndarray
+    feet: np.ndarray
+    posture: Posture = field(repr=False)
+    gyro: np.ndarray = field(default_factory=lambda: np.zeros(3), repr=False)
+    com_vel: np.ndarray = field(default_factory=lambda: np.zeros(3), repr=False)
+    push: np.ndarray = field(default_factory=lambda: np.zeros(3), repr=False)
+
+    def __repr__(self) -> str:
+        x, y, yaw = self.pose
+        return (
+            f"Measurement(t={self.t:.3f} pose=({x:+.4f},{y:+.4f},{math.degrees(yaw):+.1f}deg) "
+            f"cop=({self.cop[0]:+.4f},{self.cop[1]:+.4f}) F=({self.force_left:.1f},"
+            f"{self.force_right:.1f})N tilt={math.degrees(self.tilt):.1f}deg fell={self.fell})"
+        )
+
+
+@dataclass(frozen=True)
+class Contacts:
+    """Sole loading of one tick: loaded flags, normal forces [N] and per-foot COPs (NaN when
+    unloaded) of the left and right foot, and the total COP (NaN when airborne)."""
+
+    on: tuple[bool, bool]
+    forces: tuple[float, float]
+    cops: tuple[np.ndarray, np.ndarray]
+    cop: np.ndarray
+
+
+@dataclass(frozen=True)
+class Inertial:
+    """IMU-like readings of one tick: ``gyro`` [rad/s] torso frame, ``com_vel`` [m/s] and the
+    ``push`` force [N] acting at the torso (field frame)."""
+
+    gyro: np.ndarray
+    com_vel: np.ndarray
+    push: np.ndarray
+
+
+def make_measurement(
+    *,
+    t: float,
+    base: np.ndarray,
+    orn_xyzw: tuple[float, ...] | np.ndarray,
+    yaw: float,
+    com: np.ndarray,
+    contacts: Contacts,
+    tilt: float,
+    q: np.ndarray,
+    feet: np.ndarray,
+    posture: Posture,
+    inertial: Inertial,
+    fell: bool = False,
+) -> Measurement:
+    """The :class:`Measurement` of these readings; the support polygon is the hull of the
+    loaded soles."""
+    on = contacts.on
+    loaded = [sole_corners(feet[k, 0], feet[k, 1], feet[k, 3]) for k in range(2) if on[k]]
+    poly = convex_hull(np.vstack(loaded)) if loaded else np.zeros((0, 2))
+    return Measurement(
+        t=t,
+        pose=np.array([*torso_point(base, yaw), wrap_angle(yaw)]),
+        base_position=np.asarray(base, dtype=float),
+        base_wxyz=np.array([orn_xyzw[3], orn_xyzw[0], orn_xyzw[1], orn_xyzw[2]]),
+        com=np.asarray(com, dtype=float),
+        cop=np.asarray(contacts.cop, dtype=float),
+        cop_left=np.asarray(contacts.cops[0], dtype=float),
+        cop_right=np.asarray(contacts.cops[1], dtype=float),
+        contact_left=bool(on[0]),
+        contact_right=bool(on[1]),
+        force_left=float(contacts.forces[0]),
+        force_right=float(contacts.forces[1]),
+        fell=bool(fell),
+        tilt=float(tilt),
+        joint_names=JOINT_NAMES,
+        joint_angles=q,
+        support_polygon=poly,
+        feet=feet,
+        posture=posture,
+        gyro=np.asarray(inertial.gyro, dtype=float),
+        com_vel=np.asarray(inertial.com_vel, dtype=float),
+        push=np.asarray(inertial.push, dtype=float),
+    )
+
+
+def kinematic_measurement(
+    *,
+    t: float,
+    sample: GaitSample,
+    posture: Posture,
+    base: np.ndarray,
+    orn_xyzw: tuple[float, ...],
+    plan_to_field: np.ndarray,
+) -> Measurement:
+    """The kinematic twin's measurement: the plan of ``sample`` at ``posture`` mapped to the
+    field by ``plan_to_field`` (x, y, yaw); ``base``/``orn_xyzw`` the torso's field frame."""
+    px, py, pyaw = plan_to_field
+    r = np.array([[math.cos(pyaw), -math.sin(pyaw)], [math.sin(pyaw), math.cos(pyaw)]])
+    off = np.array([px, py])
+
+    def to_field(xy: np.ndarray) -> np.ndarray:
+        return np.asarray(xy, dtype=float) @ r.T + off
+
+    yaw = posture.base_yaw + pyaw
+    com = np.r_[to_field(posture.com[:2]), posture.com[2]]
+    feet = np.array(
+        [np.r_[to_field(f[:2]), f[2], f[3] + pyaw] for f in (sample.left_foot, sample.right_foot)]
+    )
+    on = (bool(feet[0, 2] <= 1e-6), bool(feet[1, 2] <= 1e-6))
+    zmp = to_field(sample.zmp_lip)
+    weight = NAO.total_mass * G
+    if on[0] and on[1]:
+        # lever rule along the ankle line for the force split
+        d = feet[1, :2] - feet[0, :2]
+        lam = float(np.clip(np.dot(zmp - feet[0, :2], d) / max(np.dot(d, d), 1e-12), 0, 1))
+        forces = (weight * (1.0 - lam), weight * lam)
+    else:
+        forces = (weight if on[0] else 0.0, weight if on[1] else 0.0)
+    nan2 = np.full(2, np.nan)
+    cops = (feet[0, :2].copy() if on[0] else nan2, feet[1, :2].copy() if on[1] else nan2)
+    cop = zmp if any(on) else nan2
+    vel = np.r_[to_field(sample.com_vel[:2]) - to_field(np.zeros(2)), 0.0]
+    return make_measurement(
+        t=t,
+        base=base,
+        orn_xyzw=np.array(orn_xyzw),
+        yaw=yaw,
+        com=com,
+        contacts=Contacts(on=on, forces=forces, cops=cops, cop=cop),
+        tilt=0.0,
+        q=posture.joint_angles.copy(),
+        feet=feet,
+        posture=posture,
+        inertial=Inertial(gyro=np.zeros(3), com_vel=vel, push=np.zeros(3)),
+    )
+
+
+@dataclass(frozen=True, eq=False)
+class BodyLayout:
+    """Where a loaded NAO is read in PyBullet: ``client``, ``body`` and ground ``plane`` ids; the
+    link ids and masses [kg] (base first) of the COM sums; the base's inertial ``base_offset``
+    (URDF link frame to COM, torso frame) [m]; the left and right foot link ids; the driven
+    joints' Bullet ids and their indices in :data:`sim.robot.kinematics.JOINT_NAMES`."""
+
+    client: int
+    body: int
+    plane: int
+    link_ids: list[int]
+    masses: np.ndarray
+    base_offset: np.ndarray
+    foot_pair: tuple[int, int]
+    joint_ids: list[int]
+    driven_index: np.ndarray
+
+    @property
+    def mass_sum(self) -> float:
+        return float(self.masses.sum())
+
+
+class PhysicsSensors:
+    """The readings of one NAO in PyBullet (see the module docstring), with ``contact_force``
+    [N] the loaded threshold and ``fall_tilt`` [rad] / ``fall_height`` [m] the fall limits."""
+
+    def __init__(
+        self, layout: BodyLayout, *, contact_force: float, fall_tilt: float, fall_height: float
+    ) -> None:
+        self.layout = layout
+        self.contact_force = contact_force
+        self.fall_tilt = fall_tilt
+        self.fall_height = fall_height
+        self._mass_sum = layout.masses.sum()
+        self._ft_on = False
+
+    def pose(self) -> np.ndarray:
+        """Current torso pose on the ground (x, y, yaw), field frame."""
+        lay = self.layout
+        pos, orn = pb.getBasePositionAndOrientation(lay.body, physicsClientId=lay.client)
+        rot = np.array(pb.getMatrixFromQuaternion(orn)).reshape(3, 3)
+        base = np.array(pos) - rot @ lay.base_offset
+        yaw = math.atan2(rot[1, 0], rot[0, 0])
+        return np.array([*torso_point(base, yaw), yaw])
+
+    def foot_wrenches(self) -> np.ndarray:
+        """(2, 6): force [N] and moment [N m] about the ankle (field frame) that the left and
+        right leg exert on its foot, from Bullet's force-torque sensor at the ankle-roll joint.
+        The sensors are switched on at the first call (a walk that never asks is unchanged), so
+        the first call reads zeros."""
+        out = np.zeros((2, 6))
+        lay = self.layout
+        b, c = lay.body, lay.client
+        ids = list(lay.foot_pair)
+        if not self._ft_on:
+            for j in ids:
+                pb.enableJointForceTorqueSensor(b, j, True, physicsClientId=c)
+            self._ft_on = True
+            return out
+        states = pb.getLinkStates(b, ids, physicsClientId=c)
+        joints = pb.getJointStates(b, ids, physicsClientId=c)
+        for k, (js, st) in enumerate(zip(joints, states, strict=True)):
+            w = np.array(js[2], dtype=float)
+            rot = np.array(pb.getMatrixFromQuaternion(st[5])).reshape(3, 3)
+            out[k, :3], out[k, 3:] = rot @ w[:3], rot @ w[3:]
+        return out
+
+    def _contacts(self) -> Contacts:
+        lay = self.layout
+        foot_ids = lay.foot_pair
+        forces = [0.0, 0.0]
+        mx, my = [0.0, 0.0], [0.0, 0.0]
+        for cp in pb.getContactPoints(bodyA=lay.body, bodyB=lay.plane, physicsClientId=lay.client):
+            link = cp[3]
+            if link == foot_ids[0]:
+                k = 0
+            elif link == foot_ids[1]:
+                k = 1
+            else:
+                continue
+            f, at = cp[9], cp[6]
+            forces[k] += f
+            mx[k] += f * at[0]
+            my[k] += f * at[1]
+        thr = self.contact_force
+        on = (forces[0] > thr, forces[1] > thr)
+        nan2 = np.full(2, np.nan)
+        cops = tuple(
+            np.array([mx[k] / forces[k], my[k] / forces[k]]) if on[k] else nan2 for k in (0, 1)
+        )
+        tot = forces[0] + forces[1]
+        cop = np.array([(mx[0] + mx[1]) / tot, (my[0] + my[1]) / tot]) if tot > thr else nan2
+        return Contacts(on=on, forces=(forces[0], forces[1]), cops=cops, cop=cop)
+
+    def measure(self, *, t: float, posture: Posture, push: np.ndarray) -> Measurement:
+        """This tick's :class:`Measurement` at time ``t`` [s]; ``posture`` the one sent to the
+        motors, ``push`` the torso force [N] of the last sub-step."""
+        # plain tuples from PyBullet where a value is only picked apart: the same float
+        # operations as the (3, 3)-array form, without building tiny arrays
+        lay = self.layout
+        c, b = lay.client, lay.body
+        pos, orn = pb.getBasePositionAndOrientation(b, physicsClientId=c)
+        m9 = pb.getMatrixFromQuaternion(orn)
+        rot = np.array(m9).reshape(3, 3)
+        base = np.array(pos) - rot @ lay.base_offset
+        yaw = math.atan2(m9[3], m9[0])
+        tilt = math.acos(max(-1.0, min(1.0, m9[8])))
+        states = pb.getLinkStates(b, lay.link_ids, computeLinkVelocity=1, physicsClientId=c)
+        coms = np.array([pos] + [s[0] for s in states])
+        com = lay.masses @ coms / self._mass_sum
+        v_base, w_base = pb.getBaseVelocity(b, physicsClientId=c)
+        vels = np.array([v_base] + [s[6] for s in states])
+        com_vel = lay.masses @ vels / self._mass_sum
+        gyro = rot.T @ np.array(w_base)
+        feet = np.zeros((2, 4))
+        for k in range(2):
+            st = states[lay.foot_pair[k]]
+            fr = pb.getMatrixFromQuaternion(st[5])
+            ax = st[4]
+            feet[k] = (ax[0], ax[1], ax[2] - fr[8] * FOOT_HEIGHT, math.atan2(fr[3], fr[0]))
+        contacts = self._contacts()
+        js = pb.getJointStates(b, lay.joint_ids, physicsClientId=c)
+        q = posture.joint_angles.copy()  # a rigid upper body sits exactly at its rest angles
+        q[lay.driven_index] = [s[0] for s in js]
+        fell = bool(tilt > self.fall_tilt or base[2] < self.fall_height)
+        return make_measurement(
+            t=t,
+            base=base,
+            orn_xyzw=np.array(orn),
+            yaw=yaw,
+            com=com,
+            contacts=contacts,
+            tilt=tilt,
+            q=q,
+            feet=feet,
+            posture=posture,
+            inertial=Inertial(gyro=gyro, com_vel=com_vel, push=push.copy()),
+            fell=fell,
+        )
