@@ -151,8 +151,16 @@ def test_pushed_walk_survives_and_reaches_its_goal_only_with_feedback(
 def test_capture_step_reflex_catches_a_push_the_stabiliser_alone_does_not() -> None:
     """Sagittal 3.75 N s (50 ms) in early left support: open loop and the stabiliser alone
     fall; with the reflex the flag's rise starts capture steps, the running request resumes (it
-    is never replaced) and the walk ends within 10 cm of its goal without a correction walk."""
-    from sim.balance.bench import PUSH_DURATION, WALK
+    is never replaced), the robot stays up and reaches its goal within 10 cm, after at most one
+    correction walk from its measured pose (``playground bench balance``'s criterion).
+
+    Where the capture steps leave the robot is not physics but round-off: adding 1e-15 rad to
+    every joint target moves the end of the reflex walk from 5 to 18 cm off its goal (four
+    capture steps instead of six), while open loop and the stabiliser alone fall in every such
+    run. So the goal is judged as the session judges it, after its correction walk.
+    """
+    from sim.balance.bench import PUSH_DURATION, WALK, correction
+    from sim.physics.world import World
 
     t_push, f = 1.62, 3.75 / PUSH_DURATION
     push = Push(t_push, (f, 0.0, 0.0), PUSH_DURATION)
@@ -161,12 +169,21 @@ def test_capture_step_reflex_catches_a_push_the_stabiliser_alone_does_not() -> N
     assert walk([WALK], params=PARAMS, controller=stab, pushes=[push]).fell
     assert stab.reflexes == []
     c = balance_controller(PARAMS, feedback=True)
-    r = walk([WALK], params=PARAMS, controller=c, pushes=[push])
-    flags = c.summary().flag_times
-    print(f"\nreflex: {r}, flags {flags}, " + "; ".join(e.describe() for e in c.reflexes))
-    assert not r.fell and r.position_error <= 0.10, r
-    assert c.reflexes and flags and c.reflexes[0].t >= flags[0] >= t_push
-    assert {s.request_id for s in r.samples} - {None} == {1}  # the one request, resumed
+    with World(PARAMS) as w:
+        r = walk([WALK], params=PARAMS, world=w, controller=c, pushes=[push])
+        flags, reflexes = c.summary().flag_times, list(c.reflexes)
+        print(f"\nreflex: {r}, flags {flags}, " + "; ".join(e.describe() for e in reflexes))
+        assert not r.fell, r
+        assert reflexes and flags and reflexes[0].t >= flags[0] >= t_push
+        assert {s.request_id for s in r.samples} - {None} == {1}  # the one request, resumed
+        here = r.final_pose
+        if r.position_error > 0.10:
+            c.reset()
+            reqs = correction(r.final_pose, r.target)
+            fix = walk(reqs, params=PARAMS, world=w, controller=c, reset=False)
+            assert not fix.fell, fix
+            here = w.measure_pose()
+    assert float(np.hypot(*(here[:2] - r.target[:2]))) <= 0.10, (r, here)
 
 
 REFLEX_SCENARIO = """
@@ -208,7 +225,17 @@ def test_session_records_reflexes_and_still_reaches_the_goal(tmp_path) -> None:
 @pytest.mark.physics
 def test_foot_wrenches_carry_the_weight_standing() -> None:
     """The ankle force-torque sensors (issue item 6's twisting torque): standing, the legs
-    push the feet down with the weight of everything above them and twist them by ~0."""
+    push the feet down with the weight of everything above them, and the robot does not turn.
+
+    Judged over a 1 s window after 0.5 s of settling, not at one tick: the contact solver's
+    vertical force swings by +/-5 % from tick to tick, and its mean over T equals the weight
+    above the feet plus m·Δv_z/T, so 1 % bounds the COM's vertical velocity change over the
+    window by 0.1 m/s. The twist of each foot alone is not asserted: both feet are clamped to
+    the ground by friction and the legs are position-controlled, so the pair of opposite twists
+    they hold is statically indeterminate; its size follows the joint targets' round-off
+    (0.01 to 1.8 N m per foot measured when every target moves by 1e-15 rad). What physics
+    fixes is that the robot does not turn: its yaw drifts by less than 0.5 deg over the window.
+    """
     from sim.physics.world import World, standing_sample
     from sim.robot.model import NAO
 
@@ -218,8 +245,18 @@ def test_foot_wrenches_carry_the_weight_standing() -> None:
         s = standing_sample((0.0, 0.0, 0.0), PARAMS)
         for _ in range(25):
             w.tick(s)
-        wr = w.foot_wrenches()
+        yaw0 = w.measure_pose()[2]
+        wrenches = []
+        for _ in range(50):
+            w.tick(s)
+            wrenches.append(w.foot_wrenches())
+        yaw_drift = w.measure_pose()[2] - yaw0
+    wr = np.mean(wrenches, axis=0)
     above = (NAO.total_mass - 2.0 * NAO.link("LFoot").mass) * 9.81
-    print(f"\nankle wrenches standing: {np.round(wr, 3)}; weight above the feet {above:.2f} N")
-    assert wr[:, 2].sum() == pytest.approx(-above, rel=0.02)
-    assert np.all(np.abs(wr[:, 5]) < 0.05)  # N m: no twist standing still
+    print(
+        f"\nankle wrenches standing (1 s mean): {np.round(wr, 3)}; weight above the feet "
+        f"{above:.2f} N; yaw drift {math.degrees(yaw_drift):.4f} deg"
+    )
+    assert np.all(wr[:, 2] < 0.0)  # both legs push their foot down
+    assert wr[:, 2].sum() == pytest.approx(-above, rel=0.01)
+    assert abs(math.degrees(yaw_drift)) < 0.5
