@@ -134,26 +134,39 @@ def leg_ik(side: str, pose: np.ndarray) -> np.ndarray:
     pose = np.asarray(pose, dtype=float)
     if pose.shape != (4, 4) or not np.all(np.isfinite(pose)):
         raise RobotError(f"leg_ik needs a finite 4x4 pose, got shape {pose.shape}")
-    return leg_ik_unchecked(side, pose)
+    rot = pose[:3, :3].ravel().tolist()
+    return np.array(leg_ik_floats(side, rot, pose[:3, 3].tolist()))
 
 
-#: Per side: Rx(−τ) and the six leg joints' (name, lower, upper), looked up once.
-_IK_RT = {s: _rx(-_LEG_PARAMS[s][1]) for s in SIDES}
-_IK_LIMITS = {
-    s: tuple((n, NAO.joint(n).lower, NAO.joint(n).upper) for n in LEG_JOINTS[s]) for s in SIDES
+#: Per side: (hip offset, cos/sin of −τ, l1, l2, per-joint (name, lower, upper)) for the float IK.
+_IK_CONST = {
+    s: (
+        tuple(float(v) for v in _LEG_PARAMS[s][0]),
+        math.cos(-_LEG_PARAMS[s][1]),
+        math.sin(-_LEG_PARAMS[s][1]),
+        *_LEG_PARAMS[s][1:],
+        tuple((n, NAO.joint(n).lower, NAO.joint(n).upper) for n in LEG_JOINTS[s]),
+    )
+    for s in SIDES
 }
 
 
-def leg_ik_unchecked(side: str, pose: np.ndarray) -> np.ndarray:
-    """:func:`leg_ik` for a ``side`` in :data:`SIDES` and a finite float (4, 4) ``pose`` the
-    caller vouches for (the posture solver's inner loop): the same operations in the same order,
-    with the constants looked up once, so the result is bit for bit :func:`leg_ik`'s."""
-    hip, tau, l1, l2 = _LEG_PARAMS[side]
-    limits = _IK_LIMITS[side]
-    rt = _IK_RT[side]
-    rot = rt @ pose[:3, :3]
-    p = rt @ (pose[:3, 3] - hip)
-    d2 = float(p @ p)
+def leg_ik_floats(side: str, rot: Sequence[float], pos: Sequence[float]) -> tuple[float, ...]:
+    """:func:`leg_ik` on plain floats, unchecked input: ``rot`` the ankle rotation (9, row-major)
+    and ``pos`` its position (3,) in the torso frame; the six angles [rad] as a tuple.
+
+    The posture solver's fast path (a gait sample runs the IK 4–8 times; 3×3 numpy products
+    cost more than the arithmetic). Same equations as :func:`leg_ik`, written out element-wise.
+    """
+    (hx, hy, hz), ct, st, tau, l1, l2, limits = _IK_CONST[side]
+    a00, a01, a02, a10, a11, a12, a20, a21, a22 = rot
+    # rot ← Rx(−τ)·rot, p ← Rx(−τ)·(pos − h)
+    r00, r01, r02 = a00, a01, a02
+    r10, r11, r12 = ct * a10 - st * a20, ct * a11 - st * a21, ct * a12 - st * a22
+    r20, r21, r22 = st * a10 + ct * a20, st * a11 + ct * a21, st * a12 + ct * a22
+    dy, dz = pos[1] - hy, pos[2] - hz
+    px, py, pz = pos[0] - hx, ct * dy - st * dz, st * dy + ct * dz
+    d2 = px * px + py * py + pz * pz
     c4 = (d2 - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)
     if c4 > 1.0 + 1e-12 or c4 < -1.0:
         raise UnreachablePose(
@@ -162,38 +175,49 @@ def leg_ik_unchecked(side: str, pose: np.ndarray) -> np.ndarray:
             f"{l1 + l2:.4f}] m",
         )
     q4 = math.acos(min(1.0, c4))
-    ha = -rot.T @ p  # hip position in the ankle frame: Rx(−q6)·Ry(−q5)·v, v below
+    # hip position in the ankle frame −rotᵀp: Rx(−q6)·Ry(−q5)·v, v below
+    ha0 = -(r00 * px + r10 * py + r20 * pz)
+    ha1 = -(r01 * px + r11 * py + r21 * pz)
+    ha2 = -(r02 * px + r12 * py + r22 * pz)
     vx, vz = -l1 * math.sin(q4), l2 + l1 * math.cos(q4)
     # Ry(−q5)·v = (w_x, 0, w_z) with w_z of either sign; keep the branch with q6 inside limits
     # (the two differ by π and the AnkleRoll range is narrower than π).
-    _, roll_lo, roll_hi = limits[5]
-    wz = math.hypot(ha[1], ha[2])
-    q6 = math.atan2(ha[1], ha[2])
-    alt = math.atan2(-ha[1], -ha[2])
-    inside = roll_lo - _LIMIT_TOL <= q6 <= roll_hi + _LIMIT_TOL
-    alt_inside = roll_lo - _LIMIT_TOL <= alt <= roll_hi + _LIMIT_TOL
+    _, lo6, hi6 = limits[5]
+    wz = math.hypot(ha1, ha2)
+    q6 = math.atan2(ha1, ha2)
+    alt = math.atan2(-ha1, -ha2)
+    inside = lo6 - _LIMIT_TOL <= q6 <= hi6 + _LIMIT_TOL
+    alt_inside = lo6 - _LIMIT_TOL <= alt <= hi6 + _LIMIT_TOL
     # neither inside: keep the branch nearer zero, so the refusal names AnkleRoll (the other
     # branch turns the whole hip by π and would be refused as a HipYawPitch of ±π)
     if (not inside and alt_inside) or (not inside and not alt_inside and abs(alt) < abs(q6)):
         wz, q6 = -wz, alt
-    q5 = _wrap(math.atan2(vx, vz) - math.atan2(ha[0], wz))
-    n = rot @ (_ry(q4 + q5) @ _rx(q6)).T
+    q5 = _wrap(math.atan2(vx, vz) - math.atan2(ha0, wz))
+    # n = rot·(Ry(q4 + q5)·Rx(q6))ᵀ, M = Ry(a)Rx(q6) = [[ca, sa s6, sa c6], [0, c6, −s6],
+    # [−sa, ca s6, ca c6]]: n[i][j] = Σ_k rot[i][k]·M[j][k]
+    ca, sa = math.cos(q4 + q5), math.sin(q4 + q5)
+    c6, s6 = math.cos(q6), math.sin(q6)
+    n01 = r01 * c6 - r02 * s6
+    n11 = r11 * c6 - r12 * s6
+    n21 = r21 * c6 - r22 * s6
+    n10 = r10 * ca + r11 * sa * s6 + r12 * sa * c6
+    n12 = -r10 * sa + r11 * ca * s6 + r12 * ca * c6
     # Y–X–Y Euler angles come in two branches, (q1, b, q3) and (q1 + π, −b, q3 + π). Keep the
     # one with cos q1 ≥ 0 (HipYawPitch lies inside ±π/2), i.e. sin b of the sign of n[2, 1]: a
     # pose out of HipRoll reach is then refused as a HipRoll angle beyond its limit, not as a
     # HipYawPitch of ±π. Inside the limits this is the branch where q2 − τ has the sign of −τ.
     sign = 1.0 if tau < 0.0 else -1.0  # sign of q2 − τ inside the HipRoll limits
-    if abs(n[2, 1]) > 1e-12:
-        sign = math.copysign(1.0, n[2, 1])
-    b = sign * math.acos(max(-1.0, min(1.0, n[1, 1])))
+    if abs(n21) > 1e-12:
+        sign = math.copysign(1.0, n21)
+    b = sign * math.acos(max(-1.0, min(1.0, n11)))
     sb = math.sin(b)
-    q1 = math.atan2(n[0, 1] / sb, n[2, 1] / sb)
-    q3 = math.atan2(n[1, 0] / sb, -n[1, 2] / sb)
+    q1 = math.atan2(n01 / sb, n21 / sb)
+    q3 = math.atan2(n10 / sb, -n12 / sb)
     q = (q1, b + tau, q3, q4, q5, q6)
     for (name, lo, hi), qi in zip(limits, q, strict=True):
         if not lo - _LIMIT_TOL <= qi <= hi + _LIMIT_TOL:
             raise UnreachablePose(side, f"{name} = {qi:+.4f} rad outside [{lo:+.4f}, {hi:+.4f}]")
-    return np.array(q)
+    return q
 
 
 def joint_vector(q: Mapping[str, float] | np.ndarray) -> np.ndarray:
@@ -259,39 +283,65 @@ _LEG_CHAIN = {
 }
 
 
-def _joint_matrix(axis: tuple[float, float, float], xyz: tuple[float, float, float], q: float):
-    """:func:`joint_transform` in one go (the same floats: Rodrigues as :func:`axis_angle`)."""
-    x, y, z = axis
-    c, s = math.cos(q), math.sin(q)
-    t = 1.0 - c
-    return np.array(
-        [
-            [c + x * x * t, x * y * t - z * s, x * z * t + y * s, xyz[0]],
-            [y * x * t + z * s, c + y * y * t, y * z * t - x * s, xyz[1]],
-            [z * x * t - y * s, z * y * t + x * s, c + z * z * t, xyz[2]],
-            [0.0, 0.0, 0.0, 1.0],
-        ]
-    )
+def _axis_kind(axis: tuple[float, float, float]) -> str | tuple[float, float, float]:
+    return {(1.0, 0.0, 0.0): "x", (0.0, 1.0, 0.0): "y"}.get(tuple(axis), tuple(axis))
 
 
-#: Per side, per leg joint: (axis, xyz, link mass, link COM (3,)) for :func:`legs_com`.
+#: Per side, per leg joint: (axis "x" / "y" / unit vector, xyz, link mass, link COM) as floats.
 _LEG_TERMS = {
-    s: tuple((jt.axis, jt.xyz, lk.mass, np.asarray(lk.com)) for jt, lk in _LEG_CHAIN[s])
+    s: tuple(
+        (_axis_kind(jt.axis), tuple(map(float, jt.xyz)), float(lk.mass), tuple(map(float, lk.com)))
+        for jt, lk in _LEG_CHAIN[s]
+    )
     for s in SIDES
 }
+_UPPER_MOMENT = tuple(float(v) for v in _UPPER[0])
+_TOTAL_MASS = _UPPER[1] + sum(m for s in SIDES for _, _, m, _ in _LEG_TERMS[s])
 
 
 def legs_com(q_left: Sequence[float], q_right: Sequence[float]) -> np.ndarray:
     """Whole-body COM (3,) [m], torso frame, with arms and head at :data:`REST_POSTURE`.
 
     Same sum as :func:`com_position` with the constant upper-body moment precomputed: the fast
-    path used by the posture solver every gait sample.
+    path used by the posture solver every gait sample (:func:`legs_com_floats`).
     """
-    moment, mass = _UPPER[0].copy(), _UPPER[1]
+    return np.array(legs_com_floats(q_left, q_right))
+
+
+def legs_com_floats(q_left: Sequence[float], q_right: Sequence[float]) -> tuple[float, ...]:
+    """:func:`legs_com` on plain floats: the chain T ← T·Tr(xyz)·R_axis(q) written out
+    element-wise (rotations about x and y touch two columns), Σ mᵢ (Rᵢ cᵢ + pᵢ) / Σ mᵢ."""
+    mx, my, mz = _UPPER_MOMENT
     for side, q in (("left", q_left), ("right", q_right)):
-        t = np.eye(4)
-        for (axis, xyz, m, com), qi in zip(_LEG_TERMS[side], q, strict=True):
-            t = t @ _joint_matrix(axis, xyz, float(qi))
-            moment += m * (t[:3, :3] @ com + t[:3, 3])
-            mass += m
-    return moment / mass
+        a, b, c, d, e, f, g, h, i = 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0
+        px = py = pz = 0.0
+        for (kind, (tx, ty, tz), m, (cx, cy, cz)), qi in zip(_LEG_TERMS[side], q, strict=True):
+            px, py, pz = (
+                px + a * tx + b * ty + c * tz,
+                py + d * tx + e * ty + f * tz,
+                pz + g * tx + h * ty + i * tz,
+            )
+            co, si = math.cos(qi), math.sin(qi)
+            if kind == "x":  # R·Rx(q): columns 1, 2 turn
+                b, c = co * b + si * c, co * c - si * b
+                e, f = co * e + si * f, co * f - si * e
+                h, i = co * h + si * i, co * i - si * h
+            elif kind == "y":  # R·Ry(q): columns 0, 2 turn
+                a, c = co * a - si * c, si * a + co * c
+                d, f = co * d - si * f, si * d + co * f
+                g, i = co * g - si * i, si * g + co * i
+            else:
+                ux, uy, uz = kind  # Rodrigues, as axis_angle
+                t1 = 1.0 - co
+                r0, r1, r2 = co + ux * ux * t1, ux * uy * t1 - uz * si, ux * uz * t1 + uy * si
+                r3, r4, r5 = uy * ux * t1 + uz * si, co + uy * uy * t1, uy * uz * t1 - ux * si
+                r6, r7, r8 = uz * ux * t1 - uy * si, uz * uy * t1 + ux * si, co + uz * uz * t1
+                a, b, c, d, e, f, g, h, i = (
+                    a * r0 + b * r3 + c * r6, a * r1 + b * r4 + c * r7, a * r2 + b * r5 + c * r8,
+                    d * r0 + e * r3 + f * r6, d * r1 + e * r4 + f * r7, d * r2 + e * r5 + f * r8,
+                    g * r0 + h * r3 + i * r6, g * r1 + h * r4 + i * r7, g * r2 + h * r5 + i * r8,
+                )  # fmt: skip
+            mx += m * (a * cx + b * cy + c * cz + px)
+            my += m * (d * cx + e * cy + f * cz + py)
+            mz += m * (g * cx + h * cy + i * cz + pz)
+    return (mx / _TOTAL_MASS, my / _TOTAL_MASS, mz / _TOTAL_MASS)
