@@ -31,6 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
+from app import commands as C
 from app.errors import InvalidScenario
 from app.optimise.backends import (
     Backend,
@@ -179,13 +180,16 @@ class Played:
     session: object
 
 
-def simulate(sc: Scenario, progress=None) -> Played:
+def simulate(sc: Scenario, progress=None, *, stabilise: bool = True) -> Played:
     """Run one validated scenario to its end; nothing is written (the optimiser's harness and
-    :func:`play` share it)."""
+    :func:`play` share it). ``stabilise=False`` switches the session's balance stabiliser off
+    before the first tick (``C.SetBalance``; physics mode only has one)."""
     from app.session import Session
 
     t0 = time.perf_counter()
     session = Session(sc, planning="sync")
+    if not stabilise:
+        session.submit(C.SetBalance(False))
     rows: list[tuple] = []
     paths: list[np.ndarray] = []
     last_plan = None

@@ -146,10 +146,12 @@ def pool():
     p.close()
 
 
-def _run(space, pool, out: Path, presets: Path, generations: int, resume: bool = False) -> dict:
+def _run(
+    space, pool, out: Path, presets: Path, generations: int, resume: bool = False, **kw
+) -> dict:
     return optimise(
         space, pool, out, name="quick", course="cheap", mode="kinematic",
-        generations=generations, popsize=6, seed=7, resume=resume, preset_dir=presets,
+        generations=generations, popsize=6, seed=7, resume=resume, preset_dir=presets, **kw,
     )  # fmt: skip
 
 
@@ -160,6 +162,9 @@ def test_short_optimisation_improves_and_resume_is_identical(tmp_path, pool):
     # the cheap course is 1 m forward and a 90 deg turn: its time, a few seconds, must drop
     assert best < start - 0.5, (start, best)
     assert len(full["generations"]) == 3
+    # the balance switch is recorded (kinematic mode has no balance: the header says so)
+    assert full["settings"]["stabilise"] is True and full["settings"]["mode"] == "kinematic"
+    assert "no balance in kinematic mode" in (tmp_path / "p1" / "quick.toml").read_text()
     assert [g["best_so_far"] for g in full["generations"]] == sorted(
         (g["best_so_far"] for g in full["generations"]), reverse=True
     )
@@ -190,6 +195,8 @@ def test_resume_with_other_settings_is_refused(tmp_path, pool):
     other = parse_space(SMALL_SPACE.replace("sigma = 0.3", "sigma = 0.2"), "small.toml")
     with pytest.raises(InvalidArgument, match="other settings"):
         _run(other, pool, tmp_path / "o", tmp_path / "p", 2, resume=True)
+    with pytest.raises(InvalidArgument, match="balance switch"):
+        _run(space, pool, tmp_path / "o", tmp_path / "p", 2, resume=True, stabilise=False)
 
 
 # ------------------------------------------------------------------------------ UI picker

@@ -18,13 +18,18 @@ from app.optimise.harness import COURSES, Evaluation, evaluate_item, gait_values
 from app.runner import WALL_CLOCK_METRICS, run_scenarios
 from app.scenario import DEFAULT_GAIT
 
-#: Two physics walks of the training course, shortened (CPU), and the cheap kinematic tour.
+#: A physics walk of the training course, shortened (CPU), with the balance stabiliser (the
+#: default) and open loop, and the cheap kinematic turn.
 ITEMS = (
     replace(COURSES["train"][0], requests=(COURSES["unseen"][0].requests[0],)),
     COURSES["cheap"][1],
 )
 GAIT = gait_values(replace(DEFAULT_GAIT, step_time=0.22, max_step_x=0.08))
-TASKS = [(ITEMS[0], GAIT, "physics", 3), (ITEMS[1], GAIT, "kinematic", 3)]
+TASKS = [
+    (ITEMS[0], GAIT, "physics", 3),
+    (ITEMS[0], GAIT, "physics", 3, False),
+    (ITEMS[1], GAIT, "kinematic", 3),
+]
 #: Per-run values that are not results (wall clock).
 WALL = WALL_CLOCK_METRICS
 
@@ -88,8 +93,11 @@ def test_harness_cost_is_identical_in_process_local_pool_and_ray(ray_backend):
         assert _same(a, b) and _same(a, c), (a, b, c)
     assert Evaluation(tuple(here)).cost == Evaluation(tuple(local)).cost
     assert Evaluation(tuple(local)).cost == Evaluation(tuple(on_ray)).cost
-    # the physics walk really moved: 1.5 m forward within its 10 cm
-    assert here[0].position_error < 0.10 and here[0].speed > 0.1
+    # the physics walks really moved: 1.5 m forward within their 10 cm
+    for r in here[:2]:
+        assert r.position_error < 0.10 and r.speed > 0.1, r
+    # and the switch switches: the stabiliser's corrections change where the robot ends
+    assert here[0].position_error != here[1].position_error, here[:2]
 
 
 def test_run_on_ray_plays_scenarios_like_the_local_pool(ray_backend, tmp_path, capsys):

@@ -8,10 +8,12 @@ what a 100-evaluation generation of the whole training course would take on N co
 measured single-worker time of one course evaluation and the measured 2-core efficiency (an
 estimate: it assumes that efficiency holds for N cores, as for independent tasks on a cluster).
 
-Preset: the "unseen" course (harness.COURSES) in physics, each item's time, speed and final
-errors against the issue's goals (forward >= 0.60 m/s over 4 m incl. start and stop, turning
->= 1.5 rad/s, every item within 10 cm and 10 deg, no fall). Nothing asserts: the table says
-"yes" or "no" per goal.
+Preset: the "unseen" course (harness.COURSES) in physics with the balance stabiliser on (as the
+session walks in physics and the optimiser tunes by default; harness module docstring,
+"Balance"), the scenario default gait and the preset, then the preset open loop for comparison:
+each item's time, speed and final errors against the issue's goals (forward >= 0.60 m/s over
+4 m incl. start and stop, turning >= 1.5 rad/s, every item within 10 cm and 10 deg, no fall).
+Nothing asserts: the table says "yes" or "no" per goal.
 """
 
 from __future__ import annotations
@@ -49,7 +51,10 @@ def throughput() -> None:
     gait = gait_values(DEFAULT_GAIT)
     item = COURSES["train"][0]
     tasks = [(item, gait, "physics", 1)] * TASKS
-    print(f"\n== optimise: throughput, {TASKS} physics evaluations of {item.name!r} ==")
+    print(
+        f"\n== optimise: throughput, {TASKS} physics evaluations of {item.name!r} "
+        "(stabiliser on) =="
+    )
     print(f"{'backend':22s} {'evals/s':>8s} {'wall s':>7s}")
     rates = {}
     for label, make in (
@@ -85,17 +90,18 @@ def throughput() -> None:
     )
 
 
-def preset_on_unseen(name: str) -> None:
+def preset_on_unseen(name: str, stabilise: bool = True) -> None:
     from app.scenario import load_preset
 
     gait = gait_values(load_preset(name))
-    print(f"\n== optimise: preset {name!r} on the unseen course, physics, open loop ==")
+    loop = "stabiliser on" if stabilise else "open loop"
+    print(f"\n== optimise: preset {name!r} on the unseen course, physics, {loop} ==")
     print(
         f"{'item':22s} {'time s':>7s} {'speed':>8s} {'pos cm':>7s} {'yaw deg':>8s} "
         f"{'fell':>5s} {'COP in':>6s} {'goal met':>8s}"
     )
     for it in COURSES["unseen"]:
-        r = evaluate_item(it, gait, "physics", 1)
+        r = evaluate_item(it, gait, "physics", 1, stabilise)
         reached = r.position_error <= GOAL_POSITION and r.yaw_error_deg <= GOAL_YAW_DEG
         ok = reached and not r.fell and not r.error
         unit = ""
@@ -120,4 +126,5 @@ def preset_on_unseen(name: str) -> None:
 def run_bench(preset: str = "fast") -> None:
     preset_on_unseen("default")
     preset_on_unseen(preset)
+    preset_on_unseen(preset, stabilise=False)
     throughput()

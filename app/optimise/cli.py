@@ -30,6 +30,11 @@ def add_arguments(p: argparse.ArgumentParser, int_in) -> None:  # noqa: ANN001 -
     p.add_argument("--out", default="out/optimise", help="checkpoint, report.json, convergence.png")
     p.add_argument("--resume", action="store_true", help="continue from --out's checkpoint")
     p.add_argument("--workers", type=int_in(1, 64), default=None, help="processes or Ray CPUs")
+    p.add_argument(
+        "--open-loop",
+        action="store_true",
+        help="physics walks without the balance stabiliser (default: on, as the session walks)",
+    )
 
 
 def run_optimise(args: argparse.Namespace) -> int:
@@ -46,6 +51,7 @@ def run_optimise(args: argparse.Namespace) -> int:
                     space, backend, Path(args.out), name=args.name, course=args.course,
                     mode=args.mode, generations=args.generations, popsize=args.popsize,
                     seed=args.seed, resume=args.resume, preset_dir=Path(args.preset_dir),
+                    stabilise=not args.open_loop,
                 )  # fmt: skip
             finally:
                 backend.close()

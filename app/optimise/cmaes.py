@@ -18,7 +18,10 @@ as an uninterrupted one (tests/test_optimise.py).
 
 At the end: the best gait found (lowest cost over all generations) is written as the preset
 ``<preset_dir>/<name>.toml``, and ``report.json`` and ``convergence.png`` (best and median cost
-per generation; the best gait's forward speed) go into the output folder.
+per generation; the best gait's forward speed) go into the output folder. The balance switch
+(``stabilise``, harness module docstring "Balance") is one of the settings: the report's
+``settings.stabilise`` and the preset's header and description say whether the gait was tuned
+with the stabiliser closing the loop or open loop.
 """
 
 from __future__ import annotations
@@ -69,6 +72,8 @@ class Settings:
     dims: tuple[str, ...]
     bounds: tuple[tuple[float, float], ...]
     sigma: float
+    #: balance stabiliser on in physics (harness module docstring, "Balance")
+    stabilise: bool = True
 
 
 @dataclass(frozen=True)
@@ -94,7 +99,9 @@ def _check_int(name: str, v: int, bounds: tuple[int, int]) -> int:
     return v
 
 
-def settings_for(space: SearchSpace, course: str, mode: str, popsize: int, seed: int) -> Settings:
+def settings_for(
+    space: SearchSpace, course: str, mode: str, popsize: int, seed: int, *, stabilise: bool = True
+) -> Settings:
     if course not in COURSES:
         raise InvalidArgument(f"unknown course {course!r}; one of {', '.join(COURSES)}")
     if mode not in MODES:
@@ -102,7 +109,7 @@ def settings_for(space: SearchSpace, course: str, mode: str, popsize: int, seed:
     return Settings(
         course, mode, _check_int("popsize", popsize, POPSIZE_RANGE),
         _check_int("seed", seed, SEED_RANGE), space.source, tuple(d.name for d in space.dims),
-        tuple((d.low, d.high) for d in space.dims), space.sigma,
+        tuple((d.low, d.high) for d in space.dims), space.sigma, bool(stabilise),
     )  # fmt: skip
 
 
@@ -111,7 +118,8 @@ def evaluate_gaits(
 ) -> list[Evaluation]:
     """Each gait over the settings' course, all (gait, item) tasks through ``backend`` at once."""
     course = COURSES[settings.course]
-    tasks = [(item, g, settings.mode, settings.seed) for g in gaits for item in course]
+    s = settings
+    tasks = [(item, g, s.mode, s.seed, s.stabilise) for g in gaits for item in course]
     results = backend.map(evaluate_item, tasks, on_done=on_done)
     n = len(course)
     return [Evaluation(tuple(results[k * n : (k + 1) * n])) for k in range(len(gaits))]
@@ -159,7 +167,7 @@ class _State:
         if state.settings != settings:
             raise InvalidArgument(
                 f"--resume: {p} was made with other settings ({state.settings}); "
-                "use the same search space, course, mode, population and seed"
+                "use the same search space, course, mode, population, seed and balance switch"
             )
         np.random.set_state(saved["numpy"])  # noqa: NPY002 - see save()
         return state
@@ -228,10 +236,11 @@ def optimise(
     seed: int = 1,
     resume: bool = False,
     preset_dir: Path = PRESET_DIR,
+    stabilise: bool = True,
 ) -> dict:
     """Run CMA-ES (module docstring); returns the report it writes. Everything is checked before
     anything is written."""
-    settings = settings_for(space, course, mode, popsize, seed)
+    settings = settings_for(space, course, mode, popsize, seed, stabilise=stabilise)
     generations = _check_int("generations", generations, GENERATIONS_RANGE)
     if not PRESET_NAME.fullmatch(name):
         raise InvalidArgument(f"preset name must match {PRESET_NAME.pattern}, got {name[:40]!r}")
@@ -281,15 +290,17 @@ def _finish(state: _State, space: SearchSpace, out: Path, name: str, preset_dir:
             for h in state.history
         ],  # fmt: skip
     }
+    loop = balance_label(s)
     comment = (
         f"Written by `playground optimise` (CMA-ES, {len(state.history)} generations of "
-        f"{s.popsize}, course {s.course!r} in {s.mode}, seed {s.seed}, space {s.space_source}).\n"
+        f"{s.popsize}, course {s.course!r} in {s.mode}, {loop}, seed {s.seed}, "
+        f"space {s.space_source}).\n"
         f"Cost {cost:.3f} s (start {state.start.cost:.3f} s); report: {out / 'report.json'}"
     )
     best = Evaluation(items)
     desc = (
-        f"CMA-ES on the {s.course} course ({s.mode}): forward {best.speed('forward'):.3f} m/s, "
-        f"turn {best.speed('turn'):.2f} rad/s"
+        f"CMA-ES on the {s.course} course ({s.mode}, {loop}): "
+        f"forward {best.speed('forward'):.3f} m/s, turn {best.speed('turn'):.2f} rad/s"
     )
     text = preset_text(GaitParams(**gait), desc, comment)
     Path(preset_dir).mkdir(parents=True, exist_ok=True)
@@ -297,6 +308,13 @@ def _finish(state: _State, space: SearchSpace, out: Path, name: str, preset_dir:
     (out / "report.json").write_text(json.dumps(_json_safe(report), indent=2) + "\n")
     convergence_plot(out / "convergence.png", state.history, state.start.cost)
     return report
+
+
+def balance_label(s: Settings) -> str:
+    """How a run's items were balanced, in words (presets and reports say it)."""
+    if s.mode != "physics":
+        return "no balance in kinematic mode"
+    return "stabiliser on" if s.stabilise else "open loop"
 
 
 def _json_safe(v):  # noqa: ANN001, ANN202 - JSON values

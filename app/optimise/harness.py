@@ -35,6 +35,17 @@ deterministic for the same call sequence and a fresh world per item; scenarios p
 cost, bit for bit, in one process, in a spawned process pool and in Ray workers
 (tests/test_optimise_backends.py).
 
+Balance
+-------
+In physics mode every item is played, by default, with the balance stabiliser closing the loop
+(``stabilise=True``): walk items pass ``sim.balance.BalanceController(params,
+StabiliserGains())`` to ``sim.physics.walk.walk`` as its tick controller, the controller
+``app/session.py`` builds for a physics session (``Session._new_balance``); scenario items are
+played by that session with its switch (``C.SetBalance``) left on. ``stabilise=False`` plays
+them open loop (the engine's samples sent unchanged), as the first ``fast`` preset was tuned.
+Kinematic mode has no balance: the switch changes nothing there. The switch is part of a run's
+settings (the checkpoint, the report and the preset's header record it).
+
 Speeds reported (never scored separately): forward [m/s] = distance along the start heading of
 the measured final pose / T; turning [rad/s] = unwrapped measured yaw change / T, as
 ``playground bench physics`` measures them.
@@ -121,10 +132,16 @@ def item_cost(
     return float(t + W_FALL * fell + W_POS * pos + W_YAW * yaw + W_COP * (1.0 - cop))
 
 
-def _walk_item(item: CourseItem, params: GaitParams, mode: str) -> ItemResult:
+def _walk_item(item: CourseItem, params: GaitParams, mode: str, stabilise: bool) -> ItemResult:
+    from sim.balance.controller import BalanceController
+    from sim.balance.stabiliser import StabiliserGains
     from sim.physics.walk import walk
 
-    r = walk(list(item.requests), mode=mode, params=params, chain=True)
+    # the session's controller in physics (app/session.py, Session._new_balance)
+    ctl = None
+    if mode == "physics" and stabilise:
+        ctl = BalanceController(params, StabiliserGains())
+    r = walk(list(item.requests), mode=mode, params=params, chain=True, controller=ctl)
     t = r.walk_time
     speed = math.nan
     if item.measure == "forward" and t > 0:
@@ -139,13 +156,15 @@ def _walk_item(item: CourseItem, params: GaitParams, mode: str) -> ItemResult:
     )  # fmt: skip
 
 
-def _scenario_item(item: CourseItem, params: GaitParams, mode: str, seed: int) -> ItemResult:
+def _scenario_item(
+    item: CourseItem, params: GaitParams, mode: str, seed: int, stabilise: bool
+) -> ItemResult:
     from app.runner import simulate
     from app.scenario import parse_scenario
 
     sc = parse_scenario(item.scenario, f"<course {item.name}>", item.name)
     sc = replace(sc, gait=params, mode=mode, planner=replace(sc.planner, seed=seed))
-    m = simulate(sc).metrics
+    m = simulate(sc, stabilise=stabilise).metrics
     reached = bool(m["reached"])
     t = m["time_to_reach"] if reached else sc.time_limit
     pos = m["final_position_error"]
@@ -161,14 +180,20 @@ def _scenario_item(item: CourseItem, params: GaitParams, mode: str, seed: int) -
     )  # fmt: skip
 
 
-def evaluate_item(item: CourseItem, gait: dict, mode: str, seed: int = 1) -> ItemResult:
+def evaluate_item(
+    item: CourseItem, gait: dict, mode: str, seed: int = 1, stabilise: bool = True
+) -> ItemResult:
     """Play ``item`` with ``GaitParams(**gait)`` in ``mode``; plain arguments, so a backend's
-    worker can run it. A gait the engine, the IK or the world refuses costs INFEASIBLE_COST."""
+    worker can run it. ``stabilise``: the balance stabiliser closes the loop in physics mode
+    (module docstring, "Balance"). A gait the engine, the IK or the world refuses costs
+    INFEASIBLE_COST."""
     try:
         params = GaitParams(**gait)
-        if item.kind == ItemKind.WALK:
-            return _walk_item(item, params, mode)
-        return _scenario_item(item, params, mode, seed)
+        match item.kind:
+            case ItemKind.WALK:
+                return _walk_item(item, params, mode, stabilise)
+            case ItemKind.SCENARIO:
+                return _scenario_item(item, params, mode, seed, stabilise)
     except (GaitError, RobotError, PhysicsError) as e:
         nan = math.nan
         msg = f"{type(e).__name__}: {e}"
