@@ -5,15 +5,17 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import fields
+from dataclasses import fields, replace
 from pathlib import Path
 
 import pytest
 
 from app.cli import main
 from app.errors import InvalidArgument, InvalidScenario
+from app.gaitcheck import gait_refusal
 from app.optimise.backends import LocalPool
 from app.optimise.cmaes import CHECKPOINT, optimise
+from app.optimise.harness import COURSES, INFEASIBLE_COST, evaluate_item, gait_values
 from app.optimise.space import DEFAULT_SPACE, load_space, parse_space
 from app.presets import list_presets, preset_text
 from app.scenario import DEFAULT_GAIT, load_preset, parse_scenario
@@ -61,6 +63,23 @@ def test_shipped_presets_load_and_default_matches_the_scenario_default():
     assert load_preset("default") == DEFAULT_GAIT
     for name in list_presets():
         assert isinstance(load_preset(name), GaitParams)
+
+
+@pytest.mark.parametrize("name", list_presets())
+def test_shipped_presets_pass_the_sessions_gait_check(name):
+    # the UI's picker and the session apply a gait only after this dry run (app/gaitcheck.py)
+    assert gait_refusal(load_preset(name)) is None
+
+
+def test_a_gait_the_gait_check_refuses_is_infeasible_for_the_harness():
+    # walkable as a straight 4 m walk, refused by the check's forward-then-sideways chain
+    long_steps = replace(DEFAULT_GAIT, step_time=0.20, max_step_x=0.11)
+    refusal = gait_refusal(long_steps)
+    assert refusal is not None and "hip-ankle distance" in refusal
+    r = evaluate_item(COURSES["cheap"][0], gait_values(long_steps), "kinematic")
+    assert r.cost == INFEASIBLE_COST and r.error == f"gait check: {refusal}"
+    ok = evaluate_item(COURSES["cheap"][0], gait_values(DEFAULT_GAIT), "kinematic")
+    assert ok.error == "" and ok.cost < 10.0 and ok.position_error < 1e-3
 
 
 def test_preset_keys_override_the_preset():

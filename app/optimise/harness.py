@@ -27,7 +27,14 @@ Per item, in seconds of simulated time (so the terms add up and their weights re
   (sim/physics/walk.py); W_cop = 10 s (a walk rolling on a sole edge half the time costs 5 s).
 
 A gait the engine or the leg IK cannot execute (a named ``GaitError``, ``RobotError`` or
-``PhysicsError`` while walking) is a result too: the item costs ``INFEASIBLE_COST``.
+``PhysicsError`` while walking) is a result too: the item costs ``INFEASIBLE_COST``. So is a gait
+that the session's gait check refuses (``app.gaitcheck.gait_refusal``: the kinematic dry run of
+a chain at the gait's limits the UI and the session run before applying a gait): a preset the
+session would refuse to walk is no result, however well it walks the course's own requests.
+That check is stricter than the course walks: a forward walk chained into a full side step
+needs more leg reach than a long straight walk (default preset, T_st 0.18 s: the check passes
+up to l_x 0.08 m, a straight 4 m walk is reachable up to l_x 0.10 m; at T_st 0.20 s, 0.085 m and
+0.12 m).
 
 Determinism: nothing reads the wall clock (``wall_time`` is reported, never scored); PyBullet is
 deterministic for the same call sequence and a fresh world per item; scenarios plan inline with
@@ -187,17 +194,25 @@ def evaluate_item(
     worker can run it. ``stabilise``: the balance stabiliser closes the loop in physics mode
     (module docstring, "Balance"). A gait the engine, the IK or the world refuses costs
     INFEASIBLE_COST."""
+    from app.gaitcheck import gait_refusal
+
     try:
         params = GaitParams(**gait)
+        refusal = gait_refusal(params)
+        if refusal is not None:
+            return _infeasible(item, f"gait check: {refusal}")
         match item.kind:
             case ItemKind.WALK:
                 return _walk_item(item, params, mode, stabilise)
             case ItemKind.SCENARIO:
                 return _scenario_item(item, params, mode, seed, stabilise)
     except (GaitError, RobotError, PhysicsError) as e:
-        nan = math.nan
-        msg = f"{type(e).__name__}: {e}"
-        return ItemResult(item.name, INFEASIBLE_COST, nan, False, nan, nan, nan, nan, "", msg)
+        return _infeasible(item, f"{type(e).__name__}: {e}")
+
+
+def _infeasible(item: CourseItem, msg: str) -> ItemResult:
+    nan = math.nan
+    return ItemResult(item.name, INFEASIBLE_COST, nan, False, nan, nan, nan, nan, "", msg)
 
 
 def gait_values(params: GaitParams) -> dict:
