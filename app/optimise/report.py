@@ -19,6 +19,10 @@ def convergence_plot(path: Path, history: list, start_cost: float) -> Path:
     ax.plot(gens, [h.median_cost for h in history], "s--", label="median of generation")
     ax.plot(gens, [h.best_so_far for h in history], "k-", lw=2, label="best so far")
     ax.axhline(start_cost, color="grey", ls=":", label="start gait")
+    # an infeasible gait costs 200 s per item: keep the axis on the feasible costs (a median
+    # above the top is an infeasible-heavy generation, drawn off the chart)
+    low = min(min(h.best_so_far for h in history), start_cost)
+    ax.set_ylim(0.97 * low, 1.3 * start_cost)
     ax.set_xlabel("generation")
     ax.set_ylabel("course cost [s]")
     ax.grid(True, alpha=0.3)
