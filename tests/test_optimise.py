@@ -5,15 +5,17 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import fields
+from dataclasses import fields, replace
 from pathlib import Path
 
 import pytest
 
 from app.cli import main
 from app.errors import InvalidArgument, InvalidScenario
+from app.gaitcheck import gait_refusal
 from app.optimise.backends import LocalPool
 from app.optimise.cmaes import CHECKPOINT, optimise
+from app.optimise.harness import COURSES, INFEASIBLE_COST, evaluate_item, gait_values
 from app.optimise.space import DEFAULT_SPACE, load_space, parse_space
 from app.presets import list_presets, preset_text
 from app.scenario import DEFAULT_GAIT, load_preset, parse_scenario
@@ -61,6 +63,23 @@ def test_shipped_presets_load_and_default_matches_the_scenario_default():
     assert load_preset("default") == DEFAULT_GAIT
     for name in list_presets():
         assert isinstance(load_preset(name), GaitParams)
+
+
+@pytest.mark.parametrize("name", list_presets())
+def test_shipped_presets_pass_the_sessions_gait_check(name):
+    # the UI's picker and the session apply a gait only after this dry run (app/gaitcheck.py)
+    assert gait_refusal(load_preset(name)) is None
+
+
+def test_a_gait_the_gait_check_refuses_is_infeasible_for_the_harness():
+    # walkable as a straight 4 m walk, refused by the check's forward-then-sideways chain
+    long_steps = replace(DEFAULT_GAIT, step_time=0.20, max_step_x=0.11)
+    refusal = gait_refusal(long_steps)
+    assert refusal is not None and "hip-ankle distance" in refusal
+    r = evaluate_item(COURSES["cheap"][0], gait_values(long_steps), "kinematic")
+    assert r.cost == INFEASIBLE_COST and r.error == f"gait check: {refusal}"
+    ok = evaluate_item(COURSES["cheap"][0], gait_values(DEFAULT_GAIT), "kinematic")
+    assert ok.error == "" and ok.cost < 10.0 and ok.position_error < 1e-3
 
 
 def test_preset_keys_override_the_preset():
@@ -146,10 +165,12 @@ def pool():
     p.close()
 
 
-def _run(space, pool, out: Path, presets: Path, generations: int, resume: bool = False) -> dict:
+def _run(
+    space, pool, out: Path, presets: Path, generations: int, resume: bool = False, **kw
+) -> dict:
     return optimise(
         space, pool, out, name="quick", course="cheap", mode="kinematic",
-        generations=generations, popsize=6, seed=7, resume=resume, preset_dir=presets,
+        generations=generations, popsize=6, seed=7, resume=resume, preset_dir=presets, **kw,
     )  # fmt: skip
 
 
@@ -160,6 +181,9 @@ def test_short_optimisation_improves_and_resume_is_identical(tmp_path, pool):
     # the cheap course is 1 m forward and a 90 deg turn: its time, a few seconds, must drop
     assert best < start - 0.5, (start, best)
     assert len(full["generations"]) == 3
+    # the balance switch is recorded (kinematic mode has no balance: the header says so)
+    assert full["settings"]["stabilise"] is True and full["settings"]["mode"] == "kinematic"
+    assert "no balance in kinematic mode" in (tmp_path / "p1" / "quick.toml").read_text()
     assert [g["best_so_far"] for g in full["generations"]] == sorted(
         (g["best_so_far"] for g in full["generations"]), reverse=True
     )
@@ -190,6 +214,8 @@ def test_resume_with_other_settings_is_refused(tmp_path, pool):
     other = parse_space(SMALL_SPACE.replace("sigma = 0.3", "sigma = 0.2"), "small.toml")
     with pytest.raises(InvalidArgument, match="other settings"):
         _run(other, pool, tmp_path / "o", tmp_path / "p", 2, resume=True)
+    with pytest.raises(InvalidArgument, match="balance switch"):
+        _run(space, pool, tmp_path / "o", tmp_path / "p", 2, resume=True, stabilise=False)
 
 
 # ------------------------------------------------------------------------------ UI picker

@@ -27,13 +27,31 @@ Per item, in seconds of simulated time (so the terms add up and their weights re
   (sim/physics/walk.py); W_cop = 10 s (a walk rolling on a sole edge half the time costs 5 s).
 
 A gait the engine or the leg IK cannot execute (a named ``GaitError``, ``RobotError`` or
-``PhysicsError`` while walking) is a result too: the item costs ``INFEASIBLE_COST``.
+``PhysicsError`` while walking) is a result too: the item costs ``INFEASIBLE_COST``. So is a gait
+that the session's gait check refuses (``app.gaitcheck.gait_refusal``: the kinematic dry run of
+a chain at the gait's limits the UI and the session run before applying a gait): a preset the
+session would refuse to walk is no result, however well it walks the course's own requests.
+That check is stricter than the course walks: a forward walk chained into a full side step
+needs more leg reach than a long straight walk (default preset, T_st 0.18 s: the check passes
+up to l_x 0.08 m, a straight 4 m walk is reachable up to l_x 0.10 m; at T_st 0.20 s, 0.085 m and
+0.12 m).
 
 Determinism: nothing reads the wall clock (``wall_time`` is reported, never scored); PyBullet is
 deterministic for the same call sequence and a fresh world per item; scenarios plan inline with
 ``seed`` (the scenario's planner seed is replaced). Checked: the same gait and seed give the same
 cost, bit for bit, in one process, in a spawned process pool and in Ray workers
 (tests/test_optimise_backends.py).
+
+Balance
+-------
+In physics mode every item is played, by default, with the balance stabiliser closing the loop
+(``stabilise=True``): walk items pass ``sim.balance.BalanceController(params,
+StabiliserGains())`` to ``sim.physics.walk.walk`` as its tick controller, the controller
+``app/session.py`` builds for a physics session (``Session._new_balance``); scenario items are
+played by that session with its switch (``C.SetBalance``) left on. ``stabilise=False`` plays
+them open loop (the engine's samples sent unchanged), as the first ``fast`` preset was tuned.
+Kinematic mode has no balance: the switch changes nothing there. The switch is part of a run's
+settings (the checkpoint, the report and the preset's header record it).
 
 Speeds reported (never scored separately): forward [m/s] = distance along the start heading of
 the measured final pose / T; turning [rad/s] = unwrapped measured yaw change / T, as
@@ -121,10 +139,16 @@ def item_cost(
     return float(t + W_FALL * fell + W_POS * pos + W_YAW * yaw + W_COP * (1.0 - cop))
 
 
-def _walk_item(item: CourseItem, params: GaitParams, mode: str) -> ItemResult:
+def _walk_item(item: CourseItem, params: GaitParams, mode: str, stabilise: bool) -> ItemResult:
+    from sim.balance.controller import BalanceController
+    from sim.balance.stabiliser import StabiliserGains
     from sim.physics.walk import walk
 
-    r = walk(list(item.requests), mode=mode, params=params, chain=True)
+    # the session's controller in physics (app/session.py, Session._new_balance)
+    ctl = None
+    if mode == "physics" and stabilise:
+        ctl = BalanceController(params, StabiliserGains())
+    r = walk(list(item.requests), mode=mode, params=params, chain=True, controller=ctl)
     t = r.walk_time
     speed = math.nan
     if item.measure == "forward" and t > 0:
@@ -139,13 +163,15 @@ def _walk_item(item: CourseItem, params: GaitParams, mode: str) -> ItemResult:
     )  # fmt: skip
 
 
-def _scenario_item(item: CourseItem, params: GaitParams, mode: str, seed: int) -> ItemResult:
+def _scenario_item(
+    item: CourseItem, params: GaitParams, mode: str, seed: int, stabilise: bool
+) -> ItemResult:
     from app.runner import simulate
     from app.scenario import parse_scenario
 
     sc = parse_scenario(item.scenario, f"<course {item.name}>", item.name)
     sc = replace(sc, gait=params, mode=mode, planner=replace(sc.planner, seed=seed))
-    m = simulate(sc).metrics
+    m = simulate(sc, stabilise=stabilise).metrics
     reached = bool(m["reached"])
     t = m["time_to_reach"] if reached else sc.time_limit
     pos = m["final_position_error"]
@@ -161,18 +187,32 @@ def _scenario_item(item: CourseItem, params: GaitParams, mode: str, seed: int) -
     )  # fmt: skip
 
 
-def evaluate_item(item: CourseItem, gait: dict, mode: str, seed: int = 1) -> ItemResult:
+def evaluate_item(
+    item: CourseItem, gait: dict, mode: str, seed: int = 1, stabilise: bool = True
+) -> ItemResult:
     """Play ``item`` with ``GaitParams(**gait)`` in ``mode``; plain arguments, so a backend's
-    worker can run it. A gait the engine, the IK or the world refuses costs INFEASIBLE_COST."""
+    worker can run it. ``stabilise``: the balance stabiliser closes the loop in physics mode
+    (module docstring, "Balance"). A gait the engine, the IK or the world refuses costs
+    INFEASIBLE_COST."""
+    from app.gaitcheck import gait_refusal
+
     try:
         params = GaitParams(**gait)
-        if item.kind == ItemKind.WALK:
-            return _walk_item(item, params, mode)
-        return _scenario_item(item, params, mode, seed)
+        refusal = gait_refusal(params)
+        if refusal is not None:
+            return _infeasible(item, f"gait check: {refusal}")
+        match item.kind:
+            case ItemKind.WALK:
+                return _walk_item(item, params, mode, stabilise)
+            case ItemKind.SCENARIO:
+                return _scenario_item(item, params, mode, seed, stabilise)
     except (GaitError, RobotError, PhysicsError) as e:
-        nan = math.nan
-        msg = f"{type(e).__name__}: {e}"
-        return ItemResult(item.name, INFEASIBLE_COST, nan, False, nan, nan, nan, nan, "", msg)
+        return _infeasible(item, f"{type(e).__name__}: {e}")
+
+
+def _infeasible(item: CourseItem, msg: str) -> ItemResult:
+    nan = math.nan
+    return ItemResult(item.name, INFEASIBLE_COST, nan, False, nan, nan, nan, nan, "", msg)
 
 
 def gait_values(params: GaitParams) -> dict:
