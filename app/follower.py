@@ -129,6 +129,14 @@ def measured_map(engine: WalkEngine, feet: np.ndarray) -> Pose:
     return times(f, inverse(e))
 
 
+def measured_end_pose(measured: Pose, plan_map: Pose, expected: Pose) -> Pose:
+    """Field pose the robot measures at the end of a request whose plan expected it at the field
+    pose ``expected``: D ∘ M⁻¹ ∘ expected, with M the plan's engine → field map and D the one
+    measured now. While the walk tracks the plan D = M and this is ``expected``; the difference
+    is the drift since the plan was made (e.g. the stabiliser's foot corrections in physics)."""
+    return times(times(measured, inverse(plan_map)), expected)
+
+
 def plan_drift(plan: Plan, engine: WalkEngine, feet: np.ndarray) -> tuple[float, float]:
     """How far [m, rad] the measured feet are from where the plan's map puts the engine's."""
     e, f = planted_poses(engine, feet)
@@ -376,7 +384,9 @@ class PlanFollowing:
         """The chain passes goal ``goal_indices[i]`` at the end of request k (leg i)."""
         i = plan.leg_ends.index(k)
         g = self.goals[plan.goal_indices[i]] if plan.goal_indices[i] < len(self.goals) else None
-        here = times(measured_map(self.engine, self.measurement.feet), as_pose(plan.expected[k]))
+        here = measured_end_pose(
+            measured_map(self.engine, self.measurement.feet), plan.map, as_pose(plan.expected[k])
+        )
         goal = self.target if g is None else np.array([g.x, g.y, g.yaw])
         pos = math.hypot(here[0] - goal[0], here[1] - goal[1])
         head = abs(math.degrees(wrap_angle(here[2] - goal[2])))

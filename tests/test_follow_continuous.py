@@ -156,3 +156,74 @@ def test_final_heading_is_taken_on_the_approach():
     reqs = decompose(wp, P)
     assert not any(isinstance(r, Rotate) for r in reqs), reqs
     assert isinstance(reqs[-1], Translate) and reqs[-1].turn == pytest.approx(math.radians(20))
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    m=st.tuples(st.floats(-15, 15), st.floats(-10, 10), st.floats(-math.pi, math.pi)),
+    e=st.tuples(st.floats(-15, 15), st.floats(-10, 10), st.floats(-math.pi, math.pi)),
+    d=st.tuples(st.floats(-0.3, 0.3), st.floats(-0.3, 0.3), st.floats(-0.2, 0.2)),
+)
+def test_goal_check_at_a_leg_end_uses_the_drift_not_the_plan_map_twice(m, e, d) -> None:
+    """At a leg's end the follower judges the goal from D ∘ M⁻¹ ∘ expected: with no drift
+    (D = M) that is the plan's expected field pose whatever M is, and a drift δ (D = δ ∘ M)
+    moves it by exactly δ. Before, D ∘ expected put M in twice: a plan map 0.2 m off
+    identity read as 0.2 m from every intermediate goal (the stall below)."""
+    from app.follower import measured_end_pose, times
+
+    here = measured_end_pose(m, m, e)
+    assert np.allclose(here[:2], e[:2], atol=1e-9)
+    assert abs(wrap_angle(here[2] - e[2])) < 1e-9
+    moved = measured_end_pose(times(d, m), m, e)
+    want = times(d, e)
+    assert np.allclose(moved[:2], want[:2], atol=1e-9)
+    assert abs(wrap_angle(moved[2] - want[2])) < 1e-9
+
+
+FAR_GOALS = """name = "two goals far from the field origin"
+time_limit = 80.0
+
+[robot]
+x = 8.0
+y = 4.0
+
+[[goals]]
+x = 10.0
+y = 4.0
+yaw_deg = 0.0
+
+[[goals]]
+x = 10.0
+y = 6.0
+yaw_deg = 90.0
+"""
+
+
+def test_intermediate_goal_is_judged_where_the_robot_is_after_a_yaw_slip() -> None:
+    """A 6° slip of the robot's frame about its feet at t = 1 s (what the stabiliser's foot
+    corrections and yaw slip do in physics) makes the engine → field map differ from the
+    identity. The intermediate goal 9 m from the field origin must still be judged where the
+    robot is: 0 mm off. Before, the map entered twice, the slip rotated the expected pose about
+    the field origin, and goal 1 read ~0.2 m / 6° off: the follower re-planned to it over and
+    over (the optimiser's unseen 10 m tour stalled that way for 90 s with the fast preset)."""
+    from app.scenario import parse_scenario
+
+    sc = parse_scenario(FAR_GOALS, "far_goals.toml").with_mode("kinematic")
+    s = Session(sc, planning="sync")
+    slipped = False
+    while not s.finished and s.t < sc.time_limit:
+        s.playing = True
+        s.tick()
+        if not slipped and s.t > 1.0:
+            w, here, d = s.world, s.world.measure_pose(), math.radians(6.0)
+            c, sn = math.cos(d), math.sin(d)
+            px, py, pyaw = w.plan_to_field
+            rx, ry = px - here[0], py - here[1]
+            w.plan_to_field = np.array(
+                [here[0] + c * rx - sn * ry, here[1] + sn * rx + c * ry, pyaw + d]
+            )
+            slipped = True
+    passed = [e.message for e in s.all_events if e.kind == "reached"]
+    stalls = [e.message for e in s.all_events if "from the goal: replanning" in e.message]
+    assert s.metrics.reached and not stalls, (passed, stalls[:3])
+    assert passed[0] == "goal 1 passed: 0 mm, 0.0 deg", passed
