@@ -23,9 +23,12 @@ def run_paced(
     stop: threading.Event,
     period: Callable[[], float],
     on_crash: Callable[[Exception], None],
+    max_lag: float = MAX_LAG,
 ) -> None:
     """Call ``tick`` every ``period()`` [s] until ``stop`` is set; an exception out of ``tick``
-    goes to ``on_crash`` and the loop goes on (the server never dies from a user action)."""
+    goes to ``on_crash`` and the loop goes on (the server never dies from a user action).
+    Behind schedule by up to ``max_lag`` [s] the next calls come at once to catch up; beyond it
+    the schedule restarts from now."""
     next_t = time.perf_counter()
     while not stop.is_set():
         try:
@@ -36,7 +39,7 @@ def run_paced(
         delay = next_t - time.perf_counter()
         if delay > 0:
             stop.wait(delay)
-        elif delay < -MAX_LAG:
+        elif delay < -max_lag:
             next_t = time.perf_counter()
 
 

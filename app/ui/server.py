@@ -24,6 +24,7 @@ import viser
 
 from app.commands import Command, LoadScenario
 from app.errors import InvalidScenario
+from app.pacing import run_paced
 from app.scenario import DEFAULT_SCENARIO, list_scenarios, load_scenario
 from app.session import Session
 from app.soccer.live import SoccerSession, open_session
@@ -54,6 +55,8 @@ class OneLinePerBadClient(logging.Filter):
 logging.getLogger("websockets.server").addFilter(OneLinePerBadClient())
 
 SCENE_RATE_HZ = 50.0
+#: Seconds behind schedule the scene loop still catches up (5 frames); later, it restarts.
+SCENE_MAX_LAG = 0.1
 PANEL_EVERY = 5  # plots and text panels every 5th frame: 10 Hz
 DRAG_INTERVAL = 0.05  # [s] at most 20 SetTarget/MoveObstacle commands a second while dragging
 
@@ -207,23 +210,27 @@ class PlaygroundServer:
                 self.gui.balance_plot.update(rows)
 
     def _run(self) -> None:
-        period = 1.0 / SCENE_RATE_HZ
-        next_t = time.monotonic()
-        while not self._stop.is_set():
-            t0 = time.perf_counter()
-            try:
-                self._frame(panels=self.frames % PANEL_EVERY == 0)
-            except Exception:  # noqa: BLE001 - a bad frame must not end the loop
-                log.exception("scene update failed")
+        """The scene loop: :func:`app.pacing.run_paced` at ``SCENE_RATE_HZ`` on an absolute
+        schedule. A frame late by up to ``SCENE_MAX_LAG`` is caught up by the next ones (before,
+        every late frame restarted the schedule, so a physics tick holding the interpreter for a
+        few ms cost the rate for good: 48 Hz with four robots); further behind, the schedule
+        restarts rather than sending a burst of frames."""
+        run_paced(
+            self._timed_frame,
+            self._stop,
+            lambda: 1.0 / SCENE_RATE_HZ,
+            lambda _e: log.exception("scene update failed"),
+            max_lag=SCENE_MAX_LAG,
+        )
+
+    def _timed_frame(self) -> None:
+        t0 = time.perf_counter()
+        try:
+            self._frame(panels=self.frames % PANEL_EVERY == 0)
+        finally:
             self.frames += 1
             self.frame_durations.append(time.perf_counter() - t0)
             self.frame_times.append(time.monotonic())
-            next_t += period
-            delay = next_t - time.monotonic()
-            if delay > 0:
-                self._stop.wait(delay)
-            else:
-                next_t = time.monotonic()
 
     def scene_rate(self, window: float = 2.0) -> float:
         """Measured scene update rate [Hz] over the last ``window`` [s]."""
