@@ -267,3 +267,24 @@ def test_capture_bound_is_where_the_lip_dcm_reaches_the_sole_edge() -> None:
     assert abs(end(j)) < 1e-4  # m: on the edge
     assert end(1.01 * j) > 0.0 > end(0.99 * j)
     assert capture_bound((0.0, 1.0), times["late left support"]) > j  # ξ_0 farther from the edge
+
+
+def test_histories_are_bounded_and_the_summary_still_covers_the_whole_walk(monkeypatch) -> None:
+    """A live session ticks for hours: the controller keeps only its last HISTORY_TICKS states
+    and the estimator its last SLIP_HISTORY stances, while the summary (least margin, flagged
+    share, largest slips) still covers every tick since the reset: with histories of 20 ticks
+    and 2 stances it equals the summary of an unbounded run of the same walk."""
+    import sim.balance.controller as ctl_mod
+    import sim.balance.estimate as est_mod
+
+    reqs = [Translate(0.6, 0.1), Rotate(math.radians(60.0))]
+    full = BalanceController(PARAMS)
+    walk(reqs, mode="kinematic", params=PARAMS, controller=full)
+    monkeypatch.setattr(ctl_mod, "HISTORY_TICKS", 20)
+    monkeypatch.setattr(est_mod, "SLIP_HISTORY", 2)
+    small = BalanceController(PARAMS)
+    walk(reqs, mode="kinematic", params=PARAMS, controller=small)
+    assert len(full.history) > 100 and len(small.history) == 20
+    assert len(small.estimator.stance_slips) == 2 < len(full.estimator.stance_slips)
+    assert small.summary() == full.summary()
+    assert small.summary().min_margin == min(s.margin for s in full.history)

@@ -11,6 +11,7 @@ the tests.
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -24,6 +25,11 @@ from sim.gait.engine import WalkEngine
 from sim.gait.params import GaitParams
 from sim.gait.types import GaitSample
 from sim.physics.world import Measurement, World
+
+#: Ticks of :class:`BalanceState` the controller keeps (60 s at the 50 Hz sample rate): a live
+#: session runs for hours, so the history is bounded; :meth:`BalanceController.summary` reads
+#: running aggregates over the whole walk instead.
+HISTORY_TICKS = 3000
 
 
 @dataclass(frozen=True)
@@ -58,8 +64,14 @@ class BalanceController:
             else None
         )
         self.state: BalanceState | None = None
-        self.history: list[BalanceState] = []
-        self.flags: list[bool] = []
+        #: the last HISTORY_TICKS states
+        self.history: deque[BalanceState] = deque(maxlen=HISTORY_TICKS)
+        self._reset_aggregates()
+
+    def _reset_aggregates(self) -> None:
+        self._min_margin = math.inf
+        self._ticks = 0
+        self._flagged = 0
 
     @property
     def flag(self) -> bool:
@@ -74,7 +86,7 @@ class BalanceController:
             self.stabiliser.reset()
         self.state = None
         self.history.clear()
-        self.flags.clear()
+        self._reset_aggregates()
 
     def command(self, sample: GaitSample, engine: WalkEngine) -> GaitSample:
         if self.stabiliser is None:
@@ -100,19 +112,21 @@ class BalanceController:
         st = self.estimator.update(sample, m, world.plan_to_field)
         self.state = st
         self.history.append(st)
-        self.flags.append(self.detector.update(st))
+        raised = self.detector.update(st)
+        self._ticks += 1
+        self._flagged += raised
+        if math.isfinite(st.margin):
+            self._min_margin = min(self._min_margin, st.margin)
 
     def summary(self) -> BalanceSummary:
-        self.estimator.finish()
-        slips = self.estimator.stance_slips
-        margins = np.array([s.margin for s in self.history], dtype=float)
-        finite = margins[np.isfinite(margins)]
+        est = self.estimator
+        est.finish()
         return BalanceSummary(
-            min_margin=float(finite.min()) if len(finite) else math.nan,
+            min_margin=self._min_margin if math.isfinite(self._min_margin) else math.nan,
             flag_times=tuple(self.detector.raised_at),
-            max_slip=max((s[1] for s in slips), default=0.0),
-            max_yaw_slip=max((s[2] for s in slips), default=0.0),
-            flagged_fraction=float(np.mean(self.flags)) if self.flags else 0.0,
+            max_slip=est.max_slip,
+            max_yaw_slip=est.max_yaw_slip,
+            flagged_fraction=self._flagged / self._ticks if self._ticks else 0.0,
         )
 
 

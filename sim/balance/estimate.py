@@ -32,6 +32,7 @@ Definitions (field frame, metres, seconds, radians; LIP_MATH §1 for the pendulu
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -43,6 +44,8 @@ from sim.physics.world import Measurement
 
 _G = 9.81
 _SIDES = ("left", "right")
+#: Finished stances whose slips the estimator keeps (about 4 min of walking at 2 steps/s).
+SLIP_HISTORY = 500
 
 
 def _rot(a: float) -> np.ndarray:
@@ -135,9 +138,19 @@ class Estimator:
 
     def reset(self) -> None:
         self._anchor: list[np.ndarray | None] = [None, None]
-        #: largest (position [m], yaw [rad]) slip of every finished or running stance, per foot
-        self.stance_slips: list[tuple[str, float, float]] = []
+        #: largest (position [m], yaw [rad]) slip of the last ``SLIP_HISTORY`` finished stances
+        #: (a live session walks for hours: the history is bounded, the maxima below are not)
+        self.stance_slips: deque[tuple[str, float, float]] = deque(maxlen=SLIP_HISTORY)
+        #: largest position [m] and yaw [rad] slip of any stance since the reset
+        self.max_slip = 0.0
+        self.max_yaw_slip = 0.0
         self._cur = [(0.0, 0.0), (0.0, 0.0)]
+
+    def _end_stance(self, k: int) -> None:
+        d, dyaw = self._cur[k]
+        self.stance_slips.append((_SIDES[k], d, dyaw))
+        self.max_slip = max(self.max_slip, d)
+        self.max_yaw_slip = max(self.max_yaw_slip, dyaw)
 
     def _slip(self, sample: GaitSample, m: Measurement) -> np.ndarray:
         out = np.zeros((2, 2))
@@ -146,7 +159,7 @@ class Estimator:
             planted = plan[2] <= 1e-6 and loaded[k]
             if not planted:
                 if self._anchor[k] is not None:
-                    self.stance_slips.append((_SIDES[k], *self._cur[k]))
+                    self._end_stance(k)
                 self._anchor[k] = None
                 self._cur[k] = (0.0, 0.0)
                 continue
@@ -164,7 +177,7 @@ class Estimator:
         """Close the running stances (call at the end of a walk before reading slips)."""
         for k in range(2):
             if self._anchor[k] is not None:
-                self.stance_slips.append((_SIDES[k], *self._cur[k]))
+                self._end_stance(k)
             self._anchor[k] = None
             self._cur[k] = (0.0, 0.0)
 
