@@ -45,9 +45,10 @@ cost, bit for bit, in one process, in a spawned process pool and in Ray workers
 Balance
 -------
 In physics mode every item is played, by default, with the balance stabiliser closing the loop
-(``stabilise=True``): walk items pass ``sim.balance.BalanceController(params,
-StabiliserGains())`` to ``sim.physics.walk.walk`` as its tick controller, the controller
-``app/session.py`` builds for a physics session (``Session._new_balance``); scenario items are
+(``stabilise=True``): walk items pass ``sim.balance.controller.balance_controller(params,
+feedback=True)`` (the stabiliser and the capture-step reflex) to ``sim.physics.walk.walk`` as
+its tick controller, the controller ``app/session.py`` builds for a physics session
+(``Session._new_balance``); scenario items are
 played by that session with its switch (``C.SetBalance``) left on. ``stabilise=False`` plays
 them open loop (the engine's samples sent unchanged), as the first ``fast`` preset was tuned.
 Kinematic mode has no balance: the switch changes nothing there. The switch is part of a run's
@@ -140,14 +141,14 @@ def item_cost(
 
 
 def _walk_item(item: CourseItem, params: GaitParams, mode: str, stabilise: bool) -> ItemResult:
-    from sim.balance.controller import BalanceController
-    from sim.balance.stabiliser import StabiliserGains
+    from sim.balance.controller import balance_controller
     from sim.physics.walk import walk
 
-    # the session's controller in physics (app/session.py, Session._new_balance)
+    # the session's controller in physics (app/session.py, Session._new_balance): the
+    # stabiliser and the capture-step reflex at their default gains
     ctl = None
     if mode == "physics" and stabilise:
-        ctl = BalanceController(params, StabiliserGains())
+        ctl = balance_controller(params, feedback=True)
     r = walk(list(item.requests), mode=mode, params=params, chain=True, controller=ctl)
     t = r.walk_time
     speed = math.nan
