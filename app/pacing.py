@@ -71,6 +71,23 @@ class PacedLoop:
     def _loop(self) -> None:
         run_paced(self.tick, self._stop, self._period, self._crashed)
 
+    def _start_loop(self, name: str) -> bool:
+        """Start the loop thread ``name`` unless it runs; True if it was started. Needs
+        ``_thread`` (None when not running)."""
+        if self._thread is not None:
+            return False
+        self._stop.clear()
+        self._thread = threading.Thread(target=self._loop, name=name, daemon=True)
+        self._thread.start()
+        return True
+
+    def _join_loop(self) -> None:
+        """Stop the loop thread and wait for it (at most 5 s)."""
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=5)
+            self._thread = None
+
     def _period(self) -> float:
         """Wall time [s] between ticks at the current speed factor."""
         return self.params.sample_time / max(self.speed_factor, 1e-6)

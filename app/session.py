@@ -207,16 +207,11 @@ class Session(SessionCommands, PlanFollowing, PacedLoop):
         """Tick in a background thread, paced to real time × ``speed_factor`` while playing."""
         if self._thread is not None:
             return
-        self._stop.clear()
         self._planning.start()
-        self._thread = threading.Thread(target=self._loop, name="session", daemon=True)
-        self._thread.start()
+        self._start_loop("session")
 
     def stop(self) -> None:
-        self._stop.set()
-        if self._thread is not None:
-            self._thread.join(timeout=5)
-            self._thread = None
+        self._join_loop()
         self._planning.shutdown()
         close = getattr(self.world, "close", None)
         if close is not None:

@@ -104,16 +104,10 @@ class SoccerSession(PacedLoop):
             self._lock.release()
 
     def start(self) -> None:
-        if self._thread is None:
-            self._stop.clear()
-            self._thread = threading.Thread(target=self._loop, name="soccer", daemon=True)
-            self._thread.start()
+        self._start_loop("soccer")
 
     def stop(self) -> None:
-        self._stop.set()
-        if self._thread is not None:
-            self._thread.join(timeout=5)
-            self._thread = None
+        self._join_loop()
         with self._lock:
             if self.match is not None:
                 self._published = self._build_snapshot()  # a late reader gets the last one
