@@ -431,3 +431,28 @@ def test_legend_colours_are_the_scene_colours() -> None:
     for key in ("left_done", "left_plan", "right_done", "right_plan", "support", "path"):
         assert "#{:02x}{:02x}{:02x}".format(*COLOR[key]) in legend, key
     assert COLOR["support"] != COLOR["next_waypoint"]  # the support polygon is not yellow
+
+
+def test_urdf_poser_frames_equal_the_urdf_forward_kinematics(server: viser.ViserServer) -> None:
+    """The scene poses the NAO's joint frames itself (origin ⊗ joint rotation, viser's SO3):
+    every frame's transform relative to its parent link equals yourdfpy's forward kinematics of
+    the same joint vector to 1e-9, for seeded random joint vectors inside ±2 rad."""
+    from viser.extras import ViserUrdf
+
+    from app.ui.scene import UrdfPoser
+
+    urdf = ViserUrdf(server, URDF_PATH, root_node_name="/poser_check")
+    poser = UrdfPoser(urdf)
+    robot = urdf._urdf  # noqa: SLF001 - the model the poser reads
+    joints = list(robot.joint_map.values())
+    rng = np.random.default_rng(7)
+    for _ in range(5):
+        cfg = rng.uniform(-2.0, 2.0, poser.dof)
+        wxyz, xyz = poser.transforms(cfg)
+        robot.update_cfg(cfg)
+        for i, jt in enumerate(joints):
+            want = robot.get_transform(jt.child, jt.parent)
+            got = viser.transforms.SE3.from_rotation_and_translation(
+                viser.transforms.SO3(wxyz[i]), xyz[i]
+            ).as_matrix()
+            np.testing.assert_allclose(got, want, atol=1e-9, err_msg=jt.name)

@@ -33,6 +33,7 @@ import trimesh
 import viser
 from viser import _messages
 from viser.extras import ViserUrdf
+from viser.transforms import SO3
 
 from app.errors import InvalidArgument
 from app.telemetry import ObstacleView, Telemetry
@@ -268,42 +269,6 @@ def current_request_points(span: np.ndarray, radius: float = 0.3) -> np.ndarray:
                             np.full(th.shape, z)])  # fmt: skip
 
 
-def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Hamilton products a ⊗ b of (N, 4) wxyz quaternions."""
-    aw, ax, ay, az = a[:, 0], a[:, 1], a[:, 2], a[:, 3]
-    bw, bx, by, bz = b[:, 0], b[:, 1], b[:, 2], b[:, 3]
-    return np.stack(
-        [
-            aw * bw - ax * bx - ay * by - az * bz,
-            aw * bx + ax * bw + ay * bz - az * by,
-            aw * by - ax * bz + ay * bw + az * bx,
-            aw * bz + ax * by - ay * bx + az * bw,
-        ],
-        axis=1,
-    )
-
-
-def _wxyz_from_matrix(r: np.ndarray) -> np.ndarray:
-    """Unit quaternion (w, x, y, z) of a 3×3 rotation matrix (Shepperd's method, w ≥ 0)."""
-    tr = float(np.trace(r))
-    if tr > 0.0:
-        s = 2.0 * math.sqrt(1.0 + tr)
-        q = np.array(
-            [0.25 * s, (r[2, 1] - r[1, 2]) / s, (r[0, 2] - r[2, 0]) / s, (r[1, 0] - r[0, 1]) / s]
-        )
-    else:
-        i = int(np.argmax(np.diag(r)))
-        j, k = (i + 1) % 3, (i + 2) % 3
-        s = 2.0 * math.sqrt(max(1e-300, 1.0 + r[i, i] - r[j, j] - r[k, k]))
-        q = np.zeros(4)
-        q[0] = (r[k, j] - r[j, k]) / s
-        q[1 + i] = 0.25 * s
-        q[1 + j] = (r[j, i] + r[i, j]) / s
-        q[1 + k] = (r[k, i] + r[i, k]) / s
-    q /= np.linalg.norm(q)
-    return q if q[0] >= 0.0 else -q
-
-
 def send_pose(
     node: viser.SceneNodeHandle,
     position: np.ndarray | None = None,
@@ -397,7 +362,7 @@ class UrdfPoser:
             origin = np.eye(4) if jt.origin is None else np.asarray(jt.origin, dtype=float)
             self.origin_rot[i] = origin[:3, :3]
             self.origin_xyz[i] = origin[:3, 3]
-            self.origin_wxyz[i] = _wxyz_from_matrix(origin[:3, :3])
+            self.origin_wxyz[i] = SO3.from_matrix(origin[:3, :3]).wxyz
             if jt.type not in ("revolute", "continuous", "prismatic"):
                 continue  # fixed, floating and planar joints sit at their origin (as yourdfpy)
             self.kind[i] = 2 if jt.type == "prismatic" else 1
@@ -432,7 +397,7 @@ class UrdfPoser:
         q = self.joint_values(cfg)
         half = np.where(self.kind == 1, 0.5 * q, 0.0)
         local = np.column_stack([np.cos(half), np.sin(half)[:, None] * self.axis])
-        wxyz = _quat_mul(self.origin_wxyz, local)
+        wxyz = (SO3(self.origin_wxyz) @ SO3(local)).wxyz
         shift = np.where(self.kind == 2, q, 0.0)[:, None] * self.axis
         xyz = self.origin_xyz + np.einsum("nij,nj->ni", self.origin_rot, shift)
         return wxyz, xyz
