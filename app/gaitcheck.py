@@ -1,8 +1,8 @@
 """Is a gait walkable by the NAO's legs? A kinematic dry run before a gait change is applied.
 
 Rule. ``GaitParams`` validation only bounds each parameter; whether the legs can follow the
-pattern depends on the combination: the COM height the world holds (``WorldConfig.com_height``,
-0.26 m) against the step lengths ℓx, ℓy, the turn stance and θmax, the swing height and the
+pattern depends on the combination: the COM height the world holds (``walk_height``, 0.26 m
+by default) against the step lengths ℓx, ℓy, the turn stance and θmax, the swing height and the
 COM excursion of the pendulum (T_C = sqrt(z_G/g) against T_st; α, β shape the ZMP). A leg fails
 when the hip-ankle distance leaves [|l1 − l2|, l1 + l2] = [0.0029, 0.2029] m or a joint limit is
 passed (sim/robot/kinematics.py ``leg_ik``). The session's walks are chains of requests at the
@@ -51,7 +51,10 @@ def dry_run_chain(p: GaitParams) -> list:
 @lru_cache(maxsize=256)
 def gait_refusal(params: GaitParams) -> str | None:
     """Why the NAO cannot walk ``params`` (the dry run's first error, in words), or None."""
-    world = World(params, mode="kinematic")
+    try:  # the world stands the robot up at the gait's walk height: it may not reach it
+        world = World(params, mode="kinematic")
+    except RobotError as e:
+        return f"standing at walk height {params.walk_height:.3f} m: {type(e).__name__}: {e}"
     try:
         pose = (0.0, 0.0, 0.0)
         world.reset(pose, standing_sample(pose, params))

@@ -184,6 +184,7 @@ class Session(SessionCommands, PlanFollowing, PacedLoop):
         if old is not None:
             self._executed.extend(f for f in old.footsteps if f.executed)
         self.engine = WalkEngine(self.params, pose=tuple(float(v) for v in pose))
+        self.world.set_walk_height(self.params.walk_height)  # ramps to it (World)
         self._engine_t0 = self.t
         if getattr(self, "balance", None) is not None:
             self.balance.reset()

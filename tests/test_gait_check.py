@@ -105,3 +105,31 @@ def test_the_reported_gait_is_refused_with_the_leg_reason():
     reason = gait_refusal(replace(base, step_time=0.4, max_step_x=0.12))
     assert reason is not None and reason.startswith("UnreachablePose"), reason
     assert gait_refusal(base) is None
+
+
+def test_a_lower_walk_height_lengthens_the_legs_reach():
+    """ℓx 0.12 m at T_st 0.20 s is out of the legs' reach at the model's 0.26 m walk height and
+    walkable at 0.24 m (more knee bend, longer horizontal reach of the 0.2029 m leg)."""
+    long_steps = replace(load_scenario("cross_field").gait, step_time=0.20, max_step_x=0.12)
+    reason = gait_refusal(long_steps)
+    assert reason is not None and "hip-ankle distance" in reason, reason
+    assert gait_refusal(replace(long_steps, walk_height=0.24)) is None
+
+
+def test_a_gait_change_moves_the_standing_robot_to_its_walk_height_gradually():
+    """A session applying a gait with another walk height lowers the standing robot to it at the
+    world's rate (no torso drop in one tick), then walks at that height."""
+    from sim.physics.world import WALK_HEIGHT_RATE
+
+    s = Session(load_scenario("paper_fig3_forward").with_mode("kinematic"), planning="sync")
+    assert s.world.walk_height == s.params.walk_height == 0.26
+    assert _change(s, replace(s.params, walk_height=0.24))
+    zs = [s.measurement.com[2]]
+    for _ in range(25):
+        s.tick()
+        zs.append(s.measurement.com[2])
+    assert max(-np.diff(zs)) <= WALK_HEIGHT_RATE * s.params.sample_time + 2e-5
+    assert zs[-1] == pytest.approx(0.24, abs=1e-4)
+    _short_walk(s)
+    assert s.measurement.com[2] == pytest.approx(0.24, abs=1e-4)
+    s.stop()

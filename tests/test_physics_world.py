@@ -237,3 +237,28 @@ def test_rigid_urdf_is_one_shared_file_that_other_processes_reuse(tmp_path) -> N
     )
     assert out.stdout.strip().splitlines()[-1] == str(path)
     assert sorted(pathlib.Path(tempfile.gettempdir()).glob("nao_rigid_*")) == before
+
+
+def test_walk_height_ramps_to_a_new_gaits_and_bad_heights_change_nothing():
+    """``set_walk_height``: the held COM height moves to the new one at WALK_HEIGHT_RATE (1 mm
+    per 20 ms sample, never a jump that would drop the torso), a reset jumps to it, and a height
+    outside the gait range (or not a number) is refused with the world unchanged."""
+    from sim.physics.errors import PhysicsError
+    from sim.physics.world import WALK_HEIGHT_RATE
+
+    p = GaitParams(com_height=0.32)
+    with World(p, mode="kinematic") as w:
+        s = standing_sample((0.0, 0.0, 0.0), p)
+        assert w.reset().com[2] == pytest.approx(NAO_WALK_COM_HEIGHT, abs=1e-4)
+        w.set_walk_height(0.24)
+        zs = [w.tick(s).com[2] for _ in range(30)]
+        steps = np.diff([NAO_WALK_COM_HEIGHT, *zs])
+        assert np.all(steps <= 1e-4)  # downwards only (posture tolerance 1e-5 m)
+        assert np.max(-steps) == pytest.approx(WALK_HEIGHT_RATE * p.sample_time, abs=2e-5)
+        assert zs[-1] == pytest.approx(0.24, abs=1e-4) and w.walk_height == 0.24
+        for bad in (0.20, 0.30, math.nan, 1e300, -1e-300, "0.25", True):
+            with pytest.raises(PhysicsError, match="walk height"):
+                w.set_walk_height(bad)
+            assert w.tick(s).com[2] == pytest.approx(0.24, abs=1e-4)
+        w.set_walk_height(0.25)
+        assert w.reset().com[2] == pytest.approx(0.25, abs=1e-4)

@@ -7,6 +7,7 @@ import pybullet as pb
 import pytest
 import yourdfpy
 
+from sim.robot.errors import RobotError
 from sim.robot.kinematics import JOINT_INDEX, leg_fk, link_poses
 from sim.robot.model import FOOT_HEIGHT, NAO, NAO_WALK_COM_HEIGHT, REST_POSTURE
 from sim.robot.posture import solve_posture
@@ -121,3 +122,21 @@ def test_straight_leg_com_height_bounds_walk_height() -> None:
             np.array([0.0, 0.05, 0.0, 0.0]),
             np.array([0.0, -0.05, 0.0, 0.0]),
         )
+
+
+def test_gait_walk_height_default_is_the_models_and_its_range_is_where_it_stands() -> None:
+    """``GaitParams.walk_height`` defaults to the model's walk height, and the model can stand at
+    both ends of its range (and not 1 cm below, past the knee limit, nor 5 mm above, past the
+    legs' length)."""
+    from sim.gait.params import PARAM_RANGES, GaitParams
+    from sim.physics.world import World
+
+    assert GaitParams().walk_height == NAO_WALK_COM_HEIGHT
+    lo, hi = PARAM_RANGES["walk_height"]
+    for h in (lo, hi):
+        with World(GaitParams(com_height=0.32, walk_height=h), mode="kinematic") as w:
+            assert w.reset().com[2] == pytest.approx(h, abs=1e-4)
+    feet = (np.array([0.0, 0.05, 0.0, 0.0]), np.array([0.0, -0.05, 0.0, 0.0]))
+    for h in (lo - 0.01, hi + 0.005):
+        with pytest.raises(RobotError):
+            solve_posture(np.array([0.0, 0.0, h]), *feet)

@@ -33,7 +33,7 @@ from planner import PLANNERS
 from planner.errors import PlannerError
 from planner.limits import DEFAULT_ROBOT_RADIUS, OBSTACLE_LIMITS, PLAN_LIMITS
 from sim.gait.errors import GaitError
-from sim.gait.params import GaitParams
+from sim.gait.params import PARAM_RANGES, GaitParams
 
 #: Simulation modes.
 MODES: tuple[str, ...] = ("physics", "kinematic")
@@ -314,6 +314,7 @@ GAIT_SLIDERS: dict[str, tuple[str, float, float, float, float]] = {
     "α [1/m²]": ("alpha", 1.0, 200.0, 1.0, 1.0),
     "β [s²/m²]": ("beta", 0.05, 5.0, 0.05, 1.0),
     "swing height [m]": ("swing_height", 0.005, 0.06, 0.005, 1.0),
+    "walk height [m]": ("walk_height", *PARAM_RANGES["walk_height"], 0.005, 1.0),
 }
 
 

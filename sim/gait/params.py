@@ -29,6 +29,7 @@ PARAM_RANGES: dict[str, tuple[float, float]] = {
     "sole_length": (0.02, 0.4),
     "sole_width": (0.02, 0.3),
     "gravity": (1.0, 30.0),
+    "walk_height": (0.21, 0.275),
 }
 
 
@@ -93,6 +94,18 @@ class GaitParams:
     sim/gait/stepping.py section 3); above :func:`arc_turn_limit` (11.0° for the default soles
     and stance) side-by-side soles would touch, so the arc widens its stance to
     :func:`stance_for_yaw` (at most ``turn_foot_spacing``, as a turn in place does).
+    ``walk_height`` is not the pattern's: it is the height [m] above the ground at which the
+    executing robot holds its whole-body COM (its knee bend; the pattern is planned with the
+    pendulum height ``com_height``, which the world never imposes). The default is the NAO
+    model's ``sim.robot.model.NAO_WALK_COM_HEIGHT`` (tests/test_robot_model.py ties the two);
+    lower walks bend the knees more and lengthen the legs' horizontal reach (the NAO's 0.2029 m
+    hip-ankle chain: the gait check's chain of walks at the limits, app/gaitcheck.py, refuses the
+    scenarios' default gait with ℓx 0.11 or 0.12 m at T_st 0.20 s at 0.26 m, hip-ankle 0.2105 and
+    0.2044 m, and passes both at 0.24 m). Its range
+    is where the model can stand: above 0.275 m the legs are straight (hip-ankle 0.2046 m at
+    0.28 m), below 0.21 m the knees pass their 2.11 rad limit (2.13 rad at 0.20 m); at 0.23 m
+    and below, long steps already pass the ankles' −1.19 rad pitch limit, which the gait check
+    (app/gaitcheck.py) refuses.
     Every field must be a finite number inside ``PARAM_RANGES``; otherwise ``GaitError`` (a
     ``ValueError``) names the field and its range; ``turn_foot_spacing`` must also be >=
     ``foot_spacing``.
@@ -115,6 +128,7 @@ class GaitParams:
     sole_length: float = 0.16
     sole_width: float = 0.08
     gravity: float = 9.81
+    walk_height: float = 0.26
 
     def __post_init__(self) -> None:
         self.validate()

@@ -33,7 +33,7 @@ import numpy as np
 import pybullet as pb
 
 from sim.gait.frames import compose, relative, wrap_angle
-from sim.gait.params import GaitParams
+from sim.gait.params import PARAM_RANGES, GaitParams
 from sim.gait.types import GaitSample
 from sim.physics.errors import PhysicsError, WorldClosed
 from sim.physics.sensing import (
@@ -44,7 +44,7 @@ from sim.physics.sensing import (
 )
 from sim.physics.sensing import G as _G
 from sim.robot.kinematics import JOINT_INDEX, JOINT_NAMES, LEG_INDEX
-from sim.robot.model import NAO_LIP_HEIGHT, NAO_WALK_COM_HEIGHT, REST_POSTURE
+from sim.robot.model import NAO_LIP_HEIGHT, REST_POSTURE
 from sim.robot.posture import Posture, mean_yaw, rot_z, solve_posture
 from sim.robot.urdf_gen import URDF_PATH, urdf_text
 
@@ -59,6 +59,11 @@ POSTURE_TOL = {"kinematic": 1e-5, "physics": 1e-4}
 #: and longer than any step: beyond these a "push" is not a disturbance of a walk any more).
 PUSH_FORCE_MAX = 1000.0
 PUSH_DURATION_RANGE = (0.001, 2.0)
+#: Fastest change [m/s] of the height the world holds the COM at when a gait with another
+#: ``walk_height`` takes over (:meth:`World.set_walk_height`): 1 mm per 20 ms sample, so the
+#: 2 cm between the shipped presets take 0.4 s, slow against the ~1.3 s knee-bend settling of a
+#: standing robot's pendulum (a step change would drop or lift the torso in one sample).
+WALK_HEIGHT_RATE = 0.05
 #: PyBullet constraint solvers by :attr:`WorldConfig.solver` name.
 SOLVERS = {"si": pb.CONSTRAINT_SOLVER_LCP_SI, "mlcp-pgs": pb.CONSTRAINT_SOLVER_LCP_PGS}
 _RIGID_URDF: pathlib.Path | None = None
@@ -114,9 +119,9 @@ class WorldConfig:
     s_sole·μ_ground, the ground's own being 0): a 16 × 8 cm patch under uniform pressure resists
     about μ·N·0.04 m of yaw torque, which Bullet's few corner contact points under-represent
     (without it the support foot spins on faster walks). ``contact_stiffness``/``contact_damping``
-    > 0 soften the sole contacts (0: Bullet's rigid default, which walked best). ``com_height`` [m]
-    is where the world places the model's COM whatever the plan's z (the LIP may be planned higher,
-    see :data:`sim.robot.model.NAO_LIP_HEIGHT`). The world has no feedback of its own: it runs the
+    > 0 soften the sole contacts (0: Bullet's rigid default, which walked best). The height the
+    world places the model's COM at is the gait's (``GaitParams.walk_height``, see
+    :class:`World`), not a world setting. The world has no feedback of its own: it runs the
     samples it is given open loop (``sim.balance`` corrects them before they get here).
     """
 
@@ -132,7 +137,6 @@ class WorldConfig:
     fall_height: float = 0.18
     solver_residual: float = 1e-3
     spinning_friction: float = 0.04
-    com_height: float = NAO_WALK_COM_HEIGHT
     contact_stiffness: float = 0.0
     contact_damping: float = 0.0
     solver: str = "si"
@@ -155,7 +159,6 @@ class WorldConfig:
             "contact_force",
             "fall_tilt",
             "fall_height",
-            "com_height",
         ):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0.0):
@@ -244,10 +247,13 @@ def configure_client(client: int, config: WorldConfig) -> int:
 class World:
     """A NAO world: PyBullet physics (``mode='physics'``, own DIRECT client) or kinematic.
 
-    ``params`` are the gait parameters of the samples to come (only ``sample_time`` and the
-    standing COM height are used here). Several worlds may coexist in one process (``gui=True``
-    opens PyBullet's own window instead and needs a display). Use as a context manager or call
-    :meth:`close`.
+    ``params`` are the gait parameters of the samples to come (only ``sample_time``, the
+    standing COM height and ``walk_height`` are used here). The model's COM is held at
+    ``walk_height`` above the ground whatever the samples' z (the LIP is planned at
+    ``com_height``, see :data:`sim.robot.model.NAO_LIP_HEIGHT`); :meth:`set_walk_height` moves
+    it to another gait's at ``WALK_HEIGHT_RATE``. Several worlds may coexist in one process
+    (``gui=True`` opens PyBullet's own window instead and needs a display). Use as a context
+    manager or call :meth:`close`.
 
     ``shared`` puts the robot into an existing PyBullet client (:class:`SharedClient`: its
     ground plane and physics settings), e.g. one of several robots of an
@@ -287,6 +293,8 @@ class World:
         self._push_force = np.zeros(3)
         self._push_last = np.zeros(3)
         self._push_steps = 0
+        self._height_target = self.params.walk_height
+        self._height = self._height_target
         self.shared = shared
         if mode == "physics":
             if shared is None:
@@ -423,8 +431,30 @@ class World:
         return np.asarray(xy, dtype=float) @ r.T + np.array([x, y])
 
     # ---- reset and tick -----------------------------------------------------------------
-    def _posture(self, sample: GaitSample, foot_tilt: np.ndarray | None = None) -> Posture:
-        com = np.array([sample.com[0], sample.com[1], self.config.com_height])
+    @property
+    def walk_height(self) -> float:
+        """The height [m] the COM is held at now (moving to :meth:`set_walk_height`'s target)."""
+        return self._height
+
+    def set_walk_height(self, height: float) -> None:
+        """Hold the COM at ``height`` [m] from now on, reached at ``WALK_HEIGHT_RATE`` (a gait
+        with another ``GaitParams.walk_height`` takes over); a reset jumps to it. Raises
+        ``PhysicsError`` (changing nothing) outside ``PARAM_RANGES['walk_height']``."""
+        lo, hi = PARAM_RANGES["walk_height"]
+        ok = isinstance(height, (int, float)) and not isinstance(height, bool)
+        if not (ok and math.isfinite(height) and lo <= height <= hi):
+            raise PhysicsError(f"walk height must lie in [{lo}, {hi}] m, got {height!r}")
+        self._height_target = float(height)
+
+    def _next_height(self) -> float:
+        dz = WALK_HEIGHT_RATE * self.params.sample_time
+        return self._height + min(max(self._height_target - self._height, -dz), dz)
+
+    def _posture(
+        self, sample: GaitSample, foot_tilt: np.ndarray | None = None, height: float | None = None
+    ) -> Posture:
+        z = self._height if height is None else height
+        com = np.array([sample.com[0], sample.com[1], z])
         tol = POSTURE_TOL[self.mode]
         p = solve_posture(
             com,
@@ -455,6 +485,7 @@ class World:
             raise PhysicsError(f"pose must be finite (x, y, yaw), got {pose!r}")
         sample = sample if sample is not None else standing_sample(tuple(pose_a), self.params)
         self._com_offset = None
+        self._height = self._height_target
         posture = self._posture(sample)
         self.plan_to_field = _plan_to_field(pose_a, self._plan_torso(sample))
         self._last_plan_torso = self._plan_torso(sample)
@@ -563,7 +594,9 @@ class World:
         self._check()
         if not isinstance(sample, GaitSample):
             raise PhysicsError(f"tick needs a GaitSample, got {type(sample).__name__}")
-        posture = self._posture(sample, foot_tilt)  # raises UnreachablePose, changing nothing
+        height = self._next_height()
+        posture = self._posture(sample, foot_tilt, height)  # UnreachablePose: nothing changed
+        self._height = height
         self._maybe_rebase(sample)
         self._q_new = posture.joint_angles.copy()
         self._qd = (self._q_new - self._q_prev) / self.params.sample_time
