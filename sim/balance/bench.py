@@ -209,16 +209,30 @@ def _turn_and_speed() -> list[dict]:
     """360° with the paper's 40° steps, the fastest open-loop forward set and the fastest
     hand-picked set with feedback (T_st 0.20 s, ℓx 0.12 m; 0.16/0.10, 0.14/0.08, 0.19/0.115,
     0.20/0.125 and 0.22/0.135 are out of the legs' reach, 0.16/0.09, 0.17/0.095, 0.19/0.11,
-    0.21/0.125 and 0.22/0.13 walk 0.49–0.52 m/s and end 6.5–18 cm off), both ways."""
+    0.21/0.125 and 0.22/0.13 walk 0.49–0.52 m/s and end 6.5–18 cm off), both ways; and the two
+    fastest sets at the lower walk height 0.24 m (``GaitParams.walk_height``: more knee bend,
+    longer reach): T_st 0.17 s, ℓx 0.11 m, T1 0.16 s, z_G 0.30 m and T_st 0.20 s, ℓx 0.13 m.
+    Their neighbours at 0.24 m walk as fast but end further off (measured with feedback:
+    0.18/0.12 0.558–0.576 m/s 7.7–24 cm, 0.20/0.12 0.523 m/s 7.2 cm, 0.17/0.11 with z_G 0.32
+    0.574 m/s 10.6 cm): the end error of these walks is the yaw wobble of fast steps (±5° per
+    stance) turned into sideways drift, and it changes with small changes of the gait."""
     rows = []
     fast = GaitParams(com_height=NAO_LIP_HEIGHT, step_time=0.20, max_step_x=0.11)
     faster = GaitParams(com_height=NAO_LIP_HEIGHT, step_time=0.20, max_step_x=0.12)
+    low_quick = GaitParams(
+        com_height=0.30, step_time=0.17, max_step_x=0.11, phase1_time=0.16, walk_height=0.24
+    )
+    low_long = GaitParams(
+        com_height=NAO_LIP_HEIGHT, step_time=0.20, max_step_x=0.13, walk_height=0.24
+    )
     quick_turn = GaitParams(com_height=NAO_LIP_HEIGHT, turn_step_time=0.14)
     for label, req, prm in (
         ("360 deg turn, 40 deg steps, T_st 0.18", Rotate(2.0 * math.pi), PAPER),
         ("360 deg turn, 40 deg steps, T_st 0.14", Rotate(2.0 * math.pi), quick_turn),
         ("4 m forward, T_st 0.20, lx 0.11", Translate(4.0), fast),
         ("4 m forward, T_st 0.20, lx 0.12", Translate(4.0), faster),
+        ("4 m fwd, walk 0.24, T_st 0.17, lx 0.11", Translate(4.0), low_quick),
+        ("4 m fwd, walk 0.24, T_st 0.20, lx 0.13", Translate(4.0), low_long),
     ):
         for mode, feedback in MODES.items():
             c = balance_controller(prm, feedback, TwistProbe)
