@@ -209,7 +209,11 @@ def _turn_and_speed() -> list[dict]:
     """360° with the paper's 40° steps, the fastest open-loop forward set and the fastest
     hand-picked set with feedback (T_st 0.20 s, ℓx 0.12 m; 0.16/0.10, 0.14/0.08, 0.19/0.115,
     0.20/0.125 and 0.22/0.135 are out of the legs' reach, 0.16/0.09, 0.17/0.095, 0.19/0.11,
-    0.21/0.125 and 0.22/0.13 walk 0.49–0.52 m/s and end 6.5–18 cm off), both ways."""
+    0.21/0.125 and 0.22/0.13 walk 0.49–0.52 m/s and end 6.5–18 cm off), both ways.
+
+    The real-time factors divide the simulated time of every tick run (the walk and its
+    settling) by the time :func:`walk` takes on a world built beforehand: building one
+    (PyBullet connect, URDF load) is a set-up cost, paid once per world, not per tick."""
     rows = []
     fast = GaitParams(com_height=NAO_LIP_HEIGHT, step_time=0.20, max_step_x=0.11)
     faster = GaitParams(com_height=NAO_LIP_HEIGHT, step_time=0.20, max_step_x=0.12)
@@ -222,9 +226,11 @@ def _turn_and_speed() -> list[dict]:
     ):
         for mode, feedback in MODES.items():
             c = balance_controller(prm, feedback, TwistProbe)
-            t0, c0 = time.perf_counter(), time.process_time()
-            r = walk([req], params=prm, controller=c)
-            wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+            with World(prm) as world:  # set-up (connect, URDF) once per world: not timed
+                t0, c0 = time.perf_counter(), time.process_time()
+                r = walk([req], params=prm, world=world, controller=c)
+                wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+                simulated = world.time  # every tick run: the walk and its settling
             s = c.summary()
             yaws = np.unwrap([m.pose[2] for m in r.measurements])
             turned = float(yaws[-1] - yaws[0])
@@ -244,8 +250,8 @@ def _turn_and_speed() -> list[dict]:
                     "cop_inside": r.cop_inside_fraction,
                     "max_yaw_slip_deg": math.degrees(s.max_yaw_slip),
                     "flags": len(s.flag_times),
-                    "rtf": (len(r.measurements) * prm.sample_time) / wall,
-                    "rtf_cpu": (len(r.measurements) * prm.sample_time) / cpu,
+                    "rtf": simulated / wall,
+                    "rtf_cpu": simulated / cpu,
                     "twist_max": max(c.ratios, default=math.nan),
                     "twist_over_1": float(np.mean(np.array(c.ratios) > 1.0)) if c.ratios else 0.0,
                 }
@@ -264,8 +270,11 @@ def _turn_and_speed() -> list[dict]:
             f"{w['twist_max']:14.2f} {w['twist_over_1']:6.3f}"
         )
     print(
-        "(turn speed in rad/s, forward in m/s; RTF = simulated / wall time, one process; CPU "
-        "RTF = simulated / the process's CPU time, what a quiet core would give)"
+        "(turn speed in rad/s, forward in m/s; RTF = simulated time (every tick: the walk and "
+        "its 0.5 s settling) / wall time of walk() (planning, ticks, statistics), one process; "
+        "the world is built before the clock starts (PyBullet connect + URDF load, ~45 ms, "
+        "once per world, not per tick); CPU RTF = simulated / the process's CPU time, what a "
+        "quiet core would give)"
     )
     return rows
 
