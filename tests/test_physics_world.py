@@ -13,7 +13,7 @@ import pytest
 from sim.gait.params import GaitParams
 from sim.gait.types import GaitSample
 from sim.physics.errors import WorldClosed
-from sim.physics.geometry import convex_hull, signed_distance_inside, sole_corners
+from sim.physics.geometry import convex_hull, signed_distance_inside, sole_corners, soles_hull
 from sim.physics.world import (
     KinematicWorld,
     World,
@@ -23,7 +23,8 @@ from sim.physics.world import (
 )
 from sim.robot.errors import UnreachablePose
 from sim.robot.kinematics import JOINT_INDEX
-from sim.robot.model import NAO, NAO_WALK_COM_HEIGHT, REST_POSTURE
+from sim.robot.model import NAO, NAO_WALK_COM_HEIGHT, REST_POSTURE, SOLE_SIZE
+from sim.robot.posture import rot_z
 from sim.robot.urdf_gen import URDF_PATH, urdf_text
 
 WEIGHT = NAO.total_mass * 9.81
@@ -237,3 +238,80 @@ def test_rigid_urdf_is_one_shared_file_that_other_processes_reuse(tmp_path) -> N
     )
     assert out.stdout.strip().splitlines()[-1] == str(path)
     assert sorted(pathlib.Path(tempfile.gettempdir()).glob("nao_rigid_*")) == before
+
+
+def test_float_sole_geometry_matches_the_matrix_forms() -> None:
+    """The float sole corners equal the matrix form corners·R(yaw)ᵀ + (x, y) they replaced to
+    1e-12 m (numpy's matmul fuses multiply-adds: 1 ulp apart), on random poses; the hull of the
+    soles from floats equals the hull of the stacked corner arrays."""
+    rng = np.random.default_rng(12)
+    half = np.array([0.5 * SOLE_SIZE[0], 0.5 * SOLE_SIZE[1]])
+    unit = np.array([[1.0, 1.0], [-1.0, 1.0], [-1.0, -1.0], [1.0, -1.0]]) * half
+    worst = 0.0
+    for _ in range(2000):
+        x, y, yaw = rng.uniform(-5.0, 5.0), rng.uniform(-5.0, 5.0), rng.uniform(-10.0, 10.0)
+        c, s = math.cos(yaw), math.sin(yaw)
+        old = unit @ np.array([[c, -s], [s, c]]).T + np.array([x, y])
+        worst = max(worst, float(np.max(np.abs(sole_corners(x, y, yaw) - old))))
+    assert worst < 1e-12
+    for _ in range(200):
+        feet = np.c_[rng.uniform(-1, 1, (2, 2)) * 0.1, np.zeros(2), rng.uniform(-3, 3, 2)]
+        for which in ([0], [1], [0, 1]):
+            stacked = np.vstack([sole_corners(feet[k, 0], feet[k, 1], feet[k, 3]) for k in which])
+            np.testing.assert_allclose(soles_hull(feet, which), convex_hull(stacked), atol=1e-12)
+    assert soles_hull(np.zeros((2, 4)), []).shape == (0, 2)
+
+
+@pytest.mark.physics
+def test_sensor_floats_match_the_matrix_forms() -> None:
+    """The measurement's written-out 3×3 products equal the numpy forms they replaced to
+    1e-12 (base origin = COM − R·offset [m], gyro = Rᵀω [rad/s], ankle wrench = R·w), on the
+    robot put at random orientations and velocities; the ankle wrenches read from the states
+    ``measure`` kept equal a fresh PyBullet query exactly."""
+    rng = np.random.default_rng(7)
+    with World() as w:
+        w.reset((0.3, -0.2, 0.4))
+        w.foot_wrenches()  # switches the ankle sensors on
+        s = standing_sample((0.3, -0.2, 0.4))
+        for _ in range(5):
+            w.tick(s)
+        sensors, b, c = w._sensors, w.body, w._client
+        offset = sensors.layout.base_offset
+        for _ in range(20):
+            q = rng.normal(size=4)
+            q /= np.linalg.norm(q)
+            pos = rng.uniform(-1.0, 1.0, 3) + (0.0, 0.0, 0.5)
+            pb.resetBasePositionAndOrientation(b, pos.tolist(), q.tolist(), physicsClientId=c)
+            v, om = rng.normal(size=3), rng.normal(size=3) * 3.0
+            pb.resetBaseVelocity(b, v.tolist(), om.tolist(), physicsClientId=c)
+            w.tick(s)  # one sample under PyBullet's dynamics from there
+            m = w._last_measurement
+            p_now, o_now = pb.getBasePositionAndOrientation(b, physicsClientId=c)
+            rot = np.array(pb.getMatrixFromQuaternion(o_now)).reshape(3, 3)
+            np.testing.assert_allclose(m.base_position, np.array(p_now) - rot @ offset, atol=1e-12)
+            w_now = pb.getBaseVelocity(b, physicsClientId=c)[1]
+            np.testing.assert_allclose(m.gyro, rot.T @ np.array(w_now), atol=1e-12)
+            cached = w.foot_wrenches()
+            sensors.invalidate()
+            fresh = w.foot_wrenches()
+            np.testing.assert_array_equal(cached, fresh)
+            ids = list(sensors.layout.foot_pair)
+            states = pb.getLinkStates(b, ids, physicsClientId=c)
+            joints = pb.getJointStates(b, ids, physicsClientId=c)
+            for k in range(2):
+                r = np.array(pb.getMatrixFromQuaternion(states[k][5])).reshape(3, 3)
+                jw = np.array(joints[k][2])
+                np.testing.assert_allclose(fresh[k], np.r_[r @ jw[:3], r @ jw[3:]], atol=1e-9)
+            assert np.any(fresh != 0.0)
+
+
+def test_posture_warm_start_matches_the_matrix_form() -> None:
+    """The world's warm start, the COM in the torso's yaw frame, equals Rz(yaw)ᵀ·(com − base)
+    to 1e-12 m on random samples."""
+    rng = np.random.default_rng(3)
+    w = KinematicWorld()
+    for _ in range(50):
+        x, y, yaw = rng.uniform(-2.0, 2.0), rng.uniform(-2.0, 2.0), rng.uniform(-3.0, 3.0)
+        p = w._posture(standing_sample((x, y, yaw)))
+        old = rot_z(p.base_yaw).T @ (p.com - p.base_position)
+        np.testing.assert_allclose(w._com_offset, old, atol=1e-12)

@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from sim.robot.errors import UnreachablePose
+from sim.robot.errors import RobotError, UnreachablePose
 from sim.robot.kinematics import LEG_INDEX, com_position, leg_fk, leg_ik, legs_com, link_poses
 from sim.robot.model import (
     FOOT_HEIGHT,
@@ -19,7 +19,7 @@ from sim.robot.model import (
     NAO_WALK_COM_HEIGHT,
     REST_POSTURE,
 )
-from sim.robot.posture import ankle_pose, rot_z, solve_posture
+from sim.robot.posture import _foot_frame, ankle_pose, rot_z, solve_posture
 
 SIDES = st.sampled_from(["left", "right"])
 
@@ -215,3 +215,22 @@ def test_posture_with_tilted_soles_places_the_ankle_frames_exactly() -> None:
     for k, (side, f) in enumerate((("left", lf), ("right", rf))):
         ankle = torso @ link_poses(q)[f"{side[0].upper()}Foot"]
         np.testing.assert_allclose(ankle, ankle_pose(f, tuple(tilt[k])), atol=1e-12)
+
+
+def test_float_foot_frame_matches_ankle_pose() -> None:
+    """The posture solver's written-out ankle frame Rz·Ry·Rx equals the 4x4 ``ankle_pose`` it
+    replaced to 1e-12 (numpy's products fuse multiply-adds: 1 ulp apart) on random feet and
+    sole tilts, exactly for flat soles; malformed feet are refused alike."""
+    rng = np.random.default_rng(5)
+    for k in range(2000):
+        foot = rng.uniform(-3.0, 3.0, 4)
+        tilt = (0.0, 0.0) if k % 4 == 0 else tuple(rng.uniform(-0.5, 0.5, 2))
+        rot, pos = _foot_frame(foot, tilt)
+        ref = ankle_pose(foot, tilt)
+        if k % 4 == 0:
+            np.testing.assert_array_equal(np.array(rot).reshape(3, 3), ref[:3, :3])
+        np.testing.assert_allclose(np.array(rot).reshape(3, 3), ref[:3, :3], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(pos, ref[:3, 3], rtol=0, atol=1e-12)
+    for bad in (np.array([0.0, 0.0, math.nan, 0.0]), np.zeros(3), "foot"):
+        with pytest.raises(RobotError, match="finite"):
+            _foot_frame(bad, (0.0, 0.0))

@@ -1,31 +1,49 @@
-"""Planar geometry of the support: sole rectangles, convex hull, point-in-polygon."""
+"""Planar geometry of the support: sole rectangles, convex hull, point-in-polygon.
+
+These run several times per physics tick (measurement, estimate, detector, walk statistics) on
+4–8 points, so they work on plain float tuples: numpy's per-call overhead on (4, 2) arrays is
+several times the arithmetic. The float sole corners differ from the earlier matrix form
+``corners @ R(yaw)ᵀ + (x, y)`` only by the fused multiply-add numpy's matmul uses (checked to
+1e-12 m on random poses, tests/test_physics_world.py).
+"""
 
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 
 import numpy as np
 
 from sim.robot.model import SOLE_SIZE
 
-_HALF = np.array([0.5 * SOLE_SIZE[0], 0.5 * SOLE_SIZE[1]])
-_CORNERS = np.array([[1.0, 1.0], [-1.0, 1.0], [-1.0, -1.0], [1.0, -1.0]]) * _HALF
+_HX, _HY = 0.5 * SOLE_SIZE[0], 0.5 * SOLE_SIZE[1]
+#: The sole's corners (sagittal, lateral) [m] about the ankle, anticlockwise from front left.
+_CORNERS = np.array([[1.0, 1.0], [-1.0, 1.0], [-1.0, -1.0], [1.0, -1.0]]) * np.array([_HX, _HY])
+
+
+def sole_corner_points(x: float, y: float, yaw: float) -> list[tuple[float, float]]:
+    """The four corners [m] of :func:`sole_corners` as float pairs, same order."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    ax, ay, bx, by = _HX * c, _HX * s, _HY * s, _HY * c
+    return [
+        (ax - bx + x, ay + by + y),
+        (-ax - bx + x, -ay + by + y),
+        (-ax + bx + x, -ay - by + y),
+        (ax + bx + x, ay - by + y),
+    ]
 
 
 def sole_corners(x: float, y: float, yaw: float) -> np.ndarray:
     """(4, 2) corners [m] of a sole centred on the ankle (x, y) with heading ``yaw`` [rad]."""
-    c, s = np.cos(yaw), np.sin(yaw)
-    rot = np.array([[c, -s], [s, c]])
-    return _CORNERS @ rot.T + np.array([x, y])
+    return np.array(sole_corner_points(float(x), float(y), float(yaw)))
 
 
-def convex_hull(points: np.ndarray) -> np.ndarray:
-    """Convex hull (K, 2) of ``points`` (N, 2), anticlockwise, Andrew's monotone chain."""
-    # plain-float tuples: sorting and the cross products on a handful of points are several
-    # times faster than numpy on (8, 2) arrays (this runs every world tick)
-    pts = sorted(set(map(tuple, np.asarray(points, dtype=float).reshape(-1, 2).tolist())))
+def hull_points(points: Iterable[tuple[float, float]]) -> list[tuple[float, float]]:
+    """Convex hull of float pairs, anticlockwise, Andrew's monotone chain (see
+    :func:`convex_hull`)."""
+    pts = sorted(set(points))
     if len(pts) <= 2:
-        return np.array(pts, dtype=float).reshape(-1, 2)
+        return pts
 
     def cross(o: tuple, a: tuple, b: tuple) -> float:
         return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
@@ -40,18 +58,35 @@ def convex_hull(points: np.ndarray) -> np.ndarray:
         while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= 1e-12:
             upper.pop()
         upper.append(p)
-    return np.array(lower[:-1] + upper[:-1], dtype=float)
+    return lower[:-1] + upper[:-1]
+
+
+def convex_hull(points: np.ndarray) -> np.ndarray:
+    """Convex hull (K, 2) of ``points`` (N, 2), anticlockwise, Andrew's monotone chain."""
+    pts = map(tuple, np.asarray(points, dtype=float).reshape(-1, 2).tolist())
+    return np.array(hull_points(pts), dtype=float).reshape(-1, 2)
+
+
+def soles_hull(feet: np.ndarray, which: Iterable[int]) -> np.ndarray:
+    """Convex hull (K, 2) of the soles ``which`` (indices into ``feet`` (2, 4): x, y, z, yaw
+    of the left and right ankle); (0, 2) when ``which`` is empty."""
+    pts: list[tuple[float, float]] = []
+    for k in which:
+        x, y, _, yaw = feet[k].tolist()
+        pts += sole_corner_points(x, y, yaw)
+    return np.array(hull_points(pts), dtype=float).reshape(-1, 2)
 
 
 def signed_distance_inside(polygon: np.ndarray, point: np.ndarray) -> float:
     """Distance [m] from ``point`` to the boundary of convex anticlockwise ``polygon`` (K ≥ 3),
     positive inside, negative outside (the most violated edge). NaN point gives NaN."""
-    # plain floats: on the 4-8 corners of a support polygon this is ~4x faster than numpy, and
-    # it runs two or three times per physics tick (estimate, detector, walk statistics)
-    px, py = (float(v) for v in np.asarray(point, dtype=float).reshape(-1)[:2])
+    if isinstance(point, (tuple, list)):
+        px, py = float(point[0]), float(point[1])
+    else:
+        px, py = (float(v) for v in np.asarray(point, dtype=float).reshape(-1)[:2])
     if not (math.isfinite(px) and math.isfinite(py)) or len(polygon) < 3:
         return float("nan")
-    pts = np.asarray(polygon, dtype=float).tolist()
+    pts = polygon.tolist() if isinstance(polygon, np.ndarray) else polygon
     best = math.inf
     bx, by = pts[-1]
     for ax, ay in pts:

@@ -31,7 +31,7 @@ import pybullet as pb
 
 from sim.gait.frames import wrap_angle
 from sim.gait.types import GaitSample
-from sim.physics.geometry import convex_hull, sole_corners
+from sim.physics.geometry import soles_hull
 from sim.robot.kinematics import JOINT_NAMES
 from sim.robot.model import FOOT_HEIGHT, NAO, NAO_WALK_COM_HEIGHT
 from sim.robot.posture import Posture, solve_posture
@@ -53,13 +53,18 @@ def _standing_com_offset() -> np.ndarray:
 #: that the measured ``pose`` of a standing robot is the plan's pose (the engine's standing COM
 #: is above the ankle midpoint, 1.6 cm ahead of the torso origin with this model).
 TORSO_POINT = _standing_com_offset()[:2]
+_TORSO_POINT = tuple(TORSO_POINT.tolist())
+
+
+def _torso_xy(bx: float, by: float, yaw: float) -> tuple[float, float]:
+    c, s = math.cos(yaw), math.sin(yaw)
+    tx, ty = _TORSO_POINT
+    return bx + c * tx - s * ty, by + s * tx + c * ty
 
 
 def torso_point(base: np.ndarray, yaw: float) -> np.ndarray:
     """Field (x, y) [m] of :data:`TORSO_POINT` for a torso at ``base`` with ``yaw``."""
-    c, s = math.cos(yaw), math.sin(yaw)
-    tx, ty = TORSO_POINT
-    return np.array([base[0] + c * tx - s * ty, base[1] + s * tx + c * ty])
+    return np.array(_torso_xy(float(base[0]), float(base[1]), yaw))
 
 
 @dataclass(frozen=True)
@@ -152,13 +157,12 @@ def make_measurement(
     """The :class:`Measurement` of these readings; the support polygon is the hull of the
     loaded soles."""
     on = contacts.on
-    loaded = [sole_corners(feet[k, 0], feet[k, 1], feet[k, 3]) for k in range(2) if on[k]]
-    poly = convex_hull(np.vstack(loaded)) if loaded else np.zeros((0, 2))
+    poly = soles_hull(feet, [k for k in range(2) if on[k]])
     return Measurement(
         t=t,
-        pose=np.array([*torso_point(base, yaw), wrap_angle(yaw)]),
+        pose=np.array((*_torso_xy(float(base[0]), float(base[1]), yaw), wrap_angle(yaw))),
         base_position=np.asarray(base, dtype=float),
-        base_wxyz=np.array([orn_xyzw[3], orn_xyzw[0], orn_xyzw[1], orn_xyzw[2]]),
+        base_wxyz=np.array((orn_xyzw[3], orn_xyzw[0], orn_xyzw[1], orn_xyzw[2])),
         com=np.asarray(com, dtype=float),
         cop=np.asarray(contacts.cop, dtype=float),
         cop_left=np.asarray(contacts.cops[0], dtype=float),
@@ -256,7 +260,11 @@ class BodyLayout:
 
 class PhysicsSensors:
     """The readings of one NAO in PyBullet (see the module docstring), with ``contact_force``
-    [N] the loaded threshold and ``fall_tilt`` [rad] / ``fall_height`` [m] the fall limits."""
+    [N] the loaded threshold and ``fall_tilt`` [rad] / ``fall_height`` [m] the fall limits.
+
+    :meth:`measure` keeps the link and joint states it read, so that :meth:`foot_wrenches` in
+    the same tick reads the ankle sensors from them instead of asking PyBullet again; the owner
+    calls :meth:`invalidate` before it changes the simulation (a step, a reset)."""
 
     def __init__(
         self, layout: BodyLayout, *, contact_force: float, fall_tilt: float, fall_height: float
@@ -266,16 +274,38 @@ class PhysicsSensors:
         self.fall_tilt = fall_tilt
         self.fall_height = fall_height
         self._mass_sum = layout.masses.sum()
+        self._offset = tuple(float(v) for v in layout.base_offset)
         self._ft_on = False
+        ids = list(layout.joint_ids)
+        #: rows of the ankle-roll joints in :meth:`measure`'s joint states (None: not driven)
+        self._ft_rows = (
+            tuple(ids.index(f) for f in layout.foot_pair)
+            if all(f in ids for f in layout.foot_pair)
+            else None
+        )
+        self._tick_states: tuple[tuple, tuple] | None = None
+
+    def invalidate(self) -> None:
+        """Forget the states the last :meth:`measure` read (the simulation is about to move)."""
+        self._tick_states = None
+
+    def _base(self, pos: tuple[float, ...], m9: tuple[float, ...]) -> tuple[float, float, float]:
+        """Torso link origin [m]: the base COM ``pos`` minus R·(inertial offset)."""
+        ox, oy, oz = self._offset
+        return (
+            pos[0] - (m9[0] * ox + m9[1] * oy + m9[2] * oz),
+            pos[1] - (m9[3] * ox + m9[4] * oy + m9[5] * oz),
+            pos[2] - (m9[6] * ox + m9[7] * oy + m9[8] * oz),
+        )
 
     def pose(self) -> np.ndarray:
         """Current torso pose on the ground (x, y, yaw), field frame."""
         lay = self.layout
         pos, orn = pb.getBasePositionAndOrientation(lay.body, physicsClientId=lay.client)
-        rot = np.array(pb.getMatrixFromQuaternion(orn)).reshape(3, 3)
-        base = np.array(pos) - rot @ lay.base_offset
-        yaw = math.atan2(rot[1, 0], rot[0, 0])
-        return np.array([*torso_point(base, yaw), yaw])
+        m9 = pb.getMatrixFromQuaternion(orn)
+        bx, by, _ = self._base(pos, m9)
+        yaw = math.atan2(m9[3], m9[0])
+        return np.array((*_torso_xy(bx, by, yaw), yaw))
 
     def foot_wrenches(self) -> np.ndarray:
         """(2, 6): force [N] and moment [N m] about the ankle (field frame) that the left and
@@ -291,12 +321,23 @@ class PhysicsSensors:
                 pb.enableJointForceTorqueSensor(b, j, True, physicsClientId=c)
             self._ft_on = True
             return out
-        states = pb.getLinkStates(b, ids, physicsClientId=c)
-        joints = pb.getJointStates(b, ids, physicsClientId=c)
-        for k, (js, st) in enumerate(zip(joints, states, strict=True)):
-            w = np.array(js[2], dtype=float)
-            rot = np.array(pb.getMatrixFromQuaternion(st[5])).reshape(3, 3)
-            out[k, :3], out[k, 3:] = rot @ w[:3], rot @ w[3:]
+        if self._tick_states is not None and self._ft_rows is not None:
+            links, joints = self._tick_states  # this tick's, read by measure()
+            pairs = [(joints[r], links[f]) for r, f in zip(self._ft_rows, ids, strict=True)]
+        else:
+            states = pb.getLinkStates(b, ids, physicsClientId=c)
+            pairs = list(zip(pb.getJointStates(b, ids, physicsClientId=c), states, strict=True))
+        for k, (js, st) in enumerate(pairs):
+            fx, fy, fz, mx, my, mz = js[2]
+            r = pb.getMatrixFromQuaternion(st[5])
+            out[k] = (
+                r[0] * fx + r[1] * fy + r[2] * fz,
+                r[3] * fx + r[4] * fy + r[5] * fz,
+                r[6] * fx + r[7] * fy + r[8] * fz,
+                r[0] * mx + r[1] * my + r[2] * mz,
+                r[3] * mx + r[4] * my + r[5] * mz,
+                r[6] * mx + r[7] * my + r[8] * mz,
+            )
         return out
 
     def _contacts(self) -> Contacts:
@@ -320,32 +361,37 @@ class PhysicsSensors:
         on = (forces[0] > thr, forces[1] > thr)
         nan2 = np.full(2, np.nan)
         cops = tuple(
-            np.array([mx[k] / forces[k], my[k] / forces[k]]) if on[k] else nan2 for k in (0, 1)
+            np.array((mx[k] / forces[k], my[k] / forces[k])) if on[k] else nan2 for k in (0, 1)
         )
         tot = forces[0] + forces[1]
-        cop = np.array([(mx[0] + mx[1]) / tot, (my[0] + my[1]) / tot]) if tot > thr else nan2
+        cop = np.array(((mx[0] + mx[1]) / tot, (my[0] + my[1]) / tot)) if tot > thr else nan2
         return Contacts(on=on, forces=(forces[0], forces[1]), cops=cops, cop=cop)
 
     def measure(self, *, t: float, posture: Posture, push: np.ndarray) -> Measurement:
         """This tick's :class:`Measurement` at time ``t`` [s]; ``posture`` the one sent to the
         motors, ``push`` the torso force [N] of the last sub-step."""
-        # plain tuples from PyBullet where a value is only picked apart: the same float
-        # operations as the (3, 3)-array form, without building tiny arrays
+        # plain floats from PyBullet's tuples where a value is only picked apart (the 3×3
+        # products written out); the mass-weighted sums stay numpy products
         lay = self.layout
         c, b = lay.client, lay.body
         pos, orn = pb.getBasePositionAndOrientation(b, physicsClientId=c)
         m9 = pb.getMatrixFromQuaternion(orn)
-        rot = np.array(m9).reshape(3, 3)
-        base = np.array(pos) - rot @ lay.base_offset
+        base = self._base(pos, m9)
         yaw = math.atan2(m9[3], m9[0])
         tilt = math.acos(max(-1.0, min(1.0, m9[8])))
         states = pb.getLinkStates(b, lay.link_ids, computeLinkVelocity=1, physicsClientId=c)
         coms = np.array([pos] + [s[0] for s in states])
         com = lay.masses @ coms / self._mass_sum
-        v_base, w_base = pb.getBaseVelocity(b, physicsClientId=c)
+        v_base, (wx, wy, wz) = pb.getBaseVelocity(b, physicsClientId=c)
         vels = np.array([v_base] + [s[6] for s in states])
         com_vel = lay.masses @ vels / self._mass_sum
-        gyro = rot.T @ np.array(w_base)
+        gyro = np.array(  # Rᵀ·ω
+            (
+                m9[0] * wx + m9[3] * wy + m9[6] * wz,
+                m9[1] * wx + m9[4] * wy + m9[7] * wz,
+                m9[2] * wx + m9[5] * wy + m9[8] * wz,
+            )
+        )
         feet = np.zeros((2, 4))
         for k in range(2):
             st = states[lay.foot_pair[k]]
@@ -354,13 +400,14 @@ class PhysicsSensors:
             feet[k] = (ax[0], ax[1], ax[2] - fr[8] * FOOT_HEIGHT, math.atan2(fr[3], fr[0]))
         contacts = self._contacts()
         js = pb.getJointStates(b, lay.joint_ids, physicsClientId=c)
+        self._tick_states = (states, js)
         q = posture.joint_angles.copy()  # a rigid upper body sits exactly at its rest angles
         q[lay.driven_index] = [s[0] for s in js]
         fell = bool(tilt > self.fall_tilt or base[2] < self.fall_height)
         return make_measurement(
             t=t,
-            base=base,
-            orn_xyzw=np.array(orn),
+            base=np.array(base),
+            orn_xyzw=orn,
             yaw=yaw,
             com=com,
             contacts=contacts,

@@ -62,6 +62,9 @@ PUSH_DURATION_RANGE = (0.001, 2.0)
 #: PyBullet constraint solvers by :attr:`WorldConfig.solver` name.
 SOLVERS = {"si": pb.CONSTRAINT_SOLVER_LCP_SI, "mlcp-pgs": pb.CONSTRAINT_SOLVER_LCP_PGS}
 _RIGID_URDF: pathlib.Path | None = None
+#: The push force [N] of a sub-step without a push (read only: the measurement copies it).
+_NO_PUSH = np.zeros(3)
+_NO_PUSH.flags.writeable = False
 
 
 def rigid_upper_body_urdf() -> pathlib.Path:
@@ -397,7 +400,11 @@ class World:
     @staticmethod
     def _plan_torso(sample: GaitSample) -> np.ndarray:
         return np.array(
-            [sample.com[0], sample.com[1], mean_yaw(sample.left_foot[3], sample.right_foot[3])]
+            (
+                float(sample.com[0]),
+                float(sample.com[1]),
+                mean_yaw(float(sample.left_foot[3]), float(sample.right_foot[3])),
+            )
         )
 
     def rebase(self, sample: GaitSample) -> None:
@@ -409,9 +416,12 @@ class World:
 
     def _maybe_rebase(self, sample: GaitSample) -> None:
         t = self._plan_torso(sample)
-        if self._last_plan_torso is not None:
-            d = np.hypot(*(t[:2] - self._last_plan_torso[:2]))
-            dyaw = abs(wrap_angle(t[2] - self._last_plan_torso[2]))
+        last = self._last_plan_torso
+        if last is not None:
+            x, y, yaw = t.tolist()
+            x0, y0, yaw0 = last.tolist()
+            d = math.hypot(x - x0, y - y0)
+            dyaw = abs(wrap_angle(yaw - yaw0))
             if d > REBASE_JUMP[0] or dyaw > REBASE_JUMP[1]:
                 self.rebase(sample)
         self._last_plan_torso = t
@@ -434,8 +444,11 @@ class World:
             tol=tol,
             foot_tilt=foot_tilt,
         )
-        r = rot_z(p.base_yaw)
-        self._com_offset = r.T @ (p.com - p.base_position)
+        # the COM in the torso's yaw frame, Rz(yaw)ᵀ·(com − base), the next solve's warm start
+        c, s = math.cos(p.base_yaw), math.sin(p.base_yaw)
+        (gx, gy, gz), (bx, by, bz) = p.com.tolist(), p.base_position.tolist()
+        dx, dy = gx - bx, gy - by
+        self._com_offset = np.array((c * dx + s * dy, -s * dx + c * dy, gz - bz))
         return p
 
     def reset(
@@ -464,6 +477,7 @@ class World:
         self._push_last = np.zeros(3)
         self._push_steps = 0
         if self.mode == "physics":
+            self._sensors.invalidate()
             c = self._client
             base, orn = self._field_base(posture)
             base[2] += 1e-4
@@ -528,7 +542,7 @@ class World:
 
     def _apply_push(self) -> None:
         if self._push_steps <= 0:
-            self._push_last = np.zeros(3)
+            self._push_last = _NO_PUSH
             return
         self._push_last = self._push_force
         pos, _ = pb.getBasePositionAndOrientation(self._body, physicsClientId=self._client)
@@ -565,19 +579,22 @@ class World:
             raise PhysicsError(f"tick needs a GaitSample, got {type(sample).__name__}")
         posture = self._posture(sample, foot_tilt)  # raises UnreachablePose, changing nothing
         self._maybe_rebase(sample)
+        if self.mode == "physics":
+            self._sensors.invalidate()  # the sub-steps follow
         self._q_new = posture.joint_angles.copy()
         self._qd = (self._q_new - self._q_prev) / self.params.sample_time
         if self.mode == "physics":  # the driven joints' share, for the sub-steps
             idx = self._driven_index
-            self._drv_prev, self._drv_qd = self._q_prev[idx], self._qd[idx]
-            self._drv_qd_list = self._drv_qd.tolist()
+            self._drv_prev = self._q_prev[idx].tolist()
+            self._drv_qd_list = self._qd[idx].tolist()
         return posture
 
     def drive_substep(self, k: int) -> None:
         """Motor targets and the running push of physics sub-step ``k`` (1..substeps) of the
         prepared tick."""
-        q = self._drv_prev + self._drv_qd * (k * self.config.time_step)
-        self._drive(q.tolist(), self._drv_qd_list)
+        h = k * self.config.time_step
+        q = [p + v * h for p, v in zip(self._drv_prev, self._drv_qd_list, strict=True)]
+        self._drive(q, self._drv_qd_list)
         self._apply_push()
 
     def finish_tick(self, sample: GaitSample, posture: Posture) -> Measurement:
@@ -594,6 +611,8 @@ class World:
         self._check()
         if self._last_measurement is None:
             raise PhysicsError("repeat_tick needs a measured tick first")
+        if self.mode == "physics":
+            self._sensors.invalidate()  # the client stepped (its ankle sensors read anew)
         self.time += self.params.sample_time
         self._last_measurement = replace(self._last_measurement, t=self.time)
         return self._last_measurement

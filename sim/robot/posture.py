@@ -37,6 +37,13 @@ from sim.robot.model import (
 )
 
 _REST = joint_vector(REST_POSTURE)
+_REST_LIST = _REST.tolist()
+#: positions of the left and right leg joints in the joint vector
+_LEG_SLOTS = tuple(tuple(LEG_INDEX[side].tolist()) for side in SIDES)
+
+
+def _finite(values: list[float]) -> bool:
+    return all(math.isfinite(v) for v in values)
 
 
 @dataclass(frozen=True)
@@ -123,9 +130,31 @@ _J_INV = _com_jacobian_inverse()
 
 
 def _foot_frame(foot: np.ndarray, tilt: tuple[float, float]) -> tuple[list[float], list[float]]:
-    """(rotation (9,) row-major, ankle position (3,)) of :func:`ankle_pose`, as plain floats."""
-    t = ankle_pose(foot, tilt)
-    return t[:3, :3].ravel().tolist(), t[:3, 3].tolist()
+    """(rotation (9,) row-major, ankle position (3,)) of :func:`ankle_pose`, as plain floats:
+    Rz(yaw)·Ry(pitch)·Rx(roll) written out (the same products without numpy's fused
+    multiply-adds: it agrees with :func:`ankle_pose` to 1e-15, tests/test_robot_kinematics.py)."""
+    try:
+        x, y, z, yaw = (float(v) for v in foot)
+    except (TypeError, ValueError):
+        raise RobotError(f"a foot is (x, y, z, yaw) finite, got {foot!r}") from None
+    if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z) and math.isfinite(yaw)):
+        raise RobotError(f"a foot is (x, y, z, yaw) finite, got {foot!r}")
+    c, s = math.cos(yaw), math.sin(yaw)
+    roll, pitch = float(tilt[0]), float(tilt[1])
+    if roll == 0.0 and pitch == 0.0:
+        rot = [c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0]
+    else:
+        cr, sr, cp, sp = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch)
+        # Rz·Ry = [[c cp, −s, c sp], [s cp, c, s sp], [−sp, 0, cp]], then ·Rx(roll) turns
+        # columns 1 and 2: (a0, a1 cr + a2 sr, −a1 sr + a2 cr)
+        a0, a1, a2 = c * cp, -s, c * sp
+        b0, b1, b2 = s * cp, c, s * sp
+        rot = [
+            a0, a1 * cr + a2 * sr, a2 * cr - a1 * sr,
+            b0, b1 * cr + b2 * sr, b2 * cr - b1 * sr,
+            -sp, cp * sr, cp * cr,
+        ]  # fmt: skip
+    return rot, [x, y, z + FOOT_HEIGHT]
 
 
 def solve_posture(
@@ -151,15 +180,16 @@ def solve_posture(
     form, which agrees with it to 1e-14 rad / m, at a fifth of its cost.
     """
     g = np.asarray(com, dtype=float)
-    if g.shape != (3,) or not np.all(np.isfinite(g)):
+    if g.shape != (3,) or not _finite(gl := g.tolist()):
         raise RobotError(f"com must be a finite (3,) vector, got {com!r}")
+    gx, gy, gz = gl
     if foot_tilt is None:
         tilts = ((0.0, 0.0), (0.0, 0.0))
     else:
         ft = np.asarray(foot_tilt, dtype=float)
-        if ft.shape != (2, 2) or not np.all(np.isfinite(ft)):
+        if ft.shape != (2, 2) or not _finite(tl := ft.ravel().tolist()):
             raise RobotError(f"foot_tilt must be a finite (2, 2) array, got {foot_tilt!r}")
-        tilts = ((ft[0, 0], ft[0, 1]), (ft[1, 0], ft[1, 1]))
+        tilts = ((tl[0], tl[1]), (tl[2], tl[3]))
     frames = (_foot_frame(left_foot, tilts[0]), _foot_frame(right_foot, tilts[1]))
     yaw = mean_yaw(float(left_foot[3]), float(right_foot[3]))
     co, si = math.cos(yaw), math.sin(yaw)
@@ -172,7 +202,6 @@ def solve_posture(
             + [-si * a[k] + co * a[3 + k] for k in range(3)]
             + a[6:9]
         )
-    gx, gy, gz = g.tolist()
     if com_offset is None:
         cx, cy, cz = 0.006, 0.0, -0.05
     else:
@@ -197,8 +226,9 @@ def solve_posture(
         dx, dy = j00 * lx + j01 * ly + j02 * rz, j10 * lx + j11 * ly + j12 * rz
         px, py = px + co * dx - si * dy, py + si * dx + co * dy
         pz = pz + j20 * lx + j21 * ly + j22 * rz
-    q = _REST.copy()
-    for k, side in enumerate(SIDES):
-        q[LEG_INDEX[side]] = legs[k]
-    com_m = np.array([px + co * cx - si * cy, py + si * cx + co * cy, pz + cz])
-    return Posture(np.array([px, py, pz]), yaw, q, com_m, err, it)
+    q = _REST_LIST.copy()
+    for k in range(2):
+        for i, v in zip(_LEG_SLOTS[k], legs[k], strict=True):
+            q[i] = v
+    com_m = np.array((px + co * cx - si * cy, py + si * cx + co * cy, pz + cz))
+    return Posture(np.array((px, py, pz)), yaw, np.array(q), com_m, err, it)
