@@ -12,14 +12,21 @@ from app.scenario import parse_scenario
 from sim.balance.controller import BalanceController, balance_controller
 from sim.balance.detector import DetectorConfig
 from sim.balance.errors import BalanceError
+from sim.balance.estimate import BalanceState, Estimator
 from sim.balance.reflex import ReflexGains
 from sim.balance.stabiliser import StabiliserGains
+from sim.gait.engine import WalkEngine
+from sim.gait.frames import wrap_angle
 from sim.gait.params import GaitParams
 from sim.gait.requests import Rotate, Translate
+from sim.gait.types import GaitSample
 from sim.physics.errors import PhysicsError
+from sim.physics.geometry import convex_hull, signed_distance_inside, sole_corners
+from sim.physics.sensing import Contacts, Inertial, make_measurement
 from sim.physics.walk import walk
 from sim.physics.world import KinematicWorld, Push
 from sim.robot.model import NAO_LIP_HEIGHT
+from sim.robot.posture import solve_posture
 
 PARAMS = GaitParams(com_height=NAO_LIP_HEIGHT)
 
@@ -288,3 +295,183 @@ def test_histories_are_bounded_and_the_summary_still_covers_the_whole_walk(monke
     assert len(small.estimator.stance_slips) == 2 < len(full.estimator.stance_slips)
     assert small.summary() == full.summary()
     assert small.summary().min_margin == min(s.margin for s in full.history)
+
+
+def _rot2(a: float) -> np.ndarray:
+    return np.array([[math.cos(a), -math.sin(a)], [math.sin(a), math.cos(a)]])
+
+
+def _matrix_estimate(sample, m, plan_to_field, omega):
+    """The estimator's quantities in the 2×2 matrix form the float code replaced."""
+    pyaw = float(plan_to_field[2])
+    feet_p = (sample.left_foot, sample.right_foot)
+    if sample.support == "double":
+        sp = 0.5 * (feet_p[0][:2] + feet_p[1][:2])
+        sm = 0.5 * (m.feet[0, :2] + m.feet[1, :2])
+        yaw_p = 0.5 * (feet_p[0][3] + feet_p[1][3])
+        yaw_m = m.feet[0, 3] + 0.5 * wrap_angle(float(m.feet[1, 3] - m.feet[0, 3]))
+    else:
+        k = ("left", "right").index(sample.support)
+        sp, sm = feet_p[k][:2], m.feet[k, :2]
+        yaw_p, yaw_m = feet_p[k][3], m.feet[k, 3]
+    rot = _rot2(wrap_angle(float(yaw_m - (yaw_p + pyaw)))) @ _rot2(pyaw)
+    xi = m.com[:2] + m.com_vel[:2] / omega
+    xi_p = sample.com[:2] + sample.com_vel[:2] / omega
+    dcm_plan = sm + rot @ (xi_p - sp)
+    p_req = xi - rot @ (xi_p - sample.zmp_lip)
+    down = [
+        sole_corners(m.feet[k, 0], m.feet[k, 1], m.feet[k, 3])
+        for k in range(2)
+        if (m.contact_left, m.contact_right)[k] or feet_p[k][2] <= 1e-6
+    ]
+    poly = convex_hull(np.vstack(down)) if down else np.zeros((0, 2))
+    return {
+        "dcm_plan": dcm_plan,
+        "required_zmp": p_req,
+        "dcm_error_plan": rot.T @ (xi - dcm_plan),
+        "zmp_offset": _rot2(-float(yaw_m)) @ ((m.cop - sm) - rot @ (sample.zmp_lip - sp)),
+        "margin": signed_distance_inside(poly, p_req) if len(poly) >= 3 else math.nan,
+        "cop_margin": signed_distance_inside(poly, m.cop) if len(poly) >= 3 else math.nan,
+        "foot_yaw_error": np.array(
+            [wrap_angle(float(m.feet[k, 3] - feet_p[k][3] - pyaw)) for k in range(2)]
+        ),
+    }
+
+
+def test_estimator_floats_match_the_matrix_form() -> None:
+    """The estimator's written-out 2×2 products equal the matrix form they replaced to 1e-12 m
+    (rad) on random samples and measurements (numpy's products fuse multiply-adds)."""
+    rng = np.random.default_rng(11)
+    est = Estimator(NAO_LIP_HEIGHT)
+    posture = solve_posture(
+        np.array([0.0, 0.0, 0.26]),
+        np.array([0.0, 0.05, 0.0, 0.0]),
+        np.array([0.0, -0.05, 0.0, 0.0]),
+    )
+    zero3 = np.zeros(3)
+    for n in range(500):
+        support = ("left", "right", "double")[n % 3]
+        x, y, yaw = rng.uniform(-3.0, 3.0, 3)
+        lift = rng.uniform(0.0, 0.02, 2) * (rng.uniform(size=2) < 0.5)
+        if support != "double":
+            lift[("left", "right").index(support)] = 0.0
+        lf = np.array([x, y + 0.05, lift[0], yaw + rng.normal(0.0, 0.2)])
+        rf = np.array([x, y - 0.05, lift[1], yaw + rng.normal(0.0, 0.2)])
+        com, vel = np.r_[x, y, 0.32] + rng.normal(0, 0.02, 3), rng.normal(0.0, 0.3, 3)
+        zmp = np.array([x, y]) + rng.normal(0.0, 0.03, 2)
+        sample = GaitSample(0.02 * n, "walk", support, com, vel, zmp, zmp, lf, rf, None)
+        ptf = rng.uniform(-3.0, 3.0, 3)
+        feet = np.array([lf, rf]) + rng.normal(0.0, 0.01, (2, 4))
+        feet[:, 3] += ptf[2]
+        on = (bool(rng.uniform() < 0.8), bool(rng.uniform() < 0.8))
+        cop = np.array([x, y]) + rng.normal(0.0, 0.05, 2) if any(on) else np.full(2, np.nan)
+        nan2 = np.full(2, np.nan)
+        contacts = Contacts(on=on, forces=(20.0 * on[0], 20.0 * on[1]), cops=(nan2, nan2), cop=cop)
+        q = rng.normal(size=4)
+        m = make_measurement(
+            t=0.02 * n,
+            base=com + rng.normal(0.0, 0.01, 3),
+            orn_xyzw=q / np.linalg.norm(q),
+            yaw=float(feet[0, 3]),
+            com=com + rng.normal(0, 0.01, 3),
+            contacts=contacts,
+            tilt=0.0,
+            q=posture.joint_angles,
+            feet=feet,
+            posture=posture,
+            inertial=Inertial(gyro=zero3, com_vel=vel + rng.normal(0, 0.05, 3), push=zero3),
+        )
+        st = est.update(sample, m, ptf)
+        ref = _matrix_estimate(sample, m, ptf, est.omega)
+        for name, want in ref.items():
+            np.testing.assert_allclose(getattr(st, name), want, rtol=0, atol=1e-12, err_msg=name)
+
+
+def test_stabiliser_floats_match_the_numpy_forms() -> None:
+    """The stabiliser's float helpers equal the numpy forms they replaced to 1e-12 m (rad) on
+    random vectors: the ellipse and norm clips, the lever rule, the landing levelling and the
+    capture-step target (with a real swing segment of the engine)."""
+    from sim.balance import stabiliser as stb
+
+    def clip_ellipse(v, yaw, limits):
+        c, s = math.cos(yaw), math.sin(yaw)
+        x, y = c * v[0] + s * v[1], -s * v[0] + c * v[1]
+        a, b = limits
+        r = math.hypot(x / a, y / b)
+        return v if r <= 1.0 else v / r
+
+    def clip_norm(v, limit):
+        n = float(np.hypot(*v))
+        return v if n <= limit or n == 0.0 else v * (limit / n)
+
+    rng = np.random.default_rng(17)
+    g = StabiliserGains()
+    st = stb.Stabiliser(g, NAO_LIP_HEIGHT, PARAMS.sample_time, ReflexGains())
+    engine = WalkEngine(PARAMS)
+    engine.request(Translate(1.0))
+    sample = engine.step()
+    while not (engine.segment.swing is not None and engine.segment.kind == "lip"):
+        sample = engine.step()
+    seg = engine.segment
+    k = ("left", "right").index(seg.swing)
+    for _ in range(2000):
+        v, yaw = rng.normal(0.0, 0.1, 2), rng.uniform(-4.0, 4.0)
+        limits = tuple(rng.uniform(0.01, 0.2, 2))
+        close = dict(rtol=0, atol=1e-12)
+        np.testing.assert_allclose(
+            stb._clip_ellipse(*v, yaw, limits), clip_ellipse(v, yaw, limits), **close
+        )
+        lim = rng.uniform(0.0, 0.15)
+        np.testing.assert_allclose(stb._clip_norm(*v, lim), clip_norm(v, lim), **close)
+        a, b, p = rng.normal(size=(3, 2))
+        d = b - a
+        lam = float(np.clip(np.dot(p - a, d) / max(np.dot(d, d), 1e-12), 0, 1))
+        assert stb._lever(tuple(a), tuple(b), tuple(p)) == pytest.approx(lam, abs=1e-12)
+        tilt = rng.normal(0.0, 0.1, 2)
+        soft = np.sign(tilt) * np.maximum(0.0, np.abs(tilt) - g.tilt_deadband)
+        state = _state_with(torso_tilt=tilt)
+        np.testing.assert_allclose(
+            st._level(state), np.clip(-g.k_level * soft, -g.max_tilt, g.max_tilt), **close
+        )
+        # the capture-step target (stabiliser._capture_target before the float form)
+        st.feet_offset = rng.normal(0.0, 0.03, (2, 2))
+        e, t_left = rng.normal(0.0, 0.03, 2), rng.uniform(0.0, 0.3)
+        stance = 1 - k
+        base = (1.0 - g.decay) * st.feet_offset[stance]
+        syaw = float((sample.left_foot, sample.right_foot)[stance][3])
+        limits = (g.max_step_offset, g.max_step_offset_lat)
+        target = base + clip_ellipse(g.k_step * math.exp(st.omega * t_left) * e, syaw, limits)
+        land = np.array((seg.left1, seg.right1)[k][:2]) + target
+        st_pos = (
+            np.array((sample.left_foot, sample.right_foot)[stance][:2]) + st.feet_offset[stance]
+        )
+        lat = np.array([-math.sin(syaw), math.cos(syaw)])
+        side = 1.0 if k == 0 else -1.0
+        dist = side * float(np.dot(land - st_pos, lat))
+        if dist < g.min_spacing:
+            target = target + side * (g.min_spacing - dist) * lat
+        bn = float(np.hypot(*base))
+        want = clip_ellipse(target, syaw, (limits[0] + bn, limits[1] + bn))
+        np.testing.assert_allclose(
+            st._capture_target(sample, seg, k, tuple(e), t_left), want, **close
+        )
+
+
+def _state_with(**kw) -> BalanceState:
+    z2 = np.zeros(2)
+    fields = dict(
+        t=0.0,
+        dcm=z2,
+        dcm_plan=z2,
+        dcm_error=z2,
+        dcm_error_plan=z2,
+        zmp_offset=z2,
+        required_zmp=z2,
+        margin=0.1,
+        cop_margin=0.1,
+        slip=np.zeros((2, 2)),
+        tilt=0.0,
+        gyro=np.zeros(3),
+    )
+    fields.update(kw)
+    return BalanceState(**fields)

@@ -39,7 +39,7 @@ import numpy as np
 
 from sim.gait.frames import wrap_angle
 from sim.gait.types import GaitSample
-from sim.physics.geometry import convex_hull, signed_distance_inside, sole_corners
+from sim.physics.geometry import signed_distance_inside, soles_hull
 from sim.physics.world import Measurement
 
 _G = 9.81
@@ -48,9 +48,10 @@ _SIDES = ("left", "right")
 SLIP_HISTORY = 500
 
 
-def _rot(a: float) -> np.ndarray:
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[c, -s], [s, c]])
+def _rot_product(a: float, b: float) -> tuple[float, float, float, float]:
+    """(r00, r01, r10, r11) of R(a)·R(b), the 2×2 product written out."""
+    ca, sa, cb, sb = math.cos(a), math.sin(a), math.cos(b), math.sin(b)
+    return ca * cb - sa * sb, -(ca * sb) - sa * cb, sa * cb + ca * sb, ca * cb - sa * sb
 
 
 @dataclass(frozen=True)
@@ -116,12 +117,8 @@ def support_region(sample: GaitSample, m: Measurement) -> np.ndarray:
     loaded = (m.contact_left, m.contact_right)
     if (sample.left_foot[2] > 1e-6 or loaded[0]) and (sample.right_foot[2] > 1e-6 or loaded[1]):
         return m.support_polygon  # the same soles as the world's hull of the loaded ones
-    down = [
-        sole_corners(m.feet[k, 0], m.feet[k, 1], m.feet[k, 3])
-        for k, plan in enumerate((sample.left_foot, sample.right_foot))
-        if loaded[k] or plan[2] <= 1e-6
-    ]
-    return convex_hull(np.vstack(down)) if down else np.zeros((0, 2))
+    feet = (sample.left_foot, sample.right_foot)
+    return soles_hull(m.feet, [k for k in range(2) if loaded[k] or feet[k][2] <= 1e-6])
 
 
 class Estimator:
@@ -137,7 +134,7 @@ class Estimator:
         self.reset()
 
     def reset(self) -> None:
-        self._anchor: list[np.ndarray | None] = [None, None]
+        self._anchor: list[tuple[float, float, float] | None] = [None, None]
         #: largest (position [m], yaw [rad]) slip of the last ``SLIP_HISTORY`` finished stances
         #: (a live session walks for hours: the history is bounded, the maxima below are not)
         self.stance_slips: deque[tuple[str, float, float]] = deque(maxlen=SLIP_HISTORY)
@@ -163,12 +160,12 @@ class Estimator:
                 self._anchor[k] = None
                 self._cur[k] = (0.0, 0.0)
                 continue
-            f = m.feet[k]
+            fx, fy, _, fyaw = m.feet[k].tolist()
             if self._anchor[k] is None:
-                self._anchor[k] = np.array([f[0], f[1], f[3]])
-            a = self._anchor[k]
-            d = float(np.hypot(f[0] - a[0], f[1] - a[1]))
-            dyaw = abs(wrap_angle(float(f[3] - a[2])))
+                self._anchor[k] = (fx, fy, fyaw)
+            ax, ay, ayaw = self._anchor[k]
+            d = math.hypot(fx - ax, fy - ay)
+            dyaw = abs(wrap_angle(fyaw - ayaw))
             self._cur[k] = (max(self._cur[k][0], d), max(self._cur[k][1], dyaw))
             out[k] = (d, dyaw)
         return out
@@ -182,40 +179,56 @@ class Estimator:
             self._cur[k] = (0.0, 0.0)
 
     def update(self, sample: GaitSample, m: Measurement, plan_to_field: np.ndarray) -> BalanceState:
-        """The estimate for this tick (see the module docstring for every quantity)."""
+        """The estimate for this tick (see the module docstring for every quantity).
+
+        Plain floats: the 2×2 rotations and products of the module docstring written out
+        (they agree with the matrix form to 1e-15 m, tests/test_balance.py)."""
         pyaw = float(plan_to_field[2])
-        r_pf = _rot(pyaw)
-        feet_p = (sample.left_foot, sample.right_foot)
+        lf, rf = sample.left_foot.tolist(), sample.right_foot.tolist()
+        fm = m.feet.tolist()
         if sample.support == "double":
-            sp = 0.5 * (feet_p[0][:2] + feet_p[1][:2])
-            sm = 0.5 * (m.feet[0, :2] + m.feet[1, :2])
-            yaw_p = 0.5 * (feet_p[0][3] + feet_p[1][3])
-            yaw_m = m.feet[0, 3] + 0.5 * wrap_angle(float(m.feet[1, 3] - m.feet[0, 3]))
+            spx, spy = 0.5 * (lf[0] + rf[0]), 0.5 * (lf[1] + rf[1])
+            smx, smy = 0.5 * (fm[0][0] + fm[1][0]), 0.5 * (fm[0][1] + fm[1][1])
+            yaw_p = 0.5 * (lf[3] + rf[3])
+            yaw_m = fm[0][3] + 0.5 * wrap_angle(fm[1][3] - fm[0][3])
         else:
             k = _SIDES.index(sample.support)
-            sp, sm = feet_p[k][:2], m.feet[k, :2]
-            yaw_p, yaw_m = feet_p[k][3], m.feet[k, 3]
-        # plan vectors to the field frame, then onto the robot's measured support orientation
-        rot = _rot(wrap_angle(float(yaw_m - (yaw_p + pyaw)))) @ r_pf
+            fp = (lf, rf)[k]
+            spx, spy, yaw_p = fp[0], fp[1], fp[3]
+            smx, smy, yaw_m = fm[k][0], fm[k][1], fm[k][3]
+        # plan vectors to the field frame, then onto the robot's measured support orientation:
+        # rot = R(wrap(ψ_m − (ψ_p + ψ_pf)))·R(ψ_pf)
+        r00, r01, r10, r11 = _rot_product(wrap_angle(yaw_m - (yaw_p + pyaw)), pyaw)
         w = self.omega
-        xi = m.com[:2] + m.com_vel[:2] / w
-        xi_p = sample.com[:2] + sample.com_vel[:2] / w
-        p_p = sample.zmp_lip
-        dcm_plan = sm + rot @ (xi_p - sp)
-        p_req = xi - rot @ (xi_p - p_p)
+        cx, cy, _ = m.com.tolist()
+        vx, vy, _ = m.com_vel.tolist()
+        xi = (cx + vx / w, cy + vy / w)
+        pcx, pcy, _ = sample.com.tolist()
+        pvx, pvy, _ = sample.com_vel.tolist()
+        xpx, xpy = pcx + pvx / w, pcy + pvy / w
+        ppx, ppy = sample.zmp_lip.tolist()
+        dx, dy = xpx - spx, xpy - spy
+        dcm_plan = (smx + (r00 * dx + r01 * dy), smy + (r10 * dx + r11 * dy))
+        dx, dy = xpx - ppx, xpy - ppy
+        p_req = (xi[0] - (r00 * dx + r01 * dy), xi[1] - (r10 * dx + r11 * dy))
         poly = support_region(sample, m)
-        margin = signed_distance_inside(poly, p_req) if len(poly) >= 3 else math.nan
-        cop_margin = signed_distance_inside(poly, m.cop) if len(poly) >= 3 else math.nan
-        off_field = (m.cop - sm) - rot @ (p_p - sp)
-        zmp_offset = _rot(-float(yaw_m)) @ off_field
+        corners = poly.tolist()
+        cop = m.cop.tolist()
+        margin = signed_distance_inside(corners, p_req) if len(poly) >= 3 else math.nan
+        cop_margin = signed_distance_inside(corners, cop) if len(poly) >= 3 else math.nan
+        dx, dy = ppx - spx, ppy - spy
+        ox = (cop[0] - smx) - (r00 * dx + r01 * dy)
+        oy = (cop[1] - smy) - (r10 * dx + r11 * dy)
+        c, s = math.cos(yaw_m), math.sin(yaw_m)  # R(−ψ_m)
+        ex, ey = xi[0] - dcm_plan[0], xi[1] - dcm_plan[1]
         return BalanceState(
             t=m.t,
-            dcm=xi,
-            dcm_plan=dcm_plan,
-            dcm_error=xi - dcm_plan,
-            dcm_error_plan=rot.T @ (xi - dcm_plan),
-            zmp_offset=zmp_offset,
-            required_zmp=p_req,
+            dcm=np.array(xi),
+            dcm_plan=np.array(dcm_plan),
+            dcm_error=np.array((ex, ey)),
+            dcm_error_plan=np.array((r00 * ex + r10 * ey, r01 * ex + r11 * ey)),
+            zmp_offset=np.array((c * ox + s * oy, -s * ox + c * oy)),
+            required_zmp=np.array(p_req),
             margin=float(margin),
             cop_margin=float(cop_margin),
             slip=self._slip(sample, m),
@@ -223,6 +236,6 @@ class Estimator:
             gyro=np.asarray(m.gyro, dtype=float),
             torso_tilt=torso_roll_pitch(m.base_wxyz),
             foot_yaw_error=np.array(
-                [wrap_angle(float(m.feet[k, 3] - feet_p[k][3] - pyaw)) for k in range(2)]
+                (wrap_angle(fm[0][3] - lf[3] - pyaw), wrap_angle(fm[1][3] - rf[3] - pyaw))
             ),
         )

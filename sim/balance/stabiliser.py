@@ -146,21 +146,36 @@ def _smoothstep(u: float) -> float:
     return u * u * (3.0 - 2.0 * u)
 
 
-def _clip_ellipse(v: np.ndarray, yaw: float, limits: tuple[float, float]) -> np.ndarray:
-    """``v`` (plan frame) scaled into the ellipse of semi-axes ``limits`` (sagittal, lateral)
-    [m] of the frame with heading ``yaw`` [rad]."""
+def _clip_ellipse(
+    vx: float, vy: float, yaw: float, limits: tuple[float, float]
+) -> tuple[float, float]:
+    """(vx, vy) (plan frame) scaled into the ellipse of semi-axes ``limits`` (sagittal,
+    lateral) [m] of the frame with heading ``yaw`` [rad]."""
     c, s = math.cos(yaw), math.sin(yaw)
-    x, y = c * v[0] + s * v[1], -s * v[0] + c * v[1]
+    x, y = c * vx + s * vy, -s * vx + c * vy
     a, b = limits
     if a <= 0.0 or b <= 0.0:
-        return 0.0 * v
+        return 0.0 * vx, 0.0 * vy
     r = math.hypot(x / a, y / b)
-    return v if r <= 1.0 else v / r
+    return (vx, vy) if r <= 1.0 else (vx / r, vy / r)
 
 
-def _clip_norm(v: np.ndarray, limit: float) -> np.ndarray:
-    n = float(np.hypot(*v))
-    return v if n <= limit or n == 0.0 else v * (limit / n)
+def _clip_norm(vx: float, vy: float, limit: float) -> tuple[float, float]:
+    n = math.hypot(vx, vy)
+    return (vx, vy) if n <= limit or n == 0.0 else (vx * (limit / n), vy * (limit / n))
+
+
+def _towards(a: np.ndarray, b: np.ndarray, s: float) -> tuple[float, float]:
+    """a + s·(b − a) of two (2,) vectors."""
+    (a0, a1), (b0, b1) = a.tolist(), b.tolist()
+    return a0 + s * (b0 - a0), a1 + s * (b1 - a1)
+
+
+def _lever(a: tuple[float, ...], b: tuple[float, ...], p: tuple[float, ...]) -> float:
+    """Where ``p`` lies along the segment a → b (x, y): the clipped projection λ ∈ [0, 1]."""
+    dx, dy = b[0] - a[0], b[1] - a[1]
+    lam = ((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / max(dx * dx + dy * dy, 1e-12)
+    return min(max(lam, 0.0), 1.0)
 
 
 class Stabiliser:
@@ -200,13 +215,15 @@ class Stabiliser:
         self.reflexes: list[ReflexEvent] = []
 
     def _capture_target(
-        self, sample: GaitSample, seg, k: int, e: np.ndarray, t_left: float
+        self, sample: GaitSample, seg, k: int, e: tuple[float, float], t_left: float
     ) -> np.ndarray:
         g = self.gains
         stance = 1 - k
-        base = (1.0 - g.decay) * self.feet_offset[stance]
+        ox, oy = self.feet_offset[stance].tolist()
+        bx, by = (1.0 - g.decay) * ox, (1.0 - g.decay) * oy
         grow = math.exp(self.omega * max(0.0, t_left))
-        yaw = float((sample.left_foot, sample.right_foot)[stance][3])
+        stance_foot = (sample.left_foot, sample.right_foot)[stance].tolist()
+        yaw = stance_foot[3]
         rg = self.reflex_gains
         reflex = self._reflex is not None
         limits = (
@@ -214,20 +231,24 @@ class Stabiliser:
             if reflex
             else (g.max_step_offset, g.max_step_offset_lat)
         )
-        corr = _clip_ellipse(g.k_step * grow * e, yaw, limits) if g.capture_step else 0.0 * e
-        target = base + corr
+        if g.capture_step:
+            kg = g.k_step * grow
+            cx, cy = _clip_ellipse(kg * e[0], kg * e[1], yaw, limits)
+        else:
+            cx, cy = 0.0 * e[0], 0.0 * e[1]
+        tx, ty = bx + cx, by + cy
         # lateral: keep the swing ankle at least min_spacing from the stance ankle
-        feet = (seg.left1, seg.right1)
-        land = np.array(feet[k][:2]) + target
-        st_pos = np.array((sample.left_foot, sample.right_foot)[stance][:2])
-        st_pos = st_pos + self.feet_offset[stance]
-        lat = np.array([-math.sin(yaw), math.cos(yaw)])
+        swing_land = (seg.left1, seg.right1)[k]
+        lx, ly = float(swing_land[0]) + tx, float(swing_land[1]) + ty
+        sx, sy = stance_foot[0] + ox, stance_foot[1] + oy
+        latx, laty = -math.sin(yaw), math.cos(yaw)
         side = 1.0 if k == 0 else -1.0  # the left foot lies on the +lat side of the right
-        d = side * float(np.dot(land - st_pos, lat))
+        d = side * ((lx - sx) * latx + (ly - sy) * laty)
         if d < g.min_spacing:
-            target = target + side * (g.min_spacing - d) * lat
-        b = float(np.hypot(*base))
-        return _clip_ellipse(target, yaw, (limits[0] + b, limits[1] + b))
+            push = side * (g.min_spacing - d)
+            tx, ty = tx + push * latx, ty + push * laty
+        b = math.hypot(bx, by)
+        return np.array(_clip_ellipse(tx, ty, yaw, (limits[0] + b, limits[1] + b)))
 
     def _maybe_reflex(self, sample: GaitSample, seg) -> None:
         """Start the capture-step reflex of this swing (reflex module)."""
@@ -246,12 +267,16 @@ class Stabiliser:
     ):
         """The corrected sample to send to the world (``state``: the last estimate or None;
         ``flag``: the loss-of-balance flag, which starts the capture-step reflex)."""
+        # plain floats on the (2,) vectors: the element-wise operations are numpy's own, the
+        # norms and dot products written out (they agree to 1e-15, tests/test_balance.py)
         g = self.gains
-        e = state.dcm_error_plan if state is not None else np.zeros(2)
-        if not np.all(np.isfinite(e)):
-            e = np.zeros(2)
-        n = float(np.hypot(*e))
-        e = e * max(0.0, 1.0 - g.deadband / n) if n > 0.0 else e
+        ex, ey = state.dcm_error_plan.tolist() if state is not None else (0.0, 0.0)
+        if not (math.isfinite(ex) and math.isfinite(ey)):
+            ex, ey = 0.0, 0.0
+        n = math.hypot(ex, ey)
+        if n > 0.0:
+            f = max(0.0, 1.0 - g.deadband / n)
+            ex, ey = ex * f, ey * f
         seg = engine.segment
         if seg is not None and seg.swing is not None and seg.kind == "lip":
             k = _SIDES.index(seg.swing)
@@ -272,40 +297,54 @@ class Stabiliser:
             if u <= g.freeze:
                 self._tilt_target = self._level(state)
                 self._yaw_target = self._yaw_compensation(state, 1 - k)
-                self._swing_target = self._capture_target(sample, seg, k, e, t_land - sample.t)
+                self._swing_target = self._capture_target(
+                    sample, seg, k, (ex, ey), t_land - sample.t
+                )
             s = _smoothstep(u)
-            self.feet_offset[k] = self._swing_start + s * (self._swing_target - self._swing_start)
+            self.feet_offset[k] = _towards(self._swing_start, self._swing_target, s)
             self.yaw_offset[k] = self._yaw_start + s * (self._yaw_target - self._yaw_start)
             s_t = _smoothstep(2.0 * u)  # level early: the sole must be flat before it lands
-            self.tilt[k] = self._tilt_start + s_t * (self._tilt_target - self._tilt_start)
+            self.tilt[k] = _towards(self._tilt_start, self._tilt_target, s_t)
             self.tilt[1 - k] *= self._release
             self._ankle(state, 1 - k)
         else:
             self._reflex = None
             self.tilt *= self._release
         # COM follows the support's offset
+        (l0, l1), (r0, r1) = self.feet_offset.tolist()
         if sample.support == "double":
-            lf, rf = sample.left_foot[:2], sample.right_foot[:2]
-            d = rf - lf
-            lam = float(np.clip(np.dot(sample.zmp_lip - lf, d) / max(np.dot(d, d), 1e-12), 0, 1))
-            o_s = (1.0 - lam) * self.feet_offset[0] + lam * self.feet_offset[1]
+            lam = _lever(
+                sample.left_foot.tolist(), sample.right_foot.tolist(), sample.zmp_lip.tolist()
+            )
+            sx, sy = (1.0 - lam) * l0 + lam * r0, (1.0 - lam) * l1 + lam * r1
         else:
-            o_s = self.feet_offset[_SIDES.index(sample.support)]
-        self.com_offset = self.com_offset + self._follow * (o_s - self.com_offset)
-        want = _clip_norm(-g.k_com * e, g.max_com_shift) if g.com_shift else np.zeros(2)
-        step = _clip_norm(want - self.com_shift, g.max_com_rate * self._dt)
-        self.com_shift = self.com_shift + step
+            sx, sy = (l0, l1) if _SIDES.index(sample.support) == 0 else (r0, r1)
+        cx, cy = self.com_offset.tolist()
+        fo = self._follow
+        self.com_offset = np.array((cx + fo * (sx - cx), cy + fo * (sy - cy)))
+        if g.com_shift:
+            wx, wy = _clip_norm(-g.k_com * ex, -g.k_com * ey, g.max_com_shift)
+        else:
+            wx, wy = 0.0, 0.0
+        hx, hy = self.com_shift.tolist()
+        dx, dy = _clip_norm(wx - hx, wy - hy, g.max_com_rate * self._dt)
+        self.com_shift = np.array((hx + dx, hy + dy))
         return self._apply(sample)
 
     def _ankle(self, state: BalanceState | None, stance: int) -> None:
         """Damping control of the stance sole: yield to the torque the plan did not ask for."""
         k = self.gains.k_ankle
-        if k == 0.0 or state is None or not np.all(np.isfinite(state.zmp_offset)):
+        if k == 0.0 or state is None:
             return
-        d_sag, d_lat = (float(v) for v in state.zmp_offset)
-        rate = np.array([k * d_lat, -k * d_sag])
-        lim = self.gains.max_tilt
-        self.tilt[stance] = np.clip(self.tilt[stance] + rate * self._dt, -lim, lim)
+        d_sag, d_lat = state.zmp_offset.tolist()
+        if not (math.isfinite(d_sag) and math.isfinite(d_lat)):
+            return
+        lim, dt = self.gains.max_tilt, self._dt
+        roll, pitch = self.tilt[stance].tolist()
+        self.tilt[stance] = (
+            min(max(roll + (k * d_lat) * dt, -lim), lim),
+            min(max(pitch + (-k * d_sag) * dt, -lim), lim),
+        )
 
     def _yaw_compensation(self, state: BalanceState | None, stance: int) -> float:
         """Swing-sole yaw offset [rad] that lands it at its planned field yaw (module docstring).
@@ -323,12 +362,17 @@ class Stabiliser:
 
     def _level(self, state: BalanceState | None) -> np.ndarray:
         """Sole (roll, pitch) that lands level under the measured torso tilt: −k·tilt."""
-        if state is None or not np.all(np.isfinite(state.torso_tilt)):
+        if state is None:
+            return np.zeros(2)
+        tilt = state.torso_tilt.tolist()
+        if not all(math.isfinite(v) for v in tilt):
             return np.zeros(2)
         g = self.gains
-        tilt = state.torso_tilt
-        soft = np.sign(tilt) * np.maximum(0.0, np.abs(tilt) - g.tilt_deadband)
-        return np.clip(-g.k_level * soft, -g.max_tilt, g.max_tilt)
+        out = []
+        for v in tilt:  # soft deadband: sign(v)·max(0, |v| − deadband)
+            soft = math.copysign(max(0.0, abs(v) - g.tilt_deadband), v) if v != 0.0 else 0.0
+            out.append(min(max(-g.k_level * soft, -g.max_tilt), g.max_tilt))
+        return np.array(out)
 
     def relax(self, sample: GaitSample) -> GaitSample:
         """Halve every offset (the legs could not reach the last correction) and re-apply."""
@@ -344,13 +388,16 @@ class Stabiliser:
         return self._apply(sample)
 
     def _apply(self, sample: GaitSample) -> GaitSample:
-        dc = self.com_offset + self.com_shift
-        lf = sample.left_foot.copy()
-        rf = sample.right_foot.copy()
-        lf[:2] += self.feet_offset[0]
-        rf[:2] += self.feet_offset[1]
-        lf[3] += self.yaw_offset[0]
-        rf[3] += self.yaw_offset[1]
-        com = sample.com.copy()
-        com[:2] += dc
-        return replace(sample, com=com, left_foot=lf, right_foot=rf)
+        (o0, o1), (o2, o3) = self.feet_offset.tolist()
+        y0, y1 = self.yaw_offset.tolist()
+        (cx, cy), (hx, hy) = self.com_offset.tolist(), self.com_shift.tolist()
+        dx, dy = cx + hx, cy + hy
+        lx, ly, lz, lyaw = sample.left_foot.tolist()
+        rx, ry, rz, ryaw = sample.right_foot.tolist()
+        com = sample.com.tolist()
+        return replace(
+            sample,
+            com=np.array((com[0] + dx, com[1] + dy, *com[2:])),
+            left_foot=np.array((lx + o0, ly + o1, lz, lyaw + y0)),
+            right_foot=np.array((rx + o2, ry + o3, rz, ryaw + y1)),
+        )
