@@ -264,14 +264,16 @@ def walk(
         ok = np.nan_to_num(margins, nan=-1.0)
         inside = float(np.mean(ok >= -COP_EDGE_TOLERANCE)) if len(ok) else float("nan")
         interior = float(np.mean(ok >= INTERIOR_MARGIN)) if len(ok) else float("nan")
-        fld = w.to_field
+        fld = w.to_field  # one product for all samples, not one per sample
+        plan_xy = fld(np.array([s.com[:2] for s in samples]).reshape(-1, 2))
+        plan_z = np.array([s.com[2] for s in samples], dtype=float)
         return WalkResult(
             samples=tuple(samples),
             measurements=tuple(meas),
             t=np.array([m.t for m in meas]),
-            com_plan=np.array([np.r_[fld(s.com[:2]), s.com[2]] for s in samples]).reshape(-1, 3),
+            com_plan=np.column_stack((plan_xy, plan_z)),
             com=np.array([m.com for m in meas]).reshape(-1, 3),
-            zmp=np.array([fld(s.zmp_lip) for s in samples]).reshape(-1, 2),
+            zmp=fld(np.array([s.zmp_lip for s in samples]).reshape(-1, 2)),
             cop=np.array([m.cop for m in meas]).reshape(-1, 2),
             support=np.array([s.support for s in samples]),
             target=target,
