@@ -44,21 +44,19 @@ def hull_points(points: Iterable[tuple[float, float]]) -> list[tuple[float, floa
     pts = sorted(set(points))
     if len(pts) <= 2:
         return pts
-
-    def cross(o: tuple, a: tuple, b: tuple) -> float:
-        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
-
-    lower: list[tuple] = []
-    for p in pts:
-        while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= 1e-12:
-            lower.pop()
-        lower.append(p)
-    upper: list[tuple] = []
-    for p in pts[::-1]:
-        while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= 1e-12:
-            upper.pop()
-        upper.append(p)
-    return lower[:-1] + upper[:-1]
+    chains = []
+    for seq in (pts, pts[::-1]):
+        chain: list[tuple] = []
+        for p in seq:
+            # pop while (o, a, p) turns clockwise or is straight: cross(a − o, p − o) ≤ 1e-12
+            while len(chain) >= 2:
+                (ox, oy), (ax, ay) = chain[-2], chain[-1]
+                if (ax - ox) * (p[1] - oy) - (ay - oy) * (p[0] - ox) > 1e-12:
+                    break
+                chain.pop()
+            chain.append(p)
+        chains.append(chain)
+    return chains[0][:-1] + chains[1][:-1]
 
 
 def convex_hull(points: np.ndarray) -> np.ndarray:

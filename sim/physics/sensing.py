@@ -359,7 +359,7 @@ class PhysicsSensors:
             my[k] += f * at[1]
         thr = self.contact_force
         on = (forces[0] > thr, forces[1] > thr)
-        nan2 = np.full(2, np.nan)
+        nan2 = np.array((math.nan, math.nan))
         cops = tuple(
             np.array((mx[k] / forces[k], my[k] / forces[k])) if on[k] else nan2 for k in (0, 1)
         )
