@@ -182,7 +182,7 @@ class Estimator:
         """The estimate for this tick (see the module docstring for every quantity).
 
         Plain floats: the 2×2 rotations and products of the module docstring written out
-        (they agree with the matrix form to 1e-15 m, tests/test_balance.py)."""
+        (they agree with the matrix form within 1e-12 m, tests/test_balance.py)."""
         pyaw = float(plan_to_field[2])
         lf, rf = sample.left_foot.tolist(), sample.right_foot.tolist()
         fm = m.feet.tolist()

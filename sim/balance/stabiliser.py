@@ -268,7 +268,7 @@ class Stabiliser:
         """The corrected sample to send to the world (``state``: the last estimate or None;
         ``flag``: the loss-of-balance flag, which starts the capture-step reflex)."""
         # plain floats on the (2,) vectors: the element-wise operations are numpy's own, the
-        # norms and dot products written out (they agree to 1e-15, tests/test_balance.py)
+        # norms and dot products written out (within 1e-12 of numpy's, tests/test_balance.py)
         g = self.gains
         ex, ey = state.dcm_error_plan.tolist() if state is not None else (0.0, 0.0)
         if not (math.isfinite(ex) and math.isfinite(ey)):

@@ -579,11 +579,10 @@ class World:
             raise PhysicsError(f"tick needs a GaitSample, got {type(sample).__name__}")
         posture = self._posture(sample, foot_tilt)  # raises UnreachablePose, changing nothing
         self._maybe_rebase(sample)
-        if self.mode == "physics":
-            self._sensors.invalidate()  # the sub-steps follow
         self._q_new = posture.joint_angles.copy()
         self._qd = (self._q_new - self._q_prev) / self.params.sample_time
-        if self.mode == "physics":  # the driven joints' share, for the sub-steps
+        if self.mode == "physics":  # the driven joints' share, for the sub-steps that follow
+            self._sensors.invalidate()
             idx = self._driven_index
             self._drv_prev = self._q_prev[idx].tolist()
             self._drv_qd_list = self._qd[idx].tolist()

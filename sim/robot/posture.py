@@ -131,8 +131,9 @@ _J_INV = _com_jacobian_inverse()
 
 def _foot_frame(foot: np.ndarray, tilt: tuple[float, float]) -> tuple[list[float], list[float]]:
     """(rotation (9,) row-major, ankle position (3,)) of :func:`ankle_pose`, as plain floats:
-    Rz(yaw)·Ry(pitch)·Rx(roll) written out (the same products without numpy's fused
-    multiply-adds: it agrees with :func:`ankle_pose` to 1e-15, tests/test_robot_kinematics.py)."""
+    Rz(yaw)·Ry(pitch)·Rx(roll) written out, the same products without numpy's fused
+    multiply-adds (equal to :func:`ankle_pose` for flat soles, within 1e-12 tilted:
+    tests/test_robot_kinematics.py)."""
     try:
         x, y, z, yaw = (float(v) for v in foot)
     except (TypeError, ValueError):
