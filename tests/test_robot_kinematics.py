@@ -218,19 +218,29 @@ def test_posture_with_tilted_soles_places_the_ankle_frames_exactly() -> None:
 
 
 def test_float_foot_frame_matches_ankle_pose() -> None:
-    """The posture solver's written-out ankle frame Rz·Ry·Rx equals the 4x4 ``ankle_pose`` it
-    replaced to 1e-12 (numpy's products fuse multiply-adds: 1 ulp apart) on random feet and
-    sole tilts, exactly for flat soles; malformed feet are refused alike."""
+    """The posture solver's written-out ankle frame (and ``ankle_pose``, its 4x4 form) equals
+    the matrix product Rz(yaw)·Ry(pitch)·Rx(roll) with the ankle FOOT_HEIGHT above the sole to
+    1e-12 (numpy's products fuse multiply-adds: 1 ulp apart) on random feet and sole tilts,
+    exactly for flat soles; malformed feet are refused alike."""
     rng = np.random.default_rng(5)
     for k in range(2000):
         foot = rng.uniform(-3.0, 3.0, 4)
         tilt = (0.0, 0.0) if k % 4 == 0 else tuple(rng.uniform(-0.5, 0.5, 2))
+        cr, sr, cp, sp = (f(a) for a in tilt for f in (math.cos, math.sin))
+        ry = np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
+        rx = np.array([[1.0, 0.0, 0.0], [0.0, cr, -sr], [0.0, sr, cr]])
+        want = rot_z(foot[3]) if k % 4 == 0 else rot_z(foot[3]) @ ry @ rx
+        want_pos = (foot[0], foot[1], foot[2] + FOOT_HEIGHT)
         rot, pos = _foot_frame(foot, tilt)
-        ref = ankle_pose(foot, tilt)
-        if k % 4 == 0:
-            np.testing.assert_array_equal(np.array(rot).reshape(3, 3), ref[:3, :3])
-        np.testing.assert_allclose(np.array(rot).reshape(3, 3), ref[:3, :3], rtol=0, atol=1e-12)
-        np.testing.assert_allclose(pos, ref[:3, 3], rtol=0, atol=1e-12)
+        t = ankle_pose(foot, tilt)
+        for r, p in ((np.array(rot).reshape(3, 3), pos), (t[:3, :3], t[:3, 3])):
+            if k % 4 == 0:
+                np.testing.assert_array_equal(r, want)
+            np.testing.assert_allclose(r, want, rtol=0, atol=1e-12)
+            np.testing.assert_allclose(p, want_pos, rtol=0, atol=1e-12)
+        np.testing.assert_array_equal(t[3], (0.0, 0.0, 0.0, 1.0))
     for bad in (np.array([0.0, 0.0, math.nan, 0.0]), np.zeros(3), "foot"):
         with pytest.raises(RobotError, match="finite"):
             _foot_frame(bad, (0.0, 0.0))
+        with pytest.raises(RobotError, match="finite"):
+            ankle_pose(bad)

@@ -77,23 +77,45 @@ def rot_z(yaw: float) -> np.ndarray:
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
+def _foot_frame(foot: np.ndarray, tilt: tuple[float, float]) -> tuple[list[float], list[float]]:
+    """(rotation (9,) row-major, ankle position (3,)) of :func:`ankle_pose`, as plain floats
+    (what the posture solver uses; ``ankle_pose`` is its 4×4 form): Rz(yaw)·Ry(pitch)·Rx(roll)
+    written out (equal to the matrix product within 1e-12, exactly for flat soles:
+    tests/test_robot_kinematics.py)."""
+    try:
+        x, y, z, yaw = (float(v) for v in foot)
+    except (TypeError, ValueError):
+        raise RobotError(f"a foot is (x, y, z, yaw) finite, got {foot!r}") from None
+    if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z) and math.isfinite(yaw)):
+        raise RobotError(f"a foot is (x, y, z, yaw) finite, got {foot!r}")
+    c, s = math.cos(yaw), math.sin(yaw)
+    roll, pitch = float(tilt[0]), float(tilt[1])
+    if roll == 0.0 and pitch == 0.0:
+        rot = [c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0]
+    else:
+        cr, sr, cp, sp = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch)
+        # Rz·Ry = [[c cp, −s, c sp], [s cp, c, s sp], [−sp, 0, cp]], then ·Rx(roll) turns
+        # columns 1 and 2: (a0, a1 cr + a2 sr, −a1 sr + a2 cr)
+        a0, a1, a2 = c * cp, -s, c * sp
+        b0, b1, b2 = s * cp, c, s * sp
+        rot = [
+            a0, a1 * cr + a2 * sr, a2 * cr - a1 * sr,
+            b0, b1 * cr + b2 * sr, b2 * cr - b1 * sr,
+            -sp, cp * sr, cp * cr,
+        ]  # fmt: skip
+    return rot, [x, y, z + FOOT_HEIGHT]
+
+
 def ankle_pose(foot: np.ndarray, tilt: tuple[float, float] = (0.0, 0.0)) -> np.ndarray:
     """4×4 ankle frame in the field frame of a gait foot (x, y, z, yaw): z is the sole height.
 
     ``tilt`` (roll, pitch) [rad] turns the sole about its own x then y axis after the yaw:
     R = Rz(yaw)·Ry(pitch)·Rx(roll) (0: sole parallel to the upright torso's ground plane).
     """
-    f = np.asarray(foot, dtype=float)
-    if f.shape != (4,) or not np.all(np.isfinite(f)):
-        raise RobotError(f"a foot is (x, y, z, yaw) finite, got {foot!r}")
+    rot, pos = _foot_frame(foot, tilt)
     t = np.eye(4)
-    t[:3, :3] = rot_z(f[3])
-    if tilt[0] != 0.0 or tilt[1] != 0.0:
-        cr, sr, cp, sp = math.cos(tilt[0]), math.sin(tilt[0]), math.cos(tilt[1]), math.sin(tilt[1])
-        ry = np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
-        rx = np.array([[1.0, 0.0, 0.0], [0.0, cr, -sr], [0.0, sr, cr]])
-        t[:3, :3] = t[:3, :3] @ ry @ rx
-    t[:3, 3] = (f[0], f[1], f[2] + FOOT_HEIGHT)
+    t[:3, :3] = np.array(rot).reshape(3, 3)
+    t[:3, 3] = pos
     return t
 
 
@@ -127,35 +149,6 @@ def _com_jacobian_inverse() -> np.ndarray:
 
 
 _J_INV = _com_jacobian_inverse()
-
-
-def _foot_frame(foot: np.ndarray, tilt: tuple[float, float]) -> tuple[list[float], list[float]]:
-    """(rotation (9,) row-major, ankle position (3,)) of :func:`ankle_pose`, as plain floats:
-    Rz(yaw)·Ry(pitch)·Rx(roll) written out, the same products without numpy's fused
-    multiply-adds (equal to :func:`ankle_pose` for flat soles, within 1e-12 tilted:
-    tests/test_robot_kinematics.py)."""
-    try:
-        x, y, z, yaw = (float(v) for v in foot)
-    except (TypeError, ValueError):
-        raise RobotError(f"a foot is (x, y, z, yaw) finite, got {foot!r}") from None
-    if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z) and math.isfinite(yaw)):
-        raise RobotError(f"a foot is (x, y, z, yaw) finite, got {foot!r}")
-    c, s = math.cos(yaw), math.sin(yaw)
-    roll, pitch = float(tilt[0]), float(tilt[1])
-    if roll == 0.0 and pitch == 0.0:
-        rot = [c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0]
-    else:
-        cr, sr, cp, sp = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch)
-        # Rz·Ry = [[c cp, −s, c sp], [s cp, c, s sp], [−sp, 0, cp]], then ·Rx(roll) turns
-        # columns 1 and 2: (a0, a1 cr + a2 sr, −a1 sr + a2 cr)
-        a0, a1, a2 = c * cp, -s, c * sp
-        b0, b1, b2 = s * cp, c, s * sp
-        rot = [
-            a0, a1 * cr + a2 * sr, a2 * cr - a1 * sr,
-            b0, b1 * cr + b2 * sr, b2 * cr - b1 * sr,
-            -sp, cp * sr, cp * cr,
-        ]  # fmt: skip
-    return rot, [x, y, z + FOOT_HEIGHT]
 
 
 def solve_posture(
