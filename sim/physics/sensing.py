@@ -62,6 +62,24 @@ def _torso_xy(bx: float, by: float, yaw: float) -> tuple[float, float]:
     return bx + c * tx - s * ty, by + s * tx + c * ty
 
 
+def _rotate(m9: tuple[float, ...], x: float, y: float, z: float) -> tuple[float, float, float]:
+    """R·(x, y, z) for PyBullet's row-major 3×3 ``m9`` (getMatrixFromQuaternion), on floats."""
+    return (
+        m9[0] * x + m9[1] * y + m9[2] * z,
+        m9[3] * x + m9[4] * y + m9[5] * z,
+        m9[6] * x + m9[7] * y + m9[8] * z,
+    )
+
+
+def _rotate_back(m9: tuple[float, ...], x: float, y: float, z: float) -> tuple[float, float, float]:
+    """Rᵀ·(x, y, z) for PyBullet's row-major 3×3 ``m9``, on floats."""
+    return (
+        m9[0] * x + m9[3] * y + m9[6] * z,
+        m9[1] * x + m9[4] * y + m9[7] * z,
+        m9[2] * x + m9[5] * y + m9[8] * z,
+    )
+
+
 def torso_point(base: np.ndarray, yaw: float) -> np.ndarray:
     """Field (x, y) [m] of :data:`TORSO_POINT` for a torso at ``base`` with ``yaw``."""
     return np.array(_torso_xy(float(base[0]), float(base[1]), yaw))
@@ -291,12 +309,8 @@ class PhysicsSensors:
 
     def _base(self, pos: tuple[float, ...], m9: tuple[float, ...]) -> tuple[float, float, float]:
         """Torso link origin [m]: the base COM ``pos`` minus R·(inertial offset)."""
-        ox, oy, oz = self._offset
-        return (
-            pos[0] - (m9[0] * ox + m9[1] * oy + m9[2] * oz),
-            pos[1] - (m9[3] * ox + m9[4] * oy + m9[5] * oz),
-            pos[2] - (m9[6] * ox + m9[7] * oy + m9[8] * oz),
-        )
+        rx, ry, rz = _rotate(m9, *self._offset)
+        return pos[0] - rx, pos[1] - ry, pos[2] - rz
 
     def pose(self) -> np.ndarray:
         """Current torso pose on the ground (x, y, yaw), field frame."""
@@ -330,14 +344,7 @@ class PhysicsSensors:
         for k, (js, st) in enumerate(pairs):
             fx, fy, fz, mx, my, mz = js[2]
             r = pb.getMatrixFromQuaternion(st[5])
-            out[k] = (
-                r[0] * fx + r[1] * fy + r[2] * fz,
-                r[3] * fx + r[4] * fy + r[5] * fz,
-                r[6] * fx + r[7] * fy + r[8] * fz,
-                r[0] * mx + r[1] * my + r[2] * mz,
-                r[3] * mx + r[4] * my + r[5] * mz,
-                r[6] * mx + r[7] * my + r[8] * mz,
-            )
+            out[k] = (*_rotate(r, fx, fy, fz), *_rotate(r, mx, my, mz))
         return out
 
     def _contacts(self) -> Contacts:
@@ -385,13 +392,7 @@ class PhysicsSensors:
         v_base, (wx, wy, wz) = pb.getBaseVelocity(b, physicsClientId=c)
         vels = np.array([v_base] + [s[6] for s in states])
         com_vel = lay.masses @ vels / self._mass_sum
-        gyro = np.array(  # Rᵀ·ω
-            (
-                m9[0] * wx + m9[3] * wy + m9[6] * wz,
-                m9[1] * wx + m9[4] * wy + m9[7] * wz,
-                m9[2] * wx + m9[5] * wy + m9[8] * wz,
-            )
-        )
+        gyro = np.array(_rotate_back(m9, wx, wy, wz))
         feet = np.zeros((2, 4))
         for k in range(2):
             st = states[lay.foot_pair[k]]
