@@ -138,6 +138,24 @@ def test_short_request_in_a_chain_adds_short_steps_only():
     assert abs(e.pose[0] - 1.12) < 1e-3 and abs(e.pose[1]) < 1e-3
 
 
+def test_a_short_fast_start_takes_more_shorter_steps():
+    """stepping.py section 2, "Too short for its steps": at T_st 0.17 s, l_x 0.12 m a chained
+    Translate(0.24) cannot start in 2 full steps (the first real ZMP would lie 8.35 cm behind
+    its ankle); it starts in more, shorter steps, the first at most half of l_x, keeps every ZMP
+    in its sole and ends on target."""
+    p = GaitParams(step_time=0.17, max_step_x=0.12, phase1_time=0.16)
+    e = WalkEngine(p)
+    rid = e.request(Translate(0.24))
+    nxt = e.follow(Translate(0.0, 0.1))
+    samples, segs = run_collect(e)
+    full_check(e, samples, segs)
+    assert e.request_log[rid].status == "finished", e.request_log[rid].message
+    assert e.request_log[nxt].status == "finished"
+    xs = sorted({round(f[0], 6) for s in segs for f in (s.left1, s.right1)})
+    assert len(xs) >= 4 and xs[1] <= 0.5 * p.max_step_x + 1e-9  # 2 steps: [0, 0.12, 0.24]
+    assert abs(e.pose[0] - 0.24) < 1e-3 and abs(e.pose[1] - 0.1) < 1e-3
+
+
 # ---------------------------------------------------------------------------- re-entrance
 CASES = {
     "T->T": (Translate(1.0), (0.9, 2.0), Translate(0.3, 0.1)),
