@@ -14,14 +14,23 @@ run walks such a chain through the same engine and the same kinematic world (``W
     Translate(−ℓx) → stop,
 
 handed over as one chain (each request re-enters at the previous one's primitive boundary, as
-the session's chains do). The first ``RobotError`` (unreachable foot pose) or ``GaitError``
-(infeasible step) is the refusal, in words; None means walkable. Checked numerically: the
+the session's chains do). Before it, from the same stance, one request alone:
+Translate(``SINGLE_STEPS`` ℓx), walked by the paper's translation pattern (a single straight
+request from standstill: the session's one-segment plans, a manual move), whose start asks
+more of the legs than a chain's: its first foothold is a full ℓx ahead where a chain's is ℓx/2
+(sim/gait/stepping.py section 3), and the COM lags the feet by more while it accelerates.
+Measured (T_st 0.17 s, ℓx 0.12 m, walk height 0.24 m): the largest horizontal COM–ankle
+distance of Translate(4.0) is 0.1235 m in its second step (0.088 m cruising) against 0.105 m
+for the same 4 m as a chain; its legs cannot reach it (hip–ankle 0.2059 m > 0.2029 m) although
+the chain above passes. Ten steps reach that start's peak (it lies within the first three).
+The first ``RobotError`` (unreachable foot pose) or ``GaitError`` (infeasible step) is the
+refusal, in words; None means walkable. Checked numerically: the
 defaults and the paper's gait pass; the sliders' 5-point and random sweeps
 (tests/test_gait_check.py) either pass the dry run and then walk a session, or are refused and
 leave the previous gait walking.
 
-Cost: about 10–16 steps, 150–500 kinematic ticks (≈ 0.1–0.4 s); results are cached per
-``GaitParams`` (a frozen, hashable value).
+Cost: about 20–26 steps, 300–700 kinematic ticks (measured 0.16–0.18 s for the shipped
+presets); results are cached per ``GaitParams`` (a frozen, hashable value).
 """
 
 from __future__ import annotations
@@ -35,6 +44,8 @@ from sim.robot.errors import RobotError
 
 #: Simulated time after which a dry run that has not come to a stand counts as failed [s].
 DRY_RUN_LIMIT = 60.0
+#: Full steps of the single straight walk the dry run starts with (module docstring).
+SINGLE_STEPS = 10
 
 
 def dry_run_chain(p: GaitParams) -> list:
@@ -59,26 +70,35 @@ def gait_refusal(params: GaitParams) -> str | None:
         pose = (0.0, 0.0, 0.0)
         world.reset(pose, standing_sample(pose, params))
         engine = WalkEngine(params, pose=pose)
-        chain = dry_run_chain(params)
-        what = "the dry run"
-        try:
-            engine.request(chain[0])
-            for req in chain[1:]:
-                engine.follow(req)
-            n = int(DRY_RUN_LIMIT / params.sample_time)
-            for _ in range(n):
-                sample = engine.step()
-                world.tick(sample)
-                if engine.is_standing:
-                    break
-            else:
-                return f"the dry run did not come to a stand within {DRY_RUN_LIMIT:.0f} s"
-            for rid, rec in engine.request_log.items():
-                if rec.status == RequestStatus.FAILED:
-                    what = repr(chain[rid - min(engine.request_log)])
-                    return f"{what} failed in the dry run: {rec.message}"
-        except (RobotError, GaitError) as e:
-            return f"{type(e).__name__}: {e}"
+        single = Translate(SINGLE_STEPS * params.max_step_x)
+        for chain in ([single], dry_run_chain(params)):
+            refusal = _dry_run(engine, world, chain, params.sample_time)
+            if refusal is not None:
+                return refusal
         return None
     finally:
         world.close()
+
+
+def _dry_run(engine: WalkEngine, world: World, chain: list, sample_time: float) -> str | None:
+    """Walk ``chain`` (one request, or a request and its followers) until the engine stands;
+    the first failure in words, or None."""
+    first = None
+    try:
+        first = engine.request(chain[0])
+        for req in chain[1:]:
+            engine.follow(req)
+        for _ in range(int(DRY_RUN_LIMIT / sample_time)):
+            world.tick(engine.step())
+            if engine.is_standing:
+                break
+        else:
+            return f"the dry run did not come to a stand within {DRY_RUN_LIMIT:.0f} s"
+        for rid, rec in engine.request_log.items():
+            if rid >= first and rec.status == RequestStatus.FAILED:
+                what = repr(chain[rid - first])
+                return f"{what} failed in the dry run: {rec.message}"
+    except (RobotError, GaitError) as e:
+        alone = f" (walking {chain[0]!r} alone)" if len(chain) == 1 else ""
+        return f"{type(e).__name__}: {e}{alone}"
+    return None
