@@ -67,6 +67,7 @@ def bench_rtf(counts: tuple[int, ...] = (1, 2, 4)) -> None:
     print("4-robot matches (standing robots sleep, sim/physics/arena.py):")
     for name in RTF_MATCHES:
         print(f"{name:>16s} " + _timed(replace(load_scenario(name), time_limit=RTF_SECONDS))[2:])
+    print("goal: >= 5x real time with 4 robots headless")
 
 
 def _timed(sc: Scenario) -> str:
@@ -79,7 +80,6 @@ def _timed(sc: Scenario) -> str:
         m.close()
     wall, cpu = time.perf_counter() - w0, time.process_time() - c0
     return f"{wall:7.1f} {cpu:7.1f} {m.t / wall:9.2f} {m.t / cpu:8.2f}"
-    print("goal: >= 5x real time with 4 robots headless")
 
 
 def bench_scene(mode: str = "physics", seconds: float = 8.0, port: int = 8651) -> None:
