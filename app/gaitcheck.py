@@ -15,14 +15,13 @@ run walks such a chain through the same engine and the same kinematic world (``W
 
 handed over as one chain (each request re-enters at the previous one's primitive boundary, as
 the session's chains do). Before it, from the same stance, one request alone:
-Translate(``SINGLE_STEPS`` ℓx), walked by the paper's translation pattern (a single straight
-request from standstill: the session's one-segment plans, a manual move), whose start asks
-more of the legs than a chain's: its first foothold is a full ℓx ahead where a chain's is ℓx/2
-(sim/gait/stepping.py section 3), and the COM lags the feet by more while it accelerates.
-Measured (T_st 0.17 s, ℓx 0.12 m, walk height 0.24 m): the largest horizontal COM–ankle
-distance of Translate(4.0) is 0.1235 m in its second step (0.088 m cruising) against 0.105 m
-for the same 4 m as a chain; its legs cannot reach it (hip–ankle 0.2059 m > 0.2029 m) although
-the chain above passes. Ten steps reach that start's peak (it lies within the first three).
+Translate(``SINGLE_STEPS`` ℓx), as the session walks a one-segment plan or a manual move (the
+paper's translation pattern, or the stepping pattern where the paper's start would put its
+first real ZMP out of the sole: sim/gait/translation.py). A long straight walk reaches leg
+limits that the chain's short walks do not: a seeded search of 300 random slider combinations
+found 7 gaits whose chain passes and whose 10-step walk does not (ankle pitch at walk heights
+0.225–0.234 m, hip–ankle distance), e.g. T_st 0.241 s, ℓx 0.118 m, z_G 0.269 m at 0.233 m.
+Ten steps reach a start's peak demand (it lies within the first three steps).
 The first ``RobotError`` (unreachable foot pose) or ``GaitError`` (infeasible step) is the
 refusal, in words; None means walkable. Checked numerically: the
 defaults and the paper's gait pass; the sliders' 5-point and random sweeps

@@ -116,16 +116,19 @@ def test_a_lower_walk_height_lengthens_the_legs_reach():
     assert gait_refusal(replace(long_steps, walk_height=0.24)) is None
 
 
-def test_a_single_straight_walk_out_of_reach_is_refused_although_the_chain_passes():
-    """The paper's start of a single straight request asks more reach than a chain's start
-    (gaitcheck docstring): fast preset at T_st 0.17 s, l_x 0.12 m, T1 0.15 s the chain of the
-    dry run walks, Translate(10 l_x) alone does not; at l_x 0.115 m both do."""
+def test_a_lone_straight_walk_out_of_reach_is_refused_although_the_chain_passes():
+    """The check walks Translate(10 l_x) alone before its chain (gaitcheck docstring): a long
+    straight walk ends at the ankle-pitch limit where the chain's short walks do not (found by a
+    seeded search of 300 random gaits: 7 such gaits, all leg limits)."""
     from app.gaitcheck import SINGLE_STEPS, _dry_run, dry_run_chain
     from app.scenario import load_preset
     from sim.gait import Translate, WalkEngine
     from sim.physics.world import World, standing_sample
 
-    long_steps = replace(load_preset("fast"), step_time=0.17, max_step_x=0.12, phase1_time=0.15)
+    long_steps = replace(
+        load_preset("fast"), step_time=0.241, max_step_x=0.118, phase1_time=0.11,
+        com_height=0.269, walk_height=0.233, max_step_y=0.067,
+    )  # fmt: skip
 
     def dry(p, chain):
         with World(p, mode="kinematic") as w:
@@ -133,10 +136,10 @@ def test_a_single_straight_walk_out_of_reach_is_refused_although_the_chain_passe
             return _dry_run(WalkEngine(p), w, chain, p.sample_time)
 
     assert dry(long_steps, dry_run_chain(long_steps)) is None
-    reason = dry(long_steps, [Translate(SINGLE_STEPS * 0.12)])
-    assert reason is not None and "hip-ankle distance" in reason and "alone" in reason, reason
+    reason = dry(long_steps, [Translate(SINGLE_STEPS * long_steps.max_step_x)])
+    assert reason is not None and "AnklePitch" in reason and "alone" in reason, reason
     assert gait_refusal(long_steps) == reason
-    assert gait_refusal(replace(long_steps, max_step_x=0.115)) is None
+    assert gait_refusal(replace(long_steps, walk_height=0.245)) is None  # less knee bend
 
 
 def test_a_gait_change_moves_the_standing_robot_to_its_walk_height_gradually():

@@ -48,15 +48,16 @@ which assumes the paper's footholds, Th0 is chosen to make the first primitive's
 |p*_1 − S| of (S1) smallest: p*_1 is affine in Th0, so Th0 = −d0·d1/|d1|² clamped to the T(0)
 range of §2.4. For a straight forward start this gives T(0) = T_st/2 as eq (14) does (checked).
 
-*Too short for its steps* [ADD: paper §VIII item 1, variable step length]. A first translation
-of fewer than three steps has no shorter first step (section 3: w_1 = ½ needs n ≥ 3), so the
-COM must reach full speed within one step: with a short T_st the first real ZMP then lies
-behind its sole. When no leader gives a feasible start, the start is re-planned with the first
-translation's least step count raised by 1, then 2 (``MAX_START_EXTRA``): more, shorter steps,
-the first of them halved. Checked (T_st 0.17 s, ℓx 0.12 m, z_G 0.30 m, T1 0.16 s, a = 0.05 m):
-Translate(0.24) in 2 steps puts p*_1 8.35 cm behind its ankle (the sole allows 7.5 cm); in 3
-steps (6, 12, 6 cm) 5.88 cm, and the walk ends at its target. Walks that start feasibly are
-planned as before (the raised count is tried only after a refusal).
+*A start the ZMP cannot make* [ADD: paper §VIII item 1, variable step length]. The COM leaves
+rest over the first support; the faster the walk it must reach in the first step, the further
+behind that ankle the first real ZMP p*_1 lies. A first translation of fewer than three steps
+has no shortened first step at all (section 3: w_1 = ½ needs n ≥ 3). When no leader gives a
+feasible start, the start is re-planned with a ramp of r = 1, 2, 3 (``MAX_START_RAMP``)
+shortened steps, w_j = j/(r + 1) for j ≤ r (so ¼, ½, ¾ for r = 3), the step count raised as
+needed (n ≥ r + 2). Checked (T_st 0.17 s, ℓx 0.12 m, z_G 0.30 m, T1 0.16 s, a = 0.05 m):
+Translate(0.24) in 2 steps puts p*_1 8.35 cm behind its ankle (the sole allows 7.5 cm); with
+r = 1, 3 steps (6, 12, 6 cm), 5.88 cm, and the walk ends at its target. Walks that start
+feasibly are planned as before (a ramp is tried only after a refusal).
 
 3. Arcs   [ADD: paper §VIII item 2]
 ------------------------------------
@@ -122,9 +123,9 @@ IDENTITY = Frame(0.0, 0.0, 0.0)
 SWING_CHECKS = 8
 #: On-spot steps a direct connection may insert before it gives up (reversals).
 MAX_ONSPOT = 2
-#: Steps a start from standstill may add to its first translation, shortening them, before it
-#: gives up (section 2, "Too short for its steps").
-MAX_START_EXTRA = 2
+#: Longest start ramp (shortened first steps) a start from standstill tries before it gives up
+#: (section 2, "A start the ZMP cannot make").
+MAX_START_RAMP = 3
 #: Primitives of the horizon the running ZMP (S1) is solved over: the rest constraint's pull
 #: on the current ZMP decays like e^{−H·T/T_C} (< 1e-14 m at H = 24, T_st 0.24 s, z_G 0.30 m).
 HORIZON = 24
@@ -192,11 +193,11 @@ def translate_footholds(
     ramp_start: bool = False,
     ramp_end: bool = False,
     request_id: int | None = None,
-    extra_steps: int = 0,
+    ramp: int = 0,
 ) -> list[Foothold]:
     """Footholds of the arc from ``origin`` to ``target`` (module docstring, section 3);
-    ``extra_steps`` raises the least step count (section 2: a start the ZMP cannot make in
-    fewer, shorter steps)."""
+    ``ramp`` > 0 starts with that many shortened steps, w_j = j/(ramp + 1), raising the step
+    count as needed (section 2: a start the ZMP cannot make with one half step)."""
     dx, dy, dth = relative(origin, target)
     if math.hypot(dx, dy) <= 1e-9 and abs(dth) <= 1e-9:
         return []
@@ -208,10 +209,16 @@ def translate_footholds(
     lead = 1 if vy > EPS else (-1 if vy < -EPS else 0)
     a = params.half_spacing
     n = nb_steps(vx, vy, lx, ly)
-    n0 = max(n, 1) + extra_steps
+    n0 = max(n, 1)
     for n in range(n0, n0 + 400):  # noqa: B020 - the loop variable is the result
+        if ramp and n < ramp + 2:
+            continue  # the ramp's steps, one full step and the last
         w = [1.0] * n
-        if n >= 3:
+        if ramp:
+            w[:ramp] = [(j + 1) / (ramp + 1) for j in range(ramp)]
+            if ramp_end:
+                w[-1] = 0.5
+        elif n >= 3:
             if ramp_start:
                 w[0] = 0.5
             if ramp_end:
@@ -385,13 +392,12 @@ def chain_footholds(
     first: Side,
     *,
     ramp_start: bool,
-    extra_steps: int = 0,
+    ramp: int = 0,
 ) -> tuple[list[Foothold], list[Leg]]:
     """Footholds of every leg walked from ``origin`` with the feet now at ``left``/``right``,
     the first swing foot being ``first``, and the legs with their origins and targets filled
     in; a closing step brings the feet parallel at the last target (LIP_MATH §3.3 closing half
-    step). ``extra_steps`` goes to the first leg if it is a translation
-    (:func:`translate_footholds`)."""
+    step). ``ramp`` goes to the first leg if it is a translation (:func:`translate_footholds`)."""
     feet = {"left": left, "right": right}
     out: list[Foothold] = []
     here = origin
@@ -415,7 +421,7 @@ def chain_footholds(
             fh = translate_footholds(
                 here, tgt, nxt, params, step_time=T, speed=req.speed,
                 ramp_start=ramp_start and i == 0, ramp_end=last, request_id=leg.request_id,
-                extra_steps=extra_steps if i == 0 else 0,
+                ramp=ramp if i == 0 and ramp_start else 0,
             )  # fmt: skip
         done.append(Leg(leg.request_id, req, tgt, here))
         out += fh
@@ -516,12 +522,12 @@ class StepPattern:
         stand = pat._stand_pose()
         pat.legs = list(legs)
         best: tuple[float, str, StepPattern] | None = None
-        extras = range(MAX_START_EXTRA + 1) if isinstance(legs[0].request, Translate) else (0,)
-        for extra in extras:
+        ramps = range(MAX_START_RAMP + 1) if isinstance(legs[0].request, Translate) else (0,)
+        for ramp in ramps:
             for lead in lead_candidates(pat.legs[0], stand):
                 cand = cls(params, left, right)
                 cand.legs = list(legs)
-                cand.queue = cand._build(stand, lead, ramp_start=True, extra_steps=extra)
+                cand.queue = cand._build(stand, lead, ramp_start=True, ramp=ramp)
                 if not cand.queue:
                     continue
                 cand.stage, cand.lead = "start-shift", lead
@@ -587,13 +593,13 @@ class StepPattern:
         return (0.5 * (lf[0] + rf[0]), 0.5 * (lf[1] + rf[1]), lf[2] + 0.5 * d)
 
     def _build(
-        self, origin: Pose, first: Side, *, ramp_start: bool, extra_steps: int = 0
+        self, origin: Pose, first: Side, *, ramp_start: bool, ramp: int = 0
     ) -> list[Foothold]:
         """Footholds of every leg from ``origin`` (:func:`chain_footholds`); the legs learn
         their origins and targets."""
         out, self.legs = chain_footholds(
             self.p, self.legs, self.left, self.right, origin, first,
-            ramp_start=ramp_start, extra_steps=extra_steps,
+            ramp_start=ramp_start, ramp=ramp,
         )  # fmt: skip
         if self.legs:
             self.last_rid = self.legs[-1].request_id
