@@ -247,6 +247,81 @@ def configure_client(client: int, config: WorldConfig) -> int:
     return body
 
 
+@dataclass(frozen=True)
+class LoadedNao:
+    """A NAO loaded into a PyBullet client (:func:`load_nao`): its body id, the motor-driven
+    joints (names in :data:`JOINT_NAMES` order, their index there and their Bullet ids), the base
+    frame's offset from the COM of the base link, per-motor torque limits and PD gains, and the
+    sensors reading it."""
+
+    body: int
+    driven: list[str]
+    driven_index: np.ndarray
+    joint_ids: list[int]
+    base_offset: np.ndarray
+    forces: list[float]
+    kp: list[float]
+    kd: list[float]
+    sensors: PhysicsSensors
+
+
+def load_nao(client: int, plane: int, cfg: WorldConfig) -> LoadedNao:
+    """Load the model (``cfg.rigid_upper_body``: arms and head fixed) into ``client`` with the
+    soles' friction and contact settings of ``cfg``."""
+    c = client
+    urdf = rigid_upper_body_urdf() if cfg.rigid_upper_body else URDF_PATH
+    body = pb.loadURDF(
+        str(urdf), [0.0, 0.0, 0.5], flags=pb.URDF_USE_INERTIA_FROM_FILE, physicsClientId=c
+    )
+    n = pb.getNumJoints(body, physicsClientId=c)
+    bullet_index: dict[str, int] = {}
+    link_index: dict[str, int] = {}
+    for i in range(n):
+        info = pb.getJointInfo(body, i, physicsClientId=c)
+        bullet_index[info[1].decode()] = i
+        link_index[info[12].decode()] = i
+    # the motor-driven joints (all 22, or the 12 leg joints with a rigid upper body)
+    driven = [nm for nm in JOINT_NAMES if not (cfg.rigid_upper_body and nm in REST_POSTURE)]
+    joint_ids = [bullet_index[nm] for nm in driven]
+    foot_pair = (link_index["LFoot"], link_index["RFoot"])
+    for i in foot_pair:
+        pb.changeDynamics(
+            body, i, lateralFriction=cfg.friction, spinningFriction=cfg.spinning_friction,
+            physicsClientId=c,
+        )  # fmt: skip
+        if cfg.contact_stiffness > 0.0:
+            pb.changeDynamics(
+                body, i, contactStiffness=cfg.contact_stiffness,
+                contactDamping=cfg.contact_damping, physicsClientId=c,
+            )  # fmt: skip
+    link_ids = list(range(n))
+    masses = np.array([pb.getDynamicsInfo(body, i, physicsClientId=c)[0] for i in [-1, *link_ids]])
+    base_offset = np.array(pb.getDynamicsInfo(body, -1, physicsClientId=c)[3])
+    driven_index = np.array([JOINT_INDEX[nm] for nm in driven])
+    layout = BodyLayout(
+        client=c, body=body, plane=plane, link_ids=link_ids, masses=masses,
+        base_offset=base_offset, foot_pair=foot_pair, joint_ids=joint_ids,
+        driven_index=driven_index,
+    )  # fmt: skip
+    sensors = PhysicsSensors(
+        layout,
+        contact_force=cfg.contact_force,
+        fall_tilt=cfg.fall_tilt,
+        fall_height=cfg.fall_height,
+    )
+    return LoadedNao(
+        body=body,
+        driven=driven,
+        driven_index=driven_index,
+        joint_ids=joint_ids,
+        base_offset=base_offset,
+        forces=[cfg.leg_force if nm in NAO_LEG_NAMES else cfg.arm_force for nm in driven],
+        kp=[cfg.position_gain] * len(driven),
+        kd=[cfg.velocity_gain] * len(driven),
+        sensors=sensors,
+    )
+
+
 class World:
     """A NAO world: PyBullet physics (``mode='physics'``, own DIRECT client) or kinematic.
 
@@ -314,74 +389,12 @@ class World:
         self._plane = configure_client(self._client, self.config)
 
     def _load_robot(self) -> None:
-        cfg = self.config
-        c = self._client
-        urdf = rigid_upper_body_urdf() if cfg.rigid_upper_body else URDF_PATH
-        self._body = pb.loadURDF(
-            str(urdf),
-            [0.0, 0.0, 0.5],
-            flags=pb.URDF_USE_INERTIA_FROM_FILE,
-            physicsClientId=c,
-        )
-        n = pb.getNumJoints(self._body, physicsClientId=c)
-        self._bullet_index: dict[str, int] = {}
-        self._link_index: dict[str, int] = {}
-        for i in range(n):
-            info = pb.getJointInfo(self._body, i, physicsClientId=c)
-            self._bullet_index[info[1].decode()] = i
-            self._link_index[info[12].decode()] = i
-        #: the motor-driven joints (all 22, or the 12 leg joints with a rigid upper body)
-        self._driven = [
-            nm for nm in JOINT_NAMES if not (cfg.rigid_upper_body and nm in REST_POSTURE)
-        ]
-        self._driven_index = np.array([JOINT_INDEX[nm] for nm in self._driven])
-        self._joint_ids = [self._bullet_index[nm] for nm in self._driven]
-        self._foot_ids = {"left": self._link_index["LFoot"], "right": self._link_index["RFoot"]}
-        self._foot_pair = (self._foot_ids["left"], self._foot_ids["right"])
-        for i in self._foot_ids.values():
-            pb.changeDynamics(
-                self._body,
-                i,
-                lateralFriction=cfg.friction,
-                spinningFriction=cfg.spinning_friction,
-                physicsClientId=c,
-            )
-            if cfg.contact_stiffness > 0.0:
-                pb.changeDynamics(
-                    self._body,
-                    i,
-                    contactStiffness=cfg.contact_stiffness,
-                    contactDamping=cfg.contact_damping,
-                    physicsClientId=c,
-                )
-        self._forces = [
-            cfg.leg_force if nm in NAO_LEG_NAMES else cfg.arm_force for nm in self._driven
-        ]
-        n_drv = len(self._driven)
-        self._kp = [cfg.position_gain] * n_drv
-        self._kd = [cfg.velocity_gain] * n_drv
-        self._base_offset = np.array(pb.getDynamicsInfo(self._body, -1, physicsClientId=c)[3])
-        self._link_ids = list(range(n))
-        self._masses = np.array(
-            [pb.getDynamicsInfo(self._body, -1, physicsClientId=c)[0]]
-            + [pb.getDynamicsInfo(self._body, i, physicsClientId=c)[0] for i in self._link_ids]
-        )
-        self._sensors = PhysicsSensors(
-            BodyLayout(
-                client=c,
-                body=self._body,
-                plane=self._plane,
-                link_ids=self._link_ids,
-                masses=self._masses,
-                base_offset=self._base_offset,
-                foot_pair=self._foot_pair,
-                joint_ids=self._joint_ids,
-                driven_index=self._driven_index,
-            ),
-            contact_force=cfg.contact_force,
-            fall_tilt=cfg.fall_tilt,
-            fall_height=cfg.fall_height,
-        )
+        nao = load_nao(self._client, self._plane, self.config)
+        self._body, self._driven, self._driven_index = nao.body, nao.driven, nao.driven_index
+        self._joint_ids, self._base_offset, self._sensors = (
+            nao.joint_ids, nao.base_offset, nao.sensors,
+        )  # fmt: skip
+        self._forces, self._kp, self._kd = nao.forces, nao.kp, nao.kd
 
     @property
     def body(self) -> int:
