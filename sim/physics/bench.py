@@ -26,7 +26,7 @@ from sim.gait.errors import GaitError
 from sim.gait.params import GaitParams
 from sim.gait.requests import Rotate, Translate
 from sim.physics.walk import WalkResult, is_single_support, walk
-from sim.physics.world import WorldConfig
+from sim.physics.world import World, WorldConfig
 from sim.robot.model import NAO_LIP_HEIGHT
 
 PAPER = GaitParams(com_height=NAO_LIP_HEIGHT)
@@ -95,9 +95,11 @@ def _unwrapped_yaw_change(r: WalkResult) -> float:
 
 def _speed_row(label: str, kind: str, params: GaitParams, config: WorldConfig | None) -> SpeedRow:
     req = Translate(4.0) if kind == "forward" else Rotate(2.0 * math.pi)
-    t0 = time.perf_counter()
-    r = walk([req], mode="physics", params=params, config=config)
-    wall = time.perf_counter() - t0
+    with World(params, config=config) as world:  # set-up (connect, URDF) once: not timed
+        t0 = time.perf_counter()
+        r = walk([req], mode="physics", params=params, config=config, world=world)
+        wall = time.perf_counter() - t0
+        simulated = world.time  # every tick run: the walk and its settling
     plan = walk([req], mode="kinematic", params=params)
     if kind == "forward":
         measured = float(r.final_pose[0]) / r.walk_time
@@ -124,7 +126,7 @@ def _speed_row(label: str, kind: str, params: GaitParams, config: WorldConfig | 
         r.position_error,
         math.degrees(r.yaw_error),
         r.cop_inside_fraction,
-        (len(r.measurements) + 0.5 / params.sample_time) * params.sample_time / wall,
+        simulated / wall,
     )
 
 
@@ -156,7 +158,11 @@ def _print_rows(rows: list[SpeedRow]) -> None:
             f"{r.measured / r.planned:9.1%} {100 * r.position_error:6.1f}cm "
             f"{r.yaw_error_deg:6.1f}d {r.cop_inside:6.3f} {r.rtf:5.1f}"
         )
-    print("(forward speeds in m/s, turning speeds in rad/s)")
+    print(
+        "(forward speeds in m/s, turning speeds in rad/s; RTF = simulated time of every tick "
+        "(the walk and its 0.5 s settling) / wall time of walk(), the world built before the "
+        "clock starts)"
+    )
 
 
 def _timing_breakdown(params: GaitParams) -> dict[str, float]:
