@@ -156,45 +156,6 @@ def test_a_short_fast_start_takes_more_shorter_steps():
     assert abs(e.pose[0] - 0.24) < 1e-3 and abs(e.pose[1] - 0.1) < 1e-3
 
 
-def test_a_lone_walk_whose_paper_start_leaves_the_sole_is_stepped():
-    """translation.py, "Where the start cannot follow its own plan": at z_G 0.30 m, T_st 0.17 s,
-    l_x 0.12 m eq (17) puts the first real ZMP 11.5 cm behind the ankle (the sole allows 7.5);
-    a lone Translate(4.0) is then walked by the stepping pattern (first step at most l_x/2),
-    ends on target with every ZMP in its sole, and its legs reach every sample at a 0.24 m walk
-    height (the clamped paper start asked 0.2059 m of the 0.2029 m leg). The paper's gait keeps
-    the paper's pattern."""
-    from sim.gait.frames import Frame
-    from sim.gait.stepping import StepPattern
-    from sim.gait.translation import TranslationPattern
-    from sim.physics.world import World, standing_sample
-
-    fast = GaitParams(step_time=0.17, max_step_x=0.12, phase1_time=0.15, walk_height=0.24)
-    assert TranslationPattern(fast, Frame(0.0, 0.0, 0.0), 4.0, 0.0, 0.17).start_clamped
-    assert not TranslationPattern(P, Frame(0.0, 0.0, 0.0), 4.0, 0.0, P.step_time).start_clamped
-    e = WalkEngine(fast)
-    rid = e.request(Translate(4.0))
-    first, seg0 = e.step(), e.segment
-    assert isinstance(e._pattern, StepPattern)
-    samples, segs = run_collect(e)
-    samples, segs = [first, *samples], [seg0, *(g for g in segs if g is not seg0)]
-    with World(fast, mode="kinematic") as w:
-        w.reset((0.0, 0.0, 0.0), standing_sample((0.0, 0.0, 0.0), fast))
-        for s in samples:
-            w.tick(s)  # RobotError if a leg cannot reach
-    check_continuity(segs)
-    check_closed_form(samples, segs)
-    check_samples(samples, max_speed=0.8)  # cruise l_x/T_st = 0.71 m/s
-    check_standing(e, samples)
-    assert e.request_log[rid].status == "finished"
-    assert abs(e.pose[0] - 4.0) < 1e-3 and abs(e.pose[1]) < 1e-3
-    xs = sorted({round(f[0], 6) for s in segs for f in (s.left1, s.right1)})
-    assert xs[1] <= 0.5 * fast.max_step_x + 1e-9
-    p = WalkEngine(P)
-    p.request(Translate(4.0))
-    p.step()
-    assert isinstance(p._pattern, TranslationPattern)
-
-
 # ---------------------------------------------------------------------------- re-entrance
 CASES = {
     "T->T": (Translate(1.0), (0.9, 2.0), Translate(0.3, 0.1)),

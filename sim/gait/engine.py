@@ -470,21 +470,7 @@ class WalkEngine:
             book.finish_at_rest(rid, t, stand)
             return
         chain_or_arc = bool(book.chain) or (isinstance(req, Translate) and req.is_arc)
-        # the paper's pattern where it can follow its own plan; chains, arcs, other stances and
-        # starts whose first real ZMP would leave the sole (sim/gait/translation.py) step
-        paper = not chain_or_arc and self._feet_nominal()
-        if paper:
-            try:
-                pat, ref, tgt = _paper_pattern(p, rec, stand)
-            except (InfeasibleStep, GaitError, ValueError) as e:
-                book.fail(rid, t, str(e))
-                return
-            if pat is None:  # a zero translation: nothing to walk
-                book.activate(rid, t, t_motion=t, ref_pose=ref, target_pose=tgt)
-                book.end(rid, RequestStatus.FINISHED, t)
-                return
-            paper = not (isinstance(pat, TranslationPattern) and pat.start_clamped)
-        if not paper:
+        if chain_or_arc or not self._feet_nominal():
             legs = book.legs(rid)
             try:
                 step = StepPattern.from_stand(p, self._left, self._right, self._com, legs)
@@ -498,7 +484,15 @@ class WalkEngine:
             self._enter(seg, t)
             self._refresh_planned(t)
             return
+        try:
+            pat, ref, tgt = _paper_pattern(p, rec, stand)
+        except (InfeasibleStep, GaitError, ValueError) as e:
+            book.fail(rid, t, str(e))
+            return
         book.activate(rid, t, t_motion=t, ref_pose=ref, target_pose=tgt)
+        if pat is None:  # a zero translation: nothing to walk
+            book.end(rid, RequestStatus.FINISHED, t)
+            return
         self._pattern = pat
         seg = pat.next_segment(self._com, t)
         assert seg is not None

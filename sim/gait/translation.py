@@ -5,21 +5,19 @@ yaw stays constant during a translation). Primitive n has its support foot on fo
 swings the other foot from P(n−1) to P(n+1). Each primitive is fixed at its start from the actual
 COM state, so position and velocity are continuous at every boundary by construction.
 
-Where the start cannot follow its own plan   [ADD]
---------------------------------------------------
-The first primitive (LIP_MATH §2.4, "x during phase 3") starts with the COM at rest above
-x_P(1) = 0 and must end at (x_P(1) + x_P(2))/2 = ℓx/2 with the cruise speed; eq (17) then puts
-its real ZMP at x_P*(1) = −ℓx/(2(C − 1)), C = cosh(T_st/T_C), behind the support ankle. The sole
-allows |x_P*(1)| ≤ L/2 − ``ZMP_MARGIN`` = 7.5 cm (forward or backward). Fast gaits ask for
-more; 4 m walks, z_G 0.30 m (T_C 0.175 s), eq (17) with α, β: the ``fast`` preset (T_st 0.18 s,
-ℓx 0.11 m): −9.35 cm; T_st 0.17 s, ℓx 0.12 m: −11.5 cm; the paper's gait (0.24 s, 0.07 m):
-−3.1 cm, the ``default`` preset: −3.4 cm. The pattern then clamps
-the ZMP to the heel and the COM starts late; measured at T_st 0.17 s, ℓx 0.12 m, the COM lags
-the feet by about half a step over the next steps (largest horizontal COM–ankle distance
-0.1235 m against 0.088 m cruising), which the legs cannot reach at a 0.24 m walk height.
-``start_clamped`` says so; the engine then walks the request with the continuous stepping
-pattern instead (sim/gait/stepping.py: the min-norm real ZMPs of section 1, a halved first step
-of section 3), whose largest COM–ankle distance on the same 4 m is 0.106 m.
+A start faster than the sole allows (measured, not changed). The first primitive (LIP_MATH §2.4,
+"x during phase 3") leaves rest above x_P(1) = 0 towards (x_P(1) + x_P(2))/2 at the cruise
+speed; eq (17) then puts its real ZMP at x_P*(1) = −ℓx/(2(C − 1)), C = cosh(T_st/T_C), behind
+the ankle, where the sole allows 7.5 cm (L/2 − ``ZMP_MARGIN``). 4 m walks, eq (17) with α, β:
+the paper's gait −3.1 cm, the ``default`` preset −3.4 cm, the ``fast`` preset (z_G 0.30 m, T_st
+0.18 s, ℓx 0.11 m) −9.35 cm, T_st 0.17 s with ℓx 0.12 m −11.5 cm. ``_clamp`` holds it at the
+heel and the COM starts late; at T_st 0.17 s, ℓx 0.12 m it lags the feet by about half a step
+over the next steps (largest horizontal COM–ankle distance 0.1235 m against 0.088 m cruising),
+more than the legs reach at a 0.24 m walk height; the gait check (app/gaitcheck.py) walks a lone
+straight request to refuse such gaits. Walking these starts with the stepping pattern's halved
+first step (sim/gait/stepping.py) instead was tried: it reaches (0.106 m), but it is slower
+(the balance bench's 4 m sets at 0.24 m: 0.571 → 0.558 m/s, 0.566 → 0.547 m/s), so the paper's
+pattern stays.
 """
 
 from __future__ import annotations
@@ -97,17 +95,6 @@ class TranslationPattern:
         self.k = 1
         self.target = (d_fwd, d_sdw)  # final feet mid-point, walk frame
         self.step_x = lx
-        #: the first primitive's real ZMP (eq 17 from rest) lies behind its sole (docstring)
-        hl = 0.5 * params.sole_length - ZMP_MARGIN
-        self.start_clamped = abs(self._first_zmp_x() - P[1][0]) > hl
-
-    def _first_zmp_x(self) -> float:
-        """x_P*(1) [m] of eq (17) for the first primitive, COM at rest at x = 0 (walk frame)."""
-        P, T, tc, p = self.P, self.T, self.tc, self.p
-        sup, nxt = P[1], P[2]
-        xd = 0.5 * (sup[0] + nxt[0])
-        vxd = steady_speed(nxt[0] - sup[0], T, tc)
-        return optimal_zmp(0.0, 0.0, xd, vxd, T, tc, p.alpha, p.beta)
 
     # ------------------------------------------------------------------ geometry helpers
     @property
