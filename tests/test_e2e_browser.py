@@ -231,6 +231,9 @@ def test_follow_keeps_the_robot_framed_while_walking(playground) -> None:
     page.get_by_role("button", name="Overview", exact=True).click()
     page.get_by_text("Follow robot").click()
     assert wait_for(lambda: server.gui.viewer.follow, timeout=5.0)
+    time.sleep(0.5)
+    _, share0, _ = robot_on_canvas(server, page)  # the overview's scale, which following keeps
+    assert share0 > 0.4 * MIN_ROBOT_SHARE, f"the overview shows {100 * share0:.3f} % robot"
     server.gui.speed.value = "×4"  # what picking ×4 in the dropdown does on the server
     page.get_by_role("button", name="Play").click()
     assert wait_for(lambda: server.session.snapshot().playing)
@@ -241,7 +244,10 @@ def test_follow_keeps_the_robot_framed_while_walking(playground) -> None:
     tel = server.session.snapshot()
     assert walked > 1.0, f"the robot walked only {walked:.2f} m; events {tel.events[-4:]}"
     time.sleep(0.5)
-    assert_robot_framed(server, page, f"following after {walked:.1f} m")
+    # following keeps the eye's offset: the robot stays as large as when following began (the
+    # overview of a 24 m path shows it at ~0.5 % of the canvas, so 0.5 % itself would be luck)
+    least = min(MIN_ROBOT_SHARE, 0.8 * share0)
+    assert_robot_framed(server, page, f"following after {walked:.1f} m", min_share=least)
 
 
 def walk_until(server, pred: Callable[[], bool], timeout: float = 60.0) -> None:
