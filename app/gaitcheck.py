@@ -15,16 +15,15 @@ run walks such a chain through the same engine and the same kinematic world (``W
 
 handed over as one chain (each request re-enters at the previous one's primitive boundary, as
 the session's chains do). Before it, from the same stance, one request alone:
-Translate(``SINGLE_STEPS`` ℓx), as the session walks a one-segment plan or a manual move: the
-paper's translation pattern, whose start asks more of the legs than a chain's (its first
-foothold is a full ℓx ahead where a chain's is ℓx/2, and where its first real ZMP would leave
-the sole the COM lags the feet: sim/gait/translation.py). Measured at T_st 0.17 s, ℓx 0.12 m,
-walk height 0.24 m: the chain passes, the lone walk needs a hip–ankle distance of 0.2040 m
-(the leg has 0.2029 m). A long straight walk also reaches limits that the chain's short walks
-do not: a seeded search of 300 random slider combinations found gaits whose chain passes and
-whose 10-step walk ends at the ankle-pitch limit (walk heights 0.225–0.234 m), e.g. T_st
-0.241 s, ℓx 0.118 m, z_G 0.269 m at 0.233 m. Ten steps reach a start's peak demand (it lies
-within the first three steps).
+Translate(``SINGLE_STEPS`` ℓx), as the session walks a one-segment plan or a manual move (the
+paper's translation pattern, whose first foothold is a full ℓx ahead where a chain's is ℓx/2).
+A long straight walk reaches leg limits that the chain's short walks do not: a seeded search
+of 300 random slider combinations found gaits whose chain passes and whose 10-step walk ends
+at the ankle-pitch limit (walk heights 0.225–0.234 m), e.g. T_st 0.241 s, ℓx 0.118 m,
+z_G 0.269 m at 0.233 m; and before the first primitive was lengthened where its ZMP would
+leave the sole (sim/gait/translation.py), T_st 0.17 s with ℓx 0.12 m passed the chain and
+could not start a lone walk (hip–ankle 0.2040 m of the leg's 0.2029 m). Ten steps reach a
+start's peak demand (it lies within the first three steps).
 The first ``RobotError`` (unreachable foot pose) or ``GaitError`` (infeasible step) is the
 refusal, in words; None means walkable. Checked numerically: the
 defaults and the paper's gait pass; the sliders' 5-point and random sweeps

@@ -67,12 +67,15 @@ def check_continuity(segs: list[Segment], tol: float = 1e-9) -> None:
             assert max(abs(u - v) for u, v in zip(fa, fb, strict=True)) < 1e-9, (a.phase, b.phase)
 
 
-def check_samples(samples: list[GaitSample], zmp_in_support: bool = True) -> None:
+def check_samples(
+    samples: list[GaitSample], zmp_in_support: bool = True, max_speed: float = 0.6
+) -> None:
     """Feet keep a sole clearance; the LIP ZMP is inside the support sole in single support;
-    sample times are evenly spaced by T_s; COM position changes at most v·T_s between samples."""
+    sample times are evenly spaced by T_s; COM position changes at most ``max_speed``·T_s
+    between samples (0.6 m/s: faster than any default-gait walk)."""
     for a, b in zip(samples, samples[1:], strict=False):
         assert abs(b.t - a.t - P.sample_time) < 1e-9
-        assert math.dist(a.com[:2], b.com[:2]) < 0.6 * P.sample_time + 1e-9
+        assert math.dist(a.com[:2], b.com[:2]) < max_speed * P.sample_time + 1e-9
     for s in samples:
         assert not soles_overlap(
             foot3(s.left_foot), foot3(s.right_foot), P.sole_length, P.sole_width, 0.004

@@ -119,7 +119,7 @@ def test_a_lower_walk_height_lengthens_the_legs_reach():
 def test_a_lone_straight_walk_out_of_reach_is_refused_although_the_chain_passes():
     """The check walks Translate(10 l_x) alone before its chain (gaitcheck docstring): a long
     straight walk ends at the ankle-pitch limit where the chain's short walks do not (found by a
-    seeded search of 300 random gaits), and a fast lone walk's start out of the legs' reach."""
+    seeded search of 300 random gaits)."""
     from app.gaitcheck import SINGLE_STEPS, _dry_run, dry_run_chain
     from app.scenario import load_preset
     from sim.gait import Translate, WalkEngine
@@ -140,12 +140,6 @@ def test_a_lone_straight_walk_out_of_reach_is_refused_although_the_chain_passes(
     assert reason is not None and "AnklePitch" in reason and "alone" in reason, reason
     assert gait_refusal(long_steps) == reason
     assert gait_refusal(replace(long_steps, walk_height=0.245)) is None  # less knee bend
-    # the paper's start of a fast lone walk lags (sim/gait/translation.py): out of reach
-    quick = replace(load_preset("fast"), step_time=0.17, max_step_x=0.12, phase1_time=0.15)
-    assert dry(quick, dry_run_chain(quick)) is None
-    reason = gait_refusal(quick)
-    assert reason is not None and "hip-ankle distance" in reason and "alone" in reason, reason
-    assert gait_refusal(replace(quick, max_step_x=0.115)) is None
 
 
 def test_a_gait_change_moves_the_standing_robot_to_its_walk_height_gradually():

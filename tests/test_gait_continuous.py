@@ -156,6 +156,42 @@ def test_a_short_fast_start_takes_more_shorter_steps():
     assert abs(e.pose[0] - 0.24) < 1e-3 and abs(e.pose[1] - 0.1) < 1e-3
 
 
+def test_a_fast_lone_start_lengthens_its_first_step_to_keep_the_zmp_in_the_sole():
+    """translation.py ``first_step_time`` (LIP_MATH §2.4, lengthen T_st^(1)): at z_G 0.30 m,
+    T_st 0.17 s, l_x 0.12 m eq (17) would put the first real ZMP 11.5 cm behind the ankle (the
+    sole allows 7.5 cm); the first primitive lasts 0.217 s instead, its ZMP lies on the sole's
+    limit, the COM no longer lags (largest horizontal COM-ankle distance 0.096 m, 0.1235 m when
+    clamped), the legs reach every sample at a 0.24 m walk height and the walk ends on target.
+    The paper's gait keeps T_st exactly."""
+    from sim.gait.frames import Frame
+    from sim.gait.translation import ZMP_MARGIN, TranslationPattern
+    from sim.physics.world import World, standing_sample
+
+    fast = GaitParams(step_time=0.17, max_step_x=0.12, phase1_time=0.15, walk_height=0.24)
+    pat = TranslationPattern(fast, Frame(0.0, 0.0, 0.0), 4.0, 0.0, 0.17)
+    assert pat.T1 == pytest.approx(0.2171, abs=5e-4)
+    assert TranslationPattern(P, Frame(0.0, 0.0, 0.0), 4.0, 0.0, P.step_time).T1 == P.step_time
+    e = WalkEngine(fast)
+    rid = e.request(Translate(4.0))
+    samples, segs = run_collect(e)
+    first = next(g for g in segs if g.phase == "first-step")
+    assert first.T == pytest.approx(pat.T1, abs=1e-12)
+    limit = 0.5 * fast.sole_length - ZMP_MARGIN
+    assert abs(first.zmp[0] - first.zmp_desired[0]) <= limit + 1e-9
+    with World(fast, mode="kinematic") as w:
+        w.reset((0.0, 0.0, 0.0), standing_sample((0.0, 0.0, 0.0), fast))
+        for s in samples:
+            w.tick(s)  # RobotError if a leg cannot reach
+    reach = max(math.dist(s.com[:2], f[:2]) for s in samples for f in (s.left_foot, s.right_foot))
+    assert reach < 0.1
+    check_continuity(segs)
+    check_closed_form(samples, segs)
+    check_samples(samples, max_speed=0.8)  # cruise l_x/T_st = 0.71 m/s
+    check_standing(e, samples)
+    assert e.request_log[rid].status == "finished"
+    assert abs(e.pose[0] - 4.0) < 1e-3 and abs(e.pose[1]) < 1e-3
+
+
 # ---------------------------------------------------------------------------- re-entrance
 CASES = {
     "T->T": (Translate(1.0), (0.9, 2.0), Translate(0.3, 0.1)),

@@ -5,19 +5,24 @@ yaw stays constant during a translation). Primitive n has its support foot on fo
 swings the other foot from P(n−1) to P(n+1). Each primitive is fixed at its start from the actual
 COM state, so position and velocity are continuous at every boundary by construction.
 
-A start faster than the sole allows (measured, not changed). The first primitive (LIP_MATH §2.4,
-"x during phase 3") leaves rest above x_P(1) = 0 towards (x_P(1) + x_P(2))/2 at the cruise
-speed; eq (17) then puts its real ZMP at x_P*(1) = −ℓx/(2(C − 1)), C = cosh(T_st/T_C), behind
-the ankle, where the sole allows 7.5 cm (L/2 − ``ZMP_MARGIN``). 4 m walks, eq (17) with α, β:
-the paper's gait −3.1 cm, the ``default`` preset −3.4 cm, the ``fast`` preset (z_G 0.30 m, T_st
-0.18 s, ℓx 0.11 m) −9.35 cm, T_st 0.17 s with ℓx 0.12 m −11.5 cm. ``_clamp`` holds it at the
-heel and the COM starts late; at T_st 0.17 s, ℓx 0.12 m it lags the feet by about half a step
-over the next steps (largest horizontal COM–ankle distance 0.1235 m against 0.088 m cruising),
-more than the legs reach at a 0.24 m walk height; the gait check (app/gaitcheck.py) walks a lone
-straight request to refuse such gaits. Walking these starts with the stepping pattern's halved
-first step (sim/gait/stepping.py) instead was tried: it reaches (0.106 m), but it is slower
-(the balance bench's 4 m sets at 0.24 m: 0.571 → 0.558 m/s, 0.566 → 0.547 m/s), so the paper's
-pattern stays.
+A start faster than the sole allows   [ADD: LIP_MATH §2.4 fallback, "lengthen T_st^(1)"]
+------------------------------------------------------------------------------------------
+The first primitive (LIP_MATH §2.4, "x during phase 3") leaves rest above x_P(1) = 0 towards
+(x_P(1) + x_P(2))/2 at the cruise speed; eq (17) then puts its real ZMP at
+x_P*(1) = −ℓx/(2(C − 1)), C = cosh(T_st/T_C), behind the ankle, where the sole allows 7.5 cm
+(L/2 − ``ZMP_MARGIN``). 4 m walks, eq (17) with α, β: the paper's gait −3.1 cm, the
+``default`` preset −3.4 cm; z_G 0.30 m (T_C 0.175 s): T_st 0.18 s, ℓx 0.11 m −9.35 cm;
+T_st 0.17 s, ℓx 0.12 m −11.5 cm. Clamped to the heel, that ZMP starts the COM late: it lagged
+the feet by about half a step over the next steps (largest horizontal COM–ankle distance
+0.1235 m at T_st 0.17 s, ℓx 0.12 m, against 0.088 m cruising), beyond the legs' reach at a
+0.24 m walk height. ``first_step_time`` lengthens the first primitive instead until its ZMP
+fits (T1 0.204 s for T_st 0.18 s, ℓx 0.108 m; 0.217 s for 0.17 s, 0.1176 m: the walk takes
+~0.05 s longer); T(0) and the first lateral ZMP are solved for T1 (eqs 13-15). Checked
+(tests/test_gait_continuous.py): the ZMP lies on the sole's limit, the largest COM–ankle
+distance of that 4 m walk is 0.096 m, every leg pose is reachable at 0.24 m, and the paper's
+gait keeps T1 = T_st exactly. Walking such starts with the stepping pattern's halved first
+step (sim/gait/stepping.py) was tried too: it reaches (0.106 m) but slows fast walks by about
+one step.
 """
 
 from __future__ import annotations
@@ -35,6 +40,8 @@ from sim.gait.segments import Segment, lip_segment, shift_segment
 T_MIN, T_MAX = 0.02, 0.30
 #: The real ZMP is kept this far inside the sole edges [m].
 ZMP_MARGIN = 0.005
+#: Longest first primitive [s] ``first_step_time`` lengthens T_st^(1) to (LIP_MATH §2.4).
+T1_MAX = 0.40
 
 Point = tuple[float, float]
 
@@ -55,6 +62,37 @@ def prestep_time(y0: float, y1: float, y2: float, T: float, tc: float) -> tuple[
     T0 = T_MIN if th0 <= math.tanh(T_MIN / tc) else T_MAX
     yd = -(math.tanh(T0 / tc) / tc) * y0
     return T0, (0.5 * (y1 + y2) - tc * S * yd) / (1.0 - C)
+
+
+def first_step_time(params: GaitParams, P: list[Point], T: float) -> float:
+    """Duration [s] of the first primitive: T, lengthened where its real ZMP would leave the sole.
+
+    LIP_MATH §2.4, "x during phase 3": the COM leaves rest above x_P(1) and must reach
+    (x_P(1) + x_P(2))/2 at the cruise speed v_ss(ℓx) (of T); eq (17) puts the real ZMP at
+    x_P*(1) = −ℓx/(2(C − 1)) behind the ankle (α ≫ β), C = cosh(T1/T_C). The sole allows
+    L/2 − ``ZMP_MARGIN``; beyond it the paper's remedy is to lengthen T_st^(1) (§2.4 fallback).
+    The smallest T1 ∈ [T, ``T1_MAX``] whose eq-(17) ZMP fits is found by bisection (|x_P*| falls
+    as T1 grows); T when T already fits, ``T1_MAX`` when nothing does (the ZMP is then clamped).
+    """
+    tc = params.tc
+    hl = 0.5 * params.sole_length - ZMP_MARGIN
+    sup, nxt = P[1], P[2]
+    xd = 0.5 * (sup[0] + nxt[0])
+    vxd = steady_speed(nxt[0] - sup[0], T, tc)
+
+    def behind(T1: float) -> float:
+        return abs(optimal_zmp(sup[0], 0.0, xd, vxd, T1, tc, params.alpha, params.beta) - sup[0])
+
+    if behind(T) <= hl:
+        return T
+    hi = max(T1_MAX, T)
+    if behind(hi) > hl:
+        return hi
+    lo = T
+    for _ in range(30):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if behind(mid) > hl else (lo, mid)
+    return hi
 
 
 class TranslationPattern:
@@ -80,7 +118,8 @@ class TranslationPattern:
             lx, ly = d_fwd / n, 2.0 * d_sdw / n
             tail = translation_footholds((0.0, 0.0), s, n, lx, ly, a)
             P = [(0.0, s * a), (0.0, -s * a), *tail]
-            T0, ys1 = prestep_time(P[0][1], P[1][1], P[2][1], step_time, self.tc)
+            T1 = first_step_time(params, P, step_time)
+            T0, ys1 = prestep_time(P[0][1], P[1][1], P[2][1], T1, self.tc)
             if abs(ys1 - P[1][1]) <= 0.5 * params.sole_width - ZMP_MARGIN:
                 break
         else:
@@ -89,6 +128,8 @@ class TranslationPattern:
         self.P: list[Point] = P
         self.sides = [("left" if (s > 0) == (i % 2 == 0) else "right") for i in range(len(P))]
         self.T0, self.ys1 = T0, ys1
+        #: duration [s] of the first primitive (``first_step_time``; T_st unless lengthened)
+        self.T1 = T1
         C0 = math.cosh(T0 / self.tc)
         self.y_i0 = (C0 - 1.0) / C0 * P[0][1]  # eq (8)
         self.stage = "start-shift"
@@ -153,6 +194,8 @@ class TranslationPattern:
 
     def _step(self, c: Point, v: Point, t0: float) -> Segment:
         k, P, T, tc, p = self.k, self.P, self.T, self.tc, self.p
+        if k == 1:
+            T = self.T1
         sup, prev, nxt = P[k], P[k - 1], P[k + 1]
         xd = 0.5 * (sup[0] + nxt[0])
         vxd = steady_speed(nxt[0] - sup[0], T, tc)
@@ -270,7 +313,7 @@ class TranslationPattern:
         else:
             return out
         for i in range(first, len(self.P)):
-            t += self.T
+            t += self.T1 if i == 2 else self.T
             out.append((self.sides[i], self.P[i], t))
         return out
 
