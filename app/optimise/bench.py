@@ -82,7 +82,8 @@ def throughput() -> None:
         evaluate_item(it, gait, "physics", 1)
     course_cpu = time.process_time() - t0
     efficiency = two / (2.0 * one)
-    print(f"one training-course evaluation (4 items, default gait): {course_cpu:.1f} CPU s")
+    n = len(COURSES["train"])
+    print(f"one training-course evaluation ({n} items, default gait): {course_cpu:.1f} CPU s")
     print(
         "a 100-evaluation generation on N cores (x efficiency "
         f"{efficiency:.2f}): "

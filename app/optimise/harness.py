@@ -265,10 +265,17 @@ def _tour(name: str, goals: Sequence[tuple[float, float, float]], limit: float) 
 
 #: The courses, by name. "train" is what ``playground optimise`` tunes on; "unseen" is the bench's
 #: check of a preset on walks the optimiser did not see; "cheap" is a short kinematic course for
-#: tests and quick runs (seconds).
+#: tests and quick runs (seconds). "train" walks forward three times (4 m, 3 m, 2 + 2 m chained):
+#: the end error of a fast walk changes by decimetres with small changes of the walk (sideways
+#: drift, sim/balance/bench.py), so one forward walk rewards luck. Measured: CMA-ES on the course
+#: with the 4 m walk alone (20 generations of 8, the ``fast`` space) returned a gait that walks it
+#: at 0.610 m/s 5.7 cm off, but the unseen 4 m 19.1 cm off and 5 of 8 forward walks of 3-5 m
+#: more than 10 cm off, where its hand-picked start ends all 8 within 10 cm.
 COURSES: dict[str, tuple[CourseItem, ...]] = {
     "train": (
         _walk("forward 4 m", Translate(4.0), measure="forward"),
+        _walk("forward 3 m", Translate(3.0)),
+        _walk("forward 2 + 2 m chained", Translate(2.0), Translate(2.0)),
         _walk("sideways 1 m", Translate(0.0, 1.0)),
         _walk("turn 360 deg", Rotate(2.0 * math.pi), measure="turn"),
         _tour("tour", ((-1.0, 1.0, 90.0), (-1.0, 3.0, 180.0)), 40.0),

@@ -211,11 +211,11 @@ def _turn_and_speed() -> list[dict]:
     0.20/0.125 and 0.22/0.135 are out of the legs' reach, 0.16/0.09, 0.17/0.095, 0.19/0.11,
     0.21/0.125 and 0.22/0.13 walk 0.49–0.52 m/s and end 6.5–18 cm off), both ways; and the two
     fastest sets at the lower walk height 0.24 m (``GaitParams.walk_height``: more knee bend,
-    longer reach): T_st 0.17 s, ℓx 0.11 m, T1 0.16 s, z_G 0.30 m and T_st 0.20 s, ℓx 0.13 m.
-    Their neighbours at 0.24 m walk as fast but end further off (measured with feedback:
-    0.18/0.12 0.558–0.576 m/s 7.7–24 cm, 0.20/0.12 0.523 m/s 7.2 cm, 0.17/0.11 with z_G 0.32
-    0.574 m/s 10.6 cm): the end error of these walks is the yaw wobble of fast steps (±5° per
-    stance) turned into sideways drift, and it changes with small changes of the gait.
+    longer reach) that end within 5 cm: ℓx 0.12 m with z_G 0.30 m, T1 0.16 s at T_st 0.17 s and
+    at 0.18 s. Of the 24 sets T_st 0.17–0.20 s × ℓx 0.11–0.13 m × z_G 0.30/0.32 m (walk height
+    0.24 m, T1 0.16 s, feedback) these two are the only ones at ≥ 0.55 m/s within 5 cm; the others
+    walk 0.36–0.70 m/s and end 4.5–63 cm off or fall (ℓx 0.13 m at T_st 0.17–0.18 s): the end
+    error of fast walks is sideways drift that changes with small changes of the gait.
 
     The real-time factors divide the simulated time of every tick run (the walk and its
     settling) by the time :func:`walk` takes on a world built beforehand: building one
@@ -224,10 +224,10 @@ def _turn_and_speed() -> list[dict]:
     fast = GaitParams(com_height=NAO_LIP_HEIGHT, step_time=0.20, max_step_x=0.11)
     faster = GaitParams(com_height=NAO_LIP_HEIGHT, step_time=0.20, max_step_x=0.12)
     low_quick = GaitParams(
-        com_height=0.30, step_time=0.17, max_step_x=0.11, phase1_time=0.16, walk_height=0.24
+        com_height=0.30, step_time=0.17, max_step_x=0.12, phase1_time=0.16, walk_height=0.24
     )
     low_long = GaitParams(
-        com_height=NAO_LIP_HEIGHT, step_time=0.20, max_step_x=0.13, walk_height=0.24
+        com_height=0.30, step_time=0.18, max_step_x=0.12, phase1_time=0.16, walk_height=0.24
     )
     quick_turn = GaitParams(com_height=NAO_LIP_HEIGHT, turn_step_time=0.14)
     for label, req, prm in (
@@ -235,8 +235,8 @@ def _turn_and_speed() -> list[dict]:
         ("360 deg turn, 40 deg steps, T_st 0.14", Rotate(2.0 * math.pi), quick_turn),
         ("4 m forward, T_st 0.20, lx 0.11", Translate(4.0), fast),
         ("4 m forward, T_st 0.20, lx 0.12", Translate(4.0), faster),
-        ("4 m fwd, walk 0.24, T_st 0.17, lx 0.11", Translate(4.0), low_quick),
-        ("4 m fwd, walk 0.24, T_st 0.20, lx 0.13", Translate(4.0), low_long),
+        ("4 m fwd, walk 0.24, T_st 0.17, lx 0.12", Translate(4.0), low_quick),
+        ("4 m fwd, walk 0.24, T_st 0.18, lx 0.12", Translate(4.0), low_long),
     ):
         for mode, feedback in MODES.items():
             c = balance_controller(prm, feedback, TwistProbe)
