@@ -16,8 +16,9 @@ T_st 0.17 s, ℓx 0.12 m −11.5 cm. Clamped to the heel, that ZMP starts the CO
 the feet by about half a step over the next steps (largest horizontal COM–ankle distance
 0.1235 m at T_st 0.17 s, ℓx 0.12 m, against 0.088 m cruising), beyond the legs' reach at a
 0.24 m walk height. ``first_step_time`` lengthens the first primitive instead until its ZMP
-fits (T1 0.204 s for T_st 0.18 s, ℓx 0.108 m; 0.217 s for 0.17 s, 0.1176 m: the walk takes
-~0.05 s longer); T(0) and the first lateral ZMP are solved for T1 (eqs 13-15). Checked
+fits (T1 0.204 s for T_st 0.18 s, ℓx 0.108 m; 0.217 s for 0.17 s, 0.1176 m); T(0) and the
+first lateral ZMP are solved for T1 (eqs 13-15: T(0) = T1/2 for ℓy = 0), so the walk takes
+(T1 − T_st)·1.5 longer, 0.07 s at T_st 0.17 s. Checked
 (tests/test_gait_continuous.py): the ZMP lies on the sole's limit, the largest COM–ankle
 distance of that 4 m walk is 0.096 m, every leg pose is reachable at 0.24 m, and the paper's
 gait keeps T1 = T_st exactly. Walking such starts with the stepping pattern's halved first
