@@ -206,6 +206,40 @@ def test_short_optimisation_improves_and_resume_is_identical(tmp_path, pool):
     assert load_preset("quick", tmp_path / "p2") == gait
 
 
+def test_validation_chooses_the_preset_among_the_start_and_each_new_best(tmp_path, pool):
+    """cmaes.py "Validation": the candidates are the start and every new best so far, each also
+    played on the validation course; the preset is the lowest train + validation total, the
+    earliest on a tie, and a resumed run validates the same."""
+    space = parse_space(SMALL_SPACE, "small.toml")
+    rep = _run(space, pool, tmp_path / "v", tmp_path / "pv", 3, validate="cheap")
+    v = rep["validation"]
+    improvements = [
+        g
+        for i, g in enumerate(rep["generations"])
+        if i == 0 or g["best_so_far"] < rep["generations"][i - 1]["best_so_far"]
+    ]
+    sources = [c["source"] for c in v["candidates"]]
+    assert sources[0] == "start" and len(sources) >= 2
+    assert [c["train_cost"] for c in v["candidates"]][1:] == [
+        g["best_so_far"] for g in improvements if g["best_so_far"] < rep["start"]["cost"]
+    ][: len(sources) - 1]
+    for c in v["candidates"]:
+        assert c["total"] == c["train_cost"] + c["validation_cost"] and c["validation_cost"] > 0
+    totals = [c["total"] for c in v["candidates"]]
+    assert v["chosen"] == sources[totals.index(min(totals))]
+    assert load_preset("quick", tmp_path / "pv") == GaitParams(**v["gait"])
+    assert (
+        f"Chosen by validation on course 'cheap' among {len(sources)}"
+        in (tmp_path / "pv" / "quick.toml").read_text()
+    )
+    with pytest.raises(InvalidArgument, match="unknown validation course"):
+        _run(space, pool, tmp_path / "w", tmp_path / "pw", 1, validate="nowhere")
+    assert not (tmp_path / "w").exists()
+    _run(space, pool, tmp_path / "r", tmp_path / "pr", 2, validate="cheap")
+    resumed = _run(space, pool, tmp_path / "r", tmp_path / "pr", 3, resume=True, validate="cheap")
+    assert resumed["validation"] == v
+
+
 def test_resume_with_other_settings_is_refused(tmp_path, pool):
     space = parse_space(SMALL_SPACE, "small.toml")
     with pytest.raises(InvalidArgument, match="no checkpoint"):

@@ -31,6 +31,12 @@ def add_arguments(p: argparse.ArgumentParser, int_in) -> None:  # noqa: ANN001 -
     p.add_argument("--resume", action="store_true", help="continue from --out's checkpoint")
     p.add_argument("--workers", type=int_in(1, 64), default=None, help="processes or Ray CPUs")
     p.add_argument(
+        "--validate",
+        choices=tuple(COURSES),
+        default=None,
+        help="a second course that chooses the preset among the start and each new best",
+    )
+    p.add_argument(
         "--open-loop",
         action="store_true",
         help="physics walks without the balance stabiliser (default: on, as the session walks)",
@@ -51,7 +57,7 @@ def run_optimise(args: argparse.Namespace) -> int:
                     space, backend, Path(args.out), name=args.name, course=args.course,
                     mode=args.mode, generations=args.generations, popsize=args.popsize,
                     seed=args.seed, resume=args.resume, preset_dir=Path(args.preset_dir),
-                    stabilise=not args.open_loop,
+                    stabilise=not args.open_loop, validate=args.validate,
                 )  # fmt: skip
             finally:
                 backend.close()
@@ -63,6 +69,9 @@ def run_optimise(args: argparse.Namespace) -> int:
         f"best cost {best['cost']:.3f} s (start {report['start']['cost']:.3f} s), forward "
         f"{best['forward_speed']:.3f} m/s, turn {best['turn_speed']:.3f} rad/s"
     )
+    if "validation" in report:
+        v = report["validation"]
+        print(f"preset: {v['chosen']}, chosen by validation on {v['course']!r}")
     print(f"preset: {Path(args.preset_dir) / (args.name + '.toml')}")
     print(f"report: {Path(args.out) / 'report.json'}, plot: {Path(args.out) / 'convergence.png'}")
     return 0

@@ -18,7 +18,17 @@ as an uninterrupted one (tests/test_optimise.py).
 
 At the end: the best gait found (lowest cost over all generations) is written as the preset
 ``<preset_dir>/<name>.toml``, and ``report.json`` and ``convergence.png`` (best and median cost
-per generation; the best gait's forward speed) go into the output folder. The balance switch
+per generation; the best gait's forward speed) go into the output folder.
+
+Validation (``validate``: a second course). The end error of a fast physics walk changes by
+decimetres with small changes of the walk, so the lowest training cost can be luck (measured:
+CMA-ES's best on a course with one forward walk ended the unseen 4 m 19.1 cm off and 5 of 8
+other forward walks more than 10 cm off, where its start ended all 8 within 10 cm). With a
+validation course the candidates — the start and every gait that became the best so far, in
+the order found — are played on it too, and the preset is the candidate with the lowest sum of
+training and validation cost (the earliest on a tie); the report's ``validation`` lists every
+candidate's two costs and the one chosen. It runs after the last generation, so a resumed run
+validates exactly as an uninterrupted one. The balance switch
 (``stabilise``, harness module docstring "Balance") is one of the settings: the report's
 ``settings.stabilise`` and the preset's header and description say whether the gait was tuned
 with the stabiliser closing the loop or open loop.
@@ -32,7 +42,7 @@ import os
 import pickle
 import sys
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -237,10 +247,15 @@ def optimise(
     resume: bool = False,
     preset_dir: Path = PRESET_DIR,
     stabilise: bool = True,
+    validate: str | None = None,
 ) -> dict:
     """Run CMA-ES (module docstring); returns the report it writes. Everything is checked before
-    anything is written."""
+    anything is written. ``validate``: the course that chooses the preset among the candidates
+    (module docstring, "Validation"); None writes the best gait found."""
     settings = settings_for(space, course, mode, popsize, seed, stabilise=stabilise)
+    if validate is not None and validate not in COURSES:
+        names = ", ".join(COURSES)
+        raise InvalidArgument(f"unknown validation course {validate!r}; one of {names}")
     generations = _check_int("generations", generations, GENERATIONS_RANGE)
     if not PRESET_NAME.fullmatch(name):
         raise InvalidArgument(f"preset name must match {PRESET_NAME.pattern}, got {name[:40]!r}")
@@ -258,10 +273,51 @@ def optimise(
     while len(state.history) < generations:
         _generation(state, space, backend, generations, show)
         state.save(out)
-    return _finish(state, space, out, name, preset_dir)
+    chosen = None
+    if validate is not None:
+        chosen = _validation(state, space, validate, backend, show)
+    return _finish(state, space, out, name, preset_dir, chosen)
 
 
-def _finish(state: _State, space: SearchSpace, out: Path, name: str, preset_dir: Path) -> dict:
+def _validation(
+    state: _State, space: SearchSpace, course: str, backend: Backend, show: Callable
+) -> dict:
+    """Play the candidates on ``course`` and choose the preset (module docstring)."""
+    cands = [("start", space.decode(space.x0()), state.start.cost, state.start.items)]
+    for h in state.history:
+        if h.best_gait != cands[-1][1]:
+            cands.append((f"generation {h.index}", h.best_gait, h.best_so_far, h.best_items))
+    vset = replace(state.settings, course=course)
+    evals = evaluate_gaits([c[1] for c in cands], vset, backend)
+    rows = [
+        {"source": src, "train_cost": cost, "validation_cost": e.cost, "total": cost + e.cost}
+        for (src, _g, cost, _i), e in zip(cands, evals, strict=True)
+    ]
+    k = min(range(len(rows)), key=lambda i: (rows[i]["total"], i))
+    show(
+        f"validation on {course!r}: {len(rows)} candidates, chose {rows[k]['source']} "
+        f"(train {rows[k]['train_cost']:.3f} s + validation {rows[k]['validation_cost']:.3f} s)",
+        True,
+    )
+    src, gait, cost, items = cands[k]
+    return {
+        "course": course,
+        "candidates": rows,
+        "chosen": src,
+        "gait": gait,
+        "train_items": items,
+        "validation_items": evals[k].items,
+    }
+
+
+def _finish(
+    state: _State,
+    space: SearchSpace,
+    out: Path,
+    name: str,
+    preset_dir: Path,
+    chosen: dict | None = None,
+) -> dict:
     from app.optimise.report import convergence_plot
     from sim.gait.params import GaitParams
 
@@ -297,10 +353,28 @@ def _finish(state: _State, space: SearchSpace, out: Path, name: str, preset_dir:
         f"space {s.space_source}).\n"
         f"Cost {cost:.3f} s (start {state.start.cost:.3f} s); report: {out / 'report.json'}"
     )
+    if chosen is not None:
+        row = next(r for r in chosen["candidates"] if r["source"] == chosen["chosen"])
+        report["validation"] = {
+            "course": chosen["course"],
+            "candidates": chosen["candidates"],
+            "chosen": chosen["chosen"],
+            "gait": chosen["gait"],
+            "train_items": [asdict(r) for r in chosen["train_items"]],
+            "validation_items": [asdict(r) for r in chosen["validation_items"]],
+        }
+        gait, items = chosen["gait"], chosen["train_items"]
+        comment += (
+            f"\nChosen by validation on course {chosen['course']!r} among "
+            f"{len(chosen['candidates'])} candidates (the start and each new best): "
+            f"{chosen['chosen']}, train {row['train_cost']:.3f} s + validation "
+            f"{row['validation_cost']:.3f} s."
+        )
     best = Evaluation(items)
     desc = (
-        f"CMA-ES on the {s.course} course ({s.mode}, {loop}): "
-        f"forward {best.speed('forward'):.3f} m/s, turn {best.speed('turn'):.2f} rad/s"
+        f"CMA-ES on the {s.course} course ({s.mode}, {loop}"
+        + (f", validated on {chosen['course']}" if chosen is not None else "")
+        + f"): forward {best.speed('forward'):.3f} m/s, turn {best.speed('turn'):.2f} rad/s"
     )
     text = preset_text(GaitParams(**gait), desc, comment)
     Path(preset_dir).mkdir(parents=True, exist_ok=True)

@@ -265,12 +265,14 @@ def _tour(name: str, goals: Sequence[tuple[float, float, float]], limit: float) 
 
 #: The courses, by name. "train" is what ``playground optimise`` tunes on; "unseen" is the bench's
 #: check of a preset on walks the optimiser did not see; "cheap" is a short kinematic course for
-#: tests and quick runs (seconds). "train" walks forward three times (4 m, 3 m, 2 + 2 m chained):
-#: the end error of a fast walk changes by decimetres with small changes of the walk (sideways
-#: drift, sim/balance/bench.py), so one forward walk rewards luck. Measured: CMA-ES on the course
-#: with the 4 m walk alone (20 generations of 8, the ``fast`` space) returned a gait that walks it
-#: at 0.610 m/s 5.7 cm off, but the unseen 4 m 19.1 cm off and 5 of 8 forward walks of 3-5 m
-#: more than 10 cm off, where its hand-picked start ends all 8 within 10 cm.
+#: tests and quick runs (seconds); "validate" is ``playground optimise --validate``'s second
+#: course (none of its walks is in "train" or "unseen"). "train" walks forward three times
+#: (4 m, 3 m, 2 + 2 m chained): the end error of a fast walk changes by decimetres with small
+#: changes of the walk (sideways drift, sim/balance/bench.py), so one forward walk rewards luck.
+#: Measured: CMA-ES on the course with the 4 m walk alone (20 generations of 8, the ``fast``
+#: space) returned a gait that walks it at 0.610 m/s 5.7 cm off, but the unseen 4 m 19.1 cm off
+#: and 5 of 8 forward walks of 3-5 m more than 10 cm off, where its hand-picked start ends all 8
+#: within 10 cm.
 COURSES: dict[str, tuple[CourseItem, ...]] = {
     "train": (
         _walk("forward 4 m", Translate(4.0), measure="forward"),
@@ -285,6 +287,13 @@ COURSES: dict[str, tuple[CourseItem, ...]] = {
         _walk("sidestep 1.5 m", Translate(0.0, -1.5)),
         _walk("turn 540 deg", Rotate(-3.0 * math.pi), measure="turn"),
         _tour("tour 10 m", ((-1.0, 0.0, 0.0), (0.0, 3.0, 90.0), (3.5, 4.0, -90.0)), 90.0),
+    ),
+    "validate": (
+        _walk("forward 5 m", Translate(5.0), measure="forward"),
+        _walk("forward 0.5 + 3.5 m chained", Translate(0.5), Translate(3.5)),
+        _walk("forward 2.5 + 1.5 m chained", Translate(2.5), Translate(1.5)),
+        _walk("sideways 1 m right", Translate(0.0, -1.0)),
+        _walk("turn 360 deg clockwise", Rotate(-2.0 * math.pi), measure="turn"),
     ),
     "cheap": (
         _walk("forward 1 m", Translate(1.0), measure="forward"),
