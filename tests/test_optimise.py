@@ -228,10 +228,9 @@ def test_validation_chooses_the_preset_among_the_start_and_each_new_best(tmp_pat
     totals = [c["total"] for c in v["candidates"]]
     assert v["chosen"] == sources[totals.index(min(totals))]
     assert load_preset("quick", tmp_path / "pv") == GaitParams(**v["gait"])
-    assert (
-        f"Chosen by validation on course 'cheap' among {len(sources)}"
-        in (tmp_path / "pv" / "quick.toml").read_text()
-    )
+    header = (tmp_path / "pv" / "quick.toml").read_text()
+    assert "validated on 'cheap'" in header
+    assert f"Chosen among {len(sources)} candidates" in header and v["chosen"] in header
     with pytest.raises(InvalidArgument, match="unknown validation course"):
         _run(space, pool, tmp_path / "w", tmp_path / "pw", 1, validate="nowhere")
     assert not (tmp_path / "w").exists()

@@ -71,7 +71,7 @@ def run_optimise(args: argparse.Namespace) -> int:
     )
     if "validation" in report:
         v = report["validation"]
-        print(f"preset: {v['chosen']}, chosen by validation on {v['course']!r}")
+        print(f"chosen: {v['chosen']} (lowest train + validation cost on {v['course']!r})")
     print(f"preset: {Path(args.preset_dir) / (args.name + '.toml')}")
     print(f"report: {Path(args.out) / 'report.json'}, plot: {Path(args.out) / 'convergence.png'}")
     return 0

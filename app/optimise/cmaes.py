@@ -364,11 +364,14 @@ def _finish(
             "validation_items": [asdict(r) for r in chosen["validation_items"]],
         }
         gait, items = chosen["gait"], chosen["train_items"]
-        comment += (
-            f"\nChosen by validation on course {chosen['course']!r} among "
-            f"{len(chosen['candidates'])} candidates (the start and each new best): "
-            f"{chosen['chosen']}, train {row['train_cost']:.3f} s + validation "
-            f"{row['validation_cost']:.3f} s."
+        comment = (
+            f"Written by `playground optimise` (CMA-ES, {len(state.history)} generations of "
+            f"{s.popsize}, course {s.course!r} in {s.mode}, {loop}, seed {s.seed}, "
+            f"space {s.space_source}, validated on {chosen['course']!r}).\n"
+            f"Chosen among {len(chosen['candidates'])} candidates (the start and each new best):"
+            f" {chosen['chosen']}, cost {row['train_cost']:.3f} s + validation "
+            f"{row['validation_cost']:.3f} s (start {state.start.cost:.3f} s, best found "
+            f"{cost:.3f} s); report: {out / 'report.json'}"
         )
     best = Evaluation(items)
     desc = (
