@@ -347,13 +347,17 @@ def _finish(
         ],  # fmt: skip
     }
     loop = balance_label(s)
-    comment = (
+    head = (
         f"Written by `playground optimise` (CMA-ES, {len(state.history)} generations of "
         f"{s.popsize}, course {s.course!r} in {s.mode}, {loop}, seed {s.seed}, "
-        f"space {s.space_source}).\n"
-        f"Cost {cost:.3f} s (start {state.start.cost:.3f} s); report: {out / 'report.json'}"
+        f"space {s.space_source}"
     )
-    if chosen is not None:
+    if chosen is None:
+        comment = (
+            f"{head}).\nCost {cost:.3f} s (start {state.start.cost:.3f} s); "
+            f"report: {out / 'report.json'}"
+        )
+    else:
         row = next(r for r in chosen["candidates"] if r["source"] == chosen["chosen"])
         report["validation"] = {
             "course": chosen["course"],
@@ -363,16 +367,14 @@ def _finish(
             "train_items": [asdict(r) for r in chosen["train_items"]],
             "validation_items": [asdict(r) for r in chosen["validation_items"]],
         }
-        gait, items = chosen["gait"], chosen["train_items"]
         comment = (
-            f"Written by `playground optimise` (CMA-ES, {len(state.history)} generations of "
-            f"{s.popsize}, course {s.course!r} in {s.mode}, {loop}, seed {s.seed}, "
-            f"space {s.space_source}, validated on {chosen['course']!r}).\n"
+            f"{head}, validated on {chosen['course']!r}).\n"
             f"Chosen among {len(chosen['candidates'])} candidates (the start and each new best):"
             f" {chosen['chosen']}, cost {row['train_cost']:.3f} s + validation "
             f"{row['validation_cost']:.3f} s (start {state.start.cost:.3f} s, best found "
             f"{cost:.3f} s); report: {out / 'report.json'}"
         )
+        gait, items = chosen["gait"], chosen["train_items"]
     best = Evaluation(items)
     desc = (
         f"CMA-ES on the {s.course} course ({s.mode}, {loop}"

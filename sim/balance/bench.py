@@ -223,10 +223,10 @@ def _turn_and_speed() -> list[dict]:
     rows = []
     fast = GaitParams(com_height=NAO_LIP_HEIGHT, step_time=0.20, max_step_x=0.11)
     faster = GaitParams(com_height=NAO_LIP_HEIGHT, step_time=0.20, max_step_x=0.12)
-    low_quick = GaitParams(
+    low_t17 = GaitParams(
         com_height=0.30, step_time=0.17, max_step_x=0.12, phase1_time=0.16, walk_height=0.24
     )
-    low_long = GaitParams(
+    low_t18 = GaitParams(
         com_height=0.30, step_time=0.18, max_step_x=0.12, phase1_time=0.16, walk_height=0.24
     )
     quick_turn = GaitParams(com_height=NAO_LIP_HEIGHT, turn_step_time=0.14)
@@ -235,8 +235,8 @@ def _turn_and_speed() -> list[dict]:
         ("360 deg turn, 40 deg steps, T_st 0.14", Rotate(2.0 * math.pi), quick_turn),
         ("4 m forward, T_st 0.20, lx 0.11", Translate(4.0), fast),
         ("4 m forward, T_st 0.20, lx 0.12", Translate(4.0), faster),
-        ("4 m fwd, walk 0.24, T_st 0.17, lx 0.12", Translate(4.0), low_quick),
-        ("4 m fwd, walk 0.24, T_st 0.18, lx 0.12", Translate(4.0), low_long),
+        ("4 m fwd, walk 0.24, T_st 0.17, lx 0.12", Translate(4.0), low_t17),
+        ("4 m fwd, walk 0.24, T_st 0.18, lx 0.12", Translate(4.0), low_t18),
     ):
         for mode, feedback in MODES.items():
             c = balance_controller(prm, feedback, TwistProbe)

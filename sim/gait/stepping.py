@@ -216,13 +216,10 @@ def translate_footholds(
         w = [1.0] * n
         if ramp:
             w[:ramp] = [(j + 1) / (ramp + 1) for j in range(ramp)]
-            if ramp_end:
-                w[-1] = 0.5
-        elif n >= 3:
-            if ramp_start:
-                w[0] = 0.5
-            if ramp_end:
-                w[-1] = 0.5
+        elif n >= 3 and ramp_start:
+            w[0] = 0.5
+        if ramp_end and (ramp or n >= 3):
+            w[-1] = 0.5
         sw = sum(w)
         sides = [first_swing if j % 2 == 0 else other(first_swing) for j in range(n)]
         if lead != 0 and _sigma(sides[-1]) != lead:
