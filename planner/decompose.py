@@ -54,6 +54,7 @@ from sim.gait import GaitParams, Rotate, Stop, Translate, nb_steps
 from sim.gait.errors import GaitError
 from sim.gait.frames import wrap_angle
 from sim.gait.stepping import chain_duration
+from sim.gait.translation import walk_steps
 
 Pose = tuple[float, float, float]
 
@@ -117,7 +118,7 @@ def translate_time(
     """Estimated duration [s] of Translate(forward, sideways) from and to standstill (module
     docstring, LIP_MATH §2–§3)."""
     t = params.step_time if step_time is None else step_time
-    n = nb_steps(forward, sideways, params.max_step_x, params.max_step_y)
+    n = walk_steps(params, forward, sideways, t)[0]  # a fast stop's halved step counts
     t0 = _t0_translation(params, t, 2.0 * sideways / n)
     closing = t if abs(forward) / n > 1e-12 else 0.0
     return 2.0 * params.phase1_time + 2.0 * t0 + n * t + closing

@@ -169,7 +169,7 @@ def test_a_fast_lone_start_lengthens_its_first_step_to_keep_the_zmp_in_the_sole(
 
     fast = GaitParams(step_time=0.17, max_step_x=0.12, phase1_time=0.15, walk_height=0.24)
     pat = TranslationPattern(fast, Frame(0.0, 0.0, 0.0), 4.0, 0.0, 0.17)
-    assert pat.T1 == pytest.approx(0.2171, abs=5e-4)
+    assert pat.T1 == pytest.approx(0.2188, abs=5e-4)
     assert TranslationPattern(P, Frame(0.0, 0.0, 0.0), 4.0, 0.0, P.step_time).T1 == P.step_time
     e = WalkEngine(fast)
     rid = e.request(Translate(4.0))
@@ -186,8 +186,47 @@ def test_a_fast_lone_start_lengthens_its_first_step_to_keep_the_zmp_in_the_sole(
     assert reach < 0.1
     check_continuity(segs)
     check_closed_form(samples, segs)
-    check_samples(samples, max_speed=0.8)  # cruise l_x/T_st = 0.71 m/s
+    check_samples(samples, max_speed=0.85)  # cruise l_x/T_st 0.70 m/s, 0.81 m/s after the start
     check_standing(e, samples)
+    assert e.request_log[rid].status == "finished"
+    assert abs(e.pose[0] - 4.0) < 1e-3 and abs(e.pose[1]) < 1e-3
+
+
+def test_a_fast_lone_stop_halves_its_last_step_so_the_com_stops_over_the_feet():
+    """translation.py "A stop the ZMP cannot make": at T_st 0.17 s, l_x 0.12 m the cruise
+    reaches its closing step with the DCM 7.3 cm ahead of the support ankle (the sole allows
+    7.5 cm). With full steps the closing and last primitives clamp their ZMP to the toe, the COM
+    comes to rest 3.9 cm past the feet and the end shift pulls it back with a LIP ZMP 44 cm
+    ahead of them. Halving the last step keeps every LIP ZMP of the stop inside its support,
+    the COM stops over the feet, and the walk takes no longer (6.50 s either way). The paper's
+    and the default gait keep their regular footholds (no ramp)."""
+    from sim.gait.translation import stop_ramp, walk_steps
+
+    fast = GaitParams(step_time=0.17, max_step_x=0.12, phase1_time=0.15, walk_height=0.24)
+    assert stop_ramp(fast, 0.12, 0.17)
+    assert not stop_ramp(P, P.max_step_x, P.step_time)
+    paper = GaitParams(max_step_x=0.07, step_time=0.24, com_height=0.26)
+    assert not stop_ramp(paper, paper.max_step_x, paper.step_time)
+    assert walk_steps(P, 4.0, 0.0, P.step_time) == (58, 4.0 / 58, 0.0, False)
+    n, lx, _, ramp = walk_steps(fast, 4.0, 0.0, 0.17)
+    assert ramp and lx <= fast.max_step_x and (n - 0.5) * lx == pytest.approx(4.0)
+    e = WalkEngine(fast)
+    rid = e.request(Translate(4.0))
+    samples, segs = run_collect(e)
+    check_continuity(segs)
+    check_closed_form(samples, segs)
+    check_samples(samples, max_speed=0.85)
+    check_standing(e, samples)
+    xs = sorted({round(f[0], 9) for g in segs for f in (g.left1, g.right1)})
+    assert xs[-1] - xs[-2] == pytest.approx(0.5 * lx, abs=1e-9)  # the halved last step
+    limit = 0.5 * fast.sole_length
+    stop = [s for s in samples if s.phase in ("closing-step", "last-step", "end-shift")]
+    assert stop and samples[-1].t == pytest.approx(6.50, abs=1e-9)
+    for s in stop:
+        ahead = s.zmp_lip[0] - max(s.left_foot[0], s.right_foot[0])
+        behind = min(s.left_foot[0], s.right_foot[0]) - s.zmp_lip[0]
+        assert ahead <= limit and behind <= limit, s
+        assert s.com[0] <= 4.0 + 1e-3, s
     assert e.request_log[rid].status == "finished"
     assert abs(e.pose[0] - 4.0) < 1e-3 and abs(e.pose[1]) < 1e-3
 

@@ -43,13 +43,23 @@ def nb_steps(d_fwd: float, d_sdw: float, max_x: float, max_y: float) -> int:
 
 
 def translation_footholds(
-    origin: tuple[float, float], s: int, n: int, lx: float, ly: float, a: float
+    origin: tuple[float, float],
+    s: int,
+    n: int,
+    lx: float,
+    ly: float,
+    a: float,
+    *,
+    end_ramp: bool = False,
 ) -> list[tuple[float, float]]:
     """Footholds P(2)..P(N+1) (+ closing P(N+2) if l_x ≠ 0) in the walk frame [m] (eq 18-19).
 
     ``origin`` is the virtual standing mid-point, ``s`` = +1 if the left foot leads, −1 otherwise;
     P(k) = origin + ((k−1) l_x, s a + (k/2) l_y) for even k (leader),
     origin + ((k−1) l_x, −s a + ((k−1)/2) l_y) for odd k (follower) (LIP_MATH §3.3).
+    ``end_ramp`` (N ≥ 2) halves the last forward step: P(N+1) and the closing foothold move back
+    by l_x/2, so the walk covers (N − ½) l_x (sim/gait/translation.py, "A stop the ZMP cannot
+    make").
     """
     ox, oy = origin
     out: list[tuple[float, float]] = []
@@ -58,11 +68,14 @@ def translation_footholds(
             out.append((ox + (k - 1) * lx, oy + s * a + 0.5 * k * ly))
         else:
             out.append((ox + (k - 1) * lx, oy - s * a + 0.5 * (k - 1) * ly))
+    back = 0.5 * lx if end_ramp and n >= 2 else 0.0
+    if back:
+        out[-1] = (out[-1][0] - back, out[-1][1])
     if abs(lx) > 1e-12:
         # closing half step: the foot that did not land last comes parallel to the last one
         last = out[-1] if out else (ox, oy - s * a)
         side = 1 if (n + 1) % 2 == 0 else -1  # side (in units of s) of the last foothold
-        out.append((ox + n * lx, last[1] - side * s * 2.0 * a))
+        out.append((ox + n * lx - back, last[1] - side * s * 2.0 * a))
     return out
 
 

@@ -24,6 +24,30 @@ distance of that 4 m walk is 0.096 m, every leg pose is reachable at 0.24 m, and
 gait keeps T1 = T_st exactly. Walking such starts with the stepping pattern's halved first
 step (sim/gait/stepping.py) was tried too: it reaches (0.106 m) but slows fast walks by about
 one step.
+
+A stop the ZMP cannot make   [ADD: variable step length, paper §VIII; LIP_MATH §2.4 by symmetry]
+------------------------------------------------------------------------------------------
+The stop mirrors the start. The closing step (support P(M−1), the other foot closing beside it)
+begins in cruise with the COM half a step behind its ankle at the mid-point speed v_ss(ℓx)
+(LIP_MATH §3.2); its divergent component of motion ξ = x + T_C·ẋ then lies
+
+    ξ − x_P = −ℓx/2 + T_C·v_ss(ℓx)                                                     (S1)
+
+ahead of the ankle. A LIP stops only with its ZMP at or beyond ξ, so (S1) must stay inside the
+sole, with a margin for the tracking error of a real robot. The paper's gait gives 2.4 cm, the
+default preset 2.5 cm; z_G 0.30 m (T_C 0.175 s): T_st 0.183 s, ℓx 0.110 m (the ``fast`` preset)
+6.0 cm; T_st 0.17 s, ℓx 0.12 m 7.3 cm, where the sole allows 7.5 cm. There the closing and last
+primitives clamped their ZMP to the toe, the COM came to rest 3.9 cm past the feet and the end
+shift pulled it back with a LIP ZMP 44 cm ahead of them: in physics the robot overshot or fell
+forward at the stop (lone 4 m and 3 m walks fell at that gait, stabiliser on). ``stop_ramp``
+therefore halves the last forward step when (S1) exceeds ``STOP_DCM_SHARE`` = ½ of the usable
+half sole (3.75 cm): the last foothold and the closing one move back by ℓx/2, N is counted for
+d + ℓx,max/2 and ℓx = d/(N − ½) (``walk_steps``; re-plans use the same rule). Checked
+(tests/test_gait_continuous.py): at T_st 0.17 s, ℓx 0.12 m the stop's LIP ZMPs stay in the
+support, the COM stops over the feet, the 4 m walk still takes 6.50 s; the paper's and the default
+gait keep their regular footholds. In physics (stabiliser on) the lone 4 m and 3 m walks at that
+gait no longer fall (5.5 cm and 3.5 cm off), and the ``fast`` preset's lone stops no longer raise
+the loss-of-balance flag.
 """
 
 from __future__ import annotations
@@ -41,10 +65,37 @@ from sim.gait.segments import Segment, lip_segment, shift_segment
 T_MIN, T_MAX = 0.02, 0.30
 #: The real ZMP is kept this far inside the sole edges [m].
 ZMP_MARGIN = 0.005
+#: A stop is ramped when the cruise's DCM at the closing step passes this share of the sole's
+#: usable half length (``stop_ramp``).
+STOP_DCM_SHARE = 0.5
 #: Longest first primitive [s] ``first_step_time`` lengthens T_st^(1) to (LIP_MATH §2.4).
 T1_MAX = 0.40
 
 Point = tuple[float, float]
+
+
+def stop_ramp(params: GaitParams, lx: float, T: float) -> bool:
+    """True when a cruise of step ``lx`` [m] at T [s] reaches its closing step with the DCM
+    beyond ``STOP_DCM_SHARE`` of the sole's usable half length ahead of the support ankle
+    (module docstring, "A stop the ZMP cannot make"): ξ − x_P = −|ℓx|/2 + T_C·v_ss(|ℓx|)."""
+    tc = params.tc
+    xi = -0.5 * abs(lx) + tc * steady_speed(abs(lx), T, tc)
+    return xi > STOP_DCM_SHARE * (0.5 * params.sole_length - ZMP_MARGIN)
+
+
+def walk_steps(
+    params: GaitParams, d_fwd: float, d_sdw: float, T: float, n: int | None = None
+) -> tuple[int, float, float, bool]:
+    """(N, ℓx, ℓy, end_ramp) of the translation (d_fwd, d_sdw) [m] at step time T [s]: the
+    paper's N (LIP_MATH §3.3; ``n`` instead if given, from the start's search), and with a stop
+    ramp (``stop_ramp``) N counted for d_fwd + ℓx,max/2 and ℓx = d_fwd/(N − ½)."""
+    mx, my = params.max_step_x, params.max_step_y
+    n0 = nb_steps(d_fwd, d_sdw, mx, my)
+    ramp = n0 >= 2 and stop_ramp(params, d_fwd / n0, T)
+    if ramp and n is None:
+        n0 = nb_steps(d_fwd + math.copysign(0.5 * mx, d_fwd), d_sdw, mx, my)
+    n = n0 if n is None else n
+    return n, d_fwd / (n - 0.5 if ramp else n), 2.0 * d_sdw / n, ramp
 
 
 def prestep_time(y0: float, y1: float, y2: float, T: float, tc: float) -> tuple[float, float]:
@@ -114,10 +165,10 @@ class TranslationPattern:
         self.tc = params.tc
         a = params.half_spacing
         s = -1 if d_sdw < -EPS else 1
-        n0 = nb_steps(d_fwd, d_sdw, params.max_step_x, params.max_step_y)
+        n0 = walk_steps(params, d_fwd, d_sdw, step_time)[0]
         for n in range(n0, n0 + 40, 2):
-            lx, ly = d_fwd / n, 2.0 * d_sdw / n
-            tail = translation_footholds((0.0, 0.0), s, n, lx, ly, a)
+            n, lx, ly, ramp = walk_steps(params, d_fwd, d_sdw, step_time, n)
+            tail = translation_footholds((0.0, 0.0), s, n, lx, ly, a, end_ramp=ramp)
             P = [(0.0, s * a), (0.0, -s * a), *tail]
             T1 = first_step_time(params, P, step_time)
             T0, ys1 = prestep_time(P[0][1], P[1][1], P[2][1], T1, self.tc)
@@ -290,15 +341,14 @@ class TranslationPattern:
                 head = [*head, S]
                 sides = [*sides, self.sides[k]]
                 s = -sig
-        n = nb_steps(D[0], D[1], self.p.max_step_x, self.p.max_step_y)
-        lx, ly = D[0] / n, 2.0 * D[1] / n
-        tail = translation_footholds(O, s, n, lx, ly, a)
+        n, lx, ly, ramp = walk_steps(self.p, D[0], D[1], self.T)
+        tail = translation_footholds(O, s, n, lx, ly, a, end_ramp=ramp)
         lead = "left" if s > 0 else "right"
         trail = "right" if s > 0 else "left"
         tail_sides = [lead if (i % 2 == 0) else trail for i in range(len(tail))]
         self.P = [*head, *tail]
         self.sides = [*sides, *tail_sides]
-        self.target = (O[0] + n * lx, O[1] + 0.5 * n * ly)
+        self.target = (O[0] + (n - 0.5 if ramp else n) * lx, O[1] + 0.5 * n * ly)
         self.n_steps = n
         self.step_x = lx
 
