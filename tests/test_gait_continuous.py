@@ -231,6 +231,35 @@ def test_a_fast_lone_stop_halves_its_last_step_so_the_com_stops_over_the_feet():
     assert abs(e.pose[0] - 4.0) < 1e-3 and abs(e.pose[1]) < 1e-3
 
 
+@pytest.mark.parametrize("preset", ["default", "fast"])
+def test_a_chained_stop_comes_to_rest_over_the_feet(preset):
+    """stepping.py section 1, "A stop over the feet" (S1′): Translate(2) + Translate(2) chained
+    (the step pattern) comes to rest over its final feet, every LIP ZMP of the stop lies in its
+    support, and the end shift moves the COM sideways only. Before, the fast preset came to rest
+    2.4 cm short and its end shift asked for a LIP ZMP 31 cm behind the feet."""
+    from app.scenario import load_preset
+
+    p = load_preset(preset)
+    e = WalkEngine(p)
+    rid = e.request(Translate(2.0))
+    nxt = e.follow(Translate(2.0))
+    samples, segs = run_collect(e)
+    check_continuity(segs)  # (check_closed_form assumes the default GaitParams' T_C)
+    check_samples(samples, max_speed=0.85)
+    check_standing(e, samples)
+    assert e.request_log[rid].status == e.request_log[nxt].status == "finished"
+    last = [s for s in samples if s.phase == "last-step"]
+    shift = [s for s in samples if s.phase == "end-shift"]
+    assert last and shift
+    mid = 0.5 * (last[-1].left_foot[0] + last[-1].right_foot[0])
+    assert abs(last[-1].com[0] - mid) < 1e-3 and abs(last[-1].com_vel[0]) < 0.02
+    half = 0.5 * p.sole_length
+    for s in [*last, *shift]:
+        assert abs(s.zmp_lip[0] - mid) <= half, s
+    assert max(abs(s.com[0] - mid) for s in shift) < 1e-3
+    assert abs(e.pose[0] - 4.0) < 1e-3 and abs(e.pose[1]) < 1e-3
+
+
 # ---------------------------------------------------------------------------- re-entrance
 CASES = {
     "T->T": (Translate(1.0), (0.9, 2.0), Translate(0.3, 0.1)),

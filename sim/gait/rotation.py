@@ -12,6 +12,8 @@ import math
 from dataclasses import dataclass
 from functools import lru_cache
 
+import numpy as np
+
 from sim.gait.errors import InfeasibleStep
 from sim.gait.footsteps import FOOT_CLEARANCE, soles_overlap, zmp_in_sole
 from sim.gait.frames import Frame
@@ -182,8 +184,25 @@ def _transfer(T: float, tc: float) -> tuple[float, float, float, float, float, f
     return C, tc * S, S / tc, C, 1.0 - C, -S / tc
 
 
+def _end_rows(mats: list, row: tuple[float, float]) -> tuple[list[float], float, float]:
+    """Back-propagate one row of the end state (position (1, 0) or velocity (0, 1)): its
+    coefficients g_i on the ZMPs, g_i = row(A_m…A_{i+1}) b_i, and row(A_m…A_1) on (x, v)."""
+    rx, rv = row
+    g = [0.0] * len(mats)
+    for i in range(len(mats) - 1, -1, -1):
+        a11, a12, a21, a22, b1, b2 = mats[i]
+        g[i] = rx * b1 + rv * b2
+        rx, rv = rx * a11 + rv * a21, rx * a12 + rv * a22
+    return g, rx, rv
+
+
 def rest_zmps(
-    c: Point, v: Point, supports: list[Point], durations: list[float], tc: float
+    c: Point,
+    v: Point,
+    supports: list[Point],
+    durations: list[float],
+    tc: float,
+    at: tuple[Point, Point] | None = None,
 ) -> list[Point]:
     """Real ZMPs [m] of consecutive primitives that bring the COM from (c, v) to rest.
 
@@ -192,23 +211,66 @@ def rest_zmps(
     the optimum is optimal for the remaining primitives, so re-solving at every boundary from
     the actual state gives the same ZMPs and cancels rounding. With one primitive of duration
     T(0) this is the rotation halt of §4.5 item 4 (ZMP c + T_C v/tanh(T(0)/T_C)).
+    ``at`` = (point m, unit direction u) adds a third constraint, u·x_end = u·m: the COM comes
+    to rest on the line through m normal to u (sim/gait/stepping.py section 1, "A stop over the
+    feet"); the three constraints A p = h are met by p = P + Aᵀ(AAᵀ)⁻¹(h − A P). It needs two
+    primitives or more.
     """
     mats = [_transfer(T, tc) for T in durations]
+    gv, rvx, rvv = _end_rows(mats, (0.0, 1.0))
+    end = _rest_at(c, v, supports, mats, gv, (rvx, rvv), at) if at is not None else None
+    if end is not None:
+        return end
     out = []
     for ax in range(2):
-        # back-propagate the velocity row: g_i = row_v(A_m…A_{i+1}) b_i, h = −row_v(A_m…A_1) s
-        rx, rv = 0.0, 1.0
-        g = [0.0] * len(mats)
-        for i in range(len(mats) - 1, -1, -1):
-            a11, a12, a21, a22, b1, b2 = mats[i]
-            g[i] = rx * b1 + rv * b2
-            rx, rv = rx * a11 + rv * a21, rx * a12 + rv * a22
-        h = -(rx * c[ax] + rv * v[ax])
+        h = -(rvx * c[ax] + rvv * v[ax])
         pp = [q[ax] for q in supports]
-        gg = sum(gi * gi for gi in g)
-        lam = (h - sum(gi * pi for gi, pi in zip(g, pp, strict=True))) / gg
-        out.append([pi + gi * lam for gi, pi in zip(g, pp, strict=True)])
+        gg = sum(gi * gi for gi in gv)
+        lam = (h - sum(gi * pi for gi, pi in zip(gv, pp, strict=True))) / gg
+        out.append([pi + gi * lam for gi, pi in zip(gv, pp, strict=True)])
     return list(zip(out[0], out[1], strict=True))
+
+
+def _rest_at(
+    c: Point,
+    v: Point,
+    supports: list[Point],
+    mats: list,
+    gv: list[float],
+    rv: tuple[float, float],
+    at: tuple[Point, Point],
+) -> list[Point] | None:
+    """``rest_zmps`` with its ``at`` constraint; None where the three constraints are not
+    independent (fewer than two primitives of non-zero duration)."""
+    rvx, rvv = rv
+    (mx, my), (ux, uy) = at
+    gx, rxx, rxv = _end_rows(mats, (1.0, 0.0))
+    m = len(mats)
+    zero = np.zeros(m)
+    A = np.array(
+        [
+            np.r_[gv, zero],
+            np.r_[zero, gv],
+            np.r_[ux * np.array(gx), uy * np.array(gx)],
+        ]
+    )
+    h = np.array(
+        [
+            -(rvx * c[0] + rvv * v[0]),
+            -(rvx * c[1] + rvv * v[1]),
+            ux * (mx - rxx * c[0] - rxv * v[0]) + uy * (my - rxx * c[1] - rxv * v[1]),
+        ]
+    )
+    q = np.r_[[s[0] for s in supports], [s[1] for s in supports]]
+    scale = np.abs(A).max(axis=1)  # g_i grows like e^((t_end − t_i)/T_C): rows scaled to 1
+    if not (np.all(np.isfinite(scale)) and np.all(scale > 0.0) and np.all(np.isfinite(h))):
+        return None
+    A, h = A / scale[:, None], h / scale
+    M = A @ A.T
+    if np.linalg.cond(M) > 1e12:
+        return None
+    p = q + A.T @ np.linalg.solve(M, h - A @ q)
+    return [(float(p[i]), float(p[m + i])) for i in range(m)]
 
 
 def _cruise(theta: float, xc: float, T: float, w: float, tc: float, clamp: bool):
