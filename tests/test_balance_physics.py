@@ -186,6 +186,31 @@ def test_capture_step_reflex_catches_a_push_the_stabiliser_alone_does_not() -> N
     assert float(np.hypot(*(here[:2] - r.target[:2]))) <= 0.10, (r, here)
 
 
+#: A fast gait whose forward walks drift sideways (T_st 0.165 s, l_x 0.112 m, walk height
+#: 0.236 m): sim/balance/stabiliser.py, "Path hold".
+FAST = GaitParams(
+    com_height=0.30, step_time=0.165, turn_step_time=0.188, max_step_x=0.112,
+    max_step_y=0.087, max_step_turn=math.radians(38.0), phase1_time=0.14, walk_height=0.2365,
+)  # fmt: skip
+
+
+@pytest.mark.physics
+def test_path_hold_steers_a_drifting_fast_walk_back_onto_its_path() -> None:
+    """Translate(1) + Translate(3) chained at ``FAST``: without the path hold the robot ends
+    17.5 cm off its goal with its heading held (every comparison of the stabiliser is relative
+    to the measured support); steering the swing soles by atan(e/D) ends it 8 cm off, within
+    the 10 cm a walk must end in, the heading within 5 degrees, and no fall. (Where a fast walk
+    ends is chaotic: rounding these gains to the preset's digits moves both ends by cm.)"""
+    reqs = [Translate(1.0), Translate(3.0)]
+    off = StabiliserGains(path_lookahead=0.0)
+    free = walk(reqs, params=FAST, chain=True, controller=BalanceController(FAST, off))
+    held = walk(reqs, params=FAST, chain=True, controller=balance_controller(FAST, True))
+    print(f"\npath hold off: {free}\npath hold on: {held}")
+    assert not free.fell and not held.fell
+    assert abs(free.final_pose[1]) > 0.10
+    assert held.position_error < 0.10 and abs(math.degrees(held.yaw_error)) < 5.0
+
+
 REFLEX_SCENARIO = """
 name = "push_reflex"
 mode = "physics"

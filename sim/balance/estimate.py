@@ -65,6 +65,8 @@ class BalanceState:
     polygon (NaN airborne); ``cop_margin`` [m] the same for the measured COP; ``slip`` (2, 2)
     per foot (position [m], yaw [rad]) since its stance began (0 for a swinging foot);
     ``foot_yaw_error`` (2,) measured − planned (field) yaw [rad] of the left and right sole;
+    ``foot_position_error`` (2, 2) measured − planned position [m] of the left and right
+    ankle, *plan frame* (the measured ankle mapped back through the plan-to-field transform);
     ``torso_tilt`` (2,) torso (roll, pitch) [rad] about its own yaw frame (R = Rz(ψ)·Ry·Rx);
     ``dcm_error`` (2,) ξ − ξ_p anchored, field frame, ``dcm_error_plan`` the same vector in
     the plan frame (rotated back by R and the plan-to-field yaw: what feedback adds to plan
@@ -86,6 +88,7 @@ class BalanceState:
     gyro: np.ndarray = field(repr=False)
     torso_tilt: np.ndarray = field(default_factory=lambda: np.zeros(2), repr=False)
     foot_yaw_error: np.ndarray = field(default_factory=lambda: np.zeros(2), repr=False)
+    foot_position_error: np.ndarray = field(default_factory=lambda: np.zeros((2, 2)), repr=False)
 
     def __repr__(self) -> str:
         e = self.dcm_error
@@ -221,6 +224,13 @@ class Estimator:
         oy = (cop[1] - smy) - (r10 * dx + r11 * dy)
         c, s = math.cos(yaw_m), math.sin(yaw_m)  # R(−ψ_m)
         ex, ey = xi[0] - dcm_plan[0], xi[1] - dcm_plan[1]
+        # ankles field → plan frame: R(−ψ_pf)·(f − t_pf), minus the planned ankles
+        cp, sp = math.cos(pyaw), math.sin(pyaw)
+        tx, ty = float(plan_to_field[0]), float(plan_to_field[1])
+        pos_err = []
+        for f, fp in ((fm[0], lf), (fm[1], rf)):
+            qx, qy = f[0] - tx, f[1] - ty
+            pos_err.append((cp * qx + sp * qy - fp[0], -sp * qx + cp * qy - fp[1]))
         return BalanceState(
             t=m.t,
             dcm=np.array(xi),
@@ -238,4 +248,5 @@ class Estimator:
             foot_yaw_error=np.array(
                 (wrap_angle(fm[0][3] - lf[3] - pyaw), wrap_angle(fm[1][3] - rf[3] - pyaw))
             ),
+            foot_position_error=np.array(pos_err),
         )

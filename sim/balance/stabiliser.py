@@ -45,6 +45,26 @@ planned positions. Definitions (plan frame, SI units; e the DCM error of
   δ_s the stance sole's measured − planned field yaw (soft ``yaw_deadband``), ramped with the
   same smoothstep and clipped to ``max_yaw_offset``: the next step takes back what the support
   foot slipped.
+- **Path hold** (steering back onto the planned path). Every comparison above is relative to
+  the measured support, so nothing sees the robot's *absolute* drift from the plan: on fast
+  walks the soles twist a few degrees per stance, each step is taken from the twisted sole, and
+  headings off by 1-3° for a few steps add up to 10-25 cm sideways over 4 m with the heading
+  held on average (relative landings measured within 1.2 mm mean / 1.4 mm std sideways of their
+  command; a common-mode offset of the feet and COM moves nothing under a body-relative IK).
+  The swing sole is therefore steered, like a vehicle with a look-ahead D (``path_lookahead``):
+  with e_⊥ the stance ankle's measured − planned position across its planned heading (plan
+  frame: the measured ankle mapped back through the plan-to-field transform) and r_f the
+  planned step along that heading, the yaw-slip compensation aims at the landing yaw error
+
+      ψ* = −sign(r_f)·atan(e_⊥ / D), clipped to ``max_steer``,   o_w = o_s − k_yaw·soft(δ_s − ψ*)
+
+  instead of 0, so the following steps head back towards the path: ė_⊥ ≈ −v·e_⊥/D, a time
+  constant D/v (1.7 s at 0.6 m/s, D = 1 m). Only translation primitives steer, and only steps
+  of |r_f| ≥ ``min_step_forward`` (a turn in place or a side step has no heading to steer with).
+  Measured (stabiliser on, physics; eight 3-5 m forward walks, lone and chained, end errors):
+  T_st 0.165 s, ℓx 0.112 m, z_G 0.30 m 1.6-20.0 cm without, 0.5-9.7 cm with; the ``fast``
+  preset 2.7-8.2 cm without, 1.5-7.0 cm with; D = 0.5 m oscillated (torso yaw rms 6-7°, up
+  to 19.9 cm off), max_steer 8° was no better than 5°.
 
 Numerically: in the kinematic world (zero error) every corrected sample equals the planned one
 and the sole tilts stay below 1e-6 rad (tests/test_balance.py); on the physics acceptance walks
@@ -86,8 +106,9 @@ class StabiliserGains:
     ``k_ankle`` [rad/(s m)] ankle damping of the stance sole (pitch rate −k·d_sag, roll rate
     +k·d_lat from the ZMP offset d, released with ``tilt_release``), ``k_yaw`` [-],
     ``yaw_deadband`` [rad], ``max_yaw_offset`` [rad] of the yaw-slip compensation;
-    ``capture_step``/``com_shift`` switch those two parts. k_step 1.0 overshot (the sagittal
-    3.5 N s pushes that 0.5 survives fell with it).
+    ``path_lookahead`` D [m] (0 switches the path hold off), ``max_steer`` [rad],
+    ``min_step_forward`` [m] of the path hold; ``capture_step``/``com_shift`` switch those
+    two parts. k_step 1.0 overshot (the sagittal 3.5 N s pushes that 0.5 survives fell with it).
     """
 
     deadband: float = 0.015
@@ -110,6 +131,9 @@ class StabiliserGains:
     k_yaw: float = 1.0
     yaw_deadband: float = math.radians(3.0)
     max_yaw_offset: float = math.radians(20.0)
+    path_lookahead: float = 1.0
+    max_steer: float = math.radians(5.0)
+    min_step_forward: float = 0.02
 
     def __post_init__(self) -> None:
         limits = {
@@ -131,6 +155,9 @@ class StabiliserGains:
             "k_yaw": (0.0, 1.5),
             "yaw_deadband": (0.0, 0.5),
             "max_yaw_offset": (0.0, 0.7),
+            "path_lookahead": (0.0, 10.0),
+            "max_steer": (0.0, 0.35),
+            "min_step_forward": (0.0, 0.2),
         }
         for name, (lo, hi) in limits.items():
             v = getattr(self, name)
@@ -296,7 +323,7 @@ class Stabiliser:
             t_land = seg.t0 + seg.T
             if u <= g.freeze:
                 self._tilt_target = self._level(state)
-                self._yaw_target = self._yaw_compensation(state, 1 - k)
+                self._yaw_target = self._yaw_compensation(state, 1 - k, sample, seg)
                 self._swing_target = self._capture_target(
                     sample, seg, k, (ex, ey), t_land - sample.t
                 )
@@ -346,7 +373,9 @@ class Stabiliser:
             min(max(pitch + (-k * d_sag) * dt, -lim), lim),
         )
 
-    def _yaw_compensation(self, state: BalanceState | None, stance: int) -> float:
+    def _yaw_compensation(
+        self, state: BalanceState | None, stance: int, sample: GaitSample, seg
+    ) -> float:
         """Swing-sole yaw offset [rad] that lands it at its planned field yaw (module docstring).
 
         The swing sole lands at the stance sole's measured yaw plus the commanded difference,
@@ -355,10 +384,27 @@ class Stabiliser:
         g = self.gains
         if state is None or not math.isfinite(float(state.foot_yaw_error[stance])):
             return float(self.yaw_offset[stance])
-        d = float(state.foot_yaw_error[stance])
+        d = float(state.foot_yaw_error[stance]) - self._steer(state, stance, sample, seg)
         soft = math.copysign(max(0.0, abs(d) - g.yaw_deadband), d)
         o = float(self.yaw_offset[stance]) - g.k_yaw * soft
         return max(-g.max_yaw_offset, min(g.max_yaw_offset, o))
+
+    def _steer(self, state: BalanceState, stance: int, sample: GaitSample, seg) -> float:
+        """Heading [rad] the swing sole should land at, relative to its plan, to steer the
+        robot back onto the planned path (module docstring, "Path hold")."""
+        g = self.gains
+        if g.path_lookahead <= 0.0 or seg.nature != "translate":
+            return 0.0
+        ex, ey = state.foot_position_error[stance].tolist()
+        q_s = (sample.left_foot, sample.right_foot)[stance].tolist()
+        q_w = (seg.left1, seg.right1)[1 - stance]
+        c, s = math.cos(q_s[3]), math.sin(q_s[3])
+        rf = c * (float(q_w[0]) - q_s[0]) + s * (float(q_w[1]) - q_s[1])
+        lat = -s * ex + c * ey
+        if abs(rf) < g.min_step_forward or not math.isfinite(lat):
+            return 0.0
+        steer = -math.atan2(lat, g.path_lookahead) * math.copysign(1.0, rf)
+        return max(-g.max_steer, min(g.max_steer, steer))
 
     def _level(self, state: BalanceState | None) -> np.ndarray:
         """Sole (roll, pitch) that lands level under the measured torso tilt: −k·tilt."""
