@@ -16,6 +16,10 @@ class InvalidScenario(AppError, ValueError):
         where = f"{path}:{line}" if line is not None else path
         super().__init__(f"{where}: [{key}] {problem}")
 
+    def __reduce__(self):
+        # rebuilt from its own fields: a process pool or Ray worker sends it back pickled
+        return (type(self), (self.path, self.key, self.problem, self.line))
+
 
 class InvalidCommand(AppError, ValueError):
     """A user command cannot be applied; the message says why in words."""

@@ -115,3 +115,36 @@ def test_run_on_ray_plays_scenarios_like_the_local_pool(ray_backend, tmp_path, c
         traj = (tmp_path / "ray" / n / "trajectory.csv").read_text()
         assert traj == (tmp_path / "local" / n / "trajectory.csv").read_text()
     assert "spl_sidestep" in capsys.readouterr().out
+
+
+def test_every_named_error_survives_the_trip_back_from_a_worker() -> None:
+    """A process pool or Ray worker sends an exception back pickled; one whose ``__init__``
+    takes fields instead of a message must rebuild from them (UnreachablePose and
+    InvalidScenario broke the pool with a TypeError before)."""
+    import pickle
+
+    import app.errors
+    import planner.errors
+    import sim.balance.errors
+    import sim.gait.errors
+    import sim.physics.errors
+    import sim.robot.errors
+
+    made = {
+        "UnreachablePose": ("left", "knee 2.3 rad beyond 2.1"),
+        "InvalidScenario": ("a.toml", "gait", "unknown key", 7),
+    }
+    seen = 0
+    for mod in (
+        app.errors, planner.errors, sim.balance.errors, sim.gait.errors, sim.physics.errors,
+        sim.robot.errors,
+    ):  # fmt: skip
+        for name, cls in vars(mod).items():
+            named = isinstance(cls, type) and issubclass(cls, Exception)
+            if not named or cls.__module__ != mod.__name__:
+                continue
+            e = cls(*made.get(name, ("why",)))
+            back = pickle.loads(pickle.dumps(e))
+            assert type(back) is cls and str(back) == str(e) and vars(back) == vars(e), name
+            seen += 1
+    assert seen >= 15

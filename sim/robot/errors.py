@@ -16,3 +16,7 @@ class UnreachablePose(RobotError):
         super().__init__(f"{side} foot pose unreachable: {reason}")
         self.side = side
         self.reason = reason
+
+    def __reduce__(self):
+        # rebuilt from its own fields: a process pool or Ray worker sends it back pickled
+        return (type(self), (self.side, self.reason))
