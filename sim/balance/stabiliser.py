@@ -59,12 +59,19 @@ planned positions. Definitions (plan frame, SI units; e the DCM error of
       ψ* = −sign(r_f)·atan(e_⊥ / D), clipped to ``max_steer``,   o_w = o_s − k_yaw·soft(δ_s − ψ*)
 
   instead of 0, so the following steps head back towards the path: ė_⊥ ≈ −v·e_⊥/D, a time
-  constant D/v (1.7 s at 0.6 m/s, D = 1 m). Only translation primitives steer, and only steps
-  of |r_f| ≥ ``min_step_forward`` (a turn in place or a side step has no heading to steer with).
+  constant D/v (1.7 s at 0.6 m/s, D = 1 m). Only straight translation steps steer (not a turn
+  in place, an arc step, whose heading is the plan's turn, or a step with |r_f| below
+  ``min_step_forward``: a side step has no heading to steer with), and the last
+  ``UNSTEERED_LAST`` planned steps land on the plan's heading, so a walk ends on it. ψ* is
+  computed once per swing, at its start. Steering arc steps too made the `fast` search's start
+  fall on the train course's tour.
   Measured (stabiliser on, physics; eight 3-5 m forward walks, lone and chained, end errors):
   T_st 0.165 s, ℓx 0.112 m, z_G 0.30 m 1.6-20.0 cm without, 0.5-9.7 cm with; the ``fast``
   preset 2.7-8.2 cm without, 1.5-7.0 cm with; D = 0.5 m oscillated (torso yaw rms 6-7°, up
-  to 19.9 cm off), max_steer 8° was no better than 5°.
+  to 19.9 cm off), max_steer 8° was no better than 5°. Over whole optimiser courses (train,
+  validate and unseen: 16 walks and scenarios) the cost is unchanged to 1 % (``fast``: 136.8 s
+  with, 136.4 s without; the search's start 134.0 s and 132.9 s): the tours gain or lose a
+  reflex or a correction walk by chance.
 
 Numerically: in the kinematic world (zero error) every corrected sample equals the planned one
 and the sole tilts stay below 1e-6 rad (tests/test_balance.py); on the physics acceptance walks
@@ -84,9 +91,14 @@ from sim.balance.errors import BalanceError
 from sim.balance.estimate import BalanceState
 from sim.balance.reflex import ReflexEvent, ReflexGains
 from sim.gait.engine import WalkEngine
+from sim.gait.frames import wrap_angle
 from sim.gait.types import GaitSample
 
 _G = 9.81
+#: A step whose planned yaw changes by more than this [rad] is an arc step: not steered.
+STRAIGHT_STEP = math.radians(1.0)
+#: The last planned steps of a walk are not steered, so that it ends on the plan's heading.
+UNSTEERED_LAST = 3
 _SIDES = ("left", "right")
 
 
@@ -227,6 +239,7 @@ class Stabiliser:
         self.yaw_offset = np.zeros(2)
         self._yaw_start = 0.0
         self._yaw_target = 0.0
+        self._steer_heading = 0.0
         self.tilt = np.zeros((2, 2))
         self._tilt_start = np.zeros(2)
         self._tilt_target = np.zeros(2)
@@ -316,6 +329,7 @@ class Stabiliser:
                 self._tilt_start = self.tilt[k].copy()
                 self._tilt_target = self._tilt_start.copy()
                 self._yaw_start = self._yaw_target = float(self.yaw_offset[k])
+                self._steer_heading = self._steer(state, 1 - k, sample, seg, engine)
             if self._reflex is not None and self._reflex != key:
                 self._reflex = None
             if flag and self.reflex_gains.enabled and self._reflex is None:
@@ -323,7 +337,7 @@ class Stabiliser:
             t_land = seg.t0 + seg.T
             if u <= g.freeze:
                 self._tilt_target = self._level(state)
-                self._yaw_target = self._yaw_compensation(state, 1 - k, sample, seg)
+                self._yaw_target = self._yaw_compensation(state, 1 - k)
                 self._swing_target = self._capture_target(
                     sample, seg, k, (ex, ey), t_land - sample.t
                 )
@@ -373,9 +387,7 @@ class Stabiliser:
             min(max(pitch + (-k * d_sag) * dt, -lim), lim),
         )
 
-    def _yaw_compensation(
-        self, state: BalanceState | None, stance: int, sample: GaitSample, seg
-    ) -> float:
+    def _yaw_compensation(self, state: BalanceState | None, stance: int) -> float:
         """Swing-sole yaw offset [rad] that lands it at its planned field yaw (module docstring).
 
         The swing sole lands at the stance sole's measured yaw plus the commanded difference,
@@ -384,17 +396,21 @@ class Stabiliser:
         g = self.gains
         if state is None or not math.isfinite(float(state.foot_yaw_error[stance])):
             return float(self.yaw_offset[stance])
-        d = float(state.foot_yaw_error[stance]) - self._steer(state, stance, sample, seg)
+        d = float(state.foot_yaw_error[stance]) - self._steer_heading
         soft = math.copysign(max(0.0, abs(d) - g.yaw_deadband), d)
         o = float(self.yaw_offset[stance]) - g.k_yaw * soft
         return max(-g.max_yaw_offset, min(g.max_yaw_offset, o))
 
-    def _steer(self, state: BalanceState, stance: int, sample: GaitSample, seg) -> float:
+    def _steer(
+        self, state: BalanceState | None, stance: int, sample: GaitSample, seg, engine: WalkEngine
+    ) -> float:
         """Heading [rad] the swing sole should land at, relative to its plan, to steer the
-        robot back onto the planned path (module docstring, "Path hold")."""
+        robot back onto the planned path (module docstring, "Path hold"); once per swing."""
         g = self.gains
-        if g.path_lookahead <= 0.0 or seg.nature != "translate":
+        if g.path_lookahead <= 0.0 or seg.nature != "translate" or state is None:
             return 0.0
+        if sum(1 for f in engine.footsteps if not f.executed) <= UNSTEERED_LAST:
+            return 0.0  # the last steps land on the plan's heading
         ex, ey = state.foot_position_error[stance].tolist()
         q_s = (sample.left_foot, sample.right_foot)[stance].tolist()
         q_w = (seg.left1, seg.right1)[1 - stance]
@@ -403,6 +419,8 @@ class Stabiliser:
         lat = -s * ex + c * ey
         if abs(rf) < g.min_step_forward or not math.isfinite(lat):
             return 0.0
+        if abs(wrap_angle(float(q_w[2]) - q_s[3])) > STRAIGHT_STEP:
+            return 0.0  # an arc step: its heading is the plan's turn
         steer = -math.atan2(lat, g.path_lookahead) * math.copysign(1.0, rf)
         return max(-g.max_steer, min(g.max_steer, steer))
 
