@@ -198,7 +198,7 @@ FAST = GaitParams(
 def test_path_hold_steers_a_drifting_fast_walk_back_onto_its_path() -> None:
     """Translate(1) + Translate(3) chained at ``FAST``: without the path hold the robot ends
     17.5 cm off its goal with its heading held (every comparison of the stabiliser is relative
-    to the measured support); steering the swing soles by atan(e/D) ends it 8 cm off, within
+    to the measured support); steering the swing soles by atan(e/D) ends it 5.9 cm off, within
     the 10 cm a walk must end in, the heading within 5 degrees, and no fall. (Where a fast walk
     ends is chaotic: rounding these gains to the preset's digits moves both ends by cm.)"""
     reqs = [Translate(1.0), Translate(3.0)]
