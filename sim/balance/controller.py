@@ -131,12 +131,19 @@ class BalanceController:
 
 
 def balance_controller(
-    params: GaitParams, feedback: bool, kind: type[BalanceController] | None = None
+    params: GaitParams,
+    feedback: bool,
+    kind: type[BalanceController] | None = None,
+    *,
+    path_hold: bool = True,
 ) -> BalanceController:
     """The balance room as the session and the bench run it: the estimate and the flag, and
     with ``feedback`` the stabiliser and the capture-step reflex at their default gains
-    (``kind``: a subclass to make instead, e.g. one that also records something)."""
+    (``kind``: a subclass to make instead, e.g. one that also records something).
+    ``path_hold=False`` leaves the stabiliser's path hold out (its ``path_lookahead`` 0): for a
+    caller that corrects the drift from the plan itself, as the session's plan follower does."""
     cls = kind or BalanceController
     if feedback:
-        return cls(params, StabiliserGains(), reflex=ReflexGains())
+        gains = StabiliserGains() if path_hold else StabiliserGains(path_lookahead=0.0)
+        return cls(params, gains, reflex=ReflexGains())
     return cls(params)

@@ -68,10 +68,11 @@ planned positions. Definitions (plan frame, SI units; e the DCM error of
   Measured (stabiliser on, physics; eight 3-5 m forward walks, lone and chained, end errors):
   T_st 0.165 s, ℓx 0.112 m, z_G 0.30 m 1.6-20.0 cm without, 0.5-9.7 cm with; the ``fast``
   preset 2.7-8.2 cm without, 1.5-7.0 cm with; D = 0.5 m oscillated (torso yaw rms 6-7°, up
-  to 19.9 cm off), max_steer 8° was no better than 5°. Over whole optimiser courses (train,
-  validate and unseen: 16 walks and scenarios) the cost is unchanged to 1 % (``fast``: 136.8 s
-  with, 136.4 s without; the search's start 134.0 s and 132.9 s): the tours gain or lose a
-  reflex or a correction walk by chance.
+  to 19.9 cm off), max_steer 8° was no better than 5°. The session does not use it
+  (``balance_controller(..., path_hold=False)``): its plan follower already re-derives the walk
+  from the measured pose, and the two together corrected twice (the physics slalom ended
+  27 cm off and needed a correction walk; the optimiser's tours were up to 3 s slower). It is
+  for walks without a follower: ``walk()``, the optimiser's walk items, the benches.
 
 Numerically: in the kinematic world (zero error) every corrected sample equals the planned one
 and the sole tilts stay below 1e-6 rad (tests/test_balance.py); on the physics acceptance walks
@@ -409,7 +410,7 @@ class Stabiliser:
         g = self.gains
         if g.path_lookahead <= 0.0 or seg.nature != "translate" or state is None:
             return 0.0
-        if sum(1 for f in engine.footsteps if not f.executed) <= UNSTEERED_LAST:
+        if len(engine.planned_footsteps) <= UNSTEERED_LAST:
             return 0.0  # the last steps land on the plan's heading
         ex, ey = state.foot_position_error[stance].tolist()
         q_s = (sample.left_foot, sample.right_foot)[stance].tolist()

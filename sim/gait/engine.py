@@ -209,6 +209,11 @@ class WalkEngine:
         return [*self._executed, *self._planned]
 
     @property
+    def planned_footsteps(self) -> list[Footstep]:
+        """The planned footholds not landed yet, field frame."""
+        return list(self._planned)
+
+    @property
     def pose(self) -> Pose:
         """Ground pose (x, y, yaw): mid-point of the two feet and their mean yaw.
 
