@@ -34,20 +34,20 @@ the far future costs nothing: deviations decay by ≈ e^{−T/T_C} (3.9× at T_s
 (iii) with footholds 2-periodic and the COM on the periodic orbit, p* = q (LIP_MATH §3.2), and for a
 straight walk the deceleration of the halt is spread over the last steps instead of the paper's
 next-to-last primitive (max |p* − q| 21 mm instead of 32 mm for 0.4 m; both inside the sole).
-A stop over the feet (S1′). (S1) brings the COM to rest but leaves *where* free; a fast stop
-rests short of the feet and the end shift (phase 1 in reverse, ``phase1_time``) has to pull it
-over them: at T_st 0.183 s, ℓx 0.11 m (the ``fast`` preset) Translate(2) + Translate(2) came to
-rest 2.4 cm short and the shift asked for a LIP ZMP 31 cm behind the feet (the default preset:
-0.8 cm, 3.4 cm), far outside the soles; in physics the loss-of-balance flag rose at every such
-stop. When the horizon reaches the stop, a third constraint puts the COM at rest on the line
-through the final feet mid-point m normal to the final heading u: u·x_end(p) = u·m, x_end linear
-in p like v_end (eqs 3-4; ``rotation.rest_zmps(..., at=(m, u))``), solved by the same minimum-norm
-rule with the three constraints, p* = q + Aᵀ(AAᵀ)⁻¹(h − A q) (rows scaled to 1). It is taken only
-where all of p* lies in the soles (else (S1)); re-solving at each boundary keeps property (i).
-Checked (tests/test_gait_continuous.py): both presets' chained stops come to rest over the feet
-(< 1 mm) with every LIP ZMP in its support, and the end shift is lateral only. In physics the
-``fast`` preset's eight forward test walks (3-5 m, lone and chained) no longer raise the flag at
-the stop (the chained ones all did), and end 2.7-8.2 cm off (2.7-8.1 cm before).
+A stop over the feet (S1′). (S1) brings the COM to rest but leaves *where* free; a fast stop rests
+short of the feet and the end shift (phase 1 in reverse, ``phase1_time``) has to pull it over them:
+at T_st 0.183 s, ℓx 0.11 m (the first ``fast`` preset) Translate(2) + Translate(2) came to rest 2.4
+cm short and the shift asked for a LIP ZMP 31 cm behind the feet (the default preset: 0.8 cm, 3.4
+cm), far outside the soles; in physics the loss-of-balance flag rose at every such stop. When the
+horizon reaches the stop, a third constraint puts the COM at rest on the line through the final
+feet mid-point m normal to the final heading u: u·x_end(p) = u·m, x_end linear in p like v_end (eqs
+3-4; ``rotation.rest_zmps(..., at=(m, u))``), solved by the same minimum-norm rule with the three
+constraints, p* = q + Aᵀ(AAᵀ)⁻¹(h − A q) (rows scaled to 1). It is taken only where all of p* lies
+in the soles (else (S1)); re-solving at each boundary keeps property (i). Checked
+(tests/test_gait_continuous.py): both presets' chained stops come to rest over the feet (< 1 mm)
+with every LIP ZMP in its support, and the end shift is lateral only. In physics the first ``fast``
+preset's eight forward test walks (3-5 m, lone and chained) no longer raise the flag at the stop
+(the chained ones all did), and end 2.7-8.2 cm off (2.7-8.1 cm before).
 Before a connection is taken the whole p* is computed and every p*_i must lie in its sole, 5 mm
 inside the edges (``ZMP_MARGIN``), and every swing must keep ``FOOT_CLEARANCE`` from the support
 sole (sampled along the engine's own swing path); otherwise the connection is refused with the

@@ -35,19 +35,19 @@ begins in cruise with the COM half a step behind its ankle at the mid-point spee
 
 ahead of the ankle. A LIP stops only with its ZMP at or beyond ξ, so (S1) must stay inside the
 sole, with a margin for the tracking error of a real robot. The paper's gait gives 2.4 cm, the
-default preset 2.5 cm; z_G 0.30 m (T_C 0.175 s): T_st 0.183 s, ℓx 0.110 m (the ``fast`` preset)
-6.0 cm; T_st 0.17 s, ℓx 0.12 m 7.3 cm, where the sole allows 7.5 cm. There the closing and last
-primitives clamped their ZMP to the toe, the COM came to rest 3.9 cm past the feet and the end
-shift pulled it back with a LIP ZMP 44 cm ahead of them: in physics the robot overshot or fell
-forward at the stop (lone 4 m and 3 m walks fell at that gait, stabiliser on). ``stop_ramp``
-therefore halves the last forward step when (S1) exceeds ``STOP_DCM_SHARE`` = ½ of the usable
-half sole (3.75 cm): the last foothold and the closing one move back by ℓx/2, N is counted for
-d + ℓx,max/2 and ℓx = d/(N − ½) (``walk_steps``; re-plans use the same rule). Checked
-(tests/test_gait_continuous.py): at T_st 0.17 s, ℓx 0.12 m the stop's LIP ZMPs stay in the
-support, the COM stops over the feet, the 4 m walk still takes 6.50 s; the paper's and the default
-gait keep their regular footholds. In physics (stabiliser on) the lone 4 m and 3 m walks at that
-gait no longer fall (5.5 cm and 3.5 cm off), and the ``fast`` preset's lone stops no longer raise
-the loss-of-balance flag.
+default preset 2.5 cm; z_G 0.30 m (T_C 0.175 s): T_st 0.183 s, ℓx 0.110 m (the first ``fast``
+preset) 6.0 cm, T_st 0.172 s, ℓx 0.112 m (the shipped one) 6.7 cm; T_st 0.17 s, ℓx 0.12 m 7.3 cm,
+where the sole allows 7.5 cm. There the closing and last primitives clamped their ZMP to the toe,
+the COM came to rest 3.9 cm past the feet and the end shift pulled it back with a LIP ZMP 44 cm
+ahead of them: in physics the robot overshot or fell forward at the stop (lone 4 m and 3 m walks
+fell at that gait, stabiliser on). ``stop_ramp`` therefore halves the last forward step when (S1)
+exceeds ``STOP_DCM_SHARE`` = ½ of the usable half sole (3.75 cm): the last foothold and the closing
+one move back by ℓx/2, N is counted for d + ℓx,max/2 and ℓx = d/(N − ½) (``walk_steps``; re-plans
+use the same rule). Checked (tests/test_gait_continuous.py): at T_st 0.17 s, ℓx 0.12 m the stop's
+LIP ZMPs stay in the support, the COM stops over the feet, the 4 m walk still takes 6.50 s; the
+paper's and the default gait keep their regular footholds. In physics (stabiliser on) the lone 4 m
+and 3 m walks at that gait no longer fall (5.5 cm and 3.5 cm off), and the first ``fast`` preset's
+lone stops no longer raise the loss-of-balance flag.
 """
 
 from __future__ import annotations
