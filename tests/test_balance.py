@@ -475,3 +475,22 @@ def _state_with(**kw) -> BalanceState:
     )
     fields.update(kw)
     return BalanceState(**fields)
+
+
+@pytest.mark.parametrize(
+    ("open_loop", "feedback", "bound", "verdict"),
+    [
+        (2.0, 4.0, None, "met"),  # exactly twice
+        (2.0, 3.9, None, "short"),
+        (1.25, 1.75, 2.29, "bounded"),  # the bench's lateral early-left push: J* < 2.5
+        (1.25, 1.75, 2.6, "short"),  # J* leaves room: the reaction is what falls short
+        (1.25, 2.6, 2.29, "met"),  # beyond J*: survival need not be monotone, met is met
+    ],
+)
+def test_the_balance_bench_names_a_push_goal_the_capture_bound_rules_out(
+    open_loop: float, feedback: float, bound: float | None, verdict: str
+) -> None:
+    from sim.balance.bench import Threshold
+
+    row = Threshold("lateral +y", "early left support", 1.62, open_loop, feedback, bound)
+    assert row.verdict == verdict

@@ -174,3 +174,25 @@ def test_a_standing_robot_sleeps_and_wakes_for_a_touch_and_for_its_walk() -> Non
         for _ in range(200):  # robot 1 has slept all along; its walk wakes it
             ms = a.tick([stand[0], engine.step()])
         assert ms[1].pose[0] > 0.12 and not ms[1].fell, ms[1]
+
+
+def test_the_arena_counts_the_time_its_physics_steps_take() -> None:
+    """``Arena.step_seconds`` (the bench's physics floor) grows with every physics tick and
+    stays below the wall time of the ticks that contain it."""
+    import time
+
+    from sim.physics.world import standing_sample
+
+    with Arena(ball=BALLS["robocup3d"], ball_position=(0.5, 0.0)) as a:
+        a.add_robot((0.0, 0.0, 0.0))
+        stand = [standing_sample((0.0, 0.0, 0.0), a.params)]
+        assert a.step_seconds == 0.0
+        t0 = time.perf_counter()
+        for _ in range(10):
+            a.tick(stand)
+        wall = time.perf_counter() - t0
+        assert 0.0 < a.step_seconds < wall
+    with Arena(mode="kinematic", ball=BALLS["robocup3d"]) as k:
+        k.add_robot((0.0, 0.0, 0.0))
+        k.tick([standing_sample((0.0, 0.0, 0.0), k.params)])
+        assert k.step_seconds == 0.0  # no PyBullet in the kinematic arena

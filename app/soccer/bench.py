@@ -14,6 +14,7 @@
 
 from __future__ import annotations
 
+import math
 import statistics
 import time
 from dataclasses import replace
@@ -60,18 +61,23 @@ def bench_rtf(counts: tuple[int, ...] = (1, 2, 4)) -> None:
     sc = load_scenario("soccer_crossing")
     assert sc.soccer is not None
     print(f"\n== soccer: physics real-time factor, robots walking {RTF_SECONDS:.0f} s ==")
-    print(f"{'robots':>6s} {'wall s':>7s} {'cpu s':>7s} {'RTF wall':>9s} {'RTF cpu':>8s}")
+    print(f"{'robots':>6s} {'wall s':>7s} {'cpu s':>7s} {'RTF wall':>9s} {'RTF cpu':>8s} "
+          f"{'step s':>7s} {'RTF step':>8s}")  # fmt: skip
     for n in counts:
         soccer = replace(sc.soccer, robots=sc.soccer.robots[:n])
         print(f"{n:6d} " + _timed(replace(sc, soccer=soccer, time_limit=RTF_SECONDS)))
     print("4-robot matches (standing robots sleep, sim/physics/arena.py):")
     for name in RTF_MATCHES:
         print(f"{name:>16s} " + _timed(replace(load_scenario(name), time_limit=RTF_SECONDS))[2:])
-    print("goal: >= 5x real time with 4 robots headless")
+    print(
+        "goal: >= 5x real time with 4 robots headless; 'step s' is the wall time inside "
+        "PyBullet's stepSimulation, 'RTF step' the factor if everything else cost nothing"
+    )
 
 
 def _timed(sc: Scenario) -> str:
-    """Play ``sc`` in physics: wall and CPU seconds, and simulated time over each."""
+    """Play ``sc`` in physics: wall and CPU seconds, simulated time over each, and the seconds
+    inside stepSimulation with the factor they alone would allow."""
     m = Match(sc, "physics")
     w0, c0 = time.perf_counter(), time.process_time()
     try:
@@ -79,7 +85,11 @@ def _timed(sc: Scenario) -> str:
     finally:
         m.close()
     wall, cpu = time.perf_counter() - w0, time.process_time() - c0
-    return f"{wall:7.1f} {cpu:7.1f} {m.t / wall:9.2f} {m.t / cpu:8.2f}"
+    step = m.arena.step_seconds
+    return (
+        f"{wall:7.1f} {cpu:7.1f} {m.t / wall:9.2f} {m.t / cpu:8.2f} {step:7.2f} "
+        f"{m.t / step if step > 0 else math.inf:8.2f}"
+    )
 
 
 def bench_scene(mode: str = "physics", seconds: float = 8.0, port: int = 8651) -> None:

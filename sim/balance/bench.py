@@ -59,6 +59,8 @@ PUSH_DURATION = 0.05
 PHASE_AFTER = 1.5
 IMPULSE_MAX = 8.0
 BISECTIONS = 6
+#: The issue's push goal: feedback survives at least this multiple of the open-loop threshold.
+GOAL_RATIO = 2.0
 DIRECTIONS = {"sagittal +x": (1.0, 0.0), "lateral +y": (0.0, 1.0)}
 WALK = Translate(2.0)
 
@@ -110,6 +112,18 @@ class Threshold:
     open_loop: float
     feedback: float
     bound: float | None = None
+
+    @property
+    def verdict(self) -> str:
+        """Against the issue's goal (feedback ≥ 2 × open loop): "met", "short", or "bounded"
+        when even J* lies below 2 × open loop (no reaction without a crossing step can
+        survive the impulse the goal asks for, module docstring)."""
+        goal = GOAL_RATIO * self.open_loop
+        if self.feedback >= goal:
+            return "met"
+        if self.bound is not None and self.bound < goal:
+            return "bounded"
+        return "short"
 
 
 def capture_bound(
@@ -305,26 +319,34 @@ def run_bench(out_dir: pathlib.Path, quick: bool = False) -> None:
         f"forward walk, survive = no fall and within 10 cm; resolution "
         f"{IMPULSE_MAX / 2**BISECTIONS:.3f} N s)"
     )
-    head = ("direction", "phase", "t [s]", "open loop", "feedback", "ratio", "bound J*")
-    print("{:12s} {:22s} {:>6s} {:>9s} {:>9s} {:>6s} {:>9s}".format(*head))
+    head = ("direction", "phase", "t [s]", "open loop", "feedback", "ratio", "bound J*", "goal")
+    print("{:12s} {:22s} {:>6s} {:>9s} {:>9s} {:>6s} {:>9s} {:>8s}".format(*head))
     rows: list[Threshold] = []
     for dname, d in DIRECTIONS.items():
         for pname, tp in phases.items():
             ol = threshold(d, tp, MODES["open loop"])
             fb = threshold(d, tp, MODES["feedback"])
             bound = capture_bound(d, tp)
-            rows.append(Threshold(dname, pname, tp, ol, fb, bound))
+            row = Threshold(dname, pname, tp, ol, fb, bound)
+            rows.append(row)
             ratio = fb / ol if ol > 0 else math.inf
             jb = "-" if bound is None else f"{bound:.2f}"
             print(
-                f"{dname:12s} {pname:22s} {tp:6.2f} {ol:9.3f} {fb:9.3f} {ratio:6.2f} {jb:>9s}",
+                f"{dname:12s} {pname:22s} {tp:6.2f} {ol:9.3f} {fb:9.3f} {ratio:6.2f} {jb:>9s} "
+                f"{row.verdict:>8s}",
                 flush=True,
             )
+    verdicts = [r.verdict for r in rows]
+    print(
+        f"goal feedback >= {GOAL_RATIO:g} x open loop: met at {verdicts.count('met')} of "
+        f"{len(rows)} phases; {verdicts.count('bounded')} bounded (J* < {GOAL_RATIO:g} x open "
+        "loop: a push towards the stance side that no reaction without a crossing step survives)"
+    )
     turns = _turn_and_speed()
     (out_dir / "balance_bench.json").write_text(
         json.dumps(
             {
-                "thresholds": [r.__dict__ for r in rows],
+                "thresholds": [{**r.__dict__, "verdict": r.verdict} for r in rows],
                 "walks": turns,
                 "push_duration": PUSH_DURATION,
             },

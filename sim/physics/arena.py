@@ -34,6 +34,7 @@ them apart.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -120,6 +121,9 @@ class Arena:
         self.robots: list[World] = []
         self.touches: list[int] = []
         self.failed: list[int] = []
+        #: wall-clock seconds spent inside PyBullet's stepSimulation by :meth:`tick` (the
+        #: physics floor of a match's cost: ``playground bench soccer`` reports it)
+        self.step_seconds = 0.0
         self._closed = False
         self._feet_prev: list[np.ndarray] = []
         self._last_samples: list[GaitSample | None] = []
@@ -283,7 +287,9 @@ class Arena:
             for i, w in enumerate(self.robots):
                 if i not in frozen:
                     w.drive_substep(k)
+            t0 = time.perf_counter()
             pb.stepSimulation(physicsClientId=self._client)
+            self.step_seconds += time.perf_counter() - t0
             for cp in pb.getContactPoints(bodyA=self._ball, physicsClientId=self._client):
                 if cp[2] in index:
                     touched.add(index[cp[2]])
