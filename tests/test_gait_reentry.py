@@ -201,3 +201,61 @@ def test_set_params_takes_effect_at_next_walk_start():
     _, segs = run_collect(e)
     assert all(abs(s.T - 0.30) < 1e-12 for s in segs if s.phase == "step")
     assert math.hypot(e.pose[0] - 0.6, e.pose[1]) < 1e-3
+
+
+def _rederived_walk(lateral: float, chain: bool):
+    """4 m forward, re-derived from the next boundary at five landings a second apart towards
+    a target that drifts sideways to ``lateral`` [m], as the session's follower re-derives a
+    walk from the measured pose (app/follower.py)."""
+    from sim.gait.frames import relative
+
+    e = WalkEngine(P)
+    if chain:
+        e.follow(Translate(2.0))
+        e.follow(Translate(2.0))
+    else:
+        e.request(Translate(4.0))
+    samples, segs, done = [], [], 0
+    while not (e.is_standing and samples):
+        samples.append(e.step())
+        seg = e.segment
+        if seg is None or (segs and segs[-1] is seg):
+            continue
+        segs.append(seg)
+        if seg.swing is not None and done < 5 and e.t >= 1.0 + done:
+            done += 1
+            ref = e.next_boundary_pose()
+            dx, dy, _ = relative(ref, (4.0, lateral * done / 5, 0.0))
+            e.request(Translate(dx, dy), ref=ref)
+    assert done == 5
+    return e, samples, segs
+
+
+@pytest.mark.parametrize("chain", [False, True], ids=["paper pattern", "stepping chain"])
+@pytest.mark.parametrize("lateral", [0.03, -0.03])
+def test_a_walk_re_derived_towards_a_sideways_drift_takes_no_extra_step(
+    lateral: float, chain: bool
+) -> None:
+    """A drift of centimetres sideways is walked as a drift (sim/gait/translation.py, "A
+    sideways drift"): before, each re-derivation with any sideways part took one step more (the
+    sideways walk's even count and its leader rule; 4 m at the ``fast`` preset 7.04 → 7.90 s)."""
+    straight, _, _ = _rederived_walk(0.0, chain)
+    e, samples, segs = _rederived_walk(lateral, chain)
+    assert len(e.footsteps) == len(straight.footsteps)  # the same steps
+    assert abs(e.t - straight.t) < 0.5 * P.step_time  # (the last primitive's T_L may differ)
+    assert math.dist(e.pose[:2], (4.0, lateral)) < 1e-6
+    check_continuity(segs)
+    check_samples(samples)
+    check_standing(e, samples)
+
+
+def test_only_a_small_sideways_part_is_a_drift() -> None:
+    from sim.gait.translation import is_side_drift, side_drift_limit, walk_steps
+
+    assert side_drift_limit(P) == pytest.approx(0.015)  # 2a − w − c: 0.10 − 0.08 − 0.005
+    n, lx, ly, _ = walk_steps(P, 4.0, 0.0, P.step_time)
+    assert walk_steps(P, 4.0, 0.1, P.step_time) == (n, lx, 2 * 0.1 / (n + n % 2), False)
+    assert is_side_drift(P, 4.0, 0.1) and not is_side_drift(P, 4.0, 0.0)
+    assert not is_side_drift(P, 4.0, 0.5)  # 2·0.5/N' beyond 15 mm: a sideways walk
+    assert not is_side_drift(P, 0.05, 0.01)  # one forward step: a side step
+    assert walk_steps(P, 4.0, 0.5, P.step_time)[0] % 2 == 0  # the paper's even count
