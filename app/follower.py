@@ -36,14 +36,6 @@ REDECOMPOSE_DRIFT = 0.005
 REDECOMPOSE_YAW = math.radians(1.0)
 #: Long requests are checked for drift at a foot landing at least this often [s] as well.
 DRIFT_CHECK_PERIOD = 1.0
-#: A re-derived chain that starts this close [m] to its next corner turns there: a walk of a
-#: few centimetres to the corner moves the robot by as much as it corrects (physics, the
-#: ``fast`` preset on the optimiser's train tour: corrections of ±0.5-4 cm every half second
-#: for 9 s at one corner), and skipping the corner leaves the plan by at most this.
-CORNER_REACHED = 0.05
-#: The same for the goal at a leg's end [m]: the robot turns to the goal's heading where it
-#: stands (half the 5 cm the optimiser leaves free, a quarter of the default 10 cm tolerance).
-GOAL_REACHED = 0.025
 
 
 def as_pose(p: object) -> Pose:
@@ -104,23 +96,6 @@ class Plan:
             if k <= end:
                 return i
         return len(self.leg_ends) - 1
-
-
-def skip_reached(start: Pose, remaining: np.ndarray) -> np.ndarray:
-    """The waypoints (x, y, yaw) rows a re-derived leg walks to from ``start``: ``remaining``
-    without its first corner when ``start`` lies within ``CORNER_REACHED`` of it, or, when
-    that corner is the leg's goal and within ``GOAL_REACHED``, the goal's heading taken where
-    the robot stands (the leg turns in place). A walk of centimetres moves the robot by as much
-    as it corrects: re-derived again at its end, it repeated itself (the limit cycle of
-    ``CORNER_REACHED``)."""
-    if len(remaining) == 0:
-        return remaining
-    near = CORNER_REACHED if len(remaining) >= 2 else GOAL_REACHED
-    if math.dist(start[:2], remaining[0, :2]) >= near:
-        return remaining
-    if len(remaining) >= 2:
-        return remaining[1:]
-    return np.array([[start[0], start[1], remaining[0, 2]]])
 
 
 def planted_poses(engine: WalkEngine, feet: np.ndarray) -> tuple[Pose, Pose]:
@@ -468,7 +443,7 @@ class PlanFollowing:
         if len(remaining) == 0:
             remaining = wp[-1:]
         start, ref = self._start_prediction()
-        new_wp = np.vstack([start, skip_reached(start, remaining)])
+        new_wp = np.vstack([start, remaining])
         length = float(np.sum(np.hypot(*np.diff(new_wp[:, :2], axis=0).T)))
         legs = [replace(plan.paths[leg], waypoints=new_wp, length=length), *plan.paths[leg + 1 :]]
         self.goal_index = plan.goal_indices[leg]

@@ -227,22 +227,3 @@ def test_intermediate_goal_is_judged_where_the_robot_is_after_a_yaw_slip() -> No
     stalls = [e.message for e in s.all_events if "from the goal: replanning" in e.message]
     assert s.metrics.reached and not stalls, (passed, stalls[:3])
     assert passed[0] == "goal 1 passed: 0 mm, 0.0 deg", passed
-
-
-def test_a_re_derived_leg_turns_at_a_corner_it_has_reached() -> None:
-    """Re-deriving at a corner 1-4 cm away used to walk those centimetres, which moved the robot
-    by as much again: in physics the fast preset's train tour re-derived every half second for
-    9 s at its first goal (29.4 s instead of 14.6 s with the rule)."""
-    from app.follower import CORNER_REACHED, GOAL_REACHED, skip_reached
-
-    wp = np.array([[1.0, 0.0, 0.0], [1.0, 2.0, 1.5708]])
-    near = (1.0 - 0.9 * CORNER_REACHED, 0.0, 0.0)
-    assert np.array_equal(skip_reached(near, wp), wp[1:])  # the corner is dropped
-    far = (1.0 - 1.1 * CORNER_REACHED, 0.0, 0.0)
-    assert np.array_equal(skip_reached(far, wp), wp)
-    goal = wp[1:]
-    at_goal = (1.0, 2.0 - 0.9 * GOAL_REACHED, 0.3)
-    assert np.allclose(skip_reached(at_goal, goal), [[1.0, 2.0 - 0.9 * GOAL_REACHED, 1.5708]])
-    short = (1.0, 2.0 - 1.1 * GOAL_REACHED, 0.3)  # walks to the goal
-    assert np.array_equal(skip_reached(short, goal), goal)
-    assert GOAL_REACHED < CORNER_REACHED
