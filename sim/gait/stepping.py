@@ -96,11 +96,7 @@ to the half width a' = params.stance_for_yaw(Δ) + 3 mm; each foot of the leg is
 steps of a leg stand next to a foot still at ±a; Δ = 20°: 0.0678 m from the mid-line), never beyond
 ``turn_foot_spacing``/2 (0.09 m), as the wide turn in place does (LIP_MATH §4.1 with L0 = (0, w));
 the last two steps of a leg are straight and back at ±a, so every leg ends in the paper's stance.
-A straight translation re-entered mid-walk (a direct connection, a chained leg after the first)
-whose sideways part is a drift (sim/gait/translation.py, "A sideways drift": ℓy within
-2a − w − c = 15 mm) has no lateral leader and no even count: its steps keep the forward count and
-spread the sideways part over every step. The ZMP condition is then checked on the plan itself
-(section 1). Checked numerically
+The ZMP condition is then checked on the plan itself (section 1). Checked numerically
 (tests/test_gait_continuous.py): (1.0, 0, +60°), (0.8, 0.3, −90°) and (−0.4, 0, +30°) end within
 1e-9 m / 1e-9 rad of the request, LIP ZMP in the support sole in every single-support sample,
 soles apart in every sample.
@@ -132,7 +128,7 @@ from sim.gait.params import GaitParams, stance_for_yaw
 from sim.gait.requests import Rotate, Stop, Translate
 from sim.gait.rotation import plan_turn, rest_zmps
 from sim.gait.segments import Segment, lip_segment, shift_segment, swing_pose
-from sim.gait.translation import T_MAX, T_MIN, ZMP_MARGIN, is_side_drift
+from sim.gait.translation import T_MAX, T_MIN, ZMP_MARGIN
 from sim.gait.types import Footstep, Side
 
 Point = tuple[float, float]
@@ -212,12 +208,10 @@ def translate_footholds(
     ramp_end: bool = False,
     request_id: int | None = None,
     ramp: int = 0,
-    drift: bool = False,
 ) -> list[Foothold]:
     """Footholds of the arc from ``origin`` to ``target`` (module docstring, section 3);
     ``ramp`` > 0 starts with that many shortened steps, w_j = j/(ramp + 1), raising the step
-    count as needed (section 2: a start the ZMP cannot make with one half step); ``drift``
-    walks a small sideways part of a straight translation as a drift (section 3)."""
+    count as needed (section 2: a start the ZMP cannot make with one half step)."""
     dx, dy, dth = relative(origin, target)
     if math.hypot(dx, dy) <= 1e-9 and abs(dth) <= 1e-9:
         return []
@@ -227,10 +221,8 @@ def translate_footholds(
     opening = "left" if dth > 0 else "right"
     n_open_min = math.ceil(abs(dth) / turn_max - 1e-9) if abs(dth) > 1e-9 else 0
     lead = 1 if vy > EPS else (-1 if vy < -EPS else 0)
-    if lead and drift and abs(dth) <= 1e-9 and is_side_drift(params, vx, vy, lx):
-        lead = 0  # a sideways drift, spread over the steps (translation.py): no leader
     a = params.half_spacing
-    n = nb_steps(vx, 0.0 if lead == 0 else vy, lx, ly)
+    n = nb_steps(vx, vy, lx, ly)
     n0 = max(n, 1)
     for n in range(n0, n0 + 400):  # noqa: B020 - the loop variable is the result
         if ramp and n < ramp + 2:
@@ -440,7 +432,7 @@ def chain_footholds(
             fh = translate_footholds(
                 here, tgt, nxt, params, step_time=T, speed=req.speed,
                 ramp_start=ramp_start and i == 0, ramp_end=last, request_id=leg.request_id,
-                ramp=ramp if i == 0 and ramp_start else 0, drift=not (ramp_start and i == 0),
+                ramp=ramp if i == 0 and ramp_start else 0,
             )  # fmt: skip
         done.append(Leg(leg.request_id, req, tgt, here))
         out += fh

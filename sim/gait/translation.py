@@ -48,32 +48,6 @@ LIP ZMPs stay in the support, the COM stops over the feet, the 4 m walk still ta
 paper's and the default gait keep their regular footholds. In physics (stabiliser on) the lone 4 m
 and 3 m walks at that gait no longer fall (5.5 cm and 3.5 cm off), and the first ``fast`` preset's
 lone stops no longer raise the loss-of-balance flag.
-
-A sideways drift   [ADD: re-entrance, LIP_MATH §5; eqs 18-19 of LIP_MATH §3.3]
----------------------------------------------------------------------------
-The session's plan follower re-derives the remaining walk from the measured pose about once a
-second (app/follower.py, drift beyond 5 mm), so a straight walk is re-requested as
-Translate(d_fwd, d_sdw) with |d_sdw| of millimetres to centimetres. The paper's sideways walk
-(eqs 18-19) has the lateral leader step out by ℓy = 2 d_sdw/N and the other foot close to 2a,
-with N even (LIP_MATH §3.3), and a re-plan whose target lies on the support foot's side first
-steps on the spot to swap the leader (§5 table): each re-derivation with any sideways part took
-one step more (4 m at the ``fast`` preset, five re-derivations 2 cm sideways: 7.04 → 7.90 s).
-A *drift* is a sideways part small enough to walk with either foot leading and any N: with N the
-forward count and N' = N + (N mod 2), ℓy = 2 d_sdw/N' (the footholds of eqs 18-19 unchanged;
-an odd walk's leader step and the closing step share the last ℓy, so the feet still end at
-d_sdw). Leading with the inner foot narrows every other stance to 2a − |ℓy| (the other one stays
-2a), so the soles (width w) keep the clearance c iff
-
-    |ℓy| ≤ 2a − w − c = 0.10 − 0.08 − 0.005 = 15 mm                          (``side_drift_limit``)
-
-and a translation with at least two forward steps inside it is a drift (``is_side_drift``):
-counted as the forward walk alone, no on-spot step. The stepping pattern (sim/gait/stepping.py,
-section 3) walks a drift without a lateral leader: the increment d_sdw/N of each step spreads
-over all steps (alternate stances 2a ∓ d_sdw/N, within the same limit). Checked
-(tests/test_gait_reentry.py): 4 m re-derived at five landings towards a target drifting to
-±3 cm takes the same steps as the straight walk (both patterns, paper's gait), ends at the
-target within 1 µm, LIP ZMP in the support sole and soles apart in every sample; before, it
-took a step more.
 """
 
 from __future__ import annotations
@@ -81,7 +55,7 @@ from __future__ import annotations
 import math
 
 from sim.gait.errors import InfeasibleStep
-from sim.gait.footsteps import EPS, FOOT_CLEARANCE, nb_steps, translation_footholds
+from sim.gait.footsteps import EPS, nb_steps, translation_footholds
 from sim.gait.frames import Frame
 from sim.gait.lip import end_speed, optimal_zmp, steady_speed
 from sim.gait.params import GaitParams
@@ -109,41 +83,19 @@ def stop_ramp(params: GaitParams, lx: float, T: float) -> bool:
     return xi > STOP_DCM_SHARE * (0.5 * params.sole_length - ZMP_MARGIN)
 
 
-def side_drift_limit(params: GaitParams) -> float:
-    """Largest sideways increment ℓy [m] walked as a drift: 2a − w − c (module docstring,
-    "A sideways drift"; 15 mm for the NAO's a = 0.05 m, w = 0.08 m, c = 5 mm)."""
-    return 2.0 * params.half_spacing - params.sole_width - FOOT_CLEARANCE
-
-
-def is_side_drift(
-    params: GaitParams, d_fwd: float, d_sdw: float, max_x: float | None = None
-) -> bool:
-    """True when the sideways part of the translation (d_fwd, d_sdw) [m] is a drift: at least
-    two forward steps of at most ``max_x`` (default ℓx,max), and ℓy = 2|d_sdw|/N' (N' the forward
-    count rounded up to even) within ``side_drift_limit``."""
-    if abs(d_sdw) <= EPS:
-        return False
-    mx = params.max_step_x if max_x is None else max_x
-    n = nb_steps(d_fwd, 0.0, mx, params.max_step_y)
-    return n >= 2 and 2.0 * abs(d_sdw) / (n + n % 2) <= side_drift_limit(params)
-
-
 def walk_steps(
     params: GaitParams, d_fwd: float, d_sdw: float, T: float, n: int | None = None
 ) -> tuple[int, float, float, bool]:
     """(N, ℓx, ℓy, end_ramp) of the translation (d_fwd, d_sdw) [m] at step time T [s]: the
     paper's N (LIP_MATH §3.3; ``n`` instead if given, from the start's search), and with a stop
-    ramp (``stop_ramp``) N counted for d_fwd + ℓx,max/2 and ℓx = d_fwd/(N − ½). A sideways
-    drift (``is_side_drift``) is counted as the forward walk alone, ℓy = 2 d_sdw/N' (N' = N
-    rounded up to even: an odd walk's leader step and the closing one share the last ℓy)."""
+    ramp (``stop_ramp``) N counted for d_fwd + ℓx,max/2 and ℓx = d_fwd/(N − ½)."""
     mx, my = params.max_step_x, params.max_step_y
-    sdw = 0.0 if is_side_drift(params, d_fwd, d_sdw) else d_sdw
-    n0 = nb_steps(d_fwd, sdw, mx, my)
+    n0 = nb_steps(d_fwd, d_sdw, mx, my)
     ramp = n0 >= 2 and stop_ramp(params, d_fwd / n0, T)
     if ramp and n is None:
-        n0 = nb_steps(d_fwd + math.copysign(0.5 * mx, d_fwd), sdw, mx, my)
+        n0 = nb_steps(d_fwd + math.copysign(0.5 * mx, d_fwd), d_sdw, mx, my)
     n = n0 if n is None else n
-    return n, d_fwd / (n - 0.5 if ramp else n), 2.0 * d_sdw / (n + n % 2), ramp
+    return n, d_fwd / (n - 0.5 if ramp else n), 2.0 * d_sdw / n, ramp
 
 
 def prestep_time(y0: float, y1: float, y2: float, T: float, tc: float) -> tuple[float, float]:
@@ -376,8 +328,9 @@ class TranslationPattern:
             return
         s = -sig
         last_dx = S[0] - W[0]
-        inward = abs(D[1]) > EPS and D[1] * s < 0.0 and not is_side_drift(self.p, *D)
-        onspot = inward or (abs(last_dx) > EPS and last_dx * D[0] < 0.0)
+        onspot = (abs(D[1]) > EPS and D[1] * s < 0.0) or (
+            abs(last_dx) > EPS and last_dx * D[0] < 0.0
+        )
         if onspot:
             head = [*head, (O[0], O[1] + s * a)]
             sides = [*sides, other]
@@ -395,7 +348,7 @@ class TranslationPattern:
         tail_sides = [lead if (i % 2 == 0) else trail for i in range(len(tail))]
         self.P = [*head, *tail]
         self.sides = [*sides, *tail_sides]
-        self.target = (O[0] + (n - 0.5 if ramp else n) * lx, O[1] + 0.5 * (n + n % 2) * ly)
+        self.target = (O[0] + (n - 0.5 if ramp else n) * lx, O[1] + 0.5 * n * ly)
         self.n_steps = n
         self.step_x = lx
 
