@@ -304,3 +304,25 @@ def test_run_with_a_preset_walks_that_gait(tmp_path, capsys):
         times[preset] = json.loads((out / "paper_fig4_turn40" / "metrics.json").read_text())
     # the same 40 deg turn: one 40 deg step pair (paper) against two 30 deg-limited ones
     assert times["paper"]["sim_time"] < times["default"]["sim_time"]
+
+
+@pytest.mark.parametrize("item", COURSES["cheap"], ids=lambda it: it.name)
+def test_a_jittered_start_is_the_same_task(item):
+    """harness "Spread": a play from a start offset by <= 1 mm / 1 mrad measures from that start,
+    so in the kinematic world (nothing chaotic) it gives the nominal result to 1e-9."""
+    from app.optimise.harness import JITTER_POSITION, JITTER_YAW, jitter_pose
+
+    assert jitter_pose(0) == (0.0, 0.0, 0.0)
+    starts = {jitter_pose(k) for k in range(1, 6)}
+    assert len(starts) == 5 and starts == {jitter_pose(k) for k in range(1, 6)}  # seeded
+    for x, y, yaw in starts:
+        assert max(abs(x), abs(y)) <= JITTER_POSITION and abs(yaw) <= JITTER_YAW
+    gait = gait_values(DEFAULT_GAIT)
+    nominal = evaluate_item(item, gait, "kinematic")
+    for k in (1, 4):
+        r = evaluate_item(item, gait, "kinematic", 1, True, k)
+        assert r.time == nominal.time and r.fell == nominal.fell
+        assert r.speed == pytest.approx(nominal.speed, abs=1e-9)
+        assert r.position_error == pytest.approx(nominal.position_error, abs=1e-9)
+        assert r.yaw_error_deg == pytest.approx(nominal.yaw_error_deg, abs=1e-7)
+        assert r.cost == pytest.approx(nominal.cost, abs=1e-6)

@@ -13,7 +13,9 @@ session walks in physics and the optimiser tunes by default; harness module docs
 "Balance"), the scenario default gait and the preset, then the preset open loop for comparison:
 each item's time, speed and final errors against the issue's goals (forward >= 0.60 m/s over
 4 m incl. start and stop, turning >= 1.5 rad/s, every item within 10 cm and 10 deg, no fall).
-Nothing asserts: the table says "yes" or "no" per goal.
+Nothing asserts: the table says "yes" or "no" per goal. Spread: the same course from ``SPREAD``
+starts (the nominal one and jittered ones, harness module docstring, "Spread"): how often each
+item met its goal, its falls, and the range of speeds, errors and times.
 """
 
 from __future__ import annotations
@@ -33,6 +35,8 @@ GOAL_TURN = 1.5  # rad/s
 GOAL_POSITION = 0.10  # m
 GOAL_YAW_DEG = 10.0
 CORES = (2, 8, 32, 128)
+#: Starts of the spread table: the nominal one and SPREAD − 1 jittered ones.
+SPREAD = 8
 
 
 def _rate(backend, tasks: list[tuple]) -> tuple[float, float]:  # noqa: ANN001 - a Backend
@@ -124,8 +128,53 @@ def preset_on_unseen(name: str, stabilise: bool = True) -> None:
     )
 
 
+def _goal_met(r) -> bool:  # noqa: ANN001 - an ItemResult
+    ok = r.position_error <= GOAL_POSITION and r.yaw_error_deg <= GOAL_YAW_DEG
+    ok = ok and not r.fell and not r.error
+    if r.measure == "forward":
+        ok = ok and r.speed >= GOAL_FORWARD
+    elif r.measure == "turn":
+        ok = ok and r.speed >= GOAL_TURN
+    return ok
+
+
+def preset_spread(name: str, n: int = SPREAD) -> None:
+    """The unseen course at the nominal start and ``n − 1`` jittered ones (harness module
+    docstring, "Spread"), stabiliser on, on the local pool: per item how often each goal held."""
+    from app.scenario import load_preset
+
+    gait = gait_values(load_preset(name))
+    items = COURSES["unseen"]
+    tasks = [(it, gait, "physics", 1, True, k) for it in items for k in range(n)]
+    pool = LocalPool(2)
+    try:
+        results = pool.map(evaluate_item, tasks)
+    finally:
+        pool.close()
+    print(
+        f"\n== optimise: preset {name!r} on the unseen course from {n} starts (the nominal one "
+        f"and {n - 1} jittered by <= 1 mm / 0.06 deg), physics, stabiliser on =="
+    )
+    print(
+        f"{'item':22s} {'goal met':>8s} {'falls':>5s} {'speed min-max':>13s} "
+        f"{'pos cm med/max':>14s} {'yaw deg max':>11s} {'time s min-max':>14s}"
+    )
+    for i, it in enumerate(items):
+        rs = results[i * n : (i + 1) * n]
+        speeds = [r.speed for r in rs if not math.isnan(r.speed)]
+        pos = sorted(100 * r.position_error for r in rs)
+        sp = f"{min(speeds):.3f}-{max(speeds):.3f}" if speeds else ""
+        print(
+            f"{it.name:22s} {sum(map(_goal_met, rs)):4d}/{n:<3d} {sum(r.fell for r in rs):5d} "
+            f"{sp:>13s} {pos[len(pos) // 2]:6.1f}/{pos[-1]:<7.1f} "
+            f"{max(r.yaw_error_deg for r in rs):11.1f} "
+            f"{min(r.time for r in rs):6.2f}-{max(r.time for r in rs):<7.2f}"
+        )
+
+
 def run_bench(preset: str = "fast") -> None:
     preset_on_unseen("default")
     preset_on_unseen(preset)
+    preset_spread(preset)
     preset_on_unseen(preset, stabilise=False)
     throughput()

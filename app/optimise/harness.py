@@ -54,6 +54,19 @@ them open loop (the engine's samples sent unchanged), as the first ``fast`` pres
 Kinematic mode has no balance: the switch changes nothing there. The switch is part of a run's
 settings (the checkpoint, the report and the preset's header record it).
 
+Spread
+------
+Fast gaits walk at the edge of chaos: their end errors change by decimetres with changes at the
+rounding level (sim/balance/bench.py), so one play of an item is one sample of an outcome
+distribution, not the gait's answer. ``jitter`` k > 0 plays an item from a start offset by
+a uniform draw of at most ``JITTER_POSITION`` = 1 mm in x and y and ``JITTER_YAW`` = 1 mrad
+(0.057°) in yaw (numpy's generator seeded with k): physically the same task (errors and speeds
+are measured from that start; a scenario's goals stay where they are, 1 mm away), another sample
+of its outcome. k = 0 is the nominal start, what the optimiser scores. Checked: in the kinematic
+world, where nothing is chaotic, a jittered walk's time, errors and speed equal the nominal
+one's to 1e-9 (tests/test_optimise.py); ``playground bench optimise`` plays the unseen course
+at ``SPREAD`` jitters and reports how often each goal holds.
+
 Speeds reported (never scored separately): forward [m/s] = distance along the start heading of
 the measured final pose / T; turning [rad/s] = unwrapped measured yaw change / T, as
 ``playground bench physics`` measures them.
@@ -69,11 +82,15 @@ from enum import StrEnum
 import numpy as np
 
 from sim.gait.errors import GaitError
+from sim.gait.frames import relative
 from sim.gait.params import GaitParams
 from sim.gait.requests import Rotate, Translate, WalkRequest
 from sim.physics.errors import PhysicsError
 from sim.robot.errors import RobotError
 
+#: Largest start offsets of a jittered play (module docstring, "Spread"): [m] and [rad].
+JITTER_POSITION = 0.001
+JITTER_YAW = 0.001
 #: Cost weights (module docstring, "Cost"): fall [s], position [s/m], yaw [s/rad], COP [s].
 W_FALL = 30.0
 W_POS = 50.0
@@ -140,7 +157,18 @@ def item_cost(
     return float(t + W_FALL * fell + W_POS * pos + W_YAW * yaw + W_COP * (1.0 - cop))
 
 
-def _walk_item(item: CourseItem, params: GaitParams, mode: str, stabilise: bool) -> ItemResult:
+def jitter_pose(k: int) -> tuple[float, float, float]:
+    """The start (x, y, yaw) [m, m, rad] of jitter ``k`` (module docstring, "Spread")."""
+    if k == 0:
+        return (0.0, 0.0, 0.0)
+    rng = np.random.default_rng(k)
+    x, y = rng.uniform(-JITTER_POSITION, JITTER_POSITION, 2)
+    return (float(x), float(y), float(rng.uniform(-JITTER_YAW, JITTER_YAW)))
+
+
+def _walk_item(
+    item: CourseItem, params: GaitParams, mode: str, stabilise: bool, jitter: int = 0
+) -> ItemResult:
     from sim.balance.controller import balance_controller
     from sim.physics.walk import walk
 
@@ -149,11 +177,12 @@ def _walk_item(item: CourseItem, params: GaitParams, mode: str, stabilise: bool)
     ctl = None
     if mode == "physics" and stabilise:
         ctl = balance_controller(params, feedback=True)
-    r = walk(list(item.requests), mode=mode, params=params, chain=True, controller=ctl)
+    start = jitter_pose(jitter)
+    r = walk(list(item.requests), mode=mode, params=params, chain=True, controller=ctl, pose=start)
     t = r.walk_time
     speed = math.nan
     if item.measure == "forward" and t > 0:
-        speed = float(r.final_pose[0]) / t
+        speed = relative(start, tuple(float(v) for v in r.final_pose))[0] / t
     elif item.measure == "turn" and t > 0:
         yaws = np.unwrap(np.array([m.pose[2] for m in r.measurements]))
         speed = abs(float(yaws[-1] - yaws[0])) / t
@@ -165,13 +194,15 @@ def _walk_item(item: CourseItem, params: GaitParams, mode: str, stabilise: bool)
 
 
 def _scenario_item(
-    item: CourseItem, params: GaitParams, mode: str, seed: int, stabilise: bool
+    item: CourseItem, params: GaitParams, mode: str, seed: int, stabilise: bool, jitter: int = 0
 ) -> ItemResult:
     from app.runner import simulate
-    from app.scenario import parse_scenario
+    from app.scenario import Goal, parse_scenario
 
     sc = parse_scenario(item.scenario, f"<course {item.name}>", item.name)
-    sc = replace(sc, gait=params, mode=mode, planner=replace(sc.planner, seed=seed))
+    dx, dy, dyaw = jitter_pose(jitter)
+    start = Goal(sc.start.x + dx, sc.start.y + dy, sc.start.yaw + dyaw)
+    sc = replace(sc, gait=params, mode=mode, planner=replace(sc.planner, seed=seed), start=start)
     m = simulate(sc, stabilise=stabilise).metrics
     reached = bool(m["reached"])
     t = m["time_to_reach"] if reached else sc.time_limit
@@ -189,11 +220,17 @@ def _scenario_item(
 
 
 def evaluate_item(
-    item: CourseItem, gait: dict, mode: str, seed: int = 1, stabilise: bool = True
+    item: CourseItem,
+    gait: dict,
+    mode: str,
+    seed: int = 1,
+    stabilise: bool = True,
+    jitter: int = 0,
 ) -> ItemResult:
     """Play ``item`` with ``GaitParams(**gait)`` in ``mode``; plain arguments, so a backend's
     worker can run it. ``stabilise``: the balance stabiliser closes the loop in physics mode
-    (module docstring, "Balance"). A gait the engine, the IK or the world refuses costs
+    (module docstring, "Balance"); ``jitter`` k > 0 starts from :func:`jitter_pose` (module
+    docstring, "Spread"). A gait the engine, the IK or the world refuses costs
     INFEASIBLE_COST."""
     from app.gaitcheck import gait_refusal
 
@@ -204,9 +241,9 @@ def evaluate_item(
             return _infeasible(item, f"gait check: {refusal}")
         match item.kind:
             case ItemKind.WALK:
-                return _walk_item(item, params, mode, stabilise)
+                return _walk_item(item, params, mode, stabilise, jitter)
             case ItemKind.SCENARIO:
-                return _scenario_item(item, params, mode, seed, stabilise)
+                return _scenario_item(item, params, mode, seed, stabilise, jitter)
     except (GaitError, RobotError, PhysicsError) as e:
         return _infeasible(item, f"{type(e).__name__}: {e}")
 
