@@ -249,6 +249,28 @@ def test_resume_with_other_settings_is_refused(tmp_path, pool):
         _run(other, pool, tmp_path / "o", tmp_path / "p", 2, resume=True)
     with pytest.raises(InvalidArgument, match="balance switch"):
         _run(space, pool, tmp_path / "o", tmp_path / "p", 2, resume=True, stabilise=False)
+    with pytest.raises(InvalidArgument, match="spread"):
+        _run(space, pool, tmp_path / "o", tmp_path / "p", 2, resume=True, spread=2)
+
+
+def test_a_spread_run_scores_the_mean_over_its_starts(tmp_path, pool):
+    """cmaes.py "Spread": every item from N starts, the cost their mean. In the kinematic world a
+    jittered start is the nominal task to 1e-9, so spread 2 retraces the spread-1 run; each
+    candidate's items come item by item, nominal start first."""
+    space = parse_space(SMALL_SPACE, "small.toml")
+    one = _run(space, pool, tmp_path / "s1", tmp_path / "p1", 2)
+    two = _run(space, pool, tmp_path / "s2", tmp_path / "p2", 2, spread=2)
+    assert two["settings"]["spread"] == 2
+    assert two["start"]["cost"] == pytest.approx(one["start"]["cost"], abs=1e-6)
+    for a, b in zip(one["generations"], two["generations"], strict=True):
+        assert b["costs"] == pytest.approx(a["costs"], abs=1e-6)
+    names = [r["name"] for r in two["best"]["items"]]
+    course = [it.name for it in COURSES["cheap"]]
+    assert names == [n for c in course for n in (c, f"{c} (start 1)")]
+    assert "each item from 2 starts" in (tmp_path / "p2" / "quick.toml").read_text()
+    with pytest.raises(InvalidArgument, match="spread"):
+        _run(space, pool, tmp_path / "s9", tmp_path / "p9", 1, spread=9)
+    assert not (tmp_path / "s9").exists()
 
 
 # ------------------------------------------------------------------------------ UI picker

@@ -12,7 +12,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from app.optimise.cmaes import GENERATIONS_RANGE, POPSIZE_RANGE, SEED_RANGE
+from app.optimise.cmaes import GENERATIONS_RANGE, POPSIZE_RANGE, SEED_RANGE, SPREAD_RANGE
 from app.optimise.harness import COURSES, MODES
 from app.optimise.space import DEFAULT_SPACE
 from app.presets import PRESET_DIR
@@ -37,6 +37,13 @@ def add_arguments(p: argparse.ArgumentParser, int_in) -> None:  # noqa: ANN001 -
         help="a second course that chooses the preset among the start and each new best",
     )
     p.add_argument(
+        "--spread",
+        type=int_in(*SPREAD_RANGE),
+        default=1,
+        help="play every item from this many starts (the nominal one and ones jittered by "
+        "<= 1 mm): the cost is their mean, so a lucky start scores no better than its gait",
+    )
+    p.add_argument(
         "--open-loop",
         action="store_true",
         help="physics walks without the balance stabiliser (default: on, as the session walks)",
@@ -57,7 +64,7 @@ def run_optimise(args: argparse.Namespace) -> int:
                     space, backend, Path(args.out), name=args.name, course=args.course,
                     mode=args.mode, generations=args.generations, popsize=args.popsize,
                     seed=args.seed, resume=args.resume, preset_dir=Path(args.preset_dir),
-                    stabilise=not args.open_loop, validate=args.validate,
+                    stabilise=not args.open_loop, validate=args.validate, spread=args.spread,
                 )  # fmt: skip
             finally:
                 backend.close()

@@ -32,6 +32,13 @@ validates exactly as an uninterrupted one. The balance switch
 (``stabilise``, harness module docstring "Balance") is one of the settings: the report's
 ``settings.stabilise`` and the preset's header and description say whether the gait was tuned
 with the stabiliser closing the loop or open loop.
+
+Spread (``spread`` N > 1). Every item is played from N starts: the nominal one and N − 1
+jittered by at most 1 mm / 1 mrad (harness module docstring, "Spread": physically the same
+task), and a gait's cost is the mean of its N course costs, so that a gait whose turn ends
+within 10° from one start and 90° short from the next scores as what it is (measured: the
+shipped ``fast`` preset's unseen 540° from 3 of 8 starts). It costs N times the evaluations;
+the validation course is played the same way.
 """
 
 from __future__ import annotations
@@ -57,6 +64,7 @@ CHECKPOINT = "checkpoint.pkl"
 #: Accepted ranges of the run's sizes.
 GENERATIONS_RANGE = (1, 10_000)
 POPSIZE_RANGE = (2, 1_000)
+SPREAD_RANGE = (1, 8)
 SEED_RANGE = (1, 2**31 - 1)
 
 
@@ -84,6 +92,8 @@ class Settings:
     sigma: float
     #: balance stabiliser on in physics (harness module docstring, "Balance")
     stabilise: bool = True
+    #: starts per item (module docstring, "Spread")
+    spread: int = 1
 
 
 @dataclass(frozen=True)
@@ -98,9 +108,11 @@ class Generation:
     best_gait: dict
     best_items: tuple[ItemResult, ...]
 
+    spread: int = 1
+
     @property
     def best_speed(self) -> float:
-        return Evaluation(self.best_items).speed("forward")
+        return Evaluation(self.best_items, self.spread).speed("forward")
 
 
 def _check_int(name: str, v: int, bounds: tuple[int, int]) -> int:
@@ -110,7 +122,14 @@ def _check_int(name: str, v: int, bounds: tuple[int, int]) -> int:
 
 
 def settings_for(
-    space: SearchSpace, course: str, mode: str, popsize: int, seed: int, *, stabilise: bool = True
+    space: SearchSpace,
+    course: str,
+    mode: str,
+    popsize: int,
+    seed: int,
+    *,
+    stabilise: bool = True,
+    spread: int = 1,
 ) -> Settings:
     if course not in COURSES:
         raise InvalidArgument(f"unknown course {course!r}; one of {', '.join(COURSES)}")
@@ -120,19 +139,28 @@ def settings_for(
         course, mode, _check_int("popsize", popsize, POPSIZE_RANGE),
         _check_int("seed", seed, SEED_RANGE), space.source, tuple(d.name for d in space.dims),
         tuple((d.low, d.high) for d in space.dims), space.sigma, bool(stabilise),
+        _check_int("spread", spread, SPREAD_RANGE),
     )  # fmt: skip
 
 
 def evaluate_gaits(
     gaits: list[dict], settings: Settings, backend: Backend, on_done=None
 ) -> list[Evaluation]:
-    """Each gait over the settings' course, all (gait, item) tasks through ``backend`` at once."""
+    """Each gait over the settings' course from ``settings.spread`` starts, all (gait, item,
+    start) tasks through ``backend`` at once."""
     course = COURSES[settings.course]
     s = settings
-    tasks = [(item, g, s.mode, s.seed, s.stabilise) for g in gaits for item in course]
+    tasks = [
+        (item, g, s.mode, s.seed, s.stabilise, k)
+        for g in gaits
+        for item in course
+        for k in range(s.spread)
+    ]
     results = backend.map(evaluate_item, tasks, on_done=on_done)
-    n = len(course)
-    return [Evaluation(tuple(results[k * n : (k + 1) * n])) for k in range(len(gaits))]
+    n = len(course) * s.spread
+    return [
+        Evaluation(tuple(results[k * n : (k + 1) * n]), spread=s.spread) for k in range(len(gaits))
+    ]
 
 
 class _State:
@@ -177,7 +205,8 @@ class _State:
         if state.settings != settings:
             raise InvalidArgument(
                 f"--resume: {p} was made with other settings ({state.settings}); "
-                "use the same search space, course, mode, population, seed and balance switch"
+                "use the same search space, course, mode, population, seed, balance switch and "
+                "spread"
             )
         np.random.set_state(saved["numpy"])  # noqa: NPY002 - see save()
         return state
@@ -210,8 +239,9 @@ def _generation(
 ) -> None:
     """Ask, evaluate, tell; record the generation and the best gait so far."""
     g = len(state.history) + 1
-    tasks = state.settings.popsize * len(COURSES[state.settings.course])
-    best_cost, best_speed = state.best[0], Evaluation(state.best[2]).speed("forward")
+    s = state.settings
+    tasks = s.popsize * len(COURSES[s.course]) * s.spread
+    best_cost, best_speed = state.best[0], Evaluation(state.best[2], s.spread).speed("forward")
     done = 0
 
     def tick(_i: int, _r: ItemResult) -> None:
@@ -228,7 +258,7 @@ def _generation(
     if costs[k] < state.best[0]:
         state.best = (costs[k], gaits[k], evals[k].items)
     cost, gait, items = state.best
-    h = Generation(g, tuple(costs), costs[k], float(np.median(costs)), cost, gait, items)
+    h = Generation(g, tuple(costs), costs[k], float(np.median(costs)), cost, gait, items, s.spread)
     state.history.append(h)
     show(_bar(g, total, tasks, tasks, cost, h.best_speed), True)
 
@@ -248,11 +278,13 @@ def optimise(
     preset_dir: Path = PRESET_DIR,
     stabilise: bool = True,
     validate: str | None = None,
+    spread: int = 1,
 ) -> dict:
     """Run CMA-ES (module docstring); returns the report it writes. Everything is checked before
     anything is written. ``validate``: the course that chooses the preset among the candidates
-    (module docstring, "Validation"); None writes the best gait found."""
-    settings = settings_for(space, course, mode, popsize, seed, stabilise=stabilise)
+    (module docstring, "Validation"); None writes the best gait found. ``spread``: starts per
+    item (module docstring, "Spread")."""
+    settings = settings_for(space, course, mode, popsize, seed, stabilise=stabilise, spread=spread)
     if validate is not None and validate not in COURSES:
         names = ", ".join(COURSES)
         raise InvalidArgument(f"unknown validation course {validate!r}; one of {names}")
@@ -331,8 +363,8 @@ def _finish(
             "cost": cost,
             "gait": gait,
             "items": [asdict(r) for r in items],
-            "forward_speed": Evaluation(items).speed("forward"),
-            "turn_speed": Evaluation(items).speed("turn"),
+            "forward_speed": Evaluation(items, s.spread).speed("forward"),
+            "turn_speed": Evaluation(items, s.spread).speed("turn"),
         },
         "generations": [
             {
@@ -350,7 +382,7 @@ def _finish(
     head = (
         f"Written by `playground optimise` (CMA-ES, {len(state.history)} generations of "
         f"{s.popsize}, course {s.course!r} in {s.mode}, {loop}, seed {s.seed}, "
-        f"space {s.space_source}"
+        f"space {s.space_source}" + (f", each item from {s.spread} starts" if s.spread > 1 else "")
     )
     if chosen is None:
         comment = (
@@ -375,7 +407,7 @@ def _finish(
             f"{cost:.3f} s); report: {out / 'report.json'}"
         )
         gait, items = chosen["gait"], chosen["train_items"]
-    best = Evaluation(items)
+    best = Evaluation(items, s.spread)
     desc = (
         f"CMA-ES on the {s.course} course ({s.mode}, {loop}"
         + (f", validated on {chosen['course']}" if chosen is not None else "")

@@ -157,6 +157,10 @@ def item_cost(
     return float(t + W_FALL * fell + W_POS * pos + W_YAW * yaw + W_COP * (1.0 - cop))
 
 
+def _label(item: CourseItem, jitter: int) -> str:
+    return item.name if jitter == 0 else f"{item.name} (start {jitter})"
+
+
 def jitter_pose(k: int) -> tuple[float, float, float]:
     """The start (x, y, yaw) [m, m, rad] of jitter ``k`` (module docstring, "Spread")."""
     if k == 0:
@@ -188,7 +192,7 @@ def _walk_item(
         speed = abs(float(yaws[-1] - yaws[0])) / t
     cost = item_cost(t, r.fell, r.position_error, r.yaw_error, r.cop_inside_fraction)
     return ItemResult(
-        item.name, cost, t, r.fell, r.position_error, math.degrees(r.yaw_error),
+        _label(item, jitter), cost, t, r.fell, r.position_error, math.degrees(r.yaw_error),
         r.cop_inside_fraction, speed, item.measure,
     )  # fmt: skip
 
@@ -214,7 +218,8 @@ def _scenario_item(
     cop = m["cop_inside_fraction"]
     cost = item_cost(t, bool(m["fell"]), pos, yaw, cop)
     return ItemResult(
-        item.name, cost, t, bool(m["fell"]), pos, math.degrees(yaw), cop, speed, item.measure,
+        _label(item, jitter), cost, t, bool(m["fell"]), pos, math.degrees(yaw), cop, speed,
+        item.measure,
         "" if reached else f"not reached: {m['verdict']}",
     )  # fmt: skip
 
@@ -238,19 +243,20 @@ def evaluate_item(
         params = GaitParams(**gait)
         refusal = gait_refusal(params)
         if refusal is not None:
-            return _infeasible(item, f"gait check: {refusal}")
+            return _infeasible(item, f"gait check: {refusal}", jitter)
         match item.kind:
             case ItemKind.WALK:
                 return _walk_item(item, params, mode, stabilise, jitter)
             case ItemKind.SCENARIO:
                 return _scenario_item(item, params, mode, seed, stabilise, jitter)
     except (GaitError, RobotError, PhysicsError) as e:
-        return _infeasible(item, f"{type(e).__name__}: {e}")
+        return _infeasible(item, f"{type(e).__name__}: {e}", jitter)
 
 
-def _infeasible(item: CourseItem, msg: str) -> ItemResult:
+def _infeasible(item: CourseItem, msg: str, jitter: int = 0) -> ItemResult:
     nan = math.nan
-    return ItemResult(item.name, INFEASIBLE_COST, nan, False, nan, nan, nan, nan, "", msg)
+    label = _label(item, jitter)
+    return ItemResult(label, INFEASIBLE_COST, nan, False, nan, nan, nan, nan, item.measure, msg)
 
 
 def gait_values(params: GaitParams) -> dict:
@@ -263,14 +269,20 @@ class Evaluation:
     """A course played with one gait: the items' results in course order and their total."""
 
     items: tuple[ItemResult, ...]
+    #: starts per item (the items come item by item, each ``spread`` times; "Spread")
+    spread: int = 1
     cost: float = field(init=False)
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "cost", course_cost(self.items))
+        object.__setattr__(self, "cost", course_cost(self.items) / self.spread)
 
     def speed(self, measure: str) -> float:
-        """The first item's speed of kind ``measure`` ("forward" or "turn"), NaN if none."""
-        return next((r.speed for r in self.items if r.measure == measure), math.nan)
+        """The first item's speed of kind ``measure`` ("forward" or "turn"), its mean over its
+        starts; NaN if none."""
+        k = next((i for i, r in enumerate(self.items) if r.measure == measure), None)
+        if k is None:
+            return math.nan
+        return float(np.mean([r.speed for r in self.items[k : k + self.spread]]))
 
 
 def course_cost(results: Sequence[ItemResult]) -> float:
