@@ -35,6 +35,8 @@ from planner.limits import (
     DEFAULT_TIME_LIMIT,
     PLAN_LIMITS,
 )
+from sim.balance.errors import BalanceError
+from sim.balance.stabiliser import StabiliserGains
 from sim.gait.errors import GaitError
 from sim.gait.params import GaitParams
 from sim.physics.world import PUSH_DURATION_RANGE, PUSH_FORCE_MAX
@@ -56,6 +58,16 @@ DEFAULT_GAIT_OVERRIDES: dict[str, float] = {
 DEFAULT_GAIT = GaitParams(**DEFAULT_GAIT_OVERRIDES)
 #: ``GaitParams`` fields written in degrees in files (key + "_deg"); the others in SI units.
 DEGREE_FIELDS = ("max_step_turn",)
+#: ``StabiliserGains`` fields in radians, written in degrees in a scenario's ``[balance]``.
+BALANCE_DEGREE_FIELDS = ("tilt_deadband", "max_tilt", "yaw_deadband", "max_yaw_offset", "max_steer")
+#: The key of every ``StabiliserGains`` field in a scenario's ``[balance]`` table.
+BALANCE_FILE_KEYS: dict[str, str] = {
+    f.name: f"{f.name}_deg" if f.name in BALANCE_DEGREE_FIELDS else f.name
+    for f in fields(StabiliserGains)
+}
+#: The session's stabiliser without a ``[balance]`` table: the default gains, the path hold off
+#: (the plan follower corrects the drift from the plan itself, app/session.py).
+SESSION_GAINS = StabiliserGains(path_lookahead=0.0)
 #: The key of every ``GaitParams`` field in a file's ``[gait]`` table (presets, search spaces).
 GAIT_FILE_KEYS: dict[str, str] = {
     f.name: f.name + "_deg" if f.name in DEGREE_FIELDS else f.name for f in fields(GaitParams)
@@ -167,6 +179,8 @@ class Scenario:
     obstacles: tuple[ObstacleSpec, ...] = ()
     events: tuple[TimedEvent, ...] = ()
     gait: GaitParams = DEFAULT_GAIT
+    #: the stabiliser's gains in a physics session (``[balance]``; ``SESSION_GAINS`` without one)
+    balance: StabiliserGains = SESSION_GAINS
     planner: PlannerSettings = field(default_factory=PlannerSettings)
     mode: str = "kinematic"
     time_limit: float = 120.0
@@ -358,7 +372,7 @@ def _construct(r: _Reader, build: Callable[[dict], object], values: dict, keys: 
     """
     try:
         return build(values)
-    except (GaitError, PlannerError) as e:
+    except (GaitError, PlannerError, BalanceError) as e:
         error = e
     order = list(r.table)
     names = sorted(values, key=lambda n: order.index(keys[n]) if keys[n] in order else len(order))
@@ -367,7 +381,7 @@ def _construct(r: _Reader, build: Callable[[dict], object], values: dict, keys: 
         trial[name] = values[name]
         try:
             build(trial)
-        except (GaitError, PlannerError) as e:
+        except (GaitError, PlannerError, BalanceError) as e:
             raise r.fail(keys[name], _short(e)) from None
     raise r.fail(keys[names[0]] if names else "", _short(error))
 
@@ -495,6 +509,30 @@ def _gait(r: _Reader) -> GaitParams:
     return _construct(r, build, values, keys)
 
 
+def _balance(r: _Reader) -> StabiliserGains:
+    """``[balance]``: the session's stabiliser gains (``SESSION_GAINS`` overridden by the table's
+    keys, angles in degrees), checked by building ``StabiliserGains``. ``path_lookahead`` > 0
+    switches the path hold on in the session, on top of the plan follower."""
+    values: dict = {}
+    for name, key in BALANCE_FILE_KEYS.items():
+        if r.has(key):
+            kind = bool if isinstance(getattr(SESSION_GAINS, name), bool) else float
+            v = r.get(key, kind)
+            values[name] = math.radians(v) if name in BALANCE_DEGREE_FIELDS else v
+    r.finish()
+
+    def build(v: dict) -> StabiliserGains:
+        try:
+            return replace(SESSION_GAINS, **v)
+        except BalanceError as e:
+            name = str(e).split()[0].removeprefix("StabiliserGains.")
+            if name not in BALANCE_DEGREE_FIELDS:
+                raise
+            raise BalanceError(f"{e} rad (the file's {name}_deg is in degrees)") from None
+
+    return _construct(r, build, values, BALANCE_FILE_KEYS)
+
+
 def _planner(r: _Reader, kind: str) -> PlannerSettings:
     """``[planner]``: name, budget, radius, clearance and seed as ``plan_path`` accepts them (the
     session plans with ``seed + plan number``, from 1); replan thresholds in ``SCENARIO_BOUNDS``."""
@@ -600,6 +638,7 @@ def parse_scenario(text: str, path: str = "<string>", name: str | None = None) -
     _check_obstacle_count(path, text, kind, obstacles, events)
 
     gait = _gait(_Reader(path, text, top.get("gait", dict, {}), "gait", "gait"))
+    balance = _balance(_Reader(path, text, top.get("balance", dict, {}), "balance", "balance"))
     pr = _Reader(path, text, top.get("planner", dict, {}), "planner", "planner")
     planner = _planner(pr, kind)
 
@@ -630,6 +669,7 @@ def parse_scenario(text: str, path: str = "<string>", name: str | None = None) -
         obstacles=tuple(obstacles),
         events=tuple(events),
         gait=gait,
+        balance=balance,
         planner=planner,
         mode=mode,
         time_limit=time_limit,

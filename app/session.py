@@ -176,10 +176,11 @@ class Session(SessionCommands, PlanFollowing, PacedLoop):
         capture-step reflex if switched on."""
         if self.mode != "physics":
             return None
-        # the plan follower re-derives the walk from the measured pose (app/follower.py): the
-        # stabiliser's path hold would steer back to the old plan on top of it (the physics
-        # slalom then ended 27 cm off and needed a correction walk)
-        return balance_controller(self.params, self.stabilise, path_hold=False)
+        # the scenario's [balance] gains; without one the path hold is off: the plan follower
+        # re-derives the walk from the measured pose (app/follower.py), and the path hold would
+        # steer back to the old plan on top of it (the physics slalom then ended 27 cm off and
+        # needed a correction walk)
+        return balance_controller(self.params, self.stabilise, gains=self.scenario.balance)
 
     def _new_engine(self, pose: np.ndarray) -> None:
         """A fresh engine at ``pose``: walks start from the measured pose (path-level loop)."""

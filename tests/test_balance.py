@@ -494,3 +494,52 @@ def test_the_balance_bench_names_a_push_goal_the_capture_bound_rules_out(
 
     row = Threshold("lateral +y", "early left support", 1.62, open_loop, feedback, bound)
     assert row.verdict == verdict
+
+
+BALANCE_SCENARIO = (
+    PUSH_SCENARIO.split("[[events]]")[0]
+    + """[balance]
+k_step = 0.7
+max_steer_deg = 8.0
+capture_step = false
+"""
+)
+
+
+def test_a_scenarios_balance_table_sets_the_sessions_gains() -> None:
+    from dataclasses import replace
+
+    from app.scenario import SESSION_GAINS
+    from app.session import Session
+
+    sc = parse_scenario(BALANCE_SCENARIO, "b.toml")
+    want = replace(SESSION_GAINS, k_step=0.7, max_steer=math.radians(8.0), capture_step=False)
+    assert sc.balance == want
+    assert parse_scenario(PUSH_SCENARIO).balance == SESSION_GAINS  # no table: path hold off
+    assert SESSION_GAINS == StabiliserGains(path_lookahead=0.0)
+    s = Session(sc.with_mode("physics"), planning="sync")
+    try:
+        assert s.balance is not None and s.balance.stabiliser.gains == want
+    finally:
+        s.stop()
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "key", "words"),
+    [
+        ("k_step = 0.7", "k_step = 9.0", "balance.k_step", "must lie in [0.0, 3.0]"),
+        ("k_step = 0.7", "k_step = 1e300", "balance.k_step", "must lie in"),
+        ("k_step = 0.7", "deadband = -1e-300", "balance.deadband", "must lie in"),
+        ("max_steer_deg = 8.0", "max_steer_deg = 45.0", "balance.max_steer_deg", "in degrees"),
+        ("max_steer_deg = 8.0", "max_steer = 0.1", "balance.max_steer", "unknown key"),
+        ("capture_step = false", "capture_step = 1", "balance.capture_step", "true or false"),
+        ("k_step = 0.7", 'k_step = "high"', "balance.k_step", "expected a number"),
+    ],
+)
+def test_a_bad_balance_table_names_file_line_and_key(old, new, key, words) -> None:
+    text = BALANCE_SCENARIO.replace(old, new)
+    with pytest.raises(InvalidScenario) as e:
+        parse_scenario(text, "b.toml")
+    line = next(i for i, ln in enumerate(text.splitlines(), 1) if ln.startswith(new.split()[0]))
+    assert (e.value.path, e.value.key, e.value.line) == ("b.toml", key, line)
+    assert words in str(e.value)

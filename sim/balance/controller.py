@@ -136,14 +136,16 @@ def balance_controller(
     kind: type[BalanceController] | None = None,
     *,
     path_hold: bool = True,
+    gains: StabiliserGains | None = None,
 ) -> BalanceController:
     """The balance room as the session and the bench run it: the estimate and the flag, and
-    with ``feedback`` the stabiliser and the capture-step reflex at their default gains
-    (``kind``: a subclass to make instead, e.g. one that also records something).
-    ``path_hold=False`` leaves the stabiliser's path hold out (its ``path_lookahead`` 0): for a
+    with ``feedback`` the stabiliser and the capture-step reflex at their default gains, or at
+    ``gains`` (``kind``: a subclass to make instead, e.g. one that also records something).
+    ``path_hold=False`` leaves the default gains' path hold out (``path_lookahead`` 0): for a
     caller that corrects the drift from the plan itself, as the session's plan follower does."""
     cls = kind or BalanceController
     if feedback:
-        gains = StabiliserGains() if path_hold else StabiliserGains(path_lookahead=0.0)
+        if gains is None:
+            gains = StabiliserGains() if path_hold else StabiliserGains(path_lookahead=0.0)
         return cls(params, gains, reflex=ReflexGains())
     return cls(params)
