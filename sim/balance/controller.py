@@ -135,17 +135,15 @@ def balance_controller(
     feedback: bool,
     kind: type[BalanceController] | None = None,
     *,
-    path_hold: bool = True,
     gains: StabiliserGains | None = None,
 ) -> BalanceController:
     """The balance room as the session and the bench run it: the estimate and the flag, and
-    with ``feedback`` the stabiliser and the capture-step reflex at their default gains, or at
-    ``gains`` (``kind``: a subclass to make instead, e.g. one that also records something).
-    ``path_hold=False`` leaves the default gains' path hold out (``path_lookahead`` 0): for a
-    caller that corrects the drift from the plan itself, as the session's plan follower does."""
+    with ``feedback`` the stabiliser and the capture-step reflex at ``gains`` (default
+    ``StabiliserGains()``; ``kind``: a subclass to make instead, e.g. one that also records
+    something). The session passes its scenario's gains, whose path hold is off unless the
+    scenario's ``[balance]`` sets ``path_lookahead`` (app/scenario.py, ``SESSION_GAINS``): its
+    plan follower corrects the drift from the plan itself."""
     cls = kind or BalanceController
     if feedback:
-        if gains is None:
-            gains = StabiliserGains() if path_hold else StabiliserGains(path_lookahead=0.0)
-        return cls(params, gains, reflex=ReflexGains())
+        return cls(params, StabiliserGains() if gains is None else gains, reflex=ReflexGains())
     return cls(params)

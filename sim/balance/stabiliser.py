@@ -68,8 +68,9 @@ planned positions. Definitions (plan frame, SI units; e the DCM error of
   Measured (stabiliser on, physics; eight 3-5 m forward walks, lone and chained, end errors):
   T_st 0.165 s, ℓx 0.112 m, z_G 0.30 m 1.6-20.0 cm without, 0.5-9.7 cm with; the ``fast``
   preset 2.7-8.2 cm without, 1.5-7.0 cm with; D = 0.5 m oscillated (torso yaw rms 6-7°, up
-  to 19.9 cm off), max_steer 8° was no better than 5°. The session does not use it
-  (``balance_controller(..., path_hold=False)``): its plan follower already re-derives the walk
+  to 19.9 cm off), max_steer 8° was no better than 5°. The session does not use it unless
+  a scenario's ``[balance]`` sets ``path_lookahead`` (app/scenario.py, ``SESSION_GAINS``): its
+  plan follower already re-derives the walk
   from the measured pose, and the two together corrected twice (the physics slalom ended
   27 cm off and needed a correction walk; the optimiser's tours were up to 3 s slower). It is
   for walks without a follower: ``walk()``, the optimiser's walk items, the benches.
