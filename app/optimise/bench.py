@@ -95,6 +95,18 @@ def throughput() -> None:
     )
 
 
+def _goal_met(r) -> bool:  # noqa: ANN001 - an ItemResult
+    """The issue's goal for one played item: within 10 cm / 10°, no fall, no error, and the
+    forward or turning speed goal when the item measures one."""
+    ok = r.position_error <= GOAL_POSITION and r.yaw_error_deg <= GOAL_YAW_DEG
+    ok = ok and not r.fell and not r.error
+    if r.measure == "forward":
+        ok = ok and r.speed >= GOAL_FORWARD
+    elif r.measure == "turn":
+        ok = ok and r.speed >= GOAL_TURN
+    return ok
+
+
 def preset_on_unseen(name: str, stabilise: bool = True) -> None:
     from app.scenario import load_preset
 
@@ -107,15 +119,8 @@ def preset_on_unseen(name: str, stabilise: bool = True) -> None:
     )
     for it in COURSES["unseen"]:
         r = evaluate_item(it, gait, "physics", 1, stabilise)
-        reached = r.position_error <= GOAL_POSITION and r.yaw_error_deg <= GOAL_YAW_DEG
-        ok = reached and not r.fell and not r.error
-        unit = ""
-        if r.measure == "forward":
-            ok = ok and r.speed >= GOAL_FORWARD
-            unit = "m/s"
-        elif r.measure == "turn":
-            ok = ok and r.speed >= GOAL_TURN
-            unit = "rad/s"
+        ok = _goal_met(r)
+        unit = {"forward": "m/s", "turn": "rad/s"}.get(r.measure, "")
         speed = "" if math.isnan(r.speed) else f"{r.speed:.3f}"
         print(
             f"{it.name:22s} {r.time:7.2f} {speed:>5s}{unit[:1]:>3s} "
@@ -126,16 +131,6 @@ def preset_on_unseen(name: str, stabilise: bool = True) -> None:
         f"goals: forward >= {GOAL_FORWARD} m/s over 4 m, turning >= {GOAL_TURN} rad/s, "
         f"within {100 * GOAL_POSITION:.0f} cm / {GOAL_YAW_DEG:.0f} deg, no fall"
     )
-
-
-def _goal_met(r) -> bool:  # noqa: ANN001 - an ItemResult
-    ok = r.position_error <= GOAL_POSITION and r.yaw_error_deg <= GOAL_YAW_DEG
-    ok = ok and not r.fell and not r.error
-    if r.measure == "forward":
-        ok = ok and r.speed >= GOAL_FORWARD
-    elif r.measure == "turn":
-        ok = ok and r.speed >= GOAL_TURN
-    return ok
 
 
 def preset_spread(name: str, n: int = SPREAD) -> None:
