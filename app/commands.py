@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from sim.balance.stabiliser import StabiliserGains
 from sim.gait.params import GaitParams
 
 #: Real-time speed factors the session's ticking thread accepts (``SetSpeed``).
@@ -66,9 +67,12 @@ class RemoveObstacle:
 
 @dataclass(frozen=True)
 class SetGait:
-    """New gait parameters; they take effect at the next walk start (see ``Telemetry.notice``)."""
+    """New gait parameters; they take effect at the next walk start (see ``Telemetry.notice``).
+    ``balance``: the stabiliser gains to walk them with (a preset's, app/presets.py), in force
+    from the next engine start (the next walk start, or now when standing); None keeps them."""
 
     params: GaitParams
+    balance: StabiliserGains | None = None
 
 
 @dataclass(frozen=True)

@@ -1,8 +1,11 @@
 """Gait presets: named ``GaitParams`` in ``static/gaits/<name>.toml``.
 
-A preset file has an optional ``description`` and a ``[gait]`` table with the keys of a
-scenario's ``[gait]`` (README, "Scenario files"; ``max_step_turn_deg`` in degrees), overriding the
-paper's values (``GaitParams()``); ``app.scenario.load_preset`` parses and validates one. A
+A preset file has an optional ``description``, a ``[gait]`` table with the keys of a scenario's
+``[gait]`` (README, "Scenario files"; ``max_step_turn_deg`` in degrees), overriding the paper's
+values (``GaitParams()``), and an optional ``[balance]`` table with the keys of a scenario's
+``[balance]``: the stabiliser gains the gait was tuned with, over the gains of whatever plays it
+(a session's ``SESSION_GAINS``, a harness walk's ``StabiliserGains()``; the scenario's own
+``[balance]`` keys go on top). ``app.scenario.read_preset`` parses and validates one. A
 scenario picks one with ``[gait] preset = "<name>"`` (its other ``[gait]`` keys override the
 preset), the UI's Gait folder has a picker, and ``playground optimise`` writes one.
 """
@@ -34,9 +37,12 @@ def preset_path(name: str, folder: Path = PRESET_DIR) -> Path:
     return Path(folder) / f"{stem}.toml"
 
 
-def preset_text(params: GaitParams, description: str, comment: str = "") -> str:
-    """TOML of a preset holding every field of ``params`` that differs from the paper's."""
-    from app.scenario import DEGREE_FIELDS, GAIT_FILE_KEYS
+def preset_text(
+    params: GaitParams, description: str, comment: str = "", balance: dict | None = None
+) -> str:
+    """TOML of a preset holding every field of ``params`` that differs from the paper's, and a
+    ``[balance]`` table of ``balance`` (``StabiliserGains`` field → value, radians) if given."""
+    from app.scenario import BALANCE_DEGREE_FIELDS, BALANCE_FILE_KEYS, DEGREE_FIELDS, GAIT_FILE_KEYS
 
     paper = GaitParams()
     lines = [f"# {c}" for c in comment.splitlines()]
@@ -47,6 +53,14 @@ def preset_text(params: GaitParams, description: str, comment: str = "") -> str:
             continue
         shown = math.degrees(v) if f.name in DEGREE_FIELDS else v
         lines.append(f"{GAIT_FILE_KEYS[f.name]} = {shown!r}")
+    if balance:
+        lines += ["", "[balance]"]
+        for name, v in balance.items():
+            if isinstance(v, bool):
+                shown = "true" if v else "false"
+            else:
+                shown = repr(math.degrees(v) if name in BALANCE_DEGREE_FIELDS else v)
+            lines.append(f"{BALANCE_FILE_KEYS[name]} = {shown}")
     return "\n".join(lines) + "\n"
 
 
@@ -55,14 +69,17 @@ def _toml_string(s: str) -> str:
 
 
 def preset_command(name: str) -> SetGait:
-    """The UI's preset picker: a ``SetGait`` with preset ``name``'s gait (``InvalidCommand``
-    naming the choices when there is no such preset, or the file's problem when it is bad)."""
-    from app.scenario import load_preset
+    """The UI's preset picker: a ``SetGait`` with preset ``name``'s gait and gains (the session's
+    ``SESSION_GAINS`` with the preset's ``[balance]``: picking a preset sets both, so picking
+    ``default`` after a preset with gains gives the defaults back); ``InvalidCommand`` naming the
+    choices when there is no such preset, or the file's problem when it is bad."""
+    from app.scenario import SESSION_GAINS, read_preset
 
     known = list_presets()
     if name not in known:
         raise InvalidCommand(f"unknown gait preset {name[:40]!r}; one of {', '.join(known)}")
     try:
-        return SetGait(params=load_preset(name))
+        preset = read_preset(name)
     except InvalidScenario as e:
         raise InvalidCommand(str(e)) from None
+    return SetGait(params=preset.gait, balance=preset.gains(SESSION_GAINS))

@@ -366,11 +366,11 @@ def run_scenarios(
 ) -> int:
     """Validate, run and summarise; returns the process exit status. ``backend`` "local" (a
     process pool of ``workers``) or "ray" (``workers`` CPUs of a local Ray, or the cluster at
-    ``address``): app/optimise/backends.py. ``preset`` replaces every scenario's gait by that
-    preset's (static/gaits/<name>.toml)."""
+    ``address``): app/optimise/backends.py. ``preset`` replaces every scenario's gait and
+    stabiliser gains by that preset's (static/gaits/<name>.toml, app/presets.py)."""
     from app.presets import preset_command
 
-    gait = preset_command(preset).params if preset is not None else None  # InvalidCommand
+    chosen = preset_command(preset) if preset is not None else None  # InvalidCommand
     failures = 0
     valid: list[Scenario] = []
     for n in _resolve(names):
@@ -378,8 +378,8 @@ def run_scenarios(
             sc = load_scenario(n)
             if mode is not None:
                 sc = sc.with_mode(mode)
-            if gait is not None:
-                sc = replace(sc, gait=gait)
+            if chosen is not None:  # the preset's gait and gains (app/presets.py)
+                sc = replace(sc, gait=chosen.params, balance=chosen.balance)
             valid.append(sc)
         except InvalidScenario as e:
             print(f"invalid scenario: {e}", file=sys.stderr)

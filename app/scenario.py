@@ -36,7 +36,7 @@ from planner.limits import (
     PLAN_LIMITS,
 )
 from sim.balance.errors import BalanceError
-from sim.balance.stabiliser import StabiliserGains
+from sim.balance.stabiliser import GAIN_SWITCHES, StabiliserGains
 from sim.gait.errors import GaitError
 from sim.gait.params import GaitParams
 from sim.physics.world import PUSH_DURATION_RANGE, PUSH_FORCE_MAX
@@ -476,12 +476,14 @@ def _check_obstacle_count(
             raise InvalidScenario(path, header, _short(e) + count, _find_line(where, "")) from None
 
 
-def _gait(r: _Reader) -> GaitParams:
+def _gait(r: _Reader) -> tuple[GaitParams, dict]:
     """The paper's gait, except ``DEFAULT_GAIT_OVERRIDES``, or the gait of ``preset = "<name>"``
-    (static/gaits/<name>.toml, ``load_preset``); the table's other keys override it. Checked by
-    building ``GaitParams``."""
+    (static/gaits/<name>.toml, ``read_preset``); the table's other keys override it. Checked by
+    building ``GaitParams``. Also the preset's ``[balance]`` overrides (empty without a preset):
+    the scenario's own ``[balance]`` keys go on top of them (:func:`_balance`)."""
     keys = dict(GAIT_FILE_KEYS)
     base: dict[str, float] = dict(DEFAULT_GAIT_OVERRIDES)
+    balance: dict = {}
     if r.has("preset"):
         from app.presets import list_presets
 
@@ -489,8 +491,9 @@ def _gait(r: _Reader) -> GaitParams:
         known = list_presets()
         if name not in known:
             raise r.fail("preset", f"unknown preset {_show(name)}; one of {', '.join(known)}")
-        preset = load_preset(name)
-        base = {f.name: getattr(preset, f.name) for f in fields(GaitParams)}
+        preset = read_preset(name)
+        base = {f.name: getattr(preset.gait, f.name) for f in fields(GaitParams)}
+        balance = dict(preset.balance)
     values: dict[str, float] = {}
     for name, key in keys.items():
         if r.has(key):
@@ -506,24 +509,29 @@ def _gait(r: _Reader) -> GaitParams:
                 raise
             raise type(e)(f"{e} rad (the file's max_step_turn_deg is in degrees)") from None
 
-    return _construct(r, build, values, keys)
+    return _construct(r, build, values, keys), balance
 
 
-def _balance(r: _Reader) -> StabiliserGains:
-    """``[balance]``: the session's stabiliser gains (``SESSION_GAINS`` overridden by the table's
-    keys, angles in degrees), checked by building ``StabiliserGains``. ``path_lookahead`` > 0
-    switches the path hold on in the session, on top of the plan follower."""
+def _balance_values(r: _Reader) -> dict:
+    """The ``StabiliserGains`` fields a ``[balance]`` table sets (angles read in degrees, stored
+    in radians), unchecked: :func:`_balance_gains` checks them on a base."""
     values: dict = {}
     for name, key in BALANCE_FILE_KEYS.items():
         if r.has(key):
-            kind = bool if isinstance(getattr(SESSION_GAINS, name), bool) else float
+            kind = bool if name in GAIN_SWITCHES else float
             v = r.get(key, kind)
             values[name] = math.radians(v) if name in BALANCE_DEGREE_FIELDS else v
     r.finish()
+    return values
+
+
+def _balance_gains(r: _Reader, base: StabiliserGains, values: dict) -> StabiliserGains:
+    """``base`` with ``values`` (:func:`_balance_values` of ``r``), checked by building
+    ``StabiliserGains``: a bad value is an ``InvalidScenario`` on its key."""
 
     def build(v: dict) -> StabiliserGains:
         try:
-            return replace(SESSION_GAINS, **v)
+            return replace(base, **v)
         except BalanceError as e:
             name = str(e).split()[0].removeprefix("StabiliserGains.")
             if name not in BALANCE_DEGREE_FIELDS:
@@ -531,6 +539,14 @@ def _balance(r: _Reader) -> StabiliserGains:
             raise BalanceError(f"{e} rad (the file's {name}_deg is in degrees)") from None
 
     return _construct(r, build, values, BALANCE_FILE_KEYS)
+
+
+def _balance(r: _Reader, preset: dict) -> StabiliserGains:
+    """``[balance]``: the session's stabiliser gains (``SESSION_GAINS``, then the gait preset's
+    ``[balance]`` overrides ``preset``, then the table's keys, angles in degrees), checked by
+    building ``StabiliserGains``. ``path_lookahead`` > 0 switches the path hold on in the
+    session, on top of the plan follower."""
+    return _balance_gains(r, replace(SESSION_GAINS, **preset), _balance_values(r))
 
 
 def _planner(r: _Reader, kind: str) -> PlannerSettings:
@@ -637,8 +653,9 @@ def parse_scenario(text: str, path: str = "<string>", name: str | None = None) -
     events.sort(key=lambda e: e.t)
     _check_obstacle_count(path, text, kind, obstacles, events)
 
-    gait = _gait(_Reader(path, text, top.get("gait", dict, {}), "gait", "gait"))
-    balance = _balance(_Reader(path, text, top.get("balance", dict, {}), "balance", "balance"))
+    gait, preset_balance = _gait(_Reader(path, text, top.get("gait", dict, {}), "gait", "gait"))
+    br = _Reader(path, text, top.get("balance", dict, {}), "balance", "balance")
+    balance = _balance(br, preset_balance)
     pr = _Reader(path, text, top.get("planner", dict, {}), "planner", "planner")
     planner = _planner(pr, kind)
 
@@ -711,13 +728,32 @@ def _read_text(p: Path, what: str = "scenario") -> str:
         raise InvalidScenario(str(p), "<encoding>", problem, line) from None
 
 
-def parse_preset(text: str, path: str = "<string>") -> GaitParams:
-    """A gait preset file: an optional ``description`` and a ``[gait]`` table whose keys (those
-    of a scenario's ``[gait]``, no ``preset``) override the paper's values (``GaitParams()``)."""
+@dataclass(frozen=True)
+class Preset:
+    """A gait preset file (app/presets.py): its ``gait`` and its ``[balance]`` overrides, the
+    ``StabiliserGains`` fields it sets (radians; empty: the preset leaves the gains alone), which
+    go over the gains of whatever plays the gait (a session's ``SESSION_GAINS``, a harness walk's
+    ``StabiliserGains()``)."""
+
+    gait: GaitParams
+    balance: dict = field(default_factory=dict)
+    description: str = ""
+
+    def gains(self, base: StabiliserGains) -> StabiliserGains:
+        """``base`` with this preset's ``[balance]`` overrides."""
+        return replace(base, **self.balance)
+
+
+def parse_preset_file(text: str, path: str = "<string>") -> Preset:
+    """A gait preset file: an optional ``description``, a ``[gait]`` table whose keys (those of
+    a scenario's ``[gait]``, no ``preset``) override the paper's values (``GaitParams()``) and an
+    optional ``[balance]`` table with the keys of a scenario's ``[balance]`` (checked on the
+    default ``StabiliserGains()``)."""
     doc = _toml(text, path)
     top = _Reader(path, text, doc, "", None)
-    top.get("description", str, "")
+    description = top.get("description", str, "")
     gr = _Reader(path, text, top.get("gait", dict, {}), "gait", "gait")
+    br = _Reader(path, text, top.get("balance", dict, {}), "balance", "balance")
     top.finish()
     keys = dict(GAIT_FILE_KEYS)
     values = {}
@@ -726,15 +762,28 @@ def parse_preset(text: str, path: str = "<string>") -> GaitParams:
             v = gr.get(key, float)
             values[name] = math.radians(v) if name in DEGREE_FIELDS else v
     gr.finish()
-    return _construct(gr, lambda v: GaitParams(**v), values, keys)
+    gait = _construct(gr, lambda v: GaitParams(**v), values, keys)
+    balance = _balance_values(br)
+    _balance_gains(br, StabiliserGains(), balance)
+    return Preset(gait, balance, description)
 
 
-def load_preset(name: str, folder: Path | None = None) -> GaitParams:
-    """The gait preset ``name``: ``folder``/<name>.toml (default folder: static/gaits/)."""
+def parse_preset(text: str, path: str = "<string>") -> GaitParams:
+    """The gait of a preset file (:func:`parse_preset_file`)."""
+    return parse_preset_file(text, path).gait
+
+
+def read_preset(name: str, folder: Path | None = None) -> Preset:
+    """The preset ``name``: ``folder``/<name>.toml (default folder: static/gaits/)."""
     from app.presets import PRESET_DIR, preset_path
 
     p = preset_path(name, PRESET_DIR if folder is None else folder)
-    return parse_preset(_read_text(p, "preset"), str(p))
+    return parse_preset_file(_read_text(p, "preset"), str(p))
+
+
+def load_preset(name: str, folder: Path | None = None) -> GaitParams:
+    """The gait of preset ``name`` (:func:`read_preset`)."""
+    return read_preset(name, folder).gait
 
 
 def list_scenarios() -> list[str]:

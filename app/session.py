@@ -190,8 +190,8 @@ class Session(SessionCommands, PlanFollowing, PacedLoop):
         self.engine = WalkEngine(self.params, pose=tuple(float(v) for v in pose))
         self.world.set_walk_height(self.params.walk_height)  # ramps to it (World)
         self._engine_t0 = self.t
-        if getattr(self, "balance", None) is not None:
-            self.balance.reset()
+        if hasattr(self, "balance"):  # a fresh controller: the gait's LIP and the gains in force
+            self.balance = self._new_balance()
         if old is not None:
             self.world.rebase(self._standing(pose))
 

@@ -23,6 +23,7 @@ from app.pacing import drain
 from app.scenario import FIELD_HALF_SIZE, MODES, ObstacleSpec, Scenario, load_scenario
 from planner import PLANNERS, PlannerError
 from planner.limits import OBSTACLE_LIMITS, PLAN_LIMITS
+from sim.balance.stabiliser import StabiliserGains
 from sim.gait import GaitError, GaitParams
 from sim.gait.frames import wrap_angle
 from sim.physics.errors import PhysicsError
@@ -74,7 +75,7 @@ class SessionCommands:
                 del self.obstacles[cmd.index]
                 self._obstacles_changed()
             case C.SetGait():
-                self._set_gait(cmd.params)
+                self._set_gait_and_gains(cmd)
             case C.SetPlanner():
                 self._set_planner(cmd)
             case C.ReplanNow():
@@ -151,6 +152,23 @@ class SessionCommands:
         if not 0 <= index < len(self.obstacles):
             raise InvalidCommand(f"there is no obstacle number {index}")
         return self.obstacles[index]
+
+    def _set_gait_and_gains(self, cmd: C.SetGait) -> None:
+        """The gait (:meth:`_set_gait`) and, if given, the stabiliser gains to walk it with: in
+        force from the next engine start (``Session._new_engine`` builds the controller), at
+        once when standing; a refused gait changes neither."""
+        if not (cmd.balance is None or isinstance(cmd.balance, StabiliserGains)):
+            raise InvalidCommand("balance gains must be StabiliserGains or None")
+        before = self.scenario
+        if cmd.balance is not None:
+            self.scenario = replace(self.scenario, balance=cmd.balance)
+        try:
+            self._set_gait(cmd.params)
+        except (InvalidCommand, GaitError):
+            self.scenario = before
+            raise
+        if self.scenario.balance != before.balance and self.engine.segment is None:
+            self.balance = self._new_balance()
 
     def _set_gait(self, params: GaitParams) -> None:
         """Refuse a gait the legs cannot walk (app/gaitcheck.py dry run) before anything changes;

@@ -133,7 +133,7 @@ def test_shipped_spaces_are_inside_the_param_ranges_and_round_trip(path):
         (SMALL_SPACE.replace('"default"', '"nope"'), 1, "base", "unknown preset 'nope'"),
         (SMALL_SPACE.replace("sigma = 0.3", "sigma = 1e-300"), 2, "sigma", "must be within"),
         ("extra = 1\n" + SMALL_SPACE, 1, "extra", "unknown key"),
-        ('base = "default"\n', 1, "params", "missing required key"),
+        ('base = "default"\n', 1, "params", "at least one parameter"),
     ],
 )  # fmt: skip
 def test_bad_search_space_names_file_line_and_key(text, line, key, words):

@@ -25,7 +25,7 @@ import time
 
 from app.errors import InvalidArgument
 from app.optimise.backends import LocalPool, RayBackend
-from app.optimise.harness import COURSES, evaluate_item, gait_values
+from app.optimise.harness import COURSES, evaluate_item, gait_values, preset_values
 
 #: Evaluations per throughput measurement.
 TASKS = 8
@@ -108,9 +108,9 @@ def _goal_met(r) -> bool:  # noqa: ANN001 - an ItemResult
 
 
 def preset_on_unseen(name: str, stabilise: bool = True) -> None:
-    from app.scenario import load_preset
+    from app.scenario import read_preset
 
-    gait = gait_values(load_preset(name))
+    gait = preset_values(read_preset(name))
     loop = "stabiliser on" if stabilise else "open loop"
     print(f"\n== optimise: preset {name!r} on the unseen course, physics, {loop} ==")
     print(
@@ -136,9 +136,9 @@ def preset_on_unseen(name: str, stabilise: bool = True) -> None:
 def preset_spread(name: str, n: int = SPREAD) -> None:
     """The unseen course at the nominal start and ``n − 1`` jittered ones (harness module
     docstring, "Spread"), stabiliser on, on the local pool: per item how often each goal held."""
-    from app.scenario import load_preset
+    from app.scenario import read_preset
 
-    gait = gait_values(load_preset(name))
+    gait = preset_values(read_preset(name))
     items = COURSES["unseen"]
     tasks = [(it, gait, "physics", 1, True, k) for it in items for k in range(n)]
     pool = LocalPool(2)

@@ -56,7 +56,14 @@ import numpy as np
 
 from app.errors import InvalidArgument
 from app.optimise.backends import Backend
-from app.optimise.harness import COURSES, MODES, Evaluation, ItemResult, evaluate_item
+from app.optimise.harness import (
+    COURSES,
+    MODES,
+    Evaluation,
+    ItemResult,
+    evaluate_item,
+    split_candidate,
+)
 from app.optimise.space import SearchSpace
 from app.presets import PRESET_DIR, PRESET_NAME, preset_path, preset_text
 
@@ -413,7 +420,8 @@ def _finish(
         + (f", validated on {chosen['course']}" if chosen is not None else "")
         + f"): forward {best.speed('forward'):.3f} m/s, turn {best.speed('turn'):.2f} rad/s"
     )
-    text = preset_text(GaitParams(**gait), desc, comment)
+    values, balance = split_candidate(gait)
+    text = preset_text(GaitParams(**values), desc, comment, balance=balance)
     Path(preset_dir).mkdir(parents=True, exist_ok=True)
     preset_path(name, preset_dir).write_text(text)
     (out / "report.json").write_text(json.dumps(_json_safe(report), indent=2) + "\n")

@@ -49,7 +49,10 @@ In physics mode every item is played, by default, with the balance stabiliser cl
 feedback=True)`` (the stabiliser and the capture-step reflex) to ``sim.physics.walk.walk`` as
 its tick controller, the controller ``app/session.py`` builds for a physics session
 (``Session._new_balance``); scenario items are
-played by that session with its switch (``C.SetBalance``) left on. ``stabilise=False`` plays
+played by that session with its switch (``C.SetBalance``) left on. A candidate's balance
+overrides (app/optimise/space.py, "Candidates": a preset's ``[balance]``, searched gains) go
+over ``StabiliserGains()`` in walk items and over the scenario's gains (``SESSION_GAINS``, path
+hold off) in scenario items. ``stabilise=False`` plays
 them open loop (the engine's samples sent unchanged), as the first ``fast`` preset was tuned.
 Kinematic mode has no balance: the switch changes nothing there. The switch is part of a run's
 settings (the checkpoint, the report and the preset's header record it).
@@ -78,6 +81,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field, fields, replace
 from enum import StrEnum
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -87,6 +91,9 @@ from sim.gait.params import GaitParams
 from sim.gait.requests import Rotate, Translate, WalkRequest
 from sim.physics.errors import PhysicsError
 from sim.robot.errors import RobotError
+
+if TYPE_CHECKING:
+    from app.scenario import Preset
 
 #: Largest start offsets of a jittered play (module docstring, "Spread"): [m] and [rad].
 JITTER_POSITION = 0.001
@@ -170,17 +177,29 @@ def jitter_pose(k: int) -> tuple[float, float, float]:
     return (float(x), float(y), float(rng.uniform(-JITTER_YAW, JITTER_YAW)))
 
 
+def split_candidate(values: dict) -> tuple[dict, dict]:
+    """A candidate (app/optimise/space.py, "Candidates") as (``GaitParams`` field values,
+    balance overrides: ``StabiliserGains`` field → value)."""
+    from app.optimise.space import BALANCE_PREFIX
+
+    gait = {k: v for k, v in values.items() if not k.startswith(BALANCE_PREFIX)}
+    n = len(BALANCE_PREFIX)
+    return gait, {k[n:]: v for k, v in values.items() if k.startswith(BALANCE_PREFIX)}
+
+
 def _walk_item(
-    item: CourseItem, params: GaitParams, mode: str, stabilise: bool, jitter: int = 0
+    item: CourseItem, params: GaitParams, mode: str, stabilise: bool, jitter: int, balance: dict
 ) -> ItemResult:
     from sim.balance.controller import balance_controller
+    from sim.balance.stabiliser import StabiliserGains
     from sim.physics.walk import walk
 
     # the session's controller in physics (app/session.py, Session._new_balance): the
-    # stabiliser and the capture-step reflex at their default gains
+    # stabiliser and the capture-step reflex, at the default gains with ``balance`` over them
     ctl = None
     if mode == "physics" and stabilise:
-        ctl = balance_controller(params, feedback=True)
+        gains = replace(StabiliserGains(), **balance)
+        ctl = balance_controller(params, feedback=True, gains=gains)
     start = jitter_pose(jitter)
     r = walk(list(item.requests), mode=mode, params=params, chain=True, controller=ctl, pose=start)
     t = r.walk_time
@@ -198,7 +217,14 @@ def _walk_item(
 
 
 def _scenario_item(
-    item: CourseItem, params: GaitParams, mode: str, seed: int, stabilise: bool, jitter: int = 0
+    item: CourseItem,
+    params: GaitParams,
+    mode: str,
+    *,
+    seed: int,
+    stabilise: bool,
+    jitter: int,
+    balance: dict,
 ) -> ItemResult:
     from app.runner import simulate
     from app.scenario import Goal, parse_scenario
@@ -207,6 +233,7 @@ def _scenario_item(
     dx, dy, dyaw = jitter_pose(jitter)
     start = Goal(sc.start.x + dx, sc.start.y + dy, sc.start.yaw + dyaw)
     sc = replace(sc, gait=params, mode=mode, planner=replace(sc.planner, seed=seed), start=start)
+    sc = replace(sc, balance=replace(sc.balance, **balance))  # over the session's gains
     m = simulate(sc, stabilise=stabilise).metrics
     reached = bool(m["reached"])
     t = m["time_to_reach"] if reached else sc.time_limit
@@ -232,24 +259,32 @@ def evaluate_item(
     stabilise: bool = True,
     jitter: int = 0,
 ) -> ItemResult:
-    """Play ``item`` with ``GaitParams(**gait)`` in ``mode``; plain arguments, so a backend's
-    worker can run it. ``stabilise``: the balance stabiliser closes the loop in physics mode
-    (module docstring, "Balance"); ``jitter`` k > 0 starts from :func:`jitter_pose` (module
-    docstring, "Spread"). A gait the engine, the IK or the world refuses costs
-    INFEASIBLE_COST."""
+    """Play ``item`` with candidate ``gait`` (``GaitParams`` field values and balance
+    overrides, :func:`split_candidate`) in ``mode``; plain arguments, so a backend's worker can
+    run it. ``stabilise``: the balance stabiliser closes the loop in physics mode (module
+    docstring, "Balance"); ``jitter`` k > 0 starts from :func:`jitter_pose` (module docstring,
+    "Spread"). A gait the engine, the IK or the world refuses costs INFEASIBLE_COST; so do
+    balance overrides ``StabiliserGains`` refuses."""
     from app.gaitcheck import gait_refusal
+    from sim.balance.errors import BalanceError
+    from sim.balance.stabiliser import StabiliserGains
 
     try:
-        params = GaitParams(**gait)
+        values, balance = split_candidate(gait)
+        params = GaitParams(**values)
+        replace(StabiliserGains(), **balance)  # checked before anything is played
         refusal = gait_refusal(params)
         if refusal is not None:
             return _infeasible(item, f"gait check: {refusal}", jitter)
         match item.kind:
             case ItemKind.WALK:
-                return _walk_item(item, params, mode, stabilise, jitter)
+                return _walk_item(item, params, mode, stabilise, jitter, balance)
             case ItemKind.SCENARIO:
-                return _scenario_item(item, params, mode, seed, stabilise, jitter)
-    except (GaitError, RobotError, PhysicsError) as e:
+                return _scenario_item(
+                    item, params, mode, seed=seed, stabilise=stabilise, jitter=jitter,
+                    balance=balance,
+                )  # fmt: skip
+    except (GaitError, RobotError, PhysicsError, BalanceError) as e:
         return _infeasible(item, f"{type(e).__name__}: {e}", jitter)
 
 
@@ -260,8 +295,17 @@ def _infeasible(item: CourseItem, msg: str, jitter: int = 0) -> ItemResult:
 
 
 def gait_values(params: GaitParams) -> dict:
-    """The plain field values of ``params`` (what :func:`evaluate_item` takes)."""
+    """The plain field values of ``params`` (a candidate without balance overrides)."""
     return {f.name: getattr(params, f.name) for f in fields(params)}
+
+
+def preset_values(preset: Preset) -> dict:
+    """The candidate of a preset (what :func:`evaluate_item` takes): its gait's field values
+    and its ``[balance]`` overrides."""
+    from app.optimise.space import BALANCE_PREFIX
+
+    balance = {BALANCE_PREFIX + n: v for n, v in preset.balance.items()}
+    return gait_values(preset.gait) | balance
 
 
 @dataclass(frozen=True)

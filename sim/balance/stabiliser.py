@@ -104,6 +104,35 @@ UNSTEERED_LAST = 3
 _SIDES = ("left", "right")
 
 
+#: The closed range of every numeric :class:`StabiliserGains` field (SI units: m, rad, s, or
+#: none): defined once here, used by its check, scenario and preset files and search spaces.
+GAIN_RANGES: dict[str, tuple[float, float]] = {
+    "deadband": (0.0, 0.1),
+    "k_step": (0.0, 3.0),
+    "decay": (0.0, 1.0),
+    "freeze": (0.0, 1.0),
+    "max_step_offset": (0.0, 0.15),
+    "max_step_offset_lat": (0.0, 0.15),
+    "min_spacing": (0.0, 0.3),
+    "k_com": (0.0, 3.0),
+    "max_com_shift": (0.0, 0.05),
+    "max_com_rate": (0.0, 5.0),
+    "k_level": (0.0, 2.0),
+    "tilt_deadband": (0.0, 0.3),
+    "max_tilt": (0.0, 0.6),
+    "tilt_release": (0.02, 5.0),
+    "k_ankle": (0.0, 100.0),
+    "k_yaw": (0.0, 1.5),
+    "yaw_deadband": (0.0, 0.5),
+    "max_yaw_offset": (0.0, 0.7),
+    "path_lookahead": (0.0, 10.0),
+    "max_steer": (0.0, 0.35),
+    "min_step_forward": (0.0, 0.2),
+}
+#: The :class:`StabiliserGains` switches (bools: they cannot be searched).
+GAIN_SWITCHES = ("capture_step", "com_shift")
+
+
 @dataclass(frozen=True)
 class StabiliserGains:
     """Gains and limits of :class:`Stabiliser` (see the module docstring for each symbol).
@@ -150,34 +179,11 @@ class StabiliserGains:
     min_step_forward: float = 0.02
 
     def __post_init__(self) -> None:
-        limits = {
-            "deadband": (0.0, 0.1),
-            "k_step": (0.0, 3.0),
-            "decay": (0.0, 1.0),
-            "freeze": (0.0, 1.0),
-            "max_step_offset": (0.0, 0.15),
-            "max_step_offset_lat": (0.0, 0.15),
-            "min_spacing": (0.0, 0.3),
-            "k_com": (0.0, 3.0),
-            "max_com_shift": (0.0, 0.05),
-            "max_com_rate": (0.0, 5.0),
-            "k_level": (0.0, 2.0),
-            "tilt_deadband": (0.0, 0.3),
-            "max_tilt": (0.0, 0.6),
-            "tilt_release": (0.02, 5.0),
-            "k_ankle": (0.0, 100.0),
-            "k_yaw": (0.0, 1.5),
-            "yaw_deadband": (0.0, 0.5),
-            "max_yaw_offset": (0.0, 0.7),
-            "path_lookahead": (0.0, 10.0),
-            "max_steer": (0.0, 0.35),
-            "min_step_forward": (0.0, 0.2),
-        }
-        for name, (lo, hi) in limits.items():
+        for name, (lo, hi) in GAIN_RANGES.items():
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and lo <= v <= hi):
                 raise BalanceError(f"StabiliserGains.{name} must lie in [{lo}, {hi}], got {v!r}")
-        for name in ("capture_step", "com_shift"):
+        for name in GAIN_SWITCHES:
             if not isinstance(getattr(self, name), bool):
                 raise BalanceError(f"StabiliserGains.{name} must be a bool")
 
