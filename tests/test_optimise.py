@@ -108,15 +108,24 @@ def test_preset_text_round_trips(tmp_path):
 
 @pytest.mark.parametrize("path", sorted(DEFAULT_SPACE.parent.glob("*.toml")), ids=lambda p: p.stem)
 def test_shipped_spaces_are_inside_the_param_ranges_and_round_trip(path):
+    from dataclasses import replace
+
+    from app.optimise.harness import split_candidate
+    from app.optimise.space import BALANCE_PREFIX
+    from sim.balance.stabiliser import GAIN_RANGES, StabiliserGains
+
     space = load_space(path)
     assert len(space.dims) >= 5
     for d in space.dims:
-        lo, hi = PARAM_RANGES[d.name]
+        gain = d.name.startswith(BALANCE_PREFIX)
+        lo, hi = GAIN_RANGES[d.name[len(BALANCE_PREFIX) :]] if gain else PARAM_RANGES[d.name]
         assert lo <= d.low < d.high <= hi and d.low <= d.start <= d.high
     u = [0.1 * (i + 1) for i in range(len(space.dims))]
     gait = space.decode(u)
     assert space.encode(gait) == pytest.approx(u, abs=1e-12)
-    GaitParams(**space.decode(space.x0()))
+    values, balance = split_candidate(space.decode(space.x0()))
+    GaitParams(**values)
+    replace(StabiliserGains(), **balance)
 
 
 @pytest.mark.parametrize(

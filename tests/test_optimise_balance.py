@@ -17,6 +17,7 @@ from app.optimise.harness import (
     INFEASIBLE_COST,
     CourseItem,
     ItemKind,
+    Measure,
     evaluate_item,
     gait_values,
     preset_values,
@@ -197,7 +198,9 @@ def test_a_bad_balance_dimension_names_file_line_and_key(text, line, key, words)
 
 # ------------------------------------------------------------------------------ the harness
 
-WALK = CourseItem("forward 0.6 m", ItemKind.WALK, requests=(Translate(0.6),), measure="forward")
+WALK = CourseItem(
+    "forward 0.6 m", ItemKind.WALK, requests=(Translate(0.6),), measure=Measure.FORWARD
+)
 
 
 def test_a_candidates_gains_reach_the_walk_controller_in_physics():

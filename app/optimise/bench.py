@@ -25,7 +25,7 @@ import time
 
 from app.errors import InvalidArgument
 from app.optimise.backends import LocalPool, RayBackend
-from app.optimise.harness import COURSES, evaluate_item, gait_values, preset_values
+from app.optimise.harness import COURSES, Measure, evaluate_item, gait_values, preset_values
 
 #: Evaluations per throughput measurement.
 TASKS = 8
@@ -100,9 +100,9 @@ def _goal_met(r) -> bool:  # noqa: ANN001 - an ItemResult
     forward or turning speed goal when the item measures one."""
     ok = r.position_error <= GOAL_POSITION and r.yaw_error_deg <= GOAL_YAW_DEG
     ok = ok and not r.fell and not r.error
-    if r.measure == "forward":
+    if r.measure == Measure.FORWARD:
         ok = ok and r.speed >= GOAL_FORWARD
-    elif r.measure == "turn":
+    elif r.measure == Measure.TURN:
         ok = ok and r.speed >= GOAL_TURN
     return ok
 

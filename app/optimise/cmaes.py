@@ -61,6 +61,7 @@ from app.optimise.harness import (
     MODES,
     Evaluation,
     ItemResult,
+    Measure,
     evaluate_item,
     split_candidate,
 )
@@ -119,7 +120,7 @@ class Generation:
 
     @property
     def best_speed(self) -> float:
-        return Evaluation(self.best_items, self.spread).speed("forward")
+        return Evaluation(self.best_items, self.spread).speed(Measure.FORWARD)
 
 
 def _check_int(name: str, v: int, bounds: tuple[int, int]) -> int:
@@ -248,7 +249,8 @@ def _generation(
     g = len(state.history) + 1
     s = state.settings
     tasks = s.popsize * len(COURSES[s.course]) * s.spread
-    best_cost, best_speed = state.best[0], Evaluation(state.best[2], s.spread).speed("forward")
+    best_cost = state.best[0]
+    best_speed = Evaluation(state.best[2], s.spread).speed(Measure.FORWARD)
     done = 0
 
     def tick(_i: int, _r: ItemResult) -> None:
@@ -307,7 +309,7 @@ def optimise(
         x0 = space.decode(space.x0())
         state.start = evaluate_gaits([x0], settings, backend)[0]
         state.best = (state.start.cost, x0, state.start.items)
-        speed = state.start.speed("forward")
+        speed = state.start.speed(Measure.FORWARD)
         show(f"start cost {state.start.cost:.3f} s, forward speed {speed:.3f} m/s", True)
     while len(state.history) < generations:
         _generation(state, space, backend, generations, show)
@@ -370,8 +372,8 @@ def _finish(
             "cost": cost,
             "gait": gait,
             "items": [asdict(r) for r in items],
-            "forward_speed": Evaluation(items, s.spread).speed("forward"),
-            "turn_speed": Evaluation(items, s.spread).speed("turn"),
+            "forward_speed": Evaluation(items, s.spread).speed(Measure.FORWARD),
+            "turn_speed": Evaluation(items, s.spread).speed(Measure.TURN),
         },
         "generations": [
             {

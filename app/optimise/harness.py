@@ -117,16 +117,24 @@ class ItemKind(StrEnum):
     SCENARIO = "scenario"
 
 
+class Measure(StrEnum):
+    """The speed an item reports (module docstring, last paragraph); NONE reports none."""
+
+    FORWARD = "forward"
+    TURN = "turn"
+    NONE = ""
+
+
 @dataclass(frozen=True)
 class CourseItem:
     """One task of a course: ``requests`` chained from the origin (WALK) or ``scenario`` TOML
-    text (SCENARIO). ``measure`` names the speed it reports: "forward", "turn" or "" (none)."""
+    text (SCENARIO). ``measure`` names the speed it reports."""
 
     name: str
     kind: ItemKind
     requests: tuple[WalkRequest, ...] = ()
     scenario: str = ""
-    measure: str = ""
+    measure: Measure = Measure.NONE
 
 
 @dataclass(frozen=True)
@@ -204,11 +212,12 @@ def _walk_item(
     r = walk(list(item.requests), mode=mode, params=params, chain=True, controller=ctl, pose=start)
     t = r.walk_time
     speed = math.nan
-    if item.measure == "forward" and t > 0:
-        speed = relative(start, tuple(float(v) for v in r.final_pose))[0] / t
-    elif item.measure == "turn" and t > 0:
-        yaws = np.unwrap(np.array([m.pose[2] for m in r.measurements]))
-        speed = abs(float(yaws[-1] - yaws[0])) / t
+    match item.measure:
+        case Measure.FORWARD if t > 0:
+            speed = relative(start, tuple(float(v) for v in r.final_pose))[0] / t
+        case Measure.TURN if t > 0:
+            yaws = np.unwrap(np.array([m.pose[2] for m in r.measurements]))
+            speed = abs(float(yaws[-1] - yaws[0])) / t
     cost = item_cost(t, r.fell, r.position_error, r.yaw_error, r.cop_inside_fraction)
     return ItemResult(
         _label(item, jitter), cost, t, r.fell, r.position_error, math.degrees(r.yaw_error),
@@ -241,7 +250,7 @@ def _scenario_item(
     yaw = math.radians(m["final_heading_error_deg"])
     pos = 10.0 if math.isnan(pos) else pos
     yaw = math.pi if math.isnan(yaw) else yaw
-    speed = m["mean_speed"] if item.measure == "forward" else math.nan
+    speed = m["mean_speed"] if item.measure == Measure.FORWARD else math.nan
     cop = m["cop_inside_fraction"]
     cost = item_cost(t, bool(m["fell"]), pos, yaw, cop)
     return ItemResult(
@@ -320,8 +329,8 @@ class Evaluation:
     def __post_init__(self) -> None:
         object.__setattr__(self, "cost", course_cost(self.items) / self.spread)
 
-    def speed(self, measure: str) -> float:
-        """The first item's speed of kind ``measure`` ("forward" or "turn"), its mean over its
+    def speed(self, measure: Measure) -> float:
+        """The first item's speed of kind ``measure`` (forward or turn), its mean over its
         starts; NaN if none."""
         k = next((i for i, r in enumerate(self.items) if r.measure == measure), None)
         if k is None:
@@ -348,7 +357,7 @@ def _scenario_text(name: str, goals: Sequence[tuple[float, float, float]], limit
     return "\n".join(lines) + "\n"
 
 
-def _walk(name: str, *requests: WalkRequest, measure: str = "") -> CourseItem:
+def _walk(name: str, *requests: WalkRequest, measure: Measure = Measure.NONE) -> CourseItem:
     return CourseItem(name, ItemKind.WALK, requests=tuple(requests), measure=measure)
 
 
@@ -368,28 +377,28 @@ def _tour(name: str, goals: Sequence[tuple[float, float, float]], limit: float) 
 #: within 10 cm.
 COURSES: dict[str, tuple[CourseItem, ...]] = {
     "train": (
-        _walk("forward 4 m", Translate(4.0), measure="forward"),
+        _walk("forward 4 m", Translate(4.0), measure=Measure.FORWARD),
         _walk("forward 3 m", Translate(3.0)),
         _walk("forward 2 + 2 m chained", Translate(2.0), Translate(2.0)),
         _walk("sideways 1 m", Translate(0.0, 1.0)),
-        _walk("turn 360 deg", Rotate(2.0 * math.pi), measure="turn"),
+        _walk("turn 360 deg", Rotate(2.0 * math.pi), measure=Measure.TURN),
         _tour("tour", ((-1.0, 1.0, 90.0), (-1.0, 3.0, 180.0)), 40.0),
     ),
     "unseen": (
-        _walk("forward 4 m chained", Translate(1.5), Translate(2.5), measure="forward"),
+        _walk("forward 4 m chained", Translate(1.5), Translate(2.5), measure=Measure.FORWARD),
         _walk("sidestep 1.5 m", Translate(0.0, -1.5)),
-        _walk("turn 540 deg", Rotate(-3.0 * math.pi), measure="turn"),
+        _walk("turn 540 deg", Rotate(-3.0 * math.pi), measure=Measure.TURN),
         _tour("tour 10 m", ((-1.0, 0.0, 0.0), (0.0, 3.0, 90.0), (3.5, 4.0, -90.0)), 90.0),
     ),
     "validate": (
-        _walk("forward 5 m", Translate(5.0), measure="forward"),
+        _walk("forward 5 m", Translate(5.0), measure=Measure.FORWARD),
         _walk("forward 0.5 + 3.5 m chained", Translate(0.5), Translate(3.5)),
         _walk("forward 2.5 + 1.5 m chained", Translate(2.5), Translate(1.5)),
         _walk("sideways 1 m right", Translate(0.0, -1.0)),
-        _walk("turn 360 deg clockwise", Rotate(-2.0 * math.pi), measure="turn"),
+        _walk("turn 360 deg clockwise", Rotate(-2.0 * math.pi), measure=Measure.TURN),
     ),
     "cheap": (
-        _walk("forward 1 m", Translate(1.0), measure="forward"),
-        _walk("turn 90 deg", Rotate(0.5 * math.pi), measure="turn"),
+        _walk("forward 1 m", Translate(1.0), measure=Measure.FORWARD),
+        _walk("turn 90 deg", Rotate(0.5 * math.pi), measure=Measure.TURN),
     ),
 }
