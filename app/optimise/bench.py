@@ -110,8 +110,13 @@ def _goal_met(r) -> bool:  # noqa: ANN001 - an ItemResult
 def preset_on_unseen(name: str, stabilise: bool = True) -> None:
     from app.scenario import read_preset
 
-    gait = preset_values(read_preset(name))
+    preset = read_preset(name)
+    gait = preset_values(preset)
     loop = "stabiliser on" if stabilise else "open loop"
+    if stabilise and preset.balance:
+        loop += " with the preset's [balance] " + ", ".join(
+            f"{k} {v:g}" for k, v in preset.balance.items()
+        )
     print(f"\n== optimise: preset {name!r} on the unseen course, physics, {loop} ==")
     print(
         f"{'item':22s} {'time s':>7s} {'speed':>8s} {'pos cm':>7s} {'yaw deg':>8s} "
