@@ -201,3 +201,32 @@ def test_set_params_takes_effect_at_next_walk_start():
     _, segs = run_collect(e)
     assert all(abs(s.T - 0.30) < 1e-12 for s in segs if s.phase == "step")
     assert math.hypot(e.pose[0] - 0.6, e.pose[1]) < 1e-3
+
+
+@pytest.mark.parametrize(
+    ("requests", "kind"),
+    [
+        ([Translate(0.5)], "TranslationPattern"),
+        ([Rotate(1.0)], "RotationPattern"),
+        ([Translate(0.4, 0.0, turn=0.5)], "StepPattern"),
+    ],
+    ids=["translation", "turn", "arc"],
+)
+def test_every_pattern_the_engine_runs_is_a_walk_pattern(requests, kind):
+    """sim/gait/pattern.py: the engine drives its three patterns through one interface."""
+    from sim.gait.pattern import WalkPattern
+
+    e = WalkEngine(P)
+    for r in requests:
+        e.request(r)
+    seen = set()
+    while True:
+        e.step()
+        pat = e._pattern
+        if pat is not None:
+            assert isinstance(pat, WalkPattern), type(pat).__name__
+            assert pat.nature in ("translate", "rotate", "step")
+            seen.add(type(pat).__name__)
+        if e.is_standing and e.t > 0.5:
+            break
+    assert seen == {kind}

@@ -26,7 +26,8 @@ from sim.gait.errors import GaitError, InfeasibleStep
 from sim.gait.footsteps import EPS
 from sim.gait.frames import Frame, compose, wrap_angle
 from sim.gait.params import GaitParams
-from sim.gait.reentry import Pattern, Stance, consider_pending, plan_cut, wants_cut
+from sim.gait.pattern import WalkPattern
+from sim.gait.reentry import Stance, consider_pending, plan_cut, wants_cut
 from sim.gait.requestlog import RequestLog, RequestRecord, RequestStatus
 from sim.gait.requests import (
     MAX_ANGLE,
@@ -147,7 +148,7 @@ class WalkEngine:
         self._cur_left: tuple[float, ...] = (*self._left[:2], 0.0, yaw)
         self._cur_right: tuple[float, ...] = (*self._right[:2], 0.0, yaw)
         self._seg: Segment | None = None
-        self._pattern: Pattern | None = None
+        self._pattern: WalkPattern | None = None
         self._book = RequestLog(lambda: self.t, lambda: self.pose, MAX_LOG)
         self._executed: deque[Footstep] = deque(
             [Footstep("left", *self._left, 0.0, True), Footstep("right", *self._right, 0.0, True)],
@@ -311,7 +312,7 @@ class WalkEngine:
         seg = self._seg
         if seg is not None and seg.swing is not None and seg.t_end <= self.t + 1e-9:
             left, right = seg.left1, seg.right1  # the swing foot has just landed at this sample
-        f = self._pattern.frame  # type: ignore[union-attr]
+        f = self._pattern.frame
         cx, _ = f.to_local(self._last_com[:2])
         _, ly = f.to_local(left[:2])
         _, ry = f.to_local(right[:2])
@@ -545,7 +546,7 @@ def _paper_pattern(
     return RotationPattern(p, frame, plan, T, req.center_x), stand, rotate_target(stand, req)
 
 
-def _planned_footsteps(pat: Pattern | None, tb: float) -> list[Footstep]:
+def _planned_footsteps(pat: WalkPattern | None, tb: float) -> list[Footstep]:
     """The running pattern's future footholds as planned ``Footstep``s from boundary ``tb`` [s]."""
     if pat is None:
         return []

@@ -16,15 +16,13 @@ from dataclasses import dataclass
 from sim.gait.errors import GaitError, InfeasibleStep
 from sim.gait.frames import Pose, compose
 from sim.gait.params import GaitParams
+from sim.gait.pattern import ComState, WalkPattern
 from sim.gait.requestlog import RequestLog, RequestStatus
 from sim.gait.requests import Stop, Translate
 from sim.gait.rotation import RotationPattern
 from sim.gait.segments import Segment
 from sim.gait.stepping import Leg, StepPattern
 from sim.gait.translation import TranslationPattern
-
-Pattern = TranslationPattern | RotationPattern | StepPattern
-ComState = tuple[float, float, float, float]
 
 
 @dataclass(frozen=True)
@@ -47,7 +45,7 @@ def support_next(seg: Segment) -> str | None:
     return None
 
 
-def remaining_legs(book: RequestLog, pat: Pattern | None) -> list[Leg]:
+def remaining_legs(book: RequestLog, pat: WalkPattern | None) -> list[Leg]:
     """The running request (its remaining motion to its target) and, in a step pattern, the legs
     after it that have not started, as the head of a new chain."""
     rid = book.active
@@ -62,7 +60,7 @@ def remaining_legs(book: RequestLog, pat: Pattern | None) -> list[Leg]:
 
 
 def connect(
-    book: RequestLog, stance: Stance, pat: Pattern | None, seg: Segment
+    book: RequestLog, stance: Stance, pat: WalkPattern | None, seg: Segment
 ) -> StepPattern | None:
     """The direct connection at the boundary that ends ``seg`` (stepping.py section 4), or None
     when the rules or the connection's stability check say no (the reason goes to the log)."""
@@ -99,7 +97,7 @@ def connect(
     return new
 
 
-def wants_cut(book: RequestLog, seg: Segment, pat: Pattern | None, t_now: float) -> bool:
+def wants_cut(book: RequestLog, seg: Segment, pat: WalkPattern | None, t_now: float) -> bool:
     """Cut the double-support phase ``seg`` at ``t_now`` [s] for a waiting request (stepping.py
     section 4)."""
     if seg.swing is not None or t_now >= seg.t_end - 1e-9 or t_now <= seg.t0 + 1e-9:
@@ -128,7 +126,7 @@ def plan_cut(book: RequestLog, stance: Stance) -> tuple[StepPattern, list[Leg]] 
 def consider_pending(
     book: RequestLog,
     stance: Stance,
-    pat: Pattern | None,
+    pat: WalkPattern | None,
     ended: Segment,
     tb: float,
     *,

@@ -1,0 +1,41 @@
+"""The walk-pattern interface: what the engine asks of the pattern it runs.
+
+Three patterns implement it — the paper's translation (sim/gait/translation.py, LIP_MATH §2-3),
+its turn (sim/gait/rotation.py, §4) and the continuous stepping of arcs, chains and direct
+connections (sim/gait/stepping.py, paper §VIII) — and the engine (sim/gait/engine.py) drives any
+of them the same way: at each primitive boundary ``tb`` [s] it asks ``next_segment(com, tb)``
+for the next LIP or shift primitive (None: the walk has ended), with ``com`` = (x, y, ẋ, ẏ) the
+COM state in the field frame [m, m/s]. ``halting`` says that the pattern has started to come to
+rest (a waiting request then waits for STAND, LIP_MATH §5), ``can_replan()`` whether it can
+re-plan towards a new target of its own nature at this boundary, and ``frame`` is the stance frame
+it is planned in (sim/gait/frames.py). What only some patterns can do — re-plan a translation,
+halt a turn, re-queue a step pattern's legs — stays on the classes and is chosen by type in
+sim/gait/reentry.py; ``nature`` ("translate", "rotate", "step") names the kind.
+"""
+
+from __future__ import annotations
+
+from typing import Protocol, runtime_checkable
+
+from sim.gait.frames import Frame
+from sim.gait.segments import Segment
+
+#: The COM state a pattern plans from: (x, y, ẋ, ẏ), field frame [m, m/s].
+ComState = tuple[float, float, float, float]
+
+
+@runtime_checkable
+class WalkPattern(Protocol):
+    """A walk pattern the engine can run (module docstring)."""
+
+    nature: str
+
+    @property
+    def frame(self) -> Frame: ...
+
+    @property
+    def halting(self) -> bool: ...
+
+    def can_replan(self) -> bool: ...
+
+    def next_segment(self, state: ComState, t0: float) -> Segment | None: ...
