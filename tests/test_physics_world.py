@@ -12,15 +12,10 @@ import pytest
 
 from sim.gait.params import GaitParams
 from sim.gait.types import GaitSample
+from sim.physics.client import WorldConfig, rigid_upper_body_urdf
 from sim.physics.errors import WorldClosed
 from sim.physics.geometry import convex_hull, signed_distance_inside, sole_corners, soles_hull
-from sim.physics.world import (
-    KinematicWorld,
-    World,
-    WorldConfig,
-    rigid_upper_body_urdf,
-    standing_sample,
-)
+from sim.physics.world import KinematicWorld, World, standing_sample
 from sim.robot.errors import UnreachablePose
 from sim.robot.kinematics import JOINT_INDEX
 from sim.robot.model import NAO, NAO_WALK_COM_HEIGHT, REST_POSTURE, SOLE_SIZE
@@ -77,7 +72,7 @@ def test_reset_places_soles_just_above_ground(standing_run) -> None:
 def test_worlds_coexist_and_close_independently() -> None:
     a, b = World(), World()
     try:
-        assert a._client != b._client
+        assert a.backend.client != b.backend.client
         ma = a.reset((0.0, 0.0, 0.0))
         mb = b.reset((3.0, 1.0, -1.0))
         a.close()
@@ -225,7 +220,7 @@ def test_rigid_urdf_is_one_shared_file_that_other_processes_reuse(tmp_path) -> N
     assert path.parent == pathlib.Path(tempfile.gettempdir())
     assert path.read_text(encoding="utf-8") == urdf_text(fixed=REST)
     before = sorted(pathlib.Path(tempfile.gettempdir()).glob("nao_rigid_*"))
-    code = "from sim.physics.world import rigid_upper_body_urdf as f; print(f())"
+    code = "from sim.physics.client import rigid_upper_body_urdf as f; print(f())"
     root = str(pathlib.Path(__file__).resolve().parents[1])  # this checkout, not an install
     env = {**os.environ, "PYTHONPATH": root}
     out = subprocess.run(
@@ -300,7 +295,7 @@ def test_sensor_floats_match_the_matrix_forms() -> None:
         s = standing_sample((0.3, -0.2, 0.4))
         for _ in range(5):
             w.tick(s)
-        sensors, b, c = w._sensors, w.body, w._client
+        sensors, b, c = w.backend.sensors, w.body, w.backend.client
         offset = sensors.layout.base_offset
         for _ in range(20):
             q = rng.normal(size=4)
@@ -340,3 +335,18 @@ def test_posture_warm_start_matches_the_matrix_form() -> None:
         p = w._posture(standing_sample((x, y, yaw)))
         old = rot_z(p.base_yaw).T @ (p.com - p.base_position)
         np.testing.assert_allclose(w._com_offset, old, atol=1e-12)
+
+
+def test_both_modes_run_on_a_world_backend():
+    """sim/physics/backends.py: the world hands its robot's mode to one of two back-ends."""
+    from sim.physics.backends import KinematicBackend, PhysicsBackend, WorldBackend
+
+    with World() as phys, KinematicWorld() as kin:
+        assert isinstance(phys.backend, PhysicsBackend) and isinstance(kin.backend, WorldBackend)
+        assert isinstance(kin.backend, KinematicBackend) and isinstance(phys.backend, WorldBackend)
+        assert phys.body >= 0 and kin.body == -1
+        # the twin accepts a push and ignores it; physics reports the impulse it will apply,
+        # force × the 4 ms sub-steps it covers (0.05 s: 12 of them)
+        assert kin.push(np.array([10.0, 0.0, 0.0]), 0.05) == 0.0
+        assert phys.push(np.array([10.0, 0.0, 0.0]), 0.05) == pytest.approx(10.0 * 12 * 0.004)
+        assert kin.foot_wrenches().shape == (2, 6) and not kin.foot_wrenches().any()

@@ -49,9 +49,10 @@ from sim.balance.controller import BalanceController, balance_controller
 from sim.gait.frames import relative
 from sim.gait.params import GaitParams
 from sim.gait.requests import Rotate, Translate
+from sim.physics.client import WorldConfig
 from sim.physics.geometry import sole_corners
 from sim.physics.walk import is_single_support, walk
-from sim.physics.world import Push, World, WorldConfig
+from sim.physics.world import Push, World
 from sim.robot.model import NAO, NAO_LIP_HEIGHT, SOLE_SIZE
 
 PAPER = GaitParams(com_height=NAO_LIP_HEIGHT)

@@ -1,7 +1,8 @@
 """PyBullet world of the NAO (and its kinematic twin), sensing, walking helper."""
 
+from sim.physics.client import WorldConfig
 from sim.physics.errors import PhysicsError, WorldClosed
-from sim.physics.world import KinematicWorld, Measurement, World, WorldConfig, standing_sample
+from sim.physics.world import KinematicWorld, Measurement, World, standing_sample
 
 __all__ = [
     "KinematicWorld",

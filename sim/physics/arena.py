@@ -1,6 +1,6 @@
 """A pitch: several NAOs, a ball and the goals' fixed parts in one world (physics or kinematic).
 
-Physics: one PyBullet DIRECT client (:func:`sim.physics.world.configure_client`), every robot a
+Physics: one PyBullet DIRECT client (:func:`sim.physics.client.configure_client`), every robot a
 :class:`sim.physics.world.World` sharing it, the ball a rigid sphere (:mod:`sim.physics.ball`:
 rolling friction set so it decelerates at c_rr·g), the goal posts static cylinders and the nets
 static boxes. :meth:`Arena.tick` prepares every robot's joint targets, then for each physics
@@ -53,16 +53,9 @@ from sim.physics.ball import (
     Rect,
     check_vector,
 )
+from sim.physics.client import SharedClient, WorldConfig, configure_client
 from sim.physics.errors import PhysicsError
-from sim.physics.world import (
-    Measurement,
-    Mode,
-    SharedClient,
-    World,
-    WorldConfig,
-    configure_client,
-    standing_sample,
-)
+from sim.physics.world import Measurement, Mode, World, standing_sample
 from sim.robot.errors import RobotError
 from sim.robot.model import NAO_LIP_HEIGHT, SOLE_SIZE
 

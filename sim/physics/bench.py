@@ -25,8 +25,9 @@ import numpy as np
 from sim.gait.errors import GaitError
 from sim.gait.params import GaitParams
 from sim.gait.requests import Rotate, Translate
+from sim.physics.client import WorldConfig
 from sim.physics.walk import WalkResult, is_single_support, walk
-from sim.physics.world import World, WorldConfig
+from sim.physics.world import World
 from sim.robot.model import NAO_LIP_HEIGHT
 
 PAPER = GaitParams(com_height=NAO_LIP_HEIGHT)

@@ -19,9 +19,10 @@ from sim.gait.engine import WalkEngine
 from sim.gait.params import GaitParams
 from sim.gait.requests import Rotate, Stop, Translate, WalkRequest
 from sim.gait.types import GaitSample
+from sim.physics.client import WorldConfig
 from sim.physics.errors import PhysicsError
 from sim.physics.geometry import signed_distance_inside, sole_corners
-from sim.physics.world import Measurement, Mode, Push, World, WorldConfig, standing_sample
+from sim.physics.world import Measurement, Mode, Push, World, standing_sample
 from sim.robot.errors import RobotError
 from sim.robot.model import NAO_LIP_HEIGHT
 

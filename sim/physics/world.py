@@ -17,15 +17,17 @@ set by :meth:`World.reset`, re-anchored by :meth:`World.rebase` and automaticall
 consecutive samples' planned torsos jump by more than ``REBASE_JUMP`` (a new engine; no 20 ms
 sample of a real walk moves the torso 5 cm or 0.2 rad), so that the robot continues from where it
 stands.
+
+Back-ends. The world owns what both modes share (the frame above, the walk height, the posture
+solve, the joint targets' rate, the clock); what its robot lives in is a
+:class:`sim.physics.backends.WorldBackend`: PyBullet (:class:`~sim.physics.backends.PhysicsBackend`,
+the client and model of sim/physics/client.py) or the kinematic twin
+(:class:`~sim.physics.backends.KinematicBackend`).
 """
 
 from __future__ import annotations
 
-import hashlib
 import math
-import os
-import pathlib
-import tempfile
 from dataclasses import dataclass, replace
 from typing import Literal
 
@@ -35,18 +37,15 @@ import pybullet as pb
 from sim.gait.frames import compose, relative, wrap_angle
 from sim.gait.params import PARAM_RANGES, GaitParams
 from sim.gait.types import GaitSample
+from sim.physics.backends import FieldFrame, KinematicBackend, PhysicsBackend, WorldBackend
+from sim.physics.client import SharedClient, WorldConfig
 from sim.physics.errors import PhysicsError, WorldClosed
 from sim.physics.sensing import (
-    BodyLayout,
     Measurement,
-    PhysicsSensors,
-    kinematic_measurement,
 )
-from sim.physics.sensing import G as _G
-from sim.robot.kinematics import JOINT_INDEX, JOINT_NAMES, LEG_INDEX
-from sim.robot.model import NAO_LIP_HEIGHT, REST_POSTURE
+from sim.robot.kinematics import JOINT_NAMES
+from sim.robot.model import NAO_LIP_HEIGHT
 from sim.robot.posture import Posture, mean_yaw, rot_z, solve_posture
-from sim.robot.urdf_gen import URDF_PATH, urdf_text
 
 Mode = Literal["physics", "kinematic"]
 #: A planned-torso jump between consecutive samples beyond this (m, rad) means a new plan frame.
@@ -64,123 +63,6 @@ PUSH_DURATION_RANGE = (0.001, 2.0)
 #: 2 cm between the shipped presets take 0.4 s, slow against the ~1.3 s knee-bend settling of a
 #: standing robot's pendulum (a step change would drop or lift the torso in one sample).
 WALK_HEIGHT_RATE = 0.05
-#: PyBullet constraint solvers by :attr:`WorldConfig.solver` name.
-SOLVERS = {"si": pb.CONSTRAINT_SOLVER_LCP_SI, "mlcp-pgs": pb.CONSTRAINT_SOLVER_LCP_PGS}
-_RIGID_URDF: pathlib.Path | None = None
-#: The push force [N] of a sub-step without a push (read only: the measurement copies it).
-_NO_PUSH = np.zeros(3)
-_NO_PUSH.flags.writeable = False
-
-
-def rigid_upper_body_urdf() -> pathlib.Path:
-    """The model's URDF with the arm and head joints fixed at :data:`REST_POSTURE`.
-
-    PyBullet loads URDFs from files only, so the text is written to the system's temporary
-    folder under a name carrying its content hash: every process (pool workers, Ray workers,
-    test runs) shares the one file instead of leaving a folder of its own behind, and a changed
-    model gets a new name. It is written atomically (a unique file, then ``os.replace``), so
-    processes starting together never read a half-written file.
-    The posture solver holds the arms and head at the rest posture anyway
-    (:func:`sim.robot.kinematics.legs_com`), so the rigid upper body has the same kinematics
-    and mass distribution as the motor-held one, with 10 fewer degrees of freedom and motor
-    constraints per physics step.
-    """
-    global _RIGID_URDF
-    if _RIGID_URDF is None or not _RIGID_URDF.exists():
-        text = urdf_text(fixed=REST_POSTURE)
-        digest = hashlib.sha256(text.encode("utf-8")).hexdigest()[:16]
-        path = pathlib.Path(tempfile.gettempdir()) / f"nao_rigid_upper_body_{digest}.urdf"
-        if not path.exists() or path.read_text(encoding="utf-8") != text:
-            fd, tmp = tempfile.mkstemp(prefix=path.stem, suffix=".tmp", dir=path.parent)
-            with os.fdopen(fd, "w", encoding="utf-8") as f:
-                f.write(text)
-            os.replace(tmp, path)
-        _RIGID_URDF = path
-    return _RIGID_URDF
-
-
-@dataclass(frozen=True)
-class WorldConfig:
-    """Simulation settings (SI units).
-
-    ``time_step`` [s] physics step; ``solver`` the PyBullet constraint solver (``"si"`` sequential
-    impulse, PyBullet's default, or ``"mlcp-pgs"`` its MLCP solver with projected Gauss-Seidel:
-    faster, but it prints to stdout when selected and turned 1.4–2.4° short on the turns);
-    ``solver_iterations``; ``solver_residual`` lets the solver stop early once its residual is
-    below it (PyBullet's ``solverResidualThreshold``; 0 keeps PyBullet's default).
-    ``rigid_upper_body`` loads :func:`rigid_upper_body_urdf` (arms and head fixed at the rest
-    posture the planner holds them at; only the 12 leg joints are motors), halving the cost of a
-    physics step. The defaults (4 ms, SI, 100 iterations, residual 1e-3, rigid upper body, gain
-    0.3) walk every acceptance walk as well as the earlier 2 ms / SI / 22-motor set-up at under
-    half its cost (the measurements are in :data:`sim.physics.bench.TUNING`);
-    ``WorldConfig(time_step=0.002, rigid_upper_body=False)`` is that earlier set-up. Motor
-    ``position_gain``/``velocity_gain`` (PyBullet's, per step: retune them with the step) and
-    torque limits ``leg_force``/``arm_force`` [N m]; ``friction`` μ of soles and ground (Bullet
-    multiplies them: μ_eff = friction²); ``contact_force`` [N] above which a foot counts as loaded;
-    a fall is a torso tilt above ``fall_tilt`` [rad] or a torso origin below ``fall_height`` [m].
-    ``spinning_friction`` [m] adds torsional friction at the sole contacts (Bullet combines it as
-    s_sole·μ_ground, the ground's own being 0): a 16 × 8 cm patch under uniform pressure resists
-    about μ·N·0.04 m of yaw torque, which Bullet's few corner contact points under-represent
-    (without it the support foot spins on faster walks). ``contact_stiffness``/``contact_damping``
-    > 0 soften the sole contacts (0: Bullet's rigid default, which walked best). The height the
-    world places the model's COM at is the gait's (``GaitParams.walk_height``, see
-    :class:`World`), not a world setting. The world has no feedback of its own: it runs the
-    samples it is given open loop (``sim.balance`` corrects them before they get here).
-    """
-
-    time_step: float = 0.004
-    solver_iterations: int = 100
-    position_gain: float = 0.3
-    velocity_gain: float = 1.0
-    leg_force: float = 10.0
-    arm_force: float = 5.0
-    friction: float = 1.0
-    contact_force: float = 1.0
-    fall_tilt: float = math.radians(45.0)
-    fall_height: float = 0.18
-    solver_residual: float = 1e-3
-    spinning_friction: float = 0.04
-    contact_stiffness: float = 0.0
-    contact_damping: float = 0.0
-    solver: str = "si"
-    rigid_upper_body: bool = True
-
-    def __post_init__(self) -> None:
-        if self.solver not in SOLVERS:
-            raise PhysicsError(
-                f"WorldConfig.solver must be one of {sorted(SOLVERS)}, got {self.solver!r}"
-            )
-        if not isinstance(self.rigid_upper_body, bool):
-            raise PhysicsError("WorldConfig.rigid_upper_body must be a bool")
-        for name in (
-            "time_step",
-            "position_gain",
-            "velocity_gain",
-            "leg_force",
-            "arm_force",
-            "friction",
-            "contact_force",
-            "fall_tilt",
-            "fall_height",
-        ):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0.0):
-                raise PhysicsError(f"WorldConfig.{name} must be finite and > 0, got {v!r}")
-        if not 0.0002 <= self.time_step <= 0.005:
-            raise PhysicsError(
-                f"WorldConfig.time_step must lie in [0.2, 5] ms, got {self.time_step}"
-            )
-        for name in (
-            "solver_residual",
-            "spinning_friction",
-            "contact_stiffness",
-            "contact_damping",
-        ):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0.0):
-                raise PhysicsError(f"WorldConfig.{name} must be finite and >= 0, got {v!r}")
-        if not isinstance(self.solver_iterations, int) or self.solver_iterations < 1:
-            raise PhysicsError("WorldConfig.solver_iterations must be a positive int")
 
 
 @dataclass(frozen=True)
@@ -217,109 +99,6 @@ def standing_sample(
     com = np.array([x, y, prm.com_height])
     zmp = np.array([x, y])
     return GaitSample(0.0, "stand", "double", com, np.zeros(3), zmp, zmp, lf, rf, None)
-
-
-@dataclass(frozen=True)
-class SharedClient:
-    """A PyBullet client several worlds share: its id and its ground plane's body id."""
-
-    client: int
-    plane: int
-
-
-def configure_client(client: int, config: WorldConfig) -> int:
-    """Gravity, time step and solver of ``config`` on ``client``; returns its new ground plane."""
-    c = client
-    if config.solver_residual > 0.0:
-        pb.setPhysicsEngineParameter(
-            solverResidualThreshold=config.solver_residual, physicsClientId=c
-        )
-    pb.setGravity(0.0, 0.0, -_G, physicsClientId=c)
-    pb.setTimeStep(config.time_step, physicsClientId=c)
-    pb.setPhysicsEngineParameter(
-        numSolverIterations=config.solver_iterations,
-        constraintSolverType=SOLVERS[config.solver],
-        physicsClientId=c,
-    )
-    plane = pb.createCollisionShape(pb.GEOM_PLANE, physicsClientId=c)
-    body = pb.createMultiBody(0.0, plane, physicsClientId=c)
-    pb.changeDynamics(body, -1, lateralFriction=config.friction, physicsClientId=c)
-    return body
-
-
-@dataclass(frozen=True)
-class LoadedNao:
-    """A NAO loaded into a PyBullet client (:func:`load_nao`): its body id, the motor-driven
-    joints (names in :data:`JOINT_NAMES` order, their index there and their Bullet ids), the base
-    frame's offset from the COM of the base link, per-motor torque limits and PD gains, and the
-    sensors reading it."""
-
-    body: int
-    driven: list[str]
-    driven_index: np.ndarray
-    joint_ids: list[int]
-    base_offset: np.ndarray
-    forces: list[float]
-    kp: list[float]
-    kd: list[float]
-    sensors: PhysicsSensors
-
-
-def load_nao(client: int, plane: int, cfg: WorldConfig) -> LoadedNao:
-    """Load the model (``cfg.rigid_upper_body``: arms and head fixed) into ``client`` with the
-    soles' friction and contact settings of ``cfg``."""
-    c = client
-    urdf = rigid_upper_body_urdf() if cfg.rigid_upper_body else URDF_PATH
-    body = pb.loadURDF(
-        str(urdf), [0.0, 0.0, 0.5], flags=pb.URDF_USE_INERTIA_FROM_FILE, physicsClientId=c
-    )
-    n = pb.getNumJoints(body, physicsClientId=c)
-    bullet_index: dict[str, int] = {}
-    link_index: dict[str, int] = {}
-    for i in range(n):
-        info = pb.getJointInfo(body, i, physicsClientId=c)
-        bullet_index[info[1].decode()] = i
-        link_index[info[12].decode()] = i
-    # the motor-driven joints (all 22, or the 12 leg joints with a rigid upper body)
-    driven = [nm for nm in JOINT_NAMES if not (cfg.rigid_upper_body and nm in REST_POSTURE)]
-    joint_ids = [bullet_index[nm] for nm in driven]
-    foot_pair = (link_index["LFoot"], link_index["RFoot"])
-    for i in foot_pair:
-        pb.changeDynamics(
-            body, i, lateralFriction=cfg.friction, spinningFriction=cfg.spinning_friction,
-            physicsClientId=c,
-        )  # fmt: skip
-        if cfg.contact_stiffness > 0.0:
-            pb.changeDynamics(
-                body, i, contactStiffness=cfg.contact_stiffness,
-                contactDamping=cfg.contact_damping, physicsClientId=c,
-            )  # fmt: skip
-    link_ids = list(range(n))
-    masses = np.array([pb.getDynamicsInfo(body, i, physicsClientId=c)[0] for i in [-1, *link_ids]])
-    base_offset = np.array(pb.getDynamicsInfo(body, -1, physicsClientId=c)[3])
-    driven_index = np.array([JOINT_INDEX[nm] for nm in driven])
-    layout = BodyLayout(
-        client=c, body=body, plane=plane, link_ids=link_ids, masses=masses,
-        base_offset=base_offset, foot_pair=foot_pair, joint_ids=joint_ids,
-        driven_index=driven_index,
-    )  # fmt: skip
-    sensors = PhysicsSensors(
-        layout,
-        contact_force=cfg.contact_force,
-        fall_tilt=cfg.fall_tilt,
-        fall_height=cfg.fall_height,
-    )
-    return LoadedNao(
-        body=body,
-        driven=driven,
-        driven_index=driven_index,
-        joint_ids=joint_ids,
-        base_offset=base_offset,
-        forces=[cfg.leg_force if nm in NAO_LEG_NAMES else cfg.arm_force for nm in driven],
-        kp=[cfg.position_gain] * len(driven),
-        kd=[cfg.velocity_gain] * len(driven),
-        sensors=sensors,
-    )
 
 
 class World:
@@ -362,44 +141,26 @@ class World:
                 f"{self.config.time_step} s"
             )
         self._closed = False
-        self._client = -1
         self.time = 0.0
         self.plan_to_field = np.zeros(3)
         self._q_prev = np.zeros(len(JOINT_NAMES))
         self._com_offset: np.ndarray | None = None
         self._last_plan_torso: np.ndarray | None = None
-        self._push_force = np.zeros(3)
-        self._push_last = np.zeros(3)
-        self._push_steps = 0
         self._height_target = self.params.walk_height
         self._height = self._height_target
         self.shared = shared
-        if mode == "physics":
-            if shared is None:
-                self._connect(gui)
-            else:
-                self._client, self._plane = shared.client, shared.plane
-            self._load_robot()
+        self.backend: WorldBackend
+        match mode:
+            case "physics":
+                self.backend = PhysicsBackend(self.config, shared=shared, gui=gui)
+            case "kinematic":
+                self.backend = KinematicBackend()
         self.reset()
-
-    # ---- set-up -------------------------------------------------------------------------
-    def _connect(self, gui: bool) -> None:
-        """Own DIRECT (or GUI) client with the configured physics and a ground plane."""
-        self._client = pb.connect(pb.GUI if gui else pb.DIRECT)
-        self._plane = configure_client(self._client, self.config)
-
-    def _load_robot(self) -> None:
-        nao = load_nao(self._client, self._plane, self.config)
-        self._body, self._driven, self._driven_index = nao.body, nao.driven, nao.driven_index
-        self._joint_ids, self._base_offset, self._sensors = (
-            nao.joint_ids, nao.base_offset, nao.sensors,
-        )  # fmt: skip
-        self._forces, self._kp, self._kd = nao.forces, nao.kp, nao.kd
 
     @property
     def body(self) -> int:
         """The robot's PyBullet body id (-1 in kinematic mode)."""
-        return getattr(self, "_body", -1)
+        return self.backend.body
 
     def _check(self) -> None:
         if self._closed:
@@ -407,8 +168,8 @@ class World:
 
     def close(self) -> None:
         """Disconnect the PyBullet client (idempotent)."""
-        if not self._closed and self._client >= 0 and self.shared is None:
-            pb.disconnect(self._client)
+        if not self._closed:
+            self.backend.close()
         self._closed = True
 
     def __enter__(self) -> World:
@@ -517,26 +278,7 @@ class World:
         self._last_plan_torso = self._plan_torso(sample)
         self._q_prev = posture.joint_angles.copy()
         self.time = 0.0
-        self._push_force = np.zeros(3)
-        self._push_last = np.zeros(3)
-        self._push_steps = 0
-        if self.mode == "physics":
-            self._sensors.invalidate()
-            c = self._client
-            base, orn = self._field_base(posture)
-            base[2] += 1e-4
-            rot = np.array(pb.getMatrixFromQuaternion(orn)).reshape(3, 3)
-            pb.resetBasePositionAndOrientation(
-                self._body, base + rot @ self._base_offset, orn, physicsClientId=c
-            )
-            pb.resetBaseVelocity(self._body, [0, 0, 0], [0, 0, 0], physicsClientId=c)
-            for nm, j in zip(self._driven, self._joint_ids, strict=True):
-                pb.resetJointState(
-                    self._body, j, posture.joint_angles[JOINT_INDEX[nm]], 0.0, physicsClientId=c
-                )
-            self._drive(
-                posture.joint_angles[self._driven_index].tolist(), [0.0] * len(self._driven)
-            )
+        self.backend.place(posture, *self._field_base(posture))
         return self._measure(sample, posture)
 
     def _field_base(self, posture: Posture) -> tuple[np.ndarray, tuple[float, ...]]:
@@ -544,20 +286,6 @@ class World:
         yaw = posture.base_yaw + self.plan_to_field[2]
         orn = pb.getQuaternionFromEuler([0.0, 0.0, yaw])
         return np.array([xy[0], xy[1], posture.base_position[2]]), orn
-
-    def _drive(self, q: list[float], qd: list[float]) -> None:
-        """Motor targets ``q``/``qd`` of the driven joints (``self._driven`` order)."""
-        pb.setJointMotorControlArray(
-            self._body,
-            self._joint_ids,
-            pb.POSITION_CONTROL,
-            targetPositions=q,
-            targetVelocities=qd,
-            forces=self._forces,
-            positionGains=self._kp,
-            velocityGains=self._kd,
-            physicsClientId=self._client,
-        )
 
     def push(self, force: np.ndarray, duration: float) -> float:
         """Push the torso with ``force`` (fx, fy, fz) [N], field frame, for ``duration`` [s].
@@ -578,27 +306,7 @@ class World:
         lo, hi = PUSH_DURATION_RANGE
         if not (isinstance(duration, (int, float)) and lo <= duration <= hi):
             raise PhysicsError(f"push duration must lie in [{lo}, {hi}] s, got {duration!r}")
-        if self.mode != "physics":
-            return 0.0
-        self._push_steps = max(1, round(duration / self.config.time_step))
-        self._push_force = f
-        return mag * self._push_steps * self.config.time_step
-
-    def _apply_push(self) -> None:
-        if self._push_steps <= 0:
-            self._push_last = _NO_PUSH
-            return
-        self._push_last = self._push_force
-        pos, _ = pb.getBasePositionAndOrientation(self._body, physicsClientId=self._client)
-        pb.applyExternalForce(
-            self._body,
-            -1,
-            self._push_force.tolist(),
-            list(pos),
-            pb.WORLD_FRAME,
-            physicsClientId=self._client,
-        )
-        self._push_steps -= 1
+        return self.backend.push(f, duration)
 
     def tick(self, sample: GaitSample, foot_tilt: np.ndarray | None = None) -> Measurement:
         """Advance one sample period under ``sample`` and measure (see the module docstring).
@@ -609,10 +317,7 @@ class World:
         if self.shared is not None:
             raise PhysicsError("a world in a shared client is ticked by its owner (Arena.tick)")
         posture = self.prepare_tick(sample, foot_tilt)
-        if self.mode == "physics":
-            for k in range(1, self.substeps + 1):
-                self.drive_substep(k)
-                pb.stepSimulation(physicsClientId=self._client)
+        self.backend.advance(self.substeps)
         return self.finish_tick(sample, posture)
 
     def prepare_tick(self, sample: GaitSample, foot_tilt: np.ndarray | None = None) -> Posture:
@@ -627,20 +332,13 @@ class World:
         self._maybe_rebase(sample)
         self._q_new = posture.joint_angles.copy()
         self._qd = (self._q_new - self._q_prev) / self.params.sample_time
-        if self.mode == "physics":  # the driven joints' share, for the sub-steps that follow
-            self._sensors.invalidate()
-            idx = self._driven_index
-            self._drv_prev = self._q_prev[idx].tolist()
-            self._drv_qd_list = self._qd[idx].tolist()
+        self.backend.begin_tick(self._q_prev, self._qd)
         return posture
 
     def drive_substep(self, k: int) -> None:
         """Motor targets and the running push of physics sub-step ``k`` (1..substeps) of the
         prepared tick."""
-        h = k * self.config.time_step
-        q = [p + v * h for p, v in zip(self._drv_prev, self._drv_qd_list, strict=True)]
-        self._drive(q, self._drv_qd_list)
-        self._apply_push()
+        self.backend.substep(k)
 
     def finish_tick(self, sample: GaitSample, posture: Posture) -> Measurement:
         """Last part of a tick (after the sub-steps): advance the clock and measure."""
@@ -656,8 +354,7 @@ class World:
         self._check()
         if self._last_measurement is None:
             raise PhysicsError("repeat_tick needs a measured tick first")
-        if self.mode == "physics":
-            self._sensors.invalidate()  # the client stepped (its ankle sensors read anew)
+        self.backend.invalidate()  # the client stepped (its ankle sensors read anew)
         self.time += self.params.sample_time
         self._last_measurement = replace(self._last_measurement, t=self.time)
         return self._last_measurement
@@ -669,37 +366,23 @@ class World:
         """(2, 6) ankle force [N] and moment [N m] per foot, field frame
         (:meth:`sim.physics.sensing.PhysicsSensors.foot_wrenches`); zeros in the kinematic
         world and at the first call, which switches the sensors on."""
-        if self.body < 0:
-            return np.zeros((2, 6))
-        return self._sensors.foot_wrenches()
+        return self.backend.wrenches()
 
     def measure_pose(self) -> np.ndarray:
         """Current torso pose on the ground (x, y, yaw), field frame."""
         self._check()
-        if self.mode == "kinematic":
-            if self._last_measurement is None:
-                return self.plan_to_field.copy()
-            return self._last_measurement.pose.copy()
-        return self._sensors.pose()
+        pose = self.backend.pose()
+        if pose is not None:
+            return pose
+        if self._last_measurement is None:  # the kinematic twin: where it was last measured
+            return self.plan_to_field.copy()
+        return self._last_measurement.pose.copy()
 
     def _measure(self, sample: GaitSample, posture: Posture) -> Measurement:
-        if self.mode == "physics":
-            m = self._sensors.measure(t=self.time, posture=posture, push=self._push_last)
-        else:
-            base, orn = self._field_base(posture)
-            m = kinematic_measurement(
-                t=self.time,
-                sample=sample,
-                posture=posture,
-                base=base,
-                orn_xyzw=orn,
-                plan_to_field=self.plan_to_field,
-            )
+        frame = FieldFrame(self.plan_to_field, self._field_base)
+        m = self.backend.measure(self.time, sample, posture, frame)
         self._last_measurement = m
         return m
-
-
-NAO_LEG_NAMES = frozenset(JOINT_NAMES[i] for s in ("left", "right") for i in LEG_INDEX[s])
 
 
 class KinematicWorld(World):
