@@ -285,3 +285,26 @@ def test_foot_wrenches_carry_the_weight_standing() -> None:
     assert np.all(wr[:, 2] < 0.0)  # both legs push their foot down
     assert wr[:, 2].sum() == pytest.approx(-above, rel=0.01)
     assert abs(math.degrees(yaw_drift)) < 0.5
+
+
+@pytest.mark.physics
+def test_a_steady_torso_asks_less_twist_of_the_support_sole() -> None:
+    """Issue 12 item 6 (sim/gait/segments.py "Torso yaw"): the same 360° with 40° steps at
+    T_st 0.18 s, stabiliser on, with the torso turning at a constant rate over each swing and
+    with it held at the feet's mean yaw. The support sole's twisting torque (|τ|/μNr: 1 is what
+    a uniformly pressed sole can hold) drops by at least a quarter at the 95th percentile and
+    at the peak, and the turn still ends within 10°."""
+    from sim.balance.bench import TwistProbe
+    from sim.physics.client import WorldConfig
+    from sim.physics.world import World
+
+    twist = {}
+    for steady in (True, False):
+        c = balance_controller(PARAMS, True, TwistProbe)
+        with World(PARAMS, config=WorldConfig(steady_torso_yaw=steady)) as w:
+            r = walk([Rotate(2.0 * math.pi)], params=PARAMS, world=w, controller=c)
+        assert not r.fell and r.yaw_error <= math.radians(10.0), (steady, r)
+        twist[steady] = (np.percentile(c.ratios, 95), max(c.ratios))
+    print(f"\ntwist p95 / peak: steady {twist[True]}, at the feet's mean {twist[False]}")
+    assert twist[True][0] <= 0.75 * twist[False][0], twist
+    assert twist[True][1] <= 0.75 * twist[False][1], twist

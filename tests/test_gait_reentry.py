@@ -5,6 +5,7 @@ from __future__ import annotations
 import copy
 import math
 
+import numpy as np
 import pytest
 
 from sim.gait import GaitParams, Rotate, Stop, Translate, WalkEngine
@@ -230,3 +231,51 @@ def test_every_pattern_the_engine_runs_is_a_walk_pattern(requests, kind):
         if e.is_standing and e.t > 0.5:
             break
     assert seen == {kind}
+
+
+def test_the_torso_turns_at_a_constant_rate_in_each_swing_of_a_turn():
+    """sim/gait/segments.py "Torso yaw", eq (T1): mean feet yaw + torso_yaw_offset is linear in
+    time within every swing (second differences ~0), equals the feet's mean at each boundary,
+    and the offset stays within 0.1467·½|Δψ|; straight walking has no offset at all."""
+    from sim.robot.posture import mean_yaw
+
+    e = WalkEngine(P)
+    e.request(Rotate(math.radians(120.0)))
+    rows = []  # (segment, torso yaw, offset)
+    while True:
+        s = e.step()
+        if e.segment is not None:
+            m = mean_yaw(float(s.left_foot[3]), float(s.right_foot[3]))
+            rows.append((e.segment, m + s.torso_yaw_offset, s.torso_yaw_offset))
+        if e.is_standing and e.t > 0.5:
+            break
+    swings = 0
+    for seg in {id(r[0]): r[0] for r in rows}.values():
+        ys = np.array([y for g, y, _ in rows if g is seg])
+        if seg.swing is None or len(ys) < 4:
+            continue
+        swings += 1
+        dyaw = abs(seg._dyaw)
+        assert np.abs(np.diff(ys, 2)).max() <= 1e-9, seg.phase
+        offs = np.array([o for g, _, o in rows if g is seg])
+        assert np.abs(offs).max() <= 0.14671 * 0.5 * dyaw + 1e-12
+        assert abs(offs[-1]) <= 1e-12  # lands on the feet's mean
+    assert swings >= 4
+    e = WalkEngine(P)
+    e.request(Translate(0.5))
+    offsets = [e.step().torso_yaw_offset for _ in range(200)]
+    assert offsets == [0.0] * 200
+
+
+def test_the_posture_turns_the_torso_by_the_samples_offset():
+    from sim.robot.errors import RobotError
+    from sim.robot.posture import solve_posture
+
+    com = np.array([0.0, 0.0, 0.26])
+    lf, rf = np.array([0.0, 0.05, 0.0, 0.2]), np.array([0.0, -0.05, 0.0, 0.0])
+    base = solve_posture(com, lf, rf)
+    turned = solve_posture(com, lf, rf, yaw_offset=0.03)
+    assert base.base_yaw == pytest.approx(0.1) and turned.base_yaw == pytest.approx(0.13)
+    assert np.linalg.norm(turned.com - com) <= 1e-5  # the COM is still where the plan says
+    with pytest.raises(RobotError, match="yaw_offset must be finite"):
+        solve_posture(com, lf, rf, yaw_offset=math.inf)

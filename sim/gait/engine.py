@@ -366,7 +366,7 @@ class WalkEngine:
         return GaitSample(
             t, seg.phase, seg.support, np.array([x, y, self._params.com_height]),
             np.array([vx, vy, 0.0]), np.array(seg.zmp_desired), np.array([px, py]),
-            np.array(lf), np.array(rf), seg.request_id,
+            np.array(lf), np.array(rf), seg.request_id, seg.torso_yaw_offset(tau),
         )  # fmt: skip
 
     def _boundary(self) -> None:

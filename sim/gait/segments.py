@@ -4,6 +4,34 @@ A segment is fixed when it starts (at a primitive boundary) and can be evaluated
 any time inside it: LIP primitives by eqs (3)-(4) (LIP_MATH §1), shifts by the rest-to-rest quintic
 of §2.2. Each segment also carries the two feet: the support foot stays, the swing foot lifts,
 travels (straight, or along an arc about the turn centre) and lands exactly on its foothold.
+
+Torso yaw [ADD: issue 12 item 6, asking less of the support foot]
+------------------------------------------------------------------
+Definitions (rad, s): a swing of duration T turns its foot by Δψ = wrap(ψ_land − ψ_lift) along
+the min-jerk progress s(u) = 10u³ − 15u⁴ + 6u⁵, u = τ/T ∈ [0, 1] (:func:`swing_pose`). The
+posture (sim/robot/posture.py) puts the torso at the feet's mean yaw ψ̄, so during a swing
+ψ̄(u) = ψ̄_0 + ½Δψ·s(u): the torso yaw accelerates and stops again in every step, with a peak
+yaw acceleration ½Δψ·5.77/T² (40° steps at T 0.18 s: 62 rad/s²), and the support sole has to
+supply that torque by friction. The pattern asks for a torso turning at a *constant* rate over
+the swing instead, ψ_torso(u) = ψ̄_0 + ½Δψ·u, i.e. the offset from the feet's mean
+
+    δ(τ) = ½Δψ·(u − s(u))                                                        (T1)
+
+(:meth:`Segment.torso_yaw_offset`, carried by every ``GaitSample`` as ``torso_yaw_offset``).
+δ = 0 at lift-off and landing (the torso is at the feet's mean at every boundary: nothing
+changes in double support, in straight walking or at the end of a walk), |δ| ≤ 0.1467·½|Δψ|
+(at u = 0.240; 2.9° for 40° steps); in a turn's cruise successive swings turn the mean by the
+same ½Δψ, so the torso turns at one rate ½Δψ/T across steps and its yaw acceleration vanishes
+between the start and the end of the turn (tests/test_gait_reentry.py checks the constant rate
+to 1e-9 rad per tick², the bound and the zero offset of straight walks).
+
+Checked in physics, stabiliser on, with ``playground bench balance``'s twist probe
+(tests/test_balance_physics.py): 360° with 40° steps at T_st 0.18 s, the support sole's peak
+twist 0.90 → 0.63 μNr and its 95th percentile 0.40 → 0.19, ending 0.3° off instead of 3.7°; the
+``fast`` preset's 540° from 8 starts (the nominal one and 7 jittered by ≤ 1 mm / 1 mrad,
+``playground bench optimise``) within 10° from 7 of 8 instead of 3, the worst 22.6° short
+instead of 89.5°. ``WorldConfig.steady_torso_yaw`` False puts the torso back at the feet's mean
+(δ ignored).
 """
 
 from __future__ import annotations
@@ -138,6 +166,14 @@ class Segment:
         z = self.height * math.sin(math.pi * u) ** 2
         f = (px, py, z, yaw)
         return (f, rf) if self.swing == "left" else (lf, f)
+
+    def torso_yaw_offset(self, tau: float) -> float:
+        """δ(τ) [rad] of eq (T1) (module docstring, "Torso yaw"): the torso's yaw over the feet's
+        mean that makes it turn at a constant rate during this swing; 0 without a swing."""
+        if self.swing is None or not self._lift:
+            return 0.0
+        u = min(max(tau / self.T, 0.0), 1.0)
+        return 0.5 * self._dyaw * (u - minjerk(u)[0])
 
 
 def swing_pose(

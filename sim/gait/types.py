@@ -42,6 +42,8 @@ class GaitSample:
     ``zmp_lip`` the real ZMP P*(n) of the LIP (or x − T_C² ẍ in polynomial phases, LIP_MATH §1);
     feet are (x, y, z, yaw) with z the swing height above the ground. ``request_id`` is the id
     returned by ``WalkEngine.request`` for the request being executed (None when standing).
+    ``torso_yaw_offset`` [rad] is the torso's yaw over the feet's mean yaw (sim/gait/segments.py,
+    "Torso yaw"; 0 outside a swing).
     """
 
     t: float
@@ -54,6 +56,7 @@ class GaitSample:
     left_foot: np.ndarray
     right_foot: np.ndarray
     request_id: int | None
+    torso_yaw_offset: float = 0.0
 
     def __repr__(self) -> str:
         c, z = self.com, self.zmp_lip

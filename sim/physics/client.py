@@ -84,8 +84,11 @@ class WorldConfig:
     (without it the support foot spins on faster walks). ``contact_stiffness``/``contact_damping``
     > 0 soften the sole contacts (0: Bullet's rigid default, which walked best). The height the
     world places the model's COM at is the gait's (``GaitParams.walk_height``, see
-    :class:`World`), not a world setting. The world has no feedback of its own: it runs the
-    samples it is given open loop (``sim.balance`` corrects them before they get here).
+    :class:`World`), not a world setting. ``steady_torso_yaw`` turns the torso at the constant
+    rate the samples ask for during a swing (their ``torso_yaw_offset``, sim/gait/segments.py
+    "Torso yaw"); False holds it at the feet's mean yaw, as before. The world has no feedback of
+    its own: it runs the samples it is given open loop (``sim.balance`` corrects them before
+    they get here).
     """
 
     time_step: float = 0.004
@@ -104,14 +107,16 @@ class WorldConfig:
     contact_damping: float = 0.0
     solver: str = "si"
     rigid_upper_body: bool = True
+    steady_torso_yaw: bool = True
 
     def __post_init__(self) -> None:
         if self.solver not in SOLVERS:
             raise PhysicsError(
                 f"WorldConfig.solver must be one of {sorted(SOLVERS)}, got {self.solver!r}"
             )
-        if not isinstance(self.rigid_upper_body, bool):
-            raise PhysicsError("WorldConfig.rigid_upper_body must be a bool")
+        for name in ("rigid_upper_body", "steady_torso_yaw"):
+            if not isinstance(getattr(self, name), bool):
+                raise PhysicsError(f"WorldConfig.{name} must be a bool")
         for name in (
             "time_step",
             "position_gain",

@@ -247,6 +247,7 @@ class World:
             com_offset=self._com_offset,
             tol=tol,
             foot_tilt=foot_tilt,
+            yaw_offset=sample.torso_yaw_offset if self.config.steady_torso_yaw else 0.0,
         )
         # the COM in the torso's yaw frame, Rz(yaw)ᵀ·(com − base), the next solve's warm start
         c, s = math.cos(p.base_yaw), math.sin(p.base_yaw)

@@ -160,12 +160,15 @@ def solve_posture(
     max_iterations: int = 6,
     tol: float = 1e-6,
     foot_tilt: np.ndarray | None = None,
+    yaw_offset: float = 0.0,
 ) -> Posture:
     """Torso pose and joint angles whose model COM equals ``com`` (3,) [m], field frame.
 
     ``left_foot``/``right_foot`` are gait feet (x, y, z, yaw); ``com_offset`` (3,), the COM in
     the torso frame from the previous sample, warm-starts the iteration; ``foot_tilt`` (2, 2)
-    (roll, pitch) [rad] of the left and right sole (:func:`ankle_pose`; None: flat). Raises
+    (roll, pitch) [rad] of the left and right sole (:func:`ankle_pose`; None: flat);
+    ``yaw_offset`` [rad] turns the torso from the feet's mean yaw (the gait sample's
+    ``torso_yaw_offset``, sim/gait/segments.py "Torso yaw"). Raises
     :class:`sim.robot.errors.UnreachablePose` when a foot cannot be reached, ``RobotError`` on
     malformed input.
 
@@ -186,6 +189,10 @@ def solve_posture(
         tilts = ((tl[0], tl[1]), (tl[2], tl[3]))
     frames = (_foot_frame(left_foot, tilts[0]), _foot_frame(right_foot, tilts[1]))
     yaw = mean_yaw(float(left_foot[3]), float(right_foot[3]))
+    if yaw_offset:
+        if not math.isfinite(yaw_offset):
+            raise RobotError(f"yaw_offset must be finite, got {yaw_offset!r}")
+        yaw += yaw_offset
     co, si = math.cos(yaw), math.sin(yaw)
     # the feet in the upright torso's yaw frame: Rᵀ·R_foot (R = Rz(yaw)), positions Rᵀ·(t − p)
     local_rot = []
