@@ -245,17 +245,20 @@ def _turn_and_speed() -> list[dict]:
         com_height=0.30, step_time=0.18, max_step_x=0.12, phase1_time=0.16, walk_height=0.24
     )
     quick_turn = GaitParams(com_height=NAO_LIP_HEIGHT, turn_step_time=0.14)
-    for label, req, prm in (
-        ("360 deg turn, 40 deg steps, T_st 0.18", Rotate(2.0 * math.pi), PAPER),
-        ("360 deg turn, 40 deg steps, T_st 0.14", Rotate(2.0 * math.pi), quick_turn),
-        ("4 m forward, T_st 0.20, lx 0.11", Translate(4.0), fast),
-        ("4 m forward, T_st 0.20, lx 0.12", Translate(4.0), faster),
-        ("4 m fwd, walk 0.24, T_st 0.17, lx 0.12", Translate(4.0), low_t17),
-        ("4 m fwd, walk 0.24, T_st 0.18, lx 0.12", Translate(4.0), low_t18),
+    # the torso held at the feet's mean yaw (before sim/gait/segments.py "Torso yaw")
+    mean_torso = WorldConfig(steady_torso_yaw=False)
+    for label, req, prm, cfg in (
+        ("360 deg turn, 40 deg steps, T_st 0.18", Rotate(2.0 * math.pi), PAPER, None),
+        ("  the same, torso at the feet's mean", Rotate(2.0 * math.pi), PAPER, mean_torso),
+        ("360 deg turn, 40 deg steps, T_st 0.14", Rotate(2.0 * math.pi), quick_turn, None),
+        ("4 m forward, T_st 0.20, lx 0.11", Translate(4.0), fast, None),
+        ("4 m forward, T_st 0.20, lx 0.12", Translate(4.0), faster, None),
+        ("4 m fwd, walk 0.24, T_st 0.17, lx 0.12", Translate(4.0), low_t17, None),
+        ("4 m fwd, walk 0.24, T_st 0.18, lx 0.12", Translate(4.0), low_t18, None),
     ):
         for mode, feedback in MODES.items():
             c = balance_controller(prm, feedback, TwistProbe)
-            with World(prm) as world:  # set-up (connect, URDF) once per world: not timed
+            with World(prm, config=cfg) as world:  # set-up (connect, URDF) once: not timed
                 t0, c0 = time.perf_counter(), time.process_time()
                 r = walk([req], params=prm, world=world, controller=c)
                 wall, cpu = time.perf_counter() - t0, time.process_time() - c0
@@ -282,13 +285,14 @@ def _turn_and_speed() -> list[dict]:
                     "rtf": simulated / wall,
                     "rtf_cpu": simulated / cpu,
                     "twist_max": max(c.ratios, default=math.nan),
+                    "twist_p95": float(np.percentile(c.ratios, 95)) if c.ratios else math.nan,
                     "twist_over_1": float(np.mean(np.array(c.ratios) > 1.0)) if c.ratios else 0.0,
                 }
             )
     print(
         f"\n{'walk':38s} {'mode':9s} {'fell':>5s} {'pos err':>8s} {'yaw err':>8s} {'turned':>7s} "
         f"{'speed':>6s} {'COP in':>6s} {'yaw slip':>8s} {'flags':>5s} {'RTF':>5s} {'CPU RTF':>7s} "
-        f"{'twist/muNr max':>14s} {'>1':>6s}"
+        f"{'twist/muNr max':>14s} {'p95':>5s} {'>1':>6s}"
     )
     for w in rows:
         print(
@@ -296,7 +300,7 @@ def _turn_and_speed() -> list[dict]:
             f"{100 * w['position_error_m']:6.1f}cm {w['yaw_error_deg']:7.1f}d "
             f"{w['turned_deg']:6.0f}d {w['speed']:6.3f} {w['cop_inside']:6.3f} "
             f"{w['max_yaw_slip_deg']:7.1f}d {w['flags']:5d} {w['rtf']:5.1f} {w['rtf_cpu']:7.1f} "
-            f"{w['twist_max']:14.2f} {w['twist_over_1']:6.3f}"
+            f"{w['twist_max']:14.2f} {w['twist_p95']:5.2f} {w['twist_over_1']:6.3f}"
         )
     print(
         "(turn speed in rad/s, forward in m/s; RTF = simulated time (every tick: the walk and "
