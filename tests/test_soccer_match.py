@@ -140,3 +140,27 @@ def test_runner_writes_soccer_metrics(tmp_path) -> None:
     assert m["robots"][0]["ball_touches"] == m["ball_touches"]
     for f in ("trajectory.csv", "events.log", "field.png"):
         assert (tmp_path / "soccer_midfield" / f).stat().st_size > 0
+
+
+@pytest.mark.physics
+def test_physics_players_walk_with_the_balance_room() -> None:
+    """Each robot of a physics match runs the session's balance room between its engine and the
+    arena (the scenario's [balance] gains: the stabiliser and the capture-step reflex);
+    ``stabilise=False`` and kinematic matches walk the engine's samples unchanged."""
+    sc = replace(load_scenario("soccer_crossing"), time_limit=1.0)
+    m = Match(sc, "physics")
+    try:
+        assert all(p.balance is not None for p in m.players)
+        assert all(p.balance.stabiliser.gains == sc.balance for p in m.players)
+        m.run()
+        # every robot was estimated from its measurements, tick by tick
+        assert all(p.balance.state is not None for p in m.players)
+    finally:
+        m.close()
+    for match in (Match(sc, "physics", stabilise=False), Match(sc, "kinematic")):
+        try:
+            assert all(p.balance is None for p in match.players)
+            match.tick()
+            assert all(p.sent is p.gait_sample for p in match.players)
+        finally:
+            match.close()

@@ -1,6 +1,8 @@
 """A soccer match: N robots, a ball and both goals in one arena, played headless tick by tick.
 
-Per tick (``GaitParams.sample_time``): every player's engine gives a sample → the arena advances
+Per tick (``GaitParams.sample_time``): every player's engine gives a sample (in physics corrected
+by its balance room, the session's stabiliser and capture-step reflex at the scenario's
+``[balance]`` gains, app/soccer/player.py; ``stabilise=False`` walks open loop) → the arena advances
 all robots and the ball together (sim/physics/arena.py; physics or the kinematic push model) →
 book-keeping (touches, ball distance, falls, robot separations) → goal check → ball out of the
 field is put back → the team rule picks each team's attacker → behaviours decide
@@ -89,7 +91,9 @@ def fixed_parts(fld: Field) -> tuple[tuple[Post, ...], tuple[Wall, ...]]:
 class Match:
     """The match of a soccer scenario (``scenario.soccer``); see the module docstring."""
 
-    def __init__(self, scenario: Scenario, mode: str | None = None) -> None:
+    def __init__(
+        self, scenario: Scenario, mode: str | None = None, *, stabilise: bool = True
+    ) -> None:
         if scenario.soccer is None:
             raise InvalidArgument(f"scenario {scenario.name} has no [ball] and [[robots]]")
         self.scenario = scenario.with_mode(mode or scenario.mode)
@@ -115,7 +119,8 @@ class Match:
         self.players: list[Player] = []
         for i, rs in enumerate(scenario.soccer.robots):
             k = self.arena.add_robot(rs.start)
-            self.players.append(Player(i, rs, self.params, self.arena.robots[k]))
+            gains = self.scenario.balance if stabilise else None
+            self.players.append(Player(i, rs, self.params, self.arena.robots[k], gains))
         self.behaviours = [Behaviour(p) for p in self.players]
         self.attackers: dict[Team, int | None] = {t: None for t in Team}
         self.t = 0.0
@@ -132,7 +137,8 @@ class Match:
     def tick(self) -> None:
         """One sample period of the whole match (module docstring)."""
         samples = [p.next_sample() for p in self.players]
-        measurements = self.arena.tick(samples)
+        tilts = [p.foot_tilt() for p in self.players]
+        measurements = self.arena.tick(samples, tilts)
         self.t += self.params.sample_time
         self.metrics.sim_time = self.t
         for i in self.arena.failed:

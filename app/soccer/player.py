@@ -18,6 +18,8 @@ from app.follower import as_pose, issue_chain, predicted_start
 from app.scenario import PlannerSettings
 from app.soccer.spec import RobotSpec, Role, Team
 from planner import Disc, Field, Path, PathStatus, PlannerError, decompose, plan_path
+from sim.balance.controller import BalanceController, balance_controller
+from sim.balance.stabiliser import StabiliserGains
 from sim.gait import GaitError, GaitParams, Stop, WalkEngine
 from sim.gait.frames import Pose, relative, wrap_angle
 from sim.gait.requests import Translate
@@ -47,15 +49,28 @@ class PlayerMetrics:
 
 
 class Player:
-    """A robot: spec (team, role, start), engine, chain, measured pose and velocity."""
+    """A robot: spec (team, role, start), engine, chain, measured pose and velocity; in physics
+    with ``gains``, the balance room between its engine and the arena (the stabiliser and the
+    capture-step reflex the session runs, sim/balance/controller.py; None walks open loop)."""
 
-    def __init__(self, index: int, spec: RobotSpec, params: GaitParams, world: World) -> None:
+    def __init__(
+        self,
+        index: int,
+        spec: RobotSpec,
+        params: GaitParams,
+        world: World,
+        gains: StabiliserGains | None = None,
+    ) -> None:
         self.index = index
         self.spec = spec
         self.params = params
         self.world = world
         self.engine = WalkEngine(params, pose=spec.start)
+        self.balance: BalanceController | None = None
+        if world.mode == "physics" and gains is not None:
+            self.balance = balance_controller(params, True, gains=gains)
         self.gait_sample: GaitSample = standing_sample(spec.start, params)
+        self.sent: GaitSample = self.gait_sample  # what the arena is given (corrected)
         self.measurement: Measurement = world.reset(spec.start, self.gait_sample)
         self.pose = np.array(self.measurement.pose, dtype=float)
         self.velocity = np.zeros(2)
@@ -78,11 +93,20 @@ class Player:
 
     # ---- ticking ------------------------------------------------------------------------
     def next_sample(self) -> GaitSample:
+        """The engine's next sample, corrected by the balance room if there is one."""
         self.gait_sample = self.engine.step()
-        return self.gait_sample
+        b = self.balance
+        self.sent = self.gait_sample if b is None else b.command(self.gait_sample, self.engine)
+        return self.sent
+
+    def foot_tilt(self) -> np.ndarray | None:
+        """The soles' (roll, pitch) the balance room sends with the sample (None: flat)."""
+        return None if self.balance is None else self.balance.foot_tilt()
 
     def observe(self, m: Measurement) -> None:
         """Book-keep the measurement of the last tick (pose, velocity, distance)."""
+        if self.balance is not None:
+            self.balance.observe(self.gait_sample, m, self.world)
         dt = self.params.sample_time
         prev = self.pose
         self.measurement = m
@@ -105,6 +129,8 @@ class Player:
         self.measurement = self.world.reset(pose, self.gait_sample)
         self.ids = []
         self.chain_target = None
+        if self.balance is not None:
+            self.balance.reset()
 
     # ---- chains -------------------------------------------------------------------------
     @property
@@ -132,6 +158,8 @@ class Player:
             pose = as_pose(self.pose)
             self.engine = WalkEngine(self.params, pose=pose)
             self.world.rebase(standing_sample(pose, self.params))
+            if self.balance is not None:  # a new engine, a new plan frame
+                self.balance.reset()
             ref = None
         try:
             self.ids = issue_chain(self.engine, requests, ref)

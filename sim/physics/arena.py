@@ -242,15 +242,19 @@ class Arena:
         )
 
     # ---- tick ---------------------------------------------------------------------------
-    def tick(self, samples: list[GaitSample]) -> list[Measurement]:
-        """Advance one sample period, robot i under ``samples[i]``; measure every robot.
+    def tick(
+        self, samples: list[GaitSample], tilts: list[np.ndarray | None] | None = None
+    ) -> list[Measurement]:
+        """Advance one sample period, robot i under ``samples[i]`` with its soles tilted by
+        ``tilts[i]`` ((2, 2) roll, pitch [rad], a balance controller's; None: flat, as all are
+        without ``tilts``); measure every robot.
 
         A robot whose legs cannot follow its sample (``RobotError``) is stood up where it is
         instead and listed in ``failed`` (its owner restarts its walk); the others go on.
         """
         self._check()
-        if len(samples) != len(self.robots):
-            raise PhysicsError(f"tick needs {len(self.robots)} samples, got {len(samples)}")
+        if len(samples) != len(self.robots) or (tilts is not None and len(tilts) != len(samples)):
+            raise PhysicsError(f"tick needs {len(self.robots)} samples (and tilts, if any)")
         self.failed = []
         samples = list(samples)
         frozen = self._frozen(samples) if self.mode == "physics" else set()
@@ -260,7 +264,7 @@ class Arena:
                 postures.append(None)
                 continue
             try:
-                postures.append(w.prepare_tick(samples[i]))
+                postures.append(w.prepare_tick(samples[i], tilts[i] if tilts else None))
             except RobotError:
                 self.failed.append(i)
                 pose = tuple(float(v) for v in w.measure_pose())
