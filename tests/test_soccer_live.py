@@ -142,3 +142,33 @@ def test_each_robots_footprints_have_their_own_checkbox() -> None:
         assert srv.scene.view.hidden_footprints == frozenset()
     finally:
         srv.stop()
+
+
+@pytest.mark.physics
+def test_the_balance_switch_reaches_every_robot_of_a_live_match() -> None:
+    """C.SetBalance in a physics match: every robot's balance room goes off and on at once, the
+    shown robot's estimate and the switch reach the UI's telemetry, a Reset keeps the switch,
+    and a non-bool is refused by name with nothing changed."""
+    s = SoccerSession.from_name("soccer_2v2", mode="physics")
+    try:
+        s.submit(C.Play())
+        _ticks(s, 5)
+        tel = s.snapshot()
+        assert tel.stabilise and tel.balance is not None
+        assert all(p.balance is not None for p in s.match.players)
+        s.submit(C.SetBalance(False))
+        _ticks(s, 2)
+        tel = s.snapshot()
+        assert not tel.stabilise and tel.balance is None
+        assert all(p.balance is None for p in s.match.players)
+        s.submit(C.Reset())
+        _ticks(s, 1)
+        assert all(p.balance is None for p in s.match.players)  # the switch survives a reset
+        s.submit(C.SetBalance("yes"))
+        s.submit(C.SetBalance(True))
+        _ticks(s, 2)
+        errors = [e.message for e in s.snapshot().events if e.kind == "error"]
+        assert "balance switch must be a bool, got 'yes'" in errors
+        assert all(p.balance is not None for p in s.match.players) and s.snapshot().stabilise
+    finally:
+        s.stop()

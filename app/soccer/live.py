@@ -51,6 +51,8 @@ class SoccerSession(PacedLoop):
         self._stop = threading.Event()
         self.playing = False
         self.speed_factor = 1.0
+        #: the robots' balance stabiliser on (physics; ``C.SetBalance`` switches it)
+        self.stabilise = True
         self.match: Match | None = None
         self._closed = False
         self._load(scenario, mode or scenario.mode)
@@ -60,7 +62,7 @@ class SoccerSession(PacedLoop):
         self.origin = scenario
         self.scenario = scenario.with_mode(mode)
         self.mode = mode
-        self.match = Match(self.scenario)
+        self.match = Match(self.scenario, stabilise=self.stabilise)
         if old is not None:
             old.close()
         self.field = self.match.field
@@ -170,6 +172,12 @@ class SoccerSession(PacedLoop):
                 self.playing = False
             case C.MoveObstacle(index=0, x=x, y=y):
                 self._move_ball(x, y)
+            case C.SetBalance(enabled=on):
+                if not isinstance(on, bool):
+                    raise InvalidCommand(f"balance switch must be a bool, got {on!r}")
+                self.stabilise = on
+                for p in self.match.players:  # at once, as the session switches it
+                    p.set_balance(self.scenario.balance if on else None)
             case C.SelectRobot(index=i):
                 if isinstance(i, bool) or not isinstance(i, int):
                     raise InvalidCommand(f"robot index must be an integer, got {i!r}")
@@ -209,7 +217,10 @@ class SoccerSession(PacedLoop):
         p = self.match.players[self.shown]
         m = p.measurement
         self._trail.append(np.array(m.com, dtype=float))
-        self.telemetry_log.append(self.match.t, p.gait_sample, m, p.pose)
+        b = p.balance
+        self.telemetry_log.append(
+            self.match.t, p.gait_sample, m, p.pose, b.state if b else None, bool(b and b.flag)
+        )
 
     def _new_log(self) -> None:
         """The shown robot's recording (the UI's plots, scrub timeline and CSV), started afresh
@@ -291,6 +302,9 @@ class SoccerSession(PacedLoop):
             clearance=self.scenario.planner.clearance,
             auto_replan=True,
             gait_params=self.params,
+            balance=p.balance.state if p.balance is not None else None,
+            balance_flag=bool(p.balance is not None and p.balance.flag),
+            stabilise=self.stabilise,
             robots=robots,
             shown_robot=self.shown,
             score=self.score_line(),

@@ -67,8 +67,7 @@ class Player:
         self.world = world
         self.engine = WalkEngine(params, pose=spec.start)
         self.balance: BalanceController | None = None
-        if world.mode == "physics" and gains is not None:
-            self.balance = balance_controller(params, True, gains=gains)
+        self.set_balance(gains)
         self.gait_sample: GaitSample = standing_sample(spec.start, params)
         self.sent: GaitSample = self.gait_sample  # what the arena is given (corrected)
         self.measurement: Measurement = world.reset(spec.start, self.gait_sample)
@@ -98,6 +97,11 @@ class Player:
         b = self.balance
         self.sent = self.gait_sample if b is None else b.command(self.gait_sample, self.engine)
         return self.sent
+
+    def set_balance(self, gains: StabiliserGains | None) -> None:
+        """A fresh balance room at ``gains`` in physics (None, or kinematic: open loop)."""
+        ok = self.world.mode == "physics" and gains is not None
+        self.balance = balance_controller(self.params, True, gains=gains) if ok else None
 
     def foot_tilt(self) -> np.ndarray | None:
         """The soles' (roll, pitch) the balance room sends with the sample (None: flat)."""
