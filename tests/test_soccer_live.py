@@ -155,20 +155,22 @@ def test_the_balance_switch_reaches_every_robot_of_a_live_match() -> None:
         _ticks(s, 5)
         tel = s.snapshot()
         assert tel.stabilise and tel.balance is not None
-        assert all(p.balance is not None for p in s.match.players)
+        assert all(p.balance.stabiliser is not None for p in s.match.players)
         s.submit(C.SetBalance(False))
         _ticks(s, 2)
         tel = s.snapshot()
-        assert not tel.stabilise and tel.balance is None
-        assert all(p.balance is None for p in s.match.players)
+        # off: estimate and flag only (the samples pass unchanged), as in a one-robot session
+        assert not tel.stabilise and tel.balance is not None
+        assert all(p.balance.stabiliser is None for p in s.match.players)
         s.submit(C.Reset())
         _ticks(s, 1)
-        assert all(p.balance is None for p in s.match.players)  # the switch survives a reset
+        assert all(p.balance.stabiliser is None for p in s.match.players)  # kept over a reset
         s.submit(C.SetBalance("yes"))
         s.submit(C.SetBalance(True))
         _ticks(s, 2)
         errors = [e.message for e in s.snapshot().events if e.kind == "error"]
         assert "balance switch must be a bool, got 'yes'" in errors
-        assert all(p.balance is not None for p in s.match.players) and s.snapshot().stabilise
+        assert all(p.balance.stabiliser is not None for p in s.match.players)
+        assert s.snapshot().stabilise
     finally:
         s.stop()

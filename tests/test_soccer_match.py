@@ -159,7 +159,11 @@ def test_physics_players_walk_with_the_balance_room() -> None:
         m.close()
     for match in (Match(sc, "physics", stabilise=False), Match(sc, "kinematic")):
         try:
-            assert all(p.balance is None for p in match.players)
+            # open loop: estimate and flag only in physics, nothing in kinematic mode
+            assert all(
+                (p.balance is None) if match.mode == "kinematic" else (p.balance.stabiliser is None)
+                for p in match.players
+            )
             match.tick()
             assert all(p.sent is p.gait_sample for p in match.players)
         finally:

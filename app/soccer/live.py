@@ -303,7 +303,7 @@ class SoccerSession(PacedLoop):
             auto_replan=True,
             gait_params=self.params,
             balance=p.balance.state if p.balance is not None else None,
-            balance_flag=bool(p.balance is not None and p.balance.flag),
+            balance_flag=bool(p.balance is not None and p.balance.flag),  # estimated either way
             stabilise=self.stabilise,
             robots=robots,
             shown_robot=self.shown,

@@ -50,8 +50,9 @@ class PlayerMetrics:
 
 class Player:
     """A robot: spec (team, role, start), engine, chain, measured pose and velocity; in physics
-    with ``gains``, the balance room between its engine and the arena (the stabiliser and the
-    capture-step reflex the session runs, sim/balance/controller.py; None walks open loop)."""
+    the balance room between its engine and the arena (sim/balance/controller.py): with
+    ``gains`` the stabiliser and capture-step reflex the session runs, with None the estimate and
+    flag only (open loop)."""
 
     def __init__(
         self,
@@ -99,9 +100,13 @@ class Player:
         return self.sent
 
     def set_balance(self, gains: StabiliserGains | None) -> None:
-        """A fresh balance room at ``gains`` in physics (None, or kinematic: open loop)."""
-        ok = self.world.mode == "physics" and gains is not None
-        self.balance = balance_controller(self.params, True, gains=gains) if ok else None
+        """A fresh balance room in physics: with ``gains`` the stabiliser and reflex, None the
+        estimate and flag only (the samples pass unchanged: open loop), as the session's
+        switch does; none in kinematic mode."""
+        if self.world.mode != "physics":
+            self.balance = None
+            return
+        self.balance = balance_controller(self.params, gains is not None, gains=gains)
 
     def foot_tilt(self) -> np.ndarray | None:
         """The soles' (roll, pitch) the balance room sends with the sample (None: flat)."""
