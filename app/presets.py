@@ -51,17 +51,19 @@ def preset_text(
         v = getattr(params, f.name)
         if v == getattr(paper, f.name):
             continue
-        shown = math.degrees(v) if f.name in DEGREE_FIELDS else v
-        lines.append(f"{GAIT_FILE_KEYS[f.name]} = {shown!r}")
+        lines.append(f"{GAIT_FILE_KEYS[f.name]} = {_value(v, f.name in DEGREE_FIELDS)}")
     if balance:
         lines += ["", "[balance]"]
         for name, v in balance.items():
-            if isinstance(v, bool):
-                shown = "true" if v else "false"
-            else:
-                shown = repr(math.degrees(v) if name in BALANCE_DEGREE_FIELDS else v)
-            lines.append(f"{BALANCE_FILE_KEYS[name]} = {shown}")
+            lines.append(f"{BALANCE_FILE_KEYS[name]} = {_value(v, name in BALANCE_DEGREE_FIELDS)}")
     return "\n".join(lines) + "\n"
+
+
+def _value(v: float | bool, degrees: bool) -> str:
+    """A TOML value: a bool, or a number to full precision (radians written in degrees)."""
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    return repr(math.degrees(v) if degrees else v)
 
 
 def _toml_string(s: str) -> str:

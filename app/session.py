@@ -124,7 +124,7 @@ class Session(SessionCommands, PlanFollowing, PacedLoop):
         self._all_events: deque[Event] = deque(maxlen=MAX_ALL_EVENTS)
         self.last_error = ""
         self.world = World(self.params, mode=mode)
-        self.balance = self._new_balance()
+        self.balance: BalanceController | None = None  # built with each engine (_new_engine)
         self._new_engine(self._start_pose)
         self.measurement = self.world.reset(self._start_pose, self._standing(self._start_pose))
         self.pose = np.array(self.measurement.pose, dtype=float)
@@ -190,8 +190,7 @@ class Session(SessionCommands, PlanFollowing, PacedLoop):
         self.engine = WalkEngine(self.params, pose=tuple(float(v) for v in pose))
         self.world.set_walk_height(self.params.walk_height)  # ramps to it (World)
         self._engine_t0 = self.t
-        if hasattr(self, "balance"):  # a fresh controller: the gait's LIP and the gains in force
-            self.balance = self._new_balance()
+        self.balance = self._new_balance()  # fresh: the gait's LIP and the gains in force
         if old is not None:
             self.world.rebase(self._standing(pose))
 

@@ -93,9 +93,8 @@ def test_a_presets_balance_table_round_trips_and_goes_under_a_scenarios_own(tune
     own = parse_scenario(SCENARIO + "\n[balance]\nk_ankle = 0.5\n", "s.toml")
     assert own.balance == replace(SESSION_GAINS, **{**GAINS, "k_ankle": 0.5})
     # a preset without [balance] leaves the gains alone
-    assert read_preset("default").balance == {} and read_preset("fast").gains(SESSION_GAINS) == (
-        SESSION_GAINS
-    )
+    assert read_preset("default").balance == {}
+    assert read_preset("fast").gains(SESSION_GAINS) == SESSION_GAINS
 
 
 @pytest.mark.parametrize(

@@ -165,6 +165,7 @@ def test_physics_players_walk_with_the_balance_room() -> None:
                 for p in match.players
             )
             match.tick()
-            assert all(p.sent is p.gait_sample for p in match.players)
+            # the arena is given the engine's own samples
+            assert all(p.next_sample() is p.gait_sample for p in match.players)
         finally:
             match.close()

@@ -417,10 +417,11 @@ def _finish(
         )
         gait, items = chosen["gait"], chosen["train_items"]
     best = Evaluation(items, s.spread)
+    fwd, turn = best.speed(Measure.FORWARD), best.speed(Measure.TURN)
     desc = (
         f"CMA-ES on the {s.course} course ({s.mode}, {loop}"
         + (f", validated on {chosen['course']}" if chosen is not None else "")
-        + f"): forward {best.speed('forward'):.3f} m/s, turn {best.speed('turn'):.2f} rad/s"
+        + f"): forward {fwd:.3f} m/s, turn {turn:.2f} rad/s"
     )
     values, balance = split_candidate(gait)
     text = preset_text(GaitParams(**values), desc, comment, balance=balance)

@@ -196,17 +196,15 @@ def split_candidate(values: dict) -> tuple[dict, dict]:
 
 
 def _walk_item(
-    item: CourseItem, params: GaitParams, mode: str, stabilise: bool, jitter: int, balance: dict
-) -> ItemResult:
+    item: CourseItem, params: GaitParams, mode: str, stabilise: bool, jitter: int, gains
+) -> ItemResult:  # noqa: ANN001 - gains: StabiliserGains
     from sim.balance.controller import balance_controller
-    from sim.balance.stabiliser import StabiliserGains
     from sim.physics.walk import walk
 
     # the session's controller in physics (app/session.py, Session._new_balance): the
-    # stabiliser and the capture-step reflex, at the default gains with ``balance`` over them
+    # stabiliser and the capture-step reflex, at the default gains with the candidate's over them
     ctl = None
     if mode == "physics" and stabilise:
-        gains = replace(StabiliserGains(), **balance)
         ctl = balance_controller(params, feedback=True, gains=gains)
     start = jitter_pose(jitter)
     r = walk(list(item.requests), mode=mode, params=params, chain=True, controller=ctl, pose=start)
@@ -281,13 +279,13 @@ def evaluate_item(
     try:
         values, balance = split_candidate(gait)
         params = GaitParams(**values)
-        replace(StabiliserGains(), **balance)  # checked before anything is played
+        walk_gains = replace(StabiliserGains(), **balance)  # checked before anything is played
         refusal = gait_refusal(params)
         if refusal is not None:
             return _infeasible(item, f"gait check: {refusal}", jitter)
         match item.kind:
             case ItemKind.WALK:
-                return _walk_item(item, params, mode, stabilise, jitter, balance)
+                return _walk_item(item, params, mode, stabilise, jitter, walk_gains)
             case ItemKind.SCENARIO:
                 return _scenario_item(
                     item, params, mode, seed=seed, stabilise=stabilise, jitter=jitter,

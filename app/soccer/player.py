@@ -70,7 +70,6 @@ class Player:
         self.balance: BalanceController | None = None
         self.set_balance(gains)
         self.gait_sample: GaitSample = standing_sample(spec.start, params)
-        self.sent: GaitSample = self.gait_sample  # what the arena is given (corrected)
         self.measurement: Measurement = world.reset(spec.start, self.gait_sample)
         self.pose = np.array(self.measurement.pose, dtype=float)
         self.velocity = np.zeros(2)
@@ -96,8 +95,7 @@ class Player:
         """The engine's next sample, corrected by the balance room if there is one."""
         self.gait_sample = self.engine.step()
         b = self.balance
-        self.sent = self.gait_sample if b is None else b.command(self.gait_sample, self.engine)
-        return self.sent
+        return self.gait_sample if b is None else b.command(self.gait_sample, self.engine)
 
     def set_balance(self, gains: StabiliserGains | None) -> None:
         """A fresh balance room in physics: with ``gains`` the stabiliser and reflex, None the

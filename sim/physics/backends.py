@@ -11,8 +11,8 @@ back-end through :class:`WorldBackend`, as pink hands a task's residual to each 
   the targets q_prev + qd·k·Δt with qd fed forward, and a running push; ``advance(substeps)``
   drives and steps a client of its own (a shared client is stepped by its owner, the arena);
 * ``push(force, duration)``: a torso push from the next sub-step (checked by the world), the
-  impulse [N s] it will apply; ``measure(t, sample, posture, frame)``: the
-  :class:`Measurement` of the tick (``frame``: the world's :class:`FieldFrame`);
+  impulse [N s] it will apply; ``measure(t, sample, posture)``: the :class:`Measurement` of the
+  tick (the kinematic twin reads the world's field frame through the ``FieldView`` it was given);
   ``pose()``: the measured torso pose (None: the kinematic twin has none of its own);
   ``wrenches()``: the ankles' force-torque readings; ``invalidate()``: the client stepped
   without a measurement (a sleeping robot's repeated tick); ``close()``.
@@ -28,7 +28,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
 import numpy as np
@@ -45,13 +44,9 @@ NO_PUSH = np.zeros(3)
 NO_PUSH.flags.writeable = False
 
 
-@dataclass(frozen=True)
-class FieldFrame:
-    """Where the world's plan frame lies: ``plan_to_field`` (x, y, yaw) [m, m, rad] and
-    ``base``, the field pose of a posture's torso (position [m], orientation (x, y, z, w))."""
-
-    plan_to_field: np.ndarray
-    base: Callable[[Posture], tuple[np.ndarray, tuple[float, ...]]]
+#: The world's view of a posture in the field frame, for the kinematic twin: (torso base position
+#: [m], orientation (x, y, z, w), plan → field transform (x, y, yaw)).
+FieldView = Callable[[Posture], tuple[np.ndarray, tuple[float, ...], np.ndarray]]
 
 
 @runtime_checkable
@@ -71,9 +66,7 @@ class WorldBackend(Protocol):
 
     def push(self, force: np.ndarray, duration: float) -> float: ...
 
-    def measure(
-        self, t: float, sample: GaitSample, posture: Posture, frame: FieldFrame
-    ) -> Measurement: ...
+    def measure(self, t: float, sample: GaitSample, posture: Posture) -> Measurement: ...
 
     def pose(self) -> np.ndarray | None: ...
 
@@ -179,9 +172,7 @@ class PhysicsBackend:
         )
         self._push_steps -= 1
 
-    def measure(
-        self, t: float, sample: GaitSample, posture: Posture, frame: FieldFrame
-    ) -> Measurement:
+    def measure(self, t: float, sample: GaitSample, posture: Posture) -> Measurement:
         return self.sensors.measure(t=t, posture=posture, push=self._push_last)
 
     def pose(self) -> np.ndarray:
@@ -200,10 +191,14 @@ class PhysicsBackend:
 
 
 class KinematicBackend:
-    """The kinematic twin: no dynamics; the robot is where its posture puts it."""
+    """The kinematic twin: no dynamics; the robot is where its posture puts it, in the field
+    frame the world's ``view`` gives."""
 
     body = -1
     client = -1
+
+    def __init__(self, view: FieldView) -> None:
+        self._view = view
 
     def place(self, posture: Posture, base: np.ndarray, orn: tuple[float, ...]) -> None:
         pass
@@ -220,13 +215,11 @@ class KinematicBackend:
     def push(self, force: np.ndarray, duration: float) -> float:
         return 0.0  # accepted and ignored: nothing to push
 
-    def measure(
-        self, t: float, sample: GaitSample, posture: Posture, frame: FieldFrame
-    ) -> Measurement:
-        base, orn = frame.base(posture)
+    def measure(self, t: float, sample: GaitSample, posture: Posture) -> Measurement:
+        base, orn, plan_to_field = self._view(posture)
         return kinematic_measurement(
             t=t, sample=sample, posture=posture, base=base, orn_xyzw=orn,
-            plan_to_field=frame.plan_to_field,
+            plan_to_field=plan_to_field,
         )  # fmt: skip
 
     def pose(self) -> None:

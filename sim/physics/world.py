@@ -37,7 +37,7 @@ import pybullet as pb
 from sim.gait.frames import compose, relative, wrap_angle
 from sim.gait.params import PARAM_RANGES, GaitParams
 from sim.gait.types import GaitSample
-from sim.physics.backends import FieldFrame, KinematicBackend, PhysicsBackend, WorldBackend
+from sim.physics.backends import KinematicBackend, PhysicsBackend, WorldBackend
 from sim.physics.client import SharedClient, WorldConfig
 from sim.physics.errors import PhysicsError, WorldClosed
 from sim.physics.sensing import (
@@ -154,7 +154,7 @@ class World:
             case "physics":
                 self.backend = PhysicsBackend(self.config, shared=shared, gui=gui)
             case "kinematic":
-                self.backend = KinematicBackend()
+                self.backend = KinematicBackend(self._field_view)
         self.reset()
 
     @property
@@ -282,6 +282,10 @@ class World:
         self.backend.place(posture, *self._field_base(posture))
         return self._measure(sample, posture)
 
+    def _field_view(self, posture: Posture) -> tuple[np.ndarray, tuple[float, ...], np.ndarray]:
+        """The kinematic twin's field frame (sim/physics/backends.py ``FieldView``)."""
+        return (*self._field_base(posture), self.plan_to_field)
+
     def _field_base(self, posture: Posture) -> tuple[np.ndarray, tuple[float, ...]]:
         xy = self.to_field(posture.base_position[:2])
         yaw = posture.base_yaw + self.plan_to_field[2]
@@ -380,8 +384,7 @@ class World:
         return self._last_measurement.pose.copy()
 
     def _measure(self, sample: GaitSample, posture: Posture) -> Measurement:
-        frame = FieldFrame(self.plan_to_field, self._field_base)
-        m = self.backend.measure(self.time, sample, posture, frame)
+        m = self.backend.measure(self.time, sample, posture)
         self._last_measurement = m
         return m
 
