@@ -234,36 +234,61 @@ def check_address(address: str) -> None:
         _ask_gcs(hostport, address)
 
 
-@contextmanager
-def _quiet_stderr() -> Iterator[None]:
-    """File descriptor 2 to /dev/null inside the block (for C++ code that logs there)."""
-    sys.stderr.flush()
-    saved, null = os.dup(2), os.open(os.devnull, os.O_WRONLY)
-    os.dup2(null, 2)
-    try:
-        yield
-    finally:
-        os.dup2(saved, 2)
-        os.close(saved)
-        os.close(null)
+#: The GCS probe, run in a child process (``_ask_gcs``): exit 0 when a Ray GCS answered, 3 with
+#: the reason on stdout when it refused; a C++ abort of Ray's client ends the child, not us.
+_GCS_PROBE = """
+import sys
+from ray._raylet import InnerGcsClient
+from ray.exceptions import RpcError
+try:
+    InnerGcsClient.standalone(sys.argv[1], None, int(sys.argv[2]))
+except (RpcError, ConnectionError, TimeoutError) as e:
+    print(str(e)[:80])
+    sys.exit(3)
+"""
+#: Seconds the probe's child may take beyond CONNECT_TIMEOUT: importing ray, and Ray's own
+#: 5 s connection and 5 s pub-sub waits, which it takes whatever timeout it is given.
+GCS_PROBE_SLACK = 20.0
 
 
 def _ask_gcs(hostport: str, address: str) -> None:
-    """Fetch the cluster id from the Ray GCS at ``hostport`` within CONNECT_TIMEOUT: a port that
-    accepts connections but is no Ray head (a proxy, another server) is refused here instead
-    of after ``ray.init``'s retries (20-40 s). Uses ray's ``InnerGcsClient.standalone`` (ray
-    2.61; LIBRARY_NOTES.md pins the version)."""
-    from ray._raylet import InnerGcsClient
-    from ray.exceptions import RpcError
+    """Fetch the cluster id from the Ray GCS at ``hostport``: a port that accepts connections
+    but is no Ray head (a proxy, another server) is refused here instead of after
+    ``ray.init``'s retries (20-40 s). Uses ray's ``InnerGcsClient.standalone`` (ray 2.61;
+    LIBRARY_NOTES.md pins the version) in a child process: where Ray's client runs with token
+    authentication on and has no token (measured 2026-12-23 with ray 2.61.0 from the registry:
+    ``get_authentication_mode()`` is TOKEN with no RAY_AUTH_MODE set), that call aborts the
+    whole process from C++ ("Check failed: has_token"), which must not end the CLI or a test
+    run; the child's status and output say which case it was."""
+    import subprocess
 
+    ms = str(int(1000 * CONNECT_TIMEOUT))
     try:
-        with _quiet_stderr():  # Ray's C++ client logs the failure on fd 2 as well
-            InnerGcsClient.standalone(hostport, None, int(1000 * CONNECT_TIMEOUT))
-    except (RpcError, ConnectionError, TimeoutError) as e:
+        r = subprocess.run(
+            [sys.executable, "-c", _GCS_PROBE, hostport, ms],
+            capture_output=True, text=True, timeout=CONNECT_TIMEOUT + GCS_PROBE_SLACK,
+        )  # fmt: skip
+    except subprocess.TimeoutExpired:
         raise InvalidArgument(
-            f"cannot reach a Ray cluster at {address}: no Ray head answers there "
-            f"({str(e)[:80]}; within {CONNECT_TIMEOUT:g} s)"
+            f"cannot reach a Ray cluster at {address}: no Ray head answered within "
+            f"{CONNECT_TIMEOUT + GCS_PROBE_SLACK:g} s"
         ) from None
+    if r.returncode == 0:
+        return
+    if r.returncode == 3:
+        why = r.stdout.strip()
+    elif "token" in r.stderr.lower():
+        why = (
+            "Ray's client has token authentication on and no token (RAY_AUTH_MODE, "
+            "~/.ray/auth_token; `ray get-auth-token` on the head node)"
+        )
+    else:
+        last = (r.stderr.strip().splitlines() or ["no output"])[-1]
+        why = f"Ray's client ended with status {r.returncode}: {last[:80]}"
+    raise InvalidArgument(
+        f"cannot reach a Ray cluster at {address}: no Ray head answers there "
+        f"({why}; within {CONNECT_TIMEOUT:g} s)"
+    )
 
 
 class RayBackend:
