@@ -18,10 +18,11 @@ engine's structure (LIP_MATH §2–§4):
   next-to-last primitive of the halt, §3.4);
   halt = last primitive ≈ T(0) (§3.4 item 2, the mirror of phase 2) + final quintic T1.
 * Rotate(θ), step time T (``turn_step_time``): n leader/follower pairs, i.e. 2n primitives of T;
-  start = T1 + T(0), halt = T(0) + T1 (§4.5 item 4), plus one closing step T when the turn uses
-  the wide stance (``turn_foot_spacing``). The duration comes from the engine's turn plan
-  (``sim.gait.rotation.plan_turn``, ``TurnPlan.duration``), which picks n ≥ ⌈|θ|/θmax⌉ and the
-  stance so that the soles stay apart; without it n = ⌈|θ|/θmax⌉ and T(0) = T/2.
+  start = T1 + T(0), halt = T(0) + T1 (§4.5 item 4; T1 = ``turn_phase1_time``), plus one
+  closing step T when the turn uses the wide stance (``turn_foot_spacing``). The duration comes
+  from the engine's turn plan (``sim.gait.rotation.plan_turn``, ``TurnPlan.duration``), which
+  picks n ≥ ⌈|θ|/θmax⌉ and the stance so that the soles stay apart; without it n = ⌈|θ|/θmax⌉
+  and T(0) = T/2.
 
 So turning costs ≈ 0.6 s of start/halt plus 0.36 s per step pair, and every extra request adds a
 halt and a restart (≈ 0.7 s). Walking sideways needs twice as many steps as forward
@@ -140,7 +141,7 @@ def _turn_plan(angle: float, t: float, params: GaitParams) -> float | None:
         plan = plan_turn(angle, 0.0, t, params)
     except GaitError:
         return None
-    return plan.duration(t, params.phase1_time)
+    return plan.duration(t, params.turn_phase1_time)
 
 
 def rotate_time(angle: float, params: GaitParams, step_time: float | None = None) -> float:
@@ -153,7 +154,7 @@ def rotate_time(angle: float, params: GaitParams, step_time: float | None = None
     plan = _turn_plan(round(angle, 6), t, params) if abs(angle) > 0.0 else None
     if plan is not None:
         return plan
-    return 2.0 * params.phase1_time + t + 2 * n * t
+    return 2.0 * params.turn_phase1_time + t + 2 * n * t
 
 
 def _rotate_time_by_steps(angle: float, params: GaitParams) -> float:

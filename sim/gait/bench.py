@@ -228,7 +228,7 @@ def run_bench(out_dir: pathlib.Path) -> None:
         f"({2 * math.pi / t_rot:.3f} rad/s, {t_rot:.2f} s, {plan.n} steps of "
         f"{math.degrees(plan.theta):.1f}°, stance {2 * plan.half_width:.3f} m)"
     )
-    ideal = 2 * math.pi / (2 * p.phase1_time + 2 * plan.T_last + 2 * plan.n * p.turn_step_time)
+    ideal = 2 * math.pi / (2 * p.turn_phase1_time + 2 * plan.T_last + 2 * plan.n * p.turn_step_time)
     print(
         f"  vs the paper-stance pattern in the same steps (no closing step): "
         f"{ideal:.3f} rad/s, ratio {2 * math.pi / t_rot / ideal:.3f}"

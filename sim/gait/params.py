@@ -25,6 +25,7 @@ PARAM_RANGES: dict[str, tuple[float, float]] = {
     "foot_spacing": (0.05, 0.4),
     "turn_foot_spacing": (0.05, 0.6),
     "phase1_time": (0.08, 2.0),
+    "turn_phase1_time": (0.08, 2.0),
     "swing_height": (0.001, 0.15),
     "sole_length": (0.02, 0.4),
     "sole_width": (0.02, 0.3),
@@ -84,7 +85,15 @@ class GaitParams:
 
     Defaults are the paper's (LIP_MATH §0): z_G 0.30 m, T_st 0.24 s for translations and 0.18 s
     for rotations, ℓx = ℓy = 0.07 m, θmax 40°, T_s 0.02 s, α 80 1/m², β 0.8 s²/m².
-    ``foot_spacing`` is 2a = 2 × HipOffsetY; ``phase1_time`` is T1 of the start quintic (§2.2).
+    ``foot_spacing`` is 2a = 2 × HipOffsetY; ``phase1_time`` is T1 of the start quintic (§2.2)
+    and of the end quintic (its mirror); ``turn_phase1_time`` is the same T1 for a walk that
+    starts or ends with a turn (:meth:`shift_time`), as ``turn_step_time`` is T_st for turns: a
+    turn shifts its COM onto the first support of the wide turn stance (±w, up to 0.09 m, against
+    ±a = 0.05 m for a translation), so the same shift in the same T1 needs up to 1.8× the lateral
+    acceleration. Measured (physics, stabiliser on, the ``fast`` preset's other values, T_st 0.165
+    s, ℓx 0.112 m): T1 = 0.08 s walks forty 3-5 m forward walks as accurately as the preset's 0.14
+    s (35/40 against 36/40 within 10 cm) and 0.04 s faster, while the unseen 540° turn at T1 = 0.10
+    s ended within 10° from 0 of 8 starts (7 of 8 at 0.14 s).
     ``turn_foot_spacing`` is the widest stance 2w a turn may open to (LIP_MATH §4.1 with
     L0 = (0, w), R0 = (0, −w)); the turn uses the narrowest 5 mm step of width that fits. At
     2a = 0.10 m the 0.16 × 0.08 m soles collide above ~10° per step; a θmax = 40° step about the
@@ -124,6 +133,7 @@ class GaitParams:
     foot_spacing: float = 0.10
     turn_foot_spacing: float = 0.18
     phase1_time: float = 0.24
+    turn_phase1_time: float = 0.24
     swing_height: float = 0.02
     sole_length: float = 0.16
     sole_width: float = 0.08
@@ -153,6 +163,11 @@ class GaitParams:
             raise GaitError(
                 f"GaitParams.sample_time ({self.sample_time}) must not exceed the step times"
             )
+
+    def shift_time(self, turn: bool) -> float:
+        """T1 [s] of a start or end quintic: ``turn_phase1_time`` when the walk starts (ends)
+        with a turn, else ``phase1_time``."""
+        return self.turn_phase1_time if turn else self.phase1_time
 
     @property
     def half_spacing(self) -> float:

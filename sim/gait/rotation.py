@@ -502,8 +502,8 @@ class RotationPattern:
         if self.stage == "start-shift":
             self.stage = "pre-step"
             return shift_segment(
-                f, "turn-start-shift", t0, p.phase1_time, c, (plan.x_i0, plan.y_i0), self._feet(1),
-                tc, "rotate",
+                f, "turn-start-shift", t0, p.turn_phase1_time, c, (plan.x_i0, plan.y_i0),
+                self._feet(1), tc, "rotate",
             )  # fmt: skip
         if self.stage == "pre-step":
             self.stage = "step"
@@ -543,7 +543,7 @@ class RotationPattern:
             k = self.k
             mid = (0.5 * (self.P[k][0] + self.P[k - 1][0]), 0.5 * (self.P[k][1] + self.P[k - 1][1]))
             return shift_segment(
-                f, "turn-end-shift", t0, p.phase1_time, c, mid, self._feet(k), tc, "rotate", v
+                f, "turn-end-shift", t0, p.turn_phase1_time, c, mid, self._feet(k), tc, "rotate", v
             )
         return None
 
@@ -623,7 +623,7 @@ class RotationPattern:
         """Future footholds: (local side, local point, local yaw, estimated landing time)."""
         out = []
         if self.stage in ("start-shift", "pre-step"):
-            t = t_boundary + (self.p.phase1_time if self.stage == "start-shift" else 0.0)
+            t = t_boundary + (self.p.turn_phase1_time if self.stage == "start-shift" else 0.0)
             t += self.plan.T0
             first = 2
         elif self.stage in ("step", "close"):

@@ -587,12 +587,18 @@ class StepPattern:
 
     def duration(self) -> float:
         """Time [s] from now to standing again, as planned (T1, T(0), the steps, T_L, T1)."""
-        t = sum(f.T for f in self.queue) + self.T_last + self.p.phase1_time
+        t = sum(f.T for f in self.queue) + self.T_last + self._shift_time(end=True)
         if self.stage == "start-shift":
-            t += self.p.phase1_time + self.T0
+            t += self._shift_time(end=False) + self.T0
         elif self.stage == "pre-step":
             t += self.T0
         return t
+
+    def _shift_time(self, end: bool) -> float:
+        """T1 [s] of the start (``end`` False) or end quintic: the turn's when the first (last)
+        leg is a turn (``GaitParams.shift_time``)."""
+        leg = (self.legs[-1] if end else self.legs[0]) if self.legs else None
+        return self.p.shift_time(leg is not None and isinstance(leg.request, Rotate))
 
     # ------------------------------------------------------------------ footholds
     def _foot(self, side: str) -> Pose:
@@ -709,7 +715,17 @@ class StepPattern:
             cx, _ = fr.to_local(c)
             goal = fr.point((cx, self.y_i0))
             return self._tag(
-                shift_segment(IDENTITY, "start-shift", t0, p.phase1_time, c, goal, feet, tc, v0=v),
+                shift_segment(
+                    IDENTITY,
+                    "start-shift",
+                    t0,
+                    self._shift_time(end=False),
+                    c,
+                    goal,
+                    feet,
+                    tc,
+                    v0=v,
+                ),
                 self.start_rid,
             )
         if self.stage == "pre-step":
@@ -740,7 +756,9 @@ class StepPattern:
             self.stage = "done"
             mid = self._stand_pose()[:2]
             return self._tag(
-                shift_segment(IDENTITY, "end-shift", t0, p.phase1_time, c, mid, feet, tc, v0=v),
+                shift_segment(
+                    IDENTITY, "end-shift", t0, self._shift_time(end=True), c, mid, feet, tc, v0=v
+                ),
                 self.last_rid,
             )
         return None
@@ -835,7 +853,7 @@ class StepPattern:
         """Future footholds as planned ``Footstep``s with estimated landing times, field frame."""
         t = t_boundary
         if self.stage == "start-shift":
-            t += self.p.phase1_time + self.T0
+            t += self._shift_time(end=False) + self.T0
         elif self.stage == "pre-step":
             t += self.T0
         out = []
