@@ -305,7 +305,7 @@ class PlanFollowing:
         walking = not self.engine.is_standing
         if not walking:
             if self._pending_params is not None:
-                self._gait_fallback = self.params
+                self._gait_fallback = (self.params, self._gains_in_force)
                 self.params, self._pending_params = self._pending_params, None
                 self.notice = "gait change applied at this walk start"
                 # decomposed again for the new gait: its steps, footprints and estimate

@@ -57,6 +57,7 @@ from planner import (
 )
 from planner.reference import shortest_path_length
 from sim.balance.controller import BalanceController, balance_controller
+from sim.balance.stabiliser import StabiliserGains
 from sim.gait import GaitParams, WalkEngine
 from sim.gait.requestlog import RequestStatus
 from sim.gait.types import Footstep, GaitSample
@@ -106,8 +107,11 @@ class Session(SessionCommands, PlanFollowing, PacedLoop):
         self.auto_replan = True
         self.params = scenario.gait
         self._pending_params: GaitParams | None = None
-        #: the gait before the last change: restored if the new one fails in a walk
-        self._gait_fallback: GaitParams | None = None
+        #: the gait and the stabiliser gains before the last gait change: both restored if the
+        #: new gait fails in a walk
+        self._gait_fallback: tuple[GaitParams, StabiliserGains] | None = None
+        #: the gains the running balance controller was built with (``_new_balance``)
+        self._gains_in_force: StabiliserGains = self.scenario.balance
         self.notice = ""
         s = scenario.start
         self._start_pose = np.array([s.x, s.y, s.yaw])
@@ -174,6 +178,7 @@ class Session(SessionCommands, PlanFollowing, PacedLoop):
     def _new_balance(self) -> BalanceController | None:
         """Estimate + loss-of-balance flag in physics mode, with the stabiliser and the
         capture-step reflex if switched on."""
+        self._gains_in_force = self.scenario.balance
         if self.mode != "physics":
             return None
         # the scenario's [balance] gains; without one the path hold is off: the plan follower

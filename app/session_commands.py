@@ -183,7 +183,7 @@ class SessionCommands:
             self.metrics.gait_refusals += 1
             raise InvalidCommand(f"gait change refused, the previous gait stays: {reason}")
         if self.engine.segment is None:  # not moving (a chain handed over may wait: re-derived)
-            self._gait_fallback = self.params
+            self._gait_fallback = (self.params, self._gains_in_force)
             self.params = params
             self._pending_params = None
             self._new_engine(self.pose)
@@ -208,10 +208,14 @@ class SessionCommands:
             self._issue_plan(ref)
 
     def _revert_gait(self) -> bool:
-        """After a walk failure: back to the gait before the last change, if there was one."""
+        """After a walk failure: back to the gait before the last change and the stabiliser
+        gains it walked with (a preset's ``[balance]`` came with the change), if there was one;
+        both are in force from the engine the recovery builds."""
         if self._gait_fallback is None:
             return False
-        self.params, self._gait_fallback, self._pending_params = self._gait_fallback, None, None
+        (self.params, gains), self._gait_fallback = self._gait_fallback, None
+        self._pending_params = None
+        self.scenario = replace(self.scenario, balance=gains)
         self.notice = "gait change reverted: the legs could not follow it"
         return True
 

@@ -147,6 +147,45 @@ def test_picking_a_preset_sets_its_gains_in_a_physics_session(tuned):
         s.stop()
 
 
+def test_a_preset_that_fails_in_a_walk_reverts_its_gains_with_its_gait(tuned):
+    """A gait change the legs cannot follow in a walk is reverted (app/session_commands.py,
+    ``_revert_gait``); the preset's [balance] came with it, so the gains go back too. The leg
+    failure is injected at the world (the IK refusing a pose raises RobotError there)."""
+    from app.presets import preset_command
+    from app.session import Session
+    from sim.physics.walk import RELAX_TRIES
+    from sim.robot.errors import RobotError
+
+    plain = parse_scenario(SCENARIO.replace('preset = "tuned"', "com_height = 0.28"), "s.toml")
+    s = Session(plain.with_mode("physics"), planning="sync")
+    try:
+        before = s.params
+        s.submit(preset_command("tuned"))
+        s.tick()
+        assert s.params == DEFAULT_GAIT and s.balance.stabiliser.gains != SESSION_GAINS
+        s.submit(C.Play())
+        tick = s.world.tick
+        calls = []
+
+        def failing(*args, **kwargs):  # one sample fails, with every milder retry of it
+            calls.append(1)
+            if 3 <= len(calls) <= 3 + RELAX_TRIES:
+                raise RobotError("injected: the leg cannot reach the pose")
+            return tick(*args, **kwargs)
+
+        s.world.tick = failing
+        for _ in range(8):
+            s.tick()
+        assert len(calls) > 3 + RELAX_TRIES
+        assert any("previous gait restored" in e.message for e in s.events)
+        assert s.params == before
+        assert s.scenario.balance == SESSION_GAINS
+        assert s.balance.stabiliser.gains == SESSION_GAINS
+        assert "gait change reverted" in s.notice
+    finally:
+        s.stop()
+
+
 # ------------------------------------------------------------------------------ search spaces
 
 
@@ -251,3 +290,20 @@ def test_a_run_searching_gains_writes_them_into_the_preset(tmp_path):
     assert written.balance == pytest.approx(balance, abs=1e-12)
     assert written.gait.step_time == pytest.approx(gait["step_time"], abs=1e-12)
     assert "[balance]" in (tmp_path / "p" / "withgains.toml").read_text()
+
+
+def test_degrees_in_preset_files_are_the_shortest_that_load_back():
+    """A preset's radians go to file in degrees: 3° is written 3.0 (math.degrees gives
+    3.0000000000000004), and every value loads back within one ulp, most of them exactly."""
+    import random
+
+    from app.presets import _value
+
+    assert _value(math.radians(3.0), True) == "3.0"
+    assert _value(math.radians(38.002954808106296), True) == "38.002954808106296"
+    assert _value(0.1, False) == "0.1" and _value(True, False) == "true"
+    rng = random.Random(7)
+    values = [rng.uniform(0.0, 1.5) for _ in range(2000)]
+    back = [math.radians(float(_value(v, True))) for v in values]
+    assert all(abs(b - v) <= math.ulp(v) for b, v in zip(back, values, strict=True))
+    assert sum(b == v for b, v in zip(back, values, strict=True)) >= 0.85 * len(values)
