@@ -254,7 +254,9 @@ def _stats(job: PlanJob, field: Field, paths: list[Path], superseded: bool) -> P
             shortest = math.nan
             failure = failure or failure_reason(path, "", math.nan)
             break
-        ref = shortest_path(field, job.obstacles, here, goal, s.robot_radius, s.clearance)
+        ref = shortest_path(
+            field, job.obstacles, here, goal, robot_radius=s.robot_radius, clearance=s.clearance
+        )
         shortest += ref.length
         if path.status is not PathStatus.EXACT:
             failure = failure_reason(path, ref.status, ref.length)

@@ -574,8 +574,9 @@ def _planner(r: _Reader, kind: str) -> PlannerSettings:
         s = replace(d, **v)
         at = (0.0, 0.0, 0.0)
         plan_path(
-            fld, [], at, at, s.name, s.time_limit, s.robot_radius, s.clearance, seed=s.seed + 1
-        )
+            fld, [], at, at, planner=s.name, time_limit=s.time_limit,
+            robot_radius=s.robot_radius, clearance=s.clearance, seed=s.seed + 1,
+        )  # fmt: skip
         return s
 
     return _construct(r, build, values, {k: k for k in values})

@@ -164,8 +164,9 @@ class Session(SessionCommands, PlanFollowing, PacedLoop):
             for g in self.goals:
                 goal = (g.x, g.y, g.yaw)
                 total += shortest_path_length(
-                    self.field, obstacles, here, goal, self.planner_settings.robot_radius,
-                    self.planner_settings.clearance,
+                    self.field, obstacles, here, goal,
+                    robot_radius=self.planner_settings.robot_radius,
+                    clearance=self.planner_settings.clearance,
                 )  # fmt: skip
                 here = goal
         except PlannerError:

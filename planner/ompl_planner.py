@@ -249,6 +249,7 @@ def plan_path(
     obstacles: Sequence[Disc | Box],
     start: Sequence[float],
     goal: Sequence[float],
+    *,
     planner: str = DEFAULT_PLANNER,
     time_limit: float = DEFAULT_TIME_LIMIT,
     robot_radius: float = DEFAULT_ROBOT_RADIUS,
@@ -256,7 +257,6 @@ def plan_path(
     seed: int | None = None,
     max_iterations: int | None = None,
     avoid_ball: bool = True,
-    *,
     cancel: Callable[[], bool] | None = None,
     first_solution: bool = False,
 ) -> Path:

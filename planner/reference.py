@@ -115,6 +115,7 @@ def shortest_path(
     obstacles: Sequence[Disc | Box],
     start: Sequence[float],
     goal: Sequence[float],
+    *,
     robot_radius: float = DEFAULT_ROBOT_RADIUS,
     clearance: float = DEFAULT_CLEARANCE,
     avoid_ball: bool = True,
@@ -267,9 +268,13 @@ def shortest_path_length(
     obstacles: Sequence[Disc | Box],
     start: Sequence[float],
     goal: Sequence[float],
+    *,
     robot_radius: float = DEFAULT_ROBOT_RADIUS,
     clearance: float = DEFAULT_CLEARANCE,
     avoid_ball: bool = True,
 ) -> float:
     """Length [m] of ``shortest_path`` (inf when there is none or start/goal are invalid)."""
-    return shortest_path(field, obstacles, start, goal, robot_radius, clearance, avoid_ball).length
+    return shortest_path(
+        field, obstacles, start, goal, robot_radius=robot_radius, clearance=clearance,
+        avoid_ball=avoid_ball,
+    ).length  # fmt: skip

@@ -120,7 +120,8 @@ def test_shipped_spaces_are_inside_the_param_ranges_and_round_trip(path):
         gain = d.name.startswith(BALANCE_PREFIX)
         lo, hi = GAIN_RANGES[d.name[len(BALANCE_PREFIX) :]] if gain else PARAM_RANGES[d.name]
         assert lo <= d.low < d.high <= hi and d.low <= d.start <= d.high
-    u = [0.1 * (i + 1) for i in range(len(space.dims))]
+    n = len(space.dims)
+    u = [(i + 1) / (n + 1) for i in range(n)]  # inside the unit cube for any n
     gait = space.decode(u)
     assert space.encode(gait) == pytest.approx(u, abs=1e-12)
     values, balance = split_candidate(space.decode(space.x0()))

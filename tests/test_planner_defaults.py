@@ -47,7 +47,9 @@ def test_default_plan_within_5_percent_of_shortest_on_shipped_scenario(name: str
     fld = Field.by_kind(sc.field_kind)
     obs = [to_planner_obstacle(o) for o in sc.obstacles]
     for k, (s, g) in enumerate(legs(sc)):
-        ref = shortest_path_length(fld, obs, s, g, ps.robot_radius, ps.clearance)
+        ref = shortest_path_length(
+            fld, obs, s, g, robot_radius=ps.robot_radius, clearance=ps.clearance
+        )
         path = plan_path(
             fld,
             obs,

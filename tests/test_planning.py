@@ -44,7 +44,7 @@ def test_statistics_of_a_plan_compare_it_with_the_exact_shortest_route():
     client = PlannerClient("sync")
     res = _one(client, obstacles=WALL)
     st = res.stats
-    ref = shortest_path(FIELD, WALL, (-3.0, 0.0), (3.0, 0.0), 0.2, 0.05)
+    ref = shortest_path(FIELD, WALL, (-3.0, 0.0), (3.0, 0.0), robot_radius=0.2, clearance=0.05)
     assert st.failure == "" and res.exact
     assert st.shortest == ref.length  # the same reference, same inflation
     # never shorter than the exact shortest (2 µm: the reference's arc tolerance), and tightened
@@ -68,7 +68,7 @@ def test_failures_say_why_in_words():
     # a route exists, but one planner iteration cannot grow around a 6 m wall: a timeout
     path = plan_path(FIELD, WALL, (-3.0, 0.0), (3.0, 0.0), max_iterations=1, seed=3)
     assert path.status in (PathStatus.NO_PATH, PathStatus.APPROXIMATE)
-    ref = shortest_path(FIELD, WALL, (-3.0, 0.0), (3.0, 0.0), 0.2, 0.05)
+    ref = shortest_path(FIELD, WALL, (-3.0, 0.0), (3.0, 0.0), robot_radius=0.2, clearance=0.05)
     reason = failure_reason(path, ref.status, ref.length)
     assert reason.startswith("timeout:") and f"{ref.length:.2f} m route exists" in reason
 
