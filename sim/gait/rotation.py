@@ -484,8 +484,10 @@ class RotationPattern:
         k, p = self.k, self.p
         cen = swing_center(self._pose(k - 1), self._pose(k + 1), self.center)
         return lip_segment(
-            self.frame, phase, t0, self.T, self.sides[k], self.P[k], c, v, z, self._feet(k),
-            self._feet(k, k + 1), self.sides[k - 1], p.swing_height, self.tc, cen, "rotate",
+            self.frame, phase, t0, self.T, support=self.sides[k], zmp_desired=self.P[k], c0=c,
+            v0=v, zmp=z, feet0=self._feet(k), feet1=self._feet(k, k + 1),
+            swing=self.sides[k - 1], height=p.swing_height, tc=self.tc, arc_center=cen,
+            nature="rotate",
         )  # fmt: skip
 
     def _advance(self) -> None:
@@ -502,16 +504,16 @@ class RotationPattern:
         if self.stage == "start-shift":
             self.stage = "pre-step"
             return shift_segment(
-                f, "turn-start-shift", t0, p.turn_phase1_time, c, (plan.x_i0, plan.y_i0),
-                self._feet(1), tc, "rotate",
+                f, "turn-start-shift", t0, p.turn_phase1_time, c0=c, c1=(plan.x_i0, plan.y_i0),
+                feet=self._feet(1), tc=tc, nature="rotate",
             )  # fmt: skip
         if self.stage == "pre-step":
             self.stage = "step"
             L0 = self.P[0]
             feet = self._feet(1)
             return lip_segment(
-                f, "turn-pre-step", t0, plan.T0, "left", L0, c, v, (c[0], L0[1]), feet, feet, None,
-                0.0, tc, None, "rotate",
+                f, "turn-pre-step", t0, plan.T0, support="left", zmp_desired=L0, c0=c, v0=v,
+                zmp=(c[0], L0[1]), feet0=feet, feet1=feet, tc=tc, nature="rotate",
             )  # fmt: skip
         if self.stage == "step":
             if self.k >= 2:
@@ -535,15 +537,24 @@ class RotationPattern:
             # axis removes the rounding accumulated over the primitives (rest_zmps, one primitive)
             z = rest_zmps(c, v, [q], [plan.T_last], tc)[0]
             return lip_segment(
-                f, "turn-last-step", t0, plan.T_last, self.sides[k], q, c, v, z, feet, feet, None,
-                0.0, tc, None, "rotate",
+                f, "turn-last-step", t0, plan.T_last, support=self.sides[k], zmp_desired=q, c0=c,
+                v0=v, zmp=z, feet0=feet, feet1=feet, tc=tc, nature="rotate",
             )  # fmt: skip
         if self.stage == "end-shift":
             self.stage = "done"
             k = self.k
             mid = (0.5 * (self.P[k][0] + self.P[k - 1][0]), 0.5 * (self.P[k][1] + self.P[k - 1][1]))
             return shift_segment(
-                f, "turn-end-shift", t0, p.turn_phase1_time, c, mid, self._feet(k), tc, "rotate", v
+                f,
+                "turn-end-shift",
+                t0,
+                p.turn_phase1_time,
+                c0=c,
+                c1=mid,
+                feet=self._feet(k),
+                tc=tc,
+                nature="rotate",
+                v0=v,
             )
         return None
 

@@ -64,6 +64,7 @@ class Segment:
         kind: str,
         t0: float,
         T: float,
+        *,
         support: str,
         zmp_desired: tuple[float, float],
         c0: tuple[float, float],
@@ -203,24 +204,29 @@ def lip_segment(
     phase: str,
     t0: float,
     T: float,
-    support_local: str,
+    *,
+    support: str,
     zmp_desired: tuple[float, float],
     c0: tuple[float, float],
     v0: tuple[float, float],
     zmp: tuple[float, float],
     feet0: tuple[Pose2, Pose2],
     feet1: tuple[Pose2, Pose2],
-    swing_local: str | None,
-    height: float,
     tc: float,
+    swing: str | None = None,
+    height: float = 0.0,
     arc_center: tuple[float, float] | None = None,
     nature: str = "translate",
 ) -> Segment:
     """Build a LIP primitive from local-frame quantities (LIP_MATH §1: the dynamics are invariant
-    under rigid motions and reflections, so the closed form holds in the field frame)."""
+    under rigid motions and reflections, so the closed form holds in the field frame).
+    ``support``/``swing`` are local sides ('left', 'right'; ``swing`` None: both feet stay);
+    ``feet0``/``feet1`` the (left, right) local feet at the start and end, ``height`` [m] the
+    swing apex, ``tc`` T_C [s]."""
     return _make(
-        frame, phase, "lip", t0, T, support_local, zmp_desired, c0, v0, zmp, c0, feet0, feet1,
-        swing_local, height, tc, arc_center, nature,
+        frame, phase=phase, kind="lip", t0=t0, T=T, support_local=support,
+        zmp_desired=zmp_desired, c0=c0, v0=v0, zmp=zmp, c1=c0, feet0=feet0, feet1=feet1,
+        swing_local=swing, height=height, tc=tc, arc_center=arc_center, nature=nature,
     )  # fmt: skip
 
 
@@ -229,6 +235,7 @@ def shift_segment(
     phase: str,
     t0: float,
     T: float,
+    *,
     c0: tuple[float, float],
     c1: tuple[float, float],
     feet: tuple[Pose2, Pose2],
@@ -244,14 +251,15 @@ def shift_segment(
     """
     mid = (0.5 * (feet[0][0] + feet[1][0]), 0.5 * (feet[0][1] + feet[1][1]))
     return _make(
-        frame, phase, "shift", t0, T, "double", mid, c0, v0, c0, c1, feet, feet, None,
-        0.0, tc, None, nature,
+        frame, phase=phase, kind="shift", t0=t0, T=T, support_local="double", zmp_desired=mid,
+        c0=c0, v0=v0, zmp=c0, c1=c1, feet0=feet, feet1=feet, swing_local=None, height=0.0,
+        tc=tc, arc_center=None, nature=nature,
     )  # fmt: skip
 
 
 def _make(
-    frame: Frame, phase, kind, t0, T, support_local, zmp_desired, c0, v0, zmp, c1, feet0, feet1,
-    swing_local, height, tc, arc_center, nature,
+    frame: Frame, *, phase, kind, t0, T, support_local, zmp_desired, c0, v0, zmp, c1, feet0,
+    feet1, swing_local, height, tc, arc_center, nature,
 ) -> Segment:  # fmt: skip
     f = frame
     l0, r0 = feet0
@@ -264,7 +272,8 @@ def _make(
     if f.m < 0:
         L0, R0, L1, R1 = R0, L0, R1, L1
     return Segment(
-        phase, kind, t0, T, support, f.point(zmp_desired), f.point(c0), f.vec(v0), f.point(zmp),
-        f.point(c1), L0, L1, R0, R1, swing, height, tc,
-        None if arc_center is None else f.point(arc_center), None, nature,
+        phase, kind, t0, T, support=support, zmp_desired=f.point(zmp_desired), c0=f.point(c0),
+        v0=f.vec(v0), zmp=f.point(zmp), c1=f.point(c1), left0=L0, left1=L1, right0=R0,
+        right1=R1, swing=swing, height=height, tc=tc,
+        arc_center=None if arc_center is None else f.point(arc_center), nature=nature,
     )  # fmt: skip

@@ -720,12 +720,12 @@ class StepPattern:
                     "start-shift",
                     t0,
                     self._shift_time(end=False),
-                    c,
-                    goal,
-                    feet,
-                    tc,
+                    c0=c,
+                    c1=goal,
+                    feet=feet,
+                    tc=tc,
                     v0=v,
-                ),
+                ),  # fmt: skip
                 self.start_rid,
             )
         if self.stage == "pre-step":
@@ -757,8 +757,16 @@ class StepPattern:
             mid = self._stand_pose()[:2]
             return self._tag(
                 shift_segment(
-                    IDENTITY, "end-shift", t0, self._shift_time(end=True), c, mid, feet, tc, v0=v
-                ),
+                    IDENTITY,
+                    "end-shift",
+                    t0,
+                    self._shift_time(end=True),
+                    c0=c,
+                    c1=mid,
+                    feet=feet,
+                    tc=tc,
+                    v0=v,
+                ),  # fmt: skip
                 self.last_rid,
             )
         return None
@@ -770,7 +778,18 @@ class StepPattern:
         """A LIP primitive in double support (both feet down, ZMP under ``side``'s ankle)."""
         feet = (self.left, self.right)
         seg = lip_segment(
-            IDENTITY, phase, t0, T, side, ankle, c, v, z, feet, feet, None, 0.0, self.tc
+            IDENTITY,
+            phase,
+            t0,
+            T,
+            support=side,
+            zmp_desired=ankle,
+            c0=c,
+            v0=v,
+            zmp=z,
+            feet0=feet,
+            feet1=feet,
+            tc=self.tc,
         )
         return self._tag(seg, rid)
 
@@ -794,8 +813,9 @@ class StepPattern:
         after = (self.left, self.right)
         phase = "closing-step" if not self.queue else "step"
         seg = lip_segment(
-            IDENTITY, phase, t0, f.T, sup_side, sup[:2], c, v, z, before, after, f.side,
-            p.swing_height, tc, _swing_center(a, f.pose, f), f.nature,
+            IDENTITY, phase, t0, f.T, support=sup_side, zmp_desired=sup[:2], c0=c, v0=v, zmp=z,
+            feet0=before, feet1=after, swing=f.side, height=p.swing_height, tc=tc,
+            arc_center=_swing_center(a, f.pose, f), nature=f.nature,
         )  # fmt: skip
         self.next_support = f.side
         return self._tag(seg, f.request_id)

@@ -219,15 +219,15 @@ class TranslationPattern:
             self.stage = "pre-step"
             feet = self._feet(*self._lr(self._landed(1)))
             return shift_segment(
-                f, "start-shift", t0, p.phase1_time, c, (c[0], self.y_i0), feet, tc
+                f, "start-shift", t0, p.phase1_time, c0=c, c1=(c[0], self.y_i0), feet=feet, tc=tc
             )
         if self.stage == "pre-step":
             self.stage = "step"
             feet = self._feet(*self._lr(self._landed(1)))
             lead = self.P[0]
             return lip_segment(
-                f, "pre-step", t0, self.T0, self.sides[0], lead, c, v, (c[0], lead[1]), feet,
-                feet, None, 0.0, tc,
+                f, "pre-step", t0, self.T0, support=self.sides[0], zmp_desired=lead, c0=c, v0=v,
+                zmp=(c[0], lead[1]), feet0=feet, feet1=feet, tc=tc,
             )  # fmt: skip
         if self.stage == "step":
             return self._step(c, v, t0)
@@ -238,7 +238,9 @@ class TranslationPattern:
             M = self.M
             feet = self._feet(*self._lr(self._landed(M)))
             mid = (0.5 * (self.P[M][0] + self.P[M - 1][0]), 0.5 * (self.P[M][1] + self.P[M - 1][1]))
-            return shift_segment(f, "end-shift", t0, p.phase1_time, c, mid, feet, tc, v0=v)
+            return shift_segment(
+                f, "end-shift", t0, p.phase1_time, c0=c, c1=mid, feet=feet, tc=tc, v0=v
+            )
         return None
 
     def _lr(self, d: dict[str, Point]) -> tuple[Point, Point]:
@@ -264,9 +266,9 @@ class TranslationPattern:
         after[self.sides[k - 1]] = nxt
         phase = "first-step" if k == 1 else ("closing-step" if k + 1 == self.M else "step")
         seg = lip_segment(
-            self.frame, phase, t0, T, self.sides[k], sup, c, v, z,
-            self._feet(*self._lr(before)), self._feet(*self._lr(after)), self.sides[k - 1],
-            p.swing_height, tc,
+            self.frame, phase, t0, T, support=self.sides[k], zmp_desired=sup, c0=c, v0=v, zmp=z,
+            feet0=self._feet(*self._lr(before)), feet1=self._feet(*self._lr(after)),
+            swing=self.sides[k - 1], height=p.swing_height, tc=tc,
         )  # fmt: skip
         self.k += 1
         if self.k == self.M:
@@ -290,7 +292,18 @@ class TranslationPattern:
         feet = self._feet(*self._lr(self._landed(M)))
         self.stage = "end-shift"
         return lip_segment(
-            self.frame, "last-step", t0, TL, self.sides[M], q, c, v, z, feet, feet, None, 0.0, tc
+            self.frame,
+            "last-step",
+            t0,
+            TL,
+            support=self.sides[M],
+            zmp_desired=q,
+            c0=c,
+            v0=v,
+            zmp=z,
+            feet0=feet,
+            feet1=feet,
+            tc=tc,
         )
 
     # ------------------------------------------------------------------ re-entrance (§5)
