@@ -707,27 +707,13 @@ class StepPattern:
         """The segment starting at boundary time t0 [s] from the COM ``state`` (field frame)."""
         p, tc = self.p, self.tc
         c, v = (state[0], state[1]), (state[2], state[3])
-        feet = (self.left, self.right)
         if self.stage == "start-shift":
             self.stage = "pre-step"
             stand = self._stand_pose()
             fr = Frame(stand[0], stand[1], stand[2])
             cx, _ = fr.to_local(c)
             goal = fr.point((cx, self.y_i0))
-            return self._tag(
-                shift_segment(
-                    IDENTITY,
-                    "start-shift",
-                    t0,
-                    self._shift_time(end=False),
-                    c0=c,
-                    c1=goal,
-                    feet=feet,
-                    tc=tc,
-                    v0=v,
-                ),  # fmt: skip
-                self.start_rid,
-            )
+            return self._shift("start-shift", t0, c, v, goal, end=False)
         if self.stage == "pre-step":
             self.stage = "step"
             lead = self._foot(self.lead)
@@ -755,21 +741,16 @@ class StepPattern:
         if self.stage == "end-shift":
             self.stage = "done"
             mid = self._stand_pose()[:2]
-            return self._tag(
-                shift_segment(
-                    IDENTITY,
-                    "end-shift",
-                    t0,
-                    self._shift_time(end=True),
-                    c0=c,
-                    c1=mid,
-                    feet=feet,
-                    tc=tc,
-                    v0=v,
-                ),  # fmt: skip
-                self.last_rid,
-            )
+            return self._shift("end-shift", t0, c, v, mid, end=True)
         return None
+
+    def _shift(self, phase: str, t0: float, c: Point, v: Point, goal: Point, end: bool) -> Segment:
+        """The start (``end`` False) or end quintic from the COM (c, v) to rest at ``goal``."""
+        seg = shift_segment(
+            IDENTITY, phase, t0, self._shift_time(end=end), c0=c, c1=goal,
+            feet=(self.left, self.right), tc=self.tc, v0=v,
+        )  # fmt: skip
+        return self._tag(seg, self.last_rid if end else self.start_rid)
 
     def _still(
         self, phase: str, t0: float, T: float, side: str, ankle: Point, c: Point, v: Point,
