@@ -224,6 +224,7 @@ def run_job(job: PlanJob, reference: bool = True) -> PlanResult:
             seed=(job.seed + 7919 * i) % (2**32 - 1) + 1,
             cancel=superseded,
             first_solution=job.stage is PlanStage.FIRST,
+            escape=i == 0,  # the robot may have drifted into a margin; the goals are checked
         )
         paths.append(path)
         if path.status is not PathStatus.EXACT:

@@ -31,6 +31,7 @@ import threading
 import time
 from collections import deque
 from collections.abc import Callable
+from dataclasses import replace
 
 import numpy as np
 
@@ -329,6 +330,8 @@ class Session(SessionCommands, PlanFollowing, PacedLoop):
             return
         if bal is not None:
             for ev in bal.reflexes[n_reflex:]:
+                # the engine's clock restarts with every engine: in session time, as the flags
+                ev = replace(ev, t=ev.t + self._engine_t0, t_land=ev.t_land + self._engine_t0)
                 self.metrics.reflexes.append(ev.t)
                 self._event("reflex", ev.describe())
             was = bal.flag

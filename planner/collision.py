@@ -77,6 +77,11 @@ def _seg_hits_rect(au: float, av: float, bu: float, bv: float, hx: float, hy: fl
     return True
 
 
+#: The escape search (:meth:`Scene.escape`): ring spacing [m] and directions per ring.
+ESCAPE_RING = 0.005
+ESCAPE_DIRECTIONS = 64
+
+
 @dataclass
 class Scene:
     """Grown obstacles and the planning area for one planning query (not shared across processes;
@@ -232,6 +237,27 @@ class Scene:
             if d2 < best:
                 best = d2
         return best
+
+    def escape(self, x: float, y: float, keep: float = 0.01) -> tuple[float, float] | None:
+        """The nearest point to (x, y) [m] with clearance ≥ ``keep`` [m], searched on rings every
+        ``ESCAPE_RING`` out to the clearance margin plus ``keep`` (``ESCAPE_DIRECTIONS``
+        directions a ring, the freest of a ring's free points), for a robot centre that drifted
+        into the clearance margin; None when it is deeper (the robot itself would touch the
+        obstacle: no escape is safe) or no such point lies within reach."""
+        c0 = float(self.points_clearance(np.array([[x, y]]))[0])
+        if c0 >= keep:
+            return (x, y)
+        if c0 < -self.clearance:
+            return None
+        a = np.linspace(0.0, 2.0 * np.pi, ESCAPE_DIRECTIONS, endpoint=False)
+        dirs = np.column_stack([np.cos(a), np.sin(a)])
+        for r in np.arange(ESCAPE_RING, self.clearance + keep + ESCAPE_RING, ESCAPE_RING):
+            pts = np.array([x, y]) + r * dirs
+            cl = self.points_clearance(pts)
+            k = int(np.argmax(cl))
+            if cl[k] >= keep:
+                return (float(pts[k, 0]), float(pts[k, 1]))
+        return None
 
     # -- vectorised clearance -----------------------------------------------------------------
     def points_clearance(self, pts: np.ndarray) -> np.ndarray:

@@ -75,7 +75,7 @@ import math
 import secrets
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from enum import StrEnum
 
 import numpy as np
@@ -98,6 +98,8 @@ PLANNERS: tuple[str, ...] = ("RRTConnect", "RRT*", "InformedRRT*", "BIT*", "PRM*
 OPTIMIZING: frozenset[str] = frozenset({"RRT*", "InformedRRT*", "BIT*", "PRM*"})
 #: Planners that run OMPL threads: they get wall-clock termination only (see ``_solve``).
 THREADED: frozenset[str] = frozenset({"PRM*"})
+#: Clearance [m] an escaping start's exit point keeps beyond the margin (``plan_path(escape)``).
+ESCAPE_KEEP = 0.01
 #: Share of ``time_limit`` that optimising planners spend solving (the rest simplifies).
 SOLVE_SHARE = 0.9
 #: Extension range [m] of the ``RANGED`` planners. OMPL's default (0.2 × extent ≈ 7 m here) left
@@ -259,6 +261,7 @@ def plan_path(
     avoid_ball: bool = True,
     cancel: Callable[[], bool] | None = None,
     first_solution: bool = False,
+    escape: bool = False,
 ) -> Path:
     """Plan a collision-free path for the robot centre from ``start`` to ``goal``.
 
@@ -276,7 +279,10 @@ def plan_path(
     ``PLAN_LIMITS["time_limit"].hi`` seconds in all. ``cancel`` (module docstring,
     "Cancellation") is polled with the termination condition: once it returns True the solve ends
     and the status is ``cancelled``. ``first_solution`` makes one run that stops at its first
-    solution (tightened), the fast preview of an optimising planner.
+    solution (tightened), the fast preview of an optimising planner. ``escape`` plans from a
+    start that lies inside the clearance margin but outside the robot-radius obstacle (a walking
+    robot drifted there): the path first leaves the margin straight to the nearest point
+    ``ESCAPE_KEEP`` clear of it (``Scene.escape``) and goes on from there; its message says so.
     """
     t0 = time.perf_counter()
     if not isinstance(planner, str) or planner not in PLANNERS:
@@ -295,12 +301,18 @@ def plan_path(
     scene = Scene.build(field, obstacles, robot_radius, clearance, avoid_ball=avoid_ball)
     used_seed = seed if seed is not None else secrets.randbelow(2**31 - 2) + 1
     msg = _check_pose(scene, "start", s)
-    if msg:
+    exit_to = None
+    if msg and escape and s is not None:
+        exit_to = scene.escape(s[0], s[1], ESCAPE_KEEP)
+    if msg and exit_to is None:
         return _invalid(PathStatus.INVALID_START, planner, used_seed, msg, t0)
     msg = _check_pose(scene, "goal", g)
     if msg:
         return _invalid(PathStatus.INVALID_GOAL, planner, used_seed, msg, t0)
     assert s is not None and g is not None
+    if exit_to is not None:
+        return _escaped(scene, s, exit_to, g, planner, budget, used_seed, max_iterations, t0,
+                        cancel=cancel or _never, first_solution=first_solution)  # fmt: skip
     if math.hypot(g[0] - s[0], g[1] - s[1]) < 1e-9:
         wp = with_yaws(np.array([s[:2], g[:2]]), s[2], g[2])
         dt = time.perf_counter() - t0
@@ -313,6 +325,34 @@ def plan_path(
 
 def _never() -> bool:
     return False
+
+
+def _escaped(
+    scene: Scene, s, e, g, planner, budget, seed, max_iterations, t0, *, cancel, first_solution
+) -> Path:  # noqa: ANN001 - plan_path's checked values
+    """``plan_path`` from the escape point ``e`` of a start ``s`` inside the clearance margin,
+    with the straight exit from ``s`` put in front (module docstring of ``plan_path``)."""
+    c = float(scene.points_clearance(np.array([s[:2]]))[0])
+    exit_len = math.hypot(e[0] - s[0], e[1] - s[1])
+    if math.hypot(g[0] - e[0], g[1] - e[1]) < 1e-9:
+        rest = with_yaws(np.array([e, g[:2]]), s[2], g[2])
+        p = Path(rest, PathStatus.EXACT, 0.0, 0.0, 0.0, planner, seed, "")
+    else:
+        p = _solve(
+            scene, (e[0], e[1], s[2]), g, planner, budget, seed, max_iterations, t0,
+            cancel=cancel, first_solution=first_solution,
+        )  # fmt: skip
+    if not p.ok:
+        return p
+    wp = with_yaws(np.vstack([np.array([s[:2]]), p.waypoints[:, :2]]), s[2], g[2])
+    note = (
+        f"start {-c * 1000:.0f} mm inside the clearance margin: the path leaves it first "
+        f"({exit_len * 100:.1f} cm)"
+    )
+    return replace(
+        p, waypoints=wp, length=p.length + exit_len,
+        message=f"{note}; {p.message}" if p.message else note,
+    )  # fmt: skip
 
 
 def _solve(

@@ -7,6 +7,7 @@ import math
 import time
 
 import numpy as np
+import pytest
 
 from app import commands as C
 from app.planning import PlannerClient, PlanStage, failure_reason
@@ -151,3 +152,35 @@ def test_during_a_drag_no_plan_older_than_the_drawn_one_replaces_it():
         assert tel.plan_stage == "final" and tel.plan_length >= tel.plan_shortest - 2e-6
     finally:
         s.stop()
+
+
+def test_a_start_that_drifted_into_the_clearance_margin_walks_out_first():
+    """A walking robot can end a step inside an obstacle's clearance margin (not touching it):
+    the session's planning (``escape`` on the first leg) leaves the margin straight first
+    instead of answering "invalid start" until the user resets; deeper than the margin (the
+    robot itself would overlap the obstacle) it still refuses."""
+    from planner import Disc
+    from planner.collision import Scene
+    from planner.ompl_planner import ESCAPE_KEEP
+
+    disc = (Disc(0.0, 0.0, 0.3),)  # grown by 0.2 + 0.05 m: 0.55 m
+    start, goal = (-0.54, 0.0, 0.0), (3.0, 0.0, 0.0)  # 10 mm inside the margin
+    kw = dict(robot_radius=0.2, clearance=0.05, seed=3, max_iterations=500)
+    assert plan_path(FIELD, disc, start, goal, **kw).status is PathStatus.INVALID_START
+    p = plan_path(FIELD, disc, start, goal, escape=True, **kw)
+    assert p.status is PathStatus.EXACT and "inside the clearance margin" in p.message
+    scene = Scene.build(FIELD, disc, 0.2, 0.05)
+    wp = p.waypoints[:, :2]
+    assert tuple(p.waypoints[0]) == start and tuple(p.waypoints[-1][:2]) == goal[:2]
+    exit_len = float(np.hypot(*(wp[1] - wp[0])))
+    assert 0.01 <= exit_len <= 0.05 + ESCAPE_KEEP + 1e-9  # out of the margin, no further
+    assert scene.points_clearance(wp[1:2])[0] >= ESCAPE_KEEP - 1e-9
+    assert scene.segments_free_mask(wp[1:-1], wp[2:]).all()  # the rest is a planned path
+    assert p.length == pytest.approx(float(np.hypot(*np.diff(wp, axis=0).T).sum()))
+    deep = plan_path(FIELD, disc, (-0.45, 0.0, 0.0), goal, escape=True, **kw)
+    assert deep.status is PathStatus.INVALID_START and "0.100 m too close" in deep.message
+    # the session's client plans from there (first leg only: goals stay checked)
+    res = _one(PlannerClient("sync"), obstacles=disc, start=start)
+    assert res.exact and res.paths[0].waypoints[0][0] == start[0]
+    bad = _one(PlannerClient("sync"), obstacles=disc, goals=((-0.54, 0.0, 0.0),))
+    assert bad.stats.failure.startswith("invalid goal:")
