@@ -62,9 +62,9 @@ def preset_text(
 def _value(v: float | bool, degrees: bool) -> str:
     """A TOML value: a bool, or a number to full precision (radians written in degrees: the
     shortest decimal the loader's ``math.radians`` turns back into ``v`` bit for bit, so 3° is
-    written ``3.0``, not ``3.0000000000000004``, else a neighbour of ``math.degrees(v)`` that
-    maps back; about 9 % of radians values in [0, 1.5] have no such degree value at all (the
-    degree floats are spaced wider than k·ulp), those are written as ``math.degrees(v)``)."""
+    written ``3.0``, not ``3.0000000000000004``; for about 12 % of radians values in [0, 1.5]
+    no decimal maps back exactly (the degree floats are spaced wider than π/180 of an ulp),
+    those are written as ``math.degrees(v)``, which loads back within one ulp)."""
     if isinstance(v, bool):
         return "true" if v else "false"
     if not degrees:
@@ -73,12 +73,6 @@ def _value(v: float | bool, degrees: bool) -> str:
     for digits in range(17):
         if math.radians(round(d, digits)) == v:
             return repr(round(d, digits))
-    lo = hi = d
-    for _ in range(4):  # degrees() and radians() each round: a neighbour of d may map back
-        lo, hi = math.nextafter(lo, -math.inf), math.nextafter(hi, math.inf)
-        for c in (lo, hi):
-            if math.radians(c) == v:
-                return repr(c)
     return repr(d)
 
 

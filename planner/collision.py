@@ -77,9 +77,11 @@ def _seg_hits_rect(au: float, av: float, bu: float, bv: float, hx: float, hy: fl
     return True
 
 
-#: The escape search (:meth:`Scene.escape`): ring spacing [m] and directions per ring.
+#: The escape search (:meth:`Scene.escape`): ring spacing [m], directions per ring, and the
+#: clearance [m] the exit point keeps beyond the margin.
 ESCAPE_RING = 0.005
 ESCAPE_DIRECTIONS = 64
+ESCAPE_KEEP = 0.01
 
 
 @dataclass
@@ -238,7 +240,7 @@ class Scene:
                 best = d2
         return best
 
-    def escape(self, x: float, y: float, keep: float = 0.01) -> tuple[float, float] | None:
+    def escape(self, x: float, y: float, keep: float = ESCAPE_KEEP) -> tuple[float, float] | None:
         """The nearest point to (x, y) [m] with clearance ≥ ``keep`` [m], searched on rings every
         ``ESCAPE_RING`` out to the clearance margin plus ``keep`` (``ESCAPE_DIRECTIONS``
         directions a ring, the freest of a ring's free points), for a robot centre that drifted

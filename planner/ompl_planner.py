@@ -98,8 +98,6 @@ PLANNERS: tuple[str, ...] = ("RRTConnect", "RRT*", "InformedRRT*", "BIT*", "PRM*
 OPTIMIZING: frozenset[str] = frozenset({"RRT*", "InformedRRT*", "BIT*", "PRM*"})
 #: Planners that run OMPL threads: they get wall-clock termination only (see ``_solve``).
 THREADED: frozenset[str] = frozenset({"PRM*"})
-#: Clearance [m] an escaping start's exit point keeps beyond the margin (``plan_path(escape)``).
-ESCAPE_KEEP = 0.01
 #: Share of ``time_limit`` that optimising planners spend solving (the rest simplifies).
 SOLVE_SHARE = 0.9
 #: Extension range [m] of the ``RANGED`` planners. OMPL's default (0.2 × extent ≈ 7 m here) left
@@ -282,7 +280,8 @@ def plan_path(
     solution (tightened), the fast preview of an optimising planner. ``escape`` plans from a
     start that lies inside the clearance margin but outside the robot-radius obstacle (a walking
     robot drifted there): the path first leaves the margin straight to the nearest point
-    ``ESCAPE_KEEP`` clear of it (``Scene.escape``) and goes on from there; its message says so.
+    ``planner.collision.ESCAPE_KEEP`` clear of it (``Scene.escape``) and goes on from there; its
+    message says so.
     """
     t0 = time.perf_counter()
     if not isinstance(planner, str) or planner not in PLANNERS:
@@ -303,56 +302,42 @@ def plan_path(
     msg = _check_pose(scene, "start", s)
     exit_to = None
     if msg and escape and s is not None:
-        exit_to = scene.escape(s[0], s[1], ESCAPE_KEEP)
+        exit_to = scene.escape(s[0], s[1])
     if msg and exit_to is None:
         return _invalid(PathStatus.INVALID_START, planner, used_seed, msg, t0)
     msg = _check_pose(scene, "goal", g)
     if msg:
         return _invalid(PathStatus.INVALID_GOAL, planner, used_seed, msg, t0)
     assert s is not None and g is not None
-    if exit_to is not None:
-        return _escaped(scene, s, exit_to, g, planner, budget, used_seed, max_iterations, t0,
-                        cancel=cancel or _never, first_solution=first_solution)  # fmt: skip
-    if math.hypot(g[0] - s[0], g[1] - s[1]) < 1e-9:
-        wp = with_yaws(np.array([s[:2], g[:2]]), s[2], g[2])
+    origin = s if exit_to is None else (exit_to[0], exit_to[1], s[2])
+    if math.hypot(g[0] - origin[0], g[1] - origin[1]) < 1e-9:
+        wp = with_yaws(np.array([origin[:2], g[:2]]), s[2], g[2])
         dt = time.perf_counter() - t0
-        return Path(wp, PathStatus.EXACT, 0.0, dt, dt, planner, used_seed, "already at the goal")
-    return _solve(
-        scene, s, g, planner, budget, used_seed, max_iterations, t0,
-        cancel=cancel or _never, first_solution=first_solution,
-    )  # fmt: skip
+        p = Path(wp, PathStatus.EXACT, 0.0, dt, dt, planner, used_seed, "already at the goal")
+    else:
+        p = _solve(
+            scene, origin, g, planner, budget, used_seed, max_iterations, t0,
+            cancel=cancel or _never, first_solution=first_solution,
+        )  # fmt: skip
+    return p if exit_to is None or not p.ok else _with_exit(scene, s, p)
 
 
 def _never() -> bool:
     return False
 
 
-def _escaped(
-    scene: Scene, s, e, g, planner, budget, seed, max_iterations, t0, *, cancel, first_solution
-) -> Path:  # noqa: ANN001 - plan_path's checked values
-    """``plan_path`` from the escape point ``e`` of a start ``s`` inside the clearance margin,
-    with the straight exit from ``s`` put in front (module docstring of ``plan_path``)."""
+def _with_exit(scene: Scene, s: tuple[float, float, float], p: Path) -> Path:
+    """Path ``p``, planned from the escape point of a start ``s`` inside the clearance margin,
+    with the straight exit from ``s`` put in front (``plan_path``'s ``escape``)."""
     c = float(scene.points_clearance(np.array([s[:2]]))[0])
-    exit_len = math.hypot(e[0] - s[0], e[1] - s[1])
-    if math.hypot(g[0] - e[0], g[1] - e[1]) < 1e-9:
-        rest = with_yaws(np.array([e, g[:2]]), s[2], g[2])
-        p = Path(rest, PathStatus.EXACT, 0.0, 0.0, 0.0, planner, seed, "")
-    else:
-        p = _solve(
-            scene, (e[0], e[1], s[2]), g, planner, budget, seed, max_iterations, t0,
-            cancel=cancel, first_solution=first_solution,
-        )  # fmt: skip
-    if not p.ok:
-        return p
-    wp = with_yaws(np.vstack([np.array([s[:2]]), p.waypoints[:, :2]]), s[2], g[2])
+    wp = with_yaws(np.vstack([np.array([s[:2]]), p.waypoints[:, :2]]), s[2], p.waypoints[-1, 2])
+    exit_len = float(np.hypot(*(wp[1, :2] - wp[0, :2])))
     note = (
         f"start {-c * 1000:.0f} mm inside the clearance margin: the path leaves it first "
         f"({exit_len * 100:.1f} cm)"
     )
-    return replace(
-        p, waypoints=wp, length=p.length + exit_len,
-        message=f"{note}; {p.message}" if p.message else note,
-    )  # fmt: skip
+    msg = f"{note}; {p.message}" if p.message else note
+    return replace(p, waypoints=wp, length=p.length + exit_len, message=msg)
 
 
 def _solve(

@@ -160,8 +160,7 @@ def test_a_start_that_drifted_into_the_clearance_margin_walks_out_first():
     instead of answering "invalid start" until the user resets; deeper than the margin (the
     robot itself would overlap the obstacle) it still refuses."""
     from planner import Disc
-    from planner.collision import Scene
-    from planner.ompl_planner import ESCAPE_KEEP
+    from planner.collision import ESCAPE_KEEP, Scene
 
     disc = (Disc(0.0, 0.0, 0.3),)  # grown by 0.2 + 0.05 m: 0.55 m
     start, goal = (-0.54, 0.0, 0.0), (3.0, 0.0, 0.0)  # 10 mm inside the margin
@@ -173,7 +172,9 @@ def test_a_start_that_drifted_into_the_clearance_margin_walks_out_first():
     wp = p.waypoints[:, :2]
     assert tuple(p.waypoints[0]) == start and tuple(p.waypoints[-1][:2]) == goal[:2]
     exit_len = float(np.hypot(*(wp[1] - wp[0])))
-    assert 0.01 <= exit_len <= 0.05 + ESCAPE_KEEP + 1e-9  # out of the margin, no further
+    # clearance changes by at most the distance moved: 10 mm deficit + ESCAPE_KEEP is the least
+    # exit; the search reaches no further than the margin (0.05 m) + ESCAPE_KEEP
+    assert 0.01 + ESCAPE_KEEP - 1e-9 <= exit_len <= 0.05 + ESCAPE_KEEP + 1e-9
     assert scene.points_clearance(wp[1:2])[0] >= ESCAPE_KEEP - 1e-9
     assert scene.segments_free_mask(wp[1:-1], wp[2:]).all()  # the rest is a planned path
     assert p.length == pytest.approx(float(np.hypot(*np.diff(wp, axis=0).T).sum()))

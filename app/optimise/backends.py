@@ -286,8 +286,7 @@ def _ask_gcs(hostport: str, address: str) -> None:
         last = (r.stderr.strip().splitlines() or ["no output"])[-1]
         why = f"Ray's client ended with status {r.returncode}: {last[:80]}"
     raise InvalidArgument(
-        f"cannot reach a Ray cluster at {address}: no Ray head answers there "
-        f"({why}; within {CONNECT_TIMEOUT:g} s)"
+        f"cannot reach a Ray cluster at {address}: no Ray head answers there ({why})"
     )
 
 
