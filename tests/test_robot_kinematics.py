@@ -10,7 +10,15 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from sim.robot.errors import RobotError, UnreachablePose
-from sim.robot.kinematics import LEG_INDEX, com_position, leg_fk, leg_ik, legs_com, link_poses
+from sim.robot.kinematics import (
+    LEG_INDEX,
+    com_position,
+    leg_fk,
+    leg_ik,
+    leg_ik_floats,
+    legs_com,
+    link_poses,
+)
 from sim.robot.model import (
     FOOT_HEIGHT,
     LEG_JOINT_SUFFIXES,
@@ -130,6 +138,49 @@ def test_pose_beyond_a_roll_limit_is_refused_naming_that_joint(
     with pytest.raises(UnreachablePose, match=joint) as err:
         leg_ik(side, leg_fk(side, q))
     assert "HipYawPitch" not in str(err.value)
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    side=SIDES,
+    joint=st.sampled_from(["KneePitch", "AnklePitch", "HipPitch"]),
+    excess=st.floats(1e-6, 0.02),
+    below=st.booleans(),
+)
+def test_limit_slack_clamps_onto_the_limit_only_within_it(
+    side: str, joint: str, excess: float, below: bool
+) -> None:
+    """``slack`` puts an angle at most that far past its limit onto the limit and refuses one
+    further past; without slack (the plan's check) every overshoot is refused. (A knee below
+    its lower limit bends the other way, which the closed form's q4 ≥ 0 branch cannot express:
+    only its upper limit is tried.)"""
+    below = below and joint != "KneePitch"
+    lo, hi = _limits(side)
+    k = {name: j for j, name in enumerate(LEG_JOINT_SUFFIXES)}
+    q = np.array([0.0, 0.0, -0.5, 1.0, -0.5, 0.0])
+    i = k[joint]
+    q[i] = lo[i] - excess if below else hi[i] + excess
+    pose = leg_fk(side, q)
+    rot, pos = pose[:3, :3].ravel().tolist(), pose[:3, 3].tolist()
+    slack = 0.005
+    with pytest.raises(UnreachablePose, match=joint):
+        leg_ik_floats(side, rot, pos)
+    if excess > slack + 1e-9:
+        with pytest.raises(UnreachablePose, match=joint):
+            leg_ik_floats(side, rot, pos, slack)
+        return
+    if excess < slack - 1e-9:
+        got = np.array(leg_ik_floats(side, rot, pos, slack))
+        want = np.clip(q, lo, hi)
+        assert np.all((got >= lo) & (got <= hi))
+        np.testing.assert_allclose(got, want, atol=1e-9)  # only that joint moved, onto its limit
+
+
+def test_limit_slack_changes_nothing_inside_the_limits() -> None:
+    q = np.array([0.1, 0.05, -0.4, 0.9, -0.45, -0.03])
+    pose = leg_fk("left", q)
+    rot, pos = pose[:3, :3].ravel().tolist(), pose[:3, 3].tolist()
+    assert leg_ik_floats("left", rot, pos, 0.005) == leg_ik_floats("left", rot, pos)
 
 
 def test_bad_input_gives_value_error() -> None:

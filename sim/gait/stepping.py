@@ -723,8 +723,9 @@ class StepPattern:
             _, ly = fr.to_local(lead[:2])
             z = fr.point((cx, ly))
             return self._still(
-                "pre-step", t0, self.T0, self.lead, lead[:2], c, v, z, self.start_rid
-            )
+                "pre-step", t0, self.T0, side=self.lead, ankle=lead[:2], c=c, v=v, z=z,
+                rid=self.start_rid,
+            )  # fmt: skip
         if self.stage == "step":
             if not self.queue:
                 self.stage = "last"
@@ -736,8 +737,9 @@ class StepPattern:
             z = rest_zmps(c, v, [sup[:2]], [self.T_last], tc)[0]
             z = _clamp_in_sole(z, sup, p)
             return self._still(
-                "last-step", t0, self.T_last, self.next_support, sup[:2], c, v, z, self.last_rid
-            )
+                "last-step", t0, self.T_last, side=self.next_support, ankle=sup[:2], c=c, v=v,
+                z=z, rid=self.last_rid,
+            )  # fmt: skip
         if self.stage == "end-shift":
             self.stage = "done"
             mid = self._stand_pose()[:2]
@@ -753,10 +755,11 @@ class StepPattern:
         return self._tag(seg, self.last_rid if end else self.start_rid)
 
     def _still(
-        self, phase: str, t0: float, T: float, side: str, ankle: Point, c: Point, v: Point,
+        self, phase: str, t0: float, T: float, *, side: str, ankle: Point, c: Point, v: Point,
         z: Point, rid: int | None,
     ) -> Segment:  # fmt: skip
-        """A LIP primitive in double support (both feet down, ZMP under ``side``'s ankle)."""
+        """A LIP primitive in double support (both feet down, ZMP under ``side``'s ankle): from
+        the COM (``c``, ``v``) with LIP ZMP ``z``, the desired ZMP at ``ankle``, request ``rid``."""
         feet = (self.left, self.right)
         seg = lip_segment(
             IDENTITY,

@@ -54,6 +54,14 @@ REBASE_JUMP = (0.05, 0.2)
 #: measured from the posture, 0.01 mm); the physics robot runs open loop and tracks the plan to
 #: millimetres, so 0.1 mm saves a fixed-point iteration in most samples (2.5 → 1.9 on average).
 POSTURE_TOL = {"kinematic": 1e-5, "physics": 1e-4}
+#: Joint-limit slack [rad] per mode (``solve_posture(limit_slack=…)``): the kinematic world
+#: *is* the plan's check (``app/gaitcheck.py``), so it refuses any angle past a limit; the
+#: physics robot's samples carry the stabiliser's corrections and its plan frame is rebased on
+#: measured feet, which can ask a joint a few mrad past its limit where the plan itself did
+#: not (the `fast` preset's cross_field: RAnklePitch 1.2 mrad past −1.1895 rad on a lifting
+#: swing foot). Such angles go onto the limit (PyBullet enforces the URDF limits anyway): 5 mrad
+#: moves the ankle at most 5 mrad × 0.20 m (thigh + tibia) = 1 mm or tilts the sole 0.29°.
+LIMIT_SLACK = {"kinematic": 0.0, "physics": 0.005}
 #: Largest push force [N] and duration [s] :meth:`World.push` accepts (20 × the robot's weight,
 #: and longer than any step: beyond these a "push" is not a disturbance of a walk any more).
 PUSH_FORCE_MAX = 1000.0
@@ -248,6 +256,7 @@ class World:
             tol=tol,
             foot_tilt=foot_tilt,
             yaw_offset=sample.torso_yaw_offset if self.config.steady_torso_yaw else 0.0,
+            limit_slack=LIMIT_SLACK[self.mode],
         )
         # the COM in the torso's yaw frame, Rz(yaw)ᵀ·(com − base), the next solve's warm start
         c, s = math.cos(p.base_yaw), math.sin(p.base_yaw)

@@ -151,9 +151,15 @@ _IK_CONST = {
 }
 
 
-def leg_ik_floats(side: str, rot: Sequence[float], pos: Sequence[float]) -> tuple[float, ...]:
+def leg_ik_floats(
+    side: str, rot: Sequence[float], pos: Sequence[float], slack: float = 0.0
+) -> tuple[float, ...]:
     """:func:`leg_ik` on plain floats, unchecked input: ``rot`` the ankle rotation (9, row-major)
     and ``pos`` its position (3,) in the torso frame; the six angles [rad] as a tuple.
+
+    ``slack`` [rad] ≥ 0: an angle at most this far beyond its joint limit is put on the limit
+    (the ankle then misses ``rot``/``pos`` by that angle times its lever); further beyond, the
+    pose is refused as without slack. 0, the default, clamps nothing.
 
     The posture solver's fast path (a gait sample runs the IK 4–8 times; 3×3 numpy products
     cost more than the arithmetic). Same equations as :func:`leg_ik`, written out element-wise.
@@ -214,9 +220,16 @@ def leg_ik_floats(side: str, rot: Sequence[float], pos: Sequence[float]) -> tupl
     q1 = math.atan2(n01 / sb, n21 / sb)
     q3 = math.atan2(n10 / sb, -n12 / sb)
     q = (q1, b + tau, q3, q4, q5, q6)
+    clamped = False
     for (name, lo, hi), qi in zip(limits, q, strict=True):
         if not lo - _LIMIT_TOL <= qi <= hi + _LIMIT_TOL:
-            raise UnreachablePose(side, f"{name} = {qi:+.4f} rad outside [{lo:+.4f}, {hi:+.4f}]")
+            if not lo - slack <= qi <= hi + slack:
+                raise UnreachablePose(
+                    side, f"{name} = {qi:+.4f} rad outside [{lo:+.4f}, {hi:+.4f}]"
+                )
+            clamped = True
+    if clamped:
+        return tuple(min(max(v, lo), hi) for (_, lo, hi), v in zip(limits, q, strict=True))
     return q
 
 

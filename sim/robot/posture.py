@@ -161,6 +161,7 @@ def solve_posture(
     tol: float = 1e-6,
     foot_tilt: np.ndarray | None = None,
     yaw_offset: float = 0.0,
+    limit_slack: float = 0.0,
 ) -> Posture:
     """Torso pose and joint angles whose model COM equals ``com`` (3,) [m], field frame.
 
@@ -168,7 +169,9 @@ def solve_posture(
     the torso frame from the previous sample, warm-starts the iteration; ``foot_tilt`` (2, 2)
     (roll, pitch) [rad] of the left and right sole (:func:`ankle_pose`; None: flat);
     ``yaw_offset`` [rad] turns the torso from the feet's mean yaw (the gait sample's
-    ``torso_yaw_offset``, sim/gait/segments.py "Torso yaw"). Raises
+    ``torso_yaw_offset``, sim/gait/segments.py "Torso yaw"); ``limit_slack`` [rad] the joint
+    angles put on their limits instead of refused (:func:`sim.robot.kinematics.leg_ik_floats`;
+    0: none, the plan's check). Raises
     :class:`sim.robot.errors.UnreachablePose` when a foot cannot be reached, ``RobotError`` on
     malformed input.
 
@@ -216,7 +219,7 @@ def solve_posture(
         for k, (_, tf) in enumerate(frames):
             dx, dy, dz = tf[0] - px, tf[1] - py, tf[2] - pz
             local = (co * dx + si * dy, -si * dx + co * dy, dz)
-            legs[k] = leg_ik_floats(SIDES[k], local_rot[k], local)
+            legs[k] = leg_ik_floats(SIDES[k], local_rot[k], local, limit_slack)
         cx, cy, cz = legs_com_floats(legs[0], legs[1])
         rx, ry, rz = gx - (px + co * cx - si * cy), gy - (py + si * cx + co * cy), gz - (pz + cz)
         err = math.sqrt(rx * rx + ry * ry + rz * rz)
