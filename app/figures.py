@@ -15,7 +15,7 @@ from matplotlib.patches import Circle, Polygon  # noqa: E402
 LEFT_COLOUR, RIGHT_COLOUR = "tab:blue", "tab:red"
 
 
-def _sole(ax, x: float, y: float, yaw: float, length: float, width: float, colour: str) -> None:
+def _sole(ax, x: float, y: float, yaw: float, *, length: float, width: float, colour: str) -> None:
     c, s = math.cos(yaw), math.sin(yaw)
     hl, hw = length / 2, width / 2
     pts = [(x + c * u - s * v, y + s * u + c * v) for u, v in ((hl, hw), (-hl, hw), (-hl, -hw),
@@ -42,8 +42,8 @@ def field_figure(path: Path, sc, session, traj: np.ndarray, paths, footsteps) ->
             i == len(paths) - 1), label="plan" if i == len(paths) - 1 else None)  # fmt: skip
     p = session.params
     for f in footsteps:
-        _sole(ax, f.x, f.y, f.yaw, p.sole_length, p.sole_width,
-              LEFT_COLOUR if f.side == "left" else RIGHT_COLOUR)  # fmt: skip
+        _sole(ax, f.x, f.y, f.yaw, length=p.sole_length, width=p.sole_width,
+              colour=LEFT_COLOUR if f.side == "left" else RIGHT_COLOUR)  # fmt: skip
     if len(traj):
         ax.plot(traj[:, 4], traj[:, 5], color="k", linewidth=1.0, label="COM (measured)")
         ax.plot(traj[:, 9], traj[:, 10], ".", color="tab:purple", markersize=2,

@@ -316,8 +316,9 @@ def plan_path(
         p = Path(wp, PathStatus.EXACT, 0.0, dt, dt, planner, used_seed, "already at the goal")
     else:
         p = _solve(
-            scene, origin, g, planner, budget, used_seed, max_iterations, t0,
-            cancel=cancel or _never, first_solution=first_solution,
+            scene, origin, g, name=planner, time_limit=budget, seed=used_seed,
+            max_iterations=max_iterations, t0=t0, cancel=cancel or _never,
+            first_solution=first_solution,
         )  # fmt: skip
     return p if exit_to is None or not p.ok else _with_exit(scene, s, p)
 
@@ -344,12 +345,12 @@ def _solve(
     scene: Scene,
     s: tuple[float, float, float],
     g: tuple[float, float, float],
+    *,
     name: str,
     time_limit: float,
     seed: int,
     max_iterations: int | None,
     t0: float,
-    *,
     cancel: Callable[[], bool],
     first_solution: bool,
 ) -> Path:
@@ -422,8 +423,8 @@ def _solve(
         ss.setPlanner(pl)
         ss.getProblemDefinition().clearSolutionPaths()
         found = _run_once(
-            ss, objective, name, slot, max_iterations, count, hard_end, ob,
-            cancel=cancel, first_solution=first_solution,
+            ss, objective, name=name, slot=slot, max_iterations=max_iterations, count=count,
+            hard_end=hard_end, ob=ob, cancel=cancel, first_solution=first_solution,
         )  # fmt: skip
         results.append(found.status)
         if run == 0:
@@ -545,13 +546,13 @@ class _Run:
 def _run_once(
     ss,
     objective,
+    *,
     name: str,
     slot: float,
     max_iterations,
     count,
     hard_end,
     ob,  # noqa: ANN001
-    *,
     cancel: Callable[[], bool],
     first_solution: bool,
 ) -> _Run:

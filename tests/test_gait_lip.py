@@ -44,7 +44,7 @@ def test_optimal_zmp_is_the_minimum_of_q():
         xf, vf = lip_state(x0, v0, p, T, TC)
         return P.alpha * (xd - xf) ** 2 + P.beta * (vd - vf) ** 2
 
-    p = optimal_zmp(x0, v0, xd, vd, T, TC, P.alpha, P.beta)
+    p = optimal_zmp(x0, v0, xd, vd, T=T, tc=TC, alpha=P.alpha, beta=P.beta)
     assert q(p) < q(p + 1e-4) and q(p) < q(p - 1e-4)
     # the gains of LIP_MATH §3.1
     C, S = math.cosh(T / TC), math.sinh(T / TC)
@@ -58,7 +58,7 @@ def test_steady_walk_has_zero_zmp_offset():
     l, T = 0.07, 0.24
     v = steady_speed(l, T, TC)
     assert v == pytest.approx(0.3361, abs=1e-4)
-    p = optimal_zmp(-l / 2, v, l / 2, v, T, TC, P.alpha, P.beta)
+    p = optimal_zmp(-l / 2, v, l / 2, v, T=T, tc=TC, alpha=P.alpha, beta=P.beta)
     assert abs(p) < 1e-12
 
 

@@ -41,7 +41,7 @@ def test_outlines_are_the_planners_grown_boundary(clearance: float) -> None:
 
 
 def test_rounded_box_outline_is_the_box_grown_by_the_margin() -> None:
-    p = rounded_box_outline(0.0, 0.0, 1.0, 0.0, 0.5, 0.25, 0.1)
+    p = rounded_box_outline(0.0, 0.0, 1.0, 0.0, hx=0.5, hy=0.25, margin=0.1)
     assert p[:, 0].max() == pytest.approx(0.6) and p[:, 1].max() == pytest.approx(0.35)
     assert p[:, 0].min() == pytest.approx(-0.6) and p[:, 1].min() == pytest.approx(-0.35)
 

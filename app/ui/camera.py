@@ -198,6 +198,7 @@ def frame_points(
     points: np.ndarray,
     forward: Sequence[float],
     lens: Lens,
+    *,
     margin: float = 0.1,
     focus: Sequence[float] | None = None,
     min_distance: float = 0.3,
@@ -347,7 +348,7 @@ def closeup(pose: Sequence[float], lens: Lens, margin: float = 0.15) -> View:
     canvas; orbiting turns about its torso."""
     x, y, yaw = (float(v) for v in pose[:3])
     forward = _direction(yaw + math.radians(35.0) + math.pi, math.radians(-18.0))
-    return frame_points(box_corners(x, y, yaw), forward, lens, margin, focus=(x, y, 0.3))
+    return frame_points(box_corners(x, y, yaw), forward, lens, margin=margin, focus=(x, y, 0.3))
 
 
 def feet(pose: Sequence[float], lens: Lens, margin: float = 0.08) -> View:
@@ -355,7 +356,8 @@ def feet(pose: Sequence[float], lens: Lens, margin: float = 0.08) -> View:
     walking direction runs across the screen, the ZMP and COP markers read on the soles)."""
     x, y, yaw = (float(v) for v in pose[:3])
     forward = _direction(yaw - math.pi / 2, math.radians(-25.0))
-    return frame_points(box_corners(x, y, yaw, FEET_BOX), forward, lens, margin, focus=(x, y, 0.05))
+    corners = box_corners(x, y, yaw, FEET_BOX)
+    return frame_points(corners, forward, lens, margin=margin, focus=(x, y, 0.05))
 
 
 def field(half_length: float, half_width: float, border: float, lens: Lens) -> View:

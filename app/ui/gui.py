@@ -209,6 +209,7 @@ class PlaygroundGui:
     def __init__(
         self,
         server: viser.ViserServer,
+        *,
         submit: Callable[[Command], None],
         snapshot: Callable[[], Telemetry],
         bounds: Callable[[], h.Bounds],

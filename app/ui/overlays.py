@@ -49,7 +49,7 @@ def disc_outline(cx: float, cy: float, radius: float, n: int = CIRCLE_POINTS) ->
 
 
 def rounded_box_outline(
-    cx: float, cy: float, c: float, s: float, hx: float, hy: float, margin: float,
+    cx: float, cy: float, c: float, s: float, *, hx: float, hy: float, margin: float,
     n: int = CIRCLE_POINTS,
 ) -> np.ndarray:  # fmt: skip
     """(K, 2) outline of the box of half sides (hx, hy) [m] grown by ``margin`` [m], centred at
@@ -76,7 +76,10 @@ def inflated_outlines(tel: Telemetry) -> tuple[list[np.ndarray], np.ndarray]:
         tel.clearance,
     )
     shapes = [disc_outline(x, y, r) for x, y, r in scene.discs]
-    shapes += [rounded_box_outline(*row) for row in scene.boxes]
+    shapes += [
+        rounded_box_outline(cx, cy, c, s, hx=hx, hy=hy, margin=r)
+        for cx, cy, c, s, hx, hy, r in scene.boxes
+    ]
     return shapes, np.asarray(scene.bounds, dtype=float)
 
 

@@ -21,7 +21,7 @@ def lip_state(x0: float, v0: float, p: float, tau: float, tc: float) -> tuple[fl
 
 
 def optimal_zmp(
-    x0: float, v0: float, xd: float, vd: float, T: float, tc: float, alpha: float, beta: float
+    x0: float, v0: float, xd: float, vd: float, *, T: float, tc: float, alpha: float, beta: float
 ) -> float:
     """Real ZMP [m] minimising α(x_d − x_f)² + β(v_d − v_f)² over a primitive of duration T [s].
 

@@ -48,7 +48,7 @@ def reflect_bisector(z: Point, p: Point, q: Point) -> Point:
 
 
 def first_turn_zmp(
-    p1: Point, p2: Point, ydot: float, xc: float, T: float, tc: float, xg0: float = 0.0
+    p1: Point, p2: Point, ydot: float, *, xc: float, T: float, tc: float, xg0: float = 0.0
 ) -> Point:
     """Real ZMP P*(1) = (u ẏ + v, r ẏ + s) [m] of the first turning primitive (eqs 22-24, fixed).
 
@@ -73,8 +73,8 @@ def first_turn_zmp(
 
 
 def _uvrs(p1: Point, p2: Point, xc: float, T: float, tc: float) -> tuple[float, ...]:
-    z0 = first_turn_zmp(p1, p2, 0.0, xc, T, tc)
-    z1 = first_turn_zmp(p1, p2, 1.0, xc, T, tc)
+    z0 = first_turn_zmp(p1, p2, 0.0, xc=xc, T=T, tc=tc)
+    z1 = first_turn_zmp(p1, p2, 1.0, xc=xc, T=T, tc=tc)
     return z1[0] - z0[0], z0[0], z1[1] - z0[1], z0[1]
 
 
@@ -218,7 +218,9 @@ def rest_zmps(
     """
     mats = [_transfer(T, tc) for T in durations]
     gv, rvx, rvv = _end_rows(mats, (0.0, 1.0))
-    end = _rest_at(c, v, supports, mats, gv, (rvx, rvv), at) if at is not None else None
+    end = (
+        _rest_at(c, v, supports, mats=mats, gv=gv, rv=(rvx, rvv), at=at) if at is not None else None
+    )
     if end is not None:
         return end
     out = []
@@ -235,6 +237,7 @@ def _rest_at(
     c: Point,
     v: Point,
     supports: list[Point],
+    *,
     mats: list,
     gv: list[float],
     rv: tuple[float, float],
@@ -287,7 +290,7 @@ def _cruise(theta: float, xc: float, T: float, w: float, tc: float, clamp: bool)
             return "pre-step time T(0) outside its range"
         th0 = min(max(th0, lo), hi)
         ydot = -th0 * w / tc
-    z = first_turn_zmp(P1, P2, ydot, xc, T, tc)
+    z = first_turn_zmp(P1, P2, ydot, xc=xc, T=T, tc=tc)
     x1, vx1 = lip_state(0.0, 0.0, z[0], T, tc)
     y1, vy1 = lip_state(0.0, ydot, z[1], T, tc)
     if vx1 * (P2[0] - P1[0]) + vy1 * (P2[1] - P1[1]) <= 0.0:
@@ -359,7 +362,7 @@ def _wide_plan(n: int, theta: float, xc: float, T: float, params: GaitParams, cl
     reason = "no width"
     while True:
         w = min(a + k * WIDTH_STEP, wmax)
-        plan = _wide_plan_w(n, theta, xc, T, params, clamp, w)
+        plan = _wide_plan_w(n, theta, xc, T=T, params=params, clamp=clamp, w=w)
         if isinstance(plan, TurnPlan) or w >= wmax:
             return plan
         reason = plan
@@ -368,7 +371,7 @@ def _wide_plan(n: int, theta: float, xc: float, T: float, params: GaitParams, cl
 
 
 def _wide_plan_w(
-    n: int, theta: float, xc: float, T: float, params: GaitParams, clamp: bool, w: float
+    n: int, theta: float, xc: float, *, T: float, params: GaitParams, clamp: bool, w: float
 ):
     """A wide-stance turn (±w, :func:`wide_turn_footholds`) in n steps, or a reason string.
 
@@ -578,8 +581,8 @@ class RotationPattern:
         pos, vel = self._nominal_end(k)
         p, T, tc = self.p, self.T, self.tc
         return (
-            optimal_zmp(c[0], v[0], pos[0], vel[0], T, tc, p.alpha, p.beta),
-            optimal_zmp(c[1], v[1], pos[1], vel[1], T, tc, p.alpha, p.beta),
+            optimal_zmp(c[0], v[0], pos[0], vel[0], T=T, tc=tc, alpha=p.alpha, beta=p.beta),
+            optimal_zmp(c[1], v[1], pos[1], vel[1], T=T, tc=tc, alpha=p.alpha, beta=p.beta),
         )
 
     def can_halt(self) -> bool:

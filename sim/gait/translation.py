@@ -133,7 +133,10 @@ def first_step_time(params: GaitParams, P: list[Point], T: float) -> float:
     vxd = steady_speed(nxt[0] - sup[0], T, tc)
 
     def behind(T1: float) -> float:
-        return abs(optimal_zmp(sup[0], 0.0, xd, vxd, T1, tc, params.alpha, params.beta) - sup[0])
+        return abs(
+            optimal_zmp(sup[0], 0.0, xd, vxd, T=T1, tc=tc, alpha=params.alpha, beta=params.beta)
+            - sup[0]
+        )
 
     if behind(T) <= hl:
         return T
@@ -253,13 +256,13 @@ class TranslationPattern:
         sup, prev, nxt = P[k], P[k - 1], P[k + 1]
         xd = 0.5 * (sup[0] + nxt[0])
         vxd = steady_speed(nxt[0] - sup[0], T, tc)
-        zx = optimal_zmp(c[0], v[0], xd, vxd, T, tc, p.alpha, p.beta)
+        zx = optimal_zmp(c[0], v[0], xd, vxd, T=T, tc=tc, alpha=p.alpha, beta=p.beta)
         if k == 1:
             zy = self.ys1
         else:
             yd = 0.5 * (sup[1] + nxt[1])
             vyd = end_speed(nxt[1] - sup[1], sup[1] - prev[1], T, tc)
-            zy = optimal_zmp(c[1], v[1], yd, vyd, T, tc, p.alpha, p.beta)
+            zy = optimal_zmp(c[1], v[1], yd, vyd, T=T, tc=tc, alpha=p.alpha, beta=p.beta)
         z = self._clamp((zx, zy), sup)
         before = self._landed(k)
         after = dict(before)
