@@ -276,6 +276,52 @@ def test_capture_bound_is_where_the_lip_dcm_reaches_the_sole_edge() -> None:
     assert capture_bound((0.0, 1.0), times["late left support"]) > j  # ξ_0 farther from the edge
 
 
+def test_two_step_bound_is_where_the_outer_step_just_catches_the_dcm() -> None:
+    """J₂ of ``sim.balance.bench``: integrating the LIP (fine Euler steps, independent of the
+    closed form) through the push with the ZMP on the stance sole's outer edge e, then the outer
+    foot's swing with the ZMP on the inner sole's edge, ends on the outer sole's new edge e + R
+    at J₂; J₂ ≥ J*, equal to it when the step is too slow to gain anything."""
+    from sim.balance.bench import (
+        PUSH_DURATION,
+        TWO_STEP_REACH,
+        TWO_STEP_SWING,
+        WALK,
+        capture_bound,
+        push_times,
+        two_step_bound,
+    )
+    from sim.physics.geometry import sole_corners
+    from sim.robot.model import NAO
+
+    times = push_times()
+    t = times["early left support"]
+    assert two_step_bound((1.0, 0.0), t) is None
+    j_star, j2 = capture_bound((0.0, 1.0), t), two_step_bound((0.0, 1.0), t)
+    assert j2 > j_star
+    assert two_step_bound((0.0, 1.0), t, swing_time=0.5) == j_star  # e^{-ωT}(R + W) < W
+    r = walk([WALK], mode="kinematic", params=PARAMS)
+    k = next(i for i, s in enumerate(r.samples) if s.t >= t - 1e-9)
+    s = r.samples[k]
+    land = next(q for q in r.samples[k:] if q.support != "left")
+    w = math.sqrt(9.81 / PARAMS.com_height)
+    edge = float(np.max(sole_corners(*s.left_foot[:2], s.left_foot[3])[:, 1]))
+    inner = float(np.max(sole_corners(*land.right_foot[:2], land.right_foot[3])[:, 1]))
+    m = NAO.total_mass
+
+    def end(impulse: float) -> float:
+        xi, n = float(s.com[1] + s.com_vel[1] / w), 20000
+        dt = PUSH_DURATION / n
+        for _ in range(n):
+            xi += dt * (w * (xi - edge) + impulse / PUSH_DURATION / (m * w))
+        dt = TWO_STEP_SWING / n
+        for _ in range(n):
+            xi += dt * w * (xi - inner)
+        return xi - (edge + TWO_STEP_REACH)
+
+    assert abs(end(j2)) < 2e-4  # m: on the new edge
+    assert end(1.01 * j2) > 0.0 > end(0.99 * j2)
+
+
 def test_histories_are_bounded_and_the_summary_still_covers_the_whole_walk(monkeypatch) -> None:
     """A live session ticks for hours: the controller keeps only its last HISTORY_TICKS states
     and the estimator its last SLIP_HISTORY stances, while the summary (least margin, flagged
@@ -478,21 +524,23 @@ def _state_with(**kw) -> BalanceState:
 
 
 @pytest.mark.parametrize(
-    ("open_loop", "feedback", "bound", "verdict"),
+    ("open_loop", "feedback", "bound", "two_step", "verdict"),
     [
-        (2.0, 4.0, None, "met"),  # exactly twice
-        (2.0, 3.9, None, "short"),
-        (1.25, 1.75, 2.29, "bounded"),  # the bench's lateral early-left push: J* < 2.5
-        (1.25, 1.75, 2.6, "short"),  # J* leaves room: the reaction is what falls short
-        (1.25, 2.6, 2.29, "met"),  # beyond J*: survival need not be monotone, met is met
+        (2.0, 4.0, None, None, "met"),  # exactly twice
+        (2.0, 3.9, None, None, "short"),
+        (1.25, 1.75, 2.29, None, "bounded"),  # J* < 2.5, no two-step bound known
+        (1.25, 1.75, 2.29, 3.38, "short"),  # J2 leaves room: a two-step capture might do
+        (2.75, 2.625, 3.20, 4.29, "bounded"),  # the bench's late-left push: J2 < 5.5
+        (1.25, 1.75, 2.6, None, "short"),  # J* leaves room: the reaction is what falls short
+        (1.25, 2.6, 2.29, 2.4, "met"),  # beyond J2: survival need not be monotone, met is met
     ],
 )
 def test_the_balance_bench_names_a_push_goal_the_capture_bound_rules_out(
-    open_loop: float, feedback: float, bound: float | None, verdict: str
+    open_loop: float, feedback: float, bound: float | None, two_step: float | None, verdict: str
 ) -> None:
     from sim.balance.bench import Threshold
 
-    row = Threshold("lateral +y", "early left support", 1.62, open_loop, feedback, bound)
+    row = Threshold("lateral +y", "early left support", 1.62, open_loop, feedback, bound, two_step)
     assert row.verdict == verdict
 
 

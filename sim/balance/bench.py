@@ -24,6 +24,21 @@ that direction. J* ignores angular momentum (the rigid upper body's roll changes
 I·Δθ·ω/(m g) ≈ 0.05 kg m²·0.3 rad·5.5 s⁻¹/51 N ≈ 2 mm). ``capture_bound`` computes it from the
 kinematic plan; it is None for the other pushes (a step can catch them).
 
+Two-step bound J₂ ≥ J* (``two_step_bound``). J* keeps the stance foot; the robot could instead
+put the swinging (inner) foot down and step the stance (outer) foot out. Bounded generously:
+the inner foot lands the instant the push ends, at its planned foothold, and the outer foot
+lifts at once and lands ``TWO_STEP_SWING`` s later (0.10 s; the fastest gait here steps in
+0.165 s) up to ``TWO_STEP_REACH`` m further out (0.15 m, the reflex's largest offset). With
+δ = ξ(D) − e the DCM beyond the edge after the push, linear in J: δ = (J − J*)·(e^{ωD} − 1)/(mω²D).
+While the outer foot swings the ZMP can go no further than the inner sole's edge e − W (W
+[m] between the two edges along the push), so ξ(T_s) − (e − W) = (δ + W)·e^{ωT_s}; the outer
+sole's new edge e + R must reach it: δ ≤ δ₂ = (R + W)·e^{−ωT_s} − W, and
+J₂ = J* + max(0, δ₂)·mω²D/(e^{ωD} − 1). With the paper's gait (W = 0.10 m, ω = 5.54 s⁻¹)
+δ₂ = 4.4 cm, J₂ = J* + 1.09 N s; at T_s 0.12 s J* + 0.71, at 0.15 s J* + 0.22 N s. A goal above
+J₂ cannot be met by any reaction that does not cross its legs; one between J* and J₂ needs that
+two-step capture (not built: it needs the engine to re-plan from an early touchdown, see
+:mod:`sim.balance.reflex`).
+
 Twisting torque of the support foot. From the ankle-roll force-torque sensor
 (:meth:`sim.physics.world.World.foot_wrenches`: force F and moment M the leg exerts on the foot
 about the ankle a, field frame), the yaw torque the ground must supply about the vertical
@@ -62,6 +77,9 @@ IMPULSE_MAX = 8.0
 BISECTIONS = 6
 #: The issue's push goal: feedback survives at least this multiple of the open-loop threshold.
 GOAL_RATIO = 2.0
+#: The outer foot's step of the two-step bound (module docstring): swing time [s], reach [m].
+TWO_STEP_SWING = 0.10
+TWO_STEP_REACH = 0.15
 DIRECTIONS = {"sagittal +x": (1.0, 0.0), "lateral +y": (0.0, 1.0)}
 WALK = Translate(2.0)
 
@@ -105,7 +123,8 @@ class TwistProbe(BalanceController):
 @dataclass(frozen=True)
 class Threshold:
     """Largest surviving impulse [N s] for one direction and phase, open loop and feedback;
-    ``bound`` the capture bound J* [N s] of a push towards the stance side (else None)."""
+    ``bound`` the capture bound J* [N s] and ``two_step`` the two-step bound J₂ [N s] of a push
+    towards the stance side (else None)."""
 
     direction: str
     phase: str
@@ -113,16 +132,18 @@ class Threshold:
     open_loop: float
     feedback: float
     bound: float | None = None
+    two_step: float | None = None
 
     @property
     def verdict(self) -> str:
         """Against the issue's goal (feedback ≥ 2 × open loop): "met", "short", or "bounded"
-        when even J* lies below 2 × open loop (no reaction without a crossing step can
-        survive the impulse the goal asks for, module docstring)."""
+        when even the bound lies below 2 × open loop — J₂ where known, else J* (no reaction
+        without a crossing step can survive the impulse the goal asks for, module docstring)."""
         goal = GOAL_RATIO * self.open_loop
         if self.feedback >= goal:
             return "met"
-        if self.bound is not None and self.bound < goal:
+        limit = self.two_step if self.two_step is not None else self.bound
+        if limit is not None and limit < goal:
             return "bounded"
         return "short"
 
@@ -148,6 +169,38 @@ def capture_bound(
     edge = float(np.max(sole_corners(feet[k][0], feet[k][1], yaw) @ d))
     wd = w * PUSH_DURATION
     return NAO.total_mass * w * (edge - xi0) * wd / (1.0 - math.exp(-wd))
+
+
+def two_step_bound(
+    direction: tuple[float, float],
+    t_push: float,
+    params: GaitParams = PAPER,
+    *,
+    swing_time: float | None = None,
+    reach: float | None = None,
+) -> float | None:
+    """J₂ [N s] (module docstring, "Two-step bound") of a push towards the stance side at
+    ``t_push``, else None; ``swing_time`` [s] and ``reach`` [m] of the outer foot's step
+    default to ``TWO_STEP_SWING`` and ``TWO_STEP_REACH``."""
+    j_star = capture_bound(direction, t_push, params)
+    if j_star is None:
+        return None
+    ts = TWO_STEP_SWING if swing_time is None else swing_time
+    rr = TWO_STEP_REACH if reach is None else reach
+    r = walk([WALK], mode="kinematic", params=params)
+    k0 = next(i for i, s in enumerate(r.samples) if s.t >= t_push - 1e-9)
+    stance = r.samples[k0].support
+    land = next(s for s in r.samples[k0:] if s.support != stance)  # the inner foot is down
+    inner = land.right_foot if stance == "left" else land.left_foot
+    outer = land.left_foot if stance == "left" else land.right_foot
+    d = np.array(direction, dtype=float) / float(np.hypot(*direction))
+    edge = float(np.max(sole_corners(outer[0], outer[1], float(outer[3])) @ d))
+    inner_edge = float(np.max(sole_corners(inner[0], inner[1], float(inner[3])) @ d))
+    w_gap = edge - inner_edge
+    w = math.sqrt(9.81 / params.com_height)
+    delta = max(0.0, (rr + w_gap) * math.exp(-w * ts) - w_gap)
+    m, dur = NAO.total_mass, PUSH_DURATION
+    return j_star + delta * m * w * w * dur / (math.exp(w * dur) - 1.0)
 
 
 def push_times(params: GaitParams = PAPER) -> dict[str, float]:
@@ -324,28 +377,29 @@ def run_bench(out_dir: pathlib.Path, quick: bool = False) -> None:
         f"forward walk, survive = no fall and within 10 cm; resolution "
         f"{IMPULSE_MAX / 2**BISECTIONS:.3f} N s)"
     )
-    head = ("direction", "phase", "t [s]", "open loop", "feedback", "ratio", "bound J*", "goal")
-    print("{:12s} {:22s} {:>6s} {:>9s} {:>9s} {:>6s} {:>9s} {:>8s}".format(*head))
+    head = ("direction", "phase", "t [s]", "open loop", "feedback", "ratio", "J*", "J2", "goal")
+    print("{:12s} {:22s} {:>6s} {:>9s} {:>9s} {:>6s} {:>6s} {:>6s} {:>8s}".format(*head))
     rows: list[Threshold] = []
     for dname, d in DIRECTIONS.items():
         for pname, tp in phases.items():
             ol = threshold(d, tp, MODES["open loop"])
             fb = threshold(d, tp, MODES["feedback"])
-            bound = capture_bound(d, tp)
-            row = Threshold(dname, pname, tp, ol, fb, bound)
+            bound, two = capture_bound(d, tp), two_step_bound(d, tp)
+            row = Threshold(dname, pname, tp, ol, fb, bound, two)
             rows.append(row)
             ratio = fb / ol if ol > 0 else math.inf
-            jb = "-" if bound is None else f"{bound:.2f}"
+            jb, j2 = ("-" if v is None else f"{v:.2f}" for v in (bound, two))
             print(
-                f"{dname:12s} {pname:22s} {tp:6.2f} {ol:9.3f} {fb:9.3f} {ratio:6.2f} {jb:>9s} "
-                f"{row.verdict:>8s}",
+                f"{dname:12s} {pname:22s} {tp:6.2f} {ol:9.3f} {fb:9.3f} {ratio:6.2f} {jb:>6s} "
+                f"{j2:>6s} {row.verdict:>8s}",
                 flush=True,
             )
     verdicts = [r.verdict for r in rows]
     print(
         f"goal feedback >= {GOAL_RATIO:g} x open loop: met at {verdicts.count('met')} of "
-        f"{len(rows)} phases; {verdicts.count('bounded')} bounded (J* < {GOAL_RATIO:g} x open "
-        "loop: a push towards the stance side that no reaction without a crossing step survives)"
+        f"{len(rows)} phases; {verdicts.count('bounded')} bounded (J2 < {GOAL_RATIO:g} x open "
+        "loop: a push towards the stance side that no reaction without a crossing step survives;"
+        f" J2 with the outer foot stepping {TWO_STEP_REACH:g} m out in {TWO_STEP_SWING:g} s)"
     )
     turns = _turn_and_speed()
     (out_dir / "balance_bench.json").write_text(
