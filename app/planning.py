@@ -21,8 +21,9 @@ Ordering. A result is handed back by ``poll`` only if its key ``(number, stage)`
 than the key of the newest result handed back ("drawn"): a plan older than the drawn one can
 never replace it. A result older than the newest *request* is handed back only if it is exact
 on every leg (a usable intermediate plan during a drag); its failures are dropped, a newer
-request is on its way. ``accepted`` logs (number, stage, monotonic time) of every result handed
-back: the drag bench and the ordering test read it.
+request is on its way. A final stage whose first stage found the start or the first goal
+invalid is not handed back (it would only say so again). ``accepted`` logs (number, stage,
+monotonic time) of every result handed back: the drag bench and the ordering test read it.
 
 Statistics (``PlanStats``): per plan, the planned length of the tour against the exact shortest
 route (planner.reference, tangent visibility graph), planning and first-solution times, the
@@ -31,6 +32,13 @@ plan is computed by the worker after the plan is handed back, once ``REFERENCE_D
 without a newer request (``reference_update``): it cannot be cancelled and would delay a drag.
 "Infeasible" versus "timeout" is decided by the exact reference (computed at once for a failed
 plan): no route exists at all, or one exists that the planner did not find within its budget.
+
+A dead worker. If the worker process ends while it has work (killed, out of memory, a crash
+inside OMPL), its pool is broken for good and every later submit would fail: the client drops
+that pool, reports ``PlanningWorkerDied`` (a ``PlannerError``: the session shows "planning
+failed: …" and keeps walking what it has), starts a fresh worker and submits the newest request
+again, once; a request that ends the fresh worker too is reported and not retried, and the next
+request gets another fresh worker. Nothing needs a Reset.
 """
 
 from __future__ import annotations
@@ -41,6 +49,7 @@ import signal
 import time
 from collections import deque
 from concurrent.futures import Future, ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, replace
 from enum import StrEnum
 
@@ -75,6 +84,8 @@ class PlanStage(StrEnum):
 
 
 _STAGE_RANK = {PlanStage.FIRST: 0, PlanStage.FINAL: 1}
+#: Statuses no planning budget changes.
+_INVALID_POSE = (PathStatus.INVALID_START, PathStatus.INVALID_GOAL)
 
 
 @dataclass(frozen=True)
@@ -274,6 +285,11 @@ def _stats(job: PlanJob, field: Field, paths: list[Path], superseded: bool) -> P
     )
 
 
+class PlanningWorkerDied(PlannerError):
+    """The planning worker process ended while it had work (module docstring, "A dead
+    worker")."""
+
+
 class PlannerClient:
     """Submits plan jobs and hands back the results that may be drawn (module docstring)."""
 
@@ -290,6 +306,13 @@ class PlannerClient:
         self._done: list[PlanResult] = []
         self._errors: list[PlannerError] = []
         self._number = 0
+        #: the newest request's job fields, and the number of the last request resubmitted
+        #: after its worker died (each is retried once)
+        self._last_job: dict | None = None
+        self._retried = 0
+        #: the request whose first stage found its start or first goal invalid (its final
+        #: stage would say the same again)
+        self._settled = 0
         self._drawn: tuple[int, int] = (0, 0)
         self.accepted: deque[tuple[int, str, float]] = deque(maxlen=MAX_ACCEPTED)
 
@@ -352,14 +375,42 @@ class PlannerClient:
             except PlannerError as e:
                 self._errors.append(e)
             return number
-        self.start()
-        assert self._executor is not None
+        self._last_job = job
         stages = [final]
         if final.settings.name in OPTIMIZING:
             stages.insert(0, PlanJob(number=number, stage=PlanStage.FIRST, **job))
         self._futures = [f for f in self._futures if not f.done() or not f.cancelled()]
-        self._futures += [self._executor.submit(run_job, j, False) for j in stages]
+        for attempt in range(2):
+            self.start()
+            assert self._executor is not None
+            try:
+                self._futures += [self._executor.submit(run_job, j, False) for j in stages]
+                break
+            except BrokenProcessPool:  # it died while idle: a fresh worker takes the job
+                self._drop_worker()
+                if attempt:
+                    raise PlanningWorkerDied("the planning worker cannot be started") from None
         return number
+
+    def _drop_worker(self) -> None:
+        """Forget a broken pool (its process is gone) and everything it was doing."""
+        if self._executor is not None:
+            self._executor.shutdown(wait=False, cancel_futures=True)
+            self._executor = None
+        self._futures.clear()
+        self._reference = None
+        self._reference_due = None
+
+    def _worker_died(self, errors: list[PlannerError]) -> None:
+        """The worker ended with work in hand: report it, and plan the newest request again on
+        a fresh worker unless that request already had its retry."""
+        self._drop_worker()
+        again = self._last_job is not None and self._retried != self._number
+        tail = "a new worker plans the newest request again" if again else "plan again"
+        errors.append(PlanningWorkerDied(f"the planning worker process ended unexpectedly; {tail}"))
+        if again:
+            self._retried = self._number + 1  # the resubmitted request's number
+            self.submit(**{k: v for k, v in self._last_job.items() if k != "submitted"})
 
     def poll(self) -> tuple[list[PlanResult], list[PlannerError]]:
         """Finished results that may be drawn, oldest first, and the planner's errors."""
@@ -367,6 +418,7 @@ class PlannerClient:
         self._done.clear()
         self._errors.clear()
         still: list[Future] = []
+        died = False
         for f in self._futures:
             if not f.done():
                 still.append(f)
@@ -375,13 +427,21 @@ class PlannerClient:
                     ready.append(f.result())
                 except PlannerError as e:
                     errors.append(e)
+                except BrokenProcessPool:
+                    died = True
         self._futures = still
+        if died:
+            self._worker_died(errors)
         out = []
         for res in sorted(ready, key=lambda r: r.key):
             if res.key <= self._drawn or res.cancelled:
                 continue
             if res.job.number < self._number and not res.exact:
                 continue  # a newer request is on its way: an old failure is noise
+            if res.job.stage is PlanStage.FINAL and res.job.number == self._settled:
+                continue  # its first stage already said: no budget changes an invalid pose
+            if res.job.stage is PlanStage.FIRST and res.paths[0].status in _INVALID_POSE:
+                self._settled = res.job.number
             self._drawn = res.key
             self.accepted.append((res.job.number, res.job.stage.value, time.monotonic()))
             out.append(res)
@@ -401,7 +461,10 @@ class PlannerClient:
             self._reference_due = None  # superseded: its statistics will never be shown
         elif time.monotonic() >= t_due:
             self._reference_due = None
-            self._reference = self._executor.submit(reference_stats, res)
+            try:
+                self._reference = self._executor.submit(reference_stats, res)
+            except BrokenProcessPool:  # died while idle: the next request starts a fresh one
+                self._drop_worker()
 
     def reference_update(self) -> PlanStats | None:
         """The statistics of the newest drawn plan completed with the exact shortest route, once
@@ -415,6 +478,9 @@ class PlannerClient:
         try:
             res = f.result()
         except PlannerError:
+            return None
+        except BrokenProcessPool:  # the next request starts a fresh worker
+            self._drop_worker()
             return None
         if res.key != self._drawn or math.isnan(res.stats.shortest):
             return None

@@ -118,6 +118,81 @@ def test_a_superseded_running_plan_is_stopped_and_never_drawn():
         client.shutdown()
 
 
+def _kill_worker(client: PlannerClient) -> None:
+    import os
+    import signal
+
+    pids = list(client._executor._processes)  # the pool's one worker
+    assert len(pids) == 1
+    os.kill(pids[0], signal.SIGKILL)
+
+
+def _until(client: PlannerClient, done, timeout: float = 60.0) -> tuple[list, list]:
+    """Poll until ``done(results, errors)``; everything polled so far."""
+    results: list = []
+    errors: list = []
+    deadline = time.monotonic() + timeout
+    while not done(results, errors) and time.monotonic() < deadline:
+        got, errs = client.poll()
+        results += got
+        errors += errs
+        time.sleep(0.01)
+    return results, errors
+
+
+def test_a_dead_worker_is_reported_and_replaced_without_a_reset():
+    """A worker killed mid-solve: the client says so (a PlannerError), plans the newest request
+    again on a fresh worker once, and when that one dies too says so and plans the next request
+    on yet another worker: nothing needs a Reset or a new client."""
+    from app.planning import PlanningWorkerDied
+
+    client = PlannerClient("async")
+    try:
+        client.start()
+        slow = PlannerSettings(name="RRT*", time_limit=30.0)
+        client.submit(**_job(obstacles=WALL, settings=slow))
+        results, _ = _until(client, lambda r, e: r)
+        assert [(r.job.number, r.job.stage) for r in results] == [(1, PlanStage.FIRST)]
+        _kill_worker(client)  # the final stage is running
+        results, errors = _until(client, lambda r, e: r)
+        assert [type(e) for e in errors] == [PlanningWorkerDied]
+        assert "plans the newest request again" in str(errors[0])
+        # the same request, renumbered, on a fresh worker: its first solution comes back
+        assert [(r.job.number, r.job.stage) for r in results] == [(2, PlanStage.FIRST)]
+        assert results[0].job.settings == slow
+        _kill_worker(client)
+        results, errors = _until(client, lambda r, e: e)
+        assert not results and [type(e) for e in errors] == [PlanningWorkerDied]
+        assert "plan again" in str(errors[0]) and "newest request again" not in str(errors[0])
+        assert not client.busy  # nothing resubmitted a second time
+        client.submit(**_job(obstacles=WALL))
+        results, errors = _until(client, lambda r, e: r or e)
+        assert not errors and [(r.job.number, r.job.stage) for r in results] == [
+            (3, PlanStage.FINAL)
+        ]
+        assert results[0].exact
+    finally:
+        client.shutdown()
+
+
+def test_an_invalid_goal_is_said_once_by_an_optimising_planner():
+    """RRT* runs two stages; a goal inside an obstacle is refused by the first and the final
+    stage's identical answer is not handed back (the UI showed the refusal twice)."""
+    client = PlannerClient("async")
+    try:
+        client.start()
+        client.submit(
+            **_job(obstacles=WALL, goals=((0.0, 0.0, 0.0),), settings=PlannerSettings("RRT*", 1.0))
+        )
+        results, errors = _until(client, lambda r, e: r and not client.busy)
+        assert not errors and not client.busy
+        assert [(r.job.stage, r.paths[0].status) for r in results] == [
+            (PlanStage.FIRST, PathStatus.INVALID_GOAL)
+        ]
+    finally:
+        client.shutdown()
+
+
 def test_during_a_drag_no_plan_older_than_the_drawn_one_replaces_it():
     sc = load_scenario("cross_field").with_mode("kinematic")
     s = Session(sc, planning="async")
@@ -185,3 +260,38 @@ def test_a_start_that_drifted_into_the_clearance_margin_walks_out_first():
     assert res.exact and res.paths[0].waypoints[0][0] == start[0]
     bad = _one(PlannerClient("sync"), obstacles=disc, goals=((-0.54, 0.0, 0.0),))
     assert bad.stats.failure.startswith("invalid goal:")
+
+
+def test_a_session_whose_planning_worker_died_plans_again_without_a_reset():
+    """The session keeps playing when its worker is killed mid-solve: the event log says so,
+    and a fresh worker plans the newest target again (before: "internal error:
+    BrokenProcessPool", not playing, and no plan ever again, Reset included)."""
+    sc = load_scenario("cross_field").with_mode("kinematic")
+    s = Session(sc, planning="async")
+    deadline = time.monotonic() + 60.0
+
+    def tick_until(pred) -> None:
+        while not pred():
+            assert time.monotonic() < deadline, list(s.snapshot().events)[-3:]
+            s.tick()
+            time.sleep(0.005)
+
+    def since(n: int) -> list:
+        return list(s.snapshot().events)[n:]
+
+    try:
+        s.submit(C.SetPlanner(name="RRT*", time_limit=30.0))
+        s.submit(C.Play())
+        tick_until(lambda: s.plan_path is not None)
+        n = len(s.snapshot().events)
+        s.submit(C.SetTarget(-8.0, 2.0, 0.0))
+        tick_until(lambda: any("RRT* first solution" in e.message for e in since(n)))
+        _kill_worker(s._planning)  # its 30 s final stage is running
+        tick_until(lambda: any("ended unexpectedly" in e.message for e in since(n)))
+        m = len(s.snapshot().events)
+        tick_until(lambda: any(e.kind == "replanned" for e in since(m)))
+        snap = s.snapshot()
+        assert snap.playing and not any("internal error" in e.message for e in since(0))
+        assert np.allclose(np.asarray(snap.path)[-1][:2], (-8.0, 2.0), atol=0.05)
+    finally:
+        s.stop()
