@@ -336,7 +336,8 @@ class _Bars:
 
 def _run_pool(valid: list[Scenario], out: Path, backend: Backend) -> list[Outcome]:
     """Run ``valid`` through ``backend`` with progress bars (app/optimise/backends.py: on any
-    exception, an interrupt included, the workers are stopped before it propagates)."""
+    exception, an interrupt included, the workers are stopped before it propagates; a scenario
+    whose worker process died is reported as crashed, the others still run)."""
     bars = _Bars([sc.name for sc in valid])
     tasks = [(sc, str(out / sc.name)) for sc in valid]
     return backend.map(
@@ -344,6 +345,7 @@ def _run_pool(valid: list[Scenario], out: Path, backend: Backend) -> list[Outcom
         tasks,
         on_progress=bars.update,
         on_done=lambda i, _o: bars.update(valid[i].name, 1.0),
+        on_lost=lambda i, why: Outcome(valid[i].name, False, f"crashed: {why}", {}, tasks[i][1]),
     )
 
 

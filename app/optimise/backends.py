@@ -12,6 +12,16 @@ Local pool: ``workers`` spawned processes (``multiprocessing`` "spawn": a fresh 
 forked PyBullet or OMPL state) that ignore SIGINT, so the main process stops them itself. On any
 exception in ``map`` (an interrupt included) the pool is terminated and joined.
 
+A worker that dies (killed, out of memory, a crash inside PyBullet or OMPL) takes its task with
+it: ``multiprocessing.Pool`` replaces the process but never finishes that task, so ``map``
+waited forever. The pool now watches its workers (``WORKER_CHECK`` s): when one dies it is
+terminated, and the tasks not yet finished run again one at a time on a one-worker pool, so a
+second death names its task. That task's result is ``on_lost(index, reason)``, or without
+``on_lost`` ``map`` raises :class:`WorkerLost` once the others are done. The runner reports the
+scenario as crashed; the optimiser stops with the message (its last finished generation is
+checkpointed: ``--resume``). Ray retries a task whose worker died itself
+(``WorkerCrashedError`` after its retries goes the same way).
+
 Ray: ``RayBackend(address=None, cpus=N)`` starts a local Ray with N CPUs (no dashboard) and shuts
 it down in :meth:`close`; ``address="host:port"`` (or ``"ray://host:port"``, or ``"auto"``) joins
 an existing cluster, whose nodes must have this package installed. The address is checked
@@ -37,7 +47,7 @@ from enum import StrEnum
 from pathlib import Path
 from typing import Any, Protocol
 
-from app.errors import InvalidArgument
+from app.errors import AppError, InvalidArgument
 
 #: Seconds to wait for a TCP connection to a Ray address before giving up.
 CONNECT_TIMEOUT = 3.0
@@ -45,6 +55,14 @@ CONNECT_TIMEOUT = 3.0
 MAX_WORKERS = 64
 #: Root of this checkout: Ray's local workers import app/, planner/, sim/ from here.
 ROOT = Path(__file__).resolve().parents[2]
+#: Seconds between the local pool's checks that its workers are alive.
+WORKER_CHECK = 0.2
+#: Why a task whose worker died has no result.
+LOST = "its worker process died (killed or crashed) while running it"
+
+
+class WorkerLost(AppError):
+    """A task's worker process died while it ran, twice (module docstring)."""
 
 
 class Interrupted(Exception):
@@ -121,6 +139,7 @@ class Backend(Protocol):
         *,
         on_done: Callable[[int, Any], None] | None = None,
         on_progress: Callable[[str, float], None] | None = None,
+        on_lost: Callable[[int, str], Any] | None = None,
     ) -> list: ...
 
     def close(self) -> None: ...
@@ -166,35 +185,68 @@ class LocalPool:
         self.workers = n
         self._pool = None
         self._queue = None
+        self._pids: frozenset[int] = frozenset()
 
-    def _start(self) -> None:
+    def _start(self, workers: int | None = None) -> None:
         ctx = multiprocessing.get_context("spawn")
         self._queue = ctx.Queue()
         self._queue.cancel_join_thread()  # the main process only reads
-        self._pool = ctx.Pool(self.workers, initializer=_init_worker, initargs=(self._queue,))
+        n = workers or self.workers
+        self._pool = ctx.Pool(n, initializer=_init_worker, initargs=(self._queue,))
+        self._pids = self._worker_pids()
 
-    def map(self, fn, tasks, *, on_done=None, on_progress=None) -> list:  # noqa: ANN001
+    def _worker_pids(self) -> frozenset[int]:
+        """The pool's live worker processes (multiprocessing.Pool keeps them in ``_pool`` and
+        replaces a dead one within 0.1 s)."""
+        return frozenset(p.pid for p in self._pool._pool if p.exitcode is None)
+
+    def map(self, fn, tasks, *, on_done=None, on_progress=None, on_lost=None) -> list:  # noqa: ANN001
         if not tasks:
             return []
-        if self._pool is None:
-            self._start()
+        results: dict[int, Any] = {}
         try:
-            pending = [self._pool.apply_async(fn, t) for t in tasks]
-            done: set[int] = set()
-            while len(done) < len(pending):
-                _drain(self._queue, on_progress)
-                for i, r in enumerate(pending):
-                    if i not in done and r.ready():
-                        done.add(i)
-                        if on_done is not None:
-                            on_done(i, r.get())
-                time.sleep(0.02)
-            results = [r.get() for r in pending]
-            _drain(self._queue, on_progress)
+            if self._pool is None:
+                self._start()
+            left = self._run(fn, tasks, range(len(tasks)), results, on_done, on_progress)
+            if left:  # a worker died: the rest one at a time, so that a death names its task
+                self._stop(terminate=True)
+                lost = []
+                for i in left:
+                    if self._pool is None:
+                        self._start(1)
+                    if self._run(fn, tasks, [i], results, on_done, on_progress):
+                        self._stop(terminate=True)
+                        lost.append(i)
+                        if on_lost is not None:
+                            results[i] = on_lost(i, LOST)
+                self._stop(terminate=True)  # the next map starts ``workers`` again
+                if lost and on_lost is None:
+                    raise WorkerLost(f"task {lost[0] + 1} of {len(tasks)}: {LOST}")
         except BaseException:
             self._stop(terminate=True)
             raise
-        return results
+        return [results[i] for i in range(len(tasks))]
+
+    def _run(self, fn, tasks, which, results, on_done, on_progress) -> list[int]:  # noqa: ANN001
+        """Run tasks ``which`` into ``results``; the unfinished ones if a worker died (the pool
+        is then broken: its replacement worker never gets the dead one's task back)."""
+        pending = {i: self._pool.apply_async(fn, tasks[i]) for i in which}
+        checked = time.monotonic()
+        while pending:
+            _drain(self._queue, on_progress)
+            for i, r in list(pending.items()):
+                if r.ready():
+                    del pending[i]
+                    results[i] = r.get()
+                    if on_done is not None:
+                        on_done(i, results[i])
+            if pending and time.monotonic() - checked >= WORKER_CHECK:
+                checked = time.monotonic()
+                if self._worker_pids() != self._pids:
+                    return sorted(pending)
+            time.sleep(0.02)
+        _drain(self._queue, on_progress)
+        return []
 
     def _stop(self, terminate: bool) -> None:
         pool, q = self._pool, self._queue
@@ -321,7 +373,7 @@ class RayBackend:
         self.workers = int(ray.cluster_resources().get("CPU", 1))
         self._remote: dict = {}
 
-    def map(self, fn, tasks, *, on_done=None, on_progress=None) -> list:  # noqa: ANN001
+    def map(self, fn, tasks, *, on_done=None, on_progress=None, on_lost=None) -> list:  # noqa: ANN001
         ray = self._ray
         remote = self._remote.setdefault(fn, ray.remote(fn))
         refs = [remote.remote(*t) for t in tasks]
@@ -332,17 +384,22 @@ class RayBackend:
             with _deferred_signals() as signals:
                 while waiting and not signals:
                     ready, waiting = ray.wait(waiting, num_returns=1, timeout=0.2)
-                    self._collect(ready, index, results, on_done)
+                    self._collect(ready, index, results, on_done, on_lost)
         except BaseException:
             for r in waiting:
                 ray.cancel(r, force=True)
             raise
         return results
 
-    def _collect(self, ready, index, results, on_done) -> None:  # noqa: ANN001
+    def _collect(self, ready, index, results, on_done, on_lost) -> None:  # noqa: ANN001
         for r in ready:
             i = index[r.hex()]
-            results[i] = self._ray.get(r)
+            try:
+                results[i] = self._ray.get(r)
+            except self._ray.exceptions.WorkerCrashedError:  # after Ray's own retries
+                if on_lost is None:
+                    raise WorkerLost(f"task {i + 1} of {len(index)}: {LOST}") from None
+                results[i] = on_lost(i, LOST)
             if on_done is not None:
                 on_done(i, results[i])
 

@@ -51,7 +51,7 @@ def add_arguments(p: argparse.ArgumentParser, int_in) -> None:  # noqa: ANN001 -
 
 
 def run_optimise(args: argparse.Namespace) -> int:
-    from app.optimise.backends import Interrupted, interruptible, make_backend
+    from app.optimise.backends import Interrupted, WorkerLost, interruptible, make_backend
     from app.optimise.cmaes import optimise
     from app.optimise.space import load_space
 
@@ -71,6 +71,14 @@ def run_optimise(args: argparse.Namespace) -> int:
     except Interrupted as e:
         print(f"\ninterrupted by {e}: workers stopped, checkpoint kept", file=sys.stderr)
         return 128 + e.signum
+    except WorkerLost as e:
+        from app.optimise.cmaes import CHECKPOINT
+
+        kept = (Path(args.out) / CHECKPOINT).exists()
+        tail = "the last finished generation is checkpointed (--resume goes on from it)"
+        print(f"playground optimise: {e}; {tail if kept else 'no generation finished'}",
+              file=sys.stderr)  # fmt: skip
+        return 1
     best = report["best"]
     print(
         f"best cost {best['cost']:.3f} s (start {report['start']['cost']:.3f} s), forward "

@@ -1,0 +1,60 @@
+"""A local-pool worker that dies (SIGKILL: what the OOM killer or a crash in PyBullet/OMPL does)
+must not hang ``map``: multiprocessing.Pool replaces the process but never finishes its task.
+The pool notices, runs the unfinished tasks again one at a time, and names the task that kills
+its worker again. Real spawned processes, real signals."""
+
+from __future__ import annotations
+
+import os
+import signal
+import time
+from pathlib import Path
+
+import pytest
+
+from app.optimise.backends import LOST, LocalPool, WorkerLost
+
+
+def square_or_die(x: int, die: int, once: str = "") -> int:
+    """x², except for ``x == die``: that task kills its worker (every time, or with ``once``
+    only the first time: the marker file says it already did)."""
+    time.sleep(0.05)
+    if x == die and not (once and Path(once).exists()):
+        if once:
+            Path(once).write_text("died")
+        os.kill(os.getpid(), signal.SIGKILL)
+    return x * x
+
+
+def test_a_task_that_kills_its_worker_is_lost_and_the_others_finish(tmp_path: Path) -> None:
+    pool = LocalPool(2)
+    try:
+        done: list[int] = []
+        t0 = time.monotonic()
+        got = pool.map(
+            square_or_die,
+            [(x, 3) for x in range(6)],
+            on_done=lambda i, _r: done.append(i),
+            on_lost=lambda i, why: f"lost {i}: {why}",
+        )
+        assert got == [0, 1, 4, f"lost 3: {LOST}", 16, 25]
+        assert sorted(done) == [0, 1, 2, 4, 5]
+        assert time.monotonic() - t0 < 60.0  # finished: it used to wait forever
+        # the pool works again at full size for the next map
+        assert pool.map(square_or_die, [(x, -1) for x in range(4)]) == [0, 1, 4, 9]
+        assert len(pool._worker_pids()) == 2
+        with pytest.raises(WorkerLost, match=r"task 2 of 3: its worker process died"):
+            pool.map(square_or_die, [(x, 1) for x in range(3)])
+    finally:
+        pool.close()
+
+
+def test_a_task_whose_worker_died_once_is_run_again(tmp_path: Path) -> None:
+    """The first death is not blamed on anyone: the unfinished tasks run again, alone."""
+    pool = LocalPool(2)
+    try:
+        marker = str(tmp_path / "died-once")
+        got = pool.map(square_or_die, [(x, 2, marker) for x in range(5)])
+        assert got == [0, 1, 4, 9, 16] and Path(marker).exists()
+    finally:
+        pool.close()
