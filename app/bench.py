@@ -9,6 +9,8 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+from app.outdir import make_dir
+
 PARTS = (
     "gait",
     "planner",
@@ -94,7 +96,7 @@ def run_bench(parts: list[str], out: Path, sweep: bool = False, preset: str = "f
     if unknown:
         print(f"unknown bench part(s) {', '.join(unknown)}; choose from {', '.join(PARTS)} or all")
         return 2
-    out.mkdir(parents=True, exist_ok=True)
+    make_dir(out, "--out")
     for part in chosen:
         t0 = time.perf_counter()
         if part == "gait":

@@ -61,9 +61,10 @@ def _bench(args: argparse.Namespace) -> int:
 
 
 def _figures(args: argparse.Namespace) -> int:
+    from app.outdir import make_dir
     from sim.gait.bench import write_paper_figures
 
-    for p in write_paper_figures(Path(args.out)):
+    for p in write_paper_figures(make_dir(args.out, "--out")):
         print(p)
     return 0
 

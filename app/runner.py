@@ -32,7 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from app import commands as C
-from app.errors import InvalidScenario
+from app.errors import InvalidArgument, InvalidScenario
 from app.optimise.backends import (
     Backend,
     BackendKind,
@@ -41,6 +41,7 @@ from app.optimise.backends import (
     make_backend,
     report_progress,
 )
+from app.outdir import make_dir
 from app.scenario import Scenario, list_scenarios, load_scenario
 from planner import PathStatus
 
@@ -394,11 +395,13 @@ def run_scenarios(
             print(f"invalid scenario: {e} (each names its output folder)", file=sys.stderr)
             return 2
         seen[sc.name] = sc
-    if out.exists() and not out.is_dir():
-        print(f"playground run: --out {out} is not a folder", file=sys.stderr)
-        return 2
     outcomes: list[Outcome] = []
     if valid:
+        try:
+            make_dir(out, "--out")
+        except InvalidArgument as e:
+            print(f"playground run: {e}", file=sys.stderr)
+            return 2
         if backend == BackendKind.LOCAL:
             workers = workers or min(len(valid), os.cpu_count() or 1)
         try:

@@ -43,3 +43,30 @@ def test_run_refuses_duplicate_names_and_a_file_as_out(tmp_path: Path):
     out.write_text("")
     r = playground("run", "goal_in_obstacle", "--out", str(out))
     assert r.returncode == 2 and "is not a folder" in r.stderr
+
+
+OPTIMISE = ("optimise", "--course", "cheap", "--mode", "kinematic", "--generations", "1",
+            "--popsize", "4")  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    ("args", "flag"),
+    [
+        (("run", "goal_in_obstacle", "--out", "{bad}"), "--out"),
+        ((*OPTIMISE, "--out", "{bad}", "--preset-dir", "{tmp}/presets"), "--out"),
+        ((*OPTIMISE, "--out", "{tmp}/o/p", "--preset-dir", "{bad}"), "--preset-dir"),
+        (("figures", "--out", "{bad}"), "--out"),
+        (("bench", "gait", "--out", "{bad}"), "--out"),
+    ],
+)
+def test_an_output_folder_that_cannot_be_made_is_one_line_before_any_work(tmp_path, args, flag):
+    """A file in the way of the output folder: one line naming the flag, exit 2, no traceback,
+    and no folder left behind (before: run played the scenario and called it crashed, optimise
+    and figures ended in a traceback, optimise wrote --preset-dir only after the search)."""
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    bad = str(blocker / "sub")
+    r = playground(*(a.format(bad=bad, tmp=tmp_path) for a in args))
+    assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
+    assert f"{flag} {bad}: cannot write there" in r.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["file"]  # nothing made

@@ -66,6 +66,7 @@ from app.optimise.harness import (
     split_candidate,
 )
 from app.optimise.space import SearchSpace
+from app.outdir import make_dirs
 from app.presets import PRESET_DIR, PRESET_NAME, preset_path, preset_text
 
 CHECKPOINT = "checkpoint.pkl"
@@ -300,10 +301,8 @@ def optimise(
     generations = _check_int("generations", generations, GENERATIONS_RANGE)
     if not PRESET_NAME.fullmatch(name):
         raise InvalidArgument(f"preset name must match {PRESET_NAME.pattern}, got {name[:40]!r}")
-    if out.exists() and not out.is_dir():
-        raise InvalidArgument(f"--out {out} is not a folder")
+    make_dirs((out, "--out"), (preset_dir, "--preset-dir"))  # the preset is written last
     state = _State.load(out, settings) if resume else _State(settings, space)
-    out.mkdir(parents=True, exist_ok=True)
     show = _printer()
     if state.start is None:
         x0 = space.decode(space.x0())
