@@ -24,6 +24,7 @@ import csv
 import json
 import math
 import os
+import shutil
 import sys
 import time
 from dataclasses import dataclass, replace
@@ -305,34 +306,47 @@ def _worker(sc: Scenario, out_dir: str) -> Outcome:
 
 
 class _Bars:
-    """One progress bar per scenario (redrawn in place on a terminal, milestones otherwise)."""
+    """One progress bar per scenario: tqdm bars on a terminal, milestones (every 25 %) in a log."""
 
     def __init__(self, names: list[str]) -> None:
-        self.names = names
-        self.frac = dict.fromkeys(names, 0.0)
-        self.tty = sys.stdout.isatty()
-        self.drawn = False
         self.milestone = dict.fromkeys(names, -1)
+        self.bars: dict = {}
+        if sys.stdout.isatty():
+            from tqdm import tqdm
+
+            width = max(len(n) for n in names)
+            fmt = "{desc} [{bar:30}] {percentage:3.0f}%"
+            # a pseudo-terminal may report a 0 × 0 size, with which tqdm draws nothing
+            size = shutil.get_terminal_size((100, 24))
+            self.bars = {
+                n: tqdm(
+                    total=1.0,
+                    desc=f"{n:<{width}}",
+                    position=i,
+                    bar_format=fmt,
+                    file=sys.stdout,
+                    ascii=" #",
+                    ncols=size.columns,
+                    nrows=max(size.lines, len(names) + 1),
+                )
+                for i, n in enumerate(names)
+            }
 
     def update(self, name: str, frac: float) -> None:
-        self.frac[name] = min(1.0, max(0.0, frac))
-        if self.tty:
-            self.draw()
-        else:
-            q = int(self.frac[name] * 4)
-            if q > self.milestone[name]:
-                self.milestone[name] = q
-                print(f"  {name}: {25 * q}%", flush=True)
+        f = min(1.0, max(0.0, frac))
+        if self.bars:
+            bar = self.bars[name]
+            bar.n = f
+            bar.refresh()
+            return
+        q = int(f * 4)
+        if q > self.milestone[name]:
+            self.milestone[name] = q
+            print(f"  {name}: {25 * q}%", flush=True)
 
-    def draw(self) -> None:
-        if self.drawn:
-            sys.stdout.write(f"\x1b[{len(self.names)}F")
-        width = max(len(n) for n in self.names)
-        for n in self.names:
-            k = int(self.frac[n] * 30)
-            sys.stdout.write(f"{n:<{width}} [{'#' * k}{'.' * (30 - k)}] {self.frac[n]:4.0%}\n")
-        sys.stdout.flush()
-        self.drawn = True
+    def close(self) -> None:
+        for bar in self.bars.values():
+            bar.close()
 
 
 def _run_pool(valid: list[Scenario], out: Path, backend: Backend) -> list[Outcome]:
@@ -341,13 +355,18 @@ def _run_pool(valid: list[Scenario], out: Path, backend: Backend) -> list[Outcom
     whose worker process died is reported as crashed, the others still run)."""
     bars = _Bars([sc.name for sc in valid])
     tasks = [(sc, str(out / sc.name)) for sc in valid]
-    return backend.map(
-        _worker,
-        tasks,
-        on_progress=bars.update,
-        on_done=lambda i, _o: bars.update(valid[i].name, 1.0),
-        on_lost=lambda i, why: Outcome(valid[i].name, False, f"crashed: {why}", {}, tasks[i][1]),
-    )
+    try:
+        return backend.map(
+            _worker,
+            tasks,
+            on_progress=bars.update,
+            on_done=lambda i, _o: bars.update(valid[i].name, 1.0),
+            on_lost=lambda i, why: Outcome(
+                valid[i].name, False, f"crashed: {why}", {}, tasks[i][1]
+            ),
+        )
+    finally:
+        bars.close()
 
 
 def _resolve(names: list[str]) -> list[str]:
