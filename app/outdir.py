@@ -15,10 +15,12 @@ from pathlib import Path
 from app.errors import InvalidArgument
 
 
-def make_dirs(*folders: tuple[Path | str, str]) -> list[Path]:
+def make_dirs(*folders: tuple[Path | str, str], keep: bool = True) -> list[Path]:
     """Create each ``(path, flag)`` folder (and its parents) and check that a file can be
     written in it (a temporary one, removed again). If one cannot be, the folders this call
-    created are removed again and ``InvalidArgument`` names its ``flag``."""
+    created are removed again and ``InvalidArgument`` names its ``flag``. ``keep=False`` only
+    probes: the folders this call created are removed again in any case (a command that writes
+    nothing before its end, or whose later checks may still refuse it)."""
     made: list[Path] = []
     out: list[Path] = []
     try:
@@ -37,15 +39,21 @@ def make_dirs(*folders: tuple[Path | str, str]) -> list[Path]:
                 raise InvalidArgument(msg) from None
             out.append(p)
     except InvalidArgument:
-        for q in reversed(made):
-            try:
-                q.rmdir()
-            except OSError:
-                pass
+        _remove(made)
         raise
+    if not keep:
+        _remove(made)
     return out
 
 
-def make_dir(path: Path | str, flag: str) -> Path:
+def _remove(made: list[Path]) -> None:
+    for q in reversed(made):
+        try:
+            q.rmdir()
+        except OSError:
+            pass
+
+
+def make_dir(path: Path | str, flag: str, *, keep: bool = True) -> Path:
     """:func:`make_dirs` of one folder."""
-    return make_dirs((path, flag))[0]
+    return make_dirs((path, flag), keep=keep)[0]

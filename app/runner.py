@@ -416,8 +416,8 @@ def run_scenarios(
         seen[sc.name] = sc
     outcomes: list[Outcome] = []
     if valid:
-        try:
-            make_dir(out, "--out")
+        try:  # probed only: each scenario makes its folder as it starts
+            make_dir(out, "--out", keep=False)
         except InvalidArgument as e:
             print(f"playground run: {e}", file=sys.stderr)
             return 2

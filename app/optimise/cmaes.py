@@ -66,7 +66,7 @@ from app.optimise.harness import (
     split_candidate,
 )
 from app.optimise.space import SearchSpace
-from app.outdir import make_dirs
+from app.outdir import make_dir
 from app.presets import PRESET_DIR, PRESET_NAME, preset_path, preset_text
 
 CHECKPOINT = "checkpoint.pkl"
@@ -301,7 +301,8 @@ def optimise(
     generations = _check_int("generations", generations, GENERATIONS_RANGE)
     if not PRESET_NAME.fullmatch(name):
         raise InvalidArgument(f"preset name must match {PRESET_NAME.pattern}, got {name[:40]!r}")
-    make_dirs((out, "--out"), (preset_dir, "--preset-dir"))  # the preset is written last
+    make_dir(preset_dir, "--preset-dir", keep=False)  # written last: only probed now
+    make_dir(out, "--out")
     state = _State.load(out, settings) if resume else _State(settings, space)
     show = _printer()
     if state.start is None:
