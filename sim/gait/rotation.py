@@ -250,22 +250,25 @@ def _rest_at(
     gx, rxx, rxv = _end_rows(mats, (1.0, 0.0))
     m = len(mats)
     zero = np.zeros(m)
-    A = np.array(
-        [
-            np.r_[gv, zero],
-            np.r_[zero, gv],
-            np.r_[ux * np.array(gx), uy * np.array(gx)],
-        ]
-    )
-    h = np.array(
-        [
-            -(rvx * c[0] + rvv * v[0]),
-            -(rvx * c[1] + rvv * v[1]),
-            ux * (mx - rxx * c[0] - rxv * v[0]) + uy * (my - rxx * c[1] - rxv * v[1]),
-        ]
-    )
+    # over long primitives the rows overflow to inf (inf·0 = nan): refused by the check below,
+    # without numpy's RuntimeWarning in the log
+    with np.errstate(over="ignore", invalid="ignore"):
+        A = np.array(
+            [
+                np.r_[gv, zero],
+                np.r_[zero, gv],
+                np.r_[ux * np.array(gx), uy * np.array(gx)],
+            ]
+        )
+        h = np.array(
+            [
+                -(rvx * c[0] + rvv * v[0]),
+                -(rvx * c[1] + rvv * v[1]),
+                ux * (mx - rxx * c[0] - rxv * v[0]) + uy * (my - rxx * c[1] - rxv * v[1]),
+            ]
+        )
+        scale = np.abs(A).max(axis=1)  # g_i grows like e^((t_end − t_i)/T_C): rows scaled to 1
     q = np.r_[[s[0] for s in supports], [s[1] for s in supports]]
-    scale = np.abs(A).max(axis=1)  # g_i grows like e^((t_end − t_i)/T_C): rows scaled to 1
     if not (np.all(np.isfinite(scale)) and np.all(scale > 0.0) and np.all(np.isfinite(h))):
         return None
     A, h = A / scale[:, None], h / scale
