@@ -14,6 +14,7 @@ import pytest
 from app import commands as C
 from app.scenario import load_scenario
 from app.session import Session
+from app.soccer.live import SoccerSession
 from sim.gait.params import GaitParams
 
 SCENARIOS = ["cross_field", "slalom", "tour", "narrow_gap", "paper_fig4_turn40", "soccer_2v2"]
@@ -60,10 +61,16 @@ def _command(r: random.Random) -> object:
 
 
 @pytest.mark.physics
-@pytest.mark.parametrize("seed", [1, 2, 3])
-def test_random_commands_never_stop_the_session(seed: int) -> None:
+@pytest.mark.parametrize(
+    ("scenario", "seed"), [("cross_field", 1), ("cross_field", 2), ("cross_field", 3),
+                           ("soccer_2v2", 4)],
+)  # fmt: skip
+def test_random_commands_never_stop_the_session(scenario: str, seed: int) -> None:
+    """The one-robot session, and the soccer session (4 robots in one world) that the server
+    switches to for a match."""
     r = random.Random(seed)
-    s = Session(load_scenario("cross_field").with_mode("physics"), planning="sync")
+    sc = load_scenario(scenario).with_mode("physics")
+    s = SoccerSession(sc) if sc.soccer is not None else Session(sc, planning="sync")
     try:
         s.submit(C.Play())
         walked = 0.0
@@ -73,16 +80,15 @@ def test_random_commands_never_stop_the_session(seed: int) -> None:
             if isinstance(cmd, (C.Reset, C.LoadScenario, C.SetMode)):
                 s.submit(C.Play())  # they leave the session paused: keep it walking
             for _ in range(r.choice([1, 2, 5, 25, 50])):
-                t0 = s.t
+                t0 = s.snapshot().t
                 s.tick()  # raises if a command broke the session
-                walked += max(0.0, s.t - t0)
+                walked += max(0.0, s.snapshot().t - t0)
         s.submit(C.Play())
         for _ in range(10):
             s.tick()
         events = list(s.snapshot().events)
         assert not [e for e in events if "internal error" in e.message], events[-5:]
         assert math.isfinite(float(s.snapshot().pose[0]))
-        print(f"seed {seed}: {walked:.1f} s walked")
         assert walked > 20.0  # simulated seconds: the commands met a walking robot
     finally:
         s.stop()
