@@ -174,3 +174,27 @@ def test_the_balance_switch_reaches_every_robot_of_a_live_match() -> None:
         assert s.snapshot().stabilise
     finally:
         s.stop()
+
+
+def test_the_planner_panel_of_a_match_shows_the_shown_robots_planning() -> None:
+    """A match has no session plan: the panel said "no plan yet" while every robot planned.
+    It now says that each robot plans its own paths, and shows the shown robot's."""
+    from app.ui.gui import plan_stats_markdown
+
+    s = SoccerSession.from_name("soccer_2v2", mode="kinematic")
+    try:
+        assert "no path now" in plan_stats_markdown(s.snapshot())
+        s.submit(C.Play())
+        for _ in range(100):
+            s.tick()
+        tel = s.snapshot()
+        text = plan_stats_markdown(tel)
+        assert "no plan yet" not in text and "every robot plans its own paths" in text
+        assert f"**robot 0** {tel.replans} plan" in text and tel.replans >= 1
+        length = float(np.hypot(*np.diff(tel.path[:, :2], axis=0).T).sum())
+        assert f"current path {length:.2f} m" in text
+        s.submit(C.SelectRobot(2))
+        s.tick()
+        assert "**robot 2**" in plan_stats_markdown(s.snapshot())
+    finally:
+        s.stop()

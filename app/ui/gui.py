@@ -111,7 +111,18 @@ def status_markdown(tel: Telemetry) -> str:
 
 
 def plan_stats_markdown(tel: Telemetry) -> str:
-    """The planner folder's read-only statistics of the newest plan (app/planning.py)."""
+    """The planner folder's read-only statistics of the newest plan (app/planning.py); in a
+    match, where every robot plans its own paths, those of the shown robot."""
+    if tel.robots and not tel.plan_stage:
+        n = len(tel.path)
+        pts = tel.path[:, :2].tolist() if n else []
+        length = sum(math.dist(a, b) for a, b in zip(pts[:-1], pts[1:], strict=True))
+        path = f"current path {length:.2f} m" if n > 1 else "no path now"
+        return (
+            f"_every robot plans its own paths ({tel.planner_name}, iteration-bounded)_  \n"
+            f"**robot {tel.shown_robot}** {tel.replans} plan{'' if tel.replans == 1 else 's'}"
+            f" · {path}"
+        )
     if not tel.plan_stage:
         return "_no plan yet_"
     ms = f"{1e3 * tel.plan_time:.0f} ms, first solution {1e3 * tel.plan_first_solution_time:.1f} ms"
