@@ -47,8 +47,8 @@ import json
 import math
 import os
 import pickle
+import shutil
 import sys
-from collections.abc import Callable
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
@@ -222,29 +222,47 @@ class _State:
 
 
 def _bar(gen: int, total: int, done: int, tasks: int, best: float, speed: float) -> str:
+    """A generation's line in a log: ``done`` of ``tasks`` evaluations, the best so far."""
     k = int(20 * done / tasks) if tasks else 20
+    return f"gen {gen:3d}/{total} [{'#' * k}{'.' * (20 - k)}] {_best(best, speed)}"
+
+
+def _best(best: float, speed: float) -> str:
     sp = "  -  " if math.isnan(speed) else f"{speed:.3f}"
-    return (
-        f"gen {gen:3d}/{total} [{'#' * k}{'.' * (20 - k)}] best cost {best:8.3f} s  "
-        f"best speed {sp} m/s"
-    )
+    return f"best cost {best:8.3f} s  best speed {sp} m/s"
 
 
-def _printer() -> Callable[[str, bool], None]:
-    tty = sys.stdout.isatty()
+class _Progress:
+    """Progress of the search: a tqdm bar per generation on a terminal, and in any case one
+    line per finished generation and per message."""
 
-    def show(line: str, final: bool) -> None:
-        if tty:
-            sys.stdout.write("\r" + line + ("\n" if final else ""))
-            sys.stdout.flush()
-        elif final:
-            print(line, flush=True)
+    def __init__(self) -> None:
+        self.tty = sys.stdout.isatty()
+        self._bar = None
 
-    return show
+    def update(self, gen: int, total: int, done: int, tasks: int, best: float, speed: float):  # noqa: ANN201
+        if not self.tty:
+            return
+        if self._bar is None:
+            from tqdm import tqdm
+
+            size = shutil.get_terminal_size((100, 24))  # a pseudo-terminal may say 0 × 0
+            self._bar = tqdm(total=tasks, desc=f"gen {gen:3d}/{total}", file=sys.stdout,
+                             ascii=" #", ncols=size.columns, nrows=size.lines, leave=False,
+                             bar_format="{desc} [{bar:20}]{postfix}")  # fmt: skip
+        self._bar.set_postfix_str(_best(best, speed), refresh=False)
+        self._bar.n = done
+        self._bar.refresh()
+
+    def line(self, text: str) -> None:
+        if self._bar is not None:
+            self._bar.close()
+            self._bar = None
+        print(text, flush=True)
 
 
 def _generation(
-    state: _State, space: SearchSpace, backend: Backend, total: int, show: Callable
+    state: _State, space: SearchSpace, backend: Backend, total: int, show: _Progress
 ) -> None:
     """Ask, evaluate, tell; record the generation and the best gait so far."""
     g = len(state.history) + 1
@@ -257,7 +275,7 @@ def _generation(
     def tick(_i: int, _r: ItemResult) -> None:
         nonlocal done
         done += 1
-        show(_bar(g, total, done, tasks, best_cost, best_speed), False)
+        show.update(g, total, done, tasks, best_cost, best_speed)
 
     points = state.es.ask()
     gaits = [space.decode(u) for u in points]
@@ -270,7 +288,7 @@ def _generation(
     cost, gait, items = state.best
     h = Generation(g, tuple(costs), costs[k], float(np.median(costs)), cost, gait, items, s.spread)
     state.history.append(h)
-    show(_bar(g, total, tasks, tasks, cost, h.best_speed), True)
+    show.line(_bar(g, total, tasks, tasks, cost, h.best_speed))
 
 
 def optimise(
@@ -304,13 +322,13 @@ def optimise(
     make_dir(preset_dir, "--preset-dir", keep=False)  # written last: only probed now
     make_dir(out, "--out")
     state = _State.load(out, settings) if resume else _State(settings, space)
-    show = _printer()
+    show = _Progress()
     if state.start is None:
         x0 = space.decode(space.x0())
         state.start = evaluate_gaits([x0], settings, backend)[0]
         state.best = (state.start.cost, x0, state.start.items)
         speed = state.start.speed(Measure.FORWARD)
-        show(f"start cost {state.start.cost:.3f} s, forward speed {speed:.3f} m/s", True)
+        show.line(f"start cost {state.start.cost:.3f} s, forward speed {speed:.3f} m/s")
     while len(state.history) < generations:
         _generation(state, space, backend, generations, show)
         state.save(out)
@@ -321,7 +339,7 @@ def optimise(
 
 
 def _validation(
-    state: _State, space: SearchSpace, course: str, backend: Backend, show: Callable
+    state: _State, space: SearchSpace, course: str, backend: Backend, show: _Progress
 ) -> dict:
     """Play the candidates on ``course`` and choose the preset (module docstring)."""
     cands = [("start", space.decode(space.x0()), state.start.cost, state.start.items)]
@@ -335,10 +353,9 @@ def _validation(
         for (src, _g, cost, _i), e in zip(cands, evals, strict=True)
     ]
     k = min(range(len(rows)), key=lambda i: (rows[i]["total"], i))
-    show(
+    show.line(
         f"validation on {course!r}: {len(rows)} candidates, chose {rows[k]['source']} "
-        f"(train {rows[k]['train_cost']:.3f} s + validation {rows[k]['validation_cost']:.3f} s)",
-        True,
+        f"(train {rows[k]['train_cost']:.3f} s + validation {rows[k]['validation_cost']:.3f} s)"
     )
     src, gait, cost, items = cands[k]
     return {
