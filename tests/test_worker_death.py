@@ -1,7 +1,8 @@
 """A local-pool worker that dies (SIGKILL: what the OOM killer or a crash in PyBullet/OMPL does)
-must not hang ``map``: multiprocessing.Pool replaces the process but never finishes its task.
-The pool notices, runs the unfinished tasks again one at a time, and names the task that kills
-its worker again. Real spawned processes, real signals."""
+must not hang ``map`` (multiprocessing.Pool, used before, replaced the process but never
+finished its task, and its terminate could block on a lock the dead worker held). The pool
+notices, runs the unfinished tasks again one at a time, and names the task that kills its
+worker again. Real spawned processes, real signals."""
 
 from __future__ import annotations
 

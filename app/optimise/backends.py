@@ -13,10 +13,12 @@ forked PyBullet or OMPL state) that ignore SIGINT, so the main process stops the
 exception in ``map`` (an interrupt included) the pool is terminated and joined.
 
 A worker that dies (killed, out of memory, a crash inside PyBullet or OMPL) takes its task with
-it: ``multiprocessing.Pool`` replaces the process but never finishes that task, so ``map``
-waited forever. The pool now watches its workers (``WORKER_CHECK`` s): when one dies it is
-terminated, and the tasks not yet finished run again one at a time on a one-worker pool, so a
-second death names its task. That task's result is ``on_lost(index, reason)``, or without
+it. On ``multiprocessing.Pool`` (used until 2026-12-24) ``map`` then waited forever: the pool
+replaces the process but never finishes that task, and its ``terminate`` can block for good on
+a queue lock the dead worker held. The pool is a ``concurrent.futures.ProcessPoolExecutor``,
+which fails every unfinished task with ``BrokenProcessPool`` and kills its other workers; the
+tasks not yet finished then run again one at a time on a one-worker pool, so a second death
+names its task. That task's result is ``on_lost(index, reason)``, or without
 ``on_lost`` ``map`` raises :class:`WorkerLost` once the others are done. The runner reports the
 scenario as crashed; the optimiser stops with the message (its last finished generation is
 checkpointed: ``--resume``). Ray retries a task whose worker died itself
@@ -42,6 +44,8 @@ import sys
 import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from contextlib import contextmanager
 from enum import StrEnum
 from pathlib import Path
@@ -55,8 +59,6 @@ CONNECT_TIMEOUT = 3.0
 MAX_WORKERS = 64
 #: Root of this checkout: Ray's local workers import app/, planner/, sim/ from here.
 ROOT = Path(__file__).resolve().parents[2]
-#: Seconds between the local pool's checks that its workers are alive.
-WORKER_CHECK = 0.2
 #: Why a task whose worker died has no result.
 LOST = "its worker process died (killed or crashed) while running it"
 
@@ -183,22 +185,21 @@ class LocalPool:
         if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= MAX_WORKERS:
             raise InvalidArgument(f"workers must be an integer in 1..{MAX_WORKERS}, got {n!r}")
         self.workers = n
-        self._pool = None
+        self._pool: ProcessPoolExecutor | None = None
         self._queue = None
-        self._pids: frozenset[int] = frozenset()
 
     def _start(self, workers: int | None = None) -> None:
         ctx = multiprocessing.get_context("spawn")
         self._queue = ctx.Queue()
         self._queue.cancel_join_thread()  # the main process only reads
         n = workers or self.workers
-        self._pool = ctx.Pool(n, initializer=_init_worker, initargs=(self._queue,))
-        self._pids = self._worker_pids()
+        self._pool = ProcessPoolExecutor(
+            n, mp_context=ctx, initializer=_init_worker, initargs=(self._queue,)
+        )
 
     def _worker_pids(self) -> frozenset[int]:
-        """The pool's live worker processes (multiprocessing.Pool keeps them in ``_pool`` and
-        replaces a dead one within 0.1 s)."""
-        return frozenset(p.pid for p in self._pool._pool if p.exitcode is None)
+        """The pool's worker processes (ProcessPoolExecutor keeps them in ``_processes``)."""
+        return frozenset(self._pool._processes) if self._pool is not None else frozenset()
 
     def map(self, fn, tasks, *, on_done=None, on_progress=None, on_lost=None) -> list:  # noqa: ANN001
         if not tasks:
@@ -228,22 +229,19 @@ class LocalPool:
         return [results[i] for i in range(len(tasks))]
 
     def _run(self, fn, tasks, which, results, on_done, on_progress) -> list[int]:  # noqa: ANN001
-        """Run tasks ``which`` into ``results``; the unfinished ones if a worker died (the pool
-        is then broken: its replacement worker never gets the dead one's task back)."""
-        pending = {i: self._pool.apply_async(fn, tasks[i]) for i in which}
-        checked = time.monotonic()
+        """Run tasks ``which`` into ``results``; the unfinished ones if a worker died (the
+        executor then fails every unfinished task with ``BrokenProcessPool``)."""
+        pending = {i: self._pool.submit(fn, *tasks[i]) for i in which}
         while pending:
             _drain(self._queue, on_progress)
-            for i, r in list(pending.items()):
-                if r.ready():
+            for i, f in list(pending.items()):
+                if f.done():
+                    if isinstance(f.exception(), BrokenProcessPool):
+                        return sorted(pending)
                     del pending[i]
-                    results[i] = r.get()
+                    results[i] = f.result()  # a task's own exception propagates
                     if on_done is not None:
                         on_done(i, results[i])
-            if pending and time.monotonic() - checked >= WORKER_CHECK:
-                checked = time.monotonic()
-                if self._worker_pids() != self._pids:
-                    return sorted(pending)
             time.sleep(0.02)
         _drain(self._queue, on_progress)
         return []
@@ -253,11 +251,10 @@ class LocalPool:
         self._pool = self._queue = None
         if pool is None:
             return
-        if terminate:
-            pool.terminate()
-        else:
-            pool.close()
-        pool.join()
+        if terminate:  # kill the workers: a task may run for minutes; then reap them
+            for proc in list(pool._processes.values()):
+                proc.kill()
+        pool.shutdown(wait=True, cancel_futures=True)
         q.close()
 
     def close(self) -> None:
