@@ -15,45 +15,32 @@ from pathlib import Path
 from app.errors import InvalidArgument
 
 
-def make_dirs(*folders: tuple[Path | str, str], keep: bool = True) -> list[Path]:
-    """Create each ``(path, flag)`` folder (and its parents) and check that a file can be
-    written in it (a temporary one, removed again). If one cannot be, the folders this call
-    created are removed again and ``InvalidArgument`` names its ``flag``. ``keep=False`` only
-    probes: the folders this call created are removed again in any case (a command that writes
-    nothing before its end, or whose later checks may still refuse it)."""
-    made: list[Path] = []
-    out: list[Path] = []
+def make_dir(path: Path | str, flag: str, *, keep: bool = True) -> Path:
+    """Create the folder ``path`` (and its parents) and check that a file can be written in it
+    (a temporary one, removed again); ``InvalidArgument`` naming ``flag`` if not, with the
+    folders this call created removed again. ``keep=False`` only probes: those folders are
+    removed in any case (a command that writes nothing before its end, or whose later checks
+    may still refuse it)."""
+    p = Path(path)
+    if p.exists() and not p.is_dir():
+        raise InvalidArgument(f"{flag} {p} is not a folder")
+    missing = [q for q in (p, *p.parents) if not q.exists()]  # deepest first
     try:
-        for path, flag in folders:
-            p = Path(path)
-            if p.exists() and not p.is_dir():
-                raise InvalidArgument(f"{flag} {p} is not a folder")
-            missing = [q for q in (p, *p.parents) if not q.exists()]
-            try:
-                p.mkdir(parents=True, exist_ok=True)
-                made += reversed(missing)
-                with tempfile.TemporaryFile(dir=p):
-                    pass
-            except OSError as e:
-                msg = f"{flag} {p}: cannot write there ({e.strerror or e})"
-                raise InvalidArgument(msg) from None
-            out.append(p)
-    except InvalidArgument:
-        _remove(made)
-        raise
+        p.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=p):
+            pass
+    except OSError as e:
+        _remove(missing)
+        raise InvalidArgument(f"{flag} {p}: cannot write there ({e.strerror or e})") from None
     if not keep:
-        _remove(made)
-    return out
+        _remove(missing)
+    return p
 
 
-def _remove(made: list[Path]) -> None:
-    for q in reversed(made):
+def _remove(folders: list[Path]) -> None:
+    """Remove the (empty) folders, deepest first; one that is not there or not empty stays."""
+    for q in folders:
         try:
             q.rmdir()
         except OSError:
             pass
-
-
-def make_dir(path: Path | str, flag: str, *, keep: bool = True) -> Path:
-    """:func:`make_dirs` of one folder."""
-    return make_dirs((path, flag), keep=keep)[0]
