@@ -24,7 +24,6 @@ import csv
 import json
 import math
 import os
-import shutil
 import sys
 import time
 from dataclasses import dataclass, replace
@@ -43,6 +42,7 @@ from app.optimise.backends import (
     report_progress,
 )
 from app.outdir import make_dir
+from app.progress import on_terminal, terminal_bar
 from app.scenario import Scenario, list_scenarios, load_scenario
 from planner import PathStatus
 
@@ -311,24 +311,16 @@ class _Bars:
     def __init__(self, names: list[str]) -> None:
         self.milestone = dict.fromkeys(names, -1)
         self.bars: dict = {}
-        if sys.stdout.isatty():
-            from tqdm import tqdm
-
+        if on_terminal():
             width = max(len(n) for n in names)
-            fmt = "{desc} [{bar:30}] {percentage:3.0f}%"
-            # a pseudo-terminal may report a 0 × 0 size, with which tqdm draws nothing
-            size = shutil.get_terminal_size((100, 24))
             self.bars = {
-                n: tqdm(
+                n: terminal_bar(
                     total=1.0,
                     desc=f"{n:<{width}}",
                     position=i,
-                    bar_format=fmt,
-                    file=sys.stdout,
-                    ascii=" #",
-                    ncols=size.columns,
-                    nrows=max(size.lines, len(names) + 1),
-                )
+                    rows=len(names),
+                    bar_format="{desc} [{bar:30}] {percentage:3.0f}%",
+                )  # fmt: skip
                 for i, n in enumerate(names)
             }
 

@@ -43,7 +43,7 @@ def test_a_task_that_kills_its_worker_is_lost_and_the_others_finish(tmp_path: Pa
         assert time.monotonic() - t0 < 60.0  # finished: it used to wait forever
         # the pool works again at full size for the next map
         assert pool.map(square_or_die, [(x, -1) for x in range(4)]) == [0, 1, 4, 9]
-        assert len(pool._worker_pids()) == 2
+        assert len(pool._pool._processes) == 2  # ProcessPoolExecutor's worker processes
         with pytest.raises(WorkerLost, match=r"task 2 of 3: its worker process died"):
             pool.map(square_or_die, [(x, 1) for x in range(3)])
     finally:

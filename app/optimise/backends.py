@@ -197,10 +197,6 @@ class LocalPool:
             n, mp_context=ctx, initializer=_init_worker, initargs=(self._queue,)
         )
 
-    def _worker_pids(self) -> frozenset[int]:
-        """The pool's worker processes (ProcessPoolExecutor keeps them in ``_processes``)."""
-        return frozenset(self._pool._processes) if self._pool is not None else frozenset()
-
     def map(self, fn, tasks, *, on_done=None, on_progress=None, on_lost=None) -> list:  # noqa: ANN001
         if not tasks:
             return []

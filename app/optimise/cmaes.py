@@ -47,8 +47,6 @@ import json
 import math
 import os
 import pickle
-import shutil
-import sys
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
@@ -68,6 +66,7 @@ from app.optimise.harness import (
 from app.optimise.space import SearchSpace
 from app.outdir import make_dir
 from app.presets import PRESET_DIR, PRESET_NAME, preset_path, preset_text
+from app.progress import on_terminal, terminal_bar
 
 CHECKPOINT = "checkpoint.pkl"
 #: Accepted ranges of the run's sizes.
@@ -237,19 +236,17 @@ class _Progress:
     line per finished generation and per message."""
 
     def __init__(self) -> None:
-        self.tty = sys.stdout.isatty()
+        self.tty = on_terminal()
         self._bar = None
 
-    def update(self, gen: int, total: int, done: int, tasks: int, best: float, speed: float):  # noqa: ANN201
+    def update(
+        self, gen: int, total: int, *, done: int, tasks: int, best: float, speed: float
+    ) -> None:
         if not self.tty:
             return
         if self._bar is None:
-            from tqdm import tqdm
-
-            size = shutil.get_terminal_size((100, 24))  # a pseudo-terminal may say 0 × 0
-            self._bar = tqdm(total=tasks, desc=f"gen {gen:3d}/{total}", file=sys.stdout,
-                             ascii=" #", ncols=size.columns, nrows=size.lines, leave=False,
-                             bar_format="{desc} [{bar:20}]{postfix}")  # fmt: skip
+            self._bar = terminal_bar(total=tasks, desc=f"gen {gen:3d}/{total}", leave=False,
+                                     bar_format="{desc} [{bar:20}]{postfix}")  # fmt: skip
         self._bar.set_postfix_str(_best(best, speed), refresh=False)
         self._bar.n = done
         self._bar.refresh()
@@ -275,7 +272,7 @@ def _generation(
     def tick(_i: int, _r: ItemResult) -> None:
         nonlocal done
         done += 1
-        show.update(g, total, done, tasks, best_cost, best_speed)
+        show.update(g, total, done=done, tasks=tasks, best=best_cost, speed=best_speed)
 
     points = state.es.ask()
     gaits = [space.decode(u) for u in points]
