@@ -244,13 +244,26 @@ def test_balance_plot_reads_the_recorded_estimate() -> None:
         k.stop()
 
 
+def _dcm_after_push(s, edge: float, impulse: float, n: int = 20000) -> float:  # noqa: ANN001
+    """Lateral DCM [m] at the end of the bench's push of ``impulse`` [N s] from sample ``s``,
+    the ZMP held on the stance sole's edge ``edge``: ξ̇ = ω(ξ − e) + F/(mω), fine Euler steps
+    (independent of the bench's closed forms)."""
+    from sim.balance.bench import PUSH_DURATION
+    from sim.robot.model import NAO
+
+    w, m = math.sqrt(9.81 / PARAMS.com_height), NAO.total_mass
+    xi, dt = float(s.com[1] + s.com_vel[1] / w), PUSH_DURATION / n
+    for _ in range(n):
+        xi += dt * (w * (xi - edge) + impulse / PUSH_DURATION / (m * w))
+    return xi
+
+
 def test_capture_bound_is_where_the_lip_dcm_reaches_the_sole_edge() -> None:
     """J* of ``sim.balance.bench``: integrating ξ̇ = ω(ξ − e) + F/(mω) through the push from the
     plan's ξ_0 (fine Euler steps, independent of the closed form) ends on the sole's outer edge
     e at J*; only lateral pushes towards the stance side have a bound."""
-    from sim.balance.bench import PUSH_DURATION, WALK, capture_bound, push_times
+    from sim.balance.bench import WALK, capture_bound, push_times
     from sim.physics.geometry import sole_corners
-    from sim.robot.model import NAO
 
     times = push_times()
     t = times["early left support"]
@@ -260,16 +273,10 @@ def test_capture_bound_is_where_the_lip_dcm_reaches_the_sole_edge() -> None:
     r = walk([WALK], mode="kinematic", params=PARAMS)
     s = next(s for s in r.samples if s.t >= t - 1e-9)
     assert s.support == "left"
-    w = math.sqrt(9.81 / PARAMS.com_height)
     edge = float(np.max(sole_corners(*s.left_foot[:2], s.left_foot[3])[:, 1]))
-    m = NAO.total_mass
 
     def end(impulse: float) -> float:
-        xi, n = float(s.com[1] + s.com_vel[1] / w), 20000
-        dt = PUSH_DURATION / n
-        for _ in range(n):
-            xi += dt * (w * (xi - edge) + impulse / PUSH_DURATION / (m * w))
-        return xi - edge
+        return _dcm_after_push(s, edge, impulse) - edge
 
     assert abs(end(j)) < 1e-4  # m: on the edge
     assert end(1.01 * j) > 0.0 > end(0.99 * j)
@@ -282,7 +289,6 @@ def test_two_step_bound_is_where_the_outer_step_just_catches_the_dcm() -> None:
     foot's swing with the ZMP on the inner sole's edge, ends on the outer sole's new edge e + R
     at J₂; J₂ ≥ J*, equal to it when the step is too slow to gain anything."""
     from sim.balance.bench import (
-        PUSH_DURATION,
         TWO_STEP_REACH,
         TWO_STEP_SWING,
         WALK,
@@ -291,7 +297,6 @@ def test_two_step_bound_is_where_the_outer_step_just_catches_the_dcm() -> None:
         two_step_bound,
     )
     from sim.physics.geometry import sole_corners
-    from sim.robot.model import NAO
 
     times = push_times()
     t = times["early left support"]
@@ -306,13 +311,9 @@ def test_two_step_bound_is_where_the_outer_step_just_catches_the_dcm() -> None:
     w = math.sqrt(9.81 / PARAMS.com_height)
     edge = float(np.max(sole_corners(*s.left_foot[:2], s.left_foot[3])[:, 1]))
     inner = float(np.max(sole_corners(*land.right_foot[:2], land.right_foot[3])[:, 1]))
-    m = NAO.total_mass
 
     def end(impulse: float) -> float:
-        xi, n = float(s.com[1] + s.com_vel[1] / w), 20000
-        dt = PUSH_DURATION / n
-        for _ in range(n):
-            xi += dt * (w * (xi - edge) + impulse / PUSH_DURATION / (m * w))
+        xi, n = _dcm_after_push(s, edge, impulse), 20000
         dt = TWO_STEP_SWING / n
         for _ in range(n):
             xi += dt * w * (xi - inner)

@@ -57,16 +57,18 @@ import math
 import pathlib
 import time
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
 from sim.balance.controller import BalanceController, balance_controller
+from sim.balance.reflex import REFLEX_OFFSET_MAX
 from sim.gait.frames import relative
 from sim.gait.params import GaitParams
 from sim.gait.requests import Rotate, Translate
 from sim.physics.client import WorldConfig
 from sim.physics.geometry import sole_corners
-from sim.physics.walk import is_single_support, walk
+from sim.physics.walk import WalkResult, is_single_support, walk
 from sim.physics.world import Push, World
 from sim.robot.model import NAO, NAO_LIP_HEIGHT, SOLE_SIZE
 
@@ -79,7 +81,7 @@ BISECTIONS = 6
 GOAL_RATIO = 2.0
 #: The outer foot's step of the two-step bound (module docstring): swing time [s], reach [m].
 TWO_STEP_SWING = 0.10
-TWO_STEP_REACH = 0.15
+TWO_STEP_REACH = REFLEX_OFFSET_MAX
 DIRECTIONS = {"sagittal +x": (1.0, 0.0), "lateral +y": (0.0, 1.0)}
 WALK = Translate(2.0)
 
@@ -148,11 +150,18 @@ class Threshold:
         return "short"
 
 
+@lru_cache(maxsize=8)
+def _plan(params: GaitParams) -> WalkResult:
+    """The bench's 2 m walk in the kinematic world: the plan every push time and bound is read
+    from (the same for every call with the same gait)."""
+    return walk([WALK], mode="kinematic", params=params)
+
+
 def capture_bound(
     direction: tuple[float, float], t_push: float, params: GaitParams = PAPER
 ) -> float | None:
     """J* [N s] of a push towards the stance side at ``t_push`` (module docstring), else None."""
-    r = walk([WALK], mode="kinematic", params=params)
+    r = _plan(params)
     s = next(s for s in r.samples if s.t >= t_push - 1e-9)
     if s.support not in ("left", "right"):
         return None
@@ -187,7 +196,7 @@ def two_step_bound(
         return None
     ts = TWO_STEP_SWING if swing_time is None else swing_time
     rr = TWO_STEP_REACH if reach is None else reach
-    r = walk([WALK], mode="kinematic", params=params)
+    r = _plan(params)
     k0 = next(i for i, s in enumerate(r.samples) if s.t >= t_push - 1e-9)
     stance = r.samples[k0].support
     land = next(s for s in r.samples[k0:] if s.support != stance)  # the inner foot is down
@@ -205,7 +214,7 @@ def two_step_bound(
 
 def push_times(params: GaitParams = PAPER) -> dict[str, float]:
     """Push start times [s] of the four phases (module docstring), from the kinematic plan."""
-    r = walk([WALK], mode="kinematic", params=params)
+    r = _plan(params)
     out: dict[str, float] = {}
     for side in ("left", "right"):
         swing = 1 if side == "left" else 0  # index of the swinging foot in (left, right)

@@ -43,6 +43,9 @@ from dataclasses import dataclass
 
 from sim.balance.errors import BalanceError
 
+#: Largest capture correction [m] a reflex step may take (either semi-axis).
+REFLEX_OFFSET_MAX = 0.15
+
 
 @dataclass(frozen=True)
 class ReflexGains:
@@ -60,8 +63,11 @@ class ReflexGains:
     def __post_init__(self) -> None:
         for name in ("max_step_offset", "max_step_offset_lat"):
             v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and 0.0 <= v <= 0.15):
-                raise BalanceError(f"ReflexGains.{name} must lie in [0, 0.15] m, got {v!r}")
+            ok = isinstance(v, (int, float)) and math.isfinite(v)
+            if not (ok and 0.0 <= v <= REFLEX_OFFSET_MAX):
+                raise BalanceError(
+                    f"ReflexGains.{name} must lie in [0, {REFLEX_OFFSET_MAX:g}] m, got {v!r}"
+                )
         if not isinstance(self.enabled, bool):
             raise BalanceError("ReflexGains.enabled must be a bool")
 
