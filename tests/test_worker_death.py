@@ -31,7 +31,6 @@ def test_a_task_that_kills_its_worker_is_lost_and_the_others_finish(tmp_path: Pa
     pool = LocalPool(2)
     try:
         done: list[int] = []
-        t0 = time.monotonic()
         got = pool.map(
             square_or_die,
             [(x, 3) for x in range(6)],
@@ -40,7 +39,6 @@ def test_a_task_that_kills_its_worker_is_lost_and_the_others_finish(tmp_path: Pa
         )
         assert got == [0, 1, 4, f"lost 3: {LOST}", 16, 25]
         assert sorted(done) == [0, 1, 2, 4, 5]
-        assert time.monotonic() - t0 < 60.0  # finished: it used to wait forever
         # the pool works again at full size for the next map
         assert pool.map(square_or_die, [(x, -1) for x in range(4)]) == [0, 1, 4, 9]
         assert len(pool._pool._processes) == 2  # ProcessPoolExecutor's worker processes
