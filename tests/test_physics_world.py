@@ -15,6 +15,7 @@ from sim.gait.types import GaitSample
 from sim.physics.client import WorldConfig, rigid_upper_body_urdf
 from sim.physics.errors import WorldClosed
 from sim.physics.geometry import convex_hull, signed_distance_inside, sole_corners, soles_hull
+from sim.physics.sensing import quat_mul
 from sim.physics.world import KinematicWorld, World, standing_sample
 from sim.robot.errors import UnreachablePose
 from sim.robot.kinematics import JOINT_INDEX
@@ -148,11 +149,61 @@ def test_bad_input_is_rejected() -> None:
         urdf_text(fixed={"LTail": 0.0})
 
 
+def _link_frames(body: int, c: int) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """The torso link frame (4×4, from the base's inertial frame) and every other link's
+    frame in it, by link name."""
+    d = pb.getDynamicsInfo(body, -1, physicsClientId=c)
+    pos, orn = pb.getBasePositionAndOrientation(body, physicsClientId=c)
+    lorn = quat_mul(orn, (-d[4][0], -d[4][1], -d[4][2], d[4][3]))
+    r = np.array(pb.getMatrixFromQuaternion(lorn)).reshape(3, 3)
+    lpos = np.array(pos) - r @ np.array(d[3])
+
+    def h(p, q) -> np.ndarray:
+        m = np.eye(4)
+        m[:3, :3] = np.array(pb.getMatrixFromQuaternion(q)).reshape(3, 3)
+        m[:3, 3] = p
+        return m
+
+    torso = h(lpos, lorn)
+    frames = {}
+    for i in range(pb.getNumJoints(body, physicsClientId=c)):
+        st = pb.getLinkState(body, i, computeForwardKinematics=1, physicsClientId=c)
+        name = pb.getJointInfo(body, i, physicsClientId=c)[12].decode()
+        frames[name] = np.linalg.inv(torso) @ h(st[4], st[5])
+    return torso, frames
+
+
+def _upper_body_inertia(body: int, c: int, upper: set[str]) -> tuple[float, np.ndarray, np.ndarray]:
+    """Mass [kg], COM [m] and inertia about it [kg m²] of the base and the links named
+    ``upper``, world frame, summed from PyBullet's own per-link inertial frames."""
+    parts = []
+    d = pb.getDynamicsInfo(body, -1, physicsClientId=c)
+    pos, orn = pb.getBasePositionAndOrientation(body, physicsClientId=c)
+    parts.append((d[0], np.array(pos), orn, np.array(d[2])))
+    for i in range(pb.getNumJoints(body, physicsClientId=c)):
+        if pb.getJointInfo(body, i, physicsClientId=c)[12].decode() in upper:
+            di = pb.getDynamicsInfo(body, i, physicsClientId=c)
+            st = pb.getLinkState(body, i, computeForwardKinematics=1, physicsClientId=c)
+            parts.append((di[0], np.array(st[0]), st[1], np.array(di[2])))
+    mass = sum(p[0] for p in parts)
+    com = sum(p[0] * p[1] for p in parts) / mass
+    inertia = np.zeros((3, 3))
+    for m, x, q, diag in parts:
+        r = np.array(pb.getMatrixFromQuaternion(q)).reshape(3, 3)
+        dx = x - com
+        inertia += r @ np.diag(diag) @ r.T + m * (dx @ dx * np.eye(3) - np.outer(dx, dx))
+    return mass, com, inertia
+
+
 @pytest.mark.physics
-def test_rigid_upper_body_has_the_motor_held_kinematics_and_masses() -> None:
-    """The rigid-upper-body URDF at the rest posture equals the full URDF posed there: every
-    link frame to 1e-9 m / 1e-9 (rotation entries), same link masses; only the 12 leg joints
-    remain revolute; and the physics world reports the arms at exactly the rest angles."""
+def test_rigid_upper_body_is_the_motor_held_model_folded_into_the_torso() -> None:
+    """The physics model (arms and head fixed at the rest posture and folded into the torso
+    link) is the full URDF posed there: the 12 leg joints remain, all revolute; every leg link
+    frame in the torso frame to 1e-9 m / 1e-9 (rotation entries) with the same masses; the
+    folded torso's mass, COM (1e-9 m) and inertia tensor (1e-9 kg m²) equal those of the full
+    model's torso, arms and head summed from PyBullet's own link inertias (the
+    parallel-axis sum of urdf_gen is checked against Bullet's reading of the unfolded file);
+    and the physics world reports the arms at exactly the rest angles."""
     cids = [pb.connect(pb.DIRECT) for _ in range(2)]
     try:
         full = pb.loadURDF(
@@ -163,28 +214,38 @@ def test_rigid_upper_body_has_the_motor_held_kinematics_and_masses() -> None:
             flags=pb.URDF_USE_INERTIA_FROM_FILE,
             physicsClientId=cids[1],
         )
-        n = pb.getNumJoints(full, physicsClientId=cids[0])
-        assert pb.getNumJoints(rigid, physicsClientId=cids[1]) == n
-        revolute = 0
-        for i in range(n):
+        upper = set()
+        for i in range(pb.getNumJoints(full, physicsClientId=cids[0])):
             info = pb.getJointInfo(full, i, physicsClientId=cids[0])
-            name = info[1].decode()
-            if name in REST_POSTURE:
-                pb.resetJointState(full, i, REST_POSTURE[name], physicsClientId=cids[0])
-            r_info = pb.getJointInfo(rigid, i, physicsClientId=cids[1])
-            assert r_info[1].decode() == name
-            revolute += r_info[2] == pb.JOINT_REVOLUTE
-            assert (r_info[2] == pb.JOINT_FIXED) == (name in REST_POSTURE)
-        assert revolute == 12
-        for i in range(n):
-            a = pb.getLinkState(full, i, computeForwardKinematics=1, physicsClientId=cids[0])
-            b = pb.getLinkState(rigid, i, computeForwardKinematics=1, physicsClientId=cids[1])
-            np.testing.assert_allclose(a[4], b[4], atol=1e-9)
-            ra = np.array(pb.getMatrixFromQuaternion(a[5]))
-            rb = np.array(pb.getMatrixFromQuaternion(b[5]))
-            np.testing.assert_allclose(ra, rb, atol=1e-9)
-            ma = pb.getDynamicsInfo(full, i, physicsClientId=cids[0])[0]
-            assert pb.getDynamicsInfo(rigid, i, physicsClientId=cids[1])[0] == pytest.approx(ma)
+            if info[1].decode() in REST_POSTURE:
+                pb.resetJointState(full, i, REST_POSTURE[info[1].decode()], physicsClientId=cids[0])
+                upper.add(info[12].decode())
+        n = pb.getNumJoints(rigid, physicsClientId=cids[1])
+        infos = [pb.getJointInfo(rigid, i, physicsClientId=cids[1]) for i in range(n)]
+        assert n == 12
+        assert all(info[2] == pb.JOINT_REVOLUTE for info in infos)
+        assert {info[1].decode() for info in infos} == set(JOINT_INDEX) - set(REST_POSTURE)
+        torso_full, frames_full = _link_frames(full, cids[0])
+        torso_rigid, frames_rigid = _link_frames(rigid, cids[1])
+        np.testing.assert_allclose(torso_rigid, torso_full, atol=1e-9)
+        assert set(frames_rigid) == set(frames_full) - upper
+        for name, frame in frames_rigid.items():
+            np.testing.assert_allclose(frame, frames_full[name], atol=1e-9)
+        for i, info in enumerate(infos):
+            j = next(
+                k
+                for k in range(pb.getNumJoints(full, physicsClientId=cids[0]))
+                if pb.getJointInfo(full, k, physicsClientId=cids[0])[12] == info[12]
+            )
+            assert pb.getDynamicsInfo(rigid, i, physicsClientId=cids[1])[0] == pytest.approx(
+                pb.getDynamicsInfo(full, j, physicsClientId=cids[0])[0]
+            )
+        m_full, c_full, i_full = _upper_body_inertia(full, cids[0], upper)
+        m_rigid, c_rigid, i_rigid = _upper_body_inertia(rigid, cids[1], set())
+        assert m_rigid == pytest.approx(m_full, rel=1e-12)
+        np.testing.assert_allclose(c_rigid, c_full, atol=1e-9)
+        np.testing.assert_allclose(i_rigid, i_full, atol=1e-9)
+        assert np.abs(i_rigid - np.diag(np.diag(i_rigid))).max() > 1e-4  # Bullet rotated it
     finally:
         for c in cids:
             pb.disconnect(c)
@@ -218,7 +279,7 @@ def test_rigid_urdf_is_one_shared_file_that_other_processes_reuse(tmp_path) -> N
 
     path = rigid_upper_body_urdf()
     assert path.parent == pathlib.Path(tempfile.gettempdir())
-    assert path.read_text(encoding="utf-8") == urdf_text(fixed=REST)
+    assert path.read_text(encoding="utf-8") == urdf_text(fixed=REST, merge_fixed=True)
     before = sorted(pathlib.Path(tempfile.gettempdir()).glob("nao_rigid_*"))
     code = "from sim.physics.client import rigid_upper_body_urdf as f; print(f())"
     root = str(pathlib.Path(__file__).resolve().parents[1])  # this checkout, not an install
@@ -296,7 +357,8 @@ def test_sensor_floats_match_the_matrix_forms() -> None:
         for _ in range(5):
             w.tick(s)
         sensors, b, c = w.backend.sensors, w.body, w.backend.client
-        offset = sensors.layout.base_offset
+        offset, q_local = sensors.layout.base_offset, sensors.layout.base_orn
+        r_local = np.array(pb.getMatrixFromQuaternion(q_local)).reshape(3, 3)
         for _ in range(20):
             q = rng.normal(size=4)
             q /= np.linalg.norm(q)
@@ -307,7 +369,7 @@ def test_sensor_floats_match_the_matrix_forms() -> None:
             w.tick(s)  # one sample under PyBullet's dynamics from there
             m = w._last_measurement
             p_now, o_now = pb.getBasePositionAndOrientation(b, physicsClientId=c)
-            rot = np.array(pb.getMatrixFromQuaternion(o_now)).reshape(3, 3)
+            rot = np.array(pb.getMatrixFromQuaternion(o_now)).reshape(3, 3) @ r_local.T
             np.testing.assert_allclose(m.base_position, np.array(p_now) - rot @ offset, atol=1e-12)
             w_now = pb.getBaseVelocity(b, physicsClientId=c)[1]
             np.testing.assert_allclose(m.gyro, rot.T @ np.array(w_now), atol=1e-12)

@@ -35,13 +35,17 @@ import pybullet as pb
 
 from sim.gait.types import GaitSample
 from sim.physics.client import SharedClient, WorldConfig, configure_client, load_nao
-from sim.physics.sensing import Measurement, kinematic_measurement
+from sim.physics.sensing import Measurement, kinematic_measurement, quat_mul
 from sim.robot.kinematics import JOINT_INDEX
+from sim.robot.model import NAO
 from sim.robot.posture import Posture
 
 #: The push force [N] of a sub-step without a push (read only: the measurement copies it).
 NO_PUSH = np.zeros(3)
 NO_PUSH.flags.writeable = False
+#: Where a push acts [m], torso link frame: the torso's own COM (not the whole rigid upper
+#: body's, which the physics model folds into the torso link).
+PUSH_POINT = np.array(NAO.link("torso").com)
 
 
 #: The world's view of a posture in the field frame, for the kinematic twin: (torso base position
@@ -90,7 +94,8 @@ class PhysicsBackend:
             self.client, self.plane = shared.client, shared.plane
         nao = load_nao(self.client, self.plane, config)
         self._body, self.driven, self.driven_index = nao.body, nao.driven, nao.driven_index
-        self.joint_ids, self.base_offset, self.sensors = nao.joint_ids, nao.base_offset, nao.sensors
+        self.joint_ids, self.sensors = nao.joint_ids, nao.sensors
+        self._offset, self._local_orn = nao.base_offset, nao.base_orn
         self._forces, self._kp, self._kd = nao.forces, nao.kp, nao.kd
         self._clear_push()
 
@@ -111,8 +116,9 @@ class PhysicsBackend:
         base[2] += 1e-4
         rot = np.array(pb.getMatrixFromQuaternion(orn)).reshape(3, 3)
         pb.resetBasePositionAndOrientation(
-            self._body, base + rot @ self.base_offset, orn, physicsClientId=c
-        )
+            self._body, base + rot @ self._offset, quat_mul(orn, self._local_orn),
+            physicsClientId=c,
+        )  # fmt: skip
         pb.resetBaseVelocity(self._body, [0, 0, 0], [0, 0, 0], physicsClientId=c)
         for nm, j in zip(self.driven, self.joint_ids, strict=True):
             pb.resetJointState(
@@ -161,12 +167,13 @@ class PhysicsBackend:
             self._push_last = NO_PUSH
             return
         self._push_last = self._push_force
-        pos, _ = pb.getBasePositionAndOrientation(self._body, physicsClientId=self.client)
+        pos, _, m9 = self.sensors.torso_frame()
+        at = np.asarray(pos) + np.reshape(m9, (3, 3)) @ PUSH_POINT
         pb.applyExternalForce(
             self._body,
             -1,
             self._push_force.tolist(),
-            list(pos),
+            list(at),
             pb.WORLD_FRAME,
             physicsClientId=self.client,
         )

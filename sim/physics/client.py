@@ -33,7 +33,8 @@ _RIGID_URDF: pathlib.Path | None = None
 
 
 def rigid_upper_body_urdf() -> pathlib.Path:
-    """The model's URDF with the arm and head joints fixed at :data:`REST_POSTURE`.
+    """The model's URDF with the arm and head joints fixed at :data:`REST_POSTURE` and their
+    links folded into the torso link (:func:`sim.robot.urdf_gen.urdf_text`, ``merge_fixed``).
 
     PyBullet loads URDFs from files only, so the text is written to the system's temporary
     folder under a name carrying its content hash: every process (pool workers, Ray workers,
@@ -43,11 +44,14 @@ def rigid_upper_body_urdf() -> pathlib.Path:
     The posture solver holds the arms and head at the rest posture anyway
     (:func:`sim.robot.kinematics.legs_com`), so the rigid upper body has the same kinematics
     and mass distribution as the motor-held one, with 10 fewer degrees of freedom and motor
-    constraints per physics step.
+    constraints per physics step. Folding the 10 fixed links into the torso (one rigid body of
+    the same mass, COM and inertia) leaves PyBullet 12 links instead of 22 to visit in every
+    step, which cuts a standing robot's step by about a quarter (PyBullet's own
+    ``URDF_MERGE_FIXED_LINKS`` prints to stdout and put the folded COM 1.4 cm off).
     """
     global _RIGID_URDF
     if _RIGID_URDF is None or not _RIGID_URDF.exists():
-        text = urdf_text(fixed=REST_POSTURE)
+        text = urdf_text(fixed=REST_POSTURE, merge_fixed=True)
         digest = hashlib.sha256(text.encode("utf-8")).hexdigest()[:16]
         path = pathlib.Path(tempfile.gettempdir()) / f"nao_rigid_upper_body_{digest}.urdf"
         if not path.exists() or path.read_text(encoding="utf-8") != text:
@@ -179,15 +183,16 @@ def configure_client(client: int, config: WorldConfig) -> int:
 @dataclass(frozen=True)
 class LoadedNao:
     """A NAO loaded into a PyBullet client (:func:`load_nao`): its body id, the motor-driven
-    joints (names in :data:`JOINT_NAMES` order, their index there and their Bullet ids), the base
-    frame's offset from the COM of the base link, per-motor torque limits and PD gains, and the
-    sensors reading it."""
+    joints (names in :data:`JOINT_NAMES` order, their index there and their Bullet ids), the
+    base's inertial frame in the torso link frame (``base_offset`` [m], ``base_orn``), per-motor
+    torque limits and PD gains, and the sensors reading it."""
 
     body: int
     driven: list[str]
     driven_index: np.ndarray
     joint_ids: list[int]
     base_offset: np.ndarray
+    base_orn: tuple[float, ...]
     forces: list[float]
     kp: list[float]
     kd: list[float]
@@ -225,11 +230,12 @@ def load_nao(client: int, plane: int, cfg: WorldConfig) -> LoadedNao:
             )  # fmt: skip
     link_ids = list(range(n))
     masses = np.array([pb.getDynamicsInfo(body, i, physicsClientId=c)[0] for i in [-1, *link_ids]])
-    base_offset = np.array(pb.getDynamicsInfo(body, -1, physicsClientId=c)[3])
+    base_info = pb.getDynamicsInfo(body, -1, physicsClientId=c)
+    base_offset, base_orn = np.array(base_info[3]), tuple(base_info[4])
     driven_index = np.array([JOINT_INDEX[nm] for nm in driven])
     layout = BodyLayout(
         client=c, body=body, plane=plane, link_ids=link_ids, masses=masses,
-        base_offset=base_offset, foot_pair=foot_pair, joint_ids=joint_ids,
+        base_offset=base_offset, base_orn=base_orn, foot_pair=foot_pair, joint_ids=joint_ids,
         driven_index=driven_index,
     )  # fmt: skip
     sensors = PhysicsSensors(
@@ -244,6 +250,7 @@ def load_nao(client: int, plane: int, cfg: WorldConfig) -> LoadedNao:
         driven_index=driven_index,
         joint_ids=joint_ids,
         base_offset=base_offset,
+        base_orn=base_orn,
         forces=[cfg.leg_force if nm in NAO_LEG_NAMES else cfg.arm_force for nm in driven],
         kp=[cfg.position_gain] * len(driven),
         kd=[cfg.velocity_gain] * len(driven),

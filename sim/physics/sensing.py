@@ -4,7 +4,9 @@ from PyBullet (:class:`PhysicsSensors`) or from the plan in the kinematic twin
 
 Physics readings (field frame, SI units), all from one tick's PyBullet state:
 
-* torso pose: base link frame minus the URDF's inertial offset; ``pose`` is the ground
+* torso pose: the torso link frame, from PyBullet's base frame (the base's inertial frame: its
+  COM, and axes along its principal axes of inertia, which a folded upper body tilts away from
+  the link's) times the inverse of that frame's pose in the link; ``pose`` is the ground
   projection of :data:`TORSO_POINT` and the torso yaw; ``tilt`` the angle of the torso z axis
   from vertical;
 * COM and COM velocity: the link-mass-weighted mean of the link COM positions and velocities;
@@ -77,6 +79,19 @@ def _rotate_back(m9: tuple[float, ...], x: float, y: float, z: float) -> tuple[f
         m9[0] * x + m9[3] * y + m9[6] * z,
         m9[1] * x + m9[4] * y + m9[7] * z,
         m9[2] * x + m9[5] * y + m9[8] * z,
+    )
+
+
+def quat_mul(a: tuple[float, ...], b: tuple[float, ...]) -> tuple[float, float, float, float]:
+    """Hamilton product a ⊗ b of quaternions (x, y, z, w), on floats (PyBullet's own
+    ``multiplyTransforms`` rounds to single precision, ~1e-8)."""
+    ax, ay, az, aw = a
+    bx, by, bz, bw = b
+    return (
+        aw * bx + ax * bw + ay * bz - az * by,
+        aw * by - ax * bz + ay * bw + az * bx,
+        aw * bz + ax * by - ay * bx + az * bw,
+        aw * bw - ax * bx - ay * by - az * bz,
     )
 
 
@@ -257,9 +272,10 @@ def kinematic_measurement(
 @dataclass(frozen=True, eq=False)
 class BodyLayout:
     """Where a loaded NAO is read in PyBullet: ``client``, ``body`` and ground ``plane`` ids; the
-    link ids and masses [kg] (base first) of the COM sums; the base's inertial ``base_offset``
-    (URDF link frame to COM, torso frame) [m]; the left and right foot link ids; the driven
-    joints' Bullet ids and their indices in :data:`sim.robot.kinematics.JOINT_NAMES`."""
+    link ids and masses [kg] (base first) of the COM sums; the base's inertial frame in the
+    torso link frame, ``base_offset`` [m] (the COM) and ``base_orn`` (x, y, z, w; its principal
+    axes); the left and right foot link ids; the driven joints' Bullet ids and their indices in
+    :data:`sim.robot.kinematics.JOINT_NAMES`."""
 
     client: int
     body: int
@@ -267,6 +283,7 @@ class BodyLayout:
     link_ids: list[int]
     masses: np.ndarray
     base_offset: np.ndarray
+    base_orn: tuple[float, float, float, float]
     foot_pair: tuple[int, int]
     joint_ids: list[int]
     driven_index: np.ndarray
@@ -293,6 +310,8 @@ class PhysicsSensors:
         self.fall_height = fall_height
         self._mass_sum = layout.masses.sum()
         self._offset = tuple(float(v) for v in layout.base_offset)
+        x, y, z, w = (float(v) for v in layout.base_orn)
+        self._inv_orn = (-x, -y, -z, w)  # the link's axes in the base's inertial frame
         self._ft_on = False
         ids = list(layout.joint_ids)
         #: rows of the ankle-roll joints in :meth:`measure`'s joint states (None: not driven)
@@ -307,17 +326,26 @@ class PhysicsSensors:
         """Forget the states the last :meth:`measure` read (the simulation is about to move)."""
         self._tick_states = None
 
-    def _base(self, pos: tuple[float, ...], m9: tuple[float, ...]) -> tuple[float, float, float]:
-        """Torso link origin [m]: the base COM ``pos`` minus R·(inertial offset)."""
+    def torso_frame(self) -> tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...]]:
+        """Torso link origin [m], orientation (x, y, z, w) and its row-major 3×3 matrix, field
+        frame: PyBullet's base (inertial) frame times the link's pose in it."""
+        lay = self.layout
+        pos, orn = pb.getBasePositionAndOrientation(lay.body, physicsClientId=lay.client)
+        return self._link_frame(pos, orn)
+
+    def _link_frame(
+        self, pos: tuple[float, ...], orn: tuple[float, ...]
+    ) -> tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...]]:
+        """The torso link frame from the base's inertial frame at ``pos`` with ``orn``:
+        q_link = q ⊗ q_local⁻¹, origin = pos − R_link·offset."""
+        lorn = quat_mul(orn, self._inv_orn)
+        m9 = pb.getMatrixFromQuaternion(lorn)
         rx, ry, rz = _rotate(m9, *self._offset)
-        return pos[0] - rx, pos[1] - ry, pos[2] - rz
+        return (pos[0] - rx, pos[1] - ry, pos[2] - rz), lorn, m9
 
     def pose(self) -> np.ndarray:
         """Current torso pose on the ground (x, y, yaw), field frame."""
-        lay = self.layout
-        pos, orn = pb.getBasePositionAndOrientation(lay.body, physicsClientId=lay.client)
-        m9 = pb.getMatrixFromQuaternion(orn)
-        bx, by, _ = self._base(pos, m9)
+        (bx, by, _), _, m9 = self.torso_frame()
         yaw = math.atan2(m9[3], m9[0])
         return np.array((*_torso_xy(bx, by, yaw), yaw))
 
@@ -381,9 +409,8 @@ class PhysicsSensors:
         # products written out); the mass-weighted sums stay numpy products
         lay = self.layout
         c, b = lay.client, lay.body
-        pos, orn = pb.getBasePositionAndOrientation(b, physicsClientId=c)
-        m9 = pb.getMatrixFromQuaternion(orn)
-        base = self._base(pos, m9)
+        pos, orn_com = pb.getBasePositionAndOrientation(b, physicsClientId=c)
+        base, orn, m9 = self._link_frame(pos, orn_com)
         yaw = math.atan2(m9[3], m9[0])
         tilt = math.acos(max(-1.0, min(1.0, m9[8])))
         states = pb.getLinkStates(b, lay.link_ids, computeLinkVelocity=1, physicsClientId=c)

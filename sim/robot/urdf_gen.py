@@ -11,12 +11,13 @@ import argparse
 import math
 import pathlib
 from collections.abc import Mapping
+from dataclasses import dataclass, replace
 from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
 from sim.robot.errors import RobotError
-from sim.robot.model import MATERIALS, NAO, Geom, Link, RobotDescription
+from sim.robot.model import MATERIALS, NAO, Geom, Link, RobotDescription, rpy_matrix
 
 #: Where the URDF lives in the repository.
 URDF_PATH = pathlib.Path(__file__).resolve().parents[2] / "static" / "nao" / "nao.urdf"
@@ -42,17 +43,32 @@ def _geometry(g: Geom) -> str:
 
 
 def _link(lk: Link) -> list[str]:
-    i = lk.inertia
+    return _link_xml(
+        lk.name, mass=lk.mass, com=lk.com, inertia=lk.inertia,
+        visuals=lk.visuals, collisions=lk.collisions,
+    )  # fmt: skip
+
+
+def _link_xml(
+    name: str,
+    *,
+    mass: float,
+    com: tuple[float, ...],
+    inertia: np.ndarray,
+    visuals: tuple[Geom, ...],
+    collisions: tuple[Geom, ...],
+) -> list[str]:
+    i = inertia
     out = [
-        f"  <link name={quoteattr(lk.name)}>",
+        f"  <link name={quoteattr(name)}>",
         "    <inertial>",
-        f'      <origin xyz="{_v(lk.com)}" rpy="0 0 0"/>',
-        f'      <mass value="{_f(lk.mass)}"/>',
+        f'      <origin xyz="{_v(com)}" rpy="0 0 0"/>',
+        f'      <mass value="{_f(mass)}"/>',
         f'      <inertia ixx="{i[0, 0]:.6e}" ixy="{i[0, 1]:.6e}" ixz="{i[0, 2]:.6e}" '
         f'iyy="{i[1, 1]:.6e}" iyz="{i[1, 2]:.6e}" izz="{i[2, 2]:.6e}"/>',
         "    </inertial>",
     ]
-    for g in lk.visuals:
+    for g in visuals:
         out += [
             "    <visual>",
             f'      <origin xyz="{_v(g.xyz)}" rpy="{_v(g.rpy)}"/>',
@@ -61,7 +77,7 @@ def _link(lk: Link) -> list[str]:
             "</material>",
             "    </visual>",
         ]
-    for g in lk.collisions:
+    for g in collisions:
         out += [
             "    <collision>",
             f'      <origin xyz="{_v(g.xyz)}" rpy="{_v(g.rpy)}"/>',
@@ -72,24 +88,107 @@ def _link(lk: Link) -> list[str]:
     return out
 
 
-def _axis_angle_rpy(axis: tuple[float, float, float], angle: float) -> tuple[float, float, float]:
-    """URDF roll-pitch-yaw [rad] (R = Rz(y)·Ry(p)·Rx(r)) of the rotation by ``angle`` about
-    unit ``axis`` (Rodrigues' formula)."""
-    a = np.asarray(axis, dtype=float)
-    a = a / np.linalg.norm(a)
-    k = np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
-    r = np.eye(3) + math.sin(angle) * k + (1.0 - math.cos(angle)) * (k @ k)
+def _matrix_rpy(r: np.ndarray) -> tuple[float, float, float]:
+    """URDF roll-pitch-yaw [rad] of the rotation matrix ``r`` (R = Rz(y)·Ry(p)·Rx(r))."""
     pitch = math.asin(max(-1.0, min(1.0, -r[2, 0])))
     return math.atan2(r[2, 1], r[2, 2]), pitch, math.atan2(r[1, 0], r[0, 0])
 
 
-def urdf_text(robot: RobotDescription = NAO, fixed: Mapping[str, float] | None = None) -> str:
+def _axis_angle(axis: tuple[float, float, float], angle: float) -> np.ndarray:
+    """The rotation by ``angle`` [rad] about unit ``axis`` (Rodrigues' formula)."""
+    a = np.asarray(axis, dtype=float)
+    a = a / np.linalg.norm(a)
+    k = np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
+    return np.eye(3) + math.sin(angle) * k + (1.0 - math.cos(angle)) * (k @ k)
+
+
+def _axis_angle_rpy(axis: tuple[float, float, float], angle: float) -> tuple[float, float, float]:
+    """URDF roll-pitch-yaw [rad] of the rotation by ``angle`` about unit ``axis``."""
+    return _matrix_rpy(_axis_angle(axis, angle))
+
+
+@dataclass(frozen=True)
+class _Body:
+    """A link of the written URDF: a model link with the links fixed to it folded in (their
+    frames given in its own), see :func:`_merged_bodies`."""
+
+    name: str
+    mass: float
+    com: tuple[float, float, float]
+    inertia: np.ndarray
+    visuals: tuple[Geom, ...]
+    collisions: tuple[Geom, ...]
+
+
+def _moved(g: Geom, rot: np.ndarray, pos: np.ndarray) -> Geom:
+    """``g`` given in a frame at ``pos`` [m] rotated by ``rot``, expressed in the outer frame."""
+    xyz = rot @ np.asarray(g.xyz) + pos
+    rpy = _matrix_rpy(rot @ rpy_matrix(g.rpy))
+    return replace(g, xyz=tuple(float(v) for v in xyz), rpy=rpy)
+
+
+def _merged_bodies(
+    robot: RobotDescription, fixed: Mapping[str, float]
+) -> tuple[list[_Body], dict[str, tuple[str, np.ndarray, np.ndarray]]]:
+    """Fold every link hanging on a ``fixed`` joint into the nearest moving ancestor.
+
+    Returns the written links and, per model link, (the link it lives in, rotation, position
+    [m] of its frame in that link's). The folded link's mass adds up, M = Σ mᵢ; its COM is
+    c = Σ mᵢ (Rᵢ cᵢ + pᵢ) / M; its inertia about c is Σ Rᵢ Iᵢ Rᵢᵀ + mᵢ (|dᵢ|² E − dᵢ dᵢᵀ),
+    dᵢ = Rᵢ cᵢ + pᵢ − c (parallel-axis theorem); shapes move with their frames. PyBullet
+    simulates a fixed link exactly as rigid, so the folded model has the same dynamics with
+    fewer links for Featherstone's recursion, the contact pairs and the sensors to visit.
+    """
+    where: dict[str, tuple[str, np.ndarray, np.ndarray]] = {
+        robot.base: (robot.base, np.eye(3), np.zeros(3))
+    }
+    for j in robot.joints:
+        if j.name in fixed:
+            root, rot, pos = where[j.parent]
+            where[j.child] = (
+                root, rot @ _axis_angle(j.axis, fixed[j.name]), rot @ np.asarray(j.xyz) + pos
+            )  # fmt: skip
+        else:
+            where[j.child] = (j.child, np.eye(3), np.zeros(3))
+    bodies = []
+    for lk in robot.links:
+        if where[lk.name][0] != lk.name:
+            continue
+        parts = [(m, *where[m.name][1:]) for m in robot.links if where[m.name][0] == lk.name]
+        mass = sum(m.mass for m, _, _ in parts)
+        coms = [rot @ np.asarray(m.com) + pos for m, rot, pos in parts]
+        com = sum(m.mass * c for (m, _, _), c in zip(parts, coms, strict=True)) / mass
+        inertia = np.zeros((3, 3))
+        for (m, rot, _), c in zip(parts, coms, strict=True):
+            d = c - com
+            inertia += rot @ m.inertia @ rot.T + m.mass * (d @ d * np.eye(3) - np.outer(d, d))
+        bodies.append(
+            _Body(
+                lk.name,
+                mass=mass,
+                com=tuple(float(v) for v in com),
+                inertia=inertia,
+                visuals=tuple(_moved(g, r, p) for m, r, p in parts for g in m.visuals),
+                collisions=tuple(_moved(g, r, p) for m, r, p in parts for g in m.collisions),
+            )  # fmt: skip
+        )
+    return bodies, where
+
+
+def urdf_text(
+    robot: RobotDescription = NAO,
+    fixed: Mapping[str, float] | None = None,
+    *,
+    merge_fixed: bool = False,
+) -> str:
     """The URDF document of ``robot`` as a string (deterministic, newline-terminated).
 
     ``fixed`` maps joint names to angles [rad] at which those joints are written as URDF
     ``fixed`` joints (the rotation baked into the joint origin): the same kinematics at that
-    angle with fewer degrees of freedom (the physics world's rigid upper body). Unknown names
-    raise ``ValueError``.
+    angle with fewer degrees of freedom (the physics world's rigid upper body). With
+    ``merge_fixed`` those joints and their child links are not written at all: each such link
+    is folded into the moving link it hangs from (:func:`_merged_bodies`), the same rigid body
+    with one link instead of several. Unknown names raise :class:`RobotError`.
     """
     fixed = dict(fixed or {})
     unknown = set(fixed) - {j.name for j in robot.joints}
@@ -103,10 +202,21 @@ def urdf_text(robot: RobotDescription = NAO, fixed: Mapping[str, float] | None =
     ]
     for name, rgba in MATERIALS.items():
         lines.append(f'  <material name="{name}"><color rgba="{_v(rgba)}"/></material>')
-    for lk in robot.links:
-        lines += _link(lk)
+    if merge_fixed:
+        bodies, where = _merged_bodies(robot, fixed)
+        for b in bodies:
+            lines += _link_xml(
+                b.name, mass=b.mass, com=b.com, inertia=b.inertia,
+                visuals=b.visuals, collisions=b.collisions,
+            )  # fmt: skip
+    else:
+        where = {}
+        for lk in robot.links:
+            lines += _link(lk)
     for j in robot.joints:
         if j.name in fixed:
+            if merge_fixed:
+                continue
             rpy = _v(_axis_angle_rpy(j.axis, fixed[j.name]))
             lines += [
                 f'  <joint name={quoteattr(j.name)} type="fixed">',
@@ -116,11 +226,13 @@ def urdf_text(robot: RobotDescription = NAO, fixed: Mapping[str, float] | None =
                 "  </joint>",
             ]
             continue
+        parent, rot, pos = where.get(j.parent, (j.parent, np.eye(3), np.zeros(3)))
+        xyz = tuple(float(v) for v in rot @ np.asarray(j.xyz) + pos)
         lines += [
             f'  <joint name={quoteattr(j.name)} type="revolute">',
-            f"    <parent link={quoteattr(j.parent)}/>",
+            f"    <parent link={quoteattr(parent)}/>",
             f"    <child link={quoteattr(j.child)}/>",
-            f'    <origin xyz="{_v(j.xyz)}" rpy="0 0 0"/>',
+            f'    <origin xyz="{_v(xyz)}" rpy="{_v(_matrix_rpy(rot))}"/>',
             f'    <axis xyz="{_v(j.axis)}"/>',
             f'    <limit lower="{_f(j.lower)}" upper="{_f(j.upper)}" effort="{_f(j.effort)}" '
             f'velocity="{_f(j.velocity)}"/>',
