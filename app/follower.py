@@ -269,7 +269,8 @@ class PlanFollowing:
             kind,
             f"{legs[0].planner} {'first solution' if first_stage else legs[0].status.value}: "
             f"{plan.path.length:.2f} m, {len(plan.requests)} requests, "
-            f"~{plan.estimated_time:.1f} s walking",
+            f"~{plan.estimated_time:.1f} s walking"
+            + (f"; {legs[0].exit_note}" if legs[0].exit_note else ""),
         )
         if plan.requests:
             self._issue_plan(ref)

@@ -241,24 +241,32 @@ class Scene:
         return best
 
     def escape(self, x: float, y: float, keep: float = ESCAPE_KEEP) -> tuple[float, float] | None:
-        """The nearest point to (x, y) [m] with clearance ≥ ``keep`` [m], searched on rings every
-        ``ESCAPE_RING`` out to the clearance margin plus ``keep`` (``ESCAPE_DIRECTIONS``
-        directions a ring, the freest of a ring's free points), for a robot centre that drifted
-        into the clearance margin; None when it is deeper (the robot itself would touch the
-        obstacle: no escape is safe) or no such point lies within reach."""
+        """The nearest point to (x, y) [m] with clearance ≥ ``keep`` [m] that a straight exit
+        reaches without ever going deeper than (x, y) is, searched on rings every
+        ``ESCAPE_RING`` out to the depth plus ``keep`` (``ESCAPE_DIRECTIONS`` directions a ring,
+        the freest first), for a robot centre that a walk or a push left inside an obstacle's
+        margin (the clearance, or up to the robot radius: the robot's disc then overlaps the
+        obstacle, and walking straight out only ever lessens that). None when the centre lies
+        inside an obstacle itself (clearance below −(robot radius + clearance)) or no such
+        point lies within reach."""
         c0 = float(self.points_clearance(np.array([[x, y]]))[0])
         if c0 >= keep:
             return (x, y)
-        if c0 < -self.clearance:
+        if c0 < -(self.clearance + self.robot_radius):
             return None
+        p0 = np.array([x, y])
         a = np.linspace(0.0, 2.0 * np.pi, ESCAPE_DIRECTIONS, endpoint=False)
         dirs = np.column_stack([np.cos(a), np.sin(a)])
-        for r in np.arange(ESCAPE_RING, self.clearance + keep + ESCAPE_RING, ESCAPE_RING):
-            pts = np.array([x, y]) + r * dirs
+        for r in np.arange(ESCAPE_RING, keep - c0 + 2.0 * ESCAPE_RING, ESCAPE_RING):
+            pts = p0 + r * dirs
             cl = self.points_clearance(pts)
-            k = int(np.argmax(cl))
-            if cl[k] >= keep:
-                return (float(pts[k, 0]), float(pts[k, 1]))
+            u = np.linspace(0.0, 1.0, int(math.ceil(r / ESCAPE_RING)) + 1)[:, None]
+            for k in np.argsort(-cl, kind="stable"):
+                if cl[k] < keep:
+                    break
+                along = self.points_clearance(p0 + u * (pts[k] - p0))
+                if along.min() >= c0 - 1e-12:
+                    return (float(pts[k, 0]), float(pts[k, 1]))
         return None
 
     # -- vectorised clearance -----------------------------------------------------------------

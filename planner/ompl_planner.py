@@ -144,7 +144,8 @@ class Path:
     status is exact or approximate (an approximate path ends short of the goal). ``length`` [m] is
     the polyline length (inf without a path). Times in s; ``iterations`` counts termination
     condition checks during the solves of all runs; ``states`` the planner-data vertices (tree
-    or roadmap states) of all runs together.
+    or roadmap states) of all runs together. ``exit_note`` says how the path first leaves an
+    obstacle's margin its start lay in (``plan_path``'s ``escape``; '' when it did not).
     """
 
     waypoints: np.ndarray
@@ -157,6 +158,7 @@ class Path:
     message: str
     iterations: int = 0
     states: int = 0
+    exit_note: str = ""
 
     @property
     def ok(self) -> bool:
@@ -278,10 +280,10 @@ def plan_path(
     "Cancellation") is polled with the termination condition: once it returns True the solve ends
     and the status is ``cancelled``. ``first_solution`` makes one run that stops at its first
     solution (tightened), the fast preview of an optimising planner. ``escape`` plans from a
-    start that lies inside the clearance margin but outside the robot-radius obstacle (a walking
-    robot drifted there): the path first leaves the margin straight to the nearest point
-    ``planner.collision.ESCAPE_KEEP`` clear of it (``Scene.escape``) and goes on from there; its
-    message says so.
+    start that lies inside an obstacle's margin but not inside the obstacle itself (a walking
+    or pushed robot ended there): the path first leaves the margin straight to the nearest point
+    ``planner.collision.ESCAPE_KEEP`` clear of it that it reaches without going deeper
+    (``Scene.escape``) and goes on from there; its message says so.
     """
     t0 = time.perf_counter()
     if not isinstance(planner, str) or planner not in PLANNERS:
@@ -333,12 +335,14 @@ def _with_exit(scene: Scene, s: tuple[float, float, float], p: Path) -> Path:
     c = float(scene.points_clearance(np.array([s[:2]]))[0])
     wp = with_yaws(np.vstack([np.array([s[:2]]), p.waypoints[:, :2]]), s[2], p.waypoints[-1, 2])
     exit_len = float(np.hypot(*(wp[1, :2] - wp[0, :2])))
-    note = (
-        f"start {-c * 1000:.0f} mm inside the clearance margin: the path leaves it first "
-        f"({exit_len * 100:.1f} cm)"
+    where = (
+        "inside the clearance margin"
+        if -c <= scene.clearance
+        else "too close to an obstacle (the robot's disc overlaps it)"
     )
+    note = f"start {-c * 1000:.0f} mm {where}: the path leaves it first ({exit_len * 100:.1f} cm)"
     msg = f"{note}; {p.message}" if p.message else note
-    return replace(p, waypoints=wp, length=p.length + exit_len, message=msg)
+    return replace(p, waypoints=wp, length=p.length + exit_len, message=msg, exit_note=note)
 
 
 def _solve(

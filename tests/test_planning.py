@@ -232,8 +232,10 @@ def test_during_a_drag_no_plan_older_than_the_drawn_one_replaces_it():
 def test_a_start_that_drifted_into_the_clearance_margin_walks_out_first():
     """A walking robot can end a step inside an obstacle's clearance margin (not touching it):
     the session's planning (``escape`` on the first leg) leaves the margin straight first
-    instead of answering "invalid start" until the user resets; deeper than the margin (the
-    robot itself would overlap the obstacle) it still refuses."""
+    instead of answering "invalid start" until the user resets. Deeper than the margin (the
+    robot's disc overlaps the obstacle: a push, or a physics walk drifting 2 cm further, as
+    the ``fast`` preset's tour did) it walks out too; with the centre inside the obstacle
+    itself it still refuses."""
     from planner import Disc
     from planner.collision import ESCAPE_KEEP, Scene
 
@@ -243,6 +245,7 @@ def test_a_start_that_drifted_into_the_clearance_margin_walks_out_first():
     assert plan_path(FIELD, disc, start, goal, **kw).status is PathStatus.INVALID_START
     p = plan_path(FIELD, disc, start, goal, escape=True, **kw)
     assert p.status is PathStatus.EXACT and "inside the clearance margin" in p.message
+    assert p.exit_note.startswith("start 10 mm inside the clearance margin: the path leaves")
     scene = Scene.build(FIELD, disc, 0.2, 0.05)
     wp = p.waypoints[:, :2]
     assert tuple(p.waypoints[0]) == start and tuple(p.waypoints[-1][:2]) == goal[:2]
@@ -254,12 +257,50 @@ def test_a_start_that_drifted_into_the_clearance_margin_walks_out_first():
     assert scene.segments_free_mask(wp[1:-1], wp[2:]).all()  # the rest is a planned path
     assert p.length == pytest.approx(float(np.hypot(*np.diff(wp, axis=0).T).sum()))
     deep = plan_path(FIELD, disc, (-0.45, 0.0, 0.0), goal, escape=True, **kw)
-    assert deep.status is PathStatus.INVALID_START and "0.100 m too close" in deep.message
+    assert deep.status is PathStatus.EXACT and "100 mm too close to an obstacle" in deep.message
+    exit_len = float(np.hypot(*(deep.waypoints[1, :2] - deep.waypoints[0, :2])))
+    assert 0.10 + ESCAPE_KEEP - 1e-9 <= exit_len <= 0.10 + ESCAPE_KEEP + 0.006  # one ring
+    inside = plan_path(FIELD, disc, (-0.25, 0.0, 0.0), goal, escape=True, **kw)
+    assert inside.status is PathStatus.INVALID_START and "0.300 m too close" in inside.message
     # the session's client plans from there (first leg only: goals stay checked)
     res = _one(PlannerClient("sync"), obstacles=disc, start=start)
     assert res.exact and res.paths[0].waypoints[0][0] == start[0]
     bad = _one(PlannerClient("sync"), obstacles=disc, goals=((-0.54, 0.0, 0.0),))
     assert bad.stats.failure.startswith("invalid goal:")
+
+
+def test_an_escape_never_goes_deeper_and_ends_clear():
+    """``Scene.escape`` on 300 seeded starts near 12 random discs and boxes: a start inside an
+    obstacle itself gets None; every exit found ends at least ``ESCAPE_KEEP`` clear and its
+    straight segment, sampled every millimetre, never comes closer to any obstacle than the
+    start was; and at least 20 of the starts inside a margin are walked out of."""
+    from planner import Box, Disc
+    from planner.collision import ESCAPE_KEEP, Scene
+
+    rng = np.random.default_rng(11)
+    obstacles = [Disc(*rng.uniform(-3, 3, 2), rng.uniform(0.1, 0.4)) for _ in range(8)]
+    obstacles += [
+        Box(*rng.uniform(-3, 3, 2), *rng.uniform(0.1, 0.5, 2), rng.uniform(-np.pi, np.pi))
+        for _ in range(4)
+    ]
+    scene = Scene.build(FIELD, obstacles, 0.2, 0.05)
+    found = 0
+    for _ in range(300):
+        p = rng.uniform(-3.5, 3.5, 2)
+        c0 = float(scene.points_clearance(p[None])[0])
+        e = scene.escape(*p)
+        if c0 < -0.25:
+            assert e is None
+            continue
+        if e is None:
+            continue
+        found += c0 < ESCAPE_KEEP
+        end = np.array(e)
+        assert scene.points_clearance(end[None])[0] >= ESCAPE_KEEP - 1e-12
+        n = max(2, int(np.ceil(np.hypot(*(end - p)) / 0.001)) + 1)
+        along = scene.points_clearance(p + np.linspace(0, 1, n)[:, None] * (end - p))
+        assert along.min() >= c0 - 1e-9
+    assert found >= 20
 
 
 def test_a_session_whose_planning_worker_died_plans_again_without_a_reset():

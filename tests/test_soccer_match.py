@@ -169,3 +169,48 @@ def test_physics_players_walk_with_the_balance_room() -> None:
             assert all(p.next_sample() is p.gait_sample for p in match.players)
         finally:
             match.close()
+
+
+PRESSED = """
+name = "pressed_attackers"
+description = "two attackers pressed together, the ball at the planner's keep-out from both"
+mode = "kinematic"
+time_limit = 20.0
+
+[field]
+kind = "spl"
+
+[ball]
+x = 0.15
+y = 0.4136
+
+[[robots]]
+team = "blue"
+x = 0.0
+y = 0.0
+yaw_deg = 0.0
+
+[[robots]]
+team = "red"
+x = 0.3
+y = 0.0
+yaw_deg = 180.0
+
+[success]
+expect = "goal"
+"""
+
+
+def test_two_attackers_pressed_together_step_clear_and_play_on(tmp_path) -> None:
+    """Two opposing attackers 0.3 m apart, each inside the other's planning disc, the ball at
+    the ball keep-out from both: neither can plan from where it stands. Each steps clear of the
+    other (not of the ball, which it already keeps out of) and the match goes on: the ball is
+    touched. Before, both backed off from the ball (a step of 0 m) and stood facing each
+    other to the time limit (seen in physics with the ``fast`` preset's 2v2)."""
+    path = tmp_path / "pressed.toml"
+    path.write_text(PRESSED, encoding="utf-8")
+    m = _play(load_scenario(path), "kinematic")
+    d = np.hypot(*(m.players[0].pose[:2] - m.players[1].pose[:2]))
+    print(f"\nend {m.t:.1f} s, touches {m.metrics.ball_touches}, robots {d:.2f} m apart")
+    assert m.metrics.ball_touches >= 1, m.events[-6:]
+    assert sum(p.metrics.distance_walked for p in m.players) > 1.0

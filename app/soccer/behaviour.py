@@ -58,8 +58,9 @@ STANDOFFS = (STANDOFF, 0.6)
 #: drifts up to the re-plan threshold from its path, and a swing foot that grazes the ball
 #: rolls it under the next step.
 BALL_MARGIN = 0.1
-#: Backing off from a ball at the feet goes this much beyond the planner's keep-out [m].
-BALL_KEEP_OUT_MARGIN = BALL_MARGIN + 0.05
+#: Stepping clear of the ball or a robot goes this much beyond the planner's keep-out [m]
+#: (from the ball: robot radius + clearance + ball radius + BALL_MARGIN + this = 0.44 m).
+STEP_CLEAR_MARGIN = 0.05
 #: A dribble walks to this far beyond the ball [m] before the next decision re-aims it.
 PUSH_THROUGH = 0.3
 #: Re-plan the approach when the ball's rest point moved this far [m].
@@ -170,14 +171,8 @@ class Behaviour:
             return False
         status = p.plan_to(view.field, view.obstacles, goal, view.settings, view.seed)
         if status is PathStatus.INVALID_START:
-            # another robot came too close to plan from here: step away from it first
-            near = min(
-                (o for o in view.obstacles if isinstance(o, Disc)),
-                key=lambda o: math.hypot(o.x - here[0], o.y - here[1]) - o.radius,
-            )
-            keep = near.radius + view.settings.robot_radius + view.settings.clearance + 0.05
             p.last_error = ""
-            self._step_away(here, (near.x, near.y), keep)
+            self._step_clear(view, here)
         elif status is PathStatus.INVALID_GOAL:
             # a robot stands on the goal: plan there anyway, it will have moved on by then
             free = [o for o in view.obstacles if not _covers(o, goal, view.settings)]
@@ -268,18 +263,25 @@ class Behaviour:
                 break
             p.last_error = ""
         if status is PathStatus.INVALID_START:
-            # too close to the ball (or a robot) to plan around it: back away from the ball
+            # too close to the ball or a robot to plan from here: step away from it first
             p.last_error = ""
-            self._back_off(view, start, ball)
+            self._step_clear(view, start)
             return
         self._planned_ball = ball if status is PathStatus.EXACT else None
 
-    def _back_off(self, view: View, start: tuple, ball: tuple[float, float]) -> None:
-        """Step straight away from the ball to the planner's keep-out distance plus a margin,
-        keeping the heading (walking round a ball at the feet steps on it)."""
+    def _step_clear(self, view: View, here: tuple) -> None:
+        """Too close to the ball or another robot to plan from ``here``: step straight away
+        from the nearest of them (the ball or a robot, by the gap between the robot centre and
+        its disc) to the planner's keep-out distance plus ``STEP_CLEAR_MARGIN``, keeping the
+        heading (walking round a ball at the feet steps on it). Backing off from the ball
+        alone left two robots pressed together for good (physics, ``fast`` preset 2v2)."""
+        near = min(
+            (o for o in view.obstacles if isinstance(o, Disc)),
+            key=lambda o: math.hypot(o.x - here[0], o.y - here[1]) - o.radius,
+        )
         s = view.settings
-        keep = s.robot_radius + s.clearance + view.ball_radius + BALL_KEEP_OUT_MARGIN
-        self._step_away(start, ball, keep)
+        keep = near.radius + s.robot_radius + s.clearance + STEP_CLEAR_MARGIN
+        self._step_away(here, (near.x, near.y), keep)
 
     def _step_away(self, start: tuple, centre: tuple[float, float], keep: float) -> None:
         """Walk straight away from ``centre`` to ``keep`` [m] from it, keeping the heading."""

@@ -15,8 +15,10 @@ Yield rule: a walking robot that has a walking robot of higher priority (lower i
 ``YIELD_DISTANCE`` ahead (within ±``YIELD_BEARING`` of its heading), or a standing one within
 ``YIELD_STANDING`` ahead, stops; the other one re-plans at once (the stopped robot is an obstacle
 of its planner), and a robot stopped by a standing one plans round it for a while instead of
-dribbling (``Behaviour.blocked``). This keeps robots apart in kinematic mode, where nothing
-physical stops them.
+dribbling (``Behaviour.blocked``). A robot walking to a target that lies behind it as seen from
+the standing one (stepping clear of it) is not stopped: two robots pressed together that could
+not plan from there stood facing each other for good before. This keeps robots apart in
+kinematic mode, where nothing physical stops them.
 
 Goal: the ball wholly across a goal line between the posts (planner.approach.is_goal); the team
 attacking that goal scores and the match ends (``expect = "goal"``).
@@ -86,6 +88,14 @@ def fixed_parts(fld: Field) -> tuple[tuple[Post, ...], tuple[Wall, ...]]:
     width = fld.goal_width + 4.0 * fld.post_radius
     walls += [Wall(s * (hx + fld.goal_depth + 0.5 * t), 0.0, t, width, h) for s in (-1.0, 1.0)]
     return posts, tuple(walls)
+
+
+def _leaving(a: Player, d: np.ndarray) -> bool:
+    """True if ``a`` walks to a target on the far side from the robot at offset ``d`` [m]."""
+    if a.chain_target is None:
+        return False
+    tx, ty = a.chain_target[0] - a.pose[0], a.chain_target[1] - a.pose[1]
+    return tx * float(d[0]) + ty * float(d[1]) < 0.0
 
 
 class Match:
@@ -311,7 +321,7 @@ class Match:
                     a.stop()
                     self._replan.add(b.index)
                     break
-                if not b.walking and dist < YIELD_STANDING:
+                if not b.walking and dist < YIELD_STANDING and not _leaving(a, d):
                     stopped.add(a.index)
                     a.stop()
                     self.behaviours[a.index].blocked(self.t)
