@@ -214,3 +214,54 @@ def test_two_attackers_pressed_together_step_clear_and_play_on(tmp_path) -> None
     print(f"\nend {m.t:.1f} s, touches {m.metrics.ball_touches}, robots {d:.2f} m apart")
     assert m.metrics.ball_touches >= 1, m.events[-6:]
     assert sum(p.metrics.distance_walked for p in m.players) > 1.0
+
+
+FACING_DEFENDER = """
+name = "facing_defender"
+description = "an attacker 0.3 m in front of a static defender, facing it, the ball behind it"
+mode = "kinematic"
+time_limit = 20.0
+
+[field]
+kind = "spl"
+
+[ball]
+x = -0.8
+y = 0.3
+
+[[robots]]
+team = "blue"
+x = 0.0
+y = 0.0
+yaw_deg = 0.0
+
+[[robots]]
+team = "red"
+x = 0.3
+y = 0.0
+yaw_deg = 180.0
+role = "static"
+
+[success]
+expect = "goal"
+"""
+
+
+def test_a_robot_stepping_clear_of_a_standing_one_is_not_stopped_by_it(tmp_path) -> None:
+    """The attacker stands inside the static defender's planning disc, facing it, the ball
+    behind it: it steps clear straight back, and later walks round the defender, with the
+    defender ahead within the yield rule's standing distance. Walking away from it, it is
+    never stopped by it (before: 29 stops in the same 20 s, each halting a walk that was
+    taking it away from the defender), and it plays the ball."""
+    path = tmp_path / "facing.toml"
+    path.write_text(FACING_DEFENDER, encoding="utf-8")
+    m = Match(load_scenario(path), "kinematic")
+    attacker, stops = m.players[0], []
+    halt = attacker.stop
+    attacker.stop = lambda: (stops.append(m.t), halt())
+    try:
+        m.run()
+    finally:
+        m.close()
+    assert stops == []
+    assert m.metrics.ball_touches >= 1, m.events[-6:]
