@@ -198,3 +198,41 @@ def test_the_planner_panel_of_a_match_shows_the_shown_robots_planning() -> None:
         assert "**robot 2**" in plan_stats_markdown(s.snapshot())
     finally:
         s.stop()
+
+
+def test_a_gait_preset_restarts_a_live_match_with_every_robot_on_it() -> None:
+    """The Gait folder in a match: a preset (``SetGait`` with gait and gains) puts every robot
+    on that gait and gains and restarts the match from its kick-off, playing on; a Reset keeps
+    it; a gait the legs cannot walk and a non-gait are refused by name, nothing changed.
+    Before, every gait change in a match was refused ("SetGait is not available")."""
+    from dataclasses import replace
+
+    from app.presets import preset_command
+
+    s = SoccerSession.from_name("soccer_2v2", mode="kinematic")
+    try:
+        s.submit(C.Play())
+        _ticks(s, 20)
+        fast = preset_command("fast")
+        s.submit(fast)
+        _ticks(s, 5)
+        tel = s.snapshot()
+        assert tel.t == pytest.approx(0.1) and tel.gait_params == fast.params
+        assert tel.notice == "gait applied to every robot: the match restarts from its kick-off"
+        assert all(p.params == fast.params for p in s.match.players)
+        assert s.scenario.balance == fast.balance
+        s.submit(C.Reset())
+        _ticks(s, 1)
+        assert all(p.params == fast.params for p in s.match.players)
+        match = s.match
+        s.submit(C.SetGait(params=replace(fast.params, max_step_x=0.2)))  # out of leg
+        s.submit(C.SetGait(params="fast"))
+        _ticks(s, 1)
+        errors = [e.message for e in s.snapshot().events if e.kind == "error"]
+        assert errors[-2].startswith(
+            "gait change refused, the previous gait stays: UnreachablePose: left foot pose"
+        )
+        assert errors[-1] == "gait parameters must be a GaitParams"
+        assert s.match is match and all(p.params == fast.params for p in s.match.players)
+    finally:
+        s.stop()

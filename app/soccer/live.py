@@ -7,7 +7,8 @@ one robot, and every robot in ``Telemetry.robots`` (team, state, torso pose and 
 that the scene draws and animates them all; the ball is obstacle 0 of ``Telemetry.obstacles``
 (dragging it places the ball there: it becomes the attacker's new target), and
 ``Telemetry.score`` is the score line. Commands: play, pause, step, reset, speed, mode, load a
-scenario, move the ball, ``SelectRobot``; the others are refused with a message.
+scenario, move the ball, ``SelectRobot``, a gait or preset (``SetGait``: every robot, the match
+restarts from its kick-off); the others are refused with a message.
 """
 
 from __future__ import annotations
@@ -16,11 +17,13 @@ import math
 import queue
 import threading
 from collections import deque
+from dataclasses import replace
 
 import numpy as np
 
 from app import commands as C
 from app.errors import InvalidCommand, InvalidScenario
+from app.gaitcheck import gait_refusal
 from app.pacing import PacedLoop, drain
 from app.scenario import FIELD_HALF_SIZE, Scenario, load_scenario
 from app.soccer.match import Match
@@ -32,6 +35,8 @@ from app.telemetry import (
     TelemetryRecorder,
     measured_fields,
 )
+from sim.balance.stabiliser import StabiliserGains
+from sim.gait.params import GaitParams
 from sim.physics.errors import PhysicsError
 
 HISTORY_SECONDS = 10.0
@@ -81,6 +86,25 @@ class SoccerSession(PacedLoop):
     @classmethod
     def from_name(cls, name: str, mode: str | None = None) -> SoccerSession:
         return cls(load_scenario(name), mode=mode)
+
+    def _set_gait(self, params: GaitParams, gains: StabiliserGains | None) -> None:
+        """Every robot's gait (and, if given, stabiliser gains), refused as the one-robot
+        session refuses a gait (app/gaitcheck.py) with nothing changed; otherwise the match
+        restarts from its kick-off with it, as a mode switch does (the runner's ``--preset``
+        plays the same match): a robot's engine cannot change its gait inside a chain, and
+        changing it for some robots at their next stop would give each a gait of its own."""
+        if not isinstance(params, GaitParams):
+            raise InvalidCommand("gait parameters must be a GaitParams")
+        if not (gains is None or isinstance(gains, StabiliserGains)):
+            raise InvalidCommand("balance gains must be StabiliserGains or None")
+        if params == self.params and (gains is None or gains == self.scenario.balance):
+            return
+        reason = gait_refusal(params)
+        if reason is not None:
+            raise InvalidCommand(f"gait change refused, the previous gait stays: {reason}")
+        balance = self.origin.balance if gains is None else gains
+        self._load(replace(self.origin, gait=params, balance=balance), self.mode)
+        self.notice = "gait applied to every robot: the match restarts from its kick-off"
 
     # ---- session interface --------------------------------------------------------------
     def submit(self, cmd: C.Command) -> None:
@@ -178,6 +202,8 @@ class SoccerSession(PacedLoop):
                 self.stabilise = on
                 for p in self.match.players:  # at once, as the session switches it
                     p.set_balance(self.scenario.balance if on else None)
+            case C.SetGait(params=params, balance=gains):
+                self._set_gait(params, gains)
             case C.SelectRobot(index=i):
                 if isinstance(i, bool) or not isinstance(i, int):
                     raise InvalidCommand(f"robot index must be an integer, got {i!r}")
