@@ -403,6 +403,14 @@ def test_a_soccer_scenario_loads_in_the_page_and_shows_every_robot(playground, c
     assert wait_for(lambda: server.gui.footprint_boxes[3].value is False)
     assert wait_for(lambda: not server.scene.team.feet[3].visible)
     assert server.scene.team.feet[1].visible and server.scene.view.hidden_footprints == {3}
+    # a gait preset picked in the Gait folder puts every robot of the match on it
+    from app.presets import preset_command
+
+    fast = preset_command("fast").params
+    page.get_by_text("Gait", exact=True).click()
+    page.get_by_role("combobox", name="Preset").click()
+    page.get_by_role("option", name="fast").click()
+    assert wait_for(lambda: all(p.params == fast for p in server.session.match.players), 30.0)
     frames = server.frames
     assert wait_for(lambda: server.frames > frames + 10)  # the scene loop goes on
     failed = [r for r in caplog.records if "scene update failed" in r.getMessage()]
