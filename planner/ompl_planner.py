@@ -338,7 +338,7 @@ def _with_exit(scene: Scene, s: tuple[float, float, float], p: Path) -> Path:
     where = (
         "inside the clearance margin"
         if -c <= scene.clearance
-        else "too close to an obstacle (the robot's disc overlaps it)"
+        else "too close to an obstacle or the field's edge (the robot's disc overlaps it)"
     )
     note = f"start {-c * 1000:.0f} mm {where}: the path leaves it first ({exit_len * 100:.1f} cm)"
     msg = f"{note}; {p.message}" if p.message else note
