@@ -1,8 +1,9 @@
 """A local-pool worker that dies (SIGKILL: what the OOM killer or a crash in PyBullet/OMPL does)
 must not hang ``map`` (multiprocessing.Pool, used before, replaced the process but never
 finished its task, and its terminate could block on a lock the dead worker held). The pool
-notices, runs the unfinished tasks again one at a time, and names the task that kills its
-worker again. Real spawned processes, real signals."""
+notices, runs the unfinished tasks again on a fresh pool of its size, then (a second death)
+one at a time, and names the task that kills its worker again. Real spawned processes, real
+signals."""
 
 from __future__ import annotations
 
@@ -48,12 +49,31 @@ def test_a_task_that_kills_its_worker_is_lost_and_the_others_finish(tmp_path: Pa
         pool.close()
 
 
-def test_a_task_whose_worker_died_once_is_run_again(tmp_path: Path) -> None:
-    """The first death is not blamed on anyone: the unfinished tasks run again, alone."""
+def square_noting_pid(x: int, die: int, once: str, notes: str) -> int:
+    """:func:`square_or_die`; a task that starts after the death takes 0.3 s and notes which
+    process ran it, from when to when."""
+    if not Path(once).exists():
+        return square_or_die(x, die, once)
+    t0 = time.monotonic()
+    time.sleep(0.3)
+    Path(notes, f"{x}").write_text(f"{os.getpid()} {t0} {time.monotonic()}")
+    return x * x
+
+
+def test_a_task_whose_worker_died_once_is_run_again_in_parallel(tmp_path: Path) -> None:
+    """The first death is not blamed on anyone: the unfinished tasks run again, on a fresh
+    pool of the same size, so two of them run at the same time in two processes (before, one
+    process ran them one after the other)."""
     pool = LocalPool(2)
     try:
-        marker = str(tmp_path / "died-once")
-        got = pool.map(square_or_die, [(x, 2, marker) for x in range(5)])
-        assert got == [0, 1, 4, 9, 16] and Path(marker).exists()
+        marker, notes = str(tmp_path / "died-once"), tmp_path / "notes"
+        notes.mkdir()
+        got = pool.map(square_noting_pid, [(x, 0, marker, str(notes)) for x in range(8)])
+        assert got == [x * x for x in range(8)] and Path(marker).exists()
+        runs = [p.read_text().split() for p in notes.iterdir()]
+        runs = [(pid, float(a), float(b)) for pid, a, b in runs]
+        assert len(runs) >= 5
+        overlap = any(p != q and a < d and c < b for p, a, b in runs for q, c, d in runs)
+        assert overlap, runs
     finally:
         pool.close()

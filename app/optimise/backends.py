@@ -17,8 +17,10 @@ it. On ``multiprocessing.Pool`` (used until 2026-12-24) ``map`` then waited fore
 replaces the process but never finishes that task, and its ``terminate`` can block for good on
 a queue lock the dead worker held. The pool is a ``concurrent.futures.ProcessPoolExecutor``,
 which fails every unfinished task with ``BrokenProcessPool`` and kills its other workers; the
-tasks not yet finished then run again one at a time on a one-worker pool, so a second death
-names its task. That task's result is ``on_lost(index, reason)``, or without
+tasks not yet finished then run again on a fresh pool of the same size (a single death, an OOM
+kill or a stray signal, blames no task and costs no parallelism), and if a worker dies there
+too, the ones still unfinished run one at a time on a one-worker pool, so a death names its
+task. That task's result is ``on_lost(index, reason)``, or without
 ``on_lost`` ``map`` raises :class:`WorkerLost` once the others are done. The runner reports the
 scenario as crashed; the optimiser stops with the message (its last finished generation is
 checkpointed: ``--resume``). Ray retries a task whose worker died itself
@@ -205,7 +207,11 @@ class LocalPool:
             if self._pool is None:
                 self._start()
             left = self._run(fn, tasks, range(len(tasks)), results, on_done, on_progress)
-            if left:  # a worker died: the rest one at a time, so that a death names its task
+            if left:  # a worker died: the rest again on a fresh pool (one death names nobody)
+                self._stop(terminate=True)
+                self._start()
+                left = self._run(fn, tasks, left, results, on_done, on_progress)
+            if left:  # it died again: one at a time, so that a death names its task
                 self._stop(terminate=True)
                 lost = []
                 for i in left:
