@@ -171,9 +171,14 @@ def test_physics_players_walk_with_the_balance_room() -> None:
             match.close()
 
 
-PRESSED = """
-name = "pressed_attackers"
-description = "two attackers pressed together, the ball at the planner's keep-out from both"
+def _two_robots(tmp_path, ball: tuple[float, float], red_role: str = "player"):
+    """A kinematic SPL match for 20 s: blue at the origin facing +x, red 0.3 m ahead facing
+    it (the least start distance), the ball at ``ball``."""
+    path = tmp_path / "two_robots.toml"
+    path.write_text(
+        f"""
+name = "two_robots"
+description = "blue and red 0.3 m apart, facing each other"
 mode = "kinematic"
 time_limit = 20.0
 
@@ -181,8 +186,8 @@ time_limit = 20.0
 kind = "spl"
 
 [ball]
-x = 0.15
-y = 0.4136
+x = {ball[0]}
+y = {ball[1]}
 
 [[robots]]
 team = "blue"
@@ -195,10 +200,14 @@ team = "red"
 x = 0.3
 y = 0.0
 yaw_deg = 180.0
+role = "{red_role}"
 
 [success]
 expect = "goal"
-"""
+""",
+        encoding="utf-8",
+    )
+    return load_scenario(path)
 
 
 def test_two_attackers_pressed_together_step_clear_and_play_on(tmp_path) -> None:
@@ -207,44 +216,11 @@ def test_two_attackers_pressed_together_step_clear_and_play_on(tmp_path) -> None
     other (not of the ball, which it already keeps out of) and the match goes on: the ball is
     touched. Before, both backed off from the ball (a step of 0 m) and stood facing each
     other to the time limit (seen in physics with the ``fast`` preset's 2v2)."""
-    path = tmp_path / "pressed.toml"
-    path.write_text(PRESSED, encoding="utf-8")
-    m = _play(load_scenario(path), "kinematic")
+    m = _play(_two_robots(tmp_path, (0.15, 0.4136)), "kinematic")  # 0.44 m from both
     d = np.hypot(*(m.players[0].pose[:2] - m.players[1].pose[:2]))
     print(f"\nend {m.t:.1f} s, touches {m.metrics.ball_touches}, robots {d:.2f} m apart")
     assert m.metrics.ball_touches >= 1, m.events[-6:]
     assert sum(p.metrics.distance_walked for p in m.players) > 1.0
-
-
-FACING_DEFENDER = """
-name = "facing_defender"
-description = "an attacker 0.3 m in front of a static defender, facing it, the ball behind it"
-mode = "kinematic"
-time_limit = 20.0
-
-[field]
-kind = "spl"
-
-[ball]
-x = -0.8
-y = 0.3
-
-[[robots]]
-team = "blue"
-x = 0.0
-y = 0.0
-yaw_deg = 0.0
-
-[[robots]]
-team = "red"
-x = 0.3
-y = 0.0
-yaw_deg = 180.0
-role = "static"
-
-[success]
-expect = "goal"
-"""
 
 
 def test_a_robot_stepping_clear_of_a_standing_one_is_not_stopped_by_it(tmp_path) -> None:
@@ -253,9 +229,7 @@ def test_a_robot_stepping_clear_of_a_standing_one_is_not_stopped_by_it(tmp_path)
     defender ahead within the yield rule's standing distance. Walking away from it, it is
     never stopped by it (before: 29 stops in the same 20 s, each halting a walk that was
     taking it away from the defender), and it plays the ball."""
-    path = tmp_path / "facing.toml"
-    path.write_text(FACING_DEFENDER, encoding="utf-8")
-    m = Match(load_scenario(path), "kinematic")
+    m = Match(_two_robots(tmp_path, (-0.8, 0.3), red_role="static"), "kinematic")
     attacker, stops = m.players[0], []
     halt = attacker.stop
     attacker.stop = lambda: (stops.append(m.t), halt())

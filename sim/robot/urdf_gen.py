@@ -17,6 +17,7 @@ from xml.sax.saxutils import quoteattr
 import numpy as np
 
 from sim.robot.errors import RobotError
+from sim.robot.kinematics import axis_angle
 from sim.robot.model import MATERIALS, NAO, Geom, Link, RobotDescription, rpy_matrix
 
 #: Where the URDF lives in the repository.
@@ -94,17 +95,9 @@ def _matrix_rpy(r: np.ndarray) -> tuple[float, float, float]:
     return math.atan2(r[2, 1], r[2, 2]), pitch, math.atan2(r[1, 0], r[0, 0])
 
 
-def _axis_angle(axis: tuple[float, float, float], angle: float) -> np.ndarray:
-    """The rotation by ``angle`` [rad] about unit ``axis`` (Rodrigues' formula)."""
-    a = np.asarray(axis, dtype=float)
-    a = a / np.linalg.norm(a)
-    k = np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
-    return np.eye(3) + math.sin(angle) * k + (1.0 - math.cos(angle)) * (k @ k)
-
-
 def _axis_angle_rpy(axis: tuple[float, float, float], angle: float) -> tuple[float, float, float]:
     """URDF roll-pitch-yaw [rad] of the rotation by ``angle`` about unit ``axis``."""
-    return _matrix_rpy(_axis_angle(axis, angle))
+    return _matrix_rpy(axis_angle(axis, angle))
 
 
 @dataclass(frozen=True)
@@ -146,7 +139,7 @@ def _merged_bodies(
         if j.name in fixed:
             root, rot, pos = where[j.parent]
             where[j.child] = (
-                root, rot @ _axis_angle(j.axis, fixed[j.name]), rot @ np.asarray(j.xyz) + pos
+                root, rot @ axis_angle(j.axis, fixed[j.name]), rot @ np.asarray(j.xyz) + pos
             )  # fmt: skip
         else:
             where[j.child] = (j.child, np.eye(3), np.zeros(3))
