@@ -598,6 +598,25 @@ def _run_once(
     return _Run(str(result), t_first)
 
 
+def _visibility(scene: Scene, xs: list[float], ys: list[float]) -> Callable[[int, int], bool]:
+    """``free(i, k)``: ``scene.segment_free`` from sample i to sample k of (xs, ys), with each
+    sample's own ``point_free`` computed once (string pulling tests many segments from one
+    kept point, and each sample's end test again in every scan)."""
+    known: dict[int, bool] = {}
+    point, between = scene.point_free, scene.between_free
+
+    def ok(i: int) -> bool:
+        v = known.get(i)
+        if v is None:
+            v = known[i] = point(xs[i], ys[i])
+        return v
+
+    def free(i: int, k: int) -> bool:
+        return ok(i) and ok(k) and between(xs[i], ys[i], xs[k], ys[k])
+
+    return free
+
+
 def tighten(xy: np.ndarray, scene: Scene, spacing: float = 0.2, rounds: int = 10) -> np.ndarray:
     """Pull a valid polyline taut within its homotopy class (string pulling), deterministic.
 
@@ -609,7 +628,6 @@ def tighten(xy: np.ndarray, scene: Scene, spacing: float = 0.2, rounds: int = 10
     below 2 cm spacing gains < 10 µm.
     """
     pts = np.asarray(xy, dtype=float)
-    free = scene.segment_free
     best = float(np.hypot(*np.diff(pts, axis=0).T).sum())
     h = spacing
     for _ in range(rounds):
@@ -618,26 +636,26 @@ def tighten(xy: np.ndarray, scene: Scene, spacing: float = 0.2, rounds: int = 10
             n = max(1, math.ceil(float(np.hypot(*(b - a))) / h))
             dense.append(a + np.arange(1, n + 1)[:, None] / n * (b - a))
         d = np.vstack(dense)
+        free = _visibility(scene, d[:, 0].tolist(), d[:, 1].tolist())
         last = len(d) - 1
         out = [d[0]]
         i = 0
         while i < last:
-            ax, ay = d[i]
             # coarse scan from the far end first: visibility is not monotone along the path, and a
             # far visible point may skip a detour (even change the homotopy class for the better)
             j = i + 1
             stride = max(1, (last - i) // 32)
             for k in range(last, i + 1, -stride):
-                if free(ax, ay, d[k, 0], d[k, 1]):
+                if free(i, k):
                     j = k
                     break
             step = 1
-            while j + step <= last and free(ax, ay, d[j + step, 0], d[j + step, 1]):
+            while j + step <= last and free(i, j + step):
                 j += step
                 step *= 2
             while step > 1:
                 step //= 2
-                if j + step <= last and free(ax, ay, d[j + step, 0], d[j + step, 1]):
+                if j + step <= last and free(i, j + step):
                     j += step
             out.append(d[j])
             i = j
