@@ -15,6 +15,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from app.presets import preset_command
 from app.runner import run_scenarios
 from app.scenario import load_scenario
 from app.soccer.match import Match
@@ -239,3 +240,64 @@ def test_a_robot_stepping_clear_of_a_standing_one_is_not_stopped_by_it(tmp_path)
         m.close()
     assert stops == []
     assert m.metrics.ball_touches >= 1, m.events[-6:]
+
+
+@pytest.mark.physics
+def test_four_robots_cross_in_physics_with_the_paper_gait_without_touching() -> None:
+    """The ``paper`` preset's slow steps in physics: blue robot 0 came from the side at red robot
+    1, which had it 85° off its heading (outside its yield cone) and walked on, and their soles
+    touched in two ticks (the only failing run of every shipped scenario with every preset).
+    Robot 1 now stops for a routing robot of higher priority that walks at it (match.py, yield
+    rule), and all four reach their goals without touching."""
+    ch = preset_command("paper")
+    sc = replace(load_scenario("soccer_crossing"), gait=ch.params, balance=ch.balance)
+    m = _play(sc, "physics")
+    met = m.metrics
+    assert met.sole_overlaps == 0, met.min_robot_distance
+    assert not met.fell
+    assert all(p.metrics.reached for p in m.players), [p.state for p in m.players]
+
+
+def test_a_robot_walked_round_by_one_of_higher_priority_is_not_held_up(tmp_path) -> None:
+    """Blue starts 0.31 m from red's side with red 38° off its heading, the two routes
+    diverging. Red stops only while blue closes in on it: stopped whenever blue merely had it
+    in its heading, red stood for most of 30 s and did not reach its goal."""
+    path = tmp_path / "side.toml"
+    path.write_text(
+        """
+name = "side_approach"
+description = "blue walks past red's side"
+mode = "kinematic"
+time_limit = 30.0
+
+[field]
+kind = "spl"
+
+[ball]
+x = -3.0
+y = 2.5
+
+[[robots]]
+team = "blue"
+x = 0.93
+y = 0.29
+yaw_deg = -30.0
+goal_x = 2.66
+goal_y = -0.71
+goal_yaw_deg = -30.0
+
+[[robots]]
+team = "red"
+x = 1.05
+y = 0.0
+yaw_deg = 23.0
+goal_x = 2.89
+goal_y = 0.78
+goal_yaw_deg = 23.0
+""",
+        encoding="utf-8",
+    )
+    m = _play(load_scenario(path), "kinematic")
+    assert all(p.metrics.reached for p in m.players), [p.state for p in m.players]
+    assert m.t < 20.0
+    assert m.metrics.sole_overlaps == 0

@@ -17,7 +17,15 @@ Yield rule: a walking robot that has a walking robot of higher priority (lower i
 of its planner), and a robot stopped by a standing one plans round it for a while instead of
 dribbling (``Behaviour.blocked``). A robot walking to a target that lies behind it as seen from
 the standing one (stepping clear of it) is not stopped: two robots pressed together that could
-not plan from there stood facing each other for good before. This keeps robots apart in
+not plan from there stood facing each other for good before. A walking robot also stops
+for a walking robot of higher priority that walks a route (``goto``, ``hold``) at it: within
+``YIELD_DISTANCE``, the stopping robot within ±``YIELD_APPROACH`` of the other's heading and
+the two closing in faster than ``YIELD_CLOSING`` (their smoothed velocities); the other one
+re-plans round it. Without it a robot of higher priority coming from the side walked into one
+that could not see it (the ``paper`` preset's physics crossing: two ticks of touching soles);
+at the ball the attackers' own rule holds (the clause for them too made the ``fast`` kinematic
+2v2's attackers walk through each other), and without the closing speed a robot walked round
+by a robot that kept it in its heading stood for most of 30 s. This keeps robots apart in
 kinematic mode, where nothing physical stops them.
 
 Goal: the ball wholly across a goal line between the posts (planner.approach.is_goal); the team
@@ -49,6 +57,14 @@ TAKE_OVER = 0.5
 #: Yield rule (module docstring): distance [m] and bearing [rad] ahead that make a robot stop.
 YIELD_DISTANCE = 0.6
 YIELD_BEARING = math.radians(70.0)
+#: ... and a walking robot also stops for a walking robot of higher priority within
+#: ``YIELD_DISTANCE`` that has it within this bearing [rad] of its own heading (walks at it).
+YIELD_APPROACH = math.radians(45.0)
+#: The states in which a robot walks a route (not the ball): only these make others yield by
+#: walking at them (at the ball the attackers' own yield rule holds).
+ROUTING = (State.GOTO, State.HOLD)
+#: ... and only while it closes in faster than this [m/s] (not while it walks round or past).
+YIELD_CLOSING = 0.03
 #: A standing robot makes a robot walking at it stop this close [m]: two NAOs' soles and arms
 #: stay apart down to ~0.3 m between centres (sole half-diagonal 0.09 m + 0.05 m hip offset,
 #: shoulders ±0.15 m).
@@ -88,6 +104,20 @@ def fixed_parts(fld: Field) -> tuple[tuple[Post, ...], tuple[Wall, ...]]:
     width = fld.goal_width + 4.0 * fld.post_radius
     walls += [Wall(s * (hx + fld.goal_depth + 0.5 * t), 0.0, t, width, h) for s in (-1.0, 1.0)]
     return posts, tuple(walls)
+
+
+def _bearing(a: Player, d: np.ndarray) -> float:
+    """|angle| [rad] between ``a``'s heading and the offset ``d`` [m] from it."""
+    return abs(math.remainder(math.atan2(float(d[1]), float(d[0])) - float(a.pose[2]), math.tau))
+
+
+def _closing(a: Player, b: Player, d: np.ndarray, dist: float) -> float:
+    """How fast [m/s] ``b`` (at offset ``d`` from ``a``, ``dist`` away) closes in on ``a``
+    (their smoothed velocities)."""
+    if dist <= 0.0:
+        return math.inf
+    rv = b.velocity - a.velocity
+    return -float(rv[0] * d[0] + rv[1] * d[1]) / dist
 
 
 def _leaving(a: Player, d: np.ndarray) -> bool:
@@ -314,6 +344,17 @@ class Match:
                 if dist > YIELD_DISTANCE:
                     continue
                 bearing = abs(math.remainder(math.atan2(d[1], d[0]) - a.pose[2], math.tau))
+                if (
+                    b.walking
+                    and b.index < a.index
+                    and self.behaviours[b.index].state in ROUTING
+                    and _bearing(b, -d) <= YIELD_APPROACH
+                    and _closing(a, b, d, dist) > YIELD_CLOSING
+                ):
+                    stopped.add(a.index)  # a routing robot of higher priority walks at this one
+                    a.stop()
+                    self._replan.add(b.index)
+                    break
                 if bearing > YIELD_BEARING:
                     continue
                 if b.walking and b.index < a.index:
