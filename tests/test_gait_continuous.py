@@ -95,6 +95,41 @@ def test_arc_limit_is_the_sole_clearance():
         assert got is touch
 
 
+def test_sole_overlap_is_the_separating_axis_test_of_the_sole_corners():
+    """``soles_overlap`` writes ``sole_corners`` and the projections out for speed: it must give
+    the separating-axis answer over the corners of ``sole_corners`` for every pair, including
+    soles that just touch along an edge (where a changed operation order would flip it)."""
+
+    import numpy as np
+
+    from sim.gait.footsteps import sole_corners, soles_overlap
+
+    def reference(f1, f2, length, width, clearance):
+        r1 = sole_corners(*f1, length, width, 0.5 * clearance)
+        r2 = sole_corners(*f2, length, width, 0.5 * clearance)
+        for yaw in (f1[2], f2[2]):
+            for ax, ay in ((math.cos(yaw), math.sin(yaw)), (-math.sin(yaw), math.cos(yaw))):
+                p1 = [ax * px + ay * py for px, py in r1]
+                p2 = [ax * px + ay * py for px, py in r2]
+                if max(p1) < min(p2) or max(p2) < min(p1):
+                    return False
+        return True
+
+    rng = np.random.default_rng(4)
+    L, W = P.sole_length, P.sole_width
+    pairs = []
+    for _ in range(20000):
+        a = (*rng.uniform(-0.3, 0.3, 2), rng.uniform(-math.pi, math.pi))
+        b = (*rng.uniform(-0.3, 0.3, 2), rng.uniform(-math.pi, math.pi))
+        pairs.append((tuple(map(float, a)), tuple(map(float, b)), float(rng.choice([0.0, 0.005]))))
+    for d in (L, L + 0.005, W, W + 0.005):  # edge to edge, with and without the clearance
+        for c in (0.0, 0.005):
+            pairs += [((0.0, 0.0, 0.0), (d, 0.0, 0.0), c), ((0.0, 0.0, 0.0), (0.0, d, 0.0), c)]
+    got = [soles_overlap(a, b, L, W, c) for a, b, c in pairs]
+    assert got == [reference(a, b, L, W, c) for a, b, c in pairs]
+    assert 0 < sum(got) < len(got)  # both answers occur
+
+
 def test_speed_fraction_shortens_the_steps():
     lengths = {}
     for speed in (1.0, 0.5):

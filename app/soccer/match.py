@@ -343,7 +343,7 @@ class Match:
                 dist = float(np.hypot(*d))
                 if dist > YIELD_DISTANCE:
                     continue
-                bearing = abs(math.remainder(math.atan2(d[1], d[0]) - a.pose[2], math.tau))
+                bearing = _bearing(a, d)
                 if (
                     b.walking
                     and b.index < a.index
