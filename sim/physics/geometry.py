@@ -2,9 +2,10 @@
 
 These run several times per physics tick (measurement, estimate, detector, walk statistics) on
 4–8 points, so they work on plain float tuples: numpy's per-call overhead on (4, 2) arrays is
-several times the arithmetic. The float sole corners differ from the earlier matrix form
-``corners @ R(yaw)ᵀ + (x, y)`` only by the fused multiply-add numpy's matmul uses (checked to
-1e-12 m on random poses, tests/test_physics_world.py).
+several times the arithmetic. The sole corners are the gait's (one formula for every sole,
+:func:`sim.gait.footsteps.sole_corners`); they differ from the earlier matrix form
+``corners @ R(yaw)ᵀ + (x, y)`` only in the rounding of the sums (checked to 1e-12 m on random
+poses, tests/test_physics_world.py).
 """
 
 from __future__ import annotations
@@ -14,23 +15,16 @@ from collections.abc import Iterable
 
 import numpy as np
 
+from sim.gait.footsteps import sole_corners as gait_sole_corners
 from sim.robot.model import SOLE_SIZE
 
-_HX, _HY = 0.5 * SOLE_SIZE[0], 0.5 * SOLE_SIZE[1]
-#: The sole's corners (sagittal, lateral) [m] about the ankle, anticlockwise from front left.
-_CORNERS = np.array([[1.0, 1.0], [-1.0, 1.0], [-1.0, -1.0], [1.0, -1.0]]) * np.array([_HX, _HY])
+_LENGTH, _WIDTH = SOLE_SIZE[0], SOLE_SIZE[1]
 
 
 def sole_corner_points(x: float, y: float, yaw: float) -> list[tuple[float, float]]:
-    """The four corners [m] of :func:`sole_corners` as float pairs, same order."""
-    c, s = math.cos(yaw), math.sin(yaw)
-    ax, ay, bx, by = _HX * c, _HX * s, _HY * s, _HY * c
-    return [
-        (ax - bx + x, ay + by + y),
-        (-ax - bx + x, -ay + by + y),
-        (-ax + bx + x, -ay - by + y),
-        (ax + bx + x, ay - by + y),
-    ]
+    """The four corners [m] of :func:`sole_corners` as float pairs, same order: the model's
+    sole (``SOLE_SIZE``) through the one sole formula, :func:`sim.gait.footsteps.sole_corners`."""
+    return gait_sole_corners(x, y, yaw, _LENGTH, _WIDTH)
 
 
 def sole_corners(x: float, y: float, yaw: float) -> np.ndarray:
