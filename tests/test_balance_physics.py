@@ -310,3 +310,47 @@ def test_a_steady_torso_asks_less_twist_of_the_support_sole() -> None:
     print(f"\ntwist p95 / peak: steady {twist[True]}, at the feet's mean {twist[False]}")
     assert twist[True][0] <= 0.75 * twist[False][0], twist
     assert twist[True][1] <= twist[False][1], twist
+
+
+def _fast_halt(ramp: bool) -> tuple[float, float]:
+    """A Stop 1.3 s into the shipped ``fast`` preset's 3 m walk, stabiliser on: the largest
+    torso pitch [rad] from the Stop until standing, and the COM's distance [m] from the feet
+    mid-point 0.5 s after (the robot must not fall)."""
+    from app.presets import preset_command
+    from sim.gait.engine import WalkEngine
+    from sim.gait.requests import Stop
+    from sim.physics.world import World
+
+    ch = preset_command("fast")
+    prm = ch.params
+    with World(prm) as w:
+        c = balance_controller(prm, True, gains=ch.balance)
+        eng = WalkEngine(prm, halt_ramp=ramp)
+        eng.request(Translate(3.0))
+        pitch, stopped = 0.0, False
+        while not (stopped and eng.is_standing):
+            if not stopped and eng.t >= 1.3 - 1e-9:
+                eng.request(Stop())
+                stopped = True
+            s = eng.step()
+            m = w.tick(c.command(s, eng), c.foot_tilt())
+            c.observe(s, m, w)
+            assert not m.fell and eng.t < 10.0
+            if stopped:
+                pitch = max(pitch, abs(float(c.state.torso_tilt[1])))
+        for _ in range(25):
+            m = w.tick(s, c.foot_tilt())
+            c.observe(s, m, w)
+        mid = 0.5 * (m.feet[0][:2] + m.feet[1][:2])
+        return pitch, float(np.hypot(*(m.com[:2] - mid)))
+
+
+def test_a_halt_from_the_fast_cruise_stops_over_the_feet_in_physics() -> None:
+    """sim/gait/translation.py "A halt from a cruise": halting half a step on, the robot stops
+    upright over its feet (measured: torso pitch 4.5°, COM 0.1 cm from the feet mid-point); the
+    paper's halt at the next step let the COM run past the feet and the torso pitched 16.6°
+    (COM 12.2 cm off). Bounds: half that pitch, a quarter of the sole's half length."""
+    pitch, off = _fast_halt(ramp=True)
+    assert pitch < math.radians(8.0) and off < 0.02
+    old_pitch, old_off = _fast_halt(ramp=False)
+    assert old_pitch > math.radians(12.0) and old_off > 0.05

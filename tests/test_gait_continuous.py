@@ -266,6 +266,57 @@ def test_a_fast_lone_stop_halves_its_last_step_so_the_com_stops_over_the_feet():
     assert abs(e.pose[0] - 4.0) < 1e-3 and abs(e.pose[1]) < 1e-3
 
 
+def _halt_beyond(preset: str, chain: bool, ramp: bool) -> tuple[float, float, list[str]]:
+    """Stops at 0.6, 0.7, ... 2.5 s into a 3 m walk (lone, or 1.5 m + 1.5 m chained) of
+    ``preset``: the largest sagittal distance [m] of a LIP ZMP beyond the soles in the halts'
+    double support, the largest time [s] from the Stop to standing, and the requests' notes."""
+    from app.scenario import load_preset
+
+    p = load_preset(preset)
+    beyond, wait, notes = 0.0, 0.0, []
+    for i in range(20):
+        t_stop = 0.6 + 0.1 * i
+        e = WalkEngine(p, halt_ramp=ramp)
+        e.request(Translate(1.5 if chain else 3.0))
+        if chain:
+            e.follow(Translate(1.5))
+        samples, segs = run_collect(e, until=t_stop)
+        sid = e.request(Stop())
+        rest, segs2 = run_collect(e)
+        check_continuity(segs + segs2)
+        if ramp:  # the paper's halt drags the COM back faster (below)
+            check_samples(samples + rest, max_speed=0.85)
+        check_standing(e, rest)
+        assert e.request_log[sid].status == "finished"
+        wait = max(wait, e.t - t_stop)
+        notes.append(e.request_log[sid].message)
+        half = 0.5 * p.sole_length
+        for s in rest:
+            if s.support == "double":
+                lo = min(s.left_foot[0], s.right_foot[0]) - half
+                hi = max(s.left_foot[0], s.right_foot[0]) + half
+                beyond = max(beyond, s.zmp_lip[0] - hi, lo - s.zmp_lip[0])
+    return beyond, wait, notes
+
+
+@pytest.mark.parametrize("chain", [False, True], ids=["lone", "chained"])
+def test_a_halt_from_a_fast_cruise_goes_half_a_step_on_and_keeps_its_zmp_in_the_soles(chain):
+    """translation.py "A halt from a cruise", stepping.py "A halt half a step on": a Stop during
+    the shipped ``fast`` preset's cruise (its DCM at the closing step 6.7 cm ahead of the ankle,
+    the sole allows 7.5) halts half a step on, so no LIP ZMP of the halt leaves the soles; the
+    paper's halt (``halt_ramp=False``) let the COM run past the feet and its end shift asked for
+    a LIP ZMP up to 1.04 m (lone) and 1.11 m (chained) beyond them, the chained COM faster than
+    0.85 m/s on the way back. The default preset's halts (no ramp) are the paper's either way."""
+    beyond, wait, notes = _halt_beyond("fast", chain, ramp=True)
+    assert beyond <= 1e-9
+    assert wait <= 0.70  # one step more than the paper's halt (0.50 s)
+    if chain:
+        assert all(n.startswith("halt half a step on") for n in notes), notes
+    old, old_wait, _ = _halt_beyond("fast", chain, ramp=False)
+    assert old > 0.5 and old_wait < wait
+    assert _halt_beyond("default", chain, ramp=True) == _halt_beyond("default", chain, False)
+
+
 @pytest.mark.parametrize("preset", ["default", "fast"])
 def test_a_chained_stop_comes_to_rest_over_the_feet(preset):
     """stepping.py section 1, "A stop over the feet" (S1′): Translate(2) + Translate(2) chained

@@ -34,6 +34,11 @@ PLAN_ITERATIONS = 2000
 FOOTPRINT_RADIUS = 0.15
 #: Velocity smoothing time [s] of the measured pose (a step sways the torso ±1 cm).
 VELOCITY_TAU = 0.5
+#: A player halts at the next step (``WalkEngine(halt_ramp=False)``), even where a fast
+#: cruise's own stop would go half a step on: the match's yield rule stops a robot for another
+#: within reach, and with the half step the ``fast`` 2v2 had soles touching in both modes (29
+#: ticks kinematic); all 24 soccer scenario x preset x mode runs pass without it.
+HALT_RAMP = False
 
 
 @dataclass
@@ -66,7 +71,7 @@ class Player:
         self.spec = spec
         self.params = params
         self.world = world
-        self.engine = WalkEngine(params, pose=spec.start)
+        self.engine = WalkEngine(params, pose=spec.start, halt_ramp=HALT_RAMP)
         self.balance: BalanceController | None = None
         self.set_balance(gains)
         self.gait_sample: GaitSample = standing_sample(spec.start, params)
@@ -131,7 +136,7 @@ class Player:
     def recover(self) -> None:
         """Stand where the robot is (after a fall or an unreachable posture): fresh engine."""
         pose = as_pose(self.pose)
-        self.engine = WalkEngine(self.params, pose=pose)
+        self.engine = WalkEngine(self.params, pose=pose, halt_ramp=HALT_RAMP)
         self.gait_sample = standing_sample(pose, self.params)
         self.measurement = self.world.reset(pose, self.gait_sample)
         self.ids = []
@@ -163,7 +168,7 @@ class Player:
             return False
         if ref is None or self.engine.is_standing:
             pose = as_pose(self.pose)
-            self.engine = WalkEngine(self.params, pose=pose)
+            self.engine = WalkEngine(self.params, pose=pose, halt_ramp=HALT_RAMP)
             self.world.rebase(standing_sample(pose, self.params))
             if self.balance is not None:  # a new engine, a new plan frame
                 self.balance.reset()

@@ -121,6 +121,9 @@ class WalkEngine:
     connection's stability check fails the engine falls back to the paper's halt and says so in
     the request's ``message``. With ``direct=False`` the paper's rules hold: same-nature
     translations re-plan at the next boundary, anything else halts with parallel feet first.
+    A halt from a cruise too fast to stop on its next support goes half a step on first
+    (sim/gait/translation.py, "A halt from a cruise"); ``halt_ramp=False`` closes the feet at the
+    next step even then (the paper's halt).
     """
 
     def __init__(
@@ -129,6 +132,7 @@ class WalkEngine:
         pose: Pose = (0.0, 0.0, 0.0),
         *,
         direct: bool = True,
+        halt_ramp: bool = True,
     ) -> None:
         if params is None:
             params = GaitParams()
@@ -138,6 +142,7 @@ class WalkEngine:
         x, y, yaw = _check_pose(pose)
         self._params = params
         self._direct = bool(direct)
+        self._halt_ramp = bool(halt_ramp)
         self._next_params: GaitParams | None = None
         self._t_base = 0.0
         self._k = 0
@@ -432,7 +437,7 @@ class WalkEngine:
         """Apply the newest request at this primitive boundary if the rules allow (LIP_MATH §5)."""
         new = consider_pending(
             self._book, self._stance(self._com), self._pattern, ended, tb,
-            direct=self._direct, pose=self.pose,
+            direct=self._direct, pose=self.pose, halt_ramp=self._halt_ramp,
         )  # fmt: skip
         if new is not None:
             self._pattern = new
@@ -445,16 +450,7 @@ class WalkEngine:
         lf, rf = self._left, self._right
         self._cur_left = (lf[0], lf[1], 0.0, lf[2])
         self._cur_right = (rf[0], rf[1], 0.0, rf[2])
-        book = self._book
-        if book.active is not None and book.active != book.pending:
-            book.end(book.active, RequestStatus.FINISHED, tb)
-        while book.pending is None and book.chain:
-            book.pending = book.chain.pop(0)
-        if book.pending is not None and isinstance(book[book.pending].request, Stop):
-            book.finish_at_rest(book.pending, tb, self.pose)
-            book.pending = None
-            if book.chain:
-                book.pending = book.chain.pop(0)
+        self._book.walk_ended(tb, self.pose)
 
     def _start_pending(self, t: float) -> None:
         """Start the pending request (and the chain) as a new pattern from STAND at time t [s]."""

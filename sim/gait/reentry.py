@@ -132,11 +132,13 @@ def consider_pending(
     *,
     direct: bool,
     pose: Pose,
+    halt_ramp: bool = True,
 ) -> StepPattern | None:
     """Apply the newest request (or the chain) at the boundary ``tb`` [s] that ends ``ended`` if
     the rules allow (LIP_MATH §5): re-plan a same-nature translation, connect directly, or start
-    the running pattern's halt. ``pose``: the robot's ground pose now. Returns the pattern of a
-    direct connection (None: the running pattern goes on, maybe re-planned or halting)."""
+    the running pattern's halt (half a step on where the cruise needs it, unless not
+    ``halt_ramp``). ``pose``: the robot's ground pose now. Returns the pattern of a direct
+    connection (None: the running pattern goes on, maybe re-planned or halting)."""
     if pat is None:
         return None
     rid = book.pending
@@ -171,10 +173,10 @@ def consider_pending(
         return None
     if isinstance(pat, StepPattern):
         if pat.can_halt():
-            book.note(rid, pat.halt(stance.com, rid))
+            book.note(rid, pat.halt(stance.com, rid, ramp=halt_ramp))
             book.activate(rid, tb, via_halt=True)
     elif isinstance(pat, TranslationPattern) and pat.can_replan():
-        pat.replan(None)
+        pat.replan(None, ramp=halt_ramp)
         book.activate(rid, tb, via_halt=True)
     elif isinstance(pat, RotationPattern) and pat.can_halt():
         pat.halt()

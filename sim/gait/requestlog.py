@@ -148,6 +148,19 @@ class RequestLog:
         self.activate(rid, t, t_motion=t, ref_pose=pose, target_pose=pose)
         self.end(rid, RequestStatus.FINISHED, t)
 
+    def walk_ended(self, t: float, pose: Pose) -> None:
+        """The walk came to rest at ``t`` [s], ``pose``: the active request is finished, the next
+        one (pending, else the first chained) waits; a ``Stop`` there starts and ends now."""
+        if self.active is not None and self.active != self.pending:
+            self.end(self.active, RequestStatus.FINISHED, t)
+        while self.pending is None and self.chain:
+            self.pending = self.chain.pop(0)
+        if self.pending is not None and isinstance(self[self.pending].request, Stop):
+            self.finish_at_rest(self.pending, t, pose)
+            self.pending = None
+            if self.chain:
+                self.pending = self.chain.pop(0)
+
     def enter_leg(self, legs: list[Leg], rid: int, tb: float) -> None:
         """A step pattern's segment of request ``rid`` starts at ``tb`` [s]: ``rid`` becomes (or
         stays) active, its own motion starting now unless the segment is a halt's; ``legs``

@@ -48,6 +48,19 @@ in the soles (else (S1)); re-solving at each boundary keeps property (i). Checke
 with every LIP ZMP in its support, and the end shift is lateral only. In physics the first ``fast``
 preset's eight forward test walks (3-5 m, lone and chained) no longer raise the flag at the stop
 (the chained ones all did), and end 2.7-8.2 cm off (2.7-8.1 cm before).
+A halt half a step on. ``halt`` closes the swing foot beside the support foot where that plan
+passes ``check`` (every real ZMP in its sole, (S1′) or (S1)); from a fast cruise it does not (the
+DCM is past the toe, translation.py "A halt from a cruise") and the paper's fall-backs, on-spot
+steps, cannot help a forward DCM, so the queue was cut to the closing foothold with its ZMP
+clamped: the COM ran past the feet and the end shift asked for a LIP ZMP up to 1.11 m beyond the
+soles (the shipped ``fast`` preset, Translate(1.5) + Translate(1.5), Stops at 0.6-2.5 s). The
+next candidate is now the walk's own ramped stop: with ℓ the sagittal offset of the support from
+the leaving swing foot (support frame), the swing foot lands at (ℓ/2, ∓a) and the support foot
+closes beside it at (ℓ/2, ±a) (the request's note: "halt half a step on"), tried before the
+on-spot steps; ``ramp=False`` skips it. Checked: those Stops keep every LIP ZMP of the halt in
+its support (tests/test_gait_continuous.py); in physics (11 Stops at 1.0-2.0 s, stabiliser on)
+the torso pitched at most 5.1° instead of 17.7° and the COM came to rest within 1.0 cm of the
+feet mid-point instead of 17.0 cm.
 Before a connection is taken the whole p* is computed and every p*_i must lie in its sole, 5 mm
 inside the edges (``ZMP_MARGIN``), and every swing must keep ``FOOT_CLEARANCE`` from the support
 sole (sampled along the engine's own swing path); otherwise the connection is refused with the
@@ -811,9 +824,16 @@ class StepPattern:
     def can_halt(self) -> bool:
         return self.stage == "step" and not self.stopping
 
-    def halt(self, state: tuple[float, float, float, float], rid: int | None = None) -> str:
+    def halt(
+        self,
+        state: tuple[float, float, float, float],
+        rid: int | None = None,
+        *,
+        ramp: bool = True,
+    ) -> str:
         """Stop as soon as the sole margins allow: the swing foot closes parallel next to the
-        support foot, after up to ``MAX_ONSPOT`` on-spot steps. Returns a note ('' = at once)."""
+        support foot, else (with ``ramp``) half a step on (section 1, "A halt half a step on"),
+        else after up to ``MAX_ONSPOT`` on-spot steps. Returns a note ('' = at once)."""
         if not self.can_halt():
             return ""
         self.stopping = True
@@ -824,14 +844,25 @@ class StepPattern:
         T = self.queue[0].T if self.queue else self.p.step_time
         a = self.p.half_spacing
         end = Leg(rid, self.legs[-1].request, origin, origin, halt=True) if self.legs else None
-        for k in range(1, MAX_ONSPOT + 2):
+        # the swing foot closes beside the support (k = 1), or after k − 1 on-spot steps; a
+        # cruise too fast to stop on its support foot closes half a step on (section 1, "A halt
+        # half a step on"): tried after the halt at once, before the extra on-spot steps
+        plans = [(0.0, k) for k in range(1, MAX_ONSPOT + 2)]
+        on = -relative(sup, self._foot(other(self.next_support)))[0]
+        if abs(on) > EPS and ramp:
+            plans.insert(1, (0.5 * on, 2))
+        for dx, k in plans:
             side, q = other(self.next_support), []
             for _ in range(k):
-                q.append(Foothold(side, compose(origin, 0.0, _sigma(side) * a, 0.0), T, rid))
+                q.append(Foothold(side, compose(origin, dx, _sigma(side) * a, 0.0), T, rid))
                 side = other(side)
             self.queue = q
             if not self.check(state):
+                if end is not None and dx != 0.0:
+                    end = Leg(rid, end.request, compose(origin, dx, 0.0, 0.0), origin, halt=True)
                 self.legs = [end] if end else []
+                if dx != 0.0:
+                    return f"halt half a step on ({dx:+.3f} m)"
                 return "" if k == 1 else f"halt after {k - 1} extra on-spot step(s)"
         self.queue = self.queue[:1]
         self.legs = [end] if end else []

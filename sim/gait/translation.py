@@ -48,6 +48,28 @@ LIP ZMPs stay in the support, the COM stops over the feet, the 4 m walk still ta
 paper's and the default gait keep their regular footholds. In physics (stabiliser on) the lone 4 m
 and 3 m walks at that gait no longer fall (5.5 cm and 3.5 cm off), and the first ``fast`` preset's
 lone stops no longer raise the loss-of-balance flag.
+
+A halt from a cruise   [ADD: the same rule for ``replan(None)``]
+------------------------------------------------------------------------------------------
+A halt (a ``Stop``, or a request of another nature that cannot connect) re-plans at a cruise
+boundary k: support S = P(k), the swing foot leaving W = P(k − 1), last step ℓ = x_S − x_W. The
+paper's halt lands the swing foot beside S, so the closing step starts from the cruise state with
+the DCM (S1) ahead of S; where ``stop_ramp(ℓ)`` holds, that is beyond the sole's usable half (the
+shipped ``fast`` preset: 6.7 cm of 7.5). The last primitive then clamps its ZMP to the toe and
+the COM comes to rest past the feet: the end shift, a quintic from there to the feet mid-point
+in ``phase1_time``, asked for a LIP ZMP up to 1.12 m ahead of the feet (100 Stops from 0.6 to
+2.6 s into a ``fast`` 3 m walk). Where ``stop_ramp(ℓ)`` holds the halt therefore walks the
+walk's own ramped stop from k: the swing foot lands half a step on, P(k + 1) = (x_S + ℓ/2,
+y_S ∓ 2a), and S closes beside it, P(k + 2) = (x_S + ℓ/2, y_S); it takes one step more
+(standing 0.50-0.66 s after the request instead of 0.34-0.50 s). ``ramp=False``
+(``WalkEngine(halt_ramp=False)``) keeps the paper's halt. Checked: the same 100 Stops keep every
+LIP ZMP of the halt in the soles, the end shift's within 2 mm of the feet mid-point (20 of them
+in tests/test_gait_continuous.py, where the paper's halt puts one 1.04 m beyond the soles); in
+physics (stabiliser on, 11 Stops at 1.0-2.0 s) the torso pitched at most 4.5° instead of 17.3°
+and the COM came to rest within 0.1 cm of the feet mid-point instead of 15.3 cm
+(tests/test_balance_physics.py, one of them); the required ZMP of the last forward step still
+passes the toe by 1.7-2.4 cm, so the loss-of-balance flag rose at 8 of 11 halts instead of 11,
+as it does at the preset's own planned stops (lone 1, 2 and 3 m walks: 2.0, 1.7, 2.3 cm).
 """
 
 from __future__ import annotations
@@ -314,10 +336,14 @@ class TranslationPattern:
         """True at boundaries where a new plan may start (before a cruise/next-to-last step)."""
         return self.stage == "step" and self.k >= 2
 
-    def replan(self, target: Point | None, step_time: float | None = None) -> None:
+    def replan(
+        self, target: Point | None, step_time: float | None = None, *, ramp: bool = True
+    ) -> None:
         """Re-plan from this boundary towards the final feet mid-point ``target`` (walk frame).
 
-        ``None`` halts: the swing foot closes parallel to the support foot (LIP_MATH §3.4).
+        ``None`` halts: the swing foot closes parallel to the support foot (LIP_MATH §3.4); from
+        a cruise the walk's own stop would ramp (``stop_ramp``) it lands half a step on and the
+        support foot closes beside it, if ``ramp`` (module docstring, "A halt from a cruise").
         A reversal of the longitudinal direction, or a lateral target on the side of the support
         foot, first closes the feet on the spot; the other foot then leads (LIP_MATH §5 table).
         """
@@ -338,6 +364,15 @@ class TranslationPattern:
         else:
             D = (target[0] - O[0], target[1] - O[1])
         if math.hypot(D[0], D[1]) <= EPS:
+            last_dx = S[0] - W[0]
+            if ramp and stop_ramp(self.p, last_dx, self.T):
+                # "A stop the ZMP cannot make", for a halt: the step being taken is halved and
+                # the support foot closes beside it, as the walk's own stop would
+                h = (S[0] + 0.5 * last_dx, S[1] - 2.0 * sig * a)
+                self.P = [*head, h, (h[0], S[1])]
+                self.sides = [*sides, other, self.sides[k]]
+                self.target = (h[0], O[1])
+                return
             self.P = [*head, (O[0], O[1] - sig * a)]
             self.sides = [*sides, other]
             self.target = O
