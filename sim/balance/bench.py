@@ -24,6 +24,21 @@ that direction. J* ignores angular momentum (the rigid upper body's roll changes
 I·Δθ·ω/(m g) ≈ 0.05 kg m²·0.3 rad·5.5 s⁻¹/51 N ≈ 2 mm). ``capture_bound`` computes it from the
 kinematic plan; it is None for the other pushes (a step can catch them).
 
+The push's own moment, also left out, makes J* and J₂ (below) generous. The push acts at the
+torso's COM (``PUSH_POINT``), h = 9.1 cm above the whole-body COM (standing, measured on the
+folded model: 0.351 and 0.260 m up), so an impulse J also gives the robot the angular momentum
+L = J·h about its COM. The legs are position controlled, so the push cannot move the COM
+relative to the feet at once: it tips the whole robot about its sole edge (traced: 4.25 N s
+sagittal at early left support pitched the torso 12° in 70 ms and 43° by the capture step's
+landing, and the stance foot slid 9 cm back; 2.0 N s lateral at early left support rolled it
+11° by the inner foot's landing). To stand again the ground must take L back, through a CMP
+behind the ZMP, which moves the DCM on by up to ω·L/(m g) where the impulse itself moves it by
+J/(m ω): a share h·ω²/g = h/z_c = 0.29 of the push on top (z_c = 0.32 m), the whole share if
+L is taken back at once, less the later it is (weighted by e^{−ωt}). The LIP bounds may
+therefore lie up to 1/(1 + 0.29) = 0.78 lower: J* 2.29 → 1.78 and 3.20 → 2.49 N s, J₂ 3.38 →
+2.63 and 4.29 → 3.34 N s for the two left-support lateral phases, the last below that phase's
+goal of 3.5 N s.
+
 Two-step bound J₂ ≥ J* (``two_step_bound``). J* keeps the stance foot; the robot could instead
 put the swinging (inner) foot down and step the stance (outer) foot out. Bounded generously:
 the inner foot lands the instant the push ends, at its planned foothold, and the outer foot
