@@ -101,6 +101,36 @@ def test_stop_and_newest_wins():
     check_standing(e, samples)
 
 
+def test_the_same_walk_issued_again_during_its_start_goes_on():
+    """RequestLog.open_twin: Translate(-0.3, -0.05) issued again every 0.32 s from the next
+    boundary's pose, as a caller re-deciding on a timer does, is the same walk: it keeps its id
+    and the robot walks it to its end (checked: replacing it cut the pre-step each time and the
+    start began again, no foot landed in 12 re-issues, 3.84 s). A walk that differs still
+    replaces it (newest wins)."""
+    e = WalkEngine(P)
+    target = (-0.3, -0.05, 0.0)
+    first = e.request(Translate(-0.3, -0.05))
+    samples, _ = run_collect(e, until=0.32)
+    ref = e.next_boundary_pose()
+    assert samples[-1].phase == "pre-step" and ref == pytest.approx((0.0, 0.0, 0.0))
+    assert e.request(Translate(-0.3, -0.05), ref=ref) == first  # still starting: the same walk
+    for k in range(12):
+        more, _ = run_collect(e, until=0.32 * (k + 2))
+        samples += more
+        if e.is_standing:
+            break
+        ref = e.next_boundary_pose()
+        dx, dy = (target[i] - ref[i] for i in range(2))
+        c, s_ = math.cos(ref[2]), math.sin(ref[2])
+        e.request(Translate(c * dx + s_ * dy, -s_ * dx + c * dy), ref=ref)
+    rest, _ = run_collect(e)
+    check_standing(e, samples + rest)
+    assert math.hypot(e.pose[0] - target[0], e.pose[1] - target[1]) < 1e-3
+    other = e.request(Translate(0.2))
+    again = e.request(Translate(0.25))
+    assert again != other and e.request_log[other].status == "superseded"
+
+
 def test_request_ids_in_samples():
     e = WalkEngine(P)
     r = e.request(Translate(0.2))

@@ -259,14 +259,15 @@ class WalkEngine:
         return "gait parameters take effect at the next walk start, after the current walk stops"
 
     # ------------------------------------------------------------------ requests
-    def _new_record(self, req: WalkRequest, ref: Pose | None = None) -> int:
+    def _ref(self, req: WalkRequest, ref: Pose | None) -> Pose | None:
+        """The pose a request issued now is relative to (None: the robot's pose at its start)."""
         if ref is not None:
-            ref = _check_pose(ref)
-        elif isinstance(req, Translate) and isinstance(
+            return _check_pose(ref)
+        if isinstance(req, Translate) and isinstance(
             self._pattern, (TranslationPattern, StepPattern)
         ):
-            ref = self._reference_pose()
-        return self._book.add(req, ref)
+            return self._reference_pose()
+        return None
 
     def next_boundary_pose(self) -> Pose:
         """The stance a request issued now starts from (engine frame): at the next primitive
@@ -281,10 +282,16 @@ class WalkEngine:
 
         Turns are checked for feasibility now (LIP_MATH §4.4), so ``InfeasibleStep`` is raised
         here rather than later. ``ref`` (engine frame) makes a ``Translate`` relative to that
-        pose instead of the robot's reference point now (e.g. ``next_boundary_pose()``).
+        pose instead of the robot's reference point now (e.g. ``next_boundary_pose()``). The
+        same request from the same pose as the one about to be walked, with nothing chained,
+        changes nothing: its id is returned (``RequestLog.open_twin``).
         """
         _check_request(req, self._next_params or self._params)
-        rid = self._new_record(req, ref)
+        ref = self._ref(req, ref)
+        twin = None if self.chained_request_ids else self._book.open_twin(req, ref)
+        if twin is not None:
+            return twin  # the same walk from the same pose goes on
+        rid = self._book.add(req, ref)
         if self._book.pending is not None:
             self._book.end(self._book.pending, RequestStatus.SUPERSEDED)
         for r in self.chained_request_ids:
@@ -398,7 +405,7 @@ class WalkEngine:
                 self._start_pending(tb)
         else:
             self._enter(nxt, tb)
-            self._refresh_planned(tb)
+            self._planned = _planned_footsteps(self._pattern, tb)
 
     def _enter(self, seg: Segment, tb: float) -> None:
         """Make ``seg`` current; a step pattern's segment names the request it belongs to."""
@@ -431,7 +438,7 @@ class WalkEngine:
         seg = new.next_segment(self._last_com, t)
         assert seg is not None
         self._enter(seg, t)
-        self._refresh_planned(t)
+        self._planned = _planned_footsteps(self._pattern, t)
 
     def _consider_pending(self, tb: float, ended: Segment) -> None:
         """Apply the newest request at this primitive boundary if the rules allow (LIP_MATH §5)."""
@@ -472,7 +479,7 @@ class WalkEngine:
             book.finish_at_rest(rid, t, stand)
             return
         chain_or_arc = bool(book.chain) or (isinstance(req, Translate) and req.is_arc)
-        if chain_or_arc or not self._feet_nominal():
+        if chain_or_arc or not _feet_nominal(self._left, self._right, self.pose, p.half_spacing):
             legs = book.legs(rid)
             try:
                 step = StepPattern.from_stand(p, self._left, self._right, self._com, legs)
@@ -484,7 +491,7 @@ class WalkEngine:
             seg = step.next_segment(self._com, t)
             assert seg is not None
             self._enter(seg, t)
-            self._refresh_planned(t)
+            self._planned = _planned_footsteps(self._pattern, t)
             return
         try:
             pat, ref, tgt = _paper_pattern(p, rec, stand)
@@ -500,17 +507,14 @@ class WalkEngine:
         assert seg is not None
         seg.request_id = rid
         self._seg = seg
-        self._refresh_planned(t)
+        self._planned = _planned_footsteps(self._pattern, t)
 
-    def _feet_nominal(self) -> bool:
-        """True if the standing feet are parallel and 2a apart (the paper's patterns start so)."""
-        lf, rf = self._left, self._right
-        a = self._params.half_spacing
-        want = compose(self.pose, 0.0, -a, 0.0)
-        return math.dist(rf[:2], want[:2]) < 1e-9 and abs(lf[2] - rf[2]) < 1e-12
 
-    def _refresh_planned(self, tb: float) -> None:
-        self._planned = _planned_footsteps(self._pattern, tb)
+def _feet_nominal(lf: Pose, rf: Pose, pose: Pose, a: float) -> bool:
+    """True if the standing feet ``lf``, ``rf`` about ``pose`` are parallel and 2a apart (the
+    paper's patterns start so)."""
+    want = compose(pose, 0.0, -a, 0.0)
+    return math.dist(rf[:2], want[:2]) < 1e-9 and abs(lf[2] - rf[2]) < 1e-12
 
 
 def _paper_pattern(

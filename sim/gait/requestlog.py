@@ -10,6 +10,7 @@ Ended records beyond the log's limit are forgotten oldest first (a long session 
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 from enum import StrEnum
@@ -95,6 +96,24 @@ class RequestLog:
         self._next_id += 1
         self.records[rid] = RequestRecord(rid, req, self._clock(), ref_pose=ref)
         self.trim()
+        return rid
+
+    def open_twin(self, req: WalkRequest, ref: Pose | None) -> int | None:
+        """The request the engine is about to act on (pending, else active) if it equals ``req``
+        relative to the same ``ref`` (to 1e-9): issuing it again changes nothing, so it goes
+        on. Replacing it restarted a walk's start (a waiting request cuts the pre-step), and a
+        caller re-issuing its walk every 0.32 s never landed a foot (soccer, app/soccer)."""
+        rid = self.pending if self.pending is not None else self.active
+        rec = self.records.get(rid) if rid is not None else None
+        if rec is None or rec.status not in OPEN_STATUSES or rec.request != req:
+            return None
+        if (ref is None) != (rec.ref_pose is None):
+            return None
+        if (
+            ref is not None
+            and math.dist(ref[:2], rec.ref_pose[:2]) + abs(ref[2] - rec.ref_pose[2]) > 1e-9
+        ):
+            return None
         return rid
 
     def trim(self) -> None:
