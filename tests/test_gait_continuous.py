@@ -273,6 +273,7 @@ def _halt_beyond(preset: str, chain: bool, ramp: bool) -> tuple[float, float, li
     from app.scenario import load_preset
 
     p = load_preset(preset)
+    half = 0.5 * p.sole_length
     beyond, wait, notes = 0.0, 0.0, []
     for i in range(20):
         t_stop = 0.6 + 0.1 * i
@@ -290,7 +291,6 @@ def _halt_beyond(preset: str, chain: bool, ramp: bool) -> tuple[float, float, li
         assert e.request_log[sid].status == "finished"
         wait = max(wait, e.t - t_stop)
         notes.append(e.request_log[sid].message)
-        half = 0.5 * p.sole_length
         for s in rest:
             if s.support == "double":
                 lo = min(s.left_foot[0], s.right_foot[0]) - half

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from sim.gait import GaitParams, Rotate, Stop, Translate, WalkEngine
+from sim.gait.frames import relative
 from tests.gait_helpers import ang_err, check_continuity, check_samples, check_standing, run_collect
 
 P = GaitParams()
@@ -120,9 +121,8 @@ def test_the_same_walk_issued_again_during_its_start_goes_on():
         if e.is_standing:
             break
         ref = e.next_boundary_pose()
-        dx, dy = (target[i] - ref[i] for i in range(2))
-        c, s_ = math.cos(ref[2]), math.sin(ref[2])
-        e.request(Translate(c * dx + s_ * dy, -s_ * dx + c * dy), ref=ref)
+        dx, dy, _ = relative(ref, target)
+        e.request(Translate(dx, dy), ref=ref)
     rest, _ = run_collect(e)
     check_standing(e, samples + rest)
     assert math.hypot(e.pose[0] - target[0], e.pose[1] - target[1]) < 1e-3

@@ -15,7 +15,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 from enum import StrEnum
 
-from sim.gait.frames import Pose, compose
+from sim.gait.frames import Pose, compose, wrap_angle
 from sim.gait.requests import Stop, Translate, WalkRequest
 from sim.gait.stepping import Leg
 
@@ -109,9 +109,8 @@ class RequestLog:
             return None
         if (ref is None) != (rec.ref_pose is None):
             return None
-        if (
-            ref is not None
-            and math.dist(ref[:2], rec.ref_pose[:2]) + abs(ref[2] - rec.ref_pose[2]) > 1e-9
+        if ref is not None and (
+            math.dist(ref[:2], rec.ref_pose[:2]) + abs(wrap_angle(ref[2] - rec.ref_pose[2])) > 1e-9
         ):
             return None
         return rid
