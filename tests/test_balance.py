@@ -95,6 +95,7 @@ def test_bad_gains_are_refused(kw) -> None:
         {"max_step_offset_lat": -1e-300},
         {"max_step_offset": math.nan},
         {"enabled": 1},
+        {"on_reach": "yes"},
     ],
 )
 def test_bad_reflex_gains_are_refused(kw) -> None:
@@ -502,6 +503,13 @@ def test_stabiliser_floats_match_the_numpy_forms() -> None:
         np.testing.assert_allclose(
             st._capture_target(sample, seg, k, tuple(e), t_left), want, **close
         )
+        # the reflex's reach trigger: the ordinary clip would shorten the asked correction
+        asked = g.k_step * math.exp(st.omega * t_left) * e
+        c, s = math.cos(syaw), math.sin(syaw)
+        sag, lat_ = c * asked[0] + s * asked[1], c * asked[1] - s * asked[0]
+        r = math.hypot(sag / limits[0], lat_ / limits[1])
+        if abs(r - 1.0) > 1e-9:
+            assert st._beyond_reach(sample, k, tuple(e), t_left) == (r > 1.0)
 
 
 def _state_with(**kw) -> BalanceState:

@@ -2,7 +2,8 @@
 
 The acceptance walks of tests/test_physics_walks.py and tests/test_physics_continuous.py are
 walked once here with the stabiliser and the reflex on and must still pass their own criteria
-with the loss-of-balance flag low throughout (so the reflex never fires). Pushes are 0.1 s long
+with the loss-of-balance flag low throughout and no capture step beyond the ordinary step's
+reach (so the reflex never fires). Pushes are 0.1 s long
 at the torso, mid-way through a 2 m forward walk (t = 2.0 s, early single support of the right
 foot), each an impulse the open-loop walk does not survive.
 """
@@ -15,6 +16,7 @@ import numpy as np
 import pytest
 
 from sim.balance.controller import BalanceController, balance_controller
+from sim.balance.reflex import ReflexGains
 from sim.balance.stabiliser import StabiliserGains
 from sim.gait.bench import course_requests
 from sim.gait.params import GaitParams
@@ -52,9 +54,10 @@ def stabilised() -> dict:
     out = {}
     for name, (reqs, chain, prm) in WALKS.items():
         c = balance_controller(prm, feedback=True)
-        out[name] = (walk(reqs, params=prm, chain=chain, controller=c), c.summary())
+        r = walk(reqs, params=prm, chain=chain, controller=c)
+        out[name] = (r, c.summary(), list(c.reflexes))
     print("\nwalk (stabiliser on)  fell  pos err  yaw err  COP in  least margin  flags  slip")
-    for name, (r, s) in out.items():
+    for name, (r, s, _) in out.items():
         print(
             f"{name:20s} {r.fell!s:5s} {100 * r.position_error:5.1f}cm "
             f"{math.degrees(r.yaw_error):5.1f}deg {r.cop_inside_fraction:6.3f} "
@@ -67,11 +70,12 @@ def stabilised() -> dict:
 @pytest.mark.physics
 @pytest.mark.parametrize("name", list(WALKS))
 def test_walks_pass_with_the_stabiliser_and_never_flag(stabilised, name) -> None:
-    r, s = stabilised[name]
+    r, s, reflexes = stabilised[name]
     assert not r.fell, r
     assert r.position_error <= 0.10 and r.yaw_error <= math.radians(10.0), r
     assert r.cop_inside_fraction >= 0.95, r
     assert s.flag_times == (), s  # no false positive
+    assert reflexes == [], reflexes  # nor a reflex started by the capture step's reach
     assert s.min_margin > 0.0, s
 
 
@@ -116,7 +120,7 @@ def test_full_turn_with_the_papers_40_deg_steps() -> None:
     assert r.position_error <= 0.10 and r.yaw_error <= math.radians(10.0), r
     assert abs(yaws[-1] - yaws[0] - 2.0 * math.pi) <= math.radians(10.0)  # not 0° or 720°
     assert s.max_yaw_slip <= math.radians(5.0), s
-    assert s.flag_times == ()
+    assert s.flag_times == () and c.reflexes == []
 
 
 @pytest.mark.physics
@@ -127,7 +131,7 @@ def test_backward_two_metres_keeps_the_cop_in_the_sole() -> None:
     print(f"\nbackward 2 m: {r}")
     assert not r.fell and r.position_error <= 0.10, r
     assert 1.0 - r.cop_inside_fraction <= 0.01, r
-    assert c.summary().flag_times == ()
+    assert c.summary().flag_times == () and c.reflexes == []
 
 
 @pytest.mark.physics
@@ -174,7 +178,7 @@ def test_capture_step_reflex_catches_a_push_the_stabiliser_alone_does_not() -> N
         flags, reflexes = c.summary().flag_times, list(c.reflexes)
         print(f"\nreflex: {r}, flags {flags}, " + "; ".join(e.describe() for e in reflexes))
         assert not r.fell, r
-        assert reflexes and flags and reflexes[0].t >= flags[0] >= t_push
+        assert reflexes and flags and min(reflexes[0].t, flags[0]) >= t_push
         assert {s.request_id for s in r.samples} - {None} == {1}  # the one request, resumed
         here = r.final_pose
         if r.position_error > 0.10:
@@ -184,6 +188,20 @@ def test_capture_step_reflex_catches_a_push_the_stabiliser_alone_does_not() -> N
             assert not fix.fell, fix
             here = w.measure_pose()
     assert float(np.hypot(*(here[:2] - r.target[:2]))) <= 0.10, (r, here)
+
+
+@pytest.mark.physics
+def test_a_reflex_started_by_the_capture_steps_reach_catches_twice_the_open_loop_push() -> None:
+    """Sagittal 4.25 N s (50 ms) in early left support, twice that phase's open-loop threshold
+    (2.125 N s, ``playground bench balance``): with the reflex started by the flag (1.70 s)
+    the walk falls; started a tick sooner, when the capture correction the DCM error asks
+    for leaves the ordinary step's ellipse (1.68 s), it stays up and reaches its goal
+    (sim/balance/reflex.py, "Trigger"; the bench's criterion)."""
+    from sim.balance.bench import survives
+
+    flag_only = ReflexGains(on_reach=False)
+    assert not survives(4.25, (1.0, 0.0), 1.62, feedback=True, reflex=flag_only)
+    assert survives(4.25, (1.0, 0.0), 1.62, feedback=True)
 
 
 #: A fast gait whose forward walks drift sideways (T_st 0.165 s, l_x 0.112 m, walk height
@@ -243,7 +261,7 @@ def test_session_records_reflexes_and_still_reaches_the_goal(tmp_path) -> None:
     print(f"\nsession push: {out.verdict}, flags {m['balance_flags']}, reflexes {m['reflexes']}")
     assert out.ok and m["reached"] and not m["fell"], out.verdict
     assert m["balance_flags"] and m["reflexes"]
-    assert m["reflexes"][0] >= m["balance_flags"][0] >= 3.2
+    assert min(m["reflexes"][0], m["balance_flags"][0]) >= 3.2
     assert m["final_position_error"] <= 0.05
 
 

@@ -77,7 +77,7 @@ from functools import lru_cache
 import numpy as np
 
 from sim.balance.controller import BalanceController, balance_controller
-from sim.balance.reflex import REFLEX_OFFSET_MAX
+from sim.balance.reflex import REFLEX_OFFSET_MAX, ReflexGains
 from sim.gait.frames import relative
 from sim.gait.params import GaitParams
 from sim.gait.requests import Rotate, Translate
@@ -252,8 +252,16 @@ def push_times(params: GaitParams = PAPER) -> dict[str, float]:
     return out
 
 
-def survives(impulse: float, direction: tuple[float, float], t_push: float, feedback: bool) -> bool:
-    """Does the pushed 2 m walk stay up and reach its goal (within 10 cm)?
+def survives(
+    impulse: float,
+    direction: tuple[float, float],
+    t_push: float,
+    feedback: bool,
+    *,
+    reflex: ReflexGains | None = None,
+) -> bool:
+    """Does the pushed 2 m walk stay up and reach its goal (within 10 cm)? (``reflex``: the
+    feedback's reflex settings, default ``ReflexGains()``.)
 
     A push moves the robot off its plan; like the session's path-level loop, a walk that stands
     more than 10 cm off gets one correction walk from its measured pose to the goal
@@ -264,7 +272,7 @@ def survives(impulse: float, direction: tuple[float, float], t_push: float, feed
     f = impulse / PUSH_DURATION
     push = Push(t_push, (f * direction[0], f * direction[1], 0.0), PUSH_DURATION)
     with World(PAPER) as w:
-        c = balance_controller(PAPER, feedback)
+        c = balance_controller(PAPER, feedback, reflex=reflex)
         r = walk([WALK], params=PAPER, world=w, controller=c, pushes=[push])
         if r.fell:
             return False

@@ -10,14 +10,29 @@ Definitions (plan frame, SI units; e the DCM error ``BalanceState.dcm_error_plan
 stabiliser's soft deadband, ω = √(g/z_c), LIP_MATH §1; the capture step itself is the one of
 :mod:`sim.balance.stabiliser`, o = (1 − λ)·o_stance + clip(k_step·e·e^{ω(t_land − t)})):
 
-- **Trigger**: the detector's flag is up at a tick of a single-support LIP primitive whose swing
-  has not reflexed yet and whose landing is more than two ticks away; the reflex holds for the
-  rest of that swing. Every swing during which the flag is up takes its own reflex.
+- **Trigger**: at a tick of a single-support LIP primitive whose swing has not reflexed yet and
+  whose landing is more than two ticks away, either the detector's flag is up or (``on_reach``)
+  the capture correction the DCM error asks for, k_step·e·e^{ω(t_land − t)}, lies outside the
+  ordinary step's ellipse (the ordinary step cannot land where the error asks); the reflex holds
+  for the rest of that swing. Every swing during which either holds takes its own reflex.
+  The flag waits for the ZMP offset or the capture point to leave the support (detector
+  module); the correction's reach is exceeded a tick sooner after a hard push, and a tick of
+  the swing's time matters: sagittal 4.25 N s at 1.62 s (early left support, the swing lands
+  at 1.80 s) shows in the estimate at 1.66 s (DCM error 5.9 cm, 13.6 cm at 1.68 s); the flag
+  is up at 1.70 s and its reflex starts then, ``on_reach`` starts it at 1.68 s, and only that
+  first reflex matters (allowing ``on_reach`` only after a first reflex changes no threshold).
+  Measured (``playground bench balance`` thresholds, feedback): the two early sagittal phases
+  3.875 → 4.5 and 3.875 → 4.375 N s, the other six unchanged; survival in 0.25 N s steps from
+  3 to 5 N s is monotone in both early phases either way (up to 3.75 N s without, 4.5 and 4.25
+  N s with); the same thresholds with the ellipse scaled by 0.5, 0.75, 1.25 or 1.5, the early
+  phases back at 3.875 N s at 2. The acceptance walks keep their capture correction inside
+  the ordinary ellipse, so they take no reflex (tests/test_balance_physics.py), nor do the
+  non-soccer shipped scenarios at the ``default`` and ``paper`` presets.
 - **Foothold**: for that swing the clip of the correction widens from the ordinary ellipse
   (``StabiliserGains.max_step_offset``/``max_step_offset_lat``, 6 cm) to the reflex's
   (sagittal ``max_step_offset``, lateral ``max_step_offset_lat``, in the stance sole's frame).
-  An undisturbed walk never raises the flag, so it keeps the ordinary (small) steps; a pushed
-  one gets the long step the DCM error asks for.
+  An undisturbed walk neither raises the flag nor asks for more than the ordinary reach, so it
+  keeps the ordinary (small) steps; a pushed one gets the long step the DCM error asks for.
 - **Timing** (measured, not shipped). Landing sooner shrinks the step the error asks for by
   e^{−ω(t_land − t_c)} (×0.64 for a touchdown 0.08 s early). Tried as a time warp of the plan's
   own swing (the foot down at t_c, held on its foothold until the plan lands it), it lowered
@@ -53,12 +68,15 @@ class ReflexGains:
 
     ``enabled``; ``max_step_offset``/``max_step_offset_lat`` [m] the capture correction's
     sagittal and lateral semi-axes during a reflex step (the ordinary step's are
-    ``StabiliserGains.max_step_offset``/``max_step_offset_lat``).
+    ``StabiliserGains.max_step_offset``/``max_step_offset_lat``); ``on_reach``: a swing also
+    reflexes, before the flag, when the correction its DCM error asks for lies beyond the
+    ordinary step's reach (module docstring, "Trigger").
     """
 
     enabled: bool = True
     max_step_offset: float = 0.15
     max_step_offset_lat: float = 0.09
+    on_reach: bool = True
 
     def __post_init__(self) -> None:
         for name in ("max_step_offset", "max_step_offset_lat"):
@@ -68,8 +86,9 @@ class ReflexGains:
                 raise BalanceError(
                     f"ReflexGains.{name} must lie in [0, {REFLEX_OFFSET_MAX:g}] m, got {v!r}"
                 )
-        if not isinstance(self.enabled, bool):
-            raise BalanceError("ReflexGains.enabled must be a bool")
+        for name in ("enabled", "on_reach"):
+            if not isinstance(getattr(self, name), bool):
+                raise BalanceError(f"ReflexGains.{name} must be a bool")
 
 
 @dataclass(frozen=True)

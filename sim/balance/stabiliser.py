@@ -298,6 +298,20 @@ class Stabiliser:
         b = math.hypot(bx, by)
         return np.array(_clip_ellipse(tx, ty, yaw, (limits[0] + b, limits[1] + b)))
 
+    def _beyond_reach(
+        self, sample: GaitSample, k: int, e: tuple[float, float], t_left: float
+    ) -> bool:
+        """Does the capture correction k_step·e·e^{ω t_left} lie outside the ordinary step's
+        ellipse, in the stance sole's frame (reflex module, "Trigger")?"""
+        g = self.gains
+        if not g.capture_step or g.max_step_offset <= 0.0 or g.max_step_offset_lat <= 0.0:
+            return False
+        kg = g.k_step * math.exp(self.omega * max(0.0, t_left))
+        yaw = float((sample.left_foot, sample.right_foot)[1 - k][3])
+        c, s = math.cos(yaw), math.sin(yaw)
+        x, y = c * kg * e[0] + s * kg * e[1], -s * kg * e[0] + c * kg * e[1]
+        return math.hypot(x / g.max_step_offset, y / g.max_step_offset_lat) > 1.0
+
     def _maybe_reflex(self, sample: GaitSample, seg) -> None:
         """Start the capture-step reflex of this swing (reflex module)."""
         t_land = seg.t0 + seg.T
@@ -340,9 +354,13 @@ class Stabiliser:
                 self._steer_heading = self._steer(state, 1 - k, sample, seg, engine)
             if self._reflex is not None and self._reflex != key:
                 self._reflex = None
-            if flag and self.reflex_gains.enabled and self._reflex is None:
-                self._maybe_reflex(sample, seg)
             t_land = seg.t0 + seg.T
+            rg = self.reflex_gains
+            if rg.enabled and self._reflex is None:
+                if flag or (
+                    rg.on_reach and self._beyond_reach(sample, k, (ex, ey), t_land - sample.t)
+                ):
+                    self._maybe_reflex(sample, seg)
             if u <= g.freeze:
                 self._tilt_target = self._level(state)
                 self._yaw_target = self._yaw_compensation(state, 1 - k)
