@@ -131,6 +131,38 @@ def test_four_robots_walking_in_one_physics_world_do_not_fall() -> None:
     assert all(p.metrics.distance_walked > 0.3 for p in m.players)
 
 
+@pytest.mark.physics
+def test_a_pushed_players_flag_and_reflexes_reach_the_match_metrics_and_events() -> None:
+    """A 3 N s forward push (50 ms at the torso) on robot 0 of the physics crossing: the times
+    its loss-of-balance flag rose (watched here tick by tick) and its capture-step reflexes are
+    the player's metrics (metrics.json ``robots``) and ``balance``/``reflex`` events."""
+    sc = replace(load_scenario("soccer_crossing"), time_limit=3.0)
+    m = Match(sc, "physics")
+    t_push, rises, was = 1.6, [], False
+    try:
+        while m.t < 2.6:
+            if rises == [] and abs(m.t - t_push) < 1e-9:
+                yaw = float(m.players[0].pose[2])
+                f = 3.0 / 0.05
+                m.arena.robots[0].push(np.array([f * math.cos(yaw), f * math.sin(yaw), 0.0]), 0.05)
+            m.tick()
+            flag = m.players[0].balance.flag
+            if flag and not was:
+                rises.append(round(m.t, 6))
+            was = flag
+        pm = m.players[0].metrics
+        print(f"\nflag rose at {rises}, reflexes at {pm.reflexes}")
+        assert rises and rises[0] >= t_push and pm.balance_flags == rises
+        assert pm.reflexes and pm.reflexes[0] >= t_push
+        for kind, times in (("balance", pm.balance_flags), ("reflex", pm.reflexes)):
+            seen = [e.t for e in m.events if e.kind == kind and e.message.startswith("robot 0:")]
+            assert seen == pytest.approx(times, abs=1e-9)
+        robot = m.metrics_dict(1.0)["robots"][0]
+        assert robot["balance_flags"] == rises and robot["reflexes"] == pm.reflexes
+    finally:
+        m.close()
+
+
 def test_runner_writes_soccer_metrics(tmp_path) -> None:
     code = run_scenarios(["soccer_midfield"], out=tmp_path, mode="kinematic", workers=1)
     assert code == 0

@@ -186,6 +186,8 @@ class Match:
             self.players[i].recover()
         for p, m in zip(self.players, measurements, strict=True):
             p.observe(m)
+            for kind, message in p.note_balance(self.t):
+                self._event(kind, message)
             if m.fell:
                 p.metrics.fell, self.metrics.fell = True, True
                 p.metrics.falls += 1
@@ -404,6 +406,8 @@ class Match:
                     "replans": p.metrics.replans,
                     "fell": p.metrics.fell,
                     "reached": p.metrics.reached,
+                    "balance_flags": p.metrics.balance_flags,
+                    "reflexes": p.metrics.reflexes,
                 }
                 for p in self.players
             ],

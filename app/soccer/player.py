@@ -10,7 +10,7 @@ world it walks in is one robot of a :class:`sim.physics.arena.Arena`.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -19,6 +19,7 @@ from app.scenario import PlannerSettings
 from app.soccer.spec import RobotSpec, Role, Team
 from planner import Disc, Field, Path, PathStatus, PlannerError, decompose, plan_path
 from sim.balance.controller import BalanceController, balance_controller
+from sim.balance.reflex import ReflexEvent
 from sim.balance.stabiliser import StabiliserGains
 from sim.gait import GaitError, GaitParams, Stop, WalkEngine
 from sim.gait.frames import Pose, relative, wrap_angle
@@ -51,6 +52,9 @@ class PlayerMetrics:
     fell: bool = False
     falls: int = 0
     reached: bool = False
+    #: match times [s] the loss-of-balance flag rose and a capture-step reflex started (physics)
+    balance_flags: list[float] = field(default_factory=list)
+    reflexes: list[float] = field(default_factory=list)
 
 
 class Player:
@@ -73,6 +77,8 @@ class Player:
         self.world = world
         self.engine = WalkEngine(params, pose=spec.start, halt_ramp=HALT_RAMP)
         self.balance: BalanceController | None = None
+        self._flag_up = False
+        self._last_reflex: ReflexEvent | None = None
         self.set_balance(gains)
         self.gait_sample: GaitSample = standing_sample(spec.start, params)
         self.measurement: Measurement = world.reset(spec.start, self.gait_sample)
@@ -128,6 +134,33 @@ class Player:
         mid = self._feet_mid()
         self.metrics.distance_walked += float(np.hypot(*(mid - self._mid)))
         self._mid = mid
+
+    def note_balance(self, t: float) -> list[tuple[str, str]]:
+        """Record at match time ``t`` [s] a rise of the loss-of-balance flag and the reflexes
+        started since the last call (``metrics``); the (kind, message) events to log."""
+        b = self.balance
+        if b is None:
+            self._flag_up = False
+            return []
+        out: list[tuple[str, str]] = []
+        if b.flag and not self._flag_up:
+            self.metrics.balance_flags.append(round(t, 6))
+            out.append(("balance", f"robot {self.index}: loss of balance detected"))
+        self._flag_up = b.flag
+        evs = b.reflexes  # a fresh list after every reset of the balance room
+        seen = next((i + 1 for i in range(len(evs) - 1, -1, -1) if evs[i] is self._last_reflex), 0)
+        for ev in evs[seen:]:
+            self.metrics.reflexes.append(round(t, 6))
+            out.append(
+                (
+                    "reflex",
+                    f"robot {self.index}: capture-step reflex, its {ev.side} foot lands "
+                    f"{ev.t_land - ev.t:.2f} s later as far as the DCM error asks",
+                )
+            )
+        if evs:
+            self._last_reflex = evs[-1]
+        return out
 
     def _feet_mid(self) -> np.ndarray:
         f = self.measurement.feet
