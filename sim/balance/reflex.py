@@ -19,8 +19,9 @@ stabiliser's soft deadband, ω = √(g/z_c), LIP_MATH §1; the capture step itse
   module); the correction's reach is exceeded a tick sooner after a hard push, and a tick of
   the swing's time matters: sagittal 4.25 N s at 1.62 s (early left support, the swing lands
   at 1.80 s) shows in the estimate at 1.66 s (DCM error 5.9 cm, 13.6 cm at 1.68 s); the flag
-  is up at 1.70 s and its reflex starts then, ``on_reach`` starts it at 1.68 s, and only that
-  first reflex matters (allowing ``on_reach`` only after a first reflex changes no threshold).
+  rises with the measurement of 1.68 s, so its reflex starts at the sample of 1.70 s,
+  ``on_reach``'s at that of 1.68 s, and only that first reflex matters (allowing ``on_reach``
+  only after a first reflex changes no threshold).
   Measured (``playground bench balance`` thresholds, feedback): the two early sagittal phases
   3.875 → 4.5 and 3.875 → 4.375 N s, the other six unchanged; survival in 0.25 N s steps from
   3 to 5 N s is monotone in both early phases either way (up to 3.75 N s without, 4.5 and 4.25

@@ -17,9 +17,10 @@ planned positions. Definitions (plan frame, SI units; e the DCM error of
   step, so the walk ends where it was asked to. The lateral part never brings the swing ankle
   closer than ``min_spacing`` to the stance ankle. The correction is clipped to the ellipse of
   semi-axes (``max_step_offset``, ``max_step_offset_lat``) in the stance sole's frame (sagittal,
-  lateral); while a capture-step reflex runs (:mod:`sim.balance.reflex`: the flag is up) the
-  reflex's wider ellipse holds instead (measured: 15 cm sagittal lifted the sagittal push
-  thresholds by 0.25–0.5 N s; more than 9 cm lateral lowered the lateral ones).
+  lateral); while a capture-step reflex runs (:mod:`sim.balance.reflex`: the flag is up, or
+  the correction is beyond that ellipse) the reflex's wider ellipse holds instead (measured:
+  15 cm sagittal lifted the sagittal push thresholds by 0.25–0.5 N s; more than 9 cm lateral
+  lowered the lateral ones).
 - **COM follows the support**. Joint angles depend only on the feet relative to the COM, so an
   offset common to the feet and the COM changes nothing. After a capture step the COM offset
   converges to the support's offset o_s (the stance foot's; in double support the lever-rule
