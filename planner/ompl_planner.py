@@ -345,21 +345,44 @@ def _with_exit(scene: Scene, s: tuple[float, float, float], p: Path) -> Path:
     return replace(p, waypoints=wp, length=p.length + exit_len, message=msg, exit_note=note)
 
 
-def _solve(
-    scene: Scene,
-    s: tuple[float, float, float],
-    g: tuple[float, float, float],
-    *,
-    name: str,
-    time_limit: float,
-    seed: int,
-    max_iterations: int | None,
-    t0: float,
-    cancel: Callable[[], bool],
-    first_solution: bool,
-) -> Path:
-    from ompl import base as ob
-    from ompl import geometric as og
+@dataclass
+class _Tally:
+    """What every result of one :func:`_solve` reports: planner ``name``, ``seed``, the clock's
+    start ``t0`` [s, ``perf_counter``], the first run's time to its first solution [s] and the
+    iterations and planner states of all runs."""
+
+    name: str
+    seed: int
+    t0: float
+    t_first: float = math.nan
+    iterations: int = 0
+    states: int = 0
+
+    def result(
+        self,
+        status: PathStatus,
+        message: str,
+        *,
+        waypoints: np.ndarray | None = None,
+        length: float = math.inf,
+        t_first: float | None = None,
+    ) -> Path:
+        return Path(
+            waypoints=np.zeros((0, 3)) if waypoints is None else waypoints,
+            status=status,
+            length=length,
+            time_to_first_solution=self.t_first if t_first is None else t_first,
+            total_time=time.perf_counter() - self.t0,
+            planner=self.name,
+            seed=self.seed,
+            message=message,
+            iterations=self.iterations,
+            states=self.states,
+        )
+
+
+def _seed_ompl(seed: int) -> None:
+    """Seed OMPL's RNGs (module docstring, "Seeding") without its log chatter."""
     from ompl import util as ou
 
     # OMPL logs an error when reseeding after RNGs were created; reseeding still resets the seed
@@ -371,6 +394,25 @@ def _solve(
         ou.RNG.setSeed(seed)
     finally:
         ou.setLogLevel(level if level.value >= quiet.value else quiet)
+
+
+@dataclass
+class _Problem:
+    """The OMPL problem of one solve: space information ``si``, ``setup``, ``objective``, and the
+    state space and motion validator, kept here so that they live as long as the problem does."""
+
+    si: object
+    setup: object
+    objective: object
+    space: object
+    validator: object
+
+
+def _problem(scene: Scene, s: tuple[float, ...], g: tuple[float, ...]) -> _Problem:
+    """The (x, y) space of ``scene`` with its exact point and segment tests, start ``s`` and goal
+    ``g``, and the path-length objective."""
+    from ompl import base as ob
+    from ompl import geometric as og
 
     class SegmentValidator(ob.MotionValidator):
         def checkMotion(self, a, b, *rest):  # noqa: ANN001, ANN202 - OMPL callback
@@ -397,15 +439,83 @@ def _solve(
     ss.setStartAndGoalStates(a, b, 1e-6)
     objective = ob.PathLengthOptimizationObjective(si)
     ss.setOptimizationObjective(objective)
-    t_solve = time.perf_counter()
+    return _Problem(si, ss, objective, sp, validator)
+
+
+def _simplified(
+    problem: _Problem,
+    *,
+    max_iterations: int | None,
+    end: float,
+    cancel: Callable[[], bool],
+) -> np.ndarray:
+    """The solution path of ``problem``'s last run simplified, as (N, 2) points: until ``end``
+    (``perf_counter`` time) or ``cancel()``, or for ``SIMPLIFY_CHECKS`` termination checks when
+    the solve is bounded by iterations."""
+    from ompl import base as ob
+    from ompl import geometric as og
+
+    path = og.PathGeometric(problem.setup.getSolutionPath())
+    simplifier = og.PathSimplifier(problem.si)
+    if max_iterations is None:
+
+        def stop_simplify() -> bool:
+            return time.perf_counter() >= end or cancel()
+
+    else:
+        checks = [0]
+
+        def stop_simplify() -> bool:
+            checks[0] += 1
+            return checks[0] > SIMPLIFY_CHECKS
+
+    simplifier.simplify(path, ob.PlannerTerminationCondition(stop_simplify), True)
+    xy = np.array([[path.getState(i)[0], path.getState(i)[1]] for i in range(path.getStateCount())])
+    return _dedupe(xy)
+
+
+def _tightest(
+    candidates: list[tuple[float, np.ndarray]], scene: Scene, cancel: Callable[[], bool]
+) -> np.ndarray:
+    """Pull the shortest ``TIGHTEN_CANDIDATES`` exact solutions taut (the simplified lengths
+    rank the homotopy classes well) and return the shortest; stop early once ``cancel()``."""
+    best = None
+    for _, cand in candidates[:TIGHTEN_CANDIDATES]:
+        if best is not None and cancel():
+            break  # superseded: the best tightened so far is returned, and then dropped
+        taut = _dedupe(tighten(cand, scene))
+        length = float(np.hypot(*np.diff(taut, axis=0).T).sum())
+        if best is None or length < best[0]:
+            best = (length, taut)
+    assert best is not None
+    return best[1]
+
+
+def _solve(
+    scene: Scene,
+    s: tuple[float, float, float],
+    g: tuple[float, float, float],
+    *,
+    name: str,
+    time_limit: float,
+    seed: int,
+    max_iterations: int | None,
+    t0: float,
+    cancel: Callable[[], bool],
+    first_solution: bool,
+) -> Path:
+    from ompl import base as ob
+
+    _seed_ompl(seed)
+    problem = _problem(scene, s, g)
+    si, ss = problem.si, problem.setup
     # The budget starts here: the first call in a process pays OMPL's import (~50 ms) before it.
-    t0 = t_solve
+    t0 = time.perf_counter()
+    tally = _Tally(name, seed, t0)
     n_runs = 1 if first_solution else RESTARTS.get(name, 1)
     end_runs = t0 + time_limit * (1.0 - FINISH_SHARE if n_runs > 1 else 1.0)
     count = [0]
-    states = 0
     cancelled = False
-    t_first = math.nan
     results: list[str] = []
     candidates: list[tuple[float, np.ndarray]] = []  # (length, xy) of exact solutions
     approx: tuple[float, np.ndarray] | None = None  # (distance to goal, xy)
@@ -427,41 +537,23 @@ def _solve(
         ss.setPlanner(pl)
         ss.getProblemDefinition().clearSolutionPaths()
         found = _run_once(
-            ss, objective, name=name, slot=slot, max_iterations=max_iterations, count=count,
-            hard_end=hard_end, ob=ob, cancel=cancel, first_solution=first_solution,
+            ss, problem.objective, name=name, slot=slot, max_iterations=max_iterations,
+            count=count, hard_end=hard_end, ob=ob, cancel=cancel, first_solution=first_solution,
         )  # fmt: skip
         results.append(found.status)
         if run == 0:
-            t_first = found.t_first
+            tally.t_first = found.t_first
         data = ob.PlannerData(si)
         pl.getPlannerData(data)
-        states += int(data.numVertices())
+        tally.states += int(data.numVertices())
         if cancel():
             cancelled = True
             break
         if not ss.haveSolutionPath():
             continue
         exact = bool(ss.haveExactSolutionPath())
-        path = og.PathGeometric(ss.getSolutionPath())
-        simplifier = og.PathSimplifier(si)
-        if max_iterations is None:
-            end = min(end_runs, time.perf_counter() + SIMPLIFY_SHARE * slot)
-
-            def stop_simplify(end: float = end) -> bool:
-                return time.perf_counter() >= end or cancel()
-
-        else:
-            checks = [0]
-
-            def stop_simplify(checks: list[int] = checks) -> bool:
-                checks[0] += 1
-                return checks[0] > SIMPLIFY_CHECKS
-
-        simplifier.simplify(path, ob.PlannerTerminationCondition(stop_simplify), True)
-        xy = np.array(
-            [[path.getState(i)[0], path.getState(i)[1]] for i in range(path.getStateCount())]
-        )
-        xy = _dedupe(xy)
+        end = min(end_runs, time.perf_counter() + SIMPLIFY_SHARE * slot)
+        xy = _simplified(problem, max_iterations=max_iterations, end=end, cancel=cancel)
         if exact:
             candidates.append((float(np.hypot(*np.diff(xy, axis=0).T).sum()), xy))
             candidates.sort(key=lambda c: c[0])
@@ -469,67 +561,30 @@ def _solve(
             gap = math.hypot(xy[-1, 0] - g[0], xy[-1, 1] - g[1])
             if approx is None or gap < approx[0]:
                 approx = (gap, xy)
-    iterations = count[0]
+    tally.iterations = count[0]
     if cancelled:
-        return Path(
-            np.zeros((0, 3)),
-            PathStatus.CANCELLED,
-            math.inf,
-            t_first,
-            time.perf_counter() - t0,
-            name,
-            seed,
-            "cancelled: a newer plan request superseded this one",
-            iterations,
-            states,
+        return tally.result(
+            PathStatus.CANCELLED, "cancelled: a newer plan request superseded this one"
         )
     if not candidates and approx is None:
-        return Path(
-            np.zeros((0, 3)),
+        return tally.result(
             PathStatus.NO_PATH,
-            math.inf,
-            math.nan,
-            time.perf_counter() - t0,
-            name,
-            seed,
             f"no path found within the budget ({', '.join(sorted(set(results)))})",
-            iterations,
-            states,
+            t_first=math.nan,
         )
     exact = bool(candidates)
     if exact:
-        # Pull the shortest few taut: the simplified lengths rank the homotopy classes well.
-        best = None
-        for _, cand in candidates[:TIGHTEN_CANDIDATES]:
-            if best is not None and cancel():
-                break  # superseded: the best tightened so far is returned, and then dropped
-            taut = _dedupe(tighten(cand, scene))
-            length = float(np.hypot(*np.diff(taut, axis=0).T).sum())
-            if best is None or length < best[0]:
-                best = (length, taut)
-        assert best is not None
-        xy = best[1]
+        xy = _tightest(candidates, scene, cancel)
     else:
         assert approx is not None
         xy = approx[1]
     # The simplifier only keeps valid shortcuts; re-check with the exact test all the same.
     for p, q in zip(xy[:-1], xy[1:], strict=True):
         if not scene.segment_free(p[0], p[1], q[0], q[1]):
-            return Path(
-                np.zeros((0, 3)),
-                PathStatus.NO_PATH,
-                math.inf,
-                t_first,
-                time.perf_counter() - t0,
-                name,
-                seed,
-                "internal: the solution failed the exact segment check",
-                iterations,
-                states,
+            return tally.result(
+                PathStatus.NO_PATH, "internal: the solution failed the exact segment check"
             )
-    wp = with_yaws(xy, s[2], g[2])
     length = float(np.hypot(*np.diff(xy, axis=0).T).sum())
-    status = PathStatus.EXACT if exact else PathStatus.APPROXIMATE
     if exact:
         msg = "path found" if n_runs == 1 else f"path found (best of {len(candidates)} runs)"
         if first_solution:
@@ -537,8 +592,12 @@ def _solve(
     else:
         gap = math.hypot(xy[-1, 0] - g[0], xy[-1, 1] - g[1])
         msg = f"approximate path: ends {gap:.3f} m short of the goal"
-    dt = time.perf_counter() - t0
-    return Path(wp, status, length, t_first, dt, name, seed, msg, iterations, states)
+    return tally.result(
+        PathStatus.EXACT if exact else PathStatus.APPROXIMATE,
+        msg,
+        waypoints=with_yaws(xy, s[2], g[2]),
+        length=length,
+    )
 
 
 @dataclass
