@@ -206,26 +206,7 @@ def walk(
         meas: list[Measurement] = []
         fell = False
         n_max = int(max_time / prm.sample_time)
-        todo = sorted(pushes, key=lambda p: p.t)
-
-        def tick(s: GaitSample) -> Measurement:
-            while todo and todo[0].t <= w.time + 1e-9:
-                p = todo.pop(0)
-                w.push(np.array(p.force, dtype=float), p.duration)
-            sent = controller.command(s, engine) if controller is not None else s
-            for _ in range(RELAX_TRIES):
-                try:
-                    m = w.tick(sent, controller.foot_tilt() if controller is not None else None)
-                    break
-                except RobotError:  # raised before the world changed: ask for less
-                    if controller is None:
-                        raise
-                    sent = controller.relax(s)
-            else:
-                m = w.tick(s)
-            if controller is not None:
-                controller.observe(s, m, w)
-            return m
+        tick = _Ticker(w, engine, controller, pushes)
 
         batches = [list(requests)] if chain else [[r] for r in requests]
         for batch in batches:
@@ -254,36 +235,89 @@ def walk(
             meas_final = m
         else:
             meas_final = meas[-1] if meas else w.reset(pose_t)  # fell at once (or max_time 0)
-        final_pose = meas_final.pose.copy()
-        margins = np.array(
-            [
-                cop_margin(m, s.support)
-                for s, m in zip(samples, meas, strict=True)
-                if is_single_support(s)
-            ]
-        )
-        ok = np.nan_to_num(margins, nan=-1.0)
-        inside = float(np.mean(ok >= -COP_EDGE_TOLERANCE)) if len(ok) else float("nan")
-        interior = float(np.mean(ok >= INTERIOR_MARGIN)) if len(ok) else float("nan")
-        fld = w.to_field  # one product for all samples, not one per sample
-        plan_xy = fld(np.array([s.com[:2] for s in samples]).reshape(-1, 2))
-        plan_z = np.array([s.com[2] for s in samples], dtype=float)
-        return WalkResult(
-            samples=tuple(samples),
-            measurements=tuple(meas),
-            t=np.array([m.t for m in meas]),
-            com_plan=np.column_stack((plan_xy, plan_z)),
-            com=np.array([m.com for m in meas]).reshape(-1, 3),
-            zmp=fld(np.array([s.zmp_lip for s in samples]).reshape(-1, 2)),
-            cop=np.array([m.cop for m in meas]).reshape(-1, 2),
-            support=np.array([s.support for s in samples]),
-            target=target,
-            final_pose=final_pose,
-            fell=fell,
-            cop_inside_fraction=inside,
-            cop_interior_fraction=interior,
-            walk_time=walk_time,
+        return _result(
+            w, samples, meas, target=target, final=meas_final, fell=fell, walk_time=walk_time
         )
     finally:
         if own:
             w.close()
+
+
+class _Ticker:
+    """One tick of :func:`walk`: start the pushes that are due (world time), let the
+    controller correct the sample (asking it for less, up to ``RELAX_TRIES`` times, while the
+    legs cannot reach it; then the plain sample), tick the world and let the controller observe
+    the measurement."""
+
+    def __init__(
+        self,
+        world: World,
+        engine: WalkEngine,
+        controller: TickController | None,
+        pushes: Sequence[Push],
+    ) -> None:
+        self.world, self.engine, self.controller = world, engine, controller
+        self.todo = sorted(pushes, key=lambda p: p.t)
+
+    def __call__(self, s: GaitSample) -> Measurement:
+        w, controller, todo = self.world, self.controller, self.todo
+        while todo and todo[0].t <= w.time + 1e-9:
+            p = todo.pop(0)
+            w.push(np.array(p.force, dtype=float), p.duration)
+        sent = controller.command(s, self.engine) if controller is not None else s
+        for _ in range(RELAX_TRIES):
+            try:
+                m = w.tick(sent, controller.foot_tilt() if controller is not None else None)
+                break
+            except RobotError:  # raised before the world changed: ask for less
+                if controller is None:
+                    raise
+                sent = controller.relax(s)
+        else:
+            m = w.tick(s)
+        if controller is not None:
+            controller.observe(s, m, w)
+        return m
+
+
+def _result(
+    w: World,
+    samples: list[GaitSample],
+    meas: list[Measurement],
+    *,
+    target: np.ndarray,
+    final: Measurement,
+    fell: bool,
+    walk_time: float,
+) -> WalkResult:
+    """The :class:`WalkResult` of a walk's planned ``samples`` and ``meas``urements (field
+    frame), its COP statistics over single support and the ``final`` measurement's pose."""
+    margins = np.array(
+        [
+            cop_margin(m, s.support)
+            for s, m in zip(samples, meas, strict=True)
+            if is_single_support(s)
+        ]
+    )
+    ok = np.nan_to_num(margins, nan=-1.0)
+    inside = float(np.mean(ok >= -COP_EDGE_TOLERANCE)) if len(ok) else float("nan")
+    interior = float(np.mean(ok >= INTERIOR_MARGIN)) if len(ok) else float("nan")
+    fld = w.to_field  # one product for all samples, not one per sample
+    plan_xy = fld(np.array([s.com[:2] for s in samples]).reshape(-1, 2))
+    plan_z = np.array([s.com[2] for s in samples], dtype=float)
+    return WalkResult(
+        samples=tuple(samples),
+        measurements=tuple(meas),
+        t=np.array([m.t for m in meas]),
+        com_plan=np.column_stack((plan_xy, plan_z)),
+        com=np.array([m.com for m in meas]).reshape(-1, 3),
+        zmp=fld(np.array([s.zmp_lip for s in samples]).reshape(-1, 2)),
+        cop=np.array([m.cop for m in meas]).reshape(-1, 2),
+        support=np.array([s.support for s in samples]),
+        target=target,
+        final_pose=final.pose.copy(),
+        fell=fell,
+        cop_inside_fraction=inside,
+        cop_interior_fraction=interior,
+        walk_time=walk_time,
+    )
