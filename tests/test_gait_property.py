@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import math
 
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from sim.gait import GaitParams, Rotate, Stop, Translate, WalkEngine
@@ -61,6 +61,8 @@ def across(p, yaw):
 
 @settings(max_examples=40, deadline=None)
 @given(requests)
+# the same walk issued again while it is pending keeps its record (RequestLog.open_twin)
+@example([(0.0, Rotate(0.5)), (0.5, Translate(0.5, 0.0)), (0.75, Translate(0.5, 0.0))])
 def test_random_requests_end_where_integrated(seq):
     e = WalkEngine(P, direct=False)  # the paper's re-entrance rules (LIP_MATH §5)
     samples, segs = [], []
@@ -75,7 +77,13 @@ def test_random_requests_end_where_integrated(seq):
         t_goal = e.t + gap
         while e.t < t_goal - 1e-9:
             step()
-        issued.append((e.request(req), samples[-1] if samples else None))
+        rid = e.request(req)
+        if any(rid == i for i, _ in issued):
+            # the walk about to run, issued again from the same pose: the engine keeps it and
+            # its record (reference pose and issue time of the first issue)
+            assert e.request_log[rid].request == req
+        else:
+            issued.append((rid, samples[-1] if samples else None))
     while not e.is_standing:
         step()
         assert e.t < 300.0
