@@ -194,17 +194,22 @@ def _smoothstep(u: float) -> float:
     return u * u * (3.0 - 2.0 * u)
 
 
+def _ellipse_radius(vx: float, vy: float, yaw: float, limits: tuple[float, float]) -> float:
+    """Where (vx, vy) (plan frame) lies in the ellipse of semi-axes ``limits`` (sagittal,
+    lateral) [m] > 0 of the frame with heading ``yaw`` [rad]: 1 on it, below 1 inside."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    x, y = c * vx + s * vy, -s * vx + c * vy
+    return math.hypot(x / limits[0], y / limits[1])
+
+
 def _clip_ellipse(
     vx: float, vy: float, yaw: float, limits: tuple[float, float]
 ) -> tuple[float, float]:
     """(vx, vy) (plan frame) scaled into the ellipse of semi-axes ``limits`` (sagittal,
     lateral) [m] of the frame with heading ``yaw`` [rad]."""
-    c, s = math.cos(yaw), math.sin(yaw)
-    x, y = c * vx + s * vy, -s * vx + c * vy
-    a, b = limits
-    if a <= 0.0 or b <= 0.0:
+    if limits[0] <= 0.0 or limits[1] <= 0.0:
         return 0.0 * vx, 0.0 * vy
-    r = math.hypot(x / a, y / b)
+    r = _ellipse_radius(vx, vy, yaw, limits)
     return (vx, vy) if r <= 1.0 else (vx / r, vy / r)
 
 
@@ -270,7 +275,6 @@ class Stabiliser:
         stance = 1 - k
         ox, oy = self.feet_offset[stance].tolist()
         bx, by = (1.0 - g.decay) * ox, (1.0 - g.decay) * oy
-        grow = math.exp(self.omega * max(0.0, t_left))
         stance_foot = (sample.left_foot, sample.right_foot)[stance].tolist()
         yaw = stance_foot[3]
         rg = self.reflex_gains
@@ -281,7 +285,7 @@ class Stabiliser:
             else (g.max_step_offset, g.max_step_offset_lat)
         )
         if g.capture_step:
-            kg = g.k_step * grow
+            kg = self._asked_gain(t_left)
             cx, cy = _clip_ellipse(kg * e[0], kg * e[1], yaw, limits)
         else:
             cx, cy = 0.0 * e[0], 0.0 * e[1]
@@ -299,19 +303,23 @@ class Stabiliser:
         b = math.hypot(bx, by)
         return np.array(_clip_ellipse(tx, ty, yaw, (limits[0] + b, limits[1] + b)))
 
+    def _asked_gain(self, t_left: float) -> float:
+        """k_step·e^{ω t_left}: the capture correction per metre of DCM error of a swing that
+        lands in ``t_left`` [s] (module docstring, "Capture step")."""
+        return self.gains.k_step * math.exp(self.omega * max(0.0, t_left))
+
     def _beyond_reach(
         self, sample: GaitSample, k: int, e: tuple[float, float], t_left: float
     ) -> bool:
         """Does the capture correction k_step·e·e^{ω t_left} lie outside the ordinary step's
         ellipse, in the stance sole's frame (reflex module, "Trigger")?"""
         g = self.gains
-        if not g.capture_step or g.max_step_offset <= 0.0 or g.max_step_offset_lat <= 0.0:
+        limits = (g.max_step_offset, g.max_step_offset_lat)
+        if not g.capture_step or limits[0] <= 0.0 or limits[1] <= 0.0:
             return False
-        kg = g.k_step * math.exp(self.omega * max(0.0, t_left))
+        kg = self._asked_gain(t_left)
         yaw = float((sample.left_foot, sample.right_foot)[1 - k][3])
-        c, s = math.cos(yaw), math.sin(yaw)
-        x, y = c * kg * e[0] + s * kg * e[1], -s * kg * e[0] + c * kg * e[1]
-        return math.hypot(x / g.max_step_offset, y / g.max_step_offset_lat) > 1.0
+        return _ellipse_radius(kg * e[0], kg * e[1], yaw, limits) > 1.0
 
     def _maybe_reflex(self, sample: GaitSample, seg) -> None:
         """Start the capture-step reflex of this swing (reflex module)."""
