@@ -309,3 +309,49 @@ def test_the_posture_turns_the_torso_by_the_samples_offset():
     assert np.linalg.norm(turned.com - com) <= 1e-5  # the COM is still where the plan says
     with pytest.raises(RobotError, match="yaw_offset must be finite"):
         solve_posture(com, lf, rf, yaw_offset=math.inf)
+
+
+def _cut_start_quintic(p: GaitParams) -> tuple[float, float]:
+    """Translate(0.3), then Translate(0.2) at 1.84 s (its last primitive, the COM still moving
+    sideways): (duration [s] of the cut's start quintic, least signed distance [m] of its LIP
+    ZMP inside the double support, both soles ``ZMP_MARGIN`` inside)."""
+    from sim.gait.footsteps import hull_points, signed_distance_inside, sole_corners
+    from sim.gait.translation import ZMP_MARGIN
+
+    e = WalkEngine(p)
+    e.request(Translate(0.3))
+    s1, g1 = run_collect(e, until=1.84)
+    assert e.segment.phase == "last-step" and abs(e.segment.v0[1]) > 0.05
+    rid = e.request(Translate(0.2))
+    s2, g2 = run_collect(e)
+    check_continuity(g1 + [g for g in g2 if g is not g1[-1]])
+    check_samples(s1 + s2)
+    check_standing(e, s1 + s2)
+    ref = e.request_log[rid].ref_pose
+    assert math.dist(e.pose[:2], (ref[0] + 0.2, ref[1])) < 1e-3
+    (cut,) = [g for g in g2 if g.phase == "start-shift"]
+    least = math.inf
+    for s in s2:
+        if cut.t0 < s.t <= cut.t0 + cut.T:
+            soles = (s.left_foot.tolist(), s.right_foot.tolist())
+            L, W = p.sole_length, p.sole_width
+            pts = [q for f in soles for q in sole_corners(f[0], f[1], f[3], L, W, -ZMP_MARGIN)]
+            least = min(least, signed_distance_inside(hull_points(pts), tuple(s.zmp_lip)))
+    return cut.T, least
+
+
+def test_a_cut_from_a_moving_com_lengthens_its_start_quintic_to_keep_the_zmp_in_the_soles(
+    monkeypatch,
+):
+    """stepping.py section 4, "A cut from a moving COM": with the gait's T1 = 0.24 s the cut's
+    start quintic (the COM moving sideways at 0.10 m/s) asks for a LIP ZMP 25 mm outside the
+    double support; the engine takes 1.25·T1 = 0.30 s instead and keeps it inside."""
+    from app.scenario import load_preset
+    from sim.gait.stepping import StepPattern
+
+    p = load_preset("default")
+    T, least = _cut_start_quintic(p)
+    assert T == pytest.approx(1.25 * p.phase1_time) and least >= -1e-9, (T, least)
+    monkeypatch.setattr(StepPattern, "fit_start_shift", lambda self, state: None)
+    T, least = _cut_start_quintic(p)
+    assert T == pytest.approx(p.phase1_time) and least < -0.02, (T, least)

@@ -8,6 +8,9 @@ them at every instant (checked with the separating-axis test).
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
+
+import numpy as np
 
 from sim.gait.errors import GaitError
 
@@ -140,3 +143,46 @@ def zmp_in_sole(
     u = c * dx + s * dy
     v = -s * dx + c * dy
     return abs(u) <= 0.5 * length - margin + 1e-12 and abs(v) <= 0.5 * width - margin + 1e-12
+
+
+def hull_points(points: Iterable[tuple[float, float]]) -> list[tuple[float, float]]:
+    """Convex hull of float pairs, anticlockwise, Andrew's monotone chain
+    (``sim.physics.geometry.convex_hull`` is its array form)."""
+    pts = sorted(set(points))
+    if len(pts) <= 2:
+        return pts
+    chains = []
+    for seq in (pts, pts[::-1]):
+        chain: list[tuple] = []
+        for p in seq:
+            # pop while (o, a, p) turns clockwise or is straight: cross(a − o, p − o) ≤ 1e-12
+            while len(chain) >= 2:
+                (ox, oy), (ax, ay) = chain[-2], chain[-1]
+                if (ax - ox) * (p[1] - oy) - (ay - oy) * (p[0] - ox) > 1e-12:
+                    break
+                chain.pop()
+            chain.append(p)
+        chains.append(chain)
+    return chains[0][:-1] + chains[1][:-1]
+
+
+def signed_distance_inside(polygon: np.ndarray, point: np.ndarray) -> float:
+    """Distance [m] from ``point`` to the boundary of convex anticlockwise ``polygon`` (K ≥ 3),
+    positive inside, negative outside (the most violated edge). NaN point gives NaN."""
+    if isinstance(point, (tuple, list)):
+        px, py = float(point[0]), float(point[1])
+    else:
+        px, py = (float(v) for v in np.asarray(point, dtype=float).reshape(-1)[:2])
+    if not (math.isfinite(px) and math.isfinite(py)) or len(polygon) < 3:
+        return float("nan")
+    pts = polygon.tolist() if isinstance(polygon, np.ndarray) else polygon
+    best = math.inf
+    bx, by = pts[-1]
+    for ax, ay in pts:
+        # edge from the previous corner (bx, by) to (ax, ay); inward normal (-e_y, e_x)/|e|
+        ex, ey = ax - bx, ay - by
+        length = math.hypot(ex, ey)
+        if length > 0.0:
+            best = min(best, ((py - by) * ex - (px - bx) * ey) / length)
+        bx, by = ax, ay
+    return best

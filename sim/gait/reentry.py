@@ -120,6 +120,7 @@ def plan_cut(book: RequestLog, stance: Stance) -> tuple[StepPattern, list[Leg]] 
     except (InfeasibleStep, GaitError) as e:
         book.note(legs[0].request_id, f"{e}; waiting for the next boundary")
         return None
+    new.fit_start_shift(stance.com)
     return new, legs
 
 

@@ -127,6 +127,25 @@ on-spot steps (decelerating, LIP_MATH §5 "decelerate first") before giving up. 
 arrive during a double-support phase (start quintic, pre-step, last primitive, end quintic) cut
 it at the next sample: the new start quintic leaves from the current COM position and velocity
 (C¹, shift_segment's v0 term).
+
+*A cut from a moving COM* [ADD]. That quintic brings the COM's velocity v0 to rest within T1,
+so its LIP ZMP p = c − T_C²c̈ gets, beside the rest-to-rest part, the offset T_C²·v0·h''(u)/T1
+(h the v0 term of ``Segment.com``; max|h''| = 3.94 at u = 0.243, computed), and nothing
+checked it. Definitions (field frame,
+m, s): the double support's polygon is the convex hull of both soles, each shrunk by
+``ZMP_MARGIN``; m(T) is the least signed distance of p inside it over ``SHIFT_SAMPLES``
+intervals of a quintic of duration T (``shift_margin``). A cut takes T1 when m(T1) is at least
+min(0, m_rest), m_rest the same quintic's from rest; otherwise the shortest k·T1,
+k ∈ ``SHIFT_STRETCH`` (1.25, 1.5, 2), with m(k·T1) ≥ min(0, m_rest); otherwise T1
+(``fit_start_shift``: a longer double support whose ZMP still leaves the soles only delays the
+first step). The term scales as 1/T: twice T1 halves the ZMP's excursion beyond the COM.
+Measured (the physics ``soccer_crossing`` at the ``default`` preset, robot 3 at 22.70 s: a
+side step re-planned during the ``last-step`` of the one before, the COM moving 0.09 m/s
+towards the right sole): T1 = 0.24 s put the ZMP at x = 0.105 m, 2.6 cm outside the right
+sole's edge at 0.131 m; the measured COP stayed on that edge and the loss-of-balance flag rose
+(the ZMP the plan asks for is out of reach). The cuts of the shipped soccer matches have
+m(T1) from −157 mm (the ``fast`` preset's infeasible halt from 0.73 m/s: no k helps, T1 kept)
+to +75 mm; −12 mm became +9 mm at 1.25·T1.
 """
 
 from __future__ import annotations
@@ -135,7 +154,16 @@ import math
 from dataclasses import dataclass
 
 from sim.gait.errors import InfeasibleStep
-from sim.gait.footsteps import EPS, FOOT_CLEARANCE, nb_steps, soles_overlap, zmp_in_sole
+from sim.gait.footsteps import (
+    EPS,
+    FOOT_CLEARANCE,
+    hull_points,
+    nb_steps,
+    signed_distance_inside,
+    sole_corners,
+    soles_overlap,
+    zmp_in_sole,
+)
 from sim.gait.frames import Frame, Pose, compose, relative, se2_exp, se2_log, wrap_angle
 from sim.gait.params import GaitParams, stance_for_yaw
 from sim.gait.requests import Rotate, Stop, Translate
@@ -146,6 +174,10 @@ from sim.gait.types import Footstep, Side
 
 Point = tuple[float, float]
 IDENTITY = Frame(0.0, 0.0, 0.0)
+#: Intervals at which a start quintic's ZMP is checked (section 4, "A cut from a moving COM").
+SHIFT_SAMPLES = 24
+#: Factors of T1 the start quintic of such a cut may be lengthened by (the same section).
+SHIFT_STRETCH = (1.25, 1.5, 2.0)
 #: Samples per swing in the connection check of sole clearance.
 SWING_CHECKS = 8
 #: On-spot steps a direct connection may insert before it gives up (reversals).
@@ -529,6 +561,9 @@ class StepPattern:
         self.lead: Side = "left"
         self.message = ""
         self._start_cost = 0.0
+        #: T1 [s] of this walk's start quintic when a cut from a moving COM lengthened it
+        #: (section 4), else None (``GaitParams.shift_time``)
+        self.start_shift_time: float | None = None
         self.stopping = False
 
     # ------------------------------------------------------------------ construction
@@ -610,6 +645,8 @@ class StepPattern:
     def _shift_time(self, end: bool) -> float:
         """T1 [s] of the start (``end`` False) or end quintic: the turn's when the first (last)
         leg is a turn (``GaitParams.shift_time``)."""
+        if not end and self.start_shift_time is not None:
+            return self.start_shift_time
         leg = (self.legs[-1] if end else self.legs[0]) if self.legs else None
         return self.p.shift_time(leg is not None and isinstance(leg.request, Rotate))
 
@@ -722,11 +759,7 @@ class StepPattern:
         c, v = (state[0], state[1]), (state[2], state[3])
         if self.stage == "start-shift":
             self.stage = "pre-step"
-            stand = self._stand_pose()
-            fr = Frame(stand[0], stand[1], stand[2])
-            cx, _ = fr.to_local(c)
-            goal = fr.point((cx, self.y_i0))
-            return self._shift("start-shift", t0, c, v, goal, end=False)
+            return self._start_shift(c, v, t0)
         if self.stage == "pre-step":
             self.stage = "step"
             lead = self._foot(self.lead)
@@ -758,6 +791,45 @@ class StepPattern:
             mid = self._stand_pose()[:2]
             return self._shift("end-shift", t0, c, v, mid, end=True)
         return None
+
+    def _start_shift(self, c: Point, v: Point, t0: float) -> Segment:
+        """The start quintic (section 2) from the COM (c, v) to rest at y_i0 of the stand."""
+        stand = self._stand_pose()
+        fr = Frame(stand[0], stand[1], stand[2])
+        cx, _ = fr.to_local(c)
+        return self._shift("start-shift", t0, c, v, fr.point((cx, self.y_i0)), end=False)
+
+    def shift_margin(self, state: tuple[float, float, float, float]) -> float:
+        """Least signed distance [m] of the start quintic's LIP ZMP p = x − T_C²ẍ inside the
+        double support (the hull of both soles, ``ZMP_MARGIN`` inside; negative outside) over
+        ``SHIFT_SAMPLES`` intervals, from the COM ``state`` (section 4, "A cut from a moving
+        COM")."""
+        seg = self._start_shift((state[0], state[1]), (state[2], state[3]), 0.0)
+        L, W, m = self.p.sole_length, self.p.sole_width, ZMP_MARGIN
+        pts = [q for f in (self.left, self.right) for q in sole_corners(*f, L, W, -m)]
+        hull = hull_points(pts)
+        least = math.inf
+        for i in range(SHIFT_SAMPLES + 1):
+            _, _, _, _, zx, zy = seg.com(seg.T * i / SHIFT_SAMPLES)
+            least = min(least, signed_distance_inside(hull, (zx, zy)))
+        return least
+
+    def fit_start_shift(self, state: tuple[float, float, float, float]) -> None:
+        """Lengthen the start quintic of a cut from the moving COM ``state`` when the gait's T1
+        asks for a ZMP further outside the soles than the same quintic from rest: the shortest
+        of ``SHIFT_STRETCH`` × T1 that does not; T1 when none does (a longer double support
+        that still leaves the soles only delays the first step). Section 4, "A cut from a
+        moving COM"."""
+        self.start_shift_time = None
+        base = self._shift_time(end=False)
+        want = min(0.0, self.shift_margin((state[0], state[1], 0.0, 0.0))) - 1e-9
+        if self.shift_margin(state) >= want:
+            return
+        for k in SHIFT_STRETCH:
+            self.start_shift_time = k * base
+            if self.shift_margin(state) >= want:
+                return
+        self.start_shift_time = None
 
     def _shift(self, phase: str, t0: float, c: Point, v: Point, goal: Point, end: bool) -> Segment:
         """The start (``end`` False) or end quintic from the COM (c, v) to rest at ``goal``."""
