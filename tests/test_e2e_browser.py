@@ -114,7 +114,11 @@ def test_page_connects_and_canvas_renders(playground) -> None:
     server, page = playground
     assert len(server.viser.get_clients()) == 1
     time.sleep(2.0)  # SwiftShader needs a moment for the first frames
-    png = page.locator("canvas").first.screenshot()
+    # the page clipped to the canvas: an element screenshot waits for the canvas to be
+    # "stable", which timed out (~9 s) while the 2 cores were busy with other work
+    box = page.locator("canvas").first.bounding_box()
+    assert box is not None and box["width"] > 0 and box["height"] > 0, box
+    png = page.screenshot(clip=box)
     img = np.asarray(Image.open(io.BytesIO(png)).convert("L"), dtype=float)
     # A blank canvas has one grey level; grass, lines, robot and sky give a wide spread.
     assert img.std() > 10.0, f"canvas looks blank (grey-level std {img.std():.2f})"
