@@ -131,21 +131,20 @@ it at the next sample: the new start quintic leaves from the current COM positio
 *A cut from a moving COM* [ADD]. That quintic brings the COM's velocity v0 to rest within T1,
 so its LIP ZMP p = c − T_C²c̈ gets, beside the rest-to-rest part, the offset T_C²·v0·h''(u)/T1
 (h the v0 term of ``Segment.com``; max|h''| = 3.94 at u = 0.243, computed), and nothing
-checked it. Definitions (field frame,
-m, s): the double support's polygon is the convex hull of both soles, each shrunk by
-``ZMP_MARGIN``; m(T) is the least signed distance of p inside it over ``SHIFT_SAMPLES``
-intervals of a quintic of duration T (``shift_margin``). A cut takes T1 when m(T1) is at least
-min(0, m_rest), m_rest the same quintic's from rest; otherwise the shortest k·T1,
-k ∈ ``SHIFT_STRETCH`` (1.25, 1.5, 2), with m(k·T1) ≥ min(0, m_rest); otherwise T1
+checked it. Definitions (field frame, m, s): the double support's polygon is the convex hull
+of both soles, each shrunk by ``ZMP_MARGIN``; m(T) is the least signed distance of p inside it
+over ``SHIFT_SAMPLES`` intervals of a quintic of duration T (``shift_margin``). A cut takes
+T1 when m(T1) is at least min(0, m_rest), m_rest the same quintic's from rest; otherwise the
+shortest k·T1, k ∈ ``SHIFT_STRETCH`` (1.25, 1.5, 2), with m(k·T1) ≥ min(0, m_rest); otherwise T1
 (``fit_start_shift``: a longer double support whose ZMP still leaves the soles only delays the
-first step). The term scales as 1/T: twice T1 halves the ZMP's excursion beyond the COM.
+first step). The v0 term scales as 1/T: twice T1 halves it.
 Measured (the physics ``soccer_crossing`` at the ``default`` preset, robot 3 at 22.70 s: a
 side step re-planned during the ``last-step`` of the one before, the COM moving 0.09 m/s
-towards the right sole): T1 = 0.24 s put the ZMP at x = 0.105 m, 2.6 cm outside the right
-sole's edge at 0.131 m; the measured COP stayed on that edge and the loss-of-balance flag rose
-(the ZMP the plan asks for is out of reach). The cuts of the shipped soccer matches have
-m(T1) from −157 mm (the ``fast`` preset's infeasible halt from 0.73 m/s: no k helps, T1 kept)
-to +75 mm; −12 mm became +9 mm at 1.25·T1.
+towards the right sole): T1 = 0.24 s put the ZMP at x = 0.105 m, 3.1 cm outside the right
+sole's edge at 0.136 m; the measured COP stayed on that edge and the loss-of-balance flag rose
+(the ZMP the plan asks for is out of reach). The cuts of that match (all four robots, 40 s)
+had m(T1) from −12 mm (+9 mm at 1.25·T1) to +75 mm; the four of the ``fast`` preset's crossing
+at 1.24 s, in its infeasible halt from 0.73 m/s, −157 mm (−62 mm at 2·T1: T1 kept).
 """
 
 from __future__ import annotations
