@@ -346,12 +346,12 @@ def test_a_cut_from_a_moving_com_lengthens_its_start_quintic_to_keep_the_zmp_in_
     """stepping.py section 4, "A cut from a moving COM": with the gait's T1 = 0.24 s the cut's
     start quintic (the COM moving sideways at 0.10 m/s) asks for a LIP ZMP 25 mm outside the
     double support; the engine takes 1.25·T1 = 0.30 s instead and keeps it inside."""
+    import sim.gait.reentry
     from app.scenario import load_preset
-    from sim.gait.stepping import StepPattern
 
     p = load_preset("default")
     T, least = _cut_start_quintic(p)
     assert T == pytest.approx(1.25 * p.phase1_time) and least >= -1e-9, (T, least)
-    monkeypatch.setattr(StepPattern, "fit_start_shift", lambda self, state: None)
+    monkeypatch.setattr(sim.gait.reentry, "fit_start_shift", lambda pat, state: None)
     T, least = _cut_start_quintic(p)
     assert T == pytest.approx(p.phase1_time) and least < -0.02, (T, least)

@@ -21,7 +21,7 @@ from sim.gait.requestlog import RequestLog, RequestStatus
 from sim.gait.requests import Stop, Translate
 from sim.gait.rotation import RotationPattern
 from sim.gait.segments import Segment
-from sim.gait.stepping import Leg, StepPattern
+from sim.gait.stepping import Leg, StepPattern, fit_start_shift
 from sim.gait.translation import TranslationPattern
 
 
@@ -120,7 +120,7 @@ def plan_cut(book: RequestLog, stance: Stance) -> tuple[StepPattern, list[Leg]] 
     except (InfeasibleStep, GaitError) as e:
         book.note(legs[0].request_id, f"{e}; waiting for the next boundary")
         return None
-    new.fit_start_shift(stance.com)
+    fit_start_shift(new, stance.com)
     return new, legs
 
 

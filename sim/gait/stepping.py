@@ -133,7 +133,7 @@ so its LIP ZMP p = c − T_C²c̈ gets, beside the rest-to-rest part, the offset
 (h the v0 term of ``Segment.com``; max|h''| = 3.94 at u = 0.243, computed), and nothing
 checked it. Definitions (field frame, m, s): the double support's polygon is the convex hull
 of both soles, each shrunk by ``ZMP_MARGIN``; m(T) is the least signed distance of p inside it
-over ``SHIFT_SAMPLES`` intervals of a quintic of duration T (``shift_margin``). A cut takes
+over ``SHIFT_SAMPLES`` intervals of a quintic of duration T (``start_shift_margin``). A cut takes
 T1 when m(T1) is at least min(0, m_rest), m_rest the same quintic's from rest; otherwise the
 shortest k·T1, k ∈ ``SHIFT_STRETCH`` (1.25, 1.5, 2), with m(k·T1) ≥ min(0, m_rest); otherwise T1
 (``fit_start_shift``: a longer double support whose ZMP still leaves the soles only delays the
@@ -798,38 +798,6 @@ class StepPattern:
         cx, _ = fr.to_local(c)
         return self._shift("start-shift", t0, c, v, fr.point((cx, self.y_i0)), end=False)
 
-    def shift_margin(self, state: tuple[float, float, float, float]) -> float:
-        """Least signed distance [m] of the start quintic's LIP ZMP p = x − T_C²ẍ inside the
-        double support (the hull of both soles, ``ZMP_MARGIN`` inside; negative outside) over
-        ``SHIFT_SAMPLES`` intervals, from the COM ``state`` (section 4, "A cut from a moving
-        COM")."""
-        seg = self._start_shift((state[0], state[1]), (state[2], state[3]), 0.0)
-        L, W, m = self.p.sole_length, self.p.sole_width, ZMP_MARGIN
-        pts = [q for f in (self.left, self.right) for q in sole_corners(*f, L, W, -m)]
-        hull = hull_points(pts)
-        least = math.inf
-        for i in range(SHIFT_SAMPLES + 1):
-            _, _, _, _, zx, zy = seg.com(seg.T * i / SHIFT_SAMPLES)
-            least = min(least, signed_distance_inside(hull, (zx, zy)))
-        return least
-
-    def fit_start_shift(self, state: tuple[float, float, float, float]) -> None:
-        """Lengthen the start quintic of a cut from the moving COM ``state`` when the gait's T1
-        asks for a ZMP further outside the soles than the same quintic from rest: the shortest
-        of ``SHIFT_STRETCH`` × T1 that does not; T1 when none does (a longer double support
-        that still leaves the soles only delays the first step). Section 4, "A cut from a
-        moving COM"."""
-        self.start_shift_time = None
-        base = self._shift_time(end=False)
-        want = min(0.0, self.shift_margin((state[0], state[1], 0.0, 0.0))) - 1e-9
-        if self.shift_margin(state) >= want:
-            return
-        for k in SHIFT_STRETCH:
-            self.start_shift_time = k * base
-            if self.shift_margin(state) >= want:
-                return
-        self.start_shift_time = None
-
     def _shift(self, phase: str, t0: float, c: Point, v: Point, goal: Point, end: bool) -> Segment:
         """The start (``end`` False) or end quintic from the COM (c, v) to rest at ``goal``."""
         seg = shift_segment(
@@ -967,3 +935,36 @@ class StepPattern:
             t += f.T
             out.append(Footstep(f.side, f.pose[0], f.pose[1], f.pose[2], t, False))
         return out
+
+
+def start_shift_margin(pat: StepPattern, state: tuple[float, float, float, float]) -> float:
+    """Least signed distance [m] of the start quintic's LIP ZMP p = x − T_C²ẍ of ``pat`` inside
+    the double support (the hull of both soles, ``ZMP_MARGIN`` inside; negative outside) over
+    ``SHIFT_SAMPLES`` intervals, from the COM ``state`` (section 4, "A cut from a moving COM")."""
+    seg = pat._start_shift((state[0], state[1]), (state[2], state[3]), 0.0)
+    L, W, m = pat.p.sole_length, pat.p.sole_width, ZMP_MARGIN
+    pts = [q for f in (pat.left, pat.right) for q in sole_corners(*f, L, W, -m)]
+    hull = hull_points(pts)
+    least = math.inf
+    for i in range(SHIFT_SAMPLES + 1):
+        _, _, _, _, zx, zy = seg.com(seg.T * i / SHIFT_SAMPLES)
+        least = min(least, signed_distance_inside(hull, (zx, zy)))
+    return least
+
+
+def fit_start_shift(pat: StepPattern, state: tuple[float, float, float, float]) -> None:
+    """Lengthen the start quintic of ``pat``, a cut from the moving COM ``state``, when the
+    gait's T1 asks for a ZMP further outside the soles than the same quintic from rest: the
+    shortest of ``SHIFT_STRETCH`` × T1 that does not; T1 when none does (a longer double support
+    that still leaves the soles only delays the first step). Section 4, "A cut from a moving
+    COM"; sets ``pat.start_shift_time``."""
+    pat.start_shift_time = None
+    base = pat._shift_time(end=False)
+    want = min(0.0, start_shift_margin(pat, (state[0], state[1], 0.0, 0.0))) - 1e-9
+    if start_shift_margin(pat, state) >= want:
+        return
+    for k in SHIFT_STRETCH:
+        pat.start_shift_time = k * base
+        if start_shift_margin(pat, state) >= want:
+            return
+    pat.start_shift_time = None
