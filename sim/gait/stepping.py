@@ -937,14 +937,21 @@ class StepPattern:
         return out
 
 
-def start_shift_margin(pat: StepPattern, state: tuple[float, float, float, float]) -> float:
+def double_support_hull(pat: StepPattern) -> list[Point]:
+    """The hull of both soles of ``pat``, each ``ZMP_MARGIN`` inside (anticlockwise)."""
+    L, W, m = pat.p.sole_length, pat.p.sole_width, ZMP_MARGIN
+    return hull_points([q for f in (pat.left, pat.right) for q in sole_corners(*f, L, W, -m)])
+
+
+def start_shift_margin(
+    pat: StepPattern, state: tuple[float, float, float, float], hull: list[Point] | None = None
+) -> float:
     """Least signed distance [m] of the start quintic's LIP ZMP p = x − T_C²ẍ of ``pat`` inside
-    the double support (the hull of both soles, ``ZMP_MARGIN`` inside; negative outside) over
+    the double support (``hull``, default :func:`double_support_hull`; negative outside) over
     ``SHIFT_SAMPLES`` intervals, from the COM ``state`` (section 4, "A cut from a moving COM")."""
     seg = pat._start_shift((state[0], state[1]), (state[2], state[3]), 0.0)
-    L, W, m = pat.p.sole_length, pat.p.sole_width, ZMP_MARGIN
-    pts = [q for f in (pat.left, pat.right) for q in sole_corners(*f, L, W, -m)]
-    hull = hull_points(pts)
+    if hull is None:
+        hull = double_support_hull(pat)
     least = math.inf
     for i in range(SHIFT_SAMPLES + 1):
         _, _, _, _, zx, zy = seg.com(seg.T * i / SHIFT_SAMPLES)
@@ -960,11 +967,12 @@ def fit_start_shift(pat: StepPattern, state: tuple[float, float, float, float]) 
     COM"; sets ``pat.start_shift_time``."""
     pat.start_shift_time = None
     base = pat._shift_time(end=False)
-    want = min(0.0, start_shift_margin(pat, (state[0], state[1], 0.0, 0.0))) - 1e-9
-    if start_shift_margin(pat, state) >= want:
+    hull = double_support_hull(pat)  # the feet are the same for every duration tried
+    want = min(0.0, start_shift_margin(pat, (state[0], state[1], 0.0, 0.0), hull)) - 1e-9
+    if start_shift_margin(pat, state, hull) >= want:
         return
     for k in SHIFT_STRETCH:
         pat.start_shift_time = k * base
-        if start_shift_margin(pat, state) >= want:
+        if start_shift_margin(pat, state, hull) >= want:
             return
     pat.start_shift_time = None
