@@ -10,7 +10,7 @@ import pytest
 from app.errors import InvalidScenario
 from app.scenario import parse_scenario
 from sim.balance.controller import BalanceController, balance_controller
-from sim.balance.detector import DetectorConfig
+from sim.balance.detector import DetectorConfig, LossDetector
 from sim.balance.errors import BalanceError
 from sim.balance.estimate import BalanceState, Estimator
 from sim.balance.reflex import ReflexGains
@@ -105,10 +105,51 @@ def test_bad_reflex_gains_are_refused(kw) -> None:
         BalanceController(PARAMS, reflex=ReflexGains())
 
 
-@pytest.mark.parametrize("kw", [{"margin": -0.1}, {"hold": 0}, {"release_ticks": 1.5}])
+@pytest.mark.parametrize(
+    "kw",
+    [{"margin": -0.1}, {"hold": 0}, {"release_ticks": 1.5}, {"deep_margin": 1e300},
+     {"deep_margin": 0.01}],
+)  # fmt: skip
 def test_bad_detector_settings_are_refused(kw) -> None:
     with pytest.raises(BalanceError, match=next(iter(kw))):
         DetectorConfig(**kw)
+
+
+def _flags(ticks: list[tuple[float, float]], config: DetectorConfig | None = None) -> list[float]:
+    """Flag rise times of a :class:`LossDetector` fed (margin, COP margin) [mm] at 50 Hz."""
+    d = LossDetector(config)
+    z = np.zeros(2)
+    for k, (m, cop) in enumerate(ticks):
+        st = BalanceState(
+            t=0.02 * (k + 1), dcm=z, dcm_plan=z, dcm_error=z, dcm_error_plan=z, zmp_offset=z,
+            required_zmp=z, margin=1e-3 * m, cop_margin=1e-3 * cop, slip=np.zeros((2, 2)),
+            tilt=0.0, gyro=np.zeros(3),
+        )  # fmt: skip
+        d.update(st)
+    return d.raised_at
+
+
+#: Measured (margin, COP margin) [mm] after a landing bounce in the physics soccer_crossing
+#: (robot 0, 6.70-6.82 s): the required ZMP 1.3-1.6 cm outside for 7 ticks, the COP on the
+#: sole's edge, and the robot walks on (sim/balance/detector.py).
+LANDING = [(-16.0, math.nan), (-13.7, 0.0), (-14.4, 0.1), (-14.4, 0.1), (-13.0, 0.2),
+           (-12.9, 0.2), (-16.3, 0.1), (78.3, 1.9)]  # fmt: skip
+#: ... and after a 4.25 N s forward push at 1.62 s in early left support (bench walk, feedback)
+PUSHED = [(39.3, 0.0), (21.1, 0.4), (-56.2, 2.1), (-107.5, 4.8)]
+
+
+def test_the_flag_ignores_a_shallow_landing_and_rises_at_once_on_a_deep_push() -> None:
+    """A required ZMP 1.3-1.6 cm outside (a landing the robot walks on) raises no flag; one
+    2 cm or more outside with the COP at the edge raises it at that tick, a shallower one after
+    ``hold`` ticks. The old thresholds (1 cm, no deep rule) flagged the landing at its second
+    tick and the push a tick later."""
+    old = DetectorConfig(margin=0.01, deep_margin=0.2)
+    assert _flags(LANDING) == []
+    assert _flags(LANDING, old) == pytest.approx([0.04])
+    assert _flags(PUSHED) == pytest.approx([0.06])
+    assert _flags(PUSHED, old) == pytest.approx([0.08])
+    assert _flags([(-17.0, 0.0)] * 1) == [] and _flags([(-17.0, 0.0)] * 2) == pytest.approx([0.04])
+    assert _flags([(-56.2, 15.0)] * 3) == []  # the COP well inside: the ankles can still act
 
 
 @pytest.mark.parametrize(

@@ -39,14 +39,27 @@ WALKS = {
     "chain T-R-T": ([Translate(0.6), Rotate(-math.pi / 2), Translate(0.5, 0.1)], True, P30),
     "5 m course, rounded": (course_requests("rounded", P30), True, P30),
 }
-#: (direction, impulse [N s]) of pushes that topple the open-loop walk
-FALLS = {"forward 3 N s": ((1.0, 0.0), 3.0), "right 3 N s": ((0.0, -1.0), 3.0)}
 PUSH_T, PUSH_DURATION = 2.0, 0.1
+#: (direction, impulse [N s], start [s], duration [s]) of pushes that topple the open-loop walk.
+#: The third is the bench's 50 ms push late in left support: the required ZMP is 6.3 cm outside
+#: for one tick (1.80 s), then the support changes; the robot then tips over a sole while the
+#: COP stays 2-3 cm inside the support polygon, so only the deep rule flags it (the 2-tick hold
+#: alone never did: sim/balance/detector.py).
+FALLS = {
+    "forward 3 N s": ((1.0, 0.0), 3.0, PUSH_T, PUSH_DURATION),
+    "right 3 N s": ((0.0, -1.0), 3.0, PUSH_T, PUSH_DURATION),
+    "left 4 N s, 50 ms at 1.75 s": ((0.0, 1.0), 4.0, 1.75, 0.05),
+}
 
 
-def _push(direction: tuple[float, float], impulse: float) -> Push:
-    f = impulse / PUSH_DURATION
-    return Push(PUSH_T, (f * direction[0], f * direction[1], 0.0), PUSH_DURATION)
+def _push(
+    direction: tuple[float, float],
+    impulse: float,
+    t: float = PUSH_T,
+    duration: float = PUSH_DURATION,
+) -> Push:
+    f = impulse / duration
+    return Push(t, (f * direction[0], f * direction[1], 0.0), duration)
 
 
 @pytest.fixture(scope="module")
@@ -82,14 +95,15 @@ def test_walks_pass_with_the_stabiliser_and_never_flag(stabilised, name) -> None
 @pytest.mark.physics
 @pytest.mark.parametrize("name", list(FALLS))
 def test_flag_rises_at_least_0_2_s_before_an_open_loop_fall(name) -> None:
-    direction, impulse = FALLS[name]
+    direction, impulse, t_push, duration = FALLS[name]
     c = BalanceController(PARAMS)
-    r = walk([Translate(2.0)], params=PARAMS, controller=c, pushes=[_push(direction, impulse)])
+    push = _push(direction, impulse, t_push, duration)
+    r = walk([Translate(2.0)], params=PARAMS, controller=c, pushes=[push])
     assert r.fell, r
     t_fall = r.t[-1]
     flags = c.summary().flag_times
-    print(f"\n{name}: flag at {flags[0]:.2f} s, fall at {t_fall:.2f} s")
-    assert flags and flags[0] >= PUSH_T
+    print(f"\n{name}: flags at {flags} s, fall at {t_fall:.2f} s")
+    assert flags and flags[0] >= t_push
     assert t_fall - flags[0] >= 0.2
 
 
@@ -191,16 +205,22 @@ def test_capture_step_reflex_catches_a_push_the_stabiliser_alone_does_not() -> N
 
 
 @pytest.mark.physics
-def test_a_reflex_started_by_the_capture_steps_reach_catches_twice_the_open_loop_push() -> None:
+def test_the_deep_rule_raises_the_flag_in_time_for_its_reflex_to_catch_twice_the_open_loop_push():
     """Sagittal 4.25 N s (50 ms) in early left support, twice that phase's open-loop threshold
-    (2.125 N s, ``playground bench balance``): with the reflex started by the flag (1.70 s)
-    the walk falls; started a tick sooner, when the capture correction the DCM error asks
-    for leaves the ordinary step's ellipse (1.68 s), it stays up and reaches its goal
-    (sim/balance/reflex.py, "Trigger"; the bench's criterion)."""
+    (2.125 N s, ``playground bench balance``). The first measurement after the push (1.66 s) puts
+    the required ZMP 5.6 cm outside the support: the deep rule raises the flag there, and the
+    reflex it starts (1.68 s, on a swing landing at 1.80 s) catches the push without the reach
+    trigger. With the two-tick hold alone (``deep_margin`` 0.2 m) the flag rises at 1.68 s, its
+    reflex starts at 1.70 s and the same walk falls; the reach trigger starts it at 1.68 s
+    either way (sim/balance/detector.py, sim/balance/reflex.py "Trigger"; the bench's
+    criterion)."""
     from sim.balance.bench import survives
+    from sim.balance.detector import DetectorConfig
 
-    flag_only = ReflexGains(on_reach=False)
-    assert not survives(4.25, (1.0, 0.0), 1.62, feedback=True, reflex=flag_only)
+    flag_only, hold_only = ReflexGains(on_reach=False), DetectorConfig(deep_margin=0.2)
+    assert survives(4.25, (1.0, 0.0), 1.62, feedback=True, reflex=flag_only)
+    assert not survives(4.25, (1.0, 0.0), 1.62, feedback=True, reflex=flag_only, detector=hold_only)
+    assert survives(4.25, (1.0, 0.0), 1.62, feedback=True, detector=hold_only)
     assert survives(4.25, (1.0, 0.0), 1.62, feedback=True)
 
 

@@ -77,6 +77,7 @@ from functools import lru_cache
 import numpy as np
 
 from sim.balance.controller import BalanceController, balance_controller
+from sim.balance.detector import DetectorConfig
 from sim.balance.reflex import REFLEX_OFFSET_MAX, ReflexGains
 from sim.gait.frames import relative
 from sim.gait.params import GaitParams
@@ -259,9 +260,11 @@ def survives(
     feedback: bool,
     *,
     reflex: ReflexGains | None = None,
+    detector: DetectorConfig | None = None,
 ) -> bool:
-    """Does the pushed 2 m walk stay up and reach its goal (within 10 cm)? (``reflex``: the
-    feedback's reflex settings, default ``ReflexGains()``.)
+    """Does the pushed 2 m walk stay up and reach its goal (within 10 cm)? (``reflex`` and
+    ``detector``: the feedback's reflex and detector settings, default ``ReflexGains()`` and
+    ``DetectorConfig()``.)
 
     A push moves the robot off its plan; like the session's path-level loop, a walk that stands
     more than 10 cm off gets one correction walk from its measured pose to the goal
@@ -272,7 +275,7 @@ def survives(
     f = impulse / PUSH_DURATION
     push = Push(t_push, (f * direction[0], f * direction[1], 0.0), PUSH_DURATION)
     with World(PAPER) as w:
-        c = balance_controller(PAPER, feedback, reflex=reflex)
+        c = balance_controller(PAPER, feedback, reflex=reflex, detector=detector)
         r = walk([WALK], params=PAPER, world=w, controller=c, pushes=[push])
         if r.fell:
             return False

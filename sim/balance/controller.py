@@ -137,15 +137,17 @@ def balance_controller(
     *,
     gains: StabiliserGains | None = None,
     reflex: ReflexGains | None = None,
+    detector: DetectorConfig | None = None,
 ) -> BalanceController:
     """The balance room as the session and the bench run it: the estimate and the flag, and
     with ``feedback`` the stabiliser and the capture-step reflex at ``gains`` and ``reflex``
-    (default ``StabiliserGains()`` and ``ReflexGains()``; ``kind``: a subclass to make instead,
+    (default ``StabiliserGains()`` and ``ReflexGains()``), the detector at ``detector`` (default
+    ``DetectorConfig()``; ``kind``: a subclass to make instead,
     e.g. one that also records something). The session passes its scenario's gains, whose path
     hold is off unless the scenario's ``[balance]`` sets ``path_lookahead`` (app/scenario.py,
     ``SESSION_GAINS``): its plan follower corrects the drift from the plan itself."""
     cls = kind or BalanceController
     if feedback:
         g = StabiliserGains() if gains is None else gains
-        return cls(params, g, reflex=ReflexGains() if reflex is None else reflex)
-    return cls(params)
+        return cls(params, g, detector, reflex=ReflexGains() if reflex is None else reflex)
+    return cls(params, detector=detector)

@@ -11,12 +11,44 @@ directions. With the quantities of :mod:`sim.balance.estimate` (field frame, met
   polygon's edge: the ZMP offset from the plan is as large as the sole allows, so the ankles are
   already doing all they can.
 
-The flag rises when both hold for ``hold`` consecutive ticks and falls again after the margin
-has been back above ``release`` for ``release_ticks`` ticks. Checked numerically
-(``tests/test_balance_physics.py``): on the undisturbed 1 m forward walk the margin stays
-above +32 mm, on every acceptance walk above +19 mm (least: 0.3 m sideways, open loop) and the
-flag low; on 0.1 s, 3 N s pushes at mid-walk that topple the open-loop walk the flag rises
-0.48 s (forward) and 0.72 s (rightward) before the torso tilt passes the fall limit.
+The flag rises when both hold for ``hold`` consecutive ticks, or at once when the required ZMP
+lies more than ``deep_margin`` outside (a push that deep shows in the first measurement after
+it, and a tick of the capture step's time matters, :mod:`sim.balance.reflex`), and falls again
+after the margin has been back above ``release`` for ``release_ticks`` ticks.
+
+Thresholds (``margin`` 1.5 cm, ``deep_margin`` 2 cm, ``hold`` 2 ticks), measured against what
+they must separate:
+
+- **Walks that stand** (false positives). In every shipped scenario at its own gait and with
+  the ``default`` and ``paper`` presets (physics, stabiliser on) the flag stays low. The
+  1 cm threshold before raised it twice, on landings in two soccer matches: a sole lands with
+  31 N, both soles leave the ground for two ticks and the robot comes down on the new stance
+  sole, the required ZMP 1.3-1.6 cm outside it for 7 ticks with the COP on the sole's edge —
+  and the DCM error stays at 3.3 cm instead of growing ×2.2 as it would with the ZMP truly
+  saturated, and the robot walks on.
+- **Open-loop falls** (lead time). 392 pushed 2 m walks with the paper's gait, 50 ms pushes
+  at 14 instants 0.03 s apart over a whole step of each foot (1.57-1.96 s), ±x and ±y, 1.5 to
+  6 N s: 300 fall. The flag rises after the push in all 300, a median 0.36 s before the fall;
+  in 7 less than 0.2 s before (0.16-0.18 s), all 6 N s pushes (6 sagittal, 1 lateral) after
+  which the robot is down 0.21-0.25 s from the push's start, when even a flag on the first
+  measured tick could lead by at most 0.19-0.23 s. The 1 cm, 2-tick rule before missed one
+  fall (4 N s leftwards at 1.75 s: the required ZMP 6.3 cm outside for one tick, then the
+  COP 2-3 cm inside the support polygon while the robot tipped over a sole) and led by less
+  than 0.2 s in 29 (5 and 6 N s, least 0.14 s), median 0.34 s.
+- Also tried on the same recordings: 1 cm with a 1-tick hold (7 short leads, 3 flags on the
+  shipped walks), 2 cm with a 2-tick hold (34 short, one miss), a 3- to 8-tick hold (more
+  short leads and misses), a hold that also asks the margin to shrink (35 short).
+
+The ``fast`` preset raises it more (67 times over its 17 scenarios, 54 before): its start and
+end quintics (T1 = 0.08 s) ask for a LIP ZMP up to 12 cm outside the soles, and at the start of
+a walk the required ZMP swings ±13 cm from tick to tick, which the deep rule sees in one tick.
+
+Checked numerically (``tests/test_balance.py``, ``tests/test_balance_physics.py``): the landing
+and push margins above raise the flag as stated; on the undisturbed 1 m forward walk the margin
+stays above +32 mm, on every acceptance walk above +19 mm (least: 0.3 m sideways, open loop)
+and the flag low; on 0.1 s, 3 N s pushes at mid-walk that topple the open-loop walk the flag
+rises 0.46 s (forward) and 0.74 s (rightward) before the torso tilt passes the fall limit, and
+on the 4 N s leftward push above 0.46 s before.
 """
 
 from __future__ import annotations
@@ -30,19 +62,26 @@ from sim.balance.estimate import BalanceState
 
 @dataclass(frozen=True)
 class DetectorConfig:
-    """Thresholds of :class:`LossDetector` [m, ticks] (see the module docstring)."""
+    """Thresholds of :class:`LossDetector` [m, ticks] (see the module docstring); ``deep_margin``
+    ≥ ``margin``."""
 
-    margin: float = 0.01
+    margin: float = 0.015
+    deep_margin: float = 0.02
     cop_edge: float = 0.01
     hold: int = 2
     release: float = 0.01
     release_ticks: int = 10
 
     def __post_init__(self) -> None:
-        for name in ("margin", "cop_edge", "release"):
+        for name in ("margin", "deep_margin", "cop_edge", "release"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and 0.0 <= v <= 0.2):
                 raise BalanceError(f"DetectorConfig.{name} must lie in [0, 0.2] m, got {v!r}")
+        if self.deep_margin < self.margin:
+            raise BalanceError(
+                f"DetectorConfig.deep_margin ({self.deep_margin!r} m) must be at least margin "
+                f"({self.margin!r} m): it is the depth that needs no hold"
+            )
         for name in ("hold", "release_ticks"):
             v = getattr(self, name)
             if not (isinstance(v, int) and not isinstance(v, bool) and 1 <= v <= 1000):
@@ -70,6 +109,8 @@ class LossDetector:
         cop = st.cop_margin if math.isfinite(st.cop_margin) else -math.inf
         bad = margin < -c.margin and cop < c.cop_edge
         self._bad = self._bad + 1 if bad else 0
+        if bad and margin < -c.deep_margin:
+            self._bad = max(self._bad, c.hold)
         if not self.raised and self._bad >= c.hold:
             self.raised = True
             self.raised_at.append(st.t)

@@ -15,18 +15,23 @@ stabiliser's soft deadband, ω = √(g/z_c), LIP_MATH §1; the capture step itse
   the capture correction the DCM error asks for, k_step·e·e^{ω(t_land − t)}, lies outside the
   ordinary step's ellipse (the ordinary step cannot land where the error asks); the reflex holds
   for the rest of that swing. Every swing during which either holds takes its own reflex.
-  The flag waits for the ZMP offset or the capture point to leave the support (detector
-  module); the correction's reach is exceeded a tick sooner after a hard push, and a tick of
-  the swing's time matters: sagittal 4.25 N s at 1.62 s (early left support, the swing lands
-  at 1.80 s) shows in the estimate at 1.66 s (DCM error 5.9 cm, 13.6 cm at 1.68 s); the flag
-  rises with the measurement of 1.68 s, so its reflex starts at the sample of 1.70 s,
-  ``on_reach``'s at that of 1.68 s, and only that first reflex matters (allowing ``on_reach``
-  only after a first reflex changes no threshold).
-  Measured (``playground bench balance`` thresholds, feedback): the two early sagittal phases
-  3.875 → 4.5 and 3.875 → 4.375 N s, the other six unchanged; survival in 0.25 N s steps from
-  3 to 5 N s is monotone in both early phases either way (up to 3.75 N s without, 4.5 and 4.25
-  N s with); the same thresholds with the ellipse scaled by 0.5, 0.75, 1.25 or 1.5, the early
-  phases back at 3.875 N s at 2. The acceptance walks keep their capture correction inside
+  The flag waits for the required ZMP to leave the support (detector module), the reach is
+  exceeded as soon as the DCM error asks for it, and a tick of the swing's time matters:
+  sagittal 4.25 N s at 1.62 s (early left support, the swing lands at 1.80 s) shows in the
+  estimate at 1.66 s (DCM error 5.9 cm, 13.6 cm at 1.68 s). The reach is exceeded with that
+  measurement, so ``on_reach``'s reflex starts at the sample of 1.68 s; the flag now rises
+  with it too (the detector's deep rule: the required ZMP is 5.6 cm outside), and only that
+  first reflex matters (allowing ``on_reach`` only after a first reflex changes no threshold).
+  Measured (``playground bench balance`` thresholds, feedback): with the flag's 2-tick hold
+  alone (1 cm, before the deep rule) the flag rose with the measurement of 1.68 s, its reflex
+  at 1.70 s, and ``on_reach`` lifted the two early sagittal phases from 3.875 to 4.5 and
+  4.375 N s, the other six unchanged; survival in 0.25 N s steps from 3 to 5 N s is monotone
+  in both early phases either way (up to 3.75 N s without, 4.5 and 4.25 N s with); the same
+  thresholds with the ellipse scaled by 0.5, 0.75, 1.25 or 1.5, the early phases back at
+  3.875 N s at 2. With the deep rule all eight thresholds are the same with ``on_reach`` on or
+  off (4.5/3.5/4.375/3.5 sagittal, 1.75/2.625/4.25/1.875 N s lateral); it stays on for a
+  swing whose error outgrows the ordinary step before the required ZMP is 2 cm outside.
+  The acceptance walks keep their capture correction inside
   the ordinary ellipse, so they take no reflex (tests/test_balance_physics.py), nor do the
   non-soccer shipped scenarios at the ``default`` and ``paper`` presets.
 - **Foothold**: for that swing the clip of the correction widens from the ordinary ellipse
