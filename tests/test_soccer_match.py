@@ -17,7 +17,7 @@ import pytest
 
 from app.presets import preset_command
 from app.runner import run_scenarios
-from app.scenario import load_scenario
+from app.scenario import list_scenarios, load_scenario
 from app.soccer.match import Match
 from app.soccer.seeds import ball_positions, with_ball
 from planner.approach import is_goal
@@ -161,6 +161,23 @@ def test_a_pushed_players_flag_and_reflexes_reach_the_match_metrics_and_events()
         assert robot["balance_flags"] == rises and robot["reflexes"] == pm.reflexes
     finally:
         m.close()
+
+
+@pytest.mark.physics
+@pytest.mark.parametrize("name", [n for n in list_scenarios() if load_scenario(n).soccer])
+def test_shipped_match_passes_in_physics_and_never_raises_the_loss_of_balance_flag(
+    name, tmp_path
+) -> None:
+    """Issue 12: every shipped scenario passes with the stabiliser on and its flag stays low —
+    the matches too, at their own gait, every robot (the landings that raised it at the 1 cm
+    threshold: sim/balance/detector.py)."""
+    code = run_scenarios([name], out=tmp_path, mode="physics", workers=1)
+    m = json.loads((tmp_path / name / "metrics.json").read_text())
+    assert code == 0 and m["success"], m["verdict"]
+    assert not m["fell"] and m["falls"] == 0
+    assert {r["index"]: r["balance_flags"] for r in m["robots"]} == {
+        r["index"]: [] for r in m["robots"]
+    }
 
 
 def test_runner_writes_soccer_metrics(tmp_path) -> None:
