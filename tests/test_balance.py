@@ -129,27 +129,35 @@ def _flags(ticks: list[tuple[float, float]], config: DetectorConfig | None = Non
     return d.raised_at
 
 
-#: Measured (margin, COP margin) [mm] after a landing bounce in the physics soccer_crossing
-#: (robot 0, 6.70-6.82 s): the required ZMP 1.3-1.6 cm outside for 7 ticks, the COP on the
-#: sole's edge, and the robot walks on (sim/balance/detector.py).
-LANDING = [(-16.0, math.nan), (-13.7, 0.0), (-14.4, 0.1), (-14.4, 0.1), (-13.0, 0.2),
-           (-12.9, 0.2), (-16.3, 0.1), (78.3, 1.9)]  # fmt: skip
+#: Measured (margin, COP margin) [mm] after two landings in the physics soccer matches at their
+#: own gait, which the robots walk on (sim/balance/detector.py): soccer_crossing robot 0,
+#: 6.70-6.84 s, a bounce: the required ZMP 1.4-1.9 cm outside for 7 ticks, the COP on the sole's
+#: edge; soccer_2v2 robot 0, 25.46-25.62 s: 0.6 cm to 1.8 cm outside over 8 ticks, until the
+#: swing foot lands.
+LANDINGS = [
+    [(-15.8, math.nan), (-13.7, 0.0), (-15.1, 0.0), (-15.5, 0.0), (-14.7, 0.0), (-15.0, 0.0),
+     (-18.8, 0.0), (78.3, 0.0)],
+    [(-6.2, 0.0), (-10.9, 0.0), (-12.4, 0.0), (-13.3, 0.0), (-14.1, 0.0), (-15.1, 0.0),
+     (-16.3, 0.0), (-17.7, 0.0), (62.5, 0.0)],
+]  # fmt: skip
 #: ... and after a 4.25 N s forward push at 1.62 s in early left support (bench walk, feedback)
-PUSHED = [(39.3, 0.0), (21.1, 0.4), (-56.2, 2.1), (-107.5, 4.8)]
+PUSHED = [(39.3, 0.0), (20.7, 0.0), (-58.2, 0.1), (-112.7, -0.4)]
 
 
 def test_the_flag_ignores_a_shallow_landing_and_rises_at_once_on_a_deep_push() -> None:
-    """A required ZMP 1.3-1.6 cm outside (a landing the robot walks on) raises no flag; one
-    2 cm or more outside with the COP at the edge raises it at that tick, a shallower one after
-    ``hold`` ticks. The old thresholds (1 cm, no deep rule) flagged the landing at its second
-    tick and the push a tick later."""
+    """A required ZMP up to 1.9 cm outside (landings the robots walk on) raises no flag; one
+    2.5 cm or more outside with the COP at the edge raises it at that tick, one 2 cm outside
+    after ``hold`` ticks, a COP well inside never. The thresholds before (1 cm, no deep rule)
+    flagged both landings and the push a tick later."""
     old = DetectorConfig(margin=0.01, deep_margin=0.2)
-    assert _flags(LANDING) == []
-    assert _flags(LANDING, old) == pytest.approx([0.04])
+    for ticks in LANDINGS:
+        assert _flags(ticks) == []
+        assert _flags(ticks, old) != []
     assert _flags(PUSHED) == pytest.approx([0.06])
     assert _flags(PUSHED, old) == pytest.approx([0.08])
-    assert _flags([(-17.0, 0.0)] * 1) == [] and _flags([(-17.0, 0.0)] * 2) == pytest.approx([0.04])
-    assert _flags([(-56.2, 15.0)] * 3) == []  # the COP well inside: the ankles can still act
+    assert _flags([(-22.0, 0.0)]) == [] and _flags([(-22.0, 0.0)] * 2) == pytest.approx([0.04])
+    assert _flags([(-26.0, 0.0)]) == pytest.approx([0.02])
+    assert _flags([(-58.2, 15.0)] * 3) == []  # the COP well inside: the ankles can still act
 
 
 @pytest.mark.parametrize(

@@ -108,6 +108,50 @@ def test_flag_rises_at_least_0_2_s_before_an_open_loop_fall(name) -> None:
 
 
 @pytest.mark.physics
+def test_a_sole_rolled_onto_its_edge_has_its_cop_on_the_edge_of_the_support_polygon() -> None:
+    """The open-loop 4 N s leftward push of ``FALLS``: the robot tips over the left sole's outer
+    edge. In every tick with one sole loaded and tilted more than 10° (its centre, the ankle
+    lowered along the foot's z axis, more than FOOT_HEIGHT·sin 10° = 7.8 mm from the ankle's
+    ground projection), the measured COP lies within 1 mm of the edge of that sole's polygon
+    made from its measured corners (``Measurement.sole_corners``, what the estimate and the
+    world's support polygon use): the ankles are at their limit, as the detector's saturation
+    test asks. The polygon of a flat sole at the ankle's ground projection (``feet``, used
+    before) put it 0.6 to 3.4 cm inside."""
+    from sim.physics.geometry import corners_hull, signed_distance_inside, soles_hull
+    from sim.robot.model import FOOT_HEIGHT
+
+    seen = []
+
+    class Recorder(BalanceController):
+        def observe(self, sample, m, world) -> None:
+            super().observe(sample, m, world)
+            seen.append(m)
+
+    direction, impulse, t_push, duration = FALLS["left 4 N s, 50 ms at 1.75 s"]
+    push = _push(direction, impulse, t_push, duration)
+    assert walk([Translate(2.0)], params=PARAMS, controller=Recorder(PARAMS), pushes=[push]).fell
+    at_soles, at_ankles = [], []
+    for m in seen:
+        on = [k for k in range(2) if (m.contact_left, m.contact_right)[k]]
+        if len(on) != 1:
+            continue
+        k = on[0]
+        centre = m.sole_corners[k].mean(axis=0)
+        if np.hypot(*(centre - m.feet[k, :2])) < FOOT_HEIGHT * math.sin(math.radians(10)):
+            continue
+        cop = tuple(m.cop_left if k == 0 else m.cop_right)
+        at_soles.append(signed_distance_inside(corners_hull(m.sole_corners, [k]).tolist(), cop))
+        at_ankles.append(signed_distance_inside(soles_hull(m.feet, [k]).tolist(), cop))
+    print(
+        f"\n{len(at_soles)} ticks: COP inside by {np.round(1e3 * np.array(at_soles), 1)} mm at "
+        f"its corners, {np.round(1e3 * np.array(at_ankles), 1)} mm at the ankles"
+    )
+    assert len(at_soles) >= 5
+    assert all(abs(d) <= 0.001 for d in at_soles)
+    assert min(at_ankles) > 0.005 and max(at_ankles) > 0.03
+
+
+@pytest.mark.physics
 def test_stabiliser_survives_a_push_that_topples_the_open_loop_walk() -> None:
     """Backward 3 N s: open loop falls; stabilised, the walk stands and reaches its goal."""
     push = _push((-1.0, 0.0), 3.0)
@@ -208,7 +252,7 @@ def test_capture_step_reflex_catches_a_push_the_stabiliser_alone_does_not() -> N
 def test_the_deep_rule_raises_the_flag_in_time_for_its_reflex_to_catch_twice_the_open_loop_push():
     """Sagittal 4.25 N s (50 ms) in early left support, twice that phase's open-loop threshold
     (2.125 N s, ``playground bench balance``). The first measurement after the push (1.66 s) puts
-    the required ZMP 5.6 cm outside the support: the deep rule raises the flag there, and the
+    the required ZMP 5.8 cm outside the support: the deep rule raises the flag there, and the
     reflex it starts (1.68 s, on a swing landing at 1.80 s) catches the push without the reach
     trigger. With the two-tick hold alone (``deep_margin`` 0.2 m) the flag rises at 1.68 s, its
     reflex starts at 1.70 s and the same walk falls; the reach trigger starts it at 1.68 s

@@ -49,8 +49,10 @@ def scrub_time(recording: Recording, offset: float) -> float:
 
 
 def support_polygon(feet: np.ndarray, contact: tuple[bool, bool]) -> np.ndarray:
-    """Convex hull (K, 2) of the loaded soles of ``feet`` (2, 4) (x, y, z, yaw): the same
-    polygon the world measures (``sim.physics.world``), K = 0 when no foot is loaded."""
+    """Convex hull (K, 2) of the loaded soles of ``feet`` (2, 4) (x, y, z, yaw), flat under the
+    recorded ankles, K = 0 when no foot is loaded: the polygon the world measures while the
+    soles are flat (the kinematic world always); a tilted sole's measured corners
+    (``Measurement.sole_corners``) lie FOOT_HEIGHT·sin(tilt) beside these, 2.4 mm at 3°."""
     loaded = [sole_corners(f[0], f[1], f[3]) for f, on in zip(feet, contact, strict=True) if on]
     return convex_hull(np.vstack(loaded)) if loaded else np.zeros((0, 2))
 

@@ -16,30 +16,35 @@ lies more than ``deep_margin`` outside (a push that deep shows in the first meas
 it, and a tick of the capture step's time matters, :mod:`sim.balance.reflex`), and falls again
 after the margin has been back above ``release`` for ``release_ticks`` ticks.
 
-Thresholds (``margin`` 1.5 cm, ``deep_margin`` 2 cm, ``hold`` 2 ticks), measured against what
-they must separate:
+Thresholds (``margin`` 2 cm, ``hold`` 2 ticks, ``deep_margin`` 2.5 cm), measured against what
+they must separate, with the support polygon made of each sole's measured corners
+(:mod:`sim.physics.sensing`):
 
 - **Walks that stand** (false positives). In every shipped scenario at its own gait and with
-  the ``default`` and ``paper`` presets (physics, stabiliser on) the flag stays low. The
-  1 cm threshold before raised it twice, on landings in two soccer matches: a sole lands with
-  31 N, both soles leave the ground for two ticks and the robot comes down on the new stance
-  sole, the required ZMP 1.3-1.6 cm outside it for 7 ticks with the COP on the sole's edge —
-  and the DCM error stays at 3.3 cm instead of growing ×2.2 as it would with the ZMP truly
-  saturated, and the robot walks on.
+  the ``default`` and ``paper`` presets (physics, stabiliser on) the flag stays low. The least
+  margins with the COP at the edge there are two landings in soccer matches, which the
+  robots walk on: in ``soccer_crossing`` a sole lands with 31 N, both soles leave the ground
+  for two ticks and the robot comes down on the new stance sole, the required ZMP 1.4-1.9 cm
+  outside it for 7 ticks (the DCM error stays at 3.3 cm instead of growing ×2.2 as it would
+  with the ZMP truly saturated); in ``soccer_2v2`` it drifts from 0.6 to 1.8 cm outside over
+  8 ticks until the swing foot lands. Two ticks beyond 2 cm leave 5 mm to the worst pair of
+  these, one tick beyond 2.5 cm 6 mm to the worst tick. The 1 cm threshold before flagged both.
 - **Open-loop falls** (lead time). 392 pushed 2 m walks with the paper's gait, 50 ms pushes
   at 14 instants 0.03 s apart over a whole step of each foot (1.57-1.96 s), ±x and ±y, 1.5 to
   6 N s: 300 fall. The flag rises after the push in all 300, a median 0.36 s before the fall;
-  in 7 less than 0.2 s before (0.16-0.18 s), all 6 N s pushes (6 sagittal, 1 lateral) after
-  which the robot is down 0.21-0.25 s from the push's start, when even a flag on the first
-  measured tick could lead by at most 0.19-0.23 s. The 1 cm, 2-tick rule before missed one
-  fall (4 N s leftwards at 1.75 s: the required ZMP 6.3 cm outside for one tick, then the
-  COP 2-3 cm inside the support polygon while the robot tipped over a sole) and led by less
-  than 0.2 s in 29 (5 and 6 N s, least 0.14 s), median 0.34 s.
-- Also tried on the same recordings: 1 cm with a 1-tick hold (7 short leads, 3 flags on the
-  shipped walks), 2 cm with a 2-tick hold (34 short, one miss), a 3- to 8-tick hold (more
-  short leads and misses), a hold that also asks the margin to shrink (35 short).
+  in 8 less than 0.2 s before (0.16-0.18 s), all 6 N s pushes (sagittal, and lateral to the
+  right) after which the robot is down 0.21-0.25 s from the push's start, when even a flag on
+  the first measured tick could lead by at most 0.19-0.23 s. The 1 cm, 2-tick rule led by less
+  than 0.2 s in 30 (4-6 N s, least 0.14 s); with the soles flat under the ankles, as the
+  polygon was made before, it also missed one fall (4 N s leftwards at 1.75 s: the required ZMP
+  6.3 cm outside for one tick, then the COP 0.6-3.4 cm inside the polygon while the robot
+  tipped over the left sole's edge; with the measured corners the COP lies on the edge).
+- Also tried on the same recordings: 1.5 cm for 2 ticks or 2 cm at once (7 short leads, but
+  both landings flagged with the measured corners), 2 cm for one tick (7 short, 1.2 mm to the
+  worst landing tick), 1 cm with a 1-tick hold (7 short, 3 landing flags), a 3- to 8-tick hold
+  (more short leads and misses), a hold that also asks the margin to shrink (35 short).
 
-The ``fast`` preset raises it more (67 times over its 17 scenarios, 54 before): its start and
+The ``fast`` preset raises it more (59 times over its 17 scenarios, 54 before): its start and
 end quintics (T1 = 0.08 s) ask for a LIP ZMP up to 12 cm outside the soles, and at the start of
 a walk the required ZMP swings ±13 cm from tick to tick, which the deep rule sees in one tick.
 
@@ -48,7 +53,8 @@ and push margins above raise the flag as stated; on the undisturbed 1 m forward 
 stays above +32 mm, on every acceptance walk above +19 mm (least: 0.3 m sideways, open loop)
 and the flag low; on 0.1 s, 3 N s pushes at mid-walk that topple the open-loop walk the flag
 rises 0.46 s (forward) and 0.74 s (rightward) before the torso tilt passes the fall limit, and
-on the 4 N s leftward push above 0.46 s before.
+on the 4 N s leftward push above 0.46 s before; no shipped soccer match raises it
+(``tests/test_soccer_match.py``).
 """
 
 from __future__ import annotations
@@ -65,8 +71,8 @@ class DetectorConfig:
     """Thresholds of :class:`LossDetector` [m, ticks] (see the module docstring); ``deep_margin``
     ≥ ``margin``."""
 
-    margin: float = 0.015
-    deep_margin: float = 0.02
+    margin: float = 0.02
+    deep_margin: float = 0.025
     cop_edge: float = 0.01
     hold: int = 2
     release: float = 0.01

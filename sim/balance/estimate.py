@@ -21,7 +21,9 @@ Definitions (field frame, metres, seconds, radians; LIP_MATH §1 for the pendulu
   polygon the ankles can hold the plan; outside it, no admissible ZMP can, the DCM error grows
   as e^{ωt} and only a step (or a fall) ends it. Its signed distance inside the measured support
   polygon is the **stability margin** [m] (positive inside). The support polygon is the hull of
-  the measured soles that are loaded or planned down (:func:`support_region`). Checked
+  the measured soles that are loaded or planned down (:func:`support_region`; each sole's
+  corners from the foot's full pose, so a sole rolled onto its edge has its COP on the hull's
+  edge: :mod:`sim.physics.sensing`). Checked
   numerically (tests/test_balance.py): in the kinematic world (the robot is the plan) p_req
   equals the LIP ZMP and d is 0 to 0.02 mm (the kinematic posture tolerance).
 - Foot slip: at the first sample of each planned stance of a foot (plan z = 0, loaded) the
@@ -39,7 +41,7 @@ import numpy as np
 
 from sim.gait.frames import wrap_angle
 from sim.gait.types import GaitSample
-from sim.physics.geometry import signed_distance_inside, soles_hull
+from sim.physics.geometry import corners_hull, signed_distance_inside
 from sim.physics.world import Measurement
 
 _G = 9.81
@@ -111,7 +113,8 @@ def torso_roll_pitch(wxyz: np.ndarray) -> np.ndarray:
 
 
 def support_region(sample: GaitSample, m: Measurement) -> np.ndarray:
-    """Convex hull (K, 2) of the measured soles that are loaded or planned on the ground.
+    """Convex hull (K, 2) of the measured soles (``Measurement.sole_corners``) that are loaded
+    or planned on the ground.
 
     A foot the plan has just put down carries the LIP ZMP from that sample on, a few
     milliseconds before its contact force passes the world's threshold; a loaded foot the plan
@@ -121,7 +124,7 @@ def support_region(sample: GaitSample, m: Measurement) -> np.ndarray:
     if (sample.left_foot[2] > 1e-6 or loaded[0]) and (sample.right_foot[2] > 1e-6 or loaded[1]):
         return m.support_polygon  # the same soles as the world's hull of the loaded ones
     feet = (sample.left_foot, sample.right_foot)
-    return soles_hull(m.feet, [k for k in range(2) if loaded[k] or feet[k][2] <= 1e-6])
+    return corners_hull(m.sole_corners, [k for k in range(2) if loaded[k] or feet[k][2] <= 1e-6])
 
 
 class Estimator:

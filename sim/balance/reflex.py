@@ -20,7 +20,7 @@ stabiliser's soft deadband, ω = √(g/z_c), LIP_MATH §1; the capture step itse
   sagittal 4.25 N s at 1.62 s (early left support, the swing lands at 1.80 s) shows in the
   estimate at 1.66 s (DCM error 5.9 cm, 13.6 cm at 1.68 s). The reach is exceeded with that
   measurement, so ``on_reach``'s reflex starts at the sample of 1.68 s; the flag now rises
-  with it too (the detector's deep rule: the required ZMP is 5.6 cm outside), and only that
+  with it too (the detector's deep rule: the required ZMP is 5.8 cm outside), and only that
   first reflex matters (allowing ``on_reach`` only after a first reflex changes no threshold).
   Measured (``playground bench balance`` thresholds, feedback): with the flag's 2-tick hold
   alone (1 cm, before the deep rule) the flag rose with the measurement of 1.68 s, its reflex

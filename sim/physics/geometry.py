@@ -22,6 +22,8 @@ from sim.robot.model import SOLE_SIZE
 
 __all__ = [
     "convex_hull",
+    "corners_hull",
+    "flat_sole_corners",
     "hull_points",
     "signed_distance_inside",
     "sole_corner_points",
@@ -49,11 +51,19 @@ def convex_hull(points: np.ndarray) -> np.ndarray:
     return np.array(hull_points(pts), dtype=float).reshape(-1, 2)
 
 
-def soles_hull(feet: np.ndarray, which: Iterable[int]) -> np.ndarray:
-    """Convex hull (K, 2) of the soles ``which`` (indices into ``feet`` (2, 4): x, y, z, yaw
-    of the left and right ankle); (0, 2) when ``which`` is empty."""
-    pts: list[tuple[float, float]] = []
-    for k in which:
-        x, y, _, yaw = feet[k].tolist()
-        pts += sole_corner_points(x, y, yaw)
+def corners_hull(corners: np.ndarray, which: Iterable[int]) -> np.ndarray:
+    """Convex hull (K, 2) of the soles ``which`` (indices into ``corners`` (2, 4, 2): each
+    sole's four corners on the ground); (0, 2) when ``which`` is empty."""
+    pts = [tuple(q) for k in which for q in corners[k].tolist()]
     return np.array(hull_points(pts), dtype=float).reshape(-1, 2)
+
+
+def flat_sole_corners(feet: np.ndarray) -> np.ndarray:
+    """(2, 4, 2) corners of flat soles at ``feet`` (2, 4: x, y, z, yaw of each ankle)."""
+    return np.array([sole_corner_points(f[0], f[1], f[3]) for f in np.asarray(feet).tolist()])
+
+
+def soles_hull(feet: np.ndarray, which: Iterable[int]) -> np.ndarray:
+    """Convex hull (K, 2) of the flat soles ``which`` (indices into ``feet`` (2, 4): x, y, z, yaw
+    of the left and right ankle); (0, 2) when ``which`` is empty."""
+    return corners_hull(flat_sole_corners(feet), which)

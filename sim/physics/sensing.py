@@ -16,6 +16,12 @@ Physics readings (field frame, SI units), all from one tick's PyBullet state:
   ``WorldConfig.contact_force``; the total COP over both feet when N_l + N_r does;
 * feet: ankle frame position with z lowered by the sole thickness along the foot's z axis
   (the sole height), and the foot yaw;
+* sole corners: the four bottom corners of each sole, from the foot link's full pose (the
+  ankle lowered by the sole thickness along the foot's z axis, then ± half the sole's length
+  and width along its x and y axes), projected on the ground; the support polygon is their hull
+  over the loaded soles. For a flat foot these are the corners of the sole centred under the
+  ankle; under a foot rolled 24° onto its edge the sole lies 1.8 cm beside the ankle's ground
+  projection (FOOT_HEIGHT·sin 24°) and is 7 mm narrower (W·(1 − cos 24°));
 * joint angles of the driven joints (a rigid upper body sits exactly at its rest angles);
 * ``fell``: tilt above ``fall_tilt`` or torso origin below ``fall_height``.
 
@@ -33,10 +39,13 @@ import pybullet as pb
 
 from sim.gait.frames import wrap_angle
 from sim.gait.types import GaitSample
-from sim.physics.geometry import soles_hull
+from sim.physics.geometry import corners_hull, flat_sole_corners, sole_corner_points
 from sim.robot.kinematics import JOINT_NAMES
 from sim.robot.model import FOOT_HEIGHT, NAO, NAO_WALK_COM_HEIGHT
 from sim.robot.posture import Posture, solve_posture
+
+#: The sole's corners (x, y) [m] in the foot frame about its centre, in ``sole_corners`` order.
+SOLE_OFFSETS = tuple(sole_corner_points(0.0, 0.0, 0.0))
 
 #: Gravity [m/s²] (the world's; the kinematic twin's weight split uses it).
 G = 9.81
@@ -112,11 +121,13 @@ class Measurement:
     normal forces [N]; ``fell``; ``tilt`` [rad] of the torso z axis from vertical;
     ``joint_names``/``joint_angles`` (22,); ``support_polygon`` (K, 2) convex hull of the loaded
     soles (K = 0 airborne); ``feet`` (2, 4) measured (x, y, z, yaw) of the left and right ankle
-    with z the sole height; ``posture`` the planned whole-body posture (plan frame) sent to the
-    motors; ``gyro`` (3,) torso angular velocity [rad/s] in the torso frame (an IMU's
-    gyroscope; zero in the kinematic world); ``com_vel`` (3,) whole-body COM velocity [m/s]
-    (the plan's in the kinematic world); ``push`` (3,) the external force [N] acting at the
-    torso during this tick's last sub-step (zero without a push).
+    with z the sole height; ``sole_corners`` (2, 4, 2) each sole's bottom corners on the ground
+    (module docstring; a flat foot's are those of its sole under the ankle); ``posture`` the
+    planned whole-body posture (plan frame) sent to the motors; ``gyro`` (3,) torso angular
+    velocity [rad/s] in the torso frame (an IMU's gyroscope; zero in the kinematic world);
+    ``com_vel`` (3,) whole-body COM velocity [m/s] (the plan's in the kinematic world); ``push``
+    (3,) the external force [N] acting at the torso during this tick's last sub-step (zero
+    without a push).
     """
 
     t: float
@@ -137,6 +148,7 @@ class Measurement:
     joint_angles: np.ndarray
     support_polygon: np.ndarray
     feet: np.ndarray
+    sole_corners: np.ndarray
     posture: Posture = field(repr=False)
     gyro: np.ndarray = field(default_factory=lambda: np.zeros(3), repr=False)
     com_vel: np.ndarray = field(default_factory=lambda: np.zeros(3), repr=False)
@@ -186,11 +198,13 @@ def make_measurement(
     posture: Posture,
     inertial: Inertial,
     fell: bool = False,
+    sole_corners: np.ndarray | None = None,
 ) -> Measurement:
-    """The :class:`Measurement` of these readings; the support polygon is the hull of the
-    loaded soles."""
+    """The :class:`Measurement` of these readings; ``sole_corners`` default to flat soles at
+    ``feet``; the support polygon is the hull of the loaded soles' corners."""
     on = contacts.on
-    poly = soles_hull(feet, [k for k in range(2) if on[k]])
+    corners = flat_sole_corners(feet) if sole_corners is None else sole_corners
+    poly = corners_hull(corners, [k for k in range(2) if on[k]])
     return Measurement(
         t=t,
         pose=np.array((*_torso_xy(float(base[0]), float(base[1]), yaw), wrap_angle(yaw))),
@@ -210,6 +224,7 @@ def make_measurement(
         joint_angles=q,
         support_polygon=poly,
         feet=feet,
+        sole_corners=corners,
         posture=posture,
         gyro=np.asarray(inertial.gyro, dtype=float),
         com_vel=np.asarray(inertial.com_vel, dtype=float),
@@ -420,12 +435,16 @@ class PhysicsSensors:
         vels = np.array([v_base] + [s[6] for s in states])
         com_vel = lay.masses @ vels / self._mass_sum
         gyro = np.array(_rotate_back(m9, wx, wy, wz))
-        feet = np.zeros((2, 4))
+        feet, corners = np.zeros((2, 4)), np.zeros((2, 4, 2))
+        h = FOOT_HEIGHT
         for k in range(2):
             st = states[lay.foot_pair[k]]
             fr = pb.getMatrixFromQuaternion(st[5])
             ax = st[4]
-            feet[k] = (ax[0], ax[1], ax[2] - fr[8] * FOOT_HEIGHT, math.atan2(fr[3], fr[0]))
+            feet[k] = (ax[0], ax[1], ax[2] - fr[8] * h, math.atan2(fr[3], fr[0]))
+            cx, cy = ax[0] - fr[2] * h, ax[1] - fr[5] * h  # the sole centre, on the ground
+            for i, (u, v) in enumerate(SOLE_OFFSETS):
+                corners[k, i] = (cx + fr[0] * u + fr[1] * v, cy + fr[3] * u + fr[4] * v)
         contacts = self._contacts()
         js = pb.getJointStates(b, lay.joint_ids, physicsClientId=c)
         self._tick_states = (states, js)
@@ -445,4 +464,5 @@ class PhysicsSensors:
             posture=posture,
             inertial=Inertial(gyro=gyro, com_vel=com_vel, push=push.copy()),
             fell=fell,
+            sole_corners=corners,
         )
