@@ -152,6 +152,21 @@ def test_a_sole_rolled_onto_its_edge_has_its_cop_on_the_edge_of_the_support_poly
 
 
 @pytest.mark.physics
+def test_the_benchs_detection_sweep_flags_every_3_n_s_fall_at_least_0_2_s_ahead() -> None:
+    """``playground bench balance``'s detection sweep, cut to two instants (early left and early
+    right support, 0.05 s before each) and 3 N s: in all four directions the walk falls open
+    loop at least once, and every fall is flagged after its push and 0.2 s or more before it."""
+    from sim.balance.bench import LEAD_GOAL, detection_leads
+
+    leads = detection_leads(instants=2, impulses=(3.0,))
+    falls = [x for x in leads if x.t_fall is not None]
+    print("\n" + "\n".join(f"{x}: lead {x.lead}" for x in leads))
+    assert len(leads) == 8 and {x.direction for x in falls} == {x.direction for x in leads}
+    assert all(x.t_flag is not None and x.t_flag >= x.t_push for x in falls)
+    assert all(x.lead >= LEAD_GOAL for x in falls)
+
+
+@pytest.mark.physics
 def test_stabiliser_survives_a_push_that_topples_the_open_loop_walk() -> None:
     """Backward 3 N s: open loop falls; stabilised, the walk stands and reaches its goal."""
     push = _push((-1.0, 0.0), 3.0)

@@ -54,6 +54,16 @@ J₂ cannot be met by any reaction that does not cross its legs; one between J* 
 two-step capture (not built: it needs the engine to re-plan from an early touchdown, see
 :mod:`sim.balance.reflex`).
 
+Detection lead (``detection_leads``). The issue asks the loss-of-balance flag to rise at least
+``LEAD_GOAL`` (0.2 s) before an open-loop fall caused by a push. The bench pushes the same 2 m
+walk open loop for ``PUSH_DURATION`` at ``LEAD_INSTANTS`` instants spread evenly over a whole
+step of each foot (from 0.05 s before early left support), in ±x and ±y, at ``LEAD_IMPULSES``,
+and reports for every walk that falls the first flag after the push and the lead t_fall −
+t_flag. No flag can precede the first sample after the push starts, so each short lead is
+printed with that bound, t_fall − t_first (measured: for the 6 N s falls 0.21-0.25 s after the
+push, 0.20-0.24 s; that first sample shows the push only as a required ZMP still inside the
+soles or at most 2.4 mm outside, where walks that stand reach 19 mm: sim/balance/detector.py).
+
 Twisting torque of the support foot. From the ankle-roll force-torque sensor
 (:meth:`sim.physics.world.World.foot_wrenches`: force F and moment M the leg exerts on the foot
 about the ankle a, field frame), the yaw torque the ground must supply about the vertical
@@ -100,6 +110,12 @@ TWO_STEP_SWING = 0.10
 TWO_STEP_REACH = REFLEX_OFFSET_MAX
 DIRECTIONS = {"sagittal +x": (1.0, 0.0), "lateral +y": (0.0, 1.0)}
 WALK = Translate(2.0)
+#: The detection sweep (module docstring, "Detection lead"): push instants over a step of each
+#: foot, impulses [N s], the lead the issue asks for [s].
+LEAD_INSTANTS = 8
+LEAD_IMPULSES = (2.5, 3.5, 4.5, 6.0)
+LEAD_GOAL = 0.2
+LEAD_DIRECTIONS = ((1.0, 0.0), (-1.0, 0.0), (0.0, 1.0), (0.0, -1.0))
 
 
 #: The bench's modes: estimate only (open loop), and the stabiliser with the capture-step reflex
@@ -400,8 +416,78 @@ def _turn_and_speed() -> list[dict]:
     return rows
 
 
+@dataclass(frozen=True)
+class Lead:
+    """One open-loop pushed walk of the detection sweep: push start ``t_push`` [s], unit
+    ``direction`` (x, y), ``impulse`` [N s]; ``t_fall`` [s] (None: it stood) and ``t_flag`` the
+    first flag at or after the push [s] (None: none)."""
+
+    t_push: float
+    direction: tuple[float, float]
+    impulse: float
+    t_fall: float | None
+    t_flag: float | None
+
+    @property
+    def lead(self) -> float | None:
+        """t_fall − t_flag [s] of a flagged fall, else None."""
+        if self.t_fall is None or self.t_flag is None:
+            return None
+        return self.t_fall - self.t_flag
+
+
+def detection_leads(
+    params: GaitParams = PAPER,
+    *,
+    instants: int = LEAD_INSTANTS,
+    impulses: tuple[float, ...] = LEAD_IMPULSES,
+) -> list[Lead]:
+    """The detection sweep (module docstring, "Detection lead"), open loop."""
+    start = push_times(params)["early left support"] - 0.05
+    cycle = 2.0 * params.step_time
+    out = []
+    for k in range(instants):
+        t_push = round(start + cycle * k / instants, 6)
+        for d in LEAD_DIRECTIONS:
+            for j in impulses:
+                f = j / PUSH_DURATION
+                push = Push(t_push, (f * d[0], f * d[1], 0.0), PUSH_DURATION)
+                c = balance_controller(params, False)
+                r = walk([WALK], params=params, controller=c, pushes=[push])
+                flags = [t for t in c.summary().flag_times if t >= t_push - 1e-9]
+                out.append(
+                    Lead(t_push, d, j, float(r.t[-1]) if r.fell else None, min(flags, default=None))
+                )
+    return out
+
+
+def _print_leads(leads: list[Lead], sample_time: float) -> None:
+    falls = [x for x in leads if x.t_fall is not None]
+    missed = [x for x in falls if x.t_flag is None]
+    got = sorted(x.lead for x in falls if x.lead is not None)
+    short = [x for x in falls if x.lead is not None and x.lead < LEAD_GOAL - 1e-9]
+    impulses = "/".join(f"{j:g}" for j in sorted({x.impulse for x in leads}))
+    print(
+        f"\ndetection lead (open loop, {PUSH_DURATION * 1e3:.0f} ms pushes at "
+        f"{len({x.t_push for x in leads})} instants over a step of each foot, +-x and +-y, "
+        f"{impulses} N s): {len(falls)} of {len(leads)} walks fall; flag missed in "
+        f"{len(missed)}; lead "
+        + (f"min {got[0]:.2f} s, median {float(np.median(got)):.2f} s; " if got else "")
+        + f"under {LEAD_GOAL:g} s in {len(short)}"
+    )
+    for x in short:
+        t_first = (math.floor(x.t_push / sample_time + 1e-9) + 1) * sample_time
+        print(
+            f"  push {x.impulse:g} N s along {x.direction} at {x.t_push:.2f} s: flag "
+            f"{x.t_flag - x.t_push:.2f} s after it, fall {x.t_fall - x.t_push:.2f} s after it, "
+            f"lead {x.lead:.2f} s (at most {x.t_fall - t_first:.2f} s, from the first sample "
+            f"after the push, {t_first:.2f} s)"
+        )
+
+
 def run_bench(out_dir: pathlib.Path, quick: bool = False) -> None:
-    """Run the balance bench; ``quick`` measures only the early-left-support phase."""
+    """Run the balance bench; ``quick`` measures only the early-left-support phase's thresholds
+    and two instants of the detection sweep."""
     out_dir = pathlib.Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     phases = push_times()
@@ -437,11 +523,14 @@ def run_bench(out_dir: pathlib.Path, quick: bool = False) -> None:
         f" J2 with the outer foot stepping {TWO_STEP_REACH:g} m out in {TWO_STEP_SWING:g} s)"
     )
     turns = _turn_and_speed()
+    leads = detection_leads(instants=2 if quick else LEAD_INSTANTS)
+    _print_leads(leads, PAPER.sample_time)
     (out_dir / "balance_bench.json").write_text(
         json.dumps(
             {
                 "thresholds": [{**r.__dict__, "verdict": r.verdict} for r in rows],
                 "walks": turns,
+                "detection": [{**x.__dict__, "lead": x.lead} for x in leads],
                 "push_duration": PUSH_DURATION,
             },
             indent=2,
