@@ -266,8 +266,8 @@ def test_capture_step_reflex_catches_a_push_the_stabiliser_alone_does_not() -> N
 @pytest.mark.physics
 def test_the_deep_rule_raises_the_flag_in_time_for_its_reflex_to_catch_twice_the_open_loop_push():
     """Sagittal 4.25 N s (50 ms) in early left support, twice that phase's open-loop threshold
-    (2.125 N s, ``playground bench balance``). The first measurement after the push (1.66 s) puts
-    the required ZMP 5.8 cm outside the support: the deep rule raises the flag there, and the
+    (2.125 N s, ``playground bench balance``). The second measurement after the push (1.66 s)
+    puts the required ZMP 5.8 cm outside the support: the deep rule raises the flag there, and the
     reflex it starts (1.68 s, on a swing landing at 1.80 s) catches the push without the reach
     trigger. With the two-tick hold alone (``deep_margin`` 0.2 m) the flag rises at 1.68 s, its
     reflex starts at 1.70 s and the same walk falls; the reach trigger starts it at 1.68 s

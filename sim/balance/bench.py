@@ -59,10 +59,12 @@ Detection lead (``detection_leads``). The issue asks the loss-of-balance flag to
 walk open loop for ``PUSH_DURATION`` at ``LEAD_INSTANTS`` instants spread evenly over a whole
 step of each foot (from 0.05 s before early left support), in ±x and ±y, at ``LEAD_IMPULSES``,
 and reports for every walk that falls the first flag after the push and the lead t_fall −
-t_flag. No flag can precede the first sample after the push starts, so each short lead is
-printed with that bound, t_fall − t_first (measured: for the 6 N s falls 0.21-0.25 s after the
-push, 0.20-0.24 s; that first sample shows the push only as a required ZMP still inside the
-soles or at most 2.4 mm outside, where walks that stand reach 19 mm: sim/balance/detector.py).
+t_flag. A push starts with the first tick at or after its time (:func:`sim.physics.walk.walk`)
+and shows first in that tick's measurement, T_s later: no flag can come sooner, so each short
+lead is printed with the bound t_fall − t_first (measured: for the 6 N s falls 0.21-0.25 s after
+the push, 0.18-0.22 s; that first measurement shows the push only as a required ZMP still inside
+the soles or at most 2.4 mm outside, where walks that stand reach 19 mm:
+sim/balance/detector.py).
 
 Twisting torque of the support foot. From the ankle-roll force-torque sensor
 (:meth:`sim.physics.world.World.foot_wrenches`: force F and moment M the leg exerts on the foot
@@ -476,12 +478,13 @@ def _print_leads(leads: list[Lead], sample_time: float) -> None:
         + f"under {LEAD_GOAL:g} s in {len(short)}"
     )
     for x in short:
-        t_first = (math.floor(x.t_push / sample_time + 1e-9) + 1) * sample_time
+        # the push starts with the first tick at or after t_push and shows at its end
+        t_first = (math.ceil(x.t_push / sample_time - 1e-9) + 1) * sample_time
         print(
             f"  push {x.impulse:g} N s along {x.direction} at {x.t_push:.2f} s: flag "
             f"{x.t_flag - x.t_push:.2f} s after it, fall {x.t_fall - x.t_push:.2f} s after it, "
-            f"lead {x.lead:.2f} s (at most {x.t_fall - t_first:.2f} s, from the first sample "
-            f"after the push, {t_first:.2f} s)"
+            f"lead {x.lead:.2f} s (at most {x.t_fall - t_first:.2f} s, from the first "
+            f"measurement the push can show in, {t_first:.2f} s)"
         )
 
 

@@ -12,9 +12,9 @@ directions. With the quantities of :mod:`sim.balance.estimate` (field frame, met
   already doing all they can.
 
 The flag rises when both hold for ``hold`` consecutive ticks, or at once when the required ZMP
-lies more than ``deep_margin`` outside (a push that deep shows in the first measurement after
-it, and a tick of the capture step's time matters, :mod:`sim.balance.reflex`), and falls again
-after the margin has been back above ``release`` for ``release_ticks`` ticks.
+lies more than ``deep_margin`` outside (a hard push puts it that far out two to four samples
+after its start, and a tick of the capture step's time matters, :mod:`sim.balance.reflex`),
+and falls again after the margin has been back above ``release`` for ``release_ticks`` ticks.
 
 Thresholds (``margin`` 2 cm, ``hold`` 2 ticks, ``deep_margin`` 2.5 cm), measured against what
 they must separate, with the support polygon made of each sole's measured corners
@@ -33,10 +33,11 @@ they must separate, with the support polygon made of each sole's measured corner
   at 14 instants 0.03 s apart over a whole step of each foot (1.57-1.96 s), ±x and ±y, 1.5 to
   6 N s: 300 fall. The flag rises after the push in all 300, a median 0.36 s before the fall;
   in 8 less than 0.2 s before (0.16-0.18 s), all 6 N s pushes (sagittal, and lateral to the
-  right) after which the robot is down 0.21-0.25 s from the push's start. A flag at the first
-  sample after the push would lead by 0.20-0.24 s, but that sample shows the push only as a
-  required ZMP still inside the soles or at most 2.4 mm outside (walks that stand reach 19 mm,
-  above); the flag rises 0.04-0.07 s after the push, at the first sample with the required
+  right) after which the robot is down 0.21-0.25 s from the push's start. A push starts with
+  the first tick at or after its time and shows first in that tick's measurement; a flag there
+  would lead by at most 0.18-0.22 s, but that measurement shows the push only as a required ZMP
+  still inside the soles or at most 2.4 mm outside (walks that stand reach 19 mm, above); the
+  flag rises 0.04-0.07 s after the push, at the first sample with the required
   ZMP 2.5 cm outside (or 2 cm outside at two in a row). The 1 cm, 2-tick rule led by less
   than 0.2 s in 30 (4-6 N s, least 0.14 s); with the soles flat under the ankles, as the
   polygon was made before, it also missed one fall (4 N s leftwards at 1.75 s: the required ZMP

@@ -30,7 +30,7 @@ stabiliser's soft deadband, ω = √(g/z_c), LIP_MATH §1; the capture step itse
   thresholds with the ellipse scaled by 0.5, 0.75, 1.25 or 1.5, the early phases back at
   3.875 N s at 2. With the deep rule all eight thresholds are the same with ``on_reach`` on or
   off (4.5/3.5/4.375/3.5 sagittal, 1.75/2.625/4.25/1.875 N s lateral); it stays on for a
-  swing whose error outgrows the ordinary step before the required ZMP is 2 cm outside.
+  swing whose error outgrows the ordinary step before the flag rises.
   The acceptance walks keep their capture correction inside
   the ordinary ellipse, so they take no reflex (tests/test_balance_physics.py), nor do the
   non-soccer shipped scenarios at the ``default`` and ``paper`` presets.
