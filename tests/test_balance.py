@@ -115,7 +115,9 @@ def test_bad_detector_settings_are_refused(kw) -> None:
         DetectorConfig(**kw)
 
 
-def _flags(ticks: list[tuple[float, float]], config: DetectorConfig | None = None) -> list[float]:
+def _flags(
+    ticks: list[tuple[float, float]], config: DetectorConfig | None = None, support: str = "left"
+) -> list[float]:
     """Flag rise times of a :class:`LossDetector` fed (margin, COP margin) [mm] at 50 Hz."""
     d = LossDetector(config)
     z = np.zeros(2)
@@ -123,7 +125,7 @@ def _flags(ticks: list[tuple[float, float]], config: DetectorConfig | None = Non
         st = BalanceState(
             t=0.02 * (k + 1), dcm=z, dcm_plan=z, dcm_error=z, dcm_error_plan=z, zmp_offset=z,
             required_zmp=z, margin=1e-3 * m, cop_margin=1e-3 * cop, slip=np.zeros((2, 2)),
-            tilt=0.0, gyro=np.zeros(3),
+            tilt=0.0, gyro=np.zeros(3), support=support,
         )  # fmt: skip
         d.update(st)
     return d.raised_at
@@ -142,13 +144,15 @@ LANDINGS = [
 ]  # fmt: skip
 #: ... and after a 4.25 N s forward push at 1.62 s in early left support (bench walk, feedback)
 PUSHED = [(39.3, 0.0), (20.7, 0.0), (-58.2, 0.1), (-112.7, -0.4)]
+#: ... and the start quintic of a walk at the `fast` preset (T1 0.08 s, double support, 0-0.08 s)
+START_FAST = [(-123.7, 23.6), (80.0, 0.0), (-130.8, 0.0), (57.1, 19.6)]
 
 
 def test_the_flag_ignores_a_shallow_landing_and_rises_at_once_on_a_deep_push() -> None:
     """A required ZMP up to 1.9 cm outside (landings the robots walk on) raises no flag; one
-    2.5 cm or more outside with the COP at the edge raises it at that tick, one 2 cm outside
-    after ``hold`` ticks, a COP well inside never. The thresholds before (1 cm, no deep rule)
-    flagged both landings and the push a tick later."""
+    2.5 cm or more outside with the COP at the edge raises it at that tick in single support,
+    one 2 cm outside after ``hold`` ticks, a COP well inside never. The thresholds before (1 cm,
+    no deep rule) flagged both landings and the push a tick later."""
     old = DetectorConfig(margin=0.01, deep_margin=0.2)
     for ticks in LANDINGS:
         assert _flags(ticks) == []
@@ -158,6 +162,10 @@ def test_the_flag_ignores_a_shallow_landing_and_rises_at_once_on_a_deep_push() -
     assert _flags([(-22.0, 0.0)]) == [] and _flags([(-22.0, 0.0)] * 2) == pytest.approx([0.04])
     assert _flags([(-26.0, 0.0)]) == pytest.approx([0.02])
     assert _flags([(-58.2, 15.0)] * 3) == []  # the COP well inside: the ankles can still act
+    # in double support (a start or end quintic) the hold applies: the `fast` preset's start
+    assert _flags(START_FAST, support="double") == []
+    assert _flags(START_FAST) != []
+    assert _flags([(-130.8, 0.0)] * 2, support="double") == pytest.approx([0.04])
 
 
 @pytest.mark.parametrize(

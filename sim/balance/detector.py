@@ -11,10 +11,13 @@ directions. With the quantities of :mod:`sim.balance.estimate` (field frame, met
   polygon's edge: the ZMP offset from the plan is as large as the sole allows, so the ankles are
   already doing all they can.
 
-The flag rises when both hold for ``hold`` consecutive ticks, or at once when the required ZMP
-lies more than ``deep_margin`` outside (a hard push puts it that far out two to four samples
-after its start, and a tick of the capture step's time matters, :mod:`sim.balance.reflex`),
-and falls again after the margin has been back above ``release`` for ``release_ticks`` ticks.
+The flag rises when both hold for ``hold`` consecutive ticks, or, in single support, at once
+when the required ZMP lies more than ``deep_margin`` outside (a hard push puts it that far out
+two to four samples after its start, and a tick of the capture step's time matters,
+:mod:`sim.balance.reflex`), and falls again after the margin has been back above ``release``
+for ``release_ticks`` ticks. In double support (a walk's start and end quintics, standing) the
+hold always applies: there the plan's own quintic can move the required ZMP by 21 cm from one
+tick to the next (below).
 
 Thresholds (``margin`` 2 cm, ``hold`` 2 ticks, ``deep_margin`` 2.5 cm), measured against what
 they must separate, with the support polygon made of each sole's measured corners
@@ -48,9 +51,12 @@ they must separate, with the support polygon made of each sole's measured corner
   worst landing tick), 1 cm with a 1-tick hold (7 short, 3 landing flags), a 3- to 8-tick hold
   (more short leads and misses), a hold that also asks the margin to shrink (35 short).
 
-The ``fast`` preset raises it more (59 times over its 17 scenarios, 54 before): its start and
-end quintics (T1 = 0.08 s) ask for a LIP ZMP up to 12 cm outside the soles, and at the start of
-a walk the required ZMP swings ±13 cm from tick to tick, which the deep rule sees in one tick.
+The ``fast`` preset raises it less (41 times over its 17 scenarios, 54 before; its 11 halts
+from a 3 m walk 4 times, 8 before; none at the ends of its lone 1, 2 and 3 m walks, which all
+raised it before). Its start and end quintics (T1 = 0.08 s) ask for a LIP ZMP up to 12 cm
+outside the soles, and at the start of a walk the required ZMP swings from 13 cm outside the
+soles to 8 cm inside and back from tick to tick: with the deep rule in double support too,
+every ``fast`` walk raised the flag at 0.06 s (59 flags over the 17 scenarios).
 
 Checked numerically (``tests/test_balance.py``, ``tests/test_balance_physics.py``): the landing
 and push margins above raise the flag as stated; on the undisturbed 1 m forward walk the margin
@@ -119,7 +125,7 @@ class LossDetector:
         cop = st.cop_margin if math.isfinite(st.cop_margin) else -math.inf
         bad = margin < -c.margin and cop < c.cop_edge
         self._bad = self._bad + 1 if bad else 0
-        if bad and margin < -c.deep_margin:
+        if bad and margin < -c.deep_margin and st.support != "double":
             self._bad = max(self._bad, c.hold)
         if not self.raised and self._bad >= c.hold:
             self.raised = True

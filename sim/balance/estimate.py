@@ -40,7 +40,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from sim.gait.frames import wrap_angle
-from sim.gait.types import GaitSample
+from sim.gait.types import GaitSample, Support
 from sim.physics.geometry import corners_hull, signed_distance_inside
 from sim.physics.world import Measurement
 
@@ -73,7 +73,7 @@ class BalanceState:
     ``dcm_error`` (2,) ξ − ξ_p anchored, field frame, ``dcm_error_plan`` the same vector in
     the plan frame (rotated back by R and the plan-to-field yaw: what feedback adds to plan
     positions); ``tilt`` [rad] and ``gyro`` [rad/s] as
-    measured.
+    measured; ``support`` the plan's support of the tick ("left", "right" or "double").
     """
 
     t: float
@@ -91,6 +91,7 @@ class BalanceState:
     torso_tilt: np.ndarray = field(default_factory=lambda: np.zeros(2), repr=False)
     foot_yaw_error: np.ndarray = field(default_factory=lambda: np.zeros(2), repr=False)
     foot_position_error: np.ndarray = field(default_factory=lambda: np.zeros((2, 2)), repr=False)
+    support: Support = "double"
 
     def __repr__(self) -> str:
         e = self.dcm_error
@@ -252,4 +253,5 @@ class Estimator:
                 (wrap_angle(fm[0][3] - lf[3] - pyaw), wrap_angle(fm[1][3] - rf[3] - pyaw))
             ),
             foot_position_error=np.array(pos_err),
+            support=sample.support,
         )
