@@ -30,8 +30,9 @@ they must separate, with the support polygon made of each sole's measured corner
   for two ticks and the robot comes down on the new stance sole, the required ZMP 1.4-1.9 cm
   outside it for 7 ticks (the DCM error stays at 3.3 cm instead of growing ×2.2 as it would
   with the ZMP truly saturated); in ``soccer_2v2`` it drifts from 0.6 to 1.8 cm outside over
-  8 ticks until the swing foot lands. Two ticks beyond 2 cm leave 5 mm to the worst pair of
-  these, one tick beyond 2.5 cm 6 mm to the worst tick. The 1 cm threshold before flagged both.
+  8 ticks until the swing foot lands. Two ticks beyond 2 cm leave 3.7 mm to the worst pair of
+  these (−16.3 and −17.7 mm, in the 2v2), one tick beyond 2.5 cm 6.2 mm to the worst tick
+  (−18.8 mm, in the crossing). The 1 cm threshold before flagged both.
 - **Open-loop falls** (lead time). 392 pushed 2 m walks with the paper's gait, 50 ms pushes
   at 14 instants 0.03 s apart over a whole step of each foot (1.57-1.96 s), ±x and ±y, 1.5 to
   6 N s: 300 fall. The flag rises after the push in all 300, a median 0.36 s before the fall;
