@@ -180,8 +180,10 @@ HISTORY_COLUMNS: tuple[str, ...] = (
 #: link frame (position, quaternion w x y z); ``foot_*`` the measured soles (z = sole height).
 #: ``balance_*``/``zmp_off_*`` are the balance estimate (``sim.balance.estimate.BalanceState``:
 #: stability margin, ZMP offset from the plan in the support frame) and the loss-of-balance flag,
-#: NaN (flag 0) without an estimate (kinematic mode). The joint angles follow as ``q_<joint>``
-#: [rad].
+#: NaN (flag 0) without an estimate (kinematic mode); ``sole_<side>_x<i>``/``_y<i>`` the four
+#: ground corners of each measured sole (``Measurement.sole_corners``: from the foot's full pose,
+#: so a tilted sole's lie beside the flat sole under its ankle). The joint angles follow as
+#: ``q_<joint>`` [rad].
 RECORD_UNITS: dict[str, str] = {
     "t": "s",
     "com_x": "m",
@@ -225,6 +227,7 @@ RECORD_UNITS: dict[str, str] = {
     "zmp_off_sag": "m",
     "zmp_off_lat": "m",
     "balance_flag": "0/1",
+    **{f"sole_{s}_{a}{i}": "m" for s in ("left", "right") for i in range(4) for a in ("x", "y")},
 }
 
 
@@ -268,6 +271,7 @@ class Instant:
     base_position: np.ndarray  # (3,)
     base_wxyz: np.ndarray  # (4,)
     feet: np.ndarray  # (2, 4)
+    sole_corners: np.ndarray  # (2, 4, 2)
     joint_names: tuple[str, ...]
     joint_angles: np.ndarray
 
@@ -343,6 +347,7 @@ class Recording:
             base_position=v("base_x", 3),
             base_wxyz=v("base_qw", 4),
             feet=v("foot_left_x", 8).reshape(2, 4),
+            sole_corners=v("sole_left_x0", 16).reshape(2, 4, 2),
             joint_names=tuple(c[2:] for c in self.columns[len(RECORD_UNITS) :]),
             joint_angles=np.array(r[len(RECORD_UNITS) : len(RECORD_UNITS) + nq], dtype=float),
         )
@@ -427,6 +432,7 @@ class TelemetryRecorder:
                 else (math.nan, math.nan, math.nan)
             ),
             float(bool(flag)),
+            *np.asarray(m.sole_corners, dtype=float).reshape(16),
         )
         with self._lock:
             i = self._written % self.capacity

@@ -66,8 +66,9 @@ def test_recording_holds_every_tick_as_measured(walked) -> None:
         np.testing.assert_allclose(inst.pose, pose, atol=1e-12)
         np.testing.assert_allclose(inst.zmp_lip, sample.zmp_lip[:2], atol=1e-12)
         # the support polygon rebuilt from the recorded soles is the one the world measured
+        np.testing.assert_allclose(inst.sole_corners, m.sole_corners, atol=1e-12)
         np.testing.assert_allclose(
-            support_polygon(inst.feet, inst.foot_contact), m.support_polygon, atol=1e-9
+            support_polygon(inst.sole_corners, inst.foot_contact), m.support_polygon, atol=1e-9
         )
     # the forces carry the robot's weight (kinematic world: shared by the loaded feet)
     total = rec.column("force_left") + rec.column("force_right")
@@ -231,3 +232,40 @@ def test_force_plot_shows_both_feet_from_the_recording(walked) -> None:
         assert y_t[-1] == pytest.approx(t[-1])  # the position plots end at the same instant
     finally:
         srv.stop()
+
+
+@pytest.mark.physics
+def test_a_recorded_fall_replays_the_support_polygon_the_world_measured() -> None:
+    """Scrubbing back to a fall shows the soles where they were: the recorder keeps each sole's
+    ground corners (``Measurement.sole_corners``), so the replayed support polygon equals the
+    measured one even with a sole rolled onto its edge (an open-loop 4 N s leftward push, the
+    robot tipping over the left sole), where flat soles under the recorded ankles lie up to
+    3.4 cm off (tests/test_balance_physics.py)."""
+    from sim.balance.bench import PAPER, PUSH_DURATION, WALK
+    from sim.balance.controller import BalanceController
+    from sim.physics.walk import walk
+    from sim.physics.world import Push
+
+    seen = []
+
+    class Recorder(BalanceController):
+        def observe(self, sample, m, world) -> None:
+            super().observe(sample, m, world)
+            seen.append((sample, m))
+
+    f = 4.0 / PUSH_DURATION
+    push = Push(1.75, (0.0, f, 0.0), PUSH_DURATION)
+    assert walk([WALK], params=PAPER, controller=Recorder(PAPER), pushes=[push]).fell
+    rec = TelemetryRecorder(PAPER.sample_time, seen[0][1].joint_names)
+    for sample, m in seen:
+        rec.append(m.t, sample, m, m.pose)
+    recording = rec.recording()
+    tilted = 0
+    for i, (_, m) in enumerate(seen):
+        inst = recording.instant(i)
+        np.testing.assert_allclose(
+            support_polygon(inst.sole_corners, inst.foot_contact), m.support_polygon, atol=1e-9
+        )
+        ankles = np.linalg.norm(inst.sole_corners.mean(axis=1) - inst.feet[:, :2], axis=1)
+        tilted += bool(np.any(ankles > 0.01))
+    assert tilted >= 5  # ticks with a sole's centre over 1 cm from its ankle's projection

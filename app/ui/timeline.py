@@ -25,7 +25,7 @@ import viser
 from app.errors import InvalidArgument
 from app.telemetry import RECORD_SECONDS, Recording, Telemetry, TelemetryRecorder
 from app.ui.handlers import UiInputError
-from sim.physics.geometry import convex_hull, sole_corners
+from sim.physics.geometry import corners_hull
 
 log = logging.getLogger(__name__)
 
@@ -48,13 +48,11 @@ def scrub_time(recording: Recording, offset: float) -> float:
     return float(min(max(times[-1] + offset, times[0]), times[-1]))
 
 
-def support_polygon(feet: np.ndarray, contact: tuple[bool, bool]) -> np.ndarray:
-    """Convex hull (K, 2) of the loaded soles of ``feet`` (2, 4) (x, y, z, yaw), flat under the
-    recorded ankles, K = 0 when no foot is loaded: the polygon the world measures while the
-    soles are flat (the kinematic world always); a tilted sole's measured corners
-    (``Measurement.sole_corners``) lie FOOT_HEIGHT·sin(tilt) beside these, 2.4 mm at 3°."""
-    loaded = [sole_corners(f[0], f[1], f[3]) for f, on in zip(feet, contact, strict=True) if on]
-    return convex_hull(np.vstack(loaded)) if loaded else np.zeros((0, 2))
+def support_polygon(sole_corners: np.ndarray, contact: tuple[bool, bool]) -> np.ndarray:
+    """Convex hull (K, 2) of the loaded soles' recorded ground corners ``sole_corners``
+    (2, 4, 2), K = 0 when no foot is loaded: the polygon the world measured
+    (``Measurement.support_polygon``)."""
+    return corners_hull(sole_corners, [k for k in range(2) if contact[k]])
 
 
 def instant_telemetry(tel: Telemetry, recording: Recording, t: float) -> Telemetry:
@@ -83,7 +81,7 @@ def instant_telemetry(tel: Telemetry, recording: Recording, t: float) -> Telemet
         gait=gait,
         com_measured=row.com_measured,
         cop=row.cop,
-        support_polygon=support_polygon(row.feet, row.foot_contact),
+        support_polygon=support_polygon(row.sole_corners, row.foot_contact),
         history=_window(recording, row.t).history.copy(),
         foot_force=row.foot_force,
         foot_contact=row.foot_contact,
