@@ -15,6 +15,7 @@ import math
 import numpy as np
 import pytest
 
+from sim.balance.bench import LEAD_GOAL
 from sim.balance.controller import BalanceController, balance_controller
 from sim.balance.reflex import ReflexGains
 from sim.balance.stabiliser import StabiliserGains
@@ -104,7 +105,7 @@ def test_flag_rises_at_least_0_2_s_before_an_open_loop_fall(name) -> None:
     flags = c.summary().flag_times
     print(f"\n{name}: flags at {flags} s, fall at {t_fall:.2f} s")
     assert flags and flags[0] >= t_push
-    assert t_fall - flags[0] >= 0.2
+    assert t_fall - flags[0] >= LEAD_GOAL
 
 
 @pytest.mark.physics
@@ -117,7 +118,7 @@ def test_a_sole_rolled_onto_its_edge_has_its_cop_on_the_edge_of_the_support_poly
     world's support polygon use): the ankles are at their limit, as the detector's saturation
     test asks. The polygon of a flat sole at the ankle's ground projection (``feet``, used
     before) put it 0.6 to 3.4 cm inside."""
-    from sim.physics.geometry import corners_hull, signed_distance_inside, soles_hull
+    from sim.physics.geometry import corners_hull, flat_sole_corners, signed_distance_inside
     from sim.robot.model import FOOT_HEIGHT
 
     seen = []
@@ -141,7 +142,8 @@ def test_a_sole_rolled_onto_its_edge_has_its_cop_on_the_edge_of_the_support_poly
             continue
         cop = tuple(m.cop_left if k == 0 else m.cop_right)
         at_soles.append(signed_distance_inside(corners_hull(m.sole_corners, [k]).tolist(), cop))
-        at_ankles.append(signed_distance_inside(soles_hull(m.feet, [k]).tolist(), cop))
+        flat = corners_hull(flat_sole_corners(m.feet), [k])
+        at_ankles.append(signed_distance_inside(flat.tolist(), cop))
     print(
         f"\n{len(at_soles)} ticks: COP inside by {np.round(1e3 * np.array(at_soles), 1)} mm at "
         f"its corners, {np.round(1e3 * np.array(at_ankles), 1)} mm at the ankles"
@@ -156,7 +158,7 @@ def test_the_benchs_detection_sweep_flags_every_3_n_s_fall_at_least_0_2_s_ahead(
     """``playground bench balance``'s detection sweep, cut to two instants (early left and early
     right support, 0.05 s before each) and 3 N s: in all four directions the walk falls open
     loop at least once, and every fall is flagged after its push and 0.2 s or more before it."""
-    from sim.balance.bench import LEAD_GOAL, detection_leads
+    from sim.balance.bench import detection_leads
 
     leads = detection_leads(instants=2, impulses=(3.0,))
     falls = [x for x in leads if x.t_fall is not None]

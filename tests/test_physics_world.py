@@ -14,7 +14,13 @@ from sim.gait.params import GaitParams
 from sim.gait.types import GaitSample
 from sim.physics.client import WorldConfig, rigid_upper_body_urdf
 from sim.physics.errors import WorldClosed
-from sim.physics.geometry import convex_hull, signed_distance_inside, sole_corners, soles_hull
+from sim.physics.geometry import (
+    convex_hull,
+    corners_hull,
+    flat_sole_corners,
+    signed_distance_inside,
+    sole_corners,
+)
 from sim.physics.sensing import quat_mul
 from sim.physics.world import KinematicWorld, World, standing_sample
 from sim.robot.errors import UnreachablePose
@@ -339,8 +345,9 @@ def test_float_sole_geometry_matches_the_matrix_forms() -> None:
         feet = np.c_[rng.uniform(-1, 1, (2, 2)) * 0.1, np.zeros(2), rng.uniform(-3, 3, 2)]
         for which in ([0], [1], [0, 1]):
             stacked = np.vstack([sole_corners(feet[k, 0], feet[k, 1], feet[k, 3]) for k in which])
-            np.testing.assert_allclose(soles_hull(feet, which), convex_hull(stacked), atol=1e-12)
-    assert soles_hull(np.zeros((2, 4)), []).shape == (0, 2)
+            hull = corners_hull(flat_sole_corners(feet), which)
+            np.testing.assert_allclose(hull, convex_hull(stacked), atol=1e-12)
+    assert corners_hull(flat_sole_corners(np.zeros((2, 4))), []).shape == (0, 2)
 
 
 @pytest.mark.physics

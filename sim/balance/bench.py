@@ -271,6 +271,13 @@ def push_times(params: GaitParams = PAPER) -> dict[str, float]:
     return out
 
 
+def bench_push(impulse: float, direction: tuple[float, float], t_push: float) -> Push:
+    """The bench's push: ``impulse`` [N s] over ``PUSH_DURATION`` along the unit ``direction``
+    (x, y) of the field from ``t_push`` [s]."""
+    f = impulse / PUSH_DURATION
+    return Push(t_push, (f * direction[0], f * direction[1], 0.0), PUSH_DURATION)
+
+
 def survives(
     impulse: float,
     direction: tuple[float, float],
@@ -290,8 +297,7 @@ def survives(
     """
     if impulse <= 0.0:
         return True
-    f = impulse / PUSH_DURATION
-    push = Push(t_push, (f * direction[0], f * direction[1], 0.0), PUSH_DURATION)
+    push = bench_push(impulse, direction, t_push)
     with World(PAPER) as w:
         c = balance_controller(PAPER, feedback, reflex=reflex, detector=detector)
         r = walk([WALK], params=PAPER, world=w, controller=c, pushes=[push])
@@ -452,8 +458,7 @@ def detection_leads(
         t_push = round(start + cycle * k / instants, 6)
         for d in LEAD_DIRECTIONS:
             for j in impulses:
-                f = j / PUSH_DURATION
-                push = Push(t_push, (f * d[0], f * d[1], 0.0), PUSH_DURATION)
+                push = bench_push(j, d, t_push)
                 c = balance_controller(params, False)
                 r = walk([WALK], params=params, controller=c, pushes=[push])
                 flags = [t for t in c.summary().flag_times if t >= t_push - 1e-9]

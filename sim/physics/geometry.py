@@ -28,7 +28,6 @@ __all__ = [
     "signed_distance_inside",
     "sole_corner_points",
     "sole_corners",
-    "soles_hull",
 ]
 
 _LENGTH, _WIDTH = SOLE_SIZE[0], SOLE_SIZE[1]
@@ -61,9 +60,3 @@ def corners_hull(corners: np.ndarray, which: Iterable[int]) -> np.ndarray:
 def flat_sole_corners(feet: np.ndarray) -> np.ndarray:
     """(2, 4, 2) corners of flat soles at ``feet`` (2, 4: x, y, z, yaw of each ankle)."""
     return np.array([sole_corner_points(f[0], f[1], f[3]) for f in np.asarray(feet).tolist()])
-
-
-def soles_hull(feet: np.ndarray, which: Iterable[int]) -> np.ndarray:
-    """Convex hull (K, 2) of the flat soles ``which`` (indices into ``feet`` (2, 4): x, y, z, yaw
-    of the left and right ankle); (0, 2) when ``which`` is empty."""
-    return corners_hull(flat_sole_corners(feet), which)
