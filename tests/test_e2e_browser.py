@@ -85,6 +85,12 @@ def robot_on_canvas(server, page) -> tuple[np.ndarray, float, tuple[int, int]]:
     return px, share, size
 
 
+def eye_distance(server) -> float:
+    """How far [m] the tab's eye is from its orbit centre, as the tab last reported."""
+    c = next(iter(server.viser.get_clients().values())).camera
+    return float(np.linalg.norm(np.asarray(c.position) - np.asarray(c.look_at)))
+
+
 def assert_robot_framed(server, page, what: str, min_share: float = MIN_ROBOT_SHARE) -> None:
     px, share, (w, h_) = robot_on_canvas(server, page)
     assert 0.0 <= px[0] <= w and 0.0 <= px[1] <= h_, f"{what}: robot projects to {px} px"
@@ -238,6 +244,7 @@ def test_follow_keeps_the_robot_framed_while_walking(playground) -> None:
     time.sleep(0.5)
     _, share0, _ = robot_on_canvas(server, page)  # the overview's scale, which following keeps
     assert share0 > 0.4 * MIN_ROBOT_SHARE, f"the overview shows {100 * share0:.3f} % robot"
+    zoom0 = eye_distance(server)
     server.gui.speed.value = "×4"  # what picking ×4 in the dropdown does on the server
     page.get_by_role("button", name="Play").click()
     assert wait_for(lambda: server.session.snapshot().playing)
@@ -252,6 +259,46 @@ def test_follow_keeps_the_robot_framed_while_walking(playground) -> None:
     # overview of a 24 m path shows it at ~0.5 % of the canvas, so 0.5 % itself would be luck)
     least = min(MIN_ROBOT_SHARE, 0.8 * share0)
     assert_robot_framed(server, page, f"following after {walked:.1f} m", min_share=least)
+    # and keeps the zoom itself: a torn read-back of the tab's camera once moved the eye from
+    # 1.31 to 3.07 m off its orbit centre in 5 s (camera.EyeOffset)
+    zoom1 = eye_distance(server)
+    assert abs(zoom1 - zoom0) <= 0.01 * zoom0, f"following zoomed {zoom0:.3f} -> {zoom1:.3f} m"
+
+
+def test_a_zoom_while_following_is_the_users_and_is_kept(playground) -> None:
+    # "orbit and zoom still work" (the checkbox's hint): the mouse wheel over the canvas zooms
+    # the tab's own camera, and following keeps that zoom while the robot walks on.
+    server, page = playground
+    if not server.gui.viewer.follow:
+        page.get_by_text("Follow robot").click()
+        assert wait_for(lambda: server.gui.viewer.follow, timeout=5.0)
+    zoom0 = eye_distance(server)
+    box = page.locator("canvas").first.bounding_box()
+    assert box is not None
+    page.mouse.move(box["x"] + 0.3 * box["width"], box["y"] + 0.5 * box["height"])
+    for _ in range(4):
+        page.mouse.wheel(0, -200)  # towards the orbit centre
+        time.sleep(0.2)
+    assert wait_for(lambda: eye_distance(server) < 0.9 * zoom0, timeout=10.0), (
+        f"the wheel left the eye {eye_distance(server):.3f} m off its centre (was {zoom0:.3f})"
+    )
+    time.sleep(1.0)  # the wheel's last reports
+    zoom1 = eye_distance(server)
+    start = np.asarray(server.session.snapshot().pose, dtype=float).copy()
+    server.submit(Play())
+    assert wait_for(lambda: server.session.snapshot().playing)
+    time.sleep(3.0)
+    server.submit(Pause())
+    assert wait_for(lambda: not server.session.snapshot().playing)
+    walked = float(np.hypot(*(server.session.snapshot().pose[:2] - start[:2])))
+    assert walked > 0.3, f"the robot walked only {walked:.2f} m"
+    time.sleep(0.5)
+    zoom2 = eye_distance(server)
+    assert abs(zoom2 - zoom1) <= 0.01 * zoom1, (
+        f"following undid the zoom: {zoom1:.3f} -> {zoom2:.3f} m"
+    )
+    px, _, (w, h_) = robot_on_canvas(server, page)
+    assert 0.0 <= px[0] <= w and 0.0 <= px[1] <= h_, f"zoomed and following: robot at {px} px"
 
 
 def walk_until(server, pred: Callable[[], bool], timeout: float = 60.0) -> None:

@@ -9,6 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from app.errors import InvalidArgument
 from app.ui import camera as cam
 
 LENS = cam.Lens.for_canvas(1280, 800)  # the GUI panel covers the right 420 px
@@ -150,3 +151,35 @@ def test_overview_keeps_the_robot_large_when_the_target_is_behind_it() -> None:
     view = cam.overview(pose, (-10.0, 5.0), old_path, LENS)
     assert cam.slack(cam.project_view(view, LENS, cam.box_corners(*pose)), LENS) >= 0.0
     assert robot_share(view, pose, LENS) > 0.02
+
+
+def test_following_keeps_its_eye_offset_through_late_and_torn_reports() -> None:
+    # A tab followed at ×4: the server sends eye = centre + offset each frame while the robot
+    # walks along x. A late report shows an older sent view; a torn copy (a report landing in
+    # the middle of a move) pairs an older sent eye with a newer centre. Neither is the user's.
+    offset = np.array([-1.099, 0.565, 0.436])
+    centres = [np.array([-12.0 + 0.03 * k, -3.7, 0.514]) for k in range(200)]
+    eo = cam.EyeOffset(centres[0] + offset, centres[0])
+    for c in centres:
+        eo.sent(c + offset, c, adopt=False)
+    assert not eo.report(centres[150] + offset, centres[150])  # late, consistent
+    assert not eo.report(centres[150] + offset, centres[199])  # torn: 1.47 m of travel apart
+    assert np.allclose(eo.offset, offset) and eo.centre_z == pytest.approx(0.514)
+    # the user zooms in to half the distance: an eye never sent, adopted with its centre
+    zoomed = centres[199] + 0.5 * offset
+    assert eo.report(zoomed, centres[199])
+    assert np.allclose(eo.offset, 0.5 * offset)
+    # a preset is a new view: its offset is kept from then on
+    eo.sent(np.array([1.0, 2.0, 3.0]), np.array([1.0, 2.0, 0.5]), adopt=True)
+    assert np.allclose(eo.offset, (0.0, 0.0, 2.5)) and eo.centre_z == 0.5
+
+
+def test_eye_offset_forgets_eyes_sent_longer_ago_than_it_keeps() -> None:
+    eo = cam.EyeOffset((0.0, -2.0, 1.0), (0.0, 0.0, 0.5), keep=4)
+    for k in range(6):
+        eo.sent((float(k), -2.0, 1.0), (float(k), 0.0, 0.5), adopt=False)
+    assert eo.was_sent((5.0, -2.0, 1.0)) and eo.was_sent((2.0, -2.0, 1.0))
+    assert not eo.was_sent((1.0, -2.0, 1.0))  # pushed out of the last four
+    assert not eo.was_sent((5.0, -2.0, 1.0 + 3 * cam.EyeOffset.SAME))
+    with pytest.raises(InvalidArgument, match="at least one"):
+        cam.EyeOffset((0.0, 0.0, 1.0), (0.0, 0.0, 0.0), keep=0)

@@ -366,3 +366,57 @@ def field(half_length: float, half_width: float, border: float, lens: Lens) -> V
     corners = np.array([[sx * hx, sy * hy, 0.0] for sx in (-1, 1) for sy in (-1, 1)])
     forward = np.array([0.0, 0.02, -1.0])  # a hair off vertical keeps the orbit's up defined
     return frame_points(corners, forward, lens, margin=0.02, focus=(0.0, 0.0, 0.0))
+
+
+class EyeOffset:
+    """The eye offset (eye − orbit centre) [m] following keeps for one tab, and its centre height.
+
+    viser's server-side copy of a tab's camera is replaced whole by each report of the tab, but
+    the server's own moves set it one attribute at a time (centre, eye, centre), so a report
+    that lands in the middle of a move leaves a copy with the tab's older eye and the server's
+    newer centre. Read back as the offset, that tear shortens or lengthens it by the robot's
+    travel since the report's view was sent (measured at ×4: 1.31 → 1.41 m in one frame, and
+    1.31 → 2.27 → 3.07 m over 5 s of walking). So following keeps its own offset, set by the
+    views it sends (:meth:`sent` with ``adopt``) and changed by a report only when the report's
+    eye is none the server sent in the last ``keep`` moves, i.e. the user orbited or zoomed
+    (:meth:`report`). A report of a sent eye — late, torn or not — changes nothing.
+    """
+
+    #: [m] how close a reported eye must lie to a sent one to be that one (the browser's copy
+    #: comes back to ~1e-6 m; a user's orbit or zoom moves it centimetres).
+    SAME = 2e-3
+
+    def __init__(self, eye: Sequence[float], centre: Sequence[float], keep: int = 1024) -> None:
+        if keep < 1:
+            raise InvalidArgument(f"EyeOffset keeps at least one sent eye, got keep={keep}")
+        self._eyes = np.zeros((keep, 3))
+        self._n = 0
+        self._adopt(eye, centre)
+
+    def _adopt(self, eye: Sequence[float], centre: Sequence[float]) -> None:
+        e, c = np.asarray(eye, dtype=float), np.asarray(centre, dtype=float)
+        self.offset = e - c
+        self.centre_z = float(c[2])
+
+    def sent(self, eye: Sequence[float], centre: Sequence[float], *, adopt: bool) -> None:
+        """The server sent the tab this eye and centre; ``adopt``: a new view (a preset, the
+        start of following) whose offset following keeps from now on."""
+        self._eyes[self._n % len(self._eyes)] = eye
+        self._n += 1
+        if adopt:
+            self._adopt(eye, centre)
+
+    def was_sent(self, eye: Sequence[float]) -> bool:
+        """Is ``eye`` one of the last ``keep`` eyes sent?"""
+        if self._n == 0:
+            return False
+        eyes = self._eyes[: min(self._n, len(self._eyes))]
+        d = np.abs(eyes - np.asarray(eye, dtype=float)).max(axis=1)
+        return bool(d.min() <= self.SAME)
+
+    def report(self, eye: Sequence[float], centre: Sequence[float]) -> bool:
+        """The tab reported its camera; True when that is the user's own view, now adopted."""
+        if self.was_sent(eye):
+            return False
+        self._adopt(eye, centre)
+        return True

@@ -16,7 +16,10 @@ camera math is ``app.ui.camera`` (pure, unit-tested); here it is only applied to
   that does not see the robot when following is switched on gets the overview first. The eye
   is set from the robot's pose each frame, not moved by the robot's motion: viser's copy of a
   tab's camera is overwritten by the tab's reports, which lag behind what was last sent, so
-  increments would be lost (measured: the robot fell 7 m behind in 6 s at ×4).
+  increments would be lost (measured: the robot fell 7 m behind in 6 s at ×4). Nor is the
+  eye's offset read back from that copy: a report landing in the middle of a move tears it
+  (``camera.EyeOffset``), so each tab's offset is kept here and changed only by a report of an
+  eye the server never sent (the user's orbit or zoom).
 """
 
 from __future__ import annotations
@@ -69,6 +72,7 @@ class Viewer:
         self._pending: dict[int, float] = {}
         self._focus: dict[int, np.ndarray] = {}  # client -> orbit centre - robot (x, y) [m]
         self._held: dict[int, tuple[np.ndarray, np.ndarray, float]] = {}  # eye, centre, time
+        self._eye: dict[int, cam.EyeOffset] = {}  # client -> the eye offset following keeps
         self._initial: cam.View | None = None
         self._initial_at = -np.inf
         self.follow_box: viser.GuiCheckboxHandle | None = None
@@ -172,13 +176,15 @@ class Viewer:
         """Move ``client``'s camera to ``view``."""
         with self._camera_lock, client.atomic():
             client.camera.up_direction = (0.0, 0.0, 1.0)
-            self._place(client, view.position, view.look_at)
+            self._place(client, view.position, view.look_at, adopt=True)
             self._keep_focus(client, view.look_at)
             self._held[client.client_id] = (view.position, view.look_at, time.monotonic())
 
-    @staticmethod
-    def _place(client: viser.ClientHandle, eye: np.ndarray, look: np.ndarray) -> None:
-        """Put ``client``'s eye at ``eye`` and its orbit centre at ``look`` [m].
+    def _place(
+        self, client: viser.ClientHandle, eye: np.ndarray, look: np.ndarray, *, adopt: bool
+    ) -> None:
+        """Put ``client``'s eye at ``eye`` and its orbit centre at ``look`` [m] (``adopt``: a new
+        view, whose eye offset following keeps; otherwise a move that keeps it).
 
         The browser moves the eye and keeps the orbit centre on a position message, and moves
         the centre and keeps the eye on a look-at message; viser's server-side copy instead
@@ -188,10 +194,20 @@ class Viewer:
         moved). Sending the eye alone, or eye then centre, loses the centre of a translation.
         """
         c = client.camera
+        self._eye_offset(client).sent(eye, look, adopt=adopt)
         with client.atomic():
             c.look_at = tuple(look)
             c.position = tuple(eye)
             c.look_at = tuple(look)
+
+    def _eye_offset(self, client: viser.ClientHandle) -> cam.EyeOffset:
+        """The eye offset kept for ``client`` (first: its camera as viser last heard of it,
+        before anything was sent to it, so not torn)."""
+        eo = self._eye.get(client.client_id)
+        if eo is None:
+            c = client.camera
+            eo = self._eye[client.client_id] = cam.EyeOffset(c.position, c.look_at)
+        return eo
 
     def _keep_focus(self, client: viser.ClientHandle, look_at: np.ndarray) -> None:
         """Remember where ``client``'s orbit centre lies relative to the robot (for following)."""
@@ -209,12 +225,15 @@ class Viewer:
                 self._keep_focus(client, c.look_at)
                 return
             held = self._pending_preset(client)
-            eye, centre = held if held is not None else (c.position, c.look_at)
-            eye, centre = np.asarray(eye), np.asarray(centre)
-            look = np.array([robot[0] + rel[0], robot[1] + rel[1], float(centre[2])])
-            eye = look + (eye - centre)
+            if held is not None:
+                offset, z = held[0] - held[1], float(held[1][2])
+            else:
+                eo = self._eye_offset(client)
+                offset, z = eo.offset, eo.centre_z
+            look = np.array([robot[0] + rel[0], robot[1] + rel[1], z])
+            eye = look + offset
             if np.linalg.norm(eye - np.asarray(c.position)) > 1e-4:
-                self._place(client, eye, look)
+                self._place(client, eye, look, adopt=False)
 
     def _pending_preset(self, client: viser.ClientHandle) -> tuple[np.ndarray, np.ndarray] | None:
         """(eye, centre) of the preset last sent to ``client`` while no report of the tab has
@@ -234,6 +253,9 @@ class Viewer:
         with self._camera_lock:
             held = self._held.get(client_id)
             if held is None:
+                eo = self._eye.get(client_id)
+                if eo is not None:  # the user's orbit or zoom, unless it is an eye we sent
+                    eo.report(camera.position, camera.look_at)
                 return
             offset = np.asarray(camera.position) - np.asarray(camera.look_at)
             if np.linalg.norm(offset - (held[0] - held[1])) < 0.01:
@@ -260,6 +282,7 @@ class Viewer:
         self._pending.pop(client.client_id, None)
         self._focus.pop(client.client_id, None)
         self._held.pop(client.client_id, None)
+        self._eye.pop(client.client_id, None)
 
     def _on_connect(self, client: viser.ClientHandle) -> None:
         c = client.camera
