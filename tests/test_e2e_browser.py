@@ -287,7 +287,7 @@ def test_a_zoom_while_following_is_the_users_and_is_kept(playground) -> None:
     start = np.asarray(server.session.snapshot().pose, dtype=float).copy()
     server.submit(Play())
     assert wait_for(lambda: server.session.snapshot().playing)
-    time.sleep(3.0)
+    time.sleep(2.0)
     server.submit(Pause())
     assert wait_for(lambda: not server.session.snapshot().playing)
     walked = float(np.hypot(*(server.session.snapshot().pose[:2] - start[:2])))
@@ -297,8 +297,8 @@ def test_a_zoom_while_following_is_the_users_and_is_kept(playground) -> None:
     assert abs(zoom2 - zoom1) <= 0.01 * zoom1, (
         f"following undid the zoom: {zoom1:.3f} -> {zoom2:.3f} m"
     )
-    px, _, (w, h_) = robot_on_canvas(server, page)
-    assert 0.0 <= px[0] <= w and 0.0 <= px[1] <= h_, f"zoomed and following: robot at {px} px"
+    client = next(iter(server.viser.get_clients().values()))
+    assert server.gui.viewer.sees_robot(client), "zoomed and following: the robot left the view"
 
 
 def walk_until(server, pred: Callable[[], bool], timeout: float = 60.0) -> None:
