@@ -73,6 +73,7 @@ class Viewer:
         self._focus: dict[int, np.ndarray] = {}  # client -> orbit centre - robot (x, y) [m]
         self._held: dict[int, tuple[np.ndarray, np.ndarray, float]] = {}  # eye, centre, time
         self._eye: dict[int, cam.EyeOffset] = {}  # client -> the eye offset following keeps
+        self._unheard: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # last report while held
         self._initial: cam.View | None = None
         self._initial_at = -np.inf
         self.follow_box: viser.GuiCheckboxHandle | None = None
@@ -179,6 +180,7 @@ class Viewer:
             self._place(client, view.position, view.look_at, adopt=True)
             self._keep_focus(client, view.look_at)
             self._held[client.client_id] = (view.position, view.look_at, time.monotonic())
+            self._unheard.pop(client.client_id, None)
 
     def _place(
         self, client: viser.ClientHandle, eye: np.ndarray, look: np.ndarray, *, adopt: bool
@@ -242,14 +244,20 @@ class Viewer:
         if held is None:
             return None
         if time.monotonic() - held[2] > HOLD:
+            # the tab never showed the preset: trust its last report, as after any report
             self._held.pop(client.client_id, None)
+            last = self._unheard.pop(client.client_id, None)
+            if last is not None:
+                self._eye_offset(client).report(*last)
             return None
         return held[0], held[1]
 
     def _on_report(self, client_id: int, camera: viser.CameraHandle) -> None:
-        """A tab reported its camera: once a report shows the preset last sent, the tab's
-        reports are trusted again (viser's copy is also changed by the server's own sets, so
-        only a report can tell that the browser applied the preset)."""
+        """A tab reported its camera: once a report shows the preset last sent (or HOLD s
+        passed, then with the last report), the tab's reports are trusted again (viser's copy is
+        also changed by the server's own sets, so only a report can tell that the browser
+        applied the preset); a trusted report changes the eye offset following keeps when its
+        eye is none the server sent (``camera.EyeOffset``)."""
         with self._camera_lock:
             held = self._held.get(client_id)
             if held is None:
@@ -257,9 +265,12 @@ class Viewer:
                 if eo is not None:  # the user's orbit or zoom, unless it is an eye we sent
                     eo.report(camera.position, camera.look_at)
                 return
-            offset = np.asarray(camera.position) - np.asarray(camera.look_at)
-            if np.linalg.norm(offset - (held[0] - held[1])) < 0.01:
+            eye, centre = np.array(camera.position), np.array(camera.look_at)
+            if np.linalg.norm((eye - centre) - (held[0] - held[1])) < 0.01:
                 self._held.pop(client_id, None)
+                self._unheard.pop(client_id, None)
+            else:
+                self._unheard[client_id] = (eye, centre)
 
     def show_preset(self, client: viser.ClientHandle, preset: str) -> cam.View:
         """Move ``client``'s camera to ``preset``; returns the view."""
@@ -283,6 +294,7 @@ class Viewer:
         self._focus.pop(client.client_id, None)
         self._held.pop(client.client_id, None)
         self._eye.pop(client.client_id, None)
+        self._unheard.pop(client.client_id, None)
 
     def _on_connect(self, client: viser.ClientHandle) -> None:
         c = client.camera
