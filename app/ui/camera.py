@@ -382,8 +382,9 @@ class EyeOffset:
     (:meth:`report`). A report of a sent eye — late, torn or not — changes nothing.
     """
 
-    #: [m] how close a reported eye must lie to a sent one to be that one (the browser's copy
-    #: comes back to ~1e-6 m; a user's orbit or zoom moves it centimetres).
+    #: [m] how close a reported eye must lie to a sent one to be that one (a sent eye came back
+    #: from the browser equal to the millimetre in the logged reports; a user's orbit or zoom
+    #: moves it centimetres).
     SAME = 2e-3
 
     def __init__(self, eye: Sequence[float], centre: Sequence[float], keep: int = 1024) -> None:
