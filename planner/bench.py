@@ -103,7 +103,15 @@ def run_bench(budgets: tuple[float, ...] = (0.05, 0.1, 0.5), repeats: int = 3) -
     optimality_table()
 
 
-def optimality_table(n_fields: int = 20, budget: float = 0.5) -> dict[str, np.ndarray]:
+#: The optimality check's seeded robot fields and wall-clock budget [s] (the issue's wording;
+#: tests/test_planner_optimality.py uses the same fields, and the budget for PRM*).
+OPTIMALITY_FIELDS = 20
+OPTIMALITY_BUDGET = 0.5
+
+
+def optimality_table(
+    n_fields: int = OPTIMALITY_FIELDS, budget: float = OPTIMALITY_BUDGET
+) -> dict[str, np.ndarray]:
     """The issue's acceptance check as a table: length / exact reference of each asymptotically
     optimal planner on ``robot_field(0 .. n_fields − 1)`` with a ``budget`` [s] wall-clock limit
     (seed = field + 1, as in tests/test_planner_optimality.py), and of the default planner at

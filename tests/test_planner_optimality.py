@@ -15,19 +15,16 @@ import numpy as np
 import pytest
 
 from planner import Box, Disc, Field, plan_path
-from planner.bench import narrow_gap_field, robot_field
+from planner.bench import OPTIMALITY_BUDGET, OPTIMALITY_FIELDS, narrow_gap_field, robot_field
 from planner.collision import Scene
 from planner.ompl_planner import THREADED
 from planner.reference import shortest_path, shortest_path_length
 
 OPTIMIZING = ("RRT*", "InformedRRT*", "BIT*", "PRM*")
-N_FIELDS = 20
 #: Iterations per run (of the 8 restarts): measured 2026-12-24 on the 20 fields, max length /
 #: reference 1.0162 (RRT*), 1.0046 (InformedRRT*), 1.0193 (BIT*), the same at 1000; RRT* at 100
 #: iterations reaches 1.0353: fewer iterations give longer paths.
 ITERATIONS = 300
-#: The wall-clock budget [s] of the planner that cannot be iteration-bounded.
-PRM_BUDGET = 0.5
 #: Error bound [m] of the reference length: its segments and arcs may intrude on the grown
 #: obstacles by <= 2.1e-6 m (planner.reference), which shortens a path by at most that times the
 #: total turning (< 2π rad here); 1e-5 m covers it.
@@ -39,12 +36,12 @@ def test_optimal_planners_within_5_percent_of_reference(planner: str) -> None:
     # Issue acceptance: every one of the 20 seeded 22-robot fields is within 1.05 x the exact
     # shortest path, and no path is shorter than the reference's error bound.
     bound = (
-        {"time_limit": PRM_BUDGET}
+        {"time_limit": OPTIMALITY_BUDGET}  # the planner that cannot be iteration-bounded
         if planner in THREADED
         else {"max_iterations": ITERATIONS, "time_limit": 10.0}
     )
     ratios = []
-    for seed in range(N_FIELDS):
+    for seed in range(OPTIMALITY_FIELDS):
         fld, obs, s, g = robot_field(seed)
         ref = shortest_path_length(fld, obs, s, g)
         path = plan_path(fld, obs, s, g, planner=planner, seed=seed + 1, **bound)
@@ -53,7 +50,7 @@ def test_optimal_planners_within_5_percent_of_reference(planner: str) -> None:
         ratios.append(path.length / ref)
     r = np.array(ratios)
     print(
-        f"\n{planner}: length/reference over {N_FIELDS} fields: min {r.min():.4f} "
+        f"\n{planner}: length/reference over {OPTIMALITY_FIELDS} fields: min {r.min():.4f} "
         f"median {np.median(r):.4f} p90 {np.quantile(r, 0.9):.4f} max {r.max():.4f}"
     )
     worst = int(np.argmax(r))
