@@ -53,6 +53,11 @@ def _shot(page) -> np.ndarray:
     return np.asarray(Image.open(io.BytesIO(page.screenshot())).convert("RGB"), dtype=int)
 
 
+def the_tab(server):
+    """The one browser tab connected to ``server`` (the module's chromium page)."""
+    return next(iter(server.viser.get_clients().values()))
+
+
 def robot_on_canvas(server, page) -> tuple[np.ndarray, float, tuple[int, int]]:
     """Where the tab's camera projects the robot's torso [px], the share of the page's pixels
     the robot covers, and the canvas size [px].
@@ -61,8 +66,7 @@ def robot_on_canvas(server, page) -> tuple[np.ndarray, float, tuple[int, int]]:
     (pixels whose colour changes by more than 24 of 255), so what the GUI panel or an obstacle
     covers does not count.
     """
-    client = next(iter(server.viser.get_clients().values()))
-    c = client.camera
+    c = the_tab(server).camera
     size = (int(c.image_width), int(c.image_height))
     lens = cam.Lens.for_canvas(*size, fov_y=float(c.fov), panel_px=0.0)
     torso = np.asarray(server.session.snapshot().base_position, dtype=float)[None]
@@ -87,7 +91,7 @@ def robot_on_canvas(server, page) -> tuple[np.ndarray, float, tuple[int, int]]:
 
 def eye_distance(server) -> float:
     """How far [m] the tab's eye is from its orbit centre, as the tab last reported."""
-    c = next(iter(server.viser.get_clients().values())).camera
+    c = the_tab(server).camera
     return float(np.linalg.norm(np.asarray(c.position) - np.asarray(c.look_at)))
 
 
@@ -297,8 +301,7 @@ def test_a_zoom_while_following_is_the_users_and_is_kept(playground) -> None:
     assert abs(zoom2 - zoom1) <= 0.01 * zoom1, (
         f"following undid the zoom: {zoom1:.3f} -> {zoom2:.3f} m"
     )
-    client = next(iter(server.viser.get_clients().values()))
-    assert server.gui.viewer.sees_robot(client), "zoomed and following: the robot left the view"
+    assert server.gui.viewer.sees_robot(the_tab(server)), "zoomed and following: robot left view"
 
 
 def walk_until(server, pred: Callable[[], bool], timeout: float = 60.0) -> None:
