@@ -104,7 +104,7 @@ def run_bench(budgets: tuple[float, ...] = (0.05, 0.1, 0.5), repeats: int = 3) -
 
 
 #: The optimality check's seeded robot fields and wall-clock budget [s] (the issue's wording;
-#: tests/test_planner_optimality.py uses the same fields, and the budget for PRM*).
+#: tests/test_planner_optimality.py uses the same fields with an iteration bound instead).
 OPTIMALITY_FIELDS = 20
 OPTIMALITY_BUDGET = 0.5
 

@@ -50,7 +50,8 @@ client compares a shared ``multiprocessing.Value`` holding the newest request nu
 It is or-ed into every termination condition, so a running solve ends at its next iteration
 check, and it is also checked between runs; a cancelled call returns status ``cancelled`` with
 no waypoints. PRM*'s wall-clock solves cannot poll it (see "Seeding" below): PRM* is cancelled
-only between runs, i.e. after at most one slot (``time_limit / RESTARTS``). ``first_solution``
+only between runs, i.e. after at most one slot (``time_limit / RESTARTS``); its
+iteration-bounded runs poll it while they grow the roadmap. ``first_solution``
 makes a single run of phase 1 only (its first solution, then tightened): the fast preview shown
 during a drag before the full budget's result.
 
@@ -59,10 +60,20 @@ drawn when ``seed`` is None and reported in ``Path.seed``). OMPL seeds each RNG 
 generator reset by ``setSeed``; all RNGs a plan uses are created inside the call, so with an
 iteration bound (``max_iterations`` per run, counted by the termination condition; the simplifier
 then gets a fixed count of condition checks too) the same seed gives the same path, in a fresh
-process and also between calls in one process (tested both ways). PRM* grows its roadmap in a
-second thread and is not reproducible; a Python termination condition would deadlock that thread on
-the GIL, so PRM* runs wall-clock-bounded (``max_iterations`` does not apply to it) and its time to
-first solution is the phase-1 solve time. Wall-clock-bounded solves are never reproducible.
+process and also between calls in one process (tested both ways). PRM*'s ``solve`` grows the
+roadmap in the calling thread while a second thread checks it for a solution; a Python
+termination condition would deadlock that second thread on the GIL, so its time-bounded runs use
+OMPL's own wall-clock condition (and are not reproducible, being timed). With ``max_iterations``
+a PRM* run (``_run_roadmap``) never lets those threads decide: a zero-time ``solve`` adds start
+and goal as milestones, ``growRoadmapPtc`` grows the roadmap in this thread for
+``max_iterations`` termination checks (a Python condition is safe there: no second thread), and
+a last ``solve`` queries it *frozen*: the validity checker and motion validator answer "invalid"
+while it runs, so its roadmap loop adds nothing (its samples are drawn after the growth, so they
+change nothing after it either) and its solution thread returns the roadmap's shortest path at
+its first check, the objective's threshold being infinite (``ROADMAP_QUERY_TIME`` caps a query
+that finds start and goal unconnected). The same seed then gives the same path, under load too
+(measured: 20 fields, 100 checks per run, equal to the bit beside two busy loops); such a run's
+time to first solution is the whole run's. Wall-clock-bounded solves are never reproducible.
 Reseeding after OMPL created RNGs makes it log "Random number generation already started"; the
 seed generator is reset all the same (that is what the in-process test checks), so the call is
 made with OMPL's log level at ``LOG_NONE``; planning then runs at the caller's level or
@@ -96,7 +107,8 @@ from planner.obstacles import Box, Disc
 #: Planner names accepted by ``plan_path``.
 PLANNERS: tuple[str, ...] = ("RRTConnect", "RRT*", "InformedRRT*", "BIT*", "PRM*")
 OPTIMIZING: frozenset[str] = frozenset({"RRT*", "InformedRRT*", "BIT*", "PRM*"})
-#: Planners that run OMPL threads: they get wall-clock termination only (see ``_solve``).
+#: Planners that run OMPL threads: their timed runs get OMPL's wall-clock termination, their
+#: iteration-bounded runs grow and query the roadmap themselves (``_run_roadmap``).
 THREADED: frozenset[str] = frozenset({"PRM*"})
 #: Share of ``time_limit`` that optimising planners spend solving (the rest simplifies).
 SOLVE_SHARE = 0.9
@@ -112,6 +124,9 @@ SIMPLIFY_SHARE = 0.05
 SIMPLIFY_CHECKS = 400
 #: Hard cap [s] on an iteration-bounded call (all runs together): the largest budget allowed.
 ITERATION_TIME_CAP = PLAN_LIMITS["time_limit"].hi
+#: Wall-clock cap [s] of an iteration-bounded roadmap run's frozen query, which returns at its
+#: first check when the roadmap connects start and goal (``_run_roadmap``).
+ROADMAP_QUERY_TIME = 0.05
 #: Independent runs (restarts) per query; the budget is split evenly between them and the
 #: shortest tightened solution is returned (module docstring, "Restarts").
 RESTARTS: dict[str, int] = {"RRTConnect": 4, "RRT*": 8, "InformedRRT*": 8, "BIT*": 8, "PRM*": 8}
@@ -399,13 +414,16 @@ def _seed_ompl(seed: int) -> None:
 @dataclass
 class _Problem:
     """The OMPL problem of one solve: space information ``si``, ``setup``, ``objective``, and the
-    state space and motion validator, kept here so that they live as long as the problem does."""
+    state space and motion validator, kept here so that they live as long as the problem does;
+    ``frozen[0]`` True makes every state and motion invalid (a roadmap query that may not grow the
+    roadmap: module docstring, "Seeding")."""
 
     si: object
     setup: object
     objective: object
     space: object
     validator: object
+    frozen: list[bool]
 
 
 def _problem(scene: Scene, s: tuple[float, ...], g: tuple[float, ...]) -> _Problem:
@@ -414,9 +432,11 @@ def _problem(scene: Scene, s: tuple[float, ...], g: tuple[float, ...]) -> _Probl
     from ompl import base as ob
     from ompl import geometric as og
 
+    frozen = [False]
+
     class SegmentValidator(ob.MotionValidator):
         def checkMotion(self, a, b, *rest):  # noqa: ANN001, ANN202 - OMPL callback
-            return scene.segment_free(a[0], a[1], b[0], b[1])
+            return not frozen[0] and scene.segment_free(a[0], a[1], b[0], b[1])
 
     sp = ob.RealVectorStateSpace(2)
     x0, x1, y0, y1 = scene.bounds
@@ -428,7 +448,7 @@ def _problem(scene: Scene, s: tuple[float, ...], g: tuple[float, ...]) -> _Probl
     sp.setBounds(bounds)
     si = ob.SpaceInformation(sp)
     point_free = scene.point_free
-    si.setStateValidityChecker(lambda st: point_free(st[0], st[1]))
+    si.setStateValidityChecker(lambda st: not frozen[0] and point_free(st[0], st[1]))
     validator = SegmentValidator(si)
     si.setMotionValidator(validator)
     si.setStateValidityCheckingResolution(0.01 / sp.getMaximumExtent())
@@ -439,7 +459,7 @@ def _problem(scene: Scene, s: tuple[float, ...], g: tuple[float, ...]) -> _Probl
     ss.setStartAndGoalStates(a, b, 1e-6)
     objective = ob.PathLengthOptimizationObjective(si)
     ss.setOptimizationObjective(objective)
-    return _Problem(si, ss, objective, sp, validator)
+    return _Problem(si, ss, objective, sp, validator, frozen)
 
 
 def _simplified(
@@ -536,10 +556,17 @@ def _solve(
             pl.setRange(TREE_RANGE)
         ss.setPlanner(pl)
         ss.getProblemDefinition().clearSolutionPaths()
-        found = _run_once(
-            ss, problem.objective, name=name, slot=slot, max_iterations=max_iterations,
-            count=count, hard_end=hard_end, ob=ob, cancel=cancel, first_solution=first_solution,
-        )  # fmt: skip
+        if name in THREADED and max_iterations is not None:
+            found = _run_roadmap(
+                pl, problem, max_iterations=max_iterations, count=count, hard_end=hard_end,
+                cancel=cancel,
+            )  # fmt: skip
+        else:
+            found = _run_once(
+                ss, problem.objective, name=name, slot=slot, max_iterations=max_iterations,
+                count=count, hard_end=hard_end, ob=ob, cancel=cancel,
+                first_solution=first_solution,
+            )  # fmt: skip
         results.append(found.status)
         if run == 0:
             tally.t_first = found.t_first
@@ -655,6 +682,43 @@ def _run_once(
         objective.setCostThreshold(ob.Cost(0.0))
         result = solve()
     return _Run(str(result), t_first)
+
+
+def _run_roadmap(
+    pl,  # noqa: ANN001
+    problem: _Problem,
+    *,
+    max_iterations: int,
+    count: list[int],
+    hard_end: float,
+    cancel: Callable[[], bool],
+) -> _Run:
+    """One iteration-bounded run of a roadmap planner (PRM*) whose own threads do not decide when
+    to stop (module docstring, "Seeding"): start and goal become milestones, the roadmap grows in
+    this thread for ``max_iterations`` termination checks, then one frozen query returns its
+    shortest path from start to goal. The time to first solution is the whole run's."""
+    from ompl import base as ob
+
+    ss = problem.setup
+    t_start = time.perf_counter()
+    limit = count[0] + max_iterations
+
+    def stop() -> bool:
+        count[0] += 1
+        return count[0] > limit or time.perf_counter() >= hard_end or cancel()
+
+    problem.objective.setCostThreshold(ob.Cost(math.inf))
+    ss.solve(0.0)  # adds start and goal as milestones, grows nothing
+    pl.growRoadmapPtc(ob.PlannerTerminationCondition(stop))
+    # Every state and motion invalid while the query runs: the solve's roadmap loop adds
+    # nothing, and its solution thread returns the roadmap's shortest path at its first check
+    # (any solution meets the infinite threshold), or nothing after ROADMAP_QUERY_TIME.
+    problem.frozen[0] = True
+    try:
+        result = ss.solve(ROADMAP_QUERY_TIME)
+    finally:
+        problem.frozen[0] = False
+    return _Run(str(result), time.perf_counter() - t_start)
 
 
 def _visibility(scene: Scene, xs: list[float], ys: list[float]) -> Callable[[int, int], bool]:

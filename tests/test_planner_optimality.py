@@ -2,10 +2,9 @@
 against hand-computable cases.
 
 Path quality is checked with an iteration bound (seeded, so reproducible and independent of the
-machine's speed); the issue's "0.5 s budget" wording is the bench's table
-(``playground bench planner``, ``planner.bench.optimality_table``). PRM* is the exception: it
-grows its roadmap in a second thread and runs wall-clock-bounded only (``planner.ompl_planner``
-docstring, "Seeding"), so its row keeps the 0.5 s budget."""
+machine's speed; PRM* grows its roadmap in the calling thread then, ``planner.ompl_planner``
+docstring, "Seeding"); the issue's "0.5 s budget" wording is the bench's table
+(``playground bench planner``, ``planner.bench.optimality_table``)."""
 
 from __future__ import annotations
 
@@ -15,15 +14,14 @@ import numpy as np
 import pytest
 
 from planner import Box, Disc, Field, plan_path
-from planner.bench import OPTIMALITY_BUDGET, OPTIMALITY_FIELDS, narrow_gap_field, robot_field
+from planner.bench import OPTIMALITY_FIELDS, narrow_gap_field, robot_field
 from planner.collision import Scene
-from planner.ompl_planner import THREADED
 from planner.reference import shortest_path, shortest_path_length
 
 OPTIMIZING = ("RRT*", "InformedRRT*", "BIT*", "PRM*")
 #: Iterations per run (of the 8 restarts): measured 2026-12-24 on the 20 fields, max length /
-#: reference 1.0162 (RRT*), 1.0046 (InformedRRT*), 1.0193 (BIT*), the same at 1000; RRT* at 100
-#: iterations reaches 1.0353: fewer iterations give longer paths.
+#: reference 1.0162 (RRT*), 1.0046 (InformedRRT*), 1.0193 (BIT*), the same at 1000, and 1.0095
+#: (PRM*); at 100 iterations RRT* reaches 1.0353 and PRM* 1.0191: fewer give longer paths.
 ITERATIONS = 300
 #: Error bound [m] of the reference length: its segments and arcs may intrude on the grown
 #: obstacles by <= 2.1e-6 m (planner.reference), which shortens a path by at most that times the
@@ -35,16 +33,14 @@ REF_BOUND = 1e-5
 def test_optimal_planners_within_5_percent_of_reference(planner: str) -> None:
     # Issue acceptance: every one of the 20 seeded 22-robot fields is within 1.05 x the exact
     # shortest path, and no path is shorter than the reference's error bound.
-    bound = (
-        {"time_limit": OPTIMALITY_BUDGET}  # the planner that cannot be iteration-bounded
-        if planner in THREADED
-        else {"max_iterations": ITERATIONS, "time_limit": 10.0}
-    )
     ratios = []
     for seed in range(OPTIMALITY_FIELDS):
         fld, obs, s, g = robot_field(seed)
         ref = shortest_path_length(fld, obs, s, g)
-        path = plan_path(fld, obs, s, g, planner=planner, seed=seed + 1, **bound)
+        path = plan_path(
+            fld, obs, s, g, planner=planner, seed=seed + 1, max_iterations=ITERATIONS,
+            time_limit=10.0,
+        )  # fmt: skip
         assert path.ok, path
         assert path.length >= ref - REF_BOUND, (seed, path, ref)
         ratios.append(path.length / ref)

@@ -143,7 +143,7 @@ import sys
 from planner import plan_path
 from planner.bench import robot_field
 fld, obs, s, g = robot_field(4)
-for name in ("RRTConnect", "RRT*", "BIT*"):
+for name in ("RRTConnect", "RRT*", "BIT*", "PRM*"):
     p = plan_path(fld, obs, s, g, planner=name, seed=1234, max_iterations=300, time_limit=10.0)
     sys.stdout.write(name + " " + p.waypoints.tobytes().hex() + "\\n")
 """
@@ -157,7 +157,7 @@ def test_same_seed_and_iteration_bound_reproduce_the_path() -> None:
         for _ in range(2)
     ]
     assert runs[0] == runs[1]
-    assert len(runs[0].splitlines()) == 3
+    assert len(runs[0].splitlines()) == 4
     # within one process: reseeding resets OMPL's seed generator, so repeats match too
     fld, obs, s, g = robot_field(4)
     a = plan_path(fld, obs, s, g, planner="RRT*", seed=99, max_iterations=300, time_limit=10.0)
@@ -165,6 +165,13 @@ def test_same_seed_and_iteration_bound_reproduce_the_path() -> None:
     np.testing.assert_array_equal(a.waypoints, b.waypoints)
     assert a.seed == b.seed == 99
     c = plan_path(fld, obs, s, g, planner="RRT*", seed=100, max_iterations=300, time_limit=10.0)
+    assert c.waypoints.shape != a.waypoints.shape or not np.array_equal(c.waypoints, a.waypoints)
+    # PRM* grows its roadmap in this thread and queries it frozen (planner.ompl_planner,
+    # "Seeding"): the same in one process too, and under the same seed only
+    a = plan_path(fld, obs, s, g, planner="PRM*", seed=99, max_iterations=100, time_limit=10.0)
+    b = plan_path(fld, obs, s, g, planner="PRM*", seed=99, max_iterations=100, time_limit=10.0)
+    np.testing.assert_array_equal(a.waypoints, b.waypoints)
+    c = plan_path(fld, obs, s, g, planner="PRM*", seed=100, max_iterations=100, time_limit=10.0)
     assert c.waypoints.shape != a.waypoints.shape or not np.array_equal(c.waypoints, a.waypoints)
 
 
