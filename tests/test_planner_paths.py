@@ -39,7 +39,11 @@ def independent_min_clearance(field: Field, obstacles: list[Disc], wp: np.ndarra
 def test_paths_are_collision_free_on_seeded_fields(planner: str) -> None:
     for seed in range(6):
         fld, obs, start, goal = robot_field(seed)
-        path = plan_path(fld, obs, start, goal, planner=planner, time_limit=0.2, seed=seed + 1)
+        # seeded and iteration-bounded: that every planner finds a path is planner quality
+        path = plan_path(
+            fld, obs, start, goal, planner=planner, seed=seed + 1, max_iterations=300,
+            time_limit=10.0,
+        )  # fmt: skip
         assert path.status == PathStatus.EXACT, path
         wp = path.waypoints
         np.testing.assert_allclose(wp[0, :2], start[:2], atol=1e-9)
