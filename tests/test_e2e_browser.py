@@ -95,6 +95,20 @@ def eye_distance(server) -> float:
     return float(np.linalg.norm(np.asarray(c.position) - np.asarray(c.look_at)))
 
 
+def settled_eye_distance(server, timeout: float = 15.0) -> float:
+    """``eye_distance`` once it holds within 0.1 % for 1 s: the client's zoom eases in over
+    several frames, and a busy machine renders (and reports) them late."""
+    deadline = time.monotonic() + timeout
+    last = eye_distance(server)
+    while time.monotonic() < deadline:
+        time.sleep(1.0)
+        now = eye_distance(server)
+        if abs(now - last) <= 1e-3 * last:
+            return now
+        last = now
+    raise AssertionError(f"the eye never settled in {timeout:.0f} s (last {last:.3f} m)")
+
+
 def assert_robot_framed(server, page, what: str, min_share: float = MIN_ROBOT_SHARE) -> None:
     px, share, (w, h_) = robot_on_canvas(server, page)
     assert 0.0 <= px[0] <= w and 0.0 <= px[1] <= h_, f"{what}: robot projects to {px} px"
@@ -286,8 +300,7 @@ def test_a_zoom_while_following_is_the_users_and_is_kept(playground) -> None:
     assert wait_for(lambda: eye_distance(server) < 0.9 * zoom0, timeout=10.0), (
         f"the wheel left the eye {eye_distance(server):.3f} m off its centre (was {zoom0:.3f})"
     )
-    time.sleep(1.0)  # the wheel's last reports
-    zoom1 = eye_distance(server)
+    zoom1 = settled_eye_distance(server)  # the wheel's smooth zoom and its last reports
     start = np.asarray(server.session.snapshot().pose, dtype=float).copy()
     server.submit(Play())
     assert wait_for(lambda: server.session.snapshot().playing)
