@@ -16,6 +16,7 @@ D ∘ next_boundary_pose(), the field pose at which the new chain will take effe
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from functools import cached_property
 
@@ -172,6 +173,30 @@ def to_planner_obstacle(o: ObstacleSpec) -> Disc | Box:
     if o.kind == "disc":
         return Disc(o.x, o.y, o.radius, is_ball=o.is_ball)
     return Box(o.x, o.y, o.size_x, o.size_y, o.yaw)
+
+
+def path_arc_length(
+    wp: np.ndarray, p: Sequence[float], lo: float = 0.0, hi: float = math.inf
+) -> float:
+    """Arc length [m] along the polyline ``wp`` (its x, y) of the point nearest to ``p`` among
+    those with arc length in [lo, hi] (``lo`` if none is)."""
+    xy = np.asarray(wp, dtype=float)[:, :2]
+    seg = np.diff(xy, axis=0)
+    seg_len = np.hypot(seg[:, 0], seg[:, 1])
+    cum = np.r_[0.0, np.cumsum(seg_len)]
+    px, py = float(p[0]), float(p[1])
+    best, s_best = math.inf, lo
+    for i, ln in enumerate(seg_len):
+        a, b = max(lo, cum[i]), min(hi, cum[i + 1])
+        if a > b:
+            continue
+        u = 0.0 if ln < 1e-12 else ((px - xy[i, 0]) * seg[i, 0] + (py - xy[i, 1]) * seg[i, 1]) / ln
+        s = min(max(cum[i] + u, a), b)
+        f = 0.0 if ln < 1e-12 else (s - cum[i]) / ln
+        dist = math.hypot(xy[i, 0] + f * seg[i, 0] - px, xy[i, 1] + f * seg[i, 1] - py)
+        if dist < best - 1e-12:
+            best, s_best = dist, s
+    return float(s_best)
 
 
 class PlanFollowing:
@@ -429,21 +454,23 @@ class PlanFollowing:
         """
         leg = plan.leg_of(plan.index)
         wp = np.asarray(plan.paths[leg].waypoints, dtype=float)
-        seg = np.diff(wp[:, :2], axis=0)
-        seg_len = np.hypot(seg[:, 0], seg[:, 1])
-        cum = np.r_[0.0, np.cumsum(seg_len)]
-        exp = plan.expected[max(plan.index - 1, 0)][:2]
-        # arc length of the expected pose: projection on the nearest segment
-        best, s_exp = math.inf, 0.0
-        for i, (d, ln) in enumerate(zip(seg, seg_len, strict=True)):
-            u = 0.0 if ln < 1e-12 else float(np.clip(np.dot(exp - wp[i, :2], d) / ln**2, 0, 1))
-            dist = float(np.hypot(*(wp[i, :2] + u * d - exp)))
-            if dist < best - 1e-12:
-                best, s_exp = dist, cum[i] + u * ln
-        remaining = wp[cum > s_exp + 1e-3]
+        # where the current request starts: its predecessor's end, or the chain's start (the
+        # first request's end, used before, is its last waypoint: a re-derivation during the
+        # first request of a chain dropped that corner and walked straight past it)
+        exp = (plan.start_pose if plan.index <= 0 else plan.expected[plan.index - 1])[:2]
+        start, ref = self._start_prediction()
+        # The waypoints already passed: those before the expected pose, and those the robot walks
+        # past before the new chain takes effect (a waypoint merged into a straight request, or
+        # a corner point that a rounded corner's arc cuts): going back to one walked backwards
+        # (the physics slalom, 0.31 m). The predicted start is looked for only a little beyond
+        # the expected pose, so that a later part of the path passing near it is not taken.
+        s_exp = path_arc_length(wp, exp)
+        ahead = 1.5 * float(np.hypot(*(np.asarray(start[:2]) - exp))) + 0.1
+        s_new = max(s_exp, path_arc_length(wp, start[:2], lo=s_exp, hi=s_exp + ahead))
+        cum = np.r_[0.0, np.cumsum(np.hypot(*np.diff(wp[:, :2], axis=0).T))]
+        remaining = wp[cum > s_new + 1e-3]
         if len(remaining) == 0:
             remaining = wp[-1:]
-        start, ref = self._start_prediction()
         new_wp = np.vstack([start, remaining])
         length = float(np.sum(np.hypot(*np.diff(new_wp[:, :2], axis=0).T)))
         legs = [replace(plan.paths[leg], waypoints=new_wp, length=length), *plan.paths[leg + 1 :]]

@@ -15,6 +15,8 @@ from app import commands as C
 from app.runner import play
 from app.scenario import list_scenarios, load_scenario
 from app.session import Session
+from planner import Field
+from planner.collision import Scene
 from sim.gait import Rotate, Translate
 
 #: the one-robot scenarios (soccer matches have their own tests: tests/test_soccer_match.py)
@@ -22,7 +24,7 @@ KINEMATIC = [n for n in list_scenarios() if load_scenario(n).soccer is None]
 PHYSICS = KINEMATIC
 
 
-def _check_outputs(out: Path, outcome) -> dict:
+def _check_outputs(out: Path, outcome, sc) -> dict:
     m = json.loads((out / "metrics.json").read_text())
     for key in (
         "reached", "fell", "sim_time", "wall_time", "path_length", "distance_walked",
@@ -38,14 +40,38 @@ def _check_outputs(out: Path, outcome) -> dict:
     # a plan of several requests is walked as one chain: no standstill before the goal
     if m["requests_executed"] > 1 and m["reached"]:
         assert m["stops"] == 0, m
+    assert_footprint_never_overlaps_an_obstacle(out, sc)
     return m
+
+
+def assert_footprint_never_overlaps_an_obstacle(out: Path, sc) -> None:
+    """The robot's disc (the planner's robot radius about its pose) never overlaps an obstacle
+    or leaves the planning area:
+    the planner's clearance margin may be used (arcs, drift), the footprint never. Until
+    2026-12-24 a re-derivation in the first request of a chain dropped that request's corner
+    and walked straight on: the physics spl_penalty_marks robot came within 0.07 m of the
+    centre of a 0.15 m obstacle (28 cm into the footprint), tour 8.9 cm, behind_ball 3.7 cm."""
+    if any(e.action.endswith("_obstacle") for e in sc.events):
+        return  # the obstacles change while the robot walks
+    cols = (out / "trajectory.csv").read_text().splitlines()
+    head = cols[0].split(",")
+    ix, iy = head.index("pose_x"), head.index("pose_y")
+    xy = np.array([[float(r.split(",")[ix]), float(r.split(",")[iy])] for r in cols[1:]])
+    if len(xy) == 0:
+        return  # nothing walked (no path)
+    scene = Scene.build(
+        Field.by_kind(sc.field_kind), [o.planner_obstacle() for o in sc.obstacles],
+        sc.planner.robot_radius, 0.0, avoid_ball=False,
+    )  # fmt: skip
+    worst = float(scene.points_clearance(xy).min())  # obstacles, goal posts, the area's edge
+    assert worst >= 0.0, f"the robot's disc overlaps an obstacle by {-worst * 100:.1f} cm"
 
 
 @pytest.mark.parametrize("name", KINEMATIC)
 def test_shipped_scenario_meets_its_criteria_kinematic(name, tmp_path):
     sc = load_scenario(name).with_mode("kinematic")
     outcome = play(sc, tmp_path / name)
-    m = _check_outputs(tmp_path / name, outcome)
+    m = _check_outputs(tmp_path / name, outcome, sc)
     assert outcome.ok, outcome.verdict
     assert not m["fell"]
     if sc.success.expect == "reached":
@@ -62,7 +88,7 @@ def test_shipped_scenario_meets_its_criteria_kinematic(name, tmp_path):
 def test_shipped_scenario_meets_its_criteria_in_physics(name, tmp_path):
     sc = load_scenario(name).with_mode("physics")
     outcome = play(sc, tmp_path / name)
-    m = _check_outputs(tmp_path / name, outcome)
+    m = _check_outputs(tmp_path / name, outcome, sc)
     assert outcome.ok, outcome.verdict
     assert not m["fell"]
     assert m["balance_flags"] == []  # issue 12: the stabiliser is on, the flag never rises
