@@ -37,6 +37,27 @@ each segment, final turn to the goal yaw). Before that, nearly collinear waypoin
 a waypoint is dropped when the replacing chord passes within ``merge_tol`` (default 5 mm) of every
 dropped point, which the planner's clearance margin (5 cm by default) absorbs.
 
+Corners (chained walks, ``round_corners``). A corner of heading change Δ [rad] between two
+forward legs (each faces where it goes, crab ≤ ``MAX_CRAB``) is walked on the constant-twist arc
+of sim/gait/stepping.py section 3 instead of a turn in place. Frames: the field frame for points,
+the robot frame at A for the request. With d = ``corner_cut(Δ)`` [m] (the shortest arc whose
+steps stay full: 2⌈|Δ|/Δ_arc⌉ + 2 steps of ℓx, Δ_arc = ``arc_turn_max``), A lies d before the
+corner point P on the first leg and B d after it on the second; in A's frame
+B − A = (d(1 + cos Δ), d sin Δ) and the request is ``Translate(d(1 + cos Δ), d sin Δ, turn=Δ)``;
+the legs lose d each, so the poses at A and B, and every later pose, are those of the turn in
+place (``integrate`` ends at the same pose). The arc is tangent to both legs (radius
+R = d / tan(|Δ|/2)) and passes d·tan(|Δ|/4) inside P, towards the obstacle a tightened path
+bends round: it is rounded only when that is ≤ ``CORNER_BULGE`` (3 cm of the planner's 5 cm
+margin, as the approach arc), when the chord's crab tan(|Δ|/2) ≤ ``APPROACH_CRAB`` and when both
+legs are ≥ d long beyond what a neighbouring arc already took. With the default gait
+(ℓx 0.07 m, Δ_arc 20°): d = 0.140 / 0.141 / 0.215 / 0.295 m and the inward pass 0.6 / 1.2 /
+2.8 / 5.9 cm at Δ = 10 / 20 / 30 / 45°, so corners up to 30° are rounded. Checked numerically
+(tests/test_follow_continuous.py): two 3 m legs with a 10, 20 or 30° corner, walked by the
+engine, end at the same pose within 1 mm and 0.1°, in 21.62 s instead of 22.16 s, with the COM
+at most 4.1 cm off the planned polyline (1.7 cm with the turn in place); the property tests walk
+random rounded chains within the engine's step limits, and planned paths within 5 mm +
+``CORNER_BULGE`` of the walked ones (tests/test_decompose_requests.py).
+
 Requests are then generated closed-loop: each translation targets the next kept waypoint from the
 pose integrated so far, so rounding never accumulates; translations shorter than 0.1 mm and turns
 smaller than 1e-4 rad are omitted (their residue is carried by the next request).
@@ -54,7 +75,7 @@ from planner.errors import EmptyPath, PlannerError
 from sim.gait import GaitParams, Rotate, Stop, Translate, nb_steps
 from sim.gait.errors import GaitError
 from sim.gait.frames import wrap_angle
-from sim.gait.stepping import chain_duration
+from sim.gait.stepping import chain_duration, corner_cut
 from sim.gait.translation import walk_steps
 
 Pose = tuple[float, float, float]
@@ -76,6 +97,9 @@ MAX_CRAB = 0.15
 APPROACH_BULGE = 0.03
 #: Largest crab (lateral / forward speed) of the approach arc: it is short (< 1 m).
 APPROACH_CRAB = 0.3
+#: Largest distance [m] a rounded corner's arc passes inside the corner point (d·tan(|Δ|/4),
+#: module docstring "Corners"): the approach arc's bound, within the 5 cm clearance margin.
+CORNER_BULGE = APPROACH_BULGE
 
 
 def integrate(requests: Iterable[Translate | Rotate], start_pose: Sequence[float]) -> Pose:
@@ -298,6 +322,7 @@ def decompose(
     merge_tol: float = 0.005,
     *,
     chained: bool = True,
+    round_corners: bool = True,
 ) -> list[Translate | Rotate]:
     """Walk requests reproducing ``path`` (a ``Path`` or an (N, 2|3) array, field frame) from its
     first waypoint with heading ``start_yaw`` [rad] (default: the first waypoint's yaw) to its last
@@ -305,8 +330,9 @@ def decompose(
     start pose lands on the goal within float rounding; see the module docstring for the choice
     between turning and sidestepping. ``chained`` (default) plans for one walk without halts
     (``WalkEngine.follow``): long legs face forward and the goal heading is taken on the approach
-    (:func:`approach_arc`); ``chained=False`` is the stop-and-go programme. Raises ``EmptyPath``
-    for a path without waypoints and ``ValueError`` for non-finite values."""
+    (:func:`approach_arc`) and, with ``round_corners``, the corners between two forward legs
+    on arcs (module docstring, "Corners"); ``chained=False`` is the stop-and-go programme.
+    Raises ``EmptyPath`` for a path without waypoints and ``ValueError`` for non-finite values."""
     wp = getattr(path, "waypoints", path)
     wp = np.asarray(wp, dtype=float)
     if wp.ndim != 2 or wp.shape[1] not in (2, 3):
@@ -353,6 +379,8 @@ def decompose(
                 t = Translate(float(f), float(sd))
                 out.append(t)
                 pose = integrate([t], pose)
+    if chained and round_corners:
+        out = _round_corners(out, params)
     if chained and out and isinstance(out[-1], Translate):
         last = out.pop()
         start = integrate(out, (float(xy[0, 0]), float(xy[0, 1]), wrap_angle(yaw0)))
@@ -398,18 +426,55 @@ def approach_arc(last: Translate, turn: float, params: GaitParams) -> list[Trans
         out.append(Translate(ux * c, uy * c, turn=math.copysign(th, turn)))
         return out
     return [last]
-    ux, uy = last.forward / length, last.sideways / length
-    th = abs(turn)
-    while th > 1e-9:
-        n_open = math.ceil(th / params.arc_turn_max - 1e-9)
-        c_min = (2 * n_open + 2) * params.max_step_x
-        c_max = min(length, 2.0 * APPROACH_BULGE / math.tan(th / 4.0))
-        if c_min <= c_max:
-            c = c_max
-            out = []
-            if length - c >= MIN_TRANSLATION:
-                out.append(Translate(ux * (length - c), uy * (length - c)))
-            out.append(Translate(ux * c, uy * c, turn=math.copysign(th, turn)))
-            return out
-        th -= math.radians(1.0)
-    return [last]
+
+
+def _forward_leg(r: Translate | Rotate) -> bool:
+    """A straight translation that faces where it goes (crab within ``MAX_CRAB``)."""
+    return (
+        isinstance(r, Translate)
+        and r.turn == 0.0
+        and r.forward > 0.0
+        and abs(r.sideways) <= MAX_CRAB * r.forward
+    )
+
+
+def _round_corners(reqs: list[Translate | Rotate], params: GaitParams) -> list[Translate | Rotate]:
+    """Every turn in place between two forward legs replaced by an arc (module docstring,
+    "Corners"), where the corner's heading change Δ allows it: the arc passes
+    d·tan(|Δ|/4) ≤ ``CORNER_BULGE`` inside the corner point, its chord is Δ/2 off the heading
+    (tan ≤ ``APPROACH_CRAB``), and both legs are at least d long beyond what they already give to
+    a neighbouring arc (d = ``corner_cut``). The poses before and after every arc are those of
+    the turn's, so ``integrate`` ends at the same pose."""
+    out = list(reqs)
+    k = 1
+    while k + 1 < len(out):
+        a, r, b = out[k - 1], out[k], out[k + 1]
+        turn = isinstance(r, Rotate) and r.center_x == 0.0
+        if not (turn and _forward_leg(a) and _forward_leg(b)):
+            k += 1
+            continue
+        th = r.angle
+        d = corner_cut(th, params)
+        fits = (
+            d * math.tan(abs(th) / 4.0) <= CORNER_BULGE
+            and math.tan(abs(th) / 2.0) <= APPROACH_CRAB
+            and a.forward - d >= 0.0
+            and b.forward - d >= 0.0
+        )
+        if not fits:
+            k += 1
+            continue
+        arc = Translate(d * (1.0 + math.cos(th)), d * math.sin(th), turn=th)
+        before = Translate(a.forward - d, a.sideways)
+        after = Translate(b.forward - d, b.sideways)
+        out[k - 1 : k + 2] = [before, arc, after]
+        k += 2  # ``after`` may be the leg before the next corner
+    return [r for r in out if not _negligible(r)]
+
+
+def _negligible(r: Translate | Rotate) -> bool:
+    return (
+        isinstance(r, Translate)
+        and r.turn == 0.0
+        and math.hypot(r.forward, r.sideways) < MIN_TRANSLATION
+    )

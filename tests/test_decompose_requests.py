@@ -11,9 +11,16 @@ from hypothesis import strategies as st
 
 from planner import EmptyPath, decompose, estimate_time, integrate, plan_path
 from planner.bench import robot_field
-from planner.decompose import merge_collinear, rotate_time, translate_time, wrap_angle
+from planner.decompose import (
+    CORNER_BULGE,
+    merge_collinear,
+    rotate_time,
+    translate_time,
+    wrap_angle,
+)
 from sim.gait import GaitParams, Rotate, Translate, nb_steps
 from sim.gait.footsteps import EPS
+from sim.gait.frames import compose, se2_exp, se2_log
 from sim.gait.requests import MAX_ANGLE, MAX_CENTER_X, MAX_DISTANCE
 
 P = GaitParams()
@@ -45,15 +52,38 @@ def assert_reproduces(path_wp: np.ndarray, requests: list, start_yaw: float) -> 
     end = integrate(requests, start)
     assert math.dist(end[:2], path_wp[-1, :2]) <= 1e-3
     assert abs(math.degrees(wrap_angle(end[2] - path_wp[-1, 2]))) <= 0.1
-    # every path waypoint lies within the 5 mm merge tolerance of the walked polyline
-    visited = replay(requests, start)[:, :2]
-    a, b = visited[:-1], visited[1:]
+    # every path waypoint lies within the 5 mm merge tolerance of the walked path, and a rounded
+    # corner's arc within CORNER_BULGE of it; the walked path never leaves the planned one by more
+    walked = walked_path(requests, start)
+    arcs = any(isinstance(r, Translate) and r.turn != 0.0 for r in requests)
+    tol = 0.005 + (CORNER_BULGE if arcs else 0.0) + 1e-9
+    assert max(distance_to_polyline(p, walked) for p in path_wp[:, :2]) <= tol
+    assert max(distance_to_polyline(p, path_wp[:, :2]) for p in walked) <= tol
+
+
+def walked_path(requests: list, start: tuple[float, float, float]) -> np.ndarray:
+    """The robot's (x, y) along ``requests``: request ends, and every arc sampled each 1 cm
+    (constant twist, sim/gait/stepping.py section 3)."""
+    pts = [start[:2]]
+    pose = start
+    for r in requests:
+        if isinstance(r, Translate) and r.turn != 0.0:
+            twist = se2_log(r.forward, r.sideways, r.turn)
+            n = max(2, math.ceil(math.hypot(r.forward, r.sideways) / 0.01))
+            pts += [compose(pose, *se2_exp(twist, k / n))[:2] for k in range(1, n)]
+        pose = integrate([r], pose)
+        pts.append(pose[:2])
+    return np.array(pts, dtype=float)
+
+
+def distance_to_polyline(p: np.ndarray, line: np.ndarray) -> float:
+    if len(line) == 1:
+        return float(np.hypot(*(p - line[0])))
+    a, b = line[:-1], line[1:]
     d = b - a
     l2 = np.maximum((d * d).sum(axis=1), 1e-300)
-    for p in path_wp[:, :2]:
-        t = np.clip(((p - a) * d).sum(axis=1) / l2, 0.0, 1.0)
-        gap = np.hypot(*(a + t[:, None] * d - p).T).min() if len(a) else np.hypot(*(p - visited[0]))
-        assert gap <= 0.005 + 1e-9
+    t = np.clip(((p - a) * d).sum(axis=1) / l2, 0.0, 1.0)
+    return float(np.hypot(*(a + t[:, None] * d - p).T).min())
 
 
 def test_round_trip_on_planned_paths() -> None:

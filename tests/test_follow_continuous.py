@@ -14,12 +14,15 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from app.follower import path_arc_length
 from app.scenario import TimedEvent, list_scenarios, load_scenario
 from app.session import Session
 from planner import decompose, estimate_time, integrate
+from planner.decompose import CORNER_BULGE
 from sim.gait import GaitParams, Rotate, Translate, WalkEngine
 from sim.gait.footsteps import EPS
 from sim.gait.frames import wrap_angle
+from sim.gait.stepping import corner_cut
 
 P = GaitParams()
 
@@ -156,6 +159,66 @@ def test_final_heading_is_taken_on_the_approach():
     reqs = decompose(wp, P)
     assert not any(isinstance(r, Rotate) for r in reqs), reqs
     assert isinstance(reqs[-1], Translate) and reqs[-1].turn == pytest.approx(math.radians(20))
+
+
+@pytest.mark.parametrize("deg", [10.0, 20.0, 30.0])
+def test_a_corner_between_forward_legs_is_walked_on_an_arc(deg):
+    # two 3 m legs with a corner of deg between them: walked without a turn in place, to the
+    # same end pose, sooner, and never further than CORNER_BULGE from the planned polyline
+    th = math.radians(deg)
+    wp = np.array([[0.0, 0.0, 0.0], [3.0, 0.0, 0.0], [3 + 3 * math.cos(th), 3 * math.sin(th), th]])
+    rounded, in_place = decompose(wp, P), decompose(wp, P, round_corners=False)
+    assert [type(r) for r in in_place] == [Translate, Rotate, Translate]
+    assert not any(isinstance(r, Rotate) for r in rounded), rounded
+    arc = next(r for r in rounded if r.turn != 0.0)
+    assert arc.turn == pytest.approx(th, abs=1e-12)
+    e_r, s_r = walk_chain(rounded, (0.0, 0.0, 0.0))
+    e_p, s_p = walk_chain(in_place, (0.0, 0.0, 0.0))
+    assert math.dist(e_r.pose[:2], wp[-1, :2]) <= 1e-3
+    assert abs(wrap_angle(e_r.pose[2] - th)) <= math.radians(0.1)
+    # measured: 22.16 s with the turn in place, 21.62 s on the arc (0.54 s, the turn's pair of
+    # steps and its stop and restart, against the arc's longer steps)
+    assert s_r[-1].t <= s_p[-1].t - 0.4, (s_r[-1].t, s_p[-1].t)
+    com = np.array([smp.com[:2] for smp in s_r])
+    a, b = wp[:-1, :2], wp[1:, :2]
+    d = b - a
+    worst = 0.0
+    for c in com[:: max(1, len(com) // 400)]:
+        t = np.clip(((c - a) * d).sum(axis=1) / (d * d).sum(axis=1), 0.0, 1.0)
+        worst = max(worst, float(np.hypot(*(a + t[:, None] * d - c).T).min()))
+    # the COM sways up to 1.7 cm off the path with the turn in place (LIP), and the arc adds at
+    # most CORNER_BULGE (measured 1.9 / 3.0 / 4.1 cm at 10 / 20 / 30 deg)
+    assert worst <= CORNER_BULGE + 0.02, worst
+
+
+def test_a_sharp_corner_is_still_turned_in_place():
+    # 90 degrees: the shortest arc with full steps passes 22 cm inside the corner, beyond
+    # CORNER_BULGE, so the turn stays in place
+    wp = np.array([[0.0, 0.0, 0.0], [3.0, 0.0, 0.0], [3.0, 3.0, math.pi / 2]])
+    reqs = decompose(wp, P)
+    assert any(isinstance(r, Rotate) for r in reqs)
+    assert all(r.turn == 0.0 for r in reqs[:-1] if isinstance(r, Translate))
+
+
+def test_a_corner_with_a_short_leg_is_still_turned_in_place():
+    # the arc needs corner_cut(20 deg) = 0.14 m of each leg; a 0.1 m leg cannot give it
+    th = math.radians(20.0)
+    wp = np.array(
+        [[0.0, 0.0, 0.0], [0.1, 0.0, 0.0], [0.1 + 3 * math.cos(th), 3 * math.sin(th), th]]
+    )
+    assert corner_cut(th, P) > 0.1
+    assert isinstance(decompose(wp, P)[1], Rotate)
+
+
+def test_arc_length_along_the_path_is_looked_for_in_its_window():
+    # a U: out 4 m, across 1 m, back; the point (2, 0.9) is nearest to the way back (s = 7),
+    # but within [0, 3] it is nearest to (2, 0) (s = 2), and a window beyond the point's
+    # own stretch is clamped to its start
+    wp = np.array([[0.0, 0.0], [4.0, 0.0], [4.0, 1.0], [0.0, 1.0]])
+    assert path_arc_length(wp, (2.0, 0.9)) == pytest.approx(7.0)
+    assert path_arc_length(wp, (2.0, 0.9), hi=3.0) == pytest.approx(2.0)
+    assert path_arc_length(wp, (2.0, -0.1), lo=3.0, hi=3.5) == pytest.approx(3.0)
+    assert path_arc_length(wp, (4.2, 0.5), lo=1.0) == pytest.approx(4.5)
 
 
 @settings(max_examples=200, deadline=None)

@@ -266,7 +266,8 @@ class Player:
         wp = np.array(path.waypoints, dtype=float)
         wp[0] = start
         try:
-            requests = decompose(wp, self.params, start_yaw=start[2])
+            # corners turned in place, as the match's yield rule was tuned on (README, soccer)
+            requests = decompose(wp, self.params, start_yaw=start[2], round_corners=False)
         except (PlannerError, GaitError) as e:
             self.last_error = f"robot {self.index}: cannot decompose the path: {e}"
             return PathStatus.INVALID_GOAL

@@ -15,6 +15,7 @@ from sim.gait.figures import plot_walk
 from sim.gait.params import GaitParams
 from sim.gait.requests import Rotate, Translate, WalkRequest
 from sim.gait.rotation import plan_turn
+from sim.gait.stepping import corner_cut
 
 
 def _walk(req: WalkRequest, params: GaitParams) -> tuple[WalkEngine, list]:
@@ -113,18 +114,6 @@ def reentry_delays(direct: bool, n: int = 60, seed: int = 1) -> dict[str, list[f
             d.append(rec.t_motion - rec.t_issued if rec.t_motion is not None else math.inf)
         out[name] = d
     return out
-
-
-def corner_cut(turn: float, params: GaitParams) -> float:
-    """Distance d [m] before and after a corner of heading change ``turn`` [rad] where a forward
-    arc replaces it: the arc from A (d before) to B (d after) has chord 2d·cos(Δ/2), radius
-    R = d·cos(Δ/2)/sin(Δ/2), and needs ⌈|Δ|/Δ_arc⌉ opening steps plus two straight ones of ℓx;
-    it passes d·tan(|Δ|/4) inside the corner point (stepping.py section 3)."""
-    a = abs(turn)
-    steps = 2 * math.ceil(a / params.arc_turn_max) + 2
-    arc = steps * params.max_step_x
-    radius = arc / a
-    return radius * math.sin(a / 2) / math.cos(a / 2)
 
 
 def course_requests(style: str, params: GaitParams | None = None) -> list[WalkRequest]:

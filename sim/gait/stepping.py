@@ -363,6 +363,18 @@ def turn_footholds(
     return out
 
 
+def corner_cut(turn: float, params: GaitParams) -> float:
+    """Distance d [m] before and after a corner of heading change ``turn`` [rad] where a forward
+    arc replaces it (section 3): the arc from A (d before) to B (d after) has chord 2d·cos(Δ/2),
+    radius R = d·cos(Δ/2)/sin(Δ/2), and needs ⌈|Δ|/Δ_arc⌉ opening steps plus two straight ones
+    of ℓx; it passes d·tan(|Δ|/4) inside the corner point."""
+    a = abs(turn)
+    steps = 2 * math.ceil(a / params.arc_turn_max) + 2
+    arc = steps * params.max_step_x
+    radius = arc / a
+    return radius * math.sin(a / 2) / math.cos(a / 2)
+
+
 def chain_duration(
     requests: list[Translate | Rotate], params: GaitParams, pose: Pose = (0.0, 0.0, 0.0)
 ) -> float:
