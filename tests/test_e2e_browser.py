@@ -95,13 +95,14 @@ def eye_distance(server) -> float:
     return float(np.linalg.norm(np.asarray(c.position) - np.asarray(c.look_at)))
 
 
-def settled_eye_distance(server, timeout: float = 15.0) -> float:
-    """``eye_distance`` once it holds within 0.1 % for 1 s: the client's zoom eases in over
-    several frames, and a busy machine renders (and reports) them late."""
+def settled_eye_distance(server, timeout: float = 20.0, hold: float = 2.5) -> float:
+    """``eye_distance`` once it holds within 0.1 % for ``hold`` [s]: on a busy machine the
+    tab reports a wheel step late (measured beside two busy loops: the last of four steps,
+    0.963 -> 0.869 m, 1.3-1.5 s after the reading before it)."""
     deadline = time.monotonic() + timeout
     last = eye_distance(server)
     while time.monotonic() < deadline:
-        time.sleep(1.0)
+        time.sleep(hold)
         now = eye_distance(server)
         if abs(now - last) <= 1e-3 * last:
             return now
@@ -300,7 +301,7 @@ def test_a_zoom_while_following_is_the_users_and_is_kept(playground) -> None:
     assert wait_for(lambda: eye_distance(server) < 0.9 * zoom0, timeout=10.0), (
         f"the wheel left the eye {eye_distance(server):.3f} m off its centre (was {zoom0:.3f})"
     )
-    zoom1 = settled_eye_distance(server)  # the wheel's smooth zoom and its last reports
+    zoom1 = settled_eye_distance(server)  # the wheel's last, late reports
     start = np.asarray(server.session.snapshot().pose, dtype=float).copy()
     server.submit(Play())
     assert wait_for(lambda: server.session.snapshot().playing)
