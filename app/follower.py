@@ -25,6 +25,7 @@ import numpy as np
 from app.planning import IMPROVEMENT_MIN, PlanResult, PlanStage
 from app.scenario import ObstacleSpec
 from planner import Box, Disc, Path, PathStatus, decompose, estimate_time, integrate
+from planner.collision import Scene
 from sim.gait import GaitError, Stop, WalkEngine
 from sim.gait.frames import Pose, compose, relative, wrap_angle
 from sim.gait.requestlog import OPEN_STATUSES, RequestStatus
@@ -471,6 +472,11 @@ class PlanFollowing:
         remaining = wp[cum > s_new + 1e-3]
         if len(remaining) == 0:
             remaining = wp[-1:]
+        if not self._footprint_free(start, remaining[0]):
+            # the drifted start's straight to the path would touch an obstacle: plan round it
+            self._event("info", "the way back to the path is blocked: replanning")
+            self._request_plan("replanned")
+            return
         new_wp = np.vstack([start, remaining])
         length = float(np.sum(np.hypot(*np.diff(new_wp[:, :2], axis=0).T)))
         legs = [replace(plan.paths[leg], waypoints=new_wp, length=length), *plan.paths[leg + 1 :]]
@@ -480,6 +486,15 @@ class PlanFollowing:
             self._issue_plan(ref)
         else:
             self._check_goal()
+
+    def _footprint_free(self, a: Sequence[float], b: Sequence[float]) -> bool:
+        """The robot's disc (the planner's robot radius, no clearance) overlaps no obstacle on
+        the straight from ``a`` to ``b`` (x, y in the field frame)."""
+        scene = Scene.build(
+            self.field, [to_planner_obstacle(o) for o in self.obstacles],
+            self.planner_settings.robot_radius, 0.0, avoid_ball=False,
+        )  # fmt: skip
+        return scene.segment_free(float(a[0]), float(a[1]), float(b[0]), float(b[1]))
 
     def _goal_errors(self) -> tuple[float, float]:
         pos = float(np.hypot(*(self.pose[:2] - self.target[:2])))

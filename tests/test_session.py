@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from app import commands as C
+from app.presets import preset_command
 from app.runner import play
 from app.scenario import list_scenarios, load_scenario
 from app.session import Session
@@ -94,6 +95,21 @@ def test_shipped_scenario_meets_its_criteria_in_physics(name, tmp_path):
     assert m["balance_flags"] == []  # issue 12: the stabiliser is on, the flag never rises
     if sc.success.expect == "reached":
         assert m["cop_inside_fraction"] >= 0.95  # issue 3: COP in the sole in >= 95 %
+
+
+@pytest.mark.physics
+def test_a_drifted_rederivation_towards_an_obstacle_replans_round_it(tmp_path):
+    # the fast preset drifts: in the physics slalom one re-derivation's straight back to the
+    # path would have run the robot's disc into a pole (before the check: 4.9 cm into it), so
+    # the session replans instead and the disc stays clear
+    sc = load_scenario("slalom").with_mode("physics")
+    fast = preset_command("fast")
+    sc = replace(sc, gait=fast.params, balance=fast.balance)
+    outcome = play(sc, tmp_path / "slalom")
+    assert outcome.ok, outcome.verdict
+    assert_footprint_never_overlaps_an_obstacle(tmp_path / "slalom", sc)
+    events = (tmp_path / "slalom" / "events.log").read_text()
+    assert "the way back to the path is blocked: replanning" in events
 
 
 def _run(sc, on_tick=None) -> Session:
