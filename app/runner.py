@@ -214,7 +214,10 @@ def simulate(sc: Scenario, progress=None, *, stabilise: bool = True) -> Played:
 
     def record(sess) -> None:
         nonlocal n
-        rows.append(_row(sess))
+        # one row per 20 ms tick: a tick whose sample the legs could not follow stands the
+        # robot without advancing the clock, and is not written a second time at the same t
+        if not rows or round(sess.t, 6) > rows[-1][0]:
+            rows.append(_row(sess))
         check_plan(sess)
         n += 1
         if progress is not None and n % 25 == 0:

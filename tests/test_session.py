@@ -106,8 +106,11 @@ def test_a_drifted_rederivation_towards_an_obstacle_replans_round_it(tmp_path):
     fast = preset_command("fast")
     sc = replace(sc, gait=fast.params, balance=fast.balance)
     outcome = play(sc, tmp_path / "slalom")
+    # the footprint, and one trajectory row per tick although the legs cannot follow a
+    # sample at 3.8 s (the session stands that tick without advancing the clock; its state was
+    # written a second time at the same t)
+    _check_outputs(tmp_path / "slalom", outcome, sc)
     assert outcome.ok, outcome.verdict
-    assert_footprint_never_overlaps_an_obstacle(tmp_path / "slalom", sc)
     events = (tmp_path / "slalom" / "events.log").read_text()
     assert "the way back to the path is blocked: replanning" in events
 
