@@ -47,11 +47,11 @@ def _check_outputs(out: Path, outcome, sc) -> dict:
 
 def assert_footprint_never_overlaps_an_obstacle(out: Path, sc) -> None:
     """The robot's disc (the planner's robot radius about its pose) never overlaps an obstacle
-    or leaves the planning area:
-    the planner's clearance margin may be used (arcs, drift), the footprint never. Until
-    2026-12-24 a re-derivation in the first request of a chain dropped that request's corner
-    and walked straight on: the physics spl_penalty_marks robot came within 0.07 m of the
-    centre of a 0.15 m obstacle (28 cm into the footprint), tour 8.9 cm, behind_ball 3.7 cm."""
+    or leaves the planning area: the planner's clearance margin may be used (arcs, drift), the
+    footprint never. Until 2026-12-24 a re-derivation in the first request of a chain dropped
+    that request's corner and walked straight on: the physics spl_penalty_marks robot came
+    within 0.07 m of the centre of a 0.15 m obstacle (28 cm into the footprint), tour 8.9 cm,
+    behind_ball 3.7 cm."""
     if any(e.action.endswith("_obstacle") for e in sc.events):
         return  # the obstacles change while the robot walks
     cols = (out / "trajectory.csv").read_text().splitlines()
