@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from test_decompose_requests import distance_to_polyline
 
 from app.follower import path_arc_length
 from app.scenario import TimedEvent, list_scenarios, load_scenario
@@ -180,12 +181,7 @@ def test_a_corner_between_forward_legs_is_walked_on_an_arc(deg):
     # steps and its stop and restart, against the arc's longer steps)
     assert s_r[-1].t <= s_p[-1].t - 0.4, (s_r[-1].t, s_p[-1].t)
     com = np.array([smp.com[:2] for smp in s_r])
-    a, b = wp[:-1, :2], wp[1:, :2]
-    d = b - a
-    worst = 0.0
-    for c in com[:: max(1, len(com) // 400)]:
-        t = np.clip(((c - a) * d).sum(axis=1) / (d * d).sum(axis=1), 0.0, 1.0)
-        worst = max(worst, float(np.hypot(*(a + t[:, None] * d - c).T).min()))
+    worst = max(distance_to_polyline(c, wp[:, :2]) for c in com)
     # the COM sways up to 1.7 cm off the path with the turn in place (LIP), and the arc adds at
     # most CORNER_BULGE (measured 1.9 / 3.0 / 4.1 cm at 10 / 20 / 30 deg)
     assert worst <= CORNER_BULGE + 0.02, worst
