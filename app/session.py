@@ -357,8 +357,8 @@ class Session(SessionCommands, PlanFollowing, PacedLoop):
             sample,
             m,
             self.pose,
-            bal.state if bal is not None else None,
-            bool(bal is not None and bal.flag),
+            balance=bal.state if bal is not None else None,
+            flag=bool(bal is not None and bal.flag),
         )
         if getattr(m, "fell", False):
             self._on_fall()

@@ -397,6 +397,7 @@ class TelemetryRecorder:
         sample: GaitSample,
         m: Measurement,
         pose: np.ndarray,
+        *,
         balance: BalanceState | None = None,
         flag: bool = False,
     ) -> None:

@@ -109,6 +109,7 @@ class Scene:
         obstacles: Iterable[Disc | Box],
         robot_radius: float,
         clearance: float,
+        *,
         avoid_ball: bool = True,
         include_fixed: bool = True,
     ) -> Scene:

@@ -245,7 +245,12 @@ class SoccerSession(PacedLoop):
         self._trail.append(np.array(m.com, dtype=float))
         b = p.balance
         self.telemetry_log.append(
-            self.match.t, p.gait_sample, m, p.pose, b.state if b else None, bool(b and b.flag)
+            self.match.t,
+            p.gait_sample,
+            m,
+            p.pose,
+            balance=b.state if b else None,
+            flag=bool(b and b.flag),
         )
 
     def _new_log(self) -> None:

@@ -83,7 +83,12 @@ def connect(
         legs = remaining_legs(book, pat) + more
     try:
         new = StepPattern.from_stance(
-            stance.params, stance.left, stance.right, sup, stance.com, legs
+            stance.params,
+            left=stance.left,
+            right=stance.right,
+            support=sup,
+            state=stance.com,
+            legs=legs,
         )  # type: ignore[arg-type]
     except (InfeasibleStep, GaitError) as e:
         for g in legs:

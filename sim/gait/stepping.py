@@ -620,6 +620,7 @@ class StepPattern:
     def from_stance(
         cls,
         params: GaitParams,
+        *,
         left: Pose,
         right: Pose,
         support: Side,
