@@ -18,7 +18,9 @@ import pytest
 from app.presets import preset_command
 from app.runner import run_scenarios
 from app.scenario import list_scenarios, load_scenario
+from app.soccer.behaviour import CONCEDE_SIDE, CONCEDE_TIME, HOLD_TOLERANCE, State
 from app.soccer.match import Match
+from app.soccer.player import FOOTPRINT_RADIUS
 from app.soccer.seeds import ball_positions, with_ball
 from planner.approach import is_goal
 from sim.physics.ball import Rect, contact_normal
@@ -221,9 +223,9 @@ def test_physics_players_walk_with_the_balance_room() -> None:
             match.close()
 
 
-def _two_robots(tmp_path, ball: tuple[float, float], red_role: str = "player"):
-    """A kinematic SPL match for 20 s: blue at the origin facing +x, red 0.3 m ahead facing
-    it (the least start distance), the ball at ``ball``."""
+def _two_robots(tmp_path, ball: tuple[float, float], red_role: str = "player", red_x: float = 0.3):
+    """A kinematic SPL match for 20 s: blue at the origin facing +x, red ``red_x`` ahead facing
+    it (0.3 m: the least start distance), the ball at ``ball``."""
     path = tmp_path / "two_robots.toml"
     path.write_text(
         f"""
@@ -247,7 +249,7 @@ yaw_deg = 0.0
 
 [[robots]]
 team = "red"
-x = 0.3
+x = {red_x}
 y = 0.0
 yaw_deg = 180.0
 role = "{red_role}"
@@ -271,6 +273,92 @@ def test_two_attackers_pressed_together_step_clear_and_play_on(tmp_path) -> None
     print(f"\nend {m.t:.1f} s, touches {m.metrics.ball_touches}, robots {d:.2f} m apart")
     assert m.metrics.ball_touches >= 1, m.events[-6:]
     assert sum(p.metrics.distance_walked for p in m.players) > 1.0
+
+
+@pytest.mark.parametrize(("red_x", "ball_y"), [(1.2, 0.0), (1.2, 0.05), (1.0, -0.1), (1.6, 0.1)])
+def test_two_attackers_meeting_head_on_at_the_ball_never_touch(tmp_path, red_x, ball_y) -> None:
+    """The two attackers start facing each other with the ball half way between them, so they
+    meet head on at it. The duel rule makes the one farther from the ball concede: it steps
+    sideways off the winner's line through the ball and keeps out for a while. Over 40 s their
+    soles never overlap and their centres stay two footprint radii apart (soles side by side
+    fit in one), and the ball is played on. Before, they pushed into each other at the ball:
+    their centres came 0.20, 0.10, 0.22 and 0.15 m close, in the second and fourth start their
+    soles overlapped (for 150 and 21 ticks) and neither scored in 40 s."""
+    sc = replace(_two_robots(tmp_path, (0.5 * red_x, ball_y), red_x=red_x), time_limit=40.0)
+    m = Match(sc, "kinematic")
+    lateral: list[float] = []  # the conceding robot's distance from the winner's line
+    rule = m._duel_rule
+
+    def watched() -> set[int]:
+        out = rule()
+        for b in m.behaviours:
+            if b.conceding(m.t) and not b.player.walking:
+                w = m.players[b.winner].pose[:2]
+                u = np.asarray(m.ball_rest()) - w
+                d = b.player.pose[:2] - w
+                lateral.append(abs(float(u[0] * d[1] - u[1] * d[0])) / float(np.hypot(*u)))
+        return out
+
+    m._duel_rule = watched
+    try:
+        m.run()
+    finally:
+        m.close()
+    met = m.metrics
+    concessions = [e for e in m.events if "concedes the ball" in e.message]
+    end = f"goal {met.scoring_team} at {met.goal_time:.1f} s" if met.scored else "no goal"
+    print(
+        f"\n{len(concessions)} concessions, least gap {met.min_robot_distance:.3f} m, off the "
+        f"line up to {max(lateral, default=0.0):.2f} m, ball {met.ball_distance:.1f} m, {end}"
+    )
+    assert concessions, m.events[-6:]
+    assert met.sole_overlaps == 0
+    assert met.min_robot_distance >= 2.0 * FOOTPRINT_RADIUS
+    # the conceding robot stood off the winner's line by CONCEDE_SIDE (within the hold tolerance)
+    assert max(lateral) >= CONCEDE_SIDE - HOLD_TOLERANCE[0]
+    assert met.ball_distance >= 1.0
+
+
+def test_a_ball_moved_by_hand_ends_a_conceded_duel(tmp_path) -> None:
+    """A duel is for the ball where it was: once the user puts the ball elsewhere, the robot
+    that conceded it goes for the ball at once (the next tick decides, not 4 s later), and
+    may dribble it (the concession's block is lifted too)."""
+    m = Match(_two_robots(tmp_path, (0.6, 0.0), red_x=1.2), "kinematic")
+    try:
+        while not any(b.conceding(m.t) for b in m.behaviours) and m.t < 20.0:
+            m.tick()
+        loser = next(b for b in m.behaviours if b.conceding(m.t))
+        assert loser.state is State.CONCEDE
+        t_conceded = m.t
+        m.arena.place_ball((-2.0, 1.5))
+        m.ball_moved()
+        m.tick()
+        assert not loser.conceding(m.t) and loser.state is not State.CONCEDE
+        assert loser.blocked_until < m.t
+        assert m.t - t_conceded < CONCEDE_TIME
+    finally:
+        m.close()
+
+
+def test_seeded_2v2s_never_touch_soles_kinematic() -> None:
+    """The 2v2 with six other balls (``ball_positions(3, 6)``, planner seeds 1–6) at the ``fast``
+    and ``paper`` presets, kinematic, where nothing physical keeps robots apart: no two robots'
+    soles ever overlap, and at least 10 of the 12 matches score within the scenario's 90 s
+    (contested matches may not). Before the duel rule all 12 scored, but the soles overlapped in
+    two of them (28 and 18 ticks: the attackers pushing into each other at the ball); now 11 of
+    12 score, none touching."""
+    scored, touching = 0, {}
+    for preset in ("fast", "paper"):
+        ch = preset_command(preset)
+        base = replace(load_scenario("soccer_2v2"), gait=ch.params, balance=ch.balance)
+        for k, ball in enumerate(ball_positions(3, 6)):
+            m = _play(with_ball(base, ball, seed=k + 1), "kinematic")
+            scored += m.metrics.scored
+            if m.metrics.sole_overlaps:
+                touching[(preset, k)] = m.metrics.sole_overlaps
+    print(f"\n{scored} of 12 scored; soles touching {touching}")
+    assert touching == {}
+    assert scored >= 10
 
 
 def test_a_robot_stepping_clear_of_a_standing_one_is_not_stopped_by_it(tmp_path) -> None:

@@ -12,6 +12,9 @@ States (``State``):
   beyond the ball on the same line, one arc re-issued every period from the new ball position
   (re-entrant: it takes effect at the next step, the walk does not stop). The foot pushes the
   ball on; when the ball is off line by ``LOST_*`` the robot approaches again.
+* ``concede`` — the match's duel rule (app/soccer/match.py) gave the ball to the other team's
+  attacker: step sideways off its line through the ball to ``CONCEDE_SIDE`` and stay out of the
+  duel for ``CONCEDE_TIME``, then approach again (planned round the robots, no dribble at once).
 * ``hold`` — a team-mate is on the ball: walk back to the start pose and stand there.
 * ``goto`` — walk to the robot's own goal pose (re-planned every ``ROUTE_PERIOD`` around moving
   robots), then ``done``.
@@ -82,6 +85,15 @@ AIM_CLEAR = 0.55
 DETOUR = 0.75
 #: After walking into a standing robot, plan round it (no dribble) for this long [s].
 BLOCKED_TIME = 3.0
+#: A robot that concedes a duel for the ball keeps out of it this long [s] (2.5 s: the shipped
+#: 2v2 scored no goal in 90 s in physics with the ``paper`` preset, duel after duel) ...
+CONCEDE_TIME = 4.0
+#: ... stepping sideways to this distance from the other attacker's line through the ball [m]
+#: (two footprints and a ball: the dribbling robot walks past) ...
+CONCEDE_SIDE = 0.6
+#: ... unless it is this far from the other attacker already [m] (beyond the yield rule's
+#: ``YIELD_DISTANCE``).
+CONCEDE_CLEAR = 0.75
 #: A hold or goto pose counts as reached within these [m, rad].
 HOLD_TOLERANCE = (0.1, math.radians(12.0))
 
@@ -89,6 +101,7 @@ HOLD_TOLERANCE = (0.1, math.radians(12.0))
 class State(StrEnum):
     APPROACH = "approach"
     DRIBBLE = "dribble"
+    CONCEDE = "concede"
     HOLD = "hold"
     GOTO = "goto"
     DONE = "done"
@@ -128,6 +141,12 @@ class Behaviour:
         self._last = -math.inf
         self._was_walking = False
         self.blocked_until = -math.inf
+        self.conceded_until = -math.inf
+        #: the attacker that won the last duel this robot conceded (index) and where it is (x, y)
+        #: [m] (the match updates it while the robot keeps out)
+        self.winner = -1
+        self.winner_at: tuple[float, float] = (0.0, 0.0)
+        self._stepping = False  # its step aside is under way
         self._planned_ball: tuple[float, float] | None = None
         self.side = 1
         player.state = self.state.value
@@ -211,16 +230,80 @@ class Behaviour:
         return [first] + [a for a in self._goal_aims(view) if a != first]
 
     def retarget(self) -> None:
-        """Decide afresh at the next tick (the ball was moved by hand)."""
+        """Decide afresh at the next tick (the ball was moved by hand): a duel conceded for the
+        ball where it was is over."""
         self._planned_ball = None
         self._next = -math.inf
+        if self.blocked_until == self.conceded_until + BLOCKED_TIME:  # the concession's block
+            self.blocked_until = -math.inf
+        self.conceded_until = -math.inf
 
     def blocked(self, t: float) -> None:
         """The robot walked into a standing robot: approach (planned round it) for a while."""
         self.blocked_until = t + BLOCKED_TIME
 
+    def concede(self, t: float, winner: int, at: tuple[float, float]) -> None:
+        """The duel rule gave the ball to attacker ``winner`` (index), standing at ``at`` (x, y)
+        [m]: step off its line and keep out for ``CONCEDE_TIME``, then approach planned round it
+        (module docstring)."""
+        self.conceded_until = t + CONCEDE_TIME
+        self.blocked_until = max(self.blocked_until, self.conceded_until + BLOCKED_TIME)
+        self.winner, self.winner_at = winner, at
+        self._stepping = False
+        self._next = -math.inf  # decide at once
+        self._set(State.CONCEDE)
+
+    def conceding(self, t: float) -> bool:
+        """True while the robot keeps out of a duel it conceded."""
+        return t < self.conceded_until
+
+    def _concede(self, view: View) -> None:
+        """Step sideways off the winner's line (from it through the ball's rest point) to
+        ``CONCEDE_SIDE`` from that line, keeping the heading: from where the running walk lets a
+        new chain start (no halt first), and again once standing if the winner came close. A
+        robot that far off already, or ``CONCEDE_CLEAR`` from the winner, halts its walk (it
+        led into the duel); a step off the field is not taken."""
+        p = self.player
+        if p.walking and self._stepping:
+            return
+        here = p.chain_start()[0]
+        target = self._aside(view, here)
+        if target is None:
+            p.stop()
+            self._stepping = False
+        else:
+            self._stepping = p.walk_relative(target)
+
+    def _aside(self, view: View, here: tuple) -> tuple[float, float, float] | None:
+        """The pose ``CONCEDE_SIDE`` off the winner's line beside ``here`` (the robot's heading),
+        on the robot's side of it, else on the other; None when ``here`` is clear of the duel
+        or neither lies on the field."""
+        wx, wy = self.winner_at
+        if math.hypot(here[0] - wx, here[1] - wy) >= CONCEDE_CLEAR:
+            return None
+        ux, uy = view.ball_rest[0] - wx, view.ball_rest[1] - wy
+        n = math.hypot(ux, uy)
+        if n < 1e-6:  # the winner on the ball's rest point: its line runs through this robot
+            ux, uy = here[0] - wx, here[1] - wy
+            n = math.hypot(ux, uy)
+        if n < 1e-6:
+            ux, uy, n = math.cos(here[2]), math.sin(here[2]), 1.0
+        ux, uy = ux / n, uy / n
+        lat = ux * (here[1] - wy) - uy * (here[0] - wx)  # left of the winner's line > 0
+        if abs(lat) >= CONCEDE_SIDE - HOLD_TOLERANCE[0]:
+            return None
+        side = 1.0 if lat >= 0.0 else -1.0
+        for move in (side * (CONCEDE_SIDE - abs(lat)), -side * (CONCEDE_SIDE + abs(lat))):
+            tx, ty = here[0] - uy * move, here[1] + ux * move
+            if view.field.contains(tx, ty, view.settings.robot_radius):
+                return (tx, ty, here[2])
+        return None
+
     def _attack(self, view: View) -> None:
         p = self.player
+        if self.conceding(view.t):
+            self._concede(view)
+            return
         ball = view.ball_rest
         aim = self._aim(view)
         start = p.chain_start()[0]

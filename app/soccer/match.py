@@ -11,6 +11,18 @@ field is put back → the team rule picks each team's attacker → behaviours de
 Team rule: among a team's ``player`` robots the one nearest the ball's rest point is the attacker
 (a new one takes over only when nearer by ``TAKE_OVER`` m); the others hold their start poses.
 
+Duel rule (before the yield rule): when the two teams' attackers are within ``YIELD_DISTANCE``
+of each other and both within ``DUEL_BALL`` of the ball's rest point, the one farther from the
+ball (on a tie the higher index) concedes (``Behaviour.concede``: it steps sideways off the
+other's line through the ball, from where its running walk lets it, and keeps out for a
+while); while it keeps out the yield rule does not stop it for the winner, and the winner
+stops for it, and does not start again, while it walks within ``YIELD_DISTANCE`` ahead (a
+winner dribbling on walked into it while it stepped aside; one stopped only while walking
+re-planned at once and came a step nearer each time).
+Without it two attackers met head on at the ball, the ball between them, and pushed into each
+other (touching soles for up to 167 ticks, or no goal in 90 s): each stopped for the other in
+turn and walked on again at its next decision.
+
 Yield rule: a walking robot that has a walking robot of higher priority (lower index) within
 ``YIELD_DISTANCE`` ahead (within ±``YIELD_BEARING`` of its heading), or a standing one within
 ``YIELD_STANDING`` ahead, stops; the other one re-plans at once (the stopped robot is an obstacle
@@ -69,6 +81,9 @@ YIELD_CLOSING = 0.03
 #: stay apart down to ~0.3 m between centres (sole half-diagonal 0.09 m + 0.05 m hip offset,
 #: shoulders ±0.15 m).
 YIELD_STANDING = 0.32
+#: The duel rule holds for two attackers both this near the ball's rest point [m] (a stand-off
+#: is ``STANDOFF`` = 0.45 m behind it).
+DUEL_BALL = 0.6
 #: Other robots are planned around where they may be within this horizon [s].
 OBSTACLE_HORIZON = 1.0
 #: Two soles whose centres are farther apart than a sole's diagonal cannot overlap [m].
@@ -333,13 +348,14 @@ class Match:
 
     def _yield_rule(self) -> set[int]:
         """Robots that stop this tick (module docstring); fills ``_replan`` with the others."""
-        stopped: set[int] = set()
+        self._duel_rule()
+        stopped = self._winners_waiting()
         self._replan: set[int] = set()
         for a in self.players:
-            if not a.walking or a.role is Role.STATIC:
+            if not a.walking or a.role is Role.STATIC or a.index in stopped:
                 continue
             for b in self.players:
-                if b is a:
+                if b is a or self._keeps_out_of(a, b):  # stepping off a duel's winner's line
                     continue
                 d = b.pose[:2] - a.pose[:2]
                 dist = float(np.hypot(*d))
@@ -371,6 +387,52 @@ class Match:
                     break
         self._replan -= stopped
         return stopped
+
+    def _winners_waiting(self) -> set[int]:
+        """Duel winners that stop (or, standing, do not start) while the robot that conceded to
+        them walks within ``YIELD_DISTANCE`` ahead, stepping aside (module docstring)."""
+        out: set[int] = set()
+        for b in self.players:
+            keep_out = self.behaviours[b.index]
+            if not (b.walking and keep_out.conceding(self.t)):
+                continue
+            a = self.players[keep_out.winner]
+            d = b.pose[:2] - a.pose[:2]
+            if float(np.hypot(*d)) <= YIELD_DISTANCE and _bearing(a, d) <= YIELD_BEARING:
+                out.add(a.index)
+                a.stop()
+        return out
+
+    def _keeps_out_of(self, p: Player, q: Player) -> bool:
+        """True while ``p`` keeps out of a duel it conceded to ``q``."""
+        keep_out = self.behaviours[p.index]
+        return keep_out.conceding(self.t) and keep_out.winner == q.index
+
+    def _duel_rule(self) -> None:
+        """Let the attacker farther from the ball concede a duel for it (module docstring); it
+        decides this tick (``Behaviour.concede``): no halt before it steps aside."""
+        idx = [i for i in self.attackers.values() if i is not None]
+        if len(idx) != 2:
+            return
+        a, b = (self.players[i] for i in idx)
+        for p, q in ((a, b), (b, a)):  # a robot keeping out follows where the winner is
+            if self._keeps_out_of(p, q):
+                self.behaviours[p.index].winner_at = (float(q.pose[0]), float(q.pose[1]))
+        if a.team is b.team or float(np.hypot(*(a.pose[:2] - b.pose[:2]))) > YIELD_DISTANCE:
+            return
+        if any(self.behaviours[p.index].conceding(self.t) for p in (a, b)):
+            return
+        rest = np.asarray(self.ball_rest())
+        da, db = (float(np.hypot(*(p.pose[:2] - rest))) for p in (a, b))
+        if max(da, db) > DUEL_BALL:
+            return
+        loser, winner = (a, b) if (da, a.index) > (db, b.index) else (b, a)
+        wx, wy = (float(v) for v in winner.pose[:2])
+        self.behaviours[loser.index].concede(self.t, winner.index, (wx, wy))
+        self._event(
+            "info",
+            f"{loser.team.value}: robot {loser.index} concedes the ball to robot {winner.index}",
+        )
 
     # ---- results ------------------------------------------------------------------------
     def close(self) -> None:
