@@ -95,16 +95,32 @@ def eye_distance(server) -> float:
     return float(np.linalg.norm(np.asarray(c.position) - np.asarray(c.look_at)))
 
 
-def settled_eye_distance(server, timeout: float = 20.0, hold: float = 2.5) -> float:
-    """``eye_distance`` once it holds within 0.1 % for ``hold`` [s]: on a busy machine the
-    tab reports a wheel step late (measured beside two busy loops: the last of four steps,
-    0.963 -> 0.869 m, 1.3-1.5 s after the reading before it)."""
+def page_frames(page, n: int) -> None:
+    """Return once the page has rendered ``n`` more animation frames: the wheel's input and the
+    camera's eased motion advance per frame, so on a starved machine wall time says little."""
+    page.evaluate(
+        "n => new Promise(done => { let k = 0;"
+        " const f = () => (++k >= n ? done(k) : requestAnimationFrame(f));"
+        " requestAnimationFrame(f); })",
+        n,
+    )
+
+
+def settled_eye_distance(server, page, timeout: float = 60.0, frames: int = 10) -> float:
+    """``eye_distance`` once it holds within 0.1 % across ``frames`` rendered frames of the
+    page and the report that follows them (0.3 s), twice running.
+
+    Counting the page's own frames, not seconds: beside the parallel suite on 2 cores the
+    software-rendered tab drew so rarely that the eye held still for 2.5 s of wall time and
+    then took the fourth wheel step (0.965 -> 0.871 m, in CI)."""
     deadline = time.monotonic() + timeout
-    last = eye_distance(server)
+    last, still = eye_distance(server), 0
     while time.monotonic() < deadline:
-        time.sleep(hold)
+        page_frames(page, frames)
+        time.sleep(0.3)
         now = eye_distance(server)
-        if abs(now - last) <= 1e-3 * last:
+        still = still + 1 if abs(now - last) <= 1e-3 * last else 0
+        if still >= 2:
             return now
         last = now
     raise AssertionError(f"the eye never settled in {timeout:.0f} s (last {last:.3f} m)")
@@ -297,11 +313,11 @@ def test_a_zoom_while_following_is_the_users_and_is_kept(playground) -> None:
     page.mouse.move(box["x"] + 0.3 * box["width"], box["y"] + 0.5 * box["height"])
     for _ in range(4):
         page.mouse.wheel(0, -200)  # towards the orbit centre
-        time.sleep(0.2)
+        page_frames(page, 3)  # the tab takes each step in before the next
     assert wait_for(lambda: eye_distance(server) < 0.9 * zoom0, timeout=10.0), (
         f"the wheel left the eye {eye_distance(server):.3f} m off its centre (was {zoom0:.3f})"
     )
-    zoom1 = settled_eye_distance(server)  # the wheel's last, late reports
+    zoom1 = settled_eye_distance(server, page)  # the wheel's last, late steps
     start = np.asarray(server.session.snapshot().pose, dtype=float).copy()
     server.submit(Play())
     assert wait_for(lambda: server.session.snapshot().playing)
