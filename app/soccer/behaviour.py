@@ -140,7 +140,8 @@ class Behaviour:
         self._next = 0.0
         self._last = -math.inf
         self._was_walking = False
-        self.blocked_until = -math.inf
+        self._bumped_until = -math.inf  # walked into a standing robot (``blocked``)
+        self._concession_block_until = -math.inf  # a conceded duel's (``concede``)
         self.conceded_until = -math.inf
         #: the attacker that won the last duel this robot conceded (index) and where it is (x, y)
         #: [m] (the match updates it while the robot keeps out)
@@ -234,20 +235,25 @@ class Behaviour:
         ball where it was is over."""
         self._planned_ball = None
         self._next = -math.inf
-        if self.blocked_until == self.conceded_until + BLOCKED_TIME:  # the concession's block
-            self.blocked_until = -math.inf
+        self._concession_block_until = -math.inf
         self.conceded_until = -math.inf
+
+    @property
+    def blocked_until(self) -> float:
+        """Until when [s] the robot approaches planned round the robots, no dribble: after
+        walking into a standing robot (``blocked``) or conceding a duel (``concede``)."""
+        return max(self._bumped_until, self._concession_block_until)
 
     def blocked(self, t: float) -> None:
         """The robot walked into a standing robot: approach (planned round it) for a while."""
-        self.blocked_until = t + BLOCKED_TIME
+        self._bumped_until = t + BLOCKED_TIME
 
     def concede(self, t: float, winner: int, at: tuple[float, float]) -> None:
         """The duel rule gave the ball to attacker ``winner`` (index), standing at ``at`` (x, y)
         [m]: step off its line and keep out for ``CONCEDE_TIME``, then approach planned round it
         (module docstring)."""
         self.conceded_until = t + CONCEDE_TIME
-        self.blocked_until = max(self.blocked_until, self.conceded_until + BLOCKED_TIME)
+        self._concession_block_until = self.conceded_until + BLOCKED_TIME
         self.winner, self.winner_at = winner, at
         self._stepping = False
         self._next = -math.inf  # decide at once
