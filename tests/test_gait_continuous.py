@@ -105,8 +105,8 @@ def test_sole_overlap_is_the_separating_axis_test_of_the_sole_corners():
     from sim.gait.footsteps import sole_corners, soles_overlap
 
     def reference(f1, f2, length, width, clearance):
-        r1 = sole_corners(*f1, length, width, 0.5 * clearance)
-        r2 = sole_corners(*f2, length, width, 0.5 * clearance)
+        r1 = sole_corners(*f1, length, width, grow=0.5 * clearance)
+        r2 = sole_corners(*f2, length, width, grow=0.5 * clearance)
         for yaw in (f1[2], f2[2]):
             for ax, ay in ((math.cos(yaw), math.sin(yaw)), (-math.sin(yaw), math.cos(yaw))):
                 p1 = [ax * px + ay * py for px, py in r1]

@@ -335,7 +335,7 @@ def _cut_start_quintic(p: GaitParams) -> tuple[float, float]:
         if cut.t0 < s.t <= cut.t0 + cut.T:
             soles = (s.left_foot.tolist(), s.right_foot.tolist())
             L, W = p.sole_length, p.sole_width
-            pts = [q for f in soles for q in sole_corners(f[0], f[1], f[3], L, W, -ZMP_MARGIN)]
+            pts = [q for f in soles for q in sole_corners(f[0], f[1], f[3], L, W, grow=-ZMP_MARGIN)]
             least = min(least, signed_distance_inside(hull_points(pts), tuple(s.zmp_lip)))
     return cut.T, least
 

@@ -291,6 +291,7 @@ def overview(
     target: Sequence[float],
     path: np.ndarray,
     lens: Lens,
+    *,
     margin: float = 0.06,
     max_path_points: int = 40,
 ) -> View:

@@ -97,6 +97,7 @@ def target_command(
     wxyz: Sequence[float],
     bounds: Bounds,
     obstacles: Sequence[ObstacleView] = (),
+    *,
     robot_radius: float = ROBOT_OBSTACLE_RADIUS,
 ) -> SetTarget:
     """The ``SetTarget`` for a target gizmo at ``position`` (x, y, z [m]) turned by ``wxyz``.
@@ -189,13 +190,16 @@ def target_entry_command(
     yaw_deg: object,
     bounds: Bounds,
     obstacles: Sequence[ObstacleView] = (),
+    *,
     robot_radius: float = ROBOT_OBSTACLE_RADIUS,
 ) -> SetTarget:
     """The ``SetTarget`` for a typed target pose (x, y [m], yaw [deg]): the same checks as a
     dragged target (``target_command``) after the numbers themselves are checked."""
     xf, yf = _number(x, "target x"), _number(y, "target y")
     yaw = heading_entry(yaw_deg, "target")
-    return target_command((xf, yf, 0.0), wxyz_from_yaw(yaw), bounds, obstacles, robot_radius)
+    return target_command(
+        (xf, yf, 0.0), wxyz_from_yaw(yaw), bounds, obstacles, robot_radius=robot_radius
+    )
 
 
 def obstacle_entry_command(

@@ -83,7 +83,7 @@ def translation_footholds(
 
 
 def sole_corners(
-    x: float, y: float, yaw: float, length: float, width: float, grow: float = 0.0
+    x: float, y: float, yaw: float, length: float, width: float, *, grow: float = 0.0
 ) -> list[tuple[float, float]]:
     """Corners [m] of the sole rectangle centred on the ankle (x, y), grown by ``grow`` [m]."""
     c, s = math.cos(yaw), math.sin(yaw)
@@ -134,6 +134,7 @@ def zmp_in_sole(
     foot: tuple[float, float, float],
     length: float,
     width: float,
+    *,
     margin: float = 0.0,
 ) -> bool:
     """True if the point (zx, zy) [m] lies inside the sole of ``foot`` shrunk by ``margin`` [m]."""

@@ -174,7 +174,7 @@ def _swings_clear(P: list[Point], yaws: list[float], xc: float, params: GaitPara
 
 
 def _in_sole(z: Point, q: Point, yaw: float, params: GaitParams) -> bool:
-    return zmp_in_sole(*z, (*q, yaw), params.sole_length, params.sole_width, ZMP_MARGIN)
+    return zmp_in_sole(*z, (*q, yaw), params.sole_length, params.sole_width, margin=ZMP_MARGIN)
 
 
 @lru_cache(maxsize=256)
@@ -202,6 +202,7 @@ def rest_zmps(
     supports: list[Point],
     durations: list[float],
     tc: float,
+    *,
     at: tuple[Point, Point] | None = None,
 ) -> list[Point]:
     """Real ZMPs [m] of consecutive primitives that bring the COM from (c, v) to rest.

@@ -525,7 +525,7 @@ def plan_problem(
     ``feet``: the feet now (updated in place as the queue is walked)."""
     L, W = params.sole_length, params.sole_width
     for i, (z, q) in enumerate(zip(zmps, supports, strict=True)):
-        if not zmp_in_sole(*z, q, L, W, ZMP_MARGIN):
+        if not zmp_in_sole(*z, q, L, W, margin=ZMP_MARGIN):
             return f"real ZMP {i + 1} leaves its sole by more than the {ZMP_MARGIN} m margin"
     ids = [f.request_id for f in queue]
     for i, f in enumerate(queue):
@@ -724,7 +724,7 @@ class StepPattern:
         u = (math.cos(last[2]), math.sin(last[2]))
         zs = rest_zmps(c, v, sup, durs, self.tc, at=(mid, u))
         L, W = self.p.sole_length, self.p.sole_width
-        if all(zmp_in_sole(*z, q, L, W, ZMP_MARGIN) for z, q in zip(zs, poses, strict=True)):
+        if all(zmp_in_sole(*z, q, L, W, margin=ZMP_MARGIN) for z, q in zip(zs, poses, strict=True)):
             return zs, poses
         return plain, poses
 
@@ -953,7 +953,7 @@ class StepPattern:
 def double_support_hull(pat: StepPattern) -> list[Point]:
     """The hull of both soles of ``pat``, each ``ZMP_MARGIN`` inside (anticlockwise)."""
     L, W, m = pat.p.sole_length, pat.p.sole_width, ZMP_MARGIN
-    return hull_points([q for f in (pat.left, pat.right) for q in sole_corners(*f, L, W, -m)])
+    return hull_points([q for f in (pat.left, pat.right) for q in sole_corners(*f, L, W, grow=-m)])
 
 
 def start_shift_margin(
