@@ -75,6 +75,7 @@ from planner.errors import EmptyPath, PlannerError
 from sim.gait import GaitParams, Rotate, Stop, Translate, nb_steps
 from sim.gait.errors import GaitError
 from sim.gait.frames import wrap_angle
+from sim.gait.requests import end_pose
 from sim.gait.stepping import chain_duration, corner_cut
 from sim.gait.translation import walk_steps
 
@@ -110,22 +111,13 @@ def integrate(requests: Iterable[Translate | Rotate], start_pose: Sequence[float
     circle about it by θ and the yaw grows
     by θ (for x_c = 0 a turn in place), LIP_MATH §4.
     """
-    x, y, yaw = (float(v) for v in start_pose)
+    pose = (float(start_pose[0]), float(start_pose[1]), wrap_angle(float(start_pose[2])))
     for r in requests:
-        c, s = math.cos(yaw), math.sin(yaw)
-        if isinstance(r, Translate):
-            x += c * r.forward - s * r.sideways
-            y += s * r.forward + c * r.sideways
-            yaw = wrap_angle(yaw + r.turn)
-        elif isinstance(r, Rotate):
-            cx, cy = x + c * r.center_x, y + s * r.center_x
-            ca, sa = math.cos(r.angle), math.sin(r.angle)
-            dx, dy = x - cx, y - cy
-            x, y = cx + ca * dx - sa * dy, cy + sa * dx + ca * dy
-            yaw = wrap_angle(yaw + r.angle)
-        else:
+        if not isinstance(r, (Translate, Rotate)):
             raise PlannerError(f"integrate: expected Translate or Rotate, got {r!r}")
-    return (x, y, yaw)
+        x, y, yaw = end_pose(pose, [r])
+        pose = (x, y, wrap_angle(yaw))
+    return pose
 
 
 def _t0_translation(params: GaitParams, step_time: float, ly: float) -> float:

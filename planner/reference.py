@@ -37,6 +37,7 @@ from planner.collision import Scene
 from planner.field import Field
 from planner.limits import DEFAULT_CLEARANCE, DEFAULT_ROBOT_RADIUS, parse_pose
 from planner.obstacles import Box, Disc
+from sim.gait.frames import wrap_angle
 
 SEGMENT_TOL = 1e-7
 ARC_SAMPLE = 0.002
@@ -252,7 +253,7 @@ def _draw(
             cx, cy, r = circ[c]
             a = math.atan2(xy[u, 1] - cy, xy[u, 0] - cx)
             b = math.atan2(xy[v, 1] - cy, xy[v, 0] - cx)
-            d = (b - a + math.pi) % (2.0 * math.pi) - math.pi  # arcs are < π between neighbours
+            d = wrap_angle(b - a)  # arcs are < π between neighbours
             step = 2.0 * math.acos(max(-1.0, 1.0 - DRAW_SAGITTA / r))
             m = max(1, math.ceil(abs(d) / step))
             t = a + d * np.arange(1, m + 1) / m

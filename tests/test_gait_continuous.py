@@ -15,8 +15,8 @@ from hypothesis import strategies as st
 
 from sim.gait import GaitParams, Rotate, Stop, Translate, WalkEngine
 from sim.gait.footsteps import EPS
-from sim.gait.frames import compose, relative
-from sim.gait.stepping import rotate_target
+from sim.gait.frames import relative
+from sim.gait.requests import end_pose
 from tests.gait_helpers import (
     ang_err,
     check_closed_form,
@@ -28,12 +28,6 @@ from tests.gait_helpers import (
 
 P = GaitParams()
 DEG = math.pi / 180.0
-
-
-def integrate(pose, req):
-    if isinstance(req, Rotate):
-        return rotate_target(pose, req)
-    return compose(pose, req.forward, req.sideways, req.turn)
 
 
 def full_check(e, samples, segs):
@@ -59,7 +53,7 @@ def test_arc_ends_at_the_requested_pose(req):
     e.request(req)
     samples, segs = run_collect(e)
     full_check(e, samples, segs)
-    goal = integrate(start, req)
+    goal = end_pose(start, [req])
     x, y, yaw = e.pose
     assert math.dist((x, y), goal[:2]) < 1e-3
     assert ang_err(yaw, goal[2]) < 0.1 * DEG
@@ -387,7 +381,7 @@ def test_reentry_delay_at_most_one_step(name):
         assert delay <= limit + 1e-9, (rec, limit)
         worst = max(worst, delay)
         # it ends where it was asked to go from its reference pose
-        goal = integrate(rec.ref_pose, second)
+        goal = end_pose(rec.ref_pose, [second])
         assert math.dist(e.pose[:2], goal[:2]) < 1e-3, (rec, goal)
         assert ang_err(e.pose[2], goal[2]) < 0.1 * DEG
     assert worst > 0.0
@@ -434,7 +428,7 @@ def test_chain_of_mixed_requests_never_stands_still():
     assert min(math.hypot(*s.com_vel[:2]) for s in moving[1:-1]) > 1e-3
     log = e.request_log
     for rid, req in zip(ids, chain, strict=True):
-        pose = integrate(pose, req)
+        pose = end_pose(pose, [req])
         rec = log[rid]
         assert rec.status == "finished"
         assert math.dist(rec.target_pose[:2], pose[:2]) < 1e-9
@@ -517,7 +511,7 @@ def test_random_requests_and_chains(seq):
         assert math.dist(e.pose[:2], last.target_pose[:2]) <= EPS + 1e-9, (last, e.pose)
         assert ang_err(e.pose[2], last.target_pose[2]) < 0.1 * DEG
         if isinstance(last.request, Translate) and last.ref_pose is not None:
-            goal = integrate(last.ref_pose, last.request)
+            goal = end_pose(last.ref_pose, [last.request])
             rel = relative(goal, last.target_pose)
             # a turn within 1e-9 rad is no turn (Translate.is_arc)
             assert math.hypot(rel[0], rel[1]) < 1e-9 and abs(rel[2]) <= 2e-9

@@ -13,9 +13,11 @@ import math
 import numpy as np
 import pytest
 
+from sim.gait.errors import GaitError
 from sim.gait.params import GaitParams
-from sim.gait.requests import Rotate, Translate
-from sim.physics.walk import WalkResult, is_single_support, request_target, walk
+from sim.gait.requests import Rotate, Stop, Translate, end_pose
+from sim.physics.errors import PhysicsError
+from sim.physics.walk import WalkResult, is_single_support, walk
 from sim.robot.model import NAO_LIP_HEIGHT, NAO_WALK_COM_HEIGHT
 
 PARAMS = GaitParams(com_height=NAO_LIP_HEIGHT)
@@ -86,12 +88,16 @@ def test_kinematic_walk_ends_exactly_on_target() -> None:
         np.testing.assert_allclose(r.com[:, 2], NAO_WALK_COM_HEIGHT, atol=1e-4)
 
 
-def test_request_target_composition() -> None:
-    t = request_target((1.0, 0.0, math.pi / 2), [Translate(1.0, 0.5), Rotate(math.pi / 2, 0.2)])
+def test_request_end_pose_composition() -> None:
+    t = end_pose((1.0, 0.0, math.pi / 2), [Translate(1.0, 0.5), Rotate(math.pi / 2, 0.2), Stop()])
     # after the translation: (0.5, 1.0, 90°); turning about (0.5, 1.2) by 90° gives (0.7, 1.2)
     np.testing.assert_allclose(t, (0.7, 1.2, math.pi), atol=1e-12)
-    with pytest.raises(ValueError):
+    with pytest.raises(GaitError, match="expected a walk request"):
+        end_pose((0.0, 0.0, 0.0), [Translate(1.0), "forward"])
+    with pytest.raises(PhysicsError, match="at least one request"):
         walk([], mode="kinematic")
+    with pytest.raises(PhysicsError, match="not a walk request"):
+        walk([Translate(0.1), 0.5], mode="kinematic")
 
 
 @pytest.mark.physics
@@ -116,7 +122,7 @@ def test_new_engine_at_the_measured_pose_drives_the_same_world() -> None:
         assert not any(m.fell for m in ms)
         # the joint targets do not jump at the plan switch (same standing posture, new frame)
         assert np.max(np.abs(ms[0].posture.joint_angles - q_before)) < 0.02
-        target = request_target(here, [Rotate(math.pi / 2)])
+        target = end_pose(here, [Rotate(math.pi / 2)])
         end = w.measure_pose()
         print(
             f"\nreplanned turn: {100 * np.hypot(*(end[:2] - target[:2])):.1f} cm, "

@@ -44,6 +44,7 @@ from app.ui.plots import COLORS as PLOT_COLORS
 from app.ui.plots import FOOT_COLORS, newest_subsample
 from app.ui.viewer import Viewer
 from planner.field import Field
+from sim.gait.frames import wrap_angle
 from sim.gait.types import Footstep
 
 URDF_PATH = Path(__file__).resolve().parents[2] / "static" / "nao" / "nao.urdf"
@@ -263,7 +264,7 @@ def current_request_points(span: np.ndarray, radius: float = 0.3) -> np.ndarray:
     z = 0.03
     if np.hypot(*(b[:2] - a[:2])) > 0.01:
         return np.array([[a[0], a[1], z], [b[0], b[1], z]])
-    dyaw = math.atan2(math.sin(b[2] - a[2]), math.cos(b[2] - a[2]))
+    dyaw = wrap_angle(float(b[2] - a[2]))
     th = a[2] + np.linspace(0.0, dyaw, max(2, int(abs(dyaw) / 0.05) + 2))
     return np.column_stack([a[0] + radius * np.cos(th), a[1] + radius * np.sin(th),
                             np.full(th.shape, z)])  # fmt: skip

@@ -40,10 +40,11 @@ from sim.gait.requests import (
     Stop,
     Translate,
     WalkRequest,
+    end_pose,
 )
 from sim.gait.rotation import RotationPattern, plan_turn
 from sim.gait.segments import Segment
-from sim.gait.stepping import StepPattern, rotate_target
+from sim.gait.stepping import StepPattern
 from sim.gait.translation import TranslationPattern
 from sim.gait.types import Footstep, GaitSample
 
@@ -543,7 +544,7 @@ def _paper_pattern(
     plan = plan_turn(req.angle, req.center_x, T, p)
     m = 1 if req.angle > 0 else -1
     frame = Frame(stand[0], stand[1], stand[2], m)
-    return RotationPattern(p, frame, plan, T, req.center_x), stand, rotate_target(stand, req)
+    return RotationPattern(p, frame, plan, T, req.center_x), stand, end_pose(stand, [req])
 
 
 def _planned_footsteps(pat: WalkPattern | None, tb: float) -> list[Footstep]:

@@ -3,15 +3,21 @@
 A request is expressed in the robot frame at the moment it starts executing: ``forward`` along the
 robot's x, ``sideways`` along its y (left positive), ``angle`` anticlockwise positive about a centre
 ``center_x`` on the robot's longitudinal axis. Constructors validate: NaN, inf, non-positive step
-times and absurd magnitudes raise ``ValueError`` naming the field.
+times and absurd magnitudes raise ``GaitError`` (a ``ValueError``) naming the field.
+
+Each request's ``motion`` is its robot-relative SE(2) displacement (dx [m], dy [m], dyaw [rad]);
+``end_pose`` composes them onto a field pose with the one SE(2) compose (``frames.compose``), so
+the engine, the planner's decomposition and the physics walk agree on where a request ends.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
 from sim.gait.errors import GaitError
+from sim.gait.frames import Pose, compose
 
 #: Largest translation one request may ask for [m] (the field diagonal is 36 m).
 MAX_DISTANCE = 50.0
@@ -74,6 +80,11 @@ class Translate:
         _step_time("Translate.step_time", self.step_time)
 
     @property
+    def motion(self) -> Pose:
+        """Robot-relative displacement (dx [m], dy [m], dyaw [rad]): (forward, sideways, turn)."""
+        return (self.forward, self.sideways, self.turn)
+
+    @property
     def is_arc(self) -> bool:
         """True if the translation turns (or walks slower than full speed): a stepping walk."""
         return abs(self.turn) > 1e-9 or self.speed < 1.0
@@ -102,6 +113,16 @@ class Rotate:
             raise GaitError(f"Rotate.center_x = {c} m exceeds {MAX_CENTER_X} m")
         _step_time("Rotate.step_time", self.step_time)
 
+    @property
+    def motion(self) -> Pose:
+        """Robot-relative displacement (dx [m], dy [m], dyaw [rad]) of the turn (LIP_MATH §4.1).
+
+        The origin circles the centre c = (x_c, 0) by θ: R(θ)·(0 − c) + c = (x_c − x_c cos θ,
+        −x_c sin θ), heading θ; x_c = 0 is a turn in place.
+        """
+        c, a = self.center_x, self.angle
+        return (c - math.cos(a) * c, -math.sin(a) * c, a)
+
     def __repr__(self) -> str:
         st = "" if self.step_time is None else f", T_st={self.step_time:.3f}s"
         return f"Rotate({math.degrees(self.angle):+.2f}deg, xc={self.center_x:+.3f}m{st})"
@@ -111,8 +132,24 @@ class Rotate:
 class Stop:
     """Halt as soon as the engine's rules allow (LIP_MATH §3.4, §4.5 item 4)."""
 
+    @property
+    def motion(self) -> Pose:
+        """Stop moves nothing."""
+        return (0.0, 0.0, 0.0)
+
     def __repr__(self) -> str:
         return "Stop()"
 
 
 WalkRequest = Translate | Rotate | Stop
+
+
+def end_pose(pose: Sequence[float], requests: Iterable[WalkRequest]) -> Pose:
+    """Field pose (x, y, yaw) [m, m, rad] after executing ``requests`` exactly from ``pose``:
+    each request's ``motion`` composed in turn (yaw not wrapped; ``frames.wrap_angle`` it)."""
+    out: Pose = (float(pose[0]), float(pose[1]), float(pose[2]))
+    for r in requests:
+        if not isinstance(r, (Translate, Rotate, Stop)):
+            raise GaitError(f"end_pose: expected a walk request, got {r!r}")
+        out = compose(out, *r.motion)
+    return out

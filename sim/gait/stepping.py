@@ -165,7 +165,7 @@ from sim.gait.footsteps import (
 )
 from sim.gait.frames import Frame, Pose, compose, relative, se2_exp, se2_log, wrap_angle
 from sim.gait.params import GaitParams, stance_for_yaw
-from sim.gait.requests import Rotate, Stop, Translate
+from sim.gait.requests import Rotate, Stop, Translate, end_pose
 from sim.gait.rotation import plan_turn, rest_zmps
 from sim.gait.segments import Segment, lip_segment, shift_segment, swing_pose
 from sim.gait.translation import T_MAX, T_MIN, ZMP_MARGIN
@@ -232,12 +232,6 @@ class Leg:
     target: Pose | None = None
     origin: Pose | None = None
     halt: bool = False  # the on-spot steps of a halt, not the request's own motion
-
-
-def rotate_target(origin: Pose, req: Rotate) -> Pose:
-    """End pose of a turn by ``req.angle`` about (center_x, 0) of ``origin`` (LIP_MATH §4.1)."""
-    c, ang = req.center_x, req.angle
-    return compose(origin, c - math.cos(ang) * c, -math.sin(ang) * c, ang)
 
 
 def translate_footholds(
@@ -475,7 +469,7 @@ def chain_footholds(
         last = i == len(legs) - 1
         nxt = first if not out else other(out[-1].side)
         if isinstance(req, Rotate):
-            tgt = rotate_target(here, req)
+            tgt = end_pose(here, [req])
             fh = turn_footholds(
                 here, req, nxt, params, step_time=T, last=last, request_id=leg.request_id
             )

@@ -16,8 +16,9 @@ from typing import Protocol
 import numpy as np
 
 from sim.gait.engine import WalkEngine
+from sim.gait.frames import wrap_angle
 from sim.gait.params import GaitParams
-from sim.gait.requests import Rotate, Stop, Translate, WalkRequest
+from sim.gait.requests import Rotate, Stop, Translate, WalkRequest, end_pose
 from sim.gait.types import GaitSample
 from sim.physics.client import WorldConfig
 from sim.physics.errors import PhysicsError
@@ -106,7 +107,7 @@ class WalkResult:
     def yaw_error(self) -> float:
         """|Δyaw| [rad] between the measured final pose and the target, wrapped."""
         d = self.final_pose[2] - self.target[2]
-        return abs((d + math.pi) % (2.0 * math.pi) - math.pi)
+        return abs(wrap_angle(float(d)))
 
     @property
     def cop_rms_error(self) -> float:
@@ -121,28 +122,6 @@ class WalkResult:
             f"{math.degrees(self.yaw_error):.1f}deg cop_in={self.cop_inside_fraction:.3f} "
             f"T={self.walk_time:.2f}s N={len(self.t)})"
         )
-
-
-def request_target(pose: Sequence[float], requests: Sequence[WalkRequest]) -> np.ndarray:
-    """Pose (x, y, yaw) reached by executing ``requests`` exactly from ``pose``.
-
-    Translate moves by (forward, sideways) in the robot frame and turns by ``turn``; Rotate
-    turns by ``angle`` about (center_x, 0) in the robot frame; Stop changes nothing.
-    """
-    x, y, yaw = (float(v) for v in pose)
-    for r in requests:
-        c, s = math.cos(yaw), math.sin(yaw)
-        if isinstance(r, Translate):
-            x, y = x + c * r.forward - s * r.sideways, y + s * r.forward + c * r.sideways
-            yaw += r.turn
-        elif isinstance(r, Rotate):
-            cx, cy = x + c * r.center_x, y + s * r.center_x
-            ca, sa = math.cos(r.angle), math.sin(r.angle)
-            x, y = cx + ca * (x - cx) - sa * (y - cy), cy + sa * (x - cx) + ca * (y - cy)
-            yaw += r.angle
-        elif not isinstance(r, Stop):
-            raise PhysicsError(f"not a walk request: {r!r}")
-    return np.array([x, y, yaw])
 
 
 def cop_margin(m: Measurement, support: str) -> float:
@@ -192,8 +171,10 @@ def walk(
     prm = params or GaitParams(com_height=NAO_LIP_HEIGHT)
     if not reset and world is None:
         raise PhysicsError("walk(reset=False) needs the world to continue in")
+    if bad := [r for r in requests if not isinstance(r, (Translate, Rotate, Stop))]:
+        raise PhysicsError(f"not a walk request: {bad[0]!r}")
     pose_t = tuple(float(v) for v in (pose if reset else world.measure_pose()))
-    target = request_target(pose_t, requests)
+    target = np.array(end_pose(pose_t, requests))
     own = world is None
     w = world if world is not None else World(prm, mode=mode, config=config)
     try:
