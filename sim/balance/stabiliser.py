@@ -95,6 +95,7 @@ from sim.balance.estimate import BalanceState
 from sim.balance.reflex import ReflexEvent, ReflexGains
 from sim.gait.engine import WalkEngine
 from sim.gait.frames import wrap_angle
+from sim.gait.segments import SegmentKind
 from sim.gait.types import GaitSample
 
 _G = 9.81
@@ -349,7 +350,7 @@ class Stabiliser:
             f = max(0.0, 1.0 - g.deadband / n)
             ex, ey = ex * f, ey * f
         seg = engine.segment
-        if seg is not None and seg.swing is not None and seg.kind == "lip":
+        if seg is not None and seg.swing is not None and seg.kind == SegmentKind.LIP:
             k = _SIDES.index(seg.swing)
             key = (seg.swing, seg.t0)
             u = (sample.t - seg.t0) / seg.T

@@ -37,6 +37,7 @@ instead of 89.5°. ``WorldConfig.steady_torso_yaw`` False puts the torso back at
 from __future__ import annotations
 
 import math
+from enum import StrEnum
 
 from sim.gait.errors import GaitError
 from sim.gait.frames import Frame, wrap_angle
@@ -45,11 +46,19 @@ from sim.gait.lip import minjerk
 Pose2 = tuple[float, float, float]
 
 
+class SegmentKind(StrEnum):
+    """A segment's motion: LIP primitive (constant real ZMP) or double-support quintic shift."""
+
+    LIP = "lip"
+    SHIFT = "shift"
+
+
 class Segment:
     """One primitive or shift, evaluated at local time τ ∈ [0, T] [s]; all values field frame.
 
     ``kind`` is 'lip' (constant real ZMP ``zmp``, initial COM ``c0``/``v0``) or 'shift' (quintic
-    from ``c0`` to ``c1`` at rest at both ends). ``swing`` names the moving foot or is None.
+    from ``c0`` to ``c1`` at rest at both ends), a :class:`SegmentKind` (its plain string value
+    is accepted). ``swing`` names the moving foot or is None.
     """
 
     __slots__ = (
@@ -61,7 +70,7 @@ class Segment:
     def __init__(
         self,
         phase: str,
-        kind: str,
+        kind: SegmentKind | str,
         t0: float,
         T: float,
         *,
@@ -84,6 +93,12 @@ class Segment:
     ) -> None:
         if not (T > 0.0 and math.isfinite(T)):
             raise GaitError(f"segment {phase}: duration must be finite and > 0, got {T!r}")
+        try:
+            kind = SegmentKind(kind)
+        except ValueError:
+            raise GaitError(
+                f"segment {phase}: kind must be 'lip' or 'shift', got {kind!r}"
+            ) from None
         self.phase, self.kind, self.t0, self.T = phase, kind, t0, T
         self.support, self.zmp_desired = support, zmp_desired
         self.c0, self.v0, self.zmp, self.c1 = c0, v0, zmp, c1
@@ -113,42 +128,45 @@ class Segment:
 
     def com(self, tau: float) -> tuple[float, float, float, float, float, float]:
         """(x, y, vx, vy, zmp_x, zmp_y) at τ [s]: eqs (3)-(4), or the quintic with p = x − T_C²ẍ."""
-        if self.kind == "lip":
-            tc = self._tc
-            ch = math.cosh(tau / tc)
-            sh = math.sinh(tau / tc)
-            (vx, vy), (px, py) = self.v0, self.zmp
-            ex, ey = self._ex, self._ey
-            return (
-                ex * ch + tc * vx * sh + px,
-                ey * ch + tc * vy * sh + py,
-                ex * sh / tc + vx * ch,
-                ey * sh / tc + vy * ch,
-                px,
-                py,
-            )
-        T = self.T
-        u = min(max(tau / T, 0.0), 1.0)
-        s, ds, dds = minjerk(u)
-        # h(u) = u − 6u³ + 8u⁴ − 3u⁵ carries an initial velocity to rest (h'(0) = 1, zero
-        # position/velocity/acceleration at u = 1); it is zero for shifts that start at rest
-        u2 = u * u
-        h = u * (1.0 - 6.0 * u2 + 8.0 * u2 * u - 3.0 * u2 * u2)
-        dh = 1.0 - 18.0 * u2 + 32.0 * u2 * u - 15.0 * u2 * u2
-        ddh = -36.0 * u + 96.0 * u2 - 60.0 * u2 * u
-        (x0, y0), (x1, y1), (vx, vy) = self.c0, self.c1, self.v0
-        dx, dy = x1 - x0, y1 - y0
-        k2 = self._tc * self._tc / (T * T)
-        px = x0 + dx * s + vx * T * h
-        py = y0 + dy * s + vy * T * h
-        return (
-            px,
-            py,
-            dx * ds / T + vx * dh,
-            dy * ds / T + vy * dh,
-            px - k2 * (dx * dds + vx * T * ddh),
-            py - k2 * (dy * dds + vy * T * ddh),
-        )
+        match self.kind:
+            case SegmentKind.LIP:
+                tc = self._tc
+                ch = math.cosh(tau / tc)
+                sh = math.sinh(tau / tc)
+                (vx, vy), (px, py) = self.v0, self.zmp
+                ex, ey = self._ex, self._ey
+                return (
+                    ex * ch + tc * vx * sh + px,
+                    ey * ch + tc * vy * sh + py,
+                    ex * sh / tc + vx * ch,
+                    ey * sh / tc + vy * ch,
+                    px,
+                    py,
+                )
+            case SegmentKind.SHIFT:
+                T = self.T
+                u = min(max(tau / T, 0.0), 1.0)
+                s, ds, dds = minjerk(u)
+                # h(u) = u − 6u³ + 8u⁴ − 3u⁵ carries an initial velocity to rest (h'(0) = 1, zero
+                # position/velocity/acceleration at u = 1); it is zero for shifts that start at rest
+                u2 = u * u
+                h = u * (1.0 - 6.0 * u2 + 8.0 * u2 * u - 3.0 * u2 * u2)
+                dh = 1.0 - 18.0 * u2 + 32.0 * u2 * u - 15.0 * u2 * u2
+                ddh = -36.0 * u + 96.0 * u2 - 60.0 * u2 * u
+                (x0, y0), (x1, y1), (vx, vy) = self.c0, self.c1, self.v0
+                dx, dy = x1 - x0, y1 - y0
+                k2 = self._tc * self._tc / (T * T)
+                px = x0 + dx * s + vx * T * h
+                py = y0 + dy * s + vy * T * h
+                return (
+                    px,
+                    py,
+                    dx * ds / T + vx * dh,
+                    dy * ds / T + vy * dh,
+                    px - k2 * (dx * dds + vx * T * ddh),
+                    py - k2 * (dy * dds + vy * T * ddh),
+                )
+        raise GaitError(f"segment {self.phase}: unknown kind {self.kind!r}")
 
     def end_state(self) -> tuple[float, float, float, float]:
         """COM (x, y, vx, vy) at the end of the segment (closed form at τ = T)."""
@@ -224,7 +242,7 @@ def lip_segment(
     ``feet0``/``feet1`` the (left, right) local feet at the start and end, ``height`` [m] the
     swing apex, ``tc`` T_C [s]."""
     return _make(
-        frame, phase=phase, kind="lip", t0=t0, T=T, support_local=support,
+        frame, phase=phase, kind=SegmentKind.LIP, t0=t0, T=T, support_local=support,
         zmp_desired=zmp_desired, c0=c0, v0=v0, zmp=zmp, c1=c0, feet0=feet0, feet1=feet1,
         swing_local=swing, height=height, tc=tc, arc_center=arc_center, nature=nature,
     )  # fmt: skip
@@ -251,9 +269,9 @@ def shift_segment(
     """
     mid = (0.5 * (feet[0][0] + feet[1][0]), 0.5 * (feet[0][1] + feet[1][1]))
     return _make(
-        frame, phase=phase, kind="shift", t0=t0, T=T, support_local="double", zmp_desired=mid,
-        c0=c0, v0=v0, zmp=c0, c1=c1, feet0=feet, feet1=feet, swing_local=None, height=0.0,
-        tc=tc, arc_center=None, nature=nature,
+        frame, phase=phase, kind=SegmentKind.SHIFT, t0=t0, T=T, support_local="double",
+        zmp_desired=mid, c0=c0, v0=v0, zmp=c0, c1=c1, feet0=feet, feet1=feet, swing_local=None,
+        height=0.0, tc=tc, arc_center=None, nature=nature,
     )  # fmt: skip
 
 

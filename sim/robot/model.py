@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from enum import StrEnum
 
 import numpy as np
 
@@ -61,20 +62,35 @@ SIDES = ("left", "right")
 LEG_JOINT_SUFFIXES = ("HipYawPitch", "HipRoll", "HipPitch", "KneePitch", "AnklePitch", "AnkleRoll")
 
 
+class GeomKind(StrEnum):
+    """Primitive shape by size [m]: box (x, y, z), cylinder (radius, length; axis z), sphere (r)."""
+
+    BOX = "box"
+    CYLINDER = "cylinder"
+    SPHERE = "sphere"
+
+
 @dataclass(frozen=True)
 class Geom:
     """A primitive shape in its link frame.
 
     ``kind`` 'box' (size = (x, y, z) [m]), 'cylinder' (size = (radius, length) [m], axis along
-    the shape's z) or 'sphere' (size = (radius,)); ``xyz`` [m] and ``rpy`` [rad] place it;
-    ``material`` names an entry of :data:`MATERIALS`.
+    the shape's z) or 'sphere' (size = (radius,)), a :class:`GeomKind` (its plain string value is
+    accepted); ``xyz`` [m] and ``rpy`` [rad] place it; ``material`` names an entry of
+    :data:`MATERIALS`.
     """
 
-    kind: str
+    kind: GeomKind
     size: tuple[float, ...]
     xyz: tuple[float, float, float] = (0.0, 0.0, 0.0)
     rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)
     material: str = "white"
+
+    def __post_init__(self) -> None:
+        try:
+            object.__setattr__(self, "kind", GeomKind(self.kind))
+        except ValueError:
+            raise RobotError(f"unknown primitive kind {self.kind!r}") from None
 
 
 @dataclass(frozen=True)
@@ -160,18 +176,19 @@ def primitive_inertia(shape: Geom, mass: float) -> np.ndarray:
     Box: m/12 (b² + c²) etc.; cylinder (radius r, length h, axis z): m(3r² + h²)/12 across,
     m r²/2 along; sphere: 2 m r²/5. The rotation is the shape's ``rpy`` (R = Rz Ry Rx).
     """
-    if shape.kind == "box":
-        a, b, c = shape.size
-        d = np.array([b * b + c * c, a * a + c * c, a * a + b * b]) * mass / 12.0
-    elif shape.kind == "cylinder":
-        r, h = shape.size
-        across = mass * (3.0 * r * r + h * h) / 12.0
-        d = np.array([across, across, 0.5 * mass * r * r])
-    elif shape.kind == "sphere":
-        (r,) = shape.size
-        d = np.full(3, 0.4 * mass * r * r)
-    else:
-        raise RobotError(f"unknown primitive kind {shape.kind!r}")
+    match shape.kind:
+        case GeomKind.BOX:
+            a, b, c = shape.size
+            d = np.array([b * b + c * c, a * a + c * c, a * a + b * b]) * mass / 12.0
+        case GeomKind.CYLINDER:
+            r, h = shape.size
+            across = mass * (3.0 * r * r + h * h) / 12.0
+            d = np.array([across, across, 0.5 * mass * r * r])
+        case GeomKind.SPHERE:
+            (r,) = shape.size
+            d = np.full(3, 0.4 * mass * r * r)
+        case _:
+            raise RobotError(f"unknown primitive kind {shape.kind!r}")
     rot = rpy_matrix(shape.rpy)
     return rot @ np.diag(d) @ rot.T
 
@@ -217,45 +234,45 @@ def _leg(side: str) -> tuple[list[Link], list[Joint]]:
     p = "L" if side == "left" else "R"
     mir = (lambda v: v) if side == "left" else _mirror
     sole_z = -FOOT_HEIGHT + 0.5 * SOLE_SIZE[2]
-    sole = Geom("box", SOLE_SIZE, (0.0, 0.0, sole_z), material="blue")
+    sole = Geom(GeomKind.BOX, SOLE_SIZE, (0.0, 0.0, sole_z), material="blue")
     links = [
         Link(
             f"{p}Pelvis",
             0.07118,
             mir((-0.00781, -0.01114, 0.02661)),
-            (Geom("sphere", (0.022,), material="grey"),),
+            (Geom(GeomKind.SPHERE, (0.022,), material="grey"),),
         ),
         Link(
             f"{p}Hip",
             0.13053,
             mir((-0.01549, 0.00029, -0.00515)),
-            (Geom("cylinder", (0.022, 0.05), rpy=_ALONG_X, material="grey"),),
+            (Geom(GeomKind.CYLINDER, (0.022, 0.05), rpy=_ALONG_X, material="grey"),),
         ),
         Link(
             f"{p}Thigh",
             0.38976,
             mir((0.00138, 0.00221, -0.05373)),
-            (Geom("cylinder", (0.028, THIGH_LENGTH), (0.0, 0.0, -0.5 * THIGH_LENGTH)),),
+            (Geom(GeomKind.CYLINDER, (0.028, THIGH_LENGTH), (0.0, 0.0, -0.5 * THIGH_LENGTH)),),
         ),
         Link(
             f"{p}Tibia",
             0.29163,
             mir((0.00453, 0.00225, -0.04936)),
-            (Geom("cylinder", (0.025, TIBIA_LENGTH), (0.0, 0.0, -0.5 * TIBIA_LENGTH)),),
+            (Geom(GeomKind.CYLINDER, (0.025, TIBIA_LENGTH), (0.0, 0.0, -0.5 * TIBIA_LENGTH)),),
         ),
         Link(
             f"{p}AnklePitch",
             0.13415,
             mir((0.00045, 0.00029, 0.00685)),
-            (Geom("cylinder", (0.02, 0.05), rpy=_ALONG_Y, material="grey"),),
+            (Geom(GeomKind.CYLINDER, (0.02, 0.05), rpy=_ALONG_Y, material="grey"),),
         ),
         Link(
             f"{p}Foot",
             0.16171,
             mir((0.02542, 0.0033, -0.03239)),
-            (Geom("box", (0.06, 0.05, 0.03), (0.0, 0.0, -0.018), material="orange"), sole),
+            (Geom(GeomKind.BOX, (0.06, 0.05, 0.03), (0.0, 0.0, -0.018), material="orange"), sole),
             collisions=(sole,),
-            inertia_shape=Geom("box", (SOLE_SIZE[0], SOLE_SIZE[1], FOOT_HEIGHT)),
+            inertia_shape=Geom(GeomKind.BOX, (SOLE_SIZE[0], SOLE_SIZE[1], FOOT_HEIGHT)),
         ),
     ]
     l0, u0 = -1.1453, 0.7408  # HipYawPitch: the same limits on both legs (mirror-symmetric axes)
@@ -288,7 +305,7 @@ def _arm(side: str) -> tuple[list[Link], list[Joint]]:
             f"{p}Shoulder",
             0.07504,
             mir((-0.00165, -0.02663, 0.00014)),
-            (Geom("sphere", (0.028,), material="grey"),),
+            (Geom(GeomKind.SPHERE, (0.028,), material="grey"),),
         ),
         Link(
             f"{p}Bicep",
@@ -296,7 +313,7 @@ def _arm(side: str) -> tuple[list[Link], list[Joint]]:
             mir((0.02455, 0.00563, 0.0033)),
             (
                 Geom(
-                    "cylinder",
+                    GeomKind.CYLINDER,
                     (0.024, UPPER_ARM_LENGTH),
                     (0.5 * UPPER_ARM_LENGTH, 0.0, 0.0),
                     _ALONG_X,
@@ -307,14 +324,14 @@ def _arm(side: str) -> tuple[list[Link], list[Joint]]:
             f"{p}Elbow",
             0.06483,
             mir((-0.02744, 0.0, -0.00014)),
-            (Geom("sphere", (0.02,), material="grey"),),
+            (Geom(GeomKind.SPHERE, (0.02,), material="grey"),),
         ),
         # forearm + wrist + hand lumped (0.07778 + 0.18533 kg); COM of the pair
         Link(
             f"{p}ForeArm",
             0.26311,
             mir((0.07115, 0.00021, 0.00239)),
-            (Geom("cylinder", (0.021, fore_len), (0.5 * fore_len, 0.0, 0.0), _ALONG_X),),
+            (Geom(GeomKind.CYLINDER, (0.021, fore_len), (0.5 * fore_len, 0.0, 0.0), _ALONG_X),),
         ),
     ]
     roll = (-0.3142, 1.3265) if side == "left" else (-1.3265, 0.3142)
@@ -345,29 +362,29 @@ def _arm(side: str) -> tuple[list[Link], list[Joint]]:
 
 
 def _build() -> RobotDescription:
-    torso_box = Geom("box", (0.085, 0.14, 0.16), (-0.005, 0.0, 0.035))
+    torso_box = Geom(GeomKind.BOX, (0.085, 0.14, 0.16), (-0.005, 0.0, 0.035))
     torso = Link(
         "torso",
         1.0496,
         (-0.00413, 0.0, 0.04342),
-        (torso_box, Geom("box", (0.06, 0.13, 0.03), (-0.01, 0.0, -0.06), material="grey")),
+        (torso_box, Geom(GeomKind.BOX, (0.06, 0.13, 0.03), (-0.01, 0.0, -0.06), material="grey")),
         collisions=(torso_box,),
         inertia_shape=torso_box,
     )
-    head_ball = Geom("sphere", (0.062,), (0.0, 0.0, 0.058))
+    head_ball = Geom(GeomKind.SPHERE, (0.062,), (0.0, 0.0, 0.058))
     links = [
         torso,
         Link(
             "Neck",
             0.07842,
             (-1e-05, 0.0, -0.02742),
-            (Geom("cylinder", (0.018, 0.04), (0.0, 0.0, -0.02), material="grey"),),
+            (Geom(GeomKind.CYLINDER, (0.018, 0.04), (0.0, 0.0, -0.02), material="grey"),),
         ),
         Link(
             "Head",
             0.60533,
             (-0.00112, 0.0, 0.05258),
-            (head_ball, Geom("sphere", (0.012,), (0.055, 0.0, 0.07), material="orange")),
+            (head_ball, Geom(GeomKind.SPHERE, (0.012,), (0.055, 0.0, 0.07), material="orange")),
             collisions=(head_ball,),
             inertia_shape=head_ball,
         ),

@@ -18,7 +18,7 @@ import numpy as np
 
 from sim.robot.errors import RobotError
 from sim.robot.kinematics import axis_angle
-from sim.robot.model import MATERIALS, NAO, Geom, Link, RobotDescription, rpy_matrix
+from sim.robot.model import MATERIALS, NAO, Geom, GeomKind, Link, RobotDescription, rpy_matrix
 
 #: Where the URDF lives in the repository.
 URDF_PATH = pathlib.Path(__file__).resolve().parents[2] / "static" / "nao" / "nao.urdf"
@@ -34,13 +34,15 @@ def _v(vs: tuple[float, ...]) -> str:
 
 
 def _geometry(g: Geom) -> str:
-    if g.kind == "box":
-        return f'<box size="{_v(g.size)}"/>'
-    if g.kind == "cylinder":
-        return f'<cylinder radius="{_f(g.size[0])}" length="{_f(g.size[1])}"/>'
-    if g.kind == "sphere":
-        return f'<sphere radius="{_f(g.size[0])}"/>'
-    raise RobotError(f"unknown primitive kind {g.kind!r}")
+    match g.kind:
+        case GeomKind.BOX:
+            return f'<box size="{_v(g.size)}"/>'
+        case GeomKind.CYLINDER:
+            return f'<cylinder radius="{_f(g.size[0])}" length="{_f(g.size[1])}"/>'
+        case GeomKind.SPHERE:
+            return f'<sphere radius="{_f(g.size[0])}"/>'
+        case _:
+            raise RobotError(f"unknown primitive kind {g.kind!r}")
 
 
 def _link(lk: Link) -> list[str]:
