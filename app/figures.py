@@ -12,6 +12,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.patches import Circle, Polygon  # noqa: E402
 
+from planner import Box, Disc  # noqa: E402
+
 LEFT_COLOUR, RIGHT_COLOUR = "tab:blue", "tab:red"
 
 
@@ -28,15 +30,12 @@ def field_figure(path: Path, sc, session, traj: np.ndarray, paths, footsteps) ->
     fig, ax = plt.subplots(figsize=(9, 6.5))
     for seg in session.field.lines():
         ax.plot(seg[:, 0], seg[:, 1], color="0.75", linewidth=0.8, zorder=0)
-    for o in session.obstacles:
-        if o.kind == "disc":
-            ax.add_patch(Circle((o.x, o.y), o.radius, color="orange" if o.is_ball else "0.4"))
-        else:
-            c, s = math.cos(o.yaw), math.sin(o.yaw)
-            hx, hy = o.size_x / 2, o.size_y / 2
-            pts = [(o.x + c * u - s * v, o.y + s * u + c * v)
-                   for u, v in ((hx, hy), (-hx, hy), (-hx, -hy), (hx, -hy))]  # fmt: skip
-            ax.add_patch(Polygon(pts, closed=True, color="0.4"))
+    for spec in session.obstacles:
+        match o := spec.planner_obstacle():
+            case Disc():
+                ax.add_patch(Circle((o.x, o.y), o.radius, color="orange" if o.is_ball else "0.4"))
+            case Box():
+                ax.add_patch(Polygon(o.corners(), closed=True, color="0.4"))
     for i, wp in enumerate(paths):
         ax.plot(wp[:, 0], wp[:, 1], "--", color="tab:green", linewidth=1.0, alpha=0.4 + 0.6 * (
             i == len(paths) - 1), label="plan" if i == len(paths) - 1 else None)  # fmt: skip

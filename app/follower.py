@@ -23,8 +23,7 @@ from functools import cached_property
 import numpy as np
 
 from app.planning import IMPROVEMENT_MIN, PlanResult, PlanStage
-from app.scenario import ObstacleSpec
-from planner import Box, Disc, Path, PathStatus, decompose, estimate_time, integrate
+from planner import Path, PathStatus, decompose, estimate_time, integrate
 from planner.collision import Scene
 from sim.gait import GaitError, Stop, WalkEngine
 from sim.gait.frames import Pose, compose, relative, wrap_angle
@@ -170,12 +169,6 @@ def finished_count(plan: Plan, engine: WalkEngine) -> int:
     return n
 
 
-def to_planner_obstacle(o: ObstacleSpec) -> Disc | Box:
-    if o.kind == "disc":
-        return Disc(o.x, o.y, o.radius, is_ball=o.is_ball)
-    return Box(o.x, o.y, o.size_x, o.size_y, o.yaw)
-
-
 def path_arc_length(
     wp: np.ndarray, p: Sequence[float], lo: float = 0.0, hi: float = math.inf
 ) -> float:
@@ -227,7 +220,7 @@ class PlanFollowing:
         self._plan_count += 1
         self._planning.submit(
             field_kind=self.scenario.field_kind,
-            obstacles=tuple(to_planner_obstacle(o) for o in self.obstacles),
+            obstacles=tuple(o.planner_obstacle() for o in self.obstacles),
             start=tuple(float(v) for v in self._start_prediction()[0]),
             goals=tuple(self._tour()),
             settings=self.planner_settings,
@@ -491,7 +484,7 @@ class PlanFollowing:
         """The robot's disc (the planner's robot radius, no clearance) overlaps no obstacle on
         the straight from ``a`` to ``b`` (x, y in the field frame)."""
         scene = Scene.build(
-            self.field, [to_planner_obstacle(o) for o in self.obstacles],
+            self.field, [o.planner_obstacle() for o in self.obstacles],
             self.planner_settings.robot_radius, 0.0, avoid_ball=False,
         )  # fmt: skip
         return scene.segment_free(float(a[0]), float(a[1]), float(b[0]), float(b[1]))

@@ -35,6 +35,7 @@ from planner.limits import (
     DEFAULT_TIME_LIMIT,
     PLAN_LIMITS,
 )
+from planner.obstacles import ObstacleKind, obstacle_of_kind
 from sim.balance.errors import BalanceError
 from sim.balance.stabiliser import GAIN_SWITCHES, StabiliserGains
 from sim.gait.errors import GaitError
@@ -111,9 +112,9 @@ class Goal:
 
 @dataclass(frozen=True)
 class ObstacleSpec:
-    """An obstacle as written in a scenario: 'disc' (radius) or 'box' (size_x, size_y, yaw)."""
+    """An obstacle as written in a scenario: a disc (radius) or a box (size_x, size_y, yaw)."""
 
-    kind: str
+    kind: ObstacleKind
     x: float
     y: float
     radius: float = 0.2
@@ -123,10 +124,10 @@ class ObstacleSpec:
     is_ball: bool = False
 
     def planner_obstacle(self) -> Disc | Box:
-        """The ``planner`` obstacle this spec describes."""
-        if self.kind == "disc":
-            return Disc(self.x, self.y, self.radius, is_ball=self.is_ball)
-        return Box(self.x, self.y, self.size_x, self.size_y, self.yaw)
+        """The ``planner`` obstacle this spec describes (``InvalidObstacle`` out of range)."""
+        return obstacle_of_kind(self.kind, self.x, self.y, radius=self.radius,
+                                size_x=self.size_x, size_y=self.size_y, yaw=self.yaw,
+                                is_ball=self.is_ball)  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -413,18 +414,18 @@ def _disc(r: _Reader, x: float, y: float, default_radius: float, is_ball: bool =
 
 
 def _obstacle(r: _Reader, kind: str) -> ObstacleSpec:
-    okind = r.choice("kind", ("disc", "box"), "disc")
+    okind = ObstacleKind(r.choice("kind", tuple(ObstacleKind), ObstacleKind.DISC))
     x, y = _coordinate(r, kind, "x"), _coordinate(r, kind, "y")
-    if okind == "disc":
+    if okind == ObstacleKind.DISC:
         is_ball = r.get("ball", bool, False)
         d = _disc(r, x, y, 0.042 if is_ball else 0.2, is_ball)
-        return ObstacleSpec("disc", d.x, d.y, radius=d.radius, is_ball=is_ball)
+        return ObstacleSpec(ObstacleKind.DISC, d.x, d.y, radius=d.radius, is_ball=is_ball)
     values = {"x": x, "y": y, "size_x": r.get("size_x", float), "size_y": r.get("size_y", float)}
     values["yaw"] = _yaw(r)
     keys = {"x": "x", "y": "y", "size_x": "size_x", "size_y": "size_y", "yaw": "yaw_deg"}
     base = {"x": 0.0, "y": 0.0, "size_x": 0.2, "size_y": 0.2, "yaw": 0.0}
     b = _construct(r, lambda v: Box(**{**base, **v}), values, keys)
-    return ObstacleSpec("box", b.x, b.y, size_x=b.size_x, size_y=b.size_y, yaw=b.yaw)
+    return ObstacleSpec(ObstacleKind.BOX, b.x, b.y, size_x=b.size_x, size_y=b.size_y, yaw=b.yaw)
 
 
 def _push(r: _Reader, t: float) -> TimedEvent:

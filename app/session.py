@@ -39,7 +39,6 @@ from app import commands as C
 from app.follower import (
     Plan,
     PlanFollowing,
-    to_planner_obstacle,
 )
 from app.metrics import HISTORY_SECONDS, Metrics, MetricsRecorder
 from app.pacing import PacedLoop
@@ -158,7 +157,7 @@ class Session(SessionCommands, PlanFollowing, PacedLoop):
     def _shortest_length(self) -> float:
         """L* [m]: the exact shortest route from the start through the goals (planner.reference)
         for the scenario's robot radius and clearance; nan if a leg has none."""
-        obstacles = [to_planner_obstacle(o) for o in self.obstacles]
+        obstacles = [o.planner_obstacle() for o in self.obstacles]
         s = self.scenario.start
         here, total = (s.x, s.y, s.yaw), 0.0
         try:

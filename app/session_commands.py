@@ -17,11 +17,10 @@ import numpy as np
 
 from app import commands as C
 from app.errors import InvalidCommand, InvalidScenario
-from app.follower import to_planner_obstacle
 from app.gaitcheck import gait_refusal
 from app.pacing import drain
 from app.scenario import FIELD_HALF_SIZE, MODES, ObstacleSpec, Scenario, load_scenario
-from planner import PLANNERS, PlannerError
+from planner import PLANNERS, ObstacleKind, PlannerError
 from planner.limits import OBSTACLE_LIMITS, PLAN_LIMITS
 from sim.balance.stabiliser import StabiliserGains
 from sim.gait import GaitError, GaitParams
@@ -59,7 +58,7 @@ class SessionCommands:
                 o = self._obstacle(cmd.index)
                 self._check_point(cmd.x, cmd.y, "obstacle")
                 moved = replace(o, x=float(cmd.x), y=float(cmd.y), **cmd.shape())
-                to_planner_obstacle(moved)  # the planner's ranges (InvalidObstacle otherwise)
+                moved.planner_obstacle()  # the planner's ranges (InvalidObstacle otherwise)
                 self.obstacles[cmd.index] = moved
                 self._obstacles_changed()
             case C.AddObstacle():
@@ -68,7 +67,9 @@ class SessionCommands:
                     OBSTACLE_LIMITS["radius"].check("obstacle radius", cmd.radius, PlannerError)
                 except PlannerError as e:
                     raise InvalidCommand(str(e)) from e
-                self.obstacles.append(ObstacleSpec("disc", float(cmd.x), float(cmd.y), cmd.radius))
+                self.obstacles.append(
+                    ObstacleSpec(ObstacleKind.DISC, float(cmd.x), float(cmd.y), cmd.radius)
+                )
                 self._obstacles_changed()
             case C.RemoveObstacle():
                 self._obstacle(cmd.index)

@@ -18,7 +18,7 @@ import numpy as np
 
 from app.errors import InvalidArgument
 from planner.limits import DEFAULT_ROBOT_RADIUS
-from planner.obstacles import Box, Disc
+from planner.obstacles import Box, Disc, ObstacleKind, obstacle_of_kind
 from sim.balance.estimate import BalanceState
 from sim.gait.params import GaitParams
 from sim.gait.types import Footstep, GaitSample
@@ -39,9 +39,9 @@ class Event:
 
 @dataclass(frozen=True)
 class ObstacleView:
-    """An obstacle as drawn: kind 'disc' (radius) or 'box' (size_x, size_y, yaw); ball flag."""
+    """An obstacle as drawn: a disc (radius) or a box (size_x, size_y, yaw); ball flag."""
 
-    kind: str
+    kind: ObstacleKind
     x: float
     y: float
     radius: float = 0.0
@@ -52,9 +52,9 @@ class ObstacleView:
 
     def planner_obstacle(self) -> Disc | Box:
         """The ``planner`` obstacle drawn (raises ``InvalidObstacle`` for values out of range)."""
-        if self.kind == "box":
-            return Box(self.x, self.y, self.size_x, self.size_y, self.yaw)
-        return Disc(self.x, self.y, self.radius, is_ball=self.is_ball)
+        return obstacle_of_kind(self.kind, self.x, self.y, radius=self.radius,
+                                size_x=self.size_x, size_y=self.size_y, yaw=self.yaw,
+                                is_ball=self.is_ball)  # fmt: skip
 
 
 @dataclass(frozen=True)

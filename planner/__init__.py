@@ -16,7 +16,7 @@ from planner.errors import (
     PlannerError,
     UnknownPlanner,
 )
-from planner.field import Field
+from planner.field import Field, FieldKind
 from planner.limits import (
     DEFAULT_CLEARANCE,
     DEFAULT_PLANNER,
@@ -28,7 +28,7 @@ from planner.limits import (
     PLAN_LIMITS,
     Bound,
 )
-from planner.obstacles import Box, Disc, Obstacle
+from planner.obstacles import Box, Disc, Obstacle, ObstacleKind
 from planner.ompl_planner import PLANNERS, Path, PathStatus, plan_path
 
 __all__ = [
@@ -46,10 +46,12 @@ __all__ = [
     "Disc",
     "EmptyPath",
     "Field",
+    "FieldKind",
     "InvalidField",
     "InvalidObstacle",
     "InvalidPlanRequest",
     "Obstacle",
+    "ObstacleKind",
     "Path",
     "PathStatus",
     "PlannerError",

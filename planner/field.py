@@ -19,6 +19,7 @@ goal from the side. A goal's mouth stays open.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from enum import StrEnum
 
 import numpy as np
 
@@ -26,7 +27,16 @@ from planner.errors import InvalidField
 from planner.limits import FIELD_LIMITS
 from planner.obstacles import Box, Disc
 
-KINDS = ("robocup3d", "spl")
+
+class FieldKind(StrEnum):
+    """The fields the planner knows: the RoboCup 3D simulation league's and the SPL's."""
+
+    ROBOCUP3D = "robocup3d"
+    SPL = "spl"
+
+
+#: The field kinds' names, for messages and the scenario loader's choice.
+KINDS = tuple(k.value for k in FieldKind)
 
 
 @dataclass(frozen=True)
@@ -36,7 +46,7 @@ class Field:
     Every dimension must be a number inside ``planner.limits.FIELD_LIMITS``; otherwise
     ``InvalidField`` (a ``ValueError``) names it and its range."""
 
-    kind: str
+    kind: FieldKind
     length: float
     width: float
     goal_width: float
@@ -57,6 +67,7 @@ class Field:
         """Re-check every field (a frozen dataclass can still be forged with object.__setattr__)."""
         if not isinstance(self.kind, str) or self.kind not in KINDS:
             raise InvalidField(f"Field.kind must be one of {KINDS}, got {self.kind!r}")
+        object.__setattr__(self, "kind", FieldKind(self.kind))
         for name, bound in FIELD_LIMITS.items():
             bound.check(f"Field.{name}", getattr(self, name), InvalidField)
 
@@ -64,7 +75,7 @@ class Field:
     def robocup3d(cls) -> Field:
         """The RoboCup 3D simulation field (ARCHITECTURE.md reference numbers)."""
         return cls(
-            kind="robocup3d",
+            kind=FieldKind.ROBOCUP3D,
             length=30.0,
             width=20.0,
             goal_width=2.1,
@@ -80,7 +91,7 @@ class Field:
     def spl(cls) -> Field:
         """The RoboCup SPL field (9 × 6 m, 0.7 m border strip)."""
         return cls(
-            kind="spl",
+            kind=FieldKind.SPL,
             length=9.0,
             width=6.0,
             goal_width=1.5,
@@ -97,11 +108,13 @@ class Field:
     @classmethod
     def by_kind(cls, kind: str) -> Field:
         """``Field.robocup3d()`` or ``Field.spl()`` by ``kind`` name; ``InvalidField`` otherwise."""
-        if kind == "robocup3d":
-            return cls.robocup3d()
-        if kind == "spl":
-            return cls.spl()
-        raise InvalidField(f"unknown field kind {kind!r}; expected one of {KINDS}")
+        match kind:
+            case FieldKind.ROBOCUP3D:
+                return cls.robocup3d()
+            case FieldKind.SPL:
+                return cls.spl()
+            case _:
+                raise InvalidField(f"unknown field kind {kind!r}; expected one of {KINDS}")
 
     # -- planning area -------------------------------------------------------------------------
     def bounds(self, margin: float = 0.0) -> tuple[float, float, float, float]:

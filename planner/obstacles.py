@@ -11,9 +11,18 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable
 from dataclasses import dataclass, fields
+from enum import StrEnum
+from typing import ClassVar
 
 from planner.errors import InvalidObstacle, InvalidPlanRequest
 from planner.limits import MAX_OBSTACLES, OBSTACLE_LIMITS
+
+
+class ObstacleKind(StrEnum):
+    """An obstacle's shape: a disc (robots, goal posts, the ball) or an oriented box."""
+
+    DISC = "disc"
+    BOX = "box"
 
 
 def _check_fields(obj: Disc | Box) -> None:
@@ -32,6 +41,7 @@ class Disc:
     ``is_ball`` marks the ball, which ``plan_path(avoid_ball=False)`` ignores.
     """
 
+    kind: ClassVar[ObstacleKind] = ObstacleKind.DISC
     x: float
     y: float
     radius: float
@@ -55,6 +65,7 @@ class Disc:
 class Box:
     """A rectangle centred at (x, y) [m], sides ``size_x`` × ``size_y`` [m], yaw ``yaw`` [rad]."""
 
+    kind: ClassVar[ObstacleKind] = ObstacleKind.BOX
     x: float
     y: float
     size_x: float
@@ -85,6 +96,31 @@ class Box:
 
 
 Obstacle = Disc | Box
+
+
+def obstacle_of_kind(
+    kind: ObstacleKind,
+    x: float,
+    y: float,
+    *,
+    radius: float = 0.0,
+    size_x: float = 0.0,
+    size_y: float = 0.0,
+    yaw: float = 0.0,
+    is_ball: bool = False,
+) -> Obstacle:
+    """The ``Disc`` (``radius``, ``is_ball``) or ``Box`` (``size_x``, ``size_y``, ``yaw``) of
+    ``kind`` at (x, y) [m]; the other kind's arguments are ignored. ``InvalidObstacle`` for an
+    unknown kind or a value out of ``OBSTACLE_LIMITS``."""
+    match kind:
+        case ObstacleKind.DISC:
+            return Disc(x, y, radius, is_ball=is_ball)
+        case ObstacleKind.BOX:
+            return Box(x, y, size_x, size_y, yaw)
+        case _:
+            raise InvalidObstacle(
+                f"obstacle kind must be one of {[k.value for k in ObstacleKind]}, got {kind!r}"
+            )
 
 
 def obstacle_tuple(obstacles: Iterable[Obstacle]) -> tuple[Obstacle, ...]:

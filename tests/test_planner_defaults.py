@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 
 from app.scenario import PlannerSettings, Scenario, list_scenarios, load_scenario
-from app.session import to_planner_obstacle
 from planner import (
     DEFAULT_CLEARANCE,
     DEFAULT_PLANNER,
@@ -45,7 +44,7 @@ def test_default_plan_within_5_percent_of_shortest_on_shipped_scenario(name: str
     sc = load_scenario(name)
     ps = sc.planner
     fld = Field.by_kind(sc.field_kind)
-    obs = [to_planner_obstacle(o) for o in sc.obstacles]
+    obs = [o.planner_obstacle() for o in sc.obstacles]
     for k, (s, g) in enumerate(legs(sc)):
         ref = shortest_path_length(
             fld, obs, s, g, robot_radius=ps.robot_radius, clearance=ps.clearance

@@ -12,7 +12,7 @@ import pytest
 from app import commands as C
 from app.planning import PlannerClient, PlanStage, failure_reason
 from app.scenario import PlannerSettings, load_scenario, parse_scenario
-from app.session import Session, to_planner_obstacle
+from app.session import Session
 from planner import Box, Field, PathStatus, plan_path
 from planner.reference import shortest_path
 from tests.test_hardening_runner import WALLED
@@ -63,7 +63,7 @@ def test_failures_say_why_in_words():
     st = _one(client, start=(-20.0, 0.0, 0.0)).stats
     assert st.failure.startswith("invalid start:") and "off the field" in st.failure
     walled = parse_scenario(WALLED, "walled.toml")
-    obstacles = tuple(to_planner_obstacle(o) for o in walled.obstacles)
+    obstacles = tuple(o.planner_obstacle() for o in walled.obstacles)
     st = _one(client, obstacles=obstacles, start=(0.0, 0.0, 0.0), goals=((4.0, 0.0, 0.0),)).stats
     assert st.failure.startswith("infeasible:"), st
     # a route exists, but one planner iteration cannot grow around a 6 m wall: a timeout

@@ -35,6 +35,7 @@ from app.telemetry import (
     TelemetryRecorder,
     measured_fields,
 )
+from planner.obstacles import ObstacleKind
 from sim.balance.stabiliser import StabiliserGains
 from sim.gait.params import GaitParams
 from sim.physics.errors import PhysicsError
@@ -278,10 +279,10 @@ class SoccerSession(PacedLoop):
         m = p.measurement
         ball = mt.arena.ball.position
         obstacles = (
-            ObstacleView("disc", float(ball[0]), float(ball[1]), mt.ball_spec.radius,
+            ObstacleView(ObstacleKind.DISC, float(ball[0]), float(ball[1]), mt.ball_spec.radius,
                          is_ball=True),
-            *(ObstacleView("disc", o.x, o.y, o.radius) for o in mt.static_obstacles
-              if hasattr(o, "radius")),
+            *(ObstacleView(ObstacleKind.DISC, o.x, o.y, o.radius) for o in mt.static_obstacles
+              if o.kind == ObstacleKind.DISC),
         )  # fmt: skip
         steps = p.engine.footsteps
         robots = tuple(

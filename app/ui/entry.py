@@ -16,15 +16,16 @@ from typing import Any
 from app.commands import Command
 from app.telemetry import ObstacleView, Telemetry
 from app.ui import handlers as h
+from planner.obstacles import ObstacleKind
 
 #: Obstacle inputs: key -> (label, kinds it applies to, GUI step).
-OBSTACLE_FIELDS: dict[str, tuple[str, tuple[str, ...], float]] = {
-    "x": ("obstacle x [m]", ("disc", "box"), 0.01),
-    "y": ("obstacle y [m]", ("disc", "box"), 0.01),
-    "radius": ("radius [m]", ("disc",), 0.01),
-    "size_x": ("size x [m]", ("box",), 0.01),
-    "size_y": ("size y [m]", ("box",), 0.01),
-    "yaw": ("obstacle yaw [deg]", ("box",), 0.1),
+OBSTACLE_FIELDS: dict[str, tuple[str, tuple[ObstacleKind, ...], float]] = {
+    "x": ("obstacle x [m]", (ObstacleKind.DISC, ObstacleKind.BOX), 0.01),
+    "y": ("obstacle y [m]", (ObstacleKind.DISC, ObstacleKind.BOX), 0.01),
+    "radius": ("radius [m]", (ObstacleKind.DISC,), 0.01),
+    "size_x": ("size x [m]", (ObstacleKind.BOX,), 0.01),
+    "size_y": ("size y [m]", (ObstacleKind.BOX,), 0.01),
+    "yaw": ("obstacle yaw [deg]", (ObstacleKind.BOX,), 0.1),
 }
 #: Target inputs: key -> (label, GUI step).
 TARGET_FIELDS: dict[str, tuple[str, float]] = {

@@ -29,7 +29,7 @@ from app.commands import (
 )
 from app.errors import InvalidArgument
 from app.telemetry import ObstacleView
-from planner import PLANNERS
+from planner import PLANNERS, ObstacleKind
 from planner.errors import PlannerError
 from planner.limits import DEFAULT_ROBOT_RADIUS, OBSTACLE_LIMITS, PLAN_LIMITS
 from sim.gait.errors import GaitError
@@ -122,7 +122,7 @@ def target_command(
 
 def _obstacle_reach(ob: ObstacleView) -> float:
     """Radius [m] of the disc that covers an obstacle's footprint."""
-    if ob.kind == "box":
+    if ob.kind == ObstacleKind.BOX:
         return 0.5 * math.hypot(ob.size_x, ob.size_y)
     return ob.radius
 
@@ -136,7 +136,7 @@ def obstacle_at(
         if ob.is_ball:
             continue
         dx, dy = x - ob.x, y - ob.y
-        if ob.kind == "box":
+        if ob.kind == ObstacleKind.BOX:
             c, s = math.cos(ob.yaw), math.sin(ob.yaw)
             lx, ly = abs(c * dx + s * dy), abs(-s * dx + c * dy)
             hx, hy = 0.5 * ob.size_x, 0.5 * ob.size_y
@@ -225,7 +225,7 @@ def obstacle_entry_command(
     ob = obstacles[index]
     shape: dict[str, float] = {}
     try:
-        if ob.kind == "box":
+        if ob.kind == ObstacleKind.BOX:
             for key in ("size_x", "size_y"):
                 v = _number(values.get(key), f"obstacle {key.replace('_', ' ')}")
                 shape[key] = OBSTACLE_LIMITS[key].check(f"obstacle {key}", v, PlannerError)

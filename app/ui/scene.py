@@ -44,6 +44,7 @@ from app.ui.plots import COLORS as PLOT_COLORS
 from app.ui.plots import FOOT_COLORS, newest_subsample
 from app.ui.viewer import Viewer
 from planner.field import Field
+from planner.obstacles import ObstacleKind
 from sim.gait.frames import wrap_angle
 from sim.gait.types import Footstep
 
@@ -767,7 +768,7 @@ class ObstacleNodes:
                 body = sc.add_icosphere(
                     f"/obstacles/o{i}/body", radius=r, color=COLOR["ball"], position=(0, 0, r)
                 )
-            elif ob.kind == "box":
+            elif ob.kind == ObstacleKind.BOX:
                 body = sc.add_box(
                     f"/obstacles/o{i}/body",
                     color=COLOR["obstacle"],
