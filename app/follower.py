@@ -23,6 +23,7 @@ from functools import cached_property
 import numpy as np
 
 from app.planning import IMPROVEMENT_MIN, PlanResult, PlanStage
+from app.telemetry import EventKind
 from planner import Path, PathStatus, decompose, estimate_time, integrate
 from planner.collision import Scene
 from sim.gait import GaitError, Stop, WalkEngine
@@ -212,7 +213,7 @@ class PlanFollowing:
             return here, as_pose(self.engine.pose)
         return predicted_start(self.engine, self.measurement.feet)
 
-    def _request_plan(self, kind: str, previous_target: np.ndarray | None = None) -> None:
+    def _request_plan(self, kind: EventKind, previous_target: np.ndarray | None = None) -> None:
         """Plan from the pose at which the new plan will take effect (the next primitive boundary,
         predicted) through the remaining goals. ``previous_target`` is restored if the planner
         finds the new goal invalid (inside an obstacle): a bad target changes nothing. Sync
@@ -234,7 +235,7 @@ class PlanFollowing:
     def _poll_plan(self) -> None:
         results, errors = self._planning.poll()
         for e in errors:
-            self._event("error", f"planning failed: {e}")
+            self._event(EventKind.ERROR, f"planning failed: {e}")
         for res in results:
             self._accept_plan(res)
         update = self._planning.reference_update()
@@ -250,13 +251,15 @@ class PlanFollowing:
         first = paths[0]
         if first.status == PathStatus.INVALID_GOAL and res.job.previous_target is not None:
             self.target = np.array(res.job.previous_target, dtype=float)
-            self._event("error", f"{res.stats.failure}: target not changed")
+            self._event(EventKind.ERROR, f"{res.stats.failure}: target not changed")
             return
         if first.status is not PathStatus.EXACT:  # an approximate path does not reach the goal
             self.metrics.no_path = True
             # an approximate path's message says how far short it ends; the reason is in stats
             approx = first.status is PathStatus.APPROXIMATE
-            self._event("no_path", first.message if approx else res.stats.failure or first.message)
+            self._event(
+                EventKind.NO_PATH, first.message if approx else res.stats.failure or first.message
+            )
             if not self.engine.is_standing:
                 self.engine.request(Stop())
             self._plan = None
@@ -268,7 +271,9 @@ class PlanFollowing:
         if res.job.stage is PlanStage.FINAL and self._counted_number == number and not improves:
             return  # the full budget found nothing shorter than the first solution: keep walking
         if len(legs) < len(paths):
-            self._event("error", f"goal {self.goal_index + len(legs) + 1}: {res.stats.failure}")
+            self._event(
+                EventKind.ERROR, f"goal {self.goal_index + len(legs) + 1}: {res.stats.failure}"
+            )
         # the robot moved while the plan was computed: start where the chain takes effect now
         start, ref = self._start_prediction()
         wp = np.array(legs[0].waypoints, dtype=float)
@@ -276,7 +281,7 @@ class PlanFollowing:
         legs[0] = replace(legs[0], waypoints=wp)
         self._install_plan(number, legs, start, ref)
         self._drawn_length = length
-        if kind == "replanned" and self._counted_number != number:
+        if kind == EventKind.REPLANNED and self._counted_number != number:
             self.metrics.replans += 1
         self._counted_number = number
         if self.metrics.path_length == 0.0:
@@ -339,7 +344,7 @@ class PlanFollowing:
         try:
             plan.ids = issue_chain(self.engine, plan.requests, ref)
         except GaitError as e:  # InfeasibleStep and bad values: a message, never a crash
-            self._event("error", f"cannot walk {plan.requests[0]!r}: {e}")
+            self._event(EventKind.ERROR, f"cannot walk {plan.requests[0]!r}: {e}")
             self._plan = None
             return
         plan.index = 0
@@ -352,7 +357,7 @@ class PlanFollowing:
                 self._new_engine(self.pose)
             rid = self.engine.request(req)
         except GaitError as e:  # InfeasibleStep and bad values: a message, never a crash
-            self._event("error", f"cannot walk {req!r}: {e}")
+            self._event(EventKind.ERROR, f"cannot walk {req!r}: {e}")
             self.recorder.issued(None, self.t, while_walking=False)
             return
         self.recorder.issued(rid, self.t, while_walking=False)
@@ -382,10 +387,10 @@ class PlanFollowing:
             rec = self.engine.record(plan.ids[k])
             self.metrics.requests_executed += 1
             if rec.status == RequestStatus.FAILED:
-                self._event("error", f"walk request failed: {rec.message}")
+                self._event(EventKind.ERROR, f"walk request failed: {rec.message}")
                 self._plan = None
                 if self.engine.is_standing:
-                    self._request_plan("replanned")
+                    self._request_plan(EventKind.REPLANNED)
                 return
             plan.index = k + 1
             if k == len(plan.requests) - 1:
@@ -414,14 +419,17 @@ class PlanFollowing:
         if pos <= sc.position_tol and head <= sc.heading_tol_deg:
             self.metrics.goals_reached += 1
             self._event(
-                "reached", f"goal {self.goal_index + 1} passed: {pos * 1000:.0f} mm, {head:.1f} deg"
+                EventKind.REACHED,
+                f"goal {self.goal_index + 1} passed: {pos * 1000:.0f} mm, {head:.1f} deg",
             )
             self.goal_index += 1
             nxt = self.goals[self.goal_index]
             self.target = np.array([nxt.x, nxt.y, nxt.yaw])
         else:
-            self._event("info", f"{pos * 1000:.0f} mm / {head:.1f} deg from the goal: replanning")
-            self._request_plan("replanned")
+            self._event(
+                EventKind.INFO, f"{pos * 1000:.0f} mm / {head:.1f} deg from the goal: replanning"
+            )
+            self._request_plan(EventKind.REPLANNED)
 
     def _drift_check(self, plan: Plan) -> bool:
         """True to keep walking the chain; beyond the thresholds the rest is re-derived (small
@@ -430,9 +438,10 @@ class PlanFollowing:
         s = self.planner_settings
         if drift > s.replan_drift or dyaw > math.radians(s.replan_heading_deg):
             self._event(
-                "info", f"drifted {drift * 100:.1f} cm / {math.degrees(dyaw):.1f} deg: replanning"
+                EventKind.INFO,
+                f"drifted {drift * 100:.1f} cm / {math.degrees(dyaw):.1f} deg: replanning",
             )
-            self._request_plan("replanned")
+            self._request_plan(EventKind.REPLANNED)
             return False
         if drift > REDECOMPOSE_DRIFT or dyaw > REDECOMPOSE_YAW:
             self._redecompose(plan)
@@ -467,8 +476,8 @@ class PlanFollowing:
             remaining = wp[-1:]
         if not self._footprint_free(start, remaining[0]):
             # the drifted start's straight to the path would touch an obstacle: plan round it
-            self._event("info", "the way back to the path is blocked: replanning")
-            self._request_plan("replanned")
+            self._event(EventKind.INFO, "the way back to the path is blocked: replanning")
+            self._request_plan(EventKind.REPLANNED)
             return
         new_wp = np.vstack([start, remaining])
         length = float(np.sum(np.hypot(*np.diff(new_wp[:, :2], axis=0).T)))
@@ -506,7 +515,7 @@ class PlanFollowing:
         if pos <= sc.position_tol and head <= sc.heading_tol_deg:
             self.metrics.goals_reached += 1
             self._event(
-                "reached",
+                EventKind.REACHED,
                 f"goal {self.goal_index + 1} reached: {pos * 1000:.0f} mm, {head:.1f} deg off",
             )
             self._corrections = 0
@@ -515,7 +524,7 @@ class PlanFollowing:
                 self.goal_index += 1
                 g = self.goals[self.goal_index]
                 self.target = np.array([g.x, g.y, g.yaw])
-                self._request_plan("planned")
+                self._request_plan(EventKind.PLANNED)
             else:
                 self.metrics.reached = True
                 self.metrics.time_to_reach = self.t
@@ -527,9 +536,11 @@ class PlanFollowing:
             return
         if self._corrections < MAX_CORRECTIONS:
             self._corrections += 1
-            self._event("info", f"{pos * 1000:.0f} mm / {head:.1f} deg from the goal: correcting")
-            self._request_plan("replanned")
+            self._event(
+                EventKind.INFO, f"{pos * 1000:.0f} mm / {head:.1f} deg from the goal: correcting"
+            )
+            self._request_plan(EventKind.REPLANNED)
         else:
-            self._event("error", f"goal missed by {pos * 1000:.0f} mm / {head:.1f} deg")
+            self._event(EventKind.ERROR, f"goal missed by {pos * 1000:.0f} mm / {head:.1f} deg")
             self.finished = True
             self._final_errors()

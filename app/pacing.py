@@ -14,6 +14,8 @@ import threading
 import time
 from collections.abc import Callable
 
+from app.telemetry import EventKind
+
 #: Seconds behind schedule after which the loop restarts its schedule from now.
 MAX_LAG = 0.5
 
@@ -94,5 +96,5 @@ class PacedLoop:
 
     def _crashed(self, e: Exception) -> None:
         with self._lock:
-            self._event("error", f"internal error: {type(e).__name__}: {e}")
+            self._event(EventKind.ERROR, f"internal error: {type(e).__name__}: {e}")
             self.playing = False

@@ -55,6 +55,7 @@ from enum import StrEnum
 
 from app.errors import InvalidArgument
 from app.scenario import PlannerSettings
+from app.telemetry import EventKind
 from planner import Box, Disc, Field, Path, PathStatus, PlannerError, plan_path
 from planner.ompl_planner import OPTIMIZING
 from planner.reference import shortest_path
@@ -101,7 +102,7 @@ class PlanJob:
     goals: tuple[tuple[float, float, float], ...]
     settings: PlannerSettings
     seed: int
-    kind: str = "planned"
+    kind: EventKind = EventKind.PLANNED
     previous_target: tuple[float, float, float] | None = None
     #: ``time.monotonic()`` at submission (async): the FINAL stage's budget counts from here
     submitted: float = math.nan

@@ -44,6 +44,7 @@ from app.optimise.backends import (
 from app.outdir import make_dir
 from app.progress import on_terminal, terminal_bar
 from app.scenario import Scenario, list_scenarios, load_scenario
+from app.telemetry import EventKind
 from planner import PathStatus
 
 TRAJECTORY_COLUMNS = (
@@ -156,8 +157,10 @@ def _planning_outcome(session, events: list, approximate: str) -> tuple[bool, st
     ended the run ("" if none)."""
     if approximate:
         return True, approximate
-    outcomes = [e for e in events if e.kind in ("planned", "replanned", "no_path")]
-    no_path = bool(outcomes) and outcomes[-1].kind == "no_path"
+    outcomes = [
+        e for e in events if e.kind in (EventKind.PLANNED, EventKind.REPLANNED, EventKind.NO_PATH)
+    ]
+    no_path = bool(outcomes) and outcomes[-1].kind == EventKind.NO_PATH
     return no_path, session.last_error
 
 

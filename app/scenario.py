@@ -21,6 +21,7 @@ import re
 import tomllib
 from collections.abc import Callable
 from dataclasses import dataclass, field, fields, replace
+from enum import StrEnum
 from pathlib import Path
 
 from app.errors import InvalidScenario
@@ -40,7 +41,7 @@ from sim.balance.errors import BalanceError
 from sim.balance.stabiliser import GAIN_SWITCHES, StabiliserGains
 from sim.gait.errors import GaitError
 from sim.gait.params import GaitParams
-from sim.physics.world import PUSH_DURATION_RANGE, PUSH_FORCE_MAX
+from sim.physics.world import MODES, PUSH_DURATION_RANGE, PUSH_FORCE_MAX, Mode
 from sim.robot.model import NAO_LIP_HEIGHT
 
 SCENARIO_DIR = Path(__file__).resolve().parent.parent / "static" / "scenarios"
@@ -79,9 +80,20 @@ GAIT_FILE_KEYS: dict[str, str] = {
 FIELD_HALF_SIZE = {
     k: (0.5 * Field.by_kind(k).length, 0.5 * Field.by_kind(k).width) for k in FIELD_KINDS
 }
-MODES = ("kinematic", "physics")
 EXPECTS = ("reached", "no_path", "goal")
-ACTIONS = ("retarget", "move_obstacle", "add_obstacle", "remove_obstacle", "push")
+
+
+class Action(StrEnum):
+    """What a timed scenario event does (``[[events]] action = ...``)."""
+
+    RETARGET = "retarget"
+    MOVE_OBSTACLE = "move_obstacle"
+    ADD_OBSTACLE = "add_obstacle"
+    REMOVE_OBSTACLE = "remove_obstacle"
+    PUSH = "push"
+
+
+ACTIONS = tuple(Action)
 
 #: (low, high, unit) of the keys the scenario owns. The time limit bounds a headless run; the
 #: tolerances and replan thresholds are compared with measured poses by the session.
@@ -136,7 +148,7 @@ class TimedEvent:
     or push the torso with ``force`` (fx, fy, fz) [N, field frame] for ``duration`` [s]."""
 
     t: float
-    action: str
+    action: Action
     x: float = 0.0
     y: float = 0.0
     yaw: float = 0.0
@@ -183,16 +195,16 @@ class Scenario:
     #: the stabiliser's gains in a physics session (``[balance]``; ``SESSION_GAINS`` without one)
     balance: StabiliserGains = SESSION_GAINS
     planner: PlannerSettings = field(default_factory=PlannerSettings)
-    mode: str = "kinematic"
+    mode: Mode = Mode.KINEMATIC
     time_limit: float = 120.0
     success: SuccessCriteria = field(default_factory=SuccessCriteria)
     #: ``[ball]`` and ``[[robots]]`` (app/soccer/spec.py); None for a one-robot scenario
     soccer: SoccerSpec | None = None
 
     def with_mode(self, mode: str) -> Scenario:
-        if mode not in MODES:
+        if not isinstance(mode, str) or mode not in MODES:
             raise InvalidScenario(self.name, "mode", f"must be one of {MODES}, got {mode!r}")
-        return replace(self, mode=mode)
+        return replace(self, mode=Mode(mode))
 
 
 # --------------------------------------------------------------------------- parsing helpers
@@ -436,24 +448,25 @@ def _push(r: _Reader, t: float) -> TimedEvent:
         raise r.fail("fx", f"the push force is above {_show(PUSH_FORCE_MAX)} N")
     lo, hi = PUSH_DURATION_RANGE
     duration = r.get("duration", float, within=(lo, hi, "s"))
-    return TimedEvent(t, "push", force=force, duration=duration)
+    return TimedEvent(t, Action.PUSH, force=force, duration=duration)
 
 
 def _event(r: _Reader, kind: str, n_obstacles: int, time_limit: float) -> TimedEvent:
     t = r.get("t", float, within=(0.0, time_limit, "s (the time limit)"))
-    action = r.choice("action", ACTIONS)
-    if action == "retarget":
-        g = _pose(r, kind)
-        return TimedEvent(t, action, g.x, g.y, g.yaw)
-    if action == "push":
-        return _push(r, t)
-    if action == "add_obstacle":
-        d = _disc(r, _coordinate(r, kind, "x"), _coordinate(r, kind, "y"), 0.2)
-        return TimedEvent(t, action, d.x, d.y, radius=d.radius)
+    action = Action(r.choice("action", ACTIONS))
+    match action:
+        case Action.RETARGET:
+            g = _pose(r, kind)
+            return TimedEvent(t, action, g.x, g.y, g.yaw)
+        case Action.PUSH:
+            return _push(r, t)
+        case Action.ADD_OBSTACLE:
+            d = _disc(r, _coordinate(r, kind, "x"), _coordinate(r, kind, "y"), 0.2)
+            return TimedEvent(t, action, d.x, d.y, radius=d.radius)
     idx = r.get("index", int)
     if not 0 <= idx < n_obstacles:
         raise r.fail("index", f"no obstacle number {_show(idx)} (there are {n_obstacles})")
-    if action == "remove_obstacle":
+    if action == Action.REMOVE_OBSTACLE:
         return TimedEvent(t, action, index=idx)
     x, y = _coordinate(r, kind, "x"), _coordinate(r, kind, "y")
     return TimedEvent(t, action, x, y, index=idx)
@@ -464,7 +477,7 @@ def _check_obstacle_count(
 ) -> None:
     """The session plans with the file's obstacles and every disc its events add: ``plan_path``
     must take that many. Refused on the last ``[[obstacles]]`` (or ``[[events]]``) table."""
-    added = [Disc(e.x, e.y, e.radius) for e in events if e.action == "add_obstacle"]
+    added = [Disc(e.x, e.y, e.radius) for e in events if e.action == Action.ADD_OBSTACLE]
     at = (0.0, 0.0, 0.0)
     for header, n, extra in (("obstacles", len(obstacles), []), ("events", len(events), added)):
         try:
@@ -607,7 +620,7 @@ def parse_scenario(text: str, path: str = "<string>", name: str | None = None) -
         problem = "must be 1-64 characters, no '/', '\\\\' or control character, not starting '.'"
         raise top.fail("name", f"{problem}; got {_show(name)}")
     description = top.get("description", str, "")
-    mode = top.choice("mode", MODES, "kinematic")
+    mode = Mode(top.choice("mode", MODES, Mode.KINEMATIC))
     time_limit = top.get("time_limit", float, 120.0, within=SCENARIO_BOUNDS["time_limit"])
 
     fr = _Reader(path, text, top.get("field", dict, {}), "field", "field")

@@ -49,7 +49,14 @@ from app.scenario import (
     load_scenario,
 )
 from app.session_commands import SessionCommands
-from app.telemetry import Event, ObstacleView, Telemetry, TelemetryRecorder, measured_fields
+from app.telemetry import (
+    Event,
+    EventKind,
+    ObstacleView,
+    Telemetry,
+    TelemetryRecorder,
+    measured_fields,
+)
 from planner import (
     Field,
     Path,
@@ -62,7 +69,7 @@ from sim.gait import GaitParams, WalkEngine
 from sim.gait.requestlog import RequestStatus
 from sim.gait.types import Footstep, GaitSample
 from sim.physics.walk import RELAX_TRIES
-from sim.physics.world import World, standing_sample
+from sim.physics.world import Mode, World, standing_sample
 from sim.robot.errors import RobotError
 
 MAX_EVENTS = 200
@@ -152,7 +159,7 @@ class Session(SessionCommands, PlanFollowing, PacedLoop):
         self.gait_sample: GaitSample = self._standing(self._start_pose)
         self._snapshot: Telemetry | None = None
         self._tick_count = 0
-        self._request_plan("planned")
+        self._request_plan(EventKind.PLANNED)
 
     def _shortest_length(self) -> float:
         """L* [m]: the exact shortest route from the start through the goals (planner.reference)
@@ -180,7 +187,7 @@ class Session(SessionCommands, PlanFollowing, PacedLoop):
         """Estimate + loss-of-balance flag in physics mode, with the stabiliser and the
         capture-step reflex if switched on."""
         self._gains_in_force = self.scenario.balance
-        if self.mode != "physics":
+        if self.mode != Mode.PHYSICS:
             return None
         # the scenario's [balance] gains; without one the path hold is off: the plan follower
         # re-derives the walk from the measured pose (app/follower.py), and the path hold would
@@ -324,7 +331,7 @@ class Session(SessionCommands, PlanFollowing, PacedLoop):
         except RobotError as e:  # the legs cannot follow this sample: stand, say why, replan
             reverted = self._revert_gait()
             tail = "; previous gait restored" if reverted else ""
-            self._event("error", f"the robot cannot follow the walk: {e}{tail}")
+            self._event(EventKind.ERROR, f"the robot cannot follow the walk: {e}{tail}")
             self._recover_standing()
             return
         if bal is not None:
@@ -332,12 +339,12 @@ class Session(SessionCommands, PlanFollowing, PacedLoop):
                 # the engine's clock restarts with every engine: in session time, as the flags
                 ev = replace(ev, t=ev.t + self._engine_t0, t_land=ev.t_land + self._engine_t0)
                 self.metrics.reflexes.append(ev.t)
-                self._event("reflex", ev.describe())
+                self._event(EventKind.REFLEX, ev.describe())
             was = bal.flag
             bal.observe(sample, m, self.world)
             if bal.flag and not was:
                 self.metrics.balance_flags.append(self.t + dt)
-                self._event("balance", f"loss of balance detected at t={self.t + dt:.2f} s")
+                self._event(EventKind.BALANCE, f"loss of balance detected at t={self.t + dt:.2f} s")
         self.t += dt
         self._tick_count += 1
         self.gait_sample, self.measurement = sample, m
@@ -384,22 +391,22 @@ class Session(SessionCommands, PlanFollowing, PacedLoop):
         self.recorder.issued(None, self.t, while_walking=False)
         self._plan = None
         if not self.finished:
-            self._request_plan("replanned")
+            self._request_plan(EventKind.REPLANNED)
 
     def _on_fall(self) -> None:
         self.metrics.fell = True
         self.metrics.falls += 1
-        self._event("fell", f"the robot fell at ({self.pose[0]:.2f}, {self.pose[1]:.2f})")
+        self._event(EventKind.FELL, f"the robot fell at ({self.pose[0]:.2f}, {self.pose[1]:.2f})")
         if not self.scenario.success.allow_fall:
             self.finished = True
             self._final_errors()
         self._recover_standing()
 
-    def _event(self, kind: str, message: str) -> None:
+    def _event(self, kind: EventKind, message: str) -> None:
         ev = Event(self.t, kind, message)
         self.events.append(ev)
         self._all_events.append(ev)
-        if kind in ("error", "no_path"):
+        if kind in (EventKind.ERROR, EventKind.NO_PATH):
             self.last_error = message
 
     # ------------------------------------------------------------------ telemetry

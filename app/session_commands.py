@@ -19,13 +19,21 @@ from app import commands as C
 from app.errors import InvalidCommand, InvalidScenario
 from app.gaitcheck import gait_refusal
 from app.pacing import drain
-from app.scenario import FIELD_HALF_SIZE, MODES, ObstacleSpec, Scenario, load_scenario
+from app.scenario import (
+    FIELD_HALF_SIZE,
+    Action,
+    ObstacleSpec,
+    Scenario,
+    load_scenario,
+)
+from app.telemetry import EventKind
 from planner import PLANNERS, ObstacleKind, PlannerError
 from planner.limits import OBSTACLE_LIMITS, PLAN_LIMITS
 from sim.balance.stabiliser import StabiliserGains
 from sim.gait import GaitError, GaitParams
 from sim.gait.frames import wrap_angle
 from sim.physics.errors import PhysicsError
+from sim.physics.world import MODES, Mode
 
 
 class SessionCommands:
@@ -37,7 +45,7 @@ class SessionCommands:
         )
 
     def _error(self, message: str) -> None:
-        self._event("error", message)
+        self._event(EventKind.ERROR, message)
 
     def _check_point(self, x: float, y: float, what: str) -> None:
         if not (math.isfinite(x) and math.isfinite(y)):
@@ -80,7 +88,7 @@ class SessionCommands:
             case C.SetPlanner():
                 self._set_planner(cmd)
             case C.ReplanNow():
-                self._request_plan("replanned")
+                self._request_plan(EventKind.REPLANNED)
             case C.Play():
                 self.playing = True
             case C.Pause():
@@ -102,9 +110,9 @@ class SessionCommands:
                         f"mode must be one of {', '.join(MODES)}, got {cmd.mode!r}"
                     )
                 if cmd.mode != self.mode:
-                    self._switch_mode(cmd.mode)
+                    self._switch_mode(Mode(cmd.mode))
             case C.Push():
-                if self.mode != "physics":
+                if self.mode != Mode.PHYSICS:
                     raise InvalidCommand("a push needs physics mode")
                 try:
                     self.world.push(np.array([cmd.fx, cmd.fy, cmd.fz], dtype=float), cmd.duration)
@@ -136,7 +144,7 @@ class SessionCommands:
             close()
         self.playing = playing
 
-    def _switch_mode(self, mode: str) -> None:
+    def _switch_mode(self, mode: Mode) -> None:
         """Restart in ``mode`` standing where the robot is, keeping target, obstacles, settings."""
         x, y, yaw = (float(v) for v in self.pose)
         keep = (self.target.copy(), list(self.obstacles), self.planner_settings, self.auto_replan)
@@ -144,8 +152,8 @@ class SessionCommands:
         sc = replace(self.scenario, start=start, obstacles=tuple(keep[1]), events=())
         self._reload(sc, mode, keep_playing=self.playing, origin=self.origin)
         self.target, self.obstacles, self.planner_settings, self.auto_replan = keep
-        self._event("info", f"switched to {mode} mode")
-        self._request_plan("replanned")
+        self._event(EventKind.INFO, f"switched to {mode} mode")
+        self._request_plan(EventKind.REPLANNED)
 
     def _obstacle(self, index: int) -> ObstacleSpec:
         if isinstance(index, bool) or not isinstance(index, int):
@@ -246,25 +254,25 @@ class SessionCommands:
         self._corrections = 0
         self.finished = False
         if self.auto_replan:
-            self._request_plan("replanned", previous_target=previous)
+            self._request_plan(EventKind.REPLANNED, previous_target=previous)
 
     def _obstacles_changed(self) -> None:
         if self.auto_replan:
-            self._request_plan("replanned")
+            self._request_plan(EventKind.REPLANNED)
 
     def _timed_event(self, ev) -> None:
         try:
-            match ev.action:  # one of app.scenario.ACTIONS
-                case "retarget":
+            match ev.action:
+                case Action.RETARGET:
                     self._apply(C.SetTarget(ev.x, ev.y, ev.yaw))
-                case "move_obstacle":
+                case Action.MOVE_OBSTACLE:
                     self._apply(C.MoveObstacle(ev.index, ev.x, ev.y))
-                case "remove_obstacle":
+                case Action.REMOVE_OBSTACLE:
                     self._apply(C.RemoveObstacle(ev.index))
-                case "add_obstacle":
+                case Action.ADD_OBSTACLE:
                     self._apply(C.AddObstacle(ev.x, ev.y, ev.radius))
-                case "push":
+                case Action.PUSH:
                     self._apply(C.Push(ev.force[0], ev.force[1], ev.duration, ev.force[2]))
-            self._event("info", f"scenario event at t={ev.t:.2f} s: {ev.action}")
+            self._event(EventKind.INFO, f"scenario event at t={ev.t:.2f} s: {ev.action}")
         except (InvalidCommand, GaitError, PlannerError) as e:
-            self._event("error", str(e))
+            self._event(EventKind.ERROR, str(e))

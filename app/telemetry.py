@@ -12,6 +12,7 @@ import io
 import math
 import threading
 from dataclasses import dataclass, field
+from enum import StrEnum
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -27,13 +28,28 @@ if TYPE_CHECKING:
     from sim.physics.world import Measurement
 
 
+class EventKind(StrEnum):
+    """What a logged event says: a plan (first or again), a goal passed, a fall, no path, an
+    error, a note, a loss-of-balance flag, a reflex step, a goal scored (soccer)."""
+
+    PLANNED = "planned"
+    REPLANNED = "replanned"
+    REACHED = "reached"
+    FELL = "fell"
+    NO_PATH = "no_path"
+    ERROR = "error"
+    INFO = "info"
+    BALANCE = "balance"
+    REFLEX = "reflex"
+    GOAL = "goal"
+
+
 @dataclass(frozen=True)
 class Event:
-    """``kind`` is one of: planned, replanned, reached, fell, no_path, error, info, balance,
-    reflex."""
+    """At simulation time ``t`` [s] an event of ``kind`` with its ``message``."""
 
     t: float
-    kind: str
+    kind: EventKind
     message: str
 
 

@@ -67,6 +67,7 @@ from app.optimise.space import SearchSpace
 from app.outdir import make_dir
 from app.presets import PRESET_DIR, PRESET_NAME, preset_path, preset_text
 from app.progress import on_terminal, terminal_bar
+from sim.physics.world import Mode
 
 CHECKPOINT = "checkpoint.pkl"
 #: Accepted ranges of the run's sizes.
@@ -448,7 +449,7 @@ def _finish(
 
 def balance_label(s: Settings) -> str:
     """How a run's items were balanced, in words (presets and reports say it)."""
-    if s.mode != "physics":
+    if s.mode != Mode.PHYSICS:
         return "no balance in kinematic mode"
     return "stabiliser on" if s.stabilise else "open loop"
 

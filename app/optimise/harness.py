@@ -90,6 +90,7 @@ from sim.gait.frames import relative
 from sim.gait.params import GaitParams
 from sim.gait.requests import Rotate, Translate, WalkRequest
 from sim.physics.errors import PhysicsError
+from sim.physics.world import Mode
 from sim.robot.errors import RobotError
 
 if TYPE_CHECKING:
@@ -204,7 +205,7 @@ def _walk_item(
     # the session's controller in physics (app/session.py, Session._new_balance): the
     # stabiliser and the capture-step reflex, at the default gains with the candidate's over them
     ctl = None
-    if mode == "physics" and stabilise:
+    if mode == Mode.PHYSICS and stabilise:
         ctl = balance_controller(params, feedback=True, gains=gains)
     start = jitter_pose(jitter)
     r = walk(list(item.requests), mode=mode, params=params, chain=True, controller=ctl, pose=start)

@@ -29,6 +29,7 @@ from app.scenario import FIELD_HALF_SIZE, Scenario, load_scenario
 from app.soccer.match import Match
 from app.telemetry import (
     Event,
+    EventKind,
     ObstacleView,
     RobotView,
     Telemetry,
@@ -82,7 +83,7 @@ class SoccerSession(PacedLoop):
         self._published: Telemetry | None = None
         self._wanted = False
         self._stale = True
-        self._event("info", f"{len(self.match.players)} robots; robot 0 shown")
+        self._event(EventKind.INFO, f"{len(self.match.players)} robots; robot 0 shown")
 
     @classmethod
     def from_name(cls, name: str, mode: str | None = None) -> SoccerSession:
@@ -162,7 +163,7 @@ class SoccerSession(PacedLoop):
         return drain(self._cmds, self._apply, (InvalidCommand, PhysicsError), self._error)
 
     def _error(self, message: str) -> None:
-        self._event("error", message)
+        self._event(EventKind.ERROR, message)
 
     def _apply(self, cmd: C.Command) -> bool:
         assert self.match is not None
@@ -229,10 +230,10 @@ class SoccerSession(PacedLoop):
             )
         self.match.arena.place_ball((float(x), float(y)))
         self.match.ball_moved()
-        self._event("info", f"ball placed at ({x:.2f}, {y:.2f})")
+        self._event(EventKind.INFO, f"ball placed at ({x:.2f}, {y:.2f})")
 
     # ---- telemetry ----------------------------------------------------------------------
-    def _event(self, kind: str, message: str) -> None:
+    def _event(self, kind: EventKind, message: str) -> None:
         t = self.match.t if self.match is not None else 0.0
         self._events.append(Event(t, kind, message))
 
@@ -300,7 +301,9 @@ class SoccerSession(PacedLoop):
             for q in mt.players
         )
         target = np.array(p.chain_target if p.chain_target is not None else p.pose, dtype=float)
-        last_error = next((e.message for e in reversed(self._events) if e.kind == "error"), "")
+        last_error = next(
+            (e.message for e in reversed(self._events) if e.kind == EventKind.ERROR), ""
+        )
         return Telemetry(
             t=mt.t,
             mode=self.mode,

@@ -56,7 +56,7 @@ from app.scenario import Scenario
 from app.soccer.behaviour import BALL_MARGIN, Behaviour, State, View, ball_rest_point
 from app.soccer.player import Player, PlayerMetrics
 from app.soccer.spec import Role, Team
-from app.telemetry import Event
+from app.telemetry import Event, EventKind
 from planner import Box, Disc, Field
 from planner.approach import is_goal
 from sim.gait.footsteps import soles_overlap
@@ -197,7 +197,7 @@ class Match:
         self.t += self.params.sample_time
         self.metrics.sim_time = self.t
         for i in self.arena.failed:
-            self._event("error", f"robot {i}: the legs cannot follow the walk: standing")
+            self._event(EventKind.ERROR, f"robot {i}: the legs cannot follow the walk: standing")
             self.players[i].recover()
         for p, m in zip(self.players, measurements, strict=True):
             p.observe(m)
@@ -207,7 +207,9 @@ class Match:
                 p.metrics.fell, self.metrics.fell = True, True
                 p.metrics.falls += 1
                 self.metrics.falls += 1
-                self._event("fell", f"robot {p.index} fell at ({p.pose[0]:.2f}, {p.pose[1]:.2f})")
+                self._event(
+                    EventKind.FELL, f"robot {p.index} fell at ({p.pose[0]:.2f}, {p.pose[1]:.2f})"
+                )
                 if not self.scenario.success.allow_fall:
                     self.finished = True
                 p.recover()
@@ -274,7 +276,7 @@ class Match:
                 self.metrics.scored = True
                 self.metrics.scoring_team = team.value
                 self.metrics.goal_time = self.t
-                self._event("goal", f"goal for {team.value} at t = {self.t:.2f} s")
+                self._event(EventKind.GOAL, f"goal for {team.value} at t = {self.t:.2f} s")
                 return True
         hx, hy = 0.5 * self.field.length, 0.5 * self.field.width
         x, y = float(ball[0]), float(ball[1])
@@ -287,10 +289,10 @@ class Match:
             self.arena.place_ball(inside)
             self._ball_prev = np.array(inside)
             self.metrics.ball_outs += 1
-            self._event("info", f"ball out at ({x:.2f}, {y:.2f}): back in at {inside}")
+            self._event(EventKind.INFO, f"ball out at ({x:.2f}, {y:.2f}): back in at {inside}")
         return False
 
-    def _event(self, kind: str, message: str) -> None:
+    def _event(self, kind: EventKind, message: str) -> None:
         self.events.append(Event(self.t, kind, message))
 
     def ball_moved(self) -> None:
@@ -317,7 +319,7 @@ class Match:
             cur = self.attackers[team]
             if cur is None or dist[best] < dist[cur] - TAKE_OVER:
                 if cur != best:
-                    self._event("info", f"{team.value}: robot {best} goes to the ball")
+                    self._event(EventKind.INFO, f"{team.value}: robot {best} goes to the ball")
                 self.attackers[team] = best
 
     def _obstacles_for(self, me: Player) -> list:
@@ -342,7 +344,7 @@ class Match:
             b.update(view, self.attackers[p.team] == p.index, force=p.index in self._replan)
             if p.last_error:
                 if p.last_error != self._last_errors.get(p.index):
-                    self._event("error", p.last_error)
+                    self._event(EventKind.ERROR, p.last_error)
                 self._last_errors[p.index] = p.last_error
                 p.last_error = ""
 
@@ -430,7 +432,7 @@ class Match:
         wx, wy = (float(v) for v in winner.pose[:2])
         self.behaviours[loser.index].concede(self.t, winner.index, (wx, wy))
         self._event(
-            "info",
+            EventKind.INFO,
             f"{loser.team.value}: robot {loser.index} concedes the ball to robot {winner.index}",
         )
 

@@ -17,6 +17,7 @@ import numpy as np
 from app.follower import as_pose, issue_chain, predicted_start
 from app.scenario import PlannerSettings
 from app.soccer.spec import RobotSpec, Role, Team
+from app.telemetry import EventKind
 from planner import Disc, Field, Path, PathStatus, PlannerError, decompose, plan_path
 from sim.balance.controller import BalanceController, balance_controller
 from sim.balance.reflex import ReflexEvent
@@ -25,7 +26,7 @@ from sim.gait import GaitError, GaitParams, Stop, WalkEngine
 from sim.gait.frames import Pose, relative, wrap_angle
 from sim.gait.requests import Translate
 from sim.gait.types import GaitSample
-from sim.physics.world import Measurement, World, standing_sample
+from sim.physics.world import Measurement, Mode, World, standing_sample
 
 #: OMPL iterations per plan: bounded by iterations, not the clock, so a match is reproducible
 #: for its seed (a path around the ball and a few robots takes ~1 ms).
@@ -112,7 +113,7 @@ class Player:
         """A fresh balance room in physics: with ``gains`` the stabiliser and reflex, None the
         estimate and flag only (the samples pass unchanged: open loop), as the session's
         switch does; none in kinematic mode."""
-        if self.world.mode != "physics":
+        if self.world.mode != Mode.PHYSICS:
             self.balance = None
             return
         self.balance = balance_controller(self.params, gains is not None, gains=gains)
@@ -135,17 +136,17 @@ class Player:
         self.metrics.distance_walked += float(np.hypot(*(mid - self._mid)))
         self._mid = mid
 
-    def note_balance(self, t: float) -> list[tuple[str, str]]:
+    def note_balance(self, t: float) -> list[tuple[EventKind, str]]:
         """Record at match time ``t`` [s] a rise of the loss-of-balance flag and the reflexes
         started since the last call (``metrics``); the (kind, message) events to log."""
         b = self.balance
         if b is None:
             self._flag_up = False
             return []
-        out: list[tuple[str, str]] = []
+        out: list[tuple[EventKind, str]] = []
         if b.flag and not self._flag_up:
             self.metrics.balance_flags.append(round(t, 6))
-            out.append(("balance", f"robot {self.index}: loss of balance detected"))
+            out.append((EventKind.BALANCE, f"robot {self.index}: loss of balance detected"))
         self._flag_up = b.flag
         evs = b.reflexes  # a fresh list after every reset of the balance room
         seen = next((i + 1 for i in range(len(evs) - 1, -1, -1) if evs[i] is self._last_reflex), 0)
@@ -153,7 +154,7 @@ class Player:
             self.metrics.reflexes.append(round(t, 6))
             out.append(
                 (
-                    "reflex",
+                    EventKind.REFLEX,
                     f"robot {self.index}: capture-step reflex, its {ev.side} foot lands "
                     f"{ev.t_land - ev.t:.2f} s later as far as the DCM error asks",
                 )

@@ -39,7 +39,7 @@ from app.commands import (
 )
 from app.errors import InvalidCommand
 from app.presets import list_presets, preset_command
-from app.telemetry import Telemetry
+from app.telemetry import EventKind, Telemetry
 from app.ui import handlers as h
 from app.ui.entry import PoseEntry
 from app.ui.plots import COLORS as PLOT_COLORS
@@ -77,9 +77,9 @@ def path_word(tel: Telemetry) -> str:
     no plan), else the planner's path status."""
     if tel.path_status in ("", "none"):
         for ev in reversed(tel.events):
-            if ev.kind == "reached":
+            if ev.kind == EventKind.REACHED:
                 return "reached"
-            if ev.kind in ("planned", "replanned", "no_path"):
+            if ev.kind in (EventKind.PLANNED, EventKind.REPLANNED, EventKind.NO_PATH):
                 break
     return tel.path_status or "—"
 

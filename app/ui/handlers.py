@@ -28,15 +28,15 @@ from app.commands import (
     SetTarget,
 )
 from app.errors import InvalidArgument
-from app.telemetry import ObstacleView
+from app.telemetry import EventKind, ObstacleView
 from planner import PLANNERS, ObstacleKind
 from planner.errors import PlannerError
 from planner.limits import DEFAULT_ROBOT_RADIUS, OBSTACLE_LIMITS, PLAN_LIMITS
 from sim.gait.errors import GaitError
 from sim.gait.params import PARAM_RANGES, GaitParams
+from sim.physics.world import MODES, Mode
 
 #: Simulation modes.
-MODES: tuple[str, ...] = ("physics", "kinematic")
 #: Radius [m] of an obstacle added from the GUI: a robot (the planner's robot disc).
 ROBOT_OBSTACLE_RADIUS = DEFAULT_ROBOT_RADIUS
 
@@ -387,9 +387,9 @@ def speed_command(factor: float) -> SetSpeed:
 
 def mode_command(mode: str) -> SetMode:
     """A ``SetMode`` for 'physics' or 'kinematic'."""
-    if mode not in MODES:
-        raise UiInputError(f"unknown mode {mode!r}; choose 'physics' or 'kinematic'")
-    return SetMode(mode=mode)
+    if not isinstance(mode, str) or mode not in MODES:
+        raise UiInputError(f"unknown mode {mode!r}; choose one of {', '.join(MODES)}")
+    return SetMode(mode=Mode(mode))
 
 
 #: Push button: robot-relative directions (unit vector in the robot frame), the impulse range
@@ -505,21 +505,24 @@ class SnapBack:
 
 
 #: Session event kinds shown in the message line, with their mark.
-EVENT_MARKS: dict[str, str] = {
-    "error": "❌",
-    "no_path": "❌",
-    "fell": "❌",
-    "planned": "✅",
-    "replanned": "✅",
-    "reached": "✅",
-    "info": "ℹ️",
-    "balance": "⚠️",
-    "reflex": "🦶",
+EVENT_MARKS: dict[EventKind, str] = {
+    EventKind.ERROR: "❌",
+    EventKind.NO_PATH: "❌",
+    EventKind.FELL: "❌",
+    EventKind.PLANNED: "✅",
+    EventKind.REPLANNED: "✅",
+    EventKind.REACHED: "✅",
+    EventKind.INFO: "ℹ️",
+    EventKind.BALANCE: "⚠️",
+    EventKind.REFLEX: "🦶",
+    EventKind.GOAL: "⚽",
 }
 
 
 #: Session events that do not replace a refusal of the user's last action.
-ROUTINE_EVENTS = frozenset({"planned", "replanned", "info", "balance", "reflex"})
+ROUTINE_EVENTS = frozenset(
+    {EventKind.PLANNED, EventKind.REPLANNED, EventKind.INFO, EventKind.BALANCE, EventKind.REFLEX}
+)
 
 
 class MessageBoard:

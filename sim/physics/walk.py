@@ -133,7 +133,7 @@ def cop_margin(m: Measurement, support: str) -> float:
 
 def walk(
     requests: Sequence[WalkRequest],
-    mode: Mode = "physics",
+    mode: Mode = Mode.PHYSICS,
     params: GaitParams | None = None,
     *,
     pose: Sequence[float] = (0.0, 0.0, 0.0),

@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
-from typing import Literal
+from enum import StrEnum
 
 import numpy as np
 import pybullet as pb
@@ -47,13 +47,22 @@ from sim.robot.kinematics import JOINT_NAMES
 from sim.robot.model import NAO_LIP_HEIGHT
 from sim.robot.posture import Posture, mean_yaw, rot_z, solve_posture
 
-Mode = Literal["physics", "kinematic"]
+
+class Mode(StrEnum):
+    """How the world moves the robot: PyBullet dynamics, or the plan's posture set kinematically."""
+
+    PHYSICS = "physics"
+    KINEMATIC = "kinematic"
+
+
+#: The modes' names (the scenario loader, the session and the UI's dropdown take them from here).
+MODES = tuple(m.value for m in Mode)
 #: A planned-torso jump between consecutive samples beyond this (m, rad) means a new plan frame.
 REBASE_JUMP = (0.05, 0.2)
 #: Posture-solver COM tolerance [m] per mode: the kinematic world *is* the plan (its COM is
 #: measured from the posture, 0.01 mm); the physics robot runs open loop and tracks the plan to
 #: millimetres, so 0.1 mm saves a fixed-point iteration in most samples (2.5 → 1.9 on average).
-POSTURE_TOL = {"kinematic": 1e-5, "physics": 1e-4}
+POSTURE_TOL = {Mode.KINEMATIC: 1e-5, Mode.PHYSICS: 1e-4}
 #: Joint-limit slack [rad] per mode (``solve_posture(limit_slack=…)``): the kinematic world
 #: *is* the plan's check (``app/gaitcheck.py``), so it refuses any angle past a limit; the
 #: physics robot's samples carry the stabiliser's corrections and its plan frame is rebased on
@@ -131,16 +140,16 @@ class World:
         self,
         params: GaitParams | None = None,
         *,
-        mode: Mode = "physics",
+        mode: Mode = Mode.PHYSICS,
         config: WorldConfig | None = None,
         gui: bool = False,
         shared: SharedClient | None = None,
     ) -> None:
-        if mode not in ("physics", "kinematic"):
-            raise PhysicsError(f"mode must be 'physics' or 'kinematic', got {mode!r}")
+        if not isinstance(mode, str) or mode not in MODES:
+            raise PhysicsError(f"mode must be one of {MODES}, got {mode!r}")
         self.params = params or GaitParams(com_height=NAO_LIP_HEIGHT)
         self.config = config or WorldConfig()
-        self.mode: Mode = mode
+        self.mode = Mode(mode)
         sub = self.params.sample_time / self.config.time_step
         self.substeps = round(sub)
         if abs(sub - self.substeps) > 1e-6 or self.substeps < 1:
@@ -158,10 +167,10 @@ class World:
         self._height = self._height_target
         self.shared = shared
         self.backend: WorldBackend
-        match mode:
-            case "physics":
+        match self.mode:
+            case Mode.PHYSICS:
                 self.backend = PhysicsBackend(self.config, shared=shared, gui=gui)
-            case "kinematic":
+            case Mode.KINEMATIC:
                 self.backend = KinematicBackend(self._field_view)
         self.reset()
 
@@ -407,4 +416,4 @@ class KinematicWorld(World):
     """
 
     def __init__(self, params: GaitParams | None = None, *, config: WorldConfig | None = None):
-        super().__init__(params, mode="kinematic", config=config)
+        super().__init__(params, mode=Mode.KINEMATIC, config=config)
