@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from planner.limits import DEFAULT_OBSTACLE_RADIUS
 from sim.balance.stabiliser import StabiliserGains
 from sim.gait.params import GaitParams
 
@@ -57,7 +58,7 @@ class AddObstacle:
 
     x: float
     y: float
-    radius: float = 0.2
+    radius: float = DEFAULT_OBSTACLE_RADIUS
 
 
 @dataclass(frozen=True)

@@ -31,6 +31,7 @@ from planner.errors import PlannerError
 from planner.field import KINDS as FIELD_KINDS
 from planner.limits import (
     DEFAULT_CLEARANCE,
+    DEFAULT_OBSTACLE_RADIUS,
     DEFAULT_PLANNER,
     DEFAULT_ROBOT_RADIUS,
     DEFAULT_TIME_LIMIT,
@@ -41,6 +42,7 @@ from sim.balance.errors import BalanceError
 from sim.balance.stabiliser import GAIN_SWITCHES, StabiliserGains
 from sim.gait.errors import GaitError
 from sim.gait.params import GaitParams
+from sim.physics.ball import BALLS
 from sim.physics.world import MODES, PUSH_DURATION_RANGE, PUSH_FORCE_MAX, Mode
 from sim.robot.model import NAO_LIP_HEIGHT
 
@@ -129,7 +131,7 @@ class ObstacleSpec:
     kind: ObstacleKind
     x: float
     y: float
-    radius: float = 0.2
+    radius: float = DEFAULT_OBSTACLE_RADIUS
     size_x: float = 0.0
     size_y: float = 0.0
     yaw: float = 0.0
@@ -153,7 +155,7 @@ class TimedEvent:
     y: float = 0.0
     yaw: float = 0.0
     index: int = -1
-    radius: float = 0.2
+    radius: float = DEFAULT_OBSTACLE_RADIUS
     force: tuple[float, float, float] = (0.0, 0.0, 0.0)
     duration: float = 0.0
 
@@ -430,7 +432,7 @@ def _obstacle(r: _Reader, kind: str) -> ObstacleSpec:
     x, y = _coordinate(r, kind, "x"), _coordinate(r, kind, "y")
     if okind == ObstacleKind.DISC:
         is_ball = r.get("ball", bool, False)
-        d = _disc(r, x, y, 0.042 if is_ball else 0.2, is_ball)
+        d = _disc(r, x, y, BALLS[kind].radius if is_ball else DEFAULT_OBSTACLE_RADIUS, is_ball)
         return ObstacleSpec(ObstacleKind.DISC, d.x, d.y, radius=d.radius, is_ball=is_ball)
     values = {"x": x, "y": y, "size_x": r.get("size_x", float), "size_y": r.get("size_y", float)}
     values["yaw"] = _yaw(r)
@@ -461,7 +463,8 @@ def _event(r: _Reader, kind: str, n_obstacles: int, time_limit: float) -> TimedE
         case Action.PUSH:
             return _push(r, t)
         case Action.ADD_OBSTACLE:
-            d = _disc(r, _coordinate(r, kind, "x"), _coordinate(r, kind, "y"), 0.2)
+            x, y = _coordinate(r, kind, "x"), _coordinate(r, kind, "y")
+            d = _disc(r, x, y, DEFAULT_OBSTACLE_RADIUS)
             return TimedEvent(t, action, d.x, d.y, radius=d.radius)
     idx = r.get("index", int)
     if not 0 <= idx < n_obstacles:

@@ -13,6 +13,7 @@ import math
 import numpy as np
 
 from planner.field import Field
+from planner.limits import DEFAULT_CLEARANCE, DEFAULT_ROBOT_RADIUS
 from planner.obstacles import Disc
 
 START = (-12.0, 0.0, 0.0)
@@ -20,7 +21,11 @@ GOAL = (12.0, 0.0, 0.0)
 
 
 def robot_field(
-    seed: int, n: int = 22, band: float = 4.0, robot_radius: float = 0.2, clearance: float = 0.05
+    seed: int,
+    n: int = 22,
+    band: float = 4.0,
+    robot_radius: float = DEFAULT_ROBOT_RADIUS,
+    clearance: float = DEFAULT_CLEARANCE,
 ) -> tuple[Field, list[Disc], tuple[float, float, float], tuple[float, float, float]]:
     """(field, obstacles, start, goal): ``n`` robot discs, radii uniform in [0.2, 0.3] m, centres
     uniform in x ∈ [−10, 10], y ∈ [−band, band] m, seeded by ``seed``."""
@@ -37,7 +42,9 @@ def robot_field(
 
 
 def narrow_gap_field(
-    gap: float = 0.12, robot_radius: float = 0.2, clearance: float = 0.05
+    gap: float = 0.12,
+    robot_radius: float = DEFAULT_ROBOT_RADIUS,
+    clearance: float = DEFAULT_CLEARANCE,
 ) -> tuple[Field, list[Disc], tuple[float, float, float], tuple[float, float, float]]:
     """(field, obstacles, start, goal) on the SPL field: a wall of touching r = 0.2 m discs along
     x = 0 from touchline to touchline, with one opening that leaves ``gap`` [m] of free width for

@@ -122,6 +122,8 @@ DEFAULT_TIME_LIMIT = 0.2
 #: Robot disc radius [m] (a NAO's footprint) and extra clearance [m] beyond it.
 DEFAULT_ROBOT_RADIUS = 0.2
 DEFAULT_CLEARANCE = 0.05
+#: Radius [m] of an obstacle disc given without one: another robot, as large as ours.
+DEFAULT_OBSTACLE_RADIUS = DEFAULT_ROBOT_RADIUS
 
 
 def parse_pose(name: str, pose: object) -> tuple[float, float, float] | None:

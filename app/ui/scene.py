@@ -47,12 +47,14 @@ from planner.field import Field
 from planner.obstacles import ObstacleKind
 from sim.gait.frames import wrap_angle
 from sim.gait.types import Footstep
+from sim.physics.ball import BALLS
 
 URDF_PATH = Path(__file__).resolve().parents[2] / "static" / "nao" / "nao.urdf"
 
 #: Height [m] of an obstacle cylinder: a standing NAO is about 0.57 m tall.
 OBSTACLE_HEIGHT = 0.57
-BALL_RADIUS = 0.042
+#: The smallest ball drawn [m]: the smaller of the two balls (sim.physics.ball.BALLS).
+BALL_RADIUS = min(b.radius for b in BALLS.values())
 SOLE = (0.16, 0.08, 0.004)
 GOAL_POST_RADIUS = 0.05
 #: Height [m] just above the NAO model's foot (static/nao/nao.urdf: a 0.015 m sole plate and,
