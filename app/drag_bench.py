@@ -22,8 +22,11 @@ import numpy as np
 from app import commands as C
 from app.scenario import load_scenario
 from app.session import Session
+from planner import PLANNERS
 
-PLANNERS = ("RRT*", "BIT*", "RRTConnect")
+#: The planners the drag bench measures (a subset of planner.PLANNERS, checked at import).
+DRAG_PLANNERS = ("RRT*", "BIT*", "RRTConnect")
+assert set(DRAG_PLANNERS) <= set(PLANNERS), DRAG_PLANNERS
 DRAG_RATE = 20.0  # Hz
 DRAG_SECONDS = 1.0
 SETTLE_TIMEOUT = 30.0
@@ -75,7 +78,7 @@ def bench_drag(reps: int = 10, budget: float = 0.3, seed: int = 15) -> None:
     )
     sc = load_scenario("cross_field").with_mode("kinematic")
     g = sc.goals[0]
-    for name in PLANNERS:
+    for name in DRAG_PLANNERS:
         rng = random.Random(seed)
         s = Session(sc, planning="async")
         s.start()  # the session's own real-time loop, as under the server
