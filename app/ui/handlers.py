@@ -13,6 +13,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
+from viser.transforms import SO3
 
 from app.commands import (
     SPEED_RANGE,
@@ -71,13 +72,12 @@ class Bounds:
 
 def yaw_from_wxyz(wxyz: Sequence[float]) -> float:
     """Heading [rad] of a quaternion (w, x, y, z): rotation about the field z axis (ZYX yaw)."""
-    w, x, y, z = (float(v) for v in wxyz)
-    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    return float(SO3(np.asarray(wxyz, dtype=float).reshape(4)).compute_yaw_radians())
 
 
 def wxyz_from_yaw(yaw: float) -> np.ndarray:
     """Quaternion (w, x, y, z) of a pure rotation by ``yaw`` [rad] about z."""
-    return np.array([math.cos(0.5 * yaw), 0.0, 0.0, math.sin(0.5 * yaw)])
+    return SO3.from_z_radians(float(yaw)).wxyz
 
 
 def _m(v: float) -> str:
