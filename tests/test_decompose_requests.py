@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from planner import EmptyPath, decompose, estimate_time, integrate, plan_path
+from planner import EmptyPath, PlannerError, decompose, estimate_time, integrate, plan_path
 from planner.bench import robot_field
 from planner.decompose import (
     CORNER_BULGE,
@@ -153,13 +153,13 @@ def test_cost_model_numbers() -> None:
 def test_bad_input() -> None:
     with pytest.raises(EmptyPath):
         decompose(np.zeros((0, 3)), P)
-    with pytest.raises(ValueError, match="NaN"):
+    with pytest.raises(PlannerError, match="NaN"):
         decompose(np.array([[0.0, 0.0, 0.0], [math.nan, 1.0, 0.0]]), P)
-    with pytest.raises(ValueError, match="shape"):
+    with pytest.raises(PlannerError, match="shape"):
         decompose(np.zeros((3, 4)), P)
-    with pytest.raises(ValueError, match="start_yaw"):
+    with pytest.raises(PlannerError, match="start_yaw"):
         decompose(np.zeros((2, 3)), P, start_yaw=math.inf)
-    with pytest.raises(ValueError):
+    with pytest.raises(PlannerError, match="expected Translate or Rotate"):
         integrate([object()], (0.0, 0.0, 0.0))
 
 

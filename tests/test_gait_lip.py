@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from sim.gait import GaitParams, Translate, WalkEngine, nb_steps
+from sim.gait import GaitError, GaitParams, Translate, WalkEngine, nb_steps
 from sim.gait.lip import lip_state, optimal_zmp, steady_speed
 from sim.gait.translation import prestep_time
 
@@ -84,9 +84,9 @@ def test_nb_steps_paper_procedure(d, expect):
 
 @pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
 def test_nb_steps_rejects_non_finite(bad):
-    with pytest.raises(ValueError, match="finite"):
+    with pytest.raises(GaitError, match="finite"):
         nb_steps(bad, 0.0, 0.07, 0.07)
-    with pytest.raises(ValueError):
+    with pytest.raises(GaitError, match="step limits"):
         nb_steps(0.1, 0.0, 0.0, 0.07)
 
 

@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from sim.gait import GaitParams, Rotate, Stop, Translate, WalkEngine
+from sim.gait import GaitError, GaitParams, Rotate, Stop, Translate, WalkEngine
 from sim.gait.frames import relative
 from tests.gait_helpers import ang_err, check_continuity, check_samples, check_standing, run_collect
 
@@ -157,7 +157,7 @@ BAD = [
 
 @pytest.mark.parametrize("make", BAD)
 def test_bad_values_raise(make):
-    with pytest.raises(ValueError):
+    with pytest.raises(GaitError):
         make()
 
 
@@ -187,7 +187,7 @@ def test_bad_requests_leave_engine_unchanged(bad):
         e.step()
     before = snapshot(e)
     seg_before = e.segment
-    with pytest.raises(ValueError) as info:
+    with pytest.raises(GaitError) as info:
         e.request(bad)
     assert str(info.value)
     after = snapshot(e)
@@ -200,23 +200,23 @@ def test_bad_requests_leave_engine_unchanged(bad):
 def test_a_bad_reference_pose_leaves_the_ids_unchanged(ref):
     e = WalkEngine(P)
     first = e.request(Translate(0.5))
-    with pytest.raises(ValueError) as info:
+    with pytest.raises(GaitError) as info:
         e.request(Translate(0.3), ref=ref)  # type: ignore[arg-type]
     assert "pose" in str(info.value)
     assert e.follow(Translate(0.2)) == first + 1 and set(e.request_log) == {first, first + 1}
 
 
 def test_bad_engine_construction_and_params():
-    with pytest.raises(ValueError):
+    with pytest.raises(GaitError, match="pose"):
         WalkEngine(P, pose=(0.0, math.nan, 0.0))
-    with pytest.raises(ValueError):
+    with pytest.raises(GaitError, match="pose"):
         WalkEngine(P, pose=(0.0, 0.0))
-    with pytest.raises(ValueError):
+    with pytest.raises(GaitError, match="GaitParams"):
         WalkEngine({"step_time": 0.2})  # type: ignore[arg-type]
     e = WalkEngine(P)
-    with pytest.raises(ValueError):
+    with pytest.raises(GaitError, match="GaitParams"):
         e.set_params("fast")  # type: ignore[arg-type]
-    with pytest.raises(ValueError):
+    with pytest.raises(GaitError, match="max_time"):
         e.run_until_standing(max_time=math.nan)
 
 

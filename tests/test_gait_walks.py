@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from sim.gait import GaitParams, Rotate, Translate, WalkEngine
+from sim.gait import GaitError, GaitParams, Rotate, Translate, WalkEngine
 from sim.gait.lip import lip_state
 from sim.gait.rotation import plan_turn, reflect_bisector, rest_zmps
 from tests.gait_helpers import (
@@ -136,7 +136,7 @@ def test_turn_splitting_falls_back_to_the_paper_stance():
 
 def test_turn_foot_spacing_is_validated():
     for bad in (math.nan, math.inf, 0.0, -0.2, 0.09):
-        with pytest.raises(ValueError, match="turn_foot_spacing"):
+        with pytest.raises(GaitError, match="turn_foot_spacing"):
             GaitParams(turn_foot_spacing=bad)
     assert GaitParams(turn_foot_spacing=0.10).turn_half_spacing == pytest.approx(0.05)
 

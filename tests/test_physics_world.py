@@ -13,7 +13,7 @@ import pytest
 from sim.gait.params import GaitParams
 from sim.gait.types import GaitSample
 from sim.physics.client import WorldConfig, rigid_upper_body_urdf
-from sim.physics.errors import WorldClosed
+from sim.physics.errors import PhysicsError, WorldClosed
 from sim.physics.geometry import (
     convex_hull,
     corners_hull,
@@ -23,7 +23,7 @@ from sim.physics.geometry import (
 )
 from sim.physics.sensing import quat_mul
 from sim.physics.world import KinematicWorld, World, standing_sample
-from sim.robot.errors import UnreachablePose
+from sim.robot.errors import RobotError, UnreachablePose
 from sim.robot.kinematics import JOINT_INDEX
 from sim.robot.model import NAO, NAO_WALK_COM_HEIGHT, REST_POSTURE, SOLE_SIZE
 from sim.robot.posture import rot_z
@@ -117,10 +117,10 @@ def test_kinematic_world_rebases_when_the_plan_frame_jumps() -> None:
 def test_bad_input_is_rejected() -> None:
     with KinematicWorld() as w:
         before = w.plan_to_field.copy()
-        with pytest.raises(ValueError, match="pose"):
+        with pytest.raises(PhysicsError, match="pose"):
             w.reset((math.nan, 0.0, 0.0))
         np.testing.assert_array_equal(w.plan_to_field, before)
-        with pytest.raises(ValueError, match="GaitSample"):
+        with pytest.raises(PhysicsError, match="GaitSample"):
             w.tick("stand")  # type: ignore[arg-type]
     with KinematicWorld() as w:
         m0 = w.reset((0.0, 0.0, 0.0))
@@ -141,17 +141,17 @@ def test_bad_input_is_rejected() -> None:
             w.tick(far)
         assert w.time == 0.0
         np.testing.assert_array_equal(w.measure_pose(), m0.pose)
-    with pytest.raises(ValueError, match="mode"):
+    with pytest.raises(PhysicsError, match="mode"):
         World(mode="quantum")  # type: ignore[arg-type]
-    with pytest.raises(ValueError, match="time_step"):
+    with pytest.raises(PhysicsError, match="time_step"):
         WorldConfig(time_step=0.01)
-    with pytest.raises(ValueError, match="leg_force"):
+    with pytest.raises(PhysicsError, match="leg_force"):
         WorldConfig(leg_force=-1.0)
-    with pytest.raises(ValueError, match="multiple"):
+    with pytest.raises(PhysicsError, match="multiple"):
         World(GaitParams(sample_time=0.015), config=WorldConfig(time_step=0.002))
-    with pytest.raises(ValueError, match="solver"):
+    with pytest.raises(PhysicsError, match="solver"):
         WorldConfig(solver="dantzig")
-    with pytest.raises(ValueError, match="unknown joints"):
+    with pytest.raises(RobotError, match="unknown joints"):
         urdf_text(fixed={"LTail": 0.0})
 
 
@@ -306,7 +306,6 @@ def test_walk_height_ramps_to_a_new_gaits_and_bad_heights_change_nothing():
     """``set_walk_height``: the held COM height moves to the new one at WALK_HEIGHT_RATE (1 mm
     per 20 ms sample, never a jump that would drop the torso), a reset jumps to it, and a height
     outside the gait range (or not a number) is refused with the world unchanged."""
-    from sim.physics.errors import PhysicsError
     from sim.physics.world import WALK_HEIGHT_RATE
 
     p = GaitParams(com_height=0.32)

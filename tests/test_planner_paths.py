@@ -9,7 +9,16 @@ import sys
 import numpy as np
 import pytest
 
-from planner import PLANNERS, Disc, Field, PathStatus, UnknownPlanner, plan_path
+from planner import (
+    PLANNERS,
+    Disc,
+    Field,
+    InvalidObstacle,
+    InvalidPlanRequest,
+    PathStatus,
+    UnknownPlanner,
+    plan_path,
+)
 from planner.bench import narrow_gap_field, robot_field
 
 ROBOT_R = 0.2
@@ -123,12 +132,12 @@ def test_bad_arguments_raise_value_error() -> None:
         {"clearance": math.nan},
         {"seed": -3},
     ):
-        with pytest.raises(ValueError):
+        with pytest.raises(InvalidPlanRequest, match=next(iter(kw))):
             plan_path(fld, [], (0, 0), (1, 1), **kw)
-    with pytest.raises(ValueError, match="2 or 3 values"):
+    with pytest.raises(InvalidPlanRequest, match="2 or 3 values"):
         plan_path(fld, [], (0, 0, 0, 0), (1, 1))
     with pytest.raises(
-        ValueError, match=r"Disc.radius = 0 is outside its allowed range \(0, 3\] m"
+        InvalidObstacle, match=r"Disc.radius = 0 is outside its allowed range \(0, 3\] m"
     ):
         Disc(0.0, 0.0, 0.0)
 

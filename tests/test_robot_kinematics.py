@@ -184,15 +184,15 @@ def test_limit_slack_changes_nothing_inside_the_limits() -> None:
 
 
 def test_bad_input_gives_value_error() -> None:
-    with pytest.raises(ValueError, match="side"):
+    with pytest.raises(RobotError, match="side"):
         leg_ik("middle", np.eye(4))
-    with pytest.raises(ValueError, match="4x4"):
+    with pytest.raises(RobotError, match="4x4"):
         leg_ik("left", np.eye(3))
     bad = np.eye(4)
     bad[0, 3] = math.nan
-    with pytest.raises(ValueError, match="finite"):
+    with pytest.raises(RobotError, match="finite"):
         leg_ik("left", bad)
-    with pytest.raises(ValueError, match="6 finite"):
+    with pytest.raises(RobotError, match="6 finite"):
         leg_fk("left", [0.0] * 5)
 
 

@@ -7,7 +7,7 @@ import pybullet as pb
 import pytest
 import yourdfpy
 
-from sim.robot.errors import RobotError
+from sim.robot.errors import RobotError, UnreachablePose
 from sim.robot.kinematics import JOINT_INDEX, leg_fk, link_poses
 from sim.robot.model import FOOT_HEIGHT, NAO, NAO_WALK_COM_HEIGHT, REST_POSTURE
 from sim.robot.posture import solve_posture
@@ -116,7 +116,7 @@ def test_straight_leg_com_height_bounds_walk_height() -> None:
         np.array([0.0, -0.05, 0.0, 0.0]),
     )
     assert p.com_error < 1e-6
-    with pytest.raises(ValueError):
+    with pytest.raises(UnreachablePose, match="hip-ankle distance"):
         solve_posture(
             np.array([0.0, 0.0, 0.30]),
             np.array([0.0, 0.05, 0.0, 0.0]),

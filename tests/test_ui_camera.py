@@ -31,7 +31,7 @@ def test_lens_of_a_canvas_leaves_out_the_panel() -> None:
     assert LENS.x_max == pytest.approx(1.0 - 2.0 * 420.0 / 1280.0)
     assert cam.Lens.for_canvas(600, 800).x_max == pytest.approx(0.2)  # at most 40 % covered
     assert cam.Lens.for_canvas(0, 0) == cam.Lens()  # a tab that reported no size yet
-    with pytest.raises(ValueError):
+    with pytest.raises(InvalidArgument, match="x_max"):
         cam.Lens(x_max=0.1)
 
 
@@ -135,9 +135,9 @@ def test_aim_reports_points_it_cannot_show() -> None:
 
 
 def test_views_are_validated_and_print_usefully() -> None:
-    with pytest.raises(ValueError):
+    with pytest.raises(InvalidArgument, match="look_at"):
         cam.View(np.zeros(3), np.zeros(3))
-    with pytest.raises(ValueError):
+    with pytest.raises(InvalidArgument, match="finite"):
         cam.View(np.array([np.nan, 0, 0]), np.zeros(3))
     v = cam.View(np.array([1.0, 2.0, 3.0]), np.zeros(3))
     assert repr(v) == "View(position=(1.00, 2.00, 3.00), look_at=(0.00, 0.00, 0.00))"

@@ -10,6 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from app.commands import AddObstacle, MoveObstacle, RemoveObstacle, SetGait, SetPlanner, SetTarget
+from app.errors import InvalidArgument
 from app.telemetry import ObstacleView
 from app.ui import handlers as h
 from app.ui.gui import speed_from_label, speed_label
@@ -168,7 +169,7 @@ def test_plot_series_window_and_columns() -> None:
     np.testing.assert_allclose(com, ts * 2)  # com_y is column 2
     np.testing.assert_allclose(cop, ts * 8)  # cop_y is column 8
     assert len(plot_series(np.zeros((0, 9)), "x")[0]) == 2
-    with pytest.raises(ValueError):
+    with pytest.raises(InvalidArgument, match="axis"):
         plot_series(hist, "z")
 
 
@@ -185,7 +186,7 @@ def test_newest_subsample_keeps_the_newest_sample_and_the_bound(n: int) -> None:
         s = int(stride[0])
         assert keep[0] < s  # reaches back to the oldest stride
         assert (n - 1) // (s - 1) + 1 > 240  # and the stride is the smallest within the bound
-    with pytest.raises(ValueError):
+    with pytest.raises(InvalidArgument, match="max_points"):
         newest_subsample(n, 1)
 
 
@@ -212,7 +213,7 @@ def test_snap_back_after_a_refused_release_and_wait_after_an_accepted_one() -> N
     snap.end((5.0, 0.0, 0.0), 2.0)
     assert not snap.follow(accepted, 2.5)
     assert snap.follow(accepted, 3.0)  # the session never took it: its pose is the truth
-    with pytest.raises(ValueError):
+    with pytest.raises(InvalidArgument, match="settle"):
         h.SnapBack(settle=float("nan"))
 
 

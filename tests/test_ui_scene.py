@@ -19,6 +19,7 @@ from app.commands import (
     SetPlanner,
     SetTarget,
 )
+from app.errors import InvalidArgument
 from app.telemetry import ObstacleView, Telemetry
 from app.ui import handlers as h
 from app.ui.gui import PlaygroundGui
@@ -348,7 +349,7 @@ def test_robot_link_frames_match_yourdfpy_and_the_project_fk(server: viser.Viser
         robot.get_transform(joints[knee].child, joints[knee].parent),
         atol=1e-9,
     )
-    with pytest.raises(ValueError):
+    with pytest.raises(InvalidArgument, match="finite joint values"):
         scene.poser.update(np.full(len(names) - 1, 0.1))
 
 
