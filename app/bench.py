@@ -7,22 +7,29 @@ Each part lives next to the code it measures; this module only dispatches.
 from __future__ import annotations
 
 import time
+from enum import StrEnum
 from pathlib import Path
 
 from app.outdir import make_dir
 
-PARTS = (
-    "gait",
-    "planner",
-    "physics",
-    "balance",
-    "session",
-    "ui",
-    "soak",
-    "drag",
-    "optimise",
-    "soccer",
-)
+
+class BenchPart(StrEnum):
+    """A bench, measured next to the code it measures (module docstring)."""
+
+    GAIT = "gait"
+    PLANNER = "planner"
+    PHYSICS = "physics"
+    BALANCE = "balance"
+    SESSION = "session"
+    UI = "ui"
+    SOAK = "soak"
+    DRAG = "drag"
+    OPTIMISE = "optimise"
+    SOCCER = "soccer"
+
+
+#: The parts' names, in the order ``all`` runs them (the CLI's help lists them).
+PARTS = tuple(p.value for p in BenchPart)
 
 
 def _rss_mb() -> float:
@@ -97,43 +104,44 @@ def run_bench(parts: list[str], out: Path, sweep: bool = False, preset: str = "f
         print(f"unknown bench part(s) {', '.join(unknown)}; choose from {', '.join(PARTS)} or all")
         return 2
     make_dir(out, "--out")
-    for part in chosen:
+    for part in map(BenchPart, chosen):
         t0 = time.perf_counter()
-        if part == "gait":
-            from sim.gait.bench import run_bench as gait_bench
+        match part:
+            case BenchPart.GAIT:
+                from sim.gait.bench import run_bench as gait_bench
 
-            gait_bench(out / "gait")
-        elif part == "planner":
-            from planner.bench import run_bench as planner_bench
+                gait_bench(out / "gait")
+            case BenchPart.PLANNER:
+                from planner.bench import run_bench as planner_bench
 
-            planner_bench()
-        elif part == "physics":
-            from sim.physics.bench import run_bench as physics_bench
+                planner_bench()
+            case BenchPart.PHYSICS:
+                from sim.physics.bench import run_bench as physics_bench
 
-            physics_bench(out / "physics", sweep=sweep)
-        elif part == "balance":
-            from sim.balance.bench import run_bench as balance_bench
+                physics_bench(out / "physics", sweep=sweep)
+            case BenchPart.BALANCE:
+                from sim.balance.bench import run_bench as balance_bench
 
-            balance_bench(out / "balance")
-        elif part == "session":
-            bench_session(out)
-        elif part == "soak":
-            bench_soak()
-        elif part == "drag":
-            from app.drag_bench import bench_drag
+                balance_bench(out / "balance")
+            case BenchPart.SESSION:
+                bench_session(out)
+            case BenchPart.SOAK:
+                bench_soak()
+            case BenchPart.DRAG:
+                from app.drag_bench import bench_drag
 
-            bench_drag()
-        elif part == "optimise":
-            from app.optimise.bench import run_bench as optimise_bench
+                bench_drag()
+            case BenchPart.OPTIMISE:
+                from app.optimise.bench import run_bench as optimise_bench
 
-            optimise_bench(preset)
-        elif part == "soccer":
-            from app.soccer.bench import run_bench as soccer_bench
+                optimise_bench(preset)
+            case BenchPart.SOCCER:
+                from app.soccer.bench import run_bench as soccer_bench
 
-            soccer_bench()
-        elif part == "ui":
-            from app.ui.bench import run_bench as ui_bench
+                soccer_bench()
+            case BenchPart.UI:
+                from app.ui.bench import run_bench as ui_bench
 
-            ui_bench()
+                ui_bench()
         print(f"[bench {part}: {time.perf_counter() - t0:.1f} s]")
     return 0
