@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import matplotlib
 
@@ -13,20 +15,32 @@ import numpy as np  # noqa: E402
 from matplotlib.patches import Circle, Polygon  # noqa: E402
 
 from planner import Box, Disc  # noqa: E402
+from sim.gait.footsteps import sole_corners  # noqa: E402
+
+if TYPE_CHECKING:
+    from app.scenario import Scenario
+    from app.session import Session
+    from sim.gait.types import Footstep
 
 LEFT_COLOUR, RIGHT_COLOUR = "tab:blue", "tab:red"
 
 
 def _sole(ax, x: float, y: float, yaw: float, *, length: float, width: float, colour: str) -> None:
-    c, s = math.cos(yaw), math.sin(yaw)
-    hl, hw = length / 2, width / 2
-    pts = [(x + c * u - s * v, y + s * u + c * v) for u, v in ((hl, hw), (-hl, hw), (-hl, -hw),
-                                                            (hl, -hw))]  # fmt: skip
+    pts = sole_corners(x, y, yaw, length, width)
     ax.add_patch(Polygon(pts, closed=True, fill=False, edgecolor=colour, linewidth=0.7))
 
 
-def field_figure(path: Path, sc, session, traj: np.ndarray, paths, footsteps) -> None:
-    """Top view: obstacles, every plan, footprints, COM, desired and LIP ZMPs, measured COP."""
+def field_figure(
+    path: Path,
+    *,
+    scenario: Scenario,
+    session: Session,
+    traj: np.ndarray,
+    paths: Sequence[np.ndarray],
+    footsteps: Sequence[Footstep],
+) -> None:
+    """Top view of a run: obstacles, every plan, footprints, COM, desired and LIP ZMPs, measured
+    COP (``traj``: the runner's trajectory rows, ``TRAJECTORY_COLUMNS`` 0-14)."""
     fig, ax = plt.subplots(figsize=(9, 6.5))
     for seg in session.field.lines():
         ax.plot(seg[:, 0], seg[:, 1], color="0.75", linewidth=0.8, zorder=0)
@@ -66,7 +80,9 @@ def field_figure(path: Path, sc, session, traj: np.ndarray, paths, footsteps) ->
     ax.set_ylim(mid[1] - span / 2 * 0.75, mid[1] + span / 2 * 0.75)
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
-    ax.set_title(f"{sc.name} ({session.mode}): path, footprints (L blue, R red), COM, ZMPs, COP")
+    ax.set_title(
+        f"{scenario.name} ({session.mode}): path, footprints (L blue, R red), COM, ZMPs, COP"
+    )
     if ax.get_legend_handles_labels()[0]:
         ax.legend(loc="best", fontsize=8)
     fig.tight_layout()

@@ -273,7 +273,8 @@ def play(sc: Scenario, out_dir: Path, progress=None) -> Outcome:
 
     traj = np.array([r[:15] for r in rows], dtype=float).reshape(-1, 15)
     support = [r[15] for r in rows]
-    field_figure(out_dir / "field.png", sc, run.session, traj, run.paths, run.executed)
+    field_figure(out_dir / "field.png", scenario=sc, session=run.session, traj=traj,
+                 paths=run.paths, footsteps=run.executed)  # fmt: skip
     time_figure(out_dir / "com_zmp.png", sc, traj, support)
     if progress is not None:
         progress(1.0)
