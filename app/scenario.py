@@ -126,7 +126,8 @@ class Goal:
 
 @dataclass(frozen=True)
 class ObstacleSpec:
-    """An obstacle as written in a scenario: a disc (radius) or a box (size_x, size_y, yaw)."""
+    """An obstacle as written in a scenario and as the session and the UI show it: a disc
+    (radius) or a box (size_x, size_y, yaw); ``is_ball`` marks the ball."""
 
     kind: ObstacleKind
     x: float

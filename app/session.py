@@ -52,7 +52,6 @@ from app.session_commands import SessionCommands
 from app.telemetry import (
     Event,
     EventKind,
-    ObstacleView,
     Telemetry,
     TelemetryRecorder,
     measured_fields,
@@ -76,10 +75,6 @@ MAX_EVENTS = 200
 #: Events kept for the runner's log (a long interactive session stays flat in memory).
 MAX_ALL_EVENTS = 20_000
 MAX_EXECUTED_FOOTSTEPS = 600
-
-
-def obstacle_view(o: ObstacleSpec) -> ObstacleView:
-    return ObstacleView(o.kind, o.x, o.y, o.radius, o.size_x, o.size_y, o.yaw, o.is_ball)
 
 
 class Session(SessionCommands, PlanFollowing, PacedLoop):
@@ -434,7 +429,7 @@ class Session(SessionCommands, PlanFollowing, PacedLoop):
             gait=s,
             **measured_fields(m),
             target=self.target.copy(),
-            obstacles=tuple(obstacle_view(o) for o in self.obstacles),
+            obstacles=tuple(self.obstacles),
             path=np.array(plan.path.waypoints) if plan else np.zeros((0, 3)),
             path_status=plan.path.status.value if plan else "none",
             plan_requests=tuple(repr(r) for r in plan.requests) if plan else (),

@@ -18,8 +18,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from app.errors import InvalidArgument
+from app.scenario import ObstacleSpec
 from planner.limits import DEFAULT_ROBOT_RADIUS
-from planner.obstacles import Box, Disc, ObstacleKind, obstacle_of_kind
 from sim.balance.estimate import BalanceState
 from sim.gait.params import GaitParams
 from sim.gait.types import Footstep, GaitSample
@@ -51,26 +51,6 @@ class Event:
     t: float
     kind: EventKind
     message: str
-
-
-@dataclass(frozen=True)
-class ObstacleView:
-    """An obstacle as drawn: a disc (radius) or a box (size_x, size_y, yaw); ball flag."""
-
-    kind: ObstacleKind
-    x: float
-    y: float
-    radius: float = 0.0
-    size_x: float = 0.0
-    size_y: float = 0.0
-    yaw: float = 0.0
-    is_ball: bool = False
-
-    def planner_obstacle(self) -> Disc | Box:
-        """The ``planner`` obstacle drawn (raises ``InvalidObstacle`` for values out of range)."""
-        return obstacle_of_kind(self.kind, self.x, self.y, radius=self.radius,
-                                size_x=self.size_x, size_y=self.size_y, yaw=self.yaw,
-                                is_ball=self.is_ball)  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -114,7 +94,7 @@ class Telemetry:
     cop: np.ndarray  # (2,) total measured centre of pressure, NaN if airborne
     support_polygon: np.ndarray  # (K, 2) convex hull of loaded soles
     target: np.ndarray  # (3,) x, y, yaw
-    obstacles: tuple[ObstacleView, ...]
+    obstacles: tuple[ObstacleSpec, ...]
     path: np.ndarray  # (N, 3) planned waypoints, field frame
     path_status: str
     plan_requests: tuple[str, ...]  # repr of each request of the current plan

@@ -10,8 +10,8 @@ import pytest
 import viser
 
 from app.commands import MoveObstacle, SetTarget
+from app.scenario import ObstacleSpec
 from app.session import Session
-from app.telemetry import ObstacleView
 from app.ui import handlers as h
 from app.ui.entry import obstacle_values, target_values
 from tests import test_ui_scene
@@ -21,7 +21,7 @@ from tests.test_ui_scene import Recorder, build, make_telemetry
 server = test_ui_scene.server  # the same real viser server fixture
 
 BOUNDS = h.Bounds(-15.0, 15.0, -10.0, 10.0)
-DISC = ObstacleView(kind="disc", x=1.5, y=0.8, radius=0.2)
+DISC = ObstacleSpec(kind="disc", x=1.5, y=0.8, radius=0.2)
 
 
 def test_typed_target_becomes_the_same_command_as_a_drag() -> None:

@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 
 from app.commands import AddObstacle, MoveObstacle, RemoveObstacle, SetGait, SetPlanner, SetTarget
 from app.errors import InvalidArgument
-from app.telemetry import ObstacleView
+from app.scenario import ObstacleSpec
 from app.ui import handlers as h
 from app.ui.gui import speed_from_label, speed_label
 from app.ui.plots import newest_subsample, plot_series
@@ -19,9 +19,9 @@ from planner.field import Field
 from sim.gait.params import GaitParams
 
 BOUNDS = h.Bounds(-15.3, 15.3, -10.3, 10.3)
-DISC = ObstacleView(kind="disc", x=2.0, y=1.0, radius=0.3)
-BOX = ObstacleView(kind="box", x=-3.0, y=0.0, size_x=1.0, size_y=0.4, yaw=math.pi / 2)
-BALL = ObstacleView(kind="disc", x=0.5, y=0.5, radius=0.042, is_ball=True)
+DISC = ObstacleSpec(kind="disc", x=2.0, y=1.0, radius=0.3)
+BOX = ObstacleSpec(kind="box", x=-3.0, y=0.0, size_x=1.0, size_y=0.4, yaw=math.pi / 2)
+BALL = ObstacleSpec(kind="disc", x=0.5, y=0.5, radius=0.042, is_ball=True)
 
 
 @settings(max_examples=60, deadline=None)
@@ -81,7 +81,7 @@ def test_added_obstacle_is_ahead_and_clear() -> None:
     assert isinstance(cmd, AddObstacle)
     assert (cmd.x, cmd.y) == pytest.approx((0.0, 1.0), abs=1e-9)
     # An obstacle where the first candidate would go pushes the new one elsewhere, still ahead.
-    busy = (ObstacleView(kind="disc", x=0.0, y=1.0, radius=0.2),)
+    busy = (ObstacleSpec(kind="disc", x=0.0, y=1.0, radius=0.2),)
     cmd = h.add_obstacle_command(pose, (0.0, 5.0, 0.0), busy, BOUNDS)
     assert math.hypot(cmd.x, cmd.y - 1.0) > 0.5
     assert cmd.y > 0.0  # ahead of a robot facing +y

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import viser
 
-from app.telemetry import ObstacleView
+from app.scenario import ObstacleSpec
 from app.ui.gui import feet_markdown, status_markdown
 from app.ui.overlays import INFLATED_Z, inflated_outlines, rounded_box_outline
 from app.ui.scene import COLOR, HIDDEN_LAYERS
@@ -18,8 +18,8 @@ from tests.test_ui_scene import Recorder, build, make_telemetry
 
 server = test_ui_scene.server  # the same real viser server fixture
 
-DISC = ObstacleView(kind="disc", x=1.5, y=0.8, radius=0.25)
-BOX = ObstacleView(kind="box", x=-3.0, y=2.0, size_x=0.4, size_y=1.5, yaw=0.6)
+DISC = ObstacleSpec(kind="disc", x=1.5, y=0.8, radius=0.25)
+BOX = ObstacleSpec(kind="box", x=-3.0, y=2.0, size_x=0.4, size_y=1.5, yaw=0.6)
 
 
 @pytest.mark.parametrize("clearance", [0.0, 0.05, 0.3])
@@ -69,7 +69,7 @@ def test_inflated_layer_hidden_by_default_follows_clearance_and_obstacles(
     assert disc_reach() == pytest.approx(0.25 + 0.2 + 0.05, abs=1e-6)
     scene.update(make_telemetry(obstacles=(DISC,), clearance=0.3, robot_radius=0.2))
     assert lay.rebuilds == 2 and disc_reach() == pytest.approx(0.75, abs=1e-6)
-    moved = ObstacleView(kind="disc", x=4.0, y=-1.0, radius=0.25)
+    moved = ObstacleSpec(kind="disc", x=4.0, y=-1.0, radius=0.25)
     n = lay.shapes
     scene.update(make_telemetry(obstacles=(moved, BOX), clearance=0.3, robot_radius=0.2))
     assert lay.rebuilds == 3 and lay.shapes == n + 1

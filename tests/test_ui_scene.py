@@ -20,7 +20,8 @@ from app.commands import (
     SetTarget,
 )
 from app.errors import InvalidArgument
-from app.telemetry import ObstacleView, Telemetry
+from app.scenario import ObstacleSpec
+from app.telemetry import Telemetry
 from app.ui import handlers as h
 from app.ui.gui import PlaygroundGui
 from app.ui.scene import URDF_PATH, PlaygroundScene, field_bounds, field_geometry
@@ -48,7 +49,7 @@ def make_telemetry(**changes: object) -> Telemetry:
         cop=np.array([np.nan, np.nan]),
         support_polygon=np.zeros((0, 2)),
         target=np.array([3.0, 0.0, 0.0]),
-        obstacles=(ObstacleView(kind="disc", x=1.5, y=0.8, radius=0.2),),
+        obstacles=(ObstacleSpec(kind="disc", x=1.5, y=0.8, radius=0.2),),
         path=np.zeros((0, 3)),
         path_status="",
         plan_requests=(),
@@ -265,11 +266,11 @@ def test_obstacle_nodes_rebuilt_only_when_the_set_changes(server: viser.ViserSer
     scene, _gui = build(server, rec)
     scene.update(rec.tel)
     first = scene.obstacles.nodes[0]
-    moved = (ObstacleView(kind="disc", x=-1.0, y=-1.0, radius=0.2),)
+    moved = (ObstacleSpec(kind="disc", x=-1.0, y=-1.0, radius=0.2),)
     scene.update(make_telemetry(obstacles=moved))
     assert scene.obstacles.nodes[0] is first
     np.testing.assert_allclose(first.position, (-1.0, -1.0, 0.0))
-    two = moved + (ObstacleView(kind="box", x=3.0, y=3.0, size_x=0.5, size_y=0.3),)
+    two = moved + (ObstacleSpec(kind="box", x=3.0, y=3.0, size_x=0.5, size_y=0.3),)
     scene.update(make_telemetry(obstacles=two))
     assert len(scene.obstacles.nodes) == 2
 

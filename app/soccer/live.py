@@ -25,12 +25,11 @@ from app import commands as C
 from app.errors import InvalidCommand, InvalidScenario
 from app.gaitcheck import gait_refusal
 from app.pacing import PacedLoop, drain
-from app.scenario import FIELD_HALF_SIZE, Scenario, load_scenario
+from app.scenario import FIELD_HALF_SIZE, ObstacleSpec, Scenario, load_scenario
 from app.soccer.match import Match
 from app.telemetry import (
     Event,
     EventKind,
-    ObstacleView,
     RobotView,
     Telemetry,
     TelemetryRecorder,
@@ -280,9 +279,9 @@ class SoccerSession(PacedLoop):
         m = p.measurement
         ball = mt.arena.ball.position
         obstacles = (
-            ObstacleView(ObstacleKind.DISC, float(ball[0]), float(ball[1]), mt.ball_spec.radius,
+            ObstacleSpec(ObstacleKind.DISC, float(ball[0]), float(ball[1]), mt.ball_spec.radius,
                          is_ball=True),
-            *(ObstacleView(ObstacleKind.DISC, o.x, o.y, o.radius) for o in mt.static_obstacles
+            *(ObstacleSpec(ObstacleKind.DISC, o.x, o.y, o.radius) for o in mt.static_obstacles
               if o.kind == ObstacleKind.DISC),
         )  # fmt: skip
         steps = p.engine.footsteps

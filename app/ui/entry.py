@@ -14,7 +14,8 @@ from collections.abc import Callable
 from typing import Any
 
 from app.commands import Command
-from app.telemetry import ObstacleView, Telemetry
+from app.scenario import ObstacleSpec
+from app.telemetry import Telemetry
 from app.ui import handlers as h
 from planner.obstacles import ObstacleKind
 
@@ -41,7 +42,7 @@ def target_values(target: Any) -> dict[str, float]:
     return {"x": round(x, 3), "y": round(y, 3), "yaw": round(math.degrees(yaw), 1)}
 
 
-def obstacle_values(ob: ObstacleView) -> dict[str, float]:
+def obstacle_values(ob: ObstacleSpec) -> dict[str, float]:
     """Input values of an obstacle (lengths [m], yaw [deg]), rounded for people."""
     return {
         "x": round(ob.x, 3),
@@ -70,7 +71,7 @@ class PoseEntry:
         self.target: dict[str, Any] = {}
         self.obstacle: dict[str, Any] = {}
         self._shown_target: dict[str, float] | None = None
-        self._shown_obstacle: tuple[int | None, ObstacleView | None] | None = None
+        self._shown_obstacle: tuple[int | None, ObstacleSpec | None] | None = None
 
     # ----------------------------------------------------------------- controls
     def add_target_controls(self, gui: Any) -> None:

@@ -29,7 +29,8 @@ from app.commands import (
     SetTarget,
 )
 from app.errors import InvalidArgument
-from app.telemetry import EventKind, ObstacleView
+from app.scenario import ObstacleSpec
+from app.telemetry import EventKind
 from planner import PLANNERS, ObstacleKind
 from planner.errors import PlannerError
 from planner.limits import DEFAULT_ROBOT_RADIUS, OBSTACLE_LIMITS, PLAN_LIMITS
@@ -96,7 +97,7 @@ def target_command(
     position: Sequence[float],
     wxyz: Sequence[float],
     bounds: Bounds,
-    obstacles: Sequence[ObstacleView] = (),
+    obstacles: Sequence[ObstacleSpec] = (),
     *,
     robot_radius: float = ROBOT_OBSTACLE_RADIUS,
 ) -> SetTarget:
@@ -120,7 +121,7 @@ def target_command(
     return SetTarget(x=x, y=y, yaw=yaw)
 
 
-def _obstacle_reach(ob: ObstacleView) -> float:
+def _obstacle_reach(ob: ObstacleSpec) -> float:
     """Radius [m] of the disc that covers an obstacle's footprint."""
     if ob.kind == ObstacleKind.BOX:
         return 0.5 * math.hypot(ob.size_x, ob.size_y)
@@ -128,7 +129,7 @@ def _obstacle_reach(ob: ObstacleView) -> float:
 
 
 def obstacle_at(
-    x: float, y: float, obstacles: Sequence[ObstacleView], robot_radius: float = 0.0
+    x: float, y: float, obstacles: Sequence[ObstacleSpec], robot_radius: float = 0.0
 ) -> int | None:
     """Index of the first non-ball obstacle whose footprint, grown by ``robot_radius`` [m],
     contains (x, y) [m]; None when the point is free. Boxes count by their exact rectangle."""
@@ -189,7 +190,7 @@ def target_entry_command(
     y: object,
     yaw_deg: object,
     bounds: Bounds,
-    obstacles: Sequence[ObstacleView] = (),
+    obstacles: Sequence[ObstacleSpec] = (),
     *,
     robot_radius: float = ROBOT_OBSTACLE_RADIUS,
 ) -> SetTarget:
@@ -204,7 +205,7 @@ def target_entry_command(
 
 def obstacle_entry_command(
     index: int | None,
-    obstacles: Sequence[ObstacleView],
+    obstacles: Sequence[ObstacleSpec],
     bounds: Bounds,
     values: dict[str, object],
     *,
@@ -248,7 +249,7 @@ def obstacle_entry_command(
 def add_obstacle_command(
     pose: Sequence[float],
     target: Sequence[float],
-    obstacles: Sequence[ObstacleView],
+    obstacles: Sequence[ObstacleSpec],
     bounds: Bounds,
     radius: float = ROBOT_OBSTACLE_RADIUS,
 ) -> AddObstacle:

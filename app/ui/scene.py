@@ -36,7 +36,8 @@ from viser.extras import ViserUrdf
 from viser.transforms import SO3
 
 from app.errors import InvalidArgument
-from app.telemetry import ObstacleView, Telemetry
+from app.scenario import ObstacleSpec
+from app.telemetry import Telemetry
 from app.ui import handlers as h
 from app.ui.handlers import Bounds, wxyz_from_yaw
 from app.ui.overlays import ContactSoles, InflatedObstacles
@@ -717,7 +718,7 @@ class ObstacleNodes:
         self._dragging: int | None = None
         self._key: tuple | None = None
         self.nodes: list[viser.FrameHandle] = []
-        self.views: tuple[ObstacleView, ...] = ()
+        self.views: tuple[ObstacleSpec, ...] = ()
         self._snap = h.SnapBack()
         self.gizmo = server.scene.add_transform_controls(
             "/obstacle_gizmo",
@@ -758,7 +759,7 @@ class ObstacleNodes:
                 self._snap.end(None, time.monotonic())
         self._on_drag(index, phase, position)
 
-    def _rebuild(self, obstacles: tuple[ObstacleView, ...]) -> None:
+    def _rebuild(self, obstacles: tuple[ObstacleSpec, ...]) -> None:
         sc = self.server.scene
         for node in self.nodes:
             node.remove()
@@ -791,7 +792,7 @@ class ObstacleNodes:
         if self.selected is not None and self.selected >= len(obstacles):
             self.select(None)
 
-    def update(self, obstacles: tuple[ObstacleView, ...]) -> None:
+    def update(self, obstacles: tuple[ObstacleSpec, ...]) -> None:
         key = tuple((o.kind, o.radius, o.size_x, o.size_y, o.yaw, o.is_ball) for o in obstacles)
         self.views = obstacles
         if key != self._key:
