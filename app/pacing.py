@@ -68,7 +68,18 @@ def drain(
 class PacedLoop:
     """The background loop of a session (mixin): ticks at ``params.sample_time`` divided by the
     speed factor; a crash of a tick becomes an error event and pauses, it never ends the loop.
-    Needs ``tick``, ``_stop``, ``params``, ``speed_factor``, ``_lock``, ``_event``, ``playing``."""
+    ``_init_loop`` sets up its state; the session brings ``tick``, ``params`` and ``_event``."""
+
+    def _init_loop(self) -> None:
+        """The loop's state: lock, command queue, no thread yet, paused at ×1, stabiliser on."""
+        self._lock = threading.RLock()
+        self._cmds: queue.SimpleQueue = queue.SimpleQueue()
+        self._thread: threading.Thread | None = None
+        self._stop = threading.Event()
+        self.playing = False
+        self.speed_factor = 1.0
+        #: balance stabiliser on (physics mode; ``C.SetBalance`` switches it)
+        self.stabilise = True
 
     def _loop(self) -> None:
         run_paced(self.tick, self._stop, self._period, self._crashed)

@@ -26,7 +26,6 @@ metrics and their per-tick bookkeeping.
 from __future__ import annotations
 
 import math
-import queue
 import threading
 import time
 from collections import deque
@@ -82,14 +81,7 @@ class Session(SessionCommands, PlanFollowing, PacedLoop):
 
     def __init__(self, scenario: Scenario, mode: str | None = None, planning: str = "async"):
         self._planning = PlannerClient(planning)  # InvalidArgument for an unknown mode
-        self._lock = threading.RLock()
-        self._cmds: queue.SimpleQueue = queue.SimpleQueue()
-        self._thread: threading.Thread | None = None
-        self._stop = threading.Event()
-        self.playing = False
-        self.speed_factor = 1.0
-        #: balance stabiliser on (physics mode; ``C.SetBalance`` switches it)
-        self.stabilise = True
+        self._init_loop()
         self._load(scenario, mode or scenario.mode)
 
     # ------------------------------------------------------------------ construction

@@ -14,8 +14,6 @@ restarts from its kick-off); the others are refused with a message.
 from __future__ import annotations
 
 import math
-import queue
-import threading
 from collections import deque
 from dataclasses import replace
 
@@ -51,14 +49,7 @@ class SoccerSession(PacedLoop):
     """See the module docstring. Thread-safe ``submit``/``snapshot``."""
 
     def __init__(self, scenario: Scenario, mode: str | None = None) -> None:
-        self._lock = threading.RLock()
-        self._cmds: queue.SimpleQueue = queue.SimpleQueue()
-        self._thread: threading.Thread | None = None
-        self._stop = threading.Event()
-        self.playing = False
-        self.speed_factor = 1.0
-        #: the robots' balance stabiliser on (physics; ``C.SetBalance`` switches it)
-        self.stabilise = True
+        self._init_loop()
         self.match: Match | None = None
         self._closed = False
         self._load(scenario, mode or scenario.mode)
