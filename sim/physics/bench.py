@@ -19,6 +19,7 @@ import math
 import pathlib
 import time
 from dataclasses import asdict, dataclass, replace
+from enum import StrEnum
 
 import numpy as np
 
@@ -70,12 +71,19 @@ SWEEP_WORLDS: dict[str, WorldConfig] = {
 }
 
 
-@dataclass(frozen=True)
+class WalkKind(StrEnum):
+    """A speed walk of the bench: 4 m forward (speeds in m/s) or a 360° turn (rad/s)."""
+
+    FORWARD = "forward"
+    TURN = "turn"
+
+
+@dataclass(frozen=True, kw_only=True)
 class SpeedRow:
-    """One measured walk: ``kind`` 'forward' [m/s] or 'turn' [rad/s]."""
+    """One measured walk of ``kind``: speeds measured, planned and nominal, errors, RTF."""
 
     label: str
-    kind: str
+    kind: WalkKind
     step_time: float
     step: float
     fell: bool
@@ -94,40 +102,43 @@ def _unwrapped_yaw_change(r: WalkResult) -> float:
     return float(yaws[-1] - yaws[0]) if len(yaws) else float("nan")
 
 
-def _speed_row(label: str, kind: str, params: GaitParams, config: WorldConfig | None) -> SpeedRow:
-    req = Translate(4.0) if kind == "forward" else Rotate(2.0 * math.pi)
+def _speed_row(
+    label: str, kind: WalkKind, params: GaitParams, config: WorldConfig | None
+) -> SpeedRow:
+    req = Translate(4.0) if kind == WalkKind.FORWARD else Rotate(2.0 * math.pi)
     with World(params, config=config) as world:  # set-up (connect, URDF) once: not timed
         t0 = time.perf_counter()
         r = walk([req], mode="physics", params=params, config=config, world=world)
         wall = time.perf_counter() - t0
         simulated = world.time  # every tick run: the walk and its settling
     plan = walk([req], mode="kinematic", params=params)
-    if kind == "forward":
-        measured = float(r.final_pose[0]) / r.walk_time
-        planned = float(plan.final_pose[0]) / plan.walk_time
-        nominal = params.max_step_x / params.step_time
-        step = params.max_step_x
-        st = params.step_time
-    else:
-        measured = _unwrapped_yaw_change(r) / r.walk_time
-        planned = _unwrapped_yaw_change(plan) / plan.walk_time
-        step = _turn_step(plan)
-        st = params.turn_step_time
-        nominal = step / (2.0 * st)
+    match kind:
+        case WalkKind.FORWARD:
+            measured = float(r.final_pose[0]) / r.walk_time
+            planned = float(plan.final_pose[0]) / plan.walk_time
+            nominal = params.max_step_x / params.step_time
+            step = params.max_step_x
+            st = params.step_time
+        case WalkKind.TURN:
+            measured = _unwrapped_yaw_change(r) / r.walk_time
+            planned = _unwrapped_yaw_change(plan) / plan.walk_time
+            step = _turn_step(plan)
+            st = params.turn_step_time
+            nominal = step / (2.0 * st)
     return SpeedRow(
-        label,
-        kind,
-        st,
-        step,
-        r.fell,
-        measured,
-        planned,
-        nominal,
-        r.walk_time,
-        r.position_error,
-        math.degrees(r.yaw_error),
-        r.cop_inside_fraction,
-        simulated / wall,
+        label=label,
+        kind=kind,
+        step_time=st,
+        step=step,
+        fell=r.fell,
+        measured=measured,
+        planned=planned,
+        nominal=nominal,
+        walk_time=r.walk_time,
+        position_error=r.position_error,
+        yaw_error_deg=math.degrees(r.yaw_error),
+        cop_inside=r.cop_inside_fraction,
+        rtf=simulated / wall,
     )
 
 
@@ -151,8 +162,8 @@ def _print_rows(rows: list[SpeedRow]) -> None:
         f"{'RTF':>5s}"
     )
     for r in rows:
-        unit = "m/s" if r.kind == "forward" else "rad/s"
-        step = f"{r.step:.3f}" if r.kind == "forward" else f"{math.degrees(r.step):.1f}d"
+        unit = "m/s" if r.kind == WalkKind.FORWARD else "rad/s"
+        step = f"{r.step:.3f}" if r.kind == WalkKind.FORWARD else f"{math.degrees(r.step):.1f}d"
         print(
             f"{r.label:28s} {r.step_time:5.2f} {step:>6s} {r.fell!s:>5s} "
             f"{r.measured:6.3f}{unit[0]:>3s} {r.planned:8.3f} {r.nominal:8.3f} "
@@ -281,10 +292,10 @@ def run_bench(out_dir: pathlib.Path, sweep: bool = False) -> None:
     out_dir = pathlib.Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     rows = [
-        _speed_row("paper params, 4 m forward", "forward", PAPER, None),
-        _speed_row("paper params, 360 deg turn", "turn", PAPER, None),
-        _speed_row("paper, 360 deg turn, no-spin", "turn", PAPER, SWEEP_WORLDS["no-spin"]),
-        _speed_row("360 deg turn, steps <= 30 deg", "turn", TURN30, None),
+        _speed_row("paper params, 4 m forward", WalkKind.FORWARD, PAPER, None),
+        _speed_row("paper params, 360 deg turn", WalkKind.TURN, PAPER, None),
+        _speed_row("paper, 360 deg turn, no-spin", WalkKind.TURN, PAPER, SWEEP_WORLDS["no-spin"]),
+        _speed_row("360 deg turn, steps <= 30 deg", WalkKind.TURN, TURN30, None),
     ]
     fast = list(FAST)
     if sweep:
@@ -294,7 +305,7 @@ def run_bench(out_dir: pathlib.Path, sweep: bool = False) -> None:
     for wname, st, lx in fast:
         prm = GaitParams(com_height=NAO_LIP_HEIGHT, step_time=st, max_step_x=lx)
         label = f"fast {wname} T={st:.2f} lx={lx:.2f}"
-        rows.append(_speed_row(label, "forward", prm, SWEEP_WORLDS[wname]))
+        rows.append(_speed_row(label, WalkKind.FORWARD, prm, SWEEP_WORLDS[wname]))
     print("\nphysics walking speeds (open loop, whole walk incl. start and stop)")
     _print_rows(rows)
     print("paper reports 0.22 m/s and 1.0 rad/s (SimSpark)")
