@@ -95,7 +95,8 @@ class Action(StrEnum):
     PUSH = "push"
 
 
-ACTIONS = tuple(Action)
+#: The actions' names, for the loader's choice and its messages.
+ACTIONS = tuple(a.value for a in Action)
 
 #: (low, high, unit) of the keys the scenario owns. The time limit bounds a headless run; the
 #: tolerances and replan thresholds are compared with measured poses by the session.

@@ -74,8 +74,7 @@ import numpy as np
 from planner.errors import EmptyPath, PlannerError
 from sim.gait import GaitParams, Rotate, Stop, Translate, nb_steps
 from sim.gait.errors import GaitError
-from sim.gait.frames import wrap_angle
-from sim.gait.requests import end_pose
+from sim.gait.frames import compose, wrap_angle
 from sim.gait.stepping import chain_duration, corner_cut
 from sim.gait.translation import walk_steps
 
@@ -111,11 +110,11 @@ def integrate(requests: Iterable[Translate | Rotate], start_pose: Sequence[float
     circle about it by θ and the yaw grows
     by θ (for x_c = 0 a turn in place), LIP_MATH §4.
     """
-    pose = (float(start_pose[0]), float(start_pose[1]), wrap_angle(float(start_pose[2])))
+    pose = (float(start_pose[0]), float(start_pose[1]), float(start_pose[2]))
     for r in requests:
         if not isinstance(r, (Translate, Rotate)):
             raise PlannerError(f"integrate: expected Translate or Rotate, got {r!r}")
-        x, y, yaw = end_pose(pose, [r])
+        x, y, yaw = compose(pose, *r.motion)
         pose = (x, y, wrap_angle(yaw))
     return pose
 

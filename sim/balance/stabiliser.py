@@ -350,7 +350,7 @@ class Stabiliser:
             f = max(0.0, 1.0 - g.deadband / n)
             ex, ey = ex * f, ey * f
         seg = engine.segment
-        if seg is not None and seg.swing is not None and seg.kind == SegmentKind.LIP:
+        if seg is not None and seg.swing is not None and seg.kind is SegmentKind.LIP:
             k = _SIDES.index(seg.swing)
             key = (seg.swing, seg.t0)
             u = (sample.t - seg.t0) / seg.T

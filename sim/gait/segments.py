@@ -128,45 +128,42 @@ class Segment:
 
     def com(self, tau: float) -> tuple[float, float, float, float, float, float]:
         """(x, y, vx, vy, zmp_x, zmp_y) at τ [s]: eqs (3)-(4), or the quintic with p = x − T_C²ẍ."""
-        match self.kind:
-            case SegmentKind.LIP:
-                tc = self._tc
-                ch = math.cosh(tau / tc)
-                sh = math.sinh(tau / tc)
-                (vx, vy), (px, py) = self.v0, self.zmp
-                ex, ey = self._ex, self._ey
-                return (
-                    ex * ch + tc * vx * sh + px,
-                    ey * ch + tc * vy * sh + py,
-                    ex * sh / tc + vx * ch,
-                    ey * sh / tc + vy * ch,
-                    px,
-                    py,
-                )
-            case SegmentKind.SHIFT:
-                T = self.T
-                u = min(max(tau / T, 0.0), 1.0)
-                s, ds, dds = minjerk(u)
-                # h(u) = u − 6u³ + 8u⁴ − 3u⁵ carries an initial velocity to rest (h'(0) = 1, zero
-                # position/velocity/acceleration at u = 1); it is zero for shifts that start at rest
-                u2 = u * u
-                h = u * (1.0 - 6.0 * u2 + 8.0 * u2 * u - 3.0 * u2 * u2)
-                dh = 1.0 - 18.0 * u2 + 32.0 * u2 * u - 15.0 * u2 * u2
-                ddh = -36.0 * u + 96.0 * u2 - 60.0 * u2 * u
-                (x0, y0), (x1, y1), (vx, vy) = self.c0, self.c1, self.v0
-                dx, dy = x1 - x0, y1 - y0
-                k2 = self._tc * self._tc / (T * T)
-                px = x0 + dx * s + vx * T * h
-                py = y0 + dy * s + vy * T * h
-                return (
-                    px,
-                    py,
-                    dx * ds / T + vx * dh,
-                    dy * ds / T + vy * dh,
-                    px - k2 * (dx * dds + vx * T * ddh),
-                    py - k2 * (dy * dds + vy * T * ddh),
-                )
-        raise GaitError(f"segment {self.phase}: unknown kind {self.kind!r}")
+        if self.kind is SegmentKind.LIP:  # a SegmentKind: checked when the segment is built
+            tc = self._tc
+            ch = math.cosh(tau / tc)
+            sh = math.sinh(tau / tc)
+            (vx, vy), (px, py) = self.v0, self.zmp
+            ex, ey = self._ex, self._ey
+            return (
+                ex * ch + tc * vx * sh + px,
+                ey * ch + tc * vy * sh + py,
+                ex * sh / tc + vx * ch,
+                ey * sh / tc + vy * ch,
+                px,
+                py,
+            )
+        T = self.T
+        u = min(max(tau / T, 0.0), 1.0)
+        s, ds, dds = minjerk(u)
+        # h(u) = u − 6u³ + 8u⁴ − 3u⁵ carries an initial velocity to rest (h'(0) = 1, zero
+        # position/velocity/acceleration at u = 1); it is zero for shifts that start at rest
+        u2 = u * u
+        h = u * (1.0 - 6.0 * u2 + 8.0 * u2 * u - 3.0 * u2 * u2)
+        dh = 1.0 - 18.0 * u2 + 32.0 * u2 * u - 15.0 * u2 * u2
+        ddh = -36.0 * u + 96.0 * u2 - 60.0 * u2 * u
+        (x0, y0), (x1, y1), (vx, vy) = self.c0, self.c1, self.v0
+        dx, dy = x1 - x0, y1 - y0
+        k2 = self._tc * self._tc / (T * T)
+        px = x0 + dx * s + vx * T * h
+        py = y0 + dy * s + vy * T * h
+        return (
+            px,
+            py,
+            dx * ds / T + vx * dh,
+            dy * ds / T + vy * dh,
+            px - k2 * (dx * dds + vx * T * ddh),
+            py - k2 * (dy * dds + vy * T * ddh),
+        )
 
     def end_state(self) -> tuple[float, float, float, float]:
         """COM (x, y, vx, vy) at the end of the segment (closed form at τ = T)."""

@@ -176,7 +176,7 @@ class Arena:
         self._check()
         if len(self.robots) >= MAX_ROBOTS:
             raise PhysicsError(f"an arena holds at most {MAX_ROBOTS} robots")
-        if self.mode == Mode.PHYSICS:
+        if self.mode is Mode.PHYSICS:
             shared = SharedClient(self._client, self._plane)
             w = World(self.params, mode=Mode.PHYSICS, config=self.config, shared=shared)
             pb.changeDynamics(w.body, -1, activationState=pb.ACTIVATION_STATE_ENABLE_SLEEPING,
@@ -202,7 +202,7 @@ class Arena:
         """Put the ball at rest on the ground at ``position`` (x, y) [m]."""
         self._check()
         p = check_vector("ball position", position, MAX_COORDINATE)
-        if self.mode == Mode.KINEMATIC:
+        if self.mode is Mode.KINEMATIC:
             self._kball.place(p)
             return
         c = self._client
@@ -214,7 +214,7 @@ class Arena:
         """Give the ball a rolling ground velocity (vx, vy) [m/s] (a scripted kick)."""
         self._check()
         v = check_vector("ball velocity", velocity, MAX_SPEED)
-        if self.mode == Mode.KINEMATIC:
+        if self.mode is Mode.KINEMATIC:
             self._kball.kick(v)
             return
         r = self.ball_spec.radius
@@ -225,7 +225,7 @@ class Arena:
     def ball(self) -> BallState:
         """The ball's ground position and velocity (field frame)."""
         self._check()
-        if self.mode == Mode.KINEMATIC:
+        if self.mode is Mode.KINEMATIC:
             return self._kball.state
         c = self._client
         pos = pb.getBasePositionAndOrientation(self._ball, physicsClientId=c)[0]
@@ -235,7 +235,7 @@ class Arena:
     @property
     def ball_height(self) -> float:
         """Height of the ball's centre [m] (its radius on the ground)."""
-        if self.mode == Mode.KINEMATIC:
+        if self.mode is Mode.KINEMATIC:
             return self.ball_spec.radius
         return float(
             pb.getBasePositionAndOrientation(self._ball, physicsClientId=self._client)[0][2]
@@ -257,7 +257,7 @@ class Arena:
             raise PhysicsError(f"tick needs {len(self.robots)} samples (and tilts, if any)")
         self.failed = []
         samples = list(samples)
-        frozen = self._frozen(samples) if self.mode == Mode.PHYSICS else set()
+        frozen = self._frozen(samples) if self.mode is Mode.PHYSICS else set()
         postures: list = []
         for i, w in enumerate(self.robots):
             if i in frozen:
@@ -271,7 +271,7 @@ class Arena:
                 samples[i] = standing_sample(pose, self.params)
                 w.reset(pose, samples[i])
                 postures.append(w.prepare_tick(samples[i]))
-        if self.mode == Mode.KINEMATIC:
+        if self.mode is Mode.KINEMATIC:
             out = [
                 w.finish_tick(s, p) for w, s, p in zip(self.robots, samples, postures, strict=True)
             ]
@@ -337,9 +337,9 @@ class Arena:
         self._check()
         if self.robots:
             raise PhysicsError("step_ball_only is for an arena without robots")
-        dt = self.config.time_step if self.mode == Mode.PHYSICS else self.params.sample_time
+        dt = self.config.time_step if self.mode is Mode.PHYSICS else self.params.sample_time
         for _ in range(max(1, round(duration / dt))):
-            if self.mode == Mode.PHYSICS:
+            if self.mode is Mode.PHYSICS:
                 pb.stepSimulation(physicsClientId=self._client)
             else:
                 self._kball.step(dt, self._fixed)

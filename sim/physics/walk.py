@@ -16,9 +16,10 @@ from typing import Protocol
 import numpy as np
 
 from sim.gait.engine import WalkEngine
+from sim.gait.errors import GaitError
 from sim.gait.frames import wrap_angle
 from sim.gait.params import GaitParams
-from sim.gait.requests import Rotate, Stop, Translate, WalkRequest, end_pose
+from sim.gait.requests import WalkRequest, end_pose
 from sim.gait.types import GaitSample
 from sim.physics.client import WorldConfig
 from sim.physics.errors import PhysicsError
@@ -171,10 +172,11 @@ def walk(
     prm = params or GaitParams(com_height=NAO_LIP_HEIGHT)
     if not reset and world is None:
         raise PhysicsError("walk(reset=False) needs the world to continue in")
-    if bad := [r for r in requests if not isinstance(r, (Translate, Rotate, Stop))]:
-        raise PhysicsError(f"not a walk request: {bad[0]!r}")
     pose_t = tuple(float(v) for v in (pose if reset else world.measure_pose()))
-    target = np.array(end_pose(pose_t, requests))
+    try:
+        target = np.array(end_pose(pose_t, requests))
+    except GaitError as e:  # a value that is not a walk request
+        raise PhysicsError(f"not a walk request: {e}") from e
     own = world is None
     w = world if world is not None else World(prm, mode=mode, config=config)
     try:
