@@ -49,7 +49,19 @@ stabiliser's soft deadband, ω = √(g/z_c), LIP_MATH §1; the capture step itse
   Timing adaptation needs the engine to re-plan the COM from the early touchdown on; faster
   steps requested through the engine's re-entrance (``Translate(..., step_time=0.16 s or 0.20
   s)`` re-issued with the running request's reference pose, the original one re-issued to
-  resume) moved the thresholds by −0.6 to +0.25 N s, so neither ships.
+  resume) moved the thresholds by −0.6 to +0.25 N s, so neither ships. Nor does running the
+  whole plan's clock (feet *and* COM, so the legs keep their geometry) faster or slower than the
+  world's during a reflex swing, the capture gain taken over the world's time left: survival
+  at 1.75-4.75 N s in 0.5 N s steps, feedback, against the shipped clock (sagittal early left
+  support up to 4.25 N s, early right up to 4.25, lateral early right up to 3.25 and 4.25):
+  ×2 survived sagittal early left and right support only up to 2.25 N s and lateral early
+  right up to 2.25; ×1.5 sagittal early left up to 3.25 and lateral early right up to 2.75
+  (and 3.75); ×1.25 lateral early right up to 3.75 but sagittal early left up to 2.75 (and
+  3.75); ×0.75 lateral early right up to 2.75;
+  ×0.5 nothing above 2.75 N s; the other phases the same or lower, but for ×2 sagittal late
+  right support (it fell at 3.25 and 3.75 N s and stood at 4.25). A reflex-only capture gain
+  (k_step ×1.4 or ×2 while the reflex runs) lifted lateral late left support from 2.25 to
+  2.75 N s at ×1.4 but dropped lateral early right support to 2.25 N s (×2: 2.25 and 3.25).
 
 Checked numerically: the undisturbed acceptance walks never raise the flag, so they are walked
 exactly as without the reflex (tests/test_balance_physics.py); the thresholds with and without
