@@ -41,6 +41,15 @@ planned positions. Definitions (plan frame, SI units; e the DCM error of
 - **Landing levelling**. The swing sole's tilt goes to −k_level·(roll, pitch) of the measured
   torso (soft ``tilt_deadband``) over the first half of the swing, so a robot tipped by a push
   lands flat instead of on a sole edge; after landing it is released with ``tilt_release``.
+  Its position is not levelled (measured, not shipped): a reflex swing placed in the measured
+  world frame, Δ' = Rᵀ·(Δ − h_s ẑ) with Δ the commanded swing-minus-stance ankle vector, R
+  the measured torso tilt (k·roll, k·pitch) about the stance sole's yaw and h_s the stance
+  ankle's measured lift (8 cm at 2.04 s when the 3.75 N s late-left sagittal push tips the
+  robot about its toe), asks the legs for more than they reach (3.75 N s sagittal at early
+  left support: from 1.84 s on nearly every tick relaxed down to the plain sample): with
+  survival tried at 1.75-5.25 N s in 0.5 N s steps, the largest surviving impulse rose at no
+  phase and fell at most, e.g. sagittal early left support from 4.25 N s to 2.75 (k 1 or
+  0.5), 2.25 (k 1 without h_s), 3.75 (k −0.5 without h_s).
 - **Yaw-slip compensation**. A sole lands at the stance sole's *measured* yaw plus the
   commanded yaw difference, so the swing sole's yaw offset becomes o_w = o_s − k_yaw·δ_s with
   δ_s the stance sole's measured − planned field yaw (soft ``yaw_deadband``), ramped with the
