@@ -49,7 +49,8 @@ planned positions. Definitions (plan frame, SI units; e the DCM error of
   left support: from 1.84 s on nearly every tick relaxed down to the plain sample): with
   survival tried at 1.75-5.25 N s in 0.5 N s steps, the largest surviving impulse rose at no
   phase and fell at most, e.g. sagittal early left support from 4.25 N s to 2.75 (k 1 or
-  0.5), 2.25 (k 1 without h_s), 3.75 (k −0.5 without h_s).
+  0.5), 2.25 (k 1 without h_s), 3.75 (k −0.5 without h_s), 2.25 with k halved first
+  whenever the legs cannot reach (k 1; on every swing, not only a reflex's, also 2.25).
 - **Yaw-slip compensation**. A sole lands at the stance sole's *measured* yaw plus the
   commanded yaw difference, so the swing sole's yaw offset becomes o_w = o_s − k_yaw·δ_s with
   δ_s the stance sole's measured − planned field yaw (soft ``yaw_deadband``), ramped with the
