@@ -241,7 +241,9 @@ def _short(e: Exception) -> str:
 class _Reader:
     """Typed access to one TOML table, recording the keys used so unknown ones can be rejected."""
 
-    def __init__(self, path: str, text: str, table: dict, where: str, header: str | None, nth=0):
+    def __init__(
+        self, path: str, text: str, table: dict, where: str, header: str | None, *, nth: int = 0
+    ):
         self.path, self.text, self.table, self.where = path, text, table, where
         self.header, self.nth = header, nth
         self.used: set[str] = set()
@@ -490,7 +492,7 @@ def _check_obstacle_count(
                 Field.by_kind(kind), [o.planner_obstacle() for o in obstacles] + extra, at, at
             )
         except PlannerError as e:
-            where = _Reader(path, text, {}, header, header, max(0, n - 1))
+            where = _Reader(path, text, {}, header, header, nth=max(0, n - 1))
             count = f" (the session may plan with {len(obstacles) + len(extra)})"
             raise InvalidScenario(path, header, _short(e) + count, _find_line(where, "")) from None
 
@@ -649,7 +651,7 @@ def parse_scenario(text: str, path: str = "<string>", name: str | None = None) -
     for i, g in enumerate(top.get("goals", list, [])):
         if not isinstance(g, dict):
             raise top.fail("goals", "each goal must be a table [[goals]]")
-        gr = _Reader(path, text, g, f"goals[{i}]", "goals", i)
+        gr = _Reader(path, text, g, f"goals[{i}]", "goals", nth=i)
         goals.append(_pose(gr, kind))
         gr.finish()
     if not goals:
@@ -659,7 +661,7 @@ def parse_scenario(text: str, path: str = "<string>", name: str | None = None) -
     for i, o in enumerate(top.get("obstacles", list, [])):
         if not isinstance(o, dict):
             raise top.fail("obstacles", "each obstacle must be a table [[obstacles]]")
-        orr = _Reader(path, text, o, f"obstacles[{i}]", "obstacles", i)
+        orr = _Reader(path, text, o, f"obstacles[{i}]", "obstacles", nth=i)
         obstacles.append(_obstacle(orr, kind))
         orr.finish()
 
@@ -667,7 +669,7 @@ def parse_scenario(text: str, path: str = "<string>", name: str | None = None) -
     for i, ev in enumerate(top.get("events", list, [])):
         if not isinstance(ev, dict):
             raise top.fail("events", "each event must be a table [[events]]")
-        er = _Reader(path, text, ev, f"events[{i}]", "events", i)
+        er = _Reader(path, text, ev, f"events[{i}]", "events", nth=i)
         events.append(_event(er, kind, len(obstacles), time_limit))
         er.finish()
     events.sort(key=lambda e: e.t)

@@ -169,7 +169,7 @@ def shortest_path(
     used = np.zeros(len(xy), dtype=bool)
     used[ea] = True
     used[eb] = True
-    _add_arcs(scene, circ, xy, own, used, adj)
+    _add_arcs(scene, circ, xy, own, used=used, adj=adj)
     dist, prev = _dijkstra(adj, 0, 1)
     if not math.isfinite(dist):
         return ReferencePath(math.inf, empty, "no_path")
@@ -181,6 +181,7 @@ def _add_arcs(
     circ: np.ndarray,
     xy: np.ndarray,
     own: np.ndarray,
+    *,
     used: np.ndarray,
     adj: list[list[tuple[int, float, int]]],
 ) -> None:

@@ -206,18 +206,20 @@ class LocalPool:
         try:
             if self._pool is None:
                 self._start()
-            left = self._run(fn, tasks, range(len(tasks)), results, on_done, on_progress)
+            left = self._run(
+                fn, tasks, range(len(tasks)), results, on_done=on_done, on_progress=on_progress
+            )
             if left:  # a worker died: the rest again on a fresh pool (one death names nobody)
                 self._stop(terminate=True)
                 self._start()
-                left = self._run(fn, tasks, left, results, on_done, on_progress)
+                left = self._run(fn, tasks, left, results, on_done=on_done, on_progress=on_progress)
             if left:  # it died again: one at a time, so that a death names its task
                 self._stop(terminate=True)
                 lost = []
                 for i in left:
                     if self._pool is None:
                         self._start(1)
-                    if self._run(fn, tasks, [i], results, on_done, on_progress):
+                    if self._run(fn, tasks, [i], results, on_done=on_done, on_progress=on_progress):
                         self._stop(terminate=True)
                         lost.append(i)
                         if on_lost is not None:
@@ -230,7 +232,7 @@ class LocalPool:
             raise
         return [results[i] for i in range(len(tasks))]
 
-    def _run(self, fn, tasks, which, results, on_done, on_progress) -> list[int]:  # noqa: ANN001
+    def _run(self, fn, tasks, which, results, *, on_done, on_progress) -> list[int]:  # noqa: ANN001
         """Run tasks ``which`` into ``results``; the unfinished ones if a worker died (the
         executor then fails every unfinished task with ``BrokenProcessPool``)."""
         pending = {i: self._pool.submit(fn, *tasks[i]) for i in which}

@@ -221,7 +221,7 @@ class _State:
         return state
 
 
-def _bar(gen: int, total: int, done: int, tasks: int, best: float, speed: float) -> str:
+def _bar(gen: int, total: int, done: int, tasks: int, *, best: float, speed: float) -> str:
     """A generation's line in a log: ``done`` of ``tasks`` evaluations, the best so far."""
     k = int(20 * done / tasks) if tasks else 20
     return f"gen {gen:3d}/{total} [{'#' * k}{'.' * (20 - k)}] {_best(best, speed)}"
@@ -286,7 +286,7 @@ def _generation(
     cost, gait, items = state.best
     h = Generation(g, tuple(costs), costs[k], float(np.median(costs)), cost, gait, items, s.spread)
     state.history.append(h)
-    show.line(_bar(g, total, tasks, tasks, cost, h.best_speed))
+    show.line(_bar(g, total, tasks, tasks, best=cost, speed=h.best_speed))
 
 
 def optimise(
@@ -333,7 +333,7 @@ def optimise(
     chosen = None
     if validate is not None:
         chosen = _validation(state, space, validate, backend, show)
-    return _finish(state, space, out, name, preset_dir, chosen)
+    return _finish(state, space, out, name, preset_dir=preset_dir, chosen=chosen)
 
 
 def _validation(
@@ -371,6 +371,7 @@ def _finish(
     space: SearchSpace,
     out: Path,
     name: str,
+    *,
     preset_dir: Path,
     chosen: dict | None = None,
 ) -> dict:

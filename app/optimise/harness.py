@@ -197,7 +197,7 @@ def split_candidate(values: dict) -> tuple[dict, dict]:
 
 
 def _walk_item(
-    item: CourseItem, params: GaitParams, mode: str, stabilise: bool, jitter: int, gains
+    item: CourseItem, params: GaitParams, mode: str, *, stabilise: bool, jitter: int, gains
 ) -> ItemResult:  # noqa: ANN001 - gains: StabiliserGains
     from sim.balance.controller import balance_controller
     from sim.physics.walk import walk
@@ -286,7 +286,9 @@ def evaluate_item(
             return _infeasible(item, f"gait check: {refusal}", jitter)
         match item.kind:
             case ItemKind.WALK:
-                return _walk_item(item, params, mode, stabilise, jitter, walk_gains)
+                return _walk_item(
+                    item, params, mode, stabilise=stabilise, jitter=jitter, gains=walk_gains
+                )
             case ItemKind.SCENARIO:
                 return _scenario_item(
                     item, params, mode, seed=seed, stabilise=stabilise, jitter=jitter,

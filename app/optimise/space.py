@@ -136,11 +136,14 @@ def parse_space(text: str, path: str = "<string>") -> SearchSpace:
     gait_table = top.get("params", dict, {})
     balance_table = top.get("balance", dict, {})
     top.finish()
-    dims = _dimensions(path, text, "params", gait_table, {k: n for n, k in GAIT_FILE_KEYS.items()},
-                       lambda n: getattr(base, n))  # fmt: skip
+    dims = _dimensions(path, text, "params", gait_table,
+                       by_key={k: n for n, k in GAIT_FILE_KEYS.items()},
+                       base_value=lambda n: getattr(base, n))  # fmt: skip
     gains = preset.gains(StabiliserGains())
     keys = {k: n for n, k in BALANCE_FILE_KEYS.items() if n not in GAIN_SWITCHES}
-    dims += _dimensions(path, text, "balance", balance_table, keys, lambda n: getattr(gains, n))
+    dims += _dimensions(
+        path, text, "balance", balance_table, by_key=keys, base_value=lambda n: getattr(gains, n)
+    )
     if not dims:
         raise top.fail("params", "at least one parameter to search is required ([params.<key>] "
                        "or [balance.<key>])")  # fmt: skip
@@ -148,7 +151,7 @@ def parse_space(text: str, path: str = "<string>") -> SearchSpace:
 
 
 def _dimensions(
-    path: str, text: str, group: str, table: dict, by_key: dict[str, str], base_value
+    path: str, text: str, group: str, table: dict, *, by_key: dict[str, str], base_value
 ) -> list[Dimension]:  # noqa: ANN001 - base_value: field name -> its base value
     """The dimensions of ``[group.<key>]`` tables (``group`` "params": ``GaitParams`` fields,
     "balance": ``StabiliserGains`` gains); ``by_key`` maps each file key to its field."""

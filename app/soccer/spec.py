@@ -108,7 +108,7 @@ def parse_soccer(top, path: str, text: str, kind: str) -> SoccerSpec | None:  # 
     for i, t in enumerate(tables):
         if not isinstance(t, dict):
             raise top.fail("robots", "each robot must be a table [[robots]]")
-        r = _Reader(path, text, t, f"robots[{i}]", "robots", i)
+        r = _Reader(path, text, t, f"robots[{i}]", "robots", nth=i)
         team = Team(r.choice("team", tuple(Team)))
         pose = _pose(r, kind)
         goal = None

@@ -49,10 +49,10 @@ def translation_footholds(
     origin: tuple[float, float],
     s: int,
     n: int,
+    *,
     lx: float,
     ly: float,
     a: float,
-    *,
     end_ramp: bool = False,
 ) -> list[tuple[float, float]]:
     """Footholds P(2)..P(N+1) (+ closing P(N+2) if l_x ≠ 0) in the walk frame [m] (eq 18-19).

@@ -280,7 +280,7 @@ def _rest_at(
     return [(float(p[i]), float(p[m + i])) for i in range(m)]
 
 
-def _cruise(theta: float, xc: float, T: float, w: float, tc: float, clamp: bool):
+def _cruise(theta: float, xc: float, T: float, w: float, tc: float, *, clamp: bool):
     """Cruise of stance ±w: eq (26) ẏ, Th0 of eq (9) backwards (clamped to the §2.4 range if
     ``clamp``), eq (24) P*(1) and the end state of primitive 1 (§4.3-4.4). Returns
     (ẏ, T(0), P*(1), end state) or a reason string."""
@@ -338,13 +338,13 @@ def _opening(end1: tuple[Point, Point], a: float, T: float, tc: float, hw: float
     return best if best is not None else "opening primitive needs a pre-step out of range"
 
 
-def _narrow_plan(n: int, theta: float, xc: float, T: float, params: GaitParams, clamp: bool):
+def _narrow_plan(n: int, theta: float, xc: float, *, T: float, params: GaitParams, clamp: bool):
     """The paper's turn (stance ±a, §4.1-4.5) in n steps, or a reason string."""
     a, tc = params.half_spacing, params.tc
     P, yaws = turn_footholds(min(n, 2), theta, xc, a)
     if not _swings_clear(P, yaws, xc, params):
         return "soles collide"
-    cr = _cruise(theta, xc, T, a, tc, clamp)
+    cr = _cruise(theta, xc, T, a, tc, clamp=clamp)
     if isinstance(cr, str):
         return cr
     ydot, T0, z, end1 = cr
@@ -358,7 +358,7 @@ def _narrow_plan(n: int, theta: float, xc: float, T: float, params: GaitParams, 
     )  # fmt: skip
 
 
-def _wide_plan(n: int, theta: float, xc: float, T: float, params: GaitParams, clamp: bool):
+def _wide_plan(n: int, theta: float, xc: float, *, T: float, params: GaitParams, clamp: bool):
     """The narrowest wide-stance turn in n steps: w from a + ``WIDTH_STEP`` up to
     ``turn_half_spacing`` (inclusive) in steps of ``WIDTH_STEP``; else the last reason string."""
     a, wmax = params.half_spacing, params.turn_half_spacing
@@ -388,7 +388,7 @@ def _wide_plan_w(
     for m in sorted({1, min(n, 3)}):
         if not _swings_clear(*wide_turn_footholds(m, theta, xc, a, w), xc, params):
             return "soles collide (wide stance)"
-    cr = _cruise(theta, xc, T, w, tc, clamp)
+    cr = _cruise(theta, xc, T, w, tc, clamp=clamp)
     if isinstance(cr, str):
         return cr + " (wide stance)"
     ydot_w, T0w, zw, end1 = cr
@@ -438,7 +438,7 @@ def plan_turn(angle: float, xc: float, T: float, params: GaitParams) -> TurnPlan
     for clamp in (False, True):
         for n in range(n0, MAX_TURN_STEPS + 1):
             for planner in (_narrow_plan, _wide_plan) if wide else (_narrow_plan,):
-                plan = planner(n, th_abs / n, xc, T, params, clamp)
+                plan = planner(n, th_abs / n, xc, T=T, params=params, clamp=clamp)
                 if isinstance(plan, TurnPlan):
                     return plan
                 reasons.append(f"{n} steps: {plan}")

@@ -450,8 +450,8 @@ def chain_footholds(
     left: Pose,
     right: Pose,
     origin: Pose,
-    first: Side,
     *,
+    first: Side,
     ramp_start: bool,
     ramp: int = 0,
 ) -> tuple[list[Foothold], list[Leg]]:
@@ -511,6 +511,7 @@ def plan_problem(
     zmps: list[Point],
     supports: list[Pose],
     feet: dict[str, Pose],
+    *,
     support: Side,
     queue: list[Foothold],
 ) -> str:
@@ -671,7 +672,7 @@ class StepPattern:
         """Footholds of every leg from ``origin`` (:func:`chain_footholds`); the legs learn
         their origins and targets."""
         out, self.legs = chain_footholds(
-            self.p, self.legs, self.left, self.right, origin, first,
+            self.p, self.legs, self.left, self.right, origin, first=first,
             ramp_start=ramp_start, ramp=ramp,
         )  # fmt: skip
         if self.legs:
@@ -726,7 +727,7 @@ class StepPattern:
         """'' if the plan from ``state`` keeps every ZMP in its sole and the soles apart."""
         zs, poses = self._rest(state)
         feet = {"left": self.left, "right": self.right}
-        return plan_problem(self.p, zs, poses, feet, self.next_support, self.queue)
+        return plan_problem(self.p, zs, poses, feet, support=self.next_support, queue=self.queue)
 
     # ------------------------------------------------------------------ start (section 2)
     def _plan_start(self, state: tuple[float, float, float, float]) -> str:
@@ -805,7 +806,9 @@ class StepPattern:
         cx, _ = fr.to_local(c)
         return self._shift("start-shift", t0, c, v, fr.point((cx, self.y_i0)), end=False)
 
-    def _shift(self, phase: str, t0: float, c: Point, v: Point, goal: Point, end: bool) -> Segment:
+    def _shift(
+        self, phase: str, t0: float, c: Point, v: Point, goal: Point, *, end: bool
+    ) -> Segment:
         """The start (``end`` False) or end quintic from the COM (c, v) to rest at ``goal``."""
         seg = shift_segment(
             IDENTITY, phase, t0, self._shift_time(end=end), c0=c, c1=goal,

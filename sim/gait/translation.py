@@ -193,7 +193,7 @@ class TranslationPattern:
         n0 = walk_steps(params, d_fwd, d_sdw, step_time)[0]
         for n in range(n0, n0 + 40, 2):
             n, lx, ly, ramp = walk_steps(params, d_fwd, d_sdw, step_time, n)
-            tail = translation_footholds((0.0, 0.0), s, n, lx, ly, a, end_ramp=ramp)
+            tail = translation_footholds((0.0, 0.0), s, n, lx=lx, ly=ly, a=a, end_ramp=ramp)
             P = [(0.0, s * a), (0.0, -s * a), *tail]
             T1 = first_step_time(params, P, step_time)
             T0, ys1 = prestep_time(P[0][1], P[1][1], P[2][1], T1, self.tc)
@@ -393,7 +393,7 @@ class TranslationPattern:
                 sides = [*sides, self.sides[k]]
                 s = -sig
         n, lx, ly, ramp = walk_steps(self.p, D[0], D[1], self.T)
-        tail = translation_footholds(O, s, n, lx, ly, a, end_ramp=ramp)
+        tail = translation_footholds(O, s, n, lx=lx, ly=ly, a=a, end_ramp=ramp)
         lead = "left" if s > 0 else "right"
         trail = "right" if s > 0 else "left"
         tail_sides = [lead if (i % 2 == 0) else trail for i in range(len(tail))]
