@@ -46,6 +46,7 @@ from app.progress import on_terminal, terminal_bar
 from app.scenario import Scenario, list_scenarios, load_scenario
 from app.telemetry import EventKind
 from planner import PathStatus
+from sim.gait.frames import wrap_angle
 
 TRAJECTORY_COLUMNS = (
     "t", "pose_x", "pose_y", "pose_yaw", "com_x", "com_y", "com_z",
@@ -240,7 +241,7 @@ def simulate(sc: Scenario, progress=None, *, stabilise: bool = True) -> Played:
     metrics["no_path"], metrics["reason"] = _planning_outcome(session, events, approximate)
     if approximate:
         metrics["final_position_error"] = float(np.hypot(*(session.pose[:2] - session.target[:2])))
-        yaw_error = math.remainder(float(session.pose[2] - session.target[2]), math.tau)
+        yaw_error = wrap_angle(float(session.pose[2] - session.target[2]))
         metrics["final_heading_error_deg"] = abs(math.degrees(yaw_error))
     ok, verdict = evaluate(sc, metrics)
     metrics["success"] = ok

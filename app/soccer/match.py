@@ -60,6 +60,7 @@ from app.telemetry import Event, EventKind
 from planner import Box, Disc, Field
 from planner.approach import is_goal
 from sim.gait.footsteps import soles_overlap
+from sim.gait.frames import wrap_angle
 from sim.physics.arena import Arena, Post, Wall
 from sim.physics.ball import BALLS
 from sim.robot.model import SOLE_SIZE
@@ -123,7 +124,7 @@ def fixed_parts(fld: Field) -> tuple[tuple[Post, ...], tuple[Wall, ...]]:
 
 def _bearing(a: Player, d: np.ndarray) -> float:
     """|angle| [rad] between ``a``'s heading and the offset ``d`` [m] from it."""
-    return abs(math.remainder(math.atan2(float(d[1]), float(d[0])) - float(a.pose[2]), math.tau))
+    return abs(wrap_angle(math.atan2(float(d[1]), float(d[0])) - float(a.pose[2])))
 
 
 def _closing(a: Player, b: Player, d: np.ndarray, dist: float) -> float:

@@ -9,6 +9,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from sim.angles import wrap_angle
+
 
 @dataclass(frozen=True)
 class Frame:
@@ -49,14 +51,10 @@ class Frame:
 
 
 # ---------------------------------------------------------------------------- SE(2) helpers
-# The one wrap and the one SE(2) compose of the project (planner and app import them from here).
+# The one SE(2) compose of the project, and its one wrap (``sim.angles``, re-exported): the
+# planner and the app import both from here.
 
 Pose = tuple[float, float, float]
-
-
-def wrap_angle(a: float) -> float:
-    """Angle ``a`` [rad] wrapped to [−π, π)."""
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
 def compose(ref: Pose, dx: float, dy: float, dyaw: float) -> Pose:

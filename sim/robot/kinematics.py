@@ -18,6 +18,7 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
+from sim.angles import wrap_angle
 from sim.robot.errors import RobotError, UnreachablePose
 from sim.robot.model import FOOT_LINKS, LEG_JOINTS, NAO, REST_POSTURE, SIDES, Joint
 
@@ -101,11 +102,6 @@ def _leg_parameters(side: str) -> tuple[np.ndarray, float, float, float]:
 
 
 _LEG_PARAMS = {s: _leg_parameters(s) for s in SIDES}
-
-
-def _wrap(a: float) -> float:
-    """Angle wrapped to [−π, π)."""
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
 def _rx(a: float) -> np.ndarray:
@@ -198,7 +194,7 @@ def leg_ik_floats(
     # branch turns the whole hip by π and would be refused as a HipYawPitch of ±π)
     if (not inside and alt_inside) or (not inside and not alt_inside and abs(alt) < abs(q6)):
         wz, q6 = -wz, alt
-    q5 = _wrap(math.atan2(vx, vz) - math.atan2(ha0, wz))
+    q5 = wrap_angle(math.atan2(vx, vz) - math.atan2(ha0, wz))
     # n = rot·(Ry(q4 + q5)·Rx(q6))ᵀ, M = Ry(a)Rx(q6) = [[ca, sa s6, sa c6], [0, c6, −s6],
     # [−sa, ca s6, ca c6]]: n[i][j] = Σ_k rot[i][k]·M[j][k]
     ca, sa = math.cos(q4 + q5), math.sin(q4 + q5)
