@@ -149,7 +149,7 @@ class FieldGeometry:
     segments: np.ndarray
     circles: tuple[tuple[float, float, float], ...]
     goals: tuple[Goal, ...]
-    border: float = 1.0
+    border: float
 
 
 def field_geometry(field: Field) -> FieldGeometry:

@@ -36,6 +36,7 @@ from app.errors import InvalidArgument
 from app.telemetry import Telemetry
 from app.ui import camera as cam
 from app.ui import handlers as h
+from planner.field import Field
 
 #: [s] after a tab connects when its camera is set to the overview (see the module docstring).
 SETTLE = 0.3
@@ -67,7 +68,10 @@ class Viewer:
         self.layer_labels: dict[str, str] = {}
         #: the robots of a match whose footprints are hidden (their Layers checkbox is off)
         self.hidden_footprints: frozenset[int] = frozenset()
-        self.field_size = (15.0, 10.0, 1.0)  # half length, half width, border [m]
+        #: half length, half width, border [m] of the field the "Field" preset frames: the
+        #: default field until the scene loads its scenario's
+        default = Field.robocup3d()
+        self.field_size = (0.5 * default.length, 0.5 * default.width, default.border)
         self._tel: Telemetry | None = None
         self._pending: dict[int, float] = {}
         self._focus: dict[int, np.ndarray] = {}  # client -> orbit centre - robot (x, y) [m]
