@@ -137,6 +137,20 @@ def test_planner_speed_mode_validation() -> None:
     assert speed_label(1.0) == "×1"
 
 
+def test_planner_sliders_lie_inside_the_planners_ranges_and_their_ends_are_accepted() -> None:
+    from planner.limits import DEFAULT_CLEARANCE, DEFAULT_TIME_LIMIT, PLAN_LIMITS
+
+    for key, (_label, lo, hi, step) in h.PLANNER_SLIDERS.items():
+        assert PLAN_LIMITS[key].contains(lo) and PLAN_LIMITS[key].contains(hi), key
+        assert 0.0 < step <= hi - lo, key
+        for end in (lo, hi):  # a slider dragged to either end is a valid command
+            assert getattr(h.planner_command(**{key: end}), key) == end
+    defaults = {"time_limit": DEFAULT_TIME_LIMIT, "clearance": DEFAULT_CLEARANCE}
+    for key, v in defaults.items():  # the default settings show on their slider unclipped
+        _label, lo, hi, _step = h.PLANNER_SLIDERS[key]
+        assert lo <= v <= hi, key
+
+
 def test_drag_throttle_leading_and_trailing_edge() -> None:
     th = h.DragThrottle(0.05)
     a, b, c = SetTarget(1, 0, 0), SetTarget(2, 0, 0), SetTarget(3, 0, 0)

@@ -273,12 +273,12 @@ class PlaygroundGui:
                 if tel.planner_name in h.PLANNERS
                 else DEFAULT_PLANNER,
             )
+            label, lo, hi, st = h.PLANNER_SLIDERS["time_limit"]
             self.time_limit = gui.add_slider(
-                "Budget [s]", 0.05, 2.0, 0.05, _clip(tel.planner_time_limit, 0.05, 2.0)
+                label, lo, hi, st, _clip(tel.planner_time_limit, lo, hi)
             )
-            self.clearance = gui.add_slider(
-                "Clearance [m]", 0.0, 0.5, 0.01, _clip(tel.clearance, 0.0, 0.5)
-            )
+            label, lo, hi, st = h.PLANNER_SLIDERS["clearance"]
+            self.clearance = gui.add_slider(label, lo, hi, st, _clip(tel.clearance, lo, hi))
             self.auto_replan = gui.add_checkbox("Auto-replan on drag", tel.auto_replan)
             self.replan = gui.add_button("Replan now")
             self.plan_stats_md = gui.add_markdown(plan_stats_markdown(tel))
@@ -456,8 +456,8 @@ class PlaygroundGui:
         wanted: dict[str, tuple[Any, Any]] = {
             "mode": (self.mode, tel.mode),
             "speed": (self.speed, speed_label(tel.speed_factor)),
-            "time_limit": (self.time_limit, _clip(tel.planner_time_limit, 0.05, 2.0)),
-            "clearance": (self.clearance, _clip(tel.clearance, 0.0, 0.5)),
+            "time_limit": (self.time_limit, _planner_slider("time_limit", tel.planner_time_limit)),
+            "clearance": (self.clearance, _planner_slider("clearance", tel.clearance)),
             "auto_replan": (self.auto_replan, bool(tel.auto_replan)),
             "stabilise": (self.stabilise, bool(tel.stabilise)),
         }
@@ -507,6 +507,12 @@ class PlaygroundGui:
             self.requests_md.content = reqs
             self._last_requests = reqs
         self.entry.update(tel)
+
+
+def _planner_slider(key: str, v: float) -> float:
+    """``v`` clipped to the planner slider ``key``'s extent (``handlers.PLANNER_SLIDERS``)."""
+    _label, lo, hi, _step = h.PLANNER_SLIDERS[key]
+    return _clip(v, lo, hi)
 
 
 def _clip(v: float, lo: float, hi: float) -> float:

@@ -354,6 +354,14 @@ def gait_command(base: GaitParams, values: dict[str, float]) -> SetGait:
     return SetGait(params=params)
 
 
+#: The planner sliders, planner setting -> (label, low, high, step): the part of the planner's
+#: own ranges (``planner.limits.PLAN_LIMITS``) a user picks from; a scenario may set more.
+PLANNER_SLIDERS: dict[str, tuple[str, float, float, float]] = {
+    "time_limit": ("Budget [s]", 0.05, 2.0, 0.05),
+    "clearance": ("Clearance [m]", 0.0, 0.5, 0.01),
+}
+
+
 def planner_command(
     name: str | None = None,
     time_limit: float | None = None,
