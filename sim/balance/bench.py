@@ -4,7 +4,7 @@
 tables and writes ``balance_bench.json``.
 
 Push survival. A 2 m forward walk with the paper's parameters is pushed at the torso for
-``PUSH_DURATION`` in one direction (sagittal +x, lateral +y) at one of four phases: early
+``PUSH_DURATION`` in one direction (sagittal ±x, lateral ±y) at one of four phases: early
 (25 %) and late (75 %) of a single-support phase of each foot, the first of each after
 ``PHASE_AFTER`` s (steady walking). A walk *survives* when it does not fall and ends within
 10 cm of its goal. The threshold is the largest surviving impulse [N s] found by bisection on
@@ -110,7 +110,12 @@ GOAL_RATIO = 2.0
 #: The outer foot's step of the two-step bound (module docstring): swing time [s], reach [m].
 TWO_STEP_SWING = 0.10
 TWO_STEP_REACH = REFLEX_OFFSET_MAX
-DIRECTIONS = {"sagittal +x": (1.0, 0.0), "lateral +y": (0.0, 1.0)}
+DIRECTIONS = {
+    "sagittal +x": (1.0, 0.0),
+    "sagittal -x": (-1.0, 0.0),
+    "lateral +y": (0.0, 1.0),
+    "lateral -y": (0.0, -1.0),
+}
 WALK = Translate(2.0)
 #: The detection sweep (module docstring, "Detection lead"): push instants over a step of each
 #: foot, impulses [N s], the lead the issue asks for [s].
