@@ -15,7 +15,7 @@ from sim.balance.stabiliser import StabiliserGains
 from sim.gait.params import GaitParams
 
 #: Real-time speed factors the session's ticking thread accepts (``SetSpeed``).
-SPEED_RANGE: tuple[float, float] = (0.25, 8.0)
+PLAYBACK_RANGE: tuple[float, float] = (0.25, 8.0)
 
 
 @dataclass(frozen=True)

@@ -98,7 +98,7 @@ class SessionCommands:
             case C.Reset():  # the scenario's start, in the current mode
                 self._reload(self.origin, self.mode, keep_playing=False)
             case C.SetSpeed():
-                lo, hi = C.SPEED_RANGE
+                lo, hi = C.PLAYBACK_RANGE
                 if not (math.isfinite(cmd.factor) and lo <= cmd.factor <= hi):
                     raise InvalidCommand(
                         f"speed factor must be within {lo}..{hi}, got {cmd.factor}"

@@ -168,7 +168,7 @@ class SoccerSession(PacedLoop):
                 self._load(self.origin, self.mode)
                 self.playing = False
             case C.SetSpeed(factor=f):
-                lo, hi = C.SPEED_RANGE
+                lo, hi = C.PLAYBACK_RANGE
                 if not (math.isfinite(f) and lo <= f <= hi):
                     raise InvalidCommand(f"speed factor must be within {lo}..{hi}, got {f}")
                 self.speed_factor = float(f)

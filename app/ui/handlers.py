@@ -16,7 +16,7 @@ import numpy as np
 from viser.transforms import SO3
 
 from app.commands import (
-    SPEED_RANGE,
+    PLAYBACK_RANGE,
     AddObstacle,
     Command,
     MoveObstacle,
@@ -387,7 +387,7 @@ def planner_command(
 
 def speed_command(factor: float) -> SetSpeed:
     """A ``SetSpeed`` with real-time factor ``factor`` in [0.25, 8]."""
-    lo, hi = SPEED_RANGE
+    lo, hi = PLAYBACK_RANGE
     f = float(factor)
     if not (math.isfinite(f) and lo <= f <= hi):
         raise UiInputError(f"speed factor must lie in [{lo:g}, {hi:g}], got {factor!r}")
