@@ -22,7 +22,7 @@ from functools import cached_property
 
 import numpy as np
 
-from app.planning import IMPROVEMENT_MIN, PlanResult, PlanStage
+from app.planning import IMPROVEMENT_MIN, PlanningMode, PlanResult, PlanStage
 from app.telemetry import EventKind
 from planner import Path, PathStatus, decompose, estimate_time, integrate
 from planner.collision import Scene
@@ -229,7 +229,7 @@ class PlanFollowing:
             kind=kind,
             previous_target=None if previous_target is None else tuple(previous_target),
         )
-        if self._planning.mode == "sync":
+        if self._planning.mode is PlanningMode.SYNC:
             self._poll_plan()
 
     def _poll_plan(self) -> None:

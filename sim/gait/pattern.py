@@ -15,10 +15,26 @@ sim/gait/reentry.py; ``nature`` ("translate", "rotate", "step") names the kind.
 
 from __future__ import annotations
 
+from enum import StrEnum
 from typing import Protocol, runtime_checkable
 
 from sim.gait.frames import Frame
 from sim.gait.segments import Segment
+
+
+class Stage(StrEnum):
+    """Where a pattern is in its walk (LIP_MATH §2-4): the start shift (phase 1), the first
+    primitive ``pre-step``, the cruise ``step``s, a turn's ``close``-ing steps, the ``last``
+    step, the end shift and ``done``. A pattern's stage only moves forward."""
+
+    START_SHIFT = "start-shift"
+    PRE_STEP = "pre-step"
+    STEP = "step"
+    CLOSE = "close"
+    LAST = "last"
+    END_SHIFT = "end-shift"
+    DONE = "done"
+
 
 #: The COM state a pattern plans from: (x, y, ẋ, ẏ), field frame [m, m/s].
 ComState = tuple[float, float, float, float]

@@ -19,6 +19,7 @@ from sim.gait.footsteps import FOOT_CLEARANCE, soles_overlap, zmp_in_sole
 from sim.gait.frames import Frame
 from sim.gait.lip import lip_state, optimal_zmp
 from sim.gait.params import GaitParams
+from sim.gait.pattern import Stage
 from sim.gait.segments import Segment, lip_segment, shift_segment, swing_pose
 from sim.gait.translation import T_MAX, T_MIN, ZMP_MARGIN
 
@@ -471,7 +472,7 @@ class RotationPattern:
         self.P = list(plan.footholds)
         self.yaws = list(plan.yaws)
         self.sides = _sides(len(self.P))
-        self.stage = "start-shift"
+        self.stage = Stage.START_SHIFT
         self.k = 1
         self.zmp = plan.zmp1
         self.M = len(self.P) - 1
@@ -500,70 +501,68 @@ class RotationPattern:
     def _advance(self) -> None:
         self.k += 1
         if self.k == self.M:
-            self.stage = "last"
+            self.stage = Stage.LAST
         elif self.k >= self.close_from:
-            self.stage = "close"
+            self.stage = Stage.CLOSE
 
     def next_segment(self, state: tuple[float, float, float, float], t0: float) -> Segment | None:
         f, p, tc, plan = self.frame, self.p, self.tc, self.plan
         c = f.to_local((state[0], state[1]))
         v = f.vec_to_local((state[2], state[3]))
-        if self.stage == "start-shift":
-            self.stage = "pre-step"
-            return shift_segment(
-                f, "turn-start-shift", t0, p.turn_phase1_time, c0=c, c1=(plan.x_i0, plan.y_i0),
-                feet=self._feet(1), tc=tc, nature="rotate",
-            )  # fmt: skip
-        if self.stage == "pre-step":
-            self.stage = "step"
-            L0 = self.P[0]
-            feet = self._feet(1)
-            return lip_segment(
-                f, "turn-pre-step", t0, plan.T0, support="left", zmp_desired=L0, c0=c, v0=v,
-                zmp=(c[0], L0[1]), feet0=feet, feet1=feet, tc=tc, nature="rotate",
-            )  # fmt: skip
-        if self.stage == "step":
-            if self.k >= 2:
-                self.zmp = self._feedback_zmp(self.k, c, v)
-            seg = self._swing_segment("turn-step", t0, c, v, self.zmp)
-            self._advance()
-            return seg
-        if self.stage == "close":
-            ks = range(self.k, self.M + 1)
-            durs = [self.T] * (self.M - self.k) + [plan.T_last]
-            self.zmp = rest_zmps(c, v, [self.P[i] for i in ks], durs, tc)[0]
-            seg = self._swing_segment("turn-close-step", t0, c, v, self.zmp)
-            self._advance()
-            return seg
-        if self.stage == "last":
-            self.stage = "end-shift"
-            k = self.k
-            q = self.P[k]
-            feet = self._feet(k)
-            # = the follower ankle in exact arithmetic (§4.5 item 4); solving v(T_last) = 0 per
-            # axis removes the rounding accumulated over the primitives (rest_zmps, one primitive)
-            z = rest_zmps(c, v, [q], [plan.T_last], tc)[0]
-            return lip_segment(
-                f, "turn-last-step", t0, plan.T_last, support=self.sides[k], zmp_desired=q, c0=c,
-                v0=v, zmp=z, feet0=feet, feet1=feet, tc=tc, nature="rotate",
-            )  # fmt: skip
-        if self.stage == "end-shift":
-            self.stage = "done"
-            k = self.k
-            mid = (0.5 * (self.P[k][0] + self.P[k - 1][0]), 0.5 * (self.P[k][1] + self.P[k - 1][1]))
-            return shift_segment(
-                f,
-                "turn-end-shift",
-                t0,
-                p.turn_phase1_time,
-                c0=c,
-                c1=mid,
-                feet=self._feet(k),
-                tc=tc,
-                nature="rotate",
-                v0=v,
-            )
-        return None
+        match self.stage:
+            case Stage.START_SHIFT:
+                self.stage = Stage.PRE_STEP
+                return shift_segment(
+                    f, "turn-start-shift", t0, p.turn_phase1_time, c0=c,
+                    c1=(plan.x_i0, plan.y_i0), feet=self._feet(1), tc=tc, nature="rotate",
+                )  # fmt: skip
+            case Stage.PRE_STEP:
+                self.stage = Stage.STEP
+                L0 = self.P[0]
+                feet = self._feet(1)
+                return lip_segment(
+                    f, "turn-pre-step", t0, plan.T0, support="left", zmp_desired=L0, c0=c,
+                    v0=v, zmp=(c[0], L0[1]), feet0=feet, feet1=feet, tc=tc, nature="rotate",
+                )  # fmt: skip
+            case Stage.STEP:
+                if self.k >= 2:
+                    self.zmp = self._feedback_zmp(self.k, c, v)
+                seg = self._swing_segment("turn-step", t0, c, v, self.zmp)
+                self._advance()
+                return seg
+            case Stage.CLOSE:
+                ks = range(self.k, self.M + 1)
+                durs = [self.T] * (self.M - self.k) + [plan.T_last]
+                self.zmp = rest_zmps(c, v, [self.P[i] for i in ks], durs, tc)[0]
+                seg = self._swing_segment("turn-close-step", t0, c, v, self.zmp)
+                self._advance()
+                return seg
+            case Stage.LAST:
+                self.stage = Stage.END_SHIFT
+                k = self.k
+                q = self.P[k]
+                feet = self._feet(k)
+                # = the follower ankle in exact arithmetic (§4.5 item 4); solving v(T_last) = 0
+                # per axis removes the rounding accumulated over the primitives (rest_zmps, one
+                # primitive)
+                z = rest_zmps(c, v, [q], [plan.T_last], tc)[0]
+                return lip_segment(
+                    f, "turn-last-step", t0, plan.T_last, support=self.sides[k], zmp_desired=q,
+                    c0=c, v0=v, zmp=z, feet0=feet, feet1=feet, tc=tc, nature="rotate",
+                )  # fmt: skip
+            case Stage.END_SHIFT:
+                self.stage = Stage.DONE
+                k = self.k
+                mid = (
+                    0.5 * (self.P[k][0] + self.P[k - 1][0]),
+                    0.5 * (self.P[k][1] + self.P[k - 1][1]),
+                )
+                return shift_segment(
+                    f, "turn-end-shift", t0, p.turn_phase1_time, c0=c, c1=mid,
+                    feet=self._feet(k), tc=tc, nature="rotate", v0=v,
+                )  # fmt: skip
+            case _:
+                return None
 
     def _nominal_end(self, k: int) -> tuple[Point, Point]:
         """Ideal COM state at the end of primitive k of the cruise (stance ±w): the start (k even)
@@ -595,7 +594,7 @@ class RotationPattern:
         Paper stance: when the follower just landed (parallel feet, k odd ≥ 3). Wide stance: when
         the leader just landed (k even ≥ 2), so that the follower's next step closes the stance.
         """
-        if self.stage != "step" or self.k >= self.close_from:
+        if self.stage is not Stage.STEP or self.k >= self.close_from:
             return False
         if self.plan.wide:
             return self.k >= 2 and self.k % 2 == 0
@@ -621,18 +620,18 @@ class RotationPattern:
             self.yaws = self.yaws[: k + 1] + [ang, ang]
             self.M = k + 2
             self.close_from = k
-            self.stage = "close"
+            self.stage = Stage.CLOSE
         else:
             self.P = self.P[: k + 1]
             self.yaws = self.yaws[: k + 1]
             self.M = k
             self.close_from = k
-            self.stage = "last"
+            self.stage = Stage.LAST
         self.sides = _sides(len(self.P))
 
     @property
     def halting(self) -> bool:
-        return self.stage in ("close", "last", "end-shift", "done")
+        return self.stage in (Stage.CLOSE, Stage.LAST, Stage.END_SHIFT, Stage.DONE)
 
     def can_replan(self) -> bool:
         return False
@@ -640,11 +639,11 @@ class RotationPattern:
     def planned(self, t_boundary: float) -> list[tuple[str, Point, float, float]]:
         """Future footholds: (local side, local point, local yaw, estimated landing time)."""
         out = []
-        if self.stage in ("start-shift", "pre-step"):
-            t = t_boundary + (self.p.turn_phase1_time if self.stage == "start-shift" else 0.0)
+        if self.stage in (Stage.START_SHIFT, Stage.PRE_STEP):
+            t = t_boundary + (self.p.turn_phase1_time if self.stage is Stage.START_SHIFT else 0.0)
             t += self.plan.T0
             first = 2
-        elif self.stage in ("step", "close"):
+        elif self.stage in (Stage.STEP, Stage.CLOSE):
             t, first = t_boundary, self.k + 1
         else:
             return out

@@ -165,6 +165,7 @@ from sim.gait.footsteps import (
 )
 from sim.gait.frames import Frame, Pose, compose, relative, se2_exp, se2_log, wrap_angle
 from sim.gait.params import GaitParams, stance_for_yaw
+from sim.gait.pattern import Stage
 from sim.gait.requests import Rotate, Stop, Translate, end_pose
 from sim.gait.rotation import plan_turn, rest_zmps
 from sim.gait.segments import Segment, lip_segment, shift_segment, swing_pose
@@ -559,7 +560,7 @@ class StepPattern:
         self.queue: list[Foothold] = []
         self.legs: list[Leg] = []
         self.next_support: Side = "left"
-        self.stage = "step"
+        self.stage = Stage.STEP
         self.start_rid: int | None = None
         self.last_rid: int | None = None
         self.T0 = 0.0
@@ -595,7 +596,7 @@ class StepPattern:
                 cand.queue = cand._build(stand, lead, ramp_start=True, ramp=ramp)
                 if not cand.queue:
                     continue
-                cand.stage, cand.lead = "start-shift", lead
+                cand.stage, cand.lead = Stage.START_SHIFT, lead
                 cand.next_support = other(lead)
                 reason = cand._plan_start(state)
                 score = math.inf if reason else cand._start_cost
@@ -643,9 +644,9 @@ class StepPattern:
     def duration(self) -> float:
         """Time [s] from now to standing again, as planned (T1, T(0), the steps, T_L, T1)."""
         t = sum(f.T for f in self.queue) + self.T_last + self._shift_time(end=True)
-        if self.stage == "start-shift":
+        if self.stage is Stage.START_SHIFT:
             t += self._shift_time(end=False) + self.T0
-        elif self.stage == "pre-step":
+        elif self.stage is Stage.PRE_STEP:
             t += self.T0
         return t
 
@@ -764,40 +765,39 @@ class StepPattern:
         """The segment starting at boundary time t0 [s] from the COM ``state`` (field frame)."""
         p, tc = self.p, self.tc
         c, v = (state[0], state[1]), (state[2], state[3])
-        if self.stage == "start-shift":
-            self.stage = "pre-step"
-            return self._start_shift(c, v, t0)
-        if self.stage == "pre-step":
-            self.stage = "step"
-            lead = self._foot(self.lead)
-            stand = self._stand_pose()
-            fr = Frame(stand[0], stand[1], stand[2])
-            cx, _ = fr.to_local(c)
-            _, ly = fr.to_local(lead[:2])
-            z = fr.point((cx, ly))
-            return self._still(
-                "pre-step", t0, self.T0, side=self.lead, ankle=lead[:2], c=c, v=v, z=z,
-                rid=self.start_rid,
-            )  # fmt: skip
-        if self.stage == "step":
-            if not self.queue:
-                self.stage = "last"
-            else:
+        match self.stage:
+            case Stage.START_SHIFT:
+                self.stage = Stage.PRE_STEP
+                return self._start_shift(c, v, t0)
+            case Stage.PRE_STEP:
+                self.stage = Stage.STEP
+                lead = self._foot(self.lead)
+                stand = self._stand_pose()
+                fr = Frame(stand[0], stand[1], stand[2])
+                cx, _ = fr.to_local(c)
+                _, ly = fr.to_local(lead[:2])
+                z = fr.point((cx, ly))
+                return self._still(
+                    "pre-step", t0, self.T0, side=self.lead, ankle=lead[:2], c=c, v=v, z=z,
+                    rid=self.start_rid,
+                )  # fmt: skip
+            case Stage.STEP if self.queue:
                 return self._step(c, v, t0)
-        if self.stage == "last":
-            self.stage = "end-shift"
-            sup = self._foot(self.next_support)
-            z = rest_zmps(c, v, [sup[:2]], [self.T_last], tc)[0]
-            z = _clamp_in_sole(z, sup, p)
-            return self._still(
-                "last-step", t0, self.T_last, side=self.next_support, ankle=sup[:2], c=c, v=v,
-                z=z, rid=self.last_rid,
-            )  # fmt: skip
-        if self.stage == "end-shift":
-            self.stage = "done"
-            mid = self._stand_pose()[:2]
-            return self._shift("end-shift", t0, c, v, mid, end=True)
-        return None
+            case Stage.STEP | Stage.LAST:  # the queue has run out: the last step
+                self.stage = Stage.END_SHIFT
+                sup = self._foot(self.next_support)
+                z = rest_zmps(c, v, [sup[:2]], [self.T_last], tc)[0]
+                z = _clamp_in_sole(z, sup, p)
+                return self._still(
+                    "last-step", t0, self.T_last, side=self.next_support, ankle=sup[:2], c=c,
+                    v=v, z=z, rid=self.last_rid,
+                )  # fmt: skip
+            case Stage.END_SHIFT:
+                self.stage = Stage.DONE
+                mid = self._stand_pose()[:2]
+                return self._shift("end-shift", t0, c, v, mid, end=True)
+            case _:
+                return None
 
     def _start_shift(self, c: Point, v: Point, t0: float) -> Segment:
         """The start quintic (section 2) from the COM (c, v) to rest at y_i0 of the stand."""
@@ -868,10 +868,10 @@ class StepPattern:
 
     # ------------------------------------------------------------------ re-entrance
     def can_replan(self) -> bool:
-        return self.stage == "step"
+        return self.stage is Stage.STEP
 
     def can_halt(self) -> bool:
-        return self.stage == "step" and not self.stopping
+        return self.stage is Stage.STEP and not self.stopping
 
     def halt(
         self,
@@ -919,7 +919,7 @@ class StepPattern:
 
     @property
     def halting(self) -> bool:
-        return self.stopping or self.stage in ("last", "end-shift", "done")
+        return self.stopping or self.stage in (Stage.LAST, Stage.END_SHIFT, Stage.DONE)
 
     @property
     def frame(self) -> Frame:
@@ -936,9 +936,9 @@ class StepPattern:
     def planned_footsteps(self, t_boundary: float) -> list[Footstep]:
         """Future footholds as planned ``Footstep``s with estimated landing times, field frame."""
         t = t_boundary
-        if self.stage == "start-shift":
+        if self.stage is Stage.START_SHIFT:
             t += self._shift_time(end=False) + self.T0
-        elif self.stage == "pre-step":
+        elif self.stage is Stage.PRE_STEP:
             t += self.T0
         out = []
         for f in self.queue:

@@ -81,6 +81,7 @@ from sim.gait.footsteps import EPS, nb_steps, translation_footholds
 from sim.gait.frames import Frame
 from sim.gait.lip import end_speed, optimal_zmp, steady_speed
 from sim.gait.params import GaitParams
+from sim.gait.pattern import Stage
 from sim.gait.segments import Segment, lip_segment, shift_segment
 
 #: Admissible duration range of the pre-step and last primitives [s] (LIP_MATH §2.4 fallback).
@@ -209,7 +210,7 @@ class TranslationPattern:
         self.T1 = T1
         C0 = math.cosh(T0 / self.tc)
         self.y_i0 = (C0 - 1.0) / C0 * P[0][1]  # eq (8)
-        self.stage = "start-shift"
+        self.stage = Stage.START_SHIFT
         self.k = 1
         self.target = (d_fwd, d_sdw)  # final feet mid-point, walk frame
         self.step_x = lx
@@ -240,33 +241,39 @@ class TranslationPattern:
         f, p, tc = self.frame, self.p, self.tc
         c = f.to_local((state[0], state[1]))
         v = f.vec_to_local((state[2], state[3]))
-        if self.stage == "start-shift":
-            self.stage = "pre-step"
-            feet = self._feet(*self._lr(self._landed(1)))
-            return shift_segment(
-                f, "start-shift", t0, p.phase1_time, c0=c, c1=(c[0], self.y_i0), feet=feet, tc=tc
-            )
-        if self.stage == "pre-step":
-            self.stage = "step"
-            feet = self._feet(*self._lr(self._landed(1)))
-            lead = self.P[0]
-            return lip_segment(
-                f, "pre-step", t0, self.T0, support=self.sides[0], zmp_desired=lead, c0=c, v0=v,
-                zmp=(c[0], lead[1]), feet0=feet, feet1=feet, tc=tc,
-            )  # fmt: skip
-        if self.stage == "step":
-            return self._step(c, v, t0)
-        if self.stage == "last":
-            return self._last(c, v, t0)
-        if self.stage == "end-shift":
-            self.stage = "done"
-            M = self.M
-            feet = self._feet(*self._lr(self._landed(M)))
-            mid = (0.5 * (self.P[M][0] + self.P[M - 1][0]), 0.5 * (self.P[M][1] + self.P[M - 1][1]))
-            return shift_segment(
-                f, "end-shift", t0, p.phase1_time, c0=c, c1=mid, feet=feet, tc=tc, v0=v
-            )
-        return None
+        match self.stage:
+            case Stage.START_SHIFT:
+                self.stage = Stage.PRE_STEP
+                feet = self._feet(*self._lr(self._landed(1)))
+                c1 = (c[0], self.y_i0)
+                return shift_segment(
+                    f, "start-shift", t0, p.phase1_time, c0=c, c1=c1, feet=feet, tc=tc
+                )
+            case Stage.PRE_STEP:
+                self.stage = Stage.STEP
+                feet = self._feet(*self._lr(self._landed(1)))
+                lead = self.P[0]
+                return lip_segment(
+                    f, "pre-step", t0, self.T0, support=self.sides[0], zmp_desired=lead,
+                    c0=c, v0=v, zmp=(c[0], lead[1]), feet0=feet, feet1=feet, tc=tc,
+                )  # fmt: skip
+            case Stage.STEP:
+                return self._step(c, v, t0)
+            case Stage.LAST:
+                return self._last(c, v, t0)
+            case Stage.END_SHIFT:
+                self.stage = Stage.DONE
+                M = self.M
+                feet = self._feet(*self._lr(self._landed(M)))
+                mid = (
+                    0.5 * (self.P[M][0] + self.P[M - 1][0]),
+                    0.5 * (self.P[M][1] + self.P[M - 1][1]),
+                )
+                return shift_segment(
+                    f, "end-shift", t0, p.phase1_time, c0=c, c1=mid, feet=feet, tc=tc, v0=v
+                )
+            case _:
+                return None
 
     def _lr(self, d: dict[str, Point]) -> tuple[Point, Point]:
         return d["left"], d["right"]
@@ -297,7 +304,7 @@ class TranslationPattern:
         )  # fmt: skip
         self.k += 1
         if self.k == self.M:
-            self.stage = "last"
+            self.stage = Stage.LAST
         return seg
 
     def _last(self, c: Point, v: Point, t0: float) -> Segment:
@@ -315,7 +322,7 @@ class TranslationPattern:
         xq = c[0] + tc * v[0] / math.tanh(TL / tc)
         z = self._clamp((xq, yq), q)
         feet = self._feet(*self._lr(self._landed(M)))
-        self.stage = "end-shift"
+        self.stage = Stage.END_SHIFT
         return lip_segment(
             self.frame,
             "last-step",
@@ -334,7 +341,7 @@ class TranslationPattern:
     # ------------------------------------------------------------------ re-entrance (§5)
     def can_replan(self) -> bool:
         """True at boundaries where a new plan may start (before a cruise/next-to-last step)."""
-        return self.stage == "step" and self.k >= 2
+        return self.stage is Stage.STEP and self.k >= 2
 
     def replan(
         self, target: Point | None, step_time: float | None = None, *, ramp: bool = True
@@ -407,10 +414,11 @@ class TranslationPattern:
     def planned(self, t_boundary: float) -> list[tuple[str, Point, float]]:
         """Future footholds not yet landed: (local side, local point, estimated landing time)."""
         out = []
-        if self.stage in ("start-shift", "pre-step"):
-            t = t_boundary + (self.p.phase1_time if self.stage == "start-shift" else 0.0) + self.T0
+        if self.stage in (Stage.START_SHIFT, Stage.PRE_STEP):
+            shift = self.p.phase1_time if self.stage is Stage.START_SHIFT else 0.0
+            t = t_boundary + shift + self.T0
             first = 2
-        elif self.stage == "step":
+        elif self.stage is Stage.STEP:
             t, first = t_boundary, self.k + 1
         else:
             return out
@@ -425,6 +433,6 @@ class TranslationPattern:
     @property
     def halting(self) -> bool:
         """True once the closing foot lands next or later (requests then wait for STAND)."""
-        return self.stage in ("last", "end-shift", "done") or (
-            self.stage == "step" and self.k + 1 >= self.M
+        return self.stage in (Stage.LAST, Stage.END_SHIFT, Stage.DONE) or (
+            self.stage is Stage.STEP and self.k + 1 >= self.M
         )
