@@ -70,3 +70,16 @@ def test_a_long_walk_keeps_bounded_histories(monkeypatch):
     assert len(log) <= 8 and ids[-1] in log and log[ids[-1]].status == "finished"
     assert len([f for f in e.footsteps if f.executed]) == 10
     assert math.hypot(e.pose[0] - 4.2, e.pose[1]) < 1e-3
+
+
+def test_a_segment_of_unknown_nature_is_refused_by_name():
+    from sim.gait.frames import Frame
+    from sim.gait.segments import Nature, shift_segment
+
+    feet = ((0.0, 0.05, 0.0), (0.0, -0.05, 0.0))
+    ok = dict(c0=(0.0, 0.0), c1=(0.0, 0.01), feet=feet, tc=0.17)
+    assert shift_segment(Frame(0, 0, 0), "s", 0.0, 0.1, **ok, nature="rotate").nature is (
+        Nature.ROTATE
+    )
+    with pytest.raises(GaitError, match="nature must be one of translate, rotate, step"):
+        shift_segment(Frame(0, 0, 0), "s", 0.0, 0.1, **ok, nature="hop")

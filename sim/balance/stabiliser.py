@@ -105,7 +105,7 @@ from sim.balance.estimate import BalanceState
 from sim.balance.reflex import ReflexEvent, ReflexGains
 from sim.gait.engine import WalkEngine
 from sim.gait.frames import wrap_angle
-from sim.gait.segments import SegmentKind
+from sim.gait.segments import Nature, SegmentKind
 from sim.gait.types import GaitSample
 
 _G = 9.81
@@ -453,7 +453,7 @@ class Stabiliser:
         """Heading [rad] the swing sole should land at, relative to its plan, to steer the
         robot back onto the planned path (module docstring, "Path hold"); once per swing."""
         g = self.gains
-        if g.path_lookahead <= 0.0 or seg.nature != "translate" or state is None:
+        if g.path_lookahead <= 0.0 or seg.nature is not Nature.TRANSLATE or state is None:
             return 0.0
         if len(engine.planned_footsteps) <= UNSTEERED_LAST:
             return 0.0  # the last steps land on the plan's heading

@@ -10,7 +10,7 @@ rest (a waiting request then waits for STAND, LIP_MATH §5), ``can_replan()`` wh
 re-plan towards a new target of its own nature at this boundary, and ``frame`` is the stance frame
 it is planned in (sim/gait/frames.py). What only some patterns can do — re-plan a translation,
 halt a turn, re-queue a step pattern's legs — stays on the classes and is chosen by type in
-sim/gait/reentry.py; ``nature`` ("translate", "rotate", "step") names the kind.
+sim/gait/reentry.py; ``nature`` (``Nature``: translate, rotate, step) names the kind.
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ from enum import StrEnum
 from typing import Protocol, runtime_checkable
 
 from sim.gait.frames import Frame
-from sim.gait.segments import Segment
+from sim.gait.segments import Nature, Segment
 
 
 class Stage(StrEnum):
@@ -44,7 +44,7 @@ ComState = tuple[float, float, float, float]
 class WalkPattern(Protocol):
     """A walk pattern the engine can run (module docstring)."""
 
-    nature: str
+    nature: Nature
 
     @property
     def frame(self) -> Frame: ...

@@ -20,7 +20,7 @@ from sim.gait.frames import Frame
 from sim.gait.lip import lip_state, optimal_zmp
 from sim.gait.params import GaitParams
 from sim.gait.pattern import Stage
-from sim.gait.segments import Segment, lip_segment, shift_segment, swing_pose
+from sim.gait.segments import Nature, Segment, lip_segment, shift_segment, swing_pose
 from sim.gait.translation import T_MAX, T_MIN, ZMP_MARGIN
 
 Point = tuple[float, float]
@@ -464,7 +464,7 @@ class RotationPattern:
     ZMPs from :func:`rest_zmps`, re-solved at each boundary from the actual state.
     """
 
-    nature = "rotate"
+    nature = Nature.ROTATE
 
     def __init__(self, params: GaitParams, frame: Frame, plan: TurnPlan, T: float, xc: float):
         self.p, self.frame, self.plan, self.T, self.tc = params, frame, plan, T, params.tc
@@ -495,7 +495,7 @@ class RotationPattern:
             self.frame, phase, t0, self.T, support=self.sides[k], zmp_desired=self.P[k], c0=c,
             v0=v, zmp=z, feet0=self._feet(k), feet1=self._feet(k, k + 1),
             swing=self.sides[k - 1], height=p.swing_height, tc=self.tc, arc_center=cen,
-            nature="rotate",
+            nature=Nature.ROTATE,
         )  # fmt: skip
 
     def _advance(self) -> None:
@@ -514,7 +514,7 @@ class RotationPattern:
                 self.stage = Stage.PRE_STEP
                 return shift_segment(
                     f, "turn-start-shift", t0, p.turn_phase1_time, c0=c,
-                    c1=(plan.x_i0, plan.y_i0), feet=self._feet(1), tc=tc, nature="rotate",
+                    c1=(plan.x_i0, plan.y_i0), feet=self._feet(1), tc=tc, nature=Nature.ROTATE,
                 )  # fmt: skip
             case Stage.PRE_STEP:
                 self.stage = Stage.STEP
@@ -522,7 +522,7 @@ class RotationPattern:
                 feet = self._feet(1)
                 return lip_segment(
                     f, "turn-pre-step", t0, plan.T0, support="left", zmp_desired=L0, c0=c,
-                    v0=v, zmp=(c[0], L0[1]), feet0=feet, feet1=feet, tc=tc, nature="rotate",
+                    v0=v, zmp=(c[0], L0[1]), feet0=feet, feet1=feet, tc=tc, nature=Nature.ROTATE,
                 )  # fmt: skip
             case Stage.STEP:
                 if self.k >= 2:
@@ -548,7 +548,7 @@ class RotationPattern:
                 z = rest_zmps(c, v, [q], [plan.T_last], tc)[0]
                 return lip_segment(
                     f, "turn-last-step", t0, plan.T_last, support=self.sides[k], zmp_desired=q,
-                    c0=c, v0=v, zmp=z, feet0=feet, feet1=feet, tc=tc, nature="rotate",
+                    c0=c, v0=v, zmp=z, feet0=feet, feet1=feet, tc=tc, nature=Nature.ROTATE,
                 )  # fmt: skip
             case Stage.END_SHIFT:
                 self.stage = Stage.DONE
@@ -559,7 +559,7 @@ class RotationPattern:
                 )
                 return shift_segment(
                     f, "turn-end-shift", t0, p.turn_phase1_time, c0=c, c1=mid,
-                    feet=self._feet(k), tc=tc, nature="rotate", v0=v,
+                    feet=self._feet(k), tc=tc, nature=Nature.ROTATE, v0=v,
                 )  # fmt: skip
             case _:
                 return None

@@ -53,6 +53,15 @@ class SegmentKind(StrEnum):
     SHIFT = "shift"
 
 
+class Nature(StrEnum):
+    """What a segment, a foothold or a pattern walks: a translation, a turn (LIP_MATH §4) or
+    the continuous stepping of arcs, chains and direct connections (a pattern only)."""
+
+    TRANSLATE = "translate"
+    ROTATE = "rotate"
+    STEP = "step"
+
+
 class Segment:
     """One primitive or shift, evaluated at local time τ ∈ [0, T] [s]; all values field frame.
 
@@ -89,7 +98,7 @@ class Segment:
         tc: float,
         arc_center: tuple[float, float] | None = None,
         request_id: int | None = None,
-        nature: str = "translate",
+        nature: Nature = Nature.TRANSLATE,
     ) -> None:
         if not (T > 0.0 and math.isfinite(T)):
             raise GaitError(f"segment {phase}: duration must be finite and > 0, got {T!r}")
@@ -104,6 +113,12 @@ class Segment:
         self.c0, self.v0, self.zmp, self.c1 = c0, v0, zmp, c1
         self.left0, self.left1, self.right0, self.right1 = left0, left1, right0, right1
         self.swing, self.height, self.arc_center = swing, height, arc_center
+        try:
+            nature = Nature(nature)
+        except ValueError:
+            raise GaitError(
+                f"segment {phase}: nature must be one of {', '.join(Nature)}, got {nature!r}"
+            ) from None
         self.request_id, self.nature = request_id, nature
         self._tc = tc
         self._cut: float | None = None
@@ -231,7 +246,7 @@ def lip_segment(
     swing: str | None = None,
     height: float = 0.0,
     arc_center: tuple[float, float] | None = None,
-    nature: str = "translate",
+    nature: Nature = Nature.TRANSLATE,
 ) -> Segment:
     """Build a LIP primitive from local-frame quantities (LIP_MATH §1: the dynamics are invariant
     under rigid motions and reflections, so the closed form holds in the field frame).
@@ -255,7 +270,7 @@ def shift_segment(
     c1: tuple[float, float],
     feet: tuple[Pose2, Pose2],
     tc: float,
-    nature: str = "translate",
+    nature: Nature = Nature.TRANSLATE,
     v0: tuple[float, float] = (0.0, 0.0),
 ) -> Segment:
     """Double-support quintic shift of the COM from c0 (velocity v0) to rest at c1.

@@ -168,7 +168,7 @@ from sim.gait.params import GaitParams, stance_for_yaw
 from sim.gait.pattern import Stage
 from sim.gait.requests import Rotate, Stop, Translate, end_pose
 from sim.gait.rotation import plan_turn, rest_zmps
-from sim.gait.segments import Segment, lip_segment, shift_segment, swing_pose
+from sim.gait.segments import Nature, Segment, lip_segment, shift_segment, swing_pose
 from sim.gait.translation import T_MAX, T_MIN, ZMP_MARGIN
 from sim.gait.types import Footstep, Side
 
@@ -211,7 +211,7 @@ class Foothold:
     pose: Pose
     T: float
     request_id: int | None
-    nature: str = "translate"
+    nature: Nature = Nature.TRANSLATE
     center: Point | None = None
 
     def __repr__(self) -> str:
@@ -320,7 +320,7 @@ def translate_footholds(
         c, s = math.cos(yaw), math.sin(yaw)
         off = sig * (a + (widen if j < n - 2 else 0.0))
         pose = (base[0] - s * off, base[1] + c * off, yaw)
-        out.append(Foothold(sides[j], pose, step_time, request_id, "translate"))
+        out.append(Foothold(sides[j], pose, step_time, request_id, Nature.TRANSLATE))
     return out
 
 
@@ -351,7 +351,7 @@ def turn_footholds(
     for i in range(2, len(P)):
         side = f.side("left" if i % 2 == 0 else "right")
         out.append(
-            Foothold(side, f.pose((*P[i], yaws[i])), step_time, request_id, "rotate", centre)
+            Foothold(side, f.pose((*P[i], yaws[i])), step_time, request_id, Nature.ROTATE, centre)
         )
     if plan.wide and not last:
         out.pop()
@@ -531,7 +531,7 @@ def plan_problem(
         cen = _swing_center(a, b, f)
         lo = i - CHECKED_SWINGS < 0 or ids[i - CHECKED_SWINGS] != f.request_id
         hi = i + CHECKED_SWINGS >= len(ids) or ids[i + CHECKED_SWINGS] != f.request_id
-        n_checks = SWING_CHECKS if lo or hi or f.nature == "rotate" else 0
+        n_checks = SWING_CHECKS if lo or hi or f.nature is Nature.ROTATE else 0
         if n_checks == 0 and soles_overlap(feet[support], b, L, W, FOOT_CLEARANCE):
             return f"foothold {i + 1} ({f.side}) lands within {FOOT_CLEARANCE} m of the other"
         for k in range(n_checks + 1 if n_checks else 0):
@@ -552,7 +552,7 @@ class StepPattern:
     landed and the other one swings next).
     """
 
-    nature = "step"
+    nature = Nature.STEP
 
     def __init__(self, params: GaitParams, left: Pose, right: Pose) -> None:
         self.p, self.tc = params, params.tc

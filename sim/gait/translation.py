@@ -82,7 +82,7 @@ from sim.gait.frames import Frame
 from sim.gait.lip import end_speed, optimal_zmp, steady_speed
 from sim.gait.params import GaitParams
 from sim.gait.pattern import Stage
-from sim.gait.segments import Segment, lip_segment, shift_segment
+from sim.gait.segments import Nature, Segment, lip_segment, shift_segment
 
 #: Admissible duration range of the pre-step and last primitives [s] (LIP_MATH §2.4 fallback).
 T_MIN, T_MAX = 0.02, 0.30
@@ -180,7 +180,7 @@ class TranslationPattern:
     cruise, next-to-last) → 'last' → 'end-shift' → 'done'.
     """
 
-    nature = "translate"
+    nature = Nature.TRANSLATE
 
     def __init__(
         self, params: GaitParams, frame: Frame, d_fwd: float, d_sdw: float, step_time: float
