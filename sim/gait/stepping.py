@@ -547,9 +547,9 @@ def plan_problem(
 class StepPattern:
     """Re-entrant walk along a queue of footholds (module docstring), field frame throughout.
 
-    Stages: ['start-shift' → 'pre-step' →] 'step'… → 'last' → 'end-shift' → 'done'. Built with
-    :meth:`from_stand` (double support, COM maybe moving) or :meth:`from_stance` (a foot has just
-    landed and the other one swings next).
+    Stages: ['start-shift' → 'pre-step' →] 'step'… (the last step too) → 'end-shift' → 'done'.
+    Built with :meth:`from_stand` (double support, COM maybe moving) or :meth:`from_stance` (a
+    foot has just landed and the other one swings next).
     """
 
     nature = Nature.STEP
@@ -783,7 +783,7 @@ class StepPattern:
                 )  # fmt: skip
             case Stage.STEP if self.queue:
                 return self._step(c, v, t0)
-            case Stage.STEP | Stage.LAST:  # the queue has run out: the last step
+            case Stage.STEP:  # the queue has run out: the last step
                 self.stage = Stage.END_SHIFT
                 sup = self._foot(self.next_support)
                 z = rest_zmps(c, v, [sup[:2]], [self.T_last], tc)[0]
@@ -919,7 +919,7 @@ class StepPattern:
 
     @property
     def halting(self) -> bool:
-        return self.stopping or self.stage in (Stage.LAST, Stage.END_SHIFT, Stage.DONE)
+        return self.stopping or self.stage in (Stage.END_SHIFT, Stage.DONE)
 
     @property
     def frame(self) -> Frame:
