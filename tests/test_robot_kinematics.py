@@ -9,6 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from sim.gait.params import GaitParams
 from sim.robot.errors import RobotError, UnreachablePose
 from sim.robot.kinematics import (
     LEG_INDEX,
@@ -26,6 +27,7 @@ from sim.robot.model import (
     NAO,
     NAO_WALK_COM_HEIGHT,
     REST_POSTURE,
+    SOLE_SIZE,
 )
 from sim.robot.posture import _foot_frame, ankle_pose, rot_z, solve_posture
 
@@ -107,6 +109,55 @@ def test_unreachable_poses_raise_named_error() -> None:
     twisted[:3, 3] = (0.0, 0.05, -0.26)
     with pytest.raises(UnreachablePose, match="LHipYawPitch"):
         leg_ik("left", twisted)
+
+
+@pytest.mark.parametrize("side", ["left", "right"])
+@pytest.mark.parametrize("b", [0.0, math.pi])
+def test_hip_gimbal_pose_is_refused_naming_hip_roll(side: str, b: float) -> None:
+    """HipRoll = τ (or τ ± π) puts HipYawPitch and HipPitch on one axis: the Y–X–Y angles have no
+    sin b to divide by. Both legs' HipRoll limits exclude it, so the pose is refused by name
+    (before: ZeroDivisionError, e.g. the right ankle at (−0.04, 0.09, −0.225) m, sole level)."""
+    tau = 0.7854 if side == "right" else -0.7854  # ≈ ±π/4, the HipYawPitch axis tilt
+    q = np.array([0.2, math.atan2(math.sin(tau + b), math.cos(tau + b)), -0.3, 0.8, -0.4, 0.1])
+    with pytest.raises(UnreachablePose, match="HipRoll"):
+        leg_ik(side, leg_fk(side, q))
+    level = np.eye(4)
+    level[:3, 3] = (-0.04, 0.09 if side == "right" else -0.09, -0.225)
+    with pytest.raises(UnreachablePose, match="HipRoll"):
+        leg_ik(side, level)
+
+
+@pytest.mark.parametrize("side", ["left", "right"])
+def test_no_crossover_step_is_in_reach(side: str) -> None:
+    """The swing ankle cannot pass the stance sole: with the stance sole centred at ±a
+    (a = 0.05 m, half the default ``foot_spacing``) a crossing foot lies at least a sole width
+    (0.08 m) beyond it. No level-sole ankle pose there is reachable at any height from straight
+    legs to the deepest crouch (ankle 0.29–0.20 m below the torso), 12 cm fore and aft, yaw
+    ±0.8 rad; the same grid at the walk's own ±a reaches. (Measured: the ankle gets at most
+    5.2 cm across the midline, HipYawPitch at its limit.) The capture bounds J* and J₂ of
+    sim/balance/bench.py rest on this."""
+    s = 1.0 if side == "left" else -1.0  # the swing side; the stance foot is at −s·a
+    a, width = 0.5 * GaitParams().foot_spacing, SOLE_SIZE[1]
+    grid = [
+        (x, z, yaw)
+        for x in np.arange(-0.12, 0.121, 0.03)
+        for z in np.arange(-0.29, -0.199, 0.01)
+        for yaw in np.arange(-0.8, 0.81, 0.2)
+    ]
+
+    def reachable(y: float, x: float, z: float, yaw: float) -> bool:
+        pose = np.eye(4)
+        pose[:3, :3] = rot_z(yaw)[:3, :3]
+        pose[:3, 3] = (x, y, z)
+        try:
+            leg_ik(side, pose)
+        except UnreachablePose:
+            return False
+        return True
+
+    crossing = np.arange(a + width, a + width + 0.041, 0.01)
+    assert not any(reachable(-s * y, *g) for y in crossing for g in grid)
+    assert sum(reachable(s * a, *g) for g in grid) > 0.1 * len(grid)
 
 
 @settings(max_examples=300, deadline=None)

@@ -13,7 +13,9 @@ loop (estimate only) and with the stabiliser's default gains. Survival need not 
 the impulse; the bisection reports the edge it converges to.
 
 Capture bound of a push towards the stance side. In single support a lateral push towards the
-stance foot's side cannot be caught by a step (the swing foot cannot cross over): the DCM must
+stance foot's side cannot be caught by a step (the swing foot cannot cross over: the leg IK
+puts its ankle at most 5.2 cm across the torso's midline, HipYawPitch at its limit, where a
+crossing foot needs a + 8 cm = 13 cm; tests/test_robot_kinematics.py): the DCM must
 stay on the inner side of the stance sole's outer edge e, the farthest the ZMP p can go. With
 an external force F on the COM the LIP gives ξ̇ = ω(ξ − p) + F/(mω) (m the model's mass,
 ω = √(g/z_c)); with p = e from the push's start (the best the ankle can do) and F = J/D for

@@ -213,8 +213,15 @@ def leg_ik_floats(
         sign = math.copysign(1.0, n21)
     b = sign * math.acos(max(-1.0, min(1.0, n11)))
     sb = math.sin(b)
-    q1 = math.atan2(n01 / sb, n21 / sb)
-    q3 = math.atan2(n10 / sb, -n12 / sb)
+    if abs(sb) > 1e-12:
+        q1 = math.atan2(n01 / sb, n21 / sb)
+        q3 = math.atan2(n10 / sb, -n12 / sb)
+    else:  # gimbal (b = 0 or π: HipRoll = τ or τ ± π, beyond both legs' HipRoll limits):
+        # the Y–X–Y product is Ry(q1 ± q3)·Rx(b), only the sum or difference is defined; with
+        # q1 = 0, q3 = atan2(n[0, 2], n[0, 0]) for both; the limit check below then refuses it
+        n00 = r00 * ca + r01 * sa * s6 + r02 * sa * c6
+        n02 = -r00 * sa + r01 * ca * s6 + r02 * ca * c6
+        q1, q3 = 0.0, math.atan2(n02, n00)
     q = (q1, b + tau, q3, q4, q5, q6)
     clamped = False
     for (name, lo, hi), qi in zip(limits, q, strict=True):
