@@ -6,8 +6,9 @@ import math
 
 import pytest
 
-from sim.gait import GaitError, GaitParams, Translate, WalkEngine
-from sim.gait.params import PARAM_RANGES
+from sim.gait import GaitError, GaitParams, Rotate, Translate, WalkEngine
+from sim.gait.params import MAX_STEP_TIME_CONSTANTS, PARAM_RANGES
+from sim.gait.requestlog import RequestStatus
 
 CASES = [
     {"step_time": 1e6},
@@ -83,3 +84,66 @@ def test_a_segment_of_unknown_nature_is_refused_by_name():
     )
     with pytest.raises(GaitError, match="nature must be one of translate, rotate, step"):
         shift_segment(Frame(0, 0, 0), "s", 0.0, 0.1, **ok, nature="hop")
+
+
+# a low pendulum under strong gravity: T_C = sqrt(0.1 / 30) = 0.0577 s, so 13 T_C = 0.751 s
+LOW = {"com_height": 0.1, "gravity": 30.0}
+
+
+@pytest.mark.parametrize("name", ["step_time", "turn_step_time"])
+def test_a_step_of_too_many_pendulum_time_constants_is_refused(name):
+    """Each field lies in its range, but the step lasts more than MAX_STEP_TIME_CONSTANTS T_C:
+    refused naming the field, T_C and the bound (before: accepted, and some walks' COM went
+    to 1e163 m, section "MAX_STEP_TIME_CONSTANTS" of sim/gait/params.py)."""
+    tc = math.sqrt(LOW["com_height"] / LOW["gravity"])
+    GaitParams(**LOW, **{name: MAX_STEP_TIME_CONSTANTS * tc})  # the bound itself is a gait
+    with pytest.raises(GaitError, match=f"GaitParams.{name}.*time constants") as info:
+        GaitParams(**LOW, **{name: 1.0})
+    assert "T_C" in str(info.value) and f"{MAX_STEP_TIME_CONSTANTS:g}" in str(info.value)
+
+
+@pytest.mark.parametrize(
+    "req", [Translate(0.5, step_time=1.0), Rotate(1.0, step_time=1.0)], ids=["translate", "rotate"]
+)
+def test_a_request_step_time_of_too_many_time_constants_is_refused_and_changes_nothing(req):
+    e = WalkEngine(GaitParams(**LOW))
+    e.request(Translate(0.2))
+    for _ in range(10):
+        e.step()
+    before = (e.t, e.pose, e.active_request_id, e.pending_request_id)
+    for call in (e.request, e.follow):
+        with pytest.raises(GaitError, match=f"{type(req).__name__}.step_time.*time constants"):
+            call(req)
+    assert (e.t, e.pose, e.active_request_id, e.pending_request_id) == before
+
+
+@pytest.mark.parametrize(
+    "req",
+    [Translate(0.5, turn=-2.5), Translate(-2.74, 0.97, speed=0.65), Rotate(-3.0, 0.3)],
+    ids=["arc", "diagonal", "turn-about-a-centre"],
+)
+@pytest.mark.parametrize("direct", [True, False])
+def test_walks_at_the_step_time_bound_keep_the_com_over_the_feet(req, direct):
+    """At 13 T_C per step (the bound) the COM stays within 15 cm of the feet's mid-point all
+    along (these walks keep 8-12 cm at 10-14 T_C; from 14.5 T_C the arc's and the diagonal's COM
+    left for 1e163 m). A walk the engine refuses must say why."""
+    tc = math.sqrt(LOW["com_height"] / LOW["gravity"])
+    T = MAX_STEP_TIME_CONSTANTS * tc
+    e = WalkEngine(GaitParams(**LOW, step_time=T, turn_step_time=T), direct=direct)
+    rid = e.request(req)
+    worst = 0.0
+    for _ in range(20000):
+        e.step()
+        c, (left, right) = e.com_state, e.feet
+        worst = max(
+            worst, math.hypot(c[0] - 0.5 * (left[0] + right[0]), c[1] - 0.5 * (left[1] + right[1]))
+        )
+        if e.is_standing and e.active_request_id is None and e.pending_request_id is None:
+            break
+    record = e.record(rid)
+    assert worst < 0.15
+    assert record.status in (RequestStatus.FINISHED, RequestStatus.FAILED), record
+    if record.status is RequestStatus.FAILED:
+        assert record.message
+    else:
+        assert math.dist(e.pose[:2], record.target_pose[:2]) < 0.01

@@ -25,7 +25,7 @@ import numpy as np
 from sim.gait.errors import GaitError, InfeasibleStep
 from sim.gait.footsteps import EPS
 from sim.gait.frames import Frame, compose, wrap_angle
-from sim.gait.params import GaitParams
+from sim.gait.params import GaitParams, check_step_time
 from sim.gait.pattern import WalkPattern
 from sim.gait.reentry import Stance, consider_pending, plan_cut, wants_cut
 from sim.gait.requestlog import RequestLog, RequestRecord, RequestStatus
@@ -105,6 +105,8 @@ def _validate_request(req: object) -> None:
 def _check_request(req: WalkRequest, params: GaitParams) -> None:
     """Validate ``req``; a turn is also checked for feasibility now (LIP_MATH §4.4)."""
     _validate_request(req)
+    if isinstance(req, (Translate, Rotate)) and req.step_time is not None:
+        check_step_time(f"{type(req).__name__}.step_time", req.step_time, params)
     if isinstance(req, Rotate):
         if abs(req.angle) < 1e-6:
             raise GaitError(f"{req!r}: angle is zero")

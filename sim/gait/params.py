@@ -34,6 +34,31 @@ PARAM_RANGES: dict[str, tuple[float, float]] = {
 }
 
 
+#: Largest LIP step time in pendulum time constants, T/T_C (``check_step_time``). The closed
+#: forms amplify round-off by up to e^{2T/T_C}: a primitive's ZMP is solved from COM states that
+#: grow as e^{T/T_C} and is then propagated by that growth again, so at 13 a step keeps
+#: ε·e^{26} = 4e-5 of its coordinates (measured: the same walks from (0, 0) and from (14, 9) m
+#: agree to 1e-7 m at 13 and 2e-5 m at 18). Measured (2026-12-25, the engine on fuzzed gaits and
+#: requests): up to 14 every walk kept its COM within 12 cm of the feet's mid-point; from 14.5 an
+#: arc (0.5 m turning −2.5 rad) and a diagonal start under the paper's halts put it 1e163 m away,
+#: and a later re-plan then asked for 1e19 steps. The NAO's T_C of 0.163 s allows 2.12 s, more
+#: than any step time's range; only low pendulums under strong gravity reach the bound.
+MAX_STEP_TIME_CONSTANTS = 13.0
+
+
+def check_step_time(name: str, step_time: float, params: GaitParams) -> None:
+    """Raise ``GaitError`` when ``step_time`` [s] exceeds ``MAX_STEP_TIME_CONSTANTS`` pendulum
+    time constants T_C of ``params``; ``name`` is the field it came from."""
+    tc = params.tc
+    if step_time > MAX_STEP_TIME_CONSTANTS * tc:
+        raise GaitError(
+            f"{name} = {step_time:.4g} s is {step_time / tc:.3g} pendulum time constants "
+            f"(T_C = sqrt(com_height / gravity) = {tc:.4g} s); at most "
+            f"{MAX_STEP_TIME_CONSTANTS:g} (= {MAX_STEP_TIME_CONSTANTS * tc:.4g} s here), beyond "
+            "which the LIP's closed forms lose their precision"
+        )
+
+
 @lru_cache(maxsize=64)
 def arc_turn_limit(foot_spacing: float, sole_length: float, sole_width: float) -> float:
     """Largest relative yaw Δ [rad] of two side-by-side soles that keeps ``FOOT_CLEARANCE``.
@@ -159,6 +184,8 @@ class GaitParams:
                 f"GaitParams.turn_foot_spacing ({self.turn_foot_spacing}) must be >= "
                 f"foot_spacing ({self.foot_spacing})"
             )
+        for name in ("step_time", "turn_step_time"):
+            check_step_time(f"GaitParams.{name}", getattr(self, name), self)
         if self.sample_time > min(self.step_time, self.turn_step_time):
             raise GaitError(
                 f"GaitParams.sample_time ({self.sample_time}) must not exceed the step times"
