@@ -187,6 +187,33 @@ def run_continuous_bench() -> None:
     print(f"engine cost, arc (1.0, 0, 60°): {us:.1f} µs/sample over {n} samples")
 
 
+def turn_plan_ms(angle: float, T: float, params: GaitParams, repeats: int = 5) -> float:
+    """Best-of-``repeats`` wall time [ms] of one uncached ``plan_turn`` (the check a Rotate
+    request gets when it is made, inside one engine tick)."""
+    best = math.inf
+    for _ in range(repeats):
+        plan_turn.cache_clear()
+        t0 = time.perf_counter()
+        plan_turn(angle, 0.0, T, params)
+        best = min(best, time.perf_counter() - t0)
+    plan_turn.cache_clear()
+    return 1e3 * best
+
+
+def run_turn_plan_bench(p: GaitParams) -> None:
+    """Cost of planning a turn at the turn step-time slider's ends (0.1-0.6 s). Before the
+    sampled swing clearance moved behind the closed-form checks (2026-12-25), a turn at 0.6 s
+    took 290-400 ms: the unclamped pass failed on the pre-step time at every step count up to
+    ``MAX_TURN_STEPS``, each after sampling every swing."""
+    print("turn plan cost (best of 5, uncached) [ms]")
+    for deg in (40.0, 90.0, 180.0):
+        cells = "  ".join(
+            f"T_st {T:.2f} s {turn_plan_ms(math.radians(deg), T, p):6.2f}" for T in (0.1, 0.18, 0.6)
+        )
+        print(f"  {deg:5.0f}°  {cells}")
+    print(f"goal: < one {p.sample_time * 1e3:.0f} ms sample")
+
+
 def run_bench(out_dir: pathlib.Path) -> None:
     """Write the figures to ``out_dir`` and print cost per sample and nominal speeds."""
     out_dir = pathlib.Path(out_dir)
@@ -201,6 +228,8 @@ def run_bench(out_dir: pathlib.Path) -> None:
         us, n = _cost(req, p)
         print(f"{name:<28}{n:>9}{us:>12.1f}{p.sample_time * 1e6 / us:>18.0f}")
     print(f"goal: <= 20 µs per {p.sample_time * 1e3:.0f} ms sample")
+    print()
+    run_turn_plan_bench(p)
     print()
     run_continuous_bench()
     print()

@@ -342,15 +342,15 @@ def _opening(end1: tuple[Point, Point], a: float, T: float, tc: float, hw: float
 def _narrow_plan(n: int, theta: float, xc: float, *, T: float, params: GaitParams, clamp: bool):
     """The paper's turn (stance ±a, §4.1-4.5) in n steps, or a reason string."""
     a, tc = params.half_spacing, params.tc
-    P, yaws = turn_footholds(min(n, 2), theta, xc, a)
-    if not _swings_clear(P, yaws, xc, params):
-        return "soles collide"
     cr = _cruise(theta, xc, T, a, tc, clamp=clamp)
     if isinstance(cr, str):
         return cr
     ydot, T0, z, end1 = cr
+    P, yaws = turn_footholds(min(n, 2), theta, xc, a)
     if not _in_sole(z, P[1], 0.0, params):
         return "real ZMP outside the sole"
+    if not _swings_clear(P, yaws, xc, params):  # last: sampled swings, the costly check
+        return "soles collide"
     C0 = math.cosh(T0 / tc)
     P, yaws = turn_footholds(n, theta, xc, a)
     return TurnPlan(
@@ -386,9 +386,6 @@ def _wide_plan_w(
     primitive lasts the cruise's T(0), as in the rotation halt (§4.5 item 4).
     """
     a, tc = params.half_spacing, params.tc
-    for m in sorted({1, min(n, 3)}):
-        if not _swings_clear(*wide_turn_footholds(m, theta, xc, a, w), xc, params):
-            return "soles collide (wide stance)"
     cr = _cruise(theta, xc, T, w, tc, clamp=clamp)
     if isinstance(cr, str):
         return cr + " (wide stance)"
@@ -408,6 +405,10 @@ def _wide_plan_w(
     zs = rest_zmps(*end1, P1[2:], [T, T, T0w], tc)
     if not all(_in_sole(z, q, yw, params) for z, q, yw in zip(zs, P1[2:], yaws1[2:], strict=True)):
         return "closing ZMP outside the sole"
+    # last: the sampled swings cost ~100 times the closed-form checks above
+    for m in sorted({1, min(n, 3)}):
+        if not _swings_clear(*wide_turn_footholds(m, theta, xc, a, w), xc, params):
+            return "soles collide (wide stance)"
     C0 = math.cosh(T0 / tc)
     P, yaws = wide_turn_footholds(n, theta, xc, a, w)
     return TurnPlan(
