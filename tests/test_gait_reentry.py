@@ -10,6 +10,7 @@ import pytest
 
 from sim.gait import GaitError, GaitParams, Rotate, Stop, Translate, WalkEngine
 from sim.gait.frames import relative
+from sim.gait.requestlog import RequestStatus
 from tests.gait_helpers import ang_err, check_continuity, check_samples, check_standing, run_collect
 
 P = GaitParams()
@@ -355,3 +356,59 @@ def test_a_cut_from_a_moving_com_lengthens_its_start_quintic_to_keep_the_zmp_in_
     monkeypatch.setattr(sim.gait.reentry, "fit_start_shift", lambda pat, state: None)
     T, least = _cut_start_quintic(p)
     assert T == pytest.approx(p.phase1_time) and least < -0.02, (T, least)
+
+
+# ---------------------------------------------------------------- long walks (ROW_LIMIT)
+
+
+def _com_off_feet(e: WalkEngine) -> float:
+    c, (left, right) = e.com_state, e.feet
+    return math.hypot(c[0] - 0.5 * (left[0] + right[0]), c[1] - 0.5 * (left[1] + right[1]))
+
+
+def test_rest_zmps_of_a_long_walk_match_its_horizon():
+    """The ZMPs that bring the COM to rest at the end of 400 steps start as those of the first
+    24 (the tail of the optimum decays like e^{−ΣT/T_C}). Before ``ROW_LIMIT`` |g|² overflowed
+    past ~250 steps and the solution returned the supports themselves (0.05 m here, 1.9 cm off)."""
+    from sim.gait.rotation import rest_zmps
+
+    sup = [(0.0, 0.05 * (-1) ** i) for i in range(400)]
+    first = rest_zmps((0.0, 0.01), (0.0, 0.2), sup[:24], [0.24] * 24, P.tc)[0]
+    for n in (100, 250, 300, 400):
+        z = rest_zmps((0.0, 0.01), (0.0, 0.2), sup[:n], [0.24] * n, P.tc)[0]
+        assert math.dist(z, first) < 1e-12, (n, z, first)
+    assert abs(first[1] - 0.05) > 0.01  # the state asks for a ZMP off the support's centre
+
+
+def test_a_long_chained_walk_walks_every_leg():
+    """10 m, a 57° turn and 15 m chained at ℓx 4 cm: 625 steps in one queue. Before ROW_LIMIT
+    the first leg failed at its start ('real ZMP 1 leaves its sole', the robot ended 10 m short)."""
+    e = WalkEngine(GaitParams(max_step_x=0.04))
+    ids = [e.request(Translate(10.0)), e.follow(Rotate(1.0)), e.follow(Translate(15.0))]
+    e.run_until_standing(600.0)
+    assert [e.record(i).status for i in ids] == [RequestStatus.FINISHED] * 3
+    goal = (10.0 + 15.0 * math.cos(1.0), 15.0 * math.sin(1.0))
+    assert math.dist(e.pose[:2], goal) < 1e-3 and ang_err(e.pose[2], 1.0) < 1e-6
+
+
+def test_a_translation_asked_mid_turn_keeps_the_com_over_the_feet():
+    """A turn about a centre, then a 0.9 m translation at ℓx 1 cm and speed 0.26 (351 steps, UI
+    slider values) asked at 1.94 s. Before ROW_LIMIT the direct connection's check passed on the
+    overflowed ZMPs, the executed first ZMP was clamped into the sole and the COM left for
+    1e17 m within 8 s; now the connection is refused and the walk goes through the halt."""
+    e = WalkEngine(GaitParams(max_step_x=0.01, swing_height=0.06, walk_height=0.21))
+    e.follow(Rotate(4.294387017025233, center_x=-0.22564773893219825))
+    worst = 0.0
+    for _ in range(97):
+        e.step()
+        worst = max(worst, _com_off_feet(e))
+    rid = e.request(Translate(0.9086170912967049, 0.0, speed=0.2599848693912067))
+    for _ in range(6000):
+        e.step()
+        worst = max(worst, _com_off_feet(e))
+        if e.is_standing and e.active_request_id is None and e.pending_request_id is None:
+            break
+    rec = e.record(rid)
+    assert worst < 0.05  # the LIP COM swings 2.6 cm from the feet's mid-point at most
+    assert rec.status is RequestStatus.FINISHED and "falling back to the halt" in rec.message
+    assert math.dist(e.pose[:2], rec.target_pose[:2]) < 1e-3

@@ -185,16 +185,37 @@ def _transfer(T: float, tc: float) -> tuple[float, float, float, float, float, f
     return C, tc * S, S / tc, C, 1.0 - C, -S / tc
 
 
-def _end_rows(mats: list, row: tuple[float, float]) -> tuple[list[float], float, float]:
+#: ``_end_rows`` divides its row by this once the row grows past it (see there).
+ROW_LIMIT = 1e100
+
+
+def _end_rows(mats: list, row: tuple[float, float]) -> tuple[list[float], float, float, float]:
     """Back-propagate one row of the end state (position (1, 0) or velocity (0, 1)): its
-    coefficients g_i on the ZMPs, g_i = row(A_m…A_{i+1}) b_i, and row(A_m…A_1) on (x, v)."""
+    coefficients g_i on the ZMPs, g_i = row(A_m…A_{i+1}) b_i, row(A_m…A_1) on (x, v), and the
+    common scale σ of the three.
+
+    The row grows like e^{(t_end − t_i)/T_C}: over a long walk (past ~160 of the paper's steps,
+    ΣT/T_C > 230) |g|² overflowed, and the minimum-norm rule then returned the supports
+    themselves, so a 351-step walk's check passed a start whose executed ZMP (the ``HORIZON``
+    solution, 6.8 cm off the sole centre) had to be clamped and the COM left for 1e17 m. So
+    whenever the row passes ``ROW_LIMIT`` it and the coefficients found so far are divided by
+    it (σ ← σ / ROW_LIMIT; 1 when nothing was divided; the latest coefficients then underflow
+    to 0, their weight e^{−230}). A constraint row·(x, v)_end = k becomes, in this scale,
+    ḡ·p = σk − r̄·(x, v): the minimum-norm solution does not change, nor anything under the
+    limit (bit for bit)."""
     rx, rv = row
-    g = [0.0] * len(mats)
-    for i in range(len(mats) - 1, -1, -1):
+    sigma = 1.0
+    m = len(mats)
+    g = [0.0] * m
+    for i in range(m - 1, -1, -1):
         a11, a12, a21, a22, b1, b2 = mats[i]
         g[i] = rx * b1 + rv * b2
         rx, rv = rx * a11 + rv * a21, rx * a12 + rv * a22
-    return g, rx, rv
+        if abs(rx) > ROW_LIMIT or abs(rv) > ROW_LIMIT:
+            rx, rv, sigma = rx / ROW_LIMIT, rv / ROW_LIMIT, sigma / ROW_LIMIT
+            for j in range(i, m):
+                g[j] /= ROW_LIMIT
+    return g, rx, rv, sigma
 
 
 def rest_zmps(
@@ -219,7 +240,7 @@ def rest_zmps(
     primitives or more.
     """
     mats = [_transfer(T, tc) for T in durations]
-    gv, rvx, rvv = _end_rows(mats, (0.0, 1.0))
+    gv, rvx, rvv, _ = _end_rows(mats, (0.0, 1.0))  # rest: the velocity row's k is 0
     end = (
         _rest_at(c, v, supports, mats=mats, gv=gv, rv=(rvx, rvv), at=at) if at is not None else None
     )
@@ -249,11 +270,11 @@ def _rest_at(
     independent (fewer than two primitives of non-zero duration)."""
     rvx, rvv = rv
     (mx, my), (ux, uy) = at
-    gx, rxx, rxv = _end_rows(mats, (1.0, 0.0))
+    gx, rxx, rxv, sx = _end_rows(mats, (1.0, 0.0))
     m = len(mats)
     zero = np.zeros(m)
-    # over long primitives the rows overflow to inf (inf·0 = nan): refused by the check below,
-    # without numpy's RuntimeWarning in the log
+    # the rows stay below ROW_LIMIT·e^{T/T_C} (_end_rows); were one to overflow to inf
+    # (inf·0 = nan), the check below refuses it, without numpy's RuntimeWarning in the log
     with np.errstate(over="ignore", invalid="ignore"):
         A = np.array(
             [
@@ -266,7 +287,7 @@ def _rest_at(
             [
                 -(rvx * c[0] + rvv * v[0]),
                 -(rvx * c[1] + rvv * v[1]),
-                ux * (mx - rxx * c[0] - rxv * v[0]) + uy * (my - rxx * c[1] - rxv * v[1]),
+                ux * (sx * mx - rxx * c[0] - rxv * v[0]) + uy * (sx * my - rxx * c[1] - rxv * v[1]),
             ]
         )
         scale = np.abs(A).max(axis=1)  # g_i grows like e^((t_end − t_i)/T_C): rows scaled to 1
