@@ -392,18 +392,19 @@ def test_a_long_chained_walk_walks_every_leg():
 
 
 def test_a_translation_asked_mid_turn_keeps_the_com_over_the_feet():
-    """A turn about a centre, then a 0.9 m translation at ℓx 1 cm and speed 0.26 (351 steps, UI
-    slider values) asked at 1.94 s. Before ROW_LIMIT the direct connection's check passed on the
-    overflowed ZMPs, the executed first ZMP was clamped into the sole and the COM left for
-    1e17 m within 8 s; now the connection is refused and the walk goes through the halt."""
-    e = WalkEngine(GaitParams(max_step_x=0.01, swing_height=0.06, walk_height=0.21))
+    """A turn about a centre 0.23 m behind, then a 0.9 m translation at speed 0.05 (3.5 mm
+    steps, 260 of them) asked at 1.94 s. Before ROW_LIMIT the direct connection's check passed
+    on the overflowed ZMPs, the executed first ZMP was clamped into the sole and the COM left the
+    feet (1.6 m after 1 s, 1e5 m after 3 s, 4e17 m after 8 s); now the connection is refused and
+    the walk goes through the halt."""
+    e = WalkEngine(GaitParams(swing_height=0.06, walk_height=0.21))
     e.follow(Rotate(4.294387017025233, center_x=-0.22564773893219825))
     worst = 0.0
     for _ in range(97):
         e.step()
         worst = max(worst, _com_off_feet(e))
-    rid = e.request(Translate(0.9086170912967049, 0.0, speed=0.2599848693912067))
-    for _ in range(6000):
+    rid = e.request(Translate(0.9086170912967049, 0.0, speed=0.05))
+    for _ in range(20000):
         e.step()
         worst = max(worst, _com_off_feet(e))
         if e.is_standing and e.active_request_id is None and e.pending_request_id is None:

@@ -7,8 +7,9 @@ import math
 import pytest
 
 from sim.gait import GaitError, GaitParams, Rotate, Translate, WalkEngine
+from sim.gait.errors import InfeasibleStep
 from sim.gait.lip import lip_state
-from sim.gait.rotation import plan_turn, reflect_bisector, rest_zmps
+from sim.gait.rotation import MAX_TURN_STEPS, plan_turn, reflect_bisector, rest_zmps
 from tests.gait_helpers import (
     ang_err,
     check_closed_form,
@@ -177,6 +178,35 @@ def test_turn_about_center(deg, xc):
     x, y, yaw = e.pose
     assert math.hypot(x - gx, y - gy) < 1e-3
     assert ang_err(yaw, th) < math.radians(0.1)
+
+
+@pytest.mark.parametrize("xc", [-0.755, -0.3, 0.3, 1.0])
+@pytest.mark.parametrize("lx", [0.04, 0.12])
+def test_a_turn_about_a_centre_steps_no_longer_than_a_translation(xc, lx):
+    """rotation.py "Step length of a turn about a centre": the origin advances at most ℓx per
+    primitive, so every swing travels about 2ℓx at most (its foot's radius |x_C| + w exceeds
+    |x_C| by the stance half width w). Before: Rotate(−4.49 rad) about −0.755 m at θmax 52.8°
+    (UI slider values) swung 0.656 m in 5 steps; a NAO leg is 0.20 m long."""
+    p = GaitParams(com_height=0.15, turn_step_time=0.6, max_step_x=lx, max_step_turn=0.921)
+    angle = -4.486 if xc < 0 else 2.0
+    try:
+        plan = plan_turn(angle, xc, p.turn_step_time, p)
+    except InfeasibleStep as err:  # a long arc at short steps: more than MAX_TURN_STEPS
+        assert "more than" in str(err) and "steps" in str(err)
+        assert abs(angle) / (2 * math.asin(lx / abs(xc))) > MAX_TURN_STEPS
+        return
+    P_ = plan.footholds
+    travel = max(math.dist(P_[k - 1], P_[k + 1]) for k in range(1, len(P_) - 1))
+    r = abs(xc) + plan.half_width
+    assert travel <= 2.0 * lx * r / abs(xc) + 1e-9, (plan.n, travel)
+    assert abs(xc) * math.sin(0.5 * plan.theta) <= lx + 1e-9
+
+
+def test_a_turn_in_place_keeps_the_papers_step_count():
+    """The ℓx bound does not apply at x_C = 0: 90° at θmax 40° stays 3 steps even at ℓx 1 cm."""
+    for lx in (0.01, 0.07):
+        p = GaitParams(max_step_x=lx)
+        assert plan_turn(math.pi / 2, 0.0, p.turn_step_time, p).n == 3
 
 
 def check_eq_20_21(seg, nxt, xc):

@@ -4,6 +4,17 @@ Planned in a canonical frame where the turn is anticlockwise and the left foot l
 turn uses the mirrored frame (y → −y, LIP_MATH §4.1 "clockwise turns swap L and R"). Primitive 1
 takes its real ZMP from eq (24) with ẏ from eq (26); every later primitive reflects the previous
 real ZMP across the perpendicular bisector of the last foot segment (corrected cruise rule §4.5).
+
+Step length of a turn about a centre   [ADD]
+---------------------------------------------
+The paper splits a turn by θmax alone (n = ⌈|Θ|/θmax⌉). About a centre C = (x_C, 0) the robot's
+origin then advances a chord 2|x_C| sin(θ/2) [m] per step pair (θ the step angle), that is
+|x_C| sin(θ/2) per primitive, where a translation advances at most ℓx (``max_step_x``). So
+``plan_turn`` also takes n ≥ ⌈|Θ|/θ_x⌉ with θ_x = 2 asin(min(1, ℓx/|x_C|)), and each swing
+then travels about 2ℓx, as in a translation (no limit at x_C = 0: a turn in place keeps the
+paper's n). Checked: Rotate(−4.49 rad) about x_C = −0.755 m at θmax 52.8°, ℓx 0.12 m, z_G 0.15 m,
+turn T_st 0.6 s (UI slider values) was planned in 5 steps of 51.4° with swings of 0.656 m (a
+NAO leg is 0.20 m long); now in 15 steps of 17.1°, swings at most 0.225 m (2ℓx = 0.24 m).
 """
 
 from __future__ import annotations
@@ -442,20 +453,29 @@ def _wide_plan_w(
 def plan_turn(angle: float, xc: float, T: float, params: GaitParams) -> TurnPlan:
     """Split a turn of ``angle`` [rad] about (xc, 0) into the fewest feasible steps (§4.4).
 
-    For each step count n from ⌈|angle|/θmax⌉ up, the paper's stance ±a is tried first (it has no
-    closing step), then the wide stance ±w of ``turn_foot_spacing`` (:func:`_wide_plan`). A plan
-    is feasible when 0 < Th0 < 1 (or, in a second pass, the clamped ẏ of §4.4 still works), the
-    end velocity of primitive 1 points forward along the segment (§4.2), every real ZMP lies in
-    its support sole (``ZMP_MARGIN`` inside), the pre-step time lies in its range and every
-    swing keeps ``FOOT_CLEARANCE`` from the support sole. Raises ``InfeasibleStep`` if no count
-    up to ``MAX_TURN_STEPS`` works. Pure, so cached: the engine checks a turn when it is
-    requested and plans it again when it starts.
+    For each step count n from max(⌈|angle|/θmax⌉, ⌈|angle|/θ_x⌉) up (θ_x the step angle whose
+    advance about the centre is ℓx, module docstring), the paper's stance ±a is tried first (it
+    has no closing step), then the wide stance ±w of ``turn_foot_spacing`` (:func:`_wide_plan`).
+    A plan is feasible when 0 < Th0 < 1 (or, in a second pass, the clamped ẏ of §4.4 still
+    works), the end velocity of primitive 1 points forward along the segment (§4.2), every real
+    ZMP lies in its support sole (``ZMP_MARGIN`` inside), the pre-step time lies in its range
+    and every swing keeps ``FOOT_CLEARANCE`` from the support sole. Raises ``InfeasibleStep`` if
+    no count up to ``MAX_TURN_STEPS`` works. Pure, so cached: the engine checks a turn when it
+    is requested and plans it again when it starts.
     """
     th_abs = abs(angle)
     if th_abs < 1e-9:
         raise InfeasibleStep("turn angle is zero")
     # 1e-6: an angle rounded to 1e-6 rad (the planner's estimate cache) keeps its step count
     n0 = max(1, math.ceil(th_abs / params.max_step_turn - 1e-6))
+    if abs(xc) > params.max_step_x:  # the origin's advance per primitive ≤ ℓx (module docstring)
+        n0 = max(n0, math.ceil(th_abs / (2.0 * math.asin(params.max_step_x / abs(xc))) - 1e-6))
+    if n0 > MAX_TURN_STEPS:
+        raise InfeasibleStep(
+            f"turn of {math.degrees(angle):.1f} deg about x_C={xc:+.3f} m needs {n0} steps "
+            f"(θmax {math.degrees(params.max_step_turn):.1f} deg, ℓx {params.max_step_x:g} m "
+            f"about the centre), more than {MAX_TURN_STEPS}"
+        )
     wide = params.turn_foot_spacing > params.foot_spacing
     reasons = []
     for clamp in (False, True):
