@@ -20,7 +20,7 @@ import math
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
-from sim.gait import GaitParams, Rotate, Stop, Translate, WalkEngine
+from sim.gait import GaitError, GaitParams, Rotate, Stop, Translate, WalkEngine
 from tests.gait_helpers import ang_err, check_continuity, check_samples, check_standing
 
 P = GaitParams()
@@ -130,3 +130,65 @@ def test_random_requests_end_where_integrated(seq):
     goal = compose(last.ref_pose, last.request)
     assert math.dist((x, y), goal[:2]) <= 1e-3 + 1e-9, (last, goal, e.pose)
     assert ang_err(yaw, goal[2]) < math.radians(0.1)
+
+
+# ------------------------------------------------------------- the UI's gaits, any sequence
+
+
+@st.composite
+def slider_gaits(draw):
+    """A gait the UI's sliders can make: each slider's field at its default or within its range."""
+    from app.ui.handlers import GAIT_SLIDERS
+
+    values = {}
+    for name, lo, hi, _step, scale in GAIT_SLIDERS.values():
+        if draw(st.booleans()):
+            values[name] = draw(st.floats(lo, hi)) * scale
+    return GaitParams(**values)
+
+
+any_translate = st.builds(
+    Translate,
+    st.floats(-3.0, 3.0),
+    st.one_of(st.just(0.0), st.floats(-1.0, 1.0)),
+    turn=st.one_of(st.just(0.0), st.floats(-3.2, 3.2)),
+    speed=st.floats(0.05, 1.0),
+)
+any_rotate = st.builds(Rotate, st.floats(-7.0, 7.0), st.one_of(st.just(0.0), st.floats(-1.0, 1.0)))
+calls = st.lists(
+    st.tuples(
+        st.sampled_from(["request", "follow"]),
+        st.one_of(any_translate, any_translate, any_rotate, st.just(Stop())),
+        st.integers(0, 300),  # ticks walked after the call
+        st.one_of(st.none(), slider_gaits()),  # a gait set after them
+    ),
+    min_size=1,
+    max_size=5,
+)
+
+
+@settings(max_examples=60, deadline=None)
+@given(slider_gaits(), calls)
+def test_any_ui_gait_and_request_sequence_keeps_the_com_over_the_feet(params, seq):
+    """Gaits within the UI's slider ranges, requests and chains at random ticks, gaits changed
+    mid-walk: a call either is accepted or raises ``GaitError`` (a message), and at every tick
+    the LIP COM stays within 0.2 m (a NAO leg) of the feet's mid-point. A random search over
+    1600 such sequences (2026-12-25) found 0.10-0.14 m at worst; before that day's fixes it found
+    0.21-0.34 m in 4 of 800 and a COM leaving for 1e17 m, which their own tests reproduce
+    (tests/test_gait_reentry.py, tests/test_gait_walks.py): these examples are a wider net."""
+    e = WalkEngine(params)
+    for how, req, ticks, gait in seq:
+        try:
+            getattr(e, how)(req)
+        except GaitError:
+            pass
+        for _ in range(ticks):
+            e.step()
+            c, (left, right) = e.com_state, e.feet
+            mid = (0.5 * (left[0] + right[0]), 0.5 * (left[1] + right[1]))
+            assert math.dist(c[:2], mid) < 0.2, (e.t, c, left, right)
+        if gait is not None:
+            try:
+                e.set_params(gait)
+            except GaitError:
+                pass
