@@ -318,7 +318,9 @@ def decompose(
     """Walk requests reproducing ``path`` (a ``Path`` or an (N, 2|3) array, field frame) from its
     first waypoint with heading ``start_yaw`` [rad] (default: the first waypoint's yaw) to its last
     waypoint and yaw (last yaw; 0 for an (N, 2) array). ``integrate`` of the result from the
-    start pose lands on the goal within float rounding; see the module docstring for the choice
+    start pose lands on the goal within float rounding, except for motions below
+    ``MIN_TRANSLATION`` (0.1 mm) and ``MIN_ROTATION`` (1e-4 rad), which are left out (a path of
+    1 µm gives no request and ends 1 µm off); see the module docstring for the choice
     between turning and sidestepping. ``chained`` (default) plans for one walk without halts
     (``WalkEngine.follow``): long legs face forward and the goal heading is taken on the approach
     (:func:`approach_arc`) and, with ``round_corners``, the corners between two forward legs
