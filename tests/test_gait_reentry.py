@@ -235,6 +235,23 @@ def test_set_params_takes_effect_at_next_walk_start():
     assert math.hypot(e.pose[0] - 0.6, e.pose[1]) < 1e-3
 
 
+@pytest.mark.parametrize("walking", [False, True])
+def test_set_params_refuses_another_foot_spacing_and_changes_nothing(walking):
+    """The feet stand where the old gait put them, so a start planned for another stance
+    would be wrong (a fuzzed 0.142 → 0.10 m change sent the COM 6e5 m away): refused by name."""
+    e = WalkEngine(P)
+    if walking:
+        e.request(Translate(0.3))
+        run_collect(e, until=0.7)
+    before = (e.t, e.pose, e.feet, e.params, e.com_state)
+    with pytest.raises(GaitError, match="foot_spacing cannot change"):
+        e.set_params(GaitParams(foot_spacing=0.12, turn_foot_spacing=0.18))
+    assert (e.t, e.pose, e.feet, e.params, e.com_state) == before
+    e.request(Rotate(0.6))
+    run_collect(e)
+    assert e.params == P and ang_err(e.pose[2], 0.6) < 1e-6
+
+
 @pytest.mark.parametrize(
     ("requests", "kind"),
     [

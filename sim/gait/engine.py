@@ -102,6 +102,23 @@ def _validate_request(req: object) -> None:
         raise GaitError(f"request must be Translate, Rotate or Stop, got {req!r}")
 
 
+def _check_new_params(params: object, current: GaitParams) -> None:
+    """Validate ``params`` for a running engine walking ``current``. ``foot_spacing`` cannot
+    change: the next start is planned from the stance 2a apart (LIP_MATH §2), but the feet stand
+    where the old gait put them. A 0.142 → 0.10 m change mid-walk (found by fuzzing) planned
+    the start of a turn for ±0.05 m with the feet at ±0.071 m, and the COM left for 6e5 m; a
+    new engine takes another stance."""
+    if not isinstance(params, GaitParams):
+        raise GaitError(f"params must be a GaitParams, got {type(params).__name__}")
+    params.validate()
+    if params.foot_spacing != current.foot_spacing:
+        raise GaitError(
+            f"GaitParams.foot_spacing cannot change on a walking engine "
+            f"({current.foot_spacing:g} m -> {params.foot_spacing:g} m): its feet stand at the "
+            "old spacing; build a new WalkEngine for another stance"
+        )
+
+
 def _check_request(req: WalkRequest, params: GaitParams) -> None:
     """Validate ``req``; a turn is also checked for feasibility now (LIP_MATH §4.4)."""
     _validate_request(req)
@@ -252,10 +269,9 @@ class WalkEngine:
 
     # ------------------------------------------------------------------ configuration
     def set_params(self, params: GaitParams) -> str:
-        """Use ``params`` from the next walk start (from STAND). Returns when it takes effect."""
-        if not isinstance(params, GaitParams):
-            raise GaitError(f"params must be a GaitParams, got {type(params).__name__}")
-        params.validate()
+        """Use ``params`` from the next walk start (from STAND). Returns when it takes effect.
+        Raises ``GaitError`` (nothing changes) for invalid params (:func:`_check_new_params`)."""
+        _check_new_params(params, self._params)
         self._next_params = params
         if self._seg is None:
             return "gait parameters take effect at the next walk start (robot standing)"
