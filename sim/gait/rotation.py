@@ -215,18 +215,23 @@ def _end_rows(mats: list, row: tuple[float, float]) -> tuple[list[float], float,
     ḡ·p = σk − r̄·(x, v): the minimum-norm solution does not change, nor anything under the
     limit (bit for bit)."""
     rx, rv = row
-    sigma = 1.0
     m = len(mats)
     g = [0.0] * m
+    level = [0] * m  # rescales done when g[i] was found; all are brought to the last at the end
+    k = 0
     for i in range(m - 1, -1, -1):
         a11, a12, a21, a22, b1, b2 = mats[i]
         g[i] = rx * b1 + rv * b2
+        level[i] = k
         rx, rv = rx * a11 + rv * a21, rx * a12 + rv * a22
         if abs(rx) > ROW_LIMIT or abs(rv) > ROW_LIMIT:
-            rx, rv, sigma = rx / ROW_LIMIT, rv / ROW_LIMIT, sigma / ROW_LIMIT
-            for j in range(i, m):
-                g[j] /= ROW_LIMIT
-    return g, rx, rv, sigma
+            rx, rv, k = rx / ROW_LIMIT, rv / ROW_LIMIT, k + 1
+    if k:  # one pass (dividing the found ones at every rescale was O(m²): 4 s for 60k steps)
+        for i in range(m):
+            d = k - level[i]
+            if d:
+                g[i] = g[i] / ROW_LIMIT**d if d < 4 else 0.0  # 1e-400 underflows anyway
+    return g, rx, rv, 1.0 / ROW_LIMIT**k if k < 4 else 0.0
 
 
 def rest_zmps(
