@@ -205,15 +205,15 @@ def _end_rows(mats: list, row: tuple[float, float]) -> tuple[list[float], float,
     coefficients g_i on the ZMPs, g_i = row(A_m…A_{i+1}) b_i, row(A_m…A_1) on (x, v), and the
     common scale σ of the three.
 
-    The row grows like e^{(t_end − t_i)/T_C}: over a long walk (past ~160 of the paper's steps,
-    ΣT/T_C > 230) |g|² overflowed, and the minimum-norm rule then returned the supports
+    The row grows like e^{(t_end − t_i)/T_C}: over a long walk (past ~240 of the paper's steps,
+    ΣT/T_C > 355) |g|² overflowed, and the minimum-norm rule then returned the supports
     themselves, so a 351-step walk's check passed a start whose executed ZMP (the ``HORIZON``
     solution, 6.8 cm off the sole centre) had to be clamped and the COM left for 1e17 m. So
-    whenever the row passes ``ROW_LIMIT`` it and the coefficients found so far are divided by
-    it (σ ← σ / ROW_LIMIT; 1 when nothing was divided; the latest coefficients then underflow
-    to 0, their weight e^{−230}). A constraint row·(x, v)_end = k becomes, in this scale,
-    ḡ·p = σk − r̄·(x, v): the minimum-norm solution does not change, nor anything under the
-    limit (bit for bit)."""
+    whenever the row passes ``ROW_LIMIT`` it is divided by it, and so are, in one pass at the
+    end, the coefficients found before (σ ← σ / ROW_LIMIT; 1 when nothing was divided; those
+    of the walk's last primitives then underflow to 0, their weight e^{−230}). A constraint
+    row·(x, v)_end = k becomes, in this scale, ḡ·p = σk − r̄·(x, v): the minimum-norm solution
+    does not change, nor anything under the limit (bit for bit)."""
     rx, rv = row
     m = len(mats)
     g = [0.0] * m
