@@ -101,3 +101,9 @@ def check_standing(engine: WalkEngine, samples: list[GaitSample]) -> None:
 
 def ang_err(a: float, b: float) -> float:
     return abs((a - b + math.pi) % (2 * math.pi) - math.pi)
+
+
+def com_off_feet(engine: WalkEngine) -> float:
+    """Distance [m] of the engine's LIP COM from the mid-point of its two feet."""
+    c, (left, right) = engine.com_state, engine.feet
+    return math.hypot(c[0] - 0.5 * (left[0] + right[0]), c[1] - 0.5 * (left[1] + right[1]))

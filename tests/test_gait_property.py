@@ -21,7 +21,13 @@ from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from sim.gait import GaitError, GaitParams, Rotate, Stop, Translate, WalkEngine
-from tests.gait_helpers import ang_err, check_continuity, check_samples, check_standing
+from tests.gait_helpers import (
+    ang_err,
+    check_continuity,
+    check_samples,
+    check_standing,
+    com_off_feet,
+)
 
 P = GaitParams()
 
@@ -184,9 +190,7 @@ def test_any_ui_gait_and_request_sequence_keeps_the_com_over_the_feet(params, se
             pass
         for _ in range(ticks):
             e.step()
-            c, (left, right) = e.com_state, e.feet
-            mid = (0.5 * (left[0] + right[0]), 0.5 * (left[1] + right[1]))
-            assert math.dist(c[:2], mid) < 0.2, (e.t, c, left, right)
+            assert com_off_feet(e) < 0.2, (e.t, e.com_state, e.feet)
         if gait is not None:
             try:
                 e.set_params(gait)

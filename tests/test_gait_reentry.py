@@ -11,7 +11,14 @@ import pytest
 from sim.gait import GaitError, GaitParams, Rotate, Stop, Translate, WalkEngine
 from sim.gait.frames import relative
 from sim.gait.requestlog import RequestStatus
-from tests.gait_helpers import ang_err, check_continuity, check_samples, check_standing, run_collect
+from tests.gait_helpers import (
+    ang_err,
+    check_continuity,
+    check_samples,
+    check_standing,
+    com_off_feet,
+    run_collect,
+)
 
 P = GaitParams()
 
@@ -378,11 +385,6 @@ def test_a_cut_from_a_moving_com_lengthens_its_start_quintic_to_keep_the_zmp_in_
 # ---------------------------------------------------------------- long walks (ROW_LIMIT)
 
 
-def _com_off_feet(e: WalkEngine) -> float:
-    c, (left, right) = e.com_state, e.feet
-    return math.hypot(c[0] - 0.5 * (left[0] + right[0]), c[1] - 0.5 * (left[1] + right[1]))
-
-
 def test_rest_zmps_of_a_long_walk_match_its_horizon():
     """The ZMPs that bring the COM to rest at the end of 400 steps start as those of the first
     24 (the tail of the optimum decays like e^{−ΣT/T_C}). Before ``ROW_LIMIT`` |g|² overflowed
@@ -419,11 +421,11 @@ def test_a_translation_asked_mid_turn_keeps_the_com_over_the_feet():
     worst = 0.0
     for _ in range(97):
         e.step()
-        worst = max(worst, _com_off_feet(e))
+        worst = max(worst, com_off_feet(e))
     rid = e.request(Translate(0.9086170912967049, 0.0, speed=0.05))
     for _ in range(20000):
         e.step()
-        worst = max(worst, _com_off_feet(e))
+        worst = max(worst, com_off_feet(e))
         if e.is_standing and e.active_request_id is None and e.pending_request_id is None:
             break
     rec = e.record(rid)

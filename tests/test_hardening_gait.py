@@ -9,6 +9,7 @@ import pytest
 from sim.gait import GaitError, GaitParams, Rotate, Translate, WalkEngine
 from sim.gait.params import MAX_STEP_TIME_CONSTANTS, PARAM_RANGES
 from sim.gait.requestlog import RequestStatus
+from tests.gait_helpers import com_off_feet
 
 CASES = [
     {"step_time": 1e6},
@@ -134,10 +135,7 @@ def test_walks_at_the_step_time_bound_keep_the_com_over_the_feet(req, direct):
     worst = 0.0
     for _ in range(20000):
         e.step()
-        c, (left, right) = e.com_state, e.feet
-        worst = max(
-            worst, math.hypot(c[0] - 0.5 * (left[0] + right[0]), c[1] - 0.5 * (left[1] + right[1]))
-        )
+        worst = max(worst, com_off_feet(e))
         if e.is_standing and e.active_request_id is None and e.pending_request_id is None:
             break
     record = e.record(rid)

@@ -117,7 +117,8 @@ def test_hip_gimbal_pose_is_refused_naming_hip_roll(side: str, b: float) -> None
     """HipRoll = τ (or τ ± π) puts HipYawPitch and HipPitch on one axis: the Y–X–Y angles have no
     sin b to divide by. Both legs' HipRoll limits exclude it, so the pose is refused by name
     (before: ZeroDivisionError, e.g. the right ankle at (−0.04, 0.09, −0.225) m, sole level)."""
-    tau = 0.7854 if side == "right" else -0.7854  # ≈ ±π/4, the HipYawPitch axis tilt
+    axis = NAO.joint(LEG_JOINTS[side][0]).axis  # HipYawPitch: Rx(τ)ŷ = (0, cos τ, sin τ)
+    tau = math.atan2(axis[2], axis[1])
     q = np.array([0.2, math.atan2(math.sin(tau + b), math.cos(tau + b)), -0.3, 0.8, -0.4, 0.1])
     with pytest.raises(UnreachablePose, match="HipRoll"):
         leg_ik(side, leg_fk(side, q))
