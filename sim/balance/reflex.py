@@ -39,6 +39,15 @@ stabiliser's soft deadband, ω = √(g/z_c), LIP_MATH §1; the capture step itse
   (sagittal ``max_step_offset``, lateral ``max_step_offset_lat``, in the stance sole's frame).
   An undisturbed walk neither raises the flag nor asks for more than the ordinary reach, so it
   keeps the ordinary (small) steps; a pushed one gets the long step the DCM error asks for.
+  Latched (measured 2026-12-25, not shipped): after a hard backward push the asked correction
+  shrinks as the swing goes on (sagittal −x 4.0 N s at early left support: 14.6 cm asked at
+  1.68 s, 9.1 cm where the swing lands at 1.80 s, no leg-reach relaxation), because the LIP's
+  e^{ω(t_land − t)} over-predicts the measured growth of the error while the pushed robot tilts
+  back (25–29° over the next steps). Holding the reflex target at the largest asked so far in
+  that swing lifted the early backward phases (3.875 → 4.25 and 4.0 N s) and lowered every
+  other phase tried (late backward 3.25 → 2.5 and 2.375, the four sagittal +x phases to
+  2.5–3.5, lateral +y to 1.25–1.625 N s); held per axis instead of in norm, late backward
+  fell to 1.75 N s.
 - **Timing** (measured, not shipped). Landing sooner shrinks the step the error asks for by
   e^{−ω(t_land − t_c)} (×0.64 for a touchdown 0.08 s early). Tried as a time warp of the plan's
   own swing (the foot down at t_c, held on its foothold until the plan lands it), it lowered
