@@ -97,8 +97,8 @@ def test_one_robot_from_midfield_scores_in_physics_for_four_of_five_seeded_balls
     a fall is a miss of that seed, as the issue counts it, not a failure of the whole test. Which
     seed misses is round-off: with every joint target moved by +/-1e-15 or +/-1e-12 rad, the robot
     falls in some runs for k = 1 (the ball behind its start: the longest dribble, 5.4 m) and
-    scores in others, while >= 4 of 5 hold in every run (README.md, "Round-off and the physics
-    tests").
+    scores in others, while >= 4 of 5 hold in every run (docs/MEASUREMENTS.md, "Round-off and
+    the physics tests").
     """
     scored, fell = [], []
     for k, ball in enumerate(SEEDED):
