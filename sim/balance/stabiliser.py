@@ -51,6 +51,18 @@ planned positions. Definitions (plan frame, SI units; e the DCM error of
   phase and fell at most, e.g. sagittal early left support from 4.25 N s to 2.75 (k 1 or
   0.5), 2.25 (k 1 without h_s), 3.75 (k −0.5 without h_s), 2.25 with k halved first
   whenever the legs cannot reach (k 1; on every swing, not only a reflex's, also 2.25).
+  Nor is its height (measured 2026-12-25, not shipped). After a lateral push towards the
+  stance side (2.0 N s at early left support, feedback) the robot rolls 11° onto the stance
+  sole's outer edge as one body, so the inner foot lands 2.3 cm above the ground and never
+  carries load (0 N to 2.06 s); the plan hands the support over at 1.82 s and lifts the foot
+  that still carries the robot, and the torso pitches forward 28° by 2.00 s. Lowering the
+  landing sole by the measured shortfall (integrated, gain 0.5 per tick, 4 mm deadband, up to
+  4 cm, from 70 % of the swing until it is loaded, then released over 0.3 s) loads it at
+  1.84 s (89 N), but the outer foot's swing then strikes the ground as the body rolls on (194 N
+  at 1.92 s), and the walk falls; raising a reflex swing ×1.5–4 or also lifting a swing whose
+  sole is measured low did not save it. Over the 16 bench phases the thresholds fell
+  everywhere (sum 36.25 N s against 51.125; lateral stance-side phases 1.5 and 2.125 N s
+  against 1.75 and 2.625).
 - **Yaw-slip compensation**. A sole lands at the stance sole's *measured* yaw plus the
   commanded yaw difference, so the swing sole's yaw offset becomes o_w = o_s − k_yaw·δ_s with
   δ_s the stance sole's measured − planned field yaw (soft ``yaw_deadband``), ramped with the
