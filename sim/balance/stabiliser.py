@@ -59,8 +59,9 @@ planned positions. Definitions (plan frame, SI units; e the DCM error of
   landing sole by the measured shortfall (integrated, gain 0.5 per tick, 4 mm deadband, up to
   4 cm, from 70 % of the swing until it is loaded, then released over 0.3 s) loads it at
   1.84 s (89 N), but the outer foot's swing then strikes the ground as the body rolls on (194 N
-  at 1.92 s), and the walk falls; raising a reflex swing ×1.5–4 or also lifting a swing whose
-  sole is measured low did not save it. Over the 16 bench phases the thresholds fell
+  at 1.92 s), and the walk falls; raising a reflex swing ×1.5–4, also lifting a swing whose
+  sole is measured low, or keeping the next swing's sole down until the landing one carries
+  load did not save it (with the last, 1.75 N s fell too). Over the 16 bench phases the thresholds fell
   everywhere (sum 36.25 N s against 51.125; lateral stance-side phases 1.5 and 2.125 N s
   against 1.75 and 2.625).
 - **Yaw-slip compensation**. A sole lands at the stance sole's *measured* yaw plus the
