@@ -61,9 +61,9 @@ planned positions. Definitions (plan frame, SI units; e the DCM error of
   1.84 s (89 N), but the outer foot's swing then strikes the ground as the body rolls on (194 N
   at 1.92 s), and the walk falls; raising a reflex swing ×1.5–4, also lifting a swing whose
   sole is measured low, or keeping the next swing's sole down until the landing one carries
-  load did not save it (with the last, 1.75 N s fell too). Over the 16 bench phases the thresholds fell
-  everywhere (sum 36.25 N s against 51.125; lateral stance-side phases 1.5 and 2.125 N s
-  against 1.75 and 2.625).
+  load did not save it (with the last, 1.75 N s fell too). Over the 16 bench phases the
+  thresholds fell everywhere (sum 36.25 N s against 51.125; lateral stance-side phases 1.5 and
+  2.125 N s against 1.75 and 2.625).
 - **Yaw-slip compensation**. A sole lands at the stance sole's *measured* yaw plus the
   commanded yaw difference, so the swing sole's yaw offset becomes o_w = o_s − k_yaw·δ_s with
   δ_s the stance sole's measured − planned field yaw (soft ``yaw_deadband``), ramped with the
