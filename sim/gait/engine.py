@@ -46,7 +46,7 @@ from sim.gait.rotation import RotationPattern, plan_turn
 from sim.gait.segments import Segment
 from sim.gait.stepping import StepPattern
 from sim.gait.translation import TranslationPattern
-from sim.gait.types import Footstep, GaitSample
+from sim.gait.types import STAND_PHASE, Footstep, GaitSample
 
 __all__ = ["MAX_EXECUTED", "MAX_LOG", "RequestRecord", "RequestStatus", "WalkEngine"]
 
@@ -386,7 +386,7 @@ class WalkEngine:
             lf, rf = self._cur_left, self._cur_right
             mid = np.array([0.5 * (lf[0] + rf[0]), 0.5 * (lf[1] + rf[1])])
             return GaitSample(
-                t, "stand", "double", np.array([x, y, self._params.com_height]),
+                t, STAND_PHASE, "double", np.array([x, y, self._params.com_height]),
                 np.zeros(3), mid, np.array([x, y]), np.array(lf), np.array(rf), None,
             )  # fmt: skip
         tau = t - seg.t0

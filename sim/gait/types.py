@@ -10,6 +10,8 @@ import numpy as np
 
 Side = Literal["left", "right"]
 Support = Literal["left", "right", "double"]
+#: The phase of a sample while the robot stands (no walk running).
+STAND_PHASE = "stand"
 
 
 @dataclass(frozen=True)
