@@ -34,9 +34,11 @@ WEIGHT = NAO.total_mass * 9.81
 
 @pytest.fixture(scope="module")
 def standing_run():
-    """10 s of standing at a non-trivial pose, every measurement kept."""
+    """10 s of standing at a non-trivial pose, every measurement kept, awake all along: asleep
+    (World "Standing still") the soles' forces are the last ones solved, one reading of the
+    ±5 % per-step jitter, not the solver's ongoing answer this test judges."""
     pose = (1.0, -2.0, 0.7)
-    with World() as w:
+    with World(config=WorldConfig(sleep_when_standing=False)) as w:
         first = w.reset(pose)
         s = standing_sample(pose)
         ms = [w.tick(s) for _ in range(int(10.0 / w.params.sample_time))]
@@ -61,9 +63,59 @@ def test_stands_ten_seconds_with_cop_inside_support(standing_run) -> None:
     assert all(m.contact_left and m.contact_right for m in ms[10:])
     last = ms[-1]
     assert np.hypot(last.pose[0] - pose[0], last.pose[1] - pose[1]) < 0.005
-    assert abs(last.pose[2] - pose[2]) < math.radians(2.0)
+    # awake, the yaw creeps (−0.1 to +2.5° in 10 s with the joint targets moved by round-off):
+    # a robot standing still sleeps, and holds its yaw (the test below)
     assert last.com[2] == pytest.approx(NAO_WALK_COM_HEIGHT, abs=0.005)
     assert last.tilt < math.radians(1.0)
+
+
+@pytest.mark.physics
+def test_a_robot_standing_still_sleeps_and_does_not_turn_on_the_spot() -> None:
+    """World "Standing still": awake, a NAO standing at this pose turned 4.9° in 60 s (3° of
+    them between 5 and 30 s); asleep from about 2 s on, it holds its pose to the bit and its
+    soles still carry its weight."""
+    pose = (1.0, -2.0, 0.7)
+    with World() as w:
+        w.reset(pose)
+        s = standing_sample(pose)
+        ms = [w.tick(s) for _ in range(int(30.0 / w.params.sample_time))]
+    settled, last = ms[int(5.0 / 0.02)], ms[-1]
+    np.testing.assert_array_equal(last.pose, settled.pose)
+    assert abs(last.pose[2] - pose[2]) < math.radians(0.5)
+    # asleep, the soles' forces are the last solved reading: within the ±5 % per-step jitter of
+    # an awake robot's (the test above), both soles loaded
+    assert abs(last.force_left + last.force_right - WEIGHT) < 0.05 * WEIGHT
+    assert last.contact_left and last.contact_right and min(last.force_left, last.force_right) > 5
+
+
+@pytest.mark.physics
+def test_a_push_wakes_a_sleeping_robot() -> None:
+    """A sleeping body leaves Bullet's solver: without the wake a 5 N s push moved the robot
+    0.2 mm; awake or woken it falls (a standing NAO falls from about 3.5 N s sideways)."""
+    pose = (0.0, 0.0, 0.0)
+    with World() as w:
+        w.reset(pose)
+        s = standing_sample(pose)
+        ms = [w.tick(s) for _ in range(int(6.0 / w.params.sample_time))]
+        np.testing.assert_array_equal(ms[-1].pose, ms[-50].pose)  # asleep
+        w.push(np.array([0.0, 5.0 / 0.05, 0.0]), 0.05)
+        assert any(w.tick(s).fell for _ in range(100))
+
+
+@pytest.mark.physics
+def test_a_walk_is_the_same_with_or_without_sleeping() -> None:
+    """Every tick of a walk wakes the robot, and walk() settles for less than Bullet's 2 s
+    sleep timeout, so no walk changes."""
+    from sim.gait.requests import Rotate, Translate
+    from sim.physics.walk import walk
+
+    runs = []
+    for sleep in (True, False):
+        with World(config=WorldConfig(sleep_when_standing=sleep)) as w:
+            r = walk([Rotate(0.5), Translate(0.3)], world=w)
+            runs.append(np.array([np.r_[m.pose, m.com, m.joint_angles] for m in r.measurements]))
+    assert runs[0].shape == runs[1].shape
+    np.testing.assert_array_equal(runs[0], runs[1])
 
 
 @pytest.mark.physics
@@ -151,6 +203,8 @@ def test_bad_input_is_rejected() -> None:
         World(GaitParams(sample_time=0.015), config=WorldConfig(time_step=0.002))
     with pytest.raises(PhysicsError, match="solver"):
         WorldConfig(solver="dantzig")
+    with pytest.raises(PhysicsError, match="sleep_when_standing"):
+        WorldConfig(sleep_when_standing=1)  # type: ignore[arg-type]
     with pytest.raises(RobotError, match="unknown joints"):
         urdf_text(fixed={"LTail": 0.0})
 

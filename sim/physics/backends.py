@@ -15,7 +15,8 @@ back-end through :class:`WorldBackend`, as pink hands a task's residual to each 
   tick (the kinematic twin reads the world's field frame through the ``FieldView`` it was given);
   ``pose()``: the measured torso pose (None: the kinematic twin has none of its own);
   ``wrenches()``: the ankles' force-torque readings; ``invalidate()``: the client stepped
-  without a measurement (a sleeping robot's repeated tick); ``close()``.
+  without a measurement (a sleeping robot's repeated tick); ``wake()``: a sleeping robot (Bullet
+  deactivation) takes part in the next step again; ``close()``.
 
 :class:`PhysicsBackend` runs the NAO in PyBullet (sim/physics/client.py loads it);
 :class:`KinematicBackend` is the robot sitting exactly at each sample's IK, measured by
@@ -78,6 +79,8 @@ class WorldBackend(Protocol):
 
     def invalidate(self) -> None: ...
 
+    def wake(self) -> None: ...
+
     def close(self) -> None: ...
 
 
@@ -97,6 +100,9 @@ class PhysicsBackend:
         self.joint_ids, self.sensors = nao.joint_ids, nao.sensors
         self._offset, self._local_orn = nao.base_offset, nao.base_orn
         self._forces, self._kp, self._kd = nao.forces, nao.kp, nao.kd
+        if shared is None and config.sleep_when_standing:  # an arena sets its robots' own
+            pb.changeDynamics(self._body, -1, activationState=pb.ACTIVATION_STATE_ENABLE_SLEEPING,
+                              physicsClientId=self.client)  # fmt: skip
         self._clear_push()
 
     @property
@@ -112,6 +118,7 @@ class PhysicsBackend:
         """The soles 0.1 mm above the ground, joints at the posture's angles and at rest."""
         self._clear_push()
         self.sensors.invalidate()
+        self.wake()
         c = self.client
         base[2] += 1e-4
         rot = np.array(pb.getMatrixFromQuaternion(orn)).reshape(3, 3)
@@ -158,6 +165,7 @@ class PhysicsBackend:
             pb.stepSimulation(physicsClientId=self.client)
 
     def push(self, force: np.ndarray, duration: float) -> float:
+        self.wake()  # a sleeping body leaves the solver: the push would be lost
         self._push_steps = max(1, round(duration / self.config.time_step))
         self._push_force = force
         return math.hypot(*force) * self._push_steps * self.config.time_step
@@ -190,6 +198,10 @@ class PhysicsBackend:
 
     def invalidate(self) -> None:
         self.sensors.invalidate()
+
+    def wake(self) -> None:
+        pb.changeDynamics(self._body, -1, activationState=pb.ACTIVATION_STATE_WAKE_UP,
+                          physicsClientId=self.client)  # fmt: skip
 
     def close(self) -> None:
         """Disconnect a client of its own (a shared client stays connected)."""
@@ -237,6 +249,9 @@ class KinematicBackend:
 
     def invalidate(self) -> None:
         pass
+
+    def wake(self) -> None:
+        pass  # never asleep
 
     def close(self) -> None:
         pass

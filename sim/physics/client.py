@@ -90,9 +90,11 @@ class WorldConfig:
     world places the model's COM at is the gait's (``GaitParams.walk_height``, see
     :class:`World`), not a world setting. ``steady_torso_yaw`` turns the torso at the constant
     rate the samples ask for during a swing (their ``torso_yaw_offset``, sim/gait/segments.py
-    "Torso yaw"); False holds it at the feet's mean yaw, as before. The world has no feedback of
-    its own: it runs the samples it is given open loop (``sim.balance`` corrects them before
-    they get here).
+    "Torso yaw"); False holds it at the feet's mean yaw, as before. ``sleep_when_standing``: a
+    robot in a client of its own may sleep (Bullet deactivation) while it stands under one
+    standing sample, as an arena's robots do (:class:`sim.physics.world.World`, "Standing
+    still"); False keeps it awake. The world has no feedback of its own: it runs the samples it
+    is given open loop (``sim.balance`` corrects them before they get here).
     """
 
     time_step: float = 0.004
@@ -112,13 +114,14 @@ class WorldConfig:
     solver: str = "si"
     rigid_upper_body: bool = True
     steady_torso_yaw: bool = True
+    sleep_when_standing: bool = True
 
     def __post_init__(self) -> None:
         if self.solver not in SOLVERS:
             raise PhysicsError(
                 f"WorldConfig.solver must be one of {sorted(SOLVERS)}, got {self.solver!r}"
             )
-        for name in ("rigid_upper_body", "steady_torso_yaw"):
+        for name in ("rigid_upper_body", "steady_torso_yaw", "sleep_when_standing"):
             if not isinstance(getattr(self, name), bool):
                 raise PhysicsError(f"WorldConfig.{name} must be a bool")
         for name in (

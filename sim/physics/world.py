@@ -134,6 +134,23 @@ class World:
     :class:`sim.physics.arena.Arena`; such a world never steps the simulation itself (the owner
     calls :meth:`prepare_tick`, :meth:`drive_substep` for every robot before each
     ``stepSimulation``, then :meth:`finish_tick`) and :meth:`close` leaves the client connected.
+
+    Standing still. A robot in a client of its own may sleep as an arena's do (Bullet
+    deactivation after its 2 s timeout, ``WorldConfig.sleep_when_standing``). Every tick whose
+    joint targets differ from the last tick's wakes it (a walk, a gait's new walk height, a
+    stabiliser's sole tilt), and so do a push and a reset. Awake, a NAO standing still used to
+    turn on the spot: at (1, −2, 0.7) it yawed 1.3° in 10 s and 4.9° in 60 s, and after the
+    session's 90° turn (``paper_fig5_turn90``) 19° in the next 200 s. Each sole carries a twist
+    of 1.3–1.8 N m (left and right opposite, from the ankle force-torque sensors), above its
+    spinning friction (``WorldConfig.spinning_friction`` × 25 N ≈ 1 N m), and Bullet's resting
+    contacts drift under it. Integral action on the joint targets took the joints' sag to
+    0.1 mrad and the yaw still wandered by ±7°, so the legs' sag is not the cause; Bullet's
+    friction anchors set once the robot stands held only the contact points made after them.
+    Asleep, it holds its pose to the bit from about 2 s after it stands still (0.0–0.4° of yaw
+    before that, at four poses), and its soles' forces are the last ones solved (within the
+    ±5 % per-step jitter of an awake reading). A walk never sleeps (its joint targets change
+    every tick, and :func:`sim.physics.walk.walk` settles for 0.5 s), so every walk is the same
+    sample for sample with or without sleeping (tests/test_physics_world.py).
     """
 
     def __init__(
@@ -353,6 +370,8 @@ class World:
         posture = self._posture(sample, foot_tilt, height)  # UnreachablePose: nothing changed
         self._height = height
         self._maybe_rebase(sample)
+        if self.shared is None and not np.array_equal(posture.joint_angles, self._q_prev):
+            self.backend.wake()  # new motor targets: an arena wakes its robots itself
         self._q_new = posture.joint_angles.copy()
         self._qd = (self._q_new - self._q_prev) / self.params.sample_time
         self.backend.begin_tick(self._q_prev, self._qd)
