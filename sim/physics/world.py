@@ -140,12 +140,13 @@ class World:
     joint targets differ from the last tick's wakes it (a walk, a gait's new walk height, a
     stabiliser's sole tilt), and so do a push and a reset. Awake, a NAO standing still used to
     turn on the spot: at (1, −2, 0.7) it yawed 1.3° in 10 s and 4.9° in 60 s, and after the
-    session's 90° turn (``paper_fig5_turn90``) 19° in the next 200 s. Each sole carries a twist
-    of 1.3–1.8 N m (left and right opposite, from the ankle force-torque sensors), above its
-    spinning friction (``WorldConfig.spinning_friction`` × 25 N ≈ 1 N m), and Bullet's resting
-    contacts drift under it. Integral action on the joint targets took the joints' sag to
-    0.1 mrad and the yaw still wandered by ±7°, so the legs' sag is not the cause; Bullet's
-    friction anchors set once the robot stands held only the contact points made after them.
+    session's 90° turn (``paper_fig5_turn90``) 19° in the next 200 s. The stiff legs hold a
+    twist between the soles, 1.3–1.8 N m on each (left and right opposite, from the ankle
+    force-torque sensors), more than a sole's contacts hold (spinning friction
+    ``WorldConfig.spinning_friction`` × 25 N ≈ 1 N m, μ·N·r ≈ 1.2 N m), so the soles keep
+    slipping. Integral action on the joint targets took the joints' sag to 0.1 mrad and the yaw
+    still wandered by ±7°, so the legs' sag is not what twists them; Bullet's friction anchors,
+    set once the robot stands, held only the contact points made after them.
     Asleep, it holds its pose to the bit from about 2 s after it stands still (0.0–0.4° of yaw
     before that, at four poses), and its soles' forces are the last ones solved (within the
     ±5 % per-step jitter of an awake reading). A walk never sleeps (its joint targets change
