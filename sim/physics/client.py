@@ -91,8 +91,8 @@ class WorldConfig:
     :class:`World`), not a world setting. ``steady_torso_yaw`` turns the torso at the constant
     rate the samples ask for during a swing (their ``torso_yaw_offset``, sim/gait/segments.py
     "Torso yaw"); False holds it at the feet's mean yaw, as before. ``sleep_when_standing``: a
-    robot in a client of its own may sleep (Bullet deactivation) while it stands under one
-    standing sample, as an arena's robots do (:class:`sim.physics.world.World`, "Standing
+    robot in a client of its own may sleep (Bullet deactivation) while its joint targets do not
+    change, as an arena's standing robots do (:class:`sim.physics.world.World`, "Standing
     still"); False keeps it awake. The world has no feedback of its own: it runs the samples it
     is given open loop (``sim.balance`` corrects them before they get here).
     """
