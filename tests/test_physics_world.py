@@ -103,6 +103,28 @@ def test_a_push_wakes_a_sleeping_robot() -> None:
 
 
 @pytest.mark.physics
+def test_a_push_acts_on_a_sleeping_arena_robot_at_once() -> None:
+    """An arena skips the sub-steps of a robot asleep under its standing sample, and a push
+    acts in them: it was lost (the robot did not move by 0.1 mm), or, once the push woke the
+    body, waited on. A robot with a push waiting is not skipped."""
+    from sim.physics.arena import Arena
+    from sim.physics.ball import BALLS
+
+    pose = (0.0, 0.0, 0.0)
+    with Arena(ball=BALLS["robocup3d"], ball_position=(5.0, 5.0)) as a:
+        a.add_robot(pose)
+        s = standing_sample(pose, a.params)
+        for _ in range(int(6.0 / a.params.sample_time)):
+            a.tick([s])
+        assert a.repeated > 0  # asleep and skipped
+        a.robots[0].push(np.array([0.0, 5.0 / 0.05, 0.0]), 0.05)
+        ms = [a.tick([s])[0] for _ in range(3)]  # 60 ms: the push's 12 sub-steps have run
+        assert not a.robots[0].backend.pushing
+        assert any(m.push.any() for m in ms)
+        assert any(a.tick([s])[0].fell for _ in range(100))
+
+
+@pytest.mark.physics
 def test_a_walk_is_the_same_with_or_without_sleeping() -> None:
     """Every tick of a walk wakes the robot, and walk() settles for less than Bullet's 2 s
     sleep timeout, so no walk changes."""

@@ -311,7 +311,8 @@ class Arena:
 
     def _frozen(self, samples: list[GaitSample]) -> set[int]:
         """Robots asleep under the same standing sample (module docstring, "Sleeping robots"):
-        not one bit of their base moved during the last tick nor since (no reset)."""
+        not one bit of their base moved during the last tick nor since (no reset), and no push
+        waiting to act (its sub-steps apply it: skipped, it would wait for the next walk)."""
         return {
             i
             for i, (w, s) in enumerate(zip(self.robots, samples, strict=True))
@@ -319,6 +320,7 @@ class Arena:
             and self._last_samples[i] is not None
             and _same_stance(s, self._last_samples[i])
             and self._base(w) == self._bases[i]
+            and not w.backend.pushing
         }
 
     def _wake(self, samples: list[GaitSample]) -> None:

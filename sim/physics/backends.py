@@ -11,8 +11,9 @@ back-end through :class:`WorldBackend`, as pink hands a task's residual to each 
   the targets q_prev + qd·k·Δt with qd fed forward, and a running push; ``advance(substeps)``
   drives and steps a client of its own (a shared client is stepped by its owner, the arena);
 * ``push(force, duration)``: a torso push from the next sub-step (checked by the world), the
-  impulse [N s] it will apply; ``measure(t, sample, posture)``: the :class:`Measurement` of the
-  tick (the kinematic twin reads the world's field frame through the ``FieldView`` it was given);
+  impulse [N s] it will apply (``pushing`` while it has sub-steps left);
+  ``measure(t, sample, posture)``: the :class:`Measurement` of the tick (the kinematic twin
+  reads the world's field frame through the ``FieldView`` it was given);
   ``pose()``: the measured torso pose (None: the kinematic twin has none of its own);
   ``wrenches()``: the ankles' force-torque readings; ``invalidate()``: the client stepped
   without a measurement (a sleeping robot's repeated tick); ``wake()``: a sleeping robot (Bullet
@@ -68,6 +69,9 @@ class WorldBackend(Protocol):
     def substep(self, k: int) -> None: ...
 
     def advance(self, substeps: int) -> None: ...
+
+    @property
+    def pushing(self) -> bool: ...
 
     def push(self, force: np.ndarray, duration: float) -> float: ...
 
@@ -164,6 +168,11 @@ class PhysicsBackend:
             self.substep(k)
             pb.stepSimulation(physicsClientId=self.client)
 
+    @property
+    def pushing(self) -> bool:
+        """Is a push still to act on the coming sub-steps?"""
+        return self._push_steps > 0
+
     def push(self, force: np.ndarray, duration: float) -> float:
         self.wake()  # a sleeping body leaves the solver: the push would be lost
         self._push_steps = max(1, round(duration / self.config.time_step))
@@ -230,6 +239,8 @@ class KinematicBackend:
 
     def advance(self, substeps: int) -> None:
         pass
+
+    pushing = False  # a push is accepted and ignored
 
     def push(self, force: np.ndarray, duration: float) -> float:
         return 0.0  # accepted and ignored: nothing to push
