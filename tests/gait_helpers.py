@@ -107,3 +107,18 @@ def com_off_feet(engine: WalkEngine) -> float:
     """Distance [m] of the engine's LIP COM from the mid-point of its two feet."""
     c, (left, right) = engine.com_state, engine.feet
     return math.hypot(c[0] - 0.5 * (left[0] + right[0]), c[1] - 0.5 * (left[1] + right[1]))
+
+
+def com_off_feet_to_rest(engine: WalkEngine, worst: float = 0.0, max_ticks: int = 20000) -> float:
+    """Step until the engine stands with nothing requested (at most ``max_ticks``); the largest
+    :func:`com_off_feet` [m] on the way, or ``worst`` if that was larger."""
+    for _ in range(max_ticks):
+        engine.step()
+        worst = max(worst, com_off_feet(engine))
+        if (
+            engine.is_standing
+            and engine.active_request_id is None
+            and engine.pending_request_id is None
+        ):
+            break
+    return worst

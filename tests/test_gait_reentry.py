@@ -17,6 +17,7 @@ from tests.gait_helpers import (
     check_samples,
     check_standing,
     com_off_feet,
+    com_off_feet_to_rest,
     run_collect,
 )
 
@@ -423,11 +424,7 @@ def test_a_translation_asked_mid_turn_keeps_the_com_over_the_feet():
         e.step()
         worst = max(worst, com_off_feet(e))
     rid = e.request(Translate(0.9086170912967049, 0.0, speed=0.05))
-    for _ in range(20000):
-        e.step()
-        worst = max(worst, com_off_feet(e))
-        if e.is_standing and e.active_request_id is None and e.pending_request_id is None:
-            break
+    worst = com_off_feet_to_rest(e, worst)
     rec = e.record(rid)
     assert worst < 0.05  # the LIP COM swings 2.6 cm from the feet's mid-point at most
     assert rec.status is RequestStatus.FINISHED and "falling back to the halt" in rec.message

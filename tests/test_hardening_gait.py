@@ -9,7 +9,7 @@ import pytest
 from sim.gait import GaitError, GaitParams, Rotate, Translate, WalkEngine
 from sim.gait.params import MAX_STEP_TIME_CONSTANTS, PARAM_RANGES
 from sim.gait.requestlog import RequestStatus
-from tests.gait_helpers import com_off_feet
+from tests.gait_helpers import com_off_feet_to_rest
 
 CASES = [
     {"step_time": 1e6},
@@ -132,12 +132,7 @@ def test_walks_at_the_step_time_bound_keep_the_com_over_the_feet(req, direct):
     T = MAX_STEP_TIME_CONSTANTS * tc
     e = WalkEngine(GaitParams(**LOW, step_time=T, turn_step_time=T), direct=direct)
     rid = e.request(req)
-    worst = 0.0
-    for _ in range(20000):
-        e.step()
-        worst = max(worst, com_off_feet(e))
-        if e.is_standing and e.active_request_id is None and e.pending_request_id is None:
-            break
+    worst = com_off_feet_to_rest(e)
     record = e.record(rid)
     assert worst < 0.15
     assert record.status in (RequestStatus.FINISHED, RequestStatus.FAILED), record
