@@ -16,6 +16,7 @@ from matplotlib.patches import Circle, Polygon  # noqa: E402
 
 from planner import Box, Disc  # noqa: E402
 from sim.gait.footsteps import sole_corners  # noqa: E402
+from sim.sides import Side  # noqa: E402
 
 if TYPE_CHECKING:
     from app.scenario import Scenario
@@ -56,7 +57,7 @@ def field_figure(
     p = session.params
     for f in footsteps:
         _sole(ax, f.x, f.y, f.yaw, length=p.sole_length, width=p.sole_width,
-              colour=LEFT_COLOUR if f.side == "left" else RIGHT_COLOUR)  # fmt: skip
+              colour=LEFT_COLOUR if f.side == Side.LEFT else RIGHT_COLOUR)  # fmt: skip
     if len(traj):
         ax.plot(traj[:, 4], traj[:, 5], color="k", linewidth=1.0, label="COM (measured)")
         ax.plot(traj[:, 9], traj[:, 10], ".", color="tab:purple", markersize=2,

@@ -108,8 +108,8 @@ def planted_poses(engine: WalkEngine, feet: np.ndarray) -> tuple[Pose, Pose]:
     side = seg.swing if seg is not None and seg.swing is not None else None
     if side is None:
         return feet_pose(np.array(engine.feet)), feet_pose(feet)
-    k = 0 if side == "left" else 1
-    off = (-1.0 if side == "left" else 1.0) * engine.params.half_spacing
+    k = side.index
+    off = -side.sign * engine.params.half_spacing
     e, f = engine.feet[k], feet[k]
     return (
         compose((float(e[0]), float(e[1]), float(e[3])), 0.0, off, 0.0),

@@ -25,6 +25,7 @@ import numpy as np
 from app.planning import PlanStats
 from sim.gait.types import STAND_PHASE, GaitSample
 from sim.physics.walk import COP_EDGE_TOLERANCE, cop_margin, is_single_support
+from sim.sides import Support
 
 #: Plot history kept in telemetry [s] and COM trail length [samples].
 HISTORY_SECONDS = 10.0
@@ -118,7 +119,7 @@ class MetricsRecorder:
         time at which request ``rid``'s own motion began (None: not yet)."""
         mt = self.metrics
         zerr = float(np.hypot(*(sample.zmp_lip - sample.zmp_desired)))
-        if sample.support != "double":
+        if sample.support != Support.DOUBLE:
             mt.max_zmp_error = max(mt.max_zmp_error, zerr)
         if is_single_support(sample):  # the same definition as sim.physics.walk
             mt.single_support_samples += 1

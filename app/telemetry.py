@@ -23,6 +23,7 @@ from planner.limits import DEFAULT_ROBOT_RADIUS
 from sim.balance.estimate import BalanceState
 from sim.gait.params import GaitParams
 from sim.gait.types import Footstep, GaitSample
+from sim.sides import SIDES
 
 if TYPE_CHECKING:
     from sim.physics.world import Measurement
@@ -223,7 +224,7 @@ RECORD_UNITS: dict[str, str] = {
     "zmp_off_sag": "m",
     "zmp_off_lat": "m",
     "balance_flag": "0/1",
-    **{f"sole_{s}_{a}{i}": "m" for s in ("left", "right") for i in range(4) for a in ("x", "y")},
+    **{f"sole_{s}_{a}{i}": "m" for s in SIDES for i in range(4) for a in ("x", "y")},
 }
 
 

@@ -87,6 +87,39 @@ def test_a_segment_of_unknown_nature_is_refused_by_name():
         shift_segment(Frame(0, 0, 0), "s", 0.0, 0.1, **ok, nature="hop")
 
 
+def test_sides_and_supports_are_one_enum_and_a_wrong_one_is_refused_by_name():
+    import numpy as np
+
+    from sim.gait.frames import Frame
+    from sim.gait.segments import lip_segment
+    from sim.gait.types import Footstep, GaitSample
+    from sim.sides import SIDES, Side, Support
+
+    assert [(s.other, s.sign, s.index, s.letter) for s in SIDES] == [
+        (Side.RIGHT, 1, 0, "L"),
+        (Side.LEFT, -1, 1, "R"),
+    ]
+    assert [Support(s).side for s in ("left", "right", "double")] == [Side.LEFT, Side.RIGHT, None]
+    # a member is its string: CSV columns, JSON and dict keys read as before the enum
+    assert f"{Side.LEFT}" == "left" and {"left": 1}[Side.LEFT] == 1
+    assert Frame(0, 0, 0, -1).side(Side.LEFT) is Side.RIGHT
+    # plain strings are taken as members; anything else is refused by name, with the choices
+    assert Footstep("right", 0.0, 0.0, 0.0, 0.0).side is Side.RIGHT
+    with pytest.raises(GaitError, match="Footstep side must be one of 'left', 'right', got 'up'"):
+        Footstep("up", 0.0, 0.0, 0.0, 0.0)
+    z = np.zeros(2)
+    args = (np.zeros(3), np.zeros(3), z, z, np.zeros(4), np.zeros(4), None)
+    assert GaitSample(0.0, "step", "double", *args).support is Support.DOUBLE
+    with pytest.raises(GaitError, match="support must be one of 'left', 'right', 'double'"):
+        GaitSample(0.0, "step", "both", *args)
+    feet = ((0.0, 0.05, 0.0), (0.0, -0.05, 0.0))
+    ok = dict(zmp_desired=(0, 0.05), c0=(0, 0), v0=(0, 0), zmp=(0, 0.05), feet0=feet, feet1=feet)
+    seg = lip_segment(Frame(0, 0, 0, -1), "step", 0.0, 0.2, support=Side.LEFT, **ok, tc=0.17)
+    assert seg.support is Support.RIGHT and seg.swing is None  # mirrored frame: sides swap
+    with pytest.raises(GaitError, match="segment step: swing must be one of 'left', 'right'"):
+        lip_segment(Frame(0, 0, 0), "step", 0.0, 0.2, support=Side.LEFT, swing="mid", **ok, tc=0.17)
+
+
 # a low pendulum under strong gravity: T_C = sqrt(0.1 / 30) = 0.0577 s, so 13 T_C = 0.751 s
 LOW = {"com_height": 0.1, "gravity": 30.0}
 

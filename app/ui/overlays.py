@@ -31,6 +31,7 @@ from app.ui.handlers import wxyz_from_yaw
 from planner.collision import Scene
 from planner.errors import PlannerError
 from planner.field import Field
+from sim.sides import SIDES
 
 #: Height [m] of the inflated-obstacle layer: above the field lines (0.001 m), below the
 #: footprints (0.002 .. 0.006 m).
@@ -185,7 +186,7 @@ class ContactSoles:
                 receive_shadow=False,
                 visible=False,
             )
-            for side in ("left", "right")
+            for side in SIDES
         ]
 
         self._shown: list[tuple[bytes, bool] | None] = [None, None]

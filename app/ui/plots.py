@@ -15,6 +15,7 @@ import viser.uplot as uplot
 
 from app.errors import InvalidArgument
 from app.telemetry import HISTORY_COLUMNS, Recording
+from sim.sides import SIDES, Side
 
 #: Series colours, shared with the scene's markers so the legend reads the same in both.
 COLORS = {
@@ -25,7 +26,7 @@ COLORS = {
 }
 LABELS = {"com": "COM", "zmp_des": "desired ZMP", "zmp_lip": "LIP ZMP", "cop": "COP"}
 #: Per-foot colours (the executed footprints and the force plot use the same).
-FOOT_COLORS = {"left": "#143cbe", "right": "#be1919"}
+FOOT_COLORS = {Side.LEFT: "#143cbe", Side.RIGHT: "#be1919"}
 
 
 def plot_series(history: np.ndarray, axis: str, window: float = 6.0) -> tuple[np.ndarray, ...]:
@@ -119,7 +120,7 @@ class LivePlots:
                 uplot.Series(label="t [s]"),
                 *(
                     uplot.Series(label=f"{side} foot [N]", stroke=FOOT_COLORS[side], width=1.5)
-                    for side in ("left", "right")
+                    for side in SIDES
                 ),
             ),
             title=f"normal force under each foot over the last {window:g} s",

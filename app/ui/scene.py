@@ -49,6 +49,7 @@ from planner.obstacles import ObstacleKind
 from sim.gait.frames import wrap_angle
 from sim.gait.types import Footstep
 from sim.physics.ball import BALLS
+from sim.sides import Side
 
 URDF_PATH = Path(__file__).resolve().parents[2] / "static" / "nao" / "nao.urdf"
 
@@ -110,8 +111,8 @@ COLOR = {
     "path": (255, 60, 200),
     "waypoint": (255, 255, 255),
     "next_waypoint": (255, 200, 0),
-    "left_done": _rgb(FOOT_COLORS["left"]),
-    "right_done": _rgb(FOOT_COLORS["right"]),
+    "left_done": _rgb(FOOT_COLORS[Side.LEFT]),
+    "right_done": _rgb(FOOT_COLORS[Side.RIGHT]),
     "left_plan": (110, 165, 255),
     "right_plan": (255, 135, 135),
     "com_trail": _rgb(PLOT_COLORS["com"]),
@@ -257,7 +258,7 @@ def footstep_arrays(
     for i, s in enumerate(steps):
         pos[i] = (s.x, s.y, 0.5 * SOLE[2] + 0.002)
         wxyz[i] = wxyz_from_yaw(s.yaw)
-        col[i] = left if s.side == "left" else right
+        col[i] = left if s.side == Side.LEFT else right
     return pos, wxyz, col
 
 

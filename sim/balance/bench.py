@@ -101,6 +101,7 @@ from sim.physics.geometry import sole_corners
 from sim.physics.walk import WalkResult, is_single_support, walk
 from sim.physics.world import Push, World
 from sim.robot.model import NAO, NAO_LIP_HEIGHT, SOLE_SIZE
+from sim.sides import SIDES, Support
 
 PAPER = GaitParams(com_height=NAO_LIP_HEIGHT)
 PUSH_DURATION = 0.05
@@ -153,7 +154,7 @@ class TwistProbe(BalanceController):
         wrench = world.foot_wrenches()
         if not is_single_support(sample):
             return
-        k = 0 if sample.support == "left" else 1
+        k = sample.support.side.index
         cop, n = (m.cop_left, m.cop_right)[k], (m.force_left, m.force_right)[k]
         if not (np.all(np.isfinite(cop)) and n > 1.0):
             return
@@ -204,10 +205,10 @@ def capture_bound(
     """J* [N s] of a push towards the stance side at ``t_push`` (module docstring), else None."""
     r = _plan(params)
     s = next(s for s in r.samples if s.t >= t_push - 1e-9)
-    if s.support not in ("left", "right"):
+    if s.support.side is None:
         return None
     feet = (s.left_foot, s.right_foot)
-    k = 0 if s.support == "left" else 1
+    k = s.support.side.index
     d = np.array(direction, dtype=float) / float(np.hypot(*direction))
     outward = np.array(feet[k][:2]) - np.array(feet[1 - k][:2])
     yaw = float(feet[k][3])
@@ -241,8 +242,8 @@ def two_step_bound(
     k0 = next(i for i, s in enumerate(r.samples) if s.t >= t_push - 1e-9)
     stance = r.samples[k0].support
     land = next(s for s in r.samples[k0:] if s.support != stance)  # the inner foot is down
-    inner = land.right_foot if stance == "left" else land.left_foot
-    outer = land.left_foot if stance == "left" else land.right_foot
+    inner = land.right_foot if stance == Support.LEFT else land.left_foot
+    outer = land.left_foot if stance == Support.LEFT else land.right_foot
     d = np.array(direction, dtype=float) / float(np.hypot(*direction))
     edge = float(np.max(sole_corners(outer[0], outer[1], float(outer[3])) @ d))
     inner_edge = float(np.max(sole_corners(inner[0], inner[1], float(inner[3])) @ d))
@@ -257,8 +258,8 @@ def push_times(params: GaitParams = PAPER) -> dict[str, float]:
     """Push start times [s] of the four phases (module docstring), from the kinematic plan."""
     r = _plan(params)
     out: dict[str, float] = {}
-    for side in ("left", "right"):
-        swing = 1 if side == "left" else 0  # index of the swinging foot in (left, right)
+    for side in SIDES:
+        swing = side.other.index  # index of the swinging foot in (left, right)
         flags = [
             s.support == side and (s.left_foot, s.right_foot)[swing][2] > 0.0 for s in r.samples
         ]

@@ -75,6 +75,7 @@ from dataclasses import dataclass
 
 from sim.balance.errors import BalanceError
 from sim.balance.estimate import BalanceState
+from sim.sides import Support
 
 
 @dataclass(frozen=True)
@@ -126,7 +127,7 @@ class LossDetector:
         cop = st.cop_margin if math.isfinite(st.cop_margin) else -math.inf
         bad = margin < -c.margin and cop < c.cop_edge
         self._bad = self._bad + 1 if bad else 0
-        if bad and margin < -c.deep_margin and st.support != "double":
+        if bad and margin < -c.deep_margin and st.support != Support.DOUBLE:
             self._bad = max(self._bad, c.hold)
         if not self.raised and self._bad >= c.hold:
             self.raised = True

@@ -40,12 +40,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from sim.gait.frames import wrap_angle
-from sim.gait.types import GaitSample, Support
+from sim.gait.types import GaitSample
 from sim.physics.geometry import corners_hull, signed_distance_inside
 from sim.physics.world import Measurement
+from sim.sides import SIDES, Side, Support
 
 _G = 9.81
-_SIDES = ("left", "right")
 #: Finished stances whose slips the estimator keeps (about 4 min of walking at 2 steps/s).
 SLIP_HISTORY = 500
 
@@ -73,7 +73,7 @@ class BalanceState:
     ``dcm_error`` (2,) ξ − ξ_p anchored, field frame, ``dcm_error_plan`` the same vector in
     the plan frame (rotated back by R and the plan-to-field yaw: what feedback adds to plan
     positions); ``tilt`` [rad] and ``gyro`` [rad/s] as
-    measured; ``support`` the plan's support of the tick ("left", "right" or "double").
+    measured; ``support`` the plan's :class:`Support` of the tick.
     """
 
     t: float
@@ -91,7 +91,7 @@ class BalanceState:
     torso_tilt: np.ndarray = field(default_factory=lambda: np.zeros(2), repr=False)
     foot_yaw_error: np.ndarray = field(default_factory=lambda: np.zeros(2), repr=False)
     foot_position_error: np.ndarray = field(default_factory=lambda: np.zeros((2, 2)), repr=False)
-    support: Support = "double"
+    support: Support = Support.DOUBLE
 
     def __repr__(self) -> str:
         e = self.dcm_error
@@ -144,7 +144,7 @@ class Estimator:
         self._anchor: list[tuple[float, float, float] | None] = [None, None]
         #: largest (position [m], yaw [rad]) slip of the last ``SLIP_HISTORY`` finished stances
         #: (a live session walks for hours: the history is bounded, the maxima below are not)
-        self.stance_slips: deque[tuple[str, float, float]] = deque(maxlen=SLIP_HISTORY)
+        self.stance_slips: deque[tuple[Side, float, float]] = deque(maxlen=SLIP_HISTORY)
         #: largest position [m] and yaw [rad] slip of any stance since the reset
         self.max_slip = 0.0
         self.max_yaw_slip = 0.0
@@ -152,7 +152,7 @@ class Estimator:
 
     def _end_stance(self, k: int) -> None:
         d, dyaw = self._cur[k]
-        self.stance_slips.append((_SIDES[k], d, dyaw))
+        self.stance_slips.append((SIDES[k], d, dyaw))
         self.max_slip = max(self.max_slip, d)
         self.max_yaw_slip = max(self.max_yaw_slip, dyaw)
 
@@ -193,13 +193,13 @@ class Estimator:
         pyaw = float(plan_to_field[2])
         lf, rf = sample.left_foot.tolist(), sample.right_foot.tolist()
         fm = m.feet.tolist()
-        if sample.support == "double":
+        if sample.support == Support.DOUBLE:
             spx, spy = 0.5 * (lf[0] + rf[0]), 0.5 * (lf[1] + rf[1])
             smx, smy = 0.5 * (fm[0][0] + fm[1][0]), 0.5 * (fm[0][1] + fm[1][1])
             yaw_p = 0.5 * (lf[3] + rf[3])
             yaw_m = fm[0][3] + 0.5 * wrap_angle(fm[1][3] - fm[0][3])
         else:
-            k = _SIDES.index(sample.support)
+            k = sample.support.side.index
             fp = (lf, rf)[k]
             spx, spy, yaw_p = fp[0], fp[1], fp[3]
             smx, smy, yaw_m = fm[k][0], fm[k][1], fm[k][3]

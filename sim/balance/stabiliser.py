@@ -120,13 +120,13 @@ from sim.gait.engine import WalkEngine
 from sim.gait.frames import wrap_angle
 from sim.gait.segments import Nature, SegmentKind
 from sim.gait.types import GaitSample
+from sim.sides import Support
 
 _G = 9.81
 #: A step whose planned yaw changes by more than this [rad] is an arc step: not steered.
 STRAIGHT_STEP = math.radians(1.0)
 #: The last planned steps of a walk are not steered, so that it ends on the plan's heading.
 UNSTEERED_LAST = 3
-_SIDES = ("left", "right")
 
 
 #: The closed range of every numeric :class:`StabiliserGains` field (SI units: m, rad, s, or
@@ -374,7 +374,7 @@ class Stabiliser:
             ex, ey = ex * f, ey * f
         seg = engine.segment
         if seg is not None and seg.swing is not None and seg.kind is SegmentKind.LIP:
-            k = _SIDES.index(seg.swing)
+            k = seg.swing.index
             key = (seg.swing, seg.t0)
             u = (sample.t - seg.t0) / seg.T
             if self._swing_key != key:
@@ -412,13 +412,13 @@ class Stabiliser:
             self.tilt *= self._release
         # COM follows the support's offset
         (l0, l1), (r0, r1) = self.feet_offset.tolist()
-        if sample.support == "double":
+        if sample.support == Support.DOUBLE:
             lam = _lever(
                 sample.left_foot.tolist(), sample.right_foot.tolist(), sample.zmp_lip.tolist()
             )
             sx, sy = (1.0 - lam) * l0 + lam * r0, (1.0 - lam) * l1 + lam * r1
         else:
-            sx, sy = (l0, l1) if _SIDES.index(sample.support) == 0 else (r0, r1)
+            sx, sy = (l0, l1) if sample.support == Support.LEFT else (r0, r1)
         cx, cy = self.com_offset.tolist()
         fo = self._follow
         self.com_offset = np.array((cx + fo * (sx - cx), cy + fo * (sy - cy)))

@@ -46,7 +46,7 @@ from sim.gait.rotation import RotationPattern, plan_turn
 from sim.gait.segments import Segment
 from sim.gait.stepping import StepPattern
 from sim.gait.translation import TranslationPattern
-from sim.gait.types import STAND_PHASE, Footstep, GaitSample
+from sim.gait.types import STAND_PHASE, Footstep, GaitSample, Side, Support
 
 __all__ = ["MAX_EXECUTED", "MAX_LOG", "RequestRecord", "RequestStatus", "WalkEngine"]
 
@@ -176,7 +176,10 @@ class WalkEngine:
         self._pattern: WalkPattern | None = None
         self._book = RequestLog(lambda: self.t, lambda: self.pose, MAX_LOG)
         self._executed: deque[Footstep] = deque(
-            [Footstep("left", *self._left, 0.0, True), Footstep("right", *self._right, 0.0, True)],
+            [
+                Footstep(Side.LEFT, *self._left, 0.0, True),
+                Footstep(Side.RIGHT, *self._right, 0.0, True),
+            ],
             maxlen=MAX_EXECUTED,
         )
         self._planned: list[Footstep] = []
@@ -386,7 +389,7 @@ class WalkEngine:
             lf, rf = self._cur_left, self._cur_right
             mid = np.array([0.5 * (lf[0] + rf[0]), 0.5 * (lf[1] + rf[1])])
             return GaitSample(
-                t, STAND_PHASE, "double", np.array([x, y, self._params.com_height]),
+                t, STAND_PHASE, Support.DOUBLE, np.array([x, y, self._params.com_height]),
                 np.zeros(3), mid, np.array([x, y]), np.array(lf), np.array(rf), None,
             )  # fmt: skip
         tau = t - seg.t0
@@ -409,8 +412,8 @@ class WalkEngine:
         lf, rf = seg.feet(seg.T)
         self._cur_left, self._cur_right = lf, rf
         if seg.swing is not None and seg._lift:
-            pose = seg.left1 if seg.swing == "left" else seg.right1
-            if seg.swing == "left":
+            pose = seg.left1 if seg.swing == Side.LEFT else seg.right1
+            if seg.swing == Side.LEFT:
                 self._left = pose
             else:
                 self._right = pose
@@ -588,12 +591,12 @@ def _boundary_pose(seg: Segment, p: GaitParams) -> Pose | None:
     """The stance origin at the end of ``seg`` when a foot lands there (or its pre-step ends):
     the support foot's pose ∘ (0, ∓a) (stepping.py section 4); None at other boundaries."""
     if seg.swing is not None and seg._lift:
-        f = seg.left1 if seg.swing == "left" else seg.right1
-        sig = 1 if seg.swing == "left" else -1
+        f = seg.left1 if seg.swing == Side.LEFT else seg.right1
+        sig = seg.swing.sign
     elif seg.phase in ("pre-step", "turn-pre-step"):
-        sup = "right" if seg.support == "left" else "left"
-        f = seg.left0 if sup == "left" else seg.right0
-        sig = 1 if sup == "left" else -1
+        sup = seg.support.side.other
+        f = seg.left0 if sup == Side.LEFT else seg.right0
+        sig = sup.sign
     else:
         return None
     return compose(f, 0.0, -sig * p.half_spacing, 0.0)

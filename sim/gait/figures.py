@@ -12,9 +12,9 @@ from matplotlib.patches import Polygon  # noqa: E402
 
 from sim.gait.footsteps import sole_corners  # noqa: E402
 from sim.gait.params import GaitParams  # noqa: E402
-from sim.gait.types import Footstep, GaitSample  # noqa: E402
+from sim.gait.types import Footstep, GaitSample, Side  # noqa: E402
 
-COLOURS = {"left": "tab:blue", "right": "tab:red"}
+COLOURS = {Side.LEFT: "tab:blue", Side.RIGHT: "tab:red"}
 
 
 def plot_walk(
@@ -49,8 +49,8 @@ def plot_walk(
         ms=3,
         label="real ZMP (LIP)",
     )
-    ax.plot([], [], color=COLOURS["left"], label="left sole")
-    ax.plot([], [], color=COLOURS["right"], label="right sole")
+    ax.plot([], [], color=COLOURS[Side.LEFT], label="left sole")
+    ax.plot([], [], color=COLOURS[Side.RIGHT], label="right sole")
     ax.set_aspect("equal")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")

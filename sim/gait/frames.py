@@ -10,6 +10,7 @@ import math
 from dataclasses import dataclass
 
 from sim.angles import wrap_angle
+from sim.sides import Side
 
 
 @dataclass(frozen=True)
@@ -35,10 +36,9 @@ class Frame:
         q = self.point((p[0], p[1]))
         return (q[0], q[1], self.yaw + self.m * p[2])
 
-    def side(self, local_side: str) -> str:
-        if self.m > 0:
-            return local_side
-        return "right" if local_side == "left" else "left"
+    def side(self, local_side: Side) -> Side:
+        """The field side of ``local_side``: a mirrored frame swaps left and right."""
+        return local_side if self.m > 0 else local_side.other
 
     def to_local(self, p: tuple[float, float]) -> tuple[float, float]:
         c, s = math.cos(self.yaw), math.sin(self.yaw)

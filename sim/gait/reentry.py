@@ -23,6 +23,7 @@ from sim.gait.rotation import RotationPattern
 from sim.gait.segments import Segment
 from sim.gait.stepping import Leg, StepPattern, fit_start_shift
 from sim.gait.translation import TranslationPattern
+from sim.sides import Side
 
 
 @dataclass(frozen=True)
@@ -35,13 +36,13 @@ class Stance:
     com: ComState
 
 
-def support_next(seg: Segment) -> str | None:
+def support_next(seg: Segment) -> Side | None:
     """The foot that supports the next primitive if a foot has just landed at the end of ``seg``
     (or its pre-step ended); None at other boundaries."""
     if seg.swing is not None and seg._lift:
         return seg.swing
     if seg.phase in ("pre-step", "turn-pre-step"):
-        return "right" if seg.support == "left" else "left"
+        return seg.support.side.other
     return None
 
 

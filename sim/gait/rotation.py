@@ -33,6 +33,7 @@ from sim.gait.params import GaitParams
 from sim.gait.pattern import Stage
 from sim.gait.segments import Nature, Segment, lip_segment, shift_segment, swing_pose
 from sim.gait.translation import T_MAX, T_MIN, ZMP_MARGIN
+from sim.sides import SIDES, Side
 
 Point = tuple[float, float]
 #: Largest number of steps a turn may be split into before it is declared infeasible.
@@ -496,9 +497,9 @@ def plan_turn(angle: float, xc: float, T: float, params: GaitParams) -> TurnPlan
     )
 
 
-def _sides(m: int) -> list[str]:
+def _sides(m: int) -> list[Side]:
     """Canonical side of footholds P(0..m−1): even = left (leader), odd = right (§4.1)."""
-    return ["left" if i % 2 == 0 else "right" for i in range(m)]
+    return [SIDES[i % 2] for i in range(m)]
 
 
 class RotationPattern:
@@ -532,7 +533,7 @@ class RotationPattern:
         d = {self.sides[k]: self._pose(k), self.sides[k - 1]: self._pose(k - 1)}
         if swing_to is not None:
             d[self.sides[swing_to]] = self._pose(swing_to)
-        return d["left"], d["right"]
+        return d[Side.LEFT], d[Side.RIGHT]
 
     def _swing_segment(self, phase: str, t0: float, c: Point, v: Point, z: Point) -> Segment:
         """Primitive k: support P(k), the other foot swings P(k−1) → P(k+1)."""
@@ -568,7 +569,7 @@ class RotationPattern:
                 L0 = self.P[0]
                 feet = self._feet(1)
                 return lip_segment(
-                    f, "turn-pre-step", t0, plan.T0, support="left", zmp_desired=L0, c0=c,
+                    f, "turn-pre-step", t0, plan.T0, support=Side.LEFT, zmp_desired=L0, c0=c,
                     v0=v, zmp=(c[0], L0[1]), feet0=feet, feet1=feet, tc=tc, nature=Nature.ROTATE,
                 )  # fmt: skip
             case Stage.STEP:

@@ -42,6 +42,8 @@ from enum import StrEnum
 from sim.gait.errors import GaitError
 from sim.gait.frames import Frame, wrap_angle
 from sim.gait.lip import minjerk
+from sim.gait.types import side_member
+from sim.sides import Side, Support
 
 Pose2 = tuple[float, float, float]
 
@@ -67,7 +69,8 @@ class Segment:
 
     ``kind`` is 'lip' (constant real ZMP ``zmp``, initial COM ``c0``/``v0``) or 'shift' (quintic
     from ``c0`` to ``c1`` at rest at both ends), a :class:`SegmentKind` (its plain string value
-    is accepted). ``swing`` names the moving foot or is None.
+    is accepted). ``support`` is a :class:`Support`, ``swing`` the moving foot's :class:`Side`
+    or None (their plain strings are accepted too).
     """
 
     __slots__ = (
@@ -83,7 +86,7 @@ class Segment:
         t0: float,
         T: float,
         *,
-        support: str,
+        support: Support | str,
         zmp_desired: tuple[float, float],
         c0: tuple[float, float],
         v0: tuple[float, float],
@@ -93,7 +96,7 @@ class Segment:
         left1: Pose2,
         right0: Pose2,
         right1: Pose2,
-        swing: str | None,
+        swing: Side | str | None,
         height: float,
         tc: float,
         arc_center: tuple[float, float] | None = None,
@@ -108,6 +111,8 @@ class Segment:
             raise GaitError(
                 f"segment {phase}: kind must be 'lip' or 'shift', got {kind!r}"
             ) from None
+        support = side_member(Support, support, f"segment {phase}: support")
+        swing = None if swing is None else side_member(Side, swing, f"segment {phase}: swing")
         self.phase, self.kind, self.t0, self.T = phase, kind, t0, T
         self.support, self.zmp_desired = support, zmp_desired
         self.c0, self.v0, self.zmp, self.c1 = c0, v0, zmp, c1
@@ -125,7 +130,7 @@ class Segment:
         self._ex = c0[0] - zmp[0]
         self._ey = c0[1] - zmp[1]
         if swing is not None:
-            a, b = (left0, left1) if swing == "left" else (right0, right1)
+            a, b = (left0, left1) if swing == Side.LEFT else (right0, right1)
             self._sw0, self._dyaw = a, wrap_angle(b[2] - a[2])
             self._lift = a != b
         else:
@@ -192,11 +197,11 @@ class Segment:
         if self.swing is None or not self._lift:
             return lf, rf
         u = min(max(tau / self.T, 0.0), 1.0)
-        b = self.left1 if self.swing == "left" else self.right1
+        b = self.left1 if self.swing == Side.LEFT else self.right1
         px, py, yaw = swing_pose(self._sw0, b, minjerk(u)[0], self.arc_center)
         z = self.height * math.sin(math.pi * u) ** 2
         f = (px, py, z, yaw)
-        return (f, rf) if self.swing == "left" else (lf, f)
+        return (f, rf) if self.swing == Side.LEFT else (lf, f)
 
     def torso_yaw_offset(self, tau: float) -> float:
         """δ(τ) [rad] of eq (T1) (module docstring, "Torso yaw"): the torso's yaw over the feet's
@@ -235,7 +240,7 @@ def lip_segment(
     t0: float,
     T: float,
     *,
-    support: str,
+    support: Side,
     zmp_desired: tuple[float, float],
     c0: tuple[float, float],
     v0: tuple[float, float],
@@ -243,14 +248,14 @@ def lip_segment(
     feet0: tuple[Pose2, Pose2],
     feet1: tuple[Pose2, Pose2],
     tc: float,
-    swing: str | None = None,
+    swing: Side | None = None,
     height: float = 0.0,
     arc_center: tuple[float, float] | None = None,
     nature: Nature = Nature.TRANSLATE,
 ) -> Segment:
     """Build a LIP primitive from local-frame quantities (LIP_MATH §1: the dynamics are invariant
     under rigid motions and reflections, so the closed form holds in the field frame).
-    ``support``/``swing`` are local sides ('left', 'right'; ``swing`` None: both feet stay);
+    ``support``/``swing`` are local sides (:class:`Side`; ``swing`` None: both feet stay);
     ``feet0``/``feet1`` the (left, right) local feet at the start and end, ``height`` [m] the
     swing apex, ``tc`` T_C [s]."""
     return _make(
@@ -281,7 +286,7 @@ def shift_segment(
     """
     mid = (0.5 * (feet[0][0] + feet[1][0]), 0.5 * (feet[0][1] + feet[1][1]))
     return _make(
-        frame, phase=phase, kind=SegmentKind.SHIFT, t0=t0, T=T, support_local="double",
+        frame, phase=phase, kind=SegmentKind.SHIFT, t0=t0, T=T, support_local=Support.DOUBLE,
         zmp_desired=mid, c0=c0, v0=v0, zmp=c0, c1=c1, feet0=feet, feet1=feet, swing_local=None,
         height=0.0, tc=tc, arc_center=None, nature=nature,
     )  # fmt: skip
@@ -297,8 +302,12 @@ def _make(
     # feet tuples are given as (left_local, right_local); a mirrored frame swaps the sides
     L0, R0 = f.pose(l0), f.pose(r0)
     L1, R1 = f.pose(l1), f.pose(r1)
-    support = f.side(support_local) if support_local != "double" else "double"
-    swing = f.side(swing_local) if swing_local is not None else None
+    support = side_member(Support, support_local, f"segment {phase}: support")
+    if support.side is not None:
+        support = Support(f.side(support.side))
+    swing = None
+    if swing_local is not None:
+        swing = f.side(side_member(Side, swing_local, f"segment {phase}: swing"))
     if f.m < 0:
         L0, R0, L1, R1 = R0, L0, R1, L1
     return Segment(

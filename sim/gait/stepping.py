@@ -170,7 +170,8 @@ from sim.gait.requests import Rotate, Stop, Translate, end_pose
 from sim.gait.rotation import plan_turn, rest_zmps
 from sim.gait.segments import Nature, Segment, lip_segment, shift_segment, swing_pose
 from sim.gait.translation import T_MAX, T_MIN, ZMP_MARGIN
-from sim.gait.types import Footstep, Side
+from sim.gait.types import Footstep
+from sim.sides import SIDES, Side
 
 Point = tuple[float, float]
 IDENTITY = Frame(0.0, 0.0, 0.0)
@@ -191,14 +192,6 @@ HORIZON = 24
 #: Swings sampled for sole clearance at each end of every leg; a leg's inner swings are
 #: rotated copies of these (constant twist, section 3), so checking them again adds nothing.
 CHECKED_SWINGS = 4
-
-
-def other(side: str) -> Side:
-    return "right" if side == "left" else "left"
-
-
-def _sigma(side: str) -> int:
-    return 1 if side == "left" else -1
 
 
 @dataclass(frozen=True)
@@ -257,7 +250,7 @@ def translate_footholds(
     vx, vy, _ = se2_log(dx, dy, dth)
     lx, ly = params.max_step_x * speed, params.max_step_y * speed
     turn_max = params.arc_turn_max
-    opening = "left" if dth > 0 else "right"
+    opening = Side.LEFT if dth > 0 else Side.RIGHT
     n_open_min = math.ceil(abs(dth) / turn_max - 1e-9) if abs(dth) > 1e-9 else 0
     lead = 1 if vy > EPS else (-1 if vy < -EPS else 0)
     a = params.half_spacing
@@ -274,8 +267,8 @@ def translate_footholds(
         if ramp_end and (ramp or n >= 3):
             w[-1] = 0.5
         sw = sum(w)
-        sides = [first_swing if j % 2 == 0 else other(first_swing) for j in range(n)]
-        if lead != 0 and _sigma(sides[-1]) != lead:
+        sides = [first_swing if j % 2 == 0 else first_swing.other for j in range(n)]
+        if lead != 0 and sides[-1].sign != lead:
             continue  # a sideways walk ends with its leader's step (eqs 18-19: even counts)
         turning = range(n - 2) if n >= 3 else range(n)  # the last two steps are straight
         n_open = sum(1 for j in turning if sides[j] == opening)
@@ -311,7 +304,7 @@ def translate_footholds(
         yaw = origin[2] + (dth * opened / n_open if n_open else 0.0)
         if j == n - 1:
             yaw = target[2]
-        sig = _sigma(sides[j])
+        sig = sides[j].sign
         # the lateral leader lands on Q_j, the other foot one lateral increment behind, so the
         # stance is 2a + increment after a leader step and 2a after the other (eqs 18-19)
         base = q
@@ -342,14 +335,14 @@ def turn_footholds(
     plan = plan_turn(req.angle, req.center_x, step_time, params)
     m = 1 if req.angle > 0 else -1
     f = Frame(origin[0], origin[1], origin[2], m)
-    leader = f.side("left")
+    leader = f.side(Side.LEFT)
     centre = f.point((req.center_x, 0.0))
     P, yaws = plan.footholds, plan.yaws
     out: list[Foothold] = []
     if first_swing != leader:
-        out.append(Foothold(other(leader), f.pose((*P[1], yaws[1])), step_time, request_id))
+        out.append(Foothold(leader.other, f.pose((*P[1], yaws[1])), step_time, request_id))
     for i in range(2, len(P)):
-        side = f.side("left" if i % 2 == 0 else "right")
+        side = f.side(SIDES[i % 2])
         out.append(
             Foothold(side, f.pose((*P[i], yaws[i])), step_time, request_id, Nature.ROTATE, centre)
         )
@@ -412,14 +405,14 @@ def lead_candidates(leg: Leg, stand: Pose) -> list[Side]:
     place must lead with its leader. The other side is tried when the preferred one fails."""
     req = leg.request
     if isinstance(req, Rotate):
-        return ["left" if req.angle > 0 else "right"]
+        return [Side.LEFT if req.angle > 0 else Side.RIGHT]
     tgt = leg.target or compose(stand, req.forward, req.sideways, req.turn)
     _, vy, dth = se2_log(*relative(stand, tgt))
     if abs(vy) > EPS:
-        first: Side = "left" if vy > 0 else "right"
+        first = Side.LEFT if vy > 0 else Side.RIGHT
     else:
-        first = "right" if dth < 0 else "left"
-    return [first, other(first)]
+        first = Side.RIGHT if dth < 0 else Side.LEFT
+    return [first, first.other]
 
 
 def onspot_footholds(
@@ -431,10 +424,10 @@ def onspot_footholds(
     side = first
     T = leg_step_time(legs[0], params) if legs else params.step_time
     for _ in range(k):
-        pose = compose(origin, 0.0, _sigma(side) * params.half_spacing, 0.0)
+        pose = compose(origin, 0.0, side.sign * params.half_spacing, 0.0)
         rid = legs[0].request_id if legs else None
         out.append(Foothold(side, pose, T, rid))
-        side = other(side)
+        side = side.other
     return out
 
 
@@ -460,7 +453,7 @@ def chain_footholds(
     the first swing foot being ``first``, and the legs with their origins and targets filled
     in; a closing step brings the feet parallel at the last target (LIP_MATH §3.3 closing half
     step). ``ramp`` goes to the first leg if it is a translation (:func:`translate_footholds`)."""
-    feet = {"left": left, "right": right}
+    feet = {Side.LEFT: left, Side.RIGHT: right}
     out: list[Foothold] = []
     here = origin
     done = []
@@ -468,7 +461,7 @@ def chain_footholds(
         req = leg.request
         T = leg_step_time(leg, params)
         last = i == len(legs) - 1
-        nxt = first if not out else other(out[-1].side)
+        nxt = first if not out else out[-1].side.other
         if isinstance(req, Rotate):
             tgt = end_pose(here, [req])
             fh = turn_footholds(
@@ -491,7 +484,7 @@ def chain_footholds(
     a = params.half_spacing
     if not out and done:
         # nothing to walk: the foot that swings next still comes parallel at ±a
-        want = compose(here, 0.0, _sigma(first) * a, 0.0)
+        want = compose(here, 0.0, first.sign * a, 0.0)
         now = feet[first]
         if math.dist(now[:2], want[:2]) > 1e-9 or abs(now[2] - want[2]) > 1e-9:
             leg = done[-1]
@@ -499,8 +492,8 @@ def chain_footholds(
     if out:
         final = out[-1]
         # the final foot lands at target ∘ (0, ±a); the other one closes parallel to it
-        want = compose(here, 0.0, -_sigma(final.side) * a, 0.0)
-        side = other(final.side)
+        want = compose(here, 0.0, -final.side.sign * a, 0.0)
+        side = final.side.other
         prev = _last_pose_of(side, out, feet[side])
         if math.dist(prev[:2], want[:2]) > 1e-9 or abs(prev[2] - want[2]) > 1e-9:
             out.append(Foothold(side, want, final.T, final.request_id))
@@ -559,13 +552,13 @@ class StepPattern:
         self.left, self.right = left, right
         self.queue: list[Foothold] = []
         self.legs: list[Leg] = []
-        self.next_support: Side = "left"
+        self.next_support = Side.LEFT
         self.stage = Stage.STEP
         self.start_rid: int | None = None
         self.last_rid: int | None = None
         self.T0 = 0.0
         self.y_i0 = 0.0
-        self.lead: Side = "left"
+        self.lead = Side.LEFT
         self.message = ""
         self._start_cost = 0.0
         #: T1 [s] of this walk's start quintic when a cut from a moving COM lengthened it
@@ -597,7 +590,7 @@ class StepPattern:
                 if not cand.queue:
                     continue
                 cand.stage, cand.lead = Stage.START_SHIFT, lead
-                cand.next_support = other(lead)
+                cand.next_support = lead.other
                 reason = cand._plan_start(state)
                 score = math.inf if reason else cand._start_cost
                 if best is None or score < best[0]:
@@ -630,9 +623,9 @@ class StepPattern:
             pat.legs = list(legs)
             pat.next_support = support
             sup = pat._foot(support)
-            origin = compose(sup, 0.0, -_sigma(support) * params.half_spacing, 0.0)
-            pat.queue = onspot_footholds(origin, other(support), onspot, pat.legs, params)
-            first = other(support) if not pat.queue else other(pat.queue[-1].side)
+            origin = compose(sup, 0.0, -support.sign * params.half_spacing, 0.0)
+            pat.queue = onspot_footholds(origin, support.other, onspot, pat.legs, params)
+            first = support.other if not pat.queue else pat.queue[-1].side.other
             pat.queue += pat._build(origin, first, ramp_start=False)
             reason = pat.check(state)
             if not reason:
@@ -659,8 +652,8 @@ class StepPattern:
         return self.p.shift_time(leg is not None and isinstance(leg.request, Rotate))
 
     # ------------------------------------------------------------------ footholds
-    def _foot(self, side: str) -> Pose:
-        return self.left if side == "left" else self.right
+    def _foot(self, side: Side) -> Pose:
+        return self.left if side == Side.LEFT else self.right
 
     def _stand_pose(self) -> Pose:
         lf, rf = self.left, self.right
@@ -714,7 +707,7 @@ class StepPattern:
         last = poses[-1]
         beside = next(
             (f.pose for f in reversed(self.queue) if f.side != self.queue[-1].side),
-            self._foot(other(self.queue[-1].side)),
+            self._foot(self.queue[-1].side.other),
         )
         mid = (0.5 * (last[0] + beside[0]), 0.5 * (last[1] + beside[1]))
         u = (math.cos(last[2]), math.sin(last[2]))
@@ -727,7 +720,7 @@ class StepPattern:
     def check(self, state: tuple[float, float, float, float]) -> str:
         """'' if the plan from ``state`` keeps every ZMP in its sole and the soles apart."""
         zs, poses = self._rest(state)
-        feet = {"left": self.left, "right": self.right}
+        feet = {Side.LEFT: self.left, Side.RIGHT: self.right}
         return plan_problem(self.p, zs, poses, feet, support=self.next_support, queue=self.queue)
 
     # ------------------------------------------------------------------ start (section 2)
@@ -736,7 +729,7 @@ class StepPattern:
         tc, a = self.tc, self.p.half_spacing
         stand = self._stand_pose()
         fr = Frame(stand[0], stand[1], stand[2])
-        sig = _sigma(self.lead)
+        sig = self.lead.sign
         cx, _ = fr.to_local(state[:2])
 
         def after_prestep(th: float) -> tuple[float, float, float, float]:
@@ -852,7 +845,7 @@ class StepPattern:
         f = self.queue.pop(0)
         a = self._foot(f.side)
         before = (self.left, self.right)
-        if f.side == "left":
+        if f.side == Side.LEFT:
             self.left = f.pose
         else:
             self.right = f.pose
@@ -887,7 +880,7 @@ class StepPattern:
             return ""
         self.stopping = True
         sup = self._foot(self.next_support)
-        origin = compose(sup, 0.0, -_sigma(self.next_support) * self.p.half_spacing, 0.0)
+        origin = compose(sup, 0.0, -self.next_support.sign * self.p.half_spacing, 0.0)
         rid = self.last_rid if rid is None else rid
         self.last_rid = rid
         T = self.queue[0].T if self.queue else self.p.step_time
@@ -897,14 +890,14 @@ class StepPattern:
         # cruise too fast to stop on its support foot closes half a step on (section 1, "A halt
         # half a step on"): tried after the halt at once, before the extra on-spot steps
         plans = [(0.0, k) for k in range(1, MAX_ONSPOT + 2)]
-        on = -relative(sup, self._foot(other(self.next_support)))[0]
+        on = -relative(sup, self._foot(self.next_support.other))[0]
         if abs(on) > EPS and ramp:
             plans.insert(1, (0.5 * on, 2))
         for dx, k in plans:
-            side, q = other(self.next_support), []
+            side, q = self.next_support.other, []
             for _ in range(k):
-                q.append(Foothold(side, compose(origin, dx, _sigma(side) * a, 0.0), T, rid))
-                side = other(side)
+                q.append(Foothold(side, compose(origin, dx, side.sign * a, 0.0), T, rid))
+                side = side.other
             self.queue = q
             if not self.check(state):
                 if end is not None and dx != 0.0:

@@ -83,6 +83,7 @@ from sim.gait.lip import end_speed, optimal_zmp, steady_speed
 from sim.gait.params import GaitParams
 from sim.gait.pattern import Stage
 from sim.gait.segments import Nature, Segment, lip_segment, shift_segment
+from sim.sides import Side
 
 #: Admissible duration range of the pre-step and last primitives [s] (LIP_MATH §2.4 fallback).
 T_MIN, T_MAX = 0.02, 0.30
@@ -204,7 +205,7 @@ class TranslationPattern:
             raise InfeasibleStep(f"no feasible walk start for Translate({d_fwd}, {d_sdw})")
         self.n_steps = n
         self.P: list[Point] = P
-        self.sides = [("left" if (s > 0) == (i % 2 == 0) else "right") for i in range(len(P))]
+        self.sides = [(Side.LEFT if (s > 0) == (i % 2 == 0) else Side.RIGHT) for i in range(len(P))]
         self.T0, self.ys1 = T0, ys1
         #: duration [s] of the first primitive (``first_step_time``; T_st unless lengthened)
         self.T1 = T1
@@ -275,8 +276,8 @@ class TranslationPattern:
             case _:
                 return None
 
-    def _lr(self, d: dict[str, Point]) -> tuple[Point, Point]:
-        return d["left"], d["right"]
+    def _lr(self, d: dict[Side, Point]) -> tuple[Point, Point]:
+        return d[Side.LEFT], d[Side.RIGHT]
 
     def _step(self, c: Point, v: Point, t0: float) -> Segment:
         k, P, T, tc, p = self.k, self.P, self.T, self.tc, self.p
@@ -359,7 +360,7 @@ class TranslationPattern:
         a = self.p.half_spacing
         k = self.k
         S, W = self.P[k], self.P[k - 1]
-        sig = 1 if self.sides[k] == "left" else -1
+        sig = self.sides[k].sign
         O = (S[0], S[1] - sig * a)
         if step_time is not None:
             self.T = step_time
@@ -401,8 +402,8 @@ class TranslationPattern:
                 s = -sig
         n, lx, ly, ramp = walk_steps(self.p, D[0], D[1], self.T)
         tail = translation_footholds(O, s, n, lx=lx, ly=ly, a=a, end_ramp=ramp)
-        lead = "left" if s > 0 else "right"
-        trail = "right" if s > 0 else "left"
+        lead = Side.LEFT if s > 0 else Side.RIGHT
+        trail = lead.other
         tail_sides = [lead if (i % 2 == 0) else trail for i in range(len(tail))]
         self.P = [*head, *tail]
         self.sides = [*sides, *tail_sides]

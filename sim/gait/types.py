@@ -4,12 +4,25 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Literal
+from typing import TypeVar
 
 import numpy as np
 
-Side = Literal["left", "right"]
-Support = Literal["left", "right", "double"]
+from sim.gait.errors import GaitError
+from sim.sides import Side, Support
+
+_E = TypeVar("_E", Side, Support)
+
+
+def side_member(kind: type[_E], value: object, what: str) -> _E:
+    """``value`` as a member of ``kind`` (its plain string is accepted); GaitError otherwise."""
+    try:
+        return kind(value)
+    except ValueError:
+        names = ", ".join(repr(m.value) for m in kind)
+        raise GaitError(f"{what} must be one of {names}, got {value!r}") from None
+
+
 #: The phase of a sample while the robot stands (no walk running).
 STAND_PHASE = "stand"
 
@@ -28,10 +41,13 @@ class Footstep:
     t_land: float
     executed: bool = False
 
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "side", side_member(Side, self.side, "Footstep side"))
+
     def __repr__(self) -> str:
         state = "done" if self.executed else "plan"
         return (
-            f"Footstep({self.side[0].upper()} x={self.x:+.4f} y={self.y:+.4f} "
+            f"Footstep({self.side.letter} x={self.x:+.4f} y={self.y:+.4f} "
             f"yaw={math.degrees(self.yaw):+.1f}deg t={self.t_land:.3f}s {state})"
         )
 
@@ -59,6 +75,10 @@ class GaitSample:
     right_foot: np.ndarray
     request_id: int | None
     torso_yaw_offset: float = 0.0
+
+    def __post_init__(self) -> None:
+        support = side_member(Support, self.support, "GaitSample support")
+        object.__setattr__(self, "support", support)
 
     def __repr__(self) -> str:
         c, z = self.com, self.zmp_lip

@@ -26,6 +26,7 @@ from sim.physics.sensing import G as _G
 from sim.robot.kinematics import JOINT_INDEX, JOINT_NAMES, LEG_INDEX
 from sim.robot.model import REST_POSTURE
 from sim.robot.urdf_gen import URDF_PATH, urdf_text
+from sim.sides import SIDES
 
 #: PyBullet constraint solvers by :attr:`WorldConfig.solver` name.
 SOLVERS = {"si": pb.CONSTRAINT_SOLVER_LCP_SI, "mlcp-pgs": pb.CONSTRAINT_SOLVER_LCP_PGS}
@@ -261,4 +262,4 @@ def load_nao(client: int, plane: int, cfg: WorldConfig) -> LoadedNao:
     )
 
 
-NAO_LEG_NAMES = frozenset(JOINT_NAMES[i] for s in ("left", "right") for i in LEG_INDEX[s])
+NAO_LEG_NAMES = frozenset(JOINT_NAMES[i] for s in SIDES for i in LEG_INDEX[s])

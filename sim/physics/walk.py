@@ -27,6 +27,7 @@ from sim.physics.geometry import signed_distance_inside, sole_corners
 from sim.physics.world import Measurement, Mode, Push, World, standing_sample
 from sim.robot.errors import RobotError
 from sim.robot.model import NAO_LIP_HEIGHT
+from sim.sides import Side, Support
 
 #: How often :func:`walk` lets a controller relax an unreachable correction before it sends
 #: the plan's own sample.
@@ -63,9 +64,9 @@ class TickController(Protocol):
 
 def is_single_support(sample: GaitSample) -> bool:
     """True when ``sample`` plans one foot loaded and the other ≥ ``SWING_CLEARANCE`` up."""
-    if sample.support == "left":
+    if sample.support == Support.LEFT:
         return bool(sample.right_foot[2] >= SWING_CLEARANCE)
-    if sample.support == "right":
+    if sample.support == Support.RIGHT:
         return bool(sample.left_foot[2] >= SWING_CLEARANCE)
     return False
 
@@ -125,9 +126,9 @@ class WalkResult:
         )
 
 
-def cop_margin(m: Measurement, support: str) -> float:
+def cop_margin(m: Measurement, support: Side) -> float:
     """Signed distance [m] of the measured total COP inside the measured ``support`` sole."""
-    k = 0 if support == "left" else 1
+    k = Side(support).index
     f = m.feet[k]
     return signed_distance_inside(sole_corners(f[0], f[1], f[3]), m.cop)
 

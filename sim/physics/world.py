@@ -46,6 +46,7 @@ from sim.physics.sensing import (
 from sim.robot.kinematics import JOINT_NAMES
 from sim.robot.model import NAO_LIP_HEIGHT
 from sim.robot.posture import Posture, mean_yaw, rot_z, solve_posture
+from sim.sides import Support
 
 
 class Mode(StrEnum):
@@ -115,7 +116,7 @@ def standing_sample(
     rf = np.r_[np.array([x, y]) + (r @ [0.0, -a, 0.0])[:2], 0.0, yaw]
     com = np.array([x, y, prm.com_height])
     zmp = np.array([x, y])
-    return GaitSample(0.0, STAND_PHASE, "double", com, np.zeros(3), zmp, zmp, lf, rf, None)
+    return GaitSample(0.0, STAND_PHASE, Support.DOUBLE, com, np.zeros(3), zmp, zmp, lf, rf, None)
 
 
 class World:

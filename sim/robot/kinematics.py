@@ -21,6 +21,7 @@ import numpy as np
 from sim.angles import wrap_angle
 from sim.robot.errors import RobotError, UnreachablePose
 from sim.robot.model import FOOT_LINKS, LEG_JOINTS, NAO, REST_POSTURE, SIDES, Joint
+from sim.sides import Side
 
 JOINT_NAMES: tuple[str, ...] = NAO.joint_names
 JOINT_INDEX: dict[str, int] = {n: i for i, n in enumerate(JOINT_NAMES)}
@@ -52,10 +53,10 @@ def joint_transform(joint: Joint, q: float) -> np.ndarray:
     return t
 
 
-def _side(side: str) -> str:
+def _side(side: str) -> Side:
     if side not in SIDES:
         raise RobotError(f"side must be 'left' or 'right', got {side!r}")
-    return side
+    return Side(side)
 
 
 def leg_fk(side: str, q: Sequence[float]) -> np.ndarray:
@@ -328,7 +329,7 @@ def legs_com_floats(q_left: Sequence[float], q_right: Sequence[float]) -> tuple[
     """:func:`legs_com` on plain floats: the chain T ← T·Tr(xyz)·R_axis(q) written out
     element-wise (rotations about x and y touch two columns), Σ mᵢ (Rᵢ cᵢ + pᵢ) / Σ mᵢ."""
     mx, my, mz = _UPPER_MOMENT
-    for side, q in (("left", q_left), ("right", q_right)):
+    for side, q in zip(SIDES, (q_left, q_right), strict=True):
         a, b, c, d, e, f, g, h, i = 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0
         px = py = pz = 0.0
         for (kind, (tx, ty, tz), m, (cx, cy, cz)), qi in zip(_LEG_TERMS[side], q, strict=True):

@@ -27,6 +27,7 @@ from enum import StrEnum
 import numpy as np
 
 from sim.robot.errors import RobotError
+from sim.sides import SIDES, Side  # SIDES re-exported: the robot room names its legs
 
 # ---- Kinematic dimensions [m] (Kouretes NAOKinematics / Aldebaran docs) -----------------------
 HIP_OFFSET_Y = 0.050
@@ -58,7 +59,6 @@ NAO_WALK_COM_HEIGHT = 0.26
 #: puts the multibody ZMP back on the planned one (see sim/physics/bench.py for the walks).
 NAO_LIP_HEIGHT = 0.32
 
-SIDES = ("left", "right")
 LEG_JOINT_SUFFIXES = ("HipYawPitch", "HipRoll", "HipPitch", "KneePitch", "AnklePitch", "AnkleRoll")
 
 
@@ -229,10 +229,10 @@ def _mirror(v: tuple[float, float, float]) -> tuple[float, float, float]:
     return (v[0], -v[1], v[2])
 
 
-def _leg(side: str) -> tuple[list[Link], list[Joint]]:
-    s = 1.0 if side == "left" else -1.0
-    p = "L" if side == "left" else "R"
-    mir = (lambda v: v) if side == "left" else _mirror
+def _leg(side: Side) -> tuple[list[Link], list[Joint]]:
+    s = float(side.sign)
+    p = side.letter
+    mir = (lambda v: v) if side == Side.LEFT else _mirror
     sole_z = -FOOT_HEIGHT + 0.5 * SOLE_SIZE[2]
     sole = Geom(GeomKind.BOX, SOLE_SIZE, (0.0, 0.0, sole_z), material="blue")
     links = [
@@ -276,8 +276,8 @@ def _leg(side: str) -> tuple[list[Link], list[Joint]]:
         ),
     ]
     l0, u0 = -1.1453, 0.7408  # HipYawPitch: the same limits on both legs (mirror-symmetric axes)
-    roll_l = (-0.3794, 0.7904) if side == "left" else (-0.7904, 0.3794)
-    aroll = (-0.3978, 0.769) if side == "left" else (-0.769, 0.3978)
+    roll_l = (-0.3794, 0.7904) if side == Side.LEFT else (-0.7904, 0.3794)
+    aroll = (-0.3978, 0.769) if side == Side.LEFT else (-0.769, 0.3978)
     c = math.cos(HIP_YAW_PITCH_TILT)
     names = [f"{p}{x}" for x in LEG_JOINT_SUFFIXES]
     spec = [
@@ -295,10 +295,10 @@ def _leg(side: str) -> tuple[list[Link], list[Joint]]:
     return links, joints
 
 
-def _arm(side: str) -> tuple[list[Link], list[Joint]]:
-    s = 1.0 if side == "left" else -1.0
-    p = "L" if side == "left" else "R"
-    mir = (lambda v: v) if side == "left" else _mirror
+def _arm(side: Side) -> tuple[list[Link], list[Joint]]:
+    s = float(side.sign)
+    p = side.letter
+    mir = (lambda v: v) if side == Side.LEFT else _mirror
     fore_len = LOWER_ARM_LENGTH + 0.058
     links = [
         Link(
@@ -334,8 +334,8 @@ def _arm(side: str) -> tuple[list[Link], list[Joint]]:
             (Geom(GeomKind.CYLINDER, (0.021, fore_len), (0.5 * fore_len, 0.0, 0.0), _ALONG_X),),
         ),
     ]
-    roll = (-0.3142, 1.3265) if side == "left" else (-1.3265, 0.3142)
-    eroll = (-1.5446, -0.0349) if side == "left" else (0.0349, 1.5446)
+    roll = (-0.3142, 1.3265) if side == Side.LEFT else (-1.3265, 0.3142)
+    eroll = (-1.5446, -0.0349) if side == Side.LEFT else (0.0349, 1.5446)
     spec = [
         (
             "ShoulderPitch",
@@ -421,10 +421,10 @@ NAO = _build()
 
 #: Leg joint names per side, hip to ankle.
 LEG_JOINTS: dict[str, tuple[str, ...]] = {
-    side: tuple(("L" if side == "left" else "R") + x for x in LEG_JOINT_SUFFIXES) for side in SIDES
+    side: tuple(side.letter + x for x in LEG_JOINT_SUFFIXES) for side in SIDES
 }
 #: Foot (ankle) link per side.
-FOOT_LINKS = {"left": "LFoot", "right": "RFoot"}
+FOOT_LINKS = {side: f"{side.letter}Foot" for side in SIDES}
 
 #: Arm and head posture held while walking [rad]: arms hanging slightly forward and out.
 REST_POSTURE: dict[str, float] = {

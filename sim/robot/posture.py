@@ -35,6 +35,7 @@ from sim.robot.model import (
     REST_POSTURE,
     SIDES,
 )
+from sim.sides import Side
 
 _REST = joint_vector(REST_POSTURE)
 _REST_LIST = _REST.tolist()
@@ -130,15 +131,12 @@ def _com_of_torso(p: np.ndarray, feet: dict[str, np.ndarray]) -> np.ndarray:
         local = feet[side].copy()
         local[:3, 3] -= p
         q[LEG_INDEX[side]] = leg_ik(side, local)
-    return p + legs_com(q[LEG_INDEX["left"]], q[LEG_INDEX["right"]])
+    return p + legs_com(q[LEG_INDEX[Side.LEFT]], q[LEG_INDEX[Side.RIGHT]])
 
 
 def _com_jacobian_inverse() -> np.ndarray:
     """Inverse of ∂(model COM)/∂(torso position), standing walk posture, central differences."""
-    feet = {
-        "left": ankle_pose(np.array([0.0, HIP_OFFSET_Y, 0.0, 0.0])),
-        "right": ankle_pose(np.array([0.0, -HIP_OFFSET_Y, 0.0, 0.0])),
-    }
+    feet = {side: ankle_pose(np.array([0.0, side.sign * HIP_OFFSET_Y, 0.0, 0.0])) for side in SIDES}
     p = np.array([-0.016, 0.0, NAO_WALK_COM_HEIGHT + 0.048])
     jac = np.zeros((3, 3))
     for i in range(3):
