@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from app.planning import PlanStats
-from sim.gait.types import STAND_PHASE, GaitSample
+from sim.gait.types import GaitSample, Phase
 from sim.physics.walk import COP_EDGE_TOLERANCE, cop_margin, is_single_support
 from sim.sides import Support
 
@@ -132,7 +132,7 @@ class MetricsRecorder:
                 self._issued_started = True
                 if self._issued_while_walking:
                     mt.reentry_delays.append(max(0.0, t_started - self._issued_at))
-        moving = sample.phase != STAND_PHASE
+        moving = sample.phase != Phase.STAND
         if moving and not self._was_moving and self._moved_once and not mt.reached:
             mt.stops += 1
         self._moved_once |= moving

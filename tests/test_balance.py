@@ -464,7 +464,7 @@ def test_estimator_floats_match_the_matrix_form() -> None:
         rf = np.array([x, y - 0.05, lift[1], yaw + rng.normal(0.0, 0.2)])
         com, vel = np.r_[x, y, 0.32] + rng.normal(0, 0.02, 3), rng.normal(0.0, 0.3, 3)
         zmp = np.array([x, y]) + rng.normal(0.0, 0.03, 2)
-        sample = GaitSample(0.02 * n, "walk", support, com, vel, zmp, zmp, lf, rf, None)
+        sample = GaitSample(0.02 * n, "step", support, com, vel, zmp, zmp, lf, rf, None)
         ptf = rng.uniform(-3.0, 3.0, 3)
         feet = np.array([lf, rf]) + rng.normal(0.0, 0.01, (2, 4))
         feet[:, 3] += ptf[2]

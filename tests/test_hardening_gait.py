@@ -80,19 +80,19 @@ def test_a_segment_of_unknown_nature_is_refused_by_name():
 
     feet = ((0.0, 0.05, 0.0), (0.0, -0.05, 0.0))
     ok = dict(c0=(0.0, 0.0), c1=(0.0, 0.01), feet=feet, tc=0.17)
-    assert shift_segment(Frame(0, 0, 0), "s", 0.0, 0.1, **ok, nature="rotate").nature is (
+    assert shift_segment(Frame(0, 0, 0), "end-shift", 0.0, 0.1, **ok, nature="rotate").nature is (
         Nature.ROTATE
     )
     with pytest.raises(GaitError, match="nature must be one of translate, rotate, step"):
-        shift_segment(Frame(0, 0, 0), "s", 0.0, 0.1, **ok, nature="hop")
+        shift_segment(Frame(0, 0, 0), "end-shift", 0.0, 0.1, **ok, nature="hop")
 
 
-def test_sides_and_supports_are_one_enum_and_a_wrong_one_is_refused_by_name():
+def test_sides_supports_and_phases_are_enums_and_a_wrong_one_is_refused_by_name():
     import numpy as np
 
     from sim.gait.frames import Frame
     from sim.gait.segments import lip_segment
-    from sim.gait.types import Footstep, GaitSample
+    from sim.gait.types import Footstep, GaitSample, Phase
     from sim.sides import SIDES, Side, Support
 
     assert [(s.other, s.sign, s.index, s.letter) for s in SIDES] == [
@@ -112,10 +112,15 @@ def test_sides_and_supports_are_one_enum_and_a_wrong_one_is_refused_by_name():
     assert GaitSample(0.0, "step", "double", *args).support is Support.DOUBLE
     with pytest.raises(GaitError, match="support must be one of 'left', 'right', 'double'"):
         GaitSample(0.0, "step", "both", *args)
+    with pytest.raises(GaitError, match="GaitSample phase must be one of 'start-shift', "):
+        GaitSample(0.0, "walk", "double", *args)
+    assert GaitSample(0.0, "turn-step", "left", *args).phase is Phase.TURN_STEP
     feet = ((0.0, 0.05, 0.0), (0.0, -0.05, 0.0))
     ok = dict(zmp_desired=(0, 0.05), c0=(0, 0), v0=(0, 0), zmp=(0, 0.05), feet0=feet, feet1=feet)
     seg = lip_segment(Frame(0, 0, 0, -1), "step", 0.0, 0.2, support=Side.LEFT, **ok, tc=0.17)
     assert seg.support is Support.RIGHT and seg.swing is None  # mirrored frame: sides swap
+    with pytest.raises(GaitError, match="segment phase must be one of"):
+        lip_segment(Frame(0, 0, 0), "hop", 0.0, 0.2, support=Side.LEFT, **ok, tc=0.17)
     with pytest.raises(GaitError, match="segment step: swing must be one of 'left', 'right'"):
         lip_segment(Frame(0, 0, 0), "step", 0.0, 0.2, support=Side.LEFT, swing="mid", **ok, tc=0.17)
 

@@ -46,7 +46,7 @@ from sim.gait.rotation import RotationPattern, plan_turn
 from sim.gait.segments import Segment
 from sim.gait.stepping import StepPattern
 from sim.gait.translation import TranslationPattern
-from sim.gait.types import STAND_PHASE, Footstep, GaitSample, Side, Support
+from sim.gait.types import PRE_STEPS, Footstep, GaitSample, Phase, Side, Support
 
 __all__ = ["MAX_EXECUTED", "MAX_LOG", "RequestRecord", "RequestStatus", "WalkEngine"]
 
@@ -389,7 +389,7 @@ class WalkEngine:
             lf, rf = self._cur_left, self._cur_right
             mid = np.array([0.5 * (lf[0] + rf[0]), 0.5 * (lf[1] + rf[1])])
             return GaitSample(
-                t, STAND_PHASE, Support.DOUBLE, np.array([x, y, self._params.com_height]),
+                t, Phase.STAND, Support.DOUBLE, np.array([x, y, self._params.com_height]),
                 np.zeros(3), mid, np.array([x, y]), np.array(lf), np.array(rf), None,
             )  # fmt: skip
         tau = t - seg.t0
@@ -593,7 +593,7 @@ def _boundary_pose(seg: Segment, p: GaitParams) -> Pose | None:
     if seg.swing is not None and seg._lift:
         f = seg.left1 if seg.swing == Side.LEFT else seg.right1
         sig = seg.swing.sign
-    elif seg.phase in ("pre-step", "turn-pre-step"):
+    elif seg.phase in PRE_STEPS:
         sup = seg.support.side.other
         f = seg.left0 if sup == Side.LEFT else seg.right0
         sig = sup.sign

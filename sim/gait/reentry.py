@@ -23,6 +23,7 @@ from sim.gait.rotation import RotationPattern
 from sim.gait.segments import Segment
 from sim.gait.stepping import Leg, StepPattern, fit_start_shift
 from sim.gait.translation import TranslationPattern
+from sim.gait.types import PRE_STEPS
 from sim.sides import Side
 
 
@@ -41,7 +42,7 @@ def support_next(seg: Segment) -> Side | None:
     (or its pre-step ended); None at other boundaries."""
     if seg.swing is not None and seg._lift:
         return seg.swing
-    if seg.phase in ("pre-step", "turn-pre-step"):
+    if seg.phase in PRE_STEPS:
         return seg.support.side.other
     return None
 
@@ -108,7 +109,7 @@ def wants_cut(book: RequestLog, seg: Segment, pat: WalkPattern | None, t_now: fl
     section 4)."""
     if seg.swing is not None or t_now >= seg.t_end - 1e-9 or t_now <= seg.t0 + 1e-9:
         return False
-    if seg.phase in ("pre-step", "turn-pre-step") and book.pending is None:
+    if seg.phase in PRE_STEPS and book.pending is None:
         return False
     if book.pending is not None:
         return not isinstance(book[book.pending].request, Stop)

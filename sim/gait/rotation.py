@@ -33,6 +33,7 @@ from sim.gait.params import GaitParams
 from sim.gait.pattern import Stage
 from sim.gait.segments import Nature, Segment, lip_segment, shift_segment, swing_pose
 from sim.gait.translation import T_MAX, T_MIN, ZMP_MARGIN
+from sim.gait.types import Phase
 from sim.sides import SIDES, Side
 
 Point = tuple[float, float]
@@ -535,7 +536,7 @@ class RotationPattern:
             d[self.sides[swing_to]] = self._pose(swing_to)
         return d[Side.LEFT], d[Side.RIGHT]
 
-    def _swing_segment(self, phase: str, t0: float, c: Point, v: Point, z: Point) -> Segment:
+    def _swing_segment(self, phase: Phase, t0: float, c: Point, v: Point, z: Point) -> Segment:
         """Primitive k: support P(k), the other foot swings P(k−1) → P(k+1)."""
         k, p = self.k, self.p
         cen = swing_center(self._pose(k - 1), self._pose(k + 1), self.center)
@@ -561,7 +562,7 @@ class RotationPattern:
             case Stage.START_SHIFT:
                 self.stage = Stage.PRE_STEP
                 return shift_segment(
-                    f, "turn-start-shift", t0, p.turn_phase1_time, c0=c,
+                    f, Phase.TURN_START_SHIFT, t0, p.turn_phase1_time, c0=c,
                     c1=(plan.x_i0, plan.y_i0), feet=self._feet(1), tc=tc, nature=Nature.ROTATE,
                 )  # fmt: skip
             case Stage.PRE_STEP:
@@ -569,20 +570,20 @@ class RotationPattern:
                 L0 = self.P[0]
                 feet = self._feet(1)
                 return lip_segment(
-                    f, "turn-pre-step", t0, plan.T0, support=Side.LEFT, zmp_desired=L0, c0=c,
+                    f, Phase.TURN_PRE_STEP, t0, plan.T0, support=Side.LEFT, zmp_desired=L0, c0=c,
                     v0=v, zmp=(c[0], L0[1]), feet0=feet, feet1=feet, tc=tc, nature=Nature.ROTATE,
                 )  # fmt: skip
             case Stage.STEP:
                 if self.k >= 2:
                     self.zmp = self._feedback_zmp(self.k, c, v)
-                seg = self._swing_segment("turn-step", t0, c, v, self.zmp)
+                seg = self._swing_segment(Phase.TURN_STEP, t0, c, v, self.zmp)
                 self._advance()
                 return seg
             case Stage.CLOSE:
                 ks = range(self.k, self.M + 1)
                 durs = [self.T] * (self.M - self.k) + [plan.T_last]
                 self.zmp = rest_zmps(c, v, [self.P[i] for i in ks], durs, tc)[0]
-                seg = self._swing_segment("turn-close-step", t0, c, v, self.zmp)
+                seg = self._swing_segment(Phase.TURN_CLOSE_STEP, t0, c, v, self.zmp)
                 self._advance()
                 return seg
             case Stage.LAST:
@@ -595,7 +596,7 @@ class RotationPattern:
                 # primitive)
                 z = rest_zmps(c, v, [q], [plan.T_last], tc)[0]
                 return lip_segment(
-                    f, "turn-last-step", t0, plan.T_last, support=self.sides[k], zmp_desired=q,
+                    f, Phase.TURN_LAST_STEP, t0, plan.T_last, support=self.sides[k], zmp_desired=q,
                     c0=c, v0=v, zmp=z, feet0=feet, feet1=feet, tc=tc, nature=Nature.ROTATE,
                 )  # fmt: skip
             case Stage.END_SHIFT:
@@ -606,7 +607,7 @@ class RotationPattern:
                     0.5 * (self.P[k][1] + self.P[k - 1][1]),
                 )
                 return shift_segment(
-                    f, "turn-end-shift", t0, p.turn_phase1_time, c0=c, c1=mid,
+                    f, Phase.TURN_END_SHIFT, t0, p.turn_phase1_time, c0=c, c1=mid,
                     feet=self._feet(k), tc=tc, nature=Nature.ROTATE, v0=v,
                 )  # fmt: skip
             case _:

@@ -42,7 +42,7 @@ from enum import StrEnum
 from sim.gait.errors import GaitError
 from sim.gait.frames import Frame, wrap_angle
 from sim.gait.lip import minjerk
-from sim.gait.types import side_member
+from sim.gait.types import Phase, enum_member
 from sim.sides import Side, Support
 
 Pose2 = tuple[float, float, float]
@@ -81,7 +81,7 @@ class Segment:
 
     def __init__(
         self,
-        phase: str,
+        phase: Phase | str,
         kind: SegmentKind | str,
         t0: float,
         T: float,
@@ -111,8 +111,9 @@ class Segment:
             raise GaitError(
                 f"segment {phase}: kind must be 'lip' or 'shift', got {kind!r}"
             ) from None
-        support = side_member(Support, support, f"segment {phase}: support")
-        swing = None if swing is None else side_member(Side, swing, f"segment {phase}: swing")
+        phase = enum_member(Phase, phase, "segment phase")
+        support = enum_member(Support, support, f"segment {phase}: support")
+        swing = None if swing is None else enum_member(Side, swing, f"segment {phase}: swing")
         self.phase, self.kind, self.t0, self.T = phase, kind, t0, T
         self.support, self.zmp_desired = support, zmp_desired
         self.c0, self.v0, self.zmp, self.c1 = c0, v0, zmp, c1
@@ -236,7 +237,7 @@ def swing_pose(
 
 def lip_segment(
     frame: Frame,
-    phase: str,
+    phase: Phase,
     t0: float,
     T: float,
     *,
@@ -267,7 +268,7 @@ def lip_segment(
 
 def shift_segment(
     frame: Frame,
-    phase: str,
+    phase: Phase,
     t0: float,
     T: float,
     *,
@@ -302,12 +303,12 @@ def _make(
     # feet tuples are given as (left_local, right_local); a mirrored frame swaps the sides
     L0, R0 = f.pose(l0), f.pose(r0)
     L1, R1 = f.pose(l1), f.pose(r1)
-    support = side_member(Support, support_local, f"segment {phase}: support")
+    support = enum_member(Support, support_local, f"segment {phase}: support")
     if support.side is not None:
         support = Support(f.side(support.side))
     swing = None
     if swing_local is not None:
-        swing = f.side(side_member(Side, swing_local, f"segment {phase}: swing"))
+        swing = f.side(enum_member(Side, swing_local, f"segment {phase}: swing"))
     if f.m < 0:
         L0, R0, L1, R1 = R0, L0, R1, L1
     return Segment(

@@ -170,7 +170,7 @@ from sim.gait.requests import Rotate, Stop, Translate, end_pose
 from sim.gait.rotation import plan_turn, rest_zmps
 from sim.gait.segments import Nature, Segment, lip_segment, shift_segment, swing_pose
 from sim.gait.translation import T_MAX, T_MIN, ZMP_MARGIN
-from sim.gait.types import Footstep
+from sim.gait.types import Footstep, Phase
 from sim.sides import SIDES, Side
 
 Point = tuple[float, float]
@@ -771,7 +771,7 @@ class StepPattern:
                 _, ly = fr.to_local(lead[:2])
                 z = fr.point((cx, ly))
                 return self._still(
-                    "pre-step", t0, self.T0, side=self.lead, ankle=lead[:2], c=c, v=v, z=z,
+                    Phase.PRE_STEP, t0, self.T0, side=self.lead, ankle=lead[:2], c=c, v=v, z=z,
                     rid=self.start_rid,
                 )  # fmt: skip
             case Stage.STEP if self.queue:
@@ -782,13 +782,13 @@ class StepPattern:
                 z = rest_zmps(c, v, [sup[:2]], [self.T_last], tc)[0]
                 z = _clamp_in_sole(z, sup, p)
                 return self._still(
-                    "last-step", t0, self.T_last, side=self.next_support, ankle=sup[:2], c=c,
+                    Phase.LAST_STEP, t0, self.T_last, side=self.next_support, ankle=sup[:2], c=c,
                     v=v, z=z, rid=self.last_rid,
                 )  # fmt: skip
             case Stage.END_SHIFT:
                 self.stage = Stage.DONE
                 mid = self._stand_pose()[:2]
-                return self._shift("end-shift", t0, c, v, mid, end=True)
+                return self._shift(Phase.END_SHIFT, t0, c, v, mid, end=True)
             case _:
                 return None
 
@@ -797,10 +797,10 @@ class StepPattern:
         stand = self._stand_pose()
         fr = Frame(stand[0], stand[1], stand[2])
         cx, _ = fr.to_local(c)
-        return self._shift("start-shift", t0, c, v, fr.point((cx, self.y_i0)), end=False)
+        return self._shift(Phase.START_SHIFT, t0, c, v, fr.point((cx, self.y_i0)), end=False)
 
     def _shift(
-        self, phase: str, t0: float, c: Point, v: Point, goal: Point, *, end: bool
+        self, phase: Phase, t0: float, c: Point, v: Point, goal: Point, *, end: bool
     ) -> Segment:
         """The start (``end`` False) or end quintic from the COM (c, v) to rest at ``goal``."""
         seg = shift_segment(
@@ -810,7 +810,7 @@ class StepPattern:
         return self._tag(seg, self.last_rid if end else self.start_rid)
 
     def _still(
-        self, phase: str, t0: float, T: float, *, side: str, ankle: Point, c: Point, v: Point,
+        self, phase: Phase, t0: float, T: float, *, side: Side, ankle: Point, c: Point, v: Point,
         z: Point, rid: int | None,
     ) -> Segment:  # fmt: skip
         """A LIP primitive in double support (both feet down, ZMP under ``side``'s ankle): from
@@ -850,7 +850,7 @@ class StepPattern:
         else:
             self.right = f.pose
         after = (self.left, self.right)
-        phase = "closing-step" if not self.queue else "step"
+        phase = Phase.CLOSING_STEP if not self.queue else Phase.STEP
         seg = lip_segment(
             IDENTITY, phase, t0, f.T, support=sup_side, zmp_desired=sup[:2], c0=c, v0=v, zmp=z,
             feet0=before, feet1=after, swing=f.side, height=p.swing_height, tc=tc,

@@ -83,6 +83,7 @@ from sim.gait.lip import end_speed, optimal_zmp, steady_speed
 from sim.gait.params import GaitParams
 from sim.gait.pattern import Stage
 from sim.gait.segments import Nature, Segment, lip_segment, shift_segment
+from sim.gait.types import Phase
 from sim.sides import Side
 
 #: Admissible duration range of the pre-step and last primitives [s] (LIP_MATH §2.4 fallback).
@@ -248,14 +249,14 @@ class TranslationPattern:
                 feet = self._feet(*self._lr(self._landed(1)))
                 c1 = (c[0], self.y_i0)
                 return shift_segment(
-                    f, "start-shift", t0, p.phase1_time, c0=c, c1=c1, feet=feet, tc=tc
+                    f, Phase.START_SHIFT, t0, p.phase1_time, c0=c, c1=c1, feet=feet, tc=tc
                 )
             case Stage.PRE_STEP:
                 self.stage = Stage.STEP
                 feet = self._feet(*self._lr(self._landed(1)))
                 lead = self.P[0]
                 return lip_segment(
-                    f, "pre-step", t0, self.T0, support=self.sides[0], zmp_desired=lead,
+                    f, Phase.PRE_STEP, t0, self.T0, support=self.sides[0], zmp_desired=lead,
                     c0=c, v0=v, zmp=(c[0], lead[1]), feet0=feet, feet1=feet, tc=tc,
                 )  # fmt: skip
             case Stage.STEP:
@@ -271,7 +272,7 @@ class TranslationPattern:
                     0.5 * (self.P[M][1] + self.P[M - 1][1]),
                 )
                 return shift_segment(
-                    f, "end-shift", t0, p.phase1_time, c0=c, c1=mid, feet=feet, tc=tc, v0=v
+                    f, Phase.END_SHIFT, t0, p.phase1_time, c0=c, c1=mid, feet=feet, tc=tc, v0=v
                 )
             case _:
                 return None
@@ -297,7 +298,8 @@ class TranslationPattern:
         before = self._landed(k)
         after = dict(before)
         after[self.sides[k - 1]] = nxt
-        phase = "first-step" if k == 1 else ("closing-step" if k + 1 == self.M else "step")
+        last = Phase.CLOSING_STEP if k + 1 == self.M else Phase.STEP
+        phase = Phase.FIRST_STEP if k == 1 else last
         seg = lip_segment(
             self.frame, phase, t0, T, support=self.sides[k], zmp_desired=sup, c0=c, v0=v, zmp=z,
             feet0=self._feet(*self._lr(before)), feet1=self._feet(*self._lr(after)),
@@ -326,7 +328,7 @@ class TranslationPattern:
         self.stage = Stage.END_SHIFT
         return lip_segment(
             self.frame,
-            "last-step",
+            Phase.LAST_STEP,
             t0,
             TL,
             support=self.sides[M],

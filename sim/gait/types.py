@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from enum import StrEnum
 from typing import TypeVar
 
 import numpy as np
@@ -11,20 +12,47 @@ import numpy as np
 from sim.gait.errors import GaitError
 from sim.sides import Side, Support
 
-_E = TypeVar("_E", Side, Support)
+
+class Phase(StrEnum):
+    """The stage of the walk a segment (and its samples) belongs to (LIP_MATH §2–5).
+
+    A walk: start shift (phase 1), pre-step (phase 2), the first, ordinary and closing steps
+    (phase 3), the last step and the end shift; a turn in place has the same stages with
+    ``turn-`` names (its inner steps are ``turn-step``, a closing one ``turn-close-step``).
+    ``stand`` is the phase of a sample while the robot stands (no walk running).
+    """
+
+    START_SHIFT = "start-shift"
+    PRE_STEP = "pre-step"
+    FIRST_STEP = "first-step"
+    STEP = "step"
+    CLOSING_STEP = "closing-step"
+    LAST_STEP = "last-step"
+    END_SHIFT = "end-shift"
+    TURN_START_SHIFT = "turn-start-shift"
+    TURN_PRE_STEP = "turn-pre-step"
+    TURN_STEP = "turn-step"
+    TURN_CLOSE_STEP = "turn-close-step"
+    TURN_LAST_STEP = "turn-last-step"
+    TURN_END_SHIFT = "turn-end-shift"
+    STAND = "stand"
 
 
-def side_member(kind: type[_E], value: object, what: str) -> _E:
+#: The pre-steps: the double-support primitive before a walk's or a turn's first swing.
+PRE_STEPS = frozenset({Phase.PRE_STEP, Phase.TURN_PRE_STEP})
+
+_E = TypeVar("_E", Side, Support, Phase)
+
+
+def enum_member(kind: type[_E], value: object, what: str) -> _E:
     """``value`` as a member of ``kind`` (its plain string is accepted); GaitError otherwise."""
+    if type(value) is kind:  # the engine's own samples: no lookup on the tick path
+        return value
     try:
         return kind(value)
     except ValueError:
         names = ", ".join(repr(m.value) for m in kind)
         raise GaitError(f"{what} must be one of {names}, got {value!r}") from None
-
-
-#: The phase of a sample while the robot stands (no walk running).
-STAND_PHASE = "stand"
 
 
 @dataclass(frozen=True)
@@ -42,7 +70,7 @@ class Footstep:
     executed: bool = False
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "side", side_member(Side, self.side, "Footstep side"))
+        object.__setattr__(self, "side", enum_member(Side, self.side, "Footstep side"))
 
     def __repr__(self) -> str:
         state = "done" if self.executed else "plan"
@@ -65,7 +93,7 @@ class GaitSample:
     """
 
     t: float
-    phase: str
+    phase: Phase
     support: Support
     com: np.ndarray
     com_vel: np.ndarray
@@ -77,7 +105,8 @@ class GaitSample:
     torso_yaw_offset: float = 0.0
 
     def __post_init__(self) -> None:
-        support = side_member(Support, self.support, "GaitSample support")
+        object.__setattr__(self, "phase", enum_member(Phase, self.phase, "GaitSample phase"))
+        support = enum_member(Support, self.support, "GaitSample support")
         object.__setattr__(self, "support", support)
 
     def __repr__(self) -> str:

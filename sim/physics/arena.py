@@ -41,7 +41,7 @@ import numpy as np
 import pybullet as pb
 
 from sim.gait.params import GaitParams
-from sim.gait.types import STAND_PHASE, GaitSample
+from sim.gait.types import GaitSample, Phase
 from sim.physics.ball import (
     MAX_COORDINATE,
     MAX_SPEED,
@@ -329,7 +329,7 @@ class Arena:
         for i, (w, s) in enumerate(zip(self.robots, samples, strict=True)):
             last = self._last_samples[i]
             self._last_samples[i] = s
-            if s.phase == STAND_PHASE and last is not None and _same_stance(s, last):
+            if s.phase == Phase.STAND and last is not None and _same_stance(s, last):
                 continue
             pb.changeDynamics(w.body, -1, activationState=pb.ACTIVATION_STATE_WAKE_UP,
                               physicsClientId=self._client)  # fmt: skip
@@ -388,7 +388,7 @@ class Arena:
 def _same_stance(a: GaitSample, b: GaitSample) -> bool:
     """Two standing samples with the same COM and feet (bit for bit: the same joint targets)."""
     return (
-        b.phase == STAND_PHASE
+        b.phase == Phase.STAND
         and np.array_equal(a.com, b.com)
         and np.array_equal(a.left_foot, b.left_foot)
         and np.array_equal(a.right_foot, b.right_foot)

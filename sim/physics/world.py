@@ -36,7 +36,7 @@ import pybullet as pb
 
 from sim.gait.frames import compose, relative, wrap_angle
 from sim.gait.params import PARAM_RANGES, GaitParams
-from sim.gait.types import STAND_PHASE, GaitSample
+from sim.gait.types import GaitSample, Phase
 from sim.physics.backends import KinematicBackend, PhysicsBackend, WorldBackend
 from sim.physics.client import SharedClient, WorldConfig
 from sim.physics.errors import PhysicsError, WorldClosed
@@ -116,7 +116,7 @@ def standing_sample(
     rf = np.r_[np.array([x, y]) + (r @ [0.0, -a, 0.0])[:2], 0.0, yaw]
     com = np.array([x, y, prm.com_height])
     zmp = np.array([x, y])
-    return GaitSample(0.0, STAND_PHASE, Support.DOUBLE, com, np.zeros(3), zmp, zmp, lf, rf, None)
+    return GaitSample(0.0, Phase.STAND, Support.DOUBLE, com, np.zeros(3), zmp, zmp, lf, rf, None)
 
 
 class World:
