@@ -162,7 +162,7 @@ class PlanResult:
         return bool(self.paths) and all(p.status is PathStatus.EXACT for p in self.paths)
 
 
-def failure_reason(path: Path, reference_status: str, reference_length: float) -> str:
+def failure_reason(path: Path, reference_status: PathStatus, reference_length: float) -> str:
     """Why ``path`` is not an exact plan, in words ('' if it is)."""
     if path.status is PathStatus.EXACT:
         return ""
@@ -172,7 +172,7 @@ def failure_reason(path: Path, reference_status: str, reference_length: float) -
         return f"invalid goal: {path.message}"
     if path.status is PathStatus.CANCELLED:
         return "cancelled: a newer plan request superseded it"
-    if reference_status == "no_path":
+    if reference_status is PathStatus.NO_PATH:
         return "infeasible: no collision-free route exists (exact visibility graph)"
     if not math.isfinite(reference_length):
         return f"timeout: {path.planner} found no path within {path.total_time:.2f} s"

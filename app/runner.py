@@ -43,7 +43,7 @@ from app.optimise.backends import (
 )
 from app.outdir import make_dir
 from app.progress import on_terminal, terminal_bar
-from app.scenario import Scenario, list_scenarios, load_scenario
+from app.scenario import Expect, Scenario, list_scenarios, load_scenario
 from app.telemetry import EventKind
 from planner import PathStatus
 from sim.gait.frames import wrap_angle
@@ -78,7 +78,7 @@ def evaluate(sc: Scenario, m: dict) -> tuple[bool, str]:
     why = f" ({m['reason']})" if m.get("reason") else ""
     if m["fell"] and not crit.allow_fall:
         return False, "fell" + why
-    if crit.expect == "no_path":
+    if crit.expect is Expect.NO_PATH:
         if not m["no_path"]:
             return False, "expected no path, but planning succeeded" + why
         if m["distance_walked"] > 0.05:

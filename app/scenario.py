@@ -82,7 +82,15 @@ GAIT_FILE_KEYS: dict[str, str] = {
 FIELD_HALF_SIZE = {
     k: (0.5 * Field.by_kind(k).length, 0.5 * Field.by_kind(k).width) for k in FIELD_KINDS
 }
-EXPECTS = ("reached", "no_path", "goal")
+
+
+class Expect(StrEnum):
+    """The outcome a scenario expects (``[success] expect = ...``): every robot at its goal, a
+    clean "no path" report, or a goal scored (soccer)."""
+
+    REACHED = "reached"
+    NO_PATH = "no_path"
+    GOAL = "goal"
 
 
 class Action(StrEnum):
@@ -179,7 +187,7 @@ class PlannerSettings:
 class SuccessCriteria:
     """What counts as success: the expected outcome and the final-pose tolerances."""
 
-    expect: str = "reached"
+    expect: Expect = Expect.REACHED
     position_tol: float = 0.10
     heading_tol_deg: float = 10.0
     allow_fall: bool = False
@@ -684,7 +692,7 @@ def parse_scenario(text: str, path: str = "<string>", name: str | None = None) -
     sr = _Reader(path, text, top.get("success", dict, {}), "success", "success")
     ds = SuccessCriteria()
     success = SuccessCriteria(
-        expect=sr.choice("expect", EXPECTS, ds.expect),
+        expect=Expect(sr.choice("expect", tuple(Expect), ds.expect)),
         position_tol=sr.get(
             "position_tol", float, ds.position_tol, within=SCENARIO_BOUNDS["position_tol"]
         ),
@@ -693,7 +701,7 @@ def parse_scenario(text: str, path: str = "<string>", name: str | None = None) -
         ),
         allow_fall=sr.get("allow_fall", bool, ds.allow_fall),
     )
-    if success.expect == "goal" and soccer is None:
+    if success.expect is Expect.GOAL and soccer is None:
         raise sr.fail("expect", "'goal' needs a [ball] and [[robots]]")
     sr.finish()
     top.finish()

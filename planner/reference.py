@@ -37,6 +37,7 @@ from planner.collision import Scene
 from planner.field import Field
 from planner.limits import DEFAULT_CLEARANCE, DEFAULT_ROBOT_RADIUS, parse_pose
 from planner.obstacles import Box, Disc
+from planner.ompl_planner import PathStatus
 from sim.gait.frames import wrap_angle
 
 SEGMENT_TOL = 1e-7
@@ -48,12 +49,12 @@ DRAW_SAGITTA = 1e-4
 @dataclass(frozen=True)
 class ReferencePath:
     """Exact shortest path: ``length`` [m] (inf without a path), ``points`` (N, 2) polyline with
-    arcs drawn as fine chords, ``status`` 'exact' | 'no_path' | 'invalid_start' |
-    'invalid_goal'."""
+    arcs drawn as fine chords, ``status`` a :class:`PathStatus`: ``EXACT``, ``NO_PATH``,
+    ``INVALID_START`` or ``INVALID_GOAL``."""
 
     length: float
     points: np.ndarray
-    status: str
+    status: PathStatus
 
     def __repr__(self) -> str:
         return f"ReferencePath({self.status} len={self.length:.4f}m n={len(self.points)})"
@@ -128,12 +129,12 @@ def shortest_path(
     scene = Scene.build(field, obstacles, robot_radius, clearance, avoid_ball=avoid_ball)
     empty = np.zeros((0, 2))
     if start_pose is None or not scene.point_free(*start_pose[:2]):
-        return ReferencePath(math.inf, empty, "invalid_start")
+        return ReferencePath(math.inf, empty, PathStatus.INVALID_START)
     if goal_pose is None or not scene.point_free(*goal_pose[:2]):
-        return ReferencePath(math.inf, empty, "invalid_goal")
+        return ReferencePath(math.inf, empty, PathStatus.INVALID_GOAL)
     s, g = np.array(start_pose[:2]), np.array(goal_pose[:2])
     if scene.segment_free(s[0], s[1], g[0], g[1]):
-        return ReferencePath(float(np.hypot(*(g - s))), np.array([s, g]), "exact")
+        return ReferencePath(float(np.hypot(*(g - s))), np.array([s, g]), PathStatus.EXACT)
     circ = _circles(scene)
     # nodes: 0 = start, 1 = goal, then tangent points
     pts = [s[None], g[None]]
@@ -172,8 +173,8 @@ def shortest_path(
     _add_arcs(scene, circ, xy, own, used=used, adj=adj)
     dist, prev = _dijkstra(adj, 0, 1)
     if not math.isfinite(dist):
-        return ReferencePath(math.inf, empty, "no_path")
-    return ReferencePath(dist, _draw(xy, circ, prev, 1), "exact")
+        return ReferencePath(math.inf, empty, PathStatus.NO_PATH)
+    return ReferencePath(dist, _draw(xy, circ, prev, 1), PathStatus.EXACT)
 
 
 def _add_arcs(

@@ -13,7 +13,7 @@ import math
 import numpy as np
 import pytest
 
-from planner import Box, Disc, Field, plan_path
+from planner import Box, Disc, Field, PathStatus, plan_path
 from planner.bench import OPTIMALITY_FIELDS, narrow_gap_field, robot_field
 from planner.collision import Scene
 from planner.reference import shortest_path, shortest_path_length
@@ -96,7 +96,9 @@ def test_reference_path_is_free_and_no_planner_beats_it_on_the_gap() -> None:
 def test_reference_statuses() -> None:
     fld = Field.robocup3d()
     obs = [Disc(0.0, 0.0, 0.3)]
-    assert shortest_path(fld, obs, (0.1, 0.0), (5.0, 0.0)).status == "invalid_start"
-    assert shortest_path(fld, obs, (-5.0, 0.0), (50.0, 0.0)).status == "invalid_goal"
+    assert shortest_path(fld, obs, (0.1, 0.0), (5.0, 0.0)).status is PathStatus.INVALID_START
+    assert shortest_path(fld, obs, (-5.0, 0.0), (50.0, 0.0)).status is PathStatus.INVALID_GOAL
     ring = [Disc(math.cos(a), math.sin(a), 0.2) for a in np.linspace(0, 2 * math.pi, 16)]
     assert math.isinf(shortest_path_length(fld, ring, (-10.0, 0.0), (0.0, 0.0)))
+    assert shortest_path(fld, ring, (-10.0, 0.0), (0.0, 0.0)).status is PathStatus.NO_PATH
+    assert shortest_path(fld, [], (-10.0, 0.0), (0.0, 0.0)).status is PathStatus.EXACT

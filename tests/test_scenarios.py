@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from app.errors import InvalidScenario
-from app.scenario import list_scenarios, load_scenario, parse_scenario
+from app.scenario import Expect, list_scenarios, load_scenario, parse_scenario
 
 GOOD = """\
 name = "t"
@@ -67,6 +67,10 @@ def test_good_text_parses_with_units_converted():
     assert sc.goals[0].yaw == pytest.approx(math.pi / 2, abs=1e-12)
     assert sc.obstacles[0].radius == 0.2
     assert sc.mode == "kinematic"
+    assert sc.success.expect is Expect.REACHED
+    assert parse_scenario(GOOD + '\n[success]\nexpect = "no_path"\n', "g.toml").success.expect is (
+        Expect.NO_PATH
+    )
 
 
 @pytest.mark.parametrize(
@@ -81,6 +85,7 @@ def test_good_text_parses_with_units_converted():
         (GOOD + "\n[gait]\nstep_time = 0.0\n", "gait.step_time", 21),
         (GOOD + '\n[planner]\nname = "A*"\n', "planner.name", 21),
         (GOOD.replace("[robot]", "[robot"), "<syntax>", 5),
+        (GOOD + '\n[success]\nexpect = "win"\n', "success.expect", 21),
     ],
 )
 def test_malformed_text_names_key_and_line(text, key, line):

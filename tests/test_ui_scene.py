@@ -458,3 +458,21 @@ def test_urdf_poser_frames_equal_the_urdf_forward_kinematics(server: viser.Viser
                 viser.transforms.SO3(wxyz[i]), xyz[i]
             ).as_matrix()
             np.testing.assert_allclose(got, want, atol=1e-9, err_msg=jt.name)
+
+
+def test_camera_presets_are_an_enum_and_an_unknown_one_is_refused_by_name(
+    server: viser.ViserServer,
+) -> None:
+    from app.ui import camera as cam
+    from app.ui.viewer import CAMERA_BUTTONS, Viewer
+
+    viewer = Viewer.of(server)
+    lens = cam.Lens.for_canvas(1440.0, 900.0)
+    assert set(CAMERA_BUTTONS.values()) == set(cam.Preset)
+    # a preset's plain name is the preset: the same view
+    field = viewer.view(cam.Preset.FIELD, lens)
+    same = viewer.view("field", lens)
+    assert np.array_equal(field.position, same.position)
+    assert np.array_equal(field.look_at, same.look_at)
+    with pytest.raises(InvalidArgument, match="unknown camera preset 'zoom'; choose one of over"):
+        viewer.view("zoom", lens)

@@ -52,7 +52,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from app.errors import InvalidArgument
-from app.scenario import Scenario
+from app.scenario import Expect, Scenario
 from app.soccer.behaviour import BALL_MARGIN, Behaviour, State, View, ball_rest_point
 from app.soccer.player import Player, PlayerMetrics
 from app.soccer.spec import Role, Team
@@ -236,7 +236,7 @@ class Match:
     def _all_done(self) -> bool:
         goto = [b for b in self.behaviours if b.player.role is Role.GOTO]
         return (
-            self.scenario.success.expect != "goal"
+            self.scenario.success.expect is not Expect.GOAL
             and bool(goto)
             and all(b.state is State.DONE for b in goto)
         )

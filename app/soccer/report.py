@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from app.runner import Outcome, _json_safe
-from app.scenario import Scenario
+from app.scenario import Expect, Scenario
 from app.soccer.match import Match
 from app.soccer.player import FOOTPRINT_RADIUS
 
@@ -30,17 +30,19 @@ def evaluate_match(sc: Scenario, m: dict) -> tuple[bool, str]:
         return False, "a robot fell"
     if m["sole_overlaps"]:
         return False, f"robots' soles overlapped in {m['sole_overlaps']} ticks"
-    if crit.expect == "goal":
-        if not m["scored"]:
-            return False, f"no goal in {m['sim_time']:.1f} s"
-        return True, f"goal for {m['scoring_team']} at {m['goal_time']:.2f} s"
-    if crit.expect == "reached":
-        if not any(r["role"] == "goto" for r in m["robots"]):
-            return False, "expect = 'reached' but no robot has a goal (goal_x, goal_y)"
-        if not m["reached"]:
-            return False, "not every robot reached its goal"
-        return True, "every robot reached its goal"
-    return False, f"expect = {crit.expect!r} is not a soccer outcome"
+    match crit.expect:
+        case Expect.GOAL:
+            if not m["scored"]:
+                return False, f"no goal in {m['sim_time']:.1f} s"
+            return True, f"goal for {m['scoring_team']} at {m['goal_time']:.2f} s"
+        case Expect.REACHED:
+            if not any(r["role"] == "goto" for r in m["robots"]):
+                return False, "expect = 'reached' but no robot has a goal (goal_x, goal_y)"
+            if not m["reached"]:
+                return False, "not every robot reached its goal"
+            return True, "every robot reached its goal"
+        case _:
+            return False, f"expect = {str(crit.expect)!r} is not a soccer outcome"
 
 
 def play_match(sc: Scenario, out_dir: Path, progress=None) -> Outcome:  # noqa: ANN001

@@ -22,6 +22,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from enum import StrEnum
 
 import numpy as np
 
@@ -39,7 +40,16 @@ ROBOT_BOX = ((-0.10, 0.10), (-0.15, 0.15), (0.0, 0.58))
 FEET_BOX = ((-0.22, 0.22), (-0.16, 0.16), (0.0, 0.34))
 #: Over-the-shoulder eye of the overview [m]: behind the robot, to its left, above the ground.
 SHOULDER = (1.1, 0.45, 0.95)
-PRESETS: tuple[str, ...] = ("overview", "closeup", "feet", "field")
+
+
+class Preset(StrEnum):
+    """A camera preset: the overview over the robot's shoulder, the robot close up, its feet from
+    its left, the whole field from above."""
+
+    OVERVIEW = "overview"
+    CLOSEUP = "closeup"
+    FEET = "feet"
+    FIELD = "field"
 
 
 @dataclass(frozen=True)

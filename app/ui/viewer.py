@@ -41,11 +41,11 @@ from planner.field import Field
 #: [s] after a tab connects when its camera is set to the overview (see the module docstring).
 SETTLE = 0.3
 #: The camera buttons: label -> preset of ``app.ui.camera``.
-CAMERA_BUTTONS: dict[str, str] = {
-    "Overview": "overview",
-    "Robot": "closeup",
-    "Feet": "feet",
-    "Field": "field",
+CAMERA_BUTTONS: dict[str, cam.Preset] = {
+    "Overview": cam.Preset.OVERVIEW,
+    "Robot": cam.Preset.CLOSEUP,
+    "Feet": cam.Preset.FEET,
+    "Field": cam.Preset.FIELD,
 }
 #: After a preset, following keeps the preset's eye offset and orbit-centre height rather than
 #: the tab's reports until a report shows the preset (one sent before the preset arrived would
@@ -149,27 +149,34 @@ class Viewer:
                 if self._pending_preset(c) is not None:
                     continue  # a preset on its way set the focus; the tab's report is older
             if not self.sees_robot(c):
-                self.show_preset(c, "overview")
+                self.show_preset(c, cam.Preset.OVERVIEW)
             else:
                 with self._camera_lock:
                     self._keep_focus(c, c.camera.look_at)
 
     # ----------------------------------------------------------------- views
-    def view(self, preset: str, lens: cam.Lens, tel: Telemetry | None = None) -> cam.View:
+    def view(self, preset: cam.Preset, lens: cam.Lens, tel: Telemetry | None = None) -> cam.View:
         """The ``preset`` view of ``tel`` (default: the latest telemetry) through ``lens``."""
+        try:
+            preset = cam.Preset(preset)
+        except ValueError:
+            choices = ", ".join(cam.Preset)
+            raise InvalidArgument(
+                f"unknown camera preset {preset!r}; choose one of {choices}"
+            ) from None
         tel = tel if tel is not None else self._tel
-        if preset == "field":
+        if preset is cam.Preset.FIELD:
             return cam.field(*self.field_size, lens)
         if tel is None:
             return cam.View(np.array([-3.0, -3.0, 2.0]), np.zeros(3))
         pose = np.asarray(tel.pose, dtype=float)
-        if preset == "overview":
-            return cam.overview(pose, tel.target, tel.path, lens)
-        if preset == "closeup":
-            return cam.closeup(pose, lens)
-        if preset == "feet":
-            return cam.feet(pose, lens)
-        raise InvalidArgument(f"unknown camera preset {preset!r}; choose one of {cam.PRESETS}")
+        match preset:
+            case cam.Preset.OVERVIEW:
+                return cam.overview(pose, tel.target, tel.path, lens)
+            case cam.Preset.CLOSEUP:
+                return cam.closeup(pose, lens)
+            case cam.Preset.FEET:
+                return cam.feet(pose, lens)
 
     @staticmethod
     def lens(client: viser.ClientHandle) -> cam.Lens:
@@ -276,7 +283,7 @@ class Viewer:
             else:
                 self._unheard[client_id] = (eye, centre)
 
-    def show_preset(self, client: viser.ClientHandle, preset: str) -> cam.View:
+    def show_preset(self, client: viser.ClientHandle, preset: cam.Preset) -> cam.View:
         """Move ``client``'s camera to ``preset``; returns the view."""
         view = self.view(preset, self.lens(client))
         self.show(client, view)
@@ -318,7 +325,7 @@ class Viewer:
             if since is not None:
                 if now - since >= SETTLE:
                     self._pending.pop(cid, None)
-                    self.show_preset(client, "overview")
+                    self.show_preset(client, cam.Preset.OVERVIEW)
                 continue
             if self.follow:
                 self._follow(client, robot)
@@ -327,7 +334,7 @@ class Viewer:
             self._refresh_initial(tel)
 
     def _refresh_initial(self, tel: Telemetry) -> None:
-        view = self.view("overview", cam.Lens.for_canvas(1440.0, 900.0), tel)
+        view = self.view(cam.Preset.OVERVIEW, cam.Lens.for_canvas(1440.0, 900.0), tel)
         old = self._initial
         if old is not None and np.linalg.norm(view.position - old.position) < 0.2:
             return

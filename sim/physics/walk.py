@@ -157,7 +157,11 @@ def walk(
     (``GaitParams(com_height=NAO_LIP_HEIGHT)``; the world places the COM at its own height).
     A given ``world`` is reset and reused (and
     not closed); otherwise one is made and closed. Stops early when the robot falls. Raises
-    ``ValueError`` on an empty request list or non-positive ``max_time``.
+    ``PhysicsError`` on an empty request list, a value that is not a walk request, a
+    non-positive ``max_time`` or a negative ``settle``. A sample the legs cannot reach raises the
+    robot's ``RobotError`` (``UnreachablePose``) from that tick, the world unchanged by it; with
+    a ``controller`` the tick first tries up to ``RELAX_TRIES`` milder corrections, then the
+    plain sample.
 
     ``controller`` (optional) corrects every sample before the world gets it and observes each
     measurement (:class:`TickController`); ``pushes`` start at the first tick whose time reaches
