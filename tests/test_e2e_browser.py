@@ -469,6 +469,11 @@ def test_a_soccer_scenario_loads_in_the_page_and_shows_every_robot(playground, c
     tel = server.session.snapshot()
     assert len(tel.robots) == 4 and {r.team for r in tel.robots} == {"blue", "red"}
     page.get_by_text("blue 0 : 0 red").first.wait_for(timeout=20000)  # the score line
+    # what a match refuses is greyed out in the page: Replan now (Planner), Add obstacle
+    for name in ("Replan now", "Add obstacle"):
+        button = page.get_by_role("button", name=name, exact=True)
+        assert wait_for(button.is_disabled), name
+    assert page.get_by_role("button", name="Play", exact=True).is_enabled()
     # the robot picker offers every robot; picking one shows its telemetry
     assert wait_for(lambda: len(server.gui.robot.options) == 4)
     page.get_by_role("combobox", name="Robot").click()

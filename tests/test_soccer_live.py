@@ -85,12 +85,16 @@ def test_server_draws_every_robot_and_swaps_the_session_kind() -> None:
     try:
         assert wait_for(lambda: len(srv.scene.team.robots) == 3)  # the shown robot is /robot
         assert srv.gui.robot.options[2] == "robot 2 · red · player"
+        # the controls a match refuses are greyed out only while a match is loaded
+        assert wait_for(lambda: all(c.disabled for c in srv.gui.match_refused_controls()))
         srv.submit(C.LoadScenario("narrow_gap"))
         assert isinstance(srv.session, Session)
         assert wait_for(lambda: not srv.scene.team.robots)
+        assert wait_for(lambda: not any(c.disabled for c in srv.gui.match_refused_controls()))
         srv.submit(C.LoadScenario("soccer_defenders"))
         assert isinstance(srv.session, SoccerSession)
         assert wait_for(lambda: len(srv.scene.team.robots) == 3)
+        assert wait_for(lambda: srv.gui.push.disabled and srv.gui.replan.disabled)
     finally:
         srv.stop()
 

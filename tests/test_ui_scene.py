@@ -476,3 +476,23 @@ def test_camera_presets_are_an_enum_and_an_unknown_one_is_refused_by_name(
     assert np.array_equal(field.look_at, same.look_at)
     with pytest.raises(InvalidArgument, match="unknown camera preset 'zoom'; choose one of over"):
         viewer.view("zoom", lens)
+
+
+def test_a_match_greys_out_the_controls_it_refuses_and_a_robot_session_gets_them_back(
+    server: viser.ViserServer,
+) -> None:
+    from app.telemetry import RobotView
+
+    rec = Recorder()
+    _scene, gui = build(server, rec)
+    refused = gui.match_refused_controls()
+    assert len(refused) == 14 and not any(c.disabled for c in refused)
+    zero = np.zeros(3)
+    robot = RobotView(0, "blue", "player", "approach", zero, zero, np.r_[1.0, zero], np.zeros(25))
+    gui.sync_controls(replace(rec.tel, robots=(robot,)))
+    assert all(c.disabled for c in refused)
+    # what a match takes stays usable: play, mode, scenario, the gait, the ball's inputs
+    kept = [gui.play, gui.mode, gui.scenario, gui.preset, gui.stabilise, *gui.gait.values()]
+    assert not any(c.disabled for c in [*kept, *gui.entry.obstacle.values()])
+    gui.sync_controls(rec.tel)  # a one-robot scenario loaded again
+    assert not any(c.disabled for c in refused)

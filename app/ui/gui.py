@@ -320,7 +320,30 @@ class PlaygroundGui:
         self.footprint_boxes: dict[int, viser.GuiCheckboxHandle] = {}
         self._footprint_key: tuple = ()
         self._sync_footprint_boxes(tel)
+        self._in_match: bool | None = None
+        self._sync_match_controls(tel)
         self._bind()
+
+    def match_refused_controls(self) -> list[Any]:
+        """The controls a soccer match refuses (app/soccer/live.py: every robot plans its own
+        paths to its own goal): the planner, the target, adding and removing obstacles (the
+        selected obstacle's inputs stay: the ball is obstacle 0), the push."""
+        return [
+            self.planner, self.time_limit, self.clearance, self.auto_replan, self.replan,
+            *self.entry.target.values(), self.entry.apply_target,
+            self.add_obstacle, self.remove_obstacle,
+            self.push_direction, self.push_strength, self.push,
+        ]  # fmt: skip
+
+    def _sync_match_controls(self, tel: Telemetry) -> None:
+        """Grey out what a match refuses while a match is loaded (and only then), so a click
+        there is not a refusal in the message line."""
+        in_match = bool(tel.robots)
+        if in_match == self._in_match:
+            return
+        self._in_match = in_match
+        for handle in self.match_refused_controls():
+            handle.disabled = in_match
 
     # ----------------------------------------------------------------- guard and submit
     def show_message(self, text: str) -> None:
@@ -466,6 +489,7 @@ class PlaygroundGui:
         if tel.scenario in self.scenario.options:
             wanted["scenario"] = (self.scenario, tel.scenario)
         self._sync_footprint_boxes(tel)
+        self._sync_match_controls(tel)
         labels = robot_labels(tel)
         if tuple(self.robot.options) != labels:
             self._sync.active = True
