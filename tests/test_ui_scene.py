@@ -478,21 +478,28 @@ def test_camera_presets_are_an_enum_and_an_unknown_one_is_refused_by_name(
         viewer.view("zoom", lens)
 
 
-def test_a_match_greys_out_the_controls_it_refuses_and_a_robot_session_gets_them_back(
+def test_a_match_greys_out_what_it_refuses_and_a_robot_session_gets_it_back(
     server: viser.ViserServer,
 ) -> None:
     from app.telemetry import RobotView
 
     rec = Recorder()
-    _scene, gui = build(server, rec)
+    scene, gui = build(server, rec)
     refused = gui.match_refused_controls()
     assert len(refused) == 14 and not any(c.disabled for c in refused)
     zero = np.zeros(3)
     robot = RobotView(0, "blue", "player", "approach", zero, zero, np.r_[1.0, zero], np.zeros(25))
-    gui.sync_controls(replace(rec.tel, robots=(robot,)))
+    match = replace(rec.tel, robots=(robot,))
+    gui.sync_controls(match)
+    scene.update(match)
     assert all(c.disabled for c in refused)
+    # the target shows the shown robot's goal with nothing to drag
+    t = scene.target
+    assert t.active_axes == (False, False, False) and t.disable_rotations and t.disable_sliders
     # what a match takes stays usable: play, mode, scenario, the gait, the ball's inputs
     kept = [gui.play, gui.mode, gui.scenario, gui.preset, gui.stabilise, *gui.gait.values()]
     assert not any(c.disabled for c in [*kept, *gui.entry.obstacle.values()])
     gui.sync_controls(rec.tel)  # a one-robot scenario loaded again
+    scene.update(rec.tel)
     assert not any(c.disabled for c in refused)
+    assert t.active_axes == (True, True, False) and not t.disable_rotations

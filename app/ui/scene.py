@@ -890,6 +890,7 @@ class PlaygroundScene:
             thickness=0.04,
         )
         self.target.on_update(self._target_event)
+        self._target_locked = False
 
         self.path_line = sc.add_line_segments(
             "/layers/path/line", points=_HIDDEN_SEGMENT, colors=COLOR["path"], thickness=0.03
@@ -1032,6 +1033,7 @@ class PlaygroundScene:
         self.feet_plan.visible = shown
 
     def _update_target(self, tel: Telemetry) -> None:
+        self._lock_target(bool(tel.robots))
         t = np.asarray(tel.target, dtype=float)
         if not self._target_snap.follow(t, time.monotonic()):
             return  # being dragged, or released and not yet applied by the session
@@ -1040,6 +1042,17 @@ class PlaygroundScene:
         self._last_target = t.copy()
         self.target.position = (t[0], t[1], 0.0)
         self.target.wxyz = wxyz_from_yaw(t[2])
+
+    def _lock_target(self, locked: bool) -> None:
+        """A match sets every robot's goal itself (a dragged target would be refused): there the
+        target shows the shown robot's goal with no handles to drag; a one-robot scenario gets
+        them back."""
+        if locked == self._target_locked:
+            return
+        self._target_locked = locked
+        self.target.active_axes = (False, False, False) if locked else (True, True, False)
+        self.target.disable_rotations = locked
+        self.target.disable_sliders = locked
 
     def _update_plan(self, tel: Telemetry) -> None:
         path = np.asarray(tel.path, dtype=float).reshape(-1, 3)
