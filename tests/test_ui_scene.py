@@ -484,9 +484,11 @@ def test_a_match_greys_out_what_it_refuses_and_a_robot_session_gets_it_back(
     from app.telemetry import RobotView
 
     rec = Recorder()
+    rec.tel = make_telemetry(mode="physics")
     scene, gui = build(server, rec)
     refused = gui.match_refused_controls()
-    assert len(refused) == 14 and not any(c.disabled for c in refused)
+    push = gui.physics_only_controls()
+    assert len(refused) == 14 and len(push) == 3 and not any(c.disabled for c in refused)
     zero = np.zeros(3)
     robot = RobotView(0, "blue", "player", "approach", zero, zero, np.r_[1.0, zero], np.zeros(25))
     match = replace(rec.tel, robots=(robot,))
@@ -503,3 +505,9 @@ def test_a_match_greys_out_what_it_refuses_and_a_robot_session_gets_it_back(
     scene.update(rec.tel)
     assert not any(c.disabled for c in refused)
     assert t.active_axes == (True, True, False) and not t.disable_rotations
+    # kinematic mode greys out the push alone (a push needs physics), and physics gives it back
+    gui.sync_controls(replace(rec.tel, mode="kinematic"))
+    assert [c.disabled for c in refused] == [c in push for c in refused]
+    assert not gui.stabilise.disabled  # the switch is kept for the next physics walk
+    gui.sync_controls(rec.tel)
+    assert not any(c.disabled for c in refused)

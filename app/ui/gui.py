@@ -49,6 +49,7 @@ from app.ui.scene import COLOR
 from app.ui.viewer import Viewer
 from planner.limits import DEFAULT_PLANNER
 from sim.gait.params import GaitParams
+from sim.physics.world import Mode
 
 #: The preset picker's entry for "keep the sliders' gait".
 NO_PRESET = "(sliders)"
@@ -320,8 +321,8 @@ class PlaygroundGui:
         self.footprint_boxes: dict[int, viser.GuiCheckboxHandle] = {}
         self._footprint_key: tuple = ()
         self._sync_footprint_boxes(tel)
-        self._in_match: bool | None = None
-        self._sync_match_controls(tel)
+        self._refusing: tuple[bool, bool] | None = None
+        self._sync_refused_controls(tel)
         self._bind()
 
     def match_refused_controls(self) -> list[Any]:
@@ -331,19 +332,27 @@ class PlaygroundGui:
         return [
             self.planner, self.time_limit, self.clearance, self.auto_replan, self.replan,
             *self.entry.target.values(), self.entry.apply_target,
-            self.add_obstacle, self.remove_obstacle,
-            self.push_direction, self.push_strength, self.push,
+            self.add_obstacle, self.remove_obstacle, *self.physics_only_controls(),
         ]  # fmt: skip
 
-    def _sync_match_controls(self, tel: Telemetry) -> None:
-        """Grey out what a match refuses while a match is loaded (and only then), so a click
-        there is not a refusal in the message line."""
-        in_match = bool(tel.robots)
-        if in_match == self._in_match:
+    def physics_only_controls(self) -> list[Any]:
+        """The controls kinematic mode refuses (a push needs physics): the push's."""
+        return [self.push_direction, self.push_strength, self.push]
+
+    def _sync_refused_controls(self, tel: Telemetry) -> None:
+        """Grey out what the session would refuse, so a click there is not a refusal in the
+        message line: in a match what a match refuses, in kinematic mode the push (the
+        session's own checks stay)."""
+        key = (bool(tel.robots), tel.mode == Mode.PHYSICS)
+        if key == self._refusing:
             return
-        self._in_match = in_match
+        self._refusing = key
+        in_match, physics = key
+        off = self.match_refused_controls() if in_match else []
+        if not physics:
+            off += self.physics_only_controls()
         for handle in self.match_refused_controls():
-            handle.disabled = in_match
+            handle.disabled = any(handle is o for o in off)
 
     # ----------------------------------------------------------------- guard and submit
     def show_message(self, text: str) -> None:
@@ -489,7 +498,7 @@ class PlaygroundGui:
         if tel.scenario in self.scenario.options:
             wanted["scenario"] = (self.scenario, tel.scenario)
         self._sync_footprint_boxes(tel)
-        self._sync_match_controls(tel)
+        self._sync_refused_controls(tel)
         labels = robot_labels(tel)
         if tuple(self.robot.options) != labels:
             self._sync.active = True
