@@ -46,7 +46,7 @@ _E = TypeVar("_E", Side, Support, Phase)
 
 def enum_member(kind: type[_E], value: object, what: str) -> _E:
     """``value`` as a member of ``kind`` (its plain string is accepted); GaitError otherwise."""
-    if type(value) is kind:  # the engine's own samples: no lookup on the tick path
+    if type(value) is kind:
         return value
     try:
         return kind(value)
@@ -70,7 +70,8 @@ class Footstep:
     executed: bool = False
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "side", enum_member(Side, self.side, "Footstep side"))
+        if type(self.side) is not Side:  # the engine's own footsteps skip this
+            object.__setattr__(self, "side", enum_member(Side, self.side, "Footstep side"))
 
     def __repr__(self) -> str:
         state = "done" if self.executed else "plan"
@@ -105,6 +106,8 @@ class GaitSample:
     torso_yaw_offset: float = 0.0
 
     def __post_init__(self) -> None:
+        if type(self.phase) is Phase and type(self.support) is Support:
+            return  # the engine's own samples: one check on the tick path
         object.__setattr__(self, "phase", enum_member(Phase, self.phase, "GaitSample phase"))
         support = enum_member(Support, self.support, "GaitSample support")
         object.__setattr__(self, "support", support)
