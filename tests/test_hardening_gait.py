@@ -83,7 +83,10 @@ def test_a_segment_of_unknown_nature_is_refused_by_name():
     assert shift_segment(Frame(0, 0, 0), "end-shift", 0.0, 0.1, **ok, nature="rotate").nature is (
         Nature.ROTATE
     )
-    with pytest.raises(GaitError, match="nature must be one of translate, rotate, step"):
+    with pytest.raises(
+        GaitError,
+        match="segment end-shift: nature must be one of 'translate', 'rotate', 'step', got 'hop'",
+    ):
         shift_segment(Frame(0, 0, 0), "end-shift", 0.0, 0.1, **ok, nature="hop")
 
 
@@ -91,7 +94,7 @@ def test_sides_supports_and_phases_are_enums_and_a_wrong_one_is_refused_by_name(
     import numpy as np
 
     from sim.gait.frames import Frame
-    from sim.gait.segments import lip_segment
+    from sim.gait.segments import Segment, lip_segment
     from sim.gait.types import Footstep, GaitSample, Phase
     from sim.sides import SIDES, Side, Support
 
@@ -121,6 +124,10 @@ def test_sides_supports_and_phases_are_enums_and_a_wrong_one_is_refused_by_name(
     assert seg.support is Support.RIGHT and seg.swing is None  # mirrored frame: sides swap
     with pytest.raises(GaitError, match="segment phase must be one of"):
         lip_segment(Frame(0, 0, 0), "hop", 0.0, 0.2, support=Side.LEFT, **ok, tc=0.17)
+    with pytest.raises(GaitError, match="segment step: kind must be one of 'lip', 'shift', got"):
+        Segment("step", "x", 0.0, 0.2, support="left", swing=None, height=0.0, tc=0.17,
+                **{k: (0.0, 0.0) for k in ("zmp_desired", "c0", "v0", "zmp", "c1")},
+                **{k: (0.0, 0.0, 0.0) for k in ("left0", "left1", "right0", "right1")})  # fmt: skip
     with pytest.raises(GaitError, match="segment step: swing must be one of 'left', 'right'"):
         lip_segment(Frame(0, 0, 0), "step", 0.0, 0.2, support=Side.LEFT, swing="mid", **ok, tc=0.17)
 

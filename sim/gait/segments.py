@@ -105,13 +105,9 @@ class Segment:
     ) -> None:
         if not (T > 0.0 and math.isfinite(T)):
             raise GaitError(f"segment {phase}: duration must be finite and > 0, got {T!r}")
-        try:
-            kind = SegmentKind(kind)
-        except ValueError:
-            raise GaitError(
-                f"segment {phase}: kind must be 'lip' or 'shift', got {kind!r}"
-            ) from None
         phase = enum_member(Phase, phase, "segment phase")
+        kind = enum_member(SegmentKind, kind, f"segment {phase}: kind")
+        nature = enum_member(Nature, nature, f"segment {phase}: nature")
         support = enum_member(Support, support, f"segment {phase}: support")
         swing = None if swing is None else enum_member(Side, swing, f"segment {phase}: swing")
         self.phase, self.kind, self.t0, self.T = phase, kind, t0, T
@@ -119,12 +115,6 @@ class Segment:
         self.c0, self.v0, self.zmp, self.c1 = c0, v0, zmp, c1
         self.left0, self.left1, self.right0, self.right1 = left0, left1, right0, right1
         self.swing, self.height, self.arc_center = swing, height, arc_center
-        try:
-            nature = Nature(nature)
-        except ValueError:
-            raise GaitError(
-                f"segment {phase}: nature must be one of {', '.join(Nature)}, got {nature!r}"
-            ) from None
         self.request_id, self.nature = request_id, nature
         self._tc = tc
         self._cut: float | None = None

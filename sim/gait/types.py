@@ -41,7 +41,7 @@ class Phase(StrEnum):
 #: The pre-steps: the double-support primitive before a walk's or a turn's first swing.
 PRE_STEPS = frozenset({Phase.PRE_STEP, Phase.TURN_PRE_STEP})
 
-_E = TypeVar("_E", Side, Support, Phase)
+_E = TypeVar("_E", bound=StrEnum)
 
 
 def enum_member(kind: type[_E], value: object, what: str) -> _E:
