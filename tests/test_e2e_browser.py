@@ -19,17 +19,9 @@ from app.ui import camera as cam
 from app.ui import handlers as h
 from app.ui.browser import CHROMIUM, chromium, open_playground
 from app.ui.viewer import CAMERA_BUTTONS
+from tests.polling import wait_for
 
 pytestmark = pytest.mark.browser
-
-
-def wait_for(pred: Callable[[], bool], timeout: float = 15.0) -> bool:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if pred():
-            return True
-        time.sleep(0.05)
-    return False
 
 
 def events_quiet(server, seconds: float) -> bool:

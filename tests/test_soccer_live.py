@@ -11,6 +11,10 @@ import pytest
 from app import commands as C
 from app.session import Session
 from app.soccer.live import SoccerSession, open_session
+from tests.polling import wait_for
+
+#: [s] a server loop gets to show a swapped session on 2 busy cores
+SLOW = 30.0
 
 
 def _ticks(s, n: int) -> None:
@@ -68,58 +72,38 @@ def test_open_session_picks_the_kind_of_session() -> None:
 
 
 def test_server_draws_every_robot_and_swaps_the_session_kind() -> None:
-    import time
-
     from app.ui.server import PlaygroundServer
 
     srv = PlaygroundServer(port=8743, scenario="soccer_2v2", mode="kinematic")
 
-    def wait_for(cond, timeout: float = 20.0) -> bool:
-        t0 = time.monotonic()
-        while time.monotonic() - t0 < timeout:
-            if cond():
-                return True
-            time.sleep(0.05)
-        return False
-
     try:
-        assert wait_for(lambda: len(srv.scene.team.robots) == 3)  # the shown robot is /robot
+        assert wait_for(lambda: len(srv.scene.team.robots) == 3, SLOW)  # the shown robot is /robot
         assert srv.gui.robot.options[2] == "robot 2 · red · player"
         # the controls a match refuses are greyed out only while a match is loaded
-        assert wait_for(lambda: all(c.disabled for c in srv.gui.match_refused_controls()))
+        assert wait_for(lambda: all(c.disabled for c in srv.gui.match_refused_controls()), SLOW)
         srv.submit(C.LoadScenario("narrow_gap"))
         assert isinstance(srv.session, Session)
-        assert wait_for(lambda: not srv.scene.team.robots)
-        assert wait_for(lambda: not any(c.disabled for c in srv.gui.match_refused_controls()))
+        assert wait_for(lambda: not srv.scene.team.robots, SLOW)
+        assert wait_for(lambda: not any(c.disabled for c in srv.gui.match_refused_controls()), SLOW)
         srv.submit(C.LoadScenario("soccer_defenders"))
         assert isinstance(srv.session, SoccerSession)
-        assert wait_for(lambda: len(srv.scene.team.robots) == 3)
-        assert wait_for(lambda: srv.gui.push.disabled and srv.gui.replan.disabled)
+        assert wait_for(lambda: len(srv.scene.team.robots) == 3, SLOW)
+        assert wait_for(lambda: srv.gui.push.disabled and srv.gui.replan.disabled, SLOW)
     finally:
         srv.stop()
 
 
 def test_each_robots_footprints_have_their_own_checkbox() -> None:
-    import time
-
     from app.ui.server import PlaygroundServer
 
     srv = PlaygroundServer(port=8744, scenario="soccer_2v2", mode="kinematic")
-
-    def wait_for(cond, timeout: float = 30.0) -> bool:
-        t0 = time.monotonic()
-        while time.monotonic() - t0 < timeout:
-            if cond():
-                return True
-            time.sleep(0.05)
-        return False
 
     def drawn(index: int) -> int:  # footprints robot ``index``'s batch shows
         return int(np.count_nonzero(srv.scene.team.feet[index].handle.batched_scales))
 
     try:
         boxes = srv.gui.footprint_boxes
-        assert wait_for(lambda: sorted(boxes) == [0, 1, 2, 3])
+        assert wait_for(lambda: sorted(boxes) == [0, 1, 2, 3], SLOW)
         assert [boxes[i].label for i in range(4)] == [
             "robot 0 · blue",
             "robot 1 · blue",
@@ -128,20 +112,20 @@ def test_each_robots_footprints_have_their_own_checkbox() -> None:
         ]
         srv.submit(C.Play())
         # robot 2 (red attacker) walks: its batch shows its executed footholds
-        assert wait_for(lambda: 2 in srv.scene.team.feet and drawn(2) >= 4)
+        assert wait_for(lambda: 2 in srv.scene.team.feet and drawn(2) >= 4, SLOW)
         tel = srv.session.snapshot()
         assert drawn(2) >= len(tel.robots[2].footsteps) - 2  # the batch follows within a frame
         boxes[2].value = False
-        assert wait_for(lambda: not srv.scene.team.feet[2].handle.visible)
+        assert wait_for(lambda: not srv.scene.team.feet[2].handle.visible, SLOW)
         assert srv.scene.team.feet[1].handle.visible and srv.scene.feet_done.visible
         boxes[0].value = False  # the shown robot: its own footprints layer
-        assert wait_for(lambda: not srv.scene.feet_done.visible)
+        assert wait_for(lambda: not srv.scene.feet_done.visible, SLOW)
         assert not srv.scene.feet_plan.visible and srv.scene.team.feet[3].handle.visible
         boxes[2].value = True
-        assert wait_for(lambda: srv.scene.team.feet[2].handle.visible)
+        assert wait_for(lambda: srv.scene.team.feet[2].handle.visible, SLOW)
         assert srv.scene.view.hidden_footprints == {0}
         srv.submit(C.LoadScenario("soccer_defenders"))  # new robots: new boxes, all ticked
-        assert wait_for(lambda: srv.gui.footprint_boxes is not boxes)
+        assert wait_for(lambda: srv.gui.footprint_boxes is not boxes, SLOW)
         assert all(b.value for b in srv.gui.footprint_boxes.values())
         assert srv.scene.view.hidden_footprints == frozenset()
     finally:
