@@ -20,6 +20,7 @@ import time
 import numpy as np
 
 from app import commands as C
+from app.pacing import wait_for
 from app.scenario import load_scenario
 from app.session import Session
 from planner import PLANNERS
@@ -30,15 +31,8 @@ assert set(DRAG_PLANNERS) <= set(PLANNERS), DRAG_PLANNERS
 DRAG_RATE = 20.0  # Hz
 DRAG_SECONDS = 1.0
 SETTLE_TIMEOUT = 30.0
-
-
-def _wait(cond, timeout: float) -> bool:  # noqa: ANN001 - a predicate
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if cond():
-            return True
-        time.sleep(0.005)
-    return False
+#: [s] between looks at the session while timing a drag's plan
+POLL = 0.005
 
 
 def _drag(s: Session, rng: random.Random, x0: float, y0: float) -> tuple[float, float, bool]:
@@ -52,19 +46,21 @@ def _drag(s: Session, rng: random.Random, x0: float, y0: float) -> tuple[float, 
         s.submit(C.SetTarget(x, y, a))
         time.sleep(1.0 / DRAG_RATE)
     release = time.monotonic() - 1.0 / DRAG_RATE  # the last re-target went out one period ago
-    _wait(s.commands_applied, 1.0)
+    wait_for(s.commands_applied, 1.0, period=POLL)
     with s.lock:
         number = client.newest
-    _wait(
-        lambda: any((n_, st) == (number, "final") for n_, st, _ in client.accepted), SETTLE_TIMEOUT
-    )
+
+    def final_in() -> bool:
+        return any((n_, st) == (number, "final") for n_, st, _ in client.accepted)
+
+    wait_for(final_in, SETTLE_TIMEOUT, period=POLL)
     times = {stage: t for n_, stage, t in client.accepted if n_ == number}
     first = min(times.values(), default=math.nan) - release
     final = times.get("final", math.nan) - release
     with s.lock:  # the accepted log is written in the tick that installs the plan
         path = s.plan_path
     ends = path is not None and bool(np.allclose(path.waypoints[-1][:2], pts[-1], atol=1e-9))
-    _wait(lambda: not client.busy, SETTLE_TIMEOUT)
+    wait_for(lambda: not client.busy, SETTLE_TIMEOUT, period=POLL)
     return first, final, ends
 
 
@@ -83,12 +79,13 @@ def bench_drag(reps: int = 10, budget: float = 0.3, seed: int = 15) -> None:
         s = Session(sc, planning="async")
         s.start()  # the session's own real-time loop, as under the server
         try:
-            _wait(lambda s=s: s.plan_path is not None, SETTLE_TIMEOUT)  # worker warm
+            # the planning worker warm
+            wait_for(lambda s=s: s.plan_path is not None, SETTLE_TIMEOUT, period=POLL)
             s.submit(C.SetPlanner(name=name, time_limit=budget))
             firsts, finals, ends = [], [], 0
             for _ in range(reps):
                 s.submit(C.SetTarget(g.x, g.y, g.yaw))
-                _wait(lambda s=s: not s.planner_client.busy, SETTLE_TIMEOUT)
+                wait_for(lambda s=s: not s.planner_client.busy, SETTLE_TIMEOUT, period=POLL)
                 first, final, ok = _drag(s, rng, g.x - 0.5, g.y)
                 firsts.append(first)
                 finals.append(final)

@@ -4,7 +4,8 @@
 schedule is absolute (a slow tick is caught up by the next ones) and is dropped when it falls more
 than ``MAX_LAG`` behind (after a pause of the process, say), so it never runs a burst of ticks.
 ``drain`` applies every queued command; a command that raises one of ``errors`` becomes a message
-and the rest still apply.
+and the rest still apply. ``wait_for`` polls a condition another thread makes true (the drag
+bench, the server and browser tests).
 """
 
 from __future__ import annotations
@@ -109,3 +110,14 @@ class PacedLoop:
         with self._lock:
             self._event(EventKind.ERROR, f"internal error: {type(e).__name__}: {e}")
             self.playing = False
+
+
+def wait_for(pred: Callable[[], bool], timeout: float = 15.0, period: float = 0.05) -> bool:
+    """Poll ``pred`` every ``period`` [s] until it holds (True) or ``timeout`` [s] passes
+    (False)."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if pred():
+            return True
+        time.sleep(period)
+    return False

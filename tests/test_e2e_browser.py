@@ -14,12 +14,12 @@ import pytest
 from playwright.sync_api import TimeoutError as PlaywrightTimeout
 
 from app.commands import Pause, Play
+from app.pacing import wait_for
 from app.telemetry import RECORD_SECONDS
 from app.ui import camera as cam
 from app.ui import handlers as h
 from app.ui.browser import CHROMIUM, chromium, open_playground
 from app.ui.viewer import CAMERA_BUTTONS
-from tests.polling import wait_for
 
 pytestmark = pytest.mark.browser
 

@@ -17,6 +17,8 @@ from pathlib import Path
 
 import pytest
 
+from app.pacing import wait_for as poll
+
 try:
     import psutil
 except ImportError:  # /proc is enough on Linux
@@ -70,11 +72,8 @@ def free_port() -> int:
 
 
 def wait_for(condition, timeout: float, what: str) -> None:
-    end = time.monotonic() + timeout
-    while not condition():
-        if time.monotonic() > end:
-            raise AssertionError(f"timed out waiting for {what}")
-        time.sleep(0.1)
+    if not poll(condition, timeout, period=0.1):
+        raise AssertionError(f"timed out waiting for {what}")
 
 
 def interrupt(cmd: list[str], tmp_path: Path, sig: int, ready, n_children: int):

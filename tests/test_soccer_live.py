@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 from app import commands as C
+from app.pacing import wait_for
 from app.session import Session
 from app.soccer.live import SoccerSession, open_session
-from tests.polling import wait_for
 
 #: [s] a server loop gets to show a swapped session on 2 busy cores
 SLOW = 30.0
