@@ -55,7 +55,7 @@ from sim.physics.ball import (
 )
 from sim.physics.client import SharedClient, WorldConfig, configure_client
 from sim.physics.errors import PhysicsError
-from sim.physics.world import MODES, Measurement, Mode, World, standing_sample
+from sim.physics.world import Measurement, Mode, World, as_mode, standing_sample
 from sim.robot.errors import RobotError
 from sim.robot.model import NAO_LIP_HEIGHT, SOLE_SIZE
 
@@ -104,11 +104,9 @@ class Arena:
         walls: tuple[Wall, ...] = (),
         config: WorldConfig | None = None,
     ) -> None:
-        if not isinstance(mode, str) or mode not in MODES:
-            raise PhysicsError(f"mode must be one of {MODES}, got {mode!r}")
+        self.mode = as_mode(mode)
         self.params = params or GaitParams(com_height=NAO_LIP_HEIGHT)
         self.config = config or WorldConfig()
-        self.mode = Mode(mode)
         self.ball_spec = ball
         self.posts, self.walls = tuple(posts), tuple(walls)
         self.robots: list[World] = []

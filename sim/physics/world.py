@@ -58,6 +58,15 @@ class Mode(StrEnum):
 
 #: The modes' names (the scenario loader, the session and the UI's dropdown take them from here).
 MODES = tuple(m.value for m in Mode)
+
+
+def as_mode(mode: object) -> Mode:
+    """``mode`` (a :class:`Mode` or its name) as a Mode; PhysicsError naming the choices."""
+    if not isinstance(mode, str) or mode not in MODES:
+        raise PhysicsError(f"mode must be one of {MODES}, got {mode!r}")
+    return Mode(mode)
+
+
 #: A planned-torso jump between consecutive samples beyond this (m, rad) means a new plan frame.
 REBASE_JUMP = (0.05, 0.2)
 #: Posture-solver COM tolerance [m] per mode: the kinematic world *is* the plan (its COM is
@@ -164,11 +173,9 @@ class World:
         gui: bool = False,
         shared: SharedClient | None = None,
     ) -> None:
-        if not isinstance(mode, str) or mode not in MODES:
-            raise PhysicsError(f"mode must be one of {MODES}, got {mode!r}")
+        self.mode = as_mode(mode)
         self.params = params or GaitParams(com_height=NAO_LIP_HEIGHT)
         self.config = config or WorldConfig()
-        self.mode = Mode(mode)
         sub = self.params.sample_time / self.config.time_step
         self.substeps = round(sub)
         if abs(sub - self.substeps) > 1e-6 or self.substeps < 1:
