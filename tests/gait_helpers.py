@@ -99,6 +99,23 @@ def check_standing(engine: WalkEngine, samples: list[GaitSample]) -> None:
     assert math.dist(mid, last.com[:2]) < 1e-9
 
 
+def check_walk(
+    engine: WalkEngine,
+    samples: list[GaitSample],
+    segs: list[Segment],
+    *,
+    closed_form: bool = True,
+    max_speed: float = 0.6,
+) -> None:
+    """The checks every engine walk passes: continuity, the closed form (off for a gait whose
+    T_C is not the default's), the samples' clearance, ZMP and speed, and the standing end."""
+    check_continuity(segs)
+    if closed_form:
+        check_closed_form(samples, segs)
+    check_samples(samples, max_speed=max_speed)
+    check_standing(engine, samples)
+
+
 def ang_err(a: float, b: float) -> float:
     return abs((a - b + math.pi) % (2 * math.pi) - math.pi)
 

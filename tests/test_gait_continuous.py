@@ -19,22 +19,15 @@ from sim.gait.frames import relative
 from sim.gait.requests import end_pose
 from tests.gait_helpers import (
     ang_err,
-    check_closed_form,
     check_continuity,
     check_samples,
     check_standing,
+    check_walk,
     run_collect,
 )
 
 P = GaitParams()
 DEG = math.pi / 180.0
-
-
-def full_check(e, samples, segs):
-    check_continuity(segs)
-    check_closed_form(samples, segs)
-    check_samples(samples)
-    check_standing(e, samples)
 
 
 # ---------------------------------------------------------------------------------------- arcs
@@ -52,7 +45,7 @@ def test_arc_ends_at_the_requested_pose(req):
     start = e.pose
     e.request(req)
     samples, segs = run_collect(e)
-    full_check(e, samples, segs)
+    check_walk(e, samples, segs)
     goal = end_pose(start, [req])
     x, y, yaw = e.pose
     assert math.dist((x, y), goal[:2]) < 1e-3
@@ -130,7 +123,7 @@ def test_speed_fraction_shortens_the_steps():
         e = WalkEngine(P)
         e.request(Translate(1.0, speed=speed, turn=1e-3))
         samples, segs = run_collect(e)
-        full_check(e, samples, segs)
+        check_walk(e, samples, segs)
         xs = [f.x for f in e.footsteps if f.executed and f.side == "left"]
         lengths[speed] = max(b - a for a, b in zip(xs, xs[1:], strict=False))
     assert lengths[1.0] <= 2 * P.max_step_x + 2e-3
@@ -151,7 +144,7 @@ def test_turn_only_arc_walks():
     e = WalkEngine(P)
     rid = e.request(Translate(0.0, 0.0, turn=0.25))
     samples, segs = run_collect(e)
-    full_check(e, samples, segs)
+    check_walk(e, samples, segs)
     assert e.request_log[rid].status == "finished"
     assert ang_err(e.pose[2], 0.25) < 1e-9 and math.hypot(*e.pose[:2]) < 1e-9
 
@@ -162,7 +155,7 @@ def test_short_request_in_a_chain_adds_short_steps_only():
     e.follow(Translate(0.02, 0.0))
     e.follow(Translate(0.5))
     samples, segs = run_collect(e)
-    full_check(e, samples, segs)
+    check_walk(e, samples, segs)
     assert sum(1 for s in segs if s.phase == "start-shift") == 1
     assert abs(e.pose[0] - 1.12) < 1e-3 and abs(e.pose[1]) < 1e-3
 
@@ -177,7 +170,7 @@ def test_a_short_fast_start_takes_more_shorter_steps():
     rid = e.request(Translate(0.24))
     nxt = e.follow(Translate(0.0, 0.1))
     samples, segs = run_collect(e)
-    full_check(e, samples, segs)
+    check_walk(e, samples, segs)
     assert e.request_log[rid].status == "finished", e.request_log[rid].message
     assert e.request_log[nxt].status == "finished"
     xs = sorted({round(f[0], 6) for s in segs for f in (s.left1, s.right1)})
@@ -213,10 +206,8 @@ def test_a_fast_lone_start_lengthens_its_first_step_to_keep_the_zmp_in_the_sole(
             w.tick(s)  # RobotError if a leg cannot reach
     reach = max(math.dist(s.com[:2], f[:2]) for s in samples for f in (s.left_foot, s.right_foot))
     assert reach < 0.1
-    check_continuity(segs)
-    check_closed_form(samples, segs)
-    check_samples(samples, max_speed=0.85)  # cruise l_x/T_st 0.70 m/s, 0.81 m/s after the start
-    check_standing(e, samples)
+    # cruise l_x/T_st 0.70 m/s, 0.81 m/s after the start
+    check_walk(e, samples, segs, max_speed=0.85)
     assert e.request_log[rid].status == "finished"
     assert abs(e.pose[0] - 4.0) < 1e-3 and abs(e.pose[1]) < 1e-3
 
@@ -242,10 +233,7 @@ def test_a_fast_lone_stop_halves_its_last_step_so_the_com_stops_over_the_feet():
     e = WalkEngine(fast)
     rid = e.request(Translate(4.0))
     samples, segs = run_collect(e)
-    check_continuity(segs)
-    check_closed_form(samples, segs)
-    check_samples(samples, max_speed=0.85)
-    check_standing(e, samples)
+    check_walk(e, samples, segs, max_speed=0.85)
     xs = sorted({round(f[0], 9) for g in segs for f in (g.left1, g.right1)})
     assert xs[-1] - xs[-2] == pytest.approx(0.5 * lx, abs=1e-9)  # the halved last step
     limit = 0.5 * fast.sole_length
@@ -324,9 +312,8 @@ def test_a_chained_stop_comes_to_rest_over_the_feet(preset):
     rid = e.request(Translate(2.0))
     nxt = e.follow(Translate(2.0))
     samples, segs = run_collect(e)
-    check_continuity(segs)  # (check_closed_form assumes the default GaitParams' T_C)
-    check_samples(samples, max_speed=0.85)
-    check_standing(e, samples)
+    # (the closed-form check assumes the default GaitParams' T_C)
+    check_walk(e, samples, segs, closed_form=False, max_speed=0.85)
     assert e.request_log[rid].status == e.request_log[nxt].status == "finished"
     last = [s for s in samples if s.phase == "last-step"]
     shift = [s for s in samples if s.phase == "end-shift"]
@@ -372,7 +359,7 @@ def test_reentry_delay_at_most_one_step(name):
         rid = e.request(second)
         s2, g2 = run_collect(e)
         samples, segs = s1 + s2, g1 + [g for g in g2 if not g1 or g is not g1[-1]]
-        full_check(e, samples, segs)
+        check_walk(e, samples, segs)
         rec = e.request_log[rid]
         assert rec.status == "finished", rec
         first_own = next(s.t for s in samples if s.request_id == rid)
@@ -417,7 +404,7 @@ def test_chain_of_mixed_requests_never_stands_still():
     pose = e.pose
     ids = [e.request(chain[0])] + [e.follow(r) for r in chain[1:]]
     samples, segs = run_collect(e)
-    full_check(e, samples, segs)
+    check_walk(e, samples, segs)
     phases = [s.phase for s in samples]
     while phases[-1] == "stand":  # the sample after the final halt
         phases.pop()
@@ -450,7 +437,7 @@ def test_request_replaces_the_chain_and_stop_ends_it():
     stop = e.follow(Stop())
     after = e.follow(Translate(0.3))
     samples, segs = run_collect(e)
-    full_check(e, samples, segs)
+    check_walk(e, samples, segs)
     log = e.request_log
     assert log[new].status == "finished" and log[stop].status == "finished"
     assert log[after].status == "finished" and log[after].t_motion > log[stop].t_ended - 1e-9
@@ -495,9 +482,7 @@ def test_random_requests_and_chains(seq):
     while not e.is_standing:
         step()
         assert e.t < 300.0
-    check_continuity(segs)
-    check_samples(samples)
-    check_standing(e, samples)
+    check_walk(e, samples, segs, closed_form=False)
     log = e.request_log
     assert all(r.status in ("finished", "superseded", "failed") for r in log.values()), log
     done = [r for r in log.values() if r.status == "finished" and r.t_motion is not None]

@@ -23,9 +23,7 @@ from hypothesis import strategies as st
 from sim.gait import GaitError, GaitParams, Rotate, Stop, Translate, WalkEngine
 from tests.gait_helpers import (
     ang_err,
-    check_continuity,
-    check_samples,
-    check_standing,
+    check_walk,
     com_off_feet,
 )
 
@@ -94,9 +92,7 @@ def test_random_requests_end_where_integrated(seq):
         step()
         assert e.t < 300.0
 
-    check_continuity(segs)
-    check_samples(samples)
-    check_standing(e, samples)
+    check_walk(e, samples, segs, closed_form=False)
     log = e.request_log
     assert all(r.status in ("finished", "superseded") for r in log.values()), log
     steps = e.footsteps

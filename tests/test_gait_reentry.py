@@ -16,6 +16,7 @@ from tests.gait_helpers import (
     check_continuity,
     check_samples,
     check_standing,
+    check_walk,
     com_off_feet,
     com_off_feet_to_rest,
     run_collect,
@@ -32,9 +33,7 @@ def issue_mid_walk(first, t_issue, second, direct=True):
     rid = e.request(second)
     s2, g2 = run_collect(e)
     samples, segs = s1 + s2, g1 + [g for g in g2 if g is not g1[-1]]
-    check_continuity(segs)
-    check_samples(samples)
-    check_standing(e, samples)
+    check_walk(e, samples, segs, closed_form=False)
     return e, e.request_log[rid], com_x, segs
 
 

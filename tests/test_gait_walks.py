@@ -12,10 +12,8 @@ from sim.gait.lip import lip_state
 from sim.gait.rotation import MAX_TURN_STEPS, plan_turn, reflect_bisector, rest_zmps
 from tests.gait_helpers import (
     ang_err,
-    check_closed_form,
     check_continuity,
-    check_samples,
-    check_standing,
+    check_walk,
     run_collect,
 )
 
@@ -26,10 +24,7 @@ def walk(req, pose=(0.0, 0.0, 0.0)):
     e = WalkEngine(P, pose)
     rid = e.request(req)
     samples, segs = run_collect(e)
-    check_continuity(segs)
-    check_closed_form(samples, segs)
-    check_samples(samples)
-    check_standing(e, samples)
+    check_walk(e, samples, segs)
     assert e.request_log[rid].status == "finished"
     return e, samples, segs
 
@@ -159,10 +154,7 @@ def test_narrow_stance_turns_still_end_where_requested():
     e = WalkEngine(p)
     rid = e.request(Rotate(math.radians(-40.0)))
     samples, segs = run_collect(e)
-    check_continuity(segs)
-    check_closed_form(samples, segs)
-    check_samples(samples)
-    check_standing(e, samples)
+    check_walk(e, samples, segs)
     assert e.request_log[rid].status == "finished"
     assert ang_err(e.pose[2], math.radians(-40.0)) < math.radians(0.1)
     assert math.hypot(*e.pose[:2]) < 1e-3
