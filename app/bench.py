@@ -50,10 +50,11 @@ def bench_soak(minutes: float = 60.0, every: float = 4.0, seed: int = 1) -> None
     from app import commands as C
     from app.scenario import load_scenario
     from app.session import Session
+    from sim.physics.world import Mode
 
     print(f"\n== soak: {minutes:.0f} simulated minutes, a re-target every {every:.0f} s ==")
     print(f"{'mode':10s} {'wall s':>7s} {'RSS@5min MB':>12s} {'RSS end MB':>11s} {'growth':>7s}")
-    for mode in ("kinematic", "physics"):
+    for mode in (Mode.KINEMATIC, Mode.PHYSICS):
         rng = random.Random(seed)
         s = Session(load_scenario("cross_field").with_mode(mode), planning="sync")
         s.playing = True
@@ -79,10 +80,11 @@ def bench_session(out: Path) -> None:
     """Session tick cost (engine + world + bookkeeping), kinematic and physics, headless."""
     from app.scenario import load_scenario
     from app.session import Session
+    from sim.physics.world import Mode
 
     print("\n== session: cost per tick on narrow_gap (headless, planning inline) ==")
     print(f"{'mode':10s} {'ticks':>6s} {'us/tick':>9s} {'real-time x':>12s}")
-    for mode in ("kinematic", "physics"):
+    for mode in (Mode.KINEMATIC, Mode.PHYSICS):
         sc = load_scenario("narrow_gap").with_mode(mode)
         s = Session(sc, planning="sync")  # construction (URDF load, first plan) not timed
         s.playing = True

@@ -108,6 +108,8 @@ def _backend_args(p: argparse.ArgumentParser) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from sim.physics.world import MODES
+
     ap = argparse.ArgumentParser(
         prog="playground",
         description="Humanoid path-planning playground: OMPL + 3D-LIP walking + NAO in PyBullet.",
@@ -118,13 +120,13 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1)")
     s.add_argument("--port", type=_int_in(0, 65535), default=8080)
     s.add_argument("--scenario", default=None, help="shipped scenario name or a .toml path")
-    s.add_argument("--mode", choices=("kinematic", "physics"), default=None)
+    s.add_argument("--mode", choices=MODES, default=None)
     s.set_defaults(func=_serve)
 
     r = sub.add_parser("run", help="play TOML scenarios headless and write metrics and figures")
     r.add_argument("scenarios", nargs="+", help="scenario names or .toml paths ('all' for all)")
     r.add_argument("--out", default="out", help="output directory (default ./out)")
-    r.add_argument("--mode", choices=("kinematic", "physics"), default=None)
+    r.add_argument("--mode", choices=MODES, default=None)
     r.add_argument(
         "--workers", type=_int_in(1, 64), default=None, help="parallel processes (1..64)"
     )

@@ -24,6 +24,7 @@ from app.pacing import wait_for
 from app.scenario import load_scenario
 from app.session import Session
 from planner import PLANNERS
+from sim.physics.world import Mode
 
 #: The planners the drag bench measures (a subset of planner.PLANNERS, checked at import).
 DRAG_PLANNERS = ("RRT*", "BIT*", "RRTConnect")
@@ -72,7 +73,7 @@ def bench_drag(reps: int = 10, budget: float = 0.3, seed: int = 15) -> None:
         f"{'planner':11s} {'first p50':>9s} {'p95':>6s} {'final p50':>9s} {'p95':>6s} "
         f"{'at target':>9s} {'stale':>5s} {'goal':>5s}"
     )
-    sc = load_scenario("cross_field").with_mode("kinematic")
+    sc = load_scenario("cross_field").with_mode(Mode.KINEMATIC)
     g = sc.goals[0]
     for name in DRAG_PLANNERS:
         rng = random.Random(seed)

@@ -40,7 +40,7 @@ from functools import lru_cache
 
 from sim.gait import GaitError, GaitParams, Rotate, Translate, WalkEngine
 from sim.gait.requestlog import RequestStatus
-from sim.physics.world import World, standing_sample
+from sim.physics.world import Mode, World, standing_sample
 from sim.robot.errors import RobotError
 
 #: Simulated time after which a dry run that has not come to a stand counts as failed [s].
@@ -64,7 +64,7 @@ def dry_run_chain(p: GaitParams) -> list:
 def gait_refusal(params: GaitParams) -> str | None:
     """Why the NAO cannot walk ``params`` (the dry run's first error, in words), or None."""
     try:  # the world stands the robot up at the gait's walk height: it may not reach it
-        world = World(params, mode="kinematic")
+        world = World(params, mode=Mode.KINEMATIC)
     except RobotError as e:
         return f"standing at walk height {params.walk_height:.3f} m: {type(e).__name__}: {e}"
     try:

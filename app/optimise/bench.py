@@ -26,6 +26,7 @@ import time
 from app.errors import InvalidArgument
 from app.optimise.backends import LocalPool, RayBackend
 from app.optimise.harness import COURSES, Measure, evaluate_item, gait_values, preset_values
+from sim.physics.world import Mode
 
 #: Evaluations per throughput measurement.
 TASKS = 8
@@ -54,7 +55,7 @@ def throughput() -> None:
 
     gait = gait_values(DEFAULT_GAIT)
     item = COURSES["train"][0]
-    tasks = [(item, gait, "physics", 1)] * TASKS
+    tasks = [(item, gait, Mode.PHYSICS, 1)] * TASKS
     print(
         f"\n== optimise: throughput, {TASKS} physics evaluations of {item.name!r} "
         "(stabiliser on) =="
@@ -83,7 +84,7 @@ def throughput() -> None:
         print(f"Ray 2 CPUs / local pool 2 workers: {rates['local Ray, 2 CPUs'][0] / two:.2f}")
     t0 = time.process_time()
     for it in COURSES["train"]:
-        evaluate_item(it, gait, "physics", 1)
+        evaluate_item(it, gait, Mode.PHYSICS, 1)
     course_cpu = time.process_time() - t0
     efficiency = two / (2.0 * one)
     n = len(COURSES["train"])
@@ -123,7 +124,7 @@ def preset_on_unseen(name: str, stabilise: bool = True) -> None:
         f"{'fell':>5s} {'COP in':>6s} {'goal met':>8s}"
     )
     for it in COURSES["unseen"]:
-        r = evaluate_item(it, gait, "physics", 1, stabilise)
+        r = evaluate_item(it, gait, Mode.PHYSICS, 1, stabilise)
         ok = _goal_met(r)
         unit = {"forward": "m/s", "turn": "rad/s"}.get(r.measure, "")
         speed = "" if math.isnan(r.speed) else f"{r.speed:.3f}"
@@ -145,7 +146,7 @@ def preset_spread(name: str, n: int = SPREAD) -> None:
 
     gait = preset_values(read_preset(name))
     items = COURSES["unseen"]
-    tasks = [(it, gait, "physics", 1, True, k) for it in items for k in range(n)]
+    tasks = [(it, gait, Mode.PHYSICS, 1, True, k) for it in items for k in range(n)]
     pool = LocalPool(2)
     try:
         results = pool.map(evaluate_item, tasks)

@@ -13,15 +13,16 @@ import sys
 from pathlib import Path
 
 from app.optimise.cmaes import GENERATIONS_RANGE, POPSIZE_RANGE, SEED_RANGE, SPREAD_RANGE
-from app.optimise.harness import COURSES, MODES
+from app.optimise.harness import COURSES
 from app.optimise.space import DEFAULT_SPACE
 from app.presets import PRESET_DIR
+from sim.physics.world import MODES, Mode
 
 
 def add_arguments(p: argparse.ArgumentParser, int_in) -> None:  # noqa: ANN001 - cli._int_in
     p.add_argument("--space", default=str(DEFAULT_SPACE), help="search-space TOML file")
     p.add_argument("--course", choices=tuple(COURSES), default="train")
-    p.add_argument("--mode", choices=MODES, default="physics")
+    p.add_argument("--mode", choices=MODES, default=Mode.PHYSICS)
     p.add_argument("--generations", type=int_in(*GENERATIONS_RANGE), default=20)
     p.add_argument("--popsize", type=int_in(*POPSIZE_RANGE), default=10)
     p.add_argument("--seed", type=int_in(*SEED_RANGE), default=1)

@@ -56,7 +56,6 @@ from app.errors import InvalidArgument
 from app.optimise.backends import Backend
 from app.optimise.harness import (
     COURSES,
-    MODES,
     Evaluation,
     ItemResult,
     Measure,
@@ -67,7 +66,7 @@ from app.optimise.space import SearchSpace
 from app.outdir import make_dir
 from app.presets import PRESET_DIR, PRESET_NAME, preset_path, preset_text
 from app.progress import on_terminal, terminal_bar
-from sim.physics.world import Mode
+from sim.physics.world import MODES, Mode
 
 CHECKPOINT = "checkpoint.pkl"
 #: Accepted ranges of the run's sizes.
@@ -296,7 +295,7 @@ def optimise(
     *,
     name: str,
     course: str = "train",
-    mode: str = "physics",
+    mode: str = Mode.PHYSICS,
     generations: int = 20,
     popsize: int = 10,
     seed: int = 1,

@@ -109,8 +109,6 @@ POS_FREE = 0.05
 YAW_FREE = math.radians(5.0)
 #: Cost of an item the gait cannot execute at all [s].
 INFEASIBLE_COST = 200.0
-#: Modes an item can be played in (the world's own names).
-MODES = ("kinematic", "physics")
 
 
 class ItemKind(StrEnum):

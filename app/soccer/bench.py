@@ -22,6 +22,7 @@ from dataclasses import replace
 from app.scenario import Scenario, load_scenario
 from app.soccer.match import Match
 from app.soccer.seeds import ball_positions, with_ball
+from sim.physics.world import MODES, Mode
 
 SEEDS = 10
 RTF_SECONDS = 10.0
@@ -29,7 +30,7 @@ RTF_SECONDS = 10.0
 RTF_MATCHES = ("soccer_2v2", "soccer_defenders")
 
 
-def bench_score(modes: tuple[str, ...] = ("kinematic", "physics"), n: int = SEEDS) -> None:
+def bench_score(modes: tuple[str, ...] = MODES, n: int = SEEDS) -> None:
     sc = load_scenario("soccer_midfield")
     balls = ball_positions(1, n)
     print(f"\n== soccer: one robot from midfield, {n} seeded balls (seed 1), limit 60 s ==")
@@ -78,7 +79,7 @@ def bench_rtf(counts: tuple[int, ...] = (1, 2, 4)) -> None:
 def _timed(sc: Scenario) -> str:
     """Play ``sc`` in physics: wall and CPU seconds, simulated time over each, and the seconds
     inside stepSimulation with the factor they alone would allow."""
-    m = Match(sc, "physics")
+    m = Match(sc, Mode.PHYSICS)
     w0, c0 = time.perf_counter(), time.process_time()
     try:
         m.run()
@@ -92,7 +93,7 @@ def _timed(sc: Scenario) -> str:
     )
 
 
-def bench_scene(mode: str = "physics", seconds: float = 8.0, port: int = 8651) -> None:
+def bench_scene(mode: str = Mode.PHYSICS, seconds: float = 8.0, port: int = 8651) -> None:
     import numpy as np
 
     from app import commands as C

@@ -37,6 +37,7 @@ from planner.obstacles import ObstacleKind
 from sim.balance.stabiliser import StabiliserGains
 from sim.gait.params import GaitParams
 from sim.physics.errors import PhysicsError
+from sim.physics.world import MODES
 
 HISTORY_SECONDS = 10.0
 TRAIL_SAMPLES = 1500
@@ -173,8 +174,8 @@ class SoccerSession(PacedLoop):
                     raise InvalidCommand(f"speed factor must be within {lo}..{hi}, got {f}")
                 self.speed_factor = float(f)
             case C.SetMode(mode=m):
-                if m not in ("kinematic", "physics"):
-                    raise InvalidCommand(f"mode must be 'kinematic' or 'physics', got {m!r}")
+                if m not in MODES:
+                    raise InvalidCommand(f"mode must be one of {', '.join(MODES)}, got {m!r}")
                 if m != self.mode:
                     self._load(self.origin, m)  # a match restarts from its kick-off
             case C.LoadScenario(name=name):

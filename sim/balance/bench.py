@@ -99,7 +99,7 @@ from sim.gait.requests import Rotate, Translate
 from sim.physics.client import WorldConfig
 from sim.physics.geometry import sole_corners
 from sim.physics.walk import WalkResult, is_single_support, walk
-from sim.physics.world import Push, World
+from sim.physics.world import Mode, Push, World
 from sim.robot.model import NAO, NAO_LIP_HEIGHT, SOLE_SIZE
 from sim.sides import SIDES, Support
 
@@ -196,7 +196,7 @@ class Threshold:
 def _plan(params: GaitParams) -> WalkResult:
     """The bench's 2 m walk in the kinematic world: the plan every push time and bound is read
     from (the same for every call with the same gait)."""
-    return walk([WALK], mode="kinematic", params=params)
+    return walk([WALK], mode=Mode.KINEMATIC, params=params)
 
 
 def capture_bound(

@@ -28,7 +28,7 @@ from sim.gait.params import GaitParams
 from sim.gait.requests import Rotate, Translate
 from sim.physics.client import WorldConfig
 from sim.physics.walk import WalkResult, is_single_support, walk
-from sim.physics.world import World
+from sim.physics.world import Mode, World
 from sim.robot.model import NAO_LIP_HEIGHT
 
 PAPER = GaitParams(com_height=NAO_LIP_HEIGHT)
@@ -108,10 +108,10 @@ def _speed_row(
     req = Translate(4.0) if kind == WalkKind.FORWARD else Rotate(2.0 * math.pi)
     with World(params, config=config) as world:  # set-up (connect, URDF) once: not timed
         t0 = time.perf_counter()
-        r = walk([req], mode="physics", params=params, config=config, world=world)
+        r = walk([req], mode=Mode.PHYSICS, params=params, config=config, world=world)
         wall = time.perf_counter() - t0
         simulated = world.time  # every tick run: the walk and its settling
-    plan = walk([req], mode="kinematic", params=params)
+    plan = walk([req], mode=Mode.KINEMATIC, params=params)
     match kind:
         case WalkKind.FORWARD:
             measured = float(r.final_pose[0]) / r.walk_time
@@ -256,7 +256,7 @@ def _sweep() -> tuple[list[dict], dict[str, dict]]:
                 key = {"world": wname, "step_time": st, "max_step_x": lx}
                 try:
                     prm = GaitParams(com_height=NAO_LIP_HEIGHT, step_time=st, max_step_x=lx)
-                    r = walk([Translate(4.0)], mode="physics", params=prm, config=cfg)
+                    r = walk([Translate(4.0)], mode=Mode.PHYSICS, params=prm, config=cfg)
                 except (GaitError, ValueError) as e:  # a named IK/gait error is a result too
                     print(f"{wname:>9s} {st:5.2f} {lx:5.2f}  infeasible: {e}")
                     rows.append({**key, "error": str(e)})
@@ -316,7 +316,7 @@ def run_bench(out_dir: pathlib.Path, sweep: bool = False) -> None:
         f"posture+IK {timing['posture_ik_ms']:.2f} ms, physics+sensing "
         f"{timing['physics_and_sensing_ms']:.2f} ms)"
     )
-    fwd = walk([Translate(1.0)], mode="physics", params=PAPER)
+    fwd = walk([Translate(1.0)], mode=Mode.PHYSICS, params=PAPER)
     fig = _figure(out_dir, fwd, "open loop, 1 m forward, paper params", "physics_cop_vs_zmp.png")
     print(f"figure: {fig}")
     (out_dir / "physics_bench.json").write_text(

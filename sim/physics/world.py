@@ -80,7 +80,7 @@ POSTURE_TOL = {Mode.KINEMATIC: 1e-5, Mode.PHYSICS: 1e-4}
 #: not (the `fast` preset's cross_field: RAnklePitch 1.2 mrad past −1.1895 rad on a lifting
 #: swing foot). Such angles go onto the limit (PyBullet enforces the URDF limits anyway): 5 mrad
 #: moves the ankle at most 5 mrad × 0.20 m (thigh + tibia) = 1 mm or tilts the sole 0.29°.
-LIMIT_SLACK = {"kinematic": 0.0, "physics": 0.005}
+LIMIT_SLACK = {Mode.KINEMATIC: 0.0, Mode.PHYSICS: 0.005}
 #: Largest push force [N] and duration [s] :meth:`World.push` accepts (20 × the robot's weight,
 #: and longer than any step: beyond these a "push" is not a disturbance of a walk any more).
 PUSH_FORCE_MAX = 1000.0
