@@ -23,12 +23,11 @@ from app import commands as C
 from app.pacing import wait_for
 from app.scenario import load_scenario
 from app.session import Session
-from planner import PLANNERS
+from planner import PlannerName
 from sim.physics.world import Mode
 
-#: The planners the drag bench measures (a subset of planner.PLANNERS, checked at import).
-DRAG_PLANNERS = ("RRT*", "BIT*", "RRTConnect")
-assert set(DRAG_PLANNERS) <= set(PLANNERS), DRAG_PLANNERS
+#: The planners the drag bench measures.
+DRAG_PLANNERS = (PlannerName.RRT_STAR, PlannerName.BIT_STAR, PlannerName.RRT_CONNECT)
 DRAG_RATE = 20.0  # Hz
 DRAG_SECONDS = 1.0
 SETTLE_TIMEOUT = 30.0

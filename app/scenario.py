@@ -26,7 +26,7 @@ from pathlib import Path
 
 from app.errors import InvalidScenario
 from app.soccer.spec import SoccerSpec, parse_soccer
-from planner import PLANNERS, Box, Disc, Field, plan_path
+from planner import PLANNERS, Box, Disc, Field, PlannerName, plan_path
 from planner.errors import PlannerError
 from planner.field import KINDS as FIELD_KINDS
 from planner.limits import (
@@ -174,7 +174,7 @@ class TimedEvent:
 class PlannerSettings:
     """OMPL planner name, time budget [s], clearance and robot radius [m], replan thresholds."""
 
-    name: str = DEFAULT_PLANNER
+    name: PlannerName = DEFAULT_PLANNER
     time_limit: float = DEFAULT_TIME_LIMIT
     clearance: float = DEFAULT_CLEARANCE
     robot_radius: float = DEFAULT_ROBOT_RADIUS
@@ -597,6 +597,8 @@ def _planner(r: _Reader, kind: str) -> PlannerSettings:
         raise r.fail(
             "name", f"unknown planner {_show(values['name'])}; one of {', '.join(PLANNERS)}"
         )
+    if "name" in values:
+        values["name"] = PlannerName(values["name"])
     fld = Field.by_kind(kind)
 
     def build(v: dict) -> PlannerSettings:

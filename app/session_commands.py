@@ -27,7 +27,7 @@ from app.scenario import (
     load_scenario,
 )
 from app.telemetry import EventKind
-from planner import PLANNERS, ObstacleKind, PlannerError
+from planner import PLANNERS, ObstacleKind, PlannerError, PlannerName
 from planner.limits import OBSTACLE_LIMITS, PLAN_LIMITS
 from sim.balance.stabiliser import StabiliserGains
 from sim.gait import GaitError, GaitParams
@@ -233,7 +233,7 @@ class SessionCommands:
         if cmd.name is not None:
             if cmd.name not in PLANNERS:
                 raise InvalidCommand(f"unknown planner {cmd.name!r}")
-            s = replace(s, name=cmd.name)
+            s = replace(s, name=PlannerName(cmd.name))
         # the planner owns the ranges (planner.limits); its error becomes the command's
         try:
             if cmd.time_limit is not None:

@@ -27,6 +27,7 @@ from planner.limits import (
     OBSTACLE_LIMITS,
     PLAN_LIMITS,
     Bound,
+    PlannerName,
 )
 from planner.obstacles import Box, Disc, Obstacle, ObstacleKind
 from planner.ompl_planner import PLANNERS, Path, PathStatus, plan_path
@@ -40,6 +41,7 @@ __all__ = [
     "MAX_OBSTACLES",
     "OBSTACLE_LIMITS",
     "PLANNERS",
+    "PlannerName",
     "PLAN_LIMITS",
     "Bound",
     "Box",

@@ -27,6 +27,7 @@ import math
 import numbers
 from collections.abc import Sequence
 from dataclasses import dataclass
+from enum import StrEnum
 
 import numpy as np
 
@@ -114,10 +115,21 @@ PLAN_LIMITS: dict[str, Bound] = {
 #: Most obstacles one query may hold (the field's goal posts and nets not counted).
 MAX_OBSTACLES = 256
 
+
+class PlannerName(StrEnum):
+    """The OMPL planners ``plan_path`` runs (``planner.ompl_planner``), by their OMPL names."""
+
+    RRT_CONNECT = "RRTConnect"
+    RRT_STAR = "RRT*"
+    INFORMED_RRT_STAR = "InformedRRT*"
+    BIT_STAR = "BIT*"
+    PRM_STAR = "PRM*"
+
+
 #: The planner that scenarios and the UI use unless told otherwise, and its budget [s]. RRTConnect
 #: with restarts and exact string pulling stays within 1.05 × the exact shortest path on the
 #: shipped scenarios in a few milliseconds (``planner.ompl_planner``, "Restarts").
-DEFAULT_PLANNER = "RRTConnect"
+DEFAULT_PLANNER = PlannerName.RRT_CONNECT
 DEFAULT_TIME_LIMIT = 0.2
 #: Robot disc radius [m] (a NAO's footprint) and extra clearance [m] beyond it.
 DEFAULT_ROBOT_RADIUS = 0.2

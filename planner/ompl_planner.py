@@ -100,16 +100,18 @@ from planner.limits import (
     DEFAULT_ROBOT_RADIUS,
     DEFAULT_TIME_LIMIT,
     PLAN_LIMITS,
+    PlannerName,
     parse_pose,
 )
 from planner.obstacles import Box, Disc
 
 #: Planner names accepted by ``plan_path``.
-PLANNERS: tuple[str, ...] = ("RRTConnect", "RRT*", "InformedRRT*", "BIT*", "PRM*")
-OPTIMIZING: frozenset[str] = frozenset({"RRT*", "InformedRRT*", "BIT*", "PRM*"})
+PLANNERS: tuple[PlannerName, ...] = tuple(PlannerName)
+#: The asymptotically optimal planners: all but RRTConnect.
+OPTIMIZING: frozenset[PlannerName] = frozenset(PLANNERS) - {PlannerName.RRT_CONNECT}
 #: Planners that run OMPL threads: their timed runs get OMPL's wall-clock termination, their
 #: iteration-bounded runs grow and query the roadmap themselves (``_run_roadmap``).
-THREADED: frozenset[str] = frozenset({"PRM*"})
+THREADED: frozenset[PlannerName] = frozenset({PlannerName.PRM_STAR})
 #: Share of ``time_limit`` that optimising planners spend solving (the rest simplifies).
 SOLVE_SHARE = 0.9
 #: Extension range [m] of the ``RANGED`` planners. OMPL's default (0.2 × extent ≈ 7 m here) left
@@ -129,9 +131,11 @@ ITERATION_TIME_CAP = PLAN_LIMITS["time_limit"].hi
 ROADMAP_QUERY_TIME = 0.05
 #: Independent runs (restarts) per query; the budget is split evenly between them and the
 #: shortest tightened solution is returned (module docstring, "Restarts").
-RESTARTS: dict[str, int] = {"RRTConnect": 4, "RRT*": 8, "InformedRRT*": 8, "BIT*": 8, "PRM*": 8}
+RESTARTS: dict[PlannerName, int] = {p: 8 for p in OPTIMIZING} | {PlannerName.RRT_CONNECT: 4}
 #: Planners whose extension range is set to ``TREE_RANGE``.
-RANGED: frozenset[str] = frozenset({"RRTConnect", "RRT*", "InformedRRT*"})
+RANGED: frozenset[PlannerName] = frozenset(
+    {PlannerName.RRT_CONNECT, PlannerName.RRT_STAR, PlannerName.INFORMED_RRT_STAR}
+)
 #: Share of ``time_limit`` kept after the runs for tightening the best candidates.
 FINISH_SHARE = 0.06
 #: Number of shortest simplified candidates that are pulled taut.
@@ -213,11 +217,11 @@ def _make_planner(name: str, si):  # noqa: ANN001, ANN202 - OMPL types
     from ompl import geometric as og
 
     cls = {
-        "RRTConnect": og.RRTConnect,
-        "RRT*": og.RRTstar,
-        "InformedRRT*": og.InformedRRTstar,
-        "BIT*": og.BITstar,
-        "PRM*": og.PRMstar,
+        PlannerName.RRT_CONNECT: og.RRTConnect,
+        PlannerName.RRT_STAR: og.RRTstar,
+        PlannerName.INFORMED_RRT_STAR: og.InformedRRTstar,
+        PlannerName.BIT_STAR: og.BITstar,
+        PlannerName.PRM_STAR: og.PRMstar,
     }[name]
     return cls(si)
 
@@ -303,6 +307,7 @@ def plan_path(
     t0 = time.perf_counter()
     if not isinstance(planner, str) or planner not in PLANNERS:
         raise UnknownPlanner(f"unknown planner {planner!r}; choose one of {', '.join(PLANNERS)}")
+    planner = PlannerName(planner)
     budget = PLAN_LIMITS["time_limit"].check("time_limit", time_limit, InvalidPlanRequest)
     if max_iterations is not None:
         max_iterations = int(

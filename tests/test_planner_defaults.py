@@ -14,7 +14,9 @@ from planner import (
     DEFAULT_PLANNER,
     DEFAULT_ROBOT_RADIUS,
     DEFAULT_TIME_LIMIT,
+    PLANNERS,
     Field,
+    PlannerName,
     plan_path,
 )
 from planner.bench import robot_field
@@ -37,6 +39,15 @@ def test_scenarios_default_to_the_planner_defaults() -> None:
     d = PlannerSettings()
     assert (d.name, d.time_limit) == (DEFAULT_PLANNER, DEFAULT_TIME_LIMIT)
     assert (d.robot_radius, d.clearance) == (DEFAULT_ROBOT_RADIUS, DEFAULT_CLEARANCE)
+
+
+def test_planner_names_are_one_enum_from_the_loader_to_the_path() -> None:
+    assert PLANNERS == tuple(PlannerName) and DEFAULT_PLANNER is PlannerName.RRT_CONNECT
+    assert {load_scenario(n).planner.name for n in list_scenarios()} <= set(PlannerName)
+    assert all(type(load_scenario(n).planner.name) is PlannerName for n in list_scenarios())
+    # a plain name is taken (the UI's dropdown sends strings) and comes back as the member
+    p = plan_path(Field.robocup3d(), [], (0.0, 0.0), (1.0, 0.0), planner="BIT*", max_iterations=50)
+    assert p.planner is PlannerName.BIT_STAR and f"{p.planner}" == "BIT*"
 
 
 @pytest.mark.parametrize("name", [n for n in list_scenarios() if load_scenario(n).soccer is None])
