@@ -100,7 +100,10 @@ def ws_scene_rate(server: PlaygroundServer, clients: int, seconds: float = 5.0) 
     started, results = ctx.Event(), ctx.Queue()
     url = server.url.replace("http://", "ws://")
     proc = ctx.Process(
-        target=drain_clients, args=(url, clients, 3.0, seconds, started, results), daemon=True
+        target=drain_clients,
+        args=(url, clients),
+        kwargs={"warmup": 3.0, "seconds": seconds, "started": started, "results": results},
+        daemon=True,
     )
     proc.start()
     try:

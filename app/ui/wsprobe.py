@@ -69,7 +69,7 @@ async def _run(url: str, clients: int, warmup: float, seconds: float, started: A
 
 
 def drain_clients(
-    url: str, clients: int, warmup: float, seconds: float, started: Any, results: Any
+    url: str, clients: int, *, warmup: float, seconds: float, started: Any, results: Any
 ) -> None:
     """Connect ``clients`` websockets to ``url`` (ws://host:port), drain for ``warmup`` [s], then
     count windows and bytes for ``seconds`` [s]; ``started.set()`` marks the window's start and
