@@ -348,11 +348,10 @@ class PlaygroundGui:
             return
         self._refusing = key
         in_match, physics = key
-        off = self.match_refused_controls() if in_match else []
-        if not physics:
-            off += self.physics_only_controls()
         for handle in self.match_refused_controls():
-            handle.disabled = any(handle is o for o in off)
+            handle.disabled = in_match
+        for handle in self.physics_only_controls():
+            handle.disabled = in_match or not physics
 
     # ----------------------------------------------------------------- guard and submit
     def show_message(self, text: str) -> None:
