@@ -29,6 +29,7 @@ from app.soccer.spec import SoccerSpec, parse_soccer
 from planner import PLANNERS, Box, Disc, Field, PlannerName, plan_path
 from planner.errors import PlannerError
 from planner.field import KINDS as FIELD_KINDS
+from planner.field import FieldKind
 from planner.limits import (
     DEFAULT_CLEARANCE,
     DEFAULT_OBSTACLE_RADIUS,
@@ -198,7 +199,7 @@ class Scenario:
     name: str
     description: str
     source: str
-    field_kind: str
+    field_kind: FieldKind
     start: Goal
     goals: tuple[Goal, ...]
     obstacles: tuple[ObstacleSpec, ...] = ()
@@ -641,7 +642,7 @@ def parse_scenario(text: str, path: str = "<string>", name: str | None = None) -
     time_limit = top.get("time_limit", float, 120.0, within=SCENARIO_BOUNDS["time_limit"])
 
     fr = _Reader(path, text, top.get("field", dict, {}), "field", "field")
-    kind = fr.choice("kind", FIELD_KINDS, "robocup3d")
+    kind = FieldKind(fr.choice("kind", FIELD_KINDS, FieldKind.ROBOCUP3D))
     fr.finish()
 
     soccer = parse_soccer(top, path, text, kind)

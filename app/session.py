@@ -94,7 +94,7 @@ class Session(SessionCommands, PlanFollowing, PacedLoop):
         #: the scenario as loaded: Reset returns to its start whatever happened since
         self.origin = origin or scenario
         self.scenario = scenario.with_mode(mode)
-        self.mode = mode
+        self.mode = self.scenario.mode
         self.field = Field.by_kind(scenario.field_kind)
         self.obstacles: list[ObstacleSpec] = list(scenario.obstacles)
         self.planner_settings = scenario.planner

@@ -19,10 +19,12 @@ import numpy as np
 
 from app.errors import InvalidArgument
 from app.scenario import ObstacleSpec
+from planner.field import FieldKind
 from planner.limits import DEFAULT_ROBOT_RADIUS
 from sim.balance.estimate import BalanceState
 from sim.gait.params import GaitParams
 from sim.gait.types import Footstep, GaitSample
+from sim.physics.world import Mode
 from sim.sides import SIDES
 
 if TYPE_CHECKING:
@@ -80,11 +82,11 @@ class Telemetry:
     """
 
     t: float
-    mode: str  # 'kinematic' | 'physics'
+    mode: Mode
     playing: bool
     speed_factor: float
     scenario: str
-    field_kind: str  # 'robocup3d' | 'spl'
+    field_kind: FieldKind
     pose: np.ndarray  # (3,) measured x, y, yaw
     base_position: np.ndarray  # (3,) torso link origin, field frame
     base_wxyz: np.ndarray  # (4,) torso orientation quaternion

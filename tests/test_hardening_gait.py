@@ -11,6 +11,8 @@ from sim.gait.params import MAX_STEP_TIME_CONSTANTS, PARAM_RANGES
 from sim.gait.requestlog import RequestStatus
 from tests.gait_helpers import com_off_feet_to_rest
 
+P0 = GaitParams()
+
 CASES = [
     {"step_time": 1e6},
     {"com_height": 1e-9},
@@ -88,6 +90,20 @@ def test_a_segment_of_unknown_nature_is_refused_by_name():
         match="segment end-shift: nature must be one of 'translate', 'rotate', 'step', got 'hop'",
     ):
         shift_segment(Frame(0, 0, 0), "end-shift", 0.0, 0.1, **ok, nature="hop")
+
+
+def test_a_replan_between_stepping_boundaries_is_refused_by_name_and_changes_nothing():
+    from sim.gait.errors import NotAtBoundary
+    from sim.gait.frames import Frame
+    from sim.gait.translation import TranslationPattern
+
+    pat = TranslationPattern(P0, Frame(0.0, 0.0, 0.0), 2.0, 0.0, P0.step_time)
+    assert not pat.can_replan()  # still in its start shift
+    before = (pat.stage, pat.k, list(pat.P))
+    with pytest.raises(NotAtBoundary, match="replan outside a stepping boundary"):
+        pat.replan((1.0, 0.0))
+    assert (pat.stage, pat.k, list(pat.P)) == before
+    assert issubclass(NotAtBoundary, GaitError)
 
 
 def test_sides_supports_and_phases_are_enums_and_a_wrong_one_is_refused_by_name():

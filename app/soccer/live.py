@@ -59,7 +59,7 @@ class SoccerSession(PacedLoop):
         old = self.match
         self.origin = scenario
         self.scenario = scenario.with_mode(mode)
-        self.mode = mode
+        self.mode = self.scenario.mode
         self.match = Match(self.scenario, stabilise=self.stabilise)
         if old is not None:
             old.close()

@@ -76,7 +76,7 @@ from __future__ import annotations
 
 import math
 
-from sim.gait.errors import InfeasibleStep
+from sim.gait.errors import InfeasibleStep, NotAtBoundary
 from sim.gait.footsteps import EPS, nb_steps, translation_footholds
 from sim.gait.frames import Frame
 from sim.gait.lip import end_speed, optimal_zmp, steady_speed
@@ -358,7 +358,7 @@ class TranslationPattern:
         foot, first closes the feet on the spot; the other foot then leads (LIP_MATH §5 table).
         """
         if not self.can_replan():
-            raise RuntimeError("replan outside a stepping boundary")
+            raise NotAtBoundary("replan outside a stepping boundary")
         a = self.p.half_spacing
         k = self.k
         S, W = self.P[k], self.P[k - 1]
