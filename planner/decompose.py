@@ -76,7 +76,7 @@ from sim.gait import GaitParams, Rotate, Stop, Translate, nb_steps
 from sim.gait.errors import GaitError
 from sim.gait.frames import compose, wrap_angle
 from sim.gait.stepping import chain_duration, corner_cut
-from sim.gait.translation import walk_steps
+from sim.gait.translation import T_MAX, T_MIN, walk_steps
 
 Pose = tuple[float, float, float]
 
@@ -84,8 +84,6 @@ Pose = tuple[float, float, float]
 MIN_TRANSLATION = 1e-4
 #: Rotations smaller than this are omitted [rad].
 MIN_ROTATION = 1e-4
-#: Bounds on T(0) used by the estimate [s] (LIP_MATH §2.4 fallback range).
-T0_RANGE = (0.02, 0.30)
 
 
 #: A translation longer than this [m] keeps its lateral component within ``MAX_CRAB`` of its
@@ -124,8 +122,8 @@ def _t0_translation(params: GaitParams, step_time: float, ly: float) -> float:
     tc = params.tc
     s = math.sinh(step_time / tc)
     th0 = math.tanh(step_time / (2.0 * tc)) - abs(ly) / (2.0 * params.half_spacing * s)
-    t0 = tc * math.atanh(th0) if 0.0 < th0 < 1.0 else T0_RANGE[0]
-    return min(max(t0, T0_RANGE[0]), T0_RANGE[1])
+    t0 = tc * math.atanh(th0) if 0.0 < th0 < 1.0 else T_MIN
+    return min(max(t0, T_MIN), T_MAX)  # the engine's range (translation.py)
 
 
 def translate_time(

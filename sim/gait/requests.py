@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 from sim.gait.errors import GaitError
 from sim.gait.frames import Pose, compose
+from sim.gait.params import PARAM_RANGES
 
 #: Largest translation one request may ask for [m] (the field diagonal is 36 m).
 MAX_DISTANCE = 50.0
@@ -25,8 +26,8 @@ MAX_DISTANCE = 50.0
 MAX_ANGLE = 4.0 * math.pi
 #: Largest |center_x| of a rotation [m]: beyond this a turn is better walked as an arc of steps.
 MAX_CENTER_X = 1.0
-#: Accepted step-time override range [s].
-STEP_TIME_RANGE = (0.08, 2.0)
+#: Accepted step-time override range [s]: the gait's own step-time range.
+STEP_TIME_RANGE = PARAM_RANGES["step_time"]
 #: Largest heading change one translation (arc) may ask for [rad].
 MAX_TURN = 2.0 * math.pi
 #: Accepted speed-fraction range of a translation (scales the step limits ℓx, ℓy).
