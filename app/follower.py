@@ -26,6 +26,7 @@ from app.planning import IMPROVEMENT_MIN, PlanningMode, PlanResult, PlanStage
 from app.telemetry import EventKind
 from planner import Path, PathStatus, decompose, estimate_time, integrate
 from planner.collision import Scene
+from planner.limits import derive_seed
 from sim.gait import GaitError, Stop, WalkEngine
 from sim.gait.frames import Pose, compose, relative, wrap_angle
 from sim.gait.requestlog import OPEN_STATUSES, RequestStatus
@@ -225,7 +226,7 @@ class PlanFollowing:
             start=tuple(float(v) for v in self._start_prediction()[0]),
             goals=tuple(self._tour()),
             settings=self.planner_settings,
-            seed=(self.planner_settings.seed + self._plan_count) % (2**32 - 2) + 1,
+            seed=derive_seed(self.planner_settings.seed, self._plan_count),
             kind=kind,
             previous_target=None if previous_target is None else tuple(previous_target),
         )

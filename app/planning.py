@@ -57,6 +57,7 @@ from app.errors import InvalidArgument
 from app.scenario import PlannerSettings
 from app.telemetry import EventKind
 from planner import Box, Disc, Field, Path, PathStatus, PlannerError, plan_path
+from planner.limits import SEED_STRIDE, derive_seed
 from planner.ompl_planner import OPTIMIZING
 from planner.reference import shortest_path
 
@@ -233,7 +234,7 @@ def run_job(job: PlanJob, reference: bool = True) -> PlanResult:
             time_limit=budget,
             robot_radius=s.robot_radius,
             clearance=s.clearance,
-            seed=(job.seed + 7919 * i) % (2**32 - 1) + 1,
+            seed=derive_seed(job.seed, SEED_STRIDE * i),
             cancel=superseded,
             first_solution=job.stage is PlanStage.FIRST,
             escape=i == 0,  # the robot may have drifted into a margin; the goals are checked

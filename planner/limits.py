@@ -112,6 +112,20 @@ PLAN_LIMITS: dict[str, Bound] = {
     "max_iterations": Bound(1, 10**7, integer=True),
 }
 
+#: Seed step between a job's retries and between a match's decisions (a prime, so the strides of
+#: different jobs and decisions do not line up).
+SEED_STRIDE = 7919
+
+
+def derive_seed(base: int, k: int) -> int:
+    """The ``k``-th planner seed derived from ``base``, within ``PLAN_LIMITS["seed"]``: base + k + 1
+    while that is in range, wrapped into it beyond (a replan, a retry or a match decision each
+    take the next ``k``, so a run is reproducible and two plans never share a seed)."""
+    b = PLAN_LIMITS["seed"]
+    lo, hi = int(b.lo), int(b.hi)
+    return (int(base) + int(k)) % (hi - lo + 1) + lo
+
+
 #: Most obstacles one query may hold (the field's goal posts and nets not counted).
 MAX_OBSTACLES = 256
 

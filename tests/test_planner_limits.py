@@ -212,3 +212,16 @@ def test_non_finite_pose_is_still_a_status() -> None:
     # NaN/inf poses keep their invalid_start/invalid_goal status (callers rely on it)
     assert plan(start=(math.nan, 0.0)).status == "invalid_start"
     assert plan(goal=(1e308, 0.0)).status == "invalid_goal"
+
+
+def test_derived_seeds_stay_in_the_planners_seed_range() -> None:
+    """One derivation for a replan's, a retry's and a match decision's seed (planner.limits)."""
+    from planner.limits import PLAN_LIMITS, SEED_STRIDE, derive_seed
+
+    bound = PLAN_LIMITS["seed"]
+    assert derive_seed(7, 0) == 8 and derive_seed(7, 3 * SEED_STRIDE) == 8 + 3 * SEED_STRIDE
+    for base in (1, 2**32 - 2, 2**32 - 1):
+        for k in (0, 1, SEED_STRIDE, 10**12):
+            seed = derive_seed(base, k)
+            assert isinstance(seed, int) and bound.contains(seed), (base, k, seed)
+    assert derive_seed(2**32 - 1, 0) != derive_seed(2**32 - 1, 1)

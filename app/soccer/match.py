@@ -59,6 +59,7 @@ from app.soccer.spec import Role, Team
 from app.telemetry import Event, EventKind
 from planner import Box, Disc, Field
 from planner.approach import is_goal
+from planner.limits import SEED_STRIDE, derive_seed
 from sim.gait.footsteps import soles_overlap
 from sim.gait.frames import wrap_angle
 from sim.physics.arena import Arena, Post, Wall
@@ -338,7 +339,7 @@ class Match:
             if p.index in yielded:
                 continue
             self._decisions += 1
-            seed = (self.scenario.planner.seed + 7919 * self._decisions) % (2**32 - 2) + 1
+            seed = derive_seed(self.scenario.planner.seed, SEED_STRIDE * self._decisions)
             others = [(float(q.pose[0]), float(q.pose[1])) for q in self.players if q is not p]
             view = View(self.field, rest, self.ball_spec.radius, others, self._obstacles_for(p),
                         self.scenario.planner, self.t, seed)  # fmt: skip
