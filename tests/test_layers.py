@@ -15,7 +15,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 PACKAGES = ("app", "planner", "sim")
-_BASE = {"sim", "sim.angles", "sim.sides"}
+_BASE = {"sim", "sim.angles", "sim.gravity", "sim.sides"}
 #: Room → the rooms it may import (its own always).
 ALLOWED: dict[str, set[str]] = {
     "app": {"planner", "sim.gait", "sim.robot", "sim.physics", "sim.balance"} | _BASE,
@@ -25,6 +25,7 @@ ALLOWED: dict[str, set[str]] = {
     "sim.physics": {"sim.gait", "sim.robot"} | _BASE,
     "sim.balance": {"sim.gait", "sim.robot", "sim.physics"} | _BASE,
     "sim.angles": set(),
+    "sim.gravity": set(),
     "sim.sides": set(),
     "sim": _BASE,
 }
@@ -59,7 +60,10 @@ def _imported(tree: ast.AST, module: str, is_package: bool) -> list[tuple[int, s
                 name = ".".join(base + ([node.module] if node.module else []))
             else:
                 name = node.module or ""
-            out.append((node.lineno, name))
+            if name == "sim":  # ``from sim import physics``: each name is a room of its own
+                out += [(node.lineno, f"sim.{a.name}") for a in node.names]
+            else:
+                out.append((node.lineno, name))
     return [(line, n) for line, n in out if n.split(".")[0] in PACKAGES]
 
 
@@ -108,16 +112,19 @@ def test_the_checker_finds_an_upward_a_sideways_and_a_lazy_relative_import(tmp_p
             "planner/bad.py": "from app.session import Session\n",
             "sim/gait/bad.py": "import sim.robot.model\n",
             "sim/robot/lazy.py": "def f():\n    from ..physics import world\n",
+            "sim/gait/pkg.py": "from sim import physics\nfrom .. import robot\nfrom sim import angles\n",
             "sim/physics/ok.py": "from sim.robot.model import NAO\nfrom . import world\n",
             "sim/angles.py": "import math\n",
             "app/ok.py": "from planner import PLANNERS\nfrom sim.angles import wrap_angle\n",
         },
     )
     found = violations(root)
-    assert len(found) == 3, found
+    assert len(found) == 5, found
     assert any("planner/bad.py:1: planner imports app.session" in v for v in found)
     assert any("sim/gait/bad.py:1: sim.gait imports sim.robot.model" in v for v in found)
     assert any("sim/robot/lazy.py:2: sim.robot imports sim.physics" in v for v in found)
+    assert "sim/gait/pkg.py:1: sim.gait imports sim.physics (sim.physics)" in found
+    assert "sim/gait/pkg.py:2: sim.gait imports sim.robot (sim.robot)" in found
 
 
 def test_the_base_imports_nothing_of_the_project(tmp_path):

@@ -96,6 +96,7 @@ from sim.balance.reflex import REFLEX_OFFSET_MAX, ReflexGains
 from sim.gait.frames import relative
 from sim.gait.params import GaitParams
 from sim.gait.requests import Rotate, Translate
+from sim.gravity import G
 from sim.physics.client import WorldConfig
 from sim.physics.geometry import sole_corners
 from sim.physics.walk import WalkResult, is_single_support, walk
@@ -215,7 +216,7 @@ def capture_bound(
     lat = np.array([-math.sin(yaw), math.cos(yaw)])
     if abs(float(np.dot(d, lat))) < 0.99 or float(np.dot(d, outward)) <= 0.0:
         return None  # not a lateral push towards the stance side
-    w = math.sqrt(9.81 / params.com_height)
+    w = math.sqrt(G / params.com_height)
     xi0 = float(np.dot(s.com[:2] + s.com_vel[:2] / w, d))
     edge = float(np.max(sole_corners(feet[k][0], feet[k][1], yaw) @ d))
     wd = w * PUSH_DURATION
@@ -248,7 +249,7 @@ def two_step_bound(
     edge = float(np.max(sole_corners(outer[0], outer[1], float(outer[3])) @ d))
     inner_edge = float(np.max(sole_corners(inner[0], inner[1], float(inner[3])) @ d))
     w_gap = edge - inner_edge
-    w = math.sqrt(9.81 / params.com_height)
+    w = math.sqrt(G / params.com_height)
     delta = max(0.0, (rr + w_gap) * math.exp(-w * ts) - w_gap)
     m, dur = NAO.total_mass, PUSH_DURATION
     return j_star + delta * m * w * w * dur / (math.exp(w * dur) - 1.0)

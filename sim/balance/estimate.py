@@ -41,11 +41,11 @@ import numpy as np
 
 from sim.gait.frames import wrap_angle
 from sim.gait.types import GaitSample
+from sim.gravity import G as _G
 from sim.physics.geometry import corners_hull, signed_distance_inside
 from sim.physics.world import Measurement
 from sim.sides import SIDES, Side, Support
 
-_G = 9.81
 #: Finished stances whose slips the estimator keeps (about 4 min of walking at 2 steps/s).
 SLIP_HISTORY = 500
 

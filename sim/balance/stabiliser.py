@@ -120,9 +120,9 @@ from sim.gait.engine import WalkEngine
 from sim.gait.frames import wrap_angle
 from sim.gait.segments import Nature, SegmentKind
 from sim.gait.types import GaitSample
+from sim.gravity import G as _G
 from sim.sides import Support
 
-_G = 9.81
 #: A step whose planned yaw changes by more than this [rad] is an arc step: not steered.
 STRAIGHT_STEP = math.radians(1.0)
 #: The last planned steps of a walk are not steered, so that it ends on the plan's heading.

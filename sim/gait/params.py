@@ -7,6 +7,7 @@ from dataclasses import dataclass, fields
 from functools import lru_cache
 
 from sim.gait.errors import GaitError
+from sim.gravity import G
 
 #: Physical range [lo, hi] of every ``GaitParams`` field, SI units (one table: the scenario loader
 #: and the UI import it). Outside these the closed forms overflow (cosh of T/T_C), the step count
@@ -162,7 +163,7 @@ class GaitParams:
     swing_height: float = 0.02
     sole_length: float = 0.16
     sole_width: float = 0.08
-    gravity: float = 9.81
+    gravity: float = G
     walk_height: float = 0.26
 
     def __post_init__(self) -> None:

@@ -48,9 +48,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from sim.gravity import G
 from sim.physics.errors import PhysicsError
 
-G = 9.81
 #: The ball's centre stays within this distance of the centre spot [m] (any field fits).
 MAX_COORDINATE = 100.0
 #: Largest ground speed a scripted kick may give the ball [m/s] (a hard NAO kick is ~3 m/s).

@@ -20,9 +20,9 @@ from dataclasses import dataclass
 import numpy as np
 import pybullet as pb
 
+from sim.gravity import G as _G
 from sim.physics.errors import PhysicsError
 from sim.physics.sensing import BodyLayout, PhysicsSensors
-from sim.physics.sensing import G as _G
 from sim.robot.kinematics import JOINT_INDEX, JOINT_NAMES, LEG_INDEX
 from sim.robot.model import REST_POSTURE
 from sim.robot.urdf_gen import URDF_PATH, urdf_text

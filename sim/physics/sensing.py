@@ -39,6 +39,7 @@ import pybullet as pb
 
 from sim.gait.frames import wrap_angle
 from sim.gait.types import GaitSample
+from sim.gravity import G
 from sim.physics.geometry import corners_hull, flat_sole_corners, sole_corner_points
 from sim.robot.kinematics import JOINT_NAMES
 from sim.robot.model import FOOT_HEIGHT, NAO, NAO_WALK_COM_HEIGHT
@@ -46,9 +47,6 @@ from sim.robot.posture import Posture, solve_posture
 
 #: The sole's corners (x, y) [m] in the foot frame about its centre, in ``sole_corners`` order.
 SOLE_OFFSETS = tuple(sole_corner_points(0.0, 0.0, 0.0))
-
-#: Gravity [m/s²] (the world's; the kinematic twin's weight split uses it).
-G = 9.81
 
 
 def _standing_com_offset() -> np.ndarray:
