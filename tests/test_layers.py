@@ -112,7 +112,9 @@ def test_the_checker_finds_an_upward_a_sideways_and_a_lazy_relative_import(tmp_p
             "planner/bad.py": "from app.session import Session\n",
             "sim/gait/bad.py": "import sim.robot.model\n",
             "sim/robot/lazy.py": "def f():\n    from ..physics import world\n",
-            "sim/gait/pkg.py": "from sim import physics\nfrom .. import robot\nfrom sim import angles\n",
+            "sim/gait/pkg.py": (
+                "from sim import physics\nfrom .. import robot\nfrom sim import angles\n"
+            ),
             "sim/physics/ok.py": "from sim.robot.model import NAO\nfrom . import world\n",
             "sim/angles.py": "import math\n",
             "app/ok.py": "from planner import PLANNERS\nfrom sim.angles import wrap_angle\n",
