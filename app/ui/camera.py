@@ -25,6 +25,7 @@ from dataclasses import dataclass
 from enum import StrEnum
 
 import numpy as np
+from viser.transforms import SO3
 
 from app.errors import InvalidArgument
 
@@ -138,16 +139,7 @@ def camera_axes(forward: Sequence[float], up: Sequence[float] = Z_UP) -> np.ndar
 def axes_from_wxyz(wxyz: Sequence[float]) -> np.ndarray:
     """Rows (right, up, forward) of a viser client camera of orientation ``wxyz`` (OpenCV
     convention: camera +x right, +y down, +z forward)."""
-    w, x, y, z = (float(v) for v in wxyz)
-    n = math.sqrt(w * w + x * x + y * y + z * z)
-    w, x, y, z = w / n, x / n, y / n, z / n
-    rot = np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-        ]
-    )
+    rot = SO3(np.asarray(wxyz, dtype=float).reshape(4)).as_matrix()  # normalises ``wxyz``
     return np.stack([rot[:, 0], -rot[:, 1], rot[:, 2]])
 
 

@@ -49,6 +49,7 @@ from planner.obstacles import ObstacleKind
 from sim.gait.frames import wrap_angle
 from sim.gait.types import Footstep
 from sim.physics.ball import BALLS
+from sim.robot.model import SOLE_SIZE
 from sim.sides import Side
 
 URDF_PATH = Path(__file__).resolve().parents[2] / "static" / "nao" / "nao.urdf"
@@ -57,8 +58,8 @@ URDF_PATH = Path(__file__).resolve().parents[2] / "static" / "nao" / "nao.urdf"
 OBSTACLE_HEIGHT = 0.57
 #: The smallest ball drawn [m]: the smaller of the two balls (sim.physics.ball.BALLS).
 BALL_RADIUS = min(b.radius for b in BALLS.values())
-SOLE = (0.16, 0.08, 0.004)
-GOAL_POST_RADIUS = 0.05
+#: A drawn footprint [m]: the model's sole, 4 mm thick.
+SOLE = (SOLE_SIZE[0], SOLE_SIZE[1], 0.004)
 #: Height [m] just above the NAO model's foot (static/nao/nao.urdf: a 0.015 m sole plate and,
 #: over the ankle, a 6 x 5 cm block up to 0.042 m): the ZMP and COP, which in single support
 #: sit near the ankle, would be hidden under that block at sole height. The discs lie here, one
@@ -138,6 +139,7 @@ class Goal:
     depth: float
     height: float
     color: tuple[int, int, int]
+    post_radius: float
 
 
 @dataclass(frozen=True)
@@ -165,6 +167,7 @@ def field_geometry(field: Field) -> FieldGeometry:
             depth=field.goal_depth,
             height=field.goal_height,
             color=COLOR["goal_blue"] if sx < 0 else COLOR["goal_yellow"],
+            post_radius=field.post_radius,
         )
         for sx in (-1.0, 1.0)
     )
@@ -661,7 +664,7 @@ class FieldNodes:
             self.nodes.append(
                 sc.add_cylinder(
                     f"/field/goal{i}/post{j}",
-                    radius=GOAL_POST_RADIUS,
+                    radius=goal.post_radius,
                     height=goal.height,
                     color=goal.color,
                     position=(goal.line_x, y, 0.5 * goal.height),
@@ -670,11 +673,11 @@ class FieldNodes:
         self.nodes.append(
             sc.add_cylinder(
                 f"/field/goal{i}/bar",
-                radius=GOAL_POST_RADIUS,
+                radius=goal.post_radius,
                 height=goal.width,
                 color=goal.color,
                 position=(goal.line_x, 0.0, goal.height),
-                wxyz=(math.cos(math.pi / 4), math.sin(math.pi / 4), 0.0, 0.0),
+                wxyz=SO3.from_x_radians(0.5 * math.pi).wxyz,  # the cylinder's axis along y
             )
         )
         hw, h = 0.5 * goal.width, goal.height
