@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -16,7 +17,7 @@ from app.ui import handlers as h
 from app.ui.gui import speed_from_label, speed_label
 from app.ui.plots import newest_subsample, plot_series
 from planner.field import Field
-from sim.gait.params import GaitParams
+from sim.gait.params import PARAM_RANGES, GaitParams
 
 BOUNDS = h.Bounds(-15.3, 15.3, -10.3, 10.3)
 DISC = ObstacleSpec(kind="disc", x=2.0, y=1.0, radius=0.3)
@@ -104,6 +105,26 @@ def test_gait_sliders_build_params_in_si_units() -> None:
     assert cmd.params.max_step_turn == pytest.approx(math.radians(30.0), abs=1e-12)
     assert cmd.params.step_time == 0.3
     assert cmd.params.sample_time == base.sample_time
+
+
+def test_a_gait_beyond_the_sliders_keeps_its_values_when_another_slider_moves() -> None:
+    """A scenario's T_st 0.8 s and θmax 75° lie beyond their sliders' extents (0.6 s, 60°) but
+    inside the gait's ranges: moving ℓx sends every slider's value, and those two stay exactly
+    as the session holds them (before, the sliders' clipped 0.6 s and 60° were sent)."""
+    base = GaitParams(step_time=0.8, max_step_turn=math.radians(75.0))
+    values = h.gait_slider_values(base)
+    assert values["T_st [s]"] == 0.8 and values["θmax [deg]"] == pytest.approx(75.0)
+    values["ℓx [m]"] = 0.05
+    params = h.gait_command(base, values).params
+    assert params == replace(base, max_step_x=0.05)
+    # a typed value is checked against the gait's own range, not the slider's extent
+    assert h.gait_command(base, {"T_st [s]": 1.5}).params.step_time == 1.5
+    lo, hi = PARAM_RANGES["step_time"]
+    with pytest.raises(h.UiInputError, match=rf"T_st \[s\] must lie in \[{lo:g}, {hi:g}\]"):
+        h.gait_command(base, {"T_st [s]": 2.5})
+    for label, (name, lo, hi, _step, scale) in h.GAIT_SLIDERS.items():  # extents inside ranges
+        r_lo, r_hi = PARAM_RANGES[name]
+        assert r_lo <= lo * scale + 1e-12 and hi * scale <= r_hi + 1e-12, label
 
 
 def test_extreme_or_invalid_gait_is_refused() -> None:

@@ -189,6 +189,27 @@ def test_gait_slider_change_and_invalid_value(server: viser.ViserServer) -> None
     assert "must lie in" in gui.message_md.content
 
 
+def test_sliders_stretch_to_show_a_value_beyond_their_extent(server: viser.ViserServer) -> None:
+    """A scenario's T_st 0.8 s and budget 5 s lie beyond their sliders (0.6 s, 2 s): the sliders
+    stretch to show them (before, they showed 0.6 and 2.0), moving another gait slider keeps
+    T_st at 0.8 s, and a gait back inside the extent gives the slider its extent back."""
+    rec = Recorder()
+    _scene, gui = build(server, rec)
+    gait = GaitParams(step_time=0.8)
+    gui.sync_controls(make_telemetry(planner_time_limit=5.0, clearance=0.8), gait=gait)
+    assert rec.commands == []
+    slider = gui.gait["T_st [s]"]
+    assert (slider.value, slider.min, slider.max) == (0.8, 0.10, 0.8)
+    assert (gui.time_limit.value, gui.time_limit.max) == (5.0, 5.0)
+    assert (gui.clearance.value, gui.clearance.max) == (0.8, 0.8)
+    gui._gait_base = lambda: gait
+    gui.gait["ℓx [m]"].value = 0.05
+    assert rec.commands[-1].params == replace(gait, max_step_x=0.05)
+    gui.sync_controls(make_telemetry(), gait=GaitParams(step_time=0.3))
+    assert (slider.value, slider.min, slider.max) == (0.3, 0.10, 0.60)
+    assert (gui.time_limit.min, gui.time_limit.max) == h.PLANNER_SLIDERS["time_limit"][1:3]
+
+
 def test_internal_error_in_callback_is_shown_not_raised(server: viser.ViserServer) -> None:
     rec = Recorder()
     _scene, gui = build(server, rec)

@@ -275,11 +275,9 @@ class PlaygroundGui:
                 else DEFAULT_PLANNER,
             )
             label, lo, hi, st = h.PLANNER_SLIDERS["time_limit"]
-            self.time_limit = gui.add_slider(
-                label, lo, hi, st, _clip(tel.planner_time_limit, lo, hi)
-            )
+            self.time_limit = _slider(gui, label, lo, hi, st, tel.planner_time_limit)
             label, lo, hi, st = h.PLANNER_SLIDERS["clearance"]
-            self.clearance = gui.add_slider(label, lo, hi, st, _clip(tel.clearance, lo, hi))
+            self.clearance = _slider(gui, label, lo, hi, st, tel.clearance)
             self.auto_replan = gui.add_checkbox("Auto-replan on drag", tel.auto_replan)
             self.replan = gui.add_button("Replan now")
             self.plan_stats_md = gui.add_markdown(plan_stats_markdown(tel))
@@ -294,7 +292,7 @@ class PlaygroundGui:
             self.gait: dict[str, viser.GuiSliderHandle] = {}
             values = h.gait_slider_values(gait_base())
             for label, (_n, lo, hi, st, _s) in h.GAIT_SLIDERS.items():
-                self.gait[label] = gui.add_slider(label, lo, hi, st, _clip(values[label], lo, hi))
+                self.gait[label] = _slider(gui, label, lo, hi, st, values[label])
             # static/gaits/*.toml; choosing one sets the whole gait (sliders follow)
             self.preset = gui.add_dropdown(
                 "Preset", (NO_PRESET, *list_presets()), initial_value=NO_PRESET
@@ -478,6 +476,18 @@ class PlaygroundGui:
         finally:
             self._sync.active = False
 
+    def _widen(self, handle: viser.GuiSliderHandle, lo: float, hi: float, value: float) -> float:
+        """Stretch ``handle`` from its extent [lo, hi] to the session's ``value`` (back to
+        [lo, hi] once ``value`` is inside); returns the value the slider shows."""
+        low, high = _extent(lo, hi, value)
+        if (handle.min, handle.max) != (low, high):
+            self._sync.active = True
+            try:
+                handle.min, handle.max = low, high
+            finally:
+                self._sync.active = False
+        return _clip(value, low, high)
+
     def sync_controls(self, tel: Telemetry, gait: GaitParams | None = None) -> None:
         """Bring the controls in line with the session without submitting anything.
 
@@ -487,8 +497,8 @@ class PlaygroundGui:
         wanted: dict[str, tuple[Any, Any]] = {
             "mode": (self.mode, tel.mode),
             "speed": (self.speed, speed_label(tel.speed_factor)),
-            "time_limit": (self.time_limit, _planner_slider("time_limit", tel.planner_time_limit)),
-            "clearance": (self.clearance, _planner_slider("clearance", tel.clearance)),
+            "time_limit": (self.time_limit, tel.planner_time_limit),
+            "clearance": (self.clearance, tel.clearance),
             "auto_replan": (self.auto_replan, bool(tel.auto_replan)),
             "stabilise": (self.stabilise, bool(tel.stabilise)),
         }
@@ -510,12 +520,15 @@ class PlaygroundGui:
             wanted["robot"] = (self.robot, labels[tel.shown_robot])
         if gait is not None:
             for label, v in h.gait_slider_values(gait).items():
-                lo, hi = h.GAIT_SLIDERS[label][1:3]
-                wanted[label] = (self.gait[label], _clip(v, lo, hi))
+                wanted[label] = (self.gait[label], v)
+        extents = {k: v[1:3] for k, v in h.PLANNER_SLIDERS.items()}
+        extents.update({k: v[1:3] for k, v in h.GAIT_SLIDERS.items()})
         for key, (handle, value) in wanted.items():
             # a refused gait change leaves the session's gait as it was: snap the sliders back
             seen = (value, tel.gait_refusals) if key in h.GAIT_SLIDERS else value
             if self._seen.get(key) != seen:
+                if key in extents:  # a slider shows the session's value, beyond its extent too
+                    value = self._widen(handle, *extents[key], value)
                 self._set_quietly(handle, value)
                 self._seen[key] = seen
 
@@ -541,10 +554,19 @@ class PlaygroundGui:
         self.entry.update(tel)
 
 
-def _planner_slider(key: str, v: float) -> float:
-    """``v`` clipped to the planner slider ``key``'s extent (``handlers.PLANNER_SLIDERS``)."""
-    _label, lo, hi, _step = h.PLANNER_SLIDERS[key]
-    return _clip(v, lo, hi)
+def _slider(
+    gui: viser.GuiApi, label: str, lo: float, hi: float, step: float, v: float
+) -> viser.GuiSliderHandle:
+    """A slider over [lo, hi], stretched to show the session's value ``v`` (``_extent``)."""
+    low, high = _extent(lo, hi, v)
+    return gui.add_slider(label, low, high, step, _clip(v, low, high))
+
+
+def _extent(lo: float, hi: float, v: float) -> tuple[float, float]:
+    """A slider's [lo, hi] stretched to hold the session's value ``v`` (when it is finite)."""
+    if not math.isfinite(v):
+        return lo, hi
+    return min(lo, v), max(hi, v)
 
 
 def _clip(v: float, lo: float, hi: float) -> float:

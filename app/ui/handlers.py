@@ -308,7 +308,9 @@ def footprints_hidden(
     return hidden - {index} if visible else hidden | {index}
 
 
-#: Gait sliders: GUI label -> (GaitParams field, min, max, step, scale GUI->SI).
+#: Gait sliders: GUI label -> (GaitParams field, min, max, step, scale GUI->SI). [min, max] is
+#: the part of the field's range (``PARAM_RANGES``) a user picks from; a slider widens to show a
+#: value of a scenario or preset beyond it, and a typed value may be anywhere in the field's range.
 GAIT_SLIDERS: dict[str, tuple[str, float, float, float, float]] = {
     "z_G [m]": ("com_height", 0.15, 0.40, 0.005, 1.0),
     "T_st [s]": ("step_time", 0.10, 0.60, 0.01, 1.0),
@@ -335,18 +337,23 @@ def gait_slider_values(params: GaitParams) -> dict[str, float]:
 def gait_command(base: GaitParams, values: dict[str, float]) -> SetGait:
     """A ``SetGait`` with ``base`` changed by the slider ``values`` (label -> GUI value).
 
-    Each value must lie in its slider's range; the combination must pass ``GaitParams``'
-    validation (e.g. sample time not above the step times). Raises ``UiInputError`` otherwise.
+    A value that reads as ``base`` does (``gait_slider_values``) leaves that field exactly as it
+    is. Each other value must lie in its field's range (``PARAM_RANGES``, in GUI units); the
+    combination must pass ``GaitParams``' validation (e.g. sample time not above the step times).
+    Raises ``UiInputError`` otherwise.
     """
+    shown = gait_slider_values(base)
     changes: dict[str, float] = {}
     for label, value in values.items():
         if label not in GAIT_SLIDERS:
             raise UiInputError(f"unknown gait slider {label!r}")
-        name, lo, hi, _step, scale = GAIT_SLIDERS[label]
+        name, _lo, _hi, _step, scale = GAIT_SLIDERS[label]
+        lo, hi = (b / scale for b in PARAM_RANGES[name])
         v = float(value)
         if not math.isfinite(v) or not lo - 1e-9 <= v <= hi + 1e-9:
             raise UiInputError(f"{label} must lie in [{lo:g}, {hi:g}], got {value!r}")
-        changes[name] = v * scale
+        if v != shown[label]:
+            changes[name] = v * scale
     try:
         params = replace(base, **changes)
     except GaitError as exc:
