@@ -11,6 +11,7 @@ from enum import StrEnum
 from pathlib import Path
 
 from app.outdir import make_dir
+from app.planning import PlanningMode
 
 
 class BenchPart(StrEnum):
@@ -56,7 +57,7 @@ def bench_soak(minutes: float = 60.0, every: float = 4.0, seed: int = 1) -> None
     print(f"{'mode':10s} {'wall s':>7s} {'RSS@5min MB':>12s} {'RSS end MB':>11s} {'growth':>7s}")
     for mode in (Mode.KINEMATIC, Mode.PHYSICS):
         rng = random.Random(seed)
-        s = Session(load_scenario("cross_field").with_mode(mode), planning="sync")
+        s = Session(load_scenario("cross_field").with_mode(mode), planning=PlanningMode.SYNC)
         s.playing = True
         next_retarget, rss5 = every, None
         t0 = time.perf_counter()
@@ -86,7 +87,8 @@ def bench_session(out: Path) -> None:
     print(f"{'mode':10s} {'ticks':>6s} {'us/tick':>9s} {'real-time x':>12s}")
     for mode in (Mode.KINEMATIC, Mode.PHYSICS):
         sc = load_scenario("narrow_gap").with_mode(mode)
-        s = Session(sc, planning="sync")  # construction (URDF load, first plan) not timed
+        # construction (URDF load, first plan) not timed
+        s = Session(sc, planning=PlanningMode.SYNC)
         s.playing = True
         n = 0
         t0 = time.perf_counter()

@@ -21,6 +21,7 @@ import numpy as np
 
 from app import commands as C
 from app.pacing import wait_for
+from app.planning import PlanningMode, PlanStage
 from app.scenario import load_scenario
 from app.session import Session
 from planner import PlannerName
@@ -51,12 +52,12 @@ def _drag(s: Session, rng: random.Random, x0: float, y0: float) -> tuple[float, 
         number = client.newest
 
     def final_in() -> bool:
-        return any((n_, st) == (number, "final") for n_, st, _ in client.accepted)
+        return any((n_, st) == (number, PlanStage.FINAL) for n_, st, _ in client.accepted)
 
     wait_for(final_in, SETTLE_TIMEOUT, period=POLL)
     times = {stage: t for n_, stage, t in client.accepted if n_ == number}
     first = min(times.values(), default=math.nan) - release
-    final = times.get("final", math.nan) - release
+    final = times.get(PlanStage.FINAL, math.nan) - release
     with s.lock:  # the accepted log is written in the tick that installs the plan
         path = s.plan_path
     ends = path is not None and bool(np.allclose(path.waypoints[-1][:2], pts[-1], atol=1e-9))
@@ -76,7 +77,7 @@ def bench_drag(reps: int = 10, budget: float = 0.3, seed: int = 15) -> None:
     g = sc.goals[0]
     for name in DRAG_PLANNERS:
         rng = random.Random(seed)
-        s = Session(sc, planning="async")
+        s = Session(sc, planning=PlanningMode.ASYNC)
         s.start()  # the session's own real-time loop, as under the server
         try:
             # the planning worker warm
@@ -90,7 +91,7 @@ def bench_drag(reps: int = 10, budget: float = 0.3, seed: int = 15) -> None:
                 firsts.append(first)
                 finals.append(final)
                 ends += ok
-            keys = [(n, st == "final") for n, st, _t in s.planner_client.accepted]
+            keys = [(n, st is PlanStage.FINAL) for n, st, _t in s.planner_client.accepted]
             stale = sum(1 for a, b in zip(keys, keys[1:], strict=False) if b <= a)
         finally:
             s.stop()

@@ -42,6 +42,7 @@ from app.optimise.backends import (
     report_progress,
 )
 from app.outdir import make_dir
+from app.planning import PlanningMode
 from app.progress import on_terminal, terminal_bar
 from app.scenario import Expect, Scenario, list_scenarios, load_scenario
 from app.telemetry import EventKind
@@ -194,7 +195,7 @@ def simulate(sc: Scenario, progress=None, *, stabilise: bool = True) -> Played:
     from app.session import Session
 
     t0 = time.perf_counter()
-    session = Session(sc, planning="sync")
+    session = Session(sc, planning=PlanningMode.SYNC)
     if not stabilise:
         session.submit(C.SetBalance(False))
     rows: list[tuple] = []
@@ -248,7 +249,9 @@ def simulate(sc: Scenario, progress=None, *, stabilise: bool = True) -> Played:
     metrics["verdict"] = verdict
     log = [(e.t, e.kind, e.message) for e in events]
     if approximate:
-        log.append((session.t, "no_path", f"{approximate}: not a path to the goal, run stopped"))
+        log.append(
+            (session.t, EventKind.NO_PATH, f"{approximate}: not a path to the goal, run stopped")
+        )
     return Played(metrics, rows, paths, executed, log, session)
 
 

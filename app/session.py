@@ -41,7 +41,7 @@ from app.follower import (
 )
 from app.metrics import HISTORY_SECONDS, Metrics, MetricsRecorder
 from app.pacing import PacedLoop
-from app.planning import PlannerClient, PlanStats
+from app.planning import PlannerClient, PlanningMode, PlanStats
 from app.scenario import (
     ObstacleSpec,
     Scenario,
@@ -79,7 +79,12 @@ MAX_EXECUTED_FOOTSTEPS = 600
 class Session(SessionCommands, PlanFollowing, PacedLoop):
     """A playground session; see the module docstring. Thread-safe ``submit``/``snapshot``."""
 
-    def __init__(self, scenario: Scenario, mode: str | None = None, planning: str = "async"):
+    def __init__(
+        self,
+        scenario: Scenario,
+        mode: str | None = None,
+        planning: PlanningMode = PlanningMode.ASYNC,
+    ):
         self._planning = PlannerClient(planning)  # InvalidArgument for an unknown mode
         self._init_loop()
         self._load(scenario, mode or scenario.mode)
@@ -87,7 +92,9 @@ class Session(SessionCommands, PlanFollowing, PacedLoop):
     # ------------------------------------------------------------------ construction
 
     @classmethod
-    def from_name(cls, name: str, mode: str | None = None, planning: str = "async") -> Session:
+    def from_name(
+        cls, name: str, mode: str | None = None, planning: PlanningMode = PlanningMode.ASYNC
+    ) -> Session:
         return cls(load_scenario(name), mode=mode, planning=planning)
 
     def _load(self, scenario: Scenario, mode: str, origin: Scenario | None = None) -> None:
@@ -423,7 +430,7 @@ class Session(SessionCommands, PlanFollowing, PacedLoop):
             target=self.target.copy(),
             obstacles=tuple(self.obstacles),
             path=np.array(plan.path.waypoints) if plan else np.zeros((0, 3)),
-            path_status=plan.path.status.value if plan else "none",
+            path_status=plan.path.status if plan else None,
             plan_requests=tuple(repr(r) for r in plan.requests) if plan else (),
             plan_estimated_time=plan.estimated_time if plan else 0.0,
             current_request_index=plan.index if plan else -1,

@@ -21,6 +21,7 @@ from app.errors import InvalidArgument
 from app.scenario import ObstacleSpec
 from planner.field import FieldKind
 from planner.limits import DEFAULT_ROBOT_RADIUS
+from planner.ompl_planner import PathStatus
 from sim.balance.estimate import BalanceState
 from sim.gait.params import GaitParams
 from sim.gait.types import Footstep, GaitSample
@@ -99,7 +100,7 @@ class Telemetry:
     target: np.ndarray  # (3,) x, y, yaw
     obstacles: tuple[ObstacleSpec, ...]
     path: np.ndarray  # (N, 3) planned waypoints, field frame
-    path_status: str
+    path_status: PathStatus | None  # None: no plan (none yet, or the goal is reached)
     plan_requests: tuple[str, ...]  # repr of each request of the current plan
     plan_estimated_time: float
     current_request_index: int  # index into plan_requests, -1 if none

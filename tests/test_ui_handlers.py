@@ -17,6 +17,7 @@ from app.ui import handlers as h
 from app.ui.gui import speed_from_label, speed_label
 from app.ui.plots import newest_subsample, plot_series
 from planner.field import Field
+from planner.ompl_planner import PathStatus
 from sim.gait.params import PARAM_RANGES, GaitParams
 
 BOUNDS = h.Bounds(-15.3, 15.3, -10.3, 10.3)
@@ -282,13 +283,13 @@ def test_path_word_says_reached_instead_of_none() -> None:
     from app.ui.gui import path_word
 
     class Tel:
-        path_status = "none"
+        path_status = None
         events = (Event(1.0, "planned", "p"), Event(9.0, "reached", "goal 1 reached"))
 
     assert path_word(Tel()) == "reached"
     Tel.events = (Event(1.0, "reached", "r"), Event(2.0, "no_path", "no path"))
     assert path_word(Tel()) == "none"
-    Tel.path_status = "exact"
+    Tel.path_status = PathStatus.EXACT
     assert path_word(Tel()) == "exact"
 
 

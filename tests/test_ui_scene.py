@@ -51,7 +51,7 @@ def make_telemetry(**changes: object) -> Telemetry:
         target=np.array([3.0, 0.0, 0.0]),
         obstacles=(ObstacleSpec(kind="disc", x=1.5, y=0.8, radius=0.2),),
         path=np.zeros((0, 3)),
-        path_status="",
+        path_status=None,
         plan_requests=(),
         plan_estimated_time=0.0,
         current_request_index=-1,

@@ -23,6 +23,7 @@ from app import commands as C
 from app.errors import InvalidCommand, InvalidScenario
 from app.gaitcheck import gait_refusal
 from app.pacing import PacedLoop, drain
+from app.planning import PlanningMode
 from app.scenario import FIELD_HALF_SIZE, ObstacleSpec, Scenario, load_scenario
 from app.soccer.match import Match
 from app.telemetry import (
@@ -34,6 +35,7 @@ from app.telemetry import (
     measured_fields,
 )
 from planner.obstacles import ObstacleKind
+from planner.ompl_planner import PathStatus
 from sim.balance.stabiliser import StabiliserGains
 from sim.gait.params import GaitParams
 from sim.physics.errors import PhysicsError
@@ -308,7 +310,7 @@ class SoccerSession(PacedLoop):
             target=target,
             obstacles=obstacles,
             path=np.array(p.path) if len(p.path) else np.zeros((0, 3)),
-            path_status="exact" if len(p.path) else "none",
+            path_status=PathStatus.EXACT if len(p.path) else None,
             plan_requests=(),
             plan_estimated_time=0.0,
             current_request_index=-1,
@@ -337,7 +339,9 @@ class SoccerSession(PacedLoop):
         )
 
 
-def open_session(name: str, mode: str | None = None, planning: str = "async"):  # noqa: ANN201
+def open_session(  # noqa: ANN201
+    name: str, mode: str | None = None, planning: PlanningMode = PlanningMode.ASYNC
+):
     """A :class:`SoccerSession` for a soccer scenario, else an :class:`app.session.Session`."""
     from app.session import Session
 

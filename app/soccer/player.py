@@ -24,6 +24,7 @@ from sim.balance.reflex import ReflexEvent
 from sim.balance.stabiliser import StabiliserGains
 from sim.gait import GaitError, GaitParams, Stop, WalkEngine
 from sim.gait.frames import Pose, relative, wrap_angle
+from sim.gait.requestlog import RequestStatus
 from sim.gait.requests import Translate
 from sim.gait.types import GaitSample
 from sim.physics.world import Measurement, Mode, World, standing_sample
@@ -185,9 +186,9 @@ class Player:
         if not self.ids:
             return not self.engine.is_standing
         last = self.engine.record(self.ids[-1])
-        return (last is not None and last.status in ("pending", "active")) or (
-            not self.engine.is_standing
-        )
+        return (
+            last is not None and last.status in (RequestStatus.PENDING, RequestStatus.ACTIVE)
+        ) or (not self.engine.is_standing)
 
     def chain_start(self) -> tuple[Pose, Pose | None]:
         """(field pose, engine reference pose) a chain issued now starts from (None: standing)."""

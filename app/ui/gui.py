@@ -75,14 +75,14 @@ def speed_label(factor: float) -> str:
 
 def path_word(tel: Telemetry) -> str:
     """The plan's state in a word: 'reached' once the goal is reached (the session then holds
-    no plan), else the planner's path status."""
-    if tel.path_status in ("", "none"):
+    no plan), else the planner's path status ('none' without a plan)."""
+    if tel.path_status is None:
         for ev in reversed(tel.events):
             if ev.kind == EventKind.REACHED:
                 return "reached"
             if ev.kind in (EventKind.PLANNED, EventKind.REPLANNED, EventKind.NO_PATH):
                 break
-    return tel.path_status or "—"
+    return "none" if tel.path_status is None else tel.path_status
 
 
 def feet_markdown(tel: Telemetry) -> str:

@@ -22,7 +22,7 @@ from collections import deque
 
 import numpy as np
 
-from sim.gait.errors import GaitError, InfeasibleStep
+from sim.gait.errors import GaitError
 from sim.gait.footsteps import EPS
 from sim.gait.frames import Frame, compose, wrap_angle
 from sim.gait.params import GaitParams, check_step_time
@@ -505,7 +505,7 @@ class WalkEngine:
             legs = book.legs(rid)
             try:
                 step = StepPattern.from_stand(p, self._left, self._right, self._com, legs)
-            except (InfeasibleStep, GaitError) as e:
+            except GaitError as e:  # InfeasibleStep included
                 book.fail(rid, t, str(e))
                 return
             book.drop_from_chain(legs)
@@ -517,7 +517,7 @@ class WalkEngine:
             return
         try:
             pat, ref, tgt = _paper_pattern(p, rec, stand)
-        except (InfeasibleStep, GaitError, ValueError) as e:
+        except GaitError as e:  # InfeasibleStep included
             book.fail(rid, t, str(e))
             return
         book.activate(rid, t, t_motion=t, ref_pose=ref, target_pose=tgt)

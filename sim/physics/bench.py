@@ -27,8 +27,10 @@ from sim.gait.errors import GaitError
 from sim.gait.params import GaitParams
 from sim.gait.requests import Rotate, Translate
 from sim.physics.client import WorldConfig
+from sim.physics.errors import PhysicsError
 from sim.physics.walk import WalkResult, is_single_support, walk
 from sim.physics.world import Mode, World
+from sim.robot.errors import RobotError
 from sim.robot.model import NAO_LIP_HEIGHT
 
 PAPER = GaitParams(com_height=NAO_LIP_HEIGHT)
@@ -257,7 +259,7 @@ def _sweep() -> tuple[list[dict], dict[str, dict]]:
                 try:
                     prm = GaitParams(com_height=NAO_LIP_HEIGHT, step_time=st, max_step_x=lx)
                     r = walk([Translate(4.0)], mode=Mode.PHYSICS, params=prm, config=cfg)
-                except (GaitError, ValueError) as e:  # a named IK/gait error is a result too
+                except (GaitError, RobotError, PhysicsError) as e:  # walk()'s errors: a result
                     print(f"{wname:>9s} {st:5.2f} {lx:5.2f}  infeasible: {e}")
                     rows.append({**key, "error": str(e)})
                     continue
