@@ -28,7 +28,7 @@ from planner import Path, PathStatus, decompose, estimate_time, integrate
 from planner.collision import Scene
 from planner.limits import derive_seed
 from sim.gait import GaitError, Stop, WalkEngine
-from sim.gait.frames import Pose, compose, relative, wrap_angle
+from sim.gait.frames import Pose, compose, inverse, relative, wrap_angle
 from sim.gait.requestlog import OPEN_STATUSES, RequestStatus
 
 #: Goal-tolerance corrections per goal before giving up.
@@ -44,17 +44,6 @@ DRIFT_CHECK_PERIOD = 1.0
 def as_pose(p: object) -> Pose:
     x, y, yaw = (float(v) for v in p)  # type: ignore[union-attr]
     return (x, y, yaw)
-
-
-def inverse(p: Pose) -> Pose:
-    """p⁻¹ in SE(2)."""
-    c, s = math.cos(p[2]), math.sin(p[2])
-    return (-c * p[0] - s * p[1], s * p[0] - c * p[1], -p[2])
-
-
-def times(a: Pose, b: Pose) -> Pose:
-    """a ∘ b in SE(2)."""
-    return compose(a, b[0], b[1], b[2])
 
 
 def feet_pose(feet: np.ndarray) -> Pose:
@@ -129,7 +118,7 @@ def expected_poses(requests: list, start: Pose) -> list[np.ndarray]:
 def measured_map(engine: WalkEngine, feet: np.ndarray) -> Pose:
     """D = f ∘ e⁻¹: the engine → field map the world measures now."""
     e, f = planted_poses(engine, feet)
-    return times(f, inverse(e))
+    return compose(f, *inverse(e))
 
 
 def measured_end_pose(measured: Pose, plan_map: Pose, expected: Pose) -> Pose:
@@ -137,20 +126,20 @@ def measured_end_pose(measured: Pose, plan_map: Pose, expected: Pose) -> Pose:
     pose ``expected``: D ∘ M⁻¹ ∘ expected, with M the plan's engine → field map and D the one
     measured now. While the walk tracks the plan D = M and this is ``expected``; the difference
     is the drift since the plan was made (e.g. the stabiliser's foot corrections in physics)."""
-    return times(times(measured, inverse(plan_map)), expected)
+    return compose(compose(measured, *inverse(plan_map)), *expected)
 
 
 def plan_drift(plan: Plan, engine: WalkEngine, feet: np.ndarray) -> tuple[float, float]:
     """How far [m, rad] the measured feet are from where the plan's map puts the engine's."""
     e, f = planted_poses(engine, feet)
-    d = relative(times(plan.map, e), f)
+    d = relative(compose(plan.map, *e), f)
     return math.hypot(d[0], d[1]), abs(d[2])
 
 
 def predicted_start(engine: WalkEngine, feet: np.ndarray) -> tuple[Pose, Pose]:
     """(field pose, engine pose) at which a chain issued now takes effect."""
     e = engine.next_boundary_pose()
-    return times(measured_map(engine, feet), e), e
+    return compose(measured_map(engine, feet), *e), e
 
 
 def issue_chain(engine: WalkEngine, requests: list, ref: Pose | None) -> list[int]:
@@ -320,7 +309,7 @@ class PlanFollowing:
             expected_poses(requests, start),
             leg_ends,
             goal_indices,
-            map=times(start, inverse(ref)),
+            map=compose(start, *inverse(ref)),
             estimated_time=estimate_time(requests, self.params),
         )
 
@@ -341,7 +330,7 @@ class PlanFollowing:
                 assert plan is not None
             self._new_engine(self.pose)
             ref = None
-            plan.map = times(as_pose(self.pose), inverse(as_pose(self.engine.pose)))
+            plan.map = compose(as_pose(self.pose), *inverse(as_pose(self.engine.pose)))
         try:
             plan.ids = issue_chain(self.engine, plan.requests, ref)
         except GaitError as e:  # InfeasibleStep and bad values: a message, never a crash

@@ -55,6 +55,7 @@ from planner.errors import InvalidPlanRequest
 from planner.field import Field
 from planner.limits import OBSTACLE_LIMITS
 from planner.obstacles import Disc
+from sim.gait.frames import relative
 
 #: How deep into the goal (beyond the line) the push aims [m]: past the line, short of the net.
 AIM_DEPTH = 0.2
@@ -98,9 +99,8 @@ def ball_in_robot_frame(
     pose: tuple[float, float, float], ball: tuple[float, float]
 ) -> tuple[float, float]:
     """(forward, left) [m] of the ball's centre seen from ``pose`` (x, y, yaw)."""
-    c, s = math.cos(pose[2]), math.sin(pose[2])
-    dx, dy = ball[0] - pose[0], ball[1] - pose[1]
-    return (c * dx + s * dy, -s * dx + c * dy)
+    forward, left, _ = relative(pose, (ball[0], ball[1], pose[2]))
+    return (forward, left)
 
 
 def is_goal(field: Field, ball: tuple[float, float], radius: float, direction: int = 1) -> bool:

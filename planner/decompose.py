@@ -74,7 +74,7 @@ import numpy as np
 from planner.errors import EmptyPath, PlannerError
 from sim.gait import GaitParams, Rotate, Stop, Translate, nb_steps
 from sim.gait.errors import GaitError
-from sim.gait.frames import compose, wrap_angle
+from sim.gait.frames import compose, relative, wrap_angle
 from sim.gait.stepping import chain_duration, corner_cut
 from sim.gait.translation import T_MAX, T_MIN, walk_steps
 
@@ -363,9 +363,7 @@ def decompose(
         for k, h in enumerate(headings):
             turn_to(h)
             tx, ty = xy[k + 1]
-            dx, dy = tx - pose[0], ty - pose[1]
-            c, s = math.cos(pose[2]), math.sin(pose[2])
-            f, sd = c * dx + s * dy, -s * dx + c * dy
+            f, sd, _ = relative(pose, (tx, ty, pose[2]))
             if math.hypot(f, sd) >= MIN_TRANSLATION:
                 t = Translate(float(f), float(sd))
                 out.append(t)

@@ -228,13 +228,14 @@ def test_goal_check_at_a_leg_end_uses_the_drift_not_the_plan_map_twice(m, e, d) 
     (D = M) that is the plan's expected field pose whatever M is, and a drift δ (D = δ ∘ M)
     moves it by exactly δ. Before, D ∘ expected put M in twice: a plan map 0.2 m off
     identity read as 0.2 m from every intermediate goal (the stall below)."""
-    from app.follower import measured_end_pose, times
+    from app.follower import measured_end_pose
+    from sim.gait.frames import compose
 
     here = measured_end_pose(m, m, e)
     assert np.allclose(here[:2], e[:2], atol=1e-9)
     assert abs(wrap_angle(here[2] - e[2])) < 1e-9
-    moved = measured_end_pose(times(d, m), m, e)
-    want = times(d, e)
+    moved = measured_end_pose(compose(d, *m), m, e)
+    want = compose(d, *e)
     assert np.allclose(moved[:2], want[:2], atol=1e-9)
     assert abs(wrap_angle(moved[2] - want[2])) < 1e-9
 

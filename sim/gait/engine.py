@@ -167,8 +167,8 @@ class WalkEngine:
         self._t_base = 0.0
         self._k = 0
         a = params.half_spacing
-        self._left: Pose = (x - math.sin(yaw) * a, y + math.cos(yaw) * a, yaw)
-        self._right: Pose = (x + math.sin(yaw) * a, y - math.cos(yaw) * a, yaw)
+        self._left: Pose = compose((x, y, yaw), 0.0, a, 0.0)
+        self._right: Pose = compose((x, y, yaw), 0.0, -a, 0.0)
         self._com = (x, y, 0.0, 0.0)
         self._cur_left: tuple[float, ...] = (*self._left[:2], 0.0, yaw)
         self._cur_right: tuple[float, ...] = (*self._right[:2], 0.0, yaw)

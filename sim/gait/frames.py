@@ -63,6 +63,12 @@ def compose(ref: Pose, dx: float, dy: float, dyaw: float) -> Pose:
     return (ref[0] + c * dx - s * dy, ref[1] + s * dx + c * dy, ref[2] + dyaw)
 
 
+def inverse(p: Pose) -> Pose:
+    """p⁻¹ in SE(2): ``compose(p, *inverse(p))`` is the identity (yaw not wrapped)."""
+    c, s = math.cos(p[2]), math.sin(p[2])
+    return (-c * p[0] - s * p[1], s * p[0] - c * p[1], -p[2])
+
+
 def relative(ref: Pose, pose: Pose) -> Pose:
     """ref⁻¹ ∘ pose: ``pose`` expressed in the frame of ``ref`` (yaw difference wrapped)."""
     c, s = math.cos(ref[2]), math.sin(ref[2])

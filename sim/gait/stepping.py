@@ -310,9 +310,8 @@ def translate_footholds(
         base = q
         if lead != 0 and sig != lead:
             base = compose(q, 0.0, -vy * w[j] / sw, 0.0)  # lags in y only, like eqs 18-19
-        c, s = math.cos(yaw), math.sin(yaw)
         off = sig * (a + (widen if j < n - 2 else 0.0))
-        pose = (base[0] - s * off, base[1] + c * off, yaw)
+        pose = compose((base[0], base[1], yaw), 0.0, off, 0.0)
         out.append(Foothold(sides[j], pose, step_time, request_id, Nature.TRANSLATE))
     return out
 

@@ -37,7 +37,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pybullet as pb
 
-from sim.gait.frames import wrap_angle
+from sim.gait.frames import compose, wrap_angle
 from sim.gait.types import GaitSample
 from sim.gravity import G
 from sim.physics.geometry import corners_hull, flat_sole_corners, sole_corner_points
@@ -65,10 +65,17 @@ TORSO_POINT = _standing_com_offset()[:2]
 _TORSO_POINT = tuple(TORSO_POINT.tolist())
 
 
+def plan_points_to_field(plan_to_field: np.ndarray, xy: np.ndarray) -> np.ndarray:
+    """Plan-frame point(s) (..., 2) [m] in the field frame, through the plan → field transform
+    ``plan_to_field`` (x, y, yaw) (``sim.physics.world``, "plan_to_field")."""
+    x, y, yaw = plan_to_field
+    r = np.array([[math.cos(yaw), -math.sin(yaw)], [math.sin(yaw), math.cos(yaw)]])
+    return np.asarray(xy, dtype=float) @ r.T + np.array([x, y])
+
+
 def _torso_xy(bx: float, by: float, yaw: float) -> tuple[float, float]:
-    c, s = math.cos(yaw), math.sin(yaw)
-    tx, ty = _TORSO_POINT
-    return bx + c * tx - s * ty, by + s * tx + c * ty
+    x, y, _ = compose((bx, by, yaw), *_TORSO_POINT[:2], 0.0)
+    return x, y
 
 
 def _rotate(m9: tuple[float, ...], x: float, y: float, z: float) -> tuple[float, float, float]:
@@ -241,12 +248,10 @@ def kinematic_measurement(
 ) -> Measurement:
     """The kinematic twin's measurement: the plan of ``sample`` at ``posture`` mapped to the
     field by ``plan_to_field`` (x, y, yaw); ``base``/``orn_xyzw`` the torso's field frame."""
-    px, py, pyaw = plan_to_field
-    r = np.array([[math.cos(pyaw), -math.sin(pyaw)], [math.sin(pyaw), math.cos(pyaw)]])
-    off = np.array([px, py])
+    pyaw = plan_to_field[2]
 
     def to_field(xy: np.ndarray) -> np.ndarray:
-        return np.asarray(xy, dtype=float) @ r.T + off
+        return plan_points_to_field(plan_to_field, xy)
 
     yaw = posture.base_yaw + pyaw
     com = np.r_[to_field(posture.com[:2]), posture.com[2]]

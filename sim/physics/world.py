@@ -40,9 +40,7 @@ from sim.gait.types import GaitSample, Phase
 from sim.physics.backends import KinematicBackend, PhysicsBackend, WorldBackend
 from sim.physics.client import SharedClient, WorldConfig
 from sim.physics.errors import PhysicsError, WorldClosed
-from sim.physics.sensing import (
-    Measurement,
-)
+from sim.physics.sensing import Measurement, plan_points_to_field
 from sim.robot.kinematics import JOINT_NAMES
 from sim.robot.model import NAO_LIP_HEIGHT
 from sim.robot.posture import Posture, mean_yaw, rot_z, solve_posture
@@ -253,9 +251,7 @@ class World:
 
     def to_field(self, xy: np.ndarray) -> np.ndarray:
         """Plan-frame point(s) (..., 2) to the field frame through ``plan_to_field``."""
-        x, y, yaw = self.plan_to_field
-        r = np.array([[math.cos(yaw), -math.sin(yaw)], [math.sin(yaw), math.cos(yaw)]])
-        return np.asarray(xy, dtype=float) @ r.T + np.array([x, y])
+        return plan_points_to_field(self.plan_to_field, xy)
 
     # ---- reset and tick -----------------------------------------------------------------
     @property
