@@ -25,7 +25,7 @@ from enum import StrEnum
 from pathlib import Path
 
 from app.errors import InvalidScenario
-from app.soccer.spec import SoccerSpec, parse_soccer
+from app.soccer.spec import Role, SoccerSpec, parse_soccer
 from planner import PLANNERS, Box, Disc, Field, PlannerName, plan_path
 from planner.errors import PlannerError
 from planner.field import KINDS as FIELD_KINDS
@@ -694,8 +694,11 @@ def parse_scenario(text: str, path: str = "<string>", name: str | None = None) -
 
     sr = _Reader(path, text, top.get("success", dict, {}), "success", "success")
     ds = SuccessCriteria()
+    goto = soccer is not None and any(r.role is Role.GOTO for r in soccer.robots)
+    # a match without a robot sent to a goal pose plays for a goal
+    default_expect = Expect.GOAL if soccer is not None and not goto else ds.expect
     success = SuccessCriteria(
-        expect=Expect(sr.choice("expect", tuple(Expect), ds.expect)),
+        expect=Expect(sr.choice("expect", tuple(Expect), default_expect)),
         position_tol=sr.get(
             "position_tol", float, ds.position_tol, within=SCENARIO_BOUNDS["position_tol"]
         ),
@@ -704,8 +707,13 @@ def parse_scenario(text: str, path: str = "<string>", name: str | None = None) -
         ),
         allow_fall=sr.get("allow_fall", bool, ds.allow_fall),
     )
-    if success.expect is Expect.GOAL and soccer is None:
-        raise sr.fail("expect", "'goal' needs a [ball] and [[robots]]")
+    match success.expect:
+        case Expect.GOAL if soccer is None:
+            raise sr.fail("expect", "'goal' needs a [ball] and [[robots]]")
+        case Expect.REACHED if soccer is not None and not goto:
+            raise sr.fail("expect", "'reached' needs a robot with a goal (goal_x, goal_y)")
+        case Expect.NO_PATH if soccer is not None:
+            raise sr.fail("expect", "'no_path' is not a soccer outcome: 'goal' or 'reached'")
     sr.finish()
     top.finish()
 

@@ -100,6 +100,39 @@ def test_goal_needs_a_ball_and_robots() -> None:
         parse_scenario('[[robots]]\nteam = "blue"\nx = 0.0\ny = 0.0\n', "x.toml")
 
 
+def test_a_match_outcome_it_cannot_judge_is_refused_at_load_and_goal_is_its_default() -> None:
+    """'reached' with no robot sent to a goal pose, or 'no_path', was judged a failure after the
+    whole match had run; both are refused at load now, and a match without [success] plays for
+    a goal ('reached' if a robot has a goal pose)."""
+    for outcome, words in (("reached", "needs a robot with a goal"), ("no_path", "not a soccer")):
+        text = _text().replace('expect = "goal"', f'expect = "{outcome}"')
+        with pytest.raises(InvalidScenario, match=words) as e:
+            parse_scenario(text, "m.toml")
+        assert e.value.key == "success.expect" and e.value.line == _line_of(text, "expect")
+    bare = _text().replace('[success]\nexpect = "goal"\n', "")
+    assert parse_scenario(bare).success.expect == "goal"
+    sent = _text(extra="goal_x = -2.0\ngoal_y = 1.0\n").replace('[success]\nexpect = "goal"\n', "")
+    assert parse_scenario(sent).success.expect == "reached"
+
+
+def test_more_robots_than_a_pitch_holds_are_refused_at_the_first_one_too_many() -> None:
+    from sim.physics.arena import MAX_ROBOTS
+
+    def more(n: int) -> str:
+        return "".join(
+            f'[[robots]]\nteam = "red"\nrole = "static"\nx = {-4.0 + 0.4 * i:.1f}\ny = -2.5\n'
+            for i in range(n)
+        )
+
+    text = _text() + more(MAX_ROBOTS - 1)
+    with pytest.raises(
+        InvalidScenario, match=f"23 robots: a pitch holds at most {MAX_ROBOTS}"
+    ) as e:
+        parse_scenario(text, "m.toml")
+    assert e.value.line == _line_of(text, 'team = "red"', MAX_ROBOTS - 1)
+    assert len(parse_scenario(_text() + more(MAX_ROBOTS - 2)).soccer.robots) == MAX_ROBOTS
+
+
 @pytest.mark.parametrize("name", ["soccer_midfield", "soccer_defenders", "soccer_crossing",
                                   "soccer_2v2"])  # fmt: skip
 def test_shipped_soccer_scenarios_load(name: str) -> None:

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 from enum import StrEnum
 
 from app.errors import InvalidScenario
+from sim.physics.arena import MAX_ROBOTS
 
 #: Two robots' start poses must be at least this far apart [m]: two NAO soles side by side span
 #: 0.18 m, so closer starts overlap (the planner's robot disc is 0.2 m).
@@ -105,6 +106,9 @@ def parse_soccer(top, path: str, text: str, kind: str) -> SoccerSpec | None:  # 
     tables = top.get("robots", list, [])
     if not tables:
         raise top.fail("robots", "at least one [[robots]] table is required with a [ball]")
+    if len(tables) > MAX_ROBOTS:  # named at the first table too many
+        extra = _Reader(path, text, {}, f"robots[{MAX_ROBOTS}]", "robots", nth=MAX_ROBOTS)
+        raise extra.fail("team", f"{len(tables)} robots: a pitch holds at most {MAX_ROBOTS}")
     for i, t in enumerate(tables):
         if not isinstance(t, dict):
             raise top.fail("robots", "each robot must be a table [[robots]]")
