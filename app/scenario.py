@@ -137,7 +137,10 @@ class Goal:
 @dataclass(frozen=True)
 class ObstacleSpec:
     """An obstacle as written in a scenario and as the session and the UI show it: a disc
-    (radius) or a box (size_x, size_y, yaw); ``is_ball`` marks the ball."""
+    (radius) or a box (size_x, size_y, yaw); ``is_ball`` marks the ball. ``number`` is its
+    number in the scenario, which the timed events' ``index`` names: the ``[[obstacles]]`` in
+    file order 0, 1, …, then each ``add_obstacle`` event's disc the next number in time order
+    (None for an obstacle added in the browser)."""
 
     kind: ObstacleKind
     x: float
@@ -147,6 +150,7 @@ class ObstacleSpec:
     size_y: float = 0.0
     yaw: float = 0.0
     is_ball: bool = False
+    number: int | None = None
 
     def planner_obstacle(self) -> Disc | Box:
         """The ``planner`` obstacle this spec describes (``InvalidObstacle`` out of range)."""
@@ -157,8 +161,9 @@ class ObstacleSpec:
 
 @dataclass(frozen=True)
 class TimedEvent:
-    """At simulation time ``t`` [s]: retarget (x, y, yaw), move/remove obstacle ``index``, add;
-    or push the torso with ``force`` (fx, fy, fz) [N, field frame] for ``duration`` [s]."""
+    """At simulation time ``t`` [s]: retarget (x, y, yaw), move/remove the obstacle numbered
+    ``index`` (``ObstacleSpec.number``), add a disc (which takes the number ``index``); or push
+    the torso with ``force`` (fx, fy, fz) [N, field frame] for ``duration`` [s]."""
 
     t: float
     action: Action
@@ -466,7 +471,7 @@ def _push(r: _Reader, t: float) -> TimedEvent:
     return TimedEvent(t, Action.PUSH, force=force, duration=duration)
 
 
-def _event(r: _Reader, kind: str, n_obstacles: int, time_limit: float) -> TimedEvent:
+def _event(r: _Reader, kind: str, time_limit: float) -> TimedEvent:
     t = r.get("t", float, within=(0.0, time_limit, "s (the time limit)"))
     action = Action(r.choice("action", ACTIONS))
     match action:
@@ -479,13 +484,38 @@ def _event(r: _Reader, kind: str, n_obstacles: int, time_limit: float) -> TimedE
             x, y = _coordinate(r, kind, "x"), _coordinate(r, kind, "y")
             d = _disc(r, x, y, DEFAULT_OBSTACLE_RADIUS)
             return TimedEvent(t, action, d.x, d.y, radius=d.radius)
-    idx = r.get("index", int)
-    if not 0 <= idx < n_obstacles:
-        raise r.fail("index", f"no obstacle number {_show(idx)} (there are {n_obstacles})")
+    idx = r.get("index", int)  # checked against the obstacles at time t by _number_obstacles
     if action == Action.REMOVE_OBSTACLE:
         return TimedEvent(t, action, index=idx)
     x, y = _coordinate(r, kind, "x"), _coordinate(r, kind, "y")
     return TimedEvent(t, action, x, y, index=idx)
+
+
+def _number_obstacles(
+    n_obstacles: int, events: list[tuple[TimedEvent, _Reader]]
+) -> list[TimedEvent]:
+    """``events`` in time order (file order among equal times), each added disc given its number
+    (``ObstacleSpec.number``); a move or removal of a number not on the field at its time (never
+    there, or removed before) is refused on its ``index``."""
+    alive, numbered, out = set(range(n_obstacles)), n_obstacles, []
+    for ev, r in sorted(events, key=lambda pair: pair[0].t):
+        match ev.action:
+            case Action.ADD_OBSTACLE:
+                ev = replace(ev, index=numbered)
+                alive.add(numbered)
+                numbered += 1
+            case Action.MOVE_OBSTACLE | Action.REMOVE_OBSTACLE if ev.index not in alive:
+                gone = " (removed by an earlier event)" if 0 <= ev.index < numbered else ""
+                raise r.fail(
+                    "index",
+                    f"no obstacle number {_show(ev.index)} at t = {ev.t:g} s{gone}: the file's "
+                    f"{n_obstacles} [[obstacles]] are numbered from 0 in file order, then each "
+                    "added disc takes the next number",
+                )
+            case Action.REMOVE_OBSTACLE:
+                alive.discard(ev.index)
+        out.append(ev)
+    return out
 
 
 def _check_obstacle_count(
@@ -673,17 +703,17 @@ def parse_scenario(text: str, path: str = "<string>", name: str | None = None) -
         if not isinstance(o, dict):
             raise top.fail("obstacles", "each obstacle must be a table [[obstacles]]")
         orr = _Reader(path, text, o, f"obstacles[{i}]", "obstacles", nth=i)
-        obstacles.append(_obstacle(orr, kind))
+        obstacles.append(replace(_obstacle(orr, kind), number=i))
         orr.finish()
 
-    events = []
+    read = []
     for i, ev in enumerate(top.get("events", list, [])):
         if not isinstance(ev, dict):
             raise top.fail("events", "each event must be a table [[events]]")
         er = _Reader(path, text, ev, f"events[{i}]", "events", nth=i)
-        events.append(_event(er, kind, len(obstacles), time_limit))
+        read.append((_event(er, kind, time_limit), er))
         er.finish()
-    events.sort(key=lambda e: e.t)
+    events = _number_obstacles(len(obstacles), read)
     _check_obstacle_count(path, text, kind, obstacles, events)
 
     gait, preset_balance = _gait(_Reader(path, text, top.get("gait", dict, {}), "gait", "gait"))

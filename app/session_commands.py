@@ -155,6 +155,14 @@ class SessionCommands:
         self._event(EventKind.INFO, f"switched to {mode} mode")
         self._request_plan(EventKind.REPLANNED)
 
+    def _numbered(self, number: int) -> int:
+        """Where the scenario's obstacle ``number`` (``ObstacleSpec.number``) is in the list now:
+        an obstacle removed before, or added in the browser, shifts the others."""
+        for i, o in enumerate(self.obstacles):
+            if o.number == number:
+                return i
+        raise InvalidCommand(f"the scenario's obstacle {number} is no longer on the field")
+
     def _obstacle(self, index: int) -> ObstacleSpec:
         if isinstance(index, bool) or not isinstance(index, int):
             raise InvalidCommand(f"obstacle index must be an integer, got {index!r}")
@@ -266,11 +274,12 @@ class SessionCommands:
                 case Action.RETARGET:
                     self._apply(C.SetTarget(ev.x, ev.y, ev.yaw))
                 case Action.MOVE_OBSTACLE:
-                    self._apply(C.MoveObstacle(ev.index, ev.x, ev.y))
+                    self._apply(C.MoveObstacle(self._numbered(ev.index), ev.x, ev.y))
                 case Action.REMOVE_OBSTACLE:
-                    self._apply(C.RemoveObstacle(ev.index))
+                    self._apply(C.RemoveObstacle(self._numbered(ev.index)))
                 case Action.ADD_OBSTACLE:
                     self._apply(C.AddObstacle(ev.x, ev.y, ev.radius))
+                    self.obstacles[-1] = replace(self.obstacles[-1], number=ev.index)
                 case Action.PUSH:
                     self._apply(C.Push(ev.force[0], ev.force[1], ev.duration, ev.force[2]))
             self._event(EventKind.INFO, f"scenario event at t={ev.t:.2f} s: {ev.action}")

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from app import commands as C
+from app.errors import InvalidScenario
 from app.presets import preset_command
 from app.runner import play
 from app.scenario import list_scenarios, load_scenario
@@ -263,3 +264,73 @@ def test_reset_returns_to_the_scenario_start_after_a_mode_switch():
         assert s.scenario.events == sc.events  # the scenario's timed events are back too
     finally:
         s.stop()
+
+
+NUMBERED_EVENTS = """time_limit = 20.0
+[robot]
+x = -4.0
+y = 0.0
+[[goals]]
+x = 4.0
+y = 0.0
+[[obstacles]]
+x = 2.0
+y = 2.0
+[[obstacles]]
+x = 3.0
+y = 2.0
+[[obstacles]]
+x = 4.0
+y = -2.0
+[[events]]
+t = 0.5
+action = "remove_obstacle"
+index = 0
+[[events]]
+t = 1.0
+action = "move_obstacle"
+index = 1
+x = 0.0
+y = -2.5
+[[events]]
+t = 1.2
+action = "add_obstacle"
+x = -1.0
+y = 3.0
+[[events]]
+t = 1.5
+action = "move_obstacle"
+index = 3
+x = -1.0
+y = 4.0
+"""
+
+
+def test_timed_events_name_obstacles_by_their_number_in_the_scenario():
+    """An event's index is the obstacle's number in the file (added discs take the next ones),
+    not its position in the list at the time: after obstacle 0 is removed, index 1 still moves
+    the file's obstacle 1. Before, it moved the file's obstacle 2 (then at position 1), and
+    removing obstacle 0 twice loaded and failed at run time."""
+    from app.scenario import parse_scenario
+
+    sc = parse_scenario(NUMBERED_EVENTS, "ev.toml")
+    assert [o.number for o in sc.obstacles] == [0, 1, 2]
+    assert [e.index for e in sc.events] == [0, 1, 3, 3]  # the added disc is number 3
+    s = Session(sc.with_mode("kinematic"), planning="sync")
+    try:
+        s.playing = True
+        while s.t < 2.0:
+            s.tick()
+        assert [(o.x, o.y, o.number) for o in s.obstacles] == [
+            (0.0, -2.5, 1), (4.0, -2.0, 2), (-1.0, 4.0, 3)
+        ]  # fmt: skip
+        assert not [e for e in s.all_events if e.kind == "error"]
+    finally:
+        s.stop()
+    twice = NUMBERED_EVENTS.replace("index = 1\nx = 0.0", "index = 0\nx = 0.0")
+    with pytest.raises(InvalidScenario, match=r"ev.toml:24: \[events\[1\].index\] no obstacle "
+                       r"number 0 at t = 1 s \(removed by an earlier event\)"):  # fmt: skip
+        parse_scenario(twice, "ev.toml")
+    early = NUMBERED_EVENTS.replace("t = 1.5", "t = 1.1")  # before the disc is added
+    with pytest.raises(InvalidScenario, match=r"no obstacle number 3 at t = 1.1 s: the file's 3"):
+        parse_scenario(early, "ev.toml")
