@@ -207,7 +207,15 @@ class PlanFollowing:
         """Plan from the pose at which the new plan will take effect (the next primitive boundary,
         predicted) through the remaining goals. ``previous_target`` is restored if the planner
         finds the new goal invalid (inside an obstacle): a bad target changes nothing. Sync
-        planning accepts the plan before returning; async planning supersedes every older job."""
+        planning accepts the plan before returning; async planning supersedes every older job.
+
+        While an earlier retarget's plan is still out, every newer request restores *its*
+        previous target: a second refused target then returns to the last one not refused,
+        not to the first refused one (which the newer request superseded unjudged).
+        """
+        if self._unresolved_target is not None:
+            previous_target = self._unresolved_target
+        self._unresolved_target = previous_target
         self._plan_count += 1
         self._planning.submit(
             field_kind=self.scenario.field_kind,
@@ -238,6 +246,8 @@ class PlanFollowing:
         self.plan_stats = res.stats
         self.recorder.plan(res.stats)
         number, paths, kind = res.job.number, list(res.paths), res.job.kind
+        if number == self._planning.newest:
+            self._unresolved_target = None  # the newest request is judged
         first = paths[0]
         if first.status == PathStatus.INVALID_GOAL and res.job.previous_target is not None:
             self.target = np.array(res.job.previous_target, dtype=float)

@@ -137,6 +137,8 @@ class Session(SessionCommands, PlanFollowing, PacedLoop):
         self._plan: Plan | None = None
         self._planning.forget()  # nothing from before a reload is ever drawn
         self._plan_count = 0  # plan requests since the load: the seeds (reproducible runs)
+        #: the target to restore while a retarget's plan is out (``_request_plan``)
+        self._unresolved_target: np.ndarray | None = None
         self._counted_number = 0  # the newest request number already counted as a replan
         self._drawn_length = math.inf
         self._corrections = 0

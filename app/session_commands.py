@@ -148,10 +148,12 @@ class SessionCommands:
         """Restart in ``mode`` standing where the robot is, keeping target, obstacles, settings."""
         x, y, yaw = (float(v) for v in self.pose)
         keep = (self.target.copy(), list(self.obstacles), self.planner_settings, self.auto_replan)
+        unresolved = self._unresolved_target  # a retarget still being judged stays restorable
         start = replace(self.scenario.start, x=x, y=y, yaw=yaw)
         sc = replace(self.scenario, start=start, obstacles=tuple(keep[1]), events=())
         self._reload(sc, mode, keep_playing=self.playing, origin=self.origin)
         self.target, self.obstacles, self.planner_settings, self.auto_replan = keep
+        self._unresolved_target = unresolved
         self._event(EventKind.INFO, f"switched to {mode} mode")
         self._request_plan(EventKind.REPLANNED)
 

@@ -334,3 +334,32 @@ def test_timed_events_name_obstacles_by_their_number_in_the_scenario():
     early = NUMBERED_EVENTS.replace("t = 1.5", "t = 1.1")  # before the disc is added
     with pytest.raises(InvalidScenario, match=r"no obstacle number 3 at t = 1.1 s: the file's 3"):
         parse_scenario(early, "ev.toml")
+
+
+def test_two_refused_targets_in_a_row_return_to_the_last_one_not_refused():
+    """Async planning: a second target sent before the first one's plan came back supersedes
+    that plan unjudged. Both lie inside the obstacle at (3, 1.6); the session returns to the
+    scenario's target. Before, it returned to the first refused target and kept it (a drag
+    across an obstacle's margin sends such targets)."""
+    from app.pacing import wait_for
+
+    s = Session(load_scenario("behind_ball").with_mode("kinematic"), planning="async")
+
+    def judged() -> bool:  # a tick polls the planner; busy until its results are taken
+        s.tick()
+        return not s.planner_client.busy
+
+    try:
+        assert wait_for(judged)
+        target = s.target.copy()
+        s.submit(C.SetTarget(3.0, 1.6, 0.0))
+        s.submit(C.SetTarget(3.05, 1.6, 0.0))
+        assert wait_for(judged)
+        errors = [e.message for e in s.all_events if e.kind == "error"]
+        assert errors and "target not changed" in errors[-1], errors
+        np.testing.assert_array_equal(s.target, target)
+        s.submit(C.SetTarget(3.0, 1.6, 0.0))  # and once judged, a refusal still restores it
+        assert wait_for(judged)
+        np.testing.assert_array_equal(s.target, target)
+    finally:
+        s.stop()
