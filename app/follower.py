@@ -251,6 +251,7 @@ class PlanFollowing:
         first = paths[0]
         if first.status == PathStatus.INVALID_GOAL and res.job.previous_target is not None:
             self.target = np.array(res.job.previous_target, dtype=float)
+            self.target_refusals += 1
             self._event(EventKind.ERROR, f"{res.stats.failure}: target not changed")
             return
         if first.status is not PathStatus.EXACT:  # an approximate path does not reach the goal

@@ -86,6 +86,8 @@ class Session(SessionCommands, PlanFollowing, PacedLoop):
         planning: PlanningMode = PlanningMode.ASYNC,
     ):
         self._planning = PlannerClient(planning)  # InvalidArgument for an unknown mode
+        #: targets the planner refused so far (the GUI's inputs return to ``target`` on each)
+        self.target_refusals = 0
         self._init_loop()
         self._load(scenario, mode or scenario.mode)
 
@@ -454,6 +456,7 @@ class Session(SessionCommands, PlanFollowing, PacedLoop):
             current_request_span=self._current_span(plan),
             gait_params=self.params,
             gait_refusals=self.metrics.gait_refusals,
+            target_refusals=self.target_refusals,
             **self._plan_stats_fields(),
             robot_radius=self.planner_settings.robot_radius,
             balance=self.balance.state if self.balance is not None else None,

@@ -136,6 +136,9 @@ class Telemetry:
     plan_failure: str = ""
     #: Gait changes refused so far (the GUI snaps its sliders back to ``gait_params`` on each).
     gait_refusals: int = 0
+    #: Targets the planner refused so far (the GUI's target inputs return to ``target`` on
+    #: each, even when no snapshot showed the refused one).
+    target_refusals: int = 0
     #: Per foot (left, right): measured normal force [N], loaded flag, centre of pressure
     #: (x, y) [m] (NaN when unloaded), and the measured sole (x, y, z, yaw) [m, rad].
     foot_force: np.ndarray = field(default_factory=lambda: np.zeros(2))

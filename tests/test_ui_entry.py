@@ -109,6 +109,26 @@ def test_gui_apply_target_submits_and_a_refusal_restores_the_inputs(
     assert (e.target["x"].value, e.target["y"].value, e.target["yaw"].value) == (4.0, -2.5, 45.0)
 
 
+def test_a_target_the_planner_refuses_returns_the_inputs_even_if_never_shown(
+    server: viser.ViserServer,
+) -> None:
+    """Async planning can apply and refuse a target between two GUI updates: the session's
+    target never changed in any snapshot. The refusal count brings the inputs back to it (they
+    kept showing the refused target before)."""
+    rec = Recorder()
+    _scene, gui = build(server, rec)
+    gui.update(rec.tel)
+    e = gui.entry
+    e.target["x"].value, e.target["y"].value = 2.0, 0.8  # in the margin the planner keeps free
+    e.apply_target.value = True
+    assert isinstance(rec.commands[-1], SetTarget)
+    gui.update(rec.tel)  # nothing changed yet: the typed values stay while the command waits
+    assert (e.target["x"].value, e.target["y"].value) == (2.0, 0.8)
+    rec.tel = make_telemetry(target_refusals=1)  # applied and refused since the last update
+    gui.update(rec.tel)
+    assert {k: e.target[k].value for k in e.target} == target_values(rec.tel.target)
+
+
 def test_gui_obstacle_inputs_follow_the_selection(server: viser.ViserServer) -> None:
     rec = Recorder()
     rec.tel = make_telemetry(obstacles=(DISC, BOX))

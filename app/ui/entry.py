@@ -70,7 +70,7 @@ class PoseEntry:
         self._guarded = guarded
         self.target: dict[str, Any] = {}
         self.obstacle: dict[str, Any] = {}
-        self._shown_target: dict[str, float] | None = None
+        self._shown_target: tuple[dict[str, float], int] | None = None
         self._shown_obstacle: tuple[int | None, ObstacleSpec | None] | None = None
 
     # ----------------------------------------------------------------- controls
@@ -81,7 +81,7 @@ class PoseEntry:
             self.target[key] = gui.add_number(label, values[key], step=step)
         self.apply_target = gui.add_button("Apply target")
         self.apply_target.on_click(self._guarded(self._on_apply_target))
-        self._shown_target = values
+        self._shown_target = (values, self._snapshot().target_refusals)
 
     def add_obstacle_controls(self, gui: Any) -> None:
         """The selected obstacle's inputs and its Apply button, in the GUI's current folder."""
@@ -100,7 +100,7 @@ class PoseEntry:
         try:
             return h.target_entry_command(v["x"], v["y"], v["yaw"], self._bounds(), tel.obstacles)
         except h.UiInputError:
-            self._show_target(target_values(tel.target))  # back to what the session holds
+            self._show_target(target_values(tel.target), tel.target_refusals)  # the session's
             raise
 
     def _on_apply_obstacle(self, _event: Any) -> Command:
@@ -118,17 +118,18 @@ class PoseEntry:
             raise
 
     # ----------------------------------------------------------------- refresh
-    def _show_target(self, values: dict[str, float]) -> None:
+    def _show_target(self, values: dict[str, float], refusals: int) -> None:
         for key, v in values.items():
             if self.target[key].value != v:
                 self.target[key].value = v
-        self._shown_target = values
+        self._shown_target = (values, refusals)
 
     def update(self, tel: Telemetry) -> None:
-        """Show the session's target and selected obstacle when they changed."""
+        """Show the session's target and selected obstacle when they changed, and the target
+        again after the planner refused one (the refused target may never have been shown)."""
         values = target_values(tel.target)
-        if self.target and values != self._shown_target:
-            self._show_target(values)
+        if self.target and (values, tel.target_refusals) != self._shown_target:
+            self._show_target(values, tel.target_refusals)
         if not self.obstacle:
             return
         index = self._selected()
