@@ -81,11 +81,26 @@ def test_typed_obstacle_edits_position_and_shape() -> None:
     ],
 )
 def test_bad_typed_obstacle_is_refused_in_one_line(index, values, words: str) -> None:
-    keep_free = (("the robot", (0.0, 0.0)), ("the target", (5.5, 1.0)))
+    free = h.keep_free((0.0, 0.0, 0.0), (5.5, 1.0, 0.0))
     with pytest.raises(h.UiInputError) as e:
-        h.obstacle_entry_command(index, (DISC, BOX), BOUNDS, values, keep_free=keep_free)
+        h.obstacle_entry_command(index, (DISC, BOX), BOUNDS, values, free=free)
     msg = str(e.value)
     assert words in msg and "\n" not in msg and len(msg) < 160, msg
+
+
+def test_a_dragged_obstacle_gets_the_typed_checks_on_the_robot_and_the_target() -> None:
+    """Dragging obstacle 0 onto the robot was accepted (every plan then had an invalid start)
+    while typing the same position was refused; both refuse it now, in the same words."""
+    free = h.keep_free((0.0, 0.0, 0.0), (5.5, 1.0, 0.0))
+    with pytest.raises(h.UiInputError, match="obstacle 0 at .* would cover the robot") as drag:
+        h.move_obstacle_command(0, (0.1, 0.0), 2, BOUNDS, obstacle=DISC, free=free)
+    with pytest.raises(h.UiInputError) as typed:
+        h.obstacle_entry_command(0, (DISC, BOX), BOUNDS, {"x": 0.1, "y": 0.0, "radius": 0.2},
+                                 free=free)  # fmt: skip
+    assert str(drag.value) == str(typed.value)
+    assert h.move_obstacle_command(0, (2.0, 0.0), 2, BOUNDS, obstacle=DISC, free=free) == (
+        MoveObstacle(0, 2.0, 0.0)
+    )
 
 
 def test_gui_apply_target_submits_and_a_refusal_restores_the_inputs(

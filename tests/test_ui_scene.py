@@ -430,6 +430,29 @@ def test_refused_drags_snap_back_and_accepted_ones_wait_for_the_session(
     scene.update(rec.tel)
     np.testing.assert_allclose(scene.obstacle_gizmo.position, (1.5, 0.8, 0.0), atol=1e-9)
     np.testing.assert_allclose(scene.obstacles.nodes[0].position, (1.5, 0.8, 0.0), atol=1e-9)
+    drag(scene.obstacle_gizmo, scene.obstacles._on_gizmo, (0.1, 0.0, 0.0))  # onto the robot
+    scene.update(rec.tel)  # the scene refuses it as the server does: it snaps back at once
+    np.testing.assert_allclose(scene.obstacle_gizmo.position, (1.5, 0.8, 0.0), atol=1e-9)
+
+
+def test_removing_or_reloading_clears_the_obstacle_selection(server: viser.ViserServer) -> None:
+    """The selection is an index: after obstacle 0 is removed it named the next obstacle (the
+    gizmo jumped to it and a second Remove took it), and it outlived a scenario load."""
+    rec = Recorder()
+    two = (*make_telemetry().obstacles, ObstacleSpec(kind="disc", x=-4.0, y=2.0, radius=0.3))
+    rec.tel = make_telemetry(obstacles=two)
+    scene, _gui = build(server, rec)
+    scene.update(rec.tel)
+    scene.select_obstacle(0)
+    rec.tel = make_telemetry(obstacles=two[1:])  # obstacle 0 removed
+    scene.update(rec.tel)
+    assert scene.selected_obstacle is None and not scene.obstacle_gizmo.visible
+    scene.select_obstacle(0)
+    moved = make_telemetry(obstacles=(replace(two[1], x=-3.0),))  # a move keeps it selected
+    scene.update(moved)
+    assert scene.selected_obstacle == 0
+    scene.update(replace(moved, scenario="slalom"))
+    assert scene.selected_obstacle is None
 
 
 def test_layers_hide_from_the_gui_and_markers_lie_on_the_soles(

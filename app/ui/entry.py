@@ -107,10 +107,9 @@ class PoseEntry:
         tel = self._snapshot()
         index = self._selected()
         values = {k: handle.value for k, handle in self.obstacle.items()}
-        keep_free = (("the robot", tel.pose[:2]), ("the target", tel.target[:2]))
         try:
             return h.obstacle_entry_command(
-                index, tel.obstacles, self._bounds(), values, keep_free=keep_free
+                index, tel.obstacles, self._bounds(), values, free=h.keep_free(tel.pose, tel.target)
             )
         except h.UiInputError:
             self._shown_obstacle = None  # re-show the session's values

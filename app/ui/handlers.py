@@ -149,15 +149,43 @@ def obstacle_at(
     return None
 
 
+KeepFree = Sequence[tuple[str, Sequence[float]]]
+
+
+def keep_free(pose: Sequence[float], target: Sequence[float]) -> KeepFree:
+    """The points an obstacle must not cover: the robot at ``pose`` and the ``target``."""
+    return (("the robot", pose[:2]), ("the target", target[:2]))
+
+
+def _check_keep_free(index: int, edited: ObstacleSpec, free: KeepFree, robot_radius: float) -> None:
+    for name, point in free:
+        if obstacle_at(float(point[0]), float(point[1]), (edited,), robot_radius) is not None:
+            raise UiInputError(
+                f"obstacle {index} at ({_m(edited.x)}, {_m(edited.y)}) m would cover {name} "
+                f"({float(point[0]):+.2f}, {float(point[1]):+.2f}) m"
+            )
+
+
 def move_obstacle_command(
-    index: int, position: Sequence[float], n_obstacles: int, bounds: Bounds
+    index: int,
+    position: Sequence[float],
+    n_obstacles: int,
+    bounds: Bounds,
+    *,
+    obstacle: ObstacleSpec | None = None,
+    free: KeepFree = (),
+    robot_radius: float = ROBOT_OBSTACLE_RADIUS,
 ) -> MoveObstacle:
-    """The ``MoveObstacle`` for obstacle gizmo ``index`` dragged to ``position`` [m]."""
+    """The ``MoveObstacle`` for obstacle gizmo ``index`` dragged to ``position`` [m]; with the
+    ``obstacle`` it moves, that must not cover a point of ``free`` (``keep_free``) by
+    ``robot_radius`` [m] there, as a typed move must not (``obstacle_entry_command``)."""
     if not 0 <= index < n_obstacles:
         raise UiInputError(f"there is no obstacle number {index}")
     x, y = _finite_xy(position[0], position[1], "obstacle")
     if not bounds.contains(x, y):
         raise UiInputError(f"obstacle ({_m(x)}, {_m(y)}) m would be off the field")
+    if obstacle is not None:
+        _check_keep_free(index, replace(obstacle, x=x, y=y), free, robot_radius)
     return MoveObstacle(index=index, x=x, y=y)
 
 
@@ -209,15 +237,15 @@ def obstacle_entry_command(
     bounds: Bounds,
     values: dict[str, object],
     *,
-    keep_free: Sequence[tuple[str, Sequence[float]]] = (),
+    free: KeepFree = (),
     robot_radius: float = ROBOT_OBSTACLE_RADIUS,
 ) -> MoveObstacle:
     """The ``MoveObstacle`` for typed values of obstacle ``index``: ``x``, ``y`` [m] and, for a
     disc, ``radius`` [m] or, for a box, ``size_x``, ``size_y`` [m] and ``yaw`` [deg].
 
     The position gets a drag's checks (``move_obstacle_command``), the shape the planner's
-    ranges (``OBSTACLE_LIMITS``); the obstacle must not cover any point of ``keep_free``
-    ((name, (x, y)) pairs, e.g. the robot and the target) by ``robot_radius`` [m].
+    ranges (``OBSTACLE_LIMITS``); the obstacle must not cover any point of ``free``
+    ((name, (x, y)) pairs, ``keep_free``: the robot and the target) by ``robot_radius`` [m].
     """
     if index is None:
         raise UiInputError("select an obstacle first (click it in the scene)")
@@ -236,13 +264,7 @@ def obstacle_entry_command(
             shape["radius"] = OBSTACLE_LIMITS["radius"].check("obstacle radius", r, PlannerError)
     except PlannerError as e:
         raise UiInputError(str(e)) from None
-    edited = replace(ob, x=x, y=y, **shape)
-    for name, point in keep_free:
-        if obstacle_at(float(point[0]), float(point[1]), (edited,), robot_radius) is not None:
-            raise UiInputError(
-                f"obstacle {index} at ({_m(x)}, {_m(y)}) m would cover {name} "
-                f"({float(point[0]):+.2f}, {float(point[1]):+.2f}) m"
-            )
+    _check_keep_free(index, replace(ob, x=x, y=y, **shape), free, robot_radius)
     return replace(move, **shape)
 
 

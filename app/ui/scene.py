@@ -723,6 +723,8 @@ class ObstacleNodes:
         self._key: tuple | None = None
         self.nodes: list[viser.FrameHandle] = []
         self.views: tuple[ObstacleSpec, ...] = ()
+        self._free: h.KeepFree = ()  # what a moved obstacle must not cover (the robot, target)
+        self._scenario: str | None = None
         self._snap = h.SnapBack()
         self.gizmo = server.scene.add_transform_controls(
             "/obstacle_gizmo",
@@ -757,7 +759,14 @@ class ObstacleNodes:
             self._snap.start()
         elif phase == "end":
             try:
-                cmd = h.move_obstacle_command(index, position, len(self.views), self._bounds())
+                cmd = h.move_obstacle_command(
+                    index,
+                    position,
+                    len(self.views),
+                    self._bounds(),
+                    obstacle=self.views[index],
+                    free=self._free,
+                )
                 self._snap.end((cmd.x, cmd.y), time.monotonic())
             except h.UiInputError:
                 self._snap.end(None, time.monotonic())
@@ -796,7 +805,16 @@ class ObstacleNodes:
         if self.selected is not None and self.selected >= len(obstacles):
             self.select(None)
 
-    def update(self, obstacles: tuple[ObstacleSpec, ...]) -> None:
+    def update(self, tel: Telemetry) -> None:
+        """Follow ``tel``'s obstacles. A removal or another scenario clears the selection: the
+        selected index would name another obstacle (the gizmo jumped to it before)."""
+        obstacles = tel.obstacles
+        self._free = h.keep_free(tel.pose, tel.target)
+        if self.selected is not None and (
+            len(obstacles) < len(self.views) or tel.scenario != self._scenario
+        ):
+            self.select(None)
+        self._scenario = tel.scenario
         key = tuple((o.kind, o.radius, o.size_x, o.size_y, o.yaw, o.is_ball) for o in obstacles)
         self.views = obstacles
         if key != self._key:
@@ -1131,7 +1149,7 @@ class PlaygroundScene:
         self._update_robot(tel)
         self._update_team(tel)
         self._update_target(tel)
-        self.obstacles.update(tel.obstacles)
+        self.obstacles.update(tel)
         self._update_plan(tel)
         self._update_current_request(tel)
         self._update_gait(tel)

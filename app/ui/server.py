@@ -172,7 +172,14 @@ class PlaygroundServer:
         if phase == "start":
             return None
         tel = self.session.snapshot()
-        cmd = h.move_obstacle_command(index, position, len(tel.obstacles), self.bounds())
+        cmd = h.move_obstacle_command(
+            index,
+            position,
+            len(tel.obstacles),
+            self.bounds(),
+            obstacle=tel.obstacles[index] if 0 <= index < len(tel.obstacles) else None,
+            free=h.keep_free(tel.pose, tel.target),
+        )
         now = time.monotonic()
         with self._throttle_lock:
             if phase == "end":
