@@ -210,6 +210,25 @@ def test_sliders_stretch_to_show_a_value_beyond_their_extent(server: viser.Viser
     assert (gui.time_limit.min, gui.time_limit.max) == h.PLANNER_SLIDERS["time_limit"][1:3]
 
 
+def test_a_value_the_ui_refuses_returns_to_the_sessions_at_the_next_sync(
+    server: viser.ViserServer,
+) -> None:
+    """A budget of 100 s or a T_st of 5 s typed into a slider's number box is refused; the
+    control kept the refused value, and the browser's slider clamped it into its extent on
+    blur and sent that (2 s, 0.6 s) as if chosen. The next sync puts the session's back."""
+    rec = Recorder()
+    _scene, gui = build(server, rec)
+    gait = GaitParams()
+    gui.sync_controls(rec.tel, gait=gait)
+    gui.time_limit.value = 100.0
+    gui.gait["T_st [s]"].value = 5.0
+    assert rec.commands == [] and "must lie in" in gui.message_md.content
+    gui.sync_controls(rec.tel, gait=gait)
+    assert gui.time_limit.value == rec.tel.planner_time_limit
+    assert gui.gait["T_st [s]"].value == gait.step_time
+    assert rec.commands == []
+
+
 def test_internal_error_in_callback_is_shown_not_raised(server: viser.ViserServer) -> None:
     rec = Recorder()
     _scene, gui = build(server, rec)

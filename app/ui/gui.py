@@ -375,6 +375,9 @@ class PlaygroundGui:
                         self.message_md.content = self.board.text
             except h.UiInputError as exc:
                 self.show_message(str(exc))
+                # the refused value stays in its control (and a slider's number box clamps it
+                # into the slider on blur and sends that): the next sync shows the session's
+                self._seen.clear()
             except Exception as exc:  # noqa: BLE001 - the server must survive any user action
                 log.exception("UI callback %s failed", fn.__name__)
                 self.show_message(f"internal error in {fn.__name__}: {exc}")
