@@ -455,6 +455,7 @@ class Session(SessionCommands, PlanFollowing, PacedLoop):
             auto_replan=self.auto_replan,
             current_request_span=self._current_span(plan),
             gait_params=self.params,
+            gait_pending=self._pending_params,
             gait_refusals=self.metrics.gait_refusals,
             target_refusals=self.target_refusals,
             **self._plan_stats_fields(),

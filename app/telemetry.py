@@ -124,6 +124,8 @@ class Telemetry:
     current_request_span: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     #: The gait parameters in force (a change made while walking shows here at the next start).
     gait_params: GaitParams | None = None
+    #: A gait chosen while walking, in force from the next walk start (None: none waiting).
+    gait_pending: GaitParams | None = None
     #: Statistics of the newest plan handed back (app/planning.py ``PlanStats``): stage
     #: 'first' | 'final' ('' before any plan), tour length and the exact shortest route [m],
     #: planning and first-solution time [s], planner-data states, why it failed ('' if not).

@@ -83,3 +83,30 @@ def test_plan_statistics_reach_the_planner_panel_and_the_runner_metrics():
         assert m["plan_states"] > 0 and m["gait_refusals"] == 0
     finally:
         s.stop()
+
+
+def test_the_gait_sliders_show_a_change_waiting_for_the_next_walk_start():
+    """While walking, T_st 0.4 s waits for the next walk start; a refused ℓx after it snapped
+    every slider to the gait in force (T_st 0.24 s) although 0.4 s was still to come. The
+    sliders and the base of the next slider change are the waiting gait now."""
+    from app.pacing import wait_for
+    from app.ui.server import PlaygroundServer
+
+    srv = PlaygroundServer(port=0, scenario="paper_fig3_forward", mode="kinematic")
+    try:
+        s, gui = srv.session, srv.gui
+        assert wait_for(lambda: s.snapshot().path.shape[0] > 0)
+        s.submit(C.Play())
+        assert wait_for(lambda: s.engine.segment is not None)
+        gui.gait["T_st [s]"].value = 0.4
+        assert wait_for(lambda: s.snapshot().gait_pending is not None)
+        tel = s.snapshot()
+        assert tel.gait_pending.step_time == 0.4 and tel.gait_params.step_time == 0.24
+        assert srv.gait_base() == tel.gait_pending
+        gui.gait["ℓx [m]"].value = 0.12  # the legs cannot walk it at 0.4 s: refused
+        assert wait_for(lambda: s.snapshot().gait_refusals == 1)
+        assert wait_for(lambda: gui.gait["ℓx [m]"].value == tel.gait_pending.max_step_x)
+        assert gui.gait["T_st [s]"].value == 0.4
+        assert s.snapshot().gait_pending.step_time == 0.4
+    finally:
+        srv.stop()

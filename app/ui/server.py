@@ -143,8 +143,10 @@ class PlaygroundServer:
         return field_bounds(self.session.field)
 
     def gait_base(self) -> GaitParams:
-        """The gait parameters the sliders start from (the session's current ones)."""
-        return self.session.params
+        """The gait the sliders start from and show: the one waiting for the next walk start
+        if the user chose one while walking, else the one in force."""
+        tel = self.session.snapshot()
+        return tel.gait_pending or tel.gait_params or self.session.params
 
     # ----------------------------------------------------------------- gizmo callbacks
     def _on_target(self, phase: str, position: np.ndarray, wxyz: np.ndarray) -> None:
@@ -210,7 +212,8 @@ class PlaygroundServer:
                 if tel.scenario != self._scenario:
                     self._scenario = tel.scenario
                 # the sliders follow the session's gait (set only when it changed, see gui)
-                self.gui.sync_controls(live, gait=live.gait_params or self.gait_base())
+                gait = live.gait_pending or live.gait_params or self.session.params
+                self.gui.sync_controls(live, gait=gait)
                 self.gui.update(tel)
                 rows = self.timeline.plot_rows(tel)
                 self.plots.update(rows)
