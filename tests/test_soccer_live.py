@@ -36,8 +36,10 @@ def test_soccer_session_shows_a_robot_moves_the_ball_and_refuses_the_rest() -> N
         assert {r.team for r in tel.robots} == {"blue", "red"}
         s.submit(C.SelectRobot(3))
         s.submit(C.MoveObstacle(0, 1.0, -1.0))
+        s.submit(C.MoveObstacle(0, 1.0, -1.0, radius=tel.obstacles[0].radius))  # as typed: ok
         for bad in (C.SelectRobot(4), C.SelectRobot(True), C.MoveObstacle(0, 1e300, 0.0),
-                    C.MoveObstacle(0, math.nan, 0.0), C.SetTarget(1.0, 1.0, 0.0)):  # fmt: skip
+                    C.MoveObstacle(0, math.nan, 0.0), C.SetTarget(1.0, 1.0, 0.0),
+                    C.MoveObstacle(0, 0.0, 0.0, radius=1.0)):  # fmt: skip
             s.submit(bad)
         _ticks(s, 2)
         tel = s.snapshot()
@@ -52,7 +54,8 @@ def test_soccer_session_shows_a_robot_moves_the_ball_and_refuses_the_rest() -> N
             "ball (1e+300, 0) is off the spl field",
             "ball position is not a finite number",
             "SetTarget is not available in a soccer match",
-        ]
+            "the ball keeps the field's size (radius 0.05 m): only its position can be set",
+        ]  # a typed radius of 1 m was ignored and the move reported as done
         s.submit(C.Reset())
         _ticks(s, 1)
         assert s.snapshot().t == 0.0 and s.snapshot().obstacles[0].x == pytest.approx(0.3)

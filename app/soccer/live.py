@@ -189,7 +189,14 @@ class SoccerSession(PacedLoop):
                     raise InvalidCommand(f"{name} is not a soccer scenario")
                 self._load(sc, sc.mode)
                 self.playing = False
-            case C.MoveObstacle(index=0, x=x, y=y):
+            case C.MoveObstacle(index=0, x=x, y=y) as move:
+                radius = self.match.ball_spec.radius  # the field's ball: only its place changes
+                shape = move.shape()
+                if set(shape) - {"radius"} or not abs(shape.get("radius", radius) - radius) <= 5e-4:
+                    raise InvalidCommand(
+                        f"the ball keeps the field's size (radius {radius:g} m): only its "
+                        "position can be set"
+                    )
                 self._move_ball(x, y)
             case C.SetBalance(enabled=on):
                 if not isinstance(on, bool):
