@@ -265,10 +265,14 @@ class SessionCommands:
         self.finished = False
         if self.auto_replan:
             self._request_plan(EventKind.REPLANNED, previous_target=previous)
+        else:
+            self.notice = "auto-replan is off: the robot walks the old plan until Replan now"
 
     def _obstacles_changed(self) -> None:
         if self.auto_replan:
             self._request_plan(EventKind.REPLANNED)
+        else:
+            self.notice = "auto-replan is off: the robot walks the old plan until Replan now"
 
     def _timed_event(self, ev) -> None:
         try:

@@ -363,3 +363,26 @@ def test_two_refused_targets_in_a_row_return_to_the_last_one_not_refused():
         np.testing.assert_array_equal(s.target, target)
     finally:
         s.stop()
+
+
+def test_without_auto_replan_a_change_says_the_old_plan_is_walked():
+    """With auto-replan off a new target or obstacle changes nothing the robot walks until
+    Replan now; the message line says so (it was silent, and the robot walked through an
+    obstacle added on its path)."""
+    s = Session(load_scenario("behind_ball").with_mode("kinematic"), planning="sync")
+    try:
+        s.submit(C.SetPlanner(auto_replan=False))
+        s.tick()
+        path = s.plan_path
+        s.submit(C.SetTarget(1.0, -1.0, 0.0))
+        s.tick()
+        assert s.plan_path is path and "auto-replan is off" in s.snapshot().notice
+        s.notice = ""
+        s.submit(C.AddObstacle(-1.0, -2.0))
+        s.tick()
+        assert s.plan_path is path and "Replan now" in s.snapshot().notice
+        s.submit(C.ReplanNow())
+        s.tick()
+        assert s.plan_path is not path
+    finally:
+        s.stop()

@@ -278,7 +278,11 @@ class PlaygroundGui:
             self.time_limit = _slider(gui, label, lo, hi, st, tel.planner_time_limit)
             label, lo, hi, st = h.PLANNER_SLIDERS["clearance"]
             self.clearance = _slider(gui, label, lo, hi, st, tel.clearance)
-            self.auto_replan = gui.add_checkbox("Auto-replan on drag", tel.auto_replan)
+            self.auto_replan = gui.add_checkbox(
+                "Auto-replan",
+                tel.auto_replan,
+                hint="plan again on every change of the target or the obstacles (a drag too)",
+            )
             self.replan = gui.add_button("Replan now")
             self.plan_stats_md = gui.add_markdown(plan_stats_markdown(tel))
         self.entry = PoseEntry(snapshot, bounds, selected_obstacle, self.guarded)
