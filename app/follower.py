@@ -24,6 +24,7 @@ import numpy as np
 
 from app.planning import IMPROVEMENT_MIN, PlanningMode, PlanResult, PlanStage
 from app.telemetry import EventKind
+from app.words import count
 from planner import Path, PathStatus, decompose, estimate_time, integrate
 from planner.collision import Scene
 from planner.limits import derive_seed
@@ -293,7 +294,7 @@ class PlanFollowing:
         self._event(
             kind,
             f"{legs[0].planner} {'first solution' if first_stage else legs[0].status.value}: "
-            f"{plan.path.length:.2f} m, {len(plan.requests)} requests, "
+            f"{plan.path.length:.2f} m, {count(len(plan.requests), 'request')}, "
             f"~{plan.estimated_time:.1f} s walking"
             + (f"; {legs[0].exit_note}" if legs[0].exit_note else ""),
         )

@@ -46,6 +46,7 @@ from app.planning import PlanningMode
 from app.progress import on_terminal, terminal_bar
 from app.scenario import Expect, Scenario, list_scenarios, load_scenario
 from app.telemetry import EventKind
+from app.words import count
 from planner import PathStatus
 from sim.gait.frames import wrap_angle
 
@@ -461,7 +462,7 @@ def _summary(outcomes: list[Outcome]) -> None:
             print(
                 f"{o.name:24s} {m['mode']:9s} {'ok' if o.ok else 'FAIL':6s} {m['sim_time']:7.2f} "
                 f"{m['wall_time']:7.2f} touches {m['ball_touches']}, ball "
-                f"{m['ball_distance']:.2f} m, {len(m['robots'])} robots  {o.verdict}"
+                f"{m['ball_distance']:.2f} m, {count(len(m['robots']), 'robot')}  {o.verdict}"
             )
             continue
 

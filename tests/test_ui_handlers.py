@@ -304,3 +304,13 @@ def test_a_robots_footprint_checkbox_hides_and_shows_only_that_robot() -> None:
         with pytest.raises(h.UiInputError, match="no robot number"):
             h.footprints_hidden(hidden, bad, False, 4)
     assert h.footprint_label(3, "red") == "robot 3 · red"
+
+
+def test_messages_count_in_the_singular_for_one() -> None:
+    from app.words import count
+
+    assert (count(1, "request"), count(0, "robot"), count(4, "robot")) == (
+        "1 request", "0 robots", "4 robots"
+    )  # fmt: skip
+    with pytest.raises(h.UiInputError, match=r"in this match \(1 robot\)"):
+        h.footprints_hidden(frozenset(), 3, True, 1)

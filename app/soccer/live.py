@@ -34,6 +34,7 @@ from app.telemetry import (
     TelemetryRecorder,
     measured_fields,
 )
+from app.words import count
 from planner.obstacles import ObstacleKind
 from planner.ompl_planner import PathStatus
 from sim.balance.stabiliser import StabiliserGains
@@ -76,7 +77,7 @@ class SoccerSession(PacedLoop):
         self._published: Telemetry | None = None
         self._wanted = False
         self._stale = True
-        self._event(EventKind.INFO, f"{len(self.match.players)} robots; robot 0 shown")
+        self._event(EventKind.INFO, f"{count(len(self.match.players), 'robot')}; robot 0 shown")
 
     @classmethod
     def from_name(cls, name: str, mode: str | None = None) -> SoccerSession:

@@ -47,6 +47,7 @@ from app.ui.plots import LABELS as PLOT_LABELS
 from app.ui.plots import BalancePlot
 from app.ui.scene import COLOR
 from app.ui.viewer import Viewer
+from app.words import count
 from planner.limits import DEFAULT_PLANNER
 from sim.gait.params import GaitParams
 from sim.physics.world import Mode
@@ -186,7 +187,7 @@ def requests_markdown(tel: Telemetry, max_rows: int = 12) -> str:
     current = reqs[cur] if 0 <= cur < len(reqs) else "—"
     queued = len(reqs) - cur - 1 if cur >= 0 else len(reqs)
     head = (
-        f"**current** `{current}`  \n**queued** {queued} · **plan** {len(reqs)} requests, "
+        f"**current** `{current}`  \n**queued** {queued} · **plan** {count(len(reqs), 'request')}, "
         f"est. {tel.plan_estimated_time:.1f} s"
     )
     return head + "\n\n" + "\n".join(rows)

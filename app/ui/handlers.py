@@ -31,6 +31,7 @@ from app.commands import (
 from app.errors import InvalidArgument
 from app.scenario import ObstacleSpec
 from app.telemetry import EventKind
+from app.words import count
 from planner import PLANNERS, ObstacleKind
 from planner.errors import PlannerError
 from planner.limits import DEFAULT_ROBOT_RADIUS, OBSTACLE_LIMITS, PLAN_LIMITS
@@ -326,7 +327,9 @@ def footprints_hidden(
     have (a checkbox left over from the last match).
     """
     if isinstance(index, bool) or not isinstance(index, int) or not 0 <= index < n_robots:
-        raise UiInputError(f"there is no robot number {index} in this match ({n_robots} robots)")
+        raise UiInputError(
+            f"there is no robot number {index} in this match ({count(n_robots, 'robot')})"
+        )
     return hidden - {index} if visible else hidden | {index}
 
 
