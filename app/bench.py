@@ -107,6 +107,10 @@ def run_bench(parts: list[str], out: Path, sweep: bool = False, preset: str = "f
     if unknown:
         print(f"unknown bench part(s) {', '.join(unknown)}; choose from {', '.join(PARTS)} or all")
         return 2
+    if BenchPart.OPTIMISE in chosen:  # before any part runs: InvalidScenario for a bad preset
+        from app.scenario import read_preset
+
+        read_preset(preset)
     make_dir(out, "--out")
     for part in map(BenchPart, chosen):
         t0 = time.perf_counter()

@@ -25,5 +25,9 @@ class InvalidCommand(AppError, ValueError):
     """A user command cannot be applied; the message says why in words."""
 
 
+class NoWalkableGait(AppError):
+    """A gait search ended without a gait the session's gait check accepts: no preset written."""
+
+
 class InvalidArgument(AppError, ValueError):
     """A component of the app (session, UI pieces, benches) was built with a value it cannot use."""

@@ -22,6 +22,9 @@ from app.errors import InvalidCommand, InvalidScenario
 from sim.gait.params import GaitParams
 
 PRESET_DIR = Path(__file__).resolve().parent.parent / "static" / "gaits"
+#: The presets that ship in PRESET_DIR (a scenario without ``[gait]`` walks ``default``); the
+#: optimiser does not write over them there.
+SHIPPED_PRESETS = ("default", "fast", "paper")
 #: A preset's name is its file's stem: letters, digits, '-' and '_'.
 PRESET_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_-]{0,63}")
 

@@ -70,3 +70,12 @@ def test_an_output_folder_that_cannot_be_made_is_one_line_before_any_work(tmp_pa
     assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
     assert f"{flag} {bad}: cannot write there" in r.stderr
     assert sorted(p.name for p in tmp_path.iterdir()) == ["file"]  # nothing made
+
+
+def test_an_unknown_bench_preset_is_refused_before_any_part_runs(tmp_path: Path):
+    """It was read after the default preset's unseen course had played (about a minute), and
+    the --out folder stayed behind."""
+    out = tmp_path / "bench"
+    r = playground("bench", "gait", "optimise", "--preset", "nosuch", "--out", str(out))
+    assert r.returncode == 2 and "nosuch.toml" in r.stderr and "no such preset" in r.stderr
+    assert "== " not in r.stdout and not out.exists()  # no part ran, nothing was written

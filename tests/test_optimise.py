@@ -127,6 +127,11 @@ def test_shipped_spaces_are_inside_the_param_ranges_and_round_trip(path):
     values, balance = split_candidate(space.decode(space.x0()))
     GaitParams(**values)
     replace(StabiliserGains(), **balance)
+    from app.gaitcheck import gait_refusal
+
+    # the search starts from a gait the session walks (the default space's start, 0.20 s with
+    # 0.10 m steps at z_G 0.32 m, was refused: every start item cost 200 s)
+    assert gait_refusal(GaitParams(**values)) is None
 
 
 @pytest.mark.parametrize(
@@ -358,3 +363,35 @@ def test_a_jittered_start_is_the_same_task(item):
         assert r.position_error == pytest.approx(nominal.position_error, abs=1e-9)
         assert r.yaw_error_deg == pytest.approx(nominal.yaw_error_deg, abs=1e-7)
         assert r.cost == pytest.approx(nominal.cost, abs=1e-6)
+
+
+def test_a_start_the_session_refuses_a_shipped_name_and_no_walkable_gait_write_no_preset(
+    tmp_path, pool
+):
+    """Refused before anything is written: a space whose start the gait check refuses, and a
+    shipped preset's name in the shipped folder (``--name default`` replaced the gait every
+    scenario walks). A search whose best gait the check refuses writes its report but no
+    preset (it wrote one the UI then refused, "forward nan m/s")."""
+    from app.errors import NoWalkableGait
+    from app.optimise.cmaes import _finish, _State, settings_for
+    from app.presets import PRESET_DIR, SHIPPED_PRESETS
+
+    assert set(SHIPPED_PRESETS) <= set(list_presets())
+    refused = SMALL_SPACE.replace("high = 0.10\nstart = 0.05", "high = 0.14\nstart = 0.14")
+    with pytest.raises(InvalidArgument, match="start .* is a gait the session refuses"):
+        _run(parse_space(refused, "r.toml"), pool, tmp_path / "o1", tmp_path / "p1", 1)
+    space = parse_space(SMALL_SPACE, "small.toml")
+    with pytest.raises(InvalidArgument, match="--name default is a shipped preset"):
+        optimise(space, pool, tmp_path / "o2", name="default", preset_dir=PRESET_DIR,
+                 course="cheap", mode="kinematic", generations=1, popsize=2)  # fmt: skip
+    assert not (tmp_path / "o1").exists() and not (tmp_path / "o2").exists()
+    assert not (tmp_path / "p1").exists()
+    out = tmp_path / "o3"
+    _run(space, pool, out, tmp_path / "p3", 1)
+    state = _State.load(out, settings_for(space, "cheap", "kinematic", 6, 7))
+    bad = space.decode([0.0, 1.0]) | {"max_step_x": 0.14}  # 0.16 s steps of 0.14 m: refused
+    state.best = (state.best[0], bad, state.best[2])
+    (tmp_path / "p3" / "quick.toml").unlink()
+    with pytest.raises(NoWalkableGait, match="no gait the session accepts was found"):
+        _finish(state, space, out, "quick", preset_dir=tmp_path / "p3", chosen=None)
+    assert not (tmp_path / "p3" / "quick.toml").exists() and (out / "report.json").is_file()

@@ -52,6 +52,7 @@ def add_arguments(p: argparse.ArgumentParser, int_in) -> None:  # noqa: ANN001 -
 
 
 def run_optimise(args: argparse.Namespace) -> int:
+    from app.errors import NoWalkableGait
     from app.optimise.backends import Interrupted, WorkerLost, interruptible, make_backend
     from app.optimise.cmaes import optimise
     from app.optimise.space import load_space
@@ -70,8 +71,15 @@ def run_optimise(args: argparse.Namespace) -> int:
             finally:
                 backend.close()
     except Interrupted as e:
-        print(f"\ninterrupted by {e}: workers stopped, checkpoint kept", file=sys.stderr)
+        from app.optimise.cmaes import CHECKPOINT
+
+        kept = (Path(args.out) / CHECKPOINT).exists()
+        tail = "checkpoint kept" if kept else "no generation finished, nothing to resume"
+        print(f"\ninterrupted by {e}: workers stopped, {tail}", file=sys.stderr)
         return 128 + e.signum
+    except NoWalkableGait as e:
+        print(f"playground optimise: {e}", file=sys.stderr)
+        return 1
     except WorkerLost as e:
         from app.optimise.cmaes import CHECKPOINT
 

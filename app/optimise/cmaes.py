@@ -52,7 +52,7 @@ from pathlib import Path
 
 import numpy as np
 
-from app.errors import InvalidArgument
+from app.errors import InvalidArgument, NoWalkableGait
 from app.optimise.backends import Backend
 from app.optimise.harness import (
     COURSES,
@@ -64,7 +64,7 @@ from app.optimise.harness import (
 )
 from app.optimise.space import SearchSpace
 from app.outdir import make_dir
-from app.presets import PRESET_DIR, PRESET_NAME, preset_path, preset_text
+from app.presets import PRESET_DIR, PRESET_NAME, SHIPPED_PRESETS, preset_path, preset_text
 from app.progress import on_terminal, terminal_bar
 from sim.physics.world import MODES, Mode
 
@@ -316,9 +316,19 @@ def optimise(
     generations = _check_int("generations", generations, GENERATIONS_RANGE)
     if not PRESET_NAME.fullmatch(name):
         raise InvalidArgument(f"preset name must match {PRESET_NAME.pattern}, got {name[:40]!r}")
+    if name in SHIPPED_PRESETS and Path(preset_dir).resolve() == PRESET_DIR:
+        raise InvalidArgument(
+            f"--name {name} is a shipped preset ({preset_path(name)}): choose another name, "
+            "or write it with --preset-dir elsewhere"
+        )
+    if not resume and (refusal := _refusal(space.decode(space.x0()))) is not None:
+        raise InvalidArgument(
+            f"the search space's start ({space.source}) is a gait the session refuses: "
+            f"{refusal}; move its start values inside what the legs reach"
+        )
     make_dir(preset_dir, "--preset-dir", keep=False)  # written last: only probed now
+    state = _State.load(out, settings) if resume else _State(settings, space)  # before --out
     make_dir(out, "--out")
-    state = _State.load(out, settings) if resume else _State(settings, space)
     show = _Progress()
     if state.start is None:
         x0 = space.decode(space.x0())
@@ -439,12 +449,30 @@ def _finish(
         + f"): forward {fwd:.3f} m/s, turn {turn:.2f} rad/s"
     )
     values, balance = split_candidate(gait)
+    (out / "report.json").write_text(json.dumps(_json_safe(report), indent=2) + "\n")
+    convergence_plot(out / "convergence.png", state.history, state.start.cost)
+    refusal = _refusal(gait)
+    if refusal is not None:  # every candidate was refused: the session could not walk it
+        raise NoWalkableGait(
+            f"no gait the session accepts was found ({refusal}): {preset_path(name, preset_dir)} "
+            f"not written; report: {out / 'report.json'}"
+        )
     text = preset_text(GaitParams(**values), desc, comment, balance=balance)
     Path(preset_dir).mkdir(parents=True, exist_ok=True)
     preset_path(name, preset_dir).write_text(text)
-    (out / "report.json").write_text(json.dumps(_json_safe(report), indent=2) + "\n")
-    convergence_plot(out / "convergence.png", state.history, state.start.cost)
     return report
+
+
+def _refusal(candidate: dict) -> str | None:
+    """Why the session's gait check refuses the gait of ``candidate`` (None: it walks)."""
+    from app.gaitcheck import gait_refusal
+    from sim.gait import GaitError, GaitParams
+
+    try:
+        params = GaitParams(**split_candidate(candidate)[0])
+    except GaitError as e:  # the fields' ranges hold, their combination does not
+        return str(e)
+    return gait_refusal(params)
 
 
 def balance_label(s: Settings) -> str:
