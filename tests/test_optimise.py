@@ -258,6 +258,7 @@ def test_resume_with_other_settings_is_refused(tmp_path, pool):
     space = parse_space(SMALL_SPACE, "small.toml")
     with pytest.raises(InvalidArgument, match="no checkpoint"):
         _run(space, pool, tmp_path / "none", tmp_path / "p", 1, resume=True)
+    assert not (tmp_path / "none").exists()  # a failed --resume leaves no empty folder
     _run(space, pool, tmp_path / "o", tmp_path / "p", 1)
     other = parse_space(SMALL_SPACE.replace("sigma = 0.3", "sigma = 0.2"), "small.toml")
     with pytest.raises(InvalidArgument, match="other settings"):
