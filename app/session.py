@@ -398,6 +398,7 @@ class Session(SessionCommands, PlanFollowing, PacedLoop):
         if not self.scenario.success.allow_fall:
             self.finished = True
             self._final_errors()
+            self.notice = "the robot stands where it fell: Replan now (or a new target) walks on"
         self._recover_standing()
 
     def _event(self, kind: EventKind, message: str) -> None:

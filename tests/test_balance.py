@@ -267,6 +267,36 @@ def test_session_push_and_balance_switch() -> None:
         s.stop()
 
 
+def test_after_a_fall_the_session_says_how_to_walk_on_and_replan_now_does() -> None:
+    """A fall ends a run that does not allow one; live, the robot stood where it fell and did
+    nothing, with no word of how to go on. Replan now walks on from there."""
+    from app import commands as C
+    from app.scenario import load_scenario
+    from app.session import Session
+
+    s = Session(load_scenario("cross_field"), mode="physics", planning="sync")
+    try:
+        s.submit(C.Play())
+        for _ in range(100):
+            s.tick()
+        s.submit(C.Push(0.0, 200.0, 0.05))  # 10 N s sideways: a fall
+        for _ in range(300):
+            s.tick()
+            if s.metrics.falls:
+                break
+        assert s.metrics.falls == 1 and "Replan now" in s.snapshot().notice
+        here = s.pose.copy()
+        for _ in range(50):
+            s.tick()
+        assert np.hypot(*(s.pose[:2] - here[:2])) < 0.01  # it stands
+        s.submit(C.ReplanNow())
+        for _ in range(200):
+            s.tick()
+        assert np.hypot(*(s.pose[:2] - here[:2])) > 0.3 and s.metrics.falls == 1
+    finally:
+        s.stop()
+
+
 def test_balance_plot_reads_the_recorded_estimate() -> None:
     """Physics session: the recorder keeps margin, ZMP offset and flag per tick and the Balance
     folder's plot shows them in mm; kinematic mode records NaN (no estimate)."""
