@@ -12,6 +12,7 @@ from pathlib import Path
 
 from app.outdir import make_dir
 from app.planning import PlanningMode
+from app.presets import FAST_PRESET
 
 
 class BenchPart(StrEnum):
@@ -101,7 +102,7 @@ def bench_session(out: Path) -> None:
         print(f"{mode:10s} {n:6d} {1e6 * wall / n:9.1f} {n * dt / wall:12.1f}")
 
 
-def run_bench(parts: list[str], out: Path, sweep: bool = False, preset: str = "fast") -> int:
+def run_bench(parts: list[str], out: Path, sweep: bool = False, preset: str = FAST_PRESET) -> int:
     chosen = list(PARTS) if not parts or "all" in parts else parts
     unknown = [p for p in chosen if p not in PARTS]
     if unknown:

@@ -9,6 +9,7 @@ from pathlib import Path
 
 from app.bench import PARTS
 from app.errors import AppError
+from app.presets import FAST_PRESET
 
 
 def _bindable(host: str) -> str | None:
@@ -145,7 +146,7 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("parts", nargs="*", default=["all"], help="any of " + " ".join(PARTS) + " all")
     b.add_argument("--out", default="out/bench", help="directory for figures")
     b.add_argument("--sweep", action="store_true", help="physics: rerun the gait-speed sweep")
-    b.add_argument("--preset", default="fast", help="optimise: the gait preset to check")
+    b.add_argument("--preset", default=FAST_PRESET, help="optimise: the gait preset to check")
     b.set_defaults(func=_bench)
 
     f = sub.add_parser("figures", help="regenerate the paper's figures 3, 4, 5 (pure gait)")

@@ -22,9 +22,12 @@ from app.errors import InvalidCommand, InvalidScenario
 from sim.gait.params import GaitParams
 
 PRESET_DIR = Path(__file__).resolve().parent.parent / "static" / "gaits"
-#: The presets that ship in PRESET_DIR (a scenario without ``[gait]`` walks ``default``); the
-#: optimiser does not write over them there.
-SHIPPED_PRESETS = ("default", "fast", "paper")
+#: The preset a scenario without ``[gait]`` walks, and a search space's default base.
+DEFAULT_PRESET = "default"
+#: The tuned preset the optimiser bench checks (``playground bench optimise``).
+FAST_PRESET = "fast"
+#: The presets that ship in PRESET_DIR; the optimiser does not write over them there.
+SHIPPED_PRESETS = (DEFAULT_PRESET, FAST_PRESET, "paper")
 #: A preset's name is its file's stem: letters, digits, '-' and '_'.
 PRESET_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_-]{0,63}")
 

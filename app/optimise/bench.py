@@ -26,6 +26,7 @@ import time
 from app.errors import InvalidArgument
 from app.optimise.backends import LocalPool, RayBackend
 from app.optimise.harness import COURSES, Measure, evaluate_item, gait_values, preset_values
+from app.presets import DEFAULT_PRESET, FAST_PRESET
 from sim.physics.world import Mode
 
 #: Evaluations per throughput measurement.
@@ -173,8 +174,8 @@ def preset_spread(name: str, n: int = SPREAD) -> None:
         )
 
 
-def run_bench(preset: str = "fast") -> None:
-    preset_on_unseen("default")
+def run_bench(preset: str = FAST_PRESET) -> None:
+    preset_on_unseen(DEFAULT_PRESET)
     preset_on_unseen(preset)
     preset_spread(preset)
     preset_on_unseen(preset, stabilise=False)

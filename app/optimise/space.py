@@ -52,7 +52,7 @@ from pathlib import Path
 import numpy as np
 
 from app.errors import InvalidScenario
-from app.presets import PRESET_DIR, list_presets
+from app.presets import DEFAULT_PRESET, PRESET_DIR, list_presets
 from app.scenario import (
     BALANCE_DEGREE_FIELDS,
     BALANCE_FILE_KEYS,
@@ -127,7 +127,7 @@ def parse_space(text: str, path: str = "<string>") -> SearchSpace:
     doc = _toml(text, path)
     top = _Reader(path, text, doc, "", None)
     description = top.get("description", str, "")
-    base_name = top.get("base", str, "default")
+    base_name = top.get("base", str, DEFAULT_PRESET)
     if base_name not in list_presets():
         raise top.fail("base", f"unknown preset {_show(base_name)}; one of {list_presets()}")
     preset = read_preset(base_name)
