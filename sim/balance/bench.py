@@ -100,11 +100,11 @@ from sim.gravity import G
 from sim.physics.client import WorldConfig
 from sim.physics.geometry import sole_corners
 from sim.physics.walk import WalkResult, is_single_support, walk
-from sim.physics.world import Mode, Push, World
+from sim.physics.world import NAO_GAIT, Mode, Push, World
 from sim.robot.model import NAO, NAO_LIP_HEIGHT, SOLE_SIZE
 from sim.sides import SIDES, Support
 
-PAPER = GaitParams(com_height=NAO_LIP_HEIGHT)
+PAPER = NAO_GAIT
 PUSH_DURATION = 0.05
 PHASE_AFTER = 1.5
 IMPULSE_MAX = 8.0

@@ -55,9 +55,9 @@ from sim.physics.ball import (
 )
 from sim.physics.client import SharedClient, WorldConfig, configure_client
 from sim.physics.errors import PhysicsError
-from sim.physics.world import Measurement, Mode, World, as_mode, standing_sample
+from sim.physics.world import NAO_GAIT, Measurement, Mode, World, as_mode, standing_sample
 from sim.robot.errors import RobotError
-from sim.robot.model import NAO_LIP_HEIGHT, SOLE_SIZE
+from sim.robot.model import SOLE_SIZE
 
 #: Largest number of robots on one pitch (two teams of 11).
 MAX_ROBOTS = 22
@@ -105,7 +105,7 @@ class Arena:
         config: WorldConfig | None = None,
     ) -> None:
         self.mode = as_mode(mode)
-        self.params = params or GaitParams(com_height=NAO_LIP_HEIGHT)
+        self.params = params or NAO_GAIT
         self.config = config or WorldConfig()
         self.ball_spec = ball
         self.posts, self.walls = tuple(posts), tuple(walls)

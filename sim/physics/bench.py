@@ -29,11 +29,11 @@ from sim.gait.requests import Rotate, Translate
 from sim.physics.client import WorldConfig
 from sim.physics.errors import PhysicsError
 from sim.physics.walk import WalkResult, is_single_support, walk
-from sim.physics.world import Mode, World
+from sim.physics.world import NAO_GAIT, Mode, World
 from sim.robot.errors import RobotError
 from sim.robot.model import NAO_LIP_HEIGHT
 
-PAPER = GaitParams(com_height=NAO_LIP_HEIGHT)
+PAPER = NAO_GAIT
 #: The scenarios' default turn limit: 40 deg steps slip in this world (see app/scenario.py).
 TURN30 = replace(PAPER, max_step_turn=math.radians(30.0))
 #: How the world's defaults were chosen (2-core machine, shared; back-to-back runs). Per 20 ms

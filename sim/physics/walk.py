@@ -24,9 +24,8 @@ from sim.gait.types import GaitSample
 from sim.physics.client import WorldConfig
 from sim.physics.errors import PhysicsError
 from sim.physics.geometry import signed_distance_inside, sole_corners
-from sim.physics.world import Measurement, Mode, Push, World, standing_sample
+from sim.physics.world import NAO_GAIT, Measurement, Mode, Push, World, standing_sample
 from sim.robot.errors import RobotError
-from sim.robot.model import NAO_LIP_HEIGHT
 from sim.sides import Side, Support
 
 #: How often :func:`walk` lets a controller relax an unreachable correction before it sends
@@ -153,8 +152,8 @@ def walk(
     Without ``chain`` each request starts from standstill; with ``chain`` the first one is
     requested and the others are chained (``WalkEngine.follow``): one walk without halts.
 
-    ``params`` default to the paper's with the model's pendulum height
-    (``GaitParams(com_height=NAO_LIP_HEIGHT)``; the world places the COM at its own height).
+    ``params`` default to the paper's with the model's pendulum height (``NAO_GAIT``:
+    ``GaitParams(com_height=NAO_LIP_HEIGHT)``; the world places the COM at its own height).
     A given ``world`` is reset and reused (and
     not closed); otherwise one is made and closed. Stops early when the robot falls. Raises
     ``PhysicsError`` on an empty request list, a value that is not a walk request, a
@@ -174,7 +173,7 @@ def walk(
         raise PhysicsError("walk needs at least one request")
     if not (math.isfinite(max_time) and max_time > 0.0 and math.isfinite(settle) and settle >= 0):
         raise PhysicsError("max_time must be > 0 and settle >= 0")
-    prm = params or GaitParams(com_height=NAO_LIP_HEIGHT)
+    prm = params or NAO_GAIT
     if not reset and world is None:
         raise PhysicsError("walk(reset=False) needs the world to continue in")
     pose_t = tuple(float(v) for v in (pose if reset else world.measure_pose()))

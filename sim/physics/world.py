@@ -111,11 +111,16 @@ def _plan_to_field(here: np.ndarray, plan_torso: np.ndarray) -> np.ndarray:
     return np.array(compose(tuple(here), *inv))
 
 
+#: The gait a world, an arena and ``walk`` default to: the paper's, with the LIP at the NAO
+#: model's effective COM height (``NAO_LIP_HEIGHT``).
+NAO_GAIT = GaitParams(com_height=NAO_LIP_HEIGHT)
+
+
 def standing_sample(
     pose: tuple[float, float, float] = (0.0, 0.0, 0.0), params: GaitParams | None = None
 ) -> GaitSample:
     """A standing gait sample at ``pose``: feet ±a beside the torso, COM above the ankle line."""
-    prm = params or GaitParams(com_height=NAO_LIP_HEIGHT)
+    prm = params or NAO_GAIT
     x, y, yaw = (float(v) for v in pose)
     r = rot_z(yaw)
     a = prm.half_spacing
@@ -172,7 +177,7 @@ class World:
         shared: SharedClient | None = None,
     ) -> None:
         self.mode = as_mode(mode)
-        self.params = params or GaitParams(com_height=NAO_LIP_HEIGHT)
+        self.params = params or NAO_GAIT
         self.config = config or WorldConfig()
         sub = self.params.sample_time / self.config.time_step
         self.substeps = round(sub)
