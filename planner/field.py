@@ -19,21 +19,13 @@ goal from the side. A goal's mouth stays open.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from enum import StrEnum
 
 import numpy as np
 
 from planner.errors import InvalidField
 from planner.limits import FIELD_LIMITS
 from planner.obstacles import Box, Disc
-
-
-class FieldKind(StrEnum):
-    """The fields the planner knows: the RoboCup 3D simulation league's and the SPL's."""
-
-    ROBOCUP3D = "robocup3d"
-    SPL = "spl"
-
+from sim.fields import FieldKind
 
 #: The field kinds' names, for messages and the scenario loader's choice.
 KINDS = tuple(k.value for k in FieldKind)

@@ -15,7 +15,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 PACKAGES = ("app", "planner", "sim")
-_BASE = {"sim", "sim.angles", "sim.gravity", "sim.sides"}
+_BASE = {"sim", "sim.angles", "sim.fields", "sim.gravity", "sim.sides"}
 #: Room → the rooms it may import (its own always).
 ALLOWED: dict[str, set[str]] = {
     "app": {"planner", "sim.gait", "sim.robot", "sim.physics", "sim.balance"} | _BASE,
@@ -25,6 +25,7 @@ ALLOWED: dict[str, set[str]] = {
     "sim.physics": {"sim.gait", "sim.robot"} | _BASE,
     "sim.balance": {"sim.gait", "sim.robot", "sim.physics"} | _BASE,
     "sim.angles": set(),
+    "sim.fields": set(),
     "sim.gravity": set(),
     "sim.sides": set(),
     "sim": _BASE,

@@ -48,6 +48,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from sim.fields import FieldKind
 from sim.gravity import G
 from sim.physics.errors import PhysicsError
 
@@ -113,8 +114,8 @@ class BallSpec:
 
 #: Balls by field kind (the field kind names are the planner's; these are just the two balls).
 BALLS = {
-    "robocup3d": BallSpec(radius=0.042, mass=0.026),
-    "spl": BallSpec(radius=0.05, mass=0.044),
+    FieldKind.ROBOCUP3D: BallSpec(radius=0.042, mass=0.026),
+    FieldKind.SPL: BallSpec(radius=0.05, mass=0.044),
 }
 
 
