@@ -570,21 +570,7 @@ def _paper_pattern(
 
 def _planned_footsteps(pat: WalkPattern | None, tb: float) -> list[Footstep]:
     """The running pattern's future footholds as planned ``Footstep``s from boundary ``tb`` [s]."""
-    if pat is None:
-        return []
-    if isinstance(pat, StepPattern):
-        return pat.planned_footsteps(tb)
-    f = pat.frame
-    out = []
-    for item in pat.planned(tb):
-        if len(item) == 3:
-            side, pt, tl = item
-            yaw = 0.0
-        else:
-            side, pt, yaw, tl = item
-        x, y = f.point(pt)
-        out.append(Footstep(f.side(side), x, y, f.yaw + f.m * yaw, tl, False))
-    return out
+    return [] if pat is None else pat.planned_footsteps(tb)
 
 
 def _boundary_pose(seg: Segment, p: GaitParams) -> Pose | None:

@@ -15,11 +15,14 @@ sim/gait/reentry.py; ``nature`` (``Nature``: translate, rotate, step) names the 
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from enum import StrEnum
 from typing import Protocol, runtime_checkable
 
 from sim.gait.frames import Frame
 from sim.gait.segments import Nature, Segment
+from sim.gait.types import Footstep
+from sim.sides import Side
 
 
 class Stage(StrEnum):
@@ -55,3 +58,20 @@ class WalkPattern(Protocol):
     def can_replan(self) -> bool: ...
 
     def next_segment(self, state: ComState, t0: float) -> Segment | None: ...
+
+    def planned_footsteps(self, t_boundary: float) -> list[Footstep]:
+        """The footholds still to land, field frame, with landing times estimated from the
+        boundary ``t_boundary`` [s] (the UI's planned footprints)."""
+        ...
+
+
+def framed_footsteps(
+    frame: Frame, holds: Iterable[tuple[Side, tuple[float, float], float, float]]
+) -> list[Footstep]:
+    """Footholds planned in ``frame`` — (local side, local point [m], local yaw [rad], landing
+    time [s]) — as planned field-frame ``Footstep``s (a mirrored frame swaps the sides)."""
+    out = []
+    for side, pt, yaw, t_land in holds:
+        x, y = frame.point(pt)
+        out.append(Footstep(frame.side(side), x, y, frame.yaw + frame.m * yaw, t_land, False))
+    return out

@@ -30,10 +30,10 @@ from sim.gait.footsteps import FOOT_CLEARANCE, soles_overlap, zmp_in_sole
 from sim.gait.frames import Frame
 from sim.gait.lip import lip_state, optimal_zmp
 from sim.gait.params import GaitParams
-from sim.gait.pattern import Stage
+from sim.gait.pattern import Stage, framed_footsteps
 from sim.gait.segments import Nature, Segment, lip_segment, shift_segment, swing_pose
 from sim.gait.translation import T_MAX, T_MIN, ZMP_MARGIN
-from sim.gait.types import Phase
+from sim.gait.types import Footstep, Phase
 from sim.sides import SIDES, Side
 
 Point = tuple[float, float]
@@ -685,9 +685,9 @@ class RotationPattern:
     def can_replan(self) -> bool:
         return False
 
-    def planned(self, t_boundary: float) -> list[tuple[str, Point, float, float]]:
-        """Future footholds: (local side, local point, local yaw, estimated landing time)."""
-        out = []
+    def planned_footsteps(self, t_boundary: float) -> list[Footstep]:
+        """Future footholds, with estimated landing times (``WalkPattern``)."""
+        out: list[tuple[Side, Point, float, float]] = []
         if self.stage in (Stage.START_SHIFT, Stage.PRE_STEP):
             t = t_boundary + (self.p.turn_phase1_time if self.stage is Stage.START_SHIFT else 0.0)
             t += self.plan.T0
@@ -699,4 +699,4 @@ class RotationPattern:
         for i in range(first, len(self.P)):
             t += self.T
             out.append((self.sides[i], self.P[i], self.yaws[i], t))
-        return out
+        return framed_footsteps(self.frame, out)

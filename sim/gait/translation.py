@@ -81,9 +81,9 @@ from sim.gait.footsteps import EPS, nb_steps, translation_footholds
 from sim.gait.frames import Frame
 from sim.gait.lip import end_speed, optimal_zmp, steady_speed
 from sim.gait.params import GaitParams
-from sim.gait.pattern import Stage
+from sim.gait.pattern import Stage, framed_footsteps
 from sim.gait.segments import Nature, Segment, lip_segment, shift_segment
-from sim.gait.types import Phase
+from sim.gait.types import Footstep, Phase
 from sim.sides import Side
 
 #: Admissible duration range of the pre-step and last primitives [s] (LIP_MATH §2.4 fallback).
@@ -414,9 +414,9 @@ class TranslationPattern:
         self.step_x = lx
 
     # ------------------------------------------------------------------ bookkeeping
-    def planned(self, t_boundary: float) -> list[tuple[str, Point, float]]:
-        """Future footholds not yet landed: (local side, local point, estimated landing time)."""
-        out = []
+    def planned_footsteps(self, t_boundary: float) -> list[Footstep]:
+        """Future footholds not yet landed, with estimated landing times (``WalkPattern``)."""
+        out: list[tuple[Side, Point, float, float]] = []
         if self.stage in (Stage.START_SHIFT, Stage.PRE_STEP):
             shift = self.p.phase1_time if self.stage is Stage.START_SHIFT else 0.0
             t = t_boundary + shift + self.T0
@@ -427,8 +427,8 @@ class TranslationPattern:
             return out
         for i in range(first, len(self.P)):
             t += self.T1 if i == 2 else self.T
-            out.append((self.sides[i], self.P[i], t))
-        return out
+            out.append((self.sides[i], self.P[i], 0.0, t))
+        return framed_footsteps(self.frame, out)
 
     def landed_foot(self, seg: Segment) -> None:
         """Hook called by the engine when a swing segment ends (nothing to do: plan is static)."""
