@@ -227,7 +227,7 @@ class LocalPool:
                 self._stop(terminate=True)  # the next map starts ``workers`` again
                 if lost and on_lost is None:
                     raise WorkerLost(f"task {lost[0] + 1} of {len(tasks)}: {LOST}")
-        except BaseException:
+        except BaseException:  # Ctrl-C and SIGTERM too: no worker outlives the map, re-raised
             self._stop(terminate=True)
             raise
         return [results[i] for i in range(len(tasks))]
@@ -386,7 +386,7 @@ class RayBackend:
                 while waiting and not signals:
                     ready, waiting = ray.wait(waiting, num_returns=1, timeout=0.2)
                     self._collect(ready, index, results, on_done, on_lost)
-        except BaseException:
+        except BaseException:  # Ctrl-C and SIGTERM too: no task outlives the map, re-raised
             for r in waiting:
                 ray.cancel(r, force=True)
             raise
