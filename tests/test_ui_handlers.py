@@ -314,3 +314,14 @@ def test_messages_count_in_the_singular_for_one() -> None:
     )  # fmt: skip
     with pytest.raises(h.UiInputError, match=r"in this match \(1 robot\)"):
         h.footprints_hidden(frozenset(), 3, True, 1)
+
+
+def test_another_scenario_starts_the_message_line_afresh() -> None:
+    """After a match, 'ℹ️ 4 robots; robot 0 shown' stayed on until the next session had news."""
+    from app.telemetry import Event
+
+    board = h.MessageBoard()
+    assert board.observe((Event(0.0, "info", "4 robots; robot 0 shown"),)).endswith("shown")
+    board.reset()  # the server: tel.scenario changed
+    assert board.observe(()) == ""
+    assert board.observe((Event(0.1, "planned", "RRTConnect exact: 3.00 m"),)).startswith("✅")

@@ -305,7 +305,11 @@ class PlaygroundGui:
         with gui.add_folder("Balance", expand_by_default=False):
             self.balance_md = gui.add_markdown(balance_markdown(tel))
             self.balance_plot = BalancePlot(server)
-            self.stabilise = gui.add_checkbox("Stabiliser", tel.stabilise)
+            self.stabilise = gui.add_checkbox(
+                "Stabiliser",
+                tel.stabilise,
+                hint="balance feedback in physics; in kinematic mode kept for the next switch",
+            )
             self.push_direction = gui.add_dropdown(
                 "Push direction", tuple(h.PUSH_DIRECTIONS), initial_value="forward"
             )

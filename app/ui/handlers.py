@@ -584,6 +584,11 @@ class MessageBoard:
         self._notice = ""
         self._refusal = False
 
+    def reset(self) -> None:
+        """Another scenario was loaded: its session's events and notices start the line afresh
+        (the last session's message stayed until the new one had news)."""
+        self.text, self._last_event, self._notice, self._refusal = "", None, "", False
+
     def refuse(self, text: str) -> str:
         """A user action was refused with ``text``: it becomes the message."""
         self.text, self._refusal = f"⚠️ {text}", True

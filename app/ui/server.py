@@ -209,8 +209,9 @@ class PlaygroundServer:
         with self.viser.atomic():
             self.scene.update(tel)
             if panels:
-                if tel.scenario != self._scenario:
+                if tel.scenario != self._scenario:  # another scenario: the old line is not news
                     self._scenario = tel.scenario
+                    self.gui.board.reset()
                 # the sliders follow the session's gait (set only when it changed, see gui)
                 gait = live.gait_pending or live.gait_params or self.session.params
                 self.gui.sync_controls(live, gait=gait)
