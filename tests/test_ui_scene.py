@@ -229,6 +229,23 @@ def test_a_value_the_ui_refuses_returns_to_the_sessions_at_the_next_sync(
     assert rec.commands == []
 
 
+def test_the_preset_picker_names_the_gait_in_force(server: viser.ViserServer) -> None:
+    """It kept showing 'fast' after a slider moved the gait off it (and 'fast' could not be
+    picked again); it shows the preset the session's gait is, else '(sliders)'."""
+    from app.presets import preset_command
+    from app.ui.gui import NO_PRESET
+
+    rec = Recorder()
+    _scene, gui = build(server, rec)
+    fast = preset_command("fast").params
+    gui.sync_controls(rec.tel, gait=fast)
+    assert gui.preset.value == "fast"
+    gui.sync_controls(rec.tel, gait=replace(fast, step_time=0.3))
+    assert gui.preset.value == NO_PRESET and rec.commands == []
+    gui.preset.value = "fast"  # picked again: a command
+    assert rec.commands[-1].params == fast
+
+
 def test_internal_error_in_callback_is_shown_not_raised(server: viser.ViserServer) -> None:
     rec = Recorder()
     _scene, gui = build(server, rec)

@@ -243,6 +243,7 @@ class PlaygroundGui:
         self._last_status = ""
         self._last_requests = ""
         self._seen: dict[str, Any] = {}
+        self._preset_seen: tuple[GaitParams | None, str] = (None, NO_PRESET)
         tel = snapshot()
         gui = server.gui
         self.viewer = Viewer.of(server)
@@ -437,6 +438,16 @@ class PlaygroundGui:
             slider.on_update(g(lambda _e: h.gait_command(self._gait_base(), self.gait_values())))
         self.preset.on_update(g(self._preset))
 
+    def _preset_of(self, gait: GaitParams) -> str:
+        """The name of the preset whose gait ``gait`` is (NO_PRESET if none)."""
+        if self._preset_seen[0] != gait:
+            name = next(
+                (n for n in self.preset.options if n != NO_PRESET and _preset_gait(n) == gait),
+                NO_PRESET,
+            )
+            self._preset_seen = (gait, name)
+        return self._preset_seen[1]
+
     def _preset(self, _event: Any) -> Command | None:
         if self.preset.value == NO_PRESET:
             return None
@@ -533,6 +544,8 @@ class PlaygroundGui:
         if gait is not None:
             for label, v in h.gait_slider_values(gait).items():
                 wanted[label] = (self.gait[label], v)
+            # the preset the gait is, or "(sliders)" once a slider moved it off every preset
+            wanted["preset"] = (self.preset, self._preset_of(gait))
         extents = {k: v[1:3] for k, v in h.PLANNER_SLIDERS.items()}
         extents.update({k: v[1:3] for k, v in h.GAIT_SLIDERS.items()})
         for key, (handle, value) in wanted.items():
@@ -572,6 +585,15 @@ def _slider(
     """A slider over [lo, hi], stretched to show the session's value ``v`` (``_extent``)."""
     low, high = _extent(lo, hi, v)
     return gui.add_slider(label, low, high, step, _clip(v, low, high))
+
+
+@functools.lru_cache(maxsize=64)
+def _preset_gait(name: str) -> GaitParams | None:
+    """The gait of preset ``name`` (None if it no longer loads)."""
+    try:
+        return preset_command(name).params
+    except InvalidCommand:
+        return None
 
 
 def _extent(lo: float, hi: float, v: float) -> tuple[float, float]:
