@@ -64,6 +64,23 @@ def test_soccer_session_shows_a_robot_moves_the_ball_and_refuses_the_rest() -> N
     assert s.snapshot().scenario == "soccer_2v2"  # a late reader still gets the last snapshot
 
 
+def test_a_restarted_match_keeps_the_robot_shown() -> None:
+    """A mode switch (or a gait change) restarts the match from its kick-off; the Robot picker
+    went back to robot 0. Another scenario starts at robot 0."""
+    s = SoccerSession.from_name("soccer_2v2", mode="kinematic")
+    try:
+        s.submit(C.SelectRobot(2))
+        s.submit(C.SetMode("physics"))
+        _ticks(s, 1)
+        assert s.snapshot().shown_robot == 2 and s.mode == "physics"
+        assert any(e.message.endswith("robot 2 shown") for e in s.snapshot().events)
+        s.submit(C.LoadScenario("soccer_midfield"))
+        _ticks(s, 1)
+        assert s.snapshot().shown_robot == 0
+    finally:
+        s.stop()
+
+
 def test_open_session_picks_the_kind_of_session() -> None:
     a = open_session("soccer_midfield", mode="kinematic")
     b = open_session("narrow_gap", mode="kinematic", planning="sync")
@@ -84,8 +101,11 @@ def test_server_draws_every_robot_and_swaps_the_session_kind() -> None:
         assert srv.gui.robot.options[2] == "robot 2 · red · player"
         # the controls a match refuses are greyed out only while a match is loaded
         assert wait_for(lambda: all(c.disabled for c in srv.gui.match_refused_controls()), SLOW)
+        srv.submit(C.SetSpeed(4.0))
+        assert wait_for(lambda: srv.session.speed_factor == 4.0, SLOW)
         srv.submit(C.LoadScenario("narrow_gap"))
         assert isinstance(srv.session, Session)
+        assert srv.session.speed_factor == 4.0  # the playback speed carries over (it was ×1)
         assert wait_for(lambda: not srv.scene.team.robots, SLOW)
         assert wait_for(lambda: not any(c.disabled for c in srv.gui.match_refused_controls()), SLOW)
         srv.submit(C.LoadScenario("soccer_defenders"))

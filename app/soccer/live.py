@@ -60,6 +60,8 @@ class SoccerSession(PacedLoop):
 
     def _load(self, scenario: Scenario, mode: str) -> None:
         old = self.match
+        # a restart of the same match (a mode or gait change) keeps the robot shown
+        same = old is not None and self.origin.name == scenario.name
         self.origin = scenario
         self.scenario = scenario.with_mode(mode)
         self.mode = self.scenario.mode
@@ -68,7 +70,7 @@ class SoccerSession(PacedLoop):
             old.close()
         self.field = self.match.field
         self.params = self.scenario.gait
-        self.shown = 0
+        self.shown = self.shown if same and self.shown < len(self.match.players) else 0
         self.notice = ""
         self._new_log()
         self._trail: deque[np.ndarray] = deque(maxlen=TRAIL_SAMPLES)
@@ -77,7 +79,8 @@ class SoccerSession(PacedLoop):
         self._published: Telemetry | None = None
         self._wanted = False
         self._stale = True
-        self._event(EventKind.INFO, f"{count(len(self.match.players), 'robot')}; robot 0 shown")
+        robots = count(len(self.match.players), "robot")
+        self._event(EventKind.INFO, f"{robots}; robot {self.shown} shown")
 
     @classmethod
     def from_name(cls, name: str, mode: str | None = None) -> SoccerSession:

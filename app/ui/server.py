@@ -133,6 +133,7 @@ class PlaygroundServer:
         if soccer == isinstance(self.session, SoccerSession):
             return False
         new = SoccerSession(sc) if soccer else Session(sc)
+        new.speed_factor = self.session.speed_factor  # the user's playback speed carries over
         old, self.session = self.session, new
         new.start()
         old.stop()
