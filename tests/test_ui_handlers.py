@@ -325,3 +325,18 @@ def test_another_scenario_starts_the_message_line_afresh() -> None:
     board.reset()  # the server: tel.scenario changed
     assert board.observe(()) == ""
     assert board.observe((Event(0.1, "planned", "RRTConnect exact: 3.00 m"),)).startswith("✅")
+
+
+def test_the_status_says_when_the_machine_cannot_keep_the_playback_speed() -> None:
+    """At ×8 on a loaded machine the session ran ×4.5 while the status said ×8."""
+    from app.ui.gui import status_markdown
+    from tests.test_ui_scene import make_telemetry
+
+    meter = h.RateMeter(window=2.0, min_span=0.5)
+    assert meter.add(0.0, 10.0, playing=True) is None  # not enough seen yet
+    assert meter.add(1.0, 14.5, playing=True) == pytest.approx(4.5)
+    assert meter.add(1.1, 0.0, playing=True) is None  # time went back: a reset
+    assert meter.add(1.2, 0.1, playing=False) is None
+    tel = make_telemetry(playing=True, speed_factor=8.0)
+    assert "×8 (×4.5 achieved)" in status_markdown(tel, 4.5)
+    assert "achieved" not in status_markdown(tel, 7.6) and "×8" in status_markdown(tel, None)

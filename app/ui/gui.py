@@ -21,6 +21,7 @@ import functools
 import logging
 import math
 import threading
+import time
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -95,12 +96,14 @@ def feet_markdown(tel: Telemetry) -> str:
     return "**feet** " + " · ".join(parts)
 
 
-def status_markdown(tel: Telemetry) -> str:
-    """The status panel text: time, mode, speed, distance to goal, plan state, replans, falls,
-    per-foot contact."""
+def status_markdown(tel: Telemetry, achieved: float | None = None) -> str:
+    """The status panel text: time, mode, playback speed (and the ``achieved`` real-time
+    factor when it falls below 90 % of it: the machine cannot keep up), distance to goal, plan
+    state, replans, falls, per-foot contact."""
+    behind = achieved is not None and achieved < 0.9 * tel.speed_factor
     lines = [
         f"**t** {tel.t:7.2f} s · **{tel.mode}** · {'playing' if tel.playing else 'paused'} "
-        f"· ×{tel.speed_factor:g}",
+        f"· ×{tel.speed_factor:g}" + (f" (×{achieved:.1f} achieved)" if behind else ""),
         f"**speed** {tel.speed:.3f} m/s · **to goal** {tel.distance_to_goal:.2f} m",
         f"**path** {path_word(tel)} · **replans** {tel.replans} · **falls** {tel.falls}",
         f"**planner** {tel.planner_name} {tel.planner_time_limit:g} s, clearance "
@@ -244,6 +247,7 @@ class PlaygroundGui:
         self._last_requests = ""
         self._seen: dict[str, Any] = {}
         self._preset_seen: tuple[GaitParams | None, str] = (None, NO_PRESET)
+        self._rate = h.RateMeter()
         tel = snapshot()
         gui = server.gui
         self.viewer = Viewer.of(server)
@@ -562,7 +566,8 @@ class PlaygroundGui:
         message = self.board.observe(tel.events, tel.notice)
         if message != self.message_md.content:
             self.message_md.content = message
-        status = status_markdown(tel)
+        achieved = self._rate.add(time.monotonic(), tel.t, tel.playing)
+        status = status_markdown(tel, achieved)
         if status != self._last_status:
             self.status_md.content = status
             self._last_status = status

@@ -9,6 +9,7 @@ in words (shown in the GUI, the session is left unchanged). The thin viser bindi
 from __future__ import annotations
 
 import math
+from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
@@ -564,6 +565,28 @@ EVENT_MARKS: dict[EventKind, str] = {
 ROUTINE_EVENTS = frozenset(
     {EventKind.PLANNED, EventKind.REPLANNED, EventKind.INFO, EventKind.BALANCE, EventKind.REFLEX}
 )
+
+
+class RateMeter:
+    """The real-time factor the session achieves: simulated over wall time of the snapshots
+    seen in the last ``window`` [s] (None until ``min_span`` [s] of them, after a pause, or
+    when the simulated time went back: a reset or a load)."""
+
+    def __init__(self, window: float = 2.0, min_span: float = 0.5) -> None:
+        self.window, self.min_span = window, min_span
+        self._seen: deque[tuple[float, float]] = deque()
+
+    def add(self, wall: float, sim: float, playing: bool) -> float | None:
+        """Record the snapshot of simulated time ``sim`` [s] seen at ``wall`` [s]."""
+        if not playing or (self._seen and sim < self._seen[-1][1]):
+            self._seen.clear()
+            if not playing:
+                return None
+        self._seen.append((wall, sim))
+        while wall - self._seen[0][0] > self.window:
+            self._seen.popleft()
+        w0, s0 = self._seen[0]
+        return (sim - s0) / (wall - w0) if wall - w0 >= self.min_span else None
 
 
 class MessageBoard:
