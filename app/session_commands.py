@@ -275,6 +275,8 @@ class SessionCommands:
             self.notice = "auto-replan is off: the robot walks the old plan until Replan now"
 
     def _timed_event(self, ev) -> None:
+        # logged first: what the event causes (a replan, a refusal) follows it in the log
+        self._event(EventKind.INFO, f"scenario event at t={ev.t:.2f} s: {ev.action}")
         try:
             match ev.action:
                 case Action.RETARGET:
@@ -288,6 +290,5 @@ class SessionCommands:
                     self.obstacles[-1] = replace(self.obstacles[-1], number=ev.index)
                 case Action.PUSH:
                     self._apply(C.Push(ev.force[0], ev.force[1], ev.duration, ev.force[2]))
-            self._event(EventKind.INFO, f"scenario event at t={ev.t:.2f} s: {ev.action}")
         except (InvalidCommand, GaitError, PlannerError) as e:
             self._event(EventKind.ERROR, str(e))
