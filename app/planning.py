@@ -57,7 +57,7 @@ from app.errors import InvalidArgument
 from app.scenario import PlannerSettings
 from app.telemetry import EventKind
 from planner import Box, Disc, Field, Path, PathStatus, PlannerError, plan_path
-from planner.limits import SEED_STRIDE, derive_seed
+from planner.limits import SEED_STRIDE, PlannerName, derive_seed
 from planner.ompl_planner import OPTIMIZING
 from planner.reference import shortest_path
 
@@ -114,8 +114,8 @@ class PlanStats:
     """What one plan cost and how good it is. Lengths in m, times in s; ``failure`` is '' on
     success, else the reason in words (invalid start/goal, infeasible, timeout, cancelled)."""
 
-    planner: str
-    stage: str
+    planner: PlannerName
+    stage: PlanStage
     length: float  # planned tour length (exact legs), inf if none
     shortest: float  # exact shortest route through the same goals, inf if none exists
     planning_time: float  # all legs' total_time
@@ -277,7 +277,7 @@ def _stats(job: PlanJob, field: Field, paths: list[Path], superseded: bool) -> P
         here = goal
     return PlanStats(
         planner=s.name,
-        stage=job.stage.value,
+        stage=job.stage,
         length=float(sum(p.length for p in exact)) if exact else math.inf,
         shortest=shortest,
         planning_time=float(sum(p.total_time for p in paths)),

@@ -29,6 +29,7 @@ from sim.physics.world import Mode
 from sim.sides import SIDES
 
 if TYPE_CHECKING:
+    from app.planning import PlanStage
     from sim.physics.world import Measurement
 
 
@@ -126,10 +127,10 @@ class Telemetry:
     gait_params: GaitParams | None = None
     #: A gait chosen while walking, in force from the next walk start (None: none waiting).
     gait_pending: GaitParams | None = None
-    #: Statistics of the newest plan handed back (app/planning.py ``PlanStats``): stage
-    #: 'first' | 'final' ('' before any plan), tour length and the exact shortest route [m],
+    #: Statistics of the newest plan handed back (app/planning.py ``PlanStats``): the
+    #: ``PlanStage`` (None before any plan), tour length and the exact shortest route [m],
     #: planning and first-solution time [s], planner-data states, why it failed ('' if not).
-    plan_stage: str = ""
+    plan_stage: PlanStage | None = None
     plan_length: float = float("nan")
     plan_shortest: float = float("nan")
     plan_time: float = float("nan")

@@ -118,7 +118,7 @@ def status_markdown(tel: Telemetry, achieved: float | None = None) -> str:
 def plan_stats_markdown(tel: Telemetry) -> str:
     """The planner folder's read-only statistics of the newest plan (app/planning.py); in a
     match, where every robot plans its own paths, those of the shown robot."""
-    if tel.robots and not tel.plan_stage:
+    if tel.robots and tel.plan_stage is None:
         n = len(tel.path)
         pts = tel.path[:, :2].tolist() if n else []
         length = sum(math.dist(a, b) for a, b in zip(pts[:-1], pts[1:], strict=True))
@@ -128,7 +128,7 @@ def plan_stats_markdown(tel: Telemetry) -> str:
             f"**robot {tel.shown_robot}** {tel.replans} plan{'' if tel.replans == 1 else 's'}"
             f" · {path}"
         )
-    if not tel.plan_stage:
+    if tel.plan_stage is None:
         return "_no plan yet_"
     ms = f"{1e3 * tel.plan_time:.0f} ms, first solution {1e3 * tel.plan_first_solution_time:.1f} ms"
     lines = [f"**last plan** ({tel.plan_stage}) {ms} · {tel.plan_states} states"]

@@ -12,6 +12,7 @@ import math
 from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
+from enum import StrEnum
 
 import numpy as np
 from viser.transforms import SO3
@@ -500,6 +501,14 @@ class DragThrottle:
         self._pending = None
         self._last_sent = now
         return cmd
+
+
+class DragPhase(StrEnum):
+    """Where a gizmo drag is (viser's ``TransformControlsEvent.phase``)."""
+
+    START = "start"
+    UPDATE = "update"
+    END = "end"
 
 
 class SnapBack:

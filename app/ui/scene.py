@@ -713,7 +713,7 @@ class ObstacleNodes:
         self,
         server: viser.ViserServer,
         bounds: Callable[[], Bounds],
-        on_drag: Callable[[int, str, np.ndarray], None],
+        on_drag: Callable[[int, h.DragPhase, np.ndarray], None],
     ) -> None:
         self.server = server
         self._bounds = bounds
@@ -751,13 +751,13 @@ class ObstacleNodes:
         index = self.selected
         if index is None or index >= len(self.nodes):
             return
-        phase = str(event.phase)
+        phase = h.DragPhase(event.phase)
         position = np.asarray(self.gizmo.position)
-        self._dragging = None if phase == "end" else index
+        self._dragging = None if phase is h.DragPhase.END else index
         self.nodes[index].position = (position[0], position[1], 0.0)
-        if phase == "start":
+        if phase is h.DragPhase.START:
             self._snap.start()
-        elif phase == "end":
+        elif phase is h.DragPhase.END:
             try:
                 cmd = h.move_obstacle_command(
                     index,
@@ -842,12 +842,12 @@ class PlaygroundScene:
         self,
         server: viser.ViserServer,
         geometry: FieldGeometry,
-        on_target: Callable[[str, np.ndarray, np.ndarray], None],
-        on_obstacle: Callable[[int, str, np.ndarray], None],
+        on_target: Callable[[h.DragPhase, np.ndarray, np.ndarray], None],
+        on_obstacle: Callable[[int, h.DragPhase, np.ndarray], None],
         urdf_path: Path = URDF_PATH,
     ) -> None:
         """``on_target(phase, position, wxyz)`` and ``on_obstacle(index, phase, position)`` are
-        called from the gizmos' callbacks; ``phase`` is 'start', 'update' or 'end'."""
+        called from the gizmos' callbacks with the drag's ``handlers.DragPhase``."""
         self.server = server
         self._on_target = on_target
         self._on_obstacle = on_obstacle
@@ -1007,12 +1007,12 @@ class PlaygroundScene:
         return Bounds(-g.half_length, g.half_length, -g.half_width, g.half_width)
 
     def _target_event(self, event: viser.TransformControlsEvent) -> None:
-        phase = str(event.phase)
-        self.dragging_target = phase != "end"
+        phase = h.DragPhase(event.phase)
+        self.dragging_target = phase is not h.DragPhase.END
         position, wxyz = np.asarray(self.target.position), np.asarray(self.target.wxyz)
-        if phase == "start":
+        if phase is h.DragPhase.START:
             self._target_snap.start()
-        elif phase == "end":
+        elif phase is h.DragPhase.END:
             # The same check the server makes before submitting: a refused release snaps back.
             try:
                 cmd = h.target_command(position, wxyz, self._bounds(), self.obstacles.views)

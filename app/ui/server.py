@@ -150,29 +150,33 @@ class PlaygroundServer:
         return tel.gait_pending or tel.gait_params or self.session.params
 
     # ----------------------------------------------------------------- gizmo callbacks
-    def _on_target(self, phase: str, position: np.ndarray, wxyz: np.ndarray) -> None:
+    def _on_target(self, phase: h.DragPhase, position: np.ndarray, wxyz: np.ndarray) -> None:
         run = self.gui.guarded(lambda _e: self._target_command(phase, position, wxyz))
         run(None)
 
-    def _target_command(self, phase: str, position: np.ndarray, wxyz: np.ndarray) -> Command | None:
-        if phase == "start":
+    def _target_command(
+        self, phase: h.DragPhase, position: np.ndarray, wxyz: np.ndarray
+    ) -> Command | None:
+        if phase is h.DragPhase.START:
             return None
         tel = self.session.snapshot()
         cmd = h.target_command(position, wxyz, self.bounds(), tel.obstacles)
         now = time.monotonic()
         with self._throttle_lock:
-            if phase == "end":
+            if phase is h.DragPhase.END:
                 return self._target_throttle.release(cmd, now)
             if not self.gui.auto_replan.value:
                 return None  # without auto-replan the target moves on release only
             return self._target_throttle.offer(cmd, now)
 
-    def _on_obstacle(self, index: int, phase: str, position: np.ndarray) -> None:
+    def _on_obstacle(self, index: int, phase: h.DragPhase, position: np.ndarray) -> None:
         run = self.gui.guarded(lambda _e: self._obstacle_command(index, phase, position))
         run(None)
 
-    def _obstacle_command(self, index: int, phase: str, position: np.ndarray) -> Command | None:
-        if phase == "start":
+    def _obstacle_command(
+        self, index: int, phase: h.DragPhase, position: np.ndarray
+    ) -> Command | None:
+        if phase is h.DragPhase.START:
             return None
         tel = self.session.snapshot()
         cmd = h.move_obstacle_command(
@@ -185,7 +189,7 @@ class PlaygroundServer:
         )
         now = time.monotonic()
         with self._throttle_lock:
-            if phase == "end":
+            if phase is h.DragPhase.END:
                 return self._obstacle_throttle.release(cmd, now)
             if not self.gui.auto_replan.value:
                 return None
