@@ -74,11 +74,9 @@ import numpy as np
 from planner.errors import EmptyPath, PlannerError
 from sim.gait import GaitParams, Rotate, Stop, Translate, nb_steps
 from sim.gait.errors import GaitError
-from sim.gait.frames import compose, relative, wrap_angle
+from sim.gait.frames import Pose, compose, relative, wrap_angle
 from sim.gait.stepping import chain_duration, corner_cut
 from sim.gait.translation import T_MAX, T_MIN, walk_steps
-
-Pose = tuple[float, float, float]
 
 #: Translations shorter than this are omitted [m].
 MIN_TRANSLATION = 1e-4

@@ -24,7 +24,7 @@ import numpy as np
 
 from sim.gait.errors import GaitError
 from sim.gait.footsteps import EPS
-from sim.gait.frames import Frame, compose, wrap_angle
+from sim.gait.frames import Frame, Pose, compose, wrap_angle
 from sim.gait.params import GaitParams, check_step_time
 from sim.gait.pattern import WalkPattern
 from sim.gait.reentry import Stance, consider_pending, plan_cut, wants_cut
@@ -50,7 +50,6 @@ from sim.gait.types import PRE_STEPS, Footstep, GaitSample, Phase, Side, Support
 
 __all__ = ["MAX_EXECUTED", "MAX_LOG", "RequestRecord", "RequestStatus", "WalkEngine"]
 
-Pose = tuple[float, float, float]
 #: Executed footholds and request records an engine keeps (a long walk stays flat in memory).
 MAX_EXECUTED = 2000
 MAX_LOG = 512

@@ -54,7 +54,9 @@ class Frame:
 # The one SE(2) compose of the project, and its one wrap (``sim.angles``, re-exported): the
 # planner and the app import both from here.
 
+#: A planar pose (x, y, yaw) [m, m, rad] and a point (x, y) [m]: the project's one spelling.
 Pose = tuple[float, float, float]
+Point = tuple[float, float]
 
 
 def compose(ref: Pose, dx: float, dy: float, dyaw: float) -> Pose:

@@ -27,7 +27,7 @@ import numpy as np
 
 from sim.gait.errors import InfeasibleStep
 from sim.gait.footsteps import FOOT_CLEARANCE, soles_overlap, zmp_in_sole
-from sim.gait.frames import Frame
+from sim.gait.frames import Frame, Point
 from sim.gait.lip import lip_state, optimal_zmp
 from sim.gait.params import GaitParams
 from sim.gait.pattern import Stage, framed_footsteps
@@ -36,7 +36,6 @@ from sim.gait.translation import T_MAX, T_MIN, ZMP_MARGIN
 from sim.gait.types import Footstep, Phase
 from sim.sides import SIDES, Side
 
-Point = tuple[float, float]
 #: Largest number of steps a turn may be split into before it is declared infeasible.
 MAX_TURN_STEPS = 64
 #: Samples per swing in the plan's sole-clearance check.

@@ -40,12 +40,10 @@ import math
 from enum import StrEnum
 
 from sim.gait.errors import GaitError
-from sim.gait.frames import Frame, wrap_angle
+from sim.gait.frames import Frame, Pose, wrap_angle
 from sim.gait.lip import minjerk
 from sim.gait.types import Phase, enum_member
 from sim.sides import Side, Support
-
-Pose2 = tuple[float, float, float]
 
 
 class SegmentKind(StrEnum):
@@ -92,10 +90,10 @@ class Segment:
         v0: tuple[float, float],
         zmp: tuple[float, float],
         c1: tuple[float, float],
-        left0: Pose2,
-        left1: Pose2,
-        right0: Pose2,
-        right1: Pose2,
+        left0: Pose,
+        left1: Pose,
+        right0: Pose,
+        right1: Pose,
         swing: Side | str | None,
         height: float,
         tc: float,
@@ -203,9 +201,7 @@ class Segment:
         return 0.5 * self._dyaw * (u - minjerk(u)[0])
 
 
-def swing_pose(
-    a: Pose2, b: Pose2, s: float, arc_center: tuple[float, float] | None = None
-) -> Pose2:
+def swing_pose(a: Pose, b: Pose, s: float, arc_center: tuple[float, float] | None = None) -> Pose:
     """Ground pose (x, y, yaw) of a swing foot going from ``a`` to ``b`` at progress s ∈ [0, 1].
 
     The yaw turns by wrap(yaw_b − yaw_a)·s. With an ``arc_center`` C the ankle moves in polar
@@ -236,8 +232,8 @@ def lip_segment(
     c0: tuple[float, float],
     v0: tuple[float, float],
     zmp: tuple[float, float],
-    feet0: tuple[Pose2, Pose2],
-    feet1: tuple[Pose2, Pose2],
+    feet0: tuple[Pose, Pose],
+    feet1: tuple[Pose, Pose],
     tc: float,
     swing: Side | None = None,
     height: float = 0.0,
@@ -264,7 +260,7 @@ def shift_segment(
     *,
     c0: tuple[float, float],
     c1: tuple[float, float],
-    feet: tuple[Pose2, Pose2],
+    feet: tuple[Pose, Pose],
     tc: float,
     nature: Nature = Nature.TRANSLATE,
     v0: tuple[float, float] = (0.0, 0.0),

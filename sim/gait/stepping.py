@@ -163,7 +163,16 @@ from sim.gait.footsteps import (
     soles_overlap,
     zmp_in_sole,
 )
-from sim.gait.frames import Frame, Pose, compose, relative, se2_exp, se2_log, wrap_angle
+from sim.gait.frames import (
+    Frame,
+    Point,
+    Pose,
+    compose,
+    relative,
+    se2_exp,
+    se2_log,
+    wrap_angle,
+)
 from sim.gait.params import GaitParams, stance_for_yaw
 from sim.gait.pattern import Stage
 from sim.gait.requests import Rotate, Stop, Translate, end_pose
@@ -173,7 +182,6 @@ from sim.gait.translation import T_MAX, T_MIN, ZMP_MARGIN
 from sim.gait.types import Footstep, Phase
 from sim.sides import SIDES, Side
 
-Point = tuple[float, float]
 IDENTITY = Frame(0.0, 0.0, 0.0)
 #: Intervals at which a start quintic's ZMP is checked (section 4, "A cut from a moving COM").
 SHIFT_SAMPLES = 24

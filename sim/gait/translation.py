@@ -78,7 +78,7 @@ import math
 
 from sim.gait.errors import InfeasibleStep, NotAtBoundary
 from sim.gait.footsteps import EPS, nb_steps, translation_footholds
-from sim.gait.frames import Frame
+from sim.gait.frames import Frame, Point
 from sim.gait.lip import end_speed, optimal_zmp, steady_speed
 from sim.gait.params import GaitParams
 from sim.gait.pattern import Stage, framed_footsteps
@@ -95,8 +95,6 @@ ZMP_MARGIN = 0.005
 STOP_DCM_SHARE = 0.5
 #: Longest first primitive [s] ``first_step_time`` lengthens T_st^(1) to (LIP_MATH §2.4).
 T1_MAX = 0.40
-
-Point = tuple[float, float]
 
 
 def stop_ramp(params: GaitParams, lx: float, T: float) -> bool:
