@@ -80,9 +80,7 @@ GAIT_FILE_KEYS: dict[str, str] = {
 
 #: Half length and half width [m] of each field kind (RoboCup 3D 30 x 20 m, SPL 9 x 6 m): goals,
 #: obstacles and the start lie inside the field lines.
-FIELD_HALF_SIZE = {
-    k: (0.5 * Field.by_kind(k).length, 0.5 * Field.by_kind(k).width) for k in FIELD_KINDS
-}
+FIELD_HALF_SIZE = {k: Field.by_kind(k).half_size for k in FIELD_KINDS}
 
 
 class Expect(StrEnum):

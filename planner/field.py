@@ -97,6 +97,11 @@ class Field:
             goal_area_width=2.2,
         )
 
+    @property
+    def half_size(self) -> tuple[float, float]:
+        """(half length, half width) [m]: the field lines lie at x = ±hx, y = ±hy."""
+        return 0.5 * self.length, 0.5 * self.width
+
     @classmethod
     def by_kind(cls, kind: str) -> Field:
         """``Field.robocup3d()`` or ``Field.spl()`` by ``kind`` name; ``InvalidField`` otherwise."""
@@ -111,8 +116,7 @@ class Field:
     # -- planning area -------------------------------------------------------------------------
     def bounds(self, margin: float = 0.0) -> tuple[float, float, float, float]:
         """(x_min, x_max, y_min, y_max) [m] of the planning area shrunk by ``margin`` [m]."""
-        hx = 0.5 * self.length + self.border - margin
-        hy = 0.5 * self.width + self.border - margin
+        hx, hy = (h + self.border - margin for h in self.half_size)
         return (-hx, hx, -hy, hy)
 
     def contains(self, x: float, y: float, margin: float = 0.0) -> bool:
@@ -124,7 +128,7 @@ class Field:
     def lines(self) -> np.ndarray:
         """Straight field lines as (K, 2, 2) segments [m]: outline, halfway line, penalty and goal
         areas."""
-        hx, hy = 0.5 * self.length, 0.5 * self.width
+        hx, hy = self.half_size
         segs = [
             ((-hx, -hy), (hx, -hy)),
             ((hx, -hy), (hx, hy)),

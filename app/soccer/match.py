@@ -280,7 +280,7 @@ class Match:
                 self.metrics.goal_time = self.t
                 self._event(EventKind.GOAL, f"goal for {team.value} at t = {self.t:.2f} s")
                 return True
-        hx, hy = 0.5 * self.field.length, 0.5 * self.field.width
+        hx, hy = self.field.half_size
         x, y = float(ball[0]), float(ball[1])
         r = self.ball_spec.radius
         if abs(x) > hx + r or abs(y) > hy + r:

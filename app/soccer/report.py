@@ -111,7 +111,7 @@ def _field_figure(path: Path, sc: Scenario, match: Match, rows: list[tuple]) -> 
             ax.plot(*track[0], "o", color=colour, markersize=4)  # start
             ax.add_patch(Circle(tuple(track[-1]), FOOTPRINT_RADIUS, fill=False, edgecolor=colour))
     ax.set_aspect("equal", adjustable="box")
-    hx, hy = 0.5 * match.field.length, 0.5 * match.field.width
+    hx, hy = match.field.half_size
     ax.set_xlim(-hx - 0.8, hx + 0.8)
     ax.set_ylim(-hy - 0.5, hy + 0.5)
     ax.set_xlabel("x [m]")

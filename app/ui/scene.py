@@ -159,7 +159,7 @@ def field_geometry(field: Field) -> FieldGeometry:
     """Drawing geometry of a planner ``Field``: its lines, circles and two goals (blue at -x,
     yellow at +x; posts centred at y = ±(goal_width/2 + post_radius) as in ``Field.goal_posts``).
     """
-    hx = 0.5 * field.length
+    hx, hy = field.half_size
     goals = tuple(
         Goal(
             line_x=sx * hx,
@@ -173,7 +173,7 @@ def field_geometry(field: Field) -> FieldGeometry:
     )
     return FieldGeometry(
         half_length=hx,
-        half_width=0.5 * field.width,
+        half_width=hy,
         segments=np.asarray(field.lines(), dtype=float).reshape(-1, 2, 2),
         circles=tuple(tuple(float(v) for v in c) for c in np.asarray(field.circles())),
         goals=goals,
@@ -184,7 +184,7 @@ def field_geometry(field: Field) -> FieldGeometry:
 def field_bounds(field: Field) -> Bounds:
     """Where a target or an obstacle may be placed: inside the field lines [m] (the session
     refuses points beyond them as "off the field")."""
-    hx, hy = 0.5 * field.length, 0.5 * field.width
+    hx, hy = field.half_size
     return Bounds(-hx, hx, -hy, hy)
 
 
