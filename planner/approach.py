@@ -71,7 +71,7 @@ def aim_point(field: Field, direction: int = 1) -> tuple[float, float]:
     """Where a team attacking towards ``direction`` (+1 / −1 along x) pushes the ball [m]."""
     if direction not in (1, -1):
         raise InvalidPlanRequest(f"direction must be +1 or -1, got {direction!r}")
-    return (direction * (0.5 * field.length + AIM_DEPTH), 0.0)
+    return (direction * (field.half_size[0] + AIM_DEPTH), 0.0)
 
 
 def approach_pose(
@@ -107,7 +107,7 @@ def is_goal(field: Field, ball: tuple[float, float], radius: float, direction: i
     """True iff the ball (centre, ``radius`` [m]) is wholly across the goal line that a team
     attacking towards ``direction`` scores on, between the posts (module docstring, "Goal")."""
     x = direction * ball[0]
-    line = 0.5 * field.length
+    line = field.half_size[0]
     return bool(
         line + radius < x <= line + field.goal_depth and abs(ball[1]) < 0.5 * field.goal_width
     )
