@@ -123,6 +123,18 @@ class PlanStats:
     states: int  # planner-data vertices, all runs and legs
     failure: str = ""
 
+    def telemetry_fields(self) -> dict:
+        """These statistics as ``Telemetry``'s ``plan_*`` fields."""
+        return {
+            "plan_stage": self.stage,
+            "plan_length": self.length,
+            "plan_shortest": self.shortest,
+            "plan_time": self.planning_time,
+            "plan_first_solution_time": self.first_solution_time,
+            "plan_states": self.states,
+            "plan_failure": self.failure,
+        }
+
     @property
     def ratio(self) -> float:
         """length / shortest (1.0 is optimal); nan without both."""

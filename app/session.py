@@ -454,38 +454,25 @@ class Session(SessionCommands, PlanFollowing, PacedLoop):
             planner_time_limit=self.planner_settings.time_limit,
             clearance=self.planner_settings.clearance,
             auto_replan=self.auto_replan,
-            current_request_span=self._current_span(plan),
+            current_request_span=_current_span(plan),
             gait_params=self.params,
             gait_pending=self._pending_params,
             gait_refusals=self.metrics.gait_refusals,
             target_refusals=self.target_refusals,
-            **self._plan_stats_fields(),
+            **({} if self.plan_stats is None else self.plan_stats.telemetry_fields()),
             robot_radius=self.planner_settings.robot_radius,
             balance=self.balance.state if self.balance is not None else None,
             balance_flag=bool(self.balance is not None and self.balance.flag),
             stabilise=self.stabilise,
         )
 
-    def _plan_stats_fields(self) -> dict:
-        st = self.plan_stats
-        if st is None:
-            return {}
-        return {
-            "plan_stage": st.stage,
-            "plan_length": st.length,
-            "plan_shortest": st.shortest,
-            "plan_time": st.planning_time,
-            "plan_first_solution_time": st.first_solution_time,
-            "plan_states": st.states,
-            "plan_failure": st.failure,
-        }
 
-    @staticmethod
-    def _current_span(plan: Plan | None) -> np.ndarray:
-        if plan is None or not 0 <= plan.index < len(plan.requests):
-            return np.zeros((0, 3))
-        before = plan.start_pose if plan.index == 0 else plan.expected[plan.index - 1]
-        return np.array([before, plan.expected[plan.index]], dtype=float)
+def _current_span(plan: Plan | None) -> np.ndarray:
+    """(2, 3) poses before and after the request being walked, as the plan expects them."""
+    if plan is None or not 0 <= plan.index < len(plan.requests):
+        return np.zeros((0, 3))
+    before = plan.start_pose if plan.index == 0 else plan.expected[plan.index - 1]
+    return np.array([before, plan.expected[plan.index]], dtype=float)
 
 
 __all__ = ["Metrics", "Session"]
