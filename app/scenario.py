@@ -537,8 +537,10 @@ def _check_obstacle_count(
 def _gait(r: _Reader) -> tuple[GaitParams, dict]:
     """The paper's gait, except ``DEFAULT_GAIT_OVERRIDES``, or the gait of ``preset = "<name>"``
     (static/gaits/<name>.toml, ``read_preset``); the table's other keys override it. Checked by
-    building ``GaitParams``. Also the preset's ``[balance]`` overrides (empty without a preset):
-    the scenario's own ``[balance]`` keys go on top of them (:func:`_balance`)."""
+    building ``GaitParams``, then by the session's gait check (``app.gaitcheck``: a gait the legs
+    cannot walk loaded before, and the session then refused every slider change made from it).
+    Also the preset's ``[balance]`` overrides (empty without a preset): the scenario's own
+    ``[balance]`` keys go on top of them (:func:`_balance`)."""
     keys = dict(GAIT_FILE_KEYS)
     base: dict[str, float] = dict(DEFAULT_GAIT_OVERRIDES)
     balance: dict = {}
@@ -567,7 +569,15 @@ def _gait(r: _Reader) -> tuple[GaitParams, dict]:
                 raise
             raise type(e)(f"{e} rad (the file's max_step_turn_deg is in degrees)") from None
 
-    return _construct(r, build, values, keys), balance
+    gait = _construct(r, build, values, keys)
+    if values or r.has("preset"):
+        from app.gaitcheck import gait_refusal
+
+        reason = gait_refusal(gait)
+        if reason is not None:
+            key = keys[next(iter(values))] if values else "preset"
+            raise r.fail(key, f"the legs cannot walk this gait: {reason[:160]}")
+    return gait, balance
 
 
 def _balance_values(r: _Reader) -> dict:

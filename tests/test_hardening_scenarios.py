@@ -17,7 +17,7 @@ from pathlib import Path
 import pytest
 
 from app.errors import InvalidScenario
-from app.scenario import load_scenario, parse_scenario
+from app.scenario import SCENARIO_DIR, load_scenario, parse_scenario
 from tests.test_scenarios import GOOD  # the valid file the malformed ones there are made from
 
 END = GOOD.count("\n")  # the last line of GOOD; appended tables start two lines later
@@ -205,3 +205,16 @@ def test_more_obstacles_than_one_plan_takes_are_refused():
     e = refused(GOOD + many)
     assert e.key == "obstacles" and "allowed" in e.problem
     assert (GOOD + many).split("\n")[e.line - 1] == "[[obstacles]]"
+
+
+def test_a_gait_the_legs_cannot_walk_is_refused_at_load_on_its_key():
+    """T_st 0.8 s lies in its range, but the legs cannot walk it (LAnkleRoll past its limit):
+    it loaded, and the session then refused every slider change made from it."""
+    text = (SCENARIO_DIR / "paper_fig3_forward.toml").read_text() + "\n[gait]\nstep_time = 0.8\n"
+    with pytest.raises(InvalidScenario, match=r"the legs cannot walk this gait: Unreach") as e:
+        parse_scenario(text, "slow.toml")
+    assert (
+        e.value.key == "gait.step_time"
+        and e.value.line == text.split("\n").index("step_time = 0.8") + 1
+    )
+    assert parse_scenario(text.replace("0.8", "0.3"), "ok.toml").gait.step_time == 0.3
