@@ -109,7 +109,7 @@ def test_gait_sliders_build_params_in_si_units() -> None:
 
 
 def test_a_gait_beyond_the_sliders_keeps_its_values_when_another_slider_moves() -> None:
-    """A scenario's T_st 0.8 s and θmax 75° lie beyond their sliders' extents (0.6 s, 60°) but
+    """T_st 0.8 s and θmax 75° lie beyond their sliders' extents (0.6 s, 60°) but
     inside the gait's ranges: moving ℓx sends every slider's value, and those two stay exactly
     as the session holds them (before, the sliders' clipped 0.6 s and 60° were sent)."""
     base = GaitParams(step_time=0.8, max_step_turn=math.radians(75.0))

@@ -190,7 +190,7 @@ def test_gait_slider_change_and_invalid_value(server: viser.ViserServer) -> None
 
 
 def test_sliders_stretch_to_show_a_value_beyond_their_extent(server: viser.ViserServer) -> None:
-    """A scenario's T_st 0.8 s and budget 5 s lie beyond their sliders (0.6 s, 2 s): the sliders
+    """T_st 0.8 s and a budget of 5 s lie beyond their sliders (0.6 s, 2 s): the sliders
     stretch to show them (before, they showed 0.6 and 2.0), moving another gait slider keeps
     T_st at 0.8 s, and a gait back inside the extent gives the slider its extent back."""
     rec = Recorder()
