@@ -340,3 +340,18 @@ def test_the_status_says_when_the_machine_cannot_keep_the_playback_speed() -> No
     tel = make_telemetry(playing=True, speed_factor=8.0)
     assert "×8 (×4.5 achieved)" in status_markdown(tel, 4.5)
     assert "achieved" not in status_markdown(tel, 7.6) and "×8" in status_markdown(tel, None)
+
+
+def test_the_plan_length_shows_without_a_shortest_reference() -> None:
+    """A plan from a start in an obstacle's margin has no exact reference (shortest = inf): the
+    whole length line vanished, and the folder said nothing of the plan's length."""
+    import math
+
+    from app.planning import PlanStage
+    from app.ui.gui import plan_stats_markdown
+    from tests.test_ui_scene import make_telemetry
+
+    tel = make_telemetry(plan_stage=PlanStage.FINAL, plan_length=4.2, plan_shortest=math.inf)
+    assert "**length** 4.20 m · shortest: no exact route from here" in plan_stats_markdown(tel)
+    tel = make_telemetry(plan_stage=PlanStage.FINAL, plan_length=4.2, plan_shortest=4.0)
+    assert "shortest 4.00 m (×1.050)" in plan_stats_markdown(tel)
