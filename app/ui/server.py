@@ -151,6 +151,7 @@ class PlaygroundServer:
 
     # ----------------------------------------------------------------- gizmo callbacks
     def _on_target(self, phase: h.DragPhase, position: np.ndarray, wxyz: np.ndarray) -> None:
+        phase = h.DragPhase(phase)  # viser's and a caller's plain name too
         run = self.gui.guarded(lambda _e: self._target_command(phase, position, wxyz))
         run(None)
 
@@ -170,6 +171,7 @@ class PlaygroundServer:
             return self._target_throttle.offer(cmd, now)
 
     def _on_obstacle(self, index: int, phase: h.DragPhase, position: np.ndarray) -> None:
+        phase = h.DragPhase(phase)
         run = self.gui.guarded(lambda _e: self._obstacle_command(index, phase, position))
         run(None)
 
