@@ -181,10 +181,12 @@ def test_gait_slider_change_and_invalid_value(server: viser.ViserServer) -> None
     rec = Recorder()
     _scene, gui = build(server, rec)
     gui.gait["T_st [s]"].value = 0.3
+    gui.flush(math.inf)  # the slider settled
     assert isinstance(rec.commands[-1], SetGait)
     assert rec.commands[-1].params.step_time == pytest.approx(0.3)
     n = len(rec.commands)
     gui.gait["ℓx [m]"].value = 0.5  # beyond the slider's range: refused
+    gui.flush(math.inf)  # the slider settled
     assert len(rec.commands) == n
     assert "must lie in" in gui.message_md.content
 
@@ -204,6 +206,7 @@ def test_sliders_stretch_to_show_a_value_beyond_their_extent(server: viser.Viser
     assert (gui.clearance.value, gui.clearance.max) == (0.8, 0.8)
     gui._gait_base = lambda: gait
     gui.gait["ℓx [m]"].value = 0.05
+    gui.flush(math.inf)  # the slider settled
     assert rec.commands[-1].params == replace(gait, max_step_x=0.05)
     gui.sync_controls(make_telemetry(), gait=GaitParams(step_time=0.3))
     assert (slider.value, slider.min, slider.max) == (0.3, 0.10, 0.60)
@@ -221,7 +224,9 @@ def test_a_value_the_ui_refuses_returns_to_the_sessions_at_the_next_sync(
     gait = GaitParams()
     gui.sync_controls(rec.tel, gait=gait)
     gui.time_limit.value = 100.0
+    gui.flush(math.inf)  # the slider settled
     gui.gait["T_st [s]"].value = 5.0
+    gui.flush(math.inf)  # the slider settled
     assert rec.commands == [] and "must lie in" in gui.message_md.content
     gui.sync_controls(rec.tel, gait=gait)
     assert gui.time_limit.value == rec.tel.planner_time_limit
@@ -244,6 +249,31 @@ def test_the_preset_picker_names_the_gait_in_force(server: viser.ViserServer) ->
     assert gui.preset.value == NO_PRESET and rec.commands == []
     gui.preset.value = "fast"  # picked again: a command
     assert rec.commands[-1].params == fast
+
+
+def test_a_slider_sends_its_settled_value_only(server: viser.ViserServer) -> None:
+    """Viser sends every keystroke of a slider's number box: typing "100" into Budget applied
+    1 s, then 10 s, and only 100 was refused (the budget ended at 10 s). A slider's command now
+    waits until it has not moved for SLIDER_SETTLE; a drag's many steps are one command."""
+    import time
+
+    from app.ui.gui import SLIDER_SETTLE
+
+    rec = Recorder()
+    _scene, gui = build(server, rec)
+    gui.sync_controls(rec.tel, gait=GaitParams())
+    for typed in (1.0, 10.0, 100.0):  # key by key
+        gui.time_limit.value = typed
+        gui.flush(time.monotonic())  # a frame in between: not settled yet
+    assert rec.commands == []
+    gui.flush(time.monotonic() + SLIDER_SETTLE)
+    assert rec.commands == [] and "time_limit = 100 is outside" in gui.message_md.content
+    gui.sync_controls(rec.tel, gait=GaitParams())
+    assert gui.time_limit.value == rec.tel.planner_time_limit  # back to the session's 0.2 s
+    for v in (0.25, 0.26, 0.27, 0.28):  # a drag over four steps
+        gui.gait["T_st [s]"].value = v
+    gui.flush(math.inf)
+    assert len(rec.commands) == 1 and rec.commands[0].params.step_time == 0.28
 
 
 def test_internal_error_in_callback_is_shown_not_raised(server: viser.ViserServer) -> None:

@@ -55,6 +55,8 @@ from sim.physics.world import Mode
 
 #: The preset picker's entry for "keep the sliders' gait".
 NO_PRESET = "(sliders)"
+#: A slider's command is sent once the slider has not moved for this long [s] (``_settled``).
+SLIDER_SETTLE = 0.4
 log = logging.getLogger(__name__)
 
 SPEED_OPTIONS: tuple[str, ...] = ("×0.25", "×0.5", "×1", "×2", "×4", "×8")
@@ -250,6 +252,9 @@ class PlaygroundGui:
         self._seen: dict[str, Any] = {}
         self._preset_seen: tuple[GaitParams | None, str] = (None, NO_PRESET)
         self._rate = h.RateMeter()
+        #: slider commands waiting for their slider to settle: key -> (builder, last change)
+        self._settling: dict[str, tuple[Callable[[], Command | None], float]] = {}
+        self._settle_lock = threading.Lock()
         tel = snapshot()
         gui = server.gui
         self.viewer = Viewer.of(server)
@@ -418,11 +423,14 @@ class PlaygroundGui:
             g(lambda _e: SelectRobot(robot_labels(self._snapshot()).index(self.robot.value)))
         )
         self.planner.on_update(g(lambda _e: h.planner_command(name=self.planner.value)))
+        settled = self._settled
         self.time_limit.on_update(
-            g(lambda _e: h.planner_command(time_limit=float(self.time_limit.value)))
+            settled(
+                "time_limit", lambda: h.planner_command(time_limit=float(self.time_limit.value))
+            )
         )
         self.clearance.on_update(
-            g(lambda _e: h.planner_command(clearance=float(self.clearance.value)))
+            settled("clearance", lambda: h.planner_command(clearance=float(self.clearance.value)))
         )
         self.auto_replan.on_update(
             g(lambda _e: h.planner_command(auto_replan=bool(self.auto_replan.value)))
@@ -440,9 +448,34 @@ class PlaygroundGui:
         )
         self.add_obstacle.on_click(g(self._add_obstacle))
         self.remove_obstacle.on_click(g(self._remove_obstacle))
-        for slider in self.gait.values():
-            slider.on_update(g(lambda _e: h.gait_command(self._gait_base(), self.gait_values())))
+        for slider in self.gait.values():  # one command for all gait sliders, once they settle
+            slider.on_update(
+                settled("gait", lambda: h.gait_command(self._gait_base(), self.gait_values()))
+            )
         self.preset.on_update(g(self._preset))
+
+    def _settled(self, key: str, make: Callable[[], Command | None]) -> Callable[[Any], None]:
+        """A slider callback that waits for the slider to settle (``SLIDER_SETTLE``): the
+        command ``make`` builds from the sliders' values then is submitted by :meth:`flush`.
+        Viser sends a slider's every step and its number box's every keystroke: typing "100"
+        applied a budget of 1 s and then 10 s before 100 was refused."""
+
+        def changed(_event: Any) -> None:
+            if getattr(self._sync, "active", False):
+                return
+            with self._settle_lock:
+                self._settling[key] = (make, time.monotonic())
+
+        return changed
+
+    def flush(self, now: float) -> None:
+        """Submit the slider commands whose sliders settled by ``now`` [s, monotonic] (the
+        server calls it every frame; ``math.inf`` submits every waiting one)."""
+        with self._settle_lock:
+            due = [k for k, (_m, t) in self._settling.items() if now - t >= SLIDER_SETTLE]
+            makes = [self._settling.pop(k)[0] for k in due]
+        for make in makes:
+            self.guarded(lambda _e, make=make: make())(None)
 
     def _preset_of(self, gait: GaitParams) -> str:
         """The name of the preset whose gait ``gait`` is (NO_PRESET if none)."""

@@ -204,6 +204,7 @@ class PlaygroundServer:
             self.scene.rebuild_field(field_geometry(self.session.field))
             self._field_kind = tel.field_kind
         now = time.monotonic()
+        self.gui.flush(now)  # slider commands whose slider settled
         with self._throttle_lock:
             pending = [t.flush(now) for t in (self._target_throttle, self._obstacle_throttle)]
         for cmd in pending:
