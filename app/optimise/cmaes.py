@@ -59,6 +59,7 @@ from app.optimise.harness import (
     Evaluation,
     ItemResult,
     Measure,
+    candidate_refusal,
     evaluate_item,
     split_candidate,
 )
@@ -321,7 +322,7 @@ def optimise(
             f"--name {name} is a shipped preset ({preset_path(name)}): choose another name, "
             "or write it with --preset-dir elsewhere"
         )
-    if not resume and (refusal := _refusal(space.decode(space.x0()))) is not None:
+    if not resume and (refusal := candidate_refusal(space.decode(space.x0()))) is not None:
         raise InvalidArgument(
             f"the search space's start ({space.source}) is a gait the session refuses: "
             f"{refusal}; move its start values inside what the legs reach"
@@ -451,7 +452,7 @@ def _finish(
     values, balance = split_candidate(gait)
     (out / "report.json").write_text(json.dumps(_json_safe(report), indent=2) + "\n")
     convergence_plot(out / "convergence.png", state.history, state.start.cost)
-    refusal = _refusal(gait)
+    refusal = candidate_refusal(gait)
     if refusal is not None:  # every candidate was refused: the session could not walk it
         raise NoWalkableGait(
             f"no gait the session accepts was found ({refusal}): {preset_path(name, preset_dir)} "
@@ -461,18 +462,6 @@ def _finish(
     Path(preset_dir).mkdir(parents=True, exist_ok=True)
     preset_path(name, preset_dir).write_text(text)
     return report
-
-
-def _refusal(candidate: dict) -> str | None:
-    """Why the session's gait check refuses the gait of ``candidate`` (None: it walks)."""
-    from app.gaitcheck import gait_refusal
-    from sim.gait import GaitError, GaitParams
-
-    try:
-        params = GaitParams(**split_candidate(candidate)[0])
-    except GaitError as e:  # the fields' ranges hold, their combination does not
-        return str(e)
-    return gait_refusal(params)
 
 
 def balance_label(s: Settings) -> str:

@@ -184,6 +184,18 @@ def jitter_pose(k: int) -> tuple[float, float, float]:
     return (float(x), float(y), float(rng.uniform(-JITTER_YAW, JITTER_YAW)))
 
 
+def candidate_refusal(values: dict) -> str | None:
+    """Why the session's gait check (``app.gaitcheck``) refuses the gait of candidate
+    ``values`` (:func:`split_candidate`); None: the legs walk it."""
+    from app.gaitcheck import gait_refusal
+
+    try:
+        params = GaitParams(**split_candidate(values)[0])
+    except GaitError as e:  # the fields' ranges hold, their combination does not
+        return str(e)
+    return gait_refusal(params)
+
+
 def split_candidate(values: dict) -> tuple[dict, dict]:
     """A candidate (app/optimise/space.py, "Candidates") as (``GaitParams`` field values,
     balance overrides: ``StabiliserGains`` field → value)."""

@@ -196,6 +196,7 @@ class SoccerSession(PacedLoop):
             case C.MoveObstacle(index=0, x=x, y=y) as move:
                 radius = self.match.ball_spec.radius  # the field's ball: only its place changes
                 shape = move.shape()
+                # the obstacle inputs show lengths to the mm: the radius typed back is within 0.5 mm
                 if set(shape) - {"radius"} or not abs(shape.get("radius", radius) - radius) <= 5e-4:
                     raise InvalidCommand(
                         f"the ball keeps the field's size (radius {radius:g} m): only its "

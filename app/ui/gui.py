@@ -127,7 +127,7 @@ def plan_stats_markdown(tel: Telemetry) -> str:
         path = f"current path {length:.2f} m" if n > 1 else "no path now"
         return (
             f"_every robot plans its own paths ({tel.planner_name}, iteration-bounded)_  \n"
-            f"**robot {tel.shown_robot}** {tel.replans} plan{'' if tel.replans == 1 else 's'}"
+            f"**robot {tel.shown_robot}** {count(tel.replans, 'plan')}"
             f" · {path}"
         )
     if tel.plan_stage is None:

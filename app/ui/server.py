@@ -28,6 +28,7 @@ from app.pacing import run_paced
 from app.scenario import DEFAULT_SCENARIO, list_scenarios, load_scenario
 from app.session import Session
 from app.soccer.live import SoccerSession, open_session
+from app.telemetry import Telemetry
 from app.ui import handlers as h
 from app.ui.gui import PlaygroundGui
 from app.ui.plots import LivePlots
@@ -143,10 +144,11 @@ class PlaygroundServer:
         """Where a target or obstacle may be placed on the current field."""
         return field_bounds(self.session.field)
 
-    def gait_base(self) -> GaitParams:
-        """The gait the sliders start from and show: the one waiting for the next walk start
-        if the user chose one while walking, else the one in force."""
-        tel = self.session.snapshot()
+    def gait_base(self, tel: Telemetry | None = None) -> GaitParams:
+        """The gait the sliders start from and show (of ``tel``, default the latest snapshot):
+        the one waiting for the next walk start if the user chose one while walking, else the
+        one in force."""
+        tel = tel or self.session.snapshot()
         return tel.gait_pending or tel.gait_params or self.session.params
 
     # ----------------------------------------------------------------- gizmo callbacks
@@ -221,8 +223,7 @@ class PlaygroundServer:
                     self._scenario = tel.scenario
                     self.gui.board.reset()
                 # the sliders follow the session's gait (set only when it changed, see gui)
-                gait = live.gait_pending or live.gait_params or self.session.params
-                self.gui.sync_controls(live, gait=gait)
+                self.gui.sync_controls(live, gait=self.gait_base(live))
                 self.gui.update(tel)
                 rows = self.timeline.plot_rows(tel)
                 self.plots.update(rows)

@@ -19,7 +19,7 @@ from collections.abc import Iterable
 from enum import StrEnum
 from typing import Protocol, runtime_checkable
 
-from sim.gait.frames import Frame
+from sim.gait.frames import Frame, Point
 from sim.gait.segments import Nature, Segment
 from sim.gait.types import Footstep
 from sim.sides import Side
@@ -66,7 +66,7 @@ class WalkPattern(Protocol):
 
 
 def framed_footsteps(
-    frame: Frame, holds: Iterable[tuple[Side, tuple[float, float], float, float]]
+    frame: Frame, holds: Iterable[tuple[Side, Point, float, float]]
 ) -> list[Footstep]:
     """Footholds planned in ``frame`` — (local side, local point [m], local yaw [rad], landing
     time [s]) — as planned field-frame ``Footstep``s (a mirrored frame swaps the sides)."""

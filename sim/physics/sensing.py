@@ -32,6 +32,7 @@ split between two loaded feet by the lever rule of the ZMP along the ankle line.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -65,12 +66,14 @@ TORSO_POINT = _standing_com_offset()[:2]
 _TORSO_POINT = tuple(TORSO_POINT.tolist())
 
 
-def plan_points_to_field(plan_to_field: np.ndarray, xy: np.ndarray) -> np.ndarray:
-    """Plan-frame point(s) (..., 2) [m] in the field frame, through the plan → field transform
-    ``plan_to_field`` (x, y, yaw) (``sim.physics.world``, "plan_to_field")."""
+def plan_to_field_map(plan_to_field: np.ndarray) -> Callable[[np.ndarray], np.ndarray]:
+    """The map of plan-frame point(s) (..., 2) [m] to the field frame through the plan → field
+    transform ``plan_to_field`` (x, y, yaw) (``sim.physics.world``, "plan_to_field"); its
+    rotation is built once, for every point a measurement maps."""
     x, y, yaw = plan_to_field
-    r = np.array([[math.cos(yaw), -math.sin(yaw)], [math.sin(yaw), math.cos(yaw)]])
-    return np.asarray(xy, dtype=float) @ r.T + np.array([x, y])
+    r_t = np.array([[math.cos(yaw), -math.sin(yaw)], [math.sin(yaw), math.cos(yaw)]]).T
+    off = np.array([x, y])
+    return lambda xy: np.asarray(xy, dtype=float) @ r_t + off
 
 
 def _torso_xy(bx: float, by: float, yaw: float) -> tuple[float, float]:
@@ -249,9 +252,7 @@ def kinematic_measurement(
     """The kinematic twin's measurement: the plan of ``sample`` at ``posture`` mapped to the
     field by ``plan_to_field`` (x, y, yaw); ``base``/``orn_xyzw`` the torso's field frame."""
     pyaw = plan_to_field[2]
-
-    def to_field(xy: np.ndarray) -> np.ndarray:
-        return plan_points_to_field(plan_to_field, xy)
+    to_field = plan_to_field_map(plan_to_field)
 
     yaw = posture.base_yaw + pyaw
     com = np.r_[to_field(posture.com[:2]), posture.com[2]]

@@ -40,7 +40,7 @@ from sim.gait.types import GaitSample, Phase
 from sim.physics.backends import KinematicBackend, PhysicsBackend, WorldBackend
 from sim.physics.client import SharedClient, WorldConfig
 from sim.physics.errors import PhysicsError, WorldClosed
-from sim.physics.sensing import Measurement, plan_points_to_field
+from sim.physics.sensing import Measurement, plan_to_field_map
 from sim.robot.kinematics import JOINT_NAMES
 from sim.robot.model import NAO_LIP_HEIGHT
 from sim.robot.posture import Posture, mean_yaw, rot_z, solve_posture
@@ -256,7 +256,7 @@ class World:
 
     def to_field(self, xy: np.ndarray) -> np.ndarray:
         """Plan-frame point(s) (..., 2) to the field frame through ``plan_to_field``."""
-        return plan_points_to_field(self.plan_to_field, xy)
+        return plan_to_field_map(self.plan_to_field)(xy)
 
     # ---- reset and tick -----------------------------------------------------------------
     @property
