@@ -10,6 +10,7 @@ import time
 from enum import StrEnum
 from pathlib import Path
 
+from app.errors import InvalidArgument
 from app.outdir import make_dir
 from app.planning import PlanningMode
 from app.presets import FAST_PRESET
@@ -102,12 +103,23 @@ def bench_session(out: Path) -> None:
         print(f"{mode:10s} {n:6d} {1e6 * wall / n:9.1f} {n * dt / wall:12.1f}")
 
 
-def run_bench(parts: list[str], out: Path, sweep: bool = False, preset: str = FAST_PRESET) -> int:
+def run_bench(parts: list[str], out: Path, sweep: bool = False, preset: str | None = None) -> int:
+    """Run the chosen parts (``all`` or none: every part). ``InvalidArgument`` before any part
+    runs for an unknown part, a bad ``preset``, or an option no chosen part reads (``--sweep``
+    without ``physics``, ``--preset`` without ``optimise``: they would be ignored)."""
     chosen = list(PARTS) if not parts or "all" in parts else parts
     unknown = [p for p in chosen if p not in PARTS]
     if unknown:
-        print(f"unknown bench part(s) {', '.join(unknown)}; choose from {', '.join(PARTS)} or all")
-        return 2
+        raise InvalidArgument(
+            f"unknown bench part(s) {', '.join(unknown)}; choose from {', '.join(PARTS)} or all"
+        )
+    if sweep and BenchPart.PHYSICS not in chosen:
+        raise InvalidArgument("--sweep is an option of the physics part: bench physics --sweep")
+    if preset is not None and BenchPart.OPTIMISE not in chosen:
+        raise InvalidArgument(
+            "--preset is an option of the optimise part: bench optimise --preset NAME"
+        )
+    preset = FAST_PRESET if preset is None else preset
     if BenchPart.OPTIMISE in chosen:  # before any part runs: InvalidScenario for a bad preset
         from app.scenario import read_preset
 

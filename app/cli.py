@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import argparse
+import os
 import socket
 import sys
 from pathlib import Path
 
 from app.bench import PARTS
 from app.errors import AppError
+from app.outdir import folder_arg
 from app.presets import FAST_PRESET
 
 
@@ -126,7 +128,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     r = sub.add_parser("run", help="play TOML scenarios headless and write metrics and figures")
     r.add_argument("scenarios", nargs="+", help="scenario names or .toml paths ('all' for all)")
-    r.add_argument("--out", default="out", help="output directory (default ./out)")
+    r.add_argument("--out", type=folder_arg, default="out", help="output directory (default ./out)")
     r.add_argument("--mode", choices=MODES, default=None)
     r.add_argument(
         "--workers", type=_int_in(1, 64), default=None, help="parallel processes (1..64)"
@@ -144,13 +146,15 @@ def build_parser() -> argparse.ArgumentParser:
 
     b = sub.add_parser("bench", help="benchmarks: " + ", ".join(PARTS))
     b.add_argument("parts", nargs="*", default=["all"], help="any of " + " ".join(PARTS) + " all")
-    b.add_argument("--out", default="out/bench", help="directory for figures")
+    b.add_argument("--out", type=folder_arg, default="out/bench", help="directory for figures")
     b.add_argument("--sweep", action="store_true", help="physics: rerun the gait-speed sweep")
-    b.add_argument("--preset", default=FAST_PRESET, help="optimise: the gait preset to check")
+    b.add_argument(
+        "--preset", default=None, help=f"optimise: the gait preset to check (default {FAST_PRESET})"
+    )
     b.set_defaults(func=_bench)
 
     f = sub.add_parser("figures", help="regenerate the paper's figures 3, 4, 5 (pure gait)")
-    f.add_argument("--out", default="out/figures")
+    f.add_argument("--out", type=folder_arg, default="out/figures")
     f.set_defaults(func=_figures)
 
     sc = sub.add_parser("scenarios", help="list the shipped scenarios")
@@ -173,6 +177,9 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     except KeyboardInterrupt:
         return 130
+    except BrokenPipeError:  # the reader left (``playground scenarios | head``): say nothing more
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # no flush error at exit
+        return 141
 
 
 if __name__ == "__main__":

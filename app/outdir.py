@@ -9,6 +9,7 @@ folder behind.
 
 from __future__ import annotations
 
+import argparse
 import tempfile
 from pathlib import Path
 
@@ -35,6 +36,14 @@ def make_dir(path: Path | str, flag: str, *, keep: bool = True) -> Path:
     if not keep:
         _remove(missing)
     return p
+
+
+def folder_arg(text: str) -> str:
+    """An argparse type for a folder flag: an empty or blank value is refused (``Path("")`` is
+    the current folder, so ``--out ""`` wrote the outputs where the command ran)."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError("expected a folder, got an empty value")
+    return text
 
 
 def _remove(folders: list[Path]) -> None:

@@ -79,3 +79,57 @@ def test_an_unknown_bench_preset_is_refused_before_any_part_runs(tmp_path: Path)
     r = playground("bench", "gait", "optimise", "--preset", "nosuch", "--out", str(out))
     assert r.returncode == 2 and "nosuch.toml" in r.stderr and "no such preset" in r.stderr
     assert "== " not in r.stdout and not out.exists()  # no part ran, nothing was written
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ("run", "goal_in_obstacle", "--out", ""),
+        ("figures", "--out", " "),
+        ("bench", "gait", "--out", ""),
+        (*OPTIMISE, "--out", "", "--preset-dir", "{tmp}/presets"),
+        (*OPTIMISE, "--out", "{tmp}/o", "--preset-dir", ""),
+    ],
+)
+def test_an_empty_output_folder_is_refused(tmp_path: Path, args):
+    """``Path("")`` is the current folder: ``--out ""`` wrote the outputs where the command ran."""
+    r = subprocess.run(
+        [sys.executable, "-m", "app.cli", *(a.format(tmp=tmp_path) for a in args)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        cwd=tmp_path,
+    )
+    assert r.returncode == 2 and "expected a folder, got an empty value" in r.stderr, r.stderr
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize(
+    ("args", "says"),
+    [
+        (("bench", "gait", "--sweep"), "--sweep is an option of the physics part"),
+        (("bench", "gait", "--preset", "fast"), "--preset is an option of the optimise part"),
+        (("bench", "nosuch"), "unknown bench part(s) nosuch"),
+    ],
+)
+def test_a_bench_option_no_chosen_part_reads_is_refused(tmp_path: Path, args, says):
+    """Before, ``--sweep`` and ``--preset`` were silently ignored by the other parts, and an
+    unknown part was a line on stdout."""
+    out = tmp_path / "bench"
+    r = playground(*args, "--out", str(out))
+    assert r.returncode == 2 and f"playground: {says}" in r.stderr, r.stderr
+    assert "== " not in r.stdout and not out.exists()
+
+
+def test_a_closed_pipe_ends_the_listing_quietly():
+    """``playground scenarios | head -1`` ended in a BrokenPipeError traceback."""
+    p = subprocess.Popen(
+        [sys.executable, "-m", "app.cli", "scenarios"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
+    p.stdout.readline()
+    p.stdout.close()  # the reader leaves after one line
+    _, err = p.communicate(timeout=120)
+    assert b"Traceback" not in err and b"BrokenPipe" not in err, err
+    assert p.returncode == 141

@@ -15,6 +15,7 @@ from pathlib import Path
 from app.optimise.cmaes import GENERATIONS_RANGE, POPSIZE_RANGE, SEED_RANGE, SPREAD_RANGE
 from app.optimise.harness import COURSES
 from app.optimise.space import DEFAULT_SPACE
+from app.outdir import folder_arg
 from app.presets import PRESET_DIR
 from sim.physics.world import MODES, Mode
 
@@ -27,8 +28,18 @@ def add_arguments(p: argparse.ArgumentParser, int_in) -> None:  # noqa: ANN001 -
     p.add_argument("--popsize", type=int_in(*POPSIZE_RANGE), default=10)
     p.add_argument("--seed", type=int_in(*SEED_RANGE), default=1)
     p.add_argument("--name", default="optimised", help="preset to write: <preset-dir>/<name>.toml")
-    p.add_argument("--preset-dir", default=str(PRESET_DIR), help="folder of the preset written")
-    p.add_argument("--out", default="out/optimise", help="checkpoint, report.json, convergence.png")
+    p.add_argument(
+        "--preset-dir",
+        type=folder_arg,
+        default=str(PRESET_DIR),
+        help="folder of the preset written",
+    )
+    p.add_argument(
+        "--out",
+        type=folder_arg,
+        default="out/optimise",
+        help="checkpoint, report.json, convergence.png",
+    )
     p.add_argument("--resume", action="store_true", help="continue from --out's checkpoint")
     p.add_argument("--workers", type=int_in(1, 64), default=None, help="processes or Ray CPUs")
     p.add_argument(
