@@ -623,7 +623,10 @@ def _solve(
             msg = "first solution"
     else:
         gap = math.hypot(xy[-1, 0] - g[0], xy[-1, 1] - g[1])
-        msg = f"approximate path: ends {gap:.3f} m short of the goal"
+        # in mm below a centimetre: PRM*'s roadmap can end a fraction of a millimetre short of
+        # the goal (beyond the 1e-6 m goal threshold), which read "ends 0.000 m short"
+        short = f"{gap:.3f} m" if gap >= 0.01 else f"{gap * 1e3:.2g} mm"
+        msg = f"approximate path: ends {short} short of the goal"
     return tally.result(
         PathStatus.EXACT if exact else PathStatus.APPROXIMATE,
         msg,

@@ -47,6 +47,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, fields
+from enum import StrEnum
 from pathlib import Path
 
 import numpy as np
@@ -122,6 +123,14 @@ class SearchSpace:
         return [d.encode(gait[d.name]) for d in self.dims]
 
 
+class SpaceGroup(StrEnum):
+    """The search-space file's tables of dimensions: ``[params.<key>]`` are ``GaitParams``
+    fields, ``[balance.<key>]`` ``StabiliserGains`` gains."""
+
+    PARAMS = "params"
+    BALANCE = "balance"
+
+
 def parse_space(text: str, path: str = "<string>") -> SearchSpace:
     """Parse and validate a search-space file's ``text`` (``path`` names it in messages)."""
     doc = _toml(text, path)
@@ -133,16 +142,21 @@ def parse_space(text: str, path: str = "<string>") -> SearchSpace:
     preset = read_preset(base_name)
     base = preset.gait
     sigma = top.get("sigma", float, 0.25, within=(*SIGMA_RANGE, "(fraction of each range)"))
-    gait_table = top.get("params", dict, {})
-    balance_table = top.get("balance", dict, {})
+    gait_table = top.get(SpaceGroup.PARAMS, dict, {})
+    balance_table = top.get(SpaceGroup.BALANCE, dict, {})
     top.finish()
-    dims = _dimensions(path, text, "params", gait_table,
+    dims = _dimensions(path, text, SpaceGroup.PARAMS, gait_table,
                        by_key={k: n for n, k in GAIT_FILE_KEYS.items()},
                        base_value=lambda n: getattr(base, n))  # fmt: skip
     gains = preset.gains(StabiliserGains())
     keys = {k: n for n, k in BALANCE_FILE_KEYS.items() if n not in GAIN_SWITCHES}
     dims += _dimensions(
-        path, text, "balance", balance_table, by_key=keys, base_value=lambda n: getattr(gains, n)
+        path,
+        text,
+        SpaceGroup.BALANCE,
+        balance_table,
+        by_key=keys,
+        base_value=lambda n: getattr(gains, n),
     )
     if not dims:
         raise top.fail("params", "at least one parameter to search is required ([params.<key>] "
@@ -151,7 +165,7 @@ def parse_space(text: str, path: str = "<string>") -> SearchSpace:
 
 
 def _dimensions(
-    path: str, text: str, group: str, table: dict, *, by_key: dict[str, str], base_value
+    path: str, text: str, group: SpaceGroup, table: dict, *, by_key: dict[str, str], base_value
 ) -> list[Dimension]:  # noqa: ANN001 - base_value: field name -> its base value
     """The dimensions of ``[group.<key>]`` tables (``group`` "params": ``GaitParams`` fields,
     "balance": ``StabiliserGains`` gains); ``by_key`` maps each file key to its field."""
@@ -162,7 +176,7 @@ def _dimensions(
             raise reader.fail(key, f"expected a table [{group}.{key}], got {_show(spec)}")
         sub = _Reader(path, text, spec, f"{group}.{key}", f"{group}.{key}")
         if key not in by_key:
-            what = "gain" if group == "balance" else "parameter"
+            what = "gain" if group is SpaceGroup.BALANCE else "parameter"
             switch = " (a switch cannot be searched)" if key in GAIN_SWITCHES else ""
             problem = f"unknown {what} {_show(key)}{switch}; one of {', '.join(by_key)}"
             raise InvalidScenario(path, f"{group}.{key}", problem, _find_line(sub, ""))
@@ -171,8 +185,8 @@ def _dimensions(
     return dims
 
 
-def _dimension(r: _Reader, name: str, key: str, group: str, base: float) -> Dimension:
-    if group == "balance":
+def _dimension(r: _Reader, name: str, key: str, group: SpaceGroup, base: float) -> Dimension:
+    if group is SpaceGroup.BALANCE:
         deg, (lo_si, hi_si) = name in BALANCE_DEGREE_FIELDS, GAIN_RANGES[name]
         ranges, full = "StabiliserGains' GAIN_RANGES", BALANCE_PREFIX + name
     else:
