@@ -1,5 +1,11 @@
 """Named errors of the application layer; the UI and the runner turn them into messages."""
 
+from __future__ import annotations
+
+import signal
+
+from planner.errors import PlannerError
+
 
 class AppError(Exception):
     """Base class of application errors."""
@@ -31,3 +37,28 @@ class NoWalkableGait(AppError):
 
 class InvalidArgument(AppError, ValueError):
     """A component of the app (session, UI pieces, benches) was built with a value it cannot use."""
+
+
+class UiInputError(ValueError):
+    """A user action that cannot become a command; the message is shown as is."""
+
+
+class BrowserMissing(RuntimeError):
+    """``/usr/bin/chromium`` is not installed."""
+
+
+class PlanningWorkerDied(PlannerError):
+    """The planning worker process ended while it had work (``app.planning`` module docstring,
+    "A dead worker")."""
+
+
+class WorkerLost(AppError):
+    """A task's worker process died while it ran, twice (``app.optimise.backends``)."""
+
+
+class Interrupted(Exception):
+    """SIGINT or SIGTERM arrived in the main process while tasks were running."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum

@@ -53,7 +53,7 @@ from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, replace
 from enum import StrEnum
 
-from app.errors import InvalidArgument
+from app.errors import InvalidArgument, PlanningWorkerDied
 from app.scenario import PlannerSettings
 from app.telemetry import EventKind
 from planner import Box, Disc, Field, Path, PathStatus, PlannerError, plan_path
@@ -297,11 +297,6 @@ def _stats(job: PlanJob, field: Field, paths: list[Path], superseded: bool) -> P
         states=int(sum(p.states for p in paths)),
         failure=failure,
     )
-
-
-class PlanningWorkerDied(PlannerError):
-    """The planning worker process ended while it had work (module docstring, "A dead
-    worker")."""
 
 
 class PlannerClient:

@@ -32,11 +32,10 @@ from pathlib import Path
 import numpy as np
 
 from app import commands as C
-from app.errors import InvalidArgument, InvalidScenario
+from app.errors import Interrupted, InvalidArgument, InvalidScenario
 from app.optimise.backends import (
     Backend,
     BackendKind,
-    Interrupted,
     interruptible,
     make_backend,
     report_progress,

@@ -144,7 +144,7 @@ def test_a_dead_worker_is_reported_and_replaced_without_a_reset():
     """A worker killed mid-solve: the client says so (a PlannerError), plans the newest request
     again on a fresh worker once, and when that one dies too says so and plans the next request
     on yet another worker: nothing needs a Reset or a new client."""
-    from app.planning import PlanningWorkerDied
+    from app.errors import PlanningWorkerDied
 
     client = PlannerClient("async")
     try:

@@ -14,7 +14,8 @@ from pathlib import Path
 
 import pytest
 
-from app.optimise.backends import LOST, LocalPool, WorkerLost
+from app.errors import WorkerLost
+from app.optimise.backends import LOST, LocalPool
 
 
 def square_or_die(x: int, die: int, once: str = "") -> int:

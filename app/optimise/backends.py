@@ -53,7 +53,7 @@ from enum import StrEnum
 from pathlib import Path
 from typing import Any, Protocol
 
-from app.errors import AppError, InvalidArgument
+from app.errors import Interrupted, InvalidArgument, WorkerLost
 
 #: Seconds to wait for a TCP connection to a Ray address before giving up.
 CONNECT_TIMEOUT = 3.0
@@ -63,18 +63,6 @@ MAX_WORKERS = 64
 ROOT = Path(__file__).resolve().parents[2]
 #: Why a task whose worker died has no result.
 LOST = "its worker process died (killed or crashed) while running it"
-
-
-class WorkerLost(AppError):
-    """A task's worker process died while it ran, twice (module docstring)."""
-
-
-class Interrupted(Exception):
-    """SIGINT or SIGTERM arrived in the main process while tasks were running."""
-
-    def __init__(self, signum: int) -> None:
-        super().__init__(signal.Signals(signum).name)
-        self.signum = signum
 
 
 def _on_signal(signum: int, _frame) -> None:  # noqa: ANN001 - a frame object

@@ -63,8 +63,8 @@ def add_arguments(p: argparse.ArgumentParser, int_in) -> None:  # noqa: ANN001 -
 
 
 def run_optimise(args: argparse.Namespace) -> int:
-    from app.errors import NoWalkableGait
-    from app.optimise.backends import Interrupted, WorkerLost, interruptible, make_backend
+    from app.errors import Interrupted, NoWalkableGait, WorkerLost
+    from app.optimise.backends import interruptible, make_backend
     from app.optimise.cmaes import optimise
     from app.optimise.space import load_space
 

@@ -13,6 +13,8 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+from app.errors import BrowserMissing
+
 CHROMIUM = Path("/usr/bin/chromium")
 CHROMIUM_ARGS = [
     "--headless",
@@ -25,10 +27,6 @@ CHROMIUM_ARGS = [
     "--disable-sync",
     "--enable-unsafe-swiftshader",
 ]
-
-
-class BrowserMissing(RuntimeError):
-    """``/usr/bin/chromium`` is not installed."""
 
 
 @contextlib.contextmanager

@@ -30,7 +30,7 @@ from app.commands import (
     SetSpeed,
     SetTarget,
 )
-from app.errors import InvalidArgument
+from app.errors import InvalidArgument, UiInputError
 from app.scenario import ObstacleSpec
 from app.telemetry import EventKind
 from app.words import count
@@ -44,10 +44,6 @@ from sim.physics.world import MODES, Mode
 #: Simulation modes.
 #: Radius [m] of an obstacle added from the GUI: a robot (the planner's robot disc).
 ROBOT_OBSTACLE_RADIUS = DEFAULT_ROBOT_RADIUS
-
-
-class UiInputError(ValueError):
-    """A user action that cannot become a command; the message is shown as is."""
 
 
 @dataclass(frozen=True)

@@ -22,9 +22,8 @@ from typing import Any
 import numpy as np
 import viser
 
-from app.errors import InvalidArgument
+from app.errors import InvalidArgument, UiInputError
 from app.telemetry import RECORD_SECONDS, Recording, Telemetry, TelemetryRecorder
-from app.ui.handlers import UiInputError
 from sim.physics.geometry import corners_hull
 
 log = logging.getLogger(__name__)
