@@ -89,7 +89,8 @@ def distance_to_polyline(p: np.ndarray, line: np.ndarray) -> float:
 def test_round_trip_on_planned_paths() -> None:
     for seed in range(5):
         fld, obs, s, g = robot_field(seed)
-        path = plan_path(fld, obs, s, (g[0], g[1], 1.2), time_limit=0.05, seed=seed + 1)
+        path = plan_path(fld, obs, s, (g[0], g[1], 1.2), seed=seed + 1, max_iterations=20_000)
+        assert path.ok, path
         reqs = decompose(path, P, start_yaw=-0.4)
         assert_reproduces(path.waypoints, reqs, -0.4)
         assert_within_limits(reqs, P)

@@ -68,6 +68,10 @@ def test_retarget_reaches_without_extra_replans(name, times):
     assert all(d <= P.step_time + 1e-6 for d in m.reentry_delays), m.reentry_delays
 
 
+#: How far [ticks] ``estimate_time`` of a chain may be from its walk (its primitives' durations
+#: are not rounded to the sample time).
+EST_TICKS = 3
+
 WALKED = [
     n
     for n in list_scenarios()
@@ -85,7 +89,9 @@ def test_estimate_time_agrees_with_the_engine(name):
     s.run_headless()
     m = s.metrics
     assert m.reached and m.replans == 0
-    assert est == pytest.approx(m.time_to_reach, rel=0.05, abs=P.sample_time)
+    # the estimate is the chain's duration, its primitives not rounded to the 20 ms tick:
+    # measured 0.3-2.6 ticks short of the walk (2026-12-25); 5 % was up to 4.3 s on cross_field
+    assert est == pytest.approx(m.time_to_reach, rel=0.0, abs=EST_TICKS * P.sample_time)
 
 
 def walk_chain(reqs, start):
@@ -142,7 +148,7 @@ def test_decomposition_is_a_walkable_chain(pts, yaws):
         assert abs(wrap_angle(f.yaw - other.yaw)) <= P.max_step_turn + 1e-6, f
         last[f.side] = f
     est = estimate_time(reqs, P)
-    assert est == pytest.approx(samples[-1].t, rel=0.05, abs=P.sample_time)
+    assert est == pytest.approx(samples[-1].t, rel=0.0, abs=EST_TICKS * P.sample_time)
 
 
 def test_chained_decomposition_faces_forward_on_long_legs():

@@ -169,26 +169,39 @@ calls = st.lists(
 )
 
 
-@settings(max_examples=60, deadline=None)
-@given(slider_gaits(), calls)
-def test_any_ui_gait_and_request_sequence_keeps_the_com_over_the_feet(params, seq):
+def test_any_ui_gait_and_request_sequence_keeps_the_com_over_the_feet():
     """Gaits within the UI's slider ranges, requests and chains at random ticks, gaits changed
     mid-walk: a call either is accepted or raises ``GaitError`` (a message), and at every tick
     the LIP COM stays within 0.2 m (a NAO leg) of the feet's mid-point. A random search over
     1600 such sequences (2026-12-25) found 0.10-0.14 m at worst; before that day's fixes it found
     0.21-0.34 m in 4 of 800 and a COM leaving for 1e17 m, which their own tests reproduce
-    (tests/test_gait_reentry.py, tests/test_gait_walks.py): these examples are a wider net."""
-    e = WalkEngine(params)
-    for how, req, ticks, gait in seq:
-        try:
-            getattr(e, how)(req)
-        except GaitError:
-            pass
-        for _ in range(ticks):
-            e.step()
-            assert com_off_feet(e) < 0.2, (e.t, e.com_state, e.feet)
-        if gait is not None:
+    (tests/test_gait_reentry.py, tests/test_gait_walks.py): these examples are a wider net.
+    Most calls are accepted and the examples walk (counted over all of them: an engine that
+    refused everything would keep its COM over its feet too)."""
+    tally = {"calls": 0, "accepted": 0, "walked": 0.0}
+
+    @settings(max_examples=60, deadline=None)
+    @given(slider_gaits(), calls)
+    def one(params, seq):
+        e = WalkEngine(params)
+        for how, req, ticks, gait in seq:
+            tally["calls"] += 1
             try:
-                e.set_params(gait)
-            except GaitError:
-                pass
+                getattr(e, how)(req)
+                tally["accepted"] += 1
+            except GaitError as err:
+                assert str(err), "a refusal says why"
+            before = e.com_state[:2]
+            for _ in range(ticks):
+                e.step()
+                assert com_off_feet(e) < 0.2, (e.t, e.com_state, e.feet)
+            tally["walked"] += math.dist(before, e.com_state[:2])
+            if gait is not None:
+                try:
+                    e.set_params(gait)
+                except GaitError as err:
+                    assert str(err), "a refusal says why"
+
+    one()
+    assert tally["accepted"] >= tally["calls"] // 2, tally
+    assert tally["walked"] > 5.0, tally

@@ -25,6 +25,7 @@ def test_real_garbage_frames_log_one_line_each(caplog):
     import asyncio
     import logging
     import time
+    import urllib.request
 
     import viser
     from websockets.asyncio.client import connect
@@ -44,8 +45,12 @@ def test_real_garbage_frames_log_one_line_each(caplog):
     try:
         time.sleep(1.0)
         asyncio.run(garbage(srv.url.replace("http", "ws")))
+        # still serving: the scene loop runs on, and a fresh client is served the page
+        frames = srv.frames
         time.sleep(0.5)
-        assert srv.session.t >= 0.0  # still serving
+        assert srv.frames > frames
+        with urllib.request.urlopen(srv.url, timeout=30) as page:
+            assert page.status == 200 and b"<html" in page.read().lower()
     finally:
         srv.stop()
     bad = [r for r in caplog.records if "bad frame" in r.getMessage()]

@@ -89,7 +89,8 @@ def test_reference_path_is_free_and_no_planner_beats_it_on_the_gap() -> None:
     scene = Scene.build(fld, obs, 0.2, 0.05)
     assert scene.points_clearance(ref.points).min() >= -1e-4
     for name in ("RRTConnect", "BIT*"):
-        path = plan_path(fld, obs, s, g, planner=name, time_limit=0.3, seed=3)
+        path = plan_path(fld, obs, s, g, planner=name, seed=3, max_iterations=ITERATIONS)
+        assert path.ok, path
         assert path.length >= ref.length - REF_BOUND
 
 

@@ -24,6 +24,9 @@ from planner.bench import narrow_gap_field, robot_field
 ROBOT_R = 0.2
 CLEAR = 0.05
 
+#: Planner iterations per run: tests that need a path bound the planner by iterations, not time.
+ITERATIONS = 20_000
+
 
 def independent_min_clearance(field: Field, obstacles: list[Disc], wp: np.ndarray) -> float:
     """Least clearance [m] along the polyline, sampled every 1 cm: plain numpy, no planner code."""
@@ -66,7 +69,10 @@ def test_paths_are_collision_free_on_seeded_fields(planner: str) -> None:
 
 def test_waypoint_yaws_follow_travel_direction() -> None:
     fld, obs, _, _ = robot_field(3)
-    path = plan_path(fld, obs, (-12.0, 0.0, 0.7), (12.0, 0.0, -2.0), time_limit=0.05, seed=5)
+    path = plan_path(
+        fld, obs, (-12.0, 0.0, 0.7), (12.0, 0.0, -2.0), seed=5, max_iterations=ITERATIONS
+    )
+    assert path.status == PathStatus.EXACT, path
     wp = path.waypoints
     assert wp[0, 2] == pytest.approx(0.7)
     assert wp[-1, 2] == pytest.approx(-2.0)
@@ -76,7 +82,9 @@ def test_waypoint_yaws_follow_travel_direction() -> None:
 
 def test_narrow_gap_is_found_and_respected() -> None:
     fld, obs, start, goal = narrow_gap_field()
-    path = plan_path(fld, obs, start, goal, planner="RRTConnect", time_limit=1.0, seed=11)
+    path = plan_path(
+        fld, obs, start, goal, planner="RRTConnect", seed=11, max_iterations=ITERATIONS
+    )
     assert path.status == PathStatus.EXACT, path
     assert independent_min_clearance(fld, obs, path.waypoints) >= -1e-9
     # the only way through is the opening at y = 1 m
@@ -145,9 +153,16 @@ def test_bad_arguments_raise_value_error() -> None:
 def test_ball_is_an_obstacle_only_when_asked() -> None:
     ball = Disc(0.0, 0.0, 0.042, is_ball=True)
     fld = Field.robocup3d()
-    avoided = plan_path(fld, [ball], (-3, 0, 0), (3, 0, 0), time_limit=0.05, seed=2)
-    ignored = plan_path(fld, [ball], (-3, 0, 0), (3, 0, 0), time_limit=0.05, avoid_ball=False)
-    assert avoided.length > 6.0 + 1e-3
+    kw = {"seed": 2, "max_iterations": ITERATIONS}
+    avoided = plan_path(fld, [ball], (-3, 0, 0), (3, 0, 0), **kw)
+    ignored = plan_path(fld, [ball], (-3, 0, 0), (3, 0, 0), avoid_ball=False, **kw)
+    # around the ball grown by the robot's radius and clearance, r = 0.292 m: tangents from
+    # both ends and the arc between them, 6.0284 m (the straight line is 6 m)
+    r, d = 0.042 + 0.2 + 0.05, 3.0
+    around = 2 * math.sqrt(d * d - r * r) + 2 * r * math.asin(r / d)
+    assert avoided.status == PathStatus.EXACT, avoided
+    assert around - 1e-6 <= avoided.length <= 1.05 * around  # the default planner's 5 %
+    assert ignored.status == PathStatus.EXACT
     assert ignored.length == pytest.approx(6.0, abs=1e-9)
 
 

@@ -62,7 +62,10 @@ def test_kicked_ball_rolls_its_documented_distance_and_stops(kind: str) -> None:
     assert 0.6 < v0 < 1.2  # a 0.8 m/s foot, inelastic to elastic impact
     rolled = rec["final"].position[0] - p0[0]
     expected = spec.rolling_distance(v0)
-    assert abs(rolled - expected) <= 0.2 * expected, (rolled, expected)
+    # measured 2.6 % (spl) and 3.5 % (robocup3d) short: the release speed is taken at the
+    # first tick without contact and the ball slides a little before it rolls; 6 % still
+    # catches a rolling friction 7 % off (the distance goes as its inverse)
+    assert abs(rolled - expected) <= 0.06 * expected, (rolled, expected)
     assert rec["final"].speed < 1e-3  # it stopped
     assert abs(rec["final"].position[1]) < 0.01  # straight
     assert rec["gap"] > -2e-3, "the ball went into the foot"  # Bullet's contact slop is ~1 mm
