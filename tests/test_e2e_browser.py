@@ -275,10 +275,11 @@ def test_follow_keeps_the_robot_framed_while_walking(playground) -> None:
     server.gui.speed.value = "×4"  # what picking ×4 in the dropdown does on the server
     page.get_by_role("button", name="Play").click()
     assert wait_for(lambda: server.session.snapshot().playing)
-    time.sleep(5.0)
+    # walked far enough in simulated distance (a wall-clock sleep walks less on a slow machine)
+    assert wait_for(lambda: walked_from(server, start) > 1.2, timeout=60.0)
     server.submit(Pause())
     assert wait_for(lambda: not server.session.snapshot().playing)
-    walked = float(np.hypot(*(server.session.snapshot().pose[:2] - start[:2])))
+    walked = walked_from(server, start)
     tel = server.session.snapshot()
     assert walked > 1.0, f"the robot walked only {walked:.2f} m; events {tel.events[-4:]}"
     time.sleep(0.5)
@@ -313,10 +314,10 @@ def test_a_zoom_while_following_is_the_users_and_is_kept(playground) -> None:
     start = np.asarray(server.session.snapshot().pose, dtype=float).copy()
     server.submit(Play())
     assert wait_for(lambda: server.session.snapshot().playing)
-    time.sleep(2.0)
+    assert wait_for(lambda: walked_from(server, start) > 0.4, timeout=60.0)
     server.submit(Pause())
     assert wait_for(lambda: not server.session.snapshot().playing)
-    walked = float(np.hypot(*(server.session.snapshot().pose[:2] - start[:2])))
+    walked = walked_from(server, start)
     assert walked > 0.3, f"the robot walked only {walked:.2f} m"
     time.sleep(0.5)
     zoom2 = eye_distance(server)
@@ -324,6 +325,11 @@ def test_a_zoom_while_following_is_the_users_and_is_kept(playground) -> None:
         f"following undid the zoom: {zoom1:.3f} -> {zoom2:.3f} m"
     )
     assert server.gui.viewer.sees_robot(the_tab(server)), "zoomed and following: robot left view"
+
+
+def walked_from(server, start: np.ndarray) -> float:
+    """How far [m] the robot is from ``start`` (x, y)."""
+    return float(np.hypot(*(server.session.snapshot().pose[:2] - start[:2])))
 
 
 def walk_until(server, pred: Callable[[], bool], timeout: float = 60.0) -> None:

@@ -110,3 +110,50 @@ def test_the_gait_sliders_show_a_change_waiting_for_the_next_walk_start():
         assert s.snapshot().gait_pending.step_time == 0.4
     finally:
         srv.stop()
+
+
+def test_a_target_and_an_obstacle_drag_through_the_servers_own_callbacks():
+    """The scene's gizmo callbacks as the server wires them (``_on_target``/``_on_obstacle``:
+    phase, throttle, auto-replan, the checks of the handlers): a drag's start sends nothing, an
+    update moves the target at once (auto-replan) and the end always lands; with auto-replan off
+    only the end does; a drag into an obstacle is refused in words and changes nothing."""
+    from app.pacing import wait_for
+    from app.ui.handlers import DragPhase
+    from app.ui.server import PlaygroundServer
+
+    q = np.array([1.0, 0.0, 0.0, 0.0])  # wxyz, yaw 0
+    srv = PlaygroundServer(port=0, scenario="paper_fig3_forward", mode="kinematic")
+    try:
+        s, gui = srv.session, srv.gui
+        assert wait_for(lambda: s.snapshot().path.shape[0] > 0)
+        before = s.snapshot().target.copy()
+        srv._on_target(DragPhase.START, np.array([2.0, 1.0, 0.0]), q)
+        assert wait_for(lambda: s.commands_applied)
+        np.testing.assert_array_equal(s.snapshot().target, before)  # a start sends nothing
+        srv._on_target(DragPhase.UPDATE, np.array([2.0, 1.0, 0.0]), q)
+        assert wait_for(lambda: tuple(s.snapshot().target[:2]) == (2.0, 1.0))
+        srv._on_target(DragPhase.END, np.array([2.5, 1.5, 0.0]), q)
+        assert wait_for(lambda: tuple(s.snapshot().target[:2]) == (2.5, 1.5))
+
+        gui.auto_replan.value = False
+        assert wait_for(lambda: not s.snapshot().auto_replan)
+        srv._on_target(DragPhase.UPDATE, np.array([3.0, -1.0, 0.0]), q)
+        assert wait_for(lambda: s.commands_applied)
+        assert tuple(s.snapshot().target[:2]) == (2.5, 1.5)  # moves on release only
+        srv._on_target(DragPhase.END, np.array([3.0, -1.0, 0.0]), q)
+        assert wait_for(lambda: tuple(s.snapshot().target[:2]) == (3.0, -1.0))
+
+        gui.auto_replan.value = True
+        assert wait_for(lambda: s.snapshot().auto_replan)
+        s.submit(C.AddObstacle(1.0, 2.0))
+        assert wait_for(lambda: len(s.snapshot().obstacles) == 1)
+        srv._on_obstacle(0, DragPhase.END, np.array([0.0, -2.0, 0.0]))
+        assert wait_for(
+            lambda: (s.snapshot().obstacles[0].x, s.snapshot().obstacles[0].y) == (0.0, -2.0)
+        )
+        srv._on_target(DragPhase.END, np.array([0.05, -2.0, 0.0]), q)  # onto that obstacle
+        assert "obstacle" in gui.message_md.content
+        assert wait_for(lambda: s.commands_applied)
+        assert tuple(s.snapshot().target[:2]) == (3.0, -1.0)
+    finally:
+        srv.stop()
