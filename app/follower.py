@@ -531,7 +531,7 @@ class PlanFollowing:
                 self.metrics.reached = True
                 self.metrics.time_to_reach = self.t
                 v = self.params.max_step_x / self.params.step_time
-                if self.t > 0.0 and math.isfinite(self.metrics.shortest_length):
+                if self.t > 0.0 and self.metrics.shortest_length > 0.0:  # nan: not compared
                     self.metrics.path_efficiency = self.metrics.shortest_length / (v * self.t)
                 self.finished = True
                 self._final_errors()

@@ -45,7 +45,6 @@ from app.planning import PlanningMode
 from app.progress import on_terminal, terminal_bar
 from app.scenario import Expect, Scenario, list_scenarios, load_scenario
 from app.telemetry import EventKind
-from app.words import count
 from planner import PathStatus
 from sim.gait.frames import wrap_angle
 
@@ -109,6 +108,8 @@ WALL_CLOCK_METRICS = (
 
 
 def metrics_dict(session, wall_time: float) -> dict:
+    """The metrics.json of a run; times [s] rounded to the µs, as the 20 ms tick's sums carry
+    round-off (a time to reach of 44.02000000000128 s)."""
     m = session.metrics
     return {
         "scenario": session.scenario.name,
@@ -128,12 +129,12 @@ def metrics_dict(session, wall_time: float) -> dict:
         "final_heading_error_deg": m.final_heading_error_deg,
         "mean_speed": m.mean_speed,
         "replans": m.replans,
-        "reentry_delays": m.reentry_delays,
+        "reentry_delays": [round(d, 6) for d in m.reentry_delays],
         "max_zmp_error": m.max_zmp_error,
         "cop_inside_fraction": m.cop_inside_fraction,
         "requests_executed": m.requests_executed,
         "stops": m.stops,
-        "time_to_reach": m.time_to_reach,
+        "time_to_reach": round(m.time_to_reach, 6),
         "shortest_length": m.shortest_length,
         "path_efficiency": m.path_efficiency,
         "plans": m.plans,
@@ -144,8 +145,8 @@ def metrics_dict(session, wall_time: float) -> dict:
         "plan_states": m.plan_states,
         "plan_failures": m.plan_failures,
         "gait_refusals": m.gait_refusals,
-        "balance_flags": m.balance_flags,
-        "reflexes": m.reflexes,
+        "balance_flags": [round(t, 6) for t in m.balance_flags],
+        "reflexes": [round(t, 6) for t in m.reflexes],
     }
 
 
@@ -442,8 +443,28 @@ def run_scenarios(
 
 
 def _summary(outcomes: list[Outcome]) -> None:
+    """The table at the end of a run: one-robot scenarios, then soccer matches in their own
+    table (a match has no single pose error, path or COP of one robot to show)."""
     if not outcomes:
         return
+    ordered = sorted(outcomes, key=lambda o: o.name)
+    matches = [o for o in ordered if o.metrics and "scored" in o.metrics]
+    walks = [o for o in ordered if o not in matches]
+    if walks:
+        _walk_table(walks)
+    if matches:
+        _match_table(matches)
+
+
+def _na(v: float | None, scale: float = 1.0, fmt: str = "7.1f", unit: str = "") -> str:
+    """``v × scale`` in ``fmt`` with its unit, or n/a (right-aligned to the same width)."""
+    width = int(fmt.split(".")[0]) + len(unit)
+    if v is None or not math.isfinite(v):
+        return "n/a".rjust(width)
+    return format(v * scale, fmt) + unit
+
+
+def _walk_table(outcomes: list[Outcome]) -> None:
     print()
     hdr = (
         f"{'scenario':24s} {'mode':9s} {'result':6s} {'sim s':>7s} {'wall s':>7s} {'pos mm':>7s} "
@@ -452,28 +473,34 @@ def _summary(outcomes: list[Outcome]) -> None:
     )
     print(hdr)
     print("-" * len(hdr))
-    for o in sorted(outcomes, key=lambda o: o.name):
+    for o in outcomes:
         m = o.metrics
         if not m:
             print(f"{o.name:24s} {'':9s} {'FAIL':6s} {o.verdict}")
             continue
-        if "scored" in m:  # a soccer match
-            print(
-                f"{o.name:24s} {m['mode']:9s} {'ok' if o.ok else 'FAIL':6s} {m['sim_time']:7.2f} "
-                f"{m['wall_time']:7.2f} touches {m['ball_touches']}, ball "
-                f"{m['ball_distance']:.2f} m, {count(len(m['robots']), 'robot')}  {o.verdict}"
-            )
-            continue
-
-        def f(v, scale=1.0, fmt="7.1f"):
-            return format(v * scale, fmt) if v is not None and math.isfinite(v) else "    n/a"
-
         print(
             f"{o.name:24s} {m['mode']:9s} {'ok' if o.ok else 'FAIL':6s} {m['sim_time']:7.2f} "
-            f"{m['wall_time']:7.2f} {f(m['final_position_error'], 1000)} "
-            f"{f(m['final_heading_error_deg'], 1, '6.2f')} {m['distance_walked']:7.2f} "
-            f"{f(m['shortest_length'], 1, '6.2f')} {f(m['path_efficiency'], 1, '5.2f')} "
+            f"{m['wall_time']:7.2f} {_na(m['final_position_error'], 1000)} "
+            f"{_na(m['final_heading_error_deg'], 1, '6.2f')} {m['distance_walked']:7.2f} "
+            f"{_na(m['shortest_length'], 1, '6.2f')} {_na(m['path_efficiency'], 1, '5.2f')} "
             f"{m['stops']:5d} {m['mean_speed']:5.2f} {m['replans']:4d} "
-            f"{f(m['cop_inside_fraction'], 100, '5.1f')}%"
+            f"{_na(m['cop_inside_fraction'], 100, '5.1f', '%')}"
             f"  {o.verdict}"
+        )
+
+
+def _match_table(outcomes: list[Outcome]) -> None:
+    print()
+    hdr = (
+        f"{'match':24s} {'mode':9s} {'result':6s} {'sim s':>7s} {'wall s':>7s} {'robots':>6s} "
+        f"{'touches':>7s} {'ball m':>6s}  verdict"
+    )
+    print(hdr)
+    print("-" * len(hdr))
+    for o in outcomes:
+        m = o.metrics
+        print(
+            f"{o.name:24s} {m['mode']:9s} {'ok' if o.ok else 'FAIL':6s} {m['sim_time']:7.2f} "
+            f"{m['wall_time']:7.2f} {len(m['robots']):6d} {m['ball_touches']:7d} "
+            f"{m['ball_distance']:6.2f}  {o.verdict}"
         )

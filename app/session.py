@@ -248,7 +248,7 @@ class Session(SessionCommands, PlanFollowing, PacedLoop):
         """
         self.playing = True
         limit = self.scenario.time_limit - 1e-9
-        while not (self.finished or self.idle) and self.t < limit:
+        while not (self._run_over() or self.idle) and self.t < limit:
             self.tick()
             if on_tick is not None:
                 on_tick(self)
@@ -257,6 +257,12 @@ class Session(SessionCommands, PlanFollowing, PacedLoop):
         if not self.finished:
             self._final_errors()
         return self.metrics
+
+    def _run_over(self) -> bool:
+        """A headless run ends once the session is finished, unless it finished by reaching its
+        goal and timed events are still to come: those are part of the scenario (a retarget at
+        39 s after a goal reached at 14.9 s was never played, and nothing said so)."""
+        return self.finished and not (self._timed and self.metrics.reached)
 
     @property
     def planner_client(self) -> PlannerClient:

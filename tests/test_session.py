@@ -386,3 +386,57 @@ def test_without_auto_replan_a_change_says_the_old_plan_is_walked():
         assert s.plan_path is not path
     finally:
         s.stop()
+
+
+LATE_RETARGET = """time_limit = 30.0
+[robot]
+x = 0.0
+y = 0.0
+[[goals]]
+x = 1.0
+y = 0.0
+[[events]]
+t = 12.0
+action = "retarget"
+x = 1.0
+y = 1.0
+"""
+
+
+def test_an_event_after_the_goal_is_reached_is_still_played():
+    """A headless run that reached its goal waits for the scenario's later events: a retarget at
+    t = 12 s after the goal was reached at about 5 s was dropped, and the run said "reached".
+    Reaching is the goal's in force, and L* (the loaded problem's shortest route) is n/a once
+    the goal or the obstacles changed."""
+    from app.scenario import parse_scenario
+
+    sc = parse_scenario(LATE_RETARGET, "late.toml").with_mode("kinematic")
+    s = Session(sc, planning="sync")
+    try:
+        m = s.run_headless()
+    finally:
+        s.stop()
+    reached = [e for e in s.all_events if e.kind == "reached"]
+    assert len(reached) == 2 and reached[0].t < 12.0 < reached[1].t, s.all_events
+    assert m.reached and m.time_to_reach == reached[1].t
+    assert math.dist(s.pose[:2], (1.0, 1.0)) < sc.success.position_tol
+    assert math.isnan(m.shortest_length) and math.isnan(m.path_efficiency)
+    # without the event: the run ends at the goal, with L* and the efficiency
+    alone = parse_scenario(LATE_RETARGET.split("[[events]]")[0], "alone.toml")
+    s = Session(alone.with_mode("kinematic"), planning="sync")
+    try:
+        m = s.run_headless()
+    finally:
+        s.stop()
+    assert m.reached and s.t < 12.0
+    assert m.shortest_length == pytest.approx(1.0, abs=1e-9) and 0.0 < m.path_efficiency < 1.0
+
+
+def test_a_turn_in_place_has_no_path_efficiency():
+    """L* of a turn in place is 0 m: the efficiency L* / (v t) is n/a, not 0."""
+    s = Session(load_scenario("paper_fig4_turn40").with_mode("kinematic"), planning="sync")
+    try:
+        m = s.run_headless()
+    finally:
+        s.stop()
+    assert m.reached and m.shortest_length == 0.0 and math.isnan(m.path_efficiency)
