@@ -72,13 +72,13 @@ def field_figure(
         xytext=(g[0], g[1]),
         arrowprops={"arrowstyle": "->", "color": "tab:green"},
     )
-    pts = np.vstack([traj[:, 1:3]] + [w[:, :2] for w in paths]) if len(traj) else np.zeros((1, 2))
-    lo, hi = pts.min(axis=0) - 0.6, pts.max(axis=0) + 0.6
-    span = max(hi - lo)
-    mid = (lo + hi) / 2
+    st = scenario.start
+    ax.plot([st.x], [st.y], "o", color="k", markersize=4, label="start")
+    ax.plot([g[0]], [g[1]], "x", color="tab:green", markersize=7, label="target")
+    (x0, x1), (y0, y1) = view_limits(traj, paths, (st.x, st.y), (g[0], g[1]))
     ax.set_aspect("equal", adjustable="box")
-    ax.set_xlim(mid[0] - span / 2, mid[0] + span / 2)
-    ax.set_ylim(mid[1] - span / 2 * 0.75, mid[1] + span / 2 * 0.75)
+    ax.set_xlim(x0, x1)
+    ax.set_ylim(y0, y1)
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.set_title(
@@ -89,6 +89,26 @@ def field_figure(
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def view_limits(
+    traj: np.ndarray,
+    paths: Sequence[np.ndarray],
+    start: tuple[float, float],
+    target: tuple[float, float],
+) -> tuple[tuple[float, float], tuple[float, float]]:
+    """The field figure's (x, y) limits [m]: the walk (``traj`` columns 1-2), every plan, the
+    start and the target, 0.6 m around them, in the figure's 4:3. A run without a path (a
+    target inside an obstacle) showed an empty 1.2 m square about the field's centre."""
+    xy = [traj[:, 1:3].reshape(-1, 2), *(np.asarray(w)[:, :2] for w in paths), [start, target]]
+    pts = np.vstack(xy)
+    lo, hi = pts.min(axis=0) - 0.6, pts.max(axis=0) + 0.6
+    span = max(hi[0] - lo[0], (hi[1] - lo[1]) / 0.75)  # a tall walk is not cut off in y
+    mid = (lo + hi) / 2
+    return (
+        (mid[0] - span / 2, mid[0] + span / 2),
+        (mid[1] - span / 2 * 0.75, mid[1] + span / 2 * 0.75),
+    )
 
 
 def time_figure(path: Path, sc, traj: np.ndarray, support: list[str]) -> None:
