@@ -182,7 +182,11 @@ def run_continuous_bench() -> None:
         )
     print("goal: >= 35 % less time")
     cuts = ", ".join(f"{corner_cut(math.radians(t), p):.2f}" for t, _ in COURSE[1:])
-    print(f"  (rounded: corners cut at {cuts} m before/after the corner point)")
+    print(f"  (rounded: corners cut at {cuts} m before/after the corner point; the engine's")
+    print("   arcs on every corner: a planned path's decomposition rounds only corners up to")
+    print(
+        "   ~30 deg, the sharper ones would pass into the planner's clearance, README Known limits)"
+    )
     us, n = _cost(Translate(1.0, 0.0, turn=math.radians(60)), p)
     print(f"engine cost, arc (1.0, 0, 60°): {us:.1f} µs/sample over {n} samples")
 
