@@ -1,14 +1,19 @@
 """Decompose a planned path into robot-relative walk requests, and estimate their duration.
 
 ``decompose(path, params)`` turns the waypoints of a ``Path`` (field frame) into a list of
-``Rotate`` (turn in place, ``center_x = 0``) and ``Translate`` (straight walk, forward and/or
-sideways in the robot frame) requests. Each request is expressed in the robot frame at the
-moment it starts (LIP_MATH §5); the engine splits a request into steps within ℓx, ℓy, θmax, so one
-request may be long. ``integrate(requests, start_pose)`` composes them back into a field pose.
+``Rotate`` (turn in place, ``center_x = 0``) and ``Translate`` (a walk forward and/or sideways
+in the robot frame, straight or, at a rounded corner, on an arc with ``turn``: "Corners" below)
+requests. Each request is expressed in the robot frame at the moment it starts (LIP_MATH §5);
+the engine splits a request into steps within ℓx, ℓy, θmax, so one request may be long.
+``integrate(requests, start_pose)`` composes them back into a field pose. The session walks
+the list as one chain, without halting between requests (``sim.gait.stepping``).
 
-Cost model (``estimate_time``, seconds). Every request is a walk from standstill to standstill,
-as the session issues the next request after the previous one has ended; its time follows the
-engine's structure (LIP_MATH §2–§4):
+Cost model (``estimate_time``, seconds). A chain's time is ``chain_duration`` (the engine's own
+step plan, exact up to the 20 ms sample time), and a chained heading choice compares the steps
+alone (``chained_translate_time``, ``chained_rotate_time``). The standstill model below
+(``chained=False``, ``standstill_time``: every request a walk from standstill to standstill) is
+the stop-and-go programme's, and what a chain the step pattern refuses is walked as. Its time
+follows the engine's structure (LIP_MATH §2–§4):
 
 * Translate(f, s), step time T (``step_time`` or ``params.step_time``):
   ``N = nb_steps(f, s, ℓx, ℓy)`` (§3.3, ``sim.gait.nb_steps``);
@@ -24,10 +29,11 @@ engine's structure (LIP_MATH §2–§4):
   picks n ≥ ⌈|θ|/θmax⌉ and the stance so that the soles stay apart; without it n = ⌈|θ|/θmax⌉
   and T(0) = T/2.
 
-So turning costs ≈ 0.6 s of start/halt plus 0.36 s per step pair, and every extra request adds a
-halt and a restart (≈ 0.7 s). Walking sideways needs twice as many steps as forward
-(§3.3: ny = 2⌈|s|/ℓy⌉), so for a short segment at a large angle to the current heading a
-sidestep (or a diagonal walk) beats turn-walk-turn; for long segments turning wins.
+So, walked from standstill, turning costs ≈ 0.6 s of start/halt plus 0.36 s per step pair, and
+every extra request adds a halt and a restart (≈ 0.7 s; chained, none). Walking sideways needs
+twice as many steps as forward (§3.3: ny = 2⌈|s|/ℓy⌉), so for a short segment at a large angle
+to the current heading a sidestep (or a diagonal walk) beats turn-walk-turn; for long segments
+turning wins.
 
 Choice of headings: for every path segment the robot walks with some heading h (the translation is
 then the segment in the frame rotated by h). Candidate headings are the start yaw, the goal yaw,
