@@ -123,13 +123,20 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1)")
     s.add_argument("--port", type=_int_in(0, 65535), default=8080)
     s.add_argument("--scenario", default=None, help="shipped scenario name or a .toml path")
-    s.add_argument("--mode", choices=MODES, default=None)
+    s.add_argument(
+        "--mode", choices=MODES, default=None, help="start in this mode (default: the scenario's)"
+    )
     s.set_defaults(func=_serve)
 
     r = sub.add_parser("run", help="play TOML scenarios headless and write metrics and figures")
     r.add_argument("scenarios", nargs="+", help="scenario names or .toml paths ('all' for all)")
     r.add_argument("--out", type=folder_arg, default="out", help="output directory (default ./out)")
-    r.add_argument("--mode", choices=MODES, default=None)
+    r.add_argument(
+        "--mode",
+        choices=MODES,
+        default=None,
+        help="play every scenario in this mode (default: each file's)",
+    )
     r.add_argument(
         "--workers", type=_int_in(1, 64), default=None, help="parallel processes (1..64)"
     )

@@ -43,7 +43,7 @@ from app.optimise.backends import (
 from app.outdir import make_dir
 from app.planning import PlanningMode
 from app.progress import on_terminal, terminal_bar
-from app.scenario import Expect, Scenario, list_scenarios, load_scenario
+from app.scenario import ALL_SCENARIOS, Expect, Scenario, list_scenarios, load_scenario
 from app.telemetry import EventKind
 from planner import PathStatus
 from sim.gait.frames import wrap_angle
@@ -376,7 +376,7 @@ def _run_pool(valid: list[Scenario], out: Path, backend: Backend) -> list[Outcom
 def _resolve(names: list[str]) -> list[str]:
     out: list[str] = []
     for n in names:
-        out.extend(list_scenarios() if n == "all" else [n])
+        out.extend(list_scenarios() if n == ALL_SCENARIOS else [n])
     return out
 
 

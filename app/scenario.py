@@ -281,7 +281,7 @@ class _Reader:
             return default
         v = self.table[key]
         if kind in (float, int) and (isinstance(v, bool) or not isinstance(v, (int, float))):
-            raise self.fail(key, f"expected a number, got {_show(v)}")
+            raise self.fail(key, f"expected {_NUMBER_NAMES[kind]}, got {_show(v)}")
         if kind is int and not isinstance(v, int):
             raise self.fail(key, f"expected an integer, got {_show(v)}")
         if isinstance(v, int) and not INT_RANGE[0] <= v <= INT_RANGE[1]:
@@ -667,6 +667,12 @@ def _toml(text: str, path: str) -> dict:
         raise InvalidScenario(path, "<syntax>", _short(e), line) from None
 
 
+#: What a numeric key expects, in a message.
+_NUMBER_NAMES = {float: "a number", int: "an integer"}
+#: The name ``playground run`` reads as every shipped scenario: no scenario may take it.
+ALL_SCENARIOS = "all"
+
+
 def parse_scenario(text: str, path: str = "<string>", name: str | None = None) -> Scenario:
     """Parse and validate scenario TOML ``text``; ``path`` is only used in messages."""
     doc = _toml(text, path)
@@ -675,6 +681,10 @@ def parse_scenario(text: str, path: str = "<string>", name: str | None = None) -
     if not NAME_PATTERN.fullmatch(name):
         problem = "must be 1-64 characters, no '/', '\\\\' or control character, not starting '.'"
         raise top.fail("name", f"{problem}; got {_show(name)}")
+    if name == ALL_SCENARIOS:
+        raise top.fail(
+            "name", f"{_show(name)} is reserved: `playground run all` runs every shipped scenario"
+        )
     description = top.get("description", str, "")
     mode = Mode(top.choice("mode", MODES, Mode.KINEMATIC))
     time_limit = top.get("time_limit", float, 120.0, within=SCENARIO_BOUNDS["time_limit"])

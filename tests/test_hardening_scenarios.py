@@ -144,6 +144,20 @@ def test_a_name_cannot_leave_the_output_folder():
     assert (e.key, e.line) == ("name", 1)
 
 
+def test_the_name_all_is_reserved():
+    """``playground run all`` reads "all" as every shipped scenario, so a file of that name
+    could not be run by it."""
+    e = refused(GOOD.replace('name = "t"', 'name = "all"'))
+    assert (e.key, e.line) == ("name", 1) and "reserved" in e.problem
+
+
+def test_an_integer_key_says_it_wants_an_integer():
+    """``seed = "abc"`` said "expected a number", while ``seed = 1.5`` said "an integer"."""
+    for bad in ('"abc"', "true", "1.5"):
+        e = refused(GOOD + f"[planner]\nseed = {bad}\n")
+        assert e.key == "planner.seed" and e.problem.startswith("expected an integer"), str(e)
+
+
 def test_encoding_errors_and_empty_files_name_the_line(tmp_path: Path):
     bad = tmp_path / "latin.toml"
     bad.write_bytes(GOOD.replace("radius = 0.2", "radius = 0.2 # \xb5m").encode("latin-1"))
