@@ -36,6 +36,10 @@ from planner.limits import PLAN_LIMITS
 from planner.obstacles import Box, Disc, obstacle_tuple
 
 _CELL = 0.5
+#: Points (or segments) × discs handled at once by the vectorised checks: their temporaries are a
+#: few arrays of this many floats (8 MB each) whatever the number of points, so the reference
+#: path's ~150 000 bitangents against 256 discs no longer need gigabytes (2.6 GB before).
+_BLOCK = 1 << 20
 
 
 def _rect_point_dist2(u: float, v: float, hx: float, hy: float) -> float:
@@ -285,11 +289,12 @@ class Scene:
         p = np.asarray(pts, dtype=float).reshape(-1, 2)
         x0, x1, y0, y1 = self.bounds
         out = np.minimum.reduce([p[:, 0] - x0, x1 - p[:, 0], p[:, 1] - y0, y1 - p[:, 1]])
-        if len(self.discs):
+        for k in _row_blocks(len(p), len(self.discs)):
+            q = p[k]
             d = np.hypot(
-                p[:, None, 0] - self.discs[None, :, 0], p[:, None, 1] - self.discs[None, :, 1]
+                q[:, None, 0] - self.discs[None, :, 0], q[:, None, 1] - self.discs[None, :, 1]
             )
-            out = np.minimum(out, (d - self.discs[None, :, 2]).min(axis=1))
+            out[k] = np.minimum(out[k], (d - self.discs[None, :, 2]).min(axis=1))
         for cx, cy, c, s, hx, hy, r in self.boxes:
             dx, dy = p[:, 0] - cx, p[:, 1] - cy
             u, v = c * dx + s * dy, -s * dx + c * dy
@@ -307,15 +312,25 @@ class Scene:
         ok = (self.points_clearance(a) >= -tol) & (self.points_clearance(b) >= -tol)
         d = b - a
         l2 = np.maximum((d * d).sum(axis=1), 1e-300)
-        if len(self.discs):
-            w = self.discs[None, :, :2] - a[:, None, :]
-            t = np.clip((w * d[:, None, :]).sum(axis=2) / l2[:, None], 0.0, 1.0)
-            e = w - t[:, :, None] * d[:, None, :]
+        for k in _row_blocks(len(a), len(self.discs)):
+            w = self.discs[None, :, :2] - a[k, None, :]
+            dk = d[k, None, :]
+            t = np.clip((w * dk).sum(axis=2) / l2[k, None], 0.0, 1.0)
+            e = w - t[:, :, None] * dk
             dist = np.sqrt((e * e).sum(axis=2)) - self.discs[None, :, 2]
-            ok &= (dist >= -tol).all(axis=1)
+            ok[k] &= (dist >= -tol).all(axis=1)
         for cx, cy, c, s, hx, hy, r in self.boxes:
             ok &= _segments_rect_dist(a - (cx, cy), b - (cx, cy), c, s, hx, hy) >= r - tol
         return ok
+
+
+def _row_blocks(rows: int, cols: int) -> list[slice]:
+    """Slices of ``rows`` so that each block has at most ``_BLOCK`` rows × ``cols`` entries
+    (at least one row; none when there are no columns, so callers skip the work)."""
+    if cols == 0:
+        return []
+    step = max(1, _BLOCK // cols)
+    return [slice(k, min(k + step, rows)) for k in range(0, rows, step)]
 
 
 def _segments_rect_dist(
