@@ -3,7 +3,9 @@
 The fields: ``robot_field(seed)`` places 22 robots (discs, r 0.2–0.3 m) at random in the central
 band of the RoboCup 3D field between a start at (−12, 0) and a goal at (12, 0), rejecting robots
 that would cover the start or goal; ``narrow_gap_field()`` is a wall of robots across the field with
-one gap 0.12 m wider than the grown robot (so the gap is the only way through).
+one gap 0.12 m wider than the grown robot (so the gap is the only way through);
+``crowded_field(n)`` scatters up to 256 non-overlapping discs over the whole RoboCup 3D field
+(the reference path's worst case, ``reference_table``).
 """
 
 from __future__ import annotations
@@ -67,6 +69,56 @@ def narrow_gap_field(
     return fld, obs, (-3.5, -2.0, 0.0), (3.5, -2.0, 0.0)
 
 
+def crowded_field(
+    n: int,
+    seed: int = 0,
+    robot_radius: float = DEFAULT_ROBOT_RADIUS,
+    clearance: float = DEFAULT_CLEARANCE,
+) -> tuple[Field, list[Disc], tuple[float, float, float], tuple[float, float, float]]:
+    """(field, obstacles, start, goal) on the RoboCup 3D field (30 × 20 m): ``n`` non-overlapping
+    discs, radii uniform in [0.2, 0.3] m, centres uniform in x ∈ [−14.5, 14.5], y ∈ [−9.5, 9.5] m,
+    none covering the start or goal, seeded by ``seed`` (``n`` up to ``MAX_OBSTACLES`` = 256)."""
+    rng = np.random.default_rng(seed)
+    out: list[Disc] = []
+    margin = robot_radius + clearance
+    while len(out) < n:
+        x, y, r = rng.uniform(-14.5, 14.5), rng.uniform(-9.5, 9.5), rng.uniform(0.2, 0.3)
+        if any(math.hypot(x - p[0], y - p[1]) < r + margin + 0.05 for p in (START, GOAL)):
+            continue
+        if any(math.hypot(x - d.x, y - d.y) < r + d.radius for d in out):
+            continue
+        out.append(Disc(float(x), float(y), float(r)))
+    return Field.robocup3d(), out, START, GOAL
+
+
+#: Disc counts of the reference-path rows (``reference_table``); 256 is ``MAX_OBSTACLES``.
+REFERENCE_DISCS = (50, 200, 256)
+
+
+def reference_table(counts: tuple[int, ...] = REFERENCE_DISCS) -> None:
+    """The exact reference path (``planner.reference.shortest_path``) on ``crowded_field(n)``:
+    its time and the peak of the memory it allocates (tracemalloc, numpy included, in a second
+    run, as tracing slows it), and the length. Goal: bounded memory (a few hundred MB at most at
+    256 discs; 2.6 GB before the vectorised checks went in blocks). About 15 s."""
+    import time
+    import tracemalloc
+
+    from planner.reference import shortest_path
+
+    print("\nreference path on crowded fields (robocup3d, random discs r 0.2-0.3 m)")
+    print(f"{'discs':>5} {'time':>8} {'peak mem':>9} {'length':>10}")
+    for n in counts:
+        f, o, s, g = crowded_field(n)
+        t0 = time.perf_counter()
+        ref = shortest_path(f, o, s, g)
+        dt = time.perf_counter() - t0
+        tracemalloc.start()
+        shortest_path(f, o, s, g)
+        peak = tracemalloc.get_traced_memory()[1]
+        tracemalloc.stop()
+        print(f"{n:>5} {dt:7.2f}s {peak / 2**20:6.0f} MB {ref.length:9.4f}m")
+
+
 def _fields() -> list[tuple[str, tuple]]:
     return [(f"robots seed {k}", robot_field(k)) for k in range(4)] + [
         ("narrow gap", narrow_gap_field())
@@ -76,7 +128,8 @@ def _fields() -> list[tuple[str, tuple]]:
 def run_bench(budgets: tuple[float, ...] = (0.05, 0.1, 0.5), repeats: int = 3) -> None:
     """Per planner on the shipped fields: time to first solution (median, p95 over fields ×
     ``repeats`` seeds) and median/max length / reference at each budget [s]. Goals: first
-    solution ≤ 5 ms, ≤ 1.02 × reference within 0.1 s. About 1–2 minutes."""
+    solution ≤ 5 ms, ≤ 1.02 × reference within 0.1 s; then ``optimality_table`` and
+    ``reference_table``. About 1–2 minutes."""
     from planner.ompl_planner import PLANNERS, plan_path
     from planner.reference import shortest_path_length
 
@@ -108,6 +161,7 @@ def run_bench(budgets: tuple[float, ...] = (0.05, 0.1, 0.5), repeats: int = 3) -
             + " ".join(f"{c:>16}" for c in cols)
         )
     optimality_table()
+    reference_table()
 
 
 #: The optimality check's seeded robot fields and wall-clock budget [s] (the issue's wording;

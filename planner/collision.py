@@ -25,7 +25,7 @@ Two implementations of the same geometry:
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -287,14 +287,19 @@ class Scene:
         """Signed clearance [m] of robot-centre points (N, 2): distance to the nearest grown
         obstacle boundary or area edge, negative when inside an obstacle or outside the area."""
         p = np.asarray(pts, dtype=float).reshape(-1, 2)
-        x0, x1, y0, y1 = self.bounds
-        out = np.minimum.reduce([p[:, 0] - x0, x1 - p[:, 0], p[:, 1] - y0, y1 - p[:, 1]])
+        out = self._area_boxes_clearance(p)
         for k in _row_blocks(len(p), len(self.discs)):
             q = p[k]
             d = np.hypot(
                 q[:, None, 0] - self.discs[None, :, 0], q[:, None, 1] - self.discs[None, :, 1]
             )
             out[k] = np.minimum(out[k], (d - self.discs[None, :, 2]).min(axis=1))
+        return out
+
+    def _area_boxes_clearance(self, p: np.ndarray) -> np.ndarray:
+        """``points_clearance`` of points (N, 2) without the discs (area edges and boxes)."""
+        x0, x1, y0, y1 = self.bounds
+        out = np.minimum.reduce([p[:, 0] - x0, x1 - p[:, 0], p[:, 1] - y0, y1 - p[:, 1]])
         for cx, cy, c, s, hx, hy, r in self.boxes:
             dx, dy = p[:, 0] - cx, p[:, 1] - cy
             u, v = c * dx + s * dy, -s * dx + c * dy
@@ -304,21 +309,30 @@ class Scene:
             out = np.minimum(out, outside + inside - r)
         return out
 
+    def points_free_mask(self, pts: np.ndarray, tol: float = 1e-9) -> np.ndarray:
+        """``points_clearance(pts) >= -tol`` to the bit, for many points (N, 2): a disc is only
+        measured from the points near it (``_near_discs``), the others clear it anyway."""
+        p = np.asarray(pts, dtype=float).reshape(-1, 2)
+        ok = self._area_boxes_clearance(p) >= -tol
+        for i, j in _near_discs(p, p, self.discs, tol):
+            c = np.hypot(p[i, 0] - self.discs[j, 0], p[i, 1] - self.discs[j, 1])
+            ok[i[~(c - self.discs[j, 2] >= -tol)]] = False
+        return ok
+
     def segments_free_mask(self, a: np.ndarray, b: np.ndarray, tol: float = 1e-9) -> np.ndarray:
         """Vectorised exact test of segments a[i]→b[i] (N, 2): True where the segment keeps
         clearance >= −``tol`` [m] from every grown obstacle and both ends are in the area."""
         a = np.asarray(a, dtype=float).reshape(-1, 2)
         b = np.asarray(b, dtype=float).reshape(-1, 2)
-        ok = (self.points_clearance(a) >= -tol) & (self.points_clearance(b) >= -tol)
+        ok = self.points_free_mask(a, tol) & self.points_free_mask(b, tol)
         d = b - a
         l2 = np.maximum((d * d).sum(axis=1), 1e-300)
-        for k in _row_blocks(len(a), len(self.discs)):
-            w = self.discs[None, :, :2] - a[k, None, :]
-            dk = d[k, None, :]
-            t = np.clip((w * dk).sum(axis=2) / l2[k, None], 0.0, 1.0)
-            e = w - t[:, :, None] * dk
-            dist = np.sqrt((e * e).sum(axis=2)) - self.discs[None, :, 2]
-            ok[k] &= (dist >= -tol).all(axis=1)
+        for i, j in _near_discs(a, b, self.discs, tol):
+            wx, wy = self.discs[j, 0] - a[i, 0], self.discs[j, 1] - a[i, 1]
+            t = np.clip((wx * d[i, 0] + wy * d[i, 1]) / l2[i], 0.0, 1.0)
+            ex, ey = wx - t * d[i, 0], wy - t * d[i, 1]
+            dist = np.sqrt(ex * ex + ey * ey) - self.discs[j, 2]
+            ok[i[~(dist >= -tol)]] = False
         for cx, cy, c, s, hx, hy, r in self.boxes:
             ok &= _segments_rect_dist(a - (cx, cy), b - (cx, cy), c, s, hx, hy) >= r - tol
         return ok
@@ -331,6 +345,36 @@ def _row_blocks(rows: int, cols: int) -> list[slice]:
         return []
     step = max(1, _BLOCK // cols)
     return [slice(k, min(k + step, rows)) for k in range(0, rows, step)]
+
+
+def _near_discs(
+    a: np.ndarray, b: np.ndarray, discs: np.ndarray, tol: float
+) -> Iterator[tuple[np.ndarray, np.ndarray]]:
+    """Index pairs (segment i, disc j) of segments a→b (N, 2) (points when a is b) whose bounding
+    box, grown by the disc's radius + |tol| + 1 µm, holds the disc's centre, in blocks of at most
+    about ``_BLOCK`` candidate pairs (the discs in the box's x range, found in the discs sorted by
+    x). Any other disc is farther than its radius + |tol| from the segment, so its clearance is
+    above |tol| whatever the round-off: leaving it out changes no test against −tol."""
+    if len(discs) == 0:
+        return
+    lo, hi = np.minimum(a, b), np.maximum(a, b)
+    g = discs[:, 2] + (abs(tol) + 1e-6)
+    order = np.argsort(discs[:, 0], kind="stable")
+    xs, reach = discs[order, 0], float(g.max())
+    left = np.searchsorted(xs, lo[:, 0] - reach, side="left")
+    count = np.searchsorted(xs, hi[:, 0] + reach, side="right") - left
+    ends = np.cumsum(count)
+    start = 0
+    while start < len(a):
+        before = int(ends[start] - count[start])
+        stop = max(start + 1, int(np.searchsorted(ends, before + _BLOCK, side="right")))
+        c = count[start:stop]
+        i = np.repeat(np.arange(start, stop), c)
+        j = order[np.repeat(left[start:stop] - np.cumsum(c) + c, c) + np.arange(c.sum())]
+        near = (discs[j, 0] > lo[i, 0] - g[j]) & (discs[j, 0] < hi[i, 0] + g[j])
+        near &= (discs[j, 1] > lo[i, 1] - g[j]) & (discs[j, 1] < hi[i, 1] + g[j])
+        yield i[near], j[near]
+        start = stop
 
 
 def _segments_rect_dist(

@@ -208,12 +208,10 @@ def _add_arcs(
         t = th + np.linspace(0.0, dth, m)
         samples.append(circ[c, :2] + r * np.column_stack([np.cos(t), np.sin(t)]))
         owner.append(np.full(m, n))
-    clr = scene.points_clearance(np.vstack(samples))
-    own_arc = np.concatenate(owner)
-    worst = np.full(len(arcs), np.inf)
-    np.minimum.at(worst, own_arc, clr)
+    free = np.ones(len(arcs), dtype=bool)
+    free[np.concatenate(owner)[~scene.points_free_mask(np.vstack(samples), ARC_TOL)]] = False
     for n, (u, v, c, _th, dth) in enumerate(arcs):
-        if worst[n] >= -ARC_TOL:
+        if free[n]:
             d = float(circ[c, 2] * dth)
             adj[u].append((v, d, c))
             adj[v].append((u, d, c))

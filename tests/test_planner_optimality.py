@@ -103,3 +103,60 @@ def test_reference_statuses() -> None:
     assert math.isinf(shortest_path_length(fld, ring, (-10.0, 0.0), (0.0, 0.0)))
     assert shortest_path(fld, ring, (-10.0, 0.0), (0.0, 0.0)).status is PathStatus.NO_PATH
     assert shortest_path(fld, [], (-10.0, 0.0), (0.0, 0.0)).status is PathStatus.EXACT
+
+
+def _crowded(n: int, seed: int) -> list[Disc | Box]:
+    rng = np.random.default_rng(seed)
+    obs: list[Disc | Box] = [
+        Disc(float(x), float(y), float(r))
+        for x, y, r in rng.uniform((-14.0, -9.5, 0.2), (14.0, 9.5, 0.3), size=(n, 3))
+    ]
+    return obs + [Box(2.0, 3.0, 1.0, 0.4, 0.3), Box(-6.0, -2.0, 0.3, 2.0, -1.0)]
+
+
+@pytest.mark.parametrize("block", [16, 1 << 20])
+def test_vectorised_masks_in_blocks_match_the_dense_clearance(
+    block: int, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # The reference's masks go in blocks and measure a disc only near it (planner.collision
+    # _near_discs); the answer must be the dense one to the bit, also for the bitangents, which
+    # touch their own circles (clearance ~0, within the tolerance).
+    from planner import collision
+    from planner.reference import SEGMENT_TOL, _bitangents, _circles
+
+    monkeypatch.setattr(collision, "_BLOCK", block)
+    scene = Scene.build(Field.robocup3d(), _crowded(20, 7), 0.2, 0.05)
+    rng = np.random.default_rng(3)
+    ta, tb, _, _ = _bitangents(_circles(scene))
+    a = np.vstack([ta, rng.uniform((-15.0, -10.0), (15.0, 10.0), size=(500, 2))])
+    b = np.vstack([tb, a[-500:] + rng.normal(0.0, 2.0, size=(500, 2))])
+    for tol in (SEGMENT_TOL, 0.0, 0.3, -0.1):
+        pts = np.vstack([a, b])
+        assert np.array_equal(scene.points_free_mask(pts, tol), scene.points_clearance(pts) >= -tol)
+        d = b - a
+        w = scene.discs[None, :, :2] - a[:, None, :]
+        t = np.clip((w * d[:, None, :]).sum(axis=2) / (d * d).sum(axis=1)[:, None], 0.0, 1.0)
+        e = w - t[:, :, None] * d[:, None, :]
+        dense = (np.sqrt((e * e).sum(axis=2)) - scene.discs[None, :, 2] >= -tol).all(axis=1)
+        ends = (scene.points_clearance(a) >= -tol) & (scene.points_clearance(b) >= -tol)
+        for cx, cy, c, s, hx, hy, r in scene.boxes:
+            dense &= (
+                collision._segments_rect_dist(a - (cx, cy), b - (cx, cy), c, s, hx, hy) >= r - tol
+            )
+        got = scene.segments_free_mask(a, b, tol)
+        assert np.array_equal(got, dense & ends)
+        assert 0 < got.sum() < len(got)
+
+
+def test_reference_length_does_not_depend_on_the_block_size(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    from planner import collision
+
+    fld, obs = Field.robocup3d(), _crowded(30, 11)
+    ref = shortest_path(fld, obs, (-14.0, 0.0), (14.0, 0.5))
+    monkeypatch.setattr(collision, "_BLOCK", 64)
+    small = shortest_path(fld, obs, (-14.0, 0.0), (14.0, 0.5))
+    assert ref.status is PathStatus.EXACT
+    assert small.length == ref.length
+    assert np.array_equal(small.points, ref.points)
