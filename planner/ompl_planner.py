@@ -112,6 +112,12 @@ OPTIMIZING: frozenset[PlannerName] = frozenset(PLANNERS) - {PlannerName.RRT_CONN
 #: Planners that run OMPL threads: their timed runs get OMPL's wall-clock termination, their
 #: iteration-bounded runs grow and query the roadmap themselves (``_run_roadmap``).
 THREADED: frozenset[PlannerName] = frozenset({PlannerName.PRM_STAR})
+#: Planners whose planner data is never read: OMPL's BIT*::getPlannerData puts every sample into
+#: a function-static set that lives until the process exits (ImplicitGraph::getGraphAsPlannerData,
+#: "liveStates"), and each sample holds the space information, hence the motion validator, the
+#: validity checker and the scene: about 1 MB more per plan, and nanobind's "leaked instances"
+#: report at exit. Their ``states`` are the valid states their solves checked instead.
+NO_PLANNER_DATA: frozenset[PlannerName] = frozenset({PlannerName.BIT_STAR})
 #: Share of ``time_limit`` that optimising planners spend solving (the rest simplifies).
 SOLVE_SHARE = 0.9
 #: Extension range [m] of the ``RANGED`` planners. OMPL's default (0.2 × extent ≈ 7 m here) left
@@ -163,8 +169,10 @@ class Path:
     status is exact or approximate (an approximate path ends short of the goal). ``length`` [m] is
     the polyline length (inf without a path). Times in s; ``iterations`` counts termination
     condition checks during the solves of all runs; ``states`` the planner-data vertices (tree
-    or roadmap states) of all runs together. ``exit_note`` says how the path first leaves an
-    obstacle's margin its start lay in (``plan_path``'s ``escape``; '' when it did not).
+    or roadmap states) of all runs together (for ``NO_PLANNER_DATA`` planners, BIT*, the states
+    their solves found valid: samples, start and goal). ``exit_note`` says how the path first
+    leaves an obstacle's margin its start lay in (``plan_path``'s ``escape``; '' when it did
+    not).
     """
 
     waypoints: np.ndarray
@@ -421,7 +429,8 @@ class _Problem:
     """The OMPL problem of one solve: space information ``si``, ``setup``, ``objective``, and the
     state space and motion validator, kept here so that they live as long as the problem does;
     ``frozen[0]`` True makes every state and motion invalid (a roadmap query that may not grow the
-    roadmap: module docstring, "Seeding")."""
+    roadmap: module docstring, "Seeding"); ``valid[0]`` counts the valid states when built with
+    ``count_valid``."""
 
     si: object
     setup: object
@@ -429,15 +438,19 @@ class _Problem:
     space: object
     validator: object
     frozen: list[bool]
+    valid: list[int]
 
 
-def _problem(scene: Scene, s: tuple[float, ...], g: tuple[float, ...]) -> _Problem:
+def _problem(
+    scene: Scene, s: tuple[float, ...], g: tuple[float, ...], *, count_valid: bool = False
+) -> _Problem:
     """The (x, y) space of ``scene`` with its exact point and segment tests, start ``s`` and goal
-    ``g``, and the path-length objective."""
+    ``g``, and the path-length objective; ``count_valid`` counts the states found valid."""
     from ompl import base as ob
     from ompl import geometric as og
 
     frozen = [False]
+    valid = [0]
 
     class SegmentValidator(ob.MotionValidator):
         def checkMotion(self, a, b, *rest):  # noqa: ANN001, ANN202 - OMPL callback
@@ -453,7 +466,16 @@ def _problem(scene: Scene, s: tuple[float, ...], g: tuple[float, ...]) -> _Probl
     sp.setBounds(bounds)
     si = ob.SpaceInformation(sp)
     point_free = scene.point_free
-    si.setStateValidityChecker(lambda st: not frozen[0] and point_free(st[0], st[1]))
+    if count_valid:
+
+        def state_free(st) -> bool:  # noqa: ANN001 - OMPL callback
+            ok = not frozen[0] and point_free(st[0], st[1])
+            valid[0] += ok
+            return ok
+
+        si.setStateValidityChecker(state_free)
+    else:
+        si.setStateValidityChecker(lambda st: not frozen[0] and point_free(st[0], st[1]))
     validator = SegmentValidator(si)
     si.setMotionValidator(validator)
     si.setStateValidityCheckingResolution(0.01 / sp.getMaximumExtent())
@@ -464,7 +486,7 @@ def _problem(scene: Scene, s: tuple[float, ...], g: tuple[float, ...]) -> _Probl
     ss.setStartAndGoalStates(a, b, 1e-6)
     objective = ob.PathLengthOptimizationObjective(si)
     ss.setOptimizationObjective(objective)
-    return _Problem(si, ss, objective, sp, validator, frozen)
+    return _Problem(si, ss, objective, sp, validator, frozen, valid)
 
 
 def _simplified(
@@ -532,7 +554,7 @@ def _solve(
     from ompl import base as ob
 
     _seed_ompl(seed)
-    problem = _problem(scene, s, g)
+    problem = _problem(scene, s, g, count_valid=name in NO_PLANNER_DATA)
     si, ss = problem.si, problem.setup
     # The budget starts here: the first call in a process pays OMPL's import (~50 ms) before it.
     t0 = time.perf_counter()
@@ -561,6 +583,7 @@ def _solve(
             pl.setRange(TREE_RANGE)
         ss.setPlanner(pl)
         ss.getProblemDefinition().clearSolutionPaths()
+        valid_before = problem.valid[0]
         if name in THREADED and max_iterations is not None:
             found = _run_roadmap(
                 pl, problem, max_iterations=max_iterations, count=count, hard_end=hard_end,
@@ -575,9 +598,12 @@ def _solve(
         results.append(found.status)
         if run == 0:
             tally.t_first = found.t_first
-        data = ob.PlannerData(si)
-        pl.getPlannerData(data)
-        tally.states += int(data.numVertices())
+        if name in NO_PLANNER_DATA:
+            tally.states += problem.valid[0] - valid_before
+        else:
+            data = ob.PlannerData(si)
+            pl.getPlannerData(data)
+            tally.states += int(data.numVertices())
         if cancel():
             cancelled = True
             break

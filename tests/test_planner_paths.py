@@ -224,3 +224,25 @@ def test_repeated_plans_do_not_spam_the_reseed_error() -> None:
     assert out.stdout.strip() == "done"
     assert "Random number generation already started" not in out.stderr, out.stderr
     assert "Error" not in out.stderr, out.stderr
+
+
+_LEAK_SCRIPT = """
+from planner import PLANNERS, plan_path
+from planner.bench import robot_field
+fld, obs, s, g = robot_field(1)
+for name in PLANNERS:
+    p = plan_path(fld, obs, s, g, planner=name, seed=1, max_iterations=100)
+    assert p.ok and p.states > 0, p
+print("done")
+"""
+
+
+def test_plans_leave_no_ompl_objects_alive_at_exit() -> None:
+    # nanobind reports at exit every bound object still alive then; BIT*'s planner data kept its
+    # samples, and through them the space information, validator and scene, until exit
+    # (planner.ompl_planner.NO_PLANNER_DATA): 25-37 "leaked" lines on stderr, ~1 MB per plan.
+    out = subprocess.run(
+        [sys.executable, "-c", _LEAK_SCRIPT], capture_output=True, text=True, check=True
+    )
+    assert out.stdout.strip() == "done"
+    assert "nanobind: leaked" not in out.stderr, out.stderr
