@@ -74,6 +74,7 @@ import numpy as np
 from planner.errors import EmptyPath, PlannerError
 from sim.gait import GaitParams, Rotate, Stop, Translate, nb_steps
 from sim.gait.errors import GaitError
+from sim.gait.footsteps import CEIL_TOL
 from sim.gait.frames import Pose, compose, relative, wrap_angle
 from sim.gait.stepping import chain_duration, corner_cut
 from sim.gait.translation import T_MAX, T_MIN, walk_steps
@@ -160,7 +161,7 @@ def rotate_time(angle: float, params: GaitParams, step_time: float | None = None
     the engine's turn plan duration when available, else T1 + T(0) + 2n·T + T(0) + T1 with
     n = ⌈|θ|/θmax⌉ and T(0) = T/2."""
     t = params.turn_step_time if step_time is None else step_time
-    n = max(1, math.ceil(abs(angle) / params.max_step_turn - 1e-9))
+    n = max(1, math.ceil(abs(angle) / params.max_step_turn - CEIL_TOL))
     # cached per 1e-6 rad: the heading programme asks for many equal angles
     plan = _turn_plan(round(angle, 6), t, params) if abs(angle) > 0.0 else None
     if plan is not None:
@@ -173,7 +174,7 @@ def _rotate_time_by_steps(angle: float, params: GaitParams) -> float:
     with the same step count n = ⌈|θ|/θmax⌉. The duration hardly depends on θ within one n, and
     one engine turn plan costs 1–2 ms, so evaluating it per distinct angle (hundreds per path)
     made a decomposition take ~0.2 s; per n it is cached after the first few plans."""
-    n = max(1, math.ceil(abs(angle) / params.max_step_turn - 1e-9))
+    n = max(1, math.ceil(abs(angle) / params.max_step_turn - CEIL_TOL))
     return rotate_time(round(math.copysign(n * params.max_step_turn, angle), 6), params)
 
 
@@ -215,7 +216,7 @@ def chained_translate_time(forward: float, sideways: float, params: GaitParams) 
 def chained_rotate_time(angle: float, params: GaitParams) -> float:
     """Time [s] a turn in place adds to a chained walk: 2n primitives of the turn T_st, plus the
     wide stance's opening step (the closing one is left out inside a chain)."""
-    n = max(1, math.ceil(abs(angle) / params.max_step_turn - 1e-9))
+    n = max(1, math.ceil(abs(angle) / params.max_step_turn - CEIL_TOL))
     wide = n * params.max_step_turn > math.radians(10.0)
     return (2 * n + (1 if wide else 0)) * params.turn_step_time
 
@@ -403,7 +404,7 @@ def approach_arc(last: Translate, turn: float, params: GaitParams) -> list[Trans
             best = th
     th = best
     if th >= MIN_ROTATION:
-        n_open = math.ceil(th / params.arc_turn_max - 1e-9)
+        n_open = math.ceil(th / params.arc_turn_max - CEIL_TOL)
         c_min = (2 * n_open + 2) * params.max_step_x
         c = min(length, 2.0 * APPROACH_BULGE / math.tan(th / 4.0))
         c = max(c, c_min)

@@ -22,6 +22,7 @@ from sim.gait import GaitParams, Rotate, Translate, nb_steps
 from sim.gait.footsteps import EPS
 from sim.gait.frames import compose, se2_exp, se2_log
 from sim.gait.requests import MAX_ANGLE, MAX_CENTER_X, MAX_DISTANCE
+from sim.gait.stepping import corner_cut
 
 P = GaitParams()
 
@@ -189,3 +190,18 @@ def test_estimate_matches_the_engine(req: Translate | Rotate) -> None:
     actual = samples[-1].t
     est = estimate_time([req], P)
     assert abs(est - actual) <= max(0.05 * actual, P.step_time), (req, est, actual)
+
+
+@pytest.mark.parametrize(
+    ("deg", "d"), [(10.0, 0.140), (20.0, 0.141), (30.0, 0.215), (40.0, 0.219), (45.0, 0.295)]
+)
+def test_corner_cut_at_and_just_above_multiples_of_the_arc_turn_step(deg: float, d: float) -> None:
+    # planner.decompose module docstring: d = 0.140 / 0.141 / 0.215 / 0.295 m at 10 / 20 / 30 /
+    # 45 deg with the default gait (40 deg: 2 x 20 deg, 2*2 + 2 steps of 0.07 m); a heading
+    # change one ulp above a multiple of the 20 deg arc step (20 deg from a heading difference is
+    # 0.34906585039886595 rad, Δ_arc 0.3490658503988659) needs no extra opening step: it was
+    # 0.212 m at 20 deg.
+    assert math.degrees(P.arc_turn_max) == 20.0
+    a = math.radians(deg)
+    for turn in (a, math.nextafter(a, 1.0), math.nextafter(a, 0.0), -math.nextafter(a, 1.0)):
+        assert corner_cut(turn, P) == pytest.approx(d, abs=5e-4), (deg, turn)

@@ -16,6 +16,11 @@ from sim.gait.errors import GaitError
 
 #: Tolerance ε of the paper's step-count procedure [m] (LIP_MATH §3.3).
 EPS = 0.001
+#: Round-off allowance of step-count ceilings, n = ⌈x/limit − CEIL_TOL⌉ (turn and arc steps): a
+#: turn that is a multiple of its step limit up to round-off (20° as a heading difference,
+#: 0.34906585039886595 rad, against Δ_arc = 0.3490658503988659) takes that many steps, not one
+#: more.
+CEIL_TOL = 1e-9
 #: Smallest gap kept between the two sole rectangles [m].
 FOOT_CLEARANCE = 0.005
 

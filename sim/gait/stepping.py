@@ -154,6 +154,7 @@ from dataclasses import dataclass
 
 from sim.gait.errors import InfeasibleStep
 from sim.gait.footsteps import (
+    CEIL_TOL,
     EPS,
     FOOT_CLEARANCE,
     hull_points,
@@ -259,7 +260,7 @@ def translate_footholds(
     lx, ly = params.max_step_x * speed, params.max_step_y * speed
     turn_max = params.arc_turn_max
     opening = Side.LEFT if dth > 0 else Side.RIGHT
-    n_open_min = math.ceil(abs(dth) / turn_max - 1e-9) if abs(dth) > 1e-9 else 0
+    n_open_min = math.ceil(abs(dth) / turn_max - CEIL_TOL) if abs(dth) > 1e-9 else 0
     lead = 1 if vy > EPS else (-1 if vy < -EPS else 0)
     a = params.half_spacing
     n = nb_steps(vx, vy, lx, ly)
@@ -362,9 +363,10 @@ def corner_cut(turn: float, params: GaitParams) -> float:
     """Distance d [m] before and after a corner of heading change ``turn`` [rad] where a forward
     arc replaces it (section 3): the arc from A (d before) to B (d after) has chord 2d·cos(Δ/2),
     radius R = d·cos(Δ/2)/sin(Δ/2), and needs ⌈|Δ|/Δ_arc⌉ opening steps plus two straight ones
-    of ℓx; it passes d·tan(|Δ|/4) inside the corner point."""
+    of ℓx (the ceiling with ``CEIL_TOL``, as the arc's own opening steps); it passes d·tan(|Δ|/4)
+    inside the corner point."""
     a = abs(turn)
-    steps = 2 * math.ceil(a / params.arc_turn_max) + 2
+    steps = 2 * math.ceil(a / params.arc_turn_max - CEIL_TOL) + 2
     arc = steps * params.max_step_x
     radius = arc / a
     return radius * math.sin(a / 2) / math.cos(a / 2)
