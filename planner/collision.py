@@ -17,9 +17,12 @@ Two implementations of the same geometry:
   without its two end-point checks, for callers that know them (``ompl_planner.tighten`` tests
   each sample's point once per round instead of once per segment: 7.4 → 2.8 ms per tightening
   over 134 soccer paths, the same output to the bit).
-* ``Scene.points_clearance`` / ``Scene.segments_clearance``: vectorised numpy versions returning
-  the signed clearance [m] (distance to the nearest grown boundary, negative inside), used by the
-  reference shortest path and by tests' diagnostics.
+* ``Scene.points_clearance``: vectorised numpy version returning the signed clearance [m]
+  (distance to the nearest grown boundary, negative inside), for tests' diagnostics and the
+  escape search; ``Scene.points_free_mask`` / ``Scene.segments_free_mask``: vectorised free tests
+  (clearance ≥ −tol) for the reference shortest path, measuring a disc only from the points and
+  segments near it and working in blocks of ``_BLOCK`` pairs, so that memory stays bounded
+  (~150 000 bitangents against 256 discs: 2.6 GB in one broadcast).
 """
 
 from __future__ import annotations
