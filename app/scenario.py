@@ -25,7 +25,7 @@ from enum import StrEnum
 from pathlib import Path
 
 from app.errors import InvalidScenario
-from app.soccer.spec import Role, SoccerSpec, parse_soccer
+from app.soccer.spec import Role, SoccerSpec, check_starts, parse_soccer
 from planner import PLANNERS, Box, Disc, Field, PlannerName, plan_path
 from planner.errors import PlannerError
 from planner.field import KINDS as FIELD_KINDS
@@ -713,6 +713,8 @@ def parse_scenario(text: str, path: str = "<string>", name: str | None = None) -
         orr = _Reader(path, text, o, f"obstacles[{i}]", "obstacles", nth=i)
         obstacles.append(replace(_obstacle(orr, kind), number=i))
         orr.finish()
+    if soccer is not None:  # starts clear of the ball, the goals and the obstacles
+        check_starts(soccer, kind, obstacles, path, text)
 
     read = []
     for i, ev in enumerate(top.get("events", list, [])):
@@ -735,8 +737,12 @@ def parse_scenario(text: str, path: str = "<string>", name: str | None = None) -
     goto = soccer is not None and any(r.role is Role.GOTO for r in soccer.robots)
     # a match without a robot sent to a goal pose plays for a goal
     default_expect = Expect.GOAL if soccer is not None and not goto else ds.expect
+    # a match is judged by a goal or by robots at their goal poses: only those are offered
+    expects = tuple(Expect) if soccer is None else (Expect.GOAL, Expect.REACHED)
+    if soccer is not None and sr.has("expect") and sr.table["expect"] == Expect.NO_PATH:
+        raise sr.fail("expect", "'no_path' is not a soccer outcome: one of goal, reached")
     success = SuccessCriteria(
-        expect=Expect(sr.choice("expect", tuple(Expect), default_expect)),
+        expect=Expect(sr.choice("expect", expects, default_expect)),
         position_tol=sr.get(
             "position_tol", float, ds.position_tol, within=SCENARIO_BOUNDS["position_tol"]
         ),
@@ -750,8 +756,6 @@ def parse_scenario(text: str, path: str = "<string>", name: str | None = None) -
             raise sr.fail("expect", "'goal' needs a [ball] and [[robots]]")
         case Expect.REACHED if soccer is not None and not goto:
             raise sr.fail("expect", "'reached' needs a robot with a goal (goal_x, goal_y)")
-        case Expect.NO_PATH if soccer is not None:
-            raise sr.fail("expect", "'no_path' is not a soccer outcome: 'goal' or 'reached'")
     sr.finish()
     top.finish()
 

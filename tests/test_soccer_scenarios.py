@@ -138,3 +138,85 @@ def test_more_robots_than_a_pitch_holds_are_refused_at_the_first_one_too_many() 
 def test_shipped_soccer_scenarios_load(name: str) -> None:
     sc = load_scenario(name)
     assert sc.soccer is not None and sc.field_kind == "spl"
+
+
+def _one(ball: tuple[float, float], robot: tuple[float, float], extra: str = "") -> str:
+    """An SPL match: the ball and one blue robot at the given points, then ``extra``."""
+    return (
+        f'[field]\nkind = "spl"\n\n[ball]\nx = {ball[0]}\ny = {ball[1]}\n\n'
+        f'[[robots]]\nteam = "blue"\nx = {robot[0]}\ny = {robot[1]}\n\n{extra}'
+    )
+
+
+def _refused(text: str, key: str, needle: str, nth: int = 0) -> InvalidScenario:
+    with pytest.raises(InvalidScenario) as e:
+        parse_scenario(text, "m.toml")
+    assert e.value.key == key, e.value
+    assert e.value.line == _line_of(text, needle, nth), e.value
+    return e.value
+
+
+def test_a_robot_starting_on_the_ball_is_refused_with_the_distance() -> None:
+    """A robot on the ball carried it sideways between its feet for 23 s. Its disc (the
+    planner's robot radius) must clear the ball (the SPL ball's radius): 0.25 m between
+    centres."""
+    from planner.limits import DEFAULT_ROBOT_RADIUS
+    from sim.physics.ball import BALLS
+
+    need = DEFAULT_ROBOT_RADIUS + BALLS["spl"].radius
+    err = _refused(_one((1.0, 0.0), (1.0, 0.0)), "robots[0].x", "x = 1.0", 1)
+    assert "starts 0.00 m from the ball" in err.problem and f"{need:.2f} m" in err.problem
+    err = _refused(_one((1.0, 0.0), (0.8, 0.0)), "robots[0].x", "x = 0.8")
+    assert "starts 0.20 m from the ball" in err.problem
+    assert parse_scenario(_one((1.0, 0.0), (1.0 - need, 0.0))).soccer is not None  # touching
+
+
+def test_a_ball_or_robot_on_a_goal_post_is_refused() -> None:
+    """(4.5, 0.8) is the centre of an SPL goal post: a robot there fell at once in physics."""
+    err = _refused(_one((4.5, 0.8), (0.0, 0.0)), "ball.x", "x = 4.5")
+    assert "overlaps the goal post at (4.50, 0.80)" in err.problem
+    err = _refused(_one((1.0, 0.0), (-4.5, -0.65)), "robots[0].x", "x = -4.5")
+    assert "robot's disc (0.2 m radius)" in err.problem
+    assert "overlaps the goal post at (-4.50, -0.80)" in err.problem
+    # the ball on the goal line in the mouth, clear of the posts, is a ball like any other
+    assert parse_scenario(_one((4.5, 0.0), (0.0, 0.0))).soccer.ball == (4.5, 0.0)
+
+
+@pytest.mark.parametrize(
+    "obstacle",
+    ["x = {x}\ny = {y}\nradius = 0.3\n",
+     'kind = "box"\nx = {x}\ny = {y}\nsize_x = 0.4\nsize_y = 1.0\nyaw_deg = 30.0\n'],
+)  # fmt: skip
+def test_a_ball_or_robot_start_inside_an_obstacle_is_refused(obstacle: str) -> None:
+    """The attacker stood for the whole match, and events.log said nothing."""
+    around_ball = "[[obstacles]]\n" + obstacle.format(x=1.0, y=0.2)
+    err = _refused(_one((1.0, 0.0), (-1.0, 0.0), around_ball), "ball.x", "x = 1.0")
+    assert "overlaps obstacles[0] at (1.00, 0.20)" in err.problem
+    around_robot = "[[obstacles]]\n" + obstacle.format(x=-1.0, y=0.2)
+    err = _refused(_one((1.0, 0.0), (-1.0, 0.0), around_robot), "robots[0].x", "x = -1.0")
+    assert "overlaps obstacles[0] at (-1.00, 0.20)" in err.problem
+    clear = "[[obstacles]]\n" + obstacle.format(x=0.0, y=2.0)
+    assert len(parse_scenario(_one((1.0, 0.0), (-1.0, 0.0), clear)).obstacles) == 1
+
+
+def test_an_obstacle_marked_as_the_ball_is_refused_in_a_match() -> None:
+    """It was dropped without a word (the match has its own ball)."""
+    text = _one((1.0, 0.0), (-1.0, 0.0), "[[obstacles]]\nx = 2.0\ny = 1.0\nball = true\n")
+    err = _refused(text, "obstacles[0].ball", "ball = true")
+    assert "the match has its own ball" in err.problem
+
+
+def test_a_robots_or_ball_table_of_the_wrong_kind_is_named_at_its_header() -> None:
+    """[robots] instead of [[robots]] was reported at line 1."""
+    text = _one((1.0, 0.0), (-1.0, 0.0)).replace("[[robots]]", "[robots]")
+    err = _refused(text, "robots", "[robots]")
+    assert "expected an array of tables [[robots]], got a table" in err.problem
+    text = _one((1.0, 0.0), (-1.0, 0.0)).replace("[ball]", "[[ball]]")
+    err = _refused(text, "ball", "[[ball]]")
+    assert "expected a table [ball], got an array" in err.problem
+
+
+def test_a_bad_expect_in_a_match_lists_only_the_outcomes_a_match_accepts() -> None:
+    text = _one((1.0, 0.0), (-1.0, 0.0), '[success]\nexpect = "won"\n')
+    err = _refused(text, "success.expect", "expect")
+    assert "must be one of goal, reached; got 'won'" in err.problem

@@ -6,6 +6,12 @@ the field: RoboCup 3D or SPL, sim/physics/ball.py). Each ``[[robots]]`` table: `
 or a goal pose ``goal_x``, ``goal_y``, ``goal_yaw_deg`` (role ``goto``: it walks there and stays).
 Two robots closer than ``MIN_START_SEPARATION`` at the start, a ball off the field or an unknown
 team or role are ``InvalidScenario`` naming the file, line and key, like every other key.
+
+Starts are checked against what stands on the field (:func:`check_starts`, once the file's
+``[[obstacles]]`` are read): a robot's disc (the planner's ``DEFAULT_ROBOT_RADIUS``) overlapping
+the ball (its radius from sim/physics/ball.py), or the ball's or a robot's disc overlapping a goal
+post, a goal's side net (planner/field.py) or an obstacle, is refused on the robot's or the
+ball's ``x``; so is an obstacle marked ``ball = true`` (the match has its own ball).
 """
 
 from __future__ import annotations
@@ -15,8 +21,13 @@ import re
 from dataclasses import dataclass
 from enum import StrEnum
 
+import numpy as np
+
 from app.errors import InvalidScenario
+from planner import Box, Disc, Field
+from planner.limits import DEFAULT_ROBOT_RADIUS
 from sim.physics.arena import MAX_ROBOTS
+from sim.physics.ball import BALLS
 
 #: Two robots' start poses must be at least this far apart [m]: two NAO soles side by side span
 #: 0.18 m, so closer starts overlap (the planner's robot disc is 0.2 m).
@@ -89,7 +100,7 @@ def _table_line(text: str, key: str) -> int:
 def parse_soccer(top, path: str, text: str, kind: str) -> SoccerSpec | None:  # noqa: ANN001
     """``[ball]`` and ``[[robots]]`` of the scenario's top table reader ``top`` (None if the file
     has neither). Raises ``InvalidScenario`` with file, line and key."""
-    from app.scenario import _coordinate, _pose, _Reader, _yaw
+    from app.scenario import _coordinate, _pose, _Reader, _show, _yaw
 
     if not (top.has("ball") or top.has("robots")):
         return None
@@ -99,6 +110,12 @@ def parse_soccer(top, path: str, text: str, kind: str) -> SoccerSpec | None:  # 
             raise InvalidScenario(path, key, problem, _table_line(text, key))
     if not top.has("ball"):
         raise top.fail("ball", "missing table [ball]: [[robots]] play with a ball")
+    # a table of the wrong kind is named at its header ([[ball]], [robots]), not at line 1
+    for key, kind_, words in (("ball", dict, "a table [ball]"),
+                              ("robots", list, "an array of tables [[robots]]")):  # fmt: skip
+        if top.has(key) and not isinstance(top.table[key], kind_):
+            problem = f"expected {words}, got {_show(top.table[key])}"
+            raise InvalidScenario(path, key, problem, _table_line(text, key))
     br = _Reader(path, text, top.get("ball", dict), "ball", "ball")
     ball = (_coordinate(br, kind, "x"), _coordinate(br, kind, "y"))
     br.finish()
@@ -137,3 +154,69 @@ def parse_soccer(top, path: str, text: str, kind: str) -> SoccerSpec | None:  # 
         r.finish()
         robots.append(RobotSpec(team, pose.x, pose.y, pose.yaw, role, goal))
     return SoccerSpec(ball, tuple(robots))
+
+
+def gap(shape: Disc | Box, x, y):  # noqa: ANN001, ANN201 - floats or numpy arrays
+    """Signed distance [m] from the point(s) (x, y) to the boundary of the planner obstacle
+    ``shape``: positive outside, negative inside (numpy arrays in, an array out)."""
+    if isinstance(shape, Disc):
+        return np.hypot(np.subtract(x, shape.x), np.subtract(y, shape.y)) - shape.radius
+    c, s = math.cos(shape.yaw), math.sin(shape.yaw)
+    dx, dy = np.subtract(x, shape.x), np.subtract(y, shape.y)
+    u = np.abs(c * dx + s * dy) - 0.5 * shape.size_x
+    v = np.abs(-s * dx + c * dy) - 0.5 * shape.size_y
+    return np.hypot(np.maximum(u, 0.0), np.maximum(v, 0.0)) + np.minimum(np.maximum(u, v), 0.0)
+
+
+def goal_structure(fld: Field) -> list[tuple[str, Disc | Box]]:
+    """The goals' posts and side nets of ``fld``, each with its name for a message. (The back
+    nets lie a goal's depth behind the line, out of reach of a ball or a robot on the field.)"""
+    out: list[tuple[str, Disc | Box]] = []
+    out += [(f"the goal post at ({d.x:.2f}, {d.y:.2f})", d) for d in fld.goal_posts()]
+    out += [(f"the goal's side net at ({b.x:.2f}, {b.y:.2f})", b) for b in fld.goal_nets()]
+    return out
+
+
+def check_starts(soccer: SoccerSpec, kind: str, obstacles, path: str, text: str) -> None:  # noqa: ANN001
+    """Refuse (``InvalidScenario`` on the key, module docstring) starts that overlap: a robot's
+    disc (``DEFAULT_ROBOT_RADIUS``) and the ball, the ball or a robot's disc and a goal post, a
+    side net or one of ``obstacles`` (the file's ``ObstacleSpec``, in file order); and an
+    obstacle marked ``ball = true``."""
+    from app.scenario import _Reader
+
+    def reader(where: str, header: str, nth: int = 0) -> _Reader:
+        return _Reader(path, text, {}, where, header, nth=nth)
+
+    for i, o in enumerate(obstacles):
+        if o.is_ball:
+            raise reader(f"obstacles[{i}]", "obstacles", i).fail(
+                "ball", "the match has its own ball: give it in [ball], not as an obstacle"
+            )
+    things = goal_structure(Field.by_kind(kind))
+    for i, o in enumerate(obstacles):
+        things.append((f"obstacles[{i}] at ({o.x:.2f}, {o.y:.2f})", o.planner_obstacle()))
+    r_ball = BALLS[kind].radius
+    bx, by = soccer.ball
+    for name, shape in things:
+        d = float(gap(shape, bx, by))
+        if d < r_ball:
+            raise reader("ball", "ball").fail(
+                "x", f"the ball ({r_ball:g} m radius) at ({bx:.2f}, {by:.2f}) overlaps {name}"
+            )
+    need = DEFAULT_ROBOT_RADIUS + r_ball
+    for i, rs in enumerate(soccer.robots):
+        r = reader(f"robots[{i}]", "robots", i)
+        d = math.hypot(rs.x - bx, rs.y - by)
+        if d < need:
+            raise r.fail(
+                "x",
+                f"starts {d:.2f} m from the ball: a robot's disc ({DEFAULT_ROBOT_RADIUS:g} m) "
+                f"and the ball ({r_ball:g} m) need {need:.2f} m between centres",
+            )
+        for name, shape in things:
+            if float(gap(shape, rs.x, rs.y)) < DEFAULT_ROBOT_RADIUS:
+                raise r.fail(
+                    "x",
+                    f"the robot's disc ({DEFAULT_ROBOT_RADIUS:g} m radius) at "
+                    f"({rs.x:.2f}, {rs.y:.2f}) overlaps {name}",
+                )
