@@ -220,3 +220,32 @@ def test_a_bad_expect_in_a_match_lists_only_the_outcomes_a_match_accepts() -> No
     text = _one((1.0, 0.0), (-1.0, 0.0), '[success]\nexpect = "won"\n')
     err = _refused(text, "success.expect", "expect")
     assert "must be one of goal, reached; got 'won'" in err.problem
+
+
+def test_the_match_figure_draws_the_obstacles_it_plays_with(tmp_path) -> None:
+    """field.png drew the goal posts only: a match's [[obstacles]] stood unseen."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from app.soccer.match import Match
+    from app.soccer.report import draw_field
+
+    extra = (
+        "[[obstacles]]\nx = 0.0\ny = 2.0\nradius = 0.3\n\n"
+        '[[obstacles]]\nkind = "box"\nx = 2.0\ny = -2.0\nsize_x = 0.4\nsize_y = 1.0\n'
+    )
+    match = Match(parse_scenario(_one((1.0, 0.0), (-1.0, 0.0), extra)), "kinematic")
+    try:
+        fig, ax = plt.subplots()
+        draw_field(ax, match)
+    finally:
+        match.close()
+    shapes = ax.patches[len(match.field.goal_posts()) :]
+    plt.close(fig)
+    assert len(shapes) == 2
+    disc, box = shapes
+    assert disc.center == pytest.approx((0.0, 2.0)) and disc.radius == pytest.approx(0.3)
+    corners = sorted(map(tuple, box.get_xy()[:4].round(6)))
+    assert corners == [(1.8, -2.5), (1.8, -1.5), (2.2, -2.5), (2.2, -1.5)]

@@ -3,8 +3,8 @@
 ``DIR/<name>/`` receives ``metrics.json`` (goal_time, ball_touches, ball_distance, scored,
 scoring_team, falls, sole_overlaps, min_robot_distance, … and per-robot metrics under
 ``robots``), ``trajectory.csv`` (per tick: t, ball x, y, then x, y, yaw, state of every robot),
-``events.log`` and ``field.png`` (robot tracks from a dot at the start to a footprint circle at
-the end, and the ball's track).
+``events.log`` and ``field.png`` (the field, its goal posts and the ``[[obstacles]]`` played,
+robot tracks from a dot at the start to a footprint circle at the end, and the ball's track).
 """
 
 from __future__ import annotations
@@ -21,6 +21,7 @@ from app.runner import Outcome, _json_safe
 from app.scenario import Expect, Scenario
 from app.soccer.match import Match
 from app.soccer.player import FOOTPRINT_RADIUS
+from planner import Disc
 
 
 def evaluate_match(sc: Scenario, m: dict) -> tuple[bool, str]:
@@ -86,6 +87,23 @@ def play_match(sc: Scenario, out_dir: Path, progress=None) -> Outcome:  # noqa: 
     return Outcome(sc.name, ok, verdict, metrics, str(out_dir))
 
 
+def draw_field(ax, match: Match) -> None:  # noqa: ANN001 - a matplotlib Axes
+    """The field lines, the goal posts and the match's ``[[obstacles]]`` (the static bodies it
+    plays with: discs and boxes, in grey) on ``ax``."""
+    from matplotlib.patches import Circle, Polygon
+
+    for seg in match.field.lines():
+        ax.plot(seg[:, 0], seg[:, 1], color="0.75", linewidth=0.8, zorder=0)
+    for d in match.field.goal_posts():
+        ax.add_patch(Circle((d.x, d.y), d.radius, color="0.3"))
+    for i, o in enumerate(match.static_obstacles):
+        style = {"color": "0.55", "label": "obstacles" if i == 0 else None}
+        if isinstance(o, Disc):
+            ax.add_patch(Circle((o.x, o.y), o.radius, **style))
+        else:
+            ax.add_patch(Polygon(o.corners(), closed=True, **style))
+
+
 def _field_figure(path: Path, sc: Scenario, match: Match, rows: list[tuple]) -> None:
     import matplotlib
 
@@ -94,10 +112,7 @@ def _field_figure(path: Path, sc: Scenario, match: Match, rows: list[tuple]) -> 
     from matplotlib.patches import Circle
 
     fig, ax = plt.subplots(figsize=(9, 6.5))
-    for seg in match.field.lines():
-        ax.plot(seg[:, 0], seg[:, 1], color="0.75", linewidth=0.8, zorder=0)
-    for d in match.field.goal_posts():
-        ax.add_patch(Circle((d.x, d.y), d.radius, color="0.3"))
+    draw_field(ax, match)
     colours = {"blue": "tab:blue", "red": "tab:red"}
     if rows:
         ball = np.array([r[1:3] for r in rows], dtype=float)
