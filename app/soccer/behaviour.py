@@ -6,7 +6,10 @@ States (``State``):
   to the stand-off pose ``STANDOFF`` behind the ball on the line from the aim point in the goal
   through the ball, the ball in front of one foot (planner/approach.py), and re-plans when the
   ball has moved ``BALL_MOVED`` from where the plan assumed it. The ball's position is taken
-  where it will come to rest (``ball + v·|v| / (2·c_rr·g)``, sim/physics/ball.py).
+  where it will come to rest (``ball + v·|v| / (2·c_rr·g)``, sim/physics/ball.py). When no
+  stand-off can be planned to (``STANDOFFS`` for every aim: each in an obstacle, next to a
+  robot or off the field) it stands and reports ``NO_STANDOFF``, which the match logs once as
+  an error event.
 * ``dribble`` — once the robot (at the pose its next chain starts from) has the ball ahead
   within ``ALIGN_*``, it walks through the ball towards the goal, to the pose ``PUSH_THROUGH``
   beyond the ball on the same line, one arc re-issued every period from the new ball position
@@ -94,6 +97,12 @@ CONCEDE_SIDE = 0.6
 #: ... unless it is this far from the other attacker already [m] (beyond the yield rule's
 #: ``YIELD_DISTANCE``).
 CONCEDE_CLEAR = 0.75
+#: The error a robot reports when no stand-off behind the ball (``STANDOFFS`` × the aims) can be
+#: planned to: each lies off the field, in an obstacle or in the keep-out of a robot or the ball.
+NO_STANDOFF = (
+    "robot {index}: no stand-off behind the ball can be planned to (each lies off the field, in "
+    "an obstacle or next to a robot or the ball): it stands until one can"
+)
 #: A hold or goto pose counts as reached within these [m, rad].
 HOLD_TOLERANCE = (0.1, math.radians(12.0))
 
@@ -351,6 +360,9 @@ class Behaviour:
             if status is not PathStatus.INVALID_GOAL:
                 break
             p.last_error = ""
+        if status is PathStatus.INVALID_GOAL:
+            # the match logs it once (not at every decision while it lasts): no silent standing
+            p.last_error = NO_STANDOFF.format(index=p.index)
         if status is PathStatus.INVALID_START:
             # too close to the ball or a robot to plan from here: step away from it first
             p.last_error = ""
