@@ -38,3 +38,22 @@ def test_a_player_that_cannot_plan_any_stand_off_logs_one_error() -> None:
     m = _played(_match_text((1.0, 0.0), [("blue", -1.0, 0.0)], box))
     errors = [e.message for e in m.events if e.kind == EventKind.ERROR]
     assert errors == [NO_STANDOFF.format(index=0)]
+
+
+def test_a_ball_no_red_robot_put_into_blues_goal_is_an_own_goal_and_no_success(tmp_path) -> None:
+    """soccer_midfield (blue only) with the ball in blue's goal: "goal for red at 0.02 s" passed
+    expect = "goal". Red has no robot that could have scored it: an own goal, a failure."""
+    from dataclasses import replace
+
+    from app.scenario import load_scenario
+    from app.soccer.report import play_match
+    from app.soccer.seeds import with_ball
+
+    sc = with_ball(load_scenario("soccer_midfield"), (-4.7, 0.0)).with_mode("kinematic")
+    out = play_match(replace(sc, time_limit=1.0), tmp_path)
+    m = out.metrics
+    assert m["scored"] and m["scoring_team"] == "red" and m["own_goal"]
+    assert not out.ok and out.verdict == "own goal for red at 0.02 s"
+    goals = [ln for ln in (tmp_path / "events.log").read_text().splitlines() if "goal" in ln]
+    assert len(goals) == 1
+    assert goals[0].endswith("own goal for red at t = 0.02 s (no robot touched the ball)")

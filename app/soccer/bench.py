@@ -46,7 +46,7 @@ def bench_score(modes: tuple[str, ...] = MODES, n: int = SEEDS) -> None:
             finally:
                 m.close()
             met = m.metrics
-            ok = met.scored and met.goal_time <= 60.0 and not met.fell
+            ok = met.scored and not met.own_goal and met.goal_time <= 60.0 and not met.fell
             times.append(met.goal_time if ok else float("inf"))
             first5 += ok and k < 5
             goal = f"{met.goal_time:7.2f}" if met.scored else "     --"

@@ -272,7 +272,8 @@ class SoccerSession(PacedLoop):
         goals = {"blue": 0, "red": 0}
         if met.scored:
             goals[met.scoring_team] += 1
-        tail = f" · goal at {met.goal_time:.1f} s" if met.scored else ""
+        what = "own goal" if met.own_goal else "goal"
+        tail = f" · {what} at {met.goal_time:.1f} s" if met.scored else ""
         return (
             f"blue {goals['blue']} : {goals['red']} red · touches {met.ball_touches} · "
             f"ball {met.ball_distance:.1f} m{tail}"

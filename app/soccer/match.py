@@ -40,8 +40,12 @@ at the ball the attackers' own rule holds (the clause for them too made the ``fa
 by a robot that kept it in its heading stood for most of 30 s. This keeps robots apart in
 kinematic mode, where nothing physical stops them.
 
-Goal: the ball wholly across a goal line between the posts (planner.approach.is_goal); the team
-attacking that goal scores and the match ends (``expect = "goal"``).
+Goal: the ball wholly across a goal line between the posts (planner.approach.is_goal); it counts
+for the team attacking that goal and the match ends. It is that team's goal when one of its
+robots touched the ball last (among the robots touching it at the last tick any did); otherwise
+(the defending team's robots touched it last, or none has since kick-off or since the ball was
+put down by hand) it is an own goal (``own_goal``, event "own goal for <team>"), which
+``expect = "goal"`` does not accept.
 """
 
 from __future__ import annotations
@@ -100,6 +104,8 @@ class MatchMetrics:
 
     scored: bool = False
     scoring_team: str = ""
+    #: the goal was not put in by the scoring team's robots (module docstring, "Goal")
+    own_goal: bool = False
     goal_time: float = math.nan
     ball_touches: int = 0
     ball_distance: float = 0.0
@@ -186,6 +192,7 @@ class Match:
         self.finished = False
         self._ball_prev = self.arena.ball.position.copy()
         self._touching: set[int] = set()
+        self._last_touch: set[int] = set()  # the robots touching the ball at the last such tick
         self._decisions = 0
         self._last_errors: dict[int, str] = {}
         self.ball_trail: list[np.ndarray] = []
@@ -249,6 +256,8 @@ class Match:
         self._ball_prev = ball.position.copy()
         self.ball_trail.append(ball.position.copy())
         now = set(self.arena.touches)
+        if now:
+            self._last_touch = now
         for i in now - self._touching:
             self.metrics.ball_touches += 1
             self.players[i].metrics.touches += 1
@@ -275,10 +284,14 @@ class Match:
         ball = self.arena.ball.position
         for team in Team:
             if is_goal(self.field, tuple(ball), self.ball_spec.radius, team.direction):
-                self.metrics.scored = True
+                own = not any(self.players[i].team is team for i in self._last_touch)
+                self.metrics.scored, self.metrics.own_goal = True, own
                 self.metrics.scoring_team = team.value
                 self.metrics.goal_time = self.t
-                self._event(EventKind.GOAL, f"goal for {team.value} at t = {self.t:.2f} s")
+                what = "own goal" if own else "goal"
+                self._event(
+                    EventKind.GOAL, f"{what} for {team.value} at t = {self.t:.2f} s{self._by()}"
+                )
                 return True
         hx, hy = self.field.half_size
         x, y = float(ball[0]), float(ball[1])
@@ -294,12 +307,22 @@ class Match:
             self._event(EventKind.INFO, f"ball out at ({x:.2f}, {y:.2f}): back in at {inside}")
         return False
 
+    def _by(self) -> str:
+        """Who touched the ball last, for the goal event: " (last touched by robot 0, blue)"."""
+        if not self._last_touch:
+            return " (no robot touched the ball)"
+        who = ", ".join(
+            f"robot {i}, {self.players[i].team.value}" for i in sorted(self._last_touch)
+        )
+        return f" (last touched by {who})"
+
     def _event(self, kind: EventKind, message: str) -> None:
         self.events.append(Event(self.t, kind, message))
 
     def ball_moved(self) -> None:
         """The ball was put somewhere by hand: it is the attackers' new target at once."""
         self._ball_prev = self.arena.ball.position.copy()
+        self._last_touch = set()  # a ball put down by hand is no robot's touch
         for b in self.behaviours:
             b.retarget()
 
@@ -449,6 +472,7 @@ class Match:
             "mode": self.mode,
             "scored": m.scored,
             "scoring_team": m.scoring_team,
+            "own_goal": m.own_goal,
             "goal_time": m.goal_time,
             "ball_touches": m.ball_touches,
             "ball_distance": m.ball_distance,

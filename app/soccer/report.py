@@ -1,7 +1,7 @@
 """The runner's side of a soccer scenario: play the match, judge it, write its files.
 
 ``DIR/<name>/`` receives ``metrics.json`` (goal_time, ball_touches, ball_distance, scored,
-scoring_team, falls, sole_overlaps, min_robot_distance, … and per-robot metrics under
+scoring_team, own_goal, falls, sole_overlaps, min_robot_distance, … and per-robot metrics under
 ``robots``), ``trajectory.csv`` (per tick: t, ball x, y, then x, y, yaw, state of every robot),
 ``events.log`` and ``field.png`` (the field, its goal posts and the ``[[obstacles]]`` played,
 robot tracks from a dot at the start to a footprint circle at the end, and the ball's track).
@@ -35,6 +35,8 @@ def evaluate_match(sc: Scenario, m: dict) -> tuple[bool, str]:
         case Expect.GOAL:
             if not m["scored"]:
                 return False, f"no goal in {m['sim_time']:.1f} s"
+            if m["own_goal"]:  # not put in by the scoring team's robots (match.py, "Goal")
+                return False, f"own goal for {m['scoring_team']} at {m['goal_time']:.2f} s"
             return True, f"goal for {m['scoring_team']} at {m['goal_time']:.2f} s"
         case Expect.REACHED:
             if not any(r["role"] == "goto" for r in m["robots"]):
