@@ -57,3 +57,36 @@ def test_a_ball_no_red_robot_put_into_blues_goal_is_an_own_goal_and_no_success(t
     goals = [ln for ln in (tmp_path / "events.log").read_text().splitlines() if "goal" in ln]
     assert len(goals) == 1
     assert goals[0].endswith("own goal for red at t = 0.02 s (no robot touched the ball)")
+
+
+def test_a_ball_put_back_after_going_out_lands_clear_of_every_robot() -> None:
+    """A robot stands at (0, 2.7), 0.3 m inside the SPL side line; the ball out at (0, 3.1) was
+    put back at (0.0, 2.7), on the robot's centre. Now at the nearest point clear of its disc
+    (the planner's robot radius + the ball's), to within the search grid's step, and the event
+    rounds the point like the out point."""
+    import re
+
+    import numpy as np
+
+    from app.soccer.match import BALL_BACK_INSIDE, PUT_BACK_STEP
+    from planner.limits import DEFAULT_ROBOT_RADIUS
+
+    text = _match_text((-2.0, 0.0), [("blue", 0.0, 2.7, 'role = "static"\n')])
+    m = Match(parse_scenario(text, "rules.toml"))
+    try:
+        m.arena.place_ball((0.0, 3.1))
+        m.tick()
+        ball = m.arena.ball.position[:2].copy()
+    finally:
+        m.close()
+    clear = DEFAULT_ROBOT_RADIUS + m.ball_spec.radius
+    d = float(np.hypot(ball[0] - 0.0, ball[1] - 2.7))
+    assert clear <= d <= clear + np.sqrt(2.0) * PUT_BACK_STEP, (ball, d)
+    hx, hy = m.field.half_size
+    assert abs(ball[0]) <= hx - BALL_BACK_INSIDE + 1e-9
+    assert abs(ball[1]) <= hy - BALL_BACK_INSIDE + 1e-9
+    outs = [e.message for e in m.events if e.message.startswith("ball out")]
+    assert len(outs) == 1 and m.metrics.ball_outs == 1
+    assert re.fullmatch(
+        r"ball out at \(0\.00, 3\.10\): back in at \(-?\d+\.\d\d, -?\d+\.\d\d\)", outs[0]
+    )

@@ -5,8 +5,8 @@ by its balance room, the session's stabiliser and capture-step reflex at the sce
 ``[balance]`` gains, app/soccer/player.py; ``stabilise=False`` walks open loop) → the arena advances
 all robots and the ball together (sim/physics/arena.py; physics or the kinematic push model) →
 book-keeping (touches, ball distance, falls, robot separations) → goal check → ball out of the
-field is put back → the team rule picks each team's attacker → behaviours decide
-(app/soccer/behaviour.py) → the yield rule.
+field is put back (clear of the robots, ``put_back_point``) → the team rule picks each team's
+attacker → behaviours decide (app/soccer/behaviour.py) → the yield rule.
 
 Team rule: among a team's ``player`` robots the one nearest the ball's rest point is the attacker
 (a new one takes over only when nearer by ``TAKE_OVER`` m); the others hold their start poses.
@@ -59,11 +59,11 @@ from app.errors import InvalidArgument
 from app.scenario import Expect, Scenario
 from app.soccer.behaviour import BALL_MARGIN, Behaviour, State, View, ball_rest_point
 from app.soccer.player import Player, PlayerMetrics
-from app.soccer.spec import Role, Team
+from app.soccer.spec import Role, Team, gap, goal_structure
 from app.telemetry import Event, EventKind
 from planner import Box, Disc, Field
 from planner.approach import is_goal
-from planner.limits import SEED_STRIDE, derive_seed
+from planner.limits import DEFAULT_ROBOT_RADIUS, SEED_STRIDE, derive_seed
 from sim.gait.footsteps import soles_overlap
 from sim.gait.frames import wrap_angle
 from sim.physics.arena import Arena, Post, Wall
@@ -94,8 +94,13 @@ DUEL_BALL = 0.6
 OBSTACLE_HORIZON = 1.0
 #: Two soles whose centres are farther apart than a sole's diagonal cannot overlap [m].
 SOLE_DIAGONAL = math.hypot(SOLE_SIZE[0], SOLE_SIZE[1])
-#: A ball out of the field is put back this far inside the nearest line [m].
+#: A ball out of the field is put back this far inside the nearest line [m] ...
 BALL_BACK_INSIDE = 0.3
+#: ... at the free point (clear of every robot's disc, the goal posts, side nets and obstacles)
+#: nearest to that one, searched on a grid of this step [m] within ``PUT_BACK_REACH`` steps, then
+#: on grids twice as coarse and twice as wide (the point is the nearest to within a step).
+PUT_BACK_STEP = 0.01
+PUT_BACK_REACH = 64
 
 
 @dataclass
@@ -297,15 +302,43 @@ class Match:
         x, y = float(ball[0]), float(ball[1])
         r = self.ball_spec.radius
         if abs(x) > hx + r or abs(y) > hy + r:
-            inside = (
-                float(np.clip(x, -hx + BALL_BACK_INSIDE, hx - BALL_BACK_INSIDE)),
-                float(np.clip(y, -hy + BALL_BACK_INSIDE, hy - BALL_BACK_INSIDE)),
-            )
+            inside = self.put_back_point(x, y)
             self.arena.place_ball(inside)
             self._ball_prev = np.array(inside)
             self.metrics.ball_outs += 1
-            self._event(EventKind.INFO, f"ball out at ({x:.2f}, {y:.2f}): back in at {inside}")
+            self._event(
+                EventKind.INFO,
+                f"ball out at ({x:.2f}, {y:.2f}): back in at ({inside[0]:.2f}, {inside[1]:.2f})",
+            )
         return False
+
+    def put_back_point(self, x: float, y: float) -> tuple[float, float]:
+        """Where a ball out at (x, y) [m] is put back: ``BALL_BACK_INSIDE`` inside the nearest
+        line, moved to the nearest point (along the line or further in) where it is clear of
+        every robot's disc (the planner's ``DEFAULT_ROBOT_RADIUS``), the goal posts, side nets
+        and obstacles (``PUT_BACK_STEP``); the clipped point itself if nothing is free."""
+        hx, hy = self.field.half_size
+        lx, ly = hx - BALL_BACK_INSIDE, hy - BALL_BACK_INSIDE
+        x0, y0 = float(np.clip(x, -lx, lx)), float(np.clip(y, -ly, ly))
+        r = self.ball_spec.radius
+        robots = [(float(p.pose[0]), float(p.pose[1])) for p in self.players]
+        shapes = [shape for _, shape in goal_structure(self.field)] + list(self.static_obstacles)
+        step = PUT_BACK_STEP
+        while True:
+            off = np.arange(-PUT_BACK_REACH, PUT_BACK_REACH + 1) * step
+            gx, gy = np.meshgrid(x0 + off, y0 + off)
+            free = (np.abs(gx) <= lx + 1e-9) & (np.abs(gy) <= ly + 1e-9)
+            for rx, ry in robots:
+                free &= np.hypot(gx - rx, gy - ry) >= DEFAULT_ROBOT_RADIUS + r
+            for shape in shapes:
+                free &= gap(shape, gx, gy) >= r
+            d = np.where(free, np.hypot(gx - x0, gy - y0), np.inf)
+            i = int(np.argmin(d))
+            if d.flat[i] <= PUT_BACK_REACH * step:  # no point off this grid is nearer
+                return (float(gx.flat[i]), float(gy.flat[i]))
+            if PUT_BACK_REACH * step > 2.0 * max(lx, ly):  # the grid covers the field
+                return (x0, y0)
+            step *= 2.0
 
     def _by(self) -> str:
         """Who touched the ball last, for the goal event: " (last touched by robot 0, blue)"."""
