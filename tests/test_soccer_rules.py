@@ -90,3 +90,33 @@ def test_a_ball_put_back_after_going_out_lands_clear_of_every_robot() -> None:
     assert re.fullmatch(
         r"ball out at \(0\.00, 3\.10\): back in at \(-?\d+\.\d\d, -?\d+\.\d\d\)", outs[0]
     )
+
+
+def test_reached_is_null_without_a_robot_sent_to_a_goal_pose_and_goal_time_is_rounded() -> None:
+    """metrics.json said "reached": true for a match with no goto robot (all([]) is True), and
+    goal_time carried the tick sum's float noise (15.779999999999752) where sim_time is
+    rounded."""
+    import json
+
+    from app.runner import _json_safe
+
+    ticks = 101  # 101 × 0.02 s summed is 2.0200000000000014
+    text = _match_text((-2.0, 0.0), [("blue", -3.0, 0.0, 'role = "static"\n')])
+    m = Match(parse_scenario(text, "rules.toml"))
+    try:
+        for _ in range(ticks - 1):
+            m.tick()
+        m.arena.place_ball((m.field.half_size[0] + 0.2, 0.0))  # over blue's attacking goal line
+        m.tick()
+        metrics = m.metrics_dict(1.0)
+    finally:
+        m.close()
+    assert metrics["scored"] and metrics["goal_time"] == metrics["sim_time"] == round(
+        ticks * 0.02, 6
+    )
+    assert metrics["reached"] is None
+    assert json.loads(json.dumps({k: _json_safe(v) for k, v in metrics.items()}))["reached"] is None
+    goto = _match_text(
+        (-2.0, 0.0), [("blue", -3.0, 0.0, "goal_x = -3.0\ngoal_y = 1.0\n")], time_limit=0.1
+    )
+    assert _played(goto).metrics_dict(1.0)["reached"] is False

@@ -292,7 +292,7 @@ class Match:
                 own = not any(self.players[i].team is team for i in self._last_touch)
                 self.metrics.scored, self.metrics.own_goal = True, own
                 self.metrics.scoring_team = team.value
-                self.metrics.goal_time = self.t
+                self.metrics.goal_time = round(self.t, 6)  # as sim_time is reported
                 what = "own goal" if own else "goal"
                 self._event(
                     EventKind.GOAL, f"{what} for {team.value} at t = {self.t:.2f} s{self._by()}"
@@ -500,6 +500,7 @@ class Match:
 
     def metrics_dict(self, wall_time: float) -> dict:
         m = self.metrics
+        goto = [p for p in self.players if p.role is Role.GOTO]
         return {
             "scenario": self.scenario.name,
             "mode": self.mode,
@@ -517,7 +518,8 @@ class Match:
             "sole_overlaps": m.sole_overlaps,
             "min_robot_distance": m.min_robot_distance,
             "ball_outs": m.ball_outs,
-            "reached": all(p.metrics.reached for p in self.players if p.role is Role.GOTO),
+            # every robot sent to a goal pose is there; None (null) when none was sent
+            "reached": all(p.metrics.reached for p in goto) if goto else None,
             "robots": [
                 {
                     "index": p.index,
