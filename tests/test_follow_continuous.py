@@ -68,9 +68,11 @@ def test_retarget_reaches_without_extra_replans(name, times):
     assert all(d <= P.step_time + 1e-6 for d in m.reentry_delays), m.reentry_delays
 
 
-#: How far [ticks] ``estimate_time`` of a chain may be from its walk (its primitives' durations
-#: are not rounded to the sample time).
-EST_TICKS = 3
+#: How far [ticks] ``estimate_time`` may be from the walk: its primitives' durations are not
+#: rounded to the sample time, and a single request uses the standstill model's T(0). Measured
+#: 2026-12-25: chains 0.0-2.6 ticks short (150 random paths, the shipped scenarios), single
+#: translations and turns 0.1-3.1 ticks short (200 random ones).
+EST_TICKS = 4
 
 WALKED = [
     n
@@ -89,8 +91,7 @@ def test_estimate_time_agrees_with_the_engine(name):
     s.run_headless()
     m = s.metrics
     assert m.reached and m.replans == 0
-    # the estimate is the chain's duration, its primitives not rounded to the 20 ms tick:
-    # measured 0.3-2.6 ticks short of the walk (2026-12-25); 5 % was up to 4.3 s on cross_field
+    # within EST_TICKS of the walk; the 5 % allowed before was up to 4.3 s on cross_field
     assert est == pytest.approx(m.time_to_reach, rel=0.0, abs=EST_TICKS * P.sample_time)
 
 
