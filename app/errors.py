@@ -62,3 +62,6 @@ class Interrupted(Exception):
     def __init__(self, signum: int) -> None:
         super().__init__(signal.Signals(signum).name)
         self.signum = signum
+
+    def __reduce__(self):
+        return (type(self), (self.signum,))  # rebuilt from the signal number, not its name

@@ -133,6 +133,7 @@ def test_every_named_error_survives_the_trip_back_from_a_worker() -> None:
     made = {
         "UnreachablePose": ("left", "knee 2.3 rad beyond 2.1"),
         "InvalidScenario": ("a.toml", "gait", "unknown key", 7),
+        "Interrupted": (2,),  # SIGINT
     }
     seen = 0
     for mod in (
