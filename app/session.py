@@ -47,7 +47,7 @@ from app.scenario import (
     Scenario,
     load_scenario,
 )
-from app.session_commands import SessionCommands
+from app.session_commands import PUSH_ACTED, PUSH_WAITING, SessionCommands
 from app.telemetry import (
     Event,
     EventKind,
@@ -239,6 +239,8 @@ class Session(SessionCommands, PlanFollowing, PacedLoop):
             self._poll_plan()
             if self.playing or step:
                 self._advance()
+                if self.notice == PUSH_WAITING:
+                    self.notice = PUSH_ACTED
             self._snapshot = None
 
     def run_headless(self, on_tick: Callable[[Session], None] | None = None) -> Metrics:

@@ -35,6 +35,10 @@ from sim.gait.frames import wrap_angle
 from sim.physics.errors import PhysicsError
 from sim.physics.world import MODES, Mode
 
+#: The notice of a push made while paused, and the one that replaces it once it acts.
+PUSH_WAITING = "push waiting: it acts once the simulation runs (Play or Step)"
+PUSH_ACTED = "the push acted"
+
 
 class SessionCommands:
     """Command application for ``Session`` (see the module docstring)."""
@@ -118,6 +122,8 @@ class SessionCommands:
                     self.world.push(np.array([cmd.fx, cmd.fy, cmd.fz], dtype=float), cmd.duration)
                 except PhysicsError as e:
                     raise InvalidCommand(str(e)) from None
+                if not self.playing:  # it starts with the world's next step
+                    self.notice = PUSH_WAITING
             case C.SetBalance():
                 if not isinstance(cmd.enabled, bool):
                     raise InvalidCommand(f"balance switch must be a bool, got {cmd.enabled!r}")

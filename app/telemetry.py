@@ -154,6 +154,9 @@ class Telemetry:
     #: loss-of-balance flag and whether the stabiliser is on (sim.balance).
     balance: BalanceState | None = None
     balance_flag: bool = False
+    #: A scrubbed instant's recorded balance (margin, sagittal and lateral ZMP offset [m]; the
+    #: recording keeps no DCM error or tilt); None for the live state.
+    recorded_balance: tuple[float, float, float] | None = None
     stabilise: bool = True
     #: A soccer match (app/soccer/live.py): every robot, the one the rest of the snapshot shows,
     #: and the score line; empty for a one-robot session.
@@ -280,6 +283,8 @@ class Instant:
     sole_corners: np.ndarray  # (2, 4, 2)
     joint_names: tuple[str, ...]
     joint_angles: np.ndarray
+    balance: np.ndarray  # (3,) margin, ZMP offset sagittal, lateral [m]; NaN without estimate
+    balance_flag: bool
 
     def __repr__(self) -> str:
         x, y, yaw = self.pose
@@ -356,6 +361,8 @@ class Recording:
             sole_corners=v("sole_left_x0", 16).reshape(2, 4, 2),
             joint_names=tuple(c[2:] for c in self.columns[len(RECORD_UNITS) :]),
             joint_angles=np.array(r[len(RECORD_UNITS) : len(RECORD_UNITS) + nq], dtype=float),
+            balance=v("balance_margin", 3),
+            balance_flag=bool(r[_col("balance_flag")]),
         )
 
     def to_csv(self) -> str:

@@ -687,3 +687,43 @@ def test_a_bad_balance_table_names_file_line_and_key(old, new, key, words) -> No
     line = next(i for i, ln in enumerate(text.splitlines(), 1) if ln.startswith(new.split()[0]))
     assert (e.value.path, e.value.key, e.value.line) == ("b.toml", key, line)
     assert words in str(e.value)
+
+
+def test_a_push_while_paused_says_it_waits_and_a_scrubbed_instant_shows_its_own_balance():
+    """Physics session. A push made while paused was accepted in silence and landed at Play;
+    now a notice says it waits, and another says when it acted. Scrubbed, the Balance readout
+    showed the live estimate ("balanced" beside a recorded fall): an instant shows the margin,
+    ZMP offset and flag recorded then."""
+    from app import commands as C
+    from app.scenario import load_scenario
+    from app.session import Session
+    from app.session_commands import PUSH_ACTED, PUSH_WAITING
+    from app.ui.gui import balance_markdown
+    from app.ui.timeline import instant_telemetry
+
+    s = Session(load_scenario("paper_fig3_forward"), mode="physics", planning="sync")
+    try:
+        for _ in range(3):
+            s.submit(C.StepOnce())
+            s.tick()
+        t0 = s.t
+        s.submit(C.Push(20.0, 0.0, 0.05))
+        s.tick()  # paused: the command is applied, the world does not step
+        assert s.t == t0 and s.notice == PUSH_WAITING
+        s.submit(C.StepOnce())
+        s.tick()
+        assert s.t > t0 and s.notice == PUSH_ACTED
+        for _ in range(10):
+            s.submit(C.StepOnce())
+            s.tick()
+        tel = s.snapshot()
+        rec = s.telemetry_log.recording()
+        row = rec.instant(1)
+        inst = instant_telemetry(tel, rec, row.t)
+        assert inst.balance is None and inst.recorded_balance == tuple(row.balance)
+        assert inst.balance_flag == row.balance_flag
+        text = balance_markdown(inst)
+        assert f"recorded at t {row.t:.2f} s" in text
+        assert f"**margin** {round(1e3 * row.balance[0]) + 0:+d} mm" in text
+    finally:
+        s.stop()

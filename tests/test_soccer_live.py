@@ -111,7 +111,7 @@ def test_server_draws_every_robot_and_swaps_the_session_kind() -> None:
         srv.submit(C.LoadScenario("soccer_defenders"))
         assert isinstance(srv.session, SoccerSession)
         assert wait_for(lambda: len(srv.scene.team.robots) == 3, SLOW)
-        assert wait_for(lambda: srv.gui.push.disabled and srv.gui.replan.disabled, SLOW)
+        assert wait_for(lambda: srv.gui.push.button.disabled and srv.gui.replan.disabled, SLOW)
     finally:
         srv.stop()
 

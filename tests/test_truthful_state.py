@@ -157,3 +157,21 @@ def test_a_target_and_an_obstacle_drag_through_the_servers_own_callbacks():
         assert tuple(s.snapshot().target[:2]) == (3.0, -1.0)
     finally:
         srv.stop()
+
+
+def test_a_typed_push_strength_outside_its_range_is_refused_and_the_box_returns():
+    """The strength was a slider: viser clamped a typed 100 to 6 N s and pushed that, the box
+    still reading 100. It is a number box now, checked as typed."""
+    from app.pacing import wait_for
+    from app.ui.server import PlaygroundServer
+
+    srv = PlaygroundServer(port=0, scenario="paper_fig3_forward", mode="physics")
+    try:
+        box = srv.gui.push.strength
+        box.value = 2.5
+        assert wait_for(lambda: srv.gui.push._accepted == 2.5)
+        box.value = 100.0
+        assert wait_for(lambda: "push strength must lie in [0.25, 6] N s" in srv.gui.ui_message)
+        assert wait_for(lambda: box.value == 2.5)  # back to the last accepted value
+    finally:
+        srv.stop()

@@ -355,3 +355,58 @@ def test_the_plan_length_shows_without_a_shortest_reference() -> None:
     assert "**length** 4.20 m · shortest: no exact route from here" in plan_stats_markdown(tel)
     tel = make_telemetry(plan_stage=PlanStage.FINAL, plan_length=4.2, plan_shortest=4.0)
     assert "shortest 4.00 m (×1.050)" in plan_stats_markdown(tel)
+
+
+def test_a_fall_is_no_longer_reached_in_the_path_word() -> None:
+    """Pushed off the goal and fallen, Status said "path reached"."""
+    from app.telemetry import Event
+    from app.ui.gui import path_word
+
+    class Tel:
+        path_status = None
+        events = (Event(9.0, "reached", "goal 1 reached"), Event(12.0, "fell", "fell at (1, 2)"))
+
+    assert path_word(Tel()) == "none"
+
+
+def test_a_fall_and_its_advice_in_one_tick_are_both_shown() -> None:
+    """The fall's advice (a notice) came in the same snapshot as the fall event and replaced
+    it, so "❌ the robot fell" was never seen; a routine event's notice still replaces it."""
+    from app.telemetry import Event
+
+    board = h.MessageBoard()
+    fell = Event(3.0, "fell", "the robot fell at (8.00, -2.75)")
+    text = board.observe([fell], "the robot stands where it fell: Replan now walks on")
+    assert text.startswith("❌ the robot fell at (8.00, -2.75)") and "Replan now" in text
+    board = h.MessageBoard()
+    text = board.observe([Event(3.0, "replanned", "replanned")], "gait change applied")
+    assert text == "ℹ️ gait change applied"
+
+
+@pytest.mark.parametrize("bad", [100.0, 0.1, -3.0, 0.0, 1e300, math.nan, True, "abc", None])
+def test_a_push_strength_outside_its_range_is_refused(bad) -> None:
+    with pytest.raises(h.UiInputError, match=r"push strength must lie in \[0.25, 6\] N s"):
+        h.push_strength(bad)
+    assert h.push_strength(6.0) == 6.0 and h.push_strength(0.25) == 0.25
+
+
+def test_readouts_never_show_minus_zero_and_say_when_nothing_is_measured_yet() -> None:
+    from app.ui.gui import balance_markdown, feet_markdown, mm
+    from sim.physics.world import Mode
+
+    assert (mm(-0.0004), mm(0.0004), mm(-0.0006), mm(math.nan)) == ("+0", "+0", "-1", "n/a")
+
+    class Tel:
+        mode, t, foot_contact, foot_force = Mode.PHYSICS, 0.0, (False, False), (0.0, 0.0)
+        balance, balance_flag, stabilise, recorded_balance = None, False, True, None
+
+    assert "not measured yet" in feet_markdown(Tel())
+    assert balance_markdown(Tel()).startswith("no balance estimate yet")
+    Tel.t = 0.02
+    assert "in the air" in feet_markdown(Tel())  # measured: it is
+    Tel.mode = Mode.KINEMATIC
+    assert balance_markdown(Tel()) == "balance estimate: physics mode only"
+    Tel.mode, Tel.recorded_balance, Tel.balance_flag = Mode.PHYSICS, (-0.035, 0.01, -0.0002), True
+    text = balance_markdown(Tel())
+    assert "loss of balance" in text and "recorded at t 0.02 s" in text
+    assert "**margin** -35 mm" in text and "sag +10 lat +0 mm" in text

@@ -46,6 +46,7 @@ from app.ui.entry import PoseEntry
 from app.ui.plots import COLORS as PLOT_COLORS
 from app.ui.plots import LABELS as PLOT_LABELS
 from app.ui.plots import BalancePlot
+from app.ui.push import PushControls
 from app.ui.scene import COLOR
 from app.ui.viewer import Viewer
 from app.words import count
@@ -79,18 +80,25 @@ def speed_label(factor: float) -> str:
 
 def path_word(tel: Telemetry) -> str:
     """The plan's state in a word: 'reached' once the goal is reached (the session then holds
-    no plan), else the planner's path status ('none' without a plan)."""
+    no plan) and not left by a fall since, else the planner's path status ('none' without a
+    plan: after a plan, a failed one or a fall)."""
     if tel.path_status is None:
         for ev in reversed(tel.events):
             if ev.kind == EventKind.REACHED:
                 return "reached"
-            if ev.kind in (EventKind.PLANNED, EventKind.REPLANNED, EventKind.NO_PATH):
+            if ev.kind in (
+                EventKind.PLANNED, EventKind.REPLANNED, EventKind.NO_PATH, EventKind.FELL
+            ):  # fmt: skip
                 break
     return "none" if tel.path_status is None else tel.path_status
 
 
 def feet_markdown(tel: Telemetry) -> str:
-    """Per-foot contact readout: 'loaded' or 'in the air' and the measured normal force [N]."""
+    """Per-foot contact readout: 'loaded' or 'in the air' and the measured normal force [N];
+    in physics before the first tick 'not measured yet' (the world has not stepped: the soles
+    start 0.1 mm above the ground and read 0 N while the robot stands)."""
+    if tel.mode == Mode.PHYSICS and tel.t == 0.0 and not any(tel.foot_contact):
+        return "**feet** not measured yet (Play or Step)"
     parts = []
     for side, on, force in zip(("L", "R"), tel.foot_contact, tel.foot_force, strict=True):
         state = "loaded" if on else "in the air"
@@ -149,21 +157,38 @@ def plan_stats_markdown(tel: Telemetry) -> str:
 
 def balance_markdown(tel: Telemetry) -> str:
     """The balance panel: loss-of-balance flag, stability margin, DCM error, ZMP offset."""
-    b = tel.balance
-    if b is None:
-        return "balance estimate: physics mode only"
     flag = "⚠️ **loss of balance**" if tel.balance_flag else "✅ balanced"
     on = "on" if tel.stabilise else "off"
+    if tel.recorded_balance is not None:  # a scrubbed instant: what the recording kept
+        margin, sag, lat = tel.recorded_balance
+        return "  \n".join(
+            [
+                f"{flag} · recorded at t {tel.t:.2f} s",
+                f"**margin** {mm(margin)} mm · **ZMP offset** sag {mm(sag)} lat {mm(lat)} mm",
+                "(DCM error and tilt are not recorded)",
+            ]
+        )
+    b = tel.balance
+    if b is None:
+        if tel.mode == Mode.PHYSICS:
+            return f"no balance estimate yet (Play or Step) · stabiliser {on}"
+        return "balance estimate: physics mode only"
     e, d = b.dcm_error, b.zmp_offset
     return "  \n".join(
         [
             f"{flag} · stabiliser {on}",
-            f"**margin** {1e3 * b.margin:+.0f} mm · **DCM err** ({1e3 * e[0]:+.0f}, "
-            f"{1e3 * e[1]:+.0f}) mm",
-            f"**ZMP offset** sag {1e3 * d[0]:+.0f} lat {1e3 * d[1]:+.0f} mm · **tilt** "
+            f"**margin** {mm(b.margin)} mm · **DCM err** ({mm(e[0])}, {mm(e[1])}) mm",
+            f"**ZMP offset** sag {mm(d[0])} lat {mm(d[1])} mm · **tilt** "
             f"{math.degrees(b.tilt):.1f}°",
         ]
     )
+
+
+def mm(v: float) -> str:
+    """``v`` [m] in whole signed millimetres ("+0", never "-0"; "n/a" when not finite)."""
+    if not math.isfinite(v):
+        return "n/a"
+    return f"{round(1e3 * v) + 0:+d}"
 
 
 NO_ROBOTS = ("robot 0",)
@@ -322,12 +347,7 @@ class PlaygroundGui:
                 tel.stabilise,
                 hint="balance feedback in physics; in kinematic mode kept for the next switch",
             )
-            self.push_direction = gui.add_dropdown(
-                "Push direction", tuple(h.PUSH_DIRECTIONS), initial_value="forward"
-            )
-            lo, hi = h.PUSH_IMPULSE_RANGE
-            self.push_strength = gui.add_slider("Push [N s]", lo, hi, 0.25, 1.0)
-            self.push = gui.add_button("Push")
+            self.push = PushControls(gui)
         with gui.add_folder("Requests"):
             self.requests_md = gui.add_markdown(requests_markdown(tel))
         with gui.add_folder("Status"):
@@ -356,7 +376,7 @@ class PlaygroundGui:
 
     def physics_only_controls(self) -> list[Any]:
         """The controls kinematic mode refuses (a push needs physics): the push's."""
-        return [self.push_direction, self.push_strength, self.push]
+        return self.push.controls
 
     def _sync_refused_controls(self, tel: Telemetry) -> None:
         """Grey out what the session would refuse, so a click there is not a refusal in the
@@ -437,15 +457,7 @@ class PlaygroundGui:
         )
         self.replan.on_click(g(lambda _e: ReplanNow()))
         self.stabilise.on_update(g(lambda _e: SetBalance(bool(self.stabilise.value))))
-        self.push.on_click(
-            g(
-                lambda _e: h.push_command(
-                    float(self._snapshot().pose[2]),
-                    str(self.push_direction.value),
-                    float(self.push_strength.value),
-                )
-            )
-        )
+        self.push.bind(g, lambda: float(self._snapshot().pose[2]))
         self.add_obstacle.on_click(g(self._add_obstacle))
         self.remove_obstacle.on_click(g(self._remove_obstacle))
         for slider in self.gait.values():  # one command for all gait sliders, once they settle

@@ -440,17 +440,29 @@ PUSH_DIRECTIONS: dict[str, tuple[float, float]] = {
     "right": (0.0, -1.0),
 }
 PUSH_IMPULSE_RANGE = (0.25, 6.0)
+#: The push strength [N s] the UI starts with.
+PUSH_IMPULSE_DEFAULT = 1.0
 PUSH_UI_DURATION = 0.05
+
+
+def push_strength(impulse: object) -> float:
+    """``impulse`` [N s] as a float; ``UiInputError`` unless it is a number in
+    ``PUSH_IMPULSE_RANGE``."""
+    lo, hi = PUSH_IMPULSE_RANGE
+    try:
+        j = float(impulse)  # type: ignore[arg-type] - a number box's value
+    except (TypeError, ValueError):
+        j = math.nan
+    if isinstance(impulse, bool) or not (math.isfinite(j) and lo <= j <= hi):
+        raise UiInputError(f"push strength must lie in [{lo:g}, {hi:g}] N s, got {impulse!r}")
+    return j
 
 
 def push_command(yaw: float, direction: str, impulse: float) -> Push:
     """A ``Push`` of ``impulse`` [N s] in robot-relative ``direction`` at robot heading ``yaw``."""
     if direction not in PUSH_DIRECTIONS:
         raise UiInputError(f"unknown push direction {direction!r}")
-    lo, hi = PUSH_IMPULSE_RANGE
-    j = float(impulse)
-    if not (math.isfinite(j) and lo <= j <= hi):
-        raise UiInputError(f"push strength must lie in [{lo:g}, {hi:g}] N s, got {impulse!r}")
+    j = push_strength(impulse)
     dx, dy = PUSH_DIRECTIONS[direction]
     c, s = math.cos(yaw), math.sin(yaw)
     f = j / PUSH_UI_DURATION
@@ -631,6 +643,7 @@ class MessageBoard:
         """The message after the session's ``events`` (oldest first; each with ``kind`` and
         ``message``) and its current ``notice``."""
         newest = events[-1] if events else None
+        news = ""  # the text of a newest event that is not routine (a fall, an error)
         if newest is not None and newest != self._last_event:
             self._last_event = newest
             kind = getattr(newest, "kind", "")
@@ -638,8 +651,12 @@ class MessageBoard:
             if not (self._refusal and kind in ROUTINE_EVENTS):
                 mark = EVENT_MARKS.get(kind, "ℹ️")
                 self.text, self._refusal = f"{mark} {getattr(newest, 'message', '')}", False
+                if kind not in ROUTINE_EVENTS:
+                    news = self.text
         if notice != self._notice:
             self._notice = notice
             if notice and not self._refusal:  # a notice is routine news too
-                self.text = f"ℹ️ {notice}"
+                # but it does not hide the fall or error that came with it (the fall's
+                # "❌ the robot fell" was never shown: its advice replaced it in the same tick)
+                self.text = f"{news} · ℹ️ {notice}" if news else f"ℹ️ {notice}"
         return self.text

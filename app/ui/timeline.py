@@ -57,7 +57,9 @@ def support_polygon(sole_corners: np.ndarray, contact: tuple[bool, bool]) -> np.
 def instant_telemetry(tel: Telemetry, recording: Recording, t: float) -> Telemetry:
     """``tel`` with the robot's state at recorded time ``t`` [s]: torso frame, joint angles,
     pose, measured COM, COP, per-foot force/contact/COP, soles, support polygon, the gait
-    sample's COM and ZMPs, and ``history`` ending at ``t``. Target, obstacles and plan stay
+    sample's COM and ZMPs, the recorded balance estimate and flag (``recorded_balance``; the
+    live ``balance`` is dropped: the readout showed "balanced" beside a recorded fall), and
+    ``history`` ending at ``t``. Target, obstacles and plan stay
     the live ones (what the session holds now)."""
     if len(recording) == 0:
         raise InvalidArgument("the recording is empty")
@@ -86,6 +88,12 @@ def instant_telemetry(tel: Telemetry, recording: Recording, t: float) -> Telemet
         foot_contact=row.foot_contact,
         foot_cop=row.foot_cop,
         feet=row.feet,
+        # the balance readout shows the instant's recorded estimate, not the live one
+        balance=None,
+        balance_flag=row.balance_flag,
+        recorded_balance=(
+            tuple(float(v) for v in row.balance) if np.isfinite(row.balance[0]) else None
+        ),
     )
 
 
