@@ -89,6 +89,10 @@ def play_match(sc: Scenario, out_dir: Path, progress=None) -> Outcome:  # noqa: 
     return Outcome(sc.name, ok, verdict, metrics, str(out_dir))
 
 
+#: Line styles of a team's robots' tracks in field.png, in robot order (one colour per team).
+TRACK_STYLES = ("-", "--", ":", "-.")
+
+
 def draw_field(ax, match: Match) -> None:  # noqa: ANN001 - a matplotlib Axes
     """The field lines, the goal posts and the match's ``[[obstacles]]`` (the static bodies it
     plays with: discs and boxes, in grey) on ``ax``."""
@@ -119,12 +123,16 @@ def _field_figure(path: Path, sc: Scenario, match: Match, rows: list[tuple]) -> 
     if rows:
         ball = np.array([r[1:3] for r in rows], dtype=float)
         ax.plot(ball[:, 0], ball[:, 1], color="orange", linewidth=2.0, label="ball")
+        nth: dict[str, int] = {}  # team-mates share a colour and differ in line style
         for p in match.players:
             k = 3 + 4 * p.index
             track = np.array([r[k : k + 2] for r in rows], dtype=float)
             label = f"robot {p.index} ({p.team.value}, {p.role.value})"
             colour = colours[p.team.value]
-            ax.plot(track[:, 0], track[:, 1], color=colour, linewidth=0.9, alpha=0.8, label=label)
+            n = nth[p.team.value] = nth.get(p.team.value, -1) + 1
+            style = TRACK_STYLES[n % len(TRACK_STYLES)]
+            ax.plot(track[:, 0], track[:, 1], style, color=colour, linewidth=0.9, alpha=0.8,
+                    label=label)  # fmt: skip
             ax.plot(*track[0], "o", color=colour, markersize=4)  # start
             ax.add_patch(Circle(tuple(track[-1]), FOOTPRINT_RADIUS, fill=False, edgecolor=colour))
     ax.set_aspect("equal", adjustable="box")
@@ -134,7 +142,8 @@ def _field_figure(path: Path, sc: Scenario, match: Match, rows: list[tuple]) -> 
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     goal = match.metrics.goal_time
-    when = f"goal at {goal:.1f} s" if math.isfinite(goal) else "no goal"
+    what = "own goal" if match.metrics.own_goal else "goal"
+    when = f"{what} at {goal:.1f} s" if math.isfinite(goal) else "no goal"
     ax.set_title(f"{sc.name} ({match.mode}): robot tracks and the ball; {when}")
     ax.legend(loc="best", fontsize=7)
     fig.tight_layout()
