@@ -52,7 +52,8 @@ def test_translate(name, value):
     e = WalkEngine()
     try:
         e.request(req)
-    except GaitError:
+    except GaitError as err:  # a walk the engine cannot make says why
+        assert str(err), name
         return
     e.run_until_standing(120.0)
 
@@ -68,8 +69,8 @@ def test_rotate(name, value):
         return
     try:
         WalkEngine().request(req)
-    except GaitError:
-        pass
+    except GaitError as err:
+        assert str(err), name
 
 
 @FUZZ
@@ -97,5 +98,5 @@ def test_plan_path_arguments(name, value):
         kw[name] = value
     try:
         plan_path(Field.robocup3d(), [], start, goal, **kw)
-    except PlannerError as e:
-        assert str(e)
+    except PlannerError as e:  # the refusal names the argument
+        assert name in str(e), str(e)
