@@ -133,3 +133,17 @@ def test_a_closed_pipe_ends_the_listing_quietly():
     _, err = p.communicate(timeout=120)
     assert b"Traceback" not in err and b"BrokenPipe" not in err, err
     assert p.returncode == 141
+
+
+def test_no_pybullet_banner_on_the_command_line():
+    """PyBullet prints "pybullet build time: ..." to stderr as it initialises: every command,
+    --help included, began with it. sim.physics imports it quietly (sim/physics/quiet_import.py);
+    what is written to stderr before and after still shows."""
+    r = playground("--help")
+    assert r.returncode == 0 and "pybullet build time" not in r.stderr + r.stdout
+    code = (
+        "import sys; print('before', file=sys.stderr, flush=True); import sim.physics; "
+        "print('after', file=sys.stderr)"
+    )
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0 and r.stderr.split() == ["before", "after"], r.stderr
