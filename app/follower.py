@@ -255,6 +255,8 @@ class PlanFollowing:
             self.target_refusals += 1
             self._event(EventKind.ERROR, f"{res.stats.failure}: target not changed")
             return
+        if res.job.previous_target is not None:  # a new target, taken: another problem
+            self._problem_changed(goal=True)
         if first.status is not PathStatus.EXACT:  # an approximate path does not reach the goal
             self.metrics.no_path = True
             # an approximate path's message says how far short it ends; the reason is in stats

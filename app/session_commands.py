@@ -269,20 +269,21 @@ class SessionCommands:
         self.target = target
         self._corrections = 0
         self.finished = False
-        self.metrics.reached = False  # "reached" is the goal's in force; it was another one
-        self.metrics.time_to_reach = math.nan
-        self._problem_changed()
         if self.auto_replan:
             self._request_plan(EventKind.REPLANNED, previous_target=previous)
         else:
             self.notice = "auto-replan is off: the robot walks the old plan until Replan now"
 
-    def _problem_changed(self) -> None:
-        """The goal or the obstacles changed while the session ran: L* (``shortest_length``,
-        the exact shortest route of the problem as loaded) no longer describes the walk, so it
-        and ``path_efficiency`` become nan (n/a)."""
+    def _problem_changed(self, *, goal: bool = False) -> None:
+        """The obstacles changed while the session ran, or (``goal``) the planner took a new
+        goal (a refused target changes nothing): L* (``shortest_length``, the exact shortest
+        route of the problem as loaded) no longer describes the walk, so it and
+        ``path_efficiency`` become nan (n/a); a new goal is not reached yet."""
         self.metrics.shortest_length = math.nan
         self.metrics.path_efficiency = math.nan
+        if goal:  # "reached" is the goal's in force
+            self.metrics.reached = False
+            self.metrics.time_to_reach = math.nan
 
     def _obstacles_changed(self) -> None:
         self._problem_changed()

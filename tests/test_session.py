@@ -440,3 +440,22 @@ def test_a_turn_in_place_has_no_path_efficiency():
     finally:
         s.stop()
     assert m.reached and m.shortest_length == 0.0 and math.isnan(m.path_efficiency)
+
+
+def test_a_refused_retarget_after_the_goal_leaves_it_reached():
+    """A retarget the planner refuses (inside an obstacle) changes nothing: the goal stays
+    reached and L* stays the loaded problem's."""
+    from app.scenario import parse_scenario
+
+    text = LATE_RETARGET.replace("y = 1.0\n", "y = 2.0\n") + (
+        "[[obstacles]]\nx = 1.0\ny = 2.0\nradius = 0.3\n"
+    )
+    sc = parse_scenario(text, "refused.toml").with_mode("kinematic")
+    s = Session(sc, planning="sync")
+    try:
+        m = s.run_headless()
+    finally:
+        s.stop()
+    assert any("target not changed" in e.message for e in s.all_events), s.all_events
+    assert m.reached and m.time_to_reach < 12.0
+    assert m.shortest_length == pytest.approx(1.0, abs=1e-9) and m.path_efficiency > 0.0
