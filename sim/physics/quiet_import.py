@@ -34,7 +34,10 @@ def import_pybullet() -> ModuleType:
     try:
         os.dup2(null, 2)
         module = importlib.import_module("pybullet")
-        ctypes.CDLL(None).fflush(None)  # anything still in a C buffer goes to the null device
+        try:
+            ctypes.CDLL(None).fflush(None)  # anything still in a C buffer goes there too
+        except (OSError, AttributeError, TypeError):  # no C library to ask: stderr is unbuffered
+            pass
     finally:
         os.dup2(saved, 2)
         os.close(saved)
