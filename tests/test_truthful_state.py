@@ -171,7 +171,13 @@ def test_a_typed_push_strength_outside_its_range_is_refused_and_the_box_returns(
         box.value = 2.5
         assert wait_for(lambda: srv.gui.push._accepted == 2.5)
         box.value = 100.0
-        assert wait_for(lambda: "push strength must lie in [0.25, 6] N s" in srv.gui.ui_message)
+        assert wait_for(
+            lambda: "push strength must lie in [0.25, 6] N s, got 100" in srv.gui.ui_message
+        )
         assert wait_for(lambda: box.value == 2.5)  # back to the last accepted value
+        assert srv.gui.ui_message.endswith("got 100")  # as typed, not "100.0"
+        box.value = 3.0  # accepted: the refusal leaves the message line
+        assert wait_for(lambda: srv.gui.push._accepted == 3.0)
+        assert wait_for(lambda: "push strength" not in srv.gui.message_md.content)
     finally:
         srv.stop()

@@ -399,6 +399,13 @@ class PlaygroundGui:
         self.ui_message = text
         self.message_md.content = self.board.refuse(text)
 
+    def _accepted_action(self) -> None:
+        """A user action went through: a refusal on the message line is no longer true."""
+        self.ui_message = ""
+        self.board.accepted()
+        if self.message_md.content != self.board.text:
+            self.message_md.content = self.board.text
+
     def guarded(self, fn: Callable[..., Command | None]) -> Callable[[Any], None]:
         """Wrap a callback: its returned command is submitted, errors become messages."""
 
@@ -410,10 +417,7 @@ class PlaygroundGui:
                 cmd = fn(event)
                 if cmd is not None:
                     self._submit(cmd)
-                    self.ui_message = ""
-                    self.board.accepted()
-                    if self.message_md.content != self.board.text:
-                        self.message_md.content = self.board.text
+                    self._accepted_action()
             except h.UiInputError as exc:
                 self.show_message(str(exc))
                 # the refused value stays in its control (and a slider's number box clamps it
@@ -457,7 +461,7 @@ class PlaygroundGui:
         )
         self.replan.on_click(g(lambda _e: ReplanNow()))
         self.stabilise.on_update(g(lambda _e: SetBalance(bool(self.stabilise.value))))
-        self.push.bind(g, lambda: float(self._snapshot().pose[2]))
+        self.push.bind(g, lambda: float(self._snapshot().pose[2]), self._accepted_action)
         self.add_obstacle.on_click(g(self._add_obstacle))
         self.remove_obstacle.on_click(g(self._remove_obstacle))
         for slider in self.gait.values():  # one command for all gait sliders, once they settle

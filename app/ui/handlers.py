@@ -454,7 +454,8 @@ def push_strength(impulse: object) -> float:
     except (TypeError, ValueError):
         j = math.nan
     if isinstance(impulse, bool) or not (math.isfinite(j) and lo <= j <= hi):
-        raise UiInputError(f"push strength must lie in [{lo:g}, {hi:g}] N s, got {impulse!r}")
+        shown = f"{j:g}" if math.isfinite(j) and not isinstance(impulse, bool) else repr(impulse)
+        raise UiInputError(f"push strength must lie in [{lo:g}, {hi:g}] N s, got {shown}")
     return j
 
 

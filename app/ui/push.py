@@ -31,6 +31,7 @@ class PushControls:
         )  # fmt: skip
         self.button = gui.add_button("Push")
         self._accepted = h.PUSH_IMPULSE_DEFAULT
+        self._on_accepted: Callable[[], None] = lambda: None
 
     @property
     def controls(self) -> list[Any]:
@@ -40,9 +41,12 @@ class PushControls:
         self,
         guarded: Callable[[Callable[[Any], Command | None]], Callable[[Any], None]],
         heading: Callable[[], float],
+        accepted: Callable[[], None],
     ) -> None:
         """Wire the callbacks through the GUI's ``guarded`` (commands submitted, refusals shown);
-        ``heading()`` is the robot's yaw [rad] the push's direction is relative to."""
+        ``heading()`` is the robot's yaw [rad] the push's direction is relative to;
+        ``accepted()`` clears a refusal once a strength is accepted (it sends no command)."""
+        self._on_accepted = accepted
         self.strength.on_update(guarded(self._check_strength))
         self.button.on_click(
             guarded(
@@ -60,3 +64,4 @@ class PushControls:
             self.strength.value = self._accepted
             raise
         self._accepted = float(value)
+        self._on_accepted()
