@@ -723,8 +723,6 @@ def parse_scenario(text: str, path: str = "<string>", name: str | None = None) -
         orr = _Reader(path, text, o, f"obstacles[{i}]", "obstacles", nth=i)
         obstacles.append(replace(_obstacle(orr, kind), number=i))
         orr.finish()
-    if soccer is not None:  # starts clear of the ball, the goals and the obstacles
-        check_starts(soccer, kind, obstacles, path, text)
 
     read = []
     for i, ev in enumerate(top.get("events", list, [])):
@@ -741,6 +739,8 @@ def parse_scenario(text: str, path: str = "<string>", name: str | None = None) -
     balance = _balance(br, preset_balance)
     pr = _Reader(path, text, top.get("planner", dict, {}), "planner", "planner")
     planner = _planner(pr, kind)
+    if soccer is not None:  # starts clear of the ball, the goals and the obstacles
+        check_starts(soccer, kind, obstacles, path, text, robot_radius=planner.robot_radius)
 
     sr = _Reader(path, text, top.get("success", dict, {}), "success", "success")
     ds = SuccessCriteria()

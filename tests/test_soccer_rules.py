@@ -120,3 +120,20 @@ def test_reached_is_null_without_a_robot_sent_to_a_goal_pose_and_goal_time_is_ro
         (-2.0, 0.0), [("blue", -3.0, 0.0, "goal_x = -3.0\ngoal_y = 1.0\n")], time_limit=0.1
     )
     assert _played(goto).metrics_dict(1.0)["reached"] is False
+
+
+def test_the_start_checks_use_the_files_own_robot_radius():
+    """The start checks used the planner's default 0.2 m whatever the file's [planner]
+    robot_radius: 0.3 m robots 0.32 m from the ball passed."""
+    import pytest
+
+    from app.errors import InvalidScenario
+
+    text = (
+        'name = "r"\n[field]\nkind = "spl"\n[ball]\nx = 1.0\ny = 0.0\n'
+        '[[robots]]\nteam = "blue"\nx = 0.68\ny = 0.0\n'
+    )
+    parse_scenario(text, "r.toml")  # 0.32 m: clear of a 0.2 m disc and the 0.05 m ball
+    with pytest.raises(InvalidScenario, match=r"robots\[0\].x\] starts 0.32 m from the ball: "
+                       r"a robot's disc \(0.3 m\)"):  # fmt: skip
+        parse_scenario(text + "[planner]\nrobot_radius = 0.3\n", "r.toml")

@@ -63,7 +63,7 @@ from app.soccer.spec import Role, Team, gap, goal_structure
 from app.telemetry import Event, EventKind
 from planner import Box, Disc, Field
 from planner.approach import is_goal
-from planner.limits import DEFAULT_ROBOT_RADIUS, SEED_STRIDE, derive_seed
+from planner.limits import SEED_STRIDE, derive_seed
 from sim.gait.footsteps import soles_overlap
 from sim.gait.frames import wrap_angle
 from sim.physics.arena import Arena, Post, Wall
@@ -315,7 +315,7 @@ class Match:
     def put_back_point(self, x: float, y: float) -> tuple[float, float]:
         """Where a ball out at (x, y) [m] is put back: ``BALL_BACK_INSIDE`` inside the nearest
         line, moved to the nearest point (along the line or further in) where it is clear of
-        every robot's disc (the planner's ``DEFAULT_ROBOT_RADIUS``), the goal posts, side nets
+        every robot's disc (the scenario's planner robot radius), the goal posts, side nets
         and obstacles (``PUT_BACK_STEP``); the clipped point itself if nothing is free."""
         hx, hy = self.field.half_size
         lx, ly = hx - BALL_BACK_INSIDE, hy - BALL_BACK_INSIDE
@@ -329,7 +329,7 @@ class Match:
             gx, gy = np.meshgrid(x0 + off, y0 + off)
             free = (np.abs(gx) <= lx + 1e-9) & (np.abs(gy) <= ly + 1e-9)
             for rx, ry in robots:
-                free &= np.hypot(gx - rx, gy - ry) >= DEFAULT_ROBOT_RADIUS + r
+                free &= np.hypot(gx - rx, gy - ry) >= self.scenario.planner.robot_radius + r
             for shape in shapes:
                 free &= gap(shape, gx, gy) >= r
             d = np.where(free, np.hypot(gx - x0, gy - y0), np.inf)

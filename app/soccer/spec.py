@@ -8,10 +8,11 @@ Two robots closer than ``MIN_START_SEPARATION`` at the start, a ball off the fie
 team or role are ``InvalidScenario`` naming the file, line and key, like every other key.
 
 Starts are checked against what stands on the field (:func:`check_starts`, once the file's
-``[[obstacles]]`` are read): a robot's disc (the planner's ``DEFAULT_ROBOT_RADIUS``) overlapping
-the ball (its radius from sim/physics/ball.py), or the ball's or a robot's disc overlapping a goal
-post, a goal's side net (planner/field.py) or an obstacle, is refused on the robot's or the
-ball's ``x``; so is an obstacle marked ``ball = true`` (the match has its own ball).
+``[[obstacles]]`` and ``[planner]`` are read): a robot's disc (the file's planner robot radius)
+overlapping the ball (its radius from sim/physics/ball.py), or the ball's or a robot's disc
+overlapping a goal post, a goal's side net (planner/field.py) or an obstacle, is refused on the
+robot's or the ball's ``x``; so is an obstacle marked ``ball = true`` (the match has its own
+ball).
 """
 
 from __future__ import annotations
@@ -177,11 +178,19 @@ def goal_structure(fld: Field) -> list[tuple[str, Disc | Box]]:
     return out
 
 
-def check_starts(soccer: SoccerSpec, kind: str, obstacles, path: str, text: str) -> None:  # noqa: ANN001
+def check_starts(
+    soccer: SoccerSpec,
+    kind: str,
+    obstacles,  # noqa: ANN001 - the file's ObstacleSpec list
+    path: str,
+    text: str,
+    *,
+    robot_radius: float = DEFAULT_ROBOT_RADIUS,
+) -> None:
     """Refuse (``InvalidScenario`` on the key, module docstring) starts that overlap: a robot's
-    disc (``DEFAULT_ROBOT_RADIUS``) and the ball, the ball or a robot's disc and a goal post, a
-    side net or one of ``obstacles`` (the file's ``ObstacleSpec``, in file order); and an
-    obstacle marked ``ball = true``."""
+    disc (``robot_radius`` [m], the file's ``[planner]`` one) and the ball, the ball or a
+    robot's disc and a goal post, a side net or one of ``obstacles`` (the file's
+    ``ObstacleSpec``, in file order); and an obstacle marked ``ball = true``."""
     from app.scenario import _Reader
 
     def reader(where: str, header: str, nth: int = 0) -> _Reader:
@@ -203,20 +212,20 @@ def check_starts(soccer: SoccerSpec, kind: str, obstacles, path: str, text: str)
             raise reader("ball", "ball").fail(
                 "x", f"the ball ({r_ball:g} m radius) at ({bx:.2f}, {by:.2f}) overlaps {name}"
             )
-    need = DEFAULT_ROBOT_RADIUS + r_ball
+    need = robot_radius + r_ball
     for i, rs in enumerate(soccer.robots):
         r = reader(f"robots[{i}]", "robots", i)
         d = math.hypot(rs.x - bx, rs.y - by)
         if d < need:
             raise r.fail(
                 "x",
-                f"starts {d:.2f} m from the ball: a robot's disc ({DEFAULT_ROBOT_RADIUS:g} m) "
+                f"starts {d:.2f} m from the ball: a robot's disc ({robot_radius:g} m) "
                 f"and the ball ({r_ball:g} m) need {need:.2f} m between centres",
             )
         for name, shape in things:
-            if float(gap(shape, rs.x, rs.y)) < DEFAULT_ROBOT_RADIUS:
+            if float(gap(shape, rs.x, rs.y)) < robot_radius:
                 raise r.fail(
                     "x",
-                    f"the robot's disc ({DEFAULT_ROBOT_RADIUS:g} m radius) at "
+                    f"the robot's disc ({robot_radius:g} m radius) at "
                     f"({rs.x:.2f}, {rs.y:.2f}) overlaps {name}",
                 )
