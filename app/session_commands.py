@@ -161,6 +161,9 @@ class SessionCommands:
         self.target, self.obstacles, self.planner_settings, self.auto_replan = keep
         self._unresolved_target = unresolved
         self._event(EventKind.INFO, f"switched to {mode} mode")
+        # a notice too: the event line is replaced by the replan's at once, and the counts and
+        # the recording restarting is worth saying
+        self.notice = f"switched to {mode} mode: the recording and the counts start afresh"
         self._request_plan(EventKind.REPLANNED)
 
     def _numbered(self, number: int) -> int:

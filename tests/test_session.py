@@ -459,3 +459,20 @@ def test_a_refused_retarget_after_the_goal_leaves_it_reached():
     assert any("target not changed" in e.message for e in s.all_events), s.all_events
     assert m.reached and m.time_to_reach < 12.0
     assert m.shortest_length == pytest.approx(1.0, abs=1e-9) and m.path_efficiency > 0.0
+
+
+def test_a_mode_switch_says_the_counts_start_afresh():
+    """The "switched to ... mode" event was replaced on the message line by the replan's at once,
+    and nothing said that the Status counts and the recording restart."""
+    from app.ui.handlers import MessageBoard
+
+    s = Session(load_scenario("paper_fig3_forward"), mode="physics", planning="sync")
+    try:
+        s.submit(C.SetMode("kinematic"))
+        s.tick()
+        tel = s.snapshot()
+        assert tel.mode == "kinematic"
+        assert s.notice == "switched to kinematic mode: the recording and the counts start afresh"
+        assert "start afresh" in MessageBoard().observe(list(tel.events), s.notice)
+    finally:
+        s.stop()

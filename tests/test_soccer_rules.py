@@ -137,3 +137,23 @@ def test_the_start_checks_use_the_files_own_robot_radius():
     with pytest.raises(InvalidScenario, match=r"robots\[0\].x\] starts 0.32 m from the ball: "
                        r"a robot's disc \(0.3 m\)"):  # fmt: skip
         parse_scenario(text + "[planner]\nrobot_radius = 0.3\n", "r.toml")
+
+
+def test_a_goal_pose_inside_an_obstacle_is_refused_at_load():
+    """A goto robot's goal pose on an obstacle was only refused in play, by its planner."""
+    import pytest
+
+    from app.errors import InvalidScenario
+
+    text = (
+        'name = "g"\n[field]\nkind = "spl"\n[ball]\nx = 1.0\ny = 0.0\n'
+        '[[robots]]\nteam = "blue"\nx = -2.0\ny = 0.0\ngoal_x = 2.0\ngoal_y = 2.0\n'
+        "[[obstacles]]\nx = 2.1\ny = 2.0\nradius = 0.3\n"
+    )
+    says = (
+        r"g.toml:11: \[robots\[0\].goal_x\] its goal pose's disc \(0.2 m radius\) at "
+        r"\(2.00, 2.00\) overlaps obstacles\[0\]"
+    )
+    with pytest.raises(InvalidScenario, match=says):
+        parse_scenario(text, "g.toml")
+    parse_scenario(text.replace("x = 2.1", "x = 2.6"), "g.toml")  # 0.6 m away: clear

@@ -189,8 +189,9 @@ def check_starts(
 ) -> None:
     """Refuse (``InvalidScenario`` on the key, module docstring) starts that overlap: a robot's
     disc (``robot_radius`` [m], the file's ``[planner]`` one) and the ball, the ball or a
-    robot's disc and a goal post, a side net or one of ``obstacles`` (the file's
-    ``ObstacleSpec``, in file order); and an obstacle marked ``ball = true``."""
+    robot's disc (at its start or its goal pose) and a goal post, a side net or one of
+    ``obstacles`` (the file's ``ObstacleSpec``, in file order); and an obstacle marked
+    ``ball = true``."""
     from app.scenario import _Reader
 
     def reader(where: str, header: str, nth: int = 0) -> _Reader:
@@ -222,10 +223,13 @@ def check_starts(
                 f"starts {d:.2f} m from the ball: a robot's disc ({robot_radius:g} m) "
                 f"and the ball ({r_ball:g} m) need {need:.2f} m between centres",
             )
-        for name, shape in things:
-            if float(gap(shape, rs.x, rs.y)) < robot_radius:
-                raise r.fail(
-                    "x",
-                    f"the robot's disc ({robot_radius:g} m radius) at "
-                    f"({rs.x:.2f}, {rs.y:.2f}) overlaps {name}",
-                )
+        poses = [("x", "the robot's disc", rs.x, rs.y)]
+        if rs.goal is not None:  # a goal pose it could never stand at (it was refused in play)
+            poses.append(("goal_x", "its goal pose's disc", rs.goal[0], rs.goal[1]))
+        for key, what, x, y in poses:
+            for name, shape in things:
+                if float(gap(shape, x, y)) < robot_radius:
+                    raise r.fail(
+                        key,
+                        f"{what} ({robot_radius:g} m radius) at ({x:.2f}, {y:.2f}) overlaps {name}",
+                    )
