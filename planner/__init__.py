@@ -31,6 +31,7 @@ from planner.limits import (
 )
 from planner.obstacles import Box, Disc, Obstacle, ObstacleKind
 from planner.ompl_planner import PLANNERS, Path, PathStatus, plan_path
+from planner.reference import shortest_path, shortest_path_length
 
 __all__ = [
     "DEFAULT_CLEARANCE",
@@ -58,6 +59,8 @@ __all__ = [
     "PathStatus",
     "PlannerError",
     "UnknownPlanner",
+    "shortest_path",
+    "shortest_path_length",
     "decompose",
     "estimate_time",
     "integrate",

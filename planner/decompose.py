@@ -82,6 +82,7 @@ from sim.gait import GaitParams, Rotate, Stop, Translate, nb_steps
 from sim.gait.errors import GaitError
 from sim.gait.footsteps import CEIL_TOL
 from sim.gait.frames import Pose, compose, relative, wrap_angle
+from sim.gait.requests import MAX_DISTANCE
 from sim.gait.stepping import chain_duration, corner_cut
 from sim.gait.translation import T_MAX, T_MIN, walk_steps
 
@@ -370,9 +371,13 @@ def decompose(
             tx, ty = xy[k + 1]
             f, sd, _ = relative(pose, (tx, ty, pose[2]))
             if math.hypot(f, sd) >= MIN_TRANSLATION:
-                t = Translate(float(f), float(sd))
-                out.append(t)
-                pose = integrate([t], pose)
+                # a leg longer than one request may be (MAX_DISTANCE: a 40 m field's diagonal
+                # is 68 m) is walked as equal parts, chained like any other requests
+                n = max(1, math.ceil(math.hypot(f, sd) / MAX_DISTANCE))
+                for _ in range(n):
+                    t = Translate(float(f) / n, float(sd) / n)
+                    out.append(t)
+                    pose = integrate([t], pose)
     if chained and round_corners:
         out = _round_corners(out, params)
     if chained and out and isinstance(out[-1], Translate):

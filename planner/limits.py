@@ -32,6 +32,7 @@ from enum import StrEnum
 import numpy as np
 
 from planner.errors import InvalidPlanRequest, PlannerError
+from sim.gait.frames import wrap_angle
 
 
 @dataclass(frozen=True)
@@ -168,7 +169,11 @@ def parse_pose(name: str, pose: object) -> tuple[float, float, float] | None:
     for v in vals:
         if isinstance(v, bool) or not isinstance(v, numbers.Real):
             raise InvalidPlanRequest(f"{name} values must be numbers, got {_show(v)}")
-    out = [float(v) for v in vals]
+    try:
+        out = [float(v) for v in vals]
+    except OverflowError:  # an integer beyond a float: not a finite number
+        return None
     if not all(math.isfinite(v) for v in out):
         return None
-    return (out[0], out[1], out[2] if len(out) == 3 else 0.0)
+    # the heading wrapped into (-pi, pi]: a yaw of 1e300 kept every turn from adding anything
+    return (out[0], out[1], wrap_angle(out[2]) if len(out) == 3 else 0.0)

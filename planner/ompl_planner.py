@@ -201,6 +201,11 @@ class Path:
         )
 
 
+def _metres(v: float) -> str:
+    """A coordinate [m] in a message: mm below a km, else 6 digits (1e300 printed 301)."""
+    return f"{v:.3f}" if abs(v) < 1e3 else f"{v:.6g}"
+
+
 def _check_pose(scene: Scene, name: str, pose: tuple[float, float, float] | None) -> str | None:
     """A message in words if ``pose`` cannot be planned from/to, else None."""
     if pose is None:
@@ -209,8 +214,8 @@ def _check_pose(scene: Scene, name: str, pose: tuple[float, float, float] | None
     x0, x1, y0, y1 = scene.bounds
     if not (x0 <= x <= x1 and y0 <= y <= y1):
         return (
-            f"{name} ({x:.3f}, {y:.3f}) is off the field: the robot centre must stay within "
-            f"x ∈ [{x0:.2f}, {x1:.2f}], y ∈ [{y0:.2f}, {y1:.2f}] m"
+            f"{name} ({_metres(x)}, {_metres(y)}) is off the field: the robot centre must stay "
+            f"within x ∈ [{x0:.2f}, {x1:.2f}], y ∈ [{y0:.2f}, {y1:.2f}] m"
         )
     if not scene.point_free(x, y):
         c = float(scene.points_clearance(np.array([[x, y]]))[0])

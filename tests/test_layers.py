@@ -15,7 +15,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 PACKAGES = ("app", "planner", "sim")
-_BASE = {"sim", "sim.angles", "sim.fields", "sim.gravity", "sim.sides"}
+_BASE = {"sim", "sim.angles", "sim.fields", "sim.gravity", "sim.reals", "sim.sides"}
 #: Room → the rooms it may import (its own always).
 ALLOWED: dict[str, set[str]] = {
     "app": {"planner", "sim.gait", "sim.robot", "sim.physics", "sim.balance"} | _BASE,
@@ -27,6 +27,7 @@ ALLOWED: dict[str, set[str]] = {
     "sim.angles": set(),
     "sim.fields": set(),
     "sim.gravity": set(),
+    "sim.reals": set(),
     "sim.sides": set(),
     "sim": _BASE,
 }

@@ -121,6 +121,7 @@ from sim.gait.frames import wrap_angle
 from sim.gait.segments import Nature, SegmentKind
 from sim.gait.types import GaitSample
 from sim.gravity import G as _G
+from sim.reals import as_finite, show
 from sim.sides import Support
 
 #: A step whose planned yaw changes by more than this [rad] is an arc step: not steered.
@@ -205,9 +206,12 @@ class StabiliserGains:
 
     def __post_init__(self) -> None:
         for name, (lo, hi) in GAIN_RANGES.items():
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and lo <= v <= hi):
-                raise BalanceError(f"StabiliserGains.{name} must lie in [{lo}, {hi}], got {v!r}")
+            raw = getattr(self, name)
+            v = as_finite(raw)  # a bool is no gain
+            if v is None or not lo <= v <= hi:
+                raise BalanceError(
+                    f"StabiliserGains.{name} must lie in [{lo}, {hi}], got {show(raw)}"
+                )
         for name in GAIN_SWITCHES:
             if not isinstance(getattr(self, name), bool):
                 raise BalanceError(f"StabiliserGains.{name} must be a bool")

@@ -47,6 +47,7 @@ from sim.gait.segments import Segment
 from sim.gait.stepping import StepPattern
 from sim.gait.translation import TranslationPattern
 from sim.gait.types import PRE_STEPS, Footstep, GaitSample, Phase, Side, Support
+from sim.reals import as_finite, show
 
 __all__ = ["MAX_EXECUTED", "MAX_LOG", "RequestRecord", "RequestStatus", "WalkEngine"]
 
@@ -61,21 +62,22 @@ _compose = compose
 def _check_pose(pose: object) -> Pose:
     try:
         vals = tuple(float(v) for v in pose)  # type: ignore[union-attr]
-    except (TypeError, ValueError) as e:
-        raise GaitError(f"pose must be (x, y, yaw) numbers, got {pose!r}") from e
+    except (TypeError, ValueError, OverflowError) as e:
+        raise GaitError(f"pose must be (x, y, yaw) numbers, got {show(pose)}") from e
     if len(vals) != 3 or not all(math.isfinite(v) for v in vals):
-        raise GaitError(f"pose must be 3 finite numbers (x, y, yaw), got {pose!r}")
+        raise GaitError(f"pose must be 3 finite numbers (x, y, yaw), got {show(pose)}")
     if abs(vals[0]) > 1e3 or abs(vals[1]) > 1e3:
-        raise GaitError(f"pose position must be within 1 km of the origin, got {pose!r}")
-    return vals  # type: ignore[return-value]
+        raise GaitError(f"pose position must be within 1 km of the origin, got {show(pose)}")
+    # the heading wrapped: at yaw 1e300 a turn added nothing (1e300 + 1 == 1e300)
+    return (vals[0], vals[1], wrap_angle(vals[2]))
 
 
 def _validate_request(req: object) -> None:
     """Re-check a request (frozen dataclasses can still be forged with object.__setattr__)."""
 
     def num(name: str, v: object, lim: float) -> None:
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-            raise GaitError(f"{name} must be a finite number, got {v!r}")
+        if as_finite(v) is None:
+            raise GaitError(f"{name} must be a finite number, got {show(v)}")
         if abs(v) > lim:
             raise GaitError(f"{name} = {v} exceeds {lim}")
 
@@ -186,7 +188,15 @@ class WalkEngine:
     # ------------------------------------------------------------------ public state
     @property
     def params(self) -> GaitParams:
-        """Gait parameters of the current (or next, if standing with none pending) walk."""
+        """Gait parameters of the running walk, or of the last one while standing (a change from
+        :meth:`set_params` shows here once the next walk starts)."""
+        return self._params
+
+    def _params_for_request(self) -> GaitParams:
+        """The gait a request made now is walked with: a walk that is running takes it in with
+        its own gait; from standing the next walk starts with a pending :meth:`set_params`."""
+        if self._seg is None and self._book.active is None:
+            return self._next_params or self._params
         return self._params
 
     @property
@@ -307,7 +317,7 @@ class WalkEngine:
         same request from the same pose as the one about to be walked, with nothing chained,
         changes nothing: its id is returned (``RequestLog.open_twin``).
         """
-        _check_request(req, self._next_params or self._params)
+        _check_request(req, self._params_for_request())
         ref = self._ref(req, ref)
         twin = None if self.chained_request_ids else self._book.open_twin(req, ref)
         if twin is not None:
@@ -334,7 +344,7 @@ class WalkEngine:
         """
         if self.is_standing and self._book.active is None:
             return self.request(req)
-        _check_request(req, self._next_params or self._params)
+        _check_request(req, self._params_for_request())
         rid = self._book.add(req)
         self._book.chain.append(rid)
         return rid
@@ -372,10 +382,11 @@ class WalkEngine:
 
     def run_until_standing(self, max_time: float = 120.0) -> list[GaitSample]:
         """Step until standing (or ``max_time`` [s] of engine time elapsed); returns the samples."""
-        if not (isinstance(max_time, (int, float)) and math.isfinite(max_time) and max_time > 0):
-            raise GaitError(f"max_time must be finite and > 0, got {max_time!r}")
+        t_max = as_finite(max_time)
+        if t_max is None or t_max <= 0:  # True is no time
+            raise GaitError(f"max_time must be finite and > 0, got {show(max_time)}")
         out = []
-        t_end = self.t + max_time
+        t_end = self.t + t_max
         while not self.is_standing and self.t < t_end - 1e-12:
             out.append(self.step())
         return out

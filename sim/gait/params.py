@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass, fields
 from functools import lru_cache
 
 from sim.gait.errors import GaitError
 from sim.gravity import G
+from sim.reals import as_finite, show
 
 #: Physical range [lo, hi] of every ``GaitParams`` field, SI units (one table: the scenario loader
 #: and the UI import it). Outside these the closed forms overflow (cosh of T/T_C), the step count
@@ -167,18 +169,23 @@ class GaitParams:
     walk_height: float = 0.26
 
     def __post_init__(self) -> None:
+        for f in fields(self):  # a numpy scalar or int in, a float kept (checked by validate)
+            v = as_finite(getattr(self, f.name))
+            if v is not None:
+                object.__setattr__(self, f.name, v)
         self.validate()
 
     def validate(self) -> None:
         """Re-check every field (a frozen dataclass can still be forged with object.__setattr__)."""
         for f in fields(self):
             v = getattr(self, f.name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)):
-                raise GaitError(f"GaitParams.{f.name} must be a number, got {v!r}")
+            if isinstance(v, bool) or not isinstance(v, numbers.Real):
+                raise GaitError(f"GaitParams.{f.name} must be a number, got {show(v)}")
             lo, hi = PARAM_RANGES[f.name]
-            if not (math.isfinite(v) and lo <= v <= hi):
+            x = as_finite(v)
+            if x is None or not lo <= x <= hi:
                 raise GaitError(
-                    f"GaitParams.{f.name} must lie in [{lo:.4g}, {hi:.4g}], got {v:.6g}"
+                    f"GaitParams.{f.name} must lie in [{lo:.4g}, {hi:.4g}], got {show(v)}"
                 )
         if self.turn_foot_spacing < self.foot_spacing:
             raise GaitError(

@@ -13,12 +13,14 @@ the engine, the planner's decomposition and the physics walk agree on where a re
 from __future__ import annotations
 
 import math
+import numbers
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
 from sim.gait.errors import GaitError
 from sim.gait.frames import Pose, compose
 from sim.gait.params import PARAM_RANGES
+from sim.reals import as_finite, show
 
 #: Largest translation one request may ask for [m] (the field diagonal is 36 m).
 MAX_DISTANCE = 50.0
@@ -35,11 +37,21 @@ SPEED_RANGE = (0.05, 1.0)
 
 
 def _finite(name: str, value: float) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise GaitError(f"{name} must be a number, got {value!r}")
-    if not math.isfinite(value):
-        raise GaitError(f"{name} must be finite, got {value!r}")
-    return float(value)
+    v = as_finite(value)
+    if v is None:
+        if isinstance(value, bool) or not isinstance(value, numbers.Real):
+            raise GaitError(f"{name} must be a number, got {show(value)}")
+        raise GaitError(f"{name} must be finite, got {show(value)}")
+    return v
+
+
+def _as_floats(obj: object, names: Sequence[str]) -> None:
+    """Store the (checked) numeric fields of a frozen request as floats: a numpy scalar stays
+    no numpy scalar in the request (``as_finite``)."""
+    for name in names:
+        v = getattr(obj, name)
+        if v is not None:
+            object.__setattr__(obj, name, float(v))
 
 
 def _step_time(name: str, value: float | None) -> None:
@@ -79,6 +91,7 @@ class Translate:
         if not SPEED_RANGE[0] <= sp <= SPEED_RANGE[1]:
             raise GaitError(f"Translate.speed must lie in {list(SPEED_RANGE)}, got {sp!r}")
         _step_time("Translate.step_time", self.step_time)
+        _as_floats(self, ("forward", "sideways", "step_time", "turn", "speed"))
 
     @property
     def motion(self) -> Pose:
@@ -113,6 +126,7 @@ class Rotate:
         if abs(c) > MAX_CENTER_X:
             raise GaitError(f"Rotate.center_x = {c} m exceeds {MAX_CENTER_X} m")
         _step_time("Rotate.step_time", self.step_time)
+        _as_floats(self, ("angle", "center_x", "step_time"))
 
     @property
     def motion(self) -> Pose:

@@ -42,7 +42,8 @@ COP_EDGE_TOLERANCE = 5e-4
 
 
 class TickController(Protocol):
-    """Feedback between the engine and the world (e.g. ``sim.balance.BalanceController``).
+    """Feedback between the engine and the world (e.g.
+    ``sim.balance.controller.BalanceController``).
 
     Each tick :func:`walk` passes the engine's sample through :meth:`command` (what the world
     is sent) and then shows it the planned sample and the measurement (:meth:`observe`).
@@ -169,11 +170,17 @@ def walk(
     stands: ``pose`` is ignored, the engine starts at the measured pose and the world keeps its
     time (the session's path-level loop: a new walk from the measured pose).
     """
+    try:  # once: a generator would be used up by the end pose, and nothing walked
+        requests = list(requests)
+    except TypeError:
+        raise PhysicsError(f"walk needs walk requests, got {requests!r:.60}") from None
     if not requests:
         raise PhysicsError("walk needs at least one request")
     if not (math.isfinite(max_time) and max_time > 0.0 and math.isfinite(settle) and settle >= 0):
         raise PhysicsError("max_time must be > 0 and settle >= 0")
-    prm = params or NAO_GAIT
+    prm = NAO_GAIT if params is None else params
+    if not isinstance(prm, GaitParams):  # an empty dict was NAO_GAIT in silence
+        raise PhysicsError(f"params must be GaitParams, got {prm!r:.60}")
     if not reset and world is None:
         raise PhysicsError("walk(reset=False) needs the world to continue in")
     pose_t = tuple(float(v) for v in (pose if reset else world.measure_pose()))
