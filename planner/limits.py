@@ -175,5 +175,9 @@ def parse_pose(name: str, pose: object) -> tuple[float, float, float] | None:
         return None
     if not all(math.isfinite(v) for v in out):
         return None
-    # the heading wrapped into (-pi, pi]: a yaw of 1e300 kept every turn from adding anything
-    return (out[0], out[1], wrap_angle(out[2]) if len(out) == 3 else 0.0)
+    if len(out) == 2:
+        return (out[0], out[1], 0.0)
+    # a heading beyond a turn is wrapped (a yaw of 1e300 kept every turn from adding anything);
+    # one within a turn is kept to the bit (π stays π: wrap_angle gives −π)
+    yaw = out[2] if abs(out[2]) <= 2.0 * math.pi else wrap_angle(out[2])
+    return (out[0], out[1], yaw)
