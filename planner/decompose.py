@@ -77,7 +77,8 @@ from collections.abc import Iterable, Sequence
 
 import numpy as np
 
-from planner.errors import EmptyPath, PlannerError
+from planner.errors import EmptyPath, InvalidPlanRequest, PlannerError
+from planner.limits import parse_pose
 from sim.gait import GaitParams, Rotate, Stop, Translate, nb_steps
 from sim.gait.errors import GaitError
 from sim.gait.footsteps import CEIL_TOL
@@ -107,20 +108,31 @@ CORNER_BULGE = APPROACH_BULGE
 
 
 def integrate(requests: Iterable[Translate | Rotate], start_pose: Sequence[float]) -> Pose:
-    """Field pose (x, y, yaw) [m, rad] after executing ``requests`` from ``start_pose``.
+    """Field pose (x, y, yaw) [m, rad] after executing ``requests`` from ``start_pose`` (x, y[,
+    yaw]; ``InvalidPlanRequest`` for anything else, as ``plan_path``'s start).
 
     Translate(f, s, turn): the robot moves by R(yaw)·(f, s) and turns by ``turn``.
     Rotate(θ, x_c): the robot-frame point (x_c, 0) is the centre; the robot origin moves on the
     circle about it by θ and the yaw grows
     by θ (for x_c = 0 a turn in place), LIP_MATH §4.
     """
-    pose = (float(start_pose[0]), float(start_pose[1]), float(start_pose[2]))
+    start = parse_pose("integrate: start_pose", start_pose)
+    if start is None:
+        raise InvalidPlanRequest(f"integrate: start_pose must be finite, got {start_pose!r:.60}")
+    pose = start
     for r in requests:
         if not isinstance(r, (Translate, Rotate)):
             raise PlannerError(f"integrate: expected Translate or Rotate, got {r!r}")
         x, y, yaw = compose(pose, *r.motion)
         pose = (x, y, wrap_angle(yaw))
     return pose
+
+
+def _check_params(where: str, params: object) -> None:
+    """``InvalidPlanRequest`` unless ``params`` is a ``GaitParams`` (None or a dict ended in an
+    AttributeError deep inside)."""
+    if not isinstance(params, GaitParams):
+        raise InvalidPlanRequest(f"{where}: params must be GaitParams, got {params!r:.60}")
 
 
 def _t0_translation(params: GaitParams, step_time: float, ly: float) -> float:
@@ -204,7 +216,12 @@ def estimate_time(
     session walks a plan: ``sim.gait.stepping.chain_duration``, exact up to the sample time), or
     each from and to standstill (``chained=False``, :func:`standstill_time`). A single straight
     translation or turn is the paper's pattern either way."""
-    reqs = [r for r in requests if not isinstance(r, Stop)]
+    _check_params("estimate_time", params)
+    reqs = list(requests)
+    for r in reqs:
+        if not isinstance(r, (Translate, Rotate, Stop)):
+            raise InvalidPlanRequest(f"estimate_time: expected walk requests, got {r!r:.60}")
+    reqs = [r for r in reqs if not isinstance(r, Stop)]
     single = len(reqs) == 1 and not (isinstance(reqs[0], Translate) and reqs[0].is_arc)
     if not reqs or not chained or single:
         return standstill_time(reqs, params)
@@ -330,6 +347,7 @@ def decompose(
     (:func:`approach_arc`) and, with ``round_corners``, the corners between two forward legs
     on arcs (module docstring, "Corners"); ``chained=False`` is the stop-and-go programme.
     Raises ``EmptyPath`` for a path without waypoints and ``ValueError`` for non-finite values."""
+    _check_params("decompose", params)
     wp = getattr(path, "waypoints", path)
     wp = np.asarray(wp, dtype=float)
     if wp.ndim != 2 or wp.shape[1] not in (2, 3):

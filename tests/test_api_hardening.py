@@ -104,3 +104,31 @@ def test_an_off_field_message_stays_short_and_the_reference_route_is_exported():
     )
     assert planner.shortest_path_length(Field.robocup3d(), [], (0, 0), (3, 4)) == pytest.approx(5)
     assert {"shortest_path", "shortest_path_length"} <= set(planner.__all__)
+
+
+def test_arguments_of_the_wrong_type_are_named_errors():
+    """None or a dict for params, a bad start pose, an int for a request, a string for a
+    detector: AttributeError, IndexError or TypeError from deep inside (the detector's only at
+    its first tick)."""
+    from planner import InvalidPlanRequest, estimate_time
+    from sim.balance.controller import BalanceController
+    from sim.balance.errors import BalanceError
+
+    with pytest.raises(InvalidPlanRequest, match="decompose: params must be GaitParams"):
+        decompose([[0.0, 0.0], [1.0, 1.0]], None)
+    with pytest.raises(InvalidPlanRequest, match="estimate_time: params must be GaitParams"):
+        estimate_time([Translate(1.0)], {})
+    with pytest.raises(InvalidPlanRequest, match="estimate_time: expected walk requests"):
+        estimate_time([1, 2], GaitParams())
+    with pytest.raises(InvalidPlanRequest, match="integrate: start_pose must be a sequence"):
+        integrate([Translate(1.0)], None)
+    with pytest.raises(InvalidPlanRequest, match="integrate: start_pose must be finite"):
+        integrate([], (0.0, 0.0, math.nan))
+    assert integrate([Translate(1.0)], (0.0, 0.0)) == (1.0, 0.0, 0.0)
+    for kw, says in (
+        ({"params": None}, "params must be GaitParams"),
+        ({"params": GaitParams(), "gains": "x"}, "gains must be StabiliserGains"),
+        ({"params": GaitParams(), "detector": "x"}, "detector must be DetectorConfig"),
+    ):
+        with pytest.raises(BalanceError, match=says):
+            BalanceController(**kw)

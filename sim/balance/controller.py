@@ -54,6 +54,16 @@ class BalanceController:
         detector: DetectorConfig | None = None,
         reflex: ReflexGains | None = None,
     ) -> None:
+        for name, value, kind in (
+            ("params", params, GaitParams),
+            ("gains", gains, StabiliserGains),
+            ("detector", detector, DetectorConfig),
+            ("reflex", reflex, ReflexGains),
+        ):  # a wrong type failed deep inside (or, a detector, at the first tick)
+            if not (isinstance(value, kind) or (value is None and name != "params")):
+                raise BalanceError(
+                    f"BalanceController {name} must be {kind.__name__}, got {value!r:.60}"
+                )
         if reflex is not None and reflex.enabled and gains is None:
             raise BalanceError("the capture-step reflex needs the stabiliser (gains)")
         self.estimator = Estimator(params.com_height)

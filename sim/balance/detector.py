@@ -110,7 +110,7 @@ class LossDetector:
     """Latched loss-of-balance flag from a stream of :class:`BalanceState`."""
 
     def __init__(self, config: DetectorConfig | None = None) -> None:
-        self.config = config or DetectorConfig()
+        self.config = DetectorConfig() if config is None else config
         self.reset()
 
     def reset(self) -> None:
