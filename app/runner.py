@@ -464,23 +464,36 @@ def _na(v: float | None, scale: float = 1.0, fmt: str = "7.1f", unit: str = "") 
     return format(v * scale, fmt) + unit
 
 
-def _walk_table(outcomes: list[Outcome]) -> None:
+def _header(first: str, rest: str) -> None:
+    """A table's header (the columns every table starts with, then ``rest``) and its rule."""
+    hdr = f"{first:24s} {'mode':9s} {'result':6s} {'sim s':>7s} {'wall s':>7s} {rest}  verdict"
     print()
-    hdr = (
-        f"{'scenario':24s} {'mode':9s} {'result':6s} {'sim s':>7s} {'wall s':>7s} {'pos mm':>7s} "
-        f"{'head°':>6s} {'walked':>7s} {'L*':>6s} {'eff':>5s} {'stops':>5s} {'m/s':>5s} "
-        f"{'repl':>4s} {'COP in':>6s}  verdict"
-    )
     print(hdr)
     print("-" * len(hdr))
+
+
+def _row_start(o: Outcome) -> str:
+    """The columns every table's row starts with (``_header``)."""
+    m = o.metrics
+    return (
+        f"{o.name:24s} {m['mode']:9s} {'ok' if o.ok else 'FAIL':6s} {m['sim_time']:7.2f} "
+        f"{m['wall_time']:7.2f}"
+    )
+
+
+def _walk_table(outcomes: list[Outcome]) -> None:
+    _header(
+        "scenario",
+        f"{'pos mm':>7s} {'head°':>6s} {'walked':>7s} {'L*':>6s} {'eff':>5s} {'stops':>5s} "
+        f"{'m/s':>5s} {'repl':>4s} {'COP in':>6s}",
+    )
     for o in outcomes:
         m = o.metrics
         if not m:
             print(f"{o.name:24s} {'':9s} {'FAIL':6s} {o.verdict}")
             continue
         print(
-            f"{o.name:24s} {m['mode']:9s} {'ok' if o.ok else 'FAIL':6s} {m['sim_time']:7.2f} "
-            f"{m['wall_time']:7.2f} {_na(m['final_position_error'], 1000)} "
+            f"{_row_start(o)} {_na(m['final_position_error'], 1000)} "
             f"{_na(m['final_heading_error_deg'], 1, '6.2f')} {m['distance_walked']:7.2f} "
             f"{_na(m['shortest_length'], 1, '6.2f')} {_na(m['path_efficiency'], 1, '5.2f')} "
             f"{m['stops']:5d} {m['mean_speed']:5.2f} {m['replans']:4d} "
@@ -490,17 +503,10 @@ def _walk_table(outcomes: list[Outcome]) -> None:
 
 
 def _match_table(outcomes: list[Outcome]) -> None:
-    print()
-    hdr = (
-        f"{'match':24s} {'mode':9s} {'result':6s} {'sim s':>7s} {'wall s':>7s} {'robots':>6s} "
-        f"{'touches':>7s} {'ball m':>6s}  verdict"
-    )
-    print(hdr)
-    print("-" * len(hdr))
+    _header("match", f"{'robots':>6s} {'touches':>7s} {'ball m':>6s}")
     for o in outcomes:
         m = o.metrics
         print(
-            f"{o.name:24s} {m['mode']:9s} {'ok' if o.ok else 'FAIL':6s} {m['sim_time']:7.2f} "
-            f"{m['wall_time']:7.2f} {len(m['robots']):6d} {m['ball_touches']:7d} "
+            f"{_row_start(o)} {len(m['robots']):6d} {m['ball_touches']:7d} "
             f"{m['ball_distance']:6.2f}  {o.verdict}"
         )

@@ -33,6 +33,7 @@ import numpy as np
 
 from planner.errors import InvalidPlanRequest, PlannerError
 from sim.gait.frames import wrap_angle
+from sim.reals import show as _show  # short values in messages (a 1e300 prints as 1e+300)
 
 
 @dataclass(frozen=True)
@@ -68,14 +69,6 @@ class Bound:
         if not self.contains(v):
             raise error(f"{name} = {_show(value)} is outside its allowed range {self}")
         return v
-
-
-def _show(value: object) -> str:
-    """A short repr for messages (a 1e300 or a long string must not make a 400-character one)."""
-    if isinstance(value, numbers.Real) and not isinstance(value, (bool, numbers.Integral)):
-        return f"{float(value):.6g}"
-    text = repr(value)
-    return text if len(text) <= 40 else f"{text[:37]}..."
 
 
 #: ``Field`` dimensions [m].

@@ -4,7 +4,8 @@
 A value is a real number when it is a Python or numpy integer or float (``numbers.Real``), not a
 bool. ``as_finite`` gives it as a float, or None when it is not one or not finite: a huge integer
 such as 10**400 overflows a float and is not finite either (``float()`` raised OverflowError
-from deep inside before). The planner's own check is ``planner.limits`` (the same rule).
+from deep inside before). ``show`` puts a value in a message short; the planner's messages use
+it too (``planner.limits``).
 """
 
 from __future__ import annotations
@@ -26,13 +27,15 @@ def as_finite(value: object) -> float | None:
 
 
 def show(value: object) -> str:
-    """``value`` short, for a message: a number in 6 significant digits (an integer too large for
-    a float as ``~1e+400``), anything else as its repr cut at 40 characters."""
+    """``value`` short, for a message (a 1e300 or a long string must not make a 400-character
+    one): a float in 6 significant digits, an integer in full up to 40 digits (beyond, as
+    ``~1e+400``), anything else as its repr cut at 40 characters. The planner's messages use it
+    too (``planner.limits``)."""
+    if isinstance(value, numbers.Integral) and not isinstance(value, bool):
+        text = str(int(value))
+        digits = len(text.lstrip("-"))
+        return text if digits <= 40 else f"{'-' if value < 0 else ''}~1e+{digits - 1}"
     if isinstance(value, numbers.Real) and not isinstance(value, bool):
-        try:
-            return f"{float(value):.6g}"
-        except OverflowError:
-            digits = len(str(abs(int(value))))
-            return f"{'-' if value < 0 else ''}~1e+{digits - 1}"
+        return f"{float(value):.6g}"
     text = repr(value)
     return text if len(text) <= 40 else f"{text[:37]}..."

@@ -40,6 +40,7 @@ from planner.limits import DEFAULT_ROBOT_RADIUS, OBSTACLE_LIMITS, PLAN_LIMITS
 from sim.gait.errors import GaitError
 from sim.gait.params import PARAM_RANGES, GaitParams
 from sim.physics.world import MODES, Mode
+from sim.reals import as_finite, show
 
 #: Simulation modes.
 #: Radius [m] of an obstacle added from the GUI: a robot (the planner's robot disc).
@@ -449,13 +450,9 @@ def push_strength(impulse: object) -> float:
     """``impulse`` [N s] as a float; ``UiInputError`` unless it is a number in
     ``PUSH_IMPULSE_RANGE``."""
     lo, hi = PUSH_IMPULSE_RANGE
-    try:
-        j = float(impulse)  # type: ignore[arg-type] - a number box's value
-    except (TypeError, ValueError):
-        j = math.nan
-    if isinstance(impulse, bool) or not (math.isfinite(j) and lo <= j <= hi):
-        shown = f"{j:g}" if math.isfinite(j) and not isinstance(impulse, bool) else repr(impulse)
-        raise UiInputError(f"push strength must lie in [{lo:g}, {hi:g}] N s, got {shown}")
+    j = as_finite(impulse)
+    if j is None or not lo <= j <= hi:
+        raise UiInputError(f"push strength must lie in [{lo:g}, {hi:g}] N s, got {show(impulse)}")
     return j
 
 
