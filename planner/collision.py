@@ -304,12 +304,9 @@ class Scene:
         x0, x1, y0, y1 = self.bounds
         out = np.minimum.reduce([p[:, 0] - x0, x1 - p[:, 0], p[:, 1] - y0, y1 - p[:, 1]])
         for cx, cy, c, s, hx, hy, r in self.boxes:
-            dx, dy = p[:, 0] - cx, p[:, 1] - cy
-            u, v = c * dx + s * dy, -s * dx + c * dy
-            qu, qv = np.abs(u) - hx, np.abs(v) - hy
-            outside = np.hypot(np.maximum(qu, 0.0), np.maximum(qv, 0.0))
-            inside = np.minimum(np.maximum(qu, qv), 0.0)
-            out = np.minimum(out, outside + inside - r)
+            out = np.minimum(
+                out, _rect_signed_distance(p[:, 0] - cx, p[:, 1] - cy, c, s, hx, hy) - r
+            )
         return out
 
     def points_free_mask(self, pts: np.ndarray, tol: float = 1e-9) -> np.ndarray:
@@ -339,6 +336,26 @@ class Scene:
         for cx, cy, c, s, hx, hy, r in self.boxes:
             ok &= _segments_rect_dist(a - (cx, cy), b - (cx, cy), c, s, hx, hy) >= r - tol
         return ok
+
+
+def _rect_signed_distance(dx, dy, c: float, s: float, hx: float, hy: float):  # noqa: ANN001, ANN202
+    """Signed distance [m] of points at (dx, dy) from a rectangle's centre (arrays or floats) to
+    its boundary (half sizes hx, hy along its axes; cos/sin c, s of its yaw): > 0 outside."""
+    u, v = c * dx + s * dy, -s * dx + c * dy
+    qu, qv = np.abs(u) - hx, np.abs(v) - hy
+    outside = np.hypot(np.maximum(qu, 0.0), np.maximum(qv, 0.0))
+    inside = np.minimum(np.maximum(qu, qv), 0.0)
+    return outside + inside
+
+
+def signed_distance(shape: Disc | Box, x, y):  # noqa: ANN001, ANN201 - floats or numpy arrays
+    """Signed distance [m] from the point(s) (x, y) to the boundary of the obstacle ``shape``
+    (not grown by any radius): positive outside, negative inside."""
+    dx, dy = np.subtract(x, shape.x), np.subtract(y, shape.y)
+    if isinstance(shape, Disc):
+        return np.hypot(dx, dy) - shape.radius
+    c, s = math.cos(shape.yaw), math.sin(shape.yaw)
+    return _rect_signed_distance(dx, dy, c, s, 0.5 * shape.size_x, 0.5 * shape.size_y)
 
 
 def _row_blocks(rows: int, cols: int) -> list[slice]:

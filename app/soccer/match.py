@@ -59,10 +59,11 @@ from app.errors import InvalidArgument
 from app.scenario import Expect, Scenario
 from app.soccer.behaviour import BALL_MARGIN, Behaviour, State, View, ball_rest_point
 from app.soccer.player import Player, PlayerMetrics
-from app.soccer.spec import Role, Team, gap, goal_structure
+from app.soccer.spec import Role, Team, goal_structure
 from app.telemetry import Event, EventKind
 from planner import Box, Disc, Field
 from planner.approach import is_goal
+from planner.collision import signed_distance
 from planner.limits import SEED_STRIDE, derive_seed
 from sim.gait.footsteps import soles_overlap
 from sim.gait.frames import wrap_angle
@@ -331,7 +332,7 @@ class Match:
             for rx, ry in robots:
                 free &= np.hypot(gx - rx, gy - ry) >= self.scenario.planner.robot_radius + r
             for shape in shapes:
-                free &= gap(shape, gx, gy) >= r
+                free &= signed_distance(shape, gx, gy) >= r
             d = np.where(free, np.hypot(gx - x0, gy - y0), np.inf)
             i = int(np.argmin(d))
             if d.flat[i] <= PUT_BACK_REACH * step:  # no point off this grid is nearer

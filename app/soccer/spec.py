@@ -22,10 +22,9 @@ import re
 from dataclasses import dataclass
 from enum import StrEnum
 
-import numpy as np
-
 from app.errors import InvalidScenario
 from planner import Box, Disc, Field
+from planner.collision import signed_distance
 from planner.limits import DEFAULT_ROBOT_RADIUS
 from sim.physics.arena import MAX_ROBOTS
 from sim.physics.ball import BALLS
@@ -157,18 +156,6 @@ def parse_soccer(top, path: str, text: str, kind: str) -> SoccerSpec | None:  # 
     return SoccerSpec(ball, tuple(robots))
 
 
-def gap(shape: Disc | Box, x, y):  # noqa: ANN001, ANN201 - floats or numpy arrays
-    """Signed distance [m] from the point(s) (x, y) to the boundary of the planner obstacle
-    ``shape``: positive outside, negative inside (numpy arrays in, an array out)."""
-    if isinstance(shape, Disc):
-        return np.hypot(np.subtract(x, shape.x), np.subtract(y, shape.y)) - shape.radius
-    c, s = math.cos(shape.yaw), math.sin(shape.yaw)
-    dx, dy = np.subtract(x, shape.x), np.subtract(y, shape.y)
-    u = np.abs(c * dx + s * dy) - 0.5 * shape.size_x
-    v = np.abs(-s * dx + c * dy) - 0.5 * shape.size_y
-    return np.hypot(np.maximum(u, 0.0), np.maximum(v, 0.0)) + np.minimum(np.maximum(u, v), 0.0)
-
-
 def goal_structure(fld: Field) -> list[tuple[str, Disc | Box]]:
     """The goals' posts and side nets of ``fld``, each with its name for a message. (The back
     nets lie a goal's depth behind the line, out of reach of a ball or a robot on the field.)"""
@@ -208,7 +195,7 @@ def check_starts(
     r_ball = BALLS[kind].radius
     bx, by = soccer.ball
     for name, shape in things:
-        d = float(gap(shape, bx, by))
+        d = float(signed_distance(shape, bx, by))
         if d < r_ball:
             raise reader("ball", "ball").fail(
                 "x", f"the ball ({r_ball:g} m radius) at ({bx:.2f}, {by:.2f}) overlaps {name}"
@@ -228,7 +215,7 @@ def check_starts(
             poses.append(("goal_x", "its goal pose's disc", rs.goal[0], rs.goal[1]))
         for key, what, x, y in poses:
             for name, shape in things:
-                if float(gap(shape, x, y)) < robot_radius:
+                if float(signed_distance(shape, x, y)) < robot_radius:
                     raise r.fail(
                         key,
                         f"{what} ({robot_radius:g} m radius) at ({x:.2f}, {y:.2f}) overlaps {name}",
