@@ -32,7 +32,7 @@ from enum import StrEnum
 import numpy as np
 
 from planner.errors import InvalidPlanRequest, PlannerError
-from sim.gait.frames import wrap_angle
+from sim.angles import bounded_heading
 from sim.reals import show as _show  # short values in messages (a 1e300 prints as 1e+300)
 
 
@@ -170,7 +170,4 @@ def parse_pose(name: str, pose: object) -> tuple[float, float, float] | None:
         return None
     if len(out) == 2:
         return (out[0], out[1], 0.0)
-    # a heading beyond a turn is wrapped (a yaw of 1e300 kept every turn from adding anything);
-    # one within a turn is kept to the bit (π stays π: wrap_angle gives −π)
-    yaw = out[2] if abs(out[2]) <= 2.0 * math.pi else wrap_angle(out[2])
-    return (out[0], out[1], yaw)
+    return (out[0], out[1], bounded_heading(out[2]))

@@ -13,3 +13,10 @@ import math
 def wrap_angle(a: float) -> float:
     """Angle ``a`` [rad] wrapped to [−π, π)."""
     return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def bounded_heading(a: float) -> float:
+    """A given heading [rad] kept to the bit within one turn (π stays π, where ``wrap_angle``
+    gives −π), wrapped beyond it: at 1e300 a turn added nothing (1e300 + 1 == 1e300). The
+    engine's start pose and the planner's start and goal take headings through it."""
+    return a if abs(a) <= 2.0 * math.pi else wrap_angle(a)

@@ -22,6 +22,7 @@ from collections import deque
 
 import numpy as np
 
+from sim.angles import bounded_heading
 from sim.gait.errors import GaitError
 from sim.gait.footsteps import EPS
 from sim.gait.frames import Frame, Pose, compose, wrap_angle
@@ -68,10 +69,7 @@ def _check_pose(pose: object) -> Pose:
         raise GaitError(f"pose must be 3 finite numbers (x, y, yaw), got {show(pose)}")
     if abs(vals[0]) > 1e3 or abs(vals[1]) > 1e3:
         raise GaitError(f"pose position must be within 1 km of the origin, got {show(pose)}")
-    # a heading beyond a turn is wrapped (at yaw 1e300 a turn added nothing: 1e300 + 1 ==
-    # 1e300); one within a turn is kept to the bit (π stays π: wrap_angle gives −π)
-    yaw = vals[2] if abs(vals[2]) <= 2.0 * math.pi else wrap_angle(vals[2])
-    return (vals[0], vals[1], yaw)
+    return (vals[0], vals[1], bounded_heading(vals[2]))
 
 
 def _validate_request(req: object) -> None:
