@@ -122,11 +122,16 @@ def test_a_bench_option_no_chosen_part_reads_is_refused(tmp_path: Path, args, sa
 
 
 def test_a_closed_pipe_ends_the_listing_quietly():
-    """``playground scenarios | head -1`` ended in a BrokenPipeError traceback."""
+    """``playground scenarios | head -1`` ended in a BrokenPipeError traceback. Unbuffered (as
+    this machine's PYTHONUNBUFFERED, set here whatever the caller's), each line is written as
+    its scenario is loaded, so lines are still to come when the reader leaves."""
+    import os
+
     p = subprocess.Popen(
         [sys.executable, "-m", "app.cli", "scenarios"],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
+        env={**os.environ, "PYTHONUNBUFFERED": "1"},
     )
     p.stdout.readline()
     p.stdout.close()  # the reader leaves after one line

@@ -388,6 +388,15 @@ def test_without_auto_replan_a_change_says_the_old_plan_is_walked():
         s.stop()
 
 
+def played(sc):  # noqa: ANN001, ANN201 - a Scenario; (the stopped Session, its Metrics)
+    """``sc`` played headless with sync planning to its end."""
+    s = Session(sc, planning="sync")
+    try:
+        return s, s.run_headless()
+    finally:
+        s.stop()
+
+
 LATE_RETARGET = """time_limit = 30.0
 [robot]
 x = 0.0
@@ -411,11 +420,7 @@ def test_an_event_after_the_goal_is_reached_is_still_played():
     from app.scenario import parse_scenario
 
     sc = parse_scenario(LATE_RETARGET, "late.toml").with_mode("kinematic")
-    s = Session(sc, planning="sync")
-    try:
-        m = s.run_headless()
-    finally:
-        s.stop()
+    s, m = played(sc)
     reached = [e for e in s.all_events if e.kind == "reached"]
     assert len(reached) == 2 and reached[0].t < 12.0 < reached[1].t, s.all_events
     assert m.reached and m.time_to_reach == reached[1].t
@@ -423,22 +428,14 @@ def test_an_event_after_the_goal_is_reached_is_still_played():
     assert math.isnan(m.shortest_length) and math.isnan(m.path_efficiency)
     # without the event: the run ends at the goal, with L* and the efficiency
     alone = parse_scenario(LATE_RETARGET.split("[[events]]")[0], "alone.toml")
-    s = Session(alone.with_mode("kinematic"), planning="sync")
-    try:
-        m = s.run_headless()
-    finally:
-        s.stop()
+    s, m = played(alone.with_mode("kinematic"))
     assert m.reached and s.t < 12.0
     assert m.shortest_length == pytest.approx(1.0, abs=1e-9) and 0.0 < m.path_efficiency < 1.0
 
 
 def test_a_turn_in_place_has_no_path_efficiency():
     """L* of a turn in place is 0 m: the efficiency L* / (v t) is n/a, not 0."""
-    s = Session(load_scenario("paper_fig4_turn40").with_mode("kinematic"), planning="sync")
-    try:
-        m = s.run_headless()
-    finally:
-        s.stop()
+    s, m = played(load_scenario("paper_fig4_turn40").with_mode("kinematic"))
     assert m.reached and m.shortest_length == 0.0 and math.isnan(m.path_efficiency)
 
 
@@ -451,11 +448,7 @@ def test_a_refused_retarget_after_the_goal_leaves_it_reached():
         "[[obstacles]]\nx = 1.0\ny = 2.0\nradius = 0.3\n"
     )
     sc = parse_scenario(text, "refused.toml").with_mode("kinematic")
-    s = Session(sc, planning="sync")
-    try:
-        m = s.run_headless()
-    finally:
-        s.stop()
+    s, m = played(sc)
     assert any("target not changed" in e.message for e in s.all_events), s.all_events
     assert m.reached and m.time_to_reach < 12.0
     assert m.shortest_length == pytest.approx(1.0, abs=1e-9) and m.path_efficiency > 0.0
