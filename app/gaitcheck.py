@@ -40,6 +40,7 @@ from functools import lru_cache
 
 from sim.gait import GaitError, GaitParams, Rotate, Translate, WalkEngine
 from sim.gait.requestlog import RequestStatus
+from sim.physics.errors import PhysicsError
 from sim.physics.world import Mode, World, standing_sample
 from sim.robot.errors import RobotError
 
@@ -67,6 +68,8 @@ def gait_refusal(params: GaitParams) -> str | None:
         world = World(params, mode=Mode.KINEMATIC)
     except RobotError as e:
         return f"standing at walk height {params.walk_height:.3f} m: {type(e).__name__}: {e}"
+    except PhysicsError as e:  # the world ticks in whole physics steps (sample_time)
+        return str(e)
     try:
         pose = (0.0, 0.0, 0.0)
         world.reset(pose, standing_sample(pose, params))

@@ -575,9 +575,25 @@ def _gait(r: _Reader) -> tuple[GaitParams, dict]:
 
         reason = gait_refusal(gait)
         if reason is not None:
-            key = keys[next(iter(values))] if values else "preset"
-            raise r.fail(key, f"the legs cannot walk this gait: {reason[:160]}")
+            key = _refused_key(r, values, keys, lambda v: gait_refusal(build(v)) is not None)
+            raise r.fail(key, f"the NAO cannot walk this gait: {reason[:160]}")
     return gait, balance
+
+
+def _refused_key(r: _Reader, values: dict, keys: dict, refused: Callable[[dict], bool]) -> str:
+    """The key to blame for a refusal of ``values`` as a whole: the first, in file order, whose
+    value added to those before it (on the defaults) is refused, as :func:`_construct` blames;
+    ``"preset"`` when the preset alone is refused."""
+    order = list(r.table)
+    names = sorted(values, key=lambda n: order.index(keys[n]) if keys[n] in order else len(order))
+    if not names or refused({}):
+        return "preset" if r.has("preset") or not names else keys[names[0]]
+    trial: dict = {}
+    for name in names:
+        trial[name] = values[name]
+        if refused(trial):
+            return keys[name]
+    return keys[names[-1]]
 
 
 def _balance_values(r: _Reader) -> dict:

@@ -225,10 +225,33 @@ def test_a_gait_the_legs_cannot_walk_is_refused_at_load_on_its_key():
     """T_st 0.8 s lies in its range, but the legs cannot walk it (LAnkleRoll past its limit):
     it loaded, and the session then refused every slider change made from it."""
     text = (SCENARIO_DIR / "paper_fig3_forward.toml").read_text() + "\n[gait]\nstep_time = 0.8\n"
-    with pytest.raises(InvalidScenario, match=r"the legs cannot walk this gait: Unreach") as e:
+    with pytest.raises(InvalidScenario, match=r"the NAO cannot walk this gait: Unreach") as e:
         parse_scenario(text, "slow.toml")
     assert (
         e.value.key == "gait.step_time"
         and e.value.line == text.split("\n").index("step_time = 0.8") + 1
     )
     assert parse_scenario(text.replace("0.8", "0.3"), "ok.toml").gait.step_time == 0.3
+
+
+def test_a_gait_refusal_blames_the_key_that_causes_it_not_the_first_set():
+    """ℓx 0.25 m is out of the legs' reach; com_height 0.32 m after it is the default and walks:
+    the refusal named com_height (the first set key in GaitParams' order), line 16."""
+    base = (SCENARIO_DIR / "paper_fig3_forward.toml").read_text()
+    text = base + "\n[gait]\nmax_step_x = 0.25\ncom_height = 0.32\n"
+    with pytest.raises(InvalidScenario, match=r"the NAO cannot walk this gait") as e:
+        parse_scenario(text, "reach.toml")
+    assert e.value.key == "gait.max_step_x"
+    assert e.value.line == text.split("\n").index("max_step_x = 0.25") + 1
+
+
+@pytest.mark.parametrize("sample_time", [0.01, 0.001, 0.03])
+def test_a_sample_time_the_physics_step_does_not_divide_is_refused_on_its_key(sample_time):
+    """[0.001, 0.1] s is the gait's range, but the world ticks in whole 4 ms physics steps: 0.01
+    loaded and then World() raised a PhysicsError traceback at the first run or serve."""
+    base = (SCENARIO_DIR / "paper_fig3_forward.toml").read_text()
+    text = base + f"\n[gait]\nsample_time = {sample_time}\n"
+    with pytest.raises(InvalidScenario, match=r"not a multiple of the physics step 0.004 s") as e:
+        parse_scenario(text, "tick.toml")
+    assert e.value.key == "gait.sample_time" and "e.g." in e.value.problem
+    assert parse_scenario(base + "\n[gait]\nsample_time = 0.012\n", "ok.toml")

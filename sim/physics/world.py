@@ -42,6 +42,7 @@ from sim.physics.client import SharedClient, WorldConfig
 from sim.physics.errors import PhysicsError, WorldClosed
 from sim.physics.sensing import Measurement, plan_to_field_map
 from sim.robot.kinematics import JOINT_NAMES
+from sim.reals import show
 from sim.robot.model import NAO_LIP_HEIGHT
 from sim.robot.posture import Posture, mean_yaw, rot_z, solve_posture
 from sim.sides import Support
@@ -182,9 +183,11 @@ class World:
         sub = self.params.sample_time / self.config.time_step
         self.substeps = round(sub)
         if abs(sub - self.substeps) > 1e-6 or self.substeps < 1:
+            step = self.config.time_step
+            near = sorted({max(1, math.floor(sub)), max(1, math.ceil(sub))})
             raise PhysicsError(
-                f"sample_time {self.params.sample_time} s is not a multiple of the physics step "
-                f"{self.config.time_step} s"
+                f"sample_time {show(self.params.sample_time)} s is not a multiple of the physics "
+                f"step {step:g} s (e.g. {' or '.join(f'{k * step:g}' for k in near)} s)"
             )
         self._closed = False
         self.time = 0.0
