@@ -287,12 +287,12 @@ def play(sc: Scenario, out_dir: Path, progress=None) -> Outcome:
 
 
 def _row(session) -> tuple:
-    s, m, p = session.gait_sample, session.measurement, session.pose
+    # the tick as measured: after a fall the session already stands the robot up again
+    (m, bal), s, p = session.tick_state, session.gait_sample, session.pose
     cop = np.asarray(m.cop, dtype=float)
-    bal = session.balance
-    b = bal.state if bal is not None else None
+    b, flag = bal if bal is not None else (None, False)
     balance = (
-        (b.margin, int(bal.flag), *b.dcm_error, *b.zmp_offset, *b.slip[:, 0], *b.slip[:, 1])
+        (b.margin, int(flag), *b.dcm_error, *b.zmp_offset, *b.slip[:, 0], *b.slip[:, 1])
         if b is not None
         else (math.nan, 0, *([math.nan] * 8))
     )

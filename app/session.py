@@ -134,6 +134,7 @@ class Session(SessionCommands, PlanFollowing, PacedLoop):
         self.balance: BalanceController | None = None  # built with each engine (_new_engine)
         self._new_engine(self._start_pose)
         self.measurement = self.world.reset(self._start_pose, self._standing(self._start_pose))
+        self.tick_state = (self.measurement, None)
         self.pose = np.array(self.measurement.pose, dtype=float)
         self._feet_mid = 0.5 * (self.measurement.feet[0, :2] + self.measurement.feet[1, :2])
         self._plan: Plan | None = None
@@ -354,6 +355,8 @@ class Session(SessionCommands, PlanFollowing, PacedLoop):
         self.t += dt
         self._tick_count += 1
         self.gait_sample, self.measurement = sample, m
+        # this tick as measured, for the runner's row: a fall's recovery below replaces both
+        self.tick_state = (m, (bal.state, bal.flag) if bal is not None else None)
         # Distance and speed follow the measured feet mid-point: unlike the torso it does not
         # sway sideways with every step (±10 mm at T_st 0.24 s, LIP_MATH §5).
         mid = 0.5 * (m.feet[0, :2] + m.feet[1, :2])

@@ -141,3 +141,45 @@ def test_evaluate_says_why():
     no_path = parse_scenario(WALLED + '\n[success]\nexpect = "no_path"\n', "t.toml")
     ok, verdict = evaluate(no_path, metrics(reached=True))
     assert (ok, verdict) == (False, "expected no path, but planning succeeded")
+
+
+#: A 1000 N sideways shove for 2 s at t = 1 s (the push event): the robot falls at once.
+SHOVED = """\
+name = "shoved"
+mode = "physics"
+time_limit = 20.0
+
+[field]
+kind = "spl"
+
+[robot]
+x = -1.0
+y = 0.0
+
+[[goals]]
+x = 0.0
+y = 0.0
+
+[[events]]
+t = 1.0
+action = "push"
+fy = 1000
+duration = 2.0
+"""
+
+
+@pytest.mark.physics
+def test_the_trajectory_logs_the_tick_the_robot_fell(tmp_path: Path):
+    """The session stands a fallen robot up within its fall tick, and the row was written from
+    the stood-up state: no row of a fallen run ever had fell = 1, its last row showed an upright
+    robot with no balance estimate."""
+    import csv
+
+    o = run(SHOVED, tmp_path)
+    assert o.metrics["fell"] and o.verdict.startswith("fell")
+    rows = list(csv.DictReader(open(tmp_path / "shoved" / "trajectory.csv")))
+    fallen = [r for r in rows if r["fell"] == "1"]
+    assert len(fallen) == 1 and fallen[0] is rows[-1]
+    assert float(rows[-1]["t"]) == pytest.approx(o.metrics["sim_time"], abs=1e-9)
+    # the fallen tick's own balance estimate: the flag up and the margin negative
+    assert rows[-1]["balance_flag"] == "1" and float(rows[-1]["balance_margin"]) < 0.0
