@@ -41,8 +41,8 @@ from sim.physics.backends import KinematicBackend, PhysicsBackend, WorldBackend
 from sim.physics.client import SharedClient, WorldConfig
 from sim.physics.errors import PhysicsError, WorldClosed
 from sim.physics.sensing import Measurement, plan_to_field_map
-from sim.robot.kinematics import JOINT_NAMES
 from sim.reals import show
+from sim.robot.kinematics import JOINT_NAMES
 from sim.robot.model import NAO_LIP_HEIGHT
 from sim.robot.posture import Posture, mean_yaw, rot_z, solve_posture
 from sim.sides import Support
