@@ -70,6 +70,8 @@ class Metrics:
     balance_flags: list[float] = field(default_factory=list)
     #: times [s] a capture-step reflex started (sim.balance.reflex)
     reflexes: list[float] = field(default_factory=list)
+    #: the scenario's timed events the session refused when their time came, in words
+    refused_events: list[str] = field(default_factory=list)
 
     @property
     def cop_inside_fraction(self) -> float:

@@ -76,6 +76,9 @@ def evaluate(sc: Scenario, m: dict) -> tuple[bool, str]:
     """
     crit = sc.success
     why = f" ({m['reason']})" if m.get("reason") else ""
+    if m.get("refused_events"):  # the scenario did not play as written
+        more = len(m["refused_events"]) - 1
+        return False, "scenario event " + m["refused_events"][0] + (f" (+{more} more)" if more else "")
     if m["fell"] and not crit.allow_fall:
         return False, "fell" + why
     if crit.expect is Expect.NO_PATH:
@@ -147,6 +150,7 @@ def metrics_dict(session, wall_time: float) -> dict:
         "gait_refusals": m.gait_refusals,
         "balance_flags": [round(t, 6) for t in m.balance_flags],
         "reflexes": [round(t, 6) for t in m.reflexes],
+        "refused_events": list(m.refused_events),
     }
 
 

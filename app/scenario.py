@@ -489,6 +489,25 @@ def _event(r: _Reader, kind: str, time_limit: float) -> TimedEvent:
     return TimedEvent(t, action, x, y, index=idx)
 
 
+def _check_event_times(
+    events: list[tuple[TimedEvent, _Reader]], time_limit: float, dt: float, mode: Mode
+) -> None:
+    """Each event must be played: the session plays an event at the first tick that starts at or
+    after its ``t``, and the last tick starts at the largest multiple of ``dt`` (the gait's
+    sample time) below ``time_limit`` (an event at the time limit was dropped in silence). A push
+    needs physics mode (in a kinematic run it was refused when its time came)."""
+    last = (math.ceil((time_limit - 1e-9) / dt) - 1) * dt
+    for ev, r in events:
+        if ev.t > last + 1e-9:
+            raise r.fail(
+                "t",
+                f"{_show(ev.t)} s is after the last tick, which starts at {last:.6g} s (the "
+                f"time limit {_show(time_limit)} s less one {dt:g} s sample): it would never play",
+            )
+        if ev.action is Action.PUSH and mode is Mode.KINEMATIC:
+            raise r.fail("action", 'a push needs physics mode (mode = "physics")')
+
+
 def _number_obstacles(
     n_obstacles: int, events: list[tuple[TimedEvent, _Reader]]
 ) -> list[TimedEvent]:
@@ -751,6 +770,7 @@ def parse_scenario(text: str, path: str = "<string>", name: str | None = None) -
     _check_obstacle_count(path, text, kind, obstacles, events)
 
     gait, preset_balance = _gait(_Reader(path, text, top.get("gait", dict, {}), "gait", "gait"))
+    _check_event_times(read, time_limit, gait.sample_time, mode)
     br = _Reader(path, text, top.get("balance", dict, {}), "balance", "balance")
     balance = _balance(br, preset_balance)
     pr = _Reader(path, text, top.get("planner", dict, {}), "planner", "planner")

@@ -298,6 +298,7 @@ class SessionCommands:
     def _timed_event(self, ev) -> None:
         # logged first: what the event causes (a replan, a refusal) follows it in the log
         self._event(EventKind.INFO, f"scenario event at t={ev.t:.2f} s: {ev.action}")
+        refusals = self.target_refusals  # a planner planning in step refuses a target at once
         try:
             match ev.action:
                 case Action.RETARGET:
@@ -313,3 +314,9 @@ class SessionCommands:
                     self._apply(C.Push(ev.force[0], ev.force[1], ev.duration, ev.force[2]))
         except (InvalidCommand, GaitError, PlannerError) as e:
             self._event(EventKind.ERROR, str(e))
+            self.metrics.refused_events.append(f"{ev.action} at t={ev.t:.2f} s refused: {e}")
+            return
+        if self.target_refusals > refusals:
+            self.metrics.refused_events.append(
+                f"{ev.action} at t={ev.t:.2f} s refused: {self.last_error}"
+            )

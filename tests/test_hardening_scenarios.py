@@ -255,3 +255,48 @@ def test_a_sample_time_the_physics_step_does_not_divide_is_refused_on_its_key(sa
         parse_scenario(text, "tick.toml")
     assert e.value.key == "gait.sample_time" and "e.g." in e.value.problem
     assert parse_scenario(base + "\n[gait]\nsample_time = 0.012\n", "ok.toml")
+
+
+def test_an_event_after_the_last_tick_is_refused_and_one_at_it_plays(tmp_path: Path):
+    """time_limit 30 s at 20 ms ticks: the last tick starts at 29.98 s. An event at 30 s was
+    accepted (t in [0, time_limit]) and never played, in silence; at 29.98 s it plays."""
+    from app.runner import play
+
+    event = '\n[[events]]\nt = {}\naction = "add_obstacle"\nx = -3.0\ny = 3.0\n'
+    late = GOOD + event.format("30.0")
+    e = refused(late)
+    assert e.key == "events[0].t" and "29.98 s" in e.problem and "never play" in e.problem
+    assert late.split("\n")[e.line - 1] == "t = 30.0"
+    sc = parse_scenario(GOOD.replace('name = "t"', 'name = "late"') + event.format("29.98"), "l")
+    o = play(sc, tmp_path / "late")
+    log = (tmp_path / "late" / "events.log").read_text()
+    assert "scenario event at t=29.98 s: add_obstacle" in log, log
+    assert o.metrics["refused_events"] == []
+
+
+def test_a_push_in_a_kinematic_file_is_refused_on_its_action():
+    """It loaded and the run said "reached": the push was refused only when its time came."""
+    text = GOOD + '\n[[events]]\nt = 1.0\naction = "push"\nfy = 20.0\nduration = 0.1\n'
+    e = refused(text)
+    assert e.key == "events[0].action" and "physics" in e.problem
+    assert parse_scenario(text.replace('mode = "kinematic"', 'mode = "physics"'), "ok.toml")
+
+
+def test_a_scripted_event_refused_when_its_time_comes_fails_the_run(tmp_path: Path):
+    """A retarget into an obstacle (known only then: obstacles move) was refused in the log and
+    the run still passed as "reached" for the old goal; and a push in a kinematic run (the
+    runner's --mode kinematic on a physics file)."""
+    from app.runner import play
+
+    into = GOOD + '\n[[events]]\nt = 0.5\naction = "retarget"\nx = 0.5\ny = -1.0\n'
+    o = play(parse_scenario(into, "into.toml"), tmp_path / "into")
+    assert not o.ok and o.verdict.startswith("scenario event retarget at t=0.50 s refused")
+    assert "inside an obstacle" in o.verdict
+    saved = (tmp_path / "into" / "metrics.json").read_text()
+    assert '"refused_events": [' in saved and "inside an obstacle" in saved
+    push = GOOD.replace('mode = "kinematic"', 'mode = "physics"')
+    push += '\n[[events]]\nt = 0.5\naction = "push"\nfy = 20.0\nduration = 0.1\n'
+    o = play(parse_scenario(push, "push.toml").with_mode("kinematic"), tmp_path / "push")
+    assert not o.ok and o.verdict == (
+        "scenario event push at t=0.50 s refused: a push needs physics mode"
+    )
