@@ -77,8 +77,8 @@ def evaluate(sc: Scenario, m: dict) -> tuple[bool, str]:
     crit = sc.success
     why = f" ({m['reason']})" if m.get("reason") else ""
     if m.get("refused_events"):  # the scenario did not play as written
-        more = len(m["refused_events"]) - 1
-        return False, "scenario event " + m["refused_events"][0] + (f" (+{more} more)" if more else "")
+        first, more = m["refused_events"][0], len(m["refused_events"]) - 1
+        return False, f"scenario event {first}" + (f" (+{more} more)" if more else "")
     if m["fell"] and not crit.allow_fall:
         return False, "fell" + why
     if crit.expect is Expect.NO_PATH:
