@@ -43,7 +43,14 @@ from app.optimise.backends import (
 from app.outdir import make_dir
 from app.planning import PlanningMode
 from app.progress import on_terminal, terminal_bar
-from app.scenario import ALL_SCENARIOS, Expect, Scenario, list_scenarios, load_scenario
+from app.scenario import (
+    ALL_SCENARIOS,
+    Expect,
+    Scenario,
+    key_line,
+    list_scenarios,
+    load_scenario,
+)
 from app.telemetry import EventKind
 from planner import PathStatus
 from sim.gait.frames import wrap_angle
@@ -418,7 +425,8 @@ def run_scenarios(
     for sc in valid:
         if sc.name in seen:
             first = seen[sc.name].source
-            e = InvalidScenario(sc.source, "name", f"{sc.name!r} is also {first}'s name", 1)
+            line = key_line(Path(sc.source).read_text(), "name") if sc.source else None
+            e = InvalidScenario(sc.source, "name", f"{sc.name!r} is also {first}'s name", line)
             print(f"invalid scenario: {e} (each names its output folder)", file=sys.stderr)
             return 2
         seen[sc.name] = sc

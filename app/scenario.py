@@ -261,6 +261,7 @@ class _Reader:
         self.used: set[str] = set()
 
     def key_name(self, key: str) -> str:
+        key = key if len(key) <= 40 else key[:37] + "..."  # a file's own (unknown) key
         return f"{self.where}.{key}" if self.where else key
 
     def fail(self, key: str, problem: str) -> InvalidScenario:
@@ -325,15 +326,57 @@ def _lines(text: str) -> list[str]:
 _HEADER = re.compile(r"^\s*\[\[?[^\[\],=#]+\]\]?\s*(#.*)?$")
 
 
+def _in_strings(lines: list[str]) -> list[bool]:
+    """Per line: does it start inside a multi-line string (\"\"\"…\"\"\" or '''…''')? Such a line
+    holds no key or header, whatever it reads like. Best effort, as the line search."""
+    inside: list[bool] = []
+    quote = ""  # the open multi-line delimiter
+    for line in lines:
+        inside.append(bool(quote))
+        i = 0
+        while i < len(line):
+            if quote:
+                j = line.find(quote, i)
+                if j < 0:
+                    break
+                quote, i = "", j + 3
+                continue
+            c = line[i]
+            if c == "#":
+                break
+            if line.startswith(('"""', "'''"), i):
+                quote, i = line[i : i + 3], i + 3
+            elif c in "\"'":  # a one-line string: skip to its end
+                j = i + 1
+                while j < len(line) and line[j] != c:
+                    j += 2 if c == '"' and line[j] == "\\" else 1
+                i = j + 1
+            else:
+                i += 1
+    return inside
+
+
 def _key_line(lines: list[str], key: str, start: int = 0, stop_at_header: bool = True) -> int:
     """1-based line of ``key = ...`` from ``start`` to the next table header; 0 if absent."""
     pat = re.compile(r"^\s*[\"']?" + re.escape(key) + r"[\"']?\s*[=.]")
+    in_string = _in_strings(lines)
     for i in range(start, len(lines)):
+        if in_string[i]:
+            continue
         if stop_at_header and _HEADER.match(lines[i]):
             break
         if pat.match(lines[i]):
             return i + 1
     return 0
+
+
+def _header_line(lines: list[str], *names: str) -> int:
+    """1-based line of the first table header ``[a.b…]`` or ``[[a.b…]]`` that starts with the
+    dotted ``names`` (``[gait.extra]`` for "gait", "extra"); 0 if absent."""
+    dotted = r"\s*\.\s*".join(r"[\"']?" + re.escape(n) + r"[\"']?" for n in names)
+    pat = re.compile(r"^\s*\[\[?\s*" + dotted + r"\s*[\].]")
+    in_string = _in_strings(lines)
+    return next((i + 1 for i, ln in enumerate(lines) if not in_string[i] and pat.match(ln)), 0)
 
 
 def _find_line(reader: _Reader, key: str) -> int:
@@ -344,13 +387,20 @@ def _find_line(reader: _Reader, key: str) -> int:
     """
     lines = _lines(reader.text)
     if reader.header is None:
-        return _key_line(lines, key) or 1
+        return _key_line(lines, key) or _header_line(lines, key) or 1
+    sub = _header_line(lines, reader.header, key)  # the key written as [header.key]
     pat = re.compile(r"^\s*\[\[?\s*" + re.escape(reader.header) + r"\s*\]\]?\s*(#.*)?$")
-    hits = [i for i, ln in enumerate(lines) if pat.match(ln)]
+    in_string = _in_strings(lines)
+    hits = [i for i, ln in enumerate(lines) if not in_string[i] and pat.match(ln)]
     if len(hits) <= reader.nth:
-        return _key_line(lines, reader.header, stop_at_header=False) or 1
+        return sub or _key_line(lines, reader.header, stop_at_header=False) or 1
     start = hits[reader.nth] + 1
-    return _key_line(lines, key, start) or start
+    return _key_line(lines, key, start) or sub or start
+
+
+def key_line(text: str, key: str) -> int:
+    """1-based line of the top-level ``key`` in scenario ``text`` (1 if not found)."""
+    return _key_line(_lines(text), key) or 1
 
 
 def _syntax_line(message: str, text: str) -> int:
@@ -713,8 +763,11 @@ def parse_scenario(text: str, path: str = "<string>", name: str | None = None) -
     doc = _toml(text, path)
     top = _Reader(path, text, doc, "", None)
     name = top.get("name", str, name or Path(path).stem)
-    if not NAME_PATTERN.fullmatch(name):
-        problem = "must be 1-64 characters, no '/', '\\\\' or control character, not starting '.'"
+    if not (NAME_PATTERN.fullmatch(name) and name.isprintable() and name == name.strip()):
+        problem = (
+            "must be 1-64 printable characters, no '/' or '\\\\', not starting '.' and no "
+            "space at either end (it names the output folder)"
+        )
         raise top.fail("name", f"{problem}; got {_show(name)}")
     if name == ALL_SCENARIOS:
         raise top.fail(
@@ -827,8 +880,11 @@ def parse_scenario(text: str, path: str = "<string>", name: str | None = None) -
 def load_scenario(path_or_name: str | Path) -> Scenario:
     """Load a scenario from a path, or a shipped one by name (file stem in static/scenarios/)."""
     p = Path(path_or_name)
-    if not p.suffix and not p.exists():
-        p = SCENARIO_DIR / f"{p.name}.toml"
+    if not p.suffix and not p.exists() and p.name == str(path_or_name):
+        p = SCENARIO_DIR / f"{p.name}.toml"  # a bare name (some/dir/cross_field is a path)
+    if p.exists() and not p.is_file():
+        kind = "a folder" if p.is_dir() else "not a regular file"
+        raise InvalidScenario(str(path_or_name), "<file>", f"{kind}, not a scenario file")
     if not p.is_file():
         known = ", ".join(list_scenarios())
         problem = f"no such scenario file (shipped: {known})"

@@ -39,6 +39,10 @@ def test_run_refuses_duplicate_names_and_a_file_as_out(tmp_path: Path):
     )
     assert r.returncode == 2 and "Traceback" not in r.stderr
     assert "[name] 'goal_in_obstacle' is also" in r.stderr
+    # on the line of the file's name key (it said line 1, a comment)
+    lines = (SCENARIO_DIR / "goal_in_obstacle.toml").read_text().split("\n")
+    line = next(i for i, ln in enumerate(lines, 1) if ln.startswith("name ="))
+    assert f"goal_in_obstacle.toml:{line}: [name]" in r.stderr and line != 1
     assert not out.exists()
     out.write_text("")
     r = playground("run", "goal_in_obstacle", "--out", str(out))

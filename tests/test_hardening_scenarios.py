@@ -300,3 +300,45 @@ def test_a_scripted_event_refused_when_its_time_comes_fails_the_run(tmp_path: Pa
     assert not o.ok and o.verdict == (
         "scenario event push at t=0.50 s refused: a push needs physics mode"
     )
+
+
+def test_a_key_inside_a_multi_line_string_is_not_its_line():
+    """A description's text "time_limit = 5" on line 2 was named as the bad time_limit's line."""
+    text = 'description = """\ntime_limit = 5\n"""\n' + GOOD.replace(
+        "time_limit = 30.0", "time_limit = 9999"
+    )
+    e = refused(text)
+    assert e.key == "time_limit" and text.split("\n")[e.line - 1] == "time_limit = 9999"
+
+
+def test_an_unknown_sub_table_is_named_on_its_header_line():
+    """[gait.extra] without a [gait] header was reported at line 1."""
+    text = GOOD + "\n[gait.extra]\nfoo = 1\n"
+    e = refused(text)
+    assert e.key == "gait.extra" and text.split("\n")[e.line - 1] == "[gait.extra]"
+    text = GOOD + "\n[planner]\nseed = 3\n\n[planner.more]\nfoo = 1\n"
+    e = refused(text)
+    assert e.key == "planner.more" and text.split("\n")[e.line - 1] == "[planner.more]"
+
+
+def test_a_long_unknown_key_is_shortened_in_the_message():
+    """A 100 000-character key was echoed whole, twice: a 200 KB line on stderr."""
+    e = refused(GOOD + "k" * 100_000 + " = 1\n")
+    assert len(str(e)) < 300 and "unknown key" in str(e)
+
+
+@pytest.mark.parametrize("name", [" ", " t", "t ", "a\x7fb", "a\u2028b", "a\u00a0b"])
+def test_a_name_that_cannot_name_a_folder_plainly_is_refused(name):
+    """Each became an output folder name (a blank one, a DEL, a line separator)."""
+    escaped = "".join(c if c.isascii() and c.isprintable() else f"\\u{ord(c):04x}" for c in name)
+    e = refused(GOOD.replace('name = "t"', f'name = "{escaped}"'))
+    assert e.key == "name" and "printable" in e.problem
+
+
+def test_a_path_that_is_no_file_is_not_read_as_a_shipped_name(tmp_path: Path):
+    """some/missing/cross_field ran the shipped cross_field; a folder said "no such file"."""
+    with pytest.raises(InvalidScenario, match="no such scenario file"):
+        load_scenario("some/missing/cross_field")
+    with pytest.raises(InvalidScenario, match="a folder, not a scenario file"):
+        load_scenario(tmp_path)
+    assert load_scenario("cross_field").name == "cross_field"

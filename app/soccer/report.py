@@ -71,6 +71,8 @@ def play_match(sc: Scenario, out_dir: Path, progress=None) -> Outcome:  # noqa: 
     ok, verdict = evaluate_match(sc, metrics)
     metrics["success"], metrics["verdict"] = ok, verdict
     out_dir.mkdir(parents=True, exist_ok=True)
+    # a one-robot run's file that a match does not write: left over, it read as this match's
+    (out_dir / "com_zmp.png").unlink(missing_ok=True)
     safe = {k: _json_safe(v) for k, v in metrics.items()}
     (out_dir / "metrics.json").write_text(json.dumps(safe, indent=2) + "\n")
     with open(out_dir / "trajectory.csv", "w", newline="") as f:
