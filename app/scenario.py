@@ -53,9 +53,11 @@ DEFAULT_SCENARIO = "cross_field"
 #: Where the scenarios' default gait departs from the paper's, and why:
 #: * ``com_height``: the NAO model's effective pendulum height (the world keeps the model's COM at
 #:   its own 0.26 m whatever the plan says; see sim/robot/model.py);
-#: * ``max_step_turn``: 30 deg. In PyBullet the open-loop NAO keeps up with 30 deg turn steps
-#:   (360 deg in 12 steps ends 1 deg off) but not with the paper's 40 deg (360 deg in 9 steps
-#:   ends ~100 deg short: the support foot slips); ``playground bench physics`` shows both.
+#: * ``max_step_turn``: 30 deg, chosen when the open-loop NAO in PyBullet kept up with 30 deg
+#:   turn steps and slipped on the paper's 40 deg (360 deg in 9 steps ended ~100 deg short).
+#:   With the steady torso the paper's 40 deg turn 366 deg open loop and 360 with the
+#:   stabiliser (``playground bench physics`` / ``balance``); the shipped scenarios were not
+#:   re-run with 40 deg, so they keep 30.
 DEFAULT_GAIT_OVERRIDES: dict[str, float] = {
     "com_height": NAO_LIP_HEIGHT,
     "max_step_turn": math.radians(30.0),
