@@ -812,6 +812,8 @@ def parse_scenario(text: str, path: str = "<string>", name: str | None = None) -
             raise top.fail("obstacles", "each obstacle must be a table [[obstacles]]")
         orr = _Reader(path, text, o, f"obstacles[{i}]", "obstacles", nth=i)
         obstacles.append(replace(_obstacle(orr, kind), number=i))
+        if obstacles[-1].is_ball and any(ob.is_ball for ob in obstacles[:-1]):
+            raise orr.fail("ball", "the field has one ball: another obstacle is marked ball")
         orr.finish()
 
     read = []

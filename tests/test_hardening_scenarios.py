@@ -342,3 +342,13 @@ def test_a_path_that_is_no_file_is_not_read_as_a_shipped_name(tmp_path: Path):
     with pytest.raises(InvalidScenario, match="a folder, not a scenario file"):
         load_scenario(tmp_path)
     assert load_scenario("cross_field").name == "cross_field"
+
+
+def test_a_second_ball_is_refused_on_its_key():
+    """Two obstacles marked ball = true loaded, and the field showed two balls."""
+    ball = "\n[[obstacles]]\nx = {}\ny = 2.0\nball = true\n"
+    text = GOOD + ball.format(-2.0) + ball.format(2.0)
+    e = refused(text)
+    assert e.key == "obstacles[2].ball" and "one ball" in e.problem
+    assert e.line == text[: text.rindex("ball = true")].count("\n") + 1  # the second one
+    assert sum(o.is_ball for o in parse_scenario(GOOD + ball.format(2.0), "one").obstacles) == 1
