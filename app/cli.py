@@ -9,7 +9,7 @@ import sys
 from pathlib import Path
 
 from app.bench import PARTS
-from app.errors import AppError
+from app.errors import AppError, Interrupted
 from app.outdir import folder_arg
 from app.presets import FAST_PRESET
 
@@ -59,8 +59,12 @@ def _optimise(args: argparse.Namespace) -> int:
 
 def _bench(args: argparse.Namespace) -> int:
     from app.bench import run_bench
+    from app.optimise.backends import interruptible
 
-    return run_bench(args.parts, out=Path(args.out), sweep=args.sweep, preset=args.preset)
+    # SIGTERM as SIGINT: the bench's pools and servers stop on the way out (SIGTERM's default
+    # left their worker processes running, orphaned)
+    with interruptible():
+        return run_bench(args.parts, out=Path(args.out), sweep=args.sweep, preset=args.preset)
 
 
 def _figures(args: argparse.Namespace) -> int:
@@ -184,6 +188,9 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     except KeyboardInterrupt:
         return 130
+    except Interrupted as e:  # SIGINT or SIGTERM inside an ``interruptible()`` block
+        print(f"playground: interrupted by {e}", file=sys.stderr)
+        return 128 + e.signum
     except BrokenPipeError:  # the reader left (``playground scenarios | head``): say nothing more
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # no flush error at exit
         return 141

@@ -131,3 +131,15 @@ def test_run_with_workers_stops_cleanly(tmp_path: Path, sig: int):
     assert "Traceback" not in out + err
     assert f"interrupted by {signal.Signals(sig).name}" in err
     assert not left, f"processes left behind: {left}"
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT], ids=["SIGTERM", "SIGINT"])
+def test_a_bench_with_a_planning_worker_stops_cleanly(tmp_path: Path, sig: int):
+    """SIGTERM killed `bench drag` alone: its planning forkserver, the worker and the resource
+    tracker ran on, orphaned (one 14 min later); SIGINT was clean."""
+    cmd = [sys.executable, "-m", "app.cli", "bench", "drag", "--out", str(tmp_path / "b")]
+    # resource tracker, forkserver and the planning worker forked from it
+    rc, out, err, left = interrupt(cmd, tmp_path, sig, lambda o: True, 3)
+    assert rc == 128 + sig, err
+    assert "Traceback" not in out + err
+    assert not left, f"processes left behind: {left}"
