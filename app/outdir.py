@@ -53,3 +53,17 @@ def _remove(folders: list[Path]) -> None:
             q.rmdir()
         except OSError:
             pass
+
+
+#: The files ``playground run`` writes into a scenario's folder (a match writes all but
+#: com_zmp.png); ``metrics.json``, with the verdict, is written last.
+RUN_FILES = ("metrics.json", "trajectory.csv", "events.log", "field.png", "com_zmp.png")
+
+
+def clear_run_files(folder: Path) -> None:
+    """Remove an earlier run's :data:`RUN_FILES` from ``folder`` before a run writes its own:
+    a run interrupted while writing (its workers are killed) then leaves no ``metrics.json``
+    beside the files it did write, and none of an older run's files is left looking like
+    this run's (a match beside a one-robot run's com_zmp.png)."""
+    for name in RUN_FILES:
+        (folder / name).unlink(missing_ok=True)

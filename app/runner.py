@@ -40,7 +40,7 @@ from app.optimise.backends import (
     make_backend,
     report_progress,
 )
-from app.outdir import make_dir
+from app.outdir import clear_run_files, make_dir
 from app.planning import PlanningMode
 from app.progress import on_terminal, terminal_bar
 from app.scenario import (
@@ -276,9 +276,7 @@ def play(sc: Scenario, out_dir: Path, progress=None) -> Outcome:
     run = simulate(sc, progress)
     metrics, rows = run.metrics, run.rows
     out_dir.mkdir(parents=True, exist_ok=True)
-    (out_dir / "metrics.json").write_text(
-        json.dumps({k: _json_safe(v) for k, v in metrics.items()}, indent=2) + "\n"
-    )
+    clear_run_files(out_dir)
     with open(out_dir / "trajectory.csv", "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(TRAJECTORY_COLUMNS)
@@ -292,6 +290,10 @@ def play(sc: Scenario, out_dir: Path, progress=None) -> Outcome:
     field_figure(out_dir / "field.png", scenario=sc, session=run.session, traj=traj,
                  paths=run.paths, footsteps=run.executed)  # fmt: skip
     time_figure(out_dir / "com_zmp.png", sc, traj, support)
+    # last: a folder with a metrics.json holds the whole run
+    (out_dir / "metrics.json").write_text(
+        json.dumps({k: _json_safe(v) for k, v in metrics.items()}, indent=2) + "\n"
+    )
     if progress is not None:
         progress(1.0)
     return Outcome(sc.name, metrics["success"], metrics["verdict"], metrics, str(out_dir))

@@ -183,3 +183,45 @@ def test_the_trajectory_logs_the_tick_the_robot_fell(tmp_path: Path):
     assert float(rows[-1]["t"]) == pytest.approx(o.metrics["sim_time"], abs=1e-9)
     # the fallen tick's own balance estimate: the flag up and the margin negative
     assert rows[-1]["balance_flag"] == "1" and float(rows[-1]["balance_margin"]) < 0.0
+
+
+def test_a_run_cut_short_while_writing_leaves_no_metrics_and_no_older_files(
+    tmp_path: Path, monkeypatch
+):
+    """metrics.json ("success": true) was written first and nothing was cleared: a run killed
+    while writing left it beside a cut-off trajectory, or beside an older run's figures."""
+    import app.figures
+
+    sc = parse_scenario(GOOD_KINEMATIC, "t.toml")
+    folder = tmp_path / sc.name
+    folder.mkdir()
+    for name in ("metrics.json", "field.png", "com_zmp.png", "events.log"):
+        (folder / name).write_text("an older run's")
+
+    def killed(*_a, **_k):
+        raise KeyboardInterrupt  # as a worker killed in the middle of writing
+
+    monkeypatch.setattr(app.figures, "time_figure", killed)
+    with pytest.raises(KeyboardInterrupt):
+        play(sc, folder)
+    assert not (folder / "metrics.json").exists()
+    assert not (folder / "com_zmp.png").exists()
+    assert (folder / "field.png").read_bytes()[:4] == b"\x89PNG"  # this run's
+    monkeypatch.undo()
+    o = play(sc, folder)
+    assert json.loads((folder / "metrics.json").read_text())["verdict"] == o.verdict
+
+
+GOOD_KINEMATIC = """\
+name = "short"
+mode = "kinematic"
+time_limit = 10.0
+
+[robot]
+x = 0.0
+y = 0.0
+
+[[goals]]
+x = 0.5
+y = 0.0
+"""

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from app.outdir import clear_run_files
 from app.runner import Outcome, _json_safe
 from app.scenario import Expect, Scenario
 from app.soccer.match import Match
@@ -71,10 +72,7 @@ def play_match(sc: Scenario, out_dir: Path, progress=None) -> Outcome:  # noqa: 
     ok, verdict = evaluate_match(sc, metrics)
     metrics["success"], metrics["verdict"] = ok, verdict
     out_dir.mkdir(parents=True, exist_ok=True)
-    # a one-robot run's file that a match does not write: left over, it read as this match's
-    (out_dir / "com_zmp.png").unlink(missing_ok=True)
-    safe = {k: _json_safe(v) for k, v in metrics.items()}
-    (out_dir / "metrics.json").write_text(json.dumps(safe, indent=2) + "\n")
+    clear_run_files(out_dir)  # an earlier run's, a one-robot run's com_zmp.png included
     with open(out_dir / "trajectory.csv", "w", newline="") as f:
         w = csv.writer(f)
         head = ["t", "ball_x", "ball_y"]
@@ -86,6 +84,8 @@ def play_match(sc: Scenario, out_dir: Path, progress=None) -> Outcome:  # noqa: 
         "".join(f"{e.t:9.3f}  {e.kind:10s} {e.message}\n" for e in match.events)
     )
     _field_figure(out_dir / "field.png", sc, match, rows)
+    safe = {k: _json_safe(v) for k, v in metrics.items()}  # last: the folder holds the whole run
+    (out_dir / "metrics.json").write_text(json.dumps(safe, indent=2) + "\n")
     if progress is not None:
         progress(1.0)
     return Outcome(sc.name, ok, verdict, metrics, str(out_dir))
