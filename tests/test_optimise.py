@@ -148,7 +148,11 @@ def test_shipped_spaces_are_inside_the_param_ranges_and_round_trip(path):
         (SMALL_SPACE.replace('"default"', '"nope"'), 1, "base", "unknown preset 'nope'"),
         (SMALL_SPACE.replace("sigma = 0.3", "sigma = 1e-300"), 2, "sigma", "must be within"),
         ("extra = 1\n" + SMALL_SPACE, 1, "extra", "unknown key"),
-        ('base = "default"\n', 1, "params", "at least one parameter"),
+        ('base = "default"\n', 1, "params", "two or more parameters"),
+        # cma cannot search one dimension: a traceback from its internals at the first generation
+        (SMALL_SPACE.split("[params.max_step_x]")[0], 4, "params", "this space has 1"),
+        # cma caps the step at 1/3 of the bounds: 0.5 searched as 1/3, reported as 0.5
+        (SMALL_SPACE.replace("sigma = 0.3", "sigma = 0.5"), 2, "sigma", "must be within"),
     ],
 )  # fmt: skip
 def test_bad_search_space_names_file_line_and_key(text, line, key, words):

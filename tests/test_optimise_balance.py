@@ -4,6 +4,7 @@ the harness plays them and the optimiser writes them. Real sessions, real PyBull
 
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import replace
 
@@ -208,8 +209,9 @@ def test_a_search_space_searches_balance_gains_as_candidate_entries():
         "max_steer": pytest.approx(math.radians(6.5)),
     }
     # a space of gains alone is a space
-    alone = parse_space('base = "default"\n\n[balance.k_yaw]\nlow = 0.2\nhigh = 1.2\n')
-    assert [d.name for d in alone.dims] == ["balance.k_yaw"]
+    gains = "[balance.k_yaw]\nlow = 0.2\nhigh = 1.2\n\n[balance.k_ankle]\nlow = 0.5\nhigh = 3.0\n"
+    alone = parse_space('base = "default"\n\n' + gains)
+    assert [d.name for d in alone.dims] == ["balance.k_yaw", "balance.k_ankle"]
 
 
 @pytest.mark.parametrize(
@@ -224,7 +226,7 @@ def test_a_search_space_searches_balance_gains_as_candidate_entries():
          "must be within 0 .. 20.05"),
         ("[balance.k_yaw]\nlow = 1.0\nhigh = 0.5\n", 5, "balance.k_yaw.high", "above low"),
         ("[balance]\nk_yaw = 1.0\n", 4, "balance.k_yaw", "expected a table"),
-        ("", 1, "params", "at least one parameter"),
+        ("", 1, "params", "two or more parameters"),
     ],
 )  # fmt: skip
 def test_a_bad_balance_dimension_names_file_line_and_key(text, line, key, words):
@@ -307,3 +309,56 @@ def test_degrees_in_preset_files_are_the_shortest_that_load_back():
     back = [math.radians(float(_value(v, True))) for v in values]
     assert all(abs(b - v) <= math.ulp(v) for b, v in zip(back, values, strict=True))
     assert sum(b == v for b, v in zip(back, values, strict=True)) >= 0.85 * len(values)
+
+
+def test_cma_stopping_on_its_own_criteria_ends_the_run_and_says_so(tmp_path, capsys):
+    """Two gains in kinematic mode (no balance): every cost ties. cma's es.stop() said
+    {'tolfun': 1e-11} after 3 generations and the loop ran on to --generations regardless."""
+    gains = "[balance.k_yaw]\nlow = 0.2\nhigh = 1.2\n\n[balance.k_ankle]\nlow = 0.5\nhigh = 3.0\n"
+    space = parse_space('base = "default"\n\n' + gains, "flat.toml")
+    pool = LocalPool(2)
+    try:
+        rep = optimise(
+            space, pool, tmp_path / "o", name="flat", course="cheap", mode="kinematic",
+            generations=40, popsize=4, seed=3, preset_dir=tmp_path / "p",
+        )  # fmt: skip
+    finally:
+        pool.close()
+    costs = {c for g in rep["generations"] for c in g["costs"]}
+    assert len(costs) == 1  # flat: the gains change nothing without physics
+    assert "tolfun" in rep["stopped"] and len(rep["generations"]) < 40
+    said = capsys.readouterr().out
+    assert f"CMA-ES stopped after {len(rep['generations'])} of 40 generations: tolfun" in said
+    assert json.loads((tmp_path / "o" / "report.json").read_text())["stopped"] == rep["stopped"]
+
+
+def test_the_report_is_written_last_and_names_the_preset_written(tmp_path, monkeypatch):
+    """report.json was written before the preset: interrupted between them, it named a preset
+    that did not exist."""
+    import app.optimise.report
+
+    gains = "[balance.k_yaw]\nlow = 0.2\nhigh = 1.2\n\n[balance.k_ankle]\nlow = 0.5\nhigh = 3.0\n"
+    space = parse_space('base = "default"\n\n' + gains, "two.toml")
+
+    def killed(*_a, **_k):
+        raise KeyboardInterrupt  # as Ctrl-C while the figure is drawn
+
+    monkeypatch.setattr(app.optimise.report, "convergence_plot", killed)
+    pool = LocalPool(2)
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            optimise(
+                space, pool, tmp_path / "o", name="two", course="cheap", mode="kinematic",
+                generations=1, popsize=4, seed=3, preset_dir=tmp_path / "p",
+            )  # fmt: skip
+        assert (tmp_path / "p" / "two.toml").is_file()
+        assert not (tmp_path / "o" / "report.json").exists()
+        monkeypatch.undo()
+        rep = optimise(
+            space, pool, tmp_path / "o", name="two", course="cheap", mode="kinematic",
+            generations=1, popsize=4, seed=3, preset_dir=tmp_path / "p", resume=True,
+        )  # fmt: skip
+    finally:
+        pool.close()
+    assert rep["preset_file"] == str(tmp_path / "p" / "two.toml")
+    assert json.loads((tmp_path / "o" / "report.json").read_text())["preset_file"]

@@ -337,9 +337,14 @@ def optimise(
         state.best = (state.start.cost, x0, state.start.items)
         speed = state.start.speed(Measure.FORWARD)
         show.line(f"start cost {state.start.cost:.3f} s, forward speed {speed:.3f} m/s")
-    while len(state.history) < generations:
+    while len(state.history) < generations and not state.es.stop():
         _generation(state, space, backend, generations, show)
         state.save(out)
+    if state.es.stop() and len(state.history) < generations:  # cma's own termination criteria
+        show.line(
+            f"CMA-ES stopped after {len(state.history)} of {generations} generations: "
+            + ", ".join(f"{k} {v}" for k, v in _stopped(state).items())
+        )
     chosen = None
     if validate is not None:
         chosen = _validation(state, space, validate, backend, show)
@@ -376,6 +381,13 @@ def _validation(
     }
 
 
+def _stopped(state: _State) -> dict:
+    """cma's termination criteria the strategy has met, as JSON values."""
+    return {
+        str(k): v if isinstance(v, (int, float)) else str(v) for k, v in state.es.stop().items()
+    }
+
+
 def _finish(
     state: _State,
     space: SearchSpace,
@@ -401,6 +413,9 @@ def _finish(
             "forward_speed": Evaluation(items, s.spread).speed(Measure.FORWARD),
             "turn_speed": Evaluation(items, s.spread).speed(Measure.TURN),
         },
+        # cma's termination criteria met before the last generation ({} if none): e.g.
+        # {"tolfun": 1e-11} when every cost of the last generations tied
+        "stopped": _stopped(state),
         "generations": [
             {
                 "index": h.index,
@@ -450,17 +465,21 @@ def _finish(
         + f"): forward {fwd:.3f} m/s, turn {turn:.2f} rad/s"
     )
     values, balance = split_candidate(gait)
-    (out / "report.json").write_text(json.dumps(_json_safe(report), indent=2) + "\n")
-    convergence_plot(out / "convergence.png", state.history, state.start.cost)
     refusal = candidate_refusal(gait)
+    # the preset, the plot, then the report naming the preset: a run interrupted in between
+    # left a report.json that named a preset never written
+    report["preset_file"] = None if refusal is not None else str(preset_path(name, preset_dir))
+    if refusal is None:
+        text = preset_text(GaitParams(**values), desc, comment, balance=balance)
+        Path(preset_dir).mkdir(parents=True, exist_ok=True)
+        preset_path(name, preset_dir).write_text(text)
+    convergence_plot(out / "convergence.png", state.history, state.start.cost)
+    (out / "report.json").write_text(json.dumps(_json_safe(report), indent=2) + "\n")
     if refusal is not None:  # every candidate was refused: the session could not walk it
         raise NoWalkableGait(
             f"no gait the session accepts was found ({refusal}): {preset_path(name, preset_dir)} "
             f"not written; report: {out / 'report.json'}"
         )
-    text = preset_text(GaitParams(**values), desc, comment, balance=balance)
-    Path(preset_dir).mkdir(parents=True, exist_ok=True)
-    preset_path(name, preset_dir).write_text(text)
     return report
 
 

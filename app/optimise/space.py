@@ -4,7 +4,7 @@ A search-space file (TOML; the default is ``static/gaits/spaces/default.toml``):
 
     description = "..."          # optional
     base = "default"             # preset the unsearched parameters (and the start) come from
-    sigma = 0.25                 # CMA-ES initial step, as a fraction of each range (0 < s <= 1)
+    sigma = 0.25                 # CMA-ES initial step, a fraction of each range (0.001 .. 1/3)
 
     [params.step_time]           # any GaitParams field, by its [gait] key (max_step_turn_deg)
     low = 0.16                   # bounds, in the key's unit
@@ -71,7 +71,9 @@ from sim.gait.params import PARAM_RANGES, GaitParams
 
 DEFAULT_SPACE = PRESET_DIR / "spaces" / "default.toml"
 #: Range of the initial step (fraction of each parameter's range).
-SIGMA_RANGE = (1e-3, 1.0)
+#: cma caps each coordinate's step at a third of its [0, 1] bounds (``sigma_vec``): a larger
+#: sigma searched exactly as 1/3 while the report said otherwise.
+SIGMA_RANGE = (1e-3, 1.0 / 3.0)
 #: A candidate's key of a balance gain: this prefix and the ``StabiliserGains`` field.
 BALANCE_PREFIX = "balance."
 
@@ -158,9 +160,10 @@ def parse_space(text: str, path: str = "<string>") -> SearchSpace:
         by_key=keys,
         base_value=lambda n: getattr(gains, n),
     )
-    if not dims:
-        raise top.fail("params", "at least one parameter to search is required ([params.<key>] "
-                       "or [balance.<key>])")  # fmt: skip
+    if len(dims) < 2:  # cma: "not yet initialized (dimension needed)" at the first generation
+        raise top.fail("params", "CMA-ES searches two or more parameters ([params.<key>] or "
+                       f"[balance.<key>]); this space has {len(dims)}: add one, or sweep a "
+                       "single parameter by hand")  # fmt: skip
     return SearchSpace(tuple(dims), base, base_name, sigma, path, description, dict(preset.balance))
 
 
