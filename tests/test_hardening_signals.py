@@ -143,3 +143,17 @@ def test_a_bench_with_a_planning_worker_stops_cleanly(tmp_path: Path, sig: int):
     assert rc == 128 + sig, err
     assert "Traceback" not in out + err
     assert not left, f"processes left behind: {left}"
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT], ids=["SIGTERM", "SIGINT"])
+def test_a_signal_while_ray_starts_stops_the_run_cleanly(tmp_path: Path, sig: int):
+    """Inside ray.init: SIGTERM met Ray's own handler (sys.exit(15): exit 15, no message, or the
+    signal lost), SIGINT a segmentation fault 4 s later or Ray's agents left running, orphaned.
+    Sent once the GCS and the raylet are up, before ray.init returns."""
+    cmd = [sys.executable, "-m", "app.cli", "run", "paper_fig3_forward", "spl_sidestep"]
+    cmd += ["--backend", "ray", "--workers", "2", "--out", str(tmp_path / "out")]
+    rc, out, err, left = interrupt(cmd, tmp_path, sig, lambda o: True, 2)
+    assert rc == 128 + sig, err
+    assert "Traceback" not in out + err
+    assert f"interrupted by {signal.Signals(sig).name}" in err
+    assert not left, f"processes left behind: {left}"

@@ -331,6 +331,35 @@ def _ask_gcs(hostport: str, address: str) -> None:
     )
 
 
+def _init_ray(ray, **kw) -> None:  # noqa: ANN001 - the ray module
+    """``ray.init(**kw)`` that a signal cannot break: inside ``interruptible()`` a SIGINT or
+    SIGTERM during start-up waits for ``ray.init`` to return (interrupted inside it, the process
+    later died of a segmentation fault, or left Ray's agents running, orphaned), and Ray's own
+    SIGTERM handler, which ``ray.init`` installs (``sys.exit(signum)``: exit status 15, no
+    message), is replaced by the project's again. Either way the Ray just started is shut down
+    and ``Interrupted`` raised."""
+    import ray._private.utils as ray_utils
+
+    own = ray_utils.set_sigterm_handler
+    try:
+        with _deferred_signals():
+            # ray.init puts its handler in through this function (ray 2.61, LIBRARY_NOTES):
+            # a SIGTERM it caught inside ray.init was lost, and the run went on to its end
+            ray_utils.set_sigterm_handler = lambda _handler: None
+            try:
+                ray.init(include_dashboard=False, log_to_driver=False, **kw)
+            except SystemExit as e:  # Ray's SIGTERM handler ran inside ray.init all the same
+                if e.code != signal.SIGTERM:
+                    raise
+                raise Interrupted(signal.SIGTERM) from None
+            finally:
+                ray_utils.set_sigterm_handler = own
+    except BaseException:
+        if ray.is_initialized():
+            ray.shutdown()
+        raise
+
+
 class RayBackend:
     """Tasks as Ray tasks: a local Ray with ``cpus`` CPUs, or the cluster at ``address``."""
 
@@ -351,12 +380,14 @@ class RayBackend:
             path = os.pathsep.join(p for p in (str(ROOT), os.environ.get("PYTHONPATH")) if p)
             local = {"num_cpus": cpus or os.cpu_count() or 1,
                      "runtime_env": {"env_vars": {"PYTHONPATH": path}}}  # fmt: skip
-            try:
-                ray.init(
-                    **({"address": address} if address is not None else local),
-                    include_dashboard=False,
-                    log_to_driver=False,
+            if address is None:  # Ray 2.61 has no setting that binds them to 127.0.0.1
+                print(
+                    "playground: a local Ray's GCS and raylet listen on every network "
+                    "interface while it runs (the local pool opens no port)",
+                    file=sys.stderr,
                 )
+            try:
+                _init_ray(ray, **({"address": address} if address is not None else local))
             except ConnectionError as e:
                 raise InvalidArgument(f"cannot join the Ray cluster at {address}: {e}") from None
         self.workers = int(ray.cluster_resources().get("CPU", 1))
