@@ -343,7 +343,7 @@ def _init_ray(ray, **kw) -> None:  # noqa: ANN001 - the ray module
     own = ray_utils.set_sigterm_handler
     try:
         with _deferred_signals():
-            # ray.init puts its handler in through this function (ray 2.61, LIBRARY_NOTES):
+            # ray.init (and its node) put their handler in through this function (ray 2.61):
             # a SIGTERM it caught inside ray.init was lost, and the run went on to its end
             ray_utils.set_sigterm_handler = lambda _handler: None
             try:
