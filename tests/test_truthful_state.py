@@ -159,6 +159,41 @@ def test_a_target_and_an_obstacle_drag_through_the_servers_own_callbacks():
         srv.stop()
 
 
+def test_a_refused_drop_puts_the_dragged_target_or_obstacle_back_where_the_drag_began():
+    """With auto-replan on, a drag's updates move the target (and replan) as it goes; a drop
+    off the field was refused, and the target stayed at the last point the drag passed over,
+    replanned to, while the message named the refused point. The same for an obstacle."""
+    from app.pacing import wait_for
+    from app.ui.handlers import DragPhase
+    from app.ui.server import PlaygroundServer
+
+    q = np.array([1.0, 0.0, 0.0, 0.0])  # wxyz, yaw 0
+    srv = PlaygroundServer(port=0, scenario="paper_fig3_forward", mode="kinematic")
+    try:
+        s, gui = srv.session, srv.gui
+        assert wait_for(lambda: s.snapshot().path.shape[0] > 0)
+        before = tuple(s.snapshot().target[:2])
+        srv._on_target(DragPhase.START, np.array([*before, 0.0]), q)
+        srv._on_target(DragPhase.UPDATE, np.array([2.0, 1.0, 0.0]), q)
+        assert wait_for(lambda: tuple(s.snapshot().target[:2]) == (2.0, 1.0))
+        srv._on_target(DragPhase.END, np.array([99.0, 1.0, 0.0]), q)  # off the field
+        assert "off the field" in gui.message_md.content
+        assert "back where the drag began" in gui.message_md.content
+        assert wait_for(lambda: tuple(s.snapshot().target[:2]) == before)
+
+        s.submit(C.AddObstacle(1.0, 2.0))
+        assert wait_for(lambda: len(s.snapshot().obstacles) == 1)
+        srv._on_obstacle(0, DragPhase.START, np.array([1.0, 2.0, 0.0]))
+        srv._on_obstacle(0, DragPhase.UPDATE, np.array([1.0, 3.0, 0.0]))
+        ob = lambda: (s.snapshot().obstacles[0].x, s.snapshot().obstacles[0].y)  # noqa: E731
+        assert wait_for(lambda: ob() == (1.0, 3.0))
+        srv._on_obstacle(0, DragPhase.END, np.array([1.0, 99.0, 0.0]))
+        assert "obstacle 0 is back where the drag began" in gui.message_md.content
+        assert wait_for(lambda: ob() == (1.0, 2.0))
+    finally:
+        srv.stop()
+
+
 def test_a_typed_push_strength_outside_its_range_is_refused_and_the_box_returns():
     """The strength was a slider: viser clamped a typed 100 to 6 N s and pushed that, the box
     still reading 100. It is a number box now, checked as typed."""

@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 import viser
 
-from app.commands import Command, LoadScenario
+from app.commands import Command, LoadScenario, MoveObstacle, SetTarget
 from app.errors import InvalidScenario
 from app.pacing import run_paced
 from app.scenario import DEFAULT_SCENARIO, list_scenarios, load_scenario
@@ -80,6 +80,7 @@ class PlaygroundServer:
         self._target_throttle = h.DragThrottle(DRAG_INTERVAL)
         self._obstacle_throttle = h.DragThrottle(DRAG_INTERVAL)
         self._throttle_lock = threading.Lock()
+        self._before_drag: Command | None = None  # where a refused drop puts the drag back
         self.frame_times: deque[float] = deque(maxlen=500)
         self.frame_durations: deque[float] = deque(maxlen=500)
         self.frames = 0
@@ -160,17 +161,38 @@ class PlaygroundServer:
     def _target_command(
         self, phase: h.DragPhase, position: np.ndarray, wxyz: np.ndarray
     ) -> Command | None:
-        if phase is h.DragPhase.START:
-            return None
         tel = self.session.snapshot()
-        cmd = h.target_command(position, wxyz, self.bounds(), tel.obstacles)
+        if phase is h.DragPhase.START:  # where a refused drop puts the target back
+            self._before_drag = SetTarget(*(float(v) for v in tel.target[:3]))
+            return None
         now = time.monotonic()
+        try:
+            cmd = h.target_command(position, wxyz, self.bounds(), tel.obstacles)
+        except h.UiInputError as e:
+            if phase is h.DragPhase.END:
+                self._undo_drag(self._target_throttle, e, now, "the target")
+            raise
         with self._throttle_lock:
             if phase is h.DragPhase.END:
                 return self._target_throttle.release(cmd, now)
             if not self.gui.auto_replan.value:
                 return None  # without auto-replan the target moves on release only
             return self._target_throttle.offer(cmd, now)
+
+    def _undo_drag(
+        self, throttle: h.DragThrottle, refusal: h.UiInputError, now: float, what: str
+    ) -> None:
+        """A refused drop: the drag's accepted updates (auto-replan sends them as it goes) are
+        undone, so ``what`` goes back to where the drag began, and the refusal says so. It
+        used to stay at the last point the drag passed over, replanned to, while the message
+        named the refused one."""
+        before, self._before_drag = self._before_drag, None
+        with self._throttle_lock:
+            back = throttle.release(before, now) if before is not None else None
+        if back is None or not self.gui.auto_replan.value:
+            return  # nothing moved during the drag
+        self.submit(back)
+        refusal.args = (f"{refusal.args[0]} · {what} is back where the drag began",)
 
     def _on_obstacle(self, index: int, phase: h.DragPhase, position: np.ndarray) -> None:
         phase = h.DragPhase(phase)
@@ -180,18 +202,25 @@ class PlaygroundServer:
     def _obstacle_command(
         self, index: int, phase: h.DragPhase, position: np.ndarray
     ) -> Command | None:
-        if phase is h.DragPhase.START:
-            return None
         tel = self.session.snapshot()
-        cmd = h.move_obstacle_command(
-            index,
-            position,
-            len(tel.obstacles),
-            self.bounds(),
-            obstacle=tel.obstacles[index] if 0 <= index < len(tel.obstacles) else None,
-            free=h.keep_free(tel.pose, tel.target),
-        )
+        ob = tel.obstacles[index] if 0 <= index < len(tel.obstacles) else None
+        if phase is h.DragPhase.START:
+            self._before_drag = MoveObstacle(index, ob.x, ob.y) if ob is not None else None
+            return None
         now = time.monotonic()
+        try:
+            cmd = h.move_obstacle_command(
+                index,
+                position,
+                len(tel.obstacles),
+                self.bounds(),
+                obstacle=ob,
+                free=h.keep_free(tel.pose, tel.target),
+            )
+        except h.UiInputError as e:
+            if phase is h.DragPhase.END:
+                self._undo_drag(self._obstacle_throttle, e, now, f"obstacle {index}")
+            raise
         with self._throttle_lock:
             if phase is h.DragPhase.END:
                 return self._obstacle_throttle.release(cmd, now)
