@@ -265,7 +265,13 @@ class SessionCommands:
             raise InvalidCommand(f"planner {e}") from e
         if cmd.auto_replan is not None:
             self.auto_replan = bool(cmd.auto_replan)
-        self.planner_settings = s
+        changed, self.planner_settings = s != self.planner_settings, s
+        if not changed or self.finished:
+            return  # at the goal: the next plan (a new target) is made with them anyway
+        if self.auto_replan:  # the drawn plan was made with other settings (a route through
+            self._request_plan(EventKind.REPLANNED)  # a clearance now larger, say)
+        else:
+            self.notice = "auto-replan is off: the new planner settings apply at Replan now"
 
     def _retarget(self, target: np.ndarray) -> None:
         previous = self.target

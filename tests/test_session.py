@@ -365,6 +365,36 @@ def test_two_refused_targets_in_a_row_return_to_the_last_one_not_refused():
         s.stop()
 
 
+def test_a_planner_change_replans_the_drawn_plan_or_says_when_it_applies():
+    """Clearance, algorithm or budget changed: the drawn plan (made with the old settings, a
+    route through a clearance now larger) stayed, with nothing said. With auto-replan on it is
+    made again; off, the message line says the settings apply at Replan now."""
+    s = Session(load_scenario("behind_ball").with_mode("kinematic"), planning="sync")
+    try:
+        s.tick()
+        path, plans = s.plan_path, s.metrics.plans
+        s.submit(C.SetPlanner(clearance=0.5))  # the goal by the ball is then too close
+        s.tick()
+        assert s.metrics.plans == plans + 1 and s.plan_path is None
+        assert "invalid goal" in s.last_error
+        s.submit(C.SetPlanner(clearance=0.5))  # no change: no plan
+        s.tick()
+        assert s.metrics.plans == plans + 1
+        s.submit(C.SetPlanner(clearance=0.1))  # back: planned again, a path
+        s.tick()
+        assert s.metrics.plans == plans + 2 and s.plan_path is not None
+        path = s.plan_path
+        s.submit(C.SetPlanner(auto_replan=False))
+        s.tick()
+        path = s.plan_path
+        s.submit(C.SetPlanner(name="RRT*"))
+        s.tick()
+        assert s.plan_path is path and s.metrics.plans == plans + 2
+        assert "apply at Replan now" in s.snapshot().notice
+    finally:
+        s.stop()
+
+
 def test_without_auto_replan_a_change_says_the_old_plan_is_walked():
     """With auto-replan off a new target or obstacle changes nothing the robot walks until
     Replan now; the message line says so (it was silent, and the robot walked through an
