@@ -68,7 +68,7 @@ class RemoveObstacle:
 
 @dataclass(frozen=True)
 class SetGait:
-    """New gait parameters; they take effect at the next walk start (see ``Telemetry.notice``).
+    """New gait parameters; they take effect at the next walk start (an info event says so).
     ``balance``: the stabiliser gains to walk them with (a preset's, app/presets.py), in force
     from the next engine start (the next walk start, or now when standing); None keeps them."""
 

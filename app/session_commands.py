@@ -215,11 +215,13 @@ class SessionCommands:
             self.params = params
             self._pending_params = None
             self._new_engine(self.pose)
-            self.notice = "gait change applied (robot standing)"
+            # an event, not a notice: the same words again must still replace an older
+            # refusal on the message line (a notice of the same text is no news there)
+            self._event(EventKind.INFO, "gait change applied (robot standing)")
             self._rederive_plan()
         else:
             self._pending_params = params
-            self.notice = "gait change takes effect at the next walk start"
+            self._event(EventKind.INFO, "gait change takes effect at the next walk start")
 
     def _rederive_plan(self) -> None:
         """The standing robot's plan, decomposed again for the gait in force (no OMPL call)."""

@@ -395,6 +395,36 @@ def test_a_planner_change_replans_the_drawn_plan_or_says_when_it_applies():
         s.stop()
 
 
+def test_an_accepted_gait_change_after_a_refused_one_is_news_on_the_message_line():
+    """Walking: a change (pending), a refused one, then a preset accepted: the line still read
+    "gait change refused", since the accepted one only set the notice it had set before."""
+    from dataclasses import replace as dc_replace
+
+    from app.ui.handlers import MessageBoard
+
+    s = Session(load_scenario("cross_field").with_mode("kinematic"), planning="sync")
+    board = MessageBoard()
+    try:
+        s.submit(C.Play())
+        for _ in range(30):
+            s.tick()
+        assert s.engine.segment is not None  # walking
+        p = s.params
+        s.submit(C.SetGait(dc_replace(p, max_step_x=0.05)))
+        s.tick()
+        assert board.observe(s.snapshot().events).endswith("takes effect at the next walk start")
+        s.submit(C.SetGait(dc_replace(p, step_time=0.40, max_step_x=0.12)))
+        s.tick()
+        assert "gait change refused" in board.observe(s.snapshot().events)
+        s.submit(C.SetGait(dc_replace(p, max_step_x=0.06)))
+        s.tick()
+        assert board.observe(s.snapshot().events) == (
+            "ℹ️ gait change takes effect at the next walk start"
+        )
+    finally:
+        s.stop()
+
+
 def test_without_auto_replan_a_change_says_the_old_plan_is_walked():
     """With auto-replan off a new target or obstacle changes nothing the robot walks until
     Replan now; the message line says so (it was silent, and the robot walked through an

@@ -253,6 +253,22 @@ def test_snap_back_after_a_refused_release_and_wait_after_an_accepted_one() -> N
         h.SnapBack(settle=float("nan"))
 
 
+def test_an_event_equal_to_the_last_is_still_news() -> None:
+    """Paused, Replan now logs an event equal by value to the last one (same t, same words):
+    after a refusal was cleared by that accepted action, the line stayed blank."""
+    from app.telemetry import Event
+
+    board = h.MessageBoard()
+    first = Event(2.0, "replanned", "RRTConnect exact: 3.00 m")
+    assert board.observe((first,)) == "✅ RRTConnect exact: 3.00 m"
+    board.refuse("target (+16.03, +3.00) m is off the field")
+    board.accepted()  # Replan now went through
+    again = Event(2.0, "replanned", "RRTConnect exact: 3.00 m")
+    assert again == first and again is not first
+    assert board.observe((first, again)) == "✅ RRTConnect exact: 3.00 m"
+    assert board.observe((first, again)) == "✅ RRTConnect exact: 3.00 m"  # the same snapshot
+
+
 def test_messages_are_replaced_not_stacked() -> None:
     from app.telemetry import Event
 

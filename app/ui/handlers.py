@@ -642,7 +642,9 @@ class MessageBoard:
         ``message``) and its current ``notice``."""
         newest = events[-1] if events else None
         news = ""  # the text of a newest event that is not routine (a fall, an error)
-        if newest is not None and newest != self._last_event:
+        # by identity: paused, a replan logs an event equal to the last one (same t, same
+        # words), and after a cleared refusal the line stayed blank
+        if newest is not None and newest is not self._last_event:
             self._last_event = newest
             kind = getattr(newest, "kind", "")
             # Routine news (a replan, an info) does not hide the answer to what the user did.
