@@ -371,6 +371,10 @@ def test_the_plan_length_shows_without_a_shortest_reference() -> None:
     assert "**length** 4.20 m · shortest: no exact route from here" in plan_stats_markdown(tel)
     tel = make_telemetry(plan_stage=PlanStage.FINAL, plan_length=4.2, plan_shortest=4.0)
     assert "shortest 4.00 m (×1.050)" in plan_stats_markdown(tel)
+    # not computed yet (nan; the worker's reference follows the plan, 0.2 s or a 60 s PRM*'s
+    # final stage later): it said no route exists
+    tel = make_telemetry(plan_stage=PlanStage.FIRST, plan_length=4.2, plan_shortest=math.nan)
+    assert "**length** 4.20 m · shortest: computing…" in plan_stats_markdown(tel)
 
 
 def test_a_fall_is_no_longer_reached_in_the_path_word() -> None:

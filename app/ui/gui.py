@@ -148,6 +148,8 @@ def plan_stats_markdown(tel: Telemetry) -> str:
             f"**length** {tel.plan_length:.2f} m · shortest {tel.plan_shortest:.2f} m "
             f"(×{ratio:.3f})"
         )
+    elif math.isfinite(tel.plan_length) and math.isnan(tel.plan_shortest):  # on its way
+        lines.append(f"**length** {tel.plan_length:.2f} m · shortest: computing…")
     elif math.isfinite(tel.plan_length):  # e.g. a start in an obstacle's margin: no reference
         lines.append(f"**length** {tel.plan_length:.2f} m · shortest: no exact route from here")
     if tel.plan_failure:
