@@ -155,6 +155,13 @@ def test_instant_shows_the_recorded_robot_and_markers(walked) -> None:
     assert shown.history[-1, 0] == pytest.approx(t) and shown.history[0, 0] >= t - 6.0 - 1e-9
     np.testing.assert_array_equal(shown.target, tel.target)  # the plan stays the live one
     assert shown.path.shape == tel.path.shape
+    # Status at the instant: its distance to the target and its speed (they were the live
+    # ones), the speed over the 0.5 s before it from the measured poses
+    assert shown.distance_to_goal == pytest.approx(np.hypot(*(pose[:2] - tel.target[:2])))
+    t0, _m0, pose0, _s0 = measured[200 - 25]
+    walked_speed = float(np.hypot(*(pose[:2] - pose0[:2]))) / (t - t0)
+    assert shown.speed == pytest.approx(walked_speed, rel=1e-9) and shown.speed > 0.1
+    assert shown.speed != tel.speed and shown.distance_to_goal != tel.distance_to_goal
 
 
 def test_force_series_windows_and_pads() -> None:

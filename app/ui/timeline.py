@@ -71,9 +71,14 @@ def instant_telemetry(tel: Telemetry, recording: Recording, t: float) -> Telemet
         gait = replace(gait, t=row.t, com=com, zmp_desired=row.zmp_desired, zmp_lip=row.zmp_lip)
     names = row.joint_names if row.joint_names else tel.joint_names
     angles = row.joint_angles if row.joint_names else tel.joint_angles
+    window = _window(recording, row.t)
     return replace(
         tel,
         t=row.t,
+        # the Status line's speed and distance to the (live) target at the instant: they were
+        # the live ones (0 m/s, 0 m beside a robot recorded mid-walk 14 m from the goal)
+        speed=_recorded_speed(window),
+        distance_to_goal=float(np.hypot(*(row.pose[:2] - np.asarray(tel.target)[:2]))),
         pose=row.pose,
         base_position=row.base_position,
         base_wxyz=row.base_wxyz,
@@ -83,7 +88,7 @@ def instant_telemetry(tel: Telemetry, recording: Recording, t: float) -> Telemet
         com_measured=row.com_measured,
         cop=row.cop,
         support_polygon=support_polygon(row.sole_corners, row.foot_contact),
-        history=_window(recording, row.t).history.copy(),
+        history=window.history.copy(),
         foot_force=row.foot_force,
         foot_contact=row.foot_contact,
         foot_cop=row.foot_cop,
@@ -95,6 +100,22 @@ def instant_telemetry(tel: Telemetry, recording: Recording, t: float) -> Telemet
             tuple(float(v) for v in row.balance) if np.isfinite(row.balance[0]) else None
         ),
     )
+
+
+#: Seconds over which a scrubbed instant's speed is measured from the recorded poses.
+SPEED_SPAN = 0.5
+
+
+def _recorded_speed(window: Recording) -> float:
+    """Ground speed [m/s] over the last ``SPEED_SPAN`` s of ``window``'s recorded poses (the
+    live speed is smoothed over about as long); 0 with fewer than two rows."""
+    t = window.times
+    if len(window) < 2:
+        return 0.0
+    first = int(np.searchsorted(t, t[-1] - SPEED_SPAN - 1e-9))
+    x, y = window.column("pose_x"), window.column("pose_y")
+    span = float(t[-1] - t[first])
+    return float(np.hypot(x[-1] - x[first], y[-1] - y[first]) / span) if span > 0 else 0.0
 
 
 def _window(recording: Recording, t: float) -> Recording:
