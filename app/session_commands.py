@@ -282,8 +282,11 @@ class SessionCommands:
         self.finished = False
         if self.auto_replan:
             self._request_plan(EventKind.REPLANNED, previous_target=previous)
-        else:
-            self.notice = "auto-replan is off: the robot walks the old plan until Replan now"
+        else:  # at the old plan's end the session plans for the target in force by itself
+            self.notice = (
+                "auto-replan is off: the robot walks the old plan to its end (or Replan now), "
+                "then plans for the new target"
+            )
 
     def _problem_changed(self, *, goal: bool = False) -> None:
         """The obstacles changed while the session ran, or (``goal``) the planner took a new
