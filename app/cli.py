@@ -27,13 +27,25 @@ def _bindable(host: str) -> str | None:
 
 
 def _serve(args: argparse.Namespace) -> int:
-    from app.ui.server import serve
+    import threading
+
+    from app.stopping import stop_on_signals
 
     problem = _bindable(args.host)
     if problem is not None:
         print(f"playground: cannot listen on {args.host}: {problem}", file=sys.stderr)
         return 2
-    serve(host=args.host, port=args.port, scenario=args.scenario, mode=args.mode, block=True)
+    stop = threading.Event()
+    with stop_on_signals(stop):  # before the heavy imports: a Ctrl-C there was swallowed
+        from app.ui.server import serve
+
+        if stop.is_set():
+            print("playground: stopped while starting", flush=True)
+            return 0
+        serve(
+            host=args.host, port=args.port, scenario=args.scenario, mode=args.mode,
+            block=True, stop=stop,
+        )  # fmt: skip
     return 0
 
 

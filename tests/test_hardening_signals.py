@@ -65,6 +65,13 @@ def _alive(pid: int) -> bool:
     return stat[stat.rindex(")") + 2] != "Z"
 
 
+def _cmdline(pid: int) -> str:
+    try:
+        return Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode()
+    except OSError:
+        return ""
+
+
 def free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
@@ -157,3 +164,42 @@ def test_a_signal_while_ray_starts_stops_the_run_cleanly(tmp_path: Path, sig: in
     assert "Traceback" not in out + err
     assert f"interrupted by {signal.Signals(sig).name}" in err
     assert not left, f"processes left behind: {left}"
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT], ids=["SIGTERM", "SIGINT"])
+def test_serve_signalled_while_starting_stops_without_a_traceback(tmp_path: Path, sig: int):
+    """A Ctrl-C to the terminal's process group as the planning worker starts: the forkserver
+    died of it and the server's start ended in an EOFError traceback (exit 1); during the
+    server's imports it was swallowed and the server came up."""
+    cmd = [sys.executable, "-m", "app.cli", "serve", "--port", str(free_port())]
+    cmd += ["--mode", "kinematic"]
+    err = tmp_path / "stderr.txt"
+    with open(tmp_path / "stdout.txt", "w") as fo, open(err, "w") as fe:
+        p = subprocess.Popen(cmd, stdout=fo, stderr=fe, start_new_session=True)
+    kids: set[int] = set()
+    try:
+
+        def forkserver() -> bool:
+            kids.update(descendants(p.pid))
+            return any("forkserver" in _cmdline(k) for k in kids)
+
+        wait_for(forkserver, 60, "the planning forkserver")
+        time.sleep(0.05)  # while the server waits for the worker to answer
+        os.killpg(p.pid, sig)  # the whole group, as a terminal's Ctrl-C
+        rc = p.wait(timeout=60)
+        end = time.monotonic() + 10
+        while any(_alive(k) for k in kids | descendants(p.pid)) and time.monotonic() < end:
+            time.sleep(0.1)
+    finally:
+        if p.poll() is None:
+            p.kill()
+            p.wait()
+        for k in kids | descendants(p.pid):
+            if _alive(k):
+                os.kill(k, signal.SIGKILL)
+    out, said = (tmp_path / "stdout.txt").read_text(), err.read_text()
+    # the parent's own end (a child killed as its interpreter starts may print its own fatal
+    # error: the group's signal reached it too, which no code of ours runs in yet)
+    assert rc == 0 and "playground: stopped" in out, (rc, out, said)
+    assert "EOFError" not in said and "KeyboardInterrupt" not in said, said
+    assert not any(_alive(k) for k in kids | descendants(p.pid))

@@ -11,13 +11,10 @@ the recorded instant the Scrub slider points at (the plots end at that instant t
 from __future__ import annotations
 
 import logging
-import signal
 import threading
 import time
 from collections import deque
-from collections.abc import Iterator
-from contextlib import contextmanager, nullcontext
-from typing import Any
+from contextlib import nullcontext
 
 import numpy as np
 import viser
@@ -28,6 +25,7 @@ from app.pacing import run_paced
 from app.scenario import DEFAULT_SCENARIO, list_scenarios, load_scenario
 from app.session import Session
 from app.soccer.live import SoccerSession, open_session
+from app.stopping import stop_on_signals
 from app.telemetry import Telemetry
 from app.ui import handlers as h
 from app.ui.gui import PlaygroundGui
@@ -302,14 +300,25 @@ def serve(
     scenario: str | None = None,
     mode: str | None = None,
     block: bool = True,
-) -> PlaygroundServer:
+    stop: threading.Event | None = None,
+) -> PlaygroundServer | None:
     """Start the playground and print its URL; with ``block`` run until SIGINT (Ctrl-C) or
     SIGTERM, then stop the scene loop, the session (and its planning worker) and viser, so the
-    process exits 0 with no process left behind. A second signal during that exits at once."""
-    stop = threading.Event()
+    process exits 0 with no process left behind. A second signal during that exits at once.
+    ``stop``: an event the caller's handlers already set on those signals (the command line
+    installs them before importing this module); None returns when a signal during start-up
+    took the planning worker down with it (a Ctrl-C to the terminal's process group)."""
+    own = stop is None
+    stop = threading.Event() if stop is None else stop
     # Handlers first (block only): a signal while starting up stops the server once it is built.
-    with _stop_on_signals(stop) if block else nullcontext():
-        server = PlaygroundServer(host=host, port=port, scenario=scenario, mode=mode)
+    with stop_on_signals(stop) if block and own else nullcontext():
+        try:
+            server = PlaygroundServer(host=host, port=port, scenario=scenario, mode=mode)
+        except (EOFError, OSError):  # the forkserver died of the same signal: EOFError
+            if not stop.is_set():
+                raise
+            print("playground: stopped while starting", flush=True)
+            return None
         # flushed: a supervisor or a test reading the log waits for this line
         tel = server.session.snapshot()
         print(f"playground: {server.url}  (scenario {tel.scenario})", flush=True)
@@ -322,23 +331,3 @@ def serve(
             server.stop()
             print("playground: stopped")
     return server
-
-
-@contextmanager
-def _stop_on_signals(stop: threading.Event) -> Iterator[None]:
-    """Within the block SIGINT and SIGTERM set ``stop``; a second one exits at once (the first
-    one's clean shutdown is hanging). Outside the main thread this does nothing."""
-
-    def handle(signum: int, _frame: Any) -> None:
-        if stop.is_set():
-            raise SystemExit(128 + signum)
-        stop.set()
-
-    main = threading.current_thread() is threading.main_thread()
-    signals = (signal.SIGINT, signal.SIGTERM) if main else ()
-    old = {s: signal.signal(s, handle) for s in signals}
-    try:
-        yield
-    finally:
-        for s, handler in old.items():
-            signal.signal(s, handler)
