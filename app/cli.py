@@ -10,7 +10,7 @@ from pathlib import Path
 
 from app.bench import PARTS
 from app.errors import AppError, Interrupted
-from app.outdir import folder_arg
+from app.outdir import folder_arg, nonempty_arg
 from app.presets import FAST_PRESET
 
 
@@ -138,7 +138,12 @@ def build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser("serve", help="start the browser playground (the default command)")
     s.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1)")
     s.add_argument("--port", type=_int_in(0, 65535), default=8080)
-    s.add_argument("--scenario", default=None, help="shipped scenario name or a .toml path")
+    s.add_argument(
+        "--scenario",
+        type=nonempty_arg("a scenario name or file"),
+        default=None,
+        help="shipped scenario name or a .toml path",
+    )  # an empty value is refused: it served the default scenario
     s.add_argument(
         "--mode", choices=MODES, default=None, help="start in this mode (default: the scenario's)"
     )

@@ -38,12 +38,21 @@ def make_dir(path: Path | str, flag: str, *, keep: bool = True) -> Path:
     return p
 
 
-def folder_arg(text: str) -> str:
-    """An argparse type for a folder flag: an empty or blank value is refused (``Path("")`` is
-    the current folder, so ``--out ""`` wrote the outputs where the command ran)."""
-    if not text.strip():
-        raise argparse.ArgumentTypeError("expected a folder, got an empty value")
-    return text
+def nonempty_arg(what: str):  # noqa: ANN201 - an argparse type
+    """An argparse type refusing an empty or blank value, which would silently mean something
+    else: ``Path("")`` is the current folder (``--out ""`` wrote the outputs where the command
+    ran), and ``serve --scenario ""`` served the default scenario."""
+
+    def check(text: str) -> str:
+        if not text.strip():
+            raise argparse.ArgumentTypeError(f"expected {what}, got an empty value")
+        return text
+
+    return check
+
+
+#: The argparse type of a folder flag (``--out``, ``--preset-dir``).
+folder_arg = nonempty_arg("a folder")
 
 
 def _remove(folders: list[Path]) -> None:

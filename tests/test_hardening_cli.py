@@ -23,6 +23,7 @@ def playground(*args: str) -> subprocess.CompletedProcess:
         # viser retried the next port for ever on an address it cannot bind
         (("serve", "--host", "203.0.113.7", "--port", "8123"), "cannot listen on 203.0.113.7"),
         (("serve", "--port", "70000"), "--port: must be within 0..65535"),
+        (("serve", "--scenario", ""), "--scenario: expected a scenario name or file"),
         (("run", "goal_in_obstacle", "--workers", "0"), "--workers: must be within 1..64"),
     ],
 )

@@ -74,6 +74,8 @@ class PlaygroundServer:
         self.viser = viser.ViserServer(host=host, port=port, label="Humanoid playground")
         self.viser.gui.configure_theme(control_width="large", dark_mode=False)
         self.url = f"http://{host}:{self.viser.get_port()}"
+        if port and self.viser.get_port() != port:  # viser moves on to the next free port
+            print(f"playground: port {port} is in use; serving on {self.viser.get_port()}")
         self._stop = threading.Event()
         self._target_throttle = h.DragThrottle(DRAG_INTERVAL)
         self._obstacle_throttle = h.DragThrottle(DRAG_INTERVAL)
