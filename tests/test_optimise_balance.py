@@ -328,6 +328,7 @@ def test_cma_stopping_on_its_own_criteria_ends_the_run_and_says_so(tmp_path, cap
     assert len(costs) == 1  # flat: the gains change nothing without physics
     assert "tolfun" in rep["stopped"] and len(rep["generations"]) < 40
     said = capsys.readouterr().out
+    assert "balance.k_yaw, balance.k_ankle change nothing in kinematic mode" in said
     assert f"CMA-ES stopped after {len(rep['generations'])} of 40 generations: tolfun" in said
     assert json.loads((tmp_path / "o" / "report.json").read_text())["stopped"] == rep["stopped"]
 

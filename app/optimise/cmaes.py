@@ -63,7 +63,7 @@ from app.optimise.harness import (
     evaluate_item,
     split_candidate,
 )
-from app.optimise.space import SearchSpace
+from app.optimise.space import BALANCE_PREFIX, SearchSpace
 from app.outdir import make_dir
 from app.presets import PRESET_DIR, PRESET_NAME, SHIPPED_PRESETS, preset_path, preset_text
 from app.progress import on_terminal, terminal_bar
@@ -331,6 +331,12 @@ def optimise(
     state = _State.load(out, settings) if resume else _State(settings, space)  # before --out
     make_dir(out, "--out")
     show = _Progress()
+    gains = [d.name for d in space.dims if d.name.startswith(BALANCE_PREFIX)]
+    if gains and settings.mode != Mode.PHYSICS:  # accepted, but nothing can score them
+        show.line(
+            f"note: {', '.join(gains)} change nothing in kinematic mode (no stabiliser): "
+            "their costs tie; search them in physics"
+        )
     if state.start is None:
         x0 = space.decode(space.x0())
         state.start = evaluate_gaits([x0], settings, backend)[0]
