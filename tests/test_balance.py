@@ -189,6 +189,7 @@ def test_bad_pushes_are_refused(force, duration, match) -> None:
 
 PUSH_SCENARIO = """
 name = "push"
+mode = "physics"  # a push needs physics (refused at load in a kinematic file)
 [robot]
 x = -1.0
 y = 0.0
