@@ -201,5 +201,5 @@ def test_serve_signalled_while_starting_stops_without_a_traceback(tmp_path: Path
     # the parent's own end (a child killed as its interpreter starts may print its own fatal
     # error: the group's signal reached it too, which no code of ours runs in yet)
     assert rc == 0 and "playground: stopped" in out, (rc, out, said)
-    assert "EOFError" not in said and "KeyboardInterrupt" not in said, said
+    assert "EOFError" not in said and "popen_forkserver" not in said, said
     assert not any(_alive(k) for k in kids | descendants(p.pid))

@@ -317,14 +317,14 @@ def test_ui_preset_picker_sets_the_sessions_gait_and_the_sliders():
         assert picker.options == (NO_PRESET, *list_presets())
         picker.value = "paper"
         # applied at once when the robot stands, else at its next walk start (the session's
-        # notice says which); either way the session holds exactly the paper's gait
+        # info event says which); either way the session holds exactly the paper's gait
         for _ in range(200):
             held = (srv.session.params, getattr(srv.session, "_pending_params", None))
             if GaitParams() in held:
                 break
             time.sleep(0.05)
         assert GaitParams() in held, srv.gui.message_md.content
-        assert "gait change" in srv.session.snapshot().notice
+        assert any("gait change" in e.message for e in srv.session.snapshot().events)
         srv.gui.sync_controls(srv.session.snapshot(), GaitParams())
         assert srv.gui.gait_values()["θmax [deg]"] == 40.0
         assert srv.gui.gait_values()["z_G [m]"] == 0.30
