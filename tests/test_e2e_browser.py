@@ -19,6 +19,7 @@ from app.telemetry import RECORD_SECONDS
 from app.ui import camera as cam
 from app.ui import handlers as h
 from app.ui.browser import CHROMIUM, chromium, open_playground
+from app.ui.entry import entry_text
 from app.ui.viewer import CAMERA_BUTTONS
 
 pytestmark = pytest.mark.browser
@@ -399,6 +400,15 @@ def test_scrub_back_while_paused_then_play_returns_to_live(playground) -> None:
     assert wait_for(lambda: shows(now), timeout=5.0), "Play did not return to live"
 
 
+def text_box(page, label: str):
+    """The text input labelled ``label`` (viser ties a text input's label to no element, so
+    ``get_by_label`` finds none: the input in the label's row)."""
+    return page.locator(
+        f'xpath=//label[normalize-space()="{label}"]'
+        '/ancestor::div[contains(@class, "mantine-Flex-root")][1]//input'
+    )
+
+
 def test_typed_target_is_applied_and_a_bad_one_refused(playground) -> None:
     server, page = playground
     server.submit(Pause())
@@ -409,33 +419,39 @@ def test_typed_target_is_applied_and_a_bad_one_refused(playground) -> None:
         for x, y in ((-8.0, 8.0), (8.0, -8.0), (0.0, 8.5), (0.0, -8.5))
         if h.obstacle_at(x, y, tel.obstacles, 0.6) is None
     )
-    x_input = page.get_by_label("target x [m]")
+    x_input = text_box(page, "target x [m]")
     for _ in range(3):  # the folder starts closed; on 2 busy cores a click can come too early
         if x_input.is_visible():
             break
         page.get_by_text("Target", exact=True).click(timeout=60_000)
         x_input.wait_for(state="visible", timeout=20_000)
     for label, value in (("target x [m]", x), ("target y [m]", y), ("target yaw [deg]", 90)):
-        page.get_by_label(label).fill(str(value))
-    assert wait_for(lambda: server.gui.entry.target["yaw"].value == 90)
+        text_box(page, label).fill(str(value))
+    assert wait_for(lambda: server.gui.entry.target["yaw"].value == "90")
     page.get_by_role("button", name="Apply target").click()
     assert wait_for(lambda: np.allclose(server.session.snapshot().target[:2], (x, y)))
     assert abs(server.session.snapshot().target[2] - math.pi / 2) < 1e-9
     assert wait_for(lambda: events_quiet(server, 1.5), timeout=30.0), "session events never settle"
-    # off the field (the input takes digits only: 1e300 is refused in tests/test_ui_entry.py)
-    page.get_by_label("target x [m]").fill("400")
-    assert wait_for(lambda: server.gui.entry.target["x"].value == 400)
+    # typed key by key, as a user does: viser's number box dropped the "e" and sent 1300
+    x_input.click()
+    page.keyboard.press("Control+a")
+    page.keyboard.type("1e300", delay=50)
+    assert x_input.input_value() == "1e300"
+    assert wait_for(lambda: server.gui.entry.target["x"].value == "1e300")
     page.get_by_role("button", name="Apply target").click()
     try:
-        page.get_by_text("off the field").first.wait_for(timeout=20000)
+        page.get_by_text("target (+1e+300, ").first.wait_for(timeout=20000)
     except PlaywrightTimeout:
         tel = server.session.snapshot()
         raise AssertionError(
             f"message not shown; the line reads {server.gui.message_md.content!r}, "
             f"newest events {tel.events[-3:]}"
         ) from None
+    assert "m is off the field" in server.gui.message_md.content
     assert np.allclose(server.session.snapshot().target[:2], (x, y))  # nothing changed
-    assert server.gui.entry.target["x"].value == x  # the input shows the held target again
+    shown = entry_text(x)  # the input shows the held target again, in the page too
+    assert server.gui.entry.target["x"].value == shown
+    assert wait_for(lambda: x_input.input_value() == shown, timeout=20.0), x_input.input_value()
     assert bounds.contains(x, y)
 
 

@@ -13,7 +13,7 @@ from app.commands import MoveObstacle, SetTarget
 from app.scenario import ObstacleSpec
 from app.session import Session
 from app.ui import handlers as h
-from app.ui.entry import obstacle_values, target_values
+from app.ui.entry import entry_text, obstacle_values, target_values
 from tests import test_ui_scene
 from tests.test_ui_overlays import BOX
 from tests.test_ui_scene import Recorder, build, make_telemetry
@@ -21,6 +21,13 @@ from tests.test_ui_scene import Recorder, build, make_telemetry
 server = test_ui_scene.server  # the same real viser server fixture
 
 BOUNDS = h.Bounds(-15.0, 15.0, -10.0, 10.0)
+
+
+def texts(values: dict[str, float]) -> dict[str, str]:
+    """What the inputs show for ``values``."""
+    return {k: entry_text(v) for k, v in values.items()}
+
+
 DISC = ObstacleSpec(kind="disc", x=1.5, y=0.8, radius=0.2)
 
 
@@ -110,18 +117,20 @@ def test_gui_apply_target_submits_and_a_refusal_restores_the_inputs(
     scene, gui = build(server, rec)
     gui.update(rec.tel)
     e = gui.entry
-    assert {k: e.target[k].value for k in e.target} == target_values(rec.tel.target)
-    e.target["x"].value, e.target["y"].value, e.target["yaw"].value = 4.0, -2.5, 45.0
+    assert {k: e.target[k].value for k in e.target} == texts(target_values(rec.tel.target))
+    e.target["x"].value, e.target["y"].value, e.target["yaw"].value = "4", "-2.5", "45"
     e.apply_target.value = True  # what a click does on the server side
     assert rec.commands[-1] == h.target_entry_command(4.0, -2.5, 45.0, BOUNDS, rec.tel.obstacles)
     n = len(rec.commands)
-    e.target["x"].value = 1e300  # refused: a message, nothing submitted, inputs back
+    e.target["x"].value = "1e300"  # refused: a message, nothing submitted, inputs back
     e.apply_target.value = True
-    assert len(rec.commands) == n and "off the field" in gui.message_md.content
-    assert e.target["x"].value == 3.0  # the session's target x (make_telemetry: 3 m ahead)
+    assert (
+        len(rec.commands) == n and "(+1e+300, -2.50) m is off the field" in gui.message_md.content
+    )
+    assert e.target["x"].value == "3"  # the session's target x (make_telemetry: 3 m ahead)
     rec.tel = make_telemetry(target=np.array([4.0, -2.5, math.radians(45.0)]))
     gui.update(rec.tel)  # the session applied the first one: the inputs show it
-    assert (e.target["x"].value, e.target["y"].value, e.target["yaw"].value) == (4.0, -2.5, 45.0)
+    assert (e.target["x"].value, e.target["y"].value, e.target["yaw"].value) == ("4", "-2.5", "45")
 
 
 def test_a_target_the_planner_refuses_returns_the_inputs_even_if_never_shown(
@@ -134,14 +143,14 @@ def test_a_target_the_planner_refuses_returns_the_inputs_even_if_never_shown(
     _scene, gui = build(server, rec)
     gui.update(rec.tel)
     e = gui.entry
-    e.target["x"].value, e.target["y"].value = 2.0, 0.8  # in the margin the planner keeps free
+    e.target["x"].value, e.target["y"].value = "2", "0.8"  # in the margin the planner keeps free
     e.apply_target.value = True
     assert isinstance(rec.commands[-1], SetTarget)
     gui.update(rec.tel)  # nothing changed yet: the typed values stay while the command waits
-    assert (e.target["x"].value, e.target["y"].value) == (2.0, 0.8)
+    assert (e.target["x"].value, e.target["y"].value) == ("2", "0.8")
     rec.tel = make_telemetry(target_refusals=1)  # applied and refused since the last update
     gui.update(rec.tel)
-    assert {k: e.target[k].value for k in e.target} == target_values(rec.tel.target)
+    assert {k: e.target[k].value for k in e.target} == texts(target_values(rec.tel.target))
 
 
 def test_gui_obstacle_inputs_follow_the_selection(server: viser.ViserServer) -> None:
@@ -159,17 +168,17 @@ def test_gui_obstacle_inputs_follow_the_selection(server: viser.ViserServer) -> 
     assert e.apply_obstacle.visible and "obstacle 1" in e.obstacle_md.content
     assert e.obstacle["size_x"].visible and not e.obstacle["radius"].visible
     assert {k: e.obstacle[k].value for k in ("x", "y", "size_x", "size_y", "yaw")} == {
-        k: v for k, v in obstacle_values(BOX).items() if k != "radius"
+        k: v for k, v in texts(obstacle_values(BOX)).items() if k != "radius"
     }
-    e.obstacle["yaw"].value = 10.0
+    e.obstacle["yaw"].value = "10"
     e.apply_obstacle.value = True
     assert rec.commands[-1] == MoveObstacle(
         index=1, x=-3.0, y=2.0, size_x=0.4, size_y=1.5, yaw=math.radians(10.0)
     )
-    e.obstacle["size_y"].value = 1e300
+    e.obstacle["size_y"].value = "1e300"
     e.apply_obstacle.value = True
-    assert "size_y" in gui.message_md.content and len(rec.commands) == 1
-    assert e.obstacle["size_y"].value == 1.5  # back to what the session holds
+    assert "size_y = 1e+300 is outside" in gui.message_md.content and len(rec.commands) == 1
+    assert e.obstacle["size_y"].value == "1.5"  # back to what the session holds
 
 
 def test_session_applies_an_edited_obstacle_and_refuses_a_bad_one() -> None:

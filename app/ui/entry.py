@@ -1,10 +1,16 @@
 """Numeric pose entry: type the target's pose or the selected obstacle's pose and size, Apply.
 
-A thin binding of number inputs and an Apply button per object. Apply builds the command with
+A thin binding of text inputs and an Apply button per object. Apply builds the command with
 the same pure handlers a drag uses (``handlers.target_entry_command`` /
-``handlers.obstacle_entry_command``); a refusal becomes the message line and the inputs return
-to what the session holds, so they never show a value that was not accepted. The inputs follow
-the session (a drag, a timed event, a scenario load) whenever its value changes.
+``handlers.obstacle_entry_command``), which read the typed text; a refusal becomes the message
+line and the inputs return to what the session holds, so they never show a value that was not
+accepted. The inputs follow the session (a drag, a timed event, a scenario load) whenever its
+value changes.
+
+Text inputs, not viser's number inputs: those drop the "e" of "1e300" as it is typed (their
+Mantine box takes digits, "." and "-" only), so 1e300 arrived as 1300, 1e-300 as -1300 and 1e5
+as 15 (on the field: applied), and an emptied or "abc" box sent nothing while Apply used the
+value it held before.
 """
 
 from __future__ import annotations
@@ -19,21 +25,28 @@ from app.telemetry import Telemetry
 from app.ui import handlers as h
 from planner.obstacles import ObstacleKind
 
-#: Obstacle inputs: key -> (label, kinds it applies to, GUI step).
-OBSTACLE_FIELDS: dict[str, tuple[str, tuple[ObstacleKind, ...], float]] = {
-    "x": ("obstacle x [m]", (ObstacleKind.DISC, ObstacleKind.BOX), 0.01),
-    "y": ("obstacle y [m]", (ObstacleKind.DISC, ObstacleKind.BOX), 0.01),
-    "radius": ("radius [m]", (ObstacleKind.DISC,), 0.01),
-    "size_x": ("size x [m]", (ObstacleKind.BOX,), 0.01),
-    "size_y": ("size y [m]", (ObstacleKind.BOX,), 0.01),
-    "yaw": ("obstacle yaw [deg]", (ObstacleKind.BOX,), 0.1),
+#: Obstacle inputs: key -> (label, kinds it applies to).
+OBSTACLE_FIELDS: dict[str, tuple[str, tuple[ObstacleKind, ...]]] = {
+    "x": ("obstacle x [m]", (ObstacleKind.DISC, ObstacleKind.BOX)),
+    "y": ("obstacle y [m]", (ObstacleKind.DISC, ObstacleKind.BOX)),
+    "radius": ("radius [m]", (ObstacleKind.DISC,)),
+    "size_x": ("size x [m]", (ObstacleKind.BOX,)),
+    "size_y": ("size y [m]", (ObstacleKind.BOX,)),
+    "yaw": ("obstacle yaw [deg]", (ObstacleKind.BOX,)),
 }
-#: Target inputs: key -> (label, GUI step).
-TARGET_FIELDS: dict[str, tuple[str, float]] = {
-    "x": ("target x [m]", 0.01),
-    "y": ("target y [m]", 0.01),
-    "yaw": ("target yaw [deg]", 0.1),
+#: Target inputs: key -> label.
+TARGET_FIELDS: dict[str, str] = {
+    "x": "target x [m]",
+    "y": "target y [m]",
+    "yaw": "target yaw [deg]",
 }
+
+
+def entry_text(v: float) -> str:
+    """An input's text for the value ``v`` (already rounded for people): "12", "-14.41"."""
+    v = float(v) + 0.0  # no "-0"
+    text = f"{v:g}"
+    return text if float(text) == v else repr(v)
 
 
 def target_values(target: Any) -> dict[str, float]:
@@ -77,8 +90,8 @@ class PoseEntry:
     def add_target_controls(self, gui: Any) -> None:
         """The target's inputs and its Apply button, in the GUI's current folder."""
         values = target_values(self._snapshot().target)
-        for key, (label, step) in TARGET_FIELDS.items():
-            self.target[key] = gui.add_number(label, values[key], step=step)
+        for key, label in TARGET_FIELDS.items():
+            self.target[key] = gui.add_text(label, entry_text(values[key]))
         self.apply_target = gui.add_button("Apply target")
         self.apply_target.on_click(self._guarded(self._on_apply_target))
         self._shown_target = (values, self._snapshot().target_refusals)
@@ -86,9 +99,9 @@ class PoseEntry:
     def add_obstacle_controls(self, gui: Any) -> None:
         """The selected obstacle's inputs and its Apply button, in the GUI's current folder."""
         self.obstacle_md = gui.add_markdown("_click an obstacle to edit it_")
-        for key, (label, kinds, step) in OBSTACLE_FIELDS.items():
-            self.obstacle[key] = gui.add_number(
-                label, 0.0, step=step, visible=False, hint=f"for a {' or '.join(kinds)}"
+        for key, (label, kinds) in OBSTACLE_FIELDS.items():
+            self.obstacle[key] = gui.add_text(
+                label, entry_text(0.0), visible=False, hint=f"for a {' or '.join(kinds)}"
             )
         self.apply_obstacle = gui.add_button("Apply obstacle", visible=False)
         self.apply_obstacle.on_click(self._guarded(self._on_apply_obstacle))
@@ -119,8 +132,8 @@ class PoseEntry:
     # ----------------------------------------------------------------- refresh
     def _show_target(self, values: dict[str, float], refusals: int) -> None:
         for key, v in values.items():
-            if self.target[key].value != v:
-                self.target[key].value = v
+            if self.target[key].value != entry_text(v):
+                self.target[key].value = entry_text(v)
         self._shown_target = (values, refusals)
 
     def update(self, tel: Telemetry) -> None:
@@ -142,9 +155,9 @@ class PoseEntry:
             what = "ball" if ob.is_ball else ob.kind
             self.obstacle_md.content = f"**obstacle {index}** ({what})"
         shown = obstacle_values(ob) if ob is not None else {}
-        for key, (_label, kinds, _step) in OBSTACLE_FIELDS.items():
+        for key, (_label, kinds) in OBSTACLE_FIELDS.items():
             handle = self.obstacle[key]
             handle.visible = ob is not None and ob.kind in kinds
-            if key in shown and handle.value != shown[key]:
-                handle.value = shown[key]
+            if key in shown and handle.value != entry_text(shown[key]):
+                handle.value = entry_text(shown[key])
         self.apply_obstacle.visible = ob is not None

@@ -193,14 +193,50 @@ def move_obstacle_command(
 HEADING_ENTRY_DEG = 360.0
 
 
+def typed_value(value: object) -> float | None:
+    """``value`` typed in a text box (a string) or given as a number, as a finite float; None
+    when it is no number ("abc", ""), not finite ("nan", "inf") or beyond a float ("1e400").
+
+    The pose and push boxes are text boxes read here: viser's number box drops the "e" of
+    "1e300" as it is typed and sends 1300 (its Mantine input takes digits, "." and "-" only).
+    """
+    if isinstance(value, str):
+        try:
+            v = float(value)
+        except ValueError:
+            return None
+        return v if math.isfinite(v) else None
+    return as_finite(value)
+
+
+def as_typed(value: object) -> str:
+    """``value`` for a message as the user typed it: a text that reads as a number bare
+    ("1e300"), any other text quoted ("'abc'", "''"), both cut at 40 characters; a number
+    short (``sim.reals.show``)."""
+    if not isinstance(value, str):
+        return show(value)
+    text = value.strip()
+    text = text if len(text) <= 40 else f"{text[:37]}..."
+    try:
+        float(value)
+    except ValueError:
+        return repr(text)
+    return text
+
+
 def _number(value: object, what: str) -> float:
-    """``value`` as a finite float, else ``UiInputError`` naming ``what``."""
+    """``value`` (typed text or a number) as a finite float, else ``UiInputError`` naming
+    ``what`` and the value as typed."""
+    if isinstance(value, str) and not value.strip():
+        raise UiInputError(f"{what} is empty: type a number")
     try:
         v = float(value)  # type: ignore[arg-type]
+    except OverflowError:  # an integer beyond a float (10**400)
+        v = math.inf
     except (TypeError, ValueError):
-        raise UiInputError(f"{what} is not a number: {value!r}") from None
+        raise UiInputError(f"{what} is not a number: {as_typed(value)}") from None
     if not math.isfinite(v):
-        raise UiInputError(f"{what} is not a finite number")
+        raise UiInputError(f"{what} is not a finite number: {as_typed(value)}")
     return v
 
 
