@@ -161,22 +161,29 @@ def test_a_target_and_an_obstacle_drag_through_the_servers_own_callbacks():
 
 def test_a_typed_push_strength_outside_its_range_is_refused_and_the_box_returns():
     """The strength was a slider: viser clamped a typed 100 to 6 N s and pushed that, the box
-    still reading 100. It is a number box now, checked as typed."""
+    still reading 100; then a number box, which sent a typed 1e300 as 1300. It is a text box
+    now, checked once typing pauses (the text left as typed); Push refuses it, pushes nothing
+    and puts the last accepted strength back."""
+    from app.commands import Push
     from app.pacing import wait_for
     from app.ui.server import PlaygroundServer
 
     srv = PlaygroundServer(port=0, scenario="paper_fig3_forward", mode="physics")
     try:
+        sent: list = []
+        srv.gui._submit = sent.append
         box = srv.gui.push.strength
-        box.value = 2.5
+        box.value = "2.5"
         assert wait_for(lambda: srv.gui.push._accepted == 2.5)
-        box.value = 100.0
+        box.value = "1e300"
         assert wait_for(
-            lambda: "push strength must lie in [0.25, 6] N s, got 100" in srv.gui.ui_message
+            lambda: "push strength must lie in [0.25, 6] N s, got 1e300" in srv.gui.ui_message
         )
-        assert wait_for(lambda: box.value == 2.5)  # back to the last accepted value
-        assert srv.gui.ui_message.endswith("got 100")  # as typed, not "100.0"
-        box.value = 3.0  # accepted: the refusal leaves the message line
+        assert box.value == "1e300"  # not rewritten while the user may still be typing
+        srv.gui.push.button.value = True  # Push
+        assert box.value == "2.5" and not any(isinstance(c, Push) for c in sent)
+        assert srv.gui.ui_message.endswith("got 1e300")  # as typed
+        box.value = "3"  # accepted: the refusal leaves the message line
         assert wait_for(lambda: srv.gui.push._accepted == 3.0)
         assert wait_for(lambda: "push strength" not in srv.gui.message_md.content)
     finally:

@@ -1,16 +1,18 @@
 """Typed values reach the handlers as typed (browser-free).
 
-The pose boxes were viser number boxes, which drop the "e" as it is typed: "1e300" arrived as
-1300, "1e-300" as -1300, "1e5" as 15 (applied: a target at the field's edge), and an emptied or
-"abc" box sent nothing. They are text boxes read by ``handlers`` now.
+The pose and push boxes were viser number boxes, which drop the "e" as it is typed: "1e300"
+arrived as 1300, "1e-300" as -1300, "1e5" as 15 (applied: a target at the field's edge), and an
+emptied or "abc" box sent nothing. They are text boxes read by ``handlers`` now.
 """
 
 from __future__ import annotations
 
+import math
+
 import pytest
 import viser
 
-from app.commands import MoveObstacle, SetTarget
+from app.commands import MoveObstacle, Push, SetTarget
 from app.ui import handlers as h
 from tests import test_ui_scene
 from tests.test_ui_scene import Recorder, build
@@ -102,3 +104,48 @@ def test_a_typed_obstacle_is_refused_as_typed(server: viser.ViserServer) -> None
     e.obstacle["radius"].value = "1e-300"  # inside the planner's (0, 3] m: taken as typed
     e.apply_obstacle.value = True
     assert rec.commands[-1] == MoveObstacle(index=0, x=1.5, y=0.8, radius=1e-300)
+
+
+def pushed(rec: Recorder) -> list[float]:
+    """The impulses [N s] of the pushes submitted."""
+    return [math.hypot(c.fx, c.fy) * c.duration for c in rec.commands if isinstance(c, Push)]
+
+
+def test_push_strength_is_checked_once_typing_pauses_and_the_box_is_left_as_typed(
+    server: viser.ViserServer,
+) -> None:
+    """Typing "0.5" sent "0" first: it was refused and the box reset to 1 under the user's
+    fingers, so the ".5" that followed made "1.5", accepted and pushed."""
+    rec = Recorder()
+    _scene, gui = build(server, rec)
+    box = gui.push.strength
+    box.value = "0"
+    gui.flush(math.inf)  # typing paused
+    assert "push strength must lie in [0.25, 6] N s, got 0" in gui.message_md.content
+    assert box.value == "0"  # not rewritten: the user may go on typing
+    box.value = "0.5"
+    gui.flush(math.inf)
+    assert "push strength" not in gui.message_md.content  # accepted
+    gui.push.button.value = True
+    assert pushed(rec) == [pytest.approx(0.5, abs=1e-12)]
+
+
+@pytest.mark.parametrize("typed", TYPED)
+def test_push_refuses_a_bad_typed_strength_and_puts_the_last_accepted_one_back(
+    server: viser.ViserServer, typed: str
+) -> None:
+    rec = Recorder()
+    _scene, gui = build(server, rec)
+    box = gui.push.strength
+    box.value = "2.5"
+    gui.push.button.value = True  # pushed: 2.5 is the last accepted strength
+    box.value = typed
+    gui.push.button.value = True
+    if typed == "0.5":
+        assert pushed(rec) == [pytest.approx(2.5), pytest.approx(0.5)] and box.value == "0.5"
+        return
+    assert pushed(rec) == [pytest.approx(2.5)]  # nothing more
+    assert f"got {h.as_typed(typed)}" in gui.message_md.content, gui.message_md.content
+    assert box.value == "2.5"
+    gui.flush(math.inf)  # the strength put back is not checked again (it cleared the line)
+    assert f"got {h.as_typed(typed)}" in gui.message_md.content, gui.message_md.content

@@ -461,7 +461,7 @@ class PlaygroundGui:
         )
         self.replan.on_click(g(lambda _e: ReplanNow()))
         self.stabilise.on_update(g(lambda _e: SetBalance(bool(self.stabilise.value))))
-        self.push.bind(g, lambda: float(self._snapshot().pose[2]), self._accepted_action)
+        self.push.bind(g, settled, lambda: float(self._snapshot().pose[2]), self._accepted_action)
         self.add_obstacle.on_click(g(self._add_obstacle))
         self.remove_obstacle.on_click(g(self._remove_obstacle))
         for slider in self.gait.values():  # one command for all gait sliders, once they settle

@@ -483,17 +483,20 @@ PUSH_UI_DURATION = 0.05
 
 
 def push_strength(impulse: object) -> float:
-    """``impulse`` [N s] as a float; ``UiInputError`` unless it is a number in
-    ``PUSH_IMPULSE_RANGE``."""
+    """``impulse`` [N s] (typed text or a number) as a float; ``UiInputError`` naming it as
+    typed unless it is a number in ``PUSH_IMPULSE_RANGE``."""
     lo, hi = PUSH_IMPULSE_RANGE
-    j = as_finite(impulse)
+    j = typed_value(impulse)
     if j is None or not lo <= j <= hi:
-        raise UiInputError(f"push strength must lie in [{lo:g}, {hi:g}] N s, got {show(impulse)}")
+        raise UiInputError(
+            f"push strength must lie in [{lo:g}, {hi:g}] N s, got {as_typed(impulse)}"
+        )
     return j
 
 
-def push_command(yaw: float, direction: str, impulse: float) -> Push:
-    """A ``Push`` of ``impulse`` [N s] in robot-relative ``direction`` at robot heading ``yaw``."""
+def push_command(yaw: float, direction: str, impulse: object) -> Push:
+    """A ``Push`` of ``impulse`` [N s] (typed text or a number, ``push_strength``) in
+    robot-relative ``direction`` at robot heading ``yaw``."""
     if direction not in PUSH_DIRECTIONS:
         raise UiInputError(f"unknown push direction {direction!r}")
     j = push_strength(impulse)
