@@ -409,6 +409,12 @@ def text_box(page, label: str):
     )
 
 
+def slider_box(page, label: str):
+    """The number box beside the slider labelled ``label``."""
+    uuid = page.locator("label", has_text=label).first.get_attribute("for")
+    return page.locator(f'[id="{uuid}"] + div input')
+
+
 def test_typed_target_is_applied_and_a_bad_one_refused(playground) -> None:
     server, page = playground
     server.submit(Pause())
@@ -453,6 +459,32 @@ def test_typed_target_is_applied_and_a_bad_one_refused(playground) -> None:
     assert server.gui.entry.target["x"].value == shown
     assert wait_for(lambda: x_input.input_value() == shown, timeout=20.0), x_input.input_value()
     assert bounds.contains(x, y)
+
+
+def test_a_value_typed_beyond_a_slider_is_refused_not_clamped(playground) -> None:
+    """Clearance's number box clamps what is typed into the slider [0, 0.5] m when it loses
+    focus and sends that end: "1e300" (which the box shows as 1300, its "e" dropped) applied a
+    clearance of 0.5 m. The typed 1300 is what is checked now: refused, and the box comes back."""
+    server, page = playground
+    before = server.session.snapshot().clearance
+    box = slider_box(page, "Clearance [m]")
+    box.click()
+    page.keyboard.press("Control+a")
+    page.keyboard.type("1e300", delay=50)
+    assert box.input_value() == "1300"  # viser's box: digits, "." and "-" only
+    page.keyboard.press("Tab")  # the box loses focus: it clamps to 0.5 and sends that
+    try:
+        page.get_by_text("clearance = 1300 is outside").first.wait_for(timeout=20000)
+    except PlaywrightTimeout:
+        raise AssertionError(
+            f"no refusal; the line reads {server.gui.message_md.content!r}, clearance "
+            f"{server.session.snapshot().clearance} m"
+        ) from None
+    assert wait_for(lambda: float(box.input_value() or "nan") == pytest.approx(before), 20.0), (
+        box.input_value()
+    )
+    time.sleep(1.0)  # a command from a late clamp would have settled and been applied
+    assert server.session.snapshot().clearance == before  # nothing changed
 
 
 def test_balance_folder_shows_the_margin_plot_next_to_the_indicator(playground) -> None:

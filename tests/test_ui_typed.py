@@ -2,18 +2,22 @@
 
 The pose and push boxes were viser number boxes, which drop the "e" as it is typed: "1e300"
 arrived as 1300, "1e-300" as -1300, "1e5" as 15 (applied: a target at the field's edge), and an
-emptied or "abc" box sent nothing. They are text boxes read by ``handlers`` now.
+emptied or "abc" box sent nothing. They are text boxes read by ``handlers`` now. A slider's
+number box cannot be replaced: it clamps a typed value into the slider when it loses focus and
+sends that end, and 1e300 (sent as 1300) typed into Budget applied 2 s; the clamp is undone.
 """
 
 from __future__ import annotations
 
+import asyncio
 import math
 
 import pytest
 import viser
 
-from app.commands import MoveObstacle, Push, SetTarget
+from app.commands import MoveObstacle, Push, SetGait, SetPlanner, SetTarget
 from app.ui import handlers as h
+from sim.gait.params import GaitParams
 from tests import test_ui_scene
 from tests.test_ui_scene import Recorder, build
 
@@ -149,3 +153,88 @@ def test_push_refuses_a_bad_typed_strength_and_puts_the_last_accepted_one_back(
     assert box.value == "2.5"
     gui.flush(math.inf)  # the strength put back is not checked again (it cleared the line)
     assert f"got {h.as_typed(typed)}" in gui.message_md.content, gui.message_md.content
+
+
+class FromTab:
+    """The event viser hands a callback for a message from a browser tab."""
+
+    def __init__(self, target: object) -> None:
+        self.client, self.target = object(), target
+
+
+def box_sends(gui, slider, *values: float) -> None:
+    """``slider``'s number box sends ``values`` in turn, as viser delivers them: the handle
+    takes each (its plain callbacks run), then the GUI's async callback is awaited."""
+    for v in values:
+        slider.value = v
+        asyncio.run(gui._box_sent(FromTab(slider)))
+
+
+def test_unclamped_takes_back_the_box_clamp_only() -> None:
+    assert h.unclamped(1300.0, 2.0, 0.05, 2.0) == 1300.0  # the clamp after 1300
+    assert h.unclamped(-1300.0, 0.05, 0.05, 2.0) == -1300.0
+    assert h.unclamped(1.5, 2.0, 0.05, 2.0) == 2.0  # dragged to the end
+    assert h.unclamped(1300.0, 1.0, 0.05, 2.0) == 1.0  # typed on after the overshoot
+    typed = h.TypedSliders()
+    typed.seen("Budget [s]", 1300.0)
+    typed.seen("Budget [s]", 2.0)
+    assert typed.typed("Budget [s]", 2.0, 0.05, 2.0) == 1300.0
+    assert typed.typed("Budget [s]", 2.0, 0.05, 2.0) == 2.0  # the history went with the answer
+    typed.seen("Budget [s]", 1300.0)
+    typed.seen("Budget [s]", 2.0)
+    assert typed.typed("Budget [s]", 0.3, 0.05, 2.0) == 0.3  # the server set it since
+
+
+def test_a_value_typed_beyond_a_slider_is_checked_not_its_clamp(
+    server: viser.ViserServer,
+) -> None:
+    """1e300 typed into Budget's box reached the server as 1, 1300 and, once the box lost
+    focus, 2 (its clamp to the slider): 2 s was applied. Now 1300 is what is checked."""
+    rec = Recorder()
+    _scene, gui = build(server, rec)
+    gui.sync_controls(rec.tel, gait=GaitParams())
+    box_sends(gui, gui.time_limit, 1.0, 1300.0, 2.0)
+    gui.flush(math.inf)
+    assert rec.commands == [] and "time_limit = 1300 is outside" in gui.message_md.content
+    gui.sync_controls(rec.tel, gait=GaitParams())
+    assert gui.time_limit.value == rec.tel.planner_time_limit  # back to the session's 0.2 s
+    box_sends(gui, gui.gait["z_G [m]"], -1.0, -13.0, -1300.0, 0.15)  # "-1e300"
+    gui.flush(math.inf)
+    assert rec.commands == [] and "z_G [m] must lie in [0.1, 1], got -1300" in (
+        gui.message_md.content
+    )
+    gui.sync_controls(rec.tel, gait=GaitParams())
+    assert gui.gait["z_G [m]"].value == GaitParams().com_height
+    # T_st 0.8 s lies beyond its slider (0.6 s) but inside the gait's range: kept, not 0.6
+    box_sends(gui, gui.gait["T_st [s]"], 0.8, 0.6)
+    gui.flush(math.inf)
+    assert isinstance(rec.commands[-1], SetGait) and rec.commands[-1].params.step_time == 0.8
+    # the slider dragged to its end is the end
+    box_sends(gui, gui.clearance, 0.45, 0.5)
+    gui.flush(math.inf)
+    assert rec.commands[-1] == SetPlanner(clearance=0.5)
+
+
+def test_a_slider_waits_while_its_box_holds_a_value_beyond_it(server: viser.ViserServer) -> None:
+    """Checked 0.4 s after a key, "1" of "1e300" was applied to z_G (inside the gait's range)
+    and "-1" of "-1e300" refused, the slider's snap back landing in the text being typed. A
+    value beyond the slider is typing in progress: it waits for the box's clamp on blur."""
+    import time
+
+    from app.ui.gui import BOX_FOCUS_WAIT
+
+    rec = Recorder()
+    _scene, gui = build(server, rec)
+    gui.sync_controls(rec.tel, gait=GaitParams())
+    box_sends(gui, gui.gait["z_G [m]"], 1.0)  # beyond the slider's [0.15, 0.4]
+    gui.flush(time.monotonic() + 1.0)  # a pause after the "1"
+    assert rec.commands == [] and gui.message_md.content == ""
+    box_sends(gui, gui.gait["z_G [m]"], 13.0, 0.4)  # "13", then the box's clamp on blur
+    gui.flush(time.monotonic() + 1.0)
+    assert rec.commands == [] and "z_G [m] must lie in [0.1, 1], got 13" in (gui.message_md.content)
+    gui.sync_controls(rec.tel, gait=GaitParams())
+    box_sends(gui, gui.clearance, 13.0)  # and focus kept: checked after BOX_FOCUS_WAIT
+    gui.flush(time.monotonic() + 1.0)
+    assert "clearance" not in gui.message_md.content
+    gui.flush(time.monotonic() + BOX_FOCUS_WAIT + 0.1)
+    assert rec.commands == [] and "clearance = 13 is outside" in gui.message_md.content

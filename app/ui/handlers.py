@@ -9,6 +9,7 @@ in words (shown in the GUI, the session is left unchanged). The thin viser bindi
 from __future__ import annotations
 
 import math
+import threading
 from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
@@ -370,7 +371,8 @@ def footprints_hidden(
 
 #: Gait sliders: GUI label -> (GaitParams field, min, max, step, scale GUI->SI). [min, max] is
 #: the part of the field's range (``PARAM_RANGES``) a user picks from; a slider widens to show a
-#: value of a scenario or preset beyond it, and a typed value may be anywhere in the field's range.
+#: value of a scenario or preset beyond it, and a typed value may be anywhere in the field's range
+#: (the number box's clamp to the slider is undone: ``unclamped``).
 GAIT_SLIDERS: dict[str, tuple[str, float, float, float, float]] = {
     "z_G [m]": ("com_height", 0.15, 0.40, 0.005, 1.0),
     "T_st [s]": ("step_time", 0.10, 0.60, 0.01, 1.0),
@@ -411,7 +413,7 @@ def gait_command(base: GaitParams, values: dict[str, float]) -> SetGait:
         lo, hi = (b / scale for b in PARAM_RANGES[name])
         v = float(value)
         if not math.isfinite(v) or not lo - 1e-9 <= v <= hi + 1e-9:
-            raise UiInputError(f"{label} must lie in [{lo:g}, {hi:g}], got {value!r}")
+            raise UiInputError(f"{label} must lie in [{lo:g}, {hi:g}], got {as_typed(value)}")
         if v != shown[label]:
             changes[name] = v * scale
     try:
@@ -419,6 +421,54 @@ def gait_command(base: GaitParams, values: dict[str, float]) -> SetGait:
     except GaitError as exc:
         raise UiInputError(f"invalid gait parameters: {exc}") from exc
     return SetGait(params=params)
+
+
+def unclamped(previous: float, value: float, lo: float, hi: float) -> float:
+    """The value a slider's number box was typed to, given the value it sent before ``value``.
+
+    Viser's box clamps a typed value into the slider's [lo, hi] when it loses focus and sends
+    that end as if chosen: "1e300" typed into z_G [0.15, 0.4] reached the server as 1300 and
+    then 0.4, and 0.4 was applied. An end sent right after a value beyond it is that clamp: the
+    value before it is the one typed, to be checked (and refused, or kept) like any other.
+    """
+    if (previous > hi and value == hi) or (previous < lo and value == lo):
+        return previous
+    return value
+
+
+class TypedSliders:
+    """The last two values each slider's number box sent, in the order they came (``seen``),
+    until the slider's command is built: ``typed(label, value, lo, hi)`` is then the value the
+    user typed (``unclamped``), and the slider's history starts afresh. Thread-safe (viser's
+    event loop calls ``seen``, the scene loop ``typed``)."""
+
+    def __init__(self) -> None:
+        self._sent: dict[str, tuple[float | None, float]] = {}
+        self._lock = threading.Lock()
+
+    def seen(self, label: str, value: float) -> None:
+        """The box of slider ``label`` sent ``value``."""
+        with self._lock:
+            last = self._sent.get(label)
+            self._sent[label] = (None if last is None else last[1], float(value))
+
+    def typing(self, label: str, value: float, lo: float, hi: float) -> bool:
+        """Whether slider ``label``'s box is still being typed in: the box sent ``value`` last
+        and it lies beyond [lo, hi], so the box will send its clamp when it loses focus (no
+        track sends such a value). Checking before that refused "-1" of "-1e300" (or applied
+        the "1" of "1e300" to z_G, inside the gait's range) and the slider's snap back then
+        landed in the text being typed."""
+        with self._lock:
+            last = self._sent.get(label)
+        return last is not None and last[1] == value and not lo <= value <= hi
+
+    def typed(self, label: str, value: float, lo: float, hi: float) -> float:
+        """The value slider ``label`` (now at ``value``, over [lo, hi]) was typed to."""
+        with self._lock:
+            previous, last = self._sent.pop(label, (None, None))
+        if previous is None or last != value:  # the box did not send ``value`` last
+            return value
+        return unclamped(previous, value, lo, hi)
 
 
 #: The planner sliders, planner setting -> (label, low, high, step): the part of the planner's
