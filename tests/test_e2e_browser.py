@@ -464,7 +464,8 @@ def test_typed_target_is_applied_and_a_bad_one_refused(playground) -> None:
 def test_a_value_typed_beyond_a_slider_is_refused_not_clamped(playground) -> None:
     """Clearance's number box clamps what is typed into the slider [0, 0.5] m when it loses
     focus and sends that end: "1e300" (which the box shows as 1300, its "e" dropped) applied a
-    clearance of 0.5 m. The typed 1300 is what is checked now: refused, and the box comes back."""
+    clearance of 0.5 m. The typed 1300 is what is checked now: refused (off the slider), and the
+    box comes back."""
     server, page = playground
     before = server.session.snapshot().clearance
     box = slider_box(page, "Clearance [m]")
@@ -474,7 +475,8 @@ def test_a_value_typed_beyond_a_slider_is_refused_not_clamped(playground) -> Non
     assert box.input_value() == "1300"  # viser's box: digits, "." and "-" only
     page.keyboard.press("Tab")  # the box loses focus: it clamps to 0.5 and sends that
     try:
-        page.get_by_text("clearance = 1300 is outside").first.wait_for(timeout=20000)
+        refusal = "Clearance [m] must lie in [0, 0.5] on its slider, got 1300"
+        page.get_by_text(refusal).first.wait_for(timeout=20000)
     except PlaywrightTimeout:
         raise AssertionError(
             f"no refusal; the line reads {server.gui.message_md.content!r}, clearance "

@@ -267,7 +267,9 @@ def test_a_slider_sends_its_settled_value_only(server: viser.ViserServer) -> Non
         gui.flush(time.monotonic())  # a frame in between: not settled yet
     assert rec.commands == []
     gui.flush(time.monotonic() + SLIDER_SETTLE)
-    assert rec.commands == [] and "time_limit = 100 is outside" in gui.message_md.content
+    assert rec.commands == [] and "Budget [s] must lie in [0.05, 2] on its slider, got 100" in (
+        gui.message_md.content
+    )
     gui.sync_controls(rec.tel, gait=GaitParams())
     assert gui.time_limit.value == rec.tel.planner_time_limit  # back to the session's 0.2 s
     for v in (0.25, 0.26, 0.27, 0.28):  # a drag over four steps

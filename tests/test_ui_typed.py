@@ -4,7 +4,8 @@ The pose and push boxes were viser number boxes, which drop the "e" as it is typ
 arrived as 1300, "1e-300" as -1300, "1e5" as 15 (applied: a target at the field's edge), and an
 emptied or "abc" box sent nothing. They are text boxes read by ``handlers`` now. A slider's
 number box cannot be replaced: it clamps a typed value into the slider when it loses focus and
-sends that end, and 1e300 (sent as 1300) typed into Budget applied 2 s; the clamp is undone.
+sends that end, and 1e300 (sent as 1300) typed into Budget applied 2 s; the clamp is undone, and
+a value off the slider is refused (in beta's range, 1300 was applied).
 """
 
 from __future__ import annotations
@@ -189,26 +190,33 @@ def test_a_value_typed_beyond_a_slider_is_checked_not_its_clamp(
     server: viser.ViserServer,
 ) -> None:
     """1e300 typed into Budget's box reached the server as 1, 1300 and, once the box lost
-    focus, 2 (its clamp to the slider): 2 s was applied. Now 1300 is what is checked."""
+    focus, 2 (its clamp to the slider): 2 s was applied. Now 1300 is what is checked: refused,
+    off the slider, as a value inside the gait's range is (beta took 1300)."""
     rec = Recorder()
     _scene, gui = build(server, rec)
     gui.sync_controls(rec.tel, gait=GaitParams())
     box_sends(gui, gui.time_limit, 1.0, 1300.0, 2.0)
     gui.flush(math.inf)
-    assert rec.commands == [] and "time_limit = 1300 is outside" in gui.message_md.content
+    assert rec.commands == [] and "Budget [s] must lie in [0.05, 2] on its slider, got 1300" in (
+        gui.message_md.content
+    )
     gui.sync_controls(rec.tel, gait=GaitParams())
     assert gui.time_limit.value == rec.tel.planner_time_limit  # back to the session's 0.2 s
     box_sends(gui, gui.gait["z_G [m]"], -1.0, -13.0, -1300.0, 0.15)  # "-1e300"
     gui.flush(math.inf)
-    assert rec.commands == [] and "z_G [m] must lie in [0.1, 1], got -1300" in (
+    assert rec.commands == [] and "z_G [m] must lie in [0.15, 0.4] on its slider, got -1300" in (
         gui.message_md.content
     )
     gui.sync_controls(rec.tel, gait=GaitParams())
     assert gui.gait["z_G [m]"].value == GaitParams().com_height
-    # T_st 0.8 s lies beyond its slider (0.6 s) but inside the gait's range: kept, not 0.6
-    box_sends(gui, gui.gait["T_st [s]"], 0.8, 0.6)
+    # beta 1300 lies inside the gait's range (<= 1e6) but off its slider [0.05, 5]: refused
+    box_sends(gui, gui.gait["β [s²/m²]"], 1.0, 13.0, 130.0, 1300.0, 5.0)
     gui.flush(math.inf)
-    assert isinstance(rec.commands[-1], SetGait) and rec.commands[-1].params.step_time == 0.8
+    assert rec.commands == [] and "got 1300" in gui.message_md.content
+    gui.sync_controls(rec.tel, gait=GaitParams())
+    box_sends(gui, gui.gait["T_st [s]"], 0.35)  # typed on the slider
+    gui.flush(math.inf)
+    assert isinstance(rec.commands[-1], SetGait) and rec.commands[-1].params.step_time == 0.35
     # the slider dragged to its end is the end
     box_sends(gui, gui.clearance, 0.45, 0.5)
     gui.flush(math.inf)
@@ -231,10 +239,26 @@ def test_a_slider_waits_while_its_box_holds_a_value_beyond_it(server: viser.Vise
     assert rec.commands == [] and gui.message_md.content == ""
     box_sends(gui, gui.gait["z_G [m]"], 13.0, 0.4)  # "13", then the box's clamp on blur
     gui.flush(time.monotonic() + 1.0)
-    assert rec.commands == [] and "z_G [m] must lie in [0.1, 1], got 13" in (gui.message_md.content)
+    assert rec.commands == [] and "z_G [m] must lie in [0.15, 0.4] on its slider, got 13" in (
+        gui.message_md.content
+    )
     gui.sync_controls(rec.tel, gait=GaitParams())
     box_sends(gui, gui.clearance, 13.0)  # and focus kept: checked after BOX_FOCUS_WAIT
     gui.flush(time.monotonic() + 1.0)
     assert "clearance" not in gui.message_md.content
     gui.flush(time.monotonic() + BOX_FOCUS_WAIT + 0.1)
-    assert rec.commands == [] and "clearance = 13 is outside" in gui.message_md.content
+    assert rec.commands == [] and "Clearance [m] must lie in [0, 0.5] on its slider, got 13" in (
+        gui.message_md.content
+    )
+
+
+@pytest.mark.parametrize(
+    ("value", "words"),
+    [(0.05, None), (2.0, None), (1300.0, "got 1300"), (-1300.0, "got -1300"), (math.nan, "nan")],
+)
+def test_a_slider_entry_must_lie_on_the_slider(value: float, words: str | None) -> None:
+    if words is None:
+        assert h.slider_entry("Budget [s]", value, 0.05, 2.0) == value
+        return
+    with pytest.raises(h.UiInputError, match="Budget .s. must lie in .0.05, 2. on its slider"):
+        h.slider_entry("Budget [s]", value, 0.05, 2.0)

@@ -505,7 +505,8 @@ class PlaygroundGui:
         """Submit the commands whose controls settled by ``now`` [s, monotonic] (the server
         calls it every frame; ``math.inf`` submits every waiting one). A slider whose number box
         clamped a typed value into the slider gets the typed value back first (``h.unclamped``),
-        so that value is what is checked: 1e300 typed into z_G applied 0.4 before."""
+        so that value is what is checked: 1e300 typed into z_G applied 0.4 before. A value off
+        its slider is refused (``h.slider_entry``)."""
         with self._settle_lock:
             due = [
                 k
@@ -520,7 +521,16 @@ class PlaygroundGui:
                 typed = self._typed.typed(slider.label, value, slider.min, slider.max)
                 if typed != value:
                     self._set_quietly(slider, typed)
-            self.guarded(lambda _e, make=make: make())(None)
+            self.guarded(lambda _e, make=make, s=sliders: self._on_sliders(s.values(), make))(None)
+
+    @staticmethod
+    def _on_sliders(
+        sliders: Iterable[viser.GuiSliderHandle], make: Callable[[], Command | None]
+    ) -> Command | None:
+        """``make()``, once every one of ``sliders`` lies on its slider (``h.slider_entry``)."""
+        for s in sliders:
+            h.slider_entry(s.label, float(s.value), s.min, s.max)
+        return make()
 
     def _typing(self, sliders: Iterable[viser.GuiSliderHandle]) -> bool:
         """Whether one of ``sliders``' number boxes is still being typed in."""

@@ -371,8 +371,8 @@ def footprints_hidden(
 
 #: Gait sliders: GUI label -> (GaitParams field, min, max, step, scale GUI->SI). [min, max] is
 #: the part of the field's range (``PARAM_RANGES``) a user picks from; a slider widens to show a
-#: value of a scenario or preset beyond it, and a typed value may be anywhere in the field's range
-#: (the number box's clamp to the slider is undone: ``unclamped``).
+#: value of a scenario or preset beyond it, and a value typed in its number box must lie on the
+#: slider as shown (``slider_entry``).
 GAIT_SLIDERS: dict[str, tuple[str, float, float, float, float]] = {
     "z_G [m]": ("com_height", 0.15, 0.40, 0.005, 1.0),
     "T_st [s]": ("step_time", 0.10, 0.60, 0.01, 1.0),
@@ -434,6 +434,21 @@ def unclamped(previous: float, value: float, lo: float, hi: float) -> float:
     if (previous > hi and value == hi) or (previous < lo and value == lo):
         return previous
     return value
+
+
+def slider_entry(label: str, value: float, lo: float, hi: float) -> float:
+    """``value`` sent by slider ``label``'s number box, if it lies on the slider [lo, hi] as
+    shown; else ``UiInputError`` naming it.
+
+    The box keeps digits, "." and "-" only, so what it sends beyond its slider is mostly a
+    mistyped exponent: "1e300" shows and arrives as 1300 (inside beta's range: applied), "1e5"
+    in Budget as 15 s (applied). A value beyond the slider comes from a scenario or a preset,
+    which stretch the slider to show it.
+    """
+    v = float(value)
+    if not lo <= v <= hi:  # NaN too
+        raise UiInputError(f"{label} must lie in [{lo:g}, {hi:g}] on its slider, got {show(v)}")
+    return v
 
 
 class TypedSliders:
