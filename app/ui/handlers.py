@@ -9,6 +9,7 @@ in words (shown in the GUI, the session is left unchanged). The thin viser bindi
 from __future__ import annotations
 
 import math
+import threading
 from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
@@ -193,14 +194,50 @@ def move_obstacle_command(
 HEADING_ENTRY_DEG = 360.0
 
 
+def typed_value(value: object) -> float | None:
+    """``value`` typed in a text box (a string) or given as a number, as a finite float; None
+    when it is no number ("abc", ""), not finite ("nan", "inf") or beyond a float ("1e400").
+
+    The pose and push boxes are text boxes read here: viser's number box drops the "e" of
+    "1e300" as it is typed and sends 1300 (its Mantine input takes digits, "." and "-" only).
+    """
+    if isinstance(value, str):
+        try:
+            v = float(value)
+        except ValueError:
+            return None
+        return v if math.isfinite(v) else None
+    return as_finite(value)
+
+
+def as_typed(value: object) -> str:
+    """``value`` for a message as the user typed it: a text that reads as a number bare
+    ("1e300"), any other text quoted ("'abc'", "''"), both cut at 40 characters; a number
+    short (``sim.reals.show``)."""
+    if not isinstance(value, str):
+        return show(value)
+    text = value.strip()
+    text = text if len(text) <= 40 else f"{text[:37]}..."
+    try:
+        float(value)
+    except ValueError:
+        return repr(text)
+    return text
+
+
 def _number(value: object, what: str) -> float:
-    """``value`` as a finite float, else ``UiInputError`` naming ``what``."""
+    """``value`` (typed text or a number) as a finite float, else ``UiInputError`` naming
+    ``what`` and the value as typed."""
+    if isinstance(value, str) and not value.strip():
+        raise UiInputError(f"{what} is empty: type a number")
     try:
         v = float(value)  # type: ignore[arg-type]
+    except OverflowError:  # an integer beyond a float (10**400)
+        v = math.inf
     except (TypeError, ValueError):
-        raise UiInputError(f"{what} is not a number: {value!r}") from None
+        raise UiInputError(f"{what} is not a number: {as_typed(value)}") from None
     if not math.isfinite(v):
-        raise UiInputError(f"{what} is not a finite number")
+        raise UiInputError(f"{what} is not a finite number: {as_typed(value)}")
     return v
 
 
@@ -334,7 +371,8 @@ def footprints_hidden(
 
 #: Gait sliders: GUI label -> (GaitParams field, min, max, step, scale GUI->SI). [min, max] is
 #: the part of the field's range (``PARAM_RANGES``) a user picks from; a slider widens to show a
-#: value of a scenario or preset beyond it, and a typed value may be anywhere in the field's range.
+#: value of a scenario or preset beyond it, and a value typed in its number box must lie on the
+#: slider as shown (``slider_entry``).
 GAIT_SLIDERS: dict[str, tuple[str, float, float, float, float]] = {
     "z_G [m]": ("com_height", 0.15, 0.40, 0.005, 1.0),
     "T_st [s]": ("step_time", 0.10, 0.60, 0.01, 1.0),
@@ -375,7 +413,7 @@ def gait_command(base: GaitParams, values: dict[str, float]) -> SetGait:
         lo, hi = (b / scale for b in PARAM_RANGES[name])
         v = float(value)
         if not math.isfinite(v) or not lo - 1e-9 <= v <= hi + 1e-9:
-            raise UiInputError(f"{label} must lie in [{lo:g}, {hi:g}], got {value!r}")
+            raise UiInputError(f"{label} must lie in [{lo:g}, {hi:g}], got {as_typed(value)}")
         if v != shown[label]:
             changes[name] = v * scale
     try:
@@ -383,6 +421,69 @@ def gait_command(base: GaitParams, values: dict[str, float]) -> SetGait:
     except GaitError as exc:
         raise UiInputError(f"invalid gait parameters: {exc}") from exc
     return SetGait(params=params)
+
+
+def unclamped(previous: float, value: float, lo: float, hi: float) -> float:
+    """The value a slider's number box was typed to, given the value it sent before ``value``.
+
+    Viser's box clamps a typed value into the slider's [lo, hi] when it loses focus and sends
+    that end as if chosen: "1e300" typed into z_G [0.15, 0.4] reached the server as 1300 and
+    then 0.4, and 0.4 was applied. An end sent right after a value beyond it is that clamp: the
+    value before it is the one typed, to be checked (and refused, or kept) like any other.
+    """
+    if (previous > hi and value == hi) or (previous < lo and value == lo):
+        return previous
+    return value
+
+
+def slider_entry(label: str, value: float, lo: float, hi: float) -> float:
+    """``value`` sent by slider ``label``'s number box, if it lies on the slider [lo, hi] as
+    shown; else ``UiInputError`` naming it.
+
+    The box keeps digits, "." and "-" only, so what it sends beyond its slider is mostly a
+    mistyped exponent: "1e300" shows and arrives as 1300 (inside beta's range: applied), "1e5"
+    in Budget as 15 s (applied). A value beyond the slider comes from a scenario or a preset,
+    which stretch the slider to show it.
+    """
+    v = float(value)
+    if not lo <= v <= hi:  # NaN too
+        raise UiInputError(f"{label} must lie in [{lo:g}, {hi:g}] on its slider, got {show(v)}")
+    return v
+
+
+class TypedSliders:
+    """The last two values each slider's number box sent, in the order they came (``seen``),
+    until the slider's command is built: ``typed(label, value, lo, hi)`` is then the value the
+    user typed (``unclamped``), and the slider's history starts afresh. Thread-safe (viser's
+    event loop calls ``seen``, the scene loop ``typed``)."""
+
+    def __init__(self) -> None:
+        self._sent: dict[str, tuple[float | None, float]] = {}
+        self._lock = threading.Lock()
+
+    def seen(self, label: str, value: float) -> None:
+        """The box of slider ``label`` sent ``value``."""
+        with self._lock:
+            last = self._sent.get(label)
+            self._sent[label] = (None if last is None else last[1], float(value))
+
+    def typing(self, label: str, value: float, lo: float, hi: float) -> bool:
+        """Whether slider ``label``'s box is still being typed in: the box sent ``value`` last
+        and it lies beyond [lo, hi], so the box will send its clamp when it loses focus (no
+        track sends such a value). Checking before that refused "-1" of "-1e300" (or applied
+        the "1" of "1e300" to z_G, inside the gait's range) and the slider's snap back then
+        landed in the text being typed."""
+        with self._lock:
+            last = self._sent.get(label)
+        return last is not None and last[1] == value and not lo <= value <= hi
+
+    def typed(self, label: str, value: float, lo: float, hi: float) -> float:
+        """The value slider ``label`` (now at ``value``, over [lo, hi]) was typed to."""
+        with self._lock:
+            previous, last = self._sent.pop(label, (None, None))
+        if previous is None or last != value:  # the box did not send ``value`` last
+            return value
+        return unclamped(previous, value, lo, hi)
 
 
 #: The planner sliders, planner setting -> (label, low, high, step): the part of the planner's
@@ -447,17 +548,20 @@ PUSH_UI_DURATION = 0.05
 
 
 def push_strength(impulse: object) -> float:
-    """``impulse`` [N s] as a float; ``UiInputError`` unless it is a number in
-    ``PUSH_IMPULSE_RANGE``."""
+    """``impulse`` [N s] (typed text or a number) as a float; ``UiInputError`` naming it as
+    typed unless it is a number in ``PUSH_IMPULSE_RANGE``."""
     lo, hi = PUSH_IMPULSE_RANGE
-    j = as_finite(impulse)
+    j = typed_value(impulse)
     if j is None or not lo <= j <= hi:
-        raise UiInputError(f"push strength must lie in [{lo:g}, {hi:g}] N s, got {show(impulse)}")
+        raise UiInputError(
+            f"push strength must lie in [{lo:g}, {hi:g}] N s, got {as_typed(impulse)}"
+        )
     return j
 
 
-def push_command(yaw: float, direction: str, impulse: float) -> Push:
-    """A ``Push`` of ``impulse`` [N s] in robot-relative ``direction`` at robot heading ``yaw``."""
+def push_command(yaw: float, direction: str, impulse: object) -> Push:
+    """A ``Push`` of ``impulse`` [N s] (typed text or a number, ``push_strength``) in
+    robot-relative ``direction`` at robot heading ``yaw``."""
     if direction not in PUSH_DIRECTIONS:
         raise UiInputError(f"unknown push direction {direction!r}")
     j = push_strength(impulse)
