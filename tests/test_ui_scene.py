@@ -257,7 +257,7 @@ def test_a_slider_sends_its_settled_value_only(server: viser.ViserServer) -> Non
     waits until it has not moved for SLIDER_SETTLE; a drag's many steps are one command."""
     import time
 
-    from app.ui.gui import SLIDER_SETTLE
+    from app.ui.settle import SLIDER_SETTLE
 
     rec = Recorder()
     _scene, gui = build(server, rec)

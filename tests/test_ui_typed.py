@@ -168,7 +168,7 @@ def box_sends(gui, slider, *values: float) -> None:
     takes each (its plain callbacks run), then the GUI's async callback is awaited."""
     for v in values:
         slider.value = v
-        asyncio.run(gui._box_sent(FromTab(slider)))
+        asyncio.run(gui.settling.box_sent(FromTab(slider)))
 
 
 def test_unclamped_takes_back_the_box_clamp_only() -> None:
@@ -229,7 +229,7 @@ def test_a_slider_waits_while_its_box_holds_a_value_beyond_it(server: viser.Vise
     value beyond the slider is typing in progress: it waits for the box's clamp on blur."""
     import time
 
-    from app.ui.gui import BOX_FOCUS_WAIT
+    from app.ui.settle import BOX_FOCUS_WAIT
 
     rec = Recorder()
     _scene, gui = build(server, rec)

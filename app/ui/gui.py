@@ -22,7 +22,7 @@ import logging
 import math
 import threading
 import time
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import viser
@@ -48,6 +48,7 @@ from app.ui.plots import LABELS as PLOT_LABELS
 from app.ui.plots import BalancePlot
 from app.ui.push import PushControls
 from app.ui.scene import COLOR
+from app.ui.settle import SettledCommands
 from app.ui.viewer import Viewer
 from app.words import count
 from planner.limits import DEFAULT_PLANNER
@@ -56,11 +57,6 @@ from sim.physics.world import Mode
 
 #: The preset picker's entry for "keep the sliders' gait".
 NO_PRESET = "(sliders)"
-#: A slider's command is sent once the slider has not moved for this long [s] (``_settled``).
-SLIDER_SETTLE = 0.4
-#: ... or, while its number box holds a value typed beyond the slider (``h.TypedSliders.typing``),
-#: once the box has lost focus (it then sends its clamp) or after this long [s].
-BOX_FOCUS_WAIT = 5.0
 log = logging.getLogger(__name__)
 
 SPEED_OPTIONS: tuple[str, ...] = ("×0.25", "×0.5", "×1", "×2", "×4", "×8")
@@ -282,11 +278,10 @@ class PlaygroundGui:
         self._seen: dict[str, Any] = {}
         self._preset_seen: tuple[GaitParams | None, str] = (None, NO_PRESET)
         self._rate = h.RateMeter()
-        #: commands waiting for their controls to settle: key -> (builder, last change, the
-        #: sliders that changed)
-        self._settling: dict[str, tuple[Callable[[], Command | None], float, dict[str, Any]]] = {}
-        self._typed = h.TypedSliders()  # what the sliders' number boxes sent
-        self._settle_lock = threading.Lock()
+        #: commands waiting for their controls to settle (app/ui/settle.py)
+        self.settling = SettledCommands(
+            self.guarded, self._set_quietly, lambda: getattr(self._sync, "active", False)
+        )
         tel = snapshot()
         gui = server.gui
         self.viewer = Viewer.of(server)
@@ -453,7 +448,7 @@ class PlaygroundGui:
             g(lambda _e: SelectRobot(robot_labels(self._snapshot()).index(self.robot.value)))
         )
         self.planner.on_update(g(lambda _e: h.planner_command(name=self.planner.value)))
-        settled = self._settled
+        settled = self.settling.callback
         self.time_limit.on_update(
             settled(
                 "time_limit", lambda: h.planner_command(time_limit=float(self.time_limit.value))
@@ -476,67 +471,12 @@ class PlaygroundGui:
             )
         self.preset.on_update(g(self._preset))
         for slider in (self.time_limit, self.clearance, *self.gait.values()):
-            slider.on_update(self._box_sent)
-
-    async def _box_sent(self, event: Any) -> None:
-        """Note what a slider's number box sent (``h.TypedSliders``). Async: viser awaits it
-        on its event loop in the order the messages came, so the value read is this message's
-        (a plain callback runs later in a thread pool and may read the next one)."""
-        if event.client is not None:  # not the server's own setting
-            self._typed.seen(event.target.label, float(event.target.value))
-
-    def _settled(self, key: str, make: Callable[[], Command | None]) -> Callable[[Any], None]:
-        """A control callback that waits for the control to settle (``SLIDER_SETTLE``): the
-        command ``make`` builds from the controls' values then is submitted by :meth:`flush`.
-        Viser sends a slider's every step and a box's every keystroke: typing "100" applied a
-        budget of 1 s and then 10 s before 100 was refused."""
-
-        def changed(event: Any) -> None:
-            if getattr(self._sync, "active", False):
-                return
-            handle = getattr(event, "target", None)
-            with self._settle_lock:
-                sliders = self._settling.get(key, (make, 0.0, {}))[2]
-                if isinstance(handle, viser.GuiSliderHandle):
-                    sliders[handle.label] = handle
-                self._settling[key] = (make, time.monotonic(), sliders)
-
-        return changed
+            slider.on_update(self.settling.box_sent)
 
     def flush(self, now: float) -> None:
         """Submit the commands whose controls settled by ``now`` [s, monotonic] (the server
-        calls it every frame; ``math.inf`` submits every waiting one). A slider whose number box
-        clamped a typed value into the slider gets the typed value back first (``h.unclamped``),
-        so that value is what is checked: 1e300 typed into z_G applied 0.4 before. A value off
-        its slider is refused (``h.slider_entry``)."""
-        with self._settle_lock:
-            due = [
-                k
-                for k, (_m, t, sliders) in self._settling.items()
-                if now - t >= SLIDER_SETTLE
-                and (now - t >= BOX_FOCUS_WAIT or not self._typing(sliders.values()))
-            ]
-            waiting = [self._settling.pop(k) for k in due]
-        for make, _t, sliders in waiting:
-            for slider in sliders.values():
-                value = float(slider.value)
-                typed = self._typed.typed(slider.label, value, slider.min, slider.max)
-                if typed != value:
-                    self._set_quietly(slider, typed)
-            self.guarded(lambda _e, make=make, s=sliders: self._on_sliders(s.values(), make))(None)
-
-    @staticmethod
-    def _on_sliders(
-        sliders: Iterable[viser.GuiSliderHandle], make: Callable[[], Command | None]
-    ) -> Command | None:
-        """``make()``, once every one of ``sliders`` lies on its slider (``h.slider_entry``)."""
-        for s in sliders:
-            h.slider_entry(s.label, float(s.value), s.min, s.max)
-        return make()
-
-    def _typing(self, sliders: Iterable[viser.GuiSliderHandle]) -> bool:
-        """Whether one of ``sliders``' number boxes is still being typed in."""
-        return any(self._typed.typing(s.label, float(s.value), s.min, s.max) for s in sliders)
+        calls it every frame; ``math.inf`` submits every waiting one): ``SettledCommands``."""
+        self.settling.flush(now)
 
     def _preset_of(self, gait: GaitParams) -> str:
         """The name of the preset whose gait ``gait`` is (NO_PRESET if none)."""
