@@ -273,7 +273,14 @@ class PlanFollowing:
         length = float(sum(p.length for p in legs))
         improves = length < self._drawn_length - IMPROVEMENT_MIN
         if res.job.stage is PlanStage.FINAL and self._counted_number == number and not improves:
-            return  # the full budget found nothing shorter than the first solution: keep walking
+            # the full budget found nothing shorter than the first solution: keep walking it,
+            # and say so (the line kept "first solution" as if the final stage were to come)
+            self._event(
+                EventKind.INFO,
+                f"{paths[0].planner} final: nothing shorter than the first solution "
+                f"({self._drawn_length:.2f} m) in {res.job.settings.time_limit:g} s",
+            )
+            return
         if len(legs) < len(paths):
             self._event(
                 EventKind.ERROR, f"goal {self.goal_index + len(legs) + 1}: {res.stats.failure}"

@@ -337,3 +337,27 @@ def test_a_session_whose_planning_worker_died_plans_again_without_a_reset():
         assert np.allclose(np.asarray(snap.path)[-1][:2], (-8.0, 2.0), atol=0.05)
     finally:
         s.stop()
+
+
+def test_a_final_stage_with_nothing_shorter_says_so(monkeypatch):
+    """An optimising planner's full budget that finds nothing shorter than its first solution
+    kept the walk on the first solution in silence: the message line still read "RRT* first
+    solution" as if a better plan were to come. (Every final stage counts as no shorter here.)"""
+    import app.follower
+
+    monkeypatch.setattr(app.follower, "IMPROVEMENT_MIN", 1e9)
+    s = Session(load_scenario("paper_fig3_forward").with_mode("kinematic"), planning="async")
+    try:
+        s.submit(C.SetPlanner(name="RRT*", time_limit=0.3))
+        deadline = time.monotonic() + 60.0
+        said = lambda: [e.message for e in s.snapshot().events]  # noqa: E731
+        while not any("final: nothing shorter" in m for m in said()):
+            assert time.monotonic() < deadline, said()[-3:]
+            s.tick()
+            time.sleep(0.005)
+        first = [m for m in said() if "RRT* first solution" in m]
+        last = next(m for m in reversed(said()) if "final: nothing shorter" in m)
+        assert first and last.startswith("RRT* final: nothing shorter than the first solution (")
+        assert last.endswith("m) in 0.3 s")
+    finally:
+        s.stop()
