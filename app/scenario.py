@@ -646,7 +646,14 @@ def _gait(r: _Reader) -> tuple[GaitParams, dict]:
 
         reason = gait_refusal(gait)
         if reason is not None:
-            key = _refused_key(r, values, keys, lambda v: gait_refusal(build(v)) is not None)
+
+            def refused(v: dict) -> bool:
+                try:
+                    return gait_refusal(build(v)) is not None
+                except GaitError:  # a part of the keys that needs a later one to build
+                    return False
+
+            key = _refused_key(r, values, keys, refused)
             raise r.fail(key, f"the NAO cannot walk this gait: {reason[:160]}")
     return gait, balance
 
