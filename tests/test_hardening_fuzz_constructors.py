@@ -24,9 +24,9 @@ WILD = st.one_of(
     st.booleans(),
     st.sampled_from(["12", "", None, (), [1, 2]]),
 )
-#: ``deadline`` is a hang guard, not a speed goal: the slowest accepted example walks the
-#: engine up to 120 s of simulated time, 1.8 s of CPU on a quiet run and 2.6 s on a loaded
-#: one, which a 2 s deadline failed (a fresh-clone CI, 2026-12-25).
+#: ``deadline`` is a hang guard, not a speed goal: an accepted example walks the engine (up to
+#: 120 s simulated) and took 1.8 s on a re-run and 2.6 s in a loaded fresh-clone CI, which a 2 s
+#: deadline failed (2026-12-25).
 FUZZ = settings(max_examples=150, deadline=10_000, derandomize=True)
 
 
