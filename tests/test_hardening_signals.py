@@ -116,6 +116,16 @@ def interrupt(cmd: list[str], tmp_path: Path, sig: int, ready, n_children: int):
     return rc, out.read_text(), err.read_text(), left
 
 
+def assert_stopped_by(sig: int, rc: int, out: str, err: str, left: set, said: bool = True):
+    """The command stopped on ``sig``: exit 128 + sig, no traceback, nothing left running and
+    (``said``) the one line naming the signal."""
+    assert rc == 128 + sig, err
+    assert "Traceback" not in out + err
+    if said:
+        assert f"interrupted by {signal.Signals(sig).name}" in err
+    assert not left, f"processes left behind: {left}"
+
+
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT], ids=["SIGTERM", "SIGINT"])
 def test_serve_stops_cleanly(tmp_path: Path, sig: int):
     cmd = [sys.executable, "-m", "app.cli", "serve", "--port", str(free_port())]
@@ -134,10 +144,7 @@ def test_run_with_workers_stops_cleanly(tmp_path: Path, sig: int):
     cmd += ["--mode", "kinematic", "--workers", "2", "--out", str(tmp_path / "out")]
     # resource tracker and two workers
     rc, out, err, left = interrupt(cmd, tmp_path, sig, lambda o: "0%" in o, 3)
-    assert rc == 128 + sig, err
-    assert "Traceback" not in out + err
-    assert f"interrupted by {signal.Signals(sig).name}" in err
-    assert not left, f"processes left behind: {left}"
+    assert_stopped_by(sig, rc, out, err, left)
 
 
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT], ids=["SIGTERM", "SIGINT"])
@@ -147,9 +154,7 @@ def test_a_bench_with_a_planning_worker_stops_cleanly(tmp_path: Path, sig: int):
     cmd = [sys.executable, "-m", "app.cli", "bench", "drag", "--out", str(tmp_path / "b")]
     # resource tracker, forkserver and the planning worker forked from it
     rc, out, err, left = interrupt(cmd, tmp_path, sig, lambda o: True, 3)
-    assert rc == 128 + sig, err
-    assert "Traceback" not in out + err
-    assert not left, f"processes left behind: {left}"
+    assert_stopped_by(sig, rc, out, err, left, said=False)
 
 
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT], ids=["SIGTERM", "SIGINT"])
@@ -160,10 +165,7 @@ def test_a_signal_while_ray_starts_stops_the_run_cleanly(tmp_path: Path, sig: in
     cmd = [sys.executable, "-m", "app.cli", "run", "paper_fig3_forward", "spl_sidestep"]
     cmd += ["--backend", "ray", "--workers", "2", "--out", str(tmp_path / "out")]
     rc, out, err, left = interrupt(cmd, tmp_path, sig, lambda o: True, 2)
-    assert rc == 128 + sig, err
-    assert "Traceback" not in out + err
-    assert f"interrupted by {signal.Signals(sig).name}" in err
-    assert not left, f"processes left behind: {left}"
+    assert_stopped_by(sig, rc, out, err, left)
 
 
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT], ids=["SIGTERM", "SIGINT"])

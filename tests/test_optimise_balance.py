@@ -68,6 +68,13 @@ start = 6.0
 )
 
 
+#: A space of two stabiliser gains alone (no gait parameter).
+GAINS_ONLY = (
+    'base = "default"\n\n[balance.k_yaw]\nlow = 0.2\nhigh = 1.2\n\n'
+    "[balance.k_ankle]\nlow = 0.5\nhigh = 3.0\n"
+)
+
+
 @pytest.fixture
 def tuned(tmp_path, monkeypatch):
     """A preset folder holding 'tuned' (the default gait with GAINS) that scenarios can name."""
@@ -209,8 +216,7 @@ def test_a_search_space_searches_balance_gains_as_candidate_entries():
         "max_steer": pytest.approx(math.radians(6.5)),
     }
     # a space of gains alone is a space
-    gains = "[balance.k_yaw]\nlow = 0.2\nhigh = 1.2\n\n[balance.k_ankle]\nlow = 0.5\nhigh = 3.0\n"
-    alone = parse_space('base = "default"\n\n' + gains)
+    alone = parse_space(GAINS_ONLY)
     assert [d.name for d in alone.dims] == ["balance.k_yaw", "balance.k_ankle"]
 
 
@@ -314,8 +320,7 @@ def test_degrees_in_preset_files_are_the_shortest_that_load_back():
 def test_cma_stopping_on_its_own_criteria_ends_the_run_and_says_so(tmp_path, capsys):
     """Two gains in kinematic mode (no balance): every cost ties. cma's es.stop() said
     {'tolfun': 1e-11} after 3 generations and the loop ran on to --generations regardless."""
-    gains = "[balance.k_yaw]\nlow = 0.2\nhigh = 1.2\n\n[balance.k_ankle]\nlow = 0.5\nhigh = 3.0\n"
-    space = parse_space('base = "default"\n\n' + gains, "flat.toml")
+    space = parse_space(GAINS_ONLY, "flat.toml")
     pool = LocalPool(2)
     try:
         rep = optimise(
@@ -338,8 +343,7 @@ def test_the_report_is_written_last_and_names_the_preset_written(tmp_path, monke
     that did not exist."""
     import app.optimise.report
 
-    gains = "[balance.k_yaw]\nlow = 0.2\nhigh = 1.2\n\n[balance.k_ankle]\nlow = 0.5\nhigh = 3.0\n"
-    space = parse_space('base = "default"\n\n' + gains, "two.toml")
+    space = parse_space(GAINS_ONLY, "two.toml")
 
     def killed(*_a, **_k):
         raise KeyboardInterrupt  # as Ctrl-C while the figure is drawn
